@@ -1,0 +1,92 @@
+"""The cell graph G of the paper (Sec. IV-A).
+
+G has the waypoints as vertices and joins two waypoints when their cells share a side: the dual
+graph of the decomposition, 4-neighbour adjacency, as in the paper and its authors' code.
+Vertices are waypoint indices, so "min" in Algorithm 1 is plain integer order.
+
+Two forms are kept: flat CSR neighbour arrays (sorted ascending) for the planner's hot loop,
+and a python-igraph Graph for analysis such as the reachable component.  Nothing below the
+constructor assumes a square lattice, so a mosaic of mixed cell sizes can build a CellGraph
+from its own edge list.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import igraph as ig
+import numpy as np
+
+
+@dataclass(eq=False)
+class CellGraph:
+    """G: ``nbr_idx[nbr_ptr[v]:nbr_ptr[v + 1]]`` are the neighbours of waypoint v, ascending."""
+
+    nbr_ptr: np.ndarray  # (n + 1,) int32
+    nbr_idx: np.ndarray  # (2 * edges,) int32
+    cells: np.ndarray = field(repr=False)  # (n, 2) lattice cell of each waypoint, for drawing
+
+    @property
+    def n(self) -> int:
+        return len(self.nbr_ptr) - 1
+
+    def neighbours(self, v: int) -> np.ndarray:
+        return self.nbr_idx[self.nbr_ptr[v] : self.nbr_ptr[v + 1]]
+
+    @cached_property
+    def edges(self) -> np.ndarray:
+        """(E, 2) int32 array of undirected edges (u < v)."""
+        src = np.repeat(np.arange(self.n, dtype=np.int32), np.diff(self.nbr_ptr))
+        keep = src < self.nbr_idx
+        return np.stack([src[keep], self.nbr_idx[keep]], axis=1)
+
+    @cached_property
+    def igraph(self) -> ig.Graph:
+        return ig.Graph(n=self.n, edges=self.edges)
+
+    def reachable(self, start: int, blocked: np.ndarray) -> np.ndarray:
+        """Boolean mask of the free cells connected to ``start`` through free cells (Lemma 1's
+        ground truth).  Uses igraph on the free subgraph."""
+        blocked = np.asarray(blocked, dtype=bool)
+        mask = np.zeros(self.n, dtype=bool)
+        if blocked[start]:
+            return mask
+        e = self.edges
+        free_e = e[~blocked[e[:, 0]] & ~blocked[e[:, 1]]]
+        g = ig.Graph(n=self.n, edges=free_e)
+        mask[g.subcomponent(int(start))] = True
+        return mask
+
+
+def lattice_graph(cells: np.ndarray) -> CellGraph:
+    """G for a curve's cells on a full W x H lattice: waypoints whose cells share a side."""
+    cells = np.asarray(cells, dtype=np.int32)
+    n = len(cells)
+    width = int(cells[:, 0].max()) + 1
+    height = int(cells[:, 1].max()) + 1
+    if width * height != n:
+        raise ValueError("cells do not tile a full rectangle")
+    index_of = np.full((height, width), -1, dtype=np.int32)
+    index_of[cells[:, 1], cells[:, 0]] = np.arange(n, dtype=np.int32)
+    x, y = cells[:, 0], cells[:, 1]
+    nb = np.full((n, 4), np.iinfo(np.int32).max, dtype=np.int32)
+    for k, (dx, dy) in enumerate(((1, 0), (-1, 0), (0, 1), (0, -1))):
+        nx, ny = x + dx, y + dy
+        ok = (nx >= 0) & (nx < width) & (ny >= 0) & (ny < height)
+        nb[ok, k] = index_of[ny[ok], nx[ok]]
+    nb.sort(axis=1)
+    valid = nb != np.iinfo(np.int32).max
+    ptr = np.zeros(n + 1, dtype=np.int32)
+    np.cumsum(valid.sum(axis=1), out=ptr[1:])
+    return CellGraph(nbr_ptr=ptr, nbr_idx=nb[valid].astype(np.int32), cells=cells)
+
+
+def index_grid(cells: np.ndarray) -> np.ndarray:
+    """(H, W) array whose [y, x] is the waypoint index of cell (x, y)."""
+    cells = np.asarray(cells)
+    width = int(cells[:, 0].max()) + 1
+    height = int(cells[:, 1].max()) + 1
+    out = np.full((height, width), -1, dtype=np.int32)
+    out[cells[:, 1], cells[:, 0]] = np.arange(len(cells), dtype=np.int32)
+    return out

@@ -1,0 +1,407 @@
+"""Online obstacle evasion on a space-filling curve: Algorithm 1 of Wakode & Sinha,
+"Online Obstacle evasion with Space-Filling Curves" (Sec. IV-A).
+
+    V = visited waypoints, O = detected obstacles, A(V, G) = cells next to V not in V.
+    while A(V, G) - O is not empty:
+        p = min(A(V, G) - O)                  # the target, by waypoint index
+        R = shortest route from c to p        # inner cells all visited: known free
+        walk R up to R[-2] and sense p
+        if p is blocked: O |= {p}; c = R[-2]  # and choose again
+        else:            move onto p; V |= {p}
+
+The planner is a resumable stepper: each ``step()`` advances one move or one detection and
+returns it as an ``Event``; ``run_to_end()`` runs the rest in one go.  The state (c, V, O, the
+frontier, the target p and the route R) is readable between steps, and the ground truth may be
+edited between steps: only cells the agent has not sensed yet can change what it does.
+
+Ties between shortest routes are broken so that every implementation agrees: the cell R[-2]
+is the visited neighbour of p nearest to c, lowest waypoint index first, and the route to it
+is the BFS tree path that expands neighbours in ascending index order.
+
+The frontier is a binary min-heap with lazy deletion and the route a BFS over visited cells
+from c, both in a numba-compiled loop: in plain Python the per-step overhead alone would put an
+iteration-10 run (1M cells) at several seconds, and no graph library offers an incremental
+"min frontier + route through known cells" search.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numba as nb
+import numpy as np
+
+from .grid import CellGraph
+
+
+class EventKind(IntEnum):
+    MOVE = 0  # a step along the route, onto a cell already visited
+    VISIT = 1  # p was sensed free and the agent moved onto it: a first visit
+    DETECT = 2  # p was sensed blocked from the current cell and joins O
+    FINISH = 3  # A(V, G) - O is empty: every reachable waypoint is visited
+
+
+@dataclass(frozen=True)
+class Event:
+    index: int  # position in the run's event log
+    kind: EventKind
+    cell: int  # the cell moved onto, the cell detected, or where the agent finished
+    source: int  # where the agent was when it moved or sensed
+    target: int  # the target p being pursued (-1 at FINISH)
+
+    def describe(self) -> str:
+        if self.kind == EventKind.DETECT:
+            return f"at {self.source}: {self.cell} is blocked"
+        if self.kind == EventKind.VISIT:
+            return f"at {self.source}: {self.cell} is free; moved onto it"
+        if self.kind == EventKind.MOVE:
+            return f"{self.source} -> {self.cell} on the route to {self.target}"
+        return f"at {self.cell}: nothing left to choose; finished"
+
+
+# Indices into the planner's int64 scalar state array.
+_CUR, _TGT, _RLEN, _RPOS, _HEAP, _STAMP, _DONE, _MOVES = range(8)
+_NO_TARGET = -1
+
+
+@nb.njit(cache=True, inline="always")
+def _heap_push(heap, size, v):
+    i = size
+    heap[i] = v
+    while i > 0:
+        parent = (i - 1) >> 1
+        if heap[parent] <= v:
+            break
+        heap[i] = heap[parent]
+        i = parent
+    heap[i] = v
+    return size + 1
+
+
+@nb.njit(cache=True, inline="always")
+def _heap_pop(heap, size):
+    size -= 1
+    last = heap[size]
+    i = 0
+    while True:
+        child = 2 * i + 1
+        if child >= size:
+            break
+        if child + 1 < size and heap[child + 1] < heap[child]:
+            child += 1
+        if heap[child] >= last:
+            break
+        heap[i] = heap[child]
+        i = child
+    if size > 0:
+        heap[i] = last
+    return size
+
+
+@nb.njit(cache=True)
+def _route(ptr, idx, visits, c, p, route, stamp_arr, stamp, parent, dist, queue):
+    """Fill ``route`` with the cells after c up to R[-2]; return its length."""
+    # Is the agent already next to p?
+    for k in range(ptr[p], ptr[p + 1]):
+        if idx[k] == c:
+            return 0
+    stamp_arr[c] = stamp
+    dist[c] = 0
+    head = 0
+    tail = 1
+    queue[0] = c
+    best = -1
+    best_d = -1
+    while head < tail:
+        u = queue[head]
+        head += 1
+        du = dist[u]
+        if best_d >= 0 and du >= best_d:
+            break  # every cell at distance best_d has been discovered
+        for k in range(ptr[u], ptr[u + 1]):
+            w = idx[k]
+            if visits[w] == 0 or stamp_arr[w] == stamp:
+                continue
+            stamp_arr[w] = stamp
+            parent[w] = u
+            dist[w] = du + 1
+            queue[tail] = w
+            tail += 1
+            if best_d < 0 or du + 1 == best_d:
+                for j in range(ptr[p], ptr[p + 1]):
+                    if idx[j] == w:
+                        if best < 0 or w < best:
+                            best = w
+                            best_d = du + 1
+                        break
+    n = best_d
+    v = best
+    for i in range(n - 1, -1, -1):
+        route[i] = v
+        v = parent[v]
+    return n
+
+
+@nb.njit(cache=True)
+def _advance(ptr, idx, blocked, visits, detected, queued, heap, route, stamp_arr, parent,
+             dist, queue, st, max_events, ev_kind, ev_cell, ev_src, ev_tgt):
+    """Run until ``max_events`` events are emitted or the run finishes; return the count."""
+    n_ev = 0
+    while n_ev < max_events and st[_DONE] == 0:
+        c = st[_CUR]
+        if st[_TGT] == _NO_TARGET:
+            size = st[_HEAP]
+            # Lazy deletion: cells that joined V or O since they were pushed.
+            while size > 0 and (visits[heap[0]] > 0 or detected[heap[0]]):
+                size = _heap_pop(heap, size)
+            st[_HEAP] = size
+            if size == 0:
+                st[_DONE] = 1
+                ev_kind[n_ev] = 3
+                ev_cell[n_ev] = c
+                ev_src[n_ev] = c
+                ev_tgt[n_ev] = -1
+                n_ev += 1
+                break
+            p = heap[0]
+            st[_TGT] = p
+            st[_STAMP] += 1
+            st[_RLEN] = _route(ptr, idx, visits, c, p, route, stamp_arr, st[_STAMP], parent,
+                               dist, queue)
+            st[_RPOS] = 0
+        p = st[_TGT]
+        if st[_RPOS] < st[_RLEN]:
+            nxt = route[st[_RPOS]]
+            st[_RPOS] += 1
+            visits[nxt] += 1
+            st[_CUR] = nxt
+            st[_MOVES] += 1
+            ev_kind[n_ev] = 0
+            ev_cell[n_ev] = nxt
+        elif blocked[p]:
+            detected[p] = True
+            st[_TGT] = _NO_TARGET
+            ev_kind[n_ev] = 2
+            ev_cell[n_ev] = p
+        else:
+            visits[p] += 1
+            st[_CUR] = p
+            st[_MOVES] += 1
+            st[_TGT] = _NO_TARGET
+            size = st[_HEAP]
+            for k in range(ptr[p], ptr[p + 1]):
+                w = idx[k]
+                if not queued[w] and visits[w] == 0 and not detected[w]:
+                    queued[w] = True
+                    size = _heap_push(heap, size, w)
+            st[_HEAP] = size
+            ev_kind[n_ev] = 1
+            ev_cell[n_ev] = p
+        ev_src[n_ev] = c
+        ev_tgt[n_ev] = p
+        n_ev += 1
+    return n_ev
+
+
+class EventLog:
+    """The run's events as growing parallel numpy arrays (kind, cell, source, target)."""
+
+    def __init__(self, capacity: int = 1024) -> None:
+        self.size = 0
+        self._kind = np.empty(capacity, np.int8)
+        self._cell = np.empty(capacity, np.int32)
+        self._src = np.empty(capacity, np.int32)
+        self._tgt = np.empty(capacity, np.int32)
+
+    def reserve(self, extra: int) -> None:
+        need = self.size + extra
+        if need <= len(self._kind):
+            return
+        cap = max(need, 2 * len(self._kind))
+        for name in ("_kind", "_cell", "_src", "_tgt"):
+            old = getattr(self, name)
+            new = np.empty(cap, old.dtype)
+            new[: self.size] = old[: self.size]
+            setattr(self, name, new)
+
+    def buffers(self):
+        s = self.size
+        return self._kind[s:], self._cell[s:], self._src[s:], self._tgt[s:]
+
+    @property
+    def kind(self) -> np.ndarray:
+        return self._kind[: self.size]
+
+    @property
+    def cell(self) -> np.ndarray:
+        return self._cell[: self.size]
+
+    @property
+    def source(self) -> np.ndarray:
+        return self._src[: self.size]
+
+    @property
+    def target(self) -> np.ndarray:
+        return self._tgt[: self.size]
+
+    def __len__(self) -> int:
+        return self.size
+
+    def __getitem__(self, i: int) -> Event:
+        if i < 0:
+            i += self.size
+        if not 0 <= i < self.size:
+            raise IndexError(i)
+        return Event(i, EventKind(int(self._kind[i])), int(self._cell[i]), int(self._src[i]),
+                     int(self._tgt[i]))
+
+
+class OnlineEvasionPlanner:
+    """Algorithm 1 as a resumable stepper over any CellGraph.
+
+    ``blocked`` is the ground truth, read only when the agent senses a cell; ``start`` is the
+    waypoint index the agent starts on.
+    """
+
+    def __init__(self, graph: CellGraph, blocked: np.ndarray, start: int = 0) -> None:
+        n = graph.n
+        if not 0 <= start < n:
+            raise ValueError(f"start: {start} is outside 0..{n - 1}")
+        blocked = np.asarray(blocked, dtype=bool)
+        if blocked.shape != (n,):
+            raise ValueError(f"blocked: expected {n} cells, got shape {blocked.shape}")
+        if blocked[start]:
+            raise ValueError(f"start: waypoint {start} is blocked")
+        self.graph = graph
+        self.start = int(start)
+        self._ptr = graph.nbr_ptr
+        self._idx = graph.nbr_idx
+        self._blocked = blocked.copy()
+        self.visit_count = np.zeros(n, np.int32)
+        self._detected = np.zeros(n, np.bool_)
+        self._queued = np.zeros(n, np.bool_)
+        self._heap = np.empty(n, np.int32)
+        self._route = np.empty(n, np.int32)
+        self._stamp = np.zeros(n, np.int32)
+        self._parent = np.empty(n, np.int32)
+        self._dist = np.empty(n, np.int32)
+        self._queue = np.empty(n, np.int32)
+        self._st = np.zeros(8, np.int64)
+        self._st[_CUR] = start
+        self._st[_TGT] = _NO_TARGET
+        self.log = EventLog()
+        self.seconds = 0.0  # wall time spent inside the planner
+        self.visit_count[start] = 1
+        self._queued[start] = True
+        size = 0
+        for w in graph.neighbours(start):
+            self._queued[w] = True
+            size = _heap_push(self._heap, size, np.int32(w))
+        self._st[_HEAP] = size
+
+    # -- state, in the paper's words -------------------------------------------------------
+    @property
+    def current(self) -> int:
+        """c: the cell the agent is on."""
+        return int(self._st[_CUR])
+
+    @property
+    def visited(self) -> np.ndarray:
+        """V as a boolean mask."""
+        return self.visit_count > 0
+
+    @property
+    def detected(self) -> np.ndarray:
+        """O as a boolean mask."""
+        return self._detected.copy()
+
+    @property
+    def blocked(self) -> np.ndarray:
+        """The ground truth the agent senses (a copy)."""
+        return self._blocked.copy()
+
+    @property
+    def target(self) -> int | None:
+        """p, while the agent is on its way to sense it."""
+        t = int(self._st[_TGT])
+        return None if t == _NO_TARGET else t
+
+    @property
+    def route(self) -> list[int]:
+        """The rest of R: the cells still to walk, then p."""
+        if self.target is None:
+            return []
+        rest = self._route[self._st[_RPOS] : self._st[_RLEN]].tolist()
+        return [self.current, *rest, self.target]
+
+    @property
+    def frontier(self) -> np.ndarray:
+        """A(V, G) - O, ascending."""
+        cand = self._heap[: self._st[_HEAP]]
+        keep = (self.visit_count[cand] == 0) & ~self._detected[cand]
+        return np.sort(cand[keep])
+
+    @property
+    def finished(self) -> bool:
+        return bool(self._st[_DONE])
+
+    @property
+    def moves(self) -> int:
+        return int(self._st[_MOVES])
+
+    # -- driving ---------------------------------------------------------------------------
+    def set_blocked(self, blocked: np.ndarray) -> None:
+        """Replace the ground truth mid-run (an edit while paused).  What the agent has
+        already sensed stays known: visited cells stay free to it and O stays blocked."""
+        blocked = np.asarray(blocked, dtype=bool)
+        if blocked.shape != self._blocked.shape:
+            raise ValueError(f"blocked: expected {len(self._blocked)} cells")
+        self._blocked[:] = blocked
+
+    def advance(self, max_events: int) -> int:
+        """Advance up to ``max_events`` events; return how many were emitted."""
+        if max_events <= 0 or self.finished:
+            return 0
+        self.log.reserve(max_events)
+        t0 = time.perf_counter()
+        got = _advance(self._ptr, self._idx, self._blocked, self.visit_count, self._detected,
+                       self._queued, self._heap, self._route, self._stamp, self._parent,
+                       self._dist, self._queue, self._st, max_events, *self.log.buffers())
+        self.seconds += time.perf_counter() - t0
+        self.log.size += got
+        return got
+
+    def step(self) -> Event | None:
+        """One move or one detection (or the final FINISH); None once finished."""
+        return self.log[-1] if self.advance(1) else None
+
+    def run_to_end(self, chunk: int = 1 << 16) -> None:
+        while not self.finished:
+            self.advance(min(chunk, max(1024, 2 * len(self.log))))
+
+    # -- results ---------------------------------------------------------------------------
+    @property
+    def path(self) -> np.ndarray:
+        """The waypoints the agent occupies, in order, start first, revisits included."""
+        moved = self.log.kind <= EventKind.VISIT
+        return np.concatenate([[self.start], self.log.cell[moved]]).astype(np.int32)
+
+    @property
+    def first_visits(self) -> np.ndarray:
+        new = self.log.kind == EventKind.VISIT
+        return np.concatenate([[self.start], self.log.cell[new]]).astype(np.int32)
+
+    @property
+    def detections(self) -> np.ndarray:
+        """(k, 2): each detected cell, in sensing order, and the cell it was sensed from."""
+        det = self.log.kind == EventKind.DETECT
+        return np.stack([self.log.cell[det], self.log.source[det]], axis=1)
+
+
+def plan(graph: CellGraph, blocked: np.ndarray, start: int = 0) -> OnlineEvasionPlanner:
+    """Run Algorithm 1 to the end and return the finished planner."""
+    planner = OnlineEvasionPlanner(graph, blocked, start)
+    planner.run_to_end()
+    return planner
