@@ -26,6 +26,7 @@ class CellGraph:
     nbr_ptr: np.ndarray  # (n + 1,) int32
     nbr_idx: np.ndarray  # (2 * edges,) int32
     cells: np.ndarray = field(repr=False)  # (n, 2) lattice cell of each waypoint, for drawing
+    centres: np.ndarray = field(repr=False)  # (n, 2) float, cell centres in the unit square
 
     @property
     def n(self) -> int:
@@ -79,7 +80,10 @@ def lattice_graph(cells: np.ndarray) -> CellGraph:
     valid = nb != np.iinfo(np.int32).max
     ptr = np.zeros(n + 1, dtype=np.int32)
     np.cumsum(valid.sum(axis=1), out=ptr[1:])
-    return CellGraph(nbr_ptr=ptr, nbr_idx=nb[valid].astype(np.int32), cells=cells)
+    side = max(width, height)
+    centres = (cells + 0.5) / side
+    return CellGraph(nbr_ptr=ptr, nbr_idx=nb[valid].astype(np.int32), cells=cells,
+                     centres=centres)
 
 
 def index_grid(cells: np.ndarray) -> np.ndarray:

@@ -1,0 +1,72 @@
+"""Metrics of a run: how much of the reachable region was covered, at what cost.
+
+Revisits follow the paper's closing remark that the strategy "can be optimised to reduce the
+total number of visits": moves - distinct + 1 counts every move that did not find a new cell.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .planner import OnlineEvasionPlanner
+
+
+@dataclass(frozen=True)
+class Metrics:
+    moves: int
+    unique: int  # distinct cells visited
+    revisits: int
+    reachable: int  # free cells connected to the start (ground truth, igraph)
+    coverage: float  # unique / reachable, in %
+    blocked: int
+    detected: int
+    undetected: int  # blocked cells never sensed
+    length: float  # path length in world units (the region is the unit square)
+    turns: int
+    seconds: float  # planner wall time
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def path_length(centres: np.ndarray, path: np.ndarray) -> float:
+    if len(path) < 2:
+        return 0.0
+    steps = np.diff(centres[path], axis=0)
+    return float(np.hypot(steps[:, 0], steps[:, 1]).sum())
+
+
+def count_turns(centres: np.ndarray, path: np.ndarray) -> int:
+    """Direction changes along the path; a reversal counts as one turn."""
+    if len(path) < 3:
+        return 0
+    steps = np.diff(centres[path], axis=0)
+    unit = steps / np.linalg.norm(steps, axis=1, keepdims=True)
+    return int((np.abs(unit[1:] - unit[:-1]).sum(axis=1) > 1e-9).sum())
+
+
+def compute_metrics(planner: OnlineEvasionPlanner, reachable: int | None = None) -> Metrics:
+    """Metrics of the planner's run so far; ``reachable`` may be passed to skip igraph."""
+    graph = planner.graph
+    blocked = planner.blocked
+    if reachable is None:
+        reachable = int(graph.reachable(planner.start, blocked).sum())
+    path = planner.path
+    unique = int(planner.visited.sum())
+    detected = int(planner.detected.sum())
+    n_blocked = int(blocked.sum())
+    return Metrics(
+        moves=planner.moves,
+        unique=unique,
+        revisits=planner.moves - unique + 1,
+        reachable=reachable,
+        coverage=100.0 * unique / reachable if reachable else 100.0,
+        blocked=n_blocked,
+        detected=detected,
+        undetected=n_blocked - int((planner.detected & blocked).sum()),
+        length=path_length(graph.centres, path),
+        turns=count_turns(graph.centres, path),
+        seconds=planner.seconds,
+    )
