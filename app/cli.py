@@ -1,0 +1,117 @@
+"""The ``sfc-viewer`` command.
+
+    sfc-viewer [serve] [--host H] [--port P] [--scenario FILE]   the live viewer
+    sfc-viewer run SCENARIO [--curve C] [--iteration K] [--start S] [--json]
+    sfc-viewer bench [--iterations 6,8,10] [--fractions 0,0.3] [--repeat 3]
+
+Bad input gets one line on stderr that names the field, and exit code 2; never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from sfc_core.curves import CURVES
+
+DEFAULT_SCENARIO = Path(__file__).resolve().parent.parent / "static_scenarios" / "example1.json"
+
+
+def _fail(message: str) -> int:
+    print(f"sfc-viewer: error: {message}", file=sys.stderr)
+    return 2
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from sfc_core.runner import run_scenario
+    from sfc_core.scenario import ScenarioError, load_scenario, with_overrides
+
+    try:
+        scenario = load_scenario(Path(args.scenario))
+        scenario = with_overrides(scenario, curve=args.curve, iteration=args.iteration,
+                                  start=args.start)
+    except ScenarioError as exc:
+        return _fail(str(exc))
+    result = run_scenario(scenario)
+    if args.json:
+        json.dump(result.to_json_dict(), sys.stdout, separators=(",", ":"))
+        sys.stdout.write("\n")
+    else:
+        print(result.summary())
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from sfc_core.bench import run_bench
+
+    try:
+        iterations = [int(v) for v in args.iterations.split(",")]
+        fractions = [float(v) for v in args.fractions.split(",")]
+    except ValueError:
+        return _fail("--iterations and --fractions take comma-separated numbers")
+    if any(not 1 <= k <= 10 for k in iterations):
+        return _fail("--iterations: each must be within 1..10")
+    if any(not 0 <= f < 1 for f in fractions):
+        return _fail("--fractions: each must be within [0, 1)")
+    if args.repeat < 1:
+        return _fail("--repeat: must be at least 1")
+    json.dump(run_bench(iterations, fractions, args.repeat, args.curve), sys.stdout, indent=1)
+    sys.stdout.write("\n")
+    return 0
+
+
+def _cmd_serve(args: argparse.Namespace) -> int:
+    try:
+        from app.viewer import serve
+    except ImportError:
+        # Until the viewer lands, show the default scenario headless.
+        args.scenario = args.scenario or str(DEFAULT_SCENARIO)
+        args.curve = args.iteration = args.start = None
+        args.json = False
+        return _cmd_run(args)
+    return serve(host=args.host, port=args.port, scenario=args.scenario)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="sfc-viewer",
+        description="Online obstacle evasion on space-filling curves (Wakode & Sinha).",
+    )
+    sub = parser.add_subparsers(dest="command")
+
+    def serve_options(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--host", default="127.0.0.1", help="bind address (default 127.0.0.1)")
+        p.add_argument("--port", type=int, default=8080, help="port (default 8080)")
+        p.add_argument("--scenario", help="scenario JSON or MovingAI .map to open")
+
+    serve_options(parser)
+    serve_options(sub.add_parser("serve", help="start the live viewer (the default)"))
+
+    run = sub.add_parser("run", help="run the planner headless on a scenario")
+    run.add_argument("scenario", help="scenario JSON file")
+    run.add_argument("--curve", choices=sorted(CURVES), help="override the scenario's curve")
+    run.add_argument("--iteration", type=int, help="override the scenario's iteration")
+    run.add_argument("--start", type=int, help="override the start waypoint")
+    run.add_argument("--json", action="store_true", help="print one JSON object")
+
+    bench = sub.add_parser("bench", help="time curve generation and full planner runs")
+    bench.add_argument("--iterations", default="6,8,10")
+    bench.add_argument("--fractions", default="0,0.3")
+    bench.add_argument("--repeat", type=int, default=3)
+    bench.add_argument("--curve", choices=sorted(CURVES), default="hilbert")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    handler = {"run": _cmd_run, "bench": _cmd_bench}.get(args.command, _cmd_serve)
+    try:
+        return handler(args)
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

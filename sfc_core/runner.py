@@ -1,0 +1,70 @@
+"""Scenario in, finished run out: the one-way flow scenario -> grid and obstacles -> planner
+events -> metrics, shared by the CLI, the viewer and the experiments."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from .curves import curve_cells
+from .grid import CellGraph, lattice_graph
+from .metrics import Metrics, compute_metrics
+from .planner import OnlineEvasionPlanner, plan
+
+
+@lru_cache(maxsize=8)
+def graph_for(curve: str, iteration: int) -> CellGraph:
+    """G for a curve at an iteration; cached, since building it is the slow part at k=10."""
+    return lattice_graph(curve_cells(curve, iteration))
+
+
+@dataclass
+class RunResult:
+    name: str
+    curve: str
+    iteration: int
+    graph: CellGraph
+    planner: OnlineEvasionPlanner
+    metrics: Metrics
+
+    def to_json_dict(self) -> dict:
+        p = self.planner
+        det = p.detections
+        return {
+            "name": self.name,
+            "curve": self.curve,
+            "iteration": self.iteration,
+            "start": p.start,
+            "cells": self.graph.cells.tolist(),
+            "path": p.path.tolist(),
+            "first_visits": p.first_visits.tolist(),
+            "detected": det[:, 0].tolist(),
+            "detected_from": det[:, 1].tolist(),
+            "metrics": self.metrics.as_dict(),
+        }
+
+    def summary(self) -> str:
+        m = self.metrics
+        return "\n".join([
+            f"{self.name}: {self.curve} iteration {self.iteration}, {self.graph.n} cells, "
+            f"start {self.planner.start}",
+            f"  moves {m.moves}, distinct cells {m.unique}, revisits {m.revisits}",
+            f"  coverage {m.coverage:.1f}% of {m.reachable} reachable free cells",
+            f"  obstacles: {m.blocked} blocked, {m.detected} detected, {m.undetected} never sensed",
+            f"  path length {m.length:.4f} (unit square), {m.turns} turns, "
+            f"planner {m.seconds * 1e3:.1f} ms",
+        ])
+
+
+def run_blocked(curve: str, iteration: int, blocked: np.ndarray, start: int = 0,
+                name: str = "") -> RunResult:
+    graph = graph_for(curve, iteration)
+    planner = plan(graph, blocked, start)
+    return RunResult(name, curve, iteration, graph, planner, compute_metrics(planner))
+
+
+def run_scenario(scenario) -> RunResult:
+    return run_blocked(scenario.curve, scenario.iteration, scenario.blocked_mask(),
+                       scenario.start, scenario.name)
