@@ -1,0 +1,526 @@
+"""Obstacles: every way of describing them, reduced to one boolean mask over waypoints.
+
+Algorithm 1 only ever asks "is waypoint v blocked?", so the ground truth is a length-N bool
+array indexed by waypoint.  Waypoint indices, lattice cells, shapes in the unit square, seeded
+random clutter and MovingAI ``.map`` files are just ways of writing that mask down; a scenario
+may use several at once and they combine as a union (``build_mask``).
+
+Geometry follows the paper's tessellation: a cell is blocked when an obstacle covers part of
+it, i.e. when the shape overlaps the cell's open interior with positive area.  Merely touching
+an edge or a corner does not block.  Coordinates are snapped to the cell lattice when they are
+within 1e-9 of a cell border, so ``0.3`` on a side-10 grid means the border at 3, not 3 + 4e-16.
+
+Every check raises ``ValueError`` whose message starts with the field it is about (``field``
+arguments name it), so ``scenario.py`` can hand it to the user unchanged.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Union
+
+import msgspec
+import numpy as np
+
+from .curves import curve_cells
+from .grid import index_grid, lattice_graph
+
+_SNAP = 1e-9  # in cell widths
+
+# --------------------------------------------------------------------------- the spec
+
+
+class Rect(msgspec.Struct, frozen=True, forbid_unknown_fields=True, tag_field="type", tag="rect"):
+    """Axis-aligned box ``[x0, y0, x1, y1]`` in the unit square (x right, y up)."""
+
+    rect: tuple[float, float, float, float]
+
+
+class Circle(
+    msgspec.Struct, frozen=True, forbid_unknown_fields=True, tag_field="type", tag="circle"
+):
+    """Disc with ``center`` ``[x, y]`` and ``radius``, unit-square coordinates."""
+
+    center: tuple[float, float]
+    radius: float
+
+
+class Polygon(
+    msgspec.Struct, frozen=True, forbid_unknown_fields=True, tag_field="type", tag="polygon"
+):
+    """Simple polygon through ``points`` (closed implicitly; even-odd rule if it crosses)."""
+
+    points: list[tuple[float, float]]
+
+
+Shape = Union[Rect, Circle, Polygon]
+
+
+class RandomSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True, omit_defaults=True):
+    """Seeded clutter: exactly ``count`` cells, or ``round(fraction * N)``; see random_mask."""
+
+    count: int | None = None
+    fraction: float | None = None
+    clustering: float = 0.0
+    seed: int = 0
+
+
+class Obstacles(msgspec.Struct, frozen=True, forbid_unknown_fields=True, omit_defaults=True):
+    """The ``obstacles`` object of a scenario; every source is optional, the result a union."""
+
+    indices: list[int] = []
+    cells: list[tuple[int, int]] = []
+    shapes: list[Shape] = []
+    random: RandomSpec | None = None
+    map: str | None = None
+
+
+# --------------------------------------------------------------------------- plain sources
+
+
+def mask_from_indices(n: int, indices: Iterable[int], *, field: str = "indices") -> np.ndarray:
+    """Length-``n`` mask with the given waypoint indices blocked."""
+    idx = np.asarray(list(indices))
+    mask = np.zeros(n, dtype=bool)
+    if idx.size == 0:
+        return mask
+    bad = np.flatnonzero((idx < 0) | (idx >= n))  # works on object arrays of huge ints too
+    if bad.size:
+        i = int(bad[0])
+        raise ValueError(f"{field}[{i}]: {idx[i]} is outside 0..{n - 1}")
+    mask[idx.astype(np.int64)] = True
+    return mask
+
+
+def grid_to_mask(cells: np.ndarray, grid: np.ndarray) -> np.ndarray:
+    """Waypoint mask from a ``[y, x]`` cell mask (y up), through the curve's ``index_grid``."""
+    order = index_grid(cells)
+    if order.shape != np.shape(grid):
+        raise ValueError(f"grid: shape {np.shape(grid)} does not match the curve's {order.shape}")
+    mask = np.zeros(len(cells), dtype=bool)
+    mask[order[np.asarray(grid, dtype=bool)]] = True
+    return mask
+
+
+def mask_from_cells(
+    cells: np.ndarray, xy_list: Iterable[Sequence[int]], *, field: str = "cells"
+) -> np.ndarray:
+    """Waypoint mask blocking the lattice cells ``(x, y)`` of a curve whose cells are ``cells``."""
+    order = index_grid(cells)
+    height, width = order.shape
+    xy = np.asarray(list(xy_list)).reshape(-1, 2)
+    mask = np.zeros(len(cells), dtype=bool)
+    if xy.size == 0:
+        return mask
+    x, y = xy[:, 0], xy[:, 1]
+    bad = np.flatnonzero((x < 0) | (x >= width) | (y < 0) | (y >= height))
+    if bad.size:
+        i = int(bad[0])
+        raise ValueError(
+            f"{field}[{i}]: ({x[i]}, {y[i]}) is outside the {width} x {height} grid"
+            f" (x 0..{width - 1}, y 0..{height - 1})"
+        )
+    mask[order[y.astype(np.int64), x.astype(np.int64)]] = True
+    return mask
+
+
+# --------------------------------------------------------------------------- shapes
+
+
+def _snap(v: np.ndarray) -> np.ndarray:
+    """Snap grid-unit coordinates that are within _SNAP of a cell border onto it."""
+    r = np.round(v)
+    return np.where(np.abs(v - r) < _SNAP, r, v)
+
+
+def rasterize_rect(rect: Sequence[float], grid_shape: tuple[int, int]) -> np.ndarray:
+    """``[y, x]`` mask of the cells whose open interior meets the box: interval overlap."""
+    height, width = grid_shape
+    x0, x1 = _snap(np.array([rect[0], rect[2]]) * width)
+    y0, y1 = _snap(np.array([rect[1], rect[3]]) * height)
+    xs, ys = np.arange(width), np.arange(height)
+    cols = np.maximum(xs, x0) < np.minimum(xs + 1, x1)
+    rows = np.maximum(ys, y0) < np.minimum(ys + 1, y1)
+    return rows[:, None] & cols[None, :]
+
+
+def rasterize_circle(
+    center: Sequence[float], radius: float, grid_shape: tuple[int, int]
+) -> np.ndarray:
+    """``[y, x]`` mask of the cells whose closest point to the centre is nearer than radius.
+
+    The open disc meets the open square exactly then: the disc contains a neighbourhood of that
+    closest point, and every neighbourhood of a point of the closed square reaches inside it.
+    """
+    height, width = grid_shape
+    cx, rx = _snap(np.array([center[0], radius]) * width)
+    cy, ry = _snap(np.array([center[1], radius]) * height)
+    xs, ys = np.arange(width), np.arange(height)
+    dx = (np.clip(cx, xs, xs + 1) - cx) / rx
+    dy = (np.clip(cy, ys, ys + 1) - cy) / ry
+    return dy[:, None] ** 2 + dx[None, :] ** 2 < 1.0
+
+
+def _axis_window(p: float, d: float, lo: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Open range of t with ``lo < p + t*d < lo + 1`` (empty as (inf, -inf))."""
+    if d == 0:
+        inside = (lo < p) & (p < lo + 1)
+        return np.where(inside, -np.inf, np.inf), np.where(inside, np.inf, -np.inf)
+    t1, t2 = (lo - p) / d, (lo + 1 - p) / d
+    return np.minimum(t1, t2), np.maximum(t1, t2)
+
+
+def _edge_cells(a: np.ndarray, b: np.ndarray, width: int, height: int) -> np.ndarray:
+    """``[y, x]`` mask of the cells whose open interior the segment a-b enters.
+
+    Candidates are walked along the segment's major axis: per step the minor coordinate moves
+    at most one cell, so its two rows plus one either side (against rounding in the walk)
+    cover it.  Each candidate is then tested exactly from the end points: the
+    open t-windows of both axes (Liang-Barsky with strict bounds) must overlap inside [0, 1].
+    That accepts a vertex strictly inside and rejects an edge along a border or via a corner.
+    """
+    out = np.zeros((height, width), dtype=bool)
+    d = b - a
+    steep = abs(d[1]) > abs(d[0])
+    major, minor = (1, 0) if steep else (0, 1)
+    if d[major] == 0:  # zero-length edge: its end points belong to the neighbouring edges
+        return out
+    limit = (height, width) if steep else (width, height)
+    (u0, v0), (u1, v1) = sorted([(a[major], a[minor]), (b[major], b[minor])])
+    cols = np.arange(max(int(np.floor(u0)), 0), min(int(np.floor(u1)), limit[0] - 1) + 1)
+    slope = (v1 - v0) / (u1 - u0)
+    v_in = v0 + (np.clip(cols, u0, u1) - u0) * slope
+    v_out = v0 + (np.clip(cols + 1, u0, u1) - u0) * slope
+    rows = np.floor(np.minimum(v_in, v_out)).astype(int)[:, None] + np.arange(-1, 3)
+    cols = np.repeat(cols, 4)
+    rows = rows.ravel()
+    keep = (rows >= 0) & (rows < limit[1])
+    x, y = (rows[keep], cols[keep]) if steep else (cols[keep], rows[keep])
+    x_lo, x_hi = _axis_window(a[0], d[0], x.astype(float))
+    y_lo, y_hi = _axis_window(a[1], d[1], y.astype(float))
+    t_lo, t_hi = np.maximum(x_lo, y_lo), np.minimum(x_hi, y_hi)
+    enters = (t_lo < t_hi) & (t_lo < 1) & (t_hi > 0)
+    out[y[enters], x[enters]] = True
+    return out
+
+
+def _centres_inside(pts: np.ndarray, width: int, height: int) -> np.ndarray:
+    """``[y, x]`` mask of the cell centres inside the polygon (even-odd), by scanlines: on
+    row y, the centres left of an edge crossing are counted with a difference array."""
+    a, b = pts, np.roll(pts, -1, axis=0)
+    cy = np.arange(height)[:, None] + 0.5
+    r, e = np.nonzero((a[:, 1] > cy) != (b[:, 1] > cy))  # edge e crosses row r's centre line
+    x_at = a[e, 0] + (cy[r, 0] - a[e, 1]) * (b[e, 0] - a[e, 0]) / (b[e, 1] - a[e, 1])
+    left_of = np.clip(np.ceil(x_at - 0.5), 0, width).astype(int)  # centres x + 0.5 < x_at
+    diff = np.zeros((height, width + 1), dtype=np.int32)
+    np.add.at(diff, (r, 0), 1)
+    np.add.at(diff, (r, left_of), -1)
+    return np.cumsum(diff[:, :width], axis=1) % 2 == 1
+
+
+def rasterize_polygon(points: Sequence[Sequence[float]], grid_shape: tuple[int, int]) -> np.ndarray:
+    """``[y, x]`` mask of the cells whose open interior meets the open polygon (exact).
+
+    The open polygon meets an open cell iff its boundary enters the cell (interior lies right
+    beside any boundary point), or else the whole cell is inside, which its centre decides.
+    Both parts cost O(cells along the boundary + grid), not O(cells x edges).
+    """
+    height, width = grid_shape
+    pts = _snap(np.asarray(points, dtype=float) * [width, height])
+    out = _centres_inside(pts, width, height)
+    for a, b in zip(pts, np.roll(pts, -1, axis=0)):
+        out |= _edge_cells(a, b, width, height)
+    return out
+
+
+def check_shape(shape: Shape, *, field: str = "shape") -> None:
+    """Reject shapes that have no area or non-finite numbers, naming the offending field."""
+    if isinstance(shape, Rect):
+        x0, y0, x1, y1 = shape.rect
+        if not np.all(np.isfinite(shape.rect)):
+            raise ValueError(f"{field}.rect: {list(shape.rect)} must be finite numbers")
+        if not (x0 < x1 and y0 < y1):
+            raise ValueError(f"{field}.rect: {list(shape.rect)} needs x0 < x1 and y0 < y1")
+    elif isinstance(shape, Circle):
+        if not np.all(np.isfinite(shape.center)):
+            raise ValueError(f"{field}.center: {list(shape.center)} must be finite numbers")
+        if not (np.isfinite(shape.radius) and shape.radius > 0):
+            raise ValueError(f"{field}.radius: {shape.radius:g} must be > 0")
+    elif isinstance(shape, Polygon):
+        pts = np.asarray(shape.points, dtype=float).reshape(-1, 2)
+        if len(pts) < 3:
+            raise ValueError(f"{field}.points: a polygon needs at least 3 points, got {len(pts)}")
+        if not np.all(np.isfinite(pts)):
+            raise ValueError(f"{field}.points: coordinates must be finite numbers")
+        x, y = pts[:, 0], pts[:, 1]
+        if abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))) < 1e-12:
+            raise ValueError(f"{field}.points: the polygon has zero area")
+    else:
+        raise ValueError(f"{field}: unknown shape {type(shape).__name__}")
+
+
+def rasterize_shape(shape: Shape, grid_shape: tuple[int, int]) -> np.ndarray:
+    """``[y, x]`` mask of the cells a shape blocks."""
+    if isinstance(shape, Rect):
+        return rasterize_rect(shape.rect, grid_shape)
+    if isinstance(shape, Circle):
+        return rasterize_circle(shape.center, shape.radius, grid_shape)
+    return rasterize_polygon(shape.points, grid_shape)
+
+
+def shape_mask(cells: np.ndarray, shape: Shape) -> np.ndarray:
+    """Waypoint mask of the cells a shape blocks, for a curve whose cells are ``cells``."""
+    check_shape(shape)
+    return grid_to_mask(cells, rasterize_shape(shape, index_grid(cells).shape))
+
+
+# --------------------------------------------------------------------------- random clutter
+
+
+def _random_count(n: int, count: int | None, fraction: float | None, field: str) -> int:
+    if (count is None) == (fraction is None):
+        raise ValueError(f"{field}: give exactly one of count or fraction")
+    if fraction is not None:
+        if not 0.0 <= fraction <= 1.0:
+            raise ValueError(f"{field}.fraction: {fraction:g} must be in [0, 1]")
+        return min(round(fraction * n), n - 1)  # the start always stays free
+    assert count is not None
+    if not 0 <= count <= n - 1:
+        raise ValueError(
+            f"{field}.count: {count} must be in 0..{n - 1} (every waypoint but the start)"
+        )
+    return count
+
+
+def _grow(blocked: np.ndarray, extra: int, rng: np.random.Generator, edges: np.ndarray,
+          start: int) -> None:
+    """Accrete ``extra`` cells onto the blobs in place: each round blocks a random quarter of
+    the free 4-neighbour frontier, so blobs grow roughly round (an Eden process, batched so a
+    large grid needs only logarithmically many rounds)."""
+    u, v = edges[:, 0], edges[:, 1]
+    while extra > 0:
+        front = np.zeros_like(blocked)
+        front[v[blocked[u] & ~blocked[v]]] = True
+        front[u[blocked[v] & ~blocked[u]]] = True
+        front[start] = False
+        cand = np.flatnonzero(front)
+        if cand.size == 0:  # every blob is walled in (by the start): plant a new seed
+            cand = np.flatnonzero(~blocked)
+            cand = cand[cand != start]
+            take = 1
+        else:
+            take = min(extra, max(1, cand.size // 4))
+        blocked[rng.choice(cand, size=take, replace=False)] = True
+        extra -= take
+
+
+def random_mask(
+    n: int,
+    *,
+    count: int | None = None,
+    fraction: float | None = None,
+    clustering: float = 0.0,
+    seed: int = 0,
+    start: int = 0,
+    cells: np.ndarray | None = None,
+    field: str = "random",
+) -> np.ndarray:
+    """Exactly ``count`` (or ``round(fraction * n)``) blocked waypoints, never ``start``.
+
+    ``clustering`` in [0, 1) sets how blobby the clutter is: ``count * (1 - clustering)``
+    seeds are drawn uniformly and the remaining cells accrete onto them through 4-neighbour
+    adjacency of ``cells`` (needed when clustering > 0), so the mean blob size is roughly
+    ``1 / (1 - clustering)``.  0 is the paper's "sparse obstacles".  Same seed, same mask.
+    """
+    k = _random_count(n, count, fraction, field)
+    if not 0.0 <= clustering < 1.0:
+        raise ValueError(f"{field}.clustering: {clustering:g} must be in [0, 1)")
+    if seed < 0:
+        raise ValueError(f"{field}.seed: {seed} must be >= 0")
+    if not 0 <= start < n:
+        raise ValueError(f"start: {start} is outside 0..{n - 1}")
+    if clustering > 0 and cells is None:
+        raise ValueError(f"{field}.clustering: needs the curve's cells to grow blobs")
+    rng = np.random.default_rng(seed)
+    blocked = np.zeros(n, dtype=bool)
+    n_seeds = k if clustering == 0 else min(k, max(1, round(k * (1 - clustering))))
+    others = np.delete(np.arange(n), start)
+    blocked[rng.choice(others, size=n_seeds, replace=False)] = True
+    if n_seeds < k:
+        _grow(blocked, k - n_seeds, rng, lattice_graph(cells).edges, start)
+    return blocked
+
+
+# --------------------------------------------------------------------------- MovingAI maps
+
+MOVINGAI_BLOCKED = "@OTW"
+MOVINGAI_FREE = ".GS"
+
+
+def parse_movingai(text: str) -> np.ndarray:
+    """``(H, W)`` bool array (True = blocked) of a MovingAI ``.map``; row 0 is the file's top.
+
+    The header is ``type``, ``height H``, ``width W`` lines, then ``map`` and H rows of W
+    characters.  ``@ O T W`` are blocked, ``. G S`` free; errors name the 1-based row and
+    column (row 1 = the first map row in the file) and the file line.
+    """
+    lines = text.splitlines()
+    header: dict[str, str] = {}
+    for lineno, line in enumerate(lines, 1):
+        words = line.split()
+        if words == ["map"]:
+            break
+        if not words:
+            continue
+        if len(words) != 2 or words[0] not in ("type", "height", "width"):
+            raise ValueError(
+                f"line {lineno}: expected 'type', 'height', 'width' or 'map', got {line!r}"
+            )
+        header[words[0]] = words[1]
+    else:
+        raise ValueError("no 'map' line: not a MovingAI map header")
+    dims = {}
+    for key in ("height", "width"):
+        value = header.get(key)
+        if value is None:
+            raise ValueError(f"header: no '{key}' line")
+        if not value.isdigit() or int(value) == 0:
+            raise ValueError(f"header: {key} must be a positive integer, got {value!r}")
+        dims[key] = int(value)
+    height, width = dims["height"], dims["width"]
+
+    body = [line.rstrip() for line in lines[lineno:]]
+    while body and not body[-1]:
+        body.pop()
+    if len(body) != height:
+        raise ValueError(f"map: {len(body)} rows but the header says height {height}")
+    for r, row in enumerate(body):
+        if len(row) != width:
+            raise ValueError(
+                f"row {r + 1} (line {lineno + r + 1}): {len(row)} columns"
+                f" but the header says width {width}"
+            )
+    chars = np.array([list(row) for row in body]).reshape(height, width)
+    blocked = np.isin(chars, list(MOVINGAI_BLOCKED))
+    bad = np.argwhere(~blocked & ~np.isin(chars, list(MOVINGAI_FREE)))
+    if len(bad):
+        r, c = (int(v) for v in bad[0])
+        raise ValueError(
+            f"row {r + 1}, column {c + 1} (line {lineno + r + 1}): invalid character"
+            f" {str(chars[r, c])!r}; use {' '.join(MOVINGAI_FREE)} (free)"
+            f" or {' '.join(MOVINGAI_BLOCKED)} (blocked)"
+        )
+    return blocked
+
+
+def place_map(blocked_rows: np.ndarray, side: int) -> tuple[np.ndarray, list[str]]:
+    """Put a parsed map (row 0 = top) on a side x side grid: ``([y, x] mask, warnings)``.
+
+    The map's bottom-left corner goes on cell (0, 0), where the curve starts.  What the map
+    does not cover is blocked (the agent knows nothing there, so it must not plan through it);
+    what sticks out on the right or at the top is cropped.  Either is reported in a warning.
+    """
+    rows = np.asarray(blocked_rows, dtype=bool)
+    height, width = rows.shape
+    out = np.ones((side, side), dtype=bool)
+    h, w = min(height, side), min(width, side)
+    out[:h, :w] = rows[::-1][:h, :w]  # the file's last row is y = 0
+    if (height, width) == (side, side):
+        return out, []
+    what = []
+    if width < side:
+        what.append(f"{side - width} column(s) on the right padded as blocked")
+    if height < side:
+        what.append(f"{side - height} row(s) at the top padded as blocked")
+    if width > side:
+        what.append(f"{width - side} column(s) on the right cropped")
+    if height > side:
+        what.append(f"{height - side} row(s) at the top cropped")
+    return out, [
+        f"map is {width} wide x {height} tall but the grid is {side} x {side}:"
+        f" placed at the bottom-left, {', '.join(what)}"
+    ]
+
+
+def read_movingai(path: Path, *, field: str = "map") -> np.ndarray:
+    """Parse a ``.map`` file; every failure is a ValueError naming ``field`` and the file."""
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise ValueError(f"{field}: {str(path)!r} does not exist") from None
+    except OSError as e:
+        raise ValueError(f"{field}: cannot read {str(path)!r}: {e.strerror}") from None
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        raise ValueError(f"{field}: {path.name} is not UTF-8 text (byte {e.start})") from None
+    try:
+        return parse_movingai(text)
+    except ValueError as e:
+        raise ValueError(f"{field}: {path.name}: {e}") from None
+
+
+# --------------------------------------------------------------------------- the union
+
+
+def build_mask_report(
+    curve: str,
+    iteration: int,
+    spec: Obstacles,
+    base_dir: str | Path | None = None,
+    *,
+    start: int = 0,
+    field: str = "obstacles",
+) -> tuple[np.ndarray, list[str]]:
+    """The union of every source in ``spec`` as a waypoint mask, plus placement warnings.
+
+    ``base_dir`` resolves a relative ``map`` path (the scenario file's folder; default the
+    working directory).  ``start`` is only used to keep random clutter off the start.
+    """
+    cells = curve_cells(curve, iteration)
+    n = len(cells)
+    mask = mask_from_indices(n, spec.indices, field=f"{field}.indices")
+    mask |= mask_from_cells(cells, spec.cells, field=f"{field}.cells")
+    warnings: list[str] = []
+    if spec.shapes:
+        grid = np.zeros(index_grid(cells).shape, dtype=bool)
+        for i, shape in enumerate(spec.shapes):
+            check_shape(shape, field=f"{field}.shapes[{i}]")
+            grid |= rasterize_shape(shape, grid.shape)
+        mask |= grid_to_mask(cells, grid)
+    if spec.random is not None:
+        r = spec.random
+        mask |= random_mask(
+            n, count=r.count, fraction=r.fraction, clustering=r.clustering, seed=r.seed,
+            start=start, cells=cells, field=f"{field}.random",
+        )
+    if spec.map is not None:
+        path = Path(spec.map)
+        if not path.is_absolute():
+            path = Path(base_dir if base_dir is not None else Path.cwd()) / path
+        side = index_grid(cells).shape[0]
+        grid, placed = place_map(read_movingai(path, field=f"{field}.map"), side)
+        mask |= grid_to_mask(cells, grid)
+        warnings += [f"{field}.map: {w}" for w in placed]
+    return mask, warnings
+
+
+def build_mask(
+    curve: str,
+    iteration: int,
+    spec: Obstacles,
+    base_dir: str | Path | None = None,
+    *,
+    start: int = 0,
+) -> np.ndarray:
+    """The union of every source in ``spec`` as a length-N waypoint mask (see the report form)."""
+    return build_mask_report(curve, iteration, spec, base_dir, start=start)[0]
+
+
+__all__ = [
+    "Circle", "Obstacles", "Polygon", "RandomSpec", "Rect", "Shape",
+    "build_mask", "build_mask_report", "check_shape", "grid_to_mask", "mask_from_cells",
+    "mask_from_indices", "parse_movingai", "place_map", "random_mask", "rasterize_circle",
+    "rasterize_polygon", "rasterize_rect", "rasterize_shape", "read_movingai", "shape_mask",
+]

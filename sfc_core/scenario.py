@@ -1,0 +1,309 @@
+"""Scenario files: the JSON contract, its validation, and atomic saving.
+
+A scenario is the curve, its iteration, the start waypoint and the obstacles::
+
+    {"name": "...", "description": "...", "curve": "hilbert", "iteration": 3, "start": 0,
+     "obstacles": {"indices": [...], "cells": [[x, y], ...], "shapes": [...],
+                   "random": {"fraction": 0.1, "seed": 7}, "map": "relative/path.map"}}
+
+Scenarios come from users' files and uploads, so a bad one must give ONE readable message that
+starts with the field at fault (``obstacles.indices[3]: 70 is outside 0..63``), never a
+traceback: ``ScenarioError``.  msgspec checks the structure (unknown keys, types); the meaning
+(ranges, the map file, a blocked start) is checked by building the mask once, at load time, so
+a Scenario that exists is a valid one.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import tempfile
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import msgspec
+import numpy as np
+
+from .curves import check_iteration, curve_cells, get_curve
+from .obstacles import Obstacles, build_mask_report, place_map, parse_movingai
+
+__all__ = [
+    "Scenario", "ScenarioError", "ScenarioSpec", "load_scenario", "parse_scenario",
+    "save_scenario", "scenario_from_movingai", "with_overrides",
+]
+
+
+class ScenarioError(ValueError):
+    """An invalid scenario; the message is ``"<field>: <what is wrong>"``."""
+
+    @property
+    def field(self) -> str:
+        return str(self).split(": ", 1)[0]
+
+
+class ScenarioSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True):
+    """The file as written: structure only, no meaning checked yet."""
+
+    name: str = "untitled"
+    description: str = ""
+    curve: str = "hilbert"
+    iteration: int = 3
+    start: int = 0
+    obstacles: Obstacles = msgspec.field(default_factory=Obstacles)
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """A validated scenario.  ``base_dir`` is where a relative map path is resolved."""
+
+    spec: ScenarioSpec
+    base_dir: Path
+    _mask: np.ndarray = field(repr=False)
+    warnings: tuple[str, ...] = ()
+
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+    @property
+    def description(self) -> str:
+        return self.spec.description
+
+    @property
+    def curve(self) -> str:
+        return self.spec.curve
+
+    @property
+    def iteration(self) -> int:
+        return self.spec.iteration
+
+    @property
+    def start(self) -> int:
+        return self.spec.start
+
+    @property
+    def obstacles(self) -> Obstacles:
+        return self.spec.obstacles
+
+    def blocked_mask(self) -> np.ndarray:
+        """Length-N bool array over waypoint indices: the union of every obstacle source."""
+        return self._mask.copy()
+
+    def cells(self) -> np.ndarray:
+        """The curve's (N, 2) cell of every waypoint (read-only, shared)."""
+        return curve_cells(self.curve, self.iteration)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON types (lists, not tuples); obstacle sources left out when unused."""
+        return msgspec.json.decode(msgspec.json.encode(self.spec))
+
+    def to_json(self) -> bytes:
+        """Indented UTF-8 JSON that ``parse_scenario`` reads back to an equal spec."""
+        return (_format(self.to_dict()) + "\n").encode()
+
+    def relocated(self, directory: str | Path) -> Scenario:
+        """The same scenario with a relative map path rewritten to be relative to
+        ``directory``, so that saving it elsewhere still finds the map."""
+        directory = Path(directory)
+        spec, map_path = self.spec, self.spec.obstacles.map
+        if map_path is not None and not Path(map_path).is_absolute():
+            target = os.path.relpath(self.base_dir / map_path, directory)
+            obstacles = msgspec.structs.replace(spec.obstacles, map=Path(target).as_posix())
+            spec = msgspec.structs.replace(spec, obstacles=obstacles)
+        return Scenario(spec, directory, self._mask, self.warnings)
+
+
+# --------------------------------------------------------------------------- reading
+
+_AT = re.compile(r"^(?P<what>.*?)(?: - at `\$(?P<path>[^`]*)`)?$", re.S)
+
+
+def _msgspec_message(message: str) -> str:
+    """``Object contains unknown field `foo` - at `$.obstacles``` -> ``obstacles: unknown
+    field 'foo'``: field first, as every other message."""
+    m = _AT.match(message)
+    assert m is not None  # the pattern matches any string
+    where = (m["path"] or "").lstrip(".") or "scenario"
+    what = re.sub(r"^Object contains unknown field `(.*)`$", r"unknown field '\1'", m["what"])
+    what = re.sub(r"^Object missing required field `(.*)`$", r"missing field '\1'", what)
+    what = what.replace("`", "")
+    what = what[:1].lower() + what[1:]
+    if re.fullmatch(r"obstacles\.shapes\[\d+\]\.type", where):
+        what += "; expected 'rect', 'circle' or 'polygon'"
+    return f"{where}: {what}"
+
+
+def _decode(data: bytes) -> ScenarioSpec:
+    try:
+        data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ScenarioError(f"scenario: not UTF-8 text (bad byte at offset {e.start})") from None
+    if data.startswith(b"\xef\xbb\xbf"):  # a BOM, as some editors write
+        data = data[3:]
+    try:
+        return msgspec.json.decode(data, type=ScenarioSpec)
+    except msgspec.ValidationError as e:
+        raise ScenarioError(_msgspec_message(str(e))) from None
+    except msgspec.DecodeError as e:
+        raise ScenarioError(f"scenario: not valid JSON ({e})") from None
+
+
+def _validated(spec: ScenarioSpec, base_dir: Path, warnings: list[str] | None = None) -> Scenario:
+    """Check everything the structure cannot say, by building the mask once."""
+    try:
+        check_iteration(spec.curve, spec.iteration)  # "curve: ..." / "iteration: ..."
+        n = get_curve(spec.curve).side(spec.iteration) ** 2
+        if not 0 <= spec.start < n:
+            raise ValueError(f"start: {spec.start} is outside 0..{n - 1}")
+        mask, found = build_mask_report(
+            spec.curve, spec.iteration, spec.obstacles, base_dir, start=spec.start
+        )
+        if mask[spec.start]:
+            raise ValueError(f"start: waypoint {spec.start} is blocked")
+    except ValueError as e:
+        raise ScenarioError(str(e)) from None
+    mask.setflags(write=False)
+    return Scenario(spec, base_dir, mask, tuple(found + (warnings or [])))
+
+
+def parse_scenario(data: bytes | str, base_dir: str | Path | None = None) -> Scenario:
+    """A validated Scenario from JSON text; ``base_dir`` (default: the working directory)
+    resolves a relative ``obstacles.map``.  Raises ScenarioError."""
+    if isinstance(data, str):
+        data = data.encode()
+    return _validated(_decode(bytes(data)), Path(base_dir) if base_dir else Path.cwd())
+
+
+def load_scenario(
+    path_or_bytes: str | os.PathLike[str] | bytes, base_dir: str | Path | None = None
+) -> Scenario:
+    """Load a scenario file (a map path is relative to its folder) or raw JSON bytes."""
+    if isinstance(path_or_bytes, (bytes, bytearray, memoryview)):
+        return parse_scenario(bytes(path_or_bytes), base_dir)
+    path = Path(path_or_bytes)
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise ScenarioError(f"scenario: {str(path)!r} does not exist") from None
+    except OSError as e:
+        raise ScenarioError(f"scenario: cannot read {str(path)!r}: {e.strerror}") from None
+    return parse_scenario(data, base_dir if base_dir is not None else path.parent)
+
+
+def with_overrides(
+    scenario: Scenario,
+    *,
+    curve: str | None = None,
+    iteration: int | None = None,
+    start: int | None = None,
+) -> Scenario:
+    """The scenario with some settings replaced (None keeps one), validated afresh: shapes and
+    maps are rasterised again for the new grid, and indices must still fit it."""
+    changes = {"curve": curve, "iteration": iteration, "start": start}
+    changes = {k: v for k, v in changes.items() if v is not None}
+    if not changes:
+        return scenario
+    return _validated(msgspec.structs.replace(scenario.spec, **changes), scenario.base_dir)
+
+
+def scenario_from_movingai(text: str, name: str, curve: str = "hilbert") -> Scenario:
+    """A self-contained scenario (blocked ``cells``) from a MovingAI map's text.
+
+    The iteration is the smallest whose grid holds the map (the largest if none does); the
+    start is waypoint 0 unless the map blocks it, then the first free waypoint.  Padding,
+    cropping and a moved start are reported in ``warnings``.
+    """
+    try:
+        rows = parse_movingai(text)
+        c = get_curve(curve)
+    except ValueError as e:
+        prefix = "" if str(e).startswith("curve:") else "map: "
+        raise ScenarioError(prefix + str(e)) from None
+    need = max(rows.shape)
+    fits = [k for k in range(c.min_iteration, c.max_iteration + 1) if c.side(k) >= need]
+    k = fits[0] if fits else c.max_iteration
+    grid, warnings = place_map(rows, c.side(k))
+    cells = curve_cells(curve, k)
+    free = np.flatnonzero(~grid[cells[:, 1], cells[:, 0]])
+    if free.size == 0:
+        raise ScenarioError("map: every cell is blocked")
+    start = int(free[0])
+    if start != 0:
+        warnings.append(f"start: waypoint 0 is blocked by the map; starting at {start}")
+    blocked = [(int(x), int(y)) for y, x in np.argwhere(grid)]
+    spec = ScenarioSpec(
+        name=name,
+        description=f"MovingAI map, {rows.shape[1]} x {rows.shape[0]}, on {curve} iteration {k}",
+        curve=curve,
+        iteration=k,
+        start=start,
+        obstacles=Obstacles(cells=blocked),
+    )
+    return _validated(spec, Path.cwd(), [f"map: {w}" for w in warnings])
+
+
+# --------------------------------------------------------------------------- writing
+
+
+def _format(value: Any, level: int = 0) -> str:
+    """JSON that stays readable: objects one key a line, but any list of numbers (or of
+    pairs) on one line, and short objects inline."""
+    flat = json.dumps(value, ensure_ascii=False)
+    nested = isinstance(value, dict) or (
+        isinstance(value, list) and any(isinstance(v, dict) for v in value)
+    )
+    if not nested or (level > 0 and len(flat) + 2 * level <= 88):
+        return flat
+    pad, inner = "  " * level, "  " * (level + 1)
+    if isinstance(value, dict):
+        body = [f"{inner}{json.dumps(k)}: {_format(v, level + 1)}" for k, v in value.items()]
+        return "{\n" + ",\n".join(body) + "\n" + pad + "}"
+    return "[\n" + ",\n".join(inner + _format(v, level + 1) for v in value) + "\n" + pad + "]"
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    """Write via a temp file in the same folder, fsync, then os.replace: a reader sees the
+    old file or the new one, never half of one, even if we crash mid-write."""
+    mode = path.stat().st_mode & 0o777 if path.exists() else 0o644
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, mode)  # mkstemp makes 0600
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    try:  # make the rename itself durable; not possible on every platform
+        dir_fd = os.open(path.parent, os.O_RDONLY)
+        try:
+            os.fsync(dir_fd)
+        finally:
+            os.close(dir_fd)
+    except OSError:
+        pass
+
+
+def save_scenario(scenario: Scenario | Mapping[str, Any], path: str | os.PathLike[str]) -> Path:
+    """Validate, then write atomically.  A dict is checked exactly as a loaded file would be
+    (its map path relative to ``path``'s folder); a Scenario's map path is rewritten so it
+    still points at the same file from the new folder."""
+    path = Path(path)
+    if isinstance(scenario, Scenario):
+        scenario = scenario.relocated(path.parent)
+    else:
+        try:
+            data = msgspec.json.encode(dict(scenario))
+        except (TypeError, ValueError) as e:
+            raise ScenarioError(f"scenario: cannot be written as JSON ({e})") from None
+        scenario = parse_scenario(data, path.parent)
+    try:
+        _atomic_write(path, scenario.to_json())
+    except OSError as e:
+        raise ScenarioError(f"scenario: cannot write {str(path)!r}: {e.strerror}") from None
+    return path

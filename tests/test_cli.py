@@ -1,0 +1,88 @@
+"""The headless CLI, run as a user runs it: a subprocess, its stdout, stderr and exit code."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLE1 = ROOT / "static_scenarios" / "example1.json"
+
+
+def cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "app.cli", *args], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120)
+
+
+def test_run_json_on_example1():
+    out = cli("run", str(EXAMPLE1), "--json")
+    assert out.returncode == 0, out.stderr
+    result = json.loads(out.stdout)
+    assert len(result["cells"]) == 64 and result["cells"][0] == [0, 0]
+    assert result["cells"][63] == [7, 0]
+    assert result["path"][0] == 0 and len(result["path"]) == 57
+    assert result["first_visits"][22:26] == [29, 28, 27, 26]
+    assert result["detected"] == [22, 23, 24, 25, 49, 50, 55, 56, 59]
+    m = result["metrics"]
+    assert set(m) >= {"moves", "unique", "revisits", "reachable", "coverage", "blocked",
+                      "detected", "undetected", "length", "turns", "seconds"}
+    assert (m["moves"], m["unique"], m["revisits"], m["reachable"]) == (56, 51, 6, 51)
+    assert (m["blocked"], m["detected"], m["undetected"], m["coverage"]) == (13, 9, 4, 100.0)
+    assert m["length"] == pytest.approx(56 / 8)
+
+
+def test_run_prints_a_human_summary():
+    out = cli("run", str(EXAMPLE1))
+    assert out.returncode == 0
+    assert "moves 56" in out.stdout and "coverage 100.0%" in out.stdout
+
+
+def test_overrides_rebuild_the_map_at_the_new_iteration():
+    out = cli("run", str(ROOT / "static_scenarios" / "tight_space.json"), "--iteration", "4",
+              "--json")
+    assert out.returncode == 0, out.stderr
+    assert len(json.loads(out.stdout)["cells"]) == 256
+    out = cli("run", str(EXAMPLE1), "--curve", "peano", "--json")
+    assert out.returncode == 0, out.stderr
+    assert len(json.loads(out.stdout)["cells"]) == 9**3
+
+
+@pytest.mark.parametrize("args,field", [
+    (("--iteration", "11"), "iteration"),
+    (("--start", "64"), "start"),
+    (("--start", "22"), "start"),  # a blocked start
+])
+def test_bad_overrides_exit_2_naming_the_field(args, field):
+    out = cli("run", str(EXAMPLE1), *args)
+    assert out.returncode == 2
+    assert "Traceback" not in out.stderr and out.stderr.count("\n") == 1
+    assert field in out.stderr
+
+
+def test_bad_scenario_file_exits_2_with_one_line(tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"iteration": 3, "obstacles": {"indices": [1, 2, 3, 70]}}')
+    out = cli("run", str(bad))
+    assert out.returncode == 2
+    assert "obstacles.indices[3]: 70 is outside 0..63" in out.stderr
+    assert "Traceback" not in out.stderr and out.stderr.count("\n") == 1
+    missing = cli("run", str(tmp_path / "nope.json"))
+    assert missing.returncode == 2 and "nope.json" in missing.stderr
+    assert "Traceback" not in missing.stderr
+
+
+def test_bench_prints_a_json_table():
+    out = cli("bench", "--iterations", "3,4", "--fractions", "0,0.3", "--repeat", "1")
+    assert out.returncode == 0, out.stderr
+    table = json.loads(out.stdout)
+    rows = table["rows"]
+    assert [(r["iteration"], r["blocked_fraction"]) for r in rows] == [
+        (3, 0.0), (3, 0.3), (4, 0.0), (4, 0.3)]
+    assert rows[0]["moves"] == 63 and rows[2]["cells"] == 256
+    assert all(r["plan_seconds"] > 0 for r in rows)
+    bad = cli("bench", "--iterations", "12")
+    assert bad.returncode == 2 and "--iterations" in bad.stderr
