@@ -258,6 +258,26 @@ class EventLog:
                      int(self._tgt[i]))
 
 
+_compiled = False
+
+
+def _warm_up() -> None:
+    """Compile (or load from numba's cache) the hot loop once, outside any timed region, so
+    the planner's wall time measures planning only."""
+    global _compiled
+    if not _compiled:
+        _compiled = True
+        ptr = np.array([0, 1, 2], np.int32)
+        idx = np.array([1, 0], np.int32)
+        st = np.zeros(8, np.int64)
+        st[_TGT] = _NO_TARGET
+        z = [np.zeros(2, np.int32) for _ in range(7)]
+        b = [np.zeros(2, np.bool_) for _ in range(3)]
+        ev = [np.zeros(4, np.int8)] + [np.zeros(4, np.int32) for _ in range(3)]
+        _advance(ptr, idx, b[0], z[0], b[1], b[2], z[1], z[2], z[3], z[4], z[5], z[6], st, 4,
+                 *ev)
+
+
 class OnlineEvasionPlanner:
     """Algorithm 1 as a resumable stepper over any CellGraph.
 
@@ -266,6 +286,7 @@ class OnlineEvasionPlanner:
     """
 
     def __init__(self, graph: CellGraph, blocked: np.ndarray, start: int = 0) -> None:
+        _warm_up()
         n = graph.n
         if not 0 <= start < n:
             raise ValueError(f"start: {start} is outside 0..{n - 1}")

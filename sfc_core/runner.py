@@ -54,7 +54,7 @@ class RunResult:
             f"  coverage {m.coverage:.1f}% of {m.reachable} reachable free cells",
             f"  obstacles: {m.blocked} blocked, {m.detected} detected, {m.undetected} never sensed",
             f"  path length {m.length:.4f} (unit square), {m.turns} turns, "
-            f"planner {m.seconds * 1e3:.1f} ms",
+            f"planner {m.seconds * 1e3:.2f} ms",
         ])
 
 
