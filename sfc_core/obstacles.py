@@ -315,6 +315,19 @@ def _grow(blocked: np.ndarray, extra: int, rng: np.random.Generator, edges: np.n
         extra -= take
 
 
+def _draw(n: int, k: int, clustering: float, rng: np.random.Generator, start: int,
+          edges: np.ndarray | None) -> np.ndarray:
+    """``k`` blocked vertices of an n-vertex graph, never ``start``; blobs grow along
+    ``edges``."""
+    blocked = np.zeros(n, dtype=bool)
+    n_seeds = k if clustering == 0 else min(k, max(1, round(k * (1 - clustering))))
+    others = np.delete(np.arange(n), start)
+    blocked[rng.choice(others, size=n_seeds, replace=False)] = True
+    if n_seeds < k:
+        _grow(blocked, k - n_seeds, rng, edges, start)
+    return blocked
+
+
 def random_mask(
     n: int,
     *,
@@ -332,6 +345,9 @@ def random_mask(
     seeds are drawn uniformly and the remaining cells accrete onto them through 4-neighbour
     adjacency of ``cells`` (needed when clustering > 0), so the mean blob size is roughly
     ``1 / (1 - clustering)``.  0 is the paper's "sparse obstacles".  Same seed, same mask.
+
+    With ``cells`` the draw is made in row-major cell order, not waypoint order, so one seed
+    gives the same cells on every curve: comparisons between curves are paired.
     """
     k = _random_count(n, count, fraction, field)
     if not 0.0 <= clustering < 1.0:
@@ -340,15 +356,20 @@ def random_mask(
         raise ValueError(f"{field}.seed: {seed} must be >= 0")
     if not 0 <= start < n:
         raise ValueError(f"start: {start} is outside 0..{n - 1}")
-    if clustering > 0 and cells is None:
-        raise ValueError(f"{field}.clustering: needs the curve's cells to grow blobs")
     rng = np.random.default_rng(seed)
+    if cells is None:
+        if clustering > 0:
+            raise ValueError(f"{field}.clustering: needs the curve's cells to grow blobs")
+        return _draw(n, k, clustering, rng, start, None)
+    grid = index_grid(cells)  # grid[y, x] = waypoint; its ravel() is row-major -> waypoint
+    width = grid.shape[1]
+    pos = np.arange(n)
+    row_major = np.stack([pos % width, pos // width], axis=1).astype(np.int32)
+    edges = lattice_graph(row_major).edges if clustering > 0 else None
+    start_pos = int(np.flatnonzero(grid.ravel() == start)[0])
+    drawn = _draw(n, k, clustering, rng, start_pos, edges)
     blocked = np.zeros(n, dtype=bool)
-    n_seeds = k if clustering == 0 else min(k, max(1, round(k * (1 - clustering))))
-    others = np.delete(np.arange(n), start)
-    blocked[rng.choice(others, size=n_seeds, replace=False)] = True
-    if n_seeds < k:
-        _grow(blocked, k - n_seeds, rng, lattice_graph(cells).edges, start)
+    blocked[grid.ravel()[drawn]] = True
     return blocked
 
 

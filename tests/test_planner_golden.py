@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from conftest import graph_for, mask
+from helpers import graph_for, mask
 from sfc_core.metrics import compute_metrics
 from sfc_core.planner import EventKind, OnlineEvasionPlanner, plan
 

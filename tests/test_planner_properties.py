@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from conftest import graph_for
+from helpers import graph_for
 from oracle import algorithm1
 from sfc_core.curves import CURVES
 from sfc_core.planner import EventKind, OnlineEvasionPlanner, plan
