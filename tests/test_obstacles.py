@@ -491,3 +491,18 @@ def test_build_mask_errors_carry_the_obstacles_prefix(tmp_path: Path) -> None:
         build_mask("hilbert", 2, Obstacles(shapes=[Rect((0, 0, 1, 1)), Circle((0, 0), -1)]))
     with pytest.raises(ValueError, match=r"^obstacles\.map: .*nope\.map' does not exist"):
         build_mask("hilbert", 2, Obstacles(map="nope.map"), tmp_path)
+
+
+@pytest.mark.parametrize("clustering", [0.0, 0.6])
+def test_one_seed_blocks_the_same_cells_on_every_curve(clustering):
+    """Paired comparisons: the random map is a set of cells, whatever the waypoint order."""
+    def blocked_cells(curve):
+        cells = curve_cells(curve, 4)
+        m = random_mask(len(cells), fraction=0.3, clustering=clustering, seed=9, cells=cells,
+                        start=int(index_grid(cells)[0, 0]))
+        return {tuple(c) for c in cells[m].tolist()}
+
+    reference = blocked_cells("hilbert")
+    assert len(reference) == round(0.3 * 256) and (0, 0) not in reference
+    for curve in ("moore", "zorder", "boustrophedon", "gilbert"):
+        assert blocked_cells(curve) == reference
