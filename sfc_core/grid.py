@@ -43,6 +43,16 @@ class CellGraph:
         return np.stack([src[keep], self.nbr_idx[keep]], axis=1)
 
     @cached_property
+    def nbr_idx_by_direction(self) -> np.ndarray:
+        """``nbr_idx`` with each cell's neighbours reordered north, south, east, west (by
+        their centres; ties by index), for rules that move by compass direction (BA*)."""
+        src = np.repeat(np.arange(self.n), np.diff(self.nbr_ptr))
+        d = self.centres[self.nbr_idx] - self.centres[src]
+        rank = np.select([d[:, 1] > 1e-12, d[:, 1] < -1e-12, d[:, 0] > 0], [0, 1, 2], 3)
+        order = np.lexsort((self.nbr_idx, rank, src))
+        return self.nbr_idx[order].astype(np.int32)
+
+    @cached_property
     def igraph(self) -> ig.Graph:
         return ig.Graph(n=self.n, edges=self.edges)
 

@@ -16,12 +16,14 @@ edited between steps: only cells the agent has not sensed yet can change what it
 
 Ties between shortest routes are broken so that every implementation agrees: the cell R[-2]
 is the visited neighbour of p nearest to c, lowest waypoint index first, and the route to it
-is the BFS tree path that expands neighbours in ascending index order.
+is the BFS tree path that expands neighbours in ascending index order (``routes.py``).
 
-The frontier is a binary min-heap with lazy deletion and the route a BFS over visited cells
-from c, both in a numba-compiled loop: in plain Python the per-step overhead alone would put an
-iteration-10 run (1M cells) at several seconds, and no graph library offers an incremental
-"min frontier + route through known cells" search.
+The choice of p is a strategy (``strategies/``): ``paper`` is the rule above; ``nearest`` and
+``ba-star`` share everything else.  The frontier is a binary min-heap with lazy deletion
+(``heap.py``) and the route a BFS over visited cells from c, all in a numba-compiled loop: in
+plain Python the per-step overhead alone would put an iteration-10 run (1M cells) at several
+seconds, and no graph library offers an incremental "min frontier + route through known
+cells" search.
 """
 
 from __future__ import annotations
@@ -34,6 +36,8 @@ import numba as nb
 import numpy as np
 
 from .grid import CellGraph
+from .heap import heap_push
+from .strategies import bastar, nearest, paper, strategy_code
 
 
 class EventKind(IntEnum):
@@ -62,102 +66,36 @@ class Event:
 
 
 # Indices into the planner's int64 scalar state array.
-_CUR, _TGT, _RLEN, _RPOS, _HEAP, _STAMP, _DONE, _MOVES = range(8)
+_CUR, _TGT, _RLEN, _RPOS, _HEAP, _STAMP, _DONE, _MOVES, _STRATEGY = range(9)
 _NO_TARGET = -1
 
 
 @nb.njit(cache=True, inline="always")
-def _heap_push(heap, size, v):
-    i = size
-    heap[i] = v
-    while i > 0:
-        parent = (i - 1) >> 1
-        if heap[parent] <= v:
-            break
-        heap[i] = heap[parent]
-        i = parent
-    heap[i] = v
-    return size + 1
-
-
-@nb.njit(cache=True, inline="always")
-def _heap_pop(heap, size):
-    size -= 1
-    last = heap[size]
-    i = 0
-    while True:
-        child = 2 * i + 1
-        if child >= size:
-            break
-        if child + 1 < size and heap[child + 1] < heap[child]:
-            child += 1
-        if heap[child] >= last:
-            break
-        heap[i] = heap[child]
-        i = child
-    if size > 0:
-        heap[i] = last
-    return size
+def _select(strategy, ptr, idx, dptr, didx, visits, detected, heap, size, c, route, seen,
+            stamp, parent, dist, queue):
+    if strategy == 1:
+        return nearest.select(ptr, idx, dptr, didx, visits, detected, heap, size, c, route,
+                              seen, stamp, parent, dist, queue)
+    if strategy == 2:
+        return bastar.select(ptr, idx, dptr, didx, visits, detected, heap, size, c, route,
+                             seen, stamp, parent, dist, queue)
+    return paper.select(ptr, idx, dptr, didx, visits, detected, heap, size, c, route, seen,
+                        stamp, parent, dist, queue)
 
 
 @nb.njit(cache=True)
-def _route(ptr, idx, visits, c, p, route, stamp_arr, stamp, parent, dist, queue):
-    """Fill ``route`` with the cells after c up to R[-2]; return its length."""
-    # Is the agent already next to p?
-    for k in range(ptr[p], ptr[p + 1]):
-        if idx[k] == c:
-            return 0
-    stamp_arr[c] = stamp
-    dist[c] = 0
-    head = 0
-    tail = 1
-    queue[0] = c
-    best = -1
-    best_d = -1
-    while head < tail:
-        u = queue[head]
-        head += 1
-        du = dist[u]
-        if best_d >= 0 and du >= best_d:
-            break  # every cell at distance best_d has been discovered
-        for k in range(ptr[u], ptr[u + 1]):
-            w = idx[k]
-            if visits[w] == 0 or stamp_arr[w] == stamp:
-                continue
-            stamp_arr[w] = stamp
-            parent[w] = u
-            dist[w] = du + 1
-            queue[tail] = w
-            tail += 1
-            if best_d < 0 or du + 1 == best_d:
-                for j in range(ptr[p], ptr[p + 1]):
-                    if idx[j] == w:
-                        if best < 0 or w < best:
-                            best = w
-                            best_d = du + 1
-                        break
-    n = best_d
-    v = best
-    for i in range(n - 1, -1, -1):
-        route[i] = v
-        v = parent[v]
-    return n
-
-
-@nb.njit(cache=True)
-def _advance(ptr, idx, blocked, visits, detected, queued, heap, route, stamp_arr, parent,
+def _advance(ptr, idx, didx, blocked, visits, detected, queued, heap, route, seen, parent,
              dist, queue, st, max_events, ev_kind, ev_cell, ev_src, ev_tgt):
     """Run until ``max_events`` events are emitted or the run finishes; return the count."""
     n_ev = 0
     while n_ev < max_events and st[_DONE] == 0:
         c = st[_CUR]
         if st[_TGT] == _NO_TARGET:
-            size = st[_HEAP]
-            # Lazy deletion: cells that joined V or O since they were pushed.
-            while size > 0 and (visits[heap[0]] > 0 or detected[heap[0]]):
-                size = _heap_pop(heap, size)
+            st[_STAMP] += 1
+            p, rlen, size = _select(st[_STRATEGY], ptr, idx, ptr, didx, visits, detected, heap,
+                                    st[_HEAP], c, route, seen, st[_STAMP], parent, dist, queue)
             st[_HEAP] = size
-            if size == 0:
+            if p < 0:
                 st[_DONE] = 1
                 ev_kind[n_ev] = 3
                 ev_cell[n_ev] = c
@@ -165,11 +103,8 @@ def _advance(ptr, idx, blocked, visits, detected, queued, heap, route, stamp_arr
                 ev_tgt[n_ev] = -1
                 n_ev += 1
                 break
-            p = heap[0]
             st[_TGT] = p
-            st[_STAMP] += 1
-            st[_RLEN] = _route(ptr, idx, visits, c, p, route, stamp_arr, st[_STAMP], parent,
-                               dist, queue)
+            st[_RLEN] = rlen
             st[_RPOS] = 0
         p = st[_TGT]
         if st[_RPOS] < st[_RLEN]:
@@ -195,7 +130,7 @@ def _advance(ptr, idx, blocked, visits, detected, queued, heap, route, stamp_arr
                 w = idx[k]
                 if not queued[w] and visits[w] == 0 and not detected[w]:
                     queued[w] = True
-                    size = _heap_push(heap, size, w)
+                    size = heap_push(heap, size, w)
             st[_HEAP] = size
             ev_kind[n_ev] = 1
             ev_cell[n_ev] = p
@@ -269,23 +204,29 @@ def _warm_up() -> None:
         _compiled = True
         ptr = np.array([0, 1, 2], np.int32)
         idx = np.array([1, 0], np.int32)
-        st = np.zeros(8, np.int64)
-        st[_TGT] = _NO_TARGET
-        z = [np.zeros(2, np.int32) for _ in range(7)]
-        b = [np.zeros(2, np.bool_) for _ in range(3)]
-        ev = [np.zeros(4, np.int8)] + [np.zeros(4, np.int32) for _ in range(3)]
-        _advance(ptr, idx, b[0], z[0], b[1], b[2], z[1], z[2], z[3], z[4], z[5], z[6], st, 4,
-                 *ev)
+        for code in range(3):
+            st = np.zeros(9, np.int64)
+            st[_TGT] = _NO_TARGET
+            st[_STRATEGY] = code
+            z = [np.zeros(2, np.int32) for _ in range(7)]
+            b = [np.zeros(2, np.bool_) for _ in range(3)]
+            ev = [np.zeros(4, np.int8)] + [np.zeros(4, np.int32) for _ in range(3)]
+            z[0][0] = 1
+            _advance(ptr, idx, idx, b[0], z[0], b[1], b[2], z[1], z[2], z[3], z[4], z[5], z[6],
+                     st, 4, *ev)
 
 
 class OnlineEvasionPlanner:
     """Algorithm 1 as a resumable stepper over any CellGraph.
 
     ``blocked`` is the ground truth, read only when the agent senses a cell; ``start`` is the
-    waypoint index the agent starts on.
+    waypoint index the agent starts on; ``strategy`` names the next-waypoint rule (``paper``,
+    ``nearest`` or ``ba-star``).
     """
 
-    def __init__(self, graph: CellGraph, blocked: np.ndarray, start: int = 0) -> None:
+    def __init__(self, graph: CellGraph, blocked: np.ndarray, start: int = 0,
+                 strategy: str = "paper") -> None:
+        code = strategy_code(strategy)
         _warm_up()
         n = graph.n
         if not 0 <= start < n:
@@ -297,19 +238,22 @@ class OnlineEvasionPlanner:
             raise ValueError(f"start: waypoint {start} is blocked")
         self.graph = graph
         self.start = int(start)
+        self.strategy = strategy
         self._ptr = graph.nbr_ptr
         self._idx = graph.nbr_idx
+        self._didx = graph.nbr_idx_by_direction if code == 2 else graph.nbr_idx
         self._blocked = blocked.copy()
         self.visit_count = np.zeros(n, np.int32)
         self._detected = np.zeros(n, np.bool_)
         self._queued = np.zeros(n, np.bool_)
         self._heap = np.empty(n, np.int32)
         self._route = np.empty(n, np.int32)
-        self._stamp = np.zeros(n, np.int32)
+        self._seen = np.zeros(n, np.int32)
         self._parent = np.empty(n, np.int32)
         self._dist = np.empty(n, np.int32)
         self._queue = np.empty(n, np.int32)
-        self._st = np.zeros(8, np.int64)
+        self._st = np.zeros(9, np.int64)
+        self._st[_STRATEGY] = code
         self._st[_CUR] = start
         self._st[_TGT] = _NO_TARGET
         self.log = EventLog()
@@ -319,7 +263,7 @@ class OnlineEvasionPlanner:
         size = 0
         for w in graph.neighbours(start):
             self._queued[w] = True
-            size = _heap_push(self._heap, size, np.int32(w))
+            size = heap_push(self._heap, size, np.int32(w))
         self._st[_HEAP] = size
 
     # -- state, in the paper's words -------------------------------------------------------
@@ -387,9 +331,10 @@ class OnlineEvasionPlanner:
             return 0
         self.log.reserve(max_events)
         t0 = time.perf_counter()
-        got = _advance(self._ptr, self._idx, self._blocked, self.visit_count, self._detected,
-                       self._queued, self._heap, self._route, self._stamp, self._parent,
-                       self._dist, self._queue, self._st, max_events, *self.log.buffers())
+        got = _advance(self._ptr, self._idx, self._didx, self._blocked, self.visit_count,
+                       self._detected, self._queued, self._heap, self._route, self._seen,
+                       self._parent, self._dist, self._queue, self._st, max_events,
+                       *self.log.buffers())
         self.seconds += time.perf_counter() - t0
         self.log.size += got
         return got
@@ -421,8 +366,9 @@ class OnlineEvasionPlanner:
         return np.stack([self.log.cell[det], self.log.source[det]], axis=1)
 
 
-def plan(graph: CellGraph, blocked: np.ndarray, start: int = 0) -> OnlineEvasionPlanner:
-    """Run Algorithm 1 to the end and return the finished planner."""
-    planner = OnlineEvasionPlanner(graph, blocked, start)
+def plan(graph: CellGraph, blocked: np.ndarray, start: int = 0,
+         strategy: str = "paper") -> OnlineEvasionPlanner:
+    """Run the planner to the end and return it, finished."""
+    planner = OnlineEvasionPlanner(graph, blocked, start, strategy)
     planner.run_to_end()
     return planner

@@ -1,7 +1,9 @@
-"""A naive transcription of Algorithm 1 (Wakode & Sinha, Sec. IV-A), line by line, with
-igraph shortest paths on the visited subgraph.  Slow on purpose: it is the reference the
-fast planner must agree with.  Ties: R[-2] is p's visited neighbour nearest to c, lowest
-waypoint index first (the rule documented in sfc_core.planner)."""
+"""Naive transcriptions of the next-waypoint rules, line by line, with igraph distances on the
+visited subgraph.  Slow on purpose: they are the reference the fast planner must agree with.
+
+Algorithm 1 (Wakode & Sinha, Sec. IV-A) with rule ``paper``; ``nearest`` and ``ba-star`` swap
+only line 5, the choice of p.  Ties, as documented in sfc_core.planner: R[-2] is p's visited
+neighbour nearest to c, lowest waypoint index first (BA*: the backtracking point itself)."""
 
 from __future__ import annotations
 
@@ -9,7 +11,16 @@ import igraph as ig
 import numpy as np
 
 
-def algorithm1(graph_ig: ig.Graph, blocked: np.ndarray, start: int):
+def compass_order(cells: np.ndarray, v: int, neighbours) -> list[int]:
+    """v's neighbours ordered north, south, east, west (BA*'s priority)."""
+    def rank(w):
+        dx, dy = cells[w] - cells[v]
+        return (0 if dy > 0 else 1 if dy < 0 else 2 if dx > 0 else 3, w)
+    return sorted(neighbours, key=rank)
+
+
+def algorithm1(graph_ig: ig.Graph, blocked: np.ndarray, start: int, rule: str = "paper",
+               cells: np.ndarray | None = None):
     visited = {start}
     detected: set[int] = set()
     c = start
@@ -21,18 +32,33 @@ def algorithm1(graph_ig: ig.Graph, blocked: np.ndarray, start: int):
         candidates = adjacent - detected
         if not candidates:  # line 4: all the reachable waypoints visited
             break
-        p = min(candidates)  # line 5
-        keep = sorted(visited | {p})
+        keep = sorted(visited)
         local = {v: i for i, v in enumerate(keep)}
-        sub = graph_ig.induced_subgraph(keep)
-        # line 6: R = shortest route to p from c through visited cells
-        route = sub.get_shortest_paths(local[c], to=local[p], output="vpath")[0]
-        dist_c = sub.distances(source=[local[c]])[0]
-        d = len(route) - 1
-        penultimate = min(
-            q for q in graph_ig.neighbors(p) if q in visited and dist_c[local[q]] == d - 1
-        )
-        moves += d - 1  # walk to R[-2]
+        dist_c = graph_ig.induced_subgraph(keep).distances(source=[local[c]])[0]
+        dist = {v: dist_c[local[v]] for v in keep}  # through visited cells only
+
+        def route_to(p):  # (length of R minus 1, R[-2])
+            return min((dist[q], q) for q in graph_ig.neighbors(p) if q in visited)
+
+        if rule == "paper":  # line 5
+            p = min(candidates)
+            d, penultimate = route_to(p)
+        elif rule == "nearest":
+            _, p = min((route_to(p)[0], p) for p in candidates)
+            d, penultimate = route_to(p)
+        elif rule == "ba-star":
+            near = [w for w in compass_order(cells, c, graph_ig.neighbors(c)) if w in candidates]
+            if near:
+                p, d, penultimate = near[0], 0, c
+            else:
+                d, penultimate = min((dist[s], s) for s in visited
+                                     if set(graph_ig.neighbors(s)) & candidates)
+                p = next(w for w in compass_order(cells, penultimate,
+                                                  graph_ig.neighbors(penultimate))
+                         if w in candidates)
+        else:
+            raise ValueError(rule)
+        moves += d  # walk R to R[-2]
         if blocked[p]:  # lines 8-10
             detected.add(p)
             detections.append((p, penultimate))

@@ -14,6 +14,7 @@ from helpers import graph_for
 from oracle import algorithm1
 from sfc_core.curves import CURVES
 from sfc_core.planner import EventKind, OnlineEvasionPlanner, plan
+from sfc_core.strategies import STRATEGIES
 
 
 def random_map(n: int, rng: np.random.Generator, start: int) -> np.ndarray:
@@ -22,7 +23,7 @@ def random_map(n: int, rng: np.random.Generator, start: int) -> np.ndarray:
     return blocked
 
 
-def check_properties(graph, blocked, start, planner):
+def check_properties(graph, blocked, start, planner, min_rule=True):
     log = planner.log
     # Termination: the run ended with FINISH, and nothing comes after it.
     assert planner.finished and log.kind[-1] == EventKind.FINISH
@@ -37,7 +38,12 @@ def check_properties(graph, blocked, start, planner):
     assert not blocked[path].any()
     # O is a subset of the blocked cells.
     assert not (planner.detected & ~blocked).any()
-    # The min rule: every target is the minimum of A(V,G) - O at the time it is chosen.
+    if min_rule:
+        check_min_rule(graph, start, log)
+
+
+def check_min_rule(graph, start, log):
+    """Every target is the minimum of A(V,G) - O at the time it is chosen."""
     visited, detected = np.zeros(graph.n, bool), np.zeros(graph.n, bool)
     visited[start] = True
     heap = [int(w) for w in graph.neighbours(start)]
@@ -81,17 +87,30 @@ def test_lemma1_and_rules_on_random_maps(curve, iteration, runs):
         check_properties(graph, blocked, start, plan(graph, blocked, start))
 
 
+@pytest.mark.parametrize("strategy", [s for s in STRATEGIES if s != "paper"])
+@pytest.mark.parametrize("curve,iteration,runs", sweep_cases())
+def test_every_strategy_keeps_lemma1(strategy, curve, iteration, runs):
+    """Completeness, no blocked entry, neighbour moves, termination for every rule."""
+    graph = graph_for(curve, iteration)
+    rng = np.random.default_rng([iteration, len(curve), runs, len(strategy)])
+    for _ in range(max(10, runs // 3)):
+        start = int(rng.integers(graph.n))
+        blocked = random_map(graph.n, rng, start)
+        planner = plan(graph, blocked, start, strategy)
+        check_properties(graph, blocked, start, planner, min_rule=False)
+
+
 def test_sweep_covers_at_least_2000_maps():
     assert sum(runs for _, _, runs in sweep_cases()) >= 2000
 
 
-def agree_with_oracle(curve, iteration, seed):
+def agree_with_oracle(curve, iteration, seed, strategy="paper"):
     graph = graph_for(curve, iteration)
     rng = np.random.default_rng(seed)
     start = int(rng.integers(graph.n))
     blocked = random_map(graph.n, rng, start)
-    fast = plan(graph, blocked, start)
-    first, detections, moves = algorithm1(graph.igraph, blocked, start)
+    fast = plan(graph, blocked, start, strategy)
+    first, detections, moves = algorithm1(graph.igraph, blocked, start, strategy, graph.cells)
     assert fast.first_visits.tolist() == first
     assert fast.detections.tolist() == [list(d) for d in detections]
     assert fast.moves == moves
@@ -104,11 +123,19 @@ def test_fast_planner_agrees_with_naive_algorithm1(curve, iteration, seed):
     agree_with_oracle(curve, iteration, seed)
 
 
+@pytest.mark.parametrize("strategy", sorted(STRATEGIES))
 @pytest.mark.parametrize("curve", sorted(CURVES))
-def test_agrees_with_oracle_on_larger_maps(curve):
+def test_agrees_with_oracle_on_larger_maps(curve, strategy):
     iteration = 2 if curve == "peano" else 4
-    for seed in range(15):
-        agree_with_oracle(curve, iteration, seed)
+    for seed in range(15 if strategy == "paper" else 6):
+        agree_with_oracle(curve, iteration, seed, strategy)
+
+
+@settings(max_examples=60, deadline=None)
+@given(strategy=st.sampled_from(["nearest", "ba-star"]), curve=st.sampled_from(sorted(CURVES)),
+       iteration=st.integers(1, 3), seed=st.integers(0, 2**32 - 1))
+def test_other_strategies_agree_with_their_naive_rule(strategy, curve, iteration, seed):
+    agree_with_oracle(curve, iteration, seed, strategy)
 
 
 def test_stepping_equals_run_to_end():

@@ -387,3 +387,14 @@ def test_save_elsewhere_rewrites_the_map_path(tmp_path: Path) -> None:
 def test_cells_match_the_curve() -> None:
     s = load_scenario(STATIC / "example1.json")
     assert (s.cells() == curve_cells("hilbert", 3)).all()
+
+
+@pytest.mark.parametrize("count", [100, 200, 300])
+def test_sparse_scenarios_leave_the_start_in_the_open(count):
+    """The paper's sparse maps show the agent sweeping nearly the whole region, so the seeded
+    stand-ins must not wall the start in."""
+    s = load_scenario(STATIC / f"sparse_{count}.json")
+    blocked = s.blocked_mask()
+    assert blocked.sum() == count
+    reachable = lattice_graph(s.cells()).reachable(s.start, blocked).sum()
+    assert reachable >= 0.97 * (1024 - count)
