@@ -16,7 +16,31 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import igraph as ig
+import numba as nb
 import numpy as np
+
+
+@nb.njit(cache=True)
+def _reach_count(ptr, idx, blocked, start):
+    """Free cells connected to ``start`` through free cells: a BFS over the CSR arrays."""
+    n = len(ptr) - 1
+    if blocked[start]:
+        return 0
+    seen = np.zeros(n, np.bool_)
+    queue = np.empty(n, np.int32)
+    seen[start] = True
+    queue[0] = start
+    head, tail = 0, 1
+    while head < tail:
+        u = queue[head]
+        head += 1
+        for k in range(ptr[u], ptr[u + 1]):
+            w = idx[k]
+            if not blocked[w] and not seen[w]:
+                seen[w] = True
+                queue[tail] = w
+                tail += 1
+    return tail
 
 
 @dataclass(eq=False)
@@ -68,6 +92,14 @@ class CellGraph:
         g = ig.Graph(n=self.n, edges=free_e)
         mask[g.subcomponent(int(start))] = True
         return mask
+
+
+    def reachable_count(self, start: int, blocked: np.ndarray) -> int:
+        """``reachable(start, blocked).sum()`` without building a graph: the viewer needs it
+        live at every edit, and igraph takes about a second at iteration 10.  The tests hold
+        it to the igraph answer."""
+        return int(_reach_count(self.nbr_ptr, self.nbr_idx, np.asarray(blocked, np.bool_),
+                                int(start)))
 
 
 def lattice_graph(cells: np.ndarray) -> CellGraph:

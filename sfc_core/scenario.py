@@ -32,7 +32,7 @@ from .obstacles import Obstacles, build_mask_report, place_map, parse_movingai
 
 __all__ = [
     "Scenario", "ScenarioError", "ScenarioSpec", "load_scenario", "parse_scenario",
-    "save_scenario", "scenario_from_movingai", "with_overrides",
+    "atomic_write", "save_scenario", "scenario_from_movingai", "with_overrides",
 ]
 
 
@@ -264,9 +264,10 @@ def _format(value: Any, level: int = 0) -> str:
     return "[\n" + ",\n".join(inner + _format(v, level + 1) for v in value) + "\n" + pad + "]"
 
 
-def _atomic_write(path: Path, data: bytes) -> None:
+def atomic_write(path: Path, data: bytes) -> None:
     """Write via a temp file in the same folder, fsync, then os.replace: a reader sees the
     old file or the new one, never half of one, even if we crash mid-write."""
+    path.parent.mkdir(parents=True, exist_ok=True)
     mode = path.stat().st_mode & 0o777 if path.exists() else 0o644
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
@@ -303,7 +304,7 @@ def save_scenario(scenario: Scenario | Mapping[str, Any], path: str | os.PathLik
             raise ScenarioError(f"scenario: cannot be written as JSON ({e})") from None
         scenario = parse_scenario(data, path.parent)
     try:
-        _atomic_write(path, scenario.to_json())
+        atomic_write(path, scenario.to_json())
     except OSError as e:
         raise ScenarioError(f"scenario: cannot write {str(path)!r}: {e.strerror}") from None
     return path

@@ -1,0 +1,1582 @@
+"""The viewer's state machine: one shared scenario and one run, behind one lock.
+
+Everything the browser tabs do goes through ``Controller``; it never imports viser.  The
+view asks for a ``Snapshot`` (everything it draws, at the timeline cursor t) and is told
+after each change (``subscribe``).
+
+The map.  The ground truth is built from two layers on the current lattice: the scenario's
+``shapes`` (rasterised at the current iteration) and a hand layer of cells forced blocked
+(+1) or forced free (-1) over them.  Clicks, rectangles, random clutter and whatever a file
+gives as indices, cells or a map go to the hand layer as *cells*, not waypoint indices, so
+switching curves keeps the same map.  The start cell is always free (rendered so, without
+being written into the layers).  ``set_random`` replaces every obstacle by seeded clutter.
+
+Changing the iteration re-rasterises the shapes and carries the hand layer over by area:
+refining, each cell's 2^d x 2^d children inherit it; coarsening (or moving between 2^k and
+3^k lattices on a curve change), a new cell is forced blocked when at least half of its
+area was forced blocked, else forced free when at least half was forced free, else it
+follows the shapes.  A start at waypoint 0 stays at waypoint 0 (the paper's agent starts
+where the curve does); any other start keeps its place (the lowest free waypoint on its
+area).  A curve change keeps the iteration when the base is the same, else takes the one
+whose grid side is nearest (8 x 8 Hilbert <-> 9 x 9 Peano).
+
+The run.  One ``OnlineEvasionPlanner`` runs live; its event log is the timeline.  The state
+at t (V, O, c, p, R, A(V,G) - O) is read off the log's first t events: visit counts and O
+move incrementally with the cursor, the frontier is kept as a sorted list updated per event
+(rebuilt vectorised from the CSR arrays on long jumps), c is the t-th path point, and p and
+R are the target and the remaining MOVE events of the route in progress.  Nothing of
+Algorithm 1's choices is re-done here.  Ground-truth edits while paused go to the live
+planner through ``set_blocked`` (so only cells it has not sensed can change what it does;
+cells it has visited cannot be blocked) and are recorded as (t, cells changed).  Stepping
+after scrubbing back walks the recorded events again; an edit after scrubbing back to t
+branches: the planner is rebuilt at t by replaying the deterministic planner with the
+recorded edits, and the events (and edits) after t are dropped.
+
+Modes: READY (t=0, nothing stepped), RUNNING (the viewer loop calls ``tick``), PAUSED,
+FINISHED (the cursor is on the FINISH event).  Edits while RUNNING pause first; while
+PAUSED they take effect online; otherwise they start a fresh run at READY.  EDITING is in
+the enum for the view's sake but never produced: a planner at t=0 costs next to nothing.
+
+Every public method takes ``self.lock`` (an RLock), so several tabs serialise.  Bad input
+raises ``UserError`` whose message starts with the action or field; nothing else escapes.
+"""
+
+from __future__ import annotations
+
+import bisect
+import dataclasses
+import functools
+import itertools
+import logging
+import math
+import threading
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from enum import Enum
+from pathlib import Path
+from typing import Any
+
+import msgspec
+import numpy as np
+
+from sfc_core.curves import CURVES, check_iteration, curve_cells, get_curve
+from sfc_core.grid import CellGraph, index_grid
+from sfc_core.metrics import compute_metrics, count_turns, path_length
+from sfc_core.obstacles import random_mask, rasterize_shape
+from sfc_core.planner import EventKind, OnlineEvasionPlanner
+from sfc_core.runner import graph_for
+from sfc_core.scenario import (
+    Scenario, ScenarioError, load_scenario, parse_scenario, scenario_from_movingai,
+)
+
+from .autosave import Autosaver, default_autosave_path, read_autosave
+
+log = logging.getLogger(__name__)
+
+REPO = Path(__file__).resolve().parent.parent
+STATIC_DIR = REPO / "static_scenarios"
+DEFAULT_STATIC = "example1"
+
+LOG_LINES = 200  # event lines in a snapshot
+FRONTIER_SHOWN = 6  # frontier members written out in a log line before the ellipsis
+SERIES_POINTS = 400  # coverage-over-time samples
+SPEED_MIN, SPEED_MAX = 1.0, 10_000.0
+MAX_TICK_DT = 0.5  # a stalled loop must not dump minutes of events in one tick
+MAX_UPLOAD = 64 << 20
+_METRIC_BLOCK = 4096  # path points per cached (length, turns) prefix block
+_CHUNK = 1 << 16  # planner events per advance() call
+
+_MOVE, _VISIT, _DETECT, _FINISH = (int(k) for k in EventKind)
+
+# Example 1 of the paper, used when static_scenarios/example1.json is missing.
+_BUILTIN_EXAMPLE1 = {
+    "name": "Example 1: normal obstacles",
+    "description": "The paper's Example 1 (Sec. V).",
+    "curve": "hilbert",
+    "iteration": 3,
+    "start": 0,
+    "obstacles": {"indices": [22, 23, 24, 25, 49, 50, 55, 56, 59, 60, 61, 62, 63]},
+}
+
+
+class UserError(ValueError):
+    """Bad input from a user; the message starts with the action or field it is about."""
+
+
+class Mode(str, Enum):
+    EDITING = "editing"  # the scenario changed since the last run; no run yet (not produced:
+    #                      an edit resets straight to READY, a planner at t=0 is cheap)
+    READY = "ready"  # a planner exists at t=0, nothing stepped
+    RUNNING = "running"  # playing: the viewer loop calls tick()
+    PAUSED = "paused"
+    FINISHED = "finished"
+
+
+@dataclass(frozen=True, eq=False)
+class Snapshot:
+    """Everything the view draws, at the timeline cursor t (0..total).  Arrays are
+    read-only and never change after the snapshot is made."""
+
+    version: int  # increases on every change
+    grid_version: int  # increases when curve/iteration (the cell layout) changes
+    curve: str
+    iteration: int
+    side: int  # grid side in cells
+    cells: np.ndarray  # (n, 2) int32, the curve's cell per waypoint
+    start: int
+    blocked: np.ndarray  # (n,) bool ground truth (in effect at t)
+    detected: np.ndarray  # (n,) bool, O at time t
+    visit_count: np.ndarray  # (n,) int32 at time t (0 = not visited)
+    current: int  # c at time t
+    target: int | None  # p at time t
+    route: list[int]  # [c, ..., p] still to walk at time t ([] if none)
+    frontier: np.ndarray  # A(V,G)-O at time t, ascending
+    path: np.ndarray  # waypoints occupied up to t (start first)
+    t: int  # cursor (number of events applied)
+    total: int  # events computed so far
+    mode: Mode
+    metrics: dict  # Metrics.as_dict() at time t (+ "events": t)
+    log: list[str]  # last <= 200 event lines up to t, in the paper's words
+    coverage_series: list[tuple[int, float]]  # (moves, coverage %) samples
+    speed: float  # steps per second, 1..10000
+    scenario_name: str
+    # additions
+    description: str = ""
+    log_first: int = 0  # event index of log[0]
+    busy: bool = False  # run_to_end in progress
+    warnings: tuple[str, ...] = ()  # from the last load (map padding, ...) or start-up
+    finished: bool = False  # the live planner has finished (the run's last event is FINISH)
+
+
+# --------------------------------------------------------------------------- input checks
+
+
+def _num(value: Any, what: str) -> float:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
+        raise UserError(f"{what} must be a number, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise UserError(f"{what} must be a finite number, got {value!r}")
+    return v
+
+
+def _integer(value: Any, what: str) -> int:
+    if isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_)):
+        return int(value)
+    v = _num(value, what)
+    if v != int(v):
+        raise UserError(f"{what} must be a whole number, got {value!r}")
+    return int(v)
+
+
+def _coord(value: Any, what: str) -> int:
+    """A cell coordinate: a whole number, or a float inside the cell (floored)."""
+    return int(math.floor(_num(value, what)))
+
+
+# --------------------------------------------------------------------------- layout
+
+
+@dataclass(frozen=True, eq=False)
+class _Layout:
+    curve: str
+    iteration: int
+    side: int
+    cells: np.ndarray  # (n, 2) read-only
+    graph: CellGraph
+    order: np.ndarray  # (side, side) [y, x] -> waypoint
+    flat: np.ndarray  # (n,) y * side + x of each waypoint
+    src: np.ndarray  # (2E,) CSR row of each nbr_idx entry
+
+    @property
+    def n(self) -> int:
+        return len(self.cells)
+
+
+@functools.lru_cache(maxsize=4)
+def _layout(curve: str, iteration: int) -> _Layout:
+    cells = curve_cells(curve, iteration)
+    graph = graph_for(curve, iteration)
+    order = index_grid(cells)
+    side = order.shape[0]
+    flat = (cells[:, 1].astype(np.int64) * side + cells[:, 0]).astype(np.int64)
+    src = np.repeat(np.arange(len(cells), dtype=np.int32), np.diff(graph.nbr_ptr))
+    for a in (order, flat, src):
+        a.setflags(write=False)
+    return _Layout(curve, iteration, side, cells, graph, order, flat, src)
+
+
+# --------------------------------------------------------------------------- map layers
+
+
+def _area_fraction(grid: np.ndarray, new_side: int) -> np.ndarray:
+    """Fraction of each cell of a new_side lattice covered by True cells of ``grid``
+    (both lattices cover the unit square)."""
+    side = grid.shape[0]
+    g = grid.astype(np.float64)
+    if new_side == side:
+        return g
+    if new_side % side == 0:
+        r = new_side // side
+        return np.repeat(np.repeat(g, r, axis=0), r, axis=1)
+    if side % new_side == 0:
+        r = side // new_side
+        return g.reshape(new_side, r, new_side, r).mean(axis=(1, 3))
+    # General case (2^k <-> 3^j): separable overlap weights, rows summing to 1.
+    lo_new = np.arange(new_side)[:, None] / new_side
+    lo_old = np.arange(side)[None, :] / side
+    overlap = np.clip(
+        np.minimum(lo_new + 1 / new_side, lo_old + 1 / side) - np.maximum(lo_new, lo_old), 0, None
+    ) * new_side
+    return overlap @ g @ overlap.T
+
+
+@dataclass(frozen=True, eq=False)
+class _Layers:
+    """shapes rasterised on the lattice, and a hand layer: +1 blocked, -1 free, 0 = shapes."""
+
+    shapes: tuple
+    shape_grid: np.ndarray  # (side, side) bool, [y, x]
+    hand: np.ndarray  # (side, side) int8
+
+    @staticmethod
+    def rasterise(shapes: tuple, side: int) -> np.ndarray:
+        grid = np.zeros((side, side), dtype=bool)
+        for s in shapes:
+            grid |= rasterize_shape(s, (side, side))
+        return grid
+
+    def grid(self) -> np.ndarray:
+        return np.where(self.hand == 0, self.shape_grid, self.hand > 0)
+
+    def render(self, layout: _Layout, start: int | None = None) -> np.ndarray:
+        """The waypoint mask; the start is always free (a shape may cover it, the agent
+        is there all the same), without writing that into the layers, so it does not
+        travel with them to other iterations."""
+        mask = self.grid().ravel()[layout.flat]
+        if start is not None:
+            mask[start] = False
+        return mask
+
+    def with_cells(self, flat_idx: np.ndarray, blocked: bool) -> _Layers:
+        hand = self.hand.copy()
+        hv = hand.ravel()
+        if blocked:
+            hv[flat_idx] = 1
+        else:
+            hv[flat_idx] = np.where(self.shape_grid.ravel()[flat_idx], -1, 0)
+        return dataclasses.replace(self, hand=hand)
+
+    def matching(self, mask: np.ndarray, layout: _Layout, start: int) -> _Layers:
+        """The same layers with the hand layer changed so they render to ``mask``."""
+        cur = self.grid().ravel()
+        want = np.zeros_like(cur)
+        want[layout.flat] = mask
+        want[layout.flat[start]] = cur[layout.flat[start]]  # render() frees it anyway
+        on = np.flatnonzero(want & ~cur)
+        off = np.flatnonzero(~want & cur)
+        out = self.with_cells(on, True) if on.size else self
+        return out.with_cells(off, False) if off.size else out
+
+    def free_cells(self, layout: _Layout, waypoints: np.ndarray) -> _Layers:
+        """Force the given waypoints free wherever the layers block them."""
+        flat = layout.flat[waypoints]
+        hit = flat[self.grid().ravel()[flat]]
+        return self.with_cells(hit, False) if hit.size else self
+
+    def carried(self, new_side: int) -> _Layers:
+        """Shapes re-rasterised and the hand layer carried over by area (module docstring)."""
+        eps = 1e-9
+        f_on = _area_fraction(self.hand > 0, new_side)
+        f_off = _area_fraction(self.hand < 0, new_side)
+        hand = np.zeros((new_side, new_side), dtype=np.int8)
+        hand[f_off >= 0.5 - eps] = -1
+        hand[f_on >= 0.5 - eps] = 1
+        return _Layers(self.shapes, self.rasterise(self.shapes, new_side), hand)
+
+
+# --------------------------------------------------------------------------- the timeline
+
+
+def _fmt_set(front: list[int]) -> str:
+    if len(front) > FRONTIER_SHOWN:
+        return "{" + ", ".join(map(str, front[:FRONTIER_SHOWN])) + ", …}"
+    return "{" + ", ".join(map(str, front)) + "}"
+
+
+def _line(kind: int, cell: int, src: int, tgt: int, front: list[int]) -> str:
+    """One event in the paper's words (Sec. V's walk-through of Example 1)."""
+    if kind == _MOVE:
+        return f"{src} -> {cell} on the route to {tgt}"
+    if kind == _FINISH:
+        return f"at {cell}: A(V, G) - O is empty; finished"
+    if kind == _DETECT:
+        head = f"at {src}: {cell} is blocked"
+    else:
+        head = f"at {src}: {cell} is free; moved to {cell}"
+    if not front:
+        return f"{head}; frontier {{}}; nothing left to visit"
+    # Algorithm 1 takes p = min(A(V, G) - O) next: the smallest frontier member.
+    return f"{head}; frontier {_fmt_set(front)}; next target {front[0]}"
+
+
+class _Walker:
+    """V (visit counts), O and A(V, G) - O after the first ``t`` events of a log."""
+
+    def __init__(self, layout: _Layout) -> None:
+        self.layout = layout
+        self.ptr = layout.graph.nbr_ptr
+        self.idx = layout.graph.nbr_idx
+        self.t = -1  # not seeded
+        self.visits = np.zeros(0, np.int32)
+        self.detected = np.zeros(0, bool)
+        self.infront = np.zeros(0, bool)
+        self.front: list[int] = []
+
+    def seed(self, t: int, visits: np.ndarray, detected: np.ndarray) -> None:
+        visited = visits > 0
+        front = np.zeros(len(visits), dtype=bool)
+        front[self.idx[visited[self.layout.src]]] = True
+        front &= ~visited
+        front &= ~detected
+        self.t, self.visits, self.detected, self.infront = t, visits, detected, front
+        self.front = np.flatnonzero(front).tolist()
+
+    def _add(self, w: int) -> None:
+        self.infront[w] = True
+        bisect.insort(self.front, w)
+
+    def _drop(self, w: int) -> None:
+        if self.infront[w]:
+            self.infront[w] = False
+            del self.front[bisect.bisect_left(self.front, w)]
+
+    def forward(self, ev, t_to: int, lines: dict, lo: int) -> None:
+        """Apply events [self.t, t_to); write the lines of those >= lo."""
+        a = self.t
+        kinds, cells, srcs, tgts = (x[a:t_to].tolist() for x in ev)
+        ptr, idx, visits = self.ptr, self.idx, self.visits
+        detected, infront = self.detected, self.infront
+        for j, kind in enumerate(kinds):
+            c = cells[j]
+            if kind == _MOVE:
+                visits[c] += 1
+            elif kind == _VISIT:
+                visits[c] += 1
+                self._drop(c)
+                for w in idx[ptr[c] : ptr[c + 1]].tolist():
+                    if visits[w] == 0 and not detected[w] and not infront[w]:
+                        self._add(w)
+            elif kind == _DETECT:
+                detected[c] = True
+                self._drop(c)
+            i = a + j
+            if i >= lo and i not in lines:
+                lines[i] = _line(kind, c, srcs[j], tgts[j], self.front[: FRONTIER_SHOWN + 1])
+        self.t = t_to
+
+    def backward(self, ev, t_to: int, lines: dict, lo: int) -> None:
+        """Undo events [t_to, self.t), newest first; write the lines of those >= lo first."""
+        b = self.t
+        kinds, cells, srcs, tgts = (x[t_to:b].tolist() for x in ev)
+        ptr, idx, visits, detected = self.ptr, self.idx, self.visits, self.detected
+        for j in range(len(kinds) - 1, -1, -1):
+            kind, c, i = kinds[j], cells[j], t_to + j
+            if i >= lo and i not in lines:
+                lines[i] = _line(kind, c, srcs[j], tgts[j], self.front[: FRONTIER_SHOWN + 1])
+            if kind == _MOVE:
+                visits[c] -= 1
+            elif kind == _VISIT:
+                visits[c] -= 1
+                for w in idx[ptr[c] : ptr[c + 1]].tolist():
+                    if self.infront[w]:  # still next to V without c?
+                        nb_w = idx[ptr[w] : ptr[w + 1]]
+                        if not (visits[nb_w] > 0).any():
+                            self._drop(w)
+                self._add(c)  # c was the target, so in A(V, G) - O before
+            elif kind == _DETECT:
+                detected[c] = False
+                self._add(c)
+        self.t = t_to
+
+
+@dataclass(frozen=True)
+class _Edit:
+    t: int  # applied after t events
+    idx: np.ndarray  # waypoints whose ground truth changed
+    vals: np.ndarray  # their new value
+    stamp: int
+
+
+_stamps = itertools.count(1)
+
+
+class _Run:
+    """One run: the live planner, its event log as a timeline, and the edits along it."""
+
+    def __init__(self, layout: _Layout, blocked: np.ndarray, start: int) -> None:
+        self.layout = layout
+        self.start = int(start)
+        init = np.array(blocked, dtype=bool)
+        init.setflags(write=False)
+        self.init_mask = init
+        self.init_stamp = next(_stamps)
+        self.head = init  # ground truth after the last edit
+        self.edits: list[_Edit] = []
+        self.planner = OnlineEvasionPlanner(layout.graph, init, self.start)
+        self._masks: dict[int, np.ndarray] = {}  # stamp -> mask, small cache
+        self._reach: dict[int, int] = {}  # stamp -> reachable count
+        self._new_path_buffer(1024, None)
+        self._moves_cum = np.zeros(1024, np.int64)  # moves after event i
+        self._visits_cum = np.zeros(1024, np.int64)  # first visits after event i
+        self._blocks: list[tuple[float, int]] = [(0.0, 0)]
+        self.lines: dict[int, str] = {}
+        self.walker = _Walker(layout)
+
+    # -- growing buffers ------------------------------------------------------------------
+    def _new_path_buffer(self, cap: int, keep: int | None) -> None:
+        buf = np.empty(max(cap, 16), np.int32)
+        if keep is None:
+            buf[0] = self.start
+            self.path_len = 1
+        else:
+            buf[:keep] = self.path_buf[:keep]
+            self.path_len = keep
+        self.path_buf = buf
+
+    def _ingest(self, a: int, b: int) -> None:
+        """Book-keep events [a, b) just added to the planner's log."""
+        lg = self.planner.log
+        kind, cell = lg.kind[a:b], lg.cell[a:b]
+        moved = kind <= _VISIT
+        new_cells = cell[moved]
+        need = self.path_len + len(new_cells)
+        if need > len(self.path_buf):  # reallocate: old snapshots keep the old buffer
+            self._new_path_buffer(max(need, 2 * len(self.path_buf)), self.path_len)
+        self.path_buf[self.path_len : need] = new_cells
+        self.path_len = need
+        if b > len(self._moves_cum):
+            cap = max(b, 2 * len(self._moves_cum))
+            for name in ("_moves_cum", "_visits_cum"):
+                old = getattr(self, name)
+                new = np.zeros(cap, np.int64)
+                new[:a] = old[:a]
+                setattr(self, name, new)
+        m0 = self._moves_cum[a - 1] if a else 0
+        v0 = self._visits_cum[a - 1] if a else 0
+        self._moves_cum[a:b] = m0 + np.cumsum(moved)
+        self._visits_cum[a:b] = v0 + np.cumsum(kind == _VISIT)
+
+    @property
+    def total(self) -> int:
+        return len(self.planner.log)
+
+    @property
+    def finished(self) -> bool:
+        return self.planner.finished
+
+    def advance(self, n: int) -> int:
+        """Run the live planner up to n more events; return how many came."""
+        got_total = 0
+        while n > 0 and not self.planner.finished:
+            a = self.total
+            got = self.planner.advance(min(n, _CHUNK))
+            if got == 0:
+                break
+            self._ingest(a, a + got)
+            n -= got
+            got_total += got
+        return got_total
+
+    # -- counts at t ----------------------------------------------------------------------
+    def moves_at(self, t: int) -> int:
+        return int(self._moves_cum[t - 1]) if t else 0
+
+    def unique_at(self, t: int) -> int:
+        return 1 + (int(self._visits_cum[t - 1]) if t else 0)
+
+    def path_at(self, t: int) -> np.ndarray:
+        view = self.path_buf[: 1 + self.moves_at(t)]
+        view.setflags(write=False)
+        return view
+
+    # -- ground truth along the timeline ------------------------------------------------
+    def _version_at(self, t: int) -> int:
+        """How many edits are in effect after t events."""
+        return bisect.bisect_right([e.t for e in self.edits], t)
+
+    def stamp_at(self, t: int) -> int:
+        j = self._version_at(t)
+        return self.edits[j - 1].stamp if j else self.init_stamp
+
+    def mask_at(self, t: int) -> np.ndarray:
+        j = self._version_at(t)
+        if j == len(self.edits):
+            return self.head
+        if j == 0:
+            return self.init_mask
+        stamp = self.edits[j - 1].stamp
+        if stamp not in self._masks:
+            m = self.init_mask.copy()
+            for e in self.edits[:j]:
+                m[e.idx] = e.vals
+            m.setflags(write=False)
+            if len(self._masks) >= 4:
+                self._masks.pop(next(iter(self._masks)))
+            self._masks[stamp] = m
+        return self._masks[stamp]
+
+    def reachable(self, stamp: int, mask: np.ndarray) -> int:
+        if stamp not in self._reach:
+            if len(self._reach) > 64:
+                self._reach.clear()
+            self._reach[stamp] = self.layout.graph.reachable_count(self.start, mask)
+        return self._reach[stamp]
+
+    def record_edit(self, t: int, new_mask: np.ndarray) -> None:
+        """Ground truth changes after t events (t == total): online, via set_blocked.
+        Edits made at one pause merge into one entry."""
+        assert t == self.total
+        base = self.head
+        if self.edits and self.edits[-1].t == t:
+            last = self.edits.pop()
+            self._masks.pop(last.stamp, None)
+            base = self.head.copy()
+            base[last.idx] = ~last.vals  # the mask before that edit
+        idx = np.flatnonzero(base != new_mask).astype(np.int32)
+        head = np.array(new_mask, dtype=bool)
+        head.setflags(write=False)
+        if idx.size:
+            self.edits.append(_Edit(t, idx, head[idx].copy(), next(_stamps)))
+        self.head = head
+        self.planner.set_blocked(head)
+
+    def truncate(self, t: int) -> None:
+        """Drop the events after t: rebuild the planner at t by replaying the deterministic
+        planner with the recorded edits, so stepping continues from there."""
+        old = self.planner.log
+        p = OnlineEvasionPlanner(self.layout.graph, self.init_mask, self.start)
+        keep = [e for e in self.edits if e.t <= t]
+        m = self.init_mask.copy()
+        for e in keep:
+            _advance_exact(p, e.t - len(p.log))
+            m[e.idx] = e.vals
+            p.set_blocked(m)
+        _advance_exact(p, t - len(p.log))
+        lg = p.log
+        if len(lg) != t or not (
+            np.array_equal(lg.kind, old.kind[:t]) and np.array_equal(lg.cell, old.cell[:t])
+            and np.array_equal(lg.source, old.source[:t])
+            and np.array_equal(lg.target, old.target[:t])
+        ):
+            raise RuntimeError(f"replaying the planner to t={t} did not reproduce its log")
+        p.seconds = self.planner.seconds
+        self.planner = p
+        self.head = self.mask_at(t)
+        self.edits = keep
+        keep_path = 1 + self.moves_at(t)
+        self._new_path_buffer(max(2 * keep_path, 1024), keep_path)
+        b = (keep_path - 1) // _METRIC_BLOCK
+        del self._blocks[b + 1 :]
+        self.lines = {i: s for i, s in self.lines.items() if i < t}
+        if self.walker.t > t:
+            self.walker.t = -1
+
+    # -- state at t -----------------------------------------------------------------------
+    def _arrays_at(self, t: int) -> tuple[np.ndarray, np.ndarray]:
+        n = self.layout.n
+        visits = np.bincount(self.path_at(t), minlength=n).astype(np.int32)
+        lg = self.planner.log
+        detected = np.zeros(n, dtype=bool)
+        kind = lg.kind[:t]
+        detected[lg.cell[:t][kind == _DETECT]] = True
+        return visits, detected
+
+    def walk_to(self, t: int) -> _Walker:
+        """Move the walker to t and make sure the lines of the last LOG_LINES events exist."""
+        w = self.walker
+        lg = self.planner.log
+        ev = (lg.kind, lg.cell, lg.source, lg.target)
+        lo = max(0, t - LOG_LINES)
+        far = max(512, self.layout.n // 128)
+        if len(self.lines) > 50_000:
+            self.lines = {i: s for i, s in self.lines.items() if lo - 1000 <= i < t + 1000}
+        if w.t < 0 or abs(t - w.t) > far:
+            missing = next((i for i in range(lo, t) if i not in self.lines), None)
+            at = t if missing is None else missing
+            w.seed(at, *self._arrays_at(at))
+        if t > w.t:
+            w.forward(ev, t, self.lines, lo)
+        elif t < w.t:
+            w.backward(ev, t, self.lines, lo)
+        missing = next((i for i in range(lo, t) if i not in self.lines), None)
+        if missing is not None:
+            w.backward(ev, missing, self.lines, lo)
+            w.forward(ev, t, self.lines, lo)
+        return w
+
+    def target_route(self, t: int, current: int) -> tuple[int | None, list[int]]:
+        """p and the rest of R after t events, as the planner's log records them."""
+        lg = self.planner.log
+        if t == 0 or int(lg.kind[t - 1]) != _MOVE:
+            return None, []
+        p = int(lg.target[t - 1])
+        total = self.total
+        j, step = t, 64
+        while j < total:  # the route's remaining MOVE events, searched in growing windows
+            window = lg.kind[j : j + step]
+            off = np.flatnonzero(window != _MOVE)
+            if off.size:
+                j += int(off[0])
+                break
+            j += len(window)
+            step *= 8
+        rest = lg.cell[t:j].tolist()
+        if j == total and self.planner.target == p:
+            rest += self.planner.route[1:-1]
+        return p, [current, *rest, p]
+
+    def length_turns(self, P: int) -> tuple[float, int]:
+        """Path length and turns of the first P path points, through sfc_core.metrics on
+        cached prefix blocks, so a frame costs O(block) instead of O(path)."""
+        centres = self.layout.graph.centres
+        path = self.path_buf
+        B = _METRIC_BLOCK
+        j = (P - 1) // B
+        while len(self._blocks) <= j:
+            k = len(self._blocks)
+            a = (k - 1) * B
+            L0, T0 = self._blocks[k - 1]
+            seg_t = path[a - 1 : k * B + 1] if k >= 2 else path[: k * B + 1]
+            self._blocks.append(
+                (L0 + path_length(centres, path[a : k * B + 1]), T0 + count_turns(centres, seg_t))
+            )
+        L0, T0 = self._blocks[j]
+        seg_t = path[j * B - 1 : P] if j >= 1 else path[:P]
+        return L0 + path_length(centres, path[j * B : P]), T0 + count_turns(centres, seg_t)
+
+
+def _advance_exact(p: OnlineEvasionPlanner, k: int) -> None:
+    while k > 0:
+        got = p.advance(min(k, _CHUNK))
+        if got == 0:
+            return
+        k -= got
+
+
+class _RunView:
+    """The planner's run as it stood at t, in the shape ``compute_metrics`` reads."""
+
+    def __init__(self, graph, blocked, start, visited, detected, moves, seconds):
+        self.graph = graph
+        self.blocked = blocked
+        self.start = start
+        self.visited = visited
+        self.detected = detected
+        self.moves = moves
+        self.seconds = seconds
+        # length and turns come from _Run.length_turns (prefix blocks); a one-point path
+        # keeps compute_metrics from walking the whole path every frame.
+        self.path = np.array([start], np.int32)
+
+
+# --------------------------------------------------------------------------- controller
+
+
+def _public(action: str):
+    """Take the lock, turn unexpected exceptions into UserError, notify after changes."""
+
+    def deco(fn):
+        @functools.wraps(fn)
+        def wrapper(self: Controller, *args, **kwargs):
+            before = self._version
+            try:
+                with self.lock:
+                    try:
+                        return fn(self, *args, **kwargs)
+                    except UserError:
+                        raise
+                    except ScenarioError as e:
+                        raise UserError(f"{action}: {e}") from None
+                    except Exception as e:  # a bug must not take the callback thread down
+                        log.exception("%s failed", action)
+                        raise UserError(
+                            f"{action}: internal error ({type(e).__name__}: {e})"
+                        ) from e
+            finally:
+                if self._version != before:
+                    self._notify()
+
+        return wrapper
+
+    return deco
+
+
+def _guarded(action: str):
+    """For methods that take the lock themselves: unexpected exceptions -> UserError."""
+
+    def deco(fn):
+        @functools.wraps(fn)
+        def wrapper(self, *args, **kwargs):
+            try:
+                return fn(self, *args, **kwargs)
+            except UserError:
+                raise
+            except ScenarioError as e:
+                raise UserError(f"{action}: {e}") from None
+            except Exception as e:
+                log.exception("%s failed", action)
+                raise UserError(f"{action}: internal error ({type(e).__name__}: {e})") from e
+
+        return wrapper
+
+    return deco
+
+
+class Controller:
+    """One shared scenario and run; see the module docstring."""
+
+    def __init__(
+        self,
+        scenario: Scenario | str | Path | None = None,
+        *,
+        autosave_path: Path | None = None,
+        static_dir: Path = STATIC_DIR,
+        autosave: bool = True,
+    ) -> None:
+        self.lock = threading.RLock()
+        self._version = 0
+        self._grid_version = 0
+        self._subscribers: list[Callable[[Snapshot], None]] = []
+        self._deliver_lock = threading.Lock()
+        self._want_delivery = False
+        self._delivered = -1
+        self._snap: Snapshot | None = None
+        self._snap_version = -1
+        self.static_dir = Path(static_dir)
+        self._mode = Mode.READY
+        self._t = 0
+        self._speed = 30.0
+        self._acc = 0.0
+        self._bulk: object | None = None  # token of the run_to_end in progress
+        self._warnings: tuple[str, ...] = ()
+        self.startup_warnings: list[str] = []
+
+        if autosave and autosave_path is None:
+            autosave_path = default_autosave_path()
+        self.autosave_path = Path(autosave_path) if autosave and autosave_path else None
+
+        sc: Scenario | None = None
+        if scenario is not None:
+            if isinstance(scenario, Scenario):
+                sc = scenario
+            else:
+                path = Path(scenario)
+                try:
+                    content = path.read_bytes()
+                except OSError as e:
+                    raise UserError(f"scenario: cannot read {str(path)!r}: {e.strerror}") from None
+                sc = self._parse_file(path.name, content, path.parent, "scenario", trusted=True)
+        elif self.autosave_path is not None:
+            data = read_autosave(self.autosave_path)
+            if data is not None:
+                try:
+                    sc = parse_scenario(data, self.autosave_path.parent)
+                except Exception as e:  # any damage at all: warn and start afresh
+                    msg = f"autosave: ignored the corrupt file {str(self.autosave_path)!r} ({e})"
+                    log.warning(msg)
+                    self.startup_warnings.append(msg)
+        if sc is None:
+            sc = self._default_scenario()
+        self._install(sc)
+        self._warnings = tuple(self.startup_warnings) + self._warnings
+        self._autosaver = (
+            Autosaver(self.autosave_path, self._autosave_bytes) if self.autosave_path else None
+        )
+
+    # -- set-up helpers -------------------------------------------------------------------
+    def _default_scenario(self) -> Scenario:
+        path = self.static_dir / f"{DEFAULT_STATIC}.json"
+        try:
+            return load_scenario(path)
+        except ScenarioError as e:
+            log.warning("default scenario %s unusable (%s); using the built-in Example 1", path, e)
+            return parse_scenario(msgspec.json.encode(_BUILTIN_EXAMPLE1))
+
+    def _parse_file(self, filename: str, content: bytes, base_dir: Path, action: str,
+                    trusted: bool) -> Scenario:
+        """Scenario from a .json or .map file's bytes; ScenarioError -> UserError."""
+        name = Path(filename).name
+        suffix = Path(name).suffix.lower()
+        try:
+            if suffix == ".map":
+                try:
+                    text = content.decode("utf-8-sig")
+                except UnicodeDecodeError as e:
+                    raise UserError(
+                        f"{action}: {name} is not UTF-8 text (byte {e.start})") from None
+                curve = self._layout.curve if hasattr(self, "_layout") else "hilbert"
+                return scenario_from_movingai(text, Path(name).stem or "map", curve=curve)
+            if suffix == ".json":
+                if not trusted:
+                    self._check_map_reference(content, action)
+                return parse_scenario(content, base_dir)
+        except ScenarioError as e:
+            raise UserError(f"{action} {name}: {e}") from None
+        raise UserError(f"{action}: {name!r} is neither a scenario .json nor a MovingAI .map")
+
+    def _check_map_reference(self, content: bytes, action: str) -> None:
+        """An uploaded scenario may name a map only inside static_scenarios/."""
+        try:
+            obj = msgspec.json.decode(content)
+        except Exception:
+            return  # parse_scenario reports it
+        if not isinstance(obj, dict) or not isinstance(obj.get("obstacles"), dict):
+            return
+        ref = obj["obstacles"].get("map")
+        if not isinstance(ref, str):
+            return
+        root = self.static_dir.resolve()
+        target = (root / ref).resolve()
+        if Path(ref).is_absolute() or not target.is_relative_to(root):
+            raise UserError(
+                f"{action}: obstacles.map: {ref!r} is outside {self.static_dir.name}/; an uploaded"
+                " scenario may only name maps there (upload the .map file itself instead)"
+            )
+
+    def _install(self, sc: Scenario) -> None:
+        """Make ``sc`` the scenario (all computed before anything is replaced)."""
+        layout = _layout(sc.curve, sc.iteration)
+        shapes = tuple(sc.obstacles.shapes)
+        shape_grid = _Layers.rasterise(shapes, layout.side)
+        full = np.zeros(layout.side * layout.side, dtype=bool)
+        full[layout.flat] = sc.blocked_mask()
+        hand = np.where(full & ~shape_grid.ravel(), 1, 0).astype(np.int8).reshape(shape_grid.shape)
+        layers = _Layers(shapes, shape_grid, hand)
+        start = int(sc.start)
+        mask = layers.render(layout, start)
+        run = _Run(layout, mask, start)
+        # commit
+        changed_grid = not hasattr(self, "_layout") or (
+            (self._layout.curve, self._layout.iteration) != (layout.curve, layout.iteration))
+        self._layout, self._layers, self._start = layout, layers, start
+        self._name, self._description = sc.name, sc.description
+        self._warnings = tuple(sc.warnings)
+        self._set_run(run)
+        self._changed(grid=changed_grid)
+
+    def _set_run(self, run: _Run) -> None:
+        self._stop_bulk()
+        self._run = run
+        self._t = 0
+        self._acc = 0.0
+        self._mode = Mode.READY
+
+    def _new_run(self) -> None:
+        self._set_run(_Run(self._layout, self._layers.render(self._layout, self._start),
+                           self._start))
+
+    def _changed(self, *, grid: bool = False, scenario: bool = False) -> None:
+        self._version += 1
+        if grid:
+            self._grid_version += 1
+        if scenario and getattr(self, "_autosaver", None) is not None:
+            self._autosaver.schedule()
+
+    def _stop_bulk(self) -> None:
+        self._bulk = None
+
+    def _pause_if_running(self) -> None:
+        if self._mode == Mode.RUNNING:
+            self._stop_bulk()
+            self._mode = Mode.PAUSED
+            self._version += 1
+
+    def _settle(self) -> None:
+        run = self._run
+        if self._t == run.total and run.finished:
+            self._mode = Mode.FINISHED
+        elif run.total == 0:
+            self._mode = Mode.READY
+        else:
+            self._mode = Mode.PAUSED
+
+    def _cell(self, x: Any, y: Any, action: str) -> tuple[int, int, int]:
+        cx, cy = _coord(x, f"{action}: x"), _coord(y, f"{action}: y")
+        side = self._layout.side
+        if not (0 <= cx < side and 0 <= cy < side):
+            raise UserError(
+                f"{action}: cell ({cx}, {cy}) is outside the {side}x{side} grid"
+                f" (x and y in 0..{side - 1})"
+            )
+        return cx, cy, int(self._layout.order[cy, cx])
+
+    # -- notifications --------------------------------------------------------------------
+    def subscribe(self, fn: Callable[[Snapshot], None]) -> None:
+        if not callable(fn):
+            raise UserError("subscribe: expected a callable")
+        with self.lock:
+            self._subscribers.append(fn)
+
+    def unsubscribe(self, fn: Callable[[Snapshot], None]) -> None:
+        with self.lock:
+            if fn in self._subscribers:
+                self._subscribers.remove(fn)
+
+    def _notify(self) -> None:
+        """Deliver the newest snapshot to the subscribers.  Never blocks on another
+        delivery: if one is in progress (another thread, or a subscriber that edits), it
+        picks the change up before it finishes."""
+        if not self._subscribers:
+            return
+        self._want_delivery = True
+        while True:
+            if not self._deliver_lock.acquire(blocking=False):
+                return
+            try:
+                while self._want_delivery:
+                    self._want_delivery = False
+                    try:
+                        with self.lock:
+                            snap = self._snapshot()
+                            subs = list(self._subscribers)
+                    except Exception:
+                        log.exception("snapshot for the subscribers failed")
+                        return
+                    if snap.version <= self._delivered:
+                        continue
+                    self._delivered = snap.version
+                    for fn in subs:
+                        try:
+                            fn(snap)
+                        except Exception:
+                            log.exception("snapshot subscriber failed")
+            finally:
+                self._deliver_lock.release()
+            if not self._want_delivery:
+                return
+
+    # -- snapshot -------------------------------------------------------------------------
+    def snapshot(self) -> Snapshot:
+        with self.lock:
+            try:
+                return self._snapshot()
+            except Exception as e:
+                log.exception("snapshot failed")
+                raise UserError(f"snapshot: internal error ({type(e).__name__}: {e})") from e
+
+    def _snapshot(self) -> Snapshot:
+        if self._snap is not None and self._snap_version == self._version:
+            return self._snap
+        run, layout, t = self._run, self._layout, self._t
+        w = run.walk_to(t)
+        visits = w.visits.copy()
+        detected = w.detected.copy()
+        frontier = np.array(w.front, dtype=np.int32)
+        path = run.path_at(t)
+        current = int(path[-1])
+        target, route = run.target_route(t, current)
+        blocked = run.mask_at(t)
+        lo = max(0, t - LOG_LINES)
+        for a in (visits, detected, frontier):
+            a.setflags(write=False)
+        snap = Snapshot(
+            version=self._version,
+            grid_version=self._grid_version,
+            curve=layout.curve,
+            iteration=layout.iteration,
+            side=layout.side,
+            cells=layout.cells,
+            start=run.start,
+            blocked=blocked,
+            detected=detected,
+            visit_count=visits,
+            current=current,
+            target=target,
+            route=route,
+            frontier=frontier,
+            path=path,
+            t=t,
+            total=run.total,
+            mode=self._mode,
+            metrics=self._metrics(t, visits, detected, blocked),
+            log=[run.lines[i] for i in range(lo, t)],
+            coverage_series=self._series(t),
+            speed=self._speed,
+            scenario_name=self._name,
+            description=self._description,
+            log_first=lo,
+            busy=self._bulk is not None,
+            warnings=self._warnings,
+            finished=run.finished,
+        )
+        self._snap, self._snap_version = snap, self._version
+        return snap
+
+    def _metrics(self, t: int, visits, detected, blocked) -> dict:
+        run = self._run
+        reach = run.reachable(run.stamp_at(t), blocked)
+        view = _RunView(run.layout.graph, blocked, run.start, visits > 0, detected,
+                        run.moves_at(t), run.planner.seconds)
+        m = compute_metrics(view, reachable=reach)
+        length, turns = run.length_turns(1 + run.moves_at(t))
+        out = dataclasses.replace(m, length=length, turns=turns).as_dict()
+        out["events"] = t
+        return out
+
+    def _series(self, t: int) -> list[tuple[int, float]]:
+        run = self._run
+        ts = np.unique(np.linspace(0, t, min(t + 1, SERIES_POINTS)).round().astype(np.int64))
+        prev = np.maximum(ts - 1, 0)
+        moves = np.where(ts > 0, run._moves_cum[prev], 0)
+        unique = 1 + np.where(ts > 0, run._visits_cum[prev], 0)
+        edit_ts = np.array([e.t for e in run.edits], dtype=np.int64)
+        ver = np.searchsorted(edit_ts, ts, side="right")
+        reach = np.empty(len(ts), np.float64)
+        for v in np.unique(ver).tolist():
+            if v == 0:
+                stamp, mask = run.init_stamp, run.init_mask
+            else:
+                e = run.edits[v - 1]
+                stamp, mask = e.stamp, run.mask_at(e.t)
+            reach[ver == v] = max(1, run.reachable(stamp, mask))
+        cov = 100.0 * unique / reach
+        return list(zip(moves.tolist(), cov.tolist()))
+
+    # -- editing --------------------------------------------------------------------------
+    def _edit(self, action: str,
+              make: Callable[[_Layers, np.ndarray, np.ndarray], _Layers]) -> None:
+        """Apply an obstacle edit: online from t when paused (only unsensed cells matter),
+        else a fresh run at t=0.  ``make(layers, shown, visited)`` returns the new layers,
+        raising UserError before anything changes."""
+        self._pause_if_running()
+        run, layout = self._run, self._layout
+        online = self._mode == Mode.PAUSED
+        t = self._t if online else 0
+        if online:
+            shown = run.mask_at(t)
+            visited = run.walk_to(t).visits > 0
+            base = self._layers
+            if shown is not run.head:  # scrubbed back before a later edit
+                base = base.matching(shown, layout, run.start)
+        else:
+            shown = run.head
+            visited = np.zeros(layout.n, dtype=bool)
+            visited[run.start] = True
+            base = self._layers
+        new = make(base, shown, visited)
+        new = new.free_cells(layout, np.flatnonzero(visited))  # V stays free
+        mask = new.render(layout, run.start)
+        if np.array_equal(mask, shown):
+            return
+        if online and t > 0:
+            if t < run.total:
+                run.truncate(t)
+            run.record_edit(t, mask)
+            self._layers = new
+            self._settle()
+        else:
+            self._layers = new
+            self._new_run()
+        self._changed(scenario=True)
+
+    @_public("toggle")
+    def toggle_cell(self, x: int, y: int) -> None:
+        cx, cy, wp = self._cell(x, y, "toggle")
+
+        def make(layers, shown, visited):
+            if wp == self._run.start:
+                raise UserError(f"toggle: cell ({cx}, {cy}) is the start; move the start first")
+            if visited[wp]:
+                raise UserError(
+                    f"toggle: cell ({cx}, {cy}) was already visited by the agent; only cells it"
+                    " has not sensed can change"
+                )
+            flat = np.array([cy * self._layout.side + cx])
+            return layers.with_cells(flat, not bool(shown[wp]))
+
+        self._edit("toggle", make)
+
+    def _flat_cells(self, cells: Iterable, action: str) -> np.ndarray:
+        try:
+            seq = list(cells)
+        except TypeError:
+            raise UserError(f"{action}: cells must be a list of (x, y) pairs") from None
+        side = self._layout.side
+        out = np.empty(len(seq), np.int64)
+        for i, c in enumerate(seq):
+            try:
+                x, y = c
+            except (TypeError, ValueError):
+                raise UserError(f"{action}: cells[{i}] must be an (x, y) pair, got {c!r}") from None
+            cx, cy = _coord(x, f"{action}: cells[{i}].x"), _coord(y, f"{action}: cells[{i}].y")
+            if not (0 <= cx < side and 0 <= cy < side):
+                raise UserError(
+                    f"{action}: cells[{i}] ({cx}, {cy}) is outside the {side}x{side} grid"
+                )
+            out[i] = cy * side + cx
+        return out
+
+    def _paint(self, action: str, flat: np.ndarray, blocked: bool) -> None:
+        if flat.size == 0:
+            return
+        start_flat = self._layout.flat[self._run.start]
+
+        def make(layers, shown, visited):
+            return layers.with_cells(flat[flat != start_flat], blocked)
+
+        self._edit(action, make)
+
+    @_public("paint")
+    def set_cells(self, cells: Iterable[tuple[int, int]], blocked: bool) -> None:
+        """Block (or free) the given cells; the start and visited cells are left free."""
+        flat = self._flat_cells(cells, "paint")
+        self._paint("paint", flat, self._bool(blocked, "paint: blocked"))
+
+    @_public("paint")
+    def paint_rect(self, x0, y0, x1, y1, blocked: bool) -> None:
+        """Block (or free) the cells of the inclusive rectangle, clipped to the grid."""
+        xs = sorted((_coord(x0, "paint: x0"), _coord(x1, "paint: x1")))
+        ys = sorted((_coord(y0, "paint: y0"), _coord(y1, "paint: y1")))
+        value = self._bool(blocked, "paint: blocked")
+        side = self._layout.side
+        if xs[1] < 0 or ys[1] < 0 or xs[0] >= side or ys[0] >= side:
+            raise UserError(
+                f"paint: rectangle ({xs[0]}, {ys[0]})-({xs[1]}, {ys[1]}) is outside the"
+                f" {side}x{side} grid"
+            )
+        gx = np.arange(max(xs[0], 0), min(xs[1], side - 1) + 1)
+        gy = np.arange(max(ys[0], 0), min(ys[1], side - 1) + 1)
+        flat = (gy[:, None] * side + gx[None, :]).ravel()
+        self._paint("paint", flat, value)
+
+    @staticmethod
+    def _bool(value: Any, what: str) -> bool:
+        if isinstance(value, (bool, np.bool_)):
+            return bool(value)
+        if isinstance(value, (int, np.integer)) and value in (0, 1):
+            return bool(value)
+        raise UserError(f"{what} must be true or false, got {value!r}")
+
+    @_public("clear")
+    def clear_obstacles(self) -> None:
+        def make(layers, shown, visited):
+            side = self._layout.side
+            return _Layers((), np.zeros((side, side), bool), np.zeros((side, side), np.int8))
+
+        self._edit("clear", make)
+
+    @_public("random")
+    def set_random(self, fraction: float, clustering: float, seed: int) -> None:
+        """Replace every obstacle by seeded random clutter (sfc_core.obstacles.random_mask):
+        round(fraction * n) cells, never the start; while paused, cells the agent has
+        visited stay free."""
+        f = _num(fraction, "random: fraction")
+        c = _num(clustering, "random: clustering")
+        s = _integer(seed, "random: seed")
+        if not 0.0 <= f <= 1.0:
+            raise UserError(f"random: fraction {f:g} must be in [0, 1]")
+        if not 0.0 <= c < 1.0:
+            raise UserError(f"random: clustering {c:g} must be in [0, 1)")
+        if not 0 <= s < 2**63:
+            raise UserError(f"random: seed {s} must be in 0..2^63-1")
+        layout = self._layout
+        try:
+            mask = random_mask(layout.n, fraction=f, clustering=c, seed=s, start=self._run.start,
+                               cells=layout.cells)
+        except ValueError as e:
+            raise UserError(f"random: {e}") from None
+
+        def make(layers, shown, visited):
+            side = layout.side
+            hand = np.zeros(side * side, np.int8)
+            hand[layout.flat[mask]] = 1
+            return _Layers((), np.zeros((side, side), bool), hand.reshape(side, side))
+
+        self._edit("random", make)
+
+    # -- layout changes -------------------------------------------------------------------
+    def _relayout(self, curve: str, k: int) -> None:
+        old = self._layout
+        if (old.curve, old.iteration) == (curve, k):
+            return
+        new_layout = _layout(curve, k)
+        self._pause_if_running()
+        layers = self._layers.carried(new_layout.side)
+        start = self._map_start(old, new_layout, layers.render(new_layout))
+        self._layout, self._layers, self._start = new_layout, layers, start
+        self._new_run()
+        self._changed(grid=True, scenario=True)
+
+    def _map_start(self, old: _Layout, new: _Layout, mask: np.ndarray) -> int:
+        """Waypoint 0 stays waypoint 0 (the paper's agent starts where the curve does);
+        any other start keeps its place: the lowest free waypoint on its area."""
+        s = self._run.start
+        if s == 0:
+            return 0
+        x, y = (int(v) for v in old.cells[s])
+        a, b = old.side, new.side
+        x0, x1 = (x * b) // a, max((x * b) // a + 1, -((-(x + 1) * b) // a))
+        y0, y1 = (y * b) // a, max((y * b) // a + 1, -((-(y + 1) * b) // a))
+        cand = new.order[y0:y1, x0:x1].ravel()
+        free = cand[~mask[cand]]
+        return int(free.min() if free.size else cand.min())
+
+    @_public("iteration")
+    def set_iteration(self, k: int) -> None:
+        it = _integer(k, "iteration")
+        try:
+            check_iteration(self._layout.curve, it)
+        except ValueError as e:
+            raise UserError(str(e)) from None
+        self._relayout(self._layout.curve, it)
+
+    @_public("curve")
+    def set_curve(self, name: str) -> None:
+        """Switch curve on the same map.  The iteration is kept when the new curve has the
+        same base, else the one whose grid side is nearest (peano is 3^k)."""
+        if not isinstance(name, str) or name not in CURVES:
+            raise UserError(f"curve: {name!r} is not one of {', '.join(CURVES)}")
+        curve = get_curve(name)
+        old_side = self._layout.side
+        ks = range(curve.min_iteration, curve.max_iteration + 1)
+        k = min(ks, key=lambda j: (abs(math.log(curve.side(j) / old_side)), -curve.side(j)))
+        self._relayout(name, k)
+
+    @_public("start")
+    def set_start(self, x: int, y: int) -> None:
+        cx, cy, wp = self._cell(x, y, "start")
+        if self._run.head[wp]:
+            raise UserError(f"start: cell ({cx}, {cy}) is blocked; free it first or pick another")
+        if wp == self._start:
+            return
+        self._start = wp
+        self._new_run()
+        self._changed(scenario=True)
+
+    # -- scenarios and files ----------------------------------------------------------------
+    def static_names(self) -> list[str]:
+        with self.lock:
+            try:
+                return sorted(p.stem for p in self.static_dir.glob("*.json") if p.is_file())
+            except OSError:
+                return []
+
+    @_public("load")
+    def load_static(self, name: str) -> None:
+        names = self.static_names()
+        if not isinstance(name, str) or name not in names:
+            raise UserError(f"load: no static scenario {name!r}; choose one of {', '.join(names)}")
+        path = self.static_dir / f"{name}.json"
+        try:
+            sc = load_scenario(path)
+        except ScenarioError as e:
+            raise UserError(f"load {name}: {e}") from None
+        self._install(sc)
+        self._changed(scenario=True)
+
+    @_public("upload")
+    def load_upload(self, filename: str, content: bytes) -> None:
+        if not isinstance(filename, str) or not filename:
+            raise UserError("upload: the file has no name")
+        if isinstance(content, (bytearray, memoryview)):
+            content = bytes(content)
+        if not isinstance(content, bytes):
+            raise UserError(f"upload: expected the file's bytes, got {type(content).__name__}")
+        if len(content) > MAX_UPLOAD:
+            raise UserError(f"upload: {Path(filename).name} is larger than {MAX_UPLOAD >> 20} MB")
+        if not content.strip():
+            raise UserError(f"upload: {Path(filename).name} is empty")
+        sc = self._parse_file(filename, content, self.static_dir, "upload", trusted=False)
+        self._install(sc)
+        self._changed(scenario=True)
+
+    def _scenario_dict(self, *, lists: bool = True) -> dict:
+        """The current map as a scenario: shapes stay shapes (so a later iteration change
+        re-rasterises them) unless a shape cell was erased by hand or covers the start,
+        then every blocked cell.  With ``lists=False`` the cells stay an (k, 2) array, so
+        the caller can turn them into lists after releasing the lock."""
+        layers, layout = self._layers, self._layout
+        at_start = layout.flat[self._start]
+        erased = (layers.hand < 0) & layers.shape_grid
+        erased.ravel()[at_start] |= bool(layers.grid().ravel()[at_start])
+        obstacles: dict[str, Any] = {}
+        if layers.shapes and not erased.any():
+            obstacles["shapes"] = [msgspec.to_builtins(shape) for shape in layers.shapes]
+            extra = (layers.hand > 0) & ~layers.shape_grid
+        else:
+            extra = layers.grid()
+            extra.ravel()[at_start] = False
+        ys, xs = np.nonzero(extra)
+        if len(xs):
+            cells = np.stack([xs, ys], axis=1)
+            obstacles["cells"] = cells.tolist() if lists else cells
+        return {
+            "name": self._name,
+            "description": self._description,
+            "curve": layout.curve,
+            "iteration": layout.iteration,
+            "start": self._start,
+            "obstacles": obstacles,
+        }
+
+    @staticmethod
+    def _with_lists(d: dict) -> dict:
+        cells = d["obstacles"].get("cells")
+        if isinstance(cells, np.ndarray):
+            d["obstacles"]["cells"] = cells.tolist()
+        return d
+
+    def _autosave_bytes(self) -> bytes:
+        with self.lock:
+            d = self._scenario_dict(lists=False)
+        return msgspec.json.encode(self._with_lists(d))
+
+    def flush_autosave(self) -> None:
+        """Write a pending autosave now (tests, shutdown)."""
+        if self._autosaver is not None:
+            self._autosaver.flush()
+
+    def close(self) -> None:
+        """Stop a run in progress and write the autosave."""
+        with self.lock:
+            self._stop_bulk()
+        if self._autosaver is not None:
+            self._autosaver.close()
+
+    @_guarded("download")
+    def scenario_json(self) -> bytes:
+        """The current map as scenario JSON (validated: it loads back to the same map)."""
+        with self.lock:
+            d = self._scenario_dict(lists=False)
+        return parse_scenario(msgspec.json.encode(self._with_lists(d))).to_json()
+
+    @_guarded("download")
+    def run_json(self) -> bytes:
+        """The whole run computed so far: scenario, path, events, edits and metrics.
+        The arrays are copied under the lock and encoded after it is released."""
+        with self.lock:
+            run = self._run
+            total = run.total
+            lg = run.planner.log
+            kinds, cell, source, target = (
+                a.copy() for a in (lg.kind, lg.cell, lg.source, lg.target))
+            path = run.path_at(total)  # a prefix of an append-only buffer: stable
+            w = run.walk_to(total)
+            metrics = self._metrics(total, w.visits, w.detected, run.mask_at(total))
+            head = {
+                "scenario": self._scenario_dict(lists=False),
+                "curve": run.layout.curve,
+                "iteration": run.layout.iteration,
+                "side": run.layout.side,
+                "start": run.start,
+                "cursor": self._t,
+                "finished": run.finished,
+            }
+            cells = run.layout.cells
+            init = run.init_mask
+            edits = list(run.edits)
+        det = kinds == _DETECT
+        self._with_lists(head["scenario"])
+        doc = {
+            **head,
+            "path": path.tolist(),
+            "cells_of_path": cells[path].tolist(),
+            "first_visits": np.concatenate([[head["start"]], cell[kinds == _VISIT]]).tolist(),
+            "detected": cell[det].tolist(),
+            "detected_from": source[det].tolist(),
+            "events": {
+                "kinds": [k.name.lower() for k in EventKind],
+                "kind": kinds.tolist(),
+                "cell": cell.tolist(),
+                "source": source.tolist(),
+                "target": target.tolist(),
+            },
+            "initial_blocked": np.flatnonzero(init).tolist(),
+            "edits": [
+                {"t": e.t, "blocked": e.idx[e.vals].tolist(), "freed": e.idx[~e.vals].tolist()}
+                for e in edits
+            ],
+            "metrics": metrics,
+        }
+        return msgspec.json.encode(doc)
+
+    @_guarded("download")
+    def path_csv(self) -> bytes:
+        """step,waypoint,x,y for every point of the path computed so far."""
+        with self.lock:
+            run = self._run
+            path = run.path_at(run.total)
+            cells = run.layout.cells
+        table = np.column_stack([np.arange(len(path)), path, cells[path]])
+        body = "\n".join(",".join(map(str, row)) for row in table.tolist())
+        return ("step,waypoint,x,y\n" + body + "\n").encode()
+
+    # -- the planner ------------------------------------------------------------------------
+    def _forward(self, n: int) -> None:
+        """Move the cursor n events on: through recorded events, then the live planner."""
+        run = self._run
+        if self._t < run.total:
+            k = min(n, run.total - self._t)
+            self._t += k
+            n -= k
+        if n > 0 and self._t == run.total and not run.finished:
+            run.advance(n)
+            self._t = run.total
+
+    @_public("step")
+    def step(self, n: int = 1) -> None:
+        k = _integer(n, "step: n")
+        if k < 1:
+            raise UserError(f"step: n must be at least 1, got {k}")
+        self._pause_if_running()
+        before = (self._t, self._mode)
+        self._forward(k)
+        self._settle()
+        if (self._t, self._mode) != before:
+            self._version += 1
+
+    @_public("play")
+    def play(self) -> None:
+        run = self._run
+        if self._mode == Mode.RUNNING or (self._t == run.total and run.finished):
+            return
+        self._mode = Mode.RUNNING
+        self._acc = 0.0
+        self._version += 1
+
+    @_public("pause")
+    def pause(self) -> None:
+        self._pause_if_running()
+
+    @_public("reset")
+    def reset(self) -> None:
+        """A fresh run on the current map (online edits included), at t=0."""
+        self._new_run()
+        self._version += 1
+
+    @_public("tick")
+    def tick(self, dt: float) -> None:
+        d = _num(dt, "tick: dt")
+        if d < 0:
+            raise UserError(f"tick: dt must be >= 0, got {d:g}")
+        if self._mode != Mode.RUNNING or self._bulk is not None:
+            return
+        self._acc += self._speed * min(d, MAX_TICK_DT)
+        n = int(self._acc)
+        if n <= 0:
+            return
+        self._acc -= n
+        self._forward(n)
+        run = self._run
+        if self._t == run.total and run.finished:
+            self._mode = Mode.FINISHED
+        self._version += 1
+
+    @_public("scrub")
+    def scrub(self, t: int) -> None:
+        k = _integer(t, "scrub: t")
+        total = self._run.total
+        if not 0 <= k <= total:
+            raise UserError(f"scrub: t={k} is outside 0..{total}")
+        if k == self._t:
+            return
+        self._pause_if_running()
+        self._t = k
+        self._settle()
+        self._version += 1
+
+    @_public("speed")
+    def set_speed(self, steps_per_second: float) -> None:
+        v = _num(steps_per_second, "speed")
+        if not SPEED_MIN <= v <= SPEED_MAX:
+            raise UserError(
+                f"speed: {v:g} is outside {SPEED_MIN:g}..{SPEED_MAX:g} steps per second")
+        if v != self._speed:
+            self._speed = v
+            self._version += 1
+
+    def run_to_end(self, progress: Callable[[float], None] | None = None,
+                   cancel: threading.Event | None = None) -> None:
+        """Run the live planner to the end in chunks, in the caller's thread, releasing the
+        lock between chunks so other tabs stay served.  ``progress(f)`` gets the covered
+        fraction of the reachable cells; ``cancel.set()``, pause(), an edit or a reset stop
+        it (the run stays paused where it got to)."""
+        token = object()
+        try:
+            with self.lock:
+                run = self._run
+                self._t = run.total
+                if run.finished:
+                    self._settle()
+                    self._version += 1
+                    done = True
+                else:
+                    self._bulk = token
+                    self._mode = Mode.RUNNING
+                    self._version += 1
+                    done = False
+                reach = max(1, run.reachable(run.stamp_at(run.total), run.head))
+            self._notify()
+            chunk, last_note = 4096, 0.0
+            while not done:
+                with self.lock:
+                    if self._bulk is not token or self._run is not run:
+                        return  # paused, edited, reset or replaced meanwhile
+                    if cancel is not None and cancel.is_set():
+                        self._bulk = None
+                        self._settle()
+                        self._version += 1
+                        break
+                    t0 = time.perf_counter()
+                    run.advance(chunk)
+                    self._t = run.total
+                    spent = time.perf_counter() - t0
+                    chunk = int(min(1 << 20, max(1024, chunk * (0.05 / max(spent, 1e-4)))))
+                    done = run.finished
+                    if done:
+                        self._bulk = None
+                        self._mode = Mode.FINISHED
+                    self._version += 1
+                    frac = min(1.0, run.unique_at(run.total) / reach)
+                time.sleep(0.001)  # let waiting tabs take the lock between chunks
+                now = time.monotonic()
+                if done or now - last_note > 0.2:
+                    last_note = now
+                    self._notify()
+                if progress is not None:
+                    try:
+                        progress(1.0 if done else frac)
+                    except Exception:
+                        log.exception("run_to_end: progress callback failed")
+            self._notify()
+        except UserError:
+            raise
+        except Exception as e:
+            log.exception("run_to_end failed")
+            with self.lock:
+                if self._bulk is token:
+                    self._bulk = None
+                    self._settle()
+            raise UserError(f"run to end: internal error ({type(e).__name__}: {e})") from e
+        finally:
+            with self.lock:
+                if self._bulk is token:
+                    self._bulk = None
+
+    # -- read-only conveniences for the view -------------------------------------------------
+    @property
+    def mode(self) -> Mode:
+        with self.lock:
+            return self._mode
+
+    @property
+    def busy(self) -> bool:
+        with self.lock:
+            return self._bulk is not None
+
+    def waypoint_at(self, x: int, y: int) -> int:
+        """The waypoint index of cell (x, y); UserError outside the grid."""
+        with self.lock:
+            return self._cell(x, y, "cell")[2]
