@@ -3,6 +3,8 @@
     sfc-viewer [serve] [--host H] [--port P] [--scenario FILE]   the live viewer
     sfc-viewer run SCENARIO [--curve C] [--iteration K] [--start S] [--json]
     sfc-viewer bench [--iterations 6,8,10] [--fractions 0,0.3] [--repeat 3]
+    sfc-viewer sweep --curve C,... --strategy S,... --iteration 5 --blocked 0:0.4:0.05
+                     --clustering 0,0.5 --runs 50 --seed 1 [--workers N | --scheduler URL] -o F
 
 Bad input gets one line on stderr that names the field, and exit code 2; never a traceback.
 """
@@ -62,6 +64,32 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from app.sweep_cli import parse_names, parse_range, run_cli
+    from sfc_core.strategies import STRATEGIES
+    from sfc_core.sweep import SweepSpec
+
+    try:
+        spec = SweepSpec(
+            curves=parse_names(args.curve, "--curve", list(CURVES)),
+            strategies=parse_names(args.strategy, "--strategy", list(STRATEGIES)),
+            iterations=tuple(int(v) for v in parse_range(args.iteration, "--iteration")),
+            blocked=parse_range(args.blocked, "--blocked"),
+            clusterings=parse_range(args.clustering, "--clustering"),
+            runs=args.runs, seed=args.seed)
+        if args.workers is not None and args.workers < 1:
+            raise ValueError("--workers: must be at least 1")
+        return run_cli(spec, Path(args.output), workers=args.workers,
+                       scheduler=args.scheduler, force=args.force, quiet=args.quiet)
+    except ValueError as exc:
+        message = str(exc)
+        for field in ("blocked", "clustering", "runs", "seed", "iteration", "curve",
+                      "strategy", "scheduler"):
+            if message.startswith(field + ":"):
+                message = "--" + message
+        return _fail(message)
+
+
 def _cmd_serve(args: argparse.Namespace) -> int:
     try:
         from app.viewer import serve
@@ -101,12 +129,28 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--fractions", default="0,0.3")
     bench.add_argument("--repeat", type=int, default=3)
     bench.add_argument("--curve", choices=sorted(CURVES), default="hilbert")
+
+    sweep = sub.add_parser("sweep", help="paired sweep over curves, strategies and density")
+    sweep.add_argument("--curve", default="hilbert,boustrophedon", help="comma-separated")
+    sweep.add_argument("--strategy", default="paper", help="comma-separated")
+    sweep.add_argument("--iteration", default="5", help="list or start:stop:step")
+    sweep.add_argument("--blocked", default="0:0.4:0.1", help="fractions: list or range")
+    sweep.add_argument("--clustering", default="0", help="list or range, each in [0, 1)")
+    sweep.add_argument("--runs", type=int, default=10, help="maps per setting")
+    sweep.add_argument("--seed", type=int, default=0)
+    where = sweep.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, help="processes (default: every core)")
+    where.add_argument("--scheduler", help="Dask scheduler address, tcp://HOST:PORT")
+    sweep.add_argument("-o", "--output", required=True, help="CSV file to write")
+    sweep.add_argument("--force", action="store_true", help="overwrite existing output")
+    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    handler = {"run": _cmd_run, "bench": _cmd_bench}.get(args.command, _cmd_serve)
+    handler = {"run": _cmd_run, "bench": _cmd_bench, "sweep": _cmd_sweep}.get(args.command,
+                                                                          _cmd_serve)
     try:
         return handler(args)
     except KeyboardInterrupt:
