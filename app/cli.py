@@ -36,7 +36,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
                                   start=args.start)
     except ScenarioError as exc:
         return _fail(str(exc))
-    result = run_scenario(scenario)
+    result = run_scenario(scenario, strategy=args.strategy)
     if args.json:
         json.dump(result.to_json_dict(), sys.stdout, separators=(",", ":"))
         sys.stdout.write("\n")
@@ -90,6 +90,31 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         return _fail(message)
 
 
+def _cmd_figure(args: argparse.Namespace) -> int:
+    from app.figures import draw_run
+    from sfc_core.runner import run_scenario
+    from sfc_core.scenario import ScenarioError, load_scenario
+
+    try:
+        result = run_scenario(load_scenario(Path(args.scenario)), strategy=args.strategy)
+        out = draw_run(result, Path(args.output), numbers=args.numbers)
+    except (ScenarioError, ValueError) as exc:
+        return _fail(str(exc))
+    print(f"wrote {out}", file=sys.stderr)
+    return 0
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from app.figures import plot_sweep
+
+    try:
+        out = plot_sweep(Path(args.results), Path(args.output), metric=args.metric)
+    except ValueError as exc:
+        return _fail(str(exc))
+    print(f"wrote {out}", file=sys.stderr)
+    return 0
+
+
 def _cmd_serve(args: argparse.Namespace) -> int:
     try:
         from app.viewer import serve
@@ -97,12 +122,15 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         # Until the viewer lands, show the default scenario headless.
         args.scenario = args.scenario or str(DEFAULT_SCENARIO)
         args.curve = args.iteration = args.start = None
+        args.strategy = "paper"
         args.json = False
         return _cmd_run(args)
     return serve(host=args.host, port=args.port, scenario=args.scenario)
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from sfc_core.strategies import STRATEGIES
+
     parser = argparse.ArgumentParser(
         prog="sfc-viewer",
         description="Online obstacle evasion on space-filling curves (Wakode & Sinha).",
@@ -122,6 +150,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--curve", choices=sorted(CURVES), help="override the scenario's curve")
     run.add_argument("--iteration", type=int, help="override the scenario's iteration")
     run.add_argument("--start", type=int, help="override the start waypoint")
+    run.add_argument("--strategy", choices=list(STRATEGIES), default="paper")
     run.add_argument("--json", action="store_true", help="print one JSON object")
 
     bench = sub.add_parser("bench", help="time curve generation and full planner runs")
@@ -129,6 +158,19 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--fractions", default="0,0.3")
     bench.add_argument("--repeat", type=int, default=3)
     bench.add_argument("--curve", choices=sorted(CURVES), default="hilbert")
+
+    figure = sub.add_parser("figure", help="a static figure of a run, in the paper's style")
+    figure.add_argument("scenario")
+    figure.add_argument("-o", "--output", required=True, help="out.svg, out.png or out.pdf")
+    figure.add_argument("--strategy", choices=list(STRATEGIES), default="paper")
+    figure.add_argument("--numbers", action=argparse.BooleanOptionalAction, default=None,
+                        help="waypoint numbers (default: on up to 8 x 8)")
+
+    plot = sub.add_parser("plot", help="plot a sweep: metric against density")
+    plot.add_argument("results", help="the sweep's CSV")
+    plot.add_argument("-o", "--output", required=True)
+    plot.add_argument("--metric", default="length",
+                      help="a metric column, e.g. length, moves, revisits, turns")
 
     sweep = sub.add_parser("sweep", help="paired sweep over curves, strategies and density")
     sweep.add_argument("--curve", default="hilbert,boustrophedon", help="comma-separated")
@@ -149,8 +191,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    handler = {"run": _cmd_run, "bench": _cmd_bench, "sweep": _cmd_sweep}.get(args.command,
-                                                                          _cmd_serve)
+    handler = {"run": _cmd_run, "bench": _cmd_bench, "sweep": _cmd_sweep,
+               "figure": _cmd_figure, "plot": _cmd_plot}.get(args.command, _cmd_serve)
     try:
         return handler(args)
     except KeyboardInterrupt:

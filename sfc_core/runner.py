@@ -37,6 +37,7 @@ class RunResult:
             "curve": self.curve,
             "iteration": self.iteration,
             "start": p.start,
+            "strategy": p.strategy,
             "cells": self.graph.cells.tolist(),
             "path": p.path.tolist(),
             "first_visits": p.first_visits.tolist(),
@@ -59,12 +60,12 @@ class RunResult:
 
 
 def run_blocked(curve: str, iteration: int, blocked: np.ndarray, start: int = 0,
-                name: str = "") -> RunResult:
+                name: str = "", strategy: str = "paper") -> RunResult:
     graph = graph_for(curve, iteration)
-    planner = plan(graph, blocked, start)
+    planner = plan(graph, blocked, start, strategy)
     return RunResult(name, curve, iteration, graph, planner, compute_metrics(planner))
 
 
-def run_scenario(scenario) -> RunResult:
+def run_scenario(scenario, strategy: str = "paper") -> RunResult:
     return run_blocked(scenario.curve, scenario.iteration, scenario.blocked_mask(),
-                       scenario.start, scenario.name)
+                       scenario.start, scenario.name, strategy)

@@ -1,0 +1,149 @@
+"""Static figures in the paper's style (``sfc-viewer figure``) and sweep plots
+(``sfc-viewer plot``), with matplotlib, the optional ``[figures]`` extra.
+
+A figure shows what the paper's Fig. "normal" shows: the grid, G faint, the SFC, the modified
+path bold, the blocked cells shaded with the detected ones marked, and the waypoint numbers at
+small iterations.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from sfc_core.runner import RunResult
+
+FORMATS = (".svg", ".png", ".pdf")
+
+
+def _pyplot():
+    try:
+        import matplotlib
+    except ImportError:
+        raise ValueError("figure: needs matplotlib; pip install 'sfc-viewer[figures]'") from None
+    matplotlib.use("Agg")  # files only: never a window, never a display
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _check_output(out: Path) -> None:
+    if out.suffix.lower() not in FORMATS:
+        raise ValueError(f"-o: {out.name} must end in {', '.join(FORMATS)}")
+    if not out.parent.exists():
+        raise ValueError(f"-o: folder {out.parent} does not exist")
+
+
+def draw_run(result: RunResult, out: Path, *, numbers: bool | None = None) -> Path:
+    """Write a figure of a finished run; numbers default to on at iterations <= 3."""
+    _check_output(out)
+    plt = _pyplot()
+    from matplotlib.collections import LineCollection
+    from matplotlib.patches import Rectangle
+
+    graph, planner = result.graph, result.planner
+    cells = graph.cells
+    side = int(cells.max()) + 1
+    centres = cells + 0.5
+    blocked = planner.blocked
+    detected = planner.detected
+    numbers = (side <= 8) if numbers is None else numbers
+    size = 6.0 if side <= 16 else 8.0
+    fig, ax = plt.subplots(figsize=(size, size))
+    ax.set_aspect("equal")
+    ax.set_xlim(0, side)
+    ax.set_ylim(0, side)
+    ax.set_xticks([])
+    ax.set_yticks([])
+    for v in np.flatnonzero(blocked):
+        x, y = cells[v]
+        ax.add_patch(Rectangle((x, y), 1, 1, facecolor="#8d6e63" if detected[v] else "#bcaaa4",
+                               edgecolor="none", zorder=1))
+        if detected[v]:
+            ax.plot([x + 0.2, x + 0.8], [y + 0.2, y + 0.8], color="#3e2723", lw=1, zorder=2)
+            ax.plot([x + 0.2, x + 0.8], [y + 0.8, y + 0.2], color="#3e2723", lw=1, zorder=2)
+    if side <= 64:
+        grid = np.arange(side + 1)
+        ax.vlines(grid, 0, side, color="#e0e0e0", lw=0.5, zorder=0)
+        ax.hlines(grid, 0, side, color="#e0e0e0", lw=0.5, zorder=0)
+        e = graph.edges
+        ax.add_collection(LineCollection(np.stack([centres[e[:, 0]], centres[e[:, 1]]], 1),
+                                         colors="#cfd8dc", linewidths=0.4, zorder=0.5))
+    ax.plot(centres[:, 0], centres[:, 1], color="#90caf9", lw=1.0, zorder=3,
+            label=f"{result.curve} curve")
+    path = centres[planner.path]
+    ax.plot(path[:, 0], path[:, 1], color="#c62828", lw=2.4 if side <= 32 else 1.2, zorder=4,
+            solid_capstyle="round", label="modified path")
+    ax.plot(*centres[planner.start], "o", color="#2e7d32", ms=8, zorder=5, label="start")
+    ax.plot(*centres[planner.current], "s", color="#000000", ms=6, zorder=5, label="end")
+    if numbers:
+        for v, (x, y) in enumerate(centres):
+            ax.text(x, y - 0.28, str(v), ha="center", va="center", fontsize=7, zorder=6,
+                    color="#37474f")
+    m = result.metrics
+    ax.set_title(f"{result.name}\n{result.curve} iteration {result.iteration}, "
+                 f"{planner.strategy}: {m.moves} moves, {m.unique} cells, "
+                 f"{m.detected} detected", fontsize=10)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.02), ncol=4, fontsize=8,
+              frameon=False)
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+    return out
+
+
+def read_rows(path: Path) -> list[dict]:
+    try:
+        with open(path, newline="") as f:
+            rows = list(csv.DictReader(f))
+    except FileNotFoundError:
+        raise ValueError(f"results: {path} does not exist") from None
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise ValueError(f"results: cannot read {path}: {exc}") from None
+    need = {"curve", "strategy", "iteration", "blocked_fraction", "clustering", "error"}
+    if not rows or not need <= set(rows[0]):
+        raise ValueError(f"results: {path} is not a sweep CSV (needs {', '.join(sorted(need))})")
+    return rows
+
+
+def plot_sweep(csv_path: Path, out: Path, *, metric: str = "length") -> Path:
+    """Metric against density, one line per curve and strategy, a band of +- 1 sd; one panel
+    per iteration and clustering."""
+    _check_output(out)
+    rows = [r for r in read_rows(csv_path) if not r["error"]]
+    if not rows:
+        raise ValueError(f"results: {csv_path} has no successful rows")
+    if metric not in rows[0]:
+        raise ValueError(f"--metric: {metric!r} is not a column of {csv_path.name}")
+    plt = _pyplot()
+    panels = sorted({(int(r["side"]), float(r["clustering"])) for r in rows})
+    curves = sorted({r["curve"] for r in rows})
+    strategies = sorted({r["strategy"] for r in rows})
+    colour = {c: plt.get_cmap("tab10")(i % 10) for i, c in enumerate(curves)}
+    dash = {s: ("-", "--", ":", "-.")[i % 4] for i, s in enumerate(strategies)}
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.5 * len(panels), 4.2), squeeze=False)
+    for ax, (side, clus) in zip(axes[0], panels):
+        series: dict[tuple, dict[float, list[float]]] = defaultdict(lambda: defaultdict(list))
+        for r in rows:
+            if int(r["side"]) == side and float(r["clustering"]) == clus:
+                series[(r["curve"], r["strategy"])][float(r["blocked_fraction"])].append(
+                    float(r[metric]))
+        for (curve, strategy), pts in sorted(series.items()):
+            xs = np.array(sorted(pts))
+            mean = np.array([np.mean(pts[v]) for v in xs])
+            sd = np.array([np.std(pts[v], ddof=1) if len(pts[v]) > 1 else 0.0 for v in xs])
+            ax.plot(xs, mean, marker="o", ms=3, color=colour[curve], ls=dash[strategy],
+                    label=f"{curve} / {strategy}")
+            ax.fill_between(xs, mean - sd, mean + sd, color=colour[curve], alpha=0.08)
+        ax.set_title(f"{side} x {side} cells, clustering {clus:g} (mean +- sd)", fontsize=10)
+        ax.set_xlabel("blocked fraction")
+        ax.set_ylabel(metric)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+    return out
