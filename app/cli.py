@@ -108,7 +108,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from app.figures import plot_sweep
 
     try:
-        out = plot_sweep(Path(args.results), Path(args.output), metric=args.metric)
+        out = plot_sweep(Path(args.results), Path(args.output), metric=args.metric, x=args.x)
     except ValueError as exc:
         return _fail(str(exc))
     print(f"wrote {out}", file=sys.stderr)
@@ -171,6 +171,8 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("-o", "--output", required=True)
     plot.add_argument("--metric", default="length",
                       help="a metric column, e.g. length, moves, revisits, turns")
+    plot.add_argument("--x", choices=["fraction", "count"], default="fraction",
+                      help="density as the blocked fraction or the number of blocked cells")
 
     sweep = sub.add_parser("sweep", help="paired sweep over curves, strategies and density")
     sweep.add_argument("--curve", default="hilbert,boustrophedon", help="comma-separated")

@@ -109,9 +109,13 @@ def read_rows(path: Path) -> list[dict]:
     return rows
 
 
-def plot_sweep(csv_path: Path, out: Path, *, metric: str = "length") -> Path:
-    """Metric against density, one line per curve and strategy, a band of +- 1 sd; one panel
-    per iteration and clustering."""
+def plot_sweep(csv_path: Path, out: Path, *, metric: str = "length",
+               x: str = "fraction") -> Path:
+    """Metric against density (``x``: the blocked fraction, or the number of blocked cells as
+    in the authors' experiment), one line per curve and strategy, a band of +- 1 sd; one
+    panel per grid size and clustering."""
+    if x not in ("fraction", "count"):
+        raise ValueError(f"--x: {x!r} must be fraction or count")
     _check_output(out)
     rows = [r for r in read_rows(csv_path) if not r["error"]]
     if not rows:
@@ -129,8 +133,10 @@ def plot_sweep(csv_path: Path, out: Path, *, metric: str = "length") -> Path:
         series: dict[tuple, dict[float, list[float]]] = defaultdict(lambda: defaultdict(list))
         for r in rows:
             if int(r["side"]) == side and float(r["clustering"]) == clus:
-                series[(r["curve"], r["strategy"])][float(r["blocked_fraction"])].append(
-                    float(r[metric]))
+                xv = float(r["blocked_fraction"])
+                if x == "count":
+                    xv = round(xv * int(r["cells"]))
+                series[(r["curve"], r["strategy"])][xv].append(float(r[metric]))
         for (curve, strategy), pts in sorted(series.items()):
             xs = np.array(sorted(pts))
             mean = np.array([np.mean(pts[v]) for v in xs])
@@ -139,7 +145,7 @@ def plot_sweep(csv_path: Path, out: Path, *, metric: str = "length") -> Path:
                     label=f"{curve} / {strategy}")
             ax.fill_between(xs, mean - sd, mean + sd, color=colour[curve], alpha=0.08)
         ax.set_title(f"{side} x {side} cells, clustering {clus:g} (mean +- sd)", fontsize=10)
-        ax.set_xlabel("blocked fraction")
+        ax.set_xlabel("blocked fraction" if x == "fraction" else "blocked cells")
         ax.set_ylabel(metric)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, ncol=2)
