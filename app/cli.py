@@ -3,6 +3,9 @@
     sfc-viewer [serve] [--host H] [--port P] [--scenario FILE]   the live viewer
     sfc-viewer run SCENARIO [--curve C] [--iteration K] [--start S] [--json]
     sfc-viewer bench [--iterations 6,8,10] [--fractions 0,0.3] [--repeat 3]
+    sfc-viewer iteration --side L --radius S
+    sfc-viewer figure SCENARIO -o out.svg|out.png [--strategy S] [--numbers]
+    sfc-viewer plot results.csv -o plot.png [--metric M] [--x fraction|count]
     sfc-viewer sweep --curve C,... --strategy S,... --iteration 5 --blocked 0:0.4:0.05
                      --clustering 0,0.5 --runs 50 --seed 1 [--workers N | --scheduler URL] -o F
 
@@ -115,6 +118,28 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_iteration(args: argparse.Namespace) -> int:
+    from sfc_core.sensing import half_diagonal, min_iteration, paper_iteration
+
+    try:
+        k = min_iteration(args.side, args.radius, base=3 if args.curve == "peano" else 2)
+        printed = paper_iteration(args.side, args.radius)
+    except ValueError as exc:
+        return _fail("--" + str(exc))
+    base = 3 if args.curve == "peano" else 2
+    print(f"least iteration: {k} (cell half-diagonal "
+          f"{half_diagonal(args.side, k, base):.6g} <= radius {args.radius:g})")
+    if base == 2:
+        if printed is None:
+            print("the paper's Eq. (1) as printed: undefined (L / (s sqrt 2) <= 1)")
+        else:
+            note = "" if printed == k else (
+                f"; too coarse: half-diagonal {half_diagonal(args.side, printed):.6g} > "
+                f"{args.radius:g}" if printed < k else "")
+            print(f"the paper's Eq. (1) as printed: {printed}{note}")
+    return 0
+
+
 def _cmd_serve(args: argparse.Namespace) -> int:
     try:
         from app.viewer import serve
@@ -174,6 +199,11 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--x", choices=["fraction", "count"], default="fraction",
                       help="density as the blocked fraction or the number of blocked cells")
 
+    it = sub.add_parser("iteration", help="least iteration for a sensing radius (Eq. 1)")
+    it.add_argument("--side", type=float, required=True, help="side L of the square region")
+    it.add_argument("--radius", type=float, required=True, help="sensing radius s")
+    it.add_argument("--curve", choices=sorted(CURVES), default="hilbert")
+
     sweep = sub.add_parser("sweep", help="paired sweep over curves, strategies and density")
     sweep.add_argument("--curve", default="hilbert,boustrophedon", help="comma-separated")
     sweep.add_argument("--strategy", default="paper", help="comma-separated")
@@ -194,7 +224,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     handler = {"run": _cmd_run, "bench": _cmd_bench, "sweep": _cmd_sweep,
-               "figure": _cmd_figure, "plot": _cmd_plot}.get(args.command, _cmd_serve)
+               "figure": _cmd_figure, "plot": _cmd_plot,
+               "iteration": _cmd_iteration}.get(args.command, _cmd_serve)
     try:
         return handler(args)
     except KeyboardInterrupt:

@@ -86,3 +86,12 @@ def test_bench_prints_a_json_table():
     assert all(r["plan_seconds"] > 0 for r in rows)
     bad = cli("bench", "--iterations", "12")
     assert bad.returncode == 2 and "--iterations" in bad.stderr
+
+
+def test_iteration_shows_both_forms_of_eq1():
+    out = cli("iteration", "--side", str(5 * 2**0.5), "--radius", "1")
+    assert out.returncode == 0, out.stderr
+    assert "least iteration: 3" in out.stdout
+    assert "as printed: 2; too coarse" in out.stdout
+    bad = cli("iteration", "--side", "10", "--radius", "-1")
+    assert bad.returncode == 2 and "--radius" in bad.stderr and "Traceback" not in bad.stderr
