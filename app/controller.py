@@ -4,21 +4,11 @@ Everything the browser tabs do goes through ``Controller``; it never imports vis
 view asks for a ``Snapshot`` (everything it draws, at the timeline cursor t) and is told
 after each change (``subscribe``).
 
-The map.  The ground truth is built from two layers on the current lattice: the scenario's
-``shapes`` (rasterised at the current iteration) and a hand layer of cells forced blocked
-(+1) or forced free (-1) over them.  Clicks, rectangles, random clutter and whatever a file
-gives as indices, cells or a map go to the hand layer as *cells*, not waypoint indices, so
-switching curves keeps the same map.  The start cell is always free (rendered so, without
-being written into the layers).  ``set_random`` replaces every obstacle by seeded clutter.
-
-Changing the iteration re-rasterises the shapes and carries the hand layer over by area:
-refining, each cell's 2^d x 2^d children inherit it; coarsening (or moving between 2^k and
-3^k lattices on a curve change), a new cell is forced blocked when at least half of its
-area was forced blocked, else forced free when at least half was forced free, else it
-follows the shapes.  A start at waypoint 0 stays at waypoint 0 (the paper's agent starts
-where the curve does); any other start keeps its place (the lowest free waypoint on its
-area).  A curve change keeps the iteration when the base is the same, else takes the one
-whose grid side is nearest (8 x 8 Hilbert <-> 9 x 9 Peano).
+The map is a ``sfc_core.layers.MapLayers``: the scenario's shapes rasterised at the
+current iteration, and a hand layer of cells over them.  Clicks, rectangles, random clutter
+and everything a file gives as indices, cells or a map go to the hand layer as *cells*, not
+waypoint indices, so switching curves keeps the same map, and changing the iteration carries
+it over by area.
 
 The run.  One ``OnlineEvasionPlanner`` runs live; its event log is the timeline.  The state
 at t (V, O, c, p, R, A(V,G) - O) is read off the log's first t events: visit counts and O
@@ -63,7 +53,8 @@ import numpy as np
 from sfc_core.curves import CURVES, check_iteration, curve_cells, get_curve
 from sfc_core.grid import CellGraph, index_grid
 from sfc_core.metrics import compute_metrics, count_turns, path_length
-from sfc_core.obstacles import random_mask, rasterize_shape
+from sfc_core.layers import MapLayers
+from sfc_core.obstacles import random_mask
 from sfc_core.planner import EventKind, OnlineEvasionPlanner
 from sfc_core.runner import graph_for
 from sfc_core.scenario import (
@@ -208,92 +199,6 @@ def _layout(curve: str, iteration: int) -> _Layout:
 
 
 # --------------------------------------------------------------------------- map layers
-
-
-def _area_fraction(grid: np.ndarray, new_side: int) -> np.ndarray:
-    """Fraction of each cell of a new_side lattice covered by True cells of ``grid``
-    (both lattices cover the unit square)."""
-    side = grid.shape[0]
-    g = grid.astype(np.float64)
-    if new_side == side:
-        return g
-    if new_side % side == 0:
-        r = new_side // side
-        return np.repeat(np.repeat(g, r, axis=0), r, axis=1)
-    if side % new_side == 0:
-        r = side // new_side
-        return g.reshape(new_side, r, new_side, r).mean(axis=(1, 3))
-    # General case (2^k <-> 3^j): separable overlap weights, rows summing to 1.
-    lo_new = np.arange(new_side)[:, None] / new_side
-    lo_old = np.arange(side)[None, :] / side
-    overlap = np.clip(
-        np.minimum(lo_new + 1 / new_side, lo_old + 1 / side) - np.maximum(lo_new, lo_old), 0, None
-    ) * new_side
-    return overlap @ g @ overlap.T
-
-
-@dataclass(frozen=True, eq=False)
-class _Layers:
-    """shapes rasterised on the lattice, and a hand layer: +1 blocked, -1 free, 0 = shapes."""
-
-    shapes: tuple
-    shape_grid: np.ndarray  # (side, side) bool, [y, x]
-    hand: np.ndarray  # (side, side) int8
-
-    @staticmethod
-    def rasterise(shapes: tuple, side: int) -> np.ndarray:
-        grid = np.zeros((side, side), dtype=bool)
-        for s in shapes:
-            grid |= rasterize_shape(s, (side, side))
-        return grid
-
-    def grid(self) -> np.ndarray:
-        return np.where(self.hand == 0, self.shape_grid, self.hand > 0)
-
-    def render(self, layout: _Layout, start: int | None = None) -> np.ndarray:
-        """The waypoint mask; the start is always free (a shape may cover it, the agent
-        is there all the same), without writing that into the layers, so it does not
-        travel with them to other iterations."""
-        mask = self.grid().ravel()[layout.flat]
-        if start is not None:
-            mask[start] = False
-        return mask
-
-    def with_cells(self, flat_idx: np.ndarray, blocked: bool) -> _Layers:
-        hand = self.hand.copy()
-        hv = hand.ravel()
-        if blocked:
-            hv[flat_idx] = 1
-        else:
-            hv[flat_idx] = np.where(self.shape_grid.ravel()[flat_idx], -1, 0)
-        return dataclasses.replace(self, hand=hand)
-
-    def matching(self, mask: np.ndarray, layout: _Layout, start: int) -> _Layers:
-        """The same layers with the hand layer changed so they render to ``mask``."""
-        cur = self.grid().ravel()
-        want = np.zeros_like(cur)
-        want[layout.flat] = mask
-        want[layout.flat[start]] = cur[layout.flat[start]]  # render() frees it anyway
-        on = np.flatnonzero(want & ~cur)
-        off = np.flatnonzero(~want & cur)
-        out = self.with_cells(on, True) if on.size else self
-        return out.with_cells(off, False) if off.size else out
-
-    def free_cells(self, layout: _Layout, waypoints: np.ndarray) -> _Layers:
-        """Force the given waypoints free wherever the layers block them."""
-        flat = layout.flat[waypoints]
-        hit = flat[self.grid().ravel()[flat]]
-        return self.with_cells(hit, False) if hit.size else self
-
-    def carried(self, new_side: int) -> _Layers:
-        """Shapes re-rasterised and the hand layer carried over by area (module docstring)."""
-        eps = 1e-9
-        f_on = _area_fraction(self.hand > 0, new_side)
-        f_off = _area_fraction(self.hand < 0, new_side)
-        hand = np.zeros((new_side, new_side), dtype=np.int8)
-        hand[f_off >= 0.5 - eps] = -1
-        hand[f_on >= 0.5 - eps] = 1
-        return _Layers(self.shapes, self.rasterise(self.shapes, new_side), hand)
 
 
 # --------------------------------------------------------------------------- the timeline
@@ -848,12 +753,10 @@ class Controller:
     def _install(self, sc: Scenario) -> None:
         """Make ``sc`` the scenario (all computed before anything is replaced)."""
         layout = _layout(sc.curve, sc.iteration)
-        shapes = tuple(sc.obstacles.shapes)
-        shape_grid = _Layers.rasterise(shapes, layout.side)
         full = np.zeros(layout.side * layout.side, dtype=bool)
         full[layout.flat] = sc.blocked_mask()
-        hand = np.where(full & ~shape_grid.ravel(), 1, 0).astype(np.int8).reshape(shape_grid.shape)
-        layers = _Layers(shapes, shape_grid, hand)
+        layers = MapLayers.from_blocked(sc.obstacles.shapes,
+                                        full.reshape(layout.side, layout.side))
         start = int(sc.start)
         mask = layers.render(layout, start)
         run = _Run(layout, mask, start)
@@ -1046,7 +949,7 @@ class Controller:
 
     # -- editing --------------------------------------------------------------------------
     def _edit(self, action: str,
-              make: Callable[[_Layers, np.ndarray, np.ndarray], _Layers]) -> None:
+              make: Callable[[MapLayers, np.ndarray, np.ndarray], MapLayers]) -> None:
         """Apply an obstacle edit: online from t when paused (only unsensed cells matter),
         else a fresh run at t=0.  ``make(layers, shown, visited)`` returns the new layers,
         raising UserError before anything changes."""
@@ -1163,7 +1066,7 @@ class Controller:
     def clear_obstacles(self) -> None:
         def make(layers, shown, visited):
             side = self._layout.side
-            return _Layers((), np.zeros((side, side), bool), np.zeros((side, side), np.int8))
+            return MapLayers((), np.zeros((side, side), bool), np.zeros((side, side), np.int8))
 
         self._edit("clear", make)
 
@@ -1192,7 +1095,7 @@ class Controller:
             side = layout.side
             hand = np.zeros(side * side, np.int8)
             hand[layout.flat[mask]] = 1
-            return _Layers((), np.zeros((side, side), bool), hand.reshape(side, side))
+            return MapLayers((), np.zeros((side, side), bool), hand.reshape(side, side))
 
         self._edit("random", make)
 
