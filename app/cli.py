@@ -4,6 +4,7 @@
     sfc-viewer run SCENARIO [--curve C] [--iteration K] [--start S] [--json]
     sfc-viewer bench [--iterations 6,8,10] [--fractions 0,0.3] [--repeat 3]
     sfc-viewer iteration --side L --radius S
+    sfc-viewer refine SCENARIO [--max-iteration K] [--json]
     sfc-viewer figure SCENARIO -o out.svg|out.png [--strategy S] [--numbers]
     sfc-viewer plot results.csv -o plot.png [--metric M] [--x fraction|count]
     sfc-viewer sweep --curve C,... --strategy S,... --iteration 5 --blocked 0:0.4:0.05
@@ -118,6 +119,33 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_refine(args: argparse.Namespace) -> int:
+    from sfc_core.refine import refine
+    from sfc_core.scenario import ScenarioError, load_scenario
+
+    try:
+        rows = refine(load_scenario(Path(args.scenario)), args.max_iteration)
+    except (ScenarioError, ValueError) as exc:
+        message = str(exc)
+        return _fail("--max-iteration" + message[len("max_iteration"):]
+                     if message.startswith("max_iteration") else message)
+    if args.json:
+        json.dump([r.as_dict() for r in rows], sys.stdout)
+        sys.stdout.write("\n")
+        return 0
+    print(f"{'iteration':>9} {'cells':>9} {'sealed area':>12} {'moves':>9} {'coverage':>9}")
+    for r in rows:
+        print(f"{r.iteration:>9} {r.cells:>9} {r.sealed_area:>12.6f} {r.moves:>9} "
+              f"{r.coverage:>8.1f}%")
+    last = rows[-1]
+    verdict = ("no sealed area left" if last.sealed_area == 0 else
+               "sealed area stopped falling: a finer grid does not open what is left"
+               if len(rows) > 1 and last.sealed_area >= rows[-2].sealed_area else
+               "reached the iteration limit")
+    print(verdict)
+    return 0
+
+
 def _cmd_iteration(args: argparse.Namespace) -> int:
     from sfc_core.sensing import half_diagonal, min_iteration, paper_iteration
 
@@ -199,6 +227,12 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--x", choices=["fraction", "count"], default="fraction",
                       help="density as the blocked fraction or the number of blocked cells")
 
+    ref = sub.add_parser("refine", help="raise the iteration until sealed pockets open")
+    ref.add_argument("scenario")
+    ref.add_argument("--max-iteration", type=int, default=None,
+                     help="highest iteration to try (default: the curve's limit)")
+    ref.add_argument("--json", action="store_true")
+
     it = sub.add_parser("iteration", help="least iteration for a sensing radius (Eq. 1)")
     it.add_argument("--side", type=float, required=True, help="side L of the square region")
     it.add_argument("--radius", type=float, required=True, help="sensing radius s")
@@ -225,7 +259,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     handler = {"run": _cmd_run, "bench": _cmd_bench, "sweep": _cmd_sweep,
                "figure": _cmd_figure, "plot": _cmd_plot,
-               "iteration": _cmd_iteration}.get(args.command, _cmd_serve)
+               "iteration": _cmd_iteration, "refine": _cmd_refine}.get(args.command, _cmd_serve)
     try:
         return handler(args)
     except KeyboardInterrupt:

@@ -26,6 +26,7 @@ class Metrics:
     length: float  # path length in world units (the region is the unit square)
     turns: int
     seconds: float  # planner wall time
+    sealed_area: float = 0.0  # free area (unit square) in free cells no route reaches
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -69,4 +70,13 @@ def compute_metrics(planner: OnlineEvasionPlanner, reachable: int | None = None)
         length=path_length(graph.centres, path),
         turns=count_turns(graph.centres, path),
         seconds=planner.seconds,
+        sealed_area=sealed_area(graph.n, n_blocked, reachable),
     )
+
+
+def sealed_area(n: int, blocked: int, reachable: int) -> float:
+    """The free area, as a share of the unit square, in free cells that no route from the
+    start reaches: a pocket sealed off by obstacles, or by a grid too coarse for a gap (the
+    paper's tight spaces).  The free slivers inside blocked cells are left out: they are the
+    rasterisation's cost at every iteration, shrink with each refinement, and are no pocket."""
+    return (n - blocked - reachable) / n

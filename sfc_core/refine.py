@@ -1,0 +1,75 @@
+"""Tight spaces: raise the iteration until the sealed pocket opens.
+
+The paper (Sec. IV-A, Fig. "inv"): "In a situation with tight spaces, certain reachable
+regions may get blocked due to the iteration of SFC used.  In such cases, the iteration of SFC
+can be increased.  This would yield a better approximation of the obstacle and hence better
+coverage."  ``refine`` steps the iteration up from the scenario's own, with the shapes
+re-rasterised and hand-given cells carried over by area (``layers.MapLayers``), until
+``sealed_area`` stops falling or the limit is reached.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .curves import curve_cells, get_curve
+from .grid import index_grid
+from .layers import MapLayers
+from .metrics import compute_metrics
+from .planner import plan
+from .runner import graph_for
+
+
+@dataclass(frozen=True)
+class RefineRow:
+    iteration: int
+    cells: int
+    sealed_area: float
+    moves: int
+    coverage: float
+    reachable: int
+
+    def as_dict(self) -> dict:
+        return self.__dict__.copy()
+
+
+class _Flat:
+    def __init__(self, cells: np.ndarray) -> None:
+        side = int(cells.max()) + 1
+        self.flat = cells[:, 1].astype(np.int64) * side + cells[:, 0]
+
+
+def _start_at(cells_from: np.ndarray, start: int, cells_to: np.ndarray) -> int:
+    """The waypoint of the new lattice that contains the old start cell's centre."""
+    side_from = int(cells_from.max()) + 1
+    side_to = int(cells_to.max()) + 1
+    x, y = (np.floor((cells_from[start] + 0.5) / side_from * side_to)).astype(int)
+    return int(index_grid(cells_to)[y, x])
+
+
+def refine(scenario, max_iteration: int | None = None, strategy: str = "paper") -> list[RefineRow]:
+    """The table of iteration against sealed area, moves and coverage."""
+    curve = get_curve(scenario.curve)
+    top = curve.max_iteration if max_iteration is None else max_iteration
+    if not scenario.iteration <= top <= curve.max_iteration:
+        raise ValueError(f"max_iteration: {top} is outside "
+                         f"{scenario.iteration}..{curve.max_iteration}")
+    cells0 = curve_cells(scenario.curve, scenario.iteration)
+    side0 = curve.side(scenario.iteration)
+    grid0 = np.zeros(side0 * side0, dtype=bool)
+    grid0[_Flat(cells0).flat] = scenario.blocked_mask()
+    layers = MapLayers.from_blocked(scenario.obstacles.shapes, grid0.reshape(side0, side0))
+    rows: list[RefineRow] = []
+    for k in range(scenario.iteration, top + 1):
+        cells = curve_cells(scenario.curve, k)
+        start = _start_at(cells0, scenario.start, cells)
+        blocked = layers.carried(curve.side(k)).render(_Flat(cells), start)
+        graph = graph_for(scenario.curve, k)
+        planner = plan(graph, blocked, start, strategy)
+        m = compute_metrics(planner, reachable=graph.reachable_count(start, blocked))
+        rows.append(RefineRow(k, graph.n, m.sealed_area, m.moves, m.coverage, m.reachable))
+        if len(rows) > 1 and rows[-1].sealed_area >= rows[-2].sealed_area - 1e-12:
+            break  # stopped falling
+    return rows

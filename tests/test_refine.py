@@ -1,0 +1,53 @@
+"""Tight spaces (the paper's Fig. "inv"): a pocket sealed at iteration 3 opens at 4."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from sfc_core.refine import refine
+from sfc_core.runner import run_scenario
+from sfc_core.scenario import load_scenario
+
+ROOT = Path(__file__).resolve().parent.parent
+STATIC = ROOT / "static_scenarios"
+
+
+def test_tight_space_pocket_opens_at_iteration_4():
+    sc = load_scenario(STATIC / "tight_space.json")
+    assert sc.iteration == 3
+    assert run_scenario(sc).metrics.sealed_area == pytest.approx(9 / 64)  # the 3 x 3 pocket
+    rows = refine(sc, max_iteration=6)
+    assert [r.iteration for r in rows] == [3, 4, 5]  # stops once it stops falling
+    assert rows[0].sealed_area == pytest.approx(9 / 64)
+    assert rows[1].sealed_area == 0 and rows[2].sealed_area == 0
+    assert rows[1].reachable > rows[0].reachable * 4  # the pocket joined the reachable area
+    assert all(r.coverage == 100.0 for r in rows)  # Lemma 1 at every iteration
+
+
+def test_a_true_enclosure_stays_sealed():
+    rows = refine(load_scenario(STATIC / "annulus.json"))
+    assert len(rows) == 2 and rows[0].sealed_area == rows[1].sealed_area > 0.1
+
+
+def test_hand_given_cells_are_carried_over_by_area():
+    rows = refine(load_scenario(STATIC / "example1.json"), max_iteration=4)
+    # 13 blocked cells of 64 become 52 of 256: the same area, so the same map.
+    assert rows[1].cells == 256 and rows[1].reachable == 4 * rows[0].reachable
+
+
+def test_refine_cli_and_its_limits():
+    out = subprocess.run([sys.executable, "-m", "app.cli", "refine",
+                          str(STATIC / "tight_space.json"), "--json"], cwd=ROOT,
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    table = json.loads(out.stdout)
+    assert [r["iteration"] for r in table][:2] == [3, 4] and table[1]["sealed_area"] == 0
+    bad = subprocess.run([sys.executable, "-m", "app.cli", "refine",
+                          str(STATIC / "tight_space.json"), "--max-iteration", "2"], cwd=ROOT,
+                         capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "--max-iteration: 2 is outside 3..10" in bad.stderr
