@@ -1,0 +1,446 @@
+"""The GUI panel: every control of the viewer, wired to the shared Controller.
+
+All controls live in ``server.gui``, so every tab sees and drives one scenario and one run.
+Every callback goes through ``Panel._guard``: a ``UserError`` becomes a notification to the
+client that caused it, any other exception is logged and notified, and the server keeps
+serving.  Programmatic updates of a control (``sync``) also fire viser's ``on_update`` with
+``client=None``; those are ignored, so only real user input reaches the controller.
+"""
+
+from __future__ import annotations
+
+import html
+import logging
+import math
+import threading
+import time
+from typing import Callable
+
+import numpy as np
+
+from sfc_core.curves import CURVES
+
+from .controller import Mode, UserError
+from .view import SceneView, encode_rgba_png, legend_html
+
+log = logging.getLogger("sfc_viewer")
+
+CLICK_TOGGLE = "Toggle obstacle"
+CLICK_START = "Set start"
+LOG_LINES = 15
+LOG_LINES_PLAYING = 6  # fewer while playing: they scroll past too fast to read anyway
+TEXT_HZ = 4.0  # timeline, metrics and log refresh rate while playing
+
+
+def _mode(snap) -> str:
+    return getattr(snap.mode, "value", snap.mode)
+
+
+def speed_to_slider(speed: float) -> float:
+    return round(math.log10(max(1.0, min(10000.0, float(speed)))), 2)
+
+
+def slider_to_speed(x: float) -> float:
+    v = 10.0 ** float(x)
+    return float(max(1, min(10000, round(v, 2 if v < 10 else 0))))
+
+
+class Panel:
+    def __init__(self, server, controller, view: SceneView, *,
+                 request_redraw: Callable[[], None] = lambda: None) -> None:
+        self.server = server
+        self.controller = controller
+        self.view = view
+        self.request_redraw = request_redraw
+        self.gui = server.gui
+        self._text_time = 0.0
+        self.clock = time.perf_counter  # "now" for the text throttle (a benchmark's clock)
+        self._synced_version = None
+        self._run_thread: threading.Thread | None = None
+        self._cancel = threading.Event()
+        self._progress = 0.0
+        self._last_notice = None
+        self._uplot_key = None
+        self.errors: list[str] = []  # every error message shown, newest last (for tests)
+        self._build()
+
+    # ---------------------------------------------------------------- safety
+    def _notify(self, client, title: str, body: str, color: str = "red",
+                error: bool = True) -> None:
+        if error:
+            self.errors.append(f"{title}: {body}")
+            del self.errors[:-50]
+        if client is None:
+            log.warning("%s: %s", title, body)
+            return
+        try:
+            client.add_notification(title, body, color=color, auto_close_seconds=6.0)
+        except Exception:  # the client may have gone away
+            log.exception("notification to a client failed")
+
+    def _guard(self, title: str, fn: Callable[[], None], client) -> None:
+        try:
+            fn()
+        except UserError as exc:
+            self._notify(client, title, str(exc))
+        except Exception as exc:  # never let a callback kill the server
+            log.exception("%s failed", title)
+            self._notify(client, title, f"internal error: {type(exc).__name__}: {exc}")
+        finally:
+            self.request_redraw()
+
+    def _on(self, handle, title: str, fn: Callable, *, button: bool = False) -> None:
+        """Wire a control: ``fn(event)`` runs guarded, only for real user input."""
+        def cb(event) -> None:
+            if event.client is None:  # our own programmatic update
+                return
+            self._guard(title, lambda: fn(event), event.client)
+        (handle.on_click if button else handle.on_update)(cb)
+
+    # ---------------------------------------------------------------- layout
+    def _build(self) -> None:
+        gui = self.gui
+        c = self.controller
+        snap = c.snapshot()
+        gui.configure_theme(show_share_button=False, control_width="large")
+        gui.main_panel.dock_right()  # keep the grid clear of the panel
+        self.title = gui.add_markdown("**Online obstacle evasion on a space-filling curve**")
+        self.status = gui.add_markdown("")
+        tabs = gui.add_tab_group()
+
+        # -- Run tab
+        with tabs.add_tab("Run"):
+            self.btn_step = gui.add_button("Step", hint="One move or one detection")
+            self.btn_play = gui.add_button("Play", hint="Animate at the chosen speed")
+            self.btn_reset = gui.add_button("Reset", hint="Back to t = 0 (the scenario stays)")
+            self.btn_run = gui.add_button("Run to end", hint="Compute the rest of the run")
+            self.btn_cancel = gui.add_button("Cancel run", color="red", visible=False)
+            self.progress = gui.add_progress_bar(0.0, visible=False, animated=True)
+            self.speed = gui.add_slider("Speed (log10)", 0.0, 4.0, 0.05,
+                                        speed_to_slider(snap.speed),
+                                        marks=((0, "1"), (1, "10"), (2, "100"), (3, "1k"),
+                                               (4, "10k")),
+                                        hint="Steps per second, 1 to 10,000 (log scale)")
+            self.speed_num = gui.add_number("Steps / s", float(snap.speed), min=1, max=10000,
+                                            step=1)
+            self.timeline = gui.add_slider("Timeline", 0, max(1, snap.total), 1, snap.t,
+                                           hint="Scrub through the steps taken so far")
+            self.metrics_md = gui.add_markdown("")
+            self.uplot = gui.add_uplot(
+                (np.array([0.0, 1.0]), np.array([0.0, 0.0])),
+                series=({"label": "moves"},
+                        {"label": "coverage %", "stroke": "#e63946", "width": 2}),
+                title="Coverage over time", aspect=1.6,
+                scales={"x": {"time": False}, "y": {"range": [0, 100]}}, visible=False)
+            self.log_md = gui.add_html("")
+
+        # -- Edit tab
+        with tabs.add_tab("Edit"):
+            curve = CURVES[snap.curve]
+            self.curve = gui.add_dropdown("Curve", tuple(CURVES), initial_value=snap.curve)
+            self.iteration = gui.add_slider("Iteration", curve.min_iteration,
+                                            curve.max_iteration, 1, snap.iteration)
+            self.click_mode = gui.add_dropdown("Click sets", (CLICK_TOGGLE, CLICK_START),
+                                               initial_value=CLICK_TOGGLE)
+            gui.add_markdown("Click a cell to toggle it. **Shift+drag** paints a block, "
+                             "**Ctrl+drag** erases one.")
+            self.start_x = gui.add_number("Start x", 0, min=0, step=1)
+            self.start_y = gui.add_number("Start y", 0, min=0, step=1)
+            self.btn_start = gui.add_button("Set start cell")
+            self.btn_clear = gui.add_button("Clear all obstacles")
+            with gui.add_folder("Random obstacles"):
+                self.rand_fraction = gui.add_slider("Fraction", 0.0, 0.6, 0.01, 0.2)
+                self.rand_cluster = gui.add_slider("Clustering", 0.0, 0.95, 0.05, 0.0)
+                self.rand_seed = gui.add_number("Seed", 0, min=0, step=1)
+                self.btn_random = gui.add_button("Apply random obstacles")
+
+        # -- Files tab
+        with tabs.add_tab("Files"):
+            names = tuple(c.static_names()) or ("(none)",)
+            self.static = gui.add_dropdown("Scenario", names, initial_value=names[0])
+            self.btn_load = gui.add_button("Load scenario")
+            self.upload = gui.add_upload_button(
+                "Upload scenario (.json / .map)",
+                mime_type=".json,.map,application/json,text/plain")
+            self.btn_dl_scenario = gui.add_button("Download scenario JSON")
+            self.btn_dl_run = gui.add_button("Download run JSON")
+            self.btn_dl_csv = gui.add_button("Download path CSV")
+            self.btn_dl_png = gui.add_button("Save picture (PNG)")
+
+        # -- View tab
+        with tabs.add_tab("View"):
+            self.truth = gui.add_checkbox("Show ground truth", self.view.show_truth,
+                                          hint="Off: only what the agent knows")
+            self.show_curve = gui.add_checkbox("Show curve", self.view.show_curve)
+            self.mode3d = gui.add_checkbox("3D view", self.view.mode_3d)
+            self.btn_camera = gui.add_button("Reset camera")
+            self.notice_md = gui.add_markdown("")
+
+        with gui.add_folder("Legend"):
+            gui.add_html(legend_html())
+
+        self._wire()
+
+    def _wire(self) -> None:
+        c = self.controller
+        on = self._on
+        on(self.btn_step, "Step", lambda e: c.step(1), button=True)
+        on(self.btn_play, "Play", lambda e: self._play_pause(), button=True)
+        on(self.btn_reset, "Reset", lambda e: self._reset(), button=True)
+        on(self.btn_run, "Run to end", lambda e: self._run_to_end(e.client), button=True)
+        on(self.btn_cancel, "Run to end", lambda e: self._cancel.set(), button=True)
+        on(self.speed, "Speed", lambda e: self._set_speed(slider_to_speed(self.speed.value)))
+        on(self.speed_num, "Speed", lambda e: self._set_speed(self.speed_num.value))
+        on(self.timeline, "Timeline", lambda e: c.scrub(int(self.timeline.value)))
+        on(self.curve, "Curve", lambda e: c.set_curve(self.curve.value))
+        on(self.iteration, "Iteration", lambda e: c.set_iteration(int(self.iteration.value)))
+        on(self.btn_start, "Start", lambda e: c.set_start(int(self.start_x.value),
+                                                          int(self.start_y.value)), button=True)
+        on(self.btn_clear, "Clear all", lambda e: c.clear_obstacles(), button=True)
+        on(self.btn_random, "Random obstacles",
+           lambda e: c.set_random(float(self.rand_fraction.value),
+                                  float(self.rand_cluster.value), int(self.rand_seed.value)),
+           button=True)
+        on(self.static, "Scenario", lambda e: self._load_static())
+        on(self.btn_load, "Scenario", lambda e: self._load_static(), button=True)
+        on(self.btn_dl_scenario, "Download",
+           lambda e: self._download(e.client, "scenario.json", c.scenario_json()), button=True)
+        on(self.btn_dl_run, "Download",
+           lambda e: self._download(e.client, "run.json", c.run_json()), button=True)
+        on(self.btn_dl_csv, "Download",
+           lambda e: self._download(e.client, "path.csv", c.path_csv()), button=True)
+        on(self.btn_dl_png, "Picture", lambda e: self._picture(e.client), button=True)
+        on(self.truth, "Ground truth", lambda e: self.view.set_show_truth(self.truth.value))
+        on(self.show_curve, "Curve", lambda e: self.view.set_show_curve(self.show_curve.value))
+        on(self.mode3d, "3D view", lambda e: self._set_3d(e.client))
+        on(self.btn_camera, "Camera", lambda e: self.view.apply_camera(e.client.camera),
+           button=True)
+
+        @self.upload.on_upload
+        def _(event) -> None:
+            if event.client is None:
+                return
+            f = self.upload.value
+            self._guard("Upload", lambda: self._upload(event.client, f.name, f.content),
+                        event.client)
+
+        @self.server.scene.on_click()
+        def _(event) -> None:
+            self._guard("Click", lambda: self._click(event), event.client)
+
+        @self.server.scene.on_rect_select(modifier="shift")
+        def _(event) -> None:
+            self._guard("Paint", lambda: self._rect(event, True), event.client)
+
+        @self.server.scene.on_rect_select(modifier="cmd/ctrl")
+        def _(event) -> None:
+            self._guard("Erase", lambda: self._rect(event, False), event.client)
+
+    # ---------------------------------------------------------------- actions
+    def _play_pause(self) -> None:
+        if _mode(self.controller.snapshot()) == Mode.RUNNING.value:
+            self.controller.pause()
+        else:
+            self.controller.play()
+
+    def _reset(self) -> None:
+        self._cancel.set()
+        self.controller.reset()
+
+    def _set_speed(self, value) -> None:
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            raise UserError(f"speed: {value!r} is not a number") from None
+        if not math.isfinite(v) or not 1 <= v <= 10000:
+            raise UserError(f"speed: {v:g} is outside 1..10000 steps per second")
+        self.controller.set_speed(v)
+
+    def _load_static(self) -> None:
+        name = self.static.value
+        if name == "(none)":
+            raise UserError("scenario: there are no static scenarios")
+        self._cancel.set()
+        self.controller.load_static(name)
+
+    def _upload(self, client, name: str, content: bytes) -> None:
+        self._cancel.set()
+        self.controller.load_upload(name, content)
+        self._notify(client, "Upload", f"loaded {name}", color="green", error=False)
+
+    def _download(self, client, filename: str, content: bytes) -> None:
+        client.send_file_download(filename, content, save_immediately=True)
+
+    def _picture(self, client) -> None:
+        cam = client.camera
+        h = int(min(max(cam.image_height or 720, 64), 2160))
+        w = int(min(max(cam.image_width or 1280, 64), 3840))
+        rgba = client.get_render(h, w, transport_format="png", timeout=30.0)
+        client.send_file_download("sfc-viewer.png", encode_rgba_png(rgba), save_immediately=True)
+
+    def _set_3d(self, client) -> None:
+        self.view.set_3d(self.mode3d.value)
+        self.view.apply_camera(None)  # new tabs
+        if client is not None:
+            self.view.apply_camera(client.camera)
+
+    def _click(self, event) -> None:
+        cell = self.view.cell_from_ray(event.ray_origin, event.ray_direction)
+        side = self.view.side
+        if cell is None:
+            raise UserError("click: that point is not on the grid plane")
+        x, y = cell
+        if not (0 <= x < side and 0 <= y < side):
+            raise UserError(f"click: ({x}, {y}) is outside the {side}x{side} grid")
+        if self.click_mode.value == CLICK_START:
+            self.controller.set_start(x, y)
+        else:
+            self.controller.toggle_cell(x, y)
+
+    def _rect(self, event, blocked: bool) -> None:
+        cells = self.view.cells_in_screen_rect(event.client.camera, event.screen_min,
+                                               event.screen_max)
+        if len(cells) == 0:
+            raise UserError("rectangle: it covers no cell of the grid")
+        x0, y0 = cells.min(axis=0)
+        x1, y1 = cells.max(axis=0)
+        if len(cells) == (x1 - x0 + 1) * (y1 - y0 + 1):
+            self.controller.paint_rect(int(x0), int(y0), int(x1), int(y1), blocked)
+        else:
+            self.controller.set_cells([(int(x), int(y)) for x, y in cells], blocked)
+
+    def _run_to_end(self, client) -> None:
+        if self._run_thread is not None and self._run_thread.is_alive():
+            raise UserError("run to end: already running")
+        self._cancel = cancel = threading.Event()
+        self._progress = 0.0
+        self.progress.value = 0.0
+        self.progress.visible = True
+        self.btn_cancel.visible = True
+
+        def progress(fraction: float) -> None:
+            self._progress = float(fraction)
+            if cancel.is_set():
+                return
+            self.progress.value = float(np.clip(100.0 * fraction, 0.0, 100.0))
+            self.request_redraw()
+
+        def work() -> None:
+            try:
+                self.controller.run_to_end(progress=progress, cancel=cancel)
+            except UserError as exc:
+                self._notify(client, "Run to end", str(exc))
+            except Exception as exc:
+                log.exception("run to end failed")
+                self._notify(client, "Run to end", f"internal error: {exc}")
+            finally:
+                self.progress.visible = False
+                self.btn_cancel.visible = False
+                self.request_redraw()
+
+        self._run_thread = threading.Thread(target=work, name="run-to-end", daemon=True)
+        self._run_thread.start()
+
+    @property
+    def running_to_end(self) -> bool:
+        return self._run_thread is not None and self._run_thread.is_alive()
+
+    def cancel_run(self, wait: float = 5.0) -> None:
+        self._cancel.set()
+        if self._run_thread is not None:
+            self._run_thread.join(wait)
+
+    # ---------------------------------------------------------------- sync from a snapshot
+    def sync(self, snap, *, force: bool = False) -> None:
+        """Bring every control in line with the snapshot.  While playing, only the Play /
+        Pause button follows every frame; the rest (timeline, metrics, log) at TEXT_HZ."""
+        mode = _mode(snap)
+        running = mode == Mode.RUNNING.value
+        finished = mode == Mode.FINISHED.value
+        self.btn_play.label = "Pause" if running else "Play"
+        self.btn_step.disabled = finished
+        self.btn_play.disabled = finished
+        self.btn_run.disabled = finished or self.running_to_end
+        now = self.clock()
+        if not force and running and now - self._text_time < 1.0 / TEXT_HZ:
+            return
+        self._text_time = now
+        self.timeline.max = max(1, int(snap.total))
+        self.timeline.value = int(snap.t)
+        curve = CURVES.get(snap.curve)
+        if curve is not None:
+            self.iteration.min = curve.min_iteration
+            self.iteration.max = curve.max_iteration
+        self.iteration.value = int(snap.iteration)
+        self.curve.value = snap.curve
+        self.speed.value = speed_to_slider(snap.speed)
+        self.speed_num.value = float(snap.speed)
+        self.start_x.max = snap.side - 1
+        self.start_y.max = snap.side - 1
+        notice = self.view.notice
+        if notice != self._last_notice:
+            self._last_notice = notice
+            self.notice_md.content = f"*{notice}*" if notice else ""
+        self.status.content = self._status_text(snap)
+        self.metrics_md.content = self._metrics_text(snap)
+        self.log_md.content = self._log_text(snap, LOG_LINES_PLAYING if running else LOG_LINES)
+        self._sync_uplot(snap, finished)
+
+    def _status_text(self, snap) -> str:
+        mode = _mode(snap)
+        sx, sy = (int(v) for v in snap.cells[snap.start])
+        text = (f"**{snap.scenario_name or 'untitled'}** · {snap.curve} iteration "
+                f"{snap.iteration} ({snap.side}×{snap.side}) · start {snap.start} ({sx}, {sy})  \n"
+                f"**{mode}** · step {snap.t:,} / {snap.total:,} · {snap.speed:g} steps/s")
+        notice = self.view.notice
+        return text + (f"  \n*{notice}*" if notice else "")
+
+    @staticmethod
+    def _metrics_text(snap) -> str:
+        m = snap.metrics or {}
+
+        def g(key, fmt="{:,}"):
+            v = m.get(key)
+            return "–" if v is None else fmt.format(v)
+
+        rows = [
+            ("moves", g("moves")),
+            ("distinct cells", g("unique")),
+            ("revisits", g("revisits")),
+            ("coverage of reachable", f"{g('coverage', '{:.1f}')} % of {g('reachable')}"),
+            ("obstacles detected", g("detected")),
+            ("obstacles undetected", g("undetected")),
+            ("path length", g("length", "{:.4f}")),
+        ]
+        body = "\n".join(f"| {k} | {v} |" for k, v in rows)
+        return "| metric | value |\n|---|---:|\n" + body
+
+    @staticmethod
+    def _log_text(snap, n: int = LOG_LINES) -> str:
+        lines = list(snap.log)[-n:][::-1]  # newest first
+        head = ('<div style="padding:2px 8px"><b style="font-size:13px">Event log</b> '
+                '<span style="font-size:11px;color:#777">(newest first)</span>')
+        if not lines:
+            return (head + '<div style="font-size:12px"><i>nothing yet: press Step or Play'
+                    '</i></div></div>')
+        body = "".join(f"<div>{html.escape(line)}</div>" for line in lines)
+        return (head + '<div style="font-family:monospace;font-size:11px;line-height:1.35;'
+                'white-space:pre-wrap;word-break:break-word;background:#f6f6f4;'
+                f'border-radius:4px;padding:4px 6px;margin-top:2px">{body}</div></div>')
+
+    def _sync_uplot(self, snap, finished: bool) -> None:
+        series = list(snap.coverage_series or [])
+        key = (finished, len(series), series[-1] if series else None)
+        if key == self._uplot_key:
+            return
+        self._uplot_key = key
+        if not finished or len(series) < 2:
+            self.uplot.visible = False
+            return
+        xs = np.array([s[0] for s in series], np.float64)
+        ys = np.array([s[1] for s in series], np.float64)
+        if len(xs) > 2000:  # plenty for a plot in the panel
+            keep = np.unique(np.linspace(0, len(xs) - 1, 2000).astype(int))
+            xs, ys = xs[keep], ys[keep]
+        self.uplot.data = (xs, ys)
+        self.uplot.visible = True

@@ -1,0 +1,349 @@
+"""Viewer benchmarks at iteration 8 (65,536 cells); prints one JSON table.
+
+    .venv/bin/python benchmarks/bench_viewer.py [--speeds 300,1000,10000] [--no-browser]
+
+Server side (no browser connected, the real Controller, SceneView and Panel):
+  - scene_build_s: the first draw of an iteration-8 scenario (cell image, markers, layers)
+    and the redraw after switching 5 -> 8 (target <= 0.5 s);
+  - frame_ms: one animation frame while playing a whole run: controller.tick + snapshot,
+    then view.draw + panel.sync inside server.atomic() (target <= 5 ms);
+  - bytes: everything queued for the wire while animating the whole run, measured twice:
+    the view's own count (array payload + a per-message estimate) and viser's messages
+    serialised exactly as its websocket does (msgpack + binary buffers), scene and GUI
+    apart; compared with the final path (line segments) plus the final cell image
+    (target <= 3x).
+Headless Debian chromium (skipped with --no-browser or when /usr/bin/chromium is missing):
+  - startup_to_first_frame_s: from starting the ``sfc-viewer`` command to the first frame
+    that shows the cell image (target <= 5 s), for Example 1 and an iteration-8 scenario;
+  - switch_5_to_10_s: typing 10 into the Iteration box at iteration 5 until the new
+    1024 x 1024 texture is on screen (target <= 6 s).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+CHROMIUM = "/usr/bin/chromium"
+LAUNCH_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+               "--disable-background-networking", "--disable-component-update",
+               "--disable-sync"]
+SCENARIO_8 = {
+    "name": "bench: iteration 8, clustered 25%",
+    "curve": "hilbert",
+    "iteration": 8,
+    "start": 0,
+    "obstacles": {"random": {"fraction": 0.25, "clustering": 0.6, "seed": 7}},
+}
+
+
+def _stats(values) -> dict:
+    a = np.asarray(values, float) * 1e3
+    return {"mean": round(float(a.mean()), 3), "p50": round(float(np.percentile(a, 50)), 3),
+            "p95": round(float(np.percentile(a, 95)), 3), "max": round(float(a.max()), 3),
+            "frames": int(len(a))}
+
+
+class WireMeter:
+    """Wraps viser's outgoing queue and sizes each message the way its websocket
+    serialises it (msgpack of the message dict + the raw binary buffers)."""
+
+    def __init__(self, server) -> None:
+        import msgspec
+
+        self.enc = msgspec.msgpack.encode
+        self.ws = server._websock_server  # benchmark-only peek at viser's internals
+        self.orig = self.ws.queue_message
+        self.scene = 0
+        self.gui = 0
+        self.on = False
+        self.ws.queue_message = self._queue
+
+    def _queue(self, message) -> None:
+        if self.on:
+            buffers: list = []
+            d = message.as_serializable_dict(buffers)
+            n = len(self.enc(d)) + sum(b.nbytes for b in buffers)
+            if type(message).__name__.startswith("Gui"):
+                self.gui += n
+            else:
+                self.scene += n
+        self.orig(message)
+
+
+def bench_server(speeds: list[float]) -> dict:
+    import viser
+
+    from app.controller import Controller
+    from app.panel import Panel
+    from app.view import SceneView
+
+    out: dict = {}
+    tmp = Path(tempfile.mkdtemp(prefix="sfc-bench-"))
+    scen = tmp / "it8.json"
+    scen.write_text(json.dumps(SCENARIO_8))
+
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        meter = WireMeter(server)
+        c = Controller(scen, autosave=False)
+        view = SceneView(server)
+        panel = Panel(server, c, view)
+        snap = c.snapshot()
+        t0 = time.perf_counter()
+        with server.atomic():
+            view.draw(snap)
+        build_first = time.perf_counter() - t0
+        it5 = json.dumps(dict(SCENARIO_8, iteration=5)).encode()
+        c.load_upload("it5.json", it5)
+        with server.atomic():
+            view.draw(c.snapshot())
+        t0 = time.perf_counter()
+        c.set_iteration(8)
+        t1 = time.perf_counter()
+        snap = c.snapshot()
+        t2 = time.perf_counter()
+        with server.atomic():
+            view.draw(snap)
+            panel.sync(snap, force=True)
+        t3 = time.perf_counter()
+        out["scene_build_s"] = {
+            "first_draw_iteration_8": round(build_first, 4),
+            "switch_5_to_8_view_draw": round(t3 - t2, 4),
+            "switch_5_to_8_controller": round(t1 - t0 + t2 - t1, 4),
+            "target": 0.5,
+        }
+
+        # Back to the iteration-8 scenario itself (coarsening to 5 and back loses clutter).
+        c.load_upload("it8.json", json.dumps(SCENARIO_8).encode())
+        out["scenario"] = {"blocked": int(c.snapshot().blocked.sum()), **SCENARIO_8}
+        runs = []
+        sim_end = [0.0]
+        for speed in speeds:
+            c.reset()
+            c.set_speed(speed)
+            snap = c.snapshot()
+            with server.atomic():
+                view.draw(snap)
+            view.traffic.reset()
+            meter.scene = meter.gui = 0
+            meter.on = True
+            c.play()
+            ctrl_s, view_s, total_s = [], [], []
+            # Played in simulated time (faster than real time): the view's and the panel's
+            # throttles read this clock, which advances one frame per frame.
+            dt = 1.0 / view.frame_rate(speed)
+            sim = [max(time.perf_counter(), sim_end[0])]  # never going back in time
+            sim0 = sim[0]
+            view.clock = panel.clock = lambda: sim[0]
+            while True:
+                sim[0] += dt
+                t0 = time.perf_counter()
+                c.tick(dt)
+                snap = c.snapshot()
+                t1 = time.perf_counter()
+                with server.atomic():
+                    view.draw(snap)
+                    panel.sync(snap)
+                t2 = time.perf_counter()
+                ctrl_s.append(t1 - t0)
+                view_s.append(t2 - t1)
+                total_s.append(t2 - t0)
+                if getattr(snap.mode, "value", snap.mode) != "running":
+                    break
+            meter.on = False
+            sim_end[0] = sim[0]
+            view.clock = panel.clock = time.perf_counter
+            final_path = view.path.count * 2 * 3 * 4  # float32 line segments
+            final_png = len(view.last_png)
+            final = final_path + final_png
+            runs.append({
+                "speed_steps_per_s": speed,
+                "events": int(snap.t),
+                "moves": int(snap.metrics["moves"]),
+                "frames": len(total_s),
+                "frame_rate_hz": view.frame_rate(speed),
+                "simulated_play_s": round(sim[0] - sim0, 1),
+                "frame_ms_view_and_panel": _stats(view_s),
+                "frame_ms_controller_tick_and_snapshot": _stats(ctrl_s),
+                "frame_ms_total": _stats(total_s),
+                "final_bytes": {"path_segments": final_path, "cell_image_png": final_png,
+                                "sum": final},
+                "sent_bytes_view_count": view.traffic.total,
+                "sent_bytes_view_by_layer": dict(view.traffic.bytes),
+                "sent_bytes_wire_scene": meter.scene,
+                "sent_bytes_wire_gui": meter.gui,
+                "ratio_view_count": round(view.traffic.total / final, 3),
+                "ratio_wire_scene": round(meter.scene / final, 3),
+                "ratio_wire_scene_and_gui": round((meter.scene + meter.gui) / final, 3),
+                "path_nodes_at_end": view.path.nodes,
+                "image_refreshes": view.image_refreshes,
+            })
+        out["animation"] = runs
+        out["frame_target_ms"] = 5.0
+        out["bytes_ratio_target"] = 3.0
+    finally:
+        server.stop()
+    return out
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+READY_JS = """() => {
+  const m = window.__viserMutable, tp = window.__viserTestpoints;
+  if (!m || !tp || !tp.rendererInfo) return false;
+  const node = m.nodeRefFromName['/cells'];
+  if (!node || tp.rendererInfo.render.triangles <= 0) return false;
+  let w = 0;
+  node.traverse((o) => { if (o.material && o.material.map && o.material.map.image)
+                           w = o.material.map.image.width; });
+  return w > 0 ? {w: w, frame: tp.rendererInfo.render.frame} : false;
+}"""
+
+TEXTURE_WIDTH_JS = """(want) => {
+  const m = window.__viserMutable;
+  const node = m && m.nodeRefFromName['/cells'];
+  if (!node) return false;
+  let w = 0;
+  node.traverse((o) => { if (o.material && o.material.map && o.material.map.image)
+                           w = o.material.map.image.width; });
+  return w === want ? window.__viserTestpoints.rendererInfo.render.frame : false;
+}"""
+
+
+def _wait_rendered(page, first_frame_js: str, arg=None, timeout_s: float = 120.0):
+    """Wait for the JS condition, then for two more rendered frames; returns its value."""
+    h = page.wait_for_function(first_frame_js, arg=arg, timeout=timeout_s * 1e3,
+                               polling="raf")
+    v = h.json_value()
+    frame = v["frame"] if isinstance(v, dict) else int(v)
+    page.wait_for_function(
+        "(f) => window.__viserTestpoints.rendererInfo.render.frame >= f + 2", arg=frame,
+        timeout=timeout_s * 1e3, polling="raf")
+    return v
+
+
+def bench_startup(browser, scenario: Path | None, label: str) -> dict:
+    port = _free_port()
+    home = Path(tempfile.mkdtemp(prefix="sfc-home-"))
+    env = dict(os.environ, HOME=str(home), SFC_VIEWER_AUTOSAVE=str(home / "last.json"))
+    cmd = [str(REPO / ".venv" / "bin" / "sfc-viewer"), "--port", str(port)]
+    if scenario is not None:
+        cmd += ["--scenario", str(scenario)]
+    page = browser.new_page(viewport={"width": 1400, "height": 900})
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            cwd=str(REPO))
+    try:
+        url = f"http://127.0.0.1:{port}/"
+        while True:  # the URL answers once the server is up
+            try:
+                with socket.create_connection(("127.0.0.1", port), timeout=0.2):
+                    break
+            except OSError:
+                if proc.poll() is not None:
+                    raise RuntimeError(proc.stdout.read().decode()) from None
+                if time.perf_counter() - t0 > 30:
+                    raise RuntimeError("sfc-viewer did not start") from None
+                time.sleep(0.02)
+        t_up = time.perf_counter() - t0
+        page.goto(url)
+        v = _wait_rendered(page, READY_JS)
+        t_frame = time.perf_counter() - t0
+        return {"scenario": label, "server_listening_s": round(t_up, 3),
+                "first_frame_s": round(t_frame, 3), "texture_width": v["w"], "target": 5.0}
+    finally:
+        page.close()
+        proc.terminate()
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+
+
+def bench_switch(browser) -> dict:
+    from app.viewer import build_app
+
+    tmp = Path(tempfile.mkdtemp(prefix="sfc-bench-"))
+    scen = tmp / "it5.json"
+    scen.write_text(json.dumps(dict(SCENARIO_8, name="bench: iteration 5", iteration=5)))
+    app = build_app("127.0.0.1", 0, scen, tmp / "last.json")
+    page = browser.new_page(viewport={"width": 1400, "height": 900})
+    try:
+        page.goto(app.url)
+        v = _wait_rendered(page, READY_JS)
+        assert v["w"] == 512, v
+        page.get_by_role("tab", name="Edit").click()
+        lab = page.locator("label", has_text="Iteration").first
+        box = page.locator(f'[id="{lab.get_attribute("for")}"]').locator("xpath=..").locator(
+            "input.mantine-NumberInput-input")
+        box.fill("10")
+        t0 = time.perf_counter()
+        box.press("Enter")
+        deadline = time.time() + 60
+        while app.controller.snapshot().iteration != 10:
+            if time.time() > deadline:
+                raise RuntimeError("iteration 10 never reached the server")
+            time.sleep(0.005)
+        t_server = time.perf_counter() - t0
+        _wait_rendered(page, TEXTURE_WIDTH_JS, arg=1024)
+        t_total = time.perf_counter() - t0
+        return {"switch_5_to_10_s": round(t_total, 3),
+                "server_has_iteration_10_s": round(t_server, 3),
+                "view_build_s_iteration_10": round(app.view.last_build_seconds, 3),
+                "png_bytes_iteration_10": len(app.view.last_png), "target": 6.0}
+    finally:
+        page.close()
+        app.stop()
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--speeds", default="300,1000,10000",
+                    help="steps per second of the animated runs")
+    ap.add_argument("--no-browser", action="store_true")
+    args = ap.parse_args(argv)
+    speeds = [float(s) for s in args.speeds.split(",")]
+    result = {"iteration": 8, "cells": 65536, "server": bench_server(speeds)}
+    if not args.no_browser and Path(CHROMIUM).exists():
+        from playwright.sync_api import sync_playwright
+
+        tmp = Path(tempfile.mkdtemp(prefix="sfc-bench-"))
+        scen = tmp / "it8.json"
+        scen.write_text(json.dumps(SCENARIO_8))
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=CHROMIUM, headless=True,
+                                        args=LAUNCH_ARGS)
+            try:
+                result["browser"] = {
+                    "startup": [bench_startup(browser, None, "default (Example 1)"),
+                                bench_startup(browser, scen, "iteration 8")],
+                    "switch": bench_switch(browser),
+                }
+            finally:
+                browser.close()
+    else:
+        result["browser"] = "skipped"
+    json.dump(result, sys.stdout, indent=1)
+    sys.stdout.write("\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
