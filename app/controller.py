@@ -27,6 +27,23 @@ FINISHED (the cursor is on the FINISH event).  Edits while RUNNING pause first; 
 PAUSED they take effect online; otherwise they start a fresh run at READY.  EDITING is in
 the enum for the view's sake but never produced: a planner at t=0 costs next to nothing.
 
+Strategy.  The next-waypoint rule (``sfc_core.strategies``: "paper", the default,
+"nearest", "ba-star") is controller state, not part of the scenario (its schema has no such
+field, so scenario files and the autosave stay as they are); ``set_strategy`` starts a fresh
+run at READY like a curve change does, and the run JSON records it.
+
+Compare mode (``set_compare``).  A second run B on the same map with another curve and/or
+strategy: the same blocked cells (B on another lattice, peano's 3^k, takes the iteration
+whose side is nearest and the map carried by area, ``MapLayers.carried``) and the same start
+cell (on another lattice: the lowest free waypoint of B on the start cell's area).  Both
+runs share one cursor, the step clock t: each run shows min(t, its own total), so a step is
+one event of each, and a run that finished early stays on its FINISH event while the other
+goes on; the clock runs to the longer run's end.  Step, play, tick, run to end, reset and
+scrub drive both.  While compare is on, every map edit (paused or not), a start, curve,
+iteration or strategy change, a load, and any change of B's choice restart both runs at
+t = 0 (no online edits: the two runs would no longer share one map history).  Turning
+compare off keeps run A where it is.
+
 Every public method takes ``self.lock`` (an RLock), so several tabs serialise.  Bad input
 raises ``UserError`` whose message starts with the action or field; nothing else escapes.
 """
@@ -60,6 +77,7 @@ from sfc_core.runner import graph_for
 from sfc_core.scenario import (
     Scenario, ScenarioError, load_scenario, parse_scenario, scenario_from_movingai,
 )
+from sfc_core.strategies import STRATEGIES
 
 from .autosave import Autosaver, default_autosave_path, read_autosave
 
@@ -68,6 +86,7 @@ log = logging.getLogger(__name__)
 REPO = Path(__file__).resolve().parent.parent
 STATIC_DIR = REPO / "static_scenarios"
 DEFAULT_STATIC = "example1"
+DEFAULT_STRATEGY = "paper"
 
 LOG_LINES = 200  # event lines in a snapshot
 FRONTIER_SHOWN = 6  # frontier members written out in a log line before the ellipsis
@@ -105,6 +124,27 @@ class Mode(str, Enum):
 
 
 @dataclass(frozen=True, eq=False)
+class CompareSnapshot:
+    """Run B of compare mode at its own cursor t = min(clock, its total).  B's waypoints
+    index B's lattice (``cells``, ``side``), which may differ from A's."""
+
+    curve: str
+    strategy: str
+    iteration: int
+    side: int
+    cells: np.ndarray  # (n_B, 2) int32, B's curve's cell per waypoint
+    start: int  # B's start waypoint (on A's start cell)
+    path: np.ndarray  # B's waypoints occupied up to t (start first), read-only
+    current: int
+    finished: bool  # B's planner has finished
+    metrics: dict  # Metrics.as_dict() of B at t (+ "events": t)
+    t: int
+    total: int
+    follows_curve: bool = False  # B's curve was left "same as A"
+    follows_strategy: bool = False  # B's strategy was left "same as A"
+
+
+@dataclass(frozen=True, eq=False)
 class Snapshot:
     """Everything the view draws, at the timeline cursor t (0..total).  Arrays are
     read-only and never change after the snapshot is made."""
@@ -138,6 +178,10 @@ class Snapshot:
     busy: bool = False  # run_to_end in progress
     warnings: tuple[str, ...] = ()  # from the last load (map padding, ...) or start-up
     finished: bool = False  # the live planner has finished (the run's last event is FINISH)
+    strategy: str = DEFAULT_STRATEGY  # run A's next-waypoint rule
+    compare: CompareSnapshot | None = None  # run B, when compare mode is on
+    clock: int = 0  # the shared step cursor (== t unless compare is on and A ended first)
+    clock_total: int = 0  # the cursor's range: max(A's total, B's total)
 
 
 # --------------------------------------------------------------------------- input checks
@@ -185,7 +229,7 @@ class _Layout:
         return len(self.cells)
 
 
-@functools.lru_cache(maxsize=4)
+@functools.lru_cache(maxsize=8)
 def _layout(curve: str, iteration: int) -> _Layout:
     cells = curve_cells(curve, iteration)
     graph = graph_for(curve, iteration)
@@ -320,16 +364,18 @@ _stamps = itertools.count(1)
 class _Run:
     """One run: the live planner, its event log as a timeline, and the edits along it."""
 
-    def __init__(self, layout: _Layout, blocked: np.ndarray, start: int) -> None:
+    def __init__(self, layout: _Layout, blocked: np.ndarray, start: int,
+                 strategy: str = DEFAULT_STRATEGY) -> None:
         self.layout = layout
         self.start = int(start)
+        self.strategy = strategy
         init = np.array(blocked, dtype=bool)
         init.setflags(write=False)
         self.init_mask = init
         self.init_stamp = next(_stamps)
         self.head = init  # ground truth after the last edit
         self.edits: list[_Edit] = []
-        self.planner = OnlineEvasionPlanner(layout.graph, init, self.start)
+        self.planner = OnlineEvasionPlanner(layout.graph, init, self.start, strategy)
         self._masks: dict[int, np.ndarray] = {}  # stamp -> mask, small cache
         self._reach: dict[int, int] = {}  # stamp -> reachable count
         self._new_path_buffer(1024, None)
@@ -461,7 +507,7 @@ class _Run:
         """Drop the events after t: rebuild the planner at t by replaying the deterministic
         planner with the recorded edits, so stepping continues from there."""
         old = self.planner.log
-        p = OnlineEvasionPlanner(self.layout.graph, self.init_mask, self.start)
+        p = OnlineEvasionPlanner(self.layout.graph, self.init_mask, self.start, self.strategy)
         keep = [e for e in self.edits if e.t <= t]
         m = self.init_mask.copy()
         for e in keep:
