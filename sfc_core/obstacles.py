@@ -467,14 +467,19 @@ def place_map(blocked_rows: np.ndarray, side: int) -> tuple[np.ndarray, list[str
     ]
 
 
+def read_file(path: Path, field: str, error: type[ValueError] = ValueError) -> bytes:
+    """A file's bytes, or ``error`` with one line naming ``field`` and the file."""
+    try:
+        return path.read_bytes()
+    except FileNotFoundError:
+        raise error(f"{field}: {str(path)!r} does not exist") from None
+    except OSError as e:
+        raise error(f"{field}: cannot read {str(path)!r}: {e.strerror}") from None
+
+
 def read_movingai(path: Path, *, field: str = "map") -> np.ndarray:
     """Parse a ``.map`` file; every failure is a ValueError naming ``field`` and the file."""
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise ValueError(f"{field}: {str(path)!r} does not exist") from None
-    except OSError as e:
-        raise ValueError(f"{field}: cannot read {str(path)!r}: {e.strerror}") from None
+    raw = read_file(path, field)
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as e:

@@ -28,7 +28,7 @@ import msgspec
 import numpy as np
 
 from .curves import check_iteration, curve_cells, get_curve
-from .obstacles import Obstacles, build_mask_report, place_map, parse_movingai
+from .obstacles import Obstacles, build_mask_report, parse_movingai, place_map, read_file
 
 __all__ = [
     "Scenario", "ScenarioError", "ScenarioSpec", "load_scenario", "parse_scenario",
@@ -184,12 +184,7 @@ def load_scenario(
     if isinstance(path_or_bytes, (bytes, bytearray, memoryview)):
         return parse_scenario(bytes(path_or_bytes), base_dir)
     path = Path(path_or_bytes)
-    try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise ScenarioError(f"scenario: {str(path)!r} does not exist") from None
-    except OSError as e:
-        raise ScenarioError(f"scenario: cannot read {str(path)!r}: {e.strerror}") from None
+    data = read_file(path, "scenario", ScenarioError)
     return parse_scenario(data, base_dir if base_dir is not None else path.parent)
 
 
