@@ -1,0 +1,157 @@
+"""Mosaics of regions with their own iterations: the paper's non-uniform coverage (Sec. V,
+Fig. "non-uni"): "In certain cases user may want to search some parts more rigorously.  This
+can be done using higher iteration SFC".
+
+The unit square is tiled by square regions, each with its own curve and iteration, listed in
+visiting order.  Waypoints are numbered region by region, each region following its own
+curve.  Two cells, of any sizes, are neighbours when their squares share an edge segment of
+positive length (corners alone do not count), so G is a general graph rather than a lattice;
+the planner, the metrics and the oracle work on it unchanged.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .curves import check_iteration, curve_cells, get_curve
+from .grid import CellGraph
+from .runner import graph_for
+
+EPS = 1e-9
+
+
+@dataclass(frozen=True)
+class Region:
+    rect: tuple[float, float, float, float]  # x0, y0, x1, y1 in the unit square
+    iteration: int
+    curve: str = "hilbert"
+
+    @property
+    def size(self) -> float:
+        return self.rect[2] - self.rect[0]
+
+
+def check_regions(regions: Sequence[Region], field: str = "regions") -> None:
+    """ValueError naming the region at fault unless the regions tile the square exactly."""
+    if not regions:
+        raise ValueError(f"{field}: give at least one region")
+    for i, r in enumerate(regions):
+        where = f"{field}[{i}]"
+        x0, y0, x1, y1 = r.rect
+        if not (0 - EPS <= x0 < x1 <= 1 + EPS and 0 - EPS <= y0 < y1 <= 1 + EPS):
+            raise ValueError(f"{where}.rect: {list(r.rect)} is not inside the unit square "
+                             "with x0 < x1 and y0 < y1")
+        if abs((x1 - x0) - (y1 - y0)) > EPS:
+            raise ValueError(f"{where}.rect: {list(r.rect)} is not a square")
+        try:
+            check_iteration(r.curve, r.iteration)
+        except ValueError as e:
+            raise ValueError(f"{where}.{e}") from None
+    for i, a in enumerate(regions):
+        for j in range(i):
+            b = regions[j]
+            w = min(a.rect[2], b.rect[2]) - max(a.rect[0], b.rect[0])
+            h = min(a.rect[3], b.rect[3]) - max(a.rect[1], b.rect[1])
+            if w > EPS and h > EPS:
+                raise ValueError(f"{field}[{i}].rect: overlaps {field}[{j}]")
+    covered = sum(r.size**2 for r in regions)
+    if abs(covered - 1) > 1e-6:
+        raise ValueError(f"{field}: they cover {covered:.6g} of the unit square; the regions "
+                         "must tile it exactly (a gap is left)")
+
+
+@dataclass(eq=False)
+class Mosaic:
+    regions: tuple[Region, ...]
+    graph: CellGraph  # centres in the unit square
+    lo: np.ndarray  # (n, 2) lower-left corner of each cell
+    size: np.ndarray  # (n,) side of each cell
+    region: np.ndarray  # (n,) region of each waypoint
+    offsets: np.ndarray  # (R + 1,) first waypoint of each region
+
+    @property
+    def areas(self) -> np.ndarray:
+        return self.size**2
+
+    def cell_at(self, x: float, y: float) -> int:
+        """The waypoint whose cell holds the point (x, y) of the unit square, or -1."""
+        inside = ((self.lo[:, 0] <= x) & (x < self.lo[:, 0] + self.size)
+                  & (self.lo[:, 1] <= y) & (y < self.lo[:, 1] + self.size))
+        hit = np.flatnonzero(inside)
+        return int(hit[0]) if len(hit) else -1
+
+
+def _touching(a_lo, a_size, b_lo, b_size) -> np.ndarray:
+    """(i, j) pairs of cells of a and b whose squares share a side segment of positive
+    length."""
+    ax0, ay0 = a_lo[:, 0][:, None], a_lo[:, 1][:, None]
+    ax1, ay1 = ax0 + a_size[:, None], ay0 + a_size[:, None]
+    bx0, by0 = b_lo[:, 0][None, :], b_lo[:, 1][None, :]
+    bx1, by1 = bx0 + b_size[None, :], by0 + b_size[None, :]
+    x_touch = (np.abs(ax1 - bx0) < EPS) | (np.abs(bx1 - ax0) < EPS)
+    y_touch = (np.abs(ay1 - by0) < EPS) | (np.abs(by1 - ay0) < EPS)
+    x_overlap = np.minimum(ax1, bx1) - np.maximum(ax0, bx0) > EPS
+    y_overlap = np.minimum(ay1, by1) - np.maximum(ay0, by0) > EPS
+    return np.argwhere((x_touch & y_overlap) | (y_touch & x_overlap))
+
+
+def build_mosaic(regions: Sequence[Region]) -> Mosaic:
+    """G over every region's cells, numbered region by region along each region's curve."""
+    regions = tuple(regions)
+    check_regions(regions)
+    los, sizes, owner, edges, offsets = [], [], [], [], [0]
+    for r_i, r in enumerate(regions):
+        cells = curve_cells(r.curve, r.iteration)
+        side = get_curve(r.curve).side(r.iteration)
+        s = r.size / side
+        los.append(np.array(r.rect[:2]) + cells * s)
+        sizes.append(np.full(len(cells), s))
+        owner.append(np.full(len(cells), r_i, np.int32))
+        offsets.append(offsets[-1] + len(cells))
+    lo, size, region = np.concatenate(los), np.concatenate(sizes), np.concatenate(owner)
+    n = offsets[-1]
+    for r_i, r in enumerate(regions):
+        inner = graph_for(r.curve, r.iteration).edges.astype(np.int64) + offsets[r_i]
+        edges += [inner, inner[:, ::-1]]
+        a = slice(offsets[r_i], offsets[r_i + 1])
+        ra = r.rect
+        for r_j in range(r_i):
+            rb = regions[r_j].rect
+            if not _rects_touch(ra, rb):
+                continue
+            b = slice(offsets[r_j], offsets[r_j + 1])
+            # Only the cells along the shared side can touch: at most one row each.
+            border_a = _touches_rect(lo[a], size[a], rb)
+            border_b = _touches_rect(lo[b], size[b], ra)
+            pairs = _touching(lo[a][border_a], size[a][border_a],
+                              lo[b][border_b], size[b][border_b])
+            ia = np.flatnonzero(border_a)[pairs[:, 0]] + offsets[r_i]
+            ib = np.flatnonzero(border_b)[pairs[:, 1]] + offsets[r_j]
+            edges.append(np.stack([ia, ib], axis=1))
+            edges.append(np.stack([ib, ia], axis=1))
+    e = np.concatenate(edges).astype(np.int64)
+    e = e[np.lexsort((e[:, 1], e[:, 0]))]
+    ptr = np.zeros(n + 1, dtype=np.int32)
+    np.add.at(ptr, e[:, 0] + 1, 1)
+    np.cumsum(ptr, out=ptr)
+    finest = 1.0 / size.min()
+    graph = CellGraph(nbr_ptr=ptr, nbr_idx=e[:, 1].astype(np.int32),
+                      cells=np.floor(lo * finest + EPS).astype(np.int32),
+                      centres=lo + size[:, None] / 2)
+    return Mosaic(regions, graph, lo, size, region, np.array(offsets))
+
+
+def _touches_rect(lo, size, rect) -> np.ndarray:
+    """Cells whose closed squares meet the closed rectangle."""
+    x0, y0, x1, y1 = rect
+    return ((lo[:, 0] <= x1 + EPS) & (lo[:, 0] + size >= x0 - EPS)
+            & (lo[:, 1] <= y1 + EPS) & (lo[:, 1] + size >= y0 - EPS))
+
+
+def _rects_touch(a, b) -> bool:
+    w = min(a[2], b[2]) - max(a[0], b[0])
+    h = min(a[3], b[3]) - max(a[1], b[1])
+    return (abs(w) < EPS and h > EPS) or (abs(h) < EPS and w > EPS)
