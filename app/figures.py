@@ -41,50 +41,54 @@ def draw_run(result: RunResult, out: Path, *, numbers: bool | None = None) -> Pa
     """Write a figure of a finished run; numbers default to on at iterations <= 3."""
     _check_output(out)
     plt = _pyplot()
-    from matplotlib.collections import LineCollection
+    from matplotlib.collections import LineCollection, PatchCollection
     from matplotlib.patches import Rectangle
 
     graph, planner = result.graph, result.planner
-    cells = graph.cells
-    side = int(cells.max()) + 1
-    centres = cells + 0.5
+    n = graph.n
+    # Everything in unit-square coordinates, so a mosaic of mixed cell sizes draws the same way.
+    sz = np.full(n, 1 / np.sqrt(n)) if graph.areas is None else np.sqrt(graph.areas)
+    centres = graph.centres
+    lo = centres - sz[:, None] / 2
     blocked = planner.blocked
     detected = planner.detected
-    numbers = (side <= 8) if numbers is None else numbers
-    size = 6.0 if side <= 16 else 8.0
+    numbers = (n <= 64) if numbers is None else numbers
+    size = 6.0 if n <= 256 else 8.0
     fig, ax = plt.subplots(figsize=(size, size))
     ax.set_aspect("equal")
-    ax.set_xlim(0, side)
-    ax.set_ylim(0, side)
+    ax.set_xlim(0, 1)
+    ax.set_ylim(0, 1)
     ax.set_xticks([])
     ax.set_yticks([])
     for v in np.flatnonzero(blocked):
-        x, y = cells[v]
-        ax.add_patch(Rectangle((x, y), 1, 1, facecolor="#8d6e63" if detected[v] else "#bcaaa4",
+        (x, y), d = lo[v], sz[v]
+        ax.add_patch(Rectangle((x, y), d, d, facecolor="#8d6e63" if detected[v] else "#bcaaa4",
                                edgecolor="none", zorder=1))
         if detected[v]:
-            ax.plot([x + 0.2, x + 0.8], [y + 0.2, y + 0.8], color="#3e2723", lw=1, zorder=2)
-            ax.plot([x + 0.2, x + 0.8], [y + 0.8, y + 0.2], color="#3e2723", lw=1, zorder=2)
-    if side <= 64:
-        grid = np.arange(side + 1)
-        ax.vlines(grid, 0, side, color="#e0e0e0", lw=0.5, zorder=0)
-        ax.hlines(grid, 0, side, color="#e0e0e0", lw=0.5, zorder=0)
+            a, b = x + 0.2 * d, x + 0.8 * d
+            ax.plot([a, b], [y + 0.2 * d, y + 0.8 * d], color="#3e2723", lw=1, zorder=2)
+            ax.plot([a, b], [y + 0.8 * d, y + 0.2 * d], color="#3e2723", lw=1, zorder=2)
+    if n <= 4096:
+        ax.add_collection(PatchCollection(
+            [Rectangle(tuple(lo[v]), sz[v], sz[v]) for v in range(n)], facecolor="none",
+            edgecolor="#e0e0e0", linewidth=0.5, zorder=0))
         e = graph.edges
         ax.add_collection(LineCollection(np.stack([centres[e[:, 0]], centres[e[:, 1]]], 1),
                                          colors="#cfd8dc", linewidths=0.4, zorder=0.5))
     ax.plot(centres[:, 0], centres[:, 1], color="#90caf9", lw=1.0, zorder=3,
             label=f"{result.curve} curve")
     path = centres[planner.path]
-    ax.plot(path[:, 0], path[:, 1], color="#c62828", lw=2.4 if side <= 32 else 1.2, zorder=4,
+    ax.plot(path[:, 0], path[:, 1], color="#c62828", lw=2.4 if n <= 1024 else 1.2, zorder=4,
             solid_capstyle="round", label="modified path")
     ax.plot(*centres[planner.start], "o", color="#2e7d32", ms=8, zorder=5, label="start")
     ax.plot(*centres[planner.current], "s", color="#000000", ms=6, zorder=5, label="end")
     if numbers:
         for v, (x, y) in enumerate(centres):
-            ax.text(x, y - 0.28, str(v), ha="center", va="center", fontsize=7, zorder=6,
-                    color="#37474f")
+            ax.text(x, y - 0.28 * sz[v], str(v), ha="center", va="center", fontsize=7,
+                    zorder=6, color="#37474f")
     m = result.metrics
-    ax.set_title(f"{result.name}\n{result.curve} iteration {result.iteration}, "
+    where = "mosaic" if graph.areas is not None else f"{result.curve} iteration {result.iteration}"
+    ax.set_title(f"{result.name}\n{where}, "
                  f"{planner.strategy}: {m.moves} moves, {m.unique} cells, "
                  f"{m.detected} detected", fontsize=10)
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.02), ncol=4, fontsize=8,

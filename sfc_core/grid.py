@@ -51,10 +51,16 @@ class CellGraph:
     nbr_idx: np.ndarray  # (2 * edges,) int32
     cells: np.ndarray = field(repr=False)  # (n, 2) lattice cell of each waypoint, for drawing
     centres: np.ndarray = field(repr=False)  # (n, 2) float, cell centres in the unit square
+    areas: np.ndarray | None = field(default=None, repr=False)  # cell areas; None: all 1/n
 
     @property
     def n(self) -> int:
         return len(self.nbr_ptr) - 1
+
+    @property
+    def cell_areas(self) -> np.ndarray:
+        """Each cell's share of the unit square."""
+        return np.full(self.n, 1.0 / self.n) if self.areas is None else self.areas
 
     def neighbours(self, v: int) -> np.ndarray:
         return self.nbr_idx[self.nbr_ptr[v] : self.nbr_ptr[v + 1]]

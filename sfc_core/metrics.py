@@ -70,13 +70,16 @@ def compute_metrics(planner: OnlineEvasionPlanner, reachable: int | None = None)
         length=path_length(graph.centres, path),
         turns=count_turns(graph.centres, path),
         seconds=planner.seconds,
-        sealed_area=sealed_area(graph.n, n_blocked, reachable),
+        sealed_area=sealed_area(graph, blocked, planner.start, reachable),
     )
 
 
-def sealed_area(n: int, blocked: int, reachable: int) -> float:
+def sealed_area(graph, blocked: np.ndarray, start: int, reachable: int) -> float:
     """The free area, as a share of the unit square, in free cells that no route from the
     start reaches: a pocket sealed off by obstacles, or by a grid too coarse for a gap (the
     paper's tight spaces).  The free slivers inside blocked cells are left out: they are the
     rasterisation's cost at every iteration, shrink with each refinement, and are no pocket."""
-    return (n - blocked - reachable) / n
+    free = ~np.asarray(blocked, dtype=bool)
+    if graph.areas is None:  # a lattice: every cell the same, so counting will do
+        return (int(free.sum()) - reachable) / graph.n
+    return float(graph.areas[free & ~graph.reachable(start, blocked)].sum())

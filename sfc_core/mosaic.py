@@ -14,10 +14,13 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import msgspec
 import numpy as np
 
 from .curves import check_iteration, curve_cells, get_curve
 from .grid import CellGraph
+from .obstacles import (Circle, Polygon, Rect, build_mask_report, check_shape,
+                        mask_from_indices, random_mask)
 from .runner import graph_for
 
 EPS = 1e-9
@@ -140,7 +143,7 @@ def build_mosaic(regions: Sequence[Region]) -> Mosaic:
     finest = 1.0 / size.min()
     graph = CellGraph(nbr_ptr=ptr, nbr_idx=e[:, 1].astype(np.int32),
                       cells=np.floor(lo * finest + EPS).astype(np.int32),
-                      centres=lo + size[:, None] / 2)
+                      centres=lo + size[:, None] / 2, areas=size**2)
     return Mosaic(regions, graph, lo, size, region, np.array(offsets))
 
 
@@ -155,3 +158,63 @@ def _rects_touch(a, b) -> bool:
     w = min(a[2], b[2]) - max(a[0], b[0])
     h = min(a[3], b[3]) - max(a[1], b[1])
     return (abs(w) < EPS and h > EPS) or (abs(h) < EPS and w > EPS)
+
+
+# --------------------------------------------------------------------------- obstacles
+
+
+def _to_local(shape, rect):
+    """A unit-square shape in the coordinates of a region (the region -> the unit square)."""
+    x0, y0, x1, _ = rect
+    size = x1 - x0
+
+    def pt(p):
+        return ((p[0] - x0) / size, (p[1] - y0) / size)
+
+    if isinstance(shape, Rect):
+        a, b = pt(shape.rect[:2]), pt(shape.rect[2:])
+        return msgspec.structs.replace(shape, rect=(*a, *b))
+    if isinstance(shape, Circle):
+        return msgspec.structs.replace(shape, center=pt(shape.center),
+                                       radius=shape.radius / size)
+    assert isinstance(shape, Polygon)
+    return msgspec.structs.replace(shape, points=[pt(p) for p in shape.points])
+
+
+def mosaic_mask(mosaic: Mosaic, region_obstacles: Sequence, top, base_dir=None,
+                start: int = 0) -> tuple[np.ndarray, list[str]]:
+    """The blocked mask of a mosaic: each region's own obstacles (indices and cells in the
+    region's own numbering and lattice, shapes and maps over the region, random clutter per
+    region) and the top-level ones (indices in the mosaic's numbering, shapes in the unit
+    square, random clutter over every waypoint)."""
+    n = mosaic.graph.n
+    mask = np.zeros(n, dtype=bool)
+    warnings: list[str] = []
+    for j, s in enumerate(top.shapes):
+        check_shape(s, field=f"obstacles.shapes[{j}]")
+    for i, (region, obs) in enumerate(zip(mosaic.regions, region_obstacles)):
+        for j, s in enumerate(obs.shapes):
+            check_shape(s, field=f"regions[{i}].obstacles.shapes[{j}]")
+        a, b = mosaic.offsets[i], mosaic.offsets[i + 1]
+        local_start = start - a if a <= start < b else -1
+        shapes = [_to_local(s, region.rect) for s in [*obs.shapes, *top.shapes]]
+        spec = msgspec.structs.replace(obs, shapes=shapes)
+        local, found = build_mask_report(region.curve, region.iteration, spec, base_dir,
+                                         start=max(local_start, 0),
+                                         field=f"regions[{i}].obstacles")
+        mask[a:b] |= local
+        warnings += found
+    for bad in ("cells", "map"):
+        if getattr(top, bad):
+            raise ValueError(f"obstacles.{bad}: a mosaic has no single lattice; give them "
+                             f"per region, as regions[i].obstacles.{bad}")
+    if top.indices:
+        mask |= mask_from_indices(n, top.indices, field="obstacles.indices")
+    if top.random is not None:
+        r = top.random
+        if r.clustering:
+            raise ValueError("obstacles.random.clustering: not over a whole mosaic; give "
+                             "clustered clutter per region")
+        mask |= random_mask(n, count=r.count, fraction=r.fraction, seed=r.seed, start=start,
+                            field="obstacles.random")
+    return mask, warnings

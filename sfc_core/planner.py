@@ -266,6 +266,26 @@ class OnlineEvasionPlanner:
             size = heap_push(self._heap, size, np.int32(w))
         self._st[_HEAP] = size
 
+    def resume_from(self, visited: np.ndarray, detected: np.ndarray) -> None:
+        """Start from what an earlier run already knows: V and O as masks (the agent is on
+        ``start``, which must be in V).  Used to finish a region-by-region run on the whole
+        graph; must be called before the first step."""
+        visited = np.asarray(visited, dtype=bool)
+        detected = np.asarray(detected, dtype=bool)
+        if len(self.log) or not visited[self.start]:
+            raise ValueError("resume_from: call it before stepping, with the start in V")
+        self.visit_count[visited] = np.maximum(self.visit_count[visited], 1)
+        self._detected[:] = detected
+        # A(V, G) - O: every unvisited, undetected neighbour of V.
+        src = np.repeat(np.arange(self.graph.n), np.diff(self._ptr))
+        front = np.zeros(self.graph.n, dtype=bool)
+        front[self._idx[visited[src]]] = True
+        front &= ~visited & ~detected
+        cells = np.flatnonzero(front).astype(np.int32)  # ascending: already a valid heap
+        self._queued[:] = visited | front
+        self._heap[: len(cells)] = cells
+        self._st[_HEAP] = len(cells)
+
     # -- state, in the paper's words -------------------------------------------------------
     @property
     def current(self) -> int:

@@ -66,6 +66,21 @@ def run_blocked(curve: str, iteration: int, blocked: np.ndarray, start: int = 0,
     return RunResult(name, curve, iteration, graph, planner, compute_metrics(planner))
 
 
-def run_scenario(scenario, strategy: str = "paper") -> RunResult:
-    return run_blocked(scenario.curve, scenario.iteration, scenario.blocked_mask(),
-                       scenario.start, scenario.name, strategy)
+def run_scenario(scenario, strategy: str = "paper", crossing: str = "unified") -> RunResult:
+    """Run a scenario to the end.  A mosaic is crossed ``unified`` (Algorithm 1 on the whole
+    mosaic graph) or by ``handover`` (region by region, the paper's remark)."""
+    if crossing not in ("unified", "handover"):
+        raise ValueError(f"crossing: {crossing!r} must be unified or handover")
+    if scenario.mosaic is None:
+        return run_blocked(scenario.curve, scenario.iteration, scenario.blocked_mask(),
+                           scenario.start, scenario.name, strategy)
+    from .handover import plan_handover
+
+    graph, blocked = scenario.mosaic.graph, scenario.blocked_mask()
+    if crossing == "handover":
+        planner = plan_handover(scenario.mosaic, blocked, scenario.start, strategy)
+    else:
+        planner = plan(graph, blocked, scenario.start, strategy)
+    return RunResult(scenario.name, "mosaic", 0, graph, planner,
+                     compute_metrics(planner, reachable=graph.reachable_count(scenario.start,
+                                                                               blocked)))

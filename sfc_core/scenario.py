@@ -44,6 +44,15 @@ class ScenarioError(ValueError):
         return str(self).split(": ", 1)[0]
 
 
+class RegionSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True, omit_defaults=True):
+    """One region of a mosaic: a square of the unit square, in visiting order."""
+
+    rect: tuple[float, float, float, float]
+    iteration: int
+    curve: str = "hilbert"
+    obstacles: Obstacles = msgspec.field(default_factory=Obstacles)
+
+
 class ScenarioSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_only=True):
     """The file as written: structure only, no meaning checked yet."""
 
@@ -53,6 +62,7 @@ class ScenarioSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_o
     iteration: int = 3
     start: int = 0
     obstacles: Obstacles = msgspec.field(default_factory=Obstacles)
+    regions: list[RegionSpec] | None = None  # a mosaic; None: one region, curve^iteration
 
 
 @dataclass(frozen=True, eq=False)
@@ -63,6 +73,7 @@ class Scenario:
     base_dir: Path
     _mask: np.ndarray = field(repr=False)
     warnings: tuple[str, ...] = ()
+    mosaic: Any = None  # sfc_core.mosaic.Mosaic when the scenario has regions
 
     @property
     def name(self) -> str:
@@ -93,12 +104,18 @@ class Scenario:
         return self._mask.copy()
 
     def cells(self) -> np.ndarray:
-        """The curve's (N, 2) cell of every waypoint (read-only, shared)."""
+        """The curve's (N, 2) cell of every waypoint (read-only, shared); for a mosaic, each
+        cell's lower-left corner on the finest lattice."""
+        if self.mosaic is not None:
+            return self.mosaic.graph.cells
         return curve_cells(self.curve, self.iteration)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON types (lists, not tuples); obstacle sources left out when unused."""
-        return msgspec.json.decode(msgspec.json.encode(self.spec))
+        d = msgspec.json.decode(msgspec.json.encode(self.spec))
+        if d.get("regions") is None:
+            d.pop("regions", None)
+        return d
 
     def to_json(self) -> bytes:
         """Indented UTF-8 JSON that ``parse_scenario`` reads back to an equal spec."""
@@ -113,7 +130,7 @@ class Scenario:
             target = os.path.relpath(self.base_dir / map_path, directory)
             obstacles = msgspec.structs.replace(spec.obstacles, map=Path(target).as_posix())
             spec = msgspec.structs.replace(spec, obstacles=obstacles)
-        return Scenario(spec, directory, self._mask, self.warnings)
+        return Scenario(spec, directory, self._mask, self.warnings, self.mosaic)
 
 
 # --------------------------------------------------------------------------- reading
@@ -151,8 +168,29 @@ def _decode(data: bytes) -> ScenarioSpec:
         raise ScenarioError(f"scenario: not valid JSON ({e})") from None
 
 
+def _validated_mosaic(spec: ScenarioSpec, base_dir: Path) -> Scenario:
+    from .mosaic import Region, build_mosaic, mosaic_mask
+
+    try:
+        regions = [Region(tuple(r.rect), r.iteration, r.curve) for r in spec.regions]
+        mosaic = build_mosaic(regions)
+        n = mosaic.graph.n
+        if not 0 <= spec.start < n:
+            raise ValueError(f"start: {spec.start} is outside 0..{n - 1}")
+        mask, found = mosaic_mask(mosaic, [r.obstacles for r in spec.regions], spec.obstacles,
+                                  base_dir, spec.start)
+        if mask[spec.start]:
+            raise ValueError(f"start: waypoint {spec.start} is blocked")
+    except ValueError as e:
+        raise ScenarioError(str(e)) from None
+    mask.setflags(write=False)
+    return Scenario(spec, base_dir, mask, tuple(found), mosaic)
+
+
 def _validated(spec: ScenarioSpec, base_dir: Path, warnings: list[str] | None = None) -> Scenario:
     """Check everything the structure cannot say, by building the mask once."""
+    if spec.regions is not None:
+        return _validated_mosaic(spec, base_dir)
     try:
         check_iteration(spec.curve, spec.iteration)  # "curve: ..." / "iteration: ..."
         n = get_curve(spec.curve).side(spec.iteration) ** 2

@@ -79,3 +79,97 @@ def test_lemma1_on_random_mosaics(seed):
 def test_bad_regions_are_named(regions, message):
     with pytest.raises(ValueError, match=message):
         check_regions(regions)
+
+
+# --------------------------------------------------------------------------- scenarios, handover
+
+import json  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from sfc_core.handover import plan_handover  # noqa: E402
+from sfc_core.runner import run_scenario  # noqa: E402
+from sfc_core.scenario import ScenarioError, load_scenario, parse_scenario  # noqa: E402
+
+STATIC = Path(__file__).resolve().parent.parent / "static_scenarios"
+
+
+def test_static_mosaic_combines_the_authors_non_uniform_maps():
+    sc = load_scenario(STATIC / "nonuniform_mosaic.json")
+    m = sc.mosaic
+    assert [r.iteration for r in m.regions] == [4, 2, 1, 3]
+    blocked = sc.blocked_mask()
+    # Each quadrant carries its own obstacle list in its own numbering.
+    assert blocked[m.offsets[1] + 12] and blocked[m.offsets[1] + 15]
+    assert blocked[m.offsets[2] + 1] and blocked[m.offsets[0] + 164]
+    for crossing in ("unified", "handover"):
+        r = run_scenario(sc, crossing=crossing)
+        assert r.metrics.coverage == 100.0 and r.metrics.unique == r.metrics.reachable
+        assert not blocked[r.planner.path].any()
+
+
+def test_handover_follows_the_paper_remark():
+    sc = load_scenario(STATIC / "nonuniform_mosaic.json")
+    run = plan_handover(sc.mosaic, sc.blocked_mask(), 0)
+    first = run.handovers[0]
+    m = sc.mosaic
+    # A ends region 0; B is a visited cell of region 0 on its border with region 1; C is
+    # the cell of region 1 next to B, and the agent moves from B onto C.
+    assert m.region[first.a] == 0 and m.region[first.b] == 0 and m.region[first.c] == 1
+    assert first.c in m.graph.neighbours(first.b)
+    i = run.path_list.index(first.c)
+    assert run.path_list[i - 1] == first.b
+    # Region 0 is finished before the agent leaves it: its cells come first in the path.
+    assert set(m.region[run.path[:i]].tolist()) == {0}
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_handover_is_complete_on_random_mosaics(seed):
+    rng = np.random.default_rng(100 + seed)
+    m = build_mosaic([Region(q, int(k)) for q, k in zip(QUADS, rng.integers(1, 5, size=4))])
+    blocked = rng.random(m.graph.n) < rng.uniform(0, 0.45)
+    blocked[0] = False
+    run = plan_handover(m, blocked, 0)
+    assert np.array_equal(run.visited, m.graph.reachable(0, blocked))
+    assert not blocked[run.path].any()
+    assert all(b in m.graph.neighbours(a) for a, b in zip(run.path[:-1], run.path[1:]))
+    assert not (run.detected & ~blocked).any()
+
+
+def regions_json(**extra):
+    d = {"start": 0, "regions": [{"rect": list(q), "iteration": 2} for q in QUADS]}
+    d.update(extra)
+    return json.dumps(d)
+
+
+@pytest.mark.parametrize("change,message", [
+    (lambda d: d["regions"].pop(), "regions: they cover 0.75"),
+    (lambda d: d["regions"][2].update(rect=[0, 0, 0.5, 0.5]),
+     r"regions\[2\].rect: overlaps regions\[0\]"),
+    (lambda d: d["regions"][1].update(iteration=0), r"regions\[1\].iteration: 0 is outside"),
+    (lambda d: d["regions"][1].update(obstacles={"indices": [16]}),
+     r"regions\[1\].obstacles.indices\[0\]: 16 is outside 0..15"),
+    (lambda d: d["regions"][0].update(obstacles={"shapes": [
+        {"type": "circle", "center": [0.2, 0.2], "radius": -1}]}),
+     r"regions\[0\].obstacles.shapes\[0\].radius"),
+    (lambda d: d.update(obstacles={"cells": [[0, 0]]}), "obstacles.cells: a mosaic has no"),
+    (lambda d: d["regions"][0].update(wat=1), r"regions\[0\]: unknown field 'wat'"),
+])
+def test_bad_mosaic_scenarios_name_the_field(change, message):
+    d = json.loads(regions_json())
+    change(d)
+    with pytest.raises(ScenarioError, match=message):
+        parse_scenario(json.dumps(d))
+
+
+def test_shapes_are_rasterised_per_region_at_its_own_resolution():
+    d = json.loads(regions_json())
+    d["regions"][0]["iteration"] = 4
+    d["obstacles"] = {"shapes": [{"type": "rect", "rect": [0.4, 0.1, 0.6, 0.2]}]}
+    sc = parse_scenario(json.dumps(d))
+    m, blocked = sc.mosaic, sc.blocked_mask()
+    fine = blocked[m.offsets[0]:m.offsets[1]].sum()
+    coarse = blocked[m.offsets[3]:m.offsets[4]].sum()
+    # x 0.4-0.5, y 0.1-0.2 meets 4 x 4 cells of side 1/32; x 0.5-0.6 meets 1 x 2 of 1/8.
+    assert fine == 16 and coarse == 2
+    assert sc.to_dict()["regions"][0]["iteration"] == 4
+    assert "regions" not in parse_scenario('{"iteration": 2}').to_dict()
