@@ -40,7 +40,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
                                   start=args.start)
     except ScenarioError as exc:
         return _fail(str(exc))
-    result = run_scenario(scenario, strategy=args.strategy)
+    result = run_scenario(scenario, strategy=args.strategy, crossing=args.crossing)
     if args.json:
         json.dump(result.to_json_dict(), sys.stdout, separators=(",", ":"))
         sys.stdout.write("\n")
@@ -175,7 +175,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         # Until the viewer lands, show the default scenario headless.
         args.scenario = args.scenario or str(DEFAULT_SCENARIO)
         args.curve = args.iteration = args.start = None
-        args.strategy = "paper"
+        args.strategy, args.crossing = "paper", "unified"
         args.json = False
         return _cmd_run(args)
     return serve(host=args.host, port=args.port, scenario=args.scenario)
@@ -204,6 +204,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--iteration", type=int, help="override the scenario's iteration")
     run.add_argument("--start", type=int, help="override the start waypoint")
     run.add_argument("--strategy", choices=list(STRATEGIES), default="paper")
+    run.add_argument("--crossing", choices=["unified", "handover"], default="unified",
+                     help="how a mosaic's regions are crossed (default unified)")
     run.add_argument("--json", action="store_true", help="print one JSON object")
 
     bench = sub.add_parser("bench", help="time curve generation and full planner runs")

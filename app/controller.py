@@ -242,6 +242,14 @@ def _layout(curve: str, iteration: int) -> _Layout:
     return _Layout(curve, iteration, side, cells, graph, order, flat, src)
 
 
+def _nearest_iteration(name: str, side: int) -> int:
+    """The iteration of curve ``name`` whose grid side is nearest ``side`` (by ratio; ties
+    to the finer one)."""
+    curve = get_curve(name)
+    ks = range(curve.min_iteration, curve.max_iteration + 1)
+    return min(ks, key=lambda j: (abs(math.log(curve.side(j) / side)), -curve.side(j)))
+
+
 # --------------------------------------------------------------------------- map layers
 
 
@@ -711,6 +719,9 @@ class Controller:
         self._speed = 30.0
         self._acc = 0.0
         self._bulk: object | None = None  # token of the run_to_end in progress
+        self._strategy = DEFAULT_STRATEGY
+        self._compare_spec: tuple[str | None, str | None] | None = None  # (curve, strategy)
+        self._run_b: _Run | None = None  # compare mode's run B
         self._warnings: tuple[str, ...] = ()
         self.startup_warnings: list[str] = []
 
@@ -798,6 +809,9 @@ class Controller:
 
     def _install(self, sc: Scenario) -> None:
         """Make ``sc`` the scenario (all computed before anything is replaced)."""
+        if sc.mosaic is not None:
+            raise UserError(f"load {sc.name}: a mosaic (regions) is not shown in the viewer "
+                            "yet; run it with: sfc-viewer run FILE --crossing unified|handover")
         layout = _layout(sc.curve, sc.iteration)
         full = np.zeros(layout.side * layout.side, dtype=bool)
         full[layout.flat] = sc.blocked_mask()
@@ -805,7 +819,7 @@ class Controller:
                                         full.reshape(layout.side, layout.side))
         start = int(sc.start)
         mask = layers.render(layout, start)
-        run = _Run(layout, mask, start)
+        run = _Run(layout, mask, start, self._strategy)
         # commit
         changed_grid = not hasattr(self, "_layout") or (
             (self._layout.curve, self._layout.iteration) != (layout.curve, layout.iteration))
@@ -816,15 +830,49 @@ class Controller:
         self._changed(grid=changed_grid)
 
     def _set_run(self, run: _Run) -> None:
+        """Run A becomes ``run`` at t = 0 (the layout, layers and start are already the
+        current ones); with compare on, a fresh run B on the same map comes with it."""
         self._stop_bulk()
         self._run = run
+        self._run_b = self._make_b() if self._compare_spec is not None else None
         self._t = 0
         self._acc = 0.0
         self._mode = Mode.READY
 
     def _new_run(self) -> None:
         self._set_run(_Run(self._layout, self._layers.render(self._layout, self._start),
-                           self._start))
+                           self._start, self._strategy))
+
+    # -- compare mode ---------------------------------------------------------------------
+    def _compare_choice(self) -> tuple[str, str, int]:
+        """B's (curve, strategy, iteration): "same as A" resolved, and on another lattice
+        the iteration whose side is nearest A's."""
+        curve_spec, strategy_spec = self._compare_spec
+        a = self._layout
+        curve = curve_spec or a.curve
+        strategy = strategy_spec or self._strategy
+        if curve == a.curve:
+            return curve, strategy, a.iteration
+        return curve, strategy, _nearest_iteration(curve, a.side)
+
+    def _make_b(self) -> _Run:
+        """Run B at t = 0: A's map (carried by area onto another lattice), A's start cell."""
+        curve, strategy, k = self._compare_choice()
+        a, b = self._layout, _layout(curve, k)
+        layers = self._layers if b.side == a.side else self._layers.carried(b.side)
+        start = self._map_start(a, b, layers.render(b), self._start, keep_zero=False)
+        return _Run(b, layers.render(b, start), start, strategy)
+
+    def _runs(self) -> list[_Run]:
+        return [self._run] if self._run_b is None else [self._run, self._run_b]
+
+    def _clock_total(self) -> int:
+        """The shared cursor's range: the longer run's events."""
+        return max(r.total for r in self._runs())
+
+    def _at_end(self) -> bool:
+        """Every run has finished and the cursor is on the last FINISH."""
+        return all(r.finished for r in self._runs()) and self._t >= self._clock_total()
 
     def _changed(self, *, grid: bool = False, scenario: bool = False) -> None:
         self._version += 1
@@ -843,10 +891,9 @@ class Controller:
             self._version += 1
 
     def _settle(self) -> None:
-        run = self._run
-        if self._t == run.total and run.finished:
+        if self._at_end():
             self._mode = Mode.FINISHED
-        elif run.total == 0:
+        elif self._clock_total() == 0:
             self._mode = Mode.READY
         else:
             self._mode = Mode.PAUSED
@@ -918,7 +965,8 @@ class Controller:
     def _snapshot(self) -> Snapshot:
         if self._snap is not None and self._snap_version == self._version:
             return self._snap
-        run, layout, t = self._run, self._layout, self._t
+        run, layout = self._run, self._layout
+        t = min(self._t, run.total)  # A's own cursor (A may have finished before B)
         w = run.walk_to(t)
         visits = w.visits.copy()
         detected = w.detected.copy()
@@ -959,12 +1007,41 @@ class Controller:
             busy=self._bulk is not None,
             warnings=self._warnings,
             finished=run.finished,
+            strategy=run.strategy,
+            compare=self._compare_snapshot(),
+            clock=self._t,
+            clock_total=self._clock_total(),
         )
         self._snap, self._snap_version = snap, self._version
         return snap
 
-    def _metrics(self, t: int, visits, detected, blocked) -> dict:
-        run = self._run
+    def _compare_snapshot(self) -> CompareSnapshot | None:
+        rb = self._run_b
+        if rb is None:
+            return None
+        t = min(self._t, rb.total)
+        w = rb.walk_to(t)
+        path = rb.path_at(t)
+        curve_spec, strategy_spec = self._compare_spec
+        return CompareSnapshot(
+            curve=rb.layout.curve,
+            strategy=rb.strategy,
+            iteration=rb.layout.iteration,
+            side=rb.layout.side,
+            cells=rb.layout.cells,
+            start=rb.start,
+            path=path,
+            current=int(path[-1]),
+            finished=rb.finished,
+            metrics=self._metrics(t, w.visits, w.detected, rb.mask_at(t), rb),
+            t=t,
+            total=rb.total,
+            follows_curve=curve_spec is None,
+            follows_strategy=strategy_spec is None,
+        )
+
+    def _metrics(self, t: int, visits, detected, blocked, run: _Run | None = None) -> dict:
+        run = self._run if run is None else run
         reach = run.reachable(run.stamp_at(t), blocked)
         view = _RunView(run.layout.graph, blocked, run.start, visits > 0, detected,
                         run.moves_at(t), run.planner.seconds)
@@ -1001,7 +1078,8 @@ class Controller:
         raising UserError before anything changes."""
         self._pause_if_running()
         run, layout = self._run, self._layout
-        online = self._mode == Mode.PAUSED
+        # With compare on, an edit restarts both runs (module docstring).
+        online = self._mode == Mode.PAUSED and self._run_b is None
         t = self._t if online else 0
         if online:
             shown = run.mask_at(t)
@@ -1158,11 +1236,13 @@ class Controller:
         self._new_run()
         self._changed(grid=True, scenario=True)
 
-    def _map_start(self, old: _Layout, new: _Layout, mask: np.ndarray) -> int:
-        """Waypoint 0 stays waypoint 0 (the paper's agent starts where the curve does);
-        any other start keeps its place: the lowest free waypoint on its area."""
-        s = self._run.start
-        if s == 0:
+    def _map_start(self, old: _Layout, new: _Layout, mask: np.ndarray, s: int | None = None,
+                   keep_zero: bool = True) -> int:
+        """Waypoint 0 stays waypoint 0 (the paper's agent starts where the curve does) when
+        ``keep_zero``; any other start keeps its place: the lowest free waypoint on its
+        area.  ``s`` defaults to run A's start."""
+        s = self._run.start if s is None else int(s)
+        if s == 0 and keep_zero:
             return 0
         x, y = (int(v) for v in old.cells[s])
         a, b = old.side, new.side
@@ -1187,11 +1267,63 @@ class Controller:
         same base, else the one whose grid side is nearest (peano is 3^k)."""
         if not isinstance(name, str) or name not in CURVES:
             raise UserError(f"curve: {name!r} is not one of {', '.join(CURVES)}")
-        curve = get_curve(name)
-        old_side = self._layout.side
-        ks = range(curve.min_iteration, curve.max_iteration + 1)
-        k = min(ks, key=lambda j: (abs(math.log(curve.side(j) / old_side)), -curve.side(j)))
-        self._relayout(name, k)
+        self._relayout(name, _nearest_iteration(name, self._layout.side))
+
+    @_public("strategy")
+    def set_strategy(self, name: str) -> None:
+        """Run A's next-waypoint rule (``sfc_core.strategies``); a fresh run at READY on
+        the same map, as a curve change gives (B too, with compare on)."""
+        if not isinstance(name, str) or name not in STRATEGIES:
+            raise UserError(f"strategy: {name!r} is not one of {', '.join(STRATEGIES)}")
+        if name == self._strategy:
+            return
+        self._pause_if_running()
+        self._strategy = name
+        self._new_run()
+        self._changed()
+
+    @property
+    def strategy(self) -> str:
+        with self.lock:
+            return self._strategy
+
+    @_public("compare")
+    def set_compare(self, curve: str | None = None, strategy: str | None = None) -> None:
+        """Compare mode: a run B with ``curve`` and ``strategy`` (None: the same as A's,
+        followed when A's changes) on the same map, stepped together with A.  None/None, or
+        "off" for either, turns it off (run A stays where it is).  Turning it on or changing
+        B's choice restarts both runs at t = 0."""
+        def is_off(v) -> bool:
+            return isinstance(v, str) and v.lower() == "off"
+
+        if is_off(curve) or is_off(strategy) or (curve is None and strategy is None):
+            spec = None
+        else:
+            if curve is not None and (not isinstance(curve, str) or curve not in CURVES):
+                raise UserError(f"compare: curve {curve!r} is not one of {', '.join(CURVES)}"
+                                " (or None for A's)")
+            if strategy is not None and (not isinstance(strategy, str)
+                                         or strategy not in STRATEGIES):
+                raise UserError(f"compare: strategy {strategy!r} is not one of "
+                                f"{', '.join(STRATEGIES)} (or None for A's)")
+            spec = (curve, strategy)
+        if spec == self._compare_spec:
+            return
+        self._pause_if_running()
+        self._compare_spec = spec
+        if spec is None:
+            self._run_b = None
+            self._t = min(self._t, self._run.total)
+            self._settle()
+        else:
+            self._new_run()
+        self._changed()
+
+    @property
+    def compare(self) -> tuple[str | None, str | None] | None:
+        """B's choice as given to ``set_compare`` (None entries: same as A), or None."""
+        with self.lock:
+            return self._compare_spec
 
     @_public("start")
     def set_start(self, x: int, y: int) -> None:
@@ -1309,6 +1441,7 @@ class Controller:
             run = self._run
             total = run.total
             lg = run.planner.log
+            compare = self._compare_json()
             kinds, cell, source, target = (
                 a.copy() for a in (lg.kind, lg.cell, lg.source, lg.target))
             path = run.path_at(total)  # a prefix of an append-only buffer: stable
@@ -1320,7 +1453,8 @@ class Controller:
                 "iteration": run.layout.iteration,
                 "side": run.layout.side,
                 "start": run.start,
-                "cursor": self._t,
+                "strategy": run.strategy,
+                "cursor": min(self._t, total),
                 "finished": run.finished,
             }
             cells = run.layout.cells
@@ -1349,7 +1483,34 @@ class Controller:
             ],
             "metrics": metrics,
         }
+        if compare is not None:
+            doc["compare"] = compare
         return msgspec.json.encode(doc)
+
+    def _compare_json(self) -> dict | None:
+        """Run B's part of the run JSON (everything computed so far), under the lock."""
+        rb = self._run_b
+        if rb is None:
+            return None
+        total = rb.total
+        path = rb.path_at(total)
+        w = rb.walk_to(total)
+        lg = rb.planner.log
+        det = lg.kind == _DETECT
+        return {
+            "curve": rb.layout.curve,
+            "iteration": rb.layout.iteration,
+            "side": rb.layout.side,
+            "strategy": rb.strategy,
+            "start": rb.start,
+            "cursor": min(self._t, total),
+            "finished": rb.finished,
+            "path": path.tolist(),
+            "cells_of_path": rb.layout.cells[path].tolist(),
+            "detected": lg.cell[det].tolist(),
+            "initial_blocked": np.flatnonzero(rb.init_mask).tolist(),
+            "metrics": self._metrics(total, w.visits, w.detected, rb.mask_at(total), rb),
+        }
 
     @_guarded("download")
     def path_csv(self) -> bytes:
@@ -1364,15 +1525,15 @@ class Controller:
 
     # -- the planner ------------------------------------------------------------------------
     def _forward(self, n: int) -> None:
-        """Move the cursor n events on: through recorded events, then the live planner."""
-        run = self._run
-        if self._t < run.total:
-            k = min(n, run.total - self._t)
-            self._t += k
-            n -= k
-        if n > 0 and self._t == run.total and not run.finished:
-            run.advance(n)
-            self._t = run.total
+        """Move the shared cursor n events on: through recorded events, then the live
+        planners (each unfinished run is computed up to the new cursor; a finished one
+        stays on its FINISH event)."""
+        target = self._t + n
+        runs = self._runs()
+        for run in runs:
+            if run.total < target and not run.finished:
+                run.advance(target - run.total)
+        self._t = min(target, max(run.total for run in runs))
 
     @_public("step")
     def step(self, n: int = 1) -> None:
@@ -1388,8 +1549,7 @@ class Controller:
 
     @_public("play")
     def play(self) -> None:
-        run = self._run
-        if self._mode == Mode.RUNNING or (self._t == run.total and run.finished):
+        if self._mode == Mode.RUNNING or self._at_end():
             return
         self._mode = Mode.RUNNING
         self._acc = 0.0
@@ -1418,15 +1578,14 @@ class Controller:
             return
         self._acc -= n
         self._forward(n)
-        run = self._run
-        if self._t == run.total and run.finished:
+        if self._at_end():
             self._mode = Mode.FINISHED
         self._version += 1
 
     @_public("scrub")
     def scrub(self, t: int) -> None:
         k = _integer(t, "scrub: t")
-        total = self._run.total
+        total = self._clock_total()  # with compare on, each run shows min(t, its total)
         if not 0 <= k <= total:
             raise UserError(f"scrub: t={k} is outside 0..{total}")
         if k == self._t:
@@ -1455,9 +1614,10 @@ class Controller:
         token = object()
         try:
             with self.lock:
-                run = self._run
-                self._t = run.total
-                if run.finished:
+                run, run_b = self._run, self._run_b
+                runs = self._runs()
+                self._t = self._clock_total()
+                if all(r.finished for r in runs):
                     self._settle()
                     self._version += 1
                     done = True
@@ -1466,12 +1626,13 @@ class Controller:
                     self._mode = Mode.RUNNING
                     self._version += 1
                     done = False
-                reach = max(1, run.reachable(run.stamp_at(run.total), run.head))
+                reach = [max(1, r.reachable(r.stamp_at(r.total), r.head)) for r in runs]
             self._notify()
             chunk, last_note = 4096, 0.0
             while not done:
                 with self.lock:
-                    if self._bulk is not token or self._run is not run:
+                    if self._bulk is not token or self._run is not run \
+                            or self._run_b is not run_b:
                         return  # paused, edited, reset or replaced meanwhile
                     if cancel is not None and cancel.is_set():
                         self._bulk = None
@@ -1479,16 +1640,16 @@ class Controller:
                         self._version += 1
                         break
                     t0 = time.perf_counter()
-                    run.advance(chunk)
-                    self._t = run.total
+                    self._forward(chunk)  # both runs, with compare on
                     spent = time.perf_counter() - t0
                     chunk = int(min(1 << 20, max(1024, chunk * (0.05 / max(spent, 1e-4)))))
-                    done = run.finished
+                    done = all(r.finished for r in runs)
                     if done:
                         self._bulk = None
                         self._mode = Mode.FINISHED
                     self._version += 1
-                    frac = min(1.0, run.unique_at(run.total) / reach)
+                    frac = sum(1.0 if r.finished else min(1.0, r.unique_at(r.total) / rc)
+                               for r, rc in zip(runs, reach)) / len(runs)
                 time.sleep(0.001)  # let waiting tabs take the lock between chunks
                 now = time.monotonic()
                 if done or now - last_note > 0.2:

@@ -19,8 +19,10 @@ from typing import Callable
 import numpy as np
 
 from sfc_core.curves import CURVES
+from sfc_core.strategies import DESCRIPTIONS, STRATEGIES
 
 from .controller import Mode, UserError
+from .experiments_panel import build_experiments_tab
 from .view import SceneView, encode_rgba_png, legend_html
 
 log = logging.getLogger("sfc_viewer")
@@ -30,6 +32,8 @@ CLICK_START = "Set start"
 LOG_LINES = 15
 LOG_LINES_PLAYING = 6  # fewer while playing: they scroll past too fast to read anyway
 TEXT_HZ = 4.0  # timeline, metrics and log refresh rate while playing
+SAME_AS_A = "same as A"  # compare mode: B's curve follows A's
+COMPARE_DEFAULT_STRATEGY = "ba-star"  # B's strategy before the user picks one
 
 
 def _mode(snap) -> str:
@@ -123,8 +127,19 @@ class Panel:
                                         hint="Steps per second, 1 to 10,000 (log scale)")
             self.speed_num = gui.add_number("Steps / s", float(snap.speed), min=1, max=10000,
                                             step=1)
-            self.timeline = gui.add_slider("Timeline", 0, max(1, snap.total), 1, snap.t,
+            self.timeline = gui.add_slider("Timeline", 0, max(1, snap.clock_total), 1,
+                                           snap.clock,
                                            hint="Scrub through the steps taken so far")
+            with gui.add_folder("Compare"):
+                self.compare_on = gui.add_checkbox(
+                    "Compare with run B", snap.compare is not None,
+                    hint="A second run on the same map, drawn in purple, stepped together")
+                self.compare_curve = gui.add_dropdown(
+                    "B curve", (SAME_AS_A, *CURVES), initial_value=SAME_AS_A,
+                    hint="Another lattice (peano) uses the iteration with the nearest side")
+                self.compare_strategy = gui.add_dropdown(
+                    "B strategy", tuple(STRATEGIES), initial_value=COMPARE_DEFAULT_STRATEGY,
+                    hint="; ".join(f"{k}: {v}" for k, v in DESCRIPTIONS.items()))
             self.metrics_md = gui.add_markdown("")
             self.uplot = gui.add_uplot(
                 (np.array([0.0, 1.0]), np.array([0.0, 0.0])),
@@ -138,6 +153,9 @@ class Panel:
         with tabs.add_tab("Edit"):
             curve = CURVES[snap.curve]
             self.curve = gui.add_dropdown("Curve", tuple(CURVES), initial_value=snap.curve)
+            self.strategy = gui.add_dropdown(
+                "Strategy", tuple(STRATEGIES), initial_value=snap.strategy,
+                hint="; ".join(f"{k}: {v}" for k, v in DESCRIPTIONS.items()))
             self.iteration = gui.add_slider("Iteration", curve.min_iteration,
                                             curve.max_iteration, 1, snap.iteration)
             self.click_mode = gui.add_dropdown("Click sets", (CLICK_TOGGLE, CLICK_START),
@@ -176,6 +194,10 @@ class Panel:
             self.btn_camera = gui.add_button("Reset camera")
             self.notice_md = gui.add_markdown("")
 
+        self.experiments = build_experiments_tab(self.server, tabs.add_tab("Experiments"),
+                                                 get_map_info=self.controller.snapshot)
+        self.tabs = tabs
+
         with gui.add_folder("Legend"):
             gui.add_html(legend_html())
 
@@ -193,6 +215,12 @@ class Panel:
         on(self.speed_num, "Speed", lambda e: self._set_speed(self.speed_num.value))
         on(self.timeline, "Timeline", lambda e: c.scrub(int(self.timeline.value)))
         on(self.curve, "Curve", lambda e: c.set_curve(self.curve.value))
+        on(self.strategy, "Strategy", lambda e: c.set_strategy(self.strategy.value))
+        on(self.compare_on, "Compare", lambda e: self._apply_compare())
+        on(self.compare_curve, "Compare",
+           lambda e: self._apply_compare() if self.compare_on.value else None)
+        on(self.compare_strategy, "Compare",
+           lambda e: self._apply_compare() if self.compare_on.value else None)
         on(self.iteration, "Iteration", lambda e: c.set_iteration(int(self.iteration.value)))
         on(self.btn_start, "Start", lambda e: c.set_start(int(self.start_x.value),
                                                           int(self.start_y.value)), button=True)
@@ -242,6 +270,16 @@ class Panel:
             self.controller.pause()
         else:
             self.controller.play()
+
+    def _apply_compare(self) -> None:
+        """Compare on with B's chosen curve and strategy, or off."""
+        if not self.compare_on.value:
+            self.controller.set_compare(None, None)
+            return
+        curve = self.compare_curve.value
+        self._cancel.set()  # restarting both runs stops a run to end
+        self.controller.set_compare(None if curve == SAME_AS_A else curve,
+                                    self.compare_strategy.value)
 
     def _reset(self) -> None:
         self._cancel.set()
@@ -365,14 +403,20 @@ class Panel:
         if not force and running and now - self._text_time < 1.0 / TEXT_HZ:
             return
         self._text_time = now
-        self.timeline.max = max(1, int(snap.total))
-        self.timeline.value = int(snap.t)
+        self.timeline.max = max(1, int(snap.clock_total))
+        self.timeline.value = int(snap.clock)
         curve = CURVES.get(snap.curve)
         if curve is not None:
             self.iteration.min = curve.min_iteration
             self.iteration.max = curve.max_iteration
         self.iteration.value = int(snap.iteration)
         self.curve.value = snap.curve
+        self.strategy.value = snap.strategy
+        cmp = snap.compare
+        self.compare_on.value = cmp is not None
+        if cmp is not None:
+            self.compare_curve.value = SAME_AS_A if cmp.follows_curve else cmp.curve
+            self.compare_strategy.value = cmp.strategy
         self.speed.value = speed_to_slider(snap.speed)
         self.speed_num.value = float(snap.speed)
         self.start_x.max = snap.side - 1
@@ -390,30 +434,44 @@ class Panel:
         mode = _mode(snap)
         sx, sy = (int(v) for v in snap.cells[snap.start])
         text = (f"**{snap.scenario_name or 'untitled'}** · {snap.curve} iteration "
-                f"{snap.iteration} ({snap.side}×{snap.side}) · start {snap.start} ({sx}, {sy})  \n"
-                f"**{mode}** · step {snap.t:,} / {snap.total:,} · {snap.speed:g} steps/s")
+                f"{snap.iteration} ({snap.side}×{snap.side}) · {snap.strategy} · start "
+                f"{snap.start} ({sx}, {sy})  \n"
+                f"**{mode}** · step {snap.clock:,} / {snap.clock_total:,} · "
+                f"{snap.speed:g} steps/s")
+        cmp = snap.compare
+        if cmp is not None:
+            state = "finished" if cmp.finished and cmp.t == cmp.total else f"step {cmp.t:,}"
+            text += (f"  \n**compare** · B: {cmp.curve} iteration {cmp.iteration} "
+                     f"({cmp.side}×{cmp.side}) · {cmp.strategy} · {state}")
         notice = self.view.notice
         return text + (f"  \n*{notice}*" if notice else "")
 
     @staticmethod
     def _metrics_text(snap) -> str:
-        m = snap.metrics or {}
+        """The metrics table: one value column, or A's and B's side by side."""
 
-        def g(key, fmt="{:,}"):
-            v = m.get(key)
-            return "–" if v is None else fmt.format(v)
+        def column(m: dict) -> list[str]:
+            def g(key, fmt="{:,}"):
+                v = m.get(key)
+                return "–" if v is None else fmt.format(v)
 
-        rows = [
-            ("moves", g("moves")),
-            ("distinct cells", g("unique")),
-            ("revisits", g("revisits")),
-            ("coverage of reachable", f"{g('coverage', '{:.1f}')} % of {g('reachable')}"),
-            ("obstacles detected", g("detected")),
-            ("obstacles undetected", g("undetected")),
-            ("path length", g("length", "{:.4f}")),
-        ]
-        body = "\n".join(f"| {k} | {v} |" for k, v in rows)
-        return "| metric | value |\n|---|---:|\n" + body
+            return [g("moves"), g("unique"), g("revisits"),
+                    f"{g('coverage', '{:.1f}')} % of {g('reachable')}", g("detected"),
+                    g("undetected"), g("length", "{:.4f}")]
+
+        names = ["moves", "distinct cells", "revisits", "coverage of reachable",
+                 "obstacles detected", "obstacles undetected", "path length"]
+        cols = [column(snap.metrics or {})]
+        cmp = getattr(snap, "compare", None)
+        if cmp is None:
+            head = "| metric | value |\n|---|---:|\n"
+        else:
+            cols.append(column(cmp.metrics or {}))
+            head = (f"**A**: {snap.curve}, {snap.strategy} · **B**: {cmp.curve}, "
+                    f"{cmp.strategy}\n\n| metric | A | B |\n|---|---:|---:|\n")
+        body = "\n".join("| " + " | ".join([k, *vals]) + " |"
+                         for k, *vals in zip(names, *cols))
+        return head + body
 
     @staticmethod
     def _log_text(snap, n: int = LOG_LINES) -> str:

@@ -18,6 +18,11 @@ wire is kept proportional to what changed (viser re-sends a whole array on every
   route R is one node whose points change when a new detour starts.
 - The original curve is drawn faint where it can be seen (iteration <= 7), with the waypoint
   numbers as labels at iteration <= 4.
+- Compare mode (``snap.compare``): run B's path is a second append-only layer in its own
+  colour, thinner and just above A's (so where both take the same step, A's red edges frame
+  B's purple core), and B's agent a smaller marker on top.  B's path is drawn in unit-square
+  coordinates, so a B on another lattice (peano's 3^k) lies over the same square; the cell
+  texture (visit heat, frontier, O) is run A's.  Beyond 256 x 256 B's path is not drawn.
 - 3D view: obstacles are extruded boxes (one batched mesh, up to ``MAX_BLOCKS``), the path and
   the agent are lifted above the grid.
 
@@ -88,6 +93,7 @@ ROUTE_RGB = (0xF7, 0x7F, 0x00)
 TARGET_RGB = (0xF7, 0x7F, 0x00)
 AGENT_RGB = (0x06, 0xA7, 0x7D)
 START_RGB = (0x11, 0x8A, 0xB2)
+COMPARE_RGB = (0x7B, 0x2C, 0xBF)  # compare mode's run B: path and agent
 BLOCK_DETECTED_RGB = (0x2A, 0x2A, 0x30)
 BLOCK_TRUTH_RGB = (0x70, 0x7A, 0x90)
 
@@ -108,6 +114,7 @@ LEGEND = [
     (_hex(ROUTE_RGB), "target p (box) and route R"),
     (_hex(AGENT_RGB), "agent c"),
     (_hex(START_RGB), "start"),
+    (_hex(COMPARE_RGB), "compare: run B's path (thin) and agent"),
 ]
 
 
@@ -400,6 +407,11 @@ class SceneView:
         self._centres = None  # (n, 3) float32 cell centres at z = 0
         self._curve_nodes: list = []
         self._drawn_path = np.zeros(0, np.int32)
+        self._drawn_path_b = np.zeros(0, np.int32)
+        self._b_key = None  # (grid key, B's curve, B's iteration) drawn
+        self._agent_b_pos = None
+        self._centres_b = None
+        self._side_b = 0
         self._drawn_detected = None
         self._route_key = None
         self._route_cells: set = set()
@@ -427,6 +439,8 @@ class SceneView:
                                   format="png", position=(WORLD / 2, WORLD / 2, 0.0),
                                   cast_shadow=False, receive_shadow=False)
         self.path = _AppendLayer(self, "/path/seg", "segments")
+        self.path_b = _AppendLayer(self, "/path/b", "segments")
+        self.agent_b = None
         self.det = _AppendLayer(self, "/marks/det", "points")
         self.border = sc.add_line_segments(
             "/border", self._square(0, 0, WORLD, WORLD, 0.0), (0x55, 0x55, 0x5C),
@@ -584,6 +598,7 @@ class SceneView:
             if self._dirty_style:
                 self._apply_style()
             self._update_path(snap)
+            self._update_compare(snap)
             self._update_detections(snap)
             self._update_markers(snap)
             if self._image_due(snap):
@@ -649,9 +664,16 @@ class SceneView:
             "/path/route", np.zeros((1, 2, 3), np.float32), ROUTE_RGB,
             thickness=max(2.0, self.path.style["thickness"] * 0.7), thickness_units="screen",
             visible=False)
-        self.traffic.add("marks", 4 * 64, messages=4)
+        self.agent_b = sc.add_point_cloud(
+            "/marks/agent_b", np.zeros((1, 3), np.float32), COMPARE_RGB, point_size=m * 0.7,
+            point_shape="circle", point_shading="flat", visible=False)
+        self.traffic.add("marks", 5 * 64, messages=5)
         # Reset the layers that belong to the old grid.
         self.path.clear()
+        self.path_b.clear()
+        self._drawn_path_b = np.zeros(0, np.int32)
+        self._b_key = None
+        self._agent_b_pos = None
         self.det.clear()
         self._drawn_path = np.zeros(0, np.int32)
         self._drawn_detected = np.zeros(len(snap.cells), bool)
@@ -689,6 +711,10 @@ class SceneView:
         if self._side > 2 ** CURVE_MAX_ITERATION:
             parts.append("The original curve is drawn up to iteration "
                          f"{CURVE_MAX_ITERATION}.")
+        if self._side_b > PATH_LINES_MAX_SIDE and self._b_key is not None:
+            parts.append(f"Compare: run B's path is drawn up to {PATH_LINES_MAX_SIDE}×"
+                         f"{PATH_LINES_MAX_SIDE}; at {self._side_b}×{self._side_b} only its "
+                         "agent and metrics are shown.")
         if self.mode_3d and self._block_notice:
             parts.append(self._block_notice)
         return " ".join(parts) or None
@@ -700,29 +726,81 @@ class SceneView:
         if not self.path_lines():
             return
         path = np.asarray(snap.path)
-        drawn = self._drawn_path
+        before = self.traffic.bytes.get(self.path.name, 0)
+        cut = self._sync_path(self.path, self._centres, self._drawn_path, path)
+        if cut is None:
+            return
+        if cut:
+            self._run_img_bytes = 0
+            self._run_path_bytes = 0
+        self._run_path_bytes += self.traffic.bytes.get(self.path.name, 0) - before
+        self._drawn_path = path.copy()
+
+    @staticmethod
+    def _sync_path(layer: _AppendLayer, cen: np.ndarray, drawn: np.ndarray,
+                   path: np.ndarray) -> bool | None:
+        """Bring an append-only path layer from ``drawn`` to ``path``: only the new segments
+        are sent; after a scrub back or a new run, the layer is cut back to the common prefix
+        first.  Returns None when nothing changed, else whether it was cut."""
         d = len(drawn)
         if d == len(path) and (d == 0 or (path[-1] == drawn[-1] and np.array_equal(path, drawn))):
-            return
-        before = self.traffic.bytes.get(self.path.name, 0)
+            return None
         m = min(d, len(path))
         same = 0  # length of the common prefix
         if m:
             diff = np.flatnonzero(path[:m] != drawn[:m])
             same = m if len(diff) == 0 else int(diff[0])
-        if same < d:  # scrubbed back, reset, or a different run: cut back to the common part
-            self.path.truncate(max(same - 1, 0))
-            self._run_img_bytes = 0
-            self._run_path_bytes = 0
+        cut = same < d
+        if cut:  # scrubbed back, reset, or a different run: cut back to the common part
+            layer.truncate(max(same - 1, 0))
             start = max(same - 1, 0)
         else:
             start = max(d - 1, 0)
         new = path[start:]
         if len(new) > 1:
-            cen = self._centres
-            self.path.append(np.stack([cen[new[:-1]], cen[new[1:]]], axis=1))
-        self._run_path_bytes += self.traffic.bytes.get(self.path.name, 0) - before
-        self._drawn_path = path.copy()
+            layer.append(np.stack([cen[new[:-1]], cen[new[1:]]], axis=1))
+        return cut
+
+    def _update_compare(self, snap) -> None:
+        """Run B: its path (own lattice, unit-square coordinates) and its agent."""
+        cmp = getattr(snap, "compare", None)
+        if cmp is None:
+            if self._b_key is not None:
+                self.path_b.clear()
+                self._drawn_path_b = np.zeros(0, np.int32)
+                self._b_key = None
+                self._side_b = 0
+                self._agent_b_pos = None
+                if self.agent_b is not None and self.agent_b.visible:
+                    self.agent_b.visible = False
+                    self.traffic.add("marks", 0, overhead=UPDATE_OVERHEAD)
+            return
+        key = (self._grid_key, cmp.curve, cmp.iteration)
+        if key != self._b_key:
+            self._b_key = key
+            self._side_b = int(cmp.side)
+            cb = WORLD / self._side_b
+            cen = np.zeros((len(cmp.cells), 3), np.float32)
+            cen[:, :2] = (np.asarray(cmp.cells) + 0.5) * cb
+            cen[:, 2] = 0.001 * WORLD  # just above A's path, below the route R
+            self._centres_b = cen
+            self.path_b.clear()
+            self._drawn_path_b = np.zeros(0, np.int32)
+            thick = float(self.path.style.get("thickness", 3.0))
+            self.path_b.style = dict(color=COMPARE_RGB, thickness=max(1.5, 0.5 * thick))
+        if self._side_b <= PATH_LINES_MAX_SIDE:
+            path = np.asarray(cmp.path)
+            if self._sync_path(self.path_b, self._centres_b, self._drawn_path_b,
+                               path) is not None:
+                self._drawn_path_b = path.copy()
+        x, y, _ = (float(v) for v in self._centres_b[int(cmp.current)])
+        pos = (x, y, Z_MARK * WORLD + 0.003 * WORLD)
+        if pos != self._agent_b_pos:
+            self._agent_b_pos = pos
+            self.agent_b.position = pos
+            if not self.agent_b.visible:
+                self.agent_b.visible = True
+            self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)
 
     def _update_detections(self, snap) -> None:
         det = np.asarray(snap.detected, bool)
@@ -947,6 +1025,7 @@ class SceneView:
         return {
             "path_nodes": self.path.nodes,
             "path_segments": self.path.count,
+            "compare_path_segments": self.path_b.count,
             "detection_nodes": self.det.nodes,
             "image_refreshes": self.image_refreshes,
             "image_png_bytes": self._image_png_len,

@@ -155,6 +155,7 @@ class App:
         self._wake.set()
         try:
             self.panel.cancel_run(wait=5.0)
+            self.panel.experiments.close(wait=5.0)
         except Exception:
             log.exception("cancelling the run failed")
         if self._thread is not None and self._thread is not threading.current_thread():

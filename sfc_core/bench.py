@@ -62,4 +62,21 @@ def run_bench(iterations: list[int], fractions: list[float], repeat: int = 3,
     return {
         "machine": _machine(),
         "rows": rows,
+        "mosaic": _mosaic_bench(max(iterations), repeat),
     }
+
+
+def _mosaic_bench(k: int, repeat: int) -> dict:
+    """A mosaic of one iteration-k quadrant and three iteration-3 ones against that quadrant
+    alone, 30 % random obstacles, the same cells blocked in the quadrant."""
+    from .mosaic import Region, build_mosaic
+
+    m = build_mosaic([Region((0, 0, .5, .5), k), Region((0, .5, .5, 1), 3),
+                      Region((.5, .5, 1, 1), 3), Region((.5, 0, 1, .5), 3)])
+    blocked = np.random.default_rng(1).random(m.graph.n) < 0.3
+    blocked[0] = False
+    quadrant = lattice_graph(get_curve("hilbert").build(k))
+    mosaic_s, _ = _best(lambda: plan(m.graph, blocked), repeat)
+    alone_s, _ = _best(lambda: plan(quadrant, blocked[: quadrant.n]), repeat)
+    return {"quadrant_iteration": k, "cells": m.graph.n, "mosaic_seconds": round(mosaic_s, 5),
+            "quadrant_alone_seconds": round(alone_s, 5), "ratio": round(mosaic_s / alone_s, 3)}

@@ -44,7 +44,22 @@ class RunResult:
             "detected": det[:, 0].tolist(),
             "detected_from": det[:, 1].tolist(),
             "metrics": self.metrics.as_dict(),
+            **self._mosaic_fields(),
         }
+
+    def _mosaic_fields(self) -> dict:
+        """For a mosaic: each cell's square (lower-left corner and side, unit square) and the
+        handovers A -> B -> C of a region-by-region run."""
+        if self.graph.areas is None:
+            return {}
+        side = np.sqrt(self.graph.areas)
+        out = {"squares": np.column_stack([self.graph.centres - side[:, None] / 2,
+                                           side]).tolist()}
+        handovers = getattr(self.planner, "handovers", None)
+        if handovers is not None:
+            out["handovers"] = [{"region": h.region, "a": int(h.a), "b": int(h.b),
+                                 "c": int(h.c)} for h in handovers]
+        return out
 
     def summary(self) -> str:
         m = self.metrics

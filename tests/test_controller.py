@@ -85,7 +85,20 @@ def test_opens_on_example1(ctl: Controller) -> None:
     assert "example1" in ctl.static_names()
 
 
-@pytest.mark.parametrize("name", sorted(p.stem for p in STATIC.glob("*.json")))
+MOSAICS = {"nonuniform_mosaic"}
+
+
+def test_a_mosaic_is_refused_by_name_and_changes_nothing(ctl: Controller) -> None:
+    before = ctl.snapshot()
+    with pytest.raises(UserError, match="a mosaic .* is not shown in the viewer yet"):
+        ctl.load_static("nonuniform_mosaic")
+    after = ctl.snapshot()
+    assert after.scenario_name == before.scenario_name
+    np.testing.assert_array_equal(after.blocked, before.blocked)
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in STATIC.glob("*.json")
+                                        if p.stem not in MOSAICS))
 def test_every_static_scenario_loads(ctl: Controller, name: str) -> None:
     ctl.load_static(name)
     s = ctl.snapshot()
