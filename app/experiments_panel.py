@@ -15,7 +15,6 @@ and notified, and nothing escapes.  The sweep thread reports through
 from __future__ import annotations
 
 import contextlib
-import logging
 import math
 import threading
 import time
@@ -27,10 +26,10 @@ from sfc_core.curves import CURVES
 from sfc_core.strategies import STRATEGIES
 from sfc_core.sweep import SweepSpec
 
+from .callbacks import GuardedCallbacks
 from .experiments import (MAX_RUNS, PLOT_METRICS, ExperimentError, ExperimentRunner,
                           ExperimentStatus, blocked_range, total_runs)
 
-log = logging.getLogger("sfc_viewer")
 
 PLOT_HZ = 2.0
 ITERATIONS = (1, 7)  # the slider's range: small maps, this runs in the viewer's process
@@ -48,7 +47,9 @@ def _get(info: Any, key: str):
     return getattr(info, key, None)
 
 
-class ExperimentsPanel:
+class ExperimentsPanel(GuardedCallbacks):
+    user_errors = (ValueError,)
+
     def __init__(self, server, tab, get_map_info: Callable[[], Any] | None = None, *,
                  runner: ExperimentRunner | None = None,
                  clock: Callable[[], float] = time.perf_counter) -> None:
@@ -62,42 +63,11 @@ class ExperimentsPanel:
         self._plot_labels: tuple[str, ...] | None = None
         self._run_client = None  # who pressed Run: told when it ends
         self._announce = False
-        self.errors: list[str] = []  # every error message shown, newest last (for tests)
+        GuardedCallbacks.__init__(self)
         self.runner = runner or ExperimentRunner()
         self._build()
         self.runner.on_change = self._on_change
         self._show_status(self.runner.status())
-
-    # ---------------------------------------------------------------- safety
-    def _notify(self, client, title: str, body: str, color: str = "red",
-                error: bool = True) -> None:
-        if error:
-            self.errors.append(f"{title}: {body}")
-            del self.errors[:-50]
-        if client is None:
-            (log.warning if error else log.info)("%s: %s", title, body)
-            return
-        try:
-            client.add_notification(title, body, color=color, auto_close_seconds=6.0)
-        except Exception:  # the client may have gone away
-            log.exception("notification to a client failed")
-
-    def _guard(self, title: str, fn: Callable[[], None], client) -> None:
-        try:
-            fn()
-        except ValueError as exc:  # ExperimentError, UserError, SweepSpec.validate
-            self._notify(client, title, str(exc))
-        except Exception as exc:  # never let a callback kill the server
-            log.exception("%s failed", title)
-            self._notify(client, title, f"internal error: {type(exc).__name__}: {exc}")
-
-    def _on(self, handle, title: str, fn: Callable, *, button: bool = False) -> None:
-        """Wire a control: ``fn(event)`` runs guarded, only for real user input."""
-        def cb(event) -> None:
-            if event.client is None:  # our own programmatic update
-                return
-            self._guard(title, lambda: fn(event), event.client)
-        (handle.on_click if button else handle.on_update)(cb)
 
     # ---------------------------------------------------------------- layout
     def _build(self) -> None:

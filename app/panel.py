@@ -21,6 +21,7 @@ import numpy as np
 from sfc_core.curves import CURVES
 from sfc_core.strategies import DESCRIPTIONS, STRATEGIES
 
+from .callbacks import GuardedCallbacks
 from .controller import Mode, UserError
 from .experiments_panel import build_experiments_tab
 from .view import SceneView, encode_rgba_png, legend_html
@@ -49,7 +50,12 @@ def slider_to_speed(x: float) -> float:
     return float(max(1, min(10000, round(v, 2 if v < 10 else 0))))
 
 
-class Panel:
+class Panel(GuardedCallbacks):
+    user_errors = (UserError,)
+
+    def _after_callback(self) -> None:
+        self.request_redraw()
+
     def __init__(self, server, controller, view: SceneView, *,
                  request_redraw: Callable[[], None] = lambda: None) -> None:
         self.server = server
@@ -65,41 +71,8 @@ class Panel:
         self._progress = 0.0
         self._last_notice = None
         self._uplot_key = None
-        self.errors: list[str] = []  # every error message shown, newest last (for tests)
+        GuardedCallbacks.__init__(self)
         self._build()
-
-    # ---------------------------------------------------------------- safety
-    def _notify(self, client, title: str, body: str, color: str = "red",
-                error: bool = True) -> None:
-        if error:
-            self.errors.append(f"{title}: {body}")
-            del self.errors[:-50]
-        if client is None:
-            log.warning("%s: %s", title, body)
-            return
-        try:
-            client.add_notification(title, body, color=color, auto_close_seconds=6.0)
-        except Exception:  # the client may have gone away
-            log.exception("notification to a client failed")
-
-    def _guard(self, title: str, fn: Callable[[], None], client) -> None:
-        try:
-            fn()
-        except UserError as exc:
-            self._notify(client, title, str(exc))
-        except Exception as exc:  # never let a callback kill the server
-            log.exception("%s failed", title)
-            self._notify(client, title, f"internal error: {type(exc).__name__}: {exc}")
-        finally:
-            self.request_redraw()
-
-    def _on(self, handle, title: str, fn: Callable, *, button: bool = False) -> None:
-        """Wire a control: ``fn(event)`` runs guarded, only for real user input."""
-        def cb(event) -> None:
-            if event.client is None:  # our own programmatic update
-                return
-            self._guard(title, lambda: fn(event), event.client)
-        (handle.on_click if button else handle.on_update)(cb)
 
     # ---------------------------------------------------------------- layout
     def _build(self) -> None:

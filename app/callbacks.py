@@ -1,0 +1,52 @@
+"""Guarded GUI callbacks, shared by the panels: a callback never raises into viser's thread
+pool.  A user's mistake becomes a notification to the tab that made it; anything else is
+logged and notified as an internal error, and the server keeps serving."""
+
+from __future__ import annotations
+
+import logging
+from typing import Callable
+
+log = logging.getLogger("sfc_viewer")
+
+
+class GuardedCallbacks:
+    user_errors: tuple[type[Exception], ...] = (ValueError,)
+
+    def __init__(self) -> None:
+        self.errors: list[str] = []  # every error message shown, newest last (for tests)
+
+    def _after_callback(self) -> None:
+        """Hook run after every guarded callback, error or not."""
+
+    def _notify(self, client, title: str, body: str, color: str = "red",
+                error: bool = True) -> None:
+        if error:
+            self.errors.append(f"{title}: {body}")
+            del self.errors[:-50]
+        if client is None:
+            (log.warning if error else log.info)("%s: %s", title, body)
+            return
+        try:
+            client.add_notification(title, body, color=color, auto_close_seconds=6.0)
+        except Exception:  # the client may have gone away
+            log.exception("notification to a client failed")
+
+    def _guard(self, title: str, fn: Callable[[], None], client) -> None:
+        try:
+            fn()
+        except self.user_errors as exc:
+            self._notify(client, title, str(exc))
+        except Exception as exc:  # never let a callback kill the server
+            log.exception("%s failed", title)
+            self._notify(client, title, f"internal error: {type(exc).__name__}: {exc}")
+        finally:
+            self._after_callback()
+
+    def _on(self, handle, title: str, fn: Callable, *, button: bool = False) -> None:
+        """Wire a control: ``fn(event)`` runs guarded, only for real user input."""
+        def cb(event) -> None:
+            if event.client is None:  # our own programmatic update
+                return
+            self._guard(title, lambda: fn(event), event.client)
+        (handle.on_click if button else handle.on_update)(cb)
