@@ -643,35 +643,6 @@ class _RunView:
 # --------------------------------------------------------------------------- controller
 
 
-def _public(action: str):
-    """Take the lock, turn unexpected exceptions into UserError, notify after changes."""
-
-    def deco(fn):
-        @functools.wraps(fn)
-        def wrapper(self: Controller, *args, **kwargs):
-            before = self._version
-            try:
-                with self.lock:
-                    try:
-                        return fn(self, *args, **kwargs)
-                    except UserError:
-                        raise
-                    except ScenarioError as e:
-                        raise UserError(f"{action}: {e}") from None
-                    except Exception as e:  # a bug must not take the callback thread down
-                        log.exception("%s failed", action)
-                        raise UserError(
-                            f"{action}: internal error ({type(e).__name__}: {e})"
-                        ) from e
-            finally:
-                if self._version != before:
-                    self._notify()
-
-        return wrapper
-
-    return deco
-
-
 def _guarded(action: str):
     """For methods that take the lock themselves: unexpected exceptions -> UserError."""
 
@@ -684,9 +655,30 @@ def _guarded(action: str):
                 raise
             except ScenarioError as e:
                 raise UserError(f"{action}: {e}") from None
-            except Exception as e:
+            except Exception as e:  # a bug must not take the callback thread down
                 log.exception("%s failed", action)
                 raise UserError(f"{action}: internal error ({type(e).__name__}: {e})") from e
+
+        return wrapper
+
+    return deco
+
+
+def _public(action: str):
+    """Take the lock, turn unexpected exceptions into UserError, notify after changes."""
+
+    def deco(fn):
+        guarded = _guarded(action)(fn)
+
+        @functools.wraps(fn)
+        def wrapper(self: Controller, *args, **kwargs):
+            before = self._version
+            try:
+                with self.lock:
+                    return guarded(self, *args, **kwargs)
+            finally:
+                if self._version != before:
+                    self._notify()
 
         return wrapper
 
