@@ -37,6 +37,7 @@ import numpy as np
 
 from .grid import CellGraph
 from .heap import heap_push
+from .routes import route_to_sense
 from .strategies import bastar, nearest, paper, strategy_code
 
 
@@ -73,14 +74,12 @@ _NO_TARGET = -1
 @nb.njit(cache=True, inline="always")
 def _select(strategy, ptr, idx, dptr, didx, visits, detected, heap, size, c, route, seen,
             stamp, parent, dist, queue):
+    """The rules other than the paper's (which ``_advance`` runs inline)."""
     if strategy == 1:
         return nearest.select(ptr, idx, dptr, didx, visits, detected, heap, size, c, route,
                               seen, stamp, parent, dist, queue)
-    if strategy == 2:
-        return bastar.select(ptr, idx, dptr, didx, visits, detected, heap, size, c, route,
-                             seen, stamp, parent, dist, queue)
-    return paper.select(ptr, idx, dptr, didx, visits, detected, heap, size, c, route, seen,
-                        stamp, parent, dist, queue)
+    return bastar.select(ptr, idx, dptr, didx, visits, detected, heap, size, c, route, seen,
+                         stamp, parent, dist, queue)
 
 
 @nb.njit(cache=True)
@@ -92,8 +91,17 @@ def _advance(ptr, idx, didx, blocked, visits, detected, queued, heap, route, see
         c = st[_CUR]
         if st[_TGT] == _NO_TARGET:
             st[_STAMP] += 1
-            p, rlen, size = _select(st[_STRATEGY], ptr, idx, ptr, didx, visits, detected, heap,
-                                    st[_HEAP], c, route, seen, st[_STAMP], parent, dist, queue)
+            if st[_STRATEGY] == 0:
+                # The paper's rule, unrolled here: it is the hot path, and an inlined call
+                # costs a reference count per array argument on every step.
+                size = paper.lowest_open(heap, st[_HEAP], visits, detected)
+                p = heap[0] if size > 0 else -1
+                rlen = 0 if p < 0 else route_to_sense(ptr, idx, visits, c, p, route, seen,
+                                                      st[_STAMP], parent, dist, queue)
+            else:
+                p, rlen, size = _select(st[_STRATEGY], ptr, idx, ptr, didx, visits, detected,
+                                        heap, st[_HEAP], c, route, seen, st[_STAMP], parent,
+                                        dist, queue)
             st[_HEAP] = size
             if p < 0:
                 st[_DONE] = 1

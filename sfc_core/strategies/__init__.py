@@ -1,9 +1,10 @@
 """Next-waypoint rules, selectable by name.  Each shares the grid, the sensing model (sense p
 from the cell before it), the event log and the metrics; only the choice of p differs.
 
-Every ``select`` has the signature
+The other rules' ``select`` has the signature
 ``select(ptr, idx, dptr, didx, visits, detected, heap, size, c, route, seen, stamp, parent,
-dist, queue) -> (p, route length, heap size)``, with p = -1 when A(V, G) - O is empty."""
+dist, queue) -> (p, route length, heap size)``, with p = -1 when A(V, G) - O is empty; the
+paper's rule runs inline in the planner's loop (see ``paper.py``)."""
 
 from __future__ import annotations
 
