@@ -139,3 +139,29 @@ def test_cli_bad_input_names_the_option(tmp_path, args, option):
     assert done.returncode == 2
     assert option in done.stderr and "Traceback" not in done.stderr
     assert done.stderr.count("\n") == 1
+
+
+def test_ctrl_c_stops_cleanly_and_keeps_the_rows(tmp_path):
+    import signal
+    import time
+
+    out = tmp_path / "r.csv"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "app.cli", "sweep", "--curve", "hilbert,moore", "--strategy",
+         "paper,nearest,ba-star", "--iteration", "6", "--blocked", "0:0.4:0.01", "--runs", "50",
+         "--workers", "2", "--quiet", "-o", str(out)],
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        start_new_session=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and (not out.exists() or out.stat().st_size < 5000):
+        time.sleep(0.1)
+    os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the whole group
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130
+    assert "Traceback" not in err and "interrupted" in err
+    with open(out) as f:
+        rows = list(csv.DictReader(f))
+    assert 0 < len(rows) < 2 * 3 * 41 * 50
+    assert all(r["moves"] for r in rows)  # only whole rows were written
+    summary = json.loads((tmp_path / "r.summary.json").read_text())
+    assert summary["complete"] is False and summary["rows"] == len(rows)
