@@ -44,6 +44,11 @@ iteration or strategy change, a load, and any change of B's choice restart both 
 t = 0 (no online edits: the two runs would no longer share one map history).  Turning
 compare off keeps run A where it is.
 
+Tight spaces and the sensing radius (Sec. IV).  ``refine`` runs ``sfc_core.refine.refine``
+on the current map and moves to the iteration where the sealed area first reached its
+minimum; ``suggest_iteration`` answers Eq. (1) (``sfc_core.sensing``) for a region side L and
+a sensing radius s on the current curve, and ``use_suggested_iteration`` switches to it.
+
 Every public method takes ``self.lock`` (an RLock), so several tabs serialise.  Bad input
 raises ``UserError`` whose message starts with the action or field; nothing else escapes.
 """
@@ -74,6 +79,8 @@ from sfc_core.layers import MapLayers
 from sfc_core.obstacles import random_mask
 from sfc_core.planner import EventKind, OnlineEvasionPlanner
 from sfc_core.runner import graph_for
+from sfc_core.sensing import half_diagonal, min_iteration, paper_iteration
+from sfc_core.refine import refine as refine_table
 from sfc_core.scenario import (
     Scenario, ScenarioError, load_scenario, parse_scenario, scenario_from_movingai,
 )
@@ -208,6 +215,27 @@ def _integer(value: Any, what: str) -> int:
 def _coord(value: Any, what: str) -> int:
     """A cell coordinate: a whole number, or a float inside the cell (floored)."""
     return int(math.floor(_num(value, what)))
+
+
+def refined_iteration(rows: list[dict]) -> int:
+    """The iteration of a refine table where the sealed area first reached its minimum."""
+    if not rows:
+        raise UserError("refine: the table is empty")
+    low = min(r["sealed_area"] for r in rows)
+    return next(int(r["iteration"]) for r in rows if r["sealed_area"] <= low + 1e-12)
+
+
+def _positive(value: Any, what: str) -> float:
+    """A positive, finite number (the sensing inputs); UserError naming ``what``."""
+    if isinstance(value, (bool, np.bool_)):
+        raise UserError(f"{what}: {value!r} is not a number")
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise UserError(f"{what}: {value!r} is not a number") from None
+    if not math.isfinite(v) or v <= 0:
+        raise UserError(f"{what}: {value!r} must be a positive, finite number")
+    return v
 
 
 # --------------------------------------------------------------------------- layout
@@ -1252,6 +1280,70 @@ class Controller:
         except ValueError as e:
             raise UserError(str(e)) from None
         self._relayout(self._layout.curve, it)
+
+    # -- tight spaces and the sensing radius (Sec. IV) --------------------------------------
+    @_guarded("refine")
+    def refine(self, max_iteration: int) -> list[dict]:
+        """``sfc_core.refine.refine`` on the current map (its scenario JSON, the current
+        strategy), from the current iteration up to ``max_iteration``; then the viewer moves
+        to the iteration where the sealed area first reached its minimum (``set_iteration``,
+        so hand cells carry over by area).  Returns the table's rows as dicts (iteration,
+        cells, sealed_area, moves, coverage, reachable).  The table is computed without the
+        lock, so other tabs stay served; if the map changed meanwhile, nothing is switched
+        and a UserError asks to refine again."""
+        k = _integer(max_iteration, "refine: max_iteration")
+        with self.lock:
+            layout, layers, start, strategy = (self._layout, self._layers, self._start,
+                                               self._strategy)
+            lo, hi = layout.iteration, get_curve(layout.curve).max_iteration
+            if not lo <= k <= hi:
+                raise UserError(f"refine: max_iteration {k} is outside {lo}..{hi} (from the "
+                                f"current iteration to {layout.curve}'s highest)")
+            doc = self.scenario_json()
+        try:
+            rows = [r.as_dict() for r in refine_table(parse_scenario(doc), k, strategy)]
+        except ValueError as e:  # ScenarioError is one too
+            raise UserError(f"refine: {e}") from None
+        best = refined_iteration(rows)
+        with self.lock:
+            if (self._layout is not layout or self._layers is not layers
+                    or self._start != start or self._strategy != strategy):
+                raise UserError("refine: the map changed while refining; press Refine again")
+            self.set_iteration(best)
+        return rows
+
+    @_guarded("sensing")
+    def suggest_iteration(self, side: float, radius: float) -> dict:
+        """Eq. (1) for a square region of side L and a sensing radius s, on the current
+        curve: ``least`` = ``min_iteration`` (base 3 for peano), ``paper`` = the printed form
+        ``paper_iteration(L, s)`` (None where its log is undefined), their cells'
+        half-diagonals, and ``iteration``: ``least`` clamped to the curve's range
+        (``clamped`` says whether it had to be).  UserError names the field."""
+        L = _positive(side, "region side L")
+        s = _positive(radius, "sensing radius s")
+        with self.lock:
+            name = self._layout.curve
+        curve = get_curve(name)
+        least = min_iteration(L, s, base=curve.base)
+        paper = paper_iteration(L, s)
+        it = min(max(least, curve.min_iteration), curve.max_iteration)
+        return {
+            "side": L, "radius": s, "curve": name, "base": curve.base,
+            "least": least, "half_diagonal": half_diagonal(L, least, curve.base),
+            "paper": paper,
+            "paper_half_diagonal": None if paper is None else half_diagonal(L, paper, 2),
+            "iteration": it, "clamped": it != least,
+            "min_iteration": curve.min_iteration, "max_iteration": curve.max_iteration,
+        }
+
+    @_guarded("sensing")
+    def use_suggested_iteration(self, side: float, radius: float) -> dict:
+        """Switch to ``suggest_iteration(side, radius)["iteration"]``; returns the
+        suggestion (its ``clamped`` says whether the least iteration was out of range)."""
+        with self.lock:
+            info = self.suggest_iteration(side, radius)
+            self.set_iteration(info["iteration"])
+        return info
 
     @_public("curve")
     def set_curve(self, name: str) -> None:
