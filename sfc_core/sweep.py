@@ -168,6 +168,13 @@ def crash_rows(task: MapTask, reason: str) -> list[dict]:
             for c in task.curves for s in task.strategies]
 
 
+def _ignore_sigint() -> None:
+    """Workers leave Ctrl-C to the parent, which stops between maps and keeps the rows."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def run_local(todo: Sequence[MapTask], workers: int | None = None) -> Iterator[list[dict]]:
     """Rows per task, in task order, from a process pool (``workers`` = 1: in process).
 
@@ -179,7 +186,7 @@ def run_local(todo: Sequence[MapTask], workers: int | None = None) -> Iterator[l
         return
     pending = list(todo)
     while pending:
-        pool = ProcessPoolExecutor(max_workers=workers)
+        pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
         try:
             futures = [pool.submit(run_task, t) for t in pending]
             for i, fut in enumerate(futures):
@@ -197,7 +204,7 @@ def run_local(todo: Sequence[MapTask], workers: int | None = None) -> Iterator[l
 
 
 def _retry_alone(task: MapTask) -> list[dict]:
-    with ProcessPoolExecutor(max_workers=1) as pool:
+    with ProcessPoolExecutor(max_workers=1, initializer=_ignore_sigint) as pool:
         try:
             return pool.submit(run_task, task).result()
         except BrokenProcessPool:
