@@ -1321,6 +1321,9 @@ class Controller:
         (``clamped`` says whether it had to be).  UserError names the field."""
         L = _positive(side, "region side L")
         s = _positive(radius, "sensing radius s")
+        if not L / s <= 1e250:  # beyond, base^k overflows a float
+            raise UserError(f"sensing radius s: {s:g} is too small next to L = {L:g} "
+                            "(L / s beyond 1e250)")
         with self.lock:
             name = self._layout.curve
         curve = get_curve(name)

@@ -22,7 +22,7 @@ from sfc_core.curves import CURVES
 from sfc_core.strategies import DESCRIPTIONS, STRATEGIES
 
 from .callbacks import GuardedCallbacks
-from .controller import Mode, UserError
+from .controller import Mode, UserError, refined_iteration
 from .experiments_panel import build_experiments_tab
 from .view import SceneView, encode_rgba_png, legend_html
 
@@ -35,6 +35,8 @@ LOG_LINES_PLAYING = 6  # fewer while playing: they scroll past too fast to read 
 TEXT_HZ = 4.0  # timeline, metrics and log refresh rate while playing
 SAME_AS_A = "same as A"  # compare mode: B's curve follows A's
 COMPARE_DEFAULT_STRATEGY = "ba-star"  # B's strategy before the user picks one
+REFINE_STEPS = 3  # the Refine folder's max iteration defaults to current + this (clamped)
+SENSING_SIDE, SENSING_RADIUS = 10.0, 1.0  # Eq. (1)'s inputs at start-up (gives iteration 3)
 
 
 def _mode(snap) -> str:
@@ -71,6 +73,10 @@ class Panel(GuardedCallbacks):
         self._progress = 0.0
         self._last_notice = None
         self._uplot_key = None
+        self._refine_key = None  # (curve, iteration) the max-iteration default was set for
+        self._refining = threading.Lock()  # one Refine at a time, whichever tab
+        self._sensing_curve = None  # curve the Eq. (1) text was written for
+        self._disc_unit: float | None = None  # last valid s / L
         GuardedCallbacks.__init__(self)
         self._build()
 
@@ -144,6 +150,27 @@ class Panel(GuardedCallbacks):
                 self.rand_cluster = gui.add_slider("Clustering", 0.0, 0.95, 0.05, 0.0)
                 self.rand_seed = gui.add_number("Seed", 0, min=0, step=1)
                 self.btn_random = gui.add_button("Apply random obstacles")
+            with gui.add_folder("Refine (tight spaces)"):
+                self.refine_max = gui.add_number(
+                    "Max iteration", min(snap.iteration + REFINE_STEPS, curve.max_iteration),
+                    min=snap.iteration, max=curve.max_iteration, step=1,
+                    hint="Highest iteration Refine tries")
+                self.btn_refine = gui.add_button(
+                    "Refine", hint="Raise the iteration step by step until the sealed area "
+                    "stops falling, then show the iteration where it first reached its minimum")
+                self.refine_md = gui.add_markdown("")
+            with gui.add_folder("Sensing radius (Eq. 1)"):
+                self.sense_side = gui.add_number("Region side L", SENSING_SIDE, step=0.01,
+                                                 hint="Side of the square region, in any unit")
+                self.sense_radius = gui.add_number("Sensing radius s", SENSING_RADIUS,
+                                                   step=0.001, hint="In the same unit as L")
+                for h in (self.sense_side, self.sense_radius):
+                    h.precision = 6  # what a user types is kept (the step sets only 2 or 3)
+                self.sense_md = gui.add_markdown("")
+                self.btn_suggest = gui.add_button("Use suggested iteration")
+                self.sense_disc = gui.add_checkbox(
+                    "Show sensing disc", False,
+                    hint="A circle of radius s around the agent (the grid is the region)")
 
         # -- Files tab
         with tabs.add_tab("Files"):
@@ -195,6 +222,12 @@ class Panel(GuardedCallbacks):
         on(self.compare_strategy, "Compare",
            lambda e: self._apply_compare() if self.compare_on.value else None)
         on(self.iteration, "Iteration", lambda e: c.set_iteration(int(self.iteration.value)))
+        on(self.btn_refine, "Refine", lambda e: self._refine(), button=True)
+        on(self.sense_side, "Sensing radius", lambda e: self._apply_sensing())
+        on(self.sense_radius, "Sensing radius", lambda e: self._apply_sensing())
+        on(self.sense_disc, "Sensing radius", lambda e: self._apply_sensing())
+        on(self.btn_suggest, "Use suggested iteration", lambda e: self._use_suggested(e.client),
+           button=True)
         on(self.btn_start, "Start", lambda e: c.set_start(int(self.start_x.value),
                                                           int(self.start_y.value)), button=True)
         on(self.btn_clear, "Clear all", lambda e: c.clear_obstacles(), button=True)
@@ -253,6 +286,99 @@ class Panel(GuardedCallbacks):
         self._cancel.set()  # restarting both runs stops a run to end
         self.controller.set_compare(None if curve == SAME_AS_A else curve,
                                     self.compare_strategy.value)
+
+    def _refine(self) -> list[dict]:
+        """The Refine button: the controller's refine, its table in the panel."""
+        if not self._refining.acquire(blocking=False):
+            raise UserError("refine: already refining")
+        previous = self.refine_md.content
+        self.btn_refine.disabled = True
+        self.refine_md.content = "*Refining…*"
+        try:
+            rows = self.controller.refine(self.refine_max.value)
+        except BaseException:
+            self.refine_md.content = previous
+            raise
+        finally:
+            self.btn_refine.disabled = False
+            self._refining.release()
+        snap = self.controller.snapshot()
+        self.refine_md.content = self.refine_text(rows, snap.curve, snap.strategy)
+        return rows
+
+    @staticmethod
+    def refine_text(rows: list[dict], curve: str, strategy: str) -> str:
+        """The refine table as markdown (the row switched to in bold) and its verdict."""
+        best = refined_iteration(rows)
+        head = (f"{curve}, {strategy}, iterations {rows[0]['iteration']}.."
+                f"{rows[-1]['iteration']}\n\n"
+                "| iteration | sealed area | moves | coverage |\n|---:|---:|---:|---:|\n")
+
+        def row(r: dict) -> str:
+            k = f"**{r['iteration']}**" if r["iteration"] == best else str(r["iteration"])
+            return (f"| {k} | {r['sealed_area']:.6g} | {r['moves']:,} | "
+                    f"{r['coverage']:.1f} % |")
+
+        last = rows[-1]
+        verdict = ("no sealed area left" if last["sealed_area"] == 0 else
+                   "the sealed area stopped falling: a finer grid does not open what is left"
+                   if len(rows) > 1 and last["sealed_area"] >= rows[-2]["sealed_area"] - 1e-12
+                   else "reached the max iteration")
+        return (head + "\n".join(row(r) for r in rows) +
+                f"\n\nThe sealed area first reached its minimum at **iteration {best}**: "
+                f"now shown.  Stopped: {verdict}.")
+
+    def _apply_sensing(self) -> dict:
+        """Eq. (1) for the panel's L and s: the suggestion text and the sensing disc."""
+        try:
+            info = self.controller.suggest_iteration(self.sense_side.value,
+                                                     self.sense_radius.value)
+        except UserError as exc:
+            self.sense_md.content = f"*{html.escape(str(exc))}*"
+            self.view.set_sensing_disc(self._disc_unit if self.sense_disc.value else None)
+            raise
+        self._sensing_curve = info["curve"]
+        self.sense_md.content = self.sensing_text(info)
+        self._disc_unit = info["radius"] / info["side"]
+        self.view.set_sensing_disc(self._disc_unit if self.sense_disc.value else None)
+        return info
+
+    @staticmethod
+    def sensing_text(info: dict) -> str:
+        """The suggested least iteration, the paper's printed form, a note if they differ."""
+        k, base, s = info["least"], info["base"], info["radius"]
+        text = (f"Suggested least iteration: **{k}** (cells {base}^{k} a side; half-diagonal "
+                f"{info['half_diagonal']:.4g} ≤ s = {s:g})")
+        paper = info["paper"]
+        printed = "undefined (L / (s√2) ≤ 1)" if paper is None else f"**{paper}**"
+        text += f"  \nThe paper's Eq. (1) as printed (L for A): {printed}"
+        if base != 2:
+            if paper != k:
+                text += (f"  \n*They differ: the printed form is for 2^k grids; "
+                         f"{info['curve']}'s {base}^k grid needs {k}.*")
+        elif paper is None:
+            if k != 0:
+                text += f"  \n*They differ: the printed form is undefined here; {k} is needed.*"
+        elif paper != k:
+            hd = info["paper_half_diagonal"]
+            text += (f"  \n*They differ: at {paper} a cell's half-diagonal is {hd:.4g} "
+                     f"{'>' if hd > s else '≤'} s" +
+                     (", too coarse to see it whole.*" if hd > s else ".*"))
+        if info["clamped"]:
+            text += (f"  \n*{info['curve']} runs {info['min_iteration']}.."
+                     f"{info['max_iteration']}: Use suggested iteration takes "
+                     f"{info['iteration']}.*")
+        return text
+
+    def _use_suggested(self, client) -> None:
+        self._apply_sensing()
+        info = self.controller.use_suggested_iteration(self.sense_side.value,
+                                                       self.sense_radius.value)
+        if info["clamped"]:
+            self._notify(client, "Use suggested iteration",
+                         f"the least iteration {info['least']} is outside {info['curve']}'s "
+                         f"{info['min_iteration']}..{info['max_iteration']}; using "
+                         f"{info['iteration']}", color="yellow", error=False)
 
     def _reset(self) -> None:
         self._cancel.set()
@@ -383,6 +509,18 @@ class Panel(GuardedCallbacks):
             self.iteration.min = curve.min_iteration
             self.iteration.max = curve.max_iteration
         self.iteration.value = int(snap.iteration)
+        refine_key = (snap.curve, int(snap.iteration))
+        if curve is not None and refine_key != self._refine_key:
+            self._refine_key = refine_key  # the default follows the current iteration
+            self.refine_max.max = curve.max_iteration
+            self.refine_max.min = int(snap.iteration)
+            self.refine_max.value = min(int(snap.iteration) + REFINE_STEPS,
+                                        curve.max_iteration)
+        if snap.curve != self._sensing_curve:  # another base, another range
+            try:
+                self._apply_sensing()
+            except UserError:
+                self._sensing_curve = snap.curve
         self.curve.value = snap.curve
         self.strategy.value = snap.strategy
         cmp = snap.compare
@@ -430,10 +568,10 @@ class Panel(GuardedCallbacks):
 
             return [g("moves"), g("unique"), g("revisits"),
                     f"{g('coverage', '{:.1f}')} % of {g('reachable')}", g("detected"),
-                    g("undetected"), g("length", "{:.4f}")]
+                    g("undetected"), g("length", "{:.4f}"), g("sealed_area", "{:.6g}")]
 
         names = ["moves", "distinct cells", "revisits", "coverage of reachable",
-                 "obstacles detected", "obstacles undetected", "path length"]
+                 "obstacles detected", "obstacles undetected", "path length", "sealed area"]
         cols = [column(snap.metrics or {})]
         cmp = getattr(snap, "compare", None)
         if cmp is None:

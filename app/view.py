@@ -23,6 +23,9 @@ wire is kept proportional to what changed (viser re-sends a whole array on every
   B's purple core), and B's agent a smaller marker on top.  B's path is drawn in unit-square
   coordinates, so a B on another lattice (peano's 3^k) lies over the same square; the cell
   texture (visit heat, frontier, O) is run A's.  Beyond 256 x 256 B's path is not drawn.
+- The sensing disc (optional): a circle of the sensing radius s around the agent, one
+  line-segment node that only moves with the agent (its points change with the radius).  The
+  radius is given as a share of the region's side (s / L), since the region is the grid.
 - 3D view: obstacles are extruded boxes (one batched mesh, up to ``MAX_BLOCKS``), the path and
   the agent are lifted above the grid.
 
@@ -55,6 +58,7 @@ SMALL_IMAGE = 8192  # PNG bytes: images this small are refreshed every frame whi
 IMAGE_SHARE = 0.05  # ... larger ones may cost this share of the path bytes (see _image_due)
 DETECT_BATCH_S = 0.5  # while playing, new detections are sent at most this often
 ROUTE_MIN_S = 0.25  # while playing, R is drawn only if walking it takes this long
+DISC_SEGMENTS = 96  # the sensing disc's circle
 
 
 def _mode(snap) -> str:
@@ -94,6 +98,7 @@ TARGET_RGB = (0xF7, 0x7F, 0x00)
 AGENT_RGB = (0x06, 0xA7, 0x7D)
 START_RGB = (0x11, 0x8A, 0xB2)
 COMPARE_RGB = (0x7B, 0x2C, 0xBF)  # compare mode's run B: path and agent
+SENSING_RGB = (0x2A, 0x9D, 0x8F)  # the sensing disc around the agent
 BLOCK_DETECTED_RGB = (0x2A, 0x2A, 0x30)
 BLOCK_TRUTH_RGB = (0x70, 0x7A, 0x90)
 
@@ -115,6 +120,7 @@ LEGEND = [
     (_hex(AGENT_RGB), "agent c"),
     (_hex(START_RGB), "start"),
     (_hex(COMPARE_RGB), "compare: run B's path (thin) and agent"),
+    (_hex(SENSING_RGB), "sensing disc of radius s (when shown)"),
 ]
 
 
@@ -424,6 +430,10 @@ class SceneView:
         self._run_img_bytes = 0
         self._run_path_bytes = 0
         self._blocks_key = None
+        self.sensing_disc = None  # the circle node, made when first shown
+        self._disc_radius: float | None = None  # share of the region's side, None = hidden
+        self._disc_drawn: float | None = None  # radius of the node's points
+        self._disc_pos = None
         self._build_static()
 
     # ---- static nodes
@@ -473,6 +483,22 @@ class SceneView:
             self.mode_3d = bool(on)
             self._dirty_style = True
             self._blocks_key = None
+
+    def set_sensing_disc(self, radius: float | None) -> None:
+        """Show a circle of ``radius`` (a share of the region's side: s / L, so 1 is the
+        whole grid's side) around the agent, or hide it (None)."""
+        with self.lock:
+            if radius is not None:
+                r = float(radius)
+                if not (math.isfinite(r) and r > 0):
+                    raise ValueError(f"sensing disc: radius {radius!r} must be positive")
+                radius = r
+            self._disc_radius = radius
+
+    @property
+    def sensing_radius(self) -> float | None:
+        """The disc's radius in scene units, or None when it is hidden."""
+        return None if self._disc_radius is None else self._disc_radius * WORLD
 
     # ---- geometry helpers
     @property
@@ -601,6 +627,7 @@ class SceneView:
             self._update_compare(snap)
             self._update_detections(snap)
             self._update_markers(snap)
+            self._update_sensing(snap)
             if self._image_due(snap):
                 self._update_image(snap)
             self._update_blocks(snap)
@@ -886,6 +913,42 @@ class SceneView:
         self.route.points = seg
         self.route.visible = True
         self.traffic.add("route", seg.nbytes, messages=2, overhead=UPDATE_OVERHEAD)
+
+    def _update_sensing(self, snap) -> None:
+        """The sensing disc: made once, its points re-sent when the radius changes, its
+        pose when the agent moves (or the grid changes)."""
+        r = self._disc_radius
+        disc = self.sensing_disc
+        if r is None:
+            if disc is not None and disc.visible:
+                disc.visible = False
+                self.traffic.add("sensing", 0, overhead=UPDATE_OVERHEAD)
+            return
+        if disc is None or r != self._disc_drawn:
+            a = np.linspace(0.0, 2 * math.pi, DISC_SEGMENTS + 1)
+            ring = np.zeros((DISC_SEGMENTS + 1, 3), np.float32)
+            ring[:, 0] = r * WORLD * np.cos(a)
+            ring[:, 1] = r * WORLD * np.sin(a)
+            seg = np.stack([ring[:-1], ring[1:]], axis=1)
+            if disc is None:
+                disc = self.sensing_disc = self.scene.add_line_segments(
+                    "/marks/sensing", seg, SENSING_RGB, thickness=2.0,
+                    thickness_units="screen")
+                self._disc_pos = None
+                self.traffic.add("sensing", seg.nbytes)
+            else:
+                disc.points = seg
+                self.traffic.add("sensing", seg.nbytes, overhead=UPDATE_OVERHEAD)
+            self._disc_drawn = r
+        cx, cy = self.centre(snap.current)
+        pos = (cx, cy, Z_MARK * WORLD + 0.001 * WORLD)
+        if pos != self._disc_pos:
+            self._disc_pos = pos
+            disc.position = pos
+            self.traffic.add("sensing", 12, overhead=UPDATE_OVERHEAD)
+        if not disc.visible:
+            disc.visible = True
+            self.traffic.add("sensing", 0, overhead=UPDATE_OVERHEAD)
 
     def frame_rate(self, speed: float | None = None) -> float:
         """Frames per second the viewer loop draws at while playing: 60 on grids up to
