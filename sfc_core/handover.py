@@ -163,10 +163,9 @@ def plan_handover(mosaic: Mosaic, blocked: np.ndarray, start: int = 0,
     blocked = np.asarray(blocked, dtype=bool)
     run = HandoverRun(mosaic.graph, blocked, start, [start], [start], strategy=strategy)
     region = int(mosaic.region[start])
-    entered = True
+    prev = region  # the last region covered
     for r in range(region, len(mosaic.regions)):
-        if r > region:
-            entered = _cross(run, mosaic, prev, r)
+        entered = r == region or _cross(run, mosaic, prev, r)
         if entered:
             lo, hi = mosaic.offsets[r], mosaic.offsets[r + 1]
             reg = mosaic.regions[r]

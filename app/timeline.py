@@ -1,0 +1,463 @@
+"""The viewer's timeline: one run's planner, its event log read as a timeline, and the
+state at any step t replayed from the log's first t events (V, O, c, p, R, A(V,G) - O and
+the paper's log lines).  Nothing of Algorithm 1's choices is re-done here: every state is
+read off the planner's own events, and a branch after scrubbing back replays the
+deterministic planner with the recorded ground-truth edits.
+"""
+
+from __future__ import annotations
+
+import bisect
+import functools
+import itertools
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from sfc_core.curves import curve_cells, get_curve
+from sfc_core.grid import CellGraph, index_grid
+from sfc_core.metrics import count_turns, path_length
+from sfc_core.planner import EventKind, OnlineEvasionPlanner
+from sfc_core.runner import graph_for
+
+log = logging.getLogger(__name__)
+
+DEFAULT_STRATEGY = "paper"
+LOG_LINES = 200  # event lines in a snapshot
+FRONTIER_SHOWN = 6  # frontier members written out in a log line before the ellipsis
+_METRIC_BLOCK = 4096  # path points per cached (length, turns) prefix block
+_CHUNK = 1 << 16  # planner events per advance() call
+
+_MOVE, _VISIT, _DETECT, _FINISH = (int(k) for k in EventKind)
+
+
+# --------------------------------------------------------------------------- layout
+
+
+@dataclass(frozen=True, eq=False)
+class _Layout:
+    curve: str
+    iteration: int
+    side: int
+    cells: np.ndarray  # (n, 2) read-only
+    graph: CellGraph
+    order: np.ndarray  # (side, side) [y, x] -> waypoint
+    flat: np.ndarray  # (n,) y * side + x of each waypoint
+    src: np.ndarray  # (2E,) CSR row of each nbr_idx entry
+
+    @property
+    def n(self) -> int:
+        return len(self.cells)
+
+
+@functools.lru_cache(maxsize=8)
+def _layout(curve: str, iteration: int) -> _Layout:
+    cells = curve_cells(curve, iteration)
+    graph = graph_for(curve, iteration)
+    order = index_grid(cells)
+    side = order.shape[0]
+    flat = (cells[:, 1].astype(np.int64) * side + cells[:, 0]).astype(np.int64)
+    src = np.repeat(np.arange(len(cells), dtype=np.int32), np.diff(graph.nbr_ptr))
+    for a in (order, flat, src):
+        a.setflags(write=False)
+    return _Layout(curve, iteration, side, cells, graph, order, flat, src)
+
+
+def _nearest_iteration(name: str, side: int) -> int:
+    """The iteration of curve ``name`` whose grid side is nearest ``side`` (by ratio; ties
+    to the finer one)."""
+    curve = get_curve(name)
+    ks = range(curve.min_iteration, curve.max_iteration + 1)
+    return min(ks, key=lambda j: (abs(math.log(curve.side(j) / side)), -curve.side(j)))
+
+
+# --------------------------------------------------------------------------- map layers
+
+
+# --------------------------------------------------------------------------- the timeline
+
+
+def _fmt_set(front: list[int]) -> str:
+    if len(front) > FRONTIER_SHOWN:
+        return "{" + ", ".join(map(str, front[:FRONTIER_SHOWN])) + ", …}"
+    return "{" + ", ".join(map(str, front)) + "}"
+
+
+def _line(kind: int, cell: int, src: int, tgt: int, front: list[int]) -> str:
+    """One event in the paper's words (Sec. V's walk-through of Example 1)."""
+    if kind == _MOVE:
+        return f"{src} -> {cell} on the route to {tgt}"
+    if kind == _FINISH:
+        return f"at {cell}: A(V, G) - O is empty; finished"
+    if kind == _DETECT:
+        head = f"at {src}: {cell} is blocked"
+    else:
+        head = f"at {src}: {cell} is free; moved to {cell}"
+    if not front:
+        return f"{head}; frontier {{}}; nothing left to visit"
+    # Algorithm 1 takes p = min(A(V, G) - O) next: the smallest frontier member.
+    return f"{head}; frontier {_fmt_set(front)}; next target {front[0]}"
+
+
+class _Walker:
+    """V (visit counts), O and A(V, G) - O after the first ``t`` events of a log."""
+
+    def __init__(self, layout: _Layout) -> None:
+        self.layout = layout
+        self.ptr = layout.graph.nbr_ptr
+        self.idx = layout.graph.nbr_idx
+        self.t = -1  # not seeded
+        self.visits = np.zeros(0, np.int32)
+        self.detected = np.zeros(0, bool)
+        self.infront = np.zeros(0, bool)
+        self.front: list[int] = []
+
+    def seed(self, t: int, visits: np.ndarray, detected: np.ndarray) -> None:
+        visited = visits > 0
+        front = np.zeros(len(visits), dtype=bool)
+        front[self.idx[visited[self.layout.src]]] = True
+        front &= ~visited
+        front &= ~detected
+        self.t, self.visits, self.detected, self.infront = t, visits, detected, front
+        self.front = np.flatnonzero(front).tolist()
+
+    def _add(self, w: int) -> None:
+        self.infront[w] = True
+        bisect.insort(self.front, w)
+
+    def _drop(self, w: int) -> None:
+        if self.infront[w]:
+            self.infront[w] = False
+            del self.front[bisect.bisect_left(self.front, w)]
+
+    def forward(self, ev, t_to: int, lines: dict, lo: int) -> None:
+        """Apply events [self.t, t_to); write the lines of those >= lo."""
+        a = self.t
+        kinds, cells, srcs, tgts = (x[a:t_to].tolist() for x in ev)
+        ptr, idx, visits = self.ptr, self.idx, self.visits
+        detected, infront = self.detected, self.infront
+        for j, kind in enumerate(kinds):
+            c = cells[j]
+            if kind == _MOVE:
+                visits[c] += 1
+            elif kind == _VISIT:
+                visits[c] += 1
+                self._drop(c)
+                for w in idx[ptr[c] : ptr[c + 1]].tolist():
+                    if visits[w] == 0 and not detected[w] and not infront[w]:
+                        self._add(w)
+            elif kind == _DETECT:
+                detected[c] = True
+                self._drop(c)
+            i = a + j
+            if i >= lo and i not in lines:
+                lines[i] = _line(kind, c, srcs[j], tgts[j], self.front[: FRONTIER_SHOWN + 1])
+        self.t = t_to
+
+    def backward(self, ev, t_to: int, lines: dict, lo: int) -> None:
+        """Undo events [t_to, self.t), newest first; write the lines of those >= lo first."""
+        b = self.t
+        kinds, cells, srcs, tgts = (x[t_to:b].tolist() for x in ev)
+        ptr, idx, visits, detected = self.ptr, self.idx, self.visits, self.detected
+        for j in range(len(kinds) - 1, -1, -1):
+            kind, c, i = kinds[j], cells[j], t_to + j
+            if i >= lo and i not in lines:
+                lines[i] = _line(kind, c, srcs[j], tgts[j], self.front[: FRONTIER_SHOWN + 1])
+            if kind == _MOVE:
+                visits[c] -= 1
+            elif kind == _VISIT:
+                visits[c] -= 1
+                for w in idx[ptr[c] : ptr[c + 1]].tolist():
+                    if self.infront[w]:  # still next to V without c?
+                        nb_w = idx[ptr[w] : ptr[w + 1]]
+                        if not (visits[nb_w] > 0).any():
+                            self._drop(w)
+                self._add(c)  # c was the target, so in A(V, G) - O before
+            elif kind == _DETECT:
+                detected[c] = False
+                self._add(c)
+        self.t = t_to
+
+
+@dataclass(frozen=True)
+class _Edit:
+    t: int  # applied after t events
+    idx: np.ndarray  # waypoints whose ground truth changed
+    vals: np.ndarray  # their new value
+    stamp: int
+
+
+_stamps = itertools.count(1)
+
+
+class _Run:
+    """One run: the live planner, its event log as a timeline, and the edits along it."""
+
+    def __init__(self, layout: _Layout, blocked: np.ndarray, start: int,
+                 strategy: str = DEFAULT_STRATEGY) -> None:
+        self.layout = layout
+        self.start = int(start)
+        self.strategy = strategy
+        init = np.array(blocked, dtype=bool)
+        init.setflags(write=False)
+        self.init_mask = init
+        self.init_stamp = next(_stamps)
+        self.head = init  # ground truth after the last edit
+        self.edits: list[_Edit] = []
+        self.planner = OnlineEvasionPlanner(layout.graph, init, self.start, strategy)
+        self._masks: dict[int, np.ndarray] = {}  # stamp -> mask, small cache
+        self._reach: dict[int, int] = {}  # stamp -> reachable count
+        self._new_path_buffer(1024, None)
+        self._moves_cum = np.zeros(1024, np.int64)  # moves after event i
+        self._visits_cum = np.zeros(1024, np.int64)  # first visits after event i
+        self._blocks: list[tuple[float, int]] = [(0.0, 0)]
+        self.lines: dict[int, str] = {}
+        self.walker = _Walker(layout)
+
+    # -- growing buffers ------------------------------------------------------------------
+    def _new_path_buffer(self, cap: int, keep: int | None) -> None:
+        buf = np.empty(max(cap, 16), np.int32)
+        if keep is None:
+            buf[0] = self.start
+            self.path_len = 1
+        else:
+            buf[:keep] = self.path_buf[:keep]
+            self.path_len = keep
+        self.path_buf = buf
+
+    def _ingest(self, a: int, b: int) -> None:
+        """Book-keep events [a, b) just added to the planner's log."""
+        lg = self.planner.log
+        kind, cell = lg.kind[a:b], lg.cell[a:b]
+        moved = kind <= _VISIT
+        new_cells = cell[moved]
+        need = self.path_len + len(new_cells)
+        if need > len(self.path_buf):  # reallocate: old snapshots keep the old buffer
+            self._new_path_buffer(max(need, 2 * len(self.path_buf)), self.path_len)
+        self.path_buf[self.path_len : need] = new_cells
+        self.path_len = need
+        if b > len(self._moves_cum):
+            cap = max(b, 2 * len(self._moves_cum))
+            for name in ("_moves_cum", "_visits_cum"):
+                old = getattr(self, name)
+                new = np.zeros(cap, np.int64)
+                new[:a] = old[:a]
+                setattr(self, name, new)
+        m0 = self._moves_cum[a - 1] if a else 0
+        v0 = self._visits_cum[a - 1] if a else 0
+        self._moves_cum[a:b] = m0 + np.cumsum(moved)
+        self._visits_cum[a:b] = v0 + np.cumsum(kind == _VISIT)
+
+    @property
+    def total(self) -> int:
+        return len(self.planner.log)
+
+    @property
+    def finished(self) -> bool:
+        return self.planner.finished
+
+    def advance(self, n: int) -> int:
+        """Run the live planner up to n more events; return how many came."""
+        got_total = 0
+        while n > 0 and not self.planner.finished:
+            a = self.total
+            got = self.planner.advance(min(n, _CHUNK))
+            if got == 0:
+                break
+            self._ingest(a, a + got)
+            n -= got
+            got_total += got
+        return got_total
+
+    # -- counts at t ----------------------------------------------------------------------
+    def moves_at(self, t: int) -> int:
+        return int(self._moves_cum[t - 1]) if t else 0
+
+    def unique_at(self, t: int) -> int:
+        return 1 + (int(self._visits_cum[t - 1]) if t else 0)
+
+    def path_at(self, t: int) -> np.ndarray:
+        view = self.path_buf[: 1 + self.moves_at(t)]
+        view.setflags(write=False)
+        return view
+
+    # -- ground truth along the timeline ------------------------------------------------
+    def _version_at(self, t: int) -> int:
+        """How many edits are in effect after t events."""
+        return bisect.bisect_right([e.t for e in self.edits], t)
+
+    def stamp_at(self, t: int) -> int:
+        j = self._version_at(t)
+        return self.edits[j - 1].stamp if j else self.init_stamp
+
+    def mask_at(self, t: int) -> np.ndarray:
+        j = self._version_at(t)
+        if j == len(self.edits):
+            return self.head
+        if j == 0:
+            return self.init_mask
+        stamp = self.edits[j - 1].stamp
+        if stamp not in self._masks:
+            m = self.init_mask.copy()
+            for e in self.edits[:j]:
+                m[e.idx] = e.vals
+            m.setflags(write=False)
+            if len(self._masks) >= 4:
+                self._masks.pop(next(iter(self._masks)))
+            self._masks[stamp] = m
+        return self._masks[stamp]
+
+    def reachable(self, stamp: int, mask: np.ndarray) -> int:
+        if stamp not in self._reach:
+            if len(self._reach) > 64:
+                self._reach.clear()
+            self._reach[stamp] = self.layout.graph.reachable_count(self.start, mask)
+        return self._reach[stamp]
+
+    def record_edit(self, t: int, new_mask: np.ndarray) -> None:
+        """Ground truth changes after t events (t == total): online, via set_blocked.
+        Edits made at one pause merge into one entry."""
+        assert t == self.total
+        base = self.head
+        if self.edits and self.edits[-1].t == t:
+            last = self.edits.pop()
+            self._masks.pop(last.stamp, None)
+            base = self.head.copy()
+            base[last.idx] = ~last.vals  # the mask before that edit
+        idx = np.flatnonzero(base != new_mask).astype(np.int32)
+        head = np.array(new_mask, dtype=bool)
+        head.setflags(write=False)
+        if idx.size:
+            self.edits.append(_Edit(t, idx, head[idx].copy(), next(_stamps)))
+        self.head = head
+        self.planner.set_blocked(head)
+
+    def truncate(self, t: int) -> None:
+        """Drop the events after t: rebuild the planner at t by replaying the deterministic
+        planner with the recorded edits, so stepping continues from there."""
+        old = self.planner.log
+        p = OnlineEvasionPlanner(self.layout.graph, self.init_mask, self.start, self.strategy)
+        keep = [e for e in self.edits if e.t <= t]
+        m = self.init_mask.copy()
+        for e in keep:
+            _advance_exact(p, e.t - len(p.log))
+            m[e.idx] = e.vals
+            p.set_blocked(m)
+        _advance_exact(p, t - len(p.log))
+        lg = p.log
+        if len(lg) != t or not (
+            np.array_equal(lg.kind, old.kind[:t]) and np.array_equal(lg.cell, old.cell[:t])
+            and np.array_equal(lg.source, old.source[:t])
+            and np.array_equal(lg.target, old.target[:t])
+        ):
+            raise RuntimeError(f"replaying the planner to t={t} did not reproduce its log")
+        p.seconds = self.planner.seconds
+        self.planner = p
+        self.head = self.mask_at(t)
+        self.edits = keep
+        keep_path = 1 + self.moves_at(t)
+        self._new_path_buffer(max(2 * keep_path, 1024), keep_path)
+        b = (keep_path - 1) // _METRIC_BLOCK
+        del self._blocks[b + 1 :]
+        self.lines = {i: s for i, s in self.lines.items() if i < t}
+        if self.walker.t > t:
+            self.walker.t = -1
+
+    # -- state at t -----------------------------------------------------------------------
+    def _arrays_at(self, t: int) -> tuple[np.ndarray, np.ndarray]:
+        n = self.layout.n
+        visits = np.bincount(self.path_at(t), minlength=n).astype(np.int32)
+        lg = self.planner.log
+        detected = np.zeros(n, dtype=bool)
+        kind = lg.kind[:t]
+        detected[lg.cell[:t][kind == _DETECT]] = True
+        return visits, detected
+
+    def walk_to(self, t: int) -> _Walker:
+        """Move the walker to t and make sure the lines of the last LOG_LINES events exist."""
+        w = self.walker
+        lg = self.planner.log
+        ev = (lg.kind, lg.cell, lg.source, lg.target)
+        lo = max(0, t - LOG_LINES)
+        far = max(512, self.layout.n // 128)
+        if len(self.lines) > 50_000:
+            self.lines = {i: s for i, s in self.lines.items() if lo - 1000 <= i < t + 1000}
+        if w.t < 0 or abs(t - w.t) > far:
+            missing = next((i for i in range(lo, t) if i not in self.lines), None)
+            at = t if missing is None else missing
+            w.seed(at, *self._arrays_at(at))
+        if t > w.t:
+            w.forward(ev, t, self.lines, lo)
+        elif t < w.t:
+            w.backward(ev, t, self.lines, lo)
+        missing = next((i for i in range(lo, t) if i not in self.lines), None)
+        if missing is not None:
+            w.backward(ev, missing, self.lines, lo)
+            w.forward(ev, t, self.lines, lo)
+        return w
+
+    def target_route(self, t: int, current: int) -> tuple[int | None, list[int]]:
+        """p and the rest of R after t events, as the planner's log records them."""
+        lg = self.planner.log
+        if t == 0 or int(lg.kind[t - 1]) != _MOVE:
+            return None, []
+        p = int(lg.target[t - 1])
+        total = self.total
+        j, step = t, 64
+        while j < total:  # the route's remaining MOVE events, searched in growing windows
+            window = lg.kind[j : j + step]
+            off = np.flatnonzero(window != _MOVE)
+            if off.size:
+                j += int(off[0])
+                break
+            j += len(window)
+            step *= 8
+        rest = lg.cell[t:j].tolist()
+        if j == total and self.planner.target == p:
+            rest += self.planner.route[1:-1]
+        return p, [current, *rest, p]
+
+    def length_turns(self, P: int) -> tuple[float, int]:
+        """Path length and turns of the first P path points, through sfc_core.metrics on
+        cached prefix blocks, so a frame costs O(block) instead of O(path)."""
+        centres = self.layout.graph.centres
+        path = self.path_buf
+        B = _METRIC_BLOCK
+        j = (P - 1) // B
+        while len(self._blocks) <= j:
+            k = len(self._blocks)
+            a = (k - 1) * B
+            L0, T0 = self._blocks[k - 1]
+            seg_t = path[a - 1 : k * B + 1] if k >= 2 else path[: k * B + 1]
+            self._blocks.append(
+                (L0 + path_length(centres, path[a : k * B + 1]), T0 + count_turns(centres, seg_t))
+            )
+        L0, T0 = self._blocks[j]
+        seg_t = path[j * B - 1 : P] if j >= 1 else path[:P]
+        return L0 + path_length(centres, path[j * B : P]), T0 + count_turns(centres, seg_t)
+
+
+def _advance_exact(p: OnlineEvasionPlanner, k: int) -> None:
+    while k > 0:
+        got = p.advance(min(k, _CHUNK))
+        if got == 0:
+            return
+        k -= got
+
+
+class _RunView:
+    """The planner's run as it stood at t, in the shape ``compute_metrics`` reads."""
+
+    def __init__(self, graph, blocked, start, visited, detected, moves, seconds):
+        self.graph = graph
+        self.blocked = blocked
+        self.start = start
+        self.visited = visited
+        self.detected = detected
+        self.moves = moves
+        self.seconds = seconds
+        # length and turns come from _Run.length_turns (prefix blocks); a one-point path
+        # keeps compute_metrics from walking the whole path every frame.
+        self.path = np.array([start], np.int32)
