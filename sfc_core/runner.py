@@ -63,9 +63,11 @@ class RunResult:
 
     def summary(self) -> str:
         m = self.metrics
+        crossing = ", handover" if hasattr(self.planner, "handovers") else ""
+        where = (f"a mosaic of {self.graph.n} cells{crossing}" if self.graph.areas is not None else
+                 f"{self.curve} iteration {self.iteration}, {self.graph.n} cells")
         return "\n".join([
-            f"{self.name}: {self.curve} iteration {self.iteration}, {self.graph.n} cells, "
-            f"start {self.planner.start}",
+            f"{self.name}: {where}, start {self.planner.start}, {self.planner.strategy}",
             f"  moves {m.moves}, distinct cells {m.unique}, revisits {m.revisits}",
             f"  coverage {m.coverage:.1f}% of {m.reachable} reachable free cells",
             f"  obstacles: {m.blocked} blocked, {m.detected} detected, {m.undetected} never sensed",
