@@ -135,7 +135,7 @@ def _cmd_refine(args: argparse.Namespace) -> int:
         return 0
     print(f"{'iteration':>9} {'cells':>9} {'sealed area':>12} {'moves':>9} {'coverage':>9}")
     for r in rows:
-        print(f"{r.iteration:>9} {r.cells:>9} {r.sealed_area:>12.6f} {r.moves:>9} "
+        print(f"{str(r.iteration):>9} {r.cells:>9} {r.sealed_area:>12.6f} {r.moves:>9} "
               f"{r.coverage:>8.1f}%")
     last = rows[-1]
     verdict = ("no sealed area left" if last.sealed_area == 0 else

@@ -24,7 +24,7 @@ from .runner import graph_for
 
 @dataclass(frozen=True)
 class RefineRow:
-    iteration: int
+    iteration: int | list[int]  # a mosaic: every region's iteration
     cells: int
     sealed_area: float
     moves: int
@@ -51,6 +51,8 @@ def _start_at(cells_from: np.ndarray, start: int, cells_to: np.ndarray) -> int:
 
 def refine(scenario, max_iteration: int | None = None, strategy: str = "paper") -> list[RefineRow]:
     """The table of iteration against sealed area, moves and coverage."""
+    if scenario.mosaic is not None:
+        return refine_mosaic(scenario, max_iteration, strategy)
     curve = get_curve(scenario.curve)
     top = curve.max_iteration if max_iteration is None else max_iteration
     if not scenario.iteration <= top <= curve.max_iteration:
@@ -72,4 +74,54 @@ def refine(scenario, max_iteration: int | None = None, strategy: str = "paper") 
         rows.append(RefineRow(k, graph.n, m.sealed_area, m.moves, m.coverage, m.reachable))
         if len(rows) > 1 and rows[-1].sealed_area >= rows[-2].sealed_area - 1e-12:
             break  # stopped falling
+    return rows
+
+
+def refine_mosaic(scenario, max_iteration: int | None = None,
+                  strategy: str = "paper") -> list[RefineRow]:
+    """The paper's advice to raise the iteration locally: each step raises only the regions
+    that hold sealed area (up to ``max_iteration`` or the curve's limit), with shapes
+    re-rasterised and hand-given cells carried over by area, until the sealed area stops
+    falling or no sealed region can be refined further."""
+    from .mosaic import Region, _to_local, build_mosaic
+
+    mosaic = scenario.mosaic
+    blocked0 = scenario.blocked_mask()
+    top_shapes = list(scenario.obstacles.shapes)
+    layers, iterations = [], []
+    for i, (region, spec) in enumerate(zip(mosaic.regions, scenario.spec.regions)):
+        a, b = mosaic.offsets[i], mosaic.offsets[i + 1]
+        cells = curve_cells(region.curve, region.iteration)
+        side = get_curve(region.curve).side(region.iteration)
+        grid = np.zeros(side * side, dtype=bool)
+        grid[_Flat(cells).flat] = blocked0[a:b]
+        shapes = [_to_local(sh, region.rect) for sh in [*spec.obstacles.shapes, *top_shapes]]
+        layers.append(MapLayers.from_blocked(shapes, grid.reshape(side, side)))
+        iterations.append(region.iteration)
+    start_point = mosaic.graph.centres[scenario.start]
+    rows: list[RefineRow] = []
+    while True:
+        regions = [Region(r.rect, k, r.curve) for r, k in zip(mosaic.regions, iterations)]
+        m = build_mosaic(regions)
+        blocked = np.concatenate([
+            lay.carried(get_curve(r.curve).side(r.iteration)).render(
+                _Flat(curve_cells(r.curve, r.iteration)))
+            for lay, r in zip(layers, regions)])
+        start = m.cell_at(*start_point)
+        blocked[start] = False
+        planner = plan(m.graph, blocked, start, strategy)
+        metrics = compute_metrics(planner, reachable=m.graph.reachable_count(start, blocked))
+        rows.append(RefineRow(list(iterations), m.graph.n, metrics.sealed_area, metrics.moves,
+                              metrics.coverage, metrics.reachable))
+        if len(rows) > 1 and rows[-1].sealed_area >= rows[-2].sealed_area - 1e-12:
+            break  # stopped falling
+        sealed = ~blocked & ~planner.visited  # free, and (Lemma 1) unreachable
+        raise_ = [i for i, r in enumerate(regions)
+                  if sealed[m.offsets[i]:m.offsets[i + 1]].any()
+                  and r.iteration < min(get_curve(r.curve).max_iteration,
+                                        max_iteration or get_curve(r.curve).max_iteration)]
+        if not raise_:
+            break
+        for i in raise_:
+            iterations[i] += 1
     return rows

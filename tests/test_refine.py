@@ -51,3 +51,30 @@ def test_refine_cli_and_its_limits():
                           str(STATIC / "tight_space.json"), "--max-iteration", "2"], cwd=ROOT,
                          capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "--max-iteration: 2 is outside 3..10" in bad.stderr
+
+
+def test_a_mosaic_refines_only_the_regions_that_hold_sealed_area():
+    """The tight space scaled into the top-right quadrant, so its pocket sits in the
+    square's corner as before: raising that quadrant alone opens it, and the other three keep
+    their coarse grids (the paper: raise the iteration locally)."""
+    import json
+
+    from sfc_core.scenario import parse_scenario
+
+    tight = json.loads((STATIC / "tight_space.json").read_text())["obstacles"]["shapes"]
+
+    def half(p):
+        return [0.5 + p[0] / 2, 0.5 + p[1] / 2]
+
+    shapes = [{"type": "polygon", "points": [half(p) for p in tight[0]["points"]]},
+              {"type": "rect", "rect": [0.5 + v / 2 for v in tight[1]["rect"]]}]
+    quads = [[0, 0, .5, .5], [0, .5, .5, 1], [.5, .5, 1, 1], [.5, 0, 1, .5]]
+    sc = parse_scenario(json.dumps({
+        "start": 0, "obstacles": {"shapes": shapes},
+        "regions": [{"rect": q, "iteration": 3 if i == 2 else 2} for i, q in enumerate(quads)]}))
+    rows = refine(sc)
+    assert rows[0].iteration == [2, 2, 3, 2]
+    assert rows[0].sealed_area == pytest.approx(9 / 64 / 4)  # the pocket, a quarter scale
+    assert rows[1].iteration == [2, 2, 4, 2] and rows[1].sealed_area == 0
+    assert len(rows) == 2  # nothing sealed is left to refine
+    assert rows[1].coverage == 100.0
