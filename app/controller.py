@@ -75,7 +75,7 @@ from sfc_core.metrics import compute_metrics
 from sfc_core.layers import MapLayers
 from sfc_core.obstacles import random_mask
 from sfc_core.planner import EventKind
-from sfc_core.sensing import half_diagonal, min_iteration, paper_iteration
+from sfc_core.sensing import half_diagonal, min_iteration, paper_iteration, positive
 from sfc_core.refine import refine as refine_table
 from sfc_core.scenario import (
     Scenario, ScenarioError, load_scenario, parse_scenario, scenario_from_movingai,
@@ -221,15 +221,10 @@ def refined_iteration(rows: list[dict]) -> int:
 
 def _positive(value: Any, what: str) -> float:
     """A positive, finite number (the sensing inputs); UserError naming ``what``."""
-    if isinstance(value, (bool, np.bool_)):
-        raise UserError(f"{what}: {value!r} is not a number")
     try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise UserError(f"{what}: {value!r} is not a number") from None
-    if not math.isfinite(v) or v <= 0:
-        raise UserError(f"{what}: {value!r} must be a positive, finite number")
-    return v
+        return positive(what, value.item() if isinstance(value, np.generic) else value)
+    except ValueError as e:
+        raise UserError(str(e)) from None
 
 
 # --------------------------------------------------------------------------- controller

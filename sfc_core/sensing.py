@@ -16,7 +16,10 @@ from __future__ import annotations
 import math
 
 
-def _check(name: str, value: float) -> float:
+def positive(name: str, value: float) -> float:
+    """``value`` as a positive, finite float, or a ValueError naming ``name``."""
+    if isinstance(value, bool):
+        raise ValueError(f"{name}: {value!r} is not a number")
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -28,12 +31,12 @@ def _check(name: str, value: float) -> float:
 
 def half_diagonal(side: float, iteration: int, base: int = 2) -> float:
     """Half the diagonal of a cell at this iteration: the radius that sees all of it."""
-    return _check("side", side) / (base**iteration * math.sqrt(2))
+    return positive("side", side) / (base**iteration * math.sqrt(2))
 
 
 def min_iteration(side: float, radius: float, base: int = 2) -> int:
     """The least k with half_diagonal(side, k) <= radius (exact at the boundary)."""
-    side, radius = _check("side", side), _check("radius", radius)
+    side, radius = positive("side", side), positive("radius", radius)
     k = max(0, math.ceil(math.log(side / (radius * math.sqrt(2)), base)))
     # log and ceil can land one off at exact powers; settle it on the inequality itself.
     while k > 0 and half_diagonal(side, k - 1, base) <= radius:
@@ -46,6 +49,6 @@ def min_iteration(side: float, radius: float, base: int = 2) -> int:
 def paper_iteration(area: float, radius: float) -> int | None:
     """Eq. (1) as printed: ceil(log2(A / (s * sqrt 2) - 1)); None where the log is undefined
     (A / (s * sqrt 2) <= 1), i.e. where one cell already suffices."""
-    area, radius = _check("area", area), _check("radius", radius)
+    area, radius = positive("area", area), positive("radius", radius)
     x = area / (radius * math.sqrt(2)) - 1
     return None if x <= 0 else max(0, math.ceil(math.log2(x)))
