@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -40,6 +41,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
                                   start=args.start)
     except ScenarioError as exc:
         return _fail(str(exc))
+    for warning in scenario.warnings:  # a map padded or cropped to the grid, for one
+        print(f"sfc-viewer: warning: {warning}", file=sys.stderr)
     result = run_scenario(scenario, strategy=args.strategy, crossing=args.crossing)
     if args.json:
         json.dump(result.to_json_dict(), sys.stdout, separators=(",", ":"))
@@ -266,6 +269,9 @@ def main(argv: list[str] | None = None) -> int:
         return handler(args)
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:  # e.g. `sfc-viewer run ... | head`: the reader has had enough
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":

@@ -95,3 +95,13 @@ def test_iteration_shows_both_forms_of_eq1():
     assert "as printed: 2; too coarse" in out.stdout
     bad = cli("iteration", "--side", "10", "--radius", "-1")
     assert bad.returncode == 2 and "--radius" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_a_padded_map_is_reported(tmp_path):
+    (tmp_path / "small.map").write_text("type octile\nheight 3\nwidth 5\nmap\n.....\n.@@..\n.....\n")
+    (tmp_path / "s.json").write_text('{"iteration": 3, "obstacles": {"map": "small.map"}}')
+    out = cli("run", str(tmp_path / "s.json"), "--json")
+    assert out.returncode == 0, out.stderr
+    assert "warning: obstacles.map: map is 5 wide x 3 tall but the grid is 8 x 8" in out.stderr
+    assert "padded as blocked" in out.stderr
+    assert json.loads(out.stdout)["metrics"]["reachable"] == 15 - 2
