@@ -49,6 +49,17 @@ on the current map and moves to the iteration where the sealed area first reache
 minimum; ``suggest_iteration`` answers Eq. (1) (``sfc_core.sensing``) for a region side L and
 a sensing radius s on the current curve, and ``use_suggested_iteration`` switches to it.
 
+Mosaics (project issue 5).  A scenario with regions (``Scenario.mosaic``) runs the unified
+crossing: Algorithm 1 on the whole mosaic graph, through the same timeline.  Its layout
+(``app.timeline.mosaic_layout``) is the finest lattice, each (maybe coarser) cell a block of
+it, and the map is a hand layer on that lattice, one value per block, so a click toggles the
+cell at its region's resolution.  ``split_region``, ``merge_region`` and
+``set_region_iteration`` rebuild the mosaic and carry the map over by area (a new cell is
+blocked when at least half of it was); ``split_region(0)`` on a single lattice makes it a
+4-region mosaic.  Curve, iteration, compare and refine are lattice-only (UserError).
+``set_crossing("handover")`` also shows ``sfc_core.handover.plan_handover``'s run, to its
+end, with its A/B/C cells, beside the timeline.
+
 Every public method takes ``self.lock`` (an RLock), so several tabs serialise.  Bad input
 raises ``UserError`` whose message starts with the action or field; nothing else escapes.
 """
@@ -85,7 +96,10 @@ from sfc_core.strategies import STRATEGIES
 from .autosave import Autosaver, default_autosave_path, read_autosave
 from .timeline import (  # noqa: F401  (_layout is also the tests')
     DEFAULT_STRATEGY, LOG_LINES, _Layout, _layout, _nearest_iteration, _Run, _RunView,
+    mosaic_layout,
 )
+from sfc_core.layers import area_fraction
+from sfc_core.mosaic import Region, build_mosaic
 
 log = logging.getLogger(__name__)
 
@@ -109,6 +123,9 @@ _BUILTIN_EXAMPLE1 = {
     "start": 0,
     "obstacles": {"indices": [22, 23, 24, 25, 49, 50, 55, 56, 59, 60, 61, 62, 63]},
 }
+
+
+CROSSINGS = ("unified", "handover")  # a mosaic's crossing between regions
 
 
 class UserError(ValueError):
@@ -183,6 +200,19 @@ class Snapshot:
     compare: CompareSnapshot | None = None  # run B, when compare mode is on
     clock: int = 0  # the shared step cursor (== t unless compare is on and A ended first)
     clock_total: int = 0  # the cursor's range: max(A's total, B's total)
+    # A mosaic (regions with their own iterations); None entries on a single lattice.
+    # ``side`` is then the finest lattice and ``cells`` each waypoint's lower-left corner.
+    cell_block: np.ndarray | None = None  # (n,) each waypoint's side in finest cells
+    order: np.ndarray | None = None  # (side, side) [y, x] -> the waypoint covering it
+    regions: tuple | None = None  # ((x0, y0, x1, y1, iteration, curve), ...) unit square
+    cell_region: np.ndarray | None = None  # (n,) region of each waypoint
+    crossing: str = "unified"  # a mosaic's crossing: "unified" (the timeline) or "handover"
+    # With crossing "handover": sfc_core.handover.plan_handover run to the end on the
+    # current map (shown beside the timeline, not on it): its path, its handovers as
+    # (region entered, A, B, C) waypoints, and its metrics.
+    handover_path: np.ndarray | None = None
+    handovers: tuple = ()
+    handover_metrics: dict | None = None
 
 
 # --------------------------------------------------------------------------- input checks
@@ -303,6 +333,8 @@ class Controller:
         self._run_b: _Run | None = None  # compare mode's run B
         self._warnings: tuple[str, ...] = ()
         self.startup_warnings: list[str] = []
+        self._crossing = "unified"
+        self._handover_cache: tuple | None = None  # (key, fields)
 
         if autosave and autosave_path is None:
             autosave_path = default_autosave_path()
@@ -373,40 +405,231 @@ class Controller:
             obj = msgspec.json.decode(content)
         except Exception:
             return  # parse_scenario reports it
-        if not isinstance(obj, dict) or not isinstance(obj.get("obstacles"), dict):
+        if not isinstance(obj, dict):
             return
-        ref = obj["obstacles"].get("map")
-        if not isinstance(ref, str):
-            return
+        places = [("obstacles", obj.get("obstacles"))]
+        if isinstance(obj.get("regions"), list):  # a mosaic's regions have maps of their own
+            places += [(f"regions[{i}].obstacles", r.get("obstacles"))
+                       for i, r in enumerate(obj["regions"]) if isinstance(r, dict)]
         root = self.static_dir.resolve()
-        target = (root / ref).resolve()
-        if Path(ref).is_absolute() or not target.is_relative_to(root):
-            raise UserError(
-                f"{action}: obstacles.map: {ref!r} is outside {self.static_dir.name}/; an uploaded"
-                " scenario may only name maps there (upload the .map file itself instead)"
-            )
+        for where, obstacles in places:
+            if not isinstance(obstacles, dict):
+                continue
+            ref = obstacles.get("map")
+            if not isinstance(ref, str):
+                continue
+            target = (root / ref).resolve()
+            if Path(ref).is_absolute() or not target.is_relative_to(root):
+                raise UserError(
+                    f"{action}: {where}.map: {ref!r} is outside {self.static_dir.name}/; an "
+                    "uploaded scenario may only name maps there (upload the .map file itself "
+                    "instead)"
+                )
 
     def _install(self, sc: Scenario) -> None:
         """Make ``sc`` the scenario (all computed before anything is replaced)."""
         if sc.mosaic is not None:
-            raise UserError(f"load {sc.name}: a mosaic (regions) is not shown in the viewer "
-                            "yet; run it with: sfc-viewer run FILE --crossing unified|handover")
-        layout = _layout(sc.curve, sc.iteration)
-        full = np.zeros(layout.side * layout.side, dtype=bool)
-        full[layout.flat] = sc.blocked_mask()
-        layers = MapLayers.from_blocked(sc.obstacles.shapes,
-                                        full.reshape(layout.side, layout.side))
+            self._compare_spec = None  # compare mode is lattice-only
+            layout = mosaic_layout(sc.mosaic)
+            layers = self._mosaic_layers(layout, sc.blocked_mask())
+        else:
+            layout = _layout(sc.curve, sc.iteration)
+            full = np.zeros(layout.side * layout.side, dtype=bool)
+            full[layout.flat] = sc.blocked_mask()
+            layers = MapLayers.from_blocked(sc.obstacles.shapes,
+                                            full.reshape(layout.side, layout.side))
         start = int(sc.start)
         mask = layers.render(layout, start)
         run = _Run(layout, mask, start, self._strategy)
         # commit
-        changed_grid = not hasattr(self, "_layout") or (
+        changed_grid = not hasattr(self, "_layout") or layout.is_mosaic \
+            or self._layout.is_mosaic or (
             (self._layout.curve, self._layout.iteration) != (layout.curve, layout.iteration))
         self._layout, self._layers, self._start = layout, layers, start
         self._name, self._description = sc.name, sc.description
         self._warnings = tuple(sc.warnings)
         self._set_run(run)
         self._changed(grid=changed_grid)
+
+    # -- mosaics (regions with their own iterations) -----------------------------------------
+    def _no_mosaic(self, action: str) -> None:
+        if self._layout.is_mosaic:
+            raise UserError(f"{action}: not for a mosaic; each region has its own curve and "
+                            "iteration (use the Regions controls)")
+
+    @staticmethod
+    def _mosaic_layers(layout: _Layout, mask: np.ndarray) -> MapLayers:
+        """Layers on the finest lattice rendering to ``mask``: every finest cell takes the
+        value of the waypoint whose cell covers it (a hand layer, no shapes)."""
+        side = layout.side
+        hand = np.asarray(mask, bool)[layout.order].astype(np.int8)
+        return MapLayers((), np.zeros((side, side), bool), hand)
+
+    @staticmethod
+    def _mosaic_fields(layout: _Layout) -> dict:
+        if not layout.is_mosaic:
+            return {}
+        m = layout.mosaic
+        return {
+            "cell_block": layout.block,
+            "order": layout.order,
+            "regions": tuple((*r.rect, r.iteration, r.curve) for r in m.regions),
+            "cell_region": m.region,
+        }
+
+    @_public("crossing")
+    def set_crossing(self, name: str) -> None:
+        """A mosaic's crossing between regions: "unified" (Algorithm 1 on the whole mosaic
+        graph, the timeline) or "handover" (also shows sfc_core.handover's run, to its end,
+        with its A/B/C handover cells)."""
+        if name not in CROSSINGS:
+            raise UserError(f"crossing: {name!r} is not one of {', '.join(CROSSINGS)}")
+        if name == "handover":
+            self._no_lattice("crossing")
+        if name != self._crossing:
+            self._crossing = name
+            self._changed()
+
+    def _handover_fields(self) -> dict:
+        layout, run = self._layout, self._run
+        if not layout.is_mosaic or self._crossing != "handover":
+            return {"crossing": self._crossing if layout.is_mosaic else "unified"}
+        key = (id(layout), run.start, run.init_stamp, run.stamp_at(run.total), self._strategy)
+        if self._handover_cache is None or self._handover_cache[0] != key:
+            from sfc_core.handover import plan_handover
+
+            try:
+                h = plan_handover(layout.mosaic, run.head, run.start, self._strategy)
+            except Exception:  # never let the snapshot fail: show no handover run
+                log.exception("plan_handover failed")
+                return {"crossing": "handover"}
+            path = h.path
+            path.setflags(write=False)
+            reach = layout.graph.reachable_count(run.start, run.head)
+            fields = {
+                "crossing": "handover",
+                "handover_path": path,
+                "handovers": tuple(tuple(int(v) for v in (x.region, x.a, x.b, x.c))
+                                  for x in h.handovers),
+                "handover_metrics": compute_metrics(h, reachable=reach).as_dict(),
+            }
+            self._handover_cache = (key, fields)
+        return self._handover_cache[1]
+
+    def regions(self) -> list[dict]:
+        """The mosaic's regions (rect, iteration, curve, cells), [] on a single lattice."""
+        with self.lock:
+            if not self._layout.is_mosaic:
+                return []
+            m = self._layout.mosaic
+            return [{"rect": tuple(r.rect), "iteration": r.iteration, "curve": r.curve,
+                     "cells": int(m.offsets[i + 1] - m.offsets[i])}
+                    for i, r in enumerate(m.regions)]
+
+    def _region_index(self, i: Any, action: str) -> int:
+        k = _integer(i, f"{action}: region")
+        n = len(self._current_regions())
+        if not 0 <= k < n:
+            raise UserError(f"{action}: region {k} is outside 0..{n - 1}")
+        return k
+
+    def _current_regions(self) -> list[Region]:
+        lay = self._layout
+        if lay.is_mosaic:
+            return list(lay.mosaic.regions)
+        return [Region((0.0, 0.0, 1.0, 1.0), lay.iteration, lay.curve)]
+
+    def _set_regions(self, regions: list[Region], action: str) -> None:
+        """Make ``regions`` the mosaic: the map carried over by area (a new cell is blocked
+        when at least half of its area was), the start kept on its place."""
+        try:
+            mosaic = build_mosaic(regions)
+        except ValueError as e:
+            raise UserError(f"{action}: {e}") from None
+        new = mosaic_layout(mosaic)
+        old = self._layout
+        self._pause_if_running()
+        grid = self._layers.render(old, self._start)[old.order]  # [y, x] on old lattice
+        frac = area_fraction(grid, new.side)
+        integ = np.zeros((new.side + 1, new.side + 1))
+        integ[1:, 1:] = frac.cumsum(0).cumsum(1)
+        x0, y0 = new.cells[:, 0].astype(np.int64), new.cells[:, 1].astype(np.int64)
+        k = new.block
+        area = (integ[y0 + k, x0 + k] - integ[y0, x0 + k] - integ[y0 + k, x0]
+                + integ[y0, x0])
+        mask = area >= 0.5 * k * k - 1e-9
+        if self._start == 0:
+            start = 0
+        else:
+            lo = old.cells[self._start] / old.side
+            start = mosaic.cell_at(*(lo + 0.5 / old.side * (1 if old.block is None
+                                                             else old.block[self._start])))
+            start = max(start, 0)
+        mask[start] = False
+        self._layout, self._layers, self._start = new, self._mosaic_layers(new, mask), start
+        self._new_run()
+        self._changed(grid=True, scenario=True)
+
+    @_public("split")
+    def split_region(self, i: int = 0) -> None:
+        """Split region i into four quadrants at its iteration (twice its resolution); on a
+        single lattice (i = 0) the whole square becomes a 4-region mosaic."""
+        regions = self._current_regions()
+        k = self._region_index(i, "split")
+        r = regions[k]
+        x0, y0, x1, y1 = r.rect
+        xm, ym = (x0 + x1) / 2, (y0 + y1) / 2
+        # Hilbert-like visiting order of the quadrants: lower-left, upper-left, upper-right,
+        # lower-right (as the static mosaic scenario).
+        quads = [(x0, y0, xm, ym), (x0, ym, xm, y1), (xm, ym, x1, y1), (xm, y0, x1, ym)]
+        parts = [Region(q, r.iteration, r.curve) for q in quads]
+        self._set_regions(regions[:k] + parts + regions[k + 1:], "split")
+
+    @_public("merge")
+    def merge_region(self, i: int) -> None:
+        """Merge region i with its three quadtree siblings into one region at the coarser
+        of their iterations."""
+        self._no_lattice("merge")
+        regions = self._current_regions()
+        k = self._region_index(i, "merge")
+        r = regions[k]
+        s = r.size
+        # The parent square: aligned to twice the region's side.
+        px0 = math.floor(r.rect[0] / (2 * s) + 1e-9) * 2 * s
+        py0 = math.floor(r.rect[1] / (2 * s) + 1e-9) * 2 * s
+        parent = (px0, py0, px0 + 2 * s, py0 + 2 * s)
+        kids = [j for j, q in enumerate(regions)
+                if abs(q.size - s) < 1e-9 and parent[0] - 1e-9 <= q.rect[0] < parent[2] - 1e-9
+                and parent[1] - 1e-9 <= q.rect[1] < parent[3] - 1e-9]
+        if len(kids) != 4:
+            raise UserError(f"merge: region {k} has no three siblings of its size in the "
+                            f"square {[round(v, 6) for v in parent]}")
+        it = min(regions[j].iteration for j in kids)
+        merged = Region(parent, it, r.curve)
+        first = min(kids)
+        out = [q for j, q in enumerate(regions) if j not in kids]
+        out.insert(first, merged)
+        self._set_regions(out, "merge")
+
+    @_public("region iteration")
+    def set_region_iteration(self, i: int, k: int) -> None:
+        self._no_lattice("region iteration")
+        regions = self._current_regions()
+        j = self._region_index(i, "region iteration")
+        it = _integer(k, "region iteration")
+        r = regions[j]
+        try:
+            check_iteration(r.curve, it)
+        except ValueError as e:
+            raise UserError(f"region iteration: {e}") from None
+        if it == r.iteration:
+            return
+        regions[j] = Region(r.rect, it, r.curve)
+        self._set_regions(regions, "region iteration")
+
+    def _no_lattice(self, action: str) -> None:
+        if not self._layout.is_mosaic:
+            raise UserError(f"{action}: the scenario is not a mosaic (split it first)")
 
     def _set_run(self, run: _Run) -> None:
         """Run A becomes ``run`` at t = 0 (the layout, layers and start are already the
@@ -590,6 +813,8 @@ class Controller:
             compare=self._compare_snapshot(),
             clock=self._t,
             clock_total=self._clock_total(),
+            **self._mosaic_fields(layout),
+            **self._handover_fields(),
         )
         self._snap, self._snap_version = snap, self._version
         return snap
@@ -674,6 +899,9 @@ class Controller:
         new = make(base, shown, visited)
         new = new.free_cells(layout, np.flatnonzero(visited))  # V stays free
         mask = new.render(layout, run.start)
+        if layout.is_mosaic:  # one value per (maybe coarse) cell, over its whole block
+            mask[visited] = False
+            new = self._mosaic_layers(layout, mask)
         if np.array_equal(mask, shown):
             return
         if online and t > 0:
@@ -699,7 +927,7 @@ class Controller:
                     f"toggle: cell ({cx}, {cy}) was already visited by the agent; only cells it"
                     " has not sensed can change"
                 )
-            flat = np.array([cy * self._layout.side + cx])
+            flat = self._layout.block_flat(wp)  # the cell at its region's resolution
             return layers.with_cells(flat, not bool(shown[wp]))
 
         self._edit("toggle", make)
@@ -833,6 +1061,7 @@ class Controller:
 
     @_public("iteration")
     def set_iteration(self, k: int) -> None:
+        self._no_mosaic('iteration')
         it = _integer(k, "iteration")
         try:
             check_iteration(self._layout.curve, it)
@@ -852,6 +1081,7 @@ class Controller:
         and a UserError asks to refine again."""
         k = _integer(max_iteration, "refine: max_iteration")
         with self.lock:
+            self._no_mosaic("refine")
             layout, layers, start, strategy = (self._layout, self._layers, self._start,
                                                self._strategy)
             lo, hi = layout.iteration, get_curve(layout.curve).max_iteration
@@ -911,6 +1141,7 @@ class Controller:
     def set_curve(self, name: str) -> None:
         """Switch curve on the same map.  The iteration is kept when the new curve has the
         same base, else the one whose grid side is nearest (peano is 3^k)."""
+        self._no_mosaic('curve')
         if not isinstance(name, str) or name not in CURVES:
             raise UserError(f"curve: {name!r} is not one of {', '.join(CURVES)}")
         self._relayout(name, _nearest_iteration(name, self._layout.side))
@@ -953,6 +1184,7 @@ class Controller:
                 raise UserError(f"compare: strategy {strategy!r} is not one of "
                                 f"{', '.join(STRATEGIES)} (or None for A's)")
             spec = (curve, strategy)
+            self._no_mosaic("compare")
         if spec == self._compare_spec:
             return
         self._pause_if_running()
@@ -1025,6 +1257,8 @@ class Controller:
         then every blocked cell.  With ``lists=False`` the cells stay an (k, 2) array, so
         the caller can turn them into lists after releasing the lock."""
         layers, layout = self._layers, self._layout
+        if layout.is_mosaic:
+            return self._mosaic_dict()
         at_start = layout.flat[self._start]
         erased = (layers.hand < 0) & layers.shape_grid
         erased.ravel()[at_start] |= bool(layers.grid().ravel()[at_start])
@@ -1048,8 +1282,29 @@ class Controller:
             "obstacles": obstacles,
         }
 
+    def _mosaic_dict(self) -> dict:
+        """A mosaic scenario: its regions, each with its blocked waypoints as indices in the
+        region's own numbering."""
+        layout = self._layout
+        mosaic = layout.mosaic
+        mask = self._layers.render(layout, self._start)
+        regions = []
+        for i, r in enumerate(mosaic.regions):
+            a, b = int(mosaic.offsets[i]), int(mosaic.offsets[i + 1])
+            d: dict[str, Any] = {"rect": [float(v) for v in r.rect], "iteration": r.iteration}
+            if r.curve != "hilbert":
+                d["curve"] = r.curve
+            idx = np.flatnonzero(mask[a:b])
+            if len(idx):
+                d["obstacles"] = {"indices": idx.tolist()}
+            regions.append(d)
+        return {"name": self._name, "description": self._description, "start": self._start,
+                "regions": regions}
+
     @staticmethod
     def _with_lists(d: dict) -> dict:
+        if "obstacles" not in d:
+            return d
         cells = d["obstacles"].get("cells")
         if isinstance(cells, np.ndarray):
             d["obstacles"]["cells"] = cells.tolist()

@@ -145,6 +145,26 @@ class Panel(GuardedCallbacks):
             self.start_y = gui.add_number("Start y", 0, min=0, step=1)
             self.btn_start = gui.add_button("Set start cell")
             self.btn_clear = gui.add_button("Clear all obstacles")
+            with gui.add_folder("Regions"):
+                # A mosaic: regions with their own iterations (the paper's non-uniform
+                # coverage).  "Split into four" on a single lattice makes a 4-region mosaic.
+                self.region = gui.add_dropdown("Region", ("0",), initial_value="0",
+                                               visible=False)
+                self.region_iteration = gui.add_slider("Region iteration", 1, 8, 1, 1,
+                                                       visible=False)
+                self.btn_split = gui.add_button(
+                    "Split into four", hint="The region as four quadrants at its iteration "
+                    "(twice its resolution); the map is carried over by area")
+                self.btn_merge = gui.add_button(
+                    "Merge with its siblings", visible=False,
+                    hint="Four quadtree siblings back into one region, at the coarser of "
+                    "their iterations")
+                self.crossing = gui.add_dropdown(
+                    "Crossing", ("unified", "handover"), initial_value="unified", visible=False,
+                    hint="unified: Algorithm 1 on the whole mosaic graph (the timeline); "
+                    "handover: also the region-by-region run with its A/B/C handovers")
+                self.regions_md = gui.add_markdown("")
+            self._regions_key = None
             with gui.add_folder("Random obstacles"):
                 self.rand_fraction = gui.add_slider("Fraction", 0.0, 0.6, 0.01, 0.2)
                 self.rand_cluster = gui.add_slider("Clustering", 0.0, 0.95, 0.05, 0.0)
@@ -223,6 +243,15 @@ class Panel(GuardedCallbacks):
            lambda e: self._apply_compare() if self.compare_on.value else None)
         on(self.iteration, "Iteration", lambda e: c.set_iteration(int(self.iteration.value)))
         on(self.btn_refine, "Refine", lambda e: self._refine(), button=True)
+        on(self.region, "Region", lambda e: self._sync_region_controls())
+        on(self.region_iteration, "Region iteration",
+           lambda e: c.set_region_iteration(self.region_index(),
+                                            int(self.region_iteration.value)))
+        on(self.crossing, "Crossing", lambda e: c.set_crossing(self.crossing.value))
+        on(self.btn_split, "Split", lambda e: c.split_region(self.region_index()),
+           button=True)
+        on(self.btn_merge, "Merge", lambda e: c.merge_region(self.region_index()),
+           button=True)
         on(self.sense_side, "Sensing radius", lambda e: self._apply_sensing())
         on(self.sense_radius, "Sensing radius", lambda e: self._apply_sensing())
         on(self.sense_disc, "Sensing radius", lambda e: self._apply_sensing())
@@ -269,6 +298,61 @@ class Panel(GuardedCallbacks):
         @self.server.scene.on_rect_select(modifier="cmd/ctrl")
         def _(event) -> None:
             self._guard("Erase", lambda: self._rect(event, False), event.client)
+
+    # ---------------------------------------------------------------- regions
+    @staticmethod
+    def region_label(i: int, r) -> str:
+        x0, y0, x1, _, k, _curve = r
+        return f"{i}: ({x0:g}, {y0:g}) side {x1 - x0:g}, iteration {k}"
+
+    def region_index(self) -> int:
+        """The chosen region (0 on a single lattice)."""
+        if not self.region.visible:
+            return 0
+        try:
+            return int(str(self.region.value).split(":", 1)[0])
+        except ValueError:
+            return 0
+
+    def _sync_region_controls(self) -> None:
+        regions = self.controller.snapshot().regions
+        if not regions:
+            return
+        i = min(self.region_index(), len(regions) - 1)
+        self.region_iteration.value = int(regions[i][4])
+
+    def _sync_regions(self, snap) -> None:
+        regions = snap.regions
+        crossing = getattr(snap, "crossing", "unified")
+        hm = getattr(snap, "handover_metrics", None)
+        key = (regions, crossing, None if hm is None else tuple(sorted(hm.items())))
+        if key == self._regions_key:
+            return
+        self._regions_key = key
+        mosaic = bool(regions)
+        self.crossing.value = crossing
+        for h in (self.region, self.region_iteration, self.btn_merge, self.crossing):
+            h.visible = mosaic
+        self.curve.disabled = self.iteration.disabled = mosaic
+        if not mosaic:
+            self.regions_md.content = ("*A single lattice: Split into four makes a "
+                                       "4-region mosaic.*")
+            return
+        keep = min(self.region_index(), len(regions) - 1)
+        labels = tuple(self.region_label(i, r) for i, r in enumerate(regions))
+        self.region.options = labels
+        self.region.value = labels[keep]
+        curve = CURVES.get(regions[keep][5])
+        if curve is not None:
+            self.region_iteration.min = curve.min_iteration
+            self.region_iteration.max = curve.max_iteration
+        self.region_iteration.value = int(regions[keep][4])
+        text = (f"{len(regions)} regions, {len(snap.cells):,} cells; "
+                f"finest lattice {snap.side}×{snap.side}")
+        if hm is not None:
+            text += (f"  \n**handover** run (to its end): {hm['moves']:,} moves, coverage "
+                     f"{hm['coverage']:.1f} %, {len(snap.handovers)} handovers (A, B, C)")
+        self.regions_md.content = text
 
     # ---------------------------------------------------------------- actions
     def _play_pause(self) -> None:
@@ -528,6 +612,7 @@ class Panel(GuardedCallbacks):
         if cmp is not None:
             self.compare_curve.value = SAME_AS_A if cmp.follows_curve else cmp.curve
             self.compare_strategy.value = cmp.strategy
+        self._sync_regions(snap)
         self.speed.value = speed_to_slider(snap.speed)
         self.speed_num.value = float(snap.speed)
         self.start_x.max = snap.side - 1
@@ -544,8 +629,12 @@ class Panel(GuardedCallbacks):
     def _status_text(self, snap) -> str:
         mode = _mode(snap)
         sx, sy = (int(v) for v in snap.cells[snap.start])
-        text = (f"**{snap.scenario_name or 'untitled'}** · {snap.curve} iteration "
-                f"{snap.iteration} ({snap.side}×{snap.side}) · {snap.strategy} · start "
+        regions = getattr(snap, "regions", None)
+        grid = (f"mosaic of {len(regions)} regions, iterations "
+                f"{', '.join(str(r[4]) for r in regions)} (finest {snap.side}×{snap.side})"
+                if regions else
+                f"{snap.curve} iteration {snap.iteration} ({snap.side}×{snap.side})")
+        text = (f"**{snap.scenario_name or 'untitled'}** · {grid} · {snap.strategy} · start "
                 f"{snap.start} ({sx}, {sy})  \n"
                 f"**{mode}** · step {snap.clock:,} / {snap.clock_total:,} · "
                 f"{snap.speed:g} steps/s")

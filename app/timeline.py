@@ -46,10 +46,47 @@ class _Layout:
     order: np.ndarray  # (side, side) [y, x] -> waypoint
     flat: np.ndarray  # (n,) y * side + x of each waypoint
     src: np.ndarray  # (2E,) CSR row of each nbr_idx entry
+    # A mosaic (sfc_core.mosaic.Mosaic) of regions with their own iterations: ``side`` is
+    # the finest lattice, ``cells`` each waypoint's lower-left corner on it, ``block`` each
+    # waypoint's side in finest cells, and ``order`` maps every finest cell to the waypoint
+    # whose (maybe coarser) cell covers it, so a texture of the finest lattice shows each
+    # coarse cell as a block.  ``flat`` is the lower-left finest cell of each waypoint.
+    mosaic: object = None
+    block: np.ndarray | None = None  # (n,) int, 1 on a lattice
 
     @property
     def n(self) -> int:
         return len(self.cells)
+
+    @property
+    def is_mosaic(self) -> bool:
+        return self.mosaic is not None
+
+    def block_flat(self, v: int) -> np.ndarray:
+        """y * side + x of every finest cell that waypoint v's cell covers."""
+        x, y = (int(c) for c in self.cells[v])
+        k = 1 if self.block is None else int(self.block[v])
+        ys, xs = np.mgrid[y:y + k, x:x + k]
+        return (ys * self.side + xs).ravel().astype(np.int64)
+
+
+def mosaic_layout(mosaic) -> _Layout:
+    """The layout of a mosaic on its finest lattice (see ``_Layout``)."""
+    g = mosaic.graph
+    side = int(round(1.0 / float(mosaic.size.min())))
+    cells = np.asarray(g.cells, np.int32)
+    block = np.rint(mosaic.size * side).astype(np.int64)
+    order = np.full((side, side), -1, np.int32)
+    for v, ((x, y), k) in enumerate(zip(cells.tolist(), block.tolist())):
+        order[y:y + k, x:x + k] = v
+    assert (order >= 0).all(), "the mosaic's cells do not tile its finest lattice"
+    flat = (cells[:, 1].astype(np.int64) * side + cells[:, 0]).astype(np.int64)
+    src = np.repeat(np.arange(len(cells), dtype=np.int32), np.diff(g.nbr_ptr))
+    for a in (order, flat, src, block):
+        a.setflags(write=False)
+    curve = mosaic.regions[0].curve
+    iteration = max(0, int(round(math.log2(side)))) if side > 0 else 0
+    return _Layout(curve, iteration, side, cells, g, order, flat, src, mosaic, block)
 
 
 @functools.lru_cache(maxsize=8)

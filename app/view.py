@@ -73,6 +73,7 @@ FREE, TRUTH, DETECTED, FRONTIER, FRONTIER_TRUTH = 0, 1, 2, 3, 4
 VISIT0 = 5  # VISIT0 + min(count, HEAT) - 1
 HEAT = 6
 GRIDLINE = VISIT0 + HEAT
+REGION_RGB = (0x1F, 0x3A, 0x93)  # a mosaic's region borders
 
 PALETTE = np.array(
     [
@@ -98,6 +99,7 @@ TARGET_RGB = (0xF7, 0x7F, 0x00)
 AGENT_RGB = (0x06, 0xA7, 0x7D)
 START_RGB = (0x11, 0x8A, 0xB2)
 COMPARE_RGB = (0x7B, 0x2C, 0xBF)  # compare mode's run B: path and agent
+HANDOVER_RGB = (0x0B, 0x8A, 0x6F)  # a mosaic's handover run: path and A/B/C cells
 SENSING_RGB = (0x2A, 0x9D, 0x8F)  # the sensing disc around the agent
 BLOCK_DETECTED_RGB = (0x2A, 0x2A, 0x30)
 BLOCK_TRUTH_RGB = (0x70, 0x7A, 0x90)
@@ -411,6 +413,10 @@ class SceneView:
         self._cell = WORLD
         self._order = None
         self._centres = None  # (n, 3) float32 cell centres at z = 0
+        self._block = None  # (n,) a mosaic cell's side in finest cells, None on a lattice
+        self.region_lines = None  # a mosaic's region borders
+        self.handover_nodes: list = []  # crossing "handover": its path and A/B/C labels
+        self._handover_key = None
         self._curve_nodes: list = []
         self._drawn_path = np.zeros(0, np.int32)
         self._drawn_path_b = np.zeros(0, np.int32)
@@ -510,6 +516,9 @@ class SceneView:
         return self._cell
 
     def centre(self, v: int) -> tuple[float, float]:
+        if self._centres is not None and self._block is not None:
+            x, y = self._centres[v, :2]
+            return float(x), float(y)
         x, y = self._snap.cells[v]
         return ((x + 0.5) * self._cell, (y + 0.5) * self._cell)
 
@@ -616,7 +625,8 @@ class SceneView:
     def draw(self, snap) -> None:
         with self.lock:
             t0 = time.perf_counter()
-            grid_key = (snap.grid_version, snap.curve, snap.iteration, snap.side)
+            grid_key = (snap.grid_version, snap.curve, snap.iteration, snap.side,
+                        getattr(snap, "regions", None))
             rebuilt = grid_key != self._grid_key
             self._snap = snap
             if rebuilt:
@@ -631,19 +641,35 @@ class SceneView:
             if self._image_due(snap):
                 self._update_image(snap)
             self._update_blocks(snap)
+            self._update_handover(snap)
             dt = time.perf_counter() - t0
             self.last_frame_seconds = dt
             if rebuilt:
                 self.last_build_seconds = dt
 
     def _rebuild_grid(self, snap) -> None:
-        self._grid_key = (snap.grid_version, snap.curve, snap.iteration, snap.side)
+        regions = getattr(snap, "regions", None)
+        self._grid_key = (snap.grid_version, snap.curve, snap.iteration, snap.side, regions)
         self._side = int(snap.side)
         self._cell = WORLD / self._side
-        self._order = index_grid(snap.cells)
+        block = getattr(snap, "cell_block", None)
+        self._block = None if block is None else np.asarray(block)
+        self._order = index_grid(snap.cells) if self._block is None else np.asarray(snap.order)
         cen = np.zeros((len(snap.cells), 3), np.float32)
-        cen[:, :2] = (snap.cells + 0.5) * self._cell
+        half = 0.5 if self._block is None else self._block[:, None] * 0.5
+        cen[:, :2] = (snap.cells + half) * self._cell
         self._centres = cen
+        # A mosaic's region borders, drawn as lines in unit-square coordinates.
+        if self.region_lines is not None:
+            self.region_lines.remove()
+            self.region_lines = None
+        if regions:
+            segs = np.concatenate([self._square(r[0] * WORLD, r[1] * WORLD, r[2] * WORLD,
+                                                r[3] * WORLD, Z_ROUTE * WORLD)
+                                   for r in regions]).astype(np.float32)
+            self.region_lines = self.scene.add_line_segments(
+                "/regions", segs, REGION_RGB, thickness=3.0, thickness_units="screen")
+            self.traffic.add("regions", segs.nbytes)
         c = self._cell
         px = 900.0 / self._side  # a cell's size on a typical screen
         self.path.style = dict(color=PATH_RGB, thickness=float(np.clip(0.4 * px, 1.6, 6.0)))
@@ -663,7 +689,8 @@ class SceneView:
                 "/curve/lines", seg, CURVE_RGB, thickness=thick, thickness_units="screen",
                 visible=self.show_curve))
             self.traffic.add("curve", seg.nbytes)
-        if k <= LABEL_MAX_ITERATION and self._side <= 2 ** LABEL_MAX_ITERATION:
+        if self._block is None and k <= LABEL_MAX_ITERATION \
+                and self._side <= 2 ** LABEL_MAX_ITERATION:
             scale = float(np.clip(px / 70.0, 0.55, 1.0))
             for i, (x, y) in enumerate(snap.cells.tolist()):
                 self._curve_nodes.append(self.scene.add_label(
@@ -1003,6 +1030,16 @@ class SceneView:
         f = max(1, TEXTURE_TARGET // self._side)
         if f > 1:
             img = np.repeat(np.repeat(img, f, axis=0), f, axis=1)
+        if self._block is not None:  # a mosaic: lines where one (maybe coarse) cell ends
+            own = self._order
+            if f > 1:
+                own = np.repeat(np.repeat(own, f, axis=0), f, axis=1)
+            edge = np.zeros(own.shape, bool)
+            edge[1:, :] |= own[1:, :] != own[:-1, :]
+            edge[:, 1:] |= own[:, 1:] != own[:, :-1]
+            if f >= 4:
+                img[edge] = GRIDLINE
+            return img
         if f >= 8:  # thin grid lines on each cell's low edges, and the far border
             w = max(1, f // 32)
             for o in range(w):
@@ -1069,7 +1106,12 @@ class SceneView:
         cols = np.where(det[idx, None], np.array(BLOCK_DETECTED_RGB, np.uint8),
                         np.array(BLOCK_TRUTH_RGB, np.uint8)).astype(np.uint8)
         wxyz = np.tile(np.array([1, 0, 0, 0], np.float32), (len(idx), 1))
-        if self.blocks is not None and len(self.blocks.batched_positions) == len(idx):
+        scales = None
+        if self._block is not None:  # a mosaic: each block as wide as its cell
+            scales = np.ones((len(idx), 3), np.float32)
+            scales[:, :2] = self._block[idx, None]
+        if scales is None and self.blocks is not None \
+                and len(self.blocks.batched_positions) == len(idx):
             self.blocks.batched_positions = pos
             self.blocks.batched_colors = cols
             self.traffic.add("blocks", pos.nbytes + cols.nbytes, messages=2)
@@ -1079,9 +1121,36 @@ class SceneView:
         self.blocks = self.scene.add_batched_meshes_simple(
             "/blocks", verts, faces, batched_wxyzs=wxyz, batched_positions=pos,
             batched_colors=cols, flat_shading=True, cast_shadow=False, receive_shadow=False,
-            lod="off")
+            lod="off", **({} if scales is None else {"batched_scales": scales}))
         self.traffic.add("blocks", verts.nbytes + faces.nbytes + pos.nbytes + cols.nbytes
                          + wxyz.nbytes)
+
+    # ---- a mosaic's handover crossing
+    def _update_handover(self, snap) -> None:
+        path = getattr(snap, "handover_path", None)
+        key = None if path is None else (self._grid_key, id(path))
+        if key == self._handover_key:
+            return
+        self._handover_key = key
+        for h in self.handover_nodes:
+            h.remove()
+        self.handover_nodes = []
+        if path is None or self._centres is None:
+            return
+        cen = self._centres
+        z = Z_ROUTE * WORLD
+        if len(path) > 1:
+            seg = np.stack([cen[path[:-1]], cen[path[1:]]], axis=1).copy()
+            seg[:, :, 2] = z
+            self.handover_nodes.append(self.scene.add_line_segments(
+                "/handover/path", seg, HANDOVER_RGB, thickness=2.5, thickness_units="screen"))
+            self.traffic.add("handover", seg.nbytes)
+        for j, (_region, *abc) in enumerate(snap.handovers):
+            for name, v in zip("ABC", abc):
+                x, y = (float(u) for u in cen[v, :2])
+                self.handover_nodes.append(self.scene.add_label(
+                    f"/handover/{j}/{name}", f"{name}{j + 1}", position=(x, y, Z_MARK * WORLD),
+                    font_screen_scale=0.9, anchor="center-center"))
 
     # ---- stats
     def stats(self) -> dict:

@@ -88,13 +88,13 @@ def test_opens_on_example1(ctl: Controller) -> None:
 MOSAICS = {"nonuniform_mosaic"}
 
 
-def test_a_mosaic_is_refused_by_name_and_changes_nothing(ctl: Controller) -> None:
-    before = ctl.snapshot()
-    with pytest.raises(UserError, match="a mosaic .* is not shown in the viewer yet"):
-        ctl.load_static("nonuniform_mosaic")
-    after = ctl.snapshot()
-    assert after.scenario_name == before.scenario_name
-    np.testing.assert_array_equal(after.blocked, before.blocked)
+def test_a_mosaic_loads_with_its_geometry(ctl: Controller) -> None:
+    ctl.load_static("nonuniform_mosaic")  # more in tests/test_mosaic_viewer.py
+    s = ctl.snapshot()
+    sc = load_scenario(STATIC / "nonuniform_mosaic.json")
+    assert s.scenario_name == sc.name and s.mode == Mode.READY
+    assert len(s.regions) == 4 and s.side == 32
+    np.testing.assert_array_equal(s.blocked, sc.blocked_mask())
 
 
 @pytest.mark.parametrize("name", sorted(p.stem for p in STATIC.glob("*.json")

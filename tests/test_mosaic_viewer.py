@@ -1,0 +1,232 @@
+"""The viewer on mosaics (project issue 5, viewer part): a scenario with regions loads, runs
+the unified crossing (Algorithm 1 on the whole mosaic graph) through the normal timeline,
+and the Regions controls split, merge and re-iterate regions with the map carried by area."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from app.controller import Controller, Mode, UserError
+from sfc_core.mosaic import Region, build_mosaic
+from sfc_core.planner import plan
+from sfc_core.scenario import load_scenario, parse_scenario
+
+STATIC = Path(__file__).resolve().parent.parent / "static_scenarios"
+
+
+@pytest.fixture
+def ctl(tmp_path) -> Controller:
+    c = Controller(autosave_path=tmp_path / "autosave.json")
+    yield c
+    c.close()
+
+
+def blocked_area(snap) -> float:
+    size = snap.cell_block / snap.side
+    return float((size[snap.blocked] ** 2).sum())
+
+
+def test_static_mosaic_runs_to_the_planners_end(ctl: Controller) -> None:
+    ctl.load_static("nonuniform_mosaic")
+    sc = load_scenario(STATIC / "nonuniform_mosaic.json")
+    s = ctl.snapshot()
+    assert s.side == 32 and len(s.cells) == sc.mosaic.graph.n == 340
+    assert [r[4] for r in s.regions] == [4, 2, 1, 3]
+    assert s.cell_block.tolist()[:1] == [1] and int(s.cell_block[-1]) == 2
+    np.testing.assert_array_equal(s.cell_region, sc.mosaic.region)
+    # every finest cell is covered by the waypoint whose block holds it
+    x, y = s.cells[300]
+    k = int(s.cell_block[300])
+    assert (s.order[y:y + k, x:x + k] == 300).all()
+    ctl.run_to_end()
+    s = ctl.snapshot()
+    p = plan(sc.mosaic.graph, sc.blocked_mask(), 0)
+    assert s.mode == Mode.FINISHED and s.metrics["moves"] == p.moves
+    np.testing.assert_array_equal(s.path, np.asarray(p.path))
+    # scrub and step through the recorded events
+    ctl.scrub(10)
+    ctl.step(3)
+    assert ctl.snapshot().t == 13
+    # the scenario JSON loads back to the same map
+    back = parse_scenario(ctl.scenario_json())
+    assert back.mosaic is not None
+    np.testing.assert_array_equal(back.blocked_mask(), sc.blocked_mask())
+
+
+def test_lattice_only_actions_are_refused_on_a_mosaic(ctl: Controller) -> None:
+    ctl.load_static("nonuniform_mosaic")
+    for call in (lambda: ctl.set_iteration(4), lambda: ctl.set_curve("peano"),
+                 lambda: ctl.set_compare(None, "ba-star")):
+        with pytest.raises(UserError, match="not for a mosaic"):
+            call()
+
+
+def test_split_doubles_the_resolution_and_keeps_the_blocked_area(ctl: Controller) -> None:
+    ctl.load_static("nonuniform_mosaic")
+    before = ctl.snapshot()
+    area = blocked_area(before)
+    ctl.split_region(3)  # the iteration-3 quadrant, 1/16 cells
+    s = ctl.snapshot()
+    assert len(s.regions) == 7
+    assert [r[:4] for r in s.regions[3:7]] == [
+        (0.5, 0.0, 0.75, 0.25, 3, "hilbert")[:4], (0.5, 0.25, 0.75, 0.5),
+        (0.75, 0.25, 1.0, 0.5), (0.75, 0.0, 1.0, 0.25)]
+    assert all(r[4] == 3 for r in s.regions[3:7])
+    assert len(s.cells) == 340 + 3 * 64
+    assert blocked_area(s) == pytest.approx(area)
+    with pytest.raises(UserError, match="merge: region 0 has no three siblings"):
+        ctl.merge_region(0)  # one of its size-0.5 siblings is split now
+    # merge undoes the split (any one of the four siblings)
+    ctl.merge_region(5)
+    m = ctl.snapshot()
+    assert m.regions == before.regions
+    np.testing.assert_array_equal(m.blocked, before.blocked)
+
+
+def test_split_a_lattice_into_a_4_region_mosaic_and_region_iteration(ctl: Controller) -> None:
+    # example1: hilbert 3, 8 x 8
+    before = ctl.snapshot()
+    area = float(before.blocked.sum()) / 64
+    ctl.split_region(0)
+    s = ctl.snapshot()
+    assert len(s.regions) == 4 and s.side == 16 and len(s.cells) == 256
+    assert blocked_area(s) == pytest.approx(area)
+    ctl.set_region_iteration(2, 1)
+    s = ctl.snapshot()
+    assert [r[4] for r in s.regions] == [3, 3, 1, 3] and len(s.cells) == 196
+    ctl.merge_region(0)  # back to one region, at the coarser iteration (1)
+    s = ctl.snapshot()
+    assert len(s.regions) == 1 and s.regions[0][4] == 1 and len(s.cells) == 4
+
+
+def test_toggle_acts_at_each_regions_resolution(ctl: Controller) -> None:
+    ctl.load_static("nonuniform_mosaic")
+    sc = load_scenario(STATIC / "nonuniform_mosaic.json")
+    m = sc.mosaic
+    side = 32
+    # a finest-lattice cell in each region; the toggled waypoint is Mosaic.cell_at's
+    for fx, fy in [(3, 5), (5, 20), (20, 28), (18, 2)]:
+        s0 = ctl.snapshot()
+        v = m.cell_at((fx + 0.5) / side, (fy + 0.5) / side)
+        if v == s0.start or s0.blocked[v]:
+            continue
+        ctl.toggle_cell(fx, fy)
+        s = ctl.snapshot()
+        changed = np.flatnonzero(s.blocked != s0.blocked).tolist()
+        assert changed == [v]
+        k = int(s.cell_block[v])
+        assert k == round(m.size[v] * side)
+    # a whole coarse cell of the iteration-1 region (16 x 16 finest cells) is one waypoint
+    assert int(ctl.snapshot().cell_block[m.cell_at(0.6, 0.6)]) == 8
+    with pytest.raises(UserError, match="outside the 32x32 grid"):
+        ctl.toggle_cell(40, 3)
+
+
+def test_view_draws_region_borders_and_blocks(tmp_path) -> None:
+    from app.viewer import build_app
+
+    app = build_app("127.0.0.1", 0, None, tmp_path / "last.json", start_loop=False)
+    try:
+        c, view, panel = app.controller, app.view, app.panel
+        c.load_static("nonuniform_mosaic")
+        app.refresh()
+        assert view.region_lines is not None
+        assert len(view.region_lines.points) == 4 * 4
+        s = c.snapshot()
+        img = view.image_index(s)
+        f = img.shape[0] // 32
+        # the iteration-1 quadrant's cells are 8 finest cells wide: one value inside a block
+        block = img[16 * f + 2:24 * f - 2, 16 * f + 2:24 * f - 2]
+        assert (block == block[0, 0]).all()
+        assert panel.region.visible and len(panel.region.options) == 4
+        c.run_to_end()
+        app.refresh()
+        assert view.path.count == len(c.snapshot().path) - 1
+        c.split_region(2)
+        app.refresh()
+        assert len(panel.region.options) == 7 and len(view.region_lines.points) == 7 * 4
+        assert "mosaic of 7 regions" in panel.status.content
+        # 3D: each obstacle block as wide as its (maybe coarse) cell
+        view.set_3d(True)
+        app.refresh()
+        s = c.snapshot()
+        shown = np.flatnonzero(s.blocked)
+        assert len(view.blocks.batched_positions) == len(shown)
+        np.testing.assert_allclose(np.asarray(view.blocks.batched_scales)[:, 0],
+                                   s.cell_block[shown])
+    finally:
+        app.stop()
+
+
+def test_mosaic_layout_matches_build_mosaic() -> None:
+    from app.timeline import mosaic_layout
+
+    m = build_mosaic([Region((0, 0, 0.5, 0.5), 2), Region((0, 0.5, 0.5, 1), 1),
+                      Region((0.5, 0.5, 1, 1), 3), Region((0.5, 0, 1, 0.5), 1)])
+    lay = mosaic_layout(m)
+    assert lay.side == 16 and lay.is_mosaic
+    assert sorted(np.unique(lay.order).tolist()) == list(range(m.graph.n))
+    for v in range(m.graph.n):
+        assert lay.order[lay.cells[v][1], lay.cells[v][0]] == v
+
+
+def test_a_mosaic_survives_the_autosave(tmp_path) -> None:
+    path = tmp_path / "autosave.json"
+    c = Controller(autosave_path=path)
+    try:
+        c.load_static("nonuniform_mosaic")
+        c.split_region(1)
+        c.toggle_cell(20, 3)
+        want = c.snapshot()
+    finally:
+        c.close()
+    d = Controller(autosave_path=path)
+    try:
+        got = d.snapshot()
+        assert got.regions == want.regions
+        np.testing.assert_array_equal(got.blocked, want.blocked)
+    finally:
+        d.close()
+
+
+def test_an_uploaded_mosaic_may_not_name_a_map_outside_static(ctl: Controller) -> None:
+    doc = (b'{"regions": [{"rect": [0, 0, 1, 1], "iteration": 2,'
+           b' "obstacles": {"map": "../../etc/passwd"}}]}')
+    with pytest.raises(UserError, match=r"regions\[0\]\.obstacles\.map: .* is outside"):
+        ctl.load_upload("m.json", doc)
+
+
+def test_handover_crossing_shows_its_run_and_abc_cells(tmp_path) -> None:
+    from app.viewer import build_app
+    from sfc_core.handover import plan_handover
+
+    app = build_app("127.0.0.1", 0, None, tmp_path / "last.json", start_loop=False)
+    try:
+        c, view, panel = app.controller, app.view, app.panel
+        with pytest.raises(UserError, match="crossing: the scenario is not a mosaic"):
+            c.set_crossing("handover")
+        with pytest.raises(UserError, match="crossing: 'x' is not one of unified, handover"):
+            c.set_crossing("x")
+        c.load_static("nonuniform_mosaic")
+        c.set_crossing("handover")
+        app.refresh()
+        s = c.snapshot()
+        sc = load_scenario(STATIC / "nonuniform_mosaic.json")
+        h = plan_handover(sc.mosaic, sc.blocked_mask(), 0)
+        np.testing.assert_array_equal(s.handover_path, h.path)
+        assert s.handovers == tuple((x.region, x.a, x.b, x.c) for x in h.handovers)
+        assert s.handover_metrics["moves"] == h.moves
+        assert len(view.handover_nodes) == 1 + 3 * len(h.handovers)
+        assert "handover** run" in panel.regions_md.content
+        assert panel.crossing.visible and panel.crossing.value == "handover"
+        # the timeline still runs the unified crossing
+        c.run_to_end()
+        assert c.snapshot().metrics["moves"] == plan(sc.mosaic.graph, sc.blocked_mask()).moves
+        c.set_crossing("unified")
+        app.refresh()
+        assert c.snapshot().handover_path is None and view.handover_nodes == []
+    finally:
+        app.stop()
