@@ -98,8 +98,7 @@ from .timeline import (  # noqa: F401  (_layout is also the tests')
     DEFAULT_STRATEGY, LOG_LINES, _Layout, _layout, _nearest_iteration, _Run, _RunView,
     mosaic_layout,
 )
-from sfc_core.layers import area_fraction
-from sfc_core.mosaic import Region, build_mosaic
+from sfc_core.mosaic import Region, build_mosaic, mosaic_shapes, rect_within, rects_overlap
 
 log = logging.getLogger(__name__)
 
@@ -241,12 +240,14 @@ def _coord(value: Any, what: str) -> int:
     return int(math.floor(_num(value, what)))
 
 
-def refined_iteration(rows: list[dict]) -> int:
-    """The iteration of a refine table where the sealed area first reached its minimum."""
+def refined_iteration(rows: list[dict]) -> int | list[int]:
+    """The iteration of a refine table where the sealed area first reached its minimum (on
+    a mosaic, every region's iteration)."""
     if not rows:
         raise UserError("refine: the table is empty")
     low = min(r["sealed_area"] for r in rows)
-    return next(int(r["iteration"]) for r in rows if r["sealed_area"] <= low + 1e-12)
+    best = next(r["iteration"] for r in rows if r["sealed_area"] <= low + 1e-12)
+    return [int(k) for k in best] if isinstance(best, (list, tuple)) else int(best)
 
 
 def _positive(value: Any, what: str) -> float:
@@ -431,7 +432,7 @@ class Controller:
         if sc.mosaic is not None:
             self._compare_spec = None  # compare mode is lattice-only
             layout = mosaic_layout(sc.mosaic)
-            layers = self._mosaic_layers(layout, sc.blocked_mask())
+            layers = self._mosaic_layers(layout, sc.blocked_mask(), mosaic_shapes(sc))
         else:
             layout = _layout(sc.curve, sc.iteration)
             full = np.zeros(layout.side * layout.side, dtype=bool)
@@ -458,12 +459,13 @@ class Controller:
                             "iteration (use the Regions controls)")
 
     @staticmethod
-    def _mosaic_layers(layout: _Layout, mask: np.ndarray) -> MapLayers:
-        """Layers on the finest lattice rendering to ``mask``: every finest cell takes the
-        value of the waypoint whose cell covers it (a hand layer, no shapes)."""
-        side = layout.side
-        hand = np.asarray(mask, bool)[layout.order].astype(np.int8)
-        return MapLayers((), np.zeros((side, side), bool), hand)
+    def _mosaic_layers(layout: _Layout, mask: np.ndarray, shapes: tuple = ()) -> MapLayers:
+        """Layers on the finest lattice rendering to ``mask``: the shapes rasterised at
+        each cell's own resolution, and by hand whatever else is blocked, one value over
+        each cell's block (``MapLayers.on_blocks``)."""
+        shape_wp = layout.mosaic.shape_mask(shapes)
+        hand = np.where(np.asarray(mask, bool) & ~shape_wp, 1, 0).astype(np.int8)
+        return MapLayers(tuple(shapes), shape_wp[layout.order], hand[layout.order])
 
     @staticmethod
     def _mosaic_fields(layout: _Layout) -> dict:
@@ -549,15 +551,9 @@ class Controller:
         new = mosaic_layout(mosaic)
         old = self._layout
         self._pause_if_running()
-        grid = self._layers.render(old, self._start)[old.order]  # [y, x] on old lattice
-        frac = area_fraction(grid, new.side)
-        integ = np.zeros((new.side + 1, new.side + 1))
-        integ[1:, 1:] = frac.cumsum(0).cumsum(1)
-        x0, y0 = new.cells[:, 0].astype(np.int64), new.cells[:, 1].astype(np.int64)
-        k = new.block
-        area = (integ[y0 + k, x0 + k] - integ[y0, x0 + k] - integ[y0 + k, x0]
-                + integ[y0, x0])
-        mask = area >= 0.5 * k * k - 1e-9
+        # Shapes re-rasterised at each new cell's resolution (a split can open a pocket),
+        # hand cells carried by area.
+        layers = self._layers.on_blocks(new, mosaic.shape_mask(self._layers.shapes))
         if self._start == 0:
             start = 0
         else:
@@ -565,8 +561,7 @@ class Controller:
             start = mosaic.cell_at(*(lo + 0.5 / old.side * (1 if old.block is None
                                                              else old.block[self._start])))
             start = max(start, 0)
-        mask[start] = False
-        self._layout, self._layers, self._start = new, self._mosaic_layers(new, mask), start
+        self._layout, self._layers, self._start = new, layers, start
         self._new_run()
         self._changed(grid=True, scenario=True)
 
@@ -897,11 +892,13 @@ class Controller:
             visited[run.start] = True
             base = self._layers
         new = make(base, shown, visited)
-        new = new.free_cells(layout, np.flatnonzero(visited))  # V stays free
+        if layout.is_mosaic:  # one value per (maybe coarse) cell, by area over its block
+            new = new.on_blocks(layout, new.shape_grid.ravel()[layout.flat])
+            fine = np.flatnonzero(visited[layout.order].ravel() & new.grid().ravel())
+            new = new.with_cells(fine, False) if fine.size else new  # V stays free
+        else:
+            new = new.free_cells(layout, np.flatnonzero(visited))  # V stays free
         mask = new.render(layout, run.start)
-        if layout.is_mosaic:  # one value per (maybe coarse) cell, over its whole block
-            mask[visited] = False
-            new = self._mosaic_layers(layout, mask)
         if np.array_equal(mask, shown):
             return
         if online and t > 0:
@@ -1024,9 +1021,8 @@ class Controller:
 
         def make(layers, shown, visited):
             side = layout.side
-            hand = np.zeros(side * side, np.int8)
-            hand[layout.flat[mask]] = 1
-            return MapLayers((), np.zeros((side, side), bool), hand.reshape(side, side))
+            hand = mask[layout.order].astype(np.int8)  # a coarse cell's whole block
+            return MapLayers((), np.zeros((side, side), bool), hand)
 
         self._edit("random", make)
 
@@ -1075,19 +1071,26 @@ class Controller:
         """``sfc_core.refine.refine`` on the current map (its scenario JSON, the current
         strategy), from the current iteration up to ``max_iteration``; then the viewer moves
         to the iteration where the sealed area first reached its minimum (``set_iteration``,
-        so hand cells carry over by area).  Returns the table's rows as dicts (iteration,
-        cells, sealed_area, moves, coverage, reachable).  The table is computed without the
-        lock, so other tabs stay served; if the map changed meanwhile, nothing is switched
-        and a UserError asks to refine again."""
+        so hand cells carry over by area).  On a mosaic it is ``refine_mosaic``, which raises
+        only the regions that hold sealed area, and the viewer takes that row's region
+        iterations.  Returns the table's rows as dicts (iteration, cells, sealed_area, moves,
+        coverage, reachable; a mosaic's iteration is a list, one per region).  The table is
+        computed without the lock, so other tabs stay served; if the map changed meanwhile,
+        nothing is switched and a UserError asks to refine again."""
         k = _integer(max_iteration, "refine: max_iteration")
         with self.lock:
-            self._no_mosaic("refine")
             layout, layers, start, strategy = (self._layout, self._layers, self._start,
                                                self._strategy)
-            lo, hi = layout.iteration, get_curve(layout.curve).max_iteration
+            if layout.is_mosaic:
+                regions = list(layout.mosaic.regions)
+                lo = min(r.iteration for r in regions)
+                hi = max(get_curve(r.curve).max_iteration for r in regions)
+                where = "from the lowest region iteration to the curves' highest"
+            else:
+                lo, hi = layout.iteration, get_curve(layout.curve).max_iteration
+                where = f"from the current iteration to {layout.curve}'s highest"
             if not lo <= k <= hi:
-                raise UserError(f"refine: max_iteration {k} is outside {lo}..{hi} (from the "
-                                f"current iteration to {layout.curve}'s highest)")
+                raise UserError(f"refine: max_iteration {k} is outside {lo}..{hi} ({where})")
             doc = self.scenario_json()
         try:
             rows = [r.as_dict() for r in refine_table(parse_scenario(doc), k, strategy)]
@@ -1098,7 +1101,12 @@ class Controller:
             if (self._layout is not layout or self._layers is not layers
                     or self._start != start or self._strategy != strategy):
                 raise UserError("refine: the map changed while refining; press Refine again")
-            self.set_iteration(best)
+            if layout.is_mosaic:
+                if best != [r.iteration for r in regions]:
+                    self._set_regions([Region(r.rect, it, r.curve)
+                                       for r, it in zip(regions, best)], "refine")
+            else:
+                self.set_iteration(best)
         return rows
 
     @_guarded("sensing")
@@ -1283,23 +1291,48 @@ class Controller:
         }
 
     def _mosaic_dict(self) -> dict:
-        """A mosaic scenario: its regions, each with its blocked waypoints as indices in the
-        region's own numbering."""
-        layout = self._layout
+        """A mosaic scenario: its regions, each with the waypoints blocked by hand as
+        indices in the region's own numbering, and the shapes as shapes (top-level ones at
+        the top, a region's own in each region inside its clip), so a later split or refine
+        re-rasterises them.  When that cannot be said (a shape cell erased by hand, one
+        covering the start, or a region's shape clipped inside a larger merged region),
+        every blocked waypoint goes as an index and no shape is written."""
+        layout, layers = self._layout, self._layers
         mosaic = layout.mosaic
-        mask = self._layers.render(layout, self._start)
+        mask = layers.render(layout, self._start)
+        shape_wp = layers.shape_grid.ravel()[layout.flat]
+        erased = bool(((layers.hand < 0) & layers.shape_grid).any()) or bool(shape_wp[self._start])
+        top = [s for s in layers.shapes if not isinstance(s, tuple)]
+        clipped = [s for s in layers.shapes if isinstance(s, tuple)]
+        own: list[list] = [[] for _ in mosaic.regions]
+        for shape, clip in clipped:
+            for i, r in enumerate(mosaic.regions):
+                if rect_within(r.rect, clip):
+                    own[i].append(shape)
+                elif rects_overlap(r.rect, clip):
+                    erased = True  # the clip cuts through this region: not expressible
+        keep_shapes = bool(layers.shapes) and not erased
+        hand_only = mask & ~shape_wp if keep_shapes else mask
         regions = []
         for i, r in enumerate(mosaic.regions):
             a, b = int(mosaic.offsets[i]), int(mosaic.offsets[i + 1])
             d: dict[str, Any] = {"rect": [float(v) for v in r.rect], "iteration": r.iteration}
             if r.curve != "hilbert":
                 d["curve"] = r.curve
-            idx = np.flatnonzero(mask[a:b])
+            obstacles: dict[str, Any] = {}
+            if keep_shapes and own[i]:
+                obstacles["shapes"] = [msgspec.to_builtins(s) for s in own[i]]
+            idx = np.flatnonzero(hand_only[a:b])
             if len(idx):
-                d["obstacles"] = {"indices": idx.tolist()}
+                obstacles["indices"] = idx.tolist()
+            if obstacles:
+                d["obstacles"] = obstacles
             regions.append(d)
-        return {"name": self._name, "description": self._description, "start": self._start,
-                "regions": regions}
+        out = {"name": self._name, "description": self._description, "start": self._start,
+               "regions": regions}
+        if keep_shapes and top:
+            out["obstacles"] = {"shapes": [msgspec.to_builtins(s) for s in top]}
+        return out
 
     @staticmethod
     def _with_lists(d: dict) -> dict:

@@ -73,16 +73,13 @@ class _Layout:
 def mosaic_layout(mosaic) -> _Layout:
     """The layout of a mosaic on its finest lattice (see ``_Layout``)."""
     g = mosaic.graph
-    side = int(round(1.0 / float(mosaic.size.min())))
+    side = mosaic.side
     cells = np.asarray(g.cells, np.int32)
     block = np.rint(mosaic.size * side).astype(np.int64)
-    order = np.full((side, side), -1, np.int32)
-    for v, ((x, y), k) in enumerate(zip(cells.tolist(), block.tolist())):
-        order[y:y + k, x:x + k] = v
-    assert (order >= 0).all(), "the mosaic's cells do not tile its finest lattice"
+    order = mosaic.order
     flat = (cells[:, 1].astype(np.int64) * side + cells[:, 0]).astype(np.int64)
     src = np.repeat(np.arange(len(cells), dtype=np.int32), np.diff(g.nbr_ptr))
-    for a in (order, flat, src, block):
+    for a in (flat, src, block):
         a.setflags(write=False)
     curve = mosaic.regions[0].curve
     iteration = max(0, int(round(math.log2(side)))) if side > 0 else 0

@@ -27,6 +27,17 @@ class HasFlat(Protocol):
     flat: np.ndarray
 
 
+class HasBlocks(Protocol):
+    """A mosaic on its finest lattice: waypoint v's cell is the ``block[v]``-square of
+    finest cells from ``cells[v]`` (its lower-left corner); ``order`` [y, x] maps every
+    finest cell to the waypoint that covers it."""
+
+    side: int
+    cells: np.ndarray
+    block: np.ndarray
+    order: np.ndarray
+
+
 def area_fraction(grid: np.ndarray, new_side: int) -> np.ndarray:
     """Fraction of each cell of a new_side lattice covered by True cells of ``grid``
     (both lattices cover the unit square)."""
@@ -47,6 +58,18 @@ def area_fraction(grid: np.ndarray, new_side: int) -> np.ndarray:
         np.minimum(lo_new + 1 / new_side, lo_old + 1 / side) - np.maximum(lo_new, lo_old), 0, None
     ) * new_side
     return overlap @ g @ overlap.T
+
+
+def block_mean(grid: np.ndarray, layout: HasBlocks) -> np.ndarray:
+    """The mean of a finest-lattice grid over each waypoint's block (an integral image, so
+    one pass whatever the block sizes)."""
+    side = layout.side
+    integ = np.zeros((side + 1, side + 1))
+    integ[1:, 1:] = np.asarray(grid, np.float64).cumsum(0).cumsum(1)
+    x0, y0 = layout.cells[:, 0].astype(np.int64), layout.cells[:, 1].astype(np.int64)
+    k = np.asarray(layout.block, np.int64)
+    total = integ[y0 + k, x0 + k] - integ[y0, x0 + k] - integ[y0 + k, x0] + integ[y0, x0]
+    return total / (k * k)
 
 
 @dataclass(frozen=True, eq=False)
@@ -94,12 +117,13 @@ class MapLayers:
             hv[flat_idx] = np.where(self.shape_grid.ravel()[flat_idx], -1, 0)
         return dataclasses.replace(self, hand=hand)
 
-    def matching(self, mask: np.ndarray, layout: HasFlat, start: int) -> MapLayers:
-        """The same layers with the hand layer changed so they render to ``mask``."""
+    def matching(self, mask: np.ndarray, layout: HasBlocks, start: int) -> MapLayers:
+        """The same layers with the hand layer changed so they render to ``mask`` (on a
+        mosaic, over each cell's whole block)."""
         cur = self.grid().ravel()
-        want = np.zeros_like(cur)
-        want[layout.flat] = mask
-        want[layout.flat[start]] = cur[layout.flat[start]]  # render() frees it anyway
+        want = np.asarray(mask, bool)[layout.order].ravel()
+        at_start = (layout.order == start).ravel()
+        want[at_start] = cur[at_start]  # render() frees it anyway
         on = np.flatnonzero(want & ~cur)
         off = np.flatnonzero(~want & cur)
         out = self.with_cells(on, True) if on.size else self
@@ -110,6 +134,23 @@ class MapLayers:
         flat = layout.flat[waypoints]
         hit = flat[self.grid().ravel()[flat]]
         return self.with_cells(hit, False) if hit.size else self
+
+    def on_blocks(self, layout: HasBlocks, shape_mask: np.ndarray) -> MapLayers:
+        """These layers on a mosaic's finest lattice, one value per (maybe coarser) cell:
+        the hand layer carried there by area and then, per cell, forced blocked when at
+        least half of its area was, else forced free when at least half was (the rule of
+        ``carried``); the shapes as ``shape_mask`` gives them per waypoint, each rasterised
+        at its own cell's resolution (``Mosaic.shape_mask``).  So ``render`` reads each
+        cell off its lower-left finest cell, and a split re-rasterises the shapes finer."""
+        eps = 1e-9
+        side = layout.side
+        f_on = block_mean(area_fraction(self.hand > 0, side), layout)
+        f_off = block_mean(area_fraction(self.hand < 0, side), layout)
+        hand = np.zeros(len(f_on), dtype=np.int8)
+        hand[f_off >= 0.5 - eps] = -1
+        hand[f_on >= 0.5 - eps] = 1
+        shape_mask = np.asarray(shape_mask, bool)
+        return MapLayers(self.shapes, shape_mask[layout.order], hand[layout.order])
 
     def carried(self, new_side: int) -> MapLayers:
         """Shapes re-rasterised and the hand layer carried over by area (module docstring)."""

@@ -11,6 +11,7 @@ the planner, the metrics and the oracle work on it unchanged.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -79,12 +80,68 @@ class Mosaic:
     def areas(self) -> np.ndarray:
         return self.size**2
 
+    @property
+    def side(self) -> int:
+        """The finest lattice's side: the smallest cell's side divides the unit square."""
+        return int(round(1.0 / float(self.size.min())))
+
+    @functools.cached_property
+    def order(self) -> np.ndarray:
+        """(side, side) [y, x]: the waypoint whose (maybe coarser) cell covers each cell of
+        the finest lattice (read-only)."""
+        side = self.side
+        cells = np.asarray(self.graph.cells, np.int64)
+        block = np.rint(self.size * side).astype(np.int64)
+        order = np.full((side, side), -1, np.int32)
+        for v, ((x, y), k) in enumerate(zip(cells.tolist(), block.tolist())):
+            order[y:y + k, x:x + k] = v
+        if (order < 0).any():
+            raise ValueError("regions: their cells do not tile one finest lattice (mixed "
+                             "2^k and 3^k sides?)")
+        order.setflags(write=False)
+        return order
+
     def cell_at(self, x: float, y: float) -> int:
         """The waypoint whose cell holds the point (x, y) of the unit square, or -1."""
-        inside = ((self.lo[:, 0] <= x) & (x < self.lo[:, 0] + self.size)
-                  & (self.lo[:, 1] <= y) & (y < self.lo[:, 1] + self.size))
-        hit = np.flatnonzero(inside)
-        return int(hit[0]) if len(hit) else -1
+        if not (0.0 <= x < 1.0 and 0.0 <= y < 1.0):
+            return -1
+        side = self.side
+        return int(self.order[min(int(y * side), side - 1), min(int(x * side), side - 1)])
+
+    def shape_mask(self, shapes: Sequence) -> np.ndarray:
+        """The waypoints the shapes block, each region's cells rasterised at its own
+        resolution.  An item is a shape in the unit square, or a (shape, clip) pair whose
+        shape applies only to cells with their centre inside the clip rectangle (a region's
+        own shapes, kept to that region when the mosaic is split or merged later)."""
+        from .obstacles import rasterize_shape
+
+        out = np.zeros(self.graph.n, dtype=bool)
+        centres = self.graph.centres
+        for i, region in enumerate(self.regions):
+            a, b = self.offsets[i], self.offsets[i + 1]
+            side = get_curve(region.curve).side(region.iteration)
+            cells = curve_cells(region.curve, region.iteration)
+            for item in shapes:
+                shape, clip = item if isinstance(item, tuple) else (item, None)
+                if clip is not None and not rects_overlap(clip, region.rect):
+                    continue
+                grid = rasterize_shape(_to_local(shape, region.rect), (side, side))
+                hit = grid[cells[:, 1], cells[:, 0]]
+                if clip is not None:
+                    cx, cy = centres[a:b, 0], centres[a:b, 1]
+                    hit &= ((clip[0] <= cx) & (cx < clip[2]) & (clip[1] <= cy) & (cy < clip[3]))
+                out[a:b] |= hit
+        return out
+
+
+def rects_overlap(a, b) -> bool:
+    """The rectangles' interiors overlap."""
+    return min(a[2], b[2]) - max(a[0], b[0]) > EPS and min(a[3], b[3]) - max(a[1], b[1]) > EPS
+
+
+def rect_within(inner, outer) -> bool:
+    return (outer[0] - EPS <= inner[0] and inner[2] <= outer[2] + EPS
+            and outer[1] - EPS <= inner[1] and inner[3] <= outer[3] + EPS)
 
 
 def _touching(a_lo, a_size, b_lo, b_size) -> np.ndarray:
@@ -218,3 +275,13 @@ def mosaic_mask(mosaic: Mosaic, region_obstacles: Sequence, top, base_dir=None,
         mask |= random_mask(n, count=r.count, fraction=r.fraction, seed=r.seed, start=start,
                             field="obstacles.random")
     return mask, warnings
+
+
+def mosaic_shapes(scenario) -> tuple:
+    """A mosaic scenario's shapes for ``Mosaic.shape_mask``: the top-level ones as they
+    are, each region's own as (shape, the region's rect), so they stay inside that region
+    whatever later splits or merges do."""
+    items: list = list(scenario.obstacles.shapes)
+    for region, spec in zip(scenario.mosaic.regions, scenario.spec.regions):
+        items += [(shape, tuple(region.rect)) for shape in spec.obstacles.shapes]
+    return tuple(items)

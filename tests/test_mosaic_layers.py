@@ -1,0 +1,168 @@
+"""A mosaic's map in the viewer keeps its shapes (``MapLayers.on_blocks``): each region's
+cells rasterised at the region's own resolution, hand cells one value per (maybe coarser)
+cell.  So a split re-rasterises a shape finer and can open the paper's tight-space pocket,
+Refine on a mosaic raises only the regions that hold sealed area (``refine_mosaic``), and a
+painted rectangle sets a coarse cell by area, not by one corner."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import msgspec
+import numpy as np
+import pytest
+
+from app.controller import Controller, UserError
+from sfc_core.layers import MapLayers, block_mean
+from sfc_core.mosaic import Region, build_mosaic
+from sfc_core.obstacles import Rect
+from sfc_core.refine import refine
+from sfc_core.scenario import load_scenario, parse_scenario
+
+STATIC = Path(__file__).resolve().parent.parent / "static_scenarios"
+TIGHT = msgspec.json.decode((STATIC / "tight_space.json").read_bytes())
+
+
+@pytest.fixture
+def ctl(tmp_path) -> Controller:
+    c = Controller(autosave_path=tmp_path / "autosave.json")
+    yield c
+    c.close()
+
+
+def tight_mosaic(iterations=(2, 2, 2, 2), own: bool = False) -> dict:
+    """tight_space's walls over four quadrants: at iteration 2 per quadrant (the 8 x 8
+    resolution of the lattice scenario at iteration 3) the pocket is sealed."""
+    quads = [[0, 0, .5, .5], [0, .5, .5, 1], [.5, .5, 1, 1], [.5, 0, 1, .5]]
+    regions = [{"rect": q, "iteration": k} for q, k in zip(quads, iterations)]
+    doc = {"name": "tight mosaic", "start": 0, "regions": regions}
+    shapes = TIGHT["obstacles"]["shapes"]
+    if own:  # the walls given as the upper-right quadrant's own shapes
+        regions[2]["obstacles"] = {"shapes": shapes}
+    else:
+        doc["obstacles"] = {"shapes": shapes}
+    return doc
+
+
+def load(ctl: Controller, doc: dict) -> None:
+    ctl.load_upload("m.json", msgspec.json.encode(doc))
+
+
+def test_shape_mask_is_the_scenarios_mask() -> None:
+    for own in (False, True):
+        sc = parse_scenario(msgspec.json.encode(tight_mosaic((2, 3, 2, 4), own)))
+        from sfc_core.mosaic import mosaic_shapes
+
+        np.testing.assert_array_equal(sc.mosaic.shape_mask(mosaic_shapes(sc)),
+                                      sc.blocked_mask())
+
+
+def test_a_regions_own_shape_stays_in_its_region() -> None:
+    # a rect across the whole square, given as region 0's own: only region 0 is blocked
+    m = build_mosaic([Region((0, 0, .5, .5), 2), Region((0, .5, .5, 1), 2),
+                      Region((.5, .5, 1, 1), 2), Region((.5, 0, 1, .5), 2)])
+    wall = Rect(rect=(0.0, 0.0, 1.0, 1.0))
+    mask = m.shape_mask([(wall, (0, 0, .5, .5))])
+    assert mask[m.offsets[0]:m.offsets[1]].all() and not mask[m.offsets[1]:].any()
+    # merged into one region, the clip still holds: the lower-left quarter only
+    one = build_mosaic([Region((0, 0, 1, 1), 3)])
+    mask = one.shape_mask([(wall, (0, 0, .5, .5))])
+    centres = one.graph.centres
+    np.testing.assert_array_equal(mask, (centres[:, 0] < .5) & (centres[:, 1] < .5))
+
+
+def test_cell_at_is_the_covering_waypoint() -> None:
+    sc = load_scenario(STATIC / "nonuniform_mosaic.json")
+    m = sc.mosaic
+    rng = np.random.default_rng(3)
+    for x, y in rng.random((200, 2)):
+        inside = ((m.lo[:, 0] <= x) & (x < m.lo[:, 0] + m.size)
+                  & (m.lo[:, 1] <= y) & (y < m.lo[:, 1] + m.size))
+        assert m.cell_at(x, y) == int(np.flatnonzero(inside)[0])
+    assert m.cell_at(1.0, 0.5) == -1 and m.cell_at(-0.1, 0.5) == -1
+
+
+def test_split_re_rasterises_the_shapes_and_opens_the_pocket(ctl: Controller) -> None:
+    load(ctl, tight_mosaic())
+    sealed = ctl.snapshot().metrics["sealed_area"]
+    assert sealed == pytest.approx(9 / 64)  # as the lattice scenario at iteration 3
+    ctl.split_region(2)  # the quadrant with the gap, now four regions at iteration 2
+    s = ctl.snapshot()
+    assert len(s.regions) == 7
+    assert s.metrics["sealed_area"] == 0.0
+    # the map is the walls rasterised at each region's resolution, not the coarse blocks
+    sc = parse_scenario(ctl.scenario_json())
+    assert sc.obstacles.shapes and not any(
+        r.obstacles.indices for r in sc.spec.regions)
+    np.testing.assert_array_equal(s.blocked, sc.blocked_mask())
+    # merging back seals it again: the shapes at the coarser resolution
+    ctl.merge_region(2)
+    assert ctl.snapshot().metrics["sealed_area"] == pytest.approx(sealed)
+
+
+def test_refine_on_a_mosaic_raises_only_the_sealed_regions(ctl: Controller) -> None:
+    doc = tight_mosaic((2, 2, 2, 2))
+    load(ctl, doc)
+    rows = ctl.refine(5)
+    # the table is sfc_core.refine.refine_mosaic's on the same scenario
+    ref = refine(parse_scenario(msgspec.json.encode(doc)), 5)
+    assert rows == [r.as_dict() for r in ref]
+    assert rows[0]["iteration"] == [2, 2, 2, 2] and rows[0]["sealed_area"] == pytest.approx(9 / 64)
+    assert rows[1]["iteration"] == [2, 2, 3, 2] and rows[1]["sealed_area"] == 0.0
+    s = ctl.snapshot()
+    assert [r[4] for r in s.regions] == [2, 2, 3, 2]  # the row the minimum came first in
+    assert s.metrics["sealed_area"] == 0.0 and s.t == 0
+
+
+def test_refine_on_a_mosaic_keeps_hand_cells(ctl: Controller) -> None:
+    load(ctl, tight_mosaic())
+    ctl.toggle_cell(1, 6)  # a cell of region 1 blocked by hand (the finest lattice is 8 x 8)
+    before = ctl.snapshot()
+    assert before.side == 8 and before.blocked[int(before.order[6, 1])]
+    ctl.refine(5)
+    s = ctl.snapshot()
+    # region 2 went to iteration 3, so the finest lattice is 16 x 16; region 1 was not
+    # raised and its cell over [1/8, 2/8] x [6/8, 7/8] is still blocked by hand
+    assert s.side == 16 and s.regions[1][4] == 2
+    v = int(s.order[12, 2])
+    assert int(s.cell_block[v]) == 2 and s.blocked[v]
+
+
+def test_refine_bad_max_iteration_on_a_mosaic(ctl: Controller) -> None:
+    load(ctl, tight_mosaic())
+    with pytest.raises(UserError, match=r"refine: max_iteration 1 is outside 2\.\."):
+        ctl.refine(1)
+
+
+def test_rectangle_paint_sets_a_coarse_cell_by_area(ctl: Controller) -> None:
+    ctl.load_static("nonuniform_mosaic")
+    s0 = ctl.snapshot()
+    # the iteration-1 quadrant [0.5, 1]^2: cells of 8 x 8 finest cells on the 32 lattice
+    v = int(s0.order[16, 24])  # the cell over finest x 24..31, y 16..23
+    x, y = (int(c) for c in s0.cells[v])
+    k = int(s0.cell_block[v])
+    assert (k, x, y) == (8, 24, 16) and not s0.blocked[v]
+    ctl.paint_rect(x, y, x + k - 1, y + 2, True)  # 3 of its 8 rows: under half
+    assert not ctl.snapshot().blocked[v]
+    ctl.paint_rect(x + 1, y + 3, x + k - 1, y + k - 1, True)  # the rest but one column
+    s = ctl.snapshot()
+    assert s.blocked[v]
+    # the lower-left finest cell alone no longer decides: painted only it, nothing changes
+    ctl.paint_rect(x, y, x + k - 1, y + k - 1, False)
+    ctl.paint_rect(x, y, x, y, True)
+    assert not ctl.snapshot().blocked[v]
+
+
+def test_block_mean_on_a_mosaic_layout() -> None:
+    from app.timeline import mosaic_layout
+
+    lay = mosaic_layout(load_scenario(STATIC / "nonuniform_mosaic.json").mosaic)
+    grid = np.zeros((lay.side, lay.side))
+    grid[16:24, 24:28] = 1  # half of the coarse cell at (24, 16)
+    mean = block_mean(grid, lay)
+    v = int(lay.order[16, 24])
+    assert mean[v] == pytest.approx(0.5)
+    assert mean.sum() == pytest.approx(0.5)
+    layers = MapLayers((), np.zeros_like(grid, bool), grid.astype(np.int8)).on_blocks(
+        lay, np.zeros(lay.n, bool))
+    assert (layers.hand[16:24, 24:32] == 1).all()  # at least half: the whole cell
