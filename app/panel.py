@@ -392,14 +392,21 @@ class Panel(GuardedCallbacks):
 
     @staticmethod
     def refine_text(rows: list[dict], curve: str, strategy: str) -> str:
-        """The refine table as markdown (the row switched to in bold) and its verdict."""
+        """The refine table as markdown (the row switched to in bold) and its verdict.  On
+        a mosaic a row's iteration is every region's, written 4/2/1/3 in region order."""
         best = refined_iteration(rows)
-        head = (f"{curve}, {strategy}, iterations {rows[0]['iteration']}.."
-                f"{rows[-1]['iteration']}\n\n"
+        mosaic = isinstance(best, list)
+
+        def it(k) -> str:
+            return "/".join(map(str, k)) if isinstance(k, (list, tuple)) else str(k)
+
+        what = "mosaic, regions' iterations" if mosaic else f"{curve}, iterations"
+        head = (f"{what} {it(rows[0]['iteration'])} .. {it(rows[-1]['iteration'])}, "
+                f"{strategy}\n\n"
                 "| iteration | sealed area | moves | coverage |\n|---:|---:|---:|---:|\n")
 
         def row(r: dict) -> str:
-            k = f"**{r['iteration']}**" if r["iteration"] == best else str(r["iteration"])
+            k = f"**{it(r['iteration'])}**" if r["iteration"] == best else it(r["iteration"])
             return (f"| {k} | {r['sealed_area']:.6g} | {r['moves']:,} | "
                     f"{r['coverage']:.1f} % |")
 
@@ -408,9 +415,11 @@ class Panel(GuardedCallbacks):
                    "the sealed area stopped falling: a finer grid does not open what is left"
                    if len(rows) > 1 and last["sealed_area"] >= rows[-2]["sealed_area"] - 1e-12
                    else "reached the max iteration")
+        where = (f"with the regions at **{it(best)}**" if mosaic
+                 else f"at **iteration {best}**")
         return (head + "\n".join(row(r) for r in rows) +
-                f"\n\nThe sealed area first reached its minimum at **iteration {best}**: "
-                f"now shown.  Stopped: {verdict}.")
+                f"\n\nThe sealed area first reached its minimum {where}: now shown.  "
+                f"Stopped: {verdict}.")
 
     def _apply_sensing(self) -> dict:
         """Eq. (1) for the panel's L and s: the suggestion text and the sensing disc."""
@@ -593,12 +602,15 @@ class Panel(GuardedCallbacks):
             self.iteration.min = curve.min_iteration
             self.iteration.max = curve.max_iteration
         self.iteration.value = int(snap.iteration)
-        refine_key = (snap.curve, int(snap.iteration))
+        regions = getattr(snap, "regions", None)
+        # On a mosaic, Refine may raise any region from the lowest one's iteration.
+        low = min(int(r[4]) for r in regions) if regions else int(snap.iteration)
+        refine_key = (snap.curve, int(snap.iteration), low)
         if curve is not None and refine_key != self._refine_key:
             self._refine_key = refine_key  # the default follows the current iteration
             self.refine_max.max = curve.max_iteration
-            self.refine_max.min = int(snap.iteration)
-            self.refine_max.value = min(int(snap.iteration) + REFINE_STEPS,
+            self.refine_max.min = low
+            self.refine_max.value = min(max(low + REFINE_STEPS, int(snap.iteration)),
                                         curve.max_iteration)
         if snap.curve != self._sensing_curve:  # another base, another range
             try:

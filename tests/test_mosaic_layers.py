@@ -166,3 +166,27 @@ def test_block_mean_on_a_mosaic_layout() -> None:
     layers = MapLayers((), np.zeros_like(grid, bool), grid.astype(np.int8)).on_blocks(
         lay, np.zeros(lay.n, bool))
     assert (layers.hand[16:24, 24:32] == 1).all()  # at least half: the whole cell
+
+
+@pytest.fixture
+def app(tmp_path):
+    from app.viewer import build_app
+
+    a = build_app("127.0.0.1", 0, None, tmp_path / "last.json", start_loop=False)
+    yield a
+    a.stop()
+
+
+def test_panel_refine_on_a_mosaic(app) -> None:
+    c, panel = app.controller, app.panel
+    load(c, tight_mosaic())
+    app.refresh()
+    assert panel.refine_max.min == 2 and panel.refine_max.value == 5
+    rows = panel._refine()
+    app.refresh()
+    # no region holds sealed area after the second row: nothing left to raise
+    assert [r["iteration"] for r in rows] == [[2, 2, 2, 2], [2, 2, 3, 2]]
+    md = panel.refine_md.content
+    assert "mosaic, regions' iterations 2/2/2/2 .. 2/2/3/2" in md
+    assert "| **2/2/3/2** | 0 |" in md and "regions at **2/2/3/2**" in md
+    assert [r[4] for r in c.snapshot().regions] == [2, 2, 3, 2]
