@@ -119,8 +119,11 @@ def _fmt_set(front: list[int]) -> str:
     return "{" + ", ".join(map(str, front)) + "}"
 
 
-def _line(kind: int, cell: int, src: int, tgt: int, front: list[int]) -> str:
-    """One event in the paper's words (Sec. V's walk-through of Example 1)."""
+def _line(kind: int, cell: int, src: int, tgt: int, front: list[int],
+          nxt: int | None = None) -> str:
+    """One event in the paper's words (Sec. V's walk-through of Example 1).  ``nxt`` is the
+    target the planner chose next, when the log already holds it; without it the min rule's
+    choice is the smallest frontier member, and other rules' is not known yet."""
     if kind == _MOVE:
         return f"{src} -> {cell} on the route to {tgt}"
     if kind == _FINISH:
@@ -131,15 +134,20 @@ def _line(kind: int, cell: int, src: int, tgt: int, front: list[int]) -> str:
         head = f"at {src}: {cell} is free; moved to {cell}"
     if not front:
         return f"{head}; frontier {{}}; nothing left to visit"
-    # Algorithm 1 takes p = min(A(V, G) - O) next: the smallest frontier member.
-    return f"{head}; frontier {_fmt_set(front)}; next target {front[0]}"
+    if nxt is None:
+        # Algorithm 1 takes p = min(A(V, G) - O) next: the smallest frontier member.
+        return f"{head}; frontier {_fmt_set(front)}; next target {front[0]}"
+    return f"{head}; frontier {_fmt_set(front)}; next target {nxt}"
 
 
 class _Walker:
     """V (visit counts), O and A(V, G) - O after the first ``t`` events of a log."""
 
-    def __init__(self, layout: _Layout) -> None:
+    def __init__(self, layout: _Layout, min_rule: bool = True) -> None:
         self.layout = layout
+        # Whether p = min(A(V, G) - O) over this log's G (the paper's rule, unified): then a
+        # line names the next target before the planner has chosen it.
+        self.min_rule = min_rule
         self.ptr = layout.graph.nbr_ptr
         self.idx = layout.graph.nbr_idx
         self.t = -1  # not seeded
@@ -170,6 +178,7 @@ class _Walker:
         """Apply events [self.t, t_to); write the lines of those >= lo."""
         a = self.t
         kinds, cells, srcs, tgts = (x[a:t_to].tolist() for x in ev)
+        nxts = self._next_targets(ev, a, t_to)
         ptr, idx, visits = self.ptr, self.idx, self.visits
         detected, infront = self.detected, self.infront
         for j, kind in enumerate(kinds):
@@ -187,18 +196,30 @@ class _Walker:
                 self._drop(c)
             i = a + j
             if i >= lo and i not in lines:
-                lines[i] = _line(kind, c, srcs[j], tgts[j], self.front[: FRONTIER_SHOWN + 1])
+                lines[i] = _line(kind, c, srcs[j], tgts[j], self.front[: FRONTIER_SHOWN + 1],
+                                 nxts[j])
         self.t = t_to
+
+    def _next_targets(self, ev, a: int, b: int) -> list:
+        """The target of the event after each of [a, b), where the rule is not the min rule
+        and the log already holds that event (else None)."""
+        if self.min_rule:
+            return [None] * (b - a)
+        tg = ev[3]
+        out = tg[a + 1 : b + 1].tolist()
+        return out + [None] * (b - a - len(out))
 
     def backward(self, ev, t_to: int, lines: dict, lo: int) -> None:
         """Undo events [t_to, self.t), newest first; write the lines of those >= lo first."""
         b = self.t
         kinds, cells, srcs, tgts = (x[t_to:b].tolist() for x in ev)
+        nxts = self._next_targets(ev, t_to, b)
         ptr, idx, visits, detected = self.ptr, self.idx, self.visits, self.detected
         for j in range(len(kinds) - 1, -1, -1):
             kind, c, i = kinds[j], cells[j], t_to + j
             if i >= lo and i not in lines:
-                lines[i] = _line(kind, c, srcs[j], tgts[j], self.front[: FRONTIER_SHOWN + 1])
+                lines[i] = _line(kind, c, srcs[j], tgts[j], self.front[: FRONTIER_SHOWN + 1],
+                                 nxts[j])
             if kind == _MOVE:
                 visits[c] -= 1
             elif kind == _VISIT:
@@ -230,17 +251,20 @@ class _Run:
     """One run: the live planner, its event log as a timeline, and the edits along it."""
 
     def __init__(self, layout: _Layout, blocked: np.ndarray, start: int,
-                 strategy: str = DEFAULT_STRATEGY) -> None:
+                 strategy: str = DEFAULT_STRATEGY, crossing: str = "unified") -> None:
         self.layout = layout
         self.start = int(start)
         self.strategy = strategy
+        # A mosaic's crossing between regions: "unified" (Algorithm 1 on the whole mosaic
+        # graph) or "handover" (sfc_core.handover's region-by-region stepper).
+        self.crossing = crossing if layout.is_mosaic else "unified"
         init = np.array(blocked, dtype=bool)
         init.setflags(write=False)
         self.init_mask = init
         self.init_stamp = next(_stamps)
         self.head = init  # ground truth after the last edit
         self.edits: list[_Edit] = []
-        self.planner = OnlineEvasionPlanner(layout.graph, init, self.start, strategy)
+        self.planner = self._new_planner()
         self._masks: dict[int, np.ndarray] = {}  # stamp -> mask, small cache
         self._reach: dict[int, int] = {}  # stamp -> reachable count
         self._new_path_buffer(1024, None)
@@ -248,7 +272,21 @@ class _Run:
         self._visits_cum = np.zeros(1024, np.int64)  # first visits after event i
         self._blocks: list[tuple[float, int]] = [(0.0, 0)]
         self.lines: dict[int, str] = {}
-        self.walker = _Walker(layout)
+        self.walker = _Walker(layout, strategy == "paper" and self.crossing == "unified")
+
+    def _new_planner(self):
+        """A fresh planner at t = 0 on the initial map (deterministic: ``truncate`` replays
+        one to rebuild the run at t)."""
+        if self.crossing == "handover":
+            from sfc_core.handover import HandoverPlanner
+
+            return HandoverPlanner(self.layout.mosaic, self.init_mask, self.start, self.strategy)
+        return OnlineEvasionPlanner(self.layout.graph, self.init_mask, self.start, self.strategy)
+
+    @property
+    def handovers(self) -> list:
+        """The handover crossing's A -> B -> C records so far ([] for the unified one)."""
+        return list(getattr(self.planner, "handovers", ()))
 
     # -- growing buffers ------------------------------------------------------------------
     def _new_path_buffer(self, cap: int, keep: int | None) -> None:
@@ -301,6 +339,8 @@ class _Run:
             if got == 0:
                 break
             self._ingest(a, a + got)
+            if a and not self.walker.min_rule:
+                self.lines.pop(a - 1, None)  # its next target is known now: write it again
             n -= got
             got_total += got
         return got_total
@@ -372,7 +412,7 @@ class _Run:
         """Drop the events after t: rebuild the planner at t by replaying the deterministic
         planner with the recorded edits, so stepping continues from there."""
         old = self.planner.log
-        p = OnlineEvasionPlanner(self.layout.graph, self.init_mask, self.start, self.strategy)
+        p = self._new_planner()
         keep = [e for e in self.edits if e.t <= t]
         m = self.init_mask.copy()
         for e in keep:
@@ -395,7 +435,9 @@ class _Run:
         self._new_path_buffer(max(2 * keep_path, 1024), keep_path)
         b = (keep_path - 1) // _METRIC_BLOCK
         del self._blocks[b + 1 :]
-        self.lines = {i: s for i, s in self.lines.items() if i < t}
+        # The line of event t - 1 named the dropped event t's target unless the rule is min.
+        last = t if self.walker.min_rule else t - 1
+        self.lines = {i: s for i, s in self.lines.items() if i < last}
         if self.walker.t > t:
             self.walker.t = -1
 

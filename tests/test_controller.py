@@ -859,3 +859,20 @@ def test_snapshot_is_cached_and_read_only(ctl: Controller) -> None:
             arr[0] = 1
     ctl.step(5)
     assert a.path.tolist() == ctl.snapshot().path[:len(a.path)].tolist()  # unchanged
+
+
+@pytest.mark.parametrize("strategy", ["nearest", "ba-star"])
+def test_log_lines_name_the_next_target_the_strategy_chose(ctl: Controller, strategy) -> None:
+    ctl.set_strategy(strategy)
+    ctl.step(30)  # stepped, so the last line's next target is not in the log yet
+    ctl.step(15)
+    ctl.run_to_end()
+    s = ctl.snapshot()
+    full = plan(graph_for("hilbert", 3), np.isin(np.arange(64), EXAMPLE1), 0, strategy).log
+    assert len(s.log) == len(full)
+    checked = 0
+    for i, line in enumerate(s.log[:-1]):
+        if "next target" in line:
+            assert line.endswith(f"next target {full[i + 1].target}"), (i, line)
+            checked += 1
+    assert checked > 20
