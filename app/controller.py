@@ -56,9 +56,12 @@ it, and the map is a hand layer on that lattice, one value per block, so a click
 cell at its region's resolution.  ``split_region``, ``merge_region`` and
 ``set_region_iteration`` rebuild the mosaic and carry the map over by area (a new cell is
 blocked when at least half of it was); ``split_region(0)`` on a single lattice makes it a
-4-region mosaic.  Curve, iteration, compare and refine are lattice-only (UserError).
-``set_crossing("handover")`` also shows ``sfc_core.handover.plan_handover``'s run, to its
-end, with its A/B/C cells, beside the timeline.
+4-region mosaic.  The map keeps its shapes, rasterised at each cell's own resolution
+(``MapLayers.on_blocks``), so a split can open a tight-space pocket and ``refine`` raises only
+the regions that hold sealed area (``sfc_core.refine.refine_mosaic``).  Curve, iteration and
+compare are lattice-only (UserError).  ``set_crossing("handover")`` runs the timeline on
+``sfc_core.handover.HandoverPlanner`` (region by region, A -> B -> C between them), whose
+handovers the snapshot carries with the event counts they happened at.
 
 Every public method takes ``self.lock`` (an RLock), so several tabs serialise.  Bad input
 raises ``UserError`` whose message starts with the action or field; nothing else escapes.
@@ -205,13 +208,11 @@ class Snapshot:
     order: np.ndarray | None = None  # (side, side) [y, x] -> the waypoint covering it
     regions: tuple | None = None  # ((x0, y0, x1, y1, iteration, curve), ...) unit square
     cell_region: np.ndarray | None = None  # (n,) region of each waypoint
-    crossing: str = "unified"  # a mosaic's crossing: "unified" (the timeline) or "handover"
-    # With crossing "handover": sfc_core.handover.plan_handover run to the end on the
-    # current map (shown beside the timeline, not on it): its path, its handovers as
-    # (region entered, A, B, C) waypoints, and its metrics.
-    handover_path: np.ndarray | None = None
+    crossing: str = "unified"  # the run's crossing between a mosaic's regions
+    # With crossing "handover", the run's handovers so far as (region entered, A, B, C,
+    # t_a, t_b, t_c): the waypoints, and the event counts at which the agent stood on A
+    # (the crossing began), stood on B (about to sense C) and had moved onto C.
     handovers: tuple = ()
-    handover_metrics: dict | None = None
 
 
 # --------------------------------------------------------------------------- input checks
@@ -334,8 +335,7 @@ class Controller:
         self._run_b: _Run | None = None  # compare mode's run B
         self._warnings: tuple[str, ...] = ()
         self.startup_warnings: list[str] = []
-        self._crossing = "unified"
-        self._handover_cache: tuple | None = None  # (key, fields)
+        self._crossing = "unified"  # the user's choice; a lattice's run is unified anyway
 
         if autosave and autosave_path is None:
             autosave_path = default_autosave_path()
@@ -441,7 +441,7 @@ class Controller:
                                             full.reshape(layout.side, layout.side))
         start = int(sc.start)
         mask = layers.render(layout, start)
-        run = _Run(layout, mask, start, self._strategy)
+        run = _Run(layout, mask, start, self._strategy, self._crossing)
         # commit
         changed_grid = not hasattr(self, "_layout") or layout.is_mosaic \
             or self._layout.is_mosaic or (
@@ -481,42 +481,25 @@ class Controller:
 
     @_public("crossing")
     def set_crossing(self, name: str) -> None:
-        """A mosaic's crossing between regions: "unified" (Algorithm 1 on the whole mosaic
-        graph, the timeline) or "handover" (also shows sfc_core.handover's run, to its end,
-        with its A/B/C handover cells)."""
+        """A mosaic's crossing between regions, for the run on the timeline: "unified"
+        (Algorithm 1 on the whole mosaic graph) or "handover" (``sfc_core.handover``: region
+        by region, A -> B -> C between them).  A change starts a fresh run at READY, as a
+        strategy change does."""
         if name not in CROSSINGS:
             raise UserError(f"crossing: {name!r} is not one of {', '.join(CROSSINGS)}")
         if name == "handover":
             self._no_lattice("crossing")
         if name != self._crossing:
+            self._pause_if_running()
             self._crossing = name
+            self._new_run()
             self._changed()
 
-    def _handover_fields(self) -> dict:
-        layout, run = self._layout, self._run
-        if not layout.is_mosaic or self._crossing != "handover":
-            return {"crossing": self._crossing if layout.is_mosaic else "unified"}
-        key = (id(layout), run.start, run.init_stamp, run.stamp_at(run.total), self._strategy)
-        if self._handover_cache is None or self._handover_cache[0] != key:
-            from sfc_core.handover import plan_handover
-
-            try:
-                h = plan_handover(layout.mosaic, run.head, run.start, self._strategy)
-            except Exception:  # never let the snapshot fail: show no handover run
-                log.exception("plan_handover failed")
-                return {"crossing": "handover"}
-            path = h.path
-            path.setflags(write=False)
-            reach = layout.graph.reachable_count(run.start, run.head)
-            fields = {
-                "crossing": "handover",
-                "handover_path": path,
-                "handovers": tuple(tuple(int(v) for v in (x.region, x.a, x.b, x.c))
-                                  for x in h.handovers),
-                "handover_metrics": compute_metrics(h, reachable=reach).as_dict(),
-            }
-            self._handover_cache = (key, fields)
-        return self._handover_cache[1]
+    @staticmethod
+    def _handover_fields(run: _Run) -> dict:
+        return {"crossing": run.crossing,
+                "handovers": tuple((h.region, h.a, h.b, h.c, h.t_a, h.t_b, h.t_c)
+                                   for h in run.handovers)}
 
     def regions(self) -> list[dict]:
         """The mosaic's regions (rect, iteration, curve, cells), [] on a single lattice."""
@@ -638,7 +621,7 @@ class Controller:
 
     def _new_run(self) -> None:
         self._set_run(_Run(self._layout, self._layers.render(self._layout, self._start),
-                           self._start, self._strategy))
+                           self._start, self._strategy, self._crossing))
 
     # -- compare mode ---------------------------------------------------------------------
     def _compare_choice(self) -> tuple[str, str, int]:
@@ -809,7 +792,7 @@ class Controller:
             clock=self._t,
             clock_total=self._clock_total(),
             **self._mosaic_fields(layout),
-            **self._handover_fields(),
+            **self._handover_fields(run),
         )
         self._snap, self._snap_version = snap, self._version
         return snap
@@ -1388,10 +1371,13 @@ class Controller:
                 "side": run.layout.side,
                 "start": run.start,
                 "strategy": run.strategy,
+                **({"crossing": run.crossing} if run.layout.is_mosaic else {}),
                 "cursor": min(self._t, total),
                 "finished": run.finished,
             }
             cells = run.layout.cells
+            handovers = [dict(zip(("region", "a", "b", "c", "t_a", "t_b", "t_c"), h))
+                         for h in self._handover_fields(run)["handovers"]]
             init = run.init_mask
             edits = list(run.edits)
         det = kinds == _DETECT
@@ -1417,6 +1403,8 @@ class Controller:
             ],
             "metrics": metrics,
         }
+        if handovers:
+            doc["handovers"] = handovers
         if compare is not None:
             doc["compare"] = compare
         return msgspec.json.encode(doc)

@@ -161,8 +161,8 @@ class Panel(GuardedCallbacks):
                     "their iterations")
                 self.crossing = gui.add_dropdown(
                     "Crossing", ("unified", "handover"), initial_value="unified", visible=False,
-                    hint="unified: Algorithm 1 on the whole mosaic graph (the timeline); "
-                    "handover: also the region-by-region run with its A/B/C handovers")
+                    hint="unified: Algorithm 1 on the whole mosaic graph; "
+                    "handover: region by region, A -> B -> C between them (the paper's remark)")
                 self.regions_md = gui.add_markdown("")
             self._regions_key = None
             with gui.add_folder("Random obstacles"):
@@ -324,8 +324,9 @@ class Panel(GuardedCallbacks):
     def _sync_regions(self, snap) -> None:
         regions = snap.regions
         crossing = getattr(snap, "crossing", "unified")
-        hm = getattr(snap, "handover_metrics", None)
-        key = (regions, crossing, None if hm is None else tuple(sorted(hm.items())))
+        handovers = getattr(snap, "handovers", ())
+        crossed = sum(1 for h in handovers if snap.t >= h[6])
+        key = (regions, crossing, crossed, len(handovers))
         if key == self._regions_key:
             return
         self._regions_key = key
@@ -349,9 +350,10 @@ class Panel(GuardedCallbacks):
         self.region_iteration.value = int(regions[keep][4])
         text = (f"{len(regions)} regions, {len(snap.cells):,} cells; "
                 f"finest lattice {snap.side}×{snap.side}")
-        if hm is not None:
-            text += (f"  \n**handover** run (to its end): {hm['moves']:,} moves, coverage "
-                     f"{hm['coverage']:.1f} %, {len(snap.handovers)} handovers (A, B, C)")
+        if crossing == "handover":
+            text += (f"  \n**handover** crossing: {crossed} of {len(handovers)} handovers "
+                     "so far (A ends a region, B on its border, C the next region's first "
+                     "cell)")
         self.regions_md.content = text
 
     # ---------------------------------------------------------------- actions

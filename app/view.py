@@ -415,7 +415,8 @@ class SceneView:
         self._centres = None  # (n, 3) float32 cell centres at z = 0
         self._block = None  # (n,) a mosaic cell's side in finest cells, None on a lattice
         self.region_lines = None  # a mosaic's region borders
-        self.handover_nodes: list = []  # crossing "handover": its path and A/B/C labels
+        # crossing "handover": (handover j, "A" | "B" | "C" | "BC") -> (key, scene node)
+        self.handover_nodes: dict = {}
         self._handover_key = None
         self._curve_nodes: list = []
         self._drawn_path = np.zeros(0, np.int32)
@@ -1127,30 +1128,43 @@ class SceneView:
 
     # ---- a mosaic's handover crossing
     def _update_handover(self, snap) -> None:
-        path = getattr(snap, "handover_path", None)
-        key = None if path is None else (self._grid_key, id(path))
+        """The handovers A -> B -> C of the run so far, each point labelled from the event
+        the agent reached it at (scrubbing back takes them away again), and the B -> C
+        step drawn once the agent has crossed."""
+        cen = self._centres
+        t = int(snap.t)
+        want: dict[tuple, tuple] = {}
+        if cen is not None:
+            for j, (_region, a, b, c, t_a, t_b, t_c) in enumerate(
+                    getattr(snap, "handovers", ())):
+                for name, v, at in (("A", a, t_a), ("B", b, t_b), ("C", c, t_c)):
+                    if t >= at:
+                        want[(j, name)] = (v,)
+                if t >= t_c:
+                    want[(j, "BC")] = (b, c)
+        key = (self._grid_key, tuple(sorted(want.items())))
         if key == self._handover_key:
             return
         self._handover_key = key
-        for h in self.handover_nodes:
-            h.remove()
-        self.handover_nodes = []
-        if path is None or self._centres is None:
-            return
-        cen = self._centres
-        z = Z_ROUTE * WORLD
-        if len(path) > 1:
-            seg = np.stack([cen[path[:-1]], cen[path[1:]]], axis=1).copy()
-            seg[:, :, 2] = z
-            self.handover_nodes.append(self.scene.add_line_segments(
-                "/handover/path", seg, HANDOVER_RGB, thickness=2.5, thickness_units="screen"))
-            self.traffic.add("handover", seg.nbytes)
-        for j, (_region, *abc) in enumerate(snap.handovers):
-            for name, v in zip("ABC", abc):
-                x, y = (float(u) for u in cen[v, :2])
-                self.handover_nodes.append(self.scene.add_label(
+        for k in [k for k in self.handover_nodes if k not in want
+                  or self.handover_nodes[k][0] != (self._grid_key, want[k])]:
+            self.handover_nodes.pop(k)[1].remove()
+        for (j, name), cells in want.items():
+            if (j, name) in self.handover_nodes:
+                continue
+            if name == "BC":
+                seg = np.stack([cen[cells[0]], cen[cells[1]]])[None].copy()
+                seg[:, :, 2] = Z_ROUTE * WORLD
+                node = self.scene.add_line_segments(
+                    f"/handover/{j}/BC", seg, HANDOVER_RGB, thickness=4.0,
+                    thickness_units="screen")
+                self.traffic.add("handover", seg.nbytes)
+            else:
+                x, y = (float(u) for u in cen[cells[0], :2])
+                node = self.scene.add_label(
                     f"/handover/{j}/{name}", f"{name}{j + 1}", position=(x, y, Z_MARK * WORLD),
-                    font_screen_scale=0.9, anchor="center-center"))
+                    font_screen_scale=0.9, anchor="center-center")
+            self.handover_nodes[(j, name)] = ((self._grid_key, cells), node)
 
     # ---- stats
     def stats(self) -> dict:

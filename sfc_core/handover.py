@@ -13,94 +13,56 @@ the cell of region i+1 next to B nearest to B's centre; it senses C from B and, 
 blocked, tries the next pair.  Reaching C, it starts the strategy there; under the min rule
 its first targets are that region's lowest-numbered frontier cells, so it works its way to
 the region's first waypoint when C connects to it, as the paper asks (an online agent cannot
-plan a route to it through cells it has never sensed).  If region i offers no way in, B may lie in
-any region covered so far; a region that no visited cell borders is skipped, and a last pass of Algorithm 1 over the whole mosaic, starting from everything
-already known, picks up whatever the region-by-region order could not reach, so the run is
-complete (Lemma 1) like the unified one.
+plan a route to it through cells it has never sensed).  If region i offers no way in, B may
+lie in any region covered so far; a region that no visited cell borders is skipped, and a
+last pass of Algorithm 1 over the whole mosaic, starting from everything already known,
+picks up whatever the region-by-region order could not reach, so the run is complete
+(Lemma 1) like the unified one.
+
+``HandoverPlanner`` is a resumable stepper with the interface of ``OnlineEvasionPlanner``:
+one global event log in the mosaic's numbering, ``advance``/``step``/``run_to_end``, the state
+readable between steps and the ground truth editable between them (``set_blocked``), so the
+viewer's timeline can replay it.  The crossing logic is plain Python: a handover is rare and
+short, while the per-region coverage and the sweep-up run in the numba planner.
 """
 
 from __future__ import annotations
 
 import time
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from enum import IntEnum
 
 import numpy as np
 
+from .grid import CellGraph
 from .mosaic import Mosaic
-from .planner import EventKind, OnlineEvasionPlanner
+from .planner import Event, EventKind, EventLog, OnlineEvasionPlanner
 from .runner import graph_for
+from .strategies import strategy_code
 
 
-@dataclass
+@dataclass(frozen=True)
 class Handover:
     region: int  # the region entered
-    a: int  # where the previous region's coverage ended
+    a: int  # where the agent stood when it began looking for this way in
     b: int  # the cell on the shared border the agent went to
     c: int  # the first cell of the next region, sensed from b
+    t_a: int  # len(log) when the agent was at a, about to choose (b, c)
+    t_b: int  # len(log) when the agent stood on b, just before sensing c
+    t_c: int  # len(log) right after c's VISIT event (the VISIT is log[t_c - 1])
 
 
-@dataclass(eq=False)
-class HandoverRun:
-    """The finished run, shaped like a planner for ``compute_metrics``."""
-
-    graph: object
-    blocked: np.ndarray
-    start: int
-    path_list: list[int] = field(default_factory=list)
-    first_list: list[int] = field(default_factory=list)
-    detections_list: list[tuple[int, int]] = field(default_factory=list)
-    handovers: list[Handover] = field(default_factory=list)
-    seconds: float = 0.0
-    strategy: str = "paper"
-
-    @property
-    def path(self) -> np.ndarray:
-        return np.array(self.path_list, dtype=np.int32)
-
-    @property
-    def first_visits(self) -> np.ndarray:
-        return np.array(self.first_list, dtype=np.int32)
-
-    @property
-    def detections(self) -> np.ndarray:
-        return np.array(self.detections_list, dtype=np.int32).reshape(-1, 2)
-
-    @property
-    def moves(self) -> int:
-        return len(self.path_list) - 1
-
-    @property
-    def visited(self) -> np.ndarray:
-        out = np.zeros(len(self.blocked), dtype=bool)
-        out[self.path_list] = True
-        return out
-
-    @property
-    def detected(self) -> np.ndarray:
-        out = np.zeros(len(self.blocked), dtype=bool)
-        out[[d for d, _ in self.detections_list]] = True
-        return out
-
-    @property
-    def current(self) -> int:
-        return self.path_list[-1]
+class _Phase(IntEnum):
+    REGION = 0  # an inner planner covers one region on its own curve
+    CROSS = 1  # walking to B and sensing C, one event per step
+    SWEEP = 2  # Algorithm 1 over the whole mosaic from everything known
+    DONE = 3
 
 
-def _absorb(run: HandoverRun, planner: OnlineEvasionPlanner, offset: int) -> None:
-    log = planner.log
-    for kind, cell, src in zip(log.kind.tolist(), log.cell.tolist(), log.source.tolist()):
-        if kind in (EventKind.MOVE, EventKind.VISIT):
-            run.path_list.append(cell + offset)
-            if kind == EventKind.VISIT:
-                run.first_list.append(cell + offset)
-        elif kind == EventKind.DETECT:
-            run.detections_list.append((cell + offset, src + offset))
-
-
-def _bfs_visited(graph, visited: np.ndarray, source: int) -> tuple[dict, dict]:
-    """Distances and parents from ``source`` through visited cells (a handover is rare and
-    short, so plain Python suffices here)."""
+def _bfs_visited(graph: CellGraph, visited: np.ndarray, source: int) -> tuple[dict, dict]:
+    """Distances and parents from ``source`` through visited cells, neighbours expanded in
+    ascending index order so the walk to B is the same whatever the implementation."""
     dist, parent = {source: 0}, {source: -1}
     queue = deque([source])
     while queue:
@@ -113,71 +75,320 @@ def _bfs_visited(graph, visited: np.ndarray, source: int) -> tuple[dict, dict]:
     return dist, parent
 
 
-def _walk(run: HandoverRun, parent: dict, target: int) -> None:
-    back = []
-    while target != -1 and target != run.current:
-        back.append(target)
-        target = parent[target]
-    run.path_list.extend(reversed(back))
+class HandoverPlanner:
+    """The region-by-region run as a resumable stepper over a mosaic.
+
+    ``blocked`` is the ground truth over the mosaic's waypoints, read only when the agent
+    senses a cell; ``start`` is the waypoint the agent starts on; ``strategy`` names the rule
+    each region is covered with (the sweep-up always uses the paper's).
+    """
+
+    def __init__(self, mosaic: Mosaic, blocked: np.ndarray, start: int = 0,
+                 strategy: str = "paper") -> None:
+        strategy_code(strategy)  # a bad name fails here, not at the first region's start
+        graph = mosaic.graph
+        n = graph.n
+        if not 0 <= start < n:
+            raise ValueError(f"start: {start} is outside 0..{n - 1}")
+        blocked = np.asarray(blocked, dtype=bool)
+        if blocked.shape != (n,):
+            raise ValueError(f"blocked: expected {n} cells, got shape {blocked.shape}")
+        if blocked[start]:
+            raise ValueError(f"start: waypoint {start} is blocked")
+        self.mosaic = mosaic
+        self.graph = graph
+        self.start = int(start)
+        self.strategy = strategy
+        self._blocked = blocked.copy()
+        self.visit_count = np.zeros(n, np.int32)
+        self.visit_count[start] = 1
+        self._detected = np.zeros(n, np.bool_)
+        self.log = EventLog()
+        self.handovers: list[Handover] = []
+        self.seconds = 0.0  # wall time spent inside advance
+        self._cur = int(start)
+        self._moves = 0
+        self._src: np.ndarray | None = None  # edge sources, built for the first frontier
+        self._phase = _Phase.REGION
+        # The inner planner in progress and the offset of its numbering.
+        self._inner: OnlineEvasionPlanner | None = None
+        self._lo = 0
+        # The crossing in progress: the region entered, the pass (0: B in the region just
+        # covered, 1: B anywhere else, 2: no way in), the sorted (b, c) pairs of the pass
+        # (None until the pass begins), the pair being tried and the walk left to its b.
+        self._prev = int(mosaic.region[start])
+        self._into = -1
+        self._pass = 0
+        self._pairs: list[tuple[int, int]] | None = None
+        self._pair_i = 0
+        self._pair: tuple[int, int] | None = None
+        self._walk: list[int] = []
+        self._a = self._t_a = -1
+        self._bfs: tuple[int, tuple[dict, dict]] | None = None  # (source, (dist, parents))
+        self._start_region(self._prev)
+
+    # -- state, as the planner shows it ----------------------------------------------------
+    @property
+    def current(self) -> int:
+        return self._cur
+
+    @property
+    def visited(self) -> np.ndarray:
+        return self.visit_count > 0
+
+    @property
+    def detected(self) -> np.ndarray:
+        return self._detected.copy()
+
+    @property
+    def blocked(self) -> np.ndarray:
+        return self._blocked.copy()
+
+    @property
+    def target(self) -> int | None:
+        """p: the cell the agent is on its way to sense (C during a crossing)."""
+        if self._phase == _Phase.CROSS:
+            return None if self._pair is None else self._pair[1]
+        if self._phase in (_Phase.REGION, _Phase.SWEEP):
+            t = self._inner.target
+            return None if t is None else t + self._lo
+        return None
+
+    @property
+    def route(self) -> list[int]:
+        """The cells still to walk, then p, after the current cell; [] without a target."""
+        if self._phase == _Phase.CROSS:
+            return [] if self._pair is None else [self._cur, *self._walk, self._pair[1]]
+        if self._phase in (_Phase.REGION, _Phase.SWEEP):
+            return [v + self._lo for v in self._inner.route]
+        return []
+
+    @property
+    def frontier(self) -> np.ndarray:
+        """A(V, G) - O over the whole mosaic, ascending."""
+        g = self.graph
+        if self._src is None:
+            self._src = np.repeat(np.arange(g.n), np.diff(g.nbr_ptr))
+        visited = self.visited
+        front = np.zeros(g.n, dtype=bool)
+        front[g.nbr_idx[visited[self._src]]] = True
+        front &= ~visited & ~self._detected
+        return np.flatnonzero(front).astype(np.int32)
+
+    @property
+    def finished(self) -> bool:
+        return self._phase == _Phase.DONE
+
+    @property
+    def moves(self) -> int:
+        return self._moves
+
+    # -- driving ---------------------------------------------------------------------------
+    def set_blocked(self, blocked: np.ndarray) -> None:
+        """Replace the ground truth mid-run (an edit while paused).  What the agent has
+        already sensed stays known; the region in progress, the crossings and the regions
+        after it all read the new mask when they sense."""
+        blocked = np.asarray(blocked, dtype=bool)
+        if blocked.shape != self._blocked.shape:
+            raise ValueError(f"blocked: expected {len(self._blocked)} cells, got shape "
+                             f"{blocked.shape}")
+        self._blocked[:] = blocked
+        if self._inner is not None and not self._inner.finished:
+            self._inner.set_blocked(blocked[self._lo:self._lo + self._inner.graph.n])
+
+    def advance(self, max_events: int) -> int:
+        """Advance exactly ``max_events`` events, or fewer if the run finishes; return how
+        many were emitted."""
+        if max_events <= 0 or self.finished:
+            return 0
+        t0 = time.perf_counter()
+        begin = len(self.log)
+        self.log.reserve(max_events)
+        # Stop right after the last event asked for: the silent transitions that follow
+        # (a region's end, a new pass) wait for the next call, so the state at any event
+        # count, and what an edit there changes, do not depend on the chunk sizes.
+        while (left := max_events - (len(self.log) - begin)) > 0 and not self.finished:
+            if self._phase == _Phase.CROSS:
+                self._cross_step()
+            else:
+                self._inner_step(left)
+        self.seconds += time.perf_counter() - t0
+        return len(self.log) - begin
+
+    def step(self) -> Event | None:
+        """One move or one detection (or the final FINISH); None once finished."""
+        return self.log[-1] if self.advance(1) else None
+
+    def run_to_end(self, chunk: int = 1 << 16) -> None:
+        while not self.finished:
+            self.advance(min(chunk, max(1024, 2 * len(self.log))))
+
+    # -- results ---------------------------------------------------------------------------
+    @property
+    def path(self) -> np.ndarray:
+        """The waypoints the agent occupies, in order, start first, revisits included."""
+        moved = self.log.kind <= EventKind.VISIT
+        return np.concatenate([[self.start], self.log.cell[moved]]).astype(np.int32)
+
+    @property
+    def first_visits(self) -> np.ndarray:
+        new = self.log.kind == EventKind.VISIT
+        return np.concatenate([[self.start], self.log.cell[new]]).astype(np.int32)
+
+    @property
+    def detections(self) -> np.ndarray:
+        """(k, 2): each detected cell, in sensing order, and the cell it was sensed from."""
+        det = self.log.kind == EventKind.DETECT
+        return np.stack([self.log.cell[det], self.log.source[det]], axis=1)
+
+    # -- the phases ------------------------------------------------------------------------
+    def _start_region(self, r: int) -> None:
+        lo, hi = int(self.mosaic.offsets[r]), int(self.mosaic.offsets[r + 1])
+        reg = self.mosaic.regions[r]
+        self._start_inner(graph_for(reg.curve, reg.iteration), lo, hi, self.strategy)
+        self._phase = _Phase.REGION
+        self._prev = r
+
+    def _start_sweep(self) -> None:
+        self._start_inner(self.graph, 0, self.graph.n, "paper")
+        self._phase = _Phase.SWEEP
+
+    def _start_inner(self, graph: CellGraph, lo: int, hi: int, strategy: str) -> None:
+        visited = self.visited[lo:hi]
+        # Visited cells are never sensed again, and the inner planner refuses a blocked
+        # start: an edit that blocks the cell the agent stands on must not stop the run.
+        truth = self._blocked[lo:hi] & ~visited
+        inner = OnlineEvasionPlanner(graph, truth, self._cur - lo, strategy)
+        # What the agent already knows there (a C sensed blocked on the way in) stays known,
+        # so it is not sensed a second time.
+        inner.resume_from(visited, self._detected[lo:hi])
+        self._inner, self._lo = inner, lo
+
+    def _begin_crossing(self, into: int) -> None:
+        self._inner = None
+        self._bfs = None  # V grew since the last search
+        if into >= len(self.mosaic.regions):
+            self._start_sweep()
+            return
+        self._phase = _Phase.CROSS
+        self._into, self._pass, self._pairs, self._pair = into, 0, None, None
+
+    def _inner_step(self, left: int) -> None:
+        inner, lo = self._inner, self._lo
+        got = inner.advance(left)
+        a, b = len(inner.log) - got, len(inner.log)
+        kind, cell = inner.log.kind[a:b], inner.log.cell[a:b]
+        src, tgt = inner.log.source[a:b], inner.log.target[a:b]
+        if inner.finished and self._phase == _Phase.REGION:
+            # The run has one FINISH, the sweep-up's, at the very end.
+            kind, cell, src, tgt = kind[:-1], cell[:-1], src[:-1], tgt[:-1]
+        k = len(kind)
+        if k:
+            ek, ec, es, et = self.log.buffers()
+            ek[:k] = kind
+            ec[:k] = cell + lo
+            es[:k] = src + lo
+            et[:k] = np.where(tgt >= 0, tgt + lo, tgt)
+            self.log.size += k
+            moved = kind <= EventKind.VISIT
+            np.add.at(self.visit_count, ec[:k][moved], 1)
+            self._detected[ec[:k][kind == EventKind.DETECT]] = True
+            self._moves += int(moved.sum())
+            self._cur = inner.current + lo
+        if inner.finished:
+            if self._phase == _Phase.SWEEP:
+                self._phase = _Phase.DONE
+            else:
+                self._begin_crossing(self._prev + 1)
+
+    def _emit(self, kind: EventKind, cell: int, source: int, target: int) -> None:
+        ek, ec, es, et = self.log.buffers()
+        ek[0], ec[0], es[0], et[0] = kind, cell, source, target
+        self.log.size += 1
+        if kind == EventKind.DETECT:
+            self._detected[cell] = True
+        else:
+            self.visit_count[cell] += 1
+            self._moves += 1
+            self._cur = cell
+
+    def _parents_from(self, source: int) -> tuple[dict, dict]:
+        if self._bfs is not None and self._bfs[0] == source:
+            return self._bfs[1]
+        found = _bfs_visited(self.graph, self.visited, source)
+        self._bfs = (source, found)
+        return found
+
+    def _cross_step(self) -> None:
+        """One step of the crossing into ``self._into``: either silent bookkeeping (a pass
+        begins, the next pair is chosen, the region is given up) or exactly one event."""
+        if self._pairs is None:
+            if self._pass == 2:  # no visited cell borders the region: skip it
+                self._begin_crossing(self._into + 1)
+                return
+            self._a, self._t_a = self._cur, len(self.log)
+            self._pairs = self._sorted_pairs()
+            self._pair_i = 0
+            return
+        if self._pair is None:
+            while (self._pair_i < len(self._pairs)
+                   and self._detected[self._pairs[self._pair_i][1]]):
+                self._pair_i += 1
+            if self._pair_i == len(self._pairs):
+                self._pass += 1
+                self._pairs = None
+                return
+            self._pair = self._pairs[self._pair_i]
+            b = self._pair[0]
+            self._pair_i += 1
+            parent = self._parents_from(self._cur)[1]
+            back = []
+            while b != self._cur:
+                back.append(b)
+                b = parent[b]
+            self._walk = back[::-1]
+            return
+        b, c = self._pair
+        if self._walk:
+            self._emit(EventKind.MOVE, self._walk.pop(0), self._cur, c)
+            return
+        # On B: C is sensed now, from the mask as it is now (an edit while paused counts).
+        self._pair = None
+        if self._blocked[c]:
+            self._emit(EventKind.DETECT, c, b, c)
+            return
+        t_b = len(self.log)
+        self._emit(EventKind.VISIT, c, b, c)
+        self.handovers.append(Handover(self._into, self._a, b, c, self._t_a, t_b,
+                                       len(self.log)))
+        self._bfs = None  # V grew
+        self._start_region(self._into)
+
+    def _sorted_pairs(self) -> list[tuple[int, int]]:
+        """The (b, c) pairs of this pass, B a visited cell reachable through visited cells,
+        C its unvisited, undetected neighbour in the region entered, nearest B first (then
+        lowest b, then C nearest B's centre, then lowest c)."""
+        region, into = self.mosaic.region, self._into
+        dist = self._parents_from(self._cur)[0]
+        visited, centres = self.visited, self.graph.centres
+        keyed = []
+        for b, d in dist.items():
+            if (region[b] == self._prev) != (self._pass == 0):
+                continue
+            for c in self.graph.neighbours(b).tolist():
+                if region[c] == into and not visited[c] and not self._detected[c]:
+                    gap = float(np.hypot(*(centres[c] - centres[b])))
+                    keyed.append((d, b, gap, c))
+        return [(b, c) for _, b, _, c in sorted(keyed)]
 
 
-def _cross(run: HandoverRun, mosaic: Mosaic, region: int, into: int) -> bool:
-    """Move from region ``region`` into region ``into`` (from any visited region if that one
-    offers no way in); False if no border cell works."""
-    return (_cross_from(run, mosaic, into, lambda b: mosaic.region[b] == region)
-            or _cross_from(run, mosaic, into, lambda b: mosaic.region[b] != region))
-
-
-def _cross_from(run: HandoverRun, mosaic: Mosaic, into: int, allowed) -> bool:
-    graph, centres = mosaic.graph, mosaic.graph.centres
-    visited, detected = run.visited, run.detected
-    dist, parent = _bfs_visited(graph, visited, run.current)
-    pairs = []
-    for b in dist:
-        if not allowed(b):
-            continue
-        for c in graph.neighbours(b).tolist():
-            if mosaic.region[c] == into and not visited[c] and not detected[c]:
-                gap = float(np.hypot(*(centres[c] - centres[b])))
-                pairs.append((dist[b], b, gap, c))
-    a = run.current
-    for _, b, _, c in sorted(pairs):
-        if detected[c]:
-            continue
-        _walk(run, parent, b)
-        dist, parent = _bfs_visited(graph, visited, b)
-        if run.blocked[c]:
-            run.detections_list.append((c, b))
-            detected[c] = True
-            continue
-        run.path_list.append(c)
-        run.first_list.append(c)
-        run.handovers.append(Handover(into, a, b, c))
-        return True
-    return False
+# The name the one-call API returned before the run became a stepper.
+HandoverRun = HandoverPlanner
 
 
 def plan_handover(mosaic: Mosaic, blocked: np.ndarray, start: int = 0,
-                  strategy: str = "paper") -> HandoverRun:
-    t0 = time.perf_counter()
-    blocked = np.asarray(blocked, dtype=bool)
-    run = HandoverRun(mosaic.graph, blocked, start, [start], [start], strategy=strategy)
-    region = int(mosaic.region[start])
-    prev = region  # the last region covered
-    for r in range(region, len(mosaic.regions)):
-        entered = r == region or _cross(run, mosaic, prev, r)
-        if entered:
-            lo, hi = mosaic.offsets[r], mosaic.offsets[r + 1]
-            reg = mosaic.regions[r]
-            local = OnlineEvasionPlanner(graph_for(reg.curve, reg.iteration), blocked[lo:hi],
-                                         run.current - lo, strategy)
-            local.run_to_end()
-            _absorb(run, local, lo)
-            prev = r
-    # The sweep-up: Algorithm 1 over the whole mosaic from everything already known.
-    final = OnlineEvasionPlanner(mosaic.graph, blocked, run.current, "paper")
-    final.resume_from(run.visited, run.detected)
-    final.run_to_end()
-    _absorb(run, final, 0)
-    run.seconds = time.perf_counter() - t0
+                  strategy: str = "paper") -> HandoverPlanner:
+    """Run the region-by-region handover to the end and return it, finished."""
+    run = HandoverPlanner(mosaic, blocked, start, strategy)
+    run.run_to_end()
     return run

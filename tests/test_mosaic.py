@@ -81,12 +81,12 @@ def test_bad_regions_are_named(regions, message):
         check_regions(regions)
 
 
-# --------------------------------------------------------------------------- scenarios, handover
+# --------------------------------------------------------------------------- scenarios
+# (the handover crossing's own tests are in test_handover.py)
 
 import json  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-from sfc_core.handover import plan_handover  # noqa: E402
 from sfc_core.runner import run_scenario  # noqa: E402
 from sfc_core.scenario import ScenarioError, load_scenario, parse_scenario  # noqa: E402
 
@@ -105,34 +105,6 @@ def test_static_mosaic_combines_the_authors_non_uniform_maps():
         r = run_scenario(sc, crossing=crossing)
         assert r.metrics.coverage == 100.0 and r.metrics.unique == r.metrics.reachable
         assert not blocked[r.planner.path].any()
-
-
-def test_handover_follows_the_paper_remark():
-    sc = load_scenario(STATIC / "nonuniform_mosaic.json")
-    run = plan_handover(sc.mosaic, sc.blocked_mask(), 0)
-    first = run.handovers[0]
-    m = sc.mosaic
-    # A ends region 0; B is a visited cell of region 0 on its border with region 1; C is
-    # the cell of region 1 next to B, and the agent moves from B onto C.
-    assert m.region[first.a] == 0 and m.region[first.b] == 0 and m.region[first.c] == 1
-    assert first.c in m.graph.neighbours(first.b)
-    i = run.path_list.index(first.c)
-    assert run.path_list[i - 1] == first.b
-    # Region 0 is finished before the agent leaves it: its cells come first in the path.
-    assert set(m.region[run.path[:i]].tolist()) == {0}
-
-
-@pytest.mark.parametrize("seed", range(10))
-def test_handover_is_complete_on_random_mosaics(seed):
-    rng = np.random.default_rng(100 + seed)
-    m = build_mosaic([Region(q, int(k)) for q, k in zip(QUADS, rng.integers(1, 5, size=4))])
-    blocked = rng.random(m.graph.n) < rng.uniform(0, 0.45)
-    blocked[0] = False
-    run = plan_handover(m, blocked, 0)
-    assert np.array_equal(run.visited, m.graph.reachable(0, blocked))
-    assert not blocked[run.path].any()
-    assert all(b in m.graph.neighbours(a) for a, b in zip(run.path[:-1], run.path[1:]))
-    assert not (run.detected & ~blocked).any()
 
 
 def regions_json(**extra):

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import msgspec
 import numpy as np
 import pytest
 
@@ -199,7 +200,7 @@ def test_an_uploaded_mosaic_may_not_name_a_map_outside_static(ctl: Controller) -
         ctl.load_upload("m.json", doc)
 
 
-def test_handover_crossing_shows_its_run_and_abc_cells(tmp_path) -> None:
+def test_handover_crossing_runs_on_the_timeline_and_marks_abc_as_reached(tmp_path) -> None:
     from app.viewer import build_app
     from sfc_core.handover import plan_handover
 
@@ -211,22 +212,58 @@ def test_handover_crossing_shows_its_run_and_abc_cells(tmp_path) -> None:
         with pytest.raises(UserError, match="crossing: 'x' is not one of unified, handover"):
             c.set_crossing("x")
         c.load_static("nonuniform_mosaic")
+        sc = load_scenario(STATIC / "nonuniform_mosaic.json")
+        h = plan_handover(sc.mosaic, sc.blocked_mask(), 0)
+        assert len(h.handovers) == 2  # into regions 1 and 3; the sweep-up covers 2
         c.set_crossing("handover")
         app.refresh()
         s = c.snapshot()
-        sc = load_scenario(STATIC / "nonuniform_mosaic.json")
-        h = plan_handover(sc.mosaic, sc.blocked_mask(), 0)
-        np.testing.assert_array_equal(s.handover_path, h.path)
-        assert s.handovers == tuple((x.region, x.a, x.b, x.c) for x in h.handovers)
-        assert s.handover_metrics["moves"] == h.moves
-        assert len(view.handover_nodes) == 1 + 3 * len(h.handovers)
-        assert "handover** run" in panel.regions_md.content
+        assert (s.crossing, s.t, s.mode) == ("handover", 0, Mode.READY)
         assert panel.crossing.visible and panel.crossing.value == "handover"
-        # the timeline still runs the unified crossing
+        assert view.handover_nodes == {}
+        # the timeline plays the handover run, event for event
         c.run_to_end()
-        assert c.snapshot().metrics["moves"] == plan(sc.mosaic.graph, sc.blocked_mask()).moves
-        c.set_crossing("unified")
+        s = c.snapshot()
+        np.testing.assert_array_equal(s.path, h.path)
+        assert s.metrics["moves"] == h.moves and s.total == len(h.log)
+        assert s.handovers == tuple((x.region, x.a, x.b, x.c, x.t_a, x.t_b, x.t_c)
+                                    for x in h.handovers)
         app.refresh()
-        assert c.snapshot().handover_path is None and view.handover_nodes == []
+        assert set(view.handover_nodes) == {(j, k) for j in range(2)
+                                            for k in ("A", "B", "C", "BC")}
+        assert "2 of 2 handovers" in panel.regions_md.content
+        # scrub to the first handover: A and B reached, C not yet
+        first = h.handovers[0]
+        c.scrub(first.t_b)
+        app.refresh()
+        s = c.snapshot()
+        assert s.current == first.b and set(view.handover_nodes) == {(0, "A"), (0, "B")}
+        assert s.target == first.c  # about to sense C from B
+        c.step()
+        app.refresh()
+        s = c.snapshot()
+        assert s.current == first.c and (0, "C") in view.handover_nodes
+        assert "1 of 2 handovers" in panel.regions_md.content
+        # an edit while paused at B goes online: block C, and the agent senses it blocked
+        c.scrub(first.t_b)
+        x, y = (int(v) for v in s.cells[first.c])
+        c.toggle_cell(x, y)
+        c.step()
+        s = c.snapshot()
+        assert s.detected[first.c] and s.current == first.b
+        c.run_to_end()
+        s = c.snapshot()
+        assert s.mode == Mode.FINISHED and s.metrics["coverage"] == pytest.approx(100.0)
+        # the run JSON records the crossing and its handovers
+        doc = msgspec.json.decode(c.run_json())
+        assert doc["crossing"] == "handover" and doc["handovers"][0]["region"] == 1
+        assert [hh["c"] for hh in doc["handovers"]] == [hh[3] for hh in s.handovers]
+        # back to unified: a fresh run of Algorithm 1 on the whole mosaic
+        c.set_crossing("unified")
+        c.run_to_end()
+        app.refresh()
+        s = c.snapshot()
+        assert s.handovers == () and view.handover_nodes == {}
+        assert s.metrics["moves"] == plan(sc.mosaic.graph, s.blocked).moves
     finally:
         app.stop()
