@@ -7,6 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from app.view import HANDOVER_RGB
+
 pytestmark = pytest.mark.browser
 
 
@@ -47,3 +49,46 @@ def test_split_a_region_shows_its_finer_grid(page, shots_dir):
     diff = np.abs(after - before).sum(axis=2) > 30
     assert diff[ry0:ry1, rx0:rx1].sum() >= 50
     assert not any(e.startswith(("Split", "Region")) for e in page.app.panel.errors)
+
+
+def test_handover_crossing_marks_a_b_c_as_the_agent_reaches_them(page, shots_dir):
+    """The labels are drawn in WebGL (viser's label renderer), so the check is on pixels:
+    stepping from B onto C draws the B -> C step in the handover colour there, which no
+    other layer uses."""
+    c = page.app.controller
+    c.load_static("nonuniform_mosaic")
+    page.wait_server(lambda s: s.regions is not None and len(s.regions) == 4,
+                     what="the 4-region mosaic loaded")
+    page.page.get_by_role("tab", name="Edit").click()
+    _choose(page, "Crossing", "handover")
+    snap = page.wait_server(lambda s: s.crossing == "handover", what="the handover crossing")
+    assert snap.t == 0 and snap.handovers == ()
+    c.run_to_end()
+    first = c.snapshot().handovers[0]
+    _region, _a, b, cc, _t_a, t_b, _t_c = first
+    c.scrub(t_b)  # the agent stands on B, C not yet sensed
+    s = page.wait_server(lambda s: s.t == t_b, what="scrubbed to B")
+    page.wait_frames(5)
+    view = page.app.view
+    assert set(view.handover_nodes) == {(0, "A"), (0, "B")}
+    cx, cy = (int(v) for v in s.cells[cc])
+    k = int(s.cell_block[cc])
+    (x0, y0), (x1, y1) = page.cell_xy(cx, cy), page.cell_xy(cx + k - 1, cy + k - 1)
+    box = page.canvas_box()
+    pad = 12
+    region = (min(x0, x1) - box["x"] - pad, min(y0, y1) - box["y"] - pad,
+              max(x0, x1) - box["x"] + pad, max(y0, y1) - box["y"] + pad)
+    before = page.canvas_pixels()
+    c.step()  # onto C
+    page.wait_server(lambda s: s.current == cc, what="the agent on C")
+    after = page.wait_pixels_change(before, region=region, min_changed=20)
+    assert {(0, "C"), (0, "BC")} <= set(view.handover_nodes)
+    rx0, ry0, rx1, ry1 = (max(0, int(round(v))) for v in region)
+
+    def teal(px) -> int:
+        near = np.abs(px[ry0:ry1, rx0:rx1, :3].astype(int) - np.array(HANDOVER_RGB)) < 25
+        return int(near.all(axis=2).sum())
+
+    assert teal(before) < 5 and teal(after) >= 10
+    page.page.screenshot(path=str(shots_dir / "31_mosaic_handover.png"))
+    assert not any(e.startswith("Crossing") for e in page.app.panel.errors)
