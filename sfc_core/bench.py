@@ -76,7 +76,12 @@ def _mosaic_bench(k: int, repeat: int) -> dict:
     blocked = np.random.default_rng(1).random(m.graph.n) < 0.3
     blocked[0] = False
     quadrant = lattice_graph(get_curve("hilbert").build(k))
+    from .handover import plan_handover
+
     mosaic_s, _ = _best(lambda: plan(m.graph, blocked), repeat)
     alone_s, _ = _best(lambda: plan(quadrant, blocked[: quadrant.n]), repeat)
+    handover_s, run = _best(lambda: plan_handover(m, blocked), repeat)
     return {"quadrant_iteration": k, "cells": m.graph.n, "mosaic_seconds": round(mosaic_s, 5),
-            "quadrant_alone_seconds": round(alone_s, 5), "ratio": round(mosaic_s / alone_s, 3)}
+            "quadrant_alone_seconds": round(alone_s, 5), "ratio": round(mosaic_s / alone_s, 3),
+            "handover_seconds": round(handover_s, 5), "handover_moves": run.moves,
+            "handovers": len(run.handovers)}

@@ -38,6 +38,7 @@ import numpy as np
 from .grid import CellGraph
 from .mosaic import Mosaic
 from .planner import Event, EventKind, EventLog, OnlineEvasionPlanner
+from .routes import bfs_visited
 from .runner import graph_for
 from .strategies import strategy_code
 
@@ -58,21 +59,6 @@ class _Phase(IntEnum):
     CROSS = 1  # walking to B and sensing C, one event per step
     SWEEP = 2  # Algorithm 1 over the whole mosaic from everything known
     DONE = 3
-
-
-def _bfs_visited(graph: CellGraph, visited: np.ndarray, source: int) -> tuple[dict, dict]:
-    """Distances and parents from ``source`` through visited cells, neighbours expanded in
-    ascending index order so the walk to B is the same whatever the implementation."""
-    dist, parent = {source: 0}, {source: -1}
-    queue = deque([source])
-    while queue:
-        u = queue.popleft()
-        for w in graph.neighbours(u).tolist():
-            if visited[w] and w not in dist:
-                dist[w] = dist[u] + 1
-                parent[w] = u
-                queue.append(w)
-    return dist, parent
 
 
 class HandoverPlanner:
@@ -122,9 +108,23 @@ class HandoverPlanner:
         self._pairs: list[tuple[int, int]] | None = None
         self._pair_i = 0
         self._pair: tuple[int, int] | None = None
-        self._walk: list[int] = []
+        self._walk: deque[int] = deque()
         self._a = self._t_a = -1
-        self._bfs: tuple[int, tuple[dict, dict]] | None = None  # (source, (dist, parents))
+        self._bfs: int | None = None  # the source _dist and _parent are from
+        self._dist = np.empty(n, np.int32)
+        self._parent = np.empty(n, np.int32)
+        self._queue = np.empty(n, np.int32)
+        # Per region, the CSR entries (b -> c) that enter it from another region: the only
+        # candidates for a handover into it.
+        src = np.repeat(np.arange(n, dtype=np.int32), np.diff(graph.nbr_ptr))
+        dst = graph.nbr_idx
+        entering = mosaic.region[dst] != mosaic.region[src]
+        by_region = mosaic.region[dst[entering]]
+        order = np.argsort(by_region, kind="stable")
+        cut = np.searchsorted(by_region[order], np.arange(len(mosaic.regions) + 1))
+        ends = (src[entering][order], dst[entering][order])
+        self._entering = [(ends[0][cut[r]:cut[r + 1]], ends[1][cut[r]:cut[r + 1]])
+                          for r in range(len(mosaic.regions))]
         self._start_region(self._prev)
 
     # -- state, as the planner shows it ----------------------------------------------------
@@ -312,12 +312,14 @@ class HandoverPlanner:
             self._moves += 1
             self._cur = cell
 
-    def _parents_from(self, source: int) -> tuple[dict, dict]:
-        if self._bfs is not None and self._bfs[0] == source:
-            return self._bfs[1]
-        found = _bfs_visited(self.graph, self.visited, source)
-        self._bfs = (source, found)
-        return found
+    def _parents_from(self, source: int) -> tuple[np.ndarray, np.ndarray]:
+        """Distances (-1: not reached) and BFS parents from ``source`` through V."""
+        if self._bfs != source:
+            g = self.graph
+            bfs_visited(g.nbr_ptr, g.nbr_idx, self.visit_count, source, self._dist,
+                        self._parent, self._queue)
+            self._bfs = source
+        return self._dist, self._parent
 
     def _cross_step(self) -> None:
         """One step of the crossing into ``self._into``: either silent bookkeeping (a pass
@@ -345,12 +347,12 @@ class HandoverPlanner:
             back = []
             while b != self._cur:
                 back.append(b)
-                b = parent[b]
-            self._walk = back[::-1]
+                b = int(parent[b])
+            self._walk = deque(reversed(back))
             return
         b, c = self._pair
         if self._walk:
-            self._emit(EventKind.MOVE, self._walk.pop(0), self._cur, c)
+            self._emit(EventKind.MOVE, self._walk.popleft(), self._cur, c)
             return
         # On B: C is sensed now, from the mask as it is now (an edit while paused counts).
         self._pair = None
@@ -368,18 +370,16 @@ class HandoverPlanner:
         """The (b, c) pairs of this pass, B a visited cell reachable through visited cells,
         C its unvisited, undetected neighbour in the region entered, nearest B first (then
         lowest b, then C nearest B's centre, then lowest c)."""
-        region, into = self.mosaic.region, self._into
+        region = self.mosaic.region
         dist = self._parents_from(self._cur)[0]
-        visited, centres = self.visited, self.graph.centres
-        keyed = []
-        for b, d in dist.items():
-            if (region[b] == self._prev) != (self._pass == 0):
-                continue
-            for c in self.graph.neighbours(b).tolist():
-                if region[c] == into and not visited[c] and not self._detected[c]:
-                    gap = float(np.hypot(*(centres[c] - centres[b])))
-                    keyed.append((d, b, gap, c))
-        return [(b, c) for _, b, _, c in sorted(keyed)]
+        b, c = self._entering[self._into]
+        ok = ((dist[b] >= 0) & ((region[b] == self._prev) == (self._pass == 0))
+              & (self.visit_count[c] == 0) & ~self._detected[c])
+        b, c = b[ok], c[ok]
+        centres = self.graph.centres
+        gap = np.hypot(*(centres[c] - centres[b]).T)
+        order = np.lexsort((c, gap, b, dist[b]))
+        return list(zip(b[order].tolist(), c[order].tolist()))
 
 
 # The name the one-call API returned before the run became a stepper.

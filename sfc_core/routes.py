@@ -112,3 +112,27 @@ def penultimate(ptr, idx, visits, p, d, seen, stamp, dist):
         if visits[w] > 0 and seen[w] == stamp and dist[w] == d and (best < 0 or w < best):
             best = w
     return best
+
+
+@nb.njit(cache=True)
+def bfs_visited(ptr, idx, visits, source, dist, parent, queue):
+    """Every visited cell's distance from ``source`` through visited cells (-1: not
+    reached) and its BFS tree parent (-1 at the source), neighbours expanded in ascending
+    index order; returns how many cells were reached.  For a handover's walk to B."""
+    dist[:] = -1
+    parent[:] = -1
+    dist[source] = 0
+    head, tail = 0, 1
+    queue[0] = source
+    while head < tail:
+        u = queue[head]
+        head += 1
+        for k in range(ptr[u], ptr[u + 1]):
+            w = idx[k]
+            if visits[w] == 0 or dist[w] >= 0:
+                continue
+            dist[w] = dist[u] + 1
+            parent[w] = u
+            queue[tail] = w
+            tail += 1
+    return tail
