@@ -685,6 +685,11 @@ class SceneView:
         if self._side <= 2 ** CURVE_MAX_ITERATION and len(snap.cells) > 1:
             seg = np.stack([cen[:-1], cen[1:]], axis=1).copy()
             seg[:, :, 2] = Z_CURVE * WORLD
+            region = getattr(snap, "cell_region", None)
+            if region is not None:
+                # A mosaic's curves are one per region: the jump from one region's last
+                # waypoint to the next one's first is no part of any curve.
+                seg = seg[region[:-1] == region[1:]]
             thick = float(np.clip(0.12 * px, 1.0, 2.5))
             self._curve_nodes.append(self.scene.add_line_segments(
                 "/curve/lines", seg, CURVE_RGB, thickness=thick, thickness_units="screen",

@@ -143,6 +143,13 @@ def test_view_draws_region_borders_and_blocks(tmp_path) -> None:
         block = img[16 * f + 2:24 * f - 2, 16 * f + 2:24 * f - 2]
         assert (block == block[0, 0]).all()
         assert panel.region.visible and len(panel.region.options) == 4
+        # the faint curve: each region's own, no jump from one region to the next
+        curve = next(h for h in view._curve_nodes if h.name == "/curve/lines")
+        assert len(curve.points) == len(s.cells) - 4
+        cen = view._centres[:, :2]
+        unit = float(np.linalg.norm(cen[1] - cen[0]))  # region 0 is the finest, block 1
+        step = np.linalg.norm(curve.points[:, 1, :2] - curve.points[:, 0, :2], axis=1)
+        assert step.max() <= s.cell_block.max() * unit + 1e-6  # at most one coarsest cell
         c.run_to_end()
         app.refresh()
         assert view.path.count == len(c.snapshot().path) - 1
