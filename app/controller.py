@@ -49,19 +49,13 @@ on the current map and moves to the iteration where the sealed area first reache
 minimum; ``suggest_iteration`` answers Eq. (1) (``sfc_core.sensing``) for a region side L and
 a sensing radius s on the current curve, and ``use_suggested_iteration`` switches to it.
 
-Mosaics (project issue 5).  A scenario with regions (``Scenario.mosaic``) runs the unified
-crossing: Algorithm 1 on the whole mosaic graph, through the same timeline.  Its layout
-(``app.timeline.mosaic_layout``) is the finest lattice, each (maybe coarser) cell a block of
-it, and the map is a hand layer on that lattice, one value per block, so a click toggles the
-cell at its region's resolution.  ``split_region``, ``merge_region`` and
-``set_region_iteration`` rebuild the mosaic and carry the map over by area (a new cell is
-blocked when at least half of it was); ``split_region(0)`` on a single lattice makes it a
-4-region mosaic.  The map keeps its shapes, rasterised at each cell's own resolution
-(``MapLayers.on_blocks``), so a split can open a tight-space pocket and ``refine`` raises only
-the regions that hold sealed area (``sfc_core.refine.refine_mosaic``).  Curve, iteration and
-compare are lattice-only (UserError).  ``set_crossing("handover")`` runs the timeline on
-``sfc_core.handover.HandoverPlanner`` (region by region, A -> B -> C between them), whose
-handovers the snapshot carries with the event counts they happened at.
+Mosaics (project issue 5, ``app.regions``).  A scenario with regions (``Scenario.mosaic``)
+runs on the same timeline, each (maybe coarser) cell a block of the finest lattice, the map
+keeping its shapes at each cell's own resolution; Regions split, merge and re-iterate, and
+``set_crossing`` chooses "unified" (Algorithm 1 on the whole mosaic graph) or "handover"
+(``sfc_core.handover.HandoverPlanner``, whose A/B/C handovers the snapshot carries with the
+event counts they happened at).  ``refine`` on a mosaic raises only the regions that hold
+sealed area.  Curve, iteration and compare are lattice-only (UserError).
 
 Every public method takes ``self.lock`` (an RLock), so several tabs serialise.  Bad input
 raises ``UserError`` whose message starts with the action or field; nothing else escapes.
@@ -70,9 +64,7 @@ raises ``UserError`` whose message starts with the action or field; nothing else
 from __future__ import annotations
 
 import dataclasses
-import functools
 import logging
-import math
 import threading
 import time
 from collections.abc import Callable, Iterable
@@ -87,9 +79,10 @@ import numpy as np
 from sfc_core.curves import CURVES, check_iteration, get_curve
 from sfc_core.metrics import compute_metrics
 from sfc_core.layers import MapLayers
+from sfc_core.mosaic import Region, mosaic_shapes
 from sfc_core.obstacles import random_mask
 from sfc_core.planner import EventKind
-from sfc_core.sensing import half_diagonal, min_iteration, paper_iteration, positive
+from sfc_core.sensing import half_diagonal, min_iteration, paper_iteration
 from sfc_core.refine import refine as refine_table
 from sfc_core.scenario import (
     Scenario, ScenarioError, load_scenario, parse_scenario, scenario_from_movingai,
@@ -97,11 +90,12 @@ from sfc_core.scenario import (
 from sfc_core.strategies import STRATEGIES
 
 from .autosave import Autosaver, default_autosave_path, read_autosave
+from .inputs import UserError, coord, guarded, integer, number, positive_number, public
+from .regions import MosaicControls
 from .timeline import (  # noqa: F401  (_layout is also the tests')
     DEFAULT_STRATEGY, LOG_LINES, _Layout, _layout, _nearest_iteration, _Run, _RunView,
     mosaic_layout,
 )
-from sfc_core.mosaic import Region, build_mosaic, mosaic_shapes, rect_within, rects_overlap
 
 log = logging.getLogger(__name__)
 
@@ -127,11 +121,6 @@ _BUILTIN_EXAMPLE1 = {
 }
 
 
-CROSSINGS = ("unified", "handover")  # a mosaic's crossing between regions
-
-
-class UserError(ValueError):
-    """Bad input from a user; the message starts with the action or field it is about."""
 
 
 class Mode(str, Enum):
@@ -215,30 +204,7 @@ class Snapshot:
     handovers: tuple = ()
 
 
-# --------------------------------------------------------------------------- input checks
-
-
-def _num(value: Any, what: str) -> float:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
-        raise UserError(f"{what} must be a number, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise UserError(f"{what} must be a finite number, got {value!r}")
-    return v
-
-
-def _integer(value: Any, what: str) -> int:
-    if isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_)):
-        return int(value)
-    v = _num(value, what)
-    if v != int(v):
-        raise UserError(f"{what} must be a whole number, got {value!r}")
-    return int(v)
-
-
-def _coord(value: Any, what: str) -> int:
-    """A cell coordinate: a whole number, or a float inside the cell (floored)."""
-    return int(math.floor(_num(value, what)))
+# --------------------------------------------------------------------------- refine
 
 
 def refined_iteration(rows: list[dict]) -> int | list[int]:
@@ -251,61 +217,10 @@ def refined_iteration(rows: list[dict]) -> int | list[int]:
     return [int(k) for k in best] if isinstance(best, (list, tuple)) else int(best)
 
 
-def _positive(value: Any, what: str) -> float:
-    """A positive, finite number (the sensing inputs); UserError naming ``what``."""
-    try:
-        return positive(what, value.item() if isinstance(value, np.generic) else value)
-    except ValueError as e:
-        raise UserError(str(e)) from None
 
-
-# --------------------------------------------------------------------------- controller
-
-
-def _guarded(action: str):
-    """For methods that take the lock themselves: unexpected exceptions -> UserError."""
-
-    def deco(fn):
-        @functools.wraps(fn)
-        def wrapper(self, *args, **kwargs):
-            try:
-                return fn(self, *args, **kwargs)
-            except UserError:
-                raise
-            except ScenarioError as e:
-                raise UserError(f"{action}: {e}") from None
-            except Exception as e:  # a bug must not take the callback thread down
-                log.exception("%s failed", action)
-                raise UserError(f"{action}: internal error ({type(e).__name__}: {e})") from e
-
-        return wrapper
-
-    return deco
-
-
-def _public(action: str):
-    """Take the lock, turn unexpected exceptions into UserError, notify after changes."""
-
-    def deco(fn):
-        guarded = _guarded(action)(fn)
-
-        @functools.wraps(fn)
-        def wrapper(self: Controller, *args, **kwargs):
-            before = self._version
-            try:
-                with self.lock:
-                    return guarded(self, *args, **kwargs)
-            finally:
-                if self._version != before:
-                    self._notify()
-
-        return wrapper
-
-    return deco
-
-
-class Controller:
-    """One shared scenario and run; see the module docstring."""
+class Controller(MosaicControls):
+    """One shared scenario and run; see the module docstring (and ``app.regions`` for
+    mosaics)."""
 
     def __init__(
         self,
@@ -452,163 +367,6 @@ class Controller:
         self._set_run(run)
         self._changed(grid=changed_grid)
 
-    # -- mosaics (regions with their own iterations) -----------------------------------------
-    def _no_mosaic(self, action: str) -> None:
-        if self._layout.is_mosaic:
-            raise UserError(f"{action}: not for a mosaic; each region has its own curve and "
-                            "iteration (use the Regions controls)")
-
-    @staticmethod
-    def _mosaic_layers(layout: _Layout, mask: np.ndarray, shapes: tuple = ()) -> MapLayers:
-        """Layers on the finest lattice rendering to ``mask``: the shapes rasterised at
-        each cell's own resolution, and by hand whatever else is blocked, one value over
-        each cell's block (``MapLayers.on_blocks``)."""
-        shape_wp = layout.mosaic.shape_mask(shapes)
-        hand = np.where(np.asarray(mask, bool) & ~shape_wp, 1, 0).astype(np.int8)
-        return MapLayers(tuple(shapes), shape_wp[layout.order], hand[layout.order])
-
-    @staticmethod
-    def _mosaic_fields(layout: _Layout) -> dict:
-        if not layout.is_mosaic:
-            return {}
-        m = layout.mosaic
-        return {
-            "cell_block": layout.block,
-            "order": layout.order,
-            "regions": tuple((*r.rect, r.iteration, r.curve) for r in m.regions),
-            "cell_region": m.region,
-        }
-
-    @_public("crossing")
-    def set_crossing(self, name: str) -> None:
-        """A mosaic's crossing between regions, for the run on the timeline: "unified"
-        (Algorithm 1 on the whole mosaic graph) or "handover" (``sfc_core.handover``: region
-        by region, A -> B -> C between them).  A change starts a fresh run at READY, as a
-        strategy change does."""
-        if name not in CROSSINGS:
-            raise UserError(f"crossing: {name!r} is not one of {', '.join(CROSSINGS)}")
-        if name == "handover":
-            self._no_lattice("crossing")
-        if name != self._crossing:
-            self._pause_if_running()
-            self._crossing = name
-            self._new_run()
-            self._changed()
-
-    @staticmethod
-    def _handover_fields(run: _Run) -> dict:
-        return {"crossing": run.crossing,
-                "handovers": tuple((h.region, h.a, h.b, h.c, h.t_a, h.t_b, h.t_c)
-                                   for h in run.handovers)}
-
-    def regions(self) -> list[dict]:
-        """The mosaic's regions (rect, iteration, curve, cells), [] on a single lattice."""
-        with self.lock:
-            if not self._layout.is_mosaic:
-                return []
-            m = self._layout.mosaic
-            return [{"rect": tuple(r.rect), "iteration": r.iteration, "curve": r.curve,
-                     "cells": int(m.offsets[i + 1] - m.offsets[i])}
-                    for i, r in enumerate(m.regions)]
-
-    def _region_index(self, i: Any, action: str) -> int:
-        k = _integer(i, f"{action}: region")
-        n = len(self._current_regions())
-        if not 0 <= k < n:
-            raise UserError(f"{action}: region {k} is outside 0..{n - 1}")
-        return k
-
-    def _current_regions(self) -> list[Region]:
-        lay = self._layout
-        if lay.is_mosaic:
-            return list(lay.mosaic.regions)
-        return [Region((0.0, 0.0, 1.0, 1.0), lay.iteration, lay.curve)]
-
-    def _set_regions(self, regions: list[Region], action: str) -> None:
-        """Make ``regions`` the mosaic: the map carried over by area (a new cell is blocked
-        when at least half of its area was), the start kept on its place."""
-        try:
-            mosaic = build_mosaic(regions)
-        except ValueError as e:
-            raise UserError(f"{action}: {e}") from None
-        new = mosaic_layout(mosaic)
-        old = self._layout
-        self._pause_if_running()
-        # Shapes re-rasterised at each new cell's resolution (a split can open a pocket),
-        # hand cells carried by area.
-        layers = self._layers.on_blocks(new, mosaic.shape_mask(self._layers.shapes))
-        if self._start == 0:
-            start = 0
-        else:
-            lo = old.cells[self._start] / old.side
-            start = mosaic.cell_at(*(lo + 0.5 / old.side * (1 if old.block is None
-                                                             else old.block[self._start])))
-            start = max(start, 0)
-        self._layout, self._layers, self._start = new, layers, start
-        self._new_run()
-        self._changed(grid=True, scenario=True)
-
-    @_public("split")
-    def split_region(self, i: int = 0) -> None:
-        """Split region i into four quadrants at its iteration (twice its resolution); on a
-        single lattice (i = 0) the whole square becomes a 4-region mosaic."""
-        regions = self._current_regions()
-        k = self._region_index(i, "split")
-        r = regions[k]
-        x0, y0, x1, y1 = r.rect
-        xm, ym = (x0 + x1) / 2, (y0 + y1) / 2
-        # Hilbert-like visiting order of the quadrants: lower-left, upper-left, upper-right,
-        # lower-right (as the static mosaic scenario).
-        quads = [(x0, y0, xm, ym), (x0, ym, xm, y1), (xm, ym, x1, y1), (xm, y0, x1, ym)]
-        parts = [Region(q, r.iteration, r.curve) for q in quads]
-        self._set_regions(regions[:k] + parts + regions[k + 1:], "split")
-
-    @_public("merge")
-    def merge_region(self, i: int) -> None:
-        """Merge region i with its three quadtree siblings into one region at the coarser
-        of their iterations."""
-        self._no_lattice("merge")
-        regions = self._current_regions()
-        k = self._region_index(i, "merge")
-        r = regions[k]
-        s = r.size
-        # The parent square: aligned to twice the region's side.
-        px0 = math.floor(r.rect[0] / (2 * s) + 1e-9) * 2 * s
-        py0 = math.floor(r.rect[1] / (2 * s) + 1e-9) * 2 * s
-        parent = (px0, py0, px0 + 2 * s, py0 + 2 * s)
-        kids = [j for j, q in enumerate(regions)
-                if abs(q.size - s) < 1e-9 and parent[0] - 1e-9 <= q.rect[0] < parent[2] - 1e-9
-                and parent[1] - 1e-9 <= q.rect[1] < parent[3] - 1e-9]
-        if len(kids) != 4:
-            raise UserError(f"merge: region {k} has no three siblings of its size in the "
-                            f"square {[round(v, 6) for v in parent]}")
-        it = min(regions[j].iteration for j in kids)
-        merged = Region(parent, it, r.curve)
-        first = min(kids)
-        out = [q for j, q in enumerate(regions) if j not in kids]
-        out.insert(first, merged)
-        self._set_regions(out, "merge")
-
-    @_public("region iteration")
-    def set_region_iteration(self, i: int, k: int) -> None:
-        self._no_lattice("region iteration")
-        regions = self._current_regions()
-        j = self._region_index(i, "region iteration")
-        it = _integer(k, "region iteration")
-        r = regions[j]
-        try:
-            check_iteration(r.curve, it)
-        except ValueError as e:
-            raise UserError(f"region iteration: {e}") from None
-        if it == r.iteration:
-            return
-        regions[j] = Region(r.rect, it, r.curve)
-        self._set_regions(regions, "region iteration")
-
-    def _no_lattice(self, action: str) -> None:
-        if not self._layout.is_mosaic:
-            raise UserError(f"{action}: the scenario is not a mosaic (split it first)")
-
     def _set_run(self, run: _Run) -> None:
         """Run A becomes ``run`` at t = 0 (the layout, layers and start are already the
         current ones); with compare on, a fresh run B on the same map comes with it."""
@@ -679,7 +437,7 @@ class Controller:
             self._mode = Mode.PAUSED
 
     def _cell(self, x: Any, y: Any, action: str) -> tuple[int, int, int]:
-        cx, cy = _coord(x, f"{action}: x"), _coord(y, f"{action}: y")
+        cx, cy = coord(x, f"{action}: x"), coord(y, f"{action}: y")
         side = self._layout.side
         if not (0 <= cx < side and 0 <= cy < side):
             raise UserError(
@@ -895,7 +653,7 @@ class Controller:
             self._new_run()
         self._changed(scenario=True)
 
-    @_public("toggle")
+    @public("toggle")
     def toggle_cell(self, x: int, y: int) -> None:
         cx, cy, wp = self._cell(x, y, "toggle")
 
@@ -924,7 +682,7 @@ class Controller:
                 x, y = c
             except (TypeError, ValueError):
                 raise UserError(f"{action}: cells[{i}] must be an (x, y) pair, got {c!r}") from None
-            cx, cy = _coord(x, f"{action}: cells[{i}].x"), _coord(y, f"{action}: cells[{i}].y")
+            cx, cy = coord(x, f"{action}: cells[{i}].x"), coord(y, f"{action}: cells[{i}].y")
             if not (0 <= cx < side and 0 <= cy < side):
                 raise UserError(
                     f"{action}: cells[{i}] ({cx}, {cy}) is outside the {side}x{side} grid"
@@ -942,17 +700,17 @@ class Controller:
 
         self._edit(action, make)
 
-    @_public("paint")
+    @public("paint")
     def set_cells(self, cells: Iterable[tuple[int, int]], blocked: bool) -> None:
         """Block (or free) the given cells; the start and visited cells are left free."""
         flat = self._flat_cells(cells, "paint")
         self._paint("paint", flat, self._bool(blocked, "paint: blocked"))
 
-    @_public("paint")
+    @public("paint")
     def paint_rect(self, x0, y0, x1, y1, blocked: bool) -> None:
         """Block (or free) the cells of the inclusive rectangle, clipped to the grid."""
-        xs = sorted((_coord(x0, "paint: x0"), _coord(x1, "paint: x1")))
-        ys = sorted((_coord(y0, "paint: y0"), _coord(y1, "paint: y1")))
+        xs = sorted((coord(x0, "paint: x0"), coord(x1, "paint: x1")))
+        ys = sorted((coord(y0, "paint: y0"), coord(y1, "paint: y1")))
         value = self._bool(blocked, "paint: blocked")
         side = self._layout.side
         if xs[1] < 0 or ys[1] < 0 or xs[0] >= side or ys[0] >= side:
@@ -973,7 +731,7 @@ class Controller:
             return bool(value)
         raise UserError(f"{what} must be true or false, got {value!r}")
 
-    @_public("clear")
+    @public("clear")
     def clear_obstacles(self) -> None:
         def make(layers, shown, visited):
             side = self._layout.side
@@ -981,14 +739,14 @@ class Controller:
 
         self._edit("clear", make)
 
-    @_public("random")
+    @public("random")
     def set_random(self, fraction: float, clustering: float, seed: int) -> None:
         """Replace every obstacle by seeded random clutter (sfc_core.obstacles.random_mask):
         round(fraction * n) cells, never the start; while paused, cells the agent has
         visited stay free."""
-        f = _num(fraction, "random: fraction")
-        c = _num(clustering, "random: clustering")
-        s = _integer(seed, "random: seed")
+        f = number(fraction, "random: fraction")
+        c = number(clustering, "random: clustering")
+        s = integer(seed, "random: seed")
         if not 0.0 <= f <= 1.0:
             raise UserError(f"random: fraction {f:g} must be in [0, 1]")
         if not 0.0 <= c < 1.0:
@@ -1038,10 +796,10 @@ class Controller:
         free = cand[~mask[cand]]
         return int(free.min() if free.size else cand.min())
 
-    @_public("iteration")
+    @public("iteration")
     def set_iteration(self, k: int) -> None:
         self._no_mosaic('iteration')
-        it = _integer(k, "iteration")
+        it = integer(k, "iteration")
         try:
             check_iteration(self._layout.curve, it)
         except ValueError as e:
@@ -1049,7 +807,7 @@ class Controller:
         self._relayout(self._layout.curve, it)
 
     # -- tight spaces and the sensing radius (Sec. IV) --------------------------------------
-    @_guarded("refine")
+    @guarded("refine")
     def refine(self, max_iteration: int) -> list[dict]:
         """``sfc_core.refine.refine`` on the current map (its scenario JSON, the current
         strategy), from the current iteration up to ``max_iteration``; then the viewer moves
@@ -1060,7 +818,7 @@ class Controller:
         coverage, reachable; a mosaic's iteration is a list, one per region).  The table is
         computed without the lock, so other tabs stay served; if the map changed meanwhile,
         nothing is switched and a UserError asks to refine again."""
-        k = _integer(max_iteration, "refine: max_iteration")
+        k = integer(max_iteration, "refine: max_iteration")
         with self.lock:
             layout, layers, start, strategy = (self._layout, self._layers, self._start,
                                                self._strategy)
@@ -1092,15 +850,15 @@ class Controller:
                 self.set_iteration(best)
         return rows
 
-    @_guarded("sensing")
+    @guarded("sensing")
     def suggest_iteration(self, side: float, radius: float) -> dict:
         """Eq. (1) for a square region of side L and a sensing radius s, on the current
         curve: ``least`` = ``min_iteration`` (base 3 for peano), ``paper`` = the printed form
         ``paper_iteration(L, s)`` (None where its log is undefined), their cells'
         half-diagonals, and ``iteration``: ``least`` clamped to the curve's range
         (``clamped`` says whether it had to be).  UserError names the field."""
-        L = _positive(side, "region side L")
-        s = _positive(radius, "sensing radius s")
+        L = positive_number(side, "region side L")
+        s = positive_number(radius, "sensing radius s")
         if not L / s <= 1e250:  # beyond, base^k overflows a float
             raise UserError(f"sensing radius s: {s:g} is too small next to L = {L:g} "
                             "(L / s beyond 1e250)")
@@ -1119,7 +877,7 @@ class Controller:
             "min_iteration": curve.min_iteration, "max_iteration": curve.max_iteration,
         }
 
-    @_guarded("sensing")
+    @guarded("sensing")
     def use_suggested_iteration(self, side: float, radius: float) -> dict:
         """Switch to ``suggest_iteration(side, radius)["iteration"]``; returns the
         suggestion (its ``clamped`` says whether the least iteration was out of range)."""
@@ -1128,7 +886,7 @@ class Controller:
             self.set_iteration(info["iteration"])
         return info
 
-    @_public("curve")
+    @public("curve")
     def set_curve(self, name: str) -> None:
         """Switch curve on the same map.  The iteration is kept when the new curve has the
         same base, else the one whose grid side is nearest (peano is 3^k)."""
@@ -1137,7 +895,7 @@ class Controller:
             raise UserError(f"curve: {name!r} is not one of {', '.join(CURVES)}")
         self._relayout(name, _nearest_iteration(name, self._layout.side))
 
-    @_public("strategy")
+    @public("strategy")
     def set_strategy(self, name: str) -> None:
         """Run A's next-waypoint rule (``sfc_core.strategies``); a fresh run at READY on
         the same map, as a curve change gives (B too, with compare on)."""
@@ -1155,7 +913,7 @@ class Controller:
         with self.lock:
             return self._strategy
 
-    @_public("compare")
+    @public("compare")
     def set_compare(self, curve: str | None = None, strategy: str | None = None) -> None:
         """Compare mode: a run B with ``curve`` and ``strategy`` (None: the same as A's,
         followed when A's changes) on the same map, stepped together with A.  None/None, or
@@ -1194,7 +952,7 @@ class Controller:
         with self.lock:
             return self._compare_spec
 
-    @_public("start")
+    @public("start")
     def set_start(self, x: int, y: int) -> None:
         cx, cy, wp = self._cell(x, y, "start")
         if self._run.head[wp]:
@@ -1213,7 +971,7 @@ class Controller:
             except OSError:
                 return []
 
-    @_public("load")
+    @public("load")
     def load_static(self, name: str) -> None:
         names = self.static_names()
         if not isinstance(name, str) or name not in names:
@@ -1226,7 +984,7 @@ class Controller:
         self._install(sc)
         self._changed(scenario=True)
 
-    @_public("upload")
+    @public("upload")
     def load_upload(self, filename: str, content: bytes) -> None:
         if not isinstance(filename, str) or not filename:
             raise UserError("upload: the file has no name")
@@ -1273,50 +1031,6 @@ class Controller:
             "obstacles": obstacles,
         }
 
-    def _mosaic_dict(self) -> dict:
-        """A mosaic scenario: its regions, each with the waypoints blocked by hand as
-        indices in the region's own numbering, and the shapes as shapes (top-level ones at
-        the top, a region's own in each region inside its clip), so a later split or refine
-        re-rasterises them.  When that cannot be said (a shape cell erased by hand, one
-        covering the start, or a region's shape clipped inside a larger merged region),
-        every blocked waypoint goes as an index and no shape is written."""
-        layout, layers = self._layout, self._layers
-        mosaic = layout.mosaic
-        mask = layers.render(layout, self._start)
-        shape_wp = layers.shape_grid.ravel()[layout.flat]
-        erased = bool(((layers.hand < 0) & layers.shape_grid).any()) or bool(shape_wp[self._start])
-        top = [s for s in layers.shapes if not isinstance(s, tuple)]
-        clipped = [s for s in layers.shapes if isinstance(s, tuple)]
-        own: list[list] = [[] for _ in mosaic.regions]
-        for shape, clip in clipped:
-            for i, r in enumerate(mosaic.regions):
-                if rect_within(r.rect, clip):
-                    own[i].append(shape)
-                elif rects_overlap(r.rect, clip):
-                    erased = True  # the clip cuts through this region: not expressible
-        keep_shapes = bool(layers.shapes) and not erased
-        hand_only = mask & ~shape_wp if keep_shapes else mask
-        regions = []
-        for i, r in enumerate(mosaic.regions):
-            a, b = int(mosaic.offsets[i]), int(mosaic.offsets[i + 1])
-            d: dict[str, Any] = {"rect": [float(v) for v in r.rect], "iteration": r.iteration}
-            if r.curve != "hilbert":
-                d["curve"] = r.curve
-            obstacles: dict[str, Any] = {}
-            if keep_shapes and own[i]:
-                obstacles["shapes"] = [msgspec.to_builtins(s) for s in own[i]]
-            idx = np.flatnonzero(hand_only[a:b])
-            if len(idx):
-                obstacles["indices"] = idx.tolist()
-            if obstacles:
-                d["obstacles"] = obstacles
-            regions.append(d)
-        out = {"name": self._name, "description": self._description, "start": self._start,
-               "regions": regions}
-        if keep_shapes and top:
-            out["obstacles"] = {"shapes": [msgspec.to_builtins(s) for s in top]}
-        return out
-
     @staticmethod
     def _with_lists(d: dict) -> dict:
         if "obstacles" not in d:
@@ -1343,14 +1057,14 @@ class Controller:
         if self._autosaver is not None:
             self._autosaver.close()
 
-    @_guarded("download")
+    @guarded("download")
     def scenario_json(self) -> bytes:
         """The current map as scenario JSON (validated: it loads back to the same map)."""
         with self.lock:
             d = self._scenario_dict(lists=False)
         return parse_scenario(msgspec.json.encode(self._with_lists(d))).to_json()
 
-    @_guarded("download")
+    @guarded("download")
     def run_json(self) -> bytes:
         """The whole run computed so far: scenario, path, events, edits and metrics.
         The arrays are copied under the lock and encoded after it is released."""
@@ -1434,7 +1148,7 @@ class Controller:
             "metrics": self._metrics(total, w.visits, w.detected, rb.mask_at(total), rb),
         }
 
-    @_guarded("download")
+    @guarded("download")
     def path_csv(self) -> bytes:
         """step,waypoint,x,y for every point of the path computed so far."""
         with self.lock:
@@ -1457,9 +1171,9 @@ class Controller:
                 run.advance(target - run.total)
         self._t = min(target, max(run.total for run in runs))
 
-    @_public("step")
+    @public("step")
     def step(self, n: int = 1) -> None:
-        k = _integer(n, "step: n")
+        k = integer(n, "step: n")
         if k < 1:
             raise UserError(f"step: n must be at least 1, got {k}")
         self._pause_if_running()
@@ -1469,7 +1183,7 @@ class Controller:
         if (self._t, self._mode) != before:
             self._version += 1
 
-    @_public("play")
+    @public("play")
     def play(self) -> None:
         if self._mode == Mode.RUNNING or self._at_end():
             return
@@ -1477,19 +1191,19 @@ class Controller:
         self._acc = 0.0
         self._version += 1
 
-    @_public("pause")
+    @public("pause")
     def pause(self) -> None:
         self._pause_if_running()
 
-    @_public("reset")
+    @public("reset")
     def reset(self) -> None:
         """A fresh run on the current map (online edits included), at t=0."""
         self._new_run()
         self._version += 1
 
-    @_public("tick")
+    @public("tick")
     def tick(self, dt: float) -> None:
-        d = _num(dt, "tick: dt")
+        d = number(dt, "tick: dt")
         if d < 0:
             raise UserError(f"tick: dt must be >= 0, got {d:g}")
         if self._mode != Mode.RUNNING or self._bulk is not None:
@@ -1504,9 +1218,9 @@ class Controller:
             self._mode = Mode.FINISHED
         self._version += 1
 
-    @_public("scrub")
+    @public("scrub")
     def scrub(self, t: int) -> None:
-        k = _integer(t, "scrub: t")
+        k = integer(t, "scrub: t")
         total = self._clock_total()  # with compare on, each run shows min(t, its total)
         if not 0 <= k <= total:
             raise UserError(f"scrub: t={k} is outside 0..{total}")
@@ -1517,9 +1231,9 @@ class Controller:
         self._settle()
         self._version += 1
 
-    @_public("speed")
+    @public("speed")
     def set_speed(self, steps_per_second: float) -> None:
-        v = _num(steps_per_second, "speed")
+        v = number(steps_per_second, "speed")
         if not SPEED_MIN <= v <= SPEED_MAX:
             raise UserError(
                 f"speed: {v:g} is outside {SPEED_MIN:g}..{SPEED_MAX:g} steps per second")

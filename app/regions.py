@@ -1,0 +1,237 @@
+"""The controller's mosaic part (project issue 5): regions with their own iterations, the
+paper's non-uniform coverage, as a mixin of ``app.controller.Controller``.
+
+A mosaic's layout (``app.timeline.mosaic_layout``) is its finest lattice, each (maybe
+coarser) cell a block of it.  Its map is ``MapLayers`` on that lattice with one value per
+block: the shapes rasterised at each cell's own resolution (``Mosaic.shape_mask``; a
+region's own shapes stay clipped to that region), and hand cells over them.
+``split_region``, ``merge_region`` and ``set_region_iteration`` rebuild the mosaic with
+``MapLayers.on_blocks``: the shapes re-rasterised (a split can open a tight-space pocket)
+and hand cells carried over by area (a new cell is blocked when at least half of it was).
+``set_crossing`` chooses how the timeline's run crosses between regions.
+
+The methods run on the controller's state (``_layout``, ``_layers``, ``_start``, ``_run``)
+under its lock, like the rest of it.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import msgspec
+import numpy as np
+
+from sfc_core.curves import check_iteration
+from sfc_core.layers import MapLayers
+from sfc_core.mosaic import Region, build_mosaic, rect_within, rects_overlap
+
+from .inputs import UserError, integer, public
+from .timeline import _Layout, _Run, mosaic_layout
+
+CROSSINGS = ("unified", "handover")  # a mosaic's crossing between regions
+
+
+class MosaicControls:
+    """Regions: split, merge, a region's iteration, the crossing, and a mosaic's JSON."""
+
+    def _no_mosaic(self, action: str) -> None:
+        if self._layout.is_mosaic:
+            raise UserError(f"{action}: not for a mosaic; each region has its own curve and "
+                            "iteration (use the Regions controls)")
+
+    @staticmethod
+    def _mosaic_layers(layout: _Layout, mask: np.ndarray, shapes: tuple = ()) -> MapLayers:
+        """Layers on the finest lattice rendering to ``mask``: the shapes rasterised at
+        each cell's own resolution, and by hand whatever else is blocked, one value over
+        each cell's block (``MapLayers.on_blocks``)."""
+        shape_wp = layout.mosaic.shape_mask(shapes)
+        hand = np.where(np.asarray(mask, bool) & ~shape_wp, 1, 0).astype(np.int8)
+        return MapLayers(tuple(shapes), shape_wp[layout.order], hand[layout.order])
+
+    @staticmethod
+    def _mosaic_fields(layout: _Layout) -> dict:
+        if not layout.is_mosaic:
+            return {}
+        m = layout.mosaic
+        return {
+            "cell_block": layout.block,
+            "order": layout.order,
+            "regions": tuple((*r.rect, r.iteration, r.curve) for r in m.regions),
+            "cell_region": m.region,
+        }
+
+    @public("crossing")
+    def set_crossing(self, name: str) -> None:
+        """A mosaic's crossing between regions, for the run on the timeline: "unified"
+        (Algorithm 1 on the whole mosaic graph) or "handover" (``sfc_core.handover``: region
+        by region, A -> B -> C between them).  A change starts a fresh run at READY, as a
+        strategy change does."""
+        if name not in CROSSINGS:
+            raise UserError(f"crossing: {name!r} is not one of {', '.join(CROSSINGS)}")
+        if name == "handover":
+            self._no_lattice("crossing")
+        if name != self._crossing:
+            self._pause_if_running()
+            self._crossing = name
+            self._new_run()
+            self._changed()
+
+    @staticmethod
+    def _handover_fields(run: _Run) -> dict:
+        return {"crossing": run.crossing,
+                "handovers": tuple((h.region, h.a, h.b, h.c, h.t_a, h.t_b, h.t_c)
+                                   for h in run.handovers)}
+
+    def regions(self) -> list[dict]:
+        """The mosaic's regions (rect, iteration, curve, cells), [] on a single lattice."""
+        with self.lock:
+            if not self._layout.is_mosaic:
+                return []
+            m = self._layout.mosaic
+            return [{"rect": tuple(r.rect), "iteration": r.iteration, "curve": r.curve,
+                     "cells": int(m.offsets[i + 1] - m.offsets[i])}
+                    for i, r in enumerate(m.regions)]
+
+    def _region_index(self, i: Any, action: str) -> int:
+        k = integer(i, f"{action}: region")
+        n = len(self._current_regions())
+        if not 0 <= k < n:
+            raise UserError(f"{action}: region {k} is outside 0..{n - 1}")
+        return k
+
+    def _current_regions(self) -> list[Region]:
+        lay = self._layout
+        if lay.is_mosaic:
+            return list(lay.mosaic.regions)
+        return [Region((0.0, 0.0, 1.0, 1.0), lay.iteration, lay.curve)]
+
+    def _set_regions(self, regions: list[Region], action: str) -> None:
+        """Make ``regions`` the mosaic: the map carried over by area (a new cell is blocked
+        when at least half of its area was), the start kept on its place."""
+        try:
+            mosaic = build_mosaic(regions)
+        except ValueError as e:
+            raise UserError(f"{action}: {e}") from None
+        new = mosaic_layout(mosaic)
+        old = self._layout
+        self._pause_if_running()
+        # Shapes re-rasterised at each new cell's resolution (a split can open a pocket),
+        # hand cells carried by area.
+        layers = self._layers.on_blocks(new, mosaic.shape_mask(self._layers.shapes))
+        if self._start == 0:
+            start = 0
+        else:
+            lo = old.cells[self._start] / old.side
+            start = mosaic.cell_at(*(lo + 0.5 / old.side * (1 if old.block is None
+                                                             else old.block[self._start])))
+            start = max(start, 0)
+        self._layout, self._layers, self._start = new, layers, start
+        self._new_run()
+        self._changed(grid=True, scenario=True)
+
+    @public("split")
+    def split_region(self, i: int = 0) -> None:
+        """Split region i into four quadrants at its iteration (twice its resolution); on a
+        single lattice (i = 0) the whole square becomes a 4-region mosaic."""
+        regions = self._current_regions()
+        k = self._region_index(i, "split")
+        r = regions[k]
+        x0, y0, x1, y1 = r.rect
+        xm, ym = (x0 + x1) / 2, (y0 + y1) / 2
+        # Hilbert-like visiting order of the quadrants: lower-left, upper-left, upper-right,
+        # lower-right (as the static mosaic scenario).
+        quads = [(x0, y0, xm, ym), (x0, ym, xm, y1), (xm, ym, x1, y1), (xm, y0, x1, ym)]
+        parts = [Region(q, r.iteration, r.curve) for q in quads]
+        self._set_regions(regions[:k] + parts + regions[k + 1:], "split")
+
+    @public("merge")
+    def merge_region(self, i: int) -> None:
+        """Merge region i with its three quadtree siblings into one region at the coarser
+        of their iterations."""
+        self._no_lattice("merge")
+        regions = self._current_regions()
+        k = self._region_index(i, "merge")
+        r = regions[k]
+        s = r.size
+        # The parent square: aligned to twice the region's side.
+        px0 = math.floor(r.rect[0] / (2 * s) + 1e-9) * 2 * s
+        py0 = math.floor(r.rect[1] / (2 * s) + 1e-9) * 2 * s
+        parent = (px0, py0, px0 + 2 * s, py0 + 2 * s)
+        kids = [j for j, q in enumerate(regions)
+                if abs(q.size - s) < 1e-9 and parent[0] - 1e-9 <= q.rect[0] < parent[2] - 1e-9
+                and parent[1] - 1e-9 <= q.rect[1] < parent[3] - 1e-9]
+        if len(kids) != 4:
+            raise UserError(f"merge: region {k} has no three siblings of its size in the "
+                            f"square {[round(v, 6) for v in parent]}")
+        it = min(regions[j].iteration for j in kids)
+        merged = Region(parent, it, r.curve)
+        first = min(kids)
+        out = [q for j, q in enumerate(regions) if j not in kids]
+        out.insert(first, merged)
+        self._set_regions(out, "merge")
+
+    @public("region iteration")
+    def set_region_iteration(self, i: int, k: int) -> None:
+        self._no_lattice("region iteration")
+        regions = self._current_regions()
+        j = self._region_index(i, "region iteration")
+        it = integer(k, "region iteration")
+        r = regions[j]
+        try:
+            check_iteration(r.curve, it)
+        except ValueError as e:
+            raise UserError(f"region iteration: {e}") from None
+        if it == r.iteration:
+            return
+        regions[j] = Region(r.rect, it, r.curve)
+        self._set_regions(regions, "region iteration")
+
+    def _no_lattice(self, action: str) -> None:
+        if not self._layout.is_mosaic:
+            raise UserError(f"{action}: the scenario is not a mosaic (split it first)")
+
+
+    def _mosaic_dict(self) -> dict:
+        """A mosaic scenario: its regions, each with the waypoints blocked by hand as
+        indices in the region's own numbering, and the shapes as shapes (top-level ones at
+        the top, a region's own in each region inside its clip), so a later split or refine
+        re-rasterises them.  When that cannot be said (a shape cell erased by hand, one
+        covering the start, or a region's shape clipped inside a larger merged region),
+        every blocked waypoint goes as an index and no shape is written."""
+        layout, layers = self._layout, self._layers
+        mosaic = layout.mosaic
+        mask = layers.render(layout, self._start)
+        shape_wp = layers.shape_grid.ravel()[layout.flat]
+        erased = bool(((layers.hand < 0) & layers.shape_grid).any()) or bool(shape_wp[self._start])
+        top = [s for s in layers.shapes if not isinstance(s, tuple)]
+        clipped = [s for s in layers.shapes if isinstance(s, tuple)]
+        own: list[list] = [[] for _ in mosaic.regions]
+        for shape, clip in clipped:
+            for i, r in enumerate(mosaic.regions):
+                if rect_within(r.rect, clip):
+                    own[i].append(shape)
+                elif rects_overlap(r.rect, clip):
+                    erased = True  # the clip cuts through this region: not expressible
+        keep_shapes = bool(layers.shapes) and not erased
+        hand_only = mask & ~shape_wp if keep_shapes else mask
+        regions = []
+        for i, r in enumerate(mosaic.regions):
+            a, b = int(mosaic.offsets[i]), int(mosaic.offsets[i + 1])
+            d: dict[str, Any] = {"rect": [float(v) for v in r.rect], "iteration": r.iteration}
+            if r.curve != "hilbert":
+                d["curve"] = r.curve
+            obstacles: dict[str, Any] = {}
+            if keep_shapes and own[i]:
+                obstacles["shapes"] = [msgspec.to_builtins(s) for s in own[i]]
+            idx = np.flatnonzero(hand_only[a:b])
+            if len(idx):
+                obstacles["indices"] = idx.tolist()
+            if obstacles:
+                d["obstacles"] = obstacles
+            regions.append(d)
+        out = {"name": self._name, "description": self._description, "start": self._start,
+               "regions": regions}
+        if keep_shapes and top:
+            out["obstacles"] = {"shapes": [msgspec.to_builtins(s) for s in top]}
+        return out
