@@ -42,7 +42,10 @@ goes on; the clock runs to the longer run's end.  Step, play, tick, run to end, 
 scrub drive both.  While compare is on, every map edit (paused or not), a start, curve,
 iteration or strategy change, a load, and any change of B's choice restart both runs at
 t = 0 (no online edits: the two runs would no longer share one map history).  Turning
-compare off keeps run A where it is.
+compare off keeps run A where it is.  On a mosaic, B keeps A's regions and their curves and
+may take another strategy and/or crossing (unified against handover, side by side); a
+choice that stops fitting (B's own curve on a mosaic, B's own crossing on a plain grid)
+turns compare off.
 
 Tight spaces and the sensing radius (Sec. IV).  ``refine`` runs ``sfc_core.refine.refine``
 on the current map and moves to the iteration where the sealed area first reached its
@@ -91,7 +94,7 @@ from sfc_core.strategies import STRATEGIES
 
 from .autosave import Autosaver, default_autosave_path, read_autosave
 from .inputs import UserError, coord, guarded, integer, number, positive_number, public
-from .regions import MosaicControls
+from .regions import CROSSINGS, MosaicControls
 from .timeline import (  # noqa: F401  (_layout is also the tests')
     DEFAULT_STRATEGY, LOG_LINES, _Layout, _layout, _nearest_iteration, _Run, _RunView,
     mosaic_layout,
@@ -151,6 +154,10 @@ class CompareSnapshot:
     total: int
     follows_curve: bool = False  # B's curve was left "same as A"
     follows_strategy: bool = False  # B's strategy was left "same as A"
+    # On a mosaic, B runs on A's mosaic (same cells) with its own crossing between regions.
+    crossing: str = "unified"
+    follows_crossing: bool = True  # B's crossing was left "same as A"
+    cell_block: np.ndarray | None = None  # (n_B,) each waypoint's side in finest cells
 
 
 @dataclass(frozen=True, eq=False)
@@ -246,7 +253,8 @@ class Controller(MosaicControls):
         self._acc = 0.0
         self._bulk: object | None = None  # token of the run_to_end in progress
         self._strategy = DEFAULT_STRATEGY
-        self._compare_spec: tuple[str | None, str | None] | None = None  # (curve, strategy)
+        # Compare mode's B: (curve, strategy, crossing), None entries "same as A".
+        self._compare_spec: tuple[str | None, str | None, str | None] | None = None
         self._run_b: _Run | None = None  # compare mode's run B
         self._warnings: tuple[str, ...] = ()
         self.startup_warnings: list[str] = []
@@ -345,7 +353,6 @@ class Controller(MosaicControls):
     def _install(self, sc: Scenario) -> None:
         """Make ``sc`` the scenario (all computed before anything is replaced)."""
         if sc.mosaic is not None:
-            self._compare_spec = None  # compare mode is lattice-only
             layout = mosaic_layout(sc.mosaic)
             layers = self._mosaic_layers(layout, sc.blocked_mask(), mosaic_shapes(sc))
         else:
@@ -358,6 +365,7 @@ class Controller(MosaicControls):
         mask = layers.render(layout, start)
         run = _Run(layout, mask, start, self._strategy, self._crossing)
         # commit
+        self._fit_compare(layout)
         changed_grid = not hasattr(self, "_layout") or layout.is_mosaic \
             or self._layout.is_mosaic or (
             (self._layout.curve, self._layout.iteration) != (layout.curve, layout.iteration))
@@ -382,20 +390,32 @@ class Controller(MosaicControls):
                            self._start, self._strategy, self._crossing))
 
     # -- compare mode ---------------------------------------------------------------------
-    def _compare_choice(self) -> tuple[str, str, int]:
-        """B's (curve, strategy, iteration): "same as A" resolved, and on another lattice
-        the iteration whose side is nearest A's."""
-        curve_spec, strategy_spec = self._compare_spec
+    def _compare_choice(self) -> tuple[str, str, int, str]:
+        """B's (curve, strategy, iteration, crossing): "same as A" resolved, and on another
+        lattice the iteration whose side is nearest A's."""
+        curve_spec, strategy_spec, crossing_spec = self._compare_spec
         a = self._layout
         curve = curve_spec or a.curve
         strategy = strategy_spec or self._strategy
+        crossing = crossing_spec or self._crossing
         if curve == a.curve:
-            return curve, strategy, a.iteration
-        return curve, strategy, _nearest_iteration(curve, a.side)
+            return curve, strategy, a.iteration, crossing
+        return curve, strategy, _nearest_iteration(curve, a.side), crossing
+
+    def _fit_compare(self, layout: _Layout) -> None:
+        """Compare off when B's choice does not fit the new layout: a curve of its own on a
+        mosaic (its regions keep theirs), a crossing of its own on a plain grid."""
+        spec = self._compare_spec
+        if spec is not None and (spec[0] if layout.is_mosaic else spec[2]) is not None:
+            self._compare_spec = None
 
     def _make_b(self) -> _Run:
-        """Run B at t = 0: A's map (carried by area onto another lattice), A's start cell."""
-        curve, strategy, k = self._compare_choice()
+        """Run B at t = 0: A's map (carried by area onto another lattice), A's start cell;
+        on a mosaic, A's mosaic with B's strategy and crossing."""
+        curve, strategy, k, crossing = self._compare_choice()
+        if self._layout.is_mosaic:
+            return _Run(self._layout, self._layers.render(self._layout, self._start),
+                        self._start, strategy, crossing)
         a, b = self._layout, _layout(curve, k)
         layers = self._layers if b.side == a.side else self._layers.carried(b.side)
         start = self._map_start(a, b, layers.render(b), self._start, keep_zero=False)
@@ -562,7 +582,7 @@ class Controller(MosaicControls):
         t = min(self._t, rb.total)
         w = rb.walk_to(t)
         path = rb.path_at(t)
-        curve_spec, strategy_spec = self._compare_spec
+        curve_spec, strategy_spec, crossing_spec = self._compare_spec
         return CompareSnapshot(
             curve=rb.layout.curve,
             strategy=rb.strategy,
@@ -578,6 +598,9 @@ class Controller(MosaicControls):
             total=rb.total,
             follows_curve=curve_spec is None,
             follows_strategy=strategy_spec is None,
+            crossing=rb.crossing,
+            follows_crossing=crossing_spec is None,
+            cell_block=rb.layout.block,
         )
 
     def _metrics(self, t: int, visits, detected, blocked, run: _Run | None = None) -> dict:
@@ -914,15 +937,18 @@ class Controller(MosaicControls):
             return self._strategy
 
     @public("compare")
-    def set_compare(self, curve: str | None = None, strategy: str | None = None) -> None:
-        """Compare mode: a run B with ``curve`` and ``strategy`` (None: the same as A's,
-        followed when A's changes) on the same map, stepped together with A.  None/None, or
-        "off" for either, turns it off (run A stays where it is).  Turning it on or changing
-        B's choice restarts both runs at t = 0."""
+    def set_compare(self, curve: str | None = None, strategy: str | None = None,
+                    crossing: str | None = None) -> None:
+        """Compare mode: a run B with ``curve``, ``strategy`` and, on a mosaic, ``crossing``
+        (None: the same as A's, followed when A's changes) on the same map, stepped together
+        with A.  All None, or "off" for any, turns it off (run A stays where it is).
+        Turning it on or changing B's choice restarts both runs at t = 0.  On a mosaic B
+        keeps A's regions and their curves; on a plain grid there is no crossing."""
         def is_off(v) -> bool:
             return isinstance(v, str) and v.lower() == "off"
 
-        if is_off(curve) or is_off(strategy) or (curve is None and strategy is None):
+        if (any(is_off(v) for v in (curve, strategy, crossing))
+                or (curve is None and strategy is None and crossing is None)):
             spec = None
         else:
             if curve is not None and (not isinstance(curve, str) or curve not in CURVES):
@@ -932,8 +958,17 @@ class Controller(MosaicControls):
                                          or strategy not in STRATEGIES):
                 raise UserError(f"compare: strategy {strategy!r} is not one of "
                                 f"{', '.join(STRATEGIES)} (or None for A's)")
-            spec = (curve, strategy)
-            self._no_mosaic("compare")
+            if crossing is not None and (not isinstance(crossing, str)
+                                         or crossing not in CROSSINGS):
+                raise UserError(f"compare: crossing {crossing!r} is not one of "
+                                f"{', '.join(CROSSINGS)} (or None for A's)")
+            if self._layout.is_mosaic and curve is not None:
+                raise UserError("compare: curve: not for a mosaic, whose regions keep their "
+                                "own curves; compare another strategy or crossing")
+            if not self._layout.is_mosaic and crossing is not None:
+                raise UserError("compare: crossing: the scenario is not a mosaic, so there "
+                                "are no regions to cross (split it first)")
+            spec = (curve, strategy, crossing)
         if spec == self._compare_spec:
             return
         self._pause_if_running()
@@ -947,10 +982,14 @@ class Controller(MosaicControls):
         self._changed()
 
     @property
-    def compare(self) -> tuple[str | None, str | None] | None:
-        """B's choice as given to ``set_compare`` (None entries: same as A), or None."""
+    def compare(self) -> tuple | None:
+        """B's choice as given to ``set_compare`` (None entries: same as A), or None: on a
+        plain grid (curve, strategy), on a mosaic (curve, strategy, crossing)."""
         with self.lock:
-            return self._compare_spec
+            spec = self._compare_spec
+            if spec is None or self._layout.is_mosaic:
+                return spec
+            return spec[:2]
 
     @public("start")
     def set_start(self, x: int, y: int) -> None:
@@ -1138,6 +1177,7 @@ class Controller(MosaicControls):
             "iteration": rb.layout.iteration,
             "side": rb.layout.side,
             "strategy": rb.strategy,
+            **({"crossing": rb.crossing} if rb.layout.is_mosaic else {}),
             "start": rb.start,
             "cursor": min(self._t, total),
             "finished": rb.finished,

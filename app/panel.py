@@ -23,6 +23,7 @@ from sfc_core.strategies import DESCRIPTIONS, STRATEGIES
 
 from .callbacks import GuardedCallbacks
 from .controller import Mode, UserError, refined_iteration
+from .regions import CROSSINGS
 from .experiments_panel import build_experiments_tab
 from .view import SceneView, encode_rgba_png, legend_html
 
@@ -119,6 +120,10 @@ class Panel(GuardedCallbacks):
                 self.compare_strategy = gui.add_dropdown(
                     "B strategy", tuple(STRATEGIES), initial_value=COMPARE_DEFAULT_STRATEGY,
                     hint="; ".join(f"{k}: {v}" for k, v in DESCRIPTIONS.items()))
+                self.compare_crossing = gui.add_dropdown(
+                    "B crossing", (SAME_AS_A, *CROSSINGS), initial_value=SAME_AS_A,
+                    visible=False,
+                    hint="A mosaic's run B on the same regions: unified or handover")
             self.metrics_md = gui.add_markdown("")
             self.uplot = gui.add_uplot(
                 (np.array([0.0, 1.0]), np.array([0.0, 0.0])),
@@ -160,7 +165,7 @@ class Panel(GuardedCallbacks):
                     hint="Four quadtree siblings back into one region, at the coarser of "
                     "their iterations")
                 self.crossing = gui.add_dropdown(
-                    "Crossing", ("unified", "handover"), initial_value="unified", visible=False,
+                    "Crossing", CROSSINGS, initial_value="unified", visible=False,
                     hint="unified: Algorithm 1 on the whole mosaic graph; "
                     "handover: region by region, A -> B -> C between them (the paper's remark)")
                 self.regions_md = gui.add_markdown("")
@@ -240,6 +245,8 @@ class Panel(GuardedCallbacks):
         on(self.compare_curve, "Compare",
            lambda e: self._apply_compare() if self.compare_on.value else None)
         on(self.compare_strategy, "Compare",
+           lambda e: self._apply_compare() if self.compare_on.value else None)
+        on(self.compare_crossing, "Compare",
            lambda e: self._apply_compare() if self.compare_on.value else None)
         on(self.iteration, "Iteration", lambda e: c.set_iteration(int(self.iteration.value)))
         on(self.btn_refine, "Refine", lambda e: self._refine(), button=True)
@@ -332,8 +339,10 @@ class Panel(GuardedCallbacks):
         self._regions_key = key
         mosaic = bool(regions)
         self.crossing.value = crossing
-        for h in (self.region, self.region_iteration, self.btn_merge, self.crossing):
+        for h in (self.region, self.region_iteration, self.btn_merge, self.crossing,
+                  self.compare_crossing):
             h.visible = mosaic
+        self.compare_curve.visible = not mosaic
         self.curve.disabled = self.iteration.disabled = mosaic
         if not mosaic:
             self.regions_md.content = ("*A single lattice: Split into four makes a "
@@ -370,6 +379,11 @@ class Panel(GuardedCallbacks):
             return
         curve = self.compare_curve.value
         self._cancel.set()  # restarting both runs stops a run to end
+        if self.controller.regions():  # a mosaic: B keeps its regions' curves
+            crossing = self.compare_crossing.value
+            self.controller.set_compare(None, self.compare_strategy.value,
+                                        None if crossing == SAME_AS_A else crossing)
+            return
         self.controller.set_compare(None if curve == SAME_AS_A else curve,
                                     self.compare_strategy.value)
 
@@ -626,6 +640,8 @@ class Panel(GuardedCallbacks):
         if cmp is not None:
             self.compare_curve.value = SAME_AS_A if cmp.follows_curve else cmp.curve
             self.compare_strategy.value = cmp.strategy
+            self.compare_crossing.value = (SAME_AS_A if cmp.follows_crossing
+                                           else cmp.crossing)
         self._sync_regions(snap)
         self.speed.value = speed_to_slider(snap.speed)
         self.speed_num.value = float(snap.speed)
@@ -655,8 +671,9 @@ class Panel(GuardedCallbacks):
         cmp = snap.compare
         if cmp is not None:
             state = "finished" if cmp.finished and cmp.t == cmp.total else f"step {cmp.t:,}"
-            text += (f"  \n**compare** · B: {cmp.curve} iteration {cmp.iteration} "
-                     f"({cmp.side}×{cmp.side}) · {cmp.strategy} · {state}")
+            grid_b = (f"the same regions, {cmp.crossing} crossing" if regions else
+                      f"{cmp.curve} iteration {cmp.iteration} ({cmp.side}×{cmp.side})")
+            text += f"  \n**compare** · B: {grid_b} · {cmp.strategy} · {state}"
         notice = self.view.notice
         return text + (f"  \n*{notice}*" if notice else "")
 
@@ -681,8 +698,14 @@ class Panel(GuardedCallbacks):
             head = "| metric | value |\n|---|---:|\n"
         else:
             cols.append(column(cmp.metrics or {}))
-            head = (f"**A**: {snap.curve}, {snap.strategy} · **B**: {cmp.curve}, "
-                    f"{cmp.strategy}\n\n| metric | A | B |\n|---|---:|---:|\n")
+            if getattr(snap, "regions", None):  # a mosaic: the runs differ by crossing
+                a_name = f"{snap.crossing} crossing, {snap.strategy}"
+                b_name = f"{cmp.crossing} crossing, {cmp.strategy}"
+            else:
+                a_name, b_name = (f"{snap.curve}, {snap.strategy}",
+                                  f"{cmp.curve}, {cmp.strategy}")
+            head = (f"**A**: {a_name} · **B**: {b_name}\n\n"
+                    "| metric | A | B |\n|---|---:|---:|\n")
         body = "\n".join("| " + " | ".join([k, *vals]) + " |"
                          for k, *vals in zip(names, *cols))
         return head + body

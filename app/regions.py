@@ -126,6 +126,7 @@ class MosaicControls:
             start = mosaic.cell_at(*(lo + 0.5 / old.side * (1 if old.block is None
                                                              else old.block[self._start])))
             start = max(start, 0)
+        self._fit_compare(new)
         self._layout, self._layers, self._start = new, layers, start
         self._new_run()
         self._changed(grid=True, scenario=True)

@@ -835,13 +835,15 @@ class SceneView:
                     self.agent_b.visible = False
                     self.traffic.add("marks", 0, overhead=UPDATE_OVERHEAD)
             return
-        key = (self._grid_key, cmp.curve, cmp.iteration)
+        block = getattr(cmp, "cell_block", None)
+        key = (self._grid_key, cmp.curve, cmp.iteration, block is None)
         if key != self._b_key:
             self._b_key = key
             self._side_b = int(cmp.side)
             cb = WORLD / self._side_b
             cen = np.zeros((len(cmp.cells), 3), np.float32)
-            cen[:, :2] = (np.asarray(cmp.cells) + 0.5) * cb
+            half = 0.5 if block is None else np.asarray(block)[:, None] / 2.0  # a mosaic
+            cen[:, :2] = (np.asarray(cmp.cells) + half) * cb
             cen[:, 2] = 0.001 * WORLD  # just above A's path, below the route R
             self._centres_b = cen
             self.path_b.clear()

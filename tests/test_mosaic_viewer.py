@@ -60,9 +60,10 @@ def test_static_mosaic_runs_to_the_planners_end(ctl: Controller) -> None:
 def test_lattice_only_actions_are_refused_on_a_mosaic(ctl: Controller) -> None:
     ctl.load_static("nonuniform_mosaic")
     for call in (lambda: ctl.set_iteration(4), lambda: ctl.set_curve("peano"),
-                 lambda: ctl.set_compare(None, "ba-star")):
+                 lambda: ctl.set_compare("peano", None)):
         with pytest.raises(UserError, match="not for a mosaic"):
             call()
+    assert ctl.compare is None
 
 
 def test_split_doubles_the_resolution_and_keeps_the_blocked_area(ctl: Controller) -> None:
@@ -272,5 +273,87 @@ def test_handover_crossing_runs_on_the_timeline_and_marks_abc_as_reached(tmp_pat
         s = c.snapshot()
         assert s.handovers == () and view.handover_nodes == {}
         assert s.metrics["moves"] == plan(sc.mosaic.graph, s.blocked).moves
+    finally:
+        app.stop()
+
+
+def test_compare_on_a_mosaic_runs_both_crossings_side_by_side(ctl: Controller) -> None:
+    from sfc_core.handover import plan_handover
+
+    ctl.load_static("nonuniform_mosaic")
+    sc = load_scenario(STATIC / "nonuniform_mosaic.json")
+    with pytest.raises(UserError, match="compare: crossing 'x' is not one of"):
+        ctl.set_compare(None, None, "x")
+    ctl.set_compare(None, None, "handover")
+    assert ctl.compare == (None, None, "handover")
+    ctl.run_to_end()
+    s = ctl.snapshot()
+    b = s.compare
+    assert (b.crossing, b.follows_crossing, b.follows_curve) == ("handover", False, True)
+    # A: the unified run; B: the handover, on the same cells (the README's table)
+    assert s.metrics["moves"] == plan(sc.mosaic.graph, sc.blocked_mask()).moves == 405
+    h = plan_handover(sc.mosaic, sc.blocked_mask(), 0)
+    assert b.metrics["moves"] == h.moves == 421
+    np.testing.assert_array_equal(b.path, h.path)
+    np.testing.assert_array_equal(b.cell_block, s.cell_block)
+    assert s.clock_total == max(s.total, b.total)
+    # B follows A's strategy when left "same as A"
+    ctl.set_strategy("nearest")
+    ctl.run_to_end()
+    s = ctl.snapshot()
+    assert s.compare.strategy == "nearest" and s.compare.crossing == "handover"
+    # a split keeps compare on (B's choice fits any mosaic) ...
+    ctl.split_region(1)
+    assert ctl.compare == (None, None, "handover") and ctl.snapshot().compare is not None
+    # ... and the run JSON records B's crossing
+    doc = msgspec.json.decode(ctl.run_json())
+    assert doc["compare"]["crossing"] == "handover" and doc["crossing"] == "unified"
+
+
+def test_compare_choices_that_do_not_fit_turn_compare_off(ctl: Controller) -> None:
+    # a lattice compare with its own curve: splitting into a mosaic turns it off
+    ctl.set_compare("moore", None)
+    ctl.split_region(0)
+    assert ctl.compare is None and ctl.snapshot().compare is None
+    # a strategy compare fits both
+    ctl.load_static("example1")
+    ctl.set_compare(None, "ba-star")
+    ctl.split_region(0)
+    assert ctl.compare == (None, "ba-star", None)
+    assert ctl.snapshot().compare.strategy == "ba-star"
+    # a crossing compare does not fit a plain grid: loading one turns it off
+    ctl.set_compare(None, None, "handover")
+    ctl.load_static("example1")
+    assert ctl.compare is None
+    with pytest.raises(UserError, match="compare: crossing: the scenario is not a mosaic"):
+        ctl.set_compare(None, None, "handover")
+
+
+def test_panel_compare_on_a_mosaic_offers_the_crossing(tmp_path) -> None:
+    from app.viewer import build_app
+
+    app = build_app("127.0.0.1", 0, None, tmp_path / "last.json", start_loop=False)
+    try:
+        c, view, panel = app.controller, app.view, app.panel
+        app.refresh()
+        assert panel.compare_curve.visible and not panel.compare_crossing.visible
+        c.load_static("nonuniform_mosaic")
+        app.refresh()
+        assert panel.compare_crossing.visible and not panel.compare_curve.visible
+        panel.compare_crossing.value = "handover"
+        panel.compare_strategy.value = "paper"
+        panel.compare_on.value = True
+        panel._apply_compare()  # what the checkbox's callback does
+        c.run_to_end()
+        app.refresh()
+        s = c.snapshot()
+        assert c.compare == (None, "paper", "handover")
+        assert "**A**: unified crossing, paper · **B**: handover crossing, paper" in \
+            panel.metrics_md.content
+        assert "| moves | 405 | 421 |" in panel.metrics_md.content
+        assert "B: the same regions, handover crossing" in panel.status.content
+        # B's path is drawn on the mosaic's own cell centres (coarse cells included)
+        assert view.path_b.count == len(s.compare.path) - 1
+        np.testing.assert_allclose(view._centres_b[:, :2], view._centres[:, :2], atol=1e-5)
     finally:
         app.stop()

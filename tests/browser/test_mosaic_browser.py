@@ -4,6 +4,8 @@ of the canvas while the server's mosaic has seven regions."""
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
@@ -81,7 +83,7 @@ def test_handover_crossing_marks_a_b_c_as_the_agent_reaches_them(page, shots_dir
     before = page.canvas_pixels()
     c.step()  # onto C
     page.wait_server(lambda s: s.current == cc, what="the agent on C")
-    after = page.wait_pixels_change(before, region=region, min_changed=20)
+    page.wait_pixels_change(before, region=region, min_changed=20)
     assert {(0, "C"), (0, "BC")} <= set(view.handover_nodes)
     rx0, ry0, rx1, ry1 = (max(0, int(round(v))) for v in region)
 
@@ -89,6 +91,11 @@ def test_handover_crossing_marks_a_b_c_as_the_agent_reaches_them(page, shots_dir
         near = np.abs(px[ry0:ry1, rx0:rx1, :3].astype(int) - np.array(HANDOVER_RGB)) < 25
         return int(near.all(axis=2).sum())
 
-    assert teal(before) < 5 and teal(after) >= 10
+    assert teal(before) < 5
+    # the new node may land a frame or two after the agent's move
+    deadline = time.monotonic() + 30
+    while teal(after := page.canvas_pixels()) < 10 and time.monotonic() < deadline:
+        page.wait_frames(2)
+    assert teal(after) >= 10
     page.page.screenshot(path=str(shots_dir / "31_mosaic_handover.png"))
     assert not any(e.startswith("Crossing") for e in page.app.panel.errors)
