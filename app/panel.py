@@ -34,6 +34,12 @@ CLICK_START = "Set start"
 LOG_LINES = 15
 LOG_LINES_PLAYING = 6  # fewer while playing: they scroll past too fast to read anyway
 TEXT_HZ = 2.0  # timeline, metrics and log refresh rate while playing
+LOG_STYLE = (
+    "<style>.sfc-log{padding:2px 8px}.sfc-log b{font-size:13px}"
+    ".sfc-log span{font-size:11px;color:#777}.sfc-log p{font-size:12px;margin:0}"
+    ".sfc-lines{font-family:monospace;font-size:11px;line-height:1.35;white-space:pre-wrap;"
+    "word-break:break-word;background:#f6f6f4;border-radius:4px;padding:4px 6px;"
+    "margin-top:2px}</style>")
 SAME_AS_A = "same as A"  # compare mode: B's curve follows A's
 COMPARE_DEFAULT_STRATEGY = "ba-star"  # B's strategy before the user picks one
 REFINE_STEPS = 3  # the Refine folder's max iteration defaults to current + this (clamped)
@@ -88,7 +94,10 @@ class Panel(GuardedCallbacks):
         snap = c.snapshot()
         gui.configure_theme(show_share_button=False, control_width="large")
         gui.main_panel.dock_right()  # keep the grid clear of the panel
-        self.title = gui.add_markdown("**Online obstacle evasion on a space-filling curve**")
+        # The event log's style rides once with the title (always shown), so the log's
+        # frequent updates carry only its lines.
+        self.title = gui.add_html(LOG_STYLE + '<div style="font-weight:700;font-size:14px;padding:0 4px">'
+                                  "Online obstacle evasion on a space-filling curve</div>")
         self.status = gui.add_markdown("")
         tabs = gui.add_tab_group()
 
@@ -713,15 +722,11 @@ class Panel(GuardedCallbacks):
     @staticmethod
     def _log_text(snap, n: int = LOG_LINES) -> str:
         lines = list(snap.log)[-n:][::-1]  # newest first
-        head = ('<div style="padding:2px 8px"><b style="font-size:13px">Event log</b> '
-                '<span style="font-size:11px;color:#777">(newest first)</span>')
+        head = '<div class="sfc-log"><b>Event log</b> <span>(newest first)</span>'
         if not lines:
-            return (head + '<div style="font-size:12px"><i>nothing yet: press Step or Play'
-                    '</i></div></div>')
+            return head + '<p><i>nothing yet: press Step or Play</i></p></div>'
         body = "".join(f"<div>{html.escape(line)}</div>" for line in lines)
-        return (head + '<div style="font-family:monospace;font-size:11px;line-height:1.35;'
-                'white-space:pre-wrap;word-break:break-word;background:#f6f6f4;'
-                f'border-radius:4px;padding:4px 6px;margin-top:2px">{body}</div></div>')
+        return f'{head}<div class="sfc-lines">{body}</div></div>'
 
     def _sync_uplot(self, snap, finished: bool) -> None:
         series = list(snap.coverage_series or [])
