@@ -96,8 +96,9 @@ class Panel(GuardedCallbacks):
         gui.main_panel.dock_right()  # keep the grid clear of the panel
         # The event log's style rides once with the title (always shown), so the log's
         # frequent updates carry only its lines.
-        self.title = gui.add_html(LOG_STYLE + '<div style="font-weight:700;font-size:14px;padding:0 4px">'
-                                  "Online obstacle evasion on a space-filling curve</div>")
+        self.title = gui.add_html(
+            LOG_STYLE + '<div style="font-weight:700;font-size:14px;padding:0 4px">'
+            "Online obstacle evasion on a space-filling curve</div>")
         self.status = gui.add_markdown("")
         tabs = gui.add_tab_group()
 
