@@ -10,11 +10,12 @@ and everything a file gives as indices, cells or a map go to the hand layer as *
 waypoint indices, so switching curves keeps the same map, and changing the iteration carries
 it over by area.
 
-The run (``app/timeline.py``).  One ``OnlineEvasionPlanner`` runs live; its event log is
-the timeline.  The state at t (V, O, c, p, R, A(V,G) - O) is read off the log's first t events: visit counts and O
-move incrementally with the cursor, the frontier is kept as a sorted list updated per event
-(rebuilt vectorised from the CSR arrays on long jumps), c is the t-th path point, and p and
-R are the target and the remaining MOVE events of the route in progress.  Nothing of
+The run (``app/timeline.py``).  One planner runs live (``OnlineEvasionPlanner``, or on a
+mosaic with the handover crossing ``HandoverPlanner``); its event log is the timeline.  The
+state at t (V, O, c, p, R, A(V,G) - O) is read off the log's first t events: visit counts
+and O move incrementally with the cursor, the frontier is kept as a sorted list updated per
+event (rebuilt vectorised from the CSR arrays on long jumps), c is the t-th path point, and
+p and R are the target and the remaining MOVE events of the route in progress.  Nothing of
 Algorithm 1's choices is re-done here.  Ground-truth edits while paused go to the live
 planner through ``set_blocked`` (so only cells it has not sensed can change what it does;
 cells it has visited cannot be blocked) and are recorded as (t, cells changed).  Stepping
