@@ -354,7 +354,11 @@ class Controller(MosaicControls):
     def _install(self, sc: Scenario) -> None:
         """Make ``sc`` the scenario (all computed before anything is replaced)."""
         if sc.mosaic is not None:
-            layout = mosaic_layout(sc.mosaic)
+            try:
+                layout = mosaic_layout(sc.mosaic)
+            except ValueError as e:  # `sfc-viewer run` plans it; the viewer cannot draw it
+                raise UserError(f"scenario: {e}; the viewer draws a mosaic on one lattice "
+                                "(sfc-viewer run plans it all the same)") from None
             layers = self._mosaic_layers(layout, sc.blocked_mask(), mosaic_shapes(sc))
         else:
             layout = _layout(sc.curve, sc.iteration)

@@ -96,17 +96,31 @@ class Mosaic:
         for v, ((x, y), k) in enumerate(zip(cells.tolist(), block.tolist())):
             order[y:y + k, x:x + k] = v
         if (order < 0).any():
-            raise ValueError("regions: their cells do not tile one finest lattice (mixed "
-                             "2^k and 3^k sides?)")
+            raise ValueError("regions: their cells do not tile one finest lattice (a peano "
+                             "region's 3^k side mixed with 2^k ones)")
         order.setflags(write=False)
         return order
+
+    @functools.cached_property
+    def _tiles_one_lattice(self) -> bool:
+        try:
+            self.order
+        except ValueError:
+            return False
+        return True
 
     def cell_at(self, x: float, y: float) -> int:
         """The waypoint whose cell holds the point (x, y) of the unit square, or -1."""
         if not (0.0 <= x < 1.0 and 0.0 <= y < 1.0):
             return -1
-        side = self.side
-        return int(self.order[min(int(y * side), side - 1), min(int(x * side), side - 1)])
+        if self._tiles_one_lattice:
+            side = self.side
+            return int(self.order[min(int(y * side), side - 1), min(int(x * side), side - 1)])
+        # Mixed 2^k and 3^k sides: no common lattice to look up, so scan.
+        inside = ((self.lo[:, 0] <= x) & (x < self.lo[:, 0] + self.size)
+                  & (self.lo[:, 1] <= y) & (y < self.lo[:, 1] + self.size))
+        hit = np.flatnonzero(inside)
+        return int(hit[0]) if len(hit) else -1
 
     def shape_mask(self, shapes: Sequence) -> np.ndarray:
         """The waypoints the shapes block, each region's cells rasterised at its own

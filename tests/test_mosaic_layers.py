@@ -190,3 +190,22 @@ def test_panel_refine_on_a_mosaic(app) -> None:
     assert "mosaic, regions' iterations 2/2/2/2 .. 2/2/3/2" in md
     assert "| **2/2/3/2** | 0 |" in md and "regions at **2/2/3/2**" in md
     assert [r[4] for r in c.snapshot().regions] == [2, 2, 3, 2]
+
+
+MIXED = {"regions": [{"rect": [0, 0, .5, .5], "iteration": 1, "curve": "peano"},
+                     {"rect": [0, .5, .5, 1], "iteration": 2},
+                     {"rect": [.5, .5, 1, 1], "iteration": 2},
+                     {"rect": [.5, 0, 1, .5], "iteration": 2}]}
+
+
+def test_a_mosaic_with_peano_and_hilbert_regions(ctl: Controller) -> None:
+    sc = parse_scenario(msgspec.json.encode(MIXED))
+    m = sc.mosaic
+    # no common lattice: cell_at still answers, by a scan
+    assert m.cell_at(0.1, 0.1) == 0 and m.region[m.cell_at(0.6, 0.6)] == 2
+    assert refine(sc, 2)[0].iteration == [1, 2, 2, 2]  # the CLI's refine works on it
+    # the viewer cannot draw it: one message naming the regions, the old map kept
+    before = ctl.snapshot()
+    with pytest.raises(UserError, match=r"^scenario: regions: .*peano.*sfc-viewer run"):
+        ctl.load_upload("mixed.json", msgspec.json.encode(MIXED))
+    assert ctl.snapshot().scenario_name == before.scenario_name
