@@ -82,7 +82,7 @@ import numpy as np
 
 from sfc_core.curves import CURVES, check_iteration, get_curve
 from sfc_core.metrics import compute_metrics
-from sfc_core.layers import MapLayers
+from sfc_core.layers import MapLayers, block_mean
 from sfc_core.mosaic import Region, mosaic_shapes
 from sfc_core.obstacles import random_mask
 from sfc_core.planner import EventKind
@@ -95,7 +95,7 @@ from sfc_core.strategies import STRATEGIES
 
 from .autosave import Autosaver, default_autosave_path, read_autosave
 from .inputs import UserError, coord, guarded, integer, number, positive_number, public
-from .regions import CROSSINGS, MosaicControls
+from .regions import CROSSINGS, MosaicControls, check_mosaic_side
 from .timeline import (  # noqa: F401  (_layout is also the tests')
     DEFAULT_STRATEGY, LOG_LINES, _Layout, _layout, _nearest_iteration, _Run, _RunView,
     mosaic_layout,
@@ -355,6 +355,7 @@ class Controller(MosaicControls):
         """Make ``sc`` the scenario (all computed before anything is replaced)."""
         if sc.mosaic is not None:
             try:
+                check_mosaic_side(sc.mosaic, "scenario")
                 layout = mosaic_layout(sc.mosaic)
             except ValueError as e:  # `sfc-viewer run` plans it; the viewer cannot draw it
                 raise UserError(f"scenario: {e}; the viewer draws a mosaic on one lattice "
@@ -721,10 +722,20 @@ class Controller(MosaicControls):
     def _paint(self, action: str, flat: np.ndarray, blocked: bool) -> None:
         if flat.size == 0:
             return
-        start_flat = self._layout.flat[self._run.start]
+        layout, start = self._layout, self._run.start
+        if layout.is_mosaic:
+            # A coarse cell takes the paint when it covers at least half of it, and then
+            # all of it, so erasing what was just painted undoes it.
+            touched = np.zeros(layout.side * layout.side)
+            touched[flat] = 1.0
+            covered = block_mean(touched.reshape(layout.side, layout.side), layout)
+            cells = np.flatnonzero(covered >= 0.5 - 1e-9)
+            flat = np.flatnonzero(np.isin(layout.order.ravel(), cells[cells != start]))
+        else:
+            flat = flat[flat != layout.flat[start]]
 
         def make(layers, shown, visited):
-            return layers.with_cells(flat[flat != start_flat], blocked)
+            return layers.with_cells(flat, blocked)
 
         self._edit(action, make)
 
@@ -783,8 +794,11 @@ class Controller(MosaicControls):
             raise UserError(f"random: seed {s} must be in 0..2^63-1")
         layout = self._layout
         try:
-            mask = random_mask(layout.n, fraction=f, clustering=c, seed=s, start=self._run.start,
-                               cells=layout.cells)
+            if layout.is_mosaic:
+                mask = self._random_regions(f, c, s)
+            else:
+                mask = random_mask(layout.n, fraction=f, clustering=c, seed=s,
+                                   start=self._run.start, cells=layout.cells)
         except ValueError as e:
             raise UserError(f"random: {e}") from None
 
@@ -872,8 +886,11 @@ class Controller(MosaicControls):
                 raise UserError("refine: the map changed while refining; press Refine again")
             if layout.is_mosaic:
                 if best != [r.iteration for r in regions]:
+                    before = self._version
                     self._set_regions([Region(r.rect, it, r.curve)
                                        for r, it in zip(regions, best)], "refine")
+                    if self._version != before:
+                        self._notify()  # as a public method does (set_iteration's path)
             else:
                 self.set_iteration(best)
         return rows

@@ -22,14 +22,26 @@ from typing import Any
 import msgspec
 import numpy as np
 
-from sfc_core.curves import check_iteration
+from sfc_core.curves import check_iteration, curve_cells
 from sfc_core.layers import MapLayers
 from sfc_core.mosaic import Region, build_mosaic, rect_within, rects_overlap
+from sfc_core.obstacles import random_mask
 
 from .inputs import UserError, integer, public
 from .timeline import _Layout, _Run, mosaic_layout
 
 CROSSINGS = ("unified", "handover")  # a mosaic's crossing between regions
+# The viewer draws a mosaic on its finest lattice (a texture, and per-cell grids of it), so
+# that lattice is capped: 2048 x 2048 is an iteration-10 quadrant.
+MAX_MOSAIC_SIDE = 2048
+
+
+def check_mosaic_side(mosaic, action: str) -> None:
+    if mosaic.side > MAX_MOSAIC_SIDE:
+        raise UserError(
+            f"{action}: regions: the smallest cell would be 1/{mosaic.side} of the square; "
+            f"the viewer draws mosaics up to a {MAX_MOSAIC_SIDE}x{MAX_MOSAIC_SIDE} finest "
+            "lattice (lower that region's iteration)")
 
 
 class MosaicControls:
@@ -113,7 +125,11 @@ class MosaicControls:
             mosaic = build_mosaic(regions)
         except ValueError as e:
             raise UserError(f"{action}: {e}") from None
-        new = mosaic_layout(mosaic)
+        check_mosaic_side(mosaic, action)
+        try:
+            new = mosaic_layout(mosaic)
+        except ValueError as e:
+            raise UserError(f"{action}: {e}") from None
         old = self._layout
         self._pause_if_running()
         # Shapes re-rasterised at each new cell's resolution (a split can open a pocket),
@@ -187,6 +203,19 @@ class MosaicControls:
             return
         regions[j] = Region(r.rect, it, r.curve)
         self._set_regions(regions, "region iteration")
+
+    def _random_regions(self, fraction: float, clustering: float, seed: int) -> np.ndarray:
+        """Random clutter region by region, each on its own lattice (so clustering grows
+        blobs there) and with the same fraction of its own cells, so of its area too; the
+        start stays free.  Region i draws with seed + i."""
+        mosaic, start = self._layout.mosaic, self._run.start
+        out = np.zeros(mosaic.graph.n, dtype=bool)
+        for i, r in enumerate(mosaic.regions):
+            a, b = int(mosaic.offsets[i]), int(mosaic.offsets[i + 1])
+            out[a:b] = random_mask(b - a, fraction=fraction, clustering=clustering,
+                                   seed=seed + i, start=[start - a] if a <= start < b else [],
+                                   cells=curve_cells(r.curve, r.iteration))
+        return out
 
     def _no_lattice(self, action: str) -> None:
         if not self._layout.is_mosaic:

@@ -46,10 +46,10 @@ from .strategies import strategy_code
 @dataclass(frozen=True)
 class Handover:
     region: int  # the region entered
-    a: int  # where the agent stood when it began looking for this way in
+    a: int  # where the coverage of the region before ended (the crossing began there)
     b: int  # the cell on the shared border the agent went to
     c: int  # the first cell of the next region, sensed from b
-    t_a: int  # len(log) when the agent was at a, about to choose (b, c)
+    t_a: int  # len(log) when the agent was at a, that coverage done
     t_b: int  # len(log) when the agent stood on b, just before sensing c
     t_c: int  # len(log) right after c's VISIT event (the VISIT is log[t_c - 1])
 
@@ -299,6 +299,9 @@ class HandoverPlanner:
             if self._phase == _Phase.SWEEP:
                 self._phase = _Phase.DONE
             else:
+                # A: where this region's coverage ended, kept through the passes and any
+                # region skipped before a way in is found.
+                self._a, self._t_a = self._cur, len(self.log)
                 self._begin_crossing(self._prev + 1)
 
     def _emit(self, kind: EventKind, cell: int, source: int, target: int) -> None:
@@ -328,7 +331,6 @@ class HandoverPlanner:
             if self._pass == 2:  # no visited cell borders the region: skip it
                 self._begin_crossing(self._into + 1)
                 return
-            self._a, self._t_a = self._cur, len(self.log)
             self._pairs = self._sorted_pairs()
             self._pair_i = 0
             return

@@ -92,31 +92,36 @@ class Mosaic:
         side = self.side
         cells = np.asarray(self.graph.cells, np.int64)
         block = np.rint(self.size * side).astype(np.int64)
+        exact = (np.abs(self.size * side - block) < 1e-6).all() and (
+            np.abs(self.lo * side - cells) < 1e-6).all()
         order = np.full((side, side), -1, np.int32)
         for v, ((x, y), k) in enumerate(zip(cells.tolist(), block.tolist())):
             order[y:y + k, x:x + k] = v
-        if (order < 0).any():
+        if not exact or (order < 0).any():
             raise ValueError("regions: their cells do not tile one finest lattice (a peano "
                              "region's 3^k side mixed with 2^k ones)")
         order.setflags(write=False)
         return order
 
     @functools.cached_property
-    def _tiles_one_lattice(self) -> bool:
+    def _lookup(self) -> np.ndarray | None:
+        """``order`` when it is cheap and exists (at most 4096 x 4096, one lattice)."""
+        if self.side > 4096:
+            return None
         try:
-            self.order
+            return self.order
         except ValueError:
-            return False
-        return True
+            return None
 
     def cell_at(self, x: float, y: float) -> int:
         """The waypoint whose cell holds the point (x, y) of the unit square, or -1."""
         if not (0.0 <= x < 1.0 and 0.0 <= y < 1.0):
             return -1
-        if self._tiles_one_lattice:
+        order = self._lookup
+        if order is not None:
             side = self.side
-            return int(self.order[min(int(y * side), side - 1), min(int(x * side), side - 1)])
-        # Mixed 2^k and 3^k sides: no common lattice to look up, so scan.
+            return int(order[min(int(y * side), side - 1), min(int(x * side), side - 1)])
+        # No common lattice (2^k and 3^k sides mixed), or a huge one: scan.
         inside = ((self.lo[:, 0] <= x) & (x < self.lo[:, 0] + self.size)
                   & (self.lo[:, 1] <= y) & (y < self.lo[:, 1] + self.size))
         hit = np.flatnonzero(inside)

@@ -340,7 +340,8 @@ def random_mask(
     field: str = "random",
 ) -> np.ndarray:
     """Exactly ``count`` (or ``round(fraction * n)``) blocked waypoints, never ``start`` (one
-    waypoint, or several: a sweep keeps every curve's start free to share one map).
+    waypoint, or several: a sweep keeps every curve's start free to share one map; none, for
+    a mosaic's regions without the start).
 
     ``clustering`` in [0, 1) sets how blobby the clutter is: ``count * (1 - clustering)``
     seeds are drawn uniformly and the remaining cells accrete onto them through 4-neighbour
@@ -356,7 +357,7 @@ def random_mask(
         raise ValueError(f"{field}.clustering: {clustering:g} must be in [0, 1)")
     if seed < 0:
         raise ValueError(f"{field}.seed: {seed} must be >= 0")
-    if keep.size == 0 or keep.min() < 0 or keep.max() >= n:
+    if keep.size and (keep.min() < 0 or keep.max() >= n):
         raise ValueError(f"start: {start} is outside 0..{n - 1}")
     rng = np.random.default_rng(seed)
     if cells is None:

@@ -378,3 +378,24 @@ def test_set_blocked_checks_the_shape():
     p = HandoverPlanner(m, np.zeros(76, bool))
     with pytest.raises(ValueError, match=r"blocked: expected 76 cells"):
         p.set_blocked(np.zeros(81, bool))
+
+
+def test_a_is_where_the_regions_coverage_ended_after_a_failed_pass():
+    # Region 3's cells left of x = 0.625 are blocked: from region 2 the first pass tries the
+    # shared border, finds every C blocked, and the second pass finds a way in elsewhere.
+    regions = [Region((0, 0, .5, .5), 2), Region((.5, 0, 1, .5), 2),
+               Region((0, .5, .5, 1), 2), Region((.5, .5, 1, 1), 2)]
+    m = build_mosaic(regions)
+    blocked = np.zeros(m.graph.n, bool)
+    region3 = np.arange(m.offsets[3], m.offsets[4])
+    blocked[region3[m.graph.centres[region3, 0] < .625]] = True
+    run = plan_handover(m, blocked)
+    h = run.handovers[-1]
+    assert h.region == 3
+    log = run.log
+    # the crossing's events (walks to B and senses of C) all pursue cells of region 3 ...
+    assert (m.region[log.target[h.t_a:h.t_c]] == 3).all()
+    assert (log.kind[h.t_a:h.t_c] == EventKind.DETECT).any()  # the failed pass
+    # ... and the event before it is region 2's coverage, which ended on a
+    assert m.region[log.target[h.t_a - 1]] != 3
+    assert positions(run)[h.t_a] == h.a

@@ -209,3 +209,60 @@ def test_a_mosaic_with_peano_and_hilbert_regions(ctl: Controller) -> None:
     with pytest.raises(UserError, match=r"^scenario: regions: .*peano.*sfc-viewer run"):
         ctl.load_upload("mixed.json", msgspec.json.encode(MIXED))
     assert ctl.snapshot().scenario_name == before.scenario_name
+
+
+def test_overlapping_blocks_of_mixed_sides_are_refused(ctl: Controller) -> None:
+    # hilbert 1 and peano 1 quadrants: a finest side of 6 would give hilbert cells 1.5 wide
+    doc = {"regions": [{"rect": [0, 0, .5, .5], "iteration": 1},
+                       {"rect": [0, .5, .5, 1], "iteration": 1, "curve": "peano"},
+                       {"rect": [.5, .5, 1, 1], "iteration": 1},
+                       {"rect": [.5, 0, 1, .5], "iteration": 1}]}
+    with pytest.raises(UserError, match=r"^scenario: regions: .*one finest lattice"):
+        ctl.load_upload("m.json", msgspec.json.encode(doc))
+
+
+def test_the_finest_lattice_is_capped(ctl: Controller) -> None:
+    for _ in range(4):
+        ctl.split_region(0)  # region 0: side 1/16 at iteration 3
+    before = ctl.snapshot()
+    with pytest.raises(UserError, match=r"^region iteration: regions: the smallest cell would "
+                                        r"be 1/16384 .* up to a 2048x2048 finest lattice"):
+        ctl.set_region_iteration(0, 10)
+    s = ctl.snapshot()
+    assert s.regions == before.regions and s.side == before.side == 128
+    ctl.set_region_iteration(0, 7)  # 1/2048: allowed
+    assert ctl.snapshot().side == 2048
+
+
+def test_erasing_what_was_just_painted_undoes_it(ctl: Controller) -> None:
+    ctl.load_static("nonuniform_mosaic")
+    s0 = ctl.snapshot()
+    v = int(s0.order[16, 24])  # a coarse cell of 8 x 8 finest cells at (24, 16)
+    assert not s0.blocked[v]
+    ctl.paint_rect(24, 16, 31, 19, True)  # its lower half
+    assert ctl.snapshot().blocked[v]
+    ctl.paint_rect(24, 16, 31, 19, False)  # erase that same half
+    assert not ctl.snapshot().blocked[v]
+    ctl.paint_rect(24, 20, 31, 23, True)  # the upper half now
+    ctl.paint_rect(24, 16, 31, 19, False)  # erasing the other half frees it too
+    s = ctl.snapshot()
+    assert not s.blocked[v]
+    np.testing.assert_array_equal(s.blocked, s0.blocked)
+
+
+def test_random_clutter_on_a_mosaic_is_drawn_region_by_region(ctl: Controller) -> None:
+    ctl.load_static("nonuniform_mosaic")
+    ctl.set_start(20, 20)  # in the iteration-1 quadrant (region 2)
+    for clustering in (0.0, 0.5):
+        ctl.set_random(0.25, clustering, 9)
+        s = ctl.snapshot()
+        m = load_scenario(STATIC / "nonuniform_mosaic.json").mosaic
+        counts = [int(s.blocked[a:b].sum()) for a, b in zip(m.offsets[:-1], m.offsets[1:])]
+        sizes = np.diff(m.offsets)
+        assert counts == [min(round(0.25 * n), n - (i == 2)) for i, n in enumerate(sizes)]
+        assert not s.blocked[s.start]
+        ctl.run_to_end()
+        assert ctl.snapshot().metrics["coverage"] == pytest.approx(100.0)
+    # the same seed, the same map
+    ctl.set_random(0.25, 0.5, 9)
+    np.testing.assert_array_equal(ctl.snapshot().blocked, s.blocked)
