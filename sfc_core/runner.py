@@ -58,7 +58,8 @@ class RunResult:
         handovers = getattr(self.planner, "handovers", None)
         if handovers is not None:
             out["handovers"] = [{"region": h.region, "a": int(h.a), "b": int(h.b),
-                                 "c": int(h.c)} for h in handovers]
+                                 "c": int(h.c), "t_a": h.t_a, "t_b": h.t_b, "t_c": h.t_c}
+                                for h in handovers]
         return out
 
     def summary(self) -> str:
@@ -66,14 +67,18 @@ class RunResult:
         crossing = ", handover" if hasattr(self.planner, "handovers") else ""
         where = (f"a mosaic of {self.graph.n} cells{crossing}" if self.graph.areas is not None else
                  f"{self.curve} iteration {self.iteration}, {self.graph.n} cells")
-        return "\n".join([
+        lines = [
             f"{self.name}: {where}, start {self.planner.start}, {self.planner.strategy}",
             f"  moves {m.moves}, distinct cells {m.unique}, revisits {m.revisits}",
             f"  coverage {m.coverage:.1f}% of {m.reachable} reachable free cells",
             f"  obstacles: {m.blocked} blocked, {m.detected} detected, {m.undetected} never sensed",
             f"  path length {m.length:.4f} (unit square), {m.turns} turns, "
             f"planner {m.seconds * 1e3:.2f} ms",
-        ])
+        ]
+        for h in getattr(self.planner, "handovers", ()):
+            lines.append(f"  into region {h.region}: A {h.a} -> B {h.b} -> C {h.c} "
+                         f"(events {h.t_a}..{h.t_c})")
+        return "\n".join(lines)
 
 
 def run_blocked(curve: str, iteration: int, blocked: np.ndarray, start: int = 0,

@@ -105,3 +105,19 @@ def test_a_padded_map_is_reported(tmp_path):
     assert "warning: obstacles.map: map is 5 wide x 3 tall but the grid is 8 x 8" in out.stderr
     assert "padded as blocked" in out.stderr
     assert json.loads(out.stdout)["metrics"]["reachable"] == 15 - 2
+
+
+def test_run_a_mosaic_with_the_handover_crossing_lists_its_handovers():
+    r = cli("run", "static_scenarios/nonuniform_mosaic.json", "--crossing", "handover")
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert "moves 421, distinct cells 287" in r.stdout
+    into = [line.split(":")[0].strip() for line in lines if line.strip().startswith("into")]
+    assert into == ["into region 1", "into region 3"]  # region 2 is left to the sweep-up
+    j = cli("run", "static_scenarios/nonuniform_mosaic.json", "--crossing", "handover", "--json")
+    doc = json.loads(j.stdout)
+    hs = doc["handovers"]
+    assert [h["region"] for h in hs] == [1, 3]
+    for h in hs:
+        assert h["t_a"] <= h["t_b"] < h["t_c"]
+        assert doc["path"].count(h["c"]) >= 1
