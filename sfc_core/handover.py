@@ -6,10 +6,11 @@
     closest to A.  Eventually, moving to the closest waypoint on the next SFC and start using
     the proposed strategy."
 
-Each region is covered with the strategy on its own curve, from where the agent entered it.
-At the end of region i (at A) the agent takes B, the visited cell of region i on the border
-with region i+1 that is nearest to A through visited cells (lowest index on a tie), and C,
-the cell of region i+1 next to B nearest to B's centre; it senses C from B and, if C is
+Each region is covered with the strategy on its own curve, from where the agent entered it,
+in visiting order from the start's region (wrapping round to the regions before it).  At the
+end of region i (at A) the agent takes B, the visited cell of region i on the border with the
+next region that is nearest to A through visited cells (lowest index on a tie), and C, the
+cell of the next region next to B nearest to B's centre; it senses C from B and, if C is
 blocked, tries the next pair.  Reaching C, it starts the strategy there; under the min rule
 its first targets are that region's lowest-numbered frontier cells, so it works its way to
 the region's first waypoint when C connects to it, as the paper asks (an online agent cannot
@@ -103,7 +104,13 @@ class HandoverPlanner:
         # covered, 1: B anywhere else, 2: no way in), the sorted (b, c) pairs of the pass
         # (None until the pass begins), the pair being tried and the walk left to its b.
         self._prev = int(mosaic.region[start])
+        # The regions in the order they are covered: from the start's region on, wrapping
+        # round to the first ones, so no region is left to the sweep-up for coming before
+        # the start's.
+        k, count = self._prev, len(mosaic.regions)
+        self._order = [*range(k, count), *range(k)]
         self._into = -1
+        self._into_pos = 0  # the position in _order of the region entered, or being crossed to
         self._pass = 0
         self._pairs: list[tuple[int, int]] | None = None
         self._pair_i = 0
@@ -264,14 +271,17 @@ class HandoverPlanner:
         inner.resume_from(visited, self._detected[lo:hi])
         self._inner, self._lo = inner, lo
 
-    def _begin_crossing(self, into: int) -> None:
+    def _begin_crossing(self, pos: int) -> None:
+        """Cross into the region at position ``pos`` of the covering order (the sweep-up
+        after the last)."""
         self._inner = None
         self._bfs = None  # V grew since the last search
-        if into >= len(self.mosaic.regions):
+        if pos >= len(self._order):
             self._start_sweep()
             return
         self._phase = _Phase.CROSS
-        self._into, self._pass, self._pairs, self._pair = into, 0, None, None
+        self._into_pos = pos
+        self._into, self._pass, self._pairs, self._pair = self._order[pos], 0, None, None
 
     def _inner_step(self, left: int) -> None:
         inner, lo = self._inner, self._lo
@@ -302,7 +312,7 @@ class HandoverPlanner:
                 # A: where this region's coverage ended, kept through the passes and any
                 # region skipped before a way in is found.
                 self._a, self._t_a = self._cur, len(self.log)
-                self._begin_crossing(self._prev + 1)
+                self._begin_crossing(self._into_pos + 1)
 
     def _emit(self, kind: EventKind, cell: int, source: int, target: int) -> None:
         ek, ec, es, et = self.log.buffers()
@@ -329,7 +339,7 @@ class HandoverPlanner:
         begins, the next pair is chosen, the region is given up) or exactly one event."""
         if self._pairs is None:
             if self._pass == 2:  # no visited cell borders the region: skip it
-                self._begin_crossing(self._into + 1)
+                self._begin_crossing(self._into_pos + 1)
                 return
             self._pairs = self._sorted_pairs()
             self._pair_i = 0

@@ -399,3 +399,16 @@ def test_a_is_where_the_regions_coverage_ended_after_a_failed_pass():
     # ... and the event before it is region 2's coverage, which ended on a
     assert m.region[log.target[h.t_a - 1]] != 3
     assert positions(run)[h.t_a] == h.a
+
+
+def test_regions_before_the_starts_are_covered_in_turn_not_by_the_sweep_up():
+    m = build_mosaic([Region((0, 0, .5, .5), 2), Region((0, .5, .5, 1), 2),
+                      Region((.5, .5, 1, 1), 2), Region((.5, 0, 1, .5), 2)])
+    start = int(m.offsets[2]) + 5
+    run = plan_handover(m, np.zeros(m.graph.n, bool), start)
+    assert [h.region for h in run.handovers] == [3, 0, 1]
+    # each region's first visits come in one block, in that order: nothing left to sweep up
+    owner = m.region[run.first_visits]
+    blocks = [int(owner[0])] + [int(r) for p, r in zip(owner, owner[1:]) if r != p]
+    assert blocks == [2, 3, 0, 1]
+    assert run.log.kind[-1] == EventKind.FINISH and run.visited.all()
