@@ -4,7 +4,7 @@
     sfc-viewer run SCENARIO [--curve C] [--iteration K] [--start S] [--json]
     sfc-viewer bench [--iterations 6,8,10] [--fractions 0,0.3] [--repeat 3]
     sfc-viewer iteration --side L --radius S
-    sfc-viewer refine SCENARIO [--max-iteration K] [--json]
+    sfc-viewer refine SCENARIO [--max-iteration K] [--strategy S] [--crossing C] [--json]
     sfc-viewer figure SCENARIO -o out.svg|out.png [--strategy S] [--numbers]
     sfc-viewer plot results.csv -o plot.png [--metric M] [--x fraction|count]
     sfc-viewer sweep --curve C,... --strategy S,... --iteration 5 --blocked 0:0.4:0.05
@@ -127,7 +127,8 @@ def _cmd_refine(args: argparse.Namespace) -> int:
     from sfc_core.scenario import ScenarioError, load_scenario
 
     try:
-        rows = refine(load_scenario(Path(args.scenario)), args.max_iteration)
+        rows = refine(load_scenario(Path(args.scenario)), args.max_iteration, args.strategy,
+                      args.crossing)
     except (ScenarioError, ValueError) as exc:
         message = str(exc)
         return _fail("--max-iteration" + message[len("max_iteration"):]
@@ -236,6 +237,10 @@ def build_parser() -> argparse.ArgumentParser:
     ref.add_argument("scenario")
     ref.add_argument("--max-iteration", type=int, default=None,
                      help="highest iteration to try (default: the curve's limit)")
+    ref.add_argument("--strategy", choices=list(STRATEGIES), default="paper",
+                     help="the next-waypoint rule of the runs in the table")
+    ref.add_argument("--crossing", choices=["unified", "handover"], default="unified",
+                     help="how a mosaic's runs cross between regions")
     ref.add_argument("--json", action="store_true")
 
     it = sub.add_parser("iteration", help="least iteration for a sensing radius (Eq. 1)")

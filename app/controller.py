@@ -864,6 +864,7 @@ class Controller(MosaicControls):
         with self.lock:
             layout, layers, start, strategy = (self._layout, self._layers, self._start,
                                                self._strategy)
+            crossing = self._crossing if layout.is_mosaic else "unified"
             if layout.is_mosaic:
                 regions = list(layout.mosaic.regions)
                 lo = min(r.iteration for r in regions)
@@ -876,13 +877,15 @@ class Controller(MosaicControls):
                 raise UserError(f"refine: max_iteration {k} is outside {lo}..{hi} ({where})")
             doc = self.scenario_json()
         try:
-            rows = [r.as_dict() for r in refine_table(parse_scenario(doc), k, strategy)]
+            rows = [r.as_dict() for r in refine_table(parse_scenario(doc), k, strategy,
+                                                      crossing)]
         except ValueError as e:  # ScenarioError is one too
             raise UserError(f"refine: {e}") from None
         best = refined_iteration(rows)
         with self.lock:
             if (self._layout is not layout or self._layers is not layers
-                    or self._start != start or self._strategy != strategy):
+                    or self._start != start or self._strategy != strategy
+                    or (layout.is_mosaic and self._crossing != crossing)):
                 raise UserError("refine: the map changed while refining; press Refine again")
             if layout.is_mosaic:
                 if best != [r.iteration for r in regions]:

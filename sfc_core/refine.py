@@ -49,10 +49,14 @@ def _start_at(cells_from: np.ndarray, start: int, cells_to: np.ndarray) -> int:
     return int(index_grid(cells_to)[y, x])
 
 
-def refine(scenario, max_iteration: int | None = None, strategy: str = "paper") -> list[RefineRow]:
-    """The table of iteration against sealed area, moves and coverage."""
+def refine(scenario, max_iteration: int | None = None, strategy: str = "paper",
+           crossing: str = "unified") -> list[RefineRow]:
+    """The table of iteration against sealed area, moves and coverage (``crossing``: how a
+    mosaic's runs cross between regions, as in ``runner.run_scenario``)."""
+    if crossing not in ("unified", "handover"):
+        raise ValueError(f"crossing: {crossing!r} must be unified or handover")
     if scenario.mosaic is not None:
-        return refine_mosaic(scenario, max_iteration, strategy)
+        return refine_mosaic(scenario, max_iteration, strategy, crossing)
     curve = get_curve(scenario.curve)
     top = curve.max_iteration if max_iteration is None else max_iteration
     if not scenario.iteration <= top <= curve.max_iteration:
@@ -77,8 +81,8 @@ def refine(scenario, max_iteration: int | None = None, strategy: str = "paper") 
     return rows
 
 
-def refine_mosaic(scenario, max_iteration: int | None = None,
-                  strategy: str = "paper") -> list[RefineRow]:
+def refine_mosaic(scenario, max_iteration: int | None = None, strategy: str = "paper",
+                  crossing: str = "unified") -> list[RefineRow]:
     """The paper's advice to raise the iteration locally: each step raises only the regions
     that hold sealed area (up to ``max_iteration`` or the curve's limit), with shapes
     re-rasterised and hand-given cells carried over by area, until the sealed area stops
@@ -109,7 +113,12 @@ def refine_mosaic(scenario, max_iteration: int | None = None,
             for lay, r in zip(layers, regions)])
         start = m.cell_at(*start_point)
         blocked[start] = False
-        planner = plan(m.graph, blocked, start, strategy)
+        if crossing == "handover":
+            from .handover import plan_handover
+
+            planner = plan_handover(m, blocked, start, strategy)
+        else:
+            planner = plan(m.graph, blocked, start, strategy)
         metrics = compute_metrics(planner, reachable=m.graph.reachable_count(start, blocked))
         rows.append(RefineRow(list(iterations), m.graph.n, metrics.sealed_area, metrics.moves,
                               metrics.coverage, metrics.reachable))

@@ -266,3 +266,28 @@ def test_random_clutter_on_a_mosaic_is_drawn_region_by_region(ctl: Controller) -
     # the same seed, the same map
     ctl.set_random(0.25, 0.5, 9)
     np.testing.assert_array_equal(ctl.snapshot().blocked, s.blocked)
+
+
+def test_refine_on_a_mosaic_follows_the_crossing(ctl: Controller, tmp_path) -> None:
+    import json
+    import subprocess
+    import sys
+
+    doc = tight_mosaic()
+    load(ctl, doc)
+    ctl.set_crossing("handover")
+    rows = ctl.refine(5)
+    sc = parse_scenario(msgspec.json.encode(doc))
+    assert rows == [r.as_dict() for r in refine(sc, 5, "paper", "handover")]
+    assert rows != [r.as_dict() for r in refine(sc, 5)]  # the moves differ, unified
+    with pytest.raises(ValueError, match="crossing: 'x' must be unified or handover"):
+        refine(sc, 5, "paper", "x")
+    # the CLI's refine takes --strategy and --crossing too
+    path = tmp_path / "tight_mosaic.json"
+    path.write_text(json.dumps(doc))
+    root = Path(__file__).resolve().parent.parent
+    out = subprocess.run([sys.executable, "-m", "app.cli", "refine", str(path), "--max-iteration",
+                          "5", "--crossing", "handover", "--json"], cwd=root,
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout) == rows
