@@ -38,7 +38,7 @@ import numpy as np
 
 from .grid import CellGraph
 from .mosaic import Mosaic
-from .planner import Event, EventKind, EventLog, OnlineEvasionPlanner
+from .planner import EventKind, EventLog, OnlineEvasionPlanner, Stepper, checked_truth
 from .routes import bfs_visited
 from .runner import graph_for
 from .strategies import strategy_code
@@ -62,7 +62,7 @@ class _Phase(IntEnum):
     DONE = 3
 
 
-class HandoverPlanner:
+class HandoverPlanner(Stepper):
     """The region-by-region run as a resumable stepper over a mosaic.
 
     ``blocked`` is the ground truth over the mosaic's waypoints, read only when the agent
@@ -75,13 +75,7 @@ class HandoverPlanner:
         strategy_code(strategy)  # a bad name fails here, not at the first region's start
         graph = mosaic.graph
         n = graph.n
-        if not 0 <= start < n:
-            raise ValueError(f"start: {start} is outside 0..{n - 1}")
-        blocked = np.asarray(blocked, dtype=bool)
-        if blocked.shape != (n,):
-            raise ValueError(f"blocked: expected {n} cells, got shape {blocked.shape}")
-        if blocked[start]:
-            raise ValueError(f"start: waypoint {start} is blocked")
+        blocked = checked_truth(n, blocked, start)
         self.mosaic = mosaic
         self.graph = graph
         self.start = int(start)
@@ -221,32 +215,6 @@ class HandoverPlanner:
                 self._inner_step(left)
         self.seconds += time.perf_counter() - t0
         return len(self.log) - begin
-
-    def step(self) -> Event | None:
-        """One move or one detection (or the final FINISH); None once finished."""
-        return self.log[-1] if self.advance(1) else None
-
-    def run_to_end(self, chunk: int = 1 << 16) -> None:
-        while not self.finished:
-            self.advance(min(chunk, max(1024, 2 * len(self.log))))
-
-    # -- results ---------------------------------------------------------------------------
-    @property
-    def path(self) -> np.ndarray:
-        """The waypoints the agent occupies, in order, start first, revisits included."""
-        moved = self.log.kind <= EventKind.VISIT
-        return np.concatenate([[self.start], self.log.cell[moved]]).astype(np.int32)
-
-    @property
-    def first_visits(self) -> np.ndarray:
-        new = self.log.kind == EventKind.VISIT
-        return np.concatenate([[self.start], self.log.cell[new]]).astype(np.int32)
-
-    @property
-    def detections(self) -> np.ndarray:
-        """(k, 2): each detected cell, in sensing order, and the cell it was sensed from."""
-        det = self.log.kind == EventKind.DETECT
-        return np.stack([self.log.cell[det], self.log.source[det]], axis=1)
 
     # -- the phases ------------------------------------------------------------------------
     def _start_region(self, r: int) -> None:

@@ -224,7 +224,62 @@ def _warm_up() -> None:
                      st, 4, *ev)
 
 
-class OnlineEvasionPlanner:
+class Stepper:
+    """What every planner's event log gives, for a planner with ``log``, ``start``,
+    ``finished`` and ``advance(max_events)`` (this one, and ``handover.HandoverPlanner``)."""
+
+    log: EventLog
+    start: int
+
+    @property
+    def finished(self) -> bool:
+        raise NotImplementedError
+
+    def advance(self, max_events: int) -> int:
+        raise NotImplementedError
+
+    def step(self) -> Event | None:
+        """One move or one detection (or the final FINISH); None once finished."""
+        return self.log[-1] if self.advance(1) else None
+
+    def run_to_end(self, chunk: int = 1 << 16) -> None:
+        while not self.finished:
+            self.advance(min(chunk, max(1024, 2 * len(self.log))))
+
+    # -- results ---------------------------------------------------------------------------
+    @property
+    def path(self) -> np.ndarray:
+        """The waypoints the agent occupies, in order, start first, revisits included."""
+        moved = self.log.kind <= EventKind.VISIT
+        return np.concatenate([[self.start], self.log.cell[moved]]).astype(np.int32)
+
+    @property
+    def first_visits(self) -> np.ndarray:
+        new = self.log.kind == EventKind.VISIT
+        return np.concatenate([[self.start], self.log.cell[new]]).astype(np.int32)
+
+    @property
+    def detections(self) -> np.ndarray:
+        """(k, 2): each detected cell, in sensing order, and the cell it was sensed from."""
+        det = self.log.kind == EventKind.DETECT
+        return np.stack([self.log.cell[det], self.log.source[det]], axis=1)
+
+
+
+def checked_truth(n: int, blocked: np.ndarray, start: int) -> np.ndarray:
+    """``blocked`` as a bool array over n waypoints, after the checks every planner makes
+    on its inputs (ValueError naming the field)."""
+    if not 0 <= start < n:
+        raise ValueError(f"start: {start} is outside 0..{n - 1}")
+    blocked = np.asarray(blocked, dtype=bool)
+    if blocked.shape != (n,):
+        raise ValueError(f"blocked: expected {n} cells, got shape {blocked.shape}")
+    if blocked[start]:
+        raise ValueError(f"start: waypoint {start} is blocked")
+    return blocked
+
+
+class OnlineEvasionPlanner(Stepper):
     """Algorithm 1 as a resumable stepper over any CellGraph.
 
     ``blocked`` is the ground truth, read only when the agent senses a cell; ``start`` is the
@@ -237,13 +292,7 @@ class OnlineEvasionPlanner:
         code = strategy_code(strategy)
         _warm_up()
         n = graph.n
-        if not 0 <= start < n:
-            raise ValueError(f"start: {start} is outside 0..{n - 1}")
-        blocked = np.asarray(blocked, dtype=bool)
-        if blocked.shape != (n,):
-            raise ValueError(f"blocked: expected {n} cells, got shape {blocked.shape}")
-        if blocked[start]:
-            raise ValueError(f"start: waypoint {start} is blocked")
+        blocked = checked_truth(n, blocked, start)
         self.graph = graph
         self.start = int(start)
         self.strategy = strategy
@@ -366,32 +415,6 @@ class OnlineEvasionPlanner:
         self.seconds += time.perf_counter() - t0
         self.log.size += got
         return got
-
-    def step(self) -> Event | None:
-        """One move or one detection (or the final FINISH); None once finished."""
-        return self.log[-1] if self.advance(1) else None
-
-    def run_to_end(self, chunk: int = 1 << 16) -> None:
-        while not self.finished:
-            self.advance(min(chunk, max(1024, 2 * len(self.log))))
-
-    # -- results ---------------------------------------------------------------------------
-    @property
-    def path(self) -> np.ndarray:
-        """The waypoints the agent occupies, in order, start first, revisits included."""
-        moved = self.log.kind <= EventKind.VISIT
-        return np.concatenate([[self.start], self.log.cell[moved]]).astype(np.int32)
-
-    @property
-    def first_visits(self) -> np.ndarray:
-        new = self.log.kind == EventKind.VISIT
-        return np.concatenate([[self.start], self.log.cell[new]]).astype(np.int32)
-
-    @property
-    def detections(self) -> np.ndarray:
-        """(k, 2): each detected cell, in sensing order, and the cell it was sensed from."""
-        det = self.log.kind == EventKind.DETECT
-        return np.stack([self.log.cell[det], self.log.source[det]], axis=1)
 
 
 def plan(graph: CellGraph, blocked: np.ndarray, start: int = 0,

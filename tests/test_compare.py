@@ -22,13 +22,6 @@ EXAMPLE1 = [22, 23, 24, 25, 49, 50, 55, 56, 59, 60, 61, 62, 63]
 EXAMPLE1_EVENTS = {"paper": 66, "ba-star": 79}  # moves 56 and 69
 
 
-@pytest.fixture
-def ctl(tmp_path) -> Controller:
-    c = Controller(autosave_path=tmp_path / "autosave.json")
-    yield c
-    c.close()
-
-
 # --------------------------------------------------------------------------- references
 
 
@@ -459,15 +452,6 @@ def test_run_json_has_both_runs(ctl: Controller) -> None:
 
 
 # --------------------------------------------------------------------------- server level
-
-
-@pytest.fixture
-def app(tmp_path):
-    from app.viewer import build_app
-
-    a = build_app("127.0.0.1", 0, None, tmp_path / "last.json", start_loop=False)
-    yield a
-    a.stop()
 
 
 def test_view_and_panel_show_both_runs(app) -> None:

@@ -25,13 +25,6 @@ STATIC = Path(__file__).resolve().parent.parent / "static_scenarios"
 EXAMPLE1 = [22, 23, 24, 25, 49, 50, 55, 56, 59, 60, 61, 62, 63]
 
 
-@pytest.fixture
-def ctl(tmp_path) -> Controller:
-    c = Controller(autosave_path=tmp_path / "autosave.json")
-    yield c
-    c.close()
-
-
 def scenario_bytes(**kw) -> bytes:
     base = {"name": "t", "curve": "hilbert", "iteration": 3, "start": 0, "obstacles": {}}
     base.update(kw)

@@ -23,13 +23,6 @@ STATIC = Path(__file__).resolve().parent.parent / "static_scenarios"
 TIGHT = msgspec.json.decode((STATIC / "tight_space.json").read_bytes())
 
 
-@pytest.fixture
-def ctl(tmp_path) -> Controller:
-    c = Controller(autosave_path=tmp_path / "autosave.json")
-    yield c
-    c.close()
-
-
 def tight_mosaic(iterations=(2, 2, 2, 2), own: bool = False) -> dict:
     """tight_space's walls over four quadrants: at iteration 2 per quadrant (the 8 x 8
     resolution of the lattice scenario at iteration 3) the pocket is sealed."""
@@ -166,15 +159,6 @@ def test_block_mean_on_a_mosaic_layout() -> None:
     layers = MapLayers((), np.zeros_like(grid, bool), grid.astype(np.int8)).on_blocks(
         lay, np.zeros(lay.n, bool))
     assert (layers.hand[16:24, 24:32] == 1).all()  # at least half: the whole cell
-
-
-@pytest.fixture
-def app(tmp_path):
-    from app.viewer import build_app
-
-    a = build_app("127.0.0.1", 0, None, tmp_path / "last.json", start_loop=False)
-    yield a
-    a.stop()
 
 
 def test_panel_refine_on_a_mosaic(app) -> None:

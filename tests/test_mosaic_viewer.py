@@ -18,13 +18,6 @@ from sfc_core.scenario import load_scenario, parse_scenario
 STATIC = Path(__file__).resolve().parent.parent / "static_scenarios"
 
 
-@pytest.fixture
-def ctl(tmp_path) -> Controller:
-    c = Controller(autosave_path=tmp_path / "autosave.json")
-    yield c
-    c.close()
-
-
 def blocked_area(snap) -> float:
     size = snap.cell_block / snap.side
     return float((size[snap.blocked] ** 2).sum())

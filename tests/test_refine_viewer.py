@@ -16,13 +16,6 @@ from sfc_core.scenario import load_scenario, parse_scenario
 from sfc_core.sensing import half_diagonal, min_iteration, paper_iteration
 
 
-@pytest.fixture
-def ctl(tmp_path) -> Controller:
-    c = Controller(autosave_path=tmp_path / "autosave.json")
-    yield c
-    c.close()
-
-
 # --------------------------------------------------------------------------- refine
 
 
@@ -133,15 +126,6 @@ def test_bad_sensing_inputs_are_user_errors_naming_the_field(ctl, side, radius, 
 
 
 # --------------------------------------------------------------------------- server level
-
-
-@pytest.fixture
-def app(tmp_path):
-    from app.viewer import build_app
-
-    a = build_app("127.0.0.1", 0, None, tmp_path / "last.json", start_loop=False)
-    yield a
-    a.stop()
 
 
 def test_panel_refine_shows_the_table_and_switches(app) -> None:
