@@ -78,8 +78,11 @@ def _mosaic_bench(k: int, repeat: int) -> dict:
     quadrant = lattice_graph(get_curve("hilbert").build(k))
     from .handover import plan_handover
 
-    mosaic_s, _ = _best(lambda: plan(m.graph, blocked), repeat)
-    alone_s, _ = _best(lambda: plan(quadrant, blocked[: quadrant.n]), repeat)
+    # Interleaved, so a slow spell of the machine weighs on both alike; the best of each.
+    mosaic_s = alone_s = float("inf")
+    for _ in range(repeat):
+        mosaic_s = min(mosaic_s, _best(lambda: plan(m.graph, blocked), 1)[0])
+        alone_s = min(alone_s, _best(lambda: plan(quadrant, blocked[: quadrant.n]), 1)[0])
     handover_s, run = _best(lambda: plan_handover(m, blocked), repeat)
     return {"quadrant_iteration": k, "cells": m.graph.n, "mosaic_seconds": round(mosaic_s, 5),
             "quadrant_alone_seconds": round(alone_s, 5), "ratio": round(mosaic_s / alone_s, 3),

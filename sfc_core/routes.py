@@ -37,6 +37,10 @@ def route_to_sense(ptr, idx, visits, c, p, route, seen, stamp, parent, dist, que
     for k in range(ptr[p], ptr[p + 1]):
         if idx[k] == c:
             return 0
+    # p's neighbours carry -stamp until discovered, so spotting one costs O(1), not O(deg p):
+    # a coarse mosaic cell can border a hundred fine ones.
+    for k in range(ptr[p], ptr[p + 1]):
+        seen[idx[k]] = -stamp
     seen[c] = stamp
     dist[c] = 0
     head, tail = 0, 1
@@ -52,18 +56,15 @@ def route_to_sense(ptr, idx, visits, c, p, route, seen, stamp, parent, dist, que
             w = idx[k]
             if visits[w] == 0 or seen[w] == stamp:
                 continue
+            next_to_p = seen[w] == -stamp
             seen[w] = stamp
             parent[w] = u
             dist[w] = du + 1
             queue[tail] = w
             tail += 1
-            if best_d < 0 or du + 1 == best_d:
-                for j in range(ptr[p], ptr[p + 1]):
-                    if idx[j] == w:
-                        if best < 0 or w < best:
-                            best = w
-                            best_d = du + 1
-                        break
+            if next_to_p and (best_d < 0 or du + 1 == best_d) and (best < 0 or w < best):
+                best = w
+                best_d = du + 1
     return walk_back(best, best_d, parent, route)
 
 
