@@ -210,6 +210,7 @@ class Snapshot:
     # t_a, t_b, t_c): the waypoints, and the event counts at which the agent stood on A
     # (the crossing began), stood on B (about to sense C) and had moved onto C.
     handovers: tuple = ()
+    sweep_from: int | None = None  # the event count the handover's closing sweep-up began at
 
 
 # --------------------------------------------------------------------------- refine
@@ -1154,8 +1155,10 @@ class Controller(MosaicControls):
                 "finished": run.finished,
             }
             cells = run.layout.cells
+            fields = self._handover_fields(run)
             handovers = [dict(zip(("region", "a", "b", "c", "t_a", "t_b", "t_c"), h))
-                         for h in self._handover_fields(run)["handovers"]]
+                         for h in fields["handovers"]]
+            sweep_from = fields["sweep_from"]
             init = run.init_mask
             edits = list(run.edits)
         det = kinds == _DETECT
@@ -1183,6 +1186,8 @@ class Controller(MosaicControls):
         }
         if handovers:
             doc["handovers"] = handovers
+        if sweep_from is not None:
+            doc["sweep_from"] = sweep_from
         if compare is not None:
             doc["compare"] = compare
         return msgspec.json.encode(doc)

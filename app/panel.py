@@ -343,7 +343,9 @@ class Panel(GuardedCallbacks):
         crossing = getattr(snap, "crossing", "unified")
         handovers = getattr(snap, "handovers", ())
         crossed = sum(1 for h in handovers if snap.t >= h[6])
-        key = (regions, crossing, crossed, len(handovers))
+        sweep = getattr(snap, "sweep_from", None)
+        sweeping = sweep is not None and snap.t > sweep
+        key = (regions, crossing, crossed, len(handovers), sweeping)
         if key == self._regions_key:
             return
         self._regions_key = key
@@ -373,6 +375,9 @@ class Panel(GuardedCallbacks):
             text += (f"  \n**handover** crossing: {crossed} of {len(handovers)} handovers "
                      "so far (A ends a region, B on its border, C the next region's first "
                      "cell)")
+            if sweeping:
+                text += (f"; since step {sweep:,} the closing sweep-up (Algorithm 1 over the "
+                         "whole mosaic) picks up what the region order could not reach")
         self.regions_md.content = text
 
     # ---------------------------------------------------------------- actions

@@ -93,7 +93,8 @@ class MosaicControls:
     def _handover_fields(run: _Run) -> dict:
         return {"crossing": run.crossing,
                 "handovers": tuple((h.region, h.a, h.b, h.c, h.t_a, h.t_b, h.t_c)
-                                   for h in run.handovers)}
+                                   for h in run.handovers),
+                "sweep_from": run.sweep_from}
 
     def regions(self) -> list[dict]:
         """The mosaic's regions (rect, iteration, curve, cells), [] on a single lattice."""

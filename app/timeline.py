@@ -288,6 +288,11 @@ class _Run:
         """The handover crossing's A -> B -> C records so far ([] for the unified one)."""
         return list(getattr(self.planner, "handovers", ()))
 
+    @property
+    def sweep_from(self) -> int | None:
+        """The handover crossing's event count at which its closing sweep-up began."""
+        return getattr(self.planner, "sweep_from", None)
+
     # -- growing buffers ------------------------------------------------------------------
     def _new_path_buffer(self, cap: int, keep: int | None) -> None:
         buf = np.empty(max(cap, 16), np.int32)

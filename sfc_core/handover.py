@@ -86,6 +86,9 @@ class HandoverPlanner(Stepper):
         self._detected = np.zeros(n, np.bool_)
         self.log = EventLog()
         self.handovers: list[Handover] = []
+        # len(log) when the closing pass of Algorithm 1 over the whole mosaic began (None
+        # before); what it adds are the cells the region-by-region order could not reach.
+        self.sweep_from: int | None = None
         self.seconds = 0.0  # wall time spent inside advance
         self._cur = int(start)
         self._moves = 0
@@ -225,6 +228,7 @@ class HandoverPlanner(Stepper):
         self._prev = r
 
     def _start_sweep(self) -> None:
+        self.sweep_from = len(self.log)
         self._start_inner(self.graph, 0, self.graph.n, "paper")
         self._phase = _Phase.SWEEP
 

@@ -60,6 +60,7 @@ class RunResult:
             out["handovers"] = [{"region": h.region, "a": int(h.a), "b": int(h.b),
                                  "c": int(h.c), "t_a": h.t_a, "t_b": h.t_b, "t_c": h.t_c}
                                 for h in handovers]
+            out["sweep_from"] = self.planner.sweep_from
         return out
 
     def summary(self) -> str:
@@ -78,6 +79,9 @@ class RunResult:
         for h in getattr(self.planner, "handovers", ()):
             lines.append(f"  into region {h.region}: A {h.a} -> B {h.b} -> C {h.c} "
                          f"(events {h.t_a}..{h.t_c})")
+        sweep = getattr(self.planner, "sweep_from", None)
+        if sweep is not None and sweep < len(self.planner.log) - 1:
+            lines.append(f"  the sweep-up from event {sweep} picks up the rest")
         return "\n".join(lines)
 
 

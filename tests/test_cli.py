@@ -114,10 +114,12 @@ def test_run_a_mosaic_with_the_handover_crossing_lists_its_handovers():
     assert "moves 421, distinct cells 287" in r.stdout
     into = [line.split(":")[0].strip() for line in lines if line.strip().startswith("into")]
     assert into == ["into region 1", "into region 3"]  # region 2 is left to the sweep-up
+    assert any(line.strip().startswith("the sweep-up from event") for line in lines)
     j = cli("run", "static_scenarios/nonuniform_mosaic.json", "--crossing", "handover", "--json")
     doc = json.loads(j.stdout)
     hs = doc["handovers"]
     assert [h["region"] for h in hs] == [1, 3]
+    assert doc["sweep_from"] > hs[-1]["t_c"]
     for h in hs:
         assert h["t_a"] <= h["t_b"] < h["t_c"]
         assert doc["path"].count(h["c"]) >= 1

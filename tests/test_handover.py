@@ -412,3 +412,16 @@ def test_regions_before_the_starts_are_covered_in_turn_not_by_the_sweep_up():
     blocks = [int(owner[0])] + [int(r) for p, r in zip(owner, owner[1:]) if r != p]
     assert blocks == [2, 3, 0, 1]
     assert run.log.kind[-1] == EventKind.FINISH and run.visited.all()
+    assert run.sweep_from == len(run.log) - 1  # the sweep-up had nothing left but FINISH
+
+
+def test_the_sweep_up_covers_the_region_the_order_skipped():
+    sc = load_scenario(STATIC / "nonuniform_mosaic.json")
+    m = sc.mosaic
+    run = plan_handover(m, sc.blocked_mask(), 0)
+    assert [h.region for h in run.handovers] == [1, 3]  # region 2 has no way in from 1
+    t = run.sweep_from
+    assert t is not None and t > run.handovers[-1].t_c
+    visits = run.log.kind == EventKind.VISIT
+    first_in_2 = np.flatnonzero(visits & (m.region[run.log.cell] == 2))
+    assert first_in_2.size and first_in_2.min() >= t

@@ -233,6 +233,8 @@ def test_handover_crossing_runs_on_the_timeline_and_marks_abc_as_reached(tmp_pat
         assert set(view.handover_nodes) == {(j, k) for j in range(2)
                                             for k in ("A", "B", "C", "BC")}
         assert "2 of 2 handovers" in panel.regions_md.content
+        assert s.sweep_from is not None and s.sweep_from > s.handovers[-1][6]
+        assert f"since step {s.sweep_from:,} the closing sweep-up" in panel.regions_md.content
         # scrub to the first handover: A and B reached, C not yet
         first = h.handovers[0]
         c.scrub(first.t_b)
@@ -258,6 +260,7 @@ def test_handover_crossing_runs_on_the_timeline_and_marks_abc_as_reached(tmp_pat
         # the run JSON records the crossing and its handovers
         doc = msgspec.json.decode(c.run_json())
         assert doc["crossing"] == "handover" and doc["handovers"][0]["region"] == 1
+        assert doc["sweep_from"] == c.snapshot().sweep_from
         assert [hh["c"] for hh in doc["handovers"]] == [hh[3] for hh in s.handovers]
         # back to unified: a fresh run of Algorithm 1 on the whole mosaic
         c.set_crossing("unified")
