@@ -905,7 +905,11 @@ class Controller(MosaicControls):
         curve: ``least`` = ``min_iteration`` (base 3 for peano), ``paper`` = the printed form
         ``paper_iteration(L, s)`` (None where its log is undefined), their cells'
         half-diagonals, and ``iteration``: ``least`` clamped to the curve's range
-        (``clamped`` says whether it had to be).  UserError names the field."""
+        (``clamped`` says whether it had to be).  On a mosaic, L is the whole square's side
+        and ``regions`` gives each region's own answer for its side (L times its share):
+        ``least``, ``iteration`` (clamped), ``current`` and ``suggested``, the higher of
+        ``iteration`` and ``current`` (a region searched more finely than the sensor needs
+        stays so).  UserError names the field."""
         L = positive_number(side, "region side L")
         s = positive_number(radius, "sensing radius s")
         if not L / s <= 1e250:  # beyond, base^k overflows a float
@@ -913,11 +917,20 @@ class Controller(MosaicControls):
                             "(L / s beyond 1e250)")
         with self.lock:
             name = self._layout.curve
+            regions = list(self._layout.mosaic.regions) if self._layout.is_mosaic else []
         curve = get_curve(name)
         least = min_iteration(L, s, base=curve.base)
         paper = paper_iteration(L, s)
         it = min(max(least, curve.min_iteration), curve.max_iteration)
+        per_region = []
+        for i, r in enumerate(regions):
+            c = get_curve(r.curve)
+            k = min_iteration(L * r.size, s, base=c.base)
+            k_it = min(max(k, c.min_iteration), c.max_iteration)
+            per_region.append({"region": i, "side": L * r.size, "least": k, "iteration": k_it,
+                               "current": r.iteration, "suggested": max(k_it, r.iteration)})
         return {
+            **({"regions": per_region} if regions else {}),
             "side": L, "radius": s, "curve": name, "base": curve.base,
             "least": least, "half_diagonal": half_diagonal(L, least, curve.base),
             "paper": paper,
@@ -928,12 +941,24 @@ class Controller(MosaicControls):
 
     @guarded("sensing")
     def use_suggested_iteration(self, side: float, radius: float) -> dict:
-        """Switch to ``suggest_iteration(side, radius)["iteration"]``; returns the
-        suggestion (its ``clamped`` says whether the least iteration was out of range)."""
+        """Switch to ``suggest_iteration(side, radius)["iteration"]`` (on a mosaic, every
+        region to its ``suggested`` iteration: raised where it is coarser than the sensor
+        needs); returns the suggestion (its ``clamped`` says whether the least iteration
+        was out of range)."""
         with self.lock:
             info = self.suggest_iteration(side, radius)
-            self.set_iteration(info["iteration"])
+            if "regions" in info:
+                self._raise_regions([r["suggested"] for r in info["regions"]])
+            else:
+                self.set_iteration(info["iteration"])
         return info
+
+    @public("sensing")
+    def _raise_regions(self, iterations: list[int]) -> None:
+        regions = list(self._layout.mosaic.regions)
+        if iterations != [r.iteration for r in regions]:
+            self._set_regions([Region(r.rect, k, r.curve)
+                               for r, k in zip(regions, iterations)], "sensing")
 
     @public("curve")
     def set_curve(self, name: str) -> None:

@@ -488,7 +488,16 @@ class Panel(GuardedCallbacks):
             text += (f"  \n*They differ: at {paper} a cell's half-diagonal is {hd:.4g} "
                      f"{'>' if hd > s else '≤'} s" +
                      (", too coarse to see it whole.*" if hd > s else ".*"))
-        if info["clamped"]:
+        regions = info.get("regions")
+        if regions:  # a mosaic: each region for its own side
+            least = "/".join(str(r["least"]) for r in regions)
+            now = "/".join(str(r["current"]) for r in regions)
+            then = "/".join(str(r["suggested"]) for r in regions)
+            text += (f"  \nOn this mosaic each region's side is L times its share: least "
+                     f"iterations {least} (now {now}).  Use suggested iteration "
+                     + (f"raises them to **{then}**." if then != now else
+                        "changes nothing: every region is fine enough."))
+        elif info["clamped"]:
             text += (f"  \n*{info['curve']} runs {info['min_iteration']}.."
                      f"{info['max_iteration']}: Use suggested iteration takes "
                      f"{info['iteration']}.*")
@@ -498,7 +507,7 @@ class Panel(GuardedCallbacks):
         self._apply_sensing()
         info = self.controller.use_suggested_iteration(self.sense_side.value,
                                                        self.sense_radius.value)
-        if info["clamped"]:
+        if info["clamped"] and "regions" not in info:
             self._notify(client, "Use suggested iteration",
                          f"the least iteration {info['least']} is outside {info['curve']}'s "
                          f"{info['min_iteration']}..{info['max_iteration']}; using "

@@ -353,3 +353,22 @@ def test_panel_compare_on_a_mosaic_offers_the_crossing(tmp_path) -> None:
         np.testing.assert_allclose(view._centres_b[:, :2], view._centres[:, :2], atol=1e-5)
     finally:
         app.stop()
+
+
+def test_sensing_on_a_mosaic_raises_the_regions_too_coarse_for_the_sensor(app) -> None:
+    c, panel = app.controller, app.panel
+    c.load_static("nonuniform_mosaic")  # iterations 4, 2, 1, 3 in quadrants of side L/2
+    info = c.suggest_iteration(16.0, 1.0)
+    # a quadrant has side 8: 8 / (2^k sqrt 2) <= 1 needs k = 3
+    assert [r["least"] for r in info["regions"]] == [3, 3, 3, 3]
+    assert [r["suggested"] for r in info["regions"]] == [4, 3, 3, 3]
+    panel.sense_side.value, panel.sense_radius.value = 16.0, 1.0
+    panel._apply_sensing()
+    assert "least iterations 3/3/3/3 (now 4/2/1/3)" in panel.sense_md.content
+    assert "raises them to **4/3/3/3**" in panel.sense_md.content
+    c.use_suggested_iteration(16.0, 1.0)
+    assert [r[4] for r in c.snapshot().regions] == [4, 3, 3, 3]  # region 0 stays finer
+    panel._apply_sensing()
+    assert "changes nothing" in panel.sense_md.content
+    with pytest.raises(UserError, match="sensing radius s"):
+        c.use_suggested_iteration(16.0, -1.0)
