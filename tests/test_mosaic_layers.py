@@ -275,3 +275,29 @@ def test_refine_on_a_mosaic_follows_the_crossing(ctl: Controller, tmp_path) -> N
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert json.loads(out.stdout) == rows
+
+
+def test_a_mosaic_with_region_shapes_survives_the_autosave(tmp_path) -> None:
+    path = tmp_path / "autosave.json"
+    c = Controller(autosave_path=path)
+    try:
+        load(c, tight_mosaic(own=True))  # the walls as the upper-right quadrant's own
+        c.split_region(2)
+        c.toggle_cell(5, 1)  # a hand cell too
+        before = c.snapshot()
+        c.flush_autosave()
+    finally:
+        c.close()
+    d = Controller(autosave_path=path)
+    try:
+        s = d.snapshot()
+        assert s.regions == before.regions
+        np.testing.assert_array_equal(s.blocked, before.blocked)
+        # the walls came back as shapes of the four sub-regions, so merging re-rasterises
+        sc = parse_scenario(d.scenario_json())
+        assert [bool(r.obstacles.shapes) for r in sc.spec.regions] == [
+            False, False, True, True, True, True, False]
+        d.merge_region(2)
+        assert d.snapshot().metrics["sealed_area"] == pytest.approx(9 / 64)
+    finally:
+        d.close()
