@@ -95,7 +95,8 @@ from sfc_core.strategies import STRATEGIES
 
 from .autosave import Autosaver, default_autosave_path, read_autosave
 from .inputs import UserError, coord, guarded, integer, number, positive_number, public
-from .regions import CROSSINGS, MosaicControls, check_mosaic_side
+from .regions import (CROSSINGS, MAX_MOSAIC_SIDE, MosaicControls, check_mosaic_size,
+                      region_iteration_cap)
 from .timeline import (  # noqa: F401  (_layout is also the tests')
     DEFAULT_STRATEGY, LOG_LINES, _Layout, _layout, _nearest_iteration, _Run, _RunView,
     mosaic_layout,
@@ -267,6 +268,7 @@ class Controller(MosaicControls):
         self.autosave_path = Path(autosave_path) if autosave and autosave_path else None
 
         sc: Scenario | None = None
+        from_autosave = False
         if scenario is not None:
             if isinstance(scenario, Scenario):
                 sc = scenario
@@ -282,13 +284,25 @@ class Controller(MosaicControls):
             if data is not None:
                 try:
                     sc = parse_scenario(data, self.autosave_path.parent)
+                    from_autosave = True
                 except Exception as e:  # any damage at all: warn and start afresh
                     msg = f"autosave: ignored the corrupt file {str(self.autosave_path)!r} ({e})"
                     log.warning(msg)
                     self.startup_warnings.append(msg)
         if sc is None:
             sc = self._default_scenario()
-        self._install(sc)
+        try:
+            self._install(sc)
+        except UserError as e:
+            if not from_autosave:
+                raise
+            # A map this version will not draw (say, written before a limit came in): the
+            # viewer must start all the same; the file stays as it is until the next edit.
+            msg = (f"autosave: ignored {str(self.autosave_path)!r}, which the viewer cannot "
+                   f"show ({e})")
+            log.warning(msg)
+            self.startup_warnings.append(msg)
+            self._install(self._default_scenario())
         self._warnings = tuple(self.startup_warnings) + self._warnings
         self._autosaver = (
             Autosaver(self.autosave_path, self._autosave_bytes) if self.autosave_path else None
@@ -355,8 +369,8 @@ class Controller(MosaicControls):
     def _install(self, sc: Scenario) -> None:
         """Make ``sc`` the scenario (all computed before anything is replaced)."""
         if sc.mosaic is not None:
+            check_mosaic_size(sc.mosaic.regions, "scenario")
             try:
-                check_mosaic_side(sc.mosaic, "scenario")
                 layout = mosaic_layout(sc.mosaic)
             except ValueError as e:  # `sfc-viewer run` plans it; the viewer cannot draw it
                 raise UserError(f"scenario: {e}; the viewer draws a mosaic on one lattice "
@@ -612,10 +626,11 @@ class Controller(MosaicControls):
 
     def _metrics(self, t: int, visits, detected, blocked, run: _Run | None = None) -> dict:
         run = self._run if run is None else run
-        reach = run.reachable(run.stamp_at(t), blocked)
+        stamp = run.stamp_at(t)
         view = _RunView(run.layout.graph, blocked, run.start, visits > 0, detected,
                         run.moves_at(t), run.planner.seconds)
-        m = compute_metrics(view, reachable=reach)
+        m = compute_metrics(view, reachable=run.reachable(stamp, blocked),
+                            sealed=run.sealed_area(stamp, blocked))
         length, turns = run.length_turns(1 + run.moves_at(t))
         out = dataclasses.replace(m, length=length, turns=turns).as_dict()
         out["events"] = t
@@ -879,7 +894,7 @@ class Controller(MosaicControls):
             doc = self.scenario_json()
         try:
             rows = [r.as_dict() for r in refine_table(parse_scenario(doc), k, strategy,
-                                                      crossing)]
+                                                      crossing, MAX_MOSAIC_SIDE)]
         except ValueError as e:  # ScenarioError is one too
             raise UserError(f"refine: {e}") from None
         best = refined_iteration(rows)
@@ -926,9 +941,11 @@ class Controller(MosaicControls):
         for i, r in enumerate(regions):
             c = get_curve(r.curve)
             k = min_iteration(L * r.size, s, base=c.base)
-            k_it = min(max(k, c.min_iteration), c.max_iteration)
+            # the curve's range, and the finest lattice the viewer draws
+            k_it = min(max(k, c.min_iteration), region_iteration_cap(r))
             per_region.append({"region": i, "side": L * r.size, "least": k, "iteration": k_it,
-                               "current": r.iteration, "suggested": max(k_it, r.iteration)})
+                               "current": r.iteration, "suggested": max(k_it, r.iteration),
+                               "capped": k_it < k})
         return {
             **({"regions": per_region} if regions else {}),
             "side": L, "radius": s, "curve": name, "base": curve.base,
@@ -1180,10 +1197,7 @@ class Controller(MosaicControls):
                 "finished": run.finished,
             }
             cells = run.layout.cells
-            fields = self._handover_fields(run)
-            handovers = [dict(zip(("region", "a", "b", "c", "t_a", "t_b", "t_c"), h))
-                         for h in fields["handovers"]]
-            sweep_from = fields["sweep_from"]
+            handover = self._handover_json(run)
             init = run.init_mask
             edits = list(run.edits)
         det = kinds == _DETECT
@@ -1209,10 +1223,7 @@ class Controller(MosaicControls):
             ],
             "metrics": metrics,
         }
-        if handovers:
-            doc["handovers"] = handovers
-        if sweep_from is not None:
-            doc["sweep_from"] = sweep_from
+        doc.update(handover)
         if compare is not None:
             doc["compare"] = compare
         return msgspec.json.encode(doc)
@@ -1233,6 +1244,7 @@ class Controller(MosaicControls):
             "side": rb.layout.side,
             "strategy": rb.strategy,
             **({"crossing": rb.crossing} if rb.layout.is_mosaic else {}),
+            **self._handover_json(rb),
             "start": rb.start,
             "cursor": min(self._t, total),
             "finished": rb.finished,

@@ -23,7 +23,7 @@ from sfc_core.strategies import DESCRIPTIONS, STRATEGIES
 
 from .callbacks import GuardedCallbacks
 from .controller import Mode, UserError, refined_iteration
-from .regions import CROSSINGS
+from .regions import CROSSINGS, MAX_MOSAIC_SIDE
 from .experiments_panel import build_experiments_tab
 from .view import SceneView, encode_rgba_png, legend_html
 
@@ -497,6 +497,10 @@ class Panel(GuardedCallbacks):
                      f"iterations {least} (now {now}).  Use suggested iteration "
                      + (f"raises them to **{then}**." if then != now else
                         "changes nothing: every region is fine enough."))
+            if any(r["capped"] for r in regions):
+                text += ("  \n*Some regions stop short: the viewer draws a mosaic on at "
+                         f"most a {MAX_MOSAIC_SIDE}×{MAX_MOSAIC_SIDE} lattice (or the curve "
+                         "ends).*")
         elif info["clamped"]:
             text += (f"  \n*{info['curve']} runs {info['min_iteration']}.."
                      f"{info['max_iteration']}: Use suggested iteration takes "

@@ -22,7 +22,7 @@ from typing import Any
 import msgspec
 import numpy as np
 
-from sfc_core.curves import check_iteration, curve_cells
+from sfc_core.curves import check_iteration, curve_cells, get_curve
 from sfc_core.layers import MapLayers
 from sfc_core.mosaic import Region, build_mosaic, rect_within, rects_overlap
 from sfc_core.obstacles import random_mask
@@ -34,14 +34,34 @@ CROSSINGS = ("unified", "handover")  # a mosaic's crossing between regions
 # The viewer draws a mosaic on its finest lattice (a texture, and per-cell grids of it), so
 # that lattice is capped: 2048 x 2048 is an iteration-10 quadrant.
 MAX_MOSAIC_SIDE = 2048
+MAX_MOSAIC_CELLS = 1_100_000  # about an iteration-10 lattice, the most the viewer runs
 
 
-def check_mosaic_side(mosaic, action: str) -> None:
-    if mosaic.side > MAX_MOSAIC_SIDE:
+def check_mosaic_size(regions, action: str) -> None:
+    """UserError unless the viewer can draw and run a mosaic of these regions: its finest
+    lattice at most MAX_MOSAIC_SIDE a side, at most MAX_MOSAIC_CELLS cells (told from the
+    regions alone, before anything is built)."""
+    cells = sum(get_curve(r.curve).side(r.iteration) ** 2 for r in regions)
+    side = max(round(get_curve(r.curve).side(r.iteration) / r.size) for r in regions)
+    if side > MAX_MOSAIC_SIDE:
         raise UserError(
-            f"{action}: regions: the smallest cell would be 1/{mosaic.side} of the square; "
+            f"{action}: regions: the smallest cell would be 1/{side} of the square; "
             f"the viewer draws mosaics up to a {MAX_MOSAIC_SIDE}x{MAX_MOSAIC_SIDE} finest "
             "lattice (lower that region's iteration)")
+    if cells > MAX_MOSAIC_CELLS:
+        raise UserError(
+            f"{action}: regions: {cells:,} cells; the viewer runs mosaics of up to "
+            f"{MAX_MOSAIC_CELLS:,} (lower some region's iteration)")
+
+
+def region_iteration_cap(region: Region) -> int:
+    """The highest iteration the viewer can draw ``region`` at: its curve's limit, or where
+    its cells would get smaller than 1/MAX_MOSAIC_SIDE of the square."""
+    curve = get_curve(region.curve)
+    k = curve.min_iteration
+    while k < curve.max_iteration and curve.side(k + 1) <= MAX_MOSAIC_SIDE * region.size + 1e-9:
+        k += 1
+    return k
 
 
 class MosaicControls:
@@ -96,6 +116,15 @@ class MosaicControls:
                                    for h in run.handovers),
                 "sweep_from": run.sweep_from}
 
+    def _handover_json(self, run: _Run) -> dict:
+        """A handover run's handovers and sweep-up start for the run JSON ({} otherwise)."""
+        if run.crossing != "handover":
+            return {}
+        fields = self._handover_fields(run)
+        keys = ("region", "a", "b", "c", "t_a", "t_b", "t_c")
+        return {"handovers": [dict(zip(keys, h)) for h in fields["handovers"]],
+                "sweep_from": fields["sweep_from"]}
+
     def regions(self) -> list[dict]:
         """The mosaic's regions (rect, iteration, curve, cells), [] on a single lattice."""
         with self.lock:
@@ -122,11 +151,11 @@ class MosaicControls:
     def _set_regions(self, regions: list[Region], action: str) -> None:
         """Make ``regions`` the mosaic: the map carried over by area (a new cell is blocked
         when at least half of its area was), the start kept on its place."""
+        check_mosaic_size(regions, action)
         try:
             mosaic = build_mosaic(regions)
         except ValueError as e:
             raise UserError(f"{action}: {e}") from None
-        check_mosaic_side(mosaic, action)
         try:
             new = mosaic_layout(mosaic)
         except ValueError as e:

@@ -18,7 +18,7 @@ import numpy as np
 
 from sfc_core.curves import curve_cells, get_curve
 from sfc_core.grid import CellGraph, index_grid
-from sfc_core.metrics import count_turns, path_length
+from sfc_core.metrics import count_turns, path_length, sealed_area
 from sfc_core.planner import EventKind, OnlineEvasionPlanner
 from sfc_core.runner import graph_for
 
@@ -266,7 +266,7 @@ class _Run:
         self.edits: list[_Edit] = []
         self.planner = self._new_planner()
         self._masks: dict[int, np.ndarray] = {}  # stamp -> mask, small cache
-        self._reach: dict[int, int] = {}  # stamp -> reachable count
+        self._reach: dict[int, tuple[int, float]] = {}  # stamp -> (reachable, sealed area)
         self._new_path_buffer(1024, None)
         self._moves_cum = np.zeros(1024, np.int64)  # moves after event i
         self._visits_cum = np.zeros(1024, np.int64)  # first visits after event i
@@ -389,10 +389,23 @@ class _Run:
         return self._masks[stamp]
 
     def reachable(self, stamp: int, mask: np.ndarray) -> int:
+        """How many free cells the start reaches under ground truth ``stamp``."""
+        return self._reach_of(stamp, mask)[0]
+
+    def sealed_area(self, stamp: int, mask: np.ndarray) -> float:
+        """``sfc_core.metrics.sealed_area`` under ground truth ``stamp``."""
+        return self._reach_of(stamp, mask)[1]
+
+    def _reach_of(self, stamp: int, mask: np.ndarray) -> tuple[int, float]:
+        # One search per ground truth, not per frame: on a mosaic of a million cells it
+        # takes tens of milliseconds.
         if stamp not in self._reach:
             if len(self._reach) > 64:
                 self._reach.clear()
-            self._reach[stamp] = self.layout.graph.reachable_count(self.start, mask)
+            graph = self.layout.graph
+            reached = graph.reachable_mask(self.start, mask)
+            count = int(reached.sum())
+            self._reach[stamp] = (count, sealed_area(graph, mask, self.start, count, reached))
         return self._reach[stamp]
 
     def record_edit(self, t: int, new_mask: np.ndarray) -> None:

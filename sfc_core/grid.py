@@ -21,12 +21,12 @@ import numpy as np
 
 
 @nb.njit(cache=True)
-def _reach_count(ptr, idx, blocked, start):
-    """Free cells connected to ``start`` through free cells: a BFS over the CSR arrays."""
+def _reach(ptr, idx, blocked, start, seen):
+    """Free cells connected to ``start`` through free cells, marked in ``seen``: a BFS over
+    the CSR arrays; returns their number."""
     n = len(ptr) - 1
     if blocked[start]:
         return 0
-    seen = np.zeros(n, np.bool_)
     queue = np.empty(n, np.int32)
     seen[start] = True
     queue[0] = start
@@ -104,8 +104,14 @@ class CellGraph:
         """``reachable(start, blocked).sum()`` without building a graph: the viewer needs it
         live at every edit, and igraph takes about a second at iteration 10.  The tests hold
         it to the igraph answer."""
-        return int(_reach_count(self.nbr_ptr, self.nbr_idx, np.asarray(blocked, np.bool_),
-                                int(start)))
+        return int(self.reachable_mask(start, blocked).sum())
+
+    def reachable_mask(self, start: int, blocked: np.ndarray) -> np.ndarray:
+        """``reachable(start, blocked)`` by a numba BFS over the CSR arrays, for the live
+        metrics (igraph's graph alone takes seconds to build at a million cells)."""
+        seen = np.zeros(self.n, np.bool_)
+        _reach(self.nbr_ptr, self.nbr_idx, np.asarray(blocked, np.bool_), int(start), seen)
+        return seen
 
 
 def lattice_graph(cells: np.ndarray) -> CellGraph:

@@ -48,8 +48,10 @@ def count_turns(centres: np.ndarray, path: np.ndarray) -> int:
     return int((np.abs(unit[1:] - unit[:-1]).sum(axis=1) > 1e-9).sum())
 
 
-def compute_metrics(planner: OnlineEvasionPlanner, reachable: int | None = None) -> Metrics:
-    """Metrics of the planner's run so far; ``reachable`` may be passed to skip igraph."""
+def compute_metrics(planner: OnlineEvasionPlanner, reachable: int | None = None,
+                    sealed: float | None = None) -> Metrics:
+    """Metrics of the planner's run so far; ``reachable`` (and ``sealed``, the sealed area)
+    may be passed when the caller has them, to skip the searches."""
     graph = planner.graph
     blocked = planner.blocked
     if reachable is None:
@@ -70,11 +72,13 @@ def compute_metrics(planner: OnlineEvasionPlanner, reachable: int | None = None)
         length=path_length(graph.centres, path),
         turns=count_turns(graph.centres, path),
         seconds=planner.seconds,
-        sealed_area=sealed_area(graph, blocked, planner.start, reachable),
+        sealed_area=(sealed_area(graph, blocked, planner.start, reachable) if sealed is None
+                     else sealed),
     )
 
 
-def sealed_area(graph, blocked: np.ndarray, start: int, reachable: int) -> float:
+def sealed_area(graph, blocked: np.ndarray, start: int, reachable: int,
+                reached: np.ndarray | None = None) -> float:
     """The free area, as a share of the unit square, in free cells that no route from the
     start reaches: a pocket sealed off by obstacles, or by a grid too coarse for a gap (the
     paper's tight spaces).  The free slivers inside blocked cells are left out: they are the
@@ -82,4 +86,6 @@ def sealed_area(graph, blocked: np.ndarray, start: int, reachable: int) -> float
     free = ~np.asarray(blocked, dtype=bool)
     if graph.areas is None:  # a lattice: every cell the same, so counting will do
         return (int(free.sum()) - reachable) / graph.n
-    return float(graph.areas[free & ~graph.reachable(start, blocked)].sum())
+    if reached is None:
+        reached = graph.reachable_mask(start, blocked)
+    return float(graph.areas[free & ~reached].sum())

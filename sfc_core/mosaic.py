@@ -95,8 +95,13 @@ class Mosaic:
         exact = (np.abs(self.size * side - block) < 1e-6).all() and (
             np.abs(self.lo * side - cells) < 1e-6).all()
         order = np.full((side, side), -1, np.int32)
-        for v, ((x, y), k) in enumerate(zip(cells.tolist(), block.tolist())):
-            order[y:y + k, x:x + k] = v
+        if exact:
+            for k in np.unique(block).tolist():  # one vectorised fill per block size
+                v = np.flatnonzero(block == k).astype(np.int32)
+                d = np.arange(k)
+                ys = cells[v, 1][:, None, None] + d[None, :, None]
+                xs = cells[v, 0][:, None, None] + d[None, None, :]
+                order[ys, xs] = v[:, None, None]
         if not exact or (order < 0).any():
             raise ValueError("regions: their cells do not tile one finest lattice (a peano "
                              "region's 3^k side mixed with 2^k ones)")

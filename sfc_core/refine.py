@@ -50,13 +50,14 @@ def _start_at(cells_from: np.ndarray, start: int, cells_to: np.ndarray) -> int:
 
 
 def refine(scenario, max_iteration: int | None = None, strategy: str = "paper",
-           crossing: str = "unified") -> list[RefineRow]:
+           crossing: str = "unified", max_side: int | None = None) -> list[RefineRow]:
     """The table of iteration against sealed area, moves and coverage (``crossing``: how a
-    mosaic's runs cross between regions, as in ``runner.run_scenario``)."""
+    mosaic's runs cross between regions, as in ``runner.run_scenario``; ``max_side``: a
+    mosaic's cells stay at least 1/max_side of the square)."""
     if crossing not in ("unified", "handover"):
         raise ValueError(f"crossing: {crossing!r} must be unified or handover")
     if scenario.mosaic is not None:
-        return refine_mosaic(scenario, max_iteration, strategy, crossing)
+        return refine_mosaic(scenario, max_iteration, strategy, crossing, max_side)
     curve = get_curve(scenario.curve)
     top = curve.max_iteration if max_iteration is None else max_iteration
     if not scenario.iteration <= top <= curve.max_iteration:
@@ -82,7 +83,7 @@ def refine(scenario, max_iteration: int | None = None, strategy: str = "paper",
 
 
 def refine_mosaic(scenario, max_iteration: int | None = None, strategy: str = "paper",
-                  crossing: str = "unified") -> list[RefineRow]:
+                  crossing: str = "unified", max_side: int | None = None) -> list[RefineRow]:
     """The paper's advice to raise the iteration locally: each step raises only the regions
     that hold sealed area (up to ``max_iteration`` or the curve's limit), with shapes
     re-rasterised and hand-given cells carried over by area, until the sealed area stops
@@ -128,7 +129,9 @@ def refine_mosaic(scenario, max_iteration: int | None = None, strategy: str = "p
         raise_ = [i for i, r in enumerate(regions)
                   if sealed[m.offsets[i]:m.offsets[i + 1]].any()
                   and r.iteration < min(get_curve(r.curve).max_iteration,
-                                        max_iteration or get_curve(r.curve).max_iteration)]
+                                        max_iteration or get_curve(r.curve).max_iteration)
+                  and (max_side is None
+                       or get_curve(r.curve).side(r.iteration + 1) <= max_side * r.size + 1e-9)]
         if not raise_:
             break
         for i in raise_:

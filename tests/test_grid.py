@@ -35,6 +35,22 @@ def test_reachable_count_matches_igraph(k, fraction):
     for seed in range(5):
         mask = random_mask(g.n, fraction=fraction, seed=seed, clustering=0.3, cells=g.cells)
         assert g.reachable_count(0, mask) == int(g.reachable(0, mask).sum())
+        start = int(np.flatnonzero(~mask)[-1])
+        np.testing.assert_array_equal(g.reachable_mask(start, mask), g.reachable(start, mask))
     blocked = np.zeros(g.n, bool)
     blocked[0] = True
     assert g.reachable_count(0, blocked) == 0
+    assert not g.reachable_mask(0, blocked).any()
+
+
+def test_reachable_mask_matches_igraph_on_mosaics():
+    from sfc_core.mosaic import Region, build_mosaic
+
+    m = build_mosaic([Region((0, 0, .5, .5), 4), Region((0, .5, .5, 1), 1),
+                      Region((.5, .5, 1, 1), 3), Region((.5, 0, 1, .5), 2)])
+    rng = np.random.default_rng(5)
+    for _ in range(10):
+        mask = rng.random(m.graph.n) < 0.35
+        start = int(np.flatnonzero(~mask)[rng.integers(0, (~mask).sum())])
+        np.testing.assert_array_equal(m.graph.reachable_mask(start, mask),
+                                      m.graph.reachable(start, mask))

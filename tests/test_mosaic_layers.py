@@ -6,6 +6,7 @@ painted rectangle sets a coarse cell by area, not by one corner."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import msgspec
@@ -301,3 +302,56 @@ def test_a_mosaic_with_region_shapes_survives_the_autosave(tmp_path) -> None:
         assert d.snapshot().metrics["sealed_area"] == pytest.approx(9 / 64)
     finally:
         d.close()
+
+
+def test_an_autosave_the_viewer_cannot_show_starts_the_default_with_a_warning(tmp_path):
+    # a mosaic finer than the viewer's cap, as an older version could have saved it
+    path = tmp_path / "autosave.json"
+    deep = {"start": 0, "regions": [
+        {"rect": [0, 0, .25, .25], "iteration": 10}, {"rect": [0, .25, .25, .5], "iteration": 1},
+        {"rect": [.25, .25, .5, .5], "iteration": 1}, {"rect": [.25, 0, .5, .25], "iteration": 1},
+        {"rect": [0, .5, .5, 1], "iteration": 1}, {"rect": [.5, .5, 1, 1], "iteration": 1},
+        {"rect": [.5, 0, 1, .5], "iteration": 1}]}
+    path.write_text(json.dumps(deep))
+    c = Controller(autosave_path=path)
+    try:
+        s = c.snapshot()
+        assert s.regions is None and s.scenario_name.startswith("Example 1")
+        assert any(w.startswith("autosave: ignored") and "1/4096" in w for w in s.warnings)
+    finally:
+        c.close()
+    # a scenario given by the user is refused with one message, not ignored
+    scen = tmp_path / "deep.json"
+    scen.write_text(json.dumps(deep))
+    with pytest.raises(UserError, match=r"^scenario: regions: the smallest cell would be "
+                                        r"1/4096 .* \(lower that region's iteration\)$"):
+        Controller(scen, autosave=False)
+
+
+def test_suggestions_and_refine_stay_within_the_viewers_lattice(ctl: Controller) -> None:
+    ctl.load_static("nonuniform_mosaic")
+    ctl.split_region(0)  # four regions of side 1/4 at iteration 4
+    info = ctl.suggest_iteration(1000.0, 0.3)
+    quarter = [r for r in info["regions"] if r["region"] < 4]
+    # 1/4 of the square can go to iteration 9 (cells 1/2048), not the 10 Eq. (1) asks for
+    assert all(r["least"] >= 10 and r["iteration"] == 9 and r["capped"] for r in quarter)
+    # and so many cells over the whole square are more than the viewer runs: one message
+    before = ctl.snapshot()
+    with pytest.raises(UserError, match=r"^sensing: regions: 4,194,304 cells; the viewer "
+                                        r"runs mosaics of up to 1,100,000"):
+        ctl.use_suggested_iteration(1000.0, 0.3)
+    assert ctl.snapshot().regions == before.regions
+    # refine_mosaic keeps to the cap it is given
+    sc = parse_scenario(msgspec.json.encode(tight_mosaic((2, 2, 2, 2))))
+    rows = refine(sc, 10, max_side=8)  # cells of 1/8: the quadrants stay at iteration 2
+    assert [r.iteration for r in rows] == [[2, 2, 2, 2]]
+
+
+def test_the_run_json_carries_run_bs_handovers(ctl: Controller) -> None:
+    ctl.load_static("nonuniform_mosaic")
+    ctl.set_compare(None, None, "handover")
+    ctl.run_to_end()
+    doc = msgspec.json.decode(ctl.run_json())
+    assert "handovers" not in doc  # A is unified
+    b = doc["compare"]
+    assert [h["region"] for h in b["handovers"]] == [1, 3] and b["sweep_from"] > 0
