@@ -56,10 +56,7 @@ def check_regions(regions: Sequence[Region], field: str = "regions") -> None:
             raise ValueError(f"{where}.{e}") from None
     for i, a in enumerate(regions):
         for j in range(i):
-            b = regions[j]
-            w = min(a.rect[2], b.rect[2]) - max(a.rect[0], b.rect[0])
-            h = min(a.rect[3], b.rect[3]) - max(a.rect[1], b.rect[1])
-            if w > EPS and h > EPS:
+            if rects_overlap(a.rect, regions[j].rect):
                 raise ValueError(f"{field}[{i}].rect: overlaps {field}[{j}]")
     covered = sum(r.size**2 for r in regions)
     if abs(covered - 1) > 1e-6:
