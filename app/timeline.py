@@ -75,11 +75,10 @@ def mosaic_layout(mosaic) -> _Layout:
     g = mosaic.graph
     side = mosaic.side
     cells = np.asarray(g.cells, np.int32)
-    block = np.rint(mosaic.size * side).astype(np.int64)
-    order = mosaic.order
+    block, order = mosaic.block, mosaic.order
     flat = (cells[:, 1].astype(np.int64) * side + cells[:, 0]).astype(np.int64)
     src = np.repeat(np.arange(len(cells), dtype=np.int32), np.diff(g.nbr_ptr))
-    for a in (flat, src, block):
+    for a in (flat, src):
         a.setflags(write=False)
     curve = mosaic.regions[0].curve
     iteration = max(0, int(round(math.log2(side)))) if side > 0 else 0

@@ -83,12 +83,19 @@ class Mosaic:
         return int(round(1.0 / float(self.size.min())))
 
     @functools.cached_property
+    def block(self) -> np.ndarray:
+        """(n,) each cell's side in finest-lattice cells (read-only)."""
+        block = np.rint(self.size * self.side).astype(np.int64)
+        block.setflags(write=False)
+        return block
+
+    @functools.cached_property
     def order(self) -> np.ndarray:
         """(side, side) [y, x]: the waypoint whose (maybe coarser) cell covers each cell of
         the finest lattice (read-only)."""
         side = self.side
         cells = np.asarray(self.graph.cells, np.int64)
-        block = np.rint(self.size * side).astype(np.int64)
+        block = self.block
         exact = (np.abs(self.size * side - block) < 1e-6).all() and (
             np.abs(self.lo * side - cells) < 1e-6).all()
         order = np.full((side, side), -1, np.int32)
