@@ -3,9 +3,12 @@ JSON summary beside the CSV.  Ctrl-C stops cleanly and keeps the rows already wr
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -37,6 +40,23 @@ def parse_names(text: str, option: str, known) -> tuple[str, ...]:
     return names
 
 
+@contextlib.contextmanager
+def _ctrl_c_after():
+    """Hold a Ctrl-C until the block is done, then raise it: rows go to the CSV and to the
+    summary's count together, or not at all."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught = []
+    previous = signal.signal(signal.SIGINT, lambda *_: caught.append(True))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if caught:
+        raise KeyboardInterrupt
+
+
 def summary_path(csv_path: Path) -> Path:
     return csv_path.with_name(csv_path.stem + ".summary.json")
 
@@ -65,9 +85,10 @@ def run_cli(spec: SweepSpec, out: Path, *, workers: int | None, scheduler: str |
         bar = progress.add_task("sweep", total=total, rate=0.0)
 
         def on_rows(rows: list[dict]) -> None:
-            writer.writerows(rows)
-            f.flush()
-            written.extend(rows)
+            with _ctrl_c_after():
+                writer.writerows(rows)
+                f.flush()
+                written.extend(rows)
             rate = len(written) / max(time.perf_counter() - t0, 1e-9)
             progress.update(bar, advance=len(rows), rate=rate)
 
