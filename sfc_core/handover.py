@@ -137,18 +137,6 @@ class HandoverPlanner(Stepper):
         return self._cur
 
     @property
-    def visited(self) -> np.ndarray:
-        return self.visit_count > 0
-
-    @property
-    def detected(self) -> np.ndarray:
-        return self._detected.copy()
-
-    @property
-    def blocked(self) -> np.ndarray:
-        return self._blocked.copy()
-
-    @property
     def target(self) -> int | None:
         """p: the cell the agent is on its way to sense (C during a crossing)."""
         if self._phase == _Phase.CROSS:

@@ -225,11 +225,30 @@ def _warm_up() -> None:
 
 
 class Stepper:
-    """What every planner's event log gives, for a planner with ``log``, ``start``,
-    ``finished`` and ``advance(max_events)`` (this one, and ``handover.HandoverPlanner``)."""
+    """What every planner's state and event log give, for a planner with ``log``,
+    ``start``, ``visit_count``, ``_detected``, ``_blocked``, ``finished`` and
+    ``advance(max_events)`` (this one, and ``handover.HandoverPlanner``)."""
 
     log: EventLog
     start: int
+    visit_count: np.ndarray
+    _detected: np.ndarray
+    _blocked: np.ndarray
+
+    @property
+    def visited(self) -> np.ndarray:
+        """V as a boolean mask."""
+        return self.visit_count > 0
+
+    @property
+    def detected(self) -> np.ndarray:
+        """O as a boolean mask."""
+        return self._detected.copy()
+
+    @property
+    def blocked(self) -> np.ndarray:
+        """The ground truth the agent senses (a copy)."""
+        return self._blocked.copy()
 
     @property
     def finished(self) -> bool:
@@ -348,21 +367,6 @@ class OnlineEvasionPlanner(Stepper):
     def current(self) -> int:
         """c: the cell the agent is on."""
         return int(self._st[_CUR])
-
-    @property
-    def visited(self) -> np.ndarray:
-        """V as a boolean mask."""
-        return self.visit_count > 0
-
-    @property
-    def detected(self) -> np.ndarray:
-        """O as a boolean mask."""
-        return self._detected.copy()
-
-    @property
-    def blocked(self) -> np.ndarray:
-        """The ground truth the agent senses (a copy)."""
-        return self._blocked.copy()
 
     @property
     def target(self) -> int | None:
