@@ -37,7 +37,8 @@ def default_autosave_path() -> Path | None:
 class Autosaver:
     """Writes ``produce()`` to ``path`` at most ``delay`` seconds after ``schedule()``.
 
-    ``produce`` returns the bytes to write (or None to skip).  A failing write is logged and
+    ``produce`` returns the bytes to write, or a list of (path, bytes) to write in turn (or
+    None to skip).  A failing write is logged and
     kept in ``last_error``; it never raises into the caller of ``schedule``.
     """
 
@@ -102,12 +103,21 @@ class Autosaver:
                 data = self._produce()
                 if data is None:
                     return
-                atomic_write(self.path, data)
+                # bytes for the file, or (path, bytes) pairs written in turn
+                for path, payload in ([(self.path, data)] if isinstance(data, bytes) else data):
+                    atomic_write(path, payload)
                 self.writes += 1
                 self.last_error = None
             except Exception as e:  # a full disk must not take the viewer down
                 self.last_error = f"autosave: cannot write {str(self.path)!r}: {e}"
                 log.warning(self.last_error)
+
+
+def session_path(path: Path) -> Path:
+    """The file beside the autosave that holds its session (the Undo history), so the
+    autosave itself stays a plain scenario that ``sfc-viewer run`` reads."""
+    path = Path(path)
+    return path.with_name(path.stem + ".session" + (path.suffix or ".json"))
 
 
 def read_autosave(path: Path) -> bytes | None:

@@ -68,9 +68,12 @@ raises ``UserError`` whose message starts with the action or field; nothing else
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import logging
+import math
 import threading
 import time
+import weakref
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from enum import Enum
@@ -93,7 +96,9 @@ from sfc_core.scenario import (
 )
 from sfc_core.strategies import STRATEGIES
 
-from .autosave import Autosaver, default_autosave_path, read_autosave
+from .autosave import Autosaver, default_autosave_path, read_autosave, session_path
+from .mapstate import (AUTOSAVE_FORMAT, AUTOSAVE_HISTORY_BYTES, DrawnMap, Entry, History,
+                       MapState, carry_note, decode_state, encode_state, overlay_between)
 from .inputs import UserError, coord, guarded, integer, number, positive_number, public
 from .regions import (CROSSINGS, MAX_MOSAIC_SIDE, MosaicControls, check_mosaic_size,
                       region_iteration_cap)
@@ -212,6 +217,14 @@ class Snapshot:
     # (the crossing began), stood on B (about to sense C) and had moved onto C.
     handovers: tuple = ()
     sweep_from: int | None = None  # the event count the handover's closing sweep-up began at
+    # The map's provenance (app.mapstate): edited since it was loaded; on a lattice other
+    # than the one it was drawn on, what carrying it over did; what Undo and Redo would do.
+    edited: bool = False
+    drawn_lattice: tuple | None = None  # (curve, iteration) the map was drawn on
+    lattice_note: str = ""
+    undo_label: str | None = None
+    redo_label: str | None = None
+    restored_at: float | None = None  # the autosave's time, while its session is untouched
 
 
 # --------------------------------------------------------------------------- refine
@@ -262,13 +275,29 @@ class Controller(MosaicControls):
         self._warnings: tuple[str, ...] = ()
         self.startup_warnings: list[str] = []
         self._crossing = "unified"  # the user's choice; a lattice's run is unified anyway
+        # The map as drawn (app.mapstate): a lattice other than the drawn one shows a view
+        # derived from it, with the user's edits there as overlays.
+        self._drawn: DrawnMap | None = None
+        self._overlays: dict = {}
+        self._edited = False
+        self._origin: str | None = None  # the static scenario the map came from
+        self._history = History()
+        self._carried_cache: tuple = (None, 0, None)  # (drawn, side, carried layers)
+        self.restored_at: float | None = None  # the autosave's time, when it was restored
+        self._saved_at: float | None = None
+        self._note_key: tuple = ()
+        self._note = ""
+        self._encoded: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+        self._restored_shown = False
 
         if autosave and autosave_path is None:
             autosave_path = default_autosave_path()
         self.autosave_path = Path(autosave_path) if autosave and autosave_path else None
 
         sc: Scenario | None = None
+        session: dict | None = None
         from_autosave = False
+        origin = None
         if scenario is not None:
             if isinstance(scenario, Scenario):
                 sc = scenario
@@ -279,11 +308,12 @@ class Controller(MosaicControls):
                 except OSError as e:
                     raise UserError(f"scenario: cannot read {str(path)!r}: {e.strerror}") from None
                 sc = self._parse_file(path.name, content, path.parent, "scenario", trusted=True)
+                origin = path.stem
         elif self.autosave_path is not None:
             data = read_autosave(self.autosave_path)
             if data is not None:
                 try:
-                    sc = parse_scenario(data, self.autosave_path.parent)
+                    sc, session = self._read_autosave(data)
                     from_autosave = True
                 except Exception as e:  # any damage at all: warn and start afresh
                     msg = f"autosave: ignored the corrupt file {str(self.autosave_path)!r} ({e})"
@@ -291,8 +321,11 @@ class Controller(MosaicControls):
                     self.startup_warnings.append(msg)
         if sc is None:
             sc = self._default_scenario()
+            origin = DEFAULT_STATIC
         try:
-            self._install(sc)
+            self._install(sc, origin)
+            if session is not None:
+                self._restore_session(session)
         except UserError as e:
             if not from_autosave:
                 raise
@@ -302,7 +335,11 @@ class Controller(MosaicControls):
                    f"show ({e})")
             log.warning(msg)
             self.startup_warnings.append(msg)
-            self._install(self._default_scenario())
+            self._history = History()
+            self._install(self._default_scenario(), DEFAULT_STATIC)
+            from_autosave = False
+        if from_autosave:
+            self.restored_at = self._saved_at if self._saved_at is not None else time.time()
         self._warnings = tuple(self.startup_warnings) + self._warnings
         self._autosaver = (
             Autosaver(self.autosave_path, self._autosave_bytes) if self.autosave_path else None
@@ -366,8 +403,9 @@ class Controller(MosaicControls):
                     "instead)"
                 )
 
-    def _install(self, sc: Scenario) -> None:
-        """Make ``sc`` the scenario (all computed before anything is replaced)."""
+    def _state_from(self, sc: Scenario, origin: str | None = None) -> MapState:
+        """The map state a scenario gives, drawn on its own lattice (all computed before
+        anything is replaced)."""
         if sc.mosaic is not None:
             check_mosaic_size(sc.mosaic.regions, "scenario")
             try:
@@ -376,25 +414,177 @@ class Controller(MosaicControls):
                 raise UserError(f"scenario: {e}; the viewer draws a mosaic on one lattice "
                                 "(sfc-viewer run plans it all the same)") from None
             layers = self._mosaic_layers(layout, sc.blocked_mask(), mosaic_shapes(sc))
-        else:
-            layout = _layout(sc.curve, sc.iteration)
-            full = np.zeros(layout.side * layout.side, dtype=bool)
-            full[layout.flat] = sc.blocked_mask()
-            layers = MapLayers.from_blocked(sc.obstacles.shapes,
-                                            full.reshape(layout.side, layout.side))
+            return MapState(layout, layers, int(sc.start), sc.name, sc.description, None,
+                            {}, False, origin)
+        layout = _layout(sc.curve, sc.iteration)
+        full = np.zeros(layout.side * layout.side, dtype=bool)
+        full[layout.flat] = sc.blocked_mask()
+        layers = MapLayers.from_blocked(sc.obstacles.shapes,
+                                        full.reshape(layout.side, layout.side))
         start = int(sc.start)
-        mask = layers.render(layout, start)
-        run = _Run(layout, mask, start, self._strategy, self._crossing)
-        # commit
-        self._fit_compare(layout)
-        changed_grid = not hasattr(self, "_layout") or layout.is_mosaic \
-            or self._layout.is_mosaic or (
-            (self._layout.curve, self._layout.iteration) != (layout.curve, layout.iteration))
-        self._layout, self._layers, self._start = layout, layers, start
-        self._name, self._description = sc.name, sc.description
+        drawn = DrawnMap(layout.curve, layout.iteration, layers, start)
+        return MapState(layout, layers, start, sc.name, sc.description, drawn, {}, False,
+                        origin)
+
+    def _install(self, sc: Scenario, origin: str | None = None) -> None:
+        """Make ``sc`` the scenario, drawn where it says."""
+        state = self._state_from(sc, origin)
+        self._apply_state(state)
         self._warnings = tuple(sc.warnings)
-        self._set_run(run)
+
+    def _capture(self) -> MapState:
+        return MapState(self._layout, self._layers, self._start, self._name,
+                        self._description, self._drawn, self._overlays, self._edited,
+                        self._origin)
+
+    def _apply_state(self, state: MapState, run: _Run | None = None) -> None:
+        """Make ``state`` the map, with a fresh run at t = 0 (or ``run``, already on it)."""
+        layout = state.layout
+        if run is None:
+            mask = state.layers.render(layout, state.start)
+            run = _Run(layout, mask, state.start, self._strategy, self._crossing)
+        self._fit_compare(layout)
+        changed_grid = not hasattr(self, "_layout") or layout is not self._layout
+        self._layout, self._layers, self._start = layout, state.layers, state.start
+        self._name, self._description = state.name, state.description
+        self._drawn, self._overlays = state.drawn, state.overlays
+        self._edited, self._origin = state.edited, state.origin
+        self._warnings = ()
+        if getattr(self, "_run", None) is not run:
+            self._set_run(run)
         self._changed(grid=changed_grid)
+
+    # -- the drawn map and its derived views (app.mapstate) --------------------------------
+    def _carried(self, drawn: DrawnMap, side: int) -> MapLayers:
+        d, sd, layers = self._carried_cache
+        if d is drawn and sd == side:
+            return layers
+        layers = drawn.layers.carried(side)
+        self._carried_cache = (drawn, side, layers)
+        return layers
+
+    def _view_on(self, drawn: DrawnMap, overlays: dict, layout: _Layout) -> tuple[MapLayers, int]:
+        """The layers and start shown on ``layout``: the drawn map there, else the drawn map
+        carried over by area, with the overlay of the user's edits on that lattice."""
+        key = (layout.curve, layout.iteration)
+        if key == drawn.lattice:
+            return drawn.layers, drawn.start
+        layers = self._carried(drawn, layout.side)
+        ov = overlays.get(key)
+        if ov is not None:
+            layers = ov.apply(layers)
+        mask = layers.render(layout)
+        start = self._map_start(_layout(*drawn.lattice), layout, mask, drawn.start)
+        if ov is not None and ov.start is not None and not mask[ov.start]:
+            start = ov.start
+        return layers, start
+
+    def _derive(self, state: MapState) -> MapState:
+        if state.drawn is None:
+            return state
+        layers, start = self._view_on(state.drawn, state.overlays, state.layout)
+        return dataclasses.replace(state, layers=layers, start=start)
+
+    def _note_view(self, *, redraw: bool = False) -> None:
+        """The current lattice's layers and start (just edited) become the drawn map there,
+        or, on a derived lattice, its overlay; ``redraw``: a new map drawn here (clear,
+        random), so the overlays of other lattices go."""
+        self._edited = True
+        lay = self._layout
+        if lay.is_mosaic:
+            self._drawn, self._overlays = None, {}
+            return
+        key = (lay.curve, lay.iteration)
+        d = self._drawn
+        if redraw or d is None or d.lattice == key:
+            self._drawn = DrawnMap(lay.curve, lay.iteration, self._layers, self._start)
+            if redraw or d is None:
+                self._overlays = {}
+            return
+        carried = self._carried(d, lay.side)
+        ov = overlay_between(carried, self._layers, None)
+        shown = ov.apply(carried).render(lay)
+        derived_start = self._map_start(_layout(*d.lattice), lay, shown, d.start)
+        if self._start != derived_start:
+            ov = dataclasses.replace(ov, start=self._start)
+        overlays = {k: v for k, v in self._overlays.items() if k != key}
+        if not ov.empty:
+            overlays[key] = ov
+        self._overlays = overlays
+
+    def _remember(self, before: MapState, label: str, run: _Run | None = None,
+                  t: int | None = None) -> None:
+        """An edit happened: ``before`` goes on the Undo stack (an online one with the run
+        and the event count it happened at)."""
+        self._history.push(Entry(before, label, run, t))
+        self._changed(scenario=True)
+
+    def _restore(self, entry: Entry) -> None:
+        """Make the entry's state the map.  An online edit of the current run is undone (or
+        redone) online: the run branches at the event count it happened at, as an edit
+        after scrubbing back does; anything else starts a fresh run at t = 0."""
+        state = entry.state
+        run = self._run
+        if (entry.run is run and entry.t is not None and self._run_b is None
+                and state.layout is self._layout and entry.t <= run.total):
+            mask = state.layers.render(state.layout, run.start)
+            if state.start == run.start and not (mask & (run.walk_to(entry.t).visits > 0)).any():
+                self._pause_if_running()
+                if entry.t < run.total:
+                    run.truncate(entry.t)
+                run.record_edit(entry.t, mask)
+                self._apply_state(state, run)
+                self._t = entry.t
+                self._settle()
+                return
+        self._apply_state(state)
+
+    def _entry_now(self, like: Entry) -> Entry:
+        return Entry(self._capture(), like.label, like.run, like.t)
+
+    @public("undo")
+    def undo(self) -> str:
+        """Undo the last map edit (a click, paint, clear, random clutter, load, curve,
+        iteration, start or region change); returns what was undone."""
+        top = self._history.undo[-1] if self._history.undo else None
+        if top is None:
+            raise UserError("undo: nothing to undo")
+        self._pause_if_running()
+        entry = self._history.pop_undo(self._entry_now(top))
+        self._restore(entry)
+        self._changed(scenario=True)
+        return entry.label
+
+    @public("redo")
+    def redo(self) -> str:
+        """Redo the last undone map edit; returns what was redone."""
+        top = self._history.redo[-1] if self._history.redo else None
+        if top is None:
+            raise UserError("redo: nothing to redo")
+        self._pause_if_running()
+        entry = self._history.pop_redo(self._entry_now(top))
+        self._restore(entry)
+        self._changed(scenario=True)
+        return entry.label
+
+    @property
+    def history_labels(self) -> tuple[list[str], list[str]]:
+        """The Undo and Redo stacks' labels, oldest first."""
+        with self.lock:
+            return ([e.label for e in self._history.undo], [e.label for e in self._history.redo])
+
+    @public("start from the example")
+    def start_fresh(self) -> None:
+        """Leave the restored session for the default scenario (undoable, like a load)."""
+        before = self._capture()
+        self._install(self._default_scenario(), DEFAULT_STATIC)
+        self.restored_at = None
+        self._remember(before, f"load {DEFAULT_STATIC}")
+
+    def dismiss_restored(self) -> None:
+        with self.lock:
+            self.restored_at = None
+            self._version += 1
 
     def _set_run(self, run: _Run) -> None:
         """Run A becomes ``run`` at t = 0 (the layout, layers and start are already the
@@ -592,9 +782,23 @@ class Controller(MosaicControls):
             clock_total=self._clock_total(),
             **self._mosaic_fields(layout),
             **self._handover_fields(run),
+            edited=self._edited,
+            drawn_lattice=None if self._drawn is None else self._drawn.lattice,
+            lattice_note=self._lattice_note(),
+            undo_label=self._history.undo[-1].label if self._history.undo else None,
+            redo_label=self._history.redo[-1].label if self._history.redo else None,
+            restored_at=self.restored_at,
         )
         self._snap, self._snap_version = snap, self._version
         return snap
+
+    def _lattice_note(self) -> str:
+        key = (self._drawn, self._layout, self._overlays)
+        if len(self._note_key) != 3 or any(a is not b for a, b in zip(key, self._note_key)):
+            state = self._capture()
+            carried = None if not state.derived else self._carried(self._drawn, self._layout.side)
+            self._note_key, self._note = key, carry_note(state, carried)
+        return self._note
 
     def _compare_snapshot(self) -> CompareSnapshot | None:
         rb = self._run_b
@@ -657,10 +861,14 @@ class Controller(MosaicControls):
 
     # -- editing --------------------------------------------------------------------------
     def _edit(self, action: str,
-              make: Callable[[MapLayers, np.ndarray, np.ndarray], MapLayers]) -> None:
+              make: Callable[[MapLayers, np.ndarray, np.ndarray], MapLayers],
+              label: str | None = None, redraw: bool = False) -> None:
         """Apply an obstacle edit: online from t when paused (only unsensed cells matter),
         else a fresh run at t=0.  ``make(layers, shown, visited)`` returns the new layers,
-        raising UserError before anything changes."""
+        raising UserError before anything changes.  ``redraw``: the edit draws a new map
+        (clear, random clutter) rather than changing the one shown; ``label`` names it on
+        the Undo stack."""
+        before = self._capture()
         self._pause_if_running()
         run, layout = self._run, self._layout
         # With compare on, an edit restarts both runs (module docstring).
@@ -692,11 +900,14 @@ class Controller(MosaicControls):
                 run.truncate(t)
             run.record_edit(t, mask)
             self._layers = new
+            self._note_view(redraw=redraw)
             self._settle()
+            self._remember(before, label or action, run, t)
         else:
             self._layers = new
+            self._note_view(redraw=redraw)
             self._new_run()
-        self._changed(scenario=True)
+            self._remember(before, label or action)
 
     @public("toggle")
     def toggle_cell(self, x: int, y: int) -> None:
@@ -713,7 +924,7 @@ class Controller(MosaicControls):
             flat = self._layout.block_flat(wp)  # the cell at its region's resolution
             return layers.with_cells(flat, not bool(shown[wp]))
 
-        self._edit("toggle", make)
+        self._edit("toggle", make, f"toggle ({cx}, {cy})")
 
     def _flat_cells(self, cells: Iterable, action: str) -> np.ndarray:
         try:
@@ -753,7 +964,7 @@ class Controller(MosaicControls):
         def make(layers, shown, visited):
             return layers.with_cells(flat, blocked)
 
-        self._edit(action, make)
+        self._edit(action, make, f"{'paint' if blocked else 'erase'} {flat.size} cells")
 
     @public("paint")
     def set_cells(self, cells: Iterable[tuple[int, int]], blocked: bool) -> None:
@@ -792,7 +1003,7 @@ class Controller(MosaicControls):
             side = self._layout.side
             return MapLayers((), np.zeros((side, side), bool), np.zeros((side, side), np.int8))
 
-        self._edit("clear", make)
+        self._edit("clear", make, "clear all obstacles", redraw=True)
 
     @public("random")
     def set_random(self, fraction: float, clustering: float, seed: int) -> None:
@@ -823,7 +1034,7 @@ class Controller(MosaicControls):
             hand = mask[layout.order].astype(np.int8)  # a coarse cell's whole block
             return MapLayers((), np.zeros((side, side), bool), hand)
 
-        self._edit("random", make)
+        self._edit("random", make, f"random obstacles {100 * f:g} %, seed {s}", redraw=True)
 
     # -- layout changes -------------------------------------------------------------------
     def _relayout(self, curve: str, k: int) -> None:
@@ -832,11 +1043,17 @@ class Controller(MosaicControls):
             return
         new_layout = _layout(curve, k)
         self._pause_if_running()
-        layers = self._layers.carried(new_layout.side)
-        start = self._map_start(old, new_layout, layers.render(new_layout))
+        before = self._capture()
+        if self._drawn is None:  # not reached: a mosaic changes neither; kept for safety
+            self._drawn = DrawnMap(old.curve, old.iteration, self._layers, self._start)
+        # The drawn map is never rewritten: the new lattice shows a view derived from it.
+        layers, start = self._view_on(self._drawn, self._overlays, new_layout)
         self._layout, self._layers, self._start = new_layout, layers, start
+        self._edited = True
         self._new_run()
-        self._changed(grid=True, scenario=True)
+        self._changed(grid=True)
+        label = (f"curve {curve}" if curve != old.curve else f"iteration {k}")
+        self._remember(before, label)
 
     def _map_start(self, old: _Layout, new: _Layout, mask: np.ndarray, s: int | None = None,
                    keep_zero: bool = True) -> int:
@@ -1066,9 +1283,11 @@ class Controller(MosaicControls):
             raise UserError(f"start: cell ({cx}, {cy}) is blocked; free it first or pick another")
         if wp == self._start:
             return
+        before = self._capture()
         self._start = wp
+        self._note_view()
         self._new_run()
-        self._changed(scenario=True)
+        self._remember(before, f"start ({cx}, {cy})")
 
     # -- scenarios and files ----------------------------------------------------------------
     def static_names(self) -> list[str]:
@@ -1088,8 +1307,10 @@ class Controller(MosaicControls):
             sc = load_scenario(path)
         except ScenarioError as e:
             raise UserError(f"load {name}: {e}") from None
-        self._install(sc)
-        self._changed(scenario=True)
+        before = self._capture()
+        self._install(sc, name)
+        self.restored_at = None
+        self._remember(before, f"load {name}")
 
     @public("upload")
     def load_upload(self, filename: str, content: bytes) -> None:
@@ -1104,8 +1325,10 @@ class Controller(MosaicControls):
         if not content.strip():
             raise UserError(f"upload: {Path(filename).name} is empty")
         sc = self._parse_file(filename, content, self.static_dir, "upload", trusted=False)
-        self._install(sc)
-        self._changed(scenario=True)
+        before = self._capture()
+        self._install(sc, None)
+        self.restored_at = None
+        self._remember(before, f"upload {Path(filename).name}")
 
     def _scenario_dict(self, *, lists: bool = True) -> dict:
         """The current map as a scenario: shapes stay shapes (so a later iteration change
@@ -1147,10 +1370,109 @@ class Controller(MosaicControls):
             d["obstacles"]["cells"] = cells.tolist()
         return d
 
-    def _autosave_bytes(self) -> bytes:
+    def _encode(self, state: MapState) -> msgspec.Raw:
+        raw = self._encoded.get(state)  # states never change: encode each once
+        if raw is None:
+            raw = msgspec.Raw(msgspec.json.encode(encode_state(state, self._mosaic_dict)))
+            self._encoded[state] = raw
+        return raw
+
+    def _autosave_bytes(self) -> list[tuple[Path, bytes]]:
+        """The autosave: the current map as a plain scenario, and beside it the session
+        (``session_path``): the exact map state, with its drawn map and derived views, and
+        the Undo and Redo stacks, the newest steps first within ``AUTOSAVE_HISTORY_BYTES``.
+        The session names the scenario's digest, so a pair that did not get written
+        together is never mixed up."""
         with self.lock:
             d = self._scenario_dict(lists=False)
-        return msgspec.json.encode(self._with_lists(d))
+            current = self._capture()
+            undo, redo = list(self._history.undo), list(self._history.redo)
+        budget = AUTOSAVE_HISTORY_BYTES
+
+        def stack(entries: list[Entry]) -> list[dict]:
+            nonlocal budget
+            out = []
+            for e in reversed(entries):  # the newest first: they are the likeliest undone
+                raw = self._encode(e.state)
+                budget -= len(raw)
+                if budget < 0:
+                    break
+                out.append({"label": e.label, "state": raw})
+            return out[::-1]
+
+        scenario = msgspec.json.encode(self._with_lists(d))
+        session = msgspec.json.encode({
+            AUTOSAVE_FORMAT: 1, "saved_at": time.time(),
+            "scenario_sha256": hashlib.sha256(scenario).hexdigest(),
+            "current": self._encode(current), "undo": stack(undo), "redo": stack(redo)})
+        return [(self.autosave_path, scenario), (session_path(self.autosave_path), session)]
+
+    def _read_autosave(self, data: bytes) -> tuple[Scenario, dict | None]:
+        """The autosave's scenario, and its session when the file beside it was written
+        with it (None otherwise: an older version's autosave, or a torn pair)."""
+        self._saved_at = None
+        sc = parse_scenario(data, self.autosave_path.parent)
+        try:
+            self._saved_at = self.autosave_path.stat().st_mtime
+        except OSError:
+            pass
+        raw = read_autosave(session_path(self.autosave_path))
+        if raw is None:
+            return sc, None
+        where = str(session_path(self.autosave_path))
+        try:
+            obj = msgspec.json.decode(raw)
+        except msgspec.DecodeError as e:
+            self.startup_warnings.append(f"autosave: ignored the damaged Undo history "
+                                         f"{where!r} ({e})")
+            return sc, None
+        if (not isinstance(obj, dict) or obj.get(AUTOSAVE_FORMAT) != 1
+                or obj.get("scenario_sha256") != hashlib.sha256(data).hexdigest()):
+            return sc, None  # not this autosave's: the map alone is restored
+        at = obj.get("saved_at")
+        if isinstance(at, (int, float)) and not isinstance(at, bool) and math.isfinite(at):
+            self._saved_at = float(at)
+        return sc, obj
+
+    def _layout_of(self, curve: str, k: int) -> _Layout:
+        if curve not in CURVES:
+            raise ValueError(f"unknown curve {curve!r}")
+        check_iteration(curve, k)
+        return _layout(curve, k)
+
+    def _decode(self, d: Any) -> MapState:
+        if not isinstance(d, dict):
+            raise ValueError("a state is not an object")
+
+        def mosaic_state(doc: dict, meta: dict) -> MapState:
+            st = self._state_from(parse_scenario(msgspec.json.encode(doc)))
+            return dataclasses.replace(st, edited=meta["edited"], origin=meta["origin"])
+
+        return decode_state(d, self._layout_of, self._derive, mosaic_state)
+
+    def _restore_session(self, session: dict) -> None:
+        """The autosaved session over the scenario just installed from the same file: the
+        exact state, and the Undo and Redo stacks.  A damaged session leaves the map as the
+        scenario gave it, with a warning."""
+        try:
+            current = self._decode(session["current"])
+            stacks = []
+            for key in ("undo", "redo"):
+                items = session.get(key, [])
+                if not isinstance(items, list):
+                    raise ValueError(f"{key} is not a list")
+                stacks.append([Entry(self._decode(e["state"]), str(e["label"])) for e in items])
+        except Exception as e:
+            msg = (f"autosave: kept the map but not the Undo history of "
+                   f"{str(self.autosave_path)!r} ({type(e).__name__}: {e})")
+            log.warning(msg)
+            self.startup_warnings.append(msg)
+            return
+        if current.drawn is None and not current.layout.is_mosaic:
+            return
+        self._apply_state(current)
+        self._history.undo = stacks[0][-self._history.depth:]
+        self._history.redo = stacks[1][-self._history.depth:]
 
     def flush_autosave(self) -> None:
         """Write a pending autosave now (tests, shutdown)."""

@@ -161,6 +161,7 @@ class MosaicControls:
         except ValueError as e:
             raise UserError(f"{action}: {e}") from None
         old = self._layout
+        before = self._capture()
         self._pause_if_running()
         # Shapes re-rasterised at each new cell's resolution (a split can open a pocket),
         # hand cells carried by area.
@@ -174,8 +175,10 @@ class MosaicControls:
             start = max(start, 0)
         self._fit_compare(new)
         self._layout, self._layers, self._start = new, layers, start
+        self._note_view()  # a mosaic is its own drawn map
         self._new_run()
-        self._changed(grid=True, scenario=True)
+        self._changed(grid=True)
+        self._remember(before, action if action != "split" or old.is_mosaic else "split into 4")
 
     @public("split")
     def split_region(self, i: int = 0) -> None:
@@ -252,18 +255,20 @@ class MosaicControls:
             raise UserError(f"{action}: the scenario is not a mosaic (split it first)")
 
 
-    def _mosaic_dict(self) -> dict:
+    def _mosaic_dict(self, state=None) -> dict:
         """A mosaic scenario: its regions, each with the waypoints blocked by hand as
         indices in the region's own numbering, and the shapes as shapes (top-level ones at
         the top, a region's own in each region inside its clip), so a later split or refine
         re-rasterises them.  When that cannot be said (a shape cell erased by hand, one
         covering the start, or a region's shape clipped inside a larger merged region),
         every blocked waypoint goes as an index and no shape is written."""
-        layout, layers = self._layout, self._layers
+        if state is None:
+            state = self._capture()
+        layout, layers, start = state.layout, state.layers, state.start
         mosaic = layout.mosaic
-        mask = layers.render(layout, self._start)
+        mask = layers.render(layout, start)
         shape_wp = layers.shape_grid.ravel()[layout.flat]
-        erased = bool(((layers.hand < 0) & layers.shape_grid).any()) or bool(shape_wp[self._start])
+        erased = bool(((layers.hand < 0) & layers.shape_grid).any()) or bool(shape_wp[start])
         top = [s for s in layers.shapes if not isinstance(s, tuple)]
         clipped = [s for s in layers.shapes if isinstance(s, tuple)]
         own: list[list] = [[] for _ in mosaic.regions]
@@ -290,7 +295,7 @@ class MosaicControls:
             if obstacles:
                 d["obstacles"] = obstacles
             regions.append(d)
-        out = {"name": self._name, "description": self._description, "start": self._start,
+        out = {"name": state.name, "description": state.description, "start": start,
                "regions": regions}
         if keep_shapes and top:
             out["obstacles"] = {"shapes": [msgspec.to_builtins(s) for s in top]}

@@ -427,15 +427,18 @@ def test_iteration_change_carries_hand_edits_by_area(ctl: Controller) -> None:
     assert {(2, 14), (3, 14), (2, 15), (3, 15)} <= blocked_cells(s)
     ctl.set_iteration(3)
     assert blocked_cells(ctl.snapshot()) == ex1  # back again: the same map
-    # coarsening: a coarse cell is blocked when at least half of its area was
-    ctl.clear_obstacles()
+    # coarsening: a coarse cell is blocked when at least half of its area was (a map
+    # drawn at iteration 4: clear draws a new one where it happens)
     ctl.set_iteration(4)
+    ctl.clear_obstacles()
     ctl.set_cells([(8, 8), (9, 8)], True)  # half of coarse cell (4, 4)
     ctl.set_cells([(12, 12)], True)  # a quarter of coarse cell (6, 6)
     ctl.set_iteration(3)
     assert blocked_cells(ctl.snapshot()) == {(4, 4)}
     ctl.set_iteration(2)
     assert blocked_cells(ctl.snapshot()) == set()  # (4, 4) is a quarter of (2, 2)
+    ctl.set_iteration(4)  # the drawn map again, exactly
+    assert blocked_cells(ctl.snapshot()) == {(8, 8), (9, 8), (12, 12)}
 
 
 def test_iteration_change_erased_cells_carry_too(ctl: Controller) -> None:
