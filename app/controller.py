@@ -573,6 +573,19 @@ class Controller(MosaicControls):
         with self.lock:
             return ([e.label for e in self._history.undo], [e.label for e in self._history.redo])
 
+    @public("keep view")
+    def keep_view(self) -> None:
+        """Make the view shown on a derived lattice the drawn map (say so: the map drawn
+        on the other lattice is replaced; Undo brings it back)."""
+        if self._drawn is None or self._capture().lattice == self._drawn.lattice:
+            raise UserError("keep view: the map shown is already the drawn map")
+        before = self._capture()
+        lay = self._layout
+        self._drawn = DrawnMap(lay.curve, lay.iteration, self._layers, self._start)
+        self._overlays = {}
+        self._edited = True
+        self._remember(before, f"keep the {lay.curve} {lay.side}×{lay.side} view as the map")
+
     @public("start from the example")
     def start_fresh(self) -> None:
         """Leave the restored session for the default scenario (undoable, like a load)."""
