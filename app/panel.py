@@ -41,6 +41,7 @@ LOG_STYLE = (
     "word-break:break-word;background:#f6f6f4;border-radius:4px;padding:4px 6px;"
     "margin-top:2px}</style>")
 SAME_AS_A = "same as A"  # compare mode: B's curve follows A's
+DEFAULT_TITLE = "Example 1"  # the default scenario, as the restored-session offer names it
 COMPARE_DEFAULT_STRATEGY = "ba-star"  # B's strategy before the user picks one
 REFINE_STEPS = 3  # the Refine folder's max iteration defaults to current + this (clamped)
 SENSING_SIDE, SENSING_RADIUS = 10.0, 1.0  # Eq. (1)'s inputs at start-up (gives iteration 3)
@@ -100,6 +101,16 @@ class Panel(GuardedCallbacks):
             LOG_STYLE + '<div style="font-weight:700;font-size:14px;padding:0 4px">'
             "Online obstacle evasion on a space-filling curve</div>")
         self.status = gui.add_markdown("")
+        # What the map is and where it came from: a restored session, Undo and Redo of
+        # every map edit, and the scenario's own description.
+        self.restored_md = gui.add_markdown("", visible=False)
+        self.btn_fresh = gui.add_button(f"Start from {DEFAULT_TITLE} instead", visible=False,
+                                        hint="Leave the restored session (Undo brings it back)")
+        self.btn_undo = gui.add_button("Undo", disabled=True, hint="Undo the last map edit")
+        self.btn_redo = gui.add_button("Redo", disabled=True, hint="Redo the last undone edit")
+        with gui.add_folder("About this scenario", expand_by_default=False):
+            self.about_md = gui.add_markdown("")
+        self._about = None
         tabs = gui.add_tab_group()
 
         # -- Run tab
@@ -152,6 +163,11 @@ class Panel(GuardedCallbacks):
                 hint="; ".join(f"{k}: {v}" for k, v in DESCRIPTIONS.items()))
             self.iteration = gui.add_slider("Iteration", curve.min_iteration,
                                             curve.max_iteration, 1, snap.iteration)
+            # On a lattice other than the one the map was drawn on: what the carry-over did.
+            self.lattice_md = gui.add_markdown("", visible=False)
+            self.btn_keep = gui.add_button(
+                "Keep this view as the map", visible=False,
+                hint="Make the view shown here the drawn map (Undo brings the old one back)")
             self.click_mode = gui.add_dropdown("Click sets", (CLICK_TOGGLE, CLICK_START),
                                                initial_value=CLICK_TOGGLE)
             gui.add_markdown("Click a cell to toggle it. **Shift+drag** paints a block, "
@@ -249,7 +265,12 @@ class Panel(GuardedCallbacks):
         on(self.speed, "Speed", lambda e: self._set_speed(slider_to_speed(self.speed.value)))
         on(self.speed_num, "Speed", lambda e: self._set_speed(self.speed_num.value))
         on(self.timeline, "Timeline", lambda e: c.scrub(int(self.timeline.value)))
-        on(self.curve, "Curve", lambda e: c.set_curve(self.curve.value))
+        on(self.curve, "Curve",
+           lambda e: self._relayout(e.client, c.set_curve, self.curve.value))
+        on(self.btn_undo, "Undo", lambda e: self._history(e.client, c.undo, "Undo"), button=True)
+        on(self.btn_redo, "Redo", lambda e: self._history(e.client, c.redo, "Redo"), button=True)
+        on(self.btn_keep, "Keep view", lambda e: self._keep_view(e.client), button=True)
+        on(self.btn_fresh, "Start afresh", lambda e: c.start_fresh(), button=True)
         on(self.strategy, "Strategy", lambda e: c.set_strategy(self.strategy.value))
         on(self.compare_on, "Compare", lambda e: self._apply_compare())
         on(self.compare_curve, "Compare",
@@ -258,7 +279,8 @@ class Panel(GuardedCallbacks):
            lambda e: self._apply_compare() if self.compare_on.value else None)
         on(self.compare_crossing, "Compare",
            lambda e: self._apply_compare() if self.compare_on.value else None)
-        on(self.iteration, "Iteration", lambda e: c.set_iteration(int(self.iteration.value)))
+        on(self.iteration, "Iteration",
+           lambda e: self._relayout(e.client, c.set_iteration, int(self.iteration.value)))
         on(self.btn_refine, "Refine", lambda e: self._refine(), button=True)
         on(self.region, "Region", lambda e: self._sync_region_controls())
         on(self.region_iteration, "Region iteration",
@@ -381,6 +403,37 @@ class Panel(GuardedCallbacks):
         self.regions_md.content = text
 
     # ---------------------------------------------------------------- actions
+    def _relayout(self, client, change: Callable, value) -> None:
+        """A curve or iteration change, and a word on what it did to the map."""
+        before = self.controller.snapshot().version
+        change(value)
+        snap = self.controller.snapshot()
+        if snap.version == before:
+            return
+        if snap.lattice_note:
+            self._notify(client, "Map carried over", snap.lattice_note, color="blue",
+                         error=False)
+        elif snap.drawn_lattice is not None:
+            self._notify(client, "Map restored", "Back on the lattice the map was drawn on: "
+                         "the drawn map, exactly.", color="green", error=False)
+
+    def _history(self, client, action: Callable[[], str], title: str) -> None:
+        label = action()
+        snap = self.controller.snapshot()
+        body = f"{title}: {label}."
+        if snap.lattice_note:
+            body += " " + snap.lattice_note[0].upper() + snap.lattice_note[1:] + "."
+        self._notify(client, title, body, color="blue", error=False)
+
+    def _keep_view(self, client) -> None:
+        before = self.controller.snapshot().drawn_lattice
+        self.controller.keep_view()
+        snap = self.controller.snapshot()
+        self._notify(client, "Map replaced",
+                     f"The {snap.curve} {snap.side}×{snap.side} view is now the drawn map "
+                     f"(it was drawn on {before[0]} iteration {before[1]}); Undo brings that "
+                     "one back.", color="blue", error=False)
+
     def _play_pause(self) -> None:
         if _mode(self.controller.snapshot()) == Mode.RUNNING.value:
             self.controller.pause()
@@ -679,10 +732,33 @@ class Panel(GuardedCallbacks):
         if notice != self._last_notice:
             self._last_notice = notice
             self.notice_md.content = f"*{notice}*" if notice else ""
+        self._sync_map(snap)
         self.status.content = self._status_text(snap)
         self.metrics_md.content = self._metrics_text(snap)
         self.log_md.content = self._log_text(snap, LOG_LINES_PLAYING if running else LOG_LINES)
         self._sync_uplot(snap, finished)
+
+    def _sync_map(self, snap) -> None:
+        """Undo and Redo, the derived-view note, the restored-session offer, the about."""
+        undo, redo = getattr(snap, "undo_label", None), getattr(snap, "redo_label", None)
+        self.btn_undo.disabled = undo is None
+        self.btn_undo.label = f"Undo {undo}" if undo else "Undo"
+        self.btn_redo.disabled = redo is None
+        self.btn_redo.label = f"Redo {redo}" if redo else "Redo"
+        note = getattr(snap, "lattice_note", "")
+        self.lattice_md.content = f"*{note}.*" if note else ""
+        self.lattice_md.visible = bool(note)
+        self.btn_keep.visible = bool(note)
+        at = getattr(snap, "restored_at", None)
+        self.restored_md.visible = self.btn_fresh.visible = at is not None
+        if at is not None:
+            self.restored_md.content = (f"*Restored your last session (autosaved "
+                                        f"{time.strftime('%H:%M', time.localtime(at))}).*")
+        about = (snap.scenario_name, snap.description)
+        if about != self._about:
+            self._about = about
+            self.about_md.content = (f"**{snap.scenario_name or 'untitled'}**  \n"
+                                     f"{snap.description or '(no description)'}")
 
     def _status_text(self, snap) -> str:
         mode = _mode(snap)
@@ -692,7 +768,9 @@ class Panel(GuardedCallbacks):
                 f"{', '.join(str(r[4]) for r in regions)} (finest {snap.side}×{snap.side})"
                 if regions else
                 f"{snap.curve} iteration {snap.iteration} ({snap.side}×{snap.side})")
-        text = (f"**{snap.scenario_name or 'untitled'}** · {grid} · {snap.strategy} · start "
+        edited = " (edited)" if getattr(snap, "edited", False) else ""
+        text = (f"**{snap.scenario_name or 'untitled'}{edited}** · {grid} · {snap.strategy}"
+                f" · start "
                 f"{snap.start} ({sx}, {sy})  \n"
                 f"**{mode}** · step {snap.clock:,} / {snap.clock_total:,} · "
                 f"{snap.speed:g} steps/s")

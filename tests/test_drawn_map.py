@@ -22,7 +22,8 @@ def blocked_cells(snap) -> set[tuple[int, int]]:
 
 def view(ctl: Controller) -> tuple:
     s = ctl.snapshot()
-    return (s.curve, s.iteration, frozenset(blocked_cells(s)), tuple(int(v) for v in s.cells[s.start]))
+    start = tuple(int(v) for v in s.cells[s.start])
+    return (s.curve, s.iteration, frozenset(blocked_cells(s)), start)
 
 
 def test_the_issue_reproduction_switching_curve_and_back_keeps_the_map(ctl) -> None:
