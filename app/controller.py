@@ -517,6 +517,7 @@ class Controller(MosaicControls):
         """An edit happened: ``before`` goes on the Undo stack (an online one with the run
         and the event count it happened at)."""
         self._history.push(Entry(before, label, run, t))
+        self.restored_at = None  # an edit accepts the restored session: no more offer
         self._changed(scenario=True)
 
     def _restore(self, entry: Entry) -> None:

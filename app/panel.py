@@ -403,6 +403,16 @@ class Panel(GuardedCallbacks):
         self.regions_md.content = text
 
     # ---------------------------------------------------------------- actions
+    def greet(self, client) -> None:
+        """A new tab on a restored session is told so (the panel keeps the offer to leave
+        it until the first edit)."""
+        at = self.controller.snapshot().restored_at
+        if at is not None:
+            self._notify(client, "Restored your last session",
+                         f"Autosaved {time.strftime('%H:%M', time.localtime(at))}, with its "
+                         f"Undo history. \"Start from {DEFAULT_TITLE} instead\" leaves it.",
+                         color="blue", error=False)
+
     def _relayout(self, client, change: Callable, value) -> None:
         """A curve or iteration change, and a word on what it did to the map."""
         before = self.controller.snapshot().version

@@ -220,6 +220,7 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
             view.apply_camera(client.camera)
         except Exception:
             log.exception("setting a new client's camera failed")
+        panel.greet(client)
 
     for client in server.get_clients().values():  # tabs that connected during the build
         try:
