@@ -182,7 +182,16 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         args.strategy, args.crossing = "paper", "unified"
         args.json = False
         return _cmd_run(args)
-    return serve(host=args.host, port=args.port, scenario=args.scenario)
+    from app.origin import normal_origin
+
+    for o in args.allow_origin:
+        try:
+            normal_origin(o)
+        except ValueError as e:
+            print(f"sfc-viewer: error: --allow-origin: {e}", file=sys.stderr)
+            return 2
+    return serve(host=args.host, port=args.port, scenario=args.scenario,
+                 allow_origins=tuple(args.allow_origin))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -198,6 +207,10 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--host", default="127.0.0.1", help="bind address (default 127.0.0.1)")
         p.add_argument("--port", type=int, default=8080, help="port (default 8080)")
         p.add_argument("--scenario", help="scenario JSON or MovingAI .map to open")
+        p.add_argument("--allow-origin", action="append", default=[], metavar="ORIGIN",
+                       help="another page origin (scheme://host:port) whose pages may use "
+                       "the viewer, e.g. a reverse proxy's; repeatable.  By default only "
+                       "the viewer's own page may (README: Security and limits)")
 
     serve_options(parser)
     serve_options(sub.add_parser("serve", help="start the live viewer (the default)"))

@@ -173,12 +173,14 @@ class App:
 
 
 def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
-              autosave_path: Path | str | None = None, *, start_loop: bool = True) -> App:
+              autosave_path: Path | str | None = None, *, start_loop: bool = True,
+              allow_origins: tuple[str, ...] = ()) -> App:
     """Build controller + server + view + panel and start the loop; does not block.
 
     The port is checked and the scenario opened (a bad file raises UserError) before
     anything is bound.  ``autosave_path=None`` keeps the controller's default
-    (``$SFC_VIEWER_AUTOSAVE`` or ~/.sfc-viewer/last.json)."""
+    (``$SFC_VIEWER_AUTOSAVE`` or ~/.sfc-viewer/last.json).  The websocket opens only for
+    the viewer's own page and ``allow_origins`` (``app.origin``)."""
     check_port_free(host, port)
     from .controller import Controller
 
@@ -192,7 +194,12 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
     from .panel import Panel
     from .view import SceneView
 
-    server = viser.ViserServer(host=host, port=port, verbose=False)
+    from .origin import OriginGuard, guarding
+
+    guard = OriginGuard(host, allow_origins)
+    with guarding(guard):
+        server = viser.ViserServer(host=host, port=port, verbose=False)
+    server.origin_guard = guard
     try:
         if port != 0 and server.get_port() != port:
             got = server.get_port()
@@ -234,18 +241,26 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
     return app
 
 
+def serving_url(host: str, port: int) -> str:
+    """The address the viewer really serves on: the bound host, or for a wildcard bind this
+    machine's name (any of its addresses works)."""
+    if host in ("0.0.0.0", "::", ""):
+        return f"http://{socket.gethostname()}:{port}/ (every address of this machine)"
+    return f"http://{'[' + host + ']' if ':' in host else host}:{port}/"
+
+
 def stop(app: App) -> None:
     app.stop()
 
 
 def serve(host: str = "127.0.0.1", port: int = 8080, scenario=None,
-          autosave_path: Path | str | None = None) -> int:
+          autosave_path: Path | str | None = None, allow_origins: tuple[str, ...] = ()) -> int:
     """Run the viewer until Ctrl+C.  Returns the exit code (2 when the port is busy or the
     scenario cannot be opened)."""
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     log.setLevel(logging.INFO)
     try:
-        app = build_app(host, port, scenario, autosave_path)
+        app = build_app(host, port, scenario, autosave_path, allow_origins=allow_origins)
     except PortBusyError as exc:
         print(f"sfc-viewer: error: {exc.strerror}", file=sys.stderr)
         return 2
@@ -257,7 +272,14 @@ def serve(host: str = "127.0.0.1", port: int = 8080, scenario=None,
         return 2
     for w in getattr(app.controller, "startup_warnings", []) or []:
         print(f"sfc-viewer: warning: {w}", file=sys.stderr)
-    print(f"sfc-viewer: serving on {app.url}  (Ctrl+C to stop)", flush=True)
+    print(f"sfc-viewer: serving on {serving_url(host, app.port)}  (Ctrl+C to stop)",
+          flush=True)
+    from .origin import is_loopback
+
+    if not is_loopback(host):
+        print(f"sfc-viewer: warning: bound to {host}, so other machines can reach the viewer, "
+              "and it has no login: anyone who can reach this port can edit the map",
+              file=sys.stderr, flush=True)
     done = threading.Event()
     if threading.current_thread() is threading.main_thread():
         # SIGTERM (kill, systemd, docker stop) stops as cleanly as Ctrl+C: the autosave is
