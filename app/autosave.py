@@ -19,6 +19,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from sfc_core.obstacles import read_file
 from sfc_core.scenario import atomic_write
 
 log = logging.getLogger(__name__)
@@ -122,10 +123,10 @@ def session_path(path: Path) -> Path:
 
 def read_autosave(path: Path) -> bytes | None:
     """The autosave file's bytes, or None if there is none (or it cannot be read)."""
-    try:
-        return Path(path).read_bytes()
-    except FileNotFoundError:
+    if not Path(path).exists():
         return None
+    try:  # a regular file only: a FIFO there must not stop the server from starting
+        return read_file(Path(path), "autosave", OSError)
     except OSError as e:
-        log.warning("autosave: cannot read %s: %s", path, e.strerror)
+        log.warning("%s", e)
         return None

@@ -87,7 +87,7 @@ from sfc_core.curves import CURVES, check_iteration, get_curve
 from sfc_core.metrics import compute_metrics
 from sfc_core.layers import MapLayers, block_mean
 from sfc_core.mosaic import Region, mosaic_shapes
-from sfc_core.obstacles import random_mask
+from sfc_core.obstacles import MAX_MAP_BYTES, MAX_SCENARIO_BYTES, random_mask, read_file
 from sfc_core.planner import EventKind
 from sfc_core.sensing import half_diagonal, min_iteration, paper_iteration
 from sfc_core.refine import refine as refine_table
@@ -303,10 +303,9 @@ class Controller(MosaicControls):
                 sc = scenario
             else:
                 path = Path(scenario)
-                try:
-                    content = path.read_bytes()
-                except OSError as e:
-                    raise UserError(f"scenario: cannot read {str(path)!r}: {e.strerror}") from None
+                content = read_file(path, "scenario", UserError,
+                                    MAX_MAP_BYTES if path.suffix.lower() == ".map"
+                                    else MAX_SCENARIO_BYTES)
                 sc = self._parse_file(path.name, content, path.parent, "scenario", trusted=True)
                 origin = path.stem
         elif self.autosave_path is not None:
@@ -369,39 +368,13 @@ class Controller(MosaicControls):
                 curve = self._layout.curve if hasattr(self, "_layout") else "hilbert"
                 return scenario_from_movingai(text, Path(name).stem or "map", curve=curve)
             if suffix == ".json":
-                if not trusted:
-                    self._check_map_reference(content, action)
-                return parse_scenario(content, base_dir)
+                # An uploaded scenario may name maps only inside static_scenarios/: checked
+                # on the decoded scenario, by the loader itself.
+                return parse_scenario(content, base_dir,
+                                      confine=None if trusted else self.static_dir)
         except ScenarioError as e:
             raise UserError(f"{action} {name}: {e}") from None
         raise UserError(f"{action}: {name!r} is neither a scenario .json nor a MovingAI .map")
-
-    def _check_map_reference(self, content: bytes, action: str) -> None:
-        """An uploaded scenario may name a map only inside static_scenarios/."""
-        try:
-            obj = msgspec.json.decode(content)
-        except Exception:
-            return  # parse_scenario reports it
-        if not isinstance(obj, dict):
-            return
-        places = [("obstacles", obj.get("obstacles"))]
-        if isinstance(obj.get("regions"), list):  # a mosaic's regions have maps of their own
-            places += [(f"regions[{i}].obstacles", r.get("obstacles"))
-                       for i, r in enumerate(obj["regions"]) if isinstance(r, dict)]
-        root = self.static_dir.resolve()
-        for where, obstacles in places:
-            if not isinstance(obstacles, dict):
-                continue
-            ref = obstacles.get("map")
-            if not isinstance(ref, str):
-                continue
-            target = (root / ref).resolve()
-            if Path(ref).is_absolute() or not target.is_relative_to(root):
-                raise UserError(
-                    f"{action}: {where}.map: {ref!r} is outside {self.static_dir.name}/; an "
-                    "uploaded scenario may only name maps there (upload the .map file itself "
-                    "instead)"
-                )
 
     def _state_from(self, sc: Scenario, origin: str | None = None) -> MapState:
         """The map state a scenario gives, drawn on its own lattice (all computed before

@@ -16,6 +16,8 @@ arguments name it), so ``scenario.py`` can hand it to the user unchanged.
 
 from __future__ import annotations
 
+import os
+
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Union
@@ -399,8 +401,10 @@ def parse_movingai(text: str) -> np.ndarray:
         if not words:
             continue
         if len(words) != 2 or words[0] not in ("type", "height", "width"):
+            # what was found is not echoed: the file may be one that is not the user's
             raise ValueError(
-                f"line {lineno}: expected 'type', 'height', 'width' or 'map', got {line!r}"
+                f"line {lineno}: expected a 'type', 'height', 'width' or 'map' line;"
+                " not a MovingAI map header"
             )
         header[words[0]] = words[1]
     else:
@@ -411,9 +415,12 @@ def parse_movingai(text: str) -> np.ndarray:
         if value is None:
             raise ValueError(f"header: no '{key}' line")
         if not value.isdigit() or int(value) == 0:
-            raise ValueError(f"header: {key} must be a positive integer, got {value!r}")
+            raise ValueError(f"header: {key} must be a positive integer")
         dims[key] = int(value)
     height, width = dims["height"], dims["width"]
+    if height * width > MAX_MAP_CELLS:  # refused from the header, before any allocation
+        raise ValueError(f"header: {width} x {height} cells is over the limit of "
+                         f"{MAX_MAP_CELLS:,} (4096 x 4096)")
 
     body = [line.rstrip() for line in lines[lineno:]]
     while body and not body[-1]:
@@ -432,9 +439,8 @@ def parse_movingai(text: str) -> np.ndarray:
     if len(bad):
         r, c = (int(v) for v in bad[0])
         raise ValueError(
-            f"row {r + 1}, column {c + 1} (line {lineno + r + 1}): invalid character"
-            f" {str(chars[r, c])!r}; use {' '.join(MOVINGAI_FREE)} (free)"
-            f" or {' '.join(MOVINGAI_BLOCKED)} (blocked)"
+            f"row {r + 1}, column {c + 1} (line {lineno + r + 1}): invalid character;"
+            f" use {' '.join(MOVINGAI_FREE)} (free) or {' '.join(MOVINGAI_BLOCKED)} (blocked)"
         )
     return blocked
 
@@ -468,19 +474,57 @@ def place_map(blocked_rows: np.ndarray, side: int) -> tuple[np.ndarray, list[str
     ]
 
 
-def read_file(path: Path, field: str, error: type[ValueError] = ValueError) -> bytes:
-    """A file's bytes, or ``error`` with one line naming ``field`` and the file."""
+MAX_SCENARIO_BYTES = 64 << 20  # a scenario file (and an upload) is refused past this
+MAX_MAP_BYTES = 32 << 20  # a MovingAI .map: 4096 x 4096 cells are 16.8 MB
+MAX_MAP_CELLS = 4096 * 4096  # the largest map a header may announce
+
+
+def read_file(path: Path, field: str, error: type[ValueError] = ValueError,
+              max_bytes: int = MAX_SCENARIO_BYTES) -> bytes:
+    """A regular file's bytes, at most ``max_bytes`` of them, or ``error`` with one line
+    naming ``field`` and the file.  A FIFO, a device or a directory is refused before a
+    byte is read (opened non-blocking, so a FIFO with no writer cannot hang the caller)."""
+    import stat
+
+    shown = repr(str(path))
     try:
-        return path.read_bytes()
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     except FileNotFoundError:
-        raise error(f"{field}: {str(path)!r} does not exist") from None
+        raise error(f"{field}: {shown} does not exist") from None
+    except (ValueError, TypeError):  # an embedded NUL, or no path at all
+        raise error(f"{field}: {shown} is not a usable file name") from None
     except OSError as e:
-        raise error(f"{field}: cannot read {str(path)!r}: {e.strerror}") from None
+        raise error(f"{field}: cannot read {shown}: {e.strerror}") from None
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            kind = ("a directory" if stat.S_ISDIR(st.st_mode) else
+                    "a FIFO" if stat.S_ISFIFO(st.st_mode) else
+                    "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode) else
+                    "a socket" if stat.S_ISSOCK(st.st_mode) else "not a regular file")
+            raise error(f"{field}: {shown} is {kind}, not a regular file")
+        if st.st_size > max_bytes:
+            raise error(f"{field}: {shown} is {st.st_size:,} bytes, over the "
+                        f"{max_bytes >> 20} MB limit")
+        chunks, total = [], 0
+        while True:  # the size may grow while we read: never take more than the cap
+            chunk = os.read(fd, min(1 << 20, max_bytes + 1 - total))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            total += len(chunk)
+            if total > max_bytes:
+                raise error(f"{field}: {shown} is over the {max_bytes >> 20} MB limit")
+        return b"".join(chunks)
+    except OSError as e:
+        raise error(f"{field}: cannot read {shown}: {e.strerror}") from None
+    finally:
+        os.close(fd)
 
 
 def read_movingai(path: Path, *, field: str = "map") -> np.ndarray:
     """Parse a ``.map`` file; every failure is a ValueError naming ``field`` and the file."""
-    raw = read_file(path, field)
+    raw = read_file(path, field, max_bytes=MAX_MAP_BYTES)
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as e:
@@ -550,7 +594,7 @@ def build_mask(
 
 __all__ = [
     "Circle", "Obstacles", "Polygon", "RandomSpec", "Rect", "Shape",
-    "build_mask", "build_mask_report", "check_shape", "grid_to_mask", "mask_from_cells",
+    "MAX_MAP_BYTES", "MAX_SCENARIO_BYTES", "build_mask", "build_mask_report", "read_file", "check_shape", "grid_to_mask", "mask_from_cells",
     "mask_from_indices", "parse_movingai", "place_map", "random_mask", "rasterize_circle",
     "rasterize_polygon", "rasterize_rect", "rasterize_shape", "read_movingai", "shape_mask",
 ]

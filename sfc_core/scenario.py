@@ -187,8 +187,39 @@ def _validated_mosaic(spec: ScenarioSpec, base_dir: Path) -> Scenario:
     return Scenario(spec, base_dir, mask, tuple(found), mosaic)
 
 
-def _validated(spec: ScenarioSpec, base_dir: Path, warnings: list[str] | None = None) -> Scenario:
+def map_paths(spec: ScenarioSpec) -> list[tuple[str, str]]:
+    """Every map a scenario names, as (field, path)."""
+    out = [("obstacles.map", spec.obstacles.map)] if spec.obstacles.map is not None else []
+    for i, r in enumerate(spec.regions or []):
+        if r.obstacles.map is not None:
+            out.append((f"regions[{i}].obstacles.map", r.obstacles.map))
+    return out
+
+
+def check_confined(spec: ScenarioSpec, base_dir: Path, root: Path) -> None:
+    """Every map the (decoded) scenario names lies inside ``root``, symlinks resolved:
+    an uploaded scenario may not make the server read its other files."""
+    root = Path(root).resolve()
+    for where, ref in map_paths(spec):
+        if "\0" in ref or Path(ref).is_absolute():
+            raise ScenarioError(f"{where}: {ref!r} must be a path relative to "
+                                f"{root.name}/ (an uploaded scenario may only name maps there;"
+                                " upload the .map file itself instead)")
+        try:
+            target = (Path(base_dir) / ref).resolve()
+        except (OSError, RuntimeError, ValueError):
+            target = None
+        if target is None or not target.is_relative_to(root):
+            raise ScenarioError(f"{where}: {ref!r} is outside {root.name}/; an uploaded "
+                                "scenario may only name maps there (upload the .map file "
+                                "itself instead)")
+
+
+def _validated(spec: ScenarioSpec, base_dir: Path, warnings: list[str] | None = None,
+               confine: Path | None = None) -> Scenario:
     """Check everything the structure cannot say, by building the mask once."""
+    if confine is not None:
+        check_confined(spec, base_dir, confine)
     if spec.regions is not None:
         return _validated_mosaic(spec, base_dir)
     try:
@@ -207,12 +238,16 @@ def _validated(spec: ScenarioSpec, base_dir: Path, warnings: list[str] | None = 
     return Scenario(spec, base_dir, mask, tuple(found + (warnings or [])))
 
 
-def parse_scenario(data: bytes | str, base_dir: str | Path | None = None) -> Scenario:
+def parse_scenario(data: bytes | str, base_dir: str | Path | None = None, *,
+                   confine: str | Path | None = None) -> Scenario:
     """A validated Scenario from JSON text; ``base_dir`` (default: the working directory)
-    resolves a relative ``obstacles.map``.  Raises ScenarioError."""
+    resolves a relative ``obstacles.map``; with ``confine``, every map must lie inside that
+    folder (checked on the decoded scenario, so no encoding trick can slip past it).
+    Raises ScenarioError."""
     if isinstance(data, str):
         data = data.encode()
-    return _validated(_decode(bytes(data)), Path(base_dir) if base_dir else Path.cwd())
+    return _validated(_decode(bytes(data)), Path(base_dir) if base_dir else Path.cwd(),
+                      confine=None if confine is None else Path(confine))
 
 
 def load_scenario(

@@ -535,7 +535,8 @@ def _state(ctl: Controller):
          r"^upload x\.json: start: .*blocked"),
         ("x.json", scenario_bytes(curve="spiral"), r"^upload x\.json: curve: 'spiral'"),
         ("x.json", scenario_bytes(obstacles={"map": "/etc/passwd"}),
-         r"^upload: obstacles\.map: '/etc/passwd' is outside"),
+         r"^upload x\.json: obstacles\.map: '/etc/passwd' must be a path relative to "
+         r"static_scenarios/"),
         ("x.json", b"[]", r"^upload x\.json: "),
         ("x.json", b"   ", r"^upload: x\.json is empty"),
         ("bad.map", b"type octile\nheight 2\nwidth 3\nmap\n...\n..\n",

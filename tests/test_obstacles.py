@@ -407,7 +407,7 @@ def test_parse_movingai_all_characters_and_crlf() -> None:
 @pytest.mark.parametrize(
     "text, message",
     [("type octile\nheight 2\nwidth 3\nmap\n@.T\n.x.\n",
-      r"^row 2, column 2 \(line 6\): invalid character 'x'; use \. G S"),
+      r"^row 2, column 2 \(line 6\): invalid character; use \. G S"),
      ("type octile\nheight 2\nwidth 3\nmap\n@.T\n",
       r"^map: 1 rows but the header says height 2"),
      ("type octile\nheight 2\nwidth 3\nmap\n@.T\n....\n",
@@ -415,7 +415,7 @@ def test_parse_movingai_all_characters_and_crlf() -> None:
      ("type octile\nheight two\nwidth 3\nmap\n", r"^header: height must be a positive integer"),
      ("type octile\nwidth 3\nmap\n", r"^header: no 'height' line"),
      ("type octile\nheight 1\nwidth 1\n.\n",
-      r"^line 4: expected 'type', 'height', 'width' or 'map'"),
+      r"^line 4: expected a 'type', 'height', 'width' or 'map' line"),
      ("type octile\nheight 1\nwidth 1\n", r"^no 'map' line")],
 )
 def test_parse_movingai_errors(text: str, message: str) -> None:

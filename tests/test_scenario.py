@@ -234,7 +234,7 @@ def test_a_utf8_bom_is_accepted() -> None:
 def test_missing_scenario_file(tmp_path: Path) -> None:
     with pytest.raises(ScenarioError, match=r"^scenario: '.*nope\.json' does not exist"):
         load_scenario(tmp_path / "nope.json")
-    with pytest.raises(ScenarioError, match=r"^scenario: cannot read"):
+    with pytest.raises(ScenarioError, match=r"^scenario: .* is a directory, not a regular file"):
         load_scenario(tmp_path)  # a directory
 
 
@@ -246,10 +246,10 @@ def test_missing_map_file(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     "content, expected",
     [(b"type octile\nheight 1\nwidth 2\nmap\n.x\n",
-      "obstacles.map: bad.map: row 1, column 2 (line 5): invalid character 'x'"),
+      "obstacles.map: bad.map: row 1, column 2 (line 5): invalid character;"),
      (b"type octile\nheight 3\nwidth 2\nmap\n..\n",
       "obstacles.map: bad.map: map: 1 rows but the header says height 3"),
-     (b"hello", "obstacles.map: bad.map: line 1: expected 'type', 'height', 'width' or 'map'"),
+     (b"hello", "obstacles.map: bad.map: line 1: expected a 'type', 'height', 'width' or 'map' line"),
      (b"type octile\nheight 1\nwidth 1\nmap\n\xff\n", "obstacles.map: bad.map is not UTF-8 text")],
 )
 def test_bad_map_contents(tmp_path: Path, content: bytes, expected: str) -> None:
