@@ -15,15 +15,16 @@ class GuardedCallbacks:
 
     def __init__(self) -> None:
         self.errors: list[str] = []  # every error message shown, newest last (for tests)
+        self.notices: list[str] = []  # every other notification, newest last (for tests)
 
     def _after_callback(self) -> None:
         """Hook run after every guarded callback, error or not."""
 
     def _notify(self, client, title: str, body: str, color: str = "red",
                 error: bool = True) -> None:
-        if error:
-            self.errors.append(f"{title}: {body}")
-            del self.errors[:-50]
+        kept = self.errors if error else self.notices
+        kept.append(f"{title}: {body}")
+        del kept[:-50]
         if client is None:
             (log.warning if error else log.info)("%s: %s", title, body)
             return

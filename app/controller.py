@@ -84,7 +84,7 @@ from sfc_core.curves import CURVES, check_iteration, get_curve
 from sfc_core.metrics import compute_metrics
 from sfc_core.layers import MapLayers, block_mean
 from sfc_core.mosaic import Region, mosaic_shapes
-from sfc_core.obstacles import random_mask
+from sfc_core.obstacles import parse_movingai, random_mask
 from sfc_core.planner import EventKind
 from sfc_core.sensing import half_diagonal, min_iteration, paper_iteration
 from sfc_core.refine import refine as refine_table
@@ -212,6 +212,8 @@ class Snapshot:
     # (the crossing began), stood on B (about to sense C) and had moved onto C.
     handovers: tuple = ()
     sweep_from: int | None = None  # the event count the handover's closing sweep-up began at
+    static_name: str = ""  # the static scenario last loaded ("" after an upload or autosave)
+    loads: int = 0  # increases on every load (static, upload)
 
 
 # --------------------------------------------------------------------------- refine
@@ -262,6 +264,8 @@ class Controller(MosaicControls):
         self._warnings: tuple[str, ...] = ()
         self.startup_warnings: list[str] = []
         self._crossing = "unified"  # the user's choice; a lattice's run is unified anyway
+        self._static_name = ""  # the static scenario last loaded, for the Scenario dropdown
+        self._loads = 0
 
         if autosave and autosave_path is None:
             autosave_path = default_autosave_path()
@@ -291,6 +295,7 @@ class Controller(MosaicControls):
                     self.startup_warnings.append(msg)
         if sc is None:
             sc = self._default_scenario()
+            self._static_name = DEFAULT_STATIC
         try:
             self._install(sc)
         except UserError as e:
@@ -303,6 +308,7 @@ class Controller(MosaicControls):
             log.warning(msg)
             self.startup_warnings.append(msg)
             self._install(self._default_scenario())
+            self._static_name = DEFAULT_STATIC
         self._warnings = tuple(self.startup_warnings) + self._warnings
         self._autosaver = (
             Autosaver(self.autosave_path, self._autosave_bytes) if self.autosave_path else None
@@ -590,6 +596,8 @@ class Controller(MosaicControls):
             compare=self._compare_snapshot(),
             clock=self._t,
             clock_total=self._clock_total(),
+            static_name=self._static_name,
+            loads=self._loads,
             **self._mosaic_fields(layout),
             **self._handover_fields(run),
         )
@@ -1079,7 +1087,9 @@ class Controller(MosaicControls):
                 return []
 
     @public("load")
-    def load_static(self, name: str) -> None:
+    def load_static(self, name: str) -> str:
+        """Load static_scenarios/<name>.json; returns its load warnings as one line ("" when
+        none)."""
         names = self.static_names()
         if not isinstance(name, str) or name not in names:
             raise UserError(f"load: no static scenario {name!r}; choose one of {', '.join(names)}")
@@ -1089,10 +1099,14 @@ class Controller(MosaicControls):
         except ScenarioError as e:
             raise UserError(f"load {name}: {e}") from None
         self._install(sc)
+        self._static_name, self._loads = name, self._loads + 1
         self._changed(scenario=True)
+        return self._import_note(f"{name}.json", b"", sc)
 
     @public("upload")
-    def load_upload(self, filename: str, content: bytes) -> None:
+    def load_upload(self, filename: str, content: bytes) -> str:
+        """Load a scenario .json or a MovingAI .map; returns what the load did to the map
+        (padding, cropping, a moved start: ``_import_note``), or "" when nothing."""
         if not isinstance(filename, str) or not filename:
             raise UserError("upload: the file has no name")
         if isinstance(content, (bytearray, memoryview)):
@@ -1105,7 +1119,35 @@ class Controller(MosaicControls):
             raise UserError(f"upload: {Path(filename).name} is empty")
         sc = self._parse_file(filename, content, self.static_dir, "upload", trusted=False)
         self._install(sc)
+        self._static_name, self._loads = "", self._loads + 1
         self._changed(scenario=True)
+        return self._import_note(Path(filename).name, content, sc)
+
+    def _import_note(self, name: str, content: bytes, sc: Scenario) -> str:
+        """What a load did to the file's map, in one line for the notification: a
+        MovingAI map's padding or cropping and a start moved off a blocked cell, e.g.
+        "AR0607SR.map: 60×46 placed on 64×64, 4 columns and 18 rows padded as blocked;
+        start moved from 0 (blocked) to 97 (5, 12)"; for a scenario file, its warnings."""
+        if Path(name).suffix.lower() != ".map":
+            return f"{name}: " + "; ".join(sc.warnings) if sc.warnings else ""
+        h, w = parse_movingai(content.decode("utf-8-sig")).shape
+        side = self._layout.side
+        parts = []
+        if (w, h) != (side, side):
+            padded = [f"{side - w} column{'s' * (side - w != 1)}" if w < side else "",
+                      f"{side - h} row{'s' * (side - h != 1)}" if h < side else ""]
+            cropped = [f"{w - side} column{'s' * (w - side != 1)}" if w > side else "",
+                       f"{h - side} row{'s' * (h - side != 1)}" if h > side else ""]
+            where = f"{w}×{h} placed on {side}×{side}"
+            for what, verb in ((padded, "padded as blocked"), (cropped, "cropped")):
+                what = [x for x in what if x]
+                if what:
+                    where += f", {' and '.join(what)} {verb}"
+            parts.append(where)
+        if self._start != 0:
+            x, y = (int(v) for v in self._layout.cells[self._start])
+            parts.append(f"start moved from 0 (blocked) to {self._start} ({x}, {y})")
+        return f"{name}: " + "; ".join(parts) if parts else ""
 
     def _scenario_dict(self, *, lists: bool = True) -> dict:
         """The current map as a scenario: shapes stay shapes (so a later iteration change

@@ -29,6 +29,7 @@ from .view import SceneView, encode_rgba_png, legend_html
 
 log = logging.getLogger("sfc_viewer")
 
+CURRENT_MAP = "(the map shown)"  # the Scenario dropdown when the map is no static one as is
 CLICK_TOGGLE = "Toggle obstacle"
 CLICK_START = "Set start"
 LOG_LINES = 15
@@ -40,8 +41,10 @@ LOG_STYLE = (
     ".sfc-lines{font-family:monospace;font-size:11px;line-height:1.35;white-space:pre-wrap;"
     "word-break:break-word;background:#f6f6f4;border-radius:4px;padding:4px 6px;"
     "margin-top:2px}</style>")
-SAME_AS_A = "same as A"  # compare mode: B's curve follows A's
-COMPARE_DEFAULT_STRATEGY = "ba-star"  # B's strategy before the user picks one
+SAME_AS_A = "same as A"  # compare mode: B's curve (strategy, crossing) follows A's
+# B's strategy before the user picks one: A's own, so that B differs from A only in what
+# the user changed (the README's 405 against 421 is the crossing alone).
+COMPARE_DEFAULT_STRATEGY = SAME_AS_A
 REFINE_STEPS = 3  # the Refine folder's max iteration defaults to current + this (clamped)
 SENSING_SIDE, SENSING_RADIUS = 10.0, 1.0  # Eq. (1)'s inputs at start-up (gives iteration 3)
 
@@ -81,6 +84,10 @@ class Panel(GuardedCallbacks):
         self._last_notice = None
         self._uplot_key = None
         self._refine_key = None  # (curve, iteration) the max-iteration default was set for
+        self._refine_map = None  # the map the Refine table was computed for (map_key)
+        self._start_key = None  # the start the Start x / y boxes were last set to
+        self._loaded = None  # (loads, map_key) of the map as it was loaded
+        self._pristine = False  # the map shown is the static scenario loaded, unedited
         self._refining = threading.Lock()  # one Refine at a time, whichever tab
         self._sensing_curve = None  # curve the Eq. (1) text was written for
         self._disc_unit: float | None = None  # last valid s / L
@@ -128,7 +135,8 @@ class Panel(GuardedCallbacks):
                     "B curve", (SAME_AS_A, *CURVES), initial_value=SAME_AS_A,
                     hint="Another lattice (peano) uses the iteration with the nearest side")
                 self.compare_strategy = gui.add_dropdown(
-                    "B strategy", tuple(STRATEGIES), initial_value=COMPARE_DEFAULT_STRATEGY,
+                    "B strategy", (SAME_AS_A, *STRATEGIES),
+                    initial_value=COMPARE_DEFAULT_STRATEGY,
                     hint="; ".join(f"{k}: {v}" for k, v in DESCRIPTIONS.items()))
                 self.compare_crossing = gui.add_dropdown(
                     "B crossing", (SAME_AS_A, *CROSSINGS), initial_value=SAME_AS_A,
@@ -210,7 +218,11 @@ class Panel(GuardedCallbacks):
         # -- Files tab
         with tabs.add_tab("Files"):
             names = tuple(c.static_names()) or ("(none)",)
-            self.static = gui.add_dropdown("Scenario", names, initial_value=names[0])
+            self._static_names = names
+            # It shows the scenario loaded while the map is that scenario as is, and
+            # CURRENT_MAP once it is edited or uploaded, so choosing any scenario loads it.
+            self.static = gui.add_dropdown("Scenario", (CURRENT_MAP, *names),
+                                           initial_value=CURRENT_MAP)
             self.btn_load = gui.add_button("Load scenario")
             self.upload = gui.add_upload_button(
                 "Upload scenario (.json / .map)",
@@ -281,8 +293,8 @@ class Panel(GuardedCallbacks):
            lambda e: c.set_random(float(self.rand_fraction.value),
                                   float(self.rand_cluster.value), int(self.rand_seed.value)),
            button=True)
-        on(self.static, "Scenario", lambda e: self._load_static())
-        on(self.btn_load, "Scenario", lambda e: self._load_static(), button=True)
+        on(self.static, "Scenario", lambda e: self._load_static(e.client, chosen=True))
+        on(self.btn_load, "Scenario", lambda e: self._load_static(e.client), button=True)
         on(self.btn_dl_scenario, "Download",
            lambda e: self._download(e.client, "scenario.json", c.scenario_json()), button=True)
         on(self.btn_dl_run, "Download",
@@ -393,14 +405,19 @@ class Panel(GuardedCallbacks):
             self.controller.set_compare(None, None)
             return
         curve = self.compare_curve.value
+        strategy = self.compare_strategy.value
+        strategy = None if strategy == SAME_AS_A else strategy
         self._cancel.set()  # restarting both runs stops a run to end
         if self.controller.regions():  # a mosaic: B keeps its regions' curves
             crossing = self.compare_crossing.value
-            self.controller.set_compare(None, self.compare_strategy.value,
+            if strategy is None and crossing == SAME_AS_A:
+                strategy = self.controller.strategy  # B = A exactly: still a run B
+            self.controller.set_compare(None, strategy,
                                         None if crossing == SAME_AS_A else crossing)
             return
-        self.controller.set_compare(None if curve == SAME_AS_A else curve,
-                                    self.compare_strategy.value)
+        if strategy is None and curve == SAME_AS_A:
+            strategy = self.controller.strategy  # B = A exactly: still a run B
+        self.controller.set_compare(None if curve == SAME_AS_A else curve, strategy)
 
     def _refine(self) -> list[dict]:
         """The Refine button: the controller's refine, its table in the panel."""
@@ -419,7 +436,16 @@ class Panel(GuardedCallbacks):
             self._refining.release()
         snap = self.controller.snapshot()
         self.refine_md.content = self.refine_text(rows, snap.curve, snap.strategy)
+        self._refine_map = self.map_key(snap)
         return rows
+
+    @staticmethod
+    def map_key(snap) -> tuple:
+        """What a Refine table is about: the scenario, its lattice, start and blocked cells
+        (another scenario, or a changed map, and the table no longer applies)."""
+        blocked = np.packbits(np.asarray(snap.blocked, bool)).tobytes()
+        return (snap.scenario_name, snap.curve, int(snap.iteration), int(snap.start),
+                getattr(snap, "regions", None), getattr(snap, "strategy", None), blocked)
 
     @staticmethod
     def refine_text(rows: list[dict], curve: str, strategy: str) -> str:
@@ -530,17 +556,29 @@ class Panel(GuardedCallbacks):
             raise UserError(f"speed: {v:g} is outside 1..10000 steps per second")
         self.controller.set_speed(v)
 
-    def _load_static(self) -> None:
+    def _load_static(self, client=None, chosen: bool = False) -> None:
+        """Load the dropdown's scenario: on choosing one (``chosen``), or on Load."""
         name = self.static.value
         if name == "(none)":
             raise UserError("scenario: there are no static scenarios")
+        if name == CURRENT_MAP:
+            if chosen:
+                return  # the map shown is already this
+            raise UserError("scenario: choose one of the scenarios to load")
         self._cancel.set()
-        self.controller.load_static(name)
+        note = self.controller.load_static(name)
+        if note:
+            self._notify(client, "Load", note, color="yellow", error=False)
 
     def _upload(self, client, name: str, content: bytes) -> None:
         self._cancel.set()
-        self.controller.load_upload(name, content)
-        self._notify(client, "Upload", f"loaded {name}", color="green", error=False)
+        note = self.controller.load_upload(name, content)
+        # viser's own "File uploaded successfully." is hidden (UPLOAD_STYLE): this is the
+        # one word on how the upload went, the red error being the other.
+        if note:
+            self._notify(client, "Upload", note, color="yellow", error=False)
+        else:
+            self._notify(client, "Upload", f"loaded {name}", color="green", error=False)
 
     def _download(self, client, filename: str, content: bytes) -> None:
         client.send_file_download(filename, content, save_immediately=True)
@@ -667,7 +705,7 @@ class Panel(GuardedCallbacks):
         self.compare_on.value = cmp is not None
         if cmp is not None:
             self.compare_curve.value = SAME_AS_A if cmp.follows_curve else cmp.curve
-            self.compare_strategy.value = cmp.strategy
+            self.compare_strategy.value = SAME_AS_A if cmp.follows_strategy else cmp.strategy
             self.compare_crossing.value = (SAME_AS_A if cmp.follows_crossing
                                            else cmp.crossing)
         self._sync_regions(snap)
@@ -675,6 +713,16 @@ class Panel(GuardedCallbacks):
         self.speed_num.value = float(snap.speed)
         self.start_x.max = snap.side - 1
         self.start_y.max = snap.side - 1
+        start_key = (snap.grid_version, int(snap.start), int(snap.side))
+        if start_key != self._start_key:  # the start moved (upload, click, load, relayout)
+            self._start_key = start_key
+            sx, sy = (int(v) for v in snap.cells[snap.start])
+            self.start_x.value = sx
+            self.start_y.value = sy
+        self._sync_static(snap)
+        if self._refine_map is not None and self.map_key(snap) != self._refine_map:
+            self._refine_map = None  # another scenario or map: the table no longer applies
+            self.refine_md.content = ""
         notice = self.view.notice
         if notice != self._last_notice:
             self._last_notice = notice
@@ -683,6 +731,22 @@ class Panel(GuardedCallbacks):
         self.metrics_md.content = self._metrics_text(snap)
         self.log_md.content = self._log_text(snap, LOG_LINES_PLAYING if running else LOG_LINES)
         self._sync_uplot(snap, finished)
+
+    def _sync_static(self, snap) -> None:
+        """The Scenario dropdown: the scenario loaded while the map is still it as it was
+        loaded (strategy and run aside); CURRENT_MAP after an edit or an upload."""
+        loads = getattr(snap, "loads", 0)
+        name = getattr(snap, "static_name", "")
+        if self._loaded is None or self._loaded[0] != loads:
+            self._loaded = (loads, self.map_key(snap)[:-2] + self.map_key(snap)[-1:])
+            self._pristine = bool(name) and name in self._static_names
+        elif self._pristine:  # once edited, it stays so until the next load
+            key = self.map_key(snap)
+            self._pristine = key[:-2] + key[-1:] == self._loaded[1]
+        options = self._static_names if self._pristine else (CURRENT_MAP, *self._static_names)
+        if tuple(self.static.options) != options:
+            self.static.options = options
+        self.static.value = name if self._pristine else CURRENT_MAP
 
     def _status_text(self, snap) -> str:
         mode = _mode(snap)

@@ -1,0 +1,181 @@
+"""Issue 9, items 3, 4 (imports, uploads, random clutter, restarts) and 6: the controls
+show the state they control, and the viewer says what it did.  Server level: the whole
+viewer on 127.0.0.1 (the ``app`` fixture), driven as its callbacks drive it."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from app.panel import CLICK_START, CURRENT_MAP, SAME_AS_A
+
+
+def movingai(width: int, height: int, blocked_bottom_left: int = 0) -> bytes:
+    """A MovingAI map, free but for the first cells of its bottom row (the curve's start)."""
+    rows = ["." * width for _ in range(height)]
+    rows[-1] = "@" * blocked_bottom_left + "." * (width - blocked_bottom_left)
+    return (f"type octile\nheight {height}\nwidth {width}\nmap\n" + "\n".join(rows)
+            + "\n").encode()
+
+
+def start_boxes(panel) -> tuple[int, int]:
+    return int(panel.start_x.value), int(panel.start_y.value)
+
+
+# --------------------------------------------------------------------------- item 3
+
+
+def test_start_boxes_show_the_start_an_upload_moved_and_set_start_then_works(app) -> None:
+    c, panel = app.controller, app.panel
+    panel._upload(None, "AR0607SR.map", movingai(60, 46, blocked_bottom_left=3))
+    app.refresh()
+    s = c.snapshot()
+    assert s.start != 0 and s.side == 64
+    x, y = (int(v) for v in s.cells[s.start])
+    assert start_boxes(panel) == (x, y)
+    # "Set start cell" with what the boxes show is the start itself: no error.
+    panel._guard("Start", lambda: c.set_start(*start_boxes(panel)), None)
+    assert panel.errors == []
+    assert c.snapshot().start == s.start
+
+
+def test_start_boxes_follow_a_start_set_by_click(app) -> None:
+    c, panel = app.controller, app.panel
+    panel.click_mode.value = CLICK_START
+    app.refresh()
+    c.set_start(3, 6)  # what a click in "Set start" mode does
+    app.refresh()
+    assert start_boxes(panel) == (3, 6)
+    c.set_iteration(4)  # the start keeps its place on the finer grid
+    app.refresh()
+    s = c.snapshot()
+    assert start_boxes(panel) == tuple(int(v) for v in s.cells[s.start])
+
+
+def test_refine_table_goes_when_another_scenario_is_loaded_or_the_map_changes(app) -> None:
+    c, panel = app.controller, app.panel
+    c.load_static("tight_space")
+    app.refresh()
+    panel.refine_max.value = 5
+    panel._refine()
+    app.refresh()
+    assert "| iteration | sealed area |" in panel.refine_md.content
+    c.step(3)  # running on the refined map keeps it
+    app.refresh()
+    assert "| iteration | sealed area |" in panel.refine_md.content
+    c.load_static("annulus")
+    app.refresh()
+    assert panel.refine_md.content == ""
+    c.load_static("tight_space")
+    app.refresh()
+    panel._refine()
+    app.refresh()
+    assert panel.refine_md.content
+    c.toggle_cell(15, 15)
+    app.refresh()
+    assert panel.refine_md.content == ""
+
+
+def test_compare_b_defaults_to_a_own_choices_and_gives_405_against_421(app) -> None:
+    c, panel = app.controller, app.panel
+    assert panel.compare_strategy.value == SAME_AS_A
+    c.load_static("nonuniform_mosaic")
+    app.refresh()
+    panel.compare_crossing.value = "handover"  # the README's example: only the crossing
+    panel.compare_on.value = True
+    panel._apply_compare()  # what the checkbox's callback does
+    c.run_to_end()
+    app.refresh()
+    assert c.compare == (None, None, "handover")
+    assert "| moves | 405 | 421 |" in panel.metrics_md.content
+    assert panel.compare_strategy.value == SAME_AS_A
+
+
+def test_compare_b_same_as_a_follows_a_strategy_on_a_plain_grid(app) -> None:
+    c, panel = app.controller, app.panel
+    panel.compare_curve.value = "peano"
+    panel.compare_on.value = True
+    panel._apply_compare()
+    assert c.compare == ("peano", None)
+    c.set_strategy("nearest")
+    app.refresh()
+    s = c.snapshot()
+    assert s.compare.strategy == "nearest" and panel.compare_strategy.value == SAME_AS_A
+    panel.compare_strategy.value = "ba-star"
+    panel._apply_compare()
+    app.refresh()
+    assert c.snapshot().compare.strategy == "ba-star"
+    assert panel.compare_strategy.value == "ba-star"
+
+
+def test_controls_follow_changes_made_from_another_tab(app) -> None:
+    """The GUI is shared by every tab; a change from any of them (here straight on the
+    controller, as another tab's callback does) shows in every control it touches."""
+    c, panel = app.controller, app.panel
+    c.set_curve("peano")
+    c.set_strategy("ba-star")
+    c.set_compare("hilbert", "nearest")
+    c.set_speed(250)
+    c.set_start(2, 1)
+    c.step(4)
+    app.refresh()
+    s = c.snapshot()
+    assert panel.curve.value == "peano" and panel.iteration.value == s.iteration
+    assert panel.strategy.value == "ba-star"
+    assert panel.compare_on.value is True and panel.compare_curve.value == "hilbert"
+    assert panel.compare_strategy.value == "nearest"
+    assert panel.speed_num.value == 250 and panel.timeline.value == 4
+    assert start_boxes(panel) == (2, 1)
+    c.load_static("tight_space")
+    app.refresh()
+    assert panel.static.value == "tight_space"
+
+
+def test_choosing_the_scenario_shown_loads_it(app) -> None:
+    """The dropdown shows the scenario loaded while the map is still that scenario, and
+    "(the map shown)" once it is edited, so choosing any scenario is a change and loads."""
+    c, panel = app.controller, app.panel
+    assert panel.static.value == "example1"  # the default scenario, not the list's first
+    assert CURRENT_MAP not in panel.static.options
+    c.toggle_cell(4, 4)
+    app.refresh()
+    assert panel.static.value == CURRENT_MAP
+    panel.static.value = "example1"  # the user chooses it again
+    panel._load_static(None, chosen=True)  # what the dropdown's callback does
+    app.refresh()
+    s = c.snapshot()
+    assert int(s.blocked.sum()) == 13 and panel.static.value == "example1"
+    panel._upload(None, "tiny.map", movingai(8, 8))
+    app.refresh()
+    assert panel.static.value == CURRENT_MAP
+
+
+# --------------------------------------------------------------------------- item 4
+
+
+def test_map_import_notification_says_padding_and_the_moved_start(app) -> None:
+    c, panel = app.controller, app.panel
+    panel._upload(None, "AR0607SR.map", movingai(60, 46, blocked_bottom_left=3))
+    s = c.snapshot()
+    x, y = (int(v) for v in s.cells[s.start])
+    assert panel.notices[-1] == (
+        "Upload: AR0607SR.map: 60×46 placed on 64×64, 4 columns and 18 rows padded as "
+        f"blocked; start moved from 0 (blocked) to {s.start} ({x}, {y})")
+    panel._upload(None, "wide.map", movingai(70, 5))  # iteration 7's 128: padded only
+    assert panel.notices[-1] == (
+        "Upload: wide.map: 70×5 placed on 128×128, 58 columns and 123 rows padded as blocked")
+    assert c.snapshot().start == 0
+    panel._upload(None, "exact.map", movingai(16, 16))
+    assert panel.notices[-1] == "Upload: loaded exact.map"
+
+
+def test_map_import_notification_says_cropping(app) -> None:
+    c, panel = app.controller, app.panel
+    assert c.load_upload("big.map", movingai(1030, 1024)) == (
+        "big.map: 1030×1024 placed on 1024×1024, 6 columns cropped")  # iteration 10's 1024
+
+
+def test_a_bad_upload_is_only_the_red_error(app) -> None:
+    panel = app.panel
+    panel._guard("Upload", lambda: panel._upload(None, "bad.map", b"hello"), None)
+    assert len(panel.errors) == 1 and panel.errors[0].startswith("Upload: upload bad.map:")
+    assert panel.notices == []
