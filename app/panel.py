@@ -88,6 +88,7 @@ class Panel(GuardedCallbacks):
         self._start_key = None  # the start the Start x / y boxes were last set to
         self._loaded = None  # (loads, map_key) of the map as it was loaded
         self._pristine = False  # the map shown is the static scenario loaded, unedited
+        self._walled = None  # map_key of random clutter that walled the start in
         self._refining = threading.Lock()  # one Refine at a time, whichever tab
         self._sensing_curve = None  # curve the Eq. (1) text was written for
         self._disc_unit: float | None = None  # last valid s / L
@@ -193,6 +194,8 @@ class Panel(GuardedCallbacks):
                 self.rand_cluster = gui.add_slider("Clustering", 0.0, 0.95, 0.05, 0.0)
                 self.rand_seed = gui.add_number("Seed", 0, min=0, step=1)
                 self.btn_random = gui.add_button("Apply random obstacles")
+                # Shown after clutter walled the start in (_random): one click to the next.
+                self.btn_next_seed = gui.add_button("Try the next seed", visible=False)
             with gui.add_folder("Refine (tight spaces)"):
                 self.refine_max = gui.add_number(
                     "Max iteration", min(snap.iteration + REFINE_STEPS, curve.max_iteration),
@@ -286,13 +289,14 @@ class Panel(GuardedCallbacks):
         on(self.sense_disc, "Sensing radius", lambda e: self._apply_sensing())
         on(self.btn_suggest, "Use suggested iteration", lambda e: self._use_suggested(e.client),
            button=True)
-        on(self.btn_start, "Start", lambda e: c.set_start(int(self.start_x.value),
-                                                          int(self.start_y.value)), button=True)
-        on(self.btn_clear, "Clear all", lambda e: c.clear_obstacles(), button=True)
-        on(self.btn_random, "Random obstacles",
-           lambda e: c.set_random(float(self.rand_fraction.value),
-                                  float(self.rand_cluster.value), int(self.rand_seed.value)),
-           button=True)
+        on(self.btn_start, "Start",
+           lambda e: self._edit_action(e.client, lambda: c.set_start(
+               int(self.start_x.value), int(self.start_y.value))), button=True)
+        on(self.btn_clear, "Clear all",
+           lambda e: self._edit_action(e.client, c.clear_obstacles), button=True)
+        on(self.btn_random, "Random obstacles", lambda e: self._random(e.client), button=True)
+        on(self.btn_next_seed, "Random obstacles",
+           lambda e: self._random(e.client, next_seed=True), button=True)
         on(self.static, "Scenario", lambda e: self._load_static(e.client, chosen=True))
         on(self.btn_load, "Scenario", lambda e: self._load_static(e.client), button=True)
         on(self.btn_dl_scenario, "Download",
@@ -543,6 +547,49 @@ class Panel(GuardedCallbacks):
                          f"{info['min_iteration']}..{info['max_iteration']}; using "
                          f"{info['iteration']}", color="yellow", error=False)
 
+    def _edit_action(self, client, edit: Callable[[], None]) -> None:
+        """A map or start edit; when it restarted a run that had got somewhere (it had
+        finished, or compare is on), the tab is told so: the agent is back at t = 0."""
+        before = self.controller.snapshot()
+        edit()
+        after = self.controller.snapshot()
+        if after.version == before.version or before.clock == 0 or after.clock != 0:
+            return
+        if _mode(before) == Mode.FINISHED.value:
+            why = f"the run had finished at step {before.clock:,}"
+        elif before.compare is not None:
+            why = f"compare is on (run A was at step {before.clock:,})"
+        else:
+            why = f"the run was at step {before.clock:,}"
+        self._notify(client, "Edit", f"{why}, so the edited map starts a new run at t = 0",
+                     color="blue", error=False)
+
+    def _random(self, client, next_seed: bool = False) -> None:
+        """Apply random obstacles; if they wall the start in (fewer than half the free
+        cells reachable from it), say so and offer the next seed (btn_next_seed)."""
+        c = self.controller
+        if next_seed:
+            self.rand_seed.value = int(self.rand_seed.value) + 1
+        fraction, clustering = float(self.rand_fraction.value), float(self.rand_cluster.value)
+        seed = int(self.rand_seed.value)
+        self._edit_action(client, lambda: c.set_random(fraction, clustering, seed))
+        snap = c.snapshot()
+        free = int(np.count_nonzero(~np.asarray(snap.blocked, bool)))
+        reach = int(snap.metrics.get("reachable") or 0)
+        if reach >= 0.5 * free:
+            self._walled = None
+            self.btn_next_seed.visible = False
+            return
+        self._walled = self.map_key(snap)
+        self.btn_next_seed.label = f"Try the next seed ({seed + 1})"
+        self.btn_next_seed.visible = True
+        self._notify(
+            client, "Random obstacles",
+            f"seed {seed} at {fraction:.0%} walls the start in: {reach:,} of {free:,} free "
+            f"cells can be reached from it (sealed area {snap.metrics.get('sealed_area', 0):.2f})"
+            f", so the run ends almost at once.  Try the next seed ({seed + 1}).",
+            color="yellow", error=False)
+
     def _reset(self) -> None:
         self._cancel.set()
         self.controller.reset()
@@ -605,9 +652,9 @@ class Panel(GuardedCallbacks):
         if not (0 <= x < side and 0 <= y < side):
             raise UserError(f"click: ({x}, {y}) is outside the {side}x{side} grid")
         if self.click_mode.value == CLICK_START:
-            self.controller.set_start(x, y)
+            self._edit_action(event.client, lambda: self.controller.set_start(x, y))
         else:
-            self.controller.toggle_cell(x, y)
+            self._edit_action(event.client, lambda: self.controller.toggle_cell(x, y))
 
     def _rect(self, event, blocked: bool) -> None:
         cells = self.view.cells_in_screen_rect(event.client.camera, event.screen_min,
@@ -616,10 +663,13 @@ class Panel(GuardedCallbacks):
             raise UserError("rectangle: it covers no cell of the grid")
         x0, y0 = cells.min(axis=0)
         x1, y1 = cells.max(axis=0)
+        c = self.controller
         if len(cells) == (x1 - x0 + 1) * (y1 - y0 + 1):
-            self.controller.paint_rect(int(x0), int(y0), int(x1), int(y1), blocked)
+            self._edit_action(event.client, lambda: c.paint_rect(int(x0), int(y0), int(x1),
+                                                                 int(y1), blocked))
         else:
-            self.controller.set_cells([(int(x), int(y)) for x, y in cells], blocked)
+            self._edit_action(event.client, lambda: c.set_cells(
+                [(int(x), int(y)) for x, y in cells], blocked))
 
     def _run_to_end(self, client) -> None:
         if self._run_thread is not None and self._run_thread.is_alive():
@@ -720,6 +770,9 @@ class Panel(GuardedCallbacks):
             self.start_x.value = sx
             self.start_y.value = sy
         self._sync_static(snap)
+        if self._walled is not None and self.map_key(snap) != self._walled:
+            self._walled = None  # the walled-in clutter is gone: no more offer
+            self.btn_next_seed.visible = False
         if self._refine_map is not None and self.map_key(snap) != self._refine_map:
             self._refine_map = None  # another scenario or map: the table no longer applies
             self.refine_md.content = ""

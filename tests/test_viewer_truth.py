@@ -179,3 +179,38 @@ def test_a_bad_upload_is_only_the_red_error(app) -> None:
     panel._guard("Upload", lambda: panel._upload(None, "bad.map", b"hello"), None)
     assert len(panel.errors) == 1 and panel.errors[0].startswith("Upload: upload bad.map:")
     assert panel.notices == []
+
+
+def test_random_clutter_that_walls_in_the_start_is_explained_with_the_next_seed(app) -> None:
+    c, panel = app.controller, app.panel
+    c.set_iteration(4)
+    panel.rand_fraction.value, panel.rand_cluster.value, panel.rand_seed.value = 0.3, 0.3, 0
+    panel._random(None)  # the Apply button
+    app.refresh()
+    s = c.snapshot()
+    assert s.metrics["reachable"] == 1 and round(s.metrics["sealed_area"], 2) == 0.70
+    assert panel.notices[-1].startswith(
+        "Random obstacles: seed 0 at 30% walls the start in: 1 of ")
+    assert "sealed area 0.70" in panel.notices[-1] and "next seed (1)" in panel.notices[-1]
+    assert panel.btn_next_seed.visible and panel.btn_next_seed.label.endswith("(1)")
+    n = len(panel.notices)
+    panel._random(None, next_seed=True)  # the offered button: one click
+    app.refresh()
+    s = c.snapshot()
+    assert panel.rand_seed.value == 1 and s.metrics["reachable"] > 0.5 * (~s.blocked).sum()
+    assert not panel.btn_next_seed.visible and len(panel.notices) == n
+
+
+def test_an_edit_after_the_run_finished_says_it_restarts_at_t0(app) -> None:
+    c, panel = app.controller, app.panel
+    c.run_to_end()
+    app.refresh()
+    total = c.snapshot().clock
+    panel._edit_action(None, lambda: c.toggle_cell(4, 4))  # a click's toggle
+    assert c.snapshot().clock == 0
+    assert panel.notices[-1] == (f"Edit: the run had finished at step {total:,}, so the "
+                                 "edited map starts a new run at t = 0")
+    n = len(panel.notices)
+    c.step(5)  # paused: the edit takes effect online, at t = 5, without a word
+    panel._edit_action(None, lambda: c.toggle_cell(4, 4))
+    assert c.snapshot().clock == 5 and len(panel.notices) == n
