@@ -29,7 +29,9 @@ class GuardedCallbacks:
             (log.warning if error else log.info)("%s: %s", title, body)
             return
         try:
-            client.add_notification(title, body, color=color, auto_close_seconds=6.0)
+            # Short-lived: an information notice 4 s, an error 6 s, to read it.
+            client.add_notification(title, body, color=color,
+                                    auto_close_seconds=6.0 if error else 4.0)
         except Exception:  # the client may have gone away
             log.exception("notification to a client failed")
 

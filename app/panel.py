@@ -41,6 +41,17 @@ LOG_STYLE = (
     ".sfc-lines{font-family:monospace;font-size:11px;line-height:1.35;white-space:pre-wrap;"
     "word-break:break-word;background:#f6f6f4;border-radius:4px;padding:4px 6px;"
     "margin-top:2px}</style>")
+# Notifications: viser stacks them over the canvas' top left, on the grid's top-left cells;
+# here they sit at the bottom right, over the panel's foot (the Legend) instead.  And
+# viser's own "File uploaded successfully." (its upload button's notification, id
+# "upload-<uuid>", once done it has a close button) is hidden: the panel's own notice says
+# how the upload went, the red error when it failed (Panel._upload).
+NOTICE_STYLE = (
+    "<style>.mantine-Notifications-root{position:fixed!important;top:auto!important;"
+    "left:auto!important;right:12px!important;bottom:12px!important;transform:none!important;"
+    "width:min(20em,calc(100vw - 24px))!important}"
+    ".mantine-Notification-root[id^='upload-']:has(.mantine-Notification-closeButton)"
+    "{display:none!important}</style>")
 SAME_AS_A = "same as A"  # compare mode: B's curve (strategy, crossing) follows A's
 # B's strategy before the user picks one: A's own, so that B differs from A only in what
 # the user changed (the README's 405 against 421 is the crossing alone).
@@ -105,7 +116,7 @@ class Panel(GuardedCallbacks):
         # The event log's style rides once with the title (always shown), so the log's
         # frequent updates carry only its lines.
         self.title = gui.add_html(
-            LOG_STYLE + '<div style="font-weight:700;font-size:14px;padding:0 4px">'
+            LOG_STYLE + NOTICE_STYLE + '<div style="font-weight:700;font-size:14px;padding:0 4px">'
             "Online obstacle evasion on a space-filling curve</div>")
         self.status = gui.add_markdown("")
         tabs = gui.add_tab_group()
