@@ -120,17 +120,19 @@ def _fmt_set(front: list[int]) -> str:
 
 def _line(kind: int, cell: int, src: int, tgt: int, front: list[int],
           nxt: int | None = None) -> str:
-    """One event in the paper's words (Sec. V's walk-through of Example 1).  ``nxt`` is the
+    """One event in the paper's words (Sec. V's walk-through of Example 1).  Cells are
+    named "from 19: 20 is free", never "at 19:", which reads like a step number (the same
+    words as ``sfc_core.planner.Event.describe``).  ``nxt`` is the
     target the planner chose next, when the log already holds it; without it the min rule's
     choice is the smallest frontier member, and other rules' is not known yet."""
     if kind == _MOVE:
         return f"{src} -> {cell} on the route to {tgt}"
     if kind == _FINISH:
-        return f"at {cell}: A(V, G) - O is empty; finished"
+        return f"at cell {cell}: A(V, G) - O is empty; finished"
     if kind == _DETECT:
-        head = f"at {src}: {cell} is blocked"
+        head = f"from {src}: {cell} is blocked"
     else:
-        head = f"at {src}: {cell} is free; moved to {cell}"
+        head = f"from {src}: {cell} is free; moved to {cell}"
     if not front:
         return f"{head}; frontier {{}}; nothing left to visit"
     if nxt is None:

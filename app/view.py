@@ -114,6 +114,7 @@ LEGEND = [
     (_hex(PALETTE[TRUTH]), "blocked, not yet detected (ground truth)"),
     (_hex(PALETTE[DETECTED]), "detected obstacle (O)"),
     (_hex(PALETTE[FRONTIER]), "frontier A(V,G) − O"),
+    (_hex(PALETTE[FRONTIER_TRUTH]), "frontier cell that is actually blocked (ground truth)"),
     (_hex(PALETTE[VISIT0]), "visited (V), once"),
     (_hex(PALETTE[VISIT0 + HEAT - 1]), f"visited {HEAT}+ times (revisit heat)"),
     (_hex(PATH_RGB), "modified path (bold)"),
@@ -769,8 +770,11 @@ class SceneView:
             parts.append(f"At {self._side}×{self._side} a cell is under 2 px: the path is shown by "
                          "the visited cells (the blue heat) rather than as lines.")
         if self._side > 2 ** CURVE_MAX_ITERATION:
-            parts.append("The original curve is drawn up to iteration "
-                         f"{CURVE_MAX_ITERATION}.")
+            k = getattr(self._snap, "iteration", None)
+            here = f"iteration {k}" if k is not None else f"{self._side}×{self._side}"
+            parts.append(f"The original curve is hidden at {here}: its lines are drawn only "
+                         f"up to iteration {CURVE_MAX_ITERATION} "
+                         f"({2 ** CURVE_MAX_ITERATION}×{2 ** CURVE_MAX_ITERATION}).")
         if self._side_b > PATH_LINES_MAX_SIDE and self._b_key is not None:
             parts.append(f"Compare: run B's path is drawn up to {PATH_LINES_MAX_SIDE}×"
                          f"{PATH_LINES_MAX_SIDE}; at {self._side_b}×{self._side_b} only its "

@@ -58,12 +58,12 @@ class Event:
 
     def describe(self) -> str:
         if self.kind == EventKind.DETECT:
-            return f"at {self.source}: {self.cell} is blocked"
+            return f"from {self.source}: {self.cell} is blocked"
         if self.kind == EventKind.VISIT:
-            return f"at {self.source}: {self.cell} is free; moved onto it"
+            return f"from {self.source}: {self.cell} is free; moved to {self.cell}"
         if self.kind == EventKind.MOVE:
             return f"{self.source} -> {self.cell} on the route to {self.target}"
-        return f"at {self.cell}: nothing left to choose; finished"
+        return f"at cell {self.cell}: A(V, G) - O is empty; finished"
 
 
 # Indices into the planner's int64 scalar state array.

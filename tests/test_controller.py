@@ -163,16 +163,16 @@ def test_log_lines_in_the_papers_words(ctl: Controller) -> None:
     ctl.scrub(24)  # 21 visits, 22 sensed from 21, back to 20, 23 sensed from 20
     s = ctl.snapshot()
     assert s.log[-3:] == [
-        "at 21: 22 is blocked; frontier {23, 29, 30, 31, 53, 54, …}; next target 23",
+        "from 21: 22 is blocked; frontier {23, 29, 30, 31, 53, 54, …}; next target 23",
         "21 -> 20 on the route to 23",
-        "at 20: 23 is blocked; frontier {29, 30, 31, 53, 54, 57, …}; next target 29",
+        "from 20: 23 is blocked; frontier {29, 30, 31, 53, 54, 57, …}; next target 29",
     ]
     assert len(s.log) == 24 and s.log_first == 0
     # (the paper narrates {2, 3, 13}; with 4-neighbour G the exact set has 14, not 13)
-    assert s.log[0] == "at 0: 1 is free; moved to 1; frontier {2, 3, 14}; next target 2"
+    assert s.log[0] == "from 0: 1 is free; moved to 1; frontier {2, 3, 14}; next target 2"
     ctl.scrub(s.total)
     s = ctl.snapshot()
-    assert s.log[-1] == "at 58: A(V, G) - O is empty; finished"
+    assert s.log[-1] == "at cell 58: A(V, G) - O is empty; finished"
     # "next target" is what the planner chose next
     full = plan(graph_for("hilbert", 3), np.isin(np.arange(64), EXAMPLE1)).log
     for i, line in enumerate(s.log[:-1]):

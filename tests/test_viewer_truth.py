@@ -214,3 +214,48 @@ def test_an_edit_after_the_run_finished_says_it_restarts_at_t0(app) -> None:
     c.step(5)  # paused: the edit takes effect online, at t = 5, without a word
     panel._edit_action(None, lambda: c.toggle_cell(4, 4))
     assert c.snapshot().clock == 5 and len(panel.notices) == n
+
+
+# --------------------------------------------------------------------------- item 6
+
+
+def test_log_lines_name_cells_not_steps_in_both_narrations(ctl) -> None:
+    """"at 19: 20 is free" read like step 19; both narrations (the viewer's log and
+    sfc_core's Event.describe) say "from 19: 20 is free" and agree word for word."""
+    from sfc_core.planner import OnlineEvasionPlanner
+    from sfc_core.runner import graph_for
+
+    ctl.run_to_end()
+    s = ctl.snapshot()
+    p = OnlineEvasionPlanner(graph_for("hilbert", 3), s.blocked, 0)
+    p.advance(s.total)
+    assert len(p.log) == s.total == len(s.log) + s.log_first
+    for i, line in enumerate(s.log, start=s.log_first):
+        said = p.log[i].describe()
+        assert line == said or line.startswith(said + "; frontier"), (i, line, said)
+        assert not line.startswith("at ") or line.startswith("at cell ")
+    assert s.log[0].startswith("from 0: 1 is free; moved to 1")
+    assert s.log[-1] == f"at cell {s.current}: A(V, G) - O is empty; finished"
+
+
+def test_legend_has_the_ochre_frontier_cell_that_is_blocked(app) -> None:
+    from app.view import FRONTIER_TRUTH, PALETTE, _hex, legend_html
+
+    c, view = app.controller, app.view
+    ochre = _hex(PALETTE[FRONTIER_TRUTH])
+    assert f"background:{ochre}" in legend_html()
+    c.step(20)  # Example 1 at 20: the frontier holds 22, blocked but not yet sensed
+    app.refresh()
+    states = view.cell_states(c.snapshot())
+    assert (states == FRONTIER_TRUTH).any()  # the shade the legend now names is drawn
+
+
+def test_iteration_8_says_the_curve_is_hidden_not_drawn(app) -> None:
+    c, panel = app.controller, app.panel
+    c.set_iteration(8)
+    app.refresh()
+    notice = app.view.notice or ""
+    assert "The original curve is hidden at iteration 8: its lines are drawn only up to " \
+        "iteration 7 (128×128)." in notice
+    assert "is drawn up to iteration" not in notice
+    assert "hidden at iteration 8" in panel.status.content
