@@ -59,6 +59,8 @@ IMAGE_SHARE = 0.05  # ... larger ones may cost this share of the path bytes (see
 DETECT_BATCH_S = 0.5  # while playing, new detections are sent at most this often
 ROUTE_MIN_S = 0.25  # while playing, R is drawn only if walking it takes this long
 DISC_SEGMENTS = 96  # the sensing disc's circle
+# Where handover labels sharing a waypoint sit: the first above it, the next below, ...
+HANDOVER_ANCHORS = ("bottom-center", "top-center", "center-left", "center-right")
 
 
 def _mode(snap) -> str:
@@ -1145,12 +1147,21 @@ class SceneView:
         cen = self._centres
         t = int(snap.t)
         want: dict[tuple, tuple] = {}
+        handovers = getattr(snap, "handovers", ())
+        # Labels on one waypoint (C1 is often A2: the region entered at C is left from
+        # there) go on different sides of it instead of on top of each other.
+        sharing: dict[int, list] = {}
+        for j, (_region, a, b, c, *_t) in enumerate(handovers):
+            for name, v in (("A", a), ("B", b), ("C", c)):
+                sharing.setdefault(int(v), []).append((j, name))
         if cen is not None:
-            for j, (_region, a, b, c, t_a, t_b, t_c) in enumerate(
-                    getattr(snap, "handovers", ())):
+            for j, (_region, a, b, c, t_a, t_b, t_c) in enumerate(handovers):
                 for name, v, at in (("A", a, t_a), ("B", b, t_b), ("C", c, t_c)):
                     if t >= at:
-                        want[(j, name)] = (v,)
+                        side = sharing[int(v)].index((j, name))
+                        anchor = HANDOVER_ANCHORS[min(side, len(HANDOVER_ANCHORS) - 1)]
+                        want[(j, name)] = (v, anchor if len(sharing[int(v)]) > 1
+                                           else "center-center")
                 if t >= t_c:
                     want[(j, "BC")] = (b, c)
         key = (self._grid_key, tuple(sorted(want.items())))
@@ -1174,7 +1185,7 @@ class SceneView:
                 x, y = (float(u) for u in cen[cells[0], :2])
                 node = self.scene.add_label(
                     f"/handover/{j}/{name}", f"{name}{j + 1}", position=(x, y, Z_MARK * WORLD),
-                    font_screen_scale=0.9, anchor="center-center")
+                    font_screen_scale=0.9, anchor=cells[1])
             self.handover_nodes[(j, name)] = ((self._grid_key, cells), node)
 
     # ---- stats

@@ -259,3 +259,19 @@ def test_iteration_8_says_the_curve_is_hidden_not_drawn(app) -> None:
         "iteration 7 (128×128)." in notice
     assert "is drawn up to iteration" not in notice
     assert "hidden at iteration 8" in panel.status.content
+
+
+def test_handover_labels_on_one_waypoint_do_not_overlap(app) -> None:
+    """On the static mosaic C1 is A2 (waypoint 270): the two labels go above and below."""
+    c, view = app.controller, app.view
+    c.load_static("nonuniform_mosaic")
+    c.set_crossing("handover")
+    c.run_to_end()
+    app.refresh()
+    s = c.snapshot()
+    assert s.handovers[0][3] == s.handovers[1][1]  # C of the first is A of the second
+    c1, a2 = view.handover_nodes[(0, "C")][1], view.handover_nodes[(1, "A")][1]
+    assert tuple(c1.position) == tuple(a2.position)
+    assert {c1.anchor, a2.anchor} == {"bottom-center", "top-center"}
+    b1 = view.handover_nodes[(0, "B")][1]
+    assert b1.anchor == "center-center"  # alone on its waypoint
