@@ -17,7 +17,7 @@ wire is kept proportional to what changed (viser re-sends a whole array on every
 - The agent, the start and the target p are single nodes that only move (a pose update); the
   route R is one node whose points change when a new detour starts.
 - The original curve is drawn faint where it can be seen (iteration <= 7), with the waypoint
-  numbers as labels at iteration <= 4.
+  numbers as labels at iteration <= 4 (in 3D too, lifted over the blocks).
 - Compare mode (``snap.compare``): run B's path is a second append-only layer in its own
   colour, thinner and just above A's (so where both take the same step, A's red edges frame
   B's purple core), and B's agent a smaller marker on top.  B's path is drawn in unit-square
@@ -455,6 +455,8 @@ class SceneView:
         sc.add_light_ambient("/ambient", intensity=0.6)
         self._frame_path = sc.add_frame("/path", show_axes=False)
         self._frame_marks = sc.add_frame("/marks", show_axes=False)
+        # The waypoint numbers, lifted over the blocks in 3D.
+        self._frame_labels = sc.add_frame("/curve/labels", show_axes=False)
         self.cells = sc.add_image("/cells", np.zeros((2, 2, 3), np.uint8), WORLD, WORLD,
                                   format="png", position=(WORLD / 2, WORLD / 2, 0.0),
                                   cast_shadow=False, receive_shadow=False)
@@ -705,8 +707,7 @@ class SceneView:
                 self._curve_nodes.append(self.scene.add_label(
                     f"/curve/labels/{i}", str(i),
                     position=((x + 0.06) * c, (y + 0.94) * c, Z_MARK * WORLD),
-                    font_screen_scale=scale, anchor="top-left",
-                    visible=self.show_curve and not self.mode_3d))
+                    font_screen_scale=scale, anchor="top-left", visible=self.show_curve))
                 self.traffic.add("labels", len(str(i)))
         # Markers sized to the cell, with a floor so they stay visible at iteration 10.
         # (viser draws a point of point_size s about 2 s wide in world units.)
@@ -753,12 +754,12 @@ class SceneView:
         lift = self._block_height() * 0.55 if self.mode_3d else 0.0
         self._frame_path.position = (0.0, 0.0, lift + Z_PATH * WORLD)
         self._frame_marks.position = (0.0, 0.0, lift)
+        # In 3D the numbers sit just over the blocks' tops, so none is buried in a block.
+        self._frame_labels.position = (0.0, 0.0, self._block_height() * 1.05
+                                       if self.mode_3d else 0.0)
         self.det.set_visible(not self.mode_3d)  # in 3D the blocks show O
         for h in self._curve_nodes:
-            if h.name.startswith("/curve/labels"):
-                h.visible = self.show_curve and not self.mode_3d
-            else:
-                h.visible = self.show_curve
+            h.visible = self.show_curve
 
     def _block_height(self) -> float:
         return self._cell * 0.8

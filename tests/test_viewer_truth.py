@@ -275,3 +275,17 @@ def test_handover_labels_on_one_waypoint_do_not_overlap(app) -> None:
     assert {c1.anchor, a2.anchor} == {"bottom-center", "top-center"}
     b1 = view.handover_nodes[(0, "B")][1]
     assert b1.anchor == "center-center"  # alone on its waypoint
+
+
+def test_3d_view_keeps_the_waypoint_numbers_over_the_blocks(app) -> None:
+    c, view, panel = app.controller, app.view, app.panel
+    labels = [h for h in view._curve_nodes if h.name.startswith("/curve/labels/")]
+    assert len(labels) == 64 and all(h.visible for h in labels)
+    view.set_3d(True)
+    app.refresh()
+    labels = [h for h in view._curve_nodes if h.name.startswith("/curve/labels/")]
+    assert len(labels) == 64 and all(h.visible for h in labels)  # as in 2D, iteration <= 4
+    assert view._frame_labels.position[2] > view._block_height()  # over the block tops
+    view.set_3d(False)
+    app.refresh()
+    assert view._frame_labels.position[2] == 0.0
