@@ -160,6 +160,9 @@ class CompareSnapshot:
     crossing: str = "unified"
     follows_crossing: bool = True  # B's crossing was left "same as A"
     cell_block: np.ndarray | None = None  # (n_B,) each waypoint's side in finest cells
+    coverage_series: tuple = ()  # B's (moves, coverage %) samples up to t
+    log: tuple = ()  # B's last <= 200 event lines up to t
+    log_first: int = 0  # B's event index of log[0]
 
 
 @dataclass(frozen=True, eq=False)
@@ -611,6 +614,7 @@ class Controller(MosaicControls):
         t = min(self._t, rb.total)
         w = rb.walk_to(t)
         path = rb.path_at(t)
+        lo = max(0, t - LOG_LINES)
         curve_spec, strategy_spec, crossing_spec = self._compare_spec
         return CompareSnapshot(
             curve=rb.layout.curve,
@@ -630,6 +634,9 @@ class Controller(MosaicControls):
             crossing=rb.crossing,
             follows_crossing=crossing_spec is None,
             cell_block=rb.layout.block,
+            coverage_series=tuple(self._series(t, rb)),
+            log=tuple(rb.lines[i] for i in range(lo, t)),
+            log_first=lo,
         )
 
     def _metrics(self, t: int, visits, detected, blocked, run: _Run | None = None) -> dict:
@@ -644,8 +651,9 @@ class Controller(MosaicControls):
         out["events"] = t
         return out
 
-    def _series(self, t: int) -> list[tuple[int, float]]:
-        run = self._run
+    def _series(self, t: int, run: _Run | None = None) -> list[tuple[int, float]]:
+        """(moves, coverage %) samples of a run (A unless given) over its first t events."""
+        run = self._run if run is None else run
         ts = np.unique(np.linspace(0, t, min(t + 1, SERIES_POINTS)).round().astype(np.int64))
         prev = np.maximum(ts - 1, 0)
         moves = np.where(ts > 0, run._moves_cum[prev], 0)

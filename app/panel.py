@@ -52,6 +52,12 @@ NOTICE_STYLE = (
     "width:min(20em,calc(100vw - 24px))!important}"
     ".mantine-Notification-root[id^='upload-']:has(.mantine-Notification-closeButton)"
     "{display:none!important}</style>")
+PLOT_HEIGHT = 230  # px, the coverage plot
+PLOT_SERIES_A = ({"label": "moves"},
+                 {"label": "coverage %", "stroke": "#e63946", "width": 2})
+PLOT_SERIES_AB = ({"label": "moves"},
+                  {"label": "A coverage %", "stroke": "#e63946", "width": 2},
+                  {"label": "B coverage %", "stroke": "#7b2cbf", "width": 2, "dash": [6, 4]})
 SAME_AS_A = "same as A"  # compare mode: B's curve (strategy, crossing) follows A's
 # B's strategy before the user picks one: A's own, so that B differs from A only in what
 # the user changed (the README's 405 against 421 is the crossing alone).
@@ -155,11 +161,11 @@ class Panel(GuardedCallbacks):
                     visible=False,
                     hint="A mosaic's run B on the same regions: unified or handover")
             self.metrics_md = gui.add_markdown("")
+            # A fixed height, so the plot does not squash flat while the panel measures its
+            # width, and room at the top for the y axis' "100".
             self.uplot = gui.add_uplot(
-                (np.array([0.0, 1.0]), np.array([0.0, 0.0])),
-                series=({"label": "moves"},
-                        {"label": "coverage %", "stroke": "#e63946", "width": 2}),
-                title="Coverage over time", aspect=1.6,
+                (np.array([0.0, 1.0]), np.array([0.0, 0.0])), series=PLOT_SERIES_A,
+                title="Coverage over time", height=PLOT_HEIGHT, padding=(14, 24, 0, 0),
                 scales={"x": {"time": False}, "y": {"range": [0, 100]}}, visible=False)
             self.log_md = gui.add_html("")
 
@@ -868,26 +874,49 @@ class Panel(GuardedCallbacks):
 
     @staticmethod
     def _log_text(snap, n: int = LOG_LINES) -> str:
-        lines = list(snap.log)[-n:][::-1]  # newest first
-        head = '<div class="sfc-log"><b>Event log</b> <span>(newest first)</span>'
-        if not lines:
-            return head + '<p><i>nothing yet: press Step or Play</i></p></div>'
-        body = "".join(f"<div>{html.escape(line)}</div>" for line in lines)
-        return f'{head}<div class="sfc-lines">{body}</div></div>'
+        """The event log, newest first; with compare on, run A's and then run B's."""
+        cmp = getattr(snap, "compare", None)
+
+        def block(title: str, log) -> str:
+            lines = list(log)[-n:][::-1]  # newest first
+            head = f'<div class="sfc-log"><b>{title}</b> <span>(newest first)</span>'
+            if not lines:
+                return head + '<p><i>nothing yet: press Step or Play</i></p></div>'
+            body = "".join(f"<div>{html.escape(line)}</div>" for line in lines)
+            return f'{head}<div class="sfc-lines">{body}</div></div>'
+
+        if cmp is None:
+            return block("Event log", snap.log)
+        return block("Event log, run A", snap.log) + block("Event log, run B", cmp.log)
 
     def _sync_uplot(self, snap, finished: bool) -> None:
+        """Coverage over moves at the end of the run; with compare on, A's and B's (dashed)
+        on one moves axis, each run's coverage staying at its final value once it ended."""
         series = list(snap.coverage_series or [])
-        key = (finished, len(series), series[-1] if series else None)
+        cmp = getattr(snap, "compare", None)
+        b = list(cmp.coverage_series) if cmp is not None else None
+        key = (finished, len(series), series[-1] if series else None,
+               None if b is None else (len(b), b[-1] if b else None))
         if key == self._uplot_key:
             return
         self._uplot_key = key
-        if not finished or len(series) < 2:
+        if not finished or len(series) < 2 or (b is not None and len(b) < 2):
             self.uplot.visible = False
             return
         xs = np.array([s[0] for s in series], np.float64)
         ys = np.array([s[1] for s in series], np.float64)
+        cols = [ys]
+        if b is not None:  # one x axis for both: the union of their sampled move counts
+            xb = np.array([s[0] for s in b], np.float64)
+            yb = np.array([s[1] for s in b], np.float64)
+            x = np.union1d(xs, xb)
+            cols = [np.interp(x, xs, ys), np.interp(x, xb, yb)]
+            xs = x
         if len(xs) > 2000:  # plenty for a plot in the panel
             keep = np.unique(np.linspace(0, len(xs) - 1, 2000).astype(int))
-            xs, ys = xs[keep], ys[keep]
-        self.uplot.data = (xs, ys)
+            xs, cols = xs[keep], [c[keep] for c in cols]
+        want = PLOT_SERIES_A if b is None else PLOT_SERIES_AB
+        if tuple(self.uplot.series) != want:
+            self.uplot.series = want
+        self.uplot.data = (xs, *cols)
         self.uplot.visible = True

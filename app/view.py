@@ -19,8 +19,8 @@ wire is kept proportional to what changed (viser re-sends a whole array on every
 - The original curve is drawn faint where it can be seen (iteration <= 7), with the waypoint
   numbers as labels at iteration <= 4 (in 3D too, lifted over the blocks).
 - Compare mode (``snap.compare``): run B's path is a second append-only layer in its own
-  colour, thinner and just above A's (so where both take the same step, A's red edges frame
-  B's purple core), and B's agent a smaller marker on top.  B's path is drawn in unit-square
+  colour, thinner and a fifth of a cell up and right of A's (so where both take the same
+  step, both lines show side by side), and B's agent a smaller marker on top.  B's path is drawn in unit-square
   coordinates, so a B on another lattice (peano's 3^k) lies over the same square; the cell
   texture (visit heat, frontier, O) is run A's.  Beyond 256 x 256 B's path is not drawn.
 - The sensing disc (optional): a circle of the sensing radius s around the agent, one
@@ -59,6 +59,7 @@ IMAGE_SHARE = 0.05  # ... larger ones may cost this share of the path bytes (see
 DETECT_BATCH_S = 0.5  # while playing, new detections are sent at most this often
 ROUTE_MIN_S = 0.25  # while playing, R is drawn only if walking it takes this long
 DISC_SEGMENTS = 96  # the sensing disc's circle
+COMPARE_OFFSET = 0.2  # run B's path sits this share of a cell up and right of A's
 # Where handover labels sharing a waypoint sit: the first above it, the next below, ...
 HANDOVER_ANCHORS = ("bottom-center", "top-center", "center-left", "center-right")
 
@@ -851,6 +852,9 @@ class SceneView:
             cen = np.zeros((len(cmp.cells), 3), np.float32)
             half = 0.5 if block is None else np.asarray(block)[:, None] / 2.0  # a mosaic
             cen[:, :2] = (np.asarray(cmp.cells) + half) * cb
+            # Beside A's path, not over it: where both runs take the same step, B's thinner
+            # purple line runs a fifth of a cell up and right of A's red one.
+            cen[:, :2] += COMPARE_OFFSET * min(cb, self._cell)
             cen[:, 2] = 0.001 * WORLD  # just above A's path, below the route R
             self._centres_b = cen
             self.path_b.clear()

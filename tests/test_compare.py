@@ -455,7 +455,7 @@ def test_run_json_has_both_runs(ctl: Controller) -> None:
 
 
 def test_view_and_panel_show_both_runs(app) -> None:
-    from app.view import COMPARE_RGB, WORLD
+    from app.view import COMPARE_OFFSET, COMPARE_RGB, WORLD
 
     c, view, panel = app.controller, app.view, app.panel
     panel.compare_strategy.value = "ba-star"
@@ -467,8 +467,10 @@ def test_view_and_panel_show_both_runs(app) -> None:
     s = c.snapshot()
     assert view.path_b.count == 5 and view.agent_b.visible
     x, y = s.compare.cells[s.compare.current]
-    np.testing.assert_allclose(view.agent_b.position[:2], ((x + 0.5) * WORLD / 8,
-                                                           (y + 0.5) * WORLD / 8), atol=1e-6)
+    # B's path and agent sit a fifth of a cell up and right of A's (both lines show)
+    np.testing.assert_allclose(view.agent_b.position[:2],
+                               ((x + 0.5 + COMPARE_OFFSET) * WORLD / 8,
+                                (y + 0.5 + COMPARE_OFFSET) * WORLD / 8), atol=1e-6)
     assert tuple(view.path_b.style["color"]) == COMPARE_RGB
     c.run_to_end()
     app.refresh()
@@ -493,7 +495,7 @@ def test_view_and_panel_show_both_runs(app) -> None:
 
 
 def test_view_draws_b_on_another_lattice_over_the_same_square(app) -> None:
-    from app.view import WORLD
+    from app.view import COMPARE_OFFSET, WORLD
 
     c, view = app.controller, app.view
     c.set_compare("peano", None)
@@ -503,8 +505,9 @@ def test_view_draws_b_on_another_lattice_over_the_same_square(app) -> None:
     assert s.compare.side == 9 and view.path_b.count == len(s.compare.path) - 1
     pts = np.concatenate([items for _, items, _ in view.path_b._all_nodes()]
                          + [si[0] for si in view.path_b.slot_items if si is not None])
-    assert pts[..., :2].min() >= 0.5 * WORLD / 9 - 1e-5
-    assert pts[..., :2].max() <= WORLD - 0.5 * WORLD / 9 + 1e-5
+    # B's cell centres, a fifth of a (B) cell up and right (beside A's line): in the square
+    assert pts[..., :2].min() >= (0.5 + COMPARE_OFFSET) * WORLD / 9 - 1e-5
+    assert pts[..., :2].max() <= WORLD - (0.5 - COMPARE_OFFSET) * WORLD / 9 + 1e-5
     # The strategy dropdown is in the panel and follows the controller.
     c.set_strategy("nearest")
     app.refresh()

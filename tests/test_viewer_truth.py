@@ -289,3 +289,33 @@ def test_3d_view_keeps_the_waypoint_numbers_over_the_blocks(app) -> None:
     view.set_3d(False)
     app.refresh()
     assert view._frame_labels.position[2] == 0.0
+
+
+def test_compare_shows_b_in_the_plot_and_the_log_and_beside_a(app) -> None:
+    from app.panel import PLOT_SERIES_AB
+    from app.view import COMPARE_OFFSET, WORLD
+
+    c, view, panel = app.controller, app.view, app.panel
+    c.set_compare(None, "ba-star")
+    c.run_to_end()
+    app.refresh()
+    s = c.snapshot()
+    # Both event logs, each in its own block, B's lines its own run's.
+    assert "Event log, run A" in panel.log_md.content
+    assert "Event log, run B" in panel.log_md.content
+    assert s.compare.log and s.compare.log[-1].endswith("finished")
+    assert s.compare.log[-1] in panel.log_md.content and s.log[-1] in panel.log_md.content
+    # The coverage plot: A's and B's (dashed) on one moves axis, each to 100 %.
+    assert panel.uplot.visible and tuple(panel.uplot.series) == PLOT_SERIES_AB
+    xs, ya, yb = panel.uplot.data
+    assert xs[-1] == max(s.metrics["moves"], s.compare.metrics["moves"]) == 69
+    assert ya[-1] == yb[-1] == 100.0 and not np.array_equal(ya, yb)
+    assert panel.uplot.padding[0] > 0 and panel.uplot.height  # "100" not clipped, no squash
+    # Where both take the same first step (0 -> 1), B's line sits beside A's, not on it.
+    a0 = view._centres[s.path[:2], :2]
+    b0 = view._centres_b[s.compare.path[:2], :2]
+    assert list(s.path[:2]) == list(s.compare.path[:2])
+    np.testing.assert_allclose(b0 - a0, COMPARE_OFFSET * WORLD / 8, atol=1e-6)
+    c.set_compare(None, None)  # off: one log and one series again
+    app.refresh()
+    assert "run B" not in panel.log_md.content and len(panel.uplot.series) == 2
