@@ -70,3 +70,31 @@ def test_bad_upload_shows_only_the_red_error_and_notices_stay_off_the_grid(live,
         time.sleep(0.2)
     assert any("loaded fine.map" in t for t in texts), texts
     assert not any("uploaded successfully" in t for t in texts), texts
+
+
+def test_coverage_plot_appears_at_its_full_height_with_b_beside_a(live):
+    """The plot used to take its height from its width, 0 until the panel measured it, so
+    it showed squashed for a moment; now its height is fixed from its first frame."""
+    from app.panel import PLOT_HEIGHT
+
+    p = live
+    c = p.app.controller
+    c.load_static("example1")
+    c.set_compare(None, "ba-star")
+    p.page.get_by_role("tab", name="Run").click()
+    c.run_to_end()
+    sizes = []
+    deadline = time.time() + 30
+    while time.time() < deadline:
+        size = p.page.evaluate(
+            "() => { const u = (window.__viserTestpoints || {}).uplots || {};"
+            " const k = Object.keys(u)[0]; if (!k) return null;"
+            " const ch = u[k].chart; return [ch.width, ch.height, ch.series.length]; }")
+        if size is not None:
+            sizes.append(size)
+            if size[0] > 0 and len(sizes) > 5:
+                break
+        time.sleep(0.03)
+    assert sizes, "the coverage plot never appeared"
+    assert all(h == PLOT_HEIGHT for _, h, _ in sizes), sizes
+    assert sizes[-1][2] == 3  # moves, A's coverage and B's
