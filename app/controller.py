@@ -87,7 +87,8 @@ from sfc_core.curves import CURVES, check_iteration, get_curve
 from sfc_core.metrics import compute_metrics
 from sfc_core.layers import MapLayers, block_mean
 from sfc_core.mosaic import Region, mosaic_shapes
-from sfc_core.obstacles import MAX_MAP_BYTES, MAX_SCENARIO_BYTES, random_mask, read_file
+from sfc_core.obstacles import (MAX_MAP_BYTES, MAX_SCENARIO_BYTES, parse_movingai, random_mask,
+                                 read_file)
 from sfc_core.planner import EventKind
 from sfc_core.sensing import half_diagonal, min_iteration, paper_iteration
 from sfc_core.refine import refine as refine_table
@@ -165,6 +166,9 @@ class CompareSnapshot:
     crossing: str = "unified"
     follows_crossing: bool = True  # B's crossing was left "same as A"
     cell_block: np.ndarray | None = None  # (n_B,) each waypoint's side in finest cells
+    coverage_series: tuple = ()  # B's (moves, coverage %) samples up to t
+    log: tuple = ()  # B's last <= 200 event lines up to t
+    log_first: int = 0  # B's event index of log[0]
 
 
 @dataclass(frozen=True, eq=False)
@@ -225,6 +229,8 @@ class Snapshot:
     undo_label: str | None = None
     redo_label: str | None = None
     restored_at: float | None = None  # the autosave's time, while its session is untouched
+    static_name: str = ""  # the static scenario last loaded ("" after an upload or autosave)
+    loads: int = 0  # increases on every load (static, upload)
 
 
 # --------------------------------------------------------------------------- refine
@@ -289,6 +295,8 @@ class Controller(MosaicControls):
         self._note = ""
         self._encoded: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
         self._restored_shown = False
+        self._static_name = ""  # the static scenario last loaded, for the Scenario dropdown
+        self._loads = 0
 
         if autosave and autosave_path is None:
             autosave_path = default_autosave_path()
@@ -321,6 +329,7 @@ class Controller(MosaicControls):
         if sc is None:
             sc = self._default_scenario()
             origin = DEFAULT_STATIC
+            self._static_name = DEFAULT_STATIC
         try:
             self._install(sc, origin)
             if session is not None:
@@ -336,6 +345,7 @@ class Controller(MosaicControls):
             self.startup_warnings.append(msg)
             self._history = History()
             self._install(self._default_scenario(), DEFAULT_STATIC)
+            self._static_name = DEFAULT_STATIC
             from_autosave = False
         if from_autosave:
             self.restored_at = self._saved_at if self._saved_at is not None else time.time()
@@ -767,6 +777,8 @@ class Controller(MosaicControls):
             compare=self._compare_snapshot(),
             clock=self._t,
             clock_total=self._clock_total(),
+            static_name=self._static_name,
+            loads=self._loads,
             **self._mosaic_fields(layout),
             **self._handover_fields(run),
             edited=self._edited,
@@ -794,6 +806,7 @@ class Controller(MosaicControls):
         t = min(self._t, rb.total)
         w = rb.walk_to(t)
         path = rb.path_at(t)
+        lo = max(0, t - LOG_LINES)
         curve_spec, strategy_spec, crossing_spec = self._compare_spec
         return CompareSnapshot(
             curve=rb.layout.curve,
@@ -813,6 +826,9 @@ class Controller(MosaicControls):
             crossing=rb.crossing,
             follows_crossing=crossing_spec is None,
             cell_block=rb.layout.block,
+            coverage_series=tuple(self._series(t, rb)),
+            log=tuple(rb.lines[i] for i in range(lo, t)),
+            log_first=lo,
         )
 
     def _metrics(self, t: int, visits, detected, blocked, run: _Run | None = None) -> dict:
@@ -827,8 +843,9 @@ class Controller(MosaicControls):
         out["events"] = t
         return out
 
-    def _series(self, t: int) -> list[tuple[int, float]]:
-        run = self._run
+    def _series(self, t: int, run: _Run | None = None) -> list[tuple[int, float]]:
+        """(moves, coverage %) samples of a run (A unless given) over its first t events."""
+        run = self._run if run is None else run
         ts = np.unique(np.linspace(0, t, min(t + 1, SERIES_POINTS)).round().astype(np.int64))
         prev = np.maximum(ts - 1, 0)
         moves = np.where(ts > 0, run._moves_cum[prev], 0)
@@ -1285,7 +1302,9 @@ class Controller(MosaicControls):
                 return []
 
     @public("load")
-    def load_static(self, name: str) -> None:
+    def load_static(self, name: str) -> str:
+        """Load static_scenarios/<name>.json; returns its load warnings as one line ("" when
+        none)."""
         names = self.static_names()
         if not isinstance(name, str) or name not in names:
             raise UserError(f"load: no static scenario {name!r}; choose one of {', '.join(names)}")
@@ -1298,9 +1317,13 @@ class Controller(MosaicControls):
         self._install(sc, name)
         self.restored_at = None
         self._remember(before, f"load {name}")
+        self._static_name, self._loads = name, self._loads + 1
+        return self._import_note(f"{name}.json", b"", sc)
 
     @public("upload")
-    def load_upload(self, filename: str, content: bytes) -> None:
+    def load_upload(self, filename: str, content: bytes) -> str:
+        """Load a scenario .json or a MovingAI .map; returns what the load did to the map
+        (padding, cropping, a moved start: ``_import_note``), or "" when nothing."""
         if not isinstance(filename, str) or not filename:
             raise UserError("upload: the file has no name")
         if isinstance(content, (bytearray, memoryview)):
@@ -1316,6 +1339,34 @@ class Controller(MosaicControls):
         self._install(sc, None)
         self.restored_at = None
         self._remember(before, f"upload {Path(filename).name}")
+        self._static_name, self._loads = "", self._loads + 1
+        return self._import_note(Path(filename).name, content, sc)
+
+    def _import_note(self, name: str, content: bytes, sc: Scenario) -> str:
+        """What a load did to the file's map, in one line for the notification: a
+        MovingAI map's padding or cropping and a start moved off a blocked cell, e.g.
+        "AR0607SR.map: 60×46 placed on 64×64, 4 columns and 18 rows padded as blocked;
+        start moved from 0 (blocked) to 97 (5, 12)"; for a scenario file, its warnings."""
+        if Path(name).suffix.lower() != ".map":
+            return f"{name}: " + "; ".join(sc.warnings) if sc.warnings else ""
+        h, w = parse_movingai(content.decode("utf-8-sig")).shape
+        side = self._layout.side
+        parts = []
+        if (w, h) != (side, side):
+            padded = [f"{side - w} column{'s' * (side - w != 1)}" if w < side else "",
+                      f"{side - h} row{'s' * (side - h != 1)}" if h < side else ""]
+            cropped = [f"{w - side} column{'s' * (w - side != 1)}" if w > side else "",
+                       f"{h - side} row{'s' * (h - side != 1)}" if h > side else ""]
+            where = f"{w}×{h} placed on {side}×{side}"
+            for what, verb in ((padded, "padded as blocked"), (cropped, "cropped")):
+                what = [x for x in what if x]
+                if what:
+                    where += f", {' and '.join(what)} {verb}"
+            parts.append(where)
+        if self._start != 0:
+            x, y = (int(v) for v in self._layout.cells[self._start])
+            parts.append(f"start moved from 0 (blocked) to {self._start} ({x}, {y})")
+        return f"{name}: " + "; ".join(parts) if parts else ""
 
     def _scenario_dict(self, *, lists: bool = True) -> dict:
         """The current map as a scenario: shapes stay shapes (so a later iteration change

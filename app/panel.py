@@ -29,6 +29,7 @@ from .view import SceneView, encode_rgba_png, legend_html
 
 log = logging.getLogger("sfc_viewer")
 
+CURRENT_MAP = "(the map shown)"  # the Scenario dropdown when the map is no static one as is
 CLICK_TOGGLE = "Toggle obstacle"
 CLICK_START = "Set start"
 LOG_LINES = 15
@@ -40,9 +41,28 @@ LOG_STYLE = (
     ".sfc-lines{font-family:monospace;font-size:11px;line-height:1.35;white-space:pre-wrap;"
     "word-break:break-word;background:#f6f6f4;border-radius:4px;padding:4px 6px;"
     "margin-top:2px}</style>")
-SAME_AS_A = "same as A"  # compare mode: B's curve follows A's
+# Notifications: viser stacks them over the canvas' top left, on the grid's top-left cells;
+# here they sit at the bottom right, over the panel's foot (the Legend) instead.  And
+# viser's own "File uploaded successfully." (its upload button's notification, id
+# "upload-<uuid>", once done it has a close button) is hidden: the panel's own notice says
+# how the upload went, the red error when it failed (Panel._upload).
+NOTICE_STYLE = (
+    "<style>.mantine-Notifications-root{position:fixed!important;top:auto!important;"
+    "left:auto!important;right:12px!important;bottom:12px!important;transform:none!important;"
+    "width:min(20em,calc(100vw - 24px))!important}"
+    ".mantine-Notification-root[id^='upload-']:has(.mantine-Notification-closeButton)"
+    "{display:none!important}</style>")
+PLOT_HEIGHT = 230  # px, the coverage plot
+PLOT_SERIES_A = ({"label": "moves"},
+                 {"label": "coverage %", "stroke": "#e63946", "width": 2})
+PLOT_SERIES_AB = ({"label": "moves"},
+                  {"label": "A coverage %", "stroke": "#e63946", "width": 2},
+                  {"label": "B coverage %", "stroke": "#7b2cbf", "width": 2, "dash": [6, 4]})
+SAME_AS_A = "same as A"  # compare mode: B's curve (strategy, crossing) follows A's
 DEFAULT_TITLE = "Example 1"  # the default scenario, as the restored-session offer names it
-COMPARE_DEFAULT_STRATEGY = "ba-star"  # B's strategy before the user picks one
+# B's strategy before the user picks one: A's own, so that B differs from A only in what
+# the user changed (the README's 405 against 421 is the crossing alone).
+COMPARE_DEFAULT_STRATEGY = SAME_AS_A
 REFINE_STEPS = 3  # the Refine folder's max iteration defaults to current + this (clamped)
 SENSING_SIDE, SENSING_RADIUS = 10.0, 1.0  # Eq. (1)'s inputs at start-up (gives iteration 3)
 
@@ -82,6 +102,11 @@ class Panel(GuardedCallbacks):
         self._last_notice = None
         self._uplot_key = None
         self._refine_key = None  # (curve, iteration) the max-iteration default was set for
+        self._refine_map = None  # the map the Refine table was computed for (map_key)
+        self._start_key = None  # the start the Start x / y boxes were last set to
+        self._loaded = None  # (loads, map_key) of the map as it was loaded
+        self._pristine = False  # the map shown is the static scenario loaded, unedited
+        self._walled = None  # map_key of random clutter that walled the start in
         self._refining = threading.Lock()  # one Refine at a time, whichever tab
         self._sensing_curve = None  # curve the Eq. (1) text was written for
         self._disc_unit: float | None = None  # last valid s / L
@@ -98,7 +123,7 @@ class Panel(GuardedCallbacks):
         # The event log's style rides once with the title (always shown), so the log's
         # frequent updates carry only its lines.
         self.title = gui.add_html(
-            LOG_STYLE + '<div style="font-weight:700;font-size:14px;padding:0 4px">'
+            LOG_STYLE + NOTICE_STYLE + '<div style="font-weight:700;font-size:14px;padding:0 4px">'
             "Online obstacle evasion on a space-filling curve</div>")
         self.status = gui.add_markdown("")
         # What the map is and where it came from: a restored session, Undo and Redo of
@@ -139,18 +164,19 @@ class Panel(GuardedCallbacks):
                     "B curve", (SAME_AS_A, *CURVES), initial_value=SAME_AS_A,
                     hint="Another lattice (peano) uses the iteration with the nearest side")
                 self.compare_strategy = gui.add_dropdown(
-                    "B strategy", tuple(STRATEGIES), initial_value=COMPARE_DEFAULT_STRATEGY,
+                    "B strategy", (SAME_AS_A, *STRATEGIES),
+                    initial_value=COMPARE_DEFAULT_STRATEGY,
                     hint="; ".join(f"{k}: {v}" for k, v in DESCRIPTIONS.items()))
                 self.compare_crossing = gui.add_dropdown(
                     "B crossing", (SAME_AS_A, *CROSSINGS), initial_value=SAME_AS_A,
                     visible=False,
                     hint="A mosaic's run B on the same regions: unified or handover")
             self.metrics_md = gui.add_markdown("")
+            # A fixed height, so the plot does not squash flat while the panel measures its
+            # width, and room at the top for the y axis' "100".
             self.uplot = gui.add_uplot(
-                (np.array([0.0, 1.0]), np.array([0.0, 0.0])),
-                series=({"label": "moves"},
-                        {"label": "coverage %", "stroke": "#e63946", "width": 2}),
-                title="Coverage over time", aspect=1.6,
+                (np.array([0.0, 1.0]), np.array([0.0, 0.0])), series=PLOT_SERIES_A,
+                title="Coverage over time", height=PLOT_HEIGHT, padding=(14, 24, 0, 0),
                 scales={"x": {"time": False}, "y": {"range": [0, 100]}}, visible=False)
             self.log_md = gui.add_html("")
 
@@ -201,6 +227,8 @@ class Panel(GuardedCallbacks):
                 self.rand_cluster = gui.add_slider("Clustering", 0.0, 0.95, 0.05, 0.0)
                 self.rand_seed = gui.add_number("Seed", 0, min=0, step=1)
                 self.btn_random = gui.add_button("Apply random obstacles")
+                # Shown after clutter walled the start in (_random): one click to the next.
+                self.btn_next_seed = gui.add_button("Try the next seed", visible=False)
             with gui.add_folder("Refine (tight spaces)"):
                 self.refine_max = gui.add_number(
                     "Max iteration", min(snap.iteration + REFINE_STEPS, curve.max_iteration),
@@ -226,7 +254,11 @@ class Panel(GuardedCallbacks):
         # -- Files tab
         with tabs.add_tab("Files"):
             names = tuple(c.static_names()) or ("(none)",)
-            self.static = gui.add_dropdown("Scenario", names, initial_value=names[0])
+            self._static_names = names
+            # It shows the scenario loaded while the map is that scenario as is, and
+            # CURRENT_MAP once it is edited or uploaded, so choosing any scenario loads it.
+            self.static = gui.add_dropdown("Scenario", (CURRENT_MAP, *names),
+                                           initial_value=CURRENT_MAP)
             self.btn_load = gui.add_button("Load scenario")
             self.upload = gui.add_upload_button(
                 "Upload scenario (.json / .map)",
@@ -296,15 +328,16 @@ class Panel(GuardedCallbacks):
         on(self.sense_disc, "Sensing radius", lambda e: self._apply_sensing())
         on(self.btn_suggest, "Use suggested iteration", lambda e: self._use_suggested(e.client),
            button=True)
-        on(self.btn_start, "Start", lambda e: c.set_start(int(self.start_x.value),
-                                                          int(self.start_y.value)), button=True)
-        on(self.btn_clear, "Clear all", lambda e: c.clear_obstacles(), button=True)
-        on(self.btn_random, "Random obstacles",
-           lambda e: c.set_random(float(self.rand_fraction.value),
-                                  float(self.rand_cluster.value), int(self.rand_seed.value)),
-           button=True)
-        on(self.static, "Scenario", lambda e: self._load_static())
-        on(self.btn_load, "Scenario", lambda e: self._load_static(), button=True)
+        on(self.btn_start, "Start",
+           lambda e: self._edit_action(e.client, lambda: c.set_start(
+               int(self.start_x.value), int(self.start_y.value))), button=True)
+        on(self.btn_clear, "Clear all",
+           lambda e: self._edit_action(e.client, c.clear_obstacles), button=True)
+        on(self.btn_random, "Random obstacles", lambda e: self._random(e.client), button=True)
+        on(self.btn_next_seed, "Random obstacles",
+           lambda e: self._random(e.client, next_seed=True), button=True)
+        on(self.static, "Scenario", lambda e: self._load_static(e.client, chosen=True))
+        on(self.btn_load, "Scenario", lambda e: self._load_static(e.client), button=True)
         on(self.btn_dl_scenario, "Download",
            lambda e: self._download(e.client, "scenario.json", c.scenario_json()), button=True)
         on(self.btn_dl_run, "Download",
@@ -456,14 +489,19 @@ class Panel(GuardedCallbacks):
             self.controller.set_compare(None, None)
             return
         curve = self.compare_curve.value
+        strategy = self.compare_strategy.value
+        strategy = None if strategy == SAME_AS_A else strategy
         self._cancel.set()  # restarting both runs stops a run to end
         if self.controller.regions():  # a mosaic: B keeps its regions' curves
             crossing = self.compare_crossing.value
-            self.controller.set_compare(None, self.compare_strategy.value,
+            if strategy is None and crossing == SAME_AS_A:
+                strategy = self.controller.strategy  # B = A exactly: still a run B
+            self.controller.set_compare(None, strategy,
                                         None if crossing == SAME_AS_A else crossing)
             return
-        self.controller.set_compare(None if curve == SAME_AS_A else curve,
-                                    self.compare_strategy.value)
+        if strategy is None and curve == SAME_AS_A:
+            strategy = self.controller.strategy  # B = A exactly: still a run B
+        self.controller.set_compare(None if curve == SAME_AS_A else curve, strategy)
 
     def _refine(self) -> list[dict]:
         """The Refine button: the controller's refine, its table in the panel."""
@@ -482,7 +520,16 @@ class Panel(GuardedCallbacks):
             self._refining.release()
         snap = self.controller.snapshot()
         self.refine_md.content = self.refine_text(rows, snap.curve, snap.strategy)
+        self._refine_map = self.map_key(snap)
         return rows
+
+    @staticmethod
+    def map_key(snap) -> tuple:
+        """What a Refine table is about: the scenario, its lattice, start and blocked cells
+        (another scenario, or a changed map, and the table no longer applies)."""
+        blocked = np.packbits(np.asarray(snap.blocked, bool)).tobytes()
+        return (snap.scenario_name, snap.curve, int(snap.iteration), int(snap.start),
+                getattr(snap, "regions", None), getattr(snap, "strategy", None), blocked)
 
     @staticmethod
     def refine_text(rows: list[dict], curve: str, strategy: str) -> str:
@@ -580,6 +627,49 @@ class Panel(GuardedCallbacks):
                          f"{info['min_iteration']}..{info['max_iteration']}; using "
                          f"{info['iteration']}", color="yellow", error=False)
 
+    def _edit_action(self, client, edit: Callable[[], None]) -> None:
+        """A map or start edit; when it restarted a run that had got somewhere (it had
+        finished, or compare is on), the tab is told so: the agent is back at t = 0."""
+        before = self.controller.snapshot()
+        edit()
+        after = self.controller.snapshot()
+        if after.version == before.version or before.clock == 0 or after.clock != 0:
+            return
+        if _mode(before) == Mode.FINISHED.value:
+            why = f"the run had finished at step {before.clock:,}"
+        elif before.compare is not None:
+            why = f"compare is on (run A was at step {before.clock:,})"
+        else:
+            why = f"the run was at step {before.clock:,}"
+        self._notify(client, "Edit", f"{why}, so the edited map starts a new run at t = 0",
+                     color="blue", error=False)
+
+    def _random(self, client, next_seed: bool = False) -> None:
+        """Apply random obstacles; if they wall the start in (fewer than half the free
+        cells reachable from it), say so and offer the next seed (btn_next_seed)."""
+        c = self.controller
+        if next_seed:
+            self.rand_seed.value = int(self.rand_seed.value) + 1
+        fraction, clustering = float(self.rand_fraction.value), float(self.rand_cluster.value)
+        seed = int(self.rand_seed.value)
+        self._edit_action(client, lambda: c.set_random(fraction, clustering, seed))
+        snap = c.snapshot()
+        free = int(np.count_nonzero(~np.asarray(snap.blocked, bool)))
+        reach = int(snap.metrics.get("reachable") or 0)
+        if reach >= 0.5 * free:
+            self._walled = None
+            self.btn_next_seed.visible = False
+            return
+        self._walled = self.map_key(snap)
+        self.btn_next_seed.label = f"Try the next seed ({seed + 1})"
+        self.btn_next_seed.visible = True
+        self._notify(
+            client, "Random obstacles",
+            f"seed {seed} at {fraction:.0%} walls the start in: {reach:,} of {free:,} free "
+            f"cells can be reached from it (sealed area {snap.metrics.get('sealed_area', 0):.2f})"
+            f", so the run ends almost at once.  Try the next seed ({seed + 1}).",
+            color="yellow", error=False)
+
     def _reset(self) -> None:
         self._cancel.set()
         self.controller.reset()
@@ -593,17 +683,29 @@ class Panel(GuardedCallbacks):
             raise UserError(f"speed: {v:g} is outside 1..10000 steps per second")
         self.controller.set_speed(v)
 
-    def _load_static(self) -> None:
+    def _load_static(self, client=None, chosen: bool = False) -> None:
+        """Load the dropdown's scenario: on choosing one (``chosen``), or on Load."""
         name = self.static.value
         if name == "(none)":
             raise UserError("scenario: there are no static scenarios")
+        if name == CURRENT_MAP:
+            if chosen:
+                return  # the map shown is already this
+            raise UserError("scenario: choose one of the scenarios to load")
         self._cancel.set()
-        self.controller.load_static(name)
+        note = self.controller.load_static(name)
+        if note:
+            self._notify(client, "Load", note, color="yellow", error=False)
 
     def _upload(self, client, name: str, content: bytes) -> None:
         self._cancel.set()
-        self.controller.load_upload(name, content)
-        self._notify(client, "Upload", f"loaded {name}", color="green", error=False)
+        note = self.controller.load_upload(name, content)
+        # viser's own "File uploaded successfully." is hidden (UPLOAD_STYLE): this is the
+        # one word on how the upload went, the red error being the other.
+        if note:
+            self._notify(client, "Upload", note, color="yellow", error=False)
+        else:
+            self._notify(client, "Upload", f"loaded {name}", color="green", error=False)
 
     def _download(self, client, filename: str, content: bytes) -> None:
         client.send_file_download(filename, content, save_immediately=True)
@@ -630,9 +732,9 @@ class Panel(GuardedCallbacks):
         if not (0 <= x < side and 0 <= y < side):
             raise UserError(f"click: ({x}, {y}) is outside the {side}x{side} grid")
         if self.click_mode.value == CLICK_START:
-            self.controller.set_start(x, y)
+            self._edit_action(event.client, lambda: self.controller.set_start(x, y))
         else:
-            self.controller.toggle_cell(x, y)
+            self._edit_action(event.client, lambda: self.controller.toggle_cell(x, y))
 
     def _rect(self, event, blocked: bool) -> None:
         cells = self.view.cells_in_screen_rect(event.client.camera, event.screen_min,
@@ -641,10 +743,13 @@ class Panel(GuardedCallbacks):
             raise UserError("rectangle: it covers no cell of the grid")
         x0, y0 = cells.min(axis=0)
         x1, y1 = cells.max(axis=0)
+        c = self.controller
         if len(cells) == (x1 - x0 + 1) * (y1 - y0 + 1):
-            self.controller.paint_rect(int(x0), int(y0), int(x1), int(y1), blocked)
+            self._edit_action(event.client, lambda: c.paint_rect(int(x0), int(y0), int(x1),
+                                                                 int(y1), blocked))
         else:
-            self.controller.set_cells([(int(x), int(y)) for x, y in cells], blocked)
+            self._edit_action(event.client, lambda: c.set_cells(
+                [(int(x), int(y)) for x, y in cells], blocked))
 
     def _run_to_end(self, client) -> None:
         if self._run_thread is not None and self._run_thread.is_alive():
@@ -730,7 +835,7 @@ class Panel(GuardedCallbacks):
         self.compare_on.value = cmp is not None
         if cmp is not None:
             self.compare_curve.value = SAME_AS_A if cmp.follows_curve else cmp.curve
-            self.compare_strategy.value = cmp.strategy
+            self.compare_strategy.value = SAME_AS_A if cmp.follows_strategy else cmp.strategy
             self.compare_crossing.value = (SAME_AS_A if cmp.follows_crossing
                                            else cmp.crossing)
         self._sync_regions(snap)
@@ -738,6 +843,19 @@ class Panel(GuardedCallbacks):
         self.speed_num.value = float(snap.speed)
         self.start_x.max = snap.side - 1
         self.start_y.max = snap.side - 1
+        start_key = (snap.grid_version, int(snap.start), int(snap.side))
+        if start_key != self._start_key:  # the start moved (upload, click, load, relayout)
+            self._start_key = start_key
+            sx, sy = (int(v) for v in snap.cells[snap.start])
+            self.start_x.value = sx
+            self.start_y.value = sy
+        self._sync_static(snap)
+        if self._walled is not None and self.map_key(snap) != self._walled:
+            self._walled = None  # the walled-in clutter is gone: no more offer
+            self.btn_next_seed.visible = False
+        if self._refine_map is not None and self.map_key(snap) != self._refine_map:
+            self._refine_map = None  # another scenario or map: the table no longer applies
+            self.refine_md.content = ""
         notice = self.view.notice
         if notice != self._last_notice:
             self._last_notice = notice
@@ -769,6 +887,22 @@ class Panel(GuardedCallbacks):
             self._about = about
             self.about_md.content = (f"**{snap.scenario_name or 'untitled'}**  \n"
                                      f"{snap.description or '(no description)'}")
+
+    def _sync_static(self, snap) -> None:
+        """The Scenario dropdown: the scenario loaded while the map is still it as it was
+        loaded (strategy and run aside); CURRENT_MAP after an edit or an upload."""
+        loads = getattr(snap, "loads", 0)
+        name = getattr(snap, "static_name", "")
+        if self._loaded is None or self._loaded[0] != loads:
+            self._loaded = (loads, self.map_key(snap)[:-2] + self.map_key(snap)[-1:])
+            self._pristine = bool(name) and name in self._static_names
+        elif self._pristine:  # once edited, it stays so until the next load
+            key = self.map_key(snap)
+            self._pristine = key[:-2] + key[-1:] == self._loaded[1]
+        options = self._static_names if self._pristine else (CURRENT_MAP, *self._static_names)
+        if tuple(self.static.options) != options:
+            self.static.options = options
+        self.static.value = name if self._pristine else CURRENT_MAP
 
     def _status_text(self, snap) -> str:
         mode = _mode(snap)
@@ -828,26 +962,49 @@ class Panel(GuardedCallbacks):
 
     @staticmethod
     def _log_text(snap, n: int = LOG_LINES) -> str:
-        lines = list(snap.log)[-n:][::-1]  # newest first
-        head = '<div class="sfc-log"><b>Event log</b> <span>(newest first)</span>'
-        if not lines:
-            return head + '<p><i>nothing yet: press Step or Play</i></p></div>'
-        body = "".join(f"<div>{html.escape(line)}</div>" for line in lines)
-        return f'{head}<div class="sfc-lines">{body}</div></div>'
+        """The event log, newest first; with compare on, run A's and then run B's."""
+        cmp = getattr(snap, "compare", None)
+
+        def block(title: str, log) -> str:
+            lines = list(log)[-n:][::-1]  # newest first
+            head = f'<div class="sfc-log"><b>{title}</b> <span>(newest first)</span>'
+            if not lines:
+                return head + '<p><i>nothing yet: press Step or Play</i></p></div>'
+            body = "".join(f"<div>{html.escape(line)}</div>" for line in lines)
+            return f'{head}<div class="sfc-lines">{body}</div></div>'
+
+        if cmp is None:
+            return block("Event log", snap.log)
+        return block("Event log, run A", snap.log) + block("Event log, run B", cmp.log)
 
     def _sync_uplot(self, snap, finished: bool) -> None:
+        """Coverage over moves at the end of the run; with compare on, A's and B's (dashed)
+        on one moves axis, each run's coverage staying at its final value once it ended."""
         series = list(snap.coverage_series or [])
-        key = (finished, len(series), series[-1] if series else None)
+        cmp = getattr(snap, "compare", None)
+        b = list(cmp.coverage_series) if cmp is not None else None
+        key = (finished, len(series), series[-1] if series else None,
+               None if b is None else (len(b), b[-1] if b else None))
         if key == self._uplot_key:
             return
         self._uplot_key = key
-        if not finished or len(series) < 2:
+        if not finished or len(series) < 2 or (b is not None and len(b) < 2):
             self.uplot.visible = False
             return
         xs = np.array([s[0] for s in series], np.float64)
         ys = np.array([s[1] for s in series], np.float64)
+        cols = [ys]
+        if b is not None:  # one x axis for both: the union of their sampled move counts
+            xb = np.array([s[0] for s in b], np.float64)
+            yb = np.array([s[1] for s in b], np.float64)
+            x = np.union1d(xs, xb)
+            cols = [np.interp(x, xs, ys), np.interp(x, xb, yb)]
+            xs = x
         if len(xs) > 2000:  # plenty for a plot in the panel
             keep = np.unique(np.linspace(0, len(xs) - 1, 2000).astype(int))
-            xs, ys = xs[keep], ys[keep]
-        self.uplot.data = (xs, ys)
+            xs, cols = xs[keep], [c[keep] for c in cols]
+        want = PLOT_SERIES_A if b is None else PLOT_SERIES_AB
+        if tuple(self.uplot.series) != want:
+            self.uplot.series = want
+        self.uplot.data = (xs, *cols)
         self.uplot.visible = True

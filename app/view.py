@@ -17,10 +17,10 @@ wire is kept proportional to what changed (viser re-sends a whole array on every
 - The agent, the start and the target p are single nodes that only move (a pose update); the
   route R is one node whose points change when a new detour starts.
 - The original curve is drawn faint where it can be seen (iteration <= 7), with the waypoint
-  numbers as labels at iteration <= 4.
+  numbers as labels at iteration <= 4 (in 3D too, lifted over the blocks).
 - Compare mode (``snap.compare``): run B's path is a second append-only layer in its own
-  colour, thinner and just above A's (so where both take the same step, A's red edges frame
-  B's purple core), and B's agent a smaller marker on top.  B's path is drawn in unit-square
+  colour, thinner and a fifth of a cell up and right of A's (so where both take the same
+  step, both lines show side by side), and B's agent a smaller marker on top.  B's path is drawn in unit-square
   coordinates, so a B on another lattice (peano's 3^k) lies over the same square; the cell
   texture (visit heat, frontier, O) is run A's.  Beyond 256 x 256 B's path is not drawn.
 - The sensing disc (optional): a circle of the sensing radius s around the agent, one
@@ -59,6 +59,9 @@ IMAGE_SHARE = 0.05  # ... larger ones may cost this share of the path bytes (see
 DETECT_BATCH_S = 0.5  # while playing, new detections are sent at most this often
 ROUTE_MIN_S = 0.25  # while playing, R is drawn only if walking it takes this long
 DISC_SEGMENTS = 96  # the sensing disc's circle
+COMPARE_OFFSET = 0.2  # run B's path sits this share of a cell up and right of A's
+# Where handover labels sharing a waypoint sit: the first above it, the next below, ...
+HANDOVER_ANCHORS = ("bottom-center", "top-center", "center-left", "center-right")
 
 
 def _mode(snap) -> str:
@@ -114,6 +117,7 @@ LEGEND = [
     (_hex(PALETTE[TRUTH]), "blocked, not yet detected (ground truth)"),
     (_hex(PALETTE[DETECTED]), "detected obstacle (O)"),
     (_hex(PALETTE[FRONTIER]), "frontier A(V,G) − O"),
+    (_hex(PALETTE[FRONTIER_TRUTH]), "frontier cell that is actually blocked (ground truth)"),
     (_hex(PALETTE[VISIT0]), "visited (V), once"),
     (_hex(PALETTE[VISIT0 + HEAT - 1]), f"visited {HEAT}+ times (revisit heat)"),
     (_hex(PATH_RGB), "modified path (bold)"),
@@ -452,6 +456,8 @@ class SceneView:
         sc.add_light_ambient("/ambient", intensity=0.6)
         self._frame_path = sc.add_frame("/path", show_axes=False)
         self._frame_marks = sc.add_frame("/marks", show_axes=False)
+        # The waypoint numbers, lifted over the blocks in 3D.
+        self._frame_labels = sc.add_frame("/curve/labels", show_axes=False)
         self.cells = sc.add_image("/cells", np.zeros((2, 2, 3), np.uint8), WORLD, WORLD,
                                   format="png", position=(WORLD / 2, WORLD / 2, 0.0),
                                   cast_shadow=False, receive_shadow=False)
@@ -702,8 +708,7 @@ class SceneView:
                 self._curve_nodes.append(self.scene.add_label(
                     f"/curve/labels/{i}", str(i),
                     position=((x + 0.06) * c, (y + 0.94) * c, Z_MARK * WORLD),
-                    font_screen_scale=scale, anchor="top-left",
-                    visible=self.show_curve and not self.mode_3d))
+                    font_screen_scale=scale, anchor="top-left", visible=self.show_curve))
                 self.traffic.add("labels", len(str(i)))
         # Markers sized to the cell, with a floor so they stay visible at iteration 10.
         # (viser draws a point of point_size s about 2 s wide in world units.)
@@ -750,12 +755,12 @@ class SceneView:
         lift = self._block_height() * 0.55 if self.mode_3d else 0.0
         self._frame_path.position = (0.0, 0.0, lift + Z_PATH * WORLD)
         self._frame_marks.position = (0.0, 0.0, lift)
+        # In 3D the numbers sit just over the blocks' tops, so none is buried in a block.
+        self._frame_labels.position = (0.0, 0.0, self._block_height() * 1.05
+                                       if self.mode_3d else 0.0)
         self.det.set_visible(not self.mode_3d)  # in 3D the blocks show O
         for h in self._curve_nodes:
-            if h.name.startswith("/curve/labels"):
-                h.visible = self.show_curve and not self.mode_3d
-            else:
-                h.visible = self.show_curve
+            h.visible = self.show_curve
 
     def _block_height(self) -> float:
         return self._cell * 0.8
@@ -769,8 +774,11 @@ class SceneView:
             parts.append(f"At {self._side}×{self._side} a cell is under 2 px: the path is shown by "
                          "the visited cells (the blue heat) rather than as lines.")
         if self._side > 2 ** CURVE_MAX_ITERATION:
-            parts.append("The original curve is drawn up to iteration "
-                         f"{CURVE_MAX_ITERATION}.")
+            k = getattr(self._snap, "iteration", None)
+            here = f"iteration {k}" if k is not None else f"{self._side}×{self._side}"
+            parts.append(f"The original curve is hidden at {here}: its lines are drawn only "
+                         f"up to iteration {CURVE_MAX_ITERATION} "
+                         f"({2 ** CURVE_MAX_ITERATION}×{2 ** CURVE_MAX_ITERATION}).")
         if self._side_b > PATH_LINES_MAX_SIDE and self._b_key is not None:
             parts.append(f"Compare: run B's path is drawn up to {PATH_LINES_MAX_SIDE}×"
                          f"{PATH_LINES_MAX_SIDE}; at {self._side_b}×{self._side_b} only its "
@@ -844,6 +852,9 @@ class SceneView:
             cen = np.zeros((len(cmp.cells), 3), np.float32)
             half = 0.5 if block is None else np.asarray(block)[:, None] / 2.0  # a mosaic
             cen[:, :2] = (np.asarray(cmp.cells) + half) * cb
+            # Beside A's path, not over it: where both runs take the same step, B's thinner
+            # purple line runs a fifth of a cell up and right of A's red one.
+            cen[:, :2] += COMPARE_OFFSET * min(cb, self._cell)
             cen[:, 2] = 0.001 * WORLD  # just above A's path, below the route R
             self._centres_b = cen
             self.path_b.clear()
@@ -1141,12 +1152,21 @@ class SceneView:
         cen = self._centres
         t = int(snap.t)
         want: dict[tuple, tuple] = {}
+        handovers = getattr(snap, "handovers", ())
+        # Labels on one waypoint (C1 is often A2: the region entered at C is left from
+        # there) go on different sides of it instead of on top of each other.
+        sharing: dict[int, list] = {}
+        for j, (_region, a, b, c, *_t) in enumerate(handovers):
+            for name, v in (("A", a), ("B", b), ("C", c)):
+                sharing.setdefault(int(v), []).append((j, name))
         if cen is not None:
-            for j, (_region, a, b, c, t_a, t_b, t_c) in enumerate(
-                    getattr(snap, "handovers", ())):
+            for j, (_region, a, b, c, t_a, t_b, t_c) in enumerate(handovers):
                 for name, v, at in (("A", a, t_a), ("B", b, t_b), ("C", c, t_c)):
                     if t >= at:
-                        want[(j, name)] = (v,)
+                        side = sharing[int(v)].index((j, name))
+                        anchor = HANDOVER_ANCHORS[min(side, len(HANDOVER_ANCHORS) - 1)]
+                        want[(j, name)] = (v, anchor if len(sharing[int(v)]) > 1
+                                           else "center-center")
                 if t >= t_c:
                     want[(j, "BC")] = (b, c)
         key = (self._grid_key, tuple(sorted(want.items())))
@@ -1170,7 +1190,7 @@ class SceneView:
                 x, y = (float(u) for u in cen[cells[0], :2])
                 node = self.scene.add_label(
                     f"/handover/{j}/{name}", f"{name}{j + 1}", position=(x, y, Z_MARK * WORLD),
-                    font_screen_scale=0.9, anchor="center-center")
+                    font_screen_scale=0.9, anchor=cells[1])
             self.handover_nodes[(j, name)] = ((self._grid_key, cells), node)
 
     # ---- stats

@@ -272,8 +272,6 @@ def serve(host: str = "127.0.0.1", port: int = 8080, scenario=None,
         return 2
     for w in getattr(app.controller, "startup_warnings", []) or []:
         print(f"sfc-viewer: warning: {w}", file=sys.stderr)
-    print(f"sfc-viewer: serving on {serving_url(host, app.port)}  (Ctrl+C to stop)",
-          flush=True)
     from .origin import is_loopback
 
     if not is_loopback(host):
@@ -285,6 +283,8 @@ def serve(host: str = "127.0.0.1", port: int = 8080, scenario=None,
         # SIGTERM (kill, systemd, docker stop) stops as cleanly as Ctrl+C: the autosave is
         # flushed and the port released.
         signal.signal(signal.SIGTERM, lambda *_: done.set())
+    print(f"sfc-viewer: serving on {serving_url(host, app.port)}  (Ctrl+C to stop)",
+          flush=True)
     try:
         while not done.wait(0.5):
             pass
