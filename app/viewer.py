@@ -191,7 +191,9 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
 
     import viser
 
+    from .controller import MAX_UPLOAD
     from .panel import Panel
+    from .upload_limits import UploadLimits
     from .view import SceneView
 
     from .origin import OriginGuard, guarding
@@ -214,12 +216,21 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
                       request_redraw=lambda: app_ref["app"].request_redraw() if app_ref else None)
         app = App(server, controller, view, panel)
         app_ref["app"] = app
+        limits = UploadLimits(
+            MAX_UPLOAD, lambda cid, reason: panel._notify(server.get_clients().get(cid),
+                                                          "Upload", reason))
+        limits.install(server)  # before any tab can connect and send
+        server.upload_limits = limits
     except BaseException:
         server.stop()
         close = getattr(controller, "close", None)
         if close is not None:
             close()
         raise
+
+    @server.on_client_disconnect
+    def _(client) -> None:
+        limits.forget_client(client.client_id)
 
     @server.on_client_connect
     def _(client) -> None:

@@ -1,0 +1,93 @@
+"""No client can make the server buffer more than the upload limit (issue 17, item 1c).
+viser trusts a client's announced part count; the handlers it registers are wrapped
+(app.upload_limits), and these tests speak to those handlers as a hostile raw client would,
+with viser's own message classes."""
+
+from __future__ import annotations
+
+import pytest
+from viser import _messages
+
+from app.controller import MAX_UPLOAD
+
+
+@pytest.fixture
+def served(tmp_path):
+    from app.viewer import build_app
+
+    a = build_app("127.0.0.1", 0, None, tmp_path / "last.json", start_loop=False)
+    yield a
+    a.stop()
+
+
+def _send(app, message, client_id=7) -> None:
+    for h in app.server._websock_server._incoming_handlers[type(message)]:
+        h(client_id, message)
+
+
+def _start(app, uuid: str, size: int, parts: int, name="x.json"):
+    _send(app, _messages.FileTransferStartUpload(
+        source_component_uuid=app.panel.upload._impl.uuid, transfer_uuid=uuid,
+        filename=name, mime_type="application/json", part_count=parts, size_bytes=size))
+
+
+def _part(app, uuid: str, i: int, content: bytes, client_id=7):
+    _send(app, _messages.FileTransferPart(source_component_uuid=app.panel.upload._impl.uuid,
+                                          transfer_uuid=uuid, part_index=i, content=content),
+          client_id)
+
+
+def _buffered(app) -> int:
+    states = app.server.gui._current_file_upload_states
+    return sum(len(p) for s in states.values() for p in s["parts"].values())
+
+
+def test_an_upload_announced_over_the_limit_is_refused_at_its_start(served) -> None:
+    _start(served, "big", MAX_UPLOAD + 1, 200)
+    assert "big" not in served.server.gui._current_file_upload_states
+    _part(served, "big", 0, b"x" * 65536)
+    assert _buffered(served) == 0
+    assert "over the 64 MB limit" in served.server.upload_limits.refused[-1][1]
+
+
+def test_a_hundred_thousand_parts_for_a_small_file_are_refused(served) -> None:
+    _start(served, "many", 1000, 100_000)
+    for i in range(50):
+        _part(served, "many", i, b"y" * 8192)
+    assert _buffered(served) == 0
+    assert "announced 100,000 parts" in served.server.upload_limits.refused[-1][1]
+
+
+def test_more_bytes_than_announced_drop_the_transfer(served) -> None:
+    _start(served, "lie", 10_000, 3)
+    _part(served, "lie", 0, b"z" * 8192)
+    assert _buffered(served) == 8192
+    _part(served, "lie", 1, b"z" * 8192)  # 16 KB of an announced 10 KB
+    assert _buffered(served) == 0 and "lie" not in served.server.gui._current_file_upload_states
+    _part(served, "lie", 2, b"z" * 8192)
+    assert _buffered(served) == 0
+    reason = served.server.upload_limits.refused[-1][1]
+    assert "more bytes arrived than the 10,000 announced" in reason
+
+
+def test_at_most_two_uploads_in_flight_per_tab(served) -> None:
+    for k in range(3):
+        _start(served, f"t{k}", 5000, 2)
+    assert set(served.server.gui._current_file_upload_states) == {"t0", "t1"}
+    assert "already in progress" in served.server.upload_limits.refused[-1][1]
+    _start(served, "other", 5000, 2, name="y.json")  # another tab may still upload
+    _send(served, _messages.FileTransferStartUpload(
+        source_component_uuid=served.panel.upload._impl.uuid, transfer_uuid="o2",
+        filename="y.json", mime_type="x", part_count=1, size_bytes=10), client_id=8)
+    assert "o2" in served.server.gui._current_file_upload_states
+
+
+def test_a_real_upload_within_the_limit_still_loads(served) -> None:
+    doc = (b'{"name": "up", "iteration": 3, "start": 0, '
+           b'"obstacles": {"indices": [5, 6]}}')
+    # the panel's callback needs a real tab (the browser test has one): here, that viser
+    # assembled the file and set the button's value
+    _start(served, "ok", len(doc), 1, name="up.json")
+    _part(served, "ok", 0, doc)
+    assert "ok" not in served.server.gui._current_file_upload_states  # assembled
+    assert served.panel.upload.value.content == doc
