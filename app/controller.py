@@ -364,7 +364,7 @@ class Controller(MosaicControls):
             return parse_scenario(msgspec.json.encode(_BUILTIN_EXAMPLE1))
 
     def _parse_file(self, filename: str, content: bytes, base_dir: Path, action: str,
-                    trusted: bool) -> Scenario:
+                    trusted: bool, curve: str = "hilbert") -> Scenario:
         """Scenario from a .json or .map file's bytes; ScenarioError -> UserError."""
         name = Path(filename).name
         suffix = Path(name).suffix.lower()
@@ -375,7 +375,6 @@ class Controller(MosaicControls):
                 except UnicodeDecodeError as e:
                     raise UserError(
                         f"{action}: {name} is not UTF-8 text (byte {e.start})") from None
-                curve = self._layout.curve if hasattr(self, "_layout") else "hilbert"
                 return scenario_from_movingai(text, Path(name).stem or "map", curve=curve)
             if suffix == ".json":
                 # An uploaded scenario may name maps only inside static_scenarios/: checked
@@ -1301,10 +1300,10 @@ class Controller(MosaicControls):
             except OSError:
                 return []
 
-    @public("load")
+    @guarded("load")
     def load_static(self, name: str) -> str:
         """Load static_scenarios/<name>.json; returns its load warnings as one line ("" when
-        none)."""
+        none).  The file is read and rasterised without the lock (other tabs stay served)."""
         names = self.static_names()
         if not isinstance(name, str) or name not in names:
             raise UserError(f"load: no static scenario {name!r}; choose one of {', '.join(names)}")
@@ -1313,17 +1312,14 @@ class Controller(MosaicControls):
             sc = load_scenario(path)
         except ScenarioError as e:
             raise UserError(f"load {name}: {e}") from None
-        before = self._capture()
-        self._install(sc, name)
-        self.restored_at = None
-        self._remember(before, f"load {name}")
-        self._static_name, self._loads = name, self._loads + 1
-        return self._import_note(f"{name}.json", b"", sc)
+        state = self._state_from(sc, name)
+        return self._install_loaded(state, sc, f"load {name}", name, f"{name}.json", b"")
 
-    @public("upload")
+    @guarded("upload")
     def load_upload(self, filename: str, content: bytes) -> str:
         """Load a scenario .json or a MovingAI .map; returns what the load did to the map
-        (padding, cropping, a moved start: ``_import_note``), or "" when nothing."""
+        (padding, cropping, a moved start: ``_import_note``), or "" when nothing.  The file
+        is parsed and rasterised without the lock, so a big one never stalls other tabs."""
         if not isinstance(filename, str) or not filename:
             raise UserError("upload: the file has no name")
         if isinstance(content, (bytearray, memoryview)):
@@ -1334,15 +1330,34 @@ class Controller(MosaicControls):
             raise UserError(f"upload: {Path(filename).name} is larger than {MAX_UPLOAD >> 20} MB")
         if not content.strip():
             raise UserError(f"upload: {Path(filename).name} is empty")
-        sc = self._parse_file(filename, content, self.static_dir, "upload", trusted=False)
-        before = self._capture()
-        self._install(sc, None)
-        self.restored_at = None
-        self._remember(before, f"upload {Path(filename).name}")
-        self._static_name, self._loads = "", self._loads + 1
-        return self._import_note(Path(filename).name, content, sc)
+        with self.lock:
+            curve = self._layout.curve  # a .map goes on the curve in use
+        sc = self._parse_file(filename, content, self.static_dir, "upload", trusted=False,
+                              curve=curve)
+        state = self._state_from(sc, None)
+        name = Path(filename).name
+        return self._install_loaded(state, sc, f"upload {name}", "", name, content)
 
-    def _import_note(self, name: str, content: bytes, sc: Scenario) -> str:
+    def _install_loaded(self, state: MapState, sc: Scenario, label: str, static_name: str,
+                        shown: str, content: bytes) -> str:
+        """The lock's part of a load: the state (computed without it) becomes the map."""
+        note = self._import_note(shown, content, sc, state)  # without the lock: it parses
+        before_version = self._version
+        try:
+            with self.lock:
+                before = self._capture()
+                self._apply_state(state)
+                self._warnings = tuple(sc.warnings)
+                self.restored_at = None
+                self._remember(before, label)
+                self._static_name, self._loads = static_name, self._loads + 1
+                return note
+        finally:
+            if self._version != before_version:
+                self._notify()
+
+    @staticmethod
+    def _import_note(name: str, content: bytes, sc: Scenario, state: MapState) -> str:
         """What a load did to the file's map, in one line for the notification: a
         MovingAI map's padding or cropping and a start moved off a blocked cell, e.g.
         "AR0607SR.map: 60×46 placed on 64×64, 4 columns and 18 rows padded as blocked;
@@ -1350,7 +1365,7 @@ class Controller(MosaicControls):
         if Path(name).suffix.lower() != ".map":
             return f"{name}: " + "; ".join(sc.warnings) if sc.warnings else ""
         h, w = parse_movingai(content.decode("utf-8-sig")).shape
-        side = self._layout.side
+        side = state.layout.side
         parts = []
         if (w, h) != (side, side):
             padded = [f"{side - w} column{'s' * (side - w != 1)}" if w < side else "",
@@ -1363,9 +1378,9 @@ class Controller(MosaicControls):
                 if what:
                     where += f", {' and '.join(what)} {verb}"
             parts.append(where)
-        if self._start != 0:
-            x, y = (int(v) for v in self._layout.cells[self._start])
-            parts.append(f"start moved from 0 (blocked) to {self._start} ({x}, {y})")
+        if state.start != 0:
+            x, y = (int(v) for v in state.layout.cells[state.start])
+            parts.append(f"start moved from 0 (blocked) to {state.start} ({x}, {y})")
         return f"{name}: " + "; ".join(parts) if parts else ""
 
     def _scenario_dict(self, *, lists: bool = True) -> dict:

@@ -164,56 +164,83 @@ def rasterize_circle(
     return dy[:, None] ** 2 + dx[None, :] ** 2 < 1.0
 
 
-def _axis_window(p: float, d: float, lo: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Open range of t with ``lo < p + t*d < lo + 1`` (empty as (inf, -inf))."""
-    if d == 0:
-        inside = (lo < p) & (p < lo + 1)
-        return np.where(inside, -np.inf, np.inf), np.where(inside, np.inf, -np.inf)
-    t1, t2 = (lo - p) / d, (lo + 1 - p) / d
-    return np.minimum(t1, t2), np.maximum(t1, t2)
+def _axis_window(p: np.ndarray, d: np.ndarray, lo: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Open range of t with ``lo < p + t*d < lo + 1``, element-wise (empty as (inf, -inf))."""
+    flat = d == 0
+    inside = (lo < p) & (p < lo + 1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t1, t2 = (lo - p) / d, (lo + 1 - p) / d
+    t_lo = np.where(flat, np.where(inside, -np.inf, np.inf), np.minimum(t1, t2))
+    t_hi = np.where(flat, np.where(inside, np.inf, -np.inf), np.maximum(t1, t2))
+    return t_lo, t_hi
 
 
-def _edge_cells(a: np.ndarray, b: np.ndarray, width: int, height: int) -> np.ndarray:
-    """``[y, x]`` mask of the cells whose open interior the segment a-b enters.
+def _ranges(start: np.ndarray, count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each i, the integers start[i] .. start[i] + count[i] - 1, flattened, with the
+    index i of each."""
+    count = np.maximum(count, 0)
+    owner = np.repeat(np.arange(len(count)), count)
+    first = np.cumsum(count) - count
+    return owner, start[owner] + (np.arange(int(count.sum())) - first[owner])
 
-    Candidates are walked along the segment's major axis: per step the minor coordinate moves
-    at most one cell, so its two rows plus one either side (against rounding in the walk)
-    cover it.  Each candidate is then tested exactly from the end points: the
-    open t-windows of both axes (Liang-Barsky with strict bounds) must overlap inside [0, 1].
-    That accepts a vertex strictly inside and rejects an edge along a border or via a corner.
+
+def _edge_cells(a: np.ndarray, b: np.ndarray, width: int, height: int) -> tuple[np.ndarray,
+                                                                                 np.ndarray]:
+    """``(y, x)`` of the cells whose open interior one of the segments a[i]-b[i] enters.
+
+    Candidates are walked along each segment's major axis: per step the minor coordinate
+    moves at most one cell, so its two rows plus one either side (against rounding in the
+    walk) cover it.  Each candidate is then tested exactly from the end points: the open
+    t-windows of both axes (Liang-Barsky with strict bounds) must overlap inside [0, 1].
+    That accepts a vertex strictly inside and rejects an edge along a border or via a
+    corner.  All segments at once: O(cells along them), whatever their number.
     """
-    out = np.zeros((height, width), dtype=bool)
     d = b - a
-    steep = abs(d[1]) > abs(d[0])
-    major, minor = (1, 0) if steep else (0, 1)
-    if d[major] == 0:  # zero-length edge: its end points belong to the neighbouring edges
-        return out
-    limit = (height, width) if steep else (width, height)
-    (u0, v0), (u1, v1) = sorted([(a[major], a[minor]), (b[major], b[minor])])
-    cols = np.arange(max(int(np.floor(u0)), 0), min(int(np.floor(u1)), limit[0] - 1) + 1)
-    slope = (v1 - v0) / (u1 - u0)
-    v_in = v0 + (np.clip(cols, u0, u1) - u0) * slope
-    v_out = v0 + (np.clip(cols + 1, u0, u1) - u0) * slope
-    rows = np.floor(np.minimum(v_in, v_out)).astype(int)[:, None] + np.arange(-1, 3)
+    steep = np.abs(d[:, 1]) > np.abs(d[:, 0])
+    major = np.where(steep, 1, 0)
+    minor = 1 - major
+    idx = np.arange(len(a))
+    da = d[idx, major]
+    keep = da != 0  # zero-length edges: their end points belong to the neighbouring edges
+    a, b, d, steep, major, minor = a[keep], b[keep], d[keep], steep[keep], major[keep], minor[keep]
+    idx = np.arange(len(a))
+    ua, va, ub, vb = a[idx, major], a[idx, minor], b[idx, major], b[idx, minor]
+    swap = ua > ub
+    u0, u1 = np.where(swap, ub, ua), np.where(swap, ua, ub)
+    v0, v1 = np.where(swap, vb, va), np.where(swap, va, vb)
+    lim_major = np.where(steep, height, width)
+    lim_minor = np.where(steep, width, height)
+    c0 = np.maximum(np.floor(u0), 0).astype(np.int64)
+    c1 = np.minimum(np.floor(u1), lim_major - 1).astype(np.int64)
+    e, cols = _ranges(c0, c1 - c0 + 1)
+    slope = (v1 - v0)[e] / (u1 - u0)[e]
+    v_in = v0[e] + (np.clip(cols, u0[e], u1[e]) - u0[e]) * slope
+    v_out = v0[e] + (np.clip(cols + 1, u0[e], u1[e]) - u0[e]) * slope
+    rows = (np.floor(np.minimum(v_in, v_out)).astype(np.int64)[:, None] + np.arange(-1, 3)).ravel()
     cols = np.repeat(cols, 4)
-    rows = rows.ravel()
-    keep = (rows >= 0) & (rows < limit[1])
-    x, y = (rows[keep], cols[keep]) if steep else (cols[keep], rows[keep])
-    x_lo, x_hi = _axis_window(a[0], d[0], x.astype(float))
-    y_lo, y_hi = _axis_window(a[1], d[1], y.astype(float))
+    e = np.repeat(e, 4)
+    ok = (rows >= 0) & (rows < lim_minor[e])
+    rows, cols, e = rows[ok], cols[ok], e[ok]
+    st = steep[e]
+    x, y = np.where(st, rows, cols), np.where(st, cols, rows)
+    x_lo, x_hi = _axis_window(a[e, 0], d[e, 0], x.astype(float))
+    y_lo, y_hi = _axis_window(a[e, 1], d[e, 1], y.astype(float))
     t_lo, t_hi = np.maximum(x_lo, y_lo), np.minimum(x_hi, y_hi)
     enters = (t_lo < t_hi) & (t_lo < 1) & (t_hi > 0)
-    out[y[enters], x[enters]] = True
-    return out
+    return y[enters], x[enters]
 
 
 def _centres_inside(pts: np.ndarray, width: int, height: int) -> np.ndarray:
     """``[y, x]`` mask of the cell centres inside the polygon (even-odd), by scanlines: on
-    row y, the centres left of an edge crossing are counted with a difference array."""
+    row y, the centres left of an edge crossing are counted with a difference array.  Each
+    edge visits only the rows whose centre line it crosses (min(y) <= r + 0.5 < max(y))."""
     a, b = pts, np.roll(pts, -1, axis=0)
-    cy = np.arange(height)[:, None] + 0.5
-    r, e = np.nonzero((a[:, 1] > cy) != (b[:, 1] > cy))  # edge e crosses row r's centre line
-    x_at = a[e, 0] + (cy[r, 0] - a[e, 1]) * (b[e, 0] - a[e, 0]) / (b[e, 1] - a[e, 1])
+    lo, hi = np.minimum(a[:, 1], b[:, 1]), np.maximum(a[:, 1], b[:, 1])
+    r0 = np.clip(np.ceil(lo - 0.5), 0, height).astype(np.int64)
+    r1 = np.clip(np.ceil(hi - 0.5), 0, height).astype(np.int64)
+    e, r = _ranges(r0, r1 - r0)
+    cy = r + 0.5
+    x_at = a[e, 0] + (cy - a[e, 1]) * (b[e, 0] - a[e, 0]) / (b[e, 1] - a[e, 1])
     left_of = np.clip(np.ceil(x_at - 0.5), 0, width).astype(int)  # centres x + 0.5 < x_at
     diff = np.zeros((height, width + 1), dtype=np.int32)
     np.add.at(diff, (r, 0), 1)
@@ -221,18 +248,41 @@ def _centres_inside(pts: np.ndarray, width: int, height: int) -> np.ndarray:
     return np.cumsum(diff[:, :width], axis=1) % 2 == 1
 
 
+MAX_POLYGON_VERTICES = 100_000  # a shape's points; rasterising is O(boundary cells + grid)
+MAX_OUTLINE_CELLS = 8_000_000  # cells a polygon's edges may cross on one grid (a few s)
+OUTLINE_CHUNK = 500_000  # edge cells walked per batch (about 100 MB of temporaries)
+
+
 def rasterize_polygon(points: Sequence[Sequence[float]], grid_shape: tuple[int, int]) -> np.ndarray:
     """``[y, x]`` mask of the cells whose open interior meets the open polygon (exact).
 
     The open polygon meets an open cell iff its boundary enters the cell (interior lies right
     beside any boundary point), or else the whole cell is inside, which its centre decides.
-    Both parts cost O(cells along the boundary + grid), not O(cells x edges).
+    Both parts cost O(cells along the boundary + grid), not O(cells x edges), and run over
+    all edges at once (a loop per edge took 29 s for 10^5 vertices).
     """
     height, width = grid_shape
     pts = _snap(np.asarray(points, dtype=float) * [width, height])
+    nxt = np.roll(pts, -1, axis=0)
+    # The cells each edge's walk visits, known before any of it is allocated.
+    span = np.where(np.abs(nxt[:, 1] - pts[:, 1]) > np.abs(nxt[:, 0] - pts[:, 0]),
+                    np.abs(nxt[:, 1] - pts[:, 1]), np.abs(nxt[:, 0] - pts[:, 0]))
+    walk = np.minimum(span, max(width, height)) + 2
+    total = float(walk.sum())
+    if total > MAX_OUTLINE_CELLS:
+        raise ValueError(f"the polygon's outline crosses about {int(total):,} cells on a "
+                         f"{width}×{height} grid, over the limit of {MAX_OUTLINE_CELLS:,} "
+                         "(fewer or shorter edges, or a lower iteration)")
     out = _centres_inside(pts, width, height)
-    for a, b in zip(pts, np.roll(pts, -1, axis=0)):
-        out |= _edge_cells(a, b, width, height)
+    ends = np.searchsorted(np.cumsum(walk), np.arange(1, int(total // OUTLINE_CHUNK) + 2)
+                           * OUTLINE_CHUNK)
+    start = 0
+    for end in [*np.unique(ends).tolist(), len(pts)]:  # bounded memory per chunk of edges
+        end = min(max(end, start + 1), len(pts))
+        if end > start:
+            ys, xs = _edge_cells(pts[start:end], nxt[start:end], width, height)
+            out[ys, xs] = True
+        start = end
     return out
 
 
@@ -250,6 +300,9 @@ def check_shape(shape: Shape, *, field: str = "shape") -> None:
         if not (np.isfinite(shape.radius) and shape.radius > 0):
             raise ValueError(f"{field}.radius: {shape.radius:g} must be > 0")
     elif isinstance(shape, Polygon):
+        if len(shape.points) > MAX_POLYGON_VERTICES:
+            raise ValueError(f"{field}.points: {len(shape.points):,} vertices, over the limit "
+                             f"of {MAX_POLYGON_VERTICES:,}")
         pts = np.asarray(shape.points, dtype=float).reshape(-1, 2)
         if len(pts) < 3:
             raise ValueError(f"{field}.points: a polygon needs at least 3 points, got {len(pts)}")
@@ -561,7 +614,10 @@ def build_mask_report(
         grid = np.zeros(index_grid(cells).shape, dtype=bool)
         for i, shape in enumerate(spec.shapes):
             check_shape(shape, field=f"{field}.shapes[{i}]")
-            grid |= rasterize_shape(shape, grid.shape)
+            try:
+                grid |= rasterize_shape(shape, grid.shape)
+            except ValueError as e:
+                raise ValueError(f"{field}.shapes[{i}]: {e}") from None
         mask |= grid_to_mask(cells, grid)
     if spec.random is not None:
         r = spec.random

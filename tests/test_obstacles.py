@@ -506,3 +506,46 @@ def test_one_seed_blocks_the_same_cells_on_every_curve(clustering):
     assert len(reference) == round(0.3 * 256) and (0, 0) not in reference
     for curve in ("moore", "zorder", "boustrophedon", "gilbert"):
         assert blocked_cells(curve) == reference
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.floats(-0.3, 1.3), st.floats(-0.3, 1.3)), min_size=3,
+                max_size=12))
+def test_polygon_matches_brute_force_on_any_vertices(corners) -> None:
+    pts = np.array(corners, dtype=float)
+    x, y = pts[:, 0], pts[:, 1]
+    if abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))) < 1e-9:
+        return  # zero area: refused by check_shape
+    got = rasterize_polygon(pts, (7, 7))
+    from sfc_core.obstacles import _snap
+
+    assert (got == brute_force_polygon(_snap(pts * 7), 7)).all()
+
+
+def test_a_polygon_of_many_edges_is_rasterised_in_batches_alike(monkeypatch) -> None:
+    """The edges are walked in batches of bounded memory: any batch size gives the same
+    cells (10^4 vertices of a spiky star)."""
+    import sfc_core.obstacles as ob
+
+    rng = np.random.default_rng(3)
+    th = np.sort(rng.uniform(0, 2 * np.pi, 10_000))
+    r = 0.25 + 0.2 * rng.uniform(size=th.size)
+    pts = np.c_[0.5 + r * np.cos(th), 0.5 + r * np.sin(th)]
+    whole = rasterize_polygon(pts, (256, 256))
+    monkeypatch.setattr(ob, "OUTLINE_CHUNK", 777)
+    assert (rasterize_polygon(pts, (256, 256)) == whole).all()
+
+
+def test_a_polygon_too_big_for_its_grid_is_refused_naming_the_shape() -> None:
+    from sfc_core.obstacles import MAX_POLYGON_VERTICES, Obstacles, Polygon, build_mask
+
+    rng = np.random.default_rng(0)
+    spiky = Polygon(points=[tuple(p) for p in rng.uniform(size=(50_000, 2)).tolist()])
+    with pytest.raises(ValueError, match=r"^obstacles\.shapes\[0\]: the polygon's outline "
+                                         r"crosses about [\d,]+ cells on a 1024×1024 grid"):
+        build_mask("hilbert", 10, Obstacles(shapes=[spiky]))
+    assert build_mask("hilbert", 4, Obstacles(shapes=[spiky])).any()  # fine on 16 x 16
+    huge = Polygon(points=[(0.0, 0.0), (1.0, 0.0)] * (MAX_POLYGON_VERTICES // 2 + 1))
+    with pytest.raises(ValueError, match=r"^obstacles\.shapes\[0\]\.points: 100,002 vertices, "
+                                         r"over the limit of 100,000"):
+        build_mask("hilbert", 3, Obstacles(shapes=[huge]))

@@ -91,3 +91,32 @@ def test_a_real_upload_within_the_limit_still_loads(served) -> None:
     _part(served, "ok", 0, doc)
     assert "ok" not in served.server.gui._current_file_upload_states  # assembled
     assert served.panel.upload.value.content == doc
+
+
+def test_an_upload_is_parsed_and_rasterised_without_the_lock(ctl, monkeypatch) -> None:
+    """A big upload (a 10^5-vertex polygon took 29 s) must not stall the other tabs: while
+    it is being read, the controller's lock is free (the loader is held at that point)."""
+    import threading
+
+    import app.controller as controller_module
+
+    parsing, go = threading.Event(), threading.Event()
+    real = controller_module.parse_scenario
+
+    def slow_parse(*args, **kwargs):
+        parsing.set()
+        assert go.wait(10)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(controller_module, "parse_scenario", slow_parse)
+    doc = b'{"name": "big", "iteration": 3, "obstacles": {"indices": [9]}}'
+    done = threading.Thread(target=ctl.load_upload, args=("big.json", doc))
+    done.start()
+    assert parsing.wait(10)
+    got = ctl.lock.acquire(timeout=5)  # another tab's click, say
+    if got:
+        ctl.lock.release()
+    go.set()
+    done.join(10)
+    assert got, "the lock was held while the upload was read"
+    assert ctl.snapshot().scenario_name == "big"
