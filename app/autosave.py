@@ -53,6 +53,7 @@ class Autosaver:
         self._io_lock = threading.Lock()  # one write at a time (thread or flush())
         self.writes = 0
         self.last_error: str | None = None
+        self.on_change: Callable[[], None] | None = None  # last_error changed
         self._thread = threading.Thread(target=self._loop, name="sfc-autosave", daemon=True)
         self._thread.start()
 
@@ -99,6 +100,7 @@ class Autosaver:
             self._write()
 
     def _write(self) -> None:
+        changed = False
         with self._io_lock:
             try:
                 data = self._produce()
@@ -108,10 +110,31 @@ class Autosaver:
                 for path, payload in ([(self.path, data)] if isinstance(data, bytes) else data):
                     atomic_write(path, payload)
                 self.writes += 1
-                self.last_error = None
+                changed, self.last_error = self.last_error is not None, None
             except Exception as e:  # a full disk must not take the viewer down
-                self.last_error = f"autosave: cannot write {str(self.path)!r}: {e}"
+                reason = e.strerror if isinstance(e, OSError) and e.strerror else str(e)
+                msg = (f"autosave: cannot write {str(self.path)!r} ({reason}); your edits "
+                       "are not being saved (download the scenario to keep them)")
+                changed, self.last_error = msg != self.last_error, msg
                 log.warning(self.last_error)
+        if changed and self.on_change is not None:  # outside the write lock
+            try:
+                self.on_change()
+            except Exception:
+                log.exception("autosave: the change callback failed")
+
+
+def keep_backup(path: Path) -> str:
+    """Copy a damaged autosave aside before the next edit overwrites it; says where (or
+    why not), for the warning."""
+    path = Path(path)
+    backup = path.with_name(path.name + time.strftime(".corrupt-%Y%m%d-%H%M%S"))
+    try:
+        data = read_file(path, "autosave", OSError)
+        atomic_write(backup, data)
+    except OSError as e:
+        return f"it could not be kept as a backup ({e})"
+    return f"kept it as {str(backup)!r}"
 
 
 def session_path(path: Path) -> Path:

@@ -97,7 +97,8 @@ from sfc_core.scenario import (
 )
 from sfc_core.strategies import STRATEGIES
 
-from .autosave import Autosaver, default_autosave_path, read_autosave, session_path
+from .autosave import (Autosaver, default_autosave_path, keep_backup, read_autosave,
+                       session_path)
 from .mapstate import (AUTOSAVE_FORMAT, AUTOSAVE_HISTORY_BYTES, DrawnMap, Entry, History,
                        MapState, carry_note, decode_state, encode_state, overlay_between)
 from .inputs import UserError, coord, guarded, integer, number, positive_number, public
@@ -229,6 +230,7 @@ class Snapshot:
     undo_label: str | None = None
     redo_label: str | None = None
     restored_at: float | None = None  # the autosave's time, while its session is untouched
+    autosave_error: str | None = None  # the last autosave write failed: why
     static_name: str = ""  # the static scenario last loaded ("" after an upload or autosave)
     loads: int = 0  # increases on every load (static, upload)
 
@@ -323,7 +325,9 @@ class Controller(MosaicControls):
                     sc, session = self._read_autosave(data)
                     from_autosave = True
                 except Exception as e:  # any damage at all: warn and start afresh
-                    msg = f"autosave: ignored the corrupt file {str(self.autosave_path)!r} ({e})"
+                    kept = keep_backup(self.autosave_path)
+                    msg = (f"autosave: ignored the corrupt file {str(self.autosave_path)!r} "
+                           f"({e}); {kept}")
                     log.warning(msg)
                     self.startup_warnings.append(msg)
         if sc is None:
@@ -340,7 +344,7 @@ class Controller(MosaicControls):
             # A map this version will not draw (say, written before a limit came in): the
             # viewer must start all the same; the file stays as it is until the next edit.
             msg = (f"autosave: ignored {str(self.autosave_path)!r}, which the viewer cannot "
-                   f"show ({e})")
+                   f"show ({e}); {keep_backup(self.autosave_path)}")
             log.warning(msg)
             self.startup_warnings.append(msg)
             self._history = History()
@@ -353,6 +357,8 @@ class Controller(MosaicControls):
         self._autosaver = (
             Autosaver(self.autosave_path, self._autosave_bytes) if self.autosave_path else None
         )
+        if self._autosaver is not None:
+            self._autosaver.on_change = self._autosave_changed
 
     # -- set-up helpers -------------------------------------------------------------------
     def _default_scenario(self) -> Scenario:
@@ -786,6 +792,8 @@ class Controller(MosaicControls):
             undo_label=self._history.undo[-1].label if self._history.undo else None,
             redo_label=self._history.redo[-1].label if self._history.redo else None,
             restored_at=self.restored_at,
+            autosave_error=None if getattr(self, "_autosaver", None) is None
+            else self._autosaver.last_error,
         )
         self._snap, self._snap_version = snap, self._version
         return snap
@@ -1526,6 +1534,12 @@ class Controller(MosaicControls):
         self._apply_state(current)
         self._history.undo = stacks[0][-self._history.depth:]
         self._history.redo = stacks[1][-self._history.depth:]
+
+    def _autosave_changed(self) -> None:
+        """The autosave started failing, or works again: the panel says so."""
+        with self.lock:
+            self._version += 1
+        self._notify()
 
     def flush_autosave(self) -> None:
         """Write a pending autosave now (tests, shutdown)."""

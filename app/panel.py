@@ -129,6 +129,8 @@ class Panel(GuardedCallbacks):
         # What the map is and where it came from: a restored session, Undo and Redo of
         # every map edit, and the scenario's own description.
         self.restored_md = gui.add_markdown("", visible=False)
+        self.problem_md = gui.add_markdown("", visible=False)  # the autosave is failing
+        self._problem = None
         self.btn_fresh = gui.add_button(f"Start from {DEFAULT_TITLE} instead", visible=False,
                                         hint="Leave the restored session (Undo brings it back)")
         self.btn_undo = gui.add_button("Undo", disabled=True, hint="Undo the last map edit")
@@ -439,7 +441,14 @@ class Panel(GuardedCallbacks):
     def greet(self, client) -> None:
         """A new tab on a restored session is told so (the panel keeps the offer to leave
         it until the first edit)."""
-        at = self.controller.snapshot().restored_at
+        snap = self.controller.snapshot()
+        for w in getattr(self.controller, "startup_warnings", []):
+            if w.startswith("autosave"):  # the user's last session, ignored or partial
+                self._notify(client, "Autosave", w, color="yellow", error=False)
+        if snap.autosave_error:
+            self._notify(client, "Autosave failed", snap.autosave_error, color="red",
+                         error=False)
+        at = snap.restored_at
         if at is not None:
             self._notify(client, "Restored your last session",
                          f"Autosaved {time.strftime('%H:%M', time.localtime(at))}, with its "
@@ -882,6 +891,17 @@ class Panel(GuardedCallbacks):
         if at is not None:
             self.restored_md.content = (f"*Restored your last session (autosaved "
                                         f"{time.strftime('%H:%M', time.localtime(at))}).*")
+        problem = getattr(snap, "autosave_error", None)
+        if problem != self._problem:
+            self._problem = problem
+            self.problem_md.content = f"**⚠ {html.escape(problem)}**" if problem else ""
+            self.problem_md.visible = bool(problem)
+            for client in list(self.server.get_clients().values()):
+                if problem:
+                    self._notify(client, "Autosave failed", problem, color="red", error=False)
+                else:
+                    self._notify(client, "Autosave", "your edits are being saved again",
+                                 color="green", error=False)
         about = (snap.scenario_name, snap.description)
         if about != self._about:
             self._about = about

@@ -303,3 +303,49 @@ def test_undo_walks_back_through_every_edit_and_redo_forward(seq) -> None:
     for k in range(1, len(seen)):
         ctl.redo()
         assert view(ctl) == seen[k]
+
+
+# --------------------------------------------------------------------------- autosave faults
+
+
+def test_a_failing_autosave_is_shown_in_the_viewer_and_clears_when_it_works(tmp_path) -> None:
+    """(issue 17, item 2) A read-only or full disk used to fail silently; the panel now
+    shows why, and says so again when writes work."""
+    from app.viewer import build_app
+
+    blocker = tmp_path / "not-a-folder"
+    blocker.write_text("a file where the autosave's folder should be")
+    a = build_app("127.0.0.1", 0, None, blocker / "last.json", start_loop=False)
+    try:
+        c = a.controller
+        c.toggle_cell(4, 4)
+        c.flush_autosave()
+        s = c.snapshot()
+        assert s.autosave_error and s.autosave_error.startswith(
+            f"autosave: cannot write {str(blocker / 'last.json')!r}")
+        assert "your edits are not being saved" in s.autosave_error
+        a.refresh()
+        assert a.panel.problem_md.visible and "cannot write" in a.panel.problem_md.content
+        blocker.unlink()
+        blocker.mkdir()
+        c.toggle_cell(4, 4)
+        c.flush_autosave()
+        assert c.snapshot().autosave_error is None
+        a.refresh()
+        assert not a.panel.problem_md.visible
+    finally:
+        a.stop()
+
+
+def test_a_corrupt_autosave_is_kept_as_a_backup_before_it_is_overwritten(tmp_path) -> None:
+    path = tmp_path / "last.json"
+    path.write_bytes(b'{"iteration": 3, "obstacles": {"indices": [1, 2')
+    c = Controller(autosave_path=path)
+    warning = next(w for w in c.startup_warnings if w.startswith("autosave: ignored"))
+    backups = list(tmp_path.glob("last.json.corrupt-*"))
+    assert len(backups) == 1 and backups[0].read_bytes().startswith(b'{"iteration": 3')
+    assert f"kept it as {str(backups[0])!r}" in warning
+    c.toggle_cell(4, 4)
+    c.close()
+    assert json.loads(path.read_text())["iteration"] == 3  # overwritten, the backup stays
+    assert backups[0].exists()
