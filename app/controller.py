@@ -528,33 +528,30 @@ class Controller(MosaicControls):
                 return
         self._apply_state(state)
 
-    def _entry_now(self, like: Entry) -> Entry:
-        return Entry(self._capture(), like.label, like.run, like.t)
+    def _walk_history(self, action: str) -> str:
+        """Undo or redo one step: the entry on top of the stack becomes the map, and the
+        state it replaces goes on the other stack under the same label."""
+        stack = self._history.undo if action == "undo" else self._history.redo
+        if not stack:
+            raise UserError(f"{action}: nothing to {action}")
+        top = stack[-1]
+        self._pause_if_running()
+        now = Entry(self._capture(), top.label, top.run, top.t)
+        entry = (self._history.pop_undo if action == "undo" else self._history.pop_redo)(now)
+        self._restore(entry)
+        self._changed(scenario=True)
+        return entry.label
 
     @public("undo")
     def undo(self) -> str:
         """Undo the last map edit (a click, paint, clear, random clutter, load, curve,
         iteration, start or region change); returns what was undone."""
-        top = self._history.undo[-1] if self._history.undo else None
-        if top is None:
-            raise UserError("undo: nothing to undo")
-        self._pause_if_running()
-        entry = self._history.pop_undo(self._entry_now(top))
-        self._restore(entry)
-        self._changed(scenario=True)
-        return entry.label
+        return self._walk_history("undo")
 
     @public("redo")
     def redo(self) -> str:
         """Redo the last undone map edit; returns what was redone."""
-        top = self._history.redo[-1] if self._history.redo else None
-        if top is None:
-            raise UserError("redo: nothing to redo")
-        self._pause_if_running()
-        entry = self._history.pop_redo(self._entry_now(top))
-        self._restore(entry)
-        self._changed(scenario=True)
-        return entry.label
+        return self._walk_history("redo")
 
     @property
     def history_labels(self) -> tuple[list[str], list[str]]:
