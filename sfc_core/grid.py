@@ -15,7 +15,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from functools import cached_property
 
-import igraph as ig
 import numba as nb
 import numpy as np
 
@@ -83,7 +82,11 @@ class CellGraph:
         return self.nbr_idx[order].astype(np.int32)
 
     @cached_property
-    def igraph(self) -> ig.Graph:
+    def igraph(self):
+        """G as an igraph Graph (imported here: igraph pulls in matplotlib when it is
+        installed, seconds that a planner run need not pay)."""
+        import igraph as ig
+
         return ig.Graph(n=self.n, edges=self.edges)
 
     def reachable(self, start: int, blocked: np.ndarray) -> np.ndarray:
@@ -93,6 +96,8 @@ class CellGraph:
         mask = np.zeros(self.n, dtype=bool)
         if blocked[start]:
             return mask
+        import igraph as ig
+
         e = self.edges
         free_e = e[~blocked[e[:, 0]] & ~blocked[e[:, 1]]]
         g = ig.Graph(n=self.n, edges=free_e)

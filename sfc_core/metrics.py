@@ -55,7 +55,8 @@ def compute_metrics(planner: OnlineEvasionPlanner, reachable: int | None = None,
     graph = planner.graph
     blocked = planner.blocked
     if reachable is None:
-        reachable = int(graph.reachable(planner.start, blocked).sum())
+        # the numba BFS, held to igraph's answer by the tests
+        reachable = graph.reachable_count(planner.start, blocked)
     path = planner.path
     unique = int(planner.visited.sum())
     detected = int(planner.detected.sum())
