@@ -111,6 +111,12 @@ DEFAULT_STATIC = "example1"
 SERIES_POINTS = 400  # coverage-over-time samples
 SPEED_MIN, SPEED_MAX = 1.0, 10_000.0
 MAX_TICK_DT = 0.5  # a stalled loop must not dump minutes of events in one tick
+# Run to end plans in chunks of events sized to take about BULK_CHUNK_SECONDS each (the
+# planner holds the GIL while it runs): short enough for Cancel and the server's threads
+# to get in between, long enough that the chunking costs next to nothing.
+BULK_CHUNK_SECONDS = 0.02
+BULK_CHUNK_MIN = 4096
+BULK_CHUNK_MAX = 1 << 18
 MAX_UPLOAD = 64 << 20
 
 _MOVE, _VISIT, _DETECT, _FINISH = (int(k) for k in EventKind)
@@ -1349,11 +1355,24 @@ class Controller(MosaicControls):
             self._version += 1
 
     def run_to_end(self, progress: Callable[[float], None] | None = None,
-                   cancel: threading.Event | None = None) -> None:
-        """Run the live planner to the end in chunks, in the caller's thread, releasing the
-        lock between chunks so other tabs stay served.  ``progress(f)`` gets the covered
-        fraction of the reachable cells; ``cancel.set()``, pause(), an edit or a reset stop
-        it (the run stays paused where it got to)."""
+                   cancel: threading.Event | None = None) -> str:
+        """Plan the rest of the run(s) headless, then load the events into the timeline.
+
+        The planner runs to its end on a private copy (``_Run.detached_planner``), in the
+        caller's thread and off the lock, in chunks of about BULK_CHUNK_SECONDS, with no
+        per-chunk bookkeeping or snapshots: the lock is held only to copy the planner and
+        to load its log (``_Run.adopt``), so other tabs and GUI callbacks are served
+        throughout.  With compare on, both runs go the same number of events per chunk.
+        ``progress(f)`` gets the covered fraction of the reachable cells (about 10 times a
+        second).  Returns what happened:
+
+        - "finished": every run is at its end, the cursor on the last FINISH;
+        - "cancelled": ``cancel`` was set; the runs keep the events planned so far and
+          pause on the last of them (run to end again goes on from there);
+        - "stopped": pause(), scrub(), an edit, a reset or a load came in meanwhile.  The
+          events planned are kept only if the runs are the ones the plan started from,
+          unedited; the cursor and mode stay as that call left them.
+        """
         token = object()
         try:
             with self.lock:
@@ -1363,47 +1382,37 @@ class Controller(MosaicControls):
                 if all(r.finished for r in runs):
                     self._settle()
                     self._version += 1
-                    done = True
+                    work = None
                 else:
                     self._bulk = token
                     self._mode = Mode.RUNNING
                     self._version += 1
-                    done = False
-                reach = [max(1, r.reachable(r.stamp_at(r.total), r.head)) for r in runs]
+                    # (run, its ground truth, its total, the copy to plan on) per run.
+                    work = [(r, r.head, r.total, None if r.finished else r.detached_planner())
+                            for r in runs]
+                    reach = [max(1, r.reachable(r.stamp_at(r.total), r.head)) for r in runs]
+                    unique = [r.unique_at(r.total) for r in runs]
             self._notify()
-            chunk, last_note = 4096, 0.0
-            while not done:
-                with self.lock:
-                    if self._bulk is not token or self._run is not run \
-                            or self._run_b is not run_b:
-                        return  # paused, edited, reset or replaced meanwhile
-                    if cancel is not None and cancel.is_set():
-                        self._bulk = None
-                        self._settle()
-                        self._version += 1
-                        break
-                    t0 = time.perf_counter()
-                    self._forward(chunk)  # both runs, with compare on
-                    spent = time.perf_counter() - t0
-                    chunk = int(min(1 << 20, max(1024, chunk * (0.05 / max(spent, 1e-4)))))
-                    done = all(r.finished for r in runs)
-                    if done:
-                        self._bulk = None
-                        self._mode = Mode.FINISHED
-                    self._version += 1
-                    frac = sum(1.0 if r.finished else min(1.0, r.unique_at(r.total) / rc)
-                               for r, rc in zip(runs, reach)) / len(runs)
-                time.sleep(0.001)  # let waiting tabs take the lock between chunks
-                now = time.monotonic()
-                if done or now - last_note > 0.2:
-                    last_note = now
-                    self._notify()
+            if work is None:
                 if progress is not None:
-                    try:
-                        progress(1.0 if done else frac)
-                    except Exception:
-                        log.exception("run_to_end: progress callback failed")
+                    progress(1.0)
+                return "finished"
+            outcome = self._plan_headless(work, reach, unique, token, progress, cancel)
+            with self.lock:
+                ours = self._bulk is token
+                same = (self._run is run and self._run_b is run_b
+                        and all(r.total == n and r.head is head for r, head, n, _ in work))
+                if same:
+                    for r, _, _, planner in work:
+                        if planner is not None:
+                            r.adopt(planner)
+                if ours:
+                    self._bulk = None
+                    self._t = self._clock_total()
+                    self._settle()
+                self._version += 1
             self._notify()
+            return outcome if ours else "stopped"
         except UserError:
             raise
         except Exception as e:
@@ -1412,11 +1421,61 @@ class Controller(MosaicControls):
                 if self._bulk is token:
                     self._bulk = None
                     self._settle()
+                    self._version += 1
             raise UserError(f"run to end: internal error ({type(e).__name__}: {e})") from e
         finally:
             with self.lock:
                 if self._bulk is token:
                     self._bulk = None
+
+    def _plan_headless(self, work: list, reach: list[int], unique: list[int], token: object,
+                       progress: Callable[[float], None] | None,
+                       cancel: threading.Event | None) -> str:
+        """Advance the detached planners to their end (see run_to_end); never takes the
+        lock.  Returns "finished", "cancelled" or "stopped"."""
+        planners = [w[3] for w in work]
+        unique = list(unique)
+        goal = max(len(p.log) for p in planners if p is not None)
+        chunk, last_note = BULK_CHUNK_MIN, 0.0
+        while True:
+            live = [i for i, p in enumerate(planners) if p is not None and not p.finished]
+            if not live:
+                outcome = "finished"
+                break
+            if cancel is not None and cancel.is_set():
+                outcome = "cancelled"
+                break
+            if self._bulk is not token:  # an atomic read: pause, edit, reset, ...
+                outcome = "stopped"
+                break
+            goal += chunk
+            t0 = time.perf_counter()
+            for i in live:
+                p = planners[i]
+                a = len(p.log)
+                while len(p.log) < goal and not p.finished:
+                    if p.advance(goal - len(p.log)) == 0:
+                        break
+                unique[i] += int(np.count_nonzero(p.log.kind[a:] == _VISIT))
+            spent = time.perf_counter() - t0
+            chunk = int(min(BULK_CHUNK_MAX, max(BULK_CHUNK_MIN,
+                                                chunk * BULK_CHUNK_SECONDS / max(spent, 1e-4))))
+            now = time.monotonic()
+            if progress is not None and now - last_note >= 0.1:
+                last_note = now
+                frac = sum(1.0 if p is None or p.finished else min(1.0, u / rc)
+                           for p, u, rc in zip(planners, unique, reach)) / len(planners)
+                try:
+                    progress(frac)
+                except Exception:
+                    log.exception("run_to_end: progress callback failed")
+            time.sleep(0)  # let the server's threads in between chunks
+        if outcome == "finished" and progress is not None:
+            try:
+                progress(1.0)
+            except Exception:
+                log.exception("run_to_end: progress callback failed")
+        return outcome
 
     # -- read-only conveniences for the view -------------------------------------------------
     @property

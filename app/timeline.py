@@ -8,6 +8,7 @@ deterministic planner with the recorded ground-truth edits.
 from __future__ import annotations
 
 import bisect
+import copy
 import functools
 import itertools
 import logging
@@ -18,7 +19,7 @@ import numpy as np
 
 from sfc_core.curves import curve_cells, get_curve
 from sfc_core.grid import CellGraph, index_grid
-from sfc_core.metrics import count_turns, path_length, sealed_area
+from sfc_core.metrics import count_turns, path_length, sealed_area, step_lengths, turn_flags
 from sfc_core.planner import EventKind, OnlineEvasionPlanner
 from sfc_core.runner import graph_for
 
@@ -334,6 +335,25 @@ class _Run:
     def finished(self) -> bool:
         return self.planner.finished
 
+    def detached_planner(self):
+        """A private copy of the live planner at its last event, sharing only the read-only
+        graphs and mosaic.  Run to end plans the rest on it off the controller's lock (the
+        headless planner's way: no per-chunk bookkeeping), while the timeline goes on
+        showing the live one; ``adopt`` then loads its log."""
+        return copy.deepcopy(self.planner, _shared_memo(self.planner))
+
+    def adopt(self, planner) -> None:
+        """Make a planner from ``detached_planner`` (advanced since) the live one, and book
+        its new events in one pass."""
+        a, b = self.total, len(planner.log)
+        if b < a or planner.start != self.start:
+            raise RuntimeError("adopt: that planner is not a continuation of this run")
+        self.planner = planner
+        if b > a:
+            self._ingest(a, b)
+            if a and not self.walker.min_rule:
+                self.lines.pop(a - 1, None)  # its next target is known now: write it again
+
     def advance(self, n: int) -> int:
         """Run the live planner up to n more events; return how many came."""
         got_total = 0
@@ -519,6 +539,8 @@ class _Run:
         path = self.path_buf
         B = _METRIC_BLOCK
         j = (P - 1) // B
+        if j - len(self._blocks) >= 8:
+            self._bulk_blocks(j)
         while len(self._blocks) <= j:
             k = len(self._blocks)
             a = (k - 1) * B
@@ -530,6 +552,40 @@ class _Run:
         L0, T0 = self._blocks[j]
         seg_t = path[j * B - 1 : P] if j >= 1 else path[:P]
         return L0 + path_length(centres, path[j * B : P]), T0 + count_turns(centres, seg_t)
+
+    def _bulk_blocks(self, j: int) -> None:
+        """Blocks up to j in one vectorised pass: after a run to end loads a long log, block
+        by block would cost a second at iteration 10.  Block k holds the steps from point
+        (k - 1)B to kB and the turns at the points (k - 1)B .. kB - 1, as above."""
+        B = _METRIC_BLOCK
+        k0 = len(self._blocks)
+        a, b = (k0 - 1) * B, j * B  # points a .. b, and the point before a for its turn
+        lo = max(a - 1, 0)
+        pts = self.path_buf[lo : b + 1]
+        centres = self.layout.graph.centres
+        lengths = step_lengths(centres, pts)[a - lo :].reshape(-1, B).sum(axis=1)
+        turns = np.zeros(b - a, np.int64)  # by point a .. b - 1; point 0 never turns
+        turns[1 - (a - lo):] = turn_flags(centres, pts)
+        turns = turns.reshape(-1, B).sum(axis=1)
+        L0, T0 = self._blocks[-1]
+        for dL, dT in zip(np.cumsum(lengths).tolist(), np.cumsum(turns).tolist()):
+            self._blocks.append((L0 + dL, T0 + int(dT)))
+
+
+def _shared_memo(planner) -> dict:
+    """A deepcopy memo that maps the planner's graphs and mosaic (and everything they hold)
+    to themselves: they are read-only, and copying a million-cell graph per run to end would
+    cost more than the copy of the planner's own state."""
+    memo: dict = {}
+    for p in (planner, getattr(planner, "_inner", None)):
+        for name in ("graph", "mosaic"):
+            obj = getattr(p, name, None)
+            if obj is None:
+                continue
+            memo[id(obj)] = obj
+            for v in vars(obj).values():
+                memo[id(v)] = v
+    return memo
 
 
 def _advance_exact(p: OnlineEvasionPlanner, k: int) -> None:

@@ -32,20 +32,31 @@ class Metrics:
         return asdict(self)
 
 
-def path_length(centres: np.ndarray, path: np.ndarray) -> float:
+def step_lengths(centres: np.ndarray, path: np.ndarray) -> np.ndarray:
+    """The length of each of the path's len(path) - 1 steps."""
     if len(path) < 2:
-        return 0.0
+        return np.zeros(0)
     steps = np.diff(centres[path], axis=0)
-    return float(np.hypot(steps[:, 0], steps[:, 1]).sum())
+    return np.hypot(steps[:, 0], steps[:, 1])
+
+
+def turn_flags(centres: np.ndarray, path: np.ndarray) -> np.ndarray:
+    """For each inner point of the path (len(path) - 2 of them), whether the direction
+    changes there; a reversal is one turn."""
+    if len(path) < 3:
+        return np.zeros(0, bool)
+    steps = np.diff(centres[path], axis=0)
+    unit = steps / np.linalg.norm(steps, axis=1, keepdims=True)
+    return np.abs(unit[1:] - unit[:-1]).sum(axis=1) > 1e-9
+
+
+def path_length(centres: np.ndarray, path: np.ndarray) -> float:
+    return float(step_lengths(centres, path).sum())
 
 
 def count_turns(centres: np.ndarray, path: np.ndarray) -> int:
     """Direction changes along the path; a reversal counts as one turn."""
-    if len(path) < 3:
-        return 0
-    steps = np.diff(centres[path], axis=0)
-    unit = steps / np.linalg.norm(steps, axis=1, keepdims=True)
-    return int((np.abs(unit[1:] - unit[:-1]).sum(axis=1) > 1e-9).sum())
+    return int(turn_flags(centres, path).sum())
 
 
 def compute_metrics(planner: OnlineEvasionPlanner, reachable: int | None = None,
