@@ -77,6 +77,7 @@ class Panel(GuardedCallbacks):
         self._synced_version = None
         self._run_thread: threading.Thread | None = None
         self._cancel = threading.Event()
+        self._user_cancel: threading.Event | None = None
         self._progress = 0.0
         self._last_notice = None
         self._uplot_key = None
@@ -245,7 +246,7 @@ class Panel(GuardedCallbacks):
         on(self.btn_play, "Play", lambda e: self._play_pause(), button=True)
         on(self.btn_reset, "Reset", lambda e: self._reset(), button=True)
         on(self.btn_run, "Run to end", lambda e: self._run_to_end(e.client), button=True)
-        on(self.btn_cancel, "Run to end", lambda e: self._cancel.set(), button=True)
+        on(self.btn_cancel, "Run to end", lambda e: self._cancel_clicked(), button=True)
         on(self.speed, "Speed", lambda e: self._set_speed(slider_to_speed(self.speed.value)))
         on(self.speed_num, "Speed", lambda e: self._set_speed(self.speed_num.value))
         on(self.timeline, "Timeline", lambda e: c.scrub(int(self.timeline.value)))
@@ -601,7 +602,12 @@ class Panel(GuardedCallbacks):
 
         def work() -> None:
             try:
-                self.controller.run_to_end(progress=progress, cancel=cancel)
+                outcome = self.controller.run_to_end(progress=progress, cancel=cancel)
+                if outcome == "cancelled" and self._user_cancel is cancel:
+                    snap = self.controller.snapshot()
+                    self._notify(client, "Run to end",
+                                 f"cancelled: paused at step {snap.clock:,} (press Run to end "
+                                 "to go on from there)", color="yellow", error=False)
             except UserError as exc:
                 self._notify(client, "Run to end", str(exc))
             except Exception as exc:
@@ -618,6 +624,12 @@ class Panel(GuardedCallbacks):
     @property
     def running_to_end(self) -> bool:
         return self._run_thread is not None and self._run_thread.is_alive()
+
+    def _cancel_clicked(self) -> None:
+        # Reset, loads and compare changes set the same event to stop a run to end; only
+        # the user's Cancel is worth a notice.
+        self._user_cancel = self._cancel
+        self._cancel.set()
 
     def cancel_run(self, wait: float = 5.0) -> None:
         self._cancel.set()

@@ -19,7 +19,7 @@ import numpy as np
 
 from sfc_core.curves import curve_cells, get_curve
 from sfc_core.grid import CellGraph, index_grid
-from sfc_core.metrics import count_turns, path_length, sealed_area, step_lengths, turn_flags
+from sfc_core.metrics import block_length_turns, count_turns, path_length, sealed_area
 from sfc_core.planner import EventKind, OnlineEvasionPlanner
 from sfc_core.runner import graph_for
 
@@ -554,19 +554,12 @@ class _Run:
         return L0 + path_length(centres, path[j * B : P]), T0 + count_turns(centres, seg_t)
 
     def _bulk_blocks(self, j: int) -> None:
-        """Blocks up to j in one vectorised pass: after a run to end loads a long log, block
-        by block would cost a second at iteration 10.  Block k holds the steps from point
-        (k - 1)B to kB and the turns at the points (k - 1)B .. kB - 1, as above."""
-        B = _METRIC_BLOCK
+        """Blocks up to j in one compiled pass (``sfc_core.metrics.block_length_turns``):
+        after a run to end loads a long log, numpy block by block would cost a second at
+        iteration 10."""
         k0 = len(self._blocks)
-        a, b = (k0 - 1) * B, j * B  # points a .. b, and the point before a for its turn
-        lo = max(a - 1, 0)
-        pts = self.path_buf[lo : b + 1]
-        centres = self.layout.graph.centres
-        lengths = step_lengths(centres, pts)[a - lo :].reshape(-1, B).sum(axis=1)
-        turns = np.zeros(b - a, np.int64)  # by point a .. b - 1; point 0 never turns
-        turns[1 - (a - lo):] = turn_flags(centres, pts)
-        turns = turns.reshape(-1, B).sum(axis=1)
+        lengths, turns = block_length_turns(self.layout.graph.centres, self.path_buf, k0,
+                                            j - k0 + 1, _METRIC_BLOCK)
         L0, T0 = self._blocks[-1]
         for dL, dT in zip(np.cumsum(lengths).tolist(), np.cumsum(turns).tolist()):
             self._blocks.append((L0 + dL, T0 + int(dT)))

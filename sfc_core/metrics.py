@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
+import numba as nb
 import numpy as np
 
 from .planner import OnlineEvasionPlanner
@@ -32,31 +33,49 @@ class Metrics:
         return asdict(self)
 
 
-def step_lengths(centres: np.ndarray, path: np.ndarray) -> np.ndarray:
-    """The length of each of the path's len(path) - 1 steps."""
-    if len(path) < 2:
-        return np.zeros(0)
-    steps = np.diff(centres[path], axis=0)
-    return np.hypot(steps[:, 0], steps[:, 1])
-
-
-def turn_flags(centres: np.ndarray, path: np.ndarray) -> np.ndarray:
-    """For each inner point of the path (len(path) - 2 of them), whether the direction
-    changes there; a reversal is one turn."""
-    if len(path) < 3:
-        return np.zeros(0, bool)
-    steps = np.diff(centres[path], axis=0)
-    unit = steps / np.linalg.norm(steps, axis=1, keepdims=True)
-    return np.abs(unit[1:] - unit[:-1]).sum(axis=1) > 1e-9
-
-
 def path_length(centres: np.ndarray, path: np.ndarray) -> float:
-    return float(step_lengths(centres, path).sum())
+    if len(path) < 2:
+        return 0.0
+    steps = np.diff(centres[path], axis=0)
+    return float(np.hypot(steps[:, 0], steps[:, 1]).sum())
 
 
 def count_turns(centres: np.ndarray, path: np.ndarray) -> int:
     """Direction changes along the path; a reversal counts as one turn."""
-    return int(turn_flags(centres, path).sum())
+    if len(path) < 3:
+        return 0
+    steps = np.diff(centres[path], axis=0)
+    unit = steps / np.linalg.norm(steps, axis=1, keepdims=True)
+    return int((np.abs(unit[1:] - unit[:-1]).sum(axis=1) > 1e-9).sum())
+
+
+@nb.njit(cache=True)
+def block_length_turns(centres, path, first, count, size):
+    """Path length and turns of ``count`` consecutive blocks of ``size`` steps, from block
+    ``first`` (1-based) on: block k holds the steps from point (k - 1) * size to k * size
+    and the turns at points (k - 1) * size .. k * size - 1, each as ``path_length`` and
+    ``count_turns`` measure them.  One compiled pass: a viewer that loads a run of millions
+    of moves needs every block's prefix at once, and numpy per block takes a second."""
+    lengths = np.zeros(count)
+    turns = np.zeros(count, np.int64)
+    for q in range(count):
+        s0 = (first + q - 1) * size
+        total = 0.0
+        n_turns = 0
+        px = py = 0.0
+        for s in range(max(s0 - 1, 0), s0 + size):
+            dx = centres[path[s + 1], 0] - centres[path[s], 0]
+            dy = centres[path[s + 1], 1] - centres[path[s], 1]
+            norm = np.sqrt(dx * dx + dy * dy)
+            ux, uy = dx / norm, dy / norm
+            if s >= s0:
+                total += np.hypot(dx, dy)
+                if s >= 1 and abs(ux - px) + abs(uy - py) > 1e-9:
+                    n_turns += 1
+            px, py = ux, uy
+        lengths[q] = total
+        turns[q] = n_turns
+    return lengths, turns
 
 
 def compute_metrics(planner: OnlineEvasionPlanner, reachable: int | None = None,
