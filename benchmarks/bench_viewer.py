@@ -17,6 +17,15 @@ Headless Debian chromium (skipped with --no-browser or when /usr/bin/chromium is
     that shows the cell image (target <= 5 s), for Example 1 and an iteration-8 scenario;
   - switch_5_to_10_s: typing 10 into the Iteration box at iteration 5 until the new
     1024 x 1024 texture is on screen (target <= 6 s).
+Run to end at iteration 10 (1,048,576 cells, 30 % random obstacles; ``--run-to-end`` runs
+only this part), in the real viewer (controller, view, panel and the drawing loop):
+  - end_to_end_s: from Run to end until the loop has drawn the finished run, against the
+    headless planner on the same map (target <= 3x);
+  - cancel_latency_s: from a Cancel at several points of the run until the run is paused
+    (target <= 0.5 s);
+  - the longest wait for the controller's lock and the longest stall of a 10 ms ticker
+    thread while the run goes on (how long another tab or callback could be kept waiting);
+  - with chromium: the same run and a Cancel clicked in the page.
 """
 
 from __future__ import annotations
@@ -313,14 +322,201 @@ def bench_switch(browser) -> dict:
         app.stop()
 
 
+SCENARIO_10 = {
+    "name": "bench: iteration 10, 30% random",
+    "curve": "hilbert",
+    "iteration": 10,
+    "start": 0,
+    "obstacles": {"random": {"fraction": 0.3, "clustering": 0.0, "seed": 1}},
+}
+
+
+class _Probe:
+    """Another tab, as far as the server can tell: a thread that takes the controller's
+    lock every 10 ms and records how long it waited, and how late its own ticks came (the
+    GIL held elsewhere)."""
+
+    def __init__(self, lock) -> None:
+        import threading
+
+        self.lock = lock
+        self.lock_wait = 0.0
+        self.stall = 0.0
+        self._stop = threading.Event()
+        self._th = threading.Thread(target=self._run, daemon=True)
+        self._th.start()
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            t0 = time.perf_counter()
+            with self.lock:
+                pass
+            t1 = time.perf_counter()
+            self.lock_wait = max(self.lock_wait, t1 - t0)
+            time.sleep(0.01)
+            self.stall = max(self.stall, time.perf_counter() - t1 - 0.01)
+
+    def stop(self) -> dict:
+        self._stop.set()
+        self._th.join()
+        return {"max_lock_wait_s": round(self.lock_wait, 4),
+                "max_ticker_stall_s": round(max(self.stall, 0.0), 4)}
+
+
+def _wait_drawn(app, timeout: float = 120.0):
+    """Wait until the loop has drawn the controller's newest snapshot, not busy."""
+    deadline = time.perf_counter() + timeout
+    while time.perf_counter() < deadline:
+        snap = app.controller.snapshot()
+        drawn = app._drawn_version
+        if not snap.busy and not app.panel.running_to_end and drawn is not None \
+                and drawn[0] == snap.version:
+            return snap
+        time.sleep(0.002)
+    raise RuntimeError("the viewer never drew the end of the run")
+
+
+def bench_run_to_end(repeat: int = 3, browser=None) -> dict:
+    from app.viewer import build_app
+    from sfc_core.metrics import compute_metrics
+    from sfc_core.planner import plan
+    from sfc_core.runner import graph_for
+
+    tmp = Path(tempfile.mkdtemp(prefix="sfc-bench-"))
+    scen = tmp / "it10.json"
+    scen.write_text(json.dumps(SCENARIO_10))
+    app = build_app("127.0.0.1", 0, scen, tmp / "last.json")
+    c, panel = app.controller, app.panel
+    try:
+        snap = _wait_drawn(app)
+        blocked, start = snap.blocked.copy(), int(snap.start)
+        graph = graph_for("hilbert", 10)
+        headless, metrics_s, events = [], [], 0
+        viewer, phases, probes = [], [], []
+        for _ in range(repeat):  # interleaved, so a busy spell weighs on both alike
+            t0 = time.perf_counter()
+            run = plan(graph, blocked, start)
+            t1 = time.perf_counter()
+            compute_metrics(run)
+            headless.append(t1 - t0)
+            metrics_s.append(time.perf_counter() - t1)
+            events = len(run.log)
+            del run
+            c.reset()
+            _wait_drawn(app)
+            probe = _Probe(c.lock)
+            t0 = time.perf_counter()
+            panel._run_to_end(None)  # what the button's callback does
+            while panel.running_to_end:
+                time.sleep(0.001)
+            t_thread = time.perf_counter() - t0
+            snap = _wait_drawn(app)
+            viewer.append(time.perf_counter() - t0)
+            probes.append(probe.stop())
+            assert snap.finished and snap.t == events, (snap.t, events)
+            phases.append({"run_to_end_returned_s": round(t_thread, 3),
+                           "last_frame_draw_s": round(app.view.last_frame_seconds, 3)})
+        best_h, best_v = min(headless), min(viewer)
+        out = {
+            "scenario": SCENARIO_10, "cells": graph.n, "events": events,
+            "headless_plan_s": {"best": round(best_h, 3), "all": [round(x, 3) for x in headless]},
+            "headless_metrics_s": round(min(metrics_s), 3),
+            "end_to_end_s": {"best": round(best_v, 3), "all": [round(x, 3) for x in viewer]},
+            "ratio_best": round(best_v / best_h, 2),
+            "ratio_target": 3.0,
+            "phases": phases,
+            "responsiveness": probes,
+        }
+
+        cancels = []
+        for delay in (0.05, 0.15, 0.3):
+            c.reset()
+            _wait_drawn(app)
+            panel._run_to_end(None)
+            time.sleep(delay)
+            t0 = time.perf_counter()
+            panel._cancel_clicked()
+            while c.busy:
+                time.sleep(0.0005)
+            t_paused = time.perf_counter() - t0
+            snap = _wait_drawn(app)
+            t_drawn = time.perf_counter() - t0
+            cancels.append({"after_s": delay, "paused_s": round(t_paused, 4),
+                            "drawn_s": round(t_drawn, 4), "mode": snap.mode.value,
+                            "paused_at_event": int(snap.t)})
+        out["cancel_latency_s"] = cancels
+        out["cancel_target_s"] = 0.5
+        if browser is not None:
+            out["browser"] = _bench_run_to_end_browser(browser, app, events)
+        return out
+    finally:
+        app.stop()
+
+
+def _bench_run_to_end_browser(browser, app, events: int) -> dict:
+    """The same in a real page: click Run to end, then (again) Cancel."""
+    c = app.controller
+    page = browser.new_page(viewport={"width": 1400, "height": 900})
+    try:
+        page.set_default_timeout(120_000)
+        page.goto(app.url)
+        _wait_rendered(page, READY_JS)
+        c.reset()
+        _wait_drawn(app)
+        t0 = time.perf_counter()
+        page.get_by_role("button", name="Run to end").click()
+        snap = _wait_drawn(app)
+        end_to_end = time.perf_counter() - t0
+        assert snap.finished and snap.t == events
+        c.reset()
+        _wait_drawn(app)
+        page.get_by_role("button", name="Run to end").click()
+        cancel = page.get_by_role("button", name="Cancel run")
+        cancel.wait_for(state="visible")
+        t0 = time.perf_counter()
+        cancel.click()
+        while c.busy:
+            time.sleep(0.0005)
+        paused = time.perf_counter() - t0
+        snap = _wait_drawn(app)
+        return {"click_to_drawn_s": round(end_to_end, 3),
+                "cancel_click_to_paused_s": round(paused, 4),
+                "mode_after_cancel": snap.mode.value, "paused_at_event": int(snap.t)}
+    finally:
+        page.close()
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--speeds", default="300,1000,10000",
                     help="steps per second of the animated runs")
     ap.add_argument("--no-browser", action="store_true")
+    ap.add_argument("--run-to-end", action="store_true",
+                    help="only the iteration-10 run to end and Cancel benchmark")
+    ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args(argv)
+    if args.run_to_end:
+        from sfc_core.bench import _machine
+
+        result = {"machine": _machine()}
+        if not args.no_browser and Path(CHROMIUM).exists():
+            from playwright.sync_api import sync_playwright
+
+            with sync_playwright() as p:
+                browser = p.chromium.launch(executable_path=CHROMIUM, headless=True,
+                                            args=LAUNCH_ARGS)
+                try:
+                    result["run_to_end"] = bench_run_to_end(args.repeat, browser)
+                finally:
+                    browser.close()
+        else:
+            result["run_to_end"] = bench_run_to_end(args.repeat)
+        json.dump(result, sys.stdout, indent=1)
+        sys.stdout.write("\n")
+        return 0
     speeds = [float(s) for s in args.speeds.split(",")]
-    result = {"iteration": 8, "cells": 65536, "server": bench_server(speeds)}
+    result = {"iteration": 8, "cells": 65536, "server": bench_server(speeds),
+              "run_to_end": bench_run_to_end(args.repeat)}
     if not args.no_browser and Path(CHROMIUM).exists():
         from playwright.sync_api import sync_playwright
 

@@ -213,7 +213,7 @@ def test_an_edit_during_run_to_end_discards_the_plan(tmp_path, monkeypatch,
         if calls["n"] == 2:
             th = threading.Thread(target=lambda: c.toggle_cell(100, 100))
             th.start()
-            th.join()
+            th.join(30)  # with the lock held here, this would time out
         return real(self, k)
 
     monkeypatch.setattr(OnlineEvasionPlanner, "advance", advance)
