@@ -1361,7 +1361,7 @@ class Controller(MosaicControls):
         The planner runs to its end on a private copy (``_Run.detached_planner``), in the
         caller's thread and off the lock, in chunks of about BULK_CHUNK_SECONDS, with no
         per-chunk bookkeeping or snapshots: the lock is held only to copy the planner and
-        to load its log (``_Run.adopt``), so other tabs and GUI callbacks are served
+        to swap its log in (``_Run.adopt``), so other tabs and GUI callbacks are served
         throughout.  With compare on, both runs go the same number of events per chunk.
         ``progress(f)`` gets the covered fraction of the reachable cells (about 10 times a
         second).  Returns what happened:
@@ -1398,14 +1398,25 @@ class Controller(MosaicControls):
                     progress(1.0)
                 return "finished"
             outcome = self._plan_headless(work, reach, unique, token, progress, cancel)
+            # The new events' bookkeeping, off the lock too; a run changed meanwhile (an
+            # edit, a reset) is caught below and the plan dropped.
+            def prepare() -> list:
+                return [None if p is None else r.prepare_adopt(p, n) for r, _, n, p in work]
+
+            try:
+                loaded = prepare()
+            except Exception:  # a run changed under us (see below), or a real error
+                loaded = None
             with self.lock:
                 ours = self._bulk is token
                 same = (self._run is run and self._run_b is run_b
                         and all(r.total == n and r.head is head for r, head, n, _ in work))
                 if same:
-                    for r, _, _, planner in work:
-                        if planner is not None:
-                            r.adopt(planner)
+                    if loaded is None:
+                        loaded = prepare()  # unchanged after all: an error here is real
+                    for (r, *_), prepared in zip(work, loaded):
+                        if prepared is not None:
+                            r.adopt(prepared)
                 if ours:
                     self._bulk = None
                     self._t = self._clock_total()

@@ -339,20 +339,46 @@ class _Run:
         """A private copy of the live planner at its last event, sharing only the read-only
         graphs and mosaic.  Run to end plans the rest on it off the controller's lock (the
         headless planner's way: no per-chunk bookkeeping), while the timeline goes on
-        showing the live one; ``adopt`` then loads its log."""
+        showing the live one; ``prepare_adopt`` and ``adopt`` then load its log."""
         return copy.deepcopy(self.planner, _shared_memo(self.planner))
 
-    def adopt(self, planner) -> None:
-        """Make a planner from ``detached_planner`` (advanced since) the live one, and book
-        its new events in one pass."""
-        a, b = self.total, len(planner.log)
+    def prepare_adopt(self, planner, a: int) -> tuple:
+        """The bookkeeping of a planner from ``detached_planner`` at event ``a`` (advanced
+        since) for all its events: new buffers, built without touching this run, so the
+        caller may do it off the lock; ``adopt`` then swaps them in.  Only valid while this
+        run is as it was at the copy: off the lock, the caller must check that, and drop
+        the result (or any error) if not."""
+        b = len(planner.log)
         if b < a or planner.start != self.start:
             raise RuntimeError("adopt: that planner is not a continuation of this run")
+        kind, cell = planner.log.kind[a:b], planner.log.cell[a:b]
+        moved = kind <= _VISIT
+        new_cells = cell[moved]
+        keep = 1 + self.moves_at(a)
+        path = np.empty(max(keep + len(new_cells), 16), np.int32)
+        path[:keep] = self.path_buf[:keep]
+        path[keep:keep + len(new_cells)] = new_cells
+        cums = []
+        for old, new in ((self._moves_cum, moved), (self._visits_cum, kind == _VISIT)):
+            cum = np.empty(max(b, 1024), np.int64)
+            cum[:a] = old[:a]
+            np.cumsum(new, dtype=np.int64, out=cum[a:b])
+            if a:
+                cum[a:b] += old[a - 1]
+            cums.append(cum)
+        return planner, a, path, keep + len(new_cells), cums[0], cums[1]
+
+    def adopt(self, prepared: tuple) -> None:
+        """Make the planner of ``prepare_adopt`` the live one, with its bookkeeping."""
+        planner, a, path, path_len, moves_cum, visits_cum = prepared
+        if a != self.total:
+            raise RuntimeError("adopt: the run changed since prepare_adopt")
         self.planner = planner
-        if b > a:
-            self._ingest(a, b)
-            if a and not self.walker.min_rule:
-                self.lines.pop(a - 1, None)  # its next target is known now: write it again
+        # Old snapshots keep views of the old buffers, as after a reallocation.
+        self.path_buf, self.path_len = path, path_len
+        self._moves_cum, self._visits_cum = moves_cum, visits_cum
+        if a and len(planner.log) > a and not self.walker.min_rule:
+            self.lines.pop(a - 1, None)  # its next target is known now: write it again
 
     def advance(self, n: int) -> int:
         """Run the live planner up to n more events; return how many came."""
