@@ -1394,8 +1394,6 @@ class Controller(MosaicControls):
                     unique = [r.unique_at(r.total) for r in runs]
             self._notify()
             if work is None:
-                if progress is not None:
-                    progress(1.0)
                 return "finished"
             outcome = self._plan_headless(work, reach, unique, token, progress, cancel)
             # The new events' bookkeeping, off the lock too; a run changed meanwhile (an

@@ -273,6 +273,7 @@ class _Run:
         self._blocks: list[tuple[float, int]] = [(0.0, 0)]
         self.lines: dict[int, str] = {}
         self.walker = _Walker(layout, strategy == "paper" and self.crossing == "unified")
+        _warm_up_metrics()
 
     def _new_planner(self):
         """A fresh planner at t = 0 on the initial map (deterministic: ``truncate`` replays
@@ -589,6 +590,13 @@ class _Run:
         L0, T0 = self._blocks[-1]
         for dL, dT in zip(np.cumsum(lengths).tolist(), np.cumsum(turns).tolist()):
             self._blocks.append((L0 + dL, T0 + int(dT)))
+
+
+@functools.cache
+def _warm_up_metrics() -> None:
+    """Compile (or load from numba's cache) ``block_length_turns`` with the first run, not
+    inside the first run to end's final frame."""
+    block_length_turns(np.zeros((2, 2)), np.zeros(2, np.int32), 1, 0, 1)
 
 
 def _shared_memo(planner) -> dict:

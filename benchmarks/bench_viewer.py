@@ -454,7 +454,7 @@ def bench_run_to_end(repeat: int = 3, browser=None) -> dict:
 
 
 def _bench_run_to_end_browser(browser, app, events: int) -> dict:
-    """The same in a real page: click Run to end, then (again) Cancel."""
+    """The same in a real page: click Run to end; then, in compare mode, Cancel."""
     c = app.controller
     page = browser.new_page(viewport={"width": 1400, "height": 900})
     try:
@@ -468,7 +468,9 @@ def _bench_run_to_end_browser(browser, app, events: int) -> dict:
         snap = _wait_drawn(app)
         end_to_end = time.perf_counter() - t0
         assert snap.finished and snap.t == events
-        c.reset()
+        # Cancel: with compare on (B on moore, also iteration 10) the run lasts long enough
+        # for a click that has to wait for the button to show.
+        c.set_compare("moore", None)
         _wait_drawn(app)
         page.get_by_role("button", name="Run to end").click()
         cancel = page.get_by_role("button", name="Cancel run")
@@ -479,6 +481,7 @@ def _bench_run_to_end_browser(browser, app, events: int) -> dict:
             time.sleep(0.0005)
         paused = time.perf_counter() - t0
         snap = _wait_drawn(app)
+        c.set_compare(None, None)
         return {"click_to_drawn_s": round(end_to_end, 3),
                 "cancel_click_to_paused_s": round(paused, 4),
                 "mode_after_cancel": snap.mode.value, "paused_at_event": int(snap.t)}

@@ -240,3 +240,38 @@ def test_block_length_turns_equals_the_metrics_per_block() -> None:
         assert lengths[k - 1] == pytest.approx(path_length(g.centres, path[a: k * B + 1]))
         assert turns[k - 1] == count_turns(g.centres, seg_t)
     assert turns.sum() > 0
+
+
+def test_cancel_in_compare_mode_keeps_both_runs_in_step(tmp_path, monkeypatch,
+                                                        small_chunks) -> None:
+    a, b = _new(tmp_path, "a"), _new(tmp_path, "b")
+    try:
+        for c in (a, b):
+            _random_map(c, seed=8)
+            c.set_compare("peano", "ba-star")
+        cancel = threading.Event()
+        real = OnlineEvasionPlanner.advance
+        calls = {"n": 0}
+
+        def advance(self, k):
+            calls["n"] += 1
+            if calls["n"] == 5:  # run B's third chunk: A and B take turns
+                cancel.set()
+            return real(self, k)
+
+        monkeypatch.setattr(OnlineEvasionPlanner, "advance", advance)
+        assert a.run_to_end(cancel=cancel) == "cancelled"
+        monkeypatch.setattr(OnlineEvasionPlanner, "advance", real)
+        s = a.snapshot()
+        assert s.mode == Mode.PAUSED and not s.busy
+        assert s.t == s.total == s.compare.t == s.compare.total == s.clock == 3 * CHUNK
+        b.step(3 * CHUNK)  # the same cursor, stepped
+        sb = b.snapshot()
+        np.testing.assert_array_equal(s.path, sb.path)
+        np.testing.assert_array_equal(s.compare.path, sb.compare.path)
+        assert a.run_to_end() == "finished"
+        _step_to_end(b)
+        _assert_same_timeline(a, b)
+    finally:
+        a.close()
+        b.close()
