@@ -37,6 +37,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -447,31 +448,73 @@ def bench_run_to_end(repeat: int = 3, browser=None) -> dict:
         out["cancel_latency_s"] = cancels
         out["cancel_target_s"] = 0.5
         if browser is not None:
-            out["browser"] = _bench_run_to_end_browser(browser, app, events)
+            def headless() -> float:
+                t0 = time.perf_counter()
+                plan(graph, blocked, start)
+                return time.perf_counter() - t0
+
+            out["browser"] = _bench_run_to_end_browser(browser, app, events, repeat,
+                                                       headless)
         return out
     finally:
         app.stop()
 
 
-def _bench_run_to_end_browser(browser, app, events: int) -> dict:
-    """The same in a real page: click Run to end; then, in compare mode, Cancel."""
+def _wait_page_idle(page, frames: int = 3) -> None:
+    """Let the page render the last update (a new 1024 x 1024 texture keeps software WebGL
+    busy for a while) before the next click is timed."""
+    f = page.evaluate("() => window.__viserTestpoints.rendererInfo.render.frame")
+    page.wait_for_function(
+        "(f) => window.__viserTestpoints.rendererInfo.render.frame >= f", arg=f + frames,
+        polling="raf")
+
+
+def _bench_run_to_end_browser(browser, app, events: int, repeat: int, headless) -> dict:
+    """The same with a real page open: click Run to end until the server has drawn the
+    end, against the headless planner timed with the page open too (software WebGL keeps
+    chromium busy on the same two cores); then, in compare mode, Cancel."""
     c = app.controller
     page = browser.new_page(viewport={"width": 1400, "height": 900})
     try:
         page.set_default_timeout(120_000)
         page.goto(app.url)
         _wait_rendered(page, READY_JS)
-        c.reset()
-        _wait_drawn(app)
-        t0 = time.perf_counter()
-        page.get_by_role("button", name="Run to end").click()
-        snap = _wait_drawn(app)
-        end_to_end = time.perf_counter() - t0
-        assert snap.finished and snap.t == events
+        # When the click reaches the server's callback (the page itself can be slow to
+        # send it while software WebGL keeps its main thread busy).
+        arrived: list[float] = []
+        started = threading.Event()
+        start_run = app.panel._run_to_end
+
+        def timed(client):
+            t = time.perf_counter()
+            start_run(client)
+            arrived.append(t)
+            started.set()
+
+        app.panel._run_to_end = timed
+        plan_s, click_s, server_s = [], [], []
+        for _ in range(repeat):
+            plan_s.append(headless())
+            c.reset()
+            _wait_drawn(app)
+            _wait_page_idle(page)
+            arrived.clear()
+            started.clear()
+            t0 = time.perf_counter()
+            page.get_by_role("button", name="Run to end").click()
+            if not started.wait(60):
+                raise RuntimeError("the Run to end click never reached the server")
+            snap = _wait_drawn(app)
+            t1 = time.perf_counter()
+            click_s.append(t1 - t0)
+            server_s.append(t1 - arrived[0])
+            assert snap.finished and snap.t == events
+        app.panel._run_to_end = start_run
         # Cancel: with compare on (B on moore, also iteration 10) the run lasts long enough
         # for a click that has to wait for the button to show.
         c.set_compare("moore", None)
         _wait_drawn(app)
+        _wait_page_idle(page)
         page.get_by_role("button", name="Run to end").click()
         cancel = page.get_by_role("button", name="Cancel run")
         cancel.wait_for(state="visible")
@@ -482,7 +525,14 @@ def _bench_run_to_end_browser(browser, app, events: int) -> dict:
         paused = time.perf_counter() - t0
         snap = _wait_drawn(app)
         c.set_compare(None, None)
-        return {"click_to_drawn_s": round(end_to_end, 3),
+        return {"headless_plan_page_open_s": {"best": round(min(plan_s), 3),
+                                              "all": [round(x, 3) for x in plan_s]},
+                "click_to_drawn_s": {"best": round(min(click_s), 3),
+                                     "all": [round(x, 3) for x in click_s]},
+                "click_arrived_to_drawn_s": {"best": round(min(server_s), 3),
+                                             "all": [round(x, 3) for x in server_s]},
+                "ratio_best": round(min(click_s) / min(plan_s), 2),
+                "ratio_best_from_arrival": round(min(server_s) / min(plan_s), 2),
                 "cancel_click_to_paused_s": round(paused, 4),
                 "mode_after_cancel": snap.mode.value, "paused_at_event": int(snap.t)}
     finally:
