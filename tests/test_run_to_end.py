@@ -135,7 +135,7 @@ def test_the_planner_runs_off_the_lock_and_other_calls_are_served(tmp_path, monk
     def advance(self, k):
         if threading.current_thread().name == "bulk":
             chunks["n"] += 1
-            chunks["locked"] += c.lock._is_owned()
+            chunks["locked"] += c.lock._is_owned()  # held by this thread?
             if chunks["n"] == 2:
                 th = threading.Thread(target=other_tab)
                 th.start()
