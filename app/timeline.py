@@ -8,6 +8,7 @@ deterministic planner with the recorded ground-truth edits.
 from __future__ import annotations
 
 import bisect
+import copy
 import functools
 import itertools
 import logging
@@ -18,7 +19,7 @@ import numpy as np
 
 from sfc_core.curves import curve_cells, get_curve
 from sfc_core.grid import CellGraph, index_grid
-from sfc_core.metrics import count_turns, path_length, sealed_area
+from sfc_core.metrics import block_length_turns, count_turns, path_length, sealed_area
 from sfc_core.planner import EventKind, OnlineEvasionPlanner
 from sfc_core.runner import graph_for
 
@@ -274,6 +275,7 @@ class _Run:
         self._blocks: list[tuple[float, int]] = [(0.0, 0)]
         self.lines: dict[int, str] = {}
         self.walker = _Walker(layout, strategy == "paper" and self.crossing == "unified")
+        _warm_up_metrics()
 
     def _new_planner(self):
         """A fresh planner at t = 0 on the initial map (deterministic: ``truncate`` replays
@@ -335,6 +337,51 @@ class _Run:
     @property
     def finished(self) -> bool:
         return self.planner.finished
+
+    def detached_planner(self):
+        """A private copy of the live planner at its last event, sharing only the read-only
+        graphs and mosaic.  Run to end plans the rest on it off the controller's lock (the
+        headless planner's way: no per-chunk bookkeeping), while the timeline goes on
+        showing the live one; ``prepare_adopt`` and ``adopt`` then load its log."""
+        return copy.deepcopy(self.planner, _shared_memo(self.planner))
+
+    def prepare_adopt(self, planner, a: int) -> tuple:
+        """The bookkeeping of a planner from ``detached_planner`` at event ``a`` (advanced
+        since) for all its events: new buffers, built without touching this run, so the
+        caller may do it off the lock; ``adopt`` then swaps them in.  Only valid while this
+        run is as it was at the copy: off the lock, the caller must check that, and drop
+        the result (or any error) if not."""
+        b = len(planner.log)
+        if b < a or planner.start != self.start:
+            raise RuntimeError("adopt: that planner is not a continuation of this run")
+        kind, cell = planner.log.kind[a:b], planner.log.cell[a:b]
+        moved = kind <= _VISIT
+        new_cells = cell[moved]
+        keep = 1 + self.moves_at(a)
+        path = np.empty(max(keep + len(new_cells), 16), np.int32)
+        path[:keep] = self.path_buf[:keep]
+        path[keep:keep + len(new_cells)] = new_cells
+        cums = []
+        for old, new in ((self._moves_cum, moved), (self._visits_cum, kind == _VISIT)):
+            cum = np.empty(max(b, 1024), np.int64)
+            cum[:a] = old[:a]
+            np.cumsum(new, dtype=np.int64, out=cum[a:b])
+            if a:
+                cum[a:b] += old[a - 1]
+            cums.append(cum)
+        return planner, a, path, keep + len(new_cells), cums[0], cums[1]
+
+    def adopt(self, prepared: tuple) -> None:
+        """Make the planner of ``prepare_adopt`` the live one, with its bookkeeping."""
+        planner, a, path, path_len, moves_cum, visits_cum = prepared
+        if a != self.total:
+            raise RuntimeError("adopt: the run changed since prepare_adopt")
+        self.planner = planner
+        # Old snapshots keep views of the old buffers, as after a reallocation.
+        self.path_buf, self.path_len = path, path_len
+        self._moves_cum, self._visits_cum = moves_cum, visits_cum
+        if a and len(planner.log) > a and not self.walker.min_rule:
+            self.lines.pop(a - 1, None)  # its next target is known now: write it again
 
     def advance(self, n: int) -> int:
         """Run the live planner up to n more events; return how many came."""
@@ -521,6 +568,8 @@ class _Run:
         path = self.path_buf
         B = _METRIC_BLOCK
         j = (P - 1) // B
+        if j - len(self._blocks) >= 8:
+            self._bulk_blocks(j)
         while len(self._blocks) <= j:
             k = len(self._blocks)
             a = (k - 1) * B
@@ -532,6 +581,40 @@ class _Run:
         L0, T0 = self._blocks[j]
         seg_t = path[j * B - 1 : P] if j >= 1 else path[:P]
         return L0 + path_length(centres, path[j * B : P]), T0 + count_turns(centres, seg_t)
+
+    def _bulk_blocks(self, j: int) -> None:
+        """Blocks up to j in one compiled pass (``sfc_core.metrics.block_length_turns``):
+        after a run to end loads a long log, numpy block by block would cost a second at
+        iteration 10."""
+        k0 = len(self._blocks)
+        lengths, turns = block_length_turns(self.layout.graph.centres, self.path_buf, k0,
+                                            j - k0 + 1, _METRIC_BLOCK)
+        L0, T0 = self._blocks[-1]
+        for dL, dT in zip(np.cumsum(lengths).tolist(), np.cumsum(turns).tolist()):
+            self._blocks.append((L0 + dL, T0 + int(dT)))
+
+
+@functools.cache
+def _warm_up_metrics() -> None:
+    """Compile (or load from numba's cache) ``block_length_turns`` with the first run, not
+    inside the first run to end's final frame."""
+    block_length_turns(np.zeros((2, 2)), np.zeros(2, np.int32), 1, 0, 1)
+
+
+def _shared_memo(planner) -> dict:
+    """A deepcopy memo that maps the planner's graphs and mosaic (and everything they hold)
+    to themselves: they are read-only, and copying a million-cell graph per run to end would
+    cost more than the copy of the planner's own state."""
+    memo: dict = {}
+    for p in (planner, getattr(planner, "_inner", None)):
+        for name in ("graph", "mosaic"):
+            obj = getattr(p, name, None)
+            if obj is None:
+                continue
+            memo[id(obj)] = obj
+            for v in vars(obj).values():
+                memo[id(v)] = v
+    return memo
 
 
 def _advance_exact(p: OnlineEvasionPlanner, k: int) -> None:
