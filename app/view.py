@@ -7,8 +7,10 @@ wire is kept proportional to what changed (viser re-sends a whole array on every
 - Cell states (free, blocked-not-yet-detected, detected O, frontier, visited with a revisit heat
   shade) are ONE indexed-colour PNG texture, encoded here (palette PNG, exact colours, "Up"
   filter rows for the upsampling): 1,048,576 cells at iteration 10 are one 1024 x 1024 image.
-  While the planner is playing, a big image is refreshed only as often as a byte budget allows
-  (a share of the path bytes, see ``_image_due``); any other change redraws it at once.
+  At teaching speeds (up to ``TEACHING_SPEED`` steps/s) it is redrawn whenever the state
+  changes, so every frame shows the state at its step.  Played faster, a big image is
+  refreshed only as often as a byte budget allows (a share of the path bytes, see
+  ``_image_due``); any other change redraws it at once.
 - The modified path and the detections are append-only layers (``_AppendLayer``): a frame
   overwrites one of a few reusable slot nodes with only its new segments, and full sets of
   slots are merged into final nodes, so a segment is sent about twice and a run never re-sends
@@ -54,10 +56,14 @@ LABEL_MAX_ITERATION = 4  # waypoint numbers up to here (256 labels)
 MAX_BLOCKS = 20_000  # 3D boxes drawn up to this many obstacles
 TEXTURE_TARGET = 512  # small grids are upsampled to about this many texels a side
 Z_CURVE, Z_PATH, Z_ROUTE, Z_MARK = 0.004, 0.008, 0.010, 0.014  # x WORLD, 2D layering
+# Up to TEACHING_SPEED steps/s every frame shows the state at its step (V, O, the frontier,
+# p and R): a class watches each step, and a few images a second cost little.  The throttles
+# below apply only above it, where the bytes of a frame-by-frame image really bind.
+TEACHING_SPEED = 100.0
 SMALL_IMAGE = 8192  # PNG bytes: images this small are refreshed every frame while playing
 IMAGE_SHARE = 0.05  # ... larger ones may cost this share of the path bytes (see _image_due)
-DETECT_BATCH_S = 0.5  # while playing, new detections are sent at most this often
-ROUTE_MIN_S = 0.25  # while playing, R is drawn only if walking it takes this long
+DETECT_BATCH_S = 0.5  # while playing fast, new detections are sent at most this often
+ROUTE_MIN_S = 0.25  # while playing fast, R is drawn only if walking it takes this long
 DISC_SEGMENTS = 96  # the sensing disc's circle
 
 
@@ -67,6 +73,12 @@ def _mode(snap) -> str:
 
 def _playing(snap) -> bool:
     return _mode(snap) == "running"
+
+
+def _fast(snap) -> bool:
+    """Playing above teaching speed: only then may the image, the detections, p and R
+    trail the agent."""
+    return _playing(snap) and float(snap.speed) > TEACHING_SPEED
 
 # -- colours ---------------------------------------------------------------------------------
 FREE, TRUTH, DETECTED, FRONTIER, FRONTIER_TRUTH = 0, 1, 2, 3, 4
@@ -877,10 +889,10 @@ class SceneView:
         new = np.flatnonzero(det & ~drawn)
         if not len(new):
             return
-        # While playing, detections are sent in batches (a few per second): a node per
+        # Played fast, detections are sent in batches (a few per second): a node per
         # frame would cost more in message overhead than the points themselves.
         now = self.clock()
-        if _playing(snap) and len(new) < 256 and now - self._det_time < DETECT_BATCH_S:
+        if _fast(snap) and len(new) < 256 and now - self._det_time < DETECT_BATCH_S:
             return
         self._det_time = now
         self.det.append(self._det_points(new))
@@ -893,15 +905,15 @@ class SceneView:
 
     def _update_markers(self, snap) -> None:
         z = Z_MARK * WORLD
-        playing = _playing(snap)
-        fast = playing and snap.speed > 2 * self.frame_rate()
+        fast = _fast(snap)
+        flicker = fast and snap.speed > 2 * self.frame_rate()
         # p is the target being walked to; between two targets it is the next one, which by
         # Algorithm 1 is min(A(V,G) - O): the first of the (ascending) frontier.  When
-        # playing faster than two steps a frame it would only flicker next to the agent.
+        # playing fast, at more than two steps a frame, it would only flicker next to the agent.
         target = snap.target
         if target is None and len(snap.frontier) and _mode(snap) != "finished":
             target = int(snap.frontier[0])
-        if fast:
+        if flicker:
             target = None
         marks = (snap.current, snap.start, target)
         old = self._marks or (None, None, -1)
@@ -924,11 +936,11 @@ class SceneView:
                     self.target.visible = True
                 self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)
         # The route R: drawn once per target when it is a real detour (more than one step)
-        # that stays on screen for a while (at least ROUTE_MIN_S at the playing speed).
+        # that, played fast, stays on screen for a while (ROUTE_MIN_S at the playing speed).
         route = list(snap.route)
         key = None
         if len(route) > 2 and snap.target is not None and not (
-                playing and (len(route) - 1) / max(snap.speed, 1e-9) < ROUTE_MIN_S):
+                fast and (len(route) - 1) / max(snap.speed, 1e-9) < ROUTE_MIN_S):
             key = (snap.target, len(snap.path))
             if self._route_key is not None and self._route_key[0] == snap.target and \
                     snap.current in self._route_cells:
@@ -1000,8 +1012,8 @@ class SceneView:
         key = (snap.version, self.show_truth)
         if key == self._image_key:
             return False
-        if not _playing(snap) or self._image_key is None:
-            return True  # anything but playing: draw at once
+        if not _fast(snap) or self._image_key is None:
+            return True  # paused, stepping or at teaching speed: draw at once
         now = self.clock()
         if now - self._image_time < max(1 / 30, 4 * self._image_encode_s):
             return False
@@ -1009,7 +1021,7 @@ class SceneView:
             return True
         if not self.path_lines():  # the image is the path: refresh it about once a second
             return now - self._image_time >= max(1.0, 8 * self._image_encode_s)
-        # While playing, the path and the detections show the motion; the cell image (visit
+        # Played fast, the path and the detections show the motion; the cell image (visit
         # heat, frontier) follows as a byte budget allows: IMAGE_SHARE of the path bytes
         # sent in this run plus two images, so big grids do not re-send it every frame.
         return self._run_img_bytes + self._image_png_len <= \

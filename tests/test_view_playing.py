@@ -1,0 +1,114 @@
+"""While playing at teaching speeds (<= 100 steps/s), every frame the view draws shows the
+state at its step: the cell image (V, O, the frontier), the detections, p and R; the panel's
+step counter trails by at most half a second (issue 9, item 2).
+
+Driven like the viewer's loop (tick, snapshot, draw), in simulated time: the view's and the
+panel's throttles read a clock that advances one frame per frame."""
+
+from __future__ import annotations
+
+import io
+import re
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from app.view import DETECTED, FRONTIER, FRONTIER_TRUTH, TEXTURE_TARGET, VISIT0
+
+
+def _decoded_states(png: bytes, side: int) -> np.ndarray:
+    """The palette index at each cell's centre of the sent texture, as an (side, side)
+    array indexed [x, y]."""
+    img = np.asarray(Image.open(io.BytesIO(png)))
+    assert img.ndim == 2, "the cell image is an indexed PNG"
+    f = img.shape[0] // side
+    assert img.shape == (side * f, side * f)
+    centre = img[f // 2::f, f // 2::f]  # [y, x]
+    return centre.T
+
+
+def _check_frame(app, snap) -> None:
+    view = app.view
+    cells = np.asarray(snap.cells)
+    side = int(snap.side)
+    got = _decoded_states(view.last_png, side)[cells[:, 0], cells[:, 1]]  # per waypoint
+    visited = np.asarray(snap.visit_count) > 0
+    np.testing.assert_array_equal(got >= VISIT0, visited, err_msg=f"V at step {snap.t}")
+    detected = np.asarray(snap.detected, bool)
+    np.testing.assert_array_equal(got == DETECTED, detected, err_msg=f"O at step {snap.t}")
+    frontier = np.zeros(len(cells), bool)
+    frontier[np.asarray(snap.frontier, np.int64)] = True
+    np.testing.assert_array_equal(np.isin(got, (FRONTIER, FRONTIER_TRUTH)), frontier,
+                                  err_msg=f"frontier at step {snap.t}")
+    # O is also drawn as points over the image: every detection of this step is there.
+    assert view.det.count == int(detected.sum()), f"detections at step {snap.t}"
+    # p: the target walked to, or between targets the next one, min(A(V,G) - O).
+    p = snap.target if snap.target is not None else (
+        int(snap.frontier[0]) if len(snap.frontier) else None)
+    if p is not None and getattr(snap.mode, "value", snap.mode) != "finished":
+        assert view.target.visible, f"p hidden at step {snap.t}"
+        np.testing.assert_allclose(view.target.position[:2], view.centre(p), atol=1e-6,
+                                   err_msg=f"p at step {snap.t}")
+    # R: a detour (more than one step) is drawn, from where it began to p, through c.
+    if len(snap.route) > 2 and snap.target is not None:
+        assert view.route.visible, f"R hidden at step {snap.t} ({len(snap.route)} cells)"
+        end = np.asarray(view.route.points)[-1, 1, :2]
+        np.testing.assert_allclose(end, view.centre(snap.target), atol=1e-5,
+                                   err_msg=f"R's end at step {snap.t}")
+        assert snap.current in view._route_cells
+
+
+@pytest.mark.parametrize("speed, frames", [(5.0, 60 * 12), (100.0, 60 * 6)])
+def test_every_frame_shows_its_step_while_playing(app, speed, frames) -> None:
+    c, view, panel = app.controller, app.view, app.panel
+    c.load_static("sparse_300")
+    app.refresh()
+    assert view.last_png is not None and TEXTURE_TARGET // int(c.snapshot().side) == 16
+    sim = [1000.0]
+    view.clock = panel.clock = lambda: sim[0]
+    c.set_speed(speed)
+    c.play()
+    dt = 1.0 / view.frame_rate(speed)
+    history: list[tuple[float, int]] = []  # (time, step) of every frame
+    routes = detections = 0
+    for _ in range(frames):
+        sim[0] += dt
+        c.tick(dt)
+        snap = c.snapshot()
+        app.refresh(snap)
+        assert getattr(snap.mode, "value", snap.mode) == "running"
+        _check_frame(app, snap)
+        routes += len(snap.route) > 2
+        history.append((sim[0], int(snap.clock)))
+        # The panel's step counter: at most half a second behind.
+        shown = int(re.search(r"step ([\d,]+) /", panel.status.content).group(1)
+                    .replace(",", ""))
+        due = max(s for t, s in history if t <= sim[0] - 0.5 + 1e-9) if \
+            history[0][0] <= sim[0] - 0.5 + 1e-9 else 0
+        assert shown >= due, f"panel shows step {shown} at {sim[0] - 1000:.2f} s, " \
+                             f"half a second ago it was {due}"
+        detections = int(np.asarray(snap.detected).sum())
+    # The run was long enough to see the things checked above change.
+    assert history[-1][1] >= speed * frames * dt * 0.95
+    assert routes > 0 and detections > 5
+
+
+def test_fast_play_on_a_big_grid_still_follows_the_byte_budget(app) -> None:
+    """Above teaching speed the cell image of a big grid is refreshed as the budget allows,
+    not every frame (the throttle still binds where it should)."""
+    c, view, panel = app.controller, app.view, app.panel
+    c.set_iteration(8)
+    c.set_random(0.25, 0.6, 7)
+    app.refresh()
+    sim = [1000.0]
+    view.clock = panel.clock = lambda: sim[0]
+    c.set_speed(1000)
+    c.play()
+    dt = 1.0 / view.frame_rate(1000)
+    before = view.image_refreshes
+    for _ in range(300):
+        sim[0] += dt
+        c.tick(dt)
+        app.refresh(c.snapshot())
+    assert 0 < view.image_refreshes - before < 60
