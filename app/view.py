@@ -60,6 +60,8 @@ Z_CURVE, Z_PATH, Z_ROUTE, Z_MARK = 0.004, 0.008, 0.010, 0.014  # x WORLD, 2D lay
 # p and R): a class watches each step, and a few images a second cost little.  The throttles
 # below apply only above it, where the bytes of a frame-by-frame image really bind.
 TEACHING_SPEED = 100.0
+IMAGE_BYTES_PER_S = 2_000_000  # ... there a big image lowers the frame rate to stay under this
+TEACHING_MIN_FPS = 5.0  # ... but not below this
 SMALL_IMAGE = 8192  # PNG bytes: images this small are refreshed every frame while playing
 IMAGE_SHARE = 0.05  # ... larger ones may cost this share of the path bytes (see _image_due)
 DETECT_BATCH_S = 0.5  # while playing fast, new detections are sent at most this often
@@ -1000,12 +1002,15 @@ class SceneView:
     def frame_rate(self, speed: float | None = None) -> float:
         """Frames per second the viewer loop draws at while playing: 60 on grids up to
         128 x 128; from 256 x 256 on, where each frame's message overhead counts, 30, or down
-        to 20 when playing under 480 steps/s so that a frame carries at least 16 moves."""
-        if self._side <= 128:
-            return 60.0
+        to 20 when playing under 480 steps/s so that a frame carries at least 16 moves.  At
+        teaching speeds every frame carries a new cell image, so a big one (iteration 10:
+        about 200 KB) lowers the rate to keep within IMAGE_BYTES_PER_S."""
         if speed is None:
             speed = self._snap.speed if self._snap is not None else 1e9
-        return float(np.clip(speed / 16.0, 20.0, 30.0))
+        fps = 60.0 if self._side <= 128 else float(np.clip(speed / 16.0, 20.0, 30.0))
+        if speed <= TEACHING_SPEED and self._image_png_len > 0:
+            fps = min(fps, max(TEACHING_MIN_FPS, IMAGE_BYTES_PER_S / self._image_png_len))
+        return fps
 
     # image
     def _image_due(self, snap) -> bool:

@@ -112,3 +112,33 @@ def test_fast_play_on_a_big_grid_still_follows_the_byte_budget(app) -> None:
         c.tick(dt)
         app.refresh(c.snapshot())
     assert 0 < view.image_refreshes - before < 60
+
+
+def test_a_big_image_at_teaching_speed_lowers_the_frame_rate_not_the_image(app) -> None:
+    """Iteration 10 at 100 steps/s: each frame still carries the image of its step; the
+    frame rate drops so that the images stay within the view's byte rate."""
+    from app.view import IMAGE_BYTES_PER_S, TEACHING_MIN_FPS
+
+    c, view, panel = app.controller, app.view, app.panel
+    c.set_iteration(10)
+    c.set_random(0.25, 0.6, 3)
+    app.refresh()
+    sim = [1000.0]
+    view.clock = panel.clock = lambda: sim[0]
+    c.set_speed(100)
+    c.play()
+    sent = []
+    for _ in range(12):
+        dt = 1.0 / view.frame_rate()
+        sim[0] += dt
+        c.tick(dt)
+        snap = c.snapshot()
+        app.refresh(snap)
+        sent.append(len(view.last_png))
+        cells = np.asarray(snap.cells)
+        got = _decoded_states(view.last_png, 1024)[cells[:, 0], cells[:, 1]]
+        np.testing.assert_array_equal(got >= VISIT0, np.asarray(snap.visit_count) > 0)
+    rate = view.frame_rate()
+    assert snap.t > 100 and np.mean(sent) > 100_000  # a big image, a run under way
+    assert TEACHING_MIN_FPS <= rate < 20.0
+    assert rate * np.mean(sent) <= 1.05 * IMAGE_BYTES_PER_S
