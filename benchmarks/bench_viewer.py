@@ -243,7 +243,11 @@ def bench_startup(browser, scenario: Path | None, label: str) -> dict:
     port = _free_port()
     home = Path(tempfile.mkdtemp(prefix="sfc-home-"))
     env = dict(os.environ, HOME=str(home), SFC_VIEWER_AUTOSAVE=str(home / "last.json"))
-    cmd = [str(REPO / ".venv" / "bin" / "sfc-viewer"), "--port", str(port)]
+    exe = REPO / ".venv" / "bin" / "sfc-viewer"
+    # Without the checkout's own venv (a git worktree), the same entry point from this
+    # checkout's code: sfc-viewer from another venv would run that venv's copy.
+    cmd = ([str(exe)] if exe.exists() else [sys.executable, "-m", "app.cli"]) + \
+        ["--port", str(port)]
     if scenario is not None:
         cmd += ["--scenario", str(scenario)]
     page = browser.new_page(viewport={"width": 1400, "height": 900})

@@ -9,12 +9,13 @@ from __future__ import annotations
 
 import io
 import re
+import time
 
 import numpy as np
 import pytest
 from PIL import Image
 
-from app.view import DETECTED, FRONTIER, FRONTIER_TRUTH, TEXTURE_TARGET, VISIT0
+from app.view import DETECTED, FRONTIER, FRONTIER_TRUTH, VISIT0
 
 
 def _decoded_states(png: bytes, side: int) -> np.ndarray:
@@ -59,13 +60,21 @@ def _check_frame(app, snap) -> None:
         assert snap.current in view._route_cells
 
 
-@pytest.mark.parametrize("speed, frames", [(5.0, 60 * 12), (100.0, 60 * 6)])
-def test_every_frame_shows_its_step_while_playing(app, speed, frames) -> None:
+@pytest.mark.parametrize("iteration, speed, frames", [
+    (5, 5.0, 60 * 12), (5, 100.0, 60 * 6),
+    (8, 5.0, 20 * 12),  # a cell image over the fast-play budget's 8 KB from the start
+])
+def test_every_frame_shows_its_step_while_playing(app, iteration, speed, frames) -> None:
     c, view, panel = app.controller, app.view, app.panel
     c.load_static("sparse_300")
+    if iteration != 5:
+        c.set_iteration(iteration)
+        c.set_random(0.25, 0.6, 7)
     app.refresh()
-    assert view.last_png is not None and TEXTURE_TARGET // int(c.snapshot().side) == 16
-    sim = [1000.0]
+    side = int(c.snapshot().side)
+    assert view.last_png is not None and side == 2 ** iteration
+    assert iteration != 8 or len(view.last_png) > 8192
+    sim = [time.perf_counter()]  # on from the clock the view has read so far
     view.clock = panel.clock = lambda: sim[0]
     c.set_speed(speed)
     c.play()
@@ -86,7 +95,7 @@ def test_every_frame_shows_its_step_while_playing(app, speed, frames) -> None:
                     .replace(",", ""))
         due = max(s for t, s in history if t <= sim[0] - 0.5 + 1e-9) if \
             history[0][0] <= sim[0] - 0.5 + 1e-9 else 0
-        assert shown >= due, f"panel shows step {shown} at {sim[0] - 1000:.2f} s, " \
+        assert shown >= due, f"panel shows step {shown} at {sim[0] - history[0][0]:.2f} s, " \
                              f"half a second ago it was {due}"
         detections = int(np.asarray(snap.detected).sum())
     # The run was long enough to see the things checked above change.
@@ -101,7 +110,7 @@ def test_fast_play_on_a_big_grid_still_follows_the_byte_budget(app) -> None:
     c.set_iteration(8)
     c.set_random(0.25, 0.6, 7)
     app.refresh()
-    sim = [1000.0]
+    sim = [time.perf_counter()]  # on from the clock the view has read so far
     view.clock = panel.clock = lambda: sim[0]
     c.set_speed(1000)
     c.play()
@@ -123,7 +132,7 @@ def test_a_big_image_at_teaching_speed_lowers_the_frame_rate_not_the_image(app) 
     c.set_iteration(10)
     c.set_random(0.25, 0.6, 3)
     app.refresh()
-    sim = [1000.0]
+    sim = [time.perf_counter()]  # on from the clock the view has read so far
     view.clock = panel.clock = lambda: sim[0]
     c.set_speed(100)
     c.play()
