@@ -61,7 +61,7 @@ Z_CURVE, Z_PATH, Z_ROUTE, Z_MARK = 0.004, 0.008, 0.010, 0.014  # x WORLD, 2D lay
 # below apply only above it, where the bytes of a frame-by-frame image really bind.
 TEACHING_SPEED = 100.0
 IMAGE_BYTES_PER_S = 2_000_000  # ... there a big image lowers the frame rate to stay under this
-TEACHING_MIN_FPS = 5.0  # ... but not below this
+TEACHING_MIN_FPS = 10.0  # ... but not below this (the loop caps a frame's dt at 0.1 s)
 SMALL_IMAGE = 8192  # PNG bytes: images this small are refreshed every frame while playing
 IMAGE_SHARE = 0.05  # ... larger ones may cost this share of the path bytes (see _image_due)
 DETECT_BATCH_S = 0.5  # while playing fast, new detections are sent at most this often

@@ -150,4 +150,5 @@ def test_a_big_image_at_teaching_speed_lowers_the_frame_rate_not_the_image(app) 
     rate = view.frame_rate()
     assert snap.t > 100 and np.mean(sent) > 100_000  # a big image, a run under way
     assert TEACHING_MIN_FPS <= rate < 20.0
-    assert rate * np.mean(sent) <= 1.05 * IMAGE_BYTES_PER_S
+    # Within the byte rate, unless that would take the frame rate under its floor.
+    assert rate * np.mean(sent) <= 1.05 * max(IMAGE_BYTES_PER_S, TEACHING_MIN_FPS * np.mean(sent))
