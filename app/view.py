@@ -1099,13 +1099,17 @@ class SceneView:
                 self.blocks = None
                 self._blocks_key = None
             return
-        key = (self._image_key, self._grid_key, self.show_truth)
-        if key == self._blocks_key:
-            return
-        self._blocks_key = key
         blocked = np.asarray(snap.blocked, bool)
         det = np.asarray(snap.detected, bool)
         show = (blocked | det) if self.show_truth else det
+        # Played fast, the blocks follow the (throttled) image.  At teaching speeds the
+        # image changes every step, the blocks only when O (or the map) does: key on those.
+        key = (self._grid_key, self.show_truth) + (
+            (self._image_key,) if _fast(snap) else
+            (zlib.crc32(np.packbits(show).tobytes()), zlib.crc32(np.packbits(det).tobytes())))
+        if key == self._blocks_key:
+            return
+        self._blocks_key = key
         idx = np.flatnonzero(show)
         if len(idx) > MAX_BLOCKS:
             self._block_notice = (f"3D: {len(idx):,} obstacles is more than the "

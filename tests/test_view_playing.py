@@ -152,3 +152,36 @@ def test_a_big_image_at_teaching_speed_lowers_the_frame_rate_not_the_image(app) 
     assert TEACHING_MIN_FPS <= rate < 20.0
     # Within the byte rate, unless that would take the frame rate under its floor.
     assert rate * np.mean(sent) <= 1.05 * max(IMAGE_BYTES_PER_S, TEACHING_MIN_FPS * np.mean(sent))
+
+
+def test_3d_blocks_follow_o_at_teaching_speed_and_only_o(app) -> None:
+    """In 3D the blocks show O (the flat detections are hidden): at 5 steps/s their colours
+    follow each detection, and they are re-sent only when O changes, not with every image."""
+    from app.view import BLOCK_DETECTED_RGB
+
+    c, view, panel = app.controller, app.view, app.panel
+    c.set_iteration(7)
+    c.set_random(0.25, 0.6, 7)
+    view.set_3d(True)
+    app.refresh()
+    sim = [time.perf_counter()]
+    view.clock = panel.clock = lambda: sim[0]
+    c.set_speed(5)
+    c.play()
+    dt = 1.0 / view.frame_rate()
+    sends = changes = 0
+    last_det = int(np.asarray(c.snapshot().detected).sum())
+    for _ in range(60 * 10):
+        before = view.traffic.bytes.get("blocks", 0)
+        sim[0] += dt
+        c.tick(dt)
+        snap = c.snapshot()
+        app.refresh(snap)
+        det = int(np.asarray(snap.detected).sum())
+        cols = np.asarray(view.blocks.batched_colors)
+        assert int((cols == np.array(BLOCK_DETECTED_RGB)).all(axis=1).sum()) == det, snap.t
+        sends += view.traffic.bytes.get("blocks", 0) > before
+        changes += det != last_det
+        last_det = det
+    assert snap.t >= 45 and changes >= 3
+    assert sends == changes, (sends, changes, snap.t)
