@@ -1,6 +1,7 @@
 """Viewer benchmarks at iteration 8 (65,536 cells); prints one JSON table.
 
     .venv/bin/python benchmarks/bench_viewer.py [--speeds 300,1000,10000] [--no-browser]
+    .venv/bin/python benchmarks/bench_viewer.py --startup 5   # Example 1's first frame only
 
 Server side (no browser connected, the real Controller, SceneView and Panel):
   - scene_build_s: the first draw of an iteration-8 scenario (cell image, markers, layers)
@@ -317,12 +318,55 @@ def bench_switch(browser) -> dict:
         app.stop()
 
 
+def _cpu_busy() -> tuple[int, int]:
+    """(busy, total) jiffies of the whole machine, from /proc/stat."""
+    a = [int(x) for x in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
+    return sum(a) - a[3] - a[4], sum(a)
+
+
+def _busy_over(seconds: float) -> float:
+    b0, t0 = _cpu_busy()
+    time.sleep(seconds)
+    b1, t1 = _cpu_busy()
+    return (b1 - b0) / max(t1 - t0, 1)
+
+
+def bench_startup_repeated(n: int, quiet: float = 0.10, wait_s: float = 60.0) -> dict:
+    """Example 1's first frame ``n`` times, each after waiting (up to ``wait_s``) for a
+    second with the machine under ``quiet`` busy: on a shared machine other work moves this
+    figure by seconds, so each start says how busy the machine was."""
+    from playwright.sync_api import sync_playwright
+
+    runs = []
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=LAUNCH_ARGS)
+        try:
+            for _ in range(n):
+                deadline = time.time() + wait_s
+                while (before := _busy_over(1.0)) >= quiet and time.time() < deadline:
+                    pass
+                r = bench_startup(browser, None, "default (Example 1)")
+                r.update(busy_before=round(before, 2), load_average_1min=os.getloadavg()[0])
+                runs.append(r)
+        finally:
+            browser.close()
+    t = sorted(r["first_frame_s"] for r in runs)
+    return {"runs": runs, "first_frame_s_best": t[0],
+            "first_frame_s_median": float(np.median(t)), "target": 5.0}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--speeds", default="300,1000,10000",
                     help="steps per second of the animated runs")
     ap.add_argument("--no-browser", action="store_true")
+    ap.add_argument("--startup", type=int, metavar="N", default=0,
+                    help="only Example 1's first frame, N times (best and median)")
     args = ap.parse_args(argv)
+    if args.startup:
+        json.dump(bench_startup_repeated(args.startup), sys.stdout, indent=1)
+        sys.stdout.write("\n")
+        return 0
     speeds = [float(s) for s in args.speeds.split(",")]
     result = {"iteration": 8, "cells": 65536, "server": bench_server(speeds)}
     if not args.no_browser and Path(CHROMIUM).exists():
