@@ -1,6 +1,7 @@
 """Viewer benchmarks at iteration 8 (65,536 cells); prints one JSON table.
 
     .venv/bin/python benchmarks/bench_viewer.py [--speeds 300,1000,10000] [--no-browser]
+    .venv/bin/python benchmarks/bench_viewer.py --startup 5   # Example 1's first frame only
 
 Server side (no browser connected, the real Controller, SceneView and Panel):
   - scene_build_s: the first draw of an iteration-8 scenario (cell image, markers, layers)
@@ -253,7 +254,11 @@ def bench_startup(browser, scenario: Path | None, label: str) -> dict:
     port = _free_port()
     home = Path(tempfile.mkdtemp(prefix="sfc-home-"))
     env = dict(os.environ, HOME=str(home), SFC_VIEWER_AUTOSAVE=str(home / "last.json"))
-    cmd = [str(REPO / ".venv" / "bin" / "sfc-viewer"), "--port", str(port)]
+    exe = REPO / ".venv" / "bin" / "sfc-viewer"
+    # Without the checkout's own venv (a git worktree), the same entry point from this
+    # checkout's code: sfc-viewer from another venv would run that venv's copy.
+    cmd = ([str(exe)] if exe.exists() else [sys.executable, "-m", "app.cli"]) + \
+        ["--port", str(port)]
     if scenario is not None:
         cmd += ["--scenario", str(scenario)]
     page = browser.new_page(viewport={"width": 1400, "height": 900})
@@ -539,6 +544,43 @@ def _bench_run_to_end_browser(browser, app, events: int, repeat: int, headless) 
         page.close()
 
 
+def _cpu_busy() -> tuple[int, int]:
+    """(busy, total) jiffies of the whole machine, from /proc/stat."""
+    a = [int(x) for x in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
+    return sum(a) - a[3] - a[4], sum(a)
+
+
+def _busy_over(seconds: float) -> float:
+    b0, t0 = _cpu_busy()
+    time.sleep(seconds)
+    b1, t1 = _cpu_busy()
+    return (b1 - b0) / max(t1 - t0, 1)
+
+
+def bench_startup_repeated(n: int, quiet: float = 0.10, wait_s: float = 60.0) -> dict:
+    """Example 1's first frame ``n`` times, each after waiting (up to ``wait_s``) for a
+    second with the machine under ``quiet`` busy: on a shared machine other work moves this
+    figure by seconds, so each start says how busy the machine was."""
+    from playwright.sync_api import sync_playwright
+
+    runs = []
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=LAUNCH_ARGS)
+        try:
+            for _ in range(n):
+                deadline = time.time() + wait_s
+                while (before := _busy_over(1.0)) >= quiet and time.time() < deadline:
+                    pass
+                r = bench_startup(browser, None, "default (Example 1)")
+                r.update(busy_before=round(before, 2), load_average_1min=os.getloadavg()[0])
+                runs.append(r)
+        finally:
+            browser.close()
+    t = sorted(r["first_frame_s"] for r in runs)
+    return {"runs": runs, "first_frame_s_best": t[0],
+            "first_frame_s_median": float(np.median(t)), "target": 5.0}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--speeds", default="300,1000,10000",
@@ -547,8 +589,12 @@ def main(argv=None) -> int:
     ap.add_argument("--run-to-end", action="store_true",
                     help="only the iteration-10 run to end and Cancel benchmark")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--startup", type=int, metavar="N", default=0,
+                    help="only Example 1's first frame, N times (best and median)")
     args = ap.parse_args(argv)
-    if args.run_to_end:
+    if args.startup:
+        json.dump(bench_startup_repeated(args.startup), sys.stdout, indent=1)
+    elif args.run_to_end:
         from sfc_core.bench import _machine
 
         result = {"machine": _machine()}
