@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 CHROMIUM ?= /usr/bin/chromium
 
-.PHONY: install run test bench browser clean
+.PHONY: install run test test-fast bench browser clean
 
 install: $(STAMP)
 
@@ -26,6 +26,10 @@ run: install
 
 test: install browser
 	$(BIN)/python -m pytest -q
+
+# Everything but the browser tests, for the edit-test loop (make test stays the whole suite).
+test-fast: install
+	$(BIN)/python -m pytest -q -m "not browser"
 
 bench: install
 	$(BIN)/sfc-viewer bench
