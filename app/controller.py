@@ -510,7 +510,8 @@ class Controller(MosaicControls):
                   t: int | None = None) -> None:
         """An edit happened: ``before`` goes on the Undo stack (an online one with the run
         and the event count it happened at)."""
-        self._history.push(Entry(before, label, run, t))
+        ref = None if run is None else weakref.ref(run)  # the stack must not keep runs alive
+        self._history.push(Entry(before, label, ref, t))
         self.restored_at = None  # an edit accepts the restored session: no more offer
         self._changed(scenario=True)
 
@@ -520,7 +521,8 @@ class Controller(MosaicControls):
         after scrubbing back does; anything else starts a fresh run at t = 0."""
         state = entry.state
         run = self._run
-        if (entry.run is run and entry.t is not None and self._run_b is None
+        if (entry.run is not None and entry.run() is run and entry.t is not None
+                and self._run_b is None
                 and state.layout is self._layout and entry.t <= run.total):
             mask = state.layers.render(state.layout, run.start)
             if state.start == run.start and not (mask & (run.walk_to(entry.t).visits > 0)).any():

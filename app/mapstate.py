@@ -143,12 +143,13 @@ def carry_note(state: MapState, carried: MapLayers | None = None) -> str:
 @dataclass(frozen=True, eq=False)
 class Entry:
     """One undo step: the state before (or, on the redo stack, after) an edit, what the
-    edit was, and where an online edit happened (the run and the event count), so Undo can
-    branch the run there instead of starting afresh."""
+    edit was, and where an online edit happened (a weak reference to the run, which the stack
+    must not keep alive, and the event count), so Undo can branch the run there instead of
+    starting afresh."""
 
     state: MapState
     label: str
-    run: object = None
+    run: Any = None  # weakref.ref to the run, or None
     t: int | None = None
 
 

@@ -349,3 +349,17 @@ def test_a_corrupt_autosave_is_kept_as_a_backup_before_it_is_overwritten(tmp_pat
     c.close()
     assert json.loads(path.read_text())["iteration"] == 3  # overwritten, the backup stays
     assert backups[0].exists()
+
+
+def test_the_undo_stack_does_not_keep_old_runs_alive(ctl) -> None:
+    import gc
+    import weakref
+
+    ctl.step(10)
+    ctl.toggle_cell(7, 7)  # an online edit: its undo step remembers the run
+    old = weakref.ref(ctl._run)
+    ctl.reset()
+    ctl.toggle_cell(6, 6)  # not online: a fresh run replaces the old one
+    gc.collect()
+    assert old() is None
+    assert ctl.history_labels[0][-2:] == ["toggle (7, 7)", "toggle (6, 6)"]
