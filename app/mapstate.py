@@ -31,6 +31,7 @@ from sfc_core.layers import MapLayers
 from sfc_core.obstacles import Shape
 
 HISTORY_DEPTH = 100  # undo steps kept (the issue asks for at least 50)
+HISTORY_BYTES = 512 << 20  # ... unless they would hold more than this (huge mosaics)
 AUTOSAVE_FORMAT = "sfc_viewer_autosave"  # the key, with the format's version, of an autosave
 AUTOSAVE_HISTORY_BYTES = 16 << 20  # the Undo steps autosaved, newest first, within this
 Lattice = tuple[str, int]  # (curve, iteration)
@@ -153,18 +154,41 @@ class Entry:
     t: int | None = None
 
 
-class History:
-    """Undo and redo stacks of map states, ``depth`` deep."""
+def _arrays(state: MapState) -> list[np.ndarray]:
+    """The big arrays a state holds (a mosaic's layout is its own; a lattice's is shared)."""
+    out = [state.layers.hand, state.layers.shape_grid]
+    if state.drawn is not None:
+        out += [state.drawn.layers.hand, state.drawn.layers.shape_grid]
+    lay = state.layout
+    if lay.is_mosaic:
+        out += [lay.cells, lay.order, lay.flat, lay.src, lay.graph.nbr_ptr, lay.graph.nbr_idx]
+    return out
 
-    def __init__(self, depth: int = HISTORY_DEPTH) -> None:
+
+class History:
+    """Undo and redo stacks of map states, ``depth`` deep, and fewer only where the steps
+    would hold more than ``max_bytes`` of arrays (states share arrays that did not change,
+    so a click at iteration 10 costs one 1M-cell hand layer, 1 MB)."""
+
+    def __init__(self, depth: int = HISTORY_DEPTH, max_bytes: int = HISTORY_BYTES) -> None:
         self.depth = depth
+        self.max_bytes = max_bytes
         self.undo: list[Entry] = []
         self.redo: list[Entry] = []
+
+    def nbytes(self) -> int:
+        seen: dict[int, int] = {}
+        for e in self.undo + self.redo:
+            for a in _arrays(e.state):
+                seen[id(a)] = a.nbytes
+        return sum(seen.values())
 
     def push(self, entry: Entry) -> None:
         self.undo.append(entry)
         del self.undo[:-self.depth]
         self.redo.clear()
+        while len(self.undo) > 1 and self.nbytes() > self.max_bytes:
+            del self.undo[0]
 
     def pop_undo(self, current: Entry) -> Entry | None:
         if not self.undo:

@@ -363,3 +363,17 @@ def test_the_undo_stack_does_not_keep_old_runs_alive(ctl) -> None:
     gc.collect()
     assert old() is None
     assert ctl.history_labels[0][-2:] == ["toggle (7, 7)", "toggle (6, 6)"]
+
+
+def test_the_undo_stack_is_bounded_in_memory_too() -> None:
+    from app.mapstate import History
+
+    c = Controller(autosave=False)
+    c.set_iteration(8)  # 65,536 cells: each hand layer 64 KB
+    c._history = History(max_bytes=1 << 20)  # a small budget, to see it bind
+    for i in range(40):
+        c.toggle_cell(i, 200)
+    assert 1 <= len(c.history_labels[0]) < 40
+    assert c._history.nbytes() <= 1 << 20
+    c.undo()  # what is kept still undoes
+    assert c.snapshot().undo_label is not None
