@@ -13,7 +13,7 @@ from its own edge list.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numba as nb
 import numpy as np
@@ -143,6 +143,14 @@ def lattice_graph(cells: np.ndarray) -> CellGraph:
     centres = (cells + 0.5) / side
     return CellGraph(nbr_ptr=ptr, nbr_idx=nb[valid].astype(np.int32), cells=cells,
                      centres=centres)
+
+
+@lru_cache(maxsize=8)
+def graph_for(curve: str, iteration: int) -> CellGraph:
+    """G for a curve at an iteration; cached, since building it is the slow part at k=10."""
+    from .curves import curve_cells
+
+    return lattice_graph(curve_cells(curve, iteration))
 
 
 def index_grid(cells: np.ndarray) -> np.ndarray:

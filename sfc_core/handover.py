@@ -40,7 +40,7 @@ from .grid import CellGraph
 from .mosaic import Mosaic
 from .planner import EventKind, EventLog, OnlineEvasionPlanner, Stepper, checked_truth
 from .routes import bfs_visited
-from .runner import graph_for
+from .grid import graph_for
 from .strategies import strategy_code
 
 

@@ -22,7 +22,7 @@ from .curves import check_iteration, curve_cells, get_curve
 from .grid import CellGraph
 from .obstacles import (Circle, Polygon, Rect, build_mask_report, check_shape,
                         mask_from_indices, random_mask)
-from .runner import graph_for
+from .grid import graph_for
 
 EPS = 1e-9
 

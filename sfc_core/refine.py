@@ -19,7 +19,7 @@ from .grid import index_grid
 from .layers import MapLayers
 from .metrics import compute_metrics
 from .planner import plan
-from .runner import graph_for
+from .grid import graph_for
 
 
 @dataclass(frozen=True)

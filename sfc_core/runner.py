@@ -4,20 +4,13 @@ events -> metrics, shared by the CLI, the viewer and the experiments."""
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 
-from .curves import curve_cells
-from .grid import CellGraph, lattice_graph
+from .grid import CellGraph, graph_for  # noqa: F401  (graph_for: also this module's)
+from .handover import plan_handover
 from .metrics import Metrics, compute_metrics
 from .planner import OnlineEvasionPlanner, plan
-
-
-@lru_cache(maxsize=8)
-def graph_for(curve: str, iteration: int) -> CellGraph:
-    """G for a curve at an iteration; cached, since building it is the slow part at k=10."""
-    return lattice_graph(curve_cells(curve, iteration))
 
 
 @dataclass
@@ -100,8 +93,6 @@ def run_scenario(scenario, strategy: str = "paper", crossing: str = "unified") -
     if scenario.mosaic is None:
         return run_blocked(scenario.curve, scenario.iteration, scenario.blocked_mask(),
                            scenario.start, scenario.name, strategy)
-    from .handover import plan_handover
-
     graph, blocked = scenario.mosaic.graph, scenario.blocked_mask()
     if crossing == "handover":
         planner = plan_handover(scenario.mosaic, blocked, scenario.start, strategy)
