@@ -377,3 +377,31 @@ def test_the_undo_stack_is_bounded_in_memory_too() -> None:
     assert c._history.nbytes() <= 1 << 20
     c.undo()  # what is kept still undoes
     assert c.snapshot().undo_label is not None
+
+
+def test_the_panel_says_the_session_was_restored_and_offers_the_example(tmp_path) -> None:
+    import time as _time
+
+    from app.viewer import build_app
+
+    path = tmp_path / "last.json"
+    a = Controller(autosave_path=path)
+    a.toggle_cell(4, 4)
+    a.close()
+    app = build_app("127.0.0.1", 0, None, path, start_loop=False)
+    try:
+        p = app.panel
+        app.refresh()
+        at = app.controller.snapshot().restored_at
+        assert p.restored_md.visible and p.btn_fresh.visible
+        assert p.restored_md.content == (
+            f"*Restored your last session (autosaved "
+            f"{_time.strftime('%H:%M', _time.localtime(at))}).*")
+        assert p.btn_fresh.label == "Start from Example 1 instead"
+        assert "(edited)" in p.status.content
+        app.controller.start_fresh()
+        app.refresh()
+        assert not p.restored_md.visible and not p.btn_fresh.visible
+        assert "(edited)" not in p.status.content
+    finally:
+        app.stop()
