@@ -26,9 +26,10 @@ from sfc_core.curves import CURVES
 DEFAULT_SCENARIO = Path(__file__).resolve().parent.parent / "static_scenarios" / "example1.json"
 
 
-def _fail(message: str) -> int:
+def _fail(message: str, code: int = 2) -> int:
+    """One line on stderr; 2 for bad input, 1 for an I/O failure (a file not written)."""
     print(f"sfc-viewer: error: {message}", file=sys.stderr)
-    return 2
+    return code
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -60,8 +61,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         fractions = [float(v) for v in args.fractions.split(",")]
     except ValueError:
         return _fail("--iterations and --fractions take comma-separated numbers")
-    if any(not 1 <= k <= 10 for k in iterations):
-        return _fail("--iterations: each must be within 1..10")
+    c = CURVES[args.curve]
+    if any(not c.min_iteration <= k <= c.max_iteration for k in iterations):
+        return _fail(f"--iterations: each must be within {c.min_iteration}..{c.max_iteration}"
+                     f" for curve {args.curve!r}")
     if any(not 0 <= f < 1 for f in fractions):
         return _fail("--fractions: each must be within [0, 1)")
     if args.repeat < 1:
@@ -98,13 +101,17 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_figure(args: argparse.Namespace) -> int:
-    from app.figures import draw_run
+    from app.figures import _check_output, draw_run
+    from app.outputs import OutputError
     from sfc_core.runner import run_scenario
     from sfc_core.scenario import ScenarioError, load_scenario
 
     try:
+        _check_output(Path(args.output))  # before the run: a bad -o wastes no time
         result = run_scenario(load_scenario(Path(args.scenario)), strategy=args.strategy)
         out = draw_run(result, Path(args.output), numbers=args.numbers)
+    except OutputError as exc:
+        return _fail(str(exc), 1)
     except (ScenarioError, ValueError) as exc:
         return _fail(str(exc))
     print(f"wrote {out}", file=sys.stderr)
@@ -113,9 +120,12 @@ def _cmd_figure(args: argparse.Namespace) -> int:
 
 def _cmd_plot(args: argparse.Namespace) -> int:
     from app.figures import plot_sweep
+    from app.outputs import OutputError
 
     try:
         out = plot_sweep(Path(args.results), Path(args.output), metric=args.metric, x=args.x)
+    except OutputError as exc:
+        return _fail(str(exc), 1)
     except ValueError as exc:
         return _fail(str(exc))
     print(f"wrote {out}", file=sys.stderr)
@@ -169,6 +179,10 @@ def _cmd_iteration(args: argparse.Namespace) -> int:
                 f"; too coarse: half-diagonal {half_diagonal(args.side, printed):.6g} > "
                 f"{args.radius:g}" if printed < k else "")
             print(f"the paper's Eq. (1) as printed: {printed}{note}")
+    top = CURVES[args.curve].max_iteration
+    if k > top:
+        print(f"note: {args.curve} supports iterations up to {top}; a run cannot reach "
+              f"{k} (a larger radius or a smaller region would)")
     return 0
 
 

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from app.outputs import check_output, write_atomic
 from sfc_core.runner import RunResult
 
 FORMATS = (".svg", ".png", ".pdf")
@@ -31,10 +32,15 @@ def _pyplot():
 
 
 def _check_output(out: Path) -> None:
+    """ValueError (bad path) or OutputError (the folder refuses a file), before any work."""
     if out.suffix.lower() not in FORMATS:
         raise ValueError(f"-o: {out.name} must end in {', '.join(FORMATS)}")
-    if not out.parent.exists():
-        raise ValueError(f"-o: folder {out.parent} does not exist")
+    check_output(out)
+
+
+def _save(fig, out: Path) -> None:
+    """Through a temporary file: a full disk leaves no half-written figure."""
+    write_atomic(out, lambda tmp: fig.savefig(tmp, format=out.suffix.lower()[1:]))
 
 
 def draw_run(result: RunResult, out: Path, *, numbers: bool | None = None) -> Path:
@@ -94,8 +100,10 @@ def draw_run(result: RunResult, out: Path, *, numbers: bool | None = None) -> Pa
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.02), ncol=4, fontsize=8,
               frameon=False)
     fig.tight_layout()
-    fig.savefig(out)
-    plt.close(fig)
+    try:
+        _save(fig, out)
+    finally:
+        plt.close(fig)
     return out
 
 
@@ -154,6 +162,8 @@ def plot_sweep(csv_path: Path, out: Path, *, metric: str = "length",
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()
-    fig.savefig(out)
-    plt.close(fig)
+    try:
+        _save(fig, out)
+    finally:
+        plt.close(fig)
     return out

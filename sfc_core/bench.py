@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 
-from .curves import get_curve
+from .curves import check_iteration, get_curve
 from .grid import lattice_graph
 from .planner import plan
 
@@ -38,7 +38,10 @@ def _machine() -> str:
 def run_bench(iterations: list[int], fractions: list[float], repeat: int = 3,
               curve: str = "hilbert") -> dict:
     c = get_curve(curve)
-    plan(lattice_graph(c.build(2)), np.zeros(16, bool))  # warm-up: numba compile / cache
+    for k in iterations:  # before any allocation: peano's 3^k grows faster than 2^k
+        check_iteration(curve, k)
+    warm = c.build(c.min_iteration + 1)
+    plan(lattice_graph(warm), np.zeros(len(warm), bool))  # warm-up: numba compile / cache
     rows = []
     for k in iterations:
         curve_s, cells = _best(lambda: c.build(k), repeat)

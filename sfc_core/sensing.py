@@ -31,13 +31,19 @@ def positive(name: str, value: float) -> float:
 
 def half_diagonal(side: float, iteration: int, base: int = 2) -> float:
     """Half the diagonal of a cell at this iteration: the radius that sees all of it."""
-    return positive("side", side) / (base**iteration * math.sqrt(2))
+    side = positive("side", side)
+    try:
+        return side / (base**iteration * math.sqrt(2))
+    except OverflowError:  # base**iteration past a float: the same quotient in logs
+        return math.exp(math.log(side) - iteration * math.log(base) - 0.5 * math.log(2))
 
 
 def min_iteration(side: float, radius: float, base: int = 2) -> int:
     """The least k with half_diagonal(side, k) <= radius (exact at the boundary)."""
     side, radius = positive("side", side), positive("radius", radius)
-    k = max(0, math.ceil(math.log(side / (radius * math.sqrt(2)), base)))
+    # In logs: side / (radius * sqrt 2) overflows (or underflows to 0) for extreme inputs.
+    k = max(0, math.ceil((math.log(side) - math.log(radius) - 0.5 * math.log(2))
+                         / math.log(base)))
     # log and ceil can land one off at exact powers; settle it on the inequality itself.
     while k > 0 and half_diagonal(side, k - 1, base) <= radius:
         k -= 1
@@ -51,4 +57,6 @@ def paper_iteration(area: float, radius: float) -> int | None:
     (A / (s * sqrt 2) <= 1), i.e. where one cell already suffices."""
     area, radius = positive("area", area), positive("radius", radius)
     x = area / (radius * math.sqrt(2)) - 1
+    if math.isinf(x):  # the ratio is past a float, where the "- 1" no longer counts
+        return math.ceil(math.log2(area) - math.log2(radius) - 0.5)
     return None if x <= 0 else max(0, math.ceil(math.log2(x)))
