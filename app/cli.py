@@ -75,26 +75,29 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from app.sweep_cli import parse_names, parse_range, run_cli
+    from app.outputs import OutputError
+    from app.sweep_cli import parse_ints, parse_names, parse_range, run_cli
     from sfc_core.strategies import STRATEGIES
-    from sfc_core.sweep import SweepSpec
+    from sfc_core.sweep import MAX_WORKERS, SweepSpec
 
     try:
         spec = SweepSpec(
             curves=parse_names(args.curve, "--curve", list(CURVES)),
             strategies=parse_names(args.strategy, "--strategy", list(STRATEGIES)),
-            iterations=tuple(int(v) for v in parse_range(args.iteration, "--iteration")),
+            iterations=parse_ints(args.iteration, "--iteration"),
             blocked=parse_range(args.blocked, "--blocked"),
             clusterings=parse_range(args.clustering, "--clustering"),
             runs=args.runs, seed=args.seed)
-        if args.workers is not None and args.workers < 1:
-            raise ValueError("--workers: must be at least 1")
+        if args.workers is not None and not 1 <= args.workers <= MAX_WORKERS:
+            raise ValueError(f"--workers: {args.workers} must be within 1..{MAX_WORKERS}")
         return run_cli(spec, Path(args.output), workers=args.workers,
                        scheduler=args.scheduler, force=args.force, quiet=args.quiet)
+    except OutputError as exc:
+        return _fail(str(exc), 1)
     except ValueError as exc:
         message = str(exc)
         for field in ("blocked", "clustering", "runs", "seed", "iteration", "curve",
-                      "strategy", "scheduler"):
+                      "strategy", "scheduler", "workers"):
             if message.startswith(field + ":"):
                 message = "--" + message
         return _fail(message)

@@ -15,6 +15,8 @@ from __future__ import annotations
 import math
 import os
 import statistics
+import contextlib
+from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
@@ -31,6 +33,14 @@ from .runner import graph_for
 from .strategies import strategy_code
 
 METRICS = [f for f in Metrics.__dataclass_fields__]
+
+# Limits, checked before anything is allocated (README: Security and limits).  A task costs
+# about 0.2 ms to seed and a row about 1 KB held for the summary.
+MAX_VALUES = 1000  # values of one option (--blocked 0:0.5:1e-12 would be 5e11)
+MAX_MAPS = 100_000  # maps (tasks) in one sweep; also the largest --runs
+MAX_ROWS = 500_000  # rows: maps x curves x strategies
+MAX_ITERATION = 10  # of the 2^k lattice; other lattices run at the nearest side
+MAX_WORKERS = max(64, os.cpu_count() or 1)  # local processes; never more than there are maps
 COLUMNS = ["curve", "strategy", "iteration", "side", "cells", "blocked_fraction", "clustering",
            "run", "map_seed", "start", *METRICS, "error"]
 
@@ -46,12 +56,32 @@ class SweepSpec:
     seed: int = 0
 
     def validate(self) -> None:
-        """ValueError naming the option at fault."""
+        """ValueError naming the option at fault; the sizes first, before any work."""
+        if self.runs > MAX_MAPS:
+            raise ValueError(f"runs: {self.runs:,} is over the limit of {MAX_MAPS:,} maps "
+                             "in one sweep")
+        for name in ("curves", "strategies", "iterations", "blocked", "clusterings"):
+            if len(getattr(self, name)) > MAX_VALUES:
+                option = {"curves": "curve", "strategies": "strategy", "iterations":
+                          "iteration", "clusterings": "clustering"}.get(name, name)
+                raise ValueError(f"{option}: {len(getattr(self, name)):,} values, over the "
+                                 f"limit of {MAX_VALUES:,}")
+        maps = len(self.iterations) * len(self.blocked) * len(self.clusterings) * self.runs
+        if maps > MAX_MAPS:
+            raise ValueError(f"sweep: {maps:,} maps (iterations x blocked x clustering x "
+                             f"runs) is over the limit of {MAX_MAPS:,}; split it, e.g. by "
+                             "--seed")
+        rows = maps * len(self.curves) * len(self.strategies)
+        if rows > MAX_ROWS:
+            raise ValueError(f"sweep: {rows:,} runs (maps x curves x strategies) is over "
+                             f"the limit of {MAX_ROWS:,}; split it, e.g. by --seed")
         for c in self.curves:
             get_curve(c)  # "curve: ..."
         for s in self.strategies:
             strategy_code(s)
         for k in self.iterations:
+            if not 1 <= k <= MAX_ITERATION:  # the 2^k lattice every curve is matched to
+                raise ValueError(f"iteration: {k} is outside 1..{MAX_ITERATION}")
             for c in self.curves:
                 check_iteration(c, _iteration_for(c, k))
         for f in self.blocked:
@@ -88,7 +118,7 @@ def _iteration_for(curve: str, iteration: int) -> int:
     c = get_curve(curve)
     if c.base == 2:
         return iteration
-    k = round(math.log(2**iteration, c.base))
+    k = round(iteration * math.log(2, c.base))  # not 2**iteration: no huge int is made
     return max(c.min_iteration, min(c.max_iteration, k))
 
 
@@ -176,31 +206,54 @@ def _ignore_sigint() -> None:
 
 
 def run_local(todo: Sequence[MapTask], workers: int | None = None) -> Iterator[list[dict]]:
-    """Rows per task, in task order, from a process pool (``workers`` = 1: in process).
+    """Rows per task, in task order, from a process pool (``workers`` = 1: in process; never
+    more processes than tasks).
 
+    Only a few tasks per worker are queued ahead, and when the caller stops early (Ctrl-C,
+    a full disk) the workers are terminated: nothing keeps running after the sweep ends.
     If a worker process dies, the map it was on is retried alone; if it dies again, that
     map's rows say so and the sweep goes on with a fresh pool."""
-    workers = workers or os.cpu_count() or 1
+    workers = min(workers or os.cpu_count() or 1, max(len(todo), 1))
     if workers == 1:
         yield from map(run_task, todo)
         return
-    pending = list(todo)
-    while pending:
+    ahead = 4 * workers
+    done = 0
+    while done < len(todo):
         pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
+        finished = False
         try:
-            futures = [pool.submit(run_task, t) for t in pending]
-            for i, fut in enumerate(futures):
+            window: deque = deque()
+            queued = done
+            while done < len(todo):
+                while queued < len(todo) and len(window) < ahead:
+                    window.append(pool.submit(run_task, todo[queued]))
+                    queued += 1
                 try:
-                    rows = fut.result()
+                    rows = window.popleft().result()
                 except BrokenProcessPool:
-                    yield _retry_alone(pending[i])
-                    pending = pending[i + 1:]
                     break
+                done += 1
                 yield rows
             else:
-                pending = []
+                finished = True
         finally:
-            pool.shutdown(wait=False, cancel_futures=True)
+            _stop(pool, terminate=not finished)
+        if not finished:  # the pool broke on todo[done]
+            yield _retry_alone(todo[done])
+            done += 1
+
+
+def _stop(pool: ProcessPoolExecutor, *, terminate: bool) -> None:
+    """Shut the pool down; with ``terminate``, kill its workers rather than let them finish
+    the maps they hold (seconds to minutes of CPU nobody will read)."""
+    procs = list((getattr(pool, "_processes", None) or {}).values()) if terminate else []
+    for p in procs:
+        if p.is_alive():
+            p.terminate()
+    pool.shutdown(wait=not terminate, cancel_futures=True)
+    for p in procs:
+        p.join(timeout=5)
 
 
 def _retry_alone(task: MapTask) -> list[dict]:
@@ -211,6 +264,22 @@ def _retry_alone(task: MapTask) -> list[dict]:
             return crash_rows(task, "worker crashed on this map (twice)")
 
 
+def check_scheduler(address: str) -> None:
+    """``scheme://host:port`` (tcp, tls, ws, wss, ucx), or ValueError naming the option."""
+    from urllib.parse import urlsplit
+
+    try:
+        parts = urlsplit(address)
+        port = parts.port
+    except ValueError:
+        port = None
+        parts = None
+    if (parts is None or parts.scheme not in ("tcp", "tls", "ws", "wss", "ucx")
+            or not parts.hostname or port is None or parts.path not in ("", "/")):
+        raise ValueError(f"scheduler: {address!r} is not a Dask scheduler address; "
+                         "expected tcp://HOST:PORT")
+
+
 def run_dask(todo: Sequence[MapTask], scheduler: str) -> Iterator[list[dict]]:
     """Rows per task, in task order, from a Dask cluster (the optional ``[dask]`` extra)."""
     try:
@@ -219,7 +288,7 @@ def run_dask(todo: Sequence[MapTask], scheduler: str) -> Iterator[list[dict]]:
         raise ValueError("scheduler: dask is not installed; pip install 'sfc-viewer[dask]'")
     try:
         client = Client(scheduler, timeout=10)
-    except (OSError, TimeoutError) as exc:
+    except (OSError, TimeoutError, ValueError) as exc:
         raise ValueError(f"scheduler: cannot reach {scheduler}: {exc}") from None
     try:
         futures = client.map(run_task, list(todo), pure=False)
@@ -273,11 +342,14 @@ def run_sweep(spec: SweepSpec, *, workers: int | None = None, scheduler: str | N
               on_rows: Callable[[list[dict]], None] | None = None) -> list[dict]:
     """Run a whole sweep and return its rows (also handed to ``on_rows`` per map)."""
     spec.validate()
+    if scheduler:
+        check_scheduler(scheduler)
     todo = tasks(spec)
     source = run_dask(todo, scheduler) if scheduler else run_local(todo, workers)
     rows: list[dict] = []
-    for chunk in source:
-        rows.extend(chunk)
-        if on_rows:
-            on_rows(chunk)
+    with contextlib.closing(source):  # stops the workers at once if on_rows raises
+        for chunk in source:
+            rows.extend(chunk)
+            if on_rows:
+                on_rows(chunk)
     return rows

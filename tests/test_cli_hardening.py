@@ -168,3 +168,135 @@ def test_figure_into_a_folder_that_refuses_files_exits_1_before_the_run(tmp_path
     done = cli("figure", str(EXAMPLE1), "-o", "/proc/f.svg")
     assert done.returncode == 1
     one_line(done.stderr, "-o", "/proc")
+
+
+# --------------------------------------------------------------------------- sweep
+
+SMALL = ["sweep", "--curve", "hilbert,moore", "--strategy", "paper", "--iteration", "3",
+         "--blocked", "0:0.3:0.1", "--runs", "3", "--workers", "1", "--quiet"]
+
+
+@pytest.mark.parametrize("args,needles", [
+    (["--blocked", "0:0.5:1e-12"], ["--blocked", "1,000"]),
+    (["--iteration", "1:1e12:1"], ["--iteration", "1,000"]),
+    (["--runs", "1000000000"], ["--runs", "100,000"]),
+    (["--blocked", "0:0.9:0.001", "--clustering", "0:0.9:0.01", "--runs", "10"],
+     ["sweep:", "100,000"]),
+    (["--curve", "peano", "--iteration", "1000000000000"], ["--iteration", "1..10"]),
+])
+def test_sweep_sizes_that_grow_without_bound_are_refused_at_once(tmp_path, args, needles):
+    # A subprocess with a timeout: before the caps these ran out of memory after minutes.
+    done = cli("sweep", *args, "-o", str(tmp_path / "r.csv"), "--quiet", timeout=60)
+    assert done.returncode == 2
+    one_line(done.stderr, *needles)
+    assert not (tmp_path / "r.csv").exists()
+
+
+@pytest.mark.parametrize("args,needles", [
+    (["--iteration", "5.5"], ["--iteration", "5.5", "whole number"]),
+    (["--iteration", "nan"], ["--iteration", "whole number"]),
+    (["--blocked", "0:inf:1"], ["--blocked"]),
+    (["--workers", "100000"], ["--workers", "1..64"]),
+    (["--workers", "0"], ["--workers"]),
+    (["--scheduler", "not a url"], ["--scheduler", "tcp://HOST:PORT"]),
+])
+def test_sweep_options_past_their_limits_are_refused_naming_the_option(tmp_path, capsys,
+                                                                       args, needles):
+    code, _, err = run_main(capsys, "sweep", *args, "-o", str(tmp_path / "r.csv"), "--quiet")
+    assert code == 2
+    one_line(err, *needles)
+    assert not (tmp_path / "r.csv").exists()
+
+
+def test_sweep_output_is_checked_before_the_first_run(tmp_path, capsys, monkeypatch):
+    import sfc_core.sweep as sweep
+
+    def no_run(*a, **k):
+        raise AssertionError("a run started before -o was checked")
+
+    monkeypatch.setattr(sweep, "run_task", no_run)
+    (tmp_path / "plain").write_text("x")
+    (tmp_path / "dir.csv").mkdir()
+    for out, code_ in [(tmp_path / "dir.csv", 2), (tmp_path / "missing" / "r.csv", 2),
+                       (tmp_path / "plain" / "r.csv", 2), (Path("/dev/full"), 2)]:
+        code, _, err = run_main(capsys, *SMALL, "-o", str(out))
+        assert code == code_, err
+        one_line(err, "-o")
+
+
+@pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs Linux /proc")
+def test_sweep_into_a_folder_that_takes_no_files_exits_1(capsys):
+    code, _, err = run_main(capsys, *SMALL, "-o", "/proc/r.csv")
+    assert code == 1
+    one_line(err, "-o", "/proc")
+
+
+def test_sweep_on_a_disk_that_fills_mid_run_keeps_whole_rows_and_a_true_summary(
+        tmp_path, capsys, monkeypatch):
+    import app.sweep_cli as sweep_cli
+
+    real, calls = sweep_cli._write_all, []
+
+    def filling(fd, data):  # the header and 4 maps go in; the 5th is half written
+        calls.append(len(data))
+        if len(calls) == 6:
+            os.write(fd, data[: len(data) // 2])
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        real(fd, data)
+
+    monkeypatch.setattr(sweep_cli, "_write_all", filling)
+    out = tmp_path / "r.csv"
+    (tmp_path / "r.summary.json").write_text('{"complete": true}')  # from an older sweep
+    code, _, err = run_main(capsys, *SMALL, "-o", str(out), "--force")
+    assert code == 1
+    one_line(err, "-o", str(out), "No space left on device", "8 of 24 runs kept")
+    with open(out, newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert out.read_bytes().endswith(b"\r\n")  # ends on a whole row
+    assert len(rows) == 4 * 2 and all(r["moves"] and not r["error"] for r in rows)
+    summary = json.loads((tmp_path / "r.summary.json").read_text())
+    assert summary["complete"] is False and summary["rows"] == len(rows)
+    assert sum(g["runs"] for g in summary["groups"]) == len(rows)
+
+
+def _slow_task(task):
+    """Map 0 at once, every other map in a minute (module level: workers unpickle it)."""
+    import time
+
+    if task.index > 0:
+        time.sleep(60)
+    return [{"index": task.index}]
+
+
+def test_sweep_workers_stop_at_once_when_the_sweep_stops(monkeypatch):
+    """Ctrl-C or a full disk closes the row source: no worker may go on computing (the
+    workers are forked, so they run this module's slow run_task)."""
+    import multiprocessing
+
+    import sfc_core.sweep as sweep
+
+    monkeypatch.setattr(sweep, "run_task", _slow_task)
+    spec = sweep.SweepSpec(curves=("hilbert",), strategies=("paper",), iterations=(2,),
+                           blocked=(0.0,), runs=6)
+    source = sweep.run_local(sweep.tasks(spec), workers=2)
+    assert next(source) == [{"index": 0}]
+    assert len(multiprocessing.active_children()) == 2
+    source.close()
+    assert multiprocessing.active_children() == []
+
+
+def test_sweep_starts_no_more_workers_than_maps(monkeypatch):
+    import sfc_core.sweep as sweep
+
+    started = []
+    real = sweep.ProcessPoolExecutor
+
+    def counting(max_workers, **kw):
+        started.append(max_workers)
+        return real(max_workers=max_workers, **kw)
+
+    monkeypatch.setattr(sweep, "ProcessPoolExecutor", counting)
+    spec = sweep.SweepSpec(curves=("hilbert",), strategies=("paper",), iterations=(2,),
+                           blocked=(0.0,), runs=2)
+    assert len(sweep.run_sweep(spec, workers=16)) == 2
+    assert started == [2]

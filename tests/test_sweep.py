@@ -156,7 +156,11 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_rows(tmp_path):
     while time.monotonic() < deadline and (not out.exists() or out.stat().st_size < 5000):
         time.sleep(0.1)
     os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the whole group
-    _, err = proc.communicate(timeout=120)
+    # The workers are terminated, not left to finish the maps they hold (which kept the CPU
+    # busy for 38-110 s): the sweep is gone well inside this bound, and so are its workers.
+    _, err = proc.communicate(timeout=30)
+    with pytest.raises(ProcessLookupError):
+        os.killpg(proc.pid, 0)  # nothing of the sweep's process group is left
     assert proc.returncode == 130
     assert "Traceback" not in err and "interrupted" in err
     with open(out) as f:
