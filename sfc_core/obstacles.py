@@ -83,7 +83,11 @@ class Obstacles(msgspec.Struct, frozen=True, forbid_unknown_fields=True, omit_de
 
 def mask_from_indices(n: int, indices: Iterable[int], *, field: str = "indices") -> np.ndarray:
     """Length-``n`` mask with the given waypoint indices blocked."""
-    idx = np.asarray(list(indices))
+    try:  # straight into int64: no second list, no object array (a big file has millions)
+        idx = np.fromiter(indices, dtype=np.int64, count=len(indices)) if isinstance(
+            indices, (list, tuple)) else np.asarray(list(indices))
+    except (OverflowError, TypeError, ValueError):  # a huge int: checked as Python ints
+        idx = np.asarray(list(indices))
     mask = np.zeros(n, dtype=bool)
     if idx.size == 0:
         return mask
@@ -91,7 +95,7 @@ def mask_from_indices(n: int, indices: Iterable[int], *, field: str = "indices")
     if bad.size:
         i = int(bad[0])
         raise ValueError(f"{field}[{i}]: {idx[i]} is outside 0..{n - 1}")
-    mask[idx.astype(np.int64)] = True
+    mask[idx.astype(np.int64, copy=False)] = True
     return mask
 
 
@@ -506,8 +510,13 @@ def read_file(path: Path, field: str, error: type[ValueError] = ValueError,
         if st.st_size > max_bytes:
             raise error(f"{field}: {shown} is {st.st_size:,} bytes, over the "
                         f"{max_bytes >> 20} MB limit")
-        chunks, total = [], 0
-        while True:  # the size may grow while we read: never take more than the cap
+        # One read of the whole file (no list of chunks joined into a second copy), then
+        # small ones: the size may grow while we read; never take more than the cap.
+        first = os.read(fd, min(st.st_size, max_bytes) + 1)
+        chunks, total = [first], len(first)
+        if total > max_bytes:
+            raise error(f"{field}: {shown} is over the {max_bytes >> 20} MB limit")
+        while first:
             chunk = os.read(fd, min(1 << 20, max_bytes + 1 - total))
             if not chunk:
                 break
@@ -515,7 +524,7 @@ def read_file(path: Path, field: str, error: type[ValueError] = ValueError,
             total += len(chunk)
             if total > max_bytes:
                 raise error(f"{field}: {shown} is over the {max_bytes >> 20} MB limit")
-        return b"".join(chunks)
+        return chunks[0] if len(chunks) == 1 else b"".join(chunks)
     except OSError as e:
         raise error(f"{field}: cannot read {shown}: {e.strerror}") from None
     finally:
