@@ -240,8 +240,22 @@ def rasterize_polygon(points: Sequence[Sequence[float]], grid_shape: tuple[int, 
     return out
 
 
+MAX_COORD = 1e6  # shape coordinates, in unit-square widths
+
+
 def check_shape(shape: Shape, *, field: str = "shape") -> None:
-    """Reject shapes that have no area or non-finite numbers, naming the offending field."""
+    """Reject shapes that have no area or non-finite numbers, naming the offending field.
+    Coordinates are kept within +-MAX_COORD (the unit square is [0, 1]): past that they
+    would overflow when scaled to the grid."""
+    numbers = (shape.rect if isinstance(shape, Rect) else
+               (*shape.center, shape.radius) if isinstance(shape, Circle) else
+               [v for p in shape.points for v in p] if isinstance(shape, Polygon) else ())
+    if any(abs(v) > MAX_COORD for v in numbers if np.isfinite(v)):
+        name = {Rect: "rect", Circle: "center", Polygon: "points"}[type(shape)]
+        if isinstance(shape, Circle) and abs(shape.radius) > MAX_COORD:
+            name = "radius"
+        raise ValueError(f"{field}.{name}: coordinates must be within -{MAX_COORD:g}.."
+                         f"{MAX_COORD:g} (the unit square is 0..1)")
     if isinstance(shape, Rect):
         x0, y0, x1, y1 = shape.rect
         if not np.all(np.isfinite(shape.rect)):

@@ -300,3 +300,12 @@ def test_sweep_starts_no_more_workers_than_maps(monkeypatch):
                            blocked=(0.0,), runs=2)
     assert len(sweep.run_sweep(spec, workers=16)) == 2
     assert started == [2]
+
+
+def test_a_shape_with_extreme_numbers_is_one_line_and_no_numpy_warning(tmp_path):
+    s = tmp_path / "s.json"
+    s.write_text(json.dumps({"iteration": 4, "obstacles": {"shapes": [
+        {"type": "rect", "rect": [-1.1e307, 0.2, 0.8, 0.3]}]}}))
+    done = cli("run", str(s))
+    assert done.returncode == 2 and "RuntimeWarning" not in done.stderr
+    one_line(done.stderr, "obstacles.shapes[0].rect", "1e+06")
