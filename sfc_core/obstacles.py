@@ -83,7 +83,11 @@ class Obstacles(msgspec.Struct, frozen=True, forbid_unknown_fields=True, omit_de
 
 def mask_from_indices(n: int, indices: Iterable[int], *, field: str = "indices") -> np.ndarray:
     """Length-``n`` mask with the given waypoint indices blocked."""
-    idx = np.asarray(list(indices))
+    try:  # straight into int64: no second list, no object array (a big file has millions)
+        idx = np.fromiter(indices, dtype=np.int64, count=len(indices)) if isinstance(
+            indices, (list, tuple)) else np.asarray(list(indices))
+    except (OverflowError, TypeError, ValueError):  # a huge int: checked as Python ints
+        idx = np.asarray(list(indices))
     mask = np.zeros(n, dtype=bool)
     if idx.size == 0:
         return mask
@@ -91,7 +95,7 @@ def mask_from_indices(n: int, indices: Iterable[int], *, field: str = "indices")
     if bad.size:
         i = int(bad[0])
         raise ValueError(f"{field}[{i}]: {idx[i]} is outside 0..{n - 1}")
-    mask[idx.astype(np.int64)] = True
+    mask[idx.astype(np.int64, copy=False)] = True
     return mask
 
 
@@ -286,8 +290,22 @@ def rasterize_polygon(points: Sequence[Sequence[float]], grid_shape: tuple[int, 
     return out
 
 
+MAX_COORD = 1e6  # shape coordinates, in unit-square widths
+
+
 def check_shape(shape: Shape, *, field: str = "shape") -> None:
-    """Reject shapes that have no area or non-finite numbers, naming the offending field."""
+    """Reject shapes that have no area or non-finite numbers, naming the offending field.
+    Coordinates are kept within +-MAX_COORD (the unit square is [0, 1]): past that they
+    would overflow when scaled to the grid."""
+    numbers = (shape.rect if isinstance(shape, Rect) else
+               (*shape.center, shape.radius) if isinstance(shape, Circle) else
+               [v for p in shape.points for v in p] if isinstance(shape, Polygon) else ())
+    if any(abs(v) > MAX_COORD for v in numbers if np.isfinite(v)):
+        name = {Rect: "rect", Circle: "center", Polygon: "points"}[type(shape)]
+        if isinstance(shape, Circle) and abs(shape.radius) > MAX_COORD:
+            name = "radius"
+        raise ValueError(f"{field}.{name}: coordinates must be within -{MAX_COORD:g}.."
+                         f"{MAX_COORD:g} (the unit square is 0..1)")
     if isinstance(shape, Rect):
         x0, y0, x1, y1 = shape.rect
         if not np.all(np.isfinite(shape.rect)):
@@ -559,8 +577,13 @@ def read_file(path: Path, field: str, error: type[ValueError] = ValueError,
         if st.st_size > max_bytes:
             raise error(f"{field}: {shown} is {st.st_size:,} bytes, over the "
                         f"{max_bytes >> 20} MB limit")
-        chunks, total = [], 0
-        while True:  # the size may grow while we read: never take more than the cap
+        # One read of the whole file (no list of chunks joined into a second copy), then
+        # small ones: the size may grow while we read; never take more than the cap.
+        first = os.read(fd, min(st.st_size, max_bytes) + 1)
+        chunks, total = [first], len(first)
+        if total > max_bytes:
+            raise error(f"{field}: {shown} is over the {max_bytes >> 20} MB limit")
+        while first:
             chunk = os.read(fd, min(1 << 20, max_bytes + 1 - total))
             if not chunk:
                 break
@@ -568,7 +591,7 @@ def read_file(path: Path, field: str, error: type[ValueError] = ValueError,
             total += len(chunk)
             if total > max_bytes:
                 raise error(f"{field}: {shown} is over the {max_bytes >> 20} MB limit")
-        return b"".join(chunks)
+        return chunks[0] if len(chunks) == 1 else b"".join(chunks)
     except OSError as e:
         raise error(f"{field}: cannot read {shown}: {e.strerror}") from None
     finally:
