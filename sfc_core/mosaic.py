@@ -293,7 +293,7 @@ def mosaic_mask(mosaic: Mosaic, region_obstacles: Sequence, top, base_dir=None,
         if getattr(top, bad):
             raise ValueError(f"obstacles.{bad}: a mosaic has no single lattice; give them "
                              f"per region, as regions[i].obstacles.{bad}")
-    if top.indices:
+    if len(top.indices):  # a list, or an int64 array lifted from a big file
         mask |= mask_from_indices(n, top.indices, field="obstacles.indices")
     if top.random is not None:
         r = top.random

@@ -84,8 +84,12 @@ class Obstacles(msgspec.Struct, frozen=True, forbid_unknown_fields=True, omit_de
 def mask_from_indices(n: int, indices: Iterable[int], *, field: str = "indices") -> np.ndarray:
     """Length-``n`` mask with the given waypoint indices blocked."""
     try:  # straight into int64: no second list, no object array (a big file has millions)
-        idx = np.fromiter(indices, dtype=np.int64, count=len(indices)) if isinstance(
-            indices, (list, tuple)) else np.asarray(list(indices))
+        if isinstance(indices, np.ndarray):
+            idx = indices.astype(np.int64, copy=False)
+        elif isinstance(indices, (list, tuple)):
+            idx = np.fromiter(indices, dtype=np.int64, count=len(indices))
+        else:
+            idx = np.asarray(list(indices))
     except (OverflowError, TypeError, ValueError):  # a huge int: checked as Python ints
         idx = np.asarray(list(indices))
     mask = np.zeros(n, dtype=bool)

@@ -19,6 +19,7 @@ import json
 import os
 import re
 import tempfile
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -112,7 +113,7 @@ class Scenario:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON types (lists, not tuples); obstacle sources left out when unused."""
-        d = msgspec.json.decode(msgspec.json.encode(self.spec))
+        d = msgspec.json.decode(msgspec.json.encode(self.spec, enc_hook=_as_builtin))
         if d.get("regions") is None:
             d.pop("regions", None)
         return d
@@ -153,19 +154,108 @@ def _msgspec_message(message: str) -> str:
     return f"{where}: {what}"
 
 
-def _decode(data: bytes) -> ScenarioSpec:
+BIG_LIST = 1 << 16  # bytes: an "indices" list this long is read straight into int64
+_INDICES = re.compile(rb'"indices"\s*:\s*\[')
+_LIST_CHARS = b"0123456789,-"
+_SPACE = b" \t\r\n"
+_LEADING_ZERO = (re.compile(rb",0[0-9]"), re.compile(rb"-0[0-9]"))  # "01" is not JSON
+_BIG = 10 ** 18  # numpy saturates past int64: 19 digits or more are msgspec's to judge
+
+
+def _plain_ints(body: bytes) -> np.ndarray | None:
+    """The integers of a JSON list's inside, or None unless it is nothing but plain
+    integers of at most 18 digits (then msgspec reads it and names what is wrong).  Checked
+    with bytes methods, which make one copy at most: a regex for the whole list keeps a
+    backtracking mark per element (40x the text in memory), numpy masks several copies."""
+    if body.translate(None, _LIST_CHARS + _SPACE):
+        return None  # something other than digits, commas, minus signs and spaces
+    if any(b"-" + sp in body for sp in (b" ", b"\t", b"\r", b"\n")):
+        return None  # "- 1" is not JSON
+    c = body.translate(None, _SPACE)
+    if (not c or c[:1] == b"," or c[-1:] in (b",", b"-") or b",," in c or b"--" in c
+            or b"-," in c or c.count(b"-") != c.count(b",-") + (c[:1] == b"-")
+            or (c[:1] == b"0" and c[1:2].isdigit()) or any(r.search(c) for r in _LEADING_ZERO)):
+        return None  # an empty element, a stray minus sign, "01", or a number past int64
+    commas = c.count(b",")
+    del c
     try:
-        data.decode("utf-8")
-    except UnicodeDecodeError as e:
-        raise ScenarioError(f"scenario: not UTF-8 text (bad byte at offset {e.start})") from None
+        with warnings.catch_warnings():  # "1 2": numpy stops early (a warning or an error)
+            warnings.simplefilter("ignore", DeprecationWarning)
+            arr = np.fromstring(body, dtype=np.int64, sep=",")
+    except ValueError:
+        return None
+    if arr.size != commas + 1 or ((arr >= _BIG) | (arr <= -_BIG)).any():
+        return None
+    return arr
+
+
+def _as_builtin(obj: Any) -> Any:
+    """An int64 array lifted from a big file (``_lift_big_lists``) encodes as its list."""
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    raise TypeError(f"cannot encode {type(obj).__name__}")
+
+
+def _lift_big_lists(data: bytes) -> tuple[bytes, dict[int, np.ndarray]]:
+    """Every long ``"indices": [...]`` list of plain integers, parsed into an int64 array
+    and replaced in the text by a two-number marker list, so msgspec never builds millions
+    of Python ints (about 35 bytes each, against 8 in the array).  The marker holds a number
+    no file can mean by chance (a nonce past any index) and the array's key."""
+    out, arrays, pos = [], {}, 0
+    nonce = -(1 << 62) - int.from_bytes(os.urandom(6), "little")
+    for m in _INDICES.finditer(data):
+        if m.start() < pos:
+            continue
+        lo = m.end()
+        hi = data.find(b"]", lo)
+        if hi < 0 or hi - lo < BIG_LIST:
+            continue
+        arr = _plain_ints(data[lo:hi])
+        if arr is None:
+            continue
+        key = len(arrays)
+        arrays[key] = arr
+        out += [data[pos:lo], b"%d,%d" % (nonce, key)]
+        pos = hi
+    if not arrays:
+        return data, {}
+    out.append(data[pos:])
+    return b"".join(out), {("nonce", nonce): None, **arrays}
+
+
+def _put_back(spec: ScenarioSpec, lifted: dict) -> ScenarioSpec:
+    """The lifted arrays in place of their markers (msgspec structs take any value)."""
+    nonce = next(k[1] for k in lifted if isinstance(k, tuple))
+
+    def fix(obs: Obstacles) -> Obstacles:
+        ind = obs.indices
+        if isinstance(ind, list) and len(ind) == 2 and ind[0] == nonce:
+            return msgspec.structs.replace(obs, indices=lifted[ind[1]])
+        return obs
+
+    regions = None if spec.regions is None else [
+        msgspec.structs.replace(r, obstacles=fix(r.obstacles)) for r in spec.regions]
+    return msgspec.structs.replace(spec, obstacles=fix(spec.obstacles), regions=regions)
+
+
+def _decode(data: bytes) -> ScenarioSpec:
     if data.startswith(b"\xef\xbb\xbf"):  # a BOM, as some editors write
         data = data[3:]
+    lifted: dict = {}
+    if len(data) > BIG_LIST:
+        data, lifted = _lift_big_lists(data)
     try:
-        return msgspec.json.decode(data, type=ScenarioSpec)
-    except msgspec.ValidationError as e:
-        raise ScenarioError(_msgspec_message(str(e))) from None
-    except msgspec.DecodeError as e:
+        spec = msgspec.json.decode(data, type=ScenarioSpec)
+    except (msgspec.ValidationError, msgspec.DecodeError) as e:
+        try:  # name a bad byte before anything msgspec says about it
+            data.decode("utf-8")
+        except UnicodeDecodeError as u:
+            raise ScenarioError(
+                f"scenario: not UTF-8 text (bad byte at offset {u.start})") from None
+        if isinstance(e, msgspec.ValidationError):
+            raise ScenarioError(_msgspec_message(str(e))) from None
         raise ScenarioError(f"scenario: not valid JSON ({e})") from None
+    return _put_back(spec, lifted) if lifted else spec
 
 
 def _validated_mosaic(spec: ScenarioSpec, base_dir: Path) -> Scenario:
