@@ -154,6 +154,8 @@ def _msgspec_message(message: str) -> str:
     return f"{where}: {what}"
 
 
+MAX_REGIONS = 4096  # a mosaic's regions (their overlap check is quadratic)
+MAX_MOSAIC_CELLS = 4 << 20  # a mosaic's cells in all; one lattice is at most 1024 x 1024
 BIG_LIST = 1 << 16  # bytes: an "indices" list this long is read straight into int64
 _INDICES = re.compile(rb'"indices"\s*:\s*\[')
 _LIST_CHARS = b"0123456789,-"
@@ -262,6 +264,19 @@ def _validated_mosaic(spec: ScenarioSpec, base_dir: Path) -> Scenario:
     from .mosaic import Region, build_mosaic, mosaic_mask
 
     try:
+        if len(spec.regions) > MAX_REGIONS:
+            raise ValueError(f"regions: {len(spec.regions):,} regions, over the limit of "
+                             f"{MAX_REGIONS:,}")
+        total = 0
+        for i, r in enumerate(spec.regions):  # the size, from the numbers, before building
+            try:
+                check_iteration(r.curve, r.iteration)
+            except ValueError as e:
+                raise ValueError(f"regions[{i}].{e}") from None
+            total += get_curve(r.curve).side(r.iteration) ** 2
+        if total > MAX_MOSAIC_CELLS:
+            raise ValueError(f"regions: {total:,} cells in all, over the limit of "
+                             f"{MAX_MOSAIC_CELLS:,} (4 x 1024 x 1024)")
         regions = [Region(tuple(r.rect), r.iteration, r.curve) for r in spec.regions]
         mosaic = build_mosaic(regions)
         n = mosaic.graph.n

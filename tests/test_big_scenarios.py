@@ -94,3 +94,14 @@ def test_small_files_take_the_ordinary_path() -> None:
     assert BIG_LIST >= 1 << 12
     sc = parse_scenario(b'{"iteration": 3, "obstacles": {"indices": [5, 6]}}')
     assert isinstance(sc.obstacles.indices, list)
+
+
+def test_a_mosaic_too_big_is_refused_from_its_numbers() -> None:
+    regions = [{"rect": [i / 8, j / 8, (i + 1) / 8, (j + 1) / 8], "iteration": 10}
+               for i in range(8) for j in range(8)]  # 64 x 1M cells: never built
+    with pytest.raises(ScenarioError, match=r"^regions: 67,108,864 cells in all, over the "
+                                            r"limit of 4,194,304"):
+        parse_scenario(json.dumps({"regions": regions}))
+    many = [{"rect": [0, 0, 1, 1], "iteration": 1}] * 5000
+    with pytest.raises(ScenarioError, match=r"^regions: 5,000 regions, over the limit"):
+        parse_scenario(json.dumps({"regions": many}))
