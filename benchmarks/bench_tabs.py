@@ -1,0 +1,224 @@
+"""Many tabs on one viewer: how far behind the server each tab's status line falls.
+
+    .venv/bin/python benchmarks/bench_tabs.py [--tabs 10] [--speed 10000] [--seconds 30]
+
+One viewer (the real build_app: controller, view, panel, drawing loop) on an iteration-8
+scenario (65,536 cells); N headless Debian chromium tabs open on it; then one run plays at
+``--speed`` steps/s for at most ``--seconds`` (it stops itself).  Each tab records, with a
+MutationObserver, every change of the "step N / M" in its status line and when it happened;
+the server records when it put each step into its own status line.  Offline:
+
+  - lag: at each 50 ms of the play, for each tab, how long ago the server's status moved on
+    from the step the tab shows (0 when the tab shows the server's current status line);
+    worst and 95th percentile over all tabs;
+  - gap: the server's status step minus the tab's, at the same moments (worst, in steps);
+  - spread: the largest difference between two tabs' steps at one moment (the issue's
+    55,000-step figure);
+  - CPU: the server process's CPU % over the play, chromium's (all its processes), and the
+    whole machine's busy share; RSS of the server and of chromium at the end;
+  - frames the loop drew, and how many it held back for tabs still applying earlier ones.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import psutil
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+from benchmarks.bench_viewer import CHROMIUM, LAUNCH_ARGS, SCENARIO_8, _cpu_busy  # noqa: E402
+
+STEP_RE = re.compile(r"step ([\d,]+) / ([\d,]+)")
+
+# Records every change of the status line's step, with the wall clock (Date.now() and
+# Python's time.time() share the machine's clock).
+OBSERVER_JS = r"""
+() => {
+  window.__sfcSteps = [];
+  const re = /step ([\d,]+) \/ ([\d,]+)/;
+  let last = null;
+  const read = () => {
+    const m = re.exec(document.body.innerText);
+    if (m) {
+      const s = parseInt(m[1].replace(/,/g, ''));
+      if (s !== last) { last = s; window.__sfcSteps.push([Date.now() / 1000, s]); }
+    }
+  };
+  read();
+  new MutationObserver(read).observe(document.body,
+      {subtree: true, childList: true, characterData: true});
+  return last;
+}
+"""
+
+
+def _cpu_s(procs) -> float:
+    total = 0.0
+    for p in procs:
+        try:
+            t = p.cpu_times()
+            total += t.user + t.system
+        except psutil.Error:
+            pass
+    return total
+
+
+def _rss_mb(procs) -> float:
+    total = 0
+    for p in procs:
+        try:
+            total += p.memory_info().rss
+        except psutil.Error:
+            pass
+    return round(total / 2**20, 1)
+
+
+def _chromium(me: psutil.Process) -> list[psutil.Process]:
+    """This benchmark's own chromium (under Playwright's driver), not other users'."""
+    return [q for q in me.children(recursive=True) if "chrom" in q.name().lower()]
+
+
+def lags(server: list[tuple[float, int]], tabs: list[list[tuple[float, int]]],
+         t0: float, t1: float, dt: float = 0.05) -> dict:
+    """Staleness of each tab against the server's status history, on a dt grid."""
+    st = np.array([t for t, _ in server])
+    ss = np.array([s for _, s in server])
+    grid = np.arange(t0, t1, dt)
+    worst, all_lags, gaps, shown_at = 0.0, [], [], []
+    for rec in tabs:
+        if not rec:
+            continue
+        tt = np.array([t for t, _ in rec])
+        ts = np.array([s for _, s in rec])
+        i = np.searchsorted(tt, grid, side="right") - 1
+        shown = np.where(i >= 0, ts[np.maximum(i, 0)], -1)
+        shown_at.append(shown)
+        j = np.searchsorted(st, grid, side="right") - 1
+        server_now = ss[np.maximum(j, 0)]
+        gaps.append(server_now - shown)
+        # when did the server first show a step beyond the tab's?
+        k = np.searchsorted(ss, shown, side="right")  # ss is non-decreasing during play
+        superseded = np.where(k < len(st), st[np.minimum(k, len(st) - 1)], np.inf)
+        lag = np.maximum(0.0, grid - superseded)
+        all_lags.append(lag)
+        worst = max(worst, float(lag.max()))
+    a = np.concatenate(all_lags) if all_lags else np.zeros(1)
+    sh = np.vstack(shown_at) if shown_at else np.zeros((1, 1))
+    return {"worst_lag_s": round(worst, 3), "p95_lag_s": round(float(np.percentile(a, 95)), 3),
+            "mean_lag_s": round(float(a.mean()), 3),
+            "worst_gap_steps": int(np.concatenate(gaps).max()) if gaps else 0,
+            "worst_spread_between_tabs_steps": int((sh.max(0) - sh.min(0)).max())}
+
+
+def bench_tabs(n_tabs: int, speed: float, seconds: float, iteration: int = 8) -> dict:
+    from playwright.sync_api import sync_playwright
+
+    from app.viewer import build_app
+
+    tmp = Path(tempfile.mkdtemp(prefix="sfc-bench-tabs-"))
+    scen = tmp / "scenario.json"
+    scen.write_text(json.dumps(dict(SCENARIO_8, iteration=iteration)))
+    app = build_app("127.0.0.1", 0, scen, tmp / "autosave.json")
+    server_log: list[tuple[float, int]] = []
+    panel = app.panel
+    orig_sync = panel.sync
+
+    def sync(snap, *, force: bool = False) -> None:
+        orig_sync(snap, force=force)
+        m = STEP_RE.search(panel.status.content)
+        if m:
+            s = int(m.group(1).replace(",", ""))
+            if not server_log or server_log[-1][1] != s:
+                server_log.append((time.time(), s))
+
+    panel.sync = sync
+    me = psutil.Process()
+    out: dict = {"tabs": n_tabs, "speed": speed, "iteration": iteration}
+    try:
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=CHROMIUM, headless=True,
+                                        args=LAUNCH_ARGS)
+            try:
+                ctx = browser.new_context(viewport={"width": 1200, "height": 800})
+                pages = [ctx.new_page() for _ in range(n_tabs)]
+                t_open = time.time()
+                for pg in pages:
+                    pg.set_default_timeout(300_000)
+                    pg.goto(app.url)
+                for pg in pages:
+                    pg.wait_for_function(
+                        "() => window.__viserMutable && "
+                        "window.__viserMutable.nodeRefFromName['/cells'] && "
+                        "/step [\\d,]+ \\//.test(document.body.innerText)")
+                    pg.evaluate(OBSERVER_JS)
+                out["open_all_s"] = round(time.time() - t_open, 1)
+                time.sleep(2.0)  # let the tabs settle on the paused scene
+                chrome = _chromium(me)
+                c = app.controller
+                c.set_speed(speed)
+                frames0 = app.frames
+                held0 = getattr(app, "frames_held", 0)
+                cpu_me0, cpu_ch0 = _cpu_s([me]), _cpu_s(chrome)
+                busy0 = _cpu_busy()
+                t0 = time.time()
+                c.play()
+                while time.time() - t0 < seconds:
+                    time.sleep(0.2)
+                    if c.snapshot().mode.value != "running":
+                        break
+                t1 = time.time()
+                c.pause()
+                wall = t1 - t0
+                busy1 = _cpu_busy()
+                out["played_s"] = round(wall, 1)
+                out["final_step"] = int(c.snapshot().clock)
+                out["server_cpu_pct"] = round(100 * (_cpu_s([me]) - cpu_me0) / wall, 1)
+                out["chromium_cpu_pct"] = round(100 * (_cpu_s(chrome) - cpu_ch0) / wall, 1)
+                out["machine_busy_pct"] = round(
+                    100 * (busy1[0] - busy0[0]) / max(busy1[1] - busy0[1], 1), 1)
+                out["server_rss_mb"] = _rss_mb([me])
+                out["chromium_rss_mb"] = _rss_mb(chrome)
+                out["frames"] = app.frames - frames0
+                out["frames_held"] = getattr(app, "frames_held", 0) - held0
+                time.sleep(3.0)  # the tabs catch up after the pause
+                recs = [pg.evaluate("() => window.__sfcSteps") for pg in pages]
+                out.update(lags(server_log, recs, t0, t1))
+                final = app.controller.snapshot().clock
+                out["tabs_at_final_step_after_3s"] = sum(
+                    1 for r in recs if r and r[-1][1] == final)
+                ctx.close()
+            finally:
+                browser.close()
+    finally:
+        app.stop()
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--tabs", type=int, default=10)
+    ap.add_argument("--speed", type=float, default=10_000)
+    ap.add_argument("--seconds", type=float, default=30.0)
+    ap.add_argument("--iteration", type=int, default=8)
+    args = ap.parse_args(argv)
+    from sfc_core.bench import _machine
+
+    load = Path("/proc/loadavg").read_text().split()[:3]
+    result = {"machine": _machine(), "load_average_before": " ".join(load),
+              **bench_tabs(args.tabs, args.speed, args.seconds, args.iteration)}
+    json.dump(result, sys.stdout, indent=1)
+    sys.stdout.write("\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
