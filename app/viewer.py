@@ -8,10 +8,21 @@ The loop thread is the only one that draws.  GUI callbacks (viser's thread pool)
 controller, which serialises them with its lock; the controller's subscriber only records the
 newest Snapshot and wakes the loop.  While the run is playing the loop calls
 ``controller.tick(dt)`` at about 60 Hz and draws each frame inside ``server.atomic()``.
+
+Many tabs: viser's browser client reads its websocket eagerly and queues what it has not yet
+applied, so nothing on the server drops frames for a slow tab (the broadcast buffer only
+coalesces what a tab's sender has not yet taken, and the socket is drained at once).  A tab
+starved of CPU then applies frames seconds old.  So every frame ends with a probe
+(``FrameSync``): a line of JavaScript that the tab runs once it has applied everything before
+it, and that answers with the frame's number.  The loop keeps ticking the run but draws a new
+frame only when every tab has applied all but the last FRAME_DEPTH frames, so the slowest tab
+sets the frame rate and no tab falls more than a couple of frames behind.
 """
 
 from __future__ import annotations
 
+import collections
+import dataclasses
 import errno
 import logging
 import signal
@@ -25,6 +36,9 @@ log = logging.getLogger("sfc_viewer")
 
 FPS = 60.0
 IDLE_WAIT = 0.05  # seconds between polls of the controller when idle (its snapshot is cached)
+FRAME_DEPTH = 2  # frames a tab may have in flight (sent, not yet applied) before we hold back
+STALL_S = 1.0  # a tab that has not applied a frame this long after it was sent stops holding
+# the others back (a hung or throttled tab) until it answers again
 
 
 class PortBusyError(OSError):
@@ -50,6 +64,113 @@ def check_port_free(host: str, port: int) -> None:
             raise
 
 
+def _viser_messages():
+    from viser import _messages
+
+    return _messages
+
+
+_m = _viser_messages()
+
+
+@dataclasses.dataclass
+class SfcFrameAck(_m.Message, include_in_scene_serialization=False):
+    """Tab -> server: this tab has applied every message up to the end of frame ``frame``.
+    (viser decodes incoming messages by class name over all Message subclasses.)"""
+
+    frame: int
+
+
+@dataclasses.dataclass
+class RunJavascriptMessage(_m.RunJavascriptMessage, include_in_scene_serialization=False):
+    """viser's own "run this JavaScript" message (the wire type is the class name), with
+    one slot in the broadcast buffer instead of one per message: a newer probe replaces
+    the older, and a tab that connects later replays only the newest."""
+
+    def redundancy_key(self) -> str:
+        return "sfc-viewer-frame-probe"
+
+
+# The subclass list is cached on first use; make sure it includes SfcFrameAck.
+_m.Message._subclass_from_type_string.cache_clear()
+
+# Runs in the tab's main thread when the tab's queue reaches it (in order, after the frame's
+# scene and GUI messages); sendMessage is viser's own client-to-server path.
+_PROBE_JS = ("const m = window.__viserMutable; "
+             "if (m && m.sendMessage) m.sendMessage({type: 'SfcFrameAck', frame: %d});")
+
+
+class FrameSync:
+    """Which frame each tab has applied, from the probes that end each frame.
+
+    ``mark()`` (inside the frame's ``server.atomic()``) numbers the frame and queues its
+    probe; ``ready()`` says whether every tab is within ``depth`` frames of the newest.  A
+    tab that has never answered (still loading, or a client that runs no JavaScript) and a
+    tab that has not answered within ``stall_s`` of the frame it owes do not hold back."""
+
+    def __init__(self, server, depth: int = FRAME_DEPTH, stall_s: float = STALL_S,
+                 clock=time.monotonic) -> None:
+        self.server = server
+        self.depth = depth
+        self.stall_s = stall_s
+        self.clock = clock
+        self.frame = 0  # the newest frame probed
+        self._sent_at: collections.deque[tuple[int, float]] = collections.deque(maxlen=1024)
+        self._acked: dict[int, int] = {}  # client id -> newest frame it has applied
+        self._lock = threading.Lock()
+        # viser's websocket layer (private; viser 1.1) is the only place that can hand an
+        # unknown incoming message type to us.
+        self._ws = server._websock_server
+        self._ws.register_handler(SfcFrameAck, self._ack)
+
+    def _ack(self, client_id: int, message: SfcFrameAck) -> None:
+        # On viser's event loop: record only.
+        with self._lock:
+            if int(message.frame) > self._acked.get(client_id, -1):
+                self._acked[client_id] = int(message.frame)
+
+    def forget(self, client_id: int) -> None:
+        with self._lock:
+            self._acked.pop(client_id, None)
+
+    def mark(self) -> int:
+        """Number this frame and queue its probe (call inside ``server.atomic()``)."""
+        with self._lock:
+            self.frame += 1
+            frame = self.frame
+            self._sent_at.append((frame, self.clock()))
+        self._ws.queue_message(RunJavascriptMessage(source=_PROBE_JS % frame))
+        return frame
+
+    def acked(self) -> dict[int, int]:
+        with self._lock:
+            return dict(self._acked)
+
+    def behind(self) -> list[int]:
+        """Ids of the connected tabs that hold back the next frame."""
+        live = set(self.server.get_clients())
+        now = self.clock()
+        with self._lock:
+            owed = self.frame - self.depth + 1  # each tab must have applied this frame
+            if owed <= 0:
+                return []
+            sent = dict(self._sent_at)
+            out = []
+            for cid, got in self._acked.items():
+                if cid not in live or got >= owed:
+                    continue
+                # When was the oldest frame it has not applied sent?  Long ago (or so long
+                # that it is no longer listed): hung or throttled, stop waiting for it.
+                t = sent.get(got + 1)
+                if t is None or now - t > self.stall_s:
+                    continue
+                out.append(cid)
+            return out
+
+    def ready(self) -> bool:
+        return not self.behind()
+
+
 class App:
     """The running viewer: unpacks as ``server, controller, view, panel``."""
 
@@ -65,6 +186,8 @@ class App:
         self._drawn_version = None
         self._thread: threading.Thread | None = None
         self.frames = 0
+        self.frames_held = 0  # loop periods that drew nothing because a tab was behind
+        self.sync = FrameSync(server)
         self.frame_seconds: list[float] = []  # server time of recent frames (draw + sync)
         controller.subscribe(self._on_change)
 
@@ -98,6 +221,7 @@ class App:
         with self.server.atomic():
             self.view.draw(snap)
             self.panel.sync(snap)
+            self.sync.mark()
         self.frame_seconds.append(time.perf_counter() - t0)
         del self.frame_seconds[:-600]
         self._drawn_version = (snap.version, self.view.show_truth, self.view.mode_3d,
@@ -129,6 +253,11 @@ class App:
             try:
                 if running:
                     self.controller.tick(dt)
+                    if not self.sync.ready():
+                        # A tab is still applying earlier frames: the run goes on, and
+                        # the next frame drawn carries everything since.
+                        self.frames_held += 1
+                        continue
                 # Always ask the controller (its snapshot is cached per version): the
                 # subscription only wakes the loop early.
                 snap = self.controller.snapshot()
@@ -231,6 +360,7 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
     @server.on_client_disconnect
     def _(client) -> None:
         limits.forget_client(client.client_id)
+        app.sync.forget(client.client_id)
 
     @server.on_client_connect
     def _(client) -> None:

@@ -171,8 +171,23 @@ def bench_tabs(n_tabs: int, speed: float, seconds: float, iteration: int = 8) ->
                 busy0 = _cpu_busy()
                 t0 = time.time()
                 c.play()
+                ws = app.server._websock_server  # benchmark-only peek at viser's internals
+                buf = ws._broadcast_buffer
+                queued, unsent = [0], [0]
                 while time.time() - t0 < seconds:
                     time.sleep(0.2)
+                    # Where a backlog could sit on the server: broadcast messages a tab's
+                    # window generator has not taken yet, and bytes in its socket buffer.
+                    top = buf.message_counter - 1
+                    queued.append(max((top - cur for cur in
+                                       list(buf.generator_cursors.values())), default=0))
+                    sizes = []
+                    for conn in list(ws._live_connections.values()):
+                        try:
+                            sizes.append(conn.transport.get_write_buffer_size())
+                        except Exception:
+                            pass
+                    unsent.append(max(sizes, default=0))
                     if c.snapshot().mode.value != "running":
                         break
                 t1 = time.time()
@@ -188,6 +203,8 @@ def bench_tabs(n_tabs: int, speed: float, seconds: float, iteration: int = 8) ->
                 out["server_rss_mb"] = _rss_mb([me])
                 out["chromium_rss_mb"] = _rss_mb(chrome)
                 out["frames"] = app.frames - frames0
+                out["server_queue_max_messages"] = int(max(queued))
+                out["server_socket_unsent_max_bytes"] = int(max(unsent))
                 out["frames_held"] = getattr(app, "frames_held", 0) - held0
                 time.sleep(3.0)  # the tabs catch up after the pause
                 recs = [pg.evaluate("() => window.__sfcSteps") for pg in pages]
