@@ -117,6 +117,9 @@ class FrameSync:
         self.frame = 0  # the newest frame probed
         self._sent_at: collections.deque[tuple[int, float]] = collections.deque(maxlen=1024)
         self._acked: dict[int, int] = {}  # client id -> newest frame it has applied
+        # seconds from a frame's probe to a tab's answer (the newest, for benchmarks)
+        self.round_trips: collections.deque[float] = collections.deque(maxlen=4096)
+        self.skipped = 0  # times a tab behind was not waited for (hung or throttled)
         self._lock = threading.Lock()
         # viser's websocket layer (private; viser 1.1) is the only place that can hand an
         # unknown incoming message type to us.
@@ -125,9 +128,14 @@ class FrameSync:
 
     def _ack(self, client_id: int, message: SfcFrameAck) -> None:
         # On viser's event loop: record only.
+        now = self.clock()
+        frame = int(message.frame)
         with self._lock:
-            if int(message.frame) > self._acked.get(client_id, -1):
-                self._acked[client_id] = int(message.frame)
+            if frame > self._acked.get(client_id, -1):
+                self._acked[client_id] = frame
+                t = next((t for f, t in reversed(self._sent_at) if f == frame), None)
+                if t is not None:
+                    self.round_trips.append(now - t)
 
     def forget(self, client_id: int) -> None:
         with self._lock:
@@ -163,6 +171,7 @@ class FrameSync:
                 # that it is no longer listed): hung or throttled, stop waiting for it.
                 t = sent.get(got + 1)
                 if t is None or now - t > self.stall_s:
+                    self.skipped += 1
                     continue
                 out.append(cid)
             return out

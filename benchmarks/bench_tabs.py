@@ -82,6 +82,9 @@ def _rss_mb(procs) -> float:
     return round(total / 2**20, 1)
 
 
+RENDERS_JS = "() => window.__viserTestpoints.rendererInfo.render.frame"
+
+
 def _chromium(me: psutil.Process) -> list[psutil.Process]:
     """This benchmark's own chromium (under Playwright's driver), not other users'."""
     return [q for q in me.children(recursive=True) if "chrom" in q.name().lower()]
@@ -166,6 +169,8 @@ def bench_tabs(n_tabs: int, speed: float, seconds: float, iteration: int = 8) ->
                 c = app.controller
                 c.set_speed(speed)
                 frames0 = app.frames
+                rt0, skip0 = len(app.sync.round_trips), app.sync.skipped
+                renders0 = [pg.evaluate(RENDERS_JS) for pg in pages]
                 held0 = getattr(app, "frames_held", 0)
                 cpu_me0, cpu_ch0 = _cpu_s([me]), _cpu_s(chrome)
                 busy0 = _cpu_busy()
@@ -206,6 +211,13 @@ def bench_tabs(n_tabs: int, speed: float, seconds: float, iteration: int = 8) ->
                 out["server_queue_max_messages"] = int(max(queued))
                 out["server_socket_unsent_max_bytes"] = int(max(unsent))
                 out["frames_held"] = getattr(app, "frames_held", 0) - held0
+                renders = [pg.evaluate(RENDERS_JS) - r for pg, r in zip(pages, renders0)]
+                out["tab_renders_per_s"] = [round(r / wall, 1) for r in renders]
+                rts = list(app.sync.round_trips)[rt0:] or [0.0]
+                out["probe_round_trip_s"] = {"p50": round(float(np.median(rts)), 3),
+                                             "p95": round(float(np.percentile(rts, 95)), 3),
+                                             "max": round(float(max(rts)), 3)}
+                out["tabs_not_waited_for"] = app.sync.skipped - skip0
                 time.sleep(3.0)  # the tabs catch up after the pause
                 recs = [pg.evaluate("() => window.__sfcSteps") for pg in pages]
                 out.update(lags(server_log, recs, t0, t1))
