@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from .conftest import Page
+from conftest import Page
 
 SCENARIO = {"name": "many tabs", "curve": "hilbert", "iteration": 6, "start": 0,
             "obstacles": {"random": {"fraction": 0.2, "clustering": 0.5, "seed": 3}}}
