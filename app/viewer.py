@@ -36,8 +36,8 @@ log = logging.getLogger("sfc_viewer")
 
 FPS = 60.0
 IDLE_WAIT = 0.05  # seconds between polls of the controller when idle (its snapshot is cached)
-FRAME_DEPTH = 2  # frames a tab may have in flight (sent, not yet applied) before we hold back
-STALL_S = 1.0  # a tab that has not applied a frame this long after it was sent stops holding
+FRAME_DEPTH = 1  # frames a tab may have in flight (sent, not yet applied) before we hold back
+STALL_S = 2.0  # a tab that has not applied a frame this long after it was sent stops holding
 # the others back (a hung or throttled tab) until it answers again
 
 

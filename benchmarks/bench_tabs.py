@@ -122,7 +122,9 @@ def lags(server: list[tuple[float, int]], tabs: list[list[tuple[float, int]]],
             "worst_spread_between_tabs_steps": int((sh.max(0) - sh.min(0)).max())}
 
 
-def bench_tabs(n_tabs: int, speed: float, seconds: float, iteration: int = 8) -> dict:
+def bench_tabs(n_tabs: int, speed: float, seconds: float, iteration: int = 8,
+               depth: int | None = None, stall_s: float | None = None,
+               hold: bool = True) -> dict:
     from playwright.sync_api import sync_playwright
 
     from app.viewer import build_app
@@ -131,6 +133,12 @@ def bench_tabs(n_tabs: int, speed: float, seconds: float, iteration: int = 8) ->
     scen = tmp / "scenario.json"
     scen.write_text(json.dumps(dict(SCENARIO_8, iteration=iteration)))
     app = build_app("127.0.0.1", 0, scen, tmp / "autosave.json")
+    if depth is not None:
+        app.sync.depth = depth
+    if stall_s is not None:
+        app.sync.stall_s = stall_s
+    if not hold:  # the loop as it was before the frame probes held frames back
+        app.sync.ready = lambda: True
     server_log: list[tuple[float, int]] = []
     panel = app.panel
     orig_sync = panel.sync
@@ -145,7 +153,8 @@ def bench_tabs(n_tabs: int, speed: float, seconds: float, iteration: int = 8) ->
 
     panel.sync = sync
     me = psutil.Process()
-    out: dict = {"tabs": n_tabs, "speed": speed, "iteration": iteration}
+    out: dict = {"tabs": n_tabs, "speed": speed, "iteration": iteration,
+                 "frame_depth": app.sync.depth, "stall_s": app.sync.stall_s, "hold": hold}
     try:
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=CHROMIUM, headless=True,
@@ -208,6 +217,7 @@ def bench_tabs(n_tabs: int, speed: float, seconds: float, iteration: int = 8) ->
                 out["server_rss_mb"] = _rss_mb([me])
                 out["chromium_rss_mb"] = _rss_mb(chrome)
                 out["frames"] = app.frames - frames0
+                out["view"] = {k: v for k, v in app.view.stats().items() if k != "traffic_bytes"}
                 out["server_queue_max_messages"] = int(max(queued))
                 out["server_socket_unsent_max_bytes"] = int(max(unsent))
                 out["frames_held"] = getattr(app, "frames_held", 0) - held0
@@ -238,12 +248,17 @@ def main(argv=None) -> int:
     ap.add_argument("--speed", type=float, default=10_000)
     ap.add_argument("--seconds", type=float, default=30.0)
     ap.add_argument("--iteration", type=int, default=8)
+    ap.add_argument("--depth", type=int, help="frames a tab may have in flight")
+    ap.add_argument("--stall", type=float, help="seconds before a tab is not waited for")
+    ap.add_argument("--no-hold", action="store_true",
+                    help="never hold frames back (the loop before the fix, for comparison)")
     args = ap.parse_args(argv)
     from sfc_core.bench import _machine
 
     load = Path("/proc/loadavg").read_text().split()[:3]
     result = {"machine": _machine(), "load_average_before": " ".join(load),
-              **bench_tabs(args.tabs, args.speed, args.seconds, args.iteration)}
+              **bench_tabs(args.tabs, args.speed, args.seconds, args.iteration, args.depth,
+                            args.stall, not args.no_hold)}
     json.dump(result, sys.stdout, indent=1)
     sys.stdout.write("\n")
     return 0
