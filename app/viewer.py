@@ -15,8 +15,8 @@ coalesces what a tab's sender has not yet taken, and the socket is drained at on
 starved of CPU then applies frames seconds old.  So every frame ends with a probe
 (``FrameSync``): a line of JavaScript that the tab runs once it has applied everything before
 it, and that answers with the frame's number.  The loop keeps ticking the run but draws a new
-frame only when every tab has applied all but the last FRAME_DEPTH frames, so the slowest tab
-sets the frame rate and no tab falls more than a couple of frames behind.
+frame only when no tab would then have more than FRAME_DEPTH frames sent and not yet applied,
+so the slowest tab sets the frame rate and no tab gets a backlog of old frames.
 """
 
 from __future__ import annotations
@@ -129,7 +129,10 @@ class FrameSync:
     def _ack(self, client_id: int, message: SfcFrameAck) -> None:
         # On viser's event loop: record only.
         now = self.clock()
-        frame = int(message.frame)
+        try:
+            frame = int(message.frame)
+        except (TypeError, ValueError, OverflowError):
+            return  # not our page's answer: nothing to record
         with self._lock:
             if frame > self._acked.get(client_id, -1):
                 self._acked[client_id] = frame

@@ -177,3 +177,20 @@ def test_a_closed_tab_is_forgotten(app) -> None:
     frames0 = app.frames
     _play(app, 1.0)
     assert app.frames - frames0 > 20
+
+
+def test_a_malformed_answer_is_ignored(app) -> None:
+    bad = ScriptedTab(app, answers=False)
+    try:
+        _wait(lambda: bad.received)
+        for frame in ("x", None, [1]):
+            bad.ws.send(msgspec.msgpack.encode({"type": "SfcFrameAck", "frame": frame}))
+        time.sleep(0.3)
+        assert app.sync.acked() == {}
+        good = ScriptedTab(app)  # the server still serves, and still hears good answers
+        try:
+            _wait(lambda: len(app.sync.acked()) == 1)
+        finally:
+            good.close()
+    finally:
+        bad.close()
