@@ -16,7 +16,13 @@ the server records when it put each step into its own status line.  Offline:
     55,000-step figure);
   - CPU: the server process's CPU % over the play, chromium's (all its processes), and the
     whole machine's busy share; RSS of the server and of chromium at the end;
-  - frames the loop drew, and how many it held back for tabs still applying earlier ones.
+  - frames the loop drew, how many loop periods it held back for tabs still applying earlier
+    ones, and the probe round trip (a frame sent -> a tab answering it has applied it);
+  - ``--no-hold`` runs the loop as it was before it held frames back, for comparison.
+
+``--render-cost``: one tab only; how many frames a second chromium draws when asked for them
+continuously, at the start of the run, at its end (the whole path drawn), and at the end with
+the path lines hidden: what a tab's frame costs, which bounds its lag.
 """
 
 from __future__ import annotations
@@ -242,6 +248,58 @@ def bench_tabs(n_tabs: int, speed: float, seconds: float, iteration: int = 8,
     return out
 
 
+RATE_JS = """async () => {
+  const m = window.__viserMutable, r = window.__viserTestpoints.rendererInfo.render;
+  const f0 = r.frame, t0 = performance.now();
+  const iv = setInterval(() => m.requestRender(), 50);
+  await new Promise((done) => setTimeout(done, 4000));
+  clearInterval(iv);
+  return (r.frame - f0) / ((performance.now() - t0) / 1000);
+}"""
+
+
+def bench_render_cost(speed: float = 10_000, iteration: int = 8) -> dict:
+    from playwright.sync_api import sync_playwright
+
+    from app.viewer import build_app
+
+    tmp = Path(tempfile.mkdtemp(prefix="sfc-bench-render-"))
+    scen = tmp / "scenario.json"
+    scen.write_text(json.dumps(dict(SCENARIO_8, iteration=iteration)))
+    app = build_app("127.0.0.1", 0, scen, tmp / "autosave.json")
+    out: dict = {"iteration": iteration}
+    try:
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=CHROMIUM, headless=True,
+                                        args=LAUNCH_ARGS)
+            try:
+                pg = browser.new_context(viewport={"width": 1200, "height": 800}).new_page()
+                pg.set_default_timeout(300_000)
+                pg.goto(app.url)
+                pg.wait_for_function("() => window.__viserMutable && "
+                                     "window.__viserMutable.nodeRefFromName['/cells']")
+                time.sleep(2.0)
+                out["frames_per_s_start"] = round(pg.evaluate(RATE_JS), 2)
+                c = app.controller
+                c.set_speed(speed)
+                c.play()
+                deadline = time.time() + 120
+                while c.snapshot().mode.value == "running" and time.time() < deadline:
+                    time.sleep(0.2)
+                time.sleep(3.0)
+                out["path_segments_end"] = app.view.stats()["path_segments"]
+                out["frames_per_s_end"] = round(pg.evaluate(RATE_JS), 2)
+                app.view.path.set_visible(False)
+                app.request_redraw()
+                time.sleep(3.0)
+                out["frames_per_s_end_path_hidden"] = round(pg.evaluate(RATE_JS), 2)
+            finally:
+                browser.close()
+    finally:
+        app.stop()
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--tabs", type=int, default=10)
@@ -252,10 +310,17 @@ def main(argv=None) -> int:
     ap.add_argument("--stall", type=float, help="seconds before a tab is not waited for")
     ap.add_argument("--no-hold", action="store_true",
                     help="never hold frames back (the loop before the fix, for comparison)")
+    ap.add_argument("--render-cost", action="store_true",
+                    help="one tab's frames per second with the path short, long and hidden")
     args = ap.parse_args(argv)
     from sfc_core.bench import _machine
 
     load = Path("/proc/loadavg").read_text().split()[:3]
+    if args.render_cost:
+        json.dump({"machine": _machine(), "load_average_before": " ".join(load),
+                   **bench_render_cost(args.speed, args.iteration)}, sys.stdout, indent=1)
+        sys.stdout.write("\n")
+        return 0
     result = {"machine": _machine(), "load_average_before": " ".join(load),
               **bench_tabs(args.tabs, args.speed, args.seconds, args.iteration, args.depth,
                             args.stall, not args.no_hold)}
