@@ -32,6 +32,8 @@ import threading
 import time
 from pathlib import Path
 
+from viser import _messages as _m  # the frame probes' message types (FrameSync)
+
 log = logging.getLogger("sfc_viewer")
 
 FPS = 60.0
@@ -62,15 +64,6 @@ def check_port_free(host: str, port: int) -> None:
                                     "(another sfc-viewer?); pass --port to choose another"
                                     ) from None
             raise
-
-
-def _viser_messages():
-    from viser import _messages
-
-    return _messages
-
-
-_m = _viser_messages()
 
 
 @dataclasses.dataclass
