@@ -18,13 +18,21 @@ pytestmark = pytest.mark.browser
 
 
 @pytest.fixture
-def slow_planner(monkeypatch):
+def slow_planner(monkeypatch, page):
+    """The planner slowed, and held after its first chunks until the page's Cancel has
+    reached the server (at most 60 s): on a busy machine the clicks can take seconds, and
+    the run must still be going when they arrive."""
     monkeypatch.setattr(controller_mod, "BULK_CHUNK_MIN", 64)
     monkeypatch.setattr(controller_mod, "BULK_CHUNK_MAX", 64)
     real = OnlineEvasionPlanner.advance
+    panel = page.app.panel
+    chunks = [0]
 
     def advance(self, k):
         time.sleep(0.01)  # outside any lock, as the planner itself runs
+        chunks[0] += 1
+        if chunks[0] > 20:
+            panel._cancel.wait(60)  # the event of the run to end in progress
         return real(self, k)
 
     monkeypatch.setattr(OnlineEvasionPlanner, "advance", advance)
