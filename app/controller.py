@@ -299,10 +299,9 @@ class Controller(MosaicControls):
         self._carried_cache: tuple = (None, 0, None)  # (drawn, side, carried layers)
         self.restored_at: float | None = None  # the autosave's time, when it was restored
         self._saved_at: float | None = None
-        self._note_key: tuple = ()
+        self._note_key: tuple = (None, None, None)  # (drawn, layout, overlays) of _note
         self._note = ""
         self._encoded: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-        self._restored_shown = False
         self._static_name = ""  # the static scenario last loaded, for the Scenario dropdown
         self._loads = 0
 
@@ -496,7 +495,7 @@ class Controller(MosaicControls):
                 self._overlays = {}
             return
         carried = self._carried(d, lay.side)
-        ov = overlay_between(carried, self._layers, None)
+        ov = overlay_between(carried, self._layers)
         shown = ov.apply(carried).render(lay)
         derived_start = self._map_start(_layout(*d.lattice), lay, shown, d.start)
         if self._start != derived_start:
@@ -585,13 +584,7 @@ class Controller(MosaicControls):
         """Leave the restored session for the default scenario (undoable, like a load)."""
         before = self._capture()
         self._install(self._default_scenario(), DEFAULT_STATIC)
-        self.restored_at = None
-        self._remember(before, f"load {DEFAULT_STATIC}")
-
-    def dismiss_restored(self) -> None:
-        with self.lock:
-            self.restored_at = None
-            self._version += 1
+        self._remember(before, f"load {DEFAULT_STATIC}")  # which drops the restored offer
 
     def _set_run(self, run: _Run) -> None:
         """Run A becomes ``run`` at t = 0 (the layout, layers and start are already the
@@ -805,7 +798,7 @@ class Controller(MosaicControls):
 
     def _lattice_note(self) -> str:
         key = (self._drawn, self._layout, self._overlays)
-        if len(self._note_key) != 3 or any(a is not b for a, b in zip(key, self._note_key)):
+        if any(a is not b for a, b in zip(key, self._note_key)):
             state = self._capture()
             carried = None if not state.derived else self._carried(self._drawn, self._layout.side)
             self._note_key, self._note = key, carry_note(state, carried)
@@ -1060,9 +1053,7 @@ class Controller(MosaicControls):
         new_layout = _layout(curve, k)
         self._pause_if_running()
         before = self._capture()
-        if self._drawn is None:  # not reached: a mosaic changes neither; kept for safety
-            self._drawn = DrawnMap(old.curve, old.iteration, self._layers, self._start)
-        # The drawn map is never rewritten: the new lattice shows a view derived from it.
+        # On a lattice there is always a drawn map (a mosaic changes neither).  The drawn map is never rewritten: the new lattice shows a view derived from it.
         layers, start = self._view_on(self._drawn, self._overlays, new_layout)
         self._layout, self._layers, self._start = new_layout, layers, start
         self._edited = True
@@ -1361,8 +1352,7 @@ class Controller(MosaicControls):
                 before = self._capture()
                 self._apply_state(state)
                 self._warnings = tuple(sc.warnings)
-                self.restored_at = None
-                self._remember(before, label)
+                self._remember(before, label)  # which drops the restored-session offer
                 self._static_name, self._loads = static_name, self._loads + 1
                 return note
         finally:

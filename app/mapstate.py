@@ -19,7 +19,6 @@ autosave exactly: shapes as shapes and the hand layer as zlib-compressed bytes.
 from __future__ import annotations
 
 import base64
-import dataclasses
 import zlib
 from dataclasses import dataclass, field
 from typing import Any, Callable
@@ -69,10 +68,10 @@ class Overlay:
         return out.with_cells(self.off, False) if self.off.size else out
 
 
-def overlay_between(carried: MapLayers, shown: MapLayers, start: int | None) -> Overlay:
-    """The overlay that turns the carried map into the one shown."""
+def overlay_between(carried: MapLayers, shown: MapLayers) -> Overlay:
+    """The overlay of cells that turns the carried map into the one shown."""
     base, now = carried.grid().ravel(), shown.grid().ravel()
-    return Overlay(np.flatnonzero(now & ~base), np.flatnonzero(base & ~now), start)
+    return Overlay(np.flatnonzero(now & ~base), np.flatnonzero(base & ~now))
 
 
 @dataclass(frozen=True, eq=False)
@@ -310,7 +309,3 @@ def decode_state(d: dict, layout_of: Callable[[str, int], Any],
     state = MapState(layout, layers0, start0, meta["name"], meta["description"], drawn,
                      overlays, meta["edited"], meta["origin"])
     return derive(state)
-
-
-def replace(state: MapState, **kw) -> MapState:
-    return dataclasses.replace(state, **kw)
