@@ -237,8 +237,7 @@ class Snapshot:
     redo_label: str | None = None
     restored_at: float | None = None  # the autosave's time, while its session is untouched
     autosave_error: str | None = None  # the last autosave write failed: why
-    static_name: str = ""  # the static scenario last loaded ("" after an upload or autosave)
-    loads: int = 0  # increases on every load (static, upload)
+    static_name: str = ""  # the static scenario the map was loaded from ("" for an upload)
 
 
 # --------------------------------------------------------------------------- refine
@@ -294,7 +293,9 @@ class Controller(MosaicControls):
         self._drawn: DrawnMap | None = None
         self._overlays: dict = {}
         self._edited = False
-        self._origin: str | None = None  # the static scenario the map came from
+        # The static scenario the map came from (None: an upload or a file), restored with
+        # the map by Undo; with ``_edited`` it tells the Scenario dropdown what is shown.
+        self._origin: str | None = None
         self._history = History()
         self._carried_cache: tuple = (None, 0, None)  # (drawn, side, carried layers)
         self.restored_at: float | None = None  # the autosave's time, when it was restored
@@ -302,8 +303,6 @@ class Controller(MosaicControls):
         self._note_key: tuple = (None, None, None)  # (drawn, layout, overlays) of _note
         self._note = ""
         self._encoded: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-        self._static_name = ""  # the static scenario last loaded, for the Scenario dropdown
-        self._loads = 0
 
         if autosave and autosave_path is None:
             autosave_path = default_autosave_path()
@@ -322,7 +321,6 @@ class Controller(MosaicControls):
                                     MAX_MAP_BYTES if path.suffix.lower() == ".map"
                                     else MAX_SCENARIO_BYTES)
                 sc = self._parse_file(path.name, content, path.parent, "scenario", trusted=True)
-                origin = path.stem
         elif self.autosave_path is not None:
             data = read_autosave(self.autosave_path)
             if data is not None:
@@ -338,7 +336,6 @@ class Controller(MosaicControls):
         if sc is None:
             sc = self._default_scenario()
             origin = DEFAULT_STATIC
-            self._static_name = DEFAULT_STATIC
         try:
             self._install(sc, origin)
             if session is not None:
@@ -354,7 +351,6 @@ class Controller(MosaicControls):
             self.startup_warnings.append(msg)
             self._history = History()
             self._install(self._default_scenario(), DEFAULT_STATIC)
-            self._static_name = DEFAULT_STATIC
             from_autosave = False
         if from_autosave:
             self.restored_at = self._saved_at if self._saved_at is not None else time.time()
@@ -780,8 +776,7 @@ class Controller(MosaicControls):
             compare=self._compare_snapshot(),
             clock=self._t,
             clock_total=self._clock_total(),
-            static_name=self._static_name,
-            loads=self._loads,
+            static_name=self._origin or "",
             **self._mosaic_fields(layout),
             **self._handover_fields(run),
             edited=self._edited,
@@ -1317,7 +1312,7 @@ class Controller(MosaicControls):
         except ScenarioError as e:
             raise UserError(f"load {name}: {e}") from None
         state = self._state_from(sc, name)
-        return self._install_loaded(state, sc, f"load {name}", name, f"{name}.json", b"")
+        return self._install_loaded(state, sc, f"load {name}", f"{name}.json", b"")
 
     @guarded("upload")
     def load_upload(self, filename: str, content: bytes) -> str:
@@ -1340,10 +1335,10 @@ class Controller(MosaicControls):
                               curve=curve)
         state = self._state_from(sc, None)
         name = Path(filename).name
-        return self._install_loaded(state, sc, f"upload {name}", "", name, content)
+        return self._install_loaded(state, sc, f"upload {name}", name, content)
 
-    def _install_loaded(self, state: MapState, sc: Scenario, label: str, static_name: str,
-                        shown: str, content: bytes) -> str:
+    def _install_loaded(self, state: MapState, sc: Scenario, label: str, shown: str,
+                        content: bytes) -> str:
         """The lock's part of a load: the state (computed without it) becomes the map."""
         note = self._import_note(shown, content, sc, state)  # without the lock: it parses
         before_version = self._version
@@ -1353,7 +1348,6 @@ class Controller(MosaicControls):
                 self._apply_state(state)
                 self._warnings = tuple(sc.warnings)
                 self._remember(before, label)  # which drops the restored-session offer
-                self._static_name, self._loads = static_name, self._loads + 1
                 return note
         finally:
             if self._version != before_version:

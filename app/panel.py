@@ -105,8 +105,6 @@ class Panel(GuardedCallbacks):
         self._refine_key = None  # (curve, iteration) the max-iteration default was set for
         self._refine_map = None  # the map the Refine table was computed for (map_key)
         self._start_key = None  # the start the Start x / y boxes were last set to
-        self._loaded = None  # (loads, map_key) of the map as it was loaded
-        self._pristine = False  # the map shown is the static scenario loaded, unedited
         self._walled = None  # map_key of random clutter that walled the start in
         self._refining = threading.Lock()  # one Refine at a time, whichever tab
         self._sensing_curve = None  # curve the Eq. (1) text was written for
@@ -921,20 +919,15 @@ class Panel(GuardedCallbacks):
                                      f"{snap.description or '(no description)'}")
 
     def _sync_static(self, snap) -> None:
-        """The Scenario dropdown: the scenario loaded while the map is still it as it was
-        loaded (strategy and run aside); CURRENT_MAP after an edit or an upload."""
-        loads = getattr(snap, "loads", 0)
+        """The Scenario dropdown: the static scenario the map was loaded from, while it is
+        unedited (``snap.edited``, which Undo restores with the map); CURRENT_MAP after an
+        edit or an upload."""
         name = getattr(snap, "static_name", "")
-        if self._loaded is None or self._loaded[0] != loads:
-            self._loaded = (loads, self.map_key(snap)[:-2] + self.map_key(snap)[-1:])
-            self._pristine = bool(name) and name in self._static_names
-        elif self._pristine:  # once edited, it stays so until the next load
-            key = self.map_key(snap)
-            self._pristine = key[:-2] + key[-1:] == self._loaded[1]
-        options = self._static_names if self._pristine else (CURRENT_MAP, *self._static_names)
+        pristine = bool(name) and name in self._static_names and not snap.edited
+        options = self._static_names if pristine else (CURRENT_MAP, *self._static_names)
         if tuple(self.static.options) != options:
             self.static.options = options
-        self.static.value = name if self._pristine else CURRENT_MAP
+        self.static.value = name if pristine else CURRENT_MAP
 
     def _status_text(self, snap) -> str:
         mode = _mode(snap)
