@@ -87,7 +87,7 @@ from sfc_core.curves import CURVES, check_iteration, get_curve
 from sfc_core.metrics import compute_metrics
 from sfc_core.layers import MapLayers, block_mean
 from sfc_core.mosaic import Region, mosaic_shapes
-from sfc_core.obstacles import (MAX_MAP_BYTES, MAX_SCENARIO_BYTES, parse_movingai, random_mask,
+from sfc_core.obstacles import (MAX_MAP_BYTES, MAX_SCENARIO_BYTES, movingai_size, random_mask,
                                  read_file)
 from sfc_core.planner import EventKind
 from sfc_core.sensing import half_diagonal, min_iteration, paper_iteration
@@ -1361,7 +1361,7 @@ class Controller(MosaicControls):
         start moved from 0 (blocked) to 97 (5, 12)"; for a scenario file, its warnings."""
         if Path(name).suffix.lower() != ".map":
             return f"{name}: " + "; ".join(sc.warnings) if sc.warnings else ""
-        h, w = parse_movingai(content.decode("utf-8-sig")).shape
+        h, w = movingai_size(content.decode("utf-8-sig"))  # the loader parsed the rows
         side = state.layout.side
         parts = []
         if (w, h) != (side, side):

@@ -869,10 +869,12 @@ class Panel(GuardedCallbacks):
             self.start_x.value = sx
             self.start_y.value = sy
         self._sync_static(snap)
-        if self._walled is not None and self.map_key(snap) != self._walled:
+        key = self.map_key(snap) if self._walled is not None or self._refine_map is not None \
+            else None  # packs every cell: only when an offer or a table depends on it
+        if self._walled is not None and key != self._walled:
             self._walled = None  # the walled-in clutter is gone: no more offer
             self.btn_next_seed.visible = False
-        if self._refine_map is not None and self.map_key(snap) != self._refine_map:
+        if self._refine_map is not None and key != self._refine_map:
             self._refine_map = None  # another scenario or map: the table no longer applies
             self.refine_md.content = ""
         notice = self.view.notice

@@ -460,14 +460,9 @@ MOVINGAI_BLOCKED = "@OTW"
 MOVINGAI_FREE = ".GS"
 
 
-def parse_movingai(text: str) -> np.ndarray:
-    """``(H, W)`` bool array (True = blocked) of a MovingAI ``.map``; row 0 is the file's top.
-
-    The header is ``type``, ``height H``, ``width W`` lines, then ``map`` and H rows of W
-    characters.  ``@ O T W`` are blocked, ``. G S`` free; errors name the 1-based row and
-    column (row 1 = the first map row in the file) and the file line.
-    """
-    lines = text.splitlines()
+def _movingai_header(lines: Sequence[str]) -> tuple[int, int, int]:
+    """(height, width, the 'map' line's number) of a MovingAI header; ValueError as
+    ``parse_movingai`` words it."""
     header: dict[str, str] = {}
     for lineno, line in enumerate(lines, 1):
         words = line.split()
@@ -496,6 +491,31 @@ def parse_movingai(text: str) -> np.ndarray:
     if height * width > MAX_MAP_CELLS:  # refused from the header, before any allocation
         raise ValueError(f"header: {width} x {height} cells is over the limit of "
                          f"{MAX_MAP_CELLS:,} (4096 x 4096)")
+    return height, width, lineno
+
+
+def movingai_size(text: str) -> tuple[int, int]:
+    """(height, width) of a ``.map`` from its header alone, without reading its rows."""
+    head = text[:1 << 16]
+    lines = head.splitlines()
+    if len(head) < len(text):
+        lines = lines[:-1]  # the last line of the prefix may be cut short
+    try:
+        height, width, _ = _movingai_header(lines)
+    except ValueError:  # a header longer than the prefix: read it all
+        height, width, _ = _movingai_header(text.splitlines())
+    return height, width
+
+
+def parse_movingai(text: str) -> np.ndarray:
+    """``(H, W)`` bool array (True = blocked) of a MovingAI ``.map``; row 0 is the file's top.
+
+    The header is ``type``, ``height H``, ``width W`` lines, then ``map`` and H rows of W
+    characters.  ``@ O T W`` are blocked, ``. G S`` free; errors name the 1-based row and
+    column (row 1 = the first map row in the file) and the file line.
+    """
+    lines = text.splitlines()
+    height, width, lineno = _movingai_header(lines)
 
     body = [line.rstrip() for line in lines[lineno:]]
     while body and not body[-1]:
@@ -678,6 +698,7 @@ def build_mask(
 __all__ = [
     "Circle", "Obstacles", "Polygon", "RandomSpec", "Rect", "Shape",
     "MAX_MAP_BYTES", "MAX_SCENARIO_BYTES", "build_mask", "build_mask_report", "read_file", "check_shape", "grid_to_mask", "mask_from_cells",
-    "mask_from_indices", "parse_movingai", "place_map", "random_mask", "rasterize_circle",
+    "mask_from_indices", "movingai_size", "parse_movingai", "place_map", "random_mask",
+    "rasterize_circle",
     "rasterize_polygon", "rasterize_rect", "rasterize_shape", "read_movingai", "shape_mask",
 ]
