@@ -198,12 +198,13 @@ def _as_builtin(obj: Any) -> Any:
     raise TypeError(f"cannot encode {type(obj).__name__}")
 
 
-def _lift_big_lists(data: bytes) -> tuple[bytes, dict[int, np.ndarray]]:
+def _lift_big_lists(data: bytes) -> tuple[bytes, int, list[np.ndarray]]:
     """Every long ``"indices": [...]`` list of plain integers, parsed into an int64 array
     and replaced in the text by a two-number marker list, so msgspec never builds millions
     of Python ints (about 35 bytes each, against 8 in the array).  The marker holds a number
-    no file can mean by chance (a nonce past any index) and the array's key."""
-    out, arrays, pos = [], {}, 0
+    no file can mean by chance (a nonce past any index) and the array's place in the list
+    returned with the nonce."""
+    out, arrays, pos = [], [], 0
     nonce = -(1 << 62) - int.from_bytes(os.urandom(6), "little")
     for m in _INDICES.finditer(data):
         if m.start() < pos:
@@ -215,24 +216,22 @@ def _lift_big_lists(data: bytes) -> tuple[bytes, dict[int, np.ndarray]]:
         arr = _plain_ints(data[lo:hi])
         if arr is None:
             continue
-        key = len(arrays)
-        arrays[key] = arr
-        out += [data[pos:lo], b"%d,%d" % (nonce, key)]
+        out += [data[pos:lo], b"%d,%d" % (nonce, len(arrays))]
+        arrays.append(arr)
         pos = hi
     if not arrays:
-        return data, {}
+        return data, nonce, []
     out.append(data[pos:])
-    return b"".join(out), {("nonce", nonce): None, **arrays}
+    return b"".join(out), nonce, arrays
 
 
-def _put_back(spec: ScenarioSpec, lifted: dict) -> ScenarioSpec:
+def _put_back(spec: ScenarioSpec, nonce: int, arrays: list[np.ndarray]) -> ScenarioSpec:
     """The lifted arrays in place of their markers (msgspec structs take any value)."""
-    nonce = next(k[1] for k in lifted if isinstance(k, tuple))
 
     def fix(obs: Obstacles) -> Obstacles:
         ind = obs.indices
         if isinstance(ind, list) and len(ind) == 2 and ind[0] == nonce:
-            return msgspec.structs.replace(obs, indices=lifted[ind[1]])
+            return msgspec.structs.replace(obs, indices=arrays[ind[1]])
         return obs
 
     regions = None if spec.regions is None else [
@@ -243,9 +242,9 @@ def _put_back(spec: ScenarioSpec, lifted: dict) -> ScenarioSpec:
 def _decode(data: bytes) -> ScenarioSpec:
     if data.startswith(b"\xef\xbb\xbf"):  # a BOM, as some editors write
         data = data[3:]
-    lifted: dict = {}
+    nonce, lifted = 0, []
     if len(data) > BIG_LIST:
-        data, lifted = _lift_big_lists(data)
+        data, nonce, lifted = _lift_big_lists(data)
     try:
         spec = msgspec.json.decode(data, type=ScenarioSpec)
     except (msgspec.ValidationError, msgspec.DecodeError) as e:
@@ -257,7 +256,7 @@ def _decode(data: bytes) -> ScenarioSpec:
         if isinstance(e, msgspec.ValidationError):
             raise ScenarioError(_msgspec_message(str(e))) from None
         raise ScenarioError(f"scenario: not valid JSON ({e})") from None
-    return _put_back(spec, lifted) if lifted else spec
+    return _put_back(spec, nonce, lifted) if lifted else spec
 
 
 def _validated_mosaic(spec: ScenarioSpec, base_dir: Path) -> Scenario:
