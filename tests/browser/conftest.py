@@ -84,6 +84,13 @@ class Page:
         while time.time() < deadline and not self.client_camera_ready():
             time.sleep(0.1)
 
+    def load_example1(self, tab: str = "Run") -> None:
+        """Example 1 on the server, at t = 0, with ``tab`` open and a few frames drawn."""
+        self.app.controller.load_static("example1")
+        self.wait_server(lambda s: s.iteration == 3 and s.t == 0, what="Example 1 loaded")
+        self.page.get_by_role("tab", name=tab).click()
+        self.wait_frames(3)
+
     def frame(self) -> int:
         return int(self.page.evaluate("() => window.__viserTestpoints.rendererInfo.render.frame"))
 

@@ -10,14 +10,6 @@ import pytest
 pytestmark = pytest.mark.browser
 
 
-def _fresh(page) -> None:
-    c = page.app.controller
-    c.load_static("example1")
-    page.wait_server(lambda s: s.iteration == 3 and s.t == 0, what="Example 1 loaded")
-    page.page.get_by_role("tab", name="Edit").click()
-    page.wait_frames(3)
-
-
 def _choose(page, label: str, option: str) -> None:
     """Pick an option of a viser dropdown (a Mantine Select) by its label."""
     page.page.get_by_label(label, exact=True).first.click()
@@ -48,7 +40,7 @@ def _cell_colours(page) -> np.ndarray:
 
 
 def test_switching_curve_and_back_restores_the_pixels_and_undo_takes_a_click_back(page):
-    _fresh(page)
+    page.load_example1("Edit")
     x, y = 4, 4
     v = page.app.view._order[y, x]
     px, py = page.cell_xy(x, y)

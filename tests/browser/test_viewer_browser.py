@@ -20,11 +20,7 @@ pytestmark = pytest.mark.browser
 
 
 def _load_example1(page) -> None:
-    c = page.app.controller
-    c.load_static("example1")
-    page.wait_server(lambda s: s.iteration == 3 and s.t == 0, what="Example 1 loaded")
-    page.page.get_by_role("tab", name="Run").click()
-    page.wait_frames(3)
+    page.load_example1("Run")
 
 
 def _path_pixels(img: np.ndarray) -> int:
