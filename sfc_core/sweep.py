@@ -251,7 +251,9 @@ def _stop(pool: ProcessPoolExecutor, *, terminate: bool) -> None:
     for p in procs:
         if p.is_alive():
             p.terminate()
-    pool.shutdown(wait=not terminate, cancel_futures=True)
+    # Waiting is quick once they are killed, and it must be done: the pool's manager thread
+    # reaps the workers too, and a join racing it can return with the worker unreaped.
+    pool.shutdown(wait=True, cancel_futures=True)
     for p in procs:
         p.join(timeout=5)
 
