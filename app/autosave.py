@@ -19,7 +19,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from sfc_core.obstacles import read_file
+from sfc_core.map import read_file
 from sfc_core.scenario import atomic_write
 
 log = logging.getLogger(__name__)

@@ -33,7 +33,7 @@ def _fail(message: str, code: int = 2) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from sfc_core.runner import run_scenario
+    from sfc_core.run import run_scenario
     from sfc_core.scenario import ScenarioError, load_scenario, with_overrides
 
     try:
@@ -54,7 +54,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from sfc_core.bench import run_bench
+    from sfc_core.experiments.bench import run_bench
 
     try:
         iterations = [int(v) for v in args.iterations.split(",")]
@@ -76,9 +76,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from app.outputs import OutputError
-    from app.sweep_cli import parse_ints, parse_names, parse_range, run_cli
+    from app.sweep_cli import parse_ints, parse_range, run_cli
+    from sfc_core.experiments.sweep import parse_names
     from sfc_core.strategies import STRATEGIES
-    from sfc_core.sweep import MAX_WORKERS, SweepSpec
+    from sfc_core.experiments.sweep import MAX_WORKERS, SweepSpec
 
     try:
         spec = SweepSpec(
@@ -106,7 +107,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 def _cmd_figure(args: argparse.Namespace) -> int:
     from app.figures import _check_output, draw_run
     from app.outputs import OutputError
-    from sfc_core.runner import run_scenario
+    from sfc_core.run import run_scenario
     from sfc_core.scenario import ScenarioError, load_scenario
 
     try:
@@ -136,7 +137,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _cmd_refine(args: argparse.Namespace) -> int:
-    from sfc_core.refine import refine
+    from sfc_core.experiments.refine import refine
     from sfc_core.scenario import ScenarioError, load_scenario
 
     try:

@@ -4,7 +4,7 @@ Everything the browser tabs do goes through ``Controller``; it never imports vis
 view asks for a ``Snapshot`` (everything it draws, at the timeline cursor t) and is told
 after each change (``subscribe``).
 
-The map is a ``sfc_core.layers.MapLayers``: the scenario's shapes rasterised at the
+The map is a ``sfc_core.map.MapLayers``: the scenario's shapes rasterised at the
 current iteration, and a hand layer of cells over them.  Clicks, rectangles, random clutter
 and everything a file gives as indices, cells or a map go to the hand layer as *cells*, not
 waypoint indices, so switching curves keeps the same map, and changing the iteration carries
@@ -48,10 +48,11 @@ may take another strategy and/or crossing (unified against handover, side by sid
 choice that stops fitting (B's own curve on a mosaic, B's own crossing on a plain grid)
 turns compare off.
 
-Tight spaces and the sensing radius (Sec. IV).  ``refine`` runs ``sfc_core.refine.refine``
-on the current map and moves to the iteration where the sealed area first reached its
-minimum; ``suggest_iteration`` answers Eq. (1) (``sfc_core.sensing``) for a region side L and
-a sensing radius s on the current curve, and ``use_suggested_iteration`` switches to it.
+Tight spaces and the sensing radius (Sec. IV).  ``refine`` runs
+``sfc_core.experiments.refine.refine`` on the current map and moves to the iteration where
+the sealed area first reached its minimum; ``suggest_iteration`` answers Eq. (1)
+(``sfc_core.sensing``) for a region side L and a sensing radius s on the current curve, and
+``use_suggested_iteration`` switches to it.
 
 Mosaics (project issue 5, ``app.regions``).  A scenario with regions (``Scenario.mosaic``)
 runs on the same timeline, each (maybe coarser) cell a block of the finest lattice, the map
@@ -84,14 +85,15 @@ import msgspec
 import numpy as np
 
 from sfc_core.curves import CURVES, check_iteration, get_curve
+from sfc_core.layout import Layout, lattice_layout, mosaic_layout, nearest_iteration
+from sfc_core.map import (MAX_MAP_BYTES, MAX_SCENARIO_BYTES, MapLayers, block_mean, movingai_size,
+                          random_mask, read_file)
 from sfc_core.metrics import compute_metrics
-from sfc_core.layers import MapLayers, block_mean
 from sfc_core.mosaic import Region, mosaic_shapes
-from sfc_core.obstacles import (MAX_MAP_BYTES, MAX_SCENARIO_BYTES, movingai_size, random_mask,
-                                 read_file)
 from sfc_core.planner import EventKind
 from sfc_core.sensing import half_diagonal, min_iteration, paper_iteration
-from sfc_core.refine import refine as refine_table
+from sfc_core.experiments.refine import refine as refine_table
+from sfc_core.run import run_document
 from sfc_core.scenario import (
     Scenario, ScenarioError, load_scenario, parse_scenario, scenario_from_movingai,
 )
@@ -104,10 +106,7 @@ from .mapstate import (AUTOSAVE_FORMAT, AUTOSAVE_HISTORY_BYTES, DrawnMap, Entry,
 from .inputs import UserError, coord, guarded, integer, number, positive_number, public
 from .regions import (CROSSINGS, MAX_MOSAIC_SIDE, MosaicControls, check_mosaic_size,
                       region_iteration_cap)
-from .timeline import (  # noqa: F401  (_layout is also the tests')
-    DEFAULT_STRATEGY, LOG_LINES, _Layout, _layout, _nearest_iteration, _Run, _RunView,
-    mosaic_layout,
-)
+from .timeline import DEFAULT_STRATEGY, LOG_LINES, _Run, _RunView
 
 log = logging.getLogger(__name__)
 
@@ -405,7 +404,7 @@ class Controller(MosaicControls):
             layers = self._mosaic_layers(layout, sc.blocked_mask(), mosaic_shapes(sc))
             return MapState(layout, layers, int(sc.start), sc.name, sc.description, None,
                             {}, False, origin)
-        layout = _layout(sc.curve, sc.iteration)
+        layout = lattice_layout(sc.curve, sc.iteration)
         full = np.zeros(layout.side * layout.side, dtype=bool)
         full[layout.flat] = sc.blocked_mask()
         layers = MapLayers.from_blocked(sc.obstacles.shapes,
@@ -452,7 +451,7 @@ class Controller(MosaicControls):
         self._carried_cache = (drawn, side, layers)
         return layers
 
-    def _view_on(self, drawn: DrawnMap, overlays: dict, layout: _Layout) -> tuple[MapLayers, int]:
+    def _view_on(self, drawn: DrawnMap, overlays: dict, layout: Layout) -> tuple[MapLayers, int]:
         """The layers and start shown on ``layout``: the drawn map there, else the drawn map
         carried over by area, with the overlay of the user's edits on that lattice."""
         key = (layout.curve, layout.iteration)
@@ -463,7 +462,7 @@ class Controller(MosaicControls):
         if ov is not None:
             layers = ov.apply(layers)
         mask = layers.render(layout)
-        start = self._map_start(_layout(*drawn.lattice), layout, mask, drawn.start)
+        start = self._map_start(lattice_layout(*drawn.lattice), layout, mask, drawn.start)
         if ov is not None and ov.start is not None and not mask[ov.start]:
             start = ov.start
         return layers, start
@@ -493,7 +492,7 @@ class Controller(MosaicControls):
         carried = self._carried(d, lay.side)
         ov = overlay_between(carried, self._layers)
         shown = ov.apply(carried).render(lay)
-        derived_start = self._map_start(_layout(*d.lattice), lay, shown, d.start)
+        derived_start = self._map_start(lattice_layout(*d.lattice), lay, shown, d.start)
         if self._start != derived_start:
             ov = dataclasses.replace(ov, start=self._start)
         overlays = {k: v for k, v in self._overlays.items() if k != key}
@@ -607,9 +606,9 @@ class Controller(MosaicControls):
         crossing = crossing_spec or self._crossing
         if curve == a.curve:
             return curve, strategy, a.iteration, crossing
-        return curve, strategy, _nearest_iteration(curve, a.side), crossing
+        return curve, strategy, nearest_iteration(curve, a.side), crossing
 
-    def _fit_compare(self, layout: _Layout) -> None:
+    def _fit_compare(self, layout: Layout) -> None:
         """Compare off when B's choice does not fit the new layout: a curve of its own on a
         mosaic (its regions keep theirs), a crossing of its own on a plain grid."""
         spec = self._compare_spec
@@ -623,7 +622,7 @@ class Controller(MosaicControls):
         if self._layout.is_mosaic:
             return _Run(self._layout, self._layers.render(self._layout, self._start),
                         self._start, strategy, crossing)
-        a, b = self._layout, _layout(curve, k)
+        a, b = self._layout, lattice_layout(curve, k)
         layers = self._layers if b.side == a.side else self._layers.carried(b.side)
         start = self._map_start(a, b, layers.render(b), self._start, keep_zero=False)
         return _Run(b, layers.render(b, start), start, strategy)
@@ -1011,7 +1010,7 @@ class Controller(MosaicControls):
 
     @public("random")
     def set_random(self, fraction: float, clustering: float, seed: int) -> None:
-        """Replace every obstacle by seeded random clutter (sfc_core.obstacles.random_mask):
+        """Replace every obstacle by seeded random clutter (sfc_core.map.random_mask):
         round(fraction * n) cells, never the start; while paused, cells the agent has
         visited stay free."""
         f = number(fraction, "random: fraction")
@@ -1045,7 +1044,7 @@ class Controller(MosaicControls):
         old = self._layout
         if (old.curve, old.iteration) == (curve, k):
             return
-        new_layout = _layout(curve, k)
+        new_layout = lattice_layout(curve, k)
         self._pause_if_running()
         before = self._capture()
         # On a lattice there is always a drawn map (a mosaic changes neither).  The drawn map is never rewritten: the new lattice shows a view derived from it.
@@ -1057,7 +1056,7 @@ class Controller(MosaicControls):
         label = (f"curve {curve}" if curve != old.curve else f"iteration {k}")
         self._remember(before, label)
 
-    def _map_start(self, old: _Layout, new: _Layout, mask: np.ndarray, s: int | None = None,
+    def _map_start(self, old: Layout, new: Layout, mask: np.ndarray, s: int | None = None,
                    keep_zero: bool = True) -> int:
         """Waypoint 0 stays waypoint 0 (the paper's agent starts where the curve does) when
         ``keep_zero``; any other start keeps its place: the lowest free waypoint on its
@@ -1086,7 +1085,7 @@ class Controller(MosaicControls):
     # -- tight spaces and the sensing radius (Sec. IV) --------------------------------------
     @guarded("refine")
     def refine(self, max_iteration: int) -> list[dict]:
-        """``sfc_core.refine.refine`` on the current map (its scenario JSON, the current
+        """``sfc_core.experiments.refine`` on the current map (its scenario JSON, the current
         strategy), from the current iteration up to ``max_iteration``; then the viewer moves
         to the iteration where the sealed area first reached its minimum (``set_iteration``,
         so hand cells carry over by area).  On a mosaic it is ``refine_mosaic``, which raises
@@ -1203,7 +1202,7 @@ class Controller(MosaicControls):
         self._no_mosaic('curve')
         if not isinstance(name, str) or name not in CURVES:
             raise UserError(f"curve: {name!r} is not one of {', '.join(CURVES)}")
-        self._relayout(name, _nearest_iteration(name, self._layout.side))
+        self._relayout(name, nearest_iteration(name, self._layout.side))
 
     @public("strategy")
     def set_strategy(self, name: str) -> None:
@@ -1484,11 +1483,11 @@ class Controller(MosaicControls):
             self._saved_at = float(at)
         return sc, obj
 
-    def _layout_of(self, curve: str, k: int) -> _Layout:
+    def _layout_of(self, curve: str, k: int) -> Layout:
         if curve not in CURVES:
             raise ValueError(f"unknown curve {curve!r}")
         check_iteration(curve, k)
-        return _layout(curve, k)
+        return lattice_layout(curve, k)
 
     def _decode(self, d: Any) -> MapState:
         if not isinstance(d, dict):
@@ -1563,45 +1562,18 @@ class Controller(MosaicControls):
             path = run.path_at(total)  # a prefix of an append-only buffer: stable
             w = run.walk_to(total)
             metrics = self._metrics(total, w.visits, w.detected, run.mask_at(total))
-            head = {
-                "scenario": self._scenario_dict(lists=False),
-                "curve": run.layout.curve,
-                "iteration": run.layout.iteration,
-                "side": run.layout.side,
-                "start": run.start,
-                "strategy": run.strategy,
-                **({"crossing": run.crossing} if run.layout.is_mosaic else {}),
-                "cursor": min(self._t, total),
-                "finished": run.finished,
-            }
-            cells = run.layout.cells
-            handover = self._handover_json(run)
-            init = run.init_mask
-            edits = list(run.edits)
-        det = kinds == _DETECT
-        self._with_lists(head["scenario"])
-        doc = {
-            **head,
-            "path": path.tolist(),
-            "cells_of_path": cells[path].tolist(),
-            "first_visits": np.concatenate([[head["start"]], cell[kinds == _VISIT]]).tolist(),
-            "detected": cell[det].tolist(),
-            "detected_from": source[det].tolist(),
-            "events": {
-                "kinds": [k.name.lower() for k in EventKind],
-                "kind": kinds.tolist(),
-                "cell": cell.tolist(),
-                "source": source.tolist(),
-                "target": target.tolist(),
-            },
-            "initial_blocked": np.flatnonzero(init).tolist(),
-            "edits": [
-                {"t": e.t, "blocked": e.idx[e.vals].tolist(), "freed": e.idx[~e.vals].tolist()}
-                for e in edits
-            ],
-            "metrics": metrics,
-        }
-        doc.update(handover)
+            scenario = self._scenario_dict(lists=False)
+            layout = run.layout
+            head = dict(curve=layout.curve, iteration=layout.iteration, side=layout.side,
+                        start=run.start, strategy=run.strategy, finished=run.finished,
+                        crossing=run.crossing if layout.is_mosaic else None,
+                        handovers=run.handovers if run.crossing == "handover" else None,
+                        sweep_from=run.sweep_from, initial_blocked=run.init_mask,
+                        edits=[(e.t, e.idx, e.vals) for e in run.edits])
+            cursor = min(self._t, total)
+        doc = {"scenario": self._with_lists(scenario), "cursor": cursor,
+               **run_document(events=(kinds, cell, source, target), path=path,
+                              cells=layout.cells, metrics=metrics, **head)}
         if compare is not None:
             doc["compare"] = compare
         return msgspec.json.encode(doc)

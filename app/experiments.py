@@ -1,9 +1,10 @@
 """A small paired sweep run in the background for the viewer's Experiments tab.
 
-``ExperimentRunner`` runs ``sfc_core.sweep.run_sweep`` in process (``workers=1``) on a daemon
-thread, keeps the rows as they arrive, and answers ``status()``, ``rows()``, ``csv_bytes()``
-and ``series(metric)`` from any thread.  ``cancel()`` stops between maps and keeps the rows
-already done.  A crash inside the thread becomes ``status().error``; nothing escapes it.
+``ExperimentRunner`` runs ``sfc_core.experiments.sweep.run_sweep`` in process
+(``workers=1``) on a daemon thread, keeps the rows as they arrive, and answers ``status()``,
+``rows()``, ``csv_bytes()`` and ``series(metric)`` from any thread.  ``cancel()`` stops
+between maps and keeps the rows already done.  A crash inside the thread becomes
+``status().error``; nothing escapes it.
 No viser here: the panel (``experiments_panel``) draws what this module reports.
 """
 
@@ -21,7 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sfc_core.sweep import COLUMNS, METRICS, SweepSpec, run_sweep, tasks
+from sfc_core.experiments.sweep import COLUMNS, METRICS, SweepSpec, run_sweep, tasks
+from sfc_core.experiments.sweep import parse_names as sweep_parse_names
 
 log = logging.getLogger("sfc_viewer")
 
@@ -86,19 +88,8 @@ def blocked_range(start: float, stop: float, step: float) -> tuple[float, ...]:
 
 
 def parse_names(text: str, field: str, known) -> tuple[str, ...]:
-    """``"hilbert, boustrophedon"`` -> names, each checked against ``known``; no duplicates."""
-    names: list[str] = []
-    for v in str(text).split(","):
-        v = v.strip()
-        if not v:
-            continue
-        if v not in known:
-            raise ExperimentError(f"{field}: {v!r} is not one of {', '.join(known)}")
-        if v not in names:
-            names.append(v)
-    if not names:
-        raise ExperimentError(f"{field}: choose at least one")
-    return tuple(names)
+    """``sfc_core.experiments.sweep.parse_names``, refused as an ExperimentError."""
+    return sweep_parse_names(text, field, known, ExperimentError)
 
 
 def series_label(row: dict, multi_iteration: bool, multi_clustering: bool) -> str:
@@ -250,7 +241,7 @@ class ExperimentRunner:
             return [dict(r) for r in self._rows]
 
     def csv_bytes(self) -> bytes:
-        """The rows so far as the CLI writes them (``sfc_core.sweep.COLUMNS``)."""
+        """The rows so far as the CLI writes them (``sfc_core.experiments.sweep.COLUMNS``)."""
         rows = self.rows()
         buf = io.StringIO(newline="")
         writer = csv.DictWriter(buf, fieldnames=COLUMNS, extrasaction="ignore",

@@ -24,7 +24,7 @@ import numpy as np
 
 from sfc_core.curves import CURVES
 from sfc_core.strategies import STRATEGIES
-from sfc_core.sweep import SweepSpec
+from sfc_core.experiments.sweep import SweepSpec
 
 from .callbacks import GuardedCallbacks
 from .experiments import (MAX_RUNS, PLOT_METRICS, ExperimentError, ExperimentRunner,

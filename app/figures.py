@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from app.outputs import check_output, write_atomic
-from sfc_core.runner import RunResult
+from sfc_core.run import RunResult
 
 FORMATS = (".svg", ".png", ".pdf")
 

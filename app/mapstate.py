@@ -2,7 +2,7 @@
 from it, and every map edit can be undone.
 
 ``DrawnMap`` is the map at the resolution where it was drawn (loaded, cleared, randomised):
-its curve and iteration, its layers (``sfc_core.layers.MapLayers``) and its start.  Switching
+its curve and iteration, its layers (``sfc_core.map.MapLayers``) and its start.  Switching
 to another curve or iteration never rewrites it: the lattice shown is *derived*, the drawn
 layers carried over by area (``MapLayers.carried``), and the user's own edits on that lattice
 are an ``Overlay`` of cells forced blocked or free (and maybe a start of its own) over what is
@@ -26,8 +26,7 @@ from typing import Any, Callable
 import msgspec
 import numpy as np
 
-from sfc_core.layers import MapLayers
-from sfc_core.obstacles import Shape
+from sfc_core.map import MapLayers, Shape
 
 HISTORY_DEPTH = 100  # undo steps kept (the issue asks for at least 50)
 HISTORY_BYTES = 512 << 20  # ... unless they would hold more than this (huge mosaics)
@@ -79,7 +78,7 @@ class MapState:
     """Everything a map edit changes.  ``drawn`` is None on a mosaic, whose layers are then
     their own source of truth (curve and iteration cannot change there)."""
 
-    layout: Any  # app.timeline._Layout
+    layout: Any  # sfc_core.layout.Layout
     layers: MapLayers
     start: int
     name: str

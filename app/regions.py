@@ -1,7 +1,7 @@
 """The controller's mosaic part (project issue 5): regions with their own iterations, the
 paper's non-uniform coverage, as a mixin of ``app.controller.Controller``.
 
-A mosaic's layout (``app.timeline.mosaic_layout``) is its finest lattice, each (maybe
+A mosaic's layout (``sfc_core.layout.mosaic_layout``) is its finest lattice, each (maybe
 coarser) cell a block of it.  Its map is ``MapLayers`` on that lattice with one value per
 block: the shapes rasterised at each cell's own resolution (``Mosaic.shape_mask``; a
 region's own shapes stay clipped to that region), and hand cells over them.
@@ -23,12 +23,12 @@ import msgspec
 import numpy as np
 
 from sfc_core.curves import check_iteration, curve_cells, get_curve
-from sfc_core.layers import MapLayers
+from sfc_core.layout import Layout, mosaic_layout
+from sfc_core.map import MapLayers, random_mask
 from sfc_core.mosaic import Region, build_mosaic, rect_within, rects_overlap
-from sfc_core.obstacles import random_mask
 
 from .inputs import UserError, integer, public
-from .timeline import _Layout, _Run, mosaic_layout
+from .timeline import _Run
 
 CROSSINGS = ("unified", "handover")  # a mosaic's crossing between regions
 # The viewer draws a mosaic on its finest lattice (a texture, and per-cell grids of it), so
@@ -73,7 +73,7 @@ class MosaicControls:
                             "iteration (use the Regions controls)")
 
     @staticmethod
-    def _mosaic_layers(layout: _Layout, mask: np.ndarray, shapes: tuple = ()) -> MapLayers:
+    def _mosaic_layers(layout: Layout, mask: np.ndarray, shapes: tuple = ()) -> MapLayers:
         """Layers on the finest lattice rendering to ``mask``: the shapes rasterised at
         each cell's own resolution, and by hand whatever else is blocked, one value over
         each cell's block (``MapLayers.on_blocks``)."""
@@ -82,7 +82,7 @@ class MosaicControls:
         return MapLayers(tuple(shapes), shape_wp[layout.order], hand[layout.order])
 
     @staticmethod
-    def _mosaic_fields(layout: _Layout) -> dict:
+    def _mosaic_fields(layout: Layout) -> dict:
         if not layout.is_mosaic:
             return {}
         m = layout.mosaic

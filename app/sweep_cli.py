@@ -16,8 +16,8 @@ import time
 from pathlib import Path
 
 from app.outputs import OutputError, check_output, describe, write_atomic
-from sfc_core.sweep import (COLUMNS, MAX_VALUES, SweepSpec, check_scheduler, run_sweep,
-                            summarise)
+from sfc_core.experiments.sweep import (COLUMNS, MAX_VALUES, SweepSpec, check_scheduler,
+                                        run_sweep, summarise)
 
 
 def parse_range(text: str, option: str) -> tuple[float, ...]:
@@ -53,14 +53,6 @@ def parse_ints(text: str, option: str) -> tuple[int, ...]:
         if not (math.isfinite(v) and v == int(v)):
             raise ValueError(f"{option}: {v:g} is not a whole number")
     return tuple(int(v) for v in values)
-
-
-def parse_names(text: str, option: str, known) -> tuple[str, ...]:
-    names = tuple(v.strip() for v in text.split(",") if v.strip())
-    for n in names:
-        if n not in known:
-            raise ValueError(f"{option}: {n!r} is not one of {', '.join(known)}")
-    return names
 
 
 @contextlib.contextmanager

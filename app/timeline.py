@@ -12,16 +12,13 @@ import copy
 import functools
 import itertools
 import logging
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from sfc_core.curves import curve_cells, get_curve
-from sfc_core.grid import CellGraph, index_grid
+from sfc_core.layout import Layout
 from sfc_core.metrics import block_length_turns, count_turns, path_length, sealed_area
 from sfc_core.planner import EventKind, OnlineEvasionPlanner
-from sfc_core.runner import graph_for
 
 log = logging.getLogger(__name__)
 
@@ -32,82 +29,6 @@ _METRIC_BLOCK = 4096  # path points per cached (length, turns) prefix block
 _CHUNK = 1 << 16  # planner events per advance() call
 
 _MOVE, _VISIT, _DETECT, _FINISH = (int(k) for k in EventKind)
-
-
-# --------------------------------------------------------------------------- layout
-
-
-@dataclass(frozen=True, eq=False)
-class _Layout:
-    curve: str
-    iteration: int
-    side: int
-    cells: np.ndarray  # (n, 2) read-only
-    graph: CellGraph
-    order: np.ndarray  # (side, side) [y, x] -> waypoint
-    flat: np.ndarray  # (n,) y * side + x of each waypoint
-    src: np.ndarray  # (2E,) CSR row of each nbr_idx entry
-    # A mosaic (sfc_core.mosaic.Mosaic) of regions with their own iterations: ``side`` is
-    # the finest lattice, ``cells`` each waypoint's lower-left corner on it, ``block`` each
-    # waypoint's side in finest cells, and ``order`` maps every finest cell to the waypoint
-    # whose (maybe coarser) cell covers it, so a texture of the finest lattice shows each
-    # coarse cell as a block.  ``flat`` is the lower-left finest cell of each waypoint.
-    mosaic: object = None
-    block: np.ndarray | None = None  # (n,) int, 1 on a lattice
-
-    @property
-    def n(self) -> int:
-        return len(self.cells)
-
-    @property
-    def is_mosaic(self) -> bool:
-        return self.mosaic is not None
-
-    def block_flat(self, v: int) -> np.ndarray:
-        """y * side + x of every finest cell that waypoint v's cell covers."""
-        x, y = (int(c) for c in self.cells[v])
-        k = 1 if self.block is None else int(self.block[v])
-        ys, xs = np.mgrid[y:y + k, x:x + k]
-        return (ys * self.side + xs).ravel().astype(np.int64)
-
-
-def mosaic_layout(mosaic) -> _Layout:
-    """The layout of a mosaic on its finest lattice (see ``_Layout``)."""
-    g = mosaic.graph
-    side = mosaic.side
-    cells = np.asarray(g.cells, np.int32)
-    block, order = mosaic.block, mosaic.order
-    flat = (cells[:, 1].astype(np.int64) * side + cells[:, 0]).astype(np.int64)
-    src = np.repeat(np.arange(len(cells), dtype=np.int32), np.diff(g.nbr_ptr))
-    for a in (flat, src):
-        a.setflags(write=False)
-    curve = mosaic.regions[0].curve
-    iteration = max(0, int(round(math.log2(side)))) if side > 0 else 0
-    return _Layout(curve, iteration, side, cells, g, order, flat, src, mosaic, block)
-
-
-@functools.lru_cache(maxsize=8)
-def _layout(curve: str, iteration: int) -> _Layout:
-    cells = curve_cells(curve, iteration)
-    graph = graph_for(curve, iteration)
-    order = index_grid(cells)
-    side = order.shape[0]
-    flat = (cells[:, 1].astype(np.int64) * side + cells[:, 0]).astype(np.int64)
-    src = np.repeat(np.arange(len(cells), dtype=np.int32), np.diff(graph.nbr_ptr))
-    for a in (order, flat, src):
-        a.setflags(write=False)
-    return _Layout(curve, iteration, side, cells, graph, order, flat, src)
-
-
-def _nearest_iteration(name: str, side: int) -> int:
-    """The iteration of curve ``name`` whose grid side is nearest ``side`` (by ratio; ties
-    to the finer one)."""
-    curve = get_curve(name)
-    ks = range(curve.min_iteration, curve.max_iteration + 1)
-    return min(ks, key=lambda j: (abs(math.log(curve.side(j) / side)), -curve.side(j)))
-
-
-# --------------------------------------------------------------------------- map layers
 
 
 # --------------------------------------------------------------------------- the timeline
@@ -145,7 +66,7 @@ def _line(kind: int, cell: int, src: int, tgt: int, front: list[int],
 class _Walker:
     """V (visit counts), O and A(V, G) - O after the first ``t`` events of a log."""
 
-    def __init__(self, layout: _Layout, min_rule: bool = True) -> None:
+    def __init__(self, layout: Layout, min_rule: bool = True) -> None:
         self.layout = layout
         # Whether p = min(A(V, G) - O) over this log's G (the paper's rule, unified): then a
         # line names the next target before the planner has chosen it.
@@ -252,7 +173,7 @@ _stamps = itertools.count(1)
 class _Run:
     """One run: the live planner, its event log as a timeline, and the edits along it."""
 
-    def __init__(self, layout: _Layout, blocked: np.ndarray, start: int,
+    def __init__(self, layout: Layout, blocked: np.ndarray, start: int,
                  strategy: str = DEFAULT_STRATEGY, crossing: str = "unified") -> None:
         self.layout = layout
         self.start = int(start)

@@ -313,15 +313,15 @@ def main(argv=None) -> int:
     ap.add_argument("--render-cost", action="store_true",
                     help="one tab's frames per second with the path short, long and hidden")
     args = ap.parse_args(argv)
-    from sfc_core.bench import _machine
+    from sfc_core.experiments.bench import machine
 
     load = Path("/proc/loadavg").read_text().split()[:3]
     if args.render_cost:
-        json.dump({"machine": _machine(), "load_average_before": " ".join(load),
+        json.dump({"machine": machine(), "load_average_before": " ".join(load),
                    **bench_render_cost(args.speed, args.iteration)}, sys.stdout, indent=1)
         sys.stdout.write("\n")
         return 0
-    result = {"machine": _machine(), "load_average_before": " ".join(load),
+    result = {"machine": machine(), "load_average_before": " ".join(load),
               **bench_tabs(args.tabs, args.speed, args.seconds, args.iteration, args.depth,
                             args.stall, not args.no_hold)}
     json.dump(result, sys.stdout, indent=1)

@@ -386,7 +386,7 @@ def bench_run_to_end(repeat: int = 3, browser=None) -> dict:
     from app.viewer import build_app
     from sfc_core.metrics import compute_metrics
     from sfc_core.planner import plan
-    from sfc_core.runner import graph_for
+    from sfc_core.grid import graph_for
 
     tmp = Path(tempfile.mkdtemp(prefix="sfc-bench-"))
     scen = tmp / "it10.json"
@@ -595,9 +595,9 @@ def main(argv=None) -> int:
     if args.startup:
         json.dump(bench_startup_repeated(args.startup), sys.stdout, indent=1)
     elif args.run_to_end:
-        from sfc_core.bench import _machine
+        from sfc_core.experiments.bench import machine
 
-        result = {"machine": _machine()}
+        result = {"machine": machine()}
         if not args.no_browser and Path(CHROMIUM).exists():
             from playwright.sync_api import sync_playwright
 

@@ -56,11 +56,6 @@ class CellGraph:
     def n(self) -> int:
         return len(self.nbr_ptr) - 1
 
-    @property
-    def cell_areas(self) -> np.ndarray:
-        """Each cell's share of the unit square."""
-        return np.full(self.n, 1.0 / self.n) if self.areas is None else self.areas
-
     def neighbours(self, v: int) -> np.ndarray:
         return self.nbr_idx[self.nbr_ptr[v] : self.nbr_ptr[v + 1]]
 

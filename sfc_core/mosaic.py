@@ -7,6 +7,11 @@ visiting order.  Waypoints are numbered region by region, each region following 
 curve.  Two cells, of any sizes, are neighbours when their squares share an edge segment of
 positive length (corners alone do not count), so G is a general graph rather than a lattice;
 the planner, the metrics and the oracle work on it unchanged.
+
+It stays here, beside ``layout.py``, rather than in ``map/``: a mosaic is the geometry of G
+(which cells there are and which touch), what ``layout.mosaic_layout`` places on a lattice;
+the map is what blocks those cells.  Its obstacle helpers (``mosaic_mask``,
+``mosaic_shapes``) only hand each region's sources to ``map``.
 """
 
 from __future__ import annotations
@@ -20,7 +25,7 @@ import numpy as np
 
 from .curves import check_iteration, curve_cells, get_curve
 from .grid import CellGraph
-from .obstacles import (Circle, Polygon, Rect, build_mask_report, check_shape,
+from .map import (Circle, Polygon, Rect, build_mask_report, check_shape,
                         mask_from_indices, random_mask)
 from .grid import graph_for
 
@@ -141,7 +146,7 @@ class Mosaic:
         resolution.  An item is a shape in the unit square, or a (shape, clip) pair whose
         shape applies only to cells with their centre inside the clip rectangle (a region's
         own shapes, kept to that region when the mosaic is split or merged later)."""
-        from .obstacles import rasterize_shape
+        from .map import rasterize_shape
 
         out = np.zeros(self.graph.n, dtype=bool)
         centres = self.graph.centres
@@ -153,7 +158,7 @@ class Mosaic:
                 shape, clip = item if isinstance(item, tuple) else (item, None)
                 if clip is not None and not rects_overlap(clip, region.rect):
                     continue
-                grid = rasterize_shape(_to_local(shape, region.rect), (side, side))
+                grid = rasterize_shape(to_local(shape, region.rect), (side, side))
                 hit = grid[cells[:, 1], cells[:, 0]]
                 if clip is not None:
                     cx, cy = centres[a:b, 0], centres[a:b, 1]
@@ -248,7 +253,7 @@ def _rects_touch(a, b) -> bool:
 # --------------------------------------------------------------------------- obstacles
 
 
-def _to_local(shape, rect):
+def to_local(shape, rect):
     """A unit-square shape in the coordinates of a region (the region -> the unit square)."""
     x0, y0, x1, _ = rect
     size = x1 - x0
@@ -282,7 +287,7 @@ def mosaic_mask(mosaic: Mosaic, region_obstacles: Sequence, top, base_dir=None,
             check_shape(s, field=f"regions[{i}].obstacles.shapes[{j}]")
         a, b = mosaic.offsets[i], mosaic.offsets[i + 1]
         local_start = start - a if a <= start < b else -1
-        shapes = [_to_local(s, region.rect) for s in [*obs.shapes, *top.shapes]]
+        shapes = [to_local(s, region.rect) for s in [*obs.shapes, *top.shapes]]
         spec = msgspec.structs.replace(obs, shapes=shapes)
         local, found = build_mask_report(region.curve, region.iteration, spec, base_dir,
                                          start=max(local_start, 0),

@@ -29,7 +29,7 @@ import msgspec
 import numpy as np
 
 from .curves import check_iteration, curve_cells, get_curve
-from .obstacles import Obstacles, build_mask_report, parse_movingai, place_map, read_file
+from .map import Obstacles, build_mask_report, parse_movingai, place_map, read_file
 
 __all__ = [
     "Scenario", "ScenarioError", "ScenarioSpec", "load_scenario", "parse_scenario",

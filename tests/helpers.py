@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sfc_core.runner import graph_for  # noqa: F401  (re-exported for the tests)
+from sfc_core.grid import graph_for  # noqa: F401  (re-exported for the tests)
 
 
 def mask(n: int, indices) -> np.ndarray:

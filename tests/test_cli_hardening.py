@@ -109,7 +109,7 @@ def test_iteration_of_extreme_sizes_answers(capsys, curve, side, radius):
 
 
 def _sweep_csv(path: Path) -> Path:
-    from sfc_core.sweep import COLUMNS, SweepSpec, run_sweep
+    from sfc_core.experiments.sweep import COLUMNS, SweepSpec, run_sweep
 
     rows = run_sweep(SweepSpec(curves=("hilbert",), strategies=("paper",), iterations=(2,),
                                blocked=(0.0, 0.2), runs=2), workers=1)
@@ -209,7 +209,7 @@ def test_sweep_options_past_their_limits_are_refused_naming_the_option(tmp_path,
 
 
 def test_sweep_output_is_checked_before_the_first_run(tmp_path, capsys, monkeypatch):
-    import sfc_core.sweep as sweep
+    import sfc_core.experiments.sweep as sweep
 
     def no_run(*a, **k):
         raise AssertionError("a run started before -o was checked")
@@ -273,7 +273,7 @@ def test_sweep_workers_stop_at_once_when_the_sweep_stops(monkeypatch):
     workers are forked, so they run this module's slow run_task)."""
     import multiprocessing
 
-    import sfc_core.sweep as sweep
+    import sfc_core.experiments.sweep as sweep
 
     monkeypatch.setattr(sweep, "run_task", _slow_task)
     spec = sweep.SweepSpec(curves=("hilbert",), strategies=("paper",), iterations=(2,),
@@ -286,7 +286,7 @@ def test_sweep_workers_stop_at_once_when_the_sweep_stops(monkeypatch):
 
 
 def test_sweep_starts_no_more_workers_than_maps(monkeypatch):
-    import sfc_core.sweep as sweep
+    import sfc_core.experiments.sweep as sweep
 
     started = []
     real = sweep.ProcessPoolExecutor

@@ -11,12 +11,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from app.controller import Controller, Mode, UserError, _layout
+from app.controller import Controller, Mode, UserError
+from sfc_core.layout import lattice_layout as _layout
 from sfc_core.grid import index_grid
-from sfc_core.layers import MapLayers
+from sfc_core.map import MapLayers
 from sfc_core.metrics import compute_metrics
 from sfc_core.planner import OnlineEvasionPlanner, plan
-from sfc_core.runner import graph_for
+from sfc_core.grid import graph_for
 
 EXAMPLE1 = [22, 23, 24, 25, 49, 50, 55, 56, 59, 60, 61, 62, 63]
 EXAMPLE1_EVENTS = {"paper": 66, "ba-star": 79}  # moves 56 and 69

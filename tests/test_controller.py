@@ -12,13 +12,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from app.controller import Controller, Mode, Snapshot, UserError, _layout
+from app.controller import Controller, Mode, Snapshot, UserError
 from sfc_core.curves import curve_cells
 from sfc_core.grid import index_grid
 from sfc_core.metrics import compute_metrics
-from sfc_core.obstacles import build_mask, random_mask
+from sfc_core.map import build_mask, random_mask
 from sfc_core.planner import OnlineEvasionPlanner, plan
-from sfc_core.runner import graph_for
+from sfc_core.grid import graph_for
 from sfc_core.scenario import load_scenario, parse_scenario
 
 STATIC = Path(__file__).resolve().parent.parent / "static_scenarios"

@@ -15,7 +15,7 @@ import pytest
 import app.experiments as experiments
 from app.experiments import (ExperimentError, ExperimentRunner, blocked_range, parse_names,
                              total_runs)
-from sfc_core.sweep import COLUMNS, SweepSpec, run_sweep, tasks
+from sfc_core.experiments.sweep import COLUMNS, SweepSpec, run_sweep, tasks
 
 SPEC = SweepSpec(curves=("hilbert", "boustrophedon"), strategies=("paper", "nearest"),
                  iterations=(3,), blocked=(0.0, 0.1, 0.3), clusterings=(0.0,), runs=2, seed=5)

@@ -13,9 +13,9 @@ import pytest
 pytest.importorskip("matplotlib")
 
 from app.figures import draw_run, plot_sweep  # noqa: E402
-from sfc_core.runner import run_scenario  # noqa: E402
+from sfc_core.run import run_scenario  # noqa: E402
 from sfc_core.scenario import load_scenario  # noqa: E402
-from sfc_core.sweep import SweepSpec  # noqa: E402
+from sfc_core.experiments.sweep import SweepSpec  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 STATIC = sorted((ROOT / "static_scenarios").glob("*.json"))
@@ -65,7 +65,7 @@ def test_figure_cli_with_strategy_and_numbers(tmp_path):
 def test_plot_of_a_sweep(tmp_path):
     import csv
 
-    from sfc_core.sweep import COLUMNS, run_sweep
+    from sfc_core.experiments.sweep import COLUMNS, run_sweep
 
     rows = run_sweep(SweepSpec(curves=("hilbert", "boustrophedon"), strategies=("paper",),
                                iterations=(3,), blocked=(0.0, 0.1, 0.2), runs=3, seed=2),

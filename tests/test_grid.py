@@ -7,7 +7,7 @@ import pytest
 
 from helpers import graph_for
 from sfc_core.curves import CURVES
-from sfc_core.obstacles import random_mask
+from sfc_core.map import random_mask
 
 
 @pytest.mark.parametrize("curve", sorted(CURVES))

@@ -87,7 +87,7 @@ def test_bad_regions_are_named(regions, message):
 import json  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-from sfc_core.runner import run_scenario  # noqa: E402
+from sfc_core.run import run_scenario  # noqa: E402
 from sfc_core.scenario import ScenarioError, load_scenario, parse_scenario  # noqa: E402
 
 STATIC = Path(__file__).resolve().parent.parent / "static_scenarios"

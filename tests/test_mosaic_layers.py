@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 
 from app.controller import Controller, UserError
-from sfc_core.layers import MapLayers, block_mean
+from sfc_core.map import MapLayers, block_mean
 from sfc_core.mosaic import Region, build_mosaic
-from sfc_core.obstacles import Rect
-from sfc_core.refine import refine
+from sfc_core.map import Rect
+from sfc_core.experiments.refine import refine
 from sfc_core.scenario import load_scenario, parse_scenario
 
 STATIC = Path(__file__).resolve().parent.parent / "static_scenarios"
@@ -98,7 +98,7 @@ def test_refine_on_a_mosaic_raises_only_the_sealed_regions(ctl: Controller) -> N
     doc = tight_mosaic((2, 2, 2, 2))
     load(ctl, doc)
     rows = ctl.refine(5)
-    # the table is sfc_core.refine.refine_mosaic's on the same scenario
+    # the table is sfc_core.experiments.refine.refine_mosaic's on the same scenario
     ref = refine(parse_scenario(msgspec.json.encode(doc)), 5)
     assert rows == [r.as_dict() for r in ref]
     assert rows[0]["iteration"] == [2, 2, 2, 2] and rows[0]["sealed_area"] == pytest.approx(9 / 64)
@@ -148,7 +148,7 @@ def test_rectangle_paint_sets_a_coarse_cell_by_area(ctl: Controller) -> None:
 
 
 def test_block_mean_on_a_mosaic_layout() -> None:
-    from app.timeline import mosaic_layout
+    from sfc_core.layout import mosaic_layout
 
     lay = mosaic_layout(load_scenario(STATIC / "nonuniform_mosaic.json").mosaic)
     grid = np.zeros((lay.side, lay.side))

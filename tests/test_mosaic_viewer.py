@@ -164,7 +164,7 @@ def test_view_draws_region_borders_and_blocks(tmp_path) -> None:
 
 
 def test_mosaic_layout_matches_build_mosaic() -> None:
-    from app.timeline import mosaic_layout
+    from sfc_core.layout import mosaic_layout
 
     m = build_mosaic([Region((0, 0, 0.5, 0.5), 2), Region((0, 0.5, 0.5, 1), 1),
                       Region((0.5, 0.5, 1, 1), 3), Region((0.5, 0, 1, 0.5), 1)])

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from sfc_core.curves import curve_cells
 from sfc_core.grid import index_grid, lattice_graph
-from sfc_core.obstacles import (
+from sfc_core.map import (
     Circle,
     Obstacles,
     Polygon,
@@ -517,7 +517,7 @@ def test_polygon_matches_brute_force_on_any_vertices(corners) -> None:
     if abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))) < 1e-9:
         return  # zero area: refused by check_shape
     got = rasterize_polygon(pts, (7, 7))
-    from sfc_core.obstacles import _snap
+    from sfc_core.map.raster import _snap
 
     assert (got == brute_force_polygon(_snap(pts * 7), 7)).all()
 
@@ -525,7 +525,7 @@ def test_polygon_matches_brute_force_on_any_vertices(corners) -> None:
 def test_a_polygon_of_many_edges_is_rasterised_in_batches_alike(monkeypatch) -> None:
     """The edges are walked in batches of bounded memory: any batch size gives the same
     cells (10^4 vertices of a spiky star)."""
-    import sfc_core.obstacles as ob
+    import sfc_core.map.raster as ob
 
     rng = np.random.default_rng(3)
     th = np.sort(rng.uniform(0, 2 * np.pi, 10_000))
@@ -537,7 +537,7 @@ def test_a_polygon_of_many_edges_is_rasterised_in_batches_alike(monkeypatch) -> 
 
 
 def test_a_polygon_too_big_for_its_grid_is_refused_naming_the_shape() -> None:
-    from sfc_core.obstacles import MAX_POLYGON_VERTICES, Obstacles, Polygon, build_mask
+    from sfc_core.map import MAX_POLYGON_VERTICES, Obstacles, Polygon, build_mask
 
     rng = np.random.default_rng(0)
     spiky = Polygon(points=[tuple(p) for p in rng.uniform(size=(50_000, 2)).tolist()])

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from sfc_core.refine import refine
-from sfc_core.runner import run_scenario
+from sfc_core.experiments.refine import refine
+from sfc_core.run import run_scenario
 from sfc_core.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent

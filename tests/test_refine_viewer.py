@@ -1,5 +1,5 @@
 """Tight spaces and the sensing radius in the viewer: the controller's refine (the table of
-``sfc_core.refine.refine``, then the iteration where the sealed area first reached its
+``sfc_core.experiments.refine.refine``, then the iteration where the sealed area first reached its
 minimum), Eq. (1)'s suggestions, and the panel's Refine folder, Sensing folder and sensing
 disc, driven through the real viser server (view + panel, no browser)."""
 
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from app.controller import Controller, UserError, refined_iteration
-from sfc_core.refine import refine
+from sfc_core.experiments.refine import refine
 from sfc_core.scenario import load_scenario, parse_scenario
 from sfc_core.sensing import half_diagonal, min_iteration, paper_iteration
 
@@ -27,7 +27,7 @@ def test_refine_tight_space_opens_the_pocket_at_iteration_4(ctl: Controller) -> 
     assert [r["sealed_area"] for r in rows] == [pytest.approx(9 / 64), 0.0, 0.0]
     assert set(rows[0]) == {"iteration", "cells", "sealed_area", "moves", "coverage",
                             "reachable"}
-    # exactly sfc_core.refine.refine on the file
+    # exactly sfc_core.experiments.refine.refine on the file
     ref = refine(load_scenario(ctl.static_dir / "tight_space.json"), 6)
     assert rows == [r.as_dict() for r in ref]
     s = ctl.snapshot()

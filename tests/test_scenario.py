@@ -13,7 +13,7 @@ import pytest
 
 from sfc_core.curves import curve_cells
 from sfc_core.grid import lattice_graph
-from sfc_core.obstacles import Circle, Polygon, Rect
+from sfc_core.map import Circle, Polygon, Rect
 from sfc_core.scenario import (
     Scenario,
     ScenarioError,

@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import sfc_core.sweep as sweep
+import sfc_core.experiments.sweep as sweep
 from sfc_core.curves import curve_cells
-from sfc_core.sweep import SweepSpec, run_sweep, summarise, tasks
+from sfc_core.experiments.sweep import SweepSpec, run_sweep, summarise, tasks
 
 ROOT = Path(__file__).resolve().parent.parent
 SPEC = SweepSpec(curves=("hilbert", "moore", "zorder", "peano"), strategies=("paper", "ba-star"),

@@ -223,7 +223,7 @@ def test_log_lines_name_cells_not_steps_in_both_narrations(ctl) -> None:
     """"at 19: 20 is free" read like step 19; both narrations (the viewer's log and
     sfc_core's Event.describe) say "from 19: 20 is free" and agree word for word."""
     from sfc_core.planner import OnlineEvasionPlanner
-    from sfc_core.runner import graph_for
+    from sfc_core.grid import graph_for
 
     ctl.run_to_end()
     s = ctl.snapshot()

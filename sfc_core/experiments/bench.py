@@ -11,9 +11,9 @@ import time
 
 import numpy as np
 
-from .curves import check_iteration, get_curve
-from .grid import lattice_graph
-from .planner import plan
+from ..curves import check_iteration, get_curve
+from ..grid import lattice_graph
+from ..planner import plan
 
 
 def _best(fn, repeat: int) -> tuple[float, object]:
@@ -25,7 +25,7 @@ def _best(fn, repeat: int) -> tuple[float, object]:
     return best, out
 
 
-def _machine() -> str:
+def machine() -> str:
     model = platform.processor() or "cpu"
     try:
         with open("/proc/cpuinfo") as f:
@@ -63,7 +63,7 @@ def run_bench(iterations: list[int], fractions: list[float], repeat: int = 3,
                 "events": len(run.log),
             })
     return {
-        "machine": _machine(),
+        "machine": machine(),
         "rows": rows,
         "mosaic": _mosaic_bench(max(iterations), repeat),
     }
@@ -72,14 +72,14 @@ def run_bench(iterations: list[int], fractions: list[float], repeat: int = 3,
 def _mosaic_bench(k: int, repeat: int) -> dict:
     """A mosaic of one iteration-k quadrant and three iteration-3 ones against that quadrant
     alone, 30 % random obstacles, the same cells blocked in the quadrant."""
-    from .mosaic import Region, build_mosaic
+    from ..mosaic import Region, build_mosaic
 
     m = build_mosaic([Region((0, 0, .5, .5), k), Region((0, .5, .5, 1), 3),
                       Region((.5, .5, 1, 1), 3), Region((.5, 0, 1, .5), 3)])
     blocked = np.random.default_rng(1).random(m.graph.n) < 0.3
     blocked[0] = False
     quadrant = lattice_graph(get_curve("hilbert").build(k))
-    from .handover import plan_handover
+    from ..handover import plan_handover
 
     # Interleaved, so a slow spell of the machine weighs on both alike; the best of each.
     mosaic_s = alone_s = float("inf")

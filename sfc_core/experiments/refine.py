@@ -4,7 +4,7 @@ The paper (Sec. IV-A, Fig. "inv"): "In a situation with tight spaces, certain re
 regions may get blocked due to the iteration of SFC used.  In such cases, the iteration of SFC
 can be increased.  This would yield a better approximation of the obstacle and hence better
 coverage."  ``refine`` steps the iteration up from the scenario's own, with the shapes
-re-rasterised and hand-given cells carried over by area (``layers.MapLayers``), until
+re-rasterised and hand-given cells carried over by area (``map.MapLayers``), until
 ``sealed_area`` stops falling or the limit is reached.
 """
 
@@ -14,12 +14,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .curves import curve_cells, get_curve
-from .grid import index_grid
-from .layers import MapLayers
-from .metrics import compute_metrics
-from .planner import plan
-from .grid import graph_for
+from ..curves import curve_cells, get_curve
+from ..grid import graph_for, index_grid
+from ..layout import lattice_layout
+from ..map import MapLayers
+from ..metrics import compute_metrics
+from ..planner import plan
 
 
 @dataclass(frozen=True)
@@ -35,12 +35,6 @@ class RefineRow:
         return self.__dict__.copy()
 
 
-class _Flat:
-    def __init__(self, cells: np.ndarray) -> None:
-        side = int(cells.max()) + 1
-        self.flat = cells[:, 1].astype(np.int64) * side + cells[:, 0]
-
-
 def _start_at(cells_from: np.ndarray, start: int, cells_to: np.ndarray) -> int:
     """The waypoint of the new lattice that contains the old start cell's centre."""
     side_from = int(cells_from.max()) + 1
@@ -52,7 +46,7 @@ def _start_at(cells_from: np.ndarray, start: int, cells_to: np.ndarray) -> int:
 def refine(scenario, max_iteration: int | None = None, strategy: str = "paper",
            crossing: str = "unified", max_side: int | None = None) -> list[RefineRow]:
     """The table of iteration against sealed area, moves and coverage (``crossing``: how a
-    mosaic's runs cross between regions, as in ``runner.run_scenario``; ``max_side``: a
+    mosaic's runs cross between regions, as in ``run.run_scenario``; ``max_side``: a
     mosaic's cells stay at least 1/max_side of the square)."""
     if crossing not in ("unified", "handover"):
         raise ValueError(f"crossing: {crossing!r} must be unified or handover")
@@ -66,13 +60,13 @@ def refine(scenario, max_iteration: int | None = None, strategy: str = "paper",
     cells0 = curve_cells(scenario.curve, scenario.iteration)
     side0 = curve.side(scenario.iteration)
     grid0 = np.zeros(side0 * side0, dtype=bool)
-    grid0[_Flat(cells0).flat] = scenario.blocked_mask()
+    grid0[lattice_layout(scenario.curve, scenario.iteration).flat] = scenario.blocked_mask()
     layers = MapLayers.from_blocked(scenario.obstacles.shapes, grid0.reshape(side0, side0))
     rows: list[RefineRow] = []
     for k in range(scenario.iteration, top + 1):
         cells = curve_cells(scenario.curve, k)
         start = _start_at(cells0, scenario.start, cells)
-        blocked = layers.carried(curve.side(k)).render(_Flat(cells), start)
+        blocked = layers.carried(curve.side(k)).render(lattice_layout(scenario.curve, k), start)
         graph = graph_for(scenario.curve, k)
         planner = plan(graph, blocked, start, strategy)
         m = compute_metrics(planner, reachable=graph.reachable_count(start, blocked))
@@ -88,7 +82,7 @@ def refine_mosaic(scenario, max_iteration: int | None = None, strategy: str = "p
     that hold sealed area (up to ``max_iteration`` or the curve's limit), with shapes
     re-rasterised and hand-given cells carried over by area, until the sealed area stops
     falling or no sealed region can be refined further."""
-    from .mosaic import Region, _to_local, build_mosaic
+    from ..mosaic import Region, to_local, build_mosaic
 
     mosaic = scenario.mosaic
     blocked0 = scenario.blocked_mask()
@@ -96,11 +90,10 @@ def refine_mosaic(scenario, max_iteration: int | None = None, strategy: str = "p
     layers, iterations = [], []
     for i, (region, spec) in enumerate(zip(mosaic.regions, scenario.spec.regions)):
         a, b = mosaic.offsets[i], mosaic.offsets[i + 1]
-        cells = curve_cells(region.curve, region.iteration)
         side = get_curve(region.curve).side(region.iteration)
         grid = np.zeros(side * side, dtype=bool)
-        grid[_Flat(cells).flat] = blocked0[a:b]
-        shapes = [_to_local(sh, region.rect) for sh in [*spec.obstacles.shapes, *top_shapes]]
+        grid[lattice_layout(region.curve, region.iteration).flat] = blocked0[a:b]
+        shapes = [to_local(sh, region.rect) for sh in [*spec.obstacles.shapes, *top_shapes]]
         layers.append(MapLayers.from_blocked(shapes, grid.reshape(side, side)))
         iterations.append(region.iteration)
     start_point = mosaic.graph.centres[scenario.start]
@@ -110,12 +103,12 @@ def refine_mosaic(scenario, max_iteration: int | None = None, strategy: str = "p
         m = build_mosaic(regions)
         blocked = np.concatenate([
             lay.carried(get_curve(r.curve).side(r.iteration)).render(
-                _Flat(curve_cells(r.curve, r.iteration)))
+                lattice_layout(r.curve, r.iteration))
             for lay, r in zip(layers, regions)])
         start = m.cell_at(*start_point)
         blocked[start] = False
         if crossing == "handover":
-            from .handover import plan_handover
+            from ..handover import plan_handover
 
             planner = plan_handover(m, blocked, start, strategy)
         else:

@@ -14,28 +14,11 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import Protocol
 
 import numpy as np
 
-from .obstacles import rasterize_shape
-
-
-class HasFlat(Protocol):
-    """A lattice's waypoint order: ``flat[v]`` is ``y * side + x`` of waypoint v's cell."""
-
-    flat: np.ndarray
-
-
-class HasBlocks(Protocol):
-    """A mosaic on its finest lattice: waypoint v's cell is the ``block[v]``-square of
-    finest cells from ``cells[v]`` (its lower-left corner); ``order`` [y, x] maps every
-    finest cell to the waypoint that covers it."""
-
-    side: int
-    cells: np.ndarray
-    block: np.ndarray
-    order: np.ndarray
+from ..layout import Layout
+from .raster import rasterize_shape
 
 
 def area_fraction(grid: np.ndarray, new_side: int) -> np.ndarray:
@@ -60,7 +43,7 @@ def area_fraction(grid: np.ndarray, new_side: int) -> np.ndarray:
     return overlap @ g @ overlap.T
 
 
-def block_mean(grid: np.ndarray, layout: HasBlocks) -> np.ndarray:
+def block_mean(grid: np.ndarray, layout: Layout) -> np.ndarray:
     """The mean of a finest-lattice grid over each waypoint's block (an integral image, so
     one pass whatever the block sizes)."""
     side = layout.side
@@ -99,7 +82,7 @@ class MapLayers:
     def grid(self) -> np.ndarray:
         return np.where(self.hand == 0, self.shape_grid, self.hand > 0)
 
-    def render(self, layout: HasFlat, start: int | None = None) -> np.ndarray:
+    def render(self, layout: Layout, start: int | None = None) -> np.ndarray:
         """The waypoint mask; the start is always free (a shape may cover it, the agent
         is there all the same), without writing that into the layers, so it does not
         travel with them to other iterations."""
@@ -117,7 +100,7 @@ class MapLayers:
             hv[flat_idx] = np.where(self.shape_grid.ravel()[flat_idx], -1, 0)
         return dataclasses.replace(self, hand=hand)
 
-    def matching(self, mask: np.ndarray, layout: HasBlocks, start: int) -> MapLayers:
+    def matching(self, mask: np.ndarray, layout: Layout, start: int) -> MapLayers:
         """The same layers with the hand layer changed so they render to ``mask`` (on a
         mosaic, over each cell's whole block)."""
         cur = self.grid().ravel()
@@ -129,13 +112,13 @@ class MapLayers:
         out = self.with_cells(on, True) if on.size else self
         return out.with_cells(off, False) if off.size else out
 
-    def free_cells(self, layout: HasFlat, waypoints: np.ndarray) -> MapLayers:
+    def free_cells(self, layout: Layout, waypoints: np.ndarray) -> MapLayers:
         """Force the given waypoints free wherever the layers block them."""
         flat = layout.flat[waypoints]
         hit = flat[self.grid().ravel()[flat]]
         return self.with_cells(hit, False) if hit.size else self
 
-    def on_blocks(self, layout: HasBlocks, shape_mask: np.ndarray) -> MapLayers:
+    def on_blocks(self, layout: Layout, shape_mask: np.ndarray) -> MapLayers:
         """These layers on a mosaic's finest lattice, one value per (maybe coarser) cell:
         the hand layer carried there by area and then, per cell, forced blocked when at
         least half of its area was, else forced free when at least half was (the rule of

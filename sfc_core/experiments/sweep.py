@@ -24,13 +24,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .curves import check_iteration, curve_cells, get_curve
-from .grid import index_grid
-from .metrics import Metrics, compute_metrics
-from .obstacles import random_mask
-from .planner import plan
-from .runner import graph_for
-from .strategies import strategy_code
+from ..curves import check_iteration, curve_cells, get_curve
+from ..grid import graph_for, index_grid
+from ..layout import nearest_iteration
+from ..map import random_mask
+from ..metrics import Metrics, compute_metrics
+from ..planner import plan
+from ..strategies import strategy_code
 
 METRICS = [f for f in Metrics.__dataclass_fields__]
 
@@ -43,6 +43,26 @@ MAX_ITERATION = 10  # of the 2^k lattice; other lattices run at the nearest side
 MAX_WORKERS = max(64, os.cpu_count() or 1)  # local processes; never more than there are maps
 COLUMNS = ["curve", "strategy", "iteration", "side", "cells", "blocked_fraction", "clustering",
            "run", "map_seed", "start", *METRICS, "error"]
+
+
+def parse_names(text: str, field: str, known: Iterable[str],
+                error: type[ValueError] = ValueError) -> tuple[str, ...]:
+    """``"hilbert, boustrophedon"`` -> the names in order, each checked against ``known``,
+    a repeat dropped (it would only run the same rows twice), at least one; else ``error``
+    naming ``field`` (the CLI's ``--curve``, the viewer's ``curves``)."""
+    known = list(known)
+    names: list[str] = []
+    for v in str(text).split(","):
+        v = v.strip()
+        if not v:
+            continue
+        if v not in known:
+            raise error(f"{field}: {v!r} is not one of {', '.join(known)}")
+        if v not in names:
+            names.append(v)
+    if not names:
+        raise error(f"{field}: choose at least one")
+    return tuple(names)
 
 
 @dataclass(frozen=True)
@@ -114,12 +134,9 @@ class MapTask:
 
 
 def _iteration_for(curve: str, iteration: int) -> int:
-    """The curve's iteration whose grid side is nearest 2**iteration."""
-    c = get_curve(curve)
-    if c.base == 2:
-        return iteration
-    k = round(iteration * math.log(2, c.base))  # not 2**iteration: no huge int is made
-    return max(c.min_iteration, min(c.max_iteration, k))
+    """The curve's iteration whose grid side is nearest 2**iteration (``validate`` keeps
+    ``iteration`` within 1..MAX_ITERATION first, so the side is a small int)."""
+    return nearest_iteration(curve, 2**iteration)
 
 
 def tasks(spec: SweepSpec) -> list[MapTask]:

@@ -1,0 +1,103 @@
+"""The obstacle spec: the msgspec schemas of a scenario's ``obstacles`` object and its shapes,
+and the check that a shape is usable.
+
+Shapes live in the unit square (x right, y up) whatever the grid; ``raster`` turns them into
+cells.  Every check raises ``ValueError`` whose message starts with the field it is about
+(``field`` arguments name it), so ``scenario.py`` can hand it to the user unchanged.
+"""
+
+from __future__ import annotations
+
+from typing import Union
+
+import msgspec
+import numpy as np
+
+
+class Rect(msgspec.Struct, frozen=True, forbid_unknown_fields=True, tag_field="type", tag="rect"):
+    """Axis-aligned box ``[x0, y0, x1, y1]`` in the unit square (x right, y up)."""
+
+    rect: tuple[float, float, float, float]
+
+
+class Circle(
+    msgspec.Struct, frozen=True, forbid_unknown_fields=True, tag_field="type", tag="circle"
+):
+    """Disc with ``center`` ``[x, y]`` and ``radius``, unit-square coordinates."""
+
+    center: tuple[float, float]
+    radius: float
+
+
+class Polygon(
+    msgspec.Struct, frozen=True, forbid_unknown_fields=True, tag_field="type", tag="polygon"
+):
+    """Simple polygon through ``points`` (closed implicitly; even-odd rule if it crosses)."""
+
+    points: list[tuple[float, float]]
+
+
+Shape = Union[Rect, Circle, Polygon]
+
+
+class RandomSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True, omit_defaults=True):
+    """Seeded clutter: exactly ``count`` cells, or ``round(fraction * N)``; see random_mask."""
+
+    count: int | None = None
+    fraction: float | None = None
+    clustering: float = 0.0
+    seed: int = 0
+
+
+class Obstacles(msgspec.Struct, frozen=True, forbid_unknown_fields=True, omit_defaults=True):
+    """The ``obstacles`` object of a scenario; every source is optional, the result a union."""
+
+    indices: list[int] = []
+    cells: list[tuple[int, int]] = []
+    shapes: list[Shape] = []
+    random: RandomSpec | None = None
+    map: str | None = None
+
+
+MAX_POLYGON_VERTICES = 100_000  # a shape's points; rasterising is O(boundary cells + grid)
+MAX_COORD = 1e6  # shape coordinates, in unit-square widths
+
+
+def check_shape(shape: Shape, *, field: str = "shape") -> None:
+    """Reject shapes that have no area or non-finite numbers, naming the offending field.
+    Coordinates are kept within +-MAX_COORD (the unit square is [0, 1]): past that they
+    would overflow when scaled to the grid."""
+    numbers = (shape.rect if isinstance(shape, Rect) else
+               (*shape.center, shape.radius) if isinstance(shape, Circle) else
+               [v for p in shape.points for v in p] if isinstance(shape, Polygon) else ())
+    if any(abs(v) > MAX_COORD for v in numbers if np.isfinite(v)):
+        name = {Rect: "rect", Circle: "center", Polygon: "points"}[type(shape)]
+        if isinstance(shape, Circle) and abs(shape.radius) > MAX_COORD:
+            name = "radius"
+        raise ValueError(f"{field}.{name}: coordinates must be within -{MAX_COORD:g}.."
+                         f"{MAX_COORD:g} (the unit square is 0..1)")
+    if isinstance(shape, Rect):
+        x0, y0, x1, y1 = shape.rect
+        if not np.all(np.isfinite(shape.rect)):
+            raise ValueError(f"{field}.rect: {list(shape.rect)} must be finite numbers")
+        if not (x0 < x1 and y0 < y1):
+            raise ValueError(f"{field}.rect: {list(shape.rect)} needs x0 < x1 and y0 < y1")
+    elif isinstance(shape, Circle):
+        if not np.all(np.isfinite(shape.center)):
+            raise ValueError(f"{field}.center: {list(shape.center)} must be finite numbers")
+        if not (np.isfinite(shape.radius) and shape.radius > 0):
+            raise ValueError(f"{field}.radius: {shape.radius:g} must be > 0")
+    elif isinstance(shape, Polygon):
+        if len(shape.points) > MAX_POLYGON_VERTICES:
+            raise ValueError(f"{field}.points: {len(shape.points):,} vertices, over the limit "
+                             f"of {MAX_POLYGON_VERTICES:,}")
+        pts = np.asarray(shape.points, dtype=float).reshape(-1, 2)
+        if len(pts) < 3:
+            raise ValueError(f"{field}.points: a polygon needs at least 3 points, got {len(pts)}")
+        if not np.all(np.isfinite(pts)):
+            raise ValueError(f"{field}.points: coordinates must be finite numbers")
+        x, y = pts[:, 0], pts[:, 1]
+        if abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))) < 1e-12:
+            raise ValueError(f"{field}.points: the polygon has zero area")
+    else:
+        raise ValueError(f"{field}: unknown shape {type(shape).__name__}")
