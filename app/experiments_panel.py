@@ -27,7 +27,7 @@ from sfc_core.strategies import STRATEGIES
 from sfc_core.sweep import SweepSpec
 
 from .callbacks import GuardedCallbacks
-from .experiments import (MAX_RUNS, PLOT_METRICS, ExperimentError, ExperimentRunner,
+from .session.experiments import (MAX_RUNS, PLOT_METRICS, ExperimentError, ExperimentRunner,
                           ExperimentStatus, blocked_range, total_runs)
 
 

@@ -22,8 +22,8 @@ from sfc_core.curves import CURVES
 from sfc_core.strategies import DESCRIPTIONS, STRATEGIES
 
 from .callbacks import GuardedCallbacks
-from .controller import Mode, UserError, refined_iteration
-from .regions import CROSSINGS, MAX_MOSAIC_SIDE
+from .session import Mode, UserError, refined_iteration
+from .session.regions import CROSSINGS, MAX_MOSAIC_SIDE
 from .experiments_panel import build_experiments_tab
 from .view import SceneView, encode_rgba_png, legend_html
 

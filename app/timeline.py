@@ -38,7 +38,7 @@ _MOVE, _VISIT, _DETECT, _FINISH = (int(k) for k in EventKind)
 
 
 @dataclass(frozen=True, eq=False)
-class _Layout:
+class Layout:
     curve: str
     iteration: int
     side: int
@@ -71,8 +71,8 @@ class _Layout:
         return (ys * self.side + xs).ravel().astype(np.int64)
 
 
-def mosaic_layout(mosaic) -> _Layout:
-    """The layout of a mosaic on its finest lattice (see ``_Layout``)."""
+def mosaic_layout(mosaic) -> Layout:
+    """The layout of a mosaic on its finest lattice (see ``Layout``)."""
     g = mosaic.graph
     side = mosaic.side
     cells = np.asarray(g.cells, np.int32)
@@ -83,11 +83,11 @@ def mosaic_layout(mosaic) -> _Layout:
         a.setflags(write=False)
     curve = mosaic.regions[0].curve
     iteration = max(0, int(round(math.log2(side)))) if side > 0 else 0
-    return _Layout(curve, iteration, side, cells, g, order, flat, src, mosaic, block)
+    return Layout(curve, iteration, side, cells, g, order, flat, src, mosaic, block)
 
 
 @functools.lru_cache(maxsize=8)
-def _layout(curve: str, iteration: int) -> _Layout:
+def lattice_layout(curve: str, iteration: int) -> Layout:
     cells = curve_cells(curve, iteration)
     graph = graph_for(curve, iteration)
     order = index_grid(cells)
@@ -96,10 +96,10 @@ def _layout(curve: str, iteration: int) -> _Layout:
     src = np.repeat(np.arange(len(cells), dtype=np.int32), np.diff(graph.nbr_ptr))
     for a in (order, flat, src):
         a.setflags(write=False)
-    return _Layout(curve, iteration, side, cells, graph, order, flat, src)
+    return Layout(curve, iteration, side, cells, graph, order, flat, src)
 
 
-def _nearest_iteration(name: str, side: int) -> int:
+def nearest_iteration(name: str, side: int) -> int:
     """The iteration of curve ``name`` whose grid side is nearest ``side`` (by ratio; ties
     to the finer one)."""
     curve = get_curve(name)
@@ -145,7 +145,7 @@ def _line(kind: int, cell: int, src: int, tgt: int, front: list[int],
 class _Walker:
     """V (visit counts), O and A(V, G) - O after the first ``t`` events of a log."""
 
-    def __init__(self, layout: _Layout, min_rule: bool = True) -> None:
+    def __init__(self, layout: Layout, min_rule: bool = True) -> None:
         self.layout = layout
         # Whether p = min(A(V, G) - O) over this log's G (the paper's rule, unified): then a
         # line names the next target before the planner has chosen it.
@@ -249,10 +249,10 @@ class _Edit:
 _stamps = itertools.count(1)
 
 
-class _Run:
+class Run:
     """One run: the live planner, its event log as a timeline, and the edits along it."""
 
-    def __init__(self, layout: _Layout, blocked: np.ndarray, start: int,
+    def __init__(self, layout: Layout, blocked: np.ndarray, start: int,
                  strategy: str = DEFAULT_STRATEGY, crossing: str = "unified") -> None:
         self.layout = layout
         self.start = int(start)
@@ -270,8 +270,8 @@ class _Run:
         self._masks: dict[int, np.ndarray] = {}  # stamp -> mask, small cache
         self._reach: dict[int, tuple[int, float]] = {}  # stamp -> (reachable, sealed area)
         self._new_path_buffer(1024, None)
-        self._moves_cum = np.zeros(1024, np.int64)  # moves after event i
-        self._visits_cum = np.zeros(1024, np.int64)  # first visits after event i
+        self.moves_cum = np.zeros(1024, np.int64)  # moves after event i
+        self.visits_cum = np.zeros(1024, np.int64)  # first visits after event i
         self._blocks: list[tuple[float, int]] = [(0.0, 0)]
         self.lines: dict[int, str] = {}
         self.walker = _Walker(layout, strategy == "paper" and self.crossing == "unified")
@@ -318,17 +318,17 @@ class _Run:
             self._new_path_buffer(max(need, 2 * len(self.path_buf)), self.path_len)
         self.path_buf[self.path_len : need] = new_cells
         self.path_len = need
-        if b > len(self._moves_cum):
-            cap = max(b, 2 * len(self._moves_cum))
-            for name in ("_moves_cum", "_visits_cum"):
+        if b > len(self.moves_cum):
+            cap = max(b, 2 * len(self.moves_cum))
+            for name in ("moves_cum", "visits_cum"):
                 old = getattr(self, name)
                 new = np.zeros(cap, np.int64)
                 new[:a] = old[:a]
                 setattr(self, name, new)
-        m0 = self._moves_cum[a - 1] if a else 0
-        v0 = self._visits_cum[a - 1] if a else 0
-        self._moves_cum[a:b] = m0 + np.cumsum(moved)
-        self._visits_cum[a:b] = v0 + np.cumsum(kind == _VISIT)
+        m0 = self.moves_cum[a - 1] if a else 0
+        v0 = self.visits_cum[a - 1] if a else 0
+        self.moves_cum[a:b] = m0 + np.cumsum(moved)
+        self.visits_cum[a:b] = v0 + np.cumsum(kind == _VISIT)
 
     @property
     def total(self) -> int:
@@ -362,7 +362,7 @@ class _Run:
         path[:keep] = self.path_buf[:keep]
         path[keep:keep + len(new_cells)] = new_cells
         cums = []
-        for old, new in ((self._moves_cum, moved), (self._visits_cum, kind == _VISIT)):
+        for old, new in ((self.moves_cum, moved), (self.visits_cum, kind == _VISIT)):
             cum = np.empty(max(b, 1024), np.int64)
             cum[:a] = old[:a]
             np.cumsum(new, dtype=np.int64, out=cum[a:b])
@@ -379,7 +379,7 @@ class _Run:
         self.planner = planner
         # Old snapshots keep views of the old buffers, as after a reallocation.
         self.path_buf, self.path_len = path, path_len
-        self._moves_cum, self._visits_cum = moves_cum, visits_cum
+        self.moves_cum, self.visits_cum = moves_cum, visits_cum
         if a and len(planner.log) > a and not self.walker.min_rule:
             self.lines.pop(a - 1, None)  # its next target is known now: write it again
 
@@ -400,10 +400,10 @@ class _Run:
 
     # -- counts at t ----------------------------------------------------------------------
     def moves_at(self, t: int) -> int:
-        return int(self._moves_cum[t - 1]) if t else 0
+        return int(self.moves_cum[t - 1]) if t else 0
 
     def unique_at(self, t: int) -> int:
-        return 1 + (int(self._visits_cum[t - 1]) if t else 0)
+        return 1 + (int(self.visits_cum[t - 1]) if t else 0)
 
     def path_at(self, t: int) -> np.ndarray:
         view = self.path_buf[: 1 + self.moves_at(t)]
@@ -625,7 +625,7 @@ def _advance_exact(p: OnlineEvasionPlanner, k: int) -> None:
         k -= got
 
 
-class _RunView:
+class RunView:
     """The planner's run as it stood at t, in the shape ``compute_metrics`` reads."""
 
     def __init__(self, graph, blocked, start, visited, detected, moves, seconds):
@@ -636,6 +636,6 @@ class _RunView:
         self.detected = detected
         self.moves = moves
         self.seconds = seconds
-        # length and turns come from _Run.length_turns (prefix blocks); a one-point path
+        # length and turns come from Run.length_turns (prefix blocks); a one-point path
         # keeps compute_metrics from walking the whole path every frame.
         self.path = np.array([start], np.int32)

@@ -316,7 +316,7 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
     (``$SFC_VIEWER_AUTOSAVE`` or ~/.sfc-viewer/last.json).  The websocket opens only for
     the viewer's own page and ``allow_origins`` (``app.origin``)."""
     check_port_free(host, port)
-    from .controller import Controller
+    from .session import Controller
 
     kwargs = {}
     if autosave_path is not None:
@@ -325,7 +325,7 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
 
     import viser
 
-    from .controller import MAX_UPLOAD
+    from .session import MAX_UPLOAD
     from .panel import Panel
     from .upload_limits import UploadLimits
     from .view import SceneView

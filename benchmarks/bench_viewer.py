@@ -97,7 +97,7 @@ class WireMeter:
 def bench_server(speeds: list[float]) -> dict:
     import viser
 
-    from app.controller import Controller
+    from app.session import Controller
     from app.panel import Panel
     from app.view import SceneView
 

@@ -9,7 +9,7 @@ import pytest
 
 @pytest.fixture
 def ctl(tmp_path):
-    from app.controller import Controller
+    from app.session import Controller
 
     c = Controller(autosave_path=tmp_path / "autosave.json")
     yield c

@@ -11,7 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from app.controller import Controller, Mode, UserError, _layout
+from app.session import Controller, Mode, UserError
+from app.timeline import lattice_layout as _layout
 from sfc_core.grid import index_grid
 from sfc_core.layers import MapLayers
 from sfc_core.metrics import compute_metrics

@@ -12,7 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from app.controller import Controller, Mode, Snapshot, UserError, _layout
+from app.session import Controller, Mode, Snapshot, UserError
+from app.timeline import lattice_layout as _layout
 from sfc_core.curves import curve_cells
 from sfc_core.grid import index_grid
 from sfc_core.metrics import compute_metrics

@@ -11,9 +11,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from app.autosave import session_path
-from app.controller import Controller, UserError
-from app.mapstate import HISTORY_DEPTH
+from app.session.autosave import session_path
+from app.session import Controller, UserError
+from app.session.mapstate import HISTORY_DEPTH
 
 
 def blocked_cells(snap) -> set[tuple[int, int]]:
@@ -357,7 +357,7 @@ def test_the_undo_stack_does_not_keep_old_runs_alive(ctl) -> None:
 
     ctl.step(10)
     ctl.toggle_cell(7, 7)  # an online edit: its undo step remembers the run
-    old = weakref.ref(ctl._run)
+    old = weakref.ref(ctl.run)
     ctl.reset()
     ctl.toggle_cell(6, 6)  # not online: a fresh run replaces the old one
     gc.collect()
@@ -366,15 +366,15 @@ def test_the_undo_stack_does_not_keep_old_runs_alive(ctl) -> None:
 
 
 def test_the_undo_stack_is_bounded_in_memory_too() -> None:
-    from app.mapstate import History
+    from app.session.mapstate import History
 
     c = Controller(autosave=False)
     c.set_iteration(8)  # 65,536 cells: each hand layer 64 KB
-    c._history = History(max_bytes=1 << 20)  # a small budget, to see it bind
+    c.maps.history = History(max_bytes=1 << 20)  # a small budget, to see it bind
     for i in range(40):
         c.toggle_cell(i, 200)
     assert 1 <= len(c.history_labels[0]) < 40
-    assert c._history.nbytes() <= 1 << 20
+    assert c.maps.history.nbytes() <= 1 << 20
     c.undo()  # what is kept still undoes
     assert c.snapshot().undo_label is not None
 

@@ -12,8 +12,8 @@ import threading
 import numpy as np
 import pytest
 
-import app.experiments as experiments
-from app.experiments import (ExperimentError, ExperimentRunner, blocked_range, parse_names,
+import app.session.experiments as experiments
+from app.session.experiments import (ExperimentError, ExperimentRunner, blocked_range, parse_names,
                              total_runs)
 from sfc_core.sweep import COLUMNS, SweepSpec, run_sweep, tasks
 

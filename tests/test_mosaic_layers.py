@@ -13,7 +13,7 @@ import msgspec
 import numpy as np
 import pytest
 
-from app.controller import Controller, UserError
+from app.session import Controller, UserError
 from sfc_core.layers import MapLayers, block_mean
 from sfc_core.mosaic import Region, build_mosaic
 from sfc_core.obstacles import Rect

@@ -10,7 +10,7 @@ import msgspec
 import numpy as np
 import pytest
 
-from app.controller import Controller, Mode, UserError
+from app.session import Controller, Mode, UserError
 from sfc_core.mosaic import Region, build_mosaic
 from sfc_core.planner import plan
 from sfc_core.scenario import load_scenario, parse_scenario

@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from app.controller import Controller, UserError, refined_iteration
+from app.session import Controller, UserError, refined_iteration
 from sfc_core.refine import refine
 from sfc_core.scenario import load_scenario, parse_scenario
 from sfc_core.sensing import half_diagonal, min_iteration, paper_iteration
@@ -63,7 +63,7 @@ def test_refine_carries_hand_cells_and_uses_the_strategy(ctl: Controller) -> Non
     assert rows == [r.as_dict() for r in refine(before, 4, "ba-star")]
     s = ctl.snapshot()
     assert s.iteration == 4 and s.strategy == "ba-star"
-    order = ctl._layout.order  # the hand cell (1, 6) at 3 is cells (2..3, 12..13) at 4
+    order = ctl.maps.layout.order  # the hand cell (1, 6) at 3 is cells (2..3, 12..13) at 4
     assert all(s.blocked[order[y, x]] for x in (2, 3) for y in (12, 13))
 
 

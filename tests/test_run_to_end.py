@@ -11,8 +11,8 @@ import threading
 import numpy as np
 import pytest
 
-import app.controller as controller_mod
-from app.controller import Controller, Mode
+import app.session.bulk as controller_mod
+from app.session import Controller, Mode
 from sfc_core.metrics import block_length_turns, count_turns, path_length
 from sfc_core.planner import OnlineEvasionPlanner, plan
 from sfc_core.runner import graph_for
@@ -43,14 +43,14 @@ def _step_to_end(c: Controller, n: int = 997) -> None:
 
 def _assert_same_timeline(a: Controller, b: Controller) -> None:
     """Two controllers hold the same runs: logs, bookkeeping and the snapshot at the end."""
-    for ra, rb in zip(a._runs(), b._runs(), strict=True):
+    for ra, rb in zip(a.runs(), b.runs(), strict=True):
         la, lb = ra.planner.log, rb.planner.log
         for x, y in ((la.kind, lb.kind), (la.cell, lb.cell), (la.source, lb.source),
                      (la.target, lb.target)):
             np.testing.assert_array_equal(x, y)
         n = ra.total
-        np.testing.assert_array_equal(ra._moves_cum[:n], rb._moves_cum[:n])
-        np.testing.assert_array_equal(ra._visits_cum[:n], rb._visits_cum[:n])
+        np.testing.assert_array_equal(ra.moves_cum[:n], rb.moves_cum[:n])
+        np.testing.assert_array_equal(ra.visits_cum[:n], rb.visits_cum[:n])
         np.testing.assert_array_equal(ra.path_at(n), rb.path_at(n))
         assert ra.finished and rb.finished
         assert ra.handovers == rb.handovers and ra.sweep_from == rb.sweep_from
@@ -109,7 +109,7 @@ def test_headless_after_steps_and_an_online_edit_equals_stepping(tmp_path, small
             # A cell the agent has not sensed yet, so the edit changes what it does later.
             far = int(np.flatnonzero(~s.blocked & (s.visit_count == 0) & ~s.detected)[-1])
             c.toggle_cell(*(int(v) for v in s.cells[far]))
-            assert c.snapshot().mode == Mode.PAUSED and c._run.edits
+            assert c.snapshot().mode == Mode.PAUSED and c.run.edits
         a.run_to_end()
         _step_to_end(b)
         _assert_same_timeline(a, b)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from app.controller import Controller, UserError
+from app.session import Controller, UserError
 from sfc_core.scenario import ScenarioError, load_scenario, parse_scenario
 
 REPO = Path(__file__).resolve().parent.parent
@@ -125,5 +125,5 @@ def test_an_autosave_that_is_a_fifo_does_not_stop_the_viewer(tmp_path) -> None:
     os.mkfifo(fifo)
     c = Controller(autosave_path=fifo)
     assert c.snapshot().scenario_name.startswith("Example 1")
-    c._autosaver = None  # nothing to write into the FIFO on close
+    c.saving.saver = None  # nothing to write into the FIFO on close
     c.close()

@@ -8,7 +8,7 @@ from __future__ import annotations
 import pytest
 from viser import _messages
 
-from app.controller import MAX_UPLOAD
+from app.session import MAX_UPLOAD
 
 
 @pytest.fixture
@@ -98,7 +98,7 @@ def test_an_upload_is_parsed_and_rasterised_without_the_lock(ctl, monkeypatch) -
     it is being read, the controller's lock is free (the loader is held at that point)."""
     import threading
 
-    import app.controller as controller_module
+    import app.session.files as controller_module
 
     parsing, go = threading.Event(), threading.Event()
     real = controller_module.parse_scenario

@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-import app.controller as controller_mod
+import app.session.bulk as controller_mod
 from sfc_core.planner import OnlineEvasionPlanner
 
 pytestmark = pytest.mark.browser

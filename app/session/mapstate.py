@@ -79,7 +79,7 @@ class MapState:
     """Everything a map edit changes.  ``drawn`` is None on a mosaic, whose layers are then
     their own source of truth (curve and iteration cannot change there)."""
 
-    layout: Any  # app.timeline._Layout
+    layout: Any  # app.timeline.Layout
     layers: MapLayers
     start: int
     name: str

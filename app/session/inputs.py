@@ -1,4 +1,4 @@
-"""The controller's input checks and guards: every bad value becomes a ``UserError`` whose
+"""The session's input checks and guards: every bad value becomes a ``UserError`` whose
 message starts with the action or field it is about, and no other exception escapes a
 public method (a bug must not take a callback thread, or the server, down)."""
 
@@ -14,7 +14,7 @@ import numpy as np
 from sfc_core.scenario import ScenarioError
 from sfc_core.sensing import positive
 
-log = logging.getLogger("app.controller")
+log = logging.getLogger("app.session")
 
 
 class UserError(ValueError):
@@ -75,20 +75,20 @@ def guarded(action: str):
 
 def public(action: str):
     """Take ``self.lock``, turn unexpected exceptions into UserError, and call
-    ``self._notify()`` when ``self._version`` moved."""
+    ``self.notify()`` when ``self.version`` moved."""
 
     def deco(fn):
         guarded_fn = guarded(action)(fn)
 
         @functools.wraps(fn)
         def wrapper(self, *args, **kwargs):
-            before = self._version
+            before = self.version
             try:
                 with self.lock:
                     return guarded_fn(self, *args, **kwargs)
             finally:
-                if self._version != before:
-                    self._notify()
+                if self.version != before:
+                    self.notify()
 
         return wrapper
 

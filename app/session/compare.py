@@ -1,0 +1,123 @@
+"""Compare mode: a second run B on the same map with another curve and/or strategy.
+
+B has the same blocked cells (on another lattice, peano's 3^k, the iteration whose side is
+nearest and the map carried by area, ``MapLayers.carried``) and the same start cell (on
+another lattice: the lowest free waypoint of B on the start cell's area).  Both runs share
+one cursor, the step clock t: each run shows min(t, its own total), so a step is one event
+of each, and a run that finished early stays on its FINISH event while the other goes on.
+While compare is on, every map edit, a start, curve, iteration or strategy change, a load,
+and any change of B's choice restart both runs at t = 0.  Turning compare off keeps run A
+where it is.  On a mosaic, B keeps A's regions and their curves and may take another
+strategy and/or crossing; a choice that stops fitting (B's own curve on a mosaic, B's own
+crossing on a plain grid) turns compare off.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from sfc_core.curves import CURVES
+from sfc_core.strategies import STRATEGIES
+
+from ..timeline import Layout, Run, lattice_layout, nearest_iteration
+from .inputs import UserError
+from .regions import CROSSINGS
+
+if TYPE_CHECKING:
+    from .controller import Controller
+
+# B's choice: (curve, strategy, crossing), None entries "same as A".
+CompareSpec = tuple[str | None, str | None, str | None]
+
+
+def _is_off(v: object) -> bool:
+    return isinstance(v, str) and v.lower() == "off"
+
+
+class Comparison:
+    """B's choice and run B (None while compare is off).  Runs under the controller's lock."""
+
+    def __init__(self, ctl: Controller) -> None:
+        self.ctl = ctl
+        self.spec: CompareSpec | None = None
+        self.run_b: Run | None = None
+
+    def choice(self) -> tuple[str, str, int, str]:
+        """B's (curve, strategy, iteration, crossing): "same as A" resolved, and on another
+        lattice the iteration whose side is nearest A's."""
+        curve_spec, strategy_spec, crossing_spec = self.spec
+        a = self.ctl.maps.layout
+        curve = curve_spec or a.curve
+        strategy = strategy_spec or self.ctl.strategy
+        crossing = crossing_spec or self.ctl.mosaic.crossing
+        if curve == a.curve:
+            return curve, strategy, a.iteration, crossing
+        return curve, strategy, nearest_iteration(curve, a.side), crossing
+
+    def fit(self, layout: Layout) -> None:
+        """Compare off when B's choice does not fit the new layout: a curve of its own on a
+        mosaic (its regions keep theirs), a crossing of its own on a plain grid."""
+        spec = self.spec
+        if spec is not None and (spec[0] if layout.is_mosaic else spec[2]) is not None:
+            self.spec = None
+
+    def make_b(self) -> Run | None:
+        """Run B at t = 0 (None with compare off): A's map (carried by area onto another
+        lattice), A's start cell; on a mosaic, A's mosaic with B's strategy and crossing."""
+        if self.spec is None:
+            return None
+        maps = self.ctl.maps
+        curve, strategy, k, crossing = self.choice()
+        if maps.layout.is_mosaic:
+            return Run(maps.layout, maps.layers.render(maps.layout, maps.start),
+                       maps.start, strategy, crossing)
+        a, b = maps.layout, lattice_layout(curve, k)
+        layers = maps.layers if b.side == a.side else maps.layers.carried(b.side)
+        start = maps.map_start(a, b, layers.render(b), maps.start, keep_zero=False)
+        return Run(b, layers.render(b, start), start, strategy)
+
+    def set(self, curve: str | None, strategy: str | None, crossing: str | None) -> None:
+        """See ``Controller.set_compare``."""
+        mosaic = self.ctl.maps.layout.is_mosaic
+        if (any(_is_off(v) for v in (curve, strategy, crossing))
+                or (curve is None and strategy is None and crossing is None)):
+            spec = None
+        else:
+            if curve is not None and (not isinstance(curve, str) or curve not in CURVES):
+                raise UserError(f"compare: curve {curve!r} is not one of {', '.join(CURVES)}"
+                                " (or None for A's)")
+            if strategy is not None and (not isinstance(strategy, str)
+                                         or strategy not in STRATEGIES):
+                raise UserError(f"compare: strategy {strategy!r} is not one of "
+                                f"{', '.join(STRATEGIES)} (or None for A's)")
+            if crossing is not None and (not isinstance(crossing, str)
+                                         or crossing not in CROSSINGS):
+                raise UserError(f"compare: crossing {crossing!r} is not one of "
+                                f"{', '.join(CROSSINGS)} (or None for A's)")
+            if mosaic and curve is not None:
+                raise UserError("compare: curve: not for a mosaic, whose regions keep their "
+                                "own curves; compare another strategy or crossing")
+            if not mosaic and crossing is not None:
+                raise UserError("compare: crossing: the scenario is not a mosaic, so there "
+                                "are no regions to cross (split it first)")
+            spec = (curve, strategy, crossing)
+        if spec == self.spec:
+            return
+        ctl = self.ctl
+        ctl.pause_if_running()
+        self.spec = spec
+        if spec is None:
+            self.run_b = None
+            ctl.set_cursor(min(ctl.cursor, ctl.run.total))
+            ctl.settle()
+        else:
+            ctl.new_run()
+        ctl.changed()
+
+    def shown_spec(self) -> tuple | None:
+        """B's choice as given (None entries: same as A), or None: on a plain grid
+        (curve, strategy), on a mosaic (curve, strategy, crossing)."""
+        spec = self.spec
+        if spec is None or self.ctl.maps.layout.is_mosaic:
+            return spec
+        return spec[:2]

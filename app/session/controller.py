@@ -1,0 +1,558 @@
+"""The viewer's session: one shared scenario and one run, behind one lock.
+
+Everything the browser tabs do goes through ``Controller``; it never imports viser.  The
+view asks for a ``Snapshot`` (everything it draws, at the timeline cursor t) and is told
+after each change (``subscribe``).  The controller is a façade: it holds the lock, the mode
+(``app.session.mode``, a declared transition table), the cursor and the playback (step,
+play, tick, scrub), and hands everything else to components that own their state:
+
+- ``maps`` (``MapEditor``): the map, its derived views and the Undo history;
+- ``comparison`` (``Comparison``): compare mode's run B;
+- ``mosaic`` (``Regions``): a mosaic's regions and its crossing;
+- ``resolution`` (``Resolution``): curve, iteration, refine and Eq. (1);
+- ``files`` (``Files``): static scenarios, uploads, scenario JSON;
+- ``saving`` (``SessionSaving``): the autosave and start-up;
+- ``snapshots`` (``SnapshotBuilder``): the one place that builds a ``Snapshot``.
+
+The run (``app.timeline.Run``): one planner runs live (``OnlineEvasionPlanner``, or on a
+mosaic with the handover crossing ``HandoverPlanner``); its event log is the timeline.  The
+next-waypoint strategy is session state, not part of the scenario; a change starts a fresh
+run at READY, as a curve change does.
+
+Every public method takes ``self.lock`` (an RLock), so several tabs serialise.  Bad input
+raises ``UserError`` whose message starts with the action or field; nothing else escapes.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections.abc import Callable, Iterable
+from pathlib import Path
+
+from sfc_core.scenario import Scenario
+from sfc_core.strategies import STRATEGIES
+
+from ..timeline import DEFAULT_STRATEGY, Run
+from . import bulk, export
+from .autosave import SessionSaving, default_autosave_path
+from .compare import Comparison
+from .editing import MapEditor
+from .files import STATIC_DIR, Files
+from .inputs import UserError, guarded, integer, number, public
+from .mode import Mode, check
+from .regions import Regions
+from .resolution import Resolution
+from .snapshot import Snapshot, SnapshotBuilder
+
+log = logging.getLogger(__name__)
+
+SPEED_MIN, SPEED_MAX = 1.0, 10_000.0
+MAX_TICK_DT = 0.5  # a stalled loop must not dump minutes of events in one tick
+
+
+class Controller:
+    """One shared scenario and run; see the module docstring."""
+
+    def __init__(
+        self,
+        scenario: Scenario | str | Path | None = None,
+        *,
+        autosave_path: Path | None = None,
+        static_dir: Path = STATIC_DIR,
+        autosave: bool = True,
+    ) -> None:
+        self.lock = threading.RLock()
+        self.version = 0  # increases on every change
+        self.grid_version = 0  # increases when the cell layout changes
+        self._subscribers: list[Callable[[Snapshot], None]] = []
+        self._deliver_lock = threading.Lock()
+        self._want_delivery = False
+        self._delivered = -1
+        self._mode = Mode.READY
+        self._t = 0
+        self._speed = 30.0
+        self._acc = 0.0
+        self.bulk: object | None = None  # token of the run_to_end in progress
+        self._strategy = DEFAULT_STRATEGY
+        self.run: Run | None = None  # run A
+        self.startup_warnings: list[str] = []
+
+        if autosave and autosave_path is None:
+            autosave_path = default_autosave_path()
+        path = Path(autosave_path) if autosave and autosave_path else None
+        self.maps = MapEditor(self)
+        self.comparison = Comparison(self)
+        self.mosaic = Regions(self)
+        self.resolution = Resolution(self)
+        self.files = Files(self, static_dir)
+        self.saving = SessionSaving(self, path)
+        self.snapshots = SnapshotBuilder(self)
+        self.saving.start(scenario)
+
+    # -- for the components (under the lock) ---------------------------------------------
+    @property
+    def cursor(self) -> int:
+        """The shared step clock t."""
+        return self._t
+
+    def set_cursor(self, t: int) -> None:
+        self._t = int(t)
+
+    def set_mode(self, mode: Mode) -> None:
+        self._mode = check(self._mode, mode)
+
+    def changed(self, *, grid: bool = False, scenario: bool = False) -> None:
+        """Something the snapshot shows changed; ``grid``: the cell layout too;
+        ``scenario``: the map too, so it is autosaved."""
+        self.version += 1
+        if grid:
+            self.grid_version += 1
+        if scenario:
+            self.saving.schedule()
+
+    def set_run(self, run: Run) -> None:
+        """Run A becomes ``run`` at t = 0 (the layout, layers and start are already the
+        current ones); with compare on, a fresh run B on the same map comes with it."""
+        self.bulk = None
+        self.run = run
+        self.comparison.run_b = self.comparison.make_b()
+        self._t = 0
+        self._acc = 0.0
+        self.set_mode(Mode.READY)
+
+    def new_run(self) -> None:
+        maps = self.maps
+        self.set_run(Run(maps.layout, maps.layers.render(maps.layout, maps.start), maps.start,
+                         self._strategy, self.mosaic.crossing))
+
+    def runs(self) -> list[Run]:
+        rb = self.comparison.run_b
+        return [self.run] if rb is None else [self.run, rb]
+
+    def clock_total(self) -> int:
+        """The shared cursor's range: the longer run's events."""
+        return max(r.total for r in self.runs())
+
+    def at_end(self) -> bool:
+        """Every run has finished and the cursor is on the last FINISH."""
+        return all(r.finished for r in self.runs()) and self._t >= self.clock_total()
+
+    def pause_if_running(self) -> None:
+        if self._mode == Mode.RUNNING:
+            self.bulk = None
+            self.set_mode(Mode.PAUSED)
+            self.version += 1
+
+    def settle(self) -> None:
+        """The mode the cursor's place gives, after a move that is not playing."""
+        if self.at_end():
+            self.set_mode(Mode.FINISHED)
+        elif self.clock_total() == 0:
+            self.set_mode(Mode.READY)
+        else:
+            self.set_mode(Mode.PAUSED)
+
+    # -- notifications --------------------------------------------------------------------
+    def subscribe(self, fn: Callable[[Snapshot], None]) -> None:
+        if not callable(fn):
+            raise UserError("subscribe: expected a callable")
+        with self.lock:
+            self._subscribers.append(fn)
+
+    def unsubscribe(self, fn: Callable[[Snapshot], None]) -> None:
+        with self.lock:
+            if fn in self._subscribers:
+                self._subscribers.remove(fn)
+
+    def notify(self) -> None:
+        """Deliver the newest snapshot to the subscribers.  Never blocks on another
+        delivery: if one is in progress (another thread, or a subscriber that edits), it
+        picks the change up before it finishes."""
+        if not self._subscribers:
+            return
+        self._want_delivery = True
+        while True:
+            if not self._deliver_lock.acquire(blocking=False):
+                return
+            try:
+                while self._want_delivery:
+                    self._want_delivery = False
+                    try:
+                        with self.lock:
+                            snap = self.snapshots.build()
+                            subs = list(self._subscribers)
+                    except Exception:
+                        log.exception("snapshot for the subscribers failed")
+                        return
+                    if snap.version <= self._delivered:
+                        continue
+                    self._delivered = snap.version
+                    for fn in subs:
+                        try:
+                            fn(snap)
+                        except Exception:
+                            log.exception("snapshot subscriber failed")
+            finally:
+                self._deliver_lock.release()
+            if not self._want_delivery:
+                return
+
+    def snapshot(self) -> Snapshot:
+        with self.lock:
+            try:
+                return self.snapshots.build()
+            except Exception as e:
+                log.exception("snapshot failed")
+                raise UserError(f"snapshot: internal error ({type(e).__name__}: {e})") from e
+
+    # -- the map (``maps``) -----------------------------------------------------------------
+    @public("undo")
+    def undo(self) -> str:
+        """Undo the last map edit (a click, paint, clear, random clutter, load, curve,
+        iteration, start or region change); returns what was undone."""
+        return self.maps.walk_history("undo")
+
+    @public("redo")
+    def redo(self) -> str:
+        """Redo the last undone map edit; returns what was redone."""
+        return self.maps.walk_history("redo")
+
+    @property
+    def history_labels(self) -> tuple[list[str], list[str]]:
+        """The Undo and Redo stacks' labels, oldest first."""
+        with self.lock:
+            h = self.maps.history
+            return ([e.label for e in h.undo], [e.label for e in h.redo])
+
+    @public("keep view")
+    def keep_view(self) -> None:
+        """Make the view shown on a derived lattice the drawn map (undoable)."""
+        self.maps.keep_view()
+
+    @public("toggle")
+    def toggle_cell(self, x: int, y: int) -> None:
+        self.maps.toggle_cell(x, y)
+
+    @public("paint")
+    def set_cells(self, cells: Iterable[tuple[int, int]], blocked: bool) -> None:
+        """Block (or free) the given cells; the start and visited cells are left free."""
+        self.maps.set_cells(cells, blocked)
+
+    @public("paint")
+    def paint_rect(self, x0, y0, x1, y1, blocked: bool) -> None:
+        """Block (or free) the cells of the inclusive rectangle, clipped to the grid."""
+        self.maps.paint_rect(x0, y0, x1, y1, blocked)
+
+    @public("clear")
+    def clear_obstacles(self) -> None:
+        self.maps.clear()
+
+    @public("random")
+    def set_random(self, fraction: float, clustering: float, seed: int) -> None:
+        """Replace every obstacle by seeded random clutter (sfc_core.obstacles.random_mask):
+        round(fraction * n) cells, never the start; while paused, cells the agent has
+        visited stay free."""
+        self.maps.set_random(fraction, clustering, seed)
+
+    @public("start")
+    def set_start(self, x: int, y: int) -> None:
+        self.maps.set_start(x, y)
+
+    def waypoint_at(self, x: int, y: int) -> int:
+        """The waypoint index of cell (x, y); UserError outside the grid."""
+        with self.lock:
+            return self.maps.cell(x, y, "cell")[2]
+
+    # -- resolution -------------------------------------------------------------------------
+    @public("iteration")
+    def set_iteration(self, k: int) -> None:
+        self.resolution.set_iteration(k)
+
+    @public("curve")
+    def set_curve(self, name: str) -> None:
+        """Switch curve on the same map.  The iteration is kept when the new curve has the
+        same base, else the one whose grid side is nearest (peano is 3^k)."""
+        self.resolution.set_curve(name)
+
+    @guarded("refine")
+    def refine(self, max_iteration: int) -> list[dict]:
+        """``sfc_core.refine.refine`` on the current map (its scenario JSON, the current
+        strategy), from the current iteration up to ``max_iteration``; then the viewer moves
+        to the iteration where the sealed area first reached its minimum (``set_iteration``,
+        so hand cells carry over by area).  On a mosaic it is ``refine_mosaic``, which raises
+        only the regions that hold sealed area, and the viewer takes that row's region
+        iterations.  Returns the table's rows as dicts (iteration, cells, sealed_area, moves,
+        coverage, reachable; a mosaic's iteration is a list, one per region).  The table is
+        computed without the lock, so other tabs stay served; if the map changed meanwhile,
+        nothing is switched and a UserError asks to refine again."""
+        return self.resolution.refine(max_iteration)
+
+    @guarded("sensing")
+    def suggest_iteration(self, side: float, radius: float) -> dict:
+        """Eq. (1) for a square region of side L and a sensing radius s, on the current
+        curve: ``least`` = ``min_iteration`` (base 3 for peano), ``paper`` = the printed form
+        ``paper_iteration(L, s)`` (None where its log is undefined), their cells'
+        half-diagonals, and ``iteration``: ``least`` clamped to the curve's range
+        (``clamped`` says whether it had to be).  On a mosaic, L is the whole square's side
+        and ``regions`` gives each region's own answer for its side (L times its share):
+        ``least``, ``iteration`` (clamped), ``current`` and ``suggested``, the higher of
+        ``iteration`` and ``current`` (a region searched more finely than the sensor needs
+        stays so).  UserError names the field."""
+        return self.resolution.suggest(side, radius)
+
+    @guarded("sensing")
+    def use_suggested_iteration(self, side: float, radius: float) -> dict:
+        """Switch to ``suggest_iteration(side, radius)["iteration"]`` (on a mosaic, every
+        region to its ``suggested`` iteration: raised where it is coarser than the sensor
+        needs); returns the suggestion (its ``clamped`` says whether the least iteration
+        was out of range)."""
+        with self.lock:
+            info = self.suggest_iteration(side, radius)
+            if "regions" in info:
+                self._raise_regions([r["suggested"] for r in info["regions"]])
+            else:
+                self.set_iteration(info["iteration"])
+        return info
+
+    @public("sensing")
+    def _raise_regions(self, iterations: list[int]) -> None:
+        self.mosaic.set_iterations(iterations, "sensing")
+
+    # -- strategy and compare -----------------------------------------------------------------
+    @public("strategy")
+    def set_strategy(self, name: str) -> None:
+        """Run A's next-waypoint rule (``sfc_core.strategies``); a fresh run at READY on
+        the same map, as a curve change gives (B too, with compare on)."""
+        if not isinstance(name, str) or name not in STRATEGIES:
+            raise UserError(f"strategy: {name!r} is not one of {', '.join(STRATEGIES)}")
+        if name == self._strategy:
+            return
+        self.pause_if_running()
+        self._strategy = name
+        self.new_run()
+        self.changed()
+
+    @property
+    def strategy(self) -> str:
+        with self.lock:
+            return self._strategy
+
+    @public("compare")
+    def set_compare(self, curve: str | None = None, strategy: str | None = None,
+                    crossing: str | None = None) -> None:
+        """Compare mode: a run B with ``curve``, ``strategy`` and, on a mosaic, ``crossing``
+        (None: the same as A's, followed when A's changes) on the same map, stepped together
+        with A.  All None, or "off" for any, turns it off (run A stays where it is).
+        Turning it on or changing B's choice restarts both runs at t = 0.  On a mosaic B
+        keeps A's regions and their curves; on a plain grid there is no crossing."""
+        self.comparison.set(curve, strategy, crossing)
+
+    @property
+    def compare(self) -> tuple | None:
+        """B's choice as given to ``set_compare`` (None entries: same as A), or None: on a
+        plain grid (curve, strategy), on a mosaic (curve, strategy, crossing)."""
+        with self.lock:
+            return self.comparison.shown_spec()
+
+    # -- regions (``mosaic``) -------------------------------------------------------------------
+    @public("crossing")
+    def set_crossing(self, name: str) -> None:
+        """A mosaic's crossing between regions, for the run on the timeline: "unified"
+        (Algorithm 1 on the whole mosaic graph) or "handover" (``sfc_core.handover``: region
+        by region, A -> B -> C between them).  A change starts a fresh run at READY."""
+        self.mosaic.set_crossing(name)
+
+    def regions(self) -> list[dict]:
+        """The mosaic's regions (rect, iteration, curve, cells), [] on a single lattice."""
+        with self.lock:
+            return self.mosaic.regions()
+
+    @public("split")
+    def split_region(self, i: int = 0) -> None:
+        """Split region i into four quadrants at its iteration (twice its resolution); on a
+        single lattice (i = 0) the whole square becomes a 4-region mosaic."""
+        self.mosaic.split(i)
+
+    @public("merge")
+    def merge_region(self, i: int) -> None:
+        """Merge region i with its three quadtree siblings into one region at the coarser
+        of their iterations."""
+        self.mosaic.merge(i)
+
+    @public("region iteration")
+    def set_region_iteration(self, i: int, k: int) -> None:
+        self.mosaic.set_region_iteration(i, k)
+
+    # -- files ------------------------------------------------------------------------------------
+    @property
+    def static_dir(self) -> Path:
+        return self.files.static_dir
+
+    @property
+    def autosave_path(self) -> Path | None:
+        return self.saving.path
+
+    def static_names(self) -> list[str]:
+        with self.lock:
+            return self.files.static_names()
+
+    @guarded("load")
+    def load_static(self, name: str) -> str:
+        """Load static_scenarios/<name>.json; returns its load warnings as one line ("" when
+        none).  The file is read and rasterised without the lock (other tabs stay served)."""
+        return self.files.load_static(name)
+
+    @guarded("upload")
+    def load_upload(self, filename: str, content: bytes) -> str:
+        """Load a scenario .json or a MovingAI .map; returns what the load did to the map
+        (padding, cropping, a moved start: ``files.import_note``), or "" when nothing.  The
+        file is parsed and rasterised without the lock, so a big one never stalls other
+        tabs."""
+        return self.files.load_upload(filename, content)
+
+    @public("start from the example")
+    def start_fresh(self) -> None:
+        """Leave the restored session for the default scenario (undoable, like a load)."""
+        self.files.start_fresh()
+
+    @guarded("download")
+    def scenario_json(self) -> bytes:
+        """The current map as scenario JSON (validated: it loads back to the same map)."""
+        return self.files.scenario_json()
+
+    @guarded("download")
+    def run_json(self) -> bytes:
+        """The whole run computed so far: scenario, path, events, edits and metrics.
+        The arrays are copied under the lock and encoded after it is released."""
+        return export.run_json(self)
+
+    @guarded("download")
+    def path_csv(self) -> bytes:
+        """step,waypoint,x,y for every point of the path computed so far."""
+        return export.path_csv(self)
+
+    def flush_autosave(self) -> None:
+        """Write a pending autosave now (tests, shutdown)."""
+        self.saving.flush()
+
+    def close(self) -> None:
+        """Stop a run in progress and write the autosave."""
+        with self.lock:
+            self.bulk = None
+        self.saving.close()
+
+    # -- the planner and the timeline --------------------------------------------------------------
+    def _forward(self, n: int) -> None:
+        """Move the shared cursor n events on: through recorded events, then the live
+        planners (each unfinished run is computed up to the new cursor; a finished one
+        stays on its FINISH event)."""
+        target = self._t + n
+        runs = self.runs()
+        for run in runs:
+            if run.total < target and not run.finished:
+                run.advance(target - run.total)
+        self._t = min(target, max(run.total for run in runs))
+
+    @public("step")
+    def step(self, n: int = 1) -> None:
+        k = integer(n, "step: n")
+        if k < 1:
+            raise UserError(f"step: n must be at least 1, got {k}")
+        self.pause_if_running()
+        before = (self._t, self._mode)
+        self._forward(k)
+        self.settle()
+        if (self._t, self._mode) != before:
+            self.version += 1
+
+    @public("play")
+    def play(self) -> None:
+        if self._mode == Mode.RUNNING or self.at_end():
+            return
+        self.set_mode(Mode.RUNNING)
+        self._acc = 0.0
+        self.version += 1
+
+    @public("pause")
+    def pause(self) -> None:
+        self.pause_if_running()
+
+    @public("reset")
+    def reset(self) -> None:
+        """A fresh run on the current map (online edits included), at t=0."""
+        self.new_run()
+        self.version += 1
+
+    @public("tick")
+    def tick(self, dt: float) -> None:
+        d = number(dt, "tick: dt")
+        if d < 0:
+            raise UserError(f"tick: dt must be >= 0, got {d:g}")
+        if self._mode != Mode.RUNNING or self.bulk is not None:
+            return
+        self._acc += self._speed * min(d, MAX_TICK_DT)
+        n = int(self._acc)
+        if n <= 0:
+            return
+        self._acc -= n
+        self._forward(n)
+        if self.at_end():
+            self.set_mode(Mode.FINISHED)
+        self.version += 1
+
+    @public("scrub")
+    def scrub(self, t: int) -> None:
+        k = integer(t, "scrub: t")
+        total = self.clock_total()  # with compare on, each run shows min(t, its total)
+        if not 0 <= k <= total:
+            raise UserError(f"scrub: t={k} is outside 0..{total}")
+        if k == self._t:
+            return
+        self.pause_if_running()
+        self._t = k
+        self.settle()
+        self.version += 1
+
+    @public("speed")
+    def set_speed(self, steps_per_second: float) -> None:
+        v = number(steps_per_second, "speed")
+        if not SPEED_MIN <= v <= SPEED_MAX:
+            raise UserError(
+                f"speed: {v:g} is outside {SPEED_MIN:g}..{SPEED_MAX:g} steps per second")
+        if v != self._speed:
+            self._speed = v
+            self.version += 1
+
+    def run_to_end(self, progress: Callable[[float], None] | None = None,
+                   cancel: threading.Event | None = None) -> str:
+        """Plan the rest of the run(s) headless (``app.session.bulk``), then load the
+        events into the timeline; other tabs are served throughout.  With compare on, both
+        runs go the same number of events per chunk.  ``progress(f)`` gets the covered
+        fraction of the reachable cells (about 10 times a second).  Returns what happened:
+
+        - "finished": every run is at its end, the cursor on the last FINISH;
+        - "cancelled": ``cancel`` was set; the runs keep the events planned so far and
+          pause on the last of them (run to end again goes on from there);
+        - "stopped": pause(), scrub(), an edit, a reset or a load came in meanwhile.  The
+          events planned are kept only if the runs are the ones the plan started from,
+          unedited; the cursor and mode stay as that call left them.
+        """
+        return bulk.run_to_end(self, progress, cancel)
+
+    # -- read-only conveniences for the view ------------------------------------------------------
+    @property
+    def mode(self) -> Mode:
+        with self.lock:
+            return self._mode
+
+    @property
+    def busy(self) -> bool:
+        with self.lock:
+            return self.bulk is not None
+
+    @property
+    def speed(self) -> float:
+        with self.lock:
+            return self._speed
+

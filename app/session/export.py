@@ -1,0 +1,129 @@
+"""The run as documents: the run JSON (scenario, path, events, edits and metrics, and run
+B's part with compare on) and the path CSV.  Arrays are copied under the controller's lock
+and encoded after it is released."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import msgspec
+import numpy as np
+
+from sfc_core.planner import EventKind
+
+from ..timeline import Run
+from .files import scenario_dict, with_lists
+from .snapshot import run_metrics
+
+if TYPE_CHECKING:
+    from .controller import Controller
+
+VISIT, DETECT = int(EventKind.VISIT), int(EventKind.DETECT)
+
+
+def handover_json(run: Run) -> dict:
+    """A handover run's handovers and sweep-up start for the run JSON ({} otherwise)."""
+    if run.crossing != "handover":
+        return {}
+    keys = ("region", "a", "b", "c", "t_a", "t_b", "t_c")
+    return {"handovers": [{k: getattr(h, k) for k in keys} for h in run.handovers],
+            "sweep_from": run.sweep_from}
+
+
+def _final_metrics(run: Run) -> dict:
+    total = run.total
+    w = run.walk_to(total)
+    return run_metrics(run, total, w.visits, w.detected, run.mask_at(total)).as_dict()
+
+
+def _compare_json(ctl: Controller) -> dict | None:
+    """Run B's part of the run JSON (everything computed so far), under the lock."""
+    rb = ctl.comparison.run_b
+    if rb is None:
+        return None
+    total = rb.total
+    path = rb.path_at(total)
+    lg = rb.planner.log
+    det = lg.kind == DETECT
+    return {
+        "curve": rb.layout.curve,
+        "iteration": rb.layout.iteration,
+        "side": rb.layout.side,
+        "strategy": rb.strategy,
+        **({"crossing": rb.crossing} if rb.layout.is_mosaic else {}),
+        **handover_json(rb),
+        "start": rb.start,
+        "cursor": min(ctl.cursor, total),
+        "finished": rb.finished,
+        "path": path.tolist(),
+        "cells_of_path": rb.layout.cells[path].tolist(),
+        "detected": lg.cell[det].tolist(),
+        "initial_blocked": np.flatnonzero(rb.init_mask).tolist(),
+        "metrics": _final_metrics(rb),
+    }
+
+
+def run_json(ctl: Controller) -> bytes:
+    """See ``Controller.run_json``."""
+    with ctl.lock:
+        run = ctl.run
+        total = run.total
+        lg = run.planner.log
+        compare = _compare_json(ctl)
+        kinds, cell, source, target = (
+            a.copy() for a in (lg.kind, lg.cell, lg.source, lg.target))
+        path = run.path_at(total)  # a prefix of an append-only buffer: stable
+        metrics = _final_metrics(run)
+        head = {
+            "scenario": scenario_dict(ctl.maps.capture(), lists=False),
+            "curve": run.layout.curve,
+            "iteration": run.layout.iteration,
+            "side": run.layout.side,
+            "start": run.start,
+            "strategy": run.strategy,
+            **({"crossing": run.crossing} if run.layout.is_mosaic else {}),
+            "cursor": min(ctl.cursor, total),
+            "finished": run.finished,
+        }
+        cells = run.layout.cells
+        handover = handover_json(run)
+        init = run.init_mask
+        edits = list(run.edits)
+    det = kinds == DETECT
+    with_lists(head["scenario"])
+    doc = {
+        **head,
+        "path": path.tolist(),
+        "cells_of_path": cells[path].tolist(),
+        "first_visits": np.concatenate([[head["start"]], cell[kinds == VISIT]]).tolist(),
+        "detected": cell[det].tolist(),
+        "detected_from": source[det].tolist(),
+        "events": {
+            "kinds": [k.name.lower() for k in EventKind],
+            "kind": kinds.tolist(),
+            "cell": cell.tolist(),
+            "source": source.tolist(),
+            "target": target.tolist(),
+        },
+        "initial_blocked": np.flatnonzero(init).tolist(),
+        "edits": [
+            {"t": e.t, "blocked": e.idx[e.vals].tolist(), "freed": e.idx[~e.vals].tolist()}
+            for e in edits
+        ],
+        "metrics": metrics,
+    }
+    doc.update(handover)
+    if compare is not None:
+        doc["compare"] = compare
+    return msgspec.json.encode(doc)
+
+
+def path_csv(ctl: Controller) -> bytes:
+    """step,waypoint,x,y for every point of the path computed so far."""
+    with ctl.lock:
+        run = ctl.run
+        path = run.path_at(run.total)
+        cells = run.layout.cells
+    table = np.column_stack([np.arange(len(path)), path, cells[path]])
+    body = "\n".join(",".join(map(str, row)) for row in table.tolist())
+    return ("step,waypoint,x,y\n" + body + "\n").encode()

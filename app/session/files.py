@@ -1,0 +1,249 @@
+"""Scenario files: the static scenarios, uploads (a scenario .json or a MovingAI .map), and
+the current map written back as scenario JSON.
+
+A file is read, parsed and rasterised without the controller's lock (a big one must not
+stall the other tabs); only making the result the map takes the lock.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import msgspec
+import numpy as np
+
+from sfc_core.layers import MapLayers
+from sfc_core.mosaic import mosaic_shapes
+from sfc_core.obstacles import movingai_size
+from sfc_core.scenario import (
+    Scenario, ScenarioError, load_scenario, parse_scenario, scenario_from_movingai,
+)
+
+from ..timeline import lattice_layout, mosaic_layout
+from .inputs import UserError
+from .mapstate import DrawnMap, MapState
+from .regions import check_mosaic_size, mosaic_dict, mosaic_layers
+
+if TYPE_CHECKING:
+    from .controller import Controller
+
+log = logging.getLogger(__name__)
+
+REPO = Path(__file__).resolve().parent.parent.parent
+STATIC_DIR = REPO / "static_scenarios"
+DEFAULT_STATIC = "example1"
+MAX_UPLOAD = 64 << 20
+
+# Example 1 of the paper, used when static_scenarios/example1.json is missing.
+BUILTIN_EXAMPLE1 = {
+    "name": "Example 1: normal obstacles",
+    "description": "The paper's Example 1 (Sec. V).",
+    "curve": "hilbert",
+    "iteration": 3,
+    "start": 0,
+    "obstacles": {"indices": [22, 23, 24, 25, 49, 50, 55, 56, 59, 60, 61, 62, 63]},
+}
+
+
+def state_from(sc: Scenario, origin: str | None = None) -> MapState:
+    """The map state a scenario gives, drawn on its own lattice (all computed before
+    anything is replaced)."""
+    if sc.mosaic is not None:
+        check_mosaic_size(sc.mosaic.regions, "scenario")
+        try:
+            layout = mosaic_layout(sc.mosaic)
+        except ValueError as e:  # `sfc-viewer run` plans it; the viewer cannot draw it
+            raise UserError(f"scenario: {e}; the viewer draws a mosaic on one lattice "
+                            "(sfc-viewer run plans it all the same)") from None
+        layers = mosaic_layers(layout, sc.blocked_mask(), mosaic_shapes(sc))
+        return MapState(layout, layers, int(sc.start), sc.name, sc.description, None,
+                        {}, False, origin)
+    layout = lattice_layout(sc.curve, sc.iteration)
+    full = np.zeros(layout.side * layout.side, dtype=bool)
+    full[layout.flat] = sc.blocked_mask()
+    layers = MapLayers.from_blocked(sc.obstacles.shapes, full.reshape(layout.side, layout.side))
+    start = int(sc.start)
+    drawn = DrawnMap(layout.curve, layout.iteration, layers, start)
+    return MapState(layout, layers, start, sc.name, sc.description, drawn, {}, False, origin)
+
+
+def import_note(name: str, content: bytes, sc: Scenario, state: MapState) -> str:
+    """What a load did to the file's map, in one line for the notification: a MovingAI
+    map's padding or cropping and a start moved off a blocked cell, e.g. "AR0607SR.map:
+    60×46 placed on 64×64, 4 columns and 18 rows padded as blocked; start moved from 0
+    (blocked) to 97 (5, 12)"; for a scenario file, its warnings."""
+    if Path(name).suffix.lower() != ".map":
+        return f"{name}: " + "; ".join(sc.warnings) if sc.warnings else ""
+    h, w = movingai_size(content.decode("utf-8-sig"))  # the loader parsed the rows
+    side = state.layout.side
+    parts = []
+    if (w, h) != (side, side):
+        padded = [f"{side - w} column{'s' * (side - w != 1)}" if w < side else "",
+                  f"{side - h} row{'s' * (side - h != 1)}" if h < side else ""]
+        cropped = [f"{w - side} column{'s' * (w - side != 1)}" if w > side else "",
+                   f"{h - side} row{'s' * (h - side != 1)}" if h > side else ""]
+        where = f"{w}×{h} placed on {side}×{side}"
+        for what, verb in ((padded, "padded as blocked"), (cropped, "cropped")):
+            what = [x for x in what if x]
+            if what:
+                where += f", {' and '.join(what)} {verb}"
+        parts.append(where)
+    if state.start != 0:
+        x, y = (int(v) for v in state.layout.cells[state.start])
+        parts.append(f"start moved from 0 (blocked) to {state.start} ({x}, {y})")
+    return f"{name}: " + "; ".join(parts) if parts else ""
+
+
+def scenario_dict(state: MapState, *, lists: bool = True) -> dict:
+    """The map as a scenario: shapes stay shapes (so a later iteration change re-rasterises
+    them) unless a shape cell was erased by hand or covers the start, then every blocked
+    cell.  With ``lists=False`` the cells stay an (k, 2) array, so the caller can turn them
+    into lists (``with_lists``) after releasing the lock."""
+    layers, layout = state.layers, state.layout
+    if layout.is_mosaic:
+        return mosaic_dict(state)
+    at_start = layout.flat[state.start]
+    erased = (layers.hand < 0) & layers.shape_grid
+    erased.ravel()[at_start] |= bool(layers.grid().ravel()[at_start])
+    obstacles: dict[str, Any] = {}
+    if layers.shapes and not erased.any():
+        obstacles["shapes"] = [msgspec.to_builtins(shape) for shape in layers.shapes]
+        extra = (layers.hand > 0) & ~layers.shape_grid
+    else:
+        extra = layers.grid()
+        extra.ravel()[at_start] = False
+    ys, xs = np.nonzero(extra)
+    if len(xs):
+        cells = np.stack([xs, ys], axis=1)
+        obstacles["cells"] = cells.tolist() if lists else cells
+    return {
+        "name": state.name,
+        "description": state.description,
+        "curve": layout.curve,
+        "iteration": layout.iteration,
+        "start": state.start,
+        "obstacles": obstacles,
+    }
+
+
+def with_lists(d: dict) -> dict:
+    """``d`` with a cells array (``scenario_dict(lists=False)``) turned into lists."""
+    if "obstacles" not in d:
+        return d
+    cells = d["obstacles"].get("cells")
+    if isinstance(cells, np.ndarray):
+        d["obstacles"]["cells"] = cells.tolist()
+    return d
+
+
+class Files:
+    """Loads and saves scenarios for the controller."""
+
+    def __init__(self, ctl: Controller, static_dir: Path) -> None:
+        self.ctl = ctl
+        self.static_dir = Path(static_dir)
+
+    def default_scenario(self) -> Scenario:
+        path = self.static_dir / f"{DEFAULT_STATIC}.json"
+        try:
+            return load_scenario(path)
+        except ScenarioError as e:
+            log.warning("default scenario %s unusable (%s); using the built-in Example 1", path, e)
+            return parse_scenario(msgspec.json.encode(BUILTIN_EXAMPLE1))
+
+    def parse_file(self, filename: str, content: bytes, base_dir: Path, action: str,
+                   trusted: bool, curve: str = "hilbert") -> Scenario:
+        """Scenario from a .json or .map file's bytes; ScenarioError -> UserError."""
+        name = Path(filename).name
+        suffix = Path(name).suffix.lower()
+        try:
+            if suffix == ".map":
+                try:
+                    text = content.decode("utf-8-sig")
+                except UnicodeDecodeError as e:
+                    raise UserError(
+                        f"{action}: {name} is not UTF-8 text (byte {e.start})") from None
+                return scenario_from_movingai(text, Path(name).stem or "map", curve=curve)
+            if suffix == ".json":
+                # An uploaded scenario may name maps only inside static_scenarios/: checked
+                # on the decoded scenario, by the loader itself.
+                return parse_scenario(content, base_dir,
+                                      confine=None if trusted else self.static_dir)
+        except ScenarioError as e:
+            raise UserError(f"{action} {name}: {e}") from None
+        raise UserError(f"{action}: {name!r} is neither a scenario .json nor a MovingAI .map")
+
+    def install(self, sc: Scenario, origin: str | None = None) -> None:
+        """Make ``sc`` the scenario, drawn where it says (under the lock)."""
+        self.ctl.maps.install(state_from(sc, origin), sc.warnings)
+
+    def static_names(self) -> list[str]:
+        try:
+            return sorted(p.stem for p in self.static_dir.glob("*.json") if p.is_file())
+        except OSError:
+            return []
+
+    def load_static(self, name: Any) -> str:
+        """See ``Controller.load_static``."""
+        with self.ctl.lock:
+            names = self.static_names()
+        if not isinstance(name, str) or name not in names:
+            raise UserError(f"load: no static scenario {name!r}; choose one of {', '.join(names)}")
+        path = self.static_dir / f"{name}.json"
+        try:
+            sc = load_scenario(path)
+        except ScenarioError as e:
+            raise UserError(f"load {name}: {e}") from None
+        state = state_from(sc, name)
+        return self._install_loaded(state, sc, f"load {name}", f"{name}.json", b"")
+
+    def load_upload(self, filename: Any, content: Any) -> str:
+        """See ``Controller.load_upload``."""
+        if not isinstance(filename, str) or not filename:
+            raise UserError("upload: the file has no name")
+        if isinstance(content, (bytearray, memoryview)):
+            content = bytes(content)
+        if not isinstance(content, bytes):
+            raise UserError(f"upload: expected the file's bytes, got {type(content).__name__}")
+        if len(content) > MAX_UPLOAD:
+            raise UserError(f"upload: {Path(filename).name} is larger than {MAX_UPLOAD >> 20} MB")
+        if not content.strip():
+            raise UserError(f"upload: {Path(filename).name} is empty")
+        with self.ctl.lock:
+            curve = self.ctl.maps.layout.curve  # a .map goes on the curve in use
+        sc = self.parse_file(filename, content, self.static_dir, "upload", trusted=False,
+                             curve=curve)
+        state = state_from(sc, None)
+        name = Path(filename).name
+        return self._install_loaded(state, sc, f"upload {name}", name, content)
+
+    def _install_loaded(self, state: MapState, sc: Scenario, label: str, shown: str,
+                        content: bytes) -> str:
+        """The lock's part of a load: the state (computed without it) becomes the map."""
+        ctl = self.ctl
+        note = import_note(shown, content, sc, state)  # without the lock: it parses
+        before_version = ctl.version
+        try:
+            with ctl.lock:
+                before = ctl.maps.capture()
+                ctl.maps.install(state, sc.warnings)
+                ctl.maps.remember(before, label)  # which drops the restored-session offer
+                return note
+        finally:
+            if ctl.version != before_version:
+                ctl.notify()
+
+    def start_fresh(self) -> None:
+        """Leave the restored session for the default scenario (undoable, like a load)."""
+        maps = self.ctl.maps
+        before = maps.capture()
+        self.install(self.default_scenario(), DEFAULT_STATIC)
+        maps.remember(before, f"load {DEFAULT_STATIC}")  # which drops the restored offer
+
+    def scenario_json(self) -> bytes:
+        """The current map as scenario JSON (validated: it loads back to the same map)."""
+        with self.ctl.lock:
+            d = scenario_dict(self.ctl.maps.capture(), lists=False)
+        return parse_scenario(msgspec.json.encode(with_lists(d))).to_json()

@@ -1,0 +1,350 @@
+"""What the view draws: the typed ``Snapshot`` of the session at the cursor t, and the one
+place that builds it.
+
+A snapshot is immutable (its arrays read-only), so the view and the panel can keep one
+across frames and compare versions.  Its records are typed: ``SnapshotMetrics`` (read also
+as a mapping, ``m["coverage"]``, for the panel's table), ``RegionView`` and
+``HandoverMark`` (named tuples: the view unpacks them positionally).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+
+from sfc_core.metrics import compute_metrics
+
+from ..timeline import DEFAULT_STRATEGY, LOG_LINES, Layout, Run, RunView
+from .mapstate import carry_note
+from .mode import Mode
+
+if TYPE_CHECKING:
+    from .controller import Controller
+
+SERIES_POINTS = 400  # coverage-over-time samples
+
+
+@dataclass(frozen=True)
+class SnapshotMetrics(Mapping):
+    """``sfc_core.metrics.Metrics`` of a run at t, with its path length and turns, and the
+    event count t.  A read-only mapping too (``dict(m)`` gives the run JSON's metrics)."""
+
+    moves: int
+    unique: int
+    revisits: int
+    reachable: int
+    coverage: float
+    blocked: int
+    detected: int
+    undetected: int
+    length: float
+    turns: int
+    seconds: float
+    sealed_area: float
+    events: int
+
+    def __getitem__(self, key: str):
+        if key not in _METRIC_KEYS:
+            raise KeyError(key)
+        return getattr(self, key)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(_METRIC_KEYS)
+
+    def __len__(self) -> int:
+        return len(_METRIC_KEYS)
+
+    def as_dict(self) -> dict:
+        return dict(self)
+
+
+_METRIC_KEYS = tuple(f.name for f in dataclasses.fields(SnapshotMetrics))
+
+
+class RegionView(NamedTuple):
+    """A mosaic region as the view draws it: its rectangle in the unit square, its
+    iteration and curve."""
+
+    x0: float
+    y0: float
+    x1: float
+    y1: float
+    iteration: int
+    curve: str
+
+
+class HandoverMark(NamedTuple):
+    """One A -> B -> C handover (``sfc_core.handover.Handover``): the region entered, the
+    three waypoints, and the event counts at which the agent stood on A (the crossing
+    began), stood on B (about to sense C) and had moved onto C."""
+
+    region: int
+    a: int
+    b: int
+    c: int
+    t_a: int
+    t_b: int
+    t_c: int
+
+
+@dataclass(frozen=True, eq=False)
+class CompareSnapshot:
+    """Run B of compare mode at its own cursor t = min(clock, its total).  B's waypoints
+    index B's lattice (``cells``, ``side``), which may differ from A's."""
+
+    curve: str
+    strategy: str
+    iteration: int
+    side: int
+    cells: np.ndarray  # (n_B, 2) int32, B's curve's cell per waypoint
+    start: int  # B's start waypoint (on A's start cell)
+    path: np.ndarray  # B's waypoints occupied up to t (start first), read-only
+    current: int
+    finished: bool  # B's planner has finished
+    metrics: SnapshotMetrics  # B at t
+    t: int
+    total: int
+    follows_curve: bool = False  # B's curve was left "same as A"
+    follows_strategy: bool = False  # B's strategy was left "same as A"
+    # On a mosaic, B runs on A's mosaic (same cells) with its own crossing between regions.
+    crossing: str = "unified"
+    follows_crossing: bool = True  # B's crossing was left "same as A"
+    cell_block: np.ndarray | None = None  # (n_B,) each waypoint's side in finest cells
+    coverage_series: tuple = ()  # B's (moves, coverage %) samples up to t
+    log: tuple = ()  # B's last <= 200 event lines up to t
+    log_first: int = 0  # B's event index of log[0]
+
+
+@dataclass(frozen=True, eq=False)
+class Snapshot:
+    """Everything the view draws, at the timeline cursor t (0..total).  Arrays are
+    read-only and never change after the snapshot is made."""
+
+    version: int  # increases on every change
+    grid_version: int  # increases when curve/iteration (the cell layout) changes
+    curve: str
+    iteration: int
+    side: int  # grid side in cells
+    cells: np.ndarray  # (n, 2) int32, the curve's cell per waypoint
+    start: int
+    blocked: np.ndarray  # (n,) bool ground truth (in effect at t)
+    detected: np.ndarray  # (n,) bool, O at time t
+    visit_count: np.ndarray  # (n,) int32 at time t (0 = not visited)
+    current: int  # c at time t
+    target: int | None  # p at time t
+    route: list[int]  # [c, ..., p] still to walk at time t ([] if none)
+    frontier: np.ndarray  # A(V,G)-O at time t, ascending
+    path: np.ndarray  # waypoints occupied up to t (start first)
+    t: int  # cursor (number of events applied)
+    total: int  # events computed so far
+    mode: Mode
+    metrics: SnapshotMetrics  # at time t
+    log: list[str]  # last <= 200 event lines up to t, in the paper's words
+    coverage_series: list[tuple[int, float]]  # (moves, coverage %) samples
+    speed: float  # steps per second, 1..10000
+    scenario_name: str
+    description: str = ""
+    log_first: int = 0  # event index of log[0]
+    busy: bool = False  # run_to_end in progress
+    warnings: tuple[str, ...] = ()  # from the last load (map padding, ...) or start-up
+    finished: bool = False  # the live planner has finished (the run's last event is FINISH)
+    strategy: str = DEFAULT_STRATEGY  # run A's next-waypoint rule
+    compare: CompareSnapshot | None = None  # run B, when compare mode is on
+    clock: int = 0  # the shared step cursor (== t unless compare is on and A ended first)
+    clock_total: int = 0  # the cursor's range: max(A's total, B's total)
+    # A mosaic (regions with their own iterations); None entries on a single lattice.
+    # ``side`` is then the finest lattice and ``cells`` each waypoint's lower-left corner.
+    cell_block: np.ndarray | None = None  # (n,) each waypoint's side in finest cells
+    order: np.ndarray | None = None  # (side, side) [y, x] -> the waypoint covering it
+    regions: tuple[RegionView, ...] | None = None
+    cell_region: np.ndarray | None = None  # (n,) region of each waypoint
+    crossing: str = "unified"  # the run's crossing between a mosaic's regions
+    handovers: tuple[HandoverMark, ...] = ()  # with crossing "handover", those so far
+    sweep_from: int | None = None  # the event count the handover's closing sweep-up began at
+    # The map's provenance (app.session.mapstate): edited since it was loaded; on a lattice
+    # other than the one it was drawn on, what carrying it over did; what Undo and Redo
+    # would do.
+    edited: bool = False
+    drawn_lattice: tuple | None = None  # (curve, iteration) the map was drawn on
+    lattice_note: str = ""
+    undo_label: str | None = None
+    redo_label: str | None = None
+    restored_at: float | None = None  # the autosave's time, while its session is untouched
+    autosave_error: str | None = None  # the last autosave write failed: why
+    static_name: str = ""  # the static scenario the map was loaded from ("" for an upload)
+
+
+def handover_marks(run: Run) -> tuple[HandoverMark, ...]:
+    return tuple(HandoverMark(h.region, h.a, h.b, h.c, h.t_a, h.t_b, h.t_c)
+                 for h in run.handovers)
+
+
+def region_views(layout: Layout) -> tuple[RegionView, ...] | None:
+    if not layout.is_mosaic:
+        return None
+    return tuple(RegionView(*r.rect, r.iteration, r.curve) for r in layout.mosaic.regions)
+
+
+def run_metrics(run: Run, t: int, visits: np.ndarray, detected: np.ndarray,
+                blocked: np.ndarray) -> SnapshotMetrics:
+    """The run's metrics after its first t events (ground truth ``blocked`` then)."""
+    stamp = run.stamp_at(t)
+    view = RunView(run.layout.graph, blocked, run.start, visits > 0, detected,
+                   run.moves_at(t), run.planner.seconds)
+    m = compute_metrics(view, reachable=run.reachable(stamp, blocked),
+                        sealed=run.sealed_area(stamp, blocked))
+    length, turns = run.length_turns(1 + run.moves_at(t))
+    return SnapshotMetrics(**{**dataclasses.asdict(m), "length": length, "turns": turns,
+                              "events": t})
+
+
+def coverage_series(run: Run, t: int) -> list[tuple[int, float]]:
+    """(moves, coverage %) samples of a run over its first t events."""
+    ts = np.unique(np.linspace(0, t, min(t + 1, SERIES_POINTS)).round().astype(np.int64))
+    prev = np.maximum(ts - 1, 0)
+    moves = np.where(ts > 0, run.moves_cum[prev], 0)
+    unique = 1 + np.where(ts > 0, run.visits_cum[prev], 0)
+    edit_ts = np.array([e.t for e in run.edits], dtype=np.int64)
+    ver = np.searchsorted(edit_ts, ts, side="right")
+    reach = np.empty(len(ts), np.float64)
+    for v in np.unique(ver).tolist():
+        if v == 0:
+            stamp, mask = run.init_stamp, run.init_mask
+        else:
+            e = run.edits[v - 1]
+            stamp, mask = e.stamp, run.mask_at(e.t)
+        reach[ver == v] = max(1, run.reachable(stamp, mask))
+    cov = 100.0 * unique / reach
+    return list(zip(moves.tolist(), cov.tolist()))
+
+
+class SnapshotBuilder:
+    """Builds the controller's snapshot, once per version, and the carry-over note (once
+    per drawn map, lattice and overlays)."""
+
+    def __init__(self, ctl: Controller) -> None:
+        self.ctl = ctl
+        self._snap: Snapshot | None = None
+        self._note_key: tuple = (None, None, None)  # (drawn, layout, overlays) of _note
+        self._note = ""
+
+    def build(self) -> Snapshot:
+        """The snapshot at the current version (the caller holds the lock)."""
+        ctl = self.ctl
+        version = ctl.version
+        if self._snap is not None and self._snap.version == version:
+            return self._snap
+        maps, run = ctl.maps, ctl.run
+        layout = maps.layout
+        t = min(ctl.cursor, run.total)  # A's own cursor (A may have finished before B)
+        w = run.walk_to(t)
+        visits = w.visits.copy()
+        detected = w.detected.copy()
+        frontier = np.array(w.front, dtype=np.int32)
+        path = run.path_at(t)
+        current = int(path[-1])
+        target, route = run.target_route(t, current)
+        blocked = run.mask_at(t)
+        lo = max(0, t - LOG_LINES)
+        for a in (visits, detected, frontier):
+            a.setflags(write=False)
+        mosaic = layout.mosaic if layout.is_mosaic else None
+        history = maps.history
+        saver = ctl.saving.saver
+        snap = Snapshot(
+            version=version,
+            grid_version=ctl.grid_version,
+            curve=layout.curve,
+            iteration=layout.iteration,
+            side=layout.side,
+            cells=layout.cells,
+            start=run.start,
+            blocked=blocked,
+            detected=detected,
+            visit_count=visits,
+            current=current,
+            target=target,
+            route=route,
+            frontier=frontier,
+            path=path,
+            t=t,
+            total=run.total,
+            mode=ctl.mode,
+            metrics=run_metrics(run, t, visits, detected, blocked),
+            log=[run.lines[i] for i in range(lo, t)],
+            coverage_series=coverage_series(run, t),
+            speed=ctl.speed,
+            scenario_name=maps.name,
+            description=maps.description,
+            log_first=lo,
+            busy=ctl.busy,
+            warnings=maps.warnings,
+            finished=run.finished,
+            strategy=run.strategy,
+            compare=self._compare(),
+            clock=ctl.cursor,
+            clock_total=ctl.clock_total(),
+            static_name=maps.origin or "",
+            cell_block=None if mosaic is None else layout.block,
+            order=None if mosaic is None else layout.order,
+            regions=region_views(layout),
+            cell_region=None if mosaic is None else mosaic.region,
+            crossing=run.crossing,
+            handovers=handover_marks(run),
+            sweep_from=run.sweep_from,
+            edited=maps.edited,
+            drawn_lattice=None if maps.drawn is None else maps.drawn.lattice,
+            lattice_note=self._lattice_note(),
+            undo_label=history.undo[-1].label if history.undo else None,
+            redo_label=history.redo[-1].label if history.redo else None,
+            restored_at=ctl.saving.restored_at,
+            autosave_error=None if saver is None else saver.last_error,
+        )
+        self._snap = snap
+        return snap
+
+    def _lattice_note(self) -> str:
+        maps = self.ctl.maps
+        key = (maps.drawn, maps.layout, maps.overlays)
+        if any(a is not b for a, b in zip(key, self._note_key)):
+            state = maps.capture()
+            carried = None if not state.derived else maps.carried(maps.drawn, maps.layout.side)
+            self._note_key, self._note = key, carry_note(state, carried)
+        return self._note
+
+    def _compare(self) -> CompareSnapshot | None:
+        cmp = self.ctl.comparison
+        rb = cmp.run_b
+        if rb is None:
+            return None
+        t = min(self.ctl.cursor, rb.total)
+        w = rb.walk_to(t)
+        path = rb.path_at(t)
+        lo = max(0, t - LOG_LINES)
+        curve_spec, strategy_spec, crossing_spec = cmp.spec
+        return CompareSnapshot(
+            curve=rb.layout.curve,
+            strategy=rb.strategy,
+            iteration=rb.layout.iteration,
+            side=rb.layout.side,
+            cells=rb.layout.cells,
+            start=rb.start,
+            path=path,
+            current=int(path[-1]),
+            finished=rb.finished,
+            metrics=run_metrics(rb, t, w.visits, w.detected, rb.mask_at(t)),
+            t=t,
+            total=rb.total,
+            follows_curve=curve_spec is None,
+            follows_strategy=strategy_spec is None,
+            crossing=rb.crossing,
+            follows_crossing=crossing_spec is None,
+            cell_block=rb.layout.block,
+            coverage_series=tuple(coverage_series(rb, t)),
+            log=tuple(rb.lines[i] for i in range(lo, t)),
+            log_first=lo,
+        )
