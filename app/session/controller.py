@@ -12,7 +12,8 @@ play, tick, scrub), and hands everything else to components that own their state
 - ``resolution`` (``Resolution``): curve, iteration, refine and Eq. (1);
 - ``files`` (``Files``): static scenarios, uploads, scenario JSON;
 - ``saving`` (``SessionSaving``): the autosave and start-up;
-- ``snapshots`` (``SnapshotBuilder``): the one place that builds a ``Snapshot``.
+- ``snapshots`` (``SnapshotBuilder``): the one place that builds a ``Snapshot``;
+- ``subscribers`` (``Subscribers``): who is told after each change.
 
 The run (``app.timeline.Run``): one planner runs live (``OnlineEvasionPlanner``, or on a
 mosaic with the handover crossing ``HandoverPlanner``); its event log is the timeline.  The
@@ -41,6 +42,7 @@ from .editing import MapEditor
 from .files import STATIC_DIR, Files
 from .inputs import UserError, guarded, integer, number, public
 from .mode import Mode, check
+from .notify import Subscribers
 from .regions import Regions
 from .resolution import Resolution
 from .snapshot import Snapshot, SnapshotBuilder
@@ -65,10 +67,6 @@ class Controller:
         self.lock = threading.RLock()
         self.version = 0  # increases on every change
         self.grid_version = 0  # increases when the cell layout changes
-        self._subscribers: list[Callable[[Snapshot], None]] = []
-        self._deliver_lock = threading.Lock()
-        self._want_delivery = False
-        self._delivered = -1
         self._mode = Mode.READY
         self._t = 0
         self._speed = 30.0
@@ -88,6 +86,7 @@ class Controller:
         self.files = Files(self, static_dir)
         self.saving = SessionSaving(self, path)
         self.snapshots = SnapshotBuilder(self)
+        self.subscribers = Subscribers(self.lock, self.snapshots.build)
         self.saving.start(scenario)
 
     # -- for the components (under the lock) ---------------------------------------------
@@ -157,46 +156,15 @@ class Controller:
     def subscribe(self, fn: Callable[[Snapshot], None]) -> None:
         if not callable(fn):
             raise UserError("subscribe: expected a callable")
-        with self.lock:
-            self._subscribers.append(fn)
+        self.subscribers.add(fn)
 
     def unsubscribe(self, fn: Callable[[Snapshot], None]) -> None:
-        with self.lock:
-            if fn in self._subscribers:
-                self._subscribers.remove(fn)
+        self.subscribers.remove(fn)
 
     def notify(self) -> None:
-        """Deliver the newest snapshot to the subscribers.  Never blocks on another
-        delivery: if one is in progress (another thread, or a subscriber that edits), it
-        picks the change up before it finishes."""
-        if not self._subscribers:
-            return
-        self._want_delivery = True
-        while True:
-            if not self._deliver_lock.acquire(blocking=False):
-                return
-            try:
-                while self._want_delivery:
-                    self._want_delivery = False
-                    try:
-                        with self.lock:
-                            snap = self.snapshots.build()
-                            subs = list(self._subscribers)
-                    except Exception:
-                        log.exception("snapshot for the subscribers failed")
-                        return
-                    if snap.version <= self._delivered:
-                        continue
-                    self._delivered = snap.version
-                    for fn in subs:
-                        try:
-                            fn(snap)
-                        except Exception:
-                            log.exception("snapshot subscriber failed")
-            finally:
-                self._deliver_lock.release()
-            if not self._want_delivery:
-                return
+        """Deliver the newest snapshot to the subscribers (never blocks on another
+        delivery)."""
+        self.subscribers.deliver()
 
     def snapshot(self) -> Snapshot:
         with self.lock:
