@@ -6,7 +6,23 @@ from .files import MAX_UPLOAD
 from .inputs import UserError
 from .mode import Mode
 from .resolution import refined_iteration
-from .snapshot import CompareSnapshot, HandoverMark, RegionView, Snapshot, SnapshotMetrics
+from .snapshot import (
+           CompareSnapshot,
+           HandoverMark,
+           RegionView,
+           Snapshot,
+           SnapshotMetrics,
+)
 
-__all__ = ["CompareSnapshot", "Controller", "HandoverMark", "MAX_UPLOAD", "Mode",
-           "RegionView", "Snapshot", "SnapshotMetrics", "UserError", "refined_iteration"]
+__all__ = [
+           "MAX_UPLOAD",
+           "CompareSnapshot",
+           "Controller",
+           "HandoverMark",
+           "Mode",
+           "RegionView",
+           "Snapshot",
+           "SnapshotMetrics",
+           "UserError",
+           "refined_iteration",
+]

@@ -37,8 +37,15 @@ from sfc_core.scenario import Scenario, atomic_write, parse_scenario
 from ..timeline import Layout, lattice_layout
 from .files import DEFAULT_STATIC, scenario_dict, state_from, with_lists
 from .inputs import UserError
-from .mapstate import (AUTOSAVE_FORMAT, AUTOSAVE_HISTORY_BYTES, Entry, History, MapState,
-                       decode_state, encode_state)
+from .mapstate import (
+    AUTOSAVE_FORMAT,
+    AUTOSAVE_HISTORY_BYTES,
+    Entry,
+    History,
+    MapState,
+    decode_state,
+    encode_state,
+)
 from .regions import mosaic_dict
 
 if TYPE_CHECKING:
@@ -65,7 +72,9 @@ class Autosaver:
     kept in ``last_error``; it never raises into the caller of ``schedule``.
     """
 
-    def __init__(self, path: Path, produce: Callable[[], bytes | None], delay: float = 0.3):
+    def __init__(self, path: Path,
+                 produce: Callable[[], bytes | list[tuple[Path, bytes]] | None],
+                 delay: float = 0.3):
         self.path = Path(path)
         self.delay = float(delay)
         self._produce = produce
@@ -215,14 +224,15 @@ class SessionSaving:
                                     else MAX_SCENARIO_BYTES)
                 sc = files.parse_file(path.name, content, path.parent, "scenario", trusted=True)
         elif self.path is not None:
-            data = read_autosave(self.path)
+            where = self.path
+            data = read_autosave(where)
             if data is not None:
                 try:
                     sc, session = self._read(data)
                     from_autosave = True
                 except Exception as e:  # any damage at all: warn and start afresh
-                    kept = keep_backup(self.path)
-                    msg = (f"autosave: ignored the corrupt file {str(self.path)!r} "
+                    kept = keep_backup(where)
+                    msg = (f"autosave: ignored the corrupt file {str(where)!r} "
                            f"({e}); {kept}")
                     log.warning(msg)
                     ctl.startup_warnings.append(msg)
@@ -234,7 +244,7 @@ class SessionSaving:
             if session is not None:
                 self._restore_session(session)
         except UserError as e:
-            if not from_autosave:
+            if not from_autosave or self.path is None:
                 raise
             # A map this version will not draw (say, written before a limit came in): the
             # viewer must start all the same; the file stays as it is until the next edit.
@@ -269,6 +279,8 @@ class SessionSaving:
         the Undo and Redo stacks, the newest steps first within ``AUTOSAVE_HISTORY_BYTES``.
         The session names the scenario's digest, so a pair that did not get written
         together is never mixed up."""
+        path = self.path
+        assert path is not None  # the saver exists only with a path
         with self.ctl.lock:
             maps = self.ctl.maps
             current = maps.capture()
@@ -292,21 +304,23 @@ class SessionSaving:
             AUTOSAVE_FORMAT: 1, "saved_at": time.time(),
             "scenario_sha256": hashlib.sha256(scenario).hexdigest(),
             "current": self._encode(current), "undo": stack(undo), "redo": stack(redo)})
-        return [(self.path, scenario), (session_path(self.path), session)]
+        return [(path, scenario), (session_path(path), session)]
 
     def _read(self, data: bytes) -> tuple[Scenario, dict | None]:
         """The autosave's scenario, and its session when the file beside it was written
         with it (None otherwise: an older version's autosave, or a torn pair)."""
+        path = self.path
+        assert path is not None  # read only when there is an autosave
         self._saved_at = None
-        sc = parse_scenario(data, self.path.parent)
+        sc = parse_scenario(data, path.parent)
         try:
-            self._saved_at = self.path.stat().st_mtime
+            self._saved_at = path.stat().st_mtime
         except OSError:
             pass
-        raw = read_autosave(session_path(self.path))
+        raw = read_autosave(session_path(path))
         if raw is None:
             return sc, None
-        where = str(session_path(self.path))
+        where = str(session_path(path))
         try:
             obj = msgspec.json.decode(raw)
         except msgspec.DecodeError as e:

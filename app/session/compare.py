@@ -45,6 +45,7 @@ class Comparison:
     def choice(self) -> tuple[str, str, int, str]:
         """B's (curve, strategy, iteration, crossing): "same as A" resolved, and on another
         lattice the iteration whose side is nearest A's."""
+        assert self.spec is not None  # asked only with compare on
         curve_spec, strategy_spec, crossing_spec = self.spec
         a = self.ctl.maps.layout
         curve = curve_spec or a.curve

@@ -73,7 +73,7 @@ class Controller:
         self._acc = 0.0
         self.bulk: object | None = None  # token of the run_to_end in progress
         self._strategy = DEFAULT_STRATEGY
-        self.run: Run | None = None  # run A
+        self.run: Run = None  # type: ignore[assignment]  # run A, from the first map on
         self.startup_warnings: list[str] = []
 
         if autosave and autosave_path is None:

@@ -48,8 +48,9 @@ class MapEditor:
 
     def __init__(self, ctl: Controller) -> None:
         self.ctl = ctl
-        self.layout: Layout | None = None  # set by the first ``apply_state``
-        self.layers: MapLayers | None = None
+        # Set by the first ``apply_state``, before the controller serves anyone.
+        self.layout: Layout = None  # type: ignore[assignment]
+        self.layers: MapLayers = None  # type: ignore[assignment]
         self.start = 0
         self.name = ""
         self.description = ""
@@ -174,9 +175,11 @@ class MapEditor:
         if (old.curve, old.iteration) == (curve, k):
             return
         new_layout = lattice_layout(curve, k)
+        drawn = self.drawn
+        assert drawn is not None  # a lattice always has its drawn map (a mosaic never relayouts)
         self.ctl.pause_if_running()
         before = self.capture()
-        layers, start = self.view_on(self.drawn, self.overlays, new_layout)
+        layers, start = self.view_on(drawn, self.overlays, new_layout)
         self.layout, self.layers, self.start = new_layout, layers, start
         self.edited = True
         self.ctl.new_run()
@@ -237,6 +240,7 @@ class MapEditor:
         self.ctl.pause_if_running()
         now = Entry(self.capture(), top.label, top.run, top.t)
         entry = (self.history.pop_undo if action == "undo" else self.history.pop_redo)(now)
+        assert entry is not None  # the stack was not empty
         self._restore(entry)
         self.ctl.changed(scenario=True)
         return entry.label

@@ -206,7 +206,7 @@ class ExperimentRunner:
             run_sweep(spec, workers=1, on_rows=on_rows)
         except _Cancelled:
             cancelled = True
-        except BaseException as exc:  # noqa: BLE001 - reported in the status, never raised
+        except BaseException as exc:
             log.exception("experiment failed")
             error = f"{type(exc).__name__}: {exc}"
         finally:

@@ -4,7 +4,7 @@ and encoded after it is released."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import msgspec
 import numpy as np
@@ -74,7 +74,7 @@ def run_json(ctl: Controller) -> bytes:
             a.copy() for a in (lg.kind, lg.cell, lg.source, lg.target))
         path = run.path_at(total)  # a prefix of an append-only buffer: stable
         metrics = _final_metrics(run)
-        head = {
+        head: dict[str, Any] = {
             "scenario": scenario_dict(ctl.maps.capture(), lists=False),
             "curve": run.layout.curve,
             "iteration": run.layout.iteration,

@@ -18,7 +18,11 @@ from sfc_core.layers import MapLayers
 from sfc_core.mosaic import mosaic_shapes
 from sfc_core.obstacles import movingai_size
 from sfc_core.scenario import (
-    Scenario, ScenarioError, load_scenario, parse_scenario, scenario_from_movingai,
+    Scenario,
+    ScenarioError,
+    load_scenario,
+    parse_scenario,
+    scenario_from_movingai,
 )
 
 from ..timeline import lattice_layout, mosaic_layout

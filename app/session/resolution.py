@@ -92,7 +92,7 @@ class Resolution:
                     or maps.start != start or ctl.strategy != strategy
                     or (layout.is_mosaic and ctl.mosaic.crossing != crossing)):
                 raise UserError("refine: the map changed while refining; press Refine again")
-            if layout.is_mosaic:
+            if isinstance(best, list):  # a mosaic's: one iteration per region
                 before = ctl.version
                 ctl.mosaic.set_iterations(best, "refine")
                 if ctl.version != before:

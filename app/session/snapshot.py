@@ -186,7 +186,11 @@ def handover_marks(run: Run) -> tuple[HandoverMark, ...]:
 def region_views(layout: Layout) -> tuple[RegionView, ...] | None:
     if not layout.is_mosaic:
         return None
-    return tuple(RegionView(*r.rect, r.iteration, r.curve) for r in layout.mosaic.regions)
+    out = []
+    for r in layout.mosaic.regions:
+        x0, y0, x1, y1 = r.rect
+        out.append(RegionView(x0, y0, x1, y1, r.iteration, r.curve))
+    return tuple(out)
 
 
 def run_metrics(run: Run, t: int, visits: np.ndarray, detected: np.ndarray,
@@ -312,7 +316,9 @@ class SnapshotBuilder:
         key = (maps.drawn, maps.layout, maps.overlays)
         if any(a is not b for a, b in zip(key, self._note_key)):
             state = maps.capture()
-            carried = None if not state.derived else maps.carried(maps.drawn, maps.layout.side)
+            drawn = maps.drawn
+            carried = (None if drawn is None or not state.derived
+                       else maps.carried(drawn, maps.layout.side))
             self._note_key, self._note = key, carry_note(state, carried)
         return self._note
 
@@ -325,6 +331,7 @@ class SnapshotBuilder:
         w = rb.walk_to(t)
         path = rb.path_at(t)
         lo = max(0, t - LOG_LINES)
+        assert cmp.spec is not None  # run B exists only with compare on
         curve_spec, strategy_spec, crossing_spec = cmp.spec
         return CompareSnapshot(
             curve=rb.layout.curve,
