@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from app.controller import Controller, Mode, UserError
+from app.session import Controller, Mode, UserError
 from sfc_core.layout import lattice_layout as _layout
 from sfc_core.grid import index_grid
 from sfc_core.map import MapLayers

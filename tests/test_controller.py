@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from app.controller import Controller, Mode, Snapshot, UserError
+from app.session import Controller, Mode, Snapshot, UserError
 from sfc_core.curves import curve_cells
 from sfc_core.grid import index_grid
 from sfc_core.metrics import compute_metrics
