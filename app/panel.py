@@ -25,7 +25,9 @@ from .callbacks import GuardedCallbacks
 from .controller import Mode, UserError, refined_iteration
 from .regions import CROSSINGS, MAX_MOSAIC_SIDE
 from .experiments_panel import build_experiments_tab
-from .view import SceneView, encode_rgba_png, legend_html
+from .scene.palette import legend_html
+from .scene.png import encode_rgba_png
+from .scene.view import SceneView
 
 log = logging.getLogger("sfc_viewer")
 

@@ -328,7 +328,7 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
     from .controller import MAX_UPLOAD
     from .panel import Panel
     from .upload_limits import UploadLimits
-    from .view import SceneView
+    from .scene import SceneView
 
     from .origin import OriginGuard, guarding
 
@@ -393,10 +393,6 @@ def serving_url(host: str, port: int) -> str:
     if host in ("0.0.0.0", "::", ""):
         return f"http://{socket.gethostname()}:{port}/ (every address of this machine)"
     return f"http://{'[' + host + ']' if ':' in host else host}:{port}/"
-
-
-def stop(app: App) -> None:
-    app.stop()
 
 
 def serve(host: str = "127.0.0.1", port: int = 8080, scenario=None,

@@ -99,7 +99,7 @@ def bench_server(speeds: list[float]) -> dict:
 
     from app.controller import Controller
     from app.panel import Panel
-    from app.view import SceneView
+    from app.scene.view import SceneView
 
     out: dict = {}
     tmp = Path(tempfile.mkdtemp(prefix="sfc-bench-"))

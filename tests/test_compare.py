@@ -455,7 +455,9 @@ def test_run_json_has_both_runs(ctl: Controller) -> None:
 
 
 def test_view_and_panel_show_both_runs(app) -> None:
-    from app.view import COMPARE_OFFSET, COMPARE_RGB, WORLD
+    from app.scene.view import COMPARE_OFFSET
+    from app.scene.palette import COMPARE_RGB
+    from app.scene.geometry import WORLD
 
     c, view, panel = app.controller, app.view, app.panel
     panel.compare_strategy.value = "ba-star"
@@ -495,7 +497,8 @@ def test_view_and_panel_show_both_runs(app) -> None:
 
 
 def test_view_draws_b_on_another_lattice_over_the_same_square(app) -> None:
-    from app.view import COMPARE_OFFSET, WORLD
+    from app.scene.view import COMPARE_OFFSET
+    from app.scene.geometry import WORLD
 
     c, view = app.controller, app.view
     c.set_compare("peano", None)

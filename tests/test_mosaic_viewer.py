@@ -351,7 +351,8 @@ def test_panel_compare_on_a_mosaic_offers_the_crossing(tmp_path) -> None:
         # B's path is drawn on the mosaic's own cell centres (coarse cells included)
         assert view.path_b.count == len(s.compare.path) - 1
         # (a fifth of a finest cell up and right, so the lines show side by side)
-        from app.view import COMPARE_OFFSET, WORLD
+        from app.scene.view import COMPARE_OFFSET
+        from app.scene.geometry import WORLD
         np.testing.assert_allclose(view._centres_b[:, :2] - COMPARE_OFFSET * WORLD / s.side,
                                    view._centres[:, :2], atol=1e-5)
     finally:

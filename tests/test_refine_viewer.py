@@ -204,7 +204,7 @@ def test_panel_bad_sensing_input_is_a_notification_naming_the_field(app, field, 
 
 
 def test_sensing_disc_follows_the_agent(app) -> None:
-    from app.view import WORLD
+    from app.scene.geometry import WORLD
 
     c, view, panel = app.controller, app.view, app.panel
     c.load_static("example1")

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from app.view import DETECTED, FRONTIER, FRONTIER_TRUTH, VISIT0
+from app.scene.palette import DETECTED, FRONTIER, FRONTIER_TRUTH, VISIT0
 
 
 def _decoded_states(png: bytes, side: int) -> np.ndarray:
@@ -126,7 +126,7 @@ def test_fast_play_on_a_big_grid_still_follows_the_byte_budget(app) -> None:
 def test_a_big_image_at_teaching_speed_lowers_the_frame_rate_not_the_image(app) -> None:
     """Iteration 10 at 100 steps/s: each frame still carries the image of its step; the
     frame rate drops so that the images stay within the view's byte rate."""
-    from app.view import IMAGE_BYTES_PER_S, TEACHING_MIN_FPS
+    from app.scene.view import IMAGE_BYTES_PER_S, TEACHING_MIN_FPS
 
     c, view, panel = app.controller, app.view, app.panel
     c.set_iteration(10)
@@ -157,7 +157,7 @@ def test_a_big_image_at_teaching_speed_lowers_the_frame_rate_not_the_image(app) 
 def test_3d_blocks_follow_o_at_teaching_speed_and_only_o(app) -> None:
     """In 3D the blocks show O (the flat detections are hidden): at 5 steps/s their colours
     follow each detection, and they are re-sent only when O changes, not with every image."""
-    from app.view import BLOCK_DETECTED_RGB
+    from app.scene.palette import BLOCK_DETECTED_RGB
 
     c, view, panel = app.controller, app.view, app.panel
     c.set_iteration(7)

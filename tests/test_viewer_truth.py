@@ -239,7 +239,7 @@ def test_log_lines_name_cells_not_steps_in_both_narrations(ctl) -> None:
 
 
 def test_legend_has_the_ochre_frontier_cell_that_is_blocked(app) -> None:
-    from app.view import FRONTIER_TRUTH, PALETTE, _hex, legend_html
+    from app.scene.palette import FRONTIER_TRUTH, PALETTE, hex_rgb as _hex, legend_html
 
     c, view = app.controller, app.view
     ochre = _hex(PALETTE[FRONTIER_TRUTH])
@@ -293,7 +293,8 @@ def test_3d_view_keeps_the_waypoint_numbers_over_the_blocks(app) -> None:
 
 def test_compare_shows_b_in_the_plot_and_the_log_and_beside_a(app) -> None:
     from app.panel import PLOT_SERIES_AB
-    from app.view import COMPARE_OFFSET, WORLD
+    from app.scene.view import COMPARE_OFFSET
+    from app.scene.geometry import WORLD
 
     c, view, panel = app.controller, app.view, app.panel
     c.set_compare(None, "ba-star")

@@ -10,7 +10,7 @@ import time
 import numpy as np
 import pytest
 
-from app.view import COMPARE_RGB
+from app.scene.palette import COMPARE_RGB
 
 pytestmark = pytest.mark.browser
 
@@ -73,7 +73,7 @@ def test_compare_two_strategies_side_by_side(page, shots_dir):
         img = page.canvas_pixels()
     page.page.screenshot(path=str(shots_dir / "10_compare.png"))
     assert _colour_pixels(img, COMPARE_RGB) >= 400, "run B's colour is not on the canvas"
-    from app.view import PATH_RGB
+    from app.scene.palette import PATH_RGB
 
     assert _colour_pixels(img, PATH_RGB) >= 400, "run A's path is not on the canvas"
 

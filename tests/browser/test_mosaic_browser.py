@@ -9,7 +9,7 @@ import time
 import numpy as np
 import pytest
 
-from app.view import HANDOVER_RGB
+from app.scene.palette import HANDOVER_RGB
 
 pytestmark = pytest.mark.browser
 

@@ -9,7 +9,8 @@ import time
 import numpy as np
 import pytest
 
-from app.view import HEAT, PALETTE, VISIT0, WORLD
+from app.scene.palette import HEAT, PALETTE, VISIT0
+from app.scene.geometry import WORLD
 
 pytestmark = pytest.mark.browser
 

@@ -10,7 +10,7 @@ import time
 import numpy as np
 import pytest
 
-from app.view import SENSING_RGB
+from app.scene.palette import SENSING_RGB
 
 pytestmark = pytest.mark.browser
 

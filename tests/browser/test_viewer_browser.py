@@ -14,7 +14,7 @@ from urllib.parse import urlparse
 import numpy as np
 import pytest
 
-from app.view import PATH_RGB
+from app.scene.palette import PATH_RGB
 
 pytestmark = pytest.mark.browser
 

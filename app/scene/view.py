@@ -38,24 +38,35 @@ through the locked setters and ask for a redraw.
 from __future__ import annotations
 
 import math
-import struct
 import threading
 import time
-import zlib
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from sfc_core.grid import index_grid
 
-WORLD = 10.0  # the grid's side in scene units
-CURVE_MAX_ITERATION = 7  # draw the original curve's lines up to here (16,384 cells)
+from .append import UPDATE_OVERHEAD, AppendLayer, Traffic
+from .blocks import Blocks3D
+from .curve import CURVE_MAX_ITERATION, draw_curve
+from .geometry import WORLD, Z_CURVE, Z_MARK, Z_PATH, Z_ROUTE, camera_pose_for, project
+from .handover import HandoverMarks
+from .palette import (
+    AGENT_RGB,
+    COMPARE_RGB,
+    DETECTED,
+    PALETTE,
+    PATH_RGB,
+    REGION_RGB,
+    ROUTE_RGB,
+    START_RGB,
+    TARGET_RGB,
+)
+from .png import encode_indexed_png
+from .sensing import SensingDisc
+from .texture import cell_states, image_index
+
 PATH_LINES_MAX_SIDE = 256  # the path as lines up to 256 x 256 (iteration 8); beyond, a cell
 #                            is under 2 px and the visited cells (heat) show the path
-LABEL_MAX_ITERATION = 4  # waypoint numbers up to here (256 labels)
-MAX_BLOCKS = 20_000  # 3D boxes drawn up to this many obstacles
-TEXTURE_TARGET = 512  # small grids are upsampled to about this many texels a side
-Z_CURVE, Z_PATH, Z_ROUTE, Z_MARK = 0.004, 0.008, 0.010, 0.014  # x WORLD, 2D layering
 # Up to TEACHING_SPEED steps/s every frame shows the state at its step (V, O, the frontier,
 # p and R): a class watches each step, and a few images a second cost little.  The throttles
 # below apply only above it, where the bytes of a frame-by-frame image really bind.
@@ -66,10 +77,7 @@ SMALL_IMAGE = 8192  # PNG bytes: images this small are refreshed every frame whi
 IMAGE_SHARE = 0.05  # ... larger ones may cost this share of the path bytes (see _image_due)
 DETECT_BATCH_S = 0.5  # while playing fast, new detections are sent at most this often
 ROUTE_MIN_S = 0.25  # while playing fast, R is drawn only if walking it takes this long
-DISC_SEGMENTS = 96  # the sensing disc's circle
 COMPARE_OFFSET = 0.2  # run B's path sits this share of a cell up and right of A's
-# Where handover labels sharing a waypoint sit: the first above it, the next below, ...
-HANDOVER_ANCHORS = ("bottom-center", "top-center", "center-left", "center-right")
 
 
 def _mode(snap) -> str:
@@ -84,326 +92,6 @@ def _fast(snap) -> bool:
     """Playing above teaching speed: only then may the image, the detections, p and R
     trail the agent."""
     return _playing(snap) and float(snap.speed) > TEACHING_SPEED
-
-# -- colours ---------------------------------------------------------------------------------
-FREE, TRUTH, DETECTED, FRONTIER, FRONTIER_TRUTH = 0, 1, 2, 3, 4
-VISIT0 = 5  # VISIT0 + min(count, HEAT) - 1
-HEAT = 6
-GRIDLINE = VISIT0 + HEAT
-REGION_RGB = (0x1F, 0x3A, 0x93)  # a mosaic's region borders
-
-PALETTE = np.array(
-    [
-        (0xF6, 0xF5, 0xF0),  # free, unknown
-        (0x9A, 0xA3, 0xB5),  # blocked, not yet detected (ground truth)
-        (0x1F, 0x1F, 0x24),  # detected obstacle O
-        (0xFF, 0xD1, 0x66),  # frontier A(V,G) - O
-        (0xC9, 0xA8, 0x5A),  # frontier cell that is blocked (not yet sensed)
-        (0xD4, 0xE6, 0xF7),  # visited once
-        (0xAC, 0xCB, 0xEC),  # twice
-        (0x82, 0xAE, 0xDE),  # 3
-        (0x5B, 0x8F, 0xCC),  # 4
-        (0x3C, 0x6F, 0xB0),  # 5
-        (0x25, 0x4F, 0x8A),  # 6 or more
-        (0xD2, 0xD0, 0xC8),  # grid line
-    ],
-    dtype=np.uint8,
-)
-PATH_RGB = (0xE6, 0x39, 0x46)
-CURVE_RGB = (0x8A, 0x8F, 0x98)
-ROUTE_RGB = (0xF7, 0x7F, 0x00)
-TARGET_RGB = (0xF7, 0x7F, 0x00)
-AGENT_RGB = (0x06, 0xA7, 0x7D)
-START_RGB = (0x11, 0x8A, 0xB2)
-COMPARE_RGB = (0x7B, 0x2C, 0xBF)  # compare mode's run B: path and agent
-HANDOVER_RGB = (0x00, 0x5F, 0x73)  # a mosaic's handover crossings: the B -> C steps
-SENSING_RGB = (0x2A, 0x9D, 0x8F)  # the sensing disc around the agent
-BLOCK_DETECTED_RGB = (0x2A, 0x2A, 0x30)
-BLOCK_TRUTH_RGB = (0x70, 0x7A, 0x90)
-
-
-def _hex(rgb) -> str:
-    return "#%02x%02x%02x" % tuple(int(c) for c in rgb)
-
-
-LEGEND = [
-    (_hex(PALETTE[FREE]), "free, not yet known"),
-    (_hex(PALETTE[TRUTH]), "blocked, not yet detected (ground truth)"),
-    (_hex(PALETTE[DETECTED]), "detected obstacle (O)"),
-    (_hex(PALETTE[FRONTIER]), "frontier A(V,G) − O"),
-    (_hex(PALETTE[FRONTIER_TRUTH]), "frontier cell that is actually blocked (ground truth)"),
-    (_hex(PALETTE[VISIT0]), "visited (V), once"),
-    (_hex(PALETTE[VISIT0 + HEAT - 1]), f"visited {HEAT}+ times (revisit heat)"),
-    (_hex(PATH_RGB), "modified path (bold)"),
-    (_hex(CURVE_RGB), "original curve (faint)"),
-    (_hex(ROUTE_RGB), "target p (box) and route R"),
-    (_hex(AGENT_RGB), "agent c"),
-    (_hex(START_RGB), "start"),
-    (_hex(COMPARE_RGB), "compare: run B's path (thin) and agent"),
-    (_hex(SENSING_RGB), "sensing disc of radius s (when shown)"),
-]
-
-
-def legend_html() -> str:
-    rows = "".join(
-        f'<div style="display:flex;align-items:center;gap:6px;margin:1px 0">'
-        f'<span style="display:inline-block;width:14px;height:14px;border-radius:2px;'
-        f'border:1px solid #888;background:{colour}"></span>'
-        f'<span style="font-size:12px">{text}</span></div>'
-        for colour, text in LEGEND
-    )
-    return f'<div style="padding:2px 8px">{rows}</div>'
-
-
-# -- PNG -------------------------------------------------------------------------------------
-def _chunk(kind: bytes, data: bytes) -> bytes:
-    return (struct.pack(">I", len(data)) + kind + data
-            + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF))
-
-
-def encode_indexed_png(index: np.ndarray, palette: np.ndarray, level: int = 6) -> bytes:
-    """An 8-bit palette PNG of ``index`` (H, W) uint8, row 0 first.  Rows equal to the row
-    above use the "Up" filter (all zeros), which makes upsampled images nearly free to
-    compress.  Exact colours, no smearing, ~10x faster than a generic RGB encoder."""
-    h, w = index.shape
-    raw = np.zeros((h, w + 1), np.uint8)
-    same = np.zeros(h, bool)
-    if h > 1:
-        same[1:] = (index[1:] == index[:-1]).all(axis=1)
-    raw[:, 0] = np.where(same, 2, 0)
-    raw[~same, 1:] = index[~same]
-    header = struct.pack(">IIBBBBB", w, h, 8, 3, 0, 0, 0)
-    return b"".join([
-        b"\x89PNG\r\n\x1a\n",
-        _chunk(b"IHDR", header),
-        _chunk(b"PLTE", np.ascontiguousarray(palette, np.uint8).tobytes()),
-        _chunk(b"IDAT", zlib.compress(raw.tobytes(), level)),
-        _chunk(b"IEND", b""),
-    ])
-
-
-def encode_rgba_png(rgba: np.ndarray) -> bytes:
-    """A truecolour (RGB or RGBA) PNG, for the canvas picture."""
-    img = np.ascontiguousarray(rgba, np.uint8)
-    h, w, c = img.shape
-    raw = np.zeros((h, w * c + 1), np.uint8)
-    raw[:, 1:] = img.reshape(h, w * c)
-    colour_type = 6 if c == 4 else 2
-    return b"".join([
-        b"\x89PNG\r\n\x1a\n",
-        _chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, colour_type, 0, 0, 0)),
-        _chunk(b"IDAT", zlib.compress(raw.tobytes(), 6)),
-        _chunk(b"IEND", b""),
-    ])
-
-
-# -- traffic accounting ----------------------------------------------------------------------
-MSG_OVERHEAD = 200  # estimated bytes of a node-creating message besides its arrays
-UPDATE_OVERHEAD = 64  # ... of a property update (points, position, visibility, remove)
-
-
-@dataclass
-class Traffic:
-    """Bytes this view handed to viser, by layer (array payload + a per-message estimate)."""
-
-    bytes: dict = field(default_factory=dict)
-    messages: int = 0
-
-    def add(self, key: str, nbytes: int, messages: int = 1,
-            overhead: int = MSG_OVERHEAD) -> None:
-        self.bytes[key] = self.bytes.get(key, 0) + int(nbytes) + overhead * messages
-        self.messages += messages
-
-    @property
-    def total(self) -> int:
-        return sum(self.bytes.values())
-
-    def reset(self) -> None:
-        self.bytes.clear()
-        self.messages = 0
-
-
-# -- append-only layers ----------------------------------------------------------------------
-class _AppendLayer:
-    """Append-only geometry (line segments (k, 2, 3) or points (k, 3)) sent in chunks.
-
-    New items go into one of ``fanout`` reusable *slot* nodes: a frame's items overwrite one
-    slot's array (a small update message, no node created or removed).  When every slot has
-    been used, their items are merged into one *final* node (sent once more) and the slots
-    are reused; their stale copies stay drawn until overwritten, which looks the same.
-    Final nodes smaller than ``final`` items (slow play: a few items per frame) are merged
-    once more, ``fanout1`` at a time.  So an item is sent twice when frames bring at least
-    final / fanout items (4 at the defaults), three times below that; appends of ``final``
-    items or more go straight into final nodes (sent once).  A run of L items keeps at most
-    about fanout + fanout1 + L / final nodes.  ``truncate`` (scrubbing back) re-sends only
-    the node it cuts; ``rebuild`` sends everything at once in nodes of up to ``big`` items.
-    """
-
-    def __init__(self, view: "SceneView", name: str, kind: str, *, fanout: int = 32,
-                 final: int = 128, fanout1: int = 16, big: int = 8192) -> None:
-        self.view = view
-        self.name = name
-        self.kind = kind  # "segments" | "points"
-        self.fanout, self.final, self.fanout1, self.big = fanout, final, fanout1, big
-        self.slots: list = []  # handles
-        self.slot_items: list = []  # (items, start) live in each slot, or None (stale/empty)
-        self.next_slot = 0
-        self.small: list = []  # final nodes below `final` items, waiting to be merged
-        self.done: list = []  # (handle, items, start), never merged again
-        self.count = 0  # items drawn
-        self._serial = 0
-        self.style: dict = {}
-        self.visible = True
-
-    # -- nodes
-    def _payload(self, items: np.ndarray) -> tuple[np.ndarray, int]:
-        if self.kind == "segments":
-            pts = np.ascontiguousarray(items, np.float32)
-            return pts, pts.nbytes
-        prec = self.style.get("precision", "float16")
-        pts = np.ascontiguousarray(items, np.float32)
-        return pts, items.shape[0] * 3 * (2 if prec == "float16" else 4)
-
-    def _add_node(self, items: np.ndarray, visible: bool | None = None):
-        self._serial += 1
-        scene = self.view.scene
-        name = f"{self.name}/n{self._serial}"
-        vis = self.visible if visible is None else visible
-        pts, nbytes = self._payload(items)
-        if self.kind == "segments":
-            handle = scene.add_line_segments(
-                name, pts, self.style["color"], thickness=self.style["thickness"],
-                thickness_units="screen", visible=vis)
-        else:
-            handle = scene.add_point_cloud(
-                name, pts, self.style["color"], point_size=self.style["size"],
-                point_shape=self.style.get("shape", "square"),
-                precision=self.style.get("precision", "float16"), point_shading="flat",
-                visible=vis)
-        self.view.traffic.add(self.name, nbytes + 3, messages=2)  # create + visibility
-        return handle
-
-    def _set_items(self, handle, items: np.ndarray) -> None:
-        pts, nbytes = self._payload(items)
-        handle.points = pts
-        self.view.traffic.add(self.name, nbytes, messages=1, overhead=UPDATE_OVERHEAD)
-
-    def _remove(self, handle) -> None:
-        handle.remove()
-        self.view.traffic.add(self.name, 0, overhead=UPDATE_OVERHEAD)
-
-    def _set_visible(self, handle, on: bool) -> None:
-        if handle.visible != on:
-            handle.visible = on
-            self.view.traffic.add(self.name, 0, overhead=UPDATE_OVERHEAD)
-
-    def _all_nodes(self):
-        return [n for n in self.done] + [n for n in self.small]
-
-    # -- appending
-    def append(self, items: np.ndarray) -> None:
-        if len(items) == 0:
-            return
-        start = self.count
-        self.count += len(items)
-        if len(items) >= self.final:
-            for s in range(0, len(items), self.big):
-                part = items[s: s + self.big]
-                self.done.append((self._add_node(part), part, start + s))
-            return
-        if self.next_slot == self.fanout:
-            self._merge_slots()
-        i = self.next_slot
-        self.next_slot += 1
-        if i < len(self.slots):
-            self._set_items(self.slots[i], items)
-            self._set_visible(self.slots[i], self.visible)
-            self.slot_items[i] = (items, start)
-        else:
-            self.slots.append(self._add_node(items))
-            self.slot_items.append((items, start))
-
-    def _merge_slots(self) -> None:
-        live = [si for si in self.slot_items if si is not None]
-        self.next_slot = 0
-        if not live:
-            return
-        live.sort(key=lambda si: si[1])
-        merged = np.concatenate([it for it, _ in live])
-        node = (self._add_node(merged), merged, live[0][1])
-        self.slot_items = [None] * len(self.slot_items)  # stale copies, now in `node`
-        if len(merged) >= self.final:
-            self.done.append(node)
-            return
-        self.small.append(node)
-        if len(self.small) >= self.fanout1:
-            self.small.sort(key=lambda n: n[2])
-            items = np.concatenate([it for _, it, _ in self.small])
-            for h, _, _ in self.small:
-                self._remove(h)
-            self.done.append((self._add_node(items), items, self.small[0][2]))
-            self.small = []
-
-    # -- going back
-    def truncate(self, n: int) -> None:
-        """Keep the first ``n`` items: untouched nodes stay, the one cut is re-sent."""
-        if n >= self.count:
-            return
-        kept = []
-        for handle, items, start in self._all_nodes():
-            if start + len(items) <= n:
-                kept.append((handle, items, start))
-            else:
-                self._remove(handle)
-                if start < n:
-                    part = items[: n - start].copy()
-                    kept.append((self._add_node(part), part, start))
-        self.done, self.small = kept, []
-        for i, si in enumerate(self.slot_items):
-            if si is None:  # stale copies: their items were in merged nodes, maybe cut now
-                self._set_visible(self.slots[i], False)
-                continue
-            items, start = si
-            if start + len(items) <= n:
-                continue
-            if start < n:
-                part = items[: n - start].copy()
-                self._set_items(self.slots[i], part)
-                self.slot_items[i] = (part, start)
-            else:
-                self._set_visible(self.slots[i], False)
-                self.slot_items[i] = None
-        # Keep using slots after the live ones only (their order does not matter, but a
-        # stale slot must not be mistaken for a live one).
-        self.count = n
-
-    def set_visible(self, on: bool) -> None:
-        self.visible = bool(on)
-        for handle, _, _ in self._all_nodes():
-            self._set_visible(handle, self.visible)
-        for handle, si in zip(self.slots, self.slot_items):
-            self._set_visible(handle, self.visible and si is not None)
-
-    def clear(self) -> None:
-        for handle, _, _ in self._all_nodes():
-            self._remove(handle)
-        for handle in self.slots:
-            self._remove(handle)
-        self.slots, self.slot_items, self.next_slot = [], [], 0
-        self.done, self.small = [], []
-        self.count = 0
-
-    def rebuild(self, items: np.ndarray) -> None:
-        """Everything at once, in nodes of up to ``big`` items."""
-        self.clear()
-        self.count = len(items)
-        for s in range(0, len(items), self.big):
-            part = items[s: s + self.big]
-            self.done.append((self._add_node(part), part, s))
-
-    @property
-    def nodes(self) -> int:
-        return len(self.done) + len(self.small) + len(self.slots)
 
 
 # -- the view --------------------------------------------------------------------------------
@@ -420,7 +108,6 @@ class SceneView:
         self.show_truth = show_truth
         self.show_curve = show_curve
         self.mode_3d = mode_3d
-        self._block_notice: str | None = None  # e.g. "3D blocks are drawn up to ..."
         self.last_frame_seconds = 0.0
         self.last_build_seconds = 0.0
         self.image_refreshes = 0
@@ -433,9 +120,7 @@ class SceneView:
         self._centres = None  # (n, 3) float32 cell centres at z = 0
         self._block = None  # (n,) a mosaic cell's side in finest cells, None on a lattice
         self.region_lines = None  # a mosaic's region borders
-        # crossing "handover": (handover j, "A" | "B" | "C" | "BC") -> (key, scene node)
-        self.handover_nodes: dict = {}
-        self._handover_key = None
+        self.handovers = HandoverMarks(self.scene, self.traffic)  # crossing "handover"
         self._curve_nodes: list = []
         self._drawn_path = np.zeros(0, np.int32)
         self._drawn_path_b = np.zeros(0, np.int32)
@@ -454,11 +139,8 @@ class SceneView:
         self._image_encode_s = 0.0
         self._run_img_bytes = 0
         self._run_path_bytes = 0
-        self._blocks_key = None
-        self.sensing_disc = None  # the circle node, made when first shown
-        self._disc_radius: float | None = None  # share of the region's side, None = hidden
-        self._disc_drawn: float | None = None  # radius of the node's points
-        self._disc_pos = None
+        self.blocks3d = Blocks3D(self.scene, self.traffic)
+        self.disc = SensingDisc(self.scene, self.traffic)
         self._build_static()
 
     # ---- static nodes
@@ -475,10 +157,10 @@ class SceneView:
         self.cells = sc.add_image("/cells", np.zeros((2, 2, 3), np.uint8), WORLD, WORLD,
                                   format="png", position=(WORLD / 2, WORLD / 2, 0.0),
                                   cast_shadow=False, receive_shadow=False)
-        self.path = _AppendLayer(self, "/path/seg", "segments")
-        self.path_b = _AppendLayer(self, "/path/b", "segments")
+        self.path = AppendLayer(self, "/path/seg", "segments")
+        self.path_b = AppendLayer(self, "/path/b", "segments")
         self.agent_b = None
-        self.det = _AppendLayer(self, "/marks/det", "points")
+        self.det = AppendLayer(self, "/marks/det", "points")
         self.border = sc.add_line_segments(
             "/border", self._square(0, 0, WORLD, WORLD, 0.0), (0x55, 0x55, 0x5C),
             thickness=1.5, thickness_units="screen")
@@ -486,7 +168,6 @@ class SceneView:
         self.target = None
         self.agent = None
         self.start = None
-        self.blocks = None
 
     @staticmethod
     def _square(x0, y0, x1, y1, z) -> np.ndarray:
@@ -498,7 +179,7 @@ class SceneView:
         with self.lock:
             self.show_truth = bool(on)
             self._image_key = None
-            self._blocks_key = None
+            self.blocks3d.invalidate()
 
     def set_show_curve(self, on: bool) -> None:
         with self.lock:
@@ -509,32 +190,38 @@ class SceneView:
         with self.lock:
             self.mode_3d = bool(on)
             self._dirty_style = True
-            self._blocks_key = None
+            self.blocks3d.invalidate()
 
     def set_sensing_disc(self, radius: float | None) -> None:
         """Show a circle of ``radius`` (a share of the region's side: s / L, so 1 is the
         whole grid's side) around the agent, or hide it (None)."""
         with self.lock:
-            if radius is not None:
-                r = float(radius)
-                if not (math.isfinite(r) and r > 0):
-                    raise ValueError(f"sensing disc: radius {radius!r} must be positive")
-                radius = r
-            self._disc_radius = radius
+            self.disc.set_radius(radius)
 
     @property
     def sensing_radius(self) -> float | None:
         """The disc's radius in scene units, or None when it is hidden."""
-        return None if self._disc_radius is None else self._disc_radius * WORLD
+        return None if self.disc.radius is None else self.disc.radius * WORLD
+
+    @property
+    def sensing_disc(self):
+        """The sensing disc's node, None until it is first shown."""
+        return self.disc.node
+
+    @property
+    def blocks(self):
+        """The 3D blocks' batched mesh, None when none are drawn."""
+        return self.blocks3d.node
+
+    @property
+    def handover_nodes(self) -> dict:
+        """A mosaic's handover labels and lines: (j, "A" | "B" | "C" | "BC") -> (key, node)."""
+        return self.handovers.nodes
 
     # ---- geometry helpers
     @property
     def side(self) -> int:
         return self._side
-
-    @property
-    def cell_size(self) -> float:
-        return self._cell
 
     def centre(self, v: int) -> tuple[float, float]:
         if self._centres is not None and self._block is not None:
@@ -570,24 +257,7 @@ class SceneView:
             return None
         return math.floor(hx), math.floor(hy)
 
-    @staticmethod
-    def project(camera, world: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Screen coordinates (u, v in 0..1, OpenCV image convention) and depth of world
-        points (k, 3) as a client's camera (position, wxyz, fov, aspect) sees them."""
-        w, x, y, z = np.asarray(camera.wxyz, float)
-        rot = np.array([  # camera (OpenCV: +z forward, +y down) to world
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ])
-        cam = (np.asarray(world, float) - np.asarray(camera.position, float)) @ rot
-        depth = cam[:, 2]
-        th = math.tan(float(camera.fov) / 2)
-        aspect = float(camera.aspect) if camera.aspect else 1.0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            u = 0.5 + cam[:, 0] / depth / (2 * th * aspect)
-            v = 0.5 + cam[:, 1] / depth / (2 * th)
-        return u, v, depth
+    project = staticmethod(project)
 
     def cell_centres_world(self, cells) -> np.ndarray:
         cells = np.asarray(cells, float).reshape(-1, 2)
@@ -610,19 +280,7 @@ class SceneView:
     def camera_pose(self, mode_3d: bool | None = None) -> dict:
         return self.camera_pose_for(self.mode_3d if mode_3d is None else mode_3d)
 
-    @staticmethod
-    def camera_pose_for(mode_3d: bool) -> dict:
-        """Where a client's camera goes: straight down from far away with a small fov (2D),
-        a hair off vertical so "up" on screen is +y; or an oblique view (3D)."""
-        c = WORLD / 2
-        if mode_3d:
-            fov = math.radians(40)
-            return dict(position=(c, c - 1.3 * WORLD, 1.2 * WORLD), look_at=(c, 0.47 * WORLD, 0.0),
-                        up=(0.0, 0.0, 1.0), fov=fov)
-        fov = math.radians(14)
-        h = 0.56 * WORLD / math.tan(fov / 2)
-        return dict(position=(c, c - 1e-3 * h, h), look_at=(c, c, 0.0), up=(0.0, 0.0, 1.0),
-                    fov=fov)
+    camera_pose_for = staticmethod(camera_pose_for)
 
     def apply_camera(self, camera=None) -> None:
         """Point one client's camera (or the initial camera of new clients) at the grid."""
@@ -658,11 +316,14 @@ class SceneView:
             self._update_compare(snap)
             self._update_detections(snap)
             self._update_markers(snap)
-            self._update_sensing(snap)
+            self.disc.update(self.centre(snap.current))
             if self._image_due(snap):
                 self._update_image(snap)
-            self._update_blocks(snap)
-            self._update_handover(snap)
+            self.blocks3d.update(snap, mode_3d=self.mode_3d, show_truth=self.show_truth,
+                                 fast=_fast(snap), image_key=self._image_key,
+                                 grid_key=self._grid_key, centres=self._centres,
+                                 cell=self._cell, block=self._block)
+            self.handovers.update(snap, self._centres, self._grid_key)
             dt = time.perf_counter() - t0
             self.last_frame_seconds = dt
             if rebuilt:
@@ -700,30 +361,9 @@ class SceneView:
         # The original curve, faint, where it can be seen.
         for h in self._curve_nodes:
             h.remove()
-        self._curve_nodes = []
-        k = snap.iteration
-        if self._side <= 2 ** CURVE_MAX_ITERATION and len(snap.cells) > 1:
-            seg = np.stack([cen[:-1], cen[1:]], axis=1).copy()
-            seg[:, :, 2] = Z_CURVE * WORLD
-            region = getattr(snap, "cell_region", None)
-            if region is not None:
-                # A mosaic's curves are one per region: the jump from one region's last
-                # waypoint to the next one's first is no part of any curve.
-                seg = seg[region[:-1] == region[1:]]
-            thick = float(np.clip(0.12 * px, 1.0, 2.5))
-            self._curve_nodes.append(self.scene.add_line_segments(
-                "/curve/lines", seg, CURVE_RGB, thickness=thick, thickness_units="screen",
-                visible=self.show_curve))
-            self.traffic.add("curve", seg.nbytes)
-        if self._block is None and k <= LABEL_MAX_ITERATION \
-                and self._side <= 2 ** LABEL_MAX_ITERATION:
-            scale = float(np.clip(px / 70.0, 0.55, 1.0))
-            for i, (x, y) in enumerate(snap.cells.tolist()):
-                self._curve_nodes.append(self.scene.add_label(
-                    f"/curve/labels/{i}", str(i),
-                    position=((x + 0.06) * c, (y + 0.94) * c, Z_MARK * WORLD),
-                    font_screen_scale=scale, anchor="top-left", visible=self.show_curve))
-                self.traffic.add("labels", len(str(i)))
+        self._curve_nodes = draw_curve(self.scene, self.traffic, snap, cen, c, px,
+                                       mosaic=self._block is not None,
+                                       visible=self.show_curve)
         # Markers sized to the cell, with a floor so they stay visible at iteration 10.
         # (viser draws a point of point_size s about 2 s wide in world units.)
         m = max(0.36 * c, WORLD / 160)
@@ -759,7 +399,7 @@ class SceneView:
         self._route_key = None
         self._marks = None
         self._image_key = None
-        self._blocks_key = None
+        self.blocks3d.invalidate()
         self._run_img_bytes = self._run_path_bytes = 0
         self._dirty_style = True
 
@@ -797,8 +437,8 @@ class SceneView:
             parts.append(f"Compare: run B's path is drawn up to {PATH_LINES_MAX_SIDE}×"
                          f"{PATH_LINES_MAX_SIDE}; at {self._side_b}×{self._side_b} only its "
                          "agent and metrics are shown.")
-        if self.mode_3d and self._block_notice:
-            parts.append(self._block_notice)
+        if self.mode_3d and self.blocks3d.notice:
+            parts.append(self.blocks3d.notice)
         return " ".join(parts) or None
 
     def path_lines(self) -> bool:
@@ -819,7 +459,7 @@ class SceneView:
         self._drawn_path = path.copy()
 
     @staticmethod
-    def _sync_path(layer: _AppendLayer, cen: np.ndarray, drawn: np.ndarray,
+    def _sync_path(layer: AppendLayer, cen: np.ndarray, drawn: np.ndarray,
                    path: np.ndarray) -> bool | None:
         """Bring an append-only path layer from ``drawn`` to ``path``: only the new segments
         are sent; after a scrub back or a new run, the layer is cut back to the common prefix
@@ -974,42 +614,6 @@ class SceneView:
         self.route.visible = True
         self.traffic.add("route", seg.nbytes, messages=2, overhead=UPDATE_OVERHEAD)
 
-    def _update_sensing(self, snap) -> None:
-        """The sensing disc: made once, its points re-sent when the radius changes, its
-        pose when the agent moves (or the grid changes)."""
-        r = self._disc_radius
-        disc = self.sensing_disc
-        if r is None:
-            if disc is not None and disc.visible:
-                disc.visible = False
-                self.traffic.add("sensing", 0, overhead=UPDATE_OVERHEAD)
-            return
-        if disc is None or r != self._disc_drawn:
-            a = np.linspace(0.0, 2 * math.pi, DISC_SEGMENTS + 1)
-            ring = np.zeros((DISC_SEGMENTS + 1, 3), np.float32)
-            ring[:, 0] = r * WORLD * np.cos(a)
-            ring[:, 1] = r * WORLD * np.sin(a)
-            seg = np.stack([ring[:-1], ring[1:]], axis=1)
-            if disc is None:
-                disc = self.sensing_disc = self.scene.add_line_segments(
-                    "/marks/sensing", seg, SENSING_RGB, thickness=2.0,
-                    thickness_units="screen")
-                self._disc_pos = None
-                self.traffic.add("sensing", seg.nbytes)
-            else:
-                disc.points = seg
-                self.traffic.add("sensing", seg.nbytes, overhead=UPDATE_OVERHEAD)
-            self._disc_drawn = r
-        cx, cy = self.centre(snap.current)
-        pos = (cx, cy, Z_MARK * WORLD + 0.001 * WORLD)
-        if pos != self._disc_pos:
-            self._disc_pos = pos
-            disc.position = pos
-            self.traffic.add("sensing", 12, overhead=UPDATE_OVERHEAD)
-        if not disc.visible:
-            disc.visible = True
-            self.traffic.add("sensing", 0, overhead=UPDATE_OVERHEAD)
-
     def frame_rate(self, speed: float | None = None) -> float:
         """Frames per second the viewer loop draws at while playing: 60 on grids up to
         128 x 128; from 256 x 256 on, where each frame's message overhead counts, 30, or down
@@ -1045,45 +649,11 @@ class SceneView:
 
     def cell_states(self, snap) -> np.ndarray:
         """Palette index of every waypoint."""
-        n = len(snap.cells)
-        s = np.zeros(n, np.uint8)
-        blocked = np.asarray(snap.blocked, bool)
-        if self.show_truth:
-            s[blocked] = TRUTH
-        fr = np.asarray(snap.frontier, np.int64)
-        if len(fr):
-            s[fr] = np.where(blocked[fr] & self.show_truth, FRONTIER_TRUTH, FRONTIER)
-        s[np.asarray(snap.detected, bool)] = DETECTED
-        vc = np.asarray(snap.visit_count)
-        vis = vc > 0
-        s[vis] = (VISIT0 - 1 + np.minimum(vc[vis], HEAT)).astype(np.uint8)
-        return s
+        return cell_states(snap, self.show_truth)
 
     def image_index(self, snap) -> np.ndarray:
-        """The (H, W) palette-index texture: cell (x, y) at [y, x], upsampled for small grids,
-        with grid lines when a cell is at least 8 texels wide."""
-        img = self.cell_states(snap)[self._order]
-        f = max(1, TEXTURE_TARGET // self._side)
-        if f > 1:
-            img = np.repeat(np.repeat(img, f, axis=0), f, axis=1)
-        if self._block is not None:  # a mosaic: lines where one (maybe coarse) cell ends
-            own = self._order
-            if f > 1:
-                own = np.repeat(np.repeat(own, f, axis=0), f, axis=1)
-            edge = np.zeros(own.shape, bool)
-            edge[1:, :] |= own[1:, :] != own[:-1, :]
-            edge[:, 1:] |= own[:, 1:] != own[:, :-1]
-            if f >= 4:
-                img[edge] = GRIDLINE
-            return img
-        if f >= 8:  # thin grid lines on each cell's low edges, and the far border
-            w = max(1, f // 32)
-            for o in range(w):
-                img[o::f, :] = GRIDLINE
-                img[:, o::f] = GRIDLINE
-            img[-w:, :] = GRIDLINE
-            img[:, -w:] = GRIDLINE
-        return img
+        """The (H, W) palette-index texture of the snapshot (``texture.image_index``)."""
+        return image_index(self.cell_states(snap), self._order, self._side, self._block)
 
     def _update_image(self, snap) -> None:
         t0 = time.perf_counter()
@@ -1103,118 +673,6 @@ class SceneView:
         self.last_png = png
 
     # 3D blocks
-    def _update_blocks(self, snap) -> None:
-        if not self.mode_3d:
-            if self.blocks is not None:
-                self.blocks.remove()
-                self.blocks = None
-                self._blocks_key = None
-            return
-        blocked = np.asarray(snap.blocked, bool)
-        det = np.asarray(snap.detected, bool)
-        show = (blocked | det) if self.show_truth else det
-        # Played fast, the blocks follow the (throttled) image.  At teaching speeds the
-        # image changes every step, the blocks only when O (or the map) does: key on those.
-        key = (self._grid_key, self.show_truth) + (
-            (self._image_key,) if _fast(snap) else
-            (zlib.crc32(np.packbits(show).tobytes()), zlib.crc32(np.packbits(det).tobytes())))
-        if key == self._blocks_key:
-            return
-        self._blocks_key = key
-        idx = np.flatnonzero(show)
-        if len(idx) > MAX_BLOCKS:
-            self._block_notice = (f"3D: {len(idx):,} obstacles is more than the "
-                                  f"{MAX_BLOCKS:,} drawn as blocks; they are shown flat")
-            if self.blocks is not None:
-                self.blocks.remove()
-                self.blocks = None
-            return
-        self._block_notice = None
-        if len(idx) == 0:
-            if self.blocks is not None:
-                self.blocks.remove()
-                self.blocks = None
-            return
-        h = self._block_height()
-        c = self._cell * 0.96
-        verts = np.array([[x, y, z] for z in (0, h) for y in (-c / 2, c / 2)
-                          for x in (-c / 2, c / 2)], np.float32)
-        faces = np.array([[0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4],
-                          [2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5]],
-                         np.uint32)
-        pos = self._centres[idx].copy()
-        cols = np.where(det[idx, None], np.array(BLOCK_DETECTED_RGB, np.uint8),
-                        np.array(BLOCK_TRUTH_RGB, np.uint8)).astype(np.uint8)
-        wxyz = np.tile(np.array([1, 0, 0, 0], np.float32), (len(idx), 1))
-        scales = None
-        if self._block is not None:  # a mosaic: each block as wide as its cell
-            scales = np.ones((len(idx), 3), np.float32)
-            scales[:, :2] = self._block[idx, None]
-        if scales is None and self.blocks is not None \
-                and len(self.blocks.batched_positions) == len(idx):
-            self.blocks.batched_positions = pos
-            self.blocks.batched_colors = cols
-            self.traffic.add("blocks", pos.nbytes + cols.nbytes, messages=2)
-            return
-        if self.blocks is not None:
-            self.blocks.remove()
-        self.blocks = self.scene.add_batched_meshes_simple(
-            "/blocks", verts, faces, batched_wxyzs=wxyz, batched_positions=pos,
-            batched_colors=cols, flat_shading=True, cast_shadow=False, receive_shadow=False,
-            lod="off", **({} if scales is None else {"batched_scales": scales}))
-        self.traffic.add("blocks", verts.nbytes + faces.nbytes + pos.nbytes + cols.nbytes
-                         + wxyz.nbytes)
-
-    # ---- a mosaic's handover crossing
-    def _update_handover(self, snap) -> None:
-        """The handovers A -> B -> C of the run so far, each point labelled from the event
-        the agent reached it at (scrubbing back takes them away again), and the B -> C
-        step drawn once the agent has crossed."""
-        cen = self._centres
-        t = int(snap.t)
-        want: dict[tuple, tuple] = {}
-        handovers = getattr(snap, "handovers", ())
-        # Labels on one waypoint (C1 is often A2: the region entered at C is left from
-        # there) go on different sides of it instead of on top of each other.
-        sharing: dict[int, list] = {}
-        for j, (_region, a, b, c, *_t) in enumerate(handovers):
-            for name, v in (("A", a), ("B", b), ("C", c)):
-                sharing.setdefault(int(v), []).append((j, name))
-        if cen is not None:
-            for j, (_region, a, b, c, t_a, t_b, t_c) in enumerate(handovers):
-                for name, v, at in (("A", a, t_a), ("B", b, t_b), ("C", c, t_c)):
-                    if t >= at:
-                        side = sharing[int(v)].index((j, name))
-                        anchor = HANDOVER_ANCHORS[min(side, len(HANDOVER_ANCHORS) - 1)]
-                        want[(j, name)] = (v, anchor if len(sharing[int(v)]) > 1
-                                           else "center-center")
-                if t >= t_c:
-                    want[(j, "BC")] = (b, c)
-        key = (self._grid_key, tuple(sorted(want.items())))
-        if key == self._handover_key:
-            return
-        self._handover_key = key
-        for k in [k for k in self.handover_nodes if k not in want
-                  or self.handover_nodes[k][0] != (self._grid_key, want[k])]:
-            self.handover_nodes.pop(k)[1].remove()
-        for (j, name), cells in want.items():
-            if (j, name) in self.handover_nodes:
-                continue
-            if name == "BC":
-                seg = np.stack([cen[cells[0]], cen[cells[1]]])[None].copy()
-                seg[:, :, 2] = Z_ROUTE * WORLD
-                node = self.scene.add_line_segments(
-                    f"/handover/{j}/BC", seg, HANDOVER_RGB, thickness=4.0,
-                    thickness_units="screen")
-                self.traffic.add("handover", seg.nbytes)
-            else:
-                x, y = (float(u) for u in cen[cells[0], :2])
-                node = self.scene.add_label(
-                    f"/handover/{j}/{name}", f"{name}{j + 1}", position=(x, y, Z_MARK * WORLD),
-                    font_screen_scale=0.9, anchor=cells[1])
-            self.handover_nodes[(j, name)] = ((self._grid_key, cells), node)
-
-    # ---- stats
     def stats(self) -> dict:
         return {
             "path_nodes": self.path.nodes,

@@ -1,0 +1,45 @@
+"""The original curve, drawn faint where it can be seen (iteration <= 7), with the waypoint
+numbers as labels at iteration <= 4."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .append import Traffic
+from .geometry import WORLD, Z_CURVE, Z_MARK
+from .palette import CURVE_RGB
+
+CURVE_MAX_ITERATION = 7  # draw the original curve's lines up to here (16,384 cells)
+LABEL_MAX_ITERATION = 4  # waypoint numbers up to here (256 labels)
+
+
+def draw_curve(scene, traffic: Traffic, snap, cen: np.ndarray, c: float, px: float, *,
+               mosaic: bool, visible: bool) -> list:
+    """The curve's line node and label nodes for the snapshot's grid: cell centres ``cen``,
+    cell side ``c`` in scene units, about ``px`` pixels on screen."""
+    side = int(snap.side)
+    nodes: list = []
+    k = snap.iteration
+    if side <= 2 ** CURVE_MAX_ITERATION and len(snap.cells) > 1:
+        seg = np.stack([cen[:-1], cen[1:]], axis=1).copy()
+        seg[:, :, 2] = Z_CURVE * WORLD
+        region = getattr(snap, "cell_region", None)
+        if region is not None:
+            # A mosaic's curves are one per region: the jump from one region's last
+            # waypoint to the next one's first is no part of any curve.
+            seg = seg[region[:-1] == region[1:]]
+        thick = float(np.clip(0.12 * px, 1.0, 2.5))
+        nodes.append(scene.add_line_segments(
+            "/curve/lines", seg, CURVE_RGB, thickness=thick, thickness_units="screen",
+            visible=visible))
+        traffic.add("curve", seg.nbytes)
+    if not mosaic and k <= LABEL_MAX_ITERATION \
+            and side <= 2 ** LABEL_MAX_ITERATION:
+        scale = float(np.clip(px / 70.0, 0.55, 1.0))
+        for i, (x, y) in enumerate(snap.cells.tolist()):
+            nodes.append(scene.add_label(
+                f"/curve/labels/{i}", str(i),
+                position=((x + 0.06) * c, (y + 0.94) * c, Z_MARK * WORLD),
+                font_screen_scale=scale, anchor="top-left", visible=visible))
+            traffic.add("labels", len(str(i)))
+    return nodes

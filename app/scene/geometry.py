@@ -1,0 +1,44 @@
+"""The scene's coordinates: the grid's size in the world, the z layering, where a client's
+camera looks and how it projects the grid.  Pure geometry, no scene nodes."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+WORLD = 10.0  # the grid's side in scene units
+Z_CURVE, Z_PATH, Z_ROUTE, Z_MARK = 0.004, 0.008, 0.010, 0.014  # x WORLD, 2D layering
+
+
+def project(camera, world: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Screen coordinates (u, v in 0..1, OpenCV image convention) and depth of world
+    points (k, 3) as a client's camera (position, wxyz, fov, aspect) sees them."""
+    w, x, y, z = np.asarray(camera.wxyz, float)
+    rot = np.array([  # camera (OpenCV: +z forward, +y down) to world
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+    cam = (np.asarray(world, float) - np.asarray(camera.position, float)) @ rot
+    depth = cam[:, 2]
+    th = math.tan(float(camera.fov) / 2)
+    aspect = float(camera.aspect) if camera.aspect else 1.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = 0.5 + cam[:, 0] / depth / (2 * th * aspect)
+        v = 0.5 + cam[:, 1] / depth / (2 * th)
+    return u, v, depth
+
+
+def camera_pose_for(mode_3d: bool) -> dict:
+    """Where a client's camera goes: straight down from far away with a small fov (2D),
+    a hair off vertical so "up" on screen is +y; or an oblique view (3D)."""
+    c = WORLD / 2
+    if mode_3d:
+        fov = math.radians(40)
+        return dict(position=(c, c - 1.3 * WORLD, 1.2 * WORLD), look_at=(c, 0.47 * WORLD, 0.0),
+                    up=(0.0, 0.0, 1.0), fov=fov)
+    fov = math.radians(14)
+    h = 0.56 * WORLD / math.tan(fov / 2)
+    return dict(position=(c, c - 1e-3 * h, h), look_at=(c, c, 0.0), up=(0.0, 0.0, 1.0),
+                fov=fov)

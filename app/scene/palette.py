@@ -1,0 +1,74 @@
+"""The scene's colours: the cell palette (one index per cell state), the line and marker
+colours, and the legend the panel shows."""
+
+from __future__ import annotations
+
+import numpy as np
+
+FREE, TRUTH, DETECTED, FRONTIER, FRONTIER_TRUTH = 0, 1, 2, 3, 4
+VISIT0 = 5  # VISIT0 + min(count, HEAT) - 1
+HEAT = 6
+GRIDLINE = VISIT0 + HEAT
+REGION_RGB = (0x1F, 0x3A, 0x93)  # a mosaic's region borders
+
+PALETTE = np.array(
+    [
+        (0xF6, 0xF5, 0xF0),  # free, unknown
+        (0x9A, 0xA3, 0xB5),  # blocked, not yet detected (ground truth)
+        (0x1F, 0x1F, 0x24),  # detected obstacle O
+        (0xFF, 0xD1, 0x66),  # frontier A(V,G) - O
+        (0xC9, 0xA8, 0x5A),  # frontier cell that is blocked (not yet sensed)
+        (0xD4, 0xE6, 0xF7),  # visited once
+        (0xAC, 0xCB, 0xEC),  # twice
+        (0x82, 0xAE, 0xDE),  # 3
+        (0x5B, 0x8F, 0xCC),  # 4
+        (0x3C, 0x6F, 0xB0),  # 5
+        (0x25, 0x4F, 0x8A),  # 6 or more
+        (0xD2, 0xD0, 0xC8),  # grid line
+    ],
+    dtype=np.uint8,
+)
+PATH_RGB = (0xE6, 0x39, 0x46)
+CURVE_RGB = (0x8A, 0x8F, 0x98)
+ROUTE_RGB = (0xF7, 0x7F, 0x00)
+TARGET_RGB = (0xF7, 0x7F, 0x00)
+AGENT_RGB = (0x06, 0xA7, 0x7D)
+START_RGB = (0x11, 0x8A, 0xB2)
+COMPARE_RGB = (0x7B, 0x2C, 0xBF)  # compare mode's run B: path and agent
+HANDOVER_RGB = (0x00, 0x5F, 0x73)  # a mosaic's handover crossings: the B -> C steps
+SENSING_RGB = (0x2A, 0x9D, 0x8F)  # the sensing disc around the agent
+BLOCK_DETECTED_RGB = (0x2A, 0x2A, 0x30)
+BLOCK_TRUTH_RGB = (0x70, 0x7A, 0x90)
+
+
+def hex_rgb(rgb) -> str:
+    return "#%02x%02x%02x" % tuple(int(c) for c in rgb)
+
+
+LEGEND = [
+    (hex_rgb(PALETTE[FREE]), "free, not yet known"),
+    (hex_rgb(PALETTE[TRUTH]), "blocked, not yet detected (ground truth)"),
+    (hex_rgb(PALETTE[DETECTED]), "detected obstacle (O)"),
+    (hex_rgb(PALETTE[FRONTIER]), "frontier A(V,G) − O"),
+    (hex_rgb(PALETTE[FRONTIER_TRUTH]), "frontier cell that is actually blocked (ground truth)"),
+    (hex_rgb(PALETTE[VISIT0]), "visited (V), once"),
+    (hex_rgb(PALETTE[VISIT0 + HEAT - 1]), f"visited {HEAT}+ times (revisit heat)"),
+    (hex_rgb(PATH_RGB), "modified path (bold)"),
+    (hex_rgb(CURVE_RGB), "original curve (faint)"),
+    (hex_rgb(ROUTE_RGB), "target p (box) and route R"),
+    (hex_rgb(AGENT_RGB), "agent c"),
+    (hex_rgb(START_RGB), "start"),
+    (hex_rgb(COMPARE_RGB), "compare: run B's path (thin) and agent"),
+    (hex_rgb(SENSING_RGB), "sensing disc of radius s (when shown)"),
+]
+
+
+def legend_html() -> str:
+    rows = "".join(
+        f'<div style="display:flex;align-items:center;gap:6px;margin:1px 0">'
+        f'<span style="display:inline-block;width:14px;height:14px;border-radius:2px;'
+        f'border:1px solid #888;background:{colour}"></span>'
+        f'<span style="font-size:12px">{text}</span></div>'
+        for colour, text in LEGEND
+    )
+    return f'<div style="padding:2px 8px">{rows}</div>'

@@ -1,0 +1,55 @@
+"""The cell texture: every cell's palette index (its state), laid out as the (H, W) image
+the scene shows, upsampled for small grids and with grid lines."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .palette import DETECTED, FRONTIER, FRONTIER_TRUTH, GRIDLINE, HEAT, TRUTH, VISIT0
+
+TEXTURE_TARGET = 512  # small grids are upsampled to about this many texels a side
+
+
+def cell_states(snap, show_truth: bool) -> np.ndarray:
+    """Palette index of every waypoint."""
+    n = len(snap.cells)
+    s = np.zeros(n, np.uint8)
+    blocked = np.asarray(snap.blocked, bool)
+    if show_truth:
+        s[blocked] = TRUTH
+    fr = np.asarray(snap.frontier, np.int64)
+    if len(fr):
+        s[fr] = np.where(blocked[fr] & show_truth, FRONTIER_TRUTH, FRONTIER)
+    s[np.asarray(snap.detected, bool)] = DETECTED
+    vc = np.asarray(snap.visit_count)
+    vis = vc > 0
+    s[vis] = (VISIT0 - 1 + np.minimum(vc[vis], HEAT)).astype(np.uint8)
+    return s
+
+
+def image_index(states: np.ndarray, order: np.ndarray, side: int,
+            block: np.ndarray | None) -> np.ndarray:
+    """The (H, W) palette-index texture: cell (x, y) at [y, x], upsampled for small grids,
+    with grid lines when a cell is at least 8 texels wide."""
+    img = states[order]
+    f = max(1, TEXTURE_TARGET // side)
+    if f > 1:
+        img = np.repeat(np.repeat(img, f, axis=0), f, axis=1)
+    if block is not None:  # a mosaic: lines where one (maybe coarse) cell ends
+        own = order
+        if f > 1:
+            own = np.repeat(np.repeat(own, f, axis=0), f, axis=1)
+        edge = np.zeros(own.shape, bool)
+        edge[1:, :] |= own[1:, :] != own[:-1, :]
+        edge[:, 1:] |= own[:, 1:] != own[:, :-1]
+        if f >= 4:
+            img[edge] = GRIDLINE
+        return img
+    if f >= 8:  # thin grid lines on each cell's low edges, and the far border
+        w = max(1, f // 32)
+        for o in range(w):
+            img[o::f, :] = GRIDLINE
+            img[:, o::f] = GRIDLINE
+        img[-w:, :] = GRIDLINE
+        img[:, -w:] = GRIDLINE
+    return img
