@@ -326,11 +326,10 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
     import viser
 
     from .controller import MAX_UPLOAD
-    from .panel import Panel
-    from .upload_limits import UploadLimits
-    from .scene import SceneView
-
+    from .gui import Panel
     from .origin import OriginGuard, guarding
+    from .scene import SceneView
+    from .upload_limits import UploadLimits
 
     guard = OriginGuard(host, allow_origins)
     with guarding(guard):
@@ -351,8 +350,8 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
         app = App(server, controller, view, panel)
         app_ref["app"] = app
         limits = UploadLimits(
-            MAX_UPLOAD, lambda cid, reason: panel._notify(server.get_clients().get(cid),
-                                                          "Upload", reason))
+            MAX_UPLOAD, lambda cid, reason: panel.notify(server.get_clients().get(cid),
+                                                         "Upload", reason))
         limits.install(server)  # before any tab can connect and send
         server.upload_limits = limits
     except BaseException:

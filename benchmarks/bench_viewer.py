@@ -98,7 +98,7 @@ def bench_server(speeds: list[float]) -> dict:
     import viser
 
     from app.controller import Controller
-    from app.panel import Panel
+    from app.gui import Panel
     from app.scene.view import SceneView
 
     out: dict = {}
@@ -488,7 +488,7 @@ def _bench_run_to_end_browser(browser, app, events: int, repeat: int, headless) 
         # send it while software WebGL keeps its main thread busy).
         arrived: list[float] = []
         started = threading.Event()
-        start_run = app.panel._run_to_end
+        start_run = app.panel.run.run_to_end
 
         def timed(client):
             t = time.perf_counter()
@@ -496,7 +496,7 @@ def _bench_run_to_end_browser(browser, app, events: int, repeat: int, headless) 
             arrived.append(t)
             started.set()
 
-        app.panel._run_to_end = timed
+        app.panel.run.run_to_end = timed
         plan_s, click_s, server_s = [], [], []
         for _ in range(repeat):
             plan_s.append(headless())
@@ -514,7 +514,7 @@ def _bench_run_to_end_browser(browser, app, events: int, repeat: int, headless) 
             click_s.append(t1 - t0)
             server_s.append(t1 - arrived[0])
             assert snap.finished and snap.t == events
-        app.panel._run_to_end = start_run
+        app.panel.run.run_to_end = start_run
         # Cancel: with compare on (B on moore, also iteration 10) the run lasts long enough
         # for a click that has to wait for the button to show.
         c.set_compare("moore", None)

@@ -228,7 +228,7 @@ def fire(handle, client):
 @pytest.fixture
 def panel():
     viser = pytest.importorskip("viser")
-    from app.experiments_panel import build_experiments_tab
+    from app.gui.experiments_tab import build_experiments_tab
 
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:

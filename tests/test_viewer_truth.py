@@ -6,7 +6,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.panel import CLICK_START, CURRENT_MAP, SAME_AS_A
+from app.gui.edit_tab import CLICK_START
+from app.gui.files_tab import CURRENT_MAP
+from app.gui.run_tab import SAME_AS_A
 
 
 def movingai(width: int, height: int, blocked_bottom_left: int = 0) -> bytes:
@@ -292,7 +294,7 @@ def test_3d_view_keeps_the_waypoint_numbers_over_the_blocks(app) -> None:
 
 
 def test_compare_shows_b_in_the_plot_and_the_log_and_beside_a(app) -> None:
-    from app.panel import PLOT_SERIES_AB
+    from app.gui.run_tab import PLOT_SERIES_AB
     from app.scene.view import COMPARE_OFFSET
     from app.scene.geometry import WORLD
 

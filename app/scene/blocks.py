@@ -20,7 +20,7 @@ class Blocks3D:
         self.traffic = traffic
         self.node = None
         self.notice: str | None = None  # e.g. "3D blocks are drawn up to ..."
-        self._key = None
+        self._key: tuple | None = None
 
     def invalidate(self) -> None:
         """Draw the blocks again on the next update (truth shown, mode, grid changed)."""

@@ -21,7 +21,7 @@ class HandoverMarks:
         self.traffic = traffic
         # (handover j, "A" | "B" | "C" | "BC") -> (key, scene node)
         self.nodes: dict = {}
-        self._key = None
+        self._key: tuple | None = None
 
     def update(self, snap, centres: np.ndarray | None, grid_key) -> None:
         """The handovers A -> B -> C of the run so far, each point labelled from the event

@@ -24,7 +24,7 @@ class SensingDisc:
         self.node = None  # the circle node, made when first shown
         self.radius: float | None = None  # share of the region's side, None = hidden
         self._drawn: float | None = None  # radius of the node's points
-        self._pos = None
+        self._pos: tuple[float, float, float] | None = None
 
     def set_radius(self, radius: float | None) -> None:
         """Show a circle of ``radius`` (a share of the region's side: s / L, so 1 is the

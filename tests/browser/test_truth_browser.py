@@ -75,7 +75,7 @@ def test_bad_upload_shows_only_the_red_error_and_notices_stay_off_the_grid(live,
 def test_coverage_plot_appears_at_its_full_height_with_b_beside_a(live):
     """The plot used to take its height from its width, 0 until the panel measured it, so
     it showed squashed for a moment; now its height is fixed from its first frame."""
-    from app.panel import PLOT_HEIGHT
+    from app.gui.run_tab import PLOT_HEIGHT
 
     p = live
     c = p.app.controller

@@ -26,10 +26,16 @@ from sfc_core.curves import CURVES
 from sfc_core.strategies import STRATEGIES
 from sfc_core.sweep import SweepSpec
 
-from .callbacks import GuardedCallbacks
-from .experiments import (MAX_RUNS, PLOT_METRICS, ExperimentError, ExperimentRunner,
-                          ExperimentStatus, blocked_range, total_runs)
-
+from ..callbacks import GuardedCallbacks
+from ..experiments import (
+    MAX_RUNS,
+    PLOT_METRICS,
+    ExperimentError,
+    ExperimentRunner,
+    ExperimentStatus,
+    blocked_range,
+    total_runs,
+)
 
 PLOT_HZ = 2.0
 ITERATIONS = (1, 7)  # the slider's range: small maps, this runs in the viewer's process

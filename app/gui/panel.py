@@ -1,0 +1,277 @@
+"""The GUI panel: every control of the viewer, wired to the shared Controller.
+
+All controls live in ``server.gui``, so every tab sees and drives one scenario and one run.
+The panel builds the header (title, status, Undo and Redo, the restored-session offer), one
+object per tab (Run, Edit, Files, View, Experiments; their modules are next to this one)
+and the legend.  Every callback goes through the panel's guard (``GuardedCallbacks``): a
+``UserError`` becomes a notification to the client that caused it, any other exception is
+logged and notified, and the server keeps serving.  Programmatic updates of a control
+(``sync``) also fire viser's ``on_update`` with ``client=None``; those are ignored, so only
+real user input reaches the controller.
+"""
+
+from __future__ import annotations
+
+import html
+import threading
+import time
+from typing import TYPE_CHECKING, Any, Callable
+
+from ..callbacks import GuardedCallbacks
+from ..controller import Mode, UserError
+from ..scene.palette import legend_html
+from .common import LOG_STYLE, NOTICE_STYLE, TabContext, mode_of
+from .edit_tab import EditTab
+from .experiments_tab import ExperimentsPanel, build_experiments_tab
+from .files_tab import FilesTab
+from .run_tab import RunTab
+from .view_tab import ViewTab
+
+if TYPE_CHECKING:
+    from viser import (
+        GuiButtonHandle,
+        GuiHtmlHandle,
+        GuiMarkdownHandle,
+        GuiTabGroupHandle,
+    )
+
+    from ..scene import SceneView
+
+TEXT_HZ = 2.0  # timeline, metrics and log refresh rate while playing
+DEFAULT_TITLE = "Example 1"  # the default scenario, as the restored-session offer names it
+
+
+class Panel(GuardedCallbacks):
+    """The whole panel.  A control is reached as ``panel.<name>`` whichever tab holds it
+    (``panel.timeline``, ``panel.sense_md``, ...), as well as ``panel.run.timeline``."""
+
+    user_errors = (UserError,)
+
+    title: GuiHtmlHandle
+    status: GuiMarkdownHandle
+    restored_md: GuiMarkdownHandle
+    problem_md: GuiMarkdownHandle
+    btn_fresh: GuiButtonHandle
+    btn_undo: GuiButtonHandle
+    btn_redo: GuiButtonHandle
+    about_md: GuiMarkdownHandle
+    tabs: GuiTabGroupHandle
+    run: RunTab
+    edit: EditTab
+    files: FilesTab
+    view_tab: ViewTab
+    experiments: ExperimentsPanel
+
+    def _after_callback(self) -> None:
+        self.request_redraw()
+
+    def __init__(self, server, controller, view: SceneView, *,
+                 request_redraw: Callable[[], None] = lambda: None) -> None:
+        self.server = server
+        self.controller = controller
+        self.view = view
+        self.request_redraw = request_redraw
+        self.gui = server.gui
+        self._text_time = 0.0
+        self.clock = time.perf_counter  # "now" for the text throttle (a benchmark's clock)
+        self._problem: str | None = None
+        self._about: tuple | None = None
+        GuardedCallbacks.__init__(self)
+        self._build()
+
+    # ---------------------------------------------------------------- layout
+    def _build(self) -> None:
+        gui = self.gui
+        c = self.controller
+        snap = c.snapshot()
+        gui.configure_theme(show_share_button=False, control_width="large")
+        gui.main_panel.dock_right()  # keep the grid clear of the panel
+        # The event log's style rides once with the title (always shown), so the log's
+        # frequent updates carry only its lines.
+        self.title = gui.add_html(
+            LOG_STYLE + NOTICE_STYLE + '<div style="font-weight:700;font-size:14px;padding:0 4px">'
+            "Online obstacle evasion on a space-filling curve</div>")
+        self.status = gui.add_markdown("")
+        # What the map is and where it came from: a restored session, Undo and Redo of
+        # every map edit, and the scenario's own description.
+        self.restored_md = gui.add_markdown("", visible=False)
+        self.problem_md = gui.add_markdown("", visible=False)  # the autosave is failing
+        self.btn_fresh = gui.add_button(f"Start from {DEFAULT_TITLE} instead", visible=False,
+                                        hint="Leave the restored session (Undo brings it back)")
+        self.btn_undo = gui.add_button("Undo", disabled=True, hint="Undo the last map edit")
+        self.btn_redo = gui.add_button("Redo", disabled=True, hint="Redo the last undone edit")
+        with gui.add_folder("About this scenario", expand_by_default=False):
+            self.about_md = gui.add_markdown("")
+        ctx = TabContext(server=self.server, controller=c, view=self.view, on=self._on,
+                         guard=self._guard, notify=self._notify,
+                         request_redraw=lambda: self.request_redraw(),
+                         stop_run=lambda: self.run.stop())
+        tabs = gui.add_tab_group()
+        with tabs.add_tab("Run"):
+            self.run = RunTab(ctx, snap)
+        with tabs.add_tab("Edit"):
+            self.edit = EditTab(ctx, snap)
+        with tabs.add_tab("Files"):
+            self.files = FilesTab(ctx)
+        with tabs.add_tab("View"):
+            self.view_tab = ViewTab(ctx)
+        self.experiments = build_experiments_tab(self.server, tabs.add_tab("Experiments"),
+                                                 get_map_info=self.controller.snapshot)
+        self.tabs = tabs
+        with gui.add_folder("Legend"):
+            gui.add_html(legend_html())
+        on = self._on
+        on(self.btn_undo, "Undo", lambda e: self._history(e.client, c.undo, "Undo"), button=True)
+        on(self.btn_redo, "Redo", lambda e: self._history(e.client, c.redo, "Redo"), button=True)
+        on(self.btn_fresh, "Start afresh", lambda e: c.start_fresh(), button=True)
+
+    def __getattr__(self, name: str) -> Any:
+        # Only for names the panel itself lacks: a tab's control or state by its name.
+        for tab in ("run", "edit", "files", "view_tab"):
+            obj = self.__dict__.get(tab)
+            if obj is not None and name in vars(obj):
+                return vars(obj)[name]
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    # ---------------------------------------------------------------- the tabs' actions
+    # Reached by tests and benchmarks under the panel's old names.
+    def _apply_compare(self) -> None:
+        self.run.apply_compare()
+
+    def _run_to_end(self, client) -> None:
+        self.run.run_to_end(client)
+
+    def _cancel_clicked(self) -> None:
+        self.run.cancel_clicked()
+
+    @property
+    def _cancel(self) -> threading.Event:
+        return self.run.cancel_event
+
+    def _refine(self) -> list[dict]:
+        return self.edit.refine()
+
+    def _apply_sensing(self) -> dict:
+        return self.edit.apply_sensing()
+
+    def _use_suggested(self, client) -> None:
+        self.edit.use_suggested(client)
+
+    def _random(self, client, next_seed: bool = False) -> None:
+        self.edit.random(client, next_seed=next_seed)
+
+    def _edit_action(self, client, edit: Callable[[], None]) -> None:
+        self.edit.edit_action(client, edit)
+
+    def _load_static(self, client=None, chosen: bool = False) -> None:
+        self.files.load_static(client, chosen=chosen)
+
+    def _upload(self, client, name: str, content: bytes) -> None:
+        self.files.upload_file(client, name, content)
+
+    # ---------------------------------------------------------------- actions
+    def notify(self, client, title: str, body: str, color: str = "red",
+               error: bool = True) -> None:
+        """Tell one client (None: the log); kept in ``errors`` or ``notices``."""
+        self._notify(client, title, body, color=color, error=error)
+
+    @property
+    def running_to_end(self) -> bool:
+        return self.run.running_to_end
+
+    def cancel_run(self, wait: float = 5.0) -> None:
+        self.run.cancel_run(wait)
+
+    def greet(self, client) -> None:
+        """A new tab on a restored session is told so (the panel keeps the offer to leave
+        it until the first edit)."""
+        snap = self.controller.snapshot()
+        for w in getattr(self.controller, "startup_warnings", []):
+            if w.startswith("autosave"):  # the user's last session, ignored or partial
+                self._notify(client, "Autosave", w, color="yellow", error=False)
+        if snap.autosave_error:
+            self._notify(client, "Autosave failed", snap.autosave_error, color="red",
+                         error=False)
+        at = snap.restored_at
+        if at is not None:
+            self._notify(client, "Restored your last session",
+                         f"Autosaved {time.strftime('%H:%M', time.localtime(at))}, with its "
+                         f"Undo history. \"Start from {DEFAULT_TITLE} instead\" leaves it.",
+                         color="blue", error=False)
+
+    def _history(self, client, action: Callable[[], str], title: str) -> None:
+        label = action()
+        snap = self.controller.snapshot()
+        body = f"{title}: {label}."
+        if snap.lattice_note:
+            body += " " + snap.lattice_note[0].upper() + snap.lattice_note[1:] + "."
+        self._notify(client, title, body, color="blue", error=False)
+
+    # ---------------------------------------------------------------- sync from a snapshot
+    def sync(self, snap, *, force: bool = False) -> None:
+        """Bring every control in line with the snapshot.  While playing, only the Play /
+        Pause button follows every frame; the rest (timeline, metrics, log) at TEXT_HZ."""
+        running = mode_of(snap) == Mode.RUNNING.value
+        self.run.sync_buttons(snap)
+        now = self.clock()
+        if not force and running and now - self._text_time < 1.0 / TEXT_HZ:
+            return
+        self._text_time = now
+        self.run.sync(snap)
+        self.edit.sync(snap)
+        self.files.sync(snap)
+        self.view_tab.sync()
+        self._sync_map(snap)
+        self.status.content = self._status_text(snap)
+
+    def _sync_map(self, snap) -> None:
+        """Undo and Redo, the restored-session offer, the autosave's trouble, the about."""
+        undo, redo = getattr(snap, "undo_label", None), getattr(snap, "redo_label", None)
+        self.btn_undo.disabled = undo is None
+        self.btn_undo.label = f"Undo {undo}" if undo else "Undo"
+        self.btn_redo.disabled = redo is None
+        self.btn_redo.label = f"Redo {redo}" if redo else "Redo"
+        at = getattr(snap, "restored_at", None)
+        self.restored_md.visible = self.btn_fresh.visible = at is not None
+        if at is not None:
+            self.restored_md.content = (f"*Restored your last session (autosaved "
+                                        f"{time.strftime('%H:%M', time.localtime(at))}).*")
+        problem = getattr(snap, "autosave_error", None)
+        if problem != self._problem:
+            self._problem = problem
+            self.problem_md.content = f"**⚠ {html.escape(problem)}**" if problem else ""
+            self.problem_md.visible = bool(problem)
+            for client in list(self.server.get_clients().values()):
+                if problem:
+                    self._notify(client, "Autosave failed", problem, color="red", error=False)
+                else:
+                    self._notify(client, "Autosave", "your edits are being saved again",
+                                 color="green", error=False)
+        about = (snap.scenario_name, snap.description)
+        if about != self._about:
+            self._about = about
+            self.about_md.content = (f"**{snap.scenario_name or 'untitled'}**  \n"
+                                     f"{snap.description or '(no description)'}")
+
+    def _status_text(self, snap) -> str:
+        mode = mode_of(snap)
+        sx, sy = (int(v) for v in snap.cells[snap.start])
+        regions = getattr(snap, "regions", None)
+        grid = (f"mosaic of {len(regions)} regions, iterations "
+                f"{', '.join(str(r[4]) for r in regions)} (finest {snap.side}×{snap.side})"
+                if regions else
+                f"{snap.curve} iteration {snap.iteration} ({snap.side}×{snap.side})")
+        edited = " (edited)" if getattr(snap, "edited", False) else ""
+        text = (f"**{snap.scenario_name or 'untitled'}{edited}** · {grid} · {snap.strategy}"
+                f" · start "
+                f"{snap.start} ({sx}, {sy})  \n"
+                f"**{mode}** · step {snap.clock:,} / {snap.clock_total:,} · "
+                f"{snap.speed:g} steps/s")
+        cmp = snap.compare
+        if cmp is not None:
+            state = "finished" if cmp.finished and cmp.t == cmp.total else f"step {cmp.t:,}"
+            grid_b = (f"the same regions, {cmp.crossing} crossing" if regions else
+                      f"{cmp.curve} iteration {cmp.iteration} ({cmp.side}×{cmp.side})")
+            text += f"  \n**compare** · B: {grid_b} · {cmp.strategy} · {state}"
+        notice = self.view.notice
+        return text + (f"  \n*{notice}*" if notice else "")

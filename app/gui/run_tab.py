@@ -1,0 +1,363 @@
+"""The Run tab: Step, Play, Reset, Run to end (in a background thread, with Cancel), the
+speed, the timeline, compare with a run B, the metrics table, the coverage plot and the
+event log."""
+
+from __future__ import annotations
+
+import html
+import logging
+import math
+import threading
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from sfc_core.curves import CURVES
+from sfc_core.strategies import DESCRIPTIONS, STRATEGIES
+
+from ..controller import Mode, UserError
+from ..regions import CROSSINGS
+from .common import TabContext, mode_of
+
+if TYPE_CHECKING:
+    from viser import (
+        GuiButtonHandle,
+        GuiCheckboxHandle,
+        GuiDropdownHandle,
+        GuiHtmlHandle,
+        GuiMarkdownHandle,
+        GuiNumberHandle,
+        GuiSliderHandle,
+        GuiUplotHandle,
+    )
+    from viser._gui_handles import GuiProgressBarHandle
+
+log = logging.getLogger("sfc_viewer")
+
+LOG_LINES = 15
+LOG_LINES_PLAYING = 6  # fewer while playing: they scroll past too fast to read anyway
+PLOT_HEIGHT = 230  # px, the coverage plot
+PLOT_SERIES_A = ({"label": "moves"},
+                 {"label": "coverage %", "stroke": "#e63946", "width": 2})
+PLOT_SERIES_AB = ({"label": "moves"},
+                  {"label": "A coverage %", "stroke": "#e63946", "width": 2},
+                  {"label": "B coverage %", "stroke": "#7b2cbf", "width": 2, "dash": [6, 4]})
+SAME_AS_A = "same as A"  # compare mode: B's curve (strategy, crossing) follows A's
+# B's strategy before the user picks one: A's own, so that B differs from A only in what
+# the user changed (the README's 405 against 421 is the crossing alone).
+COMPARE_DEFAULT_STRATEGY = SAME_AS_A
+
+
+def speed_to_slider(speed: float) -> float:
+    return round(math.log10(max(1.0, min(10000.0, float(speed)))), 2)
+
+
+def slider_to_speed(x: float) -> float:
+    v = 10.0 ** float(x)
+    return float(max(1, min(10000, round(v, 2 if v < 10 else 0))))
+
+
+class RunTab:
+    """The Run tab's controls (built inside the tab's context) and what they do."""
+
+    btn_step: GuiButtonHandle
+    btn_play: GuiButtonHandle
+    btn_reset: GuiButtonHandle
+    btn_run: GuiButtonHandle
+    btn_cancel: GuiButtonHandle
+    progress: GuiProgressBarHandle
+    speed: GuiSliderHandle[float]
+    speed_num: GuiNumberHandle[float]
+    timeline: GuiSliderHandle[int]
+    compare_on: GuiCheckboxHandle
+    compare_curve: GuiDropdownHandle[str]
+    compare_strategy: GuiDropdownHandle[str]
+    compare_crossing: GuiDropdownHandle[str]
+    metrics_md: GuiMarkdownHandle
+    uplot: GuiUplotHandle
+    log_md: GuiHtmlHandle
+
+    def __init__(self, ctx: TabContext, snap) -> None:
+        self.ctx = ctx
+        self.controller = ctx.controller
+        self._run_thread: threading.Thread | None = None
+        self.cancel_event = threading.Event()  # the run to end in progress stops when set
+        self._user_cancel: threading.Event | None = None
+        self._progress = 0.0
+        self._uplot_key: tuple | None = None
+        self._mosaic: bool | None = None  # the compare controls were last shown for this
+        gui = ctx.gui
+        self.btn_step = gui.add_button("Step", hint="One move or one detection")
+        self.btn_play = gui.add_button("Play", hint="Animate at the chosen speed")
+        self.btn_reset = gui.add_button("Reset", hint="Back to t = 0 (the scenario stays)")
+        self.btn_run = gui.add_button("Run to end", hint="Compute the rest of the run")
+        self.btn_cancel = gui.add_button("Cancel run", color="red", visible=False)
+        self.progress = gui.add_progress_bar(0.0, visible=False, animated=True)
+        self.speed = gui.add_slider("Speed (log10)", 0.0, 4.0, 0.05,
+                                    speed_to_slider(snap.speed),
+                                    marks=((0, "1"), (1, "10"), (2, "100"), (3, "1k"),
+                                           (4, "10k")),
+                                    hint="Steps per second, 1 to 10,000 (log scale)")
+        self.speed_num = gui.add_number("Steps / s", float(snap.speed), min=1, max=10000,
+                                        step=1)
+        self.timeline = gui.add_slider("Timeline", 0, max(1, snap.clock_total), 1,
+                                       snap.clock,
+                                       hint="Scrub through the steps taken so far")
+        with gui.add_folder("Compare"):
+            self.compare_on = gui.add_checkbox(
+                "Compare with run B", snap.compare is not None,
+                hint="A second run on the same map, drawn in purple, stepped together")
+            self.compare_curve = gui.add_dropdown(
+                "B curve", (SAME_AS_A, *CURVES), initial_value=SAME_AS_A,
+                hint="Another lattice (peano) uses the iteration with the nearest side")
+            self.compare_strategy = gui.add_dropdown(
+                "B strategy", (SAME_AS_A, *STRATEGIES),
+                initial_value=COMPARE_DEFAULT_STRATEGY,
+                hint="; ".join(f"{k}: {v}" for k, v in DESCRIPTIONS.items()))
+            self.compare_crossing = gui.add_dropdown(
+                "B crossing", (SAME_AS_A, *CROSSINGS), initial_value=SAME_AS_A,
+                visible=False,
+                hint="A mosaic's run B on the same regions: unified or handover")
+        self.metrics_md = gui.add_markdown("")
+        # A fixed height, so the plot does not squash flat while the panel measures its
+        # width, and room at the top for the y axis' "100".
+        self.uplot = gui.add_uplot(
+            (np.array([0.0, 1.0]), np.array([0.0, 0.0])), series=PLOT_SERIES_A,
+            title="Coverage over time", height=PLOT_HEIGHT, padding=(14, 24, 0, 0),
+            scales={"x": {"time": False}, "y": {"range": [0, 100]}}, visible=False)
+        self.log_md = gui.add_html("")
+        self._wire()
+
+    def _wire(self) -> None:
+        c = self.controller
+        on = self.ctx.on
+        on(self.btn_step, "Step", lambda e: c.step(1), button=True)
+        on(self.btn_play, "Play", lambda e: self.play_pause(), button=True)
+        on(self.btn_reset, "Reset", lambda e: self.reset(), button=True)
+        on(self.btn_run, "Run to end", lambda e: self.run_to_end(e.client), button=True)
+        on(self.btn_cancel, "Run to end", lambda e: self.cancel_clicked(), button=True)
+        on(self.speed, "Speed", lambda e: self.set_speed(slider_to_speed(self.speed.value)))
+        on(self.speed_num, "Speed", lambda e: self.set_speed(self.speed_num.value))
+        on(self.timeline, "Timeline", lambda e: c.scrub(int(self.timeline.value)))
+        on(self.compare_on, "Compare", lambda e: self.apply_compare())
+        on(self.compare_curve, "Compare",
+           lambda e: self.apply_compare() if self.compare_on.value else None)
+        on(self.compare_strategy, "Compare",
+           lambda e: self.apply_compare() if self.compare_on.value else None)
+        on(self.compare_crossing, "Compare",
+           lambda e: self.apply_compare() if self.compare_on.value else None)
+
+    # ---------------------------------------------------------------- actions
+    def run_to_end(self, client) -> None:
+        if self._run_thread is not None and self._run_thread.is_alive():
+            raise UserError("run to end: already running")
+        self.cancel_event = cancel = threading.Event()
+        self._progress = 0.0
+        self.progress.value = 0.0
+        self.progress.visible = True
+        self.btn_cancel.visible = True
+
+        def progress(fraction: float) -> None:
+            self._progress = float(fraction)
+            if cancel.is_set():
+                return
+            self.progress.value = float(np.clip(100.0 * fraction, 0.0, 100.0))
+            self.ctx.request_redraw()
+
+        def work() -> None:
+            try:
+                outcome = self.controller.run_to_end(progress=progress, cancel=cancel)
+                if outcome == "cancelled" and self._user_cancel is cancel:
+                    snap = self.controller.snapshot()
+                    self.ctx.notify(client, "Run to end",
+                                    f"cancelled: paused at step {snap.clock:,} (press Run to "
+                                    "end to go on from there)", color="yellow", error=False)
+            except UserError as exc:
+                self.ctx.notify(client, "Run to end", str(exc))
+            except Exception as exc:
+                log.exception("run to end failed")
+                self.ctx.notify(client, "Run to end", f"internal error: {exc}")
+            finally:
+                self.progress.visible = False
+                self.btn_cancel.visible = False
+                self.ctx.request_redraw()
+
+        self._run_thread = threading.Thread(target=work, name="run-to-end", daemon=True)
+        self._run_thread.start()
+
+    @property
+    def running_to_end(self) -> bool:
+        return self._run_thread is not None and self._run_thread.is_alive()
+
+    def cancel_clicked(self) -> None:
+        # Reset, loads and compare changes set the same event to stop a run to end; only
+        # the user's Cancel is worth a notice.
+        self._user_cancel = self.cancel_event
+        self.cancel_event.set()
+
+    def stop(self) -> None:
+        """Stop a run to end in progress (no notice: the caller restarts the run)."""
+        self.cancel_event.set()
+
+    def cancel_run(self, wait: float = 5.0) -> None:
+        self.cancel_event.set()
+        if self._run_thread is not None:
+            self._run_thread.join(wait)
+
+    def play_pause(self) -> None:
+        if mode_of(self.controller.snapshot()) == Mode.RUNNING.value:
+            self.controller.pause()
+        else:
+            self.controller.play()
+
+    def reset(self) -> None:
+        self.cancel_event.set()
+        self.controller.reset()
+
+    def set_speed(self, value) -> None:
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            raise UserError(f"speed: {value!r} is not a number") from None
+        if not math.isfinite(v) or not 1 <= v <= 10000:
+            raise UserError(f"speed: {v:g} is outside 1..10000 steps per second")
+        self.controller.set_speed(v)
+
+    def apply_compare(self) -> None:
+        """Compare on with B's chosen curve and strategy, or off."""
+        if not self.compare_on.value:
+            self.controller.set_compare(None, None)
+            return
+        curve = self.compare_curve.value
+        strategy = self.compare_strategy.value
+        strategy = None if strategy == SAME_AS_A else strategy
+        self.cancel_event.set()  # restarting both runs stops a run to end
+        if self.controller.regions():  # a mosaic: B keeps its regions' curves
+            crossing = self.compare_crossing.value
+            if strategy is None and crossing == SAME_AS_A:
+                strategy = self.controller.strategy  # B = A exactly: still a run B
+            self.controller.set_compare(None, strategy,
+                                        None if crossing == SAME_AS_A else crossing)
+            return
+        if strategy is None and curve == SAME_AS_A:
+            strategy = self.controller.strategy  # B = A exactly: still a run B
+        self.controller.set_compare(None if curve == SAME_AS_A else curve, strategy)
+
+    # ---------------------------------------------------------------- sync from a snapshot
+    def sync_buttons(self, snap) -> None:
+        """What follows every frame while playing: the Play / Pause button and which
+        buttons a finished run disables."""
+        mode = mode_of(snap)
+        running = mode == Mode.RUNNING.value
+        finished = mode == Mode.FINISHED.value
+        self.btn_play.label = "Pause" if running else "Play"
+        self.btn_step.disabled = finished
+        self.btn_play.disabled = finished
+        self.btn_run.disabled = finished or self.running_to_end
+
+    def sync(self, snap) -> None:
+        """The timeline, compare, speed, metrics, log and plot (at the panel's text rate)."""
+        mode = mode_of(snap)
+        running = mode == Mode.RUNNING.value
+        finished = mode == Mode.FINISHED.value
+        self.timeline.max = max(1, int(snap.clock_total))
+        self.timeline.value = int(snap.clock)
+        cmp = snap.compare
+        self.compare_on.value = cmp is not None
+        if cmp is not None:
+            self.compare_curve.value = SAME_AS_A if cmp.follows_curve else cmp.curve
+            self.compare_strategy.value = SAME_AS_A if cmp.follows_strategy else cmp.strategy
+            self.compare_crossing.value = (SAME_AS_A if cmp.follows_crossing
+                                           else cmp.crossing)
+        mosaic = bool(snap.regions)
+        if mosaic != self._mosaic:  # a mosaic's B follows A's regions: a crossing, no curve
+            self._mosaic = mosaic
+            self.compare_crossing.visible = mosaic
+            self.compare_curve.visible = not mosaic
+        self.speed.value = speed_to_slider(snap.speed)
+        self.speed_num.value = float(snap.speed)
+        self.metrics_md.content = self.metrics_text(snap)
+        self.log_md.content = self.log_text(snap, LOG_LINES_PLAYING if running else LOG_LINES)
+        self._sync_uplot(snap, finished)
+
+    @staticmethod
+    def metrics_text(snap) -> str:
+        """The metrics table: one value column, or A's and B's side by side."""
+
+        def column(m: dict) -> list[str]:
+            def g(key, fmt="{:,}"):
+                v = m.get(key)
+                return "–" if v is None else fmt.format(v)
+
+            return [g("moves"), g("unique"), g("revisits"),
+                    f"{g('coverage', '{:.1f}')} % of {g('reachable')}", g("detected"),
+                    g("undetected"), g("length", "{:.4f}"), g("sealed_area", "{:.6g}")]
+
+        names = ["moves", "distinct cells", "revisits", "coverage of reachable",
+                 "obstacles detected", "obstacles undetected", "path length", "sealed area"]
+        cols = [column(snap.metrics or {})]
+        cmp = getattr(snap, "compare", None)
+        if cmp is None:
+            head = "| metric | value |\n|---|---:|\n"
+        else:
+            cols.append(column(cmp.metrics or {}))
+            if getattr(snap, "regions", None):  # a mosaic: the runs differ by crossing
+                a_name = f"{snap.crossing} crossing, {snap.strategy}"
+                b_name = f"{cmp.crossing} crossing, {cmp.strategy}"
+            else:
+                a_name, b_name = (f"{snap.curve}, {snap.strategy}",
+                                  f"{cmp.curve}, {cmp.strategy}")
+            head = (f"**A**: {a_name} · **B**: {b_name}\n\n"
+                    "| metric | A | B |\n|---|---:|---:|\n")
+        body = "\n".join("| " + " | ".join([k, *vals]) + " |"
+                         for k, *vals in zip(names, *cols))
+        return head + body
+
+    @staticmethod
+    def log_text(snap, n: int = LOG_LINES) -> str:
+        """The event log, newest first; with compare on, run A's and then run B's."""
+        cmp = getattr(snap, "compare", None)
+
+        def block(title: str, log) -> str:
+            lines = list(log)[-n:][::-1]  # newest first
+            head = f'<div class="sfc-log"><b>{title}</b> <span>(newest first)</span>'
+            if not lines:
+                return head + '<p><i>nothing yet: press Step or Play</i></p></div>'
+            body = "".join(f"<div>{html.escape(line)}</div>" for line in lines)
+            return f'{head}<div class="sfc-lines">{body}</div></div>'
+
+        if cmp is None:
+            return block("Event log", snap.log)
+        return block("Event log, run A", snap.log) + block("Event log, run B", cmp.log)
+
+    def _sync_uplot(self, snap, finished: bool) -> None:
+        """Coverage over moves at the end of the run; with compare on, A's and B's (dashed)
+        on one moves axis, each run's coverage staying at its final value once it ended."""
+        series = list(snap.coverage_series or [])
+        cmp = getattr(snap, "compare", None)
+        b = list(cmp.coverage_series) if cmp is not None else None
+        key = (finished, len(series), series[-1] if series else None,
+               None if b is None else (len(b), b[-1] if b else None))
+        if key == self._uplot_key:
+            return
+        self._uplot_key = key
+        if not finished or len(series) < 2 or (b is not None and len(b) < 2):
+            self.uplot.visible = False
+            return
+        xs = np.array([s[0] for s in series], np.float64)
+        ys = np.array([s[1] for s in series], np.float64)
+        cols = [ys]
+        if b is not None:  # one x axis for both: the union of their sampled move counts
+            xb = np.array([s[0] for s in b], np.float64)
+            yb = np.array([s[1] for s in b], np.float64)
+            x = np.union1d(xs, xb)
+            cols = [np.interp(x, xs, ys), np.interp(x, xb, yb)]
+            xs = x
+        if len(xs) > 2000:  # plenty for a plot in the panel
+            keep = np.unique(np.linspace(0, len(xs) - 1, 2000).astype(int))
+            xs, cols = xs[keep], [c[keep] for c in cols]
+        want = PLOT_SERIES_A if b is None else PLOT_SERIES_AB
+        if tuple(self.uplot.series) != want:
+            self.uplot.series = want
+        self.uplot.data = (xs, *cols)
+        self.uplot.visible = True
