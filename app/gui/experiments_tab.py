@@ -5,7 +5,7 @@ mean metric against the blocked fraction (one line per curve / strategy) and the
     experiments = build_experiments_tab(server, tabs.add_tab("Experiments"),
                                         get_map_info=controller.snapshot)
 
-Every callback is guarded as in ``panel.Panel``: a refused value (a ValueError, whose message
+Every callback is guarded as in ``gui.panel.Panel``: a refused value (a ValueError, whose message
 names the field) becomes a notification to the client that caused it, anything else is logged
 and notified, and nothing escapes.  The sweep thread reports through
 ``ExperimentRunner.on_change``; the progress bar follows every map, the plot at most

@@ -11,7 +11,7 @@ wire is kept proportional to what changed (viser re-sends a whole array on every
   changes, so every frame shows the state at its step.  Played faster, a big image is
   refreshed only as often as a byte budget allows (a share of the path bytes, see
   ``_image_due``); any other change redraws it at once.
-- The modified path and the detections are append-only layers (``_AppendLayer``): a frame
+- The modified path and the detections are append-only layers (``append.AppendLayer``): a frame
   overwrites one of a few reusable slot nodes with only its new segments, and full sets of
   slots are merged into final nodes, so a segment is sent about twice and a run never re-sends
   the whole path.  Scrubbing back re-sends only the node it cuts; a new grid starts afresh.
