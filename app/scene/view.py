@@ -50,17 +50,8 @@ from .blocks import Blocks3D
 from .curve import CURVE_MAX_ITERATION, draw_curve
 from .geometry import WORLD, Z_CURVE, Z_MARK, Z_PATH, Z_ROUTE, camera_pose_for, project
 from .handover import HandoverMarks
-from .palette import (
-    AGENT_RGB,
-    COMPARE_RGB,
-    DETECTED,
-    PALETTE,
-    PATH_RGB,
-    REGION_RGB,
-    ROUTE_RGB,
-    START_RGB,
-    TARGET_RGB,
-)
+from .palette import (AGENT_RGB, COMPARE_RGB, DETECTED, PALETTE, PATH_RGB, REGION_RGB, ROUTE_RGB,
+                      START_RGB, TARGET_RGB)
 from .png import encode_indexed_png
 from .sensing import SensingDisc
 from .texture import cell_states, image_index
