@@ -325,12 +325,11 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
 
     import viser
 
+    from .gui import Panel
     from .session import MAX_UPLOAD
-    from .panel import Panel
-    from .upload_limits import UploadLimits
-    from .view import SceneView
-
     from .origin import OriginGuard, guarding
+    from .scene import SceneView
+    from .upload_limits import UploadLimits
 
     guard = OriginGuard(host, allow_origins)
     with guarding(guard):
@@ -351,8 +350,8 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
         app = App(server, controller, view, panel)
         app_ref["app"] = app
         limits = UploadLimits(
-            MAX_UPLOAD, lambda cid, reason: panel._notify(server.get_clients().get(cid),
-                                                          "Upload", reason))
+            MAX_UPLOAD, lambda cid, reason: panel.notify(server.get_clients().get(cid),
+                                                         "Upload", reason))
         limits.install(server)  # before any tab can connect and send
         server.upload_limits = limits
     except BaseException:
@@ -393,10 +392,6 @@ def serving_url(host: str, port: int) -> str:
     if host in ("0.0.0.0", "::", ""):
         return f"http://{socket.gethostname()}:{port}/ (every address of this machine)"
     return f"http://{'[' + host + ']' if ':' in host else host}:{port}/"
-
-
-def stop(app: App) -> None:
-    app.stop()
 
 
 def serve(host: str = "127.0.0.1", port: int = 8080, scenario=None,
