@@ -233,7 +233,7 @@ def test_sweep_into_a_folder_that_takes_no_files_exits_1(capsys):
 
 def test_sweep_on_a_disk_that_fills_mid_run_keeps_whole_rows_and_a_true_summary(
         tmp_path, capsys, monkeypatch):
-    import app.sweep_cli as sweep_cli
+    import app.cli.sweep as sweep_cli
 
     real, calls = sweep_cli._write_all, []
 

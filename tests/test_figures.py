@@ -12,7 +12,7 @@ import pytest
 
 pytest.importorskip("matplotlib")
 
-from app.figures import draw_run, plot_sweep  # noqa: E402
+from app.cli.figures import draw_run, plot_sweep  # noqa: E402
 from sfc_core.runner import run_scenario  # noqa: E402
 from sfc_core.scenario import load_scenario  # noqa: E402
 from sfc_core.sweep import SweepSpec  # noqa: E402

@@ -31,7 +31,7 @@ def _pyplot():
     return plt
 
 
-def _check_output(out: Path) -> None:
+def check_figure_output(out: Path) -> None:
     """ValueError (bad path) or OutputError (the folder refuses a file), before any work."""
     if out.suffix.lower() not in FORMATS:
         raise ValueError(f"-o: {out.name} must end in {', '.join(FORMATS)}")
@@ -45,7 +45,7 @@ def _save(fig, out: Path) -> None:
 
 def draw_run(result: RunResult, out: Path, *, numbers: bool | None = None) -> Path:
     """Write a figure of a finished run; numbers default to on at iterations <= 3."""
-    _check_output(out)
+    check_figure_output(out)
     plt = _pyplot()
     from matplotlib.collections import LineCollection, PatchCollection
     from matplotlib.patches import Rectangle
@@ -128,7 +128,7 @@ def plot_sweep(csv_path: Path, out: Path, *, metric: str = "length",
     panel per grid size and clustering."""
     if x not in ("fraction", "count"):
         raise ValueError(f"--x: {x!r} must be fraction or count")
-    _check_output(out)
+    check_figure_output(out)
     rows = [r for r in read_rows(csv_path) if not r["error"]]
     if not rows:
         raise ValueError(f"results: {csv_path} has no successful rows")

@@ -1,0 +1,203 @@
+"""The sub-commands of ``sfc-viewer``: each takes the parsed arguments and returns the exit
+code.  Heavy imports happen inside each one, so a command pays only for what it uses."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from sfc_core.curves import CURVES
+
+DEFAULT_SCENARIO = Path(__file__).resolve().parents[2] / "static_scenarios" / "example1.json"
+
+
+def fail(message: str, code: int = 2) -> int:
+    """One line on stderr; 2 for bad input, 1 for an I/O failure (a file not written)."""
+    print(f"sfc-viewer: error: {message}", file=sys.stderr)
+    return code
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from sfc_core.runner import run_scenario
+    from sfc_core.scenario import ScenarioError, load_scenario, with_overrides
+
+    try:
+        scenario = load_scenario(Path(args.scenario))
+        scenario = with_overrides(scenario, curve=args.curve, iteration=args.iteration,
+                                  start=args.start)
+    except ScenarioError as exc:
+        return fail(str(exc))
+    for warning in scenario.warnings:  # a map padded or cropped to the grid, for one
+        print(f"sfc-viewer: warning: {warning}", file=sys.stderr)
+    result = run_scenario(scenario, strategy=args.strategy, crossing=args.crossing)
+    if args.json:
+        json.dump(result.to_json_dict(), sys.stdout, separators=(",", ":"))
+        sys.stdout.write("\n")
+    else:
+        print(result.summary())
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from sfc_core.bench import run_bench
+
+    try:
+        iterations = [int(v) for v in args.iterations.split(",")]
+        fractions = [float(v) for v in args.fractions.split(",")]
+    except ValueError:
+        return fail("--iterations and --fractions take comma-separated numbers")
+    c = CURVES[args.curve]
+    if any(not c.min_iteration <= k <= c.max_iteration for k in iterations):
+        return fail(f"--iterations: each must be within {c.min_iteration}..{c.max_iteration}"
+                     f" for curve {args.curve!r}")
+    if any(not 0 <= f < 1 for f in fractions):
+        return fail("--fractions: each must be within [0, 1)")
+    if args.repeat < 1:
+        return fail("--repeat: must be at least 1")
+    json.dump(run_bench(iterations, fractions, args.repeat, args.curve), sys.stdout, indent=1)
+    sys.stdout.write("\n")
+    return 0
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from app.outputs import OutputError
+    from app.cli.sweep import parse_ints, parse_names, parse_range, run_cli
+    from sfc_core.strategies import STRATEGIES
+    from sfc_core.sweep import MAX_WORKERS, SweepSpec
+
+    try:
+        spec = SweepSpec(
+            curves=parse_names(args.curve, "--curve", list(CURVES)),
+            strategies=parse_names(args.strategy, "--strategy", list(STRATEGIES)),
+            iterations=parse_ints(args.iteration, "--iteration"),
+            blocked=parse_range(args.blocked, "--blocked"),
+            clusterings=parse_range(args.clustering, "--clustering"),
+            runs=args.runs, seed=args.seed)
+        if args.workers is not None and not 1 <= args.workers <= MAX_WORKERS:
+            raise ValueError(f"--workers: {args.workers} must be within 1..{MAX_WORKERS}")
+        return run_cli(spec, Path(args.output), workers=args.workers,
+                       scheduler=args.scheduler, force=args.force, quiet=args.quiet)
+    except OutputError as exc:
+        return fail(str(exc), 1)
+    except ValueError as exc:
+        message = str(exc)
+        for field in ("blocked", "clustering", "runs", "seed", "iteration", "curve",
+                      "strategy", "scheduler", "workers"):
+            if message.startswith(field + ":"):
+                message = "--" + message
+        return fail(message)
+
+
+def cmd_figure(args: argparse.Namespace) -> int:
+    from app.cli.figures import check_figure_output, draw_run
+    from app.outputs import OutputError
+    from sfc_core.runner import run_scenario
+    from sfc_core.scenario import ScenarioError, load_scenario
+
+    try:
+        check_figure_output(Path(args.output))  # before the run: a bad -o wastes no time
+        result = run_scenario(load_scenario(Path(args.scenario)), strategy=args.strategy)
+        out = draw_run(result, Path(args.output), numbers=args.numbers)
+    except OutputError as exc:
+        return fail(str(exc), 1)
+    except (ScenarioError, ValueError) as exc:
+        return fail(str(exc))
+    print(f"wrote {out}", file=sys.stderr)
+    return 0
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from app.cli.figures import plot_sweep
+    from app.outputs import OutputError
+
+    try:
+        out = plot_sweep(Path(args.results), Path(args.output), metric=args.metric, x=args.x)
+    except OutputError as exc:
+        return fail(str(exc), 1)
+    except ValueError as exc:
+        return fail(str(exc))
+    print(f"wrote {out}", file=sys.stderr)
+    return 0
+
+
+def cmd_refine(args: argparse.Namespace) -> int:
+    from sfc_core.refine import refine
+    from sfc_core.scenario import ScenarioError, load_scenario
+
+    try:
+        rows = refine(load_scenario(Path(args.scenario)), args.max_iteration, args.strategy,
+                      args.crossing)
+    except (ScenarioError, ValueError) as exc:
+        message = str(exc)
+        return fail("--max-iteration" + message[len("max_iteration"):]
+                     if message.startswith("max_iteration") else message)
+    if args.json:
+        json.dump([r.as_dict() for r in rows], sys.stdout)
+        sys.stdout.write("\n")
+        return 0
+    print(f"{'iteration':>9} {'cells':>9} {'sealed area':>12} {'moves':>9} {'coverage':>9}")
+    for r in rows:
+        print(f"{str(r.iteration):>9} {r.cells:>9} {r.sealed_area:>12.6f} {r.moves:>9} "
+              f"{r.coverage:>8.1f}%")
+    last = rows[-1]
+    verdict = ("no sealed area left" if last.sealed_area == 0 else
+               "sealed area stopped falling: a finer grid does not open what is left"
+               if len(rows) > 1 and last.sealed_area >= rows[-2].sealed_area else
+               "reached the iteration limit")
+    print(verdict)
+    return 0
+
+
+def cmd_iteration(args: argparse.Namespace) -> int:
+    from sfc_core.sensing import half_diagonal, min_iteration, paper_iteration
+
+    try:
+        k = min_iteration(args.side, args.radius, base=3 if args.curve == "peano" else 2)
+        printed = paper_iteration(args.side, args.radius)
+    except ValueError as exc:
+        return fail("--" + str(exc))
+    base = 3 if args.curve == "peano" else 2
+    print(f"least iteration: {k} (cell half-diagonal "
+          f"{half_diagonal(args.side, k, base):.6g} <= radius {args.radius:g})")
+    if base == 2:
+        if printed is None:
+            print("the paper's Eq. (1) as printed: undefined (L / (s sqrt 2) <= 1)")
+        else:
+            note = "" if printed == k else (
+                f"; too coarse: half-diagonal {half_diagonal(args.side, printed):.6g} > "
+                f"{args.radius:g}" if printed < k else "")
+            print(f"the paper's Eq. (1) as printed: {printed}{note}")
+    top = CURVES[args.curve].max_iteration
+    if k > top:
+        print(f"note: {args.curve} supports iterations up to {top}; a run cannot reach "
+              f"{k} (a larger radius or a smaller region would)")
+    return 0
+
+
+def cmd_serve(args: argparse.Namespace) -> int:
+    try:
+        from app.viewer import serve
+    except ImportError:
+        # Until the viewer lands, show the default scenario headless.
+        args.scenario = args.scenario or str(DEFAULT_SCENARIO)
+        args.curve = args.iteration = args.start = None
+        args.strategy, args.crossing = "paper", "unified"
+        args.json = False
+        return cmd_run(args)
+    from app.origin import normal_origin
+
+    for o in args.allow_origin:
+        try:
+            normal_origin(o)
+        except ValueError as e:
+            print(f"sfc-viewer: error: --allow-origin: {e}", file=sys.stderr)
+            return 2
+    return serve(host=args.host, port=args.port, scenario=args.scenario,
+                 allow_origins=tuple(args.allow_origin))
+
+
+
+HANDLERS = {"run": cmd_run, "bench": cmd_bench, "sweep": cmd_sweep, "figure": cmd_figure,
+            "plot": cmd_plot, "iteration": cmd_iteration, "refine": cmd_refine}

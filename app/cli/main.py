@@ -1,0 +1,107 @@
+"""The parser of ``sfc-viewer`` and its ``main``: parse, dispatch to a sub-command, turn
+Ctrl-C and a closed pipe into exit codes."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+from app.cli.commands import HANDLERS, cmd_serve
+from sfc_core.curves import CURVES
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from sfc_core.strategies import STRATEGIES
+
+    parser = argparse.ArgumentParser(
+        prog="sfc-viewer",
+        description="Online obstacle evasion on space-filling curves (Wakode & Sinha).",
+    )
+    sub = parser.add_subparsers(dest="command")
+
+    def serve_options(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--host", default="127.0.0.1", help="bind address (default 127.0.0.1)")
+        p.add_argument("--port", type=int, default=8080, help="port (default 8080)")
+        p.add_argument("--scenario", help="scenario JSON or MovingAI .map to open")
+        p.add_argument("--allow-origin", action="append", default=[], metavar="ORIGIN",
+                       help="another page origin (scheme://host:port) whose pages may use "
+                       "the viewer, e.g. a reverse proxy's; repeatable.  By default only "
+                       "the viewer's own page may (README: Security and limits)")
+
+    serve_options(parser)
+    serve_options(sub.add_parser("serve", help="start the live viewer (the default)"))
+
+    run = sub.add_parser("run", help="run the planner headless on a scenario")
+    run.add_argument("scenario", help="scenario JSON file")
+    run.add_argument("--curve", choices=sorted(CURVES), help="override the scenario's curve")
+    run.add_argument("--iteration", type=int, help="override the scenario's iteration")
+    run.add_argument("--start", type=int, help="override the start waypoint")
+    run.add_argument("--strategy", choices=list(STRATEGIES), default="paper")
+    run.add_argument("--crossing", choices=["unified", "handover"], default="unified",
+                     help="how a mosaic's regions are crossed (default unified)")
+    run.add_argument("--json", action="store_true", help="print one JSON object")
+
+    bench = sub.add_parser("bench", help="time curve generation and full planner runs")
+    bench.add_argument("--iterations", default="6,8,10")
+    bench.add_argument("--fractions", default="0,0.3")
+    bench.add_argument("--repeat", type=int, default=3)
+    bench.add_argument("--curve", choices=sorted(CURVES), default="hilbert")
+
+    figure = sub.add_parser("figure", help="a static figure of a run, in the paper's style")
+    figure.add_argument("scenario")
+    figure.add_argument("-o", "--output", required=True, help="out.svg, out.png or out.pdf")
+    figure.add_argument("--strategy", choices=list(STRATEGIES), default="paper")
+    figure.add_argument("--numbers", action=argparse.BooleanOptionalAction, default=None,
+                        help="waypoint numbers (default: on up to 8 x 8)")
+
+    plot = sub.add_parser("plot", help="plot a sweep: metric against density")
+    plot.add_argument("results", help="the sweep's CSV")
+    plot.add_argument("-o", "--output", required=True)
+    plot.add_argument("--metric", default="length",
+                      help="a metric column, e.g. length, moves, revisits, turns")
+    plot.add_argument("--x", choices=["fraction", "count"], default="fraction",
+                      help="density as the blocked fraction or the number of blocked cells")
+
+    ref = sub.add_parser("refine", help="raise the iteration until sealed pockets open")
+    ref.add_argument("scenario")
+    ref.add_argument("--max-iteration", type=int, default=None,
+                     help="highest iteration to try (default: the curve's limit)")
+    ref.add_argument("--strategy", choices=list(STRATEGIES), default="paper",
+                     help="the next-waypoint rule of the runs in the table")
+    ref.add_argument("--crossing", choices=["unified", "handover"], default="unified",
+                     help="how a mosaic's runs cross between regions")
+    ref.add_argument("--json", action="store_true")
+
+    it = sub.add_parser("iteration", help="least iteration for a sensing radius (Eq. 1)")
+    it.add_argument("--side", type=float, required=True, help="side L of the square region")
+    it.add_argument("--radius", type=float, required=True, help="sensing radius s")
+    it.add_argument("--curve", choices=sorted(CURVES), default="hilbert")
+
+    sweep = sub.add_parser("sweep", help="paired sweep over curves, strategies and density")
+    sweep.add_argument("--curve", default="hilbert,boustrophedon", help="comma-separated")
+    sweep.add_argument("--strategy", default="paper", help="comma-separated")
+    sweep.add_argument("--iteration", default="5", help="list or start:stop:step")
+    sweep.add_argument("--blocked", default="0:0.4:0.1", help="fractions: list or range")
+    sweep.add_argument("--clustering", default="0", help="list or range, each in [0, 1)")
+    sweep.add_argument("--runs", type=int, default=10, help="maps per setting")
+    sweep.add_argument("--seed", type=int, default=0)
+    where = sweep.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, help="processes (default: every core)")
+    where.add_argument("--scheduler", help="Dask scheduler address, tcp://HOST:PORT")
+    sweep.add_argument("-o", "--output", required=True, help="CSV file to write")
+    sweep.add_argument("--force", action="store_true", help="overwrite existing output")
+    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    handler = HANDLERS.get(args.command, cmd_serve)
+    try:
+        return handler(args)
+    except KeyboardInterrupt:
+        return 130
+    except BrokenPipeError:  # e.g. `sfc-viewer run ... | head`: the reader has had enough
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
