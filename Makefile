@@ -27,9 +27,10 @@ run: install
 test: install browser
 	$(BIN)/python -m pytest -q
 
-# Everything but the browser tests, for the edit-test loop (make test stays the whole suite).
+# The edit-test loop: everything but the browser tests and the few that start sfc-viewer as
+# its own process (entry points, exit codes, signals); make test stays the whole suite.
 test-fast: install
-	$(BIN)/python -m pytest -q -m "not browser"
+	$(BIN)/python -m pytest -q -m "not browser and not subprocess"
 
 bench: install
 	$(BIN)/sfc-viewer bench

@@ -2,12 +2,48 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
 import numpy as np
 
+from app.cli import main
 from sfc_core.runner import graph_for  # noqa: F401  (re-exported for the tests)
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def mask(n: int, indices) -> np.ndarray:
     out = np.zeros(n, dtype=bool)
     out[list(indices)] = True
     return out
+
+
+@dataclass(frozen=True)
+class Ran:
+    """What a command left behind, as subprocess.CompletedProcess names it."""
+
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+def run_cli(*args: str) -> Ran:
+    """``sfc-viewer ARGS`` in this process, from the project's root (relative paths in the
+    tests mean that folder): what a user sees (stdout, stderr, exit code) at no process
+    start.  An argparse refusal's SystemExit becomes its exit code, as in the program."""
+    out, err = io.StringIO(), io.StringIO()
+    here = os.getcwd()
+    os.chdir(ROOT)
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                code = main(list(args))
+            except SystemExit as e:
+                code = e.code if isinstance(e.code, int) else 1
+    finally:
+        os.chdir(here)
+    return Ran(code, out.getvalue(), err.getvalue())

@@ -1,4 +1,6 @@
-"""The headless CLI, run as a user runs it: a subprocess, its stdout, stderr and exit code."""
+"""The headless CLI as a user sees it: its stdout, stderr and exit code.  Most tests run
+``main`` in this process (a process start adds nothing to what they check); the ones marked
+``subprocess`` run the program itself, through its entry points."""
 
 from __future__ import annotations
 
@@ -8,14 +10,38 @@ import sys
 from pathlib import Path
 
 import pytest
+from helpers import run_cli as cli
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLE1 = ROOT / "static_scenarios" / "example1.json"
 
 
-def cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "app.cli", *args], cwd=ROOT,
-                          capture_output=True, text=True, timeout=120)
+def program(*argv: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, *argv], cwd=ROOT, capture_output=True, text=True,
+                          timeout=120, check=False)
+
+
+def entry_point() -> str:
+    """The ``sfc-viewer`` script's code, from pyproject.toml's [project.scripts]."""
+    tomllib = pytest.importorskip("tomllib")
+    target = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
+    module, func = target["sfc-viewer"].split(":")
+    return f"import sys; from {module} import {func}; sys.exit({func}())"
+
+
+@pytest.mark.subprocess
+def test_the_program_runs_through_both_entry_points():
+    for argv in (["-c", entry_point()], ["-m", "app.cli"]):
+        out = program(*argv, "run", str(EXAMPLE1), "--json")
+        assert out.returncode == 0, out.stderr
+        assert json.loads(out.stdout)["metrics"]["moves"] == 56
+        bad = program(*argv, "run", str(ROOT / "nope.json"))
+        assert bad.returncode == 2 and "nope.json" in bad.stderr
+        assert "Traceback" not in bad.stderr and bad.stderr.count("\n") == 1
+        usage = program(*argv, "run")  # argparse's refusal: its own exit code 2
+        assert usage.returncode == 2 and "scenario" in usage.stderr
+    helped = program("-c", entry_point(), "--help")
+    assert helped.returncode == 0 and "sfc-viewer" in helped.stdout
 
 
 def test_run_json_on_example1():

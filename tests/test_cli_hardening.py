@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from helpers import run_cli
 
 from app.cli import main
 
@@ -21,7 +22,8 @@ EXAMPLE1 = ROOT / "static_scenarios" / "example1.json"
 
 
 def cli(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
-    """As a user runs it; the timeout turns a hang into a failure, never a stuck suite."""
+    """As a user runs it, for the cases where a regression would hang or exhaust the test
+    process itself: the timeout turns a hang into a failure, never a stuck suite."""
     return subprocess.run([sys.executable, "-m", "app.cli", *args], cwd=ROOT,
                           capture_output=True, text=True, timeout=timeout)
 
@@ -43,6 +45,7 @@ def run_main(capsys, *argv: str) -> tuple[int, str, str]:
 # --------------------------------------------------------------------------- non-regular files
 
 
+@pytest.mark.subprocess
 @pytest.mark.parametrize("what", ["device", "fifo", "directory"])
 def test_run_refuses_what_is_not_a_regular_file_at_once(tmp_path, what):
     if what == "device":
@@ -165,7 +168,7 @@ def test_figure_and_plot_on_a_failing_disk_exit_1_and_leave_no_half_file(tmp_pat
 @pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs Linux /proc")
 def test_figure_into_a_folder_that_refuses_files_exits_1_before_the_run(tmp_path):
     # /proc takes no new files, even from root (unlike a chmod 0o500 folder).
-    done = cli("figure", str(EXAMPLE1), "-o", "/proc/f.svg")
+    done = run_cli("figure", str(EXAMPLE1), "-o", "/proc/f.svg")
     assert done.returncode == 1
     one_line(done.stderr, "-o", "/proc")
 
@@ -176,6 +179,7 @@ SMALL = ["sweep", "--curve", "hilbert,moore", "--strategy", "paper", "--iteratio
          "--blocked", "0:0.3:0.1", "--runs", "3", "--workers", "1", "--quiet"]
 
 
+@pytest.mark.subprocess
 @pytest.mark.parametrize("args,needles", [
     (["--blocked", "0:0.5:1e-12"], ["--blocked", "1,000"]),
     (["--iteration", "1:1e12:1"], ["--iteration", "1,000"]),
@@ -303,9 +307,14 @@ def test_sweep_starts_no_more_workers_than_maps(monkeypatch):
 
 
 def test_a_shape_with_extreme_numbers_is_one_line_and_no_numpy_warning(tmp_path):
+    import warnings
+
     s = tmp_path / "s.json"
     s.write_text(json.dumps({"iteration": 4, "obstacles": {"shapes": [
         {"type": "rect", "rect": [-1.1e307, 0.2, 0.8, 0.3]}]}}))
-    done = cli("run", str(s))
+    with warnings.catch_warnings(record=True) as caught:  # in process, a warning is caught
+        warnings.simplefilter("always")                  # here rather than printed
+        done = run_cli("run", str(s))
+    assert not [w for w in caught if issubclass(w.category, RuntimeWarning)], caught
     assert done.returncode == 2 and "RuntimeWarning" not in done.stderr
     one_line(done.stderr, "obstacles.shapes[0].rect", "1e+06")

@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import struct
-import subprocess
-import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
+from helpers import run_cli
 
 pytest.importorskip("matplotlib")
 
@@ -48,17 +47,14 @@ def test_figure_of_every_static_scenario(scenario, tmp_path):
 
 def test_figure_cli_with_strategy_and_numbers(tmp_path):
     out = tmp_path / "ex1.svg"
-    done = subprocess.run([sys.executable, "-m", "app.cli", "figure",
-                           str(ROOT / "static_scenarios" / "example1.json"), "-o", str(out),
-                           "--strategy", "ba-star", "--numbers"], cwd=ROOT,
-                          capture_output=True, text=True, timeout=120)
+    done = run_cli("figure", str(ROOT / "static_scenarios" / "example1.json"), "-o", str(out),
+                   "--strategy", "ba-star", "--numbers")
     assert done.returncode == 0, done.stderr
     text = out.read_text()
     assert "ba-star: 69 moves" in text  # the title carries the run's own figures
     assert ">63<" in text or "63" in text
-    bad = subprocess.run([sys.executable, "-m", "app.cli", "figure",
-                          str(ROOT / "static_scenarios" / "example1.json"), "-o",
-                          str(tmp_path / "x.gif")], cwd=ROOT, capture_output=True, text=True)
+    bad = run_cli("figure", str(ROOT / "static_scenarios" / "example1.json"), "-o",
+                  str(tmp_path / "x.gif"))
     assert bad.returncode == 2 and "-o" in bad.stderr and "Traceback" not in bad.stderr
 
 

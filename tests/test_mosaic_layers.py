@@ -255,8 +255,8 @@ def test_random_clutter_on_a_mosaic_is_drawn_region_by_region(ctl: Controller) -
 
 def test_refine_on_a_mosaic_follows_the_crossing(ctl: Controller, tmp_path) -> None:
     import json
-    import subprocess
-    import sys
+
+    from helpers import run_cli
 
     doc = tight_mosaic()
     load(ctl, doc)
@@ -270,10 +270,8 @@ def test_refine_on_a_mosaic_follows_the_crossing(ctl: Controller, tmp_path) -> N
     # the CLI's refine takes --strategy and --crossing too
     path = tmp_path / "tight_mosaic.json"
     path.write_text(json.dumps(doc))
-    root = Path(__file__).resolve().parent.parent
-    out = subprocess.run([sys.executable, "-m", "app.cli", "refine", str(path), "--max-iteration",
-                          "5", "--crossing", "handover", "--json"], cwd=root,
-                         capture_output=True, text=True, timeout=120)
+    out = run_cli("refine", str(path), "--max-iteration", "5", "--crossing", "handover",
+                  "--json")
     assert out.returncode == 0, out.stderr
     assert json.loads(out.stdout) == rows
 

@@ -102,6 +102,7 @@ def test_cli_refuses_a_bad_allow_origin(capsys) -> None:
     assert err.startswith("sfc-viewer: error: --allow-origin:") and "evil.example" in err
 
 
+@pytest.mark.subprocess
 def test_a_wildcard_bind_prints_its_real_address_and_warns_there_is_no_login(tmp_path) -> None:
     import os
     import signal

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from helpers import run_cli
 
 from sfc_core.refine import refine
 from sfc_core.runner import run_scenario
@@ -41,15 +40,11 @@ def test_hand_given_cells_are_carried_over_by_area():
 
 
 def test_refine_cli_and_its_limits():
-    out = subprocess.run([sys.executable, "-m", "app.cli", "refine",
-                          str(STATIC / "tight_space.json"), "--json"], cwd=ROOT,
-                         capture_output=True, text=True, timeout=120)
+    out = run_cli("refine", str(STATIC / "tight_space.json"), "--json")
     assert out.returncode == 0, out.stderr
     table = json.loads(out.stdout)
     assert [r["iteration"] for r in table][:2] == [3, 4] and table[1]["sealed_area"] == 0
-    bad = subprocess.run([sys.executable, "-m", "app.cli", "refine",
-                          str(STATIC / "tight_space.json"), "--max-iteration", "2"], cwd=ROOT,
-                         capture_output=True, text=True, timeout=120)
+    bad = run_cli("refine", str(STATIC / "tight_space.json"), "--max-iteration", "2")
     assert bad.returncode == 2 and "--max-iteration: 2 is outside 3..10" in bad.stderr
 
 

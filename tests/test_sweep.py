@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import run_cli
 
 import sfc_core.sweep as sweep
 from sfc_core.curves import curve_cells
@@ -103,9 +104,8 @@ def test_summary_gives_mean_sd_and_a_95_interval():
     assert hi - 12 == pytest.approx(4.303 * 2 / np.sqrt(3))
 
 
-def cli(*args, cwd=ROOT):
-    return subprocess.run([sys.executable, "-m", "app.cli", "sweep", *args], cwd=cwd,
-                          capture_output=True, text=True, timeout=300)
+def cli(*args):
+    return run_cli("sweep", *args)
 
 
 def test_cli_writes_csv_and_summary_and_refuses_to_overwrite(tmp_path):
@@ -141,23 +141,28 @@ def test_cli_bad_input_names_the_option(tmp_path, args, option):
     assert done.stderr.count("\n") == 1
 
 
+@pytest.mark.subprocess
 def test_ctrl_c_stops_cleanly_and_keeps_the_rows(tmp_path):
+    """A terminal's Ctrl-C reaches the sweep and its workers together: exit 130, nothing of
+    the process group left, whole rows only and a summary that counts them.  (That a worker
+    holding a long map is terminated, not left to finish it, is
+    test_sweep_workers_stop_at_once_when_the_sweep_stops; here maps of 64 cells come fast,
+    and far more of them than can finish before the signal.)"""
     import signal
     import time
 
     out = tmp_path / "r.csv"
+    runs, densities = 2000, 41
     proc = subprocess.Popen(
-        [sys.executable, "-m", "app.cli", "sweep", "--curve", "hilbert,moore", "--strategy",
-         "paper,nearest,ba-star", "--iteration", "6", "--blocked", "0:0.4:0.01", "--runs", "50",
-         "--workers", "2", "--quiet", "-o", str(out)],
+        [sys.executable, "-m", "app.cli", "sweep", "--curve", "hilbert", "--strategy", "paper",
+         "--iteration", "3", "--blocked", "0:0.4:0.01", "--runs", str(runs), "--workers", "2",
+         "--quiet", "-o", str(out)],
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         start_new_session=True)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and (not out.exists() or out.stat().st_size < 5000):
-        time.sleep(0.1)
+        time.sleep(0.05)
     os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the whole group
-    # The workers are terminated, not left to finish the maps they hold (which kept the CPU
-    # busy for 38-110 s): the sweep is gone well inside this bound, and so are its workers.
     _, err = proc.communicate(timeout=30)
     with pytest.raises(ProcessLookupError):
         os.killpg(proc.pid, 0)  # nothing of the sweep's process group is left
@@ -165,7 +170,7 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_rows(tmp_path):
     assert "Traceback" not in err and "interrupted" in err
     with open(out) as f:
         rows = list(csv.DictReader(f))
-    assert 0 < len(rows) < 2 * 3 * 41 * 50
+    assert 0 < len(rows) < densities * runs
     assert all(r["moves"] for r in rows)  # only whole rows were written
     summary = json.loads((tmp_path / "r.summary.json").read_text())
     assert summary["complete"] is False and summary["rows"] == len(rows)

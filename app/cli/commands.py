@@ -41,8 +41,11 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
+    if args.startup:
+        return _bench_startup(args)
     from sfc_core.bench import run_bench
 
+    args.repeat = 3 if args.repeat is None else args.repeat
     try:
         iterations = [int(v) for v in args.iterations.split(",")]
         fractions = [float(v) for v in args.fractions.split(",")]
@@ -58,6 +61,22 @@ def cmd_bench(args: argparse.Namespace) -> int:
         return fail("--repeat: must be at least 1")
     json.dump(run_bench(iterations, fractions, args.repeat, args.curve), sys.stdout, indent=1)
     sys.stdout.write("\n")
+    return 0
+
+
+def _bench_startup(args: argparse.Namespace) -> int:
+    from app.cli.startup import bench_startup
+
+    repeat = 7 if args.repeat is None else args.repeat
+    if repeat < 1:
+        return fail("--repeat: must be at least 1")
+    table = bench_startup(repeat)
+    json.dump(table, sys.stdout, indent=1)
+    sys.stdout.write("\n")
+    m = table["median_seconds"]
+    print(f"run {m['run']:.3f} s / import numpy, numba {m['import_numpy_numba']:.3f} s = "
+          f"{table['ratio']:.2f} (bar 1.5); --help {m['help']:.3f} s (bar 0.3 s); median of "
+          f"{repeat}, load average {table['load_average'][0]:.2f}", file=sys.stderr)
     return 0
 
 

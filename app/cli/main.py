@@ -8,6 +8,7 @@ import os
 import sys
 
 from app.cli.commands import HANDLERS, cmd_serve
+from app.cli.startup import choose_kernels
 from sfc_core.curves import CURVES
 
 
@@ -45,7 +46,11 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="time curve generation and full planner runs")
     bench.add_argument("--iterations", default="6,8,10")
     bench.add_argument("--fractions", default="0,0.3")
-    bench.add_argument("--repeat", type=int, default=3)
+    bench.add_argument("--repeat", type=int, default=None,
+                       help="rounds: best of 3 by default; with --startup, median of 7")
+    bench.add_argument("--startup", action="store_true",
+                       help="time `sfc-viewer run` on Example 1 against `import numpy, numba`"
+                       " and `sfc-viewer --help`, each a fresh process")
     bench.add_argument("--curve", choices=sorted(CURVES), default="hilbert")
 
     figure = sub.add_parser("figure", help="a static figure of a run, in the paper's style")
@@ -96,7 +101,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The program; ``argv`` None reads this process's own command line, and only then may a
+    small ``run`` choose to interpret the kernels (a caller's process keeps its numba)."""
     args = build_parser().parse_args(argv)
+    if argv is None:
+        choose_kernels(args.command, getattr(args, "scenario", None),
+                       getattr(args, "curve", None), getattr(args, "iteration", None))
     handler = HANDLERS.get(args.command, cmd_serve)
     try:
         return handler(args)
