@@ -231,3 +231,22 @@ def test_the_program_interprets_a_small_run_and_compiles_a_big_one(tmp_path):
     out = tmp_path / "r.csv"
     assert _mode_of("sweep", "--iteration", "2", "--blocked", "0", "--runs", "1",
                     "--workers", "1", "--quiet", "-o", str(out)) == (0, False)
+
+
+def _imports_of(*argv: str) -> set[str]:
+    """The top-level packages the program has imported once its command is done."""
+    code = ("import sys; from app.cli import main\n"
+            "try:\n    main()\nexcept SystemExit:\n    pass\n"
+            "print(' '.join(sorted({m.split('.')[0] for m in sys.modules})), file=sys.stderr)")
+    done = subprocess.run([sys.executable, "-c", code, *argv], cwd=ROOT, capture_output=True,
+                          text=True, timeout=120, check=False)
+    return set(done.stderr.splitlines()[-1].split())
+
+
+@pytest.mark.subprocess
+def test_help_and_a_small_run_import_only_what_they_need():
+    helped = _imports_of("--help")
+    assert not helped & {"numpy", "numba", "msgspec", "matplotlib", "viser", "igraph"}
+    ran = _imports_of("run", str(EXAMPLE1))
+    assert {"numpy", "numba"} <= ran
+    assert not ran & {"matplotlib", "viser", "igraph", "rich"}

@@ -8,8 +8,6 @@ import json
 import sys
 from pathlib import Path
 
-from sfc_core.curves import CURVES
-
 DEFAULT_SCENARIO = Path(__file__).resolve().parents[2] / "static_scenarios" / "example1.json"
 
 
@@ -44,6 +42,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.startup:
         return _bench_startup(args)
     from sfc_core.bench import run_bench
+    from sfc_core.curves import CURVES
 
     args.repeat = 3 if args.repeat is None else args.repeat
     try:
@@ -81,8 +80,9 @@ def _bench_startup(args: argparse.Namespace) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from app.outputs import OutputError
     from app.cli.sweep import parse_ints, parse_names, parse_range, run_cli
+    from app.outputs import OutputError
+    from sfc_core.curves import CURVES
     from sfc_core.strategies import STRATEGIES
     from sfc_core.sweep import MAX_WORKERS, SweepSpec
 
@@ -158,7 +158,7 @@ def cmd_refine(args: argparse.Namespace) -> int:
         return 0
     print(f"{'iteration':>9} {'cells':>9} {'sealed area':>12} {'moves':>9} {'coverage':>9}")
     for r in rows:
-        print(f"{str(r.iteration):>9} {r.cells:>9} {r.sealed_area:>12.6f} {r.moves:>9} "
+        print(f"{r.iteration!s:>9} {r.cells:>9} {r.sealed_area:>12.6f} {r.moves:>9} "
               f"{r.coverage:>8.1f}%")
     last = rows[-1]
     verdict = ("no sealed area left" if last.sealed_area == 0 else
@@ -170,6 +170,7 @@ def cmd_refine(args: argparse.Namespace) -> int:
 
 
 def cmd_iteration(args: argparse.Namespace) -> int:
+    from sfc_core.curves import CURVES
     from sfc_core.sensing import half_diagonal, min_iteration, paper_iteration
 
     try:

@@ -9,8 +9,26 @@ import sys
 
 from app.cli.commands import HANDLERS, cmd_serve
 from app.cli.startup import choose_kernels
-from sfc_core.curves import CURVES
 
+
+class _CurveNames:
+    """The curve registry's names as argparse choices, read only when a value is checked or
+    a command's help is shown (hence each --curve's metavar): the registry imports numpy,
+    which ``sfc-viewer --help`` has no use for."""
+
+    def _names(self) -> list[str]:
+        from sfc_core.curves import CURVES
+
+        return sorted(CURVES)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._names()
+
+    def __iter__(self):
+        return iter(self._names())
+
+
+CURVE_NAMES = _CurveNames()
 
 def build_parser() -> argparse.ArgumentParser:
     from sfc_core.strategies import STRATEGIES
@@ -35,7 +53,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="run the planner headless on a scenario")
     run.add_argument("scenario", help="scenario JSON file")
-    run.add_argument("--curve", choices=sorted(CURVES), help="override the scenario's curve")
+    run.add_argument("--curve", choices=CURVE_NAMES, metavar="CURVE",
+                     help="override the scenario's curve: %(choices)s")
     run.add_argument("--iteration", type=int, help="override the scenario's iteration")
     run.add_argument("--start", type=int, help="override the start waypoint")
     run.add_argument("--strategy", choices=list(STRATEGIES), default="paper")
@@ -51,7 +70,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--startup", action="store_true",
                        help="time `sfc-viewer run` on Example 1 against `import numpy, numba`"
                        " and `sfc-viewer --help`, each a fresh process")
-    bench.add_argument("--curve", choices=sorted(CURVES), default="hilbert")
+    bench.add_argument("--curve", choices=CURVE_NAMES, metavar="CURVE", default="hilbert",
+                       help="%(choices)s (default %(default)s)")
 
     figure = sub.add_parser("figure", help="a static figure of a run, in the paper's style")
     figure.add_argument("scenario")
@@ -81,7 +101,8 @@ def build_parser() -> argparse.ArgumentParser:
     it = sub.add_parser("iteration", help="least iteration for a sensing radius (Eq. 1)")
     it.add_argument("--side", type=float, required=True, help="side L of the square region")
     it.add_argument("--radius", type=float, required=True, help="sensing radius s")
-    it.add_argument("--curve", choices=sorted(CURVES), default="hilbert")
+    it.add_argument("--curve", choices=CURVE_NAMES, metavar="CURVE", default="hilbert",
+                    help="%(choices)s (default %(default)s)")
 
     sweep = sub.add_parser("sweep", help="paired sweep over curves, strategies and density")
     sweep.add_argument("--curve", default="hilbert,boustrophedon", help="comma-separated")

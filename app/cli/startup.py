@@ -24,8 +24,6 @@ import sys
 import time
 from pathlib import Path
 
-from sfc_core.curves import CURVES
-
 # Measured (2-core Xeon, see README "Performance"): interpreted, a run on 4,096 cells with
 # 30 % random obstacles still starts and finishes sooner than loading the machine code does
 # (0.52 s against 0.66 s wall, 0.86 s against 1.03 s for `nearest`), and on 16,384 cells
@@ -43,6 +41,8 @@ JIT_SWITCH = "NUMBA_DISABLE_JIT"
 
 def _cells(curve: object, iteration: object) -> int:
     """The cells of one curve's grid; TypeError when the values are not a valid pair."""
+    from sfc_core.curves import CURVES  # numpy, not numba; not needed by --help
+
     if not isinstance(curve, str) or curve not in CURVES or type(iteration) is not int:
         raise TypeError
     c = CURVES[curve]
