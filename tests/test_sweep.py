@@ -51,6 +51,7 @@ def test_rows_identical_on_one_and_two_workers():
     assert all(r["coverage"] == 100.0 for r in one)  # Lemma 1, on every rule
 
 
+@pytest.mark.subprocess  # a scheduler and two worker processes
 def test_rows_identical_on_a_local_dask_cluster():
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,

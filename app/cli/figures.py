@@ -79,7 +79,7 @@ def draw_run(result: RunResult, out: Path, *, numbers: bool | None = None) -> Pa
             [Rectangle(tuple(lo[v]), sz[v], sz[v]) for v in range(n)], facecolor="none",
             edgecolor="#e0e0e0", linewidth=0.5, zorder=0))
         e = graph.edges
-        ax.add_collection(LineCollection(np.stack([centres[e[:, 0]], centres[e[:, 1]]], 1),
+        ax.add_collection(LineCollection(list(np.stack([centres[e[:, 0]], centres[e[:, 1]]], 1)),
                                          colors="#cfd8dc", linewidths=0.4, zorder=0.5))
     ax.plot(centres[:, 0], centres[:, 1], color="#90caf9", lw=1.0, zorder=3,
             label=f"{result.curve} curve")
@@ -89,8 +89,8 @@ def draw_run(result: RunResult, out: Path, *, numbers: bool | None = None) -> Pa
     ax.plot(*centres[planner.start], "o", color="#2e7d32", ms=8, zorder=5, label="start")
     ax.plot(*centres[planner.current], "s", color="#000000", ms=6, zorder=5, label="end")
     if numbers:
-        for v, (x, y) in enumerate(centres):
-            ax.text(x, y - 0.28 * sz[v], str(v), ha="center", va="center", fontsize=7,
+        for i, (x, y) in enumerate(centres):
+            ax.text(x, y - 0.28 * sz[i], str(i), ha="center", va="center", fontsize=7,
                     zorder=6, color="#37474f")
     m = result.metrics
     where = "mosaic" if graph.areas is not None else f"{result.curve} iteration {result.iteration}"

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from collections.abc import Iterator
 
 from app.cli.commands import HANDLERS, cmd_serve
 from app.cli.startup import choose_kernels
@@ -24,11 +25,12 @@ class _CurveNames:
     def __contains__(self, name: object) -> bool:
         return name in self._names()
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[str]:
         return iter(self._names())
 
 
 CURVE_NAMES = _CurveNames()
+
 
 def build_parser() -> argparse.ArgumentParser:
     from sfc_core.strategies import STRATEGIES

@@ -172,8 +172,12 @@ def run_cli(spec: SweepSpec, out: Path, *, workers: int | None, scheduler: str |
     summary = json.dumps({"spec": spec.__dict__, "rows": len(written),
                           "complete": not (interrupted or failure),
                           "groups": summarise(written)}, indent=1)
+
+    def write_summary(tmp: Path) -> None:
+        tmp.write_text(summary)
+
     try:
-        write_atomic(side, lambda tmp: tmp.write_text(summary))
+        write_atomic(side, write_summary)
         where = f"summary in {side}"
     except OutputError:
         where = f"no summary ({side} could not be written)"
