@@ -27,8 +27,9 @@ run: install
 test: install browser
 	$(BIN)/python -m pytest -q
 
-# The edit-test loop: everything but the browser tests and the few that start sfc-viewer as
-# its own process (entry points, exit codes, signals); make test stays the whole suite.
+# The edit-test loop: everything but the browser tests and the few that start other programs
+# (sfc-viewer itself: entry points, exit codes, signals; a Dask cluster); make test stays the
+# whole suite.
 test-fast: install
 	$(BIN)/python -m pytest -q -m "not browser and not subprocess"
 
