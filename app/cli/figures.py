@@ -31,7 +31,7 @@ def _pyplot():
     return plt
 
 
-def _check_output(out: Path) -> None:
+def check_figure_output(out: Path) -> None:
     """ValueError (bad path) or OutputError (the folder refuses a file), before any work."""
     if out.suffix.lower() not in FORMATS:
         raise ValueError(f"-o: {out.name} must end in {', '.join(FORMATS)}")
@@ -45,7 +45,7 @@ def _save(fig, out: Path) -> None:
 
 def draw_run(result: RunResult, out: Path, *, numbers: bool | None = None) -> Path:
     """Write a figure of a finished run; numbers default to on at iterations <= 3."""
-    _check_output(out)
+    check_figure_output(out)
     plt = _pyplot()
     from matplotlib.collections import LineCollection, PatchCollection
     from matplotlib.patches import Rectangle
@@ -79,7 +79,7 @@ def draw_run(result: RunResult, out: Path, *, numbers: bool | None = None) -> Pa
             [Rectangle(tuple(lo[v]), sz[v], sz[v]) for v in range(n)], facecolor="none",
             edgecolor="#e0e0e0", linewidth=0.5, zorder=0))
         e = graph.edges
-        ax.add_collection(LineCollection(np.stack([centres[e[:, 0]], centres[e[:, 1]]], 1),
+        ax.add_collection(LineCollection(list(np.stack([centres[e[:, 0]], centres[e[:, 1]]], 1)),
                                          colors="#cfd8dc", linewidths=0.4, zorder=0.5))
     ax.plot(centres[:, 0], centres[:, 1], color="#90caf9", lw=1.0, zorder=3,
             label=f"{result.curve} curve")
@@ -89,8 +89,8 @@ def draw_run(result: RunResult, out: Path, *, numbers: bool | None = None) -> Pa
     ax.plot(*centres[planner.start], "o", color="#2e7d32", ms=8, zorder=5, label="start")
     ax.plot(*centres[planner.current], "s", color="#000000", ms=6, zorder=5, label="end")
     if numbers:
-        for v, (x, y) in enumerate(centres):
-            ax.text(x, y - 0.28 * sz[v], str(v), ha="center", va="center", fontsize=7,
+        for i, (x, y) in enumerate(centres):
+            ax.text(x, y - 0.28 * sz[i], str(i), ha="center", va="center", fontsize=7,
                     zorder=6, color="#37474f")
     m = result.metrics
     where = "mosaic" if graph.areas is not None else f"{result.curve} iteration {result.iteration}"
@@ -128,7 +128,7 @@ def plot_sweep(csv_path: Path, out: Path, *, metric: str = "length",
     panel per grid size and clustering."""
     if x not in ("fraction", "count"):
         raise ValueError(f"--x: {x!r} must be fraction or count")
-    _check_output(out)
+    check_figure_output(out)
     rows = [r for r in read_rows(csv_path) if not r["error"]]
     if not rows:
         raise ValueError(f"results: {csv_path} has no successful rows")
