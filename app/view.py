@@ -52,6 +52,12 @@ WORLD = 10.0  # the grid's side in scene units
 CURVE_MAX_ITERATION = 7  # draw the original curve's lines up to here (16,384 cells)
 PATH_LINES_MAX_SIDE = 256  # the path as lines up to 256 x 256 (iteration 8); beyond, a cell
 #                            is under 2 px and the visited cells (heat) show the path
+# From 128 x 128 (iterations 7-8) only the last PATH_LIVE_MAX segments are lines; the older
+# path is painted into one PATH_IMAGE_TEXELS-wide image (see _PathImage), so what a tab
+# draws per frame does not grow with the path.
+PATH_IMAGE_MIN_SIDE = 128
+PATH_IMAGE_TEXELS = 1024
+PATH_LIVE_MAX = 1024
 LABEL_MAX_ITERATION = 4  # waypoint numbers up to here (256 labels)
 MAX_BLOCKS = 20_000  # 3D boxes drawn up to this many obstacles
 TEXTURE_TARGET = 512  # small grids are upsampled to about this many texels a side
@@ -134,7 +140,7 @@ LEGEND = [
     (_hex(PALETTE[FRONTIER_TRUTH]), "frontier cell that is actually blocked (ground truth)"),
     (_hex(PALETTE[VISIT0]), "visited (V), once"),
     (_hex(PALETTE[VISIT0 + HEAT - 1]), f"visited {HEAT}+ times (revisit heat)"),
-    (_hex(PATH_RGB), "modified path (bold)"),
+    (_hex(PATH_RGB), "modified path (bold; when long, its older part is an image)"),
     (_hex(CURVE_RGB), "original curve (faint)"),
     (_hex(ROUTE_RGB), "target p (box) and route R"),
     (_hex(AGENT_RGB), "agent c"),
@@ -161,10 +167,12 @@ def _chunk(kind: bytes, data: bytes) -> bytes:
             + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF))
 
 
-def encode_indexed_png(index: np.ndarray, palette: np.ndarray, level: int = 6) -> bytes:
+def encode_indexed_png(index: np.ndarray, palette: np.ndarray, level: int = 6,
+                       alpha: bytes | None = None) -> bytes:
     """An 8-bit palette PNG of ``index`` (H, W) uint8, row 0 first.  Rows equal to the row
     above use the "Up" filter (all zeros), which makes upsampled images nearly free to
-    compress.  Exact colours, no smearing, ~10x faster than a generic RGB encoder."""
+    compress.  Exact colours, no smearing, ~10x faster than a generic RGB encoder.
+    ``alpha``: one opacity byte per palette entry (a tRNS chunk), for overlays."""
     h, w = index.shape
     raw = np.zeros((h, w + 1), np.uint8)
     same = np.zeros(h, bool)
@@ -177,6 +185,7 @@ def encode_indexed_png(index: np.ndarray, palette: np.ndarray, level: int = 6) -
         b"\x89PNG\r\n\x1a\n",
         _chunk(b"IHDR", header),
         _chunk(b"PLTE", np.ascontiguousarray(palette, np.uint8).tobytes()),
+        _chunk(b"tRNS", alpha) if alpha is not None else b"",
         _chunk(b"IDAT", zlib.compress(raw.tobytes(), level)),
         _chunk(b"IEND", b""),
     ])
@@ -406,6 +415,86 @@ class _AppendLayer:
         return len(self.done) + len(self.small) + len(self.slots)
 
 
+class _PathImage:
+    """The older part of a long modified path, painted into one transparent image.
+
+    In software WebGL every line segment costs every tab every frame (a finished run at
+    256 x 256, 99,511 segments, drew at 0.43 frames a second against 16 without them), so on
+    grids from PATH_IMAGE_MIN_SIDE the view keeps at most PATH_LIVE_MAX segments as lines and
+    paints the rest here: the same line through the same cell centres, half a cell wide, in
+    an image of PATH_IMAGE_TEXELS texels a side.  One image node over the whole grid (its
+    centre above the cell image's, so a tab draws them in the right order from any camera
+    above the grid), re-sent only when segments are baked in or a scrub cuts into it."""
+
+    def __init__(self, view: "SceneView", name: str) -> None:
+        self.view = view
+        self.name = name
+        self.handle = None
+        self.raster = np.zeros((0, 0), np.uint8)  # [y, x]: 1 where the path is painted
+        self.per_cell = 1  # texels a cell
+        self.baked = 0  # path segments painted
+        self.bakes = 0  # images sent
+        self.visible = True
+
+    def reset(self, side: int) -> None:
+        """A new grid: nothing painted."""
+        self.per_cell = max(2, PATH_IMAGE_TEXELS // max(side, 1))
+        n = self.per_cell * side
+        self.raster = np.zeros((n, n), np.uint8)
+        self.baked = 0
+        if self.handle is not None:
+            self.handle.remove()
+            self.handle = None
+            self.view.traffic.add(self.name, 0, overhead=UPDATE_OVERHEAD)
+
+    def _paint(self, cen: np.ndarray, cells: np.ndarray) -> None:
+        """Paint the segments between consecutive ``cells`` (waypoint indices)."""
+        if len(cells) < 2:
+            return
+        n = self.raster.shape[0]
+        scale = n / WORLD
+        a = cen[cells[:-1], :2].astype(np.float64) * scale  # in texels
+        b = cen[cells[1:], :2].astype(np.float64) * scale
+        k = np.ceil(np.abs(b - a).max(axis=1)).astype(np.int64) + 1  # a sample a texel
+        seg = np.repeat(np.arange(len(a)), k)
+        step = np.arange(k.sum()) - np.repeat(np.cumsum(k) - k, k)
+        t = step / np.repeat(np.maximum(k - 1, 1), k)
+        p = a[seg] + (b - a)[seg] * t[:, None]
+        w = max(1, self.per_cell // 2)  # half a cell wide, centred on the line
+        lo = np.floor(p - w / 2 + 1e-9).astype(np.int64)
+        for dy in range(w):
+            for dx in range(w):
+                self.raster[np.clip(lo[:, 1] + dy, 0, n - 1), np.clip(lo[:, 0] + dx, 0, n - 1)] = 1
+
+    def bake(self, cen: np.ndarray, path: np.ndarray, upto: int) -> None:
+        """Have exactly the first ``upto`` segments of ``path`` painted, and send the image."""
+        if upto < self.baked:  # scrubbed back into the painted part: paint it again
+            self.raster[:] = 0
+            self.baked = 0
+        if upto == self.baked and self.handle is not None:
+            return
+        self._paint(cen, np.asarray(path[self.baked: upto + 1]))
+        self.baked = upto
+        png = encode_indexed_png(self.raster, np.array([PATH_RGB, PATH_RGB], np.uint8),
+                                 level=1, alpha=b"\x00\xff")
+        if self.handle is None:
+            self.handle = self.view.scene.add_image(
+                self.name, np.zeros((1, 1, 4), np.uint8), WORLD, WORLD, format="png",
+                position=(WORLD / 2, WORLD / 2, 0.0), cast_shadow=False,
+                receive_shadow=False, visible=self.visible)
+            self.view.traffic.add(self.name, 0, messages=2)
+        self.handle._data = png  # the props field viser's own image setter writes
+        self.view.traffic.add(self.name, len(png), overhead=UPDATE_OVERHEAD)
+        self.bakes += 1
+        self.last_png = png
+
+    def set_visible(self, on: bool) -> None:
+        self.visible = bool(on)
+        if self.handle is not None and self.handle.visible != self.visible:
+            self.handle.visible = self.visible
+            self.view.traffic.add(self.name, 0, overhead=UPDATE_OVERHEAD)
+
+
 # -- the view --------------------------------------------------------------------------------
 class SceneView:
     """Draws Snapshots into ``server.scene`` (shared by every tab)."""
@@ -476,6 +565,7 @@ class SceneView:
                                   format="png", position=(WORLD / 2, WORLD / 2, 0.0),
                                   cast_shadow=False, receive_shadow=False)
         self.path = _AppendLayer(self, "/path/seg", "segments")
+        self.path_image = _PathImage(self, "/path/image")
         self.path_b = _AppendLayer(self, "/path/b", "segments")
         self.agent_b = None
         self.det = _AppendLayer(self, "/marks/det", "points")
@@ -749,6 +839,7 @@ class SceneView:
         self.traffic.add("marks", 5 * 64, messages=5)
         # Reset the layers that belong to the old grid.
         self.path.clear()
+        self.path_image.reset(self._side)
         self.path_b.clear()
         self._drawn_path_b = np.zeros(0, np.int32)
         self._b_key = None
@@ -787,6 +878,10 @@ class SceneView:
         if self._side > PATH_LINES_MAX_SIDE:
             parts.append(f"At {self._side}×{self._side} a cell is under 2 px: the path is shown by "
                          "the visited cells (the blue heat) rather than as lines.")
+        if self.path_image_on() and self.path_image.baked:
+            parts.append(f"The modified path is long: its last {PATH_LIVE_MAX:,} steps are "
+                         "drawn as lines, the earlier ones painted into an image (the same "
+                         "red line), so each tab draws it at a cost that does not grow.")
         if self._side > 2 ** CURVE_MAX_ITERATION:
             k = getattr(self._snap, "iteration", None)
             here = f"iteration {k}" if k is not None else f"{self._side}×{self._side}"
@@ -804,19 +899,54 @@ class SceneView:
     def path_lines(self) -> bool:
         return self._side <= PATH_LINES_MAX_SIDE
 
+    def path_image_on(self) -> bool:
+        """Whether the older part of a long path is painted into an image (_PathImage)."""
+        return PATH_IMAGE_MIN_SIDE <= self._side <= PATH_LINES_MAX_SIDE
+
     def _update_path(self, snap) -> None:
         if not self.path_lines():
             return
         path = np.asarray(snap.path)
-        before = self.traffic.bytes.get(self.path.name, 0)
-        cut = self._sync_path(self.path, self._centres, self._drawn_path, path)
+        names = (self.path.name, self.path_image.name)
+        before = sum(self.traffic.bytes.get(k, 0) for k in names)
+        if self.path_image_on():
+            cut = self._sync_long_path(path)
+        else:
+            cut = self._sync_path(self.path, self._centres, self._drawn_path, path)
         if cut is None:
             return
         if cut:
             self._run_img_bytes = 0
             self._run_path_bytes = 0
-        self._run_path_bytes += self.traffic.bytes.get(self.path.name, 0) - before
+        self._run_path_bytes += sum(self.traffic.bytes.get(k, 0) for k in names) - before
         self._drawn_path = path.copy()
+
+    def _sync_long_path(self, path: np.ndarray) -> bool | None:
+        """``_sync_path`` for grids where the path image is on: its first
+        ``path_image.baked`` segments are painted in the image and the line layer holds the
+        ones after; once those would pass PATH_LIVE_MAX, all are painted in."""
+        drawn = self._drawn_path
+        d = len(drawn)
+        if d == len(path) and (d == 0 or (path[-1] == drawn[-1] and np.array_equal(path, drawn))):
+            return None
+        m = min(d, len(path))
+        same = 0  # length of the common prefix
+        if m:
+            diff = np.flatnonzero(path[:m] != drawn[:m])
+            same = m if len(diff) == 0 else int(diff[0])
+        cut = same < d
+        keep = max((same if cut else d) - 1, 0)  # segments drawn that are still right
+        img, total = self.path_image, max(len(path) - 1, 0)
+        if keep < img.baked or total - img.baked > PATH_LIVE_MAX:
+            self.path.clear()
+            img.bake(self._centres, path,
+                     total if total - min(keep, img.baked) > PATH_LIVE_MAX else keep)
+        else:
+            self.path.truncate(keep - img.baked)
+        new = path[img.baked + self.path.count:]
+        if len(new) > 1:
+            self.path.append(np.stack([self._centres[new[:-1]], self._centres[new[1:]]], axis=1))
+        return cut
 
     @staticmethod
     def _sync_path(layer: _AppendLayer, cen: np.ndarray, drawn: np.ndarray,
@@ -1218,7 +1348,10 @@ class SceneView:
     def stats(self) -> dict:
         return {
             "path_nodes": self.path.nodes,
-            "path_segments": self.path.count,
+            "path_segments": self.path.count + self.path_image.baked,
+            "path_line_segments": self.path.count,
+            "path_image_segments": self.path_image.baked,
+            "path_image_bakes": self.path_image.bakes,
             "compare_path_segments": self.path_b.count,
             "detection_nodes": self.det.nodes,
             "image_refreshes": self.image_refreshes,

@@ -21,8 +21,9 @@ the server records when it put each step into its own status line.  Offline:
   - ``--no-hold`` runs the loop as it was before it held frames back, for comparison.
 
 ``--render-cost``: one tab only; how many frames a second chromium draws when asked for them
-continuously, at the start of the run, at its end (the whole path drawn), and at the end with
-the path lines hidden: what a tab's frame costs, which bounds its lag.
+continuously, at the start of the run, at its end (the whole path drawn: its last segments as
+lines, the rest as the path image), and at the end with the path hidden: what a tab's frame
+costs, which bounds its lag.
 """
 
 from __future__ import annotations
@@ -287,9 +288,15 @@ def bench_render_cost(speed: float = 10_000, iteration: int = 8) -> dict:
                 while c.snapshot().mode.value == "running" and time.time() < deadline:
                     time.sleep(0.2)
                 time.sleep(3.0)
-                out["path_segments_end"] = app.view.stats()["path_segments"]
+                st = app.view.stats()
+                out["path_segments_end"] = st["path_segments"]
+                # Of them, drawn as lines (the rest are painted into the path image).
+                out["path_line_segments_end"] = st.get("path_line_segments", st["path_segments"])
                 out["frames_per_s_end"] = round(pg.evaluate(RATE_JS), 2)
-                app.view.path.set_visible(False)
+                with app.view.lock:
+                    app.view.path.set_visible(False)
+                    if hasattr(app.view, "path_image"):
+                        app.view.path_image.set_visible(False)
                 app.request_redraw()
                 time.sleep(3.0)
                 out["frames_per_s_end_path_hidden"] = round(pg.evaluate(RATE_JS), 2)
