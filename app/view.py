@@ -434,6 +434,7 @@ class _PathImage:
         self.per_cell = 1  # texels a cell
         self.baked = 0  # path segments painted
         self.bakes = 0  # images sent
+        self.last_png: bytes | None = None
         self.visible = True
 
     def reset(self, side: int) -> None:
@@ -468,11 +469,11 @@ class _PathImage:
 
     def bake(self, cen: np.ndarray, path: np.ndarray, upto: int) -> None:
         """Have exactly the first ``upto`` segments of ``path`` painted, and send the image."""
+        if upto == self.baked and self.handle is not None:
+            return
         if upto < self.baked:  # scrubbed back into the painted part: paint it again
             self.raster[:] = 0
             self.baked = 0
-        if upto == self.baked and self.handle is not None:
-            return
         self._paint(cen, np.asarray(path[self.baked: upto + 1]))
         self.baked = upto
         png = encode_indexed_png(self.raster, np.array([PATH_RGB, PATH_RGB], np.uint8),
