@@ -53,10 +53,9 @@ CURVE_MAX_ITERATION = 7  # draw the original curve's lines up to here (16,384 ce
 PATH_LINES_MAX_SIDE = 256  # the path as lines up to 256 x 256 (iteration 8); beyond, a cell
 #                            is under 2 px and the visited cells (heat) show the path
 # From 128 x 128 (iterations 7-8) only the last PATH_LIVE_MAX segments are lines; the older
-# path is painted into one PATH_IMAGE_TEXELS-wide image (see _PathImage), so what a tab
-# draws per frame does not grow with the path.
+# path is painted into one image (see _PathImage), so what a tab draws per frame does not
+# grow with the path.
 PATH_IMAGE_MIN_SIDE = 128
-PATH_IMAGE_TEXELS = 1024
 PATH_LIVE_MAX = 1024
 LABEL_MAX_ITERATION = 4  # waypoint numbers up to here (256 labels)
 MAX_BLOCKS = 20_000  # 3D boxes drawn up to this many obstacles
@@ -421,17 +420,20 @@ class _PathImage:
     In software WebGL every line segment costs every tab every frame (a finished run at
     256 x 256, 99,511 segments, drew at 0.43 frames a second against 16 without them), so on
     grids from PATH_IMAGE_MIN_SIDE the view keeps at most PATH_LIVE_MAX segments as lines and
-    paints the rest here: the same line through the same cell centres, half a cell wide, in
-    an image of PATH_IMAGE_TEXELS texels a side.  One image node over the whole grid (its
-    centre above the cell image's, so a tab draws them in the right order from any camera
-    above the grid), re-sent only when segments are baked in or a scrub cuts into it."""
+    paints the rest here: the same line through the same cell centres, one texel (half a
+    cell) wide, in an image of two texels a cell plus one, shifted half a texel so that a
+    texel's centre is each cell's centre (a texture four times smaller than a centred line
+    at four texels a cell would need; it is what a tab samples every frame).  One image node
+    over the whole grid (its centre above the cell image's, so a tab draws them in the right
+    order from any camera above the grid), re-sent only when segments are painted in or a
+    scrub cuts into it."""
 
     def __init__(self, view: "SceneView", name: str) -> None:
         self.view = view
         self.name = name
         self.handle = None
         self.raster = np.zeros((0, 0), np.uint8)  # [y, x]: 1 where the path is painted
-        self.per_cell = 1  # texels a cell
+        self.texel = WORLD  # a texel's side in scene units
         self.baked = 0  # path segments painted
         self.bakes = 0  # images sent
         self.last_png: bytes | None = None
@@ -439,8 +441,8 @@ class _PathImage:
 
     def reset(self, side: int) -> None:
         """A new grid: nothing painted."""
-        self.per_cell = max(2, PATH_IMAGE_TEXELS // max(side, 1))
-        n = self.per_cell * side
+        self.texel = WORLD / (2 * max(side, 1))
+        n = 2 * side + 1
         self.raster = np.zeros((n, n), np.uint8)
         self.baked = 0
         if self.handle is not None:
@@ -453,19 +455,16 @@ class _PathImage:
         if len(cells) < 2:
             return
         n = self.raster.shape[0]
-        scale = n / WORLD
-        a = cen[cells[:-1], :2].astype(np.float64) * scale  # in texels
-        b = cen[cells[1:], :2].astype(np.float64) * scale
+        # texel k covers [k - 1/2, k + 1/2) texels of the scene: a cell centre is at 2x + 1.5
+        a = cen[cells[:-1], :2].astype(np.float64) / self.texel + 0.5
+        b = cen[cells[1:], :2].astype(np.float64) / self.texel + 0.5
         k = np.ceil(np.abs(b - a).max(axis=1)).astype(np.int64) + 1  # a sample a texel
         seg = np.repeat(np.arange(len(a)), k)
         step = np.arange(k.sum()) - np.repeat(np.cumsum(k) - k, k)
         t = step / np.repeat(np.maximum(k - 1, 1), k)
         p = a[seg] + (b - a)[seg] * t[:, None]
-        w = max(1, self.per_cell // 2)  # half a cell wide, centred on the line
-        lo = np.floor(p - w / 2 + 1e-9).astype(np.int64)
-        for dy in range(w):
-            for dx in range(w):
-                self.raster[np.clip(lo[:, 1] + dy, 0, n - 1), np.clip(lo[:, 0] + dx, 0, n - 1)] = 1
+        k = np.clip(np.floor(p).astype(np.int64), 0, n - 1)
+        self.raster[k[:, 1], k[:, 0]] = 1
 
     def bake(self, cen: np.ndarray, path: np.ndarray, upto: int) -> None:
         """Have exactly the first ``upto`` segments of ``path`` painted, and send the image."""
@@ -479,8 +478,9 @@ class _PathImage:
         png = encode_indexed_png(self.raster, np.array([PATH_RGB, PATH_RGB], np.uint8),
                                  level=1, alpha=b"\x00\xff")
         if self.handle is None:
+            size = self.raster.shape[0] * self.texel
             self.handle = self.view.scene.add_image(
-                self.name, np.zeros((1, 1, 4), np.uint8), WORLD, WORLD, format="png",
+                self.name, np.zeros((1, 1, 4), np.uint8), size, size, format="png",
                 position=(WORLD / 2, WORLD / 2, 0.0), cast_shadow=False,
                 receive_shadow=False, visible=self.visible)
             self.view.traffic.add(self.name, 0, messages=2)

@@ -24,11 +24,19 @@ def _painted(view) -> np.ndarray:
     return np.asarray(img) == 1
 
 
+def _texels(view, mask: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """The mask's texel under each scene point (k, 2), by where the image node lies."""
+    h = view.path_image.handle
+    assert h.render_width == h.render_height
+    texel = h.render_width / mask.shape[1]
+    xy = np.floor((points - (np.asarray(h.position[:2]) - h.render_width / 2)) / texel)
+    xy = xy.astype(int)
+    return mask[xy[:, 1], xy[:, 0]]
+
+
 def _at_centres(view, mask: np.ndarray, cells: np.ndarray) -> np.ndarray:
     """The mask's texel at each given waypoint's centre."""
-    n = mask.shape[0]
-    xy = np.floor(view._centres[cells, :2] * n / 10.0).astype(int)  # WORLD = 10
-    return mask[xy[:, 1], xy[:, 0]]
+    return _texels(view, mask, view._centres[cells, :2])
 
 
 def _lines(view) -> np.ndarray:
@@ -56,10 +64,12 @@ def _check(view, snap) -> None:
         head = path[: img.baked + 1]
         assert _at_centres(view, mask, head).all()  # every painted waypoint is red
         # ... and so is the middle of every painted step (the line, not just its ends)
-        n = mask.shape[0]
         mid = (view._centres[head[:-1], :2] + view._centres[head[1:], :2]) / 2
-        xy = np.floor(mid * n / 10.0).astype(int)
-        assert mask[xy[:, 1], xy[:, 0]].all()
+        assert _texels(view, mask, mid).all()
+        # The line is half a cell wide, through the centres: the texel on a cell's corner,
+        # which no step between side neighbours crosses, stays clear.
+        corner = view._centres[head, :2] + 0.5 * view.cell_size
+        assert not _texels(view, mask, corner).any()
         # Nothing else: no waypoint off the painted part is painted at its centre.
         off = np.setdiff1d(np.arange(len(snap.cells)), head)
         assert not _at_centres(view, mask, off).any()
