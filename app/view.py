@@ -16,6 +16,8 @@ wire is kept proportional to what changed (viser re-sends a whole array on every
   slots are merged into final nodes, so a segment is sent about twice and a run never re-sends
   the whole path.  Scrubbing back re-sends only the node it cuts; a new grid starts afresh.
   Beyond 256 x 256 a cell is under 2 px, and the visited cells show the path instead of lines.
+  From 128 x 128 only the path's last ``PATH_LIVE_MAX`` segments are lines; the older ones are
+  painted into one transparent image (``_PathImage``), so a tab's frame does not grow with it.
 - The agent, the start and the target p are single nodes that only move (a pose update); the
   route R is one node whose points change when a new detour starts.
 - The original curve is drawn faint where it can be seen (iteration <= 7), with the waypoint
