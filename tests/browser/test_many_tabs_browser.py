@@ -9,6 +9,7 @@ import json
 import logging
 import time
 
+import numpy as np
 import pytest
 
 from conftest import Page
@@ -81,9 +82,8 @@ def test_tabs_closed_mid_play_leave_the_server_healthy(browser, app6, caplog) ->
         [r.getMessage() for r in caplog.records]
 
 
-def _reddish(px, rgb) -> "np.ndarray":
-    import numpy as np
-
+def _reddish(px: np.ndarray, rgb) -> np.ndarray:
+    """Pixels near the colour ``rgb``."""
     return np.abs(px - np.asarray(rgb, np.int16)).sum(axis=-1) < 90
 
 
@@ -91,8 +91,6 @@ def test_a_long_path_is_drawn_as_an_image_that_shows_in_the_page(browser, tmp_pa
     """Iteration 7: past PATH_LIVE_MAX steps the older path is one transparent image.  In the
     page it shows the path's red line where the run went, and the cells (visit heat) through
     it everywhere else."""
-    import numpy as np
-
     from app.view import DETECTED, PALETTE, PATH_LIVE_MAX, PATH_RGB, VISIT0
     from app.viewer import build_app
 
@@ -113,8 +111,8 @@ def test_a_long_path_is_drawn_as_an_image_that_shows_in_the_page(browser, tmp_pa
         p.wait_frames(3)
         time.sleep(1.0)
         shown = p.canvas_pixels()
-        path = np.asarray(c.snapshot().path)[: view.path_image.baked + 1]
         snap = c.snapshot()
+        path = np.asarray(snap.path)[: view.path_image.baked + 1]
         pick = path[np.linspace(0, len(path) - 1, 60).astype(int)]
         pick = pick[(pick != snap.start) & (pick != snap.current)]  # markers sit there
         box = p.canvas_box()
@@ -128,6 +126,7 @@ def test_a_long_path_is_drawn_as_an_image_that_shows_in_the_page(browser, tmp_pa
 
         def visited(px) -> int:
             return int(sum(_reddish(px, rgb).sum() for rgb in heat))
+
         with view.lock:
             view.path_image.set_visible(False)
         p.wait_pixels_change(shown, min_changed=500)
@@ -137,6 +136,7 @@ def test_a_long_path_is_drawn_as_an_image_that_shows_in_the_page(browser, tmp_pa
         # Transparent off the line: inside the detected obstacles (which the path never
         # crosses, away from their anti-aliased borders) the page looks the same through
         # the image, and the visit heat still shows beside the line.
+
         def blocked(px) -> np.ndarray:
             return _reddish(px, PALETTE[DETECTED])
         inner = blocked(hidden)
