@@ -423,12 +423,13 @@ class _PathImage:
     256 x 256, 99,511 segments, drew at 0.43 frames a second against 16 without them), so on
     grids from PATH_IMAGE_MIN_SIDE the view keeps at most PATH_LIVE_MAX segments as lines and
     paints the rest here: the same line through the same cell centres, one texel (half a
-    cell) wide, in an image of two texels a cell plus one, shifted half a texel so that a
-    texel's centre is each cell's centre (a texture four times smaller than a centred line
-    at four texels a cell would need; it is what a tab samples every frame).  One image node
-    over the whole grid (its centre above the cell image's, so a tab draws them in the right
-    order from any camera above the grid), re-sent only when segments are painted in or a
-    scrub cuts into it."""
+    cell) wide, in an image of two texels a cell shifted a quarter cell down and left, so
+    that a texel's centre is each cell's centre.  That keeps the texture small and a power
+    of two (512 x 512 at 256 x 256, like the cell image): a tab samples it every frame, and
+    in software WebGL a 1024 x 1024 one, or a 513 x 513 one, cost several times more.  One
+    image node over the whole grid (its centre above the cell image's, so a tab draws them
+    in the right order from any camera above the grid), re-sent only when segments are
+    painted in or a scrub cuts into it."""
 
     def __init__(self, view: "SceneView", name: str) -> None:
         self.view = view
@@ -444,7 +445,7 @@ class _PathImage:
     def reset(self, side: int) -> None:
         """A new grid: nothing painted."""
         self.texel = WORLD / (2 * max(side, 1))
-        n = 2 * side + 1
+        n = 2 * side
         self.raster = np.zeros((n, n), np.uint8)
         self.baked = 0
         if self.handle is not None:
@@ -457,7 +458,7 @@ class _PathImage:
         if len(cells) < 2:
             return
         n = self.raster.shape[0]
-        # texel k covers [k - 1/2, k + 1/2) texels of the scene: a cell centre is at 2x + 1.5
+        # texel k covers [k - 1/2, k + 1/2) texels of the scene: cell x's centre is at 2x + 1.5
         a = cen[cells[:-1], :2].astype(np.float64) / self.texel + 0.5
         b = cen[cells[1:], :2].astype(np.float64) / self.texel + 0.5
         k = np.ceil(np.abs(b - a).max(axis=1)).astype(np.int64) + 1  # a sample a texel
@@ -481,9 +482,10 @@ class _PathImage:
                                  level=1, alpha=b"\x00\xff")
         if self.handle is None:
             size = self.raster.shape[0] * self.texel
+            mid = (size - self.texel) / 2  # texel k's centre is at k * texel
             self.handle = self.view.scene.add_image(
                 self.name, np.zeros((1, 1, 4), np.uint8), size, size, format="png",
-                position=(WORLD / 2, WORLD / 2, 0.0), cast_shadow=False,
+                position=(mid, mid, 0.0), cast_shadow=False,
                 receive_shadow=False, visible=self.visible)
             self.view.traffic.add(self.name, 0, messages=2)
         self.handle._data = png  # the props field viser's own image setter writes

@@ -25,13 +25,17 @@ def _painted(view) -> np.ndarray:
 
 
 def _texels(view, mask: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """The mask's texel under each scene point (k, 2), by where the image node lies."""
+    """The mask's texel under each scene point (k, 2), by where the image node lies
+    (False off the image)."""
     h = view.path_image.handle
     assert h.render_width == h.render_height
     texel = h.render_width / mask.shape[1]
     xy = np.floor((points - (np.asarray(h.position[:2]) - h.render_width / 2)) / texel)
     xy = xy.astype(int)
-    return mask[xy[:, 1], xy[:, 0]]
+    inside = ((xy >= 0) & (xy < mask.shape[0])).all(axis=1)
+    out = np.zeros(len(xy), bool)
+    out[inside] = mask[xy[inside, 1], xy[inside, 0]]
+    return out
 
 
 def _at_centres(view, mask: np.ndarray, cells: np.ndarray) -> np.ndarray:
