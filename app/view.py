@@ -426,7 +426,7 @@ class _PathImage:
     cell) wide, in an image of two texels a cell shifted a quarter cell down and left, so
     that a texel's centre is each cell's centre.  That keeps the texture small and a power
     of two (512 x 512 at 256 x 256, like the cell image): a tab samples it every frame, and
-    in software WebGL a 1024 x 1024 one, or a 513 x 513 one, cost several times more.  One
+    in software WebGL a 1024 x 1024 one, or a 513 x 513 one, cost it more.  One
     image node over the whole grid (its centre above the cell image's, so a tab draws them
     in the right order from any camera above the grid), re-sent only when segments are
     painted in or a scrub cuts into it."""
