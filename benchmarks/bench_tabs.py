@@ -295,7 +295,7 @@ def bench_render_cost(speed: float = 10_000, iteration: int = 8) -> dict:
                 out["frames_per_s_end"] = round(pg.evaluate(RATE_JS), 2)
                 with app.view.lock:
                     app.view.path.set_visible(False)
-                    if hasattr(app.view, "path_image"):
+                    if hasattr(app.view, "path_image"):  # code before it had none
                         app.view.path_image.set_visible(False)
                 app.request_redraw()
                 time.sleep(3.0)
