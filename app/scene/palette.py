@@ -53,7 +53,7 @@ LEGEND = [
     (hex_rgb(PALETTE[FRONTIER_TRUTH]), "frontier cell that is actually blocked (ground truth)"),
     (hex_rgb(PALETTE[VISIT0]), "visited (V), once"),
     (hex_rgb(PALETTE[VISIT0 + HEAT - 1]), f"visited {HEAT}+ times (revisit heat)"),
-    (hex_rgb(PATH_RGB), "modified path (bold)"),
+    (hex_rgb(PATH_RGB), "modified path (bold; when long, its older part is an image)"),
     (hex_rgb(CURVE_RGB), "original curve (faint)"),
     (hex_rgb(ROUTE_RGB), "target p (box) and route R"),
     (hex_rgb(AGENT_RGB), "agent c"),

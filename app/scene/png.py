@@ -13,10 +13,12 @@ def _chunk(kind: bytes, data: bytes) -> bytes:
             + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF))
 
 
-def encode_indexed_png(index: np.ndarray, palette: np.ndarray, level: int = 6) -> bytes:
+def encode_indexed_png(index: np.ndarray, palette: np.ndarray, level: int = 6,
+                       alpha: bytes | None = None) -> bytes:
     """An 8-bit palette PNG of ``index`` (H, W) uint8, row 0 first.  Rows equal to the row
     above use the "Up" filter (all zeros), which makes upsampled images nearly free to
-    compress.  Exact colours, no smearing, ~10x faster than a generic RGB encoder."""
+    compress.  Exact colours, no smearing, ~10x faster than a generic RGB encoder.
+    ``alpha``: one opacity byte per palette entry (a tRNS chunk), for overlays."""
     h, w = index.shape
     raw = np.zeros((h, w + 1), np.uint8)
     same = np.zeros(h, bool)
@@ -29,6 +31,7 @@ def encode_indexed_png(index: np.ndarray, palette: np.ndarray, level: int = 6) -
         b"\x89PNG\r\n\x1a\n",
         _chunk(b"IHDR", header),
         _chunk(b"PLTE", np.ascontiguousarray(palette, np.uint8).tobytes()),
+        _chunk(b"tRNS", alpha) if alpha is not None else b"",
         _chunk(b"IDAT", zlib.compress(raw.tobytes(), level)),
         _chunk(b"IEND", b""),
     ])

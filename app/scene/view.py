@@ -16,6 +16,8 @@ wire is kept proportional to what changed (viser re-sends a whole array on every
   slots are merged into final nodes, so a segment is sent about twice and a run never re-sends
   the whole path.  Scrubbing back re-sends only the node it cuts; a new grid starts afresh.
   Beyond 256 x 256 a cell is under 2 px, and the visited cells show the path instead of lines.
+  From 128 x 128 only the path's last ``PATH_LIVE_MAX`` segments are lines; the older ones are
+  painted into one transparent image (``PathImage``, path_image.py), so a tab's frame does not grow with it.
 - The agent, the start and the target p are single nodes that only move (a pose update); the
   route R is one node whose points change when a new detour starts.
 - The original curve is drawn faint where it can be seen (iteration <= 7), with the waypoint
@@ -50,8 +52,18 @@ from .blocks import Blocks3D
 from .curve import CURVE_MAX_ITERATION, draw_curve
 from .geometry import WORLD, Z_CURVE, Z_MARK, Z_PATH, Z_ROUTE, camera_pose_for, project
 from .handover import HandoverMarks
-from .palette import (AGENT_RGB, COMPARE_RGB, DETECTED, PALETTE, PATH_RGB, REGION_RGB, ROUTE_RGB,
-                      START_RGB, TARGET_RGB)
+from .palette import (
+    AGENT_RGB,
+    COMPARE_RGB,
+    DETECTED,
+    PALETTE,
+    PATH_RGB,
+    REGION_RGB,
+    ROUTE_RGB,
+    START_RGB,
+    TARGET_RGB,
+)
+from .path_image import PATH_IMAGE_MIN_SIDE, PATH_LIVE_MAX, PathImage
 from .png import encode_indexed_png
 from .sensing import SensingDisc
 from .texture import cell_states, image_index
@@ -85,7 +97,6 @@ def _fast(snap) -> bool:
     return _playing(snap) and float(snap.speed) > TEACHING_SPEED
 
 
-# -- the view --------------------------------------------------------------------------------
 class SceneView:
     """Draws Snapshots into ``server.scene`` (shared by every tab)."""
 
@@ -149,6 +160,7 @@ class SceneView:
                                   format="png", position=(WORLD / 2, WORLD / 2, 0.0),
                                   cast_shadow=False, receive_shadow=False)
         self.path = AppendLayer(self, "/path/seg", "segments")
+        self.path_image = PathImage(self, "/path/image")
         self.path_b = AppendLayer(self, "/path/b", "segments")
         self.agent_b = None
         self.det = AppendLayer(self, "/marks/det", "points")
@@ -380,6 +392,7 @@ class SceneView:
         self.traffic.add("marks", 5 * 64, messages=5)
         # Reset the layers that belong to the old grid.
         self.path.clear()
+        self.path_image.reset(self._side)
         self.path_b.clear()
         self._drawn_path_b = np.zeros(0, np.int32)
         self._b_key = None
@@ -418,6 +431,10 @@ class SceneView:
         if self._side > PATH_LINES_MAX_SIDE:
             parts.append(f"At {self._side}×{self._side} a cell is under 2 px: the path is shown by "
                          "the visited cells (the blue heat) rather than as lines.")
+        if self.path_image_on() and self.path_image.baked:
+            parts.append(f"The modified path is long: its last {PATH_LIVE_MAX:,} steps are "
+                         "drawn as lines, the earlier ones painted into an image (the same "
+                         "red line), so each tab draws it at a cost that does not grow.")
         if self._side > 2 ** CURVE_MAX_ITERATION:
             k = getattr(self._snap, "iteration", None)
             here = f"iteration {k}" if k is not None else f"{self._side}×{self._side}"
@@ -435,19 +452,54 @@ class SceneView:
     def path_lines(self) -> bool:
         return self._side <= PATH_LINES_MAX_SIDE
 
+    def path_image_on(self) -> bool:
+        """Whether the older part of a long path is painted into an image (PathImage)."""
+        return PATH_IMAGE_MIN_SIDE <= self._side <= PATH_LINES_MAX_SIDE
+
     def _update_path(self, snap) -> None:
         if not self.path_lines():
             return
         path = np.asarray(snap.path)
-        before = self.traffic.bytes.get(self.path.name, 0)
-        cut = self._sync_path(self.path, self._centres, self._drawn_path, path)
+        names = (self.path.name, self.path_image.name)
+        before = sum(self.traffic.bytes.get(k, 0) for k in names)
+        if self.path_image_on():
+            cut = self._sync_long_path(path)
+        else:
+            cut = self._sync_path(self.path, self._centres, self._drawn_path, path)
         if cut is None:
             return
         if cut:
             self._run_img_bytes = 0
             self._run_path_bytes = 0
-        self._run_path_bytes += self.traffic.bytes.get(self.path.name, 0) - before
+        self._run_path_bytes += sum(self.traffic.bytes.get(k, 0) for k in names) - before
         self._drawn_path = path.copy()
+
+    def _sync_long_path(self, path: np.ndarray) -> bool | None:
+        """``_sync_path`` for grids where the path image is on: its first
+        ``path_image.baked`` segments are painted in the image and the line layer holds the
+        ones after; once those would pass PATH_LIVE_MAX, all are painted in."""
+        drawn = self._drawn_path
+        d = len(drawn)
+        if d == len(path) and (d == 0 or (path[-1] == drawn[-1] and np.array_equal(path, drawn))):
+            return None
+        m = min(d, len(path))
+        same = 0  # length of the common prefix
+        if m:
+            diff = np.flatnonzero(path[:m] != drawn[:m])
+            same = m if len(diff) == 0 else int(diff[0])
+        cut = same < d
+        keep = max((same if cut else d) - 1, 0)  # segments drawn that are still right
+        img, total = self.path_image, max(len(path) - 1, 0)
+        if keep < img.baked or total - img.baked > PATH_LIVE_MAX:
+            self.path.clear()
+            img.bake(self._centres, path,
+                     total if total - min(keep, img.baked) > PATH_LIVE_MAX else keep)
+        else:
+            self.path.truncate(keep - img.baked)
+        new = path[img.baked + self.path.count:]
+        if len(new) > 1:
+            self.path.append(np.stack([self._centres[new[:-1]], self._centres[new[1:]]], axis=1))
+        return cut
 
     @staticmethod
     def _sync_path(layer: AppendLayer, cen: np.ndarray, drawn: np.ndarray,
@@ -667,7 +719,10 @@ class SceneView:
     def stats(self) -> dict:
         return {
             "path_nodes": self.path.nodes,
-            "path_segments": self.path.count,
+            "path_segments": self.path.count + self.path_image.baked,
+            "path_line_segments": self.path.count,
+            "path_image_segments": self.path_image.baked,
+            "path_image_bakes": self.path_image.bakes,
             "compare_path_segments": self.path_b.count,
             "detection_nodes": self.det.nodes,
             "image_refreshes": self.image_refreshes,
