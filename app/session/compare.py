@@ -20,9 +20,9 @@ from sfc_core.curves import CURVES
 from sfc_core.layout import Layout, lattice_layout, nearest_iteration
 from sfc_core.strategies import STRATEGIES
 
-from ..timeline import Run
 from .inputs import UserError
 from .regions import CROSSINGS
+from .timeline import Run
 
 if TYPE_CHECKING:
     from .controller import Controller

@@ -34,7 +34,6 @@ from pathlib import Path
 from sfc_core.scenario import Scenario
 from sfc_core.strategies import STRATEGIES
 
-from ..timeline import DEFAULT_STRATEGY, Run
 from . import bulk, export
 from .autosave import SessionSaving, default_autosave_path
 from .compare import Comparison
@@ -46,6 +45,7 @@ from .notify import Subscribers
 from .regions import Regions
 from .resolution import Resolution
 from .snapshot import Snapshot, SnapshotBuilder
+from .timeline import DEFAULT_STRATEGY, Run
 
 log = logging.getLogger(__name__)
 

@@ -25,10 +25,10 @@ import numpy as np
 from sfc_core.layout import Layout, lattice_layout
 from sfc_core.map import MapLayers, block_mean, random_mask
 
-from ..timeline import Run
 from .inputs import UserError, coord, integer, number
 from .mapstate import DrawnMap, Entry, History, MapState, overlay_between
 from .mode import Mode
+from .timeline import Run
 
 if TYPE_CHECKING:
     from .controller import Controller

@@ -12,9 +12,9 @@ import numpy as np
 from sfc_core.planner import EventKind
 from sfc_core.run import run_document
 
-from ..timeline import Run
 from .files import scenario_dict, with_lists
 from .snapshot import run_metrics
+from .timeline import Run
 
 if TYPE_CHECKING:
     from .controller import Controller

@@ -19,9 +19,9 @@ import numpy as np
 from sfc_core.layout import Layout
 from sfc_core.metrics import compute_metrics
 
-from ..timeline import DEFAULT_STRATEGY, LOG_LINES, Run, RunView
 from .mapstate import carry_note
 from .mode import Mode
+from .timeline import DEFAULT_STRATEGY, LOG_LINES, Run, RunView
 
 if TYPE_CHECKING:
     from .controller import Controller
