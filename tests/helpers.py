@@ -14,6 +14,7 @@ from app.cli import main
 from sfc_core.grid import graph_for  # noqa: F401  (re-exported for the tests)
 
 ROOT = Path(__file__).resolve().parent.parent
+STATIC = ROOT / "static_scenarios"
 
 
 def mask(n: int, indices) -> np.ndarray:

@@ -11,7 +11,6 @@ import time
 
 import numpy as np
 import pytest
-
 from conftest import Page
 
 SCENARIO = {"name": "many tabs", "curve": "hilbert", "iteration": 6, "start": 0,

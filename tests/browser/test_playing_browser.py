@@ -9,8 +9,8 @@ import time
 import numpy as np
 import pytest
 
-from app.scene.palette import HEAT, PALETTE, VISIT0
 from app.scene.geometry import WORLD
+from app.scene.palette import HEAT, PALETTE, VISIT0
 
 pytestmark = pytest.mark.browser
 

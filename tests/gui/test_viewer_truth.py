@@ -224,8 +224,8 @@ def test_an_edit_after_the_run_finished_says_it_restarts_at_t0(app) -> None:
 def test_log_lines_name_cells_not_steps_in_both_narrations(ctl) -> None:
     """"at 19: 20 is free" read like step 19; both narrations (the viewer's log and
     sfc_core's Event.describe) say "from 19: 20 is free" and agree word for word."""
-    from sfc_core.planner import OnlineEvasionPlanner
     from sfc_core.grid import graph_for
+    from sfc_core.planner import OnlineEvasionPlanner
 
     ctl.run_to_end()
     s = ctl.snapshot()
@@ -241,7 +241,8 @@ def test_log_lines_name_cells_not_steps_in_both_narrations(ctl) -> None:
 
 
 def test_legend_has_the_ochre_frontier_cell_that_is_blocked(app) -> None:
-    from app.scene.palette import FRONTIER_TRUTH, PALETTE, hex_rgb as _hex, legend_html
+    from app.scene.palette import FRONTIER_TRUTH, PALETTE, legend_html
+    from app.scene.palette import hex_rgb as _hex
 
     c, view = app.controller, app.view
     ochre = _hex(PALETTE[FRONTIER_TRUTH])
@@ -295,8 +296,8 @@ def test_3d_view_keeps_the_waypoint_numbers_over_the_blocks(app) -> None:
 
 def test_compare_shows_b_in_the_plot_and_the_log_and_beside_a(app) -> None:
     from app.gui.run_tab import PLOT_SERIES_AB
-    from app.scene.view import COMPARE_OFFSET
     from app.scene.geometry import WORLD
+    from app.scene.view import COMPARE_OFFSET
 
     c, view, panel = app.controller, app.view, app.panel
     c.set_compare(None, "ba-star")

@@ -7,21 +7,19 @@ from __future__ import annotations
 import json
 import math
 import threading
-from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import STATIC
 
 from app.session import Controller, Mode, Snapshot, UserError
 from sfc_core.curves import curve_cells
-from sfc_core.grid import index_grid
-from sfc_core.metrics import compute_metrics
+from sfc_core.grid import graph_for, index_grid
 from sfc_core.map import build_mask, random_mask
+from sfc_core.metrics import compute_metrics
 from sfc_core.planner import OnlineEvasionPlanner, plan
-from sfc_core.grid import graph_for
 from sfc_core.scenario import load_scenario, parse_scenario
 
-STATIC = Path(__file__).resolve().parent.parent / "static_scenarios"
 EXAMPLE1 = [22, 23, 24, 25, 49, 50, 55, 56, 59, 60, 61, 62, 63]
 
 

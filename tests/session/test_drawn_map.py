@@ -11,8 +11,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from app.session.autosave import session_path
 from app.session import Controller, UserError
+from app.session.autosave import session_path
 from app.session.mapstate import HISTORY_DEPTH
 
 

@@ -13,11 +13,10 @@ import sys
 from pathlib import Path
 
 import pytest
-from helpers import run_cli
+from helpers import ROOT, run_cli
 
 from app.cli import main
 
-ROOT = Path(__file__).resolve().parent.parent
 EXAMPLE1 = ROOT / "static_scenarios" / "example1.json"
 
 

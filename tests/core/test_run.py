@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import csv
 import json
-from pathlib import Path
 
 import pytest
+from helpers import STATIC
 
 from app.cli import main
 from sfc_core.curves import CURVES
@@ -15,8 +15,6 @@ from sfc_core.experiments.sweep import parse_names
 from sfc_core.layout import lattice_layout, nearest_iteration
 from sfc_core.run import run_scenario
 from sfc_core.scenario import load_scenario
-
-STATIC = Path(__file__).resolve().parent.parent / "static_scenarios"
 
 
 def _without_timings(doc: dict) -> dict:

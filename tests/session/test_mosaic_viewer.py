@@ -4,18 +4,15 @@ and the Regions controls split, merge and re-iterate regions with the map carrie
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import msgspec
 import numpy as np
 import pytest
+from helpers import STATIC
 
 from app.session import Controller, Mode, UserError
 from sfc_core.mosaic import Region, build_mosaic
 from sfc_core.planner import plan
 from sfc_core.scenario import load_scenario, parse_scenario
-
-STATIC = Path(__file__).resolve().parent.parent / "static_scenarios"
 
 
 def blocked_area(snap) -> float:
@@ -351,8 +348,8 @@ def test_panel_compare_on_a_mosaic_offers_the_crossing(tmp_path) -> None:
         # B's path is drawn on the mosaic's own cell centres (coarse cells included)
         assert view.path_b.count == len(s.compare.path) - 1
         # (a fifth of a finest cell up and right, so the lines show side by side)
-        from app.scene.view import COMPARE_OFFSET
         from app.scene.geometry import WORLD
+        from app.scene.view import COMPARE_OFFSET
         np.testing.assert_allclose(view._centres_b[:, :2] - COMPARE_OFFSET * WORLD / s.side,
                                    view._centres[:, :2], atol=1e-5)
     finally:

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import pytest
-
 from helpers import graph_for, mask
+
 from sfc_core.planner import OnlineEvasionPlanner, plan
 
 

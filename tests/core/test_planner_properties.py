@@ -7,11 +7,11 @@ import heapq
 
 import numpy as np
 import pytest
+from helpers import graph_for
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-from helpers import graph_for
 from oracle import algorithm1
+
 from sfc_core.curves import CURVES
 from sfc_core.planner import EventKind, OnlineEvasionPlanner, plan
 from sfc_core.strategies import STRATEGIES

@@ -4,8 +4,8 @@ Hilbert curve, start 0."""
 from __future__ import annotations
 
 import numpy as np
-
 from helpers import graph_for, mask
+
 from sfc_core.metrics import compute_metrics
 from sfc_core.planner import EventKind, OnlineEvasionPlanner, plan
 

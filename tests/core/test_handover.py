@@ -4,10 +4,9 @@ paused and lazy sensing of C."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
+from helpers import STATIC
 
 from sfc_core.handover import HandoverPlanner, HandoverRun, plan_handover
 from sfc_core.metrics import compute_metrics
@@ -15,7 +14,6 @@ from sfc_core.mosaic import Region, build_mosaic
 from sfc_core.planner import EventKind
 from sfc_core.scenario import load_scenario
 
-STATIC = Path(__file__).resolve().parent.parent / "static_scenarios"
 QUADS = [(0, 0, .5, .5), (0, .5, .5, 1), (.5, .5, 1, 1), (.5, 0, 1, .5)]
 CURVES = ["hilbert", "moore", "zorder"]
 

@@ -13,8 +13,13 @@ import numpy as np
 import pytest
 
 import app.session.experiments as experiments
-from app.session.experiments import (ExperimentError, ExperimentRunner, blocked_range, parse_names,
-                             total_runs)
+from app.session.experiments import (
+    ExperimentError,
+    ExperimentRunner,
+    blocked_range,
+    parse_names,
+    total_runs,
+)
 from sfc_core.experiments.sweep import COLUMNS, SweepSpec, run_sweep, tasks
 
 SPEC = SweepSpec(curves=("hilbert", "boustrophedon"), strategies=("paper", "nearest"),

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numba
 import pytest
+from helpers import ROOT
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -31,7 +32,6 @@ from app.cli.startup import (
 )
 from sfc_core.curves import CURVES
 
-ROOT = Path(__file__).resolve().parent.parent
 EXAMPLE1 = ROOT / "static_scenarios" / "example1.json"
 STATIC = sorted((ROOT / "static_scenarios").glob("*.json"))
 

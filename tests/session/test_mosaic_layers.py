@@ -7,20 +7,18 @@ painted rectangle sets a coarse cell by area, not by one corner."""
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import msgspec
 import numpy as np
 import pytest
+from helpers import STATIC
 
 from app.session import Controller, UserError
-from sfc_core.map import MapLayers, block_mean
-from sfc_core.mosaic import Region, build_mosaic
-from sfc_core.map import Rect
 from sfc_core.experiments.refine import refine
+from sfc_core.map import MapLayers, Rect, block_mean
+from sfc_core.mosaic import Region, build_mosaic
 from sfc_core.scenario import load_scenario, parse_scenario
 
-STATIC = Path(__file__).resolve().parent.parent / "static_scenarios"
 TIGHT = msgspec.json.decode((STATIC / "tight_space.json").read_bytes())
 
 

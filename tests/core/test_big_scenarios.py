@@ -14,7 +14,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sfc_core.scenario import BIG_LIST, ScenarioError, _plain_ints, load_scenario, parse_scenario
+from sfc_core.scenario import (
+    BIG_LIST,
+    ScenarioError,
+    _plain_ints,
+    load_scenario,
+    parse_scenario,
+)
 
 
 def _big_doc(n: int, seed: int = 0, n_cells: int = 1 << 20) -> tuple[bytes, np.ndarray]:

@@ -8,17 +8,15 @@ import json
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import run_cli
+from helpers import ROOT, run_cli
 
 import sfc_core.experiments.sweep as sweep
 from sfc_core.curves import curve_cells
 from sfc_core.experiments.sweep import SweepSpec, run_sweep, summarise, tasks
 
-ROOT = Path(__file__).resolve().parent.parent
 SPEC = SweepSpec(curves=("hilbert", "moore", "zorder", "peano"), strategies=("paper", "ba-star"),
                  iterations=(3,), blocked=(0.0, 0.2, 0.35), clusterings=(0.0, 0.5), runs=3,
                  seed=4)

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from helpers import graph_for
+
 from sfc_core.curves import CURVES
 from sfc_core.map import random_mask
 

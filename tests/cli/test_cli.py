@@ -7,12 +7,11 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
+from helpers import ROOT
 from helpers import run_cli as cli
 
-ROOT = Path(__file__).resolve().parent.parent
 EXAMPLE1 = ROOT / "static_scenarios" / "example1.json"
 
 

@@ -13,10 +13,10 @@ import time
 
 import msgspec
 import pytest
+import viser
 import zstandard
 from websockets.sync.client import connect
 
-import viser
 from app.viewer import FRAME_DEPTH, STALL_S, build_app
 
 PROBE = re.compile(r"frame: (\d+)")

@@ -15,7 +15,6 @@ from sfc_core.experiments.refine import refine
 from sfc_core.scenario import load_scenario, parse_scenario
 from sfc_core.sensing import half_diagonal, min_iteration, paper_iteration
 
-
 # --------------------------------------------------------------------------- refine
 
 

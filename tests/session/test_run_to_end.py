@@ -13,9 +13,9 @@ import pytest
 
 import app.session.bulk as controller_mod
 from app.session import Controller, Mode
+from sfc_core.grid import graph_for
 from sfc_core.metrics import block_length_turns, count_turns, path_length
 from sfc_core.planner import OnlineEvasionPlanner, plan
-from sfc_core.grid import graph_for
 
 CHUNK = 1024
 

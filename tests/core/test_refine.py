@@ -3,16 +3,14 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import pytest
-from helpers import run_cli
+from helpers import ROOT, run_cli
 
 from sfc_core.experiments.refine import refine
 from sfc_core.run import run_scenario
 from sfc_core.scenario import load_scenario
 
-ROOT = Path(__file__).resolve().parent.parent
 STATIC = ROOT / "static_scenarios"
 
 

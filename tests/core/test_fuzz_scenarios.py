@@ -13,12 +13,12 @@ import warnings
 from pathlib import Path
 
 import pytest
+from helpers import ROOT
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from sfc_core.scenario import ScenarioError, load_scenario, with_overrides
 
-ROOT = Path(__file__).resolve().parent.parent
 STATIC = sorted((ROOT / "static_scenarios").glob("*.json"))
 EXAMPLES = 200
 WORK = Path(tempfile.mkdtemp(prefix="sfc-fuzz-"))

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import igraph as ig
 import numpy as np
 import pytest
+from helpers import STATIC
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -33,8 +32,6 @@ from sfc_core.map import (
     rasterize_shape,
     shape_mask,
 )
-
-STATIC = Path(__file__).resolve().parent.parent / "static_scenarios"
 
 
 def cells_of(grid: np.ndarray) -> set[tuple[int, int]]:

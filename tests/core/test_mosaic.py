@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import STATIC
 
 from sfc_core.mosaic import Region, build_mosaic, check_regions
 from sfc_core.planner import plan
@@ -89,8 +90,6 @@ from pathlib import Path  # noqa: E402
 
 from sfc_core.run import run_scenario  # noqa: E402
 from sfc_core.scenario import ScenarioError, load_scenario, parse_scenario  # noqa: E402
-
-STATIC = Path(__file__).resolve().parent.parent / "static_scenarios"
 
 
 def test_static_mosaic_combines_the_authors_non_uniform_maps():

@@ -4,19 +4,17 @@ from __future__ import annotations
 
 import struct
 import xml.etree.ElementTree as ET
-from pathlib import Path
 
 import pytest
-from helpers import run_cli
+from helpers import ROOT, run_cli
 
 pytest.importorskip("matplotlib")
 
 from app.cli.figures import draw_run, plot_sweep  # noqa: E402
+from sfc_core.experiments.sweep import SweepSpec  # noqa: E402
 from sfc_core.run import run_scenario  # noqa: E402
 from sfc_core.scenario import load_scenario  # noqa: E402
-from sfc_core.experiments.sweep import SweepSpec  # noqa: E402
 
-ROOT = Path(__file__).resolve().parent.parent
 STATIC = sorted((ROOT / "static_scenarios").glob("*.json"))
 
 

@@ -6,10 +6,10 @@ from __future__ import annotations
 import json
 import os
 import stat
-from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import STATIC
 
 from sfc_core.curves import curve_cells
 from sfc_core.grid import lattice_graph
@@ -24,7 +24,6 @@ from sfc_core.scenario import (
     with_overrides,
 )
 
-STATIC = Path(__file__).resolve().parent.parent / "static_scenarios"
 ALL_STATIC = sorted(STATIC.glob("*.json"))
 
 

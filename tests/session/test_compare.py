@@ -12,12 +12,11 @@ import numpy as np
 import pytest
 
 from app.session import Controller, Mode, UserError
+from sfc_core.grid import graph_for, index_grid
 from sfc_core.layout import lattice_layout as _layout
-from sfc_core.grid import index_grid
 from sfc_core.map import MapLayers
 from sfc_core.metrics import compute_metrics
 from sfc_core.planner import OnlineEvasionPlanner, plan
-from sfc_core.grid import graph_for
 
 EXAMPLE1 = [22, 23, 24, 25, 49, 50, 55, 56, 59, 60, 61, 62, 63]
 EXAMPLE1_EVENTS = {"paper": 66, "ba-star": 79}  # moves 56 and 69
@@ -456,9 +455,9 @@ def test_run_json_has_both_runs(ctl: Controller) -> None:
 
 
 def test_view_and_panel_show_both_runs(app) -> None:
-    from app.scene.view import COMPARE_OFFSET
-    from app.scene.palette import COMPARE_RGB
     from app.scene.geometry import WORLD
+    from app.scene.palette import COMPARE_RGB
+    from app.scene.view import COMPARE_OFFSET
 
     c, view, panel = app.controller, app.view, app.panel
     panel.compare_strategy.value = "ba-star"
@@ -498,8 +497,8 @@ def test_view_and_panel_show_both_runs(app) -> None:
 
 
 def test_view_draws_b_on_another_lattice_over_the_same_square(app) -> None:
-    from app.scene.view import COMPARE_OFFSET
     from app.scene.geometry import WORLD
+    from app.scene.view import COMPARE_OFFSET
 
     c, view = app.controller, app.view
     c.set_compare("peano", None)

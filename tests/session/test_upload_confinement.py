@@ -10,11 +10,11 @@ import shutil
 from pathlib import Path
 
 import pytest
+from helpers import ROOT as REPO
 
 from app.session import Controller, UserError
 from sfc_core.scenario import ScenarioError, load_scenario, parse_scenario
 
-REPO = Path(__file__).resolve().parent.parent
 SECRET = "TOP-SECRET-LINE"
 
 
