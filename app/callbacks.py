@@ -5,7 +5,7 @@ logged and notified as an internal error, and the server keeps serving."""
 from __future__ import annotations
 
 import logging
-from typing import Callable
+from collections.abc import Callable
 
 log = logging.getLogger("sfc_viewer")
 

@@ -233,7 +233,7 @@ class App:
                                self.view.show_curve)
         self.frames += 1
 
-    def start(self) -> "App":
+    def start(self) -> App:
         self.refresh(self.controller.snapshot())
         self._thread = threading.Thread(target=self._loop, name="sfc-viewer-loop", daemon=True)
         self._thread.start()

@@ -158,7 +158,7 @@ def bench_server(speeds: list[float]) -> dict:
             dt = 1.0 / view.frame_rate(speed)
             sim = [max(time.perf_counter(), sim_end[0])]  # never going back in time
             sim0 = sim[0]
-            view.clock = panel.clock = lambda: sim[0]
+            view.clock = panel.clock = lambda: sim[0]  # noqa: B023 (this run's clock until the next)
             while True:
                 sim[0] += dt
                 t0 = time.perf_counter()

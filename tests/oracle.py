@@ -37,8 +37,8 @@ def algorithm1(graph_ig: ig.Graph, blocked: np.ndarray, start: int, rule: str = 
         dist_c = graph_ig.induced_subgraph(keep).distances(source=[local[c]])[0]
         dist = {v: dist_c[local[v]] for v in keep}  # through visited cells only
 
-        def route_to(p):  # (length of R minus 1, R[-2])
-            return min((dist[q], q) for q in graph_ig.neighbors(p) if q in visited)
+        def route_to(p):  # (length of R minus 1, R[-2]); called in this pass only
+            return min((dist[q], q) for q in graph_ig.neighbors(p) if q in visited)  # noqa: B023
 
         if rule == "paper":  # line 5
             p = min(candidates)

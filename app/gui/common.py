@@ -4,7 +4,8 @@ Controller, the scene, and the panel's guarded wiring and notices) and the page 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Callable
+from typing import TYPE_CHECKING, Any
+from collections.abc import Callable
 
 if TYPE_CHECKING:
     from viser import GuiApi, ViserServer

@@ -52,7 +52,7 @@ class AppendLayer:
     the node it cuts; ``rebuild`` sends everything at once in nodes of up to ``big`` items.
     """
 
-    def __init__(self, view: "SceneView", name: str, kind: str, *, fanout: int = 32,
+    def __init__(self, view: SceneView, name: str, kind: str, *, fanout: int = 32,
                  final: int = 128, fanout1: int = 16, big: int = 8192) -> None:
         self.view = view
         self.name = name

@@ -42,7 +42,8 @@ BLOCK_TRUTH_RGB = (0x70, 0x7A, 0x90)
 
 
 def hex_rgb(rgb) -> str:
-    return "#%02x%02x%02x" % tuple(int(c) for c in rgb)
+    r, g, b = (int(c) for c in rgb)
+    return f"#{r:02x}{g:02x}{b:02x}"
 
 
 LEGEND = [

@@ -17,16 +17,18 @@ wire is kept proportional to what changed (viser re-sends a whole array on every
   the whole path.  Scrubbing back re-sends only the node it cuts; a new grid starts afresh.
   Beyond 256 x 256 a cell is under 2 px, and the visited cells show the path instead of lines.
   From 128 x 128 only the path's last ``PATH_LIVE_MAX`` segments are lines; the older ones are
-  painted into one transparent image (``PathImage``, path_image.py), so a tab's frame does not grow with it.
+  painted into one transparent image (``PathImage``, path_image.py), so a tab's frame does not
+  grow with it.
 - The agent, the start and the target p are single nodes that only move (a pose update); the
   route R is one node whose points change when a new detour starts.
 - The original curve is drawn faint where it can be seen (iteration <= 7), with the waypoint
   numbers as labels at iteration <= 4 (in 3D too, lifted over the blocks).
 - Compare mode (``snap.compare``): run B's path is a second append-only layer in its own
   colour, thinner and a fifth of a cell up and right of A's (so where both take the same
-  step, both lines show side by side), and B's agent a smaller marker on top.  B's path is drawn in unit-square
-  coordinates, so a B on another lattice (peano's 3^k) lies over the same square; the cell
-  texture (visit heat, frontier, O) is run A's.  Beyond 256 x 256 B's path is not drawn.
+  step, both lines show side by side), and B's agent a smaller marker on top.  B's path is
+  drawn in unit-square coordinates, so a B on another lattice (peano's 3^k) lies over the same
+  square; the cell texture (visit heat, frontier, O) is run A's.  Beyond 256 x 256 B's path is
+  not drawn.
 - The sensing disc (optional): a circle of the sensing radius s around the agent, one
   line-segment node that only moves with the agent (its points change with the radius).  The
   radius is given as a share of the region's side (s / L), since the region is the grid.

@@ -8,6 +8,7 @@ from __future__ import annotations
 import os
 import platform
 import time
+from functools import partial
 
 import numpy as np
 
@@ -32,7 +33,8 @@ def machine() -> str:
             model = next(line.split(":", 1)[1].strip() for line in f if "model name" in line)
     except (OSError, StopIteration):
         pass
-    return f"{model}, {os.cpu_count()} cores, {platform.machine()}, python {platform.python_version()}"
+    return (f"{model}, {os.cpu_count()} cores, {platform.machine()}, "
+            f"python {platform.python_version()}")
 
 
 def run_bench(iterations: list[int], fractions: list[float], repeat: int = 3,
@@ -44,12 +46,12 @@ def run_bench(iterations: list[int], fractions: list[float], repeat: int = 3,
     plan(lattice_graph(warm), np.zeros(len(warm), bool))  # warm-up: numba compile / cache
     rows = []
     for k in iterations:
-        curve_s, cells = _best(lambda: c.build(k), repeat)
-        graph_s, graph = _best(lambda: lattice_graph(cells), 1)
+        curve_s, cells = _best(partial(c.build, k), repeat)
+        graph_s, graph = _best(partial(lattice_graph, cells), 1)
         for frac in fractions:
             blocked = np.random.default_rng(1).random(graph.n) < frac
             blocked[0] = False
-            seconds, run = _best(lambda: plan(graph, blocked), repeat)
+            seconds, run = _best(partial(plan, graph, blocked), repeat)
             rows.append({
                 "curve": curve,
                 "iteration": k,

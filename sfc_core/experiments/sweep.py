@@ -304,7 +304,8 @@ def run_dask(todo: Sequence[MapTask], scheduler: str) -> Iterator[list[dict]]:
     try:
         from distributed import Client
     except ImportError:
-        raise ValueError("scheduler: dask is not installed; pip install 'sfc-viewer[dask]'")
+        raise ValueError(
+            "scheduler: dask is not installed; pip install 'sfc-viewer[dask]'") from None
     try:
         client = Client(scheduler, timeout=10)
     except (OSError, TimeoutError, ValueError) as exc:

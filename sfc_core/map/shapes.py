@@ -8,8 +8,6 @@ cells.  Every check raises ``ValueError`` whose message starts with the field it
 
 from __future__ import annotations
 
-from typing import Union
-
 import msgspec
 import numpy as np
 
@@ -37,7 +35,7 @@ class Polygon(
     points: list[tuple[float, float]]
 
 
-Shape = Union[Rect, Circle, Polygon]
+Shape = Rect | Circle | Polygon
 
 
 class RandomSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True, omit_defaults=True):

@@ -48,7 +48,9 @@ def test_refine_button_opens_the_tight_space(page, shots_dir):
     page.page.get_by_label("Show sensing disc").check()
     deadline = time.time() + 30
     img = page.canvas_pixels()
-    near = lambda im: int((np.abs(im - np.array(SENSING_RGB, np.int16)).sum(axis=2) < 60).sum())
+    def near(im):
+        return int((np.abs(im - np.array(SENSING_RGB, np.int16)).sum(axis=2) < 60).sum())
+
     while near(img) < 100 and time.time() < deadline:
         time.sleep(0.25)
         img = page.canvas_pixels()

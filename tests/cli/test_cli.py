@@ -123,7 +123,8 @@ def test_iteration_shows_both_forms_of_eq1():
 
 
 def test_a_padded_map_is_reported(tmp_path):
-    (tmp_path / "small.map").write_text("type octile\nheight 3\nwidth 5\nmap\n.....\n.@@..\n.....\n")
+    (tmp_path / "small.map").write_text(
+        "type octile\nheight 3\nwidth 5\nmap\n.....\n.@@..\n.....\n")
     (tmp_path / "s.json").write_text('{"iteration": 3, "obstacles": {"map": "small.map"}}')
     out = cli("run", str(tmp_path / "s.json"), "--json")
     assert out.returncode == 0, out.stderr

@@ -86,7 +86,6 @@ def test_bad_regions_are_named(regions, message):
 # (the handover crossing's own tests are in test_handover.py)
 
 import json  # noqa: E402
-from pathlib import Path  # noqa: E402
 
 from sfc_core.run import run_scenario  # noqa: E402
 from sfc_core.scenario import ScenarioError, load_scenario, parse_scenario  # noqa: E402

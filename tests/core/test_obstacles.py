@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import igraph as ig
 import numpy as np
 import pytest
@@ -228,7 +230,7 @@ def clipped_area(poly: np.ndarray, x: int, y: int) -> float:
         src, out = out, []
         for i, cur in enumerate(src):
             prev = src[i - 1]
-            inside = lambda q: q[axis] <= bound if keep_below else q[axis] >= bound  # noqa: E731
+            inside = lambda q: q[axis] <= bound if keep_below else q[axis] >= bound  # noqa: E731, B023 (used in this pass only)
             if inside(cur) != inside(prev):
                 t = (bound - prev[axis]) / (cur[axis] - prev[axis])
                 out.append(tuple(prev[k] + t * (cur[k] - prev[k]) for k in (0, 1)))

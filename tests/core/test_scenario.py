@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import os
 import stat
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -248,7 +249,8 @@ def test_missing_map_file(tmp_path: Path) -> None:
       "obstacles.map: bad.map: row 1, column 2 (line 5): invalid character;"),
      (b"type octile\nheight 3\nwidth 2\nmap\n..\n",
       "obstacles.map: bad.map: map: 1 rows but the header says height 3"),
-     (b"hello", "obstacles.map: bad.map: line 1: expected a 'type', 'height', 'width' or 'map' line"),
+     (b"hello",
+      "obstacles.map: bad.map: line 1: expected a 'type', 'height', 'width' or 'map' line"),
      (b"type octile\nheight 1\nwidth 1\nmap\n\xff\n", "obstacles.map: bad.map is not UTF-8 text")],
 )
 def test_bad_map_contents(tmp_path: Path, content: bytes, expected: str) -> None:

@@ -35,7 +35,7 @@ def test_every_curve_and_strategy_runs_on_the_same_cells():
     assert cellsets["hilbert"] == cellsets["moore"] == cellsets["zorder"]
     assert len(cellsets["hilbert"]) == round(0.2 * 64)
     # every curve's own start stays free, so each map is the same for all of them
-    for c, m in masks.items():
+    for m in masks.values():
         assert not m[0]
     assert len(cellsets["peano"]) == round(0.2 * 81)  # its own 9 x 9 lattice
 

@@ -171,7 +171,7 @@ def test_map_import_notification_says_padding_and_the_moved_start(app) -> None:
 
 
 def test_map_import_notification_says_cropping(app) -> None:
-    c, panel = app.controller, app.panel
+    c = app.controller
     assert c.load_upload("big.map", movingai(1030, 1024)) == (
         "big.map: 1030×1024 placed on 1024×1024, 6 columns cropped")  # iteration 10's 1024
 
@@ -281,7 +281,7 @@ def test_handover_labels_on_one_waypoint_do_not_overlap(app) -> None:
 
 
 def test_3d_view_keeps_the_waypoint_numbers_over_the_blocks(app) -> None:
-    c, view, panel = app.controller, app.view, app.panel
+    view = app.view
     labels = [h for h in view._curve_nodes if h.name.startswith("/curve/labels/")]
     assert len(labels) == 64 and all(h.visible for h in labels)
     view.set_3d(True)

@@ -15,7 +15,7 @@ from helpers import STATIC
 from app.session import Controller, Mode, Snapshot, UserError
 from sfc_core.curves import curve_cells
 from sfc_core.grid import graph_for, index_grid
-from sfc_core.map import build_mask, random_mask
+from sfc_core.map import build_mask
 from sfc_core.metrics import compute_metrics
 from sfc_core.planner import OnlineEvasionPlanner, plan
 from sfc_core.scenario import load_scenario, parse_scenario
