@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 CHROMIUM ?= /usr/bin/chromium
 
-.PHONY: install run test test-fast bench browser clean
+.PHONY: install run lint test test-fast bench browser clean
 
 install: $(STAMP)
 
@@ -24,17 +24,22 @@ browser:
 run: install
 	$(BIN)/sfc-viewer
 
-test: install browser
+# ruff and mypy, configured in pyproject.toml; both tests run it first (a few seconds).
+lint: install
+	$(BIN)/ruff check .
+	$(BIN)/mypy
+
+test: install browser lint
 	$(BIN)/python -m pytest -q
 
 # The edit-test loop: everything but the browser tests and the few that start other programs
 # (sfc-viewer itself: entry points, exit codes, signals; a Dask cluster); make test stays the
 # whole suite.
-test-fast: install
+test-fast: install lint
 	$(BIN)/python -m pytest -q -m "not browser and not subprocess"
 
 bench: install
 	$(BIN)/sfc-viewer bench
 
 clean:
-	rm -rf $(VENV) .pytest_cache
+	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache

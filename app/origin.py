@@ -156,8 +156,9 @@ def guarding(guard: OriginGuard) -> Iterator[None]:
             kwargs["process_request"] = guard.wrap(kwargs.get("process_request"))
             return original(*args, **kwargs)
 
-        ws_server.serve = serve
+        # A function in place of websockets' serve class, for viser's one call to it.
+        ws_server.serve = serve  # type: ignore[misc, assignment]
         try:
             yield
         finally:
-            ws_server.serve = original
+            ws_server.serve = original  # type: ignore[misc]

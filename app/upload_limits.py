@@ -28,12 +28,12 @@ MIN_PART_BYTES = 1024  # the browser client sends parts of about 512 KB; fewer b
 class UploadLimits:
     """The guard; ``refused`` lists (client id, reason) for the tests and the log."""
 
-    def __init__(self, max_bytes: int, on_refused: Callable[[object, str], None] | None = None,
+    def __init__(self, max_bytes: int, on_refused: Callable[[int, str], None] | None = None,
                  max_transfers: int = MAX_TRANSFERS) -> None:
         self.max_bytes = int(max_bytes)
         self.max_transfers = max_transfers
         self.on_refused = on_refused
-        self.refused: list[tuple[object, str]] = []
+        self.refused: list[tuple[int, str]] = []
         self._lock = threading.Lock()
         self._live: dict[str, list] = {}  # transfer uuid -> [client id, announced, received]
 
@@ -52,7 +52,7 @@ class UploadLimits:
                                    "limit cannot be put in place")
             handlers[cls] = [wrap(h) for h in found]
 
-    def _refuse(self, client_id, reason: str) -> None:
+    def _refuse(self, client_id: int, reason: str) -> None:
         self.refused.append((client_id, reason))
         del self.refused[:-100]
         log.warning("upload refused: %s", reason)

@@ -31,6 +31,7 @@ import sys
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 from viser import _messages as _m  # the frame probes' message types (FrameSync)
 
@@ -188,7 +189,7 @@ class App:
         self._stop = threading.Event()
         self._latest = None
         self._latest_lock = threading.Lock()
-        self._drawn_version = None
+        self._drawn_version: tuple | None = None
         self._thread: threading.Thread | None = None
         self.frames = 0
         self.frames_held = 0  # loop periods that drew nothing because a tab was behind
@@ -318,7 +319,7 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
     check_port_free(host, port)
     from .session import Controller
 
-    kwargs = {}
+    kwargs: dict[str, Any] = {}
     if autosave_path is not None:
         kwargs["autosave_path"] = Path(autosave_path)
     controller = Controller(scenario, **kwargs)

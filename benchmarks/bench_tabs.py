@@ -145,7 +145,7 @@ def bench_tabs(n_tabs: int, speed: float, seconds: float, iteration: int = 8,
     if stall_s is not None:
         app.sync.stall_s = stall_s
     if not hold:  # the loop as it was before the frame probes held frames back
-        app.sync.ready = lambda: True
+        app.sync.ready = lambda: True  # type: ignore[method-assign]
     server_log: list[tuple[float, int]] = []
     panel = app.panel
     orig_sync = panel.sync

@@ -41,6 +41,7 @@ import tempfile
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -273,6 +274,7 @@ def bench_startup(browser, scenario: Path | None, label: str) -> dict:
                     break
             except OSError:
                 if proc.poll() is not None:
+                    assert proc.stdout is not None  # stdout=PIPE
                     raise RuntimeError(proc.stdout.read().decode()) from None
                 if time.perf_counter() - t0 > 30:
                     raise RuntimeError("sfc-viewer did not start") from None
@@ -453,13 +455,13 @@ def bench_run_to_end(repeat: int = 3, browser=None) -> dict:
         out["cancel_latency_s"] = cancels
         out["cancel_target_s"] = 0.5
         if browser is not None:
-            def headless() -> float:
+            def time_headless() -> float:
                 t0 = time.perf_counter()
                 plan(graph, blocked, start)
                 return time.perf_counter() - t0
 
             out["browser"] = _bench_run_to_end_browser(browser, app, events, repeat,
-                                                       headless)
+                                                       time_headless)
         return out
     finally:
         app.stop()
@@ -597,7 +599,7 @@ def main(argv=None) -> int:
     elif args.run_to_end:
         from sfc_core.experiments.bench import machine
 
-        result = {"machine": machine()}
+        result: dict[str, Any] = {"machine": machine()}
         if not args.no_browser and Path(CHROMIUM).exists():
             from playwright.sync_api import sync_playwright
 

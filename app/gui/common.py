@@ -3,9 +3,9 @@ Controller, the scene, and the panel's guarded wiring and notices) and the page 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
-from collections.abc import Callable
 
 if TYPE_CHECKING:
     from viser import GuiApi, ViserServer

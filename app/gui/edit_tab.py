@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import html
 import threading
-from typing import TYPE_CHECKING
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -27,6 +27,8 @@ if TYPE_CHECKING:
         GuiSliderHandle,
     )
 
+# viser 1.1 defines GuiInputHandle.value's setter apart from its getter, so mypy reads the
+# property as read-only: each ``handle.value = ...`` here carries ``# type: ignore[misc]``.
 CLICK_TOGGLE = "Toggle obstacle"
 CLICK_START = "Set start"
 REFINE_STEPS = 3  # the Refine folder's max iteration defaults to current + this (clamped)
@@ -214,7 +216,7 @@ class EditTab:
         if not regions:
             return
         i = min(self.region_index(), len(regions) - 1)
-        self.region_iteration.value = int(regions[i][4])
+        self.region_iteration.value = int(regions[i][4])  # type: ignore[misc]
 
     def _sync_regions(self, snap) -> None:
         regions = snap.regions
@@ -228,7 +230,7 @@ class EditTab:
             return
         self._regions_key = key
         mosaic = bool(regions)
-        self.crossing.value = crossing
+        self.crossing.value = crossing  # type: ignore[misc]
         for h in (self.region, self.region_iteration, self.btn_merge, self.crossing):
             h.visible = mosaic
         self.curve.disabled = self.iteration.disabled = mosaic
@@ -239,12 +241,12 @@ class EditTab:
         keep = min(self.region_index(), len(regions) - 1)
         labels = tuple(self.region_label(i, r) for i, r in enumerate(regions))
         self.region.options = labels
-        self.region.value = labels[keep]
+        self.region.value = labels[keep]  # type: ignore[misc]
         curve = CURVES.get(regions[keep][5])
         if curve is not None:
             self.region_iteration.min = curve.min_iteration
             self.region_iteration.max = curve.max_iteration
-        self.region_iteration.value = int(regions[keep][4])
+        self.region_iteration.value = int(regions[keep][4])  # type: ignore[misc]
         text = (f"{len(regions)} regions, {len(snap.cells):,} cells; "
                 f"finest lattice {snap.side}×{snap.side}")
         if crossing == "handover":
@@ -264,7 +266,7 @@ class EditTab:
         if curve is not None:
             self.iteration.min = curve.min_iteration
             self.iteration.max = curve.max_iteration
-        self.iteration.value = int(snap.iteration)
+        self.iteration.value = int(snap.iteration)  # type: ignore[misc]
         regions = getattr(snap, "regions", None)
         # On a mosaic, Refine may raise any region from the lowest one's iteration.
         low = min(int(r[4]) for r in regions) if regions else int(snap.iteration)
@@ -273,15 +275,15 @@ class EditTab:
             self._refine_key = refine_key  # the default follows the current iteration
             self.refine_max.max = curve.max_iteration
             self.refine_max.min = low
-            self.refine_max.value = min(max(low + REFINE_STEPS, int(snap.iteration)),
-                                        curve.max_iteration)
+            self.refine_max.value = min(  # type: ignore[misc]
+                max(low + REFINE_STEPS, int(snap.iteration)), curve.max_iteration)
         if snap.curve != self._sensing_curve:  # another base, another range
             try:
                 self.apply_sensing()
             except UserError:
                 self._sensing_curve = snap.curve
-        self.curve.value = snap.curve
-        self.strategy.value = snap.strategy
+        self.curve.value = snap.curve  # type: ignore[misc]
+        self.strategy.value = snap.strategy  # type: ignore[misc]
         self._sync_regions(snap)
         self.start_x.max = snap.side - 1
         self.start_y.max = snap.side - 1
@@ -289,8 +291,8 @@ class EditTab:
         if start_key != self._start_key:  # the start moved (upload, click, load, relayout)
             self._start_key = start_key
             sx, sy = (int(v) for v in snap.cells[snap.start])
-            self.start_x.value = sx
-            self.start_y.value = sy
+            self.start_x.value = sx  # type: ignore[misc]
+            self.start_y.value = sy  # type: ignore[misc]
         key = self.map_key(snap) if self._walled is not None or self._refine_map is not None \
             else None  # packs every cell: only when an offer or a table depends on it
         if self._walled is not None and key != self._walled:
@@ -322,6 +324,7 @@ class EditTab:
     def keep_view(self, client) -> None:
         before = self.controller.snapshot().drawn_lattice
         self.controller.keep_view()
+        assert before is not None  # without a drawn map keep_view raised a UserError
         snap = self.controller.snapshot()
         self.ctx.notify(client, "Map replaced",
                         f"The {snap.curve} {snap.side}×{snap.side} view is now the drawn map "
@@ -475,7 +478,7 @@ class EditTab:
         cells reachable from it), say so and offer the next seed (btn_next_seed)."""
         c = self.controller
         if next_seed:
-            self.rand_seed.value = int(self.rand_seed.value) + 1
+            self.rand_seed.value = int(self.rand_seed.value) + 1  # type: ignore[misc]
         fraction, clustering = float(self.rand_fraction.value), float(self.rand_cluster.value)
         seed = int(self.rand_seed.value)
         self.edit_action(client, lambda: c.set_random(fraction, clustering, seed))

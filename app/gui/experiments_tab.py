@@ -18,8 +18,8 @@ import contextlib
 import math
 import threading
 import time
-from typing import Any
 from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -37,6 +37,9 @@ from ..session.experiments import (
     blocked_range,
     total_runs,
 )
+
+if TYPE_CHECKING:
+    from viser.uplot import Series
 
 PLOT_HZ = 2.0
 ITERATIONS = (1, 7)  # the slider's range: small maps, this runs in the viewer's process
@@ -120,7 +123,7 @@ class ExperimentsPanel(GuardedCallbacks):
 
     def _new_uplot(self, labels: tuple[str, ...], *, visible: bool, order=None):
         metric = self.metric.value
-        series = [{"label": "blocked fraction"}]
+        series: list[Series] = [{"label": "blocked fraction"}]
         for i, label in enumerate(labels):
             series.append({"label": label, "stroke": PALETTE[i % len(PALETTE)], "width": 2,
                            "points": {"show": True, "size": 6}})

@@ -12,6 +12,8 @@ from .common import TabContext
 if TYPE_CHECKING:
     from viser import GuiButtonHandle, GuiDropdownHandle, GuiUploadButtonHandle
 
+# viser 1.1 defines GuiInputHandle.value's setter apart from its getter, so mypy reads the
+# property as read-only: each ``handle.value = ...`` here carries ``# type: ignore[misc]``.
 CURRENT_MAP = "(the map shown)"  # the Scenario dropdown when the map is no static one as is
 
 
@@ -76,7 +78,7 @@ class FilesTab:
         options = self.static_names if pristine else (CURRENT_MAP, *self.static_names)
         if tuple(self.static.options) != options:
             self.static.options = options
-        self.static.value = name if pristine else CURRENT_MAP
+        self.static.value = name if pristine else CURRENT_MAP  # type: ignore[misc]
 
     def load_static(self, client=None, chosen: bool = False) -> None:
         """Load the dropdown's scenario: on choosing one (``chosen``), or on Load."""

@@ -15,8 +15,8 @@ from __future__ import annotations
 import html
 import threading
 import time
-from typing import TYPE_CHECKING, Any
 from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 from ..callbacks import GuardedCallbacks
 from ..session import Mode, UserError

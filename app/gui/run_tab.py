@@ -20,6 +20,8 @@ from ..session.regions import CROSSINGS
 from .common import TabContext, mode_of
 
 if TYPE_CHECKING:
+    from viser.uplot import Series
+
     from viser import (
         GuiButtonHandle,
         GuiCheckboxHandle,
@@ -32,16 +34,20 @@ if TYPE_CHECKING:
     )
     from viser._gui_handles import GuiProgressBarHandle
 
+# viser 1.1 defines GuiInputHandle.value's setter apart from its getter, so mypy reads the
+# property as read-only: each ``handle.value = ...`` here carries ``# type: ignore[misc]``.
 log = logging.getLogger("sfc_viewer")
 
 LOG_LINES = 15
 LOG_LINES_PLAYING = 6  # fewer while playing: they scroll past too fast to read anyway
 PLOT_HEIGHT = 230  # px, the coverage plot
-PLOT_SERIES_A = ({"label": "moves"},
-                 {"label": "coverage %", "stroke": "#e63946", "width": 2})
-PLOT_SERIES_AB = ({"label": "moves"},
-                  {"label": "A coverage %", "stroke": "#e63946", "width": 2},
-                  {"label": "B coverage %", "stroke": "#7b2cbf", "width": 2, "dash": [6, 4]})
+PLOT_SERIES_A: tuple[Series, ...] = ({"label": "moves"},
+                                     {"label": "coverage %", "stroke": "#e63946",
+                                      "width": 2})
+PLOT_SERIES_AB: tuple[Series, ...] = (
+    {"label": "moves"},
+    {"label": "A coverage %", "stroke": "#e63946", "width": 2},
+    {"label": "B coverage %", "stroke": "#7b2cbf", "width": 2, "dash": (6, 4)})
 SAME_AS_A = "same as A"  # compare mode: B's curve (strategy, crossing) follows A's
 # B's strategy before the user picks one: A's own, so that B differs from A only in what
 # the user changed (the README's 405 against 421 is the crossing alone).
@@ -153,7 +159,7 @@ class RunTab:
             raise UserError("run to end: already running")
         self.cancel_event = cancel = threading.Event()
         self._progress = 0.0
-        self.progress.value = 0.0
+        self.progress.value = 0.0  # type: ignore[misc]
         self.progress.visible = True
         self.btn_cancel.visible = True
 
@@ -161,7 +167,7 @@ class RunTab:
             self._progress = float(fraction)
             if cancel.is_set():
                 return
-            self.progress.value = float(np.clip(100.0 * fraction, 0.0, 100.0))
+            self.progress.value = float(np.clip(100.0 * fraction, 0.0, 100.0))  # type: ignore[misc]
             self.ctx.request_redraw()
 
         def work() -> None:
@@ -229,8 +235,8 @@ class RunTab:
             self.controller.set_compare(None, None)
             return
         curve = self.compare_curve.value
-        strategy = self.compare_strategy.value
-        strategy = None if strategy == SAME_AS_A else strategy
+        picked = self.compare_strategy.value
+        strategy = None if picked == SAME_AS_A else picked
         self.cancel_event.set()  # restarting both runs stops a run to end
         if self.controller.regions():  # a mosaic: B keeps its regions' curves
             crossing = self.compare_crossing.value
@@ -261,21 +267,23 @@ class RunTab:
         running = mode == Mode.RUNNING.value
         finished = mode == Mode.FINISHED.value
         self.timeline.max = max(1, int(snap.clock_total))
-        self.timeline.value = int(snap.clock)
+        self.timeline.value = int(snap.clock)  # type: ignore[misc]
         cmp = snap.compare
-        self.compare_on.value = cmp is not None
+        self.compare_on.value = cmp is not None  # type: ignore[misc]
         if cmp is not None:
-            self.compare_curve.value = SAME_AS_A if cmp.follows_curve else cmp.curve
-            self.compare_strategy.value = SAME_AS_A if cmp.follows_strategy else cmp.strategy
-            self.compare_crossing.value = (SAME_AS_A if cmp.follows_crossing
+            self.compare_curve.value = (  # type: ignore[misc]
+                SAME_AS_A if cmp.follows_curve else cmp.curve)
+            self.compare_strategy.value = (  # type: ignore[misc]
+                SAME_AS_A if cmp.follows_strategy else cmp.strategy)
+            self.compare_crossing.value = (SAME_AS_A if cmp.follows_crossing  # type: ignore[misc]
                                            else cmp.crossing)
         mosaic = bool(snap.regions)
         if mosaic != self._mosaic:  # a mosaic's B follows A's regions: a crossing, no curve
             self._mosaic = mosaic
             self.compare_crossing.visible = mosaic
             self.compare_curve.visible = not mosaic
-        self.speed.value = speed_to_slider(snap.speed)
-        self.speed_num.value = float(snap.speed)
+        self.speed.value = speed_to_slider(snap.speed)  # type: ignore[misc]
+        self.speed_num.value = float(snap.speed)  # type: ignore[misc]
         self.metrics_md.content = self.metrics_text(snap)
         self.log_md.content = self.log_text(snap, LOG_LINES_PLAYING if running else LOG_LINES)
         self._sync_uplot(snap, finished)

@@ -57,6 +57,7 @@ class HandoverMarks:
         for (j, name), cells in want.items():
             if (j, name) in self.nodes:
                 continue
+            assert cen is not None  # want is empty without the centres
             if name == "BC":
                 seg = np.stack([cen[cells[0]], cen[cells[1]]])[None].copy()
                 seg[:, :, 2] = Z_ROUTE * WORLD

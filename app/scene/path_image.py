@@ -13,6 +13,8 @@ from .palette import PATH_RGB
 from .png import encode_indexed_png
 
 if TYPE_CHECKING:
+    from viser import ImageHandle
+
     from .view import SceneView
 
 # From 128 x 128 (iterations 7-8) only the last PATH_LIVE_MAX segments are lines; the older
@@ -39,7 +41,7 @@ class PathImage:
     def __init__(self, view: SceneView, name: str) -> None:
         self.view = view
         self.name = name
-        self.handle = None
+        self.handle: ImageHandle | None = None
         self.raster = np.zeros((0, 0), np.uint8)  # [y, x]: 1 where the path is painted
         self.texel = WORLD  # a texel's side in scene units
         self.baked = 0  # path segments painted

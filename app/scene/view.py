@@ -44,10 +44,14 @@ from __future__ import annotations
 import math
 import threading
 import time
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from sfc_core.grid import index_grid
+
+if TYPE_CHECKING:
+    from viser import LineSegmentsHandle, PointCloudHandle
 
 from .append import UPDATE_OVERHEAD, AppendLayer, Traffic
 from .blocks import Blocks3D
@@ -115,29 +119,31 @@ class SceneView:
         self.last_frame_seconds = 0.0
         self.last_build_seconds = 0.0
         self.image_refreshes = 0
-        self._snap = None
+        self._snap: Any = None  # the last Snapshot drawn
         self._dirty_style = True
-        self._grid_key = None
+        self._grid_key: tuple | None = None
         self._side = 0
         self._cell = WORLD
-        self._order = None
-        self._centres = None  # (n, 3) float32 cell centres at z = 0
-        self._block = None  # (n,) a mosaic cell's side in finest cells, None on a lattice
-        self.region_lines = None  # a mosaic's region borders
+        # Empty until the first draw builds the grid (draw builds it before anything reads it).
+        self._order = np.zeros(0, np.int64)
+        self._centres = np.zeros((0, 3), np.float32)  # (n, 3) float32 cell centres at z = 0
+        # (n,) a mosaic cell's side in finest cells, None on a lattice
+        self._block: np.ndarray | None = None
+        self.region_lines: LineSegmentsHandle | None = None  # a mosaic's region borders
         self.handovers = HandoverMarks(self.scene, self.traffic)  # crossing "handover"
         self._curve_nodes: list = []
         self._drawn_path = np.zeros(0, np.int32)
         self._drawn_path_b = np.zeros(0, np.int32)
-        self._b_key = None  # (grid key, B's curve, B's iteration) drawn
-        self._agent_b_pos = None
-        self._centres_b = None
+        self._b_key: tuple | None = None  # (grid key, B's curve, B's iteration) drawn
+        self._agent_b_pos: tuple[float, float, float] | None = None
+        self._centres_b = np.zeros((0, 3), np.float32)
         self._side_b = 0
-        self._drawn_detected = None
-        self._route_key = None
+        self._drawn_detected: np.ndarray | None = None
+        self._route_key: tuple | None = None
         self._route_cells: set = set()
         self._det_time = 0.0
-        self._marks = None
-        self._image_key = None
+        self._marks: tuple | None = None
+        self._image_key: tuple | None = None
         self._image_time = 0.0
         self._image_png_len = 0
         self._image_encode_s = 0.0
@@ -164,15 +170,16 @@ class SceneView:
         self.path = AppendLayer(self, "/path/seg", "segments")
         self.path_image = PathImage(self, "/path/image")
         self.path_b = AppendLayer(self, "/path/b", "segments")
-        self.agent_b = None
+        # The markers are made with the grid (their size is a cell's): None until then.
+        self.agent_b: PointCloudHandle | None = None
         self.det = AppendLayer(self, "/marks/det", "points")
         self.border = sc.add_line_segments(
             "/border", self._square(0, 0, WORLD, WORLD, 0.0), (0x55, 0x55, 0x5C),
             thickness=1.5, thickness_units="screen")
-        self.route = None
-        self.target = None
-        self.agent = None
-        self.start = None
+        self.route: LineSegmentsHandle | None = None
+        self.target: LineSegmentsHandle | None = None
+        self.agent: PointCloudHandle | None = None
+        self.start: PointCloudHandle | None = None
 
     @staticmethod
     def _square(x0, y0, x1, y1, z) -> np.ndarray:
@@ -568,6 +575,7 @@ class SceneView:
         x, y, _ = (float(v) for v in self._centres_b[int(cmp.current)])
         pos = (x, y, Z_MARK * WORLD + 0.003 * WORLD)
         if pos != self._agent_b_pos:
+            assert self.agent_b is not None  # made with the grid, before this
             self._agent_b_pos = pos
             self.agent_b.position = pos
             if not self.agent_b.visible:
@@ -602,6 +610,8 @@ class SceneView:
         return pts
 
     def _update_markers(self, snap) -> None:
+        # Made with the grid, which draw() builds first.
+        assert self.agent and self.start and self.target and self.route
         z = Z_MARK * WORLD
         fast = _fast(snap)
         flicker = fast and snap.speed > 2 * self.frame_rate()

@@ -123,6 +123,7 @@ class Autosaver:
                     self._cond.wait()
                 if self._closed:
                     return
+                assert self._due is not None  # the wait above ends on a due time or a close
                 wait = self._due - time.monotonic()
                 if wait > 0:
                     self._cond.wait(wait)

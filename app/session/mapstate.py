@@ -263,7 +263,9 @@ def encode_state(state: MapState, mosaic_dict: Callable[[MapState], dict]) -> di
         out["mosaic"] = mosaic_dict(state)
         return out
     d = state.drawn
-    out["lattice"] = list(state.lattice)
+    lattice = state.lattice
+    assert lattice is not None  # a drawn map's layout is a lattice
+    out["lattice"] = list(lattice)
     out["drawn"] = {"curve": d.curve, "iteration": d.iteration, "start": d.start,
                     "layers": encode_layers(d.layers)}
     out["overlays"] = [
@@ -278,6 +280,7 @@ def decode_state(d: dict, layout_of: Callable[[str, int], Any],
                  mosaic_state: Callable[[dict, dict], MapState]) -> MapState:
     """The inverse of ``encode_state``; ValueError (or KeyError/TypeError) on damage.
     ``derive`` fills in the layers and start shown on the state's lattice."""
+    meta: dict[str, Any]  # MapState's name, description, edited and origin
     meta = {"name": str(d.get("name", "")), "description": str(d.get("description", "")),
             "edited": bool(d.get("edited", False)),
             "origin": d.get("origin") if isinstance(d.get("origin"), str) else None}

@@ -73,6 +73,7 @@ def mosaic_layers(layout: Layout, mask: np.ndarray, shapes: tuple = ()) -> MapLa
     """Layers on the finest lattice rendering to ``mask``: the shapes rasterised at each
     cell's own resolution, and by hand whatever else is blocked, one value over each cell's
     block (``MapLayers.on_blocks``)."""
+    assert layout.mosaic is not None  # called on a mosaic's layout only
     shape_wp = layout.mosaic.shape_mask(shapes)
     hand = np.where(np.asarray(mask, bool) & ~shape_wp, 1, 0).astype(np.int8)
     return MapLayers(tuple(shapes), shape_wp[layout.order], hand[layout.order])
@@ -114,9 +115,9 @@ class Regions:
     def regions(self) -> list[dict]:
         """The mosaic's regions (rect, iteration, curve, cells), [] on a single lattice."""
         layout = self.ctl.maps.layout
-        if not layout.is_mosaic:
-            return []
         m = layout.mosaic
+        if m is None:
+            return []
         return [{"rect": tuple(r.rect), "iteration": r.iteration, "curve": r.curve,
                  "cells": int(m.offsets[i + 1] - m.offsets[i])}
                 for i, r in enumerate(m.regions)]
@@ -131,7 +132,7 @@ class Regions:
     def current(self) -> list[Region]:
         """The mosaic's regions; a single lattice as one region."""
         lay = self.ctl.maps.layout
-        if lay.is_mosaic:
+        if lay.mosaic is not None:
             return list(lay.mosaic.regions)
         return [Region((0.0, 0.0, 1.0, 1.0), lay.iteration, lay.curve)]
 
@@ -170,7 +171,9 @@ class Regions:
 
     def set_iterations(self, iterations: list[int], action: str) -> None:
         """Every region at its given iteration (refine, the sensing radius), if any changes."""
-        regions = list(self.ctl.maps.layout.mosaic.regions)
+        mosaic = self.ctl.maps.layout.mosaic
+        assert mosaic is not None  # asked on a mosaic only
+        regions = list(mosaic.regions)
         if iterations != [r.iteration for r in regions]:
             self.set_regions([Region(r.rect, k, r.curve)
                               for r, k in zip(regions, iterations)], action)
@@ -234,6 +237,7 @@ class Regions:
         blobs there) and with the same fraction of its own cells, so of its area too; the
         start stays free.  Region i draws with seed + i."""
         mosaic, start = self.ctl.maps.layout.mosaic, self.ctl.run.start
+        assert mosaic is not None  # asked on a mosaic only
         out = np.zeros(mosaic.graph.n, dtype=bool)
         for i, r in enumerate(mosaic.regions):
             a, b = int(mosaic.offsets[i]), int(mosaic.offsets[i + 1])

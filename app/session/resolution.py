@@ -69,7 +69,7 @@ class Resolution:
             maps = ctl.maps
             layout, layers, start, strategy = maps.layout, maps.layers, maps.start, ctl.strategy
             crossing = ctl.mosaic.crossing if layout.is_mosaic else "unified"
-            if layout.is_mosaic:
+            if layout.mosaic is not None:
                 regions = list(layout.mosaic.regions)
                 lo = min(r.iteration for r in regions)
                 hi = max(get_curve(r.curve).max_iteration for r in regions)
@@ -111,7 +111,7 @@ class Resolution:
         with self.ctl.lock:
             layout = self.ctl.maps.layout
             name = layout.curve
-            regions = list(layout.mosaic.regions) if layout.is_mosaic else []
+            regions = list(layout.mosaic.regions) if layout.mosaic is not None else []
         curve = get_curve(name)
         least = min_iteration(L, s, base=curve.base)
         paper = paper_iteration(L, s)

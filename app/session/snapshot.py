@@ -185,7 +185,7 @@ def handover_marks(run: Run) -> tuple[HandoverMark, ...]:
 
 
 def region_views(layout: Layout) -> tuple[RegionView, ...] | None:
-    if not layout.is_mosaic:
+    if layout.mosaic is None:
         return None
     out = []
     for r in layout.mosaic.regions:

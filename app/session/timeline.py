@@ -190,6 +190,7 @@ class Run:
         self.planner = self._new_planner()
         self._masks: dict[int, np.ndarray] = {}  # stamp -> mask, small cache
         self._reach: dict[int, tuple[int, float]] = {}  # stamp -> (reachable, sealed area)
+        self.path_buf: np.ndarray  # the path so far in its first path_len entries
         self._new_path_buffer(1024, None)
         self.moves_cum = np.zeros(1024, np.int64)  # moves after event i
         self.visits_cum = np.zeros(1024, np.int64)  # first visits after event i

@@ -8,9 +8,9 @@ one place that knows the curves by name.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
-from collections.abc import Callable
 
 import numpy as np
 

@@ -11,7 +11,7 @@ from pathlib import Path
 MAX_SCENARIO_BYTES = 64 << 20  # a scenario file (and an upload) is refused past this
 
 
-def read_file(path: Path, field: str, error: type[ValueError] = ValueError,
+def read_file(path: Path, field: str, error: type[Exception] = ValueError,
               max_bytes: int = MAX_SCENARIO_BYTES) -> bytes:
     """A regular file's bytes, at most ``max_bytes`` of them, or ``error`` with one line
     naming ``field`` and the file.  A FIFO, a device or a directory is refused before a

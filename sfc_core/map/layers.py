@@ -13,6 +13,7 @@ was forced free, else it follows the shapes.  So a higher iteration hugs a shape
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -65,7 +66,7 @@ class MapLayers:
     hand: np.ndarray  # (side, side) int8
 
     @classmethod
-    def from_blocked(cls, shapes: tuple, blocked: np.ndarray) -> MapLayers:
+    def from_blocked(cls, shapes: Sequence, blocked: np.ndarray) -> MapLayers:
         """Layers that render to ``blocked`` ((side, side) [y, x]): the shapes, and by hand
         whatever else is blocked."""
         shapes = tuple(shapes)
