@@ -57,7 +57,7 @@ Mosaics (project issue 5, ``app.regions``).  A scenario with regions (``Scenario
 runs on the same timeline, each (maybe coarser) cell a block of the finest lattice, the map
 keeping its shapes at each cell's own resolution; Regions split, merge and re-iterate, and
 ``set_crossing`` chooses "unified" (Algorithm 1 on the whole mosaic graph) or "handover"
-(``sfc_core.handover.HandoverPlanner``, whose A/B/C handovers the snapshot carries with the
+(``sfc_core.planner.HandoverPlanner``, whose A/B/C handovers the snapshot carries with the
 event counts they happened at).  ``refine`` on a mosaic raises only the regions that hold
 sealed area.  Curve, iteration and compare are lattice-only (UserError).
 

@@ -96,7 +96,7 @@ class MosaicControls:
     @public("crossing")
     def set_crossing(self, name: str) -> None:
         """A mosaic's crossing between regions, for the run on the timeline: "unified"
-        (Algorithm 1 on the whole mosaic graph) or "handover" (``sfc_core.handover``: region
+        (Algorithm 1 on the whole mosaic graph) or "handover" (``sfc_core.planner.handover``: region
         by region, A -> B -> C between them).  A change starts a fresh run at READY, as a
         strategy change does."""
         if name not in CROSSINGS:

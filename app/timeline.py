@@ -20,7 +20,7 @@ import numpy as np
 from sfc_core.curves import curve_cells, get_curve
 from sfc_core.grid import CellGraph, index_grid
 from sfc_core.metrics import block_length_turns, count_turns, path_length, sealed_area
-from sfc_core.planner import EventKind, OnlineEvasionPlanner
+from sfc_core.planner import EventKind, OnlineEvasionPlanner, frontier_mask, narrate
 from sfc_core.runner import graph_for
 
 log = logging.getLogger(__name__)
@@ -121,19 +121,13 @@ def _fmt_set(front: list[int]) -> str:
 
 def _line(kind: int, cell: int, src: int, tgt: int, front: list[int],
           nxt: int | None = None) -> str:
-    """One event in the paper's words (Sec. V's walk-through of Example 1).  Cells are
-    named "from 19: 20 is free", never "at 19:", which reads like a step number (the same
-    words as ``sfc_core.planner.Event.describe``).  ``nxt`` is the
-    target the planner chose next, when the log already holds it; without it the min rule's
-    choice is the smallest frontier member, and other rules' is not known yet."""
-    if kind == _MOVE:
-        return f"{src} -> {cell} on the route to {tgt}"
-    if kind == _FINISH:
-        return f"at cell {cell}: A(V, G) - O is empty; finished"
-    if kind == _DETECT:
-        head = f"from {src}: {cell} is blocked"
-    else:
-        head = f"from {src}: {cell} is free; moved to {cell}"
+    """One event as ``sfc_core.planner.narrate`` says it, and after a visit or a detection
+    the frontier and the next target.  ``nxt`` is the target the planner chose next, when
+    the log already holds it; without it the min rule's choice is the smallest frontier
+    member, and other rules' is not known yet."""
+    head = narrate(kind, cell, src, tgt)
+    if kind == _MOVE or kind == _FINISH:
+        return head
     if not front:
         return f"{head}; frontier {{}}; nothing left to visit"
     if nxt is None:
@@ -159,11 +153,7 @@ class _Walker:
         self.front: list[int] = []
 
     def seed(self, t: int, visits: np.ndarray, detected: np.ndarray) -> None:
-        visited = visits > 0
-        front = np.zeros(len(visits), dtype=bool)
-        front[self.idx[visited[self.layout.src]]] = True
-        front &= ~visited
-        front &= ~detected
+        front = frontier_mask(self.layout.graph, visits > 0, detected)
         self.t, self.visits, self.detected, self.infront = t, visits, detected, front
         self.front = np.flatnonzero(front).tolist()
 
@@ -258,7 +248,7 @@ class _Run:
         self.start = int(start)
         self.strategy = strategy
         # A mosaic's crossing between regions: "unified" (Algorithm 1 on the whole mosaic
-        # graph) or "handover" (sfc_core.handover's region-by-region stepper).
+        # graph) or "handover" (sfc_core.planner.handover's region-by-region stepper).
         self.crossing = crossing if layout.is_mosaic else "unified"
         init = np.array(blocked, dtype=bool)
         init.setflags(write=False)
@@ -281,7 +271,7 @@ class _Run:
         """A fresh planner at t = 0 on the initial map (deterministic: ``truncate`` replays
         one to rebuild the run at t)."""
         if self.crossing == "handover":
-            from sfc_core.handover import HandoverPlanner
+            from sfc_core.planner import HandoverPlanner
 
             return HandoverPlanner(self.layout.mosaic, self.init_mask, self.start, self.strategy)
         return OnlineEvasionPlanner(self.layout.graph, self.init_mask, self.start, self.strategy)

@@ -79,7 +79,7 @@ def _mosaic_bench(k: int, repeat: int) -> dict:
     blocked = np.random.default_rng(1).random(m.graph.n) < 0.3
     blocked[0] = False
     quadrant = lattice_graph(get_curve("hilbert").build(k))
-    from .handover import plan_handover
+    from .planner import plan_handover
 
     # Interleaved, so a slow spell of the machine weighs on both alike; the best of each.
     mosaic_s = alone_s = float("inf")

@@ -15,31 +15,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
 
-import numba as nb
 import numpy as np
 
-
-@nb.njit(cache=True)
-def _reach(ptr, idx, blocked, start, seen):
-    """Free cells connected to ``start`` through free cells, marked in ``seen``: a BFS over
-    the CSR arrays; returns their number."""
-    n = len(ptr) - 1
-    if blocked[start]:
-        return 0
-    queue = np.empty(n, np.int32)
-    seen[start] = True
-    queue[0] = start
-    head, tail = 0, 1
-    while head < tail:
-        u = queue[head]
-        head += 1
-        for k in range(ptr[u], ptr[u + 1]):
-            w = idx[k]
-            if not blocked[w] and not seen[w]:
-                seen[w] = True
-                queue[tail] = w
-                tail += 1
-    return tail
+from .kernels.arrays import Adjacency
+from .kernels.bfs import reach
 
 
 @dataclass(eq=False)
@@ -65,9 +44,14 @@ class CellGraph:
         return self.nbr_idx[self.nbr_ptr[v] : self.nbr_ptr[v + 1]]
 
     @cached_property
+    def sources(self) -> np.ndarray:
+        """(2E,) int32: the waypoint whose neighbour each ``nbr_idx`` entry is."""
+        return np.repeat(np.arange(self.n, dtype=np.int32), np.diff(self.nbr_ptr))
+
+    @cached_property
     def edges(self) -> np.ndarray:
         """(E, 2) int32 array of undirected edges (u < v)."""
-        src = np.repeat(np.arange(self.n, dtype=np.int32), np.diff(self.nbr_ptr))
+        src = self.sources
         keep = src < self.nbr_idx
         return np.stack([src[keep], self.nbr_idx[keep]], axis=1)
 
@@ -75,7 +59,7 @@ class CellGraph:
     def nbr_idx_by_direction(self) -> np.ndarray:
         """``nbr_idx`` with each cell's neighbours reordered north, south, east, west (by
         their centres; ties by index), for rules that move by compass direction (BA*)."""
-        src = np.repeat(np.arange(self.n), np.diff(self.nbr_ptr))
+        src = self.sources
         d = self.centres[self.nbr_idx] - self.centres[src]
         rank = np.select([d[:, 1] > 1e-12, d[:, 1] < -1e-12, d[:, 0] > 0], [0, 1, 2], 3)
         order = np.lexsort((self.nbr_idx, rank, src))
@@ -115,7 +99,8 @@ class CellGraph:
         """``reachable(start, blocked)`` by a numba BFS over the CSR arrays, for the live
         metrics (igraph's graph alone takes seconds to build at a million cells)."""
         seen = np.zeros(self.n, np.bool_)
-        _reach(self.nbr_ptr, self.nbr_idx, np.asarray(blocked, np.bool_), int(start), seen)
+        reach(Adjacency.of(self.nbr_ptr, self.nbr_idx), np.asarray(blocked, np.bool_), int(start),
+              seen)
         return seen
 
 

@@ -115,7 +115,7 @@ def refine_mosaic(scenario, max_iteration: int | None = None, strategy: str = "p
         start = m.cell_at(*start_point)
         blocked[start] = False
         if crossing == "handover":
-            from .handover import plan_handover
+            from .planner import plan_handover
 
             planner = plan_handover(m, blocked, start, strategy)
         else:

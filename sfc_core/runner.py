@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .grid import CellGraph, graph_for  # noqa: F401  (graph_for: also this module's)
-from .handover import plan_handover
+from .planner import plan_handover
 from .metrics import Metrics, compute_metrics
 from .planner import OnlineEvasionPlanner, plan
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sfc_core.handover import HandoverPlanner, HandoverRun, plan_handover
+from sfc_core.planner import HandoverPlanner, plan_handover
 from sfc_core.metrics import compute_metrics
 from sfc_core.mosaic import Region, build_mosaic
 from sfc_core.planner import EventKind
@@ -334,7 +334,7 @@ def test_plan_handover_is_the_stepper_run_to_the_end():
     p = HandoverPlanner(sc.mosaic, blocked, 0)
     while p.advance(7):
         pass
-    assert isinstance(run, HandoverRun) and run.finished
+    assert isinstance(run, HandoverPlanner) and run.finished
     assert_same_log(run, p)
     for name in ("path", "first_visits", "detections", "visited", "detected", "visit_count"):
         np.testing.assert_array_equal(getattr(run, name), getattr(p, name))

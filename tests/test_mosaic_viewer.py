@@ -203,7 +203,7 @@ def test_an_uploaded_mosaic_may_not_name_a_map_outside_static(ctl: Controller) -
 
 def test_handover_crossing_runs_on_the_timeline_and_marks_abc_as_reached(tmp_path) -> None:
     from app.viewer import build_app
-    from sfc_core.handover import plan_handover
+    from sfc_core.planner import plan_handover
 
     app = build_app("127.0.0.1", 0, None, tmp_path / "last.json", start_loop=False)
     try:
@@ -274,7 +274,7 @@ def test_handover_crossing_runs_on_the_timeline_and_marks_abc_as_reached(tmp_pat
 
 
 def test_compare_on_a_mosaic_runs_both_crossings_side_by_side(ctl: Controller) -> None:
-    from sfc_core.handover import plan_handover
+    from sfc_core.planner import plan_handover
 
     ctl.load_static("nonuniform_mosaic")
     sc = load_scenario(STATIC / "nonuniform_mosaic.json")

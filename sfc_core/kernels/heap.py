@@ -1,7 +1,8 @@
 """A binary min-heap of waypoint indices on a preallocated int32 array, for numba.
 
-The frontier A(V, G) - O lives here with lazy deletion: a cell that joins V or O stays in
-the heap until it reaches the top and is dropped there, which keeps every update O(log n)."""
+The frontier A(V, G) - O of Algorithm 1 (Wakode & Sinha, Sec. IV-A) lives here with lazy
+deletion: a cell that joins V or O stays in the heap until it reaches the top and is dropped
+there (``strategies.lowest_open``), which keeps every update O(log n)."""
 
 from __future__ import annotations
 

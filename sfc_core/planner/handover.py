@@ -24,7 +24,9 @@ picks up whatever the region-by-region order could not reach, so the run is comp
 one global event log in the mosaic's numbering, ``advance``/``step``/``run_to_end``, the state
 readable between steps and the ground truth editable between them (``set_blocked``), so the
 viewer's timeline can replay it.  The crossing logic is plain Python: a handover is rare and
-short, while the per-region coverage and the sweep-up run in the numba planner.
+short, while the per-region coverage and the sweep-up run in the numba planner.  (Wakode &
+Sinha, "Online Obstacle evasion with Space-Filling Curves"; Algorithm 1 and Lemma 1 are in
+Sec. IV-A.)
 """
 
 from __future__ import annotations
@@ -36,12 +38,13 @@ from enum import IntEnum
 
 import numpy as np
 
-from .grid import CellGraph
-from .mosaic import Mosaic
-from .planner import EventKind, EventLog, OnlineEvasionPlanner, Stepper, checked_truth
-from .routes import bfs_visited
-from .grid import graph_for
-from .strategies import strategy_code
+from ..grid import CellGraph, graph_for
+from ..kernels.arrays import Adjacency, Search
+from ..kernels.bfs import bfs_visited
+from ..mosaic import Mosaic
+from ..strategies import strategy_code
+from .events import EventKind
+from .stepper import OnlineEvasionPlanner, Stepper, frontier_mask
 
 
 @dataclass(frozen=True)
@@ -75,24 +78,14 @@ class HandoverPlanner(Stepper):
         strategy_code(strategy)  # a bad name fails here, not at the first region's start
         graph = mosaic.graph
         n = graph.n
-        blocked = checked_truth(n, blocked, start)
+        super().__init__(graph, blocked, start, strategy)
         self.mosaic = mosaic
-        self.graph = graph
-        self.start = int(start)
-        self.strategy = strategy
-        self._blocked = blocked.copy()
-        self.visit_count = np.zeros(n, np.int32)
-        self.visit_count[start] = 1
-        self._detected = np.zeros(n, np.bool_)
-        self.log = EventLog()
         self.handovers: list[Handover] = []
         # len(log) when the closing pass of Algorithm 1 over the whole mosaic began (None
         # before); what it adds are the cells the region-by-region order could not reach.
         self.sweep_from: int | None = None
-        self.seconds = 0.0  # wall time spent inside advance
         self._cur = int(start)
         self._moves = 0
-        self._src: np.ndarray | None = None  # edge sources, built for the first frontier
         self._phase = _Phase.REGION
         # The inner planner in progress and the offset of its numbering.
         self._inner: OnlineEvasionPlanner | None = None
@@ -114,13 +107,12 @@ class HandoverPlanner(Stepper):
         self._pair: tuple[int, int] | None = None
         self._walk: deque[int] = deque()
         self._a = self._t_a = -1
-        self._bfs: int | None = None  # the source _dist and _parent are from
-        self._dist = np.empty(n, np.int32)
-        self._parent = np.empty(n, np.int32)
-        self._queue = np.empty(n, np.int32)
+        self._bfs: int | None = None  # the source the search's dist and parent are from
+        self._adj = Adjacency.of(graph.nbr_ptr, graph.nbr_idx)
+        self._search = Search.empty(n)
         # Per region, the CSR entries (b -> c) that enter it from another region: the only
         # candidates for a handover into it.
-        src = np.repeat(np.arange(n, dtype=np.int32), np.diff(graph.nbr_ptr))
+        src = graph.sources
         dst = graph.nbr_idx
         entering = mosaic.region[dst] != mosaic.region[src]
         by_region = mosaic.region[dst[entering]]
@@ -158,14 +150,8 @@ class HandoverPlanner(Stepper):
     @property
     def frontier(self) -> np.ndarray:
         """A(V, G) - O over the whole mosaic, ascending."""
-        g = self.graph
-        if self._src is None:
-            self._src = np.repeat(np.arange(g.n), np.diff(g.nbr_ptr))
-        visited = self.visited
-        front = np.zeros(g.n, dtype=bool)
-        front[g.nbr_idx[visited[self._src]]] = True
-        front &= ~visited & ~self._detected
-        return np.flatnonzero(front).astype(np.int32)
+        return np.flatnonzero(frontier_mask(self.graph, self.visited,
+                                            self._detected)).astype(np.int32)
 
     @property
     def finished(self) -> bool:
@@ -180,11 +166,8 @@ class HandoverPlanner(Stepper):
         """Replace the ground truth mid-run (an edit while paused).  What the agent has
         already sensed stays known; the region in progress, the crossings and the regions
         after it all read the new mask when they sense."""
-        blocked = np.asarray(blocked, dtype=bool)
-        if blocked.shape != self._blocked.shape:
-            raise ValueError(f"blocked: expected {len(self._blocked)} cells, got shape "
-                             f"{blocked.shape}")
-        self._blocked[:] = blocked
+        super().set_blocked(blocked)
+        blocked = self._blocked
         if self._inner is not None and not self._inner.finished:
             self._inner.set_blocked(blocked[self._lo:self._lo + self._inner.graph.n])
 
@@ -288,11 +271,9 @@ class HandoverPlanner(Stepper):
     def _parents_from(self, source: int) -> tuple[np.ndarray, np.ndarray]:
         """Distances (-1: not reached) and BFS parents from ``source`` through V."""
         if self._bfs != source:
-            g = self.graph
-            bfs_visited(g.nbr_ptr, g.nbr_idx, self.visit_count, source, self._dist,
-                        self._parent, self._queue)
+            bfs_visited(self._adj, self.visit_count, source, self._search)
             self._bfs = source
-        return self._dist, self._parent
+        return self._search.dist, self._search.parent
 
     def _cross_step(self) -> None:
         """One step of the crossing into ``self._into``: either silent bookkeeping (a pass
@@ -352,10 +333,6 @@ class HandoverPlanner(Stepper):
         gap = np.hypot(*(centres[c] - centres[b]).T)
         order = np.lexsort((c, gap, b, dist[b]))
         return list(zip(b[order].tolist(), c[order].tolist()))
-
-
-# The name the one-call API returned before the run became a stepper.
-HandoverRun = HandoverPlanner
 
 
 def plan_handover(mosaic: Mosaic, blocked: np.ndarray, start: int = 0,

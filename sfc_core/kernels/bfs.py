@@ -1,16 +1,19 @@
-"""Shortest routes through visited cells, for numba: the agent only moves through cells it
-knows are free (Algorithm 1, line 6).
+"""The breadth-first searches, for numba.
 
-A breadth-first search from the current cell c, over visited cells only, stopped as soon as
-the answer is known; a stamp array marks what this search has seen, so nothing is cleared
-per call and the cost is the part of V the search actually explores.  Ties are broken the
-same way everywhere: among the cells at the least distance, the lowest waypoint index, and
-the route to it is the BFS tree path (neighbours expanded in ascending index order).
+Most go through visited cells only: the agent only moves through cells it knows are free
+(Algorithm 1 of Wakode & Sinha, line 6).  A search from the current cell c stops as soon as
+the answer is known; ``Search.seen`` stamps mark what this search has seen, so nothing is
+cleared per call and the cost is the part of V the search actually explores.  Ties are
+broken the same way everywhere: among the cells at the least distance, the lowest waypoint
+index, and the route to it is the BFS tree path (neighbours expanded in ascending index
+order).  ``reach`` is the other kind: the free cells connected to the start through free
+cells, the reachable set of Lemma 1.
 """
 
 from __future__ import annotations
 
 import numba as nb
+import numpy as np
 
 
 @nb.njit(cache=True, inline="always")
@@ -20,8 +23,10 @@ def is_open(visits, detected, w):
 
 
 @nb.njit(cache=True)
-def walk_back(best, n, parent, route):
-    """Write the BFS tree path ending at ``best`` (n cells, c excluded) into route."""
+def walk_back(search, best, n):
+    """Write the BFS tree path ending at ``best`` (n cells, c excluded) into
+    ``search.route``; return n."""
+    parent, route = search.parent, search.route
     v = best
     for i in range(n - 1, -1, -1):
         route[i] = v
@@ -30,10 +35,12 @@ def walk_back(best, n, parent, route):
 
 
 @nb.njit(cache=True)
-def route_to_sense(ptr, idx, visits, c, p, route, seen, stamp, parent, dist, queue):
+def route_to_sense(adj, visits, c, p, search, stamp):
     """Route from c to R[-2], the visited neighbour of p nearest to c (lowest index on a
-    tie).  Fills ``route`` with the cells after c and returns their number (0: c is next
-    to p already)."""
+    tie).  Fills ``search.route`` with the cells after c and returns their number (0: c is
+    next to p already)."""
+    ptr, idx = adj.ptr, adj.idx
+    seen, parent, dist, queue = search.seen, search.parent, search.dist, search.queue
     for k in range(ptr[p], ptr[p + 1]):
         if idx[k] == c:
             return 0
@@ -65,17 +72,19 @@ def route_to_sense(ptr, idx, visits, c, p, route, seen, stamp, parent, dist, que
             if next_to_p and (best_d < 0 or du + 1 == best_d) and (best < 0 or w < best):
                 best = w
                 best_d = du + 1
-    return walk_back(best, best_d, parent, route)
+    return walk_back(search, best, best_d)
 
 
 @nb.njit(cache=True)
-def nearest_open(ptr, idx, visits, detected, c, seen, stamp, parent, dist, queue):
+def nearest_open(adj, visits, detected, c, search, stamp):
     """BFS from c through visited cells to the nearest cells of A(V, G) - O.
 
     Returns (q, p, d): d is the least distance from c of a visited cell next to an open cell;
     q is the lowest-index such cell and p the lowest-index open cell next to any of them.
     The search tree (``parent``, ``dist``, ``seen == stamp``) covers every cell up to
     distance d, for ``walk_back``.  (-1, -1, -1) if no open cell is left."""
+    ptr, idx = adj.ptr, adj.idx
+    seen, parent, dist, queue = search.seen, search.parent, search.dist, search.queue
     seen[c] = stamp
     dist[c] = 0
     head, tail = 0, 1
@@ -105,8 +114,10 @@ def nearest_open(ptr, idx, visits, detected, c, seen, stamp, parent, dist, queue
 
 
 @nb.njit(cache=True)
-def penultimate(ptr, idx, visits, p, d, seen, stamp, dist):
+def penultimate(adj, visits, p, d, search, stamp):
     """The lowest-index visited neighbour of p at distance d in the current search tree."""
+    ptr, idx = adj.ptr, adj.idx
+    seen, dist = search.seen, search.dist
     best = -1
     for k in range(ptr[p], ptr[p + 1]):
         w = idx[k]
@@ -116,10 +127,13 @@ def penultimate(ptr, idx, visits, p, d, seen, stamp, dist):
 
 
 @nb.njit(cache=True)
-def bfs_visited(ptr, idx, visits, source, dist, parent, queue):
+def bfs_visited(adj, visits, source, search):
     """Every visited cell's distance from ``source`` through visited cells (-1: not
-    reached) and its BFS tree parent (-1 at the source), neighbours expanded in ascending
-    index order; returns how many cells were reached.  For a handover's walk to B."""
+    reached) in ``search.dist`` and its BFS tree parent (-1 at the source) in
+    ``search.parent``, neighbours expanded in ascending index order; returns how many cells
+    were reached.  For a handover's walk to B."""
+    ptr, idx = adj.ptr, adj.idx
+    parent, dist, queue = search.parent, search.dist, search.queue
     dist[:] = -1
     parent[:] = -1
     dist[source] = 0
@@ -136,4 +150,29 @@ def bfs_visited(ptr, idx, visits, source, dist, parent, queue):
             parent[w] = u
             queue[tail] = w
             tail += 1
+    return tail
+
+
+@nb.njit(cache=True)
+def reach(adj, blocked, start, seen):
+    """Free cells connected to ``start`` through free cells, marked in ``seen``; returns
+    their number.  Lemma 1's reachable set, for the live metrics (igraph's graph alone takes
+    seconds to build at a million cells)."""
+    ptr, idx = adj.ptr, adj.idx
+    n = len(ptr) - 1
+    if blocked[start]:
+        return 0
+    queue = np.empty(n, np.int32)
+    seen[start] = True
+    queue[0] = start
+    head, tail = 0, 1
+    while head < tail:
+        u = queue[head]
+        head += 1
+        for k in range(ptr[u], ptr[u + 1]):
+            w = idx[k]
+            if not blocked[w] and not seen[w]:
+                seen[w] = True
+                queue[tail] = w
+                tail += 1
     return tail

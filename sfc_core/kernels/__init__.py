@@ -1,0 +1,10 @@
+"""The numba-compiled kernels of the planner (Wakode & Sinha, Algorithm 1) and its searches.
+
+- ``codes``: the integer codes they share with Python (EventKind, Strategy, Slot).
+- ``arrays``: their arrays, grouped by role into NamedTuples (Adjacency, Cells, Search, Events).
+- ``heap``: the frontier's binary min-heap.
+- ``bfs``: the breadth-first searches (routes through V, a handover's walk, the reachable set).
+- ``strategies``: the next-waypoint rules.
+- ``step``: the planner's resumable loop.
+
+Nothing is imported here, so ``sfc_core.kernels.codes`` stays free of numba."""

@@ -1,0 +1,46 @@
+"""The integer codes shared by the compiled loop and Python: event kinds, strategy codes and
+the slots of the planner's scalar state.
+
+They are IntEnums, which numba reads as compile-time constants, so the kernels say
+``EventKind.DETECT`` where they used to say ``2``.  This module imports nothing else, so the
+strategy registry and the event log can use the codes without loading numba."""
+
+from __future__ import annotations
+
+from enum import IntEnum
+
+
+class EventKind(IntEnum):
+    """What one step of Algorithm 1 (Wakode & Sinha, Sec. IV-A) did."""
+
+    MOVE = 0  # a step along the route, onto a cell already visited
+    VISIT = 1  # p was sensed free and the agent moved onto it: a first visit
+    DETECT = 2  # p was sensed blocked from the current cell and joins O
+    FINISH = 3  # A(V, G) - O is empty: every reachable waypoint is visited
+
+
+class Strategy(IntEnum):
+    """The next-waypoint rule, as the loop dispatches on it (names: ``sfc_core.strategies``)."""
+
+    PAPER = 0  # p = min(A(V, G) - O): Algorithm 1, line 5
+    NEAREST = 1  # the nearest open cell by route length
+    BA_STAR = 2  # BA*: boustrophedon motion with backtracking
+
+
+class Slot(IntEnum):
+    """Indices into the planner's int64 scalar state array (one array, so a single argument
+    carries it all and the loop can update it in place)."""
+
+    CURRENT = 0  # c
+    TARGET = 1  # p, or NO_TARGET between choices
+    ROUTE_LEN = 2  # cells of R still to walk before sensing p, as written in the route buffer
+    ROUTE_POS = 3  # how many of them have been walked
+    HEAP_SIZE = 4  # entries of the frontier heap (lazy deletion: some may be closed)
+    STAMP = 5  # the BFS stamp of the latest search
+    DONE = 6  # 1 once FINISH is emitted
+    MOVES = 7  # moves so far
+    STRATEGY = 8  # a Strategy code
+
+
+SLOTS = len(Slot)
+NO_TARGET = -1
