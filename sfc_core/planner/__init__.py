@@ -8,8 +8,8 @@ The compiled loop and searches are in ``sfc_core.kernels``; the rules' names are
 
 from .events import Event, EventKind, EventLog, narrate
 from .handover import Handover, HandoverPlanner, plan_handover
-from .stepper import (OnlineEvasionPlanner, Stepper, checked_truth, frontier_mask, plan)
+from .stepper import OnlineEvasionPlanner, Stepper, frontier_mask, plan
 
 __all__ = ["Event", "EventKind", "EventLog", "Handover", "HandoverPlanner",
-           "OnlineEvasionPlanner", "Stepper", "checked_truth", "frontier_mask", "narrate",
+           "OnlineEvasionPlanner", "Stepper", "frontier_mask", "narrate",
            "plan", "plan_handover"]

@@ -133,7 +133,7 @@ class HandoverPlanner(Stepper):
         """p: the cell the agent is on its way to sense (C during a crossing)."""
         if self._phase == _Phase.CROSS:
             return None if self._pair is None else self._pair[1]
-        if self._phase in (_Phase.REGION, _Phase.SWEEP):
+        if self._phase in (_Phase.REGION, _Phase.SWEEP) and self._inner is not None:
             t = self._inner.target
             return None if t is None else t + self._lo
         return None
@@ -143,7 +143,7 @@ class HandoverPlanner(Stepper):
         """The cells still to walk, then p, after the current cell; [] without a target."""
         if self._phase == _Phase.CROSS:
             return [] if self._pair is None else [self._cur, *self._walk, self._pair[1]]
-        if self._phase in (_Phase.REGION, _Phase.SWEEP):
+        if self._phase in (_Phase.REGION, _Phase.SWEEP) and self._inner is not None:
             return [v + self._lo for v in self._inner.route]
         return []
 
@@ -228,6 +228,7 @@ class HandoverPlanner(Stepper):
 
     def _inner_step(self, left: int) -> None:
         inner, lo = self._inner, self._lo
+        assert inner is not None, "a region or the sweep-up is in progress"
         got = inner.advance(left)
         a, b = len(inner.log) - got, len(inner.log)
         kind, cell = inner.log.kind[a:b], inner.log.cell[a:b]
