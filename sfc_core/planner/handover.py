@@ -35,16 +35,19 @@ import time
 from collections import deque
 from dataclasses import dataclass
 from enum import IntEnum
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..grid import CellGraph, graph_for
 from ..kernels.arrays import Adjacency, Search
 from ..kernels.bfs import bfs_visited
-from ..mosaic import Mosaic
 from ..strategies import strategy_code
 from .events import EventKind
 from .stepper import OnlineEvasionPlanner, Stepper, frontier_mask
+
+if TYPE_CHECKING:  # the planner reads a mosaic's arrays; building one is the map's business
+    from ..mosaic import Mosaic
 
 
 @dataclass(frozen=True)
