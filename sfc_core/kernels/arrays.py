@@ -1,6 +1,9 @@
 """The arrays the kernels share, grouped by role into NamedTuples that numba passes as one
-argument each.  A kernel reads ``search.parent``, never "the ninth int32 array", so two
-arrays of the same dtype cannot be swapped by a call."""
+argument each.  A kernel's entry point (``step.advance``, ``bfs.bfs_visited``, ``bfs.reach``)
+reads ``search.parent``, never "the ninth int32 array", so two arrays of the same dtype
+cannot be swapped by a call.  Inside the compiled code the hot helpers take the arrays one by
+one, by keyword (``route=route, seen=seen``): a tuple read or passed inside the loop costs a
+reference count per array each time, measured at a quarter of the loop's speed."""
 
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 
 Most go through visited cells only: the agent only moves through cells it knows are free
 (Algorithm 1 of Wakode & Sinha, line 6).  A search from the current cell c stops as soon as
-the answer is known; ``Search.seen`` stamps mark what this search has seen, so nothing is
+the answer is known; stamps in ``seen`` (``Search.seen``) mark what this search has seen, so nothing is
 cleared per call and the cost is the part of V the search actually explores.  Ties are
 broken the same way everywhere: among the cells at the least distance, the lowest waypoint
 index, and the route to it is the BFS tree path (neighbours expanded in ascending index
@@ -23,10 +23,9 @@ def is_open(visits, detected, w):
 
 
 @nb.njit(cache=True)
-def walk_back(search, best, n):
-    """Write the BFS tree path ending at ``best`` (n cells, c excluded) into
-    ``search.route``; return n."""
-    parent, route = search.parent, search.route
+def walk_back(best, n, parent, route):
+    """Write the BFS tree path ending at ``best`` (n cells, c excluded) into ``route``;
+    return n.  (Arrays one by one, by keyword: see ``arrays``.)"""
     v = best
     for i in range(n - 1, -1, -1):
         route[i] = v
@@ -35,12 +34,10 @@ def walk_back(search, best, n):
 
 
 @nb.njit(cache=True)
-def route_to_sense(adj, visits, c, p, search, stamp):
+def route_to_sense(ptr, idx, visits, c, p, stamp, route, seen, parent, dist, queue):
     """Route from c to R[-2], the visited neighbour of p nearest to c (lowest index on a
-    tie).  Fills ``search.route`` with the cells after c and returns their number (0: c is
-    next to p already)."""
-    ptr, idx = adj.ptr, adj.idx
-    seen, parent, dist, queue = search.seen, search.parent, search.dist, search.queue
+    tie).  Fills ``route`` with the cells after c and returns their number (0: c is next
+    to p already).  The hot path: arrays one by one, by keyword (see ``arrays``)."""
     for k in range(ptr[p], ptr[p + 1]):
         if idx[k] == c:
             return 0
@@ -72,19 +69,17 @@ def route_to_sense(adj, visits, c, p, search, stamp):
             if next_to_p and (best_d < 0 or du + 1 == best_d) and (best < 0 or w < best):
                 best = w
                 best_d = du + 1
-    return walk_back(search, best, best_d)
+    return walk_back(best, best_d, parent=parent, route=route)
 
 
 @nb.njit(cache=True)
-def nearest_open(adj, visits, detected, c, search, stamp):
+def nearest_open(ptr, idx, visits, detected, c, stamp, seen, parent, dist, queue):
     """BFS from c through visited cells to the nearest cells of A(V, G) - O.
 
     Returns (q, p, d): d is the least distance from c of a visited cell next to an open cell;
     q is the lowest-index such cell and p the lowest-index open cell next to any of them.
     The search tree (``parent``, ``dist``, ``seen == stamp``) covers every cell up to
     distance d, for ``walk_back``.  (-1, -1, -1) if no open cell is left."""
-    ptr, idx = adj.ptr, adj.idx
-    seen, parent, dist, queue = search.seen, search.parent, search.dist, search.queue
     seen[c] = stamp
     dist[c] = 0
     head, tail = 0, 1
@@ -114,10 +109,8 @@ def nearest_open(adj, visits, detected, c, search, stamp):
 
 
 @nb.njit(cache=True)
-def penultimate(adj, visits, p, d, search, stamp):
+def penultimate(ptr, idx, visits, p, d, stamp, seen, dist):
     """The lowest-index visited neighbour of p at distance d in the current search tree."""
-    ptr, idx = adj.ptr, adj.idx
-    seen, dist = search.seen, search.dist
     best = -1
     for k in range(ptr[p], ptr[p + 1]):
         w = idx[k]

@@ -21,9 +21,15 @@ from .strategies import lowest_open, select
 def advance(adj, cells, search, state, max_events, events):
     """Run until ``max_events`` events are written to ``events`` or the run finishes; return
     how many were written."""
-    visits, detected, queued, heap = cells.visits, cells.detected, cells.queued, cells.heap
-    route = search.route
+    # Every array is taken out of its tuple once, here, and the hot calls get them one by
+    # one, by keyword: a field read in the loop, or a tuple passed to a call, costs a
+    # reference count per array each time, which slowed the loop by a quarter.
+    blocked, visits, detected = cells.blocked, cells.visits, cells.detected
+    queued, heap = cells.queued, cells.heap
+    route, seen, parent, dist, queue = (search.route, search.seen, search.parent, search.dist,
+                                        search.queue)
     ptr, idx = adj.ptr, adj.idx
+    ev_kind, ev_cell, ev_source, ev_target = events.kind, events.cell, events.source, events.target
     n_ev = 0
     while n_ev < max_events and state[Slot.DONE] == 0:
         c = state[Slot.CURRENT]
@@ -33,19 +39,22 @@ def advance(adj, cells, search, state, max_events, events):
             if state[Slot.STRATEGY] == Strategy.PAPER:
                 # The paper's rule, unrolled here: it is the hot path, and an inlined call
                 # costs a reference count per array argument on every step.
-                size = lowest_open(cells, state[Slot.HEAP_SIZE])
+                size = lowest_open(state[Slot.HEAP_SIZE], heap=heap, visits=visits,
+                                   detected=detected)
                 p = heap[0] if size > 0 else -1
-                rlen = 0 if p < 0 else route_to_sense(adj, visits, c, p, search, stamp)
+                rlen = 0 if p < 0 else route_to_sense(
+                    ptr, idx, visits, c, p, stamp, route=route, seen=seen, parent=parent,
+                    dist=dist, queue=queue)
             else:
                 p, rlen, size = select(state[Slot.STRATEGY], adj, cells,
                                        state[Slot.HEAP_SIZE], c, search, stamp)
             state[Slot.HEAP_SIZE] = size
             if p < 0:
                 state[Slot.DONE] = 1
-                events.kind[n_ev] = EventKind.FINISH
-                events.cell[n_ev] = c
-                events.source[n_ev] = c
-                events.target[n_ev] = NO_TARGET
+                ev_kind[n_ev] = EventKind.FINISH
+                ev_cell[n_ev] = c
+                ev_source[n_ev] = c
+                ev_target[n_ev] = NO_TARGET
                 n_ev += 1
                 break
             state[Slot.TARGET] = p
@@ -58,13 +67,13 @@ def advance(adj, cells, search, state, max_events, events):
             visits[nxt] += 1
             state[Slot.CURRENT] = nxt
             state[Slot.MOVES] += 1
-            events.kind[n_ev] = EventKind.MOVE
-            events.cell[n_ev] = nxt
-        elif cells.blocked[p]:
+            ev_kind[n_ev] = EventKind.MOVE
+            ev_cell[n_ev] = nxt
+        elif blocked[p]:
             detected[p] = True
             state[Slot.TARGET] = NO_TARGET
-            events.kind[n_ev] = EventKind.DETECT
-            events.cell[n_ev] = p
+            ev_kind[n_ev] = EventKind.DETECT
+            ev_cell[n_ev] = p
         else:
             visits[p] += 1
             state[Slot.CURRENT] = p
@@ -77,9 +86,9 @@ def advance(adj, cells, search, state, max_events, events):
                     queued[w] = True
                     size = heap_push(heap, size, w)
             state[Slot.HEAP_SIZE] = size
-            events.kind[n_ev] = EventKind.VISIT
-            events.cell[n_ev] = p
-        events.source[n_ev] = c
-        events.target[n_ev] = p
+            ev_kind[n_ev] = EventKind.VISIT
+            ev_cell[n_ev] = p
+        ev_source[n_ev] = c
+        ev_target[n_ev] = p
         n_ev += 1
     return n_ev

@@ -37,11 +37,10 @@ from .heap import heap_pop
 
 
 @nb.njit(cache=True, inline="always")
-def lowest_open(cells, size):
+def lowest_open(size, heap, visits, detected):
     """The paper's rule: drop the heap's visited or detected cells from the top (lazy
     deletion); return the new size.  heap[0] is then p = min(A(V, G) - O), unless the heap
-    is empty."""
-    heap, visits, detected = cells.heap, cells.visits, cells.detected
+    is empty.  (Arrays one by one, by keyword, as on every hot path: see ``arrays``.)"""
     while size > 0 and (visits[heap[0]] > 0 or detected[heap[0]]):
         size = heap_pop(heap, size)
     return size
@@ -49,14 +48,16 @@ def lowest_open(cells, size):
 
 @nb.njit(cache=True, inline="always")
 def nearest_select(adj, cells, size, c, search, stamp):
-    visits, detected = cells.visits, cells.detected
-    q, p, d = nearest_open(adj, visits, detected, c, search, stamp)
+    ptr, idx, visits, detected = adj.ptr, adj.idx, cells.visits, cells.detected
+    seen, parent, dist = search.seen, search.parent, search.dist
+    q, p, d = nearest_open(ptr, idx, visits, detected, c, stamp, seen=seen, parent=parent,
+                           dist=dist, queue=search.queue)
     if p < 0:
         return -1, 0, size
     if d == 0:
         return p, 0, size
-    q = penultimate(adj, visits, p, d, search, stamp)
-    return p, walk_back(search, q, d), size
+    q = penultimate(ptr, idx, visits, p, d, stamp, seen=seen, dist=dist)
+    return p, walk_back(q, d, parent=parent, route=search.route), size
 
 
 @nb.njit(cache=True, inline="always")
@@ -75,10 +76,12 @@ def bastar_select(adj, cells, size, c, search, stamp):
     p = _first_open(adj, visits, detected, c)
     if p >= 0:
         return p, 0, size
-    s, _, d = nearest_open(adj, visits, detected, c, search, stamp)
+    s, _, d = nearest_open(adj.ptr, adj.idx, visits, detected, c, stamp, seen=search.seen,
+                           parent=search.parent, dist=search.dist, queue=search.queue)
     if s < 0:
         return -1, 0, size
-    return _first_open(adj, visits, detected, s), walk_back(search, s, d), size
+    return (_first_open(adj, visits, detected, s),
+            walk_back(s, d, parent=search.parent, route=search.route), size)
 
 
 @nb.njit(cache=True, inline="always")
