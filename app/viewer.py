@@ -326,9 +326,9 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
     import viser
 
     from .gui import Panel
-    from .session import MAX_UPLOAD
     from .origin import OriginGuard, guarding
     from .scene import SceneView
+    from .session import MAX_UPLOAD
     from .upload_limits import UploadLimits
 
     guard = OriginGuard(host, allow_origins)

@@ -13,13 +13,12 @@ import numpy as np
 
 from .curves import get_curve
 from .grid import CellGraph, graph_for
-from .handover import plan_handover
 from .metrics import Metrics, compute_metrics
-from .planner import EventKind, OnlineEvasionPlanner, plan
+from .planner import EventKind, OnlineEvasionPlanner, plan, plan_handover
 
 if TYPE_CHECKING:
-    from .handover import Handover
     from .mosaic import Mosaic
+    from .planner import Handover
 
 EVENT_KINDS = [k.name.lower() for k in EventKind]  # the names of the codes in "events.kind"
 

@@ -41,8 +41,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     if args.startup:
         return _bench_startup(args)
-    from sfc_core.experiments.bench import run_bench
     from sfc_core.curves import CURVES
+    from sfc_core.experiments.bench import run_bench
 
     args.repeat = 3 if args.repeat is None else args.repeat
     try:
@@ -83,8 +83,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from app.cli.sweep import parse_ints, parse_range, run_cli
     from app.outputs import OutputError
     from sfc_core.curves import CURVES
-    from sfc_core.strategies import STRATEGIES
     from sfc_core.experiments.sweep import MAX_WORKERS, SweepSpec, parse_names
+    from sfc_core.strategies import STRATEGIES
 
     try:
         spec = SweepSpec(

@@ -9,8 +9,8 @@ from typing import TYPE_CHECKING, Any, Callable
 if TYPE_CHECKING:
     from viser import GuiApi, ViserServer
 
-    from ..session import Controller
     from ..scene import SceneView
+    from ..session import Controller
 
 LOG_STYLE = (
     "<style>.sfc-log{padding:2px 8px}.sfc-log b{font-size:13px}"

@@ -18,8 +18,8 @@ import time
 from typing import TYPE_CHECKING, Any, Callable
 
 from ..callbacks import GuardedCallbacks
-from ..session import Mode, UserError
 from ..scene.palette import legend_html
+from ..session import Mode, UserError
 from .common import LOG_STYLE, NOTICE_STYLE, TabContext, mode_of
 from .edit_tab import EditTab
 from .experiments_tab import ExperimentsPanel, build_experiments_tab

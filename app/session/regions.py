@@ -9,7 +9,7 @@ region's own shapes stay clipped to that region), and hand cells over them.
 ``MapLayers.on_blocks``: the shapes re-rasterised (a split can open a tight-space pocket)
 and hand cells carried over by area (a new cell is blocked when at least half of it was).
 ``set_crossing`` chooses how the timeline's run crosses between regions: "unified"
-(Algorithm 1 on the whole mosaic graph) or "handover" (``sfc_core.handover``).  Curve,
+(Algorithm 1 on the whole mosaic graph) or "handover" (``sfc_core.planner.handover``).  Curve,
 iteration and B's own curve are lattice-only.
 
 The component edits the map through the controller's ``MapEditor`` (``ctl.maps``), under

@@ -12,10 +12,10 @@ whose side is nearest, on maps of their own drawn from the same seed.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import statistics
-import contextlib
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
