@@ -4,7 +4,7 @@ Loading the cached machine code of the planner's numba kernels costs a few hundr
 first call, far more than the whole plan of a small map takes in plain Python.  numba runs
 the very same kernel functions as Python when ``NUMBA_DISABLE_JIT`` is set before it is
 imported, so for a map of at most ``SMALL_MAP_CELLS`` cells ``run`` sets it first: one
-planner, two execution modes, the same run document (tests/test_startup.py checks that on
+planner, two execution modes, the same run document (tests/cli/test_startup.py checks that on
 every static scenario and on random maps).  Only ``run`` chooses; the sweep's workers, the
 viewer and every in-process caller of ``main(argv)`` keep the compiled kernels.
 
@@ -32,7 +32,7 @@ SMALL_MAP_CELLS = 4096
 PEEK_BYTES = 1 << 20  # a bigger scenario file holds a big map: not worth reading twice
 
 # ScenarioSpec's and RegionSpec's defaults (sfc_core.scenario imports numba, so they cannot
-# be read from there here); tests/test_startup.py holds them equal.
+# be read from there here); tests/cli/test_startup.py holds them equal.
 DEFAULT_CURVE = "hilbert"
 DEFAULT_ITERATION = 3
 
