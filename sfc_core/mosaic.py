@@ -24,10 +24,16 @@ import msgspec
 import numpy as np
 
 from .curves import check_iteration, curve_cells, get_curve
-from .grid import CellGraph
-from .map import (Circle, Polygon, Rect, build_mask_report, check_shape,
-                        mask_from_indices, random_mask)
-from .grid import graph_for
+from .grid import CellGraph, graph_for
+from .map import (
+    Circle,
+    Polygon,
+    Rect,
+    build_mask_report,
+    check_shape,
+    mask_from_indices,
+    random_mask,
+)
 
 EPS = 1e-9
 

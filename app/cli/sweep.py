@@ -16,8 +16,14 @@ import time
 from pathlib import Path
 
 from app.outputs import OutputError, check_output, describe, write_atomic
-from sfc_core.experiments.sweep import (COLUMNS, MAX_VALUES, SweepSpec, check_scheduler,
-                                        run_sweep, summarise)
+from sfc_core.experiments.sweep import (
+    COLUMNS,
+    MAX_VALUES,
+    SweepSpec,
+    check_scheduler,
+    run_sweep,
+    summarise,
+)
 
 
 def parse_range(text: str, option: str) -> tuple[float, ...]:
@@ -98,8 +104,14 @@ def run_cli(spec: SweepSpec, out: Path, *, workers: int | None, scheduler: str |
     """Run the sweep into ``out`` and its summary.  The output is checked before the first
     run; a write that fails mid-run (a full disk) stops the sweep with OutputError, the CSV
     cut back to its last whole row and the summary saying how many rows those are."""
-    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
-                               TimeElapsedColumn, TimeRemainingColumn)
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
 
     spec.validate()
     if scheduler:

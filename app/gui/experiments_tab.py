@@ -24,8 +24,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from sfc_core.curves import CURVES
-from sfc_core.strategies import STRATEGIES
 from sfc_core.experiments.sweep import SweepSpec
+from sfc_core.strategies import STRATEGIES
 
 from ..callbacks import GuardedCallbacks
 from ..session.experiments import (

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from ..session import UserError
 from ..scene.png import encode_rgba_png
+from ..session import UserError
 from .common import TabContext
 
 if TYPE_CHECKING:

@@ -19,8 +19,8 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from ..callbacks import GuardedCallbacks
-from ..session import Mode, UserError
 from ..scene.palette import legend_html
+from ..session import Mode, UserError
 from .common import LOG_STYLE, NOTICE_STYLE, TabContext, mode_of
 from .edit_tab import EditTab
 from .experiments_tab import ExperimentsPanel, build_experiments_tab

@@ -327,7 +327,7 @@ class Controller:
     @public("crossing")
     def set_crossing(self, name: str) -> None:
         """A mosaic's crossing between regions, for the run on the timeline: "unified"
-        (Algorithm 1 on the whole mosaic graph) or "handover" (``sfc_core.handover``: region
+        (Algorithm 1 on the whole mosaic graph) or "handover" (``sfc_core.planner.handover``: region
         by region, A -> B -> C between them).  A change starts a fresh run at READY."""
         self.mosaic.set_crossing(name)
 

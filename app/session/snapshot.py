@@ -79,7 +79,7 @@ class RegionView(NamedTuple):
 
 
 class HandoverMark(NamedTuple):
-    """One A -> B -> C handover (``sfc_core.handover.Handover``): the region entered, the
+    """One A -> B -> C handover (``sfc_core.planner.Handover``): the region entered, the
     three waypoints, and the event counts at which the agent stood on A (the crossing
     began), stood on B (about to sense C) and had moved onto C."""
 

@@ -82,7 +82,7 @@ def refine_mosaic(scenario, max_iteration: int | None = None, strategy: str = "p
     that hold sealed area (up to ``max_iteration`` or the curve's limit), with shapes
     re-rasterised and hand-given cells carried over by area, until the sealed area stops
     falling or no sealed region can be refined further."""
-    from ..mosaic import Region, to_local, build_mosaic
+    from ..mosaic import Region, build_mosaic, to_local
 
     mosaic = scenario.mosaic
     blocked0 = scenario.blocked_mask()
@@ -108,7 +108,7 @@ def refine_mosaic(scenario, max_iteration: int | None = None, strategy: str = "p
         start = m.cell_at(*start_point)
         blocked[start] = False
         if crossing == "handover":
-            from ..handover import plan_handover
+            from ..planner import plan_handover
 
             planner = plan_handover(m, blocked, start, strategy)
         else:

@@ -14,13 +14,36 @@ from .build import build_mask, build_mask_report
 from .clutter import random_mask
 from .files import MAX_SCENARIO_BYTES, read_file
 from .layers import MapLayers, area_fraction, block_mean
-from .movingai import (MAX_MAP_BYTES, MAX_MAP_CELLS, movingai_size, parse_movingai, place_map,
-                       read_movingai)
-from .raster import (MAX_OUTLINE_CELLS, grid_to_mask, mask_from_cells, mask_from_indices,
-                     rasterize_circle, rasterize_polygon, rasterize_rect, rasterize_shape,
-                     shape_mask)
-from .shapes import (MAX_COORD, MAX_POLYGON_VERTICES, Circle, Obstacles, Polygon, RandomSpec,
-                     Rect, Shape, check_shape)
+from .movingai import (
+                       MAX_MAP_BYTES,
+                       MAX_MAP_CELLS,
+                       movingai_size,
+                       parse_movingai,
+                       place_map,
+                       read_movingai,
+)
+from .raster import (
+                       MAX_OUTLINE_CELLS,
+                       grid_to_mask,
+                       mask_from_cells,
+                       mask_from_indices,
+                       rasterize_circle,
+                       rasterize_polygon,
+                       rasterize_rect,
+                       rasterize_shape,
+                       shape_mask,
+)
+from .shapes import (
+                       MAX_COORD,
+                       MAX_POLYGON_VERTICES,
+                       Circle,
+                       Obstacles,
+                       Polygon,
+                       RandomSpec,
+                       Rect,
+                       Shape,
+                       check_shape,
+)
 
 __all__ = [
     "Circle", "MapLayers", "Obstacles", "Polygon", "RandomSpec", "Rect", "Shape",
