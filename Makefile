@@ -24,7 +24,8 @@ browser:
 run: install
 	$(BIN)/sfc-viewer
 
-# ruff and mypy, configured in pyproject.toml; both tests run it first (a few seconds).
+# ruff and mypy, configured in pyproject.toml; both test targets run it first (mypy: 12 s cold,
+# under a second from its cache).
 lint: install
 	$(BIN)/ruff check .
 	$(BIN)/mypy

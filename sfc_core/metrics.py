@@ -7,11 +7,35 @@ total number of visits": moves - distinct + 1 counts every move that did not fin
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING, Protocol
 
 import numba as nb
 import numpy as np
 
-from .planner import OnlineEvasionPlanner
+if TYPE_CHECKING:
+    from .grid import CellGraph
+
+
+class RunState(Protocol):
+    """What ``compute_metrics`` reads of a run: any planner (a ``Stepper``), or the viewer's
+    run as it stood at some step."""
+
+    @property
+    def graph(self) -> CellGraph: ...
+    @property
+    def blocked(self) -> np.ndarray: ...
+    @property
+    def start(self) -> int: ...
+    @property
+    def path(self) -> np.ndarray: ...
+    @property
+    def visited(self) -> np.ndarray: ...
+    @property
+    def detected(self) -> np.ndarray: ...
+    @property
+    def moves(self) -> int: ...
+    @property
+    def seconds(self) -> float: ...
 
 
 @dataclass(frozen=True)
@@ -78,7 +102,7 @@ def block_length_turns(centres, path, first, count, size):
     return lengths, turns
 
 
-def compute_metrics(planner: OnlineEvasionPlanner, reachable: int | None = None,
+def compute_metrics(planner: RunState, reachable: int | None = None,
                     sealed: float | None = None) -> Metrics:
     """Metrics of the planner's run so far; ``reachable`` (and ``sealed``, the sealed area)
     may be passed when the caller has them, to skip the searches."""

@@ -14,7 +14,7 @@ import numpy as np
 from .curves import get_curve
 from .grid import CellGraph, graph_for
 from .metrics import Metrics, compute_metrics
-from .planner import EventKind, OnlineEvasionPlanner, plan, plan_handover
+from .planner import EventKind, HandoverPlanner, OnlineEvasionPlanner, plan, plan_handover
 
 if TYPE_CHECKING:
     from .mosaic import Mosaic
@@ -91,7 +91,7 @@ class RunResult:
     curve: str
     iteration: int
     graph: CellGraph
-    planner: OnlineEvasionPlanner
+    planner: OnlineEvasionPlanner | HandoverPlanner  # the handover's on a mosaic crossed so
     metrics: Metrics
     mosaic: Mosaic | None = None
     crossing: str = "unified"
@@ -156,6 +156,7 @@ def run_scenario(scenario, strategy: str = "paper", crossing: str = "unified") -
         return run_blocked(scenario.curve, scenario.iteration, scenario.blocked_mask(),
                            scenario.start, scenario.name, strategy)
     graph, blocked = scenario.mosaic.graph, scenario.blocked_mask()
+    planner: OnlineEvasionPlanner | HandoverPlanner
     if crossing == "handover":
         planner = plan_handover(scenario.mosaic, blocked, scenario.start, strategy)
     else:

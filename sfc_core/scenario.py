@@ -204,7 +204,9 @@ def _lift_big_lists(data: bytes) -> tuple[bytes, int, list[np.ndarray]]:
     of Python ints (about 35 bytes each, against 8 in the array).  The marker holds a number
     no file can mean by chance (a nonce past any index) and the array's place in the list
     returned with the nonce."""
-    out, arrays, pos = [], [], 0
+    out: list[bytes] = []
+    arrays: list[np.ndarray] = []
+    pos = 0
     nonce = -(1 << 62) - int.from_bytes(os.urandom(6), "little")
     for m in _INDICES.finditer(data):
         if m.start() < pos:
@@ -242,7 +244,8 @@ def _put_back(spec: ScenarioSpec, nonce: int, arrays: list[np.ndarray]) -> Scena
 def _decode(data: bytes) -> ScenarioSpec:
     if data.startswith(b"\xef\xbb\xbf"):  # a BOM, as some editors write
         data = data[3:]
-    nonce, lifted = 0, []
+    nonce = 0
+    lifted: list[np.ndarray] = []
     if len(data) > BIG_LIST:
         data, nonce, lifted = _lift_big_lists(data)
     try:
@@ -262,6 +265,7 @@ def _decode(data: bytes) -> ScenarioSpec:
 def _validated_mosaic(spec: ScenarioSpec, base_dir: Path) -> Scenario:
     from .mosaic import Region, build_mosaic, mosaic_mask
 
+    assert spec.regions is not None  # a mosaic scenario is one with regions
     try:
         if len(spec.regions) > MAX_REGIONS:
             raise ValueError(f"regions: {len(spec.regions):,} regions, over the limit of "
@@ -276,7 +280,7 @@ def _validated_mosaic(spec: ScenarioSpec, base_dir: Path) -> Scenario:
         if total > MAX_MOSAIC_CELLS:
             raise ValueError(f"regions: {total:,} cells in all, over the limit of "
                              f"{MAX_MOSAIC_CELLS:,} (4 x 1024 x 1024)")
-        regions = [Region(tuple(r.rect), r.iteration, r.curve) for r in spec.regions]
+        regions = [Region(r.rect, r.iteration, r.curve) for r in spec.regions]
         mosaic = build_mosaic(regions)
         n = mosaic.graph.n
         if not 0 <= spec.start < n:

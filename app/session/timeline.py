@@ -195,6 +195,7 @@ class Run:
         if self.crossing == "handover":
             from sfc_core.planner import HandoverPlanner
 
+            assert self.layout.mosaic is not None  # the handover crosses a mosaic only
             return HandoverPlanner(self.layout.mosaic, self.init_mask, self.start, self.strategy)
         return OnlineEvasionPlanner(self.layout.graph, self.init_mask, self.start, self.strategy)
 

@@ -8,7 +8,9 @@ from __future__ import annotations
 import os
 import platform
 import time
+from collections.abc import Callable
 from functools import partial
+from typing import TypeVar, cast
 
 import numpy as np
 
@@ -17,8 +19,11 @@ from ..grid import lattice_graph
 from ..planner import plan
 
 
-def _best(fn, repeat: int) -> tuple[float, object]:
-    best, out = float("inf"), None
+T = TypeVar("T")
+
+
+def _best(fn: Callable[[], T], repeat: int) -> tuple[float, T]:
+    best, out = float("inf"), cast(T, None)  # repeat >= 1: out is fn()'s
     for _ in range(repeat):
         t0 = time.perf_counter()
         out = fn()

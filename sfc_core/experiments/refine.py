@@ -19,7 +19,7 @@ from ..grid import graph_for, index_grid
 from ..layout import lattice_layout
 from ..map import MapLayers
 from ..metrics import compute_metrics
-from ..planner import plan
+from ..planner import Stepper, plan
 
 
 @dataclass(frozen=True)
@@ -107,6 +107,7 @@ def refine_mosaic(scenario, max_iteration: int | None = None, strategy: str = "p
             for lay, r in zip(layers, regions)])
         start = m.cell_at(*start_point)
         blocked[start] = False
+        planner: Stepper
         if crossing == "handover":
             from ..planner import plan_handover
 

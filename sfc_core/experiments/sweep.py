@@ -17,7 +17,7 @@ import math
 import os
 import statistics
 from collections import deque
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Generator, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
@@ -107,9 +107,9 @@ class SweepSpec:
         for f in self.blocked:
             if not 0.0 <= f < 1.0:
                 raise ValueError(f"blocked: {f:g} must be in [0, 1)")
-        for c in self.clusterings:
-            if not 0.0 <= c < 1.0:
-                raise ValueError(f"clustering: {c:g} must be in [0, 1)")
+        for cl in self.clusterings:
+            if not 0.0 <= cl < 1.0:
+                raise ValueError(f"clustering: {cl:g} must be in [0, 1)")
         if self.runs < 1:
             raise ValueError(f"runs: {self.runs} must be at least 1")
         if self.seed < 0:
@@ -140,7 +140,7 @@ def _iteration_for(curve: str, iteration: int) -> int:
 
 
 def tasks(spec: SweepSpec) -> list[MapTask]:
-    out = []
+    out: list[MapTask] = []
     for k in spec.iterations:
         for fi, frac in enumerate(spec.blocked):
             for ci, clus in enumerate(spec.clusterings):
@@ -222,7 +222,8 @@ def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def run_local(todo: Sequence[MapTask], workers: int | None = None) -> Iterator[list[dict]]:
+def run_local(todo: Sequence[MapTask],
+              workers: int | None = None) -> Generator[list[dict], None, None]:
     """Rows per task, in task order, from a process pool (``workers`` = 1: in process; never
     more processes than tasks).
 
@@ -299,7 +300,7 @@ def check_scheduler(address: str) -> None:
                          "expected tcp://HOST:PORT")
 
 
-def run_dask(todo: Sequence[MapTask], scheduler: str) -> Iterator[list[dict]]:
+def run_dask(todo: Sequence[MapTask], scheduler: str) -> Generator[list[dict], None, None]:
     """Rows per task, in task order, from a Dask cluster (the optional ``[dask]`` extra)."""
     try:
         from distributed import Client

@@ -2,8 +2,8 @@
 
 Most go through visited cells only: the agent only moves through cells it knows are free
 (Algorithm 1 of Wakode & Sinha, line 6).  A search from the current cell c stops as soon as
-the answer is known; stamps in ``seen`` (``Search.seen``) mark what this search has seen, so nothing is
-cleared per call and the cost is the part of V the search actually explores.  Ties are
+the answer is known; stamps in ``seen`` (``Search.seen``) mark what this search has seen, so
+nothing is cleared per call and the cost is the part of V the search actually explores.  Ties are
 broken the same way everywhere: among the cells at the least distance, the lowest waypoint
 index, and the route to it is the BFS tree path (neighbours expanded in ascending index
 order).  ``reach`` is the other kind: the free cells connected to the start through free

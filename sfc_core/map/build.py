@@ -35,11 +35,12 @@ def build_mask_report(
     mask |= mask_from_cells(cells, spec.cells, field=f"{field}.cells")
     warnings: list[str] = []
     if spec.shapes:
-        grid = np.zeros(index_grid(cells).shape, dtype=bool)
+        height, width = index_grid(cells).shape
+        grid = np.zeros((height, width), dtype=bool)
         for i, shape in enumerate(spec.shapes):
             check_shape(shape, field=f"{field}.shapes[{i}]")
             try:
-                grid |= rasterize_shape(shape, grid.shape)
+                grid |= rasterize_shape(shape, (height, width))
             except ValueError as e:
                 raise ValueError(f"{field}.shapes[{i}]: {e}") from None
         mask |= grid_to_mask(cells, grid)

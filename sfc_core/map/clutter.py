@@ -59,6 +59,7 @@ def _draw(n: int, k: int, clustering: float, rng: np.random.Generator, keep: np.
     others = np.delete(np.arange(n), keep)
     blocked[rng.choice(others, size=n_seeds, replace=False)] = True
     if n_seeds < k:
+        assert edges is not None  # clustering > 0 comes with the lattice's edges
         _grow(blocked, k - n_seeds, rng, edges, keep)
     return blocked
 

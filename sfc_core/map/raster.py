@@ -191,7 +191,7 @@ def _centres_inside(pts: np.ndarray, width: int, height: int) -> np.ndarray:
     x_at = a[e, 0] + (cy - a[e, 1]) * (b[e, 0] - a[e, 0]) / (b[e, 1] - a[e, 1])
     left_of = np.clip(np.ceil(x_at - 0.5), 0, width).astype(int)  # centres x + 0.5 < x_at
     diff = np.zeros((height, width + 1), dtype=np.int32)
-    np.add.at(diff, (r, 0), 1)
+    np.add.at(diff[:, 0], r, 1)
     np.add.at(diff, (r, left_of), -1)
     return np.cumsum(diff[:, :width], axis=1) % 2 == 1
 
