@@ -17,11 +17,12 @@ class GuardedCallbacks:
         self.errors: list[str] = []  # every error message shown, newest last (for tests)
         self.notices: list[str] = []  # every other notification, newest last (for tests)
 
-    def _after_callback(self) -> None:
+    def after_callback(self) -> None:
         """Hook run after every guarded callback, error or not."""
 
-    def _notify(self, client, title: str, body: str, color: str = "red",
-                error: bool = True) -> None:
+    def notify(self, client, title: str, body: str, color: str = "red",
+               error: bool = True) -> None:
+        """Tell one client (None: the log); kept in ``errors`` or ``notices``."""
         kept = self.errors if error else self.notices
         kept.append(f"{title}: {body}")
         del kept[:-50]
@@ -35,21 +36,22 @@ class GuardedCallbacks:
         except Exception:  # the client may have gone away
             log.exception("notification to a client failed")
 
-    def _guard(self, title: str, fn: Callable[[], None], client) -> None:
+    def guard(self, title: str, fn: Callable[[], None], client) -> None:
+        """Run ``fn``: a user's mistake is told to ``client``, any other error logged too."""
         try:
             fn()
         except self.user_errors as exc:
-            self._notify(client, title, str(exc))
+            self.notify(client, title, str(exc))
         except Exception as exc:  # never let a callback kill the server
             log.exception("%s failed", title)
-            self._notify(client, title, f"internal error: {type(exc).__name__}: {exc}")
+            self.notify(client, title, f"internal error: {type(exc).__name__}: {exc}")
         finally:
-            self._after_callback()
+            self.after_callback()
 
-    def _on(self, handle, title: str, fn: Callable, *, button: bool = False) -> None:
+    def on(self, handle, title: str, fn: Callable, *, button: bool = False) -> None:
         """Wire a control: ``fn(event)`` runs guarded, only for real user input."""
         def cb(event) -> None:
             if event.client is None:  # our own programmatic update
                 return
-            self._guard(title, lambda: fn(event), event.client)
+            self.guard(title, lambda: fn(event), event.client)
         (handle.on_click if button else handle.on_update)(cb)

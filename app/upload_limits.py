@@ -38,11 +38,12 @@ class UploadLimits:
         self._live: dict[str, list] = {}  # transfer uuid -> [client id, announced, received]
 
     def install(self, server) -> None:
-        from viser import _messages
+        from viser import _messages  # the upload messages' types (viser exports none)
 
         ws = server._websock_server  # viser's own interface: the one place handlers live
         gui = server.gui
-        handlers = ws._incoming_handlers
+        handlers = ws._incoming_handlers  # viser's handlers by message type, wrapped below
+        # viser's record of each upload in progress: the limits end a refused one there.
         self._states = gui._current_file_upload_states
         for cls, wrap in ((_messages.FileTransferStartUpload, self._wrap_start),
                           (_messages.FileTransferPart, self._wrap_part)):

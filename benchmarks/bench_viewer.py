@@ -412,7 +412,7 @@ def bench_run_to_end(repeat: int = 3, browser=None) -> dict:
             _wait_drawn(app)
             probe = _Probe(c.lock)
             t0 = time.perf_counter()
-            panel._run_to_end(None)  # what the button's callback does
+            panel.run.run_to_end(None)  # what the button's callback does
             while panel.running_to_end:
                 time.sleep(0.001)
             t_thread = time.perf_counter() - t0
@@ -438,10 +438,10 @@ def bench_run_to_end(repeat: int = 3, browser=None) -> dict:
         for delay in (0.05, 0.15, 0.3):
             c.reset()
             _wait_drawn(app)
-            panel._run_to_end(None)
+            panel.run.run_to_end(None)
             time.sleep(delay)
             t0 = time.perf_counter()
-            panel._cancel_clicked()
+            panel.run.cancel_clicked()
             while c.busy:
                 time.sleep(0.0005)
             t_paused = time.perf_counter() - t0

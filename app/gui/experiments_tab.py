@@ -78,7 +78,8 @@ class ExperimentsPanel(GuardedCallbacks):
     # ---------------------------------------------------------------- layout
     def _build(self) -> None:
         gui = self.gui
-        # Enter the tab unless the caller is already building inside it.
+        # Enter the tab unless the caller is already building inside it (viser keeps a
+        # container's "entered" state only in this private field).
         active = getattr(self.tab, "_container_id_restore", None) is not None
         with contextlib.nullcontext() if active else self.tab:
             gui.add_markdown(
@@ -131,7 +132,7 @@ class ExperimentsPanel(GuardedCallbacks):
             order=order, visible=visible)
 
     def _wire(self) -> None:
-        on = self._on
+        on = self.on
         on(self.btn_run, "Run experiment", lambda e: self.run(e.client), button=True)
         on(self.btn_cancel, "Cancel experiment", lambda e: self.cancel(e.client), button=True)
         on(self.btn_download, "Download CSV", lambda e: self.download(e.client), button=True)
@@ -220,8 +221,8 @@ class ExperimentsPanel(GuardedCallbacks):
     def cancel(self, client=None) -> None:
         if not self.runner.cancel():
             raise ExperimentError("cancel: no experiment is running")
-        self._notify(client, "Experiment", "cancelling after the current map", color="yellow",
-                     error=False)
+        self.notify(client, "Experiment", "cancelling after the current map", color="yellow",
+                    error=False)
 
     def download(self, client) -> None:
         rows = self.runner.status().done
@@ -265,15 +266,15 @@ class ExperimentsPanel(GuardedCallbacks):
 
     def _announce_end(self, client, status: ExperimentStatus) -> None:
         if status.error:
-            self._notify(client, "Experiment", f"failed after {status.done} runs: "
-                         f"{status.error}")
+            self.notify(client, "Experiment", f"failed after {status.done} runs: "
+                        f"{status.error}")
         elif status.cancelled:
-            self._notify(client, "Experiment", f"cancelled: {status.done} of {status.total} "
-                         "runs kept", color="yellow", error=False)
+            self.notify(client, "Experiment", f"cancelled: {status.done} of {status.total} "
+                        "runs kept", color="yellow", error=False)
         else:
             extra = f", {status.errors} with errors" if status.errors else ""
-            self._notify(client, "Experiment", f"{status.done} runs in "
-                         f"{status.elapsed:.1f} s{extra}", color="green", error=False)
+            self.notify(client, "Experiment", f"{status.done} runs in "
+                        f"{status.elapsed:.1f} s{extra}", color="green", error=False)
 
     def _show_status(self, status: ExperimentStatus) -> None:
         with self._lock:
@@ -321,6 +322,7 @@ class ExperimentsPanel(GuardedCallbacks):
             order = self.uplot.order
             with self.server.atomic():
                 self.uplot.remove()
+                # viser's private "entered" state of the tab, as in _build.
                 active = getattr(self.tab, "_container_id_restore", None) is not None
                 with contextlib.nullcontext() if active else self.tab:
                     self.uplot = self._new_uplot(labels, visible=False, order=order)

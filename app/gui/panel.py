@@ -13,7 +13,6 @@ real user input reaches the controller.
 from __future__ import annotations
 
 import html
-import threading
 import time
 from typing import TYPE_CHECKING, Any, Callable
 
@@ -62,7 +61,7 @@ class Panel(GuardedCallbacks):
     view_tab: ViewTab
     experiments: ExperimentsPanel
 
-    def _after_callback(self) -> None:
+    def after_callback(self) -> None:
         self.request_redraw()
 
     def __init__(self, server, controller, view: SceneView, *,
@@ -102,8 +101,8 @@ class Panel(GuardedCallbacks):
         self.btn_redo = gui.add_button("Redo", disabled=True, hint="Redo the last undone edit")
         with gui.add_folder("About this scenario", expand_by_default=False):
             self.about_md = gui.add_markdown("")
-        ctx = TabContext(server=self.server, controller=c, view=self.view, on=self._on,
-                         guard=self._guard, notify=self._notify,
+        ctx = TabContext(server=self.server, controller=c, view=self.view, on=self.on,
+                         guard=self.guard, notify=self.notify,
                          request_redraw=lambda: self.request_redraw(),
                          stop_run=lambda: self.run.stop())
         tabs = gui.add_tab_group()
@@ -120,7 +119,7 @@ class Panel(GuardedCallbacks):
         self.tabs = tabs
         with gui.add_folder("Legend"):
             gui.add_html(legend_html())
-        on = self._on
+        on = self.on
         on(self.btn_undo, "Undo", lambda e: self._history(e.client, c.undo, "Undo"), button=True)
         on(self.btn_redo, "Redo", lambda e: self._history(e.client, c.redo, "Redo"), button=True)
         on(self.btn_fresh, "Start afresh", lambda e: c.start_fresh(), button=True)
@@ -133,48 +132,7 @@ class Panel(GuardedCallbacks):
                 return vars(obj)[name]
         raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
-    # ---------------------------------------------------------------- the tabs' actions
-    # Reached by tests and benchmarks under the panel's old names.
-    def _apply_compare(self) -> None:
-        self.run.apply_compare()
-
-    def _run_to_end(self, client) -> None:
-        self.run.run_to_end(client)
-
-    def _cancel_clicked(self) -> None:
-        self.run.cancel_clicked()
-
-    @property
-    def _cancel(self) -> threading.Event:
-        return self.run.cancel_event
-
-    def _refine(self) -> list[dict]:
-        return self.edit.refine()
-
-    def _apply_sensing(self) -> dict:
-        return self.edit.apply_sensing()
-
-    def _use_suggested(self, client) -> None:
-        self.edit.use_suggested(client)
-
-    def _random(self, client, next_seed: bool = False) -> None:
-        self.edit.random(client, next_seed=next_seed)
-
-    def _edit_action(self, client, edit: Callable[[], None]) -> None:
-        self.edit.edit_action(client, edit)
-
-    def _load_static(self, client=None, chosen: bool = False) -> None:
-        self.files.load_static(client, chosen=chosen)
-
-    def _upload(self, client, name: str, content: bytes) -> None:
-        self.files.upload_file(client, name, content)
-
     # ---------------------------------------------------------------- actions
-    def notify(self, client, title: str, body: str, color: str = "red",
-               error: bool = True) -> None:
-        """Tell one client (None: the log); kept in ``errors`` or ``notices``."""
-        self._notify(client, title, body, color=color, error=error)
-
     @property
     def running_to_end(self) -> bool:
         return self.run.running_to_end
@@ -188,16 +146,16 @@ class Panel(GuardedCallbacks):
         snap = self.controller.snapshot()
         for w in getattr(self.controller, "startup_warnings", []):
             if w.startswith("autosave"):  # the user's last session, ignored or partial
-                self._notify(client, "Autosave", w, color="yellow", error=False)
+                self.notify(client, "Autosave", w, color="yellow", error=False)
         if snap.autosave_error:
-            self._notify(client, "Autosave failed", snap.autosave_error, color="red",
-                         error=False)
+            self.notify(client, "Autosave failed", snap.autosave_error, color="red",
+                        error=False)
         at = snap.restored_at
         if at is not None:
-            self._notify(client, "Restored your last session",
-                         f"Autosaved {time.strftime('%H:%M', time.localtime(at))}, with its "
-                         f"Undo history. \"Start from {DEFAULT_TITLE} instead\" leaves it.",
-                         color="blue", error=False)
+            self.notify(client, "Restored your last session",
+                        f"Autosaved {time.strftime('%H:%M', time.localtime(at))}, with its "
+                        f"Undo history. \"Start from {DEFAULT_TITLE} instead\" leaves it.",
+                        color="blue", error=False)
 
     def _history(self, client, action: Callable[[], str], title: str) -> None:
         label = action()
@@ -205,7 +163,7 @@ class Panel(GuardedCallbacks):
         body = f"{title}: {label}."
         if snap.lattice_note:
             body += " " + snap.lattice_note[0].upper() + snap.lattice_note[1:] + "."
-        self._notify(client, title, body, color="blue", error=False)
+        self.notify(client, title, body, color="blue", error=False)
 
     # ---------------------------------------------------------------- sync from a snapshot
     def sync(self, snap, *, force: bool = False) -> None:
@@ -243,10 +201,10 @@ class Panel(GuardedCallbacks):
             self.problem_md.visible = bool(problem)
             for client in list(self.server.get_clients().values()):
                 if problem:
-                    self._notify(client, "Autosave failed", problem, color="red", error=False)
+                    self.notify(client, "Autosave failed", problem, color="red", error=False)
                 else:
-                    self._notify(client, "Autosave", "your edits are being saved again",
-                                 color="green", error=False)
+                    self.notify(client, "Autosave", "your edits are being saved again",
+                                color="green", error=False)
         about = (snap.scenario_name, snap.description)
         if about != self._about:
             self._about = about

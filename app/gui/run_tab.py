@@ -30,7 +30,7 @@ if TYPE_CHECKING:
         GuiSliderHandle,
         GuiUplotHandle,
     )
-    from viser._gui_handles import GuiProgressBarHandle
+    from viser._gui_handles import GuiProgressBarHandle  # viser does not export its type
 
 log = logging.getLogger("sfc_viewer")
 

@@ -527,7 +527,9 @@ def _shared_memo(planner) -> dict:
     to themselves: they are read-only, and copying a million-cell graph per run to end would
     cost more than the copy of the planner's own state."""
     memo: dict = {}
-    for p in (planner, getattr(planner, "_inner", None)):
+    # A handover planner holds the planner of the region in progress as one of its fields.
+    inner = [v for v in vars(planner).values() if isinstance(v, OnlineEvasionPlanner)]
+    for p in (planner, *inner):
         for name in ("graph", "mosaic"):
             obj = getattr(p, name, None)
             if obj is None:

@@ -32,7 +32,7 @@ def slow_planner(monkeypatch, page):
         time.sleep(0.01)  # outside any lock, as the planner itself runs
         chunks[0] += 1
         if chunks[0] > 20:
-            panel._cancel.wait(60)  # the event of the run to end in progress
+            panel.run.cancel_event.wait(60)  # the event of the run to end in progress
         return real(self, k)
 
     monkeypatch.setattr(OnlineEvasionPlanner, "advance", advance)

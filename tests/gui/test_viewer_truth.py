@@ -28,14 +28,14 @@ def start_boxes(panel) -> tuple[int, int]:
 
 def test_start_boxes_show_the_start_an_upload_moved_and_set_start_then_works(app) -> None:
     c, panel = app.controller, app.panel
-    panel._upload(None, "AR0607SR.map", movingai(60, 46, blocked_bottom_left=3))
+    panel.files.upload_file(None, "AR0607SR.map", movingai(60, 46, blocked_bottom_left=3))
     app.refresh()
     s = c.snapshot()
     assert s.start != 0 and s.side == 64
     x, y = (int(v) for v in s.cells[s.start])
     assert start_boxes(panel) == (x, y)
     # "Set start cell" with what the boxes show is the start itself: no error.
-    panel._guard("Start", lambda: c.set_start(*start_boxes(panel)), None)
+    panel.guard("Start", lambda: c.set_start(*start_boxes(panel)), None)
     assert panel.errors == []
     assert c.snapshot().start == s.start
 
@@ -58,7 +58,7 @@ def test_refine_table_goes_when_another_scenario_is_loaded_or_the_map_changes(ap
     c.load_static("tight_space")
     app.refresh()
     panel.refine_max.value = 5
-    panel._refine()
+    panel.edit.refine()
     app.refresh()
     assert "| iteration | sealed area |" in panel.refine_md.content
     c.step(3)  # running on the refined map keeps it
@@ -69,7 +69,7 @@ def test_refine_table_goes_when_another_scenario_is_loaded_or_the_map_changes(ap
     assert panel.refine_md.content == ""
     c.load_static("tight_space")
     app.refresh()
-    panel._refine()
+    panel.edit.refine()
     app.refresh()
     assert panel.refine_md.content
     c.toggle_cell(15, 15)
@@ -84,7 +84,7 @@ def test_compare_b_defaults_to_a_own_choices_and_gives_405_against_421(app) -> N
     app.refresh()
     panel.compare_crossing.value = "handover"  # the README's example: only the crossing
     panel.compare_on.value = True
-    panel._apply_compare()  # what the checkbox's callback does
+    panel.run.apply_compare()  # what the checkbox's callback does
     c.run_to_end()
     app.refresh()
     assert c.compare == (None, None, "handover")
@@ -96,14 +96,14 @@ def test_compare_b_same_as_a_follows_a_strategy_on_a_plain_grid(app) -> None:
     c, panel = app.controller, app.panel
     panel.compare_curve.value = "peano"
     panel.compare_on.value = True
-    panel._apply_compare()
+    panel.run.apply_compare()
     assert c.compare == ("peano", None)
     c.set_strategy("nearest")
     app.refresh()
     s = c.snapshot()
     assert s.compare.strategy == "nearest" and panel.compare_strategy.value == SAME_AS_A
     panel.compare_strategy.value = "ba-star"
-    panel._apply_compare()
+    panel.run.apply_compare()
     app.refresh()
     assert c.snapshot().compare.strategy == "ba-star"
     assert panel.compare_strategy.value == "ba-star"
@@ -142,11 +142,11 @@ def test_choosing_the_scenario_shown_loads_it(app) -> None:
     app.refresh()
     assert panel.static.value == CURRENT_MAP
     panel.static.value = "example1"  # the user chooses it again
-    panel._load_static(None, chosen=True)  # what the dropdown's callback does
+    panel.files.load_static(None, chosen=True)  # what the dropdown's callback does
     app.refresh()
     s = c.snapshot()
     assert int(s.blocked.sum()) == 13 and panel.static.value == "example1"
-    panel._upload(None, "tiny.map", movingai(8, 8))
+    panel.files.upload_file(None, "tiny.map", movingai(8, 8))
     app.refresh()
     assert panel.static.value == CURRENT_MAP
 
@@ -156,17 +156,17 @@ def test_choosing_the_scenario_shown_loads_it(app) -> None:
 
 def test_map_import_notification_says_padding_and_the_moved_start(app) -> None:
     c, panel = app.controller, app.panel
-    panel._upload(None, "AR0607SR.map", movingai(60, 46, blocked_bottom_left=3))
+    panel.files.upload_file(None, "AR0607SR.map", movingai(60, 46, blocked_bottom_left=3))
     s = c.snapshot()
     x, y = (int(v) for v in s.cells[s.start])
     assert panel.notices[-1] == (
         "Upload: AR0607SR.map: 60×46 placed on 64×64, 4 columns and 18 rows padded as "
         f"blocked; start moved from 0 (blocked) to {s.start} ({x}, {y})")
-    panel._upload(None, "wide.map", movingai(70, 5))  # iteration 7's 128: padded only
+    panel.files.upload_file(None, "wide.map", movingai(70, 5))  # iteration 7's 128: padded only
     assert panel.notices[-1] == (
         "Upload: wide.map: 70×5 placed on 128×128, 58 columns and 123 rows padded as blocked")
     assert c.snapshot().start == 0
-    panel._upload(None, "exact.map", movingai(16, 16))
+    panel.files.upload_file(None, "exact.map", movingai(16, 16))
     assert panel.notices[-1] == "Upload: loaded exact.map"
 
 
@@ -178,7 +178,7 @@ def test_map_import_notification_says_cropping(app) -> None:
 
 def test_a_bad_upload_is_only_the_red_error(app) -> None:
     panel = app.panel
-    panel._guard("Upload", lambda: panel._upload(None, "bad.map", b"hello"), None)
+    panel.guard("Upload", lambda: panel.files.upload_file(None, "bad.map", b"hello"), None)
     assert len(panel.errors) == 1 and panel.errors[0].startswith("Upload: upload bad.map:")
     assert panel.notices == []
 
@@ -187,7 +187,7 @@ def test_random_clutter_that_walls_in_the_start_is_explained_with_the_next_seed(
     c, panel = app.controller, app.panel
     c.set_iteration(4)
     panel.rand_fraction.value, panel.rand_cluster.value, panel.rand_seed.value = 0.3, 0.3, 0
-    panel._random(None)  # the Apply button
+    panel.edit.random(None)  # the Apply button
     app.refresh()
     s = c.snapshot()
     assert s.metrics["reachable"] == 1 and round(s.metrics["sealed_area"], 2) == 0.70
@@ -196,7 +196,7 @@ def test_random_clutter_that_walls_in_the_start_is_explained_with_the_next_seed(
     assert "sealed area 0.70" in panel.notices[-1] and "next seed (1)" in panel.notices[-1]
     assert panel.btn_next_seed.visible and panel.btn_next_seed.label.endswith("(1)")
     n = len(panel.notices)
-    panel._random(None, next_seed=True)  # the offered button: one click
+    panel.edit.random(None, next_seed=True)  # the offered button: one click
     app.refresh()
     s = c.snapshot()
     assert panel.rand_seed.value == 1 and s.metrics["reachable"] > 0.5 * (~s.blocked).sum()
@@ -208,13 +208,13 @@ def test_an_edit_after_the_run_finished_says_it_restarts_at_t0(app) -> None:
     c.run_to_end()
     app.refresh()
     total = c.snapshot().clock
-    panel._edit_action(None, lambda: c.toggle_cell(4, 4))  # a click's toggle
+    panel.edit.edit_action(None, lambda: c.toggle_cell(4, 4))  # a click's toggle
     assert c.snapshot().clock == 0
     assert panel.notices[-1] == (f"Edit: the run had finished at step {total:,}, so the "
                                  "edited map starts a new run at t = 0")
     n = len(panel.notices)
     c.step(5)  # paused: the edit takes effect online, at t = 5, without a word
-    panel._edit_action(None, lambda: c.toggle_cell(4, 4))
+    panel.edit.edit_action(None, lambda: c.toggle_cell(4, 4))
     assert c.snapshot().clock == 5 and len(panel.notices) == n
 
 

@@ -462,7 +462,7 @@ def test_view_and_panel_show_both_runs(app) -> None:
     c, view, panel = app.controller, app.view, app.panel
     panel.compare_strategy.value = "ba-star"
     panel.compare_on.value = True
-    panel._apply_compare()  # what the checkbox's callback does
+    panel.run.apply_compare()  # what the checkbox's callback does
     assert c.compare == (None, "ba-star")
     c.step(5)
     app.refresh()
@@ -489,7 +489,7 @@ def test_view_and_panel_show_both_runs(app) -> None:
     app.refresh()
     assert view.path_b.count == len(c.snapshot().compare.path) - 1
     panel.compare_on.value = False
-    panel._apply_compare()
+    panel.run.apply_compare()
     app.refresh()
     assert c.snapshot().compare is None and view.path_b.count == 0
     assert not view.agent_b.visible

@@ -165,7 +165,7 @@ def test_panel_refine_on_a_mosaic(app) -> None:
     load(c, tight_mosaic())
     app.refresh()
     assert panel.refine_max.min == 2 and panel.refine_max.value == 5
-    rows = panel._refine()
+    rows = panel.edit.refine()
     app.refresh()
     # no region holds sealed area after the second row: nothing left to raise
     assert [r["iteration"] for r in rows] == [[2, 2, 2, 2], [2, 2, 3, 2]]

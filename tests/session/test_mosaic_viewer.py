@@ -336,7 +336,7 @@ def test_panel_compare_on_a_mosaic_offers_the_crossing(tmp_path) -> None:
         panel.compare_crossing.value = "handover"
         panel.compare_strategy.value = "paper"
         panel.compare_on.value = True
-        panel._apply_compare()  # what the checkbox's callback does
+        panel.run.apply_compare()  # what the checkbox's callback does
         c.run_to_end()
         app.refresh()
         s = c.snapshot()
@@ -364,12 +364,12 @@ def test_sensing_on_a_mosaic_raises_the_regions_too_coarse_for_the_sensor(app) -
     assert [r["least"] for r in info["regions"]] == [3, 3, 3, 3]
     assert [r["suggested"] for r in info["regions"]] == [4, 3, 3, 3]
     panel.sense_side.value, panel.sense_radius.value = 16.0, 1.0
-    panel._apply_sensing()
+    panel.edit.apply_sensing()
     assert "least iterations 3/3/3/3 (now 4/2/1/3)" in panel.sense_md.content
     assert "raises them to **4/3/3/3**" in panel.sense_md.content
     c.use_suggested_iteration(16.0, 1.0)
     assert [r[4] for r in c.snapshot().regions] == [4, 3, 3, 3]  # region 0 stays finer
-    panel._apply_sensing()
+    panel.edit.apply_sensing()
     assert "changes nothing" in panel.sense_md.content
     with pytest.raises(UserError, match="sensing radius s"):
         c.use_suggested_iteration(16.0, -1.0)

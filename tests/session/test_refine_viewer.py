@@ -134,7 +134,7 @@ def test_panel_refine_shows_the_table_and_switches(app) -> None:
     assert panel.refine_max.value == 6  # min(current + 3, 10)
     assert "| sealed area | 0.140625 |" in panel.metrics_md.content
     panel.refine_max.value = 5
-    rows = panel._refine()  # what the button's callback does
+    rows = panel.edit.refine()  # what the button's callback does
     app.refresh()
     assert [r["iteration"] for r in rows] == [3, 4, 5]
     md = panel.refine_md.content
@@ -153,7 +153,7 @@ def test_panel_refine_bad_input_is_a_notification(app) -> None:
     c.load_static("tight_space")
     app.refresh()
     panel.refine_max.value = 99
-    panel._guard("Refine", panel._refine, None)
+    panel.guard("Refine", panel.edit.refine, None)
     assert panel.errors[-1].startswith("Refine: refine: max_iteration 99 is outside 3..10")
     assert c.snapshot().iteration == 3 and panel.refine_md.content == ""
     assert not panel.btn_refine.disabled
@@ -165,24 +165,24 @@ def test_panel_sensing_suggestion_and_use(app) -> None:
     assert "Suggested least iteration: **3**" in panel.sense_md.content  # L = 10, s = 1
     panel.sense_side.value = 5 * math.sqrt(2)
     panel.sense_radius.value = 1.0
-    info = panel._apply_sensing()
+    info = panel.edit.apply_sensing()
     assert info["least"] == 3 and info["paper"] == 2
     md = panel.sense_md.content
     assert "Suggested least iteration: **3**" in md and "as printed (L for A): **2**" in md
     assert "They differ" in md and "too coarse" in md
     panel.sense_side.value, panel.sense_radius.value = 1.0, 0.05
-    panel._use_suggested(None)
+    panel.edit.use_suggested(None)
     app.refresh()
     assert c.snapshot().iteration == 4 and panel.iteration.value == 4
     # clamped: a notification (not an error), the iteration at the curve's end
     panel.sense_side.value, panel.sense_radius.value = 1.0, 2.0
-    panel._guard("Use suggested iteration", lambda: panel._use_suggested(None), None)
+    panel.guard("Use suggested iteration", lambda: panel.edit.use_suggested(None), None)
     assert c.snapshot().iteration == 1 and not panel.errors
     assert "takes 1" in panel.sense_md.content
     # the curve's base: peano's text follows a curve change
     c.set_curve("peano")
     panel.sense_side.value, panel.sense_radius.value = 1.0, 0.02
-    panel._apply_sensing()
+    panel.edit.apply_sensing()
     assert "Suggested least iteration: **4** (cells 3^4" in panel.sense_md.content
 
 
@@ -195,9 +195,9 @@ def test_panel_bad_sensing_input_is_a_notification_naming_the_field(app, field, 
                                                                     name) -> None:
     panel = app.panel
     getattr(panel, field).value = value
-    panel._guard("Sensing radius", panel._apply_sensing, None)
+    panel.guard("Sensing radius", panel.edit.apply_sensing, None)
     assert panel.errors[-1].startswith(f"Sensing radius: {name}")
-    panel._guard("Use suggested iteration", lambda: panel._use_suggested(None), None)
+    panel.guard("Use suggested iteration", lambda: panel.edit.use_suggested(None), None)
     assert panel.errors[-1].startswith(f"Use suggested iteration: {name}")
     assert app.controller.snapshot().iteration == 3
 
@@ -211,7 +211,7 @@ def test_sensing_disc_follows_the_agent(app) -> None:
     assert view.sensing_disc is None or not view.sensing_disc.visible
     panel.sense_side.value, panel.sense_radius.value = 10.0, 1.0
     panel.sense_disc.value = True
-    panel._apply_sensing()  # what the checkbox's callback does
+    panel.edit.apply_sensing()  # what the checkbox's callback does
     app.refresh()
     disc = view.sensing_disc
     assert disc is not None and disc.visible
@@ -241,7 +241,7 @@ def test_sensing_disc_follows_the_agent(app) -> None:
     np.testing.assert_allclose(disc.position[:2], agent_xy(), atol=1e-6)
     # a new radius re-sends the circle; a new grid keeps it on the agent
     panel.sense_radius.value = 2.5
-    panel._apply_sensing()
+    panel.edit.apply_sensing()
     c.set_iteration(5)
     app.refresh()
     pts = np.asarray(disc.points, float).reshape(-1, 3)
@@ -249,6 +249,6 @@ def test_sensing_disc_follows_the_agent(app) -> None:
     np.testing.assert_allclose(disc.position[:2], agent_xy(), atol=1e-6)
     # off: hidden
     panel.sense_disc.value = False
-    panel._apply_sensing()
+    panel.edit.apply_sensing()
     app.refresh()
     assert not disc.visible
