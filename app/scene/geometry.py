@@ -42,3 +42,9 @@ def camera_pose_for(mode_3d: bool) -> dict:
     h = 0.56 * WORLD / math.tan(fov / 2)
     return dict(position=(c, c - 1e-3 * h, h), look_at=(c, c, 0.0), up=(0.0, 0.0, 1.0),
                 fov=fov)
+
+
+def square(x0, y0, x1, y1, z) -> np.ndarray:
+    """The four sides of an axis-aligned square as (4, 2, 3) line segments."""
+    c = np.array([(x0, y0, z), (x1, y0, z), (x1, y1, z), (x0, y1, z)], np.float32)
+    return np.stack([c, np.roll(c, -1, axis=0)], axis=1)

@@ -19,14 +19,12 @@ wire is kept proportional to what changed (viser re-sends a whole array on every
   From 128 x 128 only the path's last ``PATH_LIVE_MAX`` segments are lines; the older ones are
   painted into one transparent image (``PathImage``, path_image.py), so a tab's frame does not grow with it.
 - The agent, the start and the target p are single nodes that only move (a pose update); the
-  route R is one node whose points change when a new detour starts.
+  route R is one node whose points change when a new detour starts (``markers.Markers``).
 - The original curve is drawn faint where it can be seen (iteration <= 7), with the waypoint
   numbers as labels at iteration <= 4 (in 3D too, lifted over the blocks).
 - Compare mode (``snap.compare``): run B's path is a second append-only layer in its own
-  colour, thinner and a fifth of a cell up and right of A's (so where both take the same
-  step, both lines show side by side), and B's agent a smaller marker on top.  B's path is drawn in unit-square
-  coordinates, so a B on another lattice (peano's 3^k) lies over the same square; the cell
-  texture (visit heat, frontier, O) is run A's.  Beyond 256 x 256 B's path is not drawn.
+  colour and B's agent a smaller marker on top (``path.ComparePath``); the cell texture
+  (visit heat, frontier, O) is run A's.
 - The sensing disc (optional): a circle of the sensing radius s around the agent, one
   line-segment node that only moves with the agent (its points change with the radius).  The
   radius is given as a share of the region's side (s / L), since the region is the grid.
@@ -47,29 +45,19 @@ import numpy as np
 
 from sfc_core.grid import index_grid
 
-from .append import UPDATE_OVERHEAD, AppendLayer, Traffic
+from .append import AppendLayer, Traffic
 from .blocks import Blocks3D
 from .curve import CURVE_MAX_ITERATION, draw_curve
-from .geometry import WORLD, Z_CURVE, Z_MARK, Z_PATH, Z_ROUTE, camera_pose_for, project
+from .geometry import WORLD, Z_CURVE, Z_PATH, Z_ROUTE, camera_pose_for, project, square
 from .handover import HandoverMarks
-from .palette import (
-    AGENT_RGB,
-    COMPARE_RGB,
-    DETECTED,
-    PALETTE,
-    PATH_RGB,
-    REGION_RGB,
-    ROUTE_RGB,
-    START_RGB,
-    TARGET_RGB,
-)
+from .markers import Markers
+from .palette import DETECTED, PALETTE, PATH_RGB, REGION_RGB
+from .path import PATH_LINES_MAX_SIDE, ComparePath, sync_long_path, sync_path
 from .path_image import PATH_IMAGE_MIN_SIDE, PATH_LIVE_MAX, PathImage
 from .png import encode_indexed_png
 from .sensing import SensingDisc
 from .texture import cell_states, image_index
 
-PATH_LINES_MAX_SIDE = 256  # the path as lines up to 256 x 256 (iteration 8); beyond, a cell
-#                            is under 2 px and the visited cells (heat) show the path
 # Up to TEACHING_SPEED steps/s every frame shows the state at its step (V, O, the frontier,
 # p and R): a class watches each step, and a few images a second cost little.  The throttles
 # below apply only above it, where the bytes of a frame-by-frame image really bind.
@@ -79,8 +67,6 @@ TEACHING_MIN_FPS = 10.0  # ... but not below this (the loop caps a frame's dt at
 SMALL_IMAGE = 8192  # PNG bytes: images this small are refreshed every frame while playing
 IMAGE_SHARE = 0.05  # ... larger ones may cost this share of the path bytes (see _image_due)
 DETECT_BATCH_S = 0.5  # while playing fast, new detections are sent at most this often
-ROUTE_MIN_S = 0.25  # while playing fast, R is drawn only if walking it takes this long
-COMPARE_OFFSET = 0.2  # run B's path sits this share of a cell up and right of A's
 
 
 def _mode(snap) -> str:
@@ -125,16 +111,8 @@ class SceneView:
         self.handovers = HandoverMarks(self.scene, self.traffic)  # crossing "handover"
         self._curve_nodes: list = []
         self._drawn_path = np.zeros(0, np.int32)
-        self._drawn_path_b = np.zeros(0, np.int32)
-        self._b_key = None  # (grid key, B's curve, B's iteration) drawn
-        self._agent_b_pos = None
-        self._centres_b = None
-        self._side_b = 0
         self._drawn_detected = None
-        self._route_key = None
-        self._route_cells: set = set()
         self._det_time = 0.0
-        self._marks = None
         self._image_key = None
         self._image_time = 0.0
         self._image_png_len = 0
@@ -143,6 +121,7 @@ class SceneView:
         self._run_path_bytes = 0
         self.blocks3d = Blocks3D(self.scene, self.traffic)
         self.disc = SensingDisc(self.scene, self.traffic)
+        self.markers = Markers(self.scene, self.traffic)
         self._build_static()
 
     # ---- static nodes
@@ -161,21 +140,33 @@ class SceneView:
                                   cast_shadow=False, receive_shadow=False)
         self.path = AppendLayer(self, "/path/seg", "segments")
         self.path_image = PathImage(self, "/path/image")
-        self.path_b = AppendLayer(self, "/path/b", "segments")
-        self.agent_b = None
+        self.compare = ComparePath(self)
         self.det = AppendLayer(self, "/marks/det", "points")
         self.border = sc.add_line_segments(
-            "/border", self._square(0, 0, WORLD, WORLD, 0.0), (0x55, 0x55, 0x5C),
+            "/border", square(0, 0, WORLD, WORLD, 0.0), (0x55, 0x55, 0x5C),
             thickness=1.5, thickness_units="screen")
-        self.route = None
-        self.target = None
-        self.agent = None
-        self.start = None
 
-    @staticmethod
-    def _square(x0, y0, x1, y1, z) -> np.ndarray:
-        c = np.array([(x0, y0, z), (x1, y0, z), (x1, y1, z), (x0, y1, z)], np.float32)
-        return np.stack([c, np.roll(c, -1, axis=0)], axis=1)
+    # ---- the markers' and run B's nodes (their components own them)
+    @property
+    def agent(self):
+        return self.markers.agent
+
+    @property
+    def target(self):
+        return self.markers.target
+
+    @property
+    def route(self):
+        return self.markers.route
+
+    @property
+    def path_b(self) -> AppendLayer:
+        """Run B's path layer."""
+        return self.compare.path
+
+    @property
+    def agent_b(self):
+        return self.compare.agent
 
     # ---- public knobs (GUI callbacks call these; the loop redraws)
     def set_show_truth(self, on: bool) -> None:
@@ -316,7 +307,8 @@ class SceneView:
             if self._dirty_style:
                 self._apply_style()
             self._update_path(snap)
-            self._update_compare(snap)
+            self.compare.update(getattr(snap, "compare", None), self._grid_key, self._cell,
+                                float(self.path.style.get("thickness", 3.0)))
             self._update_detections(snap)
             self._update_markers(snap)
             self.disc.update(self.centre(snap.current))
@@ -349,7 +341,7 @@ class SceneView:
             self.region_lines.remove()
             self.region_lines = None
         if regions:
-            segs = np.concatenate([self._square(r[0] * WORLD, r[1] * WORLD, r[2] * WORLD,
+            segs = np.concatenate([square(r[0] * WORLD, r[1] * WORLD, r[2] * WORLD,
                                                 r[3] * WORLD, Z_ROUTE * WORLD)
                                    for r in regions]).astype(np.float32)
             self.region_lines = self.scene.add_line_segments(
@@ -370,38 +362,15 @@ class SceneView:
         # Markers sized to the cell, with a floor so they stay visible at iteration 10.
         # (viser draws a point of point_size s about 2 s wide in world units.)
         m = max(0.36 * c, WORLD / 160)
-        self._marker_size = m
-        sc = self.scene
-        self.agent = sc.add_point_cloud(
-            "/marks/agent", np.zeros((1, 3), np.float32), AGENT_RGB, point_size=m,
-            point_shape="circle", point_shading="flat")
-        self.start = sc.add_point_cloud(
-            "/marks/start", np.zeros((1, 3), np.float32), START_RGB, point_size=m * 0.8,
-            point_shape="diamond", point_shading="flat")
-        half = max(0.5 * c, WORLD / 160)
-        self.target = sc.add_line_segments(
-            "/marks/target", self._square(-half, -half, half, half, 0.0), TARGET_RGB,
-            thickness=3.0, thickness_units="screen", visible=False)
-        self.route = sc.add_line_segments(
-            "/path/route", np.zeros((1, 2, 3), np.float32), ROUTE_RGB,
-            thickness=max(2.0, self.path.style["thickness"] * 0.7), thickness_units="screen",
-            visible=False)
-        self.agent_b = sc.add_point_cloud(
-            "/marks/agent_b", np.zeros((1, 3), np.float32), COMPARE_RGB, point_size=m * 0.7,
-            point_shape="circle", point_shading="flat", visible=False)
+        self.markers.build(m, c, max(2.0, self.path.style["thickness"] * 0.7))
+        self.compare.build(m)  # B's agent; B's path restarts
         self.traffic.add("marks", 5 * 64, messages=5)
         # Reset the layers that belong to the old grid.
         self.path.clear()
         self.path_image.reset(self._side)
-        self.path_b.clear()
-        self._drawn_path_b = np.zeros(0, np.int32)
-        self._b_key = None
-        self._agent_b_pos = None
         self.det.clear()
         self._drawn_path = np.zeros(0, np.int32)
         self._drawn_detected = np.zeros(len(snap.cells), bool)
-        self._route_key = None
-        self._marks = None
         self._image_key = None
         self.blocks3d.invalidate()
         self._run_img_bytes = self._run_path_bytes = 0
@@ -441,9 +410,10 @@ class SceneView:
             parts.append(f"The original curve is hidden at {here}: its lines are drawn only "
                          f"up to iteration {CURVE_MAX_ITERATION} "
                          f"({2 ** CURVE_MAX_ITERATION}×{2 ** CURVE_MAX_ITERATION}).")
-        if self._side_b > PATH_LINES_MAX_SIDE and self._b_key is not None:
+        side_b = self.compare.side
+        if side_b > PATH_LINES_MAX_SIDE and self.compare.key is not None:
             parts.append(f"Compare: run B's path is drawn up to {PATH_LINES_MAX_SIDE}×"
-                         f"{PATH_LINES_MAX_SIDE}; at {self._side_b}×{self._side_b} only its "
+                         f"{PATH_LINES_MAX_SIDE}; at {side_b}×{side_b} only its "
                          "agent and metrics are shown.")
         if self.mode_3d and self.blocks3d.notice:
             parts.append(self.blocks3d.notice)
@@ -463,9 +433,10 @@ class SceneView:
         names = (self.path.name, self.path_image.name)
         before = sum(self.traffic.bytes.get(k, 0) for k in names)
         if self.path_image_on():
-            cut = self._sync_long_path(path)
+            cut = sync_long_path(self.path, self.path_image, self._centres, self._drawn_path,
+                                 path)
         else:
-            cut = self._sync_path(self.path, self._centres, self._drawn_path, path)
+            cut = sync_path(self.path, self._centres, self._drawn_path, path)
         if cut is None:
             return
         if cut:
@@ -473,104 +444,6 @@ class SceneView:
             self._run_path_bytes = 0
         self._run_path_bytes += sum(self.traffic.bytes.get(k, 0) for k in names) - before
         self._drawn_path = path.copy()
-
-    def _sync_long_path(self, path: np.ndarray) -> bool | None:
-        """``_sync_path`` for grids where the path image is on: its first
-        ``path_image.baked`` segments are painted in the image and the line layer holds the
-        ones after; once those would pass PATH_LIVE_MAX, all are painted in."""
-        drawn = self._drawn_path
-        d = len(drawn)
-        if d == len(path) and (d == 0 or (path[-1] == drawn[-1] and np.array_equal(path, drawn))):
-            return None
-        m = min(d, len(path))
-        same = 0  # length of the common prefix
-        if m:
-            diff = np.flatnonzero(path[:m] != drawn[:m])
-            same = m if len(diff) == 0 else int(diff[0])
-        cut = same < d
-        keep = max((same if cut else d) - 1, 0)  # segments drawn that are still right
-        img, total = self.path_image, max(len(path) - 1, 0)
-        if keep < img.baked or total - img.baked > PATH_LIVE_MAX:
-            self.path.clear()
-            img.bake(self._centres, path,
-                     total if total - min(keep, img.baked) > PATH_LIVE_MAX else keep)
-        else:
-            self.path.truncate(keep - img.baked)
-        new = path[img.baked + self.path.count:]
-        if len(new) > 1:
-            self.path.append(np.stack([self._centres[new[:-1]], self._centres[new[1:]]], axis=1))
-        return cut
-
-    @staticmethod
-    def _sync_path(layer: AppendLayer, cen: np.ndarray, drawn: np.ndarray,
-                   path: np.ndarray) -> bool | None:
-        """Bring an append-only path layer from ``drawn`` to ``path``: only the new segments
-        are sent; after a scrub back or a new run, the layer is cut back to the common prefix
-        first.  Returns None when nothing changed, else whether it was cut."""
-        d = len(drawn)
-        if d == len(path) and (d == 0 or (path[-1] == drawn[-1] and np.array_equal(path, drawn))):
-            return None
-        m = min(d, len(path))
-        same = 0  # length of the common prefix
-        if m:
-            diff = np.flatnonzero(path[:m] != drawn[:m])
-            same = m if len(diff) == 0 else int(diff[0])
-        cut = same < d
-        if cut:  # scrubbed back, reset, or a different run: cut back to the common part
-            layer.truncate(max(same - 1, 0))
-            start = max(same - 1, 0)
-        else:
-            start = max(d - 1, 0)
-        new = path[start:]
-        if len(new) > 1:
-            layer.append(np.stack([cen[new[:-1]], cen[new[1:]]], axis=1))
-        return cut
-
-    def _update_compare(self, snap) -> None:
-        """Run B: its path (own lattice, unit-square coordinates) and its agent."""
-        cmp = getattr(snap, "compare", None)
-        if cmp is None:
-            if self._b_key is not None:
-                self.path_b.clear()
-                self._drawn_path_b = np.zeros(0, np.int32)
-                self._b_key = None
-                self._side_b = 0
-                self._agent_b_pos = None
-                if self.agent_b is not None and self.agent_b.visible:
-                    self.agent_b.visible = False
-                    self.traffic.add("marks", 0, overhead=UPDATE_OVERHEAD)
-            return
-        block = getattr(cmp, "cell_block", None)
-        key = (self._grid_key, cmp.curve, cmp.iteration, block is None)
-        if key != self._b_key:
-            self._b_key = key
-            self._side_b = int(cmp.side)
-            cb = WORLD / self._side_b
-            cen = np.zeros((len(cmp.cells), 3), np.float32)
-            half = 0.5 if block is None else np.asarray(block)[:, None] / 2.0  # a mosaic
-            cen[:, :2] = (np.asarray(cmp.cells) + half) * cb
-            # Beside A's path, not over it: where both runs take the same step, B's thinner
-            # purple line runs a fifth of a cell up and right of A's red one.
-            cen[:, :2] += COMPARE_OFFSET * min(cb, self._cell)
-            cen[:, 2] = 0.001 * WORLD  # just above A's path, below the route R
-            self._centres_b = cen
-            self.path_b.clear()
-            self._drawn_path_b = np.zeros(0, np.int32)
-            thick = float(self.path.style.get("thickness", 3.0))
-            self.path_b.style = dict(color=COMPARE_RGB, thickness=max(1.5, 0.5 * thick))
-        if self._side_b <= PATH_LINES_MAX_SIDE:
-            path = np.asarray(cmp.path)
-            if self._sync_path(self.path_b, self._centres_b, self._drawn_path_b,
-                               path) is not None:
-                self._drawn_path_b = path.copy()
-        x, y, _ = (float(v) for v in self._centres_b[int(cmp.current)])
-        pos = (x, y, Z_MARK * WORLD + 0.003 * WORLD)
-        if pos != self._agent_b_pos:
-            self._agent_b_pos = pos
-            self.agent_b.position = pos
-            if not self.agent_b.visible:
-                self.agent_b.visible = True
-            self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)
 
     def _update_detections(self, snap) -> None:
         det = np.asarray(snap.detected, bool)
@@ -600,62 +473,10 @@ class SceneView:
         return pts
 
     def _update_markers(self, snap) -> None:
-        z = Z_MARK * WORLD
         fast = _fast(snap)
-        flicker = fast and snap.speed > 2 * self.frame_rate()
-        # p is the target being walked to; between two targets it is the next one, which by
-        # Algorithm 1 is min(A(V,G) - O): the first of the (ascending) frontier.  When
-        # playing fast, at more than two steps a frame, it would only flicker next to the agent.
-        target = snap.target
-        if target is None and len(snap.frontier) and _mode(snap) != "finished":
-            target = int(snap.frontier[0])
-        if flicker:
-            target = None
-        marks = (snap.current, snap.start, target)
-        old = self._marks or (None, None, -1)
-        if marks != old:
-            self._marks = marks
-            if marks[0] != old[0]:
-                cx, cy = self.centre(snap.current)
-                self.agent.position = (cx, cy, z + 0.002 * WORLD)
-                self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)
-            if marks[1] != old[1]:
-                sx, sy = self.centre(snap.start)
-                self.start.position = (sx, sy, z)
-                self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)
-            if marks[2] != old[2]:
-                if target is None:
-                    self.target.visible = False
-                else:
-                    tx, ty = self.centre(target)
-                    self.target.position = (tx, ty, z)
-                    self.target.visible = True
-                self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)
-        # The route R: drawn once per target when it is a real detour (more than one step)
-        # that, played fast, stays on screen for a while (ROUTE_MIN_S at the playing speed).
-        route = list(snap.route)
-        key = None
-        if len(route) > 2 and snap.target is not None and not (
-                fast and (len(route) - 1) / max(snap.speed, 1e-9) < ROUTE_MIN_S):
-            key = (snap.target, len(snap.path))
-            if self._route_key is not None and self._route_key[0] == snap.target and \
-                    snap.current in self._route_cells:
-                key = self._route_key  # the agent is walking the route already drawn
-        if key == self._route_key:
-            return
-        self._route_key = key
-        if key is None:
-            if self.route.visible:
-                self.route.visible = False
-                self.traffic.add("route", 0, overhead=UPDATE_OVERHEAD)
-            return
-        pts = self._centres[np.asarray(route)].copy()
-        pts[:, 2] = (Z_ROUTE - Z_PATH) * WORLD
-        seg = np.stack([pts[:-1], pts[1:]], axis=1)
-        self._route_cells = set(route)
-        self.route.points = seg
-        self.route.visible = True
-        self.traffic.add("route", seg.nbytes, messages=2, overhead=UPDATE_OVERHEAD)
+        self.markers.update(snap, self.centre, self._centres, fast=fast,
+                            flicker=fast and snap.speed > 2 * self.frame_rate(),
+                            finished=_mode(snap) == "finished")
 
     def frame_rate(self, speed: float | None = None) -> float:
         """Frames per second the viewer loop draws at while playing: 60 on grids up to

@@ -57,7 +57,7 @@ def _check_frame(app, snap) -> None:
         end = np.asarray(view.route.points)[-1, 1, :2]
         np.testing.assert_allclose(end, view.centre(snap.target), atol=1e-5,
                                    err_msg=f"R's end at step {snap.t}")
-        assert snap.current in view._route_cells
+        assert snap.current in view.markers.route_cells
 
 
 @pytest.mark.parametrize("iteration, speed, frames", [

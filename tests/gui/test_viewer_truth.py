@@ -297,7 +297,7 @@ def test_3d_view_keeps_the_waypoint_numbers_over_the_blocks(app) -> None:
 def test_compare_shows_b_in_the_plot_and_the_log_and_beside_a(app) -> None:
     from app.gui.run_tab import PLOT_SERIES_AB
     from app.scene.geometry import WORLD
-    from app.scene.view import COMPARE_OFFSET
+    from app.scene.path import COMPARE_OFFSET
 
     c, view, panel = app.controller, app.view, app.panel
     c.set_compare(None, "ba-star")
@@ -317,7 +317,7 @@ def test_compare_shows_b_in_the_plot_and_the_log_and_beside_a(app) -> None:
     assert panel.uplot.padding[0] > 0 and panel.uplot.height  # "100" not clipped, no squash
     # Where both take the same first step (0 -> 1), B's line sits beside A's, not on it.
     a0 = view._centres[s.path[:2], :2]
-    b0 = view._centres_b[s.compare.path[:2], :2]
+    b0 = view.compare.centres[s.compare.path[:2], :2]
     assert list(s.path[:2]) == list(s.compare.path[:2])
     np.testing.assert_allclose(b0 - a0, COMPARE_OFFSET * WORLD / 8, atol=1e-6)
     c.set_compare(None, None)  # off: one log and one series again

@@ -457,7 +457,7 @@ def test_run_json_has_both_runs(ctl: Controller) -> None:
 def test_view_and_panel_show_both_runs(app) -> None:
     from app.scene.geometry import WORLD
     from app.scene.palette import COMPARE_RGB
-    from app.scene.view import COMPARE_OFFSET
+    from app.scene.path import COMPARE_OFFSET
 
     c, view, panel = app.controller, app.view, app.panel
     panel.compare_strategy.value = "ba-star"
@@ -498,7 +498,7 @@ def test_view_and_panel_show_both_runs(app) -> None:
 
 def test_view_draws_b_on_another_lattice_over_the_same_square(app) -> None:
     from app.scene.geometry import WORLD
-    from app.scene.view import COMPARE_OFFSET
+    from app.scene.path import COMPARE_OFFSET
 
     c, view = app.controller, app.view
     c.set_compare("peano", None)

@@ -349,8 +349,8 @@ def test_panel_compare_on_a_mosaic_offers_the_crossing(tmp_path) -> None:
         assert view.path_b.count == len(s.compare.path) - 1
         # (a fifth of a finest cell up and right, so the lines show side by side)
         from app.scene.geometry import WORLD
-        from app.scene.view import COMPARE_OFFSET
-        np.testing.assert_allclose(view._centres_b[:, :2] - COMPARE_OFFSET * WORLD / s.side,
+        from app.scene.path import COMPARE_OFFSET
+        np.testing.assert_allclose(view.compare.centres[:, :2] - COMPARE_OFFSET * WORLD / s.side,
                                    view._centres[:, :2], atol=1e-5)
     finally:
         app.stop()

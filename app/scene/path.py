@@ -1,0 +1,155 @@
+"""The modified path as lines: an append-only layer brought from the path drawn to the path
+now (only the new segments are sent; after a scrub back or a new run it is cut back to the
+common prefix first), its long-path form whose older part is painted into a ``PathImage``,
+and compare mode's run B (its path and its agent).
+
+Run B's path is drawn in unit-square coordinates, so a B on another lattice (peano's 3^k)
+lies over the same square, a fifth of a cell up and right of A's and thinner, so that where
+both take the same step both lines show side by side.  Beyond 256 x 256 it is not drawn.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .append import UPDATE_OVERHEAD, AppendLayer
+from .geometry import WORLD, Z_MARK
+from .palette import COMPARE_RGB
+from .path_image import PATH_LIVE_MAX, PathImage
+
+if TYPE_CHECKING:
+    from .view import SceneView
+
+PATH_LINES_MAX_SIDE = 256  # the path as lines up to 256 x 256 (iteration 8); beyond, a cell
+#                            is under 2 px and the visited cells (heat) show the path
+COMPARE_OFFSET = 0.2  # run B's path sits this share of a cell up and right of A's
+
+
+def _unchanged(drawn: np.ndarray, path: np.ndarray) -> bool:
+    d = len(drawn)
+    return d == len(path) and (d == 0 or (path[-1] == drawn[-1] and np.array_equal(path, drawn)))
+
+
+def _common_prefix(drawn: np.ndarray, path: np.ndarray) -> int:
+    m = min(len(drawn), len(path))
+    if not m:
+        return 0
+    diff = np.flatnonzero(path[:m] != drawn[:m])
+    return m if len(diff) == 0 else int(diff[0])
+
+
+def sync_path(layer: AppendLayer, cen: np.ndarray, drawn: np.ndarray,
+              path: np.ndarray) -> bool | None:
+    """Bring an append-only path layer from ``drawn`` to ``path``: only the new segments
+    are sent; after a scrub back or a new run, the layer is cut back to the common prefix
+    first.  Returns None when nothing changed, else whether it was cut."""
+    if _unchanged(drawn, path):
+        return None
+    d = len(drawn)
+    same = _common_prefix(drawn, path)
+    cut = same < d
+    if cut:  # scrubbed back, reset, or a different run: cut back to the common part
+        layer.truncate(max(same - 1, 0))
+        start = max(same - 1, 0)
+    else:
+        start = max(d - 1, 0)
+    new = path[start:]
+    if len(new) > 1:
+        layer.append(np.stack([cen[new[:-1]], cen[new[1:]]], axis=1))
+    return cut
+
+
+def sync_long_path(layer: AppendLayer, image: PathImage, cen: np.ndarray, drawn: np.ndarray,
+                   path: np.ndarray) -> bool | None:
+    """``sync_path`` for grids where the path image is on: its first ``image.baked``
+    segments are painted in the image and the line layer holds the ones after; once those
+    would pass PATH_LIVE_MAX, all are painted in."""
+    if _unchanged(drawn, path):
+        return None
+    d = len(drawn)
+    same = _common_prefix(drawn, path)
+    cut = same < d
+    keep = max((same if cut else d) - 1, 0)  # segments drawn that are still right
+    total = max(len(path) - 1, 0)
+    if keep < image.baked or total - image.baked > PATH_LIVE_MAX:
+        layer.clear()
+        image.bake(cen, path, total if total - min(keep, image.baked) > PATH_LIVE_MAX else keep)
+    else:
+        layer.truncate(keep - image.baked)
+    new = path[image.baked + layer.count:]
+    if len(new) > 1:
+        layer.append(np.stack([cen[new[:-1]], cen[new[1:]]], axis=1))
+    return cut
+
+
+class ComparePath:
+    """Run B in the scene: its path layer (own lattice, unit-square coordinates) and its
+    agent, a smaller marker on top of A's."""
+
+    def __init__(self, view: SceneView) -> None:
+        self.scene = view.scene
+        self.traffic = view.traffic
+        self.path = AppendLayer(view, "/path/b", "segments")
+        self.agent = None  # B's agent's node, made with each grid
+        self.centres: np.ndarray | None = None  # (n_B, 3) B's cell centres in the scene
+        self.side = 0  # B's lattice side, 0 when no run B is drawn
+        self.key: tuple | None = None  # (A's grid key, B's curve, B's iteration, lattice)
+        self._drawn = np.zeros(0, np.int32)
+        self._agent_pos: tuple | None = None
+
+    def build(self, marker_size: float) -> None:
+        """B's agent node for a new grid (hidden until a run B is shown); its path restarts."""
+        self.agent = self.scene.add_point_cloud(
+            "/marks/agent_b", np.zeros((1, 3), np.float32), COMPARE_RGB,
+            point_size=marker_size * 0.7, point_shape="circle", point_shading="flat",
+            visible=False)
+        self.path.clear()
+        self._drawn = np.zeros(0, np.int32)
+        self.key = None
+        self._agent_pos = None
+
+    def update(self, cmp, grid_key, cell: float, thickness: float) -> None:
+        """Draw run B (``snap.compare``, None: take it away); ``cell`` is A's cell side and
+        ``thickness`` A's line width."""
+        if cmp is None:
+            if self.key is not None:
+                self.path.clear()
+                self._drawn = np.zeros(0, np.int32)
+                self.key = None
+                self.side = 0
+                self._agent_pos = None
+                if self.agent is not None and self.agent.visible:
+                    self.agent.visible = False
+                    self.traffic.add("marks", 0, overhead=UPDATE_OVERHEAD)
+            return
+        block = getattr(cmp, "cell_block", None)
+        key = (grid_key, cmp.curve, cmp.iteration, block is None)
+        if key != self.key:
+            self.key = key
+            self.side = int(cmp.side)
+            cb = WORLD / self.side
+            cen = np.zeros((len(cmp.cells), 3), np.float32)
+            half = 0.5 if block is None else np.asarray(block)[:, None] / 2.0  # a mosaic
+            cen[:, :2] = (np.asarray(cmp.cells) + half) * cb
+            # Beside A's path, not over it: where both runs take the same step, B's thinner
+            # purple line runs a fifth of a cell up and right of A's red one.
+            cen[:, :2] += COMPARE_OFFSET * min(cb, cell)
+            cen[:, 2] = 0.001 * WORLD  # just above A's path, below the route R
+            self.centres = cen
+            self.path.clear()
+            self._drawn = np.zeros(0, np.int32)
+            self.path.style = dict(color=COMPARE_RGB, thickness=max(1.5, 0.5 * thickness))
+        if self.side <= PATH_LINES_MAX_SIDE:
+            path = np.asarray(cmp.path)
+            if sync_path(self.path, self.centres, self._drawn, path) is not None:
+                self._drawn = path.copy()
+        x, y, _ = (float(v) for v in self.centres[int(cmp.current)])
+        pos = (x, y, Z_MARK * WORLD + 0.003 * WORLD)
+        if pos != self._agent_pos:
+            self._agent_pos = pos
+            self.agent.position = pos
+            if not self.agent.visible:
+                self.agent.visible = True
+            self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)
