@@ -83,7 +83,6 @@ class RunTab:
         self._run_thread: threading.Thread | None = None
         self.cancel_event = threading.Event()  # the run to end in progress stops when set
         self._user_cancel: threading.Event | None = None
-        self._progress = 0.0
         self._uplot_key: tuple | None = None
         self._mosaic: bool | None = None  # the compare controls were last shown for this
         gui = ctx.gui
@@ -152,13 +151,11 @@ class RunTab:
         if self._run_thread is not None and self._run_thread.is_alive():
             raise UserError("run to end: already running")
         self.cancel_event = cancel = threading.Event()
-        self._progress = 0.0
         self.progress.value = 0.0
         self.progress.visible = True
         self.btn_cancel.visible = True
 
         def progress(fraction: float) -> None:
-            self._progress = float(fraction)
             if cancel.is_set():
                 return
             self.progress.value = float(np.clip(100.0 * fraction, 0.0, 100.0))

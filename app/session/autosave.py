@@ -82,7 +82,6 @@ class Autosaver:
         self._due: float | None = None  # monotonic time of the pending write
         self._closed = False
         self._io_lock = threading.Lock()  # one write at a time (thread or flush())
-        self.writes = 0
         self.last_error: str | None = None
         self.on_change: Callable[[], None] | None = None  # last_error changed
         self._thread = threading.Thread(target=self._loop, name="sfc-autosave", daemon=True)
@@ -95,11 +94,6 @@ class Autosaver:
             if self._due is None:  # later edits ride along: the first one bounds the wait
                 self._due = time.monotonic() + self.delay
                 self._cond.notify()
-
-    @property
-    def pending(self) -> bool:
-        with self._cond:
-            return self._due is not None
 
     def flush(self) -> None:
         """Write now if anything is pending (and wait for it)."""
@@ -140,7 +134,6 @@ class Autosaver:
                 # bytes for the file, or (path, bytes) pairs written in turn
                 for path, payload in ([(self.path, data)] if isinstance(data, bytes) else data):
                     atomic_write(path, payload)
-                self.writes += 1
                 changed, self.last_error = self.last_error is not None, None
             except Exception as e:  # a full disk must not take the viewer down
                 reason = e.strerror if isinstance(e, OSError) and e.strerror else str(e)
