@@ -11,7 +11,7 @@ import ast
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from tests.helpers import ROOT
+from helpers import ROOT
 
 PACKAGES = ("app", "sfc_core")
 
