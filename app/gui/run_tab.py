@@ -32,7 +32,7 @@ if TYPE_CHECKING:
         GuiSliderHandle,
         GuiUplotHandle,
     )
-    from viser._gui_handles import GuiProgressBarHandle
+    from viser._gui_handles import GuiProgressBarHandle  # viser does not export its type
 
 # viser 1.1 defines GuiInputHandle.value's setter apart from its getter, so mypy reads the
 # property as read-only: each ``handle.value = ...`` here carries ``# type: ignore[misc]``.
@@ -89,7 +89,6 @@ class RunTab:
         self._run_thread: threading.Thread | None = None
         self.cancel_event = threading.Event()  # the run to end in progress stops when set
         self._user_cancel: threading.Event | None = None
-        self._progress = 0.0
         self._uplot_key: tuple | None = None
         self._mosaic: bool | None = None  # the compare controls were last shown for this
         gui = ctx.gui
@@ -158,13 +157,11 @@ class RunTab:
         if self._run_thread is not None and self._run_thread.is_alive():
             raise UserError("run to end: already running")
         self.cancel_event = cancel = threading.Event()
-        self._progress = 0.0
         self.progress.value = 0.0  # type: ignore[misc]
         self.progress.visible = True
         self.btn_cancel.visible = True
 
         def progress(fraction: float) -> None:
-            self._progress = float(fraction)
             if cancel.is_set():
                 return
             self.progress.value = float(np.clip(100.0 * fraction, 0.0, 100.0))  # type: ignore[misc]

@@ -457,12 +457,12 @@ def test_run_json_has_both_runs(ctl: Controller) -> None:
 def test_view_and_panel_show_both_runs(app) -> None:
     from app.scene.geometry import WORLD
     from app.scene.palette import COMPARE_RGB
-    from app.scene.view import COMPARE_OFFSET
+    from app.scene.path import COMPARE_OFFSET
 
     c, view, panel = app.controller, app.view, app.panel
     panel.compare_strategy.value = "ba-star"
     panel.compare_on.value = True
-    panel._apply_compare()  # what the checkbox's callback does
+    panel.run.apply_compare()  # what the checkbox's callback does
     assert c.compare == (None, "ba-star")
     c.step(5)
     app.refresh()
@@ -489,7 +489,7 @@ def test_view_and_panel_show_both_runs(app) -> None:
     app.refresh()
     assert view.path_b.count == len(c.snapshot().compare.path) - 1
     panel.compare_on.value = False
-    panel._apply_compare()
+    panel.run.apply_compare()
     app.refresh()
     assert c.snapshot().compare is None and view.path_b.count == 0
     assert not view.agent_b.visible
@@ -498,7 +498,7 @@ def test_view_and_panel_show_both_runs(app) -> None:
 
 def test_view_draws_b_on_another_lattice_over_the_same_square(app) -> None:
     from app.scene.geometry import WORLD
-    from app.scene.view import COMPARE_OFFSET
+    from app.scene.path import COMPARE_OFFSET
 
     c, view = app.controller, app.view
     c.set_compare("peano", None)

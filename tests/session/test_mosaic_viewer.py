@@ -336,7 +336,7 @@ def test_panel_compare_on_a_mosaic_offers_the_crossing(tmp_path) -> None:
         panel.compare_crossing.value = "handover"
         panel.compare_strategy.value = "paper"
         panel.compare_on.value = True
-        panel._apply_compare()  # what the checkbox's callback does
+        panel.run.apply_compare()  # what the checkbox's callback does
         c.run_to_end()
         app.refresh()
         s = c.snapshot()
@@ -349,8 +349,8 @@ def test_panel_compare_on_a_mosaic_offers_the_crossing(tmp_path) -> None:
         assert view.path_b.count == len(s.compare.path) - 1
         # (a fifth of a finest cell up and right, so the lines show side by side)
         from app.scene.geometry import WORLD
-        from app.scene.view import COMPARE_OFFSET
-        np.testing.assert_allclose(view._centres_b[:, :2] - COMPARE_OFFSET * WORLD / s.side,
+        from app.scene.path import COMPARE_OFFSET
+        np.testing.assert_allclose(view.compare.centres[:, :2] - COMPARE_OFFSET * WORLD / s.side,
                                    view._centres[:, :2], atol=1e-5)
     finally:
         app.stop()
@@ -364,12 +364,12 @@ def test_sensing_on_a_mosaic_raises_the_regions_too_coarse_for_the_sensor(app) -
     assert [r["least"] for r in info["regions"]] == [3, 3, 3, 3]
     assert [r["suggested"] for r in info["regions"]] == [4, 3, 3, 3]
     panel.sense_side.value, panel.sense_radius.value = 16.0, 1.0
-    panel._apply_sensing()
+    panel.edit.apply_sensing()
     assert "least iterations 3/3/3/3 (now 4/2/1/3)" in panel.sense_md.content
     assert "raises them to **4/3/3/3**" in panel.sense_md.content
     c.use_suggested_iteration(16.0, 1.0)
     assert [r[4] for r in c.snapshot().regions] == [4, 3, 3, 3]  # region 0 stays finer
-    panel._apply_sensing()
+    panel.edit.apply_sensing()
     assert "changes nothing" in panel.sense_md.content
     with pytest.raises(UserError, match="sensing radius s"):
         c.use_suggested_iteration(16.0, -1.0)
