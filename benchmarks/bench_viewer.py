@@ -179,8 +179,11 @@ def bench_server(speeds: list[float]) -> dict:
             sim_end[0] = sim[0]
             view.clock = panel.clock = time.perf_counter
             final_path = view.path.count * 2 * 3 * 4  # float32 line segments
+            # From 128 x 128 the older path is one image (PathImage): the final scene holds it
+            # instead of those segments, so the ratios below stay "sent / what is drawn".
+            final_path_image = len(view.path_image.last_png or b"")
             final_png = len(view.last_png)
-            final = final_path + final_png
+            final = final_path + final_path_image + final_png
             runs.append({
                 "speed_steps_per_s": speed,
                 "events": int(snap.t),
@@ -191,8 +194,8 @@ def bench_server(speeds: list[float]) -> dict:
                 "frame_ms_view_and_panel": _stats(view_s),
                 "frame_ms_controller_tick_and_snapshot": _stats(ctrl_s),
                 "frame_ms_total": _stats(total_s),
-                "final_bytes": {"path_segments": final_path, "cell_image_png": final_png,
-                                "sum": final},
+                "final_bytes": {"path_segments": final_path, "path_image_png": final_path_image,
+                                "cell_image_png": final_png, "sum": final},
                 "sent_bytes_view_count": view.traffic.total,
                 "sent_bytes_view_by_layer": dict(view.traffic.bytes),
                 "sent_bytes_wire_scene": meter.scene,
