@@ -34,7 +34,7 @@ NOTICE_STYLE = (
 
 def mode_of(snap) -> str:
     """The snapshot's mode as its string value ("running", "finished", ...)."""
-    return getattr(snap.mode, "value", snap.mode)
+    return snap.mode.value
 
 
 Notify = Callable[..., None]  # (client, title, body, color="red", error=True)

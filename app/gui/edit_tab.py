@@ -14,6 +14,7 @@ from sfc_core.curves import CURVES
 from sfc_core.strategies import DESCRIPTIONS, STRATEGIES
 
 from ..session import Mode, UserError, refined_iteration
+from ..session.snapshot import RegionView
 from ..session.regions import CROSSINGS, MAX_MOSAIC_SIDE
 from .common import TabContext, mode_of
 
@@ -198,9 +199,8 @@ class EditTab:
 
     # ---------------------------------------------------------------- regions
     @staticmethod
-    def region_label(i: int, r) -> str:
-        x0, y0, x1, _, k, _curve = r
-        return f"{i}: ({x0:g}, {y0:g}) side {x1 - x0:g}, iteration {k}"
+    def region_label(i: int, r: RegionView) -> str:
+        return f"{i}: ({r.x0:g}, {r.y0:g}) side {r.x1 - r.x0:g}, iteration {r.iteration}"
 
     def region_index(self) -> int:
         """The chosen region (0 on a single lattice)."""
@@ -216,14 +216,14 @@ class EditTab:
         if not regions:
             return
         i = min(self.region_index(), len(regions) - 1)
-        self.region_iteration.value = int(regions[i][4])  # type: ignore[misc]
+        self.region_iteration.value = int(regions[i].iteration)  # type: ignore[misc]
 
     def _sync_regions(self, snap) -> None:
         regions = snap.regions
-        crossing = getattr(snap, "crossing", "unified")
-        handovers = getattr(snap, "handovers", ())
-        crossed = sum(1 for h in handovers if snap.t >= h[6])
-        sweep = getattr(snap, "sweep_from", None)
+        crossing = snap.crossing
+        handovers = snap.handovers
+        crossed = sum(1 for h in handovers if snap.t >= h.t_c)
+        sweep = snap.sweep_from
         sweeping = sweep is not None and snap.t > sweep
         key = (regions, crossing, crossed, len(handovers), sweeping)
         if key == self._regions_key:
@@ -242,11 +242,11 @@ class EditTab:
         labels = tuple(self.region_label(i, r) for i, r in enumerate(regions))
         self.region.options = labels
         self.region.value = labels[keep]  # type: ignore[misc]
-        curve = CURVES.get(regions[keep][5])
+        curve = CURVES.get(regions[keep].curve)
         if curve is not None:
             self.region_iteration.min = curve.min_iteration
             self.region_iteration.max = curve.max_iteration
-        self.region_iteration.value = int(regions[keep][4])  # type: ignore[misc]
+        self.region_iteration.value = int(regions[keep].iteration)  # type: ignore[misc]
         text = (f"{len(regions)} regions, {len(snap.cells):,} cells; "
                 f"finest lattice {snap.side}×{snap.side}")
         if crossing == "handover":
@@ -267,9 +267,9 @@ class EditTab:
             self.iteration.min = curve.min_iteration
             self.iteration.max = curve.max_iteration
         self.iteration.value = int(snap.iteration)  # type: ignore[misc]
-        regions = getattr(snap, "regions", None)
+        regions = snap.regions
         # On a mosaic, Refine may raise any region from the lowest one's iteration.
-        low = min(int(r[4]) for r in regions) if regions else int(snap.iteration)
+        low = min(int(r.iteration) for r in regions) if regions else int(snap.iteration)
         refine_key = (snap.curve, int(snap.iteration), low)
         if curve is not None and refine_key != self._refine_key:
             self._refine_key = refine_key  # the default follows the current iteration
@@ -301,7 +301,7 @@ class EditTab:
         if self._refine_map is not None and key != self._refine_map:
             self._refine_map = None  # another scenario or map: the table no longer applies
             self.refine_md.content = ""
-        note = getattr(snap, "lattice_note", "")
+        note = snap.lattice_note
         self.lattice_md.content = f"*{note}.*" if note else ""
         self.lattice_md.visible = bool(note)
         self.btn_keep.visible = bool(note)
@@ -357,7 +357,7 @@ class EditTab:
         (another scenario, or a changed map, and the table no longer applies)."""
         blocked = np.packbits(np.asarray(snap.blocked, bool)).tobytes()
         return (snap.scenario_name, snap.curve, int(snap.iteration), int(snap.start),
-                getattr(snap, "regions", None), getattr(snap, "strategy", None), blocked)
+                snap.regions, snap.strategy, blocked)
 
     @staticmethod
     def refine_text(rows: list[dict], curve: str, strategy: str) -> str:

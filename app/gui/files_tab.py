@@ -73,7 +73,7 @@ class FilesTab:
         """The Scenario dropdown: the static scenario the map was loaded from, while it is
         unedited (``snap.edited``, which Undo restores with the map); CURRENT_MAP after an
         edit or an upload."""
-        name = getattr(snap, "static_name", "")
+        name = snap.static_name
         pristine = bool(name) and name in self.static_names and not snap.edited
         options = self.static_names if pristine else (CURRENT_MAP, *self.static_names)
         if tuple(self.static.options) != options:

@@ -185,17 +185,17 @@ class Panel(GuardedCallbacks):
 
     def _sync_map(self, snap) -> None:
         """Undo and Redo, the restored-session offer, the autosave's trouble, the about."""
-        undo, redo = getattr(snap, "undo_label", None), getattr(snap, "redo_label", None)
+        undo, redo = snap.undo_label, snap.redo_label
         self.btn_undo.disabled = undo is None
         self.btn_undo.label = f"Undo {undo}" if undo else "Undo"
         self.btn_redo.disabled = redo is None
         self.btn_redo.label = f"Redo {redo}" if redo else "Redo"
-        at = getattr(snap, "restored_at", None)
+        at = snap.restored_at
         self.restored_md.visible = self.btn_fresh.visible = at is not None
         if at is not None:
             self.restored_md.content = (f"*Restored your last session (autosaved "
                                         f"{time.strftime('%H:%M', time.localtime(at))}).*")
-        problem = getattr(snap, "autosave_error", None)
+        problem = snap.autosave_error
         if problem != self._problem:
             self._problem = problem
             self.problem_md.content = f"**⚠ {html.escape(problem)}**" if problem else ""
@@ -215,12 +215,12 @@ class Panel(GuardedCallbacks):
     def _status_text(self, snap) -> str:
         mode = mode_of(snap)
         sx, sy = (int(v) for v in snap.cells[snap.start])
-        regions = getattr(snap, "regions", None)
+        regions = snap.regions
         grid = (f"mosaic of {len(regions)} regions, iterations "
-                f"{', '.join(str(r[4]) for r in regions)} (finest {snap.side}×{snap.side})"
+                f"{', '.join(str(r.iteration) for r in regions)} (finest {snap.side}×{snap.side})"
                 if regions else
                 f"{snap.curve} iteration {snap.iteration} ({snap.side}×{snap.side})")
-        edited = " (edited)" if getattr(snap, "edited", False) else ""
+        edited = " (edited)" if snap.edited else ""
         text = (f"**{snap.scenario_name or 'untitled'}{edited}** · {grid} · {snap.strategy}"
                 f" · start "
                 f"{snap.start} ({sx}, {sy})  \n"

@@ -301,12 +301,12 @@ class RunTab:
         names = ["moves", "distinct cells", "revisits", "coverage of reachable",
                  "obstacles detected", "obstacles undetected", "path length", "sealed area"]
         cols = [column(snap.metrics or {})]
-        cmp = getattr(snap, "compare", None)
+        cmp = snap.compare
         if cmp is None:
             head = "| metric | value |\n|---|---:|\n"
         else:
             cols.append(column(cmp.metrics or {}))
-            if getattr(snap, "regions", None):  # a mosaic: the runs differ by crossing
+            if snap.regions:  # a mosaic: the runs differ by crossing
                 a_name = f"{snap.crossing} crossing, {snap.strategy}"
                 b_name = f"{cmp.crossing} crossing, {cmp.strategy}"
             else:
@@ -321,7 +321,7 @@ class RunTab:
     @staticmethod
     def log_text(snap, n: int = LOG_LINES) -> str:
         """The event log, newest first; with compare on, run A's and then run B's."""
-        cmp = getattr(snap, "compare", None)
+        cmp = snap.compare
 
         def block(title: str, log) -> str:
             lines = list(log)[-n:][::-1]  # newest first
@@ -339,7 +339,7 @@ class RunTab:
         """Coverage over moves at the end of the run; with compare on, A's and B's (dashed)
         on one moves axis, each run's coverage staying at its final value once it ended."""
         series = list(snap.coverage_series or [])
-        cmp = getattr(snap, "compare", None)
+        cmp = snap.compare
         b = list(cmp.coverage_series) if cmp is not None else None
         key = (finished, len(series), series[-1] if series else None,
                None if b is None else (len(b), b[-1] if b else None))

@@ -23,7 +23,7 @@ def draw_curve(scene, traffic: Traffic, snap, cen: np.ndarray, c: float, px: flo
     if side <= 2 ** CURVE_MAX_ITERATION and len(snap.cells) > 1:
         seg = np.stack([cen[:-1], cen[1:]], axis=1).copy()
         seg[:, :, 2] = Z_CURVE * WORLD
-        region = getattr(snap, "cell_region", None)
+        region = snap.cell_region
         if region is not None:
             # A mosaic's curves are one per region: the jump from one region's last
             # waypoint to the next one's first is no part of any curve.

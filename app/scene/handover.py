@@ -30,23 +30,23 @@ class HandoverMarks:
         cen = centres
         t = int(snap.t)
         want: dict[tuple, tuple] = {}
-        handovers = getattr(snap, "handovers", ())
+        handovers = snap.handovers
         # Labels on one waypoint (C1 is often A2: the region entered at C is left from
         # there) go on different sides of it instead of on top of each other.
         sharing: dict[int, list] = {}
-        for j, (_region, a, b, c, *_t) in enumerate(handovers):
-            for name, v in (("A", a), ("B", b), ("C", c)):
+        for j, h in enumerate(handovers):
+            for name, v in (("A", h.a), ("B", h.b), ("C", h.c)):
                 sharing.setdefault(int(v), []).append((j, name))
         if cen is not None:
-            for j, (_region, a, b, c, t_a, t_b, t_c) in enumerate(handovers):
-                for name, v, at in (("A", a, t_a), ("B", b, t_b), ("C", c, t_c)):
+            for j, h in enumerate(handovers):
+                for name, v, at in (("A", h.a, h.t_a), ("B", h.b, h.t_b), ("C", h.c, h.t_c)):
                     if t >= at:
                         side = sharing[int(v)].index((j, name))
                         anchor = HANDOVER_ANCHORS[min(side, len(HANDOVER_ANCHORS) - 1)]
                         want[(j, name)] = (v, anchor if len(sharing[int(v)]) > 1
                                            else "center-center")
-                if t >= t_c:
-                    want[(j, "BC")] = (b, c)
+                if t >= h.t_c:
+                    want[(j, "BC")] = (h.b, h.c)
         key = (grid_key, tuple(sorted(want.items())))
         if key == self._key:
             return

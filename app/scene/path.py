@@ -126,7 +126,7 @@ class ComparePath:
                     self.agent.visible = False
                     self.traffic.add("marks", 0, overhead=UPDATE_OVERHEAD)
             return
-        block = getattr(cmp, "cell_block", None)
+        block = cmp.cell_block
         key = (grid_key, cmp.curve, cmp.iteration, block is None)
         if key != self.key:
             self.key = key

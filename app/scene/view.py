@@ -75,7 +75,7 @@ DETECT_BATCH_S = 0.5  # while playing fast, new detections are sent at most this
 
 
 def _mode(snap) -> str:
-    return getattr(snap.mode, "value", snap.mode)
+    return snap.mode.value
 
 
 def _playing(snap) -> bool:
@@ -306,7 +306,7 @@ class SceneView:
         with self.lock:
             t0 = time.perf_counter()
             grid_key = (snap.grid_version, snap.curve, snap.iteration, snap.side,
-                        getattr(snap, "regions", None))
+                        snap.regions)
             rebuilt = grid_key != self._grid_key
             self._snap = snap
             if rebuilt:
@@ -314,7 +314,7 @@ class SceneView:
             if self._dirty_style:
                 self._apply_style()
             self._update_path(snap)
-            self.compare.update(getattr(snap, "compare", None), self._grid_key, self._cell,
+            self.compare.update(snap.compare, self._grid_key, self._cell,
                                 float(self.path.style.get("thickness", 3.0)))
             self._update_detections(snap)
             self._update_markers(snap)
@@ -332,11 +332,11 @@ class SceneView:
                 self.last_build_seconds = dt
 
     def _rebuild_grid(self, snap) -> None:
-        regions = getattr(snap, "regions", None)
+        regions = snap.regions
         self._grid_key = (snap.grid_version, snap.curve, snap.iteration, snap.side, regions)
         self._side = int(snap.side)
         self._cell = WORLD / self._side
-        block = getattr(snap, "cell_block", None)
+        block = snap.cell_block
         self._block = None if block is None else np.asarray(block)
         self._order = index_grid(snap.cells) if self._block is None else np.asarray(snap.order)
         cen = np.zeros((len(snap.cells), 3), np.float32)
@@ -348,8 +348,8 @@ class SceneView:
             self.region_lines.remove()
             self.region_lines = None
         if regions:
-            segs = np.concatenate([square(r[0] * WORLD, r[1] * WORLD, r[2] * WORLD,
-                                                r[3] * WORLD, Z_ROUTE * WORLD)
+            segs = np.concatenate([square(r.x0 * WORLD, r.y0 * WORLD, r.x1 * WORLD,
+                                                r.y1 * WORLD, Z_ROUTE * WORLD)
                                    for r in regions]).astype(np.float32)
             self.region_lines = self.scene.add_line_segments(
                 "/regions", segs, REGION_RGB, thickness=3.0, thickness_units="screen")

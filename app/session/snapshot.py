@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -66,7 +66,8 @@ class SnapshotMetrics(Mapping):
 _METRIC_KEYS = tuple(f.name for f in dataclasses.fields(SnapshotMetrics))
 
 
-class RegionView(NamedTuple):
+@dataclass(frozen=True)
+class RegionView:
     """A mosaic region as the view draws it: its rectangle in the unit square, its
     iteration and curve."""
 
@@ -78,7 +79,8 @@ class RegionView(NamedTuple):
     curve: str
 
 
-class HandoverMark(NamedTuple):
+@dataclass(frozen=True)
+class HandoverMark:
     """One A -> B -> C handover (``sfc_core.planner.Handover``): the region entered, the
     three waypoints, and the event counts at which the agent stood on A (the crossing
     began), stood on B (about to sense C) and had moved onto C."""

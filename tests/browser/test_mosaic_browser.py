@@ -42,7 +42,7 @@ def test_split_a_region_shows_its_finer_grid(page, shots_dir):
     button.click()
     snap = page.wait_server(lambda s: s.regions is not None and len(s.regions) == 7,
                             what="region 2 split into four")
-    assert [r[4] for r in snap.regions] == [4, 2, 1, 1, 1, 1, 3]
+    assert [r.iteration for r in snap.regions] == [4, 2, 1, 1, 1, 1, 3]
     assert len(snap.cells) == 340 + 12
     after = page.wait_pixels_change(before, region=region, min_changed=50)
     page.page.screenshot(path=str(shots_dir / "30_mosaic_split.png"))
@@ -67,7 +67,7 @@ def test_handover_crossing_marks_a_b_c_as_the_agent_reaches_them(page, shots_dir
     assert snap.t == 0 and snap.handovers == ()
     c.run_to_end()
     first = c.snapshot().handovers[0]
-    _region, _a, b, cc, _t_a, t_b, _t_c = first
+    cc, t_b = first.c, first.t_b
     c.scrub(t_b)  # the agent stands on B, C not yet sensed
     s = page.wait_server(lambda s: s.t == t_b, what="scrubbed to B")
     page.wait_frames(5)

@@ -272,7 +272,7 @@ def test_handover_labels_on_one_waypoint_do_not_overlap(app) -> None:
     c.run_to_end()
     app.refresh()
     s = c.snapshot()
-    assert s.handovers[0][3] == s.handovers[1][1]  # C of the first is A of the second
+    assert s.handovers[0].c == s.handovers[1].a  # C of the first is A of the second
     c1, a2 = view.handover_nodes[(0, "C")][1], view.handover_nodes[(1, "A")][1]
     assert tuple(c1.position) == tuple(a2.position)
     assert {c1.anchor, a2.anchor} == {"bottom-center", "top-center"}

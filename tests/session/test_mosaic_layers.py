@@ -102,7 +102,7 @@ def test_refine_on_a_mosaic_raises_only_the_sealed_regions(ctl: Controller) -> N
     assert rows[0]["iteration"] == [2, 2, 2, 2] and rows[0]["sealed_area"] == pytest.approx(9 / 64)
     assert rows[1]["iteration"] == [2, 2, 3, 2] and rows[1]["sealed_area"] == 0.0
     s = ctl.snapshot()
-    assert [r[4] for r in s.regions] == [2, 2, 3, 2]  # the row the minimum came first in
+    assert [r.iteration for r in s.regions] == [2, 2, 3, 2]  # the row the minimum came first in
     assert s.metrics["sealed_area"] == 0.0 and s.t == 0
 
 
@@ -115,7 +115,7 @@ def test_refine_on_a_mosaic_keeps_hand_cells(ctl: Controller) -> None:
     s = ctl.snapshot()
     # region 2 went to iteration 3, so the finest lattice is 16 x 16; region 1 was not
     # raised and its cell over [1/8, 2/8] x [6/8, 7/8] is still blocked by hand
-    assert s.side == 16 and s.regions[1][4] == 2
+    assert s.side == 16 and s.regions[1].iteration == 2
     v = int(s.order[12, 2])
     assert int(s.cell_block[v]) == 2 and s.blocked[v]
 
@@ -172,7 +172,7 @@ def test_panel_refine_on_a_mosaic(app) -> None:
     md = panel.refine_md.content
     assert "mosaic, regions' iterations 2/2/2/2 .. 2/2/3/2" in md
     assert "| **2/2/3/2** | 0 |" in md and "regions at **2/2/3/2**" in md
-    assert [r[4] for r in c.snapshot().regions] == [2, 2, 3, 2]
+    assert [r.iteration for r in c.snapshot().regions] == [2, 2, 3, 2]
 
 
 MIXED = {"regions": [{"rect": [0, 0, .5, .5], "iteration": 1, "curve": "peano"},

@@ -25,7 +25,7 @@ def test_static_mosaic_runs_to_the_planners_end(ctl: Controller) -> None:
     sc = load_scenario(STATIC / "nonuniform_mosaic.json")
     s = ctl.snapshot()
     assert s.side == 32 and len(s.cells) == sc.mosaic.graph.n == 340
-    assert [r[4] for r in s.regions] == [4, 2, 1, 3]
+    assert [r.iteration for r in s.regions] == [4, 2, 1, 3]
     assert s.cell_block.tolist()[:1] == [1] and int(s.cell_block[-1]) == 2
     np.testing.assert_array_equal(s.cell_region, sc.mosaic.region)
     # every finest cell is covered by the waypoint whose block holds it
@@ -63,10 +63,10 @@ def test_split_doubles_the_resolution_and_keeps_the_blocked_area(ctl: Controller
     ctl.split_region(3)  # the iteration-3 quadrant, 1/16 cells
     s = ctl.snapshot()
     assert len(s.regions) == 7
-    assert [r[:4] for r in s.regions[3:7]] == [
+    assert [(r.x0, r.y0, r.x1, r.y1) for r in s.regions[3:7]] == [
         (0.5, 0.0, 0.75, 0.25, 3, "hilbert")[:4], (0.5, 0.25, 0.75, 0.5),
         (0.75, 0.25, 1.0, 0.5), (0.75, 0.0, 1.0, 0.25)]
-    assert all(r[4] == 3 for r in s.regions[3:7])
+    assert all(r.iteration == 3 for r in s.regions[3:7])
     assert len(s.cells) == 340 + 3 * 64
     assert blocked_area(s) == pytest.approx(area)
     with pytest.raises(UserError, match="merge: region 0 has no three siblings"):
@@ -88,10 +88,10 @@ def test_split_a_lattice_into_a_4_region_mosaic_and_region_iteration(ctl: Contro
     assert blocked_area(s) == pytest.approx(area)
     ctl.set_region_iteration(2, 1)
     s = ctl.snapshot()
-    assert [r[4] for r in s.regions] == [3, 3, 1, 3] and len(s.cells) == 196
+    assert [r.iteration for r in s.regions] == [3, 3, 1, 3] and len(s.cells) == 196
     ctl.merge_region(0)  # back to one region, at the coarser iteration (1)
     s = ctl.snapshot()
-    assert len(s.regions) == 1 and s.regions[0][4] == 1 and len(s.cells) == 4
+    assert len(s.regions) == 1 and s.regions[0].iteration == 1 and len(s.cells) == 4
 
 
 def test_toggle_acts_at_each_regions_resolution(ctl: Controller) -> None:
@@ -224,13 +224,13 @@ def test_handover_crossing_runs_on_the_timeline_and_marks_abc_as_reached(tmp_pat
         s = c.snapshot()
         np.testing.assert_array_equal(s.path, h.path)
         assert s.metrics["moves"] == h.moves and s.total == len(h.log)
-        assert s.handovers == tuple((x.region, x.a, x.b, x.c, x.t_a, x.t_b, x.t_c)
-                                    for x in h.handovers)
+        assert [(m.region, m.a, m.b, m.c, m.t_a, m.t_b, m.t_c) for m in s.handovers] == [
+            (x.region, x.a, x.b, x.c, x.t_a, x.t_b, x.t_c) for x in h.handovers]
         app.refresh()
         assert set(view.handover_nodes) == {(j, k) for j in range(2)
                                             for k in ("A", "B", "C", "BC")}
         assert "2 of 2 handovers" in panel.regions_md.content
-        assert s.sweep_from is not None and s.sweep_from > s.handovers[-1][6]
+        assert s.sweep_from is not None and s.sweep_from > s.handovers[-1].t_c
         assert f"since step {s.sweep_from:,} the closing sweep-up" in panel.regions_md.content
         # scrub to the first handover: A and B reached, C not yet
         first = h.handovers[0]
@@ -258,7 +258,7 @@ def test_handover_crossing_runs_on_the_timeline_and_marks_abc_as_reached(tmp_pat
         doc = msgspec.json.decode(c.run_json())
         assert doc["crossing"] == "handover" and doc["handovers"][0]["region"] == 1
         assert doc["sweep_from"] == c.snapshot().sweep_from
-        assert [hh["c"] for hh in doc["handovers"]] == [hh[3] for hh in s.handovers]
+        assert [hh["c"] for hh in doc["handovers"]] == [hh.c for hh in s.handovers]
         # back to unified: a fresh run of Algorithm 1 on the whole mosaic
         c.set_crossing("unified")
         c.run_to_end()
@@ -368,7 +368,7 @@ def test_sensing_on_a_mosaic_raises_the_regions_too_coarse_for_the_sensor(app) -
     assert "least iterations 3/3/3/3 (now 4/2/1/3)" in panel.sense_md.content
     assert "raises them to **4/3/3/3**" in panel.sense_md.content
     c.use_suggested_iteration(16.0, 1.0)
-    assert [r[4] for r in c.snapshot().regions] == [4, 3, 3, 3]  # region 0 stays finer
+    assert [r.iteration for r in c.snapshot().regions] == [4, 3, 3, 3]  # region 0 stays finer
     panel.edit.apply_sensing()
     assert "changes nothing" in panel.sense_md.content
     with pytest.raises(UserError, match="sensing radius s"):

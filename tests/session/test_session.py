@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import pytest
@@ -56,10 +57,10 @@ def test_regions_and_handovers_are_named_records(ctl: Controller) -> None:
     s = ctl.snapshot()
     assert all(isinstance(r, RegionView) for r in s.regions)
     r = s.regions[0]
-    assert (r.x0, r.y0, r.x1, r.y1, r.iteration, r.curve) == tuple(r)
+    assert dataclasses.is_dataclass(r) and 0 <= r.x0 < r.x1 <= 1 and 0 <= r.y0 < r.y1 <= 1
     assert [q.iteration for q in s.regions] == [q["iteration"] for q in ctl.regions()]
     assert s.handovers and all(isinstance(h, HandoverMark) for h in s.handovers)
     h = s.handovers[0]
     assert h.t_a <= h.t_b < h.t_c <= s.total
     doc = json.loads(ctl.run_json())
-    assert doc["handovers"][0] == h._asdict()
+    assert doc["handovers"][0] == dataclasses.asdict(h)
