@@ -38,9 +38,15 @@ def check_figure_output(out: Path) -> None:
     check_output(out)
 
 
-def _save(fig, out: Path) -> None:
-    """Through a temporary file: a full disk leaves no half-written figure."""
-    write_atomic(out, lambda tmp: fig.savefig(tmp, format=out.suffix.lower()[1:]))
+def _save(fig, out: Path) -> Path:
+    """Lay out, write through a temporary file (a full disk leaves no half-written figure)
+    and close the figure, whatever happens."""
+    fig.tight_layout()
+    try:
+        write_atomic(out, lambda tmp: fig.savefig(tmp, format=out.suffix.lower()[1:]))
+    finally:
+        _pyplot().close(fig)
+    return out
 
 
 def draw_run(result: RunResult, out: Path, *, numbers: bool | None = None) -> Path:
@@ -99,12 +105,7 @@ def draw_run(result: RunResult, out: Path, *, numbers: bool | None = None) -> Pa
                  f"{m.detected} detected", fontsize=10)
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.02), ncol=4, fontsize=8,
               frameon=False)
-    fig.tight_layout()
-    try:
-        _save(fig, out)
-    finally:
-        plt.close(fig)
-    return out
+    return _save(fig, out)
 
 
 def read_rows(path: Path) -> list[dict]:
@@ -161,9 +162,4 @@ def plot_sweep(csv_path: Path, out: Path, *, metric: str = "length",
         ax.set_ylabel(metric)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, ncol=2)
-    fig.tight_layout()
-    try:
-        _save(fig, out)
-    finally:
-        plt.close(fig)
-    return out
+    return _save(fig, out)
