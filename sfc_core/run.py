@@ -23,6 +23,12 @@ if TYPE_CHECKING:
 EVENT_KINDS = [k.name.lower() for k in EventKind]  # the names of the codes in "events.kind"
 
 
+def handover_dicts(handovers: Iterable[Handover]) -> list[dict[str, int]]:
+    """The run document's ``handovers``: each A -> B -> C crossing and its event counts."""
+    return [{"region": int(h.region), "a": int(h.a), "b": int(h.b), "c": int(h.c),
+             "t_a": int(h.t_a), "t_b": int(h.t_b), "t_c": int(h.t_c)} for h in handovers]
+
+
 def run_document(
     *,
     curve: str,
@@ -79,8 +85,7 @@ def run_document(
         "metrics": metrics,
     }
     if handovers is not None:
-        doc["handovers"] = [{"region": h.region, "a": int(h.a), "b": int(h.b), "c": int(h.c),
-                             "t_a": h.t_a, "t_b": h.t_b, "t_c": h.t_c} for h in handovers]
+        doc["handovers"] = handover_dicts(handovers)
         doc["sweep_from"] = sweep_from
     return doc
 

@@ -10,7 +10,7 @@ import msgspec
 import numpy as np
 
 from sfc_core.planner import EventKind
-from sfc_core.run import run_document
+from sfc_core.run import handover_dicts, run_document
 
 from .files import scenario_dict, with_lists
 from .snapshot import run_metrics
@@ -26,9 +26,7 @@ def handover_json(run: Run) -> dict:
     """A handover run's handovers and sweep-up start for the run JSON ({} otherwise)."""
     if run.crossing != "handover":
         return {}
-    keys = ("region", "a", "b", "c", "t_a", "t_b", "t_c")
-    return {"handovers": [{k: getattr(h, k) for k in keys} for h in run.handovers],
-            "sweep_from": run.sweep_from}
+    return {"handovers": handover_dicts(run.handovers), "sweep_from": run.sweep_from}
 
 
 def _final_metrics(run: Run) -> dict:
