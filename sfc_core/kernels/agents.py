@@ -1,0 +1,469 @@
+"""The several-agent loop: Algorithm 1 of Wakode & Sinha (Sec. IV-A) for K agents on one
+clock, compiled by numba (a Python loop over every agent at every step would put an
+iteration-10 run at minutes).  ``sfc_core.planner.agents`` explains the model; this module
+is its mechanics.
+
+One call of ``advance`` runs whole clock steps.  A step has four phases:
+  1. choose and sense (no time passes): each living agent without a target takes
+     p = min(A(V, G) - O) inside its segment among the cells it can reach through V, or
+     steals part of another segment; at the cell before p it senses p, and a blocked p
+     joins O and the agent chooses again;
+  2. each agent names the next cell of its route R;
+  3. conflicts are settled: an agent moves only onto a cell that is empty or being left,
+     never into a cell another agent takes this step, never swapping; a cycle of agents
+     waiting on each other (a head-on meeting is the 2-cycle) hands its jobs round, and an
+     agent blocked by one with no target hands it its job, as TSWAP does (Okumura and
+     Defago, "Solving simultaneous target assignment and path planning efficiently with
+     time-independent execution", ICAPS 2022);
+  4. the moves happen; a first visit grows V, the frontier and the union-find of V.
+
+What an agent can reach is the part of V it stands in: a union-find over visited cells,
+each root counting the (visited, unknown) neighbour pairs of its part.  A part whose count
+is zero can never grow again, so an agent standing in it is finished for good.
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+from typing import NamedTuple
+
+import numba as nb
+import numpy as np
+
+from .bfs import route_to_sense
+from .codes import NO_TARGET, EventKind
+from .counts import tree_next, tree_set, tree_sum
+
+
+class AgentStatus(IntEnum):
+    ACTIVE = 0  # has a target, or waits for one
+    FINISHED = 1  # the part of V it stands in has no frontier: nothing can be left for it
+    FAILED = 2  # stopped (``--fail``), and taken off the map
+
+
+class Team(IntEnum):
+    """Slots of the loop's int64 scalar state."""
+
+    TIME = 0  # clock steps done
+    EVENTS = 1  # events written so far
+    DONE = 2  # 1 once no living agent has anything left
+    STAMP = 3  # the latest BFS stamp
+    RANGES = 4  # high-water mark of the segment table
+    FREE = 5  # entries of the free-slot stack of the segment table
+    NEED_ROUTE = 6  # > 0: a route this long did not fit the route rows; grow them and resume
+    EXCHANGES = 7  # jobs handed over to settle a block
+    STEALS = 8  # segments (or parts of them) taken over
+
+
+TEAM_SLOTS = len(Team)
+
+
+class Col(IntEnum):
+    """Columns of the per-agent table (one int64 row per agent: one array, so a helper
+    call costs one reference count, not fifteen)."""
+
+    CELL = 0  # where it stands
+    TARGET = 1  # p, or -1
+    ROUTE_POS = 2  # cells of its route walked
+    ROUTE_LEN = 3  # cells of its route before p; -1: to be searched
+    STATUS = 4  # AgentStatus
+    SEGMENT = 5  # its row in the segment table, or -1
+    FAIL_AT = 6  # the step it fails at, or -1
+    FINISHED_AT = 7
+    FAILED_AT = 8
+    MOVES = 9
+    WAITS = 10
+    NEXT = 11  # scratch, phase 2: the cell it wants
+    VERDICT = 12  # scratch, phase 3: 0 open, 1 moves, 2 stays, 3 on the stack
+
+
+AGENT_COLUMNS = len(Col)
+
+
+class Seg(IntEnum):
+    """Columns of the segment table: contiguous index ranges of the curve and their owners."""
+
+    FIRST = 0  # -1: a free row
+    LAST = 1
+    OWNER = 2  # the agent holding it, or -1
+    FREE = 3  # (a stack, not a field of the row) rows free for reuse
+
+
+class Ev(IntEnum):
+    """Columns of the event table."""
+
+    TIME = 0  # the clock when it happened (a move: the step it ends)
+    AGENT = 1
+    KIND = 2  # EventKind
+    CELL = 3
+    SOURCE = 4
+    TARGET = 5
+
+
+EVENT_COLUMNS = len(Ev)
+
+
+class Known(NamedTuple):
+    """What the agents share: the truth they sense and what they know of it."""
+
+    blocked: np.ndarray  # (n,) bool: the truth
+    visits: np.ndarray  # (n,) int32: V is visits > 0
+    detected: np.ndarray  # (n,) bool: O
+    frontier: np.ndarray  # count tree of A(V, G) - O
+    unknown: np.ndarray  # count tree of the cells neither visited nor detected
+    part: np.ndarray  # (n,) int32: union-find parent over V
+    open_pairs: np.ndarray  # (n,) int32: at a root, its (visited, unknown) neighbour pairs
+    occupant: np.ndarray  # (n,) int32: the agent on a cell, or -1
+    claimed: np.ndarray  # (n,) int64: the step a cell was last claimed for a move
+
+
+@nb.njit(cache=True)
+def find(part, v):
+    root = v
+    while part[root] != root:
+        root = part[root]
+    while part[v] != root:  # path compression
+        up = part[v]
+        part[v] = root
+        v = up
+    return root
+
+
+@nb.njit(cache=True)
+def mark_visited(p, ptr, idx, visits, detected, frontier, unknown, part, pairs):
+    """p's first visit: it leaves the frontier, its unknown neighbours join it, and its part
+    of V merges with its visited neighbours'."""
+    tree_set(frontier, p, 0)
+    tree_set(unknown, p, 0)
+    part[p] = p
+    pairs[p] = 0
+    for k in range(ptr[p], ptr[p + 1]):
+        w = idx[k]
+        if visits[w] == 0 and not detected[w]:
+            pairs[p] += 1
+            tree_set(frontier, w, 1)
+    for k in range(ptr[p], ptr[p + 1]):
+        w = idx[k]
+        if visits[w] > 0:
+            rw = find(part, w)
+            pairs[rw] -= 1  # the pair (w, p) is closed now
+            rp = find(part, p)
+            if rw != rp:
+                part[rw] = rp
+                pairs[rp] += pairs[rw]
+
+
+@nb.njit(cache=True)
+def mark_detected(p, ptr, idx, visits, detected, frontier, unknown, part, pairs):
+    detected[p] = True
+    tree_set(frontier, p, 0)
+    tree_set(unknown, p, 0)
+    for k in range(ptr[p], ptr[p + 1]):
+        w = idx[k]
+        if visits[w] > 0:
+            pairs[find(part, w)] -= 1
+
+
+@nb.njit(cache=True)
+def least_reachable(lo, hi, root, ptr, idx, visits, frontier, part):
+    """The least cell of A(V, G) - O in lo..hi next to the part of V rooted at ``root``."""
+    x = lo
+    while x <= hi:
+        v = tree_next(frontier, x)
+        if v < 0 or v > hi:
+            return -1
+        for k in range(ptr[v], ptr[v + 1]):
+            w = idx[k]
+            if visits[w] > 0 and find(part, w) == root:
+                return v
+        x = v + 1
+    return -1
+
+
+@nb.njit(cache=True)
+def new_row(segs, st):
+    if st[Team.FREE] > 0:
+        st[Team.FREE] -= 1
+        return segs[st[Team.FREE], Seg.FREE]
+    r = st[Team.RANGES]
+    st[Team.RANGES] += 1
+    return r
+
+
+@nb.njit(cache=True)
+def take(team, segs, i, r):
+    """Agent i holds segment row r; its holder (if any) holds nothing now."""
+    j = segs[r, Seg.OWNER]
+    if j >= 0:
+        team[j, Col.SEGMENT] = -1
+    segs[r, Seg.OWNER] = i
+    team[i, Col.SEGMENT] = r
+
+
+@nb.njit(cache=True)
+def steal(i, root, ptr, idx, visits, frontier, unknown, part, team, segs, st):
+    """Agent i's segment has nothing it can reach: take over the rest of the segment with the
+    most unknown cells among those with a cell it can reach, splitting that rest at its
+    midpoint when an active agent holds it.  Returns the new target, or -1."""
+    best, best_unknown, best_q = -1, 0, -1
+    for r in range(st[Team.RANGES]):
+        lo, hi, j = segs[r, Seg.FIRST], segs[r, Seg.LAST], segs[r, Seg.OWNER]
+        if lo < 0 or r == team[i, Col.SEGMENT]:
+            continue
+        left = tree_sum(unknown, lo, hi)
+        if left == 0:
+            if j < 0:  # done and nobody's: recycle the row
+                segs[r, Seg.FIRST] = -1
+                segs[st[Team.FREE], Seg.FREE] = r
+                st[Team.FREE] += 1
+            continue
+        if left <= best_unknown:
+            continue
+        q = least_reachable(lo, hi, root, ptr, idx, visits, frontier, part)
+        if q < 0:
+            continue
+        if j >= 0 and team[j, Col.STATUS] == AgentStatus.ACTIVE and q == team[j, Col.TARGET]:
+            q = least_reachable(q + 1, hi, root, ptr, idx, visits, frontier, part)  # j's p
+            if q < 0:
+                continue
+        best, best_unknown, best_q = r, left, q
+    if best < 0:
+        return -1
+    r, q = best, best_q
+    j = segs[r, Seg.OWNER]
+    lo, hi = segs[r, Seg.FIRST], segs[r, Seg.LAST]
+    old = team[i, Col.SEGMENT]
+    if old >= 0:
+        segs[old, Seg.OWNER] = -1
+    if j < 0 or team[j, Col.STATUS] != AgentStatus.ACTIVE:
+        take(team, segs, i, r)
+    else:
+        pj = team[j, Col.TARGET]
+        mid = (tree_next(unknown, lo) + hi) // 2
+        if pj < 0 or q > pj:  # the thief takes the upper part; the holder's p stays below
+            m = max(mid, pj) if pj >= 0 else mid
+            m = min(m, q - 1)
+            if m < lo:
+                take(team, segs, i, r)
+            else:
+                s = new_row(segs, st)
+                segs[s, Seg.FIRST], segs[s, Seg.LAST], segs[s, Seg.OWNER] = m + 1, hi, i
+                segs[r, Seg.LAST] = m
+                team[i, Col.SEGMENT] = s
+        else:  # q < pj: the thief takes the lower part
+            m = max(min(mid, pj - 1), q)
+            s = new_row(segs, st)
+            segs[s, Seg.FIRST], segs[s, Seg.LAST], segs[s, Seg.OWNER] = lo, m, i
+            segs[r, Seg.FIRST] = m + 1
+            team[i, Col.SEGMENT] = s
+    st[Team.STEALS] += 1
+    return q
+
+
+@nb.njit(cache=True)
+def hand_over(a, b, team, segs):
+    """Agent a takes agent b's job (target and segment); its route is searched anew."""
+    team[a, Col.TARGET] = team[b, Col.TARGET]
+    team[a, Col.SEGMENT] = team[b, Col.SEGMENT]
+    team[a, Col.ROUTE_LEN] = -1
+    if team[a, Col.SEGMENT] >= 0:
+        segs[team[a, Col.SEGMENT], Seg.OWNER] = a
+
+
+@nb.njit(cache=True)
+def emit(ev, st, t, agent, kind, cell, source, target):
+    e = st[Team.EVENTS]
+    ev[e, Ev.TIME] = t
+    ev[e, Ev.AGENT] = agent
+    ev[e, Ev.KIND] = kind
+    ev[e, Ev.CELL] = cell
+    ev[e, Ev.SOURCE] = source
+    ev[e, Ev.TARGET] = target
+    st[Team.EVENTS] = e + 1
+
+
+@nb.njit(cache=True)
+def settle(i, team, stack, segs, occupant, claimed, st, tick):
+    """Phase 3 for agent i, whose next cell is taken: follow the chain of agents each
+    waiting on the next one's cell, then decide the whole chain."""
+    top = 1
+    stack[0] = i
+    team[i, Col.VERDICT] = 3
+    outcome = 2
+    while True:
+        a = stack[top - 1]
+        u = team[a, Col.NEXT]
+        j = occupant[u]
+        if j < 0:
+            outcome = 1 if claimed[u] != tick else 2
+            break
+        vj = team[j, Col.VERDICT]
+        if vj == 0:
+            team[j, Col.VERDICT] = 3
+            stack[top] = j
+            top += 1
+            continue
+        if vj == 3:  # a cycle from j to a: hand the jobs round it
+            at = 0
+            while stack[at] != j:
+                at += 1
+            held_t, held_s = team[j, Col.TARGET], team[j, Col.SEGMENT]
+            for x in range(at, top - 1):
+                hand_over(stack[x], stack[x + 1], team, segs)
+            team[a, Col.TARGET] = held_t
+            team[a, Col.SEGMENT] = held_s
+            team[a, Col.ROUTE_LEN] = -1
+            if held_s >= 0:
+                segs[held_s, Seg.OWNER] = a
+            for x in range(at, top):
+                team[stack[x], Col.VERDICT] = 2
+            top = at
+            st[Team.EXCHANGES] += 1
+            outcome = 2
+            break
+        if vj == 1:
+            outcome = 1 if claimed[u] != tick and team[j, Col.NEXT] != team[a, Col.CELL] else 2
+            break
+        # j stands still: if it has no target, it takes a's job (it is one cell nearer)
+        if team[j, Col.STATUS] == AgentStatus.ACTIVE and team[j, Col.TARGET] < 0:
+            held_s = team[j, Col.SEGMENT]
+            hand_over(j, a, team, segs)
+            team[a, Col.TARGET] = NO_TARGET
+            team[a, Col.SEGMENT] = held_s
+            if held_s >= 0:
+                segs[held_s, Seg.OWNER] = a
+            st[Team.EXCHANGES] += 1
+        outcome = 2
+        break
+    # unwind: each agent waits on the cell of the one above it on the stack
+    for x in range(top - 1, -1, -1):
+        a = stack[x]
+        if x < top - 1:
+            above = stack[x + 1]
+            outcome = 1 if (team[above, Col.VERDICT] == 1
+                            and claimed[team[above, Col.CELL]] != tick) else 2
+        team[a, Col.VERDICT] = outcome
+        if outcome == 1:
+            claimed[team[a, Col.NEXT]] = tick
+
+
+@nb.njit(cache=True)
+def advance_team(ptr, idx, known, team, routes, stack, segs, search, st, max_steps, ev,
+                 positions, room_per_step):
+    """Run up to ``max_steps`` clock steps (fewer when the event or position buffers, whose
+    room the caller checks, run short, or a route needs longer rows); return steps done."""
+    k = team.shape[0]
+    blocked, visits, detected = known.blocked, known.visits, known.detected
+    frontier, unknown, part, pairs = (known.frontier, known.unknown, known.part,
+                                      known.open_pairs)
+    occupant, claimed = known.occupant, known.claimed
+    route, seen, parent, dist, queue = (search.route, search.seen, search.parent, search.dist,
+                                        search.queue)
+    done = 0
+    while done < max_steps and st[Team.DONE] == 0:
+        t = st[Team.TIME]
+        if st[Team.EVENTS] + room_per_step > ev.shape[0] or t + 1 >= positions.shape[0]:
+            break
+        for i in range(k):
+            if team[i, Col.STATUS] == AgentStatus.ACTIVE and team[i, Col.FAIL_AT] == t:
+                team[i, Col.STATUS] = AgentStatus.FAILED
+                team[i, Col.FAILED_AT] = t
+                occupant[team[i, Col.CELL]] = -1
+                if team[i, Col.SEGMENT] >= 0:
+                    segs[team[i, Col.SEGMENT], Seg.OWNER] = -1
+                team[i, Col.SEGMENT] = -1
+                team[i, Col.TARGET] = NO_TARGET
+        # 1. choose and sense (no time passes)
+        alive = False
+        for i in range(k):
+            while team[i, Col.STATUS] == AgentStatus.ACTIVE:
+                c = team[i, Col.CELL]
+                if team[i, Col.TARGET] < 0:
+                    root = find(part, c)
+                    r = team[i, Col.SEGMENT]
+                    p = -1
+                    if r >= 0:
+                        p = least_reachable(segs[r, Seg.FIRST], segs[r, Seg.LAST], root, ptr,
+                                            idx, visits, frontier, part)
+                    if p < 0:
+                        p = steal(i, root, ptr, idx, visits, frontier, unknown, part, team,
+                                  segs, st)
+                    if p < 0:
+                        if pairs[root] == 0:  # its part of V is closed: finished for good
+                            team[i, Col.STATUS] = AgentStatus.FINISHED
+                            team[i, Col.FINISHED_AT] = t
+                            emit(ev, st, t, i, EventKind.FINISH, c, c, NO_TARGET)
+                        break
+                    team[i, Col.TARGET] = p
+                    team[i, Col.ROUTE_LEN] = -1
+                p = team[i, Col.TARGET]
+                if team[i, Col.ROUTE_LEN] < 0:
+                    st[Team.STAMP] += 1
+                    rl = route_to_sense(ptr, idx, visits, c, p, st[Team.STAMP], route=route,
+                                        seen=seen, parent=parent, dist=dist, queue=queue)
+                    if rl < 0:  # cannot happen: targets are chosen reachable and jobs are
+                        team[i, Col.TARGET] = NO_TARGET  # handed between neighbours
+                        break
+                    if rl > routes.shape[1]:
+                        st[Team.NEED_ROUTE] = rl
+                        return done
+                    routes[i, :rl] = route[:rl]
+                    team[i, Col.ROUTE_LEN] = rl
+                    team[i, Col.ROUTE_POS] = 0
+                if team[i, Col.ROUTE_POS] == team[i, Col.ROUTE_LEN] and blocked[p]:
+                    mark_detected(p, ptr, idx, visits, detected, frontier, unknown, part,
+                                  pairs)
+                    emit(ev, st, t, i, EventKind.DETECT, p, c, p)
+                    team[i, Col.TARGET] = NO_TARGET
+                    continue
+                break
+            if team[i, Col.STATUS] == AgentStatus.ACTIVE:
+                alive = True
+        if not alive:
+            st[Team.DONE] = 1
+            break
+        # 2. the next cells
+        tick = t + 1
+        for i in range(k):
+            team[i, Col.VERDICT] = 0
+            if team[i, Col.STATUS] != AgentStatus.ACTIVE or team[i, Col.TARGET] < 0:
+                team[i, Col.NEXT] = team[i, Col.CELL]
+                team[i, Col.VERDICT] = 2
+            elif team[i, Col.ROUTE_POS] < team[i, Col.ROUTE_LEN]:
+                team[i, Col.NEXT] = routes[i, team[i, Col.ROUTE_POS]]
+            else:
+                team[i, Col.NEXT] = team[i, Col.TARGET]
+        # 3. settle: a free, unclaimed cell is taken at once; anything else follows the chain
+        for i in range(k):
+            if team[i, Col.VERDICT] == 0:
+                u = team[i, Col.NEXT]
+                if occupant[u] < 0 and claimed[u] != tick:
+                    team[i, Col.VERDICT] = 1
+                    claimed[u] = tick
+                else:
+                    settle(i, team, stack, segs, occupant, claimed, st, tick)
+        # 4. move
+        for i in range(k):
+            if team[i, Col.VERDICT] == 1:
+                occupant[team[i, Col.CELL]] = -1
+        for i in range(k):
+            if team[i, Col.VERDICT] == 1:
+                u, c = team[i, Col.NEXT], team[i, Col.CELL]
+                occupant[u] = i
+                team[i, Col.CELL] = u
+                team[i, Col.MOVES] += 1
+                visits[u] += 1
+                if team[i, Col.ROUTE_POS] < team[i, Col.ROUTE_LEN]:
+                    team[i, Col.ROUTE_POS] += 1
+                    emit(ev, st, tick, i, EventKind.MOVE, u, c, team[i, Col.TARGET])
+                else:
+                    mark_visited(u, ptr, idx, visits, detected, frontier, unknown, part, pairs)
+                    emit(ev, st, tick, i, EventKind.VISIT, u, c, u)
+                    team[i, Col.TARGET] = NO_TARGET
+            elif team[i, Col.STATUS] == AgentStatus.ACTIVE:
+                team[i, Col.WAITS] += 1
+        st[Team.TIME] = tick
+        for i in range(k):
+            positions[tick, i] = team[i, Col.CELL]
+        done += 1
+    return done

@@ -1,0 +1,337 @@
+"""Several agents on one curve, one map and one clock: Algorithm 1 of Wakode & Sinha,
+"Online Obstacle evasion with Space-Filling Curves" (Sec. IV-A), run by K agents at once,
+the multi-agent coverage their Sec. VI names as future work (after Spires & Goldsmith,
+"Exhaustive geographic search with mobile robots along space-filling curves", 1998).
+
+    The curve's index range 0..N-1 is cut into K segments, one per agent (``split``).
+    V and O are shared: the agents tell each other what they visit and sense.
+    Each clock step, every living agent that is not finished:
+        if it has no target:  p = min(A(V, G) - O) in its own segment, among the cells
+                              it can reach through V; none: it steals part of the segment
+                              with the most unknown cells left (split at the midpoint of
+                              that rest); none either: it waits, or it is finished
+        at the cell before p: it senses p (no time passes); blocked: O |= {p}, choose again
+        it moves one cell along R (through visited cells), or onto p, or waits
+
+Lemma 1 holds for the union: an agent is finished only when the part of V it stands in has
+no frontier left, which is then the whole free component it started in; so when the run
+ends, every free cell reachable from a living agent's start is visited.  No two agents stand
+on one cell at a step or swap cells in a step; blocks are settled as in TSWAP (see
+``kernels.agents``), so the run never deadlocks.  A failed agent stops at its failure step
+and is taken off the map; its segment is left for the living to take.
+
+With K = 1 the run is exactly ``OnlineEvasionPlanner``'s: the same path and events.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from ..grid import CellGraph
+from ..kernels.agents import (
+    AGENT_COLUMNS, EVENT_COLUMNS, TEAM_SLOTS, AgentStatus, Col, Ev, Known, Seg, Team,
+    advance_team, mark_visited,
+)
+from ..kernels.arrays import Search
+from ..kernels.codes import EventKind
+from ..kernels.counts import count_tree
+from .stepper import checked_truth
+
+__all__ = ["AgentStatus", "MultiAgentPlanner", "TeamLog", "plan_agents"]
+
+
+class TeamLog:
+    """The shared event log: columns ``time``, ``agent``, ``kind``, ``cell``, ``source``
+    and ``target`` (kind is an ``EventKind``; a move's time is the step it ends)."""
+
+    def __init__(self, capacity: int = 1024) -> None:
+        self.size = 0
+        self._table = np.empty((capacity, EVENT_COLUMNS), np.int32)
+
+    def reserve(self, extra: int) -> None:
+        need = self.size + extra
+        if need > len(self._table):
+            grown = np.empty((max(need, 2 * len(self._table)), EVENT_COLUMNS), np.int32)
+            grown[: self.size] = self._table[: self.size]
+            self._table = grown
+
+    def buffers(self) -> np.ndarray:
+        return self._table
+
+    def __len__(self) -> int:
+        return self.size
+
+    def _column(self, col: Ev) -> np.ndarray:
+        return self._table[: self.size, col]
+
+    time = property(lambda self: self._column(Ev.TIME))
+    agent = property(lambda self: self._column(Ev.AGENT))
+    kind = property(lambda self: self._column(Ev.KIND).astype(np.int8))
+    cell = property(lambda self: self._column(Ev.CELL))
+    source = property(lambda self: self._column(Ev.SOURCE))
+    target = property(lambda self: self._column(Ev.TARGET))
+
+
+def _checked_segments(n: int, k: int, segments) -> np.ndarray:
+    segs = np.asarray(segments, dtype=np.int64).reshape(-1, 2) if len(segments) else \
+        np.zeros((0, 2), np.int64)
+    if len(segs) != k:
+        raise ValueError(f"segments: expected {k}, one per agent, got {len(segs)}")
+    if segs[0, 0] != 0 or segs[-1, 1] != n - 1 or np.any(segs[1:, 0] != segs[:-1, 1] + 1) \
+            or np.any(segs[:, 1] < segs[:, 0]):
+        raise ValueError(f"segments: must cut 0..{n - 1} into {k} ranges in order, "
+                         f"got {segs.tolist()}")
+    return segs.astype(np.int32)
+
+
+class MultiAgentPlanner:
+    """K agents running Algorithm 1 on one graph and one clock, as a resumable stepper.
+
+    ``blocked`` is the truth, read only when a cell is sensed; ``starts`` the agents'
+    cells (waypoint indices, distinct, free); ``segments`` each agent's [first, last]
+    index range at the start, cutting 0..N-1 in order; ``failures`` maps an agent to the
+    step it fails at."""
+
+    strategy = "paper"
+
+    def __init__(self, graph: CellGraph, blocked: np.ndarray, starts: Sequence[int],
+                 segments: np.ndarray | Sequence[tuple[int, int]],
+                 failures: Mapping[int, int] | None = None) -> None:
+        n = graph.n
+        k = len(starts)
+        if not 1 <= k <= n:
+            raise ValueError(f"agents: {k} must be 1..{n}")
+        self.starts = np.asarray(starts, dtype=np.int32)
+        for s in self.starts:
+            blocked = checked_truth(n, blocked, int(s))
+        if len(set(self.starts.tolist())) != k:
+            raise ValueError("starts: two agents on one start")
+        self.initial_segments = _checked_segments(n, k, segments)
+        self.graph, self.k = graph, k
+        self._ptr, self._idx = graph.nbr_ptr, graph.nbr_idx
+        self._known = Known(
+            blocked=blocked.copy(), visits=np.zeros(n, np.int32),
+            detected=np.zeros(n, np.bool_), frontier=count_tree(np.zeros(n, np.bool_)),
+            unknown=count_tree(np.ones(n, np.bool_)), part=np.arange(n, dtype=np.int32),
+            open_pairs=np.zeros(n, np.int32), occupant=np.full(n, -1, np.int32),
+            claimed=np.full(n, -1, np.int64))
+        fail_at = np.full(k, -1, np.int64)
+        for agent, t in (failures or {}).items():
+            if not 0 <= agent < k:
+                raise ValueError(f"fail: agent {agent} is outside 0..{k - 1}")
+            if t < 0:
+                raise ValueError(f"fail: step {t} for agent {agent} is negative")
+            fail_at[agent] = t
+        team = np.zeros((k, AGENT_COLUMNS), np.int64)
+        team[:, Col.CELL] = self.starts
+        team[:, Col.TARGET] = -1
+        team[:, Col.SEGMENT] = np.arange(k)
+        team[:, Col.FAIL_AT] = fail_at
+        team[:, Col.FINISHED_AT] = -1
+        team[:, Col.FAILED_AT] = -1
+        self._team = team
+        self._routes = np.empty((k, min(n, 256)), np.int32)
+        self._stack = np.zeros(k + 1, np.int64)
+        rows = n + 2 * k + 1  # enough: every row in use but the agents' holds an unknown cell
+        segs = np.full((rows, 4), -1, np.int64)
+        segs[:k, Seg.FIRST] = self.initial_segments[:, 0]
+        segs[:k, Seg.LAST] = self.initial_segments[:, 1]
+        segs[:k, Seg.OWNER] = np.arange(k)
+        self._segs = segs
+        self._search = Search.empty(n)
+        self._state = np.zeros(TEAM_SLOTS, np.int64)
+        self._state[Team.RANGES] = k
+        for i, s in enumerate(self.starts):
+            self._known.visits[s] = 1
+            self._known.occupant[s] = i
+            kn = self._known
+            mark_visited(int(s), self._ptr, self._idx, kn.visits, kn.detected, kn.frontier,
+                         kn.unknown, kn.part, kn.open_pairs)
+        deg = np.diff(self._ptr)
+        self._room = k * (int(deg.max(initial=0)) + 3)
+        self._positions = np.empty((1024, k), np.int32)
+        self._positions[0] = self.starts
+        self.log = TeamLog()
+        self.seconds = 0.0
+
+    # -- state, in the paper's words -------------------------------------------------------
+    @property
+    def time(self) -> int:
+        return int(self._state[Team.TIME])
+
+    @property
+    def finished(self) -> bool:
+        return bool(self._state[Team.DONE])
+
+    @property
+    def visit_count(self) -> np.ndarray:
+        return self._known.visits
+
+    @property
+    def visited(self) -> np.ndarray:
+        return self._known.visits > 0
+
+    @property
+    def detected(self) -> np.ndarray:
+        return self._known.detected.copy()
+
+    @property
+    def blocked(self) -> np.ndarray:
+        return self._known.blocked.copy()
+
+    @property
+    def current(self) -> np.ndarray:
+        return self._team[:, Col.CELL].astype(np.int32)
+
+    @property
+    def targets(self) -> np.ndarray:
+        return self._team[:, Col.TARGET].astype(np.int32)
+
+    @property
+    def routes(self) -> list[list[int]]:
+        """Per agent, the rest of R: its cell, the cells still to walk, then p."""
+        out: list[list[int]] = []
+        for cell, target, pos, length, row in zip(
+                self._team[:, Col.CELL], self._team[:, Col.TARGET],
+                self._team[:, Col.ROUTE_POS], self._team[:, Col.ROUTE_LEN], self._routes):
+            if target < 0:
+                out.append([])
+                continue
+            rest = row[pos:length].tolist() if length >= 0 else []
+            out.append([int(cell), *rest, int(target)])
+        return out
+
+    @property
+    def segments(self) -> np.ndarray:
+        """(K, 2): each agent's segment now, (-1, -1) when it holds none."""
+        rows = self._team[:, Col.SEGMENT]
+        out = np.full((self.k, 2), -1, np.int32)
+        held = rows >= 0
+        out[held] = self._segs[rows[held], Seg.FIRST: Seg.LAST + 1]
+        return out
+
+    @property
+    def status(self) -> np.ndarray:
+        return self._team[:, Col.STATUS].astype(np.int8)
+
+    @property
+    def finished_at(self) -> np.ndarray:
+        return self._team[:, Col.FINISHED_AT].astype(np.int64)
+
+    @property
+    def failed_at(self) -> np.ndarray:
+        return self._team[:, Col.FAILED_AT].astype(np.int64)
+
+    @property
+    def moves(self) -> np.ndarray:
+        return self._team[:, Col.MOVES].astype(np.int64)
+
+    @property
+    def waits(self) -> np.ndarray:
+        return self._team[:, Col.WAITS].astype(np.int64)
+
+    @property
+    def positions(self) -> np.ndarray:
+        """(time + 1, K): every agent's cell at steps 0..time."""
+        return self._positions[: self.time + 1]
+
+    @property
+    def exchanges(self) -> int:
+        """Jobs handed over to settle a block (TSWAP's swaps and rotations)."""
+        return int(self._state[Team.EXCHANGES])
+
+    @property
+    def steals(self) -> int:
+        return int(self._state[Team.STEALS])
+
+    # -- one agent's record ----------------------------------------------------------------
+    def agent_events(self, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Agent i's own events (kind, cell, source, target), in order."""
+        mine = self.log.agent == i
+        return (self.log.kind[mine], self.log.cell[mine], self.log.source[mine],
+                self.log.target[mine])
+
+    def path(self, i: int) -> np.ndarray:
+        kind, cell, _, _ = self.agent_events(i)
+        return np.concatenate([[self.starts[i]], cell[kind <= EventKind.VISIT]]).astype(np.int32)
+
+    def first_visits(self, i: int) -> np.ndarray:
+        kind, cell, _, _ = self.agent_events(i)
+        return np.concatenate([[self.starts[i]], cell[kind == EventKind.VISIT]]).astype(np.int32)
+
+    def detections(self, i: int) -> np.ndarray:
+        """(k, 2): each cell agent i detected, in sensing order, and where it sensed it."""
+        kind, cell, source, _ = self.agent_events(i)
+        det = kind == EventKind.DETECT
+        return np.stack([cell[det], source[det]], axis=1)
+
+    # -- driving ---------------------------------------------------------------------------
+    def fail(self, agent: int) -> None:
+        """Stop ``agent`` now: it fails at the next step and is taken off the map."""
+        if not 0 <= agent < self.k:
+            raise ValueError(f"fail: agent {agent} is outside 0..{self.k - 1}")
+        if self._team[agent, Col.STATUS] == AgentStatus.ACTIVE:
+            self._team[agent, Col.FAIL_AT] = self.time
+
+    def set_blocked(self, blocked: np.ndarray) -> None:
+        """Replace the truth between steps; what the agents sensed stays known."""
+        blocked = np.asarray(blocked, dtype=bool)
+        if blocked.shape != self._known.blocked.shape:
+            raise ValueError(f"blocked: expected {self.graph.n} cells, got shape "
+                             f"{blocked.shape}")
+        self._known.blocked[:] = blocked
+
+    def advance(self, max_steps: int) -> int:
+        """Run up to ``max_steps`` clock steps; return how many were done."""
+        import time as _time
+
+        done = 0
+        while done < max_steps and not self.finished:
+            want = max_steps - done
+            self.log.reserve(self._room * min(want, 4096) + self._room)
+            self.log.size = int(self._state[Team.EVENTS])
+            need_rows = self.time + min(want, 4096) + 2
+            if need_rows > len(self._positions):
+                grown = np.empty((max(need_rows, 2 * len(self._positions)), self.k), np.int32)
+                grown[: self.time + 1] = self._positions[: self.time + 1]
+                self._positions = grown
+            t0 = _time.perf_counter()
+            got = advance_team(self._ptr, self._idx, self._known, self._team, self._routes,
+                               self._stack, self._segs, self._search, self._state, want,
+                               self.log.buffers(), self._positions, self._room)
+            self.seconds += _time.perf_counter() - t0
+            self.log.size = int(self._state[Team.EVENTS])
+            done += got
+            need = int(self._state[Team.NEED_ROUTE])
+            if need:
+                self._state[Team.NEED_ROUTE] = 0
+                old = self._routes
+                wider = np.empty((self.k, max(need, 2 * old.shape[1])), np.int32)
+                wider[:, : old.shape[1]] = old
+                self._routes = wider
+        return done
+
+    def step(self) -> bool:
+        """One clock step (with what no time passes for: sensing, finishing); False once
+        the run has finished."""
+        if self.finished:
+            return False
+        self.advance(1)
+        return True
+
+    def run_to_end(self, max_steps: int | None = None) -> None:
+        """Run to the end (or ``max_steps`` more steps)."""
+        budget = max_steps if max_steps is not None else 1 << 62
+        while not self.finished and budget > 0:
+            budget -= self.advance(min(budget, 1 << 16))
+
+
+def plan_agents(graph: CellGraph, blocked: np.ndarray, starts: Sequence[int],
+                segments: np.ndarray | Sequence[tuple[int, int]],
+                failures: Mapping[int, int] | None = None) -> MultiAgentPlanner:
+    """Run K agents to the end and return the planner, finished."""
+    planner = MultiAgentPlanner(graph, blocked, starts, segments, failures)
+    planner.run_to_end()
+    return planner
