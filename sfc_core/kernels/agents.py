@@ -30,9 +30,10 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
+from .astar import route_astar
 from .bfs import route_to_sense
 from .codes import NO_TARGET, EventKind
-from .counts import tree_next, tree_set, tree_sum
+from .counts import bits_clear, bits_next, bits_set, tree_next, tree_set, tree_sum
 
 
 class AgentStatus(IntEnum):
@@ -109,12 +110,23 @@ class Known(NamedTuple):
     blocked: np.ndarray  # (n,) bool: the truth
     visits: np.ndarray  # (n,) int32: V is visits > 0
     detected: np.ndarray  # (n,) bool: O
-    frontier: np.ndarray  # count tree of A(V, G) - O
+    frontier: np.ndarray  # bit tree of A(V, G) - O (``counts.bit_tree``)
+    levels: np.ndarray  # its levels' offsets
     unknown: np.ndarray  # count tree of the cells neither visited nor detected
     part: np.ndarray  # (n,) int32: union-find parent over V
+    part_size: np.ndarray  # (n,) int32: at a root, its cells (the smaller part links under)
     open_pairs: np.ndarray  # (n,) int32: at a root, its (visited, unknown) neighbour pairs
     occupant: np.ndarray  # (n,) int32: the agent on a cell, or -1
     claimed: np.ndarray  # (n,) int64: the step a cell was last claimed for a move
+
+
+class Lattice(NamedTuple):
+    """What the A* route search of a team needs (``astar``): cell coordinates and scratch."""
+
+    xs: np.ndarray  # (n,) int64
+    ys: np.ndarray  # (n,) int64
+    closed: np.ndarray  # (n,) int32 stamps
+    heap: np.ndarray  # (4n + 1,) int64 keys
 
 
 @nb.njit(cache=True)
@@ -130,18 +142,19 @@ def find(part, v):
 
 
 @nb.njit(cache=True)
-def mark_visited(p, ptr, idx, visits, detected, frontier, unknown, part, pairs):
+def mark_visited(p, ptr, idx, visits, detected, frontier, levels, unknown, part, size, pairs):
     """p's first visit: it leaves the frontier, its unknown neighbours join it, and its part
     of V merges with its visited neighbours'."""
-    tree_set(frontier, p, 0)
+    bits_clear(frontier, levels, p)
     tree_set(unknown, p, 0)
     part[p] = p
+    size[p] = 1
     pairs[p] = 0
     for k in range(ptr[p], ptr[p + 1]):
         w = idx[k]
         if visits[w] == 0 and not detected[w]:
             pairs[p] += 1
-            tree_set(frontier, w, 1)
+            bits_set(frontier, levels, w)
     for k in range(ptr[p], ptr[p + 1]):
         w = idx[k]
         if visits[w] > 0:
@@ -149,14 +162,17 @@ def mark_visited(p, ptr, idx, visits, detected, frontier, unknown, part, pairs):
             pairs[rw] -= 1  # the pair (w, p) is closed now
             rp = find(part, p)
             if rw != rp:
+                if size[rw] > size[rp]:
+                    rw, rp = rp, rw
                 part[rw] = rp
+                size[rp] += size[rw]
                 pairs[rp] += pairs[rw]
 
 
 @nb.njit(cache=True)
-def mark_detected(p, ptr, idx, visits, detected, frontier, unknown, part, pairs):
+def mark_detected(p, ptr, idx, visits, detected, frontier, levels, unknown, part, pairs):
     detected[p] = True
-    tree_set(frontier, p, 0)
+    bits_clear(frontier, levels, p)
     tree_set(unknown, p, 0)
     for k in range(ptr[p], ptr[p + 1]):
         w = idx[k]
@@ -165,11 +181,11 @@ def mark_detected(p, ptr, idx, visits, detected, frontier, unknown, part, pairs)
 
 
 @nb.njit(cache=True)
-def least_reachable(lo, hi, root, ptr, idx, visits, frontier, part):
+def least_reachable(lo, hi, root, ptr, idx, visits, frontier, levels, part):
     """The least cell of A(V, G) - O in lo..hi next to the part of V rooted at ``root``."""
     x = lo
     while x <= hi:
-        v = tree_next(frontier, x)
+        v = bits_next(frontier, levels, x)
         if v < 0 or v > hi:
             return -1
         for k in range(ptr[v], ptr[v + 1]):
@@ -191,6 +207,23 @@ def new_row(segs, st):
 
 
 @nb.njit(cache=True)
+def release(segs, st, r):
+    """Nobody holds row r now.  It merges with a neighbouring row nobody holds, so the table
+    keeps at most one such row between two held ones and a steal reads O(K) rows."""
+    segs[r, Seg.OWNER] = -1
+    for other in range(st[Team.RANGES]):
+        if other == r or segs[other, Seg.FIRST] < 0 or segs[other, Seg.OWNER] >= 0:
+            continue
+        if segs[other, Seg.LAST] + 1 == segs[r, Seg.FIRST] or \
+                segs[r, Seg.LAST] + 1 == segs[other, Seg.FIRST]:
+            segs[r, Seg.FIRST] = min(segs[r, Seg.FIRST], segs[other, Seg.FIRST])
+            segs[r, Seg.LAST] = max(segs[r, Seg.LAST], segs[other, Seg.LAST])
+            segs[other, Seg.FIRST] = -1
+            segs[st[Team.FREE], Seg.FREE] = other
+            st[Team.FREE] += 1
+
+
+@nb.njit(cache=True)
 def take(team, segs, i, r):
     """Agent i holds segment row r; its holder (if any) holds nothing now."""
     j = segs[r, Seg.OWNER]
@@ -201,7 +234,7 @@ def take(team, segs, i, r):
 
 
 @nb.njit(cache=True)
-def steal(i, root, ptr, idx, visits, frontier, unknown, part, team, segs, st):
+def steal(i, root, ptr, idx, visits, frontier, levels, unknown, part, team, segs, st):
     """Agent i's segment has nothing it can reach: take over the rest of the segment with the
     most unknown cells among those with a cell it can reach, splitting that rest at its
     midpoint when an active agent holds it.  Returns the new target, or -1."""
@@ -211,19 +244,14 @@ def steal(i, root, ptr, idx, visits, frontier, unknown, part, team, segs, st):
         if lo < 0 or r == team[i, Col.SEGMENT]:
             continue
         left = tree_sum(unknown, lo, hi)
-        if left == 0:
-            if j < 0:  # done and nobody's: recycle the row
-                segs[r, Seg.FIRST] = -1
-                segs[st[Team.FREE], Seg.FREE] = r
-                st[Team.FREE] += 1
-            continue
         if left <= best_unknown:
             continue
-        q = least_reachable(lo, hi, root, ptr, idx, visits, frontier, part)
+        q = least_reachable(lo, hi, root, ptr, idx, visits, frontier, levels, part)
         if q < 0:
             continue
         if j >= 0 and team[j, Col.STATUS] == AgentStatus.ACTIVE and q == team[j, Col.TARGET]:
-            q = least_reachable(q + 1, hi, root, ptr, idx, visits, frontier, part)  # j's p
+            # that is j's p; the next one
+            q = least_reachable(q + 1, hi, root, ptr, idx, visits, frontier, levels, part)
             if q < 0:
                 continue
         best, best_unknown, best_q = r, left, q
@@ -233,8 +261,6 @@ def steal(i, root, ptr, idx, visits, frontier, unknown, part, team, segs, st):
     j = segs[r, Seg.OWNER]
     lo, hi = segs[r, Seg.FIRST], segs[r, Seg.LAST]
     old = team[i, Col.SEGMENT]
-    if old >= 0:
-        segs[old, Seg.OWNER] = -1
     if j < 0 or team[j, Col.STATUS] != AgentStatus.ACTIVE:
         take(team, segs, i, r)
     else:
@@ -256,6 +282,8 @@ def steal(i, root, ptr, idx, visits, frontier, unknown, part, team, segs, st):
             segs[s, Seg.FIRST], segs[s, Seg.LAST], segs[s, Seg.OWNER] = lo, m, i
             segs[r, Seg.FIRST] = m + 1
             team[i, Col.SEGMENT] = s
+    if old >= 0:
+        release(segs, st, old)
     st[Team.STEALS] += 1
     return q
 
@@ -348,17 +376,19 @@ def settle(i, team, stack, segs, occupant, claimed, st, tick):
 
 
 @nb.njit(cache=True)
-def advance_team(ptr, idx, known, team, routes, stack, segs, search, st, max_steps, ev,
-                 positions, room_per_step):
+def advance_team(ptr, idx, known, lattice, team, routes, stack, segs, search, st, max_steps,
+                 ev, positions, room_per_step):
     """Run up to ``max_steps`` clock steps (fewer when the event or position buffers, whose
     room the caller checks, run short, or a route needs longer rows); return steps done."""
     k = team.shape[0]
     blocked, visits, detected = known.blocked, known.visits, known.detected
     frontier, unknown, part, pairs = (known.frontier, known.unknown, known.part,
                                       known.open_pairs)
+    size, levels = known.part_size, known.levels
     occupant, claimed = known.occupant, known.claimed
     route, seen, parent, dist, queue = (search.route, search.seen, search.parent, search.dist,
                                         search.queue)
+    xs, ys, closed, heap = lattice.xs, lattice.ys, lattice.closed, lattice.heap
     done = 0
     while done < max_steps and st[Team.DONE] == 0:
         t = st[Team.TIME]
@@ -370,7 +400,7 @@ def advance_team(ptr, idx, known, team, routes, stack, segs, search, st, max_ste
                 team[i, Col.FAILED_AT] = t
                 occupant[team[i, Col.CELL]] = -1
                 if team[i, Col.SEGMENT] >= 0:
-                    segs[team[i, Col.SEGMENT], Seg.OWNER] = -1
+                    release(segs, st, team[i, Col.SEGMENT])
                 team[i, Col.SEGMENT] = -1
                 team[i, Col.TARGET] = NO_TARGET
         # 1. choose and sense (no time passes)
@@ -384,9 +414,9 @@ def advance_team(ptr, idx, known, team, routes, stack, segs, search, st, max_ste
                     p = -1
                     if r >= 0:
                         p = least_reachable(segs[r, Seg.FIRST], segs[r, Seg.LAST], root, ptr,
-                                            idx, visits, frontier, part)
+                                            idx, visits, frontier, levels, part)
                     if p < 0:
-                        p = steal(i, root, ptr, idx, visits, frontier, unknown, part, team,
+                        p = steal(i, root, ptr, idx, visits, frontier, levels, unknown, part, team,
                                   segs, st)
                     if p < 0:
                         if pairs[root] == 0:  # its part of V is closed: finished for good
@@ -399,8 +429,12 @@ def advance_team(ptr, idx, known, team, routes, stack, segs, search, st, max_ste
                 p = team[i, Col.TARGET]
                 if team[i, Col.ROUTE_LEN] < 0:
                     st[Team.STAMP] += 1
-                    rl = route_to_sense(ptr, idx, visits, c, p, st[Team.STAMP], route=route,
-                                        seen=seen, parent=parent, dist=dist, queue=queue)
+                    if k == 1:  # the paper's run, ties and all
+                        rl = route_to_sense(ptr, idx, visits, c, p, st[Team.STAMP], route=route,
+                                            seen=seen, parent=parent, dist=dist, queue=queue)
+                    else:
+                        rl = route_astar(ptr, idx, visits, xs, ys, c, p, st[Team.STAMP], route,
+                                         seen, parent, dist, closed, heap)
                     if rl < 0:  # cannot happen: targets are chosen reachable and jobs are
                         team[i, Col.TARGET] = NO_TARGET  # handed between neighbours
                         break
@@ -411,7 +445,7 @@ def advance_team(ptr, idx, known, team, routes, stack, segs, search, st, max_ste
                     team[i, Col.ROUTE_LEN] = rl
                     team[i, Col.ROUTE_POS] = 0
                 if team[i, Col.ROUTE_POS] == team[i, Col.ROUTE_LEN] and blocked[p]:
-                    mark_detected(p, ptr, idx, visits, detected, frontier, unknown, part,
+                    mark_detected(p, ptr, idx, visits, detected, frontier, levels, unknown, part,
                                   pairs)
                     emit(ev, st, t, i, EventKind.DETECT, p, c, p)
                     team[i, Col.TARGET] = NO_TARGET
@@ -457,7 +491,8 @@ def advance_team(ptr, idx, known, team, routes, stack, segs, search, st, max_ste
                     team[i, Col.ROUTE_POS] += 1
                     emit(ev, st, tick, i, EventKind.MOVE, u, c, team[i, Col.TARGET])
                 else:
-                    mark_visited(u, ptr, idx, visits, detected, frontier, unknown, part, pairs)
+                    mark_visited(u, ptr, idx, visits, detected, frontier, levels, unknown,
+                                 part, size, pairs)
                     emit(ev, st, tick, i, EventKind.VISIT, u, c, u)
                     team[i, Col.TARGET] = NO_TARGET
             elif team[i, Col.STATUS] == AgentStatus.ACTIVE:

@@ -11,6 +11,7 @@ two children, ``size`` a power of two."""
 from __future__ import annotations
 
 import numba as nb
+from numba.cpython.unsafe.numbers import trailing_zeros
 import numpy as np
 
 
@@ -80,3 +81,70 @@ def tree_sum(tree, lo, hi):
         a >>= 1
         b >>= 1
     return total
+
+
+# -- a 64-ary bit tree: set, clear and "first set cell at or after x" only -----------------
+# The frontier is read and written on every visit, and only asked "the least cell from x";
+# a count tree costs 21 levels a write, this tree 1 level for most writes and 3 or 4 in all.
+
+_ONES = np.uint64(0xFFFFFFFFFFFFFFFF)
+
+
+def bit_tree(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """An empty bit tree over n cells: its words, and each level's first word (the last
+    entry: the words in all)."""
+    offsets = [0]
+    size = max(n, 1)
+    while True:
+        words = (size + 63) // 64
+        offsets.append(offsets[-1] + words)
+        if words == 1:
+            break
+        size = words
+    return np.zeros(offsets[-1], np.uint64), np.asarray(offsets, np.int64)
+
+
+@nb.njit(cache=True)
+def bits_set(bits, offsets, v):
+    for level in range(len(offsets) - 1):
+        w = v >> 6
+        old = bits[offsets[level] + w]
+        bits[offsets[level] + w] = old | (np.uint64(1) << np.uint64(v & 63))
+        if old != 0:
+            return
+        v = w
+
+
+@nb.njit(cache=True)
+def bits_clear(bits, offsets, v):
+    for level in range(len(offsets) - 1):
+        w = v >> 6
+        new = bits[offsets[level] + w] & ~(np.uint64(1) << np.uint64(v & 63))
+        bits[offsets[level] + w] = new
+        if new != 0:
+            return
+        v = w
+
+
+@nb.njit(cache=True)
+def bits_next(bits, offsets, x):
+    """The first set cell at or after x, or -1."""
+    levels = len(offsets) - 1
+    level = 0
+    i = max(x, 0)
+    while True:
+        w = i >> 6
+        if offsets[level] + w >= offsets[level + 1]:
+            return -1
+        word = bits[offsets[level] + w] & (_ONES << np.uint64(i & 63))
+        if word != 0:
+            i = (w << 6) | trailing_zeros(word)
+            break
+        level += 1
+        if level == levels:
+            return -1
+        i = w + 1
+    while level > 0:
+        level -= 1
+        i = (i << 6) | trailing_zeros(bits[offsets[level] + i])
+    return i

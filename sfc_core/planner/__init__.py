@@ -12,6 +12,6 @@ from .events import Event, EventKind, EventLog, narrate
 from .handover import Handover, HandoverPlanner, plan_handover
 from .stepper import OnlineEvasionPlanner, Stepper, frontier_mask, plan
 
-__all__ = ["AgentStatus", "MultiAgentPlanner", "TeamLog", "plan_agents", "Event", "EventKind", "EventLog", "Handover", "HandoverPlanner",
-           "OnlineEvasionPlanner", "Stepper", "frontier_mask", "narrate",
-           "plan", "plan_handover"]
+__all__ = ["AgentStatus", "Event", "EventKind", "EventLog", "Handover", "HandoverPlanner",
+           "MultiAgentPlanner", "OnlineEvasionPlanner", "Stepper", "TeamLog", "frontier_mask",
+           "narrate", "plan", "plan_agents", "plan_handover"]

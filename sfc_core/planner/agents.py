@@ -31,12 +31,12 @@ import numpy as np
 
 from ..grid import CellGraph
 from ..kernels.agents import (
-    AGENT_COLUMNS, EVENT_COLUMNS, TEAM_SLOTS, AgentStatus, Col, Ev, Known, Seg, Team,
+    AGENT_COLUMNS, EVENT_COLUMNS, TEAM_SLOTS, AgentStatus, Col, Ev, Known, Lattice, Seg, Team,
     advance_team, mark_visited,
 )
 from ..kernels.arrays import Search
 from ..kernels.codes import EventKind
-from ..kernels.counts import count_tree
+from ..kernels.counts import bit_tree, count_tree
 from .stepper import checked_truth
 
 __all__ = ["AgentStatus", "MultiAgentPlanner", "TeamLog", "plan_agents"]
@@ -111,10 +111,12 @@ class MultiAgentPlanner:
         self.initial_segments = _checked_segments(n, k, segments)
         self.graph, self.k = graph, k
         self._ptr, self._idx = graph.nbr_ptr, graph.nbr_idx
+        bits, levels = bit_tree(n)
         self._known = Known(
             blocked=blocked.copy(), visits=np.zeros(n, np.int32),
-            detected=np.zeros(n, np.bool_), frontier=count_tree(np.zeros(n, np.bool_)),
+            detected=np.zeros(n, np.bool_), frontier=bits, levels=levels,
             unknown=count_tree(np.ones(n, np.bool_)), part=np.arange(n, dtype=np.int32),
+            part_size=np.ones(n, np.int32),
             open_pairs=np.zeros(n, np.int32), occupant=np.full(n, -1, np.int32),
             claimed=np.full(n, -1, np.int64))
         fail_at = np.full(k, -1, np.int64)
@@ -134,13 +136,19 @@ class MultiAgentPlanner:
         self._team = team
         self._routes = np.empty((k, min(n, 256)), np.int32)
         self._stack = np.zeros(k + 1, np.int64)
-        rows = n + 2 * k + 1  # enough: every row in use but the agents' holds an unknown cell
+        rows = 4 * k + 8  # enough: at most one row nobody holds between two held ones
         segs = np.full((rows, 4), -1, np.int64)
         segs[:k, Seg.FIRST] = self.initial_segments[:, 0]
         segs[:k, Seg.LAST] = self.initial_segments[:, 1]
         segs[:k, Seg.OWNER] = np.arange(k)
         self._segs = segs
         self._search = Search.empty(n)
+        if k > 1 and graph.areas is not None:
+            raise ValueError("agents: several agents run on one curve's lattice, not on a "
+                             "mosaic")
+        xy = graph.cells.astype(np.int64)
+        self._lattice = Lattice(xy[:, 0].copy(), xy[:, 1].copy(), np.zeros(n, np.int32),
+                                np.empty(4 * n + 1 if k > 1 else 1, np.int64))
         self._state = np.zeros(TEAM_SLOTS, np.int64)
         self._state[Team.RANGES] = k
         for i, s in enumerate(self.starts):
@@ -148,7 +156,8 @@ class MultiAgentPlanner:
             self._known.occupant[s] = i
             kn = self._known
             mark_visited(int(s), self._ptr, self._idx, kn.visits, kn.detected, kn.frontier,
-                         kn.unknown, kn.part, kn.open_pairs)
+                         kn.levels,
+                         kn.unknown, kn.part, kn.part_size, kn.open_pairs)
         deg = np.diff(self._ptr)
         self._room = k * (int(deg.max(initial=0)) + 3)
         self._positions = np.empty((1024, k), np.int32)
@@ -298,7 +307,8 @@ class MultiAgentPlanner:
                 grown[: self.time + 1] = self._positions[: self.time + 1]
                 self._positions = grown
             t0 = _time.perf_counter()
-            got = advance_team(self._ptr, self._idx, self._known, self._team, self._routes,
+            got = advance_team(self._ptr, self._idx, self._known, self._lattice, self._team,
+                               self._routes,
                                self._stack, self._segs, self._search, self._state, want,
                                self.log.buffers(), self._positions, self._room)
             self.seconds += _time.perf_counter() - t0

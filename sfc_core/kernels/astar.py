@@ -1,0 +1,59 @@
+"""The route R through visited cells for a team of agents: A* with the Manhattan distance to
+p, for numba.
+
+With one agent the route is the breadth-first search of ``bfs.route_to_sense``, whose ties
+the paper's runs are pinned to.  With several, V is shared and an agent's next target is often
+far off (work it stole, a cell another agent's visit opened in its segment), and a BFS
+explores the whole disc of V around it: at iteration 10 with 30 % obstacles and 8 agents that
+was 700 million cells, 40 times the single agent's.  A* explores a corridor instead.  Its
+heuristic, the Manhattan distance to p minus one, is consistent on a lattice, so the first
+neighbour of p it closes is at the least distance: R is as short as the BFS's, only its ties
+may differ."""
+
+from __future__ import annotations
+
+import numba as nb
+
+from .bfs import walk_back
+from .heap import heap_pop, heap_push
+
+_BITS = 21  # a key packs (f, room - g, v) into 63 bits: lattices up to 2**21 cells
+_MASK = (1 << _BITS) - 1
+
+
+@nb.njit(cache=True)
+def route_astar(ptr, idx, visits, xs, ys, c, p, stamp, route, seen, parent, dist, closed,
+                heap):
+    """Route from c through V to a visited neighbour of p nearest to c; fills ``route`` with
+    the cells after c and returns their number (0: c is next to p; -1: none)."""
+    for k in range(ptr[p], ptr[p + 1]):
+        if idx[k] == c:
+            return 0
+    px, py = xs[p], ys[p]
+    seen[c] = stamp
+    dist[c] = 0
+    h = abs(xs[c] - px) + abs(ys[c] - py) - 1
+    size = heap_push(heap, 0, (h << (2 * _BITS)) | (_MASK << _BITS) | c)
+    while size > 0:
+        v = heap[0] & _MASK
+        size = heap_pop(heap, size)
+        if closed[v] == stamp:
+            continue
+        closed[v] = stamp
+        dv = dist[v]
+        if v != c and abs(xs[v] - px) + abs(ys[v] - py) == 1:
+            return walk_back(v, dv, parent=parent, route=route)
+        for k in range(ptr[v], ptr[v + 1]):
+            w = idx[k]
+            if visits[w] == 0 or closed[w] == stamp:
+                continue
+            if seen[w] == stamp and dist[w] <= dv + 1:
+                continue
+            seen[w] = stamp
+            dist[w] = dv + 1
+            parent[w] = v
+            f = dv + 1 + abs(xs[w] - px) + abs(ys[w] - py) - 1
+            # deeper first among equal f: fewer cells closed on open ground
+            size = heap_push(heap, size,
+                             (f << (2 * _BITS)) | ((_MASK - dv - 1) << _BITS) | w)
+    return -1
