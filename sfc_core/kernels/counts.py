@@ -10,8 +10,10 @@ two children, ``size`` a power of two."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import numba as nb
-from numba.cpython.unsafe.numbers import trailing_zeros
+from numba.cpython.unsafe.numbers import trailing_zeros as _tz
 import numpy as np
 
 
@@ -88,6 +90,7 @@ def tree_sum(tree, lo, hi):
 # a count tree costs 21 levels a write, this tree 1 level for most writes and 3 or 4 in all.
 
 _ONES = np.uint64(0xFFFFFFFFFFFFFFFF)
+trailing_zeros: Any = _tz  # a numba intrinsic: its typing stub wants a typing context
 
 
 def bit_tree(n: int) -> tuple[np.ndarray, np.ndarray]:
