@@ -1,0 +1,183 @@
+"""The split of one curve among K agents: segments that partition 0..n-1 in order, equal
+index ranges or equal free cells, the min-max rebalance when starts are given, and starts
+that are free, distinct and where the issue puts them."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sfc_core.curves import CURVES
+from sfc_core.grid import graph_for, index_grid
+from sfc_core.planner.split import SPLITS, segment_costs, split_curve
+
+
+def random_blocked(n: int, fraction: float, seed: int, keep: int = 0) -> np.ndarray:
+    b = np.random.default_rng(seed).random(n) < fraction
+    b[keep] = False
+    return b
+
+
+def assert_partition(segments: np.ndarray, n: int, k: int) -> None:
+    assert segments.shape == (k, 2) and segments.dtype == np.int32
+    assert segments[0, 0] == 0 and segments[-1, 1] == n - 1
+    assert (segments[:, 0] <= segments[:, 1]).all()  # none empty
+    assert (segments[1:, 0] == segments[:-1, 1] + 1).all()  # in order, no gap, no overlap
+
+
+def free_counts(blocked: np.ndarray, segments: np.ndarray) -> np.ndarray:
+    return np.array([int((~blocked[a:b + 1]).sum()) for a, b in segments])
+
+
+@pytest.mark.parametrize("k", [1, 2, 3, 4, 7, 8])
+def test_equal_cuts_equal_index_ranges(k: int) -> None:
+    g = graph_for("hilbert", 4)
+    blocked = random_blocked(g.n, 0.3, 5)
+    seg = split_curve(g, blocked, k, "equal").segments
+    assert_partition(seg, g.n, k)
+    sizes = seg[:, 1] - seg[:, 0] + 1
+    assert sizes.max() - sizes.min() <= 1 and sizes.sum() == g.n
+    if 256 % k == 0:
+        assert (sizes == 256 // k).all()
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_balanced_gives_equal_free_cells_on_random_maps(seed: int) -> None:
+    g = graph_for("hilbert", 5)
+    k = 2 + seed % 7
+    blocked = random_blocked(g.n, 0.05 * (seed % 8), seed)
+    seg = split_curve(g, blocked, k).segments
+    assert_partition(seg, g.n, k)
+    counts = free_counts(blocked, seg)
+    assert counts.max() - counts.min() <= 1 and counts.sum() == (~blocked).sum()
+    equal = free_counts(blocked, split_curve(g, blocked, k, "equal").segments)
+    assert counts.max() - counts.min() <= equal.max() - equal.min()
+
+
+def test_k1_is_the_whole_curve_from_the_scenario_start() -> None:
+    g = graph_for("hilbert", 3)
+    blocked = random_blocked(g.n, 0.2, 3, keep=17)
+    for split in SPLITS:
+        s = split_curve(g, blocked, 1, split, start=17)
+        assert s.segments.tolist() == [[0, 63]] and s.starts.tolist() == [17]
+
+
+def test_default_starts_first_free_waypoint_and_agent0_at_the_start() -> None:
+    g = graph_for("hilbert", 3)
+    blocked = np.zeros(g.n, bool)
+    blocked[[16, 17, 32]] = True
+    s = split_curve(g, blocked, 4, "equal", start=5)
+    assert s.segments.tolist() == [[0, 15], [16, 31], [32, 47], [48, 63]]
+    assert s.starts.tolist() == [5, 18, 33, 48]
+    # the scenario's start outside segment 0: agent 0 takes its segment's first free cell
+    s = split_curve(g, blocked, 4, "equal", start=40)
+    assert s.starts.tolist() == [0, 18, 33, 48]
+
+
+def test_a_segment_without_free_cells_starts_at_the_nearest_free_unused_waypoint() -> None:
+    g = graph_for("hilbert", 2)  # 16 cells, 4 agents of 4 cells each
+    blocked = np.zeros(16, bool)
+    blocked[4:8] = True  # segment 1, [4, 7], is all blocked
+    # 3 and 8 are one index away; the lower wins
+    assert split_curve(g, blocked, 4, "equal").starts.tolist() == [0, 3, 8, 12]
+    blocked[3] = True  # now 8 is nearest; agent 2 takes the next free one of its own
+    assert split_curve(g, blocked, 4, "equal").starts.tolist() == [0, 8, 9, 12]
+
+
+def test_starts_are_checked() -> None:
+    g = graph_for("hilbert", 2)
+    blocked = np.zeros(16, bool)
+    blocked[5] = True
+    cases = {
+        "agents: 17 must be within 1..16": dict(k=17),
+        "agents: 16 agents but only 15 free cells": dict(k=16),
+        "starts: 3 starts for 2 agents": dict(k=2, starts=[0, 1, 2]),
+        "starts[1]: 16 is outside 0..15": dict(k=2, starts=[0, 16]),
+        "starts[1]: waypoint 5 is blocked": dict(k=2, starts=[0, 5]),
+        "starts[2]: waypoint 3 is agent 0's start too": dict(k=3, starts=[3, 4, 3]),
+        "split: 'fair' must be one of balanced, equal": dict(k=2, split="fair"),
+    }
+    for message, kw in cases.items():
+        with pytest.raises(ValueError) as info:
+            split_curve(g, blocked, **kw)
+        assert str(info.value) == message
+
+
+def corner_case(k: int = 4) -> tuple:
+    """Every agent starts in the lower-left corner of an iteration-5 Hilbert grid."""
+    g = graph_for("hilbert", 5)
+    blocked = random_blocked(g.n, 0.1, 11)
+    grid = index_grid(g.cells)
+    corner = [int(grid[y, x]) for x, y in [(0, 0), (1, 0), (0, 1), (1, 1), (2, 0), (0, 2),
+                                           (2, 1), (1, 2)][:k]]
+    blocked[corner] = False
+    return g, blocked, corner
+
+
+@pytest.mark.parametrize("k", [2, 4, 8])
+def test_min_max_cost_beats_equal_and_the_free_cut_with_starts_in_one_corner(k: int) -> None:
+    g, blocked, corner = corner_case(k)
+    balanced = split_curve(g, blocked, k, starts=corner)
+    assert_partition(balanced.segments, g.n, k)
+    assert balanced.starts.tolist() == corner
+    cost = segment_costs(g, blocked, balanced.segments, corner)
+    equal = segment_costs(g, blocked, split_curve(g, blocked, k, "equal").segments, corner)
+    free_cut = segment_costs(g, blocked, split_curve(g, blocked, k).segments, corner)
+    assert cost.max() <= equal.max()
+    # the far agents walk a long way, so the search must shorten their segments
+    assert cost.max() < free_cut.max()
+    assert cost.max() - cost.min() < free_cut.max() - free_cut.min()
+
+
+def test_costs_count_travel_and_free_cells() -> None:
+    # hilbert iteration 2, rows top to bottom:  5 6 9 10 / 4 7 8 11 / 3 2 13 12 / 0 1 14 15
+    g = graph_for("hilbert", 2)
+    blocked = np.zeros(16, bool)
+    blocked[[8, 9]] = True
+    seg = np.array([[0, 7], [8, 15]], np.int32)
+    costs = segment_costs(g, blocked, seg, [1, 0])
+    # agent 0: one hop from 1 to 0, then 8 free cells; agent 1: from 0 round the blocked
+    # pair to 10 (0 1 14 15 12 11 10: 6 hops), then its 6 free cells 10..15
+    assert costs.tolist() == [1 + 8, 6 + 6]
+    assert segment_costs(g, blocked, np.array([[0, 15]], np.int32), [3]).tolist() == [1 + 14]  # 3 sits on 0
+
+
+@settings(max_examples=200, deadline=None)
+@given(curve=st.sampled_from(sorted(c for c in CURVES if CURVES[c].side(2) <= 9)),
+       fraction=st.floats(0, 0.6), seed=st.integers(0, 2**31 - 1), k=st.integers(1, 12),
+       split=st.sampled_from(SPLITS), n_starts=st.integers(0, 12), data=st.data())
+def test_split_properties(curve, fraction, seed, k, split, n_starts, data) -> None:
+    g = graph_for(curve, 2 if CURVES[curve].side(3) > 9 else 3)
+    blocked = random_blocked(g.n, fraction, seed)
+    free = np.flatnonzero(~blocked)
+    k = min(k, len(free))
+    start = int(data.draw(st.sampled_from(free.tolist())))
+    n_starts = min(n_starts, k)
+    given_starts = data.draw(st.lists(st.sampled_from(free.tolist()), min_size=n_starts,
+                                      max_size=n_starts, unique=True))
+    s = split_curve(g, blocked, k, split, start=start, starts=given_starts or None)
+    assert_partition(s.segments, g.n, k)
+    assert s.starts.shape == (k,) and len(set(s.starts.tolist())) == k  # distinct
+    assert not blocked[s.starts].any()
+    assert s.starts[:n_starts].tolist() == given_starts
+    if split == "balanced" and not given_starts:
+        counts = free_counts(blocked, s.segments)
+        assert counts.max() - counts.min() <= 1
+    if split == "balanced" and n_starts == k:  # never worse than the free-cell cut
+        base = split_curve(g, blocked, k, start=start).segments
+        assert (segment_costs(g, blocked, s.segments, given_starts).max()
+                <= segment_costs(g, blocked, base, given_starts).max())
+    for i in range(n_starts, k):
+        a, b = s.segments[i]
+        taken = set(s.starts[:i].tolist()) | set(given_starts)
+        unused = np.array([v for v in free.tolist() if v not in taken])
+        own = unused[(unused >= a) & (unused <= b)]
+        if i == 0 and not given_starts and a <= start <= b:
+            assert s.starts[0] == start
+        elif len(own):
+            assert s.starts[i] == own[0]
+        else:  # the nearest by index, the lower of two as near
+            gap = np.maximum(a - unused, 0) + np.maximum(unused - b, 0)
+            assert s.starts[i] == unused[np.argmin(gap)]
