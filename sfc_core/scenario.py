@@ -29,6 +29,7 @@ import msgspec
 import numpy as np
 
 from .curves import check_iteration, curve_cells, get_curve
+from .grid import index_grid
 from .map import Obstacles, build_mask_report, parse_movingai, place_map, read_file
 
 __all__ = [
@@ -64,6 +65,10 @@ class ScenarioSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_o
     start: int = 0
     obstacles: Obstacles = msgspec.field(default_factory=Obstacles)
     regions: list[RegionSpec] | None = None  # a mosaic; None: one region, curve^iteration
+    # Several agents on one curve (issue 11); None: left out of the file, one agent.
+    agents: int | None = None
+    starts: list[int | tuple[int, int]] | None = None  # a waypoint, or a cell [x, y]
+    split: str | None = None  # "balanced" (None) or "equal"
 
 
 @dataclass(frozen=True, eq=False)
@@ -100,6 +105,24 @@ class Scenario:
     def obstacles(self) -> Obstacles:
         return self.spec.obstacles
 
+    @property
+    def agents(self) -> int:
+        """K, the agents sharing the curve (1 unless the file says more)."""
+        return 1 if self.spec.agents is None else self.spec.agents
+
+    @property
+    def split(self) -> str:
+        return self.spec.split or "balanced"
+
+    @property
+    def starts(self) -> list[int]:
+        """The waypoint of each start the file gives (cells turned into their waypoints),
+        agents 0..len-1; the others start where ``split_curve`` puts them."""
+        if not self.spec.starts:
+            return []
+        grid = index_grid(self.cells())
+        return [int(s) if isinstance(s, int) else int(grid[s[1], s[0]]) for s in self.spec.starts]
+
     def blocked_mask(self) -> np.ndarray:
         """Length-N bool array over waypoint indices: the union of every obstacle source."""
         return self._mask.copy()
@@ -114,8 +137,9 @@ class Scenario:
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON types (lists, not tuples); obstacle sources left out when unused."""
         d = msgspec.json.decode(msgspec.json.encode(self.spec, enc_hook=_as_builtin))
-        if d.get("regions") is None:
-            d.pop("regions", None)
+        for key in ("regions", "agents", "starts", "split"):
+            if d.get(key) is None:
+                d.pop(key, None)
         return d
 
     def to_json(self) -> bytes:
@@ -289,10 +313,62 @@ def _validated_mosaic(spec: ScenarioSpec, base_dir: Path) -> Scenario:
                                   base_dir, spec.start)
         if mask[spec.start]:
             raise ValueError(f"start: waypoint {spec.start} is blocked")
+        _check_agents(spec, mask, None, mosaic_regions=len(spec.regions))
     except ValueError as e:
         raise ScenarioError(str(e)) from None
     mask.setflags(write=False)
     return Scenario(spec, base_dir, mask, tuple(found), mosaic)
+
+
+MAX_AGENTS = 64
+SPLITS = ("balanced", "equal")  # sfc_core.planner.split.SPLITS, which imports numba
+
+
+def _check_agents(spec: ScenarioSpec, mask: np.ndarray, cells: np.ndarray | None,
+                  mosaic_regions: int = 0) -> None:
+    """``agents``, ``starts`` and ``split``: ValueError naming the field.  ``cells`` is the
+    curve's cells (for a start given as [x, y]); None on a mosaic, which runs one agent."""
+    k = 1 if spec.agents is None else spec.agents
+    if not 1 <= k <= MAX_AGENTS:
+        raise ValueError(f"agents: {k} must be within 1..{MAX_AGENTS}")
+    if spec.split is not None and spec.split not in SPLITS:
+        raise ValueError(f"split: {spec.split!r} must be one of {', '.join(SPLITS)}")
+    if cells is None and (k > 1 or spec.starts):
+        what = "agents" if k > 1 else "starts"
+        raise ValueError(f"{what}: several agents run on one curve only, and this scenario is "
+                         f"a mosaic of {mosaic_regions} regions (one agent, from 'start')")
+    starts = spec.starts or []
+    if len(starts) > k:
+        raise ValueError(f"starts: {len(starts)} starts for {k} agent{'s' * (k > 1)}; "
+                         "give one per agent at most, or raise 'agents'")
+    free = int(mask.size - np.count_nonzero(mask))
+    if k > free:
+        raise ValueError(f"agents: {k} agents but only {free} free cell{'s' * (free != 1)}")
+    if not starts:
+        return
+    assert cells is not None
+    n = len(cells)
+    grid = index_grid(cells)
+    side_y, side_x = grid.shape
+    owner: dict[int, int] = {}
+    for i, s in enumerate(starts):
+        if isinstance(s, int):
+            if not 0 <= s < n:
+                raise ValueError(f"starts[{i}]: {s} is outside 0..{n - 1}")
+            v, where = s, f"waypoint {s}"
+        else:
+            x, y = s
+            if not (0 <= x < side_x and 0 <= y < side_y):
+                raise ValueError(f"starts[{i}]: cell [{x}, {y}] is outside the "
+                                 f"{side_x} x {side_y} grid")
+            v = int(grid[y, x])
+            where = f"cell [{x}, {y}] (waypoint {v})"
+        if mask[v]:
+            raise ValueError(f"starts[{i}]: {where} is blocked")
+        if v in owner:
+            raise ValueError(f"starts[{i}]: {where} is agent {owner[v]}'s start too; "
+                             "two agents cannot share a start")
+        owner[v] = i
 
 
 def map_paths(spec: ScenarioSpec) -> list[tuple[str, str]]:
@@ -340,6 +416,7 @@ def _validated(spec: ScenarioSpec, base_dir: Path, warnings: list[str] | None = 
         )
         if mask[spec.start]:
             raise ValueError(f"start: waypoint {spec.start} is blocked")
+        _check_agents(spec, mask, curve_cells(spec.curve, spec.iteration))
     except ValueError as e:
         raise ScenarioError(str(e)) from None
     mask.setflags(write=False)
@@ -375,10 +452,13 @@ def with_overrides(
     curve: str | None = None,
     iteration: int | None = None,
     start: int | None = None,
+    agents: int | None = None,
+    split: str | None = None,
 ) -> Scenario:
     """The scenario with some settings replaced (None keeps one), validated afresh: shapes and
     maps are rasterised again for the new grid, and indices must still fit it."""
-    changes = {"curve": curve, "iteration": iteration, "start": start}
+    changes = {"curve": curve, "iteration": iteration, "start": start, "agents": agents,
+               "split": split}
     changes = {k: v for k, v in changes.items() if v is not None}
     if not changes:
         return scenario

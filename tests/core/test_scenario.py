@@ -399,3 +399,72 @@ def test_sparse_scenarios_leave_the_start_in_the_open(count):
     assert blocked.sum() == count
     reachable = lattice_graph(s.cells()).reachable(s.start, blocked).sum()
     assert reachable >= 0.97 * (1024 - count)
+
+
+# --------------------------------------------------------------------------- several agents
+
+
+def test_agents_starts_and_split_are_read_and_round_trip() -> None:
+    src = {"name": "k", "description": "", "curve": "hilbert", "iteration": 3, "start": 0,
+           "obstacles": {"indices": [5]}, "agents": 4, "starts": [[1, 1], 6], "split": "equal"}
+    s = parse(src)
+    assert (s.agents, s.split) == (4, "equal")
+    assert s.starts == [2, 6]  # cell (1, 1) is waypoint 2 on hilbert iteration 3
+    assert s.to_dict() == src and json.loads(s.to_json()) == src
+    assert parse_scenario(s.to_json()).spec == s.spec
+
+
+def test_one_agent_by_default_and_no_new_keys_written() -> None:
+    s = parse({"iteration": 2})
+    assert (s.agents, s.starts, s.split) == (1, [], "balanced")
+    assert not {"agents", "starts", "split"} & set(s.to_dict())
+    explicit = parse({"iteration": 2, "agents": 1})  # written as given, not dropped
+    assert explicit.to_dict()["agents"] == 1 and explicit.agents == 1
+
+
+@pytest.mark.parametrize("extra, message", [
+    ({"agents": 0}, "agents: 0 must be within 1..64"),
+    ({"agents": 65}, "agents: 65 must be within 1..64"),
+    ({"agents": "4"}, "agents: expected int | null, got str"),
+    ({"agents": 2, "starts": [1, 2, 3]},
+     "starts: 3 starts for 2 agents; give one per agent at most, or raise 'agents'"),
+    ({"starts": [1, 2]},
+     "starts: 2 starts for 1 agent; give one per agent at most, or raise 'agents'"),
+    ({"agents": 3, "starts": [0, 1, [8, 0]]}, "starts[2]: cell [8, 0] is outside the 8 x 8 grid"),
+    ({"agents": 3, "starts": [0, 1, -1]}, "starts[2]: -1 is outside 0..63"),
+    ({"agents": 3, "starts": [0, 1, 5]}, "starts[2]: waypoint 5 is blocked"),
+    ({"agents": 3, "starts": [0, 1, [1, 1]]}, "starts[2]: cell [1, 1] (waypoint 2) is blocked"),
+    ({"agents": 3, "starts": [0, 1, [0, 0]]},
+     "starts[2]: cell [0, 0] (waypoint 0) is agent 0's start too; two agents cannot share a "
+     "start"),
+    ({"agents": 3, "starts": [0, "a"]}, "starts[1]: expected int | array, got str"),
+    ({"agents": 2, "split": "fair"}, "split: 'fair' must be one of balanced, equal"),
+])
+def test_bad_agents_values_name_the_field(extra: dict, message: str) -> None:
+    assert error_of({"iteration": 3, "obstacles": {"indices": [2, 5]}, **extra}) == message
+
+
+def test_more_agents_than_free_cells_is_refused() -> None:
+    blocked = list(range(3, 16))
+    assert error_of({"iteration": 2, "agents": 4, "obstacles": {"indices": blocked}}) == (
+        "agents: 4 agents but only 3 free cells")
+    assert parse({"iteration": 2, "agents": 3, "obstacles": {"indices": blocked}}).agents == 3
+
+
+def test_a_mosaic_runs_one_agent() -> None:
+    quads = [(0, 0, .5, .5), (0, .5, .5, 1), (.5, .5, 1, 1), (.5, 0, 1, .5)]
+    regions = [{"rect": list(q), "iteration": 2} for q in quads]
+    message = error_of({"regions": regions, "agents": 2})
+    assert message.startswith("agents: several agents run on one curve only")
+    assert "mosaic of 4 regions" in message
+    assert error_of({"regions": regions, "starts": [1]}).startswith(
+        "starts: several agents run on one curve only")
+
+
+def test_overrides_revalidate_agents() -> None:
+    s = parse({"iteration": 3, "agents": 2, "starts": [0, 63]})
+    assert with_overrides(s, agents=4, split="equal").agents == 4
+    with pytest.raises(ScenarioError, match=r"^starts\[1\]: 63 is outside 0..15$"):
+        with_overrides(s, iteration=2)
+    with pytest.raises(ScenarioError, match=r"^starts: 2 starts for 1 agent"):
+        with_overrides(s, agents=1)
