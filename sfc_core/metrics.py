@@ -144,3 +144,90 @@ def sealed_area(graph, blocked: np.ndarray, start: int, reachable: int,
     if reached is None:
         reached = graph.reachable_mask(start, blocked)
     return float(graph.areas[free & ~reached].sum())
+
+
+@dataclass(frozen=True)
+class TeamMetrics(Metrics):
+    """A run of K agents on one curve (issue 11).  The keys of ``Metrics`` describe the team
+    (the union of what the agents visited and sensed; ``moves`` and ``length`` summed over
+    the agents; ``reachable`` the free cells connected to any start); the rest are new."""
+
+    agents: int = 1
+    makespan: int = 0  # clock steps until the last agent finished
+    total_moves: int = 0
+    overlap: int = 0  # cells visited by more than one agent
+    waits: int = 0  # steps a living, unfinished agent stood still, summed
+    speedup: float = 1.0  # one agent's moves on the same map from agent 0's start / makespan
+
+
+class TeamState(Protocol):
+    """What ``compute_team_metrics`` reads of a multi-agent run (``MultiAgentPlanner``)."""
+
+    @property
+    def graph(self) -> CellGraph: ...
+    @property
+    def blocked(self) -> np.ndarray: ...
+    @property
+    def starts(self) -> np.ndarray: ...
+    @property
+    def visited(self) -> np.ndarray: ...
+    @property
+    def detected(self) -> np.ndarray: ...
+    @property
+    def positions(self) -> np.ndarray: ...
+    @property
+    def moves(self) -> np.ndarray: ...
+    @property
+    def waits(self) -> np.ndarray: ...
+    @property
+    def seconds(self) -> float: ...
+    @property
+    def time(self) -> int: ...
+    def path(self, i: int) -> np.ndarray: ...
+
+
+def overlap_count(positions: np.ndarray, n: int) -> int:
+    """Cells that more than one agent stood on: each column of ``positions`` is one agent's
+    cell at every step."""
+    per_agent = [np.unique(positions[:, i]) for i in range(positions.shape[1])]
+    if not per_agent:
+        return 0
+    return int((np.bincount(np.concatenate(per_agent), minlength=n) > 1).sum())
+
+
+def compute_team_metrics(planner: TeamState, single_moves: int) -> TeamMetrics:
+    """Metrics of a multi-agent run; ``single_moves`` is one agent's moves on the same map
+    from agent 0's start (the speed-up's numerator)."""
+    graph, blocked = planner.graph, planner.blocked
+    reached = np.zeros(graph.n, bool)
+    for s in planner.starts:
+        if not reached[s]:
+            reached |= graph.reachable_mask(int(s), blocked)
+    reachable = int(reached.sum())
+    unique = int(planner.visited.sum())
+    detected = planner.detected
+    n_blocked = int(blocked.sum())
+    k = len(planner.starts)
+    paths = [planner.path(i) for i in range(k)]
+    total = int(planner.moves.sum())
+    makespan = int(planner.time)
+    return TeamMetrics(
+        moves=total,
+        unique=unique,
+        revisits=total - unique + k,  # each start is visited without a move
+        reachable=reachable,
+        coverage=100.0 * unique / reachable if reachable else 100.0,
+        blocked=n_blocked,
+        detected=int(detected.sum()),
+        undetected=n_blocked - int((detected & blocked).sum()),
+        length=sum(path_length(graph.centres, p) for p in paths),
+        turns=sum(count_turns(graph.centres, p) for p in paths),
+        seconds=planner.seconds,
+        sealed_area=sealed_area(graph, blocked, int(planner.starts[0]), reachable, reached),
+        agents=k,
+        makespan=makespan,
+        total_moves=total,
+        overlap=overlap_count(planner.positions, graph.n),
+        waits=int(planner.waits.sum()),
+        speedup=single_moves / makespan if makespan else 1.0,
+    )

@@ -5,7 +5,7 @@ export."""
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -13,12 +13,13 @@ import numpy as np
 
 from .curves import get_curve
 from .grid import CellGraph, graph_for
-from .metrics import Metrics, compute_metrics
+from .metrics import Metrics, TeamMetrics, compute_metrics, compute_team_metrics
 from .planner import EventKind, HandoverPlanner, OnlineEvasionPlanner, plan, plan_handover
 
 if TYPE_CHECKING:
     from .mosaic import Mosaic
     from .planner import Handover
+    from .planner.agents import MultiAgentPlanner
 
 EVENT_KINDS = [k.name.lower() for k in EventKind]  # the names of the codes in "events.kind"
 
@@ -152,14 +153,28 @@ def run_blocked(curve: str, iteration: int, blocked: np.ndarray, start: int = 0,
     return RunResult(name, curve, iteration, graph, planner, compute_metrics(planner))
 
 
-def run_scenario(scenario, strategy: str = "paper", crossing: str = "unified") -> RunResult:
+def run_scenario(scenario, strategy: str = "paper", crossing: str = "unified", *,
+                 agents: int | None = None, split: str | None = None,
+                 failures: Mapping[int, int] | None = None) -> RunResult | TeamResult:
     """Run a scenario to the end.  A mosaic is crossed ``unified`` (Algorithm 1 on the whole
-    mosaic graph) or by ``handover`` (region by region, the paper's remark)."""
+    mosaic graph) or by ``handover`` (region by region, the paper's remark).
+
+    ``agents`` (default: the scenario's) agents share the curve, cut by ``split`` (default:
+    the scenario's); ``failures`` maps an agent to the step it fails at.  One agent with no
+    failure is today's single-agent run (a RunResult, from ``starts[0]`` when the scenario
+    gives it); anything else runs ``run_agents`` (a TeamResult)."""
     if crossing not in ("unified", "handover"):
         raise ValueError(f"crossing: {crossing!r} must be unified or handover")
+    k = scenario.agents if agents is None else agents
+    if k != 1 or failures:
+        if strategy != "paper":
+            raise ValueError(f"strategy: several agents run the paper's rule only, not "
+                             f"{strategy!r}")
+        return run_agents(scenario, k, split, failures)
     if scenario.mosaic is None:
+        starts = scenario.starts
         return run_blocked(scenario.curve, scenario.iteration, scenario.blocked_mask(),
-                           scenario.start, scenario.name, strategy)
+                           starts[0] if starts else scenario.start, scenario.name, strategy)
     graph, blocked = scenario.mosaic.graph, scenario.blocked_mask()
     planner: OnlineEvasionPlanner | HandoverPlanner
     if crossing == "handover":
@@ -170,3 +185,115 @@ def run_scenario(scenario, strategy: str = "paper", crossing: str = "unified") -
                      compute_metrics(planner, reachable=graph.reachable_count(scenario.start,
                                                                                blocked)),
                      scenario.mosaic, crossing)
+
+
+def single_agent_moves(graph: CellGraph, blocked: np.ndarray, start: int) -> int:
+    """One agent's moves on the map from ``start``: the speed-up's numerator."""
+    return int(plan(graph, blocked, start, "paper").moves)
+
+
+def run_agents(scenario, agents: int | None = None, split: str | None = None,
+               failures: Mapping[int, int] | None = None) -> TeamResult:
+    """K agents (default: the scenario's) on the scenario's curve, cut by ``split`` (default:
+    the scenario's), to the end; ``failures``: agent -> the step it fails at.  ValueError
+    naming the field ("agents: ...", "fail: ...") on bad values."""
+    from .planner.agents import MultiAgentPlanner
+    from .planner.split import split_curve
+
+    k = scenario.agents if agents is None else int(agents)
+    if scenario.mosaic is not None:
+        raise ValueError(f"agents: several agents run on one curve only, and "
+                         f"{scenario.name!r} is a mosaic")
+    split = split or scenario.split
+    starts = scenario.starts
+    if len(starts) > k:
+        raise ValueError(f"agents: {k} agent{'s' * (k > 1)} but the scenario gives "
+                         f"{len(starts)} starts")
+    failures = dict(failures or {})
+    for agent, t in failures.items():
+        if not 0 <= agent < k:
+            raise ValueError(f"fail: agent {agent} is outside 0..{k - 1}")
+        if t < 0:
+            raise ValueError(f"fail: step {t} for agent {agent} is negative")
+    graph = graph_for(scenario.curve, scenario.iteration)
+    blocked = scenario.blocked_mask()
+    cut = split_curve(graph, blocked, k, split, start=scenario.start, starts=starts or None)
+    planner = MultiAgentPlanner(graph, blocked, cut.starts, cut.segments, failures)
+    planner.run_to_end()
+    single = single_agent_moves(graph, blocked, int(cut.starts[0]))
+    return TeamResult(scenario.name, scenario.curve, scenario.iteration, graph, planner,
+                      compute_team_metrics(planner, single), split)
+
+
+def agent_dicts(planner: MultiAgentPlanner) -> list[dict[str, Any]]:
+    """The run document's ``agents``: one entry per agent."""
+    out = []
+    positions = planner.positions
+    for i in range(planner.k):
+        det = planner.detections(i)
+        fin, fail = int(planner.finished_at[i]), int(planner.failed_at[i])
+        out.append({
+            "start": int(planner.starts[i]),
+            "segment": planner.initial_segments[i].tolist(),
+            "positions": positions[:, i].tolist(),
+            "first_visits": planner.first_visits(i).tolist(),
+            "detected": det[:, 0].tolist(),
+            "detected_from": det[:, 1].tolist(),
+            "finished_at": fin if fin >= 0 else None,
+            "failed_at": fail if fail >= 0 else None,
+            "moves": int(planner.moves[i]),
+            "waits": int(planner.waits[i]),
+        })
+    return out
+
+
+@dataclass
+class TeamResult:
+    """A finished run of K agents on one curve."""
+
+    name: str
+    curve: str
+    iteration: int
+    graph: CellGraph
+    planner: MultiAgentPlanner
+    metrics: TeamMetrics
+    split: str = "balanced"
+
+    def to_json_dict(self) -> dict:
+        """The run document as for one agent, its path, visits, detections and events those
+        of agent 0 and its metrics the team's (``TeamMetrics``), plus ``split`` and
+        ``agents``: one entry per agent (``agent_dicts``)."""
+        p = self.planner
+        doc = run_document(
+            curve=self.curve, iteration=self.iteration,
+            side=get_curve(self.curve).side(self.iteration), start=int(p.starts[0]),
+            strategy=p.strategy, events=p.agent_events(0), path=p.path(0),
+            cells=self.graph.cells, metrics=self.metrics.as_dict(), initial_blocked=p.blocked,
+            finished=p.finished)
+        return {"name": self.name, **doc, "cells": self.graph.cells.tolist(),
+                "split": self.split, "agents": agent_dicts(p)}
+
+    def summary(self) -> str:
+        m, p = self.metrics, self.planner
+        lines = [
+            f"{self.name}: {self.curve} iteration {self.iteration}, {self.graph.n} cells, "
+            f"{m.agents} agent{'s' * (m.agents != 1)} ({self.split} split), {p.strategy}",
+            f"  makespan {m.makespan} steps, total moves {m.total_moves}, waits {m.waits}, "
+            f"overlap {m.overlap} cells, speed-up {m.speedup:.2f}",
+            f"  distinct cells {m.unique}, revisits {m.revisits}",
+            f"  coverage {m.coverage:.1f}% of {m.reachable} reachable free cells",
+            f"  obstacles: {m.blocked} blocked, {m.detected} detected, {m.undetected} never sensed",
+            f"  path length {m.length:.4f} (unit square, all agents), {m.turns} turns, "
+            f"planner {m.seconds * 1e3:.2f} ms",
+        ]
+        for i in range(p.k):
+            a, b = (int(v) for v in p.initial_segments[i])
+            start = int(p.starts[i])
+            where = "" if a <= start <= b else " (outside it: no free cell of its own was left)"
+            fail, fin = int(p.failed_at[i]), int(p.finished_at[i])
+            end = (f"failed at step {fail}" if fail >= 0 else
+                   f"finished at step {fin}" if fin >= 0 else "not finished")
+            lines.append(f"  agent {i}: segment {a}..{b}, start {start}{where}, "
+                         f"{int(p.moves[i])} moves, {int(p.waits[i])} waits, "
+                         f"{len(p.first_visits(i))} cells first visited, {end}")
+        return "\n".join(lines)

@@ -17,19 +17,54 @@ def fail(message: str, code: int = 2) -> int:
     return code
 
 
+def parse_failures(texts: list[str], agents: int) -> dict[int, int]:
+    """``--fail I@T`` values as {agent: step}; ValueError naming ``--fail``."""
+    out: dict[int, int] = {}
+    for text in texts:
+        i, sep, t = text.partition("@")
+        try:
+            agent, step = int(i), int(t)
+        except ValueError:
+            agent = step = -1
+        if not sep or agent < 0 or step < 0 or not i.strip().isdigit():
+            raise ValueError(f"--fail: {text!r} must be AGENT@STEP with whole numbers, e.g. 1@40")
+        if agent >= agents:
+            raise ValueError(f"--fail: agent {agent} is outside 0..{agents - 1} "
+                             f"({agents} agent{'s' * (agents > 1)})")
+        if agent in out:
+            raise ValueError(f"--fail: agent {agent} is given twice ({out[agent]} and {step})")
+        out[agent] = step
+    return out
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from sfc_core.run import run_scenario
     from sfc_core.scenario import ScenarioError, load_scenario, with_overrides
 
+    agents = getattr(args, "agents", None)
     try:
         scenario = load_scenario(Path(args.scenario))
         scenario = with_overrides(scenario, curve=args.curve, iteration=args.iteration,
                                   start=args.start)
-    except ScenarioError as exc:
+        if agents is not None or getattr(args, "split", None) is not None:
+            try:
+                scenario = with_overrides(scenario, agents=agents, split=args.split)
+            except ScenarioError as exc:
+                message = str(exc)
+                return fail("--" + message if message.startswith("agents:") else message)
+        failures = parse_failures(getattr(args, "fail", []), scenario.agents)
+        if (scenario.agents > 1 or failures) and args.strategy != "paper":
+            raise ValueError(f"--strategy: several agents (or --fail) run the paper's rule "
+                             f"only, not {args.strategy!r}")
+        if failures and scenario.mosaic is not None:
+            raise ValueError("--fail: a mosaic runs one agent, which --fail would stop; "
+                             "several agents run on one curve only")
+    except (ScenarioError, ValueError) as exc:
         return fail(str(exc))
     for warning in scenario.warnings:  # a map padded or cropped to the grid, for one
         print(f"sfc-viewer: warning: {warning}", file=sys.stderr)
-    result = run_scenario(scenario, strategy=args.strategy, crossing=args.crossing)
+    result = run_scenario(scenario, strategy=args.strategy, crossing=args.crossing,
+                          failures=failures)
     if args.json:
         json.dump(result.to_json_dict(), sys.stdout, separators=(",", ":"))
         sys.stdout.write("\n")
@@ -204,7 +239,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
         args.scenario = args.scenario or str(DEFAULT_SCENARIO)
         args.curve = args.iteration = args.start = None
         args.strategy, args.crossing = "paper", "unified"
-        args.json = False
+        args.json, args.agents, args.split, args.fail = False, None, None, []
         return cmd_run(args)
     from app.origin import normal_origin
 

@@ -62,6 +62,13 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--strategy", choices=list(STRATEGIES), default="paper")
     run.add_argument("--crossing", choices=["unified", "handover"], default="unified",
                      help="how a mosaic's regions are crossed (default unified)")
+    run.add_argument("--agents", type=int, metavar="K",
+                     help="agents sharing the curve, 1..64 (default: the scenario's, or 1)")
+    run.add_argument("--split", choices=["balanced", "equal"],
+                     help="how the curve is cut among the agents (default: the scenario's, "
+                     "or balanced)")
+    run.add_argument("--fail", action="append", default=[], metavar="I@T",
+                     help="agent I stops at step T; repeatable")
     run.add_argument("--json", action="store_true", help="print one JSON object")
 
     bench = sub.add_parser("bench", help="time curve generation and full planner runs")
