@@ -118,7 +118,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from app.cli.sweep import parse_ints, parse_range, run_cli
     from app.outputs import OutputError
     from sfc_core.curves import CURVES
-    from sfc_core.experiments.sweep import MAX_WORKERS, SweepSpec, parse_names
+    from sfc_core.experiments.sweep import MAX_WORKERS, SPLITS, SweepSpec, parse_names
     from sfc_core.strategies import STRATEGIES
 
     try:
@@ -128,7 +128,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             iterations=parse_ints(args.iteration, "--iteration"),
             blocked=parse_range(args.blocked, "--blocked"),
             clusterings=parse_range(args.clustering, "--clustering"),
-            runs=args.runs, seed=args.seed)
+            runs=args.runs, seed=args.seed,
+            agents=parse_ints(args.agents, "--agents"),
+            splits=parse_names(args.split, "--split", SPLITS))
         if args.workers is not None and not 1 <= args.workers <= MAX_WORKERS:
             raise ValueError(f"--workers: {args.workers} must be within 1..{MAX_WORKERS}")
         return run_cli(spec, Path(args.output), workers=args.workers,
@@ -138,7 +140,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     except ValueError as exc:
         message = str(exc)
         for field in ("blocked", "clustering", "runs", "seed", "iteration", "curve",
-                      "strategy", "scheduler", "workers"):
+                      "strategy", "scheduler", "workers", "agents", "split"):
             if message.startswith(field + ":"):
                 message = "--" + message
         return fail(message)

@@ -122,17 +122,32 @@ def read_rows(path: Path) -> list[dict]:
     return rows
 
 
+def agent_counts(rows: list[dict]) -> list[int]:
+    """The sweep's values of K (a CSV from before issue 11 has one agent)."""
+    return sorted({int(r.get("agents") or 1) for r in rows})
+
+
 def plot_sweep(csv_path: Path, out: Path, *, metric: str = "length",
-               x: str = "fraction") -> Path:
+               x: str | None = None) -> Path:
     """Metric against density (``x``: the blocked fraction, or the number of blocked cells as
     in the authors' experiment), one line per curve and strategy, a band of +- 1 sd; one
-    panel per grid size and clustering."""
-    if x not in ("fraction", "count"):
-        raise ValueError(f"--x: {x!r} must be fraction or count")
-    check_figure_output(out)
+    panel per grid size and clustering.  A sweep with an agents axis (``x`` "agents", the
+    default then) draws makespan and speed-up against K instead (``plot_agents``)."""
     rows = [r for r in read_rows(csv_path) if not r["error"]]
     if not rows:
         raise ValueError(f"results: {csv_path} has no successful rows")
+    ks = agent_counts(rows)
+    if x is None:
+        x = "agents" if len(ks) > 1 else "fraction"
+    if x not in ("fraction", "count", "agents"):
+        raise ValueError(f"--x: {x!r} must be fraction, count or agents")
+    if x == "agents":
+        if len(ks) < 2:
+            raise ValueError(f"--x: agents needs a sweep over several agent counts; "
+                             f"{csv_path.name} has K = {ks[0]} only (sweep --agents 1,2,4,8)")
+        return plot_agents(rows, out)
+    check_figure_output(out)
+    rows = [r for r in rows if int(r.get("agents") or 1) == 1] or rows
     if metric not in rows[0]:
         raise ValueError(f"--metric: {metric!r} is not a column of {csv_path.name}")
     plt = _pyplot()
@@ -162,4 +177,52 @@ def plot_sweep(csv_path: Path, out: Path, *, metric: str = "length",
         ax.set_ylabel(metric)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, ncol=2)
+    return _save(fig, out)
+
+
+def plot_agents(rows: list[dict], out: Path) -> Path:
+    """Makespan and speed-up against K, one line per curve, split, grid size and blocked
+    fraction (mean +- 1 sd over the maps); the speed-up panel shows the ideal K dashed.  A
+    one-agent row belongs to every split's line (its split is "")."""
+    check_figure_output(out)
+    plt = _pyplot()
+    splits = sorted({r["split"] for r in rows if r.get("split")}) or ["balanced"]
+    series: dict[tuple, dict[int, list[tuple[float, float]]]] = defaultdict(
+        lambda: defaultdict(list))
+    for r in rows:
+        if r["strategy"] != "paper":
+            continue
+        k = int(r.get("agents") or 1)
+        for sp in ([r["split"]] if r.get("split") else splits):
+            key = (r["curve"], sp, int(r["side"]), float(r["blocked_fraction"]),
+                   float(r["clustering"]))
+            series[key][k].append((float(r["makespan"]), float(r["speedup"])))
+    if not series:
+        raise ValueError("results: no rows of the paper's rule to plot against K")
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.4))
+    cmap = plt.get_cmap("tab10")
+    dash = {sp: ("-", "--", ":", "-.")[i % 4] for i, sp in enumerate(splits)}
+    colours: dict[tuple, object] = {}
+    for (curve, sp, side, frac, clus), pts in sorted(series.items()):
+        colour = colours.setdefault((curve, side, frac, clus), cmap(len(colours) % 10))
+        ks = np.array(sorted(pts))
+        for ax, j in ((left, 0), (right, 1)):
+            vals = [np.array([p[j] for p in pts[k]]) for k in ks]
+            mean = np.array([v.mean() for v in vals])
+            sd = np.array([v.std(ddof=1) if len(v) > 1 else 0.0 for v in vals])
+            ax.plot(ks, mean, marker="o", ms=3, color=colour, ls=dash[sp],
+                    label=f"{curve} {side}x{side}, {frac:g} blocked"
+                          + (f", cl. {clus:g}" if clus else "") + f", {sp}")
+            ax.fill_between(ks, mean - sd, mean + sd, color=colour, alpha=0.08)
+    every_k = sorted({k for pts in series.values() for k in pts})
+    right.plot(every_k, every_k, color="#9e9e9e", ls="--", lw=1, label="ideal (K)")
+    for ax, label in ((left, "makespan (steps)"), (right, "speed-up (one agent's moves / makespan)")):
+        ax.set_xscale("log", base=2)
+        ax.set_xticks(every_k, [str(k) for k in every_k])
+        ax.set_xlabel("agents K")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    left.set_title("makespan against K (mean +- sd)", fontsize=10)
+    right.set_title("speed-up against K (mean +- sd)", fontsize=10)
+    right.legend(fontsize=7)
     return _save(fig, out)

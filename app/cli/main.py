@@ -94,8 +94,10 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("-o", "--output", required=True)
     plot.add_argument("--metric", default="length",
                       help="a metric column, e.g. length, moves, revisits, turns")
-    plot.add_argument("--x", choices=["fraction", "count"], default="fraction",
-                      help="density as the blocked fraction or the number of blocked cells")
+    plot.add_argument("--x", choices=["fraction", "count", "agents"], default=None,
+                      help="density as the blocked fraction or the number of blocked cells,"
+                      " or makespan and speed-up against the agents K (the default when the"
+                      " sweep has an agents axis; else fraction)")
 
     ref = sub.add_parser("refine", help="raise the iteration until sealed pockets open")
     ref.add_argument("scenario")
@@ -119,6 +121,12 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--iteration", default="5", help="list or start:stop:step")
     sweep.add_argument("--blocked", default="0:0.4:0.1", help="fractions: list or range")
     sweep.add_argument("--clustering", default="0", help="list or range, each in [0, 1)")
+    sweep.add_argument("--agents", default="1",
+                       help="agents sharing the curve, an axis: list or range, e.g. 1,2,4,8 "
+                       "(several run the paper's rule only)")
+    sweep.add_argument("--split", default="balanced",
+                       help="how several agents cut the curve: balanced, equal or both, "
+                       "comma-separated")
     sweep.add_argument("--runs", type=int, default=10, help="maps per setting")
     sweep.add_argument("--seed", type=int, default=0)
     where = sweep.add_mutually_exclusive_group()

@@ -123,7 +123,7 @@ def run_cli(spec: SweepSpec, out: Path, *, workers: int | None, scheduler: str |
         if path.exists() and not force:
             raise ValueError(f"-o: {path} exists; pass --force to overwrite it")
     total = (len(spec.iterations) * len(spec.blocked) * len(spec.clusterings) * spec.runs
-             * len(spec.curves) * len(spec.strategies))
+             * len(spec.curves) * len(spec.combos()))
     try:
         fd = os.open(out, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | getattr(os, "O_CLOEXEC", 0),
                      0o644)

@@ -56,7 +56,7 @@ class ExperimentStatus:
 
 
 def total_runs(spec: SweepSpec) -> int:
-    return len(tasks(spec)) * len(spec.curves) * len(spec.strategies)
+    return len(tasks(spec)) * len(spec.curves) * len(spec.combos())
 
 
 def blocked_range(start: float, stop: float, step: float) -> tuple[float, ...]:

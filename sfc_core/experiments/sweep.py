@@ -28,11 +28,14 @@ from ..curves import check_iteration, curve_cells, get_curve
 from ..grid import graph_for, index_grid
 from ..layout import nearest_iteration
 from ..map import random_mask
-from ..metrics import Metrics, compute_metrics
+from ..metrics import Metrics, TeamMetrics, compute_metrics, compute_team_metrics
 from ..planner import plan
 from ..strategies import strategy_code
 
 METRICS = [f for f in Metrics.__dataclass_fields__]
+TEAM_METRICS = [f for f in TeamMetrics.__dataclass_fields__ if f not in METRICS and f != "agents"]
+SPLITS = ("balanced", "equal")  # sfc_core.planner.split.SPLITS
+MAX_AGENTS = 64
 
 # Limits, checked before anything is allocated (README: Security and limits).  A task costs
 # about 0.2 ms to seed and a row about 1 KB held for the summary.
@@ -41,8 +44,9 @@ MAX_MAPS = 100_000  # maps (tasks) in one sweep; also the largest --runs
 MAX_ROWS = 500_000  # rows: maps x curves x strategies
 MAX_ITERATION = 10  # of the 2^k lattice; other lattices run at the nearest side
 MAX_WORKERS = max(64, os.cpu_count() or 1)  # local processes; never more than there are maps
-COLUMNS = ["curve", "strategy", "iteration", "side", "cells", "blocked_fraction", "clustering",
-           "run", "map_seed", "start", *METRICS, "error"]
+COLUMNS = ["curve", "strategy", "agents", "split", "iteration", "side", "cells",
+           "blocked_fraction", "clustering", "run", "map_seed", "start", *METRICS,
+           *TEAM_METRICS, "error"]
 
 
 def parse_names(text: str, field: str, known: Iterable[str],
@@ -74,16 +78,32 @@ class SweepSpec:
     clusterings: tuple[float, ...] = (0.0,)
     runs: int = 10
     seed: int = 0
+    agents: tuple[int, ...] = (1,)  # K, an axis (issue 11); several run the paper's rule only
+    splits: tuple[str, ...] = ("balanced",)  # how K > 1 agents cut the curve
+
+    def combos(self) -> list[tuple[str, int, str]]:
+        """(strategy, agents, split) of every row of one map and curve: one agent runs each
+        strategy (its split is ""); several agents run the paper's rule, once per split."""
+        out = []
+        for strategy in self.strategies:
+            for k in self.agents:
+                if k == 1:
+                    out.append((strategy, 1, ""))
+                elif strategy == "paper":
+                    out += [(strategy, k, sp) for sp in self.splits]
+        return out
 
     def validate(self) -> None:
         """ValueError naming the option at fault; the sizes first, before any work."""
         if self.runs > MAX_MAPS:
             raise ValueError(f"runs: {self.runs:,} is over the limit of {MAX_MAPS:,} maps "
                              "in one sweep")
-        for name in ("curves", "strategies", "iterations", "blocked", "clusterings"):
+        for name in ("curves", "strategies", "iterations", "blocked", "clusterings", "agents",
+                     "splits"):
             if len(getattr(self, name)) > MAX_VALUES:
                 option = {"curves": "curve", "strategies": "strategy", "iterations":
-                          "iteration", "clusterings": "clustering"}.get(name, name)
+                          "iteration", "clusterings": "clustering",
+                          "splits": "split"}.get(name, name)
                 raise ValueError(f"{option}: {len(getattr(self, name)):,} values, over the "
                                  f"limit of {MAX_VALUES:,}")
         maps = len(self.iterations) * len(self.blocked) * len(self.clusterings) * self.runs
@@ -91,10 +111,20 @@ class SweepSpec:
             raise ValueError(f"sweep: {maps:,} maps (iterations x blocked x clustering x "
                              f"runs) is over the limit of {MAX_MAPS:,}; split it, e.g. by "
                              "--seed")
-        rows = maps * len(self.curves) * len(self.strategies)
+        for k in self.agents:
+            if not 1 <= k <= MAX_AGENTS:
+                raise ValueError(f"agents: {k} is outside 1..{MAX_AGENTS}")
+        for sp in self.splits:
+            if sp not in SPLITS:
+                raise ValueError(f"split: {sp!r} is not one of {', '.join(SPLITS)}")
+        if any(k > 1 for k in self.agents) and "paper" not in self.strategies:
+            raise ValueError("agents: several agents run the paper's rule only; add "
+                             "--strategy paper or use --agents 1")
+        rows = maps * len(self.curves) * len(self.combos())
         if rows > MAX_ROWS:
-            raise ValueError(f"sweep: {rows:,} runs (maps x curves x strategies) is over "
-                             f"the limit of {MAX_ROWS:,}; split it, e.g. by --seed")
+            raise ValueError(f"sweep: {rows:,} runs (maps x curves x strategies x agents x "
+                             f"splits) is over the limit of {MAX_ROWS:,}; split it, e.g. by "
+                             "--seed")
         for c in self.curves:
             get_curve(c)  # "curve: ..."
         for s in self.strategies:
@@ -115,7 +145,7 @@ class SweepSpec:
         if self.seed < 0:
             raise ValueError(f"seed: {self.seed} must be >= 0")
         if not (self.curves and self.strategies and self.iterations and self.blocked
-                and self.clusterings):
+                and self.clusterings and self.agents and self.splits):
             raise ValueError("sweep: every option needs at least one value")
 
 
@@ -131,6 +161,7 @@ class MapTask:
     map_seed: int
     curves: tuple[str, ...]
     strategies: tuple[str, ...]
+    combos: tuple[tuple[str, int, str], ...] = ()  # (strategy, agents, split); () : K = 1
 
 
 def _iteration_for(curve: str, iteration: int) -> int:
@@ -148,7 +179,7 @@ def tasks(spec: SweepSpec) -> list[MapTask]:
                     seq = np.random.SeedSequence([spec.seed, k, fi, ci, run])
                     out.append(MapTask(len(out), k, frac, clus, run,
                                        int(seq.generate_state(1)[0]), spec.curves,
-                                       spec.strategies))
+                                       spec.strategies, tuple(spec.combos())))
     return out
 
 
@@ -181,6 +212,28 @@ def _run_one(curve: str, strategy: str, iteration: int, blocked: np.ndarray) -> 
     return compute_metrics(planner, reachable=planner.graph.reachable_count(0, blocked))
 
 
+def _one_agent(metrics: Metrics) -> dict:
+    """A single agent's row in the team's columns: it is its own makespan and speed-up."""
+    return {"makespan": metrics.moves, "total_moves": metrics.moves, "overlap": 0, "waits": 0,
+            "speedup": 1.0}
+
+
+def _run_team(curve: str, iteration: int, blocked: np.ndarray, k: int, split: str,
+              single_moves: int) -> TeamMetrics:
+    """K agents from the split's default starts (agent 0 at waypoint 0, the sweep's start)."""
+    from ..planner.agents import plan_agents
+    from ..planner.split import split_curve
+
+    graph = graph_for(curve, iteration)
+    cut = split_curve(graph, blocked, k, split, start=0)
+    return compute_team_metrics(plan_agents(graph, blocked, cut.starts, cut.segments),
+                                single_moves)
+
+
+def _task_combos(task: MapTask) -> tuple[tuple[str, int, str], ...]:
+    return task.combos or tuple((s, 1, "") for s in task.strategies)
+
+
 def run_task(task: MapTask) -> list[dict]:
     """Every row of one map.  A failure is caught per row and reported in ``error``, so one
     bad map never stops a sweep."""
@@ -193,15 +246,25 @@ def run_task(task: MapTask) -> list[dict]:
     for curve in task.curves:
         k = _iteration_for(curve, task.iteration)
         side = get_curve(curve).side(k)
-        for strategy in task.strategies:
-            row = {"curve": curve, "strategy": strategy, "iteration": k, "side": side,
+        single: int | None = None  # the paper's one-agent moves: the speed-up's numerator
+        for strategy, agents, split in _task_combos(task):
+            row = {"curve": curve, "strategy": strategy, "agents": agents, "split": split,
+                   "iteration": k, "side": side,
                    "cells": side * side, "blocked_fraction": task.blocked_fraction,
                    "clustering": task.clustering, "run": task.run,
                    "map_seed": task.map_seed, "start": 0, "error": ""}
             try:
                 if curve not in masks:
                     raise RuntimeError(map_error)
-                row.update(_run_one(curve, strategy, k, masks[curve]).as_dict())
+                if agents == 1:
+                    m = _run_one(curve, strategy, k, masks[curve])
+                    single = m.moves if strategy == "paper" else single
+                    row.update(m.as_dict(), **_one_agent(m))
+                else:
+                    if single is None:
+                        single = _run_one(curve, "paper", k, masks[curve]).moves
+                    row.update(_run_team(curve, k, masks[curve], agents, split,
+                                         single).as_dict())
             except Exception as exc:  # noqa: BLE001 - reported in the row
                 row["error"] = f"{type(exc).__name__}: {exc}"
             rows.append(row)
@@ -209,10 +272,11 @@ def run_task(task: MapTask) -> list[dict]:
 
 
 def crash_rows(task: MapTask, reason: str) -> list[dict]:
-    return [{"curve": c, "strategy": s, "iteration": _iteration_for(c, task.iteration),
+    return [{"curve": c, "strategy": s, "agents": a, "split": sp,
+             "iteration": _iteration_for(c, task.iteration),
              "blocked_fraction": task.blocked_fraction, "clustering": task.clustering,
              "run": task.run, "map_seed": task.map_seed, "error": reason}
-            for c in task.curves for s in task.strategies]
+            for c in task.curves for s, a, sp in _task_combos(task)]
 
 
 def _ignore_sigint() -> None:
@@ -334,21 +398,23 @@ def t975(df: int) -> float:
     return _T975[df - 1] if df <= 30 else statistics.NormalDist().inv_cdf(0.975)
 
 
-GROUP = ("curve", "strategy", "iteration", "blocked_fraction", "clustering")
+GROUP = ("curve", "strategy", "agents", "split", "iteration", "blocked_fraction", "clustering")
 
 
-def summarise(rows: Iterable[dict], metrics: Sequence[str] = METRICS) -> list[dict]:
+def summarise(rows: Iterable[dict], metrics: Sequence[str] = (*METRICS, *TEAM_METRICS)
+              ) -> list[dict]:
     """Mean, standard deviation and 95 % interval of every metric per group; error rows are
     counted, not averaged."""
     groups: dict[tuple, list[dict]] = {}
     for r in rows:
-        groups.setdefault(tuple(r[g] for g in GROUP), []).append(r)
+        groups.setdefault(tuple(r.get(g, 1 if g == "agents" else "") for g in GROUP),
+                          []).append(r)
     out = []
     for key, members in groups.items():
         ok = [r for r in members if not r.get("error")]
         entry = dict(zip(GROUP, key)) | {"runs": len(ok), "errors": len(members) - len(ok)}
         for m in metrics:
-            vals = [float(r[m]) for r in ok]
+            vals = [float(r[m]) for r in ok if r.get(m, "") != ""]
             if not vals:
                 continue
             mean = statistics.fmean(vals)
