@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from app.outputs import check_output, write_atomic
-from sfc_core.run import RunResult
+from sfc_core.run import RunResult, TeamResult
 
 FORMATS = (".svg", ".png", ".pdf")
 
@@ -49,7 +49,7 @@ def _save(fig, out: Path) -> Path:
     return out
 
 
-def draw_run(result: RunResult, out: Path, *, numbers: bool | None = None) -> Path:
+def draw_run(result: RunResult | TeamResult, out: Path, *, numbers: bool | None = None) -> Path:
     """Write a figure of a finished run; numbers default to on at iterations <= 3."""
     check_figure_output(out)
     plt = _pyplot()
@@ -89,18 +89,29 @@ def draw_run(result: RunResult, out: Path, *, numbers: bool | None = None) -> Pa
                                          colors="#cfd8dc", linewidths=0.4, zorder=0.5))
     ax.plot(centres[:, 0], centres[:, 1], color="#90caf9", lw=1.0, zorder=3,
             label=f"{result.curve} curve")
-    path = centres[planner.path]
-    ax.plot(path[:, 0], path[:, 1], color="#c62828", lw=2.4 if n <= 1024 else 1.2, zorder=4,
-            solid_capstyle="round", label="modified path")
-    ax.plot(*centres[planner.start], "o", color="#2e7d32", ms=8, zorder=5, label="start")
-    ax.plot(*centres[planner.current], "s", color="#000000", ms=6, zorder=5, label="end")
+    if isinstance(result, TeamResult):  # each agent's path in its own colour
+        cmap = plt.get_cmap("tab10")
+        for i in range(planner.k):
+            path = centres[planner.path(i)]
+            ax.plot(path[:, 0], path[:, 1], color=cmap(i % 10), lw=2.0 if n <= 1024 else 1.0,
+                    zorder=4, solid_capstyle="round", label=f"agent {i}")
+            ax.plot(*centres[planner.starts[i]], "o", color=cmap(i % 10), ms=7, zorder=5,
+                    markeredgecolor="#000000")
+    else:
+        path = centres[planner.path]
+        ax.plot(path[:, 0], path[:, 1], color="#c62828", lw=2.4 if n <= 1024 else 1.2,
+                zorder=4, solid_capstyle="round", label="modified path")
+        ax.plot(*centres[planner.start], "o", color="#2e7d32", ms=8, zorder=5, label="start")
+        ax.plot(*centres[planner.current], "s", color="#000000", ms=6, zorder=5, label="end")
     if numbers:
         for i, (x, y) in enumerate(centres):
             ax.text(x, y - 0.28 * sz[i], str(i), ha="center", va="center", fontsize=7,
                     zorder=6, color="#37474f")
     m = result.metrics
     where = "mosaic" if graph.areas is not None else f"{result.curve} iteration {result.iteration}"
-    ax.set_title(f"{result.name}\n{where}, "
+    team = (f"\n{m.agents} agents: makespan {m.makespan}, speed-up {m.speedup:.2f}"
+            if isinstance(result, TeamResult) else "")
+    ax.set_title(f"{result.name}\n{where}{team}, "
                  f"{planner.strategy}: {m.moves} moves, {m.unique} cells, "
                  f"{m.detected} detected", fontsize=10)
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.02), ncol=4, fontsize=8,

@@ -112,3 +112,13 @@ def test_a_mosaic_refuses_several_agents() -> None:
                                  "curve only")
     out = cli("run", mosaic, "--fail", "0@3")
     assert out.returncode == 2 and out.stderr.startswith("sfc-viewer: error: --fail: a mosaic")
+
+
+def test_figure_of_several_agents(tmp_path: Path) -> None:
+    scn = tmp_path / "k4.json"
+    scn.write_text(json.dumps({"iteration": 3, "agents": 4, "obstacles": {"indices": [5]}}))
+    out = tmp_path / "k4.svg"
+    ran = cli("figure", str(scn), "-o", str(out))
+    assert ran.returncode == 0, ran.stderr
+    svg = out.read_text()
+    assert all(f"agent {i}" in svg for i in range(4)) and "4 agents: makespan" in svg
