@@ -218,7 +218,7 @@ def run_agents(scenario, agents: int | None = None, split: str | None = None,
     graph = graph_for(scenario.curve, scenario.iteration)
     blocked = scenario.blocked_mask()
     cut = split_curve(graph, blocked, k, split, start=scenario.start, starts=starts or None)
-    planner = MultiAgentPlanner(graph, blocked, cut.starts, cut.segments, failures)
+    planner = MultiAgentPlanner(graph, blocked, cut.starts.tolist(), cut.segments, failures)
     planner.run_to_end()
     single = single_agent_moves(graph, blocked, int(cut.starts[0]))
     return TeamResult(scenario.name, scenario.curve, scenario.iteration, graph, planner,

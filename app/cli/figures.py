@@ -91,27 +91,30 @@ def draw_run(result: RunResult | TeamResult, out: Path, *, numbers: bool | None 
             label=f"{result.curve} curve")
     if isinstance(result, TeamResult):  # each agent's path in its own colour
         cmap = plt.get_cmap("tab10")
-        for i in range(planner.k):
-            path = centres[planner.path(i)]
+        team = result.planner
+        for i in range(team.k):
+            path = centres[team.path(i)]
             ax.plot(path[:, 0], path[:, 1], color=cmap(i % 10), lw=2.0 if n <= 1024 else 1.0,
                     zorder=4, solid_capstyle="round", label=f"agent {i}")
-            ax.plot(*centres[planner.starts[i]], "o", color=cmap(i % 10), ms=7, zorder=5,
+            ax.plot(*centres[team.starts[i]], "o", color=cmap(i % 10), ms=7, zorder=5,
                     markeredgecolor="#000000")
     else:
-        path = centres[planner.path]
+        one = result.planner
+        path = centres[one.path]
         ax.plot(path[:, 0], path[:, 1], color="#c62828", lw=2.4 if n <= 1024 else 1.2,
                 zorder=4, solid_capstyle="round", label="modified path")
-        ax.plot(*centres[planner.start], "o", color="#2e7d32", ms=8, zorder=5, label="start")
-        ax.plot(*centres[planner.current], "s", color="#000000", ms=6, zorder=5, label="end")
+        ax.plot(*centres[one.start], "o", color="#2e7d32", ms=8, zorder=5, label="start")
+        ax.plot(*centres[one.current], "s", color="#000000", ms=6, zorder=5, label="end")
     if numbers:
         for i, (x, y) in enumerate(centres):
             ax.text(x, y - 0.28 * sz[i], str(i), ha="center", va="center", fontsize=7,
                     zorder=6, color="#37474f")
     m = result.metrics
     where = "mosaic" if graph.areas is not None else f"{result.curve} iteration {result.iteration}"
-    team = (f"\n{m.agents} agents: makespan {m.makespan}, speed-up {m.speedup:.2f}"
-            if isinstance(result, TeamResult) else "")
-    ax.set_title(f"{result.name}\n{where}{team}, "
+    tm = result.metrics if isinstance(result, TeamResult) else None
+    headline = (f"\n{tm.agents} agents: makespan {tm.makespan}, speed-up {tm.speedup:.2f}"
+                if tm else "")
+    ax.set_title(f"{result.name}\n{where}{headline}, "
                  f"{planner.strategy}: {m.moves} moves, {m.unique} cells, "
                  f"{m.detected} detected", fontsize=10)
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.02), ncol=4, fontsize=8,
@@ -227,7 +230,8 @@ def plot_agents(rows: list[dict], out: Path) -> Path:
             ax.fill_between(ks, mean - sd, mean + sd, color=colour, alpha=0.08)
     every_k = sorted({k for pts in series.values() for k in pts})
     right.plot(every_k, every_k, color="#9e9e9e", ls="--", lw=1, label="ideal (K)")
-    for ax, label in ((left, "makespan (steps)"), (right, "speed-up (one agent's moves / makespan)")):
+    for ax, label in ((left, "makespan (steps)"),
+                      (right, "speed-up (one agent's moves / makespan)")):
         ax.set_xscale("log", base=2)
         ax.set_xticks(every_k, [str(k) for k in every_k])
         ax.set_xlabel("agents K")

@@ -226,7 +226,7 @@ def _run_team(curve: str, iteration: int, blocked: np.ndarray, k: int, split: st
 
     graph = graph_for(curve, iteration)
     cut = split_curve(graph, blocked, k, split, start=0)
-    return compute_team_metrics(plan_agents(graph, blocked, cut.starts, cut.segments),
+    return compute_team_metrics(plan_agents(graph, blocked, cut.starts.tolist(), cut.segments),
                                 single_moves)
 
 

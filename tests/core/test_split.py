@@ -141,7 +141,8 @@ def test_costs_count_travel_and_free_cells() -> None:
     # agent 0: one hop from 1 to 0, then 8 free cells; agent 1: from 0 round the blocked
     # pair to 10 (0 1 14 15 12 11 10: 6 hops), then its 6 free cells 10..15
     assert costs.tolist() == [1 + 8, 6 + 6]
-    assert segment_costs(g, blocked, np.array([[0, 15]], np.int32), [3]).tolist() == [1 + 14]  # 3 sits on 0
+    whole = np.array([[0, 15]], np.int32)
+    assert segment_costs(g, blocked, whole, [3]).tolist() == [1 + 14]  # 3 sits on 0
 
 
 @settings(max_examples=200, deadline=None)
