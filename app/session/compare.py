@@ -20,7 +20,8 @@ from sfc_core.curves import CURVES
 from sfc_core.layout import Layout, lattice_layout, nearest_iteration
 from sfc_core.strategies import STRATEGIES
 
-from .inputs import UserError
+from .agents import MAX_AGENTS, AgentsRun
+from .inputs import UserError, integer
 from .regions import CROSSINGS
 from .timeline import Run
 
@@ -42,6 +43,7 @@ class Comparison:
         self.ctl = ctl
         self.spec: CompareSpec | None = None
         self.run_b: Run | None = None
+        self.agents: int | None = None  # B's agent count (None: A's), with compare on
 
     def choice(self) -> tuple[str, str, int, str]:
         """B's (curve, strategy, iteration, crossing): "same as A" resolved, and on another
@@ -68,8 +70,18 @@ class Comparison:
         lattice), A's start cell; on a mosaic, A's mosaic with B's strategy and crossing."""
         if self.spec is None:
             return None
-        maps = self.ctl.maps
+        ctl = self.ctl
+        maps = ctl.maps
         curve, strategy, k, crossing = self.choice()
+        if ctl.clocked():  # A or B has several agents: B on the shared clock too
+            kb = self.agents or ctl.agents
+            if maps.layout.is_mosaic:
+                return ctl.agents_run(maps.layout, maps.layers.render(maps.layout, maps.start),
+                                      maps.start, kb)
+            a, b = maps.layout, lattice_layout(curve, k)
+            layers = maps.layers if b.side == a.side else maps.layers.carried(b.side)
+            start = maps.map_start(a, b, layers.render(b), maps.start, keep_zero=False)
+            return ctl.agents_run(b, layers.render(b, start), start, kb)
         if maps.layout.is_mosaic:
             return Run(maps.layout, maps.layers.render(maps.layout, maps.start),
                        maps.start, strategy, crossing)
@@ -78,12 +90,20 @@ class Comparison:
         start = maps.map_start(a, b, layers.render(b), maps.start, keep_zero=False)
         return Run(b, layers.render(b, start), start, strategy)
 
-    def set(self, curve: str | None, strategy: str | None, crossing: str | None) -> None:
+    def set(self, curve: str | None, strategy: str | None, crossing: str | None,
+            agents: int | None = None) -> None:
         """See ``Controller.set_compare``."""
         mosaic = self.ctl.maps.layout.is_mosaic
-        if (any(_is_off(v) for v in (curve, strategy, crossing))
-                or (curve is None and strategy is None and crossing is None)):
+        kb = None
+        if agents is not None and not _is_off(agents):
+            kb = integer(agents, "compare: agents")
+            if not 1 <= kb <= MAX_AGENTS:
+                raise UserError(f"compare: agents: {kb} is outside 1..{MAX_AGENTS} "
+                                "(or None for A's)")
+        if (any(_is_off(v) for v in (curve, strategy, crossing, agents))
+                or (curve is None and strategy is None and crossing is None and kb is None)):
             spec = None
+            kb = None
         else:
             if curve is not None and (not isinstance(curve, str) or curve not in CURVES):
                 raise UserError(f"compare: curve {curve!r} is not one of {', '.join(CURVES)}"
@@ -103,17 +123,31 @@ class Comparison:
                 raise UserError("compare: crossing: the scenario is not a mosaic, so there "
                                 "are no regions to cross (split it first)")
             spec = (curve, strategy, crossing)
-        if spec == self.spec:
+            several = max(kb or 1, self.ctl.agents) > 1
+            if several and (strategy or self.ctl.strategy) != "paper":
+                raise UserError("compare: agents: several agents follow the paper's rule "
+                                "only; choose B strategy paper")
+            if several and mosaic and (crossing or self.ctl.mosaic.crossing) == "handover":
+                raise UserError("compare: agents: several agents cross a mosaic unified only")
+        if spec == self.spec and kb == self.agents:
             return
         ctl = self.ctl
         ctl.pause_if_running()
-        self.spec = spec
+        old = (self.spec, self.agents)
+        self.spec, self.agents = spec, kb
         if spec is None:
             self.run_b = None
-            ctl.set_cursor(min(ctl.cursor, ctl.run.total))
-            ctl.settle()
+            if ctl.agents == 1 and isinstance(ctl.run, AgentsRun):
+                ctl.new_run()  # A was on B's clock only for B's agents: back to its own
+            else:
+                ctl.set_cursor(min(ctl.cursor, ctl.run.total))
+                ctl.settle()
         else:
-            ctl.new_run()
+            try:
+                ctl.new_run()
+            except UserError:
+                self.spec, self.agents = old
+                raise
         ctl.changed()
 
     def shown_spec(self) -> tuple | None:

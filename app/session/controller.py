@@ -35,6 +35,7 @@ from sfc_core.scenario import Scenario
 from sfc_core.strategies import STRATEGIES
 
 from . import bulk, export
+from .agents import MAX_AGENTS, SPLIT_CHOICES, AgentsRun
 from .autosave import SessionSaving, default_autosave_path
 from .compare import Comparison
 from .editing import MapEditor
@@ -73,6 +74,8 @@ class Controller:
         self._acc = 0.0
         self.bulk: object | None = None  # token of the run_to_end in progress
         self._strategy = DEFAULT_STRATEGY
+        self._agents = 1  # the Agents control: 1 is the classic single-agent run
+        self._split = SPLIT_CHOICES[0]
         self.run: Run = None  # type: ignore[assignment]  # run A, from the first map on
         self.startup_warnings: list[str] = []
 
@@ -122,8 +125,25 @@ class Controller:
 
     def new_run(self) -> None:
         maps = self.maps
-        self.set_run(Run(maps.layout, maps.layers.render(maps.layout, maps.start), maps.start,
-                         self._strategy, self.mosaic.crossing))
+        mask = maps.layers.render(maps.layout, maps.start)
+        if self.clocked():
+            self.set_run(self.agents_run(maps.layout, mask, maps.start, self._agents))
+            return
+        self.set_run(Run(maps.layout, mask, maps.start, self._strategy, self.mosaic.crossing))
+
+    def clocked(self) -> bool:
+        """Whether the runs step the shared clock of several agents (issue 11): A or B has
+        more than one agent.  Otherwise run A is the classic single-agent run."""
+        return self._agents > 1 or (self.comparison.spec is not None
+                                    and (self.comparison.agents or 1) > 1)
+
+    def agents_run(self, layout, mask, start: int, k: int) -> Run:
+        """A run of k agents on the shared clock (``app.session.agents``), split as the
+        Split control says; UserError when the curve cannot be split so."""
+        try:
+            return AgentsRun(layout, mask, start, k, self._split)  # type: ignore[return-value]
+        except ValueError as e:
+            raise UserError(f"agents: cannot split the curve for {k} agents ({e})") from None
 
     def runs(self) -> list[Run]:
         rb = self.comparison.run_b
@@ -293,6 +313,9 @@ class Controller:
             raise UserError(f"strategy: {name!r} is not one of {', '.join(STRATEGIES)}")
         if name == self._strategy:
             return
+        if name != "paper" and self._agents > 1:
+            raise UserError(f"strategy: {self._agents} agents follow the paper's rule only "
+                            "(set Agents to 1 first)")
         self.pause_if_running()
         self._strategy = name
         self.new_run()
@@ -303,15 +326,101 @@ class Controller:
         with self.lock:
             return self._strategy
 
+    # -- several agents (issue 11) ------------------------------------------------------------
+    def _check_several(self, k: int, what: str) -> None:
+        if k > 1 and self._strategy != "paper":
+            raise UserError(f"{what}: several agents follow the paper's rule only; the "
+                            f"strategy is {self._strategy} (set it to paper first)")
+        if k > 1 and self.maps.layout.is_mosaic and self.mosaic.crossing == "handover":
+            raise UserError(f"{what}: several agents cross a mosaic unified only; the "
+                            "crossing is handover (set it to unified first)")
+
+    @public("agents")
+    def set_agents(self, k: int) -> None:
+        """How many agents share the curve, the map and the clock (1..16).  A change starts
+        a fresh run at READY, as a strategy change does; 1 is the classic run."""
+        n = integer(k, "agents")
+        if not 1 <= n <= MAX_AGENTS:
+            raise UserError(f"agents: {n} is outside 1..{MAX_AGENTS}")
+        if n == self._agents:
+            return
+        self._check_several(n, "agents")
+        self.pause_if_running()
+        old = self._agents
+        self._agents = n
+        try:
+            self.new_run()
+        except UserError:
+            self._agents = old
+            raise
+        self.changed()
+
+    @property
+    def agents(self) -> int:
+        with self.lock:
+            return self._agents
+
+    @public("split")
+    def set_split(self, name: str) -> None:
+        """How the curve is cut among the agents: "balanced" (equal known free cells, then
+        MSTC*'s min-max rebalance) or "equal" (equal index ranges).  A fresh run when it
+        changes what runs (several agents)."""
+        if not isinstance(name, str) or name not in SPLIT_CHOICES:
+            raise UserError(f"split: {name!r} is not one of {', '.join(SPLIT_CHOICES)}")
+        if name == self._split:
+            return
+        self.pause_if_running()
+        old = self._split
+        self._split = name
+        if self.clocked():
+            try:
+                self.new_run()
+            except UserError:
+                self._split = old
+                raise
+        self.changed()
+
+    @property
+    def split(self) -> str:
+        with self.lock:
+            return self._split
+
+    @public("stop agent")
+    def stop_agent(self, agent: int) -> None:
+        """Stop one agent of run A where the cursor stands (``planner.fail``), while paused:
+        its unvisited segment is left for the living agents.  Scrubbed back, the steps after
+        the cursor are dropped first (as an edit there does)."""
+        i = integer(agent, "stop agent: agent")
+        run = self.run
+        if not isinstance(run, AgentsRun):
+            raise UserError("stop agent: run A has one agent; set Agents to 2 or more")
+        if not 0 <= i < run.k:
+            raise UserError(f"stop agent: agent {i} is not one of 0..{run.k - 1}")
+        if self._mode == Mode.RUNNING or self.bulk is not None:
+            raise UserError("stop agent: pause first (stopping works while paused)")
+        t = min(self._t, run.total)
+        status, fin, fail = run.status_at(t)[i]
+        if status == "failed":
+            raise UserError(f"stop agent: agent {i} was already stopped at step {fail}")
+        if status == "finished":
+            raise UserError(f"stop agent: agent {i} already finished at step {fin}")
+        if t < run.total:
+            run.truncate(t)
+        run.stop_agent(i)
+        self._t = t
+        self.settle()
+        self.changed()
+
     @public("compare")
     def set_compare(self, curve: str | None = None, strategy: str | None = None,
-                    crossing: str | None = None) -> None:
+                    crossing: str | None = None, agents: int | None = None) -> None:
         """Compare mode: a run B with ``curve``, ``strategy`` and, on a mosaic, ``crossing``
         (None: the same as A's, followed when A's changes) on the same map, stepped together
         with A.  All None, or "off" for any, turns it off (run A stays where it is).
         Turning it on or changing B's choice restarts both runs at t = 0.  On a mosaic B
-        keeps A's regions and their curves; on a plain grid there is no crossing."""
-        self.comparison.set(curve, strategy, crossing)
+        keeps A's regions and their curves; on a plain grid there is no crossing.  ``agents``
+        is B's agent count (None: A's); when A or B has several, both step the shared clock."""
+        self.comparison.set(curve, strategy, crossing, agents)
 
     @property
     def compare(self) -> tuple | None:

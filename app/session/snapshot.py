@@ -19,6 +19,7 @@ import numpy as np
 from sfc_core.layout import Layout
 from sfc_core.metrics import compute_metrics
 
+from .agents import AgentsRun
 from .mapstate import carry_note
 from .mode import Mode
 from .timeline import DEFAULT_STRATEGY, LOG_LINES, Run, RunView
@@ -64,6 +65,42 @@ class SnapshotMetrics(Mapping):
 
 
 _METRIC_KEYS = tuple(f.name for f in dataclasses.fields(SnapshotMetrics))
+
+
+@dataclass(frozen=True, eq=False)
+class AgentView:
+    """One agent of a run of several (issue 11) as it stood at clock step t."""
+
+    index: int
+    start: int
+    current: int
+    target: int | None  # p, the cell it is heading for (None between targets)
+    path: np.ndarray  # its cells up to t, start first (waits left out), read-only
+    segment: tuple[int, int] | None  # the index range it owns at t (stealing changes it)
+    status: str  # "active", "finished" or "failed"
+    moves: int
+    waits: int
+    visited: int  # first visits it made up to t, its start included
+    finished_at: int | None  # the step it finished at, when that is <= t
+    failed_at: int | None  # the step it was stopped at, when that is <= t
+
+
+def agent_views(run: AgentsRun, t: int) -> tuple[AgentView, ...]:
+    """Every agent of a run of several at step t, read off the recorded planner."""
+    rec = run.rec
+    segs = rec.segments_at(t)
+    visited = run.visited_by_at(t)
+    out = []
+    for i, (status, fin, fail) in enumerate(run.status_at(t)):
+        a, b = (int(v) for v in segs[i])
+        tg = int(rec.targets[t, i])
+        out.append(AgentView(
+            index=i, start=int(run.starts[i]), current=int(rec.pos[t, i]),
+            target=None if tg < 0 or status != "active" else tg, path=run.agent_path(i, t),
+            segment=None if a < 0 else (a, b), status=status, moves=int(rec.moves[t, i]),
+            waits=int(rec.waits[t, i]), visited=int(visited[i]), finished_at=fin,
+            failed_at=fail))
+    return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -120,6 +157,9 @@ class CompareSnapshot:
     coverage_series: tuple = ()  # B's (moves, coverage %) samples up to t
     log: tuple = ()  # B's last <= 200 event lines up to t
     log_first: int = 0  # B's event index of log[0]
+    agents: tuple[AgentView, ...] = ()  # B's agents when the runs share the clock
+    k: int = 1  # B's agent count
+    follows_agents: bool = True  # B's agent count was left "same as A"
 
 
 @dataclass(frozen=True, eq=False)
@@ -179,6 +219,14 @@ class Snapshot:
     restored_at: float | None = None  # the autosave's time, while its session is untouched
     autosave_error: str | None = None  # the last autosave write failed: why
     static_name: str = ""  # the static scenario the map was loaded from ("" for an upload)
+    # Several agents (issue 11): the Agents control, the split, and each agent at t.  With
+    # ``agents`` non-empty, t counts clock steps (every agent's tick), ``path``, ``current``
+    # are agent 0's and V, O and the frontier are the shared ones.  Empty for the classic
+    # single-agent run (and its event timeline).
+    k: int = 1
+    split: str = "balanced"
+    agents: tuple[AgentView, ...] = ()
+    overlap: int = 0  # cells visited by more than one agent up to t
 
 
 def handover_marks(run: Run) -> tuple[HandoverMark, ...]:
@@ -198,19 +246,30 @@ def region_views(layout: Layout) -> tuple[RegionView, ...] | None:
 
 def run_metrics(run: Run, t: int, visits: np.ndarray, detected: np.ndarray,
                 blocked: np.ndarray) -> SnapshotMetrics:
-    """The run's metrics after its first t events (ground truth ``blocked`` then)."""
+    """The run's metrics after its first t events (ground truth ``blocked`` then); for a
+    run of several agents, after t clock steps, over all of them."""
     stamp = run.stamp_at(t)
     view = RunView(run.layout.graph, blocked, run.start, visits > 0, detected,
                    run.moves_at(t), run.planner.seconds)
     m = compute_metrics(view, reachable=run.reachable(stamp, blocked),
                         sealed=run.sealed_area(stamp, blocked))
-    length, turns = run.length_turns(1 + run.moves_at(t))
+    extra: dict = {}
+    if isinstance(run, AgentsRun):
+        length, turns = run.length_turns_at(t)
+        # every move that found no new cell; each agent's start is its own first cell
+        extra["revisits"] = m.moves - m.unique + len(np.unique(run.starts))
+        extra["events"] = run.events_at(t)
+    else:
+        length, turns = run.length_turns(1 + run.moves_at(t))
     return SnapshotMetrics(**{**dataclasses.asdict(m), "length": length, "turns": turns,
-                              "events": t})
+                              "events": t, **extra})
 
 
-def coverage_series(run: Run, t: int) -> list[tuple[int, float]]:
-    """(moves, coverage %) samples of a run over its first t events."""
+def coverage_series(run: Run | AgentsRun, t: int) -> list[tuple[int, float]]:
+    """(moves, coverage %) samples of a run over its first t events (clock steps for a run
+    of several agents)."""
+    if isinstance(run, AgentsRun):
+        return run.coverage_series(t, SERIES_POINTS)
     ts = np.unique(np.linspace(0, t, min(t + 1, SERIES_POINTS)).round().astype(np.int64))
     prev = np.maximum(ts - 1, 0)
     moves = np.where(ts > 0, run.moves_cum[prev], 0)
@@ -257,6 +316,11 @@ class SnapshotBuilder:
         target, route = run.target_route(t, current)
         blocked = run.mask_at(t)
         lo = max(0, t - LOG_LINES)
+        several = isinstance(run, AgentsRun)
+        if several:
+            lo, lines = run.log_lines(t, LOG_LINES)
+        else:
+            lines = [run.lines[i] for i in range(lo, t)]
         for a in (visits, detected, frontier):
             a.setflags(write=False)
         mosaic = layout.mosaic if layout.is_mosaic else None
@@ -282,7 +346,7 @@ class SnapshotBuilder:
             total=run.total,
             mode=ctl.mode,
             metrics=run_metrics(run, t, visits, detected, blocked),
-            log=[run.lines[i] for i in range(lo, t)],
+            log=lines,
             coverage_series=coverage_series(run, t),
             speed=ctl.speed,
             scenario_name=maps.name,
@@ -310,6 +374,10 @@ class SnapshotBuilder:
             redo_label=history.redo[-1].label if history.redo else None,
             restored_at=ctl.saving.restored_at,
             autosave_error=None if saver is None else saver.last_error,
+            k=ctl.agents,
+            split=ctl.split,
+            agents=agent_views(run, t) if several else (),
+            overlap=run.overlap_at(t) if several else 0,
         )
         self._snap = snap
         return snap
@@ -334,6 +402,11 @@ class SnapshotBuilder:
         w = rb.walk_to(t)
         path = rb.path_at(t)
         lo = max(0, t - LOG_LINES)
+        several = isinstance(rb, AgentsRun)
+        if several:
+            lo, lines = rb.log_lines(t, LOG_LINES)
+        else:
+            lines = [rb.lines[i] for i in range(lo, t)]
         assert cmp.spec is not None  # run B exists only with compare on
         curve_spec, strategy_spec, crossing_spec = cmp.spec
         return CompareSnapshot(
@@ -355,6 +428,9 @@ class SnapshotBuilder:
             follows_crossing=crossing_spec is None,
             cell_block=rb.layout.block,
             coverage_series=tuple(coverage_series(rb, t)),
-            log=tuple(rb.lines[i] for i in range(lo, t)),
+            log=tuple(lines),
             log_first=lo,
+            agents=agent_views(rb, t) if several else (),
+            k=rb.k if several else 1,
+            follows_agents=cmp.agents is None,
         )

@@ -1,0 +1,406 @@
+"""The viewer's timeline of a run of several agents (issue 11): one ``MultiAgentPlanner``
+(``sfc_core.planner.agents``) stepped on the shared clock, one step = one clock tick of
+every agent.  The cursor t counts clock steps, not events.
+
+Nothing of the planner's choices is re-done here.  ``Recorder`` steps the planner one clock
+step at a time and keeps, per step, what the planner holds only for "now" (each agent's cell,
+target, segment, moves and waits, and the event count), so the state at any step is read off
+the planner's own records; a branch after scrubbing back replays the deterministic planner
+with the recorded ground-truth edits and agent stops (``truncate``).
+
+A single-agent run never comes here unless it is compared with a run of several agents (the
+two then share the clock): it is ``timeline.Run`` as it always was.
+"""
+
+from __future__ import annotations
+
+import bisect
+import copy
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+
+from sfc_core.layout import Layout
+from sfc_core.metrics import count_turns, path_length, sealed_area
+from sfc_core.planner import EventKind, frontier_mask, narrate
+
+MAX_AGENTS = 16  # the viewer's Agents control (the scenario format allows up to 64)
+SPLIT_CHOICES = ("balanced", "equal")  # sfc_core.planner.split.SPLITS, in the control's order
+LOG_LINES = 200
+
+_MOVE, _VISIT, _DETECT, _FINISH = (int(k) for k in EventKind)
+_stamps = itertools.count(1_000_000_000)  # ground-truth stamps, apart from timeline.Run's
+
+
+@dataclass(frozen=True)
+class GroundEdit:
+    """A ground-truth edit while paused: applied after clock step ``t``."""
+
+    t: int
+    idx: np.ndarray  # waypoints whose ground truth changed
+    vals: np.ndarray  # their new value
+    stamp: int
+
+
+@dataclass
+class AgentsState:
+    """V (visit counts), O and A(V, G) - O after the first t clock steps (``walk_to``)."""
+
+    t: int
+    events: int
+    visits: np.ndarray
+    detected: np.ndarray
+    front: list[int]
+
+
+class Recorder:
+    """A ``MultiAgentPlanner`` stepped one clock step at a time, with the per-step records
+    the viewer reads: ``pos[s]``, ``targets[s]``, ``moves[s]``, ``waits[s]`` (each (K,)),
+    ``ev_end[s]`` (the log's length after step s) and the segments' change points."""
+
+    def __init__(self, planner) -> None:
+        self.planner = planner
+        k = int(planner.k)
+        cap = 256
+        self.pos = np.zeros((cap, k), np.int32)
+        self.targets = np.full((cap, k), -1, np.int32)
+        self.moves = np.zeros((cap, k), np.int64)
+        self.waits = np.zeros((cap, k), np.int64)
+        self.ev_end = np.zeros(cap, np.int64)
+        self.seg_times: list[int] = []
+        self.seg_values: list[np.ndarray] = []
+        self._record()
+
+    @property
+    def log(self):
+        return self.planner.log
+
+    @property
+    def finished(self) -> bool:
+        return bool(self.planner.finished)
+
+    @property
+    def time(self) -> int:
+        return int(self.planner.time)
+
+    def _record(self) -> None:
+        p, s = self.planner, int(self.planner.time)
+        if s >= len(self.ev_end):
+            cap = 2 * len(self.ev_end)
+            for name in ("pos", "targets", "moves", "waits", "ev_end"):
+                old = getattr(self, name)
+                new = np.empty((cap, *old.shape[1:]), old.dtype)
+                new[: len(old)] = old
+                setattr(self, name, new)
+        self.pos[s] = p.current
+        self.targets[s] = p.targets
+        self.moves[s] = p.moves
+        self.waits[s] = p.waits
+        self.ev_end[s] = len(p.log)
+        seg = np.array(p.segments, np.int32)
+        if not self.seg_values or not np.array_equal(seg, self.seg_values[-1]):
+            if self.seg_times and self.seg_times[-1] == s:  # changed again at the same step
+                self.seg_values[-1] = seg
+            else:
+                self.seg_times.append(s)
+                self.seg_values.append(seg)
+
+    def advance(self, n: int) -> int:
+        """Up to n clock steps; returns how many were taken."""
+        done = 0
+        while done < n and self.planner.step():
+            self._record()
+            done += 1
+        return done
+
+    def fail(self, agent: int) -> None:
+        """``planner.fail(agent)`` now, recorded at the current step."""
+        self.planner.fail(agent)
+        self._record()
+
+    def set_blocked(self, blocked: np.ndarray) -> None:
+        self.planner.set_blocked(blocked)
+
+    def segments_at(self, t: int) -> np.ndarray:
+        j = bisect.bisect_right(self.seg_times, t) - 1
+        return self.seg_values[max(j, 0)]
+
+
+class AgentsRun:
+    """A run of K agents on the shared clock; the same reading interface as
+    ``timeline.Run`` (``total``, ``walk_to``, ``mask_at``, ``record_edit``, ``truncate``,
+    ``detached_planner`` / ``prepare_adopt`` / ``adopt``, ...), with t in clock steps."""
+
+    strategy = "paper"  # the only rule several agents follow
+    crossing = "unified"
+    handovers: list = []
+    sweep_from = None
+
+    def __init__(self, layout: Layout, blocked: np.ndarray, start: int, k: int,
+                 split: str = "balanced", starts=None) -> None:
+        from sfc_core.planner.split import split_curve
+
+        self.layout = layout
+        self.start = int(start)
+        self.k = int(k)
+        self.split = split
+        init = np.array(blocked, dtype=bool)
+        init.setflags(write=False)
+        self.init_mask = init
+        self.init_stamp = next(_stamps)
+        self.head = init
+        self.edits: list[GroundEdit] = []
+        self.stops: list[tuple[int, int]] = []  # (step, agent): the viewer's Stop agent
+        plan = split_curve(layout.graph, init, self.k, split, start=self.start, starts=starts)
+        self.segments0 = np.asarray(plan.segments, np.int32)
+        self.starts = np.asarray(plan.starts, np.int32)
+        self.rec = Recorder(self._new_planner())
+        self._masks: dict[int, np.ndarray] = {}
+        self._reach: dict[int, tuple[int, float]] = {}
+        self._state: AgentsState | None = None
+        self._starts_visits = np.bincount(self.starts, minlength=layout.n).astype(np.int32)
+
+    def _new_planner(self):
+        from sfc_core.planner.agents import MultiAgentPlanner
+
+        return MultiAgentPlanner(self.layout.graph, self.init_mask, self.starts.tolist(),
+                                 self.segments0)
+
+    # -- the live planner -----------------------------------------------------------------
+    @property
+    def planner(self):
+        return self.rec.planner
+
+    @property
+    def total(self) -> int:
+        return self.rec.time
+
+    @property
+    def finished(self) -> bool:
+        return self.rec.finished
+
+    def advance(self, n: int) -> int:
+        return self.rec.advance(n)
+
+    def stop_agent(self, agent: int) -> None:
+        """Stop ``agent`` now (at the run's last step: the caller truncates first)."""
+        self.stops.append((self.total, int(agent)))
+        self.rec.fail(int(agent))
+        self._state = None
+
+    def detached_planner(self) -> Recorder:
+        """A private copy of the recorder and its planner (sharing the read-only graph), for
+        run to end off the lock; ``prepare_adopt`` and ``adopt`` then take it back."""
+        graph = self.layout.graph
+        memo: dict = {id(graph): graph, **{id(v): v for v in vars(graph).values()}}
+        return copy.deepcopy(self.rec, memo)
+
+    def prepare_adopt(self, rec: Recorder, a: int) -> tuple:
+        if rec.time < a:
+            raise RuntimeError("adopt: that planner is not a continuation of this run")
+        return rec, a
+
+    def adopt(self, prepared: tuple) -> None:
+        rec, a = prepared
+        if a != self.total:
+            raise RuntimeError("adopt: the run changed since prepare_adopt")
+        self.rec = rec
+        self._state = None
+
+    # -- ground truth along the timeline ------------------------------------------------
+    def _version_at(self, t: int) -> int:
+        return bisect.bisect_right([e.t for e in self.edits], t)
+
+    def stamp_at(self, t: int) -> int:
+        j = self._version_at(t)
+        return self.edits[j - 1].stamp if j else self.init_stamp
+
+    def mask_at(self, t: int) -> np.ndarray:
+        j = self._version_at(t)
+        if j == len(self.edits):
+            return self.head
+        if j == 0:
+            return self.init_mask
+        stamp = self.edits[j - 1].stamp
+        if stamp not in self._masks:
+            m = self.init_mask.copy()
+            for e in self.edits[:j]:
+                m[e.idx] = e.vals
+            m.setflags(write=False)
+            self._masks[stamp] = m
+        return self._masks[stamp]
+
+    def _reach_of(self, stamp: int, mask: np.ndarray) -> tuple[int, float]:
+        # Lemma 1 for the union: the free cells reachable from any start.
+        if stamp not in self._reach:
+            graph = self.layout.graph
+            reached = np.zeros(graph.n, bool)
+            for s in np.unique(self.starts).tolist():
+                if not reached[s]:
+                    reached |= graph.reachable_mask(s, mask)
+            count = int(reached.sum())
+            self._reach[stamp] = (count, sealed_area(graph, mask, self.start, count, reached))
+        return self._reach[stamp]
+
+    def reachable(self, stamp: int, mask: np.ndarray) -> int:
+        return self._reach_of(stamp, mask)[0]
+
+    def sealed_area(self, stamp: int, mask: np.ndarray) -> float:
+        return self._reach_of(stamp, mask)[1]
+
+    def record_edit(self, t: int, new_mask: np.ndarray) -> None:
+        """Ground truth changes after clock step t (t == total); edits at one pause merge."""
+        assert t == self.total
+        base = self.head
+        if self.edits and self.edits[-1].t == t:
+            last = self.edits.pop()
+            self._masks.pop(last.stamp, None)
+            base = self.head.copy()
+            base[last.idx] = ~last.vals
+        idx = np.flatnonzero(base != new_mask).astype(np.int32)
+        head = np.array(new_mask, dtype=bool)
+        head.setflags(write=False)
+        if idx.size:
+            self.edits.append(GroundEdit(t, idx, head[idx].copy(), next(_stamps)))
+        self.head = head
+        self.rec.set_blocked(head)
+
+    def truncate(self, t: int) -> None:
+        """Drop the steps after t: replay the deterministic planner with the recorded edits
+        and stops up to t, and check it gives the same positions."""
+        old = self.rec
+        rec = Recorder(self._new_planner())
+        edits = [e for e in self.edits if e.t <= t]
+        stops = [s for s in self.stops if s[0] <= t]
+        m = self.init_mask.copy()
+        marks = sorted([(e.t, 0, e) for e in edits] + [(s, 1, a) for s, a in stops],
+                       key=lambda x: (x[0], x[1]))
+        for when, what, item in marks:
+            rec.advance(when - rec.time)
+            if what == 0:
+                m[item.idx] = item.vals
+                rec.set_blocked(m.copy())
+            else:
+                rec.fail(item)
+        rec.advance(t - rec.time)
+        if rec.time != t or not np.array_equal(rec.pos[: t + 1], old.pos[: t + 1]):
+            raise RuntimeError(f"replaying the agents to step {t} did not reproduce the run")
+        rec.planner.seconds = old.planner.seconds
+        self.rec = rec
+        self.head = self.mask_at(t)
+        self.edits, self.stops = edits, stops
+        self._state = None
+
+    # -- state at t -----------------------------------------------------------------------
+    def events_at(self, t: int) -> int:
+        """How many of the shared log's events happened in the first t clock steps."""
+        return int(self.rec.ev_end[t])
+
+    def walk_to(self, t: int) -> AgentsState:
+        """V, O and A(V, G) - O after t steps, from the planner's log (cached per step)."""
+        e = self.events_at(t)
+        st = self._state
+        if st is not None and st.t == t and st.events == e:
+            return st
+        lg = self.rec.log
+        kind, cell = lg.kind[:e], lg.cell[:e]
+        n = self.layout.n
+        visits = self._starts_visits + np.bincount(cell[kind <= _VISIT],
+                                                   minlength=n).astype(np.int32)
+        detected = np.zeros(n, bool)
+        detected[cell[kind == _DETECT]] = True
+        front = np.flatnonzero(frontier_mask(self.layout.graph, visits > 0, detected)).tolist()
+        self._state = AgentsState(t, e, visits, detected, front)
+        return self._state
+
+    def current_at(self, t: int) -> np.ndarray:
+        return self.rec.pos[t]
+
+    def agent_path(self, i: int, t: int) -> np.ndarray:
+        """Agent i's cells up to step t, start first, waits left out."""
+        col = self.rec.pos[: t + 1, i]
+        keep = np.ones(len(col), bool)
+        keep[1:] = col[1:] != col[:-1]
+        out = col[keep]
+        out.setflags(write=False)
+        return out
+
+    def path_at(self, t: int) -> np.ndarray:
+        """Agent 0's path (the run document's top-level path is agent 0's)."""
+        return self.agent_path(0, t)
+
+    def target_route(self, t: int, current: int) -> tuple[int | None, list[int]]:
+        return None, []  # each agent's target is in agent_views; there is no one route
+
+    def moves_at(self, t: int) -> int:
+        return int(self.rec.moves[t].sum())
+
+    def unique_at(self, t: int) -> int:
+        return int((self.walk_to(t).visits > 0).sum())
+
+    def length_turns_at(self, t: int) -> tuple[float, int]:
+        """Every agent's path length and turns up to t, summed."""
+        centres = self.layout.graph.centres
+        length, turns = 0.0, 0
+        for i in range(self.k):
+            p = self.agent_path(i, t)
+            length += path_length(centres, p)
+            turns += count_turns(centres, p)
+        return length, turns
+
+    def status_at(self, t: int) -> list[tuple[str, int | None, int | None]]:
+        """Each agent's (status, finished at, failed at) as they stood at step t."""
+        p = self.planner
+        out = []
+        for i in range(self.k):
+            fin, fail = int(p.finished_at[i]), int(p.failed_at[i])
+            fin_t = fin if 0 <= fin <= t else None
+            fail_t = fail if 0 <= fail <= t else None
+            status = "failed" if fail_t is not None else "finished" if fin_t is not None \
+                else "active"
+            out.append((status, fin_t, fail_t))
+        return out
+
+    def visited_by_at(self, t: int) -> np.ndarray:
+        """Each agent's first visits up to step t (its start counted)."""
+        e = self.events_at(t)
+        lg = self.rec.log
+        new = lg.kind[:e] == _VISIT
+        return 1 + np.bincount(lg.agent[:e][new], minlength=self.k)[: self.k]
+
+    def overlap_at(self, t: int) -> int:
+        """Cells visited by more than one agent up to step t."""
+        e = self.events_at(t)
+        lg = self.rec.log
+        moved = lg.kind[:e] <= _VISIT
+        cells = np.concatenate([self.starts, lg.cell[:e][moved]]).astype(np.int64)
+        who = np.concatenate([np.arange(self.k), lg.agent[:e][moved]]).astype(np.int64)
+        pairs = np.unique(cells * self.k + who)
+        return int((np.bincount(pairs // self.k) > 1).sum())
+
+    def log_lines(self, t: int, n: int = LOG_LINES) -> tuple[int, list[str]]:
+        """The last n events up to step t, in the paper's words with step and agent."""
+        e = self.events_at(t)
+        lo = max(0, e - n)
+        lg = self.rec.log
+        cols = (lg.time[lo:e], lg.agent[lo:e], lg.kind[lo:e], lg.cell[lo:e],
+                lg.source[lo:e], lg.target[lo:e])
+        lines = [f"step {s} · agent {a}: {narrate(kd, c, src, tg)}"
+                 for s, a, kd, c, src, tg in zip(*(c.tolist() for c in cols))]
+        return lo, lines
+
+    def coverage_series(self, t: int, points: int) -> list[tuple[int, float]]:
+        """(total moves, coverage %) samples over the first t steps."""
+        ts = np.unique(np.linspace(0, t, min(t + 1, points)).round().astype(np.int64))
+        lg = self.rec.log
+        new = np.cumsum(lg.kind == _VISIT) if len(lg) else np.zeros(0, np.int64)
+        ends = self.rec.ev_end[ts]
+        first = np.where(ends > 0, new[np.maximum(ends - 1, 0)] if len(new) else 0, 0)
+        unique = len(np.unique(self.starts)) + first
+        moves = self.rec.moves[ts].sum(axis=1)
+        out = []
+        for s, mv, u in zip(ts.tolist(), moves.tolist(), unique.tolist()):
+            reach = max(1, self.reachable(self.stamp_at(s), self.mask_at(s)))
+            out.append((int(mv), 100.0 * u / reach))
+        return out
