@@ -15,7 +15,9 @@ import numpy as np
 from sfc_core.curves import CURVES
 from sfc_core.strategies import DESCRIPTIONS, STRATEGIES
 
+from ..scene.palette import AGENT_COLOURS, hex_rgb
 from ..session import Mode, UserError
+from ..session.agents import MAX_AGENTS, SPLIT_CHOICES
 from ..session.regions import CROSSINGS
 from .common import TabContext, mode_of
 
@@ -79,7 +81,13 @@ class RunTab:
     compare_curve: GuiDropdownHandle[str]
     compare_strategy: GuiDropdownHandle[str]
     compare_crossing: GuiDropdownHandle[str]
+    compare_agents: GuiDropdownHandle[str]
+    agents_num: GuiNumberHandle[int]
+    split: GuiDropdownHandle[str]
+    stop_which: GuiDropdownHandle[str]
+    btn_stop_agent: GuiButtonHandle
     metrics_md: GuiMarkdownHandle
+    agents_html: GuiHtmlHandle
     uplot: GuiUplotHandle
     log_md: GuiHtmlHandle
 
@@ -108,6 +116,20 @@ class RunTab:
         self.timeline = gui.add_slider("Timeline", 0, max(1, snap.clock_total), 1,
                                        snap.clock,
                                        hint="Scrub through the steps taken so far")
+        with gui.add_folder("Agents"):
+            self.agents_num = gui.add_number(
+                "Agents", int(snap.k), min=1, max=MAX_AGENTS, step=1,
+                hint="Robots sharing the curve, the map and one clock (1 is the classic run)")
+            self.split = gui.add_dropdown(
+                "Split", SPLIT_CHOICES, initial_value=snap.split,
+                hint="balanced: equal known free cells, then MSTC*'s min-max rebalance; "
+                     "equal: equal index ranges")
+            self.stop_which = gui.add_dropdown(
+                "Stop which agent", self._agent_options(max(2, snap.k)),
+                visible=snap.k > 1, hint="The agent Stop agent stops (while paused)")
+            self.btn_stop_agent = gui.add_button(
+                "Stop agent", color="red", visible=snap.k > 1,
+                hint="While paused: the agent fails here; the living take its segment")
         with gui.add_folder("Compare"):
             self.compare_on = gui.add_checkbox(
                 "Compare with run B", snap.compare is not None,
@@ -123,7 +145,12 @@ class RunTab:
                 "B crossing", (SAME_AS_A, *CROSSINGS), initial_value=SAME_AS_A,
                 visible=False,
                 hint="A mosaic's run B on the same regions: unified or handover")
+            self.compare_agents = gui.add_dropdown(
+                "B agents", (SAME_AS_A, *(str(k) for k in range(1, MAX_AGENTS + 1))),
+                initial_value=SAME_AS_A,
+                hint="B's agent count: K against K' on the shared clock")
         self.metrics_md = gui.add_markdown("")
+        self.agents_html = gui.add_html("")  # per-agent rows, with several agents
         # A fixed height, so the plot does not squash flat while the panel measures its
         # width, and room at the top for the y axis' "100".
         self.uplot = gui.add_uplot(
@@ -151,6 +178,12 @@ class RunTab:
            lambda e: self.apply_compare() if self.compare_on.value else None)
         on(self.compare_crossing, "Compare",
            lambda e: self.apply_compare() if self.compare_on.value else None)
+        on(self.compare_agents, "Compare",
+           lambda e: self.apply_compare() if self.compare_on.value else None)
+        on(self.agents_num, "Agents", lambda e: self.set_agents(self.agents_num.value))
+        on(self.split, "Split", lambda e: self.set_split(self.split.value))
+        on(self.btn_stop_agent, "Stop agent", lambda e: self.stop_agent(self.stop_which.value),
+           button=True)
 
     # ---------------------------------------------------------------- actions
     def run_to_end(self, client) -> None:
@@ -226,6 +259,31 @@ class RunTab:
             raise UserError(f"speed: {v:g} is outside 1..10000 steps per second")
         self.controller.set_speed(v)
 
+    @staticmethod
+    def _agent_options(k: int) -> tuple[str, ...]:
+        return tuple(f"agent {i}" for i in range(k))
+
+    def set_agents(self, value) -> None:
+        try:
+            k = float(value)
+        except (TypeError, ValueError):
+            raise UserError(f"agents: {value!r} is not a whole number") from None
+        if not math.isfinite(k) or k != int(k):
+            raise UserError(f"agents: {value!r} is not a whole number")
+        self.cancel_event.set()  # a fresh run stops a run to end
+        self.controller.set_agents(int(k))
+
+    def set_split(self, name: str) -> None:
+        self.cancel_event.set()
+        self.controller.set_split(name)
+
+    def stop_agent(self, choice: str) -> None:
+        """Stop the agent the dropdown names ("agent i")."""
+        word, _, num = str(choice).partition(" ")
+        if word != "agent" or not num.isdigit():
+            raise UserError(f"stop agent: {choice!r} names no agent")
+        self.controller.stop_agent(int(num))
+
     def apply_compare(self) -> None:
         """Compare on with B's chosen curve and strategy, or off."""
         if not self.compare_on.value:
@@ -234,17 +292,19 @@ class RunTab:
         curve = self.compare_curve.value
         picked = self.compare_strategy.value
         strategy = None if picked == SAME_AS_A else picked
+        kb = None if self.compare_agents.value == SAME_AS_A else int(self.compare_agents.value)
+        extra = {} if kb is None else {"agents": kb}  # K = K' calls it as before
         self.cancel_event.set()  # restarting both runs stops a run to end
         if self.controller.regions():  # a mosaic: B keeps its regions' curves
             crossing = self.compare_crossing.value
-            if strategy is None and crossing == SAME_AS_A:
+            if strategy is None and crossing == SAME_AS_A and kb is None:
                 strategy = self.controller.strategy  # B = A exactly: still a run B
             self.controller.set_compare(None, strategy,
-                                        None if crossing == SAME_AS_A else crossing)
+                                        None if crossing == SAME_AS_A else crossing, **extra)
             return
-        if strategy is None and curve == SAME_AS_A:
+        if strategy is None and curve == SAME_AS_A and kb is None:
             strategy = self.controller.strategy  # B = A exactly: still a run B
-        self.controller.set_compare(None if curve == SAME_AS_A else curve, strategy)
+        self.controller.set_compare(None if curve == SAME_AS_A else curve, strategy, **extra)
 
     # ---------------------------------------------------------------- sync from a snapshot
     def sync_buttons(self, snap) -> None:
@@ -274,6 +334,9 @@ class RunTab:
                 SAME_AS_A if cmp.follows_strategy else cmp.strategy)
             self.compare_crossing.value = (SAME_AS_A if cmp.follows_crossing  # type: ignore[misc]
                                            else cmp.crossing)
+            self.compare_agents.value = (  # type: ignore[misc]
+                SAME_AS_A if cmp.follows_agents else str(cmp.k))
+        self._sync_agents(snap)
         mosaic = bool(snap.regions)
         if mosaic != self._mosaic:  # a mosaic's B follows A's regions: a crossing, no curve
             self._mosaic = mosaic
@@ -282,6 +345,7 @@ class RunTab:
         self.speed.value = speed_to_slider(snap.speed)  # type: ignore[misc]
         self.speed_num.value = float(snap.speed)  # type: ignore[misc]
         self.metrics_md.content = self.metrics_text(snap)
+        self.agents_html.content = self.agents_text(snap)
         self.log_md.content = self.log_text(snap, LOG_LINES_PLAYING if running else LOG_LINES)
         self._sync_uplot(snap, finished)
 
@@ -317,6 +381,58 @@ class RunTab:
         body = "\n".join("| " + " | ".join([k, *vals]) + " |"
                          for k, *vals in zip(names, *cols))
         return head + body
+
+    def _sync_agents(self, snap) -> None:
+        if int(self.agents_num.value) != snap.k:
+            self.agents_num.value = int(snap.k)  # type: ignore[misc]
+        if self.split.value != snap.split:
+            self.split.value = snap.split  # type: ignore[misc]
+        several = snap.k > 1
+        self.stop_which.visible = self.btn_stop_agent.visible = several
+        if several:
+            options = self._agent_options(snap.k)
+            if tuple(self.stop_which.options) != options:
+                keep = self.stop_which.value
+                self.stop_which.options = options
+                self.stop_which.value = keep if keep in options else options[0]  # type: ignore[misc]
+        mode = mode_of(snap)
+        self.btn_stop_agent.disabled = mode in (Mode.RUNNING.value, Mode.FINISHED.value)
+
+    @staticmethod
+    def agents_text(snap) -> str:
+        """Per-agent rows (moves, waits, cells visited first by it, finished or stopped at),
+        each with its colour; A's, then B's with compare on.  Empty for the classic run."""
+
+        def table(title: str, agents, colours) -> str:
+            rows = []
+            for a in agents:
+                colour = colours[a.index % len(colours)]
+                end = ("stopped at " + str(a.failed_at) if a.failed_at is not None else
+                       "finished at " + str(a.finished_at) if a.finished_at is not None else
+                       "–")
+                seg = "–" if a.segment is None else f"{a.segment[0]}–{a.segment[1]}"
+                rows.append(
+                    f'<tr data-agent="{a.index}" data-status="{a.status}">'
+                    f'<td><span style="display:inline-block;width:10px;height:10px;'
+                    f'border-radius:5px;background:{colour}"></span> {a.index}</td>'
+                    f"<td>{a.moves:,}</td><td>{a.waits:,}</td><td>{a.visited:,}</td>"
+                    f"<td>{seg}</td><td>{html.escape(end)}</td></tr>")
+            return (f'<div class="sfc-agents"><b>{title}</b><table style="font-size:12px;'
+                    'width:100%;text-align:right"><tr><th>agent</th><th>moves</th>'
+                    '<th>waits</th><th>visited</th><th>segment</th><th>end</th></tr>'
+                    + "".join(rows) + "</table></div>")
+
+        if not snap.agents:
+            return ""
+        colours = [hex_rgb(c) for c in AGENT_COLOURS]
+        waits = sum(a.waits for a in snap.agents)
+        head = (f"{len(snap.agents)} agents ({snap.split} split) · step {snap.t:,} · "
+                f"waits {waits:,} · overlap {snap.overlap:,} cells")
+        out = table(html.escape(head), snap.agents, colours)
+        cmp = snap.compare
+        if cmp is not None and cmp.agents:
+            out += table(f"Run B: {len(cmp.agents)} agents", cmp.agents, ["#7b2cbf"])
+        return out
 
     @staticmethod
     def log_text(snap, n: int = LOG_LINES) -> str:

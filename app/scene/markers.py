@@ -53,6 +53,17 @@ class Markers:
         self._route_key = None
         self._marks = None
 
+    def hide_agent_marks(self) -> None:
+        """A run of several agents draws its own agents (``agents.AgentLayers``): the single
+        agent, its target and route go (the start stays); ``update`` brings them back."""
+        assert self.agent and self.target and self.route, "build() comes first"
+        for node in (self.agent, self.target, self.route):
+            if node.visible:
+                node.visible = False
+                self.traffic.add("marks", 0, overhead=UPDATE_OVERHEAD)
+        self._marks = None
+        self._route_key = None
+
     def update(self, snap, centre: Callable[[int], tuple[float, float]], centres: np.ndarray,
                *, fast: bool, flicker: bool, finished: bool) -> None:
         """Move the marks to the snapshot's agent, start and target, and draw its route;
@@ -70,6 +81,8 @@ class Markers:
         marks = (snap.current, snap.start, target)
         old = self._marks or (None, None, -1)
         if marks != old:
+            if not self.agent.visible:  # after a run of several agents
+                self.agent.visible = True
             self._marks = marks
             if marks[0] != old[0]:
                 cx, cy = centre(snap.current)

@@ -9,7 +9,18 @@ FREE, TRUTH, DETECTED, FRONTIER, FRONTIER_TRUTH = 0, 1, 2, 3, 4
 VISIT0 = 5  # VISIT0 + min(count, HEAT) - 1
 HEAT = 6
 GRIDLINE = VISIT0 + HEAT
+TINT0 = GRIDLINE + 1  # TINT0 + i: a free, unknown cell of agent i's segment
 REGION_RGB = (0x1F, 0x3A, 0x93)  # a mosaic's region borders
+
+# Several agents (issue 11): one colour per agent (path, marker and segment tint), none of
+# them the cells' blues, the frontier's yellow or the route's orange.
+AGENT_COLOURS: list[tuple[int, int, int]] = [
+    (0xE6, 0x39, 0x46), (0x2B, 0x93, 0x48), (0x9D, 0x4E, 0xDD), (0xC2, 0x18, 0x5B),
+    (0x8C, 0x56, 0x4B), (0x00, 0x89, 0x7B), (0x80, 0x80, 0x00), (0xFF, 0x5D, 0xA2),
+    (0x1B, 0x43, 0x32), (0x80, 0x00, 0x00), (0x3A, 0x0C, 0xA3), (0xB8, 0x86, 0x0B),
+    (0x0E, 0x74, 0x90), (0x65, 0xA3, 0x0D), (0x6D, 0x59, 0x7A), (0x4A, 0x4E, 0x69),
+]
+TINT_SHARE = 0.22  # a segment's tint: this share of its agent's colour over a free cell
 
 PALETTE = np.array(
     [
@@ -28,6 +39,8 @@ PALETTE = np.array(
     ],
     dtype=np.uint8,
 )
+PALETTE = np.concatenate([PALETTE, np.round(
+    (1 - TINT_SHARE) * PALETTE[FREE] + TINT_SHARE * np.array(AGENT_COLOURS)).astype(np.uint8)])
 PATH_RGB = (0xE6, 0x39, 0x46)
 CURVE_RGB = (0x8A, 0x8F, 0x98)
 ROUTE_RGB = (0xF7, 0x7F, 0x00)
@@ -61,6 +74,8 @@ LEGEND = [
     (hex_rgb(START_RGB), "start"),
     (hex_rgb(COMPARE_RGB), "compare: run B's path (thin) and agent"),
     (hex_rgb(SENSING_RGB), "sensing disc of radius s (when shown)"),
+    (hex_rgb(AGENT_COLOURS[1]), "several agents: each its own colour (path, marker, "
+     "faint tint of its segment; a square marker: stopped)"),
 ]
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .palette import DETECTED, FRONTIER, FRONTIER_TRUTH, GRIDLINE, HEAT, TRUTH, VISIT0
+from .palette import DETECTED, FRONTIER, FRONTIER_TRUTH, GRIDLINE, HEAT, TINT0, TRUTH, VISIT0
 
 TEXTURE_TARGET = 512  # small grids are upsampled to about this many texels a side
 
@@ -14,6 +14,9 @@ def cell_states(snap, show_truth: bool) -> np.ndarray:
     """Palette index of every waypoint."""
     n = len(snap.cells)
     s = np.zeros(n, np.uint8)
+    for a in snap.agents:  # several agents: each free cell of a segment in its faint tint
+        if a.segment is not None:
+            s[a.segment[0]: a.segment[1] + 1] = TINT0 + a.index
     blocked = np.asarray(snap.blocked, bool)
     if show_truth:
         s[blocked] = TRUTH

@@ -50,13 +50,14 @@ from sfc_core.grid import index_grid
 if TYPE_CHECKING:
     from viser import LineSegmentsHandle
 
+from .agents import AgentLayers
 from .append import AppendLayer, Traffic
 from .blocks import Blocks3D
 from .curve import CURVE_MAX_ITERATION, draw_curve
 from .geometry import WORLD, Z_CURVE, Z_PATH, Z_ROUTE, camera_pose_for, project, square
 from .handover import HandoverMarks
 from .markers import Markers
-from .palette import DETECTED, PALETTE, PATH_RGB, REGION_RGB
+from .palette import AGENT_COLOURS, COMPARE_RGB, DETECTED, PALETTE, PATH_RGB, REGION_RGB
 from .path import PATH_LINES_MAX_SIDE, ComparePath, sync_long_path, sync_path
 from .path_image import PATH_IMAGE_MIN_SIDE, PATH_LIVE_MAX, PathImage
 from .png import encode_indexed_png
@@ -148,6 +149,9 @@ class SceneView:
         self.path = AppendLayer(self, "/path/seg", "segments")
         self.path_image = PathImage(self, "/path/image")
         self.compare = ComparePath(self)
+        # Several agents (issue 11): A's in their colours, B's (compare) in B's colour.
+        self.team = AgentLayers(self, "/path/agents", "/marks/agents")
+        self.team_b = AgentLayers(self, "/path/agents_b", "/marks/agents_b")
         self.det = AppendLayer(self, "/marks/det", "points")
         self.border = sc.add_line_segments(
             "/border", square(0, 0, WORLD, WORLD, 0.0), (0x55, 0x55, 0x5C),
@@ -313,11 +317,26 @@ class SceneView:
                 self._rebuild_grid(snap)
             if self._dirty_style:
                 self._apply_style()
-            self._update_path(snap)
+            several = bool(snap.agents)
+            if several:
+                self._clear_single_path()
+            else:
+                self._update_path(snap)
+            self.team.update(snap.agents, self._centres, AGENT_COLOURS, key=self._grid_key,
+                             lines=self.path_lines())
             self.compare.update(snap.compare, self._grid_key, self._cell,
                                 float(self.path.style.get("thickness", 3.0)))
+            cmp = snap.compare
+            # B's agent 0 is ComparePath's; the others are drawn alike beside it.
+            self.team_b.update(cmp.agents[1:] if cmp is not None else (),
+                               self.compare.centres, [COMPARE_RGB] * len(AGENT_COLOURS),
+                               key=(self.compare.key,), lines=self.compare.side <= PATH_LINES_MAX_SIDE,
+                               lift=0.003 * WORLD, scale=0.7)
             self._update_detections(snap)
-            self._update_markers(snap)
+            if several:
+                self.markers.hide_agent_marks()
+            else:
+                self._update_markers(snap)
             self.disc.update(self.centre(snap.current))
             if self._image_due(snap):
                 self._update_image(snap)
@@ -371,6 +390,9 @@ class SceneView:
         m = max(0.36 * c, WORLD / 160)
         self.markers.build(m, c, max(2.0, self.path.style["thickness"] * 0.7))
         self.compare.build(m)  # B's agent; B's path restarts
+        thick = float(self.path.style["thickness"])
+        self.team.build(m, thick)
+        self.team_b.build(m, max(1.5, 0.5 * thick))
         self.traffic.add("marks", 5 * 64, messages=5)
         # Reset the layers that belong to the old grid.
         self.path.clear()
@@ -451,6 +473,13 @@ class SceneView:
             self._run_path_bytes = 0
         self._run_path_bytes += sum(self.traffic.bytes.get(k, 0) for k in names) - before
         self._drawn_path = path.copy()
+
+    def _clear_single_path(self) -> None:
+        """A run of several agents draws each path itself: the single path's layers go."""
+        if len(self._drawn_path):
+            self.path.clear()
+            self.path_image.reset(self._side)
+            self._drawn_path = np.zeros(0, np.int32)
 
     def _update_detections(self, snap) -> None:
         det = np.asarray(snap.detected, bool)
@@ -552,6 +581,7 @@ class SceneView:
             "path_image_segments": self.path_image.baked,
             "path_image_bakes": self.path_image.bakes,
             "compare_path_segments": self.path_b.count,
+            "agent_path_segments": [layer.count for layer in self.team.layers],
             "detection_nodes": self.det.nodes,
             "image_refreshes": self.image_refreshes,
             "image_png_bytes": self._image_png_len,

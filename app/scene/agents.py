@@ -1,0 +1,100 @@
+"""Several agents (issue 11): each agent's path as its own append-only layer, and its marker,
+in its own colour (``palette.AGENT_COLOURS``); run B's agents, in compare mode, all in B's
+colour and thinner.  The faint tint of each agent's segment is in the cell texture
+(``texture.cell_states``), so it costs no node of its own.
+
+A path layer only ever gets the new segments (``path.sync_path``); a marker is one node that
+only moves (a pose update), so a frame of K agents costs about K small messages."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .append import UPDATE_OVERHEAD, AppendLayer
+from .geometry import WORLD, Z_MARK
+from .path import sync_path
+
+if TYPE_CHECKING:
+    from viser import PointCloudHandle
+
+    from .view import SceneView
+
+
+class AgentLayers:
+    """The path layers and markers of a run's agents, created as agents appear and taken
+    away when the run has fewer (or is the classic single-agent run)."""
+
+    def __init__(self, view: SceneView, path_prefix: str, mark_prefix: str) -> None:
+        self.view = view
+        self.scene = view.scene
+        self.traffic = view.traffic
+        self.path_prefix, self.mark_prefix = path_prefix, mark_prefix
+        self.layers: list[AppendLayer] = []
+        self.markers: list[PointCloudHandle] = []
+        self.drawn: list[np.ndarray] = []
+        self.positions: list[tuple | None] = []
+        self.marker_size = WORLD / 160
+        self.thickness = 3.0
+        self.key: tuple | None = None  # the lattice the centres were made for
+
+    def build(self, marker_size: float, thickness: float) -> None:
+        """A new grid: every node goes (the next update makes those it needs)."""
+        self.clear()
+        self.marker_size, self.thickness = marker_size, thickness
+
+    def clear(self) -> None:
+        for layer in self.layers:
+            layer.clear()
+        for m in self.markers:
+            m.remove()
+            self.traffic.add("agents", 0, overhead=UPDATE_OVERHEAD)
+        self.layers, self.markers, self.drawn, self.positions = [], [], [], []
+        self.key = None
+
+    def _grow(self, k: int, colours: list[tuple[int, int, int]], size: float) -> None:
+        while len(self.layers) < k:
+            i = len(self.layers)
+            layer = AppendLayer(self.view, f"{self.path_prefix}/{i}", "segments", fanout=8,
+                                final=64, fanout1=8)
+            layer.style = dict(color=colours[i], thickness=self.thickness)
+            self.layers.append(layer)
+            self.markers.append(self.scene.add_point_cloud(
+                f"{self.mark_prefix}/{i}", np.zeros((1, 3), np.float32), colours[i],
+                point_size=size, point_shape="circle", point_shading="flat"))
+            self.traffic.add("agents", 12)
+            self.drawn.append(np.zeros(0, np.int32))
+            self.positions.append(None)
+
+    def update(self, agents, centres: np.ndarray, colours: list[tuple[int, int, int]], *,
+               key: tuple, lines: bool, lift: float = 0.0, scale: float = 1.0) -> None:
+        """Draw ``agents`` (``Snapshot.agents``; empty: take every node away) over the
+        cell ``centres``; ``lines``: whether paths are drawn at this size; ``lift`` raises
+        the markers a little (run B's over A's), ``scale`` sizes them."""
+        if not agents:
+            if self.layers:
+                self.clear()
+            return
+        if key != self.key or len(agents) < len(self.layers):
+            self.clear()
+            self.key = key
+        self._grow(len(agents), colours, self.marker_size * scale)
+        z = Z_MARK * WORLD + lift
+        for i, a in enumerate(agents):
+            if lines:
+                path = np.asarray(a.path)
+                if sync_path(self.layers[i], centres, self.drawn[i], path) is not None:
+                    self.drawn[i] = path.copy()
+            x, y = (float(v) for v in centres[int(a.current), :2])
+            pos = (x, y, z)
+            if pos != self.positions[i]:
+                self.positions[i] = pos
+                self.markers[i].position = pos
+                self.traffic.add("agents", 12, overhead=UPDATE_OVERHEAD)
+            # A stopped agent's marker stays where it stopped, as a square (its cell is
+            # passable): it stays in its colour, so the map still says whose path it was.
+            shape = "square" if a.status == "failed" else "circle"
+            if self.markers[i].point_shape != shape:
+                self.markers[i].point_shape = shape
+                self.traffic.add("agents", 0, overhead=UPDATE_OVERHEAD)
