@@ -27,6 +27,43 @@ from sfc_core.planner import EventKind, frontier_mask, narrate
 
 MAX_AGENTS = 16  # the viewer's Agents control (the scenario format allows up to 64)
 SPLIT_CHOICES = ("balanced", "equal")  # sfc_core.planner.split.SPLITS, in the control's order
+
+
+def _split_module():
+    try:
+        from sfc_core.planner import split
+    except ImportError:  # a build without the split module: only the equal cut is known
+        return None
+    return split
+
+
+DEFAULT_SPLIT = "balanced" if _split_module() is not None else "equal"
+
+
+def split_curve(graph, blocked: np.ndarray, k: int, split: str,
+                start: int) -> tuple[np.ndarray, np.ndarray]:
+    """(segments (K, 2), starts (K,)): ``sfc_core.planner.split.split_curve``.  Without that
+    module, the "equal" cut the issue defines (equal index ranges; each agent at the first
+    free waypoint of its segment, agent 0 at ``start`` when it lies in its segment)."""
+    mod = _split_module()
+    if mod is not None:
+        plan = mod.split_curve(graph, blocked, k, split, start=start)
+        return np.asarray(plan.segments, np.int32), np.asarray(plan.starts, np.int32)
+    if split != "equal":
+        raise ValueError(f"the {split} split needs sfc_core.planner.split; choose equal")
+    n = graph.n
+    cuts = np.linspace(0, n, k + 1).round().astype(np.int64)
+    segments = np.stack([cuts[:-1], cuts[1:] - 1], axis=1).astype(np.int32)
+    starts = []
+    for i, (a, b) in enumerate(segments.tolist()):
+        free = np.flatnonzero(~np.asarray(blocked[a: b + 1], bool))
+        if i == 0 and a <= start <= b:
+            starts.append(start)
+        elif len(free):
+            starts.append(a + int(free[0]))
+        else:
+            raise ValueError(f"segment {a}..{b} of agent {i} has no free cell")
+    return segments, np.array(starts, np.int32)
 LOG_LINES = 200
 
 _MOVE, _VISIT, _DETECT, _FINISH = (int(k) for k in EventKind)
@@ -138,9 +175,7 @@ class AgentsRun:
     sweep_from = None
 
     def __init__(self, layout: Layout, blocked: np.ndarray, start: int, k: int,
-                 split: str = "balanced", starts=None) -> None:
-        from sfc_core.planner.split import split_curve
-
+                 split: str = DEFAULT_SPLIT) -> None:
         self.layout = layout
         self.start = int(start)
         self.k = int(k)
@@ -152,9 +187,7 @@ class AgentsRun:
         self.head = init
         self.edits: list[GroundEdit] = []
         self.stops: list[tuple[int, int]] = []  # (step, agent): the viewer's Stop agent
-        plan = split_curve(layout.graph, init, self.k, split, start=self.start, starts=starts)
-        self.segments0 = np.asarray(plan.segments, np.int32)
-        self.starts = np.asarray(plan.starts, np.int32)
+        self.segments0, self.starts = split_curve(layout.graph, init, self.k, split, self.start)
         self.rec = Recorder(self._new_planner())
         self._masks: dict[int, np.ndarray] = {}
         self._reach: dict[int, tuple[int, float]] = {}
@@ -166,6 +199,11 @@ class AgentsRun:
 
         return MultiAgentPlanner(self.layout.graph, self.init_mask, self.starts.tolist(),
                                  self.segments0)
+
+    @property
+    def stopped(self) -> list[tuple[int, int]]:
+        """The viewer's Stop agent actions so far, as (step, agent)."""
+        return list(self.stops)
 
     # -- the live planner -----------------------------------------------------------------
     @property
@@ -352,9 +390,13 @@ class AgentsRun:
     def status_at(self, t: int) -> list[tuple[str, int | None, int | None]]:
         """Each agent's (status, finished at, failed at) as they stood at step t."""
         p = self.planner
+        # planner.fail takes effect at the next step; a stop at the last step shows at once
+        stopped = {a: s for s, a in self.stops}
         out = []
         for i in range(self.k):
             fin, fail = int(p.finished_at[i]), int(p.failed_at[i])
+            if fail < 0 and i in stopped:
+                fail = stopped[i]
             fin_t = fin if 0 <= fin <= t else None
             fail_t = fail if 0 <= fail <= t else None
             status = "failed" if fail_t is not None else "finished" if fin_t is not None \

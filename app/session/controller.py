@@ -35,7 +35,7 @@ from sfc_core.scenario import Scenario
 from sfc_core.strategies import STRATEGIES
 
 from . import bulk, export
-from .agents import MAX_AGENTS, SPLIT_CHOICES, AgentsRun
+from .agents import DEFAULT_SPLIT, MAX_AGENTS, SPLIT_CHOICES, AgentsRun
 from .autosave import SessionSaving, default_autosave_path
 from .compare import Comparison
 from .editing import MapEditor
@@ -75,7 +75,7 @@ class Controller:
         self.bulk: object | None = None  # token of the run_to_end in progress
         self._strategy = DEFAULT_STRATEGY
         self._agents = 1  # the Agents control: 1 is the classic single-agent run
-        self._split = SPLIT_CHOICES[0]
+        self._split = DEFAULT_SPLIT
         self.run: Run = None  # type: ignore[assignment]  # run A, from the first map on
         self.startup_warnings: list[str] = []
 

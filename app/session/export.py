@@ -12,6 +12,7 @@ import numpy as np
 from sfc_core.planner import EventKind
 from sfc_core.run import handover_dicts, run_document
 
+from .agents import AgentsRun
 from .files import scenario_dict, with_lists
 from .snapshot import run_metrics
 from .timeline import Run
@@ -59,6 +60,54 @@ def _compare_json(ctl: Controller) -> dict | None:
         "detected": lg.cell[det].tolist(),
         "initial_blocked": np.flatnonzero(rb.init_mask).tolist(),
         "metrics": _final_metrics(rb),
+        **({"split": rb.split, "agents": agent_entries(rb.planner)}
+           if isinstance(rb, AgentsRun) else {}),
+    }
+
+
+def agent_entries(planner) -> list[dict]:
+    """The run document's ``agents`` list, as the CLI's ``run --json`` gives it:
+    ``sfc_core.run.agent_dicts`` where this build has it, else the same keys read off the
+    planner here."""
+    try:
+        from sfc_core.run import agent_dicts  # type: ignore[attr-defined]
+    except ImportError:
+        agent_dicts = None
+    if agent_dicts is not None:
+        return agent_dicts(planner)
+    out = []
+    positions = planner.positions
+    for i in range(planner.k):
+        det = planner.detections(i)
+        fin, fail = int(planner.finished_at[i]), int(planner.failed_at[i])
+        out.append({
+            "start": int(planner.starts[i]),
+            "segment": planner.initial_segments[i].tolist(),
+            "positions": positions[:, i].tolist(),
+            "first_visits": planner.first_visits(i).tolist(),
+            "detected": det[:, 0].tolist(),
+            "detected_from": det[:, 1].tolist(),
+            "finished_at": fin if fin >= 0 else None,
+            "failed_at": fail if fail >= 0 else None,
+            "moves": int(planner.moves[i]),
+            "waits": int(planner.waits[i]),
+        })
+    return out
+
+
+def _team_json(run: AgentsRun) -> dict:
+    """What a run of several agents adds: agent 0's events and path at the top (as the
+    CLI's document), the team's metrics, the split, the stops and every agent."""
+    p = run.planner
+    total = run.total
+    return {
+        "events": p.agent_events(0), "path": p.path(0),
+        "metrics": {**_final_metrics(run), "agents": run.k,
+                    "makespan": total if run.finished else None,
+                    "total_moves": int(p.moves.sum()), "overlap": run.overlap_at(total),
+                    "waits": int(p.waits.sum())},
+        "extra": {"split": run.split, "stops": [[t, a] for t, a in run.stopped],
+                  "agents": agent_entries(p)},
     }
 
 
@@ -74,6 +123,10 @@ def run_json(ctl: Controller) -> bytes:
             a.copy() for a in (lg.kind, lg.cell, lg.source, lg.target))
         path = run.path_at(total)  # a prefix of an append-only buffer: stable
         metrics = _final_metrics(run)
+        team = _team_json(run) if isinstance(run, AgentsRun) else None
+        if team is not None:
+            kinds, cell, source, target = team["events"]
+            path, metrics = team["path"], team["metrics"]
         scenario = scenario_dict(ctl.maps.capture(), lists=False)
         layout = run.layout
         head: dict[str, Any] = dict(
@@ -87,6 +140,8 @@ def run_json(ctl: Controller) -> bytes:
     doc = {"scenario": with_lists(scenario), "cursor": cursor,
            **run_document(events=(kinds, cell, source, target), path=path,
                           cells=layout.cells, metrics=metrics, **head)}
+    if team is not None:
+        doc.update(team["extra"])
     if compare is not None:
         doc["compare"] = compare
     return msgspec.json.encode(doc)
