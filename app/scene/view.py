@@ -330,7 +330,8 @@ class SceneView:
             # B's agent 0 is ComparePath's; the others are drawn alike beside it.
             self.team_b.update(cmp.agents[1:] if cmp is not None else (),
                                self.compare.centres, [COMPARE_RGB] * len(AGENT_COLOURS),
-                               key=(self.compare.key,), lines=self.compare.side <= PATH_LINES_MAX_SIDE,
+                               key=(self.compare.key,),
+                               lines=self.compare.side <= PATH_LINES_MAX_SIDE,
                                lift=0.003 * WORLD, scale=0.7)
             self._update_detections(snap)
             if several:
