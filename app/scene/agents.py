@@ -8,7 +8,7 @@ only moves (a pose update), so a frame of K agents costs about K small messages.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
@@ -68,7 +68,7 @@ class AgentLayers:
             self.positions.append(None)
 
     def update(self, agents, centres: np.ndarray, colours: list[tuple[int, int, int]], *,
-               key: tuple, lines: bool, lift: float = 0.0, scale: float = 1.0) -> None:
+               key: tuple | None, lines: bool, lift: float = 0.0, scale: float = 1.0) -> None:
         """Draw ``agents`` (``Snapshot.agents``; empty: take every node away) over the
         cell ``centres``; ``lines``: whether paths are drawn at this size; ``lift`` raises
         the markers a little (run B's over A's), ``scale`` sizes them."""
@@ -94,7 +94,7 @@ class AgentLayers:
                 self.traffic.add("agents", 12, overhead=UPDATE_OVERHEAD)
             # A stopped agent's marker stays where it stopped, as a square (its cell is
             # passable): it stays in its colour, so the map still says whose path it was.
-            shape = "square" if a.status == "failed" else "circle"
+            shape: Literal["square", "circle"] = "square" if a.status == "failed" else "circle"
             if self.markers[i].point_shape != shape:
                 self.markers[i].point_shape = shape
                 self.traffic.add("agents", 0, overhead=UPDATE_OVERHEAD)

@@ -31,7 +31,7 @@ SPLIT_CHOICES = ("balanced", "equal")  # sfc_core.planner.split.SPLITS, in the c
 
 def _split_module():
     try:
-        from sfc_core.planner import split
+        from sfc_core.planner import split  # type: ignore[attr-defined]
     except ImportError:  # a build without the split module: only the equal cut is known
         return None
     return split
@@ -312,15 +312,16 @@ class AgentsRun:
         edits = [e for e in self.edits if e.t <= t]
         stops = [s for s in self.stops if s[0] <= t]
         m = self.init_mask.copy()
-        marks = sorted([(e.t, 0, e) for e in edits] + [(s, 1, a) for s, a in stops],
-                       key=lambda x: (x[0], x[1]))
-        for when, what, item in marks:
+        marks: list[tuple[int, int, GroundEdit | None, int]] = sorted(
+            [(e.t, 0, e, -1) for e in edits] + [(s, 1, None, a) for s, a in stops],
+            key=lambda x: (x[0], x[1]))
+        for when, _, edit, agent in marks:
             rec.advance(when - rec.time)
-            if what == 0:
-                m[item.idx] = item.vals
+            if edit is not None:
+                m[edit.idx] = edit.vals
                 rec.set_blocked(m.copy())
             else:
-                rec.fail(item)
+                rec.fail(agent)
         rec.advance(t - rec.time)
         if rec.time != t or not np.array_equal(rec.pos[: t + 1], old.pos[: t + 1]):
             raise RuntimeError(f"replaying the agents to step {t} did not reproduce the run")

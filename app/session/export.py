@@ -30,7 +30,7 @@ def handover_json(run: Run) -> dict:
     return {"handovers": handover_dicts(run.handovers), "sweep_from": run.sweep_from}
 
 
-def _final_metrics(run: Run) -> dict:
+def _final_metrics(run: Run | AgentsRun) -> dict:
     total = run.total
     w = run.walk_to(total)
     return run_metrics(run, total, w.visits, w.detected, run.mask_at(total)).as_dict()

@@ -244,7 +244,7 @@ def region_views(layout: Layout) -> tuple[RegionView, ...] | None:
     return tuple(out)
 
 
-def run_metrics(run: Run, t: int, visits: np.ndarray, detected: np.ndarray,
+def run_metrics(run: Run | AgentsRun, t: int, visits: np.ndarray, detected: np.ndarray,
                 blocked: np.ndarray) -> SnapshotMetrics:
     """The run's metrics after its first t events (ground truth ``blocked`` then); for a
     run of several agents, after t clock steps, over all of them."""
@@ -316,8 +316,7 @@ class SnapshotBuilder:
         target, route = run.target_route(t, current)
         blocked = run.mask_at(t)
         lo = max(0, t - LOG_LINES)
-        several = isinstance(run, AgentsRun)
-        if several:
+        if isinstance(run, AgentsRun):
             lo, lines = run.log_lines(t, LOG_LINES)
         else:
             lines = [run.lines[i] for i in range(lo, t)]
@@ -376,8 +375,8 @@ class SnapshotBuilder:
             autosave_error=None if saver is None else saver.last_error,
             k=ctl.agents,
             split=ctl.split,
-            agents=agent_views(run, t) if several else (),
-            overlap=run.overlap_at(t) if several else 0,
+            agents=agent_views(run, t) if isinstance(run, AgentsRun) else (),
+            overlap=run.overlap_at(t) if isinstance(run, AgentsRun) else 0,
         )
         self._snap = snap
         return snap
@@ -402,8 +401,7 @@ class SnapshotBuilder:
         w = rb.walk_to(t)
         path = rb.path_at(t)
         lo = max(0, t - LOG_LINES)
-        several = isinstance(rb, AgentsRun)
-        if several:
+        if isinstance(rb, AgentsRun):
             lo, lines = rb.log_lines(t, LOG_LINES)
         else:
             lines = [rb.lines[i] for i in range(lo, t)]
@@ -430,7 +428,7 @@ class SnapshotBuilder:
             coverage_series=tuple(coverage_series(rb, t)),
             log=tuple(lines),
             log_first=lo,
-            agents=agent_views(rb, t) if several else (),
-            k=rb.k if several else 1,
+            agents=agent_views(rb, t) if isinstance(rb, AgentsRun) else (),
+            k=rb.k if isinstance(rb, AgentsRun) else 1,
             follows_agents=cmp.agents is None,
         )
