@@ -24,46 +24,20 @@ import numpy as np
 from sfc_core.layout import Layout
 from sfc_core.metrics import count_turns, path_length, sealed_area
 from sfc_core.planner import EventKind, frontier_mask, narrate
+from sfc_core.planner.split import SPLITS, split_curve
 
 MAX_AGENTS = 16  # the viewer's Agents control (the scenario format allows up to 64)
-SPLIT_CHOICES = ("balanced", "equal")  # sfc_core.planner.split.SPLITS, in the control's order
+SPLIT_CHOICES = SPLITS  # the split control's choices, in its order
+DEFAULT_SPLIT = SPLITS[0]
 
 
-def _split_module():
-    try:
-        from sfc_core.planner import split  # type: ignore[attr-defined]
-    except ImportError:  # a build without the split module: only the equal cut is known
-        return None
-    return split
+def split_for(graph, blocked: np.ndarray, k: int, split: str,
+              start: int) -> tuple[np.ndarray, np.ndarray]:
+    """(segments (K, 2), starts (K,)) of ``sfc_core.planner.split.split_curve``."""
+    plan = split_curve(graph, blocked, k, split, start=start)
+    return np.asarray(plan.segments, np.int32), np.asarray(plan.starts, np.int32)
 
 
-DEFAULT_SPLIT = "balanced" if _split_module() is not None else "equal"
-
-
-def split_curve(graph, blocked: np.ndarray, k: int, split: str,
-                start: int) -> tuple[np.ndarray, np.ndarray]:
-    """(segments (K, 2), starts (K,)): ``sfc_core.planner.split.split_curve``.  Without that
-    module, the "equal" cut the issue defines (equal index ranges; each agent at the first
-    free waypoint of its segment, agent 0 at ``start`` when it lies in its segment)."""
-    mod = _split_module()
-    if mod is not None:
-        plan = mod.split_curve(graph, blocked, k, split, start=start)
-        return np.asarray(plan.segments, np.int32), np.asarray(plan.starts, np.int32)
-    if split != "equal":
-        raise ValueError(f"the {split} split needs sfc_core.planner.split; choose equal")
-    n = graph.n
-    cuts = np.linspace(0, n, k + 1).round().astype(np.int64)
-    segments = np.stack([cuts[:-1], cuts[1:] - 1], axis=1).astype(np.int32)
-    starts = []
-    for i, (a, b) in enumerate(segments.tolist()):
-        free = np.flatnonzero(~np.asarray(blocked[a: b + 1], bool))
-        if i == 0 and a <= start <= b:
-            starts.append(start)
-        elif len(free):
-            starts.append(a + int(free[0]))
-        else:
-            raise ValueError(f"segment {a}..{b} of agent {i} has no free cell")
-    return segments, np.array(starts, np.int32)
 LOG_LINES = 200
 
 _MOVE, _VISIT, _DETECT, _FINISH = (int(k) for k in EventKind)
@@ -187,7 +161,7 @@ class AgentsRun:
         self.head = init
         self.edits: list[GroundEdit] = []
         self.stops: list[tuple[int, int]] = []  # (step, agent): the viewer's Stop agent
-        self.segments0, self.starts = split_curve(layout.graph, init, self.k, split, self.start)
+        self.segments0, self.starts = split_for(layout.graph, init, self.k, split, self.start)
         self.rec = Recorder(self._new_planner())
         self._masks: dict[int, np.ndarray] = {}
         self._reach: dict[int, tuple[int, float]] = {}

@@ -10,7 +10,7 @@ import msgspec
 import numpy as np
 
 from sfc_core.planner import EventKind
-from sfc_core.run import handover_dicts, run_document
+from sfc_core.run import agent_dicts, handover_dicts, run_document
 
 from .agents import AgentsRun
 from .files import scenario_dict, with_lists
@@ -60,39 +60,9 @@ def _compare_json(ctl: Controller) -> dict | None:
         "detected": lg.cell[det].tolist(),
         "initial_blocked": np.flatnonzero(rb.init_mask).tolist(),
         "metrics": _final_metrics(rb),
-        **({"split": rb.split, "agents": agent_entries(rb.planner)}
+        **({"split": rb.split, "agents": agent_dicts(rb.planner)}
            if isinstance(rb, AgentsRun) else {}),
     }
-
-
-def agent_entries(planner) -> list[dict]:
-    """The run document's ``agents`` list, as the CLI's ``run --json`` gives it:
-    ``sfc_core.run.agent_dicts`` where this build has it, else the same keys read off the
-    planner here."""
-    try:
-        from sfc_core.run import agent_dicts  # type: ignore[attr-defined]
-    except ImportError:
-        agent_dicts = None
-    if agent_dicts is not None:
-        return agent_dicts(planner)
-    out = []
-    positions = planner.positions
-    for i in range(planner.k):
-        det = planner.detections(i)
-        fin, fail = int(planner.finished_at[i]), int(planner.failed_at[i])
-        out.append({
-            "start": int(planner.starts[i]),
-            "segment": planner.initial_segments[i].tolist(),
-            "positions": positions[:, i].tolist(),
-            "first_visits": planner.first_visits(i).tolist(),
-            "detected": det[:, 0].tolist(),
-            "detected_from": det[:, 1].tolist(),
-            "finished_at": fin if fin >= 0 else None,
-            "failed_at": fail if fail >= 0 else None,
-            "moves": int(planner.moves[i]),
-            "waits": int(planner.waits[i]),
-        })
-    return out
 
 
 def _team_json(run: AgentsRun) -> dict:
@@ -107,7 +77,7 @@ def _team_json(run: AgentsRun) -> dict:
                     "total_moves": int(p.moves.sum()), "overlap": run.overlap_at(total),
                     "waits": int(p.waits.sum())},
         "extra": {"split": run.split, "stops": [[t, a] for t, a in run.stopped],
-                  "agents": agent_entries(p)},
+                  "agents": agent_dicts(p)},
     }
 
 
