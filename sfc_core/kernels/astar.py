@@ -13,6 +13,7 @@ may differ."""
 from __future__ import annotations
 
 import numba as nb
+import numpy as np
 
 from .bfs import walk_back
 from .heap import heap_pop, heap_push
@@ -40,7 +41,7 @@ def route_astar(ptr, idx, visits, xs, ys, c, p, stamp, route, seen, parent, dist
         if closed[v] == stamp:
             continue
         closed[v] = stamp
-        dv = dist[v]
+        dv = np.int64(dist[v])  # int64 in Python too (the CLI runs small maps without JIT)
         if v != c and abs(xs[v] - px) + abs(ys[v] - py) == 1:
             return walk_back(v, dv, parent=parent, route=route)
         for k in range(ptr[v], ptr[v + 1]):

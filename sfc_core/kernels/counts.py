@@ -90,7 +90,12 @@ def tree_sum(tree, lo, hi):
 # a count tree costs 21 levels a write, this tree 1 level for most writes and 3 or 4 in all.
 
 _ONES = np.uint64(0xFFFFFFFFFFFFFFFF)
-trailing_zeros: Any = _tz  # a numba intrinsic: its typing stub wants a typing context
+trailing_zeros: Any = _tz  # a numba intrinsic (its typing stub wants a typing context)
+# the CLI's fast start on small maps runs the kernels as Python, where an intrinsic cannot
+if nb.config.DISABLE_JIT:  # type: ignore[attr-defined]
+    def trailing_zeros(word: Any) -> int:
+        word = int(word)
+        return (word & -word).bit_length() - 1
 
 
 def bit_tree(n: int) -> tuple[np.ndarray, np.ndarray]:

@@ -122,6 +122,16 @@ def test_a_mosaic_crossed_by_handovers_gives_the_same_run_document(interpreted):
     assert [h["region"] for h in doc["handovers"]] == [1, 3]
 
 
+@pytest.mark.parametrize("split", ["balanced", "equal"])
+def test_a_team_of_agents_gives_the_same_run_document(interpreted, split):
+    # numpy arithmetic in interpreted mode keeps int32 where numba widens to int64: an A*
+    # key built from an int32 distance overflowed there once, and only there
+    doc = same_document(interpreted, ["run", str(ROOT / "static_scenarios" / "sparse_300.json"),
+                                      "--agents", "4", "--split", split, "--fail", "2@40",
+                                      "--json"])
+    assert len(doc["agents"]) == 4 and doc["agents"][2]["failed_at"] == 40
+
+
 SMALL_CURVES = [name for name, c in CURVES.items() if c.side(c.min_iteration) ** 2 <= 256]
 
 
