@@ -265,10 +265,18 @@ def steal(i, root, ptr, idx, visits, frontier, levels, unknown, part, team, segs
         take(team, segs, i, r)
     else:
         pj = team[j, Col.TARGET]
-        mid = (tree_next(unknown, lo) + hi) // 2
-        if pj < 0 or q > pj:  # the thief takes the upper part; the holder's p stays below
-            m = max(mid, pj) if pj >= 0 else mid
-            m = min(m, q - 1)
+        mid = (tree_next(unknown, lo) + hi) // 2  # the midpoint of the rest
+        m = max(mid, pj)  # the holder keeps its p
+        upper = least_reachable(m + 1, hi, root, ptr, idx, visits, frontier, levels, part) \
+            if m < hi else -1
+        if upper >= 0:  # the thief takes the upper half
+            s = new_row(segs, st)
+            segs[s, Seg.FIRST], segs[s, Seg.LAST], segs[s, Seg.OWNER] = m + 1, hi, i
+            segs[r, Seg.LAST] = m
+            team[i, Col.SEGMENT] = s
+            q = upper
+        elif pj < 0 or q > pj:  # nothing it can reach there: it takes from q up
+            m = q - 1
             if m < lo:
                 take(team, segs, i, r)
             else:

@@ -41,6 +41,20 @@ from .stepper import checked_truth
 
 __all__ = ["AgentStatus", "MultiAgentPlanner", "TeamLog", "plan_agents"]
 
+_compiled = False
+
+
+def _warm_up() -> None:
+    """Compile (or load from numba's cache) the team loop once, on four cells, so the
+    planner's ``seconds`` measure planning only."""
+    global _compiled
+    if not _compiled:
+        _compiled = True
+        from ..grid import graph_for
+
+        tiny = graph_for("hilbert", 1)
+        MultiAgentPlanner(tiny, np.zeros(4, bool), [0, 3], [(0, 1), (2, 3)]).run_to_end()
+
 
 class TeamLog:
     """The shared event log: columns ``time``, ``agent``, ``kind``, ``cell``, ``source``
@@ -99,6 +113,7 @@ class MultiAgentPlanner:
     def __init__(self, graph: CellGraph, blocked: np.ndarray, starts: Sequence[int],
                  segments: np.ndarray | Sequence[tuple[int, int]],
                  failures: Mapping[int, int] | None = None) -> None:
+        _warm_up()
         n = graph.n
         k = len(starts)
         if not 1 <= k <= n:

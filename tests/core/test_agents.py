@@ -187,3 +187,42 @@ def test_a_start_on_a_blocked_cell_is_refused():
     blocked[5] = True
     with pytest.raises(ValueError, match="^start: waypoint 5 is blocked"):
         MultiAgentPlanner(graph, blocked, [0, 5], [(0, 7), (8, 15)])
+
+
+def test_golden_two_agents_at_iteration_3_worked_by_hand():
+    """The empty 8 x 8 Hilbert grid (iteration 3), agent 0 on [0, 47] from 0, agent 1 on
+    [48, 63] from 48.  The grid, y up:
+
+        7  63 62 49 48 47 44 43 42
+        6  60 61 50 51 46 45 40 41
+        5  59 56 55 52 33 34 39 38
+        4  58 57 54 53 32 35 36 37
+        3   5  6  9 10 31 28 27 26
+        2   4  7  8 11 30 29 24 25
+        1   3  2 13 12 17 18 23 22
+        0   0  1 14 15 16 19 20 21
+
+    - t = 1..15: each follows the curve, agent 0 to 15 and agent 1 to 63.
+    - t = 16: agent 1's segment is done.  It steals from agent 0, whose rest is 16..47 and
+      whose p is 16: the midpoint is (16 + 47) // 2 = 31, so agent 1 takes 32..47.  Its least
+      reachable cell there is 32, next to 53, six cells back along its own curve: it walks
+      60 59 56 55 52 53 (t = 16..21) and visits 32 at t = 22, then 33..44 at t = 23..34.
+    - t = 16..31: agent 0 visits 16..31; at t = 31 its segment 0..31 is done.
+    - t = 32: agent 0 steals from agent 1 (at 41, p = 42, rest 42..47, midpoint 44): it takes
+      45..47.  45's visited neighbour nearest to 31 is 34, so it walks 28 35 34 (t = 32..34)
+      and visits 45 at t = 35, then 46 at t = 36.
+    - t = 35: agent 1 (44 done) steals from agent 0 (p = 45, rest 45..47, midpoint 46): 47,
+      next to it, visited at once.
+    - t = 36: agent 1 has nothing: 46 is agent 0's p; it waits.  After it every cell is
+      visited and both are finished at 36.
+    Makespan 36; moves 36 + 35 = 71 = 62 first visits + 9 revisits (the two detours); one
+    agent alone needs 63 moves, a speed-up of 1.75."""
+    graph = graph_for("hilbert", 3)
+    m = plan_agents(graph, np.zeros(64, bool), [0, 48], [(0, 47), (48, 63)])
+    assert m.positions[:, 0].tolist() == [*range(32), 28, 35, 34, 45, 46]
+    assert m.positions[:, 1].tolist() == [*range(48, 64), 60, 59, 56, 55, 52, 53,
+                                          *range(32, 45), 47, 47]
+    assert m.time == 36 and list(m.finished_at) == [36, 36]
+    assert list(m.moves) == [36, 35] and list(m.waits) == [0, 1]
+    assert m.steals == 3 and m.exchanges == 0
+    assert m.visited.all()
