@@ -33,7 +33,7 @@ import numpy as np
 from .astar import route_astar
 from .bfs import route_to_sense
 from .codes import NO_TARGET, EventKind
-from .counts import bits_clear, bits_next, bits_set, tree_next, tree_set, tree_sum
+from .counts import bits_clear, bits_next, bits_set
 
 
 class AgentStatus(IntEnum):
@@ -112,12 +112,49 @@ class Known(NamedTuple):
     detected: np.ndarray  # (n,) bool: O
     frontier: np.ndarray  # bit tree of A(V, G) - O (``counts.bit_tree``)
     levels: np.ndarray  # its levels' offsets
-    unknown: np.ndarray  # count tree of the cells neither visited nor detected
+    unknown: np.ndarray  # per block of BLOCK cells, how many are neither visited nor detected
     part: np.ndarray  # (n,) int32: union-find parent over V
     part_size: np.ndarray  # (n,) int32: at a root, its cells (the smaller part links under)
     open_pairs: np.ndarray  # (n,) int32: at a root, its (visited, unknown) neighbour pairs
     occupant: np.ndarray  # (n,) int32: the agent on a cell, or -1
     claimed: np.ndarray  # (n,) int64: the step a cell was last claimed for a move
+
+
+BLOCK = 1024  # the unknown cells are counted per block: one increment a visit, and a steal
+# (rare) reads O(n / BLOCK + BLOCK) to count a segment's
+
+
+@nb.njit(cache=True)
+def count_unknown(lo, hi, unknown, visits, detected):
+    """How many cells of lo..hi are neither visited nor detected."""
+    total = 0
+    a, b = lo // BLOCK, hi // BLOCK
+    if a == b:
+        for v in range(lo, hi + 1):
+            total += visits[v] == 0 and not detected[v]
+        return total
+    for v in range(lo, (a + 1) * BLOCK):
+        total += visits[v] == 0 and not detected[v]
+    for blk in range(a + 1, b):
+        total += unknown[blk]
+    for v in range(b * BLOCK, hi + 1):
+        total += visits[v] == 0 and not detected[v]
+    return total
+
+
+@nb.njit(cache=True)
+def first_unknown(lo, unknown, visits, detected):
+    """The least cell at or after lo that is neither visited nor detected, or -1."""
+    n = len(visits)
+    v = lo
+    while v < n:
+        if v % BLOCK == 0 and unknown[v // BLOCK] == 0:
+            v += BLOCK
+            continue
+        if visits[v] == 0 and not detected[v]:
+            return v
+        v += 1
+    return -1
 
 
 NEAR = 4  # a team searches routes to targets this near by BFS: a small disc, no heap
@@ -149,7 +186,7 @@ def mark_visited(p, ptr, idx, visits, detected, frontier, levels, unknown, part,
     """p's first visit: it leaves the frontier, its unknown neighbours join it, and its part
     of V merges with its visited neighbours'."""
     bits_clear(frontier, levels, p)
-    tree_set(unknown, p, 0)
+    unknown[p // BLOCK] -= 1
     part[p] = p
     size[p] = 1
     pairs[p] = 0
@@ -176,7 +213,7 @@ def mark_visited(p, ptr, idx, visits, detected, frontier, levels, unknown, part,
 def mark_detected(p, ptr, idx, visits, detected, frontier, levels, unknown, part, pairs):
     detected[p] = True
     bits_clear(frontier, levels, p)
-    tree_set(unknown, p, 0)
+    unknown[p // BLOCK] -= 1
     for k in range(ptr[p], ptr[p + 1]):
         w = idx[k]
         if visits[w] > 0:
@@ -237,7 +274,8 @@ def take(team, segs, i, r):
 
 
 @nb.njit(cache=True)
-def steal(i, root, ptr, idx, visits, frontier, levels, unknown, part, team, segs, st):
+def steal(i, root, ptr, idx, visits, detected, frontier, levels, unknown, part, team, segs,
+          st):
     """Agent i's segment has nothing it can reach: take over the rest of the segment with the
     most unknown cells among those with a cell it can reach, splitting that rest at its
     midpoint when an active agent holds it.  Returns the new target, or -1."""
@@ -246,7 +284,7 @@ def steal(i, root, ptr, idx, visits, frontier, levels, unknown, part, team, segs
         lo, hi, j = segs[r, Seg.FIRST], segs[r, Seg.LAST], segs[r, Seg.OWNER]
         if lo < 0 or r == team[i, Col.SEGMENT]:
             continue
-        left = tree_sum(unknown, lo, hi)
+        left = count_unknown(lo, hi, unknown, visits, detected)
         if left <= best_unknown:
             continue
         q = least_reachable(lo, hi, root, ptr, idx, visits, frontier, levels, part)
@@ -268,7 +306,7 @@ def steal(i, root, ptr, idx, visits, frontier, levels, unknown, part, team, segs
         take(team, segs, i, r)
     else:
         pj = team[j, Col.TARGET]
-        mid = (tree_next(unknown, lo) + hi) // 2  # the midpoint of the rest
+        mid = (first_unknown(lo, unknown, visits, detected) + hi) // 2  # the rest's midpoint
         m = max(mid, pj)  # the holder keeps its p
         upper = least_reachable(m + 1, hi, root, ptr, idx, visits, frontier, levels, part) \
             if m < hi else -1
@@ -427,8 +465,8 @@ def advance_team(ptr, idx, known, lattice, team, routes, stack, segs, search, st
                         p = least_reachable(segs[r, Seg.FIRST], segs[r, Seg.LAST], root, ptr,
                                             idx, visits, frontier, levels, part)
                     if p < 0:
-                        p = steal(i, root, ptr, idx, visits, frontier, levels, unknown, part, team,
-                                  segs, st)
+                        p = steal(i, root, ptr, idx, visits, detected, frontier, levels, unknown,
+                                  part, team, segs, st)
                     if p < 0:
                         if pairs[root] == 0:  # its part of V is closed: finished for good
                             team[i, Col.STATUS] = AgentStatus.FINISHED

@@ -1,93 +1,19 @@
-"""A count tree over waypoint indices, for numba: which cells of an index range are set, how
-many, and the first one at or after an index, each in O(log n).
+"""A 64-ary bit tree over waypoint indices, for numba: set a cell, clear it, and find the first
+set cell at or after an index, each in one to four word reads.
 
-The several-agent planner keeps two of them: A(V, G) - O (the frontier, so an agent finds
-p = min of it inside its own segment of the curve, Wakode & Sinha, Algorithm 1 line 5) and
-the unknown cells (neither visited nor detected, so a thief finds the segment with the most
-work left).  A heap cannot answer "the least frontier cell in [lo, hi]" for many segments at
-once; this tree can.  ``tree[size + v]`` is cell v's flag, every inner node the sum of its
-two children, ``size`` a power of two."""
+The several-agent planner keeps A(V, G) - O in one, so an agent finds p = min of it inside its
+own segment of the curve (Wakode & Sinha, Algorithm 1 line 5) from the segment's first
+index.  A heap cannot answer "the least frontier cell in [lo, hi]" for many segments at once,
+and a binary count tree costs 21 levels a write at a million cells; here most writes touch
+one word.  Level 0 holds a bit per cell, each level above a bit per non-zero word below."""
 
 from __future__ import annotations
 
 from typing import Any
 
 import numba as nb
-from numba.cpython.unsafe.numbers import trailing_zeros as _tz
 import numpy as np
-
-
-def count_tree(flags: np.ndarray) -> np.ndarray:
-    """The tree of a bool array (its leaves are the flags)."""
-    n = len(flags)
-    size = 1
-    while size < max(n, 1):
-        size *= 2
-    tree = np.zeros(2 * size, np.int32)
-    tree[size: size + n] = flags
-    for i in range(size - 1, 0, -1):  # numpy per level would be faster; n log n is cheap here
-        tree[i] = tree[2 * i] + tree[2 * i + 1]
-    return tree
-
-
-@nb.njit(cache=True, inline="always")
-def tree_set(tree, v, on):
-    """Set (on=1) or clear (on=0) cell v's flag."""
-    size = len(tree) // 2
-    i = size + v
-    delta = on - tree[i]
-    if delta == 0:
-        return
-    while i >= 1:
-        tree[i] += delta
-        i >>= 1
-
-
-@nb.njit(cache=True)
-def tree_next(tree, x):
-    """The first set cell at or after x, or -1."""
-    size = len(tree) // 2
-    if x >= size:
-        return -1
-    if x < 0:
-        x = 0
-    i = size + x
-    if tree[i] > 0:
-        return x
-    while True:
-        if i == 1:
-            return -1
-        if i & 1 == 0 and tree[i + 1] > 0:
-            i += 1
-            break
-        i >>= 1
-    while i < size:
-        i = 2 * i if tree[2 * i] > 0 else 2 * i + 1
-    return i - size
-
-
-@nb.njit(cache=True)
-def tree_sum(tree, lo, hi):
-    """How many cells of lo..hi (inclusive) are set."""
-    size = len(tree) // 2
-    total = 0
-    a = lo + size
-    b = hi + size + 1
-    while a < b:
-        if a & 1:
-            total += tree[a]
-            a += 1
-        if b & 1:
-            b -= 1
-            total += tree[b]
-        a >>= 1
-        b >>= 1
-    return total
-
-
-# -- a 64-ary bit tree: set, clear and "first set cell at or after x" only -----------------
-# The frontier is read and written on every visit, and only asked "the least cell from x";
-# a count tree costs 21 levels a write, this tree 1 level for most writes and 3 or 4 in all.
+from numba.cpython.unsafe.numbers import trailing_zeros as _tz
 
 _ONES = np.uint64(0xFFFFFFFFFFFFFFFF)
 trailing_zeros: Any = _tz  # a numba intrinsic (its typing stub wants a typing context)

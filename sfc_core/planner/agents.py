@@ -31,12 +31,12 @@ import numpy as np
 
 from ..grid import CellGraph
 from ..kernels.agents import (
-    AGENT_COLUMNS, EVENT_COLUMNS, TEAM_SLOTS, AgentStatus, Col, Ev, Known, Lattice, Seg, Team,
-    advance_team, mark_visited,
+    AGENT_COLUMNS, BLOCK, EVENT_COLUMNS, TEAM_SLOTS, AgentStatus, Col, Ev, Known, Lattice, Seg,
+    Team, advance_team, mark_visited,
 )
 from ..kernels.arrays import Search
 from ..kernels.codes import EventKind
-from ..kernels.counts import bit_tree, count_tree
+from ..kernels.counts import bit_tree
 from .stepper import checked_truth
 
 __all__ = ["AgentStatus", "MultiAgentPlanner", "TeamLog", "plan_agents"]
@@ -130,7 +130,8 @@ class MultiAgentPlanner:
         self._known = Known(
             blocked=blocked.copy(), visits=np.zeros(n, np.int32),
             detected=np.zeros(n, np.bool_), frontier=bits, levels=levels,
-            unknown=count_tree(np.ones(n, np.bool_)), part=np.arange(n, dtype=np.int32),
+            unknown=np.bincount(np.arange(n) // BLOCK).astype(np.int32),
+            part=np.arange(n, dtype=np.int32),
             part_size=np.ones(n, np.int32),
             open_pairs=np.zeros(n, np.int32), occupant=np.full(n, -1, np.int32),
             claimed=np.full(n, -1, np.int64))
