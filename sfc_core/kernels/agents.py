@@ -166,7 +166,8 @@ class Lattice(NamedTuple):
     xs: np.ndarray  # (n,) int64
     ys: np.ndarray  # (n,) int64
     closed: np.ndarray  # (n,) int32 stamps
-    heap: np.ndarray  # (4n + 1,) int64 keys
+    now: np.ndarray  # (n,) int32: A*'s bucket of the least f
+    later: np.ndarray  # (n,) int32: and of f + 2
 
 
 @nb.njit(cache=True)
@@ -437,7 +438,8 @@ def advance_team(ptr, idx, known, lattice, team, routes, stack, segs, search, st
     occupant, claimed = known.occupant, known.claimed
     route, seen, parent, dist, queue = (search.route, search.seen, search.parent, search.dist,
                                         search.queue)
-    xs, ys, closed, heap = lattice.xs, lattice.ys, lattice.closed, lattice.heap
+    xs, ys, closed = lattice.xs, lattice.ys, lattice.closed
+    now, later = lattice.now, lattice.later
     done = 0
     while done < max_steps and st[Team.DONE] == 0:
         t = st[Team.TIME]
@@ -484,7 +486,7 @@ def advance_team(ptr, idx, known, lattice, team, routes, stack, segs, search, st
                                             seen=seen, parent=parent, dist=dist, queue=queue)
                     else:
                         rl = route_astar(ptr, idx, visits, xs, ys, c, p, st[Team.STAMP], route,
-                                         seen, parent, dist, closed, heap)
+                                         seen, parent, dist, closed, now, later)
                     if rl < 0:  # cannot happen: targets are chosen reachable and jobs are
                         team[i, Col.TARGET] = NO_TARGET  # handed between neighbours
                         break

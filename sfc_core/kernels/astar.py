@@ -16,28 +16,35 @@ import numba as nb
 import numpy as np
 
 from .bfs import walk_back
-from .heap import heap_pop, heap_push
-
-_BITS = 21  # a key packs (f, room - g, v) into 63 bits: lattices up to 2**21 cells
-_MASK = (1 << _BITS) - 1
 
 
 @nb.njit(cache=True)
 def route_astar(ptr, idx, visits, xs, ys, c, p, stamp, route, seen, parent, dist, closed,
-                heap):
+                now, later):
     """Route from c through V to a visited neighbour of p nearest to c; fills ``route`` with
-    the cells after c and returns their number (0: c is next to p; -1: none)."""
+    the cells after c and returns their number (0: c is next to p; -1: none).
+
+    On a lattice a step changes f = g + h by 0 or 2, so the open set is two stacks, f and
+    f + 2 (a bucket queue): O(1) a push, where a binary heap cost a quarter of the run.
+    ``now`` and ``later`` are scratch of n cells each (a cell enters a bucket once)."""
     for k in range(ptr[p], ptr[p + 1]):
         if idx[k] == c:
             return 0
     px, py = xs[p], ys[p]
     seen[c] = stamp
     dist[c] = 0
-    h = abs(xs[c] - px) + abs(ys[c] - py) - 1
-    size = heap_push(heap, 0, (h << (2 * _BITS)) | (_MASK << _BITS) | c)
-    while size > 0:
-        v = heap[0] & _MASK
-        size = heap_pop(heap, size)
+    f = abs(xs[c] - px) + abs(ys[c] - py) - 1
+    n_now, n_later = 1, 0
+    now[0] = c
+    while True:
+        if n_now == 0:
+            if n_later == 0:
+                return -1
+            now, later = later, now
+            n_now, n_later = n_later, 0
+            f += 2
+        n_now -= 1
+        v = now[n_now]
         if closed[v] == stamp:
             continue
         closed[v] = stamp
@@ -53,8 +60,9 @@ def route_astar(ptr, idx, visits, xs, ys, c, p, stamp, route, seen, parent, dist
             seen[w] = stamp
             dist[w] = dv + 1
             parent[w] = v
-            f = dv + 1 + abs(xs[w] - px) + abs(ys[w] - py) - 1
-            # deeper first among equal f: fewer cells closed on open ground
-            size = heap_push(heap, size,
-                             (f << (2 * _BITS)) | ((_MASK - dv - 1) << _BITS) | w)
-    return -1
+            if dv + abs(xs[w] - px) + abs(ys[w] - py) == f:  # f(w) = g + 1 + h - 1
+                now[n_now] = w
+                n_now += 1
+            else:
+                later[n_later] = w
+                n_later += 1

@@ -163,8 +163,9 @@ class MultiAgentPlanner:
             raise ValueError("agents: several agents run on one curve's lattice, not on a "
                              "mosaic")
         xy = graph.cells.astype(np.int64)
+        scratch = n if k > 1 else 1
         self._lattice = Lattice(xy[:, 0].copy(), xy[:, 1].copy(), np.zeros(n, np.int32),
-                                np.empty(4 * n + 1 if k > 1 else 1, np.int64))
+                                np.empty(scratch, np.int32), np.empty(scratch, np.int32))
         self._state = np.zeros(TEAM_SLOTS, np.int64)
         self._state[Team.RANGES] = k
         for i, s in enumerate(self.starts):
