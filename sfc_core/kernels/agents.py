@@ -157,9 +157,6 @@ def first_unknown(lo, unknown, visits, detected):
     return -1
 
 
-NEAR = 4  # a team searches routes to targets this near by BFS: a small disc, no heap
-
-
 class Lattice(NamedTuple):
     """What the A* route search of a team needs (``astar``): cell coordinates and scratch."""
 
@@ -480,8 +477,7 @@ def advance_team(ptr, idx, known, lattice, team, routes, stack, segs, search, st
                 p = team[i, Col.TARGET]
                 if team[i, Col.ROUTE_LEN] < 0:
                     st[Team.STAMP] += 1
-                    near = abs(xs[c] - xs[p]) + abs(ys[c] - ys[p]) <= NEAR
-                    if k == 1 or near:  # one agent: the paper's run, ties and all
+                    if k == 1:  # one agent: the paper's run, ties and all
                         rl = route_to_sense(ptr, idx, visits, c, p, st[Team.STAMP], route=route,
                                             seen=seen, parent=parent, dist=dist, queue=queue)
                     else:

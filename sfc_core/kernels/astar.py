@@ -5,7 +5,8 @@ With one agent the route is the breadth-first search of ``bfs.route_to_sense``, 
 the paper's runs are pinned to.  With several, V is shared and an agent's next target is often
 far off (work it stole, a cell another agent's visit opened in its segment), and a BFS
 explores the whole disc of V around it: at iteration 10 with 30 % obstacles and 8 agents that
-was 700 million cells, 40 times the single agent's.  A* explores a corridor instead.  Its
+was 700 million cells, 40 times the single agent's.  A* explores a corridor instead, and its
+bucket queue costs O(1) a cell, so a team uses it for every route.  Its
 heuristic, the Manhattan distance to p minus one, is consistent on a lattice, so the first
 neighbour of p it closes is at the least distance: R is as short as the BFS's, only its ties
 may differ."""

@@ -205,15 +205,16 @@ def test_golden_two_agents_at_iteration_3_worked_by_hand():
     - t = 1..15: each follows the curve, agent 0 to 15 and agent 1 to 63.
     - t = 16: agent 1's segment is done.  It steals from agent 0, whose rest is 16..47 and
       whose p is 16: the midpoint is (16 + 47) // 2 = 31, so agent 1 takes 32..47.  Its least
-      reachable cell there is 32, next to 53, six steps away.  32 is far (Manhattan 7 > 4), so
-      the route is A*'s: every cell on the way has f = g + h = 6, and among equal f it
-      expands the cell found last, neighbours being found in ascending index order: from 63,
-      62 (not 60); from 62, 61 (not 49); then 56, 57, 54 and 53.  It walks 62 61 56 57 54 53
+      reachable cell there is 32, next to 53, six steps away.  A team's routes are A*'s (the
+      Manhattan distance to p, less one): every cell on the way has f = g + h = 6, and among
+      equal f it expands the cell found last, neighbours being found in ascending index
+      order: from 63, 62 (not 60); from 62, 61 (not 49); then 56, 57, 54 and 53, next to 32.
+      It walks 62 61 56 57 54 53
       (t = 16..21) and visits 32 at t = 22, then 33..44 at t = 23..34.
     - t = 16..31: agent 0 visits 16..31; at t = 31 its segment 0..31 is done.
     - t = 32: agent 0 steals from agent 1 (at 41, p = 42, rest 42..47, midpoint 44): it takes
-      45..47.  45's visited neighbour nearest to 31 (Manhattan 4: a BFS) is 34, so it walks
-      28 35 34 (t = 32..34)
+      45..47.  From 31, A* finds 28 and 32 at f = 3 and expands 32, found last; then 35 and
+      34, next to 45: it walks 32 35 34 (t = 32..34)
       and visits 45 at t = 35, then 46 at t = 36.
     - t = 35: agent 1 (44 done) steals from agent 0 (p = 45, rest 45..47, midpoint 46): 47,
       next to it, visited at once.
@@ -223,7 +224,7 @@ def test_golden_two_agents_at_iteration_3_worked_by_hand():
     agent alone needs 63 moves, a speed-up of 1.75."""
     graph = graph_for("hilbert", 3)
     m = plan_agents(graph, np.zeros(64, bool), [0, 48], [(0, 47), (48, 63)])
-    assert m.positions[:, 0].tolist() == [*range(32), 28, 35, 34, 45, 46]
+    assert m.positions[:, 0].tolist() == [*range(32), 32, 35, 34, 45, 46]
     assert m.positions[:, 1].tolist() == [*range(48, 64), 62, 61, 56, 57, 54, 53,
                                           *range(32, 45), 47, 47]
     assert m.time == 36 and list(m.finished_at) == [36, 36]
