@@ -31,6 +31,7 @@ import numpy as np
 from .curves import check_iteration, curve_cells, get_curve
 from .grid import index_grid
 from .map import Obstacles, build_mask_report, parse_movingai, place_map, read_file
+from .map.dynamic import DynamicEntry, Schedule, check_entries, compile_schedule
 
 __all__ = [
     "Scenario", "ScenarioError", "ScenarioSpec", "load_scenario", "parse_scenario",
@@ -69,6 +70,11 @@ class ScenarioSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_o
     agents: int | None = None
     starts: list[int | tuple[int, int]] | None = None  # a waypoint, or a cell [x, y]
     split: str | None = None  # "balanced" (None) or "equal"
+    # Obstacles that appear, vanish and move (issue 12); None: left out of the file, static.
+    dynamic: list[DynamicEntry] | None = None
+    patience: int | None = None  # steps to wait on a blocked route cell (None: 3)
+    retry: int | None = None  # steps before a detected cell is tried again (None: 4 x side)
+    retries: int | None = None  # tries of a detected cell at most (None: 3)
 
 
 @dataclass(frozen=True, eq=False)
@@ -80,6 +86,7 @@ class Scenario:
     _mask: np.ndarray = field(repr=False)
     warnings: tuple[str, ...] = ()
     mosaic: Any = None  # sfc_core.mosaic.Mosaic when the scenario has regions
+    _schedules: dict[int | None, Schedule] = field(default_factory=dict, repr=False)
 
     @property
     def name(self) -> str:
@@ -123,6 +130,38 @@ class Scenario:
         grid = index_grid(self.cells())
         return [int(s) if isinstance(s, int) else int(grid[s[1], s[0]]) for s in self.spec.starts]
 
+    @property
+    def dynamic(self) -> list[DynamicEntry]:
+        """The ``dynamic`` entries as written ([] when the map never changes)."""
+        return list(self.spec.dynamic or [])
+
+    @property
+    def patience(self) -> int:
+        """Steps an agent waits on a blocked route cell before it re-routes (default 3)."""
+        return DEFAULT_PATIENCE if self.spec.patience is None else self.spec.patience
+
+    @property
+    def retry(self) -> int:
+        """Steps before a detected cell goes back into the frontier (default 4 x the side)."""
+        if self.spec.retry is not None:
+            return self.spec.retry
+        return 4 * int(index_grid(self.cells()).shape[1])
+
+    @property
+    def retries(self) -> int:
+        """Times a detected cell is tried again at most (default 3)."""
+        return DEFAULT_RETRIES if self.spec.retries is None else self.spec.retries
+
+    def schedule(self, horizon: int | None = None) -> Schedule:
+        """The ``dynamic`` entries compiled for the planner (computed once per horizon; the
+        entries were checked at load time, so this cannot fail)."""
+        if horizon not in self._schedules:
+            cells = self.cells()
+            grid = index_grid(cells)
+            self._schedules[horizon] = compile_schedule(
+                self.spec.dynamic, grid, self._mask, grid.shape[1], len(cells), horizon)
+        return self._schedules[horizon]
+
     def blocked_mask(self) -> np.ndarray:
         """Length-N bool array over waypoint indices: the union of every obstacle source."""
         return self._mask.copy()
@@ -137,7 +176,8 @@ class Scenario:
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON types (lists, not tuples); obstacle sources left out when unused."""
         d = msgspec.json.decode(msgspec.json.encode(self.spec, enc_hook=_as_builtin))
-        for key in ("regions", "agents", "starts", "split"):
+        for key in ("regions", "agents", "starts", "split", "dynamic", "patience", "retry",
+                    "retries"):
             if d.get(key) is None:
                 d.pop(key, None)
         return d
@@ -155,7 +195,8 @@ class Scenario:
             target = os.path.relpath(self.base_dir / map_path, directory)
             obstacles = msgspec.structs.replace(spec.obstacles, map=Path(target).as_posix())
             spec = msgspec.structs.replace(spec, obstacles=obstacles)
-        return Scenario(spec, directory, self._mask, self.warnings, self.mosaic)
+        return Scenario(spec, directory, self._mask, self.warnings, self.mosaic,
+                        self._schedules)
 
 
 # --------------------------------------------------------------------------- reading
@@ -260,9 +301,17 @@ def _put_back(spec: ScenarioSpec, nonce: int, arrays: list[np.ndarray]) -> Scena
             return msgspec.structs.replace(obs, indices=arrays[ind[1]])
         return obs
 
+    def fix_entry(e: DynamicEntry) -> DynamicEntry:
+        ind = e.indices
+        if isinstance(ind, list) and len(ind) == 2 and ind[0] == nonce:
+            return msgspec.structs.replace(e, indices=arrays[ind[1]])
+        return e
+
     regions = None if spec.regions is None else [
         msgspec.structs.replace(r, obstacles=fix(r.obstacles)) for r in spec.regions]
-    return msgspec.structs.replace(spec, obstacles=fix(spec.obstacles), regions=regions)
+    dynamic = None if spec.dynamic is None else [fix_entry(e) for e in spec.dynamic]
+    return msgspec.structs.replace(spec, obstacles=fix(spec.obstacles), regions=regions,
+                                   dynamic=dynamic)
 
 
 def _decode(data: bytes) -> ScenarioSpec:
@@ -314,6 +363,7 @@ def _validated_mosaic(spec: ScenarioSpec, base_dir: Path) -> Scenario:
         if mask[spec.start]:
             raise ValueError(f"start: waypoint {spec.start} is blocked")
         _check_agents(spec, mask, None, mosaic_regions=len(spec.regions))
+        _check_dynamic(spec, mask, None, mosaic_regions=len(spec.regions))
     except ValueError as e:
         raise ScenarioError(str(e)) from None
     mask.setflags(write=False)
@@ -371,6 +421,37 @@ def _check_agents(spec: ScenarioSpec, mask: np.ndarray, cells: np.ndarray | None
         owner[v] = i
 
 
+DEFAULT_PATIENCE = 3
+DEFAULT_RETRIES = 3
+MAX_STEPS_SETTING = (1 << 31) - 1  # patience, retry, retries: the kernel keeps them in int32
+
+
+def _check_dynamic(spec: ScenarioSpec, mask: np.ndarray, cells: np.ndarray | None,
+                   mosaic_regions: int = 0) -> None:
+    """``dynamic``, ``patience``, ``retry`` and ``retries``: ValueError naming the field.
+    ``cells`` is the curve's cells; None on a mosaic, whose planner has no clock."""
+    settings = (("patience", spec.patience, 0), ("retry", spec.retry, 1),
+                ("retries", spec.retries, 0))
+    for name, value, low in settings:
+        if value is None:
+            continue
+        if value < low:
+            raise ValueError(f"{name}: {value} is negative" if low == 0 else
+                             f"{name}: {value} must be at least {low}")
+        if value > MAX_STEPS_SETTING:
+            raise ValueError(f"{name}: {value} is over the limit of {MAX_STEPS_SETTING:,}")
+    used = [name for name, value, _ in settings if value is not None]
+    if spec.dynamic is not None:
+        used.insert(0, "dynamic")
+    if cells is None:
+        if used:
+            raise ValueError(f"{used[0]}: a changing map runs on one curve only, and this "
+                             f"scenario is a mosaic of {mosaic_regions} regions")
+        return
+    if spec.dynamic:
+        check_entries(spec.dynamic, index_grid(cells), mask)
+
+
 def map_paths(spec: ScenarioSpec) -> list[tuple[str, str]]:
     """Every map a scenario names, as (field, path)."""
     out = [("obstacles.map", spec.obstacles.map)] if spec.obstacles.map is not None else []
@@ -417,6 +498,7 @@ def _validated(spec: ScenarioSpec, base_dir: Path, warnings: list[str] | None = 
         if mask[spec.start]:
             raise ValueError(f"start: waypoint {spec.start} is blocked")
         _check_agents(spec, mask, curve_cells(spec.curve, spec.iteration))
+        _check_dynamic(spec, mask, curve_cells(spec.curve, spec.iteration))
     except ValueError as e:
         raise ScenarioError(str(e)) from None
     mask.setflags(write=False)

@@ -47,7 +47,7 @@ def test_static_scenarios_are_all_there() -> None:
     assert names == {
         "example1", "sparse_100", "sparse_200", "sparse_300", "investigation_3",
         "investigation_5", "nonuniform_4", "nonuniform_2", "nonuniform_1", "annulus",
-        "tight_space", "movingai_demo", "nonuniform_mosaic",
+        "tight_space", "movingai_demo", "nonuniform_mosaic", "door", "crossing_movers",
     }
 
 
@@ -468,3 +468,40 @@ def test_overrides_revalidate_agents() -> None:
         with_overrides(s, iteration=2)
     with pytest.raises(ScenarioError, match=r"^starts: 2 starts for 1 agent"):
         with_overrides(s, agents=1)
+
+
+# --------------------------------------------------------------------------- a changing map
+
+
+def test_dynamic_fields_are_read_and_round_trip() -> None:
+    src = {"name": "d", "description": "", "curve": "hilbert", "iteration": 3, "start": 0,
+           "obstacles": {"indices": [5]},
+           "dynamic": [{"cells": [[1, 1]], "appear": 0, "vanish": None},
+                       {"indices": [9, 10], "vanish": 40},
+                       {"mover": [[0, 1], [1, 1]], "loop": True},
+                       {"random_movers": 2, "seed": 3, "from": 1}],
+           "patience": 0, "retry": 7, "retries": 1}
+    s = parse(src)
+    assert s.to_dict() == src and json.loads(s.to_json()) == src  # a null vanish is kept
+    assert parse_scenario(s.to_json()).spec == s.spec
+    assert (s.patience, s.retry, s.retries) == (0, 7, 1)
+    sched = s.schedule(horizon=5)
+    assert sched.movers == 3 and sched.walk_start.tolist() == [0, 1, 1]
+    assert sched is s.schedule(horizon=5)  # compiled once
+    assert sched.spans_at(0)[[2, 9, 10]].all() and not sched.spans_at(40)[[9, 10]].any()
+
+
+def test_a_static_scenario_has_no_new_keys_and_the_defaults() -> None:
+    s = parse({"iteration": 3})
+    assert not {"dynamic", "patience", "retry", "retries"} & set(s.to_dict())
+    assert (s.dynamic, s.patience, s.retry, s.retries) == ([], 3, 32, 3)  # retry: 4 x side
+    assert s.schedule().movers == 0 and not s.schedule().spans_at(0).any()
+    assert with_overrides(s, iteration=4).retry == 64
+
+
+def test_a_long_dynamic_indices_list_is_read_like_the_obstacles_one() -> None:
+    many = list(range(1, 4096)) * 4  # long enough to be lifted into an array unparsed
+    s = parse({"iteration": 6, "dynamic": [{"indices": many, "appear": 2}]})
+    sched = s.schedule()
+    assert sched.spans_at(2)[1:4096].all() and not sched.spans_at(1).any()
+    assert parse_scenario(s.to_json()).to_dict() == s.to_dict()
