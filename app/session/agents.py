@@ -40,7 +40,8 @@ def split_for(graph, blocked: np.ndarray, k: int, split: str,
 
 LOG_LINES = 200
 
-_MOVE, _VISIT, _DETECT, _FINISH = (int(k) for k in EventKind)
+_MOVE, _VISIT, _DETECT, _FINISH = (int(k) for k in (EventKind.MOVE, EventKind.VISIT,
+                                                   EventKind.DETECT, EventKind.FINISH))
 _stamps = itertools.count(1_000_000_000)  # ground-truth stamps, apart from timeline.Run's
 
 

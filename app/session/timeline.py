@@ -28,7 +28,8 @@ FRONTIER_SHOWN = 6  # frontier members written out in a log line before the elli
 _METRIC_BLOCK = 4096  # path points per cached (length, turns) prefix block
 _CHUNK = 1 << 16  # planner events per advance() call
 
-_MOVE, _VISIT, _DETECT, _FINISH = (int(k) for k in EventKind)
+_MOVE, _VISIT, _DETECT, _FINISH = (int(k) for k in (EventKind.MOVE, EventKind.VISIT,
+                                                   EventKind.DETECT, EventKind.FINISH))
 
 
 # --------------------------------------------------------------------------- the timeline

@@ -54,6 +54,13 @@ class Team(IntEnum):
     NEED_ROUTE = 6  # > 0: a route this long did not fit the route rows; grow them and resume
     EXCHANGES = 7  # jobs handed over to settle a block
     STEALS = 8  # segments (or parts of them) taken over
+    DYNAMIC = 9  # 1: the truth changes with time (a schedule: spans and movers)
+    PATIENCE = 10  # steps an agent waits on a blocked route cell before it re-routes
+    RETRY = 11  # steps after which a detected cell goes back into the frontier
+    RETRIES = 12  # times a cell is retried at most
+    QUEUE_HEAD = 13  # the retry queue: detections in time order, read from here
+    QUEUE_TAIL = 14
+    RETRIED = 15  # cells put back into the frontier
 
 
 TEAM_SLOTS = len(Team)
@@ -76,6 +83,9 @@ class Col(IntEnum):
     WAITS = 10
     NEXT = 11  # scratch, phase 2: the cell it wants
     VERDICT = 12  # scratch, phase 3: 0 open, 1 moves, 2 stays, 3 on the stack
+    WAITED = 13  # steps waited on the blocked next cell of its route
+    REROUTES = 14  # routes searched anew round a blocked cell
+    REROUTED = 15  # of them, for its current target (more than RETRIES + 1: it gives p up)
 
 
 AGENT_COLUMNS = len(Col)
@@ -118,6 +128,25 @@ class Known(NamedTuple):
     open_pairs: np.ndarray  # (n,) int32: at a root, its (visited, unknown) neighbour pairs
     occupant: np.ndarray  # (n,) int32: the agent on a cell, or -1
     claimed: np.ndarray  # (n,) int64: the step a cell was last claimed for a move
+    movers_on: np.ndarray  # (n,) int32: movers on a cell now
+
+
+class Changes(NamedTuple):
+    """The truth's changes with time (``sfc_core.map.dynamic.Schedule``) and what the loop
+    keeps of them: where each mover is, and when each cell was detected."""
+
+    span_ptr: np.ndarray  # (n + 1,) int32: cell v blocked in [from, until) for its spans
+    span_from: np.ndarray  # (m,) int64
+    span_until: np.ndarray  # (m,) int64
+    walk_ptr: np.ndarray  # (M + 1,) int32: mover j walks walk_cells[walk_ptr[j]:...]
+    walk_cells: np.ndarray  # (L,) int32
+    walk_start: np.ndarray  # (M,) int64
+    walk_loop: np.ndarray  # (M,) bool
+    mover_cell: np.ndarray  # (M,) int32: where it is, -1 off the map
+    mover_step: np.ndarray  # (M,) int64: its place in its walk
+    detected_at: np.ndarray  # (n,) int64
+    tries: np.ndarray  # (n,) int32: times a cell was detected
+    queue: np.ndarray  # int32: the retry queue, detections in time order
 
 
 BLOCK = 1024  # the unknown cells are counted per block: one increment a visit, and a steal
@@ -216,6 +245,93 @@ def mark_detected(p, ptr, idx, visits, detected, frontier, levels, unknown, part
         w = idx[k]
         if visits[w] > 0:
             pairs[find(part, w)] -= 1
+
+
+@nb.njit(cache=True)
+def blocked_now(v, t, blocked, movers_on, ch):
+    """The truth at step t: blocked for good, a mover on it, or inside one of its spans."""
+    if blocked[v] or movers_on[v] > 0:
+        return True
+    for s in range(ch.span_ptr[v], ch.span_ptr[v + 1]):
+        if ch.span_from[s] <= t < ch.span_until[s]:
+            return True
+    return False
+
+
+@nb.njit(cache=True)
+def undetect(p, ptr, idx, visits, detected, frontier, levels, unknown, part, pairs):
+    """p leaves O: unknown again, and in the frontier if it borders V."""
+    detected[p] = False
+    unknown[p // BLOCK] += 1
+    for k in range(ptr[p], ptr[p + 1]):
+        w = idx[k]
+        if visits[w] > 0:
+            pairs[find(part, w)] += 1
+            bits_set(frontier, levels, p)
+
+
+@nb.njit(cache=True)
+def release_retries(t, ptr, idx, visits, detected, frontier, levels, unknown, part, pairs, ch,
+                    st, ev):
+    """Put back into the frontier the detections older than the retry time, each cell at
+    most ``RETRIES`` times.  Returns how many went back."""
+    back = 0
+    while st[Team.QUEUE_HEAD] < st[Team.QUEUE_TAIL]:
+        p = ch.queue[st[Team.QUEUE_HEAD]]
+        if ch.detected_at[p] + st[Team.RETRY] > t:
+            break
+        st[Team.QUEUE_HEAD] += 1
+        if detected[p] and ch.tries[p] <= st[Team.RETRIES]:
+            undetect(p, ptr, idx, visits, detected, frontier, levels, unknown, part, pairs)
+            emit(ev, st, t, -1, EventKind.RETRY, p, p, p)
+            st[Team.RETRIED] += 1
+            back += 1
+    return back
+
+
+@nb.njit(cache=True)
+def retries_pending(detected, ch, st):
+    """A detection will still go back into the frontier."""
+    for q in range(st[Team.QUEUE_HEAD], st[Team.QUEUE_TAIL]):
+        p = ch.queue[q]
+        if detected[p] and ch.tries[p] <= st[Team.RETRIES]:
+            return True
+    return False
+
+
+@nb.njit(cache=True)
+def advance_movers(t, walk_ptr, walk_cells, walk_start, walk_loop, mover_cell, mover_step,
+                   movers_on, occupant):
+    """Step t -> t + 1 of every mover: the next cell of its walk, unless an agent stands
+    there or has just stepped there (movers yield to agents): then it waits a step."""
+    for j in range(len(mover_cell)):
+        first, count = walk_ptr[j], walk_ptr[j + 1] - walk_ptr[j]
+        if t + 1 < walk_start[j] or count == 0:
+            continue
+        if mover_cell[j] < 0:
+            nxt_step = 0
+        elif mover_step[j] + 1 < count:
+            nxt_step = mover_step[j] + 1
+        elif walk_loop[j]:
+            nxt_step = 0
+        else:
+            continue
+        w = walk_cells[first + nxt_step]
+        if occupant[w] >= 0:
+            continue
+        if mover_cell[j] >= 0:
+            movers_on[mover_cell[j]] -= 1
+        movers_on[w] += 1
+        mover_cell[j] = w
+        mover_step[j] = nxt_step
+
+
+@nb.njit(cache=True)
+def note_detection(p, t, ch, st):
+    ch.detected_at[p] = t
+    ch.tries[p] += 1
+    ch.queue[st[Team.QUEUE_TAIL]] = p
+    st[Team.QUEUE_TAIL] += 1
 
 
 @nb.njit(cache=True)
@@ -423,8 +539,48 @@ def settle(i, team, stack, segs, occupant, claimed, st, tick):
 
 
 @nb.njit(cache=True)
-def advance_team(ptr, idx, known, lattice, team, routes, stack, segs, search, st, max_steps,
-                 ev, positions, room_per_step):
+def wait_or_reroute(i, u, t, ptr, idx, visits, xs, ys, team, routes, search, closed, now,
+                    later, ch, st, ev, detected, frontier, levels, unknown, part, pairs,
+                    blocked, movers_on):
+    """Agent i's next route cell u is blocked now: it waits, up to its patience; then it
+    searches a route round u and the movers (A*, with them closed beforehand).  No route:
+    it gives p up until p's retry (p joins O as deferred).  Returns the cell it steps to, or
+    its own cell to wait."""
+    c, p = team[i, Col.CELL], team[i, Col.TARGET]
+    team[i, Col.WAITED] += 1
+    if team[i, Col.WAITED] <= st[Team.PATIENCE]:
+        emit(ev, st, t, i, EventKind.WAIT, u, c, p)
+        return c
+    team[i, Col.WAITED] = 0
+    team[i, Col.REROUTES] += 1
+    st[Team.STAMP] += 1
+    stamp = st[Team.STAMP]
+    closed[u] = stamp
+    for j in range(len(ch.mover_cell)):
+        if ch.mover_cell[j] >= 0:
+            closed[ch.mover_cell[j]] = stamp
+    closed[c] = 0
+    rl = route_astar(ptr, idx, visits, xs, ys, c, p, stamp, search.route, search.seen,
+                     search.parent, search.dist, closed, now, later)
+    team[i, Col.REROUTED] += 1
+    if rl < 0 or rl > routes.shape[1] or team[i, Col.REROUTED] > st[Team.RETRIES] + 1:
+        emit(ev, st, t, i, EventKind.REROUTE, -1, c, p)
+        mark_detected(p, ptr, idx, visits, detected, frontier, levels, unknown, part, pairs)
+        note_detection(p, t, ch, st)
+        team[i, Col.TARGET] = NO_TARGET
+        return c
+    emit(ev, st, t, i, EventKind.REROUTE, u, c, p)
+    routes[i, :rl] = search.route[:rl]
+    team[i, Col.ROUTE_LEN] = rl
+    team[i, Col.ROUTE_POS] = 0
+    if rl == 0 or blocked_now(search.route[0], t, blocked, movers_on, ch):
+        return c  # p is sensed first (next step), and a blocked cell is never entered
+    return search.route[0]
+
+
+@nb.njit(cache=True)
+def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, search, st,
+                 max_steps, ev, positions, mover_positions, room_per_step):
     """Run up to ``max_steps`` clock steps (fewer when the event or position buffers, whose
     room the caller checks, run short, or a route needs longer rows); return steps done."""
     k = team.shape[0]
@@ -437,11 +593,18 @@ def advance_team(ptr, idx, known, lattice, team, routes, stack, segs, search, st
                                         search.queue)
     xs, ys, closed = lattice.xs, lattice.ys, lattice.closed
     now, later = lattice.now, lattice.later
+    ch, movers_on = changes, known.movers_on
+    dynamic = st[Team.DYNAMIC] == 1
     done = 0
     while done < max_steps and st[Team.DONE] == 0:
         t = st[Team.TIME]
-        if st[Team.EVENTS] + room_per_step > ev.shape[0] or t + 1 >= positions.shape[0]:
+        pending = st[Team.QUEUE_TAIL] - st[Team.QUEUE_HEAD]  # retries can come all at once
+        if st[Team.EVENTS] + room_per_step + pending > ev.shape[0] or \
+                t + 1 >= positions.shape[0]:
             break
+        if dynamic:
+            release_retries(t, ptr, idx, visits, detected, frontier, levels, unknown, part,
+                            pairs, ch, st, ev)
         for i in range(k):
             if team[i, Col.STATUS] == AgentStatus.ACTIVE and team[i, Col.FAIL_AT] == t:
                 team[i, Col.STATUS] = AgentStatus.FAILED
@@ -467,7 +630,12 @@ def advance_team(ptr, idx, known, lattice, team, routes, stack, segs, search, st
                         p = steal(i, root, ptr, idx, visits, detected, frontier, levels, unknown,
                                   part, team, segs, st)
                     if p < 0:
-                        if pairs[root] == 0:  # its part of V is closed: finished for good
+                        # Nothing else to choose: on a map that changes, it waits for the next
+                        # retry, never sensing a cell twice in one instant (sensing takes no
+                        # time: an at-once retry would spend every retry on the same truth).
+                        if pairs[root] == 0 and not (dynamic and
+                                                     retries_pending(detected, ch, st)):
+                            # its part of V is closed: finished for good
                             team[i, Col.STATUS] = AgentStatus.FINISHED
                             team[i, Col.FINISHED_AT] = t
                             emit(ev, st, t, i, EventKind.FINISH, c, c, NO_TARGET)
@@ -476,6 +644,7 @@ def advance_team(ptr, idx, known, lattice, team, routes, stack, segs, search, st
                     team[i, Col.ROUTE_LEN] = -1
                 p = team[i, Col.TARGET]
                 if team[i, Col.ROUTE_LEN] < 0:
+                    team[i, Col.REROUTED] = 0
                     st[Team.STAMP] += 1
                     if k == 1:  # one agent: the paper's run, ties and all
                         rl = route_to_sense(ptr, idx, visits, c, p, st[Team.STAMP], route=route,
@@ -492,11 +661,14 @@ def advance_team(ptr, idx, known, lattice, team, routes, stack, segs, search, st
                     routes[i, :rl] = route[:rl]
                     team[i, Col.ROUTE_LEN] = rl
                     team[i, Col.ROUTE_POS] = 0
-                if team[i, Col.ROUTE_POS] == team[i, Col.ROUTE_LEN] and blocked[p]:
+                if team[i, Col.ROUTE_POS] == team[i, Col.ROUTE_LEN] and (
+                        blocked_now(p, t, blocked, movers_on, ch) if dynamic else blocked[p]):
                     mark_detected(p, ptr, idx, visits, detected, frontier, levels, unknown, part,
                                   pairs)
                     emit(ev, st, t, i, EventKind.DETECT, p, c, p)
                     team[i, Col.TARGET] = NO_TARGET
+                    if dynamic:
+                        note_detection(p, t, ch, st)
                     continue
                 break
             if team[i, Col.STATUS] == AgentStatus.ACTIVE:
@@ -512,7 +684,16 @@ def advance_team(ptr, idx, known, lattice, team, routes, stack, segs, search, st
                 team[i, Col.NEXT] = team[i, Col.CELL]
                 team[i, Col.VERDICT] = 2
             elif team[i, Col.ROUTE_POS] < team[i, Col.ROUTE_LEN]:
-                team[i, Col.NEXT] = routes[i, team[i, Col.ROUTE_POS]]
+                u = routes[i, team[i, Col.ROUTE_POS]]
+                if dynamic and blocked_now(u, t, blocked, movers_on, ch):
+                    u = wait_or_reroute(i, u, t, ptr, idx, visits, xs, ys, team, routes, search,
+                                        closed, now, later, ch, st, ev, detected, frontier,
+                                        levels, unknown, part, pairs, blocked, movers_on)
+                else:
+                    team[i, Col.WAITED] = 0
+                team[i, Col.NEXT] = u
+                if u == team[i, Col.CELL]:
+                    team[i, Col.VERDICT] = 2
             else:
                 team[i, Col.NEXT] = team[i, Col.TARGET]
         # 3. settle: a free, unclaimed cell is taken at once; anything else follows the chain
@@ -545,6 +726,11 @@ def advance_team(ptr, idx, known, lattice, team, routes, stack, segs, search, st
                     team[i, Col.TARGET] = NO_TARGET
             elif team[i, Col.STATUS] == AgentStatus.ACTIVE:
                 team[i, Col.WAITS] += 1
+        if dynamic:
+            advance_movers(t, ch.walk_ptr, ch.walk_cells, ch.walk_start, ch.walk_loop,
+                           ch.mover_cell, ch.mover_step, movers_on, occupant)
+            for j in range(len(ch.mover_cell)):
+                mover_positions[tick, j] = ch.mover_cell[j]
         st[Team.TIME] = tick
         for i in range(k):
             positions[tick, i] = team[i, Col.CELL]

@@ -17,6 +17,10 @@ class EventKind(IntEnum):
     VISIT = 1  # p was sensed free and the agent moved onto it: a first visit
     DETECT = 2  # p was sensed blocked from the current cell and joins O
     FINISH = 3  # A(V, G) - O is empty: every reachable waypoint is visited
+    # on a map that changes with time (issue 12) only:
+    WAIT = 4  # the next cell of the route is blocked now (a mover, a closed door): wait
+    REROUTE = 5  # waited its patience out: a new route round the blocked cell (-1: none)
+    RETRY = 6  # a detected cell goes back into the frontier
 
 
 class Strategy(IntEnum):

@@ -26,13 +26,14 @@ With K = 1 the run is exactly ``OnlineEvasionPlanner``'s: the same path and even
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from ..grid import CellGraph
 from ..kernels.agents import (
-    AGENT_COLUMNS, BLOCK, EVENT_COLUMNS, TEAM_SLOTS, AgentStatus, Col, Ev, Known, Lattice, Seg,
-    Team, advance_team, mark_visited,
+    AGENT_COLUMNS, BLOCK, EVENT_COLUMNS, TEAM_SLOTS, AgentStatus, Changes, Col, Ev, Known,
+    Lattice, Seg, Team, advance_team, mark_visited,
 )
 from ..kernels.arrays import Search
 from ..kernels.codes import EventKind
@@ -106,13 +107,21 @@ class MultiAgentPlanner:
     ``blocked`` is the truth, read only when a cell is sensed; ``starts`` the agents'
     cells (waypoint indices, distinct, free); ``segments`` each agent's [first, last]
     index range at the start, cutting 0..N-1 in order; ``failures`` maps an agent to the
-    step it fails at."""
+    step it fails at.
+
+    ``schedule`` (``sfc_core.map.dynamic.Schedule``) makes the truth a function of time:
+    cells blocked for spans of steps and movers walking (they yield to agents).  Then every
+    cell is sensed before it is stepped onto: a blocked route cell is waited on for
+    ``patience`` steps, then routed round; a detected cell goes back into the frontier after
+    ``retry`` steps (default 4 x the grid's side), or when nothing else is left, at most
+    ``retries`` times.  Without a schedule the run is exactly the static one."""
 
     strategy = "paper"
 
     def __init__(self, graph: CellGraph, blocked: np.ndarray, starts: Sequence[int],
                  segments: np.ndarray | Sequence[tuple[int, int]],
-                 failures: Mapping[int, int] | None = None) -> None:
+                 failures: Mapping[int, int] | None = None, *, schedule: Any = None,
+                 patience: int = 3, retry: int | None = None, retries: int = 3) -> None:
         _warm_up()
         n = graph.n
         k = len(starts)
@@ -134,7 +143,7 @@ class MultiAgentPlanner:
             part=np.arange(n, dtype=np.int32),
             part_size=np.ones(n, np.int32),
             open_pairs=np.zeros(n, np.int32), occupant=np.full(n, -1, np.int32),
-            claimed=np.full(n, -1, np.int64))
+            claimed=np.full(n, -1, np.int64), movers_on=np.zeros(n, np.int32))
         fail_at = np.full(k, -1, np.int64)
         for agent, t in (failures or {}).items():
             if not 0 <= agent < k:
@@ -176,11 +185,52 @@ class MultiAgentPlanner:
                          kn.levels,
                          kn.unknown, kn.part, kn.part_size, kn.open_pairs)
         deg = np.diff(self._ptr)
-        self._room = k * (int(deg.max(initial=0)) + 3)
+        self._room = k * (int(deg.max(initial=0)) + 5)
         self._positions = np.empty((1024, k), np.int32)
         self._positions[0] = self.starts
+        self._changes = self._changes_of(schedule, n)
+        movers = len(self._changes.walk_start)
+        dynamic = movers > 0 or int(self._changes.span_ptr[-1]) > 0
+        if dynamic and (patience < 0 or retries < 0 or (retry is not None and retry < 1)):
+            raise ValueError(f"patience, retry, retries: {patience}, {retry}, {retries} must be "
+                             ">= 0, >= 1 and >= 0")
+        self._state[Team.DYNAMIC] = int(dynamic)
+        self._state[Team.PATIENCE] = patience
+        self._state[Team.RETRY] = retry if retry is not None else 4 * max(1, round(n ** 0.5))
+        self._state[Team.RETRIES] = retries
+        self._mover_positions = np.full((1024, movers), -1, np.int32)
+        ch = self._changes
+        for j in np.flatnonzero((ch.walk_start == 0) & (np.diff(ch.walk_ptr) > 0)):
+            first = int(ch.walk_cells[ch.walk_ptr[j]])
+            if self._known.occupant[first] < 0:  # else it yields, and appears later
+                ch.mover_cell[j] = first
+                self._known.movers_on[first] += 1
+        self._mover_positions[0] = ch.mover_cell
         self.log = TeamLog()
         self.seconds = 0.0
+
+    @staticmethod
+    def _changes_of(schedule: Any, n: int) -> Changes:
+        if schedule is None:
+            ptr = np.zeros(n + 1, np.int32)
+            none64, none32 = np.zeros(0, np.int64), np.zeros(0, np.int32)
+            walk = (np.zeros(1, np.int32), none32, none64, np.zeros(0, np.bool_))
+            spans = (ptr, none64, none64)
+        else:
+            spans = (np.asarray(schedule.span_ptr, np.int32),
+                     np.asarray(schedule.span_from, np.int64),
+                     np.asarray(schedule.span_until, np.int64))
+            walk = (np.asarray(schedule.walk_ptr, np.int32),
+                    np.asarray(schedule.walk_cells, np.int32),
+                    np.asarray(schedule.walk_start, np.int64),
+                    np.asarray(schedule.walk_loop, np.bool_))
+            if len(spans[0]) != n + 1:
+                raise ValueError(f"dynamic: the schedule is for {len(spans[0]) - 1} cells, "
+                                 f"the grid has {n}")
+        movers = len(walk[2])
+        queue = np.zeros(n * 4 + 16 if schedule is not None else 1, np.int32)
+        return Changes(*spans, *walk, np.full(movers, -1, np.int32), np.zeros(movers, np.int64),
+                       np.full(n, -1, np.int64), np.zeros(n, np.int32), queue)
 
     # -- state, in the paper's words -------------------------------------------------------
     @property
@@ -259,6 +309,35 @@ class MultiAgentPlanner:
         return self._team[:, Col.WAITS].astype(np.int64)
 
     @property
+    def mover_positions(self) -> np.ndarray:
+        """(time + 1, M): every mover's cell at steps 0..time, -1 before it appears."""
+        return self._mover_positions[: self.time + 1]
+
+    @property
+    def dynamic(self) -> bool:
+        return bool(self._state[Team.DYNAMIC])
+
+    @property
+    def reroutes(self) -> np.ndarray:
+        return self._team[:, Col.REROUTES].astype(np.int64)
+
+    @property
+    def retried(self) -> int:
+        """Detected cells put back into the frontier."""
+        return int(self._state[Team.RETRIED])
+
+    @property
+    def detected_at(self) -> np.ndarray:
+        """(n,): the step each cell was last detected at, -1 if never (a map that changes
+        with time only; a static run's detections keep no time here)."""
+        return self._changes.detected_at.copy()
+
+    def detection_times(self, i: int) -> np.ndarray:
+        """The step of each of agent i's detections, in sensing order."""
+        mine = (self.log.agent == i) & (self.log.kind == EventKind.DETECT)
+        return self.log.time[mine].astype(np.int64)
+
+    @property
     def positions(self) -> np.ndarray:
         """(time + 1, K): every agent's cell at steps 0..time."""
         return self._positions[: self.time + 1]
@@ -316,18 +395,28 @@ class MultiAgentPlanner:
         done = 0
         while done < max_steps and not self.finished:
             want = max_steps - done
-            self.log.reserve(self._room * min(want, 4096) + self._room)
+            pending = int(self._state[Team.QUEUE_TAIL] - self._state[Team.QUEUE_HEAD])
+            self.log.reserve(self._room * min(want, 4096) + self._room + pending)
             self.log.size = int(self._state[Team.EVENTS])
             need_rows = self.time + min(want, 4096) + 2
             if need_rows > len(self._positions):
                 grown = np.empty((max(need_rows, 2 * len(self._positions)), self.k), np.int32)
                 grown[: self.time + 1] = self._positions[: self.time + 1]
                 self._positions = grown
+                movers = np.full((len(grown), self._mover_positions.shape[1]), -1, np.int32)
+                movers[: self.time + 1] = self._mover_positions[: self.time + 1]
+                self._mover_positions = movers
+            ch = self._changes
+            if int(self._state[Team.QUEUE_TAIL]) + self._room * min(want, 4096) > len(ch.queue) \
+                    and self._state[Team.DYNAMIC]:
+                queue = np.zeros(2 * len(ch.queue) + self._room * min(want, 4096), np.int32)
+                queue[: len(ch.queue)] = ch.queue
+                self._changes = ch._replace(queue=queue)
             t0 = _time.perf_counter()
-            got = advance_team(self._ptr, self._idx, self._known, self._lattice, self._team,
-                               self._routes,
-                               self._stack, self._segs, self._search, self._state, want,
-                               self.log.buffers(), self._positions, self._room)
+            got = advance_team(self._ptr, self._idx, self._known, self._lattice, self._changes,
+                               self._team, self._routes, self._stack, self._segs, self._search,
+                               self._state, want, self.log.buffers(), self._positions,
+                               self._mover_positions, self._room)
             self.seconds += _time.perf_counter() - t0
             self.log.size = int(self._state[Team.EVENTS])
             done += got

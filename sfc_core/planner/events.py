@@ -23,6 +23,13 @@ def narrate(kind: int, cell: int, source: int, target: int) -> str:
         return f"from {source}: {cell} is free; moved to {cell}"
     if kind == EventKind.MOVE:
         return f"{source} -> {cell} on the route to {target}"
+    if kind == EventKind.WAIT:
+        return f"from {source}: {cell} is blocked now; waiting"
+    if kind == EventKind.REROUTE:
+        return (f"from {source}: a new route to {target} round the blocked cells" if cell >= 0
+                else f"from {source}: no route to {target} now; it waits its retry")
+    if kind == EventKind.RETRY:
+        return f"{cell} goes back into the frontier, to be sensed again"
     return f"at cell {cell}: A(V, G) - O is empty; finished"
 
 
