@@ -180,8 +180,9 @@ class RunTab:
            lambda e: self.apply_compare() if self.compare_on.value else None)
         on(self.compare_agents, "Compare",
            lambda e: self.apply_compare() if self.compare_on.value else None)
-        on(self.agents_num, "Agents", lambda e: self.set_agents(self.agents_num.value))
-        on(self.split, "Split", lambda e: self.set_split(self.split.value))
+        on(self.agents_num, "Agents",
+           lambda e: self.set_agents(self.agents_num.value, e.client))
+        on(self.split, "Split", lambda e: self.set_split(self.split.value, e.client))
         on(self.btn_stop_agent, "Stop agent", lambda e: self.stop_agent(self.stop_which.value),
            button=True)
 
@@ -263,7 +264,7 @@ class RunTab:
     def _agent_options(k: int) -> tuple[str, ...]:
         return tuple(f"agent {i}" for i in range(k))
 
-    def set_agents(self, value) -> None:
+    def set_agents(self, value, client=None) -> None:
         try:
             k = float(value)
         except (TypeError, ValueError):
@@ -271,11 +272,16 @@ class RunTab:
         if not math.isfinite(k) or k != int(k):
             raise UserError(f"agents: {value!r} is not a whole number")
         self.cancel_event.set()  # a fresh run stops a run to end
-        self.controller.set_agents(int(k))
+        self._said("Agents", self.controller.set_agents(int(k)), client)
 
-    def set_split(self, name: str) -> None:
+    def set_split(self, name: str, client=None) -> None:
         self.cancel_event.set()
-        self.controller.set_split(name)
+        self._said("Split", self.controller.set_split(name), client)
+
+    def _said(self, title: str, note: str, client) -> None:
+        """A control change that dropped the run says so (the map stays as it was)."""
+        if note:
+            self.ctx.notify(client, title, note, color="yellow", error=False)
 
     def stop_agent(self, choice: str) -> None:
         """Stop the agent the dropdown names ("agent i")."""

@@ -31,10 +31,11 @@ SPLIT_CHOICES = SPLITS  # the split control's choices, in its order
 DEFAULT_SPLIT = SPLITS[0]
 
 
-def split_for(graph, blocked: np.ndarray, k: int, split: str,
-              start: int) -> tuple[np.ndarray, np.ndarray]:
-    """(segments (K, 2), starts (K,)) of ``sfc_core.planner.split.split_curve``."""
-    plan = split_curve(graph, blocked, k, split, start=start)
+def split_for(graph, blocked: np.ndarray, k: int, split: str, start: int,
+              starts: list[int] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(segments (K, 2), starts (K,)) of ``sfc_core.planner.split.split_curve``; ``starts``:
+    the first agents' given starts (the scenario's), the rest placed by the split."""
+    plan = split_curve(graph, blocked, k, split, start=start, starts=starts or None)
     return np.asarray(plan.segments, np.int32), np.asarray(plan.starts, np.int32)
 
 
@@ -149,7 +150,7 @@ class AgentsRun:
     sweep_from = None
 
     def __init__(self, layout: Layout, blocked: np.ndarray, start: int, k: int,
-                 split: str = DEFAULT_SPLIT) -> None:
+                 split: str = DEFAULT_SPLIT, starts: list[int] | None = None) -> None:
         self.layout = layout
         self.start = int(start)
         self.k = int(k)
@@ -161,7 +162,9 @@ class AgentsRun:
         self.head = init
         self.edits: list[GroundEdit] = []
         self.stops: list[tuple[int, int]] = []  # (step, agent): the viewer's Stop agent
-        self.segments0, self.starts = split_for(layout.graph, init, self.k, split, self.start)
+        self.given_starts = list(starts or [])
+        self.segments0, self.starts = split_for(layout.graph, init, self.k, split, self.start,
+                                                self.given_starts)
         self.rec = Recorder(self._new_planner())
         self._masks: dict[int, np.ndarray] = {}
         self._reach: dict[int, tuple[int, float]] = {}

@@ -126,10 +126,14 @@ class Controller:
     def new_run(self) -> None:
         maps = self.maps
         mask = maps.layers.render(maps.layout, maps.start)
+        self.set_run(self.fresh_run(maps.layout, mask, maps.start, maps.starts))
+
+    def fresh_run(self, layout, mask, start: int, starts: tuple[int, ...] = ()) -> Run:
+        """Run A at t = 0 on this map: the agents the Agents control says (from the
+        scenario's ``starts`` where it gives them), or the classic single-agent run."""
         if self.clocked():
-            self.set_run(self.agents_run(maps.layout, mask, maps.start, self._agents))
-            return
-        self.set_run(Run(maps.layout, mask, maps.start, self._strategy, self.mosaic.crossing))
+            return self.agents_run(layout, mask, start, self._agents, starts)
+        return Run(layout, mask, start, self._strategy, self.mosaic.crossing)
 
     def clocked(self) -> bool:
         """Whether the runs step the shared clock of several agents (issue 11): A or B has
@@ -137,11 +141,20 @@ class Controller:
         return self._agents > 1 or (self.comparison.spec is not None
                                     and (self.comparison.agents or 1) > 1)
 
-    def agents_run(self, layout, mask, start: int, k: int) -> Run:
+    def agents_run(self, layout, mask, start: int, k: int,
+                   starts: tuple[int, ...] = ()) -> Run:
         """A run of k agents on the shared clock (``app.session.agents``), split as the
-        Split control says; UserError when the curve cannot be split so."""
+        Split control says, the first agents from ``starts`` (the scenario's: agents past
+        k, and a start an edit has since blocked, with those after it, are the split's to
+        place); UserError when the curve cannot be split so."""
+        given: list[int] = []
+        for s in starts[:k]:
+            if mask[s] or s in given:
+                break
+            given.append(int(s))
         try:
-            return AgentsRun(layout, mask, start, k, self._split)  # type: ignore[return-value]
+            return AgentsRun(layout, mask, start, k, self._split,  # type: ignore[return-value]
+                             given)
         except ValueError as e:
             raise UserError(f"agents: cannot split the curve for {k} agents ({e})") from None
 
@@ -335,16 +348,27 @@ class Controller:
             raise UserError(f"{what}: several agents cross a mosaic unified only; the "
                             "crossing is handover (set it to unified first)")
 
+    def _dropped_note(self, what: str, mode, t: int, total: int, now: str) -> str:
+        """What a control change did to the run it replaced, for the notice ("" when that
+        run had not begun): the map and its edits stay, the run starts afresh."""
+        if total == 0:
+            return ""
+        how = {Mode.RUNNING: "playing", Mode.FINISHED: "finished"}.get(mode, "paused")
+        return (f"{what}: the run {how} at step {t:,} of {total:,} was dropped; {now} start "
+                "afresh at step 0 on the same map (its edits kept)")
+
     @public("agents")
-    def set_agents(self, k: int) -> None:
+    def set_agents(self, k: int) -> str:
         """How many agents share the curve, the map and the clock (1..16).  A change starts
-        a fresh run at READY, as a strategy change does; 1 is the classic run."""
+        a fresh run at READY, as a strategy change does; 1 is the classic run.  Returns what
+        became of the run it replaced, for the notice ("" when it had not begun)."""
         n = integer(k, "agents")
         if not 1 <= n <= MAX_AGENTS:
             raise UserError(f"agents: {n} is outside 1..{MAX_AGENTS}")
         if n == self._agents:
-            return
+            return ""
         self._check_several(n, "agents")
+        before = (self._mode, self._t, self.clock_total())
         self.pause_if_running()
         old = self._agents
         self._agents = n
@@ -354,6 +378,8 @@ class Controller:
             self._agents = old
             raise
         self.changed()
+        return self._dropped_note(f"agents {old} -> {n}", *before,
+                                  f"{n} agents" if n > 1 else "one agent")
 
     @property
     def agents(self) -> int:
@@ -361,24 +387,30 @@ class Controller:
             return self._agents
 
     @public("split")
-    def set_split(self, name: str) -> None:
+    def set_split(self, name: str) -> str:
         """How the curve is cut among the agents: "balanced" (equal known free cells, then
         MSTC*'s min-max rebalance) or "equal" (equal index ranges).  A fresh run when it
-        changes what runs (several agents)."""
+        changes what runs (several agents); returns what became of the old run, as
+        ``set_agents`` does."""
         if not isinstance(name, str) or name not in SPLIT_CHOICES:
             raise UserError(f"split: {name!r} is not one of {', '.join(SPLIT_CHOICES)}")
         if name == self._split:
-            return
+            return ""
+        before = (self._mode, self._t, self.clock_total())
         self.pause_if_running()
         old = self._split
         self._split = name
+        note = ""
         if self.clocked():
             try:
                 self.new_run()
             except UserError:
                 self._split = old
                 raise
+            note = self._dropped_note(f"split {old} -> {name}", *before,
+                                      f"{self._agents} agents split {name}")
         self.changed()
+        return note
 
     @property
     def split(self) -> str:

@@ -42,6 +42,20 @@ def as_bool(value: Any, what: str) -> bool:
     raise UserError(f"{what} must be true or false, got {value!r}")
 
 
+def with_first(starts: tuple[int, ...], start: int,
+               blocked: np.ndarray | None = None) -> tuple[int, ...]:
+    """The agents' starts with agent 0's at ``start``; a start that lands on another's
+    place (or on a blocked cell) is left to the split."""
+    if not starts:
+        return ()
+    out = [int(start)]
+    for s in starts[1:]:
+        if s in out or (blocked is not None and blocked[s]):
+            break  # the agents after it keep their indices only if none is dropped
+        out.append(int(s))
+    return tuple(out)
+
+
 class MapEditor:
     """The current map (lattice, layers, start, title, drawn map and overlays, where it
     came from) and every edit of it, each one undoable.  Runs under the controller's lock."""
@@ -62,6 +76,7 @@ class MapEditor:
         # The static scenario the map came from (None: an upload or a file), restored with
         # the map by Undo; with ``edited`` it tells the Scenario dropdown what is shown.
         self.origin: str | None = None
+        self.starts: tuple[int, ...] = ()  # the scenario's agents' starts (MapState.starts)
         self.warnings: tuple[str, ...] = ()  # from the last load, or start-up
         self.history = History()
         self._carried_cache: tuple = (None, 0, None)  # (drawn, side, carried layers)
@@ -69,7 +84,7 @@ class MapEditor:
     # -- the state as a whole -------------------------------------------------------------
     def capture(self) -> MapState:
         return MapState(self.layout, self.layers, self.start, self.name, self.description,
-                        self.drawn, self.overlays, self.edited, self.origin)
+                        self.drawn, self.overlays, self.edited, self.origin, self.starts)
 
     def apply_state(self, state: MapState, run: Run | None = None) -> None:
         """Make ``state`` the map, with a fresh run at t = 0 (or ``run``, already on it)."""
@@ -77,13 +92,14 @@ class MapEditor:
         layout = state.layout
         if run is None:
             mask = state.layers.render(layout, state.start)
-            run = Run(layout, mask, state.start, ctl.strategy, ctl.mosaic.crossing)
+            run = ctl.fresh_run(layout, mask, state.start, state.starts)
         ctl.comparison.fit(layout)
         changed_grid = layout is not self.layout
         self.layout, self.layers, self.start = layout, state.layers, state.start
         self.name, self.description = state.name, state.description
         self.drawn, self.overlays = state.drawn, state.overlays
         self.edited, self.origin = state.edited, state.origin
+        self.starts = state.starts
         self.warnings = ()
         if ctl.run is not run:
             ctl.set_run(run)
@@ -123,7 +139,8 @@ class MapEditor:
         if state.drawn is None:
             return state
         layers, start = self.view_on(state.drawn, state.overlays, state.layout)
-        return dataclasses.replace(state, layers=layers, start=start)
+        return dataclasses.replace(state, layers=layers, start=start,
+                                   starts=with_first(state.starts, start))
 
     def note_view(self, *, redraw: bool = False) -> None:
         """The current lattice's layers and start (just edited) become the drawn map there,
@@ -180,7 +197,12 @@ class MapEditor:
         self.ctl.pause_if_running()
         before = self.capture()
         layers, start = self.view_on(drawn, self.overlays, new_layout)
+        mask = layers.render(new_layout)
+        # The other agents' starts keep their places, as the start does (by area).
+        starts = [start] + [self.map_start(old, new_layout, mask, s, keep_zero=False)
+                            for s in self.starts[1:]]
         self.layout, self.layers, self.start = new_layout, layers, start
+        self.starts = with_first(tuple(starts), start, mask) if self.starts else ()
         self.edited = True
         self.ctl.new_run()
         self.ctl.changed(grid=True)
@@ -302,6 +324,7 @@ class MapEditor:
             shown = run.head
             visited = np.zeros(layout.n, dtype=bool)
             visited[run.start] = True
+            visited[list(self.starts)] = True  # the scenario's starts stay free too
             base = self.layers
         new = make(base, shown, visited)
         if layout.is_mosaic:  # one value per (maybe coarse) cell, by area over its block
@@ -333,6 +356,9 @@ class MapEditor:
         def make(layers, shown, visited):
             if wp == self.ctl.run.start:
                 raise UserError(f"toggle: cell ({cx}, {cy}) is the start; move the start first")
+            if wp in self.starts:
+                raise UserError(f"toggle: cell ({cx}, {cy}) is agent {self.starts.index(wp)}'s "
+                                "start (the scenario's starts); it stays free")
             if visited[wp]:
                 raise UserError(
                     f"toggle: cell ({cx}, {cy}) was already visited by the agent; only cells it"
@@ -424,6 +450,7 @@ class MapEditor:
             return
         before = self.capture()
         self.start = wp
+        self.starts = with_first(self.starts, wp)  # agent 0's start is the start
         self.note_view()
         self.ctl.new_run()
         self.remember(before, f"start ({cx}, {cy})")

@@ -7,7 +7,9 @@ stall the other tabs); only making the result the map takes the lock.
 
 from __future__ import annotations
 
+import contextlib
 import logging
+from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -25,6 +27,7 @@ from sfc_core.scenario import (
     scenario_from_movingai,
 )
 
+from .agents import MAX_AGENTS
 from .inputs import UserError
 from .mapstate import DrawnMap, MapState
 from .regions import check_mosaic_size, mosaic_dict, mosaic_layers
@@ -67,9 +70,12 @@ def state_from(sc: Scenario, origin: str | None = None) -> MapState:
     full = np.zeros(layout.side * layout.side, dtype=bool)
     full[layout.flat] = sc.blocked_mask()
     layers = MapLayers.from_blocked(sc.obstacles.shapes, full.reshape(layout.side, layout.side))
-    start = int(sc.start)
+    # Agent 0's given start is where the run starts (``sfc_core.run`` starts there too).
+    starts = tuple(sc.starts)
+    start = starts[0] if starts else int(sc.start)
     drawn = DrawnMap(layout.curve, layout.iteration, layers, start)
-    return MapState(layout, layers, start, sc.name, sc.description, drawn, {}, False, origin)
+    return MapState(layout, layers, start, sc.name, sc.description, drawn, {}, False, origin,
+                    starts)
 
 
 def import_note(name: str, content: bytes, sc: Scenario, state: MapState) -> str:
@@ -99,11 +105,14 @@ def import_note(name: str, content: bytes, sc: Scenario, state: MapState) -> str
     return f"{name}: " + "; ".join(parts) if parts else ""
 
 
-def scenario_dict(state: MapState, *, lists: bool = True) -> dict:
+def scenario_dict(state: MapState, *, lists: bool = True, agents: int = 1,
+                  split: str = "balanced") -> dict:
     """The map as a scenario: shapes stay shapes (so a later iteration change re-rasterises
     them) unless a shape cell was erased by hand or covers the start, then every blocked
     cell.  With ``lists=False`` the cells stay an (k, 2) array, so the caller can turn them
-    into lists (``with_lists``) after releasing the lock."""
+    into lists (``with_lists``) after releasing the lock.  ``agents`` and ``split`` (the
+    Agents and Split controls) and the state's starts are written when they say more than
+    one agent from the start; a mosaic runs one agent in a file, so it has none of them."""
     layers, layout = state.layers, state.layout
     if layout.is_mosaic:
         return mosaic_dict(state)
@@ -121,7 +130,7 @@ def scenario_dict(state: MapState, *, lists: bool = True) -> dict:
     if len(xs):
         cells = np.stack([xs, ys], axis=1)
         obstacles["cells"] = cells.tolist() if lists else cells
-    return {
+    out: dict[str, Any] = {
         "name": state.name,
         "description": state.description,
         "curve": layout.curve,
@@ -129,6 +138,14 @@ def scenario_dict(state: MapState, *, lists: bool = True) -> dict:
         "start": state.start,
         "obstacles": obstacles,
     }
+    if agents > 1:
+        out["agents"] = int(agents)
+    if split != "balanced":
+        out["split"] = split
+    starts = state.starts[:max(int(agents), 1)]
+    if len(starts) > 1 or (starts and agents > 1):  # one start alone is "start"
+        out["starts"] = [[int(v) for v in layout.cells[s]] for s in starts]
+    return out
 
 
 def with_lists(d: dict) -> dict:
@@ -179,8 +196,38 @@ class Files:
         raise UserError(f"{action}: {name!r} is neither a scenario .json nor a MovingAI .map")
 
     def install(self, sc: Scenario, origin: str | None = None) -> None:
-        """Make ``sc`` the scenario, drawn where it says (under the lock)."""
-        self.ctl.maps.install(state_from(sc, origin), sc.warnings)
+        """Make ``sc`` the scenario, drawn where it says, run by the agents it says (under
+        the lock)."""
+        state = state_from(sc, origin)
+        with self.agents_of(sc, "scenario"):
+            self.ctl.maps.install(state, sc.warnings)
+
+    @contextlib.contextmanager
+    def agents_of(self, sc: Scenario, action: str) -> Iterator[str]:
+        """The Agents and Split controls set to the scenario's ``agents`` and ``split`` for
+        what the block installs, and put back if it raises; yields what changed, for the
+        load's note ("" when nothing).  UserError naming the field, before anything
+        changes, when the viewer cannot run that many."""
+        ctl = self.ctl
+        k, split = sc.agents, sc.split
+        if k > MAX_AGENTS:
+            raise UserError(f"{action}: agents: {k} agents; the viewer runs 1..{MAX_AGENTS} "
+                            f"(sfc-viewer run takes up to 64)")
+        if k > 1 and ctl.maps.layout is not None:  # at start-up: the default rule
+            try:
+                ctl._check_several(k, "agents")
+            except UserError as e:
+                raise UserError(f"{action}: {e}") from None
+        old = (ctl._agents, ctl._split)
+        ctl._agents, ctl._split = k, split
+        try:
+            changed = [f"Agents {old[0]} -> {k}"] if k != old[0] else []
+            if split != old[1]:
+                changed.append(f"split {old[1]} -> {split}")
+            yield ", ".join(changed)
+        except BaseException:
+            ctl._agents, ctl._split = old
+            raise
 
     def static_names(self) -> list[str]:
         try:
@@ -231,8 +278,12 @@ class Files:
         try:
             with ctl.lock:
                 before = ctl.maps.capture()
-                ctl.maps.install(state, sc.warnings)
+                with self.agents_of(sc, label) as changed:
+                    ctl.maps.install(state, sc.warnings)
                 ctl.maps.remember(before, label)  # which drops the restored-session offer
+                if changed:  # the file's agents replace the controls' (the run says so)
+                    note = "; ".join(x for x in (note, f"{shown}: {changed} (the file's)")
+                                     if x)
                 return note
         finally:
             if ctl.version != before_version:
@@ -248,5 +299,6 @@ class Files:
     def scenario_json(self) -> bytes:
         """The current map as scenario JSON (validated: it loads back to the same map)."""
         with self.ctl.lock:
-            d = scenario_dict(self.ctl.maps.capture(), lists=False)
+            d = scenario_dict(self.ctl.maps.capture(), lists=False, agents=self.ctl._agents,
+                              split=self.ctl._split)
         return parse_scenario(msgspec.json.encode(with_lists(d))).to_json()

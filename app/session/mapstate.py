@@ -88,6 +88,9 @@ class MapState:
     overlays: dict = field(default_factory=dict)  # Lattice -> Overlay, never mutated
     edited: bool = False
     origin: str | None = None  # the static scenario it came from
+    # The scenario's "starts" (issue 11) as waypoints of this lattice, agent 0's first (it
+    # is ``start``); () when the split places every agent but agent 0.
+    starts: tuple[int, ...] = ()
 
     @property
     def lattice(self) -> Lattice | None:
@@ -272,6 +275,8 @@ def encode_state(state: MapState, mosaic_dict: Callable[[MapState], dict]) -> di
         {"curve": k[0], "iteration": k[1], "on": _b64(ov.on.astype(np.int64)),
          "off": _b64(ov.off.astype(np.int64)), "start": ov.start}
         for k, ov in state.overlays.items()]
+    if state.starts:
+        out["starts"] = [int(v) for v in state.starts]
     return out
 
 
@@ -309,6 +314,9 @@ def decode_state(d: dict, layout_of: Callable[[str, int], Any],
         overlays[(lay.curve, lay.iteration)] = Overlay(on, off, None if s is None else int(s))
     curve, k = d["lattice"]
     layout = layout_of(str(curve), int(k))
+    starts = tuple(int(v) for v in d.get("starts", ()))
+    if any(not 0 <= v < layout.n for v in starts) or len(set(starts)) != len(starts):
+        raise ValueError("the agents' starts are outside the lattice or shared")
     state = MapState(layout, layers0, start0, meta["name"], meta["description"], drawn,
-                     overlays, meta["edited"], meta["origin"])
+                     overlays, meta["edited"], meta["origin"], starts)
     return derive(state)

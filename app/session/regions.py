@@ -164,6 +164,7 @@ class Regions:
             start = max(start, 0)
         ctl.comparison.fit(new)
         maps.layout, maps.layers, maps.start = new, layers, start
+        maps.starts = ()  # a mosaic's agents start where the split puts them
         maps.note_view()  # a mosaic is its own drawn map
         ctl.new_run()
         ctl.changed(grid=True)
