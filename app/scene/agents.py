@@ -14,6 +14,7 @@ import numpy as np
 
 from .append import UPDATE_OVERHEAD, AppendLayer
 from .geometry import WORLD, Z_MARK
+from .markers import TargetRoute
 from .path import sync_path
 
 if TYPE_CHECKING:
@@ -33,16 +34,20 @@ class AgentLayers:
         self.path_prefix, self.mark_prefix = path_prefix, mark_prefix
         self.layers: list[AppendLayer] = []
         self.markers: list[PointCloudHandle] = []
+        self.targets: list[TargetRoute] = []  # each agent's p and R (A's agents only)
         self.drawn: list[np.ndarray] = []
         self.positions: list[tuple | None] = []
         self.marker_size = WORLD / 160
         self.thickness = 3.0
+        self.cell = WORLD / 8
         self.key: tuple | None = None  # the lattice the centres were made for
 
-    def build(self, marker_size: float, thickness: float) -> None:
+    def build(self, marker_size: float, thickness: float, cell: float | None = None) -> None:
         """A new grid: every node goes (the next update makes those it needs)."""
         self.clear()
         self.marker_size, self.thickness = marker_size, thickness
+        if cell is not None:
+            self.cell = cell
 
     def clear(self) -> None:
         for layer in self.layers:
@@ -50,10 +55,14 @@ class AgentLayers:
         for m in self.markers:
             m.remove()
             self.traffic.add("agents", 0, overhead=UPDATE_OVERHEAD)
+        for tr in self.targets:
+            tr.remove()
         self.layers, self.markers, self.drawn, self.positions = [], [], [], []
+        self.targets = []
         self.key = None
 
-    def _grow(self, k: int, colours: list[tuple[int, int, int]], size: float) -> None:
+    def _grow(self, k: int, colours: list[tuple[int, int, int]], size: float,
+              targets: bool) -> None:
         while len(self.layers) < k:
             i = len(self.layers)
             layer = AppendLayer(self.view, f"{self.path_prefix}/{i}", "segments", fanout=8,
@@ -66,12 +75,21 @@ class AgentLayers:
             self.traffic.add("agents", 12)
             self.drawn.append(np.zeros(0, np.int32))
             self.positions.append(None)
+            if targets:  # under /marks and /path, so 3D lifts them with the single agent's
+                tr = TargetRoute(self.scene, self.traffic, f"{self.mark_prefix}_target/{i}",
+                                 f"{self.path_prefix}_route/{i}", colours[i], colours[i])
+                tr.build(self.cell, max(2.0, self.thickness * 0.7))
+                self.targets.append(tr)
 
     def update(self, agents, centres: np.ndarray, colours: list[tuple[int, int, int]], *,
-               key: tuple | None, lines: bool, lift: float = 0.0, scale: float = 1.0) -> None:
+               key: tuple | None, lines: bool, lift: float = 0.0, scale: float = 1.0,
+               targets: bool = False, fast: bool = False, flicker: bool = False,
+               speed: float = 1.0) -> None:
         """Draw ``agents`` (``Snapshot.agents``; empty: take every node away) over the
         cell ``centres``; ``lines``: whether paths are drawn at this size; ``lift`` raises
-        the markers a little (run B's over A's), ``scale`` sizes them."""
+        the markers a little (run B's over A's), ``scale`` sizes them; ``targets``: each
+        agent's p and R too (``markers.TargetRoute``, as the single agent's: ``fast`` and
+        ``flicker`` as there, ``speed`` the playing speed)."""
         if not agents:
             if self.layers:
                 self.clear()
@@ -79,9 +97,20 @@ class AgentLayers:
         if key != self.key or len(agents) < len(self.layers):
             self.clear()
             self.key = key
-        self._grow(len(agents), colours, self.marker_size * scale)
+        if targets and len(self.targets) < len(self.layers):
+            self.clear()  # drawn before without p and R
+        self._grow(len(agents), colours, self.marker_size * scale, targets)
         z = Z_MARK * WORLD + lift
+
+        def centre(c: int) -> tuple[float, float]:
+            return float(centres[c, 0]), float(centres[c, 1])
+
         for i, a in enumerate(agents):
+            if targets:
+                tr = self.targets[i]
+                tr.set_target(None if flicker else a.target, centre, z)
+                tr.set_route(a.route, a.target, int(a.current), len(a.path), speed, centres,
+                             fast=fast)
             if lines:
                 path = np.asarray(a.path)
                 if sync_path(self.layers[i], centres, self.drawn[i], path) is not None:

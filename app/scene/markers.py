@@ -18,6 +18,95 @@ if TYPE_CHECKING:
 ROUTE_MIN_S = 0.25  # while playing fast, R is drawn only if walking it takes this long
 
 
+class TargetRoute:
+    """One agent's target p (a square that only moves) and route R (one node whose points
+    change when a new detour starts): the single agent's, and each of several agents'
+    (``agents.AgentLayers``) in its colour."""
+
+    def __init__(self, scene, traffic: Traffic, target_name: str, route_name: str,
+                 target_rgb, route_rgb) -> None:
+        self.scene = scene
+        self.traffic = traffic
+        self.names = (target_name, route_name)
+        self.rgb = (target_rgb, route_rgb)
+        self.target: LineSegmentsHandle | None = None
+        self.route: LineSegmentsHandle | None = None
+        self.route_cells: set = set()  # the cells of the route R drawn
+        self._shown: int | None = -1  # the target drawn (-1: not drawn yet)
+        self._route_key: tuple | None = None  # (target, path length) R was drawn for
+
+    def build(self, cell: float, route_thickness: float) -> None:
+        """The nodes for a new grid, sized to its cell."""
+        half = max(0.5 * cell, WORLD / 160)
+        self.target = self.scene.add_line_segments(
+            self.names[0], square(-half, -half, half, half, 0.0), self.rgb[0],
+            thickness=3.0, thickness_units="screen", visible=False)
+        self.route = self.scene.add_line_segments(
+            self.names[1], np.zeros((1, 2, 3), np.float32), self.rgb[1],
+            thickness=route_thickness, thickness_units="screen", visible=False)
+        self._route_key = None
+        self._shown = -1
+
+    def remove(self) -> None:
+        for node in (self.target, self.route):
+            if node is not None:
+                node.remove()
+                self.traffic.add("marks", 0, overhead=UPDATE_OVERHEAD)
+        self.target = self.route = None
+
+    def hide(self) -> None:
+        for node in (self.target, self.route):
+            if node is not None and node.visible:
+                node.visible = False
+                self.traffic.add("marks", 0, overhead=UPDATE_OVERHEAD)
+        self._shown = -1
+        self._route_key = None
+
+    def set_target(self, target: int | None, centre: Callable[[int], tuple[float, float]],
+                   z: float) -> None:
+        """Move p's square to ``target`` (None: hide it)."""
+        assert self.target is not None, "build() comes first"
+        if target == self._shown:
+            return
+        self._shown = target
+        if target is None:
+            self.target.visible = False
+        else:
+            tx, ty = centre(target)
+            self.target.position = (tx, ty, z)
+            self.target.visible = True
+        self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)
+
+    def set_route(self, route, target: int | None, current: int, path_len: int,
+                  speed: float, centres: np.ndarray, *, fast: bool) -> None:
+        """Draw R = [c, ..., p] once per target when it is a real detour (more than one
+        step) that, played fast, stays on screen for a while (ROUTE_MIN_S at ``speed``)."""
+        assert self.route is not None, "build() comes first"
+        route = list(route)
+        key = None
+        if len(route) > 2 and target is not None and not (
+                fast and (len(route) - 1) / max(speed, 1e-9) < ROUTE_MIN_S):
+            key = (target, path_len)
+            if self._route_key is not None and self._route_key[0] == target and \
+                    current in self.route_cells:
+                key = self._route_key  # the agent is walking the route already drawn
+        if key == self._route_key:
+            return
+        self._route_key = key
+        if key is None:
+            if self.route.visible:
+                self.route.visible = False
+                self.traffic.add("route", 0, overhead=UPDATE_OVERHEAD)
+            return
+        pts = centres[np.asarray(route)].copy()
+        pts[:, 2] = (Z_ROUTE - Z_PATH) * WORLD
+        seg = np.stack([pts[:-1], pts[1:]], axis=1)
+        self.route_cells = set(route)
+        self.route.points = seg
+        self.route.visible = True
+        self.traffic.add("route", seg.nbytes, messages=2, overhead=UPDATE_OVERHEAD)
+
+
 class Markers:
     """The agent, start, target and route nodes of one grid, and what they show."""
 
@@ -27,11 +116,21 @@ class Markers:
         # Made with each grid (their size is a cell's): None until the first build().
         self.agent: PointCloudHandle | None = None
         self.start: PointCloudHandle | None = None
-        self.target: LineSegmentsHandle | None = None
-        self.route: LineSegmentsHandle | None = None
-        self.route_cells: set = set()  # the cells of the route R drawn
+        self.p_r = TargetRoute(scene, traffic, "/marks/target", "/path/route", TARGET_RGB,
+                               ROUTE_RGB)
         self._marks: tuple | None = None  # (agent, start, target) drawn
-        self._route_key: tuple | None = None  # (target, path length) R was drawn for
+
+    @property
+    def target(self) -> LineSegmentsHandle | None:
+        return self.p_r.target
+
+    @property
+    def route(self) -> LineSegmentsHandle | None:
+        return self.p_r.route
+
+    @property
+    def route_cells(self) -> set:
+        return self.p_r.route_cells
 
     def build(self, marker_size: float, cell: float, route_thickness: float) -> None:
         """The nodes for a new grid, sized to its cell."""
@@ -43,26 +142,18 @@ class Markers:
         self.start = sc.add_point_cloud(
             "/marks/start", np.zeros((1, 3), np.float32), START_RGB, point_size=m * 0.8,
             point_shape="diamond", point_shading="flat")
-        half = max(0.5 * cell, WORLD / 160)
-        self.target = sc.add_line_segments(
-            "/marks/target", square(-half, -half, half, half, 0.0), TARGET_RGB,
-            thickness=3.0, thickness_units="screen", visible=False)
-        self.route = sc.add_line_segments(
-            "/path/route", np.zeros((1, 2, 3), np.float32), ROUTE_RGB,
-            thickness=route_thickness, thickness_units="screen", visible=False)
-        self._route_key = None
+        self.p_r.build(cell, route_thickness)
         self._marks = None
 
     def hide_agent_marks(self) -> None:
         """A run of several agents draws its own agents (``agents.AgentLayers``): the single
         agent, its target and route go (the start stays); ``update`` brings them back."""
         assert self.agent and self.target and self.route, "build() comes first"
-        for node in (self.agent, self.target, self.route):
-            if node.visible:
-                node.visible = False
-                self.traffic.add("marks", 0, overhead=UPDATE_OVERHEAD)
+        if self.agent.visible:
+            self.agent.visible = False
+            self.traffic.add("marks", 0, overhead=UPDATE_OVERHEAD)
+        self.p_r.hide()
         self._marks = None
-        self._route_key = None
 
     def update(self, snap, centre: Callable[[int], tuple[float, float]], centres: np.ndarray,
                *, fast: bool, flicker: bool, finished: bool) -> None:
@@ -93,35 +184,6 @@ class Markers:
                 self.start.position = (sx, sy, z)
                 self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)
             if marks[2] != old[2]:
-                if target is None:
-                    self.target.visible = False
-                else:
-                    tx, ty = centre(target)
-                    self.target.position = (tx, ty, z)
-                    self.target.visible = True
-                self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)
-        # The route R: drawn once per target when it is a real detour (more than one step)
-        # that, played fast, stays on screen for a while (ROUTE_MIN_S at the playing speed).
-        route = list(snap.route)
-        key = None
-        if len(route) > 2 and snap.target is not None and not (
-                fast and (len(route) - 1) / max(snap.speed, 1e-9) < ROUTE_MIN_S):
-            key = (snap.target, len(snap.path))
-            if self._route_key is not None and self._route_key[0] == snap.target and \
-                    snap.current in self.route_cells:
-                key = self._route_key  # the agent is walking the route already drawn
-        if key == self._route_key:
-            return
-        self._route_key = key
-        if key is None:
-            if self.route.visible:
-                self.route.visible = False
-                self.traffic.add("route", 0, overhead=UPDATE_OVERHEAD)
-            return
-        pts = centres[np.asarray(route)].copy()
-        pts[:, 2] = (Z_ROUTE - Z_PATH) * WORLD
-        seg = np.stack([pts[:-1], pts[1:]], axis=1)
-        self.route_cells = set(route)
-        self.route.points = seg
-        self.route.visible = True
-        self.traffic.add("route", seg.nbytes, messages=2, overhead=UPDATE_OVERHEAD)
+                self.p_r.set_target(target, centre, z)
+        self.p_r.set_route(snap.route, snap.target, snap.current, len(snap.path), snap.speed,
+                           centres, fast=fast)

@@ -322,8 +322,11 @@ class SceneView:
                 self._clear_single_path()
             else:
                 self._update_path(snap)
+            fast = _fast(snap)
             self.team.update(snap.agents, self._centres, AGENT_COLOURS, key=self._grid_key,
-                             lines=self.path_lines())
+                             lines=self.path_lines(), targets=True, fast=fast,
+                             flicker=fast and snap.speed > 2 * self.frame_rate(),
+                             speed=snap.speed)
             self.compare.update(snap.compare, self._grid_key, self._cell,
                                 float(self.path.style.get("thickness", 3.0)))
             cmp = snap.compare
@@ -392,7 +395,7 @@ class SceneView:
         self.markers.build(m, c, max(2.0, self.path.style["thickness"] * 0.7))
         self.compare.build(m)  # B's agent; B's path restarts
         thick = float(self.path.style["thickness"])
-        self.team.build(m, thick)
+        self.team.build(m, thick, c)
         self.team_b.build(m, max(1.5, 0.5 * thick))
         self.traffic.add("marks", 5 * 64, messages=5)
         # Reset the layers that belong to the old grid.

@@ -342,6 +342,33 @@ class AgentsRun:
         out.setflags(write=False)
         return out
 
+    def agent_route(self, i: int, t: int, p: int) -> tuple[int, ...]:
+        """Agent i's route R at step t toward its target p: [c, ..., p], the cells it walks
+        while p stays its target (waits left out), read off the recorded steps and, past the
+        last, the live planner's rest of R (``planner.routes``)."""
+        rec, total = self.rec, self.total
+        j, step = t, 64
+        end = None  # the first step after t that stands on p or has another target
+        while j <= total and end is None:  # in growing windows: R is short next to the run
+            hi = min(total + 1, j + step)
+            pos, tg = rec.pos[j:hi, i], rec.targets[j:hi, i]
+            done = np.flatnonzero((pos == p) | (tg != p))
+            if done.size:
+                end = j + int(done[0])
+            j, step = hi, step * 8
+        if end is None:
+            cells = rec.pos[t: total + 1, i].tolist()
+            cells += self.planner.routes[i][1:]  # its rest of R, p last
+        else:
+            cells = rec.pos[t: end + 1, i].tolist()
+            if cells[-1] != p:
+                cells.append(p)
+        out = [cells[0]]
+        for c in cells[1:]:
+            if c != out[-1]:
+                out.append(c)
+        return tuple(out)
+
     def path_at(self, t: int) -> np.ndarray:
         """Agent 0's path (the run document's top-level path is agent 0's)."""
         return self.agent_path(0, t)

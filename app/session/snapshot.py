@@ -83,6 +83,7 @@ class AgentView:
     visited: int  # first visits it made up to t, its start included
     finished_at: int | None  # the step it finished at, when that is <= t
     failed_at: int | None  # the step it was stopped at, when that is <= t
+    route: tuple[int, ...] = ()  # R still to walk at t, [c, ..., p] (() without a target)
 
 
 def agent_views(run: AgentsRun, t: int) -> tuple[AgentView, ...]:
@@ -94,12 +95,13 @@ def agent_views(run: AgentsRun, t: int) -> tuple[AgentView, ...]:
     for i, (status, fin, fail) in enumerate(run.status_at(t)):
         a, b = (int(v) for v in segs[i])
         tg = int(rec.targets[t, i])
+        target = None if tg < 0 or status != "active" else tg
         out.append(AgentView(
             index=i, start=int(run.starts[i]), current=int(rec.pos[t, i]),
-            target=None if tg < 0 or status != "active" else tg, path=run.agent_path(i, t),
+            target=target, path=run.agent_path(i, t),
             segment=None if a < 0 else (a, b), status=status, moves=int(rec.moves[t, i]),
             waits=int(rec.waits[t, i]), visited=int(visited[i]), finished_at=fin,
-            failed_at=fail))
+            failed_at=fail, route=() if target is None else run.agent_route(i, t, target)))
     return tuple(out)
 
 

@@ -1,0 +1,92 @@
+"""Several agents in the scene (issue 11): each agent's target p and route R, in its own
+colour, drawn by the single agent's code (``markers.TargetRoute``), in 2D and in 3D; the
+route R at step t is the cells the agent walks to p, as the planner recorded them."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.scene.palette import AGENT_COLOURS
+
+
+def _walk(positions: np.ndarray, targets: np.ndarray, t: int, i: int, p: int) -> list[int]:
+    """The cells agent i stands on from step t until it reaches p or turns elsewhere."""
+    out = [int(positions[t, i])]
+    s = t
+    while out[-1] != p and s + 1 < len(positions) and targets[s, i] == p:
+        s += 1
+        if positions[s, i] != out[-1]:
+            out.append(int(positions[s, i]))
+    if out[-1] != p:
+        out.append(p)
+    return out
+
+
+def test_each_agents_route_is_what_it_walks(app) -> None:
+    c = app.controller
+    c.load_static("sparse_300")
+    c.set_agents(3)
+    c.step(5)
+    live = c.snapshot()
+    p = c.run.planner
+    for a in live.agents:  # at the live end: the planner's own rest of R
+        if a.target is not None:
+            assert list(a.route) == p.routes[a.index]
+    c.run_to_end()
+    rec = c.run.rec
+    total = c.run.total
+    seen = 0
+    for t in range(0, total + 1, 3):
+        c.scrub(t)
+        for a in c.snapshot().agents:
+            if a.target is None:
+                assert a.route == ()
+                continue
+            assert list(a.route) == _walk(rec.pos[: total + 1], rec.targets, t, a.index,
+                                          a.target)
+            seen += len(a.route) > 2
+    assert seen > 0  # some detours were there to check
+
+
+@pytest.mark.parametrize("mode_3d", [False, True])
+def test_each_agents_target_and_route_are_drawn_in_its_colour(app, mode_3d) -> None:
+    c, view = app.controller, app.view
+    c.load_static("sparse_300")
+    view.set_3d(mode_3d)
+    c.set_agents(3)
+    app.refresh()
+    drawn_routes = 0
+    for _ in range(120):
+        c.step(1)
+        snap = c.snapshot()
+        app.refresh(snap)
+        team = view.team
+        assert len(team.targets) == 3
+        assert not view.target.visible and not view.route.visible  # the single agent's
+        for a in snap.agents:
+            tr = team.targets[a.index]
+            # under the frames 3D lifts with the single agent's p and R
+            assert tr.target.name.startswith("/marks/") and tr.route.name.startswith("/path/")
+            assert tuple(np.asarray(tr.target.colors).reshape(-1, 3)[0]) == AGENT_COLOURS[a.index]
+            if a.target is None:
+                assert not tr.target.visible
+                continue
+            assert tr.target.visible, f"agent {a.index}'s p hidden at step {snap.t}"
+            np.testing.assert_allclose(tr.target.position[:2], view.centre(a.target),
+                                       atol=1e-6)
+            if len(a.route) > 2:
+                assert tr.route.visible, f"agent {a.index}'s R hidden at step {snap.t}"
+                pts = np.asarray(tr.route.points)
+                np.testing.assert_allclose(pts[-1, 1, :2], view.centre(a.target), atol=1e-5)
+                assert a.current in tr.route_cells
+                assert tuple(np.asarray(tr.route.colors).reshape(-1, 3)[0]) == AGENT_COLOURS[a.index]
+                drawn_routes += 1
+        if snap.mode.value == "finished":
+            break
+    assert drawn_routes > 0
+    # back to one agent: the team's p and R go, the single agent's come back
+    c.set_agents(1)
+    c.step(1)
+    app.refresh()
+    assert view.team.targets == [] and view.target.visible
