@@ -21,6 +21,7 @@ from sfc_core.layout import Layout, lattice_layout, nearest_iteration
 from sfc_core.strategies import STRATEGIES
 
 from .agents import MAX_AGENTS, AgentsRun
+from .editing import with_first
 from .inputs import UserError, integer
 from .regions import CROSSINGS
 from .timeline import Run
@@ -81,7 +82,11 @@ class Comparison:
             a, b = maps.layout, lattice_layout(curve, k)
             layers = maps.layers if b.side == a.side else maps.layers.carried(b.side)
             start = maps.map_start(a, b, layers.render(b), maps.start, keep_zero=False)
-            return ctl.agents_run(b, layers.render(b, start), start, kb)
+            mask_b = layers.render(b, start)
+            # the scenario's starts for B too, on their places: K against K' from one start
+            starts = with_first(tuple(maps.map_start(a, b, mask_b, s, keep_zero=False)
+                                      for s in maps.starts), start, mask_b)
+            return ctl.agents_run(b, mask_b, start, kb, starts)
         if maps.layout.is_mosaic:
             return Run(maps.layout, maps.layers.render(maps.layout, maps.start),
                        maps.start, strategy, crossing)

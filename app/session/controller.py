@@ -436,6 +436,10 @@ class Controller:
             raise UserError(f"stop agent: agent {i} was already stopped at step {fail}")
         if status == "finished":
             raise UserError(f"stop agent: agent {i} already finished at step {fin}")
+        if not any(st == "active" for j, (st, _, _) in enumerate(run.status_at(t)) if j != i):
+            # The promise (coverage stays complete) holds while one agent lives.
+            raise UserError(f"stop agent: agent {i} is the last one moving; with none left "
+                            "the rest of the map would stay uncovered (Reset for a fresh run)")
         if t < run.total:
             run.truncate(t)
         run.stop_agent(i)

@@ -10,7 +10,7 @@ import msgspec
 import numpy as np
 
 from sfc_core.planner import EventKind
-from sfc_core.run import agent_dicts, handover_dicts, run_document
+from sfc_core.run import agent_dicts, handover_dicts, run_document, single_agent_moves
 
 from .agents import AgentsRun
 from .files import scenario_dict, with_lists
@@ -59,10 +59,27 @@ def _compare_json(ctl: Controller) -> dict | None:
         "cells_of_path": rb.layout.cells[path].tolist(),
         "detected": lg.cell[det].tolist(),
         "initial_blocked": np.flatnonzero(rb.init_mask).tolist(),
-        "metrics": _final_metrics(rb),
-        **({"split": rb.split, "agents": agent_dicts(rb.planner)}
-           if isinstance(rb, AgentsRun) else {}),
+        "metrics": _team_metrics(rb) if isinstance(rb, AgentsRun) else _final_metrics(rb),
+        **({"split": rb.split, "stops": [[t, a] for t, a in rb.stopped],
+            "agents": agent_dicts(rb.planner)} if isinstance(rb, AgentsRun) else {}),
     }
+
+
+def _team_metrics(run: AgentsRun) -> dict:
+    """The run's metrics and the team's (as the CLI's document has them), so K against K'
+    compares like with like: ``speedup`` is one agent's moves on the same map over the
+    makespan (None until the run finished, or after ground-truth edits, which one agent's
+    run on the first map would not know)."""
+    p = run.planner
+    total = run.total
+    makespan = total if run.finished else None
+    speedup = None
+    if makespan and not run.edits:
+        speedup = single_agent_moves(run.layout.graph, run.init_mask,
+                                     int(run.starts[0])) / makespan
+    return {**_final_metrics(run), "agents": run.k, "makespan": makespan,
+            "total_moves": int(p.moves.sum()), "overlap": run.overlap_at(total),
+            "waits": int(p.waits.sum()), "speedup": speedup}
 
 
 def _team_json(run: AgentsRun) -> dict:
@@ -72,10 +89,7 @@ def _team_json(run: AgentsRun) -> dict:
     total = run.total
     return {
         "events": p.agent_events(0), "path": p.path(0),
-        "metrics": {**_final_metrics(run), "agents": run.k,
-                    "makespan": total if run.finished else None,
-                    "total_moves": int(p.moves.sum()), "overlap": run.overlap_at(total),
-                    "waits": int(p.waits.sum())},
+        "metrics": _team_metrics(run),
         "extra": {"split": run.split, "stops": [[t, a] for t, a in run.stopped],
                   "agents": agent_dicts(p)},
     }
