@@ -4,6 +4,7 @@ colours and four per-agent rows, the stopped agent's row saying so."""
 
 from __future__ import annotations
 
+import json
 import time
 
 import numpy as np
@@ -75,5 +76,31 @@ def test_four_agents_stop_one_while_paused(page, shots_dir):
     page.page.screenshot(path=str(shots_dir / "20_agents.png"))
     assert min(counts) >= 150, f"not every agent's colour is on the canvas: {counts}"
     assert _colour_pixels(img, AGENT_COLOURS[4]) < 20  # no fifth agent
+    assert all(u.startswith("http://127.0.0.1") or u.startswith("ws://127.0.0.1")
+               or u.startswith("data:") or u.startswith("blob:") for u in page.requests)
+
+
+def test_an_uploaded_scenario_with_three_agents_shows_three_markers(page, tmp_path):
+    """The scenario's "agents": 3 (and its starts) set the Agents control and the run: three
+    marker nodes, the third one not there before, and three per-agent rows."""
+    c = page.app.controller
+    page.load_example1("Files")
+    page.wait_server(lambda s: s.k == 1, what="one agent")
+    doc = {"name": "three", "curve": "hilbert", "iteration": 3, "start": 0, "agents": 3,
+           "starts": [[7, 0], [0, 7]], "obstacles": {"indices": [22, 23, 24, 25]}}
+    f = tmp_path / "three.json"
+    f.write_text(json.dumps(doc))
+    page.page.locator("input[type=file]").first.set_input_files(str(f))
+    snap = page.wait_server(lambda s: s.k == 3 and s.scenario_name == "three",
+                            what="the three-agent scenario loaded")
+    assert [a.start for a in snap.agents][:2] == c.run.given_starts
+    page.page.get_by_role("tab", name="Run").click()
+    page.page.wait_for_function(
+        "() => [0, 1, 2].every(i => window.__viserMutable.nodeRefFromName"
+        "['/marks/agents/' + i]) && !window.__viserMutable.nodeRefFromName['/marks/agents/3']")
+    assert page.page.get_by_label("Agents", exact=True).input_value() == "3"
+    page.page.get_by_role("button", name="Step", exact=True).click()
+    page.wait_server(lambda s: s.t == 1, what="one clock step")
+    _wait_rows(page, "tr[data-agent]", 3)
     assert all(u.startswith("http://127.0.0.1") or u.startswith("ws://127.0.0.1")
                or u.startswith("data:") or u.startswith("blob:") for u in page.requests)
