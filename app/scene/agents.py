@@ -15,7 +15,8 @@ import numpy as np
 from .append import UPDATE_OVERHEAD, AppendLayer
 from .geometry import WORLD, Z_MARK
 from .markers import TargetRoute
-from .path import sync_path
+from .path import sync_long_path, sync_path
+from .path_image import PathImage
 
 if TYPE_CHECKING:
     from viser import PointCloudHandle
@@ -35,6 +36,7 @@ class AgentLayers:
         self.layers: list[AppendLayer] = []
         self.markers: list[PointCloudHandle] = []
         self.targets: list[TargetRoute] = []  # each agent's p and R (A's agents only)
+        self.images: list[PathImage] = []  # each path's older part, where the view paints it
         self.drawn: list[np.ndarray] = []
         self.positions: list[tuple | None] = []
         self.marker_size = WORLD / 160
@@ -57,8 +59,11 @@ class AgentLayers:
             self.traffic.add("agents", 0, overhead=UPDATE_OVERHEAD)
         for tr in self.targets:
             tr.remove()
+        for im in self.images:
+            im.reset(1)
         self.layers, self.markers, self.drawn, self.positions = [], [], [], []
         self.targets = []
+        self.images = []
         self.key = None
 
     def _grow(self, k: int, colours: list[tuple[int, int, int]], size: float,
@@ -75,6 +80,9 @@ class AgentLayers:
             self.traffic.add("agents", 12)
             self.drawn.append(np.zeros(0, np.int32))
             self.positions.append(None)
+            image = PathImage(self.view, f"{self.path_prefix}/image/{i}", colours[i])
+            image.reset(self.view._side)
+            self.images.append(image)
             if targets:  # under /marks and /path, so 3D lifts them with the single agent's
                 tr = TargetRoute(self.scene, self.traffic, f"{self.mark_prefix}_target/{i}",
                                  f"{self.path_prefix}_route/{i}", colours[i], colours[i])
@@ -84,12 +92,13 @@ class AgentLayers:
     def update(self, agents, centres: np.ndarray, colours: list[tuple[int, int, int]], *,
                key: tuple | None, lines: bool, lift: float = 0.0, scale: float = 1.0,
                targets: bool = False, fast: bool = False, flicker: bool = False,
-               speed: float = 1.0) -> None:
+               speed: float = 1.0, long_paths: bool = False) -> None:
         """Draw ``agents`` (``Snapshot.agents``; empty: take every node away) over the
         cell ``centres``; ``lines``: whether paths are drawn at this size; ``lift`` raises
         the markers a little (run B's over A's), ``scale`` sizes them; ``targets``: each
         agent's p and R too (``markers.TargetRoute``, as the single agent's: ``fast`` and
-        ``flicker`` as there, ``speed`` the playing speed)."""
+        ``flicker`` as there, ``speed`` the playing speed); ``long_paths``: paint each
+        path's older part into its image (``path_image.PathImage``)."""
         if not agents:
             if self.layers:
                 self.clear()
@@ -113,7 +122,12 @@ class AgentLayers:
                              fast=fast)
             if lines:
                 path = np.asarray(a.path)
-                if sync_path(self.layers[i], centres, self.drawn[i], path) is not None:
+                # From 128 x 128 the older part of a path is painted into an image, as the
+                # single agent's is, so a tab's frame does not grow with K long paths.
+                sync = (sync_long_path(self.layers[i], self.images[i], centres, self.drawn[i],
+                                       path) if long_paths else
+                        sync_path(self.layers[i], centres, self.drawn[i], path))
+                if sync is not None:
                     self.drawn[i] = path.copy()
             x, y = (float(v) for v in centres[int(a.current), :2])
             pos = (x, y, z)

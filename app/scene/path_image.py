@@ -38,9 +38,10 @@ class PathImage:
     in the right order from any camera above the grid), re-sent only when segments are
     painted in or a scrub cuts into it."""
 
-    def __init__(self, view: SceneView, name: str) -> None:
+    def __init__(self, view: SceneView, name: str, rgb=PATH_RGB) -> None:
         self.view = view
         self.name = name
+        self.rgb = tuple(int(v) for v in rgb)  # an agent's own colour (issue 11)
         self.handle: ImageHandle | None = None
         self.raster = np.zeros((0, 0), np.uint8)  # [y, x]: 1 where the path is painted
         self.texel = WORLD  # a texel's side in scene units
@@ -85,7 +86,7 @@ class PathImage:
             self.baked = 0
         self._paint(cen, np.asarray(path[self.baked: upto + 1]))
         self.baked = upto
-        png = encode_indexed_png(self.raster, np.array([PATH_RGB, PATH_RGB], np.uint8),
+        png = encode_indexed_png(self.raster, np.array([self.rgb, self.rgb], np.uint8),
                                  level=1, alpha=b"\x00\xff")
         if self.handle is None:
             size = self.raster.shape[0] * self.texel

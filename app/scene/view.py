@@ -326,7 +326,7 @@ class SceneView:
             self.team.update(snap.agents, self._centres, AGENT_COLOURS, key=self._grid_key,
                              lines=self.path_lines(), targets=True, fast=fast,
                              flicker=fast and snap.speed > 2 * self.frame_rate(),
-                             speed=snap.speed)
+                             speed=snap.speed, long_paths=self.path_image_on())
             self.compare.update(snap.compare, self._grid_key, self._cell,
                                 float(self.path.style.get("thickness", 3.0)))
             cmp = snap.compare

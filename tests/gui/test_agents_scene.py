@@ -90,3 +90,31 @@ def test_each_agents_target_and_route_are_drawn_in_its_colour(app, mode_3d) -> N
     c.step(1)
     app.refresh()
     assert view.team.targets == [] and view.target.visible
+
+
+def test_long_agent_paths_are_painted_into_their_images(app) -> None:
+    """At 128 x 128 each agent's older path is painted into an image in its colour, as the
+    single agent's is; the lines left stay few (a tab's frame does not grow with K paths)."""
+    from app.scene.path_image import PATH_LIVE_MAX
+
+    c, view = app.controller, app.view
+    c.set_iteration(7)
+    c.set_random(0.05, 0.0, 3)
+    c.set_agents(2)
+    c.run_to_end()
+    app.refresh()
+    team = view.team
+    snap = c.snapshot()
+    for a in snap.agents:
+        layer, image = team.layers[a.index], team.images[a.index]
+        assert layer.count <= PATH_LIVE_MAX
+        assert image.baked + layer.count == len(a.path) - 1
+        assert len(a.path) - 1 > PATH_LIVE_MAX  # long enough to be painted
+        assert image.baked > 0 and image.handle is not None
+        assert image.handle.name.startswith("/path/")
+        assert image.rgb == AGENT_COLOURS[a.index]
+    c.scrub(10)  # back into the painted part: painted again up to there
+    app.refresh()
+    for a in c.snapshot().agents:
+        layer, image = team.layers[a.index], team.images[a.index]
+        assert image.baked + layer.count == len(a.path) - 1 <= 10
