@@ -86,7 +86,6 @@ def _team_json(run: AgentsRun) -> dict:
     """What a run of several agents adds: agent 0's events and path at the top (as the
     CLI's document), the team's metrics, the split, the stops and every agent."""
     p = run.planner
-    total = run.total
     return {
         "events": p.agent_events(0), "path": p.path(0),
         "metrics": _team_metrics(run),

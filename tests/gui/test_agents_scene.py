@@ -80,7 +80,8 @@ def test_each_agents_target_and_route_are_drawn_in_its_colour(app, mode_3d) -> N
                 pts = np.asarray(tr.route.points)
                 np.testing.assert_allclose(pts[-1, 1, :2], view.centre(a.target), atol=1e-5)
                 assert a.current in tr.route_cells
-                assert tuple(np.asarray(tr.route.colors).reshape(-1, 3)[0]) == AGENT_COLOURS[a.index]
+                rgb = np.asarray(tr.route.colors).reshape(-1, 3)[0]
+                assert tuple(rgb) == AGENT_COLOURS[a.index]
                 drawn_routes += 1
         if snap.mode.value == "finished":
             break
