@@ -81,7 +81,7 @@ class AgentLayers:
             self.drawn.append(np.zeros(0, np.int32))
             self.positions.append(None)
             image = PathImage(self.view, f"{self.path_prefix}/image/{i}", colours[i])
-            image.reset(self.view._side)
+            image.reset(self.view.side)
             self.images.append(image)
             if targets:  # under /marks and /path, so 3D lifts them with the single agent's
                 tr = TargetRoute(self.scene, self.traffic, f"{self.mark_prefix}_target/{i}",

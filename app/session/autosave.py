@@ -278,8 +278,8 @@ class SessionSaving:
         with self.ctl.lock:
             maps = self.ctl.maps
             current = maps.capture()
-            d = scenario_dict(current, lists=False, agents=self.ctl._agents,
-                              split=self.ctl._split)
+            d = scenario_dict(current, lists=False, agents=self.ctl.agents,
+                              split=self.ctl.split)
             undo, redo = list(maps.history.undo), list(maps.history.redo)
         budget = AUTOSAVE_HISTORY_BYTES
 

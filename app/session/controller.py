@@ -357,6 +357,20 @@ class Controller:
         return (f"{what}: the run {how} at step {t:,} of {total:,} was dropped; {now} start "
                 "afresh at step 0 on the same map (its edits kept)")
 
+    def check_several(self, k: int, what: str) -> None:
+        """UserError naming ``what`` when k agents cannot run with the current choices."""
+        self._check_several(k, what)
+
+    @property
+    def team_choice(self) -> tuple[int, str]:
+        """(the Agents control, the Split control)."""
+        return self._agents, self._split
+
+    def set_team_choice(self, k: int, split: str) -> None:
+        """Set both controls without a new run (a load installs its map, and run, next);
+        the caller holds the lock and has checked k against ``check_several``."""
+        self._agents, self._split = int(k), str(split)
+
     @public("agents")
     def set_agents(self, k: int) -> str:
         """How many agents share the curve, the map and the clock (1..16).  A change starts

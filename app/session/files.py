@@ -215,18 +215,18 @@ class Files:
                             f"(sfc-viewer run takes up to 64)")
         if k > 1 and ctl.maps.layout is not None:  # at start-up: the default rule
             try:
-                ctl._check_several(k, "agents")
+                ctl.check_several(k, "agents")
             except UserError as e:
                 raise UserError(f"{action}: {e}") from None
-        old = (ctl._agents, ctl._split)
-        ctl._agents, ctl._split = k, split
+        old = ctl.team_choice
+        ctl.set_team_choice(k, split)
         try:
             changed = [f"Agents {old[0]} -> {k}"] if k != old[0] else []
             if split != old[1]:
                 changed.append(f"split {old[1]} -> {split}")
             yield ", ".join(changed)
         except BaseException:
-            ctl._agents, ctl._split = old
+            ctl.set_team_choice(*old)
             raise
 
     def static_names(self) -> list[str]:
@@ -299,6 +299,6 @@ class Files:
     def scenario_json(self) -> bytes:
         """The current map as scenario JSON (validated: it loads back to the same map)."""
         with self.ctl.lock:
-            d = scenario_dict(self.ctl.maps.capture(), lists=False, agents=self.ctl._agents,
-                              split=self.ctl._split)
+            d = scenario_dict(self.ctl.maps.capture(), lists=False, agents=self.ctl.agents,
+                              split=self.ctl.split)
         return parse_scenario(msgspec.json.encode(with_lists(d))).to_json()
