@@ -31,10 +31,11 @@ SPLIT_CHOICES = SPLITS  # the split control's choices, in its order
 DEFAULT_SPLIT = SPLITS[0]
 
 
-def split_for(graph, blocked: np.ndarray, k: int, split: str,
-              start: int) -> tuple[np.ndarray, np.ndarray]:
-    """(segments (K, 2), starts (K,)) of ``sfc_core.planner.split.split_curve``."""
-    plan = split_curve(graph, blocked, k, split, start=start)
+def split_for(graph, blocked: np.ndarray, k: int, split: str, start: int,
+              starts: list[int] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(segments (K, 2), starts (K,)) of ``sfc_core.planner.split.split_curve``; ``starts``:
+    the first agents' given starts (the scenario's), the rest placed by the split."""
+    plan = split_curve(graph, blocked, k, split, start=start, starts=starts or None)
     return np.asarray(plan.segments, np.int32), np.asarray(plan.starts, np.int32)
 
 
@@ -150,7 +151,7 @@ class AgentsRun:
     sweep_from = None
 
     def __init__(self, layout: Layout, blocked: np.ndarray, start: int, k: int,
-                 split: str = DEFAULT_SPLIT) -> None:
+                 split: str = DEFAULT_SPLIT, starts: list[int] | None = None) -> None:
         self.layout = layout
         self.start = int(start)
         self.k = int(k)
@@ -162,7 +163,9 @@ class AgentsRun:
         self.head = init
         self.edits: list[GroundEdit] = []
         self.stops: list[tuple[int, int]] = []  # (step, agent): the viewer's Stop agent
-        self.segments0, self.starts = split_for(layout.graph, init, self.k, split, self.start)
+        self.given_starts = list(starts or [])
+        self.segments0, self.starts = split_for(layout.graph, init, self.k, split, self.start,
+                                                self.given_starts)
         self.rec = Recorder(self._new_planner())
         self._masks: dict[int, np.ndarray] = {}
         self._reach: dict[int, tuple[int, float]] = {}
@@ -339,6 +342,33 @@ class AgentsRun:
         out = col[keep]
         out.setflags(write=False)
         return out
+
+    def agent_route(self, i: int, t: int, p: int) -> tuple[int, ...]:
+        """Agent i's route R at step t toward its target p: [c, ..., p], the cells it walks
+        while p stays its target (waits left out), read off the recorded steps and, past the
+        last, the live planner's rest of R (``planner.routes``)."""
+        rec, total = self.rec, self.total
+        j, step = t, 64
+        end = None  # the first step after t that stands on p or has another target
+        while j <= total and end is None:  # in growing windows: R is short next to the run
+            hi = min(total + 1, j + step)
+            pos, tg = rec.pos[j:hi, i], rec.targets[j:hi, i]
+            done = np.flatnonzero((pos == p) | (tg != p))
+            if done.size:
+                end = j + int(done[0])
+            j, step = hi, step * 8
+        if end is None:
+            cells = rec.pos[t: total + 1, i].tolist()
+            cells += self.planner.routes[i][1:]  # its rest of R, p last
+        else:
+            cells = rec.pos[t: end + 1, i].tolist()
+            if cells[-1] != p:
+                cells.append(p)
+        out = [cells[0]]
+        for c in cells[1:]:
+            if c != out[-1]:
+                out.append(c)
+        return tuple(out)
 
     def path_at(self, t: int) -> np.ndarray:
         """Agent 0's path (the run document's top-level path is agent 0's)."""
