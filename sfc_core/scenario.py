@@ -6,6 +6,10 @@ A scenario is the curve, its iteration, the start waypoint and the obstacles::
      "obstacles": {"indices": [...], "cells": [[x, y], ...], "shapes": [...],
                    "random": {"fraction": 0.1, "seed": 7}, "map": "relative/path.map"}}
 
+Optional keys add several agents (``agents``, ``starts``, ``split``) and a map that changes
+with time (``dynamic``, ``patience``, ``retry``, ``retries``; see ``sfc_core.map.dynamic``);
+each is left out of a saved file when unset, so an old file round-trips as it was.
+
 Scenarios come from users' files and uploads, so a bad one must give ONE readable message that
 starts with the field at fault (``obstacles.indices[3]: 70 is outside 0..63``), never a
 traceback: ``ScenarioError``.  msgspec checks the structure (unknown keys, types); the meaning
