@@ -117,13 +117,15 @@ def as_entry(entry: DynamicEntry | Mapping[str, Any], where: str = "dynamic[0]")
 class Schedule(NamedTuple):
     """The ground truth's changes with time, in the arrays the kernel reads."""
 
-    span_ptr: np.ndarray    # (n + 1,) int32: cell v's blocked spans are span_from/until[span_ptr[v]:span_ptr[v+1]]
+    # Cell v's blocked spans are span_from/until[span_ptr[v]:span_ptr[v + 1]], sorted and
+    # disjoint; mover j's walk is walk_cells[walk_ptr[j]:walk_ptr[j + 1]].
+    span_ptr: np.ndarray    # (n + 1,) int32
     span_from: np.ndarray   # (m,) int64: t0, blocked for t0 <= t < t1
     span_until: np.ndarray  # (m,) int64: t1, INFINITY for a null "vanish"
-    walk_ptr: np.ndarray    # (M + 1,) int32: mover j's walk is walk_cells[walk_ptr[j]:walk_ptr[j+1]]
+    walk_ptr: np.ndarray    # (M + 1,) int32
     walk_cells: np.ndarray  # (L,) int32 waypoint indices, consecutive ones 4-neighbours or equal
     walk_start: np.ndarray  # (M,) int64: the step the mover appears on its first cell
-    walk_loop: np.ndarray   # (M,) bool: repeat the walk (its last and first cells are neighbours or equal)
+    walk_loop: np.ndarray   # (M,) bool: repeat the walk (last and first cells neighbours/equal)
 
     @property
     def movers(self) -> int:
@@ -249,7 +251,7 @@ def check_entries(entries: Iterable[DynamicEntry | Mapping[str, Any]], cells_to_
                         where)
             _time(_get(e, "start", 0), f"{where}.start")
         else:
-            k = e.random_movers
+            k = _get(e, "random_movers", 0)
             if k < 0:
                 raise ValueError(f"{where}.random_movers: {k} is negative")
             if k > free:
@@ -358,7 +360,7 @@ def compile_schedule(entries: Iterable[DynamicEntry | Mapping[str, Any]] | None,
     checked = check_entries(entries or [], grid, static_blocked)
     if not checked:
         return empty_schedule(n)
-    randoms = [(e.random_movers, _get(e, "seed", 0)) for e in checked
+    randoms = [(_get(e, "random_movers", 0), _get(e, "seed", 0)) for e in checked
                if entry_kind(e) == "random_movers"]
     total = sum(k for k, _ in randoms)
     if horizon is None:  # the cut keeps W x (horizon + 1) within MAX_WALK_CELLS
@@ -380,12 +382,12 @@ def compile_schedule(entries: Iterable[DynamicEntry | Mapping[str, Any]] | None,
             froms.append(np.full(len(v), _get(e, "appear", 0), dtype=np.int64))
             untils.append(np.full(len(v), INFINITY if t1 is None else t1, dtype=np.int64))
         elif kind == "mover":
-            walks.append(_xy_to_index(e.mover, grid, "mover").astype(np.int32))
+            walks.append(_xy_to_index(_get(e, "mover"), grid, "mover").astype(np.int32))
             starts.append(_get(e, "start", 0))
             loops.append(bool(_get(e, "loop", False)))
-        elif e.random_movers:
+        elif _get(e, "random_movers", 0):
             assert rw is not None
-            k = e.random_movers
+            k = _get(e, "random_movers", 0)
             walks.extend(rw[done:done + k])
             starts.extend([_get(e, "from", 0)] * k)
             loops.extend([False] * k)
