@@ -85,7 +85,6 @@ class Col(IntEnum):
     VERDICT = 12  # scratch, phase 3: 0 open, 1 moves, 2 stays, 3 on the stack
     WAITED = 13  # steps waited on the blocked next cell of its route
     REROUTES = 14  # routes searched anew round a blocked cell
-    REROUTED = 15  # of them, for its current target (more than RETRIES + 1: it gives p up)
 
 
 AGENT_COLUMNS = len(Col)
@@ -147,6 +146,8 @@ class Changes(NamedTuple):
     detected_at: np.ndarray  # (n,) int64
     tries: np.ndarray  # (n,) int32: times a cell was detected
     queue: np.ndarray  # int32: the retry queue, detections in time order
+    rerouted: np.ndarray  # (n,) int32: re-routes towards p since p was last chosen or given up
+    # (kept by the target, not the agent: a job handed over keeps its count)
 
 
 BLOCK = 1024  # the unknown cells are counted per block: one increment a visit, and a steal
@@ -562,8 +563,9 @@ def wait_or_reroute(i, u, t, ptr, idx, visits, xs, ys, team, routes, search, clo
     closed[c] = 0
     rl = route_astar(ptr, idx, visits, xs, ys, c, p, stamp, search.route, search.seen,
                      search.parent, search.dist, closed, now, later)
-    team[i, Col.REROUTED] += 1
-    if rl < 0 or rl > routes.shape[1] or team[i, Col.REROUTED] > st[Team.RETRIES] + 1:
+    ch.rerouted[p] += 1
+    if rl < 0 or rl > routes.shape[1] or ch.rerouted[p] > st[Team.RETRIES] + 1:
+        ch.rerouted[p] = 0
         emit(ev, st, t, i, EventKind.REROUTE, -1, c, p)
         mark_detected(p, ptr, idx, visits, detected, frontier, levels, unknown, part, pairs)
         note_detection(p, t, ch, st)
@@ -644,7 +646,6 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                     team[i, Col.ROUTE_LEN] = -1
                 p = team[i, Col.TARGET]
                 if team[i, Col.ROUTE_LEN] < 0:
-                    team[i, Col.REROUTED] = 0
                     st[Team.STAMP] += 1
                     if k == 1:  # one agent: the paper's run, ties and all
                         rl = route_to_sense(ptr, idx, visits, c, p, st[Team.STAMP], route=route,

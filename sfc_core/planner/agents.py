@@ -172,7 +172,7 @@ class MultiAgentPlanner:
             raise ValueError("agents: several agents run on one curve's lattice, not on a "
                              "mosaic")
         xy = graph.cells.astype(np.int64)
-        scratch = n if k > 1 else 1
+        scratch = n  # A*'s buckets: a team's routes, and any re-route round a blocked cell
         self._lattice = Lattice(xy[:, 0].copy(), xy[:, 1].copy(), np.zeros(n, np.int32),
                                 np.empty(scratch, np.int32), np.empty(scratch, np.int32))
         self._state = np.zeros(TEAM_SLOTS, np.int64)
@@ -230,7 +230,8 @@ class MultiAgentPlanner:
         movers = len(walk[2])
         queue = np.zeros(n * 4 + 16 if schedule is not None else 1, np.int32)
         return Changes(*spans, *walk, np.full(movers, -1, np.int32), np.zeros(movers, np.int64),
-                       np.full(n, -1, np.int64), np.zeros(n, np.int32), queue)
+                       np.full(n, -1, np.int64), np.zeros(n, np.int32), queue,
+                       np.zeros(n if schedule is not None else 1, np.int32))
 
     # -- state, in the paper's words -------------------------------------------------------
     @property

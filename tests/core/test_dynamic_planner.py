@@ -1,0 +1,158 @@
+"""Obstacles that appear, vanish and move (issue 12), on the shared team planner: safety against
+the schedule over thousands of random schedules, movers that yield, termination, coverage of
+what is eventually free, and the static case unchanged."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+
+from sfc_core.grid import graph_for, index_grid
+from sfc_core.kernels.codes import EventKind
+from sfc_core.planner import plan
+from sfc_core.planner.agents import MultiAgentPlanner
+
+NEVER = np.iinfo(np.int64).max
+
+
+def schedule(n: int, spans: list[tuple[int, int, int]],
+             walks: list[tuple[list[int], int, bool]]) -> SimpleNamespace:
+    """A schedule in the planner's arrays from (cell, from, until) spans and (walk, start,
+    loop) movers (what sfc_core.map.dynamic compiles a scenario's entries to)."""
+    spans = sorted(spans)
+    ptr = np.zeros(n + 1, np.int32)
+    np.add.at(ptr, np.array([c + 1 for c, _, _ in spans], int), 1)
+    lengths = [len(w) for w, _, _ in walks]
+    return SimpleNamespace(
+        span_ptr=np.cumsum(ptr).astype(np.int32),
+        span_from=np.array([a for _, a, _ in spans], np.int64),
+        span_until=np.array([b for _, _, b in spans], np.int64),
+        walk_ptr=np.concatenate([[0], np.cumsum(lengths)]).astype(np.int32),
+        walk_cells=np.array([c for w, _, _ in walks for c in w], np.int32),
+        walk_start=np.array([s for _, s, _ in walks], np.int64),
+        walk_loop=np.array([lp for _, _, lp in walks], np.bool_))
+
+
+def random_schedule(rng, graph, blocked):
+    n = graph.n
+    spans = []
+    for c in rng.choice(n, int(rng.integers(0, n // 4 + 1)), replace=False):
+        a = int(rng.integers(0, 60))
+        b = NEVER if rng.random() < 0.3 else a + int(rng.integers(1, 60))
+        spans.append((int(c), a, b))
+    walks = []
+    free = np.flatnonzero(~blocked)
+    for _ in range(int(rng.integers(0, 5))):
+        w = [int(rng.choice(free))]
+        for _ in range(int(rng.integers(1, 40))):
+            nbrs = [int(v) for v in graph.neighbours(w[-1]) if not blocked[v]] + [w[-1]]
+            w.append(int(rng.choice(nbrs)))
+        loop = bool(rng.random() < 0.5) and (w[0] == w[-1] or w[0] in graph.neighbours(w[-1]))
+        walks.append((w, int(rng.integers(0, 30)), loop))
+    return schedule(n, spans, walks), spans, walks
+
+
+def span_blocked(spans, cell: int, t: int) -> bool:
+    return any(c == cell and a <= t < b for c, a, b in spans)
+
+
+def check_safety(graph, blocked, spans, walks, m: MultiAgentPlanner) -> None:
+    pos, movers = m.positions, m.mover_positions
+    t_len, k = pos.shape
+    for t in range(t_len):
+        on = set(movers[t][movers[t] >= 0].tolist())
+        for i in range(k):
+            c = int(pos[t, i])
+            if m.failed_at[i] >= 0 and t > m.failed_at[i]:
+                continue
+            assert not blocked[c]
+            assert c not in on, f"agent {i} and a mover on {c} at step {t}"
+            if t and pos[t - 1, i] != c:  # it entered c at t: c was free when sensed, at t-1
+                assert not span_blocked(spans, c, t - 1), f"agent {i} entered blocked {c} at {t}"
+    for j, (walk, start, loop) in enumerate(walks):
+        place = -1
+        for t in range(t_len):
+            cell = int(movers[t, j])
+            if t < start:
+                assert cell == -1
+                continue
+            if cell == -1:  # not yet on (it yields to an agent on its first cell)
+                assert place == -1 and walk[0] in pos[t].tolist()
+                continue
+            nxt = 0 if place == -1 else place + 1 if place + 1 < len(walk) else 0 if loop else place
+            if place >= 0 and cell == walk[place] and (nxt == place or walk[nxt] != cell):
+                continue  # it waited (or stays at its end)
+            assert cell == walk[nxt], f"mover {j} left its walk at step {t}"
+            place = nxt
+
+
+def test_an_empty_schedule_is_the_static_run():
+    rng = np.random.default_rng(3)
+    for _ in range(40):
+        graph = graph_for("hilbert", int(rng.integers(2, 5)))
+        blocked = rng.random(graph.n) < 0.25
+        free = np.flatnonzero(~blocked)
+        start = int(free[0])
+        static = plan(graph, blocked, start)
+        m = MultiAgentPlanner(graph, blocked, [start], [(0, graph.n - 1)],
+                              schedule=schedule(graph.n, [], []))
+        m.run_to_end()
+        assert not m.dynamic
+        assert np.array_equal(m.positions[:, 0], static.path)
+        assert all(np.array_equal(a, b) for a, b in zip(
+            m.agent_events(0), (static.log.kind, static.log.cell, static.log.source,
+                                static.log.target)))
+
+
+def test_two_thousand_random_schedules_never_put_an_agent_on_a_blocked_cell():
+    rng = np.random.default_rng(12)
+    runs = 0
+    while runs < 2000:
+        graph = graph_for("hilbert", int(rng.integers(2, 5)))
+        blocked = rng.random(graph.n) < rng.choice([0.0, 0.1, 0.25])
+        k = int(rng.integers(1, 4))
+        free = np.flatnonzero(~blocked)
+        if len(free) < k + 1:
+            continue
+        sched, spans, walks = random_schedule(rng, graph, blocked)
+        starts = rng.choice(free, k, replace=False).tolist()
+        cuts = np.linspace(0, graph.n, k + 1).astype(int)
+        m = MultiAgentPlanner(graph, blocked, starts, np.stack([cuts[:-1], cuts[1:] - 1], 1),
+                              schedule=sched, patience=int(rng.integers(0, 4)),
+                              retry=int(rng.integers(1, 30)), retries=int(rng.integers(0, 4)))
+        m.run_to_end(max_steps=200 * graph.n)  # the retry budget bounds every run
+        assert m.finished, "the run did not terminate"
+        check_safety(graph, blocked, spans, walks, m)
+        runs += 1
+
+
+def test_a_door_that_opens_lets_the_agent_through():
+    graph = graph_for("hilbert", 4)
+    grid = index_grid(graph.cells)
+    blocked = np.zeros(graph.n, bool)
+    blocked[grid[8, :]] = True
+    door = [int(grid[8, 7]), int(grid[8, 8])]
+    blocked[door] = False
+    m = MultiAgentPlanner(graph, blocked, [0], [(0, graph.n - 1)],
+                          schedule=schedule(graph.n, [(d, 0, 40) for d in door], []))
+    m.run_to_end()
+    assert m.visited[~blocked].all(), "the far side of the door was not covered"
+    assert m.detected_at[door].min() < 40  # it met the closed door first
+    kinds = m.log.kind
+    assert (kinds == EventKind.RETRY).sum() >= 2 and not m.detected[door].any()
+
+
+def test_a_mover_in_a_corridor_makes_the_agent_wait_then_reroute():
+    graph = graph_for("hilbert", 3)
+    grid = index_grid(graph.cells)
+    # a mover parks on the cell the agent's route back must cross, from step 0 on
+    path = plan(graph, np.zeros(graph.n, bool), 0).path
+    park = int(path[5])
+    m = MultiAgentPlanner(graph, np.zeros(graph.n, bool), [0], [(0, graph.n - 1)],
+                          schedule=schedule(graph.n, [], [([park], 0, False)]), patience=2)
+    m.run_to_end()
+    check_safety(graph, np.zeros(graph.n, bool), [], [([park], 0, False)], m)
+    assert not m.visited[park] and m.visited.sum() == graph.n - 1
+    assert park in m.detected_at.nonzero()[0] or m.detected[park]
+    assert grid.shape == (8, 8)
