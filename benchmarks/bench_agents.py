@@ -63,15 +63,28 @@ def table(iteration: int, fractions: list[float], ks: list[int], seeds: int) -> 
         maps = [scenario(iteration, frac, s) for s in (range(1, seeds + 1) if frac else [0])]
         for k in ks:
             for split in SPLITS:
-                ms = [team(scn, k, split).metrics for scn in maps]
+                runs = [team(scn, k, split) for scn in maps]
+                ms = [r.metrics for r in runs]
                 row: dict[str, Any] = {"fraction": frac, "agents": k, "split": split,
                                        "maps": len(maps)}
                 for f in FIGURES:
                     row[f] = float(np.mean([getattr(m, f) for m in ms]))
                 row["speedup_min"] = float(min(m.speedup for m in ms))
                 row["coverage_min"] = float(min(m.coverage for m in ms))
+                # The speed-up's numerator is one agent from agent 0's start; where that
+                # start is walled into a pocket, the team covers cells it never reaches.
+                same = [m.speedup for r, m in zip(runs, ms)
+                        if m.reachable == _reach_of_agent_0(r)]
+                row["pocket_maps"] = len(ms) - len(same)
+                row["speedup_same_reach"] = float(np.mean(same)) if same else None
                 rows.append(row)
     return rows
+
+
+def _reach_of_agent_0(run: TeamResult) -> int:
+    """Free cells connected to agent 0's start: what the single agent of the numerator
+    covers (the team's ``reachable`` counts the cells connected to any start)."""
+    return run.graph.reachable_count(int(run.planner.starts[0]), run.planner.blocked)
 
 
 def bars(rows: list[dict]) -> list[dict]:
@@ -124,6 +137,9 @@ def planning(iteration: int, fractions: list[float], k: int, seed: int,
                          "ratio": round(team_s[split] / single_s, 3),
                          "single_moves": single_moves, "makespan": m.makespan,
                          "total_moves": m.total_moves, "speedup": round(m.speedup, 3),
+                         "waits": m.waits, "overlap": m.overlap,
+                         "steals": last[split].planner.steals,
+                         "exchanges": last[split].planner.exchanges,
                          "bar": 3.0 if frac == 0.3 else None})
     return rows
 
@@ -138,32 +154,38 @@ def markdown(result: dict) -> str:
     lines += [f"Hilbert iteration {s['iteration']}, uniform random obstacles, mean over "
               f"{s['seeds']} seeded maps (one map at 0 %); balanced / equal split.", "",
               "| obstacles | K | makespan | total moves | overlap | waits | speed-up "
-              "| min speed-up |",
-              "|---:|---:|---:|---:|---:|---:|---:|---:|"]
+              "| min speed-up | maps with agent 0 in a pocket | speed-up, other maps |",
+              "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     by = {(r["fraction"], r["agents"], r["split"]): r for r in result["table"]}
     for frac in s["fractions"]:
         for k in s["agents"]:
             b, e = by[frac, k, "balanced"], by[frac, k, "equal"]
 
             def pair(key: str, fmt: str, b: dict = b, e: dict = e) -> str:
-                return f"{b[key]:{fmt}} / {e[key]:{fmt}}"
+                return " / ".join("-" if r[key] is None else f"{r[key]:{fmt}}" for r in (b, e))
 
             lines.append(f"| {_pct(frac)} | {k} | {pair('makespan', ',.1f')} | "
                          f"{pair('total_moves', ',.1f')} | {pair('overlap', ',.1f')} | "
                          f"{pair('waits', ',.1f')} | {pair('speedup', '.2f')} | "
-                         f"{pair('speedup_min', '.2f')} |")
+                         f"{pair('speedup_min', '.2f')} | {pair('pocket_maps', 'd')} | "
+                         f"{pair('speedup_same_reach', '.2f')} |")
     lines += ["", "| bar | split | speed-up | met |", "|---|---|---:|---|"]
     for r in result["bars"]:
         lines.append(f"| K = {r['agents']} at {_pct(r['fraction'])}: >= {r['bar']} "
                      f"| {r['split']} | {r['speedup']:.2f} | {'yes' if r['met'] else 'NO'} |")
     if result.get("planning"):
-        lines += ["", "| iteration | obstacles | K | split | one agent s | K agents s | ratio "
-                  "| makespan | speed-up |", "|---:|---:|---:|---|---:|---:|---:|---:|---:|"]
+        head = ("iteration", "obstacles", "K", "split", "one agent s", "K agents s", "ratio",
+                "one agent's moves", "makespan", "total moves", "waits", "overlap", "steals",
+                "exchanges", "speed-up")
+        lines += ["", "| " + " | ".join(head) + " |",
+                  "|" + "|".join("---" if h == "split" else "---:" for h in head) + "|"]
         for r in result["planning"]:
             bar = f" (bar <= {r['bar']:g})" if r["bar"] else ""
             lines.append(f"| {r['iteration']} | {_pct(r['fraction'])} | {r['agents']} | "
-                         f"{r['split']} | {r['single_seconds']:.3f} | {r['team_seconds']:.3f} "
-                         f"| {r['ratio']:.2f}{bar} | {r['makespan']:,} | {r['speedup']:.2f} |")
+                         f"{r['split']} | {r['single_seconds']:.3g} | {r['team_seconds']:.3g} "
+                         f"| {r['ratio']:.2f}{bar} | {r['single_moves']:,} | {r['makespan']:,} "
+                         f"| {r['total_moves']:,} | {r['waits']:,} | {r['overlap']:,} "
+                         f"| {r['steals']:,} | {r['exchanges']:,} | {r['speedup']:.2f} |")
     return "\n".join(lines)
 
 
