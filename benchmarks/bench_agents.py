@@ -16,8 +16,9 @@ exactly round(f * N) cells drawn uniformly without replacement, the start kept f
   - the bars read off that table: K = 4 at 10 % (>= 3.2) and K = 8 on the empty map (>= 6);
   - planning time at iteration 10: ``planner.seconds`` (the time inside the kernels, the
     split and the metrics left out) of K = 8 against one agent on the same map, 30 %
-    obstacles (bar <= 3x), with 0 % and 10 % for context.  numba's compile is paid on a tiny
-    map first; the single agent and the team are timed in turn, best of ``--repeat``.
+    obstacles (bar <= 3x), with 0 % and 10 % for context, and the team's loop run with one
+    agent (the single agent's run, so its time is the loop's own overhead).  numba's compile
+    is paid on a tiny map first; the runs are timed in turn, best of ``--repeat`` each.
 """
 
 from __future__ import annotations
@@ -72,11 +73,12 @@ def table(iteration: int, fractions: list[float], ks: list[int], seeds: int) -> 
                 row["speedup_min"] = float(min(m.speedup for m in ms))
                 row["coverage_min"] = float(min(m.coverage for m in ms))
                 # The speed-up's numerator is one agent from agent 0's start; where that
-                # start is walled into a pocket, the team covers cells it never reaches.
-                same = [m.speedup for r, m in zip(runs, ms)
-                        if m.reachable == _reach_of_agent_0(r)]
-                row["pocket_maps"] = len(ms) - len(same)
-                row["speedup_same_reach"] = float(np.mean(same)) if same else None
+                # start is walled into a pocket, it makes next to no moves while the team
+                # covers the rest of the map, and the ratio says nothing about the team.
+                open_ = [m.speedup for r, m in zip(runs, ms)
+                         if 2 * _reach_of_agent_0(r) >= m.reachable]
+                row["walled_in_maps"] = len(ms) - len(open_)
+                row["speedup_open_maps"] = float(np.mean(open_)) if open_ else None
                 rows.append(row)
     return rows
 
@@ -116,7 +118,7 @@ def planning(iteration: int, fractions: list[float], k: int, seed: int,
     rows = []
     for frac in fractions:
         scn = scenario(iteration, frac, seed)
-        single_s = float("inf")
+        single_s = one_team_s = float("inf")
         team_s = {split: float("inf") for split in SPLITS}
         last: dict[str, TeamResult] = {}
         single_moves = 0
@@ -125,6 +127,9 @@ def planning(iteration: int, fractions: list[float], k: int, seed: int,
             assert isinstance(one, RunResult)
             single_s = min(single_s, one.planner.seconds)
             single_moves = one.metrics.moves
+            # The team's kernel with one agent: the same run, so the gap to the single
+            # agent is the team loop's own overhead, apart from what K agents add.
+            one_team_s = min(one_team_s, team(scn, 1, "equal").planner.seconds)
             for split in SPLITS:
                 last[split] = team(scn, k, split)
                 team_s[split] = min(team_s[split], last[split].planner.seconds)
@@ -132,8 +137,9 @@ def planning(iteration: int, fractions: list[float], k: int, seed: int,
             m = last[split].metrics
             rows.append({"iteration": iteration, "cells": scn.blocked_mask().size,
                          "fraction": frac, "agents": k, "split": split,
-                         "single_seconds": round(single_s, 4),
-                         "team_seconds": round(team_s[split], 4),
+                         "single_seconds": round(single_s, 6),
+                         "team_seconds": round(team_s[split], 6),
+                         "team_k1_seconds": round(one_team_s, 6),
                          "ratio": round(team_s[split] / single_s, 3),
                          "single_moves": single_moves, "makespan": m.makespan,
                          "total_moves": m.total_moves, "speedup": round(m.speedup, 3),
@@ -154,7 +160,7 @@ def markdown(result: dict) -> str:
     lines += [f"Hilbert iteration {s['iteration']}, uniform random obstacles, mean over "
               f"{s['seeds']} seeded maps (one map at 0 %); balanced / equal split.", "",
               "| obstacles | K | makespan | total moves | overlap | waits | speed-up "
-              "| min speed-up | maps with agent 0 in a pocket | speed-up, other maps |",
+              "| min speed-up | agent 0 walled in | speed-up, other maps |",
               "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     by = {(r["fraction"], r["agents"], r["split"]): r for r in result["table"]}
     for frac in s["fractions"]:
@@ -167,14 +173,15 @@ def markdown(result: dict) -> str:
             lines.append(f"| {_pct(frac)} | {k} | {pair('makespan', ',.1f')} | "
                          f"{pair('total_moves', ',.1f')} | {pair('overlap', ',.1f')} | "
                          f"{pair('waits', ',.1f')} | {pair('speedup', '.2f')} | "
-                         f"{pair('speedup_min', '.2f')} | {pair('pocket_maps', 'd')} | "
-                         f"{pair('speedup_same_reach', '.2f')} |")
+                         f"{pair('speedup_min', '.2f')} | {pair('walled_in_maps', 'd')} | "
+                         f"{pair('speedup_open_maps', '.2f')} |")
     lines += ["", "| bar | split | speed-up | met |", "|---|---|---:|---|"]
     for r in result["bars"]:
         lines.append(f"| K = {r['agents']} at {_pct(r['fraction'])}: >= {r['bar']} "
                      f"| {r['split']} | {r['speedup']:.2f} | {'yes' if r['met'] else 'NO'} |")
     if result.get("planning"):
-        head = ("iteration", "obstacles", "K", "split", "one agent s", "K agents s", "ratio",
+        head = ("iteration", "obstacles", "K", "split", "one agent s",
+                "team loop, K = 1, s", "K agents s", "ratio",
                 "one agent's moves", "makespan", "total moves", "waits", "overlap", "steals",
                 "exchanges", "speed-up")
         lines += ["", "| " + " | ".join(head) + " |",
@@ -182,7 +189,8 @@ def markdown(result: dict) -> str:
         for r in result["planning"]:
             bar = f" (bar <= {r['bar']:g})" if r["bar"] else ""
             lines.append(f"| {r['iteration']} | {_pct(r['fraction'])} | {r['agents']} | "
-                         f"{r['split']} | {r['single_seconds']:.3g} | {r['team_seconds']:.3g} "
+                         f"{r['split']} | {r['single_seconds']:.3g} | {r['team_k1_seconds']:.3g} "
+                         f"| {r['team_seconds']:.3g} "
                          f"| {r['ratio']:.2f}{bar} | {r['single_moves']:,} | {r['makespan']:,} "
                          f"| {r['total_moves']:,} | {r['waits']:,} | {r['overlap']:,} "
                          f"| {r['steals']:,} | {r['exchanges']:,} | {r['speedup']:.2f} |")
