@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 CHROMIUM ?= /usr/bin/chromium
 
-.PHONY: install run lint test test-fast bench browser clean
+.PHONY: install run lint test test-fast bench bench-agents browser clean
 
 install: $(STAMP)
 
@@ -41,6 +41,10 @@ test-fast: install lint
 
 bench: install
 	$(BIN)/sfc-viewer bench
+
+# Several agents (issue 11): the K table, the speed-up bars and planning time at iteration 10.
+bench-agents: install
+	$(BIN)/python benchmarks/bench_agents.py --repeat 3
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
