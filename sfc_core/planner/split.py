@@ -14,8 +14,11 @@ as MSTC* does: a binary search on the bound C, each bound tried by greedy cuts i
 (every agent in turn takes as much as keeps its cost within C).  The result is never worse
 than the free-cell cut it starts from.
 
-Default starts: each agent at the first free waypoint of its segment, agent 0 at the
-scenario's start when that lies in its segment; no two agents share a start.  A segment
+Default starts: each agent at the first free waypoint of its segment that lies in the
+largest free area the segment touches (the first free waypoint itself could be a sealed
+pocket, and an agent started there does nothing: at iteration 10 with 30 % obstacles one of
+eight did, and the team's speed-up fell from 7.5 to 6.6); agent 0 at the scenario's start
+when that lies in its segment; no two agents share a start.  A segment
 whose free cells are all taken (or that has none) gets the nearest free unused waypoint by
 index, which lies outside the segment: that agent starts by walking to its work, or stealing.
 """
@@ -58,6 +61,35 @@ def _free_distances(ptr, idx, blocked, source, dist):
                 dist[w] = dist[u] + 1
                 queue[tail] = w
                 tail += 1
+
+
+@nb.njit(cache=True)
+def _free_areas(ptr, idx, blocked):
+    """Each cell's free area (connected through free cells) as a label, and each label's size
+    (a blocked cell: label -1)."""
+    n = len(ptr) - 1
+    label = np.full(n, -1, np.int32)
+    sizes = np.zeros(n, np.int64)
+    queue = np.empty(n, np.int32)
+    areas = 0
+    for s in range(n):
+        if blocked[s] or label[s] >= 0:
+            continue
+        label[s] = areas
+        queue[0] = s
+        head, tail = 0, 1
+        while head < tail:
+            u = queue[head]
+            head += 1
+            for e in range(ptr[u], ptr[u + 1]):
+                w = idx[e]
+                if not blocked[w] and label[w] < 0:
+                    label[w] = areas
+                    queue[tail] = w
+                    tail += 1
+        sizes[areas] = tail
+        areas += 1
+    return label, sizes[:areas]
 
 
 def _travel(graph: CellGraph, blocked: np.ndarray, source: int) -> np.ndarray:
@@ -156,7 +188,9 @@ def _min_max_cuts(n: int, k: int, free_before: np.ndarray, free_idx: np.ndarray,
 
 
 def _default_starts(segments: np.ndarray, free: np.ndarray, free_before: np.ndarray,
-                    free_idx: np.ndarray, start: int, given: Sequence[int]) -> np.ndarray:
+                    free_idx: np.ndarray, start: int, given: Sequence[int],
+                    area_size: np.ndarray) -> np.ndarray:
+    """``area_size``: each cell's free area's size (0 for a blocked cell)."""
     used = {int(s) for s in given}
     out = np.empty(len(segments), np.int32)
     for i, (a, b) in enumerate(segments):
@@ -167,10 +201,10 @@ def _default_starts(segments: np.ndarray, free: np.ndarray, free_before: np.ndar
         if i == 0 and not given and a <= start <= b and free[start]:
             choice = start
         else:
-            for v in free_idx[free_before[a]:free_before[b + 1]]:
-                if int(v) not in used:
-                    choice = int(v)
-                    break
+            own = free_idx[free_before[a]:free_before[b + 1]]
+            own = own[~np.isin(own, list(used))]
+            if len(own):  # the first one in the largest area (argmax: the first of equals)
+                choice = int(own[np.argmax(area_size[own])])
         if choice < 0:  # no free unused cell of its own: the nearest one by index
             gap = np.maximum(a - free_idx, 0) + np.maximum(free_idx - b, 0)
             gap[[j for j, v in enumerate(free_idx) if int(v) in used]] = np.iinfo(np.int64).max
@@ -206,8 +240,10 @@ def split_curve(graph: CellGraph, blocked: np.ndarray, k: int, split: str = "bal
     segments = _cuts_to_segments(cuts, n)
     if split == "balanced" and given and k > 1:
         segments = _rebalanced(graph, blocked, segments, free, free_before, free_idx, given)
+    label, sizes = _free_areas(graph.nbr_ptr, graph.nbr_idx, blocked)
+    area_size = np.where(label >= 0, sizes[np.maximum(label, 0)], 0)
     return Split(segments, _default_starts(segments, free, free_before, free_idx, int(start),
-                                           given))
+                                           given, area_size))
 
 
 def _rebalanced(graph: CellGraph, blocked: np.ndarray, segments: np.ndarray, free: np.ndarray,

@@ -177,8 +177,20 @@ def test_split_properties(curve, fraction, seed, k, split, n_starts, data) -> No
         own = unused[(unused >= a) & (unused <= b)]
         if i == 0 and not given_starts and a <= start <= b:
             assert s.starts[0] == start
-        elif len(own):
-            assert s.starts[i] == own[0]
+        elif len(own):  # the first of its cells in the largest free area it touches
+            area = [g.reachable_count(int(v), blocked) for v in own]  # igraph, the oracle
+            assert s.starts[i] == own[int(np.argmax(area))]
         else:  # the nearest by index, the lower of two as near
             gap = np.maximum(a - unused, 0) + np.maximum(unused - b, 0)
             assert s.starts[i] == unused[np.argmin(gap)]
+
+
+def test_a_default_start_avoids_a_sealed_pocket():
+    g = graph_for("hilbert", 3)
+    blocked = np.zeros(g.n, bool)
+    # waypoint 32 at (4, 4) walled in by 33, 35 and 53 (31 below is blocked too)
+    blocked[[31, 33, 35, 53]] = True
+    s = split_curve(g, blocked, 2, "equal")
+    assert s.segments.tolist() == [[0, 31], [32, 63]]
+    assert s.starts[1] != 32 and s.starts[1] == 34  # the first in the large area
+    assert g.reachable_count(32, blocked) == 1
