@@ -44,11 +44,9 @@ class Split(NamedTuple):
 
 
 @nb.njit(cache=True)
-def _free_distances(ptr, idx, blocked, source, dist):
-    """BFS hops from ``source`` to every free cell through free cells; -1 where unreached."""
-    n = len(ptr) - 1
-    dist[:] = -1
-    queue = np.empty(n, np.int32)
+def _flood(ptr, idx, blocked, source, dist, queue):
+    """BFS from ``source`` through free cells: hops into ``dist`` (which holds -1 where not
+    yet reached), the cells reached into ``queue``; returns how many."""
     dist[source] = 0
     queue[0] = source
     head, tail = 0, 1
@@ -61,41 +59,34 @@ def _free_distances(ptr, idx, blocked, source, dist):
                 dist[w] = dist[u] + 1
                 queue[tail] = w
                 tail += 1
+    return tail
 
 
 @nb.njit(cache=True)
 def _free_areas(ptr, idx, blocked):
     """Each cell's free area (connected through free cells) as a label, and each label's size
-    (a blocked cell: label -1)."""
+    (a blocked cell: label -1): one flood per area."""
     n = len(ptr) - 1
     label = np.full(n, -1, np.int32)
     sizes = np.zeros(n, np.int64)
+    dist = np.full(n, -1, np.int64)
     queue = np.empty(n, np.int32)
     areas = 0
     for s in range(n):
         if blocked[s] or label[s] >= 0:
             continue
-        label[s] = areas
-        queue[0] = s
-        head, tail = 0, 1
-        while head < tail:
-            u = queue[head]
-            head += 1
-            for e in range(ptr[u], ptr[u + 1]):
-                w = idx[e]
-                if not blocked[w] and label[w] < 0:
-                    label[w] = areas
-                    queue[tail] = w
-                    tail += 1
-        sizes[areas] = tail
+        reached = _flood(ptr, idx, blocked, s, dist, queue)
+        label[queue[:reached]] = areas
+        sizes[areas] = reached
         areas += 1
     return label, sizes[:areas]
 
 
 def _travel(graph: CellGraph, blocked: np.ndarray, source: int) -> np.ndarray:
     """Hops from ``source`` to each cell; 2n (more than any real cost) where unreachable."""
-    dist = np.empty(graph.n, np.int64)
-    _free_distances(graph.nbr_ptr, graph.nbr_idx, blocked, int(source), dist)
+    dist = np.full(graph.n, -1, np.int64)
+    _flood(graph.nbr_ptr, graph.nbr_idx, blocked, int(source), dist,
+           np.empty(graph.n, np.int32))
     dist[dist < 0] = 2 * graph.n
     return dist
 
