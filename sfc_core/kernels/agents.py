@@ -121,6 +121,7 @@ class Known(NamedTuple):
     detected: np.ndarray  # (n,) bool: O
     frontier: np.ndarray  # bit tree of A(V, G) - O (``counts.bit_tree``)
     levels: np.ndarray  # its levels' offsets
+    again: np.ndarray  # bit tree (same levels) of the cells back from O: chosen after the rest
     unknown: np.ndarray  # per block of BLOCK cells, how many are neither visited nor detected
     part: np.ndarray  # (n,) int32: union-find parent over V
     part_size: np.ndarray  # (n,) int32: at a root, its cells (the smaller part links under)
@@ -210,10 +211,12 @@ def find(part, v):
 
 
 @nb.njit(cache=True)
-def mark_visited(p, ptr, idx, visits, detected, frontier, levels, unknown, part, size, pairs):
+def mark_visited(p, ptr, idx, visits, detected, frontier, levels, again, unknown, part, size,
+                 pairs):
     """p's first visit: it leaves the frontier, its unknown neighbours join it, and its part
     of V merges with its visited neighbours'."""
     bits_clear(frontier, levels, p)
+    bits_clear(again, levels, p)
     unknown[p // BLOCK] -= 1
     part[p] = p
     size[p] = 1
@@ -238,9 +241,11 @@ def mark_visited(p, ptr, idx, visits, detected, frontier, levels, unknown, part,
 
 
 @nb.njit(cache=True)
-def mark_detected(p, ptr, idx, visits, detected, frontier, levels, unknown, part, pairs):
+def mark_detected(p, ptr, idx, visits, detected, frontier, levels, again, unknown, part,
+                  pairs):
     detected[p] = True
     bits_clear(frontier, levels, p)
+    bits_clear(again, levels, p)
     unknown[p // BLOCK] -= 1
     for k in range(ptr[p], ptr[p + 1]):
         w = idx[k]
@@ -272,10 +277,10 @@ def undetect(p, ptr, idx, visits, detected, frontier, levels, unknown, part, pai
 
 
 @nb.njit(cache=True)
-def release_retries(t, ptr, idx, visits, detected, frontier, levels, unknown, part, pairs, ch,
+def release_retries(t, ptr, idx, visits, detected, again, levels, unknown, part, pairs, ch,
                     st, ev):
-    """Put back into the frontier the detections older than the retry time, each cell at
-    most ``RETRIES`` times.  Returns how many went back."""
+    """Put back into the frontier (its ``again`` part, chosen after the rest) the detections
+    older than the retry time, each cell at most ``RETRIES`` times.  Returns how many."""
     back = 0
     while st[Team.QUEUE_HEAD] < st[Team.QUEUE_TAIL]:
         p = ch.queue[st[Team.QUEUE_HEAD]]
@@ -283,7 +288,7 @@ def release_retries(t, ptr, idx, visits, detected, frontier, levels, unknown, pa
             break
         st[Team.QUEUE_HEAD] += 1
         if detected[p] and ch.tries[p] <= st[Team.RETRIES]:
-            undetect(p, ptr, idx, visits, detected, frontier, levels, unknown, part, pairs)
+            undetect(p, ptr, idx, visits, detected, again, levels, unknown, part, pairs)
             emit(ev, st, t, -1, EventKind.RETRY, p, p, p)
             st[Team.RETRIED] += 1
             back += 1
@@ -541,8 +546,8 @@ def settle(i, team, stack, segs, occupant, claimed, st, tick):
 
 @nb.njit(cache=True)
 def wait_or_reroute(i, u, t, ptr, idx, visits, xs, ys, team, routes, search, closed, now,
-                    later, ch, st, ev, detected, frontier, levels, unknown, part, pairs,
-                    blocked, movers_on):
+                    later, ch, st, ev, detected, frontier, levels, again, unknown, part,
+                    pairs, blocked, movers_on):
     """Agent i's next route cell u is blocked now: it waits, up to its patience; then it
     searches a route round u and the movers (A*, with them closed beforehand).  No route:
     it gives p up until p's retry (p joins O as deferred).  Returns the cell it steps to, or
@@ -567,7 +572,8 @@ def wait_or_reroute(i, u, t, ptr, idx, visits, xs, ys, team, routes, search, clo
     if rl < 0 or rl > routes.shape[1] or ch.rerouted[p] > st[Team.RETRIES] + 1:
         ch.rerouted[p] = 0
         emit(ev, st, t, i, EventKind.REROUTE, -1, c, p)
-        mark_detected(p, ptr, idx, visits, detected, frontier, levels, unknown, part, pairs)
+        mark_detected(p, ptr, idx, visits, detected, frontier, levels, again, unknown, part,
+                      pairs)
         note_detection(p, t, ch, st)
         team[i, Col.TARGET] = NO_TARGET
         return c
@@ -589,7 +595,7 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
     blocked, visits, detected = known.blocked, known.visits, known.detected
     frontier, unknown, part, pairs = (known.frontier, known.unknown, known.part,
                                       known.open_pairs)
-    size, levels = known.part_size, known.levels
+    size, levels, again = known.part_size, known.levels, known.again
     occupant, claimed = known.occupant, known.claimed
     route, seen, parent, dist, queue = (search.route, search.seen, search.parent, search.dist,
                                         search.queue)
@@ -605,7 +611,7 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                 t + 1 >= positions.shape[0]:
             break
         if dynamic:
-            release_retries(t, ptr, idx, visits, detected, frontier, levels, unknown, part,
+            release_retries(t, ptr, idx, visits, detected, again, levels, unknown, part,
                             pairs, ch, st, ev)
         for i in range(k):
             if team[i, Col.STATUS] == AgentStatus.ACTIVE and team[i, Col.FAIL_AT] == t:
@@ -631,6 +637,13 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                     if p < 0:
                         p = steal(i, root, ptr, idx, visits, detected, frontier, levels, unknown,
                                   part, team, segs, st)
+                    if p < 0 and dynamic:  # the cells back from O, once nothing fresh is left
+                        if r >= 0:
+                            p = least_reachable(segs[r, Seg.FIRST], segs[r, Seg.LAST], root,
+                                                ptr, idx, visits, again, levels, part)
+                        if p < 0:
+                            p = steal(i, root, ptr, idx, visits, detected, again, levels,
+                                      unknown, part, team, segs, st)
                     if p < 0:
                         # Nothing else to choose: on a map that changes, it waits for the next
                         # retry, never sensing a cell twice in one instant (sensing takes no
@@ -664,8 +677,8 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                     team[i, Col.ROUTE_POS] = 0
                 if team[i, Col.ROUTE_POS] == team[i, Col.ROUTE_LEN] and (
                         blocked_now(p, t, blocked, movers_on, ch) if dynamic else blocked[p]):
-                    mark_detected(p, ptr, idx, visits, detected, frontier, levels, unknown, part,
-                                  pairs)
+                    mark_detected(p, ptr, idx, visits, detected, frontier, levels, again,
+                                  unknown, part, pairs)
                     emit(ev, st, t, i, EventKind.DETECT, p, c, p)
                     team[i, Col.TARGET] = NO_TARGET
                     if dynamic:
@@ -689,7 +702,8 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                 if dynamic and blocked_now(u, t, blocked, movers_on, ch):
                     u = wait_or_reroute(i, u, t, ptr, idx, visits, xs, ys, team, routes, search,
                                         closed, now, later, ch, st, ev, detected, frontier,
-                                        levels, unknown, part, pairs, blocked, movers_on)
+                                        levels, again, unknown, part, pairs, blocked,
+                                        movers_on)
                 else:
                     team[i, Col.WAITED] = 0
                 team[i, Col.NEXT] = u
@@ -721,8 +735,8 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                     team[i, Col.ROUTE_POS] += 1
                     emit(ev, st, tick, i, EventKind.MOVE, u, c, team[i, Col.TARGET])
                 else:
-                    mark_visited(u, ptr, idx, visits, detected, frontier, levels, unknown,
-                                 part, size, pairs)
+                    mark_visited(u, ptr, idx, visits, detected, frontier, levels, again,
+                                 unknown, part, size, pairs)
                     emit(ev, st, tick, i, EventKind.VISIT, u, c, u)
                     team[i, Col.TARGET] = NO_TARGET
             elif team[i, Col.STATUS] == AgentStatus.ACTIVE:

@@ -138,7 +138,7 @@ class MultiAgentPlanner:
         bits, levels = bit_tree(n)
         self._known = Known(
             blocked=blocked.copy(), visits=np.zeros(n, np.int32),
-            detected=np.zeros(n, np.bool_), frontier=bits, levels=levels,
+            detected=np.zeros(n, np.bool_), frontier=bits, levels=levels, again=bit_tree(n)[0],
             unknown=np.bincount(np.arange(n) // BLOCK).astype(np.int32),
             part=np.arange(n, dtype=np.int32),
             part_size=np.ones(n, np.int32),
@@ -182,7 +182,7 @@ class MultiAgentPlanner:
             self._known.occupant[s] = i
             kn = self._known
             mark_visited(int(s), self._ptr, self._idx, kn.visits, kn.detected, kn.frontier,
-                         kn.levels,
+                         kn.levels, kn.again,
                          kn.unknown, kn.part, kn.part_size, kn.open_pairs)
         deg = np.diff(self._ptr)
         self._room = k * (int(deg.max(initial=0)) + 5)
