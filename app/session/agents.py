@@ -151,8 +151,14 @@ class AgentsRun:
     sweep_from = None
 
     def __init__(self, layout: Layout, blocked: np.ndarray, start: int, k: int,
-                 split: str = DEFAULT_SPLIT, starts: list[int] | None = None) -> None:
+                 split: str = DEFAULT_SPLIT, starts: list[int] | None = None, *,
+                 schedule=None, patience: int = 3, retry: int | None = None,
+                 retries: int = 3) -> None:
         self.layout = layout
+        # Obstacles that change with time (issue 12): the planner simulates them (movers
+        # yield to agents), so what the view draws at t is read off the planner's records.
+        self.schedule = schedule
+        self.dyn_args = {"patience": int(patience), "retry": retry, "retries": int(retries)}
         self.start = int(start)
         self.k = int(k)
         self.split = split
@@ -175,8 +181,74 @@ class AgentsRun:
     def _new_planner(self):
         from sfc_core.planner.agents import MultiAgentPlanner
 
+        if self.schedule is None:
+            return MultiAgentPlanner(self.layout.graph, self.init_mask, self.starts.tolist(),
+                                     self.segments0)
         return MultiAgentPlanner(self.layout.graph, self.init_mask, self.starts.tolist(),
-                                 self.segments0)
+                                 self.segments0, schedule=self.schedule, **self.dyn_args)
+
+    # -- obstacles that change with time (issue 12) ---------------------------------------
+    @property
+    def dynamic(self) -> bool:
+        return self.schedule is not None
+
+    def spans_at(self, t: int) -> np.ndarray:
+        """(n,) bool: the cells the schedule's spans block at step t (movers not included)."""
+        if self.schedule is None:
+            return np.zeros(self.layout.n, bool)
+        return self.schedule.spans_at(int(t))
+
+    def movers_at(self, t: int) -> np.ndarray:
+        """(M,) int32: each mover's cell at step t as the planner recorded it (its walk with
+        the waits it made for agents), -1 before it appears."""
+        if self.schedule is None or not self.schedule.movers:
+            return np.zeros(0, np.int32)
+        pos = self.planner.mover_positions
+        return pos[min(int(t), len(pos) - 1)]
+
+    def mover_trail(self, t: int, steps: int) -> np.ndarray:
+        """(M, steps) int32: each mover's cells at t+1..t+steps: recorded where the run has
+        got to, then its scheduled walk ahead (waits for agents cannot be known yet)."""
+        sch = self.schedule
+        m = 0 if sch is None else sch.movers
+        out = np.full((m, steps), -1, np.int32)
+        if not m:
+            return out
+        pos = self.planner.mover_positions
+        last = len(pos) - 1
+        known = min(steps, max(0, last - int(t)))
+        if known:
+            out[:, :known] = pos[t + 1: t + 1 + known].T
+        if known < steps:
+            # Where the recording ends, go on along each walk from the mover's place in
+            # it now (the planner's, so a walk that passes a cell twice goes the right way).
+            base = pos[last]
+            place = self.planner._changes.mover_step
+            for j in range(m):
+                walk = sch.walk(j)
+                if base[j] < 0:
+                    k = np.arange(known, steps)
+                    ahead = t + 1 + k - int(sch.walk_start[j])
+                    out[j, known:] = np.where(ahead >= 0, walk[np.clip(ahead, 0, len(walk) - 1)],
+                                              -1)
+                    continue
+                i = int(place[j])
+                for s_ in range(known, steps):
+                    i = (i + 1) % len(walk) if sch.walk_loop[j] else min(i + 1, len(walk) - 1)
+                    out[j, s_] = walk[i]
+        return out
+
+    def reschedule(self, schedule, t: int) -> None:
+        """The schedule changes from step t on (an "obstacle from now" edit): the run up to
+        t is replayed on the new schedule (the same, as nothing changed before t) and the
+        steps after t are dropped."""
+        old = self.schedule
+        self.schedule = schedule
+        try:
+            self.truncate(t)
+        except RuntimeError:
+            self.schedule = old
+            raise
 
     @property
     def stopped(self) -> list[tuple[int, int]]:

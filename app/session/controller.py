@@ -31,6 +31,8 @@ import threading
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
+import numpy as np
+
 from sfc_core.scenario import Scenario
 from sfc_core.strategies import STRATEGIES
 
@@ -128,25 +130,62 @@ class Controller:
         mask = maps.layers.render(maps.layout, maps.start)
         self.set_run(self.fresh_run(maps.layout, mask, maps.start, maps.starts))
 
-    def fresh_run(self, layout, mask, start: int, starts: tuple[int, ...] = ()) -> Run:
+    def fresh_run(self, layout, mask, start: int, starts: tuple[int, ...] = (),
+                  dynamic: tuple | None = None) -> Run:
         """Run A at t = 0 on this map: the agents the Agents control says (from the
-        scenario's ``starts`` where it gives them), or the classic single-agent run."""
-        if self.clocked():
-            return self.agents_run(layout, mask, start, self._agents, starts)
+        scenario's ``starts`` where it gives them), or the classic single-agent run.  A map
+        with obstacles that change with time (``dynamic``: (entries, timing, drawn map), by
+        default the current map's) runs on the team planner, with one agent or several."""
+        dyn = self.dynamic_for(layout, mask, dynamic)
+        if self.clocked() or dyn is not None:
+            return self.agents_run(layout, mask, start, self._agents, starts, dyn)
         return Run(layout, mask, start, self._strategy, self.mosaic.crossing)
+
+    def dynamic_for(self, layout, mask, dynamic: tuple | None = None) -> dict | None:
+        """The team planner's dynamic arguments (schedule, patience, retry, retries) for a
+        run on ``layout`` with static ground truth ``mask``, or None when the map never
+        changes there.  The entries are written for the drawn lattice, so another lattice
+        (a derived view, a mosaic) runs them static.  UserError naming the entry when the
+        map no longer fits one (a mover's cell since blocked, say)."""
+        entries, timing, drawn = dynamic if dynamic is not None else (
+            self.maps.dynamic, self.maps.timing, self.maps.drawn)
+        if not entries or layout.is_mosaic or drawn is None \
+                or drawn.lattice != (layout.curve, layout.iteration):
+            return None
+        from sfc_core.map.dynamic import compile_schedule
+
+        try:
+            schedule = compile_schedule(list(entries), layout.order, np.asarray(mask, bool),
+                                        layout.side, layout.n)
+        except ValueError as e:
+            raise UserError(str(e)) from None
+        patience, retry, retries = timing
+        out: dict = {"schedule": schedule}
+        for key, v in (("patience", patience), ("retry", retry), ("retries", retries)):
+            if v is not None:
+                out[key] = int(v)
+        return out
 
     def clocked(self) -> bool:
         """Whether the runs step the shared clock of several agents (issue 11): A or B has
-        more than one agent.  Otherwise run A is the classic single-agent run."""
-        return self._agents > 1 or (self.comparison.spec is not None
-                                    and (self.comparison.agents or 1) > 1)
+        more than one agent, or the map changes with time (issue 12: the team planner
+        simulates it).  Otherwise run A is the classic single-agent run."""
+        maps = self.maps
+        lay = maps.layout
+        dynamic = bool(maps.dynamic) and lay is not None and not lay.is_mosaic \
+            and maps.drawn is not None and maps.drawn.lattice == (lay.curve, lay.iteration)
+        return self._agents > 1 or dynamic or (self.comparison.spec is not None
+                                               and (self.comparison.agents or 1) > 1)
 
     def agents_run(self, layout, mask, start: int, k: int,
-                   starts: tuple[int, ...] = ()) -> Run:
+                   starts: tuple[int, ...] = (), dyn: dict | None = None) -> Run:
         """A run of k agents on the shared clock (``app.session.agents``), split as the
         Split control says, the first agents from ``starts`` (the scenario's: agents past
         k, and a start an edit has since blocked, with those after it, are the split's to
-        place); UserError when the curve cannot be split so."""
+        place); UserError when the curve cannot be split so.  ``dyn``: ``dynamic_for``'s
+        arguments (None: computed here for this layout)."""
+        if dyn is None:
+            dyn = self.dynamic_for(layout, mask)
         given: list[int] = []
         for s in starts[:k]:
             if mask[s] or s in given:
@@ -154,7 +193,7 @@ class Controller:
             given.append(int(s))
         try:
             return AgentsRun(layout, mask, start, k, self._split,  # type: ignore[return-value]
-                             given)
+                             given, **(dyn or {}))
         except ValueError as e:
             raise UserError(f"agents: cannot split the curve for {k} agents ({e})") from None
 

@@ -77,6 +77,8 @@ class MapEditor:
         # the map by Undo; with ``edited`` it tells the Scenario dropdown what is shown.
         self.origin: str | None = None
         self.starts: tuple[int, ...] = ()  # the scenario's agents' starts (MapState.starts)
+        self.dynamic: tuple[dict, ...] = ()  # the scenario's dynamic entries (MapState.dynamic)
+        self.timing: tuple = (None, None, None)  # patience, retry, retries (MapState.timing)
         self.warnings: tuple[str, ...] = ()  # from the last load, or start-up
         self.history = History()
         self._carried_cache: tuple = (None, 0, None)  # (drawn, side, carried layers)
@@ -84,7 +86,8 @@ class MapEditor:
     # -- the state as a whole -------------------------------------------------------------
     def capture(self) -> MapState:
         return MapState(self.layout, self.layers, self.start, self.name, self.description,
-                        self.drawn, self.overlays, self.edited, self.origin, self.starts)
+                        self.drawn, self.overlays, self.edited, self.origin, self.starts,
+                        self.dynamic, self.timing)
 
     def apply_state(self, state: MapState, run: Run | None = None) -> None:
         """Make ``state`` the map, with a fresh run at t = 0 (or ``run``, already on it)."""
@@ -92,7 +95,8 @@ class MapEditor:
         layout = state.layout
         if run is None:
             mask = state.layers.render(layout, state.start)
-            run = ctl.fresh_run(layout, mask, state.start, state.starts)
+            run = ctl.fresh_run(layout, mask, state.start, state.starts,
+                                dynamic=(state.dynamic, state.timing, state.drawn))
         ctl.comparison.fit(layout)
         changed_grid = layout is not self.layout
         self.layout, self.layers, self.start = layout, state.layers, state.start
@@ -100,6 +104,7 @@ class MapEditor:
         self.drawn, self.overlays = state.drawn, state.overlays
         self.edited, self.origin = state.edited, state.origin
         self.starts = state.starts
+        self.dynamic, self.timing = state.dynamic, state.timing
         self.warnings = ()
         if ctl.run is not run:
             ctl.set_run(run)

@@ -74,8 +74,10 @@ def state_from(sc: Scenario, origin: str | None = None) -> MapState:
     starts = tuple(sc.starts)
     start = starts[0] if starts else int(sc.start)
     drawn = DrawnMap(layout.curve, layout.iteration, layers, start)
+    d = sc.to_dict()
+    timing = (d.get("patience"), d.get("retry"), d.get("retries"))
     return MapState(layout, layers, start, sc.name, sc.description, drawn, {}, False, origin,
-                    starts)
+                    starts, tuple(d.get("dynamic") or ()), timing)
 
 
 def import_note(name: str, content: bytes, sc: Scenario, state: MapState) -> str:
@@ -145,6 +147,12 @@ def scenario_dict(state: MapState, *, lists: bool = True, agents: int = 1,
     starts = state.starts[:max(int(agents), 1)]
     if len(starts) > 1 or (starts and agents > 1):  # one start alone is "start"
         out["starts"] = [[int(v) for v in layout.cells[s]] for s in starts]
+    # The entries are written for the drawn lattice: another lattice's file leaves them out.
+    if state.dynamic and not state.derived:
+        out["dynamic"] = [dict(e) for e in state.dynamic]
+        for key, v in zip(("patience", "retry", "retries"), state.timing):
+            if v is not None:
+                out[key] = int(v)
     return out
 
 

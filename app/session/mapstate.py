@@ -91,6 +91,11 @@ class MapState:
     # The scenario's "starts" (issue 11) as waypoints of this lattice, agent 0's first (it
     # is ``start``); () when the split places every agent but agent 0.
     starts: tuple[int, ...] = ()
+    # The scenario's obstacles that change with time (issue 12): its ``dynamic`` entries as
+    # plain JSON dicts, written for the drawn lattice, and (patience, retry, retries), None
+    # where the file left them to their defaults.
+    dynamic: tuple[dict, ...] = ()
+    timing: tuple[int | None, int | None, int | None] = (None, None, None)
 
     @property
     def lattice(self) -> Lattice | None:
@@ -277,6 +282,10 @@ def encode_state(state: MapState, mosaic_dict: Callable[[MapState], dict]) -> di
         for k, ov in state.overlays.items()]
     if state.starts:
         out["starts"] = [int(v) for v in state.starts]
+    if state.dynamic:
+        out["dynamic"] = [dict(e) for e in state.dynamic]
+    if any(v is not None for v in state.timing):
+        out["timing"] = list(state.timing)
     return out
 
 
@@ -317,6 +326,14 @@ def decode_state(d: dict, layout_of: Callable[[str, int], Any],
     starts = tuple(int(v) for v in d.get("starts", ()))
     if any(not 0 <= v < layout.n for v in starts) or len(set(starts)) != len(starts):
         raise ValueError("the agents' starts are outside the lattice or shared")
+    dynamic = d.get("dynamic", [])
+    timing = d.get("timing", [None, None, None])
+    if not isinstance(dynamic, list) or not all(isinstance(e, dict) for e in dynamic):
+        raise ValueError("the dynamic entries are not a list of objects")
+    if not isinstance(timing, list) or len(timing) != 3 or not all(
+            v is None or isinstance(v, int) for v in timing):
+        raise ValueError("patience, retry and retries are damaged")
     state = MapState(layout, layers0, start0, meta["name"], meta["description"], drawn,
-                     overlays, meta["edited"], meta["origin"], starts)
+                     overlays, meta["edited"], meta["origin"], starts,
+                     tuple(dynamic), tuple(timing))  # type: ignore[arg-type]
     return derive(state)
