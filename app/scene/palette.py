@@ -41,6 +41,13 @@ PALETTE = np.array(
 )
 PALETTE = np.concatenate([PALETTE, np.round(
     (1 - TINT_SHARE) * PALETTE[FREE] + TINT_SHARE * np.array(AGENT_COLOURS)).astype(np.uint8)])
+# Obstacles that change with time (issue 12): a cell a span blocks at the cursor's step (a
+# door shut, an obstacle from now), in a brown none of the other states use; the movers.
+SPAN = len(PALETTE)
+SPAN_RGB = (0x8D, 0x5B, 0x2E)
+PALETTE = np.concatenate([PALETTE, np.array([SPAN_RGB], np.uint8)])
+MOVER_RGB = (0x6A, 0x1B, 0x9A)
+MOVER_TRAIL_RGB = (0xC8, 0xA8, 0xDC)
 PATH_RGB = (0xE6, 0x39, 0x46)
 CURVE_RGB = (0x8A, 0x8F, 0x98)
 ROUTE_RGB = (0xF7, 0x7F, 0x00)

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .palette import DETECTED, FRONTIER, FRONTIER_TRUTH, GRIDLINE, HEAT, TINT0, TRUTH, VISIT0
+from .palette import (DETECTED, FRONTIER, FRONTIER_TRUTH, GRIDLINE, HEAT, SPAN, TINT0, TRUTH,
+                      VISIT0)
 
 TEXTURE_TARGET = 512  # small grids are upsampled to about this many texels a side
 
@@ -27,6 +28,9 @@ def cell_states(snap, show_truth: bool) -> np.ndarray:
     vc = np.asarray(snap.visit_count)
     vis = vc > 0
     s[vis] = (VISIT0 - 1 + np.minimum(vc[vis], HEAT)).astype(np.uint8)
+    spans = getattr(snap, "spans", None)
+    if show_truth and spans is not None:  # the truth at the cursor's step, over the belief
+        s[np.asarray(spans, bool)] = SPAN
     return s
 
 

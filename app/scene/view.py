@@ -57,6 +57,7 @@ from .curve import CURVE_MAX_ITERATION, draw_curve
 from .geometry import WORLD, Z_CURVE, Z_PATH, Z_ROUTE, camera_pose_for, project, square
 from .handover import HandoverMarks
 from .markers import Markers
+from .movers import MoverLayer
 from .palette import AGENT_COLOURS, COMPARE_RGB, DETECTED, PALETTE, PATH_RGB, REGION_RGB
 from .path import PATH_LINES_MAX_SIDE, ComparePath, sync_long_path, sync_path
 from .path_image import PATH_IMAGE_MIN_SIDE, PATH_LIVE_MAX, PathImage
@@ -153,6 +154,7 @@ class SceneView:
         self.team = AgentLayers(self, "/path/agents", "/marks/agents")
         self.team_b = AgentLayers(self, "/path/agents_b", "/marks/agents_b")
         self.det = AppendLayer(self, "/marks/det", "points")
+        self.dynamic = MoverLayer(self)  # issue 12: spans blocked now, movers, their trails
         self.border = sc.add_line_segments(
             "/border", square(0, 0, WORLD, WORLD, 0.0), (0x55, 0x55, 0x5C),
             thickness=1.5, thickness_units="screen")
@@ -337,6 +339,7 @@ class SceneView:
                                lines=self.compare.side <= PATH_LINES_MAX_SIDE,
                                lift=0.003 * WORLD, scale=0.7)
             self._update_detections(snap)
+            self.dynamic.update(snap, self._centres, self._grid_key, self.show_truth)
             if several:
                 self.markers.hide_agent_marks()
             else:
@@ -397,6 +400,7 @@ class SceneView:
         thick = float(self.path.style["thickness"])
         self.team.build(m, thick, c)
         self.team_b.build(m, max(1.5, 0.5 * thick))
+        self.dynamic.build(m, c)
         self.traffic.add("marks", 5 * 64, messages=5)
         # Reset the layers that belong to the old grid.
         self.path.clear()

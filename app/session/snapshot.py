@@ -28,6 +28,7 @@ if TYPE_CHECKING:
     from .controller import Controller
 
 SERIES_POINTS = 400  # coverage-over-time samples
+MOVER_TRAIL = 6  # steps ahead of each mover drawn as its faint trail
 
 
 @dataclass(frozen=True)
@@ -229,6 +230,25 @@ class Snapshot:
     split: str = "balanced"
     agents: tuple[AgentView, ...] = ()
     overlap: int = 0  # cells visited by more than one agent up to t
+    # Obstacles that change with time (issue 12), at the cursor's step: the cells the
+    # schedule's spans block then (``blocked`` is the static truth), each mover's cell as
+    # the planner recorded it (-1 before it appears) and its next MOVER_TRAIL cells.
+    dynamic: bool = False
+    spans: np.ndarray | None = None  # (n,) bool
+    movers: np.ndarray | None = None  # (M,) int32
+    mover_trail: np.ndarray | None = None  # (M, MOVER_TRAIL) int32
+
+
+def _dynamic_at(run: Run | AgentsRun, t: int) -> dict:
+    """The snapshot's dynamic fields of a run at step t (none for a static one)."""
+    if not isinstance(run, AgentsRun) or not run.dynamic:
+        return {}
+    out = {"dynamic": True, "spans": run.spans_at(t), "movers": run.movers_at(t).copy(),
+           "mover_trail": run.mover_trail(t, MOVER_TRAIL)}
+    for a in out.values():
+        if isinstance(a, np.ndarray):
+            a.setflags(write=False)
+    return out
 
 
 def handover_marks(run: Run) -> tuple[HandoverMark, ...]:
@@ -379,6 +399,7 @@ class SnapshotBuilder:
             split=ctl.split,
             agents=agent_views(run, t) if isinstance(run, AgentsRun) else (),
             overlap=run.overlap_at(t) if isinstance(run, AgentsRun) else 0,
+            **_dynamic_at(run, t),
         )
         self._snap = snap
         return snap
