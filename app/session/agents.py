@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sfc_core.layout import Layout
+from sfc_core.map.dynamic import INFINITY
 from sfc_core.metrics import count_turns, path_length, sealed_area
 from sfc_core.planner import EventKind, frontier_mask, narrate
 from sfc_core.planner.split import SPLITS, split_curve
@@ -43,6 +44,7 @@ LOG_LINES = 200
 
 _MOVE, _VISIT, _DETECT, _FINISH = (int(k) for k in (EventKind.MOVE, EventKind.VISIT,
                                                    EventKind.DETECT, EventKind.FINISH))
+_WAIT, _REROUTE, _RETRY = (int(k) for k in (EventKind.WAIT, EventKind.REROUTE, EventKind.RETRY))
 _stamps = itertools.count(1_000_000_000)  # ground-truth stamps, apart from timeline.Run's
 
 
@@ -500,15 +502,82 @@ class AgentsRun:
         return int((np.bincount(pairs // self.k) > 1).sum())
 
     def log_lines(self, t: int, n: int = LOG_LINES) -> tuple[int, list[str]]:
-        """The last n events up to step t, in the paper's words with step and agent."""
+        """The last n events up to step t, in the paper's words with step and agent; on a
+        map that changes with time, ``dynamic_lines``'s words."""
         e = self.events_at(t)
         lo = max(0, e - n)
+        if self.dynamic:
+            return lo, self.dynamic_lines(lo, e)
         lg = self.rec.log
         cols = (lg.time[lo:e], lg.agent[lo:e], lg.kind[lo:e], lg.cell[lo:e],
                 lg.source[lo:e], lg.target[lo:e])
         lines = [f"step {s} · agent {a}: {narrate(kd, c, src, tg)}"
                  for s, a, kd, c, src, tg in zip(*(c.tolist() for c in cols))]
         return lo, lines
+
+    def blocker(self, cell: int, s: int, agent: int) -> str:
+        """What blocked ``cell`` when ``agent`` sensed it at step s, in words: a mover, an
+        obstacle in place for a while (a span), another agent, or a static obstacle."""
+        pos = self.planner.mover_positions
+        if self.schedule is not None and self.schedule.movers and 0 <= s < len(pos) \
+                and cell in pos[s]:
+            return "a mover"
+        if self.schedule is not None:
+            sch = self.schedule
+            lo, hi = int(sch.span_ptr[cell]), int(sch.span_ptr[cell + 1])
+            for a, b in zip(sch.span_from[lo:hi].tolist(), sch.span_until[lo:hi].tolist()):
+                if a <= s < b:
+                    return ("an obstacle from step " + str(a) if b == INFINITY
+                            else f"an obstacle until step {b}")
+        if self.k > 1 and s <= self.total:
+            others = [i for i in range(self.k) if i != agent and int(self.rec.pos[s, i]) == cell]
+            if others:
+                return f"agent {others[0]}"
+        return "a static obstacle"
+
+    def dynamic_lines(self, lo: int, e: int) -> list[str]:
+        """Events lo..e-1 of a map that changes with time, in words that say what happened:
+        ``at 41: 23 is blocked (a mover); waiting 1/3`` (the agent is named when there are
+        several).  A wait is counted among the agent's waits on that cell in a row; a retry
+        names its turn among the ``retries``."""
+        lg = self.rec.log
+        patience = int(self.dyn_args["patience"])
+        retries = int(self.dyn_args["retries"])
+        cols = [c.tolist() for c in (lg.time[lo:e], lg.agent[lo:e], lg.kind[lo:e],
+                                     lg.cell[lo:e], lg.source[lo:e], lg.target[lo:e])]
+        kinds = lg.kind[:lo]
+        tried = np.bincount(lg.cell[:lo][kinds == _RETRY], minlength=self.layout.n)
+        back = max(8, 4 * (patience + 1) * self.k)  # a run of waits is this many events at most
+        out = []
+        for j, (s, a, kd, c, src, tg) in enumerate(zip(*cols)):
+            head = f"at {s}: " if self.k == 1 else f"at {s} · agent {a}: "
+            if kd == _WAIT:
+                i = lo + j
+                w0 = max(0, i - back)
+                mine = np.flatnonzero((lg.agent[w0:i] == a) & (lg.kind[w0:i] == _WAIT)
+                                      & (lg.cell[w0:i] == c))
+                times = lg.time[w0:i][mine][::-1].tolist()
+                count = 1
+                for tm in times:
+                    if tm == s - count:
+                        count += 1
+                    else:
+                        break
+                text = f"{c} is blocked ({self.blocker(c, s, a)}); waiting {count}/{patience}"
+            elif kd == _REROUTE and c >= 0:
+                text = (f"{c} is still blocked ({self.blocker(c, s, a)}); a new route from "
+                        f"{src} to {tg} round it")
+            elif kd == _DETECT:
+                text = f"from {src}: {c} is blocked ({self.blocker(c, s, a)}); detected"
+            elif kd == _RETRY:
+                tried[c] += 1
+                text = (f"{c} goes back into the frontier, to be sensed again "
+                        f"(retry {int(tried[c])}/{retries})")
+                head = f"at {s}: "
+            else:
+                text = narrate(kd, c, src, tg)
+            out.append(head + text)
+        return out
 
     def coverage_series(self, t: int, points: int) -> list[tuple[int, float]]:
         """(total moves, coverage %) samples over the first t steps."""
