@@ -32,6 +32,11 @@ if TYPE_CHECKING:
 # property as read-only: each ``handle.value = ...`` here carries ``# type: ignore[misc]``.
 CLICK_TOGGLE = "Toggle obstacle"
 CLICK_START = "Set start"
+# Issue 12, while paused: each click adds an entry to the scenario's dynamic list.
+CLICK_OBSTACLE_NOW = "Obstacle from now"
+CLICK_VANISH_NOW = "Vanish from now"
+CLICK_MOVER = "Mover: click its cells"
+CLICK_MODES = (CLICK_TOGGLE, CLICK_START, CLICK_OBSTACLE_NOW, CLICK_VANISH_NOW, CLICK_MOVER)
 REFINE_STEPS = 3  # the Refine folder's max iteration defaults to current + this (clamped)
 SENSING_SIDE, SENSING_RADIUS = 10.0, 1.0  # Eq. (1)'s inputs at start-up (gives iteration 3)
 
@@ -94,10 +99,22 @@ class EditTab:
         self.btn_keep = gui.add_button(
             "Keep this view as the map", visible=False,
             hint="Make the view shown here the drawn map (Undo brings the old one back)")
-        self.click_mode = gui.add_dropdown("Click sets", (CLICK_TOGGLE, CLICK_START),
-                                           initial_value=CLICK_TOGGLE)
+        self.click_mode = gui.add_dropdown(
+            "Click sets", CLICK_MODES, initial_value=CLICK_TOGGLE,
+            hint="While paused, 'from now' clicks block or free a cell from the paused step "
+            "on, and 'Mover' clicks draw a mover's walk (then Done); each is saved with the "
+            "scenario")
         gui.add_markdown("Click a cell to toggle it. **Shift+drag** paints a block, "
                          "**Ctrl+drag** erases one.")
+        # A mover's cells, clicked in turn (viser's scene has no drag events).
+        self.mover_cells: list[tuple[int, int]] = []
+        self._mover_lock = threading.Lock()
+        self.mover_md = gui.add_markdown("", visible=False)
+        self.mover_loop = gui.add_checkbox("Mover loops", False, visible=False,
+                                           hint="Walk the cells again and again (the last "
+                                           "must be next to the first)")
+        self.btn_mover_done = gui.add_button("Done: add the mover", visible=False)
+        self.btn_mover_clear = gui.add_button("Forget the mover's cells", visible=False)
         self.start_x = gui.add_number("Start x", 0, min=0, step=1)
         self.start_y = gui.add_number("Start y", 0, min=0, step=1)
         self.btn_start = gui.add_button("Set start cell")
@@ -178,6 +195,9 @@ class EditTab:
         on(self.btn_start, "Start",
            lambda e: self.edit_action(e.client, lambda: c.set_start(
                int(self.start_x.value), int(self.start_y.value))), button=True)
+        on(self.click_mode, "Click sets", lambda e: self.show_mover_controls())
+        on(self.btn_mover_done, "Mover", lambda e: self.mover_done(e.client), button=True)
+        on(self.btn_mover_clear, "Mover", lambda e: self.mover_forget(), button=True)
         on(self.btn_clear, "Clear all",
            lambda e: self.edit_action(e.client, c.clear_obstacles), button=True)
         on(self.btn_random, "Random obstacles", lambda e: self.random(e.client), button=True)
@@ -499,7 +519,58 @@ class EditTab:
             f", so the run ends almost at once.  Try the next seed ({seed + 1}).",
             color="yellow", error=False)
 
+    # ---------------------------------------------------------------- obstacles from now
+    def show_mover_controls(self) -> None:
+        on = self.click_mode.value == CLICK_MOVER
+        for h in (self.mover_md, self.mover_loop, self.btn_mover_done, self.btn_mover_clear):
+            h.visible = on  # type: ignore[misc]
+        self._mover_text()
+
+    def _mover_text(self) -> None:
+        cells = self.mover_cells
+        self.mover_md.content = (  # type: ignore[misc]
+            "Click the mover's cells in turn (4-neighbours), then **Done**." if not cells
+            else f"Mover: {len(cells)} cell{'s' * (len(cells) != 1)}, "
+            + " → ".join(f"({x}, {y})" for x, y in cells[-8:])
+            + (" …" if len(cells) > 8 else ""))
+
+    def mover_forget(self) -> None:
+        with self._mover_lock:
+            self.mover_cells = []
+        self._mover_text()
+
+    def mover_done(self, client) -> None:
+        with self._mover_lock:
+            cells = list(self.mover_cells)
+        note = self.controller.add_mover(cells, bool(self.mover_loop.value))
+        self.mover_forget()
+        self.ctx.notify(client, "Mover", note, color="blue", error=False)
+
+    def dynamic_click(self, event, mode: str) -> None:
+        """A click in one of issue 12's modes: UserError naming the action on a bad one."""
+        action = {CLICK_OBSTACLE_NOW: "obstacle from now", CLICK_VANISH_NOW: "vanish from now",
+                  CLICK_MOVER: "mover"}[mode]
+        cell = self.view.cell_from_ray(event.ray_origin, event.ray_direction)
+        if cell is None:
+            raise UserError(f"{action}: that point is not on the grid plane")
+        x, y = (int(v) for v in cell)
+        c = self.controller
+        if mode == CLICK_MOVER:
+            side = self.view.side
+            if not (0 <= x < side and 0 <= y < side):
+                raise UserError(f"mover: cell ({x}, {y}) is outside the {side}x{side} grid")
+            with self._mover_lock:
+                self.mover_cells.append((x, y))
+            self._mover_text()
+            return
+        fn = c.obstacle_from_now if mode == CLICK_OBSTACLE_NOW else c.vanish_from_now
+        note = fn(x, y)
+        self.ctx.notify(event.client, mode, note, color="blue", error=False)
+
     def click(self, event) -> None:
+        if self.click_mode.value in (CLICK_OBSTACLE_NOW, CLICK_VANISH_NOW, CLICK_MOVER):
+            self.dynamic_click(event, self.click_mode.value)
+            return
         cell = self.view.cell_from_ray(event.ray_origin, event.ray_direction)
         side = self.view.side
         if cell is None:

@@ -240,6 +240,15 @@ class AgentsRun:
                     out[j, s_] = walk[i]
         return out
 
+    def adopt_split(self, other: AgentsRun) -> None:
+        """Cut the curve as ``other`` did (at step 0, before anything ran): a map edited
+        from step 0 on (a static cell that vanishes later) keeps its agents' segments."""
+        assert self.total == 0 and other.k == self.k
+        self.segments0, self.starts = other.segments0.copy(), other.starts.copy()
+        self._starts_visits = np.bincount(self.starts, minlength=self.layout.n).astype(np.int32)
+        self.rec = Recorder(self._new_planner())
+        self._state = None
+
     def reschedule(self, schedule, t: int) -> None:
         """The schedule changes from step t on (an "obstacle from now" edit): the run up to
         t is replayed on the new schedule (the same, as nothing changed before t) and the

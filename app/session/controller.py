@@ -36,7 +36,7 @@ import numpy as np
 from sfc_core.scenario import Scenario
 from sfc_core.strategies import STRATEGIES
 
-from . import bulk, export
+from . import bulk, dynamic_edits, export
 from .agents import DEFAULT_SPLIT, MAX_AGENTS, SPLIT_CHOICES, AgentsRun
 from .autosave import SessionSaving, default_autosave_path
 from .compare import Comparison
@@ -137,7 +137,7 @@ class Controller:
         with obstacles that change with time (``dynamic``: (entries, timing, drawn map), by
         default the current map's) runs on the team planner, with one agent or several."""
         dyn = self.dynamic_for(layout, mask, dynamic)
-        if self.clocked() or dyn is not None:
+        if self._team_clock() or dyn is not None:
             return self.agents_run(layout, mask, start, self._agents, starts, dyn)
         return Run(layout, mask, start, self._strategy, self.mosaic.crossing)
 
@@ -174,8 +174,11 @@ class Controller:
         lay = maps.layout
         dynamic = bool(maps.dynamic) and lay is not None and not lay.is_mosaic \
             and maps.drawn is not None and maps.drawn.lattice == (lay.curve, lay.iteration)
-        return self._agents > 1 or dynamic or (self.comparison.spec is not None
-                                               and (self.comparison.agents or 1) > 1)
+        return dynamic or self._team_clock()
+
+    def _team_clock(self) -> bool:
+        return self._agents > 1 or (self.comparison.spec is not None
+                                    and (self.comparison.agents or 1) > 1)
 
     def agents_run(self, layout, mask, start: int, k: int,
                    starts: tuple[int, ...] = (), dyn: dict | None = None) -> Run:
@@ -300,6 +303,26 @@ class Controller:
         """The waypoint index of cell (x, y); UserError outside the grid."""
         with self.lock:
             return self.maps.cell(x, y, "cell")[2]
+
+    # -- obstacles that change with time (issue 12), while paused ----------------------------
+    @public("obstacle from now")
+    def obstacle_from_now(self, x: int, y: int) -> str:
+        """Block cell (x, y) from the cursor's step on (a ``dynamic`` entry of the scenario,
+        saved with it); the run keeps its steps up to the cursor.  Returns the notice."""
+        return dynamic_edits.obstacle_from_now(self, x, y)
+
+    @public("vanish from now")
+    def vanish_from_now(self, x: int, y: int) -> str:
+        """Free the obstacle on cell (x, y) from the cursor's step on (a static one stays
+        an obstacle before it, as a ``dynamic`` entry).  Returns the notice."""
+        return dynamic_edits.vanish_from_now(self, x, y)
+
+    @public("mover")
+    def add_mover(self, cells: Iterable[tuple[int, int]], loop: bool = False) -> str:
+        """A mover along ``cells`` (4-neighbours in turn) from the cursor's step on; with
+        ``loop`` it walks them again and again (the last next to the first).  Returns the
+        notice."""
+        return dynamic_edits.add_mover(self, cells, loop)
 
     # -- resolution -------------------------------------------------------------------------
     @public("iteration")
