@@ -15,7 +15,9 @@ def cell_states(snap, show_truth: bool) -> np.ndarray:
     """Palette index of every waypoint."""
     n = len(snap.cells)
     s = np.zeros(n, np.uint8)
-    for a in snap.agents:  # several agents: each free cell of a segment in its faint tint
+    # Several agents: each free cell of a segment in its faint tint (one agent, as on a
+    # map that changes with time, owns the whole curve: no tint).
+    for a in snap.agents if len(snap.agents) > 1 else ():
         if a.segment is not None:
             s[a.segment[0]: a.segment[1] + 1] = TINT0 + a.index
     blocked = np.asarray(snap.blocked, bool)
