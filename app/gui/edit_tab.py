@@ -523,12 +523,12 @@ class EditTab:
     def show_mover_controls(self) -> None:
         on = self.click_mode.value == CLICK_MOVER
         for h in (self.mover_md, self.mover_loop, self.btn_mover_done, self.btn_mover_clear):
-            h.visible = on  # type: ignore[misc]
+            h.visible = on
         self._mover_text()
 
     def _mover_text(self) -> None:
         cells = self.mover_cells
-        self.mover_md.content = (  # type: ignore[misc]
+        self.mover_md.content = (
             "Click the mover's cells in turn (4-neighbours), then **Done**." if not cells
             else f"Mover: {len(cells)} cell{'s' * (len(cells) != 1)}, "
             + " → ".join(f"({x}, {y})" for x, y in cells[-8:])

@@ -160,7 +160,7 @@ class AgentsRun:
         # Obstacles that change with time (issue 12): the planner simulates them (movers
         # yield to agents), so what the view draws at t is read off the planner's records.
         self.schedule = schedule
-        self.dyn_args = {"patience": int(patience), "retry": retry, "retries": int(retries)}
+        self.patience, self.retry, self.retries = int(patience), retry, int(retries)
         self.start = int(start)
         self.k = int(k)
         self.split = split
@@ -187,7 +187,9 @@ class AgentsRun:
             return MultiAgentPlanner(self.layout.graph, self.init_mask, self.starts.tolist(),
                                      self.segments0)
         return MultiAgentPlanner(self.layout.graph, self.init_mask, self.starts.tolist(),
-                                 self.segments0, schedule=self.schedule, **self.dyn_args)
+                                 self.segments0, schedule=self.schedule,
+                                 patience=self.patience, retry=self.retry,
+                                 retries=self.retries)
 
     # -- obstacles that change with time (issue 12) ---------------------------------------
     @property
@@ -550,8 +552,7 @@ class AgentsRun:
         several).  A wait is counted among the agent's waits on that cell in a row; a retry
         names its turn among the ``retries``."""
         lg = self.rec.log
-        patience = int(self.dyn_args["patience"])
-        retries = int(self.dyn_args["retries"])
+        patience, retries = self.patience, self.retries
         cols = [c.tolist() for c in (lg.time[lo:e], lg.agent[lo:e], lg.kind[lo:e],
                                      lg.cell[lo:e], lg.source[lo:e], lg.target[lo:e])]
         kinds = lg.kind[:lo]

@@ -88,7 +88,7 @@ def _install(ctl: Controller, entries: list[dict], s: int, label: str,
         if isinstance(old_run, AgentsRun) and isinstance(run, AgentsRun):
             run.adopt_split(old_run)
         run.advance(s)
-        if not _same_moves(old_run, run, s, ctl.cursor):
+        if not isinstance(run, AgentsRun) or not _same_moves(old_run, run, s, ctl.cursor):
             raise UserError(f"{label}: replaying the run to step {s} on the new map did not "
                             "give the same moves (the map was edited during the run; Reset "
                             "and add it at the step you want)")

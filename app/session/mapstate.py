@@ -335,5 +335,5 @@ def decode_state(d: dict, layout_of: Callable[[str, int], Any],
         raise ValueError("patience, retry and retries are damaged")
     state = MapState(layout, layers0, start0, meta["name"], meta["description"], drawn,
                      overlays, meta["edited"], meta["origin"], starts,
-                     tuple(dynamic), tuple(timing))  # type: ignore[arg-type]
+                     tuple(dynamic), tuple(timing))
     return derive(state)

@@ -211,3 +211,10 @@ def test_from_now_edits_wait_for_a_pause(ctl) -> None:
     ctl.play()
     with pytest.raises(UserError, match=r"^obstacle from now: pause first"):
         ctl.obstacle_from_now(1, 1)
+
+
+def test_another_strategy_is_refused_on_a_map_that_changes(ctl) -> None:
+    ctl.load_static("door")
+    with pytest.raises(UserError, match=r"^strategy: this map's obstacles change with time"):
+        ctl.set_strategy("ba-star")
+    assert ctl.strategy == "paper"
