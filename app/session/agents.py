@@ -179,6 +179,7 @@ class AgentsRun:
         self._reach: dict[int, tuple[int, float]] = {}
         self._state: AgentsState | None = None
         self._starts_visits = np.bincount(self.starts, minlength=layout.n).astype(np.int32)
+        self._places: tuple = (None, 0, None)  # (recorder, step, the movers' walk places)
 
     def _new_planner(self):
         from sfc_core.planner.agents import MultiAgentPlanner
@@ -225,9 +226,9 @@ class AgentsRun:
             out[:, :known] = pos[t + 1: t + 1 + known].T
         if known < steps:
             # Where the recording ends, go on along each walk from the mover's place in
-            # it now (the planner's, so a walk that passes a cell twice goes the right way).
+            # it then (so a walk that passes a cell twice goes the right way).
             base = pos[last]
-            place = self.planner._changes.mover_step
+            place = self._mover_places()
             for j in range(m):
                 walk = sch.walk(j)
                 if base[j] < 0:
@@ -241,6 +242,30 @@ class AgentsRun:
                     i = (i + 1) % len(walk) if sch.walk_loop[j] else min(i + 1, len(walk) - 1)
                     out[j, s_] = walk[i]
         return out
+
+    def _mover_places(self) -> np.ndarray:
+        """(M,) each mover's place in its walk at the last recorded step, read off its
+        recorded cells: a step that lands on its walk's next cell advanced it, any other
+        was a wait for an agent (kept up to date step by step, per recorder)."""
+        sch = self.schedule
+        assert sch is not None
+        pos = self.planner.mover_positions
+        last = len(pos) - 1
+        rec, k, place = self._places
+        if rec is not self.rec or k > last:
+            k, place = 0, np.zeros(sch.movers, np.int64)
+        ptr = sch.walk_ptr.astype(np.int64)
+        length = np.diff(ptr)
+        for s_ in range(k, last):
+            cur, nxt = pos[s_], pos[s_ + 1]
+            p1 = place + 1
+            p1 = np.where(sch.walk_loop, p1 % length, np.minimum(p1, length - 1))
+            ahead = sch.walk_cells[ptr[:-1] + p1]
+            moved = (cur >= 0) & ((ahead == cur) | (nxt == ahead))
+            place = np.where(moved, p1, place)
+            place = np.where((cur < 0) & (nxt >= 0), 0, place)  # it appears on walk[0]
+        self._places = (self.rec, last, place)
+        return place
 
     def adopt_split(self, other: AgentsRun) -> None:
         """Cut the curve as ``other`` did (at step 0, before anything ran): a map edited

@@ -218,3 +218,23 @@ def test_another_strategy_is_refused_on_a_map_that_changes(ctl) -> None:
     with pytest.raises(UserError, match=r"^strategy: this map's obstacles change with time"):
         ctl.set_strategy("ba-star")
     assert ctl.strategy == "paper"
+
+
+def test_past_the_last_step_the_trail_goes_on_the_way_the_mover_goes(ctl) -> None:
+    """A walk that passes a cell twice (out along row 10 and back): the trail ahead of the
+    recording follows the mover's place in its walk, not the cell's first place."""
+    ctl.load_static("crossing_movers")
+    sch = ctl.run.schedule
+    walks = [sch.walk(j) for j in range(sch.movers)]
+    for n in (3, 12, 16, 20, 30, 45):  # out, at the turn, back, round again
+        ctl.step(n - ctl.snapshot().t)
+        s = ctl.snapshot()
+        assert s.t == ctl.run.total == n  # the cursor on the last recorded step
+        ctl.step(6)
+        got = ctl.run.planner.mover_positions[n + 1: n + 7].T
+        for j, walk in enumerate(walks):
+            scheduled = walk[np.arange(n + 1, n + 7) % len(walk)]
+            assert np.array_equal(got[j], scheduled)  # no waits so early: the agent is far
+            assert np.array_equal(s.mover_trail[j], scheduled), (n, j)
+        ctl.scrub(n)
+        ctl.run.truncate(n)
