@@ -389,8 +389,8 @@ class Controller:
         if name == self._strategy:
             return
         if name != "paper" and self.clocked() and self._agents == 1:
-            raise UserError(f"strategy: this map's obstacles change with time, and its run "
-                            f"follows the paper's rule only (the team planner's)")
+            raise UserError("strategy: this map's obstacles change with time, and its run "
+                            "follows the paper's rule only (the team planner's)")
         if name != "paper" and self._agents > 1:
             raise UserError(f"strategy: {self._agents} agents follow the paper's rule only "
                             "(set Agents to 1 first)")
