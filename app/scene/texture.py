@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .palette import DETECTED, FRONTIER, FRONTIER_TRUTH, GRIDLINE, HEAT, TINT0, TRUTH, VISIT0
+from .palette import (DETECTED, FRONTIER, FRONTIER_TRUTH, GRIDLINE, HEAT, SPAN, TINT0, TRUTH,
+                      VISIT0)
 
 TEXTURE_TARGET = 512  # small grids are upsampled to about this many texels a side
 
@@ -14,7 +15,9 @@ def cell_states(snap, show_truth: bool) -> np.ndarray:
     """Palette index of every waypoint."""
     n = len(snap.cells)
     s = np.zeros(n, np.uint8)
-    for a in snap.agents:  # several agents: each free cell of a segment in its faint tint
+    # Several agents: each free cell of a segment in its faint tint (one agent, as on a
+    # map that changes with time, owns the whole curve: no tint).
+    for a in snap.agents if len(snap.agents) > 1 else ():
         if a.segment is not None:
             s[a.segment[0]: a.segment[1] + 1] = TINT0 + a.index
     blocked = np.asarray(snap.blocked, bool)
@@ -27,6 +30,9 @@ def cell_states(snap, show_truth: bool) -> np.ndarray:
     vc = np.asarray(snap.visit_count)
     vis = vc > 0
     s[vis] = (VISIT0 - 1 + np.minimum(vc[vis], HEAT)).astype(np.uint8)
+    spans = getattr(snap, "spans", None)
+    if show_truth and spans is not None:  # the truth at the cursor's step, over the belief
+        s[np.asarray(spans, bool)] = SPAN
     return s
 
 

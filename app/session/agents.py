@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sfc_core.layout import Layout
+from sfc_core.map.dynamic import INFINITY
 from sfc_core.metrics import count_turns, path_length, sealed_area
 from sfc_core.planner import EventKind, frontier_mask, narrate
 from sfc_core.planner.split import SPLITS, split_curve
@@ -43,6 +44,7 @@ LOG_LINES = 200
 
 _MOVE, _VISIT, _DETECT, _FINISH = (int(k) for k in (EventKind.MOVE, EventKind.VISIT,
                                                    EventKind.DETECT, EventKind.FINISH))
+_WAIT, _REROUTE, _RETRY = (int(k) for k in (EventKind.WAIT, EventKind.REROUTE, EventKind.RETRY))
 _stamps = itertools.count(1_000_000_000)  # ground-truth stamps, apart from timeline.Run's
 
 
@@ -151,8 +153,14 @@ class AgentsRun:
     sweep_from = None
 
     def __init__(self, layout: Layout, blocked: np.ndarray, start: int, k: int,
-                 split: str = DEFAULT_SPLIT, starts: list[int] | None = None) -> None:
+                 split: str = DEFAULT_SPLIT, starts: list[int] | None = None, *,
+                 schedule=None, patience: int = 3, retry: int | None = None,
+                 retries: int = 3) -> None:
         self.layout = layout
+        # Obstacles that change with time (issue 12): the planner simulates them (movers
+        # yield to agents), so what the view draws at t is read off the planner's records.
+        self.schedule = schedule
+        self.patience, self.retry, self.retries = int(patience), retry, int(retries)
         self.start = int(start)
         self.k = int(k)
         self.split = split
@@ -171,12 +179,114 @@ class AgentsRun:
         self._reach: dict[int, tuple[int, float]] = {}
         self._state: AgentsState | None = None
         self._starts_visits = np.bincount(self.starts, minlength=layout.n).astype(np.int32)
+        self._places: tuple = (None, 0, None)  # (recorder, step, the movers' walk places)
 
     def _new_planner(self):
         from sfc_core.planner.agents import MultiAgentPlanner
 
+        if self.schedule is None:
+            return MultiAgentPlanner(self.layout.graph, self.init_mask, self.starts.tolist(),
+                                     self.segments0)
         return MultiAgentPlanner(self.layout.graph, self.init_mask, self.starts.tolist(),
-                                 self.segments0)
+                                 self.segments0, schedule=self.schedule,
+                                 patience=self.patience, retry=self.retry,
+                                 retries=self.retries)
+
+    # -- obstacles that change with time (issue 12) ---------------------------------------
+    @property
+    def dynamic(self) -> bool:
+        return self.schedule is not None
+
+    def spans_at(self, t: int) -> np.ndarray:
+        """(n,) bool: the cells the schedule's spans block at step t (movers not included)."""
+        if self.schedule is None:
+            return np.zeros(self.layout.n, bool)
+        return self.schedule.spans_at(int(t))
+
+    def movers_at(self, t: int) -> np.ndarray:
+        """(M,) int32: each mover's cell at step t as the planner recorded it (its walk with
+        the waits it made for agents), -1 before it appears."""
+        if self.schedule is None or not self.schedule.movers:
+            return np.zeros(0, np.int32)
+        pos = self.planner.mover_positions
+        return pos[min(int(t), len(pos) - 1)]
+
+    def mover_trail(self, t: int, steps: int) -> np.ndarray:
+        """(M, steps) int32: each mover's cells at t+1..t+steps: recorded where the run has
+        got to, then its scheduled walk ahead (waits for agents cannot be known yet)."""
+        sch = self.schedule
+        m = 0 if sch is None else sch.movers
+        out = np.full((m, steps), -1, np.int32)
+        if not m:
+            return out
+        pos = self.planner.mover_positions
+        last = len(pos) - 1
+        known = min(steps, max(0, last - int(t)))
+        if known:
+            out[:, :known] = pos[t + 1: t + 1 + known].T
+        if known < steps:
+            # Where the recording ends, go on along each walk from the mover's place in
+            # it then (so a walk that passes a cell twice goes the right way).
+            base = pos[last]
+            place = self._mover_places()
+            for j in range(m):
+                walk = sch.walk(j)
+                if base[j] < 0:
+                    k = np.arange(known, steps)
+                    ahead = t + 1 + k - int(sch.walk_start[j])
+                    out[j, known:] = np.where(ahead >= 0, walk[np.clip(ahead, 0, len(walk) - 1)],
+                                              -1)
+                    continue
+                i = int(place[j])
+                for s_ in range(known, steps):
+                    i = (i + 1) % len(walk) if sch.walk_loop[j] else min(i + 1, len(walk) - 1)
+                    out[j, s_] = walk[i]
+        return out
+
+    def _mover_places(self) -> np.ndarray:
+        """(M,) each mover's place in its walk at the last recorded step, read off its
+        recorded cells: a step that lands on its walk's next cell advanced it, any other
+        was a wait for an agent (kept up to date step by step, per recorder)."""
+        sch = self.schedule
+        assert sch is not None
+        pos = self.planner.mover_positions
+        last = len(pos) - 1
+        rec, k, place = self._places
+        if rec is not self.rec or k > last:
+            k, place = 0, np.zeros(sch.movers, np.int64)
+        ptr = sch.walk_ptr.astype(np.int64)
+        length = np.diff(ptr)
+        for s_ in range(k, last):
+            cur, nxt = pos[s_], pos[s_ + 1]
+            p1 = place + 1
+            p1 = np.where(sch.walk_loop, p1 % length, np.minimum(p1, length - 1))
+            ahead = sch.walk_cells[ptr[:-1] + p1]
+            moved = (cur >= 0) & ((ahead == cur) | (nxt == ahead))
+            place = np.where(moved, p1, place)
+            place = np.where((cur < 0) & (nxt >= 0), 0, place)  # it appears on walk[0]
+        self._places = (self.rec, last, place)
+        return place
+
+    def adopt_split(self, other: AgentsRun) -> None:
+        """Cut the curve as ``other`` did (at step 0, before anything ran): a map edited
+        from step 0 on (a static cell that vanishes later) keeps its agents' segments."""
+        assert self.total == 0 and other.k == self.k
+        self.segments0, self.starts = other.segments0.copy(), other.starts.copy()
+        self._starts_visits = np.bincount(self.starts, minlength=self.layout.n).astype(np.int32)
+        self.rec = Recorder(self._new_planner())
+        self._state = None
+
+    def reschedule(self, schedule, t: int) -> None:
+        """The schedule changes from step t on (an "obstacle from now" edit): the run up to
+        t is replayed on the new schedule (the same, as nothing changed before t) and the
+        steps after t are dropped."""
+        old = self.schedule
+        self.schedule = schedule
+        try:
+            self.truncate(t)
+        except RuntimeError:
+            self.schedule = old
+            raise
 
     @property
     def stopped(self) -> list[tuple[int, int]]:
@@ -428,15 +538,81 @@ class AgentsRun:
         return int((np.bincount(pairs // self.k) > 1).sum())
 
     def log_lines(self, t: int, n: int = LOG_LINES) -> tuple[int, list[str]]:
-        """The last n events up to step t, in the paper's words with step and agent."""
+        """The last n events up to step t, in the paper's words with step and agent; on a
+        map that changes with time, ``dynamic_lines``'s words."""
         e = self.events_at(t)
         lo = max(0, e - n)
+        if self.dynamic:
+            return lo, self.dynamic_lines(lo, e)
         lg = self.rec.log
         cols = (lg.time[lo:e], lg.agent[lo:e], lg.kind[lo:e], lg.cell[lo:e],
                 lg.source[lo:e], lg.target[lo:e])
         lines = [f"step {s} · agent {a}: {narrate(kd, c, src, tg)}"
                  for s, a, kd, c, src, tg in zip(*(c.tolist() for c in cols))]
         return lo, lines
+
+    def blocker(self, cell: int, s: int, agent: int) -> str:
+        """What blocked ``cell`` when ``agent`` sensed it at step s, in words: a mover, an
+        obstacle in place for a while (a span), another agent, or a static obstacle."""
+        pos = self.planner.mover_positions
+        if self.schedule is not None and self.schedule.movers and 0 <= s < len(pos) \
+                and cell in pos[s]:
+            return "a mover"
+        if self.schedule is not None:
+            sch = self.schedule
+            lo, hi = int(sch.span_ptr[cell]), int(sch.span_ptr[cell + 1])
+            for a, b in zip(sch.span_from[lo:hi].tolist(), sch.span_until[lo:hi].tolist()):
+                if a <= s < b:
+                    return ("an obstacle from step " + str(a) if b == INFINITY
+                            else f"an obstacle until step {b}")
+        if self.k > 1 and s <= self.total:
+            others = [i for i in range(self.k) if i != agent and int(self.rec.pos[s, i]) == cell]
+            if others:
+                return f"agent {others[0]}"
+        return "a static obstacle"
+
+    def dynamic_lines(self, lo: int, e: int) -> list[str]:
+        """Events lo..e-1 of a map that changes with time, in words that say what happened:
+        ``at 41: 23 is blocked (a mover); waiting 1/3`` (the agent is named when there are
+        several).  A wait is counted among the agent's waits on that cell in a row; a retry
+        names its turn among the ``retries``."""
+        lg = self.rec.log
+        patience, retries = self.patience, self.retries
+        cols = [c.tolist() for c in (lg.time[lo:e], lg.agent[lo:e], lg.kind[lo:e],
+                                     lg.cell[lo:e], lg.source[lo:e], lg.target[lo:e])]
+        kinds = lg.kind[:lo]
+        tried = np.bincount(lg.cell[:lo][kinds == _RETRY], minlength=self.layout.n)
+        back = max(8, 4 * (patience + 1) * self.k)  # a run of waits is this many events at most
+        out = []
+        for j, (s, a, kd, c, src, tg) in enumerate(zip(*cols)):
+            head = f"at {s}: " if self.k == 1 else f"at {s} · agent {a}: "
+            if kd == _WAIT:
+                i = lo + j
+                w0 = max(0, i - back)
+                mine = np.flatnonzero((lg.agent[w0:i] == a) & (lg.kind[w0:i] == _WAIT)
+                                      & (lg.cell[w0:i] == c))
+                times = lg.time[w0:i][mine][::-1].tolist()
+                count = 1
+                for tm in times:
+                    if tm == s - count:
+                        count += 1
+                    else:
+                        break
+                text = f"{c} is blocked ({self.blocker(c, s, a)}); waiting {count}/{patience}"
+            elif kd == _REROUTE and c >= 0:
+                text = (f"{c} is still blocked ({self.blocker(c, s, a)}); a new route from "
+                        f"{src} to {tg} round it")
+            elif kd == _DETECT:
+                text = f"from {src}: {c} is blocked ({self.blocker(c, s, a)}); detected"
+            elif kd == _RETRY:
+                tried[c] += 1
+                text = (f"{c} goes back into the frontier, to be sensed again "
+                        f"(retry {int(tried[c])}/{retries})")
+                head = f"at {s}: "
+            else:
+                text = narrate(kd, c, src, tg)
+            out.append(head + text)
+        return out
 
     def coverage_series(self, t: int, points: int) -> list[tuple[int, float]]:
         """(total moves, coverage %) samples over the first t steps."""
