@@ -231,3 +231,71 @@ def compute_team_metrics(planner: TeamState, single_moves: int) -> TeamMetrics:
         waits=int(planner.waits.sum()),
         speedup=single_moves / makespan if makespan else 1.0,
     )
+
+
+@dataclass(frozen=True)
+class DynamicMetrics(TeamMetrics):
+    """A run on a map that changes with time (issue 12), one agent or K: the team's keys
+    (``blocked`` the static obstacles, ``reachable`` and ``coverage`` against the static map)
+    and what the changes cost and left."""
+
+    reroutes: int = 0  # routes replanned round a blocked cell, or targets given up, summed
+    retried: int = 0  # detected cells put back into the frontier
+    never_free_when_sensed: int = 0  # cells in O at the end that are no static obstacle
+    eventually_free: int = 0  # cells free from the schedule's last change on, reachable
+    coverage_of_eventually_free: float = 100.0  # of those, visited, in %
+
+
+class DynamicState(TeamState, Protocol):
+    """What ``compute_dynamic_metrics`` reads besides the team's."""
+
+    @property
+    def reroutes(self) -> np.ndarray: ...
+    @property
+    def retried(self) -> int: ...
+
+
+def eventually_free(graph: CellGraph, blocked: np.ndarray, schedule, starts) -> np.ndarray:
+    """(n,) bool: the cells the completeness claim is about.  Free from the schedule's last
+    change on (no static obstacle, no span that never vanishes, not on a looping mover's walk
+    nor a stopped mover's last cell), and reachable from a start through such cells."""
+    free = ~np.asarray(blocked, dtype=bool)
+    forever = schedule.span_until == np.iinfo(np.int64).max
+    if forever.any():
+        owner = np.repeat(np.arange(graph.n), np.diff(schedule.span_ptr))
+        free[owner[forever]] = False
+    for j in range(schedule.movers):
+        walk = schedule.walk(j)
+        if len(walk):
+            if schedule.walk_loop[j]:
+                free[walk] = False
+            else:
+                free[walk[-1]] = False
+    reached = np.zeros(graph.n, dtype=bool)
+    for s in starts:
+        if free[s] and not reached[s]:
+            reached |= graph.reachable_mask(int(s), ~free)
+    return reached
+
+
+def never_free_when_sensed(planner: TeamState) -> np.ndarray:
+    """The cells in O at the end that are no static obstacle: each time they were sensed
+    they were blocked (or no route reached them), so the run could not cover them."""
+    return np.flatnonzero(planner.detected & ~planner.blocked)
+
+
+def compute_dynamic_metrics(planner: DynamicState, single_moves: int, schedule
+                            ) -> DynamicMetrics:
+    """Metrics of a run on a changing map: ``compute_team_metrics``'s and issue 12's."""
+    team = compute_team_metrics(planner, single_moves)
+    target = eventually_free(planner.graph, planner.blocked, schedule, planner.starts)
+    count = int(target.sum())
+    seen = int((planner.visited & target).sum())
+    return DynamicMetrics(
+        **asdict(team),
+        reroutes=int(planner.reroutes.sum()),
+        retried=int(planner.retried),
+        never_free_when_sensed=len(never_free_when_sensed(planner)),
+        eventually_free=count,
+        coverage_of_eventually_free=100.0 * seen / count if count else 100.0,
+    )

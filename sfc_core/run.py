@@ -13,7 +13,10 @@ import numpy as np
 
 from .curves import get_curve
 from .grid import CellGraph, graph_for
-from .metrics import Metrics, TeamMetrics, compute_metrics, compute_team_metrics
+from .metrics import (
+    DynamicMetrics, Metrics, TeamMetrics, compute_dynamic_metrics, compute_metrics,
+    compute_team_metrics, never_free_when_sensed,
+)
 from .planner import EventKind, HandoverPlanner, OnlineEvasionPlanner, plan, plan_handover
 
 if TYPE_CHECKING:
@@ -162,11 +165,16 @@ def run_scenario(scenario, strategy: str = "paper", crossing: str = "unified", *
     ``agents`` (default: the scenario's) agents share the curve, cut by ``split`` (default:
     the scenario's); ``failures`` maps an agent to the step it fails at.  One agent with no
     failure is today's single-agent run (a RunResult, from ``starts[0]`` when the scenario
-    gives it); anything else runs ``run_agents`` (a TeamResult)."""
+    gives it); anything else runs ``run_agents`` (a TeamResult).  So does a scenario whose
+    map changes with time (``dynamic``), with one agent or K: only the team planner reads
+    the schedule."""
     if crossing not in ("unified", "handover"):
         raise ValueError(f"crossing: {crossing!r} must be unified or handover")
     k = scenario.agents if agents is None else agents
-    if k != 1 or failures:
+    if k != 1 or failures or scenario.dynamic:
+        if strategy != "paper" and scenario.dynamic:
+            raise ValueError(f"strategy: a changing map runs the paper's rule only, not "
+                             f"{strategy!r}")
         if strategy != "paper":
             raise ValueError(f"strategy: several agents run the paper's rule only, not "
                              f"{strategy!r}")
@@ -218,6 +226,22 @@ def run_agents(scenario, agents: int | None = None, split: str | None = None,
     graph = graph_for(scenario.curve, scenario.iteration)
     blocked = scenario.blocked_mask()
     cut = split_curve(graph, blocked, k, split, start=scenario.start, starts=starts or None)
+    if scenario.dynamic:
+        schedule = scenario.schedule()
+        changing = {"schedule": schedule, "patience": scenario.patience,
+                    "retry": scenario.retry, "retries": scenario.retries}
+        planner = MultiAgentPlanner(graph, blocked, cut.starts.tolist(), cut.segments, failures,
+                                    **changing)
+        planner.run_to_end()
+        if k == 1:
+            single = planner.time
+        else:  # one agent on the same changing map: its makespan (waits included)
+            alone = MultiAgentPlanner(graph, blocked, [int(cut.starts[0])], [(0, graph.n - 1)],
+                                      **changing)
+            alone.run_to_end()
+            single = alone.time
+        return TeamResult(scenario.name, scenario.curve, scenario.iteration, graph, planner,
+                          compute_dynamic_metrics(planner, single, schedule), split)
     planner = MultiAgentPlanner(graph, blocked, cut.starts.tolist(), cut.segments, failures)
     planner.run_to_end()
     single = single_agent_moves(graph, blocked, int(cut.starts[0]))
@@ -225,8 +249,11 @@ def run_agents(scenario, agents: int | None = None, split: str | None = None,
                       compute_team_metrics(planner, single), split)
 
 
-def agent_dicts(planner: MultiAgentPlanner) -> list[dict[str, Any]]:
-    """The run document's ``agents``: one entry per agent."""
+def agent_dicts(planner: MultiAgentPlanner, changing: bool | None = None
+                ) -> list[dict[str, Any]]:
+    """The run document's ``agents``: one entry per agent; on a ``changing`` map (default:
+    the planner's) with each detection's step (``detected_at``) and its ``reroutes``."""
+    changing = planner.dynamic if changing is None else changing
     out = []
     positions = planner.positions
     for i in range(planner.k):
@@ -244,6 +271,9 @@ def agent_dicts(planner: MultiAgentPlanner) -> list[dict[str, Any]]:
             "moves": int(planner.moves[i]),
             "waits": int(planner.waits[i]),
         })
+        if changing:  # a static run's document stays as it was
+            out[-1]["detected_at"] = planner.detection_times(i).tolist()
+            out[-1]["reroutes"] = int(planner.reroutes[i])
     return out
 
 
@@ -262,7 +292,10 @@ class TeamResult:
     def to_json_dict(self) -> dict:
         """The run document as for one agent, its path, visits, detections and events those
         of agent 0 and its metrics the team's (``TeamMetrics``), plus ``split`` and
-        ``agents``: one entry per agent (``agent_dicts``)."""
+        ``agents``: one entry per agent (``agent_dicts``).  On a changing map, agent 0's
+        ``positions`` (its cell at every step) and ``detected_at`` (aligned with
+        ``detected``), ``movers`` (each step's mover cells, -1 before a mover starts, as they
+        actually walked) and ``never_free_when_sensed`` (the cells of that metric)."""
         p = self.planner
         doc = run_document(
             curve=self.curve, iteration=self.iteration,
@@ -270,8 +303,15 @@ class TeamResult:
             strategy=p.strategy, events=p.agent_events(0), path=p.path(0),
             cells=self.graph.cells, metrics=self.metrics.as_dict(), initial_blocked=p.blocked,
             finished=p.finished)
-        return {"name": self.name, **doc, "cells": self.graph.cells.tolist(),
-                "split": self.split, "agents": agent_dicts(p)}
+        changing = isinstance(self.metrics, DynamicMetrics)
+        out = {"name": self.name, **doc, "cells": self.graph.cells.tolist(),
+               "split": self.split, "agents": agent_dicts(p, changing)}
+        if changing:
+            out["positions"] = p.positions[:, 0].tolist()
+            out["detected_at"] = p.detection_times(0).tolist()
+            out["movers"] = p.mover_positions.tolist()
+            out["never_free_when_sensed"] = never_free_when_sensed(p).tolist()
+        return out
 
     def summary(self) -> str:
         m, p = self.metrics, self.planner
@@ -286,6 +326,12 @@ class TeamResult:
             f"  path length {m.length:.4f} (unit square, all agents), {m.turns} turns, "
             f"planner {m.seconds * 1e3:.2f} ms",
         ]
+        if isinstance(m, DynamicMetrics):
+            lines.append(
+                f"  changing map: {p.mover_positions.shape[1]} movers, waits {m.waits}, "
+                f"reroutes {m.reroutes}, retried {m.retried}, {m.never_free_when_sensed} "
+                f"never free when sensed; coverage {m.coverage_of_eventually_free:.1f}% of "
+                f"{m.eventually_free} eventually free cells")
         for i in range(p.k):
             a, b = (int(v) for v in p.initial_segments[i])
             start = int(p.starts[i])

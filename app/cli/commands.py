@@ -56,6 +56,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         if (scenario.agents > 1 or failures) and args.strategy != "paper":
             raise ValueError(f"--strategy: several agents (or --fail) run the paper's rule "
                              f"only, not {args.strategy!r}")
+        if scenario.dynamic and args.strategy != "paper":
+            raise ValueError(f"--strategy: a changing map (dynamic) runs the paper's rule "
+                             f"only, not {args.strategy!r}")
         if failures and scenario.mosaic is not None:
             raise ValueError("--fail: a mosaic runs one agent, which --fail would stop; "
                              "several agents run on one curve only")
