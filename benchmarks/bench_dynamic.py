@@ -13,8 +13,9 @@ standing still.
   - planning time at ``--plan-iteration`` (8): ``planner.seconds`` (the kernel's time; the
     schedule's compile, the split and the metrics left out) of one agent on the map with
     10 % obstacles plus 50 movers against the same map without them, today's static run
-    (bar <= 3x), with the team planner run on the static map for context (it is the loop the
-    movers run in).  numba's compile is paid on a tiny map first; the runs are timed in turn
+    (bar <= 3x); for context the team planner on the static map (the loop the movers run
+    in), and on the map made a changing one by a cell blocked from a step no run reaches (no
+    mover: what sensing every route cell and retrying detections cost on their own).  numba's compile is paid on a tiny map first; the runs are timed in turn
     in this one process, best of ``--repeat`` each;
   - the table at ``--iteration`` (6): coverage of the eventually free cells (free from the
     schedule's last change on and reachable through such cells; ``DynamicMetrics``), waits,
@@ -46,9 +47,11 @@ FIGURES = ("coverage_of_eventually_free", "waits", "reroutes", "revisits", "retr
            "makespan", "never_free_when_sensed")
 
 
-def scenario(iteration: int, fraction: float, movers: int, seed: int) -> Scenario:
+def scenario(iteration: int, fraction: float, movers: int, seed: int,
+             late: bool = False) -> Scenario:
     """Hilbert at ``iteration``, start 0, ``fraction`` of the cells blocked uniformly and
-    ``movers`` random walkers, both drawn from ``seed``."""
+    ``movers`` random walkers, both drawn from ``seed``; ``late``: plus one cell that is
+    blocked from a step no run reaches, so the map changes with time but never in the run."""
     spec: dict[str, Any] = {"name": f"bench dynamic: {fraction:.0%}, {movers} movers, seed "
                                     f"{seed}", "curve": "hilbert", "iteration": iteration,
                             "start": 0}
@@ -56,6 +59,8 @@ def scenario(iteration: int, fraction: float, movers: int, seed: int) -> Scenari
         spec["obstacles"] = {"random": {"fraction": fraction, "seed": seed}}
     if movers:
         spec["dynamic"] = [{"random_movers": movers, "seed": seed}]
+    if late:
+        spec["dynamic"] = spec.get("dynamic", []) + [{"indices": [1], "appear": 1 << 60}]
     return parse_scenario(json.dumps(spec))
 
 
@@ -100,13 +105,16 @@ def planning(iteration: int, fraction: float, movers: int, seed: int, repeat: in
     best of ``repeat``, the runs timed in turn so a busy spell weighs on all of them."""
     _warm_up()
     still = scenario(iteration, fraction, 0, seed)
+    late = scenario(iteration, fraction, 0, seed, late=True)
     moving = scenario(iteration, fraction, movers, seed)
     moving.schedule()  # the walks compiled once, outside every timing
-    best = {"static": float("inf"), "team": float("inf"), "movers": float("inf")}
+    best = {"static": float("inf"), "team": float("inf"), "late": float("inf"),
+            "movers": float("inf")}
     last: dict[str, Any] = {}
     for _ in range(repeat):
         for key, run in (("static", lambda: run_scenario(still)),
                          ("team", lambda: run_agents(still, 1)),
+                         ("late", lambda: run_scenario(late)),
                          ("movers", lambda: run_scenario(moving))):
             last[key] = run()
             best[key] = min(best[key], last[key].planner.seconds)
@@ -115,6 +123,9 @@ def planning(iteration: int, fraction: float, movers: int, seed: int, repeat: in
             "movers": movers, "seed": seed, "repeat": repeat,
             "static_seconds": round(best["static"], 6), "team_seconds": round(best["team"], 6),
             "movers_seconds": round(best["movers"], 6),
+            "changing_no_movers_seconds": round(best["late"], 6),
+            "changing_no_movers_moves": int(last["late"].metrics.moves),
+            "changing_no_movers_retried": int(last["late"].metrics.retried),
             "ratio": round(best["movers"] / best["static"], 3),
             "ratio_to_team": round(best["movers"] / best["team"], 3), "bar": 3.0,
             "met": best["movers"] <= 3.0 * best["static"],
@@ -145,11 +156,15 @@ def markdown(result: dict) -> str:
     p = result.get("planning")
     if p:
         lines += ["", "| iteration | obstacles | movers | static run s | team loop, no movers,"
-                  " s | with movers s | ratio (bar <= 3) | ratio to the team loop | met "
+                  " s | changing map, no movers, s (moves, retried) | with movers s "
+                  "| ratio (bar <= 3) | ratio to the team loop | met "
                   "| static moves | moves with movers | makespan | waits | reroutes | retried |",
-                  "|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|",
+                  "|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|"
+                  "---:|",
                   f"| {p['iteration']} | {p['fraction']:.0%} | {p['movers']} | "
                   f"{p['static_seconds']:.3g} | {p['team_seconds']:.3g} | "
+                  f"{p['changing_no_movers_seconds']:.3g} ({p['changing_no_movers_moves']:,}, "
+                  f"{p['changing_no_movers_retried']:,}) | "
                   f"{p['movers_seconds']:.3g} | {p['ratio']:.2f} | {p['ratio_to_team']:.2f} | "
                   f"{'yes' if p['met'] else 'NO'} | {p['static_moves']:,} | "
                   f"{p['movers_moves']:,} | {p['movers_makespan']:,} | {p['waits']:,} | "

@@ -49,6 +49,12 @@ def test_bench_dynamic_main_on_a_tiny_setting(bench, tmp_path: Path, capsys) -> 
     plan = result["planning"]
     assert (plan["iteration"], plan["movers"], plan["fraction"], plan["bar"]) == (4, 5, 0.1, 3.0)
     assert plan["static_seconds"] > 0 and plan["team_seconds"] > 0 and plan["movers_seconds"] > 0
+    assert plan["changing_no_movers_seconds"] > 0
+    # the map changes, but never within the run: the same cells covered, detections retried
+    late = run_scenario(bench.scenario(4, 0.1, 0, 1, late=True)).metrics
+    assert isinstance(late, DynamicMetrics) and late.coverage_of_eventually_free == 100.0
+    assert (plan["changing_no_movers_moves"], plan["changing_no_movers_retried"]) == (
+        late.moves, late.retried) and late.retried > 0
     assert plan["ratio"] == pytest.approx(plan["movers_seconds"] / plan["static_seconds"],
                                           rel=1e-2)
     assert plan["met"] == (plan["movers_seconds"] <= 3 * plan["static_seconds"])

@@ -1,0 +1,60 @@
+"""The changing map's metrics (issue 12): which cells count as eventually free, and what
+``compute_dynamic_metrics`` reads off a finished run."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from sfc_core.metrics import DynamicMetrics, eventually_free, never_free_when_sensed
+from sfc_core.run import run_scenario
+from sfc_core.scenario import parse_scenario
+
+
+def scenario(dynamic: list, **extra):
+    return parse_scenario(json.dumps({"name": "t", "curve": "hilbert", "iteration": 3,
+                                      "dynamic": dynamic, **extra}))
+
+
+def at(scn, x: int, y: int) -> int:
+    cells = scn.cells()
+    return int(np.flatnonzero((cells[:, 0] == x) & (cells[:, 1] == y))[0])
+
+
+def test_what_is_eventually_free() -> None:
+    """On 8 x 8: a span that vanishes counts, one that never does not; a looping mover's walk
+    is left out, a stopped mover only its last cell; and the cell walled in by cells blocked
+    for ever is left out too, although it is free."""
+    dyn = [{"cells": [[3, 3]], "appear": 2, "vanish": 9},           # opens: counts
+           {"cells": [[0, 6], [1, 7]], "appear": 5},                # walls (0, 7) in for ever
+           {"mover": [[5, 0], [5, 1], [5, 2]], "loop": False},      # stops on (5, 2)
+           {"mover": [[7, 4], [7, 5], [6, 5], [6, 4]], "loop": True}]
+    scn = scenario(dyn, obstacles={"cells": [[2, 2]]})
+    graph_cells = scn.cells()
+    from sfc_core.grid import graph_for
+
+    graph = graph_for("hilbert", 3)
+    assert (graph.cells == graph_cells).all()
+    free = eventually_free(graph, scn.blocked_mask(), scn.schedule(), [0])
+    out = {(2, 2), (0, 6), (1, 7), (0, 7), (5, 2), (7, 4), (7, 5), (6, 5), (6, 4)}
+    want = np.ones(64, bool)
+    want[[at(scn, x, y) for x, y in out]] = False
+    assert (free == want).all()
+    assert free[at(scn, 3, 3)] and free[at(scn, 5, 0)] and free[at(scn, 5, 1)]
+
+
+def test_the_metrics_of_a_finished_run() -> None:
+    scn = scenario([{"cells": [[3, 3]], "appear": 0, "vanish": None},
+                    {"mover": [[5, 0], [5, 1], [5, 2], [5, 3]], "start": 4}], retry=5)
+    run = run_scenario(scn)
+    m, p = run.metrics, run.planner
+    assert isinstance(m, DynamicMetrics)
+    assert m.waits == int(p.waits.sum()) and m.reroutes == int(p.reroutes.sum())
+    assert m.retried == p.retried
+    nf = never_free_when_sensed(p)
+    assert m.never_free_when_sensed == len(nf) and at(scn, 3, 3) in nf.tolist()
+    assert not p.blocked[nf].any() and p.detected[nf].all()
+    assert m.eventually_free == 64 - 2  # the wall for ever and the mover's last cell
+    assert m.coverage_of_eventually_free == 100.0
+    assert m.makespan == p.time and m.speedup == 1.0  # one agent: its own makespan
