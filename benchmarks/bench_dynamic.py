@@ -15,8 +15,9 @@ standing still.
     10 % obstacles plus 50 movers against the same map without them, today's static run
     (bar <= 3x); for context the team planner on the static map (the loop the movers run
     in), and on the map made a changing one by a cell blocked from a step no run reaches (no
-    mover: what sensing every route cell and retrying detections cost on their own).  numba's compile is paid on a tiny map first; the runs are timed in turn
-    in this one process, best of ``--repeat`` each;
+    mover: what sensing every route cell and retrying detections cost on their own).
+    numba's compile is paid on a tiny map first; the runs are timed in turn in this one
+    process, best of ``--repeat`` each;
   - the table at ``--iteration`` (6): coverage of the eventually free cells (free from the
     schedule's last change on and reachable through such cells; ``DynamicMetrics``), waits,
     reroutes, revisits, retried and the makespan against the number of movers (0, 10, 50,
@@ -181,7 +182,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--plan-iteration", type=int, default=8)
     ap.add_argument("--plan-movers", type=int, default=50)
     ap.add_argument("--plan-seed", type=int, default=1)
-    ap.add_argument("--repeat", type=int, default=3, help="planning time: best of N")
+    ap.add_argument("--repeat", type=int, default=5, help="planning time: best of N")
     ap.add_argument("--no-planning", action="store_true", help="the table only")
     ap.add_argument("--json", type=Path, metavar="PATH", help="also write the figures here")
     args = ap.parse_args(argv)
