@@ -110,7 +110,12 @@ def test_the_two_modes_really_differ(interpreted):
 @pytest.mark.parametrize("strategy", ["paper", "nearest", "ba-star"])
 def test_every_static_scenario_gives_the_same_run_document(interpreted, path, strategy):
     assert scenario_cells(path) <= SMALL_MAP_CELLS  # each takes the interpreted start
-    doc = same_document(interpreted, ["run", str(path), "--json", "--strategy", strategy])
+    argv = ["run", str(path), "--json", "--strategy", strategy]
+    if "dynamic" in json.loads(path.read_text()) and strategy != "paper":
+        code, out = interpreted.run(argv)  # a changing map runs the paper's rule only
+        assert code == 2 and out == ""
+        return
+    doc = same_document(interpreted, argv)
     if path == EXAMPLE1 and strategy == "paper":
         assert doc["metrics"]["moves"] == 56  # the golden result, in both modes
 
