@@ -61,6 +61,7 @@ class Team(IntEnum):
     QUEUE_HEAD = 13  # the retry queue: detections in time order, read from here
     QUEUE_TAIL = 14
     RETRIED = 15  # cells put back into the frontier
+    PENDING = 16  # detections in the retry queue that will go back (tries left)
 
 
 TEAM_SLOTS = len(Team)
@@ -148,6 +149,7 @@ class Changes(NamedTuple):
     tries: np.ndarray  # (n,) int32: times a cell was detected
     queue: np.ndarray  # int32: the retry queue, detections in time order
     rerouted: np.ndarray  # (n,) int32: re-routes towards p since p was last chosen or given up
+    wanted: np.ndarray  # (n,) int64: the step at which a mover, yielding, wants this cell
     # (kept by the target, not the agent: a job handed over keeps its count)
 
 
@@ -288,6 +290,7 @@ def release_retries(t, ptr, idx, visits, detected, again, levels, unknown, part,
             break
         st[Team.QUEUE_HEAD] += 1
         if detected[p] and ch.tries[p] <= st[Team.RETRIES]:
+            st[Team.PENDING] -= 1
             undetect(p, ptr, idx, visits, detected, again, levels, unknown, part, pairs)
             emit(ev, st, t, -1, EventKind.RETRY, p, p, p)
             st[Team.RETRIED] += 1
@@ -298,16 +301,12 @@ def release_retries(t, ptr, idx, visits, detected, again, levels, unknown, part,
 @nb.njit(cache=True)
 def retries_pending(detected, ch, st):
     """A detection will still go back into the frontier."""
-    for q in range(st[Team.QUEUE_HEAD], st[Team.QUEUE_TAIL]):
-        p = ch.queue[q]
-        if detected[p] and ch.tries[p] <= st[Team.RETRIES]:
-            return True
-    return False
+    return st[Team.PENDING] > 0
 
 
 @nb.njit(cache=True)
 def advance_movers(t, walk_ptr, walk_cells, walk_start, walk_loop, mover_cell, mover_step,
-                   movers_on, occupant):
+                   movers_on, occupant, wanted):
     """Step t -> t + 1 of every mover: the next cell of its walk, unless an agent stands
     there or has just stepped there (movers yield to agents): then it waits a step."""
     for j in range(len(mover_cell)):
@@ -324,6 +323,7 @@ def advance_movers(t, walk_ptr, walk_cells, walk_start, walk_loop, mover_cell, m
             continue
         w = walk_cells[first + nxt_step]
         if occupant[w] >= 0:
+            wanted[w] = t + 1  # an idle agent there steps aside next step
             continue
         if mover_cell[j] >= 0:
             movers_on[mover_cell[j]] -= 1
@@ -338,6 +338,8 @@ def note_detection(p, t, ch, st):
     ch.tries[p] += 1
     ch.queue[st[Team.QUEUE_TAIL]] = p
     st[Team.QUEUE_TAIL] += 1
+    if ch.tries[p] <= st[Team.RETRIES]:
+        st[Team.PENDING] += 1
 
 
 @nb.njit(cache=True)
@@ -549,8 +551,9 @@ def wait_or_reroute(i, u, t, ptr, idx, visits, xs, ys, team, routes, search, clo
                     later, ch, st, ev, detected, frontier, levels, again, unknown, part,
                     pairs, blocked, movers_on):
     """Agent i's next route cell u is blocked now: it waits, up to its patience; then it
-    searches a route round u and the movers (A*, with them closed beforehand).  No route:
-    it gives p up until p's retry (p joins O as deferred).  Returns the cell it steps to, or
+    searches a route round u and the movers (A*, with them closed beforehand).  No route, or
+    more than ``RETRIES`` + 1 re-routes towards p: it gives p up until p's retry (p joins O
+    as deferred).  Returns the cell it steps to, or
     its own cell to wait."""
     c, p = team[i, Col.CELL], team[i, Col.TARGET]
     team[i, Col.WAITED] += 1
@@ -697,6 +700,18 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
             if team[i, Col.STATUS] != AgentStatus.ACTIVE or team[i, Col.TARGET] < 0:
                 team[i, Col.NEXT] = team[i, Col.CELL]
                 team[i, Col.VERDICT] = 2
+                if dynamic and team[i, Col.STATUS] == AgentStatus.ACTIVE and \
+                        ch.wanted[team[i, Col.CELL]] == t:
+                    # an idle agent a mover waits on steps aside (else the mover, which
+                    # always yields, and the agent, waiting for a retry, wait for ever)
+                    c = team[i, Col.CELL]
+                    for e in range(ptr[c], ptr[c + 1]):
+                        u = idx[e]
+                        if visits[u] > 0 and occupant[u] < 0 and claimed[u] != tick and \
+                                not blocked_now(u, t, blocked, movers_on, ch):
+                            team[i, Col.NEXT] = u
+                            team[i, Col.VERDICT] = 0
+                            break
             elif team[i, Col.ROUTE_POS] < team[i, Col.ROUTE_LEN]:
                 u = routes[i, team[i, Col.ROUTE_POS]]
                 if dynamic and blocked_now(u, t, blocked, movers_on, ch):
@@ -731,7 +746,9 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                 team[i, Col.CELL] = u
                 team[i, Col.MOVES] += 1
                 visits[u] += 1
-                if team[i, Col.ROUTE_POS] < team[i, Col.ROUTE_LEN]:
+                if team[i, Col.TARGET] < 0:  # stepping aside for a mover
+                    emit(ev, st, tick, i, EventKind.MOVE, u, c, NO_TARGET)
+                elif team[i, Col.ROUTE_POS] < team[i, Col.ROUTE_LEN]:
                     team[i, Col.ROUTE_POS] += 1
                     emit(ev, st, tick, i, EventKind.MOVE, u, c, team[i, Col.TARGET])
                 else:
@@ -743,7 +760,7 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                 team[i, Col.WAITS] += 1
         if dynamic:
             advance_movers(t, ch.walk_ptr, ch.walk_cells, ch.walk_start, ch.walk_loop,
-                           ch.mover_cell, ch.mover_step, movers_on, occupant)
+                           ch.mover_cell, ch.mover_step, movers_on, occupant, ch.wanted)
             for j in range(len(ch.mover_cell)):
                 mover_positions[tick, j] = ch.mover_cell[j]
         st[Team.TIME] = tick

@@ -231,7 +231,8 @@ class MultiAgentPlanner:
         queue = np.zeros(n * 4 + 16 if schedule is not None else 1, np.int32)
         return Changes(*spans, *walk, np.full(movers, -1, np.int32), np.zeros(movers, np.int64),
                        np.full(n, -1, np.int64), np.zeros(n, np.int32), queue,
-                       np.zeros(n if schedule is not None else 1, np.int32))
+                       np.zeros(n if schedule is not None else 1, np.int32),
+                       np.full(n if schedule is not None else 1, -1, np.int64))
 
     # -- state, in the paper's words -------------------------------------------------------
     @property

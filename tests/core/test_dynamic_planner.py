@@ -156,3 +156,20 @@ def test_a_mover_in_a_corridor_makes_the_agent_wait_then_reroute():
     assert not m.visited[park] and m.visited.sum() == graph.n - 1
     assert park in m.detected_at.nonzero()[0] or m.detected[park]
     assert grid.shape == (8, 8)
+
+
+def test_an_idle_agent_steps_aside_for_a_mover():
+    """The agent covers 0..14 of the 4 x 4 grid by step 14 and waits on 14 for its retries of
+    15 (shut until 200).  A mover walks 13 -> 14 -> 1 -> 2 from step 20.  Movers always yield,
+    so without the rule the mover would wait at 13 for ever.  With it: the mover waits one
+    step (21), the agent steps aside to 1 as the mover takes 14 (22); the mover waits on 1
+    (23), the agent steps on to 0 and the mover takes 1 (24), then 2 (25)."""
+    graph = graph_for("hilbert", 2)
+    free = np.zeros(graph.n, bool)
+    walk = ([13, 14, 1, 2], 20, False)
+    m = MultiAgentPlanner(graph, free, [0], [(0, graph.n - 1)],
+                          schedule=schedule(graph.n, [(15, 0, 200)], [walk]), retry=50)
+    m.run_to_end()
+    check_safety(graph, free, [(15, 0, 200)], [walk], m)
+    assert m.mover_positions[20:26, 0].tolist() == [13, 13, 14, 14, 1, 2]
+    assert m.positions[20:26, 0].tolist() == [14, 14, 1, 1, 0, 0]
