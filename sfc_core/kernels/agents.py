@@ -193,8 +193,8 @@ def first_unknown(lo, unknown, visits, detected):
 class Lattice(NamedTuple):
     """What the A* route search of a team needs (``astar``): cell coordinates and scratch."""
 
-    xs: np.ndarray  # (n,) int64
-    ys: np.ndarray  # (n,) int64
+    xs: np.ndarray  # (n,) int32
+    ys: np.ndarray  # (n,) int32
     closed: np.ndarray  # (n,) int32 stamps
     now: np.ndarray  # (n,) int32: A*'s bucket of the least f
     later: np.ndarray  # (n,) int32: and of f + 2

@@ -171,7 +171,7 @@ class MultiAgentPlanner:
         if k > 1 and graph.areas is not None:
             raise ValueError("agents: several agents run on one curve's lattice, not on a "
                              "mosaic")
-        xy = graph.cells.astype(np.int64)
+        xy = graph.cells.astype(np.int32)
         scratch = n  # A*'s buckets: a team's routes, and any re-route round a blocked cell
         self._lattice = Lattice(xy[:, 0].copy(), xy[:, 1].copy(), np.zeros(n, np.int32),
                                 np.empty(scratch, np.int32), np.empty(scratch, np.int32))

@@ -2,10 +2,11 @@
 contiguous segments, agent i owning the i-th in curve order, and each agent's start.
 
 ``equal`` cuts K equal index ranges.  ``balanced`` (the default) cuts so that every agent has
-the same number of free cells *of the map as drawn*: the scenario's map is read once, before
-the run, as a prior (as MSTC* reads its map, Tang et al., ICRA 2021).  The agents still sense
-every cell on the way as the paper's agent does; the prior only places the cuts, and a wrong
-prior costs time (work stealing evens it out), never coverage.
+the same number of free cells *of the map as drawn* (the equal cut itself when that is within
+1 % of it, so that cuts fall where the curve's squares begin): the scenario's map is read
+once, before the run, as a prior (as MSTC* reads its map, Tang et al., ICRA 2021).  The
+agents still sense every cell on the way as the paper's agent does; the prior only places
+the cuts, and a wrong prior costs time (work stealing evens it out), never coverage.
 
 When starts are given, ``balanced`` also weighs each agent's travel: an agent's cost is the
 distance from its start to its segment's first free cell (by BFS over the free cells of the
@@ -126,6 +127,16 @@ def _check(n: int, free: np.ndarray, k: int, split: str, starts: Sequence[int]) 
         seen[s] = i
 
 
+BALANCE = 0.01  # the equal cut counts as balanced when its free cells are this close
+
+
+def _balanced_enough(cuts: list[int], free_before: np.ndarray, n: int, total: int,
+                     k: int) -> bool:
+    """Each segment of ``cuts`` holds the free cells of an equal share, within BALANCE."""
+    counts = np.diff(free_before[[0, *cuts, n]])
+    return bool(np.abs(counts - total / k).max() <= max(1.0, BALANCE * total / k))
+
+
 def _cuts_to_segments(cuts: Sequence[int], n: int) -> np.ndarray:
     """Segment i is [cuts[i - 1], cuts[i] - 1], with 0 before the first cut and n after."""
     bounds = np.array([0, *cuts, n], np.int64)
@@ -226,8 +237,15 @@ def split_curve(graph: CellGraph, blocked: np.ndarray, k: int, split: str = "bal
     total = len(free_idx)
     if split == "equal":
         cuts = [(i * n) // k for i in range(1, k)]
-    else:  # segment i begins at the free cell of rank i * total // k
-        cuts = [int(free_idx[(i * total) // k]) for i in range(1, k)]
+    else:
+        cuts = [(i * n) // k for i in range(1, k)]
+        # The equal cut falls where the curve's own squares begin; a cut inside a square
+        # hands each agent a sliver of its neighbour's, which costs long trips back at the
+        # end (iteration 10, 30 %, 8 agents: 3.5x the single agent's planning time against
+        # 2.9x).  So it is kept when it is balanced within BALANCE; else segment i begins at
+        # the free cell of rank i * total // k.
+        if not _balanced_enough(cuts, free_before, n, total, k):
+            cuts = [int(free_idx[(i * total) // k]) for i in range(1, k)]
     segments = _cuts_to_segments(cuts, n)
     if split == "balanced" and given and k > 1:
         segments = _rebalanced(graph, blocked, segments, free, free_before, free_idx, given)

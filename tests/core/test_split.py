@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from sfc_core.curves import CURVES
 from sfc_core.grid import graph_for, index_grid
-from sfc_core.planner.split import SPLITS, segment_costs, split_curve
+from sfc_core.planner.split import BALANCE, SPLITS, segment_costs, split_curve
 
 
 def random_blocked(n: int, fraction: float, seed: int, keep: int = 0) -> np.ndarray:
@@ -51,7 +51,10 @@ def test_balanced_gives_equal_free_cells_on_random_maps(seed: int) -> None:
     seg = split_curve(g, blocked, k).segments
     assert_partition(seg, g.n, k)
     counts = free_counts(blocked, seg)
-    assert counts.max() - counts.min() <= 1 and counts.sum() == (~blocked).sum()
+    share = counts.sum() / k  # within 1, or the equal cut's when that is within BALANCE
+    assert (counts.max() - counts.min() <= 1
+            or np.abs(counts - share).max() <= max(1.0, BALANCE * share))
+    assert counts.sum() == (~blocked).sum()
     equal = free_counts(blocked, split_curve(g, blocked, k, "equal").segments)
     assert counts.max() - counts.min() <= equal.max() - equal.min()
 
@@ -165,7 +168,9 @@ def test_split_properties(curve, fraction, seed, k, split, n_starts, data) -> No
     assert s.starts[:n_starts].tolist() == given_starts
     if split == "balanced" and not given_starts:
         counts = free_counts(blocked, s.segments)
-        assert counts.max() - counts.min() <= 1
+        share = counts.sum() / k
+        assert (counts.max() - counts.min() <= 1
+                or np.abs(counts - share).max() <= max(1.0, BALANCE * share))
     if split == "balanced" and n_starts == k:  # never worse than the free-cell cut
         base = split_curve(g, blocked, k, start=start).segments
         assert (segment_costs(g, blocked, s.segments, given_starts).max()
@@ -194,3 +199,17 @@ def test_a_default_start_avoids_a_sealed_pocket():
     assert s.segments.tolist() == [[0, 31], [32, 63]]
     assert s.starts[1] != 32 and s.starts[1] == 34  # the first in the large area
     assert g.reachable_count(32, blocked) == 1
+
+
+def test_balanced_keeps_the_equal_cut_when_it_is_balanced_within_one_percent():
+    g = graph_for("hilbert", 6)
+    rng = np.random.default_rng(4)
+    uniform = rng.random(g.n) < 0.1  # the equal cut is within 1 % of equal free cells
+    assert (split_curve(g, uniform, 4).segments.tolist()
+            == split_curve(g, uniform, 4, "equal").segments.tolist()
+            == [[0, 1023], [1024, 2047], [2048, 3071], [3072, 4095]])
+    skewed = np.zeros(g.n, bool)
+    skewed[:1500] = rng.random(1500) < 0.6  # the first quarter mostly blocked
+    seg = split_curve(g, skewed, 4).segments
+    counts = free_counts(skewed, seg)
+    assert seg[0, 1] > 1023 and counts.max() - counts.min() <= 1
