@@ -202,12 +202,13 @@ def test_a_default_start_avoids_a_sealed_pocket():
 
 
 def test_balanced_keeps_the_equal_cut_when_it_is_balanced_within_one_percent():
-    g = graph_for("hilbert", 6)
+    big = graph_for("hilbert", 8)
     rng = np.random.default_rng(4)
-    uniform = rng.random(g.n) < 0.1  # the equal cut is within 1 % of equal free cells
-    assert (split_curve(g, uniform, 4).segments.tolist()
-            == split_curve(g, uniform, 4, "equal").segments.tolist()
-            == [[0, 1023], [1024, 2047], [2048, 3071], [3072, 4095]])
+    uniform = rng.random(big.n) < 0.1  # a quarter's free cells vary by ~50 of ~14,700
+    assert (split_curve(big, uniform, 4).segments.tolist()
+            == split_curve(big, uniform, 4, "equal").segments.tolist()
+            == [[0, 16383], [16384, 32767], [32768, 49151], [49152, 65535]])
+    g = graph_for("hilbert", 6)
     skewed = np.zeros(g.n, bool)
     skewed[:1500] = rng.random(1500) < 0.6  # the first quarter mostly blocked
     seg = split_curve(g, skewed, 4).segments
