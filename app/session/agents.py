@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import bisect
 import copy
-import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,6 +25,8 @@ from sfc_core.map.dynamic import INFINITY
 from sfc_core.metrics import count_turns, path_length, sealed_area
 from sfc_core.planner import EventKind, frontier_mask, narrate
 from sfc_core.planner.split import SPLITS, split_curve
+
+from .truth import TruthEdit, TruthTimeline
 
 MAX_AGENTS = 16  # the viewer's Agents control (the scenario format allows up to 64)
 SPLIT_CHOICES = SPLITS  # the split control's choices, in its order
@@ -45,17 +46,6 @@ LOG_LINES = 200
 _MOVE, _VISIT, _DETECT, _FINISH = (int(k) for k in (EventKind.MOVE, EventKind.VISIT,
                                                    EventKind.DETECT, EventKind.FINISH))
 _WAIT, _REROUTE, _RETRY = (int(k) for k in (EventKind.WAIT, EventKind.REROUTE, EventKind.RETRY))
-_stamps = itertools.count(1_000_000_000)  # ground-truth stamps, apart from timeline.Run's
-
-
-@dataclass(frozen=True)
-class GroundEdit:
-    """A ground-truth edit while paused: applied after clock step ``t``."""
-
-    t: int
-    idx: np.ndarray  # waypoints whose ground truth changed
-    vals: np.ndarray  # their new value
-    stamp: int
 
 
 @dataclass
@@ -142,7 +132,7 @@ class Recorder:
         return self.seg_values[max(j, 0)]
 
 
-class AgentsRun:
+class AgentsRun(TruthTimeline):
     """A run of K agents on the shared clock; the same reading interface as
     ``timeline.Run`` (``total``, ``walk_to``, ``mask_at``, ``record_edit``, ``truncate``,
     ``detached_planner`` / ``prepare_adopt`` / ``adopt``, ...), with t in clock steps."""
@@ -164,19 +154,13 @@ class AgentsRun:
         self.start = int(start)
         self.k = int(k)
         self.split = split
-        init = np.array(blocked, dtype=bool)
-        init.setflags(write=False)
-        self.init_mask = init
-        self.init_stamp = next(_stamps)
-        self.head = init
-        self.edits: list[GroundEdit] = []
+        TruthTimeline.__init__(self, blocked)
+        init = self.init_mask
         self.stops: list[tuple[int, int]] = []  # (step, agent): the viewer's Stop agent
         self.given_starts = list(starts or [])
         self.segments0, self.starts = split_for(layout.graph, init, self.k, split, self.start,
                                                 self.given_starts)
         self.rec = Recorder(self._new_planner())
-        self._masks: dict[int, np.ndarray] = {}
-        self._reach: dict[int, tuple[int, float]] = {}
         self._state: AgentsState | None = None
         self._starts_visits = np.bincount(self.starts, minlength=layout.n).astype(np.int32)
         self._places: tuple = (None, 0, None)  # (recorder, step, the movers' walk places)
@@ -334,29 +318,7 @@ class AgentsRun:
         self.rec = rec
         self._state = None
 
-    # -- ground truth along the timeline ------------------------------------------------
-    def _version_at(self, t: int) -> int:
-        return bisect.bisect_right([e.t for e in self.edits], t)
-
-    def stamp_at(self, t: int) -> int:
-        j = self._version_at(t)
-        return self.edits[j - 1].stamp if j else self.init_stamp
-
-    def mask_at(self, t: int) -> np.ndarray:
-        j = self._version_at(t)
-        if j == len(self.edits):
-            return self.head
-        if j == 0:
-            return self.init_mask
-        stamp = self.edits[j - 1].stamp
-        if stamp not in self._masks:
-            m = self.init_mask.copy()
-            for e in self.edits[:j]:
-                m[e.idx] = e.vals
-            m.setflags(write=False)
-            self._masks[stamp] = m
-        return self._masks[stamp]
-
+    # -- ground truth along the timeline (TruthTimeline) ---------------------------------
     def _reach_of(self, stamp: int, mask: np.ndarray) -> tuple[int, float]:
         # Lemma 1 for the union: the free cells reachable from any start.
         if stamp not in self._reach:
@@ -369,28 +331,10 @@ class AgentsRun:
             self._reach[stamp] = (count, sealed_area(graph, mask, self.start, count, reached))
         return self._reach[stamp]
 
-    def reachable(self, stamp: int, mask: np.ndarray) -> int:
-        return self._reach_of(stamp, mask)[0]
-
-    def sealed_area(self, stamp: int, mask: np.ndarray) -> float:
-        return self._reach_of(stamp, mask)[1]
-
     def record_edit(self, t: int, new_mask: np.ndarray) -> None:
         """Ground truth changes after clock step t (t == total); edits at one pause merge."""
         assert t == self.total
-        base = self.head
-        if self.edits and self.edits[-1].t == t:
-            last = self.edits.pop()
-            self._masks.pop(last.stamp, None)
-            base = self.head.copy()
-            base[last.idx] = ~last.vals
-        idx = np.flatnonzero(base != new_mask).astype(np.int32)
-        head = np.array(new_mask, dtype=bool)
-        head.setflags(write=False)
-        if idx.size:
-            self.edits.append(GroundEdit(t, idx, head[idx].copy(), next(_stamps)))
-        self.head = head
-        self.rec.set_blocked(head)
+        self.rec.set_blocked(self.new_head(t, new_mask))
 
     def truncate(self, t: int) -> None:
         """Drop the steps after t: replay the deterministic planner with the recorded edits
@@ -400,7 +344,7 @@ class AgentsRun:
         edits = [e for e in self.edits if e.t <= t]
         stops = [s for s in self.stops if s[0] <= t]
         m = self.init_mask.copy()
-        marks: list[tuple[int, int, GroundEdit | None, int]] = sorted(
+        marks: list[tuple[int, int, TruthEdit | None, int]] = sorted(
             [(e.t, 0, e, -1) for e in edits] + [(s, 1, None, a) for s, a in stops],
             key=lambda x: (x[0], x[1]))
         for when, _, edit, agent in marks:

@@ -10,15 +10,15 @@ from __future__ import annotations
 import bisect
 import copy
 import functools
-import itertools
 import logging
-from dataclasses import dataclass
 
 import numpy as np
 
 from sfc_core.layout import Layout
 from sfc_core.metrics import block_length_turns, count_turns, path_length, sealed_area
 from sfc_core.planner import EventKind, OnlineEvasionPlanner, frontier_mask, narrate
+
+from .truth import TruthTimeline
 
 log = logging.getLogger(__name__)
 
@@ -150,18 +150,7 @@ class _Walker:
         self.t = t_to
 
 
-@dataclass(frozen=True)
-class _Edit:
-    t: int  # applied after t events
-    idx: np.ndarray  # waypoints whose ground truth changed
-    vals: np.ndarray  # their new value
-    stamp: int
-
-
-_stamps = itertools.count(1)
-
-
-class Run:
+class Run(TruthTimeline):
     """One run: the live planner, its event log as a timeline, and the edits along it."""
 
     def __init__(self, layout: Layout, blocked: np.ndarray, start: int,
@@ -172,15 +161,8 @@ class Run:
         # A mosaic's crossing between regions: "unified" (Algorithm 1 on the whole mosaic
         # graph) or "handover" (sfc_core.planner.handover's region-by-region stepper).
         self.crossing = crossing if layout.is_mosaic else "unified"
-        init = np.array(blocked, dtype=bool)
-        init.setflags(write=False)
-        self.init_mask = init
-        self.init_stamp = next(_stamps)
-        self.head = init  # ground truth after the last edit
-        self.edits: list[_Edit] = []
+        TruthTimeline.__init__(self, blocked)
         self.planner = self._new_planner()
-        self._masks: dict[int, np.ndarray] = {}  # stamp -> mask, small cache
-        self._reach: dict[int, tuple[int, float]] = {}  # stamp -> (reachable, sealed area)
         self.path_buf: np.ndarray  # the path so far in its first path_len entries
         self._new_path_buffer(1024, None)
         self.moves_cum = np.zeros(1024, np.int64)  # moves after event i
@@ -324,40 +306,7 @@ class Run:
         view.setflags(write=False)
         return view
 
-    # -- ground truth along the timeline ------------------------------------------------
-    def _version_at(self, t: int) -> int:
-        """How many edits are in effect after t events."""
-        return bisect.bisect_right([e.t for e in self.edits], t)
-
-    def stamp_at(self, t: int) -> int:
-        j = self._version_at(t)
-        return self.edits[j - 1].stamp if j else self.init_stamp
-
-    def mask_at(self, t: int) -> np.ndarray:
-        j = self._version_at(t)
-        if j == len(self.edits):
-            return self.head
-        if j == 0:
-            return self.init_mask
-        stamp = self.edits[j - 1].stamp
-        if stamp not in self._masks:
-            m = self.init_mask.copy()
-            for e in self.edits[:j]:
-                m[e.idx] = e.vals
-            m.setflags(write=False)
-            if len(self._masks) >= 4:
-                self._masks.pop(next(iter(self._masks)))
-            self._masks[stamp] = m
-        return self._masks[stamp]
-
-    def reachable(self, stamp: int, mask: np.ndarray) -> int:
-        """How many free cells the start reaches under ground truth ``stamp``."""
-        return self._reach_of(stamp, mask)[0]
-
-    def sealed_area(self, stamp: int, mask: np.ndarray) -> float:
-        """``sfc_core.metrics.sealed_area`` under ground truth ``stamp``."""
-        return self._reach_of(stamp, mask)[1]
-
+    # -- ground truth along the timeline (TruthTimeline) ---------------------------------
     def _reach_of(self, stamp: int, mask: np.ndarray) -> tuple[int, float]:
         # One search per ground truth, not per frame: on a mosaic of a million cells it
         # takes tens of milliseconds.
@@ -374,19 +323,7 @@ class Run:
         """Ground truth changes after t events (t == total): online, via set_blocked.
         Edits made at one pause merge into one entry."""
         assert t == self.total
-        base = self.head
-        if self.edits and self.edits[-1].t == t:
-            last = self.edits.pop()
-            self._masks.pop(last.stamp, None)
-            base = self.head.copy()
-            base[last.idx] = ~last.vals  # the mask before that edit
-        idx = np.flatnonzero(base != new_mask).astype(np.int32)
-        head = np.array(new_mask, dtype=bool)
-        head.setflags(write=False)
-        if idx.size:
-            self.edits.append(_Edit(t, idx, head[idx].copy(), next(_stamps)))
-        self.head = head
-        self.planner.set_blocked(head)
+        self.planner.set_blocked(self.new_head(t, new_mask))
 
     def truncate(self, t: int) -> None:
         """Drop the events after t: rebuild the planner at t by replaying the deterministic
