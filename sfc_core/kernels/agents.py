@@ -256,12 +256,14 @@ def mark_detected(p, ptr, idx, visits, detected, frontier, levels, again, unknow
 
 
 @nb.njit(cache=True)
-def blocked_now(v, t, blocked, movers_on, ch):
-    """The truth at step t: blocked for good, a mover on it, or inside one of its spans."""
+def blocked_now(v, t, blocked, movers_on, span_ptr, span_from, span_until):
+    """The truth at step t: blocked for good, a mover on it, or inside one of its spans.
+    (Arrays one by one: a tuple of fifteen passed per call cost a reference count each,
+    three times the planner's time on a changing map.)"""
     if blocked[v] or movers_on[v] > 0:
         return True
-    for s in range(ch.span_ptr[v], ch.span_ptr[v + 1]):
-        if ch.span_from[s] <= t < ch.span_until[s]:
+    for s in range(span_ptr[v], span_ptr[v + 1]):
+        if span_from[s] <= t < span_until[s]:
             return True
     return False
 
@@ -279,17 +281,17 @@ def undetect(p, ptr, idx, visits, detected, frontier, levels, unknown, part, pai
 
 
 @nb.njit(cache=True)
-def release_retries(t, ptr, idx, visits, detected, again, levels, unknown, part, pairs, ch,
-                    st, ev):
+def release_retries(t, ptr, idx, visits, detected, again, levels, unknown, part, pairs, queue,
+                    detected_at, tries, st, ev):
     """Put back into the frontier (its ``again`` part, chosen after the rest) the detections
     older than the retry time, each cell at most ``RETRIES`` times.  Returns how many."""
     back = 0
     while st[Team.QUEUE_HEAD] < st[Team.QUEUE_TAIL]:
-        p = ch.queue[st[Team.QUEUE_HEAD]]
-        if ch.detected_at[p] + st[Team.RETRY] > t:
+        p = queue[st[Team.QUEUE_HEAD]]
+        if detected_at[p] + st[Team.RETRY] > t:
             break
         st[Team.QUEUE_HEAD] += 1
-        if detected[p] and ch.tries[p] <= st[Team.RETRIES]:
+        if detected[p] and tries[p] <= st[Team.RETRIES]:
             st[Team.PENDING] -= 1
             undetect(p, ptr, idx, visits, detected, again, levels, unknown, part, pairs)
             emit(ev, st, t, -1, EventKind.RETRY, p, p, p)
@@ -299,7 +301,7 @@ def release_retries(t, ptr, idx, visits, detected, again, levels, unknown, part,
 
 
 @nb.njit(cache=True)
-def retries_pending(detected, ch, st):
+def retries_pending(st):
     """A detection will still go back into the frontier."""
     return st[Team.PENDING] > 0
 
@@ -333,12 +335,12 @@ def advance_movers(t, walk_ptr, walk_cells, walk_start, walk_loop, mover_cell, m
 
 
 @nb.njit(cache=True)
-def note_detection(p, t, ch, st):
-    ch.detected_at[p] = t
-    ch.tries[p] += 1
-    ch.queue[st[Team.QUEUE_TAIL]] = p
+def note_detection(p, t, detected_at, tries, queue, st):
+    detected_at[p] = t
+    tries[p] += 1
+    queue[st[Team.QUEUE_TAIL]] = p
     st[Team.QUEUE_TAIL] += 1
-    if ch.tries[p] <= st[Team.RETRIES]:
+    if tries[p] <= st[Team.RETRIES]:
         st[Team.PENDING] += 1
 
 
@@ -577,14 +579,15 @@ def wait_or_reroute(i, u, t, ptr, idx, visits, xs, ys, team, routes, search, clo
         emit(ev, st, t, i, EventKind.REROUTE, -1, c, p)
         mark_detected(p, ptr, idx, visits, detected, frontier, levels, again, unknown, part,
                       pairs)
-        note_detection(p, t, ch, st)
+        note_detection(p, t, ch.detected_at, ch.tries, ch.queue, st)
         team[i, Col.TARGET] = NO_TARGET
         return c
     emit(ev, st, t, i, EventKind.REROUTE, u, c, p)
     routes[i, :rl] = search.route[:rl]
     team[i, Col.ROUTE_LEN] = rl
     team[i, Col.ROUTE_POS] = 0
-    if rl == 0 or blocked_now(search.route[0], t, blocked, movers_on, ch):
+    if rl == 0 or blocked_now(search.route[0], t, blocked, movers_on, ch.span_ptr,
+                              ch.span_from, ch.span_until):
         return c  # p is sensed first (next step), and a blocked cell is never entered
     return search.route[0]
 
@@ -605,6 +608,8 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
     xs, ys, closed = lattice.xs, lattice.ys, lattice.closed
     now, later = lattice.now, lattice.later
     ch, movers_on = changes, known.movers_on
+    span_ptr, span_from, span_until = ch.span_ptr, ch.span_from, ch.span_until
+    retry_queue, detected_at, tries, wanted = ch.queue, ch.detected_at, ch.tries, ch.wanted
     dynamic = st[Team.DYNAMIC] == 1
     done = 0
     while done < max_steps and st[Team.DONE] == 0:
@@ -613,9 +618,11 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
         if st[Team.EVENTS] + room_per_step + pending > ev.shape[0] or \
                 t + 1 >= positions.shape[0]:
             break
-        if dynamic:
+        head = st[Team.QUEUE_HEAD]
+        if dynamic and head < st[Team.QUEUE_TAIL] and \
+                detected_at[retry_queue[head]] + st[Team.RETRY] <= t:  # some are due
             release_retries(t, ptr, idx, visits, detected, again, levels, unknown, part,
-                            pairs, ch, st, ev)
+                            pairs, retry_queue, detected_at, tries, st, ev)
         for i in range(k):
             if team[i, Col.STATUS] == AgentStatus.ACTIVE and team[i, Col.FAIL_AT] == t:
                 team[i, Col.STATUS] = AgentStatus.FAILED
@@ -652,7 +659,7 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                         # retry, never sensing a cell twice in one instant (sensing takes no
                         # time: an at-once retry would spend every retry on the same truth).
                         if pairs[root] == 0 and not (dynamic and
-                                                     retries_pending(detected, ch, st)):
+                                                     retries_pending(st)):
                             # its part of V is closed: finished for good
                             team[i, Col.STATUS] = AgentStatus.FINISHED
                             team[i, Col.FINISHED_AT] = t
@@ -679,13 +686,16 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                     team[i, Col.ROUTE_LEN] = rl
                     team[i, Col.ROUTE_POS] = 0
                 if team[i, Col.ROUTE_POS] == team[i, Col.ROUTE_LEN] and (
-                        blocked_now(p, t, blocked, movers_on, ch) if dynamic else blocked[p]):
+                        blocked[p] or (dynamic and (movers_on[p] > 0 or (
+                            span_ptr[p] < span_ptr[p + 1] and blocked_now(
+                                p, t, blocked, movers_on, span_ptr, span_from,
+                                span_until))))):
                     mark_detected(p, ptr, idx, visits, detected, frontier, levels, again,
                                   unknown, part, pairs)
                     emit(ev, st, t, i, EventKind.DETECT, p, c, p)
                     team[i, Col.TARGET] = NO_TARGET
                     if dynamic:
-                        note_detection(p, t, ch, st)
+                        note_detection(p, t, detected_at, tries, retry_queue, st)
                     continue
                 break
             if team[i, Col.STATUS] == AgentStatus.ACTIVE:
@@ -701,20 +711,23 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                 team[i, Col.NEXT] = team[i, Col.CELL]
                 team[i, Col.VERDICT] = 2
                 if dynamic and team[i, Col.STATUS] == AgentStatus.ACTIVE and \
-                        ch.wanted[team[i, Col.CELL]] == t:
+                        wanted[team[i, Col.CELL]] == t:
                     # an idle agent a mover waits on steps aside (else the mover, which
                     # always yields, and the agent, waiting for a retry, wait for ever)
                     c = team[i, Col.CELL]
                     for e in range(ptr[c], ptr[c + 1]):
                         u = idx[e]
                         if visits[u] > 0 and occupant[u] < 0 and claimed[u] != tick and \
-                                not blocked_now(u, t, blocked, movers_on, ch):
+                                not blocked_now(u, t, blocked, movers_on, span_ptr,
+                                                span_from, span_until):
                             team[i, Col.NEXT] = u
                             team[i, Col.VERDICT] = 0
                             break
             elif team[i, Col.ROUTE_POS] < team[i, Col.ROUTE_LEN]:
                 u = routes[i, team[i, Col.ROUTE_POS]]
-                if dynamic and blocked_now(u, t, blocked, movers_on, ch):
+                if dynamic and (blocked[u] or movers_on[u] > 0 or (
+                        span_ptr[u] < span_ptr[u + 1] and blocked_now(
+                            u, t, blocked, movers_on, span_ptr, span_from, span_until))):
                     u = wait_or_reroute(i, u, t, ptr, idx, visits, xs, ys, team, routes, search,
                                         closed, now, later, ch, st, ev, detected, frontier,
                                         levels, again, unknown, part, pairs, blocked,
