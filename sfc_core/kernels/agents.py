@@ -284,8 +284,7 @@ def undetect(p, ptr, idx, visits, detected, frontier, levels, unknown, part, pai
 def release_retries(t, ptr, idx, visits, detected, again, levels, unknown, part, pairs, queue,
                     detected_at, tries, st, ev):
     """Put back into the frontier (its ``again`` part, chosen after the rest) the detections
-    older than the retry time, each cell at most ``RETRIES`` times.  Returns how many."""
-    back = 0
+    older than the retry time, each cell at most ``RETRIES`` times."""
     while st[Team.QUEUE_HEAD] < st[Team.QUEUE_TAIL]:
         p = queue[st[Team.QUEUE_HEAD]]
         if detected_at[p] + st[Team.RETRY] > t:
@@ -296,14 +295,6 @@ def release_retries(t, ptr, idx, visits, detected, again, levels, unknown, part,
             undetect(p, ptr, idx, visits, detected, again, levels, unknown, part, pairs)
             emit(ev, st, t, -1, EventKind.RETRY, p, p, p)
             st[Team.RETRIED] += 1
-            back += 1
-    return back
-
-
-@nb.njit(cache=True)
-def retries_pending(st):
-    """A detection will still go back into the frontier."""
-    return st[Team.PENDING] > 0
 
 
 @nb.njit(cache=True)
@@ -658,8 +649,7 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                         # Nothing else to choose: on a map that changes, it waits for the next
                         # retry, never sensing a cell twice in one instant (sensing takes no
                         # time: an at-once retry would spend every retry on the same truth).
-                        if pairs[root] == 0 and not (dynamic and
-                                                     retries_pending(st)):
+                        if pairs[root] == 0 and st[Team.PENDING] == 0:
                             # its part of V is closed: finished for good
                             team[i, Col.STATUS] = AgentStatus.FINISHED
                             team[i, Col.FINISHED_AT] = t
