@@ -34,6 +34,7 @@ from .astar import route_astar
 from .bfs import route_to_sense
 from .codes import NO_TARGET, EventKind
 from .counts import bits_clear, bits_next, bits_set
+from .heap import heap_pop, heap_push
 
 
 class AgentStatus(IntEnum):
@@ -62,6 +63,8 @@ class Team(IntEnum):
     QUEUE_TAIL = 14
     RETRIED = 15  # cells put back into the frontier
     PENDING = 16  # detections in the retry queue that will go back (tries left)
+    MOVER_HEAP = 17  # movers in ``Changes.mover_heap``
+    MOVER_WAITS = 18  # rows of the movers' wait log written so far
 
 
 TEAM_SLOTS = len(Team)
@@ -86,6 +89,7 @@ class Col(IntEnum):
     VERDICT = 12  # scratch, phase 3: 0 open, 1 moves, 2 stays, 3 on the stack
     WAITED = 13  # steps waited on the blocked next cell of its route
     REROUTES = 14  # routes searched anew round a blocked cell
+    SWEEP = 15  # the last cell back from O it chose: the next is sought from there on
 
 
 AGENT_COLUMNS = len(Col)
@@ -143,17 +147,28 @@ class Changes(NamedTuple):
     walk_cells: np.ndarray  # (L,) int32
     walk_start: np.ndarray  # (M,) int64
     walk_loop: np.ndarray  # (M,) bool
-    mover_cell: np.ndarray  # (M,) int32: where it is, -1 off the map
-    mover_step: np.ndarray  # (M,) int64: its place in its walk
+    walk_box: np.ndarray  # (L // BOX + M + 1, 4) int32: x min, x max, y min, y max of each
+    # stretch of BOX steps of a walk (``walk_boxes``)
+    mover_cell: np.ndarray  # (M,) int32: where a tracked mover is (in movers_on); -1: not
+    mover_delay: np.ndarray  # (M,) int64: steps it has waited for agents so far
+    mover_heap: np.ndarray  # (M,) int64 min-heap of (the step it must next be looked at)
+    # << WAKE_SHIFT | mover
     detected_at: np.ndarray  # (n,) int64
     tries: np.ndarray  # (n,) int32: times a cell was detected
-    queue: np.ndarray  # int32: the retry queue, detections in time order
+    queue: np.ndarray  # int64: the retry queue, (step << 32 | cell) in time order
     rerouted: np.ndarray  # (n,) int32: re-routes towards p since p was last chosen or given up
     wanted: np.ndarray  # (n,) int64: the step at which a mover, yielding, wants this cell
     # (kept by the target, not the agent: a job handed over keeps its count)
 
 
 BLOCK = 1024  # the unknown cells are counted per block: one increment a visit, and a steal
+NEAR = 2  # a lone agent's targets farther than this (Manhattan) are routed by A*
+TRACK = 3  # movers this near an agent (Manhattan) are simulated step by step
+NEVER = 1 << 40
+WAKE_SHIFT = 20  # a mover index fits below it
+DETOUR = 64  # a re-route this much longer than the Manhattan distance is given up
+BOX = 256  # steps of a walk per box of ``Changes.walk_box``
+CELL_BITS = (1 << 32) - 1  # a retry-queue entry is (detected at) << 32 | cell
 # (rare) reads O(n / BLOCK + BLOCK) to count a segment's
 
 
@@ -286,11 +301,12 @@ def release_retries(t, ptr, idx, visits, detected, again, levels, unknown, part,
     """Put back into the frontier (its ``again`` part, chosen after the rest) the detections
     older than the retry time, each cell at most ``RETRIES`` times."""
     while st[Team.QUEUE_HEAD] < st[Team.QUEUE_TAIL]:
-        p = queue[st[Team.QUEUE_HEAD]]
-        if detected_at[p] + st[Team.RETRY] > t:
+        entry = queue[st[Team.QUEUE_HEAD]]
+        p, at = entry & CELL_BITS, entry >> 32
+        if at + st[Team.RETRY] > t:
             break
         st[Team.QUEUE_HEAD] += 1
-        if detected[p] and tries[p] <= st[Team.RETRIES]:
+        if detected[p] and detected_at[p] == at and tries[p] <= st[Team.RETRIES]:
             st[Team.PENDING] -= 1
             undetect(p, ptr, idx, visits, detected, again, levels, unknown, part, pairs)
             emit(ev, st, t, -1, EventKind.RETRY, p, p, p)
@@ -298,38 +314,107 @@ def release_retries(t, ptr, idx, visits, detected, again, levels, unknown, part,
 
 
 @nb.njit(cache=True)
-def advance_movers(t, walk_ptr, walk_cells, walk_start, walk_loop, mover_cell, mover_step,
-                   movers_on, occupant, wanted):
-    """Step t -> t + 1 of every mover: the next cell of its walk, unless an agent stands
-    there or has just stepped there (movers yield to agents): then it waits a step."""
-    for j in range(len(mover_cell)):
+def walk_place(a, count, loop):
+    """The place in its walk of a mover that has made ``a`` >= 1 advances."""
+    return (a - 1) % count if loop else min(a - 1, count - 1)
+
+
+@nb.njit(cache=True, inline="always")
+def advance_movers(t, walk_ptr, walk_cells, walk_start, walk_loop, walk_box, mover_cell,
+                   mover_delay, heap, movers_on, occupant, wanted, xs, ys, team, waits, st):
+    """Step t -> t + 1 of the movers: each takes the next cell of its walk, unless an agent
+    stands there or has just stepped there (movers yield to agents): then it waits a step,
+    and the wait is logged.  Lazily: a mover's place is its walk at (steps since its start -
+    its waits), and only a mover within ``TRACK`` of an agent can wait or be sensed, so only
+    those are stepped (and kept in ``movers_on``); one farther away is looked at again when
+    it could first come that near (both move a cell a step at most), the soonest first off a
+    heap.  Fifty movers stepped every step cost more than the planner they share a loop with.
+    An untracked mover is first placed by the box round its walk's stretch of ``BOX`` steps
+    (``walk_box``, small enough to stay in cache): reading a walk of millions of cells at
+    random cost a cache miss a look."""
+    tick = t + 1
+    k = team.shape[0]
+    mask = (1 << WAKE_SHIFT) - 1
+    size = st[Team.MOVER_HEAP]
+    while size > 0 and (heap[0] >> WAKE_SHIFT) <= tick:
+        j = heap[0] & mask
+        size = heap_pop(heap, size)
         first, count = walk_ptr[j], walk_ptr[j + 1] - walk_ptr[j]
-        if t + 1 < walk_start[j] or count == 0:
+        if count == 0:
             continue
-        if mover_cell[j] < 0:
-            nxt_step = 0
-        elif mover_step[j] + 1 < count:
-            nxt_step = mover_step[j] + 1
-        elif walk_loop[j]:
-            nxt_step = 0
-        else:
+        a = tick - walk_start[j] + 1 - mover_delay[j]  # advances by tick, if it does not wait
+        if a <= 0:  # not on the map yet: look again when it would appear
+            size = heap_push(heap, size, ((walk_start[j] + mover_delay[j]) << WAKE_SHIFT) | j)
             continue
-        w = walk_cells[first + nxt_step]
-        if occupant[w] >= 0:
-            wanted[w] = t + 1  # an idle agent there steps aside next step
-            continue
+        was = mover_cell[j]
+        place = walk_place(a, count, walk_loop[j])
+        if was < 0:
+            b = first // BOX + j + place // BOX  # (mover j's boxes start at first // BOX + j)
+            near = NEVER
+            for i in range(k):
+                if team[i, Col.STATUS] != AgentStatus.FAILED:
+                    c = team[i, Col.CELL]
+                    near = min(near, max(0, walk_box[b, 0] - xs[c], xs[c] - walk_box[b, 1]) +
+                               max(0, walk_box[b, 2] - ys[c], ys[c] - walk_box[b, 3]))
+            if near > TRACK + 1:  # still far for sure: no need to know where exactly
+                size = heap_push(heap, size,
+                                 ((tick + max(1, (near - TRACK) // 2)) << WAKE_SHIFT) | j)
+                continue
+        w = walk_cells[first + place]
+        if was < 0 and a >= 2 and occupant[w] >= 0:  # untracked: where its walk had it at t
+            was = walk_cells[first + walk_place(a - 1, count, walk_loop[j])]
+        if w != was and occupant[w] >= 0:
+            wanted[w] = tick  # an idle agent there steps aside next step
+            mover_delay[j] += 1
+            row = st[Team.MOVER_WAITS]
+            waits[row, 0] = t
+            waits[row, 1] = j
+            st[Team.MOVER_WAITS] = row + 1
+            w = was
         if mover_cell[j] >= 0:
             movers_on[mover_cell[j]] -= 1
-        movers_on[w] += 1
-        mover_cell[j] = w
-        mover_step[j] = nxt_step
+            mover_cell[j] = -1
+        wake = tick + 1  # it could not appear: it tries again next step
+        if w >= 0:
+            gap = NEVER
+            for i in range(k):
+                if team[i, Col.STATUS] != AgentStatus.FAILED:
+                    c = team[i, Col.CELL]
+                    gap = min(gap, abs(xs[c] - xs[w]) + abs(ys[c] - ys[w]))
+            if gap <= TRACK:
+                movers_on[w] += 1
+                mover_cell[j] = w
+            else:
+                wake = tick + max(1, (gap - TRACK) // 2)
+        size = heap_push(heap, size, (wake << WAKE_SHIFT) | j)
+    st[Team.MOVER_HEAP] = size
+
+
+def walk_boxes(walk_ptr: np.ndarray, walk_cells: np.ndarray, xs: np.ndarray,
+               ys: np.ndarray) -> np.ndarray:
+    """``Changes.walk_box``: the bounding box of every stretch of ``BOX`` steps of every walk,
+    mover j's from row walk_ptr[j] // BOX + j on (room for its partial stretches at both
+    ends)."""
+    m = len(walk_ptr) - 1
+    boxes = np.zeros((int(walk_ptr[-1]) // BOX + m + 1, 4), np.int32)
+    for j in range(m):
+        first, last = int(walk_ptr[j]), int(walk_ptr[j + 1])
+        if last == first:
+            continue
+        cells = walk_cells[first:last]
+        pad = (-len(cells)) % BOX
+        cells = np.concatenate([cells, np.full(pad, cells[-1], cells.dtype)]).reshape(-1, BOX)
+        x, y = xs[cells], ys[cells]
+        row = first // BOX + j
+        boxes[row: row + len(cells)] = np.stack([x.min(1), x.max(1), y.min(1), y.max(1)], 1)
+    return boxes
 
 
 @nb.njit(cache=True)
 def note_detection(p, t, detected_at, tries, queue, st):
     detected_at[p] = t
     tries[p] += 1
-    queue[st[Team.QUEUE_TAIL]] = p
+    queue[st[Team.QUEUE_TAIL]] = (t << 32) | p
     st[Team.QUEUE_TAIL] += 1
     if tries[p] <= st[Team.RETRIES]:
         st[Team.PENDING] += 1
@@ -558,12 +643,12 @@ def wait_or_reroute(i, u, t, ptr, idx, visits, xs, ys, team, routes, search, clo
     st[Team.STAMP] += 1
     stamp = st[Team.STAMP]
     closed[u] = stamp
-    for j in range(len(ch.mover_cell)):
+    for j in range(len(ch.mover_cell)):  # the movers near it (the tracked ones)
         if ch.mover_cell[j] >= 0:
             closed[ch.mover_cell[j]] = stamp
     closed[c] = 0
     rl = route_astar(ptr, idx, visits, xs, ys, c, p, stamp, search.route, search.seen,
-                     search.parent, search.dist, closed, now, later)
+                     search.parent, search.dist, closed, now, later, DETOUR)
     ch.rerouted[p] += 1
     if rl < 0 or rl > routes.shape[1] or ch.rerouted[p] > st[Team.RETRIES] + 1:
         ch.rerouted[p] = 0
@@ -585,7 +670,7 @@ def wait_or_reroute(i, u, t, ptr, idx, visits, xs, ys, team, routes, search, clo
 
 @nb.njit(cache=True)
 def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, search, st,
-                 max_steps, ev, positions, mover_positions, room_per_step):
+                 max_steps, ev, positions, mover_waits, room_per_step):
     """Run up to ``max_steps`` clock steps (fewer when the event or position buffers, whose
     room the caller checks, run short, or a route needs longer rows); return steps done."""
     k = team.shape[0]
@@ -607,11 +692,12 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
         t = st[Team.TIME]
         pending = st[Team.QUEUE_TAIL] - st[Team.QUEUE_HEAD]  # retries can come all at once
         if st[Team.EVENTS] + room_per_step + pending > ev.shape[0] or \
-                t + 1 >= positions.shape[0]:
+                t + 1 >= positions.shape[0] or \
+                st[Team.MOVER_WAITS] + len(ch.mover_cell) > mover_waits.shape[0]:
             break
         head = st[Team.QUEUE_HEAD]
         if dynamic and head < st[Team.QUEUE_TAIL] and \
-                detected_at[retry_queue[head]] + st[Team.RETRY] <= t:  # some are due
+                (retry_queue[head] >> 32) + st[Team.RETRY] <= t:  # some are due
             release_retries(t, ptr, idx, visits, detected, again, levels, unknown, part,
                             pairs, retry_queue, detected_at, tries, st, ev)
         for i in range(k):
@@ -640,8 +726,19 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                                   part, team, segs, st)
                     if p < 0 and dynamic:  # the cells back from O, once nothing fresh is left
                         if r >= 0:
-                            p = least_reachable(segs[r, Seg.FIRST], segs[r, Seg.LAST], root,
-                                                ptr, idx, visits, again, levels, part)
+                            # in one sweep along the curve from the last such choice, then
+                            # round again: least-first would run back for every cell let
+                            # back behind it, a retry time after the last
+                            lo, hi = segs[r, Seg.FIRST], segs[r, Seg.LAST]
+                            sweep = team[i, Col.SWEEP]
+                            if lo < sweep <= hi:
+                                p = least_reachable(sweep, hi, root, ptr, idx, visits, again,
+                                                    levels, part)
+                            if p < 0:
+                                p = least_reachable(lo, hi, root, ptr, idx, visits, again,
+                                                    levels, part)
+                            if p >= 0:
+                                team[i, Col.SWEEP] = p
                         if p < 0:
                             p = steal(i, root, ptr, idx, visits, detected, again, levels,
                                       unknown, part, team, segs, st)
@@ -660,12 +757,16 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                 p = team[i, Col.TARGET]
                 if team[i, Col.ROUTE_LEN] < 0:
                     st[Team.STAMP] += 1
-                    if k == 1:  # one agent: the paper's run, ties and all
+                    # One agent: the paper's run, ties and all (BFS).  On a changing map,
+                    # where the run is its own anyway, a far target (a retry, typically) is
+                    # routed by A*: BFS's search grows with the square of the distance.
+                    if k == 1 and not (dynamic and abs(xs[c] - xs[p]) + abs(ys[c] - ys[p]) >
+                                       NEAR):
                         rl = route_to_sense(ptr, idx, visits, c, p, st[Team.STAMP], route=route,
                                             seen=seen, parent=parent, dist=dist, queue=queue)
                     else:
                         rl = route_astar(ptr, idx, visits, xs, ys, c, p, st[Team.STAMP], route,
-                                         seen, parent, dist, closed, now, later)
+                                         seen, parent, dist, closed, now, later, NEVER)
                     if rl < 0:  # cannot happen: targets are chosen reachable and jobs are
                         team[i, Col.TARGET] = NO_TARGET  # handed between neighbours
                         break
@@ -761,11 +862,11 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                     team[i, Col.TARGET] = NO_TARGET
             elif team[i, Col.STATUS] == AgentStatus.ACTIVE:
                 team[i, Col.WAITS] += 1
-        if dynamic:
+        if dynamic and st[Team.MOVER_HEAP] > 0 and \
+                (ch.mover_heap[0] >> WAKE_SHIFT) <= tick:  # (a call passes 17 arrays)
             advance_movers(t, ch.walk_ptr, ch.walk_cells, ch.walk_start, ch.walk_loop,
-                           ch.mover_cell, ch.mover_step, movers_on, occupant, ch.wanted)
-            for j in range(len(ch.mover_cell)):
-                mover_positions[tick, j] = ch.mover_cell[j]
+                           ch.walk_box, ch.mover_cell, ch.mover_delay, ch.mover_heap,
+                           movers_on, occupant, ch.wanted, xs, ys, team, mover_waits, st)
         st[Team.TIME] = tick
         for i in range(k):
             positions[tick, i] = team[i, Col.CELL]

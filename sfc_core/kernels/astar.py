@@ -21,9 +21,11 @@ from .bfs import walk_back
 
 @nb.njit(cache=True)
 def route_astar(ptr, idx, visits, xs, ys, c, p, stamp, route, seen, parent, dist, closed,
-                now, later):
+                now, later, slack):
     """Route from c through V to a visited neighbour of p nearest to c; fills ``route`` with
-    the cells after c and returns their number (0: c is next to p; -1: none).
+    the cells after c and returns their number (0: c is next to p; -1: none, or none at most
+    ``slack`` cells longer than the Manhattan distance: a bound for detours, whose failed
+    search would otherwise explore all of V).
 
     On a lattice a step changes f = g + h by 0 or 2, so the open set is two stacks, f and
     f + 2 (a bucket queue): O(1) a push, where a binary heap cost a quarter of the run.
@@ -35,11 +37,12 @@ def route_astar(ptr, idx, visits, xs, ys, c, p, stamp, route, seen, parent, dist
     seen[c] = stamp
     dist[c] = 0
     f = abs(xs[c] - px) + abs(ys[c] - py) - 1
+    f_max = np.int64(f) + slack  # (int64 in Python too: xs are int32)
     n_now, n_later = 1, 0
     now[0] = c
     while True:
         if n_now == 0:
-            if n_later == 0:
+            if n_later == 0 or f + 2 > f_max:
                 return -1
             now, later = later, now
             n_now, n_later = n_later, 0

@@ -33,7 +33,7 @@ import numpy as np
 from ..grid import CellGraph
 from ..kernels.agents import (
     AGENT_COLUMNS, BLOCK, EVENT_COLUMNS, TEAM_SLOTS, AgentStatus, Changes, Col, Ev, Known,
-    Lattice, Seg, Team, advance_team, mark_visited,
+    WAKE_SHIFT, Lattice, Seg, Team, advance_team, mark_visited, walk_boxes,
 )
 from ..kernels.arrays import Search
 from ..kernels.codes import EventKind
@@ -185,32 +185,39 @@ class MultiAgentPlanner:
                          kn.levels, kn.again,
                          kn.unknown, kn.part, kn.part_size, kn.open_pairs)
         deg = np.diff(self._ptr)
-        self._room = k * (int(deg.max(initial=0)) + 5)
+        self._room = k * (3 * int(deg.max(initial=0)) + 5)  # (sensing around: 2 a cell)
         self._positions = np.empty((1024, k), np.int32)
         self._positions[0] = self.starts
-        self._changes = self._changes_of(schedule, n)
+        self._changes = self._changes_of(schedule, n, self._lattice)
         movers = len(self._changes.walk_start)
         dynamic = movers > 0 or int(self._changes.span_ptr[-1]) > 0
         if dynamic and (patience < 0 or retries < 0 or (retry is not None and retry < 1)):
             raise ValueError(f"patience, retry, retries: {patience}, {retry}, {retries} must be "
                              ">= 0, >= 1 and >= 0")
         self._state[Team.DYNAMIC] = int(dynamic)
+        if movers >= 1 << WAKE_SHIFT:
+            raise ValueError(f"dynamic: {movers} movers; at most {(1 << WAKE_SHIFT) - 1}")
+        self._state[Team.MOVER_HEAP] = movers  # each looked at first at step 1 (wake 0)
         self._state[Team.PATIENCE] = patience
         self._state[Team.RETRY] = retry if retry is not None else 4 * max(1, round(n ** 0.5))
         self._state[Team.RETRIES] = retries
-        self._mover_positions = np.full((1024, movers), -1, np.int32)
+        # the movers' waits for agents, (step, mover) rows: with the walks, where each was
+        self._mover_waits = np.zeros((max(64, 4 * movers), 2), np.int64)
+        self._mover_table = np.zeros((0, movers), np.int32)
         ch = self._changes
         for j in np.flatnonzero((ch.walk_start == 0) & (np.diff(ch.walk_ptr) > 0)):
             first = int(ch.walk_cells[ch.walk_ptr[j]])
             if self._known.occupant[first] < 0:  # else it yields, and appears later
                 ch.mover_cell[j] = first
                 self._known.movers_on[first] += 1
-        self._mover_positions[0] = ch.mover_cell
+            else:
+                ch.mover_delay[j] = 1
+                self._log_mover_wait(-1, int(j))
         self.log = TeamLog()
         self.seconds = 0.0
 
     @staticmethod
-    def _changes_of(schedule: Any, n: int) -> Changes:
+    def _changes_of(schedule: Any, n: int, lattice: Lattice) -> Changes:
         if schedule is None:
             ptr = np.zeros(n + 1, np.int32)
             none64, none32 = np.zeros(0, np.int64), np.zeros(0, np.int32)
@@ -228,9 +235,11 @@ class MultiAgentPlanner:
                 raise ValueError(f"dynamic: the schedule is for {len(spans[0]) - 1} cells, "
                                  f"the grid has {n}")
         movers = len(walk[2])
-        queue = np.zeros(n * 4 + 16 if schedule is not None else 1, np.int32)
+        walk = (*walk, walk_boxes(walk[0], walk[1], lattice.xs, lattice.ys))
+        queue = np.zeros(n * 4 + 16 if schedule is not None else 1, np.int64)
         return Changes(*spans, *walk, np.full(movers, -1, np.int32), np.zeros(movers, np.int64),
-                       np.full(n, -1, np.int64), np.zeros(n, np.int32), queue,
+                       np.arange(movers, dtype=np.int64), np.full(n, -1, np.int64),
+                       np.zeros(n, np.int32), queue,
                        np.zeros(n if schedule is not None else 1, np.int32),
                        np.full(n if schedule is not None else 1, -1, np.int64))
 
@@ -310,10 +319,57 @@ class MultiAgentPlanner:
     def waits(self) -> np.ndarray:
         return self._team[:, Col.WAITS].astype(np.int64)
 
+    def _log_mover_wait(self, t: int, j: int) -> None:
+        row = int(self._state[Team.MOVER_WAITS])
+        self._mover_waits[row] = (t, j)
+        self._state[Team.MOVER_WAITS] = row + 1
+
+    @property
+    def mover_waits(self) -> np.ndarray:
+        """(W, 2) int64 rows (t, j): mover j waited for an agent at step t -> t + 1 (t = -1:
+        it could not appear at step 0), in time order."""
+        return self._mover_waits[: int(self._state[Team.MOVER_WAITS])]
+
+    def movers_between(self, t0: int, t1: int) -> np.ndarray:
+        """(t1 - t0, M) int32: every mover's cell at steps t0..t1 - 1 (-1 before it
+        appears): its walk, at (steps since its start + 1 - its waits before then) advances."""
+        ch = self._changes
+        m = len(ch.walk_start)
+        t0, t1 = max(0, int(t0)), max(int(t0), int(t1))
+        if m == 0 or t1 <= t0:
+            return np.full((max(0, t1 - t0), m), -1, np.int32)
+        waits = self.mover_waits
+        delay = np.zeros((t1 - t0, m), np.int64)
+        before = waits[:, 0] < t0
+        delay[0] = np.bincount(waits[before, 1], minlength=m)
+        inside = ~before & (waits[:, 0] + 1 < t1)  # a wait at t counts from step t + 1 on
+        np.add.at(delay, (waits[inside, 0] + 1 - t0, waits[inside, 1]), 1)
+        np.cumsum(delay, axis=0, out=delay)
+        steps = np.arange(t0, t1, dtype=np.int64)[:, None]
+        a = np.maximum(steps - ch.walk_start[None, :] + 1, 0) - delay
+        count = np.diff(ch.walk_ptr).astype(np.int64)[None, :]
+        safe = np.maximum(count, 1)
+        place = np.where(ch.walk_loop[None, :], (a - 1) % safe, np.minimum(a - 1, safe - 1))
+        cells = ch.walk_cells[np.clip(ch.walk_ptr[:-1][None, :] + place, 0,
+                                      max(len(ch.walk_cells) - 1, 0))] if len(ch.walk_cells) \
+            else np.zeros_like(place)
+        return np.where((a > 0) & (count > 0), cells, -1).astype(np.int32)
+
+    def movers_at(self, t: int) -> np.ndarray:
+        """(M,) int32: every mover's cell at step t."""
+        return self.movers_between(t, t + 1)[0]
+
     @property
     def mover_positions(self) -> np.ndarray:
-        """(time + 1, M): every mover's cell at steps 0..time, -1 before it appears."""
-        return self._mover_positions[: self.time + 1]
+        """(time + 1, M): every mover's cell at steps 0..time, -1 before it appears (built
+        from the walks and the wait log as far as asked, and kept)."""
+        have, want = len(self._mover_table), self.time + 1
+        if have < want:
+            # rows once written never change: a wait at t moves only steps after t
+            self._mover_table = np.concatenate(
+                [self._mover_table, self.movers_between(have, want)]) if have else \
+                self.movers_between(0, want)
+        return self._mover_table[:want]
 
     @property
     def dynamic(self) -> bool:
@@ -405,20 +461,24 @@ class MultiAgentPlanner:
                 grown = np.empty((max(need_rows, 2 * len(self._positions)), self.k), np.int32)
                 grown[: self.time + 1] = self._positions[: self.time + 1]
                 self._positions = grown
-                movers = np.full((len(grown), self._mover_positions.shape[1]), -1, np.int32)
-                movers[: self.time + 1] = self._mover_positions[: self.time + 1]
-                self._mover_positions = movers
+            rows = int(self._state[Team.MOVER_WAITS])
+            movers = len(self._changes.walk_start)
+            if movers and rows + movers * min(want, 4096) > len(self._mover_waits):
+                waits = np.zeros((2 * len(self._mover_waits) + movers * min(want, 4096), 2),
+                                 np.int64)
+                waits[:rows] = self._mover_waits[:rows]
+                self._mover_waits = waits
             ch = self._changes
             if int(self._state[Team.QUEUE_TAIL]) + self._room * min(want, 4096) > len(ch.queue) \
                     and self._state[Team.DYNAMIC]:
-                queue = np.zeros(2 * len(ch.queue) + self._room * min(want, 4096), np.int32)
+                queue = np.zeros(2 * len(ch.queue) + self._room * min(want, 4096), np.int64)
                 queue[: len(ch.queue)] = ch.queue
                 self._changes = ch._replace(queue=queue)
             t0 = _time.perf_counter()
             got = advance_team(self._ptr, self._idx, self._known, self._lattice, self._changes,
                                self._team, self._routes, self._stack, self._segs, self._search,
                                self._state, want, self.log.buffers(), self._positions,
-                               self._mover_positions, self._room)
+                               self._mover_waits, self._room)
             self.seconds += _time.perf_counter() - t0
             self.log.size = int(self._state[Team.EVENTS])
             done += got

@@ -82,7 +82,10 @@ def check_safety(graph, blocked, spans, walks, m: MultiAgentPlanner) -> None:
                 continue
             nxt = 0 if place == -1 else place + 1 if place + 1 < len(walk) else 0 if loop else place
             if place >= 0 and cell == walk[place] and (nxt == place or walk[nxt] != cell):
-                continue  # it waited (or stays at its end)
+                # it waited (or stays at its end): only ever for an agent on its next cell
+                assert nxt == place or walk[nxt] in pos[t].tolist(), \
+                    f"mover {j} waited at step {t - 1} with no agent on {walk[nxt]}"
+                continue
             assert cell == walk[nxt], f"mover {j} left its walk at step {t}"
             place = nxt
 
@@ -125,6 +128,35 @@ def test_two_thousand_random_schedules_never_put_an_agent_on_a_blocked_cell():
         assert m.finished, "the run did not terminate"
         check_safety(graph, blocked, spans, walks, m)
         runs += 1
+
+
+def test_far_movers_are_stepped_lazily_yet_exactly():
+    """On a larger map most movers are far from every agent and are not stepped (only looked
+    at when they could first come near): their recorded walks, waits and the agents' safety
+    still hold to the schedule, for long walks that leave and come back, looping or not."""
+    rng = np.random.default_rng(5)
+    for it in (6, 7):
+        graph = graph_for("hilbert", it)
+        blocked = rng.random(graph.n) < 0.1
+        free = np.flatnonzero(~blocked)
+        walks = []
+        for _ in range(12):
+            w = [int(rng.choice(free))]
+            for _ in range(int(rng.integers(200, 3000))):
+                nbrs = [int(v) for v in graph.neighbours(w[-1]) if not blocked[v]] + [w[-1]]
+                w.append(int(rng.choice(nbrs)))
+            loop = w[0] == w[-1] or w[0] in graph.neighbours(w[-1])
+            walks.append((w, int(rng.integers(0, 500)), loop))
+        for k in (1, 3):
+            starts = rng.choice(free, k, replace=False).tolist()
+            cuts = np.linspace(0, graph.n, k + 1).astype(int)
+            m = MultiAgentPlanner(graph, blocked, starts,
+                                  np.stack([cuts[:-1], cuts[1:] - 1], 1),
+                                  schedule=schedule(graph.n, [], walks))
+            m.run_to_end(max_steps=200 * graph.n)
+            assert m.finished
+            check_safety(graph, blocked, [], walks, m)
+            assert np.array_equal(m.mover_positions[-1], m.movers_at(m.time))
 
 
 def test_a_door_that_opens_lets_the_agent_through():
