@@ -235,13 +235,14 @@ class MultiAgentPlanner:
                 raise ValueError(f"dynamic: the schedule is for {len(spans[0]) - 1} cells, "
                                  f"the grid has {n}")
         movers = len(walk[2])
-        walk = (*walk, walk_boxes(walk[0], walk[1], lattice.xs, lattice.ys))
-        queue = np.zeros(n * 4 + 16 if schedule is not None else 1, np.int64)
-        return Changes(*spans, *walk, np.full(movers, -1, np.int32), np.zeros(movers, np.int64),
-                       np.arange(movers, dtype=np.int64), np.full(n, -1, np.int64),
-                       np.zeros(n, np.int32), queue,
-                       np.zeros(n if schedule is not None else 1, np.int32),
-                       np.full(n if schedule is not None else 1, -1, np.int64))
+        dyn = schedule is not None
+        return Changes(
+            *spans, *walk, walk_box=walk_boxes(walk[0], walk[1], lattice.xs, lattice.ys),
+            mover_cell=np.full(movers, -1, np.int32), mover_delay=np.zeros(movers, np.int64),
+            mover_heap=np.arange(movers, dtype=np.int64), detected_at=np.full(n, -1, np.int64),
+            tries=np.zeros(n, np.int32), queue=np.zeros(n * 4 + 16 if dyn else 1, np.int64),
+            rerouted=np.zeros(n if dyn else 1, np.int32),
+            wanted=np.full(n if dyn else 1, -1, np.int64))
 
     # -- state, in the paper's words -------------------------------------------------------
     @property
