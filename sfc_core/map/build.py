@@ -1,5 +1,6 @@
 """The obstacle mask of a scenario: the union of every source its ``obstacles`` object names
-(indices, cells, shapes, random clutter, a MovingAI map), as one waypoint mask."""
+(indices, cells, shapes, random clutter, a MovingAI map, or a stack of them as the floors of
+a 3D curve), as one waypoint mask."""
 
 from __future__ import annotations
 
@@ -7,12 +8,64 @@ from pathlib import Path
 
 import numpy as np
 
-from ..curves import curve_cells
+from ..curves import curve_cells, get_curve
 from ..grid import index_grid
 from .clutter import random_mask
 from .movingai import place_map, read_movingai
 from .raster import grid_to_mask, mask_from_cells, mask_from_indices, rasterize_shape
-from .shapes import Obstacles, check_shape
+from .shapes import SHAPES_3D, Obstacles, check_shape
+
+
+def _resolve(ref: str, base_dir: str | Path | None) -> Path:
+    path = Path(ref)
+    if not path.is_absolute():
+        path = Path(base_dir if base_dir is not None else Path.cwd()) / path
+    return path
+
+
+def check_dimension(curve: str, spec: Obstacles, field: str = "obstacles") -> None:
+    """A 2D source on a 3D curve, or the reverse: ValueError naming the field (cells are
+    checked where they are read, each with its index)."""
+    dim = getattr(get_curve(curve), "dim", 2)
+    for i, shape in enumerate(spec.shapes):
+        three = isinstance(shape, SHAPES_3D)
+        if three != (dim == 3):
+            kind = type(shape).__name__.lower()
+            use = "box, sphere or cylinder" if dim == 3 else "rect, circle or polygon"
+            raise ValueError(f"{field}.shapes[{i}]: a {kind} is {'3D' if three else '2D'}; "
+                             f"curve {curve!r} is {dim}D (use {use})")
+    if dim == 3 and spec.map is not None:
+        raise ValueError(f"{field}.map: a MovingAI map is one 2D layer; curve {curve!r} is 3D "
+                         "(stack maps as its layers with \"floors\": [\"a.map\", ...])")
+    if dim != 3 and spec.floors:
+        raise ValueError(f"{field}.floors: floors stack maps as the layers of a 3D curve; "
+                         f"curve {curve!r} is 2D (use \"map\")")
+
+
+def place_floors(refs: list[str], shape: tuple[int, int, int], base_dir: str | Path | None,
+                 field: str = "obstacles.floors") -> tuple[np.ndarray, list[str]]:
+    """``[z, y, x]`` voxel mask of MovingAI maps stacked as layers z = 0, 1, ..., each placed
+    as the 2D ``map`` is (bottom-left on (0, 0), a smaller one padded as blocked, with a
+    warning); layers above the last floor are free.  A floor larger than a layer, or more
+    floors than layers, is a ValueError naming ``field[i]``: cropping would cut walls off a
+    building without the user's say."""
+    depth, height, width = shape
+    grid = np.zeros(shape, dtype=bool)
+    warnings: list[str] = []
+    if len(refs) > depth:
+        raise ValueError(f"{field}[{depth}]: {len(refs)} floors but the grid has {depth} "
+                         f"layers (z 0..{depth - 1}); raise the iteration or drop floors")
+    for z, ref in enumerate(refs):
+        where = f"{field}[{z}]"
+        rows = read_movingai(_resolve(ref, base_dir), field=where)
+        h, w = rows.shape
+        if h > height or w > width:
+            raise ValueError(f"{where}: {Path(ref).name} is {w} wide x {h} tall, larger than "
+                             f"the {width} x {height} layer; raise the iteration")
+        layer, placed = place_map(rows, max(height, width))
+        grid[z] = layer[:height, :width]
+        warnings += [f"{where}: {m}" for m in placed]
+    return grid, warnings
 
 
 def build_mask_report(
@@ -26,21 +79,22 @@ def build_mask_report(
 ) -> tuple[np.ndarray, list[str]]:
     """The union of every source in ``spec`` as a waypoint mask, plus placement warnings.
 
-    ``base_dir`` resolves a relative ``map`` path (the scenario file's folder; default the
+    ``base_dir`` resolves a relative ``map`` or ``floors`` path (the scenario file's folder; default the
     working directory).  ``start`` is only used to keep random clutter off the start.
     """
     cells = curve_cells(curve, iteration)
     n = len(cells)
+    check_dimension(curve, spec, field)
     mask = mask_from_indices(n, spec.indices, field=f"{field}.indices")
-    mask |= mask_from_cells(cells, spec.cells, field=f"{field}.cells")
+    mask |= mask_from_cells(cells, spec.cells, field=f"{field}.cells", curve=curve)
     warnings: list[str] = []
+    shape = index_grid(cells).shape  # (H, W), or (D, H, W) in 3D
     if spec.shapes:
-        height, width = index_grid(cells).shape
-        grid = np.zeros((height, width), dtype=bool)
-        for i, shape in enumerate(spec.shapes):
-            check_shape(shape, field=f"{field}.shapes[{i}]")
+        grid = np.zeros(shape, dtype=bool)
+        for i, s in enumerate(spec.shapes):
+            check_shape(s, field=f"{field}.shapes[{i}]")
             try:
-                grid |= rasterize_shape(shape, (height, width))
+                grid |= rasterize_shape(s, shape)
             except ValueError as e:
                 raise ValueError(f"{field}.shapes[{i}]: {e}") from None
         mask |= grid_to_mask(cells, grid)
@@ -51,13 +105,15 @@ def build_mask_report(
             start=start, cells=cells, field=f"{field}.random",
         )
     if spec.map is not None:
-        path = Path(spec.map)
-        if not path.is_absolute():
-            path = Path(base_dir if base_dir is not None else Path.cwd()) / path
-        side = index_grid(cells).shape[0]
+        path = _resolve(spec.map, base_dir)
+        side = shape[0]
         grid, placed = place_map(read_movingai(path, field=f"{field}.map"), side)
         mask |= grid_to_mask(cells, grid)
         warnings += [f"{field}.map: {w}" for w in placed]
+    if spec.floors:
+        grid, placed = place_floors(list(spec.floors), shape, base_dir, f"{field}.floors")
+        mask |= grid_to_mask(cells, grid)
+        warnings += placed
     return mask, warnings
 
 

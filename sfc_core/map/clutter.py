@@ -1,7 +1,9 @@
 """Seeded random clutter: the paper's "sparse obstacles", and blobs of them.
 
 Same seed, same mask; drawn in row-major cell order when the curve's cells are given, so one
-seed blocks the same cells on every curve and comparisons between curves are paired.
+seed blocks the same cells on every curve and comparisons between curves are paired.  The
+same holds for voxels: a 3D curve's cells give row-major (z, y, x) order, and blobs grow over
+the 6-neighbour faces.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ def _random_count(n: int, count: int | None, fraction: float | None, field: str,
 def _grow(blocked: np.ndarray, extra: int, rng: np.random.Generator, edges: np.ndarray,
           keep: np.ndarray) -> None:
     """Accrete ``extra`` cells onto the blobs in place: each round blocks a random quarter of
-    the free 4-neighbour frontier, so blobs grow roughly round (an Eden process, batched so a
+    the free frontier (the free ends of ``edges``), so blobs grow roughly round (an Eden process, batched so a
     large grid needs only logarithmically many rounds)."""
     u, v = edges[:, 0], edges[:, 1]
     while extra > 0:
@@ -80,8 +82,8 @@ def random_mask(
     a mosaic's regions without the start).
 
     ``clustering`` in [0, 1) sets how blobby the clutter is: ``count * (1 - clustering)``
-    seeds are drawn uniformly and the remaining cells accrete onto them through 4-neighbour
-    adjacency of ``cells`` (needed when clustering > 0), so the mean blob size is roughly
+    seeds are drawn uniformly and the remaining cells accrete onto them through the face
+    adjacency of ``cells`` (4 neighbours, or 6 for voxels) (needed when clustering > 0), so the mean blob size is roughly
     ``1 / (1 - clustering)``.  0 is the paper's "sparse obstacles".  Same seed, same mask.
 
     With ``cells`` the draw is made in row-major cell order, not waypoint order, so one seed
@@ -100,10 +102,10 @@ def random_mask(
         if clustering > 0:
             raise ValueError(f"{field}.clustering: needs the curve's cells to grow blobs")
         return _draw(n, k, clustering, rng, keep, None)
-    grid = index_grid(cells)  # grid[y, x] = waypoint; its ravel() is row-major -> waypoint
-    width = grid.shape[1]
-    pos = np.arange(n)
-    row_major = np.stack([pos % width, pos // width], axis=1).astype(np.int32)
+    grid = index_grid(cells)  # grid[(z,) y, x] = waypoint; its ravel(): row-major -> waypoint
+    # The lattice cell at each row-major position, x fastest: (x, y) or (x, y, z).
+    row_major = np.stack(np.unravel_index(np.arange(n), grid.shape)[::-1],
+                         axis=1).astype(np.int32)
     edges = lattice_graph(row_major).edges if clustering > 0 else None
     position = np.empty(n, dtype=np.int64)  # waypoint -> row-major position
     position[grid.ravel()] = np.arange(n)

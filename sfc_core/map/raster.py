@@ -7,6 +7,11 @@ Geometry follows the paper's tessellation: a cell is blocked when an obstacle co
 it, i.e. when the shape overlaps the cell's open interior with positive area.  Merely touching
 an edge or a corner does not block.  Coordinates are snapped to the cell lattice when they are
 within 1e-9 of a cell border, so ``0.3`` on a side-10 grid means the border at 3, not 3 + 4e-16.
+
+In 3D (the unit cube, grids ``[z, y, x]``) a voxel is blocked iff its centre lies in the
+closed shape: a voxel's worth of obstacle, not a sliver of one, decides, and a shape's voxels
+are the ones a slice through the voxel centres shows.  A centre within 1e-9 of a voxel width
+of the surface counts as on it, so ``0.55`` on a side-10 grid is the centre plane at 5.5.
 """
 
 from __future__ import annotations
@@ -16,7 +21,7 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 
 from ..grid import index_grid
-from .shapes import Circle, Rect, Shape, check_shape
+from .shapes import SHAPES_3D, AXES, Box, Circle, Cylinder, Rect, Shape, Sphere, check_shape
 
 _SNAP = 1e-9  # in cell widths
 
@@ -44,7 +49,8 @@ def mask_from_indices(n: int, indices: Iterable[int], *, field: str = "indices")
 
 
 def grid_to_mask(cells: np.ndarray, grid: np.ndarray) -> np.ndarray:
-    """Waypoint mask from a ``[y, x]`` cell mask (y up), through the curve's ``index_grid``."""
+    """Waypoint mask from a ``[y, x]`` cell mask (y up), or a ``[z, y, x]`` voxel mask, through
+    the curve's ``index_grid``."""
     order = index_grid(cells)
     if order.shape != np.shape(grid):
         raise ValueError(f"grid: shape {np.shape(grid)} does not match the curve's {order.shape}")
@@ -53,25 +59,54 @@ def grid_to_mask(cells: np.ndarray, grid: np.ndarray) -> np.ndarray:
     return mask
 
 
+def _cells_array(xy_list: Iterable[Sequence[int]], dim: int, curve: str,
+                 field: str) -> np.ndarray:
+    """(M, dim) int64 array of the cells given, or ValueError naming the first one with the
+    wrong number of coordinates (a 2D cell on a 3D curve, or the reverse)."""
+    items = xy_list if isinstance(xy_list, (list, tuple, np.ndarray)) else list(xy_list)
+    if len(items) == 0:
+        return np.zeros((0, dim), dtype=np.int64)
+    try:
+        arr = np.asarray(items, dtype=np.int64)
+    except (ValueError, TypeError, OverflowError):  # ragged rows; or a huge int
+        arr = None
+    if arr is not None and arr.ndim == 2 and arr.shape[1] == dim:
+        return arr
+    for i, c in enumerate(items):
+        if np.ndim(c) != 1 or len(c) != dim:
+            got = len(c) if np.ndim(c) == 1 else 1
+            what = f"curve {curve!r} is {dim}D" if curve else f"the grid is {dim}D"
+            want = "(x, y, z)" if dim == 3 else "(x, y)"
+            raise ValueError(f"{field}[{i}]: {tuple(c) if np.ndim(c) == 1 else c} has {got} "
+                             f"coordinate{'s' * (got != 1)}; {what}, so a cell is {want}")
+    return np.asarray([list(map(int, c)) for c in items], dtype=object)  # a huge int
+
+
 def mask_from_cells(
-    cells: np.ndarray, xy_list: Iterable[Sequence[int]], *, field: str = "cells"
+    cells: np.ndarray, xy_list: Iterable[Sequence[int]], *, field: str = "cells",
+    curve: str = "",
 ) -> np.ndarray:
-    """Waypoint mask blocking the lattice cells ``(x, y)`` of a curve whose cells are ``cells``."""
+    """Waypoint mask blocking the lattice cells ``(x, y)`` (``(x, y, z)`` on a 3D curve) of a
+    curve whose cells are ``cells``; ``curve`` names it in a message."""
     order = index_grid(cells)
-    height, width = order.shape
-    xy = np.asarray(list(xy_list)).reshape(-1, 2)
+    dim = np.shape(cells)[1]
+    xy = _cells_array(xy_list, dim, curve, field)
     mask = np.zeros(len(cells), dtype=bool)
     if xy.size == 0:
         return mask
-    x, y = xy[:, 0], xy[:, 1]
-    bad = np.flatnonzero((x < 0) | (x >= width) | (y < 0) | (y >= height))
+    sizes = order.shape[::-1]  # (width, height[, depth])
+    bad = np.flatnonzero(np.any((xy < 0) | (xy >= np.asarray(sizes)), axis=1))
     if bad.size:
         i = int(bad[0])
+        names = "xyz"[:dim]
+        box = " x ".join(map(str, sizes))
+        ranges = ", ".join(f"{a} 0..{n - 1}" for a, n in zip(names, sizes))
         raise ValueError(
-            f"{field}[{i}]: ({x[i]}, {y[i]}) is outside the {width} x {height} grid"
-            f" (x 0..{width - 1}, y 0..{height - 1})"
+            f"{field}[{i}]: ({', '.join(str(v) for v in xy[i])}) is outside the {box} grid"
+            f" ({ranges})"
         )
-    mask[order[y.astype(np.int64), x.astype(np.int64)]] = True
+    xy = xy.astype(np.int64)
+    mask[order[tuple(xy[:, j] for j in range(dim - 1, -1, -1))]] = True
     return mask
 
 
@@ -233,8 +268,74 @@ def rasterize_polygon(points: Sequence[Sequence[float]], grid_shape: tuple[int, 
     return out
 
 
-def rasterize_shape(shape: Shape, grid_shape: tuple[int, int]) -> np.ndarray:
-    """``[y, x]`` mask of the cells a shape blocks."""
+def _centres(n: int, axis: int) -> np.ndarray:
+    """Voxel-centre coordinates along one axis of a [z, y, x] grid (axis 0 = x), unit cube,
+    shaped to broadcast over the grid."""
+    shape = [1, 1, 1]
+    shape[2 - axis] = n
+    return ((np.arange(n) + 0.5) / n).reshape(shape)
+
+
+def _tolerance(grid_shape: Sequence[int]) -> float:
+    return _SNAP / max(grid_shape)  # 1e-9 of the finest voxel width, in unit-cube terms
+
+
+def rasterize_box(lo: Sequence[float], hi: Sequence[float],
+                  grid_shape: tuple[int, int, int]) -> np.ndarray:
+    """``[z, y, x]`` mask of the voxels whose centre lies in the closed box lo..hi."""
+    tol = _tolerance(grid_shape)
+    out = np.ones((1, 1, 1), dtype=bool)
+    for a, n in enumerate(grid_shape[::-1]):
+        c = _centres(n, a)
+        out = out & ((c >= lo[a] - tol) & (c <= hi[a] + tol))
+    return np.broadcast_to(out, tuple(grid_shape)).copy()
+
+
+def _radial(center: Sequence[float], axes: Sequence[int],
+            grid_shape: tuple[int, int, int]) -> np.ndarray:
+    """Squared distance of every voxel centre from ``center`` over the given axes."""
+    sizes = grid_shape[::-1]
+    d2 = np.zeros((1, 1, 1))
+    for a in axes:
+        d2 = d2 + (_centres(sizes[a], a) - center[a]) ** 2
+    return d2
+
+
+def rasterize_sphere(center: Sequence[float], radius: float,
+                     grid_shape: tuple[int, int, int]) -> np.ndarray:
+    """``[z, y, x]`` mask of the voxels whose centre lies in the closed ball."""
+    r = radius + _tolerance(grid_shape)
+    return np.broadcast_to(_radial(center, (0, 1, 2), grid_shape) <= r * r,
+                           tuple(grid_shape)).copy()
+
+
+def rasterize_cylinder(center: Sequence[float], radius: float, height: float, axis: str,
+                       grid_shape: tuple[int, int, int]) -> np.ndarray:
+    """``[z, y, x]`` mask of the voxels whose centre lies in the closed cylinder: within
+    ``height / 2`` of ``center`` along ``axis`` and within ``radius`` of the axis."""
+    a = AXES.index(axis)
+    tol = _tolerance(grid_shape)
+    along = np.abs(_centres(grid_shape[::-1][a], a) - center[a]) <= height / 2 + tol
+    r = radius + tol
+    across = _radial(center, [b for b in range(3) if b != a], grid_shape) <= r * r
+    return np.broadcast_to(along & across, tuple(grid_shape)).copy()
+
+
+def rasterize_shape(shape: Shape, grid_shape: tuple[int, ...]) -> np.ndarray:
+    """``[y, x]`` mask of the cells a 2D shape blocks, or ``[z, y, x]`` mask of the voxels a
+    3D shape blocks; ValueError when the shape and the grid differ in dimension."""
+    three = isinstance(shape, SHAPES_3D)
+    if three != (len(grid_shape) == 3):
+        kind = type(shape).__name__.lower()
+        raise ValueError(f"a {kind} is {'3D' if three else '2D'} but the grid is "
+                         f"{len(grid_shape)}D")
+    if isinstance(shape, Box):
+        return rasterize_box(shape.min, shape.max, grid_shape)
+    if isinstance(shape, Sphere):
+        return rasterize_sphere(shape.center, shape.radius, grid_shape)
+    if isinstance(shape, Cylinder):
+        return rasterize_cylinder(shape.center, shape.radius, shape.height, shape.axis,
+                                  grid_shape)
     if isinstance(shape, Rect):
         return rasterize_rect(shape.rect, grid_shape)
     if isinstance(shape, Circle):

@@ -1,8 +1,9 @@
 """The obstacle spec: the msgspec schemas of a scenario's ``obstacles`` object and its shapes,
 and the check that a shape is usable.
 
-Shapes live in the unit square (x right, y up) whatever the grid; ``raster`` turns them into
-cells.  Every check raises ``ValueError`` whose message starts with the field it is about
+2D shapes (rect, circle, polygon) live in the unit square (x right, y up) whatever the grid,
+3D shapes (box, sphere, cylinder) in the unit cube (z up, the layer); ``raster`` turns them
+into cells or voxels.  Every check raises ``ValueError`` whose message starts with the field it is about
 (``field`` arguments name it), so ``scenario.py`` can hand it to the user unchanged.
 """
 
@@ -35,7 +36,40 @@ class Polygon(
     points: list[tuple[float, float]]
 
 
-Shape = Rect | Circle | Polygon
+class Box(msgspec.Struct, frozen=True, forbid_unknown_fields=True, tag_field="type", tag="box"):
+    """Axis-aligned box from corner ``min`` ``[x, y, z]`` to corner ``max``, unit cube."""
+
+    min: tuple[float, float, float]
+    max: tuple[float, float, float]
+
+
+class Sphere(
+    msgspec.Struct, frozen=True, forbid_unknown_fields=True, tag_field="type", tag="sphere"
+):
+    """Ball with ``center`` ``[x, y, z]`` and ``radius``, unit-cube coordinates."""
+
+    center: tuple[float, float, float]
+    radius: float
+
+
+AXES = ("x", "y", "z")
+
+
+class Cylinder(
+    msgspec.Struct, frozen=True, forbid_unknown_fields=True, tag_field="type", tag="cylinder"
+):
+    """Solid cylinder along ``axis`` (default z: a column standing on the floor), centred on
+    ``center`` ``[x, y, z]`` (the middle of its axis), ``radius`` across, ``height`` long."""
+
+    center: tuple[float, float, float]
+    radius: float
+    height: float
+    axis: str = "z"
+
+
+Shape = Rect | Circle | Polygon | Box | Sphere | Cylinder
+SHAPES_2D = (Rect, Circle, Polygon)
+SHAPES_3D = (Box, Sphere, Cylinder)
 
 
 class RandomSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True, omit_defaults=True):
@@ -51,10 +85,11 @@ class Obstacles(msgspec.Struct, frozen=True, forbid_unknown_fields=True, omit_de
     """The ``obstacles`` object of a scenario; every source is optional, the result a union."""
 
     indices: list[int] = []
-    cells: list[tuple[int, int]] = []
+    cells: list[tuple[int, ...]] = []  # [x, y], or [x, y, z] on a 3D curve
     shapes: list[Shape] = []
     random: RandomSpec | None = None
     map: str | None = None
+    floors: list[str] = []  # MovingAI maps stacked as the layers z = 0, 1, ... of a 3D curve
 
 
 MAX_POLYGON_VERTICES = 100_000  # a shape's points; rasterising is O(boundary cells + grid)
@@ -65,6 +100,9 @@ def check_shape(shape: Shape, *, field: str = "shape") -> None:
     """Reject shapes that have no area or non-finite numbers, naming the offending field.
     Coordinates are kept within +-MAX_COORD (the unit square is [0, 1]): past that they
     would overflow when scaled to the grid."""
+    if isinstance(shape, SHAPES_3D):
+        _check_shape_3d(shape, field)
+        return
     numbers = (shape.rect if isinstance(shape, Rect) else
                (*shape.center, shape.radius) if isinstance(shape, Circle) else
                [v for p in shape.points for v in p] if isinstance(shape, Polygon) else ())
@@ -99,3 +137,32 @@ def check_shape(shape: Shape, *, field: str = "shape") -> None:
             raise ValueError(f"{field}.points: the polygon has zero area")
     else:
         raise ValueError(f"{field}: unknown shape {type(shape).__name__}")
+
+
+def _check_shape_3d(shape: Box | Sphere | Cylinder, field: str) -> None:
+    """check_shape for the unit cube's shapes: finite, within +-MAX_COORD, with volume."""
+    if isinstance(shape, Box):
+        parts = {"min": shape.min, "max": shape.max}
+    else:
+        parts = {"center": shape.center, "radius": (shape.radius,)}
+        if isinstance(shape, Cylinder):
+            parts["height"] = (shape.height,)
+    for name, values in parts.items():
+        shown = list(values) if len(values) > 1 else f"{values[0]:g}"
+        if not np.all(np.isfinite(values)):
+            raise ValueError(f"{field}.{name}: {shown} must be finite numbers")
+        if any(abs(v) > MAX_COORD for v in values):
+            raise ValueError(f"{field}.{name}: coordinates must be within -{MAX_COORD:g}.."
+                             f"{MAX_COORD:g} (the unit cube is 0..1)")
+    if isinstance(shape, Box):
+        if not all(a < b for a, b in zip(shape.min, shape.max)):
+            raise ValueError(f"{field}: min {list(shape.min)} must be below max "
+                             f"{list(shape.max)} in x, y and z")
+        return
+    if shape.radius <= 0:
+        raise ValueError(f"{field}.radius: {shape.radius:g} must be > 0")
+    if isinstance(shape, Cylinder):
+        if shape.height <= 0:
+            raise ValueError(f"{field}.height: {shape.height:g} must be > 0")
+        if shape.axis not in AXES:
+            raise ValueError(f"{field}.axis: {shape.axis!r} must be one of x, y, z")
