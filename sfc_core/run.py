@@ -57,16 +57,19 @@ def run_document(
     lattice cell; ``edits`` the ground-truth edits as (t, waypoints, their new values);
     ``crossing`` is given for a mosaic, ``handovers`` and ``sweep_from`` for a run crossed
     region by region.  The keys: the lattice, the start and strategy, ``path`` (start first,
-    revisits included) and its ``cells_of_path``, ``first_visits``, ``detected`` (in
+    revisits included) and its ``cells_of_path`` (rows [x, y], or [x, y, z] on a 3D curve,
+    whose document also says ``"dim": 3``), ``first_visits``, ``detected`` (in
     sensing order) and ``detected_from``, the whole event log, ``initial_blocked``,
     ``edits`` and ``metrics``."""
     kind, cell, source, target = events
     det = kind == EventKind.DETECT
     path = np.asarray(path)
+    dim = np.shape(cells)[1]
     doc: dict[str, Any] = {
         "curve": curve,
         "iteration": iteration,
         "side": side,
+        **({"dim": dim} if dim != 2 else {}),  # a 2D document stays as it always was
         "start": start,
         "strategy": strategy,
         **({"crossing": crossing} if crossing is not None else {}),
@@ -130,15 +133,17 @@ class RunResult:
     def summary(self) -> str:
         m = self.metrics
         crossing = ", handover" if hasattr(self.planner, "handovers") else ""
+        three = self.graph.cells.shape[1] == 3
         where = (f"a mosaic of {self.graph.n} cells{crossing}" if self.graph.areas is not None else
-                 f"{self.curve} iteration {self.iteration}, {self.graph.n} cells")
+                 f"{self.curve} iteration {self.iteration}, {self.graph.n} "
+                 f"{'voxels' if three else 'cells'}")
         lines = [
             f"{self.name}: {where}, start {self.planner.start}, {self.planner.strategy}",
             f"  moves {m.moves}, distinct cells {m.unique}, revisits {m.revisits}",
             f"  coverage {m.coverage:.1f}% of {m.reachable} reachable free cells",
             f"  obstacles: {m.blocked} blocked, {m.detected} detected, {m.undetected} never sensed",
-            f"  path length {m.length:.4f} (unit square), {m.turns} turns, "
-            f"planner {m.seconds * 1e3:.2f} ms",
+            f"  path length {m.length:.4f} (unit {'cube' if three else 'square'}), "
+            f"{m.turns} turns, planner {m.seconds * 1e3:.2f} ms",
         ]
         for h in getattr(self.planner, "handovers", ()):
             lines.append(f"  into region {h.region}: A {h.a} -> B {h.b} -> C {h.c} "
@@ -315,15 +320,18 @@ class TeamResult:
 
     def summary(self) -> str:
         m, p = self.metrics, self.planner
+        three = self.graph.cells.shape[1] == 3
+        unit = "voxels" if three else "cells"
         lines = [
-            f"{self.name}: {self.curve} iteration {self.iteration}, {self.graph.n} cells, "
+            f"{self.name}: {self.curve} iteration {self.iteration}, {self.graph.n} {unit}, "
             f"{m.agents} agent{'s' * (m.agents != 1)} ({self.split} split), {p.strategy}",
             f"  makespan {m.makespan} steps, total moves {m.total_moves}, waits {m.waits}, "
             f"overlap {m.overlap} cells, speed-up {m.speedup:.2f}",
             f"  distinct cells {m.unique}, revisits {m.revisits}",
             f"  coverage {m.coverage:.1f}% of {m.reachable} reachable free cells",
             f"  obstacles: {m.blocked} blocked, {m.detected} detected, {m.undetected} never sensed",
-            f"  path length {m.length:.4f} (unit square, all agents), {m.turns} turns, "
+            f"  path length {m.length:.4f} (unit {'cube' if three else 'square'}, all agents), "
+            f"{m.turns} turns, "
             f"planner {m.seconds * 1e3:.2f} ms",
         ]
         if isinstance(m, DynamicMetrics):

@@ -6,6 +6,10 @@ A scenario is the curve, its iteration, the start waypoint and the obstacles::
      "obstacles": {"indices": [...], "cells": [[x, y], ...], "shapes": [...],
                    "random": {"fraction": 0.1, "seed": 7}, "map": "relative/path.map"}}
 
+The curve says whether the scenario is 2D or 3D (``get_curve(curve).dim``): on a 3D curve
+cells are ``[x, y, z]``, shapes are the unit cube's (box, sphere, cylinder) and ``floors``
+stacks MovingAI maps as its layers; a field of the other dimension is refused by name.
+
 Optional keys add several agents (``agents``, ``starts``, ``split``) and a map that changes
 with time (``dynamic``, ``patience``, ``retry``, ``retries``; see ``sfc_core.map.dynamic``);
 each is left out of a saved file when unset, so an old file round-trips as it was.
@@ -35,6 +39,8 @@ import numpy as np
 from .curves import check_iteration, curve_cells, get_curve
 from .grid import index_grid
 from .map import Obstacles, build_mask_report, parse_movingai, place_map, read_file
+from .map.build import check_dimension, curve_dim
+from .map.shapes import SHAPES_3D
 from .map.dynamic import DynamicEntry, Schedule, check_entries, compile_schedule
 
 __all__ = [
@@ -72,7 +78,7 @@ class ScenarioSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_o
     regions: list[RegionSpec] | None = None  # a mosaic; None: one region, curve^iteration
     # Several agents on one curve (issue 11); None: left out of the file, one agent.
     agents: int | None = None
-    starts: list[int | tuple[int, int]] | None = None  # a waypoint, or a cell [x, y]
+    starts: list[int | tuple[int, ...]] | None = None  # a waypoint, or a cell [x, y(, z)]
     split: str | None = None  # "balanced" (None) or "equal"
     # Obstacles that appear, vanish and move (issue 12); None: left out of the file, static.
     dynamic: list[DynamicEntry] | None = None
@@ -132,7 +138,8 @@ class Scenario:
         if not self.spec.starts:
             return []
         grid = index_grid(self.cells())
-        return [int(s) if isinstance(s, int) else int(grid[s[1], s[0]]) for s in self.spec.starts]
+        return [int(s) if isinstance(s, int) else int(grid[tuple(s[::-1])])
+                for s in self.spec.starts]
 
     @property
     def dynamic(self) -> list[DynamicEntry]:
@@ -149,7 +156,7 @@ class Scenario:
         """Steps before a detected cell goes back into the frontier (default 4 x the side)."""
         if self.spec.retry is not None:
             return self.spec.retry
-        return 4 * int(index_grid(self.cells()).shape[1])
+        return 4 * int(index_grid(self.cells()).shape[-1])
 
     @property
     def retries(self) -> int:
@@ -171,7 +178,8 @@ class Scenario:
         return self._mask.copy()
 
     def cells(self) -> np.ndarray:
-        """The curve's (N, 2) cell of every waypoint (read-only, shared); for a mosaic, each
+        """The curve's (N, 2) cell of every waypoint, (N, 3) on a 3D curve (read-only,
+        shared); for a mosaic, each
         cell's lower-left corner on the finest lattice."""
         if self.mosaic is not None:
             return self.mosaic.graph.cells
@@ -195,9 +203,16 @@ class Scenario:
         ``directory``, so that saving it elsewhere still finds the map."""
         directory = Path(directory)
         spec, map_path = self.spec, self.spec.obstacles.map
-        if map_path is not None and not Path(map_path).is_absolute():
-            target = os.path.relpath(self.base_dir / map_path, directory)
-            obstacles = msgspec.structs.replace(spec.obstacles, map=Path(target).as_posix())
+
+        def moved(ref: str) -> str:
+            if Path(ref).is_absolute():
+                return ref
+            return Path(os.path.relpath(self.base_dir / ref, directory)).as_posix()
+
+        if map_path is not None or spec.obstacles.floors:
+            obstacles = msgspec.structs.replace(
+                spec.obstacles, map=None if map_path is None else moved(map_path),
+                floors=[moved(f) for f in spec.obstacles.floors])
             spec = msgspec.structs.replace(spec, obstacles=obstacles)
         return Scenario(spec, directory, self._mask, self.warnings, self.mosaic,
                         self._schedules)
@@ -219,7 +234,8 @@ def _msgspec_message(message: str) -> str:
     what = what.replace("`", "")
     what = what[:1].lower() + what[1:]
     if re.fullmatch(r"obstacles\.shapes\[\d+\]\.type", where):
-        what += "; expected 'rect', 'circle' or 'polygon'"
+        what += ("; expected 'rect', 'circle' or 'polygon' (2D), or 'box', 'sphere' or "
+                 "'cylinder' (3D)")
     return f"{where}: {what}"
 
 
@@ -347,16 +363,31 @@ def _validated_mosaic(spec: ScenarioSpec, base_dir: Path) -> Scenario:
         if len(spec.regions) > MAX_REGIONS:
             raise ValueError(f"regions: {len(spec.regions):,} regions, over the limit of "
                              f"{MAX_REGIONS:,}")
+        if curve_dim(spec.curve) == 3:
+            raise ValueError(f"regions: a mosaic tiles the unit square with 2D curves; curve "
+                             f"{spec.curve!r} is 3D (leave 'curve' out, or drop 'regions')")
         total = 0
         for i, r in enumerate(spec.regions):  # the size, from the numbers, before building
             try:
                 check_iteration(r.curve, r.iteration)
             except ValueError as e:
                 raise ValueError(f"regions[{i}].{e}") from None
+            if curve_dim(r.curve) == 3:
+                raise ValueError(f"regions[{i}].curve: {r.curve!r} is 3D; a mosaic's regions "
+                                 "are squares of 2D curves")
             total += get_curve(r.curve).side(r.iteration) ** 2
         if total > MAX_MOSAIC_CELLS:
             raise ValueError(f"regions: {total:,} cells in all, over the limit of "
                              f"{MAX_MOSAIC_CELLS:,} (4 x 1024 x 1024)")
+        for i, r in enumerate(spec.regions):  # 3D shapes and floors before to_local sees them
+            check_dimension(r.curve, r.obstacles, f"regions[{i}].obstacles")
+        for j, shape in enumerate(spec.obstacles.shapes):
+            if isinstance(shape, SHAPES_3D):
+                raise ValueError(f"obstacles.shapes[{j}]: a {type(shape).__name__.lower()} is "
+                                 "3D; a mosaic is 2D (use rect, circle or polygon)")
+        if spec.obstacles.floors:
+            raise ValueError("obstacles.floors: floors stack maps as the layers of a 3D curve;"
+                             " a mosaic is 2D")
         regions = [Region(r.rect, r.iteration, r.curve) for r in spec.regions]
         mosaic = build_mosaic(regions)
         n = mosaic.graph.n
@@ -403,7 +434,7 @@ def _check_agents(spec: ScenarioSpec, mask: np.ndarray, cells: np.ndarray | None
     assert cells is not None
     n = len(cells)
     grid = index_grid(cells)
-    side_y, side_x = grid.shape
+    sizes = grid.shape[::-1]  # (width, height[, depth])
     owner: dict[int, int] = {}
     for i, s in enumerate(starts):
         if isinstance(s, int):
@@ -411,12 +442,16 @@ def _check_agents(spec: ScenarioSpec, mask: np.ndarray, cells: np.ndarray | None
                 raise ValueError(f"starts[{i}]: {s} is outside 0..{n - 1}")
             v, where = s, f"waypoint {s}"
         else:
-            x, y = s
-            if not (0 <= x < side_x and 0 <= y < side_y):
-                raise ValueError(f"starts[{i}]: cell [{x}, {y}] is outside the "
-                                 f"{side_x} x {side_y} grid")
-            v = int(grid[y, x])
-            where = f"cell [{x}, {y}] (waypoint {v})"
+            shown = ", ".join(map(str, s))
+            if len(s) != len(sizes):
+                raise ValueError(f"starts[{i}]: cell [{shown}] has {len(s)} coordinate"
+                                 f"{'s' * (len(s) != 1)}; the grid is {len(sizes)}D, so a "
+                                 f"cell is [{', '.join('xyz'[:len(sizes)])}]")
+            if not all(0 <= c < m for c, m in zip(s, sizes)):
+                raise ValueError(f"starts[{i}]: cell [{shown}] is outside the "
+                                 f"{' x '.join(map(str, sizes))} grid")
+            v = int(grid[tuple(s[::-1])])
+            where = f"cell [{shown}] (waypoint {v})"
         if mask[v]:
             raise ValueError(f"starts[{i}]: {where} is blocked")
         if v in owner:
@@ -452,6 +487,9 @@ def _check_dynamic(spec: ScenarioSpec, mask: np.ndarray, cells: np.ndarray | Non
             raise ValueError(f"{used[0]}: a changing map runs on one curve only, and this "
                              f"scenario is a mosaic of {mosaic_regions} regions")
         return
+    if spec.dynamic and cells.shape[1] == 3:
+        raise ValueError(f"dynamic: a changing map runs on a 2D curve only; curve "
+                         f"{spec.curve!r} is 3D")
     if spec.dynamic:
         check_entries(spec.dynamic, index_grid(cells), mask)
 
@@ -459,6 +497,7 @@ def _check_dynamic(spec: ScenarioSpec, mask: np.ndarray, cells: np.ndarray | Non
 def map_paths(spec: ScenarioSpec) -> list[tuple[str, str]]:
     """Every map a scenario names, as (field, path)."""
     out = [("obstacles.map", spec.obstacles.map)] if spec.obstacles.map is not None else []
+    out += [(f"obstacles.floors[{i}]", f) for i, f in enumerate(spec.obstacles.floors)]
     for i, r in enumerate(spec.regions or []):
         if r.obstacles.map is not None:
             out.append((f"regions[{i}].obstacles.map", r.obstacles.map))
@@ -493,7 +532,7 @@ def _validated(spec: ScenarioSpec, base_dir: Path, warnings: list[str] | None = 
         return _validated_mosaic(spec, base_dir)
     try:
         check_iteration(spec.curve, spec.iteration)  # "curve: ..." / "iteration: ..."
-        n = get_curve(spec.curve).side(spec.iteration) ** 2
+        n = get_curve(spec.curve).side(spec.iteration) ** curve_dim(spec.curve)
         if not 0 <= spec.start < n:
             raise ValueError(f"start: {spec.start} is outside 0..{n - 1}")
         mask, found = build_mask_report(
@@ -561,6 +600,9 @@ def scenario_from_movingai(text: str, name: str, curve: str = "hilbert") -> Scen
     try:
         rows = parse_movingai(text)
         c = get_curve(curve)
+        if curve_dim(curve) == 3:
+            raise ValueError(f"curve: {curve!r} is 3D; a MovingAI map opens on a 2D curve "
+                             "(a scenario's \"floors\" stacks maps as a 3D curve's layers)")
     except ValueError as e:
         prefix = "" if str(e).startswith("curve:") else "map: "
         raise ScenarioError(prefix + str(e)) from None

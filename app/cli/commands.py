@@ -17,6 +17,15 @@ def fail(message: str, code: int = 2) -> int:
     return code
 
 
+def refuse_3d(scenario, command: str, instead: str) -> None:
+    """ValueError naming the curve when a 2D-only command is given a 3D scenario."""
+    from sfc_core.map.build import curve_dim
+
+    if scenario.mosaic is None and curve_dim(scenario.curve) == 3:
+        raise ValueError(f"curve: {scenario.curve!r} is 3D; {command} works on 2D curves only "
+                         f"({instead})")
+
+
 def parse_failures(texts: list[str], agents: int) -> dict[int, int]:
     """``--fail I@T`` values as {agent: step}; ValueError naming ``--fail``."""
     out: dict[int, int] = {}
@@ -157,7 +166,10 @@ def cmd_figure(args: argparse.Namespace) -> int:
 
     try:
         check_figure_output(Path(args.output))  # before the run: a bad -o wastes no time
-        result = run_scenario(load_scenario(Path(args.scenario)), strategy=args.strategy)
+        scenario = load_scenario(Path(args.scenario))
+        refuse_3d(scenario, "figure", "a 3D run is drawn by the viewer, or exported with "
+                  "`sfc-viewer run --json`")
+        result = run_scenario(scenario, strategy=args.strategy)
         out = draw_run(result, Path(args.output), numbers=args.numbers)
     except OutputError as exc:
         return fail(str(exc), 1)
@@ -186,8 +198,9 @@ def cmd_refine(args: argparse.Namespace) -> int:
     from sfc_core.scenario import ScenarioError, load_scenario
 
     try:
-        rows = refine(load_scenario(Path(args.scenario)), args.max_iteration, args.strategy,
-                      args.crossing)
+        scenario = load_scenario(Path(args.scenario))
+        refuse_3d(scenario, "refine", "run it at a higher --iteration instead")
+        rows = refine(scenario, args.max_iteration, args.strategy, args.crossing)
     except (ScenarioError, ValueError) as exc:
         message = str(exc)
         return fail("--max-iteration" + message[len("max_iteration"):]

@@ -23,10 +23,15 @@ def _resolve(ref: str, base_dir: str | Path | None) -> Path:
     return path
 
 
+def curve_dim(curve: str) -> int:
+    """2 or 3: the dimension of the named curve's lattice."""
+    return getattr(get_curve(curve), "dim", 2)
+
+
 def check_dimension(curve: str, spec: Obstacles, field: str = "obstacles") -> None:
     """A 2D source on a 3D curve, or the reverse: ValueError naming the field (cells are
     checked where they are read, each with its index)."""
-    dim = getattr(get_curve(curve), "dim", 2)
+    dim = curve_dim(curve)
     for i, shape in enumerate(spec.shapes):
         three = isinstance(shape, SHAPES_3D)
         if three != (dim == 3):
