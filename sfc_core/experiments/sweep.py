@@ -7,7 +7,9 @@ map (the same blocked cells; the start cell of every curve in the sweep is kept 
 comparisons are paired.  One task is one map; it yields one row per curve and strategy.
 
 Curves on another lattice (peano: 3^k) cannot share the 2^k maps; they run at the iteration
-whose side is nearest, on maps of their own drawn from the same seed.
+whose side is nearest, on maps of their own drawn from the same seed.  So do 3D curves
+(hilbert3d, ...): they share one voxel map per iteration among themselves, paired the same
+way, drawn from the same seed as the 2D map of that iteration but not the same cells.
 """
 
 from __future__ import annotations
@@ -133,6 +135,8 @@ class SweepSpec:
             if not 1 <= k <= MAX_ITERATION:  # the 2^k lattice every curve is matched to
                 raise ValueError(f"iteration: {k} is outside 1..{MAX_ITERATION}")
             for c in self.curves:
+                if get_curve(c).dim == 3:  # the same 2^k side, or none: no nearest in 3D
+                    check_iteration(c, k)
                 check_iteration(c, _iteration_for(c, k))
         for f in self.blocked:
             if not 0.0 <= f < 1.0:
@@ -183,26 +187,34 @@ def tasks(spec: SweepSpec) -> list[MapTask]:
     return out
 
 
+def _cell_count(curve: str, iteration: int) -> int:
+    c = get_curve(curve)
+    return c.side(iteration) ** c.dim
+
+
 def _shared_masks(task: MapTask) -> dict[str, np.ndarray]:
-    """One blocked-cell map per lattice, as a waypoint mask for each curve."""
-    by_side: dict[int, list[str]] = {}
+    """One blocked-cell map per lattice (its side and dimension), as a waypoint mask for
+    each curve."""
+    by_lattice: dict[tuple[int, int], list[str]] = {}
     for c in task.curves:
-        by_side.setdefault(get_curve(c).side(_iteration_for(c, task.iteration)), []).append(c)
+        lattice = (get_curve(c).side(_iteration_for(c, task.iteration)), get_curve(c).dim)
+        by_lattice.setdefault(lattice, []).append(c)
     masks = {}
-    for side, curves in by_side.items():
+    for (side, dim), curves in by_lattice.items():
         grids = {c: index_grid(curve_cells(c, _iteration_for(c, task.iteration))) for c in curves}
         first = curves[0]
         cells = curve_cells(first, _iteration_for(first, task.iteration))
-        starts_xy = {tuple(map(int, np.argwhere(g == 0)[0][::-1])) for g in grids.values()}
-        keep = [int(grids[first][y, x]) for x, y in starts_xy]
+        # every curve's start cell, as an index into the [(z,) y, x] grids
+        starts = {tuple(map(int, np.argwhere(g == 0)[0])) for g in grids.values()}
+        keep = [int(grids[first][at]) for at in starts]
         drawn = random_mask(len(cells), fraction=task.blocked_fraction,
                             clustering=task.clustering, seed=task.map_seed, start=keep,
                             cells=cells)
-        yx = np.zeros((side, side), dtype=bool)
-        yx[cells[:, 1], cells[:, 0]] = drawn
+        lattice_mask = np.zeros(grids[first].shape, dtype=bool)
+        lattice_mask[tuple(cells[:, j] for j in range(dim - 1, -1, -1))] = drawn
         for c, grid in grids.items():
-            mask = np.zeros(side * side, dtype=bool)
-            mask[grid.ravel()] = yx.ravel()
+            mask = np.zeros(side**dim, dtype=bool)
+            mask[grid.ravel()] = lattice_mask.ravel()
             masks[c] = mask
     return masks
 
@@ -250,7 +262,7 @@ def run_task(task: MapTask) -> list[dict]:
         for strategy, agents, split in _task_combos(task):
             row = {"curve": curve, "strategy": strategy, "agents": agents, "split": split,
                    "iteration": k, "side": side,
-                   "cells": side * side, "blocked_fraction": task.blocked_fraction,
+                   "cells": _cell_count(curve, k), "blocked_fraction": task.blocked_fraction,
                    "clustering": task.clustering, "run": task.run,
                    "map_seed": task.map_seed, "start": 0, "error": ""}
             try:

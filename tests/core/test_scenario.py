@@ -169,10 +169,12 @@ def test_overrides_rebuild_shapes_for_the_new_grid() -> None:
         ({"iteration": "3"}, "iteration: expected int, got str"),
         ({"start": True}, "start: expected int, got bool"),
         ({"obstacles": {"indices": [1, "2"]}}, "obstacles.indices[1]: expected int, got str"),
-        ({"obstacles": {"cells": [[1, 2, 3]]}}, "obstacles.cells[0]: expected array of length 2"),
+        ({"obstacles": {"cells": [[1, 2, 3]]}},
+         "obstacles.cells[0]: (1, 2, 3) has 3 coordinates; curve 'hilbert' is 2D, so a cell "
+         "is (x, y)"),
         ({"obstacles": {"shapes": [{"type": "hexagon"}]}},
          "obstacles.shapes[0].type: invalid value 'hexagon';"
-         " expected 'rect', 'circle' or 'polygon'"),
+         " expected 'rect', 'circle' or 'polygon' (2D), or 'box', 'sphere' or 'cylinder' (3D)"),
         ({"obstacles": {"shapes": [{"rect": [0, 0, 1, 1]}]}},
          "obstacles.shapes[0]: missing field 'type'"),
         ({"obstacles": {"shapes": [{"type": "circle", "center": [0, 0]}]}},
