@@ -1,7 +1,9 @@
 """The cell graph G of the paper (Sec. IV-A).
 
 G has the waypoints as vertices and joins two waypoints when their cells share a side: the dual
-graph of the decomposition, 4-neighbour adjacency, as in the paper and its authors' code.
+graph of the decomposition, 4-neighbour adjacency, as in the paper and its authors' code.  On
+a 3D curve the waypoints are voxels and G joins those sharing a face: 6-neighbour adjacency,
+in the same two forms.
 Vertices are waypoint indices, so "min" in Algorithm 1 is plain integer order.
 
 Two forms are kept: flat CSR neighbour arrays (sorted ascending) for the planner's hot loop,
@@ -27,13 +29,18 @@ class CellGraph:
 
     nbr_ptr: np.ndarray  # (n + 1,) int32
     nbr_idx: np.ndarray  # (2 * edges,) int32
-    cells: np.ndarray = field(repr=False)  # (n, 2) lattice cell of each waypoint, for drawing
-    centres: np.ndarray = field(repr=False)  # (n, 2) float, cell centres in the unit square
+    cells: np.ndarray = field(repr=False)  # (n, 2) cell or (n, 3) voxel of each waypoint
+    centres: np.ndarray = field(repr=False)  # (n, dim) float centres in the unit square/cube
     areas: np.ndarray | None = field(default=None, repr=False)  # cell areas; None: all 1/n
 
     @property
     def n(self) -> int:
         return len(self.nbr_ptr) - 1
+
+    @property
+    def dim(self) -> int:
+        """2 for cells (x, y), 3 for voxels (x, y, z)."""
+        return int(self.cells.shape[1])
 
     def neighbours(self, v: int) -> np.ndarray:
         return self.nbr_idx[self.nbr_ptr[v] : self.nbr_ptr[v + 1]]
@@ -53,10 +60,16 @@ class CellGraph:
     @cached_property
     def nbr_idx_by_direction(self) -> np.ndarray:
         """``nbr_idx`` with each cell's neighbours reordered north, south, east, west (by
-        their centres; ties by index), for rules that move by compass direction (BA*)."""
+        their centres; ties by index), for rules that move by compass direction (BA*).
+
+        For voxels: north, south, east, west within the layer, then up (+z), then down (-z).
+        BA*'s motion order in 3D is thus defined layer by layer: its boustrophedon motions
+        cover a layer first and change layer only where none of them is left."""
         src = self.sources
         d = self.centres[self.nbr_idx] - self.centres[src]
         rank = np.select([d[:, 1] > 1e-12, d[:, 1] < -1e-12, d[:, 0] > 0], [0, 1, 2], 3)
+        if d.shape[1] == 3:
+            rank = np.select([d[:, 2] > 1e-12, d[:, 2] < -1e-12], [4, 5], rank)
         order = np.lexsort((self.nbr_idx, rank, src))
         return self.nbr_idx[order].astype(np.int32)
 
@@ -100,26 +113,31 @@ class CellGraph:
 
 
 def lattice_graph(cells: np.ndarray) -> CellGraph:
-    """G for a curve's cells on a full W x H lattice: waypoints whose cells share a side."""
+    """G for a curve's cells on a full W x H lattice (waypoints whose cells share a side), or
+    its voxels on a full W x H x D box (voxels that share a face: 6-neighbour adjacency)."""
     cells = np.asarray(cells, dtype=np.int32)
-    n = len(cells)
-    width = int(cells[:, 0].max()) + 1
-    height = int(cells[:, 1].max()) + 1
-    if width * height != n:
-        raise ValueError("cells do not tile a full rectangle")
-    index_of = np.full((height, width), -1, dtype=np.int32)
-    index_of[cells[:, 1], cells[:, 0]] = np.arange(n, dtype=np.int32)
-    x, y = cells[:, 0], cells[:, 1]
-    nb = np.full((n, 4), np.iinfo(np.int32).max, dtype=np.int32)
-    for k, (dx, dy) in enumerate(((1, 0), (-1, 0), (0, 1), (0, -1))):
-        nx, ny = x + dx, y + dy
-        ok = (nx >= 0) & (nx < width) & (ny >= 0) & (ny < height)
-        nb[ok, k] = index_of[ny[ok], nx[ok]]
+    n, dim = cells.shape
+    extent = cells.max(axis=0).astype(np.int64) + 1  # (W, H[, D])
+    if int(np.prod(extent)) != n:
+        raise ValueError("cells do not tile a full rectangle" if dim == 2 else
+                         "voxels do not fill a full box")
+    shape = tuple(int(e) for e in extent[::-1])  # (H, W) or (D, H, W): [z, y, x] indexing
+    index_of = np.full(shape, -1, dtype=np.int32)
+    index_of[tuple(cells[:, j] for j in range(dim - 1, -1, -1))] = np.arange(n, dtype=np.int32)
+    none = np.iinfo(np.int32).max
+    nb = np.full((n, 2 * dim), none, dtype=np.int32)
+    for j in range(dim):
+        for s, sign in enumerate((1, -1)):
+            moved = cells[:, j] + sign
+            ok = (moved >= 0) & (moved < extent[j])
+            at = [cells[ok, i] for i in range(dim - 1, -1, -1)]
+            at[dim - 1 - j] = moved[ok]
+            nb[ok, 2 * j + s] = index_of[tuple(at)]
     nb.sort(axis=1)
-    valid = nb != np.iinfo(np.int32).max
+    valid = nb != none
     ptr = np.zeros(n + 1, dtype=np.int32)
     np.cumsum(valid.sum(axis=1), out=ptr[1:])
-    side = max(width, height)
+    side = int(extent.max())
     centres = (cells + 0.5) / side
     return CellGraph(nbr_ptr=ptr, nbr_idx=nb[valid].astype(np.int32), cells=cells,
                      centres=centres)
@@ -134,10 +152,12 @@ def graph_for(curve: str, iteration: int) -> CellGraph:
 
 
 def index_grid(cells: np.ndarray) -> np.ndarray:
-    """(H, W) array whose [y, x] is the waypoint index of cell (x, y)."""
+    """(H, W) array whose [y, x] is the waypoint index of cell (x, y); for voxels, the
+    (D, H, W) array whose [z, y, x] is the index of voxel (x, y, z).  -1 where none is."""
     cells = np.asarray(cells)
-    width = int(cells[:, 0].max()) + 1
-    height = int(cells[:, 1].max()) + 1
-    out = np.full((height, width), -1, dtype=np.int32)
-    out[cells[:, 1], cells[:, 0]] = np.arange(len(cells), dtype=np.int32)
+    dim = cells.shape[1]
+    shape = tuple(int(cells[:, j].max()) + 1 for j in range(dim - 1, -1, -1))
+    out = np.full(shape, -1, dtype=np.int32)
+    out[tuple(cells[:, j] for j in range(dim - 1, -1, -1))] = np.arange(len(cells),
+                                                                        dtype=np.int32)
     return out

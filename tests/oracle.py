@@ -12,10 +12,13 @@ import numpy as np
 
 
 def compass_order(cells: np.ndarray, v: int, neighbours) -> list[int]:
-    """v's neighbours ordered north, south, east, west (BA*'s priority)."""
+    """v's neighbours ordered north, south, east, west (BA*'s priority); for voxels, then up
+    and down: the layer first."""
     def rank(w):
-        dx, dy = cells[w] - cells[v]
-        return (0 if dy > 0 else 1 if dy < 0 else 2 if dx > 0 else 3, w)
+        d = cells[w].astype(int) - cells[v]
+        dx, dy, dz = d[0], d[1], (d[2] if len(d) > 2 else 0)
+        return (4 if dz > 0 else 5 if dz < 0 else
+                0 if dy > 0 else 1 if dy < 0 else 2 if dx > 0 else 3, w)
     return sorted(neighbours, key=rank)
 
 

@@ -1,7 +1,8 @@
 """Space-filling curves by name.
 
 Each curve maps an iteration to an (N, 2) int32 array: the cell (x, y) of every waypoint
-index, x to the right, y up, (0, 0) the bottom-left cell.  The paper's strategy works for
+index, x to the right, y up, (0, 0) the bottom-left cell.  The 3D curves (``dim`` 3) give
+(N, 3) voxels (x, y, z), z the layer, drawn up.  The paper's strategy works for
 "any SFC" (Sec. IV), so the planner only ever sees the waypoint order; this registry is the
 one place that knows the curves by name.
 """
@@ -15,8 +16,11 @@ from functools import lru_cache
 import numpy as np
 
 from .boustrophedon import boustrophedon_cells
+from .boustrophedon3d import boustrophedon3d_cells
 from .gilbert import gilbert_cells
+from .gilbert3d import gilbert3d_cells
 from .hilbert import hilbert_cells
+from .hilbert3d import hilbert3d_cells
 from .moore import moore_cells
 from .peano import peano_cells
 from .zorder import zorder_cells
@@ -31,6 +35,7 @@ class Curve:
     max_iteration: int
     continuous: bool
     description: str
+    dim: int = 2  # 3: voxels (x, y, z) on a side^3 cube; how every layer tells 2D from 3D
 
     def side(self, iteration: int) -> int:
         return self.base**iteration
@@ -53,6 +58,20 @@ CURVES: dict[str, Curve] = {
             True,
             "Generalised Hilbert curve (any W x H); square 2^k here",
         ),
+        Curve("hilbert3d", hilbert3d_cells, 2, 1, 7, True, "Hilbert curve in 3D (voxels)",
+              dim=3),
+        Curve(
+            "gilbert3d",
+            lambda k: gilbert3d_cells(1 << k, 1 << k, 1 << k),
+            2,
+            1,
+            7,
+            True,
+            "Generalised Hilbert curve in 3D (any W x H x D); cube 2^k here",
+            dim=3,
+        ),
+        Curve("boustrophedon3d", boustrophedon3d_cells, 2, 1, 7, True,
+              "Lawnmower rows, layer by layer (voxels)", dim=3),
     )
 }
 
@@ -81,7 +100,8 @@ def _cached(name: str, iteration: int) -> np.ndarray:
 
 
 def curve_cells(name: str, iteration: int) -> np.ndarray:
-    """The (N, 2) int32 cell of every waypoint index; cached and read-only."""
+    """The (N, 2) int32 cell (or (N, 3) voxel, for a 3D curve) of every waypoint index;
+    cached and read-only."""
     check_iteration(name, iteration)
     return _cached(name, iteration)
 

@@ -16,6 +16,7 @@ MAX_TESTED = {2: 5, 3: 3}
 CASES = [
     (name, k)
     for name, c in CURVES.items()
+    if c.dim == 2  # the 3D curves: test_curves3d.py
     for k in range(c.min_iteration, min(c.max_iteration, MAX_TESTED[c.base]) + 1)
 ]
 

@@ -10,7 +10,7 @@ from sfc_core.curves import CURVES
 from sfc_core.map import random_mask
 
 
-@pytest.mark.parametrize("curve", sorted(CURVES))
+@pytest.mark.parametrize("curve", sorted(c for c in CURVES if CURVES[c].dim == 2))
 def test_neighbours_share_a_side_and_agree_with_igraph(curve):
     g = graph_for(curve, 2)
     for v in range(g.n):

@@ -16,6 +16,8 @@ from sfc_core.curves import CURVES
 from sfc_core.planner import EventKind, OnlineEvasionPlanner, plan
 from sfc_core.strategies import STRATEGIES
 
+PLANAR = sorted(name for name, c in CURVES.items() if c.dim == 2)  # voxels: *_properties3d.py
+
 
 def random_map(n: int, rng: np.random.Generator, start: int) -> np.ndarray:
     blocked = rng.random(n) < rng.uniform(0.0, 0.6)
@@ -71,6 +73,8 @@ def sweep_cases():
     """>= 2,000 seeded maps: every curve, iterations 1-6 (peano 1-3)."""
     cases = []
     for name, curve in CURVES.items():
+        if curve.dim != 2:
+            continue
         top = 3 if curve.base == 3 else 6
         for k in range(curve.min_iteration, top + 1):
             cases.append((name, k, 80 if k <= 4 else 30))
@@ -117,14 +121,14 @@ def agree_with_oracle(curve, iteration, seed, strategy="paper"):
 
 
 @settings(max_examples=150, deadline=None)
-@given(curve=st.sampled_from(sorted(CURVES)), iteration=st.integers(1, 3),
+@given(curve=st.sampled_from(PLANAR), iteration=st.integers(1, 3),
        seed=st.integers(0, 2**32 - 1))
 def test_fast_planner_agrees_with_naive_algorithm1(curve, iteration, seed):
     agree_with_oracle(curve, iteration, seed)
 
 
 @pytest.mark.parametrize("strategy", sorted(STRATEGIES))
-@pytest.mark.parametrize("curve", sorted(CURVES))
+@pytest.mark.parametrize("curve", PLANAR)
 def test_agrees_with_oracle_on_larger_maps(curve, strategy):
     iteration = 2 if curve == "peano" else 4
     for seed in range(15 if strategy == "paper" else 6):
@@ -132,7 +136,7 @@ def test_agrees_with_oracle_on_larger_maps(curve, strategy):
 
 
 @settings(max_examples=60, deadline=None)
-@given(strategy=st.sampled_from(["nearest", "ba-star"]), curve=st.sampled_from(sorted(CURVES)),
+@given(strategy=st.sampled_from(["nearest", "ba-star"]), curve=st.sampled_from(PLANAR),
        iteration=st.integers(1, 3), seed=st.integers(0, 2**32 - 1))
 def test_other_strategies_agree_with_their_naive_rule(strategy, curve, iteration, seed):
     agree_with_oracle(curve, iteration, seed, strategy)
