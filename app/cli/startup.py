@@ -48,7 +48,7 @@ def _cells(curve: object, iteration: object) -> int:
     c = CURVES[curve]
     if not c.min_iteration <= iteration <= c.max_iteration:
         raise TypeError
-    return c.side(iteration) ** getattr(c, "dim", 2)  # voxels on a 3D curve
+    return c.side(iteration) ** c.dim  # voxels on a 3D curve
 
 
 def scenario_cells(path: str | os.PathLike[str], curve: str | None = None,

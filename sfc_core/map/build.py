@@ -25,7 +25,7 @@ def _resolve(ref: str, base_dir: str | Path | None) -> Path:
 
 def curve_dim(curve: str) -> int:
     """2 or 3: the dimension of the named curve's lattice."""
-    return getattr(get_curve(curve), "dim", 2)
+    return get_curve(curve).dim
 
 
 def check_dimension(curve: str, spec: Obstacles, field: str = "obstacles") -> None:
