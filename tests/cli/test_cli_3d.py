@@ -58,8 +58,11 @@ def test_run_with_agents_on_a_3d_scenario() -> None:
 def test_overriding_onto_a_curve_of_the_other_dimension_names_the_field() -> None:
     out = cli("run", str(WAREHOUSE), "--curve", "hilbert")
     assert out.returncode == 2 and out.stdout == ""
-    assert out.stderr == ("sfc-viewer: error: obstacles.cells[0]: (1, 5, 0) has 3 coordinates;"
-                          " curve 'hilbert' is 2D, so a cell is (x, y)\n")
+    assert out.stderr == ("sfc-viewer: error: obstacles.shapes[0]: a box is 3D; curve "
+                          "'hilbert' is 2D (use rect, circle or polygon)\n")
+    out = cli("run", str(FLOORS), "--curve", "hilbert")
+    assert out.stderr == ("sfc-viewer: error: obstacles.floors: floors stack maps as the "
+                          "layers of a 3D curve; curve 'hilbert' is 2D (use \"map\")\n")
     out = cli("run", str(WAREHOUSE), "--curve", "boustrophedon3d", "--iteration", "8")
     assert out.returncode == 2 and "iteration: 8 is outside 1..7" in out.stderr
 
