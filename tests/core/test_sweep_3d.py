@@ -6,13 +6,19 @@ import numpy as np
 
 from sfc_core.curves import curve_cells
 from sfc_core.experiments.sweep import SweepSpec, _shared_masks, run_task, tasks
+from sfc_core.map import random_mask
 
 
 def test_3d_curves_share_the_same_voxels_and_2d_ones_their_own_cells() -> None:
     spec = SweepSpec(curves=("hilbert3d", "gilbert3d", "boustrophedon3d", "hilbert", "zorder"),
                      strategies=("paper",), iterations=(3,), blocked=(0.3,),
                      clusterings=(0.6,), runs=1, seed=4)
-    masks = _shared_masks(tasks(spec)[0])
+    task = tasks(spec)[0]
+    masks = _shared_masks(task)
+    # the map is the scenario's clutter of that seed (the first curve draws it)
+    cells = curve_cells("hilbert3d", 3)
+    np.testing.assert_array_equal(masks["hilbert3d"], random_mask(
+        512, fraction=0.3, clustering=0.6, seed=task.map_seed, start=0, cells=cells))
     voxels = {c: {tuple(v) for v in curve_cells(c, 3)[masks[c]].tolist()}
               for c in ("hilbert3d", "gilbert3d", "boustrophedon3d")}
     assert len(voxels["hilbert3d"]) == round(0.3 * 512)
