@@ -179,8 +179,7 @@ class Scenario:
 
     def cells(self) -> np.ndarray:
         """The curve's (N, 2) cell of every waypoint, (N, 3) on a 3D curve (read-only,
-        shared); for a mosaic, each
-        cell's lower-left corner on the finest lattice."""
+        shared); for a mosaic, each cell's lower-left corner on the finest lattice."""
         if self.mosaic is not None:
             return self.mosaic.graph.cells
         return curve_cells(self.curve, self.iteration)
