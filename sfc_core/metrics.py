@@ -6,6 +6,7 @@ total number of visits": moves - distinct + 1 counts every move that did not fin
 
 from __future__ import annotations
 
+import functools
 from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING, Protocol
 
@@ -58,10 +59,12 @@ class Metrics:
 
 
 def path_length(centres: np.ndarray, path: np.ndarray) -> float:
+    """Euclidean length of the path through the centres, in 2D or 3D."""
     if len(path) < 2:
         return 0.0
     steps = np.diff(centres[path], axis=0)
-    return float(np.hypot(steps[:, 0], steps[:, 1]).sum())
+    # hypot folded over the columns: in 2D exactly the plain hypot the figures were made with
+    return float(functools.reduce(np.hypot, steps.T).sum())
 
 
 def count_turns(centres: np.ndarray, path: np.ndarray) -> int:
@@ -82,21 +85,32 @@ def block_length_turns(centres, path, first, count, size):
     of moves needs every block's prefix at once, and numpy per block takes a second."""
     lengths = np.zeros(count)
     turns = np.zeros(count, np.int64)
+    dim = centres.shape[1]  # 2, or 3 for voxels
+    d = np.zeros(dim)
+    prev = np.zeros(dim)
     for q in range(count):
         s0 = (first + q - 1) * size
         total = 0.0
         n_turns = 0
-        px = py = 0.0
+        prev[:] = 0.0
         for s in range(max(s0 - 1, 0), s0 + size):
-            dx = centres[path[s + 1], 0] - centres[path[s], 0]
-            dy = centres[path[s + 1], 1] - centres[path[s], 1]
-            norm = np.sqrt(dx * dx + dy * dy)
-            ux, uy = dx / norm, dy / norm
+            sq = 0.0
+            length = 0.0
+            for j in range(dim):
+                d[j] = centres[path[s + 1], j] - centres[path[s], j]
+                sq += d[j] * d[j]
+                length = np.hypot(length, d[j])  # in 2D exactly hypot(dx, dy)
+            norm = np.sqrt(sq)
             if s >= s0:
-                total += np.hypot(dx, dy)
-                if s >= 1 and abs(ux - px) + abs(uy - py) > 1e-9:
-                    n_turns += 1
-            px, py = ux, uy
+                total += length
+                if s >= 1:
+                    change = 0.0
+                    for j in range(dim):
+                        change += abs(d[j] / norm - prev[j])
+                    if change > 1e-9:
+                        n_turns += 1
+            for j in range(dim):
+                prev[j] = d[j] / norm
         lengths[q] = total
         turns[q] = n_turns
     return lengths, turns

@@ -211,17 +211,28 @@ def cmd_refine(args: argparse.Namespace) -> int:
 
 def cmd_iteration(args: argparse.Namespace) -> int:
     from sfc_core.curves import CURVES
-    from sfc_core.sensing import half_diagonal, min_iteration, paper_iteration
+    from sfc_core.sensing import half_diagonal, min_iteration, naive_iteration, paper_iteration
 
+    dim = args.dim or (CURVES[args.curve].dim if args.curve else 2)
+    curve = args.curve or ("hilbert3d" if dim == 3 else "hilbert")
+    if CURVES[curve].dim != dim:
+        return fail(f"--dim: {dim}, but curve {curve!r} is {CURVES[curve].dim}D")
+    base = CURVES[curve].base
     try:
-        k = min_iteration(args.side, args.radius, base=3 if args.curve == "peano" else 2)
+        k = min_iteration(args.side, args.radius, base=base, dim=dim)
         printed = paper_iteration(args.side, args.radius)
     except ValueError as exc:
         return fail("--" + str(exc))
-    base = 3 if args.curve == "peano" else 2
-    print(f"least iteration: {k} (cell half-diagonal "
-          f"{half_diagonal(args.side, k, base):.6g} <= radius {args.radius:g})")
-    if base == 2:
+    part = "cell" if dim == 2 else "voxel"
+    print(f"least iteration: {k} ({part} half-diagonal "
+          f"{half_diagonal(args.side, k, base, dim):.6g} <= radius {args.radius:g})")
+    if dim == 3:
+        sqrt3 = naive_iteration(args.side, args.radius, 3)
+        note = "" if sqrt3 == k else (
+            f"; too coarse: the voxel's corner is {half_diagonal(args.side, sqrt3, 2, 3):.6g}"
+            f" > {args.radius:g} from its centre")
+        print(f"Eq. (1) with sqrt 3 for sqrt 2, L / (2^k sqrt 3) <= s: {sqrt3}{note}")
+    elif base == 2:
         if printed is None:
             print("the paper's Eq. (1) as printed: undefined (L / (s sqrt 2) <= 1)")
         else:
@@ -229,9 +240,9 @@ def cmd_iteration(args: argparse.Namespace) -> int:
                 f"; too coarse: half-diagonal {half_diagonal(args.side, printed):.6g} > "
                 f"{args.radius:g}" if printed < k else "")
             print(f"the paper's Eq. (1) as printed: {printed}{note}")
-    top = CURVES[args.curve].max_iteration
+    top = CURVES[curve].max_iteration
     if k > top:
-        print(f"note: {args.curve} supports iterations up to {top}; a run cannot reach "
+        print(f"note: {curve} supports iterations up to {top}; a run cannot reach "
               f"{k} (a larger radius or a smaller region would)")
     return 0
 

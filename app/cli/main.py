@@ -110,10 +110,13 @@ def build_parser() -> argparse.ArgumentParser:
     ref.add_argument("--json", action="store_true")
 
     it = sub.add_parser("iteration", help="least iteration for a sensing radius (Eq. 1)")
-    it.add_argument("--side", type=float, required=True, help="side L of the square region")
+    it.add_argument("--side", type=float, required=True,
+                    help="side L of the square region (of the cube, with --dim 3)")
     it.add_argument("--radius", type=float, required=True, help="sensing radius s")
-    it.add_argument("--curve", choices=CURVE_NAMES, metavar="CURVE", default="hilbert",
-                    help="%(choices)s (default %(default)s)")
+    it.add_argument("--curve", choices=CURVE_NAMES, metavar="CURVE", default=None,
+                    help="%(choices)s (default hilbert, or hilbert3d with --dim 3)")
+    it.add_argument("--dim", type=int, choices=[2, 3], default=None,
+                    help="2 for cells, 3 for voxels (default: the curve's, else 2)")
 
     sweep = sub.add_parser("sweep", help="paired sweep over curves, strategies and density")
     sweep.add_argument("--curve", default="hilbert,boustrophedon", help="comma-separated")

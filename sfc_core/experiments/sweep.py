@@ -184,25 +184,29 @@ def tasks(spec: SweepSpec) -> list[MapTask]:
 
 
 def _shared_masks(task: MapTask) -> dict[str, np.ndarray]:
-    """One blocked-cell map per lattice, as a waypoint mask for each curve."""
-    by_side: dict[int, list[str]] = {}
+    """One blocked-cell map per lattice (its dimension and side), as a waypoint mask for each
+    curve."""
+    by_lattice: dict[tuple[int, int], list[str]] = {}
     for c in task.curves:
-        by_side.setdefault(get_curve(c).side(_iteration_for(c, task.iteration)), []).append(c)
+        curve = get_curve(c)
+        key = (curve.dim, curve.side(_iteration_for(c, task.iteration)))
+        by_lattice.setdefault(key, []).append(c)
     masks = {}
-    for side, curves in by_side.items():
+    for curves in by_lattice.values():
+        # grid[y, x] (or [z, y, x]) = waypoint: index by the cells' columns reversed
         grids = {c: index_grid(curve_cells(c, _iteration_for(c, task.iteration))) for c in curves}
         first = curves[0]
         cells = curve_cells(first, _iteration_for(first, task.iteration))
-        starts_xy = {tuple(map(int, np.argwhere(g == 0)[0][::-1])) for g in grids.values()}
-        keep = [int(grids[first][y, x]) for x, y in starts_xy]
+        starts = {tuple(map(int, np.argwhere(g == 0)[0])) for g in grids.values()}
+        keep = [int(grids[first][at]) for at in starts]
         drawn = random_mask(len(cells), fraction=task.blocked_fraction,
                             clustering=task.clustering, seed=task.map_seed, start=keep,
                             cells=cells)
-        yx = np.zeros((side, side), dtype=bool)
-        yx[cells[:, 1], cells[:, 0]] = drawn
+        dense = np.zeros(grids[first].shape, dtype=bool)
+        dense[tuple(cells[:, j] for j in range(cells.shape[1] - 1, -1, -1))] = drawn
         for c, grid in grids.items():
-            mask = np.zeros(side * side, dtype=bool)
-            mask[grid.ravel()] = yx.ravel()
+            mask = np.zeros(grid.size, dtype=bool)
+            mask[grid.ravel()] = dense.ravel()
             masks[c] = mask
     return masks
 
@@ -250,7 +254,7 @@ def run_task(task: MapTask) -> list[dict]:
         for strategy, agents, split in _task_combos(task):
             row = {"curve": curve, "strategy": strategy, "agents": agents, "split": split,
                    "iteration": k, "side": side,
-                   "cells": side * side, "blocked_fraction": task.blocked_fraction,
+                   "cells": side ** get_curve(curve).dim, "blocked_fraction": task.blocked_fraction,
                    "clustering": task.clustering, "run": task.run,
                    "map_seed": task.map_seed, "start": 0, "error": ""}
             try:

@@ -168,6 +168,9 @@ class MultiAgentPlanner:
         segs[:k, Seg.OWNER] = np.arange(k)
         self._segs = segs
         self._search = Search.empty(n)
+        if graph.dim != 2:  # the team's A* (kernels.astar) measures routes in x and y only
+            raise ValueError("agents: a team runs on a 2D curve; voxels (a 3D curve) take one "
+                             "agent")
         if k > 1 and graph.areas is not None:
             raise ValueError("agents: several agents run on one curve's lattice, not on a "
                              "mosaic")

@@ -31,6 +31,7 @@ Sec. IV-A.)
 
 from __future__ import annotations
 
+import functools
 import time
 from collections import deque
 from dataclasses import dataclass
@@ -334,7 +335,7 @@ class HandoverPlanner(Stepper):
               & (self.visit_count[c] == 0) & ~self._detected[c])
         b, c = b[ok], c[ok]
         centres = self.graph.centres
-        gap = np.hypot(*(centres[c] - centres[b]).T)
+        gap = functools.reduce(np.hypot, (centres[c] - centres[b]).T)  # any dimension
         order = np.lexsort((c, gap, b, dist[b]))
         return list(zip(b[order].tolist(), c[order].tolist()))
 
