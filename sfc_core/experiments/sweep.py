@@ -119,6 +119,10 @@ class SweepSpec:
         for sp in self.splits:
             if sp not in SPLITS:
                 raise ValueError(f"split: {sp!r} is not one of {', '.join(SPLITS)}")
+        three = [c for c in self.curves if get_curve(c).dim == 3]
+        if any(k > 1 for k in self.agents) and three:
+            raise ValueError(f"agents: a team runs on 2D curves only; {three[0]!r} is 3D "
+                             "(sweep it with --agents 1)")
         if any(k > 1 for k in self.agents) and "paper" not in self.strategies:
             raise ValueError("agents: several agents run the paper's rule only; add "
                              "--strategy paper or use --agents 1")
@@ -187,34 +191,30 @@ def tasks(spec: SweepSpec) -> list[MapTask]:
     return out
 
 
-def _cell_count(curve: str, iteration: int) -> int:
-    c = get_curve(curve)
-    return c.side(iteration) ** c.dim
-
-
 def _shared_masks(task: MapTask) -> dict[str, np.ndarray]:
-    """One blocked-cell map per lattice (its side and dimension), as a waypoint mask for
-    each curve."""
+    """One blocked-cell map per lattice (its dimension and side), as a waypoint mask for each
+    curve."""
     by_lattice: dict[tuple[int, int], list[str]] = {}
     for c in task.curves:
-        lattice = (get_curve(c).side(_iteration_for(c, task.iteration)), get_curve(c).dim)
-        by_lattice.setdefault(lattice, []).append(c)
+        curve = get_curve(c)
+        key = (curve.dim, curve.side(_iteration_for(c, task.iteration)))
+        by_lattice.setdefault(key, []).append(c)
     masks = {}
-    for (side, dim), curves in by_lattice.items():
+    for curves in by_lattice.values():
+        # grid[y, x] (or [z, y, x]) = waypoint: index by the cells' columns reversed
         grids = {c: index_grid(curve_cells(c, _iteration_for(c, task.iteration))) for c in curves}
         first = curves[0]
         cells = curve_cells(first, _iteration_for(first, task.iteration))
-        # every curve's start cell, as an index into the [(z,) y, x] grids
         starts = {tuple(map(int, np.argwhere(g == 0)[0])) for g in grids.values()}
         keep = [int(grids[first][at]) for at in starts]
         drawn = random_mask(len(cells), fraction=task.blocked_fraction,
                             clustering=task.clustering, seed=task.map_seed, start=keep,
                             cells=cells)
-        lattice_mask = np.zeros(grids[first].shape, dtype=bool)
-        lattice_mask[tuple(cells[:, j] for j in range(dim - 1, -1, -1))] = drawn
+        dense = np.zeros(grids[first].shape, dtype=bool)
+        dense[tuple(cells[:, j] for j in range(cells.shape[1] - 1, -1, -1))] = drawn
         for c, grid in grids.items():
-            mask = np.zeros(side**dim, dtype=bool)
-            mask[grid.ravel()] = lattice_mask.ravel()
+            mask = np.zeros(grid.size, dtype=bool)
+            mask[grid.ravel()] = dense.ravel()
             masks[c] = mask
     return masks
 
@@ -262,7 +262,7 @@ def run_task(task: MapTask) -> list[dict]:
         for strategy, agents, split in _task_combos(task):
             row = {"curve": curve, "strategy": strategy, "agents": agents, "split": split,
                    "iteration": k, "side": side,
-                   "cells": _cell_count(curve, k), "blocked_fraction": task.blocked_fraction,
+                   "cells": side ** get_curve(curve).dim, "blocked_fraction": task.blocked_fraction,
                    "clustering": task.clustering, "run": task.run,
                    "map_seed": task.map_seed, "start": 0, "error": ""}
             try:

@@ -47,12 +47,19 @@ def test_run_summary_speaks_voxels() -> None:
     assert "(unit cube)" in out.stdout and "coverage 100.0%" in out.stdout
 
 
-def test_run_with_agents_on_a_3d_scenario() -> None:
+def test_a_team_on_a_3d_scenario_is_refused_by_name(tmp_path) -> None:
     out = cli("run", str(WAREHOUSE), "--agents", "3", "--json")
-    assert out.returncode == 0, out.stderr
-    doc = json.loads(out.stdout)
-    assert doc["dim"] == 3 and len(doc["agents"]) == 3
-    assert doc["metrics"]["coverage"] == 100.0
+    assert out.returncode == 2 and out.stdout == ""
+    assert out.stderr.startswith("sfc-viewer: error: --agents: a team runs on a 2D curve; "
+                                 "curve 'hilbert3d' is 3D")
+    out = cli("run", str(WAREHOUSE), "--fail", "0@5")
+    assert out.returncode == 2 and out.stderr.startswith(
+        "sfc-viewer: error: --fail: a team runs on a 2D curve")
+    out = cli("sweep", "--curve", "hilbert,hilbert3d", "--agents", "1,2", "--iteration", "2",
+              "--runs", "1", "-o", str(tmp_path / "t.csv"))
+    assert out.returncode == 2 and out.stderr == (
+        "sfc-viewer: error: --agents: a team runs on 2D curves only; 'hilbert3d' is 3D (sweep "
+        "it with --agents 1)\n")
 
 
 def test_overriding_onto_a_curve_of_the_other_dimension_names_the_field() -> None:

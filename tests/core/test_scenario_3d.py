@@ -213,19 +213,19 @@ def test_saving_elsewhere_keeps_the_floors(tmp_path: Path) -> None:
     assert not Path(back.spec.obstacles.floors[0]).is_absolute()
 
 
-def test_starts_as_voxels_and_agents_on_a_3d_curve() -> None:
-    s = scenario({"cells": [[1, 1, 1]]}, iteration=3, agents=2, starts=[[0, 0, 0], [7, 7, 7]])
+def test_a_start_as_a_voxel_and_a_team_refused_by_name() -> None:
+    s = scenario({"cells": [[1, 1, 1]]}, iteration=3, starts=[[7, 7, 7]])
     grid_of = {tuple(map(int, c)): v for v, c in enumerate(s.cells())}
-    assert s.starts == [grid_of[(0, 0, 0)], grid_of[(7, 7, 7)]]
-    result = run_scenario(s)
-    assert result.metrics.coverage == 100.0
-    assert result.metrics.agents == 2
-    assert error(agents=2, starts=[[0, 0]]) == (
+    assert s.starts == [grid_of[(7, 7, 7)]]
+    result = run_scenario(s)  # one agent, from starts[0]
+    assert result.planner.start == grid_of[(7, 7, 7)] and result.metrics.coverage == 100.0
+    assert error(starts=[[0, 0]]) == (
         "starts[0]: cell [0, 0] has 2 coordinates; the grid is 3D, so a cell is [x, y, z]")
-    assert error(agents=2, starts=[[0, 0, 4]]) == (
-        "starts[0]: cell [0, 0, 4] is outside the 4 x 4 x 4 grid")
-    assert error({"cells": [[1, 0, 0]]}, agents=2, starts=[0, [1, 0, 0]]).startswith(
-        "starts[1]: cell [1, 0, 0] (waypoint ")
+    assert error(starts=[[0, 0, 4]]) == "starts[0]: cell [0, 0, 4] is outside the 4 x 4 x 4 grid"
+    assert error({"cells": [[1, 0, 0]]}, starts=[[1, 0, 0]]).startswith(
+        "starts[0]: cell [1, 0, 0] (waypoint ")
+    assert error(agents=2) == ("agents: a team runs on a 2D curve; curve 'hilbert3d' is 3D and "
+                               "takes one agent (the team's route search is planar)")
 
 
 def test_dynamic_and_mosaics_refuse_3d_by_name() -> None:
