@@ -17,6 +17,15 @@ def fail(message: str, code: int = 2) -> int:
     return code
 
 
+def refuse_3d(scenario, command: str, instead: str) -> None:
+    """ValueError naming the curve when a 2D-only command is given a 3D scenario."""
+    from sfc_core.map.build import curve_dim
+
+    if scenario.mosaic is None and curve_dim(scenario.curve) == 3:
+        raise ValueError(f"curve: {scenario.curve!r} is 3D; {command} works on 2D curves only "
+                         f"({instead})")
+
+
 def parse_failures(texts: list[str], agents: int) -> dict[int, int]:
     """``--fail I@T`` values as {agent: step}; ValueError naming ``--fail``."""
     out: dict[int, int] = {}
@@ -59,6 +68,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         if scenario.dynamic and args.strategy != "paper":
             raise ValueError(f"--strategy: a changing map (dynamic) runs the paper's rule "
                              f"only, not {args.strategy!r}")
+        if failures and scenario.mosaic is None and scenario.cells().shape[1] == 3:
+            raise ValueError(f"--fail: a team runs on a 2D curve; curve {scenario.curve!r} "
+                             "is 3D and takes one agent, which --fail would stop")
         if failures and scenario.mosaic is not None:
             raise ValueError("--fail: a mosaic runs one agent, which --fail would stop; "
                              "several agents run on one curve only")
@@ -157,7 +169,10 @@ def cmd_figure(args: argparse.Namespace) -> int:
 
     try:
         check_figure_output(Path(args.output))  # before the run: a bad -o wastes no time
-        result = run_scenario(load_scenario(Path(args.scenario)), strategy=args.strategy)
+        scenario = load_scenario(Path(args.scenario))
+        refuse_3d(scenario, "figure", "a 3D run is drawn by the viewer, or exported with "
+                  "`sfc-viewer run --json`")
+        result = run_scenario(scenario, strategy=args.strategy)
         out = draw_run(result, Path(args.output), numbers=args.numbers)
     except OutputError as exc:
         return fail(str(exc), 1)
@@ -186,8 +201,9 @@ def cmd_refine(args: argparse.Namespace) -> int:
     from sfc_core.scenario import ScenarioError, load_scenario
 
     try:
-        rows = refine(load_scenario(Path(args.scenario)), args.max_iteration, args.strategy,
-                      args.crossing)
+        scenario = load_scenario(Path(args.scenario))
+        refuse_3d(scenario, "refine", "run it at a higher --iteration instead")
+        rows = refine(scenario, args.max_iteration, args.strategy, args.crossing)
     except (ScenarioError, ValueError) as exc:
         message = str(exc)
         return fail("--max-iteration" + message[len("max_iteration"):]
@@ -211,17 +227,28 @@ def cmd_refine(args: argparse.Namespace) -> int:
 
 def cmd_iteration(args: argparse.Namespace) -> int:
     from sfc_core.curves import CURVES
-    from sfc_core.sensing import half_diagonal, min_iteration, paper_iteration
+    from sfc_core.sensing import half_diagonal, min_iteration, naive_iteration, paper_iteration
 
+    dim = args.dim or (CURVES[args.curve].dim if args.curve else 2)
+    curve = args.curve or ("hilbert3d" if dim == 3 else "hilbert")
+    if CURVES[curve].dim != dim:
+        return fail(f"--dim: {dim}, but curve {curve!r} is {CURVES[curve].dim}D")
+    base = CURVES[curve].base
     try:
-        k = min_iteration(args.side, args.radius, base=3 if args.curve == "peano" else 2)
+        k = min_iteration(args.side, args.radius, base=base, dim=dim)
         printed = paper_iteration(args.side, args.radius)
     except ValueError as exc:
         return fail("--" + str(exc))
-    base = 3 if args.curve == "peano" else 2
-    print(f"least iteration: {k} (cell half-diagonal "
-          f"{half_diagonal(args.side, k, base):.6g} <= radius {args.radius:g})")
-    if base == 2:
+    part = "cell" if dim == 2 else "voxel"
+    print(f"least iteration: {k} ({part} half-diagonal "
+          f"{half_diagonal(args.side, k, base, dim):.6g} <= radius {args.radius:g})")
+    if dim == 3:
+        sqrt3 = naive_iteration(args.side, args.radius, 3)
+        note = "" if sqrt3 == k else (
+            f"; too coarse: the voxel's corner is {half_diagonal(args.side, sqrt3, 2, 3):.6g}"
+            f" > {args.radius:g} from its centre")
+        print(f"Eq. (1) with sqrt 3 for sqrt 2, L / (2^k sqrt 3) <= s: {sqrt3}{note}")
+    elif base == 2:
         if printed is None:
             print("the paper's Eq. (1) as printed: undefined (L / (s sqrt 2) <= 1)")
         else:
@@ -229,9 +256,9 @@ def cmd_iteration(args: argparse.Namespace) -> int:
                 f"; too coarse: half-diagonal {half_diagonal(args.side, printed):.6g} > "
                 f"{args.radius:g}" if printed < k else "")
             print(f"the paper's Eq. (1) as printed: {printed}{note}")
-    top = CURVES[args.curve].max_iteration
+    top = CURVES[curve].max_iteration
     if k > top:
-        print(f"note: {args.curve} supports iterations up to {top}; a run cannot reach "
+        print(f"note: {curve} supports iterations up to {top}; a run cannot reach "
               f"{k} (a larger radius or a smaller region would)")
     return 0
 
