@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 CHROMIUM ?= /usr/bin/chromium
 
-.PHONY: install run lint test test-fast bench bench-agents browser clean
+.PHONY: install run lint test test-fast bench bench-agents bench-3d browser clean
 
 install: $(STAMP)
 
@@ -45,6 +45,10 @@ bench: install
 # Several agents (issue 11): the K table, the speed-up bars and planning time at iteration 10.
 bench-agents: install
 	$(BIN)/python benchmarks/bench_agents.py --repeat 3
+
+# Voxels (issue 13): plan time at iterations 6 and 7, per-move time, the revisits table.
+bench-3d: install
+	$(BIN)/python benchmarks/bench_3d.py --repeat 3
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
