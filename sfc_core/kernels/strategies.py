@@ -24,7 +24,8 @@ through visited cells (ties: lowest waypoint index) and resume boustrophedon mot
 The grid is known-free only where visited, so A* over visited cells reduces to the
 breadth-first search shared with the other rules, and the route needs no smoothing on a
 4-neighbour grid.  The waypoint order of the SFC plays no part: BA* covers the same
-reachable set, in its own order.
+reachable set, in its own order.  On voxels (6 neighbours) the priority goes on with up,
+then down (``CellGraph.nbr_idx_by_direction``): a layer is covered before the agent climbs.
 """
 
 from __future__ import annotations
