@@ -16,6 +16,7 @@ from sfc_core.strategies import DESCRIPTIONS, STRATEGIES
 from ..session import Mode, UserError, refined_iteration
 from ..session.snapshot import RegionView
 from ..session.regions import CROSSINGS, MAX_MOSAIC_SIDE
+from ..session.voxels import MAX_VIEW_ITERATION
 from .common import TabContext, mode_of
 
 if TYPE_CHECKING:
@@ -285,7 +286,8 @@ class EditTab:
         curve = CURVES.get(snap.curve)
         if curve is not None:
             self.iteration.min = curve.min_iteration
-            self.iteration.max = curve.max_iteration
+            self.iteration.max = curve.max_iteration if getattr(snap, "dim", 2) == 2 \
+                else min(curve.max_iteration, MAX_VIEW_ITERATION)
         self.iteration.value = int(snap.iteration)  # type: ignore[misc]
         regions = snap.regions
         # On a mosaic, Refine may raise any region from the lowest one's iteration.
@@ -310,7 +312,7 @@ class EditTab:
         start_key = (snap.grid_version, int(snap.start), int(snap.side))
         if start_key != self._start_key:  # the start moved (upload, click, load, relayout)
             self._start_key = start_key
-            sx, sy = (int(v) for v in snap.cells[snap.start])
+            sx, sy = (int(v) for v in snap.cells[snap.start][:2])
             self.start_x.value = sx  # type: ignore[misc]
             self.start_y.value = sy  # type: ignore[misc]
         key = self.map_key(snap) if self._walled is not None or self._refine_map is not None \
@@ -567,7 +569,28 @@ class EditTab:
         note = fn(x, y)
         self.ctx.notify(event.client, mode, note, color="blue", error=False)
 
+    def voxel_click(self, event) -> None:
+        """A click on a 3D map: the voxel the ray picks (``SceneView.voxel_from_ray``)."""
+        v = self.view.voxel_from_ray(event.ray_origin, event.ray_direction)
+        if v is None:
+            raise UserError("click: that ray meets no voxel of the grid")
+        x, y, z = (int(a) for a in v)
+        side = self.view.side
+        if not all(0 <= a < side for a in v):
+            raise UserError(f"click: voxel ({x}, {y}, {z}) is outside the {side}x{side}x{side} "
+                            "grid")
+        c = self.controller
+        if self.click_mode.value == CLICK_START:
+            self.edit_action(event.client, lambda: c.set_start(x, y, z))
+        elif self.click_mode.value == CLICK_TOGGLE:
+            self.edit_action(event.client, lambda: c.toggle_cell(x, y, z))
+        else:
+            raise UserError(f"click: '{self.click_mode.value}' works on 2D curves")
+
     def click(self, event) -> None:
+        if self.view.voxel_mode:
+            self.voxel_click(event)
+            return
         if self.click_mode.value in (CLICK_OBSTACLE_NOW, CLICK_VANISH_NOW, CLICK_MOVER):
             self.dynamic_click(event, self.click_mode.value)
             return
@@ -583,7 +606,26 @@ class EditTab:
         else:
             self.edit_action(event.client, lambda: self.controller.toggle_cell(x, y))
 
+    def voxel_rect(self, event, blocked: bool) -> None:
+        """Shift/Ctrl+drag on a 3D map: a box within the slice shown."""
+        z = self.view.slice_z
+        if z is None:
+            raise UserError("paint: pick a layer first (View > 3D voxels > One layer); a box "
+                            "is painted within the layer shown")
+        cells = self.view.voxels_in_screen_rect(event.client.camera, event.screen_min,
+                                                event.screen_max)
+        if len(cells) == 0:
+            raise UserError("rectangle: it covers no voxel of the layer")
+        x0, y0 = cells.min(axis=0)
+        x1, y1 = cells.max(axis=0)
+        c = self.controller
+        self.edit_action(event.client, lambda: c.paint_box(int(x0), int(y0), z, int(x1),
+                                                           int(y1), z, blocked))
+
     def rect(self, event, blocked: bool) -> None:
+        if self.view.voxel_mode:
+            self.voxel_rect(event, blocked)
+            return
         cells = self.view.cells_in_screen_rect(event.client.camera, event.screen_min,
                                                event.screen_max)
         if len(cells) == 0:

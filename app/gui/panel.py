@@ -179,7 +179,7 @@ class Panel(GuardedCallbacks):
         self.run.sync(snap)
         self.edit.sync(snap)
         self.files.sync(snap)
-        self.view_tab.sync()
+        self.view_tab.sync(snap)
         self._sync_map(snap)
         self.status.content = self._status_text(snap)
 

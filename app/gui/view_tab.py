@@ -30,6 +30,15 @@ class ViewTab:
         self.show_curve = gui.add_checkbox("Show curve", view.show_curve)
         self.mode3d = gui.add_checkbox("3D view", view.mode_3d)
         self.btn_camera = gui.add_button("Reset camera")
+        # A 3D curve's voxels (issue 13); shown only while the curve is 3D.
+        self.voxels_folder = gui.add_folder("3D voxels", visible=False)
+        with self.voxels_folder:
+            self.slice_on = gui.add_checkbox(
+                "One layer", False, hint="Show only the layer at z, drawn as the 2D grid; "
+                "clicks toggle its voxels and Shift+drag paints a box in it")
+            self.slice_z = gui.add_slider("Layer z", 0, 15, 1, 0)
+            self.xray = gui.add_checkbox("X-ray", False, hint="Obstacles translucent")
+            self.show_free = gui.add_checkbox("Show free voxels", False)
         self.notice_md = gui.add_markdown("")
         on = ctx.on
         on(self.truth, "Ground truth", lambda e: view.set_show_truth(self.truth.value))
@@ -37,6 +46,14 @@ class ViewTab:
         on(self.mode3d, "3D view", lambda e: self.set_3d(e.client))
         on(self.btn_camera, "Camera", lambda e: view.apply_camera(e.client.camera),
            button=True)
+        on(self.slice_on, "Layer", lambda e: self.apply_slice())
+        on(self.slice_z, "Layer", lambda e: self.apply_slice())
+        on(self.xray, "X-ray", lambda e: view.set_xray(self.xray.value))
+        on(self.show_free, "Free voxels", lambda e: view.set_show_free(self.show_free.value))
+        self._voxel_side = 0
+
+    def apply_slice(self) -> None:
+        self.view.set_slice(int(self.slice_z.value) if self.slice_on.value else None)
 
     def set_3d(self, client) -> None:
         self.view.set_3d(self.mode3d.value)
@@ -44,8 +61,19 @@ class ViewTab:
         if client is not None:
             self.view.apply_camera(client.camera)
 
-    def sync(self) -> None:
-        """The scene's notice (what it leaves out at this size), when it changed."""
+    def sync(self, snap=None) -> None:
+        """The 3D controls for a 3D curve, and the scene's notice (what it leaves out at
+        this size), when it changed."""
+        side = int(snap.side) if snap is not None and getattr(snap, "dim", 2) == 3 else 0
+        if side != self._voxel_side:
+            self._voxel_side = side
+            self.voxels_folder.visible = side > 0
+            self.mode3d.visible = side == 0  # a 3D curve is always drawn in 3D
+            if side:
+                self.slice_z.max = side - 1
+                if self.slice_z.value > side - 1:
+                    self.slice_z.value = side - 1  # type: ignore[misc]
+                self.apply_slice()
         notice = self.view.notice
         if notice != self._last_notice:
             self._last_notice = notice

@@ -72,8 +72,8 @@ class TargetRoute:
         if target is None:
             self.target.visible = False
         else:
-            tx, ty = centre(target)
-            self.target.position = (tx, ty, z)
+            tx, ty, *tz = centre(target)  # (x, y), or (x, y, z) in a voxel
+            self.target.position = (tx, ty, z + (tz[0] if tz else 0.0))
             self.target.visible = True
         self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)
 
@@ -99,7 +99,7 @@ class TargetRoute:
                 self.traffic.add("route", 0, overhead=UPDATE_OVERHEAD)
             return
         pts = centres[np.asarray(route)].copy()
-        pts[:, 2] = (Z_ROUTE - Z_PATH) * WORLD
+        pts[:, 2] += (Z_ROUTE - Z_PATH) * WORLD  # over the cells (0) or in the voxels
         seg = np.stack([pts[:-1], pts[1:]], axis=1)
         self.route_cells = set(route)
         self.route.points = seg
@@ -176,12 +176,12 @@ class Markers:
                 self.agent.visible = True
             self._marks = marks
             if marks[0] != old[0]:
-                cx, cy = centre(snap.current)
-                self.agent.position = (cx, cy, z + 0.002 * WORLD)
+                cx, cy, *cz = centre(snap.current)
+                self.agent.position = (cx, cy, z + 0.002 * WORLD + (cz[0] if cz else 0.0))
                 self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)
             if marks[1] != old[1]:
-                sx, sy = centre(snap.start)
-                self.start.position = (sx, sy, z)
+                sx, sy, *sz = centre(snap.start)
+                self.start.position = (sx, sy, z + (sz[0] if sz else 0.0))
                 self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)
             if marks[2] != old[2]:
                 self.p_r.set_target(target, centre, z)

@@ -54,7 +54,8 @@ from .agents import AgentLayers
 from .append import AppendLayer, Traffic
 from .blocks import Blocks3D
 from .curve import CURVE_MAX_ITERATION, draw_curve
-from .geometry import WORLD, Z_CURVE, Z_PATH, Z_ROUTE, camera_pose_for, project, square
+from .geometry import (WORLD, Z_CURVE, Z_MARK, Z_PATH, Z_ROUTE, camera_pose_for, project,
+                       square)
 from .handover import HandoverMarks
 from .markers import Markers
 from .movers import MoverLayer
@@ -63,7 +64,9 @@ from .path import PATH_LINES_MAX_SIDE, ComparePath, sync_long_path, sync_path
 from .path_image import PATH_IMAGE_MIN_SIDE, PATH_LIVE_MAX, PathImage
 from .png import encode_indexed_png
 from .sensing import SensingDisc
+from .raycast import first_solid, plane_cell
 from .texture import cell_states, image_index
+from .voxels import VoxelLayers, voxel_camera_pose
 
 # Up to TEACHING_SPEED steps/s every frame shows the state at its step (V, O, the frontier,
 # p and R): a class watches each step, and a few images a second cost little.  The throttles
@@ -74,6 +77,7 @@ TEACHING_MIN_FPS = 10.0  # ... but not below this (the loop caps a frame's dt at
 SMALL_IMAGE = 8192  # PNG bytes: images this small are refreshed every frame while playing
 IMAGE_SHARE = 0.05  # ... larger ones may cost this share of the path bytes (see _image_due)
 DETECT_BATCH_S = 0.5  # while playing fast, new detections are sent at most this often
+Z_MARK_WORLD = Z_MARK * WORLD
 
 
 def _mode(snap) -> str:
@@ -131,6 +135,13 @@ class SceneView:
         self.blocks3d = Blocks3D(self.scene, self.traffic)
         self.disc = SensingDisc(self.scene, self.traffic)
         self.markers = Markers(self.scene, self.traffic)
+        # A 3D curve's voxels (issue 13): drawn instead of the 2D grid while the snapshot's
+        # curve is 3D; the z-slice (None: every layer), x-ray and free voxels are view state.
+        self.voxels = VoxelLayers(self.scene, self.traffic)
+        self.voxel_mode = False
+        self.slice_z: int | None = None
+        self.xray = False
+        self.show_free = False
         self._build_static()
 
     # ---- static nodes
@@ -199,6 +210,20 @@ class SceneView:
             self._dirty_style = True
             self.blocks3d.invalidate()
 
+    def set_slice(self, z: int | None) -> None:
+        """Show only layer z of a 3D map, in the 2D style (None: every layer)."""
+        with self.lock:
+            self.slice_z = None if z is None else int(z)
+
+    def set_xray(self, on: bool) -> None:
+        """Obstacle boxes translucent, so the path and the visited voxels behind show."""
+        with self.lock:
+            self.xray = bool(on)
+
+    def set_show_free(self, on: bool) -> None:
+        with self.lock:
+            self.show_free = bool(on)
+
     def set_sensing_disc(self, radius: float | None) -> None:
         """Show a circle of ``radius`` (a share of the region's side: s / L, so 1 is the
         whole grid's side) around the agent, or hide it (None)."""
@@ -230,7 +255,10 @@ class SceneView:
     def side(self) -> int:
         return self._side
 
-    def centre(self, v: int) -> tuple[float, float]:
+    def centre(self, v: int) -> tuple[float, ...]:
+        if self.voxel_mode:  # (x, y, z): the markers stand in the voxel
+            x, y, z = self._centres[v]
+            return float(x), float(y), float(z)
         if self._centres is not None and self._block is not None:
             x, y = self._centres[v, :2]
             return float(x), float(y)
@@ -264,6 +292,39 @@ class SceneView:
             return None
         return math.floor(hx), math.floor(hy)
 
+    def voxel_from_ray(self, origin, direction) -> tuple[int, int, int] | None:
+        """The voxel (x, y, z) a click ray picks on a 3D map: with a z-slice shown, the
+        layer's voxel under the pointer (maybe outside the grid); else the first obstacle
+        box the ray meets (Amanatides-Woo), or where no box is, the bottom layer's voxel
+        under the pointer.  None when the ray picks nothing."""
+        with self.lock:
+            if not self.voxel_mode:
+                return None
+            c = self._cell
+            z = self.slice_z
+            if z is not None and 0 <= z < self._side:
+                hit = plane_cell(origin, direction, (z + 0.5) * c, c)
+                return None if hit is None else (hit[0], hit[1], z)
+            v = first_solid(origin, direction, self.voxels.solid, c)
+            if v is not None:
+                return v
+            hit = plane_cell(origin, direction, 0.0, c)
+            return None if hit is None else (hit[0], hit[1], 0)
+
+    def voxels_in_screen_rect(self, camera, smin, smax) -> np.ndarray:
+        """(k, 2) (x, y) of the current slice's voxels whose centres the camera shows inside
+        the screen rectangle; empty without a slice."""
+        with self.lock:
+            z = self.slice_z
+            if not self.voxel_mode or z is None or not 0 <= z < self._side:
+                return np.zeros((0, 2), np.int64)
+            ids = np.asarray(self._snap.voxel_grid)[z].ravel()
+            u, v, depth = self.project(camera, self._centres[ids])
+            u0, v0 = min(smin[0], smax[0]), min(smin[1], smax[1])
+            u1, v1 = max(smin[0], smax[0]), max(smin[1], smax[1])
+            inside = (depth > 0) & (u >= u0) & (u <= u1) & (v >= v0) & (v <= v1)
+            return np.asarray(self._snap.cells)[ids[inside], :2].astype(np.int64)
+
     project = staticmethod(project)
 
     def cell_centres_world(self, cells) -> np.ndarray:
@@ -285,6 +346,8 @@ class SceneView:
         return cells[inside].astype(np.int64)
 
     def camera_pose(self, mode_3d: bool | None = None) -> dict:
+        if self.voxel_mode:
+            return voxel_camera_pose()
         return self.camera_pose_for(self.mode_3d if mode_3d is None else mode_3d)
 
     camera_pose_for = staticmethod(camera_pose_for)
@@ -311,6 +374,12 @@ class SceneView:
     def draw(self, snap) -> None:
         with self.lock:
             t0 = time.perf_counter()
+            if getattr(snap, "dim", 2) == 3:
+                self._draw_voxels(snap)
+                self.last_frame_seconds = time.perf_counter() - t0
+                return
+            if self.voxel_mode:
+                self._leave_voxels()
             grid_key = (snap.grid_version, snap.curve, snap.iteration, snap.side,
                         snap.regions)
             rebuilt = grid_key != self._grid_key
@@ -356,6 +425,78 @@ class SceneView:
             self.last_frame_seconds = dt
             if rebuilt:
                 self.last_build_seconds = dt
+
+    # ---- a 3D curve's voxels (issue 13)
+    def _set_2d_visible(self, on: bool) -> None:
+        self.cells.visible = on
+        self.border.visible = on
+        self.det.set_visible(on and not self.mode_3d)
+        for h in self._curve_nodes:
+            h.visible = on and self.show_curve
+        disc = self.disc.node
+        if disc is not None:
+            disc.visible = on and self.disc.radius is not None
+
+    def _point_cameras(self) -> None:
+        self.apply_camera(None)
+        for client in self.server.get_clients().values():
+            try:
+                self.apply_camera(client.camera)
+            except Exception:  # a tab that just left
+                pass
+
+    def _leave_voxels(self) -> None:
+        self.voxel_mode = False
+        self.voxels.remove()
+        self._set_2d_visible(True)
+        self._grid_key = None  # the 2D grid is built afresh
+        self._point_cameras()
+
+    def _draw_voxels(self, snap) -> None:
+        t0 = time.perf_counter()
+        entering = not self.voxel_mode
+        if entering:
+            self.voxel_mode = True
+            self._set_2d_visible(False)
+            self.blocks3d.update(snap, mode_3d=False, show_truth=False, fast=False,
+                                 image_key=None, grid_key=None, centres=self._centres,
+                                 cell=self._cell, block=None)
+            self.team.update((), self._centres, AGENT_COLOURS, key=None, lines=False)
+            self.compare.update(None, None, self._cell, 1.0)
+            # The path and the marks stand at the voxels' centres, not lifted over a plane.
+            self._frame_path.position = (0.0, 0.0, 0.0)
+            self._frame_marks.position = (0.0, 0.0, -Z_MARK_WORLD)
+            self._frame_labels.position = (0.0, 0.0, 0.0)
+        grid_key = ("voxels", snap.grid_version, snap.curve, snap.iteration, snap.side)
+        rebuilt = grid_key != self._grid_key
+        self._snap = snap
+        if rebuilt:
+            self._grid_key = grid_key
+            self._side = int(snap.side)
+            self._cell = c = WORLD / self._side
+            self._block = None
+            self._order = np.zeros(0, np.int64)
+            self._centres = ((np.asarray(snap.cells, np.float32) + 0.5) * c).astype(np.float32)
+            for h in self._curve_nodes:
+                h.remove()
+            self._curve_nodes = []
+            px = 900.0 / self._side
+            self.path.style = dict(color=PATH_RGB, thickness=float(np.clip(0.4 * px, 2.0, 6.0)))
+            m = max(0.5 * c, WORLD / 160)
+            self.markers.build(m, c, max(2.0, self.path.style["thickness"] * 0.7))
+            self.path.clear()
+            self.path_image.reset(self._side)
+            self.det.clear()
+            self._drawn_path = np.zeros(0, np.int32)
+            self.voxels.build(snap, self._centres, c)
+        if entering:
+            self._point_cameras()
+        self._update_path(snap)
+        self._update_markers(snap)
+        self.voxels.update(snap, show_truth=self.show_truth, show_free=self.show_free,
+                           xray=self.xray, slice_z=self.slice_z)
+        if rebuilt:
+            self.last_build_seconds = time.perf_counter() - t0
 
     def _rebuild_grid(self, snap) -> None:
         regions = snap.regions

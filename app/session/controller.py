@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sfc_core.curves import CURVES
 from sfc_core.scenario import Scenario
 from sfc_core.strategies import STRATEGIES
 
@@ -49,6 +50,7 @@ from .regions import Regions
 from .resolution import Resolution
 from .snapshot import Snapshot, SnapshotBuilder
 from .timeline import DEFAULT_STRATEGY, Run
+from .voxels import VoxelMap
 
 log = logging.getLogger(__name__)
 
@@ -85,6 +87,7 @@ class Controller:
             autosave_path = default_autosave_path()
         path = Path(autosave_path) if autosave and autosave_path else None
         self.maps = MapEditor(self)
+        self.voxels = VoxelMap(self)  # the map while a 3D curve is shown (issue 13)
         self.comparison = Comparison(self)
         self.mosaic = Regions(self)
         self.resolution = Resolution(self)
@@ -93,6 +96,13 @@ class Controller:
         self.snapshots = SnapshotBuilder(self)
         self.subscribers = Subscribers(self.lock, self.snapshots.build)
         self.saving.start(scenario)
+
+    def not_3d(self, action: str) -> None:
+        """UserError naming ``action`` when it works on 2D maps only and a 3D curve is
+        shown."""
+        if self.voxels.active:
+            raise UserError(f"{action}: works on 2D curves; the curve "
+                            f"{self.voxels.layout.curve} is 3D")
 
     # -- for the components (under the lock) ---------------------------------------------
     @property
@@ -126,6 +136,9 @@ class Controller:
         self.set_mode(Mode.READY)
 
     def new_run(self) -> None:
+        if self.voxels.active:
+            self.set_run(self.voxels.fresh_run())
+            return
         maps = self.maps
         mask = maps.layers.render(maps.layout, maps.start)
         self.set_run(self.fresh_run(maps.layout, mask, maps.start, maps.starts))
@@ -251,11 +264,15 @@ class Controller:
     def undo(self) -> str:
         """Undo the last map edit (a click, paint, clear, random clutter, load, curve,
         iteration, start or region change); returns what was undone."""
+        if self.voxels.active:
+            return self.voxels.walk_history("undo")
         return self.maps.walk_history("undo")
 
     @public("redo")
     def redo(self) -> str:
         """Redo the last undone map edit; returns what was redone."""
+        if self.voxels.active:
+            return self.voxels.walk_history("redo")
         return self.maps.walk_history("redo")
 
     @property
@@ -268,40 +285,74 @@ class Controller:
     @public("keep view")
     def keep_view(self) -> None:
         """Make the view shown on a derived lattice the drawn map (undoable)."""
+        self.not_3d("keep view")
         self.maps.keep_view()
 
     @public("toggle")
-    def toggle_cell(self, x: int, y: int) -> None:
-        self.maps.toggle_cell(x, y)
+    def toggle_cell(self, x: int, y: int, z: int | None = None) -> None:
+        """Toggle cell (x, y), or on a 3D curve voxel (x, y, z)."""
+        if self.voxels.active:
+            self.voxels.toggle(x, y, z)
+        elif z is not None:
+            raise UserError(f"toggle: z={z!r} given, but the curve {self.maps.layout.curve} "
+                            "is 2D")
+        else:
+            self.maps.toggle_cell(x, y)
 
     @public("paint")
     def set_cells(self, cells: Iterable[tuple[int, int]], blocked: bool) -> None:
-        """Block (or free) the given cells; the start and visited cells are left free."""
-        self.maps.set_cells(cells, blocked)
+        """Block (or free) the given cells ((x, y, z) voxels on a 3D curve); the start and
+        visited cells are left free."""
+        if self.voxels.active:
+            self.voxels.set_cells(cells, bool(blocked))
+        else:
+            self.maps.set_cells(cells, blocked)
+
+    @public("paint")
+    def paint_box(self, x0, y0, z0, x1, y1, z1, blocked: bool) -> None:
+        """On a 3D curve, block (or free) the voxels of the inclusive box, clipped."""
+        if not self.voxels.active:
+            raise UserError("paint: boxes are painted on 3D curves; on a 2D curve paint a "
+                            "rectangle")
+        self.voxels.paint_box(x0, y0, z0, x1, y1, z1, bool(blocked))
 
     @public("paint")
     def paint_rect(self, x0, y0, x1, y1, blocked: bool) -> None:
         """Block (or free) the cells of the inclusive rectangle, clipped to the grid."""
+        if self.voxels.active:
+            raise UserError("paint: a 3D curve paints boxes (x, y, z ranges); see paint_box")
         self.maps.paint_rect(x0, y0, x1, y1, blocked)
 
     @public("clear")
     def clear_obstacles(self) -> None:
-        self.maps.clear()
+        if self.voxels.active:
+            self.voxels.clear()
+        else:
+            self.maps.clear()
 
     @public("random")
     def set_random(self, fraction: float, clustering: float, seed: int) -> None:
         """Replace every obstacle by seeded random clutter (sfc_core.map.random_mask):
         round(fraction * n) cells, never the start; while paused, cells the agent has
         visited stay free."""
-        self.maps.set_random(fraction, clustering, seed)
+        if self.voxels.active:
+            self.voxels.set_random(fraction, clustering, seed)
+        else:
+            self.maps.set_random(fraction, clustering, seed)
 
     @public("start")
-    def set_start(self, x: int, y: int) -> None:
-        self.maps.set_start(x, y)
+    def set_start(self, x: int, y: int, z: int | None = None) -> None:
+        if self.voxels.active:
+            self.voxels.set_start(x, y, z)
+        else:
+            self.maps.set_start(x, y)
 
-    def waypoint_at(self, x: int, y: int) -> int:
-        """The waypoint index of cell (x, y); UserError outside the grid."""
+    def waypoint_at(self, x: int, y: int, z: int | None = None) -> int:
+        """The waypoint index of cell (x, y) (voxel (x, y, z) on a 3D curve); UserError
+        outside the grid."""
         with self.lock:
+            if self.voxels.active:
+                return self.voxels.voxel(x, y, z, "cell")[3]
             return self.maps.cell(x, y, "cell")[2]
 
     # -- obstacles that change with time (issue 12), while paused ----------------------------
@@ -309,12 +360,14 @@ class Controller:
     def obstacle_from_now(self, x: int, y: int) -> str:
         """Block cell (x, y) from the cursor's step on (a ``dynamic`` entry of the scenario,
         saved with it); the run keeps its steps up to the cursor.  Returns the notice."""
+        self.not_3d("obstacle from now")
         return dynamic_edits.obstacle_from_now(self, x, y)
 
     @public("vanish from now")
     def vanish_from_now(self, x: int, y: int) -> str:
         """Free the obstacle on cell (x, y) from the cursor's step on (a static one stays
         an obstacle before it, as a ``dynamic`` entry).  Returns the notice."""
+        self.not_3d("vanish from now")
         return dynamic_edits.vanish_from_now(self, x, y)
 
     @public("mover")
@@ -322,6 +375,7 @@ class Controller:
         """A mover along ``cells`` (4-neighbours in turn) from the cursor's step on; with
         ``loop`` it walks them again and again (the last next to the first).  Returns the
         notice."""
+        self.not_3d("mover")
         return dynamic_edits.add_mover(self, cells, loop)
 
     # -- resolution -------------------------------------------------------------------------
@@ -346,6 +400,8 @@ class Controller:
         coverage, reachable; a mosaic's iteration is a list, one per region).  The table is
         computed without the lock, so other tabs stay served; if the map changed meanwhile,
         nothing is switched and a UserError asks to refine again."""
+        with self.lock:
+            self.not_3d("refine")
         return self.resolution.refine(max_iteration)
 
     @guarded("sensing")
@@ -446,6 +502,9 @@ class Controller:
             raise UserError(f"agents: {n} is outside 1..{MAX_AGENTS}")
         if n == self._agents:
             return ""
+        if n > 1 and self.voxels.active:
+            raise UserError("agents: a 3D curve runs one agent (several agents share 2D "
+                            "curves)")
         self._check_several(n, "agents")
         before = (self._mode, self._t, self.clock_total())
         self.pause_if_running()
@@ -535,6 +594,16 @@ class Controller:
         Turning it on or changing B's choice restarts both runs at t = 0.  On a mosaic B
         keeps A's regions and their curves; on a plain grid there is no crossing.  ``agents``
         is B's agent count (None: A's); when A or B has several, both step the shared clock."""
+        off = "off" in (curve, strategy, crossing) or (curve, strategy, crossing, agents) == (
+            None, None, None, None)
+        if not off:
+            from .voxels import is_3d
+
+            if self.voxels.active:
+                raise UserError("compare: compare mode runs on 2D curves only (the curve "
+                                f"{self.voxels.layout.curve} is 3D)")
+            if isinstance(curve, str) and curve in CURVES and is_3d(curve):
+                raise UserError(f"compare: B's curve {curve} is 3D; compare two 2D curves")
         self.comparison.set(curve, strategy, crossing, agents)
 
     @property
@@ -550,6 +619,7 @@ class Controller:
         """A mosaic's crossing between regions, for the run on the timeline: "unified"
         (Algorithm 1 on the whole mosaic graph) or "handover" (``sfc_core.planner.handover``: region
         by region, A -> B -> C between them).  A change starts a fresh run at READY."""
+        self.not_3d("crossing")
         self.mosaic.set_crossing(name)
 
     def regions(self) -> list[dict]:
@@ -561,16 +631,19 @@ class Controller:
     def split_region(self, i: int = 0) -> None:
         """Split region i into four quadrants at its iteration (twice its resolution); on a
         single lattice (i = 0) the whole square becomes a 4-region mosaic."""
+        self.not_3d("split")
         self.mosaic.split(i)
 
     @public("merge")
     def merge_region(self, i: int) -> None:
         """Merge region i with its three quadtree siblings into one region at the coarser
         of their iterations."""
+        self.not_3d("merge")
         self.mosaic.merge(i)
 
     @public("region iteration")
     def set_region_iteration(self, i: int, k: int) -> None:
+        self.not_3d("region iteration")
         self.mosaic.set_region_iteration(i, k)
 
     # -- files ------------------------------------------------------------------------------------

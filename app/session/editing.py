@@ -92,13 +92,15 @@ class MapEditor:
     def apply_state(self, state: MapState, run: Run | None = None) -> None:
         """Make ``state`` the map, with a fresh run at t = 0 (or ``run``, already on it)."""
         ctl = self.ctl
+        was_3d = ctl.voxels.active
+        ctl.voxels.leave()  # a load (or a 2D Undo) shows a 2D map
         layout = state.layout
         if run is None:
             mask = state.layers.render(layout, state.start)
             run = ctl.fresh_run(layout, mask, state.start, state.starts,
                                 dynamic=(state.dynamic, state.timing, state.drawn))
         ctl.comparison.fit(layout)
-        changed_grid = layout is not self.layout
+        changed_grid = layout is not self.layout or was_3d
         self.layout, self.layers, self.start = layout, state.layers, state.start
         self.name, self.description = state.name, state.description
         self.drawn, self.overlays = state.drawn, state.overlays

@@ -19,6 +19,7 @@ from sfc_core.sensing import half_diagonal, min_iteration, paper_iteration
 
 from .inputs import UserError, integer, positive_number
 from .regions import MAX_MOSAIC_SIDE, no_mosaic, region_iteration_cap
+from .voxels import is_3d
 
 if TYPE_CHECKING:
     from .controller import Controller
@@ -42,6 +43,10 @@ class Resolution:
         self.ctl = ctl
 
     def set_iteration(self, k: Any) -> None:
+        voxels = self.ctl.voxels
+        if voxels.active:
+            voxels.enter(voxels.layout.curve, integer(k, "iteration"))
+            return
         layout = self.ctl.maps.layout
         no_mosaic(layout, "iteration")
         it = integer(k, "iteration")
@@ -54,11 +59,24 @@ class Resolution:
     def set_curve(self, name: Any) -> None:
         """Switch curve on the same map.  The iteration is kept when the new curve has the
         same base, else the one whose grid side is nearest (peano is 3^k)."""
-        layout = self.ctl.maps.layout
+        ctl = self.ctl
+        layout = ctl.maps.layout
         no_mosaic(layout, "curve")
         if not isinstance(name, str) or name not in CURVES:
             raise UserError(f"curve: {name!r} is not one of {', '.join(CURVES)}")
-        self.ctl.maps.relayout(name, nearest_iteration(name, layout.side))
+        voxels = ctl.voxels
+        if is_3d(name):  # the voxel map (issue 13); the 2D map is kept as it was
+            voxels.enter(name, None if not voxels.active else
+                         nearest_iteration(name, voxels.side))
+            return
+        if voxels.active:
+            voxels.leave()
+            k = nearest_iteration(name, layout.side)
+            if (layout.curve, layout.iteration) == (name, k):
+                ctl.new_run()  # back on the 2D map as it was
+                ctl.changed(grid=True)
+                return
+        ctl.maps.relayout(name, nearest_iteration(name, layout.side))
 
     def refine(self, max_iteration: Any) -> list[dict]:
         """See ``Controller.refine``: the table is computed without the lock, so other tabs

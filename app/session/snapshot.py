@@ -237,6 +237,10 @@ class Snapshot:
     spans: np.ndarray | None = None  # (n,) bool
     movers: np.ndarray | None = None  # (M,) int32
     mover_trail: np.ndarray | None = None  # (M, MOVER_TRAIL) int32
+    # 3D curves (issue 13): 3, and then ``cells`` is (n, 3) (x, y, z) and ``side`` the
+    # cube's side; ``voxel_grid`` (side, side, side) [z, y, x] -> waypoint.
+    dim: int = 2
+    voxel_grid: np.ndarray | None = None
 
 
 def _dynamic_at(run: Run | AgentsRun, t: int) -> dict:
@@ -327,7 +331,8 @@ class SnapshotBuilder:
         if self._snap is not None and self._snap.version == version:
             return self._snap
         maps, run = ctl.maps, ctl.run
-        layout = maps.layout
+        voxels = ctl.voxels
+        layout = voxels.layout if voxels.active else maps.layout
         t = min(ctl.cursor, run.total)  # A's own cursor (A may have finished before B)
         w = run.walk_to(t)
         visits = w.visits.copy()
@@ -346,13 +351,21 @@ class SnapshotBuilder:
             a.setflags(write=False)
         mosaic = layout.mosaic if layout.is_mosaic else None
         history = maps.history
+        if voxels.active:
+            undo_label = voxels.undo[-1][2] if voxels.undo else None
+            redo_label = voxels.redo[-1][2] if voxels.redo else None
+            dim3 = {"dim": 3, "voxel_grid": voxels.grid}
+        else:
+            undo_label = history.undo[-1].label if history.undo else None
+            redo_label = history.redo[-1].label if history.redo else None
+            dim3 = {}
         saver = ctl.saving.saver
         snap = Snapshot(
             version=version,
             grid_version=ctl.grid_version,
             curve=layout.curve,
             iteration=layout.iteration,
-            side=layout.side,
+            side=voxels.side if voxels.active else layout.side,
             cells=layout.cells,
             start=run.start,
             blocked=blocked,
@@ -389,10 +402,10 @@ class SnapshotBuilder:
             handovers=handover_marks(run),
             sweep_from=run.sweep_from,
             edited=maps.edited,
-            drawn_lattice=None if maps.drawn is None else maps.drawn.lattice,
-            lattice_note=self._lattice_note(),
-            undo_label=history.undo[-1].label if history.undo else None,
-            redo_label=history.redo[-1].label if history.redo else None,
+            drawn_lattice=None if maps.drawn is None or voxels.active else maps.drawn.lattice,
+            lattice_note="" if voxels.active else self._lattice_note(),
+            undo_label=undo_label,
+            redo_label=redo_label,
             restored_at=ctl.saving.restored_at,
             autosave_error=None if saver is None else saver.last_error,
             k=ctl.agents,
@@ -400,6 +413,7 @@ class SnapshotBuilder:
             agents=agent_views(run, t) if isinstance(run, AgentsRun) else (),
             overlap=run.overlap_at(t) if isinstance(run, AgentsRun) else 0,
             **_dynamic_at(run, t),
+            **dim3,
         )
         self._snap = snap
         return snap
