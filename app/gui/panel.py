@@ -214,16 +214,18 @@ class Panel(GuardedCallbacks):
 
     def _status_text(self, snap) -> str:
         mode = mode_of(snap)
-        sx, sy = (int(v) for v in snap.cells[snap.start])
+        start_xy = ", ".join(str(int(v)) for v in snap.cells[snap.start])
         regions = snap.regions
+        side = (f"{snap.side}×{snap.side}×{snap.side} voxels" if getattr(snap, "dim", 2) == 3
+                else f"{snap.side}×{snap.side}")
         grid = (f"mosaic of {len(regions)} regions, iterations "
                 f"{', '.join(str(r.iteration) for r in regions)} (finest {snap.side}×{snap.side})"
                 if regions else
-                f"{snap.curve} iteration {snap.iteration} ({snap.side}×{snap.side})")
+                f"{snap.curve} iteration {snap.iteration} ({side})")
         edited = " (edited)" if snap.edited else ""
         text = (f"**{snap.scenario_name or 'untitled'}{edited}** · {grid} · {snap.strategy}"
                 f" · start "
-                f"{snap.start} ({sx}, {sy})  \n"
+                f"{snap.start} ({start_xy})  \n"
                 f"**{mode}** · step {snap.clock:,} / {snap.clock_total:,} · "
                 f"{snap.speed:g} steps/s")
         cmp = snap.compare
