@@ -1,0 +1,95 @@
+"""The 3D viewer in real Chromium (issue 13): a 3D curve draws voxels as batched boxes, the
+planner steps, the layer slider and x-ray change the picture, and a click toggles the voxel
+under the pointer."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("playwright")
+
+
+def _world(view, x, y, z):
+    c = view._cell
+    return np.array([[(x + 0.5) * c, (y + 0.5) * c, (z + 0.5) * c]])
+
+
+def _page_xy(page, world):
+    view = page.app.view
+    u, v, depth = view.project(page.client().camera, world)
+    assert depth[0] > 0
+    box = page.canvas_box()
+    return box["x"] + float(u[0]) * box["width"], box["y"] + float(v[0]) * box["height"]
+
+
+def test_voxels_step_slice_xray_click(page, shots_dir):
+    pg = page.page
+    pg.add_style_tag(content=".mantine-Notification-root{display:none!important}")
+    ctl = page.app.controller
+    flat = page.canvas_pixels()
+    ctl.set_curve("hilbert3d")
+    ctl.set_iteration(4)
+    snap = page.wait_server(lambda s: getattr(s, "dim", 2) == 3 and s.side == 16,
+                            what="the 3D curve")
+    pg.wait_for_function("() => window.__viserMutable.nodeRefFromName['/voxels/obstacles/0']")
+    page.wait_frames(3)
+    boxes = page.wait_pixels_change(flat, min_changed=5000)
+    pg.screenshot(path=str(shots_dir / "voxels_3d.png"))
+    # The obstacle boxes are drawn, and the 2D texture is hidden.
+    view = page.app.view
+    assert view.voxel_mode and view.voxels.obstacles.count == int(
+        np.count_nonzero(snap.blocked | snap.detected))
+    assert not view.cells.visible
+    # Step the planner from the GUI: the agent moves and visited voxels appear.
+    pg.get_by_role("tab", name="Run").click()
+    for _ in range(5):
+        pg.get_by_role("button", name="Step", exact=True).click()
+    snap = page.wait_server(lambda s: s.t >= 5, what="five steps")
+    page.wait_frames(3)
+    assert view.voxels.visited.count == len(np.unique(snap.path))
+    # X-ray: obstacles translucent, the picture changes.
+    pg.get_by_role("tab", name="View").click()
+    before = page.canvas_pixels()
+    pg.get_by_label("X-ray").check()
+    page.wait_server(lambda s: view.xray, what="x-ray on")
+    after = page.wait_pixels_change(before, min_changed=2000)
+    pg.screenshot(path=str(shots_dir / "voxels_xray.png"))
+    assert view.voxels.obstacles.nodes[0].opacity is not None
+    pg.get_by_label("X-ray").uncheck()
+    # One layer: the slice image at z = 8 replaces the boxes.
+    pg.get_by_label("One layer").check()
+    box = page.slider_number_box("Layer z")
+    box.fill("8")
+    box.press("Enter")
+    deadline_ok = page.wait_server(lambda s: view.slice_z == 8, what="layer 8")
+    assert deadline_ok is not None
+    page.wait_pixels_change(after, min_changed=2000)
+    page.wait_frames(3)
+    pg.screenshot(path=str(shots_dir / "voxels_slice.png"))
+    assert view.voxels.slice_node.visible
+    # Click a voxel of the layer that the agent has not sensed: it toggles.
+    snap = ctl.snapshot()
+    grid = np.asarray(snap.voxel_grid)
+    seen = (np.asarray(snap.visit_count) > 0) | np.asarray(snap.detected)
+    cand = [(x, y) for y in range(4, 12) for x in range(4, 12)
+            if not seen[grid[8, y, x]] and grid[8, y, x] != snap.start]
+    x, y = cand[0]
+    was = bool(snap.blocked[grid[8, y, x]])
+    px, py = _page_xy(page, _world(view, x, y, 8))
+    version = snap.version
+    pg.mouse.click(px, py)
+    snap = page.wait_server(lambda s: s.version > version, what="the click's toggle")
+    assert bool(snap.blocked[grid[8, y, x]]) != was
+    page.wait_frames(3)
+    pg.screenshot(path=str(shots_dir / "voxels_slice_clicked.png"))
+    assert all(u.startswith("http://127.0.0.1") or u.startswith("ws://127.0.0.1")
+               or u.startswith("data:") or u.startswith("blob:") for u in page.requests)
+    # Back to a 2D curve: the 2D viewer as before.
+    pg.get_by_label("One layer").uncheck()
+    ctl.set_curve("hilbert")
+    page.wait_server(lambda s: getattr(s, "dim", 2) == 2, what="the 2D curve")
+    page.wait_frames(3)
+    assert page.wait_server(lambda s: not view.voxel_mode and view.cells.visible,
+                            what="the 2D view")
+    assert not view.voxels.obstacles.nodes
