@@ -9,6 +9,11 @@ import pytest
 
 pytest.importorskip("playwright")
 
+from sfc_core.curves import CURVES  # noqa: E402
+
+pytestmark = pytest.mark.skipif("hilbert3d" not in CURVES,
+                                reason="needs the 3D curves (branch h1, '3d curves:')")
+
 
 def _world(view, x, y, z):
     c = view._cell

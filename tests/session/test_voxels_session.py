@@ -6,6 +6,10 @@ import numpy as np
 import pytest
 
 from app.session import UserError
+from sfc_core.curves import CURVES
+
+pytestmark = pytest.mark.skipif("hilbert3d" not in CURVES,
+                                reason="needs the 3D curves (branch h1, '3d curves:')")
 
 
 def test_3d_curve_runs_the_same_planner_and_back_to_2d(ctl):
