@@ -45,7 +45,7 @@ from sfc_core.run import run_agents, run_scenario  # noqa: E402
 from sfc_core.scenario import Scenario, parse_scenario  # noqa: E402
 
 FIGURES = ("coverage_of_eventually_free", "waits", "reroutes", "revisits", "retried",
-           "makespan", "never_free_when_sensed")
+           "makespan", "never_free_when_sensed", "standoffs")
 
 
 def scenario(iteration: int, fraction: float, movers: int, seed: int,
@@ -74,7 +74,7 @@ def figures(scn: Scenario) -> dict[str, float]:
         return {f: float(getattr(m, f)) for f in FIGURES}
     return {"coverage_of_eventually_free": m.coverage, "waits": 0.0, "reroutes": 0.0,
             "revisits": float(m.revisits), "retried": 0.0, "makespan": float(m.moves),
-            "never_free_when_sensed": 0.0}
+            "never_free_when_sensed": 0.0, "standoffs": 0.0}
 
 
 def table(iteration: int, fraction: float, movers: list[int], seeds: int) -> list[dict]:
@@ -143,8 +143,8 @@ def markdown(result: dict) -> str:
              f"obstacles, one agent from cell 0, random movers; mean +- sd over {s['seeds']} "
              "seeds.", "",
              "| movers | coverage of eventually free (%) | min | waits | reroutes | revisits "
-             "| retried | never free when sensed | makespan |",
-             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+             "| retried | never free when sensed | standoffs | makespan |",
+             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in result["table"]:
         def ms(key: str, fmt: str, r: dict = r) -> str:
             return f"{r[key]:{fmt}} +- {r[key + '_sd']:{fmt}}"
@@ -153,6 +153,7 @@ def markdown(result: dict) -> str:
                      f"{r['coverage_of_eventually_free_min']:.2f} | {ms('waits', ',.1f')} | "
                      f"{ms('reroutes', ',.1f')} | {ms('revisits', ',.1f')} | "
                      f"{ms('retried', ',.1f')} | {ms('never_free_when_sensed', '.1f')} | "
+                     f"{ms('standoffs', '.1f')} | "
                      f"{ms('makespan', ',.1f')} |")
     p = result.get("planning")
     if p:

@@ -258,6 +258,7 @@ class DynamicMetrics(TeamMetrics):
     never_free_when_sensed: int = 0  # cells in O at the end that are no static obstacle
     eventually_free: int = 0  # cells free from the schedule's last change on, reachable
     coverage_of_eventually_free: float = 100.0  # of those, visited, in %
+    standoffs: int = 0  # movers that wait for good on an agent that waits for them
 
 
 class DynamicState(TeamState, Protocol):
@@ -267,12 +268,15 @@ class DynamicState(TeamState, Protocol):
     def reroutes(self) -> np.ndarray: ...
     @property
     def retried(self) -> int: ...
+    def movers_stuck(self) -> np.ndarray: ...
 
 
-def eventually_free(graph: CellGraph, blocked: np.ndarray, schedule, starts) -> np.ndarray:
+def eventually_free(graph: CellGraph, blocked: np.ndarray, schedule, starts,
+                    stuck: np.ndarray | None = None) -> np.ndarray:
     """(n,) bool: the cells the completeness claim is about.  Free from the schedule's last
     change on (no static obstacle, no span that never vanishes, not on a looping mover's walk
-    nor a stopped mover's last cell), and reachable from a start through such cells."""
+    nor a stopped mover's last cell, nor where a mover waits for good: ``stuck``), and
+    reachable from a start through such cells."""
     free = ~np.asarray(blocked, dtype=bool)
     forever = schedule.span_until == np.iinfo(np.int64).max
     if forever.any():
@@ -285,6 +289,8 @@ def eventually_free(graph: CellGraph, blocked: np.ndarray, schedule, starts) -> 
                 free[walk] = False
             else:
                 free[walk[-1]] = False
+    if stuck is not None:
+        free[stuck[stuck >= 0]] = False
     reached = np.zeros(graph.n, dtype=bool)
     for s in starts:
         if free[s] and not reached[s]:
@@ -302,7 +308,8 @@ def compute_dynamic_metrics(planner: DynamicState, single_moves: int, schedule
                             ) -> DynamicMetrics:
     """Metrics of a run on a changing map: ``compute_team_metrics``'s and issue 12's."""
     team = compute_team_metrics(planner, single_moves)
-    target = eventually_free(planner.graph, planner.blocked, schedule, planner.starts)
+    stuck = planner.movers_stuck()
+    target = eventually_free(planner.graph, planner.blocked, schedule, planner.starts, stuck)
     count = int(target.sum())
     seen = int((planner.visited & target).sum())
     return DynamicMetrics(
@@ -312,4 +319,5 @@ def compute_dynamic_metrics(planner: DynamicState, single_moves: int, schedule
         never_free_when_sensed=len(never_free_when_sensed(planner)),
         eventually_free=count,
         coverage_of_eventually_free=100.0 * seen / count if count else 100.0,
+        standoffs=int((stuck >= 0).sum()),
     )

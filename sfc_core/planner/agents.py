@@ -359,6 +359,42 @@ class MultiAgentPlanner:
             else np.zeros_like(place)
         return np.where((a > 0) & (count > 0), cells, -1).astype(np.int32)
 
+    def movers_stuck(self) -> np.ndarray:
+        """(M,) int32: for each mover that waits for good once the run is over, the cell it
+        waits on, else -1.  The agents stand still from then on, and a mover yields: one
+        whose walk leads onto an agent's last cell stops before it (a mover that waits for
+        an agent that waits for it, a standoff), and that cell is never free again, whatever
+        the schedule says.  Its walk is followed from its place at the end."""
+        ch = self._changes
+        m = len(ch.walk_start)
+        out = np.full(m, -1, np.int32)
+        if not m:
+            return out
+        standing = set(self._team[self._team[:, Col.STATUS] != AgentStatus.FAILED,
+                                  Col.CELL].tolist())
+        t = self.time
+        for j in range(m):
+            first, last = int(ch.walk_ptr[j]), int(ch.walk_ptr[j + 1])
+            walk = ch.walk_cells[first:last]
+            if not len(walk):
+                continue
+            a = t - int(ch.walk_start[j]) + 1 - int(ch.mover_delay[j])
+            if a <= 0:  # not on yet: it appears at walk[0] unless an agent stands there
+                if int(walk[0]) in standing:
+                    continue  # never appears
+                a = 1
+            count = len(walk)
+            place = (a - 1) % count if ch.walk_loop[j] else min(a - 1, count - 1)
+            for _ in range(count):  # at most a lap
+                nxt = (place + 1) % count if ch.walk_loop[j] else place + 1
+                if nxt >= count:
+                    break  # it stops at its end: counted as such
+                if int(walk[nxt]) in standing and walk[nxt] != walk[place]:
+                    out[j] = walk[place]
+                    break
+                place = nxt
+        return out
+
     def movers_at(self, t: int) -> np.ndarray:
         """(M,) int32: every mover's cell at step t."""
         return self.movers_between(t, t + 1)[0]

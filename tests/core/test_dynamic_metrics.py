@@ -58,3 +58,23 @@ def test_the_metrics_of_a_finished_run() -> None:
     assert m.eventually_free == 64 - 2  # the wall for ever and the mover's last cell
     assert m.coverage_of_eventually_free == 100.0
     assert m.makespan == p.time and m.speedup == 1.0  # one agent: its own makespan
+
+
+def test_a_standoff_is_no_eventually_free_cell() -> None:
+    """The agent in the corner, walled by an obstacle on one side; a mover comes to its other
+    side and wants the agent's cell.  It yields for good, the agent cannot get past it: the
+    mover's cell is never free again, though its schedule says it walks on, and so neither is
+    anything behind it.  The claim is about the ground truth as it happened."""
+    scn = scenario([{"mover": [[1, 0], [0, 0], [1, 0], [2, 0]], "loop": False}],
+                   obstacles={"cells": [[0, 1]]}, retry=5, start=0)
+    assert at(scn, 0, 0) == 0
+    run = run_scenario(scn)
+    m, p = run.metrics, run.planner
+    assert p.finished and p.visited.sum() == 1
+    assert p.movers_stuck().tolist() == [at(scn, 1, 0)]
+    assert p.mover_positions[-1].tolist() == [at(scn, 1, 0)]
+    assert m.eventually_free == 1 and m.coverage_of_eventually_free == 100.0
+    assert m.standoffs == 1
+    # without the standoff the same mover's cell counts: it walks off and stops at (2, 0)
+    free = eventually_free(p.graph, scn.blocked_mask(), scn.schedule(), [0])
+    assert free[at(scn, 1, 0)] and not free[at(scn, 2, 0)]
