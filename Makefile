@@ -30,8 +30,10 @@ lint: install
 	$(BIN)/ruff check .
 	$(BIN)/mypy
 
+# Two workers (the suite's tests are independent: ports are 0, files under tmp_path), a test
+# file per worker so module fixtures are built once.
 test: install browser lint
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile
 
 # The edit-test loop: everything but the browser tests and the few that start other programs
 # (sfc-viewer itself: entry points, exit codes, signals; a Dask cluster); make test stays the
