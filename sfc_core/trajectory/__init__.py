@@ -1,0 +1,179 @@
+"""Trajectories a real robot can drive: the run's grid path smoothed (``arc``, ``dubins``,
+``spline``) and certified from its samples (``certify``).
+
+Cell units throughout: cell (x, y) is the square [x, x+1] x [y, y+1], a waypoint's centre
+(x + 0.5, y + 0.5), the cell size d = 1."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .arc import THREE_POINT, arc_pieces
+from .certificate import Certificate, Violation, certify
+from .primitives import Pieces, end_pose, sample
+
+if TYPE_CHECKING:
+    from ..run import RunResult, TeamResult
+
+METHODS = ("arc", "dubins", "spline")
+FALLBACKS = ("pivot", "three_point")
+MAX_SPACING = 0.05  # d / 20
+
+
+@dataclass(frozen=True)
+class Fallback:
+    index: int    # the path index of the corner (waypoint) it replaces
+    kind: str     # "pivot" (turn in place) or "three_point"
+    x: float
+    y: float
+    sample: int = -1  # its first sample
+    stop: int = -1    # one past its last sample
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"index": self.index, "kind": self.kind, "x": self.x, "y": self.y,
+                "sample": self.sample, "stop": self.stop}
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    method: str
+    samples: np.ndarray   # (S, 5) float64: x, y, heading (rad, unwrapped), curvature, s
+    fallbacks: tuple[Fallback, ...]
+    path: np.ndarray      # (P, 2) float64: the grid path's waypoint centres it smooths
+    gear: np.ndarray | None = None  # (S,) int8: +1 forward, -1 reverse
+
+    @property
+    def gears(self) -> np.ndarray:
+        return np.ones(len(self.samples), np.int8) if self.gear is None else self.gear
+
+    def scaled(self, d: float) -> np.ndarray:
+        """The samples in metres for a cell of side ``d`` (curvature in 1/m)."""
+        out = self.samples.copy()
+        out[:, [0, 1, 4]] *= d
+        out[:, 3] /= d
+        return out
+
+
+def _check(method: str, turning_radius: float | None, spacing: float, fallback: str) -> None:
+    if method not in METHODS:
+        raise ValueError(f"method: {method!r} must be one of {', '.join(METHODS)}")
+    if fallback not in FALLBACKS:
+        raise ValueError(f"fallback: {fallback!r} must be pivot or three_point")
+    if not 0 < spacing <= MAX_SPACING:
+        raise ValueError(f"spacing: {spacing} must be in (0, {MAX_SPACING}] (d/20)")
+    if turning_radius is not None and not np.isfinite(turning_radius):
+        raise ValueError(f"turning_radius: {turning_radius} must be finite")
+    if turning_radius is not None and turning_radius < 0:
+        raise ValueError(f"turning_radius: {turning_radius} is negative")
+    if method == "arc" and turning_radius is not None and not 0 < turning_radius <= 0.5:
+        raise ValueError(f"turning_radius: {turning_radius} must be in (0, 0.5] for arc "
+                         f"(r <= d/2)")
+    if method == "dubins" and turning_radius is not None and turning_radius <= 0.5:
+        raise ValueError(f"turning_radius: {turning_radius} must be above 0.5 for dubins "
+                         f"(R > d/2)")
+    if method == "spline" and turning_radius is not None and turning_radius <= 0:
+        raise ValueError(f"turning_radius: {turning_radius} must be positive")
+
+
+def _from_pieces(method: str, pieces: Pieces, pts: np.ndarray, corners: np.ndarray,
+                 kinds: np.ndarray, spacing: float, end: tuple[float, float, float]
+                 ) -> Trajectory:
+    samples, gear, first = sample(pieces, spacing, end)
+    fallbacks = []
+    owner = pieces.owner
+    for f, (c, k) in enumerate(zip(corners, kinds)):
+        mine = np.flatnonzero(owner == f)
+        start = int(first[mine[0]]) if len(mine) else -1
+        stop = int(first[mine[-1] + 1]) if len(mine) and mine[-1] + 1 < len(first) \
+            else len(samples) - 1
+        fallbacks.append(Fallback(int(c), "three_point" if k == THREE_POINT else "pivot",
+                                  float(pts[c, 0]), float(pts[c, 1]), start, stop))
+    return Trajectory(method, samples, tuple(fallbacks), pts, gear)
+
+
+def smooth(centres: np.ndarray, *, method: str = "arc", turning_radius: float | None = None,
+           spacing: float = MAX_SPACING, reverse: bool = False, fallback: str = "pivot"
+           ) -> Trajectory:
+    """The trajectory along ``centres`` (P, 2), the run's waypoint centres in cell units
+    (revisits included), sampled at most ``spacing`` apart.
+
+    ``arc``: r = ``turning_radius`` (default d/2); ``dubins``: R (default 1, above d/2),
+    Reeds-Shepp with ``reverse``; ``spline``: a smoothing spline whose curvature stays below
+    1/R (default R = d/2).  Where a corner cannot be smoothed (a reversal), ``fallback``:
+    ``pivot`` turns in place, ``three_point`` makes a three-point turn.  ValueError
+    "<field>: <what is wrong>" on bad values."""
+    _check(method, turning_radius, spacing, fallback)
+    centres = np.asarray(centres, dtype=np.float64).reshape(-1, 2)
+    if not len(centres):
+        raise ValueError("centres: the path is empty")
+    if method == "arc":
+        r = 0.5 if turning_radius is None else float(turning_radius)
+        pieces, pts, corners, kinds = arc_pieces(centres, r, fallback)
+        if not len(pieces.length):
+            return Trajectory(method, np.array([[pts[0, 0], pts[0, 1], 0.0, 0.0, 0.0]]), (),
+                              pts, np.ones(1, np.int8))
+        return _from_pieces(method, pieces, pts, corners, kinds, spacing, end_pose(pieces))
+    if method == "dubins":
+        from .dubins import dubins_pieces
+
+        big_r = 1.0 if turning_radius is None else float(turning_radius)
+        pieces, pts = dubins_pieces(centres, big_r, reverse)
+        if not len(pieces.length):
+            return Trajectory(method, np.array([[pts[0, 0], pts[0, 1], 0.0, 0.0, 0.0]]), (),
+                              pts, np.ones(1, np.int8))
+        return _from_pieces(method, pieces, pts, np.zeros(0, np.int64), np.zeros(0),
+                            spacing, end_pose(pieces))
+    from .spline import spline_trajectory
+
+    return spline_trajectory(centres, 0.5 if turning_radius is None else float(turning_radius),
+                             spacing)
+
+
+def _agents(result: RunResult | TeamResult) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Each agent's path (waypoints) and the cells it detected (waypoints)."""
+    p = result.planner
+    if hasattr(p, "k"):  # a team
+        out = []
+        for i in range(p.k):  # type: ignore[union-attr]
+            det = p.detections(i)  # type: ignore[call-arg,operator]
+            out.append((np.asarray(p.path(i)), np.asarray(det[:, 0])))  # type: ignore
+        return out
+    return [(np.asarray(p.path), np.flatnonzero(p.detected))]  # type: ignore[arg-type]
+
+
+def smooth_run(result: RunResult | TeamResult, *, method: str = "arc",
+               turning_radius: float | None = None, robot_radius: float = 0.25,
+               speed: float = 1.0, turn_rate: float | None = None,
+               spacing: float = MAX_SPACING, reverse: bool = False, fallback: str = "pivot"
+               ) -> list[tuple[Trajectory, Certificate]]:
+    """Smooth and certify a finished run: one (trajectory, certificate) per agent.  The
+    clearance is to the cells each agent detected and to the ground truth; the coverage loss
+    counts the cells its grid path visited that the trajectory's footprint (half-width the
+    robot radius) misses."""
+    if robot_radius < 0:
+        raise ValueError(f"robot_radius: {robot_radius} is negative")
+    graph = result.graph
+    if graph.areas is not None:
+        raise ValueError("scenario: a mosaic's cells differ in size; a trajectory needs one "
+                         "lattice of equal cells")
+    cells = np.asarray(graph.cells, dtype=np.int64)
+    side = (int(cells[:, 0].max()) + 1, int(cells[:, 1].max()) + 1)
+    truth = cells[np.asarray(result.planner.blocked, dtype=bool)]
+    out = []
+    for path, detected in _agents(result):
+        traj = smooth(cells[path] + 0.5, method=method, turning_radius=turning_radius,
+                      spacing=spacing, reverse=reverse, fallback=fallback)
+        limit = turning_radius if turning_radius is not None else (
+            0.5 if method in ("arc", "spline") else 1.0)
+        cert = certify(traj, detected_xy=cells[detected], truth_xy=truth,
+                       free_xy=cells[np.unique(path)], robot_radius=robot_radius,
+                       turning_radius=limit, speed=speed, turn_rate=turn_rate, side=side)
+        out.append((traj, cert))
+    return out
+
+
+__all__ = ["Certificate", "Fallback", "METHODS", "Trajectory", "Violation", "certify",
+           "smooth", "smooth_run"]
