@@ -82,15 +82,18 @@ def _from_pieces(method: str, pieces: Pieces, pts: np.ndarray, corners: np.ndarr
                  kinds: np.ndarray, spacing: float, end: tuple[float, float, float]
                  ) -> Trajectory:
     samples, gear, first = sample(pieces, spacing, end)
-    fallbacks = []
+    # a fallback's pieces are consecutive and in corner order: its first and last piece
     owner = pieces.owner
-    for f, (c, k) in enumerate(zip(corners, kinds)):
-        mine = np.flatnonzero(owner == f)
-        start = int(first[mine[0]]) if len(mine) else -1
-        stop = int(first[mine[-1] + 1]) if len(mine) and mine[-1] + 1 < len(first) \
-            else len(samples) - 1
-        fallbacks.append(Fallback(int(c), "three_point" if k == THREE_POINT else "pivot",
-                                  float(pts[c, 0]), float(pts[c, 1]), start, stop))
+    ids = np.arange(len(corners))
+    lo = np.searchsorted(owner[owner >= 0], ids)  # rank among the fallback pieces
+    at = np.flatnonzero(owner >= 0)
+    hi = np.searchsorted(owner[owner >= 0], ids, side="right")
+    ends = np.concatenate([first, [len(samples) - 1]])
+    start = first[at[lo]] if len(corners) else np.zeros(0, np.int64)
+    stop = ends[at[hi - 1] + 1] if len(corners) else np.zeros(0, np.int64)
+    fallbacks = [Fallback(int(c), "three_point" if k == THREE_POINT else "pivot",
+                          float(pts[c, 0]), float(pts[c, 1]), int(a), int(b))
+                 for c, k, a, b in zip(corners, kinds, start, stop)]
     return Trajectory(method, samples, tuple(fallbacks), pts, gear)
 
 
