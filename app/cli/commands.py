@@ -158,12 +158,134 @@ def cmd_figure(args: argparse.Namespace) -> int:
     try:
         check_figure_output(Path(args.output))  # before the run: a bad -o wastes no time
         result = run_scenario(load_scenario(Path(args.scenario)), strategy=args.strategy)
-        out = draw_run(result, Path(args.output), numbers=args.numbers)
+        trajectories = None
+        if getattr(args, "trajectory", None):
+            from sfc_core.trajectory import smooth_run
+
+            trajectories = smooth_run(result, method=args.trajectory)
+        out = draw_run(result, Path(args.output), numbers=args.numbers,
+                       trajectories=trajectories)
     except OutputError as exc:
         return fail(str(exc), 1)
     except (ScenarioError, ValueError) as exc:
         return fail(str(exc))
     print(f"wrote {out}", file=sys.stderr)
+    return 0
+
+
+def _smooth_check(args: argparse.Namespace) -> None:
+    """The smooth command's numbers, each named by its option; ValueError on a bad one."""
+    import math
+
+    for name, value in (("--turning-radius", args.turning_radius),
+                        ("--robot-radius", args.robot_radius), ("--speed", args.speed),
+                        ("--turn-rate", args.turn_rate), ("--cell-size", args.cell_size)):
+        if value is not None and not math.isfinite(value):
+            raise ValueError(f"{name}: {value} is not a finite number")
+    if args.turning_radius is not None and args.turning_radius < 0:
+        raise ValueError(f"--turning-radius: {args.turning_radius} is negative")
+    if args.robot_radius < 0:
+        raise ValueError(f"--robot-radius: {args.robot_radius} is negative")
+    for name, value in (("--speed", args.speed), ("--turn-rate", args.turn_rate),
+                        ("--cell-size", args.cell_size)):
+        if value is not None and value <= 0:
+            raise ValueError(f"{name}: {value} must be positive")
+    if args.reverse and args.method != "dubins":
+        raise ValueError(f"--reverse: only dubins drives backwards, not {args.method}")
+
+
+def smooth_document(pairs, d: float = 1.0) -> dict:
+    """The smooth command's JSON: samples, certificate and fallbacks in metres for a cell of
+    side ``d``; one agent's at the top level, several agents' as ``agents``, a list."""
+    def one(traj, cert) -> dict:
+        return {"samples": traj.scaled(d).tolist(),
+                "gear": traj.gears.tolist(),
+                "certificate": cert.scaled(d).as_dict(),
+                "fallbacks": [{**f.as_dict(), "x": f.x * d, "y": f.y * d}
+                              for f in traj.fallbacks]}
+    docs = [one(t, c) for t, c in pairs]
+    return docs[0] if len(docs) == 1 else {"agents": docs}
+
+
+def write_samples_csv(pairs, out: Path, d: float = 1.0) -> None:
+    """The samples as CSV, one row each: x, y, heading, curvature, s, gear; with several
+    agents an ``agent`` column first."""
+    import numpy as np
+
+    from app.outputs import write_atomic
+
+    several = len(pairs) > 1
+    head = ("agent," if several else "") + "x,y,heading,curvature,s,gear\n"
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "w", encoding="utf-8") as fh:
+            fh.write(head)
+            for i, (traj, _) in enumerate(pairs):
+                table = np.column_stack([traj.scaled(d), traj.gears])
+                fmt = ["%.9g"] * 5 + ["%d"]
+                if several:
+                    table = np.column_stack([np.full(len(table), i), table])
+                    fmt = ["%d"] + fmt
+                np.savetxt(fh, table, fmt=fmt, delimiter=",")
+
+    write_atomic(out, write)
+
+
+def cmd_smooth(args: argparse.Namespace) -> int:
+    from app.outputs import OutputError, check_output
+    from sfc_core.run import run_scenario
+    from sfc_core.scenario import ScenarioError, load_scenario
+    from sfc_core.trajectory import smooth_run
+
+    try:
+        _smooth_check(args)
+        if args.output:
+            check_output(Path(args.output))
+        result = run_scenario(load_scenario(Path(args.scenario)))
+        try:
+            pairs = smooth_run(result, method=args.method, turning_radius=args.turning_radius,
+                               robot_radius=args.robot_radius, speed=args.speed,
+                               turn_rate=args.turn_rate, reverse=args.reverse,
+                               fallback=args.fallback)
+        except ValueError as exc:
+            message = str(exc)
+            field, sep, rest = message.partition(":")
+            option = {"turning_radius": "--turning-radius", "robot_radius": "--robot-radius",
+                      "method": "--method", "fallback": "--fallback"}.get(field)
+            raise ValueError(f"{option}:{rest}" if sep and option else message) from None
+        a = args.robot_radius
+        if a >= 0.5 and any(c.min_clearance_truth < a for _, c in pairs):
+            raise ValueError(f"--robot-radius: {a} is at least half a cell (d/2) and the path "
+                             f"has no corridor that wide: the robot would touch the blocked "
+                             f"cells")
+        if args.output:
+            write_samples_csv(pairs, Path(args.output), args.cell_size)
+    except OutputError as exc:
+        return fail(str(exc), 1)
+    except (ScenarioError, ValueError) as exc:
+        return fail(str(exc))
+    if args.json:
+        json.dump(smooth_document(pairs, args.cell_size), sys.stdout)
+        sys.stdout.write("\n")
+        return 0
+    d = args.cell_size
+    unit = "m" if d != 1.0 else "cells"
+    for i, (traj, cert) in enumerate(pairs):
+        c = cert.scaled(d)
+        who = f"agent {i}: " if len(pairs) > 1 else ""
+
+        def num(v: float) -> str:
+            return f"{v:.4f}" if v != float("inf") else "none"
+        print(f"{who}{traj.method}: {len(traj.samples)} samples, length {c.length:.3f} {unit} "
+              f"(grid path {c.grid_length:.3f}), time {c.time:.2f} s")
+        print(f"  max curvature {c.max_curvature:.4f} (limit {num(c.curvature_limit)}), "
+              f"min clearance detected {num(c.min_clearance_detected)}, truth "
+              f"{num(c.min_clearance_truth)}, robot radius {c.robot_radius:.4f}")
+        print(f"  coverage loss {c.coverage_loss} cells, {c.fallbacks} fallbacks "
+              f"({', '.join(sorted({f.kind for f in traj.fallbacks})) or 'none'}), "
+              f"{len(c.violations)} violations")
+    if args.output:
+        print(f"wrote {args.output}", file=sys.stderr)
     return 0
 
 
@@ -260,4 +382,5 @@ def cmd_serve(args: argparse.Namespace) -> int:
 
 
 HANDLERS = {"run": cmd_run, "bench": cmd_bench, "sweep": cmd_sweep, "figure": cmd_figure,
-            "plot": cmd_plot, "iteration": cmd_iteration, "refine": cmd_refine}
+            "plot": cmd_plot, "iteration": cmd_iteration, "refine": cmd_refine,
+            "smooth": cmd_smooth}

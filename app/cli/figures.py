@@ -49,8 +49,11 @@ def _save(fig, out: Path) -> Path:
     return out
 
 
-def draw_run(result: RunResult | TeamResult, out: Path, *, numbers: bool | None = None) -> Path:
-    """Write a figure of a finished run; numbers default to on at iterations <= 3."""
+def draw_run(result: RunResult | TeamResult, out: Path, *, numbers: bool | None = None,
+             trajectories: list | None = None) -> Path:
+    """Write a figure of a finished run; numbers default to on at iterations <= 3.
+    ``trajectories``: ``smooth_run``'s (trajectory, certificate) pairs, drawn over the path
+    with their fallbacks and violations."""
     check_figure_output(out)
     plt = _pyplot()
     from matplotlib.collections import LineCollection, PatchCollection
@@ -105,6 +108,29 @@ def draw_run(result: RunResult | TeamResult, out: Path, *, numbers: bool | None 
                 zorder=4, solid_capstyle="round", label="modified path")
         ax.plot(*centres[one.start], "o", color="#2e7d32", ms=8, zorder=5, label="start")
         ax.plot(*centres[one.current], "s", color="#000000", ms=6, zorder=5, label="end")
+    cert_line = ""
+    if trajectories:
+        from sfc_core.curves import get_curve
+
+        side = get_curve(result.curve).side(result.iteration)
+        for i, (traj, cert) in enumerate(trajectories):
+            xy = traj.samples[:, :2] / side
+            ax.plot(xy[:, 0], xy[:, 1], color="#1a237e", lw=1.2 if n <= 1024 else 0.6,
+                    zorder=4.5, label=f"{traj.method} trajectory" if i == 0 else None)
+            if traj.fallbacks:
+                f = np.array([(fb.x, fb.y) for fb in traj.fallbacks]) / side
+                ax.plot(f[:, 0], f[:, 1], "D", color="#ff8f00", ms=5, zorder=5.5,
+                        markeredgecolor="#000000", lw=0,
+                        label=f"fallback ({traj.fallbacks[0].kind})" if i == 0 else None)
+            if cert.violations:
+                v = xy[[w.sample for w in cert.violations]]
+                ax.plot(v[:, 0], v[:, 1], "x", color="#d50000", ms=6, mew=1.5, zorder=6,
+                        label="violation" if i == 0 else None)
+        c = trajectories[0][1]
+        cert_line = (f"\n{trajectories[0][0].method}: length {c.length:.1f} "
+                     f"(grid {c.grid_length:.0f}), max curvature {c.max_curvature:.2f},\n"
+                     f"min clearance {c.min_clearance_truth:.2f}, coverage loss "
+                     f"{c.coverage_loss}, {c.fallbacks} fallbacks")
     if numbers:
         for i, (x, y) in enumerate(centres):
             ax.text(x, y - 0.28 * sz[i], str(i), ha="center", va="center", fontsize=7,
@@ -116,7 +142,7 @@ def draw_run(result: RunResult | TeamResult, out: Path, *, numbers: bool | None 
                 if tm else "")
     ax.set_title(f"{result.name}\n{where}{headline}, "
                  f"{planner.strategy}: {m.moves} moves, {m.unique} cells, "
-                 f"{m.detected} detected", fontsize=10)
+                 f"{m.detected} detected{cert_line}", fontsize=10)
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.02), ncol=4, fontsize=8,
               frameon=False)
     return _save(fig, out)

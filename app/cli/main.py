@@ -89,6 +89,34 @@ def build_parser() -> argparse.ArgumentParser:
     figure.add_argument("--numbers", action=argparse.BooleanOptionalAction, default=None,
                         help="waypoint numbers (default: on up to 8 x 8)")
 
+    figure.add_argument("--trajectory", nargs="?", const="arc", default=None,
+                        choices=["arc", "dubins", "spline"], metavar="METHOD",
+                        help="draw the smoothed trajectory over the path (arc, the default,"
+                        " dubins or spline)")
+
+    smooth = sub.add_parser("smooth", help="a trajectory a robot can drive, and its "
+                            "certificate (README: Trajectories)")
+    smooth.add_argument("scenario", help="scenario JSON file")
+    smooth.add_argument("--method", choices=["arc", "dubins", "spline"], default="arc")
+    smooth.add_argument("--turning-radius", type=float, metavar="R",
+                        help="cells: arc's r <= 0.5 (default 0.5), dubins' R > 0.5 (default "
+                        "1), spline's bound (default 0.5)")
+    smooth.add_argument("--robot-radius", type=float, default=0.25, metavar="A",
+                        help="cells (default 0.25)")
+    smooth.add_argument("--speed", type=float, default=1.0, metavar="V",
+                        help="cells per second (default 1)")
+    smooth.add_argument("--turn-rate", type=float, default=None, metavar="W",
+                        help="rad per second (default: no limit)")
+    smooth.add_argument("--cell-size", type=float, default=1.0, metavar="D",
+                        help="metres per cell: the output's lengths in metres (default 1)")
+    smooth.add_argument("--reverse", action="store_true",
+                        help="dubins may drive backwards (Reeds-Shepp)")
+    smooth.add_argument("--fallback", choices=["pivot", "three_point"], default="pivot",
+                        help="where a corner cannot be smoothed (a reversal): turn in place "
+                        "or make a three-point turn (default pivot)")
+    smooth.add_argument("--json", action="store_true", help="print one JSON object")
+    smooth.add_argument("-o", "--output", help="write the samples as CSV")
+
     plot = sub.add_parser("plot", help="plot a sweep: metric against density")
     plot.add_argument("results", help="the sweep's CSV")
     plot.add_argument("-o", "--output", required=True)
