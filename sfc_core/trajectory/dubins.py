@@ -70,12 +70,46 @@ def dubins_words(d: float, alpha: float, beta: float) -> dict[str, tuple[float, 
 Join = list[tuple[float, float, int]]  # pieces (curvature, length, gear)
 
 
-def _lands(join: Join, goal: tuple[float, float, float]) -> bool:
+def _miss(join: Join, goal: tuple[float, float, float]) -> np.ndarray:
+    """Where the join ends minus the goal (x, y, wrapped heading)."""
     x = y = th = 0.0
     for kappa, length, gear in join:
         x, y, th = (float(v) for v in advance(x, y, th, kappa, gear * length))
-    err = math.atan2(math.sin(th - goal[2]), math.cos(th - goal[2]))
-    return math.hypot(x - goal[0], y - goal[1]) < ENDPOINT_TOL and abs(err) < ENDPOINT_TOL
+    return np.array([x - goal[0], y - goal[1],
+                     math.atan2(math.sin(th - goal[2]), math.cos(th - goal[2]))])
+
+
+def _lands(join: Join, goal: tuple[float, float, float]) -> bool:
+    err = _miss(join, goal)
+    return math.hypot(err[0], err[1]) < ENDPOINT_TOL and abs(err[2]) < ENDPOINT_TOL
+
+
+def polish(join: Join, goal: tuple[float, float, float]) -> Join:
+    """The join with its lengths corrected by Gauss-Newton so that it ends on the goal to
+    rounding: a word whose closed form passes through a square root near zero (a tangent
+    just touching) is otherwise 1e-8 off, a kink the curvature check would see."""
+    lengths = np.array([ln for _, ln, _ in join], dtype=np.float64)
+
+    def make(ls: np.ndarray) -> Join:
+        return [(k, float(max(v, 0.0)), g) for (k, _, g), v in zip(join, ls)]
+
+    for _ in range(3):
+        err = _miss(make(lengths), goal)
+        if np.abs(err).max() < 1e-13:
+            break
+        h = 1e-6
+        jac = np.empty((3, len(lengths)))
+        for m in range(len(lengths)):
+            up, down = lengths.copy(), lengths.copy()
+            up[m] += h
+            down[m] -= h
+            jac[:, m] = (_miss(make(up), goal) - _miss(make(down), goal)) / (2 * h)
+        step = np.linalg.lstsq(jac, err, rcond=None)[0]
+        better = lengths - step
+        if np.abs(_miss(make(better), goal)).max() >= np.abs(err).max():
+            break
+        lengths = better
+    return make(lengths)
 
 
 def dubins_join(goal: tuple[float, float, float], big_r: float) -> Join:
@@ -131,10 +165,13 @@ def dubins_pieces(centres: np.ndarray, big_r: float, reverse: bool
     rel = np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1],
                     np.remainder(goal_th - start_th + np.pi, TWO_PI) - np.pi], axis=1)
     key = np.round(rel, 9)
-    uniq, which = np.unique(key, axis=0, return_inverse=True)
+    _, first, which = np.unique(key, axis=0, return_index=True, return_inverse=True)
     which = which.reshape(-1)
     solve = reeds_shepp_join if reverse else dubins_join
-    joins = [solve((float(g[0]), float(g[1]), float(g[2])), big_r) for g in uniq]
+    # solve for a member's exact pose, not the rounded key: pi/2 to nine decimals is 2e-10
+    # off, which a loop of length 7 turns into a 1e-9 kink at the next waypoint
+    goals = [(float(g[0]), float(g[1]), float(g[2])) for g in rel[first]]
+    joins = [polish(solve(g, big_r), g) for g in goals]
     width = max(1, max(len(j) for j in joins))
     # each distinct join as fixed-width tables of its pieces and their local start poses
     k_tab = np.zeros((len(joins), width))
