@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 CHROMIUM ?= /usr/bin/chromium
 
-.PHONY: install run lint test test-fast bench bench-agents browser clean
+.PHONY: install run lint test test-fast bench bench-agents bench-trajectory browser clean
 
 install: $(STAMP)
 
@@ -45,6 +45,11 @@ bench: install
 # Several agents (issue 11): the K table, the speed-up bars and planning time at iteration 10.
 bench-agents: install
 	$(BIN)/python benchmarks/bench_agents.py --repeat 3
+
+# Trajectories (issue 14): arc and dubins at iteration 8 against their bars, and the README's
+# table of each method on Example 1 and sparse_100.
+bench-trajectory: install
+	$(BIN)/python benchmarks/bench_trajectory.py --repeat 3
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache

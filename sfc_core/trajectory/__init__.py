@@ -137,14 +137,14 @@ def smooth(centres: np.ndarray, *, method: str = "arc", turning_radius: float | 
 
 def _agents(result: RunResult | TeamResult) -> list[tuple[np.ndarray, np.ndarray]]:
     """Each agent's path (waypoints) and the cells it detected (waypoints)."""
-    p = result.planner
-    if hasattr(p, "k"):  # a team
-        out = []
-        for i in range(p.k):  # type: ignore[union-attr]
-            det = p.detections(i)  # type: ignore[call-arg,operator]
-            out.append((np.asarray(p.path(i)), np.asarray(det[:, 0])))  # type: ignore
-        return out
-    return [(np.asarray(p.path), np.flatnonzero(p.detected))]  # type: ignore[arg-type]
+    from ..run import TeamResult
+
+    if isinstance(result, TeamResult):
+        team = result.planner
+        return [(np.asarray(team.path(i)), np.asarray(team.detections(i)[:, 0]))
+                for i in range(team.k)]
+    one = result.planner
+    return [(np.asarray(one.path), np.flatnonzero(one.detected))]
 
 
 def smooth_run(result: RunResult | TeamResult, *, method: str = "arc",

@@ -154,7 +154,8 @@ def dubins_pieces(centres: np.ndarray, big_r: float, reverse: bool
     pts, u, length, turn = legs(centres)
     n = len(u)
     if not n:
-        return Pieces(*(np.zeros(0) for _ in range(5)), np.zeros(0, np.int8), np.zeros(0),
+        none = np.zeros(0)
+        return Pieces(none, none, none, none, none, np.zeros(0, np.int8), none,
                       np.zeros(0, np.int64)), pts
     phi = headings(u, turn)
     # pose at waypoint i: its outgoing leg's heading (the last one keeps its incoming leg's)
@@ -181,10 +182,10 @@ def dubins_pieces(centres: np.ndarray, big_r: float, reverse: bool
     turned = np.zeros(len(joins))
     for j, join in enumerate(joins):
         x = y = th = 0.0
-        for m, (kappa, ln, gear) in enumerate(join):
-            k_tab[j, m], l_tab[j, m], g_tab[j, m] = kappa, ln, gear
+        for m, (kappa, piece_len, gear) in enumerate(join):
+            k_tab[j, m], l_tab[j, m], g_tab[j, m] = kappa, piece_len, gear
             pose[j, m] = (x, y, th)
-            x, y, th = (float(v) for v in advance(x, y, th, kappa, gear * ln))
+            x, y, th = (float(v) for v in advance(x, y, th, kappa, gear * piece_len))
         pose[j, len(join):] = (x, y, th)
         turned[j] = th
     # the unwrapped heading at each waypoint: the start's plus every join's turning so far

@@ -18,24 +18,48 @@ LAMBDAS = 4.0 ** np.arange(-6, 9)  # the smoothing tried, lightest first
 END_WEIGHT = 1e6  # a stretch's ends stay on their waypoints, where the pivots join them
 
 
-def _stretch(pts: np.ndarray, big_r: float, spacing: float) -> np.ndarray:
+def _stretch(pts: np.ndarray, big_r: float, spacing: float, lightest: float = 0.0
+             ) -> np.ndarray:
     """Samples (x, y, heading, curvature, s from 0) of one stretch without reversals."""
     if len(pts) < 5:  # too few points for a spline: the polyline, corners and all
         return _polyline(pts, spacing)
-    from scipy.interpolate import make_smoothing_spline
-
     u = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
     w = np.ones(len(u))
     w[0] = w[-1] = END_WEIGHT
     out = None
-    for lam in LAMBDAS:
-        sx = make_smoothing_spline(u, pts[:, 0], w=w, lam=lam)
-        sy = make_smoothing_spline(u, pts[:, 1], w=w, lam=lam)
-        out = _evaluate(sx, sy, u[-1], spacing)
+    # the smoothing a corner needs does not grow with the path: find it on a window of the
+    # stretch first, so a long stretch is fitted whole once or twice, not once per lambda
+    lams = LAMBDAS[LAMBDAS >= lightest]
+    if len(pts) > WINDOW:
+        first = _lightest(pts[:WINDOW], u[:WINDOW], w[:WINDOW], big_r, spacing)
+        lams = lams[lams >= first]
+    for lam in lams:
+        out = _fit(pts, u, w, lam, spacing)
         if np.abs(out[:, 3]).max() <= 1.0 / big_r:
             break
     assert out is not None
     return out
+
+
+WINDOW = 256  # waypoints
+
+
+def _fit(pts: np.ndarray, u: np.ndarray, w: np.ndarray, lam: float, spacing: float
+         ) -> np.ndarray:
+    from scipy.interpolate import make_smoothing_spline
+
+    sx = make_smoothing_spline(u, pts[:, 0], w=w, lam=lam)
+    sy = make_smoothing_spline(u, pts[:, 1], w=w, lam=lam)
+    return _evaluate(sx, sy, u[-1], spacing)
+
+
+def _lightest(pts: np.ndarray, u: np.ndarray, w: np.ndarray, big_r: float, spacing: float
+              ) -> float:
+    """The least smoothing of ``LAMBDAS`` that keeps this window within 1/R."""
+    for lam in LAMBDAS:
+        if np.abs(_fit(pts, u, w, lam, spacing)[:, 3]).max() <= 1.0 / big_r:
+            return float(lam)
+    return float(LAMBDAS[-1])
 
 
 def _evaluate(sx, sy, end: float, spacing: float) -> np.ndarray:
@@ -84,8 +108,18 @@ def spline_trajectory(centres: np.ndarray, big_r: float, spacing: float) -> Traj
     parts: list[np.ndarray] = []
     fallbacks = []
     at = 0
+    # the corners are alike all along a run: the longest stretch's smoothing is where every
+    # stretch starts looking (thousands of short stretches at iteration 8)
+    longest = int(np.argmax(np.diff(bounds))) if len(bounds) > 1 else 0
+    lightest = 0.0
+    if len(bounds) > 2 and bounds[longest + 1] - bounds[longest] >= 5:
+        seg = pts[bounds[longest]:bounds[longest + 1] + 1][:WINDOW]
+        u = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(seg, axis=0).T))])
+        w = np.ones(len(u))
+        w[0] = w[-1] = END_WEIGHT
+        lightest = _lightest(seg, u, w, big_r, spacing)
     for a, b in zip(bounds[:-1], bounds[1:]):
-        part = _stretch(pts[a:b + 1], big_r, spacing)
+        part = _stretch(pts[a:b + 1], big_r, spacing, lightest)
         if parts:
             prev = parts[-1]
             # keep the heading unwrapped, turning by +pi at the pivot as ``arc`` does

@@ -52,7 +52,7 @@ def test_a_reversal_falls_back_and_revisit_legs_are_kept():
     assert [(f.index, f.kind) for f in pivot.fallbacks] == [(2, "pivot")]
     f = pivot.fallbacks[0]
     assert pivot.samples[f.stop, 2] - pivot.samples[f.sample, 2] == pytest.approx(math.pi)
-    assert np.allclose(pivot.samples[f.sample:f.stop + 1, :2], [[2.5, 0.5]] * (f.stop - f.sample + 1))
+    assert np.allclose(pivot.samples[f.sample:f.stop + 1, :2], [2.5, 0.5])
     three = smooth(path, turning_radius=0.5, fallback="three_point")
     g = three.fallbacks[0]
     assert g.kind == "three_point" and (three.gear[g.sample:g.stop] == -1).any()
