@@ -9,9 +9,9 @@ centres, ``certify`` on its samples, ``smooth_run`` for the table); nothing here
   - time at ``--iteration`` (8, Hilbert, 10 % random obstacles, seed 0: about 76k waypoints):
     ``smooth`` alone and ``smooth`` + ``certify``, best of ``--repeat``, numba's compile paid
     first on a small run; arc (bar <= 1 s), dubins R = 1 (bar <= 10 s), dubins with reverse
-    (Reeds-Shepp) and spline R = 0.5 for context;
+    (Reeds-Shepp) and spline R = 0.25 for context;
   - the table: length, max curvature, min clearance (to the truth), coverage loss and
-    fallbacks for arc (r = 0.5), dubins (R = 1), dubins --reverse and spline (R = 0.5), robot
+    fallbacks for arc (r = 0.5), dubins (R = 1), dubins --reverse and spline (R = 0.25), robot
     radius 0.25, on static_scenarios/example1.json and sparse_100.json.
 """
 
@@ -38,7 +38,7 @@ METHODS: list[tuple[str, str, dict[str, Any], float | None]] = [
     ("arc", "arc", {"turning_radius": 0.5}, 1.0),
     ("dubins", "dubins", {"turning_radius": 1.0}, 10.0),
     ("dubins --reverse", "dubins", {"turning_radius": 1.0, "reverse": True}, None),
-    ("spline", "spline", {"turning_radius": 0.5}, None),
+    ("spline", "spline", {"turning_radius": 0.25}, None),
 ]
 SCENARIOS = ("example1.json", "sparse_100.json")
 

@@ -100,7 +100,7 @@ def build_parser() -> argparse.ArgumentParser:
     smooth.add_argument("--method", choices=["arc", "dubins", "spline"], default="arc")
     smooth.add_argument("--turning-radius", type=float, metavar="R",
                         help="cells: arc's r <= 0.5 (default 0.5), dubins' R > 0.5 (default "
-                        "1), spline's bound (default 0.5)")
+                        "1), spline's bound (default 0.25)")
     smooth.add_argument("--robot-radius", type=float, default=0.25, metavar="A",
                         help="cells (default 0.25)")
     smooth.add_argument("--speed", type=float, default=1.0, metavar="V",

@@ -21,6 +21,7 @@ if TYPE_CHECKING:
 METHODS = ("arc", "dubins", "spline")
 FALLBACKS = ("pivot", "three_point")
 MAX_SPACING = 0.05  # d / 20
+SPLINE_R = 0.25  # spline's default R: at d/2 no curvature-continuous curve makes a 1-cell U-turn
 
 
 @dataclass(frozen=True)
@@ -105,7 +106,7 @@ def smooth(centres: np.ndarray, *, method: str = "arc", turning_radius: float | 
 
     ``arc``: r = ``turning_radius`` (default d/2); ``dubins``: R (default 1, above d/2),
     Reeds-Shepp with ``reverse``; ``spline``: a smoothing spline whose curvature stays below
-    1/R (default R = d/2).  Where a corner cannot be smoothed (a reversal), ``fallback``:
+    1/R (default R = d/4).  Where a corner cannot be smoothed (a reversal), ``fallback``:
     ``pivot`` turns in place, ``three_point`` makes a three-point turn.  ValueError
     "<field>: <what is wrong>" on bad values."""
     _check(method, turning_radius, spacing, fallback)
@@ -131,8 +132,8 @@ def smooth(centres: np.ndarray, *, method: str = "arc", turning_radius: float | 
                             spacing, end_pose(pieces))
     from .spline import spline_trajectory
 
-    return spline_trajectory(centres, 0.5 if turning_radius is None else float(turning_radius),
-                             spacing)
+    return spline_trajectory(centres, SPLINE_R if turning_radius is None
+                             else float(turning_radius), spacing)
 
 
 def _agents(result: RunResult | TeamResult) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -170,7 +171,7 @@ def smooth_run(result: RunResult | TeamResult, *, method: str = "arc",
         traj = smooth(cells[path] + 0.5, method=method, turning_radius=turning_radius,
                       spacing=spacing, reverse=reverse, fallback=fallback)
         limit = turning_radius if turning_radius is not None else (
-            0.5 if method in ("arc", "spline") else 1.0)
+            {"arc": 0.5, "spline": SPLINE_R}.get(method, 1.0))
         cert = certify(traj, detected_xy=cells[detected], truth_xy=truth,
                        free_xy=cells[np.unique(path)], robot_radius=robot_radius,
                        turning_radius=limit, speed=speed, turn_rate=turn_rate, side=side)

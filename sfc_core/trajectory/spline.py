@@ -1,7 +1,11 @@
-"""``spline``: each stretch of the path between reversals becomes a cubic smoothing spline
-(scipy's ``make_smoothing_spline`` of x and y against the chord length), its smoothing raised
-until the curvature, evaluated at every sample, is at most 1/R; at a reversal the robot turns
-in place (a ``pivot`` fallback), since no smooth curve turns back on itself."""
+"""``spline``: a curvature-continuous trajectory.  The ``arc`` trajectory (r = min(R, d/2))
+is cut at its reversals, and each stretch becomes a cubic smoothing spline (scipy's
+``make_smoothing_spline`` of x and y against arc length, fitted to the arc's samples every
+d/5), its smoothing raised until the curvature, evaluated at every sample, is at most 1/R; at
+a reversal the robot turns in place (a ``pivot`` fallback), since no smooth curve turns back
+on itself.  Fitting the waypoints themselves would cut every hairpin of a curve: a U-turn one
+cell wide is a semicircle of curvature 2/d, which a smoothing spline of the corners only
+approaches by flattening it into the next corridor."""
 
 from __future__ import annotations
 
@@ -9,7 +13,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .arc import legs
 
 if TYPE_CHECKING:
     from . import Trajectory
@@ -18,12 +21,14 @@ LAMBDAS = 4.0 ** np.arange(-6, 9)  # the smoothing tried, lightest first
 END_WEIGHT = 1e6  # a stretch's ends stay on their waypoints, where the pivots join them
 
 
-def _stretch(pts: np.ndarray, big_r: float, spacing: float, lightest: float = 0.0
-             ) -> np.ndarray:
-    """Samples (x, y, heading, curvature, s from 0) of one stretch without reversals."""
+def _stretch(pts: np.ndarray, big_r: float, spacing: float, lightest: float = 0.0,
+             u: np.ndarray | None = None) -> np.ndarray:
+    """Samples (x, y, heading, curvature, s from 0) of one stretch without reversals; ``u``
+    the points' parameter (default: chord length)."""
     if len(pts) < 5:  # too few points for a spline: the polyline, corners and all
         return _polyline(pts, spacing)
-    u = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+    if u is None:
+        u = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
     w = np.ones(len(u))
     w[0] = w[-1] = END_WEIGHT
     out = None
@@ -99,36 +104,49 @@ def _polyline(pts: np.ndarray, spacing: float) -> np.ndarray:
     return np.concatenate(rows)
 
 
-def spline_trajectory(centres: np.ndarray, big_r: float, spacing: float) -> Trajectory:
-    from . import Fallback, Trajectory
+DATA_EVERY = 4  # arc samples per spline data point (d/5 at the default spacing)
 
-    pts, _, _, turn = legs(centres)
-    cuts = np.flatnonzero(turn == np.pi) + 1  # the reversal points
-    bounds = np.concatenate([[0], cuts, [len(pts) - 1]])
+
+def spline_trajectory(centres: np.ndarray, big_r: float, spacing: float) -> Trajectory:
+    from . import Fallback, Trajectory, smooth
+
+    arc = smooth(centres, method="arc", turning_radius=min(2 * big_r, 0.5), spacing=spacing,
+                 fallback="pivot")
+    smp = arc.samples
+    # stretches between the pivots: [start, the pivot's sample] (a pivot's two samples share
+    # their position, so each stretch ends and the next begins on the reversal's centre)
+    starts = [0] + [f.stop for f in arc.fallbacks]
+    stops = [f.sample for f in arc.fallbacks] + [len(smp) - 1]
+
+    def data(a: int, b: int) -> tuple[np.ndarray, np.ndarray]:
+        idx = np.unique(np.concatenate([np.arange(a, b + 1, DATA_EVERY), [b]]))
+        u = smp[idx, 4] - smp[a, 4]
+        keep = np.concatenate([[True], np.diff(u) > 1e-9])
+        return smp[idx][keep, :2], u[keep]
+
+    longest = int(np.argmax(np.subtract(stops, starts)))
+    seg, u = data(starts[longest], stops[longest])
+    lightest = 0.0
+    if len(seg) >= 5:  # the corners are alike all along a run: start every stretch here
+        w = np.ones(len(u))
+        w[0] = w[-1] = END_WEIGHT
+        lightest = _lightest(seg[:WINDOW], u[:WINDOW], w[:WINDOW], big_r, spacing)
     parts: list[np.ndarray] = []
     fallbacks = []
     at = 0
-    # the corners are alike all along a run: the longest stretch's smoothing is where every
-    # stretch starts looking (thousands of short stretches at iteration 8)
-    longest = int(np.argmax(np.diff(bounds))) if len(bounds) > 1 else 0
-    lightest = 0.0
-    if len(bounds) > 2 and bounds[longest + 1] - bounds[longest] >= 5:
-        seg = pts[bounds[longest]:bounds[longest + 1] + 1][:WINDOW]
-        u = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(seg, axis=0).T))])
-        w = np.ones(len(u))
-        w[0] = w[-1] = END_WEIGHT
-        lightest = _lightest(seg, u, w, big_r, spacing)
-    for a, b in zip(bounds[:-1], bounds[1:]):
-        part = _stretch(pts[a:b + 1], big_r, spacing, lightest)
+    for k, (a, b) in enumerate(zip(starts, stops)):
+        seg, u = data(a, b)
+        part = _stretch(seg, big_r, spacing, lightest, u)
         if parts:
             prev = parts[-1]
             # keep the heading unwrapped, turning by +pi at the pivot as ``arc`` does
             shift = part[0, 2] - prev[-1, 2]
             part[:, 2] -= 2 * np.pi * np.round((shift - np.pi) / (2 * np.pi))
             part[:, 4] += prev[-1, 4]
-            fallbacks.append(Fallback(int(a), "pivot", float(pts[a, 0]), float(pts[a, 1]),
-                                      at - 1, at))
+            f = arc.fallbacks[k - 1]
+            fallbacks.append(Fallback(f.index, "pivot", f.x, f.y, at - 1, at))
         parts.append(part)
         at += len(part)
     samples = np.concatenate(parts)
-    return Trajectory("spline", samples, tuple(fallbacks), pts, np.ones(len(samples), np.int8))
+    return Trajectory("spline", samples, tuple(fallbacks), arc.path,
+                      np.ones(len(samples), np.int8))
