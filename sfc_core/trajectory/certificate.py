@@ -11,7 +11,7 @@ import numba as nb
 import numpy as np
 
 if TYPE_CHECKING:
-    from . import Trajectory
+    from .model import Trajectory
 
 CURVATURE_TOL = 1e-9  # relative slack for a curvature equal to the limit
 

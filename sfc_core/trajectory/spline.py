@@ -9,13 +9,11 @@ approaches by flattening it into the next corridor."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
+from .model import Fallback, Trajectory, arc_trajectory
 
-if TYPE_CHECKING:
-    from . import Trajectory
+
 
 LAMBDAS = 4.0 ** np.arange(-6, 9)  # the smoothing tried, lightest first
 END_WEIGHT = 1e6  # a stretch's ends stay on their waypoints, where the pivots join them
@@ -108,10 +106,7 @@ DATA_EVERY = 4  # arc samples per spline data point (d/5 at the default spacing)
 
 
 def spline_trajectory(centres: np.ndarray, big_r: float, spacing: float) -> Trajectory:
-    from . import Fallback, Trajectory, smooth
-
-    arc = smooth(centres, method="arc", turning_radius=min(2 * big_r, 0.5), spacing=spacing,
-                 fallback="pivot")
+    arc = arc_trajectory(centres, min(2 * big_r, 0.5), spacing, "pivot")
     smp = arc.samples
     # stretches between the pivots: [start, the pivot's sample] (a pivot's two samples share
     # their position, so each stretch ends and the next begins on the reversal's centre)
