@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 CHROMIUM ?= /usr/bin/chromium
 
-.PHONY: install run lint test test-fast bench bench-agents bench-3d browser clean
+.PHONY: install run lint test test-fast bench bench-agents bench-3d bench-trajectory browser clean
 
 install: $(STAMP)
 
@@ -51,6 +51,11 @@ bench-agents: install
 # Voxels (issue 13): plan time at iterations 6 and 7, per-move time, the revisits table.
 bench-3d: install
 	$(BIN)/python benchmarks/bench_3d.py --repeat 3
+
+# Trajectories (issue 14): arc and dubins at iteration 8 against their bars, and the README's
+# table of each method on Example 1 and sparse_100.
+bench-trajectory: install
+	$(BIN)/python benchmarks/bench_trajectory.py --repeat 3
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache

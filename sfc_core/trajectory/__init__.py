@@ -1,0 +1,125 @@
+"""Trajectories a real robot can drive: the run's grid path smoothed (``arc``, ``dubins``,
+``spline``) and certified from its samples (``certify``).
+
+Cell units throughout: cell (x, y) is the square [x, x+1] x [y, y+1], a waypoint's centre
+(x + 0.5, y + 0.5), the cell size d = 1."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .certificate import Certificate, Violation, certify
+from .model import Fallback, Trajectory, arc_trajectory, from_pieces
+from .primitives import end_pose
+
+if TYPE_CHECKING:
+    from ..run import RunResult, TeamResult
+
+METHODS = ("arc", "dubins", "spline")
+FALLBACKS = ("pivot", "three_point")
+MAX_SPACING = 0.05  # d / 20
+SPLINE_R = 0.25  # spline's default R: at d/2 no curvature-continuous curve makes a 1-cell U-turn
+
+
+def _check(method: str, turning_radius: float | None, spacing: float, fallback: str) -> None:
+    if method not in METHODS:
+        raise ValueError(f"method: {method!r} must be one of {', '.join(METHODS)}")
+    if fallback not in FALLBACKS:
+        raise ValueError(f"fallback: {fallback!r} must be pivot or three_point")
+    if not 0 < spacing <= MAX_SPACING:
+        raise ValueError(f"spacing: {spacing} must be in (0, {MAX_SPACING}] (d/20)")
+    if turning_radius is not None and not np.isfinite(turning_radius):
+        raise ValueError(f"turning_radius: {turning_radius} must be finite")
+    if turning_radius is not None and turning_radius < 0:
+        raise ValueError(f"turning_radius: {turning_radius} is negative")
+    if method == "arc" and turning_radius is not None and not 0 < turning_radius <= 0.5:
+        raise ValueError(f"turning_radius: {turning_radius} must be in (0, 0.5] for arc "
+                         f"(r <= d/2)")
+    if method == "dubins" and turning_radius is not None and turning_radius <= 0.5:
+        raise ValueError(f"turning_radius: {turning_radius} must be above 0.5 for dubins "
+                         f"(R > d/2)")
+    if method == "spline" and turning_radius is not None and turning_radius <= 0:
+        raise ValueError(f"turning_radius: {turning_radius} must be positive")
+
+
+def smooth(centres: np.ndarray, *, method: str = "arc", turning_radius: float | None = None,
+           spacing: float = MAX_SPACING, reverse: bool = False, fallback: str = "pivot"
+           ) -> Trajectory:
+    """The trajectory along ``centres`` (P, 2), the run's waypoint centres in cell units
+    (revisits included), sampled at most ``spacing`` apart.
+
+    ``arc``: r = ``turning_radius`` (default d/2); ``dubins``: R (default 1, above d/2),
+    Reeds-Shepp with ``reverse``; ``spline``: a smoothing spline whose curvature stays below
+    1/R (default R = d/4).  Where a corner cannot be smoothed (a reversal), ``fallback``:
+    ``pivot`` turns in place, ``three_point`` makes a three-point turn.  ValueError
+    "<field>: <what is wrong>" on bad values."""
+    _check(method, turning_radius, spacing, fallback)
+    centres = np.asarray(centres, dtype=np.float64).reshape(-1, 2)
+    if not len(centres):
+        raise ValueError("centres: the path is empty")
+    if method == "arc":
+        return arc_trajectory(centres, 0.5 if turning_radius is None else float(turning_radius),
+                              spacing, fallback)
+    if method == "dubins":
+        from .dubins import dubins_pieces
+
+        big_r = 1.0 if turning_radius is None else float(turning_radius)
+        pieces, pts = dubins_pieces(centres, big_r, reverse)
+        if not len(pieces.length):
+            return Trajectory(method, np.array([[pts[0, 0], pts[0, 1], 0.0, 0.0, 0.0]]), (),
+                              pts, np.ones(1, np.int8))
+        return from_pieces(method, pieces, pts, np.zeros(0, np.int64), np.zeros(0),
+                            spacing, end_pose(pieces))
+    from .spline import spline_trajectory
+
+    return spline_trajectory(centres, SPLINE_R if turning_radius is None
+                             else float(turning_radius), spacing)
+
+
+def _agents(result: RunResult | TeamResult) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Each agent's path (waypoints) and the cells it detected (waypoints)."""
+    from ..run import TeamResult
+
+    if isinstance(result, TeamResult):
+        team = result.planner
+        return [(np.asarray(team.path(i)), np.asarray(team.detections(i)[:, 0]))
+                for i in range(team.k)]
+    one = result.planner
+    return [(np.asarray(one.path), np.flatnonzero(one.detected))]
+
+
+def smooth_run(result: RunResult | TeamResult, *, method: str = "arc",
+               turning_radius: float | None = None, robot_radius: float = 0.25,
+               speed: float = 1.0, turn_rate: float | None = None,
+               spacing: float = MAX_SPACING, reverse: bool = False, fallback: str = "pivot"
+               ) -> list[tuple[Trajectory, Certificate]]:
+    """Smooth and certify a finished run: one (trajectory, certificate) per agent.  The
+    clearance is to the cells each agent detected and to the ground truth; the coverage loss
+    counts the cells its grid path visited that the trajectory's footprint (half-width the
+    robot radius) misses."""
+    if robot_radius < 0:
+        raise ValueError(f"robot_radius: {robot_radius} is negative")
+    graph = result.graph
+    if graph.areas is not None:
+        raise ValueError("scenario: a mosaic's cells differ in size; a trajectory needs one "
+                         "lattice of equal cells")
+    cells = np.asarray(graph.cells, dtype=np.int64)
+    side = (int(cells[:, 0].max()) + 1, int(cells[:, 1].max()) + 1)
+    truth = cells[np.asarray(result.planner.blocked, dtype=bool)]
+    out = []
+    for path, detected in _agents(result):
+        traj = smooth(cells[path] + 0.5, method=method, turning_radius=turning_radius,
+                      spacing=spacing, reverse=reverse, fallback=fallback)
+        limit = turning_radius if turning_radius is not None else (
+            {"arc": 0.5, "spline": SPLINE_R}.get(method, 1.0))
+        cert = certify(traj, detected_xy=cells[detected], truth_xy=truth,
+                       free_xy=cells[np.unique(path)], robot_radius=robot_radius,
+                       turning_radius=limit, speed=speed, turn_rate=turn_rate, side=side)
+        out.append((traj, cert))
+    return out
+
+
+__all__ = ["Certificate", "Fallback", "METHODS", "Trajectory", "Violation", "certify",
+           "smooth", "smooth_run"]
