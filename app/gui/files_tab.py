@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 from ..scene.png import encode_rgba_png
 from ..session import UserError
+from ..session.trajectory import trajectory_csv, trajectory_json
 from .common import TabContext
 
 if TYPE_CHECKING:
@@ -26,6 +27,8 @@ class FilesTab:
     btn_dl_scenario: GuiButtonHandle
     btn_dl_run: GuiButtonHandle
     btn_dl_csv: GuiButtonHandle
+    btn_dl_traj_csv: GuiButtonHandle
+    btn_dl_traj_json: GuiButtonHandle
     btn_dl_png: GuiButtonHandle
 
     def __init__(self, ctx: TabContext) -> None:
@@ -45,6 +48,12 @@ class FilesTab:
         self.btn_dl_scenario = gui.add_button("Download scenario JSON")
         self.btn_dl_run = gui.add_button("Download run JSON")
         self.btn_dl_csv = gui.add_button("Download path CSV")
+        self.btn_dl_traj_csv = gui.add_button(
+            "Download trajectory CSV", hint="The smoothed path (Run tab, Trajectory) at the "
+            "cursor: x, y, heading, curvature, s per sample")
+        self.btn_dl_traj_json = gui.add_button(
+            "Download trajectory JSON", hint="As sfc-viewer smooth --json: samples, "
+            "certificate, fallbacks")
         self.btn_dl_png = gui.add_button("Save picture (PNG)")
         self._wire()
 
@@ -59,6 +68,12 @@ class FilesTab:
            lambda e: self.download(e.client, "run.json", c.run_json()), button=True)
         on(self.btn_dl_csv, "Download",
            lambda e: self.download(e.client, "path.csv", c.path_csv()), button=True)
+        on(self.btn_dl_traj_csv, "Download",
+           lambda e: self.download(e.client, "trajectory.csv",
+                                   trajectory_csv(self.trajectory_now())), button=True)
+        on(self.btn_dl_traj_json, "Download",
+           lambda e: self.download(e.client, "trajectory.json",
+                                   trajectory_json(self.trajectory_now())), button=True)
         on(self.btn_dl_png, "Picture", lambda e: self.picture(e.client), button=True)
 
         @self.upload.on_upload
@@ -79,6 +94,11 @@ class FilesTab:
         if tuple(self.static.options) != options:
             self.static.options = options
         self.static.value = name if pristine else CURRENT_MAP  # type: ignore[misc]
+
+    def trajectory_now(self):
+        """The trajectory of the run at the cursor with the Trajectory settings (drawn or
+        not)."""
+        return self.ctx.view.trajectory.overlay.current(self.controller.snapshot())
 
     def load_static(self, client=None, chosen: bool = False) -> None:
         """Load the dropdown's scenario: on choosing one (``chosen``), or on Load."""

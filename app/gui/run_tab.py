@@ -20,6 +20,7 @@ from ..session import Mode, UserError
 from ..session.agents import MAX_AGENTS, SPLIT_CHOICES
 from ..session.regions import CROSSINGS
 from .common import TabContext, mode_of
+from .trajectory_controls import TrajectoryControls, certificate_text
 
 if TYPE_CHECKING:
     from viser.uplot import Series
@@ -87,6 +88,8 @@ class RunTab:
     stop_which: GuiDropdownHandle[str]
     btn_stop_agent: GuiButtonHandle
     metrics_md: GuiMarkdownHandle
+    trajectory: TrajectoryControls
+    trajectory_md: GuiMarkdownHandle
     agents_html: GuiHtmlHandle
     uplot: GuiUplotHandle
     log_md: GuiHtmlHandle
@@ -149,7 +152,10 @@ class RunTab:
                 "B agents", (SAME_AS_A, *(str(k) for k in range(1, MAX_AGENTS + 1))),
                 initial_value=SAME_AS_A,
                 hint="B's agent count: K against K' on the shared clock")
+        with gui.add_folder("Trajectory"):  # issue 14: what a robot can drive
+            self.trajectory = TrajectoryControls(ctx)
         self.metrics_md = gui.add_markdown("")
+        self.trajectory_md = gui.add_markdown("")  # the trajectory's certificate
         self.agents_html = gui.add_html("")  # per-agent rows, with several agents
         # A fixed height, so the plot does not squash flat while the panel measures its
         # width, and room at the top for the y axis' "100".
@@ -351,6 +357,10 @@ class RunTab:
         self.speed.value = speed_to_slider(snap.speed)  # type: ignore[misc]
         self.speed_num.value = float(snap.speed)  # type: ignore[misc]
         self.metrics_md.content = self.metrics_text(snap)
+        self.trajectory.sync()
+        self.trajectory_md.content = certificate_text(self.trajectory.overlay.result
+                                                      if self.trajectory.overlay.enabled
+                                                      else None, int(snap.t))
         self.agents_html.content = self.agents_text(snap)
         self.log_md.content = self.log_text(snap, LOG_LINES_PLAYING if running else LOG_LINES)
         self._sync_uplot(snap, finished)

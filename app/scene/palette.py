@@ -57,6 +57,13 @@ START_RGB = (0x11, 0x8A, 0xB2)
 COMPARE_RGB = (0x7B, 0x2C, 0xBF)  # compare mode's run B: path and agent
 HANDOVER_RGB = (0x00, 0x5F, 0x73)  # a mosaic's handover crossings: the B -> C steps
 SENSING_RGB = (0x2A, 0x9D, 0x8F)  # the sensing disc around the agent
+# The smoothed trajectory (issue 14): its curve, the robot's swept footprint, violations of
+# its certificate and the corners it could not smooth (pivot in place, three-point turn).
+TRAJECTORY_RGB = (0x14, 0x21, 0x3D)
+FOOTPRINT_RGB = (0x2B, 0x93, 0x48)
+VIOLATION_RGB = (0xFF, 0x00, 0x00)
+PIVOT_RGB = (0xD6, 0x33, 0x84)
+THREE_POINT_RGB = (0x6A, 0x4C, 0x93)
 BLOCK_DETECTED_RGB = (0x2A, 0x2A, 0x30)
 BLOCK_TRUTH_RGB = (0x70, 0x7A, 0x90)
 
@@ -83,6 +90,12 @@ LEGEND = [
     (hex_rgb(SENSING_RGB), "sensing disc of radius s (when shown)"),
     (hex_rgb(AGENT_COLOURS[1]), "several agents: each its own colour (path, marker, "
      "faint tint of its segment; a square marker: stopped)"),
+    (hex_rgb(TRAJECTORY_RGB), "trajectory (when shown): the smoothed curve; with several "
+     "agents a dark shade of each one's colour"),
+    (hex_rgb(FOOTPRINT_RGB), "trajectory: the robot's swept footprint (shaded)"),
+    (hex_rgb(VIOLATION_RGB), "trajectory: a certificate violation (curvature or clearance)"),
+    (hex_rgb(PIVOT_RGB), "trajectory fallback: pivot in place (diamond); three-point turn "
+     f"(square, {hex_rgb(THREE_POINT_RGB)})"),
 ]
 
 

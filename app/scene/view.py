@@ -47,6 +47,8 @@ import numpy as np
 
 from sfc_core.grid import index_grid
 
+from ..session.trajectory import TrajectoryOverlay
+
 if TYPE_CHECKING:
     from viser import LineSegmentsHandle
 
@@ -64,6 +66,7 @@ from .path_image import PATH_IMAGE_MIN_SIDE, PATH_LIVE_MAX, PathImage
 from .png import encode_indexed_png
 from .sensing import SensingDisc
 from .texture import cell_states, image_index
+from .trajectory import TrajectoryLayer
 
 # Up to TEACHING_SPEED steps/s every frame shows the state at its step (V, O, the frontier,
 # p and R): a class watches each step, and a few images a second cost little.  The throttles
@@ -132,6 +135,7 @@ class SceneView:
         self.disc = SensingDisc(self.scene, self.traffic)
         self.markers = Markers(self.scene, self.traffic)
         self._build_static()
+        self.trajectory = TrajectoryLayer(self, TrajectoryOverlay())  # issue 14
 
     # ---- static nodes
     def _build_static(self) -> None:
@@ -352,6 +356,8 @@ class SceneView:
                                  grid_key=self._grid_key, centres=self._centres,
                                  cell=self._cell, block=self._block)
             self.handovers.update(snap, self._centres, self._grid_key)
+            self.trajectory.update(snap, self._grid_key, self._block_height() * 0.55
+                                   if self.mode_3d else 0.0)
             dt = time.perf_counter() - t0
             self.last_frame_seconds = dt
             if rebuilt:
