@@ -50,6 +50,7 @@ def certificate_text(res: TrajectoryResult | None, t: int) -> str:
     klim = certs[0].curvature_limit
     cd = min(c.min_clearance_detected for c in certs)
     ct = min(c.min_clearance_truth for c in certs)
+    ce = min(c.min_clearance_boundary for c in certs)
     a = certs[0].robot_radius
     loss = sum(int(c.coverage_loss) for c in certs)
     length = sum(c.length for c in certs)
@@ -70,6 +71,7 @@ def certificate_text(res: TrajectoryResult | None, t: int) -> str:
         ("max curvature", _num(kmax), f"1/R = {_num(klim)} {ok(kmax <= klim + tol)}"),
         ("min clearance to detected O", _num(cd), f"a = {a:g} {ok(cd >= a - tol)}"),
         ("min clearance to ground truth", _num(ct), f"a = {a:g} {ok(ct >= a - tol)}"),
+        ("min clearance to the area's edge", _num(ce), f"a = {a:g} {ok(ce >= a - tol)}"),
         ("coverage loss", f"{loss:,} cell{'' if loss == 1 else 's'}", "beyond the footprint"),
         ("length", _num(length, 2), f"grid {_num(grid, 2)} {change}"),
         ("time", _num(time_, 2), "at 1 cell/s"),
@@ -110,24 +112,27 @@ class TrajectoryControls:
             hint="The robot's disc, in cells: the clearance it needs and its footprint")
         on = ctx.on
         on(self.show, "Trajectory", lambda e: self.set_enabled(self.show.value))
-        on(self.method, "Trajectory", lambda e: self.apply(method=self.method.value))
+        on(self.method, "Trajectory", lambda e: self.apply(e.client, method=self.method.value))
         on(self.turning_radius, "Trajectory",
-           lambda e: self.apply(turning_radius=self.turning_radius.value))
+           lambda e: self.apply(e.client, turning_radius=self.turning_radius.value))
         on(self.robot_radius, "Trajectory",
-           lambda e: self.apply(robot_radius=self.robot_radius.value))
+           lambda e: self.apply(e.client, robot_radius=self.robot_radius.value))
 
     def set_enabled(self, on: bool) -> None:
         self.overlay.set_enabled(on)
         self.ctx.request_redraw()
 
-    def apply(self, **change) -> None:
+    def apply(self, client=None, **change) -> None:
         """One setting changed; refused (UserError naming the field), every control shows
         the settings in force again."""
         try:
-            self.overlay.set_settings(**change)
+            note = self.overlay.set_settings(**change)
         except UserError:
             self.sync()
             raise
+        self.sync()
+        if note:
+            self.ctx.notify(client, "Trajectory", note, color="yellow", error=False)
         self.ctx.request_redraw()
 
     def sync(self) -> None:

@@ -33,6 +33,7 @@ METHODS = ("arc", "dubins", "spline")
 DEFAULT_METHOD = "arc"
 DEFAULT_TURNING_RADIUS = 0.5  # d/2: arc's largest radius, tangent to both legs of a corner
 DEFAULT_ROBOT_RADIUS = 0.25
+METHOD_DEFAULT_R = {"arc": 0.5, "dubins": 1.0, "spline": 0.5}  # the core's defaults
 MAX_RADIUS = 1000.0  # cells: beyond this a radius is a typing slip, not a robot
 PLAY_BUDGET_S = 0.03  # while playing, recompute only if the last smoothing took less ...
 PLAY_REFRESH_S = 1.0  # ... and at most this often
@@ -159,9 +160,12 @@ def smooth_snapshot(snap, settings: TrajectorySettings, key: tuple | None = None
                           turning_radius=settings.turning_radius)
             cert = certify(traj, detected_xy=detected_xy, truth_xy=truth_xy, free_xy=free_xy,
                            robot_radius=settings.robot_radius,
-                           turning_radius=settings.turning_radius)
+                           turning_radius=settings.turning_radius,
+                           side=(int(snap.side), int(snap.side)))
         except ValueError as e:
             return done(error=in_our_words(str(e)))
+        except NotImplementedError as e:
+            return done(error=f"trajectory method: {settings.method} is not available ({e})")
         out.append(AgentTrajectory(agent, traj, cert, len(path)))
     if not out:
         return done(note="the path has one waypoint so far: step the run to smooth it")
@@ -189,6 +193,9 @@ def check_with_core(settings: TrajectorySettings) -> None:
         smooth(_PROBE, method=settings.method, turning_radius=settings.turning_radius)
     except ValueError as e:
         raise UserError(in_our_words(str(e))) from None
+    except NotImplementedError as e:  # a method the core does not offer (yet)
+        raise UserError(f"trajectory method: {settings.method} is not available ({e})") \
+            from None
 
 
 class TrajectoryOverlay:
@@ -212,17 +219,28 @@ class TrajectoryOverlay:
             self.enabled = bool(on)
 
     def set_settings(self, method: Any = None, turning_radius: Any = None,
-                     robot_radius: Any = None) -> TrajectorySettings:
+                     robot_radius: Any = None) -> str:
         """Change some settings (None: keep); UserError naming the field, the settings then
-        unchanged."""
+        unchanged.  A new method whose range the R in force is outside of (arc's R <= d/2,
+        dubins' R > d/2) takes that method's default R; the note returned says so ("" when
+        nothing but the change asked for changed)."""
         with self.lock:
             s = self.settings
             new = check_settings(s.method if method is None else method,
                                  s.turning_radius if turning_radius is None else turning_radius,
                                  s.robot_radius if robot_radius is None else robot_radius)
-            check_with_core(new)
+            note = ""
+            try:
+                check_with_core(new)
+            except UserError as e:
+                r = METHOD_DEFAULT_R.get(new.method)
+                if method is None or turning_radius is not None or r is None:
+                    raise
+                new = dataclasses.replace(new, turning_radius=r)
+                check_with_core(new)
+                note = f"R (turning radius) set to {r:g}: {str(e).partition(': ')[2]}"
             self.settings = new
-            return new
+            return note
 
     def due(self, snap) -> bool:
         """Whether the view should recompute now (see the module docstring)."""
@@ -273,7 +291,7 @@ def agent_document(a: AgentTrajectory) -> dict:
     fallbacks."""
     return {"samples": np.asarray(a.trajectory.samples, np.float64).tolist(),
             "certificate": a.certificate.as_dict(),
-            "fallbacks": [dataclasses.asdict(f) for f in a.trajectory.fallbacks]}
+            "fallbacks": [f.as_dict() for f in a.trajectory.fallbacks]}
 
 
 def trajectory_json(res: TrajectoryResult) -> bytes:
