@@ -89,9 +89,13 @@ def drawn_indices(samples: np.ndarray, px_per_cell: float) -> np.ndarray:
     if k_max > 0:
         r_px = px_per_cell / k_max  # the tightest arc's radius on screen
         theta = 2 * math.acos(max(-1.0, 1 - CHORD_PX / r_px)) if r_px > CHORD_PX else math.pi
-        step = max(theta / k_max, 1e-6)  # arc length per chord, in cells
-        bucket = np.floor(s / step)
-        keep[1:] |= curved[1:] & (bucket[1:] != bucket[:-1])
+        # Every m-th sample of a curved stretch (counted from its first): m samples apart
+        # span at most one chord's arc length.
+        ds = float(np.diff(s).max())
+        m = max(1, int((theta / k_max) // ds)) if ds > 0 else 1
+        first = np.maximum.accumulate(np.where(
+            curved & ~np.r_[False, curved[:-1]], np.arange(n), 0))
+        keep |= curved & ((np.arange(n) - first) % m == 0)
     return np.flatnonzero(keep)
 
 
@@ -143,6 +147,7 @@ class TrajectoryLayer:
         self._lift: float | None = None
         self.draws = 0  # results drawn (tests)
         self.footprint_texels = 0  # the image's side
+        self.raster = np.zeros((0, 0), np.uint8)  # [y, x] the image's palette indices
         self.last_png: bytes | None = None
 
     # -- nodes
@@ -226,6 +231,7 @@ class TrajectoryLayer:
         # the props field viser's own image setter writes (the PNG is encoded here)
         self.footprint._data = png  # type: ignore[attr-defined]
         self.footprint_texels = n
+        self.raster = raster
         self.last_png = png
         self.traffic.add("trajectory", len(png), messages=2)
 
@@ -246,7 +252,7 @@ class TrajectoryLayer:
             pts[:, 2] = Z_MARKS * WORLD
             self.violations = self.scene.add_point_cloud(
                 "/trajectory/violations", pts, VIOLATION_RGB, point_size=size,
-                point_shape="circle", point_shading="flat")
+                point_shape="circle", point_shading="flat", precision="float32")
             self.traffic.add("trajectory", pts.nbytes)
         for kind, (rgb, shape) in FALLBACK_STYLE.items():
             xy = [(f.x, f.y) for a in res.agents for f in a.trajectory.fallbacks
@@ -258,5 +264,6 @@ class TrajectoryLayer:
             pts[:, 2] = (Z_MARKS + 0.001) * WORLD
             self.fallbacks[kind] = self.scene.add_point_cloud(
                 f"/trajectory/fallback_{kind}", pts, rgb, point_size=1.6 * size,
-                point_shape=shape, point_shading="flat")  # type: ignore[arg-type]
+                point_shape=shape, point_shading="flat",  # type: ignore[arg-type]
+                precision="float32")
             self.traffic.add("trajectory", pts.nbytes)

@@ -1,0 +1,192 @@
+"""The trajectory in the scene (issue 14): the Run tab's toggle draws the curve over the grid
+path (its vertices on the core's samples), the footprint image shades the robot's disc
+along it and nothing else, fallbacks and violations are marked, the certificate shows under
+the metrics; the drawing follows R, a step and a new grid, and goes with the toggle."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from app.scene.geometry import WORLD
+from app.scene.palette import AGENT_COLOURS
+from app.scene.trajectory import (
+    CHORD_PX,
+    SCREEN_PX,
+    agent_rgb,
+    drawn_indices,
+    stamp_discs,
+)
+
+
+def _show(app, on: bool = True):
+    app.panel.trajectory.set_enabled(on)
+    app.refresh()
+    app.panel.sync(app.controller.snapshot(), force=True)
+    return app.view.trajectory
+
+
+def _seg_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance of each point p (k, 2) to the segment a-b."""
+    ab = b - a
+    t = np.clip(((p - a) @ ab) / max(float(ab @ ab), 1e-300), 0.0, 1.0)
+    return np.hypot(*(p - (a + t[:, None] * ab)).T)
+
+
+def test_the_drawn_line_keeps_within_a_third_of_a_pixel_of_every_sample(app) -> None:
+    c = app.controller
+    c.load_static("example1")
+    c.run_to_end()
+    res = app.view.trajectory.overlay.current(c.snapshot())
+    samples = res.agents[0].trajectory.samples
+    px = SCREEN_PX / 8
+    keep = drawn_indices(samples, px)
+    assert keep[0] == 0 and keep[-1] == len(samples) - 1
+    assert len(keep) < len(samples) / 2
+    # A straight stretch is one segment: none of its inner samples is kept.
+    straight = np.abs(samples[:, 3]) < 1e-9
+    inner = straight[1:-1] & straight[:-2] & straight[2:]
+    moved = np.abs(np.diff(samples[:, :2], axis=0)).sum(axis=1) > 1e-12
+    inner &= moved[:-1] & moved[1:]  # not a pivot's ends (a turn in place)
+    assert not np.isin(np.flatnonzero(inner) + 1, keep).any()
+    xy = samples[:, :2]
+    worst = 0.0
+    for i, j in zip(keep[:-1], keep[1:]):
+        worst = max(worst, float(_seg_distance(xy[i:j + 1], xy[i], xy[j]).max()))
+    assert worst * px <= CHORD_PX + 1e-6
+
+
+def test_stamped_discs_are_the_texels_within_the_radius() -> None:
+    rng = np.random.default_rng(3)
+    uv = rng.uniform(0, 40, size=(30, 2))
+    for r in (0.4, 1.0, 3.7):
+        got = np.zeros((40, 40), np.uint8)
+        stamp_discs(got, uv, r, 5)
+        jj, ii = np.mgrid[0:40, 0:40]
+        centres = np.stack([ii + 0.5, jj + 0.5], axis=-1).reshape(-1, 2)
+        q = np.round(uv * 8) / 8  # the stamp's own rounding of the points
+        d = np.min(np.hypot(*(centres[:, None, :] - q[None]).transpose(2, 0, 1)), axis=1)
+        want = (d <= r).reshape(40, 40)
+        np.testing.assert_array_equal(got == 5, want)
+
+
+def test_the_toggle_draws_curve_footprint_and_marks_over_a_finished_run(app) -> None:
+    c = app.controller
+    c.load_static("example1")
+    c.run_to_end()
+    layer = app.view.trajectory
+    assert layer.drawn is None and not layer.lines  # off by default
+    layer = _show(app)
+    res = layer.drawn
+    assert res is not None and len(res.agents) == 1
+    traj = res.agents[0].trajectory
+    cell = WORLD / 8
+    # The curve: one line node, on the samples, in the trajectory's colour.
+    node = layer.lines[0]
+    pts = np.asarray(node.points)
+    assert pts.shape[1:] == (2, 3)
+    np.testing.assert_allclose(pts[0, 0, :2], traj.samples[0, :2] * cell, atol=1e-5)
+    np.testing.assert_allclose(pts[-1, 1, :2], traj.samples[-1, :2] * cell, atol=1e-5)
+    on_samples = np.hypot(*(pts[:, 0, None, :2] / cell - traj.samples[None, :, :2]
+                            ).transpose(2, 0, 1)).min(axis=1)
+    assert on_samples.max() < 1e-5
+    assert tuple(np.asarray(node.colors).reshape(-1, 3)[0]) == agent_rgb(None)[0]
+    # The footprint: every sample's texel shaded, no blocked cell's centre (the trajectory
+    # keeps 0.5 from every blocked cell, so with a = 0.25 their centres are never reached).
+    raster = layer.raster
+    per = raster.shape[0] // 8
+    uv = np.floor(traj.samples[:, :2] * per).astype(int)
+    assert (raster[uv[:, 1], uv[:, 0]] > 0).all()
+    snap = c.snapshot()
+    for x, y in np.asarray(snap.cells)[np.asarray(snap.blocked)]:
+        cx, cy = int((x + 0.5) * per), int((y + 0.5) * per)
+        assert raster[cy, cx] == 0
+    shaded = (raster > 0).sum() / per ** 2  # cells' worth of area
+    length = res.agents[0].certificate.length
+    assert 0.5 * length * 0.5 < shaded < 0.5 * length + math.pi * 0.25 ** 2 * 4 + 1
+    # Example 1's reversals are pivots: one diamond each, where the core says.
+    fb = traj.fallbacks
+    assert fb and layer.fallbacks["pivot"] is not None
+    np.testing.assert_allclose(np.asarray(layer.fallbacks["pivot"].points)[:, :2],
+                               [(f.x * cell, f.y * cell) for f in fb if f.kind == "pivot"],
+                               atol=1e-5)
+    assert res.violations == 0 and layer.violations is None
+    text = app.panel.trajectory_md.content
+    assert "max curvature" in text and "2.000" in text and f"{len(fb)} pivot" in text
+    # Off: every node goes, the certificate too.
+    layer = _show(app, False)
+    assert layer.drawn is None and not layer.lines and layer.footprint is None
+    assert app.panel.trajectory_md.content == ""
+
+
+def test_violations_are_marked_in_red_where_the_certificate_says(app) -> None:
+    """A robot wider than the corridors (a = 0.6): clearance violations, each a red point
+    on its sample, and the certificate's rows say which limit failed."""
+    c = app.controller
+    c.load_static("example1")
+    c.run_to_end()
+    app.panel.trajectory.apply(robot_radius=0.6)
+    layer = _show(app)
+    res = layer.drawn
+    viol = res.agents[0].certificate.violations
+    assert viol and layer.violations is not None
+    cell = WORLD / 8
+    samples = res.agents[0].trajectory.samples
+    want = np.unique(np.round(samples[sorted({v.sample for v in viol}), :2] * cell, 4), axis=0)
+    got = np.unique(np.round(np.asarray(layer.violations.points, np.float64)[:, :2], 4), axis=0)
+    np.testing.assert_allclose(got, want, atol=1e-5)
+    assert tuple(np.asarray(layer.violations.colors).reshape(-1, 3)[0]) == (255, 0, 0)
+    text = app.panel.trajectory_md.content
+    assert "**✗**" in text and f"| violations | {len(viol)} |" in text
+
+
+def test_the_drawing_follows_r_a_step_and_a_new_grid(app) -> None:
+    c = app.controller
+    c.load_static("example1")
+    c.step(12)
+    layer = _show(app)
+    first = layer.drawn
+    n0 = len(layer.lines[0].points)
+    app.refresh()  # nothing changed: nothing redrawn
+    assert layer.drawn is first
+    app.panel.trajectory.apply(turning_radius=0.3)
+    app.refresh()
+    assert layer.drawn is not first and layer.drawn.settings.turning_radius == 0.3
+    assert app.panel.trajectory.turning_radius.value == 0.3
+    c.step(5)
+    app.refresh()
+    assert layer.drawn.t == c.snapshot().t
+    assert len(layer.lines[0].points) > n0
+    c.set_iteration(4)
+    app.refresh()
+    assert layer.drawn is not None and layer.drawn.t == 0 and not layer.lines  # one waypoint
+    c.step(4)
+    app.refresh()
+    assert len(layer.drawn.agents[0].trajectory.path) == 5 and layer.lines
+
+
+def test_a_refused_value_is_one_message_and_the_control_goes_back(app) -> None:
+    panel = app.panel
+    ctl = panel.trajectory
+    ctl.robot_radius.value = -1.0
+    panel.guard("Trajectory", lambda: ctl.apply(robot_radius=-1.0), None)
+    assert panel.errors[-1].startswith("Trajectory: a (robot radius): -1 must be")
+    assert ctl.robot_radius.value == 0.25 and ctl.overlay.settings.robot_radius == 0.25
+    panel.guard("Trajectory", lambda: ctl.apply(turning_radius="x"), None)
+    assert panel.errors[-1] == "Trajectory: R (turning radius): 'x' is not a number"
+    assert len(panel.errors) == 2  # one message each, nothing else
+
+
+def test_several_agents_draw_one_curve_each_in_its_colour(app) -> None:
+    c = app.controller
+    c.load_static("example1")
+    c.set_agents(3)
+    c.run_to_end()
+    layer = _show(app)
+    assert sorted(layer.lines) == [0, 1, 2]
+    for i in range(3):
+        rgb = tuple(np.asarray(layer.lines[i].colors).reshape(-1, 3)[0])
+        assert rgb == agent_rgb(i)[0]
+        assert agent_rgb(i)[1] == AGENT_COLOURS[i]
+    assert "3 agents" in app.panel.trajectory_md.content
