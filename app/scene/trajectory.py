@@ -45,7 +45,7 @@ if TYPE_CHECKING:
 
 CURVE_LINES_MAX_SIDE = 64  # the curve as lines up to 64 x 64 (iteration 6), painted beyond
 FOOTPRINT_TEXELS = 512  # the footprint image's side in texels (more texels than cells beyond)
-MAX_TEXELS_PER_CELL = 32
+MAX_TEXELS_PER_CELL = 64  # 8 x 8 (Example 1): a cell is about 100 px on screen
 MAX_MARKS = 4096  # violation points drawn (evenly thinned beyond)
 CHORD_PX = 0.33  # an arc's chords stay within this many pixels of it
 SCREEN_PX = 900.0  # the grid's side on a typical screen, in pixels
@@ -263,7 +263,7 @@ class TrajectoryLayer:
             pts[:, :2] = np.asarray(xy, np.float64) * cell
             pts[:, 2] = (Z_MARKS + 0.001) * WORLD
             self.fallbacks[kind] = self.scene.add_point_cloud(
-                f"/trajectory/fallback_{kind}", pts, rgb, point_size=1.6 * size,
+                f"/trajectory/fallback_{kind}", pts, rgb, point_size=size,
                 point_shape=shape, point_shading="flat",  # type: ignore[arg-type]
                 precision="float32")
             self.traffic.add("trajectory", pts.nbytes)
