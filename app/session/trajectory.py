@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import io
 import math
 import threading
 import time
@@ -286,25 +287,35 @@ def _usable(res: TrajectoryResult, what: str) -> TrajectoryResult:
     return res
 
 
-def agent_document(a: AgentTrajectory) -> dict:
-    """One trajectory as the CLI's ``smooth --json`` writes it: samples, certificate,
-    fallbacks."""
-    return {"samples": np.asarray(a.trajectory.samples, np.float64).tolist(),
-            "certificate": a.certificate.as_dict(),
-            "fallbacks": [f.as_dict() for f in a.trajectory.fallbacks]}
+def _pairs(res: TrajectoryResult) -> list[tuple[Any, Any]]:
+    return [(a.trajectory, a.certificate) for a in res.agents]
 
 
 def trajectory_json(res: TrajectoryResult) -> bytes:
-    """The CLI's ``smooth --json`` document; for several agents ``{"agents": [...]}`` of them,
-    each with its ``agent`` index."""
+    """The CLI's ``smooth --json`` document (``app.cli.commands.smooth_document``, in cells):
+    samples, gear, certificate and fallbacks; several agents' as ``{"agents": [...]}``."""
+    from app.cli.commands import smooth_document
+
     res = _usable(res, "download trajectory JSON")
-    meta = {"method": res.settings.method, "turning_radius": res.settings.turning_radius,
-            "robot_radius": res.settings.robot_radius, "t": res.t}
-    if len(res.agents) == 1 and res.agents[0].agent is None:
-        doc = {**agent_document(res.agents[0]), **meta}
-    else:
-        doc = {**meta, "agents": [{"agent": a.agent, **agent_document(a)} for a in res.agents]}
-    return msgspec.json.encode(doc, enc_hook=_plain)
+    return msgspec.json.encode(smooth_document(_pairs(res)), enc_hook=_plain)
+
+
+def trajectory_csv(res: TrajectoryResult) -> bytes:
+    """The samples as the CLI's ``smooth -o traj.csv`` writes them: x, y, heading, curvature,
+    s, gear; with several agents an ``agent`` column first."""
+    res = _usable(res, "download trajectory CSV")
+    several = len(res.agents) > 1
+    out = io.StringIO()
+    out.write(("agent," if several else "") + "x,y,heading,curvature,s,gear\n")
+    for i, a in enumerate(res.agents):
+        traj = a.trajectory
+        table = np.column_stack([traj.samples, traj.gears])
+        fmt = ["%.9g"] * 5 + ["%d"]
+        if several:
+            table = np.column_stack([np.full(len(table), i), table])
+            fmt = ["%d", *fmt]
+        np.savetxt(out, table, fmt=fmt, delimiter=",")
+    return out.getvalue().encode()
 
 
 def _plain(obj: Any) -> Any:
@@ -313,16 +324,3 @@ def _plain(obj: Any) -> Any:
         return obj.tolist()
     raise NotImplementedError(f"cannot encode {type(obj).__name__}")
 
-
-def trajectory_csv(res: TrajectoryResult) -> bytes:
-    """The samples as the CLI's ``-o traj.csv`` writes them (x, y, heading, curvature, s);
-    with several agents a first column ``agent``."""
-    res = _usable(res, "download trajectory CSV")
-    several = not (len(res.agents) == 1 and res.agents[0].agent is None)
-    head = ("agent," if several else "") + "x,y,heading,curvature,s\n"
-    rows = []
-    for a in res.agents:
-        lead = f"{a.agent}," if several else ""
-        rows.extend(lead + ",".join(repr(float(v)) for v in row)
-                    for row in np.asarray(a.trajectory.samples, np.float64).tolist())
-    return (head + "\n".join(rows) + "\n").encode()

@@ -96,11 +96,12 @@ def test_trajectory_on_a_finished_run_change_r_download_csv(page, shots_dir):
     path = dl.value.path()
     assert dl.value.suggested_filename == "trajectory.csv"
     rows = open(path).read().splitlines()
-    assert rows[0] == "x,y,heading,curvature,s"
+    assert rows[0] == "x,y,heading,curvature,s,gear"
     samples = app.view.trajectory.drawn.agents[0].trajectory.samples
     assert len(rows) - 1 == len(samples)
     table = np.array([[float(v) for v in r.split(",")] for r in rows[1:]])
-    np.testing.assert_array_equal(table, samples)
+    np.testing.assert_allclose(table[:, :5], samples, rtol=1e-8, atol=1e-8)  # %.9g
+    assert set(table[:, 5]) <= {1.0, -1.0}
     assert np.abs(table[:, 3]).max() == pytest.approx(1 / 0.3)
     assert all(u.startswith("http://127.0.0.1") or u.startswith("ws://127.0.0.1")
                or u.startswith("data:") or u.startswith("blob:") for u in page.requests)

@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from app.scene.geometry import WORLD
 from app.scene.palette import AGENT_COLOURS
@@ -190,3 +191,26 @@ def test_several_agents_draw_one_curve_each_in_its_colour(app) -> None:
         assert rgb == agent_rgb(i)[0]
         assert agent_rgb(i)[1] == AGENT_COLOURS[i]
     assert "3 agents" in app.panel.trajectory_md.content
+
+
+def test_each_method_draws_and_a_switch_to_dubins_takes_its_r(app) -> None:
+    """Dubins needs R > d/2: switching to it with R = 0.5 takes the core's default R = 1,
+    and says so; each method's curve is drawn with the certificate's curvature limit."""
+    c = app.controller
+    c.load_static("example1")
+    c.run_to_end()
+    layer = _show(app)
+    panel = app.panel
+    panel.guard("Trajectory", lambda: panel.trajectory.apply(method="dubins"), None)
+    assert panel.notices[-1].startswith("Trajectory: R (turning radius) set to 1:")
+    assert panel.trajectory.turning_radius.value == 1.0
+    for method in ("dubins", "spline", "arc"):
+        if method != "dubins":
+            panel.guard("Trajectory", lambda: panel.trajectory.apply(method=method), None)
+        app.refresh()
+        res = layer.drawn
+        assert res.settings.method == method and not res.error, res.error
+        cert = res.agents[0].certificate
+        assert cert.curvature_limit == pytest.approx(1 / res.settings.turning_radius)
+        assert layer.lines[0] is not None
+    assert res.settings.turning_radius == 0.5  # back on arc: its default again

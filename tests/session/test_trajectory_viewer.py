@@ -20,7 +20,7 @@ from app.session.trajectory import (
     trajectory_csv,
     trajectory_json,
 )
-from helpers import STATIC
+from helpers import STATIC, run_cli
 from sfc_core.run import run_scenario
 from sfc_core.scenario import load_scenario
 from sfc_core.trajectory import smooth_run
@@ -157,26 +157,30 @@ def test_several_agents_get_one_trajectory_each(app) -> None:
         np.testing.assert_array_equal(a.trajectory.path,
                                       np.asarray(snap.cells)[view.path] + 0.5)
     doc = json.loads(trajectory_json(res))
-    assert [d["agent"] for d in doc["agents"]] == [0, 1, 2]
+    assert [len(d["samples"]) for d in doc["agents"]] == [
+        len(a.trajectory.samples) for a in res.agents]
     rows = trajectory_csv(res).decode().splitlines()
-    assert rows[0] == "agent,x,y,heading,curvature,s"
+    assert rows[0] == "agent,x,y,heading,curvature,s,gear"
     assert len(rows) - 1 == sum(len(a.trajectory.samples) for a in res.agents)
     assert {r.split(",")[0] for r in rows[1:]} == {"0", "1", "2"}
 
 
-def test_downloads_are_the_samples_and_the_certificate(app) -> None:
+def test_downloads_are_what_the_cli_writes_for_the_same_run(app, tmp_path) -> None:
+    """A finished Example 1: the trajectory CSV is byte for byte ``sfc-viewer smooth -o``'s
+    and the JSON is ``smooth --json``'s document."""
     snap = _finished(app)
-    res = smooth_snapshot(snap, TrajectorySettings("arc", 0.4, 0.2))
-    [a] = res.agents
-    rows = trajectory_csv(res).decode().splitlines()
-    assert rows[0] == "x,y,heading,curvature,s"
-    table = np.array([[float(v) for v in r.split(",")] for r in rows[1:]])
-    np.testing.assert_array_equal(table, a.trajectory.samples)
+    res = smooth_snapshot(snap, TrajectorySettings("arc", 0.5, 0.25))
+    out = tmp_path / "traj.csv"
+    ran = run_cli("smooth", "static_scenarios/example1.json", "-o", str(out))
+    assert ran.returncode == 0, ran.stderr
+    assert trajectory_csv(res) == out.read_bytes()
+    ran = run_cli("smooth", "static_scenarios/example1.json", "--json")
+    assert ran.returncode == 0, ran.stderr
+    assert json.loads(trajectory_json(res)) == json.loads(ran.stdout)
     doc = json.loads(trajectory_json(res))
+    [a] = res.agents
     np.testing.assert_array_equal(np.array(doc["samples"]), a.trajectory.samples)
-    assert doc["certificate"] == json.loads(json.dumps(a.certificate.as_dict()))
-    assert doc["fallbacks"] == [f.as_dict() for f in a.trajectory.fallbacks]
-    assert (doc["method"], doc["turning_radius"], doc["robot_radius"]) == ("arc", 0.4, 0.2)
+    assert len(doc["fallbacks"]) == len(a.trajectory.fallbacks) > 0
 
 
 def test_nothing_to_smooth_says_so(app) -> None:
