@@ -7,9 +7,9 @@ What is drawn, and why so:
 - the footprint is one transparent palette image over the grid (``FOOTPRINT_TEXELS`` texels
   at most on a side), each agent's disc stamped into it: a shaded area costs a tab one
   texture, whatever the path's length;
-- the curve is a line node per agent up to ``CURVE_LINES_MAX_SIDE``, with only as many
-  vertices as the screen shows (an arc's chords keep within a third of a pixel of it, a
-  straight leg is one segment).  On bigger grids every line segment costs each tab every
+- the curve is a line node per agent up to ``CURVE_LINES_MAX_SIDE`` (and MAX_LINE_SEGMENTS
+  in all), with only as many vertices as the screen shows (an arc's chords keep within a
+  third of a pixel of it, a straight leg is one segment).  On bigger grids every line segment costs each tab every
   frame in software WebGL (``path_image``), and an arc of radius d/2 is under 4 px wide, so
   the curve is painted into the footprint image instead, opaque;
 - violations are red points on their samples (at most ``MAX_MARKS``), fallbacks a point of
@@ -46,6 +46,8 @@ if TYPE_CHECKING:
 CURVE_LINES_MAX_SIDE = 64  # the curve as lines up to 64 x 64 (iteration 6), painted beyond
 FOOTPRINT_TEXELS = 512  # the footprint image's side in texels (more texels than cells beyond)
 MAX_TEXELS_PER_CELL = 64  # 8 x 8 (Example 1): a cell is about 100 px on screen
+MAX_LINE_SEGMENTS = 20_000  # beyond (all agents together) the curve is painted too
+CURVE_TEXELS = 0.75  # a painted curve's half-width, in texels
 MAX_MARKS = 4096  # violation points drawn (evenly thinned beyond)
 CHORD_PX = 0.33  # an arc's chords stay within this many pixels of it
 SCREEN_PX = 900.0  # the grid's side on a typical screen, in pixels
@@ -106,13 +108,13 @@ def stamp_discs(raster: np.ndarray, uv: np.ndarray, radius: float, value: int) -
     if len(uv) == 0 or radius <= 0:
         return
     h, w = raster.shape
-    uv = np.unique(np.round(np.asarray(uv, np.float64) * 8) / 8, axis=0)  # dense samples
-    k = int(math.ceil(radius)) + 1
-    offs = np.arange(-k, k + 1)
+    uv = np.asarray(uv, np.float64)
+    k = int(math.ceil(radius))
+    offs = np.arange(-k, k + 1)  # from the texel whose centre is just below the point
     chunk = max(1, 2_000_000 // len(offs) ** 2)
     for lo in range(0, len(uv), chunk):
         p = uv[lo: lo + chunk]
-        base = np.floor(p).astype(np.int64)
+        base = np.floor(p - 0.5).astype(np.int64)
         ii = base[:, 0, None, None] + offs[None, None, :]
         jj = base[:, 1, None, None] + offs[None, :, None]
         dx = ii + 0.5 - p[:, 0, None, None]
@@ -121,6 +123,17 @@ def stamp_discs(raster: np.ndarray, uv: np.ndarray, radius: float, value: int) -
             & (jj >= 0) & (jj < h)
         ii, jj = np.broadcast_to(ii, inside.shape), np.broadcast_to(jj, inside.shape)
         raster[jj[inside], ii[inside]] = value
+
+
+def stride_for(samples: np.ndarray, radius: float) -> int:
+    """Every how many samples a disc of ``radius`` texels (the samples in texels) must be
+    stamped so that the union's edge between two stamps dips under a quarter texel."""
+    if len(samples) < 2:
+        return 1
+    gap = max(2 * math.sqrt(max(0.5 * radius - 0.0625, 0.0)), 0.5)  # texels
+    ds = float(np.median(np.diff(samples[:: max(1, len(samples) // 1000), 4]))) \
+        if len(samples) > 2 else 0.0
+    return 1 if ds <= 0 else max(1, int(gap / ds))
 
 
 def thin(idx: np.ndarray, m: int) -> np.ndarray:
@@ -149,6 +162,11 @@ class TrajectoryLayer:
         self.footprint_texels = 0  # the image's side
         self.raster = np.zeros((0, 0), np.uint8)  # [y, x] the image's palette indices
         self.last_png: bytes | None = None
+
+    @property
+    def grid_key(self) -> tuple | None:
+        """The view's grid the drawing was made for."""
+        return self._grid_key
 
     # -- nodes
     def clear(self) -> None:
@@ -186,14 +204,16 @@ class TrajectoryLayer:
         side = max(self.view.side, 1)
         cell = WORLD / side
         px = SCREEN_PX / side
-        lines = side <= CURVE_LINES_MAX_SIDE
         thick = float(self.view.path.style.get("thickness", 3.0))
-        self._draw_footprint(res, side, paint_curve=not lines)
-        for a in res.agents:
+        keeps = [drawn_indices(np.asarray(a.trajectory.samples, np.float64), px)
+                 if side <= CURVE_LINES_MAX_SIDE else None for a in res.agents]
+        if sum(len(k) for k in keeps if k is not None) > MAX_LINE_SEGMENTS:
+            keeps = [None] * len(keeps)  # too many for a tab to draw every frame: painted
+        self._draw_footprint(res, side, paint_curve=[k is None for k in keeps])
+        for a, keep in zip(res.agents, keeps):
             samples = np.asarray(a.trajectory.samples, np.float64)
             i = 0 if a.agent is None else int(a.agent)
-            if lines and len(samples) >= 2:
-                keep = drawn_indices(samples, px)
+            if keep is not None and len(samples) >= 2:
                 pts = np.zeros((len(keep), 3), np.float32)
                 pts[:, :2] = samples[keep, :2] * cell
                 pts[:, 2] = Z_LINE * WORLD
@@ -204,7 +224,8 @@ class TrajectoryLayer:
                 self.traffic.add("trajectory", segs.nbytes)
         self._draw_marks(res, cell)
 
-    def _draw_footprint(self, res: TrajectoryResult, side: int, paint_curve: bool) -> None:
+    def _draw_footprint(self, res: TrajectoryResult, side: int,
+                        paint_curve: list[bool]) -> None:
         per = int(np.clip(FOOTPRINT_TEXELS // side, 2, MAX_TEXELS_PER_CELL))
         n = side * per
         raster = np.zeros((n, n), np.uint8)
@@ -216,12 +237,10 @@ class TrajectoryLayer:
             palette += [foot_rgb, curve_rgb]
             alpha += [FOOTPRINT_ALPHA, 0xFF]
         for j, a in enumerate(res.agents):
-            uv = np.asarray(a.trajectory.samples, np.float64)[:, :2] * per
-            stamp_discs(raster, uv, a_texels, 1 + 2 * j)
-        if paint_curve:
-            for j, a in enumerate(res.agents):
-                uv = np.asarray(a.trajectory.samples, np.float64)[:, :2] * per
-                stamp_discs(raster, uv, 0.75, 2 + 2 * j)
+            stamp_discs(raster, self._texels(a, per, a_texels), a_texels, 1 + 2 * j)
+        for j, a in enumerate(res.agents):
+            if paint_curve[j]:
+                stamp_discs(raster, self._texels(a, per, CURVE_TEXELS), CURVE_TEXELS, 2 + 2 * j)
         png = encode_indexed_png(raster, np.array(palette, np.uint8), level=6,
                                  alpha=bytes(alpha))
         self.footprint = self.scene.add_image(
@@ -234,6 +253,16 @@ class TrajectoryLayer:
         self.raster = raster
         self.last_png = png
         self.traffic.add("trajectory", len(png), messages=2)
+
+    @staticmethod
+    def _texels(a, per: int, radius: float) -> np.ndarray:
+        """An agent's samples in texels, as many as a disc of ``radius`` needs; both ends
+        kept.  (The samples are their own units along s: ``stride_for`` reads them in
+        texels.)"""
+        smp = np.asarray(a.trajectory.samples, np.float64)
+        step = stride_for(smp * np.array([1, 1, 1, 1, per]), radius)
+        idx = np.r_[np.arange(0, len(smp), step), len(smp) - 1]
+        return smp[idx, :2] * per
 
     def _draw_marks(self, res: TrajectoryResult, cell: float) -> None:
         size = max(0.22 * cell, WORLD / 300)

@@ -61,13 +61,12 @@ def test_the_drawn_line_keeps_within_a_third_of_a_pixel_of_every_sample(app) -> 
 def test_stamped_discs_are_the_texels_within_the_radius() -> None:
     rng = np.random.default_rng(3)
     uv = rng.uniform(0, 40, size=(30, 2))
-    for r in (0.4, 1.0, 3.7):
+    for r in (0.4, 0.5, 1.0, 3.7, 16.0):
         got = np.zeros((40, 40), np.uint8)
         stamp_discs(got, uv, r, 5)
         jj, ii = np.mgrid[0:40, 0:40]
         centres = np.stack([ii + 0.5, jj + 0.5], axis=-1).reshape(-1, 2)
-        q = np.round(uv * 8) / 8  # the stamp's own rounding of the points
-        d = np.min(np.hypot(*(centres[:, None, :] - q[None]).transpose(2, 0, 1)), axis=1)
+        d = np.min(np.hypot(*(centres[:, None, :] - uv[None]).transpose(2, 0, 1)), axis=1)
         want = (d <= r).reshape(40, 40)
         np.testing.assert_array_equal(got == 5, want)
 
