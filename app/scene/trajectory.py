@@ -9,9 +9,10 @@ What is drawn, and why so:
   texture, whatever the path's length;
 - the curve is a line node per agent up to ``CURVE_LINES_MAX_SIDE`` (and MAX_LINE_SEGMENTS
   in all), with only as many vertices as the screen shows (an arc's chords keep within a
-  third of a pixel of it, a straight leg is one segment).  On bigger grids every line segment costs each tab every
-  frame in software WebGL (``path_image``), and an arc of radius d/2 is under 4 px wide, so
-  the curve is painted into the footprint image instead, opaque;
+  third of a pixel of it, a straight leg is one segment).  On bigger grids every line
+  segment costs each tab every frame in software WebGL (``path_image``), and an arc of
+  radius d/2 is under 4 px wide, so the curve is painted into the footprint image instead,
+  opaque;
 - violations are red points on their samples (at most ``MAX_MARKS``), fallbacks a point of
   their own shape and colour at the corner they replace.
 
@@ -86,7 +87,7 @@ def drawn_indices(samples: np.ndarray, px_per_cell: float) -> np.ndarray:
     keep[change] = keep[change + 1] = True
     # A jump in place (a pivot: the same point, a new heading) keeps its ends too.
     xy = samples[:, :2]
-    still = np.flatnonzero((np.abs(np.diff(xy, axis=0)).sum(axis=1) < 1e-12))
+    still = np.flatnonzero(np.abs(np.diff(xy, axis=0)).sum(axis=1) < 1e-12)
     keep[still] = keep[still + 1] = True
     if k_max > 0:
         r_px = px_per_cell / k_max  # the tightest arc's radius on screen
@@ -284,15 +285,14 @@ class TrajectoryLayer:
                 point_shape="circle", point_shading="flat", precision="float32")
             self.traffic.add("trajectory", pts.nbytes)
         for kind, (rgb, shape) in FALLBACK_STYLE.items():
-            xy = [(f.x, f.y) for a in res.agents for f in a.trajectory.fallbacks
-                  if f.kind == kind]
-            if not xy:
+            where = [(f.x, f.y) for a in res.agents for f in a.trajectory.fallbacks
+                     if f.kind == kind]
+            if not where:
                 continue
-            pts = np.zeros((len(xy), 3), np.float32)
-            pts[:, :2] = np.asarray(xy, np.float64) * cell
+            pts = np.zeros((len(where), 3), np.float32)
+            pts[:, :2] = np.asarray(where, np.float64) * cell
             pts[:, 2] = (Z_MARKS + 0.001) * WORLD
             self.fallbacks[kind] = self.scene.add_point_cloud(
                 f"/trajectory/fallback_{kind}", pts, rgb, point_size=size,
-                point_shape=shape, point_shading="flat",  # type: ignore[arg-type]
-                precision="float32")
+                point_shape=shape, point_shading="flat", precision="float32")
             self.traffic.add("trajectory", pts.nbytes)

@@ -205,7 +205,7 @@ def test_each_method_draws_and_a_switch_to_dubins_takes_its_r(app) -> None:
     assert panel.trajectory.turning_radius.value == 1.0
     for method in ("dubins", "spline", "arc"):
         if method != "dubins":
-            panel.guard("Trajectory", lambda: panel.trajectory.apply(method=method), None)
+            panel.guard("Trajectory", lambda m=method: panel.trajectory.apply(method=m), None)
         app.refresh()
         res = layer.drawn
         assert res.settings.method == method and not res.error, res.error
