@@ -47,6 +47,8 @@ import numpy as np
 
 from sfc_core.grid import index_grid
 
+from ..session.trajectory import TrajectoryOverlay
+
 if TYPE_CHECKING:
     from viser import LineSegmentsHandle
 
@@ -66,6 +68,7 @@ from .png import encode_indexed_png
 from .sensing import SensingDisc
 from .raycast import first_solid, plane_cell
 from .texture import cell_states, image_index
+from .trajectory import TrajectoryLayer
 from .voxels import VoxelLayers, voxel_camera_pose
 
 # Up to TEACHING_SPEED steps/s every frame shows the state at its step (V, O, the frontier,
@@ -143,6 +146,7 @@ class SceneView:
         self.xray = False
         self.show_free = False
         self._build_static()
+        self.trajectory = TrajectoryLayer(self, TrajectoryOverlay())  # issue 14
 
     # ---- static nodes
     def _build_static(self) -> None:
@@ -421,6 +425,8 @@ class SceneView:
                                  grid_key=self._grid_key, centres=self._centres,
                                  cell=self._cell, block=self._block)
             self.handovers.update(snap, self._centres, self._grid_key)
+            self.trajectory.update(snap, self._grid_key, self._block_height() * 0.55
+                                   if self.mode_3d else 0.0)
             dt = time.perf_counter() - t0
             self.last_frame_seconds = dt
             if rebuilt:
