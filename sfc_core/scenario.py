@@ -619,7 +619,7 @@ def scenario_from_movingai(text: str, name: str, curve: str = "hilbert") -> Scen
     start = int(free[0])
     if start != 0:
         warnings.append(f"start: waypoint 0 is blocked by the map; starting at {start}")
-    blocked = [(int(x), int(y)) for y, x in np.argwhere(grid)]
+    blocked: list[tuple[int, ...]] = [(int(x), int(y)) for y, x in np.argwhere(grid)]
     spec = ScenarioSpec(
         name=name,
         description=f"MovingAI map, {rows.shape[1]} x {rows.shape[0]}, on {curve} iteration {k}",

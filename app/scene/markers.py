@@ -62,7 +62,7 @@ class TargetRoute:
         self._shown = -1
         self._route_key = None
 
-    def set_target(self, target: int | None, centre: Callable[[int], tuple[float, float]],
+    def set_target(self, target: int | None, centre: Callable[[int], tuple[float, ...]],
                    z: float) -> None:
         """Move p's square to ``target`` (None: hide it)."""
         assert self.target is not None, "build() comes first"
@@ -155,7 +155,7 @@ class Markers:
         self.p_r.hide()
         self._marks = None
 
-    def update(self, snap, centre: Callable[[int], tuple[float, float]], centres: np.ndarray,
+    def update(self, snap, centre: Callable[[int], tuple[float, ...]], centres: np.ndarray,
                *, fast: bool, flicker: bool, finished: bool) -> None:
         """Move the marks to the snapshot's agent, start and target, and draw its route;
         ``fast``: playing above teaching speed, ``flicker``: at more than two steps a frame."""

@@ -36,9 +36,10 @@ class SensingDisc:
             radius = r
         self.radius = radius
 
-    def update(self, centre: tuple[float, float]) -> None:
+    def update(self, centre: tuple[float, ...]) -> None:
         """Made once, its points re-sent when the radius changes, its pose when the agent
-        moves (or the grid changes); ``centre`` is the agent's cell centre."""
+        moves (or the grid changes); ``centre`` is the agent's cell centre, (x, y) or, in a
+        voxel, (x, y, z): the disc then lies in the agent's layer."""
         r = self.radius
         disc = self.node
         if r is None:
@@ -62,8 +63,8 @@ class SensingDisc:
                 disc.points = seg
                 self.traffic.add("sensing", seg.nbytes, overhead=UPDATE_OVERHEAD)
             self._drawn = r
-        cx, cy = centre
-        pos = (cx, cy, Z_MARK * WORLD + 0.001 * WORLD)
+        cx, cy, *cz = centre
+        pos = (cx, cy, Z_MARK * WORLD + 0.001 * WORLD + (cz[0] if cz else 0.0))
         if pos != self._pos:
             self._pos = pos
             disc.position = pos

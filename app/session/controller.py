@@ -100,7 +100,7 @@ class Controller:
     def not_3d(self, action: str) -> None:
         """UserError naming ``action`` when it works on 2D maps only and a 3D curve is
         shown."""
-        if self.voxels.active:
+        if self.voxels.layout is not None:
             raise UserError(f"{action}: works on 2D curves; the curve "
                             f"{self.voxels.layout.curve} is 3D")
 
@@ -599,7 +599,7 @@ class Controller:
         if not off:
             from .voxels import is_3d
 
-            if self.voxels.active:
+            if self.voxels.layout is not None:
                 raise UserError("compare: compare mode runs on 2D curves only (the curve "
                                 f"{self.voxels.layout.curve} is 3D)")
             if isinstance(curve, str) and curve in CURVES and is_3d(curve):

@@ -44,7 +44,7 @@ class Resolution:
 
     def set_iteration(self, k: Any) -> None:
         voxels = self.ctl.voxels
-        if voxels.active:
+        if voxels.layout is not None:
             voxels.enter(voxels.layout.curve, integer(k, "iteration"))
             return
         layout = self.ctl.maps.layout

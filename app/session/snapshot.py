@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -332,7 +332,7 @@ class SnapshotBuilder:
             return self._snap
         maps, run = ctl.maps, ctl.run
         voxels = ctl.voxels
-        layout = voxels.layout if voxels.active else maps.layout
+        layout: Layout = voxels.layout if voxels.layout is not None else maps.layout
         t = min(ctl.cursor, run.total)  # A's own cursor (A may have finished before B)
         w = run.walk_to(t)
         visits = w.visits.copy()
@@ -354,7 +354,7 @@ class SnapshotBuilder:
         if voxels.active:
             undo_label = voxels.undo[-1][2] if voxels.undo else None
             redo_label = voxels.redo[-1][2] if voxels.redo else None
-            dim3 = {"dim": 3, "voxel_grid": voxels.grid}
+            dim3: dict[str, Any] = {"dim": 3, "voxel_grid": voxels.grid}
         else:
             undo_label = history.undo[-1].label if history.undo else None
             redo_label = history.redo[-1].label if history.redo else None

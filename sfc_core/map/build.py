@@ -84,8 +84,8 @@ def build_mask_report(
 ) -> tuple[np.ndarray, list[str]]:
     """The union of every source in ``spec`` as a waypoint mask, plus placement warnings.
 
-    ``base_dir`` resolves a relative ``map`` or ``floors`` path (the scenario file's folder; default the
-    working directory).  ``start`` is only used to keep random clutter off the start.
+    ``base_dir`` resolves a relative ``map`` or ``floors`` path (the scenario file's folder;
+    default the working directory).  ``start`` is only used to keep random clutter off the start.
     """
     cells = curve_cells(curve, iteration)
     n = len(cells)

@@ -34,8 +34,8 @@ def _random_count(n: int, count: int | None, fraction: float | None, field: str,
 def _grow(blocked: np.ndarray, extra: int, rng: np.random.Generator, edges: np.ndarray,
           keep: np.ndarray) -> None:
     """Accrete ``extra`` cells onto the blobs in place: each round blocks a random quarter of
-    the free frontier (the free ends of ``edges``), so blobs grow roughly round (an Eden process, batched so a
-    large grid needs only logarithmically many rounds)."""
+    the free frontier (the free ends of ``edges``), so blobs grow roughly round (an Eden
+    process, batched so a large grid needs only logarithmically many rounds)."""
     u, v = edges[:, 0], edges[:, 1]
     while extra > 0:
         front = np.zeros_like(blocked)
@@ -83,8 +83,9 @@ def random_mask(
 
     ``clustering`` in [0, 1) sets how blobby the clutter is: ``count * (1 - clustering)``
     seeds are drawn uniformly and the remaining cells accrete onto them through the face
-    adjacency of ``cells`` (4 neighbours, or 6 for voxels) (needed when clustering > 0), so the mean blob size is roughly
-    ``1 / (1 - clustering)``.  0 is the paper's "sparse obstacles".  Same seed, same mask.
+    adjacency of ``cells`` (4 neighbours, or 6 for voxels; needed when clustering > 0), so
+    the mean blob size is roughly ``1 / (1 - clustering)``.  0 is the paper's "sparse
+    obstacles".  Same seed, same mask.
 
     With ``cells`` the draw is made in row-major cell order, not waypoint order, so one seed
     gives the same cells on every curve: comparisons between curves are paired.

@@ -21,7 +21,18 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 
 from ..grid import index_grid
-from .shapes import SHAPES_3D, AXES, Box, Circle, Cylinder, Rect, Shape, Sphere, check_shape
+from .shapes import (
+    AXES,
+    SHAPES_3D,
+    Box,
+    Circle,
+    Cylinder,
+    Polygon,
+    Rect,
+    Shape,
+    Sphere,
+    check_shape,
+)
 
 _SNAP = 1e-9  # in cell widths
 
@@ -329,18 +340,23 @@ def rasterize_shape(shape: Shape, grid_shape: tuple[int, ...]) -> np.ndarray:
         kind = type(shape).__name__.lower()
         raise ValueError(f"a {kind} is {'3D' if three else '2D'} but the grid is "
                          f"{len(grid_shape)}D")
-    if isinstance(shape, Box):
-        return rasterize_box(shape.min, shape.max, grid_shape)
-    if isinstance(shape, Sphere):
-        return rasterize_sphere(shape.center, shape.radius, grid_shape)
-    if isinstance(shape, Cylinder):
-        return rasterize_cylinder(shape.center, shape.radius, shape.height, shape.axis,
-                                  grid_shape)
+    if three:
+        voxels = (grid_shape[0], grid_shape[1], grid_shape[2])
+        if isinstance(shape, Box):
+            return rasterize_box(shape.min, shape.max, voxels)
+        if isinstance(shape, Sphere):
+            return rasterize_sphere(shape.center, shape.radius, voxels)
+        if isinstance(shape, Cylinder):
+            return rasterize_cylinder(shape.center, shape.radius, shape.height, shape.axis,
+                                      voxels)
+    plane = (grid_shape[0], grid_shape[1])
     if isinstance(shape, Rect):
-        return rasterize_rect(shape.rect, grid_shape)
+        return rasterize_rect(shape.rect, plane)
     if isinstance(shape, Circle):
-        return rasterize_circle(shape.center, shape.radius, grid_shape)
-    return rasterize_polygon(shape.points, grid_shape)
+        return rasterize_circle(shape.center, shape.radius, plane)
+    if isinstance(shape, Polygon):
+        return rasterize_polygon(shape.points, plane)
+    raise ValueError(f"unknown shape {type(shape).__name__}")
 
 
 def shape_mask(cells: np.ndarray, shape: Shape) -> np.ndarray:

@@ -3,8 +3,8 @@ and the check that a shape is usable.
 
 2D shapes (rect, circle, polygon) live in the unit square (x right, y up) whatever the grid,
 3D shapes (box, sphere, cylinder) in the unit cube (z up, the layer); ``raster`` turns them
-into cells or voxels.  Every check raises ``ValueError`` whose message starts with the field it is about
-(``field`` arguments name it), so ``scenario.py`` can hand it to the user unchanged.
+into cells or voxels.  Every check raises ``ValueError`` whose message starts with the field it
+is about (``field`` arguments name it), so ``scenario.py`` can hand it to the user unchanged.
 """
 
 from __future__ import annotations
@@ -141,6 +141,7 @@ def check_shape(shape: Shape, *, field: str = "shape") -> None:
 
 def _check_shape_3d(shape: Box | Sphere | Cylinder, field: str) -> None:
     """check_shape for the unit cube's shapes: finite, within +-MAX_COORD, with volume."""
+    parts: dict[str, tuple[float, ...]]
     if isinstance(shape, Box):
         parts = {"min": shape.min, "max": shape.max}
     else:

@@ -39,7 +39,7 @@ def test_voxels_step_slice_xray_click(page, shots_dir):
                             what="the 3D curve")
     pg.wait_for_function("() => window.__viserMutable.nodeRefFromName['/voxels/obstacles/0']")
     page.wait_frames(3)
-    boxes = page.wait_pixels_change(flat, min_changed=5000)
+    page.wait_pixels_change(flat, min_changed=5000)
     pg.screenshot(path=str(shots_dir / "voxels_3d.png"))
     # The obstacle boxes are drawn, and the 2D texture is hidden.
     view = page.app.view

@@ -41,7 +41,7 @@ def test_box_matches_brute_force(grid: tuple[int, int, int]) -> None:
         a, b = rng.uniform(-0.2, 1.2, 3), rng.uniform(-0.2, 1.2, 3)
         lo, hi = np.minimum(a, b), np.maximum(a, b)
         e = tol(grid)
-        want = brute(grid, lambda x, y, z: all(
+        want = brute(grid, lambda x, y, z, lo=lo, hi=hi, e=e: all(
             lo[i] - e <= v <= hi[i] + e for i, v in enumerate((x, y, z))))
         np.testing.assert_array_equal(rasterize_box(lo, hi, grid), want)
 
@@ -52,7 +52,7 @@ def test_sphere_matches_brute_force(grid: tuple[int, int, int]) -> None:
     for _ in range(40):
         c, r = rng.uniform(-0.1, 1.1, 3), rng.uniform(0.01, 0.6)
         e = tol(grid)
-        want = brute(grid, lambda x, y, z: math.dist((x, y, z), c) <= r + e)
+        want = brute(grid, lambda x, y, z, c=c, r=r, e=e: math.dist((x, y, z), c) <= r + e)
         np.testing.assert_array_equal(rasterize_sphere(c, r, grid), want)
 
 
@@ -65,7 +65,8 @@ def test_cylinder_matches_brute_force(axis: str) -> None:
         c, r, h = rng.uniform(-0.1, 1.1, 3), rng.uniform(0.01, 0.5), rng.uniform(0.01, 1.2)
         e = tol(grid)
 
-        def inside(*p: float) -> bool:
+        def inside(*p: float, c: np.ndarray = c, r: float = r, h: float = h,
+                   e: float = e) -> bool:
             across = [p[i] - c[i] for i in range(3) if i != a]
             return abs(p[a] - c[a]) <= h / 2 + e and math.hypot(*across) <= r + e
 
