@@ -47,6 +47,7 @@ from .mapstate import (
     encode_state,
 )
 from .regions import mosaic_dict
+from .voxels import is_3d
 
 if TYPE_CHECKING:
     from .controller import Controller
@@ -234,9 +235,18 @@ class SessionSaving:
             sc = files.default_scenario()
             origin = DEFAULT_STATIC
         try:
-            files.install(sc, origin)
-            if session is not None:
-                self._restore_session(session)
+            if is_3d(sc.curve):
+                # The 2D map kept under the voxels comes first: its session, else the
+                # default scenario (Files.install puts that in when there is no map yet).
+                if session is not None:
+                    files.install(files.default_scenario(), DEFAULT_STATIC)
+                    self._restore_session(session)
+                files.install(sc, origin)
+                self._restore_voxels(session)
+            else:
+                files.install(sc, origin)
+                if session is not None:
+                    self._restore_session(session)
         except UserError as e:
             if not from_autosave or self.path is None:
                 raise
@@ -276,10 +286,16 @@ class SessionSaving:
         path = self.path
         assert path is not None  # the saver exists only with a path
         with self.ctl.lock:
-            maps = self.ctl.maps
+            maps, voxels = self.ctl.maps, self.ctl.voxels
             current = maps.capture()
-            d = scenario_dict(current, lists=False, agents=self.ctl.agents,
-                              split=self.ctl.split)
+            # The map shown is the scenario; a 3D one keeps the 2D map in the session.
+            if voxels.active:
+                d = voxels.scenario_dict(lists=False)
+                shown3d: dict | None = {"origin": voxels.origin, "edited": voxels.edited}
+            else:
+                d = scenario_dict(current, lists=False, agents=self.ctl.agents,
+                                  split=self.ctl.split)
+                shown3d = None
             undo, redo = list(maps.history.undo), list(maps.history.redo)
         budget = AUTOSAVE_HISTORY_BYTES
 
@@ -298,7 +314,8 @@ class SessionSaving:
         session = msgspec.json.encode({
             AUTOSAVE_FORMAT: 1, "saved_at": time.time(),
             "scenario_sha256": hashlib.sha256(scenario).hexdigest(),
-            "current": self._encode(current), "undo": stack(undo), "redo": stack(redo)})
+            "current": self._encode(current), "undo": stack(undo), "redo": stack(redo),
+            **({"voxels": shown3d} if shown3d is not None else {})})
         return [(path, scenario), (session_path(path), session)]
 
     def _read(self, data: bytes) -> tuple[Scenario, dict | None]:
@@ -364,6 +381,17 @@ class SessionSaving:
         maps.apply_state(current)
         maps.history.undo = stacks[0][-maps.history.depth:]
         maps.history.redo = stacks[1][-maps.history.depth:]
+
+    def _restore_voxels(self, session: dict | None) -> None:
+        """The restored 3D map's provenance (the static scenario it came from, edited or
+        not), which the plain scenario file does not hold."""
+        meta = session.get("voxels") if isinstance(session, dict) else None
+        if not isinstance(meta, dict):
+            return
+        voxels = self.ctl.voxels
+        origin = meta.get("origin")
+        voxels.origin = origin if isinstance(origin, str) else None
+        voxels.edited = bool(meta.get("edited", True))
 
     def _saver_changed(self) -> None:
         """The autosave started failing, or works again: the panel says so."""

@@ -110,8 +110,11 @@ def run_json(ctl: Controller) -> bytes:
         if team is not None:
             kinds, cell, source, target = team["events"]
             path, metrics = team["path"], team["metrics"]
-        scenario = scenario_dict(ctl.maps.capture(), lists=False, agents=ctl.agents,
-                                 split=ctl.split)
+        if ctl.voxels.active:  # the 3D map shown, not the 2D one kept under it
+            scenario = ctl.voxels.scenario_dict(lists=False)
+        else:
+            scenario = scenario_dict(ctl.maps.capture(), lists=False, agents=ctl.agents,
+                                     split=ctl.split)
         layout = run.layout
         head: dict[str, Any] = dict(
             curve=layout.curve, iteration=layout.iteration, side=layout.side,

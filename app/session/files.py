@@ -31,6 +31,7 @@ from .agents import MAX_AGENTS
 from .inputs import UserError
 from .mapstate import DrawnMap, MapState
 from .regions import check_mosaic_size, mosaic_dict, mosaic_layers
+from .voxels import is_3d
 
 if TYPE_CHECKING:
     from .controller import Controller
@@ -205,10 +206,27 @@ class Files:
 
     def install(self, sc: Scenario, origin: str | None = None) -> None:
         """Make ``sc`` the scenario, drawn where it says, run by the agents it says (under
-        the lock)."""
+        the lock).  A 3D scenario shows its voxels over the 2D map, which is kept (at
+        start-up, the default scenario's)."""
+        if is_3d(sc.curve):
+            if self.ctl.maps.layout is None:
+                self.install(self.default_scenario(), DEFAULT_STATIC)
+            self.one_agent_on_voxels(sc, "scenario")
+            with self.agents_of(sc, "scenario"):
+                self.ctl.voxels.load(sc, origin)
+            return
         state = state_from(sc, origin)
         with self.agents_of(sc, "scenario"):
             self.ctl.maps.install(state, sc.warnings)
+
+    @staticmethod
+    def one_agent_on_voxels(sc: Scenario, action: str) -> None:
+        """UserError naming ``agents`` when a 3D scenario asks for a team: the viewer draws
+        one agent on voxels (``sfc-viewer run`` plans the team)."""
+        if sc.agents > 1:
+            raise UserError(f"{action}: agents: {sc.agents} agents on the 3D curve "
+                            f"{sc.curve}; the viewer runs one agent on voxels (plan the "
+                            "team with `sfc-viewer run --agents`)")
 
     @contextlib.contextmanager
     def agents_of(self, sc: Scenario, action: str) -> Iterator[str]:
@@ -254,6 +272,8 @@ class Files:
             sc = load_scenario(path)
         except ScenarioError as e:
             raise UserError(f"load {name}: {e}") from None
+        if is_3d(sc.curve):
+            return self._install_voxels(sc, f"load {name}", f"{name}.json", name)
         state = state_from(sc, name)
         return self._install_loaded(state, sc, f"load {name}", f"{name}.json", b"")
 
@@ -273,9 +293,31 @@ class Files:
             curve = self.ctl.maps.layout.curve  # a .map goes on the curve in use
         sc = self.parse_file(filename, content, self.static_dir, "upload", trusted=False,
                              curve=curve)
-        state = state_from(sc, None)
         name = Path(filename).name
+        if is_3d(sc.curve):
+            return self._install_voxels(sc, f"upload {name}", name, None)
+        state = state_from(sc, None)
         return self._install_loaded(state, sc, f"upload {name}", name, content)
+
+    def _install_voxels(self, sc: Scenario, label: str, shown: str,
+                        origin: str | None) -> str:
+        """A 3D scenario's load: its voxels are shown, the 2D map is kept as it was (the
+        curve dropdown's 2D curves give it back).  Returns the load's note."""
+        ctl = self.ctl
+        self.one_agent_on_voxels(sc, label)
+        note = f"{shown}: " + "; ".join(sc.warnings) if sc.warnings else ""
+        before_version = ctl.version
+        try:
+            with ctl.lock:
+                with self.agents_of(sc, label) as changed:
+                    ctl.voxels.load(sc, origin)
+                if changed:
+                    note = "; ".join(x for x in (note, f"{shown}: {changed} (the file's)")
+                                     if x)
+                return note
+        finally:
+            if ctl.version != before_version:
+                ctl.notify()
 
     def _install_loaded(self, state: MapState, sc: Scenario, label: str, shown: str,
                         content: bytes) -> str:
@@ -307,6 +349,9 @@ class Files:
     def scenario_json(self) -> bytes:
         """The current map as scenario JSON (validated: it loads back to the same map)."""
         with self.ctl.lock:
-            d = scenario_dict(self.ctl.maps.capture(), lists=False, agents=self.ctl.agents,
-                              split=self.ctl.split)
+            if self.ctl.voxels.active:
+                d = self.ctl.voxels.scenario_dict(lists=False)
+            else:
+                d = scenario_dict(self.ctl.maps.capture(), lists=False,
+                                  agents=self.ctl.agents, split=self.ctl.split)
         return parse_scenario(msgspec.json.encode(with_lists(d))).to_json()

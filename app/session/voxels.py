@@ -20,6 +20,7 @@ from sfc_core.curves import get_curve
 from sfc_core.grid import index_grid
 from sfc_core.layout import Layout, lattice_layout
 from sfc_core.map import random_mask
+from sfc_core.scenario import Scenario
 
 from .inputs import UserError, coord, integer, number
 from .mode import Mode
@@ -67,6 +68,11 @@ class VoxelMap:
         # The last 3D map, kept while a 2D curve is shown: (side, [z, y, x] blocked, start xyz)
         self._kept: tuple[int, np.ndarray, tuple[int, int, int]] | None = None
         self._last_iteration = DEFAULT_ITERATION
+        # Provenance, as the 2D map's (MapState): the snapshot and the Files tab show it.
+        self.name, self.description = "3D map", "seeded random clutter"
+        self.origin: str | None = None  # the static scenario the voxels came from
+        self.edited = False
+        self.warnings: tuple[str, ...] = ()
 
     @property
     def active(self) -> bool:
@@ -108,6 +114,9 @@ class VoxelMap:
             f, c, s = DEFAULT_CLUTTER
             mask = random_mask(layout.n, fraction=f, clustering=c, seed=s, start=start,
                                cells=layout.cells)
+            self.name, self.description = "3D map", "seeded random clutter"
+            self.edited, self.warnings = False, ()
+        self.origin = None  # a file's voxels on another lattice are no longer that file
         mask = np.asarray(mask, bool).copy()
         mask[start] = False
         self.layout, self.grid, self.mask, self.start = layout, grid, mask, start
@@ -116,7 +125,7 @@ class VoxelMap:
         self.undo.clear()
         self.redo.clear()
         ctl.new_run()
-        ctl.changed(grid=True)
+        ctl.changed(grid=True, scenario=True)
 
     def leave(self) -> None:
         """Back to the 2D map (kept as it was); the 3D map is kept for the next 3D curve."""
@@ -138,6 +147,50 @@ class VoxelMap:
     def fresh_run(self) -> Run:
         assert self.layout is not None
         return Run(self.layout, self.mask.copy(), self.start, self.ctl.strategy)
+
+    def load(self, sc: Scenario, origin: str | None = None) -> None:
+        """Show a 3D scenario's voxels (the 2D map is kept as it was).  Loading over a 3D
+        map on the same curve and iteration is undoable; another lattice starts new stacks
+        (they hold masks in the old curve's waypoint order)."""
+        ctl = self.ctl
+        if ctl.comparison.spec is not None:
+            raise UserError("scenario: compare mode runs on 2D curves only; turn compare "
+                            f"off before loading the 3D scenario {sc.name!r}")
+        check_view_iteration(sc.curve, sc.iteration, "scenario")
+        layout = lattice_layout(sc.curve, sc.iteration)
+        mask = np.asarray(sc.blocked_mask(), bool).copy()
+        starts = list(sc.starts)
+        start = int(starts[0]) if starts else int(sc.start)
+        ctl.pause_if_running()
+        if self.layout is not None and (self.layout.curve, self.layout.iteration) == (
+                layout.curve, layout.iteration):
+            self._remember(f"load {sc.name}")
+        else:
+            self.undo.clear()
+            self.redo.clear()
+        self.layout, self.grid = layout, index_grid(layout.cells)
+        self.mask, self.start = mask, start
+        self._last_iteration = layout.iteration
+        self.name, self.description, self.origin = sc.name, sc.description, origin
+        self.edited, self.warnings = False, tuple(sc.warnings)
+        ctl.new_run()
+        ctl.changed(grid=True, scenario=True)
+
+    def scenario_dict(self, *, lists: bool = True) -> dict[str, Any]:
+        """The voxel map as a 3D scenario: every blocked voxel as a cell [x, y, z] (edits
+        are per voxel, so shapes are not kept), which loads back to the same voxels.  With
+        ``lists=False`` the cells stay an (n, 3) array (``files.with_lists`` turns them into
+        lists after the lock is released)."""
+        assert self.layout is not None
+        blocked = np.asarray(self.mask, bool).copy()
+        blocked[self.start] = False
+        cells = np.asarray(self.layout.cells)[np.flatnonzero(blocked)]
+        obstacles: dict[str, Any] = {}
+        if len(cells):
+            obstacles["cells"] = cells.tolist() if lists else cells
+        return {"name": self.name, "description": self.description,
+                "curve": self.layout.curve, "iteration": self.layout.iteration,
+                "start": int(self.start), "obstacles": obstacles}
 
     # -- cells ----------------------------------------------------------------------------------
     def voxel(self, x: Any, y: Any, z: Any, action: str) -> tuple[int, int, int, int]:
@@ -180,6 +233,7 @@ class VoxelMap:
             return
         self._remember(label)
         self.mask = new
+        self.edited = True
         if online and t > 0:
             if t < run.total:
                 run.truncate(t)
@@ -187,7 +241,7 @@ class VoxelMap:
             ctl.settle()
         else:
             ctl.new_run()
-        ctl.changed()
+        ctl.changed(scenario=True)
 
     def toggle(self, x: Any, y: Any, z: Any) -> None:
         cx, cy, cz, wp = self.voxel(x, y, z, "toggle")
@@ -276,8 +330,9 @@ class VoxelMap:
             return
         self._remember(f"start ({cx}, {cy}, {cz})")
         self.start = wp
+        self.edited = True
         self.ctl.new_run()
-        self.ctl.changed()
+        self.ctl.changed(scenario=True)
 
     def walk_history(self, action: str) -> str:
         src, dst = (self.undo, self.redo) if action == "undo" else (self.redo, self.undo)
@@ -287,6 +342,7 @@ class VoxelMap:
         dst.append((self.mask.copy(), self.start, label))
         self.ctl.pause_if_running()
         self.mask, self.start = mask, start
+        self.edited = True
         self.ctl.new_run()
-        self.ctl.changed()
+        self.ctl.changed(scenario=True)
         return label

@@ -98,3 +98,30 @@ def test_voxels_step_slice_xray_click(page, shots_dir):
     assert page.wait_server(lambda s: not view.voxel_mode and view.cells.visible,
                             what="the 2D view")
     assert not view.voxels.obstacles.nodes
+
+
+def test_uploading_warehouse_3d_draws_its_voxels(page, shots_dir):
+    """A 3D scenario file through the Files tab's upload: the viewer switches to voxels and
+    draws the warehouse's racks, pillars and lamp as boxes."""
+    from pathlib import Path
+
+    from sfc_core.scenario import load_scenario
+
+    pg = page.page
+    pg.add_style_tag(content=".mantine-Notification-root{display:none!important}")
+    path = Path(__file__).resolve().parents[2] / "static_scenarios" / "warehouse_3d.json"
+    want = load_scenario(path).blocked_mask()
+    page.wait_frames(3)
+    flat = page.canvas_pixels()
+    pg.get_by_role("tab", name="Files").click()
+    pg.locator("input[type=file]").first.set_input_files(str(path))
+    snap = page.wait_server(lambda s: getattr(s, "dim", 2) == 3, what="warehouse_3d loaded")
+    assert snap.scenario_name == "Warehouse (3D)"
+    np.testing.assert_array_equal(snap.blocked, want)
+    pg.wait_for_function("() => window.__viserMutable.nodeRefFromName['/voxels/obstacles/0']")
+    page.wait_frames(3)
+    page.wait_pixels_change(flat, min_changed=5000)
+    pg.screenshot(path=str(shots_dir / "voxels_warehouse.png"))
+    view = page.app.view
+    assert view.voxel_mode and not view.cells.visible
+    assert view.voxels.obstacles.count == int(np.count_nonzero(want)) > 0

@@ -91,9 +91,6 @@ def test_a_mosaic_loads_with_its_geometry(ctl: Controller) -> None:
 @pytest.mark.parametrize("name", sorted(p.stem for p in STATIC.glob("*.json")
                                         if p.stem not in MOSAICS))
 def test_every_static_scenario_loads(ctl: Controller, name: str) -> None:
-    if name.endswith("_3d"):
-        pytest.skip("a 3D scenario: the 2D viewer's Controller on this branch has no 3D mode "
-                    "(issue 13's viewer part builds it)")
     ctl.load_static(name)
     s = ctl.snapshot()
     sc = load_scenario(STATIC / f"{name}.json")

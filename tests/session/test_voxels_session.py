@@ -48,3 +48,91 @@ def test_3d_curve_runs_the_same_planner_and_back_to_2d(ctl):
     back = ctl.snapshot()
     assert back.dim == 2 and back.side == before.side
     assert np.array_equal(np.asarray(back.blocked), blocked_2d)
+
+
+# ------------------------------------------------------------ 3D scenarios: load, save, autosave
+
+STATIC_3D = ("warehouse_3d", "two_floors_3d")
+
+
+@pytest.mark.parametrize("name", STATIC_3D)
+def test_loading_a_3d_scenario_shows_its_voxels_and_keeps_the_2d_map(ctl, name):
+    from helpers import STATIC
+
+    from sfc_core.scenario import load_scenario
+
+    before = ctl.snapshot()
+    ctl.toggle_cell(7, 7)  # the user's 2D work, which the 3D load must not lose
+    blocked_2d = np.asarray(ctl.snapshot().blocked).copy()
+    sc = load_scenario(STATIC / f"{name}.json")
+    ctl.load_static(name)
+    s = ctl.snapshot()
+    assert s.dim == 3 and (s.curve, s.iteration, s.scenario_name) == (sc.curve, sc.iteration,
+                                                                     sc.name)
+    assert s.static_name == name and not s.edited
+    np.testing.assert_array_equal(s.blocked, sc.blocked_mask())
+    ctl.step(10)
+    assert ctl.snapshot().t == 10
+    ctl.set_curve(before.curve)
+    back = ctl.snapshot()
+    assert back.dim == 2
+    np.testing.assert_array_equal(back.blocked, blocked_2d)
+
+
+def test_a_3d_upload_and_its_scenario_download_round_trip(ctl):
+    from helpers import STATIC
+
+    from sfc_core.scenario import parse_scenario
+
+    content = (STATIC / "warehouse_3d.json").read_bytes()
+    ctl.load_upload("warehouse_3d.json", content)
+    s = ctl.snapshot()
+    assert s.dim == 3 and s.static_name == ""
+    grid = np.asarray(s.voxel_grid)
+    free = [(x, y, z) for z in range(16) for y in range(16) for x in range(16)
+            if not s.blocked[grid[z, y, x]]][-1]
+    ctl.toggle_cell(*free)  # an edit: the file must say it too
+    ctl.set_start(2, 0, 0)
+    s = ctl.snapshot()
+    assert s.edited
+    back = parse_scenario(ctl.scenario_json())
+    assert (back.curve, back.iteration, back.start) == (s.curve, s.iteration, s.start)
+    np.testing.assert_array_equal(back.blocked_mask(), s.blocked)
+    # The run download describes the voxels too: its scenario and cells are 3D.
+    import json
+
+    ctl.step(5)
+    doc = json.loads(ctl.run_json())
+    assert doc["dim"] == 3 and doc["scenario"]["curve"] == "hilbert3d"
+    assert all(len(c) == 3 for c in doc["scenario"]["obstacles"]["cells"])
+    np.testing.assert_array_equal(parse_scenario(json.dumps(doc["scenario"]).encode())
+                                  .blocked_mask(), s.blocked)
+    # and loading the download back gives the same voxels
+    ctl.load_upload("scenario.json", ctl.scenario_json())
+    np.testing.assert_array_equal(ctl.snapshot().blocked, s.blocked)
+
+
+def test_the_3d_map_is_autosaved_and_restored(tmp_path):
+    from helpers import STATIC
+
+    from app.session import Controller
+
+    path = tmp_path / "autosave.json"
+    a = Controller(autosave_path=path)
+    a.toggle_cell(7, 7)
+    blocked_2d = np.asarray(a.snapshot().blocked).copy()
+    a.load_static("warehouse_3d")
+    a.toggle_cell(15, 15, 15)
+    a.flush_autosave()
+    want = a.snapshot()
+    a.close()
+    b = Controller(autosave_path=path)
+    s = b.snapshot()
+    assert s.dim == 3 and (s.curve, s.iteration, s.start) == (want.curve, want.iteration,
+                                                             want.start)
+    np.testing.assert_array_equal(s.blocked, want.blocked)
+    assert s.static_name == "warehouse_3d" and s.edited  # the session keeps where it came from
+    b.set_curve("hilbert")  # and the 2D map under it came back as it was
+    np.testing.assert_array_equal(b.snapshot().blocked, blocked_2d)
+    b.close()
+    del STATIC
