@@ -421,9 +421,6 @@ def _check_agents(spec: ScenarioSpec, mask: np.ndarray, cells: np.ndarray | None
         what = "agents" if k > 1 else "starts"
         raise ValueError(f"{what}: several agents run on one curve only, and this scenario is "
                          f"a mosaic of {mosaic_regions} regions (one agent, from 'start')")
-    if k > 1 and cells is not None and cells.shape[1] == 3:
-        raise ValueError(f"agents: a team runs on a 2D curve; curve {spec.curve!r} is 3D and "
-                         "takes one agent (the team's route search is planar)")
     starts = spec.starts or []
     if len(starts) > k:
         raise ValueError(f"starts: {len(starts)} starts for {k} agent{'s' * (k > 1)}; "

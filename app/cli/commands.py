@@ -68,9 +68,6 @@ def cmd_run(args: argparse.Namespace) -> int:
         if scenario.dynamic and args.strategy != "paper":
             raise ValueError(f"--strategy: a changing map (dynamic) runs the paper's rule "
                              f"only, not {args.strategy!r}")
-        if failures and scenario.mosaic is None and scenario.cells().shape[1] == 3:
-            raise ValueError(f"--fail: a team runs on a 2D curve; curve {scenario.curve!r} "
-                             "is 3D and takes one agent, which --fail would stop")
         if failures and scenario.mosaic is not None:
             raise ValueError("--fail: a mosaic runs one agent, which --fail would stop; "
                              "several agents run on one curve only")

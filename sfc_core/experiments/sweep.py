@@ -119,10 +119,6 @@ class SweepSpec:
         for sp in self.splits:
             if sp not in SPLITS:
                 raise ValueError(f"split: {sp!r} is not one of {', '.join(SPLITS)}")
-        three = [c for c in self.curves if get_curve(c).dim == 3]
-        if any(k > 1 for k in self.agents) and three:
-            raise ValueError(f"agents: a team runs on 2D curves only; {three[0]!r} is 3D "
-                             "(sweep it with --agents 1)")
         if any(k > 1 for k in self.agents) and "paper" not in self.strategies:
             raise ValueError("agents: several agents run the paper's rule only; add "
                              "--strategy paper or use --agents 1")

@@ -210,6 +210,7 @@ class Lattice(NamedTuple):
 
     xs: np.ndarray  # (n,) int32
     ys: np.ndarray  # (n,) int32
+    zs: np.ndarray  # (n,) int32: the layer on voxels, zeros on a 2D curve
     closed: np.ndarray  # (n,) int32 stamps
     now: np.ndarray  # (n,) int32: A*'s bucket of the least f
     later: np.ndarray  # (n,) int32: and of f + 2
@@ -625,7 +626,7 @@ def settle(i, team, stack, segs, occupant, claimed, st, tick):
 
 
 @nb.njit(cache=True)
-def wait_or_reroute(i, u, t, ptr, idx, visits, xs, ys, team, routes, search, closed, now,
+def wait_or_reroute(i, u, t, ptr, idx, visits, xs, ys, zs, team, routes, search, closed, now,
                     later, ch, st, ev, detected, frontier, levels, again, unknown, part,
                     pairs, blocked, movers_on):
     """Agent i's next route cell u is blocked now: it waits, up to its patience; then it
@@ -647,7 +648,7 @@ def wait_or_reroute(i, u, t, ptr, idx, visits, xs, ys, team, routes, search, clo
         if ch.mover_cell[j] >= 0:
             closed[ch.mover_cell[j]] = stamp
     closed[c] = 0
-    rl = route_astar(ptr, idx, visits, xs, ys, c, p, stamp, search.route, search.seen,
+    rl = route_astar(ptr, idx, visits, xs, ys, zs, c, p, stamp, search.route, search.seen,
                      search.parent, search.dist, closed, now, later, DETOUR)
     ch.rerouted[p] += 1
     if rl < 0 or rl > routes.shape[1] or ch.rerouted[p] > st[Team.RETRIES] + 1:
@@ -682,6 +683,7 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
     route, seen, parent, dist, queue = (search.route, search.seen, search.parent, search.dist,
                                         search.queue)
     xs, ys, closed = lattice.xs, lattice.ys, lattice.closed
+    zs = lattice.zs
     now, later = lattice.now, lattice.later
     ch, movers_on = changes, known.movers_on
     span_ptr, span_from, span_until = ch.span_ptr, ch.span_from, ch.span_until
@@ -765,7 +767,7 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                         rl = route_to_sense(ptr, idx, visits, c, p, st[Team.STAMP], route=route,
                                             seen=seen, parent=parent, dist=dist, queue=queue)
                     else:
-                        rl = route_astar(ptr, idx, visits, xs, ys, c, p, st[Team.STAMP], route,
+                        rl = route_astar(ptr, idx, visits, xs, ys, zs, c, p, st[Team.STAMP], route,
                                          seen, parent, dist, closed, now, later, NEVER)
                     if rl < 0:  # cannot happen: targets are chosen reachable and jobs are
                         team[i, Col.TARGET] = NO_TARGET  # handed between neighbours
@@ -819,7 +821,7 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                 if dynamic and (blocked[u] or movers_on[u] > 0 or (
                         span_ptr[u] < span_ptr[u + 1] and blocked_now(
                             u, t, blocked, movers_on, span_ptr, span_from, span_until))):
-                    u = wait_or_reroute(i, u, t, ptr, idx, visits, xs, ys, team, routes, search,
+                    u = wait_or_reroute(i, u, t, ptr, idx, visits, xs, ys, zs, team, routes, search,
                                         closed, now, later, ch, st, ev, detected, frontier,
                                         levels, again, unknown, part, pairs, blocked,
                                         movers_on)

@@ -20,7 +20,7 @@ from .bfs import walk_back
 
 
 @nb.njit(cache=True)
-def route_astar(ptr, idx, visits, xs, ys, c, p, stamp, route, seen, parent, dist, closed,
+def route_astar(ptr, idx, visits, xs, ys, zs, c, p, stamp, route, seen, parent, dist, closed,
                 now, later, slack):
     """Route from c through V to a visited neighbour of p nearest to c; fills ``route`` with
     the cells after c and returns their number (0: c is next to p; -1: none, or none at most
@@ -29,14 +29,16 @@ def route_astar(ptr, idx, visits, xs, ys, c, p, stamp, route, seen, parent, dist
 
     On a lattice a step changes f = g + h by 0 or 2, so the open set is two stacks, f and
     f + 2 (a bucket queue): O(1) a push, where a binary heap cost a quarter of the run.
-    ``now`` and ``later`` are scratch of n cells each (a cell enters a bucket once)."""
+    ``now`` and ``later`` are scratch of n cells each (a cell enters a bucket once).  ``zs``
+    is each cell's layer on voxels (zeros on a 2D curve): the distance is over every axis, or
+    a voxel a layer off p would pass for p's neighbour."""
     for k in range(ptr[p], ptr[p + 1]):
         if idx[k] == c:
             return 0
-    px, py = xs[p], ys[p]
+    px, py, pz = xs[p], ys[p], zs[p]
     seen[c] = stamp
     dist[c] = 0
-    f = abs(xs[c] - px) + abs(ys[c] - py) - 1
+    f = abs(xs[c] - px) + abs(ys[c] - py) + abs(zs[c] - pz) - 1
     f_max = np.int64(f) + slack  # (int64 in Python too: xs are int32)
     n_now, n_later = 1, 0
     now[0] = c
@@ -53,7 +55,7 @@ def route_astar(ptr, idx, visits, xs, ys, c, p, stamp, route, seen, parent, dist
             continue
         closed[v] = stamp
         dv = np.int64(dist[v])  # int64 in Python too (the CLI runs small maps without JIT)
-        if v != c and abs(xs[v] - px) + abs(ys[v] - py) == 1:
+        if v != c and abs(xs[v] - px) + abs(ys[v] - py) + abs(zs[v] - pz) == 1:
             return walk_back(v, dv, parent=parent, route=route)
         for k in range(ptr[v], ptr[v + 1]):
             w = idx[k]
@@ -64,7 +66,7 @@ def route_astar(ptr, idx, visits, xs, ys, c, p, stamp, route, seen, parent, dist
             seen[w] = stamp
             dist[w] = dv + 1
             parent[w] = v
-            if dv + abs(xs[w] - px) + abs(ys[w] - py) == f:  # f(w) = g + 1 + h - 1
+            if dv + abs(xs[w] - px) + abs(ys[w] - py) + abs(zs[w] - pz) == f:  # g + 1 + h - 1
                 now[n_now] = w
                 n_now += 1
             else:

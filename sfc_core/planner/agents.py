@@ -168,15 +168,13 @@ class MultiAgentPlanner:
         segs[:k, Seg.OWNER] = np.arange(k)
         self._segs = segs
         self._search = Search.empty(n)
-        if graph.dim != 2:  # the team's A* (kernels.astar) measures routes in x and y only
-            raise ValueError("agents: a team runs on a 2D curve; voxels (a 3D curve) take one "
-                             "agent")
         if k > 1 and graph.areas is not None:
             raise ValueError("agents: several agents run on one curve's lattice, not on a "
                              "mosaic")
         xy = graph.cells.astype(np.int32)
         scratch = n  # A*'s buckets: a team's routes, and any re-route round a blocked cell
-        self._lattice = Lattice(xy[:, 0].copy(), xy[:, 1].copy(), np.zeros(n, np.int32),
+        zs = xy[:, 2].copy() if graph.dim == 3 else np.zeros(n, np.int32)  # A* on voxels
+        self._lattice = Lattice(xy[:, 0].copy(), xy[:, 1].copy(), zs, np.zeros(n, np.int32),
                                 np.empty(scratch, np.int32), np.empty(scratch, np.int32))
         self._state = np.zeros(TEAM_SLOTS, np.int64)
         self._state[Team.RANGES] = k
@@ -194,6 +192,9 @@ class MultiAgentPlanner:
         self._changes = self._changes_of(schedule, n, self._lattice)
         movers = len(self._changes.walk_start)
         dynamic = movers > 0 or int(self._changes.span_ptr[-1]) > 0
+        if dynamic and graph.dim != 2:  # the movers' gaps to agents are measured in x and y
+            raise ValueError("dynamic: obstacles that change with time run on a 2D curve; "
+                             "this one is 3D")
         if dynamic and (patience < 0 or retries < 0 or (retry is not None and retry < 1)):
             raise ValueError(f"patience, retry, retries: {patience}, {retry}, {retries} must be "
                              ">= 0, >= 1 and >= 0")

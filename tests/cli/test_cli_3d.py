@@ -47,19 +47,32 @@ def test_run_summary_speaks_voxels() -> None:
     assert "(unit cube)" in out.stdout and "coverage 100.0%" in out.stdout
 
 
-def test_a_team_on_a_3d_scenario_is_refused_by_name(tmp_path) -> None:
+def test_a_team_on_a_3d_scenario_covers_the_voxels(tmp_path) -> None:
     out = cli("run", str(WAREHOUSE), "--agents", "3", "--json")
-    assert out.returncode == 2 and out.stdout == ""
-    assert out.stderr.startswith("sfc-viewer: error: --agents: a team runs on a 2D curve; "
-                                 "curve 'hilbert3d' is 3D")
-    out = cli("run", str(WAREHOUSE), "--fail", "0@5")
-    assert out.returncode == 2 and out.stderr.startswith(
-        "sfc-viewer: error: --fail: a team runs on a 2D curve")
+    assert out.returncode == 0, out.stderr
+    doc = json.loads(out.stdout)
+    sc = load_scenario(WAREHOUSE)
+    assert doc["dim"] == 3 and len(doc["agents"]) == 3 and doc["metrics"]["agents"] == 3
+    assert doc["metrics"]["coverage"] == 100.0
+    assert doc["metrics"]["blocked"] == int(sc.blocked_mask().sum())
+    # every agent's moves go through faces, one voxel a step (or it waits)
+    cells = np.asarray(doc["cells"])
+    for agent in doc["agents"]:
+        pos = np.asarray(agent["positions"], np.int64)
+        step = np.abs(cells[pos[1:]] - cells[pos[:-1]]).sum(axis=1)
+        assert ((step == 0) | (step == 1)).all()
+    summary = cli("run", str(WAREHOUSE), "--agents", "2")
+    assert summary.returncode == 0 and "2 agents" in summary.stdout
+    assert "(unit cube, all agents)" in summary.stdout
+    out = cli("run", str(WAREHOUSE), "--agents", "2", "--fail", "0@5", "--json")
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)["metrics"]["coverage"] == 100.0  # agent 1 does the rest
     out = cli("sweep", "--curve", "hilbert,hilbert3d", "--agents", "1,2", "--iteration", "2",
               "--runs", "1", "-o", str(tmp_path / "t.csv"))
-    assert out.returncode == 2 and out.stderr == (
-        "sfc-viewer: error: --agents: a team runs on 2D curves only; 'hilbert3d' is 3D (sweep "
-        "it with --agents 1)\n")
+    assert out.returncode == 0, out.stderr
+    rows = list(csv.DictReader((tmp_path / "t.csv").open()))
+    assert {(r["curve"], r["agents"]) for r in rows} >= {("hilbert3d", "2"), ("hilbert", "2")}
+    assert all(r["error"] == "" for r in rows)
 
 
 def test_overriding_onto_a_curve_of_the_other_dimension_names_the_field() -> None:

@@ -81,13 +81,3 @@ def test_ba_star_covers_a_free_layer_before_it_changes_layer():
     z = graph.cells[path, 2]
     assert (np.diff(z) >= 0).all() and (np.diff(z) <= 1).all()
     assert len(path) == graph.n  # a lawnmower per layer: no revisits at all
-
-
-def test_a_team_on_voxels_is_refused_by_name():
-    # The team's A* (kernels.astar) measures x and y only; on voxels it would take a voxel one
-    # layer away for p's neighbour, so a team refuses a 3D curve rather than teleport.
-    from sfc_core.planner.agents import MultiAgentPlanner
-
-    graph = graph_for("hilbert3d", 2)
-    with pytest.raises(ValueError, match="^agents: a team runs on a 2D curve"):
-        MultiAgentPlanner(graph, np.zeros(graph.n, bool), [0, 32], [(0, 31), (32, 63)])

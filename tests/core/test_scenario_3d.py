@@ -213,7 +213,7 @@ def test_saving_elsewhere_keeps_the_floors(tmp_path: Path) -> None:
     assert not Path(back.spec.obstacles.floors[0]).is_absolute()
 
 
-def test_a_start_as_a_voxel_and_a_team_refused_by_name() -> None:
+def test_a_start_as_a_voxel_and_a_team_of_voxel_starts() -> None:
     s = scenario({"cells": [[1, 1, 1]]}, iteration=3, starts=[[7, 7, 7]])
     grid_of = {tuple(map(int, c)): v for v, c in enumerate(s.cells())}
     assert s.starts == [grid_of[(7, 7, 7)]]
@@ -224,8 +224,11 @@ def test_a_start_as_a_voxel_and_a_team_refused_by_name() -> None:
     assert error(starts=[[0, 0, 4]]) == "starts[0]: cell [0, 0, 4] is outside the 4 x 4 x 4 grid"
     assert error({"cells": [[1, 0, 0]]}, starts=[[1, 0, 0]]).startswith(
         "starts[0]: cell [1, 0, 0] (waypoint ")
-    assert error(agents=2) == ("agents: a team runs on a 2D curve; curve 'hilbert3d' is 3D and "
-                               "takes one agent (the team's route search is planar)")
+    team = scenario({"cells": [[1, 1, 1]]}, iteration=3, agents=2,
+                    starts=[[7, 7, 7], [0, 0, 1]])  # a team on voxels: its A* counts z
+    assert team.agents == 2 and team.starts == [grid_of[(7, 7, 7)], grid_of[(0, 0, 1)]]
+    result = run_scenario(team)
+    assert result.metrics.coverage == 100.0
 
 
 def test_dynamic_and_mosaics_refuse_3d_by_name() -> None:

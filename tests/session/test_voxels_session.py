@@ -112,6 +112,17 @@ def test_a_3d_upload_and_its_scenario_download_round_trip(ctl):
     np.testing.assert_array_equal(ctl.snapshot().blocked, s.blocked)
 
 
+def test_a_3d_scenario_with_a_team_is_refused_by_name(ctl):
+    from sfc_core.scenario import parse_scenario
+
+    doc = b'{"curve": "hilbert3d", "iteration": 2, "agents": 2}'
+    assert parse_scenario(doc).agents == 2  # a valid file: `sfc-viewer run` plans it
+    before = ctl.snapshot()
+    with pytest.raises(UserError, match="agents: 2 agents on the 3D curve hilbert3d"):
+        ctl.load_upload("team.json", doc)
+    assert ctl.snapshot().dim == 2 and ctl.snapshot().version == before.version
+
+
 def test_the_3d_map_is_autosaved_and_restored(tmp_path):
     from helpers import STATIC
 

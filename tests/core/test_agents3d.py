@@ -1,0 +1,88 @@
+"""Teams on voxels (issue 13): K = 2..4 agents on random voxel maps keep every property of
+the 2D team (``test_agents.check_team``: never two agents on one voxel, only waits or moves
+through a face, no blocked voxel entered, Lemma 1 for the union of their visits, a finished
+run), and the team's A* measures routes over x, y and z."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from helpers import graph_for
+from test_agents import check_team, random_cut
+from test_planner_properties3d import THREE_D, voxel_map
+
+from sfc_core.kernels.astar import route_astar
+from sfc_core.planner.agents import MultiAgentPlanner
+
+# maps per (curve, iteration): many small cubes, some at order 3 (512 voxels)
+TEAM_MAPS = {1: 40, 2: 120, 3: 40}
+
+
+def test_at_least_600_team_maps():
+    assert len(THREE_D) * sum(TEAM_MAPS.values()) >= 600
+
+
+@pytest.mark.parametrize("curve", THREE_D)
+@pytest.mark.parametrize("iteration,runs", sorted(TEAM_MAPS.items()))
+def test_teams_on_random_voxel_maps_keep_every_property(curve, iteration, runs):
+    graph = graph_for(curve, iteration)
+    assert graph.dim == 3
+    rng = np.random.default_rng([iteration, len(curve), 13])
+    done = 0
+    while done < runs:
+        k = int(rng.integers(2, 5))
+        blocked = voxel_map(graph, rng, int(rng.integers(graph.n)))
+        free = np.flatnonzero(~blocked)
+        if len(free) < k:
+            continue
+        starts = rng.choice(free, k, replace=False).tolist()
+        m = MultiAgentPlanner(graph, blocked, starts, random_cut(rng, graph.n, k))
+        m.run_to_end(max_steps=8 * graph.n * k)  # a deadlock would stop here unfinished
+        check_team(graph, blocked, m)
+        done += 1
+
+
+def _astar(graph, visits, c, p):
+    n = graph.n
+    xyz = graph.cells.astype(np.int32)
+    scratch = [np.zeros(n, np.int32) for _ in range(4)]
+    route, seen, parent, dist = (np.zeros(n, np.int32), *scratch[:3])
+    closed, now, later = scratch[3], np.zeros(n, np.int32), np.zeros(n, np.int32)
+    rl = route_astar(graph.nbr_ptr, graph.nbr_idx, visits, xyz[:, 0].copy(),
+                     xyz[:, 1].copy(), xyz[:, 2].copy(), c, p, 1, route, seen, parent, dist,
+                     closed, now, later, n)
+    return rl, route[:max(rl, 0)]
+
+
+def test_the_route_ends_on_a_face_of_p_not_a_layer_off():
+    # p sits right above c's column: x and y alone would call c's layer-mate below p "next to
+    # p" and the team would step from there onto p, through no face.
+    graph = graph_for("hilbert3d", 2)
+    grid = {tuple(map(int, v)): i for i, v in enumerate(graph.cells)}
+    visits = np.ones(graph.n, np.int32)
+    c, p = grid[(0, 0, 0)], grid[(1, 0, 3)]
+    visits[p] = 0
+    rl, route = _astar(graph, visits, c, p)
+    end = graph.cells[route[-1]]
+    assert np.abs(end - graph.cells[p]).sum() == 1  # a face neighbour of p
+    # and the route is a shortest one: 1 + 3 - 1 moves to p's nearest face, through faces
+    assert rl == 3
+    walk = graph.cells[np.concatenate([[c], route])]
+    assert (np.abs(np.diff(walk, axis=0)).sum(axis=1) == 1).all()
+
+
+def test_a_changing_map_on_voxels_is_refused_by_name():
+    # The movers' gaps to the agents (kernels.agents.advance_movers) are planar: a changing
+    # map stays 2D (the scenario refuses ``dynamic`` on a 3D curve too).
+    from sfc_core.map.dynamic import Schedule
+
+    graph = graph_for("hilbert3d", 2)
+    ptr = np.zeros(graph.n + 1, np.int32)
+    ptr[6:] = 1  # voxel 5 blocked from step 2 on
+    schedule = Schedule(ptr, np.array([2], np.int64), np.array([10 ** 9], np.int64),
+                        np.zeros(1, np.int32), np.zeros(0, np.int32), np.zeros(0, np.int64),
+                        np.zeros(0, bool))
+    with pytest.raises(ValueError, match="^dynamic: obstacles that change with time run on a "
+                                         "2D curve"):
+        MultiAgentPlanner(graph, np.zeros(graph.n, bool), [0, 32], [(0, 31), (32, 63)],
+                          schedule=schedule)
