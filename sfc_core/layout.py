@@ -3,7 +3,9 @@ layers, the experiments and the viewer.
 
 A ``Layout`` is G with the cells placed on a square lattice of ``side`` x ``side`` cells over
 the unit square: ``order[y, x]`` is the waypoint of cell (x, y) and ``flat[v]`` is
-``y * side + x`` of waypoint v's cell.  A mosaic's layout lies on its finest lattice, each
+``y * side + x`` of waypoint v's cell.  On voxels (a 3D curve) ``order`` is [z, y, x] and
+``flat[v]`` is ``(z * side + y) * side + x``: in every case ``order.ravel()[flat]`` is
+``0..n-1``.  A mosaic's layout lies on its finest lattice, each
 (maybe coarser) cell a block of finest cells (``mosaic_layout``).
 """
 
@@ -30,10 +32,10 @@ class Layout:
     curve: str
     iteration: int
     side: int
-    cells: np.ndarray  # (n, 2) read-only
+    cells: np.ndarray  # (n, 2), or (n, 3) on voxels; read-only
     graph: CellGraph
-    order: np.ndarray  # (side, side) [y, x] -> waypoint
-    flat: np.ndarray  # (n,) y * side + x of each waypoint
+    order: np.ndarray  # (side, side) [y, x] -> waypoint, or (side,) * 3 [z, y, x]
+    flat: np.ndarray  # (n,) y * side + x (or (z * side + y) * side + x) of each waypoint
     src: np.ndarray  # (2E,) CSR row of each nbr_idx entry
     # A mosaic of regions with their own iterations: ``side`` is the finest lattice,
     # ``cells`` each waypoint's lower-left corner on it, ``block`` each waypoint's side in
@@ -81,7 +83,8 @@ def lattice_layout(curve: str, iteration: int) -> Layout:
     graph = graph_for(curve, iteration)
     order = index_grid(cells)
     side = order.shape[0]
-    flat = (cells[:, 1].astype(np.int64) * side + cells[:, 0]).astype(np.int64)
+    # row-major in ``order``: the columns reversed ((z,) y, x), so voxels get their layer
+    flat = np.ravel_multi_index(tuple(cells[:, ::-1].T.astype(np.int64)), order.shape)
     src = np.repeat(np.arange(len(cells), dtype=np.int32), np.diff(graph.nbr_ptr))
     for a in (order, flat, src):
         a.setflags(write=False)

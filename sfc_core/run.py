@@ -134,13 +134,13 @@ class RunResult:
         m = self.metrics
         crossing = ", handover" if hasattr(self.planner, "handovers") else ""
         three = self.graph.cells.shape[1] == 3
+        unit = "voxels" if three else "cells"
         where = (f"a mosaic of {self.graph.n} cells{crossing}" if self.graph.areas is not None else
-                 f"{self.curve} iteration {self.iteration}, {self.graph.n} "
-                 f"{'voxels' if three else 'cells'}")
+                 f"{self.curve} iteration {self.iteration}, {self.graph.n} {unit}")
         lines = [
             f"{self.name}: {where}, start {self.planner.start}, {self.planner.strategy}",
-            f"  moves {m.moves}, distinct cells {m.unique}, revisits {m.revisits}",
-            f"  coverage {m.coverage:.1f}% of {m.reachable} reachable free cells",
+            f"  moves {m.moves}, distinct {unit} {m.unique}, revisits {m.revisits}",
+            f"  coverage {m.coverage:.1f}% of {m.reachable} reachable free {unit}",
             f"  obstacles: {m.blocked} blocked, {m.detected} detected, {m.undetected} never sensed",
             f"  path length {m.length:.4f} (unit {'cube' if three else 'square'}), "
             f"{m.turns} turns, planner {m.seconds * 1e3:.2f} ms",
@@ -326,9 +326,9 @@ class TeamResult:
             f"{self.name}: {self.curve} iteration {self.iteration}, {self.graph.n} {unit}, "
             f"{m.agents} agent{'s' * (m.agents != 1)} ({self.split} split), {p.strategy}",
             f"  makespan {m.makespan} steps, total moves {m.total_moves}, waits {m.waits}, "
-            f"overlap {m.overlap} cells, speed-up {m.speedup:.2f}",
-            f"  distinct cells {m.unique}, revisits {m.revisits}",
-            f"  coverage {m.coverage:.1f}% of {m.reachable} reachable free cells",
+            f"overlap {m.overlap} {unit}, speed-up {m.speedup:.2f}",
+            f"  distinct {unit} {m.unique}, revisits {m.revisits}",
+            f"  coverage {m.coverage:.1f}% of {m.reachable} reachable free {unit}",
             f"  obstacles: {m.blocked} blocked, {m.detected} detected, {m.undetected} never sensed",
             f"  path length {m.length:.4f} (unit {'cube' if three else 'square'}, all agents), "
             f"{m.turns} turns, "

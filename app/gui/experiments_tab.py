@@ -43,6 +43,9 @@ if TYPE_CHECKING:
 
 PLOT_HZ = 2.0
 ITERATIONS = (1, 7)  # the slider's range: small maps, this runs in the viewer's process
+# 3D curves sweep here up to 32,768 voxels a map (2D's iteration 7 is 16,384 cells); order 7
+# is 2.1M voxels, seconds a run, which belongs to `sfc-viewer sweep`.
+MAX_3D_ITERATION = 5
 PALETTE = ("#1d3557", "#e63946", "#2a9d8f", "#f4a261", "#6a4c93", "#8ab17d", "#e76f51",
            "#457b9d", "#b5838d", "#264653", "#ffb703", "#219ebc")
 METRIC_LABELS = {"revisits": "revisits", "moves": "moves", "length": "path length",
@@ -172,6 +175,14 @@ class ExperimentsPanel(GuardedCallbacks):
         if not strategies:
             raise ExperimentError("strategies: tick at least one strategy")
         k = self._int(self.iteration, "iteration", *ITERATIONS)
+        three = [c for c in curves if CURVES[c].dim == 3]
+        if three and k > MAX_3D_ITERATION:
+            n = CURVES[three[0]].side(k) ** 3
+            raise ExperimentError(
+                f"iteration: {k} gives {three[0]} {n:,} voxels a map; this tab sweeps 3D "
+                f"curves up to iteration {MAX_3D_ITERATION} "
+                f"({CURVES[three[0]].side(MAX_3D_ITERATION) ** 3:,} voxels); use "
+                "`sfc-viewer sweep` for bigger ones")
         blocked = blocked_range(self.blocked_start.value, self.blocked_stop.value,
                                 self.blocked_step.value)
         for f in blocked:

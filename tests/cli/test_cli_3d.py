@@ -45,6 +45,8 @@ def test_run_summary_speaks_voxels() -> None:
     first, *rest = out.stdout.splitlines()
     assert first == "Two floors (3D): hilbert3d iteration 4, 4096 voxels, start 0, paper"
     assert "(unit cube)" in out.stdout and "coverage 100.0%" in out.stdout
+    assert "reachable free voxels" in out.stdout and "distinct voxels" in out.stdout
+    assert "cells" not in out.stdout  # voxels throughout
 
 
 def test_a_team_on_a_3d_scenario_covers_the_voxels(tmp_path) -> None:
@@ -63,7 +65,7 @@ def test_a_team_on_a_3d_scenario_covers_the_voxels(tmp_path) -> None:
         assert ((step == 0) | (step == 1)).all()
     summary = cli("run", str(WAREHOUSE), "--agents", "2")
     assert summary.returncode == 0 and "2 agents" in summary.stdout
-    assert "(unit cube, all agents)" in summary.stdout
+    assert "(unit cube, all agents)" in summary.stdout and "cells" not in summary.stdout
     out = cli("run", str(WAREHOUSE), "--agents", "2", "--fail", "0@5", "--json")
     assert out.returncode == 0, out.stderr
     assert json.loads(out.stdout)["metrics"]["coverage"] == 100.0  # agent 1 does the rest

@@ -389,3 +389,34 @@ def test_panel_ignores_programmatic_updates(panel):
     p.curve_boxes["boustrophedon"].value = False
     p.metric.value = "moves"
     assert p.errors == [] and not p.runner.status().running
+
+
+def test_panel_sweeps_3d_curves_on_their_own_voxel_map(panel):
+    # Issue 13: the tab's curve list has the 3D curves; they sweep on one voxel map per seed
+    # (paired among themselves), the 2D ones on their own.
+    p, client = panel, FakeClient()
+    set_inputs(p, curves=("hilbert", "hilbert3d", "boustrophedon3d"), k=3,
+               blocked=(0.0, 0.2, 0.1), runs=2)
+    fire(p.btn_run, client)
+    assert p.runner.join(WAIT) and p.errors == []
+    rows = p.runner.rows()
+    assert {r["curve"] for r in rows} == {"hilbert", "hilbert3d", "boustrophedon3d"}
+    assert all(r["error"] == "" and r["coverage"] == 100.0 for r in rows)
+    assert {r["cells"] for r in rows if r["curve"].endswith("3d")} == {512}
+    spec = SweepSpec(("hilbert", "hilbert3d", "boustrophedon3d"), ("paper",), (3,),
+                     (0.0, 0.1, 0.2), (0.0,), runs=2, seed=3)
+    assert stable(rows) == stable(run_sweep(spec, workers=1))
+    assert [s["label"] for s in p.uplot.series][1:] == [
+        "hilbert / paper", "hilbert3d / paper", "boustrophedon3d / paper"]
+    # a 3D map too big for the viewer's process is refused by name, before anything runs
+    set_inputs(p, curves=("hilbert3d",), k=6)
+    fire(p.btn_run, client)
+    title, body, color = client.notes[-1]
+    assert color == "red" and body.startswith(
+        "iteration: 6 gives hilbert3d 262,144 voxels a map; this tab sweeps 3D curves up to "
+        "iteration 5")
+    assert len(p.runner.rows()) == len(rows)
+    # the viewer's 3D curve is ticked by "Use the viewer's curve and iteration"
+    p.get_map_info = lambda: {"curve": "gilbert3d", "iteration": 4}
+    fire(p.btn_use_map, client)
+    assert p.curve_boxes["gilbert3d"].value and p.iteration.value == 4
