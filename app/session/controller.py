@@ -594,8 +594,11 @@ class Controller:
         Turning it on or changing B's choice restarts both runs at t = 0.  On a mosaic B
         keeps A's regions and their curves; on a plain grid there is no crossing.  ``agents``
         is B's agent count (None: A's); when A or B has several, both step the shared clock."""
-        off = "off" in (curve, strategy, crossing) or (curve, strategy, crossing, agents) == (
-            None, None, None, None)
+        # As Comparison.set reads it ("off" in any case), and never `in`/`==` on the values:
+        # an array given for a name must reach its message, not numpy's truth error.
+        choice = (curve, strategy, crossing, agents)
+        off = (any(isinstance(v, str) and v.lower() == "off" for v in choice)
+               or all(v is None for v in choice))
         if not off:
             from .voxels import is_3d
 
