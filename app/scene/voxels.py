@@ -78,12 +78,22 @@ class BoxChunks:
 
     def sync(self, pos: np.ndarray, cols: np.ndarray, scales: np.ndarray) -> None:
         """Make the boxes ``pos`` (m, 3), ``cols`` (m, 3) uint8, ``scales`` (m,) (0 hides
-        one), re-sending only what changed chunk by chunk."""
+        one), re-sending only what changed chunk by chunk.
+
+        Every chunk holds ``CHUNK`` instances, the last one's spare ones at scale 0: a chunk
+        that grows by a box (a visited voxel a step) updates its node's arrays instead of
+        making a new node, which cost 2 ms of server time (viser's type checks of a new
+        node's props) on two steps in three at iteration 5."""
         m = len(pos)
         self.count = m
         n_chunks = (m + CHUNK - 1) // CHUNK
+        spare = n_chunks * CHUNK - m
+        if spare:
+            pos = np.concatenate([pos, np.zeros((spare, 3), pos.dtype)])
+            cols = np.concatenate([cols, np.zeros((spare, 3), np.uint8)])
+            scales = np.concatenate([scales, np.zeros(spare, np.float32)])
         for i in range(n_chunks):
-            sl = slice(i * CHUNK, min(m, (i + 1) * CHUNK))
+            sl = slice(i * CHUNK, (i + 1) * CHUNK)
             p, c, s = pos[sl], cols[sl], scales[sl]
             if i < len(self.nodes) and len(self._drawn[i][0]) == len(p):
                 h = self.nodes[i]
