@@ -237,6 +237,22 @@ def cmd_iteration(args: argparse.Namespace) -> int:
     except ValueError as exc:
         return fail("--" + str(exc))
     part = "cell" if dim == 2 else "voxel"
+    top = CURVES[curve].max_iteration
+    if getattr(args, "json", False):
+        # The corner rule's k, and beside it the form the issue (3D) or the paper (2D) prints.
+        doc: dict = {"curve": curve, "dim": dim, "side": args.side, "radius": args.radius,
+                     "iteration": k, "half_diagonal": half_diagonal(args.side, k, base, dim),
+                     "max_iteration": top}
+        if dim == 3:
+            sqrt3 = naive_iteration(args.side, args.radius, 3)
+            doc["sqrt3_form"] = {"iteration": sqrt3, "too_coarse": sqrt3 < k,
+                                 "half_diagonal": half_diagonal(args.side, sqrt3, 2, 3)}
+        elif base == 2:
+            doc["paper_printed"] = None if printed is None else {
+                "iteration": printed, "too_coarse": printed < k}
+        json.dump(doc, sys.stdout, separators=(",", ":"))
+        sys.stdout.write("\n")
+        return 0
     print(f"least iteration: {k} ({part} half-diagonal "
           f"{half_diagonal(args.side, k, base, dim):.6g} <= radius {args.radius:g})")
     if dim == 3:
@@ -253,7 +269,6 @@ def cmd_iteration(args: argparse.Namespace) -> int:
                 f"; too coarse: half-diagonal {half_diagonal(args.side, printed):.6g} > "
                 f"{args.radius:g}" if printed < k else "")
             print(f"the paper's Eq. (1) as printed: {printed}{note}")
-    top = CURVES[curve].max_iteration
     if k > top:
         print(f"note: {curve} supports iterations up to {top}; a run cannot reach "
               f"{k} (a larger radius or a smaller region would)")

@@ -117,6 +117,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="%(choices)s (default hilbert, or hilbert3d with --dim 3)")
     it.add_argument("--dim", type=int, choices=[2, 3], default=None,
                     help="2 for cells, 3 for voxels (default: the curve's, else 2)")
+    it.add_argument("--json", action="store_true",
+                    help="one JSON object: the least iteration and the other forms beside it")
 
     sweep = sub.add_parser("sweep", help="paired sweep over curves, strategies and density")
     sweep.add_argument("--curve", default="hilbert,boustrophedon", help="comma-separated")

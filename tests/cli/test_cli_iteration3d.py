@@ -34,3 +34,18 @@ def test_a_dim_that_contradicts_the_curve_is_one_clear_error():
     assert bad.returncode == 2 and "--dim" in bad.stderr and "Traceback" not in bad.stderr
     bad = cli("iteration", "--side", "10", "--radius", "0", "--dim", "3")
     assert bad.returncode == 2 and "--radius" in bad.stderr
+
+
+def test_json_carries_the_corner_rule_and_the_sqrt3_form():
+    import json
+
+    out = cli("iteration", "--side", "12", "--radius", "1", "--dim", "3", "--json")
+    assert out.returncode == 0, out.stderr
+    doc = json.loads(out.stdout)
+    assert (doc["curve"], doc["dim"], doc["iteration"]) == ("hilbert3d", 3, 4)
+    assert abs(doc["half_diagonal"] - 0.649519) < 1e-6
+    assert doc["sqrt3_form"]["iteration"] == 3 and doc["sqrt3_form"]["too_coarse"]
+    assert doc["sqrt3_form"]["half_diagonal"] > 1.0  # its voxel's corner is out of reach
+    two = json.loads(cli("iteration", "--side", "10", "--radius", "1", "--json").stdout)
+    assert two["dim"] == 2 and two["iteration"] == 3 and "sqrt3_form" not in two
+    assert set(two["paper_printed"]) == {"iteration", "too_coarse"}
