@@ -349,5 +349,5 @@ class TeamResult:
                    f"finished at step {fin}" if fin >= 0 else "not finished")
             lines.append(f"  agent {i}: segment {a}..{b}, start {start}{where}, "
                          f"{int(p.moves[i])} moves, {int(p.waits[i])} waits, "
-                         f"{len(p.first_visits(i))} cells first visited, {end}")
+                         f"{len(p.first_visits(i))} {unit} first visited, {end}")
         return "\n".join(lines)
