@@ -421,9 +421,6 @@ def _check_agents(spec: ScenarioSpec, mask: np.ndarray, cells: np.ndarray | None
         what = "agents" if k > 1 else "starts"
         raise ValueError(f"{what}: several agents run on one curve only, and this scenario is "
                          f"a mosaic of {mosaic_regions} regions (one agent, from 'start')")
-    if k > 1 and cells is not None and cells.shape[1] == 3:
-        raise ValueError(f"agents: a team runs on a 2D curve; curve {spec.curve!r} is 3D and "
-                         "takes one agent (the team's route search is planar)")
     starts = spec.starts or []
     if len(starts) > k:
         raise ValueError(f"starts: {len(starts)} starts for {k} agent{'s' * (k > 1)}; "
@@ -619,7 +616,7 @@ def scenario_from_movingai(text: str, name: str, curve: str = "hilbert") -> Scen
     start = int(free[0])
     if start != 0:
         warnings.append(f"start: waypoint 0 is blocked by the map; starting at {start}")
-    blocked = [(int(x), int(y)) for y, x in np.argwhere(grid)]
+    blocked: list[tuple[int, ...]] = [(int(x), int(y)) for y, x in np.argwhere(grid)]
     spec = ScenarioSpec(
         name=name,
         description=f"MovingAI map, {rows.shape[1]} x {rows.shape[0]}, on {curve} iteration {k}",

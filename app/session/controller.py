@@ -100,7 +100,7 @@ class Controller:
     def not_3d(self, action: str) -> None:
         """UserError naming ``action`` when it works on 2D maps only and a 3D curve is
         shown."""
-        if self.voxels.active:
+        if self.voxels.layout is not None:
             raise UserError(f"{action}: works on 2D curves; the curve "
                             f"{self.voxels.layout.curve} is 3D")
 
@@ -594,12 +594,15 @@ class Controller:
         Turning it on or changing B's choice restarts both runs at t = 0.  On a mosaic B
         keeps A's regions and their curves; on a plain grid there is no crossing.  ``agents``
         is B's agent count (None: A's); when A or B has several, both step the shared clock."""
-        off = "off" in (curve, strategy, crossing) or (curve, strategy, crossing, agents) == (
-            None, None, None, None)
+        # As Comparison.set reads it ("off" in any case), and never `in`/`==` on the values:
+        # an array given for a name must reach its message, not numpy's truth error.
+        choice = (curve, strategy, crossing, agents)
+        off = (any(isinstance(v, str) and v.lower() == "off" for v in choice)
+               or all(v is None for v in choice))
         if not off:
             from .voxels import is_3d
 
-            if self.voxels.active:
+            if self.voxels.layout is not None:
                 raise UserError("compare: compare mode runs on 2D curves only (the curve "
                                 f"{self.voxels.layout.curve} is 3D)")
             if isinstance(curve, str) and curve in CURVES and is_3d(curve):

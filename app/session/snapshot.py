@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -332,7 +332,7 @@ class SnapshotBuilder:
             return self._snap
         maps, run = ctl.maps, ctl.run
         voxels = ctl.voxels
-        layout = voxels.layout if voxels.active else maps.layout
+        layout: Layout = voxels.layout if voxels.layout is not None else maps.layout
         t = min(ctl.cursor, run.total)  # A's own cursor (A may have finished before B)
         w = run.walk_to(t)
         visits = w.visits.copy()
@@ -354,7 +354,7 @@ class SnapshotBuilder:
         if voxels.active:
             undo_label = voxels.undo[-1][2] if voxels.undo else None
             redo_label = voxels.redo[-1][2] if voxels.redo else None
-            dim3 = {"dim": 3, "voxel_grid": voxels.grid}
+            dim3: dict[str, Any] = {"dim": 3, "voxel_grid": voxels.grid}
         else:
             undo_label = history.undo[-1].label if history.undo else None
             redo_label = history.redo[-1].label if history.redo else None
@@ -383,17 +383,17 @@ class SnapshotBuilder:
             log=lines,
             coverage_series=coverage_series(run, t),
             speed=ctl.speed,
-            scenario_name=maps.name,
-            description=maps.description,
+            scenario_name=voxels.name if voxels.active else maps.name,
+            description=voxels.description if voxels.active else maps.description,
             log_first=lo,
             busy=ctl.busy,
-            warnings=maps.warnings,
+            warnings=voxels.warnings if voxels.active else maps.warnings,
             finished=run.finished,
             strategy=run.strategy,
             compare=self._compare(),
             clock=ctl.cursor,
             clock_total=ctl.clock_total(),
-            static_name=maps.origin or "",
+            static_name=(voxels.origin if voxels.active else maps.origin) or "",
             cell_block=None if mosaic is None else layout.block,
             order=None if mosaic is None else layout.order,
             regions=region_views(layout),
@@ -401,7 +401,7 @@ class SnapshotBuilder:
             crossing=run.crossing,
             handovers=handover_marks(run),
             sweep_from=run.sweep_from,
-            edited=maps.edited,
+            edited=voxels.edited if voxels.active else maps.edited,
             drawn_lattice=None if maps.drawn is None or voxels.active else maps.drawn.lattice,
             lattice_note="" if voxels.active else self._lattice_note(),
             undo_label=undo_label,
