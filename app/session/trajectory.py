@@ -148,6 +148,8 @@ def smooth_snapshot(snap, settings: TrajectorySettings, key: tuple | None = None
     from sfc_core.trajectory import certify, smooth
 
     cells = np.asarray(snap.cells)
+    if cells.ndim == 2 and cells.shape[1] != 2:
+        return done(note="voxels: trajectories are smoothed in the plane (a 2D curve)")
     detected_xy = cells[np.asarray(snap.detected, bool)]
     truth_xy = cells[np.asarray(snap.blocked, bool)]
     out = []

@@ -106,6 +106,9 @@ def smooth_run(result: RunResult | TeamResult, *, method: str = "arc",
         raise ValueError("scenario: a mosaic's cells differ in size; a trajectory needs one "
                          "lattice of equal cells")
     cells = np.asarray(graph.cells, dtype=np.int64)
+    if cells.shape[1] != 2:
+        raise ValueError(f"curve: a trajectory is smoothed in the plane; this run is on "
+                         f"{cells.shape[1]}D voxels")
     side = (int(cells[:, 0].max()) + 1, int(cells[:, 1].max()) + 1)
     truth = cells[np.asarray(result.planner.blocked, dtype=bool)]
     out = []

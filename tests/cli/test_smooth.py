@@ -96,3 +96,9 @@ def test_figure_draws_the_trajectory(tmp_path):
     assert "arc trajectory" not in plain.read_text()
     assert run_cli("figure", EXAMPLE1, "--trajectory", "dubins", "-o", str(traj)).returncode == 0
     assert "violation" in traj.read_text()
+
+
+def test_a_voxel_run_is_refused_by_name():
+    ran = run_cli("smooth", str(ROOT / "static_scenarios" / "warehouse_3d.json"))
+    assert ran.returncode == 2
+    assert ran.stderr.count("\n") == 1 and "curve:" in ran.stderr and "3D" in ran.stderr

@@ -190,3 +190,10 @@ def test_nothing_to_smooth_says_so(app) -> None:
     assert res.agents == () and "one waypoint" in res.note
     with pytest.raises(UserError, match="^download trajectory CSV: the path has one"):
         trajectory_csv(res)
+
+
+def test_voxels_get_a_note_not_a_trajectory(app) -> None:
+    """A 3D run has no planar trajectory: the folder says so instead of failing."""
+    snap = _finished(app, "warehouse_3d")
+    res = smooth_snapshot(snap, TrajectorySettings())
+    assert not res.agents and not res.error and "voxels" in res.note
