@@ -300,7 +300,7 @@ def mosaic_mask(mosaic: Mosaic, region_obstacles: Sequence, top, base_dir=None,
                                          field=f"regions[{i}].obstacles")
         mask[a:b] |= local
         warnings += found
-    for bad in ("cells", "map"):
+    for bad in ("cells", "map", "ros_map", "generate"):
         if getattr(top, bad):
             raise ValueError(f"obstacles.{bad}: a mosaic has no single lattice; give them "
                              f"per region, as regions[i].obstacles.{bad}")

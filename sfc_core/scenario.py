@@ -46,6 +46,7 @@ from .map.dynamic import DynamicEntry, Schedule, check_entries, compile_schedule
 __all__ = [
     "Scenario", "ScenarioError", "ScenarioSpec", "load_scenario", "parse_scenario",
     "atomic_write", "save_scenario", "scenario_from_movingai", "with_overrides",
+    "scenario_from_ros", "scenario_from_ros_file",
 ]
 
 
@@ -213,6 +214,9 @@ class Scenario:
                 spec.obstacles, map=None if map_path is None else moved(map_path),
                 floors=[moved(f) for f in spec.obstacles.floors])
             spec = msgspec.structs.replace(spec, obstacles=obstacles)
+        if spec.obstacles.ros_map is not None:
+            spec = msgspec.structs.replace(spec, obstacles=msgspec.structs.replace(
+                spec.obstacles, ros_map=moved(spec.obstacles.ros_map)))
         return Scenario(spec, directory, self._mask, self.warnings, self.mosaic,
                         self._schedules)
 
@@ -500,9 +504,13 @@ def map_paths(spec: ScenarioSpec) -> list[tuple[str, str]]:
     """Every map a scenario names, as (field, path)."""
     out = [("obstacles.map", spec.obstacles.map)] if spec.obstacles.map is not None else []
     out += [(f"obstacles.floors[{i}]", f) for i, f in enumerate(spec.obstacles.floors)]
+    if spec.obstacles.ros_map is not None:
+        out.append(("obstacles.ros_map", spec.obstacles.ros_map))
     for i, r in enumerate(spec.regions or []):
         if r.obstacles.map is not None:
             out.append((f"regions[{i}].obstacles.map", r.obstacles.map))
+        if r.obstacles.ros_map is not None:
+            out.append((f"regions[{i}].obstacles.ros_map", r.obstacles.ros_map))
     return out
 
 
@@ -523,6 +531,24 @@ def check_confined(spec: ScenarioSpec, base_dir: Path, root: Path) -> None:
             raise ScenarioError(f"{where}: {ref!r} is outside {root.name}/; an uploaded "
                                 "scenario may only name maps there (upload the .map file "
                                 "itself instead)")
+        if where.endswith("ros_map"):  # the yaml names its image: that must be inside too
+            _check_ros_image(where, target, root)
+
+
+def _check_ros_image(where: str, yaml_path: Path, root: Path) -> None:
+    """A confined ros_map's image lies inside ``root`` too (an unreadable yaml is left to
+    the load, which names what is wrong with it)."""
+    from .map.ros import image_path, parse_ros_yaml
+
+    try:
+        meta = parse_ros_yaml(read_file(yaml_path, where).decode("utf-8-sig"), yaml_path.name)
+        target = image_path(yaml_path, meta).resolve()
+    except (ValueError, OSError, RuntimeError, UnicodeDecodeError):
+        return
+    if not target.is_relative_to(root):
+        raise ScenarioError(f"{where}: {yaml_path.name}: image: {meta.image!r} is outside "
+                            f"{root.name}/; an uploaded scenario may only name maps there "
+                            "(upload the yaml and its image instead)")
 
 
 def _validated(spec: ScenarioSpec, base_dir: Path, warnings: list[str] | None = None,
@@ -569,6 +595,8 @@ def load_scenario(
     if isinstance(path_or_bytes, (bytes, bytearray, memoryview)):
         return parse_scenario(bytes(path_or_bytes), base_dir)
     path = Path(path_or_bytes)
+    if path.suffix.lower() in (".yaml", ".yml"):  # a ROS map_server map opens as itself
+        return scenario_from_ros_file(path)
     data = read_file(path, "scenario", ScenarioError)
     return parse_scenario(data, base_dir if base_dir is not None else path.parent)
 
@@ -629,6 +657,68 @@ def scenario_from_movingai(text: str, name: str, curve: str = "hilbert") -> Scen
         obstacles=Obstacles(cells=blocked),
     )
     return _validated(spec, Path.cwd(), [f"map: {w}" for w in warnings])
+
+
+def _fit_rows(rows: np.ndarray, curve: str, what: str
+              ) -> tuple[int, np.ndarray, int, list[str]]:
+    """(iteration, [y, x] grid, start, warnings) of a map's rows (row 0 = top) on the
+    smallest grid of ``curve`` that holds them, as ``scenario_from_movingai`` places one."""
+    c = get_curve(curve)
+    if curve_dim(curve) == 3:
+        raise ScenarioError(f"curve: {curve!r} is 3D; a {what} opens on a 2D curve")
+    need = max(rows.shape)
+    fits = [k for k in range(c.min_iteration, c.max_iteration + 1) if c.side(k) >= need]
+    k = fits[0] if fits else c.max_iteration
+    grid, warnings = place_map(rows, c.side(k))
+    cells = curve_cells(curve, k)
+    free = np.flatnonzero(~grid[cells[:, 1], cells[:, 0]])
+    if free.size == 0:
+        raise ScenarioError("map: every cell is blocked")
+    start = int(free[0])
+    if start != 0:
+        warnings.append(f"start: waypoint 0 is blocked by the map; starting at {start}")
+    return k, grid, start, warnings
+
+
+def scenario_from_ros(yaml_text: str, image: bytes, name: str, curve: str = "hilbert",
+                      unknown: str = "blocked", yaml_name: str = "map.yaml") -> Scenario:
+    """A self-contained scenario (blocked ``cells``) from a ROS map's yaml text and image
+    bytes (an upload: the files are nowhere on disk), placed as a MovingAI map is."""
+    from .map.ros import decode_ros
+
+    try:
+        ros = decode_ros(yaml_text, image, yaml_name)
+    except ValueError as e:
+        raise ScenarioError(f"ros_map: {e}") from None
+    rows = ros.rows(unknown)
+    k, grid, start, warnings = _fit_rows(rows, curve, "ROS map")
+    blocked = [(int(x), int(y)) for y, x in np.argwhere(grid)]
+    spec = ScenarioSpec(
+        name=name, curve=curve, iteration=k, start=start,
+        description=(f"ROS map {yaml_name}, {rows.shape[1]} x {rows.shape[0]} at "
+                     f"{ros.meta.resolution:g} m per cell, on {curve} iteration {k}"),
+        obstacles=Obstacles(cells=blocked))
+    return _validated(spec, Path.cwd(), [f"ros_map: {w}" for w in warnings])
+
+
+def scenario_from_ros_file(path: str | os.PathLike[str], curve: str = "hilbert") -> Scenario:
+    """A scenario naming the yaml (``"obstacles": {"ros_map": name}``), so its resolution
+    and origin stay known (``sfc-viewer export --mcap`` uses them)."""
+    from .map.ros import read_ros_map
+
+    path = Path(path)
+    try:
+        ros = read_ros_map(path, field="ros_map")
+    except ValueError as e:
+        raise ScenarioError(str(e)) from None
+    rows = ros.rows()
+    k, _, start, warnings = _fit_rows(rows, curve, "ROS map")
+    spec = ScenarioSpec(
+        name=path.stem, curve=curve, iteration=k, start=start,
+        description=(f"ROS map {path.name}, {rows.shape[1]} x {rows.shape[0]} at "
+                     f"{ros.meta.resolution:g} m per cell, on {curve} iteration {k}"),
+        obstacles=Obstacles(ros_map=path.name))
+    return _validated(spec, path.parent, [w for w in warnings if w.startswith("start:")])
 
 
 # --------------------------------------------------------------------------- writing

@@ -41,7 +41,9 @@ class FilesTab:
         self.btn_load = gui.add_button("Load scenario")
         self.upload = gui.add_upload_button(
             "Upload scenario (.json / .map)",
-            mime_type=".json,.map,application/json,text/plain")
+            mime_type=".json,.map,.yaml,.yml,.pgm,.png,application/json,text/plain",
+            hint="a scenario .json, a MovingAI .map, or a ROS map: its .yaml and its image "
+            "(.pgm / .png), one after the other")
         self.btn_dl_scenario = gui.add_button("Download scenario JSON")
         self.btn_dl_run = gui.add_button("Download run JSON")
         self.btn_dl_csv = gui.add_button("Download path CSV")

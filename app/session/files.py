@@ -10,7 +10,7 @@ from __future__ import annotations
 import contextlib
 import logging
 from collections.abc import Iterator
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 from typing import TYPE_CHECKING, Any
 
 import msgspec
@@ -25,6 +25,8 @@ from sfc_core.scenario import (
     load_scenario,
     parse_scenario,
     scenario_from_movingai,
+    scenario_from_ros,
+    scenario_from_ros_file,
 )
 
 from .agents import MAX_AGENTS
@@ -166,12 +168,30 @@ def with_lists(d: dict) -> dict:
     return d
 
 
+ROS_YAML = (".yaml", ".yml")
+ROS_IMAGES = (".pgm", ".png")
+
+
+def pair_scenario(yaml_name: str, yaml_bytes: bytes, image: bytes, curve: str) -> Scenario:
+    """The scenario of an uploaded ROS yaml and image; ScenarioError -> UserError."""
+    try:
+        return scenario_from_ros(yaml_bytes.decode("utf-8-sig"), image,
+                                 Path(yaml_name).stem or "map", curve=curve,
+                                 yaml_name=yaml_name)
+    except ScenarioError as e:
+        raise UserError(f"upload {yaml_name}: {e}") from None
+
+
 class Files:
     """Loads and saves scenarios for the controller."""
 
     def __init__(self, ctl: Controller, static_dir: Path) -> None:
         self.ctl = ctl
         self.static_dir = Path(static_dir)
+        # A ROS map comes as two uploads, the yaml and its image, in either order: the one
+        # waiting for the other, by file name (the newest of each kind only).
+        self._ros_yaml: tuple[str, bytes] | None = None
+        self._ros_image: tuple[str, bytes] | None = None
 
     def default_scenario(self) -> Scenario:
         path = self.static_dir / f"{DEFAULT_STATIC}.json"
@@ -194,6 +214,8 @@ class Files:
                     raise UserError(
                         f"{action}: {name} is not UTF-8 text (byte {e.start})") from None
                 return scenario_from_movingai(text, Path(name).stem or "map", curve=curve)
+            if suffix in ROS_YAML and trusted:  # --scenario floor.yaml: its image beside it
+                return scenario_from_ros_file(base_dir / name, curve=curve)
             if suffix == ".json":
                 # An uploaded scenario may name maps only inside static_scenarios/: checked
                 # on the decoded scenario, by the loader itself.
@@ -271,11 +293,48 @@ class Files:
             raise UserError(f"upload: {Path(filename).name} is empty")
         with self.ctl.lock:
             curve = self.ctl.maps.layout.curve  # a .map goes on the curve in use
+        if Path(filename).suffix.lower() in ROS_YAML + ROS_IMAGES:
+            pair = self._ros_pair(Path(filename).name, content)
+            if isinstance(pair, str):
+                return pair  # the other half is still to come
+            sc = pair_scenario(*pair, curve)
+            state = state_from(sc, None)
+            return self._install_loaded(state, sc, f"upload {pair[0]}", pair[0], b"")
         sc = self.parse_file(filename, content, self.static_dir, "upload", trusted=False,
                              curve=curve)
         state = state_from(sc, None)
         name = Path(filename).name
         return self._install_loaded(state, sc, f"upload {name}", name, content)
+
+    def _ros_pair(self, name: str, content: bytes) -> tuple[str, bytes, bytes] | str:
+        """(yaml name, yaml bytes, image bytes) once both halves of a ROS map are here, or
+        the note that asks for the missing one."""
+        from sfc_core.map.ros import parse_ros_yaml
+
+        if Path(name).suffix.lower() in ROS_YAML:
+            try:
+                meta = parse_ros_yaml(content.decode("utf-8-sig"), name)
+            except UnicodeDecodeError as e:
+                raise UserError(f"upload: {name} is not UTF-8 text (byte {e.start})") from None
+            except ValueError as e:
+                raise UserError(f"upload {e}") from None
+            wanted = PurePosixPath(meta.image.replace("\\", "/")).name
+            image = self._ros_image
+            if image is not None and image[0] == wanted:
+                self._ros_image = None
+                return name, content, image[1]
+            self._ros_yaml = (name, content)
+            return f"{name}: now upload its image, {wanted}"
+        self._ros_image = (name, content)
+        pending = self._ros_yaml
+        if pending is not None:
+            meta = parse_ros_yaml(pending[1].decode("utf-8-sig"), pending[0])
+            if PurePosixPath(meta.image.replace("\\", "/")).name == name:
+                self._ros_yaml = self._ros_image = None
+                return pending[0], pending[1], content
+            return (f"{name}: {pending[0]} names the image {meta.image!r}, not {name}; "
+                    "upload that image, or the yaml that names this one")
+        return f"{name}: now upload the ROS map .yaml that names it"
 
     def _install_loaded(self, state: MapState, sc: Scenario, label: str, shown: str,
                         content: bytes) -> str:

@@ -11,7 +11,9 @@ import numpy as np
 from ..curves import curve_cells, get_curve
 from ..grid import index_grid
 from .clutter import random_mask
+from .generate import check_generate, generate_grid
 from .movingai import place_map, read_movingai
+from .ros import check_unknown, read_ros_map
 from .raster import grid_to_mask, mask_from_cells, mask_from_indices, rasterize_shape
 from .shapes import SHAPES_3D, Obstacles, check_shape
 
@@ -42,6 +44,10 @@ def check_dimension(curve: str, spec: Obstacles, field: str = "obstacles") -> No
     if dim == 3 and spec.map is not None:
         raise ValueError(f"{field}.map: a MovingAI map is one 2D layer; curve {curve!r} is 3D "
                          "(stack maps as its layers with \"floors\": [\"a.map\", ...])")
+    for key in ("ros_map", "generate"):
+        if dim == 3 and getattr(spec, key) is not None:
+            raise ValueError(f"{field}.{key}: a {key.replace('_', ' ')} is one 2D layer; "
+                             f"curve {curve!r} is 3D")
     if dim != 3 and spec.floors:
         raise ValueError(f"{field}.floors: floors stack maps as the layers of a 3D curve; "
                          f"curve {curve!r} is 2D (use \"map\")")
@@ -115,6 +121,19 @@ def build_mask_report(
         grid, placed = place_map(read_movingai(path, field=f"{field}.map"), side)
         mask |= grid_to_mask(cells, grid)
         warnings += [f"{field}.map: {w}" for w in placed]
+    if spec.unknown is not None and spec.ros_map is None:
+        raise ValueError(f"{field}.unknown: says how a ros_map's unknown cells count; there "
+                         "is no ros_map")
+    if spec.ros_map is not None:
+        unknown = check_unknown(spec.unknown, f"{field}.unknown")
+        ros = read_ros_map(_resolve(spec.ros_map, base_dir), field=f"{field}.ros_map")
+        grid, placed = place_map(ros.rows(unknown), shape[0])
+        mask |= grid_to_mask(cells, grid)
+        warnings += [f"{field}.ros_map: {w}" for w in placed]
+    if spec.generate is not None:
+        check_generate(spec.generate, shape[0], f"{field}.generate")
+        g = spec.generate
+        mask |= grid_to_mask(cells, generate_grid(g.kind, shape[0], g.seed, g.corridor))
     if spec.floors:
         grid, placed = place_floors(list(spec.floors), shape, base_dir, f"{field}.floors")
         mask |= grid_to_mask(cells, grid)

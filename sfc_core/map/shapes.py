@@ -12,6 +12,8 @@ from __future__ import annotations
 import msgspec
 import numpy as np
 
+from .generate import GenerateSpec
+
 
 class Rect(msgspec.Struct, frozen=True, forbid_unknown_fields=True, tag_field="type", tag="rect"):
     """Axis-aligned box ``[x0, y0, x1, y1]`` in the unit square (x right, y up)."""
@@ -90,6 +92,9 @@ class Obstacles(msgspec.Struct, frozen=True, forbid_unknown_fields=True, omit_de
     random: RandomSpec | None = None
     map: str | None = None
     floors: list[str] = []  # MovingAI maps stacked as the layers z = 0, 1, ... of a 3D curve
+    ros_map: str | None = None  # a ROS map_server .yaml (and its image), placed as ``map`` is
+    unknown: str | None = None  # the ros_map's unknown cells: "blocked" (None) or "free"
+    generate: GenerateSpec | None = None  # a seeded maze or floor of rooms (map.generate)
 
 
 MAX_POLYGON_VERTICES = 100_000  # a shape's points; rasterising is O(boundary cells + grid)
