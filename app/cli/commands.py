@@ -286,5 +286,11 @@ def cmd_serve(args: argparse.Namespace) -> int:
 
 
 
-HANDLERS = {"run": cmd_run, "bench": cmd_bench, "sweep": cmd_sweep, "figure": cmd_figure,
+def cmd_export(args: argparse.Namespace) -> int:
+    from app.cli.export import cmd_export as export
+
+    return export(args)
+
+
+HANDLERS = {"export": cmd_export, "run": cmd_run, "bench": cmd_bench, "sweep": cmd_sweep, "figure": cmd_figure,
             "plot": cmd_plot, "iteration": cmd_iteration, "refine": cmd_refine}

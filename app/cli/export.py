@@ -1,0 +1,106 @@
+"""``sfc-viewer export SCN --ros out.yaml --movingai out.map --mcap run.mcap``: a scenario's
+map (and, for MCAP, its run) in the formats ROS, Foxglove and the MovingAI benchmarks use
+(``sfc_core.map.export``)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def add_parser(sub) -> None:
+    """The ``export`` sub-command's options."""
+    from sfc_core.strategies import STRATEGIES
+
+    p = sub.add_parser("export", help="write a scenario's map as a ROS yaml + PGM or a "
+                       "MovingAI .map, and its run as MCAP (nav_msgs/Path)")
+    p.add_argument("scenario", help="scenario JSON, MovingAI .map or ROS map .yaml")
+    p.add_argument("--ros", metavar="OUT.yaml",
+                   help="ROS map_server yaml; the PGM goes beside it (OUT.pgm)")
+    p.add_argument("--movingai", metavar="OUT.map", help="MovingAI .map")
+    p.add_argument("--mcap", metavar="RUN.mcap",
+                   help="the run: each agent's nav_msgs/msg/Path, and OccupancyGrids of the "
+                   "ground truth and the detected map (needs the [ros] extra)")
+    p.add_argument("--strategy", choices=list(STRATEGIES), default="paper",
+                   help="the next-waypoint rule of the run written to --mcap")
+
+
+def _scenario(text: str):
+    from sfc_core.scenario import load_scenario, scenario_from_movingai
+
+    path = Path(text)
+    if path.suffix.lower() == ".map":
+        from sfc_core.map import read_movingai
+
+        read_movingai(path, field="scenario")  # the file's own errors, named
+        return scenario_from_movingai(path.read_text("utf-8-sig"), path.stem)
+    return load_scenario(path)
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    from app.cli.commands import fail
+    from app.outputs import OutputError, check_output, write_atomic
+    from sfc_core.map.export import ros_files, ros_frame, scenario_grid
+    from sfc_core.scenario import ScenarioError
+
+    outs = [(opt, getattr(args, opt)) for opt in ("ros", "movingai", "mcap")
+            if getattr(args, opt)]
+    if not outs:
+        return fail("export: give at least one of --ros OUT.yaml, --movingai OUT.map, "
+                    "--mcap RUN.mcap")
+    try:
+        for opt, out in outs:
+            check_output(Path(out), f"--{opt}")
+        if args.ros:
+            check_output(Path(args.ros).with_suffix(".pgm"), "--ros")
+        scenario = _scenario(args.scenario)
+        grid = scenario_grid(scenario)
+        resolution, origin = ros_frame(scenario)
+        written: list[Path] = []
+        if args.ros:
+            yaml_path = Path(args.ros)
+            image, text, pgm = ros_files(grid, yaml_path, resolution, origin)
+            write_atomic(image, lambda t: t.write_bytes(pgm), "--ros")
+            write_atomic(yaml_path, lambda t: t.write_bytes(text), "--ros")
+            written += [yaml_path, image]
+        if args.movingai:
+            from sfc_core.map.export import movingai_text
+
+            body = movingai_text(grid).encode()
+            write_atomic(Path(args.movingai), lambda t: t.write_bytes(body), "--movingai")
+            written.append(Path(args.movingai))
+        if args.mcap:
+            written.append(_write_mcap(scenario, grid, Path(args.mcap), args.strategy,
+                                       resolution, origin))
+    except OutputError as exc:
+        return fail(str(exc), 1)
+    except (ScenarioError, ValueError) as exc:
+        return fail(str(exc))
+    for w in scenario.warnings:
+        print(f"sfc-viewer: warning: {w}", file=sys.stderr)
+    print("wrote " + ", ".join(str(p) for p in written), file=sys.stderr)
+    return 0
+
+
+def _write_mcap(scenario, grid, out: Path, strategy: str, resolution: float, origin) -> Path:
+    import numpy as np
+
+    from app.outputs import write_atomic
+    from sfc_core.grid import index_grid
+    from sfc_core.map.export import write_mcap
+    from sfc_core.run import run_scenario
+
+    if scenario.agents > 1 and strategy != "paper":
+        raise ValueError(f"--strategy: several agents run the paper's rule only, not "
+                         f"{strategy!r}")
+    result = run_scenario(scenario, strategy=strategy)
+    p = result.planner
+    cells = scenario.cells()
+    paths = ([p.path(i) for i in range(p.k)] if hasattr(p, "k") else [p.path])
+    where = index_grid(cells)
+    detected = np.asarray(p.detected, dtype=bool)[where]
+    visited = np.asarray(p.visited, dtype=bool)[where]
+    write_atomic(out, lambda t: write_mcap(t, [cells[np.asarray(q)] for q in paths], grid,
+                                           detected, visited, resolution, origin), "--mcap")
+    return out
