@@ -129,6 +129,13 @@ def _bench_startup(args: argparse.Namespace) -> int:
     return 0
 
 
+def blocked_option(args: argparse.Namespace) -> str:
+    """``--blocked`` as given, else its default: no clutter on a generated map."""
+    if getattr(args, "blocked", None) is not None:
+        return args.blocked
+    return "0:0.4:0.1" if getattr(args, "map_kind", "random") == "random" else "0"
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     from app.cli.sweep import parse_ints, parse_range, run_cli
     from app.outputs import OutputError
@@ -141,11 +148,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             curves=parse_names(args.curve, "--curve", list(CURVES)),
             strategies=parse_names(args.strategy, "--strategy", list(STRATEGIES)),
             iterations=parse_ints(args.iteration, "--iteration"),
-            blocked=parse_range(args.blocked, "--blocked"),
+            blocked=parse_range(blocked_option(args), "--blocked"),
             clusterings=parse_range(args.clustering, "--clustering"),
             runs=args.runs, seed=args.seed,
             agents=parse_ints(args.agents, "--agents"),
-            splits=parse_names(args.split, "--split", SPLITS))
+            splits=parse_names(args.split, "--split", SPLITS),
+            map_kind=getattr(args, "map_kind", "random"))
         if args.workers is not None and not 1 <= args.workers <= MAX_WORKERS:
             raise ValueError(f"--workers: {args.workers} must be within 1..{MAX_WORKERS}")
         return run_cli(spec, Path(args.output), workers=args.workers,
@@ -158,6 +166,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                       "strategy", "scheduler", "workers", "agents", "split"):
             if message.startswith(field + ":"):
                 message = "--" + message
+        if message.startswith("map_kind:"):
+            message = "--map-kind" + message[len("map_kind"):]
         return fail(message)
 
 

@@ -122,7 +122,13 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--curve", default="hilbert,boustrophedon", help="comma-separated")
     sweep.add_argument("--strategy", default="paper", help="comma-separated")
     sweep.add_argument("--iteration", default="5", help="list or start:stop:step")
-    sweep.add_argument("--blocked", default="0:0.4:0.1", help="fractions: list or range")
+    sweep.add_argument("--blocked", default=None,
+                       help="fractions: list or range (default 0:0.4:0.1; 0 on a --map-kind "
+                       "maze, where it is random clutter added to the maze)")
+    sweep.add_argument("--map-kind", default="random",
+                       choices=["random", "maze", "rooms", "recursive_division"],
+                       help="the map of each run: seeded random clutter (default), or a "
+                       "seeded maze or floor of rooms (corridors 1 cell wide)")
     sweep.add_argument("--clustering", default="0", help="list or range, each in [0, 1)")
     sweep.add_argument("--agents", default="1",
                        help="agents sharing the curve, an axis: list or range, e.g. 1,2,4,8 "

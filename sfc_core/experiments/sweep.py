@@ -82,6 +82,7 @@ class SweepSpec:
     seed: int = 0
     agents: tuple[int, ...] = (1,)  # K, an axis (issue 11); several run the paper's rule only
     splits: tuple[str, ...] = ("balanced",)  # how K > 1 agents cut the curve
+    map_kind: str = "random"  # or a generator's kind (map.generate): the map under the clutter
 
     def combos(self) -> list[tuple[str, int, str]]:
         """(strategy, agents, split) of every row of one map and curve: one agent runs each
@@ -152,6 +153,16 @@ class SweepSpec:
             raise ValueError(f"runs: {self.runs} must be at least 1")
         if self.seed < 0:
             raise ValueError(f"seed: {self.seed} must be >= 0")
+        if self.map_kind != "random":
+            from ..map.generate import KINDS
+
+            if self.map_kind not in KINDS:
+                raise ValueError(f"map_kind: {self.map_kind!r} is not one of random, "
+                                 f"{', '.join(KINDS)}")
+            if three:
+                raise ValueError(f"map_kind: a {self.map_kind} is a 2D map; {three[0]!r} is 3D")
+            if min(self.iterations, default=2) < 2:
+                raise ValueError(f"map_kind: a {self.map_kind} needs iteration 2 or more")
         if not (self.curves and self.strategies and self.iterations and self.blocked
                 and self.clusterings and self.agents and self.splits):
             raise ValueError("sweep: every option needs at least one value")
@@ -170,6 +181,7 @@ class MapTask:
     curves: tuple[str, ...]
     strategies: tuple[str, ...]
     combos: tuple[tuple[str, int, str], ...] = ()  # (strategy, agents, split); () : K = 1
+    map_kind: str = "random"  # SweepSpec.map_kind: a generated map seeded by map_seed
 
 
 def _iteration_for(curve: str, iteration: int) -> int:
@@ -187,7 +199,8 @@ def tasks(spec: SweepSpec) -> list[MapTask]:
                     seq = np.random.SeedSequence([spec.seed, k, fi, ci, run])
                     out.append(MapTask(len(out), k, frac, clus, run,
                                        int(seq.generate_state(1)[0]), spec.curves,
-                                       spec.strategies, tuple(spec.combos())))
+                                       spec.strategies, tuple(spec.combos()),
+                                       spec.map_kind))
     return out
 
 
@@ -212,6 +225,12 @@ def _shared_masks(task: MapTask) -> dict[str, np.ndarray]:
                             cells=cells)
         dense = np.zeros(grids[first].shape, dtype=bool)
         dense[tuple(cells[:, j] for j in range(cells.shape[1] - 1, -1, -1))] = drawn
+        if task.map_kind != "random":  # clutter on a seeded maze; the starts stay free
+            from ..map.generate import generate_grid
+
+            dense |= generate_grid(task.map_kind, dense.shape[0], task.map_seed % (1 << 62))
+            for at in starts:
+                dense[at] = False
         for c, grid in grids.items():
             mask = np.zeros(grid.size, dtype=bool)
             mask[grid.ravel()] = dense.ravel()
