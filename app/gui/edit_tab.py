@@ -66,6 +66,10 @@ class EditTab:
     rand_seed: GuiNumberHandle[int]
     btn_random: GuiButtonHandle
     btn_next_seed: GuiButtonHandle
+    gen_kind: GuiDropdownHandle[str]
+    gen_seed: GuiNumberHandle[int]
+    gen_corridor: GuiNumberHandle[int]
+    btn_generate: GuiButtonHandle
     refine_max: GuiNumberHandle[int]
     btn_refine: GuiButtonHandle
     refine_md: GuiMarkdownHandle
@@ -146,6 +150,15 @@ class EditTab:
             self.btn_random = gui.add_button("Apply random obstacles")
             # Shown after clutter walled the start in (random): one click to the next.
             self.btn_next_seed = gui.add_button("Try the next seed", visible=False)
+        with gui.add_folder("Maze / rooms"):
+            self.gen_kind = gui.add_dropdown("Kind", ("maze", "rooms", "recursive_division"),
+                                             initial_value="maze")
+            self.gen_seed = gui.add_number("Maze seed", 0, min=0, step=1)
+            self.gen_corridor = gui.add_number("Corridor", 1, min=1, max=64, step=1,
+                                               hint="Corridor width, in cells")
+            self.btn_generate = gui.add_button(
+                "Generate", hint="Replace every obstacle by the seeded maze or rooms; every "
+                "free cell can be reached from the start")
         with gui.add_folder("Refine (tight spaces)"):
             self.refine_max = gui.add_number(
                 "Max iteration", min(snap.iteration + REFINE_STEPS, curve.max_iteration),
@@ -202,6 +215,9 @@ class EditTab:
         on(self.btn_clear, "Clear all",
            lambda e: self.edit_action(e.client, c.clear_obstacles), button=True)
         on(self.btn_random, "Random obstacles", lambda e: self.random(e.client), button=True)
+        on(self.btn_generate, "Generate", lambda e: self.edit_action(
+            e.client, lambda: c.set_generated(self.gen_kind.value, int(self.gen_seed.value),
+                                              int(self.gen_corridor.value))), button=True)
         on(self.btn_next_seed, "Random obstacles",
            lambda e: self.random(e.client, next_seed=True), button=True)
         scene = self.ctx.server.scene

@@ -340,6 +340,14 @@ class Controller:
         else:
             self.maps.set_random(fraction, clustering, seed)
 
+    @public("generate")
+    def set_generated(self, kind: str, seed: int = 0, corridor: int = 1) -> None:
+        """Replace every obstacle by a seeded ``kind`` of map (maze, rooms,
+        recursive_division; sfc_core.map.generate) with corridors ``corridor`` cells wide,
+        the start in one of its rooms."""
+        self.not_3d("generate")
+        self.maps.set_generated(kind, seed, corridor)
+
     @public("start")
     def set_start(self, x: int, y: int, z: int | None = None) -> None:
         if self.voxels.active:

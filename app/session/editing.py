@@ -449,6 +449,38 @@ class MapEditor:
 
         self.edit("random", make, f"random obstacles {100 * f:g} %, seed {s}", redraw=True)
 
+    def set_generated(self, kind: Any, seed: Any, corridor: Any) -> None:
+        """Replace every obstacle by a seeded maze or floor of rooms (sfc_core.map.generate),
+        its lattice shifted so that the start lies in a room: every free cell stays
+        reachable from it."""
+        from sfc_core.map.generate import KINDS, generate_grid
+
+        if kind not in KINDS:
+            raise UserError(f"generate: kind {kind!r} must be one of {', '.join(KINDS)}")
+        s = integer(seed, "generate: seed")
+        w = integer(corridor, "generate: corridor")
+        layout = self.layout
+        if layout.is_mosaic:
+            raise UserError("generate: a mosaic has no single lattice to lay a maze on; "
+                            "merge its regions first")
+        side = layout.side
+        sx, sy = (int(v) for v in layout.cells[self.ctl.run.start])
+        u = w + 1
+        ox, oy = (sx % u, sy % u) if w >= 1 else (0, 0)
+        m = max(ox, oy)
+        try:
+            sub = generate_grid(str(kind), side - m, s, w)
+        except ValueError as e:
+            raise UserError(str(e)) from None
+        grid = np.ones((side, side), dtype=bool)
+        grid[oy:oy + side - m, ox:ox + side - m] = sub
+
+        def make(layers, shown, visited):
+            return MapLayers((), np.zeros((side, side), bool), grid.astype(np.int8))
+
+        self.edit("generate", make, f"{kind.replace('_', ' ')} seed {s}, corridor {w}",
+                  redraw=True)
+
     def set_start(self, x: Any, y: Any) -> None:
         cx, cy, wp = self.cell(x, y, "start")
         if self.ctl.run.head[wp]:

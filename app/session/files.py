@@ -297,7 +297,8 @@ class Files:
             pair = self._ros_pair(Path(filename).name, content)
             if isinstance(pair, str):
                 return pair  # the other half is still to come
-            sc = pair_scenario(*pair, curve)
+            sc = pair_scenario(*pair, curve)  # a bad half stays to be replaced
+            self._ros_yaml = self._ros_image = None
             state = state_from(sc, None)
             return self._install_loaded(state, sc, f"upload {pair[0]}", pair[0], b"")
         sc = self.parse_file(filename, content, self.static_dir, "upload", trusted=False,
@@ -320,17 +321,15 @@ class Files:
                 raise UserError(f"upload {e}") from None
             wanted = PurePosixPath(meta.image.replace("\\", "/")).name
             image = self._ros_image
-            if image is not None and image[0] == wanted:
-                self._ros_image = None
-                return name, content, image[1]
             self._ros_yaml = (name, content)
+            if image is not None and image[0] == wanted:
+                return name, content, image[1]
             return f"{name}: now upload its image, {wanted}"
         self._ros_image = (name, content)
         pending = self._ros_yaml
         if pending is not None:
             meta = parse_ros_yaml(pending[1].decode("utf-8-sig"), pending[0])
             if PurePosixPath(meta.image.replace("\\", "/")).name == name:
-                self._ros_yaml = self._ros_image = None
                 return pending[0], pending[1], content
             return (f"{name}: {pending[0]} names the image {meta.image!r}, not {name}; "
                     "upload that image, or the yaml that names this one")
