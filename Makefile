@@ -12,7 +12,7 @@ install: $(STAMP)
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test,dask,figures]'
+	$(BIN)/python -m pip install --quiet -e '.[test,dask,figures,ros]'
 	touch $(STAMP)
 
 # Debian's chromium for the browser tests; Playwright's own browser download cannot work offline.

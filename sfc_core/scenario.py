@@ -692,7 +692,7 @@ def scenario_from_ros(yaml_text: str, image: bytes, name: str, curve: str = "hil
         raise ScenarioError(f"ros_map: {e}") from None
     rows = ros.rows(unknown)
     k, grid, start, warnings = _fit_rows(rows, curve, "ROS map")
-    blocked = [(int(x), int(y)) for y, x in np.argwhere(grid)]
+    blocked: list[tuple[int, ...]] = [(int(x), int(y)) for y, x in np.argwhere(grid)]
     spec = ScenarioSpec(
         name=name, curve=curve, iteration=k, start=start,
         description=(f"ROS map {yaml_name}, {rows.shape[1]} x {rows.shape[0]} at "

@@ -302,5 +302,6 @@ def cmd_export(args: argparse.Namespace) -> int:
     return export(args)
 
 
-HANDLERS = {"export": cmd_export, "run": cmd_run, "bench": cmd_bench, "sweep": cmd_sweep, "figure": cmd_figure,
+HANDLERS = {"run": cmd_run, "bench": cmd_bench, "sweep": cmd_sweep, "figure": cmd_figure,
+            "export": cmd_export,
             "plot": cmd_plot, "iteration": cmd_iteration, "refine": cmd_refine}

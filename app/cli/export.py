@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import Any
 
 
 def add_parser(sub) -> None:
@@ -61,14 +62,14 @@ def cmd_export(args: argparse.Namespace) -> int:
         if args.ros:
             yaml_path = Path(args.ros)
             image, text, pgm = ros_files(grid, yaml_path, resolution, origin)
-            write_atomic(image, lambda t: t.write_bytes(pgm), "--ros")
-            write_atomic(yaml_path, lambda t: t.write_bytes(text), "--ros")
+            write_atomic(image, _writer(pgm), "--ros")
+            write_atomic(yaml_path, _writer(text), "--ros")
             written += [yaml_path, image]
         if args.movingai:
             from sfc_core.map.export import movingai_text
 
             body = movingai_text(grid).encode()
-            write_atomic(Path(args.movingai), lambda t: t.write_bytes(body), "--movingai")
+            write_atomic(Path(args.movingai), _writer(body), "--movingai")
             written.append(Path(args.movingai))
         if args.mcap:
             written.append(_write_mcap(scenario, grid, Path(args.mcap), args.strategy,
@@ -95,12 +96,24 @@ def _write_mcap(scenario, grid, out: Path, strategy: str, resolution: float, ori
         raise ValueError(f"--strategy: several agents run the paper's rule only, not "
                          f"{strategy!r}")
     result = run_scenario(scenario, strategy=strategy)
-    p = result.planner
+    p: Any = result.planner
     cells = scenario.cells()
-    paths = ([p.path(i) for i in range(p.k)] if hasattr(p, "k") else [p.path])
+    k = getattr(p, "k", None)  # a team's planner: one path per agent, a method
+    paths = [p.path(i) for i in range(k)] if k is not None else [p.path]
     where = index_grid(cells)
     detected = np.asarray(p.detected, dtype=bool)[where]
     visited = np.asarray(p.visited, dtype=bool)[where]
-    write_atomic(out, lambda t: write_mcap(t, [cells[np.asarray(q)] for q in paths], grid,
-                                           detected, visited, resolution, origin), "--mcap")
+
+    def write(tmp: Path) -> None:
+        write_mcap(tmp, [cells[np.asarray(q)] for q in paths], grid, detected, visited,
+                   resolution, origin)
+
+    write_atomic(out, write, "--mcap")
     return out
+
+
+def _writer(data: bytes):
+    def write(tmp: Path) -> None:
+        tmp.write_bytes(data)
+
+    return write

@@ -228,7 +228,7 @@ def _shared_masks(task: MapTask) -> dict[str, np.ndarray]:
         if task.map_kind != "random":  # clutter on a seeded maze; the starts stay free
             from ..map.generate import generate_grid
 
-            dense |= generate_grid(task.map_kind, dense.shape[0], task.map_seed % (1 << 62))
+            dense |= generate_grid(task.map_kind, len(dense), task.map_seed % (1 << 62))
             for at in starts:
                 dense[at] = False
         for c, grid in grids.items():
