@@ -44,7 +44,8 @@ def build_parser() -> argparse.ArgumentParser:
     def serve_options(p: argparse.ArgumentParser) -> None:
         p.add_argument("--host", default="127.0.0.1", help="bind address (default 127.0.0.1)")
         p.add_argument("--port", type=int, default=8080, help="port (default 8080)")
-        p.add_argument("--scenario", help="scenario JSON or MovingAI .map to open")
+        p.add_argument("--scenario", help="scenario JSON, MovingAI .map or ROS map .yaml "
+                       "to open")
         p.add_argument("--allow-origin", action="append", default=[], metavar="ORIGIN",
                        help="another page origin (scheme://host:port) whose pages may use "
                        "the viewer, e.g. a reverse proxy's; repeatable.  By default only "
