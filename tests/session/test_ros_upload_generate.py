@@ -81,3 +81,18 @@ def test_the_generator_lays_a_maze_with_the_start_in_a_room(ctl):
         ctl.set_generated("cave", 0, 1)
     with pytest.raises(UserError, match=r"generate\.corridor: 40 leaves room"):
         ctl.set_generated("maze", 0, 40)
+
+
+def test_the_viewer_opens_a_ros_yaml_given_on_the_command_line(tmp_path):
+    from app.session import Controller
+
+    (tmp_path / "floor.yaml").write_bytes(YAML)
+    (tmp_path / "floor.pgm").write_bytes(PGM)
+    c = Controller(tmp_path / "floor.yaml", autosave_path=tmp_path / "autosave.json")
+    try:
+        snap = c.snapshot()
+        assert snap.scenario_name == "floor"
+        g = grid_of(snap)
+        assert g[2, 0] and not g[2, 1:5].any() and g[3:].all()
+    finally:
+        c.close()
