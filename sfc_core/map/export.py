@@ -95,60 +95,105 @@ GRID_MSGDEF = _msgdef(_HEADER + "nav_msgs/MapMetaData info\nint8[] data\n", [
     "geometry_msgs/Pose", "geometry_msgs/Point", "geometry_msgs/Quaternion"])
 
 
-def _stamp(seconds: float) -> dict[str, int]:
+def _stamp(seconds: float) -> tuple[int, int]:
     ns = int(round(seconds * 1e9))
-    return {"sec": ns // 1_000_000_000, "nanosec": ns % 1_000_000_000}
-
-
-def _quaternion(yaw: float) -> dict[str, float]:
-    return {"x": 0.0, "y": 0.0, "z": math.sin(yaw / 2), "w": math.cos(yaw / 2)}
+    return ns // 1_000_000_000, ns % 1_000_000_000
 
 
 def headings(xy: np.ndarray) -> np.ndarray:
     """Yaw of each pose of a path of cells: the direction of the move into it (the first
     pose: of the move out of it); a wait keeps the heading it had."""
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
     n = len(xy)
-    yaw = np.zeros(n)
-    d = np.diff(np.asarray(xy, dtype=float), axis=0)
+    if n < 2:
+        return np.zeros(n)
+    d = np.diff(xy, axis=0)
     moving = np.any(d != 0, axis=1)
-    last = 0.0
-    if n > 1 and moving.any():
-        first = d[int(np.argmax(moving))]
-        last = math.atan2(first[1], first[0])
-    yaw[0] = last
-    for i in range(1, n):
-        if moving[i - 1]:
-            last = math.atan2(d[i - 1, 1], d[i - 1, 0])
-        yaw[i] = last
-    return yaw
-
-
-def path_poses(xy: np.ndarray, resolution: float, origin: Sequence[float]) -> list[dict]:
-    """PoseStamped dicts of a path of cells (one per step, stamped step x STEP_SECONDS)."""
-    ox, oy = float(origin[0]), float(origin[1])
-    out = []
-    for step, ((x, y), yaw) in enumerate(zip(np.asarray(xy).tolist(), headings(xy))):
-        out.append({
-            "header": {"stamp": _stamp(step * STEP_SECONDS), "frame_id": FRAME},
-            "pose": {"position": {"x": ox + (x + 0.5) * resolution,
-                                  "y": oy + (y + 0.5) * resolution, "z": 0.0},
-                     "orientation": _quaternion(float(yaw))},
-        })
+    yaw_in = np.arctan2(d[:, 1], d[:, 0])
+    # the last move at or before each pose (forward fill over waits)
+    idx = np.where(moving, np.arange(n - 1), -1)
+    np.maximum.accumulate(idx, out=idx)
+    first = yaw_in[int(np.argmax(moving))] if moving.any() else 0.0
+    out = np.empty(n)
+    out[0] = first
+    out[1:] = np.where(idx >= 0, yaw_in[np.maximum(idx, 0)], first)
     return out
 
 
-def _grid_msg(values: np.ndarray, resolution: float, origin: Sequence[float]) -> dict:
-    """An OccupancyGrid of ``[y, x]`` int8 values (row-major from the bottom-left cell)."""
+# ROS 2 CDR (little-endian, XCDR1), written here with numpy: a Python dict per pose, as the
+# mcap-ros2 writer takes them, costs about 2.5 KB each (500 MB for an iteration-8 maze).  The
+# encoding is checked by decoding the file with mcap-ros2-support (tests/cli/test_export.py).
+_CDR_LE = b"\x00\x01\x00\x00"
+_FRAME_CDR = np.frombuffer(FRAME.encode() + b"\x00", np.uint8)
+
+
+def _header(sec: int, nsec: int) -> bytes:
+    """std_msgs/Header at an offset that is a multiple of 4."""
+    return np.array([sec, nsec, len(_FRAME_CDR)], "<u4").tobytes() + _FRAME_CDR.tobytes()
+
+
+def _pad(buf: bytearray, align: int) -> None:
+    buf += b"\x00" * (-len(buf) % align)  # offsets count from after the encapsulation
+
+
+def path_cdr(xy: np.ndarray, resolution: float, origin: Sequence[float]) -> bytes:
+    """The CDR bytes of a nav_msgs/msg/Path of a path of cells: one PoseStamped per step,
+    stamped step x STEP_SECONDS, at the cell's centre, facing ``headings``."""
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    n = len(xy)
+    ns = np.rint(np.arange(n) * STEP_SECONDS * 1e9).astype(np.int64)
+    yaw = headings(xy)
+    values = np.zeros((n, 7))
+    values[:, 0] = float(origin[0]) + (xy[:, 0] + 0.5) * resolution
+    values[:, 1] = float(origin[1]) + (xy[:, 1] + 0.5) * resolution
+    values[:, 5] = np.sin(yaw / 2)
+    values[:, 6] = np.cos(yaw / 2)
+    t_end = int(ns[-1]) if n else 0
+    body = bytearray(_header(t_end // 10**9, t_end % 10**9))
+    body += np.uint32(n).astype("<u4").tobytes()
+    if n == 0:
+        return _CDR_LE + bytes(body)
+    hdr = np.zeros((n, 3), "<u4")
+    hdr[:, 0] = ns // 10**9
+    hdr[:, 1] = ns % 10**9
+    hdr[:, 2] = len(_FRAME_CDR)
+    frame = np.broadcast_to(_FRAME_CDR, (n, len(_FRAME_CDR)))
+    # The first pose may need padding before its doubles; every later one then starts at
+    # the same alignment when its own size is a multiple of 8 (so for "map"), and is one
+    # row of a byte array.
+    head = 12 + len(_FRAME_CDR)
+    lead0 = -(len(body) + head) % 8
+    after = len(body) + head + lead0 + 56
+    lead = -(after + head) % 8
+    size = head + lead + 56
+    assert size % 8 == 0, "a FRAME whose poses do not repeat at one alignment"
+    body += hdr[0].tobytes() + frame[0].tobytes() + bytes(lead0)
+    body += values[0].astype("<f8").tobytes()
+    rows = np.zeros((n - 1, size), np.uint8)
+    rows[:, :12] = hdr[1:].view(np.uint8).reshape(n - 1, 12)
+    rows[:, 12:head] = frame[1:]
+    rows[:, head + lead:] = values[1:].astype("<f8").view(np.uint8).reshape(n - 1, 56)
+    return _CDR_LE + bytes(body) + rows.tobytes()
+
+
+def grid_cdr(values: np.ndarray, resolution: float, origin: Sequence[float],
+             seconds: float = 0.0) -> bytes:
+    """The CDR bytes of a nav_msgs/msg/OccupancyGrid of ``[y, x]`` int8 values (row-major
+    from the bottom-left cell)."""
     h, w = values.shape
-    return {
-        "header": {"stamp": _stamp(0.0), "frame_id": FRAME},
-        "info": {"map_load_time": _stamp(0.0), "resolution": float(resolution),
-                 "width": int(w), "height": int(h),
-                 "origin": {"position": {"x": float(origin[0]), "y": float(origin[1]),
-                                         "z": 0.0},
-                            "orientation": _quaternion(float(origin[2]))}},
-        "data": np.ascontiguousarray(values, dtype=np.int8).ravel().tolist(),
-    }
+    sec, nsec = _stamp(seconds)
+    body = bytearray(_header(sec, nsec))
+    _pad(body, 4)
+    body += np.array([sec, nsec], "<u4").tobytes()
+    body += np.float32(resolution).astype("<f4").tobytes()
+    body += np.array([w, h], "<u4").tobytes()
+    _pad(body, 8)
+    yaw = float(origin[2])
+    body += np.array([float(origin[0]), float(origin[1]), 0.0, 0.0, 0.0, math.sin(yaw / 2),
+                      math.cos(yaw / 2)], "<f8").tobytes()
+    body += np.uint32(h * w).astype("<u4").tobytes()
+    body += np.ascontiguousarray(values, dtype=np.int8).tobytes()
+    return _CDR_LE + bytes(body)
 
 
 def path_topics(k: int) -> list[str]:
@@ -164,27 +209,32 @@ def write_mcap(path: Path, paths_xy: Sequence[np.ndarray], truth: np.ndarray,
     -1 never known); ``truth``, ``detected`` and ``visited`` are ``[y, x]`` bool grids.
     Returns the messages written per topic."""
     try:
-        from mcap_ros2.writer import Writer
+        from mcap.writer import Writer
     except ImportError:
-        raise ValueError("--mcap: needs the mcap and mcap-ros2-support packages (pip install "
-                         "'sfc-viewer[ros]')") from None
-    counts: dict[str, int] = {}
+        raise ValueError("--mcap: needs the mcap package (pip install 'sfc-viewer[ros]')"
+                         ) from None
     end = max((len(p) for p in paths_xy), default=1)
     t_end = int(round(max(end - 1, 0) * STEP_SECONDS * 1e9))
     known = np.where(detected, 100, np.where(visited, 0, -1)).astype(np.int8)
+    counts: dict[str, int] = {}
     with open(path, "wb") as f:
         writer = Writer(f)
-        path_schema = writer.register_msgdef("nav_msgs/msg/Path", PATH_MSGDEF)
-        grid_schema = writer.register_msgdef("nav_msgs/msg/OccupancyGrid", GRID_MSGDEF)
-        writer.write_message("/sfc/map", grid_schema,
-                             _grid_msg(np.where(truth, 100, 0), resolution, origin), 0, 0)
+        writer.start(profile="ros2", library="sfc-viewer")
+        path_schema = writer.register_schema("nav_msgs/msg/Path", "ros2msg",
+                                             PATH_MSGDEF.encode())
+        grid_schema = writer.register_schema("nav_msgs/msg/OccupancyGrid", "ros2msg",
+                                             GRID_MSGDEF.encode())
+
+        def put(topic: str, schema: int, data: bytes, t: int) -> None:
+            channel = writer.register_channel(topic, "cdr", schema)
+            writer.add_message(channel, t, data, t)
+            counts[topic] = counts.get(topic, 0) + 1
+
+        put("/sfc/map", grid_schema,
+            grid_cdr(np.where(truth, 100, 0).astype(np.int8), resolution, origin), 0)
         for topic, xy in zip(path_topics(len(paths_xy)), paths_xy):
-            msg = {"header": {"stamp": _stamp(t_end / 1e9), "frame_id": FRAME},
-                   "poses": path_poses(xy, resolution, origin)}
-            writer.write_message(topic, path_schema, msg, t_end, t_end)
-            counts[topic] = 1
-        writer.write_message("/sfc/detected_map", grid_schema,
-                             _grid_msg(known, resolution, origin), t_end, t_end)
+            put(topic, path_schema, path_cdr(xy, resolution, origin), t_end)
+        put("/sfc/detected_map", grid_schema,
+            grid_cdr(known, resolution, origin, t_end / 1e9), t_end)
         writer.finish()
-    counts["/sfc/map"] = counts["/sfc/detected_map"] = 1
     return counts

@@ -180,3 +180,19 @@ def test_export_refuses_what_it_cannot_write(tmp_path):
     assert r.returncode == 2 and "--ros" in r.stderr and "Traceback" not in r.stderr
     assert not list(tmp_path.iterdir())
     assert ROOT.exists()
+
+
+@pytest.mark.parametrize("xy", [[(3, 4)], [(0, 0), (0, 0)], [(0, 0), (1, 0), (1, 0), (1, 1),
+                                                            (0, 1), (0, 0)]])
+def test_short_paths_and_waits_decode(tmp_path, xy):
+    pytest.importorskip("mcap_ros2")
+    from sfc_core.map.export import write_mcap
+
+    g = np.zeros((8, 8), bool)
+    write_mcap(tmp_path / "p.mcap", [np.array(xy)], g, g, g, 0.5, (1.0, -1.0, 0.3))
+    topics = {t: m for t, _, m in _read_mcap(tmp_path / "p.mcap")}
+    _check_poses(topics["/sfc/path"].poses, xy, 0.5, 1.0, -1.0)
+    stamps = [p.header.stamp.sec + p.header.stamp.nanosec / 1e9 for p in topics["/sfc/path"].poses]
+    assert stamps == pytest.approx([0.1 * i for i in range(len(xy))])
+    q = topics["/sfc/map"].info.origin.orientation
+    assert 2 * math.atan2(q.z, q.w) == pytest.approx(0.3)
