@@ -61,3 +61,21 @@ def test_a_ros_yaml_and_pgm_upload_is_drawn_the_right_way_up(page, tmp_path):
     assert all(u.startswith("http://127.0.0.1:") or u.startswith("ws://127.0.0.1:")
                or u.startswith("data:") or u.startswith("blob:") for u in page.requests), \
         page.requests
+
+
+def test_the_edit_tabs_generate_button_lays_the_seeded_maze(page):
+    from sfc_core.map.generate import generate_grid
+
+    page.load_example1("Edit")
+    page.page.get_by_label("Maze seed", exact=True).first.fill("3")
+    page.page.get_by_label("Maze seed", exact=True).first.press("Enter")
+    page.wait_frames(2)
+    page.page.get_by_role("button", name="Generate", exact=True).click()
+    want = generate_grid("maze", 8, 3, 1)
+    order = page.app.view._order
+    snap = page.wait_server(lambda s: bool((s.blocked[order] == want).all()),
+                            what="the seed-3 maze laid")
+    assert snap.undo_label == "maze seed 3, corridor 1"
+    page.page.get_by_role("button", name="Undo maze seed 3, corridor 1").first.wait_for(
+        state="attached")
+    assert not snap.blocked[snap.start]
