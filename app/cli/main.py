@@ -44,7 +44,8 @@ def build_parser() -> argparse.ArgumentParser:
     def serve_options(p: argparse.ArgumentParser) -> None:
         p.add_argument("--host", default="127.0.0.1", help="bind address (default 127.0.0.1)")
         p.add_argument("--port", type=int, default=8080, help="port (default 8080)")
-        p.add_argument("--scenario", help="scenario JSON or MovingAI .map to open")
+        p.add_argument("--scenario", help="scenario JSON, MovingAI .map or ROS map .yaml "
+                       "to open")
         p.add_argument("--allow-origin", action="append", default=[], metavar="ORIGIN",
                        help="another page origin (scheme://host:port) whose pages may use "
                        "the viewer, e.g. a reverse proxy's; repeatable.  By default only "
@@ -152,7 +153,13 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--curve", default="hilbert,boustrophedon", help="comma-separated")
     sweep.add_argument("--strategy", default="paper", help="comma-separated")
     sweep.add_argument("--iteration", default="5", help="list or start:stop:step")
-    sweep.add_argument("--blocked", default="0:0.4:0.1", help="fractions: list or range")
+    sweep.add_argument("--blocked", default=None,
+                       help="fractions: list or range (default 0:0.4:0.1; 0 on a --map-kind "
+                       "maze, where it is random clutter added to the maze)")
+    sweep.add_argument("--map-kind", default="random",
+                       choices=["random", "maze", "rooms", "recursive_division"],
+                       help="the map of each run: seeded random clutter (default), or a "
+                       "seeded maze or floor of rooms (corridors 1 cell wide)")
     sweep.add_argument("--clustering", default="0", help="list or range, each in [0, 1)")
     sweep.add_argument("--agents", default="1",
                        help="agents sharing the curve, an axis: list or range, e.g. 1,2,4,8 "
@@ -168,6 +175,9 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("-o", "--output", required=True, help="CSV file to write")
     sweep.add_argument("--force", action="store_true", help="overwrite existing output")
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    from app.cli.export import add_parser as add_export
+
+    add_export(sub)
     return parser
 
 
