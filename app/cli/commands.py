@@ -288,3 +288,12 @@ def cmd_serve(args: argparse.Namespace) -> int:
 
 HANDLERS = {"run": cmd_run, "bench": cmd_bench, "sweep": cmd_sweep, "figure": cmd_figure,
             "plot": cmd_plot, "iteration": cmd_iteration, "refine": cmd_refine}
+
+
+def cmd_record(args: argparse.Namespace) -> int:
+    from app.cli.record import cmd_record as record
+
+    return record(args)
+
+
+HANDLERS["record"] = cmd_record

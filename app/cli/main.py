@@ -99,6 +99,18 @@ def build_parser() -> argparse.ArgumentParser:
                       " or makespan and speed-up against the agents K (the default when the"
                       " sweep has an agents axis; else fraction)")
 
+    rec = sub.add_parser("record", help="a GIF or MP4 of a run, drawn as the viewer draws it")
+    rec.add_argument("scenario")
+    rec.add_argument("-o", "--output", required=True, help="run.gif, or run.mp4 (imageio-ffmpeg)")
+    rec.add_argument("--fps", type=int, default=20, help="frames per second, 1..50 (default 20)")
+    rec.add_argument("--steps-per-frame", type=int, default=None, metavar="N",
+                     help="planner events a frame (default: enough for at most 300 frames)")
+    rec.add_argument("--size", type=int, default=800, help="the grid's side in pixels "
+                     "(default 800)")
+    rec.add_argument("--numbers", action="store_true", help="waypoint numbers (small grids)")
+    rec.add_argument("--strategy", choices=list(STRATEGIES), default="paper")
+    rec.add_argument("--quiet", action="store_true", help="no progress bar")
+
     ref = sub.add_parser("refine", help="raise the iteration until sealed pockets open")
     ref.add_argument("scenario")
     ref.add_argument("--max-iteration", type=int, default=None,
