@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 from ..scene.png import encode_rgba_png
 from ..session import UserError
 from .common import TabContext
+from .record_button import RecordButton
 
 if TYPE_CHECKING:
     from viser import GuiButtonHandle, GuiDropdownHandle, GuiUploadButtonHandle
@@ -46,6 +47,7 @@ class FilesTab:
         self.btn_dl_run = gui.add_button("Download run JSON")
         self.btn_dl_csv = gui.add_button("Download path CSV")
         self.btn_dl_png = gui.add_button("Save picture (PNG)")
+        self.recorder = RecordButton(ctx)
         self._wire()
 
     def _wire(self) -> None:

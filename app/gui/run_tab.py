@@ -20,6 +20,8 @@ from ..session import Mode, UserError
 from ..session.agents import MAX_AGENTS, SPLIT_CHOICES
 from ..session.regions import CROSSINGS
 from .common import TabContext, mode_of
+from .keys import KeyToolbar
+from .lesson_panel import LessonPanel
 
 if TYPE_CHECKING:
     from viser.uplot import Series
@@ -116,6 +118,9 @@ class RunTab:
         self.timeline = gui.add_slider("Timeline", 0, max(1, snap.clock_total), 1,
                                        snap.clock,
                                        hint="Scrub through the steps taken so far")
+        self.keys = KeyToolbar(ctx, self.run_to_end, self.play_pause, self.reset)
+        with gui.add_folder("Lesson"):
+            self.lesson = LessonPanel(ctx)
         with gui.add_folder("Agents"):
             self.agents_num = gui.add_number(
                 "Agents", int(snap.k), min=1, max=MAX_AGENTS, step=1,
@@ -329,6 +334,7 @@ class RunTab:
         mode = mode_of(snap)
         running = mode == Mode.RUNNING.value
         finished = mode == Mode.FINISHED.value
+        self.lesson.sync(snap)
         self.timeline.max = max(1, int(snap.clock_total))
         self.timeline.value = int(snap.clock)  # type: ignore[misc]
         cmp = snap.compare

@@ -61,7 +61,7 @@ class LessonStep:
 
 
 def fmt_set(cells, shown: int = SET_SHOWN) -> str:
-    """A set in the paper's style: runs of four or more as "0, 1, …, 21"."""
+    """A set in the paper's style: runs of five or more as "0, 1, …, 21"."""
     vals = sorted(int(v) for v in cells)
     parts: list[str] = []
     i = 0
@@ -69,7 +69,7 @@ def fmt_set(cells, shown: int = SET_SHOWN) -> str:
         j = i
         while j + 1 < len(vals) and vals[j + 1] == vals[j] + 1:
             j += 1
-        if j - i >= 3:
+        if j - i >= 4:
             parts += [str(vals[i]), str(vals[i] + 1), "…", str(vals[j])]
         else:
             parts += [str(v) for v in vals[i: j + 1]]
@@ -165,8 +165,10 @@ def _sensed(d: Decision) -> str:
     return f"**Sensed:** from {s}, {p} is **free**: the agent moves onto {p}, and V gains {p}."
 
 
-def decision_text(d: Decision, strategy: str = "paper") -> str:
-    """The lesson's text at decision d (markdown)."""
+def decision_text(d: Decision, strategy: str = "paper",
+                  corner: tuple[int, ...] = ()) -> str:
+    """The lesson's text at decision d (markdown); ``corner``: cells diagonal to V that
+    A(V, G) leaves out, worth a word early in the lesson."""
     lines = [
         f"V = {fmt_set(d.visited)}  ",
         f"A(V, G) {MINUS} O = {fmt_set(d.frontier)}  ",
@@ -180,11 +182,29 @@ def decision_text(d: Decision, strategy: str = "paper") -> str:
         "",
         f"Now A(V, G) {MINUS} O = {fmt_set(d.after)}.",
     ]
-    if d.number == 1:
-        lines += ["", "*G joins cells that share a side, so a cell touching V only at a corner "
-                  "is not in A(V, G) (the paper's own list at the start also names 2, "
-                  "diagonal to 0).*"]
+    if corner:
+        one = len(corner) == 1
+        lines += ["", f"*{fmt_set(corner)} touch{'es' if one else ''} V only at a corner: G "
+                  f"joins cells that share a side, so {'it is' if one else 'they are'} not in "
+                  "A(V, G) (the paper's own lists name such cells too).*"]
     return "\n".join(lines)
+
+
+def corner_cells(d: Decision, cells: np.ndarray | None) -> tuple[int, ...]:
+    """Unvisited, undetected cells diagonal to V and not in A(V, G) - O (a 2D lattice)."""
+    if cells is None or np.asarray(cells).shape[1] != 2:
+        return ()
+    where = {(int(x), int(y)): v for v, (x, y) in enumerate(np.asarray(cells).tolist())}
+    skip = set(d.visited) | set(d.frontier) | set(d.detected)
+    out = set()
+    for v in d.visited:
+        x, y = (int(c) for c in cells[v])
+        for dx in (-1, 1):
+            for dy in (-1, 1):
+                w = where.get((x + dx, y + dy))
+                if w is not None and w not in skip:
+                    out.add(w)
+    return tuple(sorted(out))
 
 
 def _grouped(ds: list[Decision]) -> list[list[Decision]]:
@@ -226,7 +246,9 @@ def lesson_steps(kind, cell, source, target, graph, start: int, *, strategy: str
                  "frontier": d.frontier, "route": d.route}
         if len(group) == 1:
             title = f"Decision {d.number} of {len(ds)}"
-            steps.append(LessonStep(title, decision_text(d, strategy), d.t_sense, marks))
+            corner = corner_cells(d, graph.cells) if d.number <= 2 else ()
+            steps.append(LessonStep(title, decision_text(d, strategy, corner), d.t_sense,
+                                    marks))
             continue
         run = group[:-1] if not group[-1].plain else group
         title = f"Decisions {group[0].number}–{d.number} of {len(ds)}"
