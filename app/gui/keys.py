@@ -22,8 +22,9 @@ from .common import TabContext, mode_of
 if TYPE_CHECKING:
     from viser import GuiButtonGroupHandle, GuiHtmlHandle
 
-# Toolbar labels (unique on the page: the key listener finds the buttons by them).
-START, BACK, PLAY, STEP, END, RESET = "⏮", "◀", "⏯", "▶", "⏭", "⟲"
+# Toolbar labels (unique on the page: the key listener finds the buttons by them), in
+# glyphs that plain fonts have (headless Chromium drew the media-control ones as boxes).
+START, BACK, PLAY, STEP, END, RESET = "|◀", "◀", "▶ ‖", "▶", "▶|", "⟲"
 TOOLBAR = (START, BACK, PLAY, STEP, END, RESET)
 # Speed presets, keys 1-9: steps per second on the speed slider's log scale.
 SPEEDS = (1, 2, 5, 10, 20, 50, 100, 1000, 10000)
