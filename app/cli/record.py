@@ -22,8 +22,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from app.scene.palette import (AGENT_RGB, CURVE_RGB, DETECTED, GRIDLINE, PALETTE, PATH_RGB, ROUTE_RGB,
-                               START_RGB)
+from app.scene.palette import (AGENT_RGB, CURVE_RGB, DETECTED, GRIDLINE, PALETTE, PATH_RGB,
+                               ROUTE_RGB, START_RGB)
 from app.scene.texture import cell_states
 
 FORMATS = (".gif", ".mp4")
@@ -264,7 +264,7 @@ def frames_of(run, options: RecordOptions, title: str, *,
     """Every frame of a finished (or partial) run, then the last one held HOLD_SECONDS."""
     renderer = FrameRenderer(run.layout, run.start, options, title)
     ts = frame_times(run.total, options.steps_per_frame)
-    frame = None
+    frame = np.zeros((0, 0), np.uint8)
     for i, t in enumerate(ts):
         if cancel is not None and cancel():
             raise InterruptedError("record: cancelled")
@@ -368,7 +368,8 @@ def cmd_record(args) -> int:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from app.cli.commands import fail
-    from app.outputs import OutputError, check_output as check_folder
+    from app.outputs import OutputError
+    from app.outputs import check_output as check_folder
     from sfc_core.scenario import ScenarioError, load_scenario
 
     out = Path(args.output)

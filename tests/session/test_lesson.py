@@ -3,7 +3,6 @@ Example 1 as Sec. V tells it, and an edited map whose numbers are its own."""
 
 from __future__ import annotations
 
-import numpy as np
 from helpers import graph_for, mask
 
 from app.session.lesson import decisions, fmt_set, lesson_steps
