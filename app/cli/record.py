@@ -215,8 +215,9 @@ class FrameRenderer:
         d.rectangle((x - r / 2, y - r / 2, x + r / 2, y + r / 2), fill=START_I)
         x, y = self.centres[state.current] + off
         d.ellipse((x - r, y - r, x + r, y + r), fill=AGENT_I, outline=TEXT_I)
-        d.text((8, HEADER_PX / 2), f"{self.title}  ·  step {state.t:,} / {state.total:,}  ·  "
-               f"{state.moves:,} moves", fill=TEXT_I, font=self.font, anchor="lm")
+        head = f"step {state.t:,} / {state.total:,}  ·  {state.moves:,} moves"
+        d.text((8, HEADER_PX / 2), f"{self.title}  ·  {head}" if self.title else head,
+               fill=TEXT_I, font=self.font, anchor="lm")
         return np.asarray(im)
 
 

@@ -66,7 +66,8 @@ class RecordButton:
                     pass
                 with tempfile.TemporaryDirectory(prefix="sfc-record-") as d:
                     out = Path(d) / "run.gif"
-                    record_run(copy, out, RecordOptions(size=VIEWER_SIZE), title=title)
+                    record_run(copy, out, RecordOptions(size=VIEWER_SIZE), title=title,
+                               progress=self._progress)
                     data = out.read_bytes()
                 self.last = data
                 if client is not None:
@@ -80,3 +81,11 @@ class RecordButton:
 
         self.thread = threading.Thread(target=work, name="record", daemon=True)
         self.thread.start()
+
+    def _progress(self, i: int, n: int) -> None:
+        """The button's label counts the frames drawn, in tenths (each change is a
+        message to every tab)."""
+        tenth = (10 * i) // max(n, 1)
+        label = f"Recording… {10 * tenth} %"
+        if self.btn.label != label:
+            self.btn.label = label
