@@ -440,3 +440,12 @@ HANDLERS = {"run": cmd_run, "bench": cmd_bench, "sweep": cmd_sweep, "figure": cm
             "export": cmd_export,
             "plot": cmd_plot, "iteration": cmd_iteration, "refine": cmd_refine,
             "smooth": cmd_smooth}
+
+
+def cmd_record(args: argparse.Namespace) -> int:
+    from app.cli.record import cmd_record as record
+
+    return record(args)
+
+
+HANDLERS["record"] = cmd_record

@@ -9,6 +9,7 @@ from ..scene.png import encode_rgba_png
 from ..session import UserError
 from ..session.trajectory import trajectory_csv, trajectory_json
 from .common import TabContext
+from .record_button import RecordButton
 
 if TYPE_CHECKING:
     from viser import GuiButtonHandle, GuiDropdownHandle, GuiUploadButtonHandle
@@ -57,6 +58,7 @@ class FilesTab:
             "Download trajectory JSON", hint="As sfc-viewer smooth --json: samples, "
             "certificate, fallbacks")
         self.btn_dl_png = gui.add_button("Save picture (PNG)")
+        self.recorder = RecordButton(ctx)
         self._wire()
 
     def _wire(self) -> None:
