@@ -25,6 +25,10 @@ def add_parser(sub) -> None:
                    "ground truth and the detected map (needs the [ros] extra)")
     p.add_argument("--strategy", choices=list(STRATEGIES), default="paper",
                    help="the next-waypoint rule of the run written to --mcap")
+    p.add_argument("--trajectory", choices=["arc", "dubins", "spline", "none"], default="arc",
+                   help="the smoothed trajectory written to --mcap as a second Path per agent "
+                   "(/sfc/trajectory; default arc at r = d/2; none: leave it out; a mosaic or "
+                   "a 3D run has none)")
 
 
 def _scenario(text: str):
@@ -73,7 +77,7 @@ def cmd_export(args: argparse.Namespace) -> int:
             written.append(Path(args.movingai))
         if args.mcap:
             written.append(_write_mcap(scenario, grid, Path(args.mcap), args.strategy,
-                                       resolution, origin))
+                                       resolution, origin, args.trajectory))
     except OutputError as exc:
         return fail(str(exc), 1)
     except (ScenarioError, ValueError) as exc:
@@ -84,7 +88,8 @@ def cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
-def _write_mcap(scenario, grid, out: Path, strategy: str, resolution: float, origin) -> Path:
+def _write_mcap(scenario, grid, out: Path, strategy: str, resolution: float, origin,
+                trajectory: str = "arc") -> Path:
     import numpy as np
 
     from app.outputs import write_atomic
@@ -104,9 +109,15 @@ def _write_mcap(scenario, grid, out: Path, strategy: str, resolution: float, ori
     detected = np.asarray(p.detected, dtype=bool)[where]
     visited = np.asarray(p.visited, dtype=bool)[where]
 
+    trajectories = []
+    if trajectory != "none" and cells.shape[1] == 2 and result.graph.areas is None:
+        from sfc_core.trajectory import smooth_run
+
+        trajectories = [traj.samples for traj, _ in smooth_run(result, method=trajectory)]
+
     def write(tmp: Path) -> None:
         write_mcap(tmp, [cells[np.asarray(q)] for q in paths], grid, detected, visited,
-                   resolution, origin)
+                   resolution, origin, trajectories)
 
     write_atomic(out, write, "--mcap")
     return out

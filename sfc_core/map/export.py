@@ -136,16 +136,24 @@ def _pad(buf: bytearray, align: int) -> None:
     buf += b"\x00" * (-len(buf) % align)  # offsets count from after the encapsulation
 
 
-def path_cdr(xy: np.ndarray, resolution: float, origin: Sequence[float]) -> bytes:
+def path_cdr(xy: np.ndarray, resolution: float, origin: Sequence[float],
+             yaw: np.ndarray | None = None, seconds: np.ndarray | None = None,
+             centres: bool = True) -> bytes:
     """The CDR bytes of a nav_msgs/msg/Path of a path of cells: one PoseStamped per step,
-    stamped step x STEP_SECONDS, at the cell's centre, facing ``headings``."""
+    stamped step x STEP_SECONDS, at the cell's centre, facing ``headings``.  A trajectory's
+    samples give their own ``yaw`` and ``seconds`` and are points already (``centres``
+    False: (x, y) in cell units, not a cell whose centre is taken)."""
     xy = np.asarray(xy, dtype=float).reshape(-1, 2)
     n = len(xy)
-    ns = np.rint(np.arange(n) * STEP_SECONDS * 1e9).astype(np.int64)
-    yaw = headings(xy)
+    if seconds is None:
+        seconds = np.arange(n) * STEP_SECONDS
+    ns = np.rint(np.asarray(seconds, dtype=float) * 1e9).astype(np.int64)
+    if yaw is None:
+        yaw = headings(xy)
+    shift = 0.5 if centres else 0.0
     values = np.zeros((n, 7))
-    values[:, 0] = float(origin[0]) + (xy[:, 0] + 0.5) * resolution
-    values[:, 1] = float(origin[1]) + (xy[:, 1] + 0.5) * resolution
+    values[:, 0] = float(origin[0]) + (xy[:, 0] + shift) * resolution
+    values[:, 1] = float(origin[1]) + (xy[:, 1] + shift) * resolution
     values[:, 5] = np.sin(yaw / 2)
     values[:, 6] = np.cos(yaw / 2)
     t_end = int(ns[-1]) if n else 0
@@ -196,18 +204,22 @@ def grid_cdr(values: np.ndarray, resolution: float, origin: Sequence[float],
     return _CDR_LE + bytes(body)
 
 
-def path_topics(k: int) -> list[str]:
-    """The Path topic of each of ``k`` agents."""
-    return ["/sfc/path"] if k == 1 else [f"/sfc/agent{i}/path" for i in range(k)]
+def path_topics(k: int, name: str = "path") -> list[str]:
+    """The Path topic of each of ``k`` agents (``name``: "path", or "trajectory" for the
+    smoothed one)."""
+    return [f"/sfc/{name}"] if k == 1 else [f"/sfc/agent{i}/{name}" for i in range(k)]
 
 
 def write_mcap(path: Path, paths_xy: Sequence[np.ndarray], truth: np.ndarray,
                detected: np.ndarray, visited: np.ndarray, resolution: float = 1.0,
-               origin: Sequence[float] = (0.0, 0.0, 0.0)) -> dict[str, int]:
+               origin: Sequence[float] = (0.0, 0.0, 0.0),
+               trajectories: Sequence[np.ndarray] = ()) -> dict[str, int]:
     """Write one Path per agent (``path_topics``), the ground truth on ``/sfc/map`` (100
     blocked, 0 free) and the detected map on ``/sfc/detected_map`` (100 detected, 0 visited,
     -1 never known); ``truth``, ``detected`` and ``visited`` are ``[y, x]`` bool grids.
-    Returns the messages written per topic."""
+    ``trajectories``: each agent's smoothed samples (``sfc_core.trajectory``: x, y, heading,
+    curvature, s, in cell units), a second Path per agent (``/sfc/trajectory``), stamped by
+    arc length at one cell a second.  Returns the messages written per topic."""
     try:
         from mcap.writer import Writer
     except ImportError:
@@ -234,6 +246,10 @@ def write_mcap(path: Path, paths_xy: Sequence[np.ndarray], truth: np.ndarray,
             grid_cdr(np.where(truth, 100, 0).astype(np.int8), resolution, origin), 0)
         for topic, xy in zip(path_topics(len(paths_xy)), paths_xy):
             put(topic, path_schema, path_cdr(xy, resolution, origin), t_end)
+        for topic, samples in zip(path_topics(len(trajectories), "trajectory"), trajectories):
+            put(topic, path_schema,
+                path_cdr(samples[:, :2], resolution, origin, yaw=samples[:, 2],
+                         seconds=samples[:, 4], centres=False), t_end)
         put("/sfc/detected_map", grid_schema,
             grid_cdr(known, resolution, origin, t_end / 1e9), t_end)
         writer.finish()

@@ -132,7 +132,7 @@ def test_mcap_path_and_grids_read_back_with_an_independent_reader(tmp_path):
     xy = sc.cells()[result.planner.path]
     msgs = _read_mcap(out)
     topics = {t: (s, m) for t, s, m in msgs}
-    assert set(topics) == {"/sfc/path", "/sfc/map", "/sfc/detected_map"}
+    assert set(topics) == {"/sfc/path", "/sfc/trajectory", "/sfc/map", "/sfc/detected_map"}
     schema, path = topics["/sfc/path"]
     assert schema == "nav_msgs/msg/Path"
     _check_poses(path.poses, xy.tolist(), 0.25, -2.0, 3.0)
@@ -196,3 +196,28 @@ def test_short_paths_and_waits_decode(tmp_path, xy):
     assert stamps == pytest.approx([0.1 * i for i in range(len(xy))])
     q = topics["/sfc/map"].info.origin.orientation
     assert 2 * math.atan2(q.z, q.w) == pytest.approx(0.3)
+
+
+def test_mcap_holds_the_smoothed_trajectory_as_a_second_topic(tmp_path):
+    """Issue 15: the trajectory (issue 14) goes into the same file, a Path per agent whose
+    poses are its samples (position, heading, stamp by arc length); --trajectory none drops
+    it."""
+    pytest.importorskip("mcap_ros2")
+    from sfc_core.trajectory import smooth_run
+
+    out = tmp_path / "run.mcap"
+    r = cli("export", str(EXAMPLE1), "--mcap", str(out), "--trajectory", "arc")
+    assert r.returncode == 0, r.stderr
+    [(traj, _)] = smooth_run(run_scenario(load_scenario(EXAMPLE1)), method="arc")
+    topics = {t: (s, m) for t, s, m in _read_mcap(out)}
+    schema, msg = topics["/sfc/trajectory"]
+    assert schema == "nav_msgs/msg/Path" and len(msg.poses) == len(traj.samples)
+    got = np.array([[p.pose.position.x, p.pose.position.y,
+                     2 * math.atan2(p.pose.orientation.z, p.pose.orientation.w),
+                     p.header.stamp.sec + p.header.stamp.nanosec * 1e-9] for p in msg.poses])
+    np.testing.assert_allclose(got[:, :2], traj.samples[:, :2], atol=1e-9)
+    np.testing.assert_allclose(np.cos(got[:, 2]), np.cos(traj.samples[:, 2]), atol=1e-9)
+    np.testing.assert_allclose(np.sin(got[:, 2]), np.sin(traj.samples[:, 2]), atol=1e-9)
+    np.testing.assert_allclose(got[:, 3], traj.samples[:, 4], atol=1e-8)
+    r = cli("export", str(EXAMPLE1), "--mcap", str(out), "--trajectory", "none")
+    assert r.returncode == 0 and "/sfc/trajectory" not in {t for t, _, _ in _read_mcap(out)}
