@@ -221,3 +221,21 @@ def test_mcap_holds_the_smoothed_trajectory_as_a_second_topic(tmp_path):
     np.testing.assert_allclose(got[:, 3], traj.samples[:, 4], atol=1e-8)
     r = cli("export", str(EXAMPLE1), "--mcap", str(out), "--trajectory", "none")
     assert r.returncode == 0 and "/sfc/trajectory" not in {t for t, _, _ in _read_mcap(out)}
+
+
+def test_a_real_benchmark_maps_rows_are_placed_top_first(tmp_path):
+    """static_scenarios/maps/arena.map is the MovingAI benchmark's DAO 'arena' (Sturtevant
+    2012), 49 x 49, whose second row from the top and second from the bottom differ: the
+    file's first row is the grid's largest y (48, the map placed bottom-left on 64 x 64), and
+    exported again every row comes back in its place."""
+    arena = STATIC / "movingai_arena.json"
+    rows = parse_movingai((STATIC / "maps" / "arena.map").read_text())
+    assert rows.shape == (49, 49) and not (rows[1] == rows[-2]).all()
+    g = grid_of(load_scenario(arena))
+    assert (g[48, :49] == rows[0]).all() and (g[47, :49] == rows[1]).all()
+    assert (g[1, :49] == rows[-2]).all() and (g[0, :49] == rows[-1]).all()
+    assert g[49:].all() and g[:, 49:].all()  # the margin is blocked
+    out = tmp_path / "arena_again.map"
+    assert cli("export", str(arena), "--movingai", str(out)).returncode == 0
+    again = parse_movingai(out.read_text())
+    assert (again[-49:, :49] == rows).all()

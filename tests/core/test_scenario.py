@@ -47,7 +47,7 @@ def test_static_scenarios_are_all_there() -> None:
     assert names == {
         "example1", "sparse_100", "sparse_200", "sparse_300", "investigation_3",
         "investigation_5", "nonuniform_4", "nonuniform_2", "nonuniform_1", "annulus",
-        "tight_space", "movingai_demo", "nonuniform_mosaic", "door", "crossing_movers",
+        "tight_space", "movingai_demo", "movingai_arena", "nonuniform_mosaic", "door", "crossing_movers",
         "warehouse_3d", "two_floors_3d",
     }
 
@@ -57,7 +57,11 @@ def test_every_static_scenario_loads(path: Path) -> None:
     s = load_scenario(path)
     raw = json.loads(path.read_text())
     assert raw["name"] and len(raw["description"]) > 40  # says where it comes from
-    assert s.name == raw["name"] and s.warnings == ()
+    assert s.name == raw["name"]
+    if path.stem == "movingai_arena":  # a real 49 x 49 benchmark map on the 64 x 64 lattice
+        assert len(s.warnings) == 1 and "padded as blocked" in s.warnings[0]
+    else:
+        assert s.warnings == ()
     mask = s.blocked_mask()
     assert mask.shape == (len(s.cells()),) and mask.any() and not mask[s.start]
     assert parse_scenario(s.to_json(), STATIC).spec == s.spec  # the written form round-trips
