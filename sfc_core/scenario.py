@@ -626,24 +626,11 @@ def scenario_from_movingai(text: str, name: str, curve: str = "hilbert") -> Scen
     """
     try:
         rows = parse_movingai(text)
-        c = get_curve(curve)
-        if curve_dim(curve) == 3:
-            raise ValueError(f"curve: {curve!r} is 3D; a MovingAI map opens on a 2D curve "
-                             "(a scenario's \"floors\" stacks maps as a 3D curve's layers)")
     except ValueError as e:
-        prefix = "" if str(e).startswith("curve:") else "map: "
-        raise ScenarioError(prefix + str(e)) from None
-    need = max(rows.shape)
-    fits = [k for k in range(c.min_iteration, c.max_iteration + 1) if c.side(k) >= need]
-    k = fits[0] if fits else c.max_iteration
-    grid, warnings = place_map(rows, c.side(k))
-    cells = curve_cells(curve, k)
-    free = np.flatnonzero(~grid[cells[:, 1], cells[:, 0]])
-    if free.size == 0:
-        raise ScenarioError("map: every cell is blocked")
-    start = int(free[0])
-    if start != 0:
-        warnings.append(f"start: waypoint 0 is blocked by the map; starting at {start}")
+        raise ScenarioError("map: " + str(e)) from None
+    k, grid, start, warnings = _fit_rows(
+        rows, curve, "MovingAI map",
+        " (a scenario's \"floors\" stacks maps as a 3D curve's layers)")
     blocked: list[tuple[int, ...]] = [(int(x), int(y)) for y, x in np.argwhere(grid)]
     spec = ScenarioSpec(
         name=name,
@@ -656,13 +643,17 @@ def scenario_from_movingai(text: str, name: str, curve: str = "hilbert") -> Scen
     return _validated(spec, Path.cwd(), [f"map: {w}" for w in warnings])
 
 
-def _fit_rows(rows: np.ndarray, curve: str, what: str
+def _fit_rows(rows: np.ndarray, curve: str, what: str, hint: str = ""
               ) -> tuple[int, np.ndarray, int, list[str]]:
     """(iteration, [y, x] grid, start, warnings) of a map's rows (row 0 = top) on the
-    smallest grid of ``curve`` that holds them, as ``scenario_from_movingai`` places one."""
-    c = get_curve(curve)
+    smallest grid of ``curve`` that holds them (the largest if none does); the start is
+    waypoint 0 unless the map blocks it, then the first free waypoint."""
+    try:
+        c = get_curve(curve)
+    except ValueError as e:
+        raise ScenarioError(str(e)) from None
     if curve_dim(curve) == 3:
-        raise ScenarioError(f"curve: {curve!r} is 3D; a {what} opens on a 2D curve")
+        raise ScenarioError(f"curve: {curve!r} is 3D; a {what} opens on a 2D curve{hint}")
     need = max(rows.shape)
     fits = [k for k in range(c.min_iteration, c.max_iteration + 1) if c.side(k) >= need]
     k = fits[0] if fits else c.max_iteration

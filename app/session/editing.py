@@ -25,7 +25,7 @@ import numpy as np
 from sfc_core.layout import Layout, lattice_layout
 from sfc_core.map import MapLayers, block_mean, random_mask
 
-from .inputs import UserError, coord, integer, number
+from .inputs import UserError, coord, integer, random_inputs
 from .mapstate import DrawnMap, Entry, History, MapState, overlay_between
 from .mode import Mode
 from .timeline import Run
@@ -423,15 +423,7 @@ class MapEditor:
         self.edit("clear", make, "clear all obstacles", redraw=True)
 
     def set_random(self, fraction: Any, clustering: Any, seed: Any) -> None:
-        f = number(fraction, "random: fraction")
-        c = number(clustering, "random: clustering")
-        s = integer(seed, "random: seed")
-        if not 0.0 <= f <= 1.0:
-            raise UserError(f"random: fraction {f:g} must be in [0, 1]")
-        if not 0.0 <= c < 1.0:
-            raise UserError(f"random: clustering {c:g} must be in [0, 1)")
-        if not 0 <= s < 2**63:
-            raise UserError(f"random: seed {s} must be in 0..2^63-1")
+        f, c, s = random_inputs(fraction, clustering, seed)
         layout = self.layout
         try:
             if layout.is_mosaic:

@@ -44,6 +44,21 @@ def coord(value: Any, what: str) -> int:
     return int(math.floor(number(value, what)))
 
 
+def random_inputs(fraction: Any, clustering: Any, seed: Any) -> tuple[float, float, int]:
+    """The Edit tab's random clutter (fraction, clustering, seed), checked, each message
+    naming its field."""
+    f = number(fraction, "random: fraction")
+    c = number(clustering, "random: clustering")
+    s = integer(seed, "random: seed")
+    if not 0.0 <= f <= 1.0:
+        raise UserError(f"random: fraction {f:g} must be in [0, 1]")
+    if not 0.0 <= c < 1.0:
+        raise UserError(f"random: clustering {c:g} must be in [0, 1)")
+    if not 0 <= s < 2**63:
+        raise UserError(f"random: seed {s} must be in 0..2^63-1")
+    return f, c, s
+
+
 def positive_number(value: Any, what: str) -> float:
     """A positive, finite number (the sensing inputs); UserError naming ``what``."""
     try:

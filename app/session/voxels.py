@@ -22,7 +22,7 @@ from sfc_core.layout import Layout, lattice_layout
 from sfc_core.map import random_mask
 from sfc_core.scenario import Scenario
 
-from .inputs import UserError, coord, integer, number
+from .inputs import UserError, coord, random_inputs
 from .mode import Mode
 from .timeline import Run
 
@@ -303,15 +303,7 @@ class VoxelMap:
         self.edit("clear all obstacles", lambda shown, visited: np.zeros_like(shown))
 
     def set_random(self, fraction: Any, clustering: Any, seed: Any) -> None:
-        f = number(fraction, "random: fraction")
-        c = number(clustering, "random: clustering")
-        s = integer(seed, "random: seed")
-        if not 0.0 <= f <= 1.0:
-            raise UserError(f"random: fraction {f:g} must be in [0, 1]")
-        if not 0.0 <= c < 1.0:
-            raise UserError(f"random: clustering {c:g} must be in [0, 1)")
-        if not 0 <= s < 2**63:
-            raise UserError(f"random: seed {s} must be in 0..2^63-1")
+        f, c, s = random_inputs(fraction, clustering, seed)
         assert self.layout is not None
         try:
             mask = random_mask(self.layout.n, fraction=f, clustering=c, seed=s,

@@ -47,7 +47,8 @@ def test_static_scenarios_are_all_there() -> None:
     assert names == {
         "example1", "sparse_100", "sparse_200", "sparse_300", "investigation_3",
         "investigation_5", "nonuniform_4", "nonuniform_2", "nonuniform_1", "annulus",
-        "tight_space", "movingai_demo", "movingai_arena", "nonuniform_mosaic", "door", "crossing_movers",
+        "tight_space", "movingai_demo", "movingai_arena", "nonuniform_mosaic", "door",
+        "crossing_movers",
         "warehouse_3d", "two_floors_3d",
     }
 
