@@ -57,3 +57,13 @@ def read_file(path: Path, field: str, error: type[Exception] = ValueError,
         raise error(f"{field}: cannot read {shown}: {e.strerror}") from None
     finally:
         os.close(fd)
+
+
+def read_text(path: Path, field: str, max_bytes: int) -> str:
+    """``read_file``'s bytes as UTF-8 text (a byte-order mark dropped), or a ValueError
+    naming ``field``, the file and the first bad byte."""
+    raw = read_file(path, field, max_bytes=max_bytes)
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        raise ValueError(f"{field}: {path.name} is not UTF-8 text (byte {e.start})") from None

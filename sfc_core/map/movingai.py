@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .files import read_file
+from .files import read_text
 
 MOVINGAI_BLOCKED = "@OTW"
 MOVINGAI_FREE = ".GS"
@@ -127,11 +127,7 @@ def place_map(blocked_rows: np.ndarray, side: int) -> tuple[np.ndarray, list[str
 
 def read_movingai(path: Path, *, field: str = "map") -> np.ndarray:
     """Parse a ``.map`` file; every failure is a ValueError naming ``field`` and the file."""
-    raw = read_file(path, field, max_bytes=MAX_MAP_BYTES)
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as e:
-        raise ValueError(f"{field}: {path.name} is not UTF-8 text (byte {e.start})") from None
+    text = read_text(path, field, MAX_MAP_BYTES)
     try:
         return parse_movingai(text)
     except ValueError as e:

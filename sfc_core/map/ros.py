@@ -32,7 +32,7 @@ from pathlib import Path, PurePosixPath
 
 import numpy as np
 
-from .files import read_file
+from .files import read_file, read_text
 from .movingai import MAX_MAP_BYTES, MAX_MAP_CELLS
 
 MODES = ("trinary", "scale", "raw")
@@ -260,11 +260,7 @@ def decode_ros(yaml_text: str, image: bytes, yaml_name: str = "map.yaml") -> Ros
 
 def read_ros_map(yaml_path: Path, *, field: str = "ros_map") -> RosMap:
     """Read a yaml and its image; every failure a ValueError naming ``field`` and the file."""
-    raw = read_file(yaml_path, field, max_bytes=MAX_YAML_BYTES)
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as e:
-        raise ValueError(f"{field}: {yaml_path.name} is not UTF-8 text (byte {e.start})") from None
+    text = read_text(yaml_path, field, MAX_YAML_BYTES)
     try:
         meta = parse_ros_yaml(text, yaml_path.name)
     except ValueError as e:
