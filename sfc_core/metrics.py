@@ -44,7 +44,7 @@ class Metrics:
     moves: int
     unique: int  # distinct cells visited
     revisits: int
-    reachable: int  # free cells connected to the start (ground truth, igraph)
+    reachable: int  # free cells connected to the start (ground truth: the numba BFS)
     coverage: float  # unique / reachable, in %
     blocked: int
     detected: int
@@ -58,11 +58,22 @@ class Metrics:
         return asdict(self)
 
 
+# Below this many waypoints numpy is as quick as the compiled pass and loads no machine code:
+# a small run (interpreted kernels, see app.cli.startup) should not pay for a kernel load.
+COMPILED_FROM = 4096
+
+
+def _steps_numpy(centres: np.ndarray, path: np.ndarray) -> np.ndarray:
+    return np.diff(centres[path], axis=0)
+
+
 def path_length(centres: np.ndarray, path: np.ndarray) -> float:
     """Euclidean length of the path through the centres, in 2D or 3D."""
     if len(path) < 2:
         return 0.0
-    steps = np.diff(centres[path], axis=0)
+    if len(path) >= COMPILED_FROM:
+        return length_and_turns(centres, path)[0]
+    steps = _steps_numpy(centres, path)
     # hypot folded over the columns: in 2D exactly the plain hypot the figures were made with
     return float(functools.reduce(np.hypot, steps.T).sum())
 
@@ -71,9 +82,61 @@ def count_turns(centres: np.ndarray, path: np.ndarray) -> int:
     """Direction changes along the path; a reversal counts as one turn."""
     if len(path) < 3:
         return 0
-    steps = np.diff(centres[path], axis=0)
+    if len(path) >= COMPILED_FROM:
+        return length_and_turns(centres, path)[1]
+    steps = _steps_numpy(centres, path)
     unit = steps / np.linalg.norm(steps, axis=1, keepdims=True)
     return int((np.abs(unit[1:] - unit[:-1]).sum(axis=1) > 1e-9).sum())
+
+
+def length_and_turns(centres: np.ndarray, path: np.ndarray) -> tuple[float, int]:
+    """``path_length`` and ``count_turns`` in one compiled pass over the path, with the very
+    same values: each step's length as numpy's hypot gives it, summed by numpy (its pairwise
+    sum, not a running one), and the same unit-vector test for a turn.  At a million cells
+    the numpy forms take over a second, most of it allocating (n, dim) temporaries."""
+    if len(path) < 2:
+        return 0.0, 0
+    centres = np.ascontiguousarray(centres, dtype=np.float64)
+    path = np.ascontiguousarray(path)
+    lengths = np.empty(len(path) - 1)
+    turns = _step_lengths_turns(centres, path, lengths)
+    return float(lengths.sum()), int(turns)
+
+
+def measure_path(centres: np.ndarray, path: np.ndarray) -> tuple[float, int]:
+    """(``path_length``, ``count_turns``): one compiled pass on a long path, numpy on a
+    short one."""
+    if len(path) >= COMPILED_FROM:
+        return length_and_turns(centres, path)
+    return path_length(centres, path), count_turns(centres, path)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _step_lengths_turns(centres, path, lengths):
+    """Each step's length into ``lengths``; returns the turns (``count_turns``'s rule; a
+    zero step gives NaN there, which is no turn, as in numpy)."""
+    dim = centres.shape[1]
+    d = np.zeros(dim)
+    prev = np.zeros(dim)
+    turns = 0
+    for s in range(len(path) - 1):
+        a, b = path[s], path[s + 1]
+        sq = 0.0
+        length = 0.0
+        for j in range(dim):
+            d[j] = centres[b, j] - centres[a, j]
+            sq += d[j] * d[j]
+            length = np.hypot(length, d[j])  # hypot(0, x) = |x|: exactly numpy's fold
+        lengths[s] = length
+        norm = np.sqrt(sq)
+        change = 0.0
+        for j in range(dim):
+            u = d[j] / norm
+            change += abs(u - prev[j])
+            prev[j] = u
+        if s >= 1 and change > 1e-9:
+            turns += 1
+    return turns
 
 
 @nb.njit(cache=True)
@@ -126,6 +189,7 @@ def compute_metrics(planner: RunState, reachable: int | None = None,
         # the numba BFS, held to igraph's answer by the tests
         reachable = graph.reachable_count(planner.start, blocked)
     path = planner.path
+    length, turns = measure_path(graph.centres, path)
     unique = int(planner.visited.sum())
     detected = int(planner.detected.sum())
     n_blocked = int(blocked.sum())
@@ -138,8 +202,8 @@ def compute_metrics(planner: RunState, reachable: int | None = None,
         blocked=n_blocked,
         detected=detected,
         undetected=n_blocked - int((planner.detected & blocked).sum()),
-        length=path_length(graph.centres, path),
-        turns=count_turns(graph.centres, path),
+        length=length,
+        turns=turns,
         seconds=planner.seconds,
         sealed_area=(sealed_area(graph, blocked, planner.start, reachable) if sealed is None
                      else sealed),
@@ -222,7 +286,7 @@ def compute_team_metrics(planner: TeamState, single_moves: int) -> TeamMetrics:
     detected = planner.detected
     n_blocked = int(blocked.sum())
     k = len(planner.starts)
-    paths = [planner.path(i) for i in range(k)]
+    measured = [measure_path(graph.centres, planner.path(i)) for i in range(k)]
     total = int(planner.moves.sum())
     makespan = int(planner.time)
     return TeamMetrics(
@@ -234,8 +298,8 @@ def compute_team_metrics(planner: TeamState, single_moves: int) -> TeamMetrics:
         blocked=n_blocked,
         detected=int(detected.sum()),
         undetected=n_blocked - int((detected & blocked).sum()),
-        length=sum(path_length(graph.centres, p) for p in paths),
-        turns=sum(count_turns(graph.centres, p) for p in paths),
+        length=sum(m[0] for m in measured),
+        turns=sum(m[1] for m in measured),
         seconds=planner.seconds,
         sealed_area=sealed_area(graph, blocked, int(planner.starts[0]), reachable, reached),
         agents=k,
