@@ -32,7 +32,7 @@ def _numpy_turns(centres: np.ndarray, path: np.ndarray) -> int:
 def test_compiled_metrics_equal_the_numpy_forms(curve, iteration, fraction) -> None:
     g = graph_for(curve, iteration)
     blocked = np.random.default_rng(3).random(g.n) < fraction
-    blocked[0] = False
+    blocked[[0, *g.neighbours(0)]] = False  # the start is never walled in
     path = plan(g, blocked, 0).path
     assert len(path) >= COMPILED_FROM  # the long path goes through the compiled pass
     want = (_numpy_length(g.centres, path), _numpy_turns(g.centres, path))
