@@ -145,10 +145,21 @@ def lattice_graph(cells: np.ndarray) -> CellGraph:
 
 @lru_cache(maxsize=8)
 def graph_for(curve: str, iteration: int) -> CellGraph:
-    """G for a curve at an iteration; cached, since building it is the slow part at k=10."""
+    """G for a curve at an iteration; cached, since building it is the slow part at k=10:
+    in this process, and for a big grid on disk (``sfc_core.diskcache``, keyed by the code
+    that builds it)."""
     from .curves import curve_cells
+    from .diskcache import cached_arrays
 
-    return lattice_graph(curve_cells(curve, iteration))
+    cells = curve_cells(curve, iteration)
+
+    def build() -> dict[str, np.ndarray]:
+        g = lattice_graph(cells)
+        out = {"nbr_ptr": g.nbr_ptr, "nbr_idx": g.nbr_idx, "centres": g.centres}
+        return out if g.areas is None else {**out, "areas": g.areas}
+
+    arrays = cached_arrays("graph", curve, iteration, len(cells), build)
+    return CellGraph(cells=np.asarray(cells, dtype=np.int32), **arrays)
 
 
 def index_grid(cells: np.ndarray) -> np.ndarray:

@@ -94,7 +94,11 @@ def check_iteration(name: str, iteration: int) -> None:
 
 @lru_cache(maxsize=16)
 def _cached(name: str, iteration: int) -> np.ndarray:
-    cells = get_curve(name).build(iteration)
+    from ..diskcache import cached_arrays  # a big curve is read from disk, keyed by the code
+
+    c = get_curve(name)
+    cells = cached_arrays("curve", name, iteration, c.side(iteration) ** c.dim,
+                          lambda: {"cells": c.build(iteration)})["cells"]
     cells.setflags(write=False)
     return cells
 
