@@ -27,6 +27,15 @@ if TYPE_CHECKING:
 EVENT_KINDS = [k.name.lower() for k in EventKind]  # the names of the codes in "events.kind"
 
 
+def _as_list(a: Any) -> list:
+    return np.asarray(a).tolist()
+
+
+def _as_array(a: Any) -> np.ndarray:
+    """An array left for ``jsonout`` to print (it prints what ``tolist`` would give)."""
+    return np.asarray(a)
+
+
 def handover_dicts(handovers: Iterable[Handover]) -> list[dict[str, int]]:
     """The run document's ``handovers``: each A -> B -> C crossing and its event counts."""
     return [{"region": int(h.region), "a": int(h.a), "b": int(h.b), "c": int(h.c),
@@ -50,6 +59,7 @@ def run_document(
     crossing: str | None = None,
     handovers: Sequence[Handover] | None = None,
     sweep_from: int | None = None,
+    arrays: bool = False,
 ) -> dict[str, Any]:
     """A run as one JSON-ready dict, read off its event log.
 
@@ -60,8 +70,10 @@ def run_document(
     revisits included) and its ``cells_of_path`` (rows [x, y], or [x, y, z] on a 3D curve,
     whose document also says ``"dim": 3``), ``first_visits``, ``detected`` (in
     sensing order) and ``detected_from``, the whole event log, ``initial_blocked``,
-    ``edits`` and ``metrics``."""
+    ``edits`` and ``metrics``.  With ``arrays`` the lists are left as numpy arrays, for
+    ``sfc_core.jsonout`` to print without making Python lists of them."""
     kind, cell, source, target = events
+    out = _as_array if arrays else _as_list
     det = kind == EventKind.DETECT
     path = np.asarray(path)
     dim = np.shape(cells)[1]
@@ -74,20 +86,20 @@ def run_document(
         "strategy": strategy,
         **({"crossing": crossing} if crossing is not None else {}),
         "finished": finished,
-        "path": path.tolist(),
-        "cells_of_path": np.asarray(cells)[path].tolist(),
-        "first_visits": np.concatenate([[start], cell[kind == EventKind.VISIT]]).tolist(),
-        "detected": cell[det].tolist(),
-        "detected_from": source[det].tolist(),
+        "path": out(path),
+        "cells_of_path": out(np.asarray(cells)[path]),
+        "first_visits": out(np.concatenate([[start], cell[kind == EventKind.VISIT]])),
+        "detected": out(cell[det]),
+        "detected_from": out(source[det]),
         "events": {
             "kinds": EVENT_KINDS,
-            "kind": kind.tolist(),
-            "cell": cell.tolist(),
-            "source": source.tolist(),
-            "target": target.tolist(),
+            "kind": out(kind),
+            "cell": out(cell),
+            "source": out(source),
+            "target": out(target),
         },
-        "initial_blocked": np.flatnonzero(initial_blocked).tolist(),
-        "edits": [{"t": t, "blocked": idx[vals].tolist(), "freed": idx[~vals].tolist()}
+        "initial_blocked": out(np.flatnonzero(initial_blocked)),
+        "edits": [{"t": t, "blocked": out(idx[vals]), "freed": out(idx[~vals])}
                   for t, idx, vals in edits],
         "metrics": metrics,
     }
@@ -108,10 +120,12 @@ class RunResult:
     mosaic: Mosaic | None = None
     crossing: str = "unified"
 
-    def to_json_dict(self) -> dict:
+    def to_json_dict(self, arrays: bool = False, compact: bool = False) -> dict:
         """The run document (``run_document``), with the scenario's name, every waypoint's
         ``cells`` and, on a mosaic, each cell's square (lower-left corner and side, unit
-        square)."""
+        square).  ``arrays``: see ``run_document``; ``compact`` leaves ``cells`` out where
+        the curve and iteration give them (not on a mosaic)."""
+        out_ = _as_array if arrays else _as_list
         p = self.planner
         lg = p.log
         mosaic = self.mosaic
@@ -122,12 +136,15 @@ class RunResult:
             path=p.path, cells=self.graph.cells, metrics=self.metrics.as_dict(),
             initial_blocked=p.blocked, finished=p.finished,
             crossing=self.crossing if mosaic is not None else None,
-            handovers=getattr(p, "handovers", None), sweep_from=getattr(p, "sweep_from", None))
-        out = {"name": self.name, **doc, "cells": self.graph.cells.tolist()}
+            handovers=getattr(p, "handovers", None), sweep_from=getattr(p, "sweep_from", None),
+            arrays=arrays)
+        out = {"name": self.name, **doc}
+        if not (compact and mosaic is None):
+            out["cells"] = out_(self.graph.cells)
         if self.graph.areas is not None:
             side = np.sqrt(self.graph.areas)
-            out["squares"] = np.column_stack([self.graph.centres - side[:, None] / 2,
-                                              side]).tolist()
+            out["squares"] = out_(np.column_stack([self.graph.centres - side[:, None] / 2,
+                                                   side]))
         return out
 
     def summary(self) -> str:
@@ -254,11 +271,13 @@ def run_agents(scenario, agents: int | None = None, split: str | None = None,
                       compute_team_metrics(planner, single), split)
 
 
-def agent_dicts(planner: MultiAgentPlanner, changing: bool | None = None
-                ) -> list[dict[str, Any]]:
+def agent_dicts(planner: MultiAgentPlanner, changing: bool | None = None,
+                arrays: bool = False) -> list[dict[str, Any]]:
     """The run document's ``agents``: one entry per agent; on a ``changing`` map (default:
-    the planner's) with each detection's step (``detected_at``) and its ``reroutes``."""
+    the planner's) with each detection's step (``detected_at``) and its ``reroutes``.
+    ``arrays``: see ``run_document``."""
     changing = planner.dynamic if changing is None else changing
+    as_ = _as_array if arrays else _as_list
     out = []
     positions = planner.positions
     for i in range(planner.k):
@@ -267,17 +286,17 @@ def agent_dicts(planner: MultiAgentPlanner, changing: bool | None = None
         out.append({
             "start": int(planner.starts[i]),
             "segment": planner.initial_segments[i].tolist(),
-            "positions": positions[:, i].tolist(),
-            "first_visits": planner.first_visits(i).tolist(),
-            "detected": det[:, 0].tolist(),
-            "detected_from": det[:, 1].tolist(),
+            "positions": as_(positions[:, i]),
+            "first_visits": as_(planner.first_visits(i)),
+            "detected": as_(det[:, 0]),
+            "detected_from": as_(det[:, 1]),
             "finished_at": fin if fin >= 0 else None,
             "failed_at": fail if fail >= 0 else None,
             "moves": int(planner.moves[i]),
             "waits": int(planner.waits[i]),
         })
         if changing:  # a static run's document stays as it was
-            out[-1]["detected_at"] = planner.detection_times(i).tolist()
+            out[-1]["detected_at"] = as_(planner.detection_times(i))
             out[-1]["reroutes"] = int(planner.reroutes[i])
     return out
 
@@ -294,28 +313,31 @@ class TeamResult:
     metrics: TeamMetrics
     split: str = "balanced"
 
-    def to_json_dict(self) -> dict:
+    def to_json_dict(self, arrays: bool = False, compact: bool = False) -> dict:
         """The run document as for one agent, its path, visits, detections and events those
         of agent 0 and its metrics the team's (``TeamMetrics``), plus ``split`` and
         ``agents``: one entry per agent (``agent_dicts``).  On a changing map, agent 0's
         ``positions`` (its cell at every step) and ``detected_at`` (aligned with
         ``detected``), ``movers`` (each step's mover cells, -1 before a mover starts, as they
-        actually walked) and ``never_free_when_sensed`` (the cells of that metric)."""
+        actually walked) and ``never_free_when_sensed`` (the cells of that metric).
+        ``arrays`` and ``compact``: as for one agent."""
+        as_ = _as_array if arrays else _as_list
         p = self.planner
         doc = run_document(
             curve=self.curve, iteration=self.iteration,
             side=get_curve(self.curve).side(self.iteration), start=int(p.starts[0]),
             strategy=p.strategy, events=p.agent_events(0), path=p.path(0),
             cells=self.graph.cells, metrics=self.metrics.as_dict(), initial_blocked=p.blocked,
-            finished=p.finished)
+            finished=p.finished, arrays=arrays)
         changing = isinstance(self.metrics, DynamicMetrics)
-        out = {"name": self.name, **doc, "cells": self.graph.cells.tolist(),
-               "split": self.split, "agents": agent_dicts(p, changing)}
+        out = {"name": self.name, **doc,
+               **({} if compact else {"cells": as_(self.graph.cells)}),
+               "split": self.split, "agents": agent_dicts(p, changing, arrays)}
         if changing:
-            out["positions"] = p.positions[:, 0].tolist()
-            out["detected_at"] = p.detection_times(0).tolist()
-            out["movers"] = p.mover_positions.tolist()
-            out["never_free_when_sensed"] = never_free_when_sensed(p).tolist()
+            out["positions"] = as_(p.positions[:, 0])
+            out["detected_at"] = as_(p.detection_times(0))
+            out["movers"] = as_(p.mover_positions)
+            out["never_free_when_sensed"] = as_(never_free_when_sensed(p))
         return out
 
     def summary(self) -> str:

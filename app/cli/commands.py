@@ -78,11 +78,37 @@ def cmd_run(args: argparse.Namespace) -> int:
         return fail(str(exc))
     for warning in scenario.warnings:  # a map padded or cropped to the grid, for one
         print(f"sfc-viewer: warning: {warning}", file=sys.stderr)
+    fields = getattr(args, "fields", None)
+    compact = getattr(args, "json_compact", False)
+    wanted = [f.strip() for f in fields.split(",")] if fields is not None else None
+    if wanted is not None and (not all(wanted) or len(set(wanted)) != len(wanted)):
+        return fail(f"--fields: {fields!r} must be distinct key names, comma-separated, "
+                    "e.g. path,metrics")
     result = run_scenario(scenario, strategy=args.strategy, crossing=args.crossing,
                           failures=failures)
-    if args.json:
-        json.dump(result.to_json_dict(), sys.stdout, separators=(",", ":"))
-        sys.stdout.write("\n")
+    if args.json or compact or wanted is not None:
+        from sfc_core.jsonout import write_json
+
+        doc = result.to_json_dict(arrays=True, compact=compact)
+        if wanted is not None:
+            unknown = [f for f in wanted if f not in doc]
+            if unknown:
+                return fail(f"--fields: {', '.join(map(repr, unknown))} "
+                            f"{'is' if len(unknown) == 1 else 'are'} not in this run's "
+                            f"document; its keys: {', '.join(doc)}")
+            doc = {f: doc[f] for f in wanted}
+        binary = getattr(sys.stdout, "buffer", None)
+        if binary is None:  # a text-only stdout (a caller's StringIO): the same text
+            import io
+
+            binary = io.BytesIO()
+            write_json(doc, binary)
+            sys.stdout.write(binary.getvalue().decode() + "\n")
+        else:
+            sys.stdout.flush()
+            write_json(doc, binary)
+            binary.write(b"\n")
+            binary.flush()
     else:
         print(result.summary())
     return 0

@@ -70,6 +70,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--fail", action="append", default=[], metavar="I@T",
                      help="agent I stops at step T; repeatable")
     run.add_argument("--json", action="store_true", help="print one JSON object")
+    run.add_argument("--json-compact", action="store_true",
+                     help="with --json (implied): leave out `cells`, which the curve and "
+                     "iteration give (kept on a mosaic)")
+    run.add_argument("--fields", metavar="KEY,...",
+                     help="with --json (implied): only these top-level keys, in this order,"
+                     " e.g. path,metrics")
 
     bench = sub.add_parser("bench", help="time curve generation and full planner runs")
     bench.add_argument("--iterations", default="6,8,10")

@@ -1,0 +1,114 @@
+"""JSON straight from numpy arrays, for run documents of millions of entries.
+
+``write_json`` streams a document (dicts, lists, scalars and numpy arrays) to a binary
+file: each big integer array is printed as a JSON number list by one compiled pass into a
+byte buffer (``int_array_json``) and spliced in as a raw fragment (``msgspec.Raw``); the
+rest goes through msgspec.  No Python list of a million ints is ever made.  What it writes
+parses to the very values ``json.dumps`` gives for the same document with ``.tolist()``
+arrays (tests/cli/test_json_output.py).
+"""
+
+from __future__ import annotations
+
+from typing import IO, Any
+
+import msgspec
+import numba as nb
+import numpy as np
+
+# Below this many entries ``tolist`` and msgspec are as quick and load no machine code (a
+# small run interprets its kernels: app.cli.startup).
+RAW_FROM = 4096
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _ints_into(flat, width, out):
+    """``flat`` (int64) as a JSON list into ``out`` (uint8, big enough); rows of ``width``
+    numbers as nested lists when ``width`` > 0.  Returns the bytes written."""
+    pos = 0
+    out[pos] = 91  # [
+    pos += 1
+    n = len(flat)
+    col = 0
+    ten = np.uint64(10)
+    for i in range(n):
+        if i:
+            out[pos] = 44  # ,
+            pos += 1
+        if width:
+            if col == 0:
+                out[pos] = 91
+                pos += 1
+            col += 1
+        v = flat[i]
+        if v < 0:
+            out[pos] = 45  # -
+            pos += 1
+            u = np.uint64(-v)
+        else:
+            u = np.uint64(v)
+        digits = 1
+        t = u // ten
+        while t:
+            digits += 1
+            t //= ten
+        for k in range(digits - 1, -1, -1):
+            out[pos + k] = np.uint8(48 + u % ten)
+            u //= ten
+        pos += digits
+        if width and col == width:
+            out[pos] = 93  # ] closes the row
+            pos += 1
+            col = 0
+    out[pos] = 93
+    return pos + 1
+
+
+def int_array_json(a: np.ndarray) -> bytes:
+    """A 1D or 2D integer array as the JSON text of ``a.tolist()``."""
+    a = np.asarray(a)
+    if a.ndim not in (1, 2) or a.dtype.kind not in "iu" or a.dtype == np.uint64:
+        raise TypeError(f"int_array_json: a 1D or 2D integer array, not {a.dtype} {a.shape}")
+    if a.ndim == 2 and a.shape[1] == 0:
+        return msgspec.json.encode(a.tolist())
+    width = a.shape[1] if a.ndim == 2 else 0
+    flat = np.ascontiguousarray(a, dtype=np.int64).reshape(-1)
+    top = int(np.abs(flat).max()) if len(flat) else 0
+    per = len(str(top)) + 2  # digits, sign, comma
+    out = np.empty(len(flat) * per + 2 * len(flat) // max(width, 1) + 4, np.uint8)
+    return out[: _ints_into(flat, width, out)].tobytes()
+
+
+def _hook(obj: Any) -> Any:
+    if isinstance(obj, np.ndarray):
+        if obj.size >= RAW_FROM and obj.ndim in (1, 2) and obj.dtype.kind in "iu" \
+                and obj.dtype != np.uint64:
+            return msgspec.Raw(int_array_json(obj))
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    raise TypeError(f"not JSON: {type(obj).__name__}")
+
+
+def encode(value: Any) -> bytes:
+    """One value as compact JSON bytes, numpy arrays and scalars included."""
+    return msgspec.json.encode(value, enc_hook=_hook)
+
+
+def write_json(doc: Any, out: IO[bytes]) -> None:
+    """``doc`` as compact JSON on ``out``, one key at a time so that the big arrays' text
+    is never all held at once."""
+    if isinstance(doc, dict):
+        out.write(b"{")
+        for i, (key, value) in enumerate(doc.items()):
+            out.write(b"," * bool(i) + msgspec.json.encode(str(key)) + b":")
+            write_json(value, out)
+        out.write(b"}")
+    elif isinstance(doc, list) and any(isinstance(v, dict) for v in doc):
+        out.write(b"[")
+        for i, value in enumerate(doc):
+            out.write(b"," * bool(i))
+            write_json(value, out)
+        out.write(b"]")
+    else:
+        out.write(encode(doc))
