@@ -64,25 +64,30 @@ def _ints_into(flat, width, out):
     return pos + 1
 
 
-def int_array_json(a: np.ndarray) -> bytes:
-    """A 1D or 2D integer array as the JSON text of ``a.tolist()``."""
+def _printable(a: Any) -> bool:
+    return (isinstance(a, np.ndarray) and a.ndim in (1, 2) and a.dtype.kind in "iu"
+            and a.dtype != np.uint64)
+
+
+def int_array_json(a: np.ndarray) -> memoryview:
+    """A 1D or 2D integer array as the JSON text of ``a.tolist()`` (a view of a fresh
+    buffer: no copy of a hundred megabytes)."""
     a = np.asarray(a)
-    if a.ndim not in (1, 2) or a.dtype.kind not in "iu" or a.dtype == np.uint64:
+    if not _printable(a):
         raise TypeError(f"int_array_json: a 1D or 2D integer array, not {a.dtype} {a.shape}")
-    if a.ndim == 2 and a.shape[1] == 0:
-        return msgspec.json.encode(a.tolist())
+    if a.size == 0:
+        return memoryview(msgspec.json.encode(a.tolist()))
     width = a.shape[1] if a.ndim == 2 else 0
-    flat = np.ascontiguousarray(a, dtype=np.int64).reshape(-1)
-    top = int(np.abs(flat).max()) if len(flat) else 0
+    top = max(-int(a.min()), int(a.max()))
     per = len(str(top)) + 2  # digits, sign, comma
+    flat = np.ascontiguousarray(a, dtype=np.int64).reshape(-1)
     out = np.empty(len(flat) * per + 2 * len(flat) // max(width, 1) + 4, np.uint8)
-    return out[: _ints_into(flat, width, out)].tobytes()
+    return memoryview(out[: _ints_into(flat, width, out)])
 
 
 def _hook(obj: Any) -> Any:
     if isinstance(obj, np.ndarray):
-        if obj.size >= RAW_FROM and obj.ndim in (1, 2) and obj.dtype.kind in "iu" \
-                and obj.dtype != np.uint64:
+        if obj.size >= RAW_FROM and _printable(obj):
             return msgspec.Raw(int_array_json(obj))
         return obj.tolist()
     if isinstance(obj, np.generic):
@@ -110,5 +115,7 @@ def write_json(doc: Any, out: IO[bytes]) -> None:
             out.write(b"," * bool(i))
             write_json(value, out)
         out.write(b"]")
+    elif _printable(doc) and doc.size >= RAW_FROM:
+        out.write(int_array_json(doc))  # straight from the buffer, not copied into another
     else:
         out.write(encode(doc))

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -46,7 +47,27 @@ def parse_failures(texts: list[str], agents: int) -> dict[int, int]:
     return out
 
 
+def skip_blas_probe() -> None:
+    """Load numba's array maths without its BLAS probe.  The first compiled kernel makes
+    numba import ``numba.np.arraymath``, which imports ``scipy.linalg`` (where scipy is
+    installed) only to learn whether ``np.dot`` could be compiled: 0.2 s here, a fifth of a
+    million-cell plan, for kernels that use no BLAS.  The probe is answered "no" for this
+    process (a kernel that used BLAS would fail to compile, loudly); nothing else changes,
+    and scipy itself stays importable."""
+    probe = "scipy.linalg.cython_blas"
+    if (os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")  # interpreted: no probe
+            or "numba.np.arraymath" in sys.modules or probe in sys.modules):
+        return
+    sys.modules[probe] = None  # type: ignore[assignment]  # an import of it fails at once
+    try:
+        import numba.np.arraymath  # noqa: F401
+    finally:
+        if sys.modules.get(probe, 0) is None:
+            del sys.modules[probe]
+
+
 def cmd_run(args: argparse.Namespace) -> int:
+    skip_blas_probe()
     from sfc_core.run import run_scenario
     from sfc_core.scenario import ScenarioError, load_scenario, with_overrides
 
@@ -117,6 +138,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     if args.startup:
         return _bench_startup(args)
+    if getattr(args, "end_to_end", False):
+        return _bench_end_to_end(args)
     from sfc_core.curves import CURVES
     from sfc_core.experiments.bench import run_bench
 
@@ -136,6 +159,23 @@ def cmd_bench(args: argparse.Namespace) -> int:
         return fail("--repeat: must be at least 1")
     json.dump(run_bench(iterations, fractions, args.repeat, args.curve), sys.stdout, indent=1)
     sys.stdout.write("\n")
+    return 0
+
+
+def _bench_end_to_end(args: argparse.Namespace) -> int:
+    from app.cli.endtoend import bench_end_to_end
+
+    repeat = 3 if args.repeat is None else args.repeat
+    if repeat < 1:
+        return fail("--repeat: must be at least 1")
+    table = bench_end_to_end(repeat, curve=args.curve)
+    json.dump(table, sys.stdout, indent=1)
+    sys.stdout.write("\n")
+    gb = table["max_json_peak_rss_bytes"] / 1e9
+    print(f"best of {repeat}: --json {table['best_json_ratio']:.2f}x the planner (bar 2.5), "
+          f"without {table['best_plain_ratio']:.2f}x (bar 1.5), peak RSS {gb:.2f} GB (bar "
+          f"1.5); load average {table['load_average'][0]:.2f} on {table['cpus']} cpus",
+          file=sys.stderr)
     return 0
 
 

@@ -85,6 +85,10 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--startup", action="store_true",
                        help="time `sfc-viewer run` on Example 1 against `import numpy, numba`"
                        " and `sfc-viewer --help`, each a fresh process")
+    bench.add_argument("--end-to-end", action="store_true",
+                       help="time the whole `sfc-viewer run` process (with and without "
+                       "--json) on iteration 10 with 30%% random obstacles, against the "
+                       "planner's own seconds; best of 3 rounds")
     bench.add_argument("--curve", choices=CURVE_NAMES, metavar="CURVE", default="hilbert",
                        help="%(choices)s (default %(default)s)")
 

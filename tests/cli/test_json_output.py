@@ -140,7 +140,7 @@ def test_the_printer_prints_what_tolist_gives() -> None:
               np.arange(12, dtype=np.int8).reshape(4, 3),
               rng.integers(-10**9, 10**9, size=(5000, 3)),
               rng.integers(-1, 3, size=RAW_FROM + 1).astype(np.int16)[::2]]:
-        text = int_array_json(a)
+        text = bytes(int_array_json(a))
         assert json.loads(text) == a.tolist()
         assert json.loads(encode({"a": a, "s": a.sum() if a.size else np.int32(1)})) == {
             "a": a.tolist(), "s": (a.sum() if a.size else np.int32(1)).item()}
