@@ -22,7 +22,7 @@ import numpy as np
 
 from sfc_core.layout import Layout
 from sfc_core.map.dynamic import INFINITY
-from sfc_core.metrics import count_turns, path_length, sealed_area
+from sfc_core.metrics import measure_path, sealed_area
 from sfc_core.planner import EventKind, frontier_mask, narrate
 from sfc_core.planner.split import SPLITS, split_curve
 
@@ -442,9 +442,9 @@ class AgentsRun(TruthTimeline):
         centres = self.layout.graph.centres
         length, turns = 0.0, 0
         for i in range(self.k):
-            p = self.agent_path(i, t)
-            length += path_length(centres, p)
-            turns += count_turns(centres, p)
+            step_length, step_turns = measure_path(centres, self.agent_path(i, t))
+            length += step_length  # one pass per agent (compiled on a long path)
+            turns += step_turns
         return length, turns
 
     def status_at(self, t: int) -> list[tuple[str, int | None, int | None]]:
