@@ -21,16 +21,22 @@ import numpy as np
 RAW_FROM = 4096
 
 
+_PAIRS = np.frombuffer("".join(f"{i:02d}" for i in range(100)).encode(), np.uint8)
+_TENS = np.array([10**k for k in range(1, 20)], np.uint64)  # a digit count by comparison
+NATIVE = (np.int8, np.int16, np.int32, np.int64)  # printed as they are; others as int64
+
+
 @nb.njit(cache=True, error_model="numpy")
-def _ints_into(flat, width, out):
-    """``flat`` (int64) as a JSON list into ``out`` (uint8, big enough); rows of ``width``
-    numbers as nested lists when ``width`` > 0.  Returns the bytes written."""
+def _ints_into(flat, width, out, pairs, tens):
+    """``flat`` as a JSON list into ``out`` (uint8, big enough); rows of ``width`` numbers as
+    nested lists when ``width`` > 0.  Returns the bytes written.  Two digits per division,
+    from the ``pairs`` table: the division is most of the cost."""
     pos = 0
     out[pos] = 91  # [
     pos += 1
     n = len(flat)
     col = 0
-    ten = np.uint64(10)
+    hundred = np.uint64(100)
     for i in range(n):
         if i:
             out[pos] = 44  # ,
@@ -40,7 +46,7 @@ def _ints_into(flat, width, out):
                 out[pos] = 91
                 pos += 1
             col += 1
-        v = flat[i]
+        v = np.int64(flat[i])
         if v < 0:
             out[pos] = 45  # -
             pos += 1
@@ -48,13 +54,22 @@ def _ints_into(flat, width, out):
         else:
             u = np.uint64(v)
         digits = 1
-        t = u // ten
-        while t:
+        while digits < 20 and u >= tens[digits - 1]:
             digits += 1
-            t //= ten
-        for k in range(digits - 1, -1, -1):
-            out[pos + k] = np.uint8(48 + u % ten)
-            u //= ten
+        end = pos + digits
+        while u >= hundred:
+            q = u // hundred
+            r = 2 * (u - q * hundred)
+            end -= 2
+            out[end] = pairs[r]
+            out[end + 1] = pairs[r + 1]
+            u = q
+        if u >= 10:
+            r = 2 * u
+            out[pos] = pairs[r]
+            out[pos + 1] = pairs[r + 1]
+        else:
+            out[pos] = np.uint8(48 + u)
         pos += digits
         if width and col == width:
             out[pos] = 93  # ] closes the row
@@ -80,9 +95,10 @@ def int_array_json(a: np.ndarray) -> memoryview:
     width = a.shape[1] if a.ndim == 2 else 0
     top = max(-int(a.min()), int(a.max()))
     per = len(str(top)) + 2  # digits, sign, comma
-    flat = np.ascontiguousarray(a, dtype=np.int64).reshape(-1)
+    native = a.dtype.type in NATIVE
+    flat = np.ascontiguousarray(a, dtype=a.dtype if native else np.int64).reshape(-1)
     out = np.empty(len(flat) * per + 2 * len(flat) // max(width, 1) + 4, np.uint8)
-    return memoryview(out[: _ints_into(flat, width, out)])
+    return memoryview(out[: _ints_into(flat, width, out, _PAIRS, _TENS)])
 
 
 def _hook(obj: Any) -> Any:

@@ -180,15 +180,17 @@ def block_length_turns(centres, path, first, count, size):
 
 
 def compute_metrics(planner: RunState, reachable: int | None = None,
-                    sealed: float | None = None) -> Metrics:
+                    sealed: float | None = None, path: np.ndarray | None = None) -> Metrics:
     """Metrics of the planner's run so far; ``reachable`` (and ``sealed``, the sealed area)
-    may be passed when the caller has them, to skip the searches."""
+    may be passed when the caller has them, to skip the searches, and ``path`` when the
+    caller has read ``planner.path`` already."""
     graph = planner.graph
     blocked = planner.blocked
     if reachable is None:
         # the numba BFS, held to igraph's answer by the tests
         reachable = graph.reachable_count(planner.start, blocked)
-    path = planner.path
+    if path is None:
+        path = planner.path
     length, turns = measure_path(graph.centres, path)
     unique = int(planner.visited.sum())
     detected = int(planner.detected.sum())

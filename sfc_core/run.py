@@ -119,6 +119,7 @@ class RunResult:
     metrics: Metrics
     mosaic: Mosaic | None = None
     crossing: str = "unified"
+    path: np.ndarray | None = None  # the planner's path, when already read off its log
 
     def to_json_dict(self, arrays: bool = False, compact: bool = False) -> dict:
         """The run document (``run_document``), with the scenario's name, every waypoint's
@@ -133,8 +134,8 @@ class RunResult:
             curve=self.curve, iteration=self.iteration,
             side=mosaic.side if mosaic is not None else get_curve(self.curve).side(self.iteration),
             start=p.start, strategy=p.strategy, events=(lg.kind, lg.cell, lg.source, lg.target),
-            path=p.path, cells=self.graph.cells, metrics=self.metrics.as_dict(),
-            initial_blocked=p.blocked, finished=p.finished,
+            path=p.path if self.path is None else self.path, cells=self.graph.cells,
+            metrics=self.metrics.as_dict(), initial_blocked=p.blocked, finished=p.finished,
             crossing=self.crossing if mosaic is not None else None,
             handovers=getattr(p, "handovers", None), sweep_from=getattr(p, "sweep_from", None),
             arrays=arrays)
@@ -175,7 +176,9 @@ def run_blocked(curve: str, iteration: int, blocked: np.ndarray, start: int = 0,
                 name: str = "", strategy: str = "paper") -> RunResult:
     graph = graph_for(curve, iteration)
     planner = plan(graph, blocked, start, strategy)
-    return RunResult(name, curve, iteration, graph, planner, compute_metrics(planner))
+    path = planner.path  # read off the log once, for the metrics and the document
+    return RunResult(name, curve, iteration, graph, planner,
+                     compute_metrics(planner, path=path), path=path)
 
 
 def run_scenario(scenario, strategy: str = "paper", crossing: str = "unified", *,
