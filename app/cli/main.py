@@ -4,6 +4,7 @@ Ctrl-C and a closed pipe into exit codes."""
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import sys
 from collections.abc import Iterator
@@ -160,9 +161,16 @@ def main(argv: list[str] | None = None) -> int:
                        getattr(args, "curve", None), getattr(args, "iteration", None))
     handler = HANDLERS.get(args.command, cmd_serve)
     try:
-        return handler(args)
+        code = handler(args)
+        if argv is None and args.command == "run":
+            # The process ends next: its last garbage collection would walk every object
+            # numba's compiler made (0.3 s after a big run, which the user waits for);
+            # frozen, they are left to the exit, which frees them anyway.
+            gc.freeze()
+        return code
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:  # e.g. `sfc-viewer run ... | head`: the reader has had enough
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+
