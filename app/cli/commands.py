@@ -53,7 +53,8 @@ def skip_blas_probe() -> None:
     installed) only to learn whether ``np.dot`` could be compiled: 0.2 s here, a fifth of a
     million-cell plan, for kernels that use no BLAS.  The probe is answered "no" for this
     process (a kernel that used BLAS would fail to compile, loudly); nothing else changes,
-    and scipy itself stays importable."""
+    and scipy itself stays importable.  Only for the program's own ``run`` (``main``): a
+    caller's process keeps its numba as it was."""
     probe = "scipy.linalg.cython_blas"
     if (os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")  # interpreted: no probe
             or "numba.np.arraymath" in sys.modules or probe in sys.modules):
@@ -67,7 +68,6 @@ def skip_blas_probe() -> None:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    skip_blas_probe()
     from sfc_core.run import run_scenario
     from sfc_core.scenario import ScenarioError, load_scenario, with_overrides
 

@@ -9,7 +9,7 @@ import os
 import sys
 from collections.abc import Iterator
 
-from app.cli.commands import HANDLERS, cmd_serve
+from app.cli.commands import HANDLERS, cmd_serve, skip_blas_probe
 from app.cli.startup import choose_kernels
 
 
@@ -159,6 +159,8 @@ def main(argv: list[str] | None = None) -> int:
     if argv is None:
         choose_kernels(args.command, getattr(args, "scenario", None),
                        getattr(args, "curve", None), getattr(args, "iteration", None))
+        if args.command == "run":
+            skip_blas_probe()
     handler = HANDLERS.get(args.command, cmd_serve)
     try:
         code = handler(args)
