@@ -98,7 +98,7 @@ def int_array_json(a: np.ndarray) -> memoryview:
     native = a.dtype.type in NATIVE
     flat = np.ascontiguousarray(a, dtype=a.dtype if native else np.int64).reshape(-1)
     out = np.empty(len(flat) * per + 2 * len(flat) // max(width, 1) + 4, np.uint8)
-    return memoryview(out[: _ints_into(flat, width, out, _PAIRS, _TENS)])
+    return memoryview(out[: _ints_into(flat, width, out, _PAIRS, _TENS)].data)
 
 
 def _hook(obj: Any) -> Any:

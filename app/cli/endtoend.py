@@ -52,10 +52,10 @@ def _planner_seconds(out: Path, as_json: bool) -> float:
         if at < 0 or found is None:
             raise RuntimeError("no metrics.seconds in the --json output")
         return float(found.group(1))
-    found = re.search(r"planner ([0-9.]+) ms", out.read_text())
-    if found is None:
+    summary = re.search(r"planner ([0-9.]+) ms", out.read_text())
+    if summary is None:
         raise RuntimeError(f"no planner time in the summary: {out.read_text()!r}")
-    return float(found.group(1)) / 1e3
+    return float(summary.group(1)) / 1e3
 
 
 def bench_end_to_end(repeat: int = 3, curve: str = "hilbert", iteration: int = 10,
