@@ -17,7 +17,7 @@ from .metrics import (
     DynamicMetrics, Metrics, TeamMetrics, compute_dynamic_metrics, compute_metrics,
     compute_team_metrics, never_free_when_sensed,
 )
-from .planner import EventKind, HandoverPlanner, OnlineEvasionPlanner, plan, plan_handover
+from .planner import EventKind, HandoverPlanner, OnlineEvasionPlanner, plan_handover
 
 if TYPE_CHECKING:
     from .mosaic import Mosaic
@@ -172,10 +172,25 @@ class RunResult:
         return "\n".join(lines)
 
 
+# Events a run to the end emits per cell, about: a move per cell and its revisits, a detection
+# per obstacle (2.1 at 30 % obstacles on Hilbert).  Reserved up front, the event log is never
+# copied as it grows (0.3 s of copies at a million cells); unwritten, the room costs nothing.
+EVENTS_PER_CELL = 3
+
+
+def plan_reserved(graph: CellGraph, blocked: np.ndarray, start: int = 0,
+                  strategy: str = "paper") -> OnlineEvasionPlanner:
+    """``planner.plan`` with the event log sized for the whole run first."""
+    planner = OnlineEvasionPlanner(graph, blocked, start, strategy)
+    planner.log.reserve(EVENTS_PER_CELL * graph.n)
+    planner.run_to_end()
+    return planner
+
+
 def run_blocked(curve: str, iteration: int, blocked: np.ndarray, start: int = 0,
                 name: str = "", strategy: str = "paper") -> RunResult:
     graph = graph_for(curve, iteration)
-    planner = plan(graph, blocked, start, strategy)
+    planner = plan_reserved(graph, blocked, start, strategy)
     path = planner.path  # read off the log once, for the metrics and the document
     return RunResult(name, curve, iteration, graph, planner,
                      compute_metrics(planner, path=path), path=path)
@@ -213,7 +228,7 @@ def run_scenario(scenario, strategy: str = "paper", crossing: str = "unified", *
     if crossing == "handover":
         planner = plan_handover(scenario.mosaic, blocked, scenario.start, strategy)
     else:
-        planner = plan(graph, blocked, scenario.start, strategy)
+        planner = plan_reserved(graph, blocked, scenario.start, strategy)
     return RunResult(scenario.name, "mosaic", 0, graph, planner,
                      compute_metrics(planner, reachable=graph.reachable_count(scenario.start,
                                                                                blocked)),
@@ -222,7 +237,7 @@ def run_scenario(scenario, strategy: str = "paper", crossing: str = "unified", *
 
 def single_agent_moves(graph: CellGraph, blocked: np.ndarray, start: int) -> int:
     """One agent's moves on the map from ``start``: the speed-up's numerator."""
-    return int(plan(graph, blocked, start, "paper").moves)
+    return int(plan_reserved(graph, blocked, start, "paper").moves)
 
 
 def run_agents(scenario, agents: int | None = None, split: str | None = None,
