@@ -31,7 +31,6 @@ from ..grid import graph_for, index_grid
 from ..layout import nearest_iteration
 from ..map import random_mask
 from ..metrics import Metrics, TeamMetrics, compute_metrics, compute_team_metrics
-from ..planner import plan
 from ..strategies import strategy_code
 
 METRICS = [f for f in Metrics.__dataclass_fields__]
@@ -220,7 +219,11 @@ def _shared_masks(task: MapTask) -> dict[str, np.ndarray]:
 
 
 def _run_one(curve: str, strategy: str, iteration: int, blocked: np.ndarray) -> Metrics:
-    planner = plan(graph_for(curve, iteration), blocked, 0, strategy)
+    """One run as ``sfc-viewer run`` makes it (``sfc_core.run``): the graph from the disk
+    cache, the log reserved, the ground truth from the BFS, the metrics in one pass."""
+    from ..run import plan_reserved
+
+    planner = plan_reserved(graph_for(curve, iteration), blocked, 0, strategy)
     return compute_metrics(planner, reachable=planner.graph.reachable_count(0, blocked))
 
 
