@@ -17,6 +17,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from sfc_core.planner import EventKind
+from sfc_core.planner.events import EventLog
+from sfc_core.run import EVENTS_PER_CELL
 
 from .inputs import UserError
 from .mode import Mode
@@ -111,6 +113,10 @@ def _plan_headless(ctl: Controller, work: list, reach: list[int], unique: list[i
     """Advance the detached planners to their end; never takes the lock.  Returns
     "finished", "cancelled" or "stopped"."""
     planners = [w[3] for w in work]
+    for p in planners:  # the log sized for the whole run, as `sfc-viewer run` does: never
+        log_ = getattr(p, "log", None)  # copied as it grows (sfc_core.run.EVENTS_PER_CELL)
+        if isinstance(log_, EventLog):
+            log_.reserve(max(0, EVENTS_PER_CELL * p.graph.n - len(log_)))
     unique = list(unique)
     goal = max(len(p.log) for p in planners if p is not None)
     chunk, last_note = BULK_CHUNK_MIN, 0.0
