@@ -13,6 +13,7 @@ import numpy as np
 
 from .curves import get_curve
 from .grid import CellGraph, graph_for
+from .jsonout import Gather
 from .metrics import (
     DynamicMetrics, Metrics, TeamMetrics, compute_dynamic_metrics, compute_metrics,
     compute_team_metrics, never_free_when_sensed,
@@ -87,7 +88,8 @@ def run_document(
         **({"crossing": crossing} if crossing is not None else {}),
         "finished": finished,
         "path": out(path),
-        "cells_of_path": out(np.asarray(cells)[path]),
+        "cells_of_path": (Gather(cells, path) if arrays else
+                          np.asarray(cells)[path].tolist()),
         "first_visits": out(np.concatenate([[start], cell[kind == EventKind.VISIT]])),
         "detected": out(cell[det]),
         "detected_from": out(source[det]),

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from helpers import ROOT, run_cli
-from sfc_core.jsonout import RAW_FROM, encode, int_array_json, write_json
+from sfc_core.jsonout import RAW_FROM, Gather, Scratch, encode, int_array_json, write_json
 from sfc_core.run import run_scenario
 from sfc_core.scenario import load_scenario, with_overrides
 
@@ -146,3 +146,20 @@ def test_the_printer_prints_what_tolist_gives() -> None:
             "a": a.tolist(), "s": (a.sum() if a.size else np.int32(1)).item()}
     with pytest.raises(TypeError):
         int_array_json(np.zeros(3))
+
+
+def test_a_gather_prints_the_rows_it_names() -> None:
+    table = np.random.default_rng(1).integers(-50, 5000, size=(300, 2)).astype(np.int32)
+    index = np.random.default_rng(2).integers(0, 300, size=RAW_FROM * 2).astype(np.int32)
+    rows = Gather(table, index)
+    assert json.loads(bytes(int_array_json(rows))) == table[index].tolist()
+    assert json.loads(bytes(int_array_json(Gather(table[:, 0], index)))) == \
+        table[index, 0].tolist()
+    scratch = Scratch()
+    out = io.BytesIO()
+    write_json({"a": rows, "b": np.arange(RAW_FROM * 3), "c": rows}, out, scratch)
+    assert json.loads(out.getvalue()) == {"a": table[index].tolist(),
+                                          "b": list(range(RAW_FROM * 3)),
+                                          "c": table[index].tolist()}
+    with pytest.raises(IndexError):
+        int_array_json(Gather(table, np.array([0, 300])))
