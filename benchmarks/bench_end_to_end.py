@@ -26,8 +26,9 @@ def main() -> int:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--iteration", type=int, default=10)
     ap.add_argument("--json", help="also write the table here")
+    ap.add_argument("--out-dir", help="where out.json goes (default /dev/shm, else /tmp)")
     args = ap.parse_args()
-    table = bench_end_to_end(args.repeat, iteration=args.iteration)
+    table = bench_end_to_end(args.repeat, iteration=args.iteration, out_dir=args.out_dir)
     text = json.dumps(table, indent=1)
     print(text)
     if args.json:

@@ -168,7 +168,7 @@ def _bench_end_to_end(args: argparse.Namespace) -> int:
     repeat = 3 if args.repeat is None else args.repeat
     if repeat < 1:
         return fail("--repeat: must be at least 1")
-    table = bench_end_to_end(repeat, curve=args.curve)
+    table = bench_end_to_end(repeat, curve=args.curve, out_dir=getattr(args, "out_dir", None))
     json.dump(table, sys.stdout, indent=1)
     sys.stdout.write("\n")
     gb = table["max_json_peak_rss_bytes"] / 1e9

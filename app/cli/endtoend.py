@@ -27,6 +27,7 @@ from app.cli.startup import ENTRY, EXAMPLE1, JIT_SWITCH, ROOT
 JSON_BAR = 2.5
 PLAIN_BAR = 1.5
 RSS_BAR_BYTES = 1.5e9
+SHM = "/dev/shm"
 
 
 def _child(argv: list[str], out: Path) -> tuple[float, int]:
@@ -59,16 +60,21 @@ def _planner_seconds(out: Path, as_json: bool) -> float:
 
 
 def bench_end_to_end(repeat: int = 3, curve: str = "hilbert", iteration: int = 10,
-                     fraction: float = 0.3, seed: int = 1) -> dict:
+                     fraction: float = 0.3, seed: int = 1, out_dir: str | None = None) -> dict:
     """The table of ``sfc-viewer bench --end-to-end``: one warm-up round (numba's cache and
-    the graph cache filled), then ``repeat`` rounds."""
-    with tempfile.TemporaryDirectory(prefix="sfc-e2e-") as tmp:
+    the graph cache filled), then ``repeat`` rounds; ``out.json`` in ``out_dir`` (default:
+    /dev/shm where it exists, else the system's temporary directory)."""
+    # The output goes to memory (tmpfs) where there is one: 100 MB written to this machine's
+    # shared disk took anywhere from 0.03 to 0.7 s, the disk's mood rather than the run's.
+    where = out_dir if out_dir is not None else SHM if os.path.isdir(SHM) else None
+    with tempfile.TemporaryDirectory(prefix="sfc-e2e-", dir=where) as tmp:
         scenario = Path(tmp) / "big.json"
         scenario.write_text(json.dumps({
             "name": f"{curve} {iteration}, {fraction:.0%} random obstacles, seed {seed}",
             "curve": curve, "iteration": iteration,
             "obstacles": {"random": {"fraction": fraction, "seed": seed}}}))
         out = Path(tmp) / "out.json"
+        written_to = str(Path(tmp).parent)
 
         def run(path: Path, as_json: bool) -> tuple[float, int]:
             argv = [sys.executable, "-c", ENTRY, "run", str(path)] + ["--json"] * as_json
@@ -103,4 +109,5 @@ def bench_end_to_end(repeat: int = 3, curve: str = "hilbert", iteration: int = 1
         "pass": best_json <= JSON_BAR and best_plain <= PLAIN_BAR and peak < RSS_BAR_BYTES,
         "load_average": [round(load_before, 2), round(os.getloadavg()[0], 2)],
         "cpus": os.cpu_count(),
+        "output_dir": written_to,
     }

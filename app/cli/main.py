@@ -90,6 +90,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="time the whole `sfc-viewer run` process (with and without "
                        "--json) on iteration 10 with 30%% random obstacles, against the "
                        "planner's own seconds; best of 3 rounds")
+    bench.add_argument("--out-dir", default=None,
+                       help="with --end-to-end: where out.json is written (default /dev/shm"
+                       " where it exists: the disk's own write times vary tenfold here)")
     bench.add_argument("--curve", choices=CURVE_NAMES, metavar="CURVE", default="hilbert",
                        help="%(choices)s (default %(default)s)")
 
