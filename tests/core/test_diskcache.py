@@ -93,3 +93,21 @@ def test_a_cached_graph_equals_a_fresh_build(cache_home) -> None:
     finally:
         graph_for.cache_clear()
         _cached.cache_clear()
+
+
+def test_old_versions_are_pruned(cache_home) -> None:
+    import os
+    import time
+
+    def build() -> dict[str, np.ndarray]:
+        return {"a": np.zeros(2)}
+
+    for i in range(diskcache.KEEP + 2):
+        cached_arrays("graph", "moore", 9, CACHE_FROM, build, version=f"v{i}")
+        entry = cache_home / f"graph-moore-9-v{i}"
+        old = time.time() - 100 + i  # mtimes in the order written
+        os.utime(entry, (old, old))
+    cached_arrays("graph", "moore", 10, CACHE_FROM, build, version="v0")  # another grid
+    names = {p.name for p in cache_home.iterdir()}
+    assert names == {f"graph-moore-9-v{i}" for i in range(2, diskcache.KEEP + 2)} | {
+        "graph-moore-10-v0"}
