@@ -132,7 +132,7 @@ def int_array_json(a: np.ndarray | Gather, scratch: Scratch | None = None) -> me
     if not _printable(a):
         raise TypeError(f"int_array_json: a 1D or 2D integer array, not {a!r:.80}")
     table, index = (a.table, a.index) if isinstance(a, Gather) else (a, _NO_INDEX)
-    if _size(a) == 0 or table.size == 0:
+    if _size(a) == 0 or table.size == 0 or nb.config.DISABLE_JIT:  # interpreted: msgspec's
         return memoryview(msgspec.json.encode(a.tolist()))
     width = table.shape[1] if table.ndim == 2 else 0
     top = max(-int(table.min()), int(table.max()))

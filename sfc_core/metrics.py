@@ -71,7 +71,7 @@ def path_length(centres: np.ndarray, path: np.ndarray) -> float:
     """Euclidean length of the path through the centres, in 2D or 3D."""
     if len(path) < 2:
         return 0.0
-    if len(path) >= COMPILED_FROM:
+    if len(path) >= COMPILED_FROM and not nb.config.DISABLE_JIT:
         return length_and_turns(centres, path)[0]
     steps = _steps_numpy(centres, path)
     # hypot folded over the columns: in 2D exactly the plain hypot the figures were made with
@@ -82,7 +82,7 @@ def count_turns(centres: np.ndarray, path: np.ndarray) -> int:
     """Direction changes along the path; a reversal counts as one turn."""
     if len(path) < 3:
         return 0
-    if len(path) >= COMPILED_FROM:
+    if len(path) >= COMPILED_FROM and not nb.config.DISABLE_JIT:
         return length_and_turns(centres, path)[1]
     steps = _steps_numpy(centres, path)
     unit = steps / np.linalg.norm(steps, axis=1, keepdims=True)
@@ -105,8 +105,8 @@ def length_and_turns(centres: np.ndarray, path: np.ndarray) -> tuple[float, int]
 
 def measure_path(centres: np.ndarray, path: np.ndarray) -> tuple[float, int]:
     """(``path_length``, ``count_turns``): one compiled pass on a long path, numpy on a
-    short one."""
-    if len(path) >= COMPILED_FROM:
+    short one (and on any when the kernels run interpreted)."""
+    if len(path) >= COMPILED_FROM and not nb.config.DISABLE_JIT:
         return length_and_turns(centres, path)
     return path_length(centres, path), count_turns(centres, path)
 
