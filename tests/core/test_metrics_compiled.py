@@ -22,7 +22,8 @@ def _numpy_length(centres: np.ndarray, path: np.ndarray) -> float:
 
 def _numpy_turns(centres: np.ndarray, path: np.ndarray) -> int:
     steps = np.diff(centres[path], axis=0)
-    unit = steps / np.linalg.norm(steps, axis=1, keepdims=True)
+    with np.errstate(invalid="ignore"):  # a zero step: NaN, no turn, as in count_turns
+        unit = steps / np.linalg.norm(steps, axis=1, keepdims=True)
     return int((np.abs(unit[1:] - unit[:-1]).sum(axis=1) > 1e-9).sum())
 
 
