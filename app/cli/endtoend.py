@@ -94,7 +94,7 @@ def bench_end_to_end(repeat: int = 3, curve: str = "hilbert", iteration: int = 1
                             f"{key}_ratio": (wall - small) / planner})
                 if as_json:
                     row["json_bytes"] = out.stat().st_size
-            rounds.append({k: round(v, 4) for k, v in row.items()})
+            rounds.append({k: round(v, 6) for k, v in row.items()})
     best_json = min(r["json_ratio"] for r in rounds)
     best_plain = min(r["plain_ratio"] for r in rounds)
     peak = max(r["json_peak_rss_bytes"] for r in rounds)

@@ -1,0 +1,25 @@
+"""``sfc-viewer bench --end-to-end``: the table's figures come from real child processes (a
+round's ratio is its own walls and planner seconds), never from a fixed number."""
+
+from __future__ import annotations
+
+import pytest
+
+from app.cli.endtoend import bench_end_to_end
+
+
+@pytest.mark.subprocess
+def test_the_table_is_made_of_its_rounds(tmp_path) -> None:
+    table = bench_end_to_end(repeat=1, iteration=7, out_dir=str(tmp_path))
+    (row,) = table["rounds"]
+    for key in ("json", "plain"):
+        assert row[f"{key}_wall"] > row[f"{key}_planner_seconds"] > 0
+        assert row[f"{key}_example1_wall"] > 0
+        assert row[f"{key}_ratio"] == pytest.approx(
+            (row[f"{key}_wall"] - row[f"{key}_example1_wall"]) / row[f"{key}_planner_seconds"],
+            abs=2e-3, rel=2e-3)
+        assert 10e6 < row[f"{key}_peak_rss_bytes"] < 1.5e9
+    assert row["json_bytes"] > 100_000  # 16,384 cells' document
+    assert table["best_json_ratio"] == row["json_ratio"]
+    assert table["output_dir"] == str(tmp_path)
+    assert not list(tmp_path.iterdir())  # its temporary files are gone
