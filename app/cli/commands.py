@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -46,6 +47,26 @@ def parse_failures(texts: list[str], agents: int) -> dict[int, int]:
     return out
 
 
+def skip_blas_probe() -> None:
+    """Load numba's array maths without its BLAS probe.  The first compiled kernel makes
+    numba import ``numba.np.arraymath``, which imports ``scipy.linalg`` (where scipy is
+    installed) only to learn whether ``np.dot`` could be compiled: 0.2 s here, a fifth of a
+    million-cell plan, for kernels that use no BLAS.  The probe is answered "no" for this
+    process (a kernel that used BLAS would fail to compile, loudly); nothing else changes,
+    and scipy itself stays importable.  Only for the program's own ``run`` (``main``): a
+    caller's process keeps its numba as it was."""
+    probe = "scipy.linalg.cython_blas"
+    if (os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0")  # interpreted: no probe
+            or "numba.np.arraymath" in sys.modules or probe in sys.modules):
+        return
+    sys.modules[probe] = None  # type: ignore[assignment]  # an import of it fails at once
+    try:
+        import numba.np.arraymath  # noqa: F401
+    finally:
+        if sys.modules.get(probe, 0) is None:
+            del sys.modules[probe]
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from sfc_core.run import run_scenario
     from sfc_core.scenario import ScenarioError, load_scenario, with_overrides
@@ -75,11 +96,37 @@ def cmd_run(args: argparse.Namespace) -> int:
         return fail(str(exc))
     for warning in scenario.warnings:  # a map padded or cropped to the grid, for one
         print(f"sfc-viewer: warning: {warning}", file=sys.stderr)
+    fields = getattr(args, "fields", None)
+    compact = getattr(args, "json_compact", False)
+    wanted = [f.strip() for f in fields.split(",")] if fields is not None else None
+    if wanted is not None and (not all(wanted) or len(set(wanted)) != len(wanted)):
+        return fail(f"--fields: {fields!r} must be distinct key names, comma-separated, "
+                    "e.g. path,metrics")
     result = run_scenario(scenario, strategy=args.strategy, crossing=args.crossing,
                           failures=failures)
-    if args.json:
-        json.dump(result.to_json_dict(), sys.stdout, separators=(",", ":"))
-        sys.stdout.write("\n")
+    if args.json or compact or wanted is not None:
+        from sfc_core.jsonout import write_json
+
+        doc = result.to_json_dict(arrays=True, compact=compact)
+        if wanted is not None:
+            unknown = [f for f in wanted if f not in doc]
+            if unknown:
+                return fail(f"--fields: {', '.join(map(repr, unknown))} "
+                            f"{'is' if len(unknown) == 1 else 'are'} not in this run's "
+                            f"document; its keys: {', '.join(doc)}")
+            doc = {f: doc[f] for f in wanted}
+        binary = getattr(sys.stdout, "buffer", None)
+        if binary is None:  # a text-only stdout (a caller's StringIO): the same text
+            import io
+
+            binary = io.BytesIO()
+            write_json(doc, binary)
+            sys.stdout.write(binary.getvalue().decode() + "\n")
+        else:
+            sys.stdout.flush()
+            write_json(doc, binary)
+            binary.write(b"\n")
+            binary.flush()
     else:
         print(result.summary())
     return 0
@@ -88,6 +135,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     if args.startup:
         return _bench_startup(args)
+    if getattr(args, "end_to_end", False):
+        return _bench_end_to_end(args)
     from sfc_core.curves import CURVES
     from sfc_core.experiments.bench import run_bench
 
@@ -107,6 +156,23 @@ def cmd_bench(args: argparse.Namespace) -> int:
         return fail("--repeat: must be at least 1")
     json.dump(run_bench(iterations, fractions, args.repeat, args.curve), sys.stdout, indent=1)
     sys.stdout.write("\n")
+    return 0
+
+
+def _bench_end_to_end(args: argparse.Namespace) -> int:
+    from app.cli.endtoend import bench_end_to_end
+
+    repeat = 3 if args.repeat is None else args.repeat
+    if repeat < 1:
+        return fail("--repeat: must be at least 1")
+    table = bench_end_to_end(repeat, curve=args.curve, out_dir=getattr(args, "out_dir", None))
+    json.dump(table, sys.stdout, indent=1)
+    sys.stdout.write("\n")
+    gb = table["max_json_peak_rss_bytes"] / 1e9
+    print(f"best of {repeat}: --json {table['best_json_ratio']:.2f}x the planner (bar 2.5), "
+          f"without {table['best_plain_ratio']:.2f}x (bar 1.5), peak RSS {gb:.2f} GB (bar "
+          f"1.5); load average {table['load_average'][0]:.2f} on {table['cpus']} cpus",
+          file=sys.stderr)
     return 0
 
 

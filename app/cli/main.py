@@ -4,11 +4,12 @@ Ctrl-C and a closed pipe into exit codes."""
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import sys
 from collections.abc import Iterator
 
-from app.cli.commands import HANDLERS, cmd_serve
+from app.cli.commands import HANDLERS, cmd_serve, skip_blas_probe
 from app.cli.startup import choose_kernels
 
 
@@ -71,6 +72,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--fail", action="append", default=[], metavar="I@T",
                      help="agent I stops at step T; repeatable")
     run.add_argument("--json", action="store_true", help="print one JSON object")
+    run.add_argument("--json-compact", action="store_true",
+                     help="with --json (implied): leave out `cells`, which the curve and "
+                     "iteration give (kept on a mosaic)")
+    run.add_argument("--fields", metavar="KEY,...",
+                     help="with --json (implied): only these top-level keys, in this order,"
+                     " e.g. path,metrics")
 
     bench = sub.add_parser("bench", help="time curve generation and full planner runs")
     bench.add_argument("--iterations", default="6,8,10")
@@ -80,6 +87,13 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--startup", action="store_true",
                        help="time `sfc-viewer run` on Example 1 against `import numpy, numba`"
                        " and `sfc-viewer --help`, each a fresh process")
+    bench.add_argument("--end-to-end", action="store_true",
+                       help="time the whole `sfc-viewer run` process (with and without "
+                       "--json) on iteration 10 with 30%% random obstacles, against the "
+                       "planner's own seconds; best of 3 rounds")
+    bench.add_argument("--out-dir", default=None,
+                       help="with --end-to-end: where out.json is written (default /dev/shm"
+                       " where it exists: the disk's own write times vary tenfold here)")
     bench.add_argument("--curve", choices=CURVE_NAMES, metavar="CURVE", default="hilbert",
                        help="%(choices)s (default %(default)s)")
 
@@ -200,11 +214,20 @@ def main(argv: list[str] | None = None) -> int:
     if argv is None:
         choose_kernels(args.command, getattr(args, "scenario", None),
                        getattr(args, "curve", None), getattr(args, "iteration", None))
+        if args.command == "run":
+            skip_blas_probe()
     handler = HANDLERS.get(args.command, cmd_serve)
     try:
-        return handler(args)
+        code = handler(args)
+        if argv is None and args.command == "run":
+            # The process ends next: its last garbage collection would walk every object
+            # numba's compiler made (0.3 s after a big run, which the user waits for);
+            # frozen, they are left to the exit, which frees them anyway.
+            gc.freeze()
+        return code
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:  # e.g. `sfc-viewer run ... | head`: the reader has had enough
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+
