@@ -16,6 +16,9 @@ import msgspec
 import numba as nb
 import numpy as np
 
+# the kernels run as Python (NUMBA_DISABLE_JIT: a small CLI run's fast start)
+INTERPRETED: bool = bool(nb.config.DISABLE_JIT)  # type: ignore[attr-defined]
+
 # Below this many entries ``tolist`` and msgspec are as quick and load no machine code (a
 # small run interprets its kernels: app.cli.startup).
 RAW_FROM = 4096
@@ -132,7 +135,7 @@ def int_array_json(a: np.ndarray | Gather, scratch: Scratch | None = None) -> me
     if not _printable(a):
         raise TypeError(f"int_array_json: a 1D or 2D integer array, not {a!r:.80}")
     table, index = (a.table, a.index) if isinstance(a, Gather) else (a, _NO_INDEX)
-    if _size(a) == 0 or table.size == 0 or nb.config.DISABLE_JIT:  # interpreted: msgspec's
+    if _size(a) == 0 or table.size == 0 or INTERPRETED:  # interpreted: msgspec's
         return memoryview(msgspec.json.encode(a.tolist()))
     width = table.shape[1] if table.ndim == 2 else 0
     top = max(-int(table.min()), int(table.max()))

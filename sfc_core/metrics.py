@@ -13,6 +13,9 @@ from typing import TYPE_CHECKING, Protocol
 import numba as nb
 import numpy as np
 
+# the kernels run as Python (NUMBA_DISABLE_JIT: a small CLI run's fast start)
+INTERPRETED: bool = bool(nb.config.DISABLE_JIT)  # type: ignore[attr-defined]
+
 if TYPE_CHECKING:
     from .grid import CellGraph
 
@@ -71,7 +74,7 @@ def path_length(centres: np.ndarray, path: np.ndarray) -> float:
     """Euclidean length of the path through the centres, in 2D or 3D."""
     if len(path) < 2:
         return 0.0
-    if len(path) >= COMPILED_FROM and not nb.config.DISABLE_JIT:
+    if len(path) >= COMPILED_FROM and not INTERPRETED:
         return length_and_turns(centres, path)[0]
     steps = _steps_numpy(centres, path)
     # hypot folded over the columns: in 2D exactly the plain hypot the figures were made with
@@ -82,7 +85,7 @@ def count_turns(centres: np.ndarray, path: np.ndarray) -> int:
     """Direction changes along the path; a reversal counts as one turn."""
     if len(path) < 3:
         return 0
-    if len(path) >= COMPILED_FROM and not nb.config.DISABLE_JIT:
+    if len(path) >= COMPILED_FROM and not INTERPRETED:
         return length_and_turns(centres, path)[1]
     steps = _steps_numpy(centres, path)
     unit = steps / np.linalg.norm(steps, axis=1, keepdims=True)
@@ -106,7 +109,7 @@ def length_and_turns(centres: np.ndarray, path: np.ndarray) -> tuple[float, int]
 def measure_path(centres: np.ndarray, path: np.ndarray) -> tuple[float, int]:
     """(``path_length``, ``count_turns``): one compiled pass on a long path, numpy on a
     short one (and on any when the kernels run interpreted)."""
-    if len(path) >= COMPILED_FROM and not nb.config.DISABLE_JIT:
+    if len(path) >= COMPILED_FROM and not INTERPRETED:
         return length_and_turns(centres, path)
     return path_length(centres, path), count_turns(centres, path)
 
