@@ -157,7 +157,10 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_rows(tmp_path):
          "--iteration", "3", "--blocked", "0:0.4:0.01", "--runs", str(runs), "--workers", "2",
          "--quiet", "-o", str(out)],
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        start_new_session=True)
+        start_new_session=True,
+        # as from a terminal: a suite started in the background (`make test &`, a CI runner)
+        # has SIGINT ignored, and a child inherits that and never sees the Ctrl-C
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and (not out.exists() or out.stat().st_size < 5000):
         time.sleep(0.05)
