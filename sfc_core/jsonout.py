@@ -16,8 +16,8 @@ import msgspec
 import numba as nb
 import numpy as np
 
-# the kernels run as Python (NUMBA_DISABLE_JIT: a small CLI run's fast start)
-INTERPRETED: bool = bool(nb.config.DISABLE_JIT)  # type: ignore[attr-defined]
+from .kernels.counts import INTERPRETED
+
 
 # Below this many entries ``tolist`` and msgspec are as quick and load no machine code (a
 # small run interprets its kernels: app.cli.startup).

@@ -13,8 +13,7 @@ from typing import TYPE_CHECKING, Protocol
 import numba as nb
 import numpy as np
 
-# the kernels run as Python (NUMBA_DISABLE_JIT: a small CLI run's fast start)
-INTERPRETED: bool = bool(nb.config.DISABLE_JIT)  # type: ignore[attr-defined]
+from .kernels.counts import INTERPRETED
 
 if TYPE_CHECKING:
     from .grid import CellGraph

@@ -17,8 +17,11 @@ from numba.cpython.unsafe.numbers import trailing_zeros as _tz
 
 _ONES = np.uint64(0xFFFFFFFFFFFFFFFF)
 trailing_zeros: Any = _tz  # a numba intrinsic (its typing stub wants a typing context)
-# the CLI's fast start on small maps runs the kernels as Python, where an intrinsic cannot
-if nb.config.DISABLE_JIT:  # type: ignore[attr-defined]
+# The CLI's fast start on small maps runs the kernels as Python (NUMBA_DISABLE_JIT, read by
+# numba once, at import), where an intrinsic cannot; callers that pick a numpy path for
+# that mode read it here.
+INTERPRETED: bool = bool(nb.config.DISABLE_JIT)  # type: ignore[attr-defined]
+if INTERPRETED:
     def trailing_zeros(word: Any) -> int:
         word = int(word)
         return (word & -word).bit_length() - 1

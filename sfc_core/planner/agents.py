@@ -33,7 +33,7 @@ import numpy as np
 from ..grid import CellGraph
 from ..kernels.agents import (
     AGENT_COLUMNS, BLOCK, EVENT_COLUMNS, TEAM_SLOTS, AgentStatus, Changes, Col, Ev, Known,
-    WAKE_SHIFT, Lattice, Seg, Team, advance_team, mark_visited, walk_boxes,
+    WAKE_SHIFT, Lattice, Seg, Team, advance_team, mark_visited, walk_boxes, walk_place,
 )
 from ..kernels.arrays import Search
 from ..kernels.codes import EventKind
@@ -385,7 +385,7 @@ class MultiAgentPlanner:
                     continue  # never appears
                 a = 1
             count = len(walk)
-            place = (a - 1) % count if ch.walk_loop[j] else min(a - 1, count - 1)
+            place = int(walk_place(a, count, bool(ch.walk_loop[j])))
             for _ in range(count):  # at most a lap
                 nxt = (place + 1) % count if ch.walk_loop[j] else place + 1
                 if nxt >= count:
