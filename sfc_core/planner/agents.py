@@ -371,8 +371,8 @@ class MultiAgentPlanner:
         out = np.full(m, -1, np.int32)
         if not m:
             return out
-        standing = set(self._team[self._team[:, Col.STATUS] != AgentStatus.FAILED,
-                                  Col.CELL].tolist())
+        standing = np.unique(self._team[self._team[:, Col.STATUS] != AgentStatus.FAILED,
+                                        Col.CELL]).astype(ch.walk_cells.dtype)
         t = self.time
         for j in range(m):
             first, last = int(ch.walk_ptr[j]), int(ch.walk_ptr[j + 1])
@@ -381,19 +381,21 @@ class MultiAgentPlanner:
                 continue
             a = t - int(ch.walk_start[j]) + 1 - int(ch.mover_delay[j])
             if a <= 0:  # not on yet: it appears at walk[0] unless an agent stands there
-                if int(walk[0]) in standing:
+                if np.isin(walk[0], standing):
                     continue  # never appears
                 a = 1
-            count = len(walk)
-            place = int(walk_place(a, count, bool(ch.walk_loop[j])))
-            for _ in range(count):  # at most a lap
-                nxt = (place + 1) % count if ch.walk_loop[j] else place + 1
-                if nxt >= count:
-                    break  # it stops at its end: counted as such
-                if int(walk[nxt]) in standing and walk[nxt] != walk[place]:
-                    out[j] = walk[place]
-                    break
-                place = nxt
+            loop = bool(ch.walk_loop[j])
+            place = int(walk_place(a, len(walk), loop))
+            # q where the step after walk[q] would be onto a standing agent: it stops at walk[q]
+            # (the first such q from its place on; a looping walk wraps round; a walk that
+            # ends stops at its end, counted as such).  A walk is millions of cells long.
+            after = np.concatenate([walk[1:], walk[:1]]) if loop else walk[1:]
+            hits = np.flatnonzero(np.isin(after, standing) & (after != walk[: len(after)]))
+            k = int(np.searchsorted(hits, place))
+            if k < len(hits):
+                out[j] = walk[hits[k]]
+            elif loop and len(hits):
+                out[j] = walk[hits[0]]
         return out
 
     def movers_at(self, t: int) -> np.ndarray:

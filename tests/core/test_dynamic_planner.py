@@ -11,6 +11,7 @@ import numpy as np
 from sfc_core.grid import graph_for, index_grid
 from sfc_core.kernels.codes import EventKind
 from sfc_core.planner import plan
+from sfc_core.kernels.agents import AgentStatus
 from sfc_core.planner.agents import MultiAgentPlanner
 
 NEVER = np.iinfo(np.int64).max
@@ -205,3 +206,49 @@ def test_an_idle_agent_steps_aside_for_a_mover():
     check_safety(graph, free, [(15, 0, 200)], [walk], m)
     assert m.mover_positions[20:26, 0].tolist() == [13, 13, 14, 14, 1, 2]
     assert m.positions[20:26, 0].tolist() == [14, 14, 1, 1, 0, 0]
+
+
+def stuck_by_stepping(m: MultiAgentPlanner, walks) -> list[int]:
+    """The standoffs step by step: each mover walks on from its place at the end, agents
+    standing still, until its next cell is an agent's (it stops there for good), its walk
+    ends, or a lap is done."""
+    standing = {int(c) for i, c in enumerate(m.current) if m.status[i] != AgentStatus.FAILED}
+    waits = np.bincount(m.mover_waits[:, 1], minlength=len(walks))
+    out = []
+    for j, (walk, start, loop) in enumerate(walks):
+        a = m.time - start + 1 - int(waits[j])  # advances made: its place is a - 1
+        place = -1 if a <= 0 else (a - 1) % len(walk) if loop else min(a - 1, len(walk) - 1)
+        if place < 0:
+            if walk[0] in standing:
+                out.append(-1)
+                continue
+            place = 0
+        got = -1
+        for _ in range(len(walk)):
+            nxt = (place + 1) % len(walk) if loop else place + 1
+            if nxt >= len(walk):
+                break
+            if walk[nxt] in standing and walk[nxt] != walk[place]:
+                got = walk[place]
+                break
+            place = nxt
+        out.append(got)
+    return out
+
+
+def test_standoffs_are_those_a_step_by_step_walk_finds():
+    rng = np.random.default_rng(21)
+    for _ in range(300):
+        graph = graph_for("hilbert", int(rng.integers(2, 4)))
+        blocked = rng.random(graph.n) < 0.1
+        free = np.flatnonzero(~blocked)
+        k = int(rng.integers(1, 3))
+        if len(free) < k + 1:
+            continue
+        sched, _, walks = random_schedule(rng, graph, blocked)
+        starts = rng.choice(free, k, replace=False).tolist()
+        cuts = np.linspace(0, graph.n, k + 1).astype(int)
+        m = MultiAgentPlanner(graph, blocked, starts, np.stack([cuts[:-1], cuts[1:] - 1], 1),
+                              schedule=sched, retry=int(rng.integers(1, 20)))
+        m.run_to_end(max_steps=200 * graph.n)
+        assert m.movers_stuck().tolist() == stuck_by_stepping(m, walks)
