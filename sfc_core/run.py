@@ -378,7 +378,7 @@ class TeamResult:
         ]
         if isinstance(m, DynamicMetrics):
             lines.append(
-                f"  changing map: {p.mover_positions.shape[1]} movers, waits {m.waits}, "
+                f"  changing map: {len(p.movers_at(0))} movers, waits {m.waits}, "
                 f"reroutes {m.reroutes}, retried {m.retried}, {m.never_free_when_sensed} "
                 f"never free when sensed; coverage {m.coverage_of_eventually_free:.1f}% of "
                 f"{m.eventually_free} eventually free cells")

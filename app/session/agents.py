@@ -192,8 +192,7 @@ class AgentsRun(TruthTimeline):
         the waits it made for agents), -1 before it appears."""
         if self.schedule is None or not self.schedule.movers:
             return np.zeros(0, np.int32)
-        pos = self.planner.mover_positions
-        return pos[min(int(t), len(pos) - 1)]
+        return self.planner.movers_at(min(int(t), self.planner.time))
 
     def mover_trail(self, t: int, steps: int) -> np.ndarray:
         """(M, steps) int32: each mover's cells at t+1..t+steps: recorded where the run has
@@ -498,9 +497,8 @@ class AgentsRun(TruthTimeline):
     def blocker(self, cell: int, s: int, agent: int) -> str:
         """What blocked ``cell`` when ``agent`` sensed it at step s, in words: a mover, an
         obstacle in place for a while (a span), another agent, or a static obstacle."""
-        pos = self.planner.mover_positions
-        if self.schedule is not None and self.schedule.movers and 0 <= s < len(pos) \
-                and cell in pos[s]:
+        if self.schedule is not None and self.schedule.movers and \
+                0 <= s <= self.planner.time and cell in self.planner.movers_at(s):
             return "a mover"
         if self.schedule is not None:
             sch = self.schedule
