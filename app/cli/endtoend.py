@@ -6,8 +6,8 @@ Each round runs, as fresh processes with stdout to a file (``> out.json``): Exam
 figure is (wall of the big run - wall of Example 1 the same way) / the big run's own
 ``metrics.seconds``: start-up that every command pays is left out, everything else (the
 scenario, the graph, numba's machine code, the metrics, the coverage ground truth, the JSON)
-counts.  Peak RSS is the child's, from ``os.wait4``.  The machine is shared: the best round
-is reported, with every round and the load average.
+counts.  Peak RSS is the child's own VmHWM, which it reports as it exits.  The machine is
+shared: the best round is reported, with every round and the load average.
 """
 
 from __future__ import annotations
@@ -28,10 +28,22 @@ JSON_BAR = 2.5
 PLAIN_BAR = 1.5
 RSS_BAR_BYTES = 1.5e9
 SHM = "/dev/shm"
+PEAK_MARK = "sfc-e2e peak kB:"
+# Not os.wait4's ru_maxrss: Linux hands a child its parent's high-water mark at fork+exec,
+# so a 1.2 GB pytest worker made a 60 MB `sfc-viewer run` read as 1.23 GB.  VmHWM belongs to
+# the memory map that exec made, so the child reports it itself, last, on stderr.
+MEASURED_ENTRY = (
+    "import atexit, sys\n"
+    "def _peak():\n"
+    "    with open('/proc/self/status') as f:\n"
+    "        kb = next((line.split()[1] for line in f if line.startswith('VmHWM:')), '')\n"
+    f"    sys.stderr.write('\\n{PEAK_MARK} ' + kb + '\\n')\n"
+    "atexit.register(_peak)\n" + ENTRY)
 
 
 def _child(argv: list[str], out: Path) -> tuple[float, int]:
-    """Wall seconds and peak RSS (bytes) of one process, its stdout to ``out``."""
+    """Wall seconds and peak RSS (bytes) of one process, its stdout to ``out``; ``argv``
+    runs ``MEASURED_ENTRY``."""
     env = {k: v for k, v in os.environ.items() if k != JIT_SWITCH}
     with open(out, "wb") as sink:
         t0 = time.perf_counter()
@@ -42,7 +54,10 @@ def _child(argv: list[str], out: Path) -> tuple[float, int]:
     err = proc.stderr.read().decode() if proc.stderr else ""
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(argv[3:])} failed ({proc.returncode}): {err.strip()}")
-    return seconds, int(usage.ru_maxrss) * 1024  # Linux: kilobytes
+    reported = re.findall(rf"^{PEAK_MARK} (\d+)$", err, re.MULTILINE)
+    if not reported:  # no /proc: the inherited mark is still an upper bound
+        return seconds, int(usage.ru_maxrss) * 1024
+    return seconds, int(reported[-1]) * 1024  # kilobytes
 
 
 def _planner_seconds(out: Path, as_json: bool) -> float:
@@ -77,7 +92,7 @@ def bench_end_to_end(repeat: int = 3, curve: str = "hilbert", iteration: int = 1
         written_to = str(Path(tmp).parent)
 
         def run(path: Path, as_json: bool) -> tuple[float, int]:
-            argv = [sys.executable, "-c", ENTRY, "run", str(path)] + ["--json"] * as_json
+            argv = [sys.executable, "-c", MEASURED_ENTRY, "run", str(path)] + ["--json"] * as_json
             return _child(argv, out)
 
         run(scenario, True)

@@ -3,9 +3,13 @@ round's ratio is its own walls and planner seconds), never from a fixed number."
 
 from __future__ import annotations
 
+import sys
+
+import numpy as np
 import pytest
 
-from app.cli.endtoend import bench_end_to_end
+from app.cli.endtoend import MEASURED_ENTRY, _child, bench_end_to_end
+from app.cli.startup import EXAMPLE1
 
 
 @pytest.mark.subprocess
@@ -23,3 +27,15 @@ def test_the_table_is_made_of_its_rounds(tmp_path) -> None:
     assert table["best_json_ratio"] == row["json_ratio"]
     assert table["output_dir"] == str(tmp_path)
     assert not list(tmp_path.iterdir())  # its temporary files are gone
+
+
+@pytest.mark.subprocess
+def test_a_childs_peak_is_its_own_not_the_bench_processs(tmp_path) -> None:
+    # Linux hands a forked child its parent's high-water mark (what ru_maxrss reports), so
+    # with the parent holding 600 MB a ~100 MB Example 1 run read as 0.7 GB before the fix.
+    held = np.ones(600_000_000 // 8)
+    argv = [sys.executable, "-c", MEASURED_ENTRY, "run", str(EXAMPLE1)]
+    _, peak = _child(argv, tmp_path / "out.txt")
+    assert held.sum() > 0
+    assert 10e6 < peak < 400e6
+    assert "moves 56" in (tmp_path / "out.txt").read_text()  # the run itself is untouched
