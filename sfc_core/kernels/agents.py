@@ -34,7 +34,6 @@ from .astar import route_astar
 from .bfs import route_to_sense
 from .codes import NO_TARGET, EventKind
 from .counts import bits_clear, bits_next, bits_set
-from .heap import heap_pop, heap_push
 
 
 class AgentStatus(IntEnum):
@@ -63,7 +62,7 @@ class Team(IntEnum):
     QUEUE_TAIL = 14
     RETRIED = 15  # cells put back into the frontier
     PENDING = 16  # detections in the retry queue that will go back (tries left)
-    MOVER_HEAP = 17  # movers in ``Changes.mover_heap``
+    MOVERS = 17  # movers on the wheel (``Changes.wheel``): still to be looked at
     MOVER_WAITS = 18  # rows of the movers' wait log written so far
 
 
@@ -149,10 +148,13 @@ class Changes(NamedTuple):
     walk_loop: np.ndarray  # (M,) bool
     walk_box: np.ndarray  # (L // BOX + M + 1, 4) int32: x min, x max, y min, y max of each
     # stretch of BOX steps of a walk (``walk_boxes``)
+    mover_box: np.ndarray  # (M, 5) int32: a mover's current row of walk_box (x min, x max, y
+    # min, y max) and its stretch (-1: none yet), kept hot: walk_box read at random missed
     mover_cell: np.ndarray  # (M,) int32: where a tracked mover is (in movers_on); -1: not
     mover_delay: np.ndarray  # (M,) int64: steps it has waited for agents so far
-    mover_heap: np.ndarray  # (M,) int64 min-heap of (the step it must next be looked at)
-    # << WAKE_SHIFT | mover
+    wheel: np.ndarray  # (WHEEL,) int32: the first mover to look at at step s (slot s mod
+    # WHEEL), -1: none; a timing wheel, O(1) a look, where a binary heap cost a third of them
+    wheel_next: np.ndarray  # (M,) int32: the next mover in its slot, -1: the last
     detected_at: np.ndarray  # (n,) int64
     tries: np.ndarray  # (n,) int32: times a cell was detected
     queue: np.ndarray  # int64: the retry queue, (step << 32 | cell) in time order
@@ -165,7 +167,7 @@ BLOCK = 1024  # the unknown cells are counted per block: one increment a visit, 
 NEAR = 2  # a lone agent's targets farther than this (Manhattan) are routed by A*
 TRACK = 3  # movers this near an agent (Manhattan) are simulated step by step
 NEVER = 1 << 40
-WAKE_SHIFT = 20  # a mover index fits below it
+WHEEL = 1024  # slots of the timing wheel: a mover is looked at again within WHEEL - 1 steps
 DETOUR = 64  # a re-route this much longer than the Manhattan distance is given up
 BOX = 256  # steps of a walk per box of ``Changes.walk_box``
 CELL_BITS = (1 << 32) - 1  # a retry-queue entry is (detected at) << 32 | cell
@@ -321,45 +323,69 @@ def walk_place(a, count, loop):
 
 
 @nb.njit(cache=True, inline="always")
-def advance_movers(t, walk_ptr, walk_cells, walk_start, walk_loop, walk_box, mover_cell,
-                   mover_delay, heap, movers_on, occupant, wanted, xs, ys, team, waits, st):
+def wheel_put(wheel, wheel_next, j, tick, wake):
+    """Mover j is looked at again at step ``wake`` (> tick), or sooner: a look too early
+    only costs a look."""
+    slot = min(wake, tick + WHEEL - 1) & (WHEEL - 1)
+    wheel_next[j] = wheel[slot]
+    wheel[slot] = j
+
+
+@nb.njit(cache=True, inline="always")
+def advance_movers(t, walk_ptr, walk_cells, walk_start, walk_loop, walk_box, mover_box,
+                   mover_cell, mover_delay, wheel, wheel_next, movers_on, occupant, wanted, xs,
+                   ys, team, waits, st):
     """Step t -> t + 1 of the movers: each takes the next cell of its walk, unless an agent
     stands there or has just stepped there (movers yield to agents): then it waits a step,
     and the wait is logged.  Lazily: a mover's place is its walk at (steps since its start -
     its waits), and only a mover within ``TRACK`` of an agent can wait or be sensed, so only
     those are stepped (and kept in ``movers_on``); one farther away is looked at again when
-    it could first come that near (both move a cell a step at most), the soonest first off a
-    heap.  Fifty movers stepped every step cost more than the planner they share a loop with.
+    it could first come that near (both move a cell a step at most), from a timing wheel.
+    Fifty movers stepped every step cost more than the planner they share a loop with.
     An untracked mover is first placed by the box round its walk's stretch of ``BOX`` steps
     (``walk_box``, small enough to stay in cache): reading a walk of millions of cells at
     random cost a cache miss a look."""
     tick = t + 1
     k = team.shape[0]
-    mask = (1 << WAKE_SHIFT) - 1
-    size = st[Team.MOVER_HEAP]
-    while size > 0 and (heap[0] >> WAKE_SHIFT) <= tick:
-        j = heap[0] & mask
-        size = heap_pop(heap, size)
+    slot = tick & (WHEEL - 1)
+    nxt = wheel[slot]  # this step's movers (wakes are ahead of the step and fewer than WHEEL
+    wheel[slot] = -1  # steps ahead, so none is put back into this slot)
+    while nxt >= 0:
+        j = nxt
+        nxt = wheel_next[j]
         first, count = walk_ptr[j], walk_ptr[j + 1] - walk_ptr[j]
         if count == 0:
+            st[Team.MOVERS] -= 1  # nothing to walk: off the wheel for good
             continue
         a = tick - walk_start[j] + 1 - mover_delay[j]  # advances by tick, if it does not wait
         if a <= 0:  # not on the map yet: look again when it would appear
-            size = heap_push(heap, size, ((walk_start[j] + mover_delay[j]) << WAKE_SHIFT) | j)
+            wheel_put(wheel, wheel_next, j, tick, walk_start[j] + mover_delay[j])
             continue
         was = mover_cell[j]
         place = walk_place(a, count, walk_loop[j])
         if was < 0:
-            b = first // BOX + j + place // BOX  # (mover j's boxes start at first // BOX + j)
+            stretch = place // BOX
+            if mover_box[j, 4] != stretch:
+                b = first // BOX + j + stretch  # (mover j's boxes start at first // BOX + j)
+                for e in range(4):
+                    mover_box[j, e] = walk_box[b, e]
+                mover_box[j, 4] = stretch
+            x0, x1, y0, y1 = mover_box[j, 0], mover_box[j, 1], mover_box[j, 2], mover_box[j, 3]
             near = NEVER
             for i in range(k):
                 if team[i, Col.STATUS] != AgentStatus.FAILED:
                     c = team[i, Col.CELL]
-                    near = min(near, max(0, walk_box[b, 0] - xs[c], xs[c] - walk_box[b, 1]) +
-                               max(0, walk_box[b, 2] - ys[c], ys[c] - walk_box[b, 3]))
+                    near = min(near, max(0, x0 - xs[c], xs[c] - x1) +
+                               max(0, y0 - ys[c], ys[c] - y1))
             if near > TRACK + 1:  # still far for sure: no need to know where exactly
-                size = heap_push(heap, size,
-                                 ((tick + max(1, (near - TRACK) // 2)) << WAKE_SHIFT) | j)
+                # it stays in the box to its stretch's end (untracked, it never waits), so
+                # only the agents close in on it until then, a cell a step at most
+                stay = BOX - place % BOX
+                if walk_loop[j]:
+                    stay = min(stay, count - place)
+                elif place // BOX == (count - 1) // BOX:
+                    stay = NEVER  # its last stretch: it ends standing in that box
+                wheel_put(wheel, wheel_next, j, tick, tick + max(1, min(near - TRACK, stay)))
                 continue
         w = walk_cells[first + place]
         if was < 0 and a >= 2 and occupant[w] >= 0:  # untracked: where its walk had it at t
@@ -387,8 +413,7 @@ def advance_movers(t, walk_ptr, walk_cells, walk_start, walk_loop, walk_box, mov
                 mover_cell[j] = w
             else:
                 wake = tick + max(1, (gap - TRACK) // 2)
-        size = heap_push(heap, size, (wake << WAKE_SHIFT) | j)
-    st[Team.MOVER_HEAP] = size
+        wheel_put(wheel, wheel_next, j, tick, wake)
 
 
 def walk_boxes(walk_ptr: np.ndarray, walk_cells: np.ndarray, xs: np.ndarray,
@@ -688,6 +713,10 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
     ch, movers_on = changes, known.movers_on
     span_ptr, span_from, span_until = ch.span_ptr, ch.span_from, ch.span_until
     retry_queue, detected_at, tries, wanted = ch.queue, ch.detected_at, ch.tries, ch.wanted
+    walk_ptr, walk_cells, walk_start, walk_loop = (ch.walk_ptr, ch.walk_cells, ch.walk_start,
+                                                   ch.walk_loop)
+    walk_box, mover_box, mover_cell = ch.walk_box, ch.mover_box, ch.mover_cell
+    mover_delay, wheel, wheel_next = ch.mover_delay, ch.wheel, ch.wheel_next
     dynamic = st[Team.DYNAMIC] == 1
     done = 0
     while done < max_steps and st[Team.DONE] == 0:
@@ -695,7 +724,7 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
         pending = st[Team.QUEUE_TAIL] - st[Team.QUEUE_HEAD]  # retries can come all at once
         if st[Team.EVENTS] + room_per_step + pending > ev.shape[0] or \
                 t + 1 >= positions.shape[0] or \
-                st[Team.MOVER_WAITS] + len(ch.mover_cell) > mover_waits.shape[0]:
+                st[Team.MOVER_WAITS] + len(mover_cell) > mover_waits.shape[0]:
             break
         head = st[Team.QUEUE_HEAD]
         if dynamic and head < st[Team.QUEUE_TAIL] and \
@@ -723,7 +752,7 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                     if r >= 0:
                         p = least_reachable(segs[r, Seg.FIRST], segs[r, Seg.LAST], root, ptr,
                                             idx, visits, frontier, levels, part)
-                    if p < 0:
+                    if p < 0 and k > 1:
                         p = steal(i, root, ptr, idx, visits, detected, frontier, levels, unknown,
                                   part, team, segs, st)
                     if p < 0 and dynamic:  # the cells back from O, once nothing fresh is left
@@ -741,7 +770,7 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                                                     levels, part)
                             if p >= 0:
                                 team[i, Col.SWEEP] = p
-                        if p < 0:
+                        if p < 0 and k > 1:
                             p = steal(i, root, ptr, idx, visits, detected, again, levels,
                                       unknown, part, team, segs, st)
                     if p < 0:
@@ -762,7 +791,13 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                     # One agent: the paper's run, ties and all (BFS).  On a changing map,
                     # where the run is its own anyway, a far target (a retry, typically) is
                     # routed by A*: BFS's search grows with the square of the distance.
-                    if k == 1 and not (dynamic and abs(xs[c] - xs[p]) + abs(ys[c] - ys[p]) >
+                    adjacent = False
+                    for e in range(ptr[p], ptr[p + 1]):
+                        if idx[e] == c:
+                            adjacent = True
+                    if adjacent:
+                        rl = 0
+                    elif k == 1 and not (dynamic and abs(xs[c] - xs[p]) + abs(ys[c] - ys[p]) >
                                        NEAR):
                         rl = route_to_sense(ptr, idx, visits, c, p, st[Team.STAMP], route=route,
                                             seen=seen, parent=parent, dist=dist, queue=queue)
@@ -864,11 +899,10 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                     team[i, Col.TARGET] = NO_TARGET
             elif team[i, Col.STATUS] == AgentStatus.ACTIVE:
                 team[i, Col.WAITS] += 1
-        if dynamic and st[Team.MOVER_HEAP] > 0 and \
-                (ch.mover_heap[0] >> WAKE_SHIFT) <= tick:  # (a call passes 17 arrays)
-            advance_movers(t, ch.walk_ptr, ch.walk_cells, ch.walk_start, ch.walk_loop,
-                           ch.walk_box, ch.mover_cell, ch.mover_delay, ch.mover_heap,
-                           movers_on, occupant, ch.wanted, xs, ys, team, mover_waits, st)
+        if dynamic and st[Team.MOVERS] > 0 and wheel[tick & (WHEEL - 1)] >= 0:
+            advance_movers(t, walk_ptr, walk_cells, walk_start, walk_loop, walk_box,
+                           mover_box, mover_cell, mover_delay, wheel, wheel_next, movers_on,
+                           occupant, wanted, xs, ys, team, mover_waits, st)
         st[Team.TIME] = tick
         for i in range(k):
             positions[tick, i] = team[i, Col.CELL]

@@ -33,7 +33,7 @@ import numpy as np
 from ..grid import CellGraph
 from ..kernels.agents import (
     AGENT_COLUMNS, BLOCK, EVENT_COLUMNS, TEAM_SLOTS, AgentStatus, Changes, Col, Ev, Known,
-    WAKE_SHIFT, Lattice, Seg, Team, advance_team, mark_visited, walk_boxes, walk_place,
+    WHEEL, Lattice, Seg, Team, advance_team, mark_visited, walk_boxes, walk_place,
 )
 from ..kernels.arrays import Search
 from ..kernels.codes import EventKind
@@ -199,9 +199,7 @@ class MultiAgentPlanner:
             raise ValueError(f"patience, retry, retries: {patience}, {retry}, {retries} must be "
                              ">= 0, >= 1 and >= 0")
         self._state[Team.DYNAMIC] = int(dynamic)
-        if movers >= 1 << WAKE_SHIFT:
-            raise ValueError(f"dynamic: {movers} movers; at most {(1 << WAKE_SHIFT) - 1}")
-        self._state[Team.MOVER_HEAP] = movers  # each looked at first at step 1 (wake 0)
+        self._state[Team.MOVERS] = movers  # each looked at first at step 1
         self._state[Team.PATIENCE] = patience
         self._state[Team.RETRY] = retry if retry is not None else 4 * max(1, round(n ** 0.5))
         self._state[Team.RETRIES] = retries
@@ -242,8 +240,11 @@ class MultiAgentPlanner:
         dyn = schedule is not None
         return Changes(
             *spans, *walk, walk_box=walk_boxes(walk[0], walk[1], lattice.xs, lattice.ys),
+            mover_box=np.full((movers, 5), -1, np.int32),
             mover_cell=np.full(movers, -1, np.int32), mover_delay=np.zeros(movers, np.int64),
-            mover_heap=np.arange(movers, dtype=np.int64), detected_at=np.full(n, -1, np.int64),
+            wheel=np.where(np.arange(WHEEL) == 1, 0 if movers else -1, -1).astype(np.int32),
+            wheel_next=np.append(np.arange(1, movers, dtype=np.int32), np.int32(-1))[:movers],
+            detected_at=np.full(n, -1, np.int64),
             tries=np.zeros(n, np.int32), queue=np.zeros(n * 4 + 16 if dyn else 1, np.int64),
             rerouted=np.zeros(n if dyn else 1, np.int32),
             wanted=np.full(n if dyn else 1, -1, np.int64))

@@ -11,7 +11,7 @@ import numpy as np
 from sfc_core.grid import graph_for, index_grid
 from sfc_core.kernels.codes import EventKind
 from sfc_core.planner import plan
-from sfc_core.kernels.agents import AgentStatus
+from sfc_core.kernels.agents import WHEEL, AgentStatus
 from sfc_core.planner.agents import MultiAgentPlanner
 
 NEVER = np.iinfo(np.int64).max
@@ -134,7 +134,8 @@ def test_two_thousand_random_schedules_never_put_an_agent_on_a_blocked_cell():
 def test_far_movers_are_stepped_lazily_yet_exactly():
     """On a larger map most movers are far from every agent and are not stepped (only looked
     at when they could first come near): their recorded walks, waits and the agents' safety
-    still hold to the schedule, for long walks that leave and come back, looping or not."""
+    still hold to the schedule, for long walks that leave and come back, looping or not, and
+    for movers that start or are next looked at more than the timing wheel's span ahead."""
     rng = np.random.default_rng(5)
     for it in (6, 7):
         graph = graph_for("hilbert", it)
@@ -147,7 +148,7 @@ def test_far_movers_are_stepped_lazily_yet_exactly():
                 nbrs = [int(v) for v in graph.neighbours(w[-1]) if not blocked[v]] + [w[-1]]
                 w.append(int(rng.choice(nbrs)))
             loop = w[0] == w[-1] or w[0] in graph.neighbours(w[-1])
-            walks.append((w, int(rng.integers(0, 500)), loop))
+            walks.append((w, int(rng.integers(0, 3 * WHEEL)), loop))
         for k in (1, 3):
             starts = rng.choice(free, k, replace=False).tolist()
             cuts = np.linspace(0, graph.n, k + 1).astype(int)
