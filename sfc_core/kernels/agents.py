@@ -3,7 +3,7 @@ clock, compiled by numba (a Python loop over every agent at every step would put
 iteration-10 run at minutes).  ``sfc_core.planner.agents`` explains the model; this module
 is its mechanics.
 
-One call of ``advance`` runs whole clock steps.  A step has four phases:
+One call of ``advance`` runs whole clock steps.  A step has five phases:
   1. choose and sense (no time passes): each living agent without a target takes
      p = min(A(V, G) - O) inside its segment among the cells it can reach through V, or
      steals part of another segment; at the cell before p it senses p, and a blocked p
@@ -15,7 +15,8 @@ One call of ``advance`` runs whole clock steps.  A step has four phases:
      agent blocked by one with no target hands it its job, as TSWAP does (Okumura and
      Defago, "Solving simultaneous target assignment and path planning efficiently with
      time-independent execution", ICAPS 2022);
-  4. the moves happen; a first visit grows V, the frontier and the union-find of V.
+  4. the moves happen; a first visit grows V, the frontier and the union-find of V;
+  5. on a map that changes, the movers step (lazily: only those near an agent).
 
 What an agent can reach is the part of V it stands in: a union-find over visited cells,
 each root counting the (visited, unknown) neighbour pairs of its part.  A part whose count
@@ -331,91 +332,6 @@ def wheel_put(wheel, wheel_next, j, tick, wake):
     wheel[slot] = j
 
 
-@nb.njit(cache=True, inline="always")
-def advance_movers(t, walk_ptr, walk_cells, walk_start, walk_loop, walk_box, mover_box,
-                   mover_cell, mover_delay, wheel, wheel_next, movers_on, occupant, wanted, xs,
-                   ys, team, waits, st):
-    """Step t -> t + 1 of the movers: each takes the next cell of its walk, unless an agent
-    stands there or has just stepped there (movers yield to agents): then it waits a step,
-    and the wait is logged.  Lazily: a mover's place is its walk at (steps since its start -
-    its waits), and only a mover within ``TRACK`` of an agent can wait or be sensed, so only
-    those are stepped (and kept in ``movers_on``); one farther away is looked at again when
-    it could first come that near (both move a cell a step at most), from a timing wheel.
-    Fifty movers stepped every step cost more than the planner they share a loop with.
-    An untracked mover is first placed by the box round its walk's stretch of ``BOX`` steps
-    (``walk_box``, small enough to stay in cache): reading a walk of millions of cells at
-    random cost a cache miss a look."""
-    tick = t + 1
-    k = team.shape[0]
-    slot = tick & (WHEEL - 1)
-    nxt = wheel[slot]  # this step's movers (wakes are ahead of the step and fewer than WHEEL
-    wheel[slot] = -1  # steps ahead, so none is put back into this slot)
-    while nxt >= 0:
-        j = nxt
-        nxt = wheel_next[j]
-        first, count = walk_ptr[j], walk_ptr[j + 1] - walk_ptr[j]
-        if count == 0:
-            st[Team.MOVERS] -= 1  # nothing to walk: off the wheel for good
-            continue
-        a = tick - walk_start[j] + 1 - mover_delay[j]  # advances by tick, if it does not wait
-        if a <= 0:  # not on the map yet: look again when it would appear
-            wheel_put(wheel, wheel_next, j, tick, walk_start[j] + mover_delay[j])
-            continue
-        was = mover_cell[j]
-        place = walk_place(a, count, walk_loop[j])
-        if was < 0:
-            stretch = place // BOX
-            if mover_box[j, 4] != stretch:
-                b = first // BOX + j + stretch  # (mover j's boxes start at first // BOX + j)
-                for e in range(4):
-                    mover_box[j, e] = walk_box[b, e]
-                mover_box[j, 4] = stretch
-            x0, x1, y0, y1 = mover_box[j, 0], mover_box[j, 1], mover_box[j, 2], mover_box[j, 3]
-            near = NEVER
-            for i in range(k):
-                if team[i, Col.STATUS] != AgentStatus.FAILED:
-                    c = team[i, Col.CELL]
-                    near = min(near, max(0, x0 - xs[c], xs[c] - x1) +
-                               max(0, y0 - ys[c], ys[c] - y1))
-            if near > TRACK + 1:  # still far for sure: no need to know where exactly
-                # it stays in the box to its stretch's end (untracked, it never waits), so
-                # only the agents close in on it until then, a cell a step at most
-                stay = BOX - place % BOX
-                if walk_loop[j]:
-                    stay = min(stay, count - place)
-                elif place // BOX == (count - 1) // BOX:
-                    stay = NEVER  # its last stretch: it ends standing in that box
-                wheel_put(wheel, wheel_next, j, tick, tick + max(1, min(near - TRACK, stay)))
-                continue
-        w = walk_cells[first + place]
-        if was < 0 and a >= 2 and occupant[w] >= 0:  # untracked: where its walk had it at t
-            was = walk_cells[first + walk_place(a - 1, count, walk_loop[j])]
-        if w != was and occupant[w] >= 0:
-            wanted[w] = tick  # an idle agent there steps aside next step
-            mover_delay[j] += 1
-            row = st[Team.MOVER_WAITS]
-            waits[row, 0] = t
-            waits[row, 1] = j
-            st[Team.MOVER_WAITS] = row + 1
-            w = was
-        if mover_cell[j] >= 0:
-            movers_on[mover_cell[j]] -= 1
-            mover_cell[j] = -1
-        wake = tick + 1  # it could not appear: it tries again next step
-        if w >= 0:
-            gap = NEVER
-            for i in range(k):
-                if team[i, Col.STATUS] != AgentStatus.FAILED:
-                    c = team[i, Col.CELL]
-                    gap = min(gap, abs(xs[c] - xs[w]) + abs(ys[c] - ys[w]))
-            if gap <= TRACK:
-                movers_on[w] += 1
-                mover_cell[j] = w
-            else:
-                wake = tick + max(1, (gap - TRACK) // 2)
-        wheel_put(wheel, wheel_next, j, tick, wake)
-
-
 def walk_boxes(walk_ptr: np.ndarray, walk_cells: np.ndarray, xs: np.ndarray,
                ys: np.ndarray) -> np.ndarray:
     """``Changes.walk_box``: the bounding box of every stretch of ``BOX`` steps of every walk,
@@ -460,6 +376,13 @@ def least_reachable(lo, hi, root, ptr, idx, visits, frontier, levels, part):
                 return v
         x = v + 1
     return -1
+
+
+@nb.njit(cache=True, inline="always")
+def first_set(bits, levels, lo, hi):
+    """The least cell of lo..hi in a bit tree, or -1."""
+    v = bits_next(bits, levels, lo)
+    return v if v <= hi else -1
 
 
 @nb.njit(cache=True)
@@ -749,7 +672,12 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                     root = find(part, c)
                     r = team[i, Col.SEGMENT]
                     p = -1
-                    if r >= 0:
+                    # A lone agent's V is one part, so the whole frontier is in its reach: no
+                    # look for a neighbour in its part (which cost a third of its run), and
+                    # it holds the only segment, so it has nothing to steal.
+                    if r >= 0 and k == 1:
+                        p = first_set(frontier, levels, segs[r, Seg.FIRST], segs[r, Seg.LAST])
+                    elif r >= 0:
                         p = least_reachable(segs[r, Seg.FIRST], segs[r, Seg.LAST], root, ptr,
                                             idx, visits, frontier, levels, part)
                     if p < 0 and k > 1:
@@ -763,10 +691,12 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                             lo, hi = segs[r, Seg.FIRST], segs[r, Seg.LAST]
                             sweep = team[i, Col.SWEEP]
                             if lo < sweep <= hi:
-                                p = least_reachable(sweep, hi, root, ptr, idx, visits, again,
+                                p = first_set(again, levels, sweep, hi) if k == 1 else \
+                                    least_reachable(sweep, hi, root, ptr, idx, visits, again,
                                                     levels, part)
                             if p < 0:
-                                p = least_reachable(lo, hi, root, ptr, idx, visits, again,
+                                p = first_set(again, levels, lo, hi) if k == 1 else \
+                                    least_reachable(lo, hi, root, ptr, idx, visits, again,
                                                     levels, part)
                             if p >= 0:
                                 team[i, Col.SWEEP] = p
@@ -899,10 +829,86 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                     team[i, Col.TARGET] = NO_TARGET
             elif team[i, Col.STATUS] == AgentStatus.ACTIVE:
                 team[i, Col.WAITS] += 1
+        # 5. the movers step t -> t + 1: each takes the next cell of its walk, unless an agent
+        # stands there or has just stepped there (movers yield to agents): then it waits a
+        # step, and the wait is logged.  Lazily: a mover's place is its walk at (steps since
+        # its start - its waits), and only a mover within TRACK of an agent can wait or be
+        # sensed, so only those are stepped (and kept in movers_on); one farther away is
+        # looked at again, off the timing wheel, when it could first come that near.  An
+        # untracked mover is first placed by the box round its walk's stretch of BOX steps
+        # (walk_box): reading a walk of millions of cells at random cost a cache miss a look.
+        # Written out here, not called: a call passing these 19 arrays cost a third of a run
+        # with 50 movers, in reference counts (inline="always" as much).
         if dynamic and st[Team.MOVERS] > 0 and wheel[tick & (WHEEL - 1)] >= 0:
-            advance_movers(t, walk_ptr, walk_cells, walk_start, walk_loop, walk_box,
-                           mover_box, mover_cell, mover_delay, wheel, wheel_next, movers_on,
-                           occupant, wanted, xs, ys, team, mover_waits, st)
+            slot = tick & (WHEEL - 1)
+            nxt = wheel[slot]  # this step's movers (a wake is ahead of its step, fewer than
+            wheel[slot] = -1  # WHEEL steps: none is put back into this slot)
+            while nxt >= 0:
+                j = nxt
+                nxt = wheel_next[j]
+                first, count = walk_ptr[j], walk_ptr[j + 1] - walk_ptr[j]
+                if count == 0:
+                    st[Team.MOVERS] -= 1  # nothing to walk: off the wheel for good
+                    continue
+                a = tick - walk_start[j] + 1 - mover_delay[j]  # advances by tick, unless it waits
+                if a <= 0:  # not on the map yet: look again when it would appear
+                    wheel_put(wheel, wheel_next, j, tick, walk_start[j] + mover_delay[j])
+                    continue
+                was = mover_cell[j]
+                place = walk_place(a, count, walk_loop[j])
+                if was < 0:
+                    stretch = place // BOX
+                    if mover_box[j, 4] != stretch:
+                        b = first // BOX + j + stretch  # (its boxes start at first // BOX + j)
+                        for e in range(4):
+                            mover_box[j, e] = walk_box[b, e]
+                        mover_box[j, 4] = stretch
+                    x0, x1 = mover_box[j, 0], mover_box[j, 1]
+                    y0, y1 = mover_box[j, 2], mover_box[j, 3]
+                    near = NEVER
+                    for i in range(k):
+                        if team[i, Col.STATUS] != AgentStatus.FAILED:
+                            c = team[i, Col.CELL]
+                            near = min(near, max(0, x0 - xs[c], xs[c] - x1) +
+                                       max(0, y0 - ys[c], ys[c] - y1))
+                    if near > TRACK + 1:  # still far for sure: no need to know where exactly
+                        # it stays in the box to its stretch's end (untracked, it never
+                        # waits), so only the agents close in on it, a cell a step at most
+                        stay = BOX - place % BOX
+                        if walk_loop[j]:
+                            stay = min(stay, count - place)
+                        elif place // BOX == (count - 1) // BOX:
+                            stay = NEVER  # its last stretch: it ends standing in that box
+                        wheel_put(wheel, wheel_next, j, tick,
+                                  tick + max(1, min(near - TRACK, stay)))
+                        continue
+                w = walk_cells[first + place]
+                if was < 0 and a >= 2 and occupant[w] >= 0:  # untracked: its walk's cell at t
+                    was = walk_cells[first + walk_place(a - 1, count, walk_loop[j])]
+                if w != was and occupant[w] >= 0:
+                    wanted[w] = tick  # an idle agent there steps aside next step
+                    mover_delay[j] += 1
+                    row = st[Team.MOVER_WAITS]
+                    mover_waits[row, 0] = t
+                    mover_waits[row, 1] = j
+                    st[Team.MOVER_WAITS] = row + 1
+                    w = was
+                if mover_cell[j] >= 0:
+                    movers_on[mover_cell[j]] -= 1
+                    mover_cell[j] = -1
+                wake = tick + 1  # it could not appear: it tries again next step
+                if w >= 0:
+                    gap = NEVER
+                    for i in range(k):
+                        if team[i, Col.STATUS] != AgentStatus.FAILED:
+                            c = team[i, Col.CELL]
+                            gap = min(gap, abs(xs[c] - xs[w]) + abs(ys[c] - ys[w]))
+                    if gap <= TRACK:
+                        movers_on[w] += 1
+                        mover_cell[j] = w
+                    else:
+                        wake = tick + max(1, (gap - TRACK) // 2)
+                wheel_put(wheel, wheel_next, j, tick, wake)
         st[Team.TIME] = tick
         for i in range(k):
             positions[tick, i] = team[i, Col.CELL]
