@@ -199,7 +199,7 @@ class MultiAgentPlanner:
             raise ValueError(f"patience, retry, retries: {patience}, {retry}, {retries} must be "
                              ">= 0, >= 1 and >= 0")
         self._state[Team.DYNAMIC] = int(dynamic)
-        self._state[Team.MOVERS] = movers  # each looked at first at step 1
+        self._state[Team.MOVERS] = movers  # on the timing wheel
         self._state[Team.PATIENCE] = patience
         self._state[Team.RETRY] = retry if retry is not None else 4 * max(1, round(n ** 0.5))
         self._state[Team.RETRIES] = retries
@@ -238,12 +238,13 @@ class MultiAgentPlanner:
                                  f"the grid has {n}")
         movers = len(walk[2])
         dyn = schedule is not None
+        wheel = np.full(WHEEL, -1, np.int32)  # every mover is looked at first at step 1, in
+        wheel[1] = 0 if movers else -1  # a chain 0 -> 1 -> ... -> M - 1
         return Changes(
             *spans, *walk, walk_box=walk_boxes(walk[0], walk[1], lattice.xs, lattice.ys),
             mover_box=np.full((movers, 5), -1, np.int32),
             mover_cell=np.full(movers, -1, np.int32), mover_delay=np.zeros(movers, np.int64),
-            wheel=np.where(np.arange(WHEEL) == 1, 0 if movers else -1, -1).astype(np.int32),
-            wheel_next=np.append(np.arange(1, movers, dtype=np.int32), np.int32(-1))[:movers],
+            wheel=wheel, wheel_next=np.append(np.arange(1, movers), -1)[:movers].astype(np.int32),
             detected_at=np.full(n, -1, np.int64),
             tries=np.zeros(n, np.int32), queue=np.zeros(n * 4 + 16 if dyn else 1, np.int64),
             rerouted=np.zeros(n if dyn else 1, np.int32),
