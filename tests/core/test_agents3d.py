@@ -72,7 +72,7 @@ def test_the_route_ends_on_a_face_of_p_not_a_layer_off():
 
 
 def test_a_changing_map_on_voxels_is_refused_by_name():
-    # The movers' gaps to the agents (kernels.agents.advance_movers) are planar: a changing
+    # The movers' gaps to the agents (phase 5 of kernels.agents.advance_team) are planar: a changing
     # map stays 2D (the scenario refuses ``dynamic`` on a 3D curve too).
     from sfc_core.map.dynamic import Schedule
 
