@@ -41,8 +41,10 @@ def _play_and_count(page, shots_dir, label: str, shots: int = 4) -> None:
         counts, visited = [], []
         for k in range(shots):
             if k:  # a couple of seconds on, and V has grown (a detour through V adds none)
+                # by more than the agent's disc (about 4 cells at this zoom) can hide when it
+                # moves onto shaded cells: V grown by 4 once read as 99 pixels fewer
                 time.sleep(2.0)
-                page.wait_server(lambda s: int((s.visit_count > 0).sum()) >= visited[-1][1] + 3,
+                page.wait_server(lambda s: int((s.visit_count > 0).sum()) >= visited[-1][1] + 12,
                                  what="V to grow")
             before = int((page.snapshot().visit_count > 0).sum())
             img = page.canvas_pixels()
