@@ -574,14 +574,39 @@ def settle(i, team, stack, segs, occupant, claimed, st, tick):
 
 
 @nb.njit(cache=True)
+def standoff(c, t, ptr, idx, blocked, ch):
+    """Whether an agent on c can never move again: each neighbour of c is a static
+    obstacle or holds a mover that never leaves while the agent stays, because its next cell
+    is c (movers yield to agents) or its walk has ended there.  By induction the agent stays
+    for good, and so do those movers."""
+    for e in range(ptr[c], ptr[c + 1]):
+        u = idx[e]
+        if blocked[u]:
+            continue
+        held = False
+        for j in range(len(ch.mover_cell)):
+            if ch.mover_cell[j] != u:
+                continue
+            first, count = ch.walk_ptr[j], ch.walk_ptr[j + 1] - ch.walk_ptr[j]
+            a = t + 2 - ch.walk_start[j] - ch.mover_delay[j]  # its advances by step t + 1
+            w = ch.walk_cells[first + walk_place(a, count, ch.walk_loop[j])]
+            if w == c or (w == u and not ch.walk_loop[j] and a >= count):
+                held = True
+                break
+        if not held:
+            return False
+    return True
+
+
+@nb.njit(cache=True)
 def wait_or_reroute(i, u, t, ptr, idx, visits, xs, ys, zs, team, routes, search, closed, now,
                     later, ch, st, ev, detected, frontier, levels, again, unknown, part,
                     pairs, blocked, movers_on):
     """Agent i's next route cell u is blocked now: it waits, up to its patience; then it
     searches a route round u and the movers (A*, with them closed beforehand).  No route, or
     more than ``RETRIES`` + 1 re-routes towards p: it gives p up until p's retry (p joins O
-    as deferred).  Returns the cell it steps to, or
-    its own cell to wait."""
+    as deferred), and if it is in a standoff (``standoff``) it is finished.  Returns the
+    cell it steps to, or its own cell to wait."""
     c, p = team[i, Col.CELL], team[i, Col.TARGET]
     team[i, Col.WAITED] += 1
     if team[i, Col.WAITED] <= st[Team.PATIENCE]:
@@ -606,6 +631,11 @@ def wait_or_reroute(i, u, t, ptr, idx, visits, xs, ys, zs, team, routes, search,
                       pairs)
         note_detection(p, t, ch.detected_at, ch.tries, ch.queue, st)
         team[i, Col.TARGET] = NO_TARGET
+        if standoff(c, t, ptr, idx, blocked, ch):
+            # every target left would be given up in turn, a patience apart, for ever
+            team[i, Col.STATUS] = AgentStatus.FINISHED
+            team[i, Col.FINISHED_AT] = t
+            emit(ev, st, t, i, EventKind.FINISH, c, c, NO_TARGET)
         return c
     emit(ev, st, t, i, EventKind.REROUTE, u, c, p)
     routes[i, :rl] = search.route[:rl]

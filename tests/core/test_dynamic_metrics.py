@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 
+from sfc_core.kernels.codes import EventKind
 from sfc_core.metrics import DynamicMetrics, eventually_free, never_free_when_sensed
 from sfc_core.run import run_scenario
 from sfc_core.scenario import parse_scenario
@@ -78,3 +79,29 @@ def test_a_standoff_is_no_eventually_free_cell() -> None:
     # without the standoff the same mover's cell counts: it walks off and stops at (2, 0)
     free = eventually_free(p.graph, scn.blocked_mask(), scn.schedule(), [0])
     assert free[at(scn, 1, 0)] and not free[at(scn, 2, 0)]
+
+
+def test_an_agent_that_can_never_move_again_is_finished_at_once() -> None:
+    """The agent steps into the dead end (1, 0) (static obstacles on (2, 0) and (1, 1)); a
+    mover takes the exit (0, 0) behind it.  If the mover wants the agent's cell, or its walk
+    ends on the exit, it stays for good, so the agent can never move again: it is finished at
+    its first re-route that fails, instead of giving every cell left up in turn for ever.  A
+    mover that walks on lets it out."""
+    def run(walk):
+        scn = scenario([{"mover": walk, "loop": False}], obstacles={"cells": [[2, 0], [1, 1]]},
+                       retry=8, start=0)
+        return scn, run_scenario(scn)
+
+    for walk in ([[0, 1], [0, 0], [1, 0]], [[0, 1], [0, 0]]):  # wants (1, 0); ends on (0, 0)
+        scn, r = run(walk)
+        p, log = r.planner, r.planner.log
+        kinds, times, cells = np.asarray(log.kind), np.asarray(log.time), np.asarray(log.cell)
+        gave_up = np.flatnonzero((kinds == EventKind.REROUTE) & (cells == -1))
+        (finish,) = np.flatnonzero(kinds == EventKind.FINISH)
+        assert len(gave_up) == 1 and times[finish] == times[gave_up[0]] == p.time - 1
+        assert p.finished and p.positions[-1].tolist() == [at(scn, 1, 0)]
+        assert p.visited.sum() == 2 and p.mover_positions[-1].tolist() == [at(scn, 0, 0)]
+        assert p.time < 8 + 3 * 8  # long before the tries of the cells left run out
+    _, free = run([[0, 1], [0, 0], [0, 1], [0, 2], [0, 3]])  # it walks off, stops on (0, 3)
+    assert free.metrics.eventually_free == 64 - 2 - 1 and free.metrics.standoffs == 0
+    assert free.metrics.coverage_of_eventually_free == 100.0

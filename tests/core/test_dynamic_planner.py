@@ -91,6 +91,30 @@ def check_safety(graph, blocked, spans, walks, m: MultiAgentPlanner) -> None:
             place = nxt
 
 
+def check_standoff_finishes(graph, blocked, walks, m: MultiAgentPlanner) -> int:
+    """An agent finished at the step it gave a target up can never move again: each of its
+    neighbours is a static obstacle or holds, for good, a mover that waits on the agent
+    (``movers_stuck``) or whose walk ended there.  Returns how many such finishes it saw."""
+    log = m.log
+    time, agent, kind, cell = (np.asarray(log.time), np.asarray(log.agent),
+                               np.asarray(log.kind), np.asarray(log.cell))
+    stuck = set(m.movers_stuck().tolist())
+    last = m.mover_positions[-1]
+    ended = {int(last[j]) for j, (w, _, loop) in enumerate(walks)
+             if not loop and last[j] == w[-1]}
+    seen = 0
+    for e in np.flatnonzero(kind == EventKind.FINISH):
+        i, t = int(agent[e]), int(time[e])
+        if not ((agent == i) & (time == t) & (kind == EventKind.REROUTE) & (cell == -1)).any():
+            continue  # finished with nothing left to choose
+        c = int(m.positions[-1, i])
+        for u in graph.neighbours(c):
+            assert blocked[u] or int(u) in stuck or int(u) in ended, \
+                f"agent {i} finished at {t} on {c}, but {u} could open"
+        seen += 1
+    return seen
+
+
 def test_an_empty_schedule_is_the_static_run():
     rng = np.random.default_rng(3)
     for _ in range(40):
@@ -111,7 +135,7 @@ def test_an_empty_schedule_is_the_static_run():
 
 def test_two_thousand_random_schedules_never_put_an_agent_on_a_blocked_cell():
     rng = np.random.default_rng(12)
-    runs = 0
+    runs = standoffs = 0
     while runs < 2000:
         graph = graph_for("hilbert", int(rng.integers(2, 5)))
         blocked = rng.random(graph.n) < rng.choice([0.0, 0.1, 0.25])
@@ -128,7 +152,9 @@ def test_two_thousand_random_schedules_never_put_an_agent_on_a_blocked_cell():
         m.run_to_end(max_steps=200 * graph.n)  # the retry budget bounds every run
         assert m.finished, "the run did not terminate"
         check_safety(graph, blocked, spans, walks, m)
+        standoffs += check_standoff_finishes(graph, blocked, walks, m)
         runs += 1
+    assert standoffs > 20  # the check above was put to the test
 
 
 def test_far_movers_are_stepped_lazily_yet_exactly():

@@ -15,6 +15,7 @@ import msgspec
 import pytest
 import viser
 import zstandard
+from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
 from app.viewer import FRAME_DEPTH, STALL_S, build_app
@@ -184,7 +185,10 @@ def test_a_malformed_answer_is_ignored(app) -> None:
     try:
         _wait(lambda: bad.received)
         for frame in ("x", None, [1]):
-            bad.ws.send(msgspec.msgpack.encode({"type": "SfcFrameAck", "frame": frame}))
+            try:
+                bad.ws.send(msgspec.msgpack.encode({"type": "SfcFrameAck", "frame": frame}))
+            except ConnectionClosed:  # viser drops a tab whose message does not decode,
+                break  # at times before the next one is sent: that tab alone
         time.sleep(0.3)
         assert app.sync.acked() == {}
         good = ScriptedTab(app)  # the server still serves, and still hears good answers
