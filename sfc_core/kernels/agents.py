@@ -33,7 +33,7 @@ import numpy as np
 
 from .astar import route_astar
 from .bfs import route_to_sense
-from .codes import NO_TARGET, EventKind
+from .codes import NO_TARGET, STANDOFF, EventKind
 from .counts import bits_clear, bits_next, bits_set
 
 
@@ -635,7 +635,7 @@ def wait_or_reroute(i, u, t, ptr, idx, visits, xs, ys, zs, team, routes, search,
             # every target left would be given up in turn, a patience apart, for ever
             team[i, Col.STATUS] = AgentStatus.FINISHED
             team[i, Col.FINISHED_AT] = t
-            emit(ev, st, t, i, EventKind.FINISH, c, c, NO_TARGET)
+            emit(ev, st, t, i, EventKind.FINISH, c, c, STANDOFF)
         return c
     emit(ev, st, t, i, EventKind.REROUTE, u, c, p)
     routes[i, :rl] = search.route[:rl]

@@ -16,7 +16,8 @@ class EventKind(IntEnum):
     MOVE = 0  # a step along the route, onto a cell already visited
     VISIT = 1  # p was sensed free and the agent moved onto it: a first visit
     DETECT = 2  # p was sensed blocked from the current cell and joins O
-    FINISH = 3  # A(V, G) - O is empty: every reachable waypoint is visited
+    FINISH = 3  # A(V, G) - O is empty: every reachable waypoint is visited (target
+    # STANDOFF: on a changing map, the agent can never move again)
     # on a map that changes with time (issue 12) only:
     WAIT = 4  # the next cell of the route is blocked now (a mover, a closed door): wait
     REROUTE = 5  # waited its patience out: a new route round the blocked cell (-1: none)
@@ -48,3 +49,4 @@ class Slot(IntEnum):
 
 SLOTS = len(Slot)
 NO_TARGET = -1
+STANDOFF = -2  # a FINISH's target when each way out is held for good (kernels.agents.standoff)

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..kernels.arrays import Events
-from ..kernels.codes import EventKind
+from ..kernels.codes import STANDOFF, EventKind
 
 __all__ = ["Event", "EventKind", "EventLog", "narrate"]
 
@@ -30,6 +30,9 @@ def narrate(kind: int, cell: int, source: int, target: int) -> str:
                 else f"from {source}: no route to {target} now; it waits its retry")
     if kind == EventKind.RETRY:
         return f"{cell} goes back into the frontier, to be sensed again"
+    if target == STANDOFF:
+        return (f"at cell {cell}: each way out is an obstacle or a mover that waits for it; "
+                "it can never move again; finished")
     return f"at cell {cell}: A(V, G) - O is empty; finished"
 
 
@@ -39,7 +42,7 @@ class Event:
     kind: EventKind
     cell: int  # the cell moved onto, the cell detected, or where the agent finished
     source: int  # where the agent was when it moved or sensed
-    target: int  # the target p being pursued (-1 at FINISH)
+    target: int  # the target p being pursued (-1 at FINISH; -2, STANDOFF, in a standoff)
 
     def describe(self) -> str:
         return narrate(self.kind, self.cell, self.source, self.target)

@@ -5,6 +5,7 @@ cursor's time."""
 
 from __future__ import annotations
 
+import json
 import time
 
 import numpy as np
@@ -80,3 +81,20 @@ def test_the_door_is_drawn_shut_before_40_and_open_after(page, shots_dir):
     _wait_door(page, shut=True)
     assert all(u.startswith("http://127.0.0.1") or u.startswith("ws://127.0.0.1")
                or u.startswith("data:") or u.startswith("blob:") for u in page.requests)
+
+
+def test_the_page_says_when_the_agent_can_never_move_again(page, shots_dir):
+    """A dead end at (1, 0) and a mover that takes the exit behind the agent and wants in:
+    Run to end stops there, and the event log on the page says why."""
+    spec = {"name": "dead end", "curve": "hilbert", "iteration": 3, "start": 0, "retry": 8,
+            "obstacles": {"cells": [[2, 0], [1, 1]]},
+            "dynamic": [{"mover": [[0, 1], [0, 0], [1, 0]], "loop": False}]}
+    page.app.controller.load_upload("dead_end.json", json.dumps(spec).encode())
+    page.wait_server(lambda s: s.dynamic and s.t == 0, what="dead_end.json loaded")
+    page.page.get_by_role("tab", name="Run").click()
+    page.page.get_by_role("button", name="Run to end").click()
+    snap = page.wait_server(lambda s: s.mode.value == "finished", what="the run to finish")
+    assert snap.total < 20
+    page.page.wait_for_function("(t) => document.body.innerText.includes(t)",
+                                arg="it can never move again; finished", timeout=30_000)
+    page.page.screenshot(path=str(shots_dir / "32_standoff.png"))

@@ -7,8 +7,9 @@ import json
 
 import numpy as np
 
-from sfc_core.kernels.codes import EventKind
+from sfc_core.kernels.codes import STANDOFF, EventKind
 from sfc_core.metrics import DynamicMetrics, eventually_free, never_free_when_sensed
+from sfc_core.planner.events import narrate
 from sfc_core.run import run_scenario
 from sfc_core.scenario import parse_scenario
 
@@ -99,6 +100,8 @@ def test_an_agent_that_can_never_move_again_is_finished_at_once() -> None:
         gave_up = np.flatnonzero((kinds == EventKind.REROUTE) & (cells == -1))
         (finish,) = np.flatnonzero(kinds == EventKind.FINISH)
         assert len(gave_up) == 1 and times[finish] == times[gave_up[0]] == p.time - 1
+        assert np.asarray(log.target)[finish] == STANDOFF
+        assert "never move again" in narrate(EventKind.FINISH, int(cells[finish]), 0, STANDOFF)
         assert p.finished and p.positions[-1].tolist() == [at(scn, 1, 0)]
         assert p.visited.sum() == 2 and p.mover_positions[-1].tolist() == [at(scn, 0, 0)]
         assert p.time < 8 + 3 * 8  # long before the tries of the cells left run out

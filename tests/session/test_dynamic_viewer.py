@@ -238,3 +238,20 @@ def test_past_the_last_step_the_trail_goes_on_the_way_the_mover_goes(ctl) -> Non
             assert np.array_equal(s.mover_trail[j], scheduled), (n, j)
         ctl.scrub(n)
         ctl.run.truncate(n)
+
+
+def test_the_log_says_when_an_agent_can_never_move_again(ctl) -> None:
+    """A dead end at (1, 0) and a mover that takes the exit behind the agent and wants in:
+    the run ends there, and the log says why, not that A(V, G) - O is empty."""
+    spec = {"name": "dead end", "curve": "hilbert", "iteration": 3, "start": 0, "retry": 8,
+            "obstacles": {"cells": [[2, 0], [1, 1]]},
+            "dynamic": [{"mover": [[0, 1], [0, 0], [1, 0]], "loop": False}]}
+    ctl.load_upload("dead_end.json", json.dumps(spec).encode())
+    ctl.run_to_end()
+    snap = ctl.snapshot()
+    assert snap.finished and snap.current == wp(ctl, 1, 0)
+    last = snap.log[-1]
+    assert re.fullmatch(rf"at {ctl.run.total - 1}: at cell {wp(ctl, 1, 0)}: each way out is an "
+                        r"obstacle or a mover that waits for it; it can never move again; "
+                        r"finished", last), snap.log[-3:]
+    assert "A(V, G) - O is empty" not in " ".join(snap.log)
