@@ -710,7 +710,7 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                     elif r >= 0:
                         p = least_reachable(segs[r, Seg.FIRST], segs[r, Seg.LAST], root, ptr,
                                             idx, visits, frontier, levels, part)
-                    if p < 0 and k > 1:
+                    if p < 0 and k > 1 and bits_next(frontier, levels, 0) >= 0:
                         p = steal(i, root, ptr, idx, visits, detected, frontier, levels, unknown,
                                   part, team, segs, st)
                     if p < 0 and dynamic:  # the cells back from O, once nothing fresh is left
@@ -730,7 +730,7 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                                                     levels, part)
                             if p >= 0:
                                 team[i, Col.SWEEP] = p
-                        if p < 0 and k > 1:
+                        if p < 0 and k > 1 and bits_next(again, levels, 0) >= 0:
                             p = steal(i, root, ptr, idx, visits, detected, again, levels,
                                       unknown, part, team, segs, st)
                     if p < 0:
