@@ -154,7 +154,8 @@ class Changes(NamedTuple):
     mover_cell: np.ndarray  # (M,) int32: where a tracked mover is (in movers_on); -1: not
     mover_delay: np.ndarray  # (M,) int64: steps it has waited for agents so far
     wheel: np.ndarray  # (WHEEL,) int32: the first mover to look at at step s (slot s mod
-    # WHEEL), -1: none; a timing wheel, O(1) a look, where a binary heap cost a third of them
+    # WHEEL), -1: none; a timing wheel, O(1) a look (a binary heap's pop and push took a
+    # sixth of the movers' time)
     wheel_next: np.ndarray  # (M,) int32: the next mover in its slot, -1: the last
     detected_at: np.ndarray  # (n,) int64
     tries: np.ndarray  # (n,) int32: times a cell was detected
@@ -755,6 +756,7 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                     for e in range(ptr[p], ptr[p + 1]):
                         if idx[e] == c:
                             adjacent = True
+                            break
                     if adjacent:
                         rl = 0
                     elif k == 1 and not (dynamic and abs(xs[c] - xs[p]) + abs(ys[c] - ys[p]) >
