@@ -145,15 +145,27 @@ class Markers:
         self.p_r.build(cell, route_thickness)
         self._marks = None
 
-    def hide_agent_marks(self) -> None:
-        """A run of several agents draws its own agents (``agents.AgentLayers``): the single
-        agent, its target and route go (the start stays); ``update`` brings them back."""
-        assert self.agent and self.target and self.route, "build() comes first"
+    def hide_agent_marks(self, start: int,
+                         centre: Callable[[int], tuple[float, ...]]) -> None:
+        """A run of several agents (and every run on a map that changes with time) draws
+        its own agents (``agents.AgentLayers``): the single agent, its target and route go;
+        the start stays, in cell ``start``; ``update`` brings them back."""
+        assert self.agent and self.start and self.target and self.route, \
+            "build() comes first"
         if self.agent.visible:
             self.agent.visible = False
             self.traffic.add("marks", 0, overhead=UPDATE_OVERHEAD)
         self.p_r.hide()
+        self._place_start(start, centre)
         self._marks = None
+
+    def _place_start(self, start: int, centre: Callable[[int], tuple[float, ...]]) -> None:
+        assert self.start is not None, "build() comes first"
+        sx, sy, *sz = centre(start)
+        pos = (sx, sy, Z_MARK * WORLD + (sz[0] if sz else 0.0))
+        if tuple(self.start.position) != pos:
+            self.start.position = pos
+            self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)
 
     def update(self, snap, centre: Callable[[int], tuple[float, ...]], centres: np.ndarray,
                *, fast: bool, flicker: bool, finished: bool) -> None:
@@ -180,9 +192,7 @@ class Markers:
                 self.agent.position = (cx, cy, z + 0.002 * WORLD + (cz[0] if cz else 0.0))
                 self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)
             if marks[1] != old[1]:
-                sx, sy, *sz = centre(snap.start)
-                self.start.position = (sx, sy, z + (sz[0] if sz else 0.0))
-                self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)
+                self._place_start(snap.start, centre)
             if marks[2] != old[2]:
                 self.p_r.set_target(target, centre, z)
         self.p_r.set_route(snap.route, snap.target, snap.current, len(snap.path), snap.speed,

@@ -1,6 +1,8 @@
 """Obstacles that move (issue 12): each mover as a marker on the cell the planner recorded
-at the cursor's step, and a faint trail of its next cells.  The cells blocked by spans at
-that step are in the cell texture (``texture.cell_states``)."""
+at the cursor's step, and a faint trail of its next cells; the cells spans block at that
+step; and the detected cells open at that step ("detected, open now", ``palette.OPENED``),
+as a pale square inside O's dark one.  The spans and the open cells are in the cell texture
+too (``texture.cell_states``)."""
 
 from __future__ import annotations
 
@@ -10,22 +12,27 @@ import numpy as np
 
 from .append import UPDATE_OVERHEAD
 from .geometry import WORLD, Z_CURVE, Z_MARK
-from .palette import MOVER_RGB, MOVER_TRAIL_RGB, SPAN_RGB
+from .palette import MOVER_RGB, MOVER_TRAIL_RGB, OPENED_RGB, SPAN_RGB
+from .texture import opened_cells
 
 if TYPE_CHECKING:
     from .view import SceneView
 
 MOVERS_NODE, TRAIL_NODE, SPANS_NODE = "/marks/movers", "/marks/mover_trail", "/marks/spans"
+OPENED_NODE = "/marks/opened"
 
 
 class MoverLayer:
-    """Two point clouds, made when a run has movers and taken away when it has none."""
+    """Point clouds made when a run has movers, spans or open detected cells, and taken
+    away when it has none."""
 
     def __init__(self, view: SceneView) -> None:
         self.view = view
         self.movers = None
         self.trail = None
         self.spans = None
+        self.opened = None
+        self.drawn_opened: tuple | None = None  # (grid key, the open cells) last sent
         self.drawn: tuple | None = None  # (grid key, movers, trail) last sent
         self.drawn_spans: tuple | None = None  # (grid key, the spans' cells) last sent
         self.size = WORLD / 160
@@ -37,11 +44,33 @@ class MoverLayer:
         self.size, self.cell = marker_size, cell
 
     def clear(self) -> None:
-        for h in (self.movers, self.trail, self.spans):
+        for h in (self.movers, self.trail, self.spans, self.opened):
             if h is not None:
                 h.remove()
-        self.movers = self.trail = self.spans = None
-        self.drawn = self.drawn_spans = None
+        self.movers = self.trail = self.spans = self.opened = None
+        self.drawn = self.drawn_spans = self.drawn_opened = None
+
+    def update_opened(self, snap, centres: np.ndarray, key: tuple | None,
+                      show_truth: bool) -> None:
+        """The detected cells open now: over the detections' dark squares (only with the
+        ground truth shown, as it is what the agent does not know)."""
+        cells = (np.flatnonzero(opened_cells(snap)) if show_truth
+                 else np.zeros(0, np.int64))
+        state = (key, cells.tobytes())
+        if state == self.drawn_opened:
+            return
+        if not len(cells) and self.opened is None:
+            self.drawn_opened = state
+            return
+        pts = self._points(cells, centres, 0.8 * Z_CURVE * WORLD)
+        if self.opened is None:
+            self.opened = self.view.scene.add_point_cloud(
+                OPENED_NODE, pts, OPENED_RGB, point_size=0.3 * self.cell,
+                point_shape="square", point_shading="flat")
+        else:
+            self.opened.points = pts
+        self.view.traffic.add("movers", pts.nbytes, overhead=UPDATE_OVERHEAD)
+        self.drawn_opened = state
 
     def update_spans(self, snap, centres: np.ndarray, key: tuple | None,
                      show_truth: bool) -> None:
@@ -77,6 +106,7 @@ class MoverLayer:
                show_truth: bool = True) -> None:
         """Draw the snapshot's spans, movers and trails (none: their nodes go)."""
         self.update_spans(snap, centres, key, show_truth)
+        self.update_opened(snap, centres, key, show_truth)
         movers = snap.movers
         if movers is None or not len(movers):
             for h in (self.movers, self.trail):

@@ -45,7 +45,12 @@ PALETTE = np.concatenate([PALETTE, np.round(
 # door shut, an obstacle from now), in a brown none of the other states use; the movers.
 SPAN = len(PALETTE)
 SPAN_RGB = (0x8D, 0x5B, 0x2E)
-PALETTE = np.concatenate([PALETTE, np.array([SPAN_RGB], np.uint8)])
+# A detected cell that is open now (a door that opened after it was sensed shut, a mover's
+# cell it has left): still in O until it is sensed again, drawn as a pale square inside O's
+# dark one, so the map shows what the agent does not know yet.
+OPENED = SPAN + 1
+OPENED_RGB = (0xA8, 0xE6, 0xCF)
+PALETTE = np.concatenate([PALETTE, np.array([SPAN_RGB, OPENED_RGB], np.uint8)])
 MOVER_RGB = (0x6A, 0x1B, 0x9A)
 MOVER_TRAIL_RGB = (0xC8, 0xA8, 0xDC)
 PATH_RGB = (0xE6, 0x39, 0x46)
@@ -77,6 +82,8 @@ LEGEND = [
     (hex_rgb(PALETTE[FREE]), "free, not yet known"),
     (hex_rgb(PALETTE[TRUTH]), "blocked, not yet detected (ground truth)"),
     (hex_rgb(PALETTE[DETECTED]), "detected obstacle (O)"),
+    (hex_rgb(OPENED_RGB), "detected, open now: in O, but the map has opened it since "
+     "(sensed again on a retry)"),
     (hex_rgb(PALETTE[FRONTIER]), "frontier A(V,G) − O"),
     (hex_rgb(PALETTE[FRONTIER_TRUTH]), "frontier cell that is actually blocked (ground truth)"),
     (hex_rgb(PALETTE[VISIT0]), "visited (V), once"),

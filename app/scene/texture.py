@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .palette import (DETECTED, FRONTIER, FRONTIER_TRUTH, GRIDLINE, HEAT, SPAN, TINT0, TRUTH,
-                      VISIT0)
+from .palette import (DETECTED, FRONTIER, FRONTIER_TRUTH, GRIDLINE, HEAT, OPENED, SPAN, TINT0,
+                      TRUTH, VISIT0)
 
 TEXTURE_TARGET = 512  # small grids are upsampled to about this many texels a side
 
@@ -26,7 +26,10 @@ def cell_states(snap, show_truth: bool) -> np.ndarray:
     fr = np.asarray(snap.frontier, np.int64)
     if len(fr):
         s[fr] = np.where(blocked[fr] & show_truth, FRONTIER_TRUTH, FRONTIER)
-    s[np.asarray(snap.detected, bool)] = DETECTED
+    detected = np.asarray(snap.detected, bool)
+    s[detected] = DETECTED
+    if show_truth:
+        s[opened_cells(snap)] = OPENED
     vc = np.asarray(snap.visit_count)
     vis = vc > 0
     s[vis] = (VISIT0 - 1 + np.minimum(vc[vis], HEAT)).astype(np.uint8)
@@ -34,6 +37,20 @@ def cell_states(snap, show_truth: bool) -> np.ndarray:
     if show_truth and spans is not None:  # the truth at the cursor's step, over the belief
         s[np.asarray(spans, bool)] = SPAN
     return s
+
+
+def opened_cells(snap) -> np.ndarray:
+    """(n,) bool: detected cells that are open at the snapshot's step (``palette.OPENED``):
+    free in the truth, no span and no mover on them."""
+    open_now = np.asarray(snap.detected, bool) & ~np.asarray(snap.blocked, bool)
+    spans = getattr(snap, "spans", None)
+    if spans is not None:
+        open_now &= ~np.asarray(spans, bool)
+    movers = getattr(snap, "movers", None)
+    if movers is not None and len(movers):
+        m = np.asarray(movers)
+        open_now[m[m >= 0]] = False
+    return open_now
 
 
 def image_index(states: np.ndarray, order: np.ndarray, side: int,

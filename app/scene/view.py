@@ -414,7 +414,7 @@ class SceneView:
             self._update_detections(snap)
             self.dynamic.update(snap, self._centres, self._grid_key, self.show_truth)
             if several:
-                self.markers.hide_agent_marks()
+                self.markers.hide_agent_marks(snap.start, self.centre)
             else:
                 self._update_markers(snap)
             self.disc.update(self.centre(snap.current))

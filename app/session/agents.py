@@ -378,8 +378,14 @@ class AgentsRun(TruthTimeline):
         n = self.layout.n
         visits = self._starts_visits + np.bincount(cell[kind <= _VISIT],
                                                    minlength=n).astype(np.int32)
+        # O: a cell is in it when its latest DETECT is not followed by a RETRY (a detected
+        # cell put back into the frontier leaves O, as in the planner's ``undetect``).
         detected = np.zeros(n, bool)
-        detected[cell[kind == _DETECT]] = True
+        sel = np.flatnonzero((kind == _DETECT) | (kind == _RETRY))
+        if len(sel):
+            last = len(sel) - 1 - np.unique(cell[sel][::-1], return_index=True)[1]
+            latest = sel[last]
+            detected[cell[latest]] = kind[latest] == _DETECT
         front = np.flatnonzero(frontier_mask(self.layout.graph, visits > 0, detected)).tolist()
         self._state = AgentsState(t, e, visits, detected, front)
         return self._state

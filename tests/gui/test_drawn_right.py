@@ -1,0 +1,97 @@
+"""Issue 22 §3, "nothing is drawn wrong", on the scene: what the nodes and the cell texture
+show for the door scenario and the start marker on a changing map.  The whole viewer on
+127.0.0.1 (the ``app`` fixture), driven as its callbacks drive it."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from app.scene.geometry import WORLD
+from app.scene.palette import DETECTED, OPENED, SPAN, VISIT0
+from tests.helpers import run_cli
+
+
+def _cells_of(app, handle) -> set[tuple[int, int]]:
+    pts = np.asarray(handle.points, float)
+    pts = pts[pts[:, 2] > -1]  # a point under the grid is an empty node's placeholder
+    cell = WORLD / app.view.side
+    return {(int(x // cell), int(y // cell)) for x, y, _ in pts}
+
+
+def _layer_cells(app, layer) -> set[tuple[int, int]]:
+    """The cells an append-only layer's visible nodes cover."""
+    handles = [h for h, _, _ in layer.done + layer.small] + list(layer.slots)
+    out: set[tuple[int, int]] = set()
+    for h in handles:
+        if h.visible:
+            out |= _cells_of(app, h)
+    return out
+
+
+def _index(snap, xy) -> int:
+    return int(np.flatnonzero((snap.cells[:, 0] == xy[0]) & (snap.cells[:, 1] == xy[1]))[0])
+
+
+DOOR = ((4, 4), (5, 4))
+
+
+def test_door_cells_the_agent_walked_through_are_drawn_visited(app) -> None:
+    """After the door opens and is retried, its cells leave O: the texture shows them
+    visited, no detection square is drawn on them, and O's count is the CLI's (the wall)."""
+    c = app.controller
+    c.load_static("door")
+    c.run_to_end()
+    app.refresh()
+    s = c.snapshot()
+    states = app.view.cell_states(s)
+    for xy in DOOR:
+        v = _index(s, xy)
+        assert s.visit_count[v] > 0
+        assert not s.detected[v]
+        assert states[v] >= VISIT0 and states[v] != DETECTED
+    det_cells = {tuple(int(u) for u in s.cells[v]) for v in np.flatnonzero(s.detected)}
+    assert not det_cells & set(DOOR)
+    assert _layer_cells(app, app.view.det) == det_cells  # O's dark squares: the wall only
+    cli = json.loads(run_cli("run", "static_scenarios/door.json", "--json").stdout)
+    assert s.metrics.detected == cli["metrics"]["detected"] == 14  # the wall's 14 cells
+
+
+def test_a_detected_cell_that_opened_is_drawn_detected_open_now(app) -> None:
+    """Between the door's opening (t = 40) and its retry, its cells are still in O but open:
+    they get their own style, in the texture and as the pale squares over O's."""
+    c = app.controller
+    c.load_static("door")
+    c.run_to_end()
+    c.scrub(35)  # sensed shut, still shut: plain O
+    app.refresh()
+    s = c.snapshot()
+    assert all(s.detected[_index(s, xy)] for xy in DOOR)
+    # the door shut now is drawn as the span that shuts it (ground truth shown)
+    assert all(app.view.cell_states(s)[_index(s, xy)] == SPAN for xy in DOOR)
+    assert app.view.dynamic.opened is None or _cells_of(app, app.view.dynamic.opened) == set()
+    c.scrub(60)  # open since 40, not retried yet
+    app.refresh()
+    s = c.snapshot()
+    assert all(s.detected[_index(s, xy)] for xy in DOOR)
+    assert all(app.view.cell_states(s)[_index(s, xy)] == OPENED for xy in DOOR)
+    assert _cells_of(app, app.view.dynamic.opened) == set(DOOR)
+    # the wall is still plain O
+    assert app.view.cell_states(s)[_index(s, (3, 4))] == DETECTED
+    c.scrub(c.snapshot().total)
+    app.refresh()
+    assert _cells_of(app, app.view.dynamic.opened) == set()
+
+
+def test_start_marker_sits_in_cell_zero_on_changing_maps(app) -> None:
+    c = app.controller
+    for name in ("door", "crossing_movers", "example1"):
+        c.load_static(name)
+        c.step(5)
+        app.refresh()
+        s = c.snapshot()
+        x, y = (int(u) for u in s.cells[s.start])
+        cell = WORLD / app.view.side
+        pos = np.asarray(app.view.markers.start.position, float)
+        assert np.allclose(pos[:2], ((x + 0.5) * cell, (y + 0.5) * cell)), (name, pos)
