@@ -14,7 +14,7 @@ import numpy as np
 
 from .append import UPDATE_OVERHEAD, AppendLayer
 from .geometry import WORLD, Z_MARK
-from .markers import TargetRoute
+from .markers import TargetRoute, add_agent_marker
 from .path import sync_long_path, sync_path
 from .path_image import PathImage
 
@@ -74,9 +74,8 @@ class AgentLayers:
                                 final=64, fanout1=8)
             layer.style = dict(color=colours[i], thickness=self.thickness)
             self.layers.append(layer)
-            self.markers.append(self.scene.add_point_cloud(
-                f"{self.mark_prefix}/{i}", np.zeros((1, 3), np.float32), colours[i],
-                point_size=size, point_shape="circle", point_shading="flat"))
+            self.markers.append(add_agent_marker(self.scene, f"{self.mark_prefix}/{i}",
+                                                 colours[i], size))
             self.traffic.add("agents", 12)
             self.drawn.append(np.zeros(0, np.int32))
             self.positions.append(None)

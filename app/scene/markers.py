@@ -10,12 +10,24 @@ import numpy as np
 
 from .append import UPDATE_OVERHEAD, Traffic
 from .geometry import WORLD, Z_MARK, Z_PATH, Z_ROUTE, square
-from .palette import AGENT_RGB, ROUTE_RGB, START_RGB, TARGET_RGB
+from .palette import AGENT_RGB, AGENT_RING_RGB, ROUTE_RGB, START_RGB, TARGET_RGB
 
 if TYPE_CHECKING:
     from viser import LineSegmentsHandle, PointCloudHandle
 
 ROUTE_MIN_S = 0.25  # while playing fast, R is drawn only if walking it takes this long
+RING = 1.4  # an agent marker's white ring, as a share of its disc
+
+
+def add_agent_marker(scene, name: str, rgb, size: float, visible: bool = True):
+    """An agent's disc in its colour (the colour of its path too) over a white ring: a child
+    node, so it moves, hides and goes with the disc and costs no message of its own."""
+    disc = scene.add_point_cloud(name, np.zeros((1, 3), np.float32), rgb, point_size=size,
+                                 point_shape="circle", point_shading="flat", visible=visible)
+    scene.add_point_cloud(f"{name}/ring", np.array([[0.0, 0.0, -0.001 * WORLD]], np.float32),
+                          AGENT_RING_RGB, point_size=size * RING, point_shape="circle",
+                          point_shading="flat")
+    return disc
 
 
 class TargetRoute:
@@ -136,9 +148,7 @@ class Markers:
         """The nodes for a new grid, sized to its cell."""
         m = marker_size
         sc = self.scene
-        self.agent = sc.add_point_cloud(
-            "/marks/agent", np.zeros((1, 3), np.float32), AGENT_RGB, point_size=m,
-            point_shape="circle", point_shading="flat")
+        self.agent = add_agent_marker(sc, "/marks/agent", AGENT_RGB, m)
         self.start = sc.add_point_cloud(
             "/marks/start", np.zeros((1, 3), np.float32), START_RGB, point_size=m * 0.8,
             point_shape="diamond", point_shading="flat")

@@ -10,15 +10,22 @@ VISIT0 = 5  # VISIT0 + min(count, HEAT) - 1
 HEAT = 6
 GRIDLINE = VISIT0 + HEAT
 TINT0 = GRIDLINE + 1  # TINT0 + i: a free, unknown cell of agent i's segment
-REGION_RGB = (0x1F, 0x3A, 0x93)  # a mosaic's region borders
+REGION_RGB = (0x00, 0x00, 0x00)  # a mosaic's region borders
 
-# Several agents (issue 11): one colour per agent (path, marker and segment tint), none of
-# them the cells' blues, the frontier's yellow or the route's orange.
+# One colour scheme for every mode (issue 22): each role drawn over the cells has its own
+# colour (``ROLE_COLOURS``, checked pairwise in the tests).  Agent i's path and marker share
+# AGENT_COLOURS[i] (the marker has a white ring, so it reads on its own path), and a lone
+# agent is agent 0 whatever draws it: the classic run, a changing map, Compare's run A.  The
+# first four are told apart with deuteranopia too (Machado et al. 2009, ``colour_vision``):
+# red, bluish green, wine, indigo; none is a cell state's blue, the frontier's yellow, the
+# route's orange, the movers' violet or Compare's run B's blue.
 AGENT_COLOURS: list[tuple[int, int, int]] = [
-    (0xE6, 0x39, 0x46), (0x2B, 0x93, 0x48), (0x9D, 0x4E, 0xDD), (0xC2, 0x18, 0x5B),
-    (0x8C, 0x56, 0x4B), (0x00, 0x89, 0x7B), (0x80, 0x80, 0x00), (0xFF, 0x5D, 0xA2),
-    (0x1B, 0x43, 0x32), (0x80, 0x00, 0x00), (0x3A, 0x0C, 0xA3), (0xB8, 0x86, 0x0B),
-    (0x0E, 0x74, 0x90), (0x65, 0xA3, 0x0D), (0x6D, 0x59, 0x7A), (0x4A, 0x4E, 0x69),
+    (0xE6, 0x39, 0x46), (0x00, 0x9E, 0x73), (0x88, 0x22, 0x55), (0x33, 0x22, 0x88),
+    # agents 4..15: apart from the above and from each other (CIE76 >= 30), not checked
+    # for colour blindness
+    (0x0B, 0xE6, 0x0B), (0x6B, 0x8C, 0x07), (0xCA, 0xE6, 0x0B), (0xE6, 0x7E, 0xD9),
+    (0x7E, 0xE6, 0x7E), (0x0B, 0x0B, 0xE6), (0x40, 0x59, 0x31), (0xE6, 0x7E, 0x8B),
+    (0xE6, 0x0B, 0x94), (0x59, 0x04, 0x04), (0x8B, 0x7E, 0xE6), (0x8C, 0x07, 0x8C),
 ]
 TINT_SHARE = 0.22  # a segment's tint: this share of its agent's colour over a free cell
 
@@ -51,26 +58,45 @@ SPAN_RGB = (0x8D, 0x5B, 0x2E)
 OPENED = SPAN + 1
 OPENED_RGB = (0xA8, 0xE6, 0xCF)
 PALETTE = np.concatenate([PALETTE, np.array([SPAN_RGB, OPENED_RGB], np.uint8)])
-MOVER_RGB = (0x6A, 0x1B, 0x9A)
-MOVER_TRAIL_RGB = (0xC8, 0xA8, 0xDC)
-PATH_RGB = (0xE6, 0x39, 0x46)
+MOVER_RGB = (0xB0, 0x3B, 0xEB)
+MOVER_TRAIL_RGB = (0xDF, 0xB8, 0xF6)
+PATH_RGB = AGENT_COLOURS[0]  # the lone agent's path
 CURVE_RGB = (0x8A, 0x8F, 0x98)
 ROUTE_RGB = (0xF7, 0x7F, 0x00)
 TARGET_RGB = (0xF7, 0x7F, 0x00)
-AGENT_RGB = (0x06, 0xA7, 0x7D)
+AGENT_RGB = AGENT_COLOURS[0]  # ... and its marker
+AGENT_RING_RGB = (0xFF, 0xFF, 0xFF)  # the ring round every agent's marker
 START_RGB = (0x11, 0x8A, 0xB2)
-COMPARE_RGB = (0x7B, 0x2C, 0xBF)  # compare mode's run B: path and agent
-HANDOVER_RGB = (0x00, 0x5F, 0x73)  # a mosaic's handover crossings: the B -> C steps
-SENSING_RGB = (0x2A, 0x9D, 0x8F)  # the sensing disc around the agent
+COMPARE_RGB = (0x1F, 0x4F, 0xE0)  # compare mode's run B: path and agent
+HANDOVER_RGB = (0x6F, 0x4E, 0x37)  # a mosaic's handover crossings: the B -> C steps
+SENSING_RGB = (0x4C, 0xC9, 0xF0)  # the sensing disc around the agent
 # The smoothed trajectory (issue 14): its curve, the robot's swept footprint, violations of
 # its certificate and the corners it could not smooth (pivot in place, three-point turn).
 TRAJECTORY_RGB = (0x14, 0x21, 0x3D)
-FOOTPRINT_RGB = (0x2B, 0x93, 0x48)
+FOOTPRINT_RGB = (0xA7, 0xC9, 0x57)
 VIOLATION_RGB = (0xFF, 0x00, 0x00)
 PIVOT_RGB = (0xD6, 0x33, 0x84)
 THREE_POINT_RGB = (0x6A, 0x4C, 0x93)
 BLOCK_DETECTED_RGB = (0x2A, 0x2A, 0x30)
 BLOCK_TRUTH_RGB = (0x70, 0x7A, 0x90)
+
+# Every role drawn as a mark over the cells (a line, a marker, a square): no two alike.
+ROLE_COLOURS: dict[str, tuple[int, int, int]] = {
+    **{f"agent {i}": AGENT_COLOURS[i] for i in range(4)},
+    "target p and route R": TARGET_RGB,
+    "start": START_RGB,
+    "movers": MOVER_RGB,
+    "compare: run B": COMPARE_RGB,
+    "original curve": CURVE_RGB,
+    "sensing disc": SENSING_RGB,
+    "trajectory": TRAJECTORY_RGB,
+    "trajectory footprint": FOOTPRINT_RGB,
+    "trajectory violation": VIOLATION_RGB,
+    "pivot in place": PIVOT_RGB,
+    "three-point turn": THREE_POINT_RGB,
+    "handover": HANDOVER_RGB,
+    "region border": REGION_RGB,
+}
 
 
 def hex_rgb(rgb) -> str:
@@ -88,10 +114,10 @@ LEGEND = [
     (hex_rgb(PALETTE[FRONTIER_TRUTH]), "frontier cell that is actually blocked (ground truth)"),
     (hex_rgb(PALETTE[VISIT0]), "visited (V), once"),
     (hex_rgb(PALETTE[VISIT0 + HEAT - 1]), f"visited {HEAT}+ times (revisit heat)"),
-    (hex_rgb(PATH_RGB), "modified path (bold; when long, its older part is an image)"),
+    (hex_rgb(PATH_RGB), "agent c (disc, white ring) and its modified path (bold; when long, "
+     "its older part is an image)"),
     (hex_rgb(CURVE_RGB), "original curve (faint)"),
     (hex_rgb(ROUTE_RGB), "target p (box) and route R"),
-    (hex_rgb(AGENT_RGB), "agent c"),
     (hex_rgb(START_RGB), "start"),
     (hex_rgb(COMPARE_RGB), "compare: run B's path (thin) and agent"),
     (hex_rgb(SENSING_RGB), "sensing disc of radius s (when shown)"),

@@ -16,6 +16,7 @@ import numpy as np
 
 from .append import UPDATE_OVERHEAD, AppendLayer
 from .geometry import WORLD, Z_MARK
+from .markers import add_agent_marker
 from .palette import COMPARE_RGB
 from .path_image import PATH_LIVE_MAX, PathImage
 
@@ -103,10 +104,8 @@ class ComparePath:
 
     def build(self, marker_size: float) -> None:
         """B's agent node for a new grid (hidden until a run B is shown); its path restarts."""
-        self.agent = self.scene.add_point_cloud(
-            "/marks/agent_b", np.zeros((1, 3), np.float32), COMPARE_RGB,
-            point_size=marker_size * 0.7, point_shape="circle", point_shading="flat",
-            visible=False)
+        self.agent = add_agent_marker(self.scene, "/marks/agent_b", COMPARE_RGB,
+                                      marker_size * 0.7, visible=False)
         self.path.clear()
         self._drawn = np.zeros(0, np.int32)
         self.key = None
