@@ -5,14 +5,15 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 CHROMIUM ?= /usr/bin/chromium
 
-.PHONY: install run lint test test-fast bench bench-agents bench-3d bench-trajectory browser clean
+.PHONY: install run lint test test-fast docs docs-serve screenshots bench bench-agents bench-3d \
+        bench-trajectory browser clean
 
 install: $(STAMP)
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test,dask,figures,ros]'
+	$(BIN)/python -m pip install --quiet -e '.[test,dask,figures,ros,docs]'
 	touch $(STAMP)
 
 # Debian's chromium for the browser tests; Playwright's own browser download cannot work offline.
@@ -21,8 +22,10 @@ browser:
 	  if [ "$$(id -u)" = 0 ]; then apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; \
 	  else sudo apt-get update -qq && sudo DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; fi; }
 
+# Viewer flags go in ARGS: make run ARGS="--port 8090 --scenario static_scenarios/door.json"
+ARGS ?=
 run: install
-	$(BIN)/sfc-viewer
+	$(BIN)/sfc-viewer $(ARGS)
 
 # ruff and mypy, configured in pyproject.toml; both test targets run it first (mypy: 12 s cold,
 # under a second from its cache).
@@ -32,7 +35,7 @@ lint: install
 
 # Two workers (the suite's tests are independent: ports are 0, files under tmp_path), a test
 # file per worker so module fixtures are built once.
-test: install browser lint
+test: install browser lint docs
 	$(BIN)/python -m pytest -q -n 2 --dist loadfile
 
 # The edit-test loop: everything but the browser tests and the few that start other programs
@@ -40,6 +43,20 @@ test: install browser lint
 # whole suite.
 test-fast: install lint
 	$(BIN)/python -m pytest -q -m "not browser and not subprocess"
+
+# The docs site (mkdocs-material): --strict, so a broken link, anchor or missing page fails.
+docs: install
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet
+
+docs-serve: install
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs serve --dev-addr 127.0.0.1:8000
+
+# The PNGs and the GIF under docs/screenshots, made by the browser tests that take them (marked
+# `screenshots`; make test runs them too, writing to a temporary folder instead).
+screenshots: install browser
+	SFC_DOCS_SHOTS=1 $(BIN)/python -m pytest -q -m screenshots
+	$(BIN)/sfc-viewer record static_scenarios/example1.json -o docs/screenshots/example1.gif \
+	  --numbers --size 480 --fps 8
 
 bench: install
 	$(BIN)/sfc-viewer bench
@@ -58,4 +75,4 @@ bench-trajectory: install
 	$(BIN)/python benchmarks/bench_trajectory.py --repeat 3
 
 clean:
-	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache site

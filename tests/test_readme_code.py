@@ -1,5 +1,5 @@
-"""The README's "The code" section matches the tree: one line per module, no module left
-out, no line about a module that is gone."""
+"""The docs' "The code" page (docs/architecture.md) matches the tree: one line per module,
+no module left out, no line about a module that is gone."""
 
 from __future__ import annotations
 
@@ -11,10 +11,9 @@ PACKAGES = ("sfc_core", "app")
 
 
 def _section() -> str:
-    text = (ROOT / "README.md").read_text()
-    m = re.search(r"^## The code\n(.*?)(?=^## )", text, flags=re.S | re.M)
-    assert m, 'README.md has no "## The code" section'
-    return m.group(1)
+    text = (ROOT / "docs" / "architecture.md").read_text()
+    assert text.startswith("# The code"), 'docs/architecture.md is not the "The code" page'
+    return text
 
 
 def _named() -> list[str]:
@@ -35,7 +34,7 @@ def _modules() -> set[str]:
 
 def test_every_module_has_its_line():
     missing = sorted(_modules() - set(_named()))
-    assert not missing, f'modules not in the README\'s "The code": {missing}'
+    assert not missing, f'modules not in docs/architecture.md: {missing}'
 
 
 def test_every_line_names_a_module_that_exists():

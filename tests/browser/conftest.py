@@ -188,6 +188,31 @@ def page(browser, viewer):
     ctx.close()
 
 
+DOCS_SHOTS = Path(__file__).resolve().parents[2] / "docs" / "screenshots"
+
+
+@pytest.fixture(scope="session")
+def docs_shot(shots_dir):
+    """``docs_shot(page, name)`` saves a screenshot the docs show: into docs/screenshots when
+    ``SFC_DOCS_SHOTS=1`` (``make screenshots``), else beside the other shots, so that
+    ``make test`` never writes into the tree.  Saved as a palette PNG, to keep the README's
+    images small (they are looked at, not measured)."""
+    from PIL import Image
+
+    out = DOCS_SHOTS if os.environ.get("SFC_DOCS_SHOTS") == "1" else shots_dir / "docs"
+    out.mkdir(parents=True, exist_ok=True)
+
+    def save(pw_page, name: str, width: int = 1024) -> Path:
+        img = Image.open(io.BytesIO(pw_page.screenshot())).convert("RGB")
+        if img.width > width:
+            img = img.resize((width, round(img.height * width / img.width)), Image.LANCZOS)
+        path = out / f"{name}.png"
+        img.quantize(colors=128, method=Image.Quantize.MEDIANCUT).save(path, optimize=True)
+        return path
+
+    return save
+
+
 @pytest.fixture(scope="session")
 def shots_dir() -> Path:
     out = Path(os.environ.get("SFC_SHOTS", "/tmp/sfc-viewer-shots"))
