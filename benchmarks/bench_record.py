@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/bench_record.py [--json out.json] [--repeat 3]
 
-Everything runs through ``app.cli.record`` (the timeline's run, its frames, the encoder);
+Everything runs through ``app.pipeline.record`` (the timeline's run, its frames, the encoder);
 nothing here renders or plans.  Timed from the scenario to the finished file, numba's
 compile paid first on a tiny run; best of ``--repeat``:
 
@@ -25,7 +25,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from app.cli.record import RecordOptions, have_ffmpeg, record_run, scenario_run  # noqa: E402
+from app.pipeline.record import RecordOptions, have_ffmpeg, record_run, scenario_run  # noqa: E402
 from app.session.timeline import Run  # noqa: E402
 from sfc_core.experiments.bench import machine  # noqa: E402
 from sfc_core.layout import lattice_layout  # noqa: E402

@@ -9,7 +9,7 @@ import threading
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..cli.record import RecordOptions, private_copy, record_run
+from ..pipeline.record import RecordOptions, private_copy, record_run
 from ..session import UserError
 from ..session.timeline import Run
 from .common import TabContext

@@ -294,9 +294,9 @@ def _pairs(res: TrajectoryResult) -> list[tuple[Any, Any]]:
 
 
 def trajectory_json(res: TrajectoryResult) -> bytes:
-    """The CLI's ``smooth --json`` document (``app.cli.commands.smooth_document``, in cells):
-    samples, gear, certificate and fallbacks; several agents' as ``{"agents": [...]}``."""
-    from app.cli.commands import smooth_document
+    """The CLI's ``smooth --json`` document (``app.pipeline.documents.smooth_document``, in
+    cells): samples, gear, certificate and fallbacks; several agents' as ``{"agents": [...]}``."""
+    from app.pipeline.documents import smooth_document
 
     res = _usable(res, "download trajectory JSON")
     return msgspec.json.encode(smooth_document(_pairs(res)), enc_hook=_plain)

@@ -10,7 +10,7 @@ from helpers import ROOT, run_cli
 pytest.importorskip("PIL")
 from PIL import Image  # noqa: E402
 
-from app.cli.record import (AGENT_I, PATH_I, REC_PALETTE, ROUTE_I, FrameRenderer,  # noqa: E402
+from app.pipeline.record import (AGENT_I, PATH_I, REC_PALETTE, ROUTE_I, FrameRenderer,  # noqa: E402
                             RecordOptions, frame_times, have_ffmpeg, run_state, scenario_run)
 from app.scene.palette import DETECTED, PALETTE, VISIT0  # noqa: E402
 from sfc_core.scenario import load_scenario  # noqa: E402

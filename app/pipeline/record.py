@@ -1,0 +1,361 @@
+"""Recorded runs, for ``sfc-viewer record`` and the viewer's Record button alike: a run
+rendered frame by frame as the viewer draws it (cells in the viewer's palette, the faint
+curve, the bold modified path, the agent c, the target p and the route R) into a GIF, or an
+MP4 where imageio-ffmpeg is installed (the ``[figures]`` extra).
+
+Every frame is read off the viewer's own timeline (``app.session.timeline.Run``: its walker,
+path, route and ground truth at t) and coloured by the viewer's ``cell_states``, so nothing
+of Algorithm 1 is re-done here.  Frames are palette images in one fixed palette: a GIF needs
+no colour quantisation (exact colours, and the encoder's frame differencing stays cheap).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+
+from app.scene.palette import (AGENT_RGB, CURVE_RGB, DETECTED, GRIDLINE, PALETTE, PATH_RGB,
+                               ROUTE_RGB, START_RGB)
+from app.scene.texture import cell_states
+
+FORMATS = (".gif", ".mp4")
+FPS_RANGE = (1, 50)  # a GIF frame lasts whole hundredths of a second: 50 fps at most
+SIZE_RANGE = (64, 4096)
+MAX_FRAMES = 300  # the default steps per frame keeps a recording near this many frames
+NUMBERS_MIN_PX = 14  # a cell narrower than this has no room for its waypoint number
+HEADER_PX = 32
+HOLD_SECONDS = 1.0  # the last frame stays this long, so a looping GIF shows the end
+
+# The recording's palette: the viewer's cell palette, the same states under the faint
+# curve, then the line and marker colours.
+NB = len(PALETTE)
+CURVE_SHARE = 0.55  # the curve's share of its colour over a cell: faint, as in the viewer
+_BLEND = np.round((1 - CURVE_SHARE) * PALETTE + CURVE_SHARE * np.array(CURVE_RGB)).astype(
+    np.uint8)
+PATH_I, ROUTE_I, AGENT_I, START_I, TEXT_I, WHITE_I = range(2 * NB, 2 * NB + 6)
+REC_PALETTE = np.concatenate([PALETTE, _BLEND, np.array(
+    [PATH_RGB, ROUTE_RGB, AGENT_RGB, START_RGB, (0x26, 0x32, 0x38), (0xFF, 0xFF, 0xFF)],
+    np.uint8)])
+
+
+class RecordError(ValueError):
+    """A bad recording option; the message starts with the option's name."""
+
+
+@dataclass(frozen=True)
+class RecordOptions:
+    fps: int = 20
+    steps_per_frame: int | None = None  # None: enough that there are <= MAX_FRAMES frames
+    size: int = 800
+    numbers: bool = False
+
+    def checked(self, side: int) -> RecordOptions:
+        """The options, or RecordError naming the first bad one."""
+        if not FPS_RANGE[0] <= self.fps <= FPS_RANGE[1]:
+            raise RecordError(f"--fps: {self.fps} must be within {FPS_RANGE[0]}..{FPS_RANGE[1]}")
+        if self.steps_per_frame is not None and self.steps_per_frame < 1:
+            raise RecordError(f"--steps-per-frame: {self.steps_per_frame} must be at least 1")
+        if not SIZE_RANGE[0] <= self.size <= SIZE_RANGE[1]:
+            raise RecordError(f"--size: {self.size} must be within "
+                              f"{SIZE_RANGE[0]}..{SIZE_RANGE[1]} pixels")
+        if self.numbers and self.size / side < NUMBERS_MIN_PX:
+            raise RecordError(
+                f"--numbers: a cell is {self.size / side:.1f} px at --size {self.size} on a "
+                f"{side} x {side} grid; numbers need {NUMBERS_MIN_PX} px (a larger --size, "
+                f"at least {math.ceil(NUMBERS_MIN_PX * side)}, or a smaller grid)")
+        return self
+
+
+def check_output(out: Path) -> str:
+    """The format ("gif" or "mp4"), or RecordError naming ``-o``; an mp4 needs
+    imageio-ffmpeg.  The folder is checked by ``app.outputs.check_output``."""
+    suffix = out.suffix.lower()
+    if suffix not in FORMATS:
+        raise RecordError(f"-o: {out.name} must end in .gif or .mp4")
+    if suffix == ".mp4" and not have_ffmpeg():
+        raise RecordError(f"-o: {out.name} needs imageio-ffmpeg (pip install "
+                          "'sfc-viewer[figures]'); a .gif needs nothing more")
+    return suffix[1:]
+
+
+def have_ffmpeg() -> bool:
+    try:
+        import imageio_ffmpeg  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def frame_times(total: int, steps_per_frame: int | None) -> list[int]:
+    """The event counts t the frames show: 0, N, 2N, ... and always the last one."""
+    n = steps_per_frame or max(1, math.ceil(total / MAX_FRAMES))
+    ts = list(range(0, total + 1, n))
+    if ts[-1] != total:
+        ts.append(total)
+    return ts
+
+
+class FrameRenderer:
+    """Draws one frame of a run: a palette-index image (H, W), header strip on top."""
+
+    def __init__(self, layout, start: int, options: RecordOptions, title: str = "",
+                 show_truth: bool = True) -> None:
+        from PIL import Image, ImageDraw
+
+        self.Image, self.ImageDraw = Image, ImageDraw
+        self.layout = layout
+        self.start = int(start)
+        self.title = title
+        self.show_truth = show_truth
+        side = layout.side
+        s = int(options.size) // 2 * 2  # even sides: an mp4's yuv420p needs them
+        self.s = s
+        self.cell_px = s / side
+        self.height = s + HEADER_PX
+        # where each pixel of the square lands on the finest lattice; row 0 is the top
+        # (largest y), as on the screen
+        pix = (np.arange(s) * side) // s
+        self.own = layout.order[pix[::-1]][:, pix]  # (s, s) waypoint under each pixel
+        edge = np.zeros((s, s), bool)
+        if self.cell_px >= 8:  # grid lines between cells, as the viewer draws them
+            edge[1:, :] |= self.own[1:, :] != self.own[:-1, :]
+            edge[:, 1:] |= self.own[:, 1:] != self.own[:, :-1]
+        self.edge = edge
+        cells = np.asarray(layout.cells, np.float64)
+        block = (np.ones(len(cells)) if layout.block is None
+                 else np.asarray(layout.block, np.float64))
+        cx = (cells[:, 0] + block / 2) * self.cell_px
+        cy = s - (cells[:, 1] + block / 2) * self.cell_px
+        self.centres = np.stack([cx, cy], axis=1)
+        self.path_w = int(max(2, min(8, round(self.cell_px / 6))))
+        self.curve = self._mask_layer(lambda d: d.line(self._pts(np.arange(len(cells))),
+                                                       fill=1, width=max(1, self.path_w // 2)))
+        self.numbers = None
+        if options.numbers:
+            font = self._font(max(8, int(self.cell_px * 0.24)))
+            inset = 0.08 * self.cell_px
+            half = self.cell_px / 2
+
+            def draw_numbers(d) -> None:  # in each cell's top-left corner, clear of the path
+                for v, (x, y) in enumerate(self.centres.tolist()):
+                    d.text((x - half + inset, y - half + inset), str(v), fill=1, font=font,
+                           anchor="lt")
+
+            self.numbers = self._mask_layer(draw_numbers)
+        self._path_img = Image.new("L", (s, s), 0)
+        self._path_draw = ImageDraw.Draw(self._path_img)
+        self._path_drawn = 0  # path points already painted into _path_img
+        self.font = self._font(15)
+
+    def _font(self, size: int):
+        from PIL import ImageFont
+
+        try:
+            return ImageFont.load_default(size=size)
+        except TypeError:  # Pillow without FreeType: its one bitmap size
+            return ImageFont.load_default()
+
+    def _pts(self, waypoints) -> list[tuple[float, float]]:
+        return [tuple(p) for p in self.centres[np.asarray(waypoints, np.int64)].tolist()]
+
+    def _mask_layer(self, draw: Callable) -> np.ndarray:
+        img = self.Image.new("L", (self.s, self.s), 0)
+        draw(self.ImageDraw.Draw(img))
+        return np.asarray(img, bool)
+
+    def _paint_path(self, path: np.ndarray) -> np.ndarray:
+        """The path's mask, painted on from the last frame (frames only go forward; a
+        shorter path than painted repaints it)."""
+        n = len(path)
+        if n < self._path_drawn:
+            self._path_img.paste(0, (0, 0, self.s, self.s))
+            self._path_drawn = 0
+        a = max(0, self._path_drawn - 1)
+        if n - a >= 2:
+            self._path_draw.line(self._pts(path[a:n]), fill=1, width=self.path_w,
+                                 joint="curve")
+        self._path_drawn = n
+        return np.asarray(self._path_img, bool)
+
+    def render(self, state) -> np.ndarray:
+        """The frame of ``state`` (the snapshot-shaped namespace ``run_state`` gives)."""
+        states = cell_states(state, self.show_truth)
+        img = states[self.own]
+        img[self.edge] = GRIDLINE
+        img[self.curve] += NB  # the faint curve: each state's blend with the curve colour
+        img[self._paint_path(state.path)] = PATH_I
+        if self.numbers is not None:  # white on a detected (dark) cell, else dark
+            dark = states[self.own] == DETECTED
+            img[self.numbers & ~dark] = TEXT_I
+            img[self.numbers & dark] = WHITE_I
+        canvas = np.full((self.height, self.s), WHITE_I, np.uint8)
+        canvas[HEADER_PX:] = img
+        im = self.Image.fromarray(canvas, "P")
+        d = self.ImageDraw.Draw(im)
+        off = np.array([0.0, HEADER_PX])
+        cp = self.cell_px
+        r = max(3.0, 0.26 * cp)
+        if state.route and len(state.route) >= 2:
+            d.line([tuple(p) for p in (self.centres[state.route] + off).tolist()],
+                   fill=ROUTE_I, width=max(2, self.path_w // 2))
+        if state.target is not None:
+            x, y = self.centres[state.target] + off
+            h = 0.42 * cp * (1 if self.layout.block is None else self.layout.block[state.target])
+            d.rectangle((x - h, y - h, x + h, y + h), outline=ROUTE_I,
+                        width=max(2, int(cp / 10)))
+        x, y = self.centres[self.start] + off
+        d.rectangle((x - r / 2, y - r / 2, x + r / 2, y + r / 2), fill=START_I)
+        x, y = self.centres[state.current] + off
+        d.ellipse((x - r, y - r, x + r, y + r), fill=AGENT_I, outline=TEXT_I)
+        head = f"step {state.t:,} / {state.total:,}  ·  {state.moves:,} moves"
+        d.text((8, HEADER_PX / 2), f"{self.title}  ·  {head}" if self.title else head,
+               fill=TEXT_I, font=self.font, anchor="lm")
+        return np.asarray(im)
+
+
+def run_state(run, t: int) -> SimpleNamespace:
+    """The run at event count t, in the shape ``cell_states`` and ``render`` read: what
+    the viewer's snapshot holds, from the same timeline calls."""
+    w = run.walk_to(t)
+    path = run.path_at(t)
+    current = int(path[-1])
+    target, route = run.target_route(t, current)
+    return SimpleNamespace(
+        cells=run.layout.cells, agents=(), blocked=run.mask_at(t), spans=None,
+        frontier=np.array(w.front, np.int32), detected=w.detected.copy(),
+        visit_count=w.visits.copy(), path=path, current=current, target=target,
+        route=route, t=t, total=run.total, moves=run.moves_at(t))
+
+
+def private_copy(run):
+    """A copy of a viewer run for a recording in the background: the live run goes on
+    changing under its lock while the copy is walked.  The layout and graphs are read-only
+    and shared."""
+    memo: dict = {id(run.layout): run.layout}
+    for obj in (run.layout, run.layout.graph, run.planner.graph,
+                getattr(run.layout, "mosaic", None)):
+        if obj is None:
+            continue
+        memo[id(obj)] = obj
+        for v in vars(obj).values():
+            memo[id(v)] = v
+    return copy.deepcopy(run, memo)
+
+
+@dataclass
+class RecordResult:
+    path: Path
+    frames: int
+    events: int
+    seconds: float
+    bytes: int
+
+
+def frames_of(run, options: RecordOptions, title: str, *,
+              progress: Callable[[int, int], None] | None = None,
+              cancel: Callable[[], bool] | None = None) -> Iterator[np.ndarray]:
+    """Every frame of a finished (or partial) run, then the last one held HOLD_SECONDS."""
+    renderer = FrameRenderer(run.layout, run.start, options, title)
+    ts = frame_times(run.total, options.steps_per_frame)
+    frame = np.zeros((0, 0), np.uint8)
+    for i, t in enumerate(ts):
+        if cancel is not None and cancel():
+            raise InterruptedError("record: cancelled")
+        frame = renderer.render(run_state(run, t))
+        if progress is not None:
+            progress(i + 1, len(ts))
+        yield frame
+    for _ in range(max(0, round(HOLD_SECONDS * options.fps) - 1)):
+        yield frame
+
+
+def write_gif(frames: Iterator[np.ndarray], out: Path, fps: int) -> None:
+    from PIL import Image
+
+    pal = REC_PALETTE.ravel().tolist()
+
+    def images():
+        for f in frames:
+            im = Image.fromarray(f, "P")
+            im.putpalette(pal)
+            yield im
+
+    it = images()
+    first = next(it)
+    # Pillow merges identical consecutive frames into one longer one (the held end).
+    first.save(out, format="GIF", save_all=True, append_images=it,
+               duration=round(1000 / fps), loop=0, optimize=False)
+
+
+def write_mp4(frames: Iterator[np.ndarray], out: Path, fps: int) -> None:
+    import imageio_ffmpeg
+
+    writer = None
+    try:
+        for f in frames:
+            rgb = REC_PALETTE[f]
+            if writer is None:
+                h, w = f.shape
+                writer = imageio_ffmpeg.write_frames(
+                    str(out), (w, h), fps=fps, codec="libx264", pix_fmt_out="yuv420p",
+                    macro_block_size=2, quality=7, output_params=["-f", "mp4"])
+                writer.send(None)
+            writer.send(np.ascontiguousarray(rgb))
+    finally:
+        if writer is not None:
+            writer.close()
+
+
+def record_run(run, out: Path, options: RecordOptions, *, title: str = "",
+               progress: Callable[[int, int], None] | None = None,
+               cancel: Callable[[], bool] | None = None) -> RecordResult:
+    """Render ``run`` (a ``timeline.Run``, stepped as far as it should be shown) into
+    ``out`` (.gif or .mp4), through a temporary file: a failure leaves no half file."""
+    from app.outputs import write_atomic
+
+    fmt = check_output(out)
+    options.checked(run.layout.side)
+    t0 = time.perf_counter()
+    count = [0]
+
+    def counted(i: int, n: int) -> None:
+        count[0] = n
+        if progress is not None:
+            progress(i, n)
+
+    frames = frames_of(run, options, title, progress=counted, cancel=cancel)
+    writer = write_gif if fmt == "gif" else write_mp4
+    write_atomic(out, lambda tmp: writer(frames, tmp, options.fps))
+    return RecordResult(out, count[0], run.total, time.perf_counter() - t0,
+                        out.stat().st_size)
+
+
+def scenario_run(scenario, strategy: str = "paper"):
+    """The viewer's timeline of a scenario's run, planned to the end; RecordError for what
+    a recording does not draw (several agents, a map that changes, voxels)."""
+    from app.session.timeline import Run
+    from sfc_core.layout import lattice_layout, mosaic_layout
+
+    if scenario.agents > 1:
+        raise RecordError(f"scenario: {scenario.name!r} has {scenario.agents} agents; a "
+                          "recording shows one agent's run")
+    if scenario.dynamic:
+        raise RecordError(f"scenario: {scenario.name!r} changes with time (dynamic); a "
+                          "recording shows a static map")
+    if scenario.mosaic is None and scenario.cells().shape[1] == 3:
+        raise RecordError(f"curve: {scenario.curve!r} is 3D; a recording draws 2D curves")
+    layout = (mosaic_layout(scenario.mosaic) if scenario.mosaic is not None
+              else lattice_layout(scenario.curve, scenario.iteration))
+    starts = scenario.starts
+    run = Run(layout, scenario.blocked_mask(), starts[0] if starts else scenario.start,
+              strategy)
+    while run.advance(1 << 20):
+        pass
+    return run
