@@ -2,7 +2,7 @@
 
     sfc-viewer [serve] [--host H] [--port P] [--scenario FILE]   the live viewer
     sfc-viewer run SCENARIO [--curve C] [--iteration K] [--start S] [--json]
-    sfc-viewer bench [--iterations 6,8,10] [--fractions 0,0.3] [--repeat 3]
+    sfc-viewer bench [--iterations 6,8,10] [--fractions 0,0.3] [--repeat 3] [--floor]
     sfc-viewer iteration --side L --radius S
     sfc-viewer refine SCENARIO [--max-iteration K] [--strategy S] [--crossing C] [--json]
     sfc-viewer figure SCENARIO -o out.svg|out.png [--strategy S] [--numbers]

@@ -137,12 +137,14 @@ def cmd_bench(args: argparse.Namespace) -> int:
         return _bench_startup(args)
     if getattr(args, "end_to_end", False):
         return _bench_end_to_end(args)
+    if getattr(args, "floor", False):
+        return _bench_floor(args)
     from sfc_core.curves import CURVES
     from sfc_core.experiments.bench import run_bench
 
     args.repeat = 3 if args.repeat is None else args.repeat
     try:
-        iterations = [int(v) for v in args.iterations.split(",")]
+        iterations = [int(v) for v in (args.iterations or "6,8,10").split(",")]
         fractions = [float(v) for v in args.fractions.split(",")]
     except ValueError:
         return fail("--iterations and --fractions take comma-separated numbers")
@@ -156,6 +158,42 @@ def cmd_bench(args: argparse.Namespace) -> int:
         return fail("--repeat: must be at least 1")
     json.dump(run_bench(iterations, fractions, args.repeat, args.curve), sys.stdout, indent=1)
     sys.stdout.write("\n")
+    return 0
+
+
+def _bench_floor(args: argparse.Namespace) -> int:
+    from sfc_core.curves import CURVES
+    from sfc_core.experiments.floor import run_floor
+    from sfc_core.strategies import STRATEGIES
+
+    repeat = 3 if args.repeat is None else args.repeat
+    if repeat < 1:
+        return fail("--repeat: must be at least 1")
+    try:
+        iterations = [int(v) for v in (args.iterations or "10").split(",")]
+        fractions = [float(v) for v in args.fractions.split(",")]
+    except ValueError:
+        return fail("--iterations and --fractions take comma-separated numbers")
+    strategies = args.strategy.split(",")
+    bad = [s for s in strategies if s not in STRATEGIES]
+    if bad:
+        return fail(f"--strategy: {bad[0]!r} is not one of {', '.join(STRATEGIES)}")
+    c = CURVES[args.curve]
+    if any(not c.min_iteration <= k <= c.max_iteration for k in iterations):
+        return fail(f"--iterations: each must be within {c.min_iteration}..{c.max_iteration}"
+                    f" for curve {args.curve!r}")
+    if any(not 0 <= f < 1 for f in fractions):
+        return fail("--fractions: each must be within [0, 1)")
+    table = run_floor([args.curve], strategies, iterations, fractions, repeat)
+    json.dump(table, sys.stdout, indent=1)
+    sys.stdout.write("\n")
+    for r in table["rows"]:
+        bar = f" (bar {r['bar']:g}x)" if r["bar"] is not None and r["iteration"] == 10 else ""
+        print(f"{r['curve']} {r['iteration']}, {r['blocked_fraction']:.0%}, {r['strategy']}: "
+              f"planner {r['planner_seconds'] * 1e3:.1f} ms ({r['moves']:,} moves, "
+              f"{r['planner_ns_per_move']:.0f} ns a move), floor {r['floor_seconds'] * 1e3:.1f}"
+              f" ms, ratio {r['ratio']:.2f}x{bar}", file=sys.stderr)
+    print(f"best of {repeat}; load average {table['load_average'][0]:.2f}", file=sys.stderr)
     return 0
 
 

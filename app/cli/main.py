@@ -80,7 +80,7 @@ def build_parser() -> argparse.ArgumentParser:
                      " e.g. path,metrics")
 
     bench = sub.add_parser("bench", help="time curve generation and full planner runs")
-    bench.add_argument("--iterations", default="6,8,10")
+    bench.add_argument("--iterations", default=None, help="default 6,8,10; 10 with --floor")
     bench.add_argument("--fractions", default="0,0.3")
     bench.add_argument("--repeat", type=int, default=None,
                        help="rounds: best of 3 by default; with --startup, median of 7")
@@ -91,6 +91,12 @@ def build_parser() -> argparse.ArgumentParser:
                        help="time the whole `sfc-viewer run` process (with and without "
                        "--json) on iteration 10 with 30%% random obstacles, against the "
                        "planner's own seconds; best of 3 rounds")
+    bench.add_argument("--floor", action="store_true",
+                       help="time the planner against one compiled BFS over the same grid"
+                       " (the floor), in the same run; default iteration 10 at 0 and 30%%"
+                       " obstacles, best of 3 interleaved rounds")
+    bench.add_argument("--strategy", default="paper", metavar="S,...",
+                       help="with --floor: comma-separated strategies (default paper)")
     bench.add_argument("--out-dir", default=None,
                        help="with --end-to-end: where out.json is written (default /dev/shm"
                        " where it exists: the disk's own write times vary tenfold here)")

@@ -1,0 +1,103 @@
+"""``sfc-viewer bench --floor``: the planner against the machine's floor on the same grid.
+
+The floor is one compiled breadth-first search from the start that reaches every free cell
+once, over the planner's own CSR of neighbours (in curve order).  It does less than the
+planner, which must also keep the frontier A(V, G) - O, find routes through V and log each
+event (Wakode & Sinha, Algorithm 1), so it is a floor and not a target.  Both are timed in
+the same process, interleaved round by round so that a slow spell of the shared machine
+weighs on both alike, and each figure is the best of its rounds.  The planner's figure is
+its own seconds inside the compiled loop (``planner.seconds``, what ``run --json`` reports),
+with the event log reserved for the whole run first, as ``sfc-viewer run`` does."""
+
+from __future__ import annotations
+
+import os
+import time
+
+import numba as nb
+import numpy as np
+
+from ..curves import check_iteration, get_curve
+from ..grid import graph_for
+from ..run import plan_reserved
+from .bench import machine
+
+
+@nb.njit(cache=True)
+def floor_bfs(ptr, idx, blocked, start, seen, queue):
+    """Every free cell connected to ``start`` through free cells, each reached once; returns
+    how many.  ``seen`` (uint8, zeroed) and ``queue`` are the caller's, so the timed part
+    allocates nothing."""
+    seen[start] = 1
+    queue[0] = start
+    head, tail = 0, 1
+    while head < tail:
+        u = queue[head]
+        head += 1
+        for k in range(ptr[u], ptr[u + 1]):
+            w = idx[k]
+            if not blocked[w] and seen[w] == 0:
+                seen[w] = 1
+                queue[tail] = w
+                tail += 1
+    return tail
+
+
+def _floor_seconds(graph, blocked: np.ndarray, start: int) -> tuple[float, int]:
+    seen = np.zeros(graph.n, np.uint8)
+    queue = np.empty(graph.n, np.int32)
+    t0 = time.perf_counter()
+    got = floor_bfs(graph.nbr_ptr, graph.nbr_idx, blocked, start, seen, queue)
+    return time.perf_counter() - t0, int(got)
+
+
+def random_blocked(n: int, fraction: float, start: int = 0, seed: int = 1) -> np.ndarray:
+    """The bench's map: each cell blocked with probability ``fraction`` (seeded), the start
+    kept free (as ``sfc-viewer bench``'s rows)."""
+    blocked = np.random.default_rng(seed).random(n) < fraction
+    blocked[start] = False
+    return blocked
+
+
+def floor_row(curve: str, iteration: int, fraction: float, strategy: str = "paper",
+              repeat: int = 3) -> dict:
+    """One row: the planner and the floor on one map, best of ``repeat`` interleaved rounds."""
+    check_iteration(curve, iteration)
+    graph = graph_for(curve, iteration)
+    blocked = random_blocked(graph.n, fraction)
+    _floor_seconds(graph, blocked, 0)  # warm-up: numba's compile or cache load
+    small = graph_for(curve, get_curve(curve).min_iteration + 1)
+    plan_reserved(small, random_blocked(small.n, fraction), 0, strategy)
+    best_plan = best_floor = float("inf")
+    moves = events = reached = 0
+    for _ in range(repeat):
+        f_s, reached = _floor_seconds(graph, blocked, 0)
+        best_floor = min(best_floor, f_s)
+        run = plan_reserved(graph, blocked, 0, strategy)
+        best_plan = min(best_plan, run.seconds)
+        moves, events = run.moves, len(run.log)
+    return {
+        "curve": curve, "iteration": iteration, "cells": graph.n, "strategy": strategy,
+        "blocked_fraction": fraction, "reached": reached, "moves": moves, "events": events,
+        "planner_seconds": round(best_plan, 9), "floor_seconds": round(best_floor, 9),
+        "ratio": round(best_plan / best_floor, 3),
+        "planner_ns_per_move": round(best_plan / max(moves, 1) * 1e9, 1),
+        "floor_ns_per_cell": round(best_floor / max(reached, 1) * 1e9, 1),
+    }
+
+
+BARS = {0.0: 3.0, 0.3: 6.0}  # issue 27's bars at iteration 10: planner / floor
+
+
+def run_floor(curves: list[str], strategies: list[str], iterations: list[int],
+              fractions: list[float], repeat: int = 3) -> dict:
+    for c in curves:
+        for k in iterations:
+            check_iteration(c, k)
+    rows = [floor_row(c, k, f, s, repeat) for c in curves for s in strategies
+            for k in iterations for f in fractions]
+    for row in rows:
+        bar = BARS.get(row["blocked_fraction"])
+        row["bar"] = bar
+    return {"machine": machine(), "load_average": [round(v, 2) for v in os.getloadavg()],
+            "repeat": repeat, "rows": rows}

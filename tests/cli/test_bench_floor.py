@@ -1,0 +1,53 @@
+"""``sfc-viewer bench --floor``: the planner and one compiled BFS over the same grid, timed in
+the same run (issue 27).  What is checked is what the figures stand on: the floor reaches
+exactly the free cells connected to the start, the planner row is the real run's, the ratio
+is the one of the two seconds printed; never how fast either is."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from helpers import run_cli as cli
+
+from sfc_core.experiments.floor import floor_bfs, random_blocked
+from sfc_core.grid import graph_for
+from sfc_core.kernels.bfs import reach
+from sfc_core.kernels.arrays import Adjacency
+from sfc_core.run import plan_reserved
+
+
+def test_the_floor_reaches_each_free_cell_connected_to_the_start_once():
+    for curve, k, frac in (("hilbert", 5, 0.0), ("hilbert", 5, 0.3), ("peano", 3, 0.4),
+                           ("zorder", 4, 0.45)):
+        g = graph_for(curve, k)
+        blocked = random_blocked(g.n, frac, seed=3)
+        seen = np.zeros(g.n, np.uint8)
+        queue = np.empty(g.n, np.int32)
+        got = floor_bfs(g.nbr_ptr, g.nbr_idx, blocked, 0, seen, queue)
+        truth = np.zeros(g.n, np.bool_)
+        assert got == reach(Adjacency.of(g.nbr_ptr, g.nbr_idx), blocked, 0, truth)
+        assert np.array_equal(seen.astype(bool), truth)
+        assert len(set(queue[:got].tolist())) == got  # each reached once
+
+
+def test_bench_floor_prints_both_and_the_ratio():
+    out = cli("bench", "--floor", "--iterations", "4", "--fractions", "0,0.3",
+              "--strategy", "paper,ba-star", "--repeat", "1")
+    assert out.returncode == 0, out.stderr
+    rows = json.loads(out.stdout)["rows"]
+    assert [(r["strategy"], r["blocked_fraction"]) for r in rows] == [
+        ("paper", 0.0), ("paper", 0.3), ("ba-star", 0.0), ("ba-star", 0.3)]
+    g = graph_for("hilbert", 4)
+    for r in rows:
+        blocked = random_blocked(g.n, r["blocked_fraction"])
+        run = plan_reserved(g, blocked, 0, r["strategy"])
+        assert r["moves"] == run.moves and r["events"] == len(run.log)
+        assert r["reached"] == int(run.visited.sum())  # Lemma 1: V is the floor's set
+        assert r["ratio"] == pytest.approx(r["planner_seconds"] / r["floor_seconds"], rel=2e-3)
+    assert rows[0]["reached"] == 256 and rows[1]["reached"] < 256
+    lines = out.stderr.splitlines()
+    assert len(lines) == 5 and "ratio" in lines[0] and "load average" in lines[-1]
+    bad = cli("bench", "--floor", "--strategy", "paper,fastest")
+    assert bad.returncode == 2 and "--strategy" in bad.stderr and "Traceback" not in bad.stderr
