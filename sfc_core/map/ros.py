@@ -32,6 +32,7 @@ from pathlib import Path, PurePosixPath
 
 import numpy as np
 
+from ..describe import describe, got
 from .files import read_file, read_text
 from .movingai import MAX_MAP_BYTES, MAX_MAP_CELLS
 
@@ -80,48 +81,80 @@ def _number(doc: dict, key: str, where: str, default: float | None = None) -> fl
     if value is None:
         raise ValueError(f"{where}: {key}: missing (map_server needs it)")
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"{where}: {key}: {value!r} must be a finite number")
+        raise ValueError(f"{where}: {key}: must be a finite number, got {got(value)}")
     return float(value)
 
 
+def _safe_yaml(text: str):
+    """``yaml.safe_load`` without aliases: a map_server yaml needs none, and a nest of
+    anchors 476 bytes long expands to gigabytes (issue 25, item 1).  The refusal comes
+    at the first ``*alias``, before anything is expanded."""
+    import yaml
+
+    class NoAliases(yaml.SafeLoader):
+        def compose_node(self, parent, index):
+            if self.check_event(yaml.AliasEvent):
+                event = self.peek_event()
+                raise yaml.composer.ComposerError(
+                    None, None, "an alias (*name): a map_server yaml needs none, refused",
+                    event.start_mark)
+            return super().compose_node(parent, index)
+
+    loader = NoAliases(text)
+    try:
+        return loader.get_single_data()
+    finally:
+        loader.dispose()
+
+
 def parse_ros_yaml(text: str, where: str = "map.yaml") -> RosMeta:
-    """The yaml's keys, checked; ValueError ``"<where>: <key>: ..."``."""
+    """The yaml's keys, checked; ValueError ``"<where>: <key>: ..."``.  No value read from
+    the file is echoed (it may be another user's secret, or megabytes): the message says
+    what kind of value it is (``sfc_core.describe``)."""
     import yaml
 
     try:
-        doc = yaml.safe_load(text)
+        doc = _safe_yaml(text)
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         at = f" (line {mark.line + 1})" if mark is not None else ""
-        raise ValueError(f"{where}: not valid YAML{at}") from None
+        problem = getattr(e, "problem", None) or ""
+        why = f": {problem[:80]}" if problem.startswith("an alias") else ""
+        raise ValueError(f"{where}: not valid YAML{at}{why}") from None
+    except RecursionError:
+        raise ValueError(f"{where}: not valid YAML: nested too deep") from None
     if not isinstance(doc, dict):
         raise ValueError(f"{where}: expected a mapping of keys (image, resolution, origin, ...)")
-    unknown = sorted(str(k) for k in doc if k not in YAML_KEYS)
+    unknown = [k for k in doc if k not in YAML_KEYS]
     if unknown:
-        raise ValueError(f"{where}: {unknown[0]}: unknown key; map_server's keys are "
-                         f"{', '.join(YAML_KEYS)}")
+        raise ValueError(f"{where}: an unknown key ({describe(unknown[0])}); map_server's "
+                         f"keys are {', '.join(YAML_KEYS)}")
     image = doc.get("image")
     if not isinstance(image, str) or not image.strip():
         raise ValueError(f"{where}: image: missing, or not a file name")
+    if len(image) > 4096 or "\0" in image:
+        raise ValueError(f"{where}: image: not a usable file name ({describe(image)})")
     resolution = _number(doc, "resolution", where)
     if resolution <= 0:
-        raise ValueError(f"{where}: resolution: {resolution:g} must be > 0")
+        raise ValueError(f"{where}: resolution: must be > 0, got {resolution:g}")
     origin = doc.get("origin")
     if (not isinstance(origin, (list, tuple)) or len(origin) != 3
             or any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
                    for v in origin)):
-        raise ValueError(f"{where}: origin: {origin!r} must be [x, y, yaw], three finite numbers")
+        raise ValueError(f"{where}: origin: must be [x, y, yaw], three finite numbers, got "
+                         f"{describe(origin)}")
     occ = _number(doc, "occupied_thresh", where, 0.65)
     free = _number(doc, "free_thresh", where, 0.196)
     if not 0 <= free <= occ <= 1:
         raise ValueError(f"{where}: free_thresh {free:g} and occupied_thresh {occ:g} need "
                          "0 <= free_thresh <= occupied_thresh <= 1")
     negate = doc.get("negate", 0)
-    if negate not in (0, 1) or (not isinstance(negate, (bool, int))):
-        raise ValueError(f"{where}: negate: {negate!r} must be 0 or 1")
+    if not isinstance(negate, (bool, int)) or negate not in (0, 1):
+        raise ValueError(f"{where}: negate: must be 0 or 1, got {got(negate)}")
     mode = doc.get("mode", "trinary")
-    if mode not in MODES:
-        raise ValueError(f"{where}: mode: {mode!r} must be one of {', '.join(MODES)}")
+    if not isinstance(mode, str) or mode not in MODES:
+        raise ValueError(f"{where}: mode: must be one of {', '.join(MODES)}, got "
+                         f"{describe(mode)}")
     return RosMeta(image.strip(), resolution, tuple(float(v) for v in origin),  # type: ignore[arg-type]
                    occ, free, bool(negate), str(mode))
 

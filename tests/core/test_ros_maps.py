@@ -103,14 +103,16 @@ def test_png_images_read_through_pillow_including_alpha_in_scale_mode():
 
 
 @pytest.mark.parametrize("yaml, message", [
-    (YAML.replace("resolution: 0.05", "resolution: -1"), r"floor\.yaml: resolution: -1 must"),
+    (YAML.replace("resolution: 0.05", "resolution: -1"),
+     r"floor\.yaml: resolution: must be > 0, got -1"),
     (YAML.replace("resolution: 0.05\n", ""), r"floor\.yaml: resolution: missing"),
     (YAML.replace("[-1.0, 2.0, 0.0]", "[1, 2]"), r"floor\.yaml: origin: "),
     (YAML.replace("image: floor.pgm\n", ""), r"floor\.yaml: image: missing"),
-    (YAML + "mode: fancy\n", r"floor\.yaml: mode: 'fancy' must be one of"),
-    (YAML.replace("negate: 0", "negate: 2"), r"floor\.yaml: negate: 2 must be 0 or 1"),
+    (YAML + "mode: fancy\n",
+     r"floor\.yaml: mode: must be one of trinary, scale, raw, got a string of 5 char"),
+    (YAML.replace("negate: 0", "negate: 2"), r"floor\.yaml: negate: must be 0 or 1, got 2"),
     (YAML.replace("free_thresh: 0.196", "free_thresh: 0.9"), r"free_thresh 0\.9 and"),
-    (YAML + "colour: red\n", r"floor\.yaml: colour: unknown key"),
+    (YAML + "colour: red\n", r"floor\.yaml: an unknown key \(a string of 6 characters\)"),
     ("image: [unclosed\n", r"floor\.yaml: not valid YAML"),
 ])
 def test_yaml_errors_name_the_key(yaml, message):

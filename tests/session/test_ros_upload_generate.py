@@ -41,7 +41,7 @@ def test_a_ros_pair_uploads_in_either_order(ctl, order):
 
 
 def test_upload_errors_name_the_key_or_the_pixel(ctl):
-    with pytest.raises(UserError, match=r"floor\.yaml: resolution: -1 must be > 0"):
+    with pytest.raises(UserError, match=r"floor\.yaml: resolution: must be > 0, got -1"):
         ctl.load_upload("floor.yaml", YAML.replace(b"0.1", b"-1"))
     ctl.load_upload("floor.yaml", YAML)
     with pytest.raises(UserError, match=r"upload floor\.yaml: ros_map: floor\.pgm: pixel "
