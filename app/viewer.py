@@ -365,6 +365,7 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
     @server.on_client_disconnect
     def _(client) -> None:
         limits.forget_client(client.client_id)
+        controller.forget_uploads(client.client_id)
         app.sync.forget(client.client_id)
 
     @server.on_client_connect

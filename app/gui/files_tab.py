@@ -6,6 +6,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from ..scene.png import encode_rgba_png
+from ..upload_limits import uploaded_file
 from ..session import UserError
 from ..session.trajectory import trajectory_csv, trajectory_json
 from .common import TabContext
@@ -84,7 +85,7 @@ class FilesTab:
         def _(event) -> None:
             if event.client is None:
                 return
-            f = self.upload.value
+            f = uploaded_file(event)  # this tab's file: the button's value is every tab's
             self.ctx.guard("Upload", lambda: self.upload_file(event.client, f.name, f.content),
                            event.client)
 
@@ -120,7 +121,9 @@ class FilesTab:
 
     def upload_file(self, client, name: str, content: bytes) -> None:
         self.ctx.stop_run()
-        note = self.controller.load_upload(name, content)
+        # A ROS map's yaml and image pair up within the tab that sent them.
+        owner = getattr(client, "client_id", None)
+        note = self.controller.load_upload(name, content, owner=owner)
         # viser's own "File uploaded successfully." is hidden (NOTICE_STYLE): this is the
         # one word on how the upload went, the red error being the other.
         if note:

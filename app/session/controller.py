@@ -677,12 +677,17 @@ class Controller:
         return self.files.load_static(name)
 
     @guarded("upload")
-    def load_upload(self, filename: str, content: bytes) -> str:
+    def load_upload(self, filename: str, content: bytes, owner: object = None) -> str:
         """Load a scenario .json or a MovingAI .map; returns what the load did to the map
         (padding, cropping, a moved start: ``files.import_note``), or "" when nothing.  The
         file is parsed and rasterised without the lock, so a big one never stalls other
-        tabs."""
-        return self.files.load_upload(filename, content)
+        tabs.  A ROS map's yaml and image pair up only with the other half from the same
+        ``owner`` (the tab's client id)."""
+        return self.files.load_upload(filename, content, owner)
+
+    def forget_uploads(self, owner: object) -> None:
+        """A tab went away: the half of a ROS map it left waiting goes too."""
+        self.files.forget(owner)
 
     @public("start from the example")
     def start_fresh(self) -> None:

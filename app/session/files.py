@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import threading
 from collections.abc import Iterator
 from pathlib import Path, PurePosixPath
 from typing import TYPE_CHECKING, Any
@@ -16,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 import msgspec
 import numpy as np
 
+from sfc_core.describe import CLIP_CHARS, clip
 from sfc_core.layout import lattice_layout, mosaic_layout
 from sfc_core.map import MapLayers, movingai_size
 from sfc_core.mosaic import mosaic_shapes
@@ -190,9 +192,11 @@ class Files:
         self.ctl = ctl
         self.static_dir = Path(static_dir)
         # A ROS map comes as two uploads, the yaml and its image, in either order: the one
-        # waiting for the other, by file name (the newest of each kind only).
-        self._ros_yaml: tuple[str, bytes] | None = None
-        self._ros_image: tuple[str, bytes] | None = None
+        # waiting for the other, by file name (the newest of each kind only), per tab: a
+        # tab's half never pairs with another tab's.
+        self._ros_yaml: dict[object, tuple[str, bytes]] = {}
+        self._ros_image: dict[object, tuple[str, bytes]] = {}
+        self._ros_lock = threading.Lock()
 
     def default_scenario(self) -> Scenario:
         path = self.static_dir / f"{DEFAULT_STATIC}.json"
@@ -299,7 +303,13 @@ class Files:
         state = state_from(sc, name)
         return self._install_loaded(state, sc, f"load {name}", f"{name}.json", b"")
 
-    def load_upload(self, filename: Any, content: Any) -> str:
+    def forget(self, owner: object) -> None:
+        """Drop the ROS halves ``owner`` left waiting."""
+        with self._ros_lock:
+            self._ros_yaml.pop(owner, None)
+            self._ros_image.pop(owner, None)
+
+    def load_upload(self, filename: Any, content: Any, owner: object = None) -> str:
         """See ``Controller.load_upload``."""
         if not isinstance(filename, str) or not filename:
             raise UserError("upload: the file has no name")
@@ -314,11 +324,11 @@ class Files:
         with self.ctl.lock:
             curve = self.ctl.maps.layout.curve  # a .map goes on the curve in use
         if Path(filename).suffix.lower() in ROS_YAML + ROS_IMAGES:
-            pair = self._ros_pair(Path(filename).name, content)
+            pair = self._ros_pair(Path(filename).name, content, owner)
             if isinstance(pair, str):
                 return pair  # the other half is still to come
             sc = pair_scenario(*pair, curve)  # a bad half stays to be replaced
-            self._ros_yaml = self._ros_image = None
+            self.forget(owner)
             state = state_from(sc, None)
             return self._install_loaded(state, sc, f"upload {pair[0]}", pair[0], b"")
         sc = self.parse_file(filename, content, self.static_dir, "upload", trusted=False,
@@ -349,9 +359,10 @@ class Files:
             if ctl.version != before_version:
                 ctl.notify()
 
-    def _ros_pair(self, name: str, content: bytes) -> tuple[str, bytes, bytes] | str:
-        """(yaml name, yaml bytes, image bytes) once both halves of a ROS map are here, or
-        the note that asks for the missing one."""
+    def _ros_pair(self, name: str, content: bytes,
+                  owner: object = None) -> tuple[str, bytes, bytes] | str:
+        """(yaml name, yaml bytes, image bytes) once both halves of a ROS map are here from
+        ``owner``, or the note that asks for the missing one."""
         from sfc_core.map.ros import parse_ros_yaml
 
         if Path(name).suffix.lower() in ROS_YAML:
@@ -362,18 +373,20 @@ class Files:
             except ValueError as e:
                 raise UserError(f"upload {e}") from None
             wanted = PurePosixPath(meta.image.replace("\\", "/")).name
-            image = self._ros_image
-            self._ros_yaml = (name, content)
+            with self._ros_lock:
+                image = self._ros_image.get(owner)
+                self._ros_yaml[owner] = (name, content)
             if image is not None and image[0] == wanted:
                 return name, content, image[1]
-            return f"{name}: now upload its image, {wanted}"
-        self._ros_image = (name, content)
-        pending = self._ros_yaml
+            return f"{name}: now upload its image, {wanted[:CLIP_CHARS]}"
+        with self._ros_lock:
+            self._ros_image[owner] = (name, content)
+            pending = self._ros_yaml.get(owner)
         if pending is not None:
             meta = parse_ros_yaml(pending[1].decode("utf-8-sig"), pending[0])
             if PurePosixPath(meta.image.replace("\\", "/")).name == name:
                 return pending[0], pending[1], content
-            return (f"{name}: {pending[0]} names the image {meta.image!r}, not {name}; "
+            return (f"{name}: {pending[0]} names the image {clip(meta.image)}, not {name}; "
                     "upload that image, or the yaml that names this one")
         return f"{name}: now upload the ROS map .yaml that names it"
 

@@ -120,3 +120,32 @@ def test_an_upload_is_parsed_and_rasterised_without_the_lock(ctl, monkeypatch) -
     done.join(10)
     assert got, "the lock was held while the upload was read"
     assert ctl.snapshot().scenario_name == "big"
+
+
+def test_all_tabs_together_buffer_at_most_the_global_cap(served) -> None:
+    """10 tabs x 2 uploads of 63.5 MB held unfinished reached 1.53 GB (issue 25, item 3):
+    the announced bytes of every tab's uploads in flight are capped together."""
+    from app.upload_limits import MAX_TOTAL_BYTES
+
+    size = int(63.5 * (1 << 20))
+    admitted = []
+    for client in range(10):
+        for k in range(2):
+            uuid = f"c{client}-{k}"
+            _send(served, _messages.FileTransferStartUpload(
+                source_component_uuid=served.panel.upload._impl.uuid, transfer_uuid=uuid,
+                filename="big.json", mime_type="application/json", part_count=128,
+                size_bytes=size), client)
+            if uuid in served.server.gui._current_file_upload_states:
+                admitted.append(uuid)
+    assert len(admitted) * size <= MAX_TOTAL_BYTES
+    assert len(admitted) == MAX_TOTAL_BYTES // size
+    assert "takes at most 160 MB at once" in served.server.upload_limits.refused[-1][1]
+    # One finished or dropped upload makes room for another.
+    served.server.upload_limits.forget_client(0)
+    served.server.gui._drop_uploads_from_client(0)
+    _send(served, _messages.FileTransferStartUpload(
+        source_component_uuid=served.panel.upload._impl.uuid, transfer_uuid="late",
+        filename="big.json", mime_type="application/json", part_count=128,
+        size_bytes=size), 9)
+    assert "late" in served.server.gui._current_file_upload_states
