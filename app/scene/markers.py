@@ -16,7 +16,7 @@ if TYPE_CHECKING:
     from viser import LineSegmentsHandle, PointCloudHandle
 
 ROUTE_MIN_S = 0.25  # while playing fast, R is drawn only if walking it takes this long
-RING = 1.4  # an agent marker's white ring, as a share of its disc
+RING = 1.25  # an agent marker's white ring, as a share of its disc
 
 
 def add_agent_marker(scene, name: str, rgb, size: float, visible: bool = True):

@@ -1,7 +1,7 @@
 """Obstacles that move (issue 12): each mover as a marker on the cell the planner recorded
 at the cursor's step, and a faint trail of its next cells; the cells spans block at that
 step; and the detected cells open at that step ("detected, open now", ``palette.OPENED``),
-as a pale square inside O's dark one.  The spans and the open cells are in the cell texture
+as a white square inside O's dark one.  The spans and the open cells are in the cell texture
 too (``texture.cell_states``)."""
 
 from __future__ import annotations

@@ -53,10 +53,10 @@ PALETTE = np.concatenate([PALETTE, np.round(
 SPAN = len(PALETTE)
 SPAN_RGB = (0x8D, 0x5B, 0x2E)
 # A detected cell that is open now (a door that opened after it was sensed shut, a mover's
-# cell it has left): still in O until it is sensed again, drawn as a pale square inside O's
-# dark one, so the map shows what the agent does not know yet.
+# cell it has left): still in O until it is sensed again, drawn as a white square inside O's
+# dark one (hollow: open now), so the map shows what the agent does not know yet.
 OPENED = SPAN + 1
-OPENED_RGB = (0xA8, 0xE6, 0xCF)
+OPENED_RGB = (0xFF, 0xFF, 0xFF)
 PALETTE = np.concatenate([PALETTE, np.array([SPAN_RGB, OPENED_RGB], np.uint8)])
 MOVER_RGB = (0xB0, 0x3B, 0xEB)
 MOVER_TRAIL_RGB = (0xDF, 0xB8, 0xF6)

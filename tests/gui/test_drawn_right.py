@@ -60,7 +60,7 @@ def test_door_cells_the_agent_walked_through_are_drawn_visited(app) -> None:
 
 def test_a_detected_cell_that_opened_is_drawn_detected_open_now(app) -> None:
     """Between the door's opening (t = 40) and its retry, its cells are still in O but open:
-    they get their own style, in the texture and as the pale squares over O's."""
+    they get their own style, in the texture and as the white squares over O's."""
     c = app.controller
     c.load_static("door")
     c.run_to_end()
