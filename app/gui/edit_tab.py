@@ -414,7 +414,7 @@ class EditTab:
 
         def row(r: dict) -> str:
             k = f"**{it(r['iteration'])}**" if r["iteration"] == best else it(r["iteration"])
-            return (f"| {k} | {r['sealed_area']:.6g} | {r['moves']:,} | "
+            return (f"| {k} | {100 * r['sealed_area']:.4g} % | {r['moves']:,} | "
                     f"{r['coverage']:.1f} % |")
 
         last = rows[-1]
@@ -426,7 +426,8 @@ class EditTab:
                  else f"at **iteration {best}**")
         return (head + "\n".join(row(r) for r in rows) +
                 f"\n\nThe sealed area first reached its minimum {where}: now shown.  "
-                f"Stopped: {verdict}.")
+                f"Stopped: {verdict}.  (Sealed area: the share of the region in free cells "
+                "no route from the start reaches.)")
 
     def apply_sensing(self) -> dict:
         """Eq. (1) for the panel's L and s: the suggestion text and the sensing disc."""
@@ -533,7 +534,8 @@ class EditTab:
         self.ctx.notify(
             client, "Random obstacles",
             f"seed {seed} at {fraction:.0%} walls the start in: {reach:,} of {free:,} free "
-            f"cells can be reached from it (sealed area {snap.metrics.get('sealed_area', 0):.2f})"
+            f"cells can be reached from it (sealed area "
+            f"{100 * snap.metrics.get('sealed_area', 0):.3g} % of the region)"
             f", so the run ends almost at once.  Try the next seed ({seed + 1}).",
             color="yellow", error=False)
 

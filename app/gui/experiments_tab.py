@@ -60,6 +60,11 @@ def _get(info: Any, key: str):
     return getattr(info, key, None)
 
 
+
+def curve_label(name: str, dim: int) -> str:
+    """A curve's checkbox label: a 3D curve's name without its "3d" (its folder says 3D)."""
+    return name[:-2] if dim == 3 and name.endswith("3d") else name
+
 class ExperimentsPanel(GuardedCallbacks):
     user_errors = (ValueError,)
 
@@ -92,10 +97,16 @@ class ExperimentsPanel(GuardedCallbacks):
             gui.add_markdown(
                 "A small paired sweep: every curve and strategy runs on the same seeded "
                 f"maps. At most {MAX_RUNS} runs; larger sweeps: `sfc-viewer sweep`.")
-            with gui.add_folder("Curves"):
-                self.curve_boxes = {name: gui.add_checkbox(name, name in DEFAULT_CURVES,
-                                                           hint=c.description)
-                                    for name, c in CURVES.items()}
+            # The 3D curves in a folder of their own, named without the "3d" that made
+            # "boustrophedon3d" too long for a label (it wrapped as "boustrophedon3 / d").
+            self.curve_boxes = {}
+            for title, dim in (("Curves", 2), ("3D curves (voxels)", 3)):
+                with gui.add_folder(title, expand_by_default=dim == 2):
+                    for name, c in CURVES.items():
+                        if c.dim == dim:
+                            self.curve_boxes[name] = gui.add_checkbox(
+                                curve_label(name, dim), name in DEFAULT_CURVES,
+                                hint=f"{name}: {c.description}")
             with gui.add_folder("Strategies"):
                 self.strategy_boxes = {name: gui.add_checkbox(name, name in DEFAULT_STRATEGIES)
                                        for name in STRATEGIES}

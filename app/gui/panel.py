@@ -26,6 +26,7 @@ from .experiments_tab import ExperimentsPanel, build_experiments_tab
 from .files_tab import FilesTab
 from .run_tab import RunTab
 from .view_tab import ViewTab
+from .words import rate
 
 if TYPE_CHECKING:
     from viser import (
@@ -227,7 +228,7 @@ class Panel(GuardedCallbacks):
                 f" · start "
                 f"{snap.start} ({start_xy})  \n"
                 f"**{mode}** · step {snap.clock:,} / {snap.clock_total:,} · "
-                f"{snap.speed:g} steps/s")
+                f"{rate(snap.speed)}")
         cmp = snap.compare
         if cmp is not None:
             state = "finished" if cmp.finished and cmp.t == cmp.total else f"step {cmp.t:,}"

@@ -15,7 +15,8 @@ import numpy as np
 from sfc_core.curves import CURVES
 from sfc_core.strategies import DESCRIPTIONS, STRATEGIES
 
-from ..scene.palette import AGENT_COLOURS, hex_rgb
+from ..scene.palette import AGENT_COLOURS, COMPARE_RGB, PATH_RGB, hex_rgb
+from .words import count
 from ..session import Mode, UserError
 from ..session.agents import MAX_AGENTS, SPLIT_CHOICES
 from ..session.regions import CROSSINGS
@@ -47,12 +48,12 @@ LOG_LINES = 15
 LOG_LINES_PLAYING = 6  # fewer while playing: they scroll past too fast to read anyway
 PLOT_HEIGHT = 230  # px, the coverage plot
 PLOT_SERIES_A: tuple[Series, ...] = ({"label": "moves"},
-                                     {"label": "coverage %", "stroke": "#e63946",
+                                     {"label": "coverage %", "stroke": hex_rgb(PATH_RGB),
                                       "width": 2})
 PLOT_SERIES_AB: tuple[Series, ...] = (
     {"label": "moves"},
-    {"label": "A coverage %", "stroke": "#e63946", "width": 2},
-    {"label": "B coverage %", "stroke": "#7b2cbf", "width": 2, "dash": (6, 4)})
+    {"label": "A coverage %", "stroke": hex_rgb(PATH_RGB), "width": 2},
+    {"label": "B coverage %", "stroke": hex_rgb(COMPARE_RGB), "width": 2, "dash": (6, 4)})
 SAME_AS_A = "same as A"  # compare mode: B's curve (strategy, crossing) follows A's
 # B's strategy before the user picks one: A's own, so that B differs from A only in what
 # the user changed (the README's 405 against 421 is the crossing alone).
@@ -382,10 +383,19 @@ class RunTab:
 
             return [g("moves"), g("unique"), g("revisits"),
                     f"{g('coverage', '{:.1f}')} % of {g('reachable')}", g("detected"),
-                    g("undetected"), g("length", "{:.4f}"), g("sealed_area", "{:.6g}")]
+                    g("undetected"), length(m), sealed(m)]
+
+        def length(m: dict) -> str:  # in region sides L (the region is the unit square)
+            v = m.get("length")
+            return "–" if v is None else f"{v:,.3f} L"
+
+        def sealed(m: dict) -> str:  # a share of the unit square
+            v = m.get("sealed_area")
+            return "–" if v is None else f"{100 * v:.3g} % of the region"
 
         names = ["moves", "distinct cells", "revisits", "coverage of reachable",
-                 "obstacles detected", "obstacles undetected", "path length", "sealed area"]
+                 "obstacles detected", "obstacles undetected", "path length",
+                 "sealed area¹"]
         cols = [column(snap.metrics or {})]
         cmp = snap.compare
         if cmp is None:
@@ -402,7 +412,10 @@ class RunTab:
                     "| metric | A | B |\n|---|---:|---:|\n")
         body = "\n".join("| " + " | ".join([k, *vals]) + " |"
                          for k, *vals in zip(names, *cols))
-        return head + body
+        return head + body + (
+            "\n\nPath length in L, the side of the region (an L × L square).  "
+            "¹ Sealed: free cells no route from the start reaches (walled off, or a gap "
+            "narrower than a cell); raise the iteration to open a gap.")
 
     def _sync_agents(self, snap) -> None:
         if int(self.agents_num.value) != snap.k:
@@ -448,12 +461,13 @@ class RunTab:
             return ""
         colours = [hex_rgb(c) for c in AGENT_COLOURS]
         waits = sum(a.waits for a in snap.agents)
-        head = (f"{len(snap.agents)} agents ({snap.split} split) · step {snap.t:,} · "
+        head = (f"{count(len(snap.agents), 'agent')} ({snap.split} split) · step {snap.t:,} · "
                 f"waits {waits:,} · overlap {snap.overlap:,} cells")
         out = table(html.escape(head), snap.agents, colours)
         cmp = snap.compare
         if cmp is not None and cmp.agents:
-            out += table(f"Run B: {len(cmp.agents)} agents", cmp.agents, ["#7b2cbf"])
+            out += table(f"Run B: {count(len(cmp.agents), 'agent')}", cmp.agents,
+                         [hex_rgb(COMPARE_RGB)])
         return out
 
     @staticmethod

@@ -309,12 +309,13 @@ class MapEditor:
     # -- obstacle edits -----------------------------------------------------------------------
     def edit(self, action: str,
              make: Callable[[MapLayers, np.ndarray, np.ndarray], MapLayers],
-             label: str | None = None, redraw: bool = False) -> None:
+             label: str | None = None, redraw: bool = False,
+             title: str | None = None) -> None:
         """Apply an obstacle edit: online from t when paused (only unsensed cells matter),
         else a fresh run at t=0.  ``make(layers, shown, visited)`` returns the new layers,
         raising UserError before anything changes.  ``redraw``: the edit draws a new map
-        (clear, random clutter) rather than changing the one shown; ``label`` names it on
-        the Undo stack."""
+        (clear, random clutter) rather than changing the one shown, and ``title`` is its
+        name (the scenario's no longer fits it); ``label`` names it on the Undo stack."""
         ctl = self.ctl
         before = self.capture()
         ctl.pause_if_running()
@@ -349,13 +350,26 @@ class MapEditor:
             run.record_edit(t, mask)
             self.layers = new
             self.note_view(redraw=redraw)
+            self._retitle(title)
             ctl.settle()
             self.remember(before, label or action, run, t)
         else:
             self.layers = new
             self.note_view(redraw=redraw)
+            self._retitle(title)
             ctl.new_run()
             self.remember(before, label or action)
+
+    def _retitle(self, title: str | None) -> None:
+        """A map drawn anew (random clutter, a maze, cleared) is no longer the scenario it
+        replaced: it takes its own name, and "(edited)" counts from here."""
+        if title is None:
+            return
+        lay = self.layout
+        self.name = f"{title} ({lay.side}×{lay.side})"
+        self.description = ""
+        self.origin = None
+        self.edited = False
 
     def toggle_cell(self, x: Any, y: Any) -> None:
         cx, cy, wp = self.cell(x, y, "toggle")
@@ -420,7 +434,7 @@ class MapEditor:
             side = self.layout.side
             return MapLayers((), np.zeros((side, side), bool), np.zeros((side, side), np.int8))
 
-        self.edit("clear", make, "clear all obstacles", redraw=True)
+        self.edit("clear", make, "clear all obstacles", redraw=True, title="Empty map")
 
     def set_random(self, fraction: Any, clustering: Any, seed: Any) -> None:
         f, c, s = random_inputs(fraction, clustering, seed)
@@ -439,7 +453,8 @@ class MapEditor:
             hand = mask[layout.order].astype(np.int8)  # a coarse cell's whole block
             return MapLayers((), np.zeros((side, side), bool), hand)
 
-        self.edit("random", make, f"random obstacles {100 * f:g} %, seed {s}", redraw=True)
+        self.edit("random", make, f"random obstacles {100 * f:g} %, seed {s}", redraw=True,
+                  title=f"Random map: {100 * f:g} % obstacles, clustering {c:g}, seed {s}")
 
     def set_generated(self, kind: Any, seed: Any, corridor: Any) -> None:
         """Replace every obstacle by a seeded maze or floor of rooms (sfc_core.map.generate),
@@ -470,8 +485,9 @@ class MapEditor:
         def make(layers, shown, visited):
             return MapLayers((), np.zeros((side, side), bool), grid.astype(np.int8))
 
-        self.edit("generate", make, f"{kind.replace('_', ' ')} seed {s}, corridor {w}",
-                  redraw=True)
+        what = kind.replace('_', ' ')
+        self.edit("generate", make, f"{what} seed {s}, corridor {w}", redraw=True,
+                  title=f"{what.capitalize()}: seed {s}, corridor {w}")
 
     def set_start(self, x: Any, y: Any) -> None:
         cx, cy, wp = self.cell(x, y, "start")

@@ -193,7 +193,8 @@ def test_random_clutter_that_walls_in_the_start_is_explained_with_the_next_seed(
     assert s.metrics["reachable"] == 1 and round(s.metrics["sealed_area"], 2) == 0.70
     assert panel.notices[-1].startswith(
         "Random obstacles: seed 0 at 30% walls the start in: 1 of ")
-    assert "sealed area 0.70" in panel.notices[-1] and "next seed (1)" in panel.notices[-1]
+    assert "sealed area 69.5 % of the region" in panel.notices[-1]
+    assert "next seed (1)" in panel.notices[-1]
     assert panel.btn_next_seed.visible and panel.btn_next_seed.label.endswith("(1)")
     n = len(panel.notices)
     panel.edit.random(None, next_seed=True)  # the offered button: one click

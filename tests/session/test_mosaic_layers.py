@@ -171,7 +171,7 @@ def test_panel_refine_on_a_mosaic(app) -> None:
     assert [r["iteration"] for r in rows] == [[2, 2, 2, 2], [2, 2, 3, 2]]
     md = panel.refine_md.content
     assert "mosaic, regions' iterations 2/2/2/2 .. 2/2/3/2" in md
-    assert "| **2/2/3/2** | 0 |" in md and "regions at **2/2/3/2**" in md
+    assert "| **2/2/3/2** | 0 % |" in md and "regions at **2/2/3/2**" in md
     assert [r.iteration for r in c.snapshot().regions] == [2, 2, 3, 2]
 
 

@@ -132,18 +132,18 @@ def test_panel_refine_shows_the_table_and_switches(app) -> None:
     c.load_static("tight_space")
     app.refresh()
     assert panel.refine_max.value == 6  # min(current + 3, 10)
-    assert "| sealed area | 0.140625 |" in panel.metrics_md.content
+    assert "| sealed area¹ | 14.1 % of the region |" in panel.metrics_md.content
     panel.refine_max.value = 5
     rows = panel.edit.refine()  # what the button's callback does
     app.refresh()
     assert [r["iteration"] for r in rows] == [3, 4, 5]
     md = panel.refine_md.content
     assert "| iteration | sealed area | moves | coverage |" in md
-    assert "| 3 | 0.140625 | 57 | 100.0 % |" in md and "| **4** | 0 | 273 | 100.0 % |" in md
+    assert "| 3 | 14.06 % | 57 | 100.0 % |" in md and "| **4** | 0 % | 273 | 100.0 % |" in md
     assert "iteration 4" in md and "no sealed area left" in md
     assert c.snapshot().iteration == 4 and panel.iteration.value == 4
     assert "hilbert iteration 4 (16×16)" in panel.status.content
-    assert "| sealed area | 0 |" in panel.metrics_md.content
+    assert "| sealed area¹ | 0 % of the region |" in panel.metrics_md.content
     assert panel.refine_max.value == 7 and panel.refine_max.min == 4  # follows the iteration
     assert not panel.btn_refine.disabled
 
