@@ -37,6 +37,7 @@ import msgspec
 import numpy as np
 
 from .curves import check_iteration, curve_cells, get_curve
+from .expect import Expect
 from .grid import index_grid
 from .map import Obstacles, build_mask_report, parse_movingai, place_map, read_file
 from .map.build import check_dimension, curve_dim
@@ -86,6 +87,8 @@ class ScenarioSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True, kw_o
     patience: int | None = None  # steps to wait on a blocked route cell (None: 3)
     retry: int | None = None  # steps before a detected cell is tried again (None: 4 x side)
     retries: int | None = None  # tries of a detected cell at most (None: 3)
+    # What a run must show: the file is a test case (issue 30; sfc_core.expect).
+    expect: Expect | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -189,7 +192,7 @@ class Scenario:
         """Plain JSON types (lists, not tuples); obstacle sources left out when unused."""
         d = msgspec.json.decode(msgspec.json.encode(self.spec, enc_hook=_as_builtin))
         for key in ("regions", "agents", "starts", "split", "dynamic", "patience", "retry",
-                    "retries"):
+                    "retries", "expect"):
             if d.get(key) is None:
                 d.pop(key, None)
         return d
@@ -554,7 +557,7 @@ def _validated(spec: ScenarioSpec, base_dir: Path, warnings: list[str] | None = 
     if confine is not None:
         check_confined(spec, base_dir, confine)
     if spec.regions is not None:
-        return _validated_mosaic(spec, base_dir)
+        return _with_expect(_validated_mosaic(spec, base_dir))
     try:
         check_iteration(spec.curve, spec.iteration)  # "curve: ..." / "iteration: ..."
         n = get_curve(spec.curve).side(spec.iteration) ** curve_dim(spec.curve)
@@ -570,7 +573,19 @@ def _validated(spec: ScenarioSpec, base_dir: Path, warnings: list[str] | None = 
     except ValueError as e:
         raise ScenarioError(str(e)) from None
     mask.setflags(write=False)
-    return Scenario(spec, base_dir, mask, tuple(found + (warnings or [])))
+    return _with_expect(Scenario(spec, base_dir, mask, tuple(found + (warnings or []))))
+
+
+def _with_expect(sc: Scenario) -> Scenario:
+    """``sc`` once its ``expect`` is checked (``sfc_core.expect.check_expect``)."""
+    if sc.spec.expect is not None:
+        from .expect import check_expect
+
+        try:
+            check_expect(sc)
+        except ValueError as e:
+            raise ScenarioError(str(e)) from None
+    return sc
 
 
 def parse_scenario(data: bytes | str, base_dir: str | Path | None = None, *,

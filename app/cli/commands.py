@@ -515,3 +515,12 @@ def cmd_record(args: argparse.Namespace) -> int:
 
 
 HANDLERS["record"] = cmd_record
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    from app.cli.check import cmd_check as check
+
+    return check(args)
+
+
+HANDLERS["check"] = cmd_check

@@ -201,9 +201,11 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("-o", "--output", required=True, help="CSV file to write")
     sweep.add_argument("--force", action="store_true", help="overwrite existing output")
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    from app.cli.check import add_parser as add_check
     from app.cli.export import add_parser as add_export
 
     add_export(sub)
+    add_check(sub)
     return parser
 
 

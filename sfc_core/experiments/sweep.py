@@ -23,6 +23,7 @@ from collections.abc import Callable, Generator, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -317,10 +318,13 @@ def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def run_local(todo: Sequence[MapTask],
-              workers: int | None = None) -> Generator[list[dict], None, None]:
+def run_local(todo: Sequence[Any], workers: int | None = None, *,
+              work: Callable[[Any], Any] | None = None,
+              crashed: Callable[[Any, str], Any] | None = None) -> Generator[Any, None, None]:
     """Rows per task, in task order, from a process pool (``workers`` = 1: in process; never
-    more processes than tasks).
+    more processes than tasks).  ``work`` makes a task's result (a map's rows by default;
+    ``sfc-viewer check`` passes its own, a picklable module-level function) and
+    ``crashed(task, reason)`` stands in for it when its worker dies twice.
 
     Only a few tasks per worker are queued ahead, and when the caller stops early (Ctrl-C,
     a full disk) the workers are terminated: nothing keeps running after the sweep ends.
@@ -328,7 +332,7 @@ def run_local(todo: Sequence[MapTask],
     map's rows say so and the sweep goes on with a fresh pool."""
     workers = min(workers or os.cpu_count() or 1, max(len(todo), 1))
     if workers == 1:
-        yield from map(run_task, todo)
+        yield from map(work, todo)
         return
     ahead = 4 * workers
     done = 0
@@ -340,7 +344,7 @@ def run_local(todo: Sequence[MapTask],
             queued = done
             while done < len(todo):
                 while queued < len(todo) and len(window) < ahead:
-                    window.append(pool.submit(run_task, todo[queued]))
+                    window.append(pool.submit(work, todo[queued]))
                     queued += 1
                 try:
                     rows = window.popleft().result()
@@ -353,7 +357,7 @@ def run_local(todo: Sequence[MapTask],
         finally:
             _stop(pool, terminate=not finished)
         if not finished:  # the pool broke on todo[done]
-            yield _retry_alone(todo[done])
+            yield _retry_alone(todo[done], work, crashed)
             done += 1
 
 
@@ -371,12 +375,13 @@ def _stop(pool: ProcessPoolExecutor, *, terminate: bool) -> None:
         p.join(timeout=5)
 
 
-def _retry_alone(task: MapTask) -> list[dict]:
+def _retry_alone(task: Any, work: Callable[[Any], Any],
+                 crashed: Callable[[Any, str], Any]) -> Any:
     with ProcessPoolExecutor(max_workers=1, initializer=_ignore_sigint) as pool:
         try:
-            return pool.submit(run_task, task).result()
+            return pool.submit(work, task).result()
         except BrokenProcessPool:
-            return crash_rows(task, "worker crashed on this map (twice)")
+            return crashed(task, "worker crashed on this map (twice)")
 
 
 def check_scheduler(address: str) -> None:
@@ -395,8 +400,12 @@ def check_scheduler(address: str) -> None:
                          "expected tcp://HOST:PORT")
 
 
-def run_dask(todo: Sequence[MapTask], scheduler: str) -> Generator[list[dict], None, None]:
-    """Rows per task, in task order, from a Dask cluster (the optional ``[dask]`` extra)."""
+def run_dask(todo: Sequence[Any], scheduler: str, *, work: Callable[[Any], Any] | None = None,
+             crashed: Callable[[Any, str], Any] | None = None) -> Generator[Any, None, None]:
+    """Rows per task, in task order, from a Dask cluster (the optional ``[dask]`` extra);
+    ``work`` and ``crashed`` as for ``run_local``."""
+    work = work or run_task
+    crashed = crashed or crash_rows
     try:
         from distributed import Client
     except ImportError:
@@ -407,12 +416,12 @@ def run_dask(todo: Sequence[MapTask], scheduler: str) -> Generator[list[dict], N
     except (OSError, TimeoutError, ValueError) as exc:
         raise ValueError(f"scheduler: cannot reach {scheduler}: {exc}") from None
     try:
-        futures = client.map(run_task, list(todo), pure=False)
+        futures = client.map(work, list(todo), pure=False)
         for task, fut in zip(todo, futures):
             try:
                 yield fut.result()
             except Exception as exc:  # noqa: BLE001 - a lost worker, reported in the rows
-                yield crash_rows(task, f"dask: {type(exc).__name__}: {exc}")
+                yield crashed(task, f"dask: {type(exc).__name__}: {exc}")
     finally:
         client.close()
 
