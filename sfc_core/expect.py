@@ -257,7 +257,7 @@ def _fmt(v: Number) -> str:
 def describe(key: str, bound: Bound | bool) -> str:
     """A bound as a table shows it: ``<= 56``, ``>= 99.5``, ``= 9``, ``3..5``, ``true``."""
     if isinstance(bound, bool):
-        return "true" if bound else "false"
+        return "= true" if bound else "= false"
     kind = bound.kind
     if kind == "max":
         return f"<= {_fmt(bound.max)}"  # type: ignore[arg-type]
@@ -279,9 +279,9 @@ def holds(bound: Bound | bool, value: Any) -> bool:
         return bool(value) is bound
     kind = bound.kind
     if kind == "max":
-        return value <= bound.max or _close(value, bound.max)  # type: ignore[arg-type,operator]
+        return value <= bound.max or _close(value, bound.max)  # type: ignore[arg-type]
     if kind == "min":
-        return value >= bound.min or _close(value, bound.min)  # type: ignore[arg-type,operator]
+        return value >= bound.min or _close(value, bound.min)  # type: ignore[arg-type]
     if kind == "equals":
         return _close(value, bound.equals)  # type: ignore[arg-type]
     a, b = bound.between  # type: ignore[misc]

@@ -149,6 +149,8 @@ def cmd_check(args: argparse.Namespace) -> int:
         message = str(exc)
         return fail("--" + message if message.startswith("scheduler:") else message)
     seconds = time.perf_counter() - t0
+    for row in rows:
+        row["label"] = found.labels.get(Path(row["file"]), Path(row["file"]).name)
     code = exit_code(rows, problems)
     if junit is not None:
         try:

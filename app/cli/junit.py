@@ -19,12 +19,13 @@ from app.outputs import write_atomic
 SUITE = "sfc-viewer check"
 
 
-def _classname(file: str) -> str:
-    """``static_scenarios/example1.json`` -> ``static_scenarios.example1``, as test reporters
-    group cases by the dotted part before the last dot."""
-    p = Path(file)
-    parts = [*p.parent.parts, p.stem] if not p.is_absolute() else [p.parent.name, p.stem]
-    return ".".join(x for x in parts if x not in ("", ".", "/")) or p.stem
+def _classname(label: str) -> str:
+    """``static_scenarios/example1.json`` (a case's path from the folder given, with it) ->
+    ``static_scenarios.example1``: test reporters group cases by the part before the last
+    dot."""
+    p = Path(label)
+    parts = [*p.parent.parts, p.stem]
+    return ".".join(x.replace(".", "_") for x in parts if x not in ("", ".", "..", "/")) or "case"
 
 
 def _v(v: Any) -> str:
@@ -46,7 +47,8 @@ def junit_tree(rows: list[dict[str, Any]], seconds: float) -> ET.ElementTree:
         "hostname": socket.gethostname()})
     for r in rows:
         case = ET.SubElement(suite, "testcase", {
-            "name": r["name"], "classname": _classname(r["file"]), "file": r["file"],
+            "name": r["name"], "classname": _classname(r.get("label") or r["file"]),
+            "file": r["file"],
             "time": f"{r.get('seconds', 0.0):.3f}"})
         if r["status"] == "error":
             ET.SubElement(case, "error", {"message": r["error"] or "error",

@@ -31,6 +31,7 @@ class Found:
     cases: list[Path]
     skipped: list[Path]
     missing: list[Path]
+    labels: dict[Path, str]  # each case's path from the folder given (with it), for reports
 
 
 def _has_expect(path: Path) -> bool:
@@ -54,27 +55,30 @@ def find_cases(paths: Iterable[str | os.PathLike[str]]) -> Found:
     skipped: list[Path] = []
     missing: list[Path] = []
     seen: set[Path] = set()
+    labels: dict[Path, str] = {}
 
-    def add(p: Path, named: bool) -> None:
+    def add(p: Path, named: bool, label: str) -> None:
         key = p.resolve()
         if key in seen:
             return
         seen.add(key)
         (cases if named or _has_expect(p) else skipped).append(p)
+        labels[p] = label
 
     for raw in paths:
         p = Path(raw)
         if p.is_dir():
             for root, dirs, files in os.walk(p):
                 dirs[:] = sorted(d for d in dirs if not d.startswith("."))
-                for f in sorted(files):
-                    if f.lower().endswith(".json") and not f.startswith("."):
-                        add(Path(root) / f, named=False)
+                for name in sorted(files):
+                    if name.lower().endswith(".json") and not name.startswith("."):
+                        f = Path(root) / name
+                        add(f, False, (Path(p.resolve().name) / f.relative_to(p)).as_posix())
         elif p.is_file():
-            add(p, named=True)
+            add(p, True, p.name if p.is_absolute() else p.as_posix())
         else:
             missing.append(p)
-    return Found(cases, skipped, missing)
+    return Found(cases, skipped, missing, labels)
 
 
 def _finite(v: Any) -> Any:

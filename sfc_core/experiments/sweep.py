@@ -330,9 +330,11 @@ def run_local(todo: Sequence[Any], workers: int | None = None, *,
     a full disk) the workers are terminated: nothing keeps running after the sweep ends.
     If a worker process dies, the map it was on is retried alone; if it dies again, that
     map's rows say so and the sweep goes on with a fresh pool."""
+    fn = work or run_task  # looked up now: tests replace the module's run_task
+    lost = crashed or crash_rows
     workers = min(workers or os.cpu_count() or 1, max(len(todo), 1))
     if workers == 1:
-        yield from map(work, todo)
+        yield from map(fn, todo)
         return
     ahead = 4 * workers
     done = 0
@@ -344,7 +346,7 @@ def run_local(todo: Sequence[Any], workers: int | None = None, *,
             queued = done
             while done < len(todo):
                 while queued < len(todo) and len(window) < ahead:
-                    window.append(pool.submit(work, todo[queued]))
+                    window.append(pool.submit(fn, todo[queued]))
                     queued += 1
                 try:
                     rows = window.popleft().result()
@@ -357,7 +359,7 @@ def run_local(todo: Sequence[Any], workers: int | None = None, *,
         finally:
             _stop(pool, terminate=not finished)
         if not finished:  # the pool broke on todo[done]
-            yield _retry_alone(todo[done], work, crashed)
+            yield _retry_alone(todo[done], fn, lost)
             done += 1
 
 
@@ -404,8 +406,8 @@ def run_dask(todo: Sequence[Any], scheduler: str, *, work: Callable[[Any], Any] 
              crashed: Callable[[Any, str], Any] | None = None) -> Generator[Any, None, None]:
     """Rows per task, in task order, from a Dask cluster (the optional ``[dask]`` extra);
     ``work`` and ``crashed`` as for ``run_local``."""
-    work = work or run_task
-    crashed = crashed or crash_rows
+    fn = work or run_task
+    lost = crashed or crash_rows
     try:
         from distributed import Client
     except ImportError:
@@ -416,12 +418,12 @@ def run_dask(todo: Sequence[Any], scheduler: str, *, work: Callable[[Any], Any] 
     except (OSError, TimeoutError, ValueError) as exc:
         raise ValueError(f"scheduler: cannot reach {scheduler}: {exc}") from None
     try:
-        futures = client.map(work, list(todo), pure=False)
+        futures = client.map(fn, list(todo), pure=False)
         for task, fut in zip(todo, futures):
             try:
                 yield fut.result()
             except Exception as exc:  # noqa: BLE001 - a lost worker, reported in the rows
-                yield crashed(task, f"dask: {type(exc).__name__}: {exc}")
+                yield lost(task, f"dask: {type(exc).__name__}: {exc}")
     finally:
         client.close()
 
