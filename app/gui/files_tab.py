@@ -9,6 +9,7 @@ from ..scene.png import encode_rgba_png
 from ..upload_limits import uploaded_file
 from ..session import UserError
 from ..session.trajectory import trajectory_csv, trajectory_json
+from .cases_gallery import CasesGallery
 from .common import TabContext
 from .record_button import RecordButton
 
@@ -60,6 +61,7 @@ class FilesTab:
             "certificate, fallbacks")
         self.btn_dl_png = gui.add_button("Save picture (PNG)")
         self.recorder = RecordButton(ctx)
+        self.cases = CasesGallery(ctx)  # Save as test case, the gallery (issue 30)
         self._wire()
 
     def _wire(self) -> None:
