@@ -122,12 +122,13 @@ class FrameSync:
 
     def _ack(self, client_id: int, message: SfcFrameAck) -> None:
         # On viser's event loop: record only.
+        # viser has decoded ``frame`` as an int already (a tab whose answer does not decode
+        # is dropped before it gets here); what is left to refuse is a frame never probed.
         now = self.clock()
-        try:
-            frame = int(message.frame)
-        except (TypeError, ValueError, OverflowError):
-            return  # not our page's answer: nothing to record
+        frame = message.frame
         with self._lock:
+            if not 0 < frame <= self.frame:
+                return  # no probe of ours asked for it: a tab that says so is not believed
             if frame > self._acked.get(client_id, -1):
                 self._acked[client_id] = frame
                 t = next((t for f, t in reversed(self._sent_at) if f == frame), None)

@@ -15,10 +15,9 @@ import msgspec
 import pytest
 import viser
 import zstandard
-from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
-from app.viewer import FRAME_DEPTH, STALL_S, build_app
+from app.viewer import FRAME_DEPTH, STALL_S, SfcFrameAck, build_app
 
 PROBE = re.compile(r"frame: (\d+)")
 
@@ -180,21 +179,33 @@ def test_a_closed_tab_is_forgotten(app) -> None:
     assert app.frames - frames0 > 20
 
 
-def test_a_malformed_answer_is_ignored(app) -> None:
-    bad = ScriptedTab(app, answers=False)
+def test_an_answer_for_a_frame_never_probed_is_ignored_and_the_tab_kept(app) -> None:
+    """viser decodes an answer before the loop sees it (``frame: "x"``, ``None`` or ``[1]``
+    does not decode, and viser drops that tab), so what reaches ``FrameSync._ack`` is a
+    whole number: one that no probe asked for (0, negative, or from the future) must not
+    count as applied, or a tab that said "frame 10**9" would never be waited for again."""
+    tab = ScriptedTab(app, answers=False)
+    heard: list[int] = []  # every answer viser handed on, after FrameSync's own handler
+    app.sync._ws.register_handler(SfcFrameAck, lambda cid, msg: heard.append(msg.frame))
+
+    def say(*frames: int) -> None:
+        want = len(heard) + len(frames)
+        for f in frames:
+            tab.ws.send(msgspec.msgpack.encode({"type": "SfcFrameAck", "frame": f}))
+        _wait(lambda: len(heard) >= want)  # handled (FrameSync's handler ran first)
+
     try:
-        _wait(lambda: bad.received)
-        for frame in ("x", None, [1]):
-            try:
-                bad.ws.send(msgspec.msgpack.encode({"type": "SfcFrameAck", "frame": frame}))
-            except ConnectionClosed:  # viser drops a tab whose message does not decode,
-                break  # at times before the next one is sent: that tab alone
-        time.sleep(0.3)
+        _wait(lambda: tab.received and app.server.get_clients())
+        (cid,) = app.server.get_clients()
+        future = app.sync.frame + 1000
+        say(future, 0, -5, 2**62)
         assert app.sync.acked() == {}
-        good = ScriptedTab(app)  # the server still serves, and still hears good answers
-        try:
-            _wait(lambda: len(app.sync.acked()) == 1)
-        finally:
-            good.close()
+        # the tab is kept, and its true answer is heard; a lie after it changes nothing
+        real = tab.received[-1]
+        say(real)
+        assert app.sync.acked() == {cid: real}
+        say(app.sync.frame + 1000)
+        assert app.sync.acked() == {cid: real}
+        assert not tab.closed.is_set() and cid in app.server.get_clients()
     finally:
-        bad.close()
+        tab.close()
