@@ -6,6 +6,7 @@ import struct
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+import numpy as np
 import pytest
 from helpers import ROOT, run_cli
 
@@ -54,10 +55,48 @@ def test_figure_cli_with_strategy_and_numbers(tmp_path):
     assert done.returncode == 0, done.stderr
     text = out.read_text()
     assert "ba-star: 69 moves" in text  # the title carries the run's own figures
-    assert ">63<" in text or "63" in text
     bad = run_cli("figure", str(ROOT / "static_scenarios" / "example1.json"), "-o",
                   str(tmp_path / "x.gif"))
     assert bad.returncode == 2 and "-o" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def _number_labels(svg: Path) -> dict[int, tuple[float, float]]:
+    """The SVG's text elements that are a bare whole number, with their anchors in px."""
+    out: dict[int, tuple[float, float]] = {}
+    for el in svg_root(svg).iter("{http://www.w3.org/2000/svg}text"):
+        if el.text and el.text.isdigit():
+            assert int(el.text) not in out, f"waypoint {el.text} is labelled twice"
+            out[int(el.text)] = (float(el.get("x")), float(el.get("y")))
+    return out
+
+
+def test_numbers_label_each_waypoint_in_its_own_cell(tmp_path):
+    """matplotlib draws text as glyph paths by default, so the SVG's bytes cannot say which
+    numbers are drawn (the digits of the coordinates are there either way); with
+    ``svg.fonttype: none`` each label is a <text> element whose string and anchor can be read."""
+    import matplotlib
+
+    scenario = str(ROOT / "static_scenarios" / "example1.json")
+    with matplotlib.rc_context({"svg.fonttype": "none"}):
+        done = run_cli("figure", scenario, "-o", str(tmp_path / "on.svg"), "--numbers")
+        plain = run_cli("figure", scenario, "-o", str(tmp_path / "off.svg"), "--no-numbers")
+    assert done.returncode == 0 and plain.returncode == 0, done.stderr + plain.stderr
+    assert _number_labels(tmp_path / "off.svg") == {}
+    labels = _number_labels(tmp_path / "on.svg")
+    graph = run_scenario(load_scenario(ROOT / "static_scenarios" / "example1.json")).graph
+    assert sorted(labels) == list(range(graph.n))  # 0..63, each once
+    # Each label i sits in cell i: one map made of the axes' scale and offset (x to the
+    # right, y flipped: SVG's y runs down; no turn, no mirror) takes every cell's centre to
+    # its label's anchor, to a fraction of a pixel.  (Hilbert's curve is its own mirror
+    # image, so labels drawn in reverse order would fit a mirrored map.)
+    centres = graph.centres.astype(float)
+    src = np.column_stack([centres, np.ones(graph.n)])
+    dst = np.array([labels[i] for i in range(graph.n)])
+    fit, *_ = np.linalg.lstsq(src, dst, rcond=None)
+    cell_px = fit[0, 0] / np.sqrt(graph.n)
+    assert cell_px > 20 and abs(fit[1, 1] + fit[0, 0]) < 0.01 * fit[0, 0]
+    assert abs(fit[1, 0]) < 1e-6 * fit[0, 0] and abs(fit[0, 1]) < 1e-6 * fit[0, 0]
+    assert np.abs(src @ fit - dst).max() < 0.05 * cell_px
 
 
 def test_plot_of_a_sweep(tmp_path):
