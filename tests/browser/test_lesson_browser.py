@@ -80,11 +80,22 @@ def test_keys_step_the_run(page):
     page.wait_server(lambda s: s.finished and s.clock == s.clock_total, what="End: the end")
     pg.keyboard.press("r")
     page.wait_server(lambda s: s.clock == 0 and s.total == 0, what="R: reset")
-    # typing into a number box is left alone: a digit there is no speed preset
+    # typing into a number box is left alone: End there moves the caret, not the run.  The
+    # key listener (on window, capture phase) stops every key it handles before the page
+    # sees it, so End reaching the box's own listener is the sign that it was left alone.
     box = pg.get_by_label("Steps / s")
     box.click()
+    box.evaluate("(el) => { window.__endInBox = null; el.addEventListener('keydown', (e) => {"
+                 " if (e.key === 'End') window.__endInBox = e.defaultPrevented; }); }")
     box.press("End")
-    page.wait_server(lambda s: s.clock == 0, what="End typed in a box moves nothing")
+    deadline = time.time() + 30
+    while time.time() < deadline:  # the box heard it, or the run moved (the listener took it)
+        if pg.evaluate("() => window.__endInBox !== null") or page.snapshot().clock != 0:
+            break
+        time.sleep(0.1)
+    time.sleep(1.0)  # a click the listener made would have reached the server by now
+    assert page.snapshot().clock == 0, "End typed in a box moved the run"
+    assert pg.evaluate("() => window.__endInBox") is False, "End never reached the box"
 
 
 def test_record_button_downloads_a_gif(page):
