@@ -9,9 +9,11 @@ from __future__ import annotations
 
 import time
 
+import numpy as np
 import pytest
 
 import app.session.bulk as controller_mod
+from sfc_core.grid import graph_for
 from sfc_core.planner import OnlineEvasionPlanner
 
 pytestmark = pytest.mark.browser
@@ -76,4 +78,9 @@ def test_the_page_answers_during_run_to_end_and_cancel_pauses(page, slow_planner
     p.get_by_role("button", name="Run to end").click()
     snap = page.wait_server(lambda s: getattr(s.mode, "value", s.mode) == "finished",
                             timeout=120, what="the run to finish")
-    assert snap.t == snap.total and snap.metrics["unique"] <= snap.metrics["reachable"]
+    assert snap.t == snap.total
+    # Lemma 1: the finished run visited every free cell reachable from the start, no more
+    # (the reachable set from igraph on the map the run ended on, not the run's own count).
+    truth = graph_for(snap.curve, snap.iteration).reachable(snap.start, snap.blocked)
+    np.testing.assert_array_equal(np.asarray(snap.visit_count) > 0, truth)
+    assert snap.metrics["unique"] == snap.metrics["reachable"] == int(truth.sum())
