@@ -57,6 +57,8 @@ nav:
   - The code: architecture.md
 exclude_docs: |
   hooks.py
+  scenario_keys.py
+  __pycache__/
 validation:
   omitted_files: warn
   absolute_links: warn
