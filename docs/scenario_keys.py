@@ -33,6 +33,9 @@ KEYS: list[tuple[str, str, str, dict[str, Any]]] = [
      {"split": "thirds"}),
     ("ScenarioSpec", "dynamic", "obstacles that appear, vanish and move (see below)",
      {"dynamic": {"cells": []}}),
+    ("ScenarioSpec", "expect", "what a run must show, so the file is a test case for "
+     "`sfc-viewer check`: bounds named after `run --json` metrics, e.g. "
+     '`{"coverage": {"min": 100}, "moves": {"max": 60}}`', {"expect": {"moves": {"min": 3}}}),
     ("ScenarioSpec", "patience", "steps to wait on a route cell a mover holds; 0 or more",
      {"patience": -1}),
     ("ScenarioSpec", "retry", "steps before a detected cell of a changing map is tried again; "
