@@ -37,7 +37,9 @@ class ViewTab:
                 "One layer", False, hint="Show only the layer at z, drawn as the 2D grid; "
                 "clicks toggle its voxels and Shift+drag paints a box in it")
             self.slice_z = gui.add_slider("Layer z", 0, 15, 1, 0)
-            self.xray = gui.add_checkbox("X-ray", False, hint="Obstacles translucent")
+            # On at first: solid boxes hide the path and the agent inside the cube.
+            self.xray = gui.add_checkbox("X-ray", view.xray, hint="Obstacles translucent, so "
+                                         "the path and the agent show through them")
             self.show_free = gui.add_checkbox("Show free voxels", False)
         self.notice_md = gui.add_markdown("")
         on = ctx.on

@@ -21,6 +21,7 @@ class Blocks3D:
         self.node = None
         self.notice: str | None = None  # e.g. "3D blocks are drawn up to ..."
         self._key: tuple | None = None
+        self.shown: np.ndarray | None = None  # (n,) bool: the cells drawn as blocks
 
     def invalidate(self) -> None:
         """Draw the blocks again on the next update (truth shown, mode, grid changed)."""
@@ -29,6 +30,7 @@ class Blocks3D:
     def update(self, snap, *, mode_3d: bool, show_truth: bool, fast: bool, image_key,
                grid_key, centres: np.ndarray, cell: float, block: np.ndarray | None) -> None:
         if not mode_3d:
+            self.shown = None
             if self.node is not None:
                 self.node.remove()
                 self.node = None
@@ -46,6 +48,7 @@ class Blocks3D:
             return
         self._key = key
         idx = np.flatnonzero(show)
+        self.shown = show if len(idx) <= MAX_BLOCKS else None
         if len(idx) > MAX_BLOCKS:
             self.notice = (f"3D: {len(idx):,} obstacles is more than the "
                            f"{MAX_BLOCKS:,} drawn as blocks; they are shown flat")

@@ -11,6 +11,10 @@ from .palette import CURVE_RGB
 
 CURVE_MAX_ITERATION = 7  # draw the original curve's lines up to here (16,384 cells)
 LABEL_MAX_ITERATION = 4  # waypoint numbers up to here (256 labels)
+LABELS = "/curve/labels"
+LABEL_Z = Z_MARK * WORLD  # 2D: over the path, seen from straight above
+FLOOR_Z = 0.001 * WORLD  # 3D: on the floor (lifted as high as the 2D marks, seen from the
+# side, a number's corner sat past its cell's far edge)
 
 
 def draw_curve(scene, traffic: Traffic, snap, cen: np.ndarray, c: float, px: float, *,
@@ -38,8 +42,26 @@ def draw_curve(scene, traffic: Traffic, snap, cen: np.ndarray, c: float, px: flo
         scale = float(np.clip(px / 70.0, 0.55, 1.0))
         for i, (x, y) in enumerate(snap.cells.tolist()):
             nodes.append(scene.add_label(
-                f"/curve/labels/{i}", str(i),
-                position=((x + 0.06) * c, (y + 0.94) * c, Z_MARK * WORLD),
+                f"{LABELS}/{i}", str(i),
+                position=((x + 0.06) * c, (y + 0.94) * c, LABEL_Z),
                 font_screen_scale=scale, anchor="top-left", visible=visible))
             traffic.add("labels", len(str(i)))
     return nodes
+
+
+def lift_labels(nodes: list, blocks: np.ndarray | None, top: float) -> None:
+    """Put each waypoint number in its own cell in the 3D view of a 2D map: on a block's top
+    (height ``top``) where ``blocks`` says the cell is drawn as one, else on the floor; all
+    on the floor when ``blocks`` is None (2D).  Its corner stays the cell's far left one,
+    so the number reads inside the cell (from the camera, a number lifted over a free cell
+    sat about a row up, and the left column's outside the grid)."""
+    for h in nodes:
+        name = getattr(h, "name", "")
+        if not name.startswith(LABELS + "/"):
+            continue
+        i = int(name.rsplit("/", 1)[1])
+        z = LABEL_Z if blocks is None else (top if i < len(blocks) and blocks[i] else
+                                            FLOOR_Z)
+        x, y, z0 = h.position
+        if z0 != z:
+            h.position = (x, y, z)

@@ -69,7 +69,7 @@ AGENT_RING_RGB = (0xFF, 0xFF, 0xFF)  # the ring round every agent's marker
 START_RGB = (0x11, 0x8A, 0xB2)
 COMPARE_RGB = (0x1B, 0x5E, 0x20)  # compare mode's run B: path and agent
 HANDOVER_RGB = (0x6F, 0x4E, 0x37)  # a mosaic's handover crossings: the B -> C steps
-SENSING_RGB = (0x4C, 0xC9, 0xF0)  # the sensing disc around the agent
+SENSING_RGB = (0x00, 0x6D, 0x77)  # the sensing disc around the agent
 # The smoothed trajectory (issue 14): its curve, the robot's swept footprint, violations of
 # its certificate and the corners it could not smooth (pivot in place, three-point turn).
 TRAJECTORY_RGB = (0x14, 0x21, 0x3D)

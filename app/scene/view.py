@@ -55,7 +55,7 @@ if TYPE_CHECKING:
 from .agents import AgentLayers
 from .append import AppendLayer, Traffic
 from .blocks import Blocks3D
-from .curve import CURVE_MAX_ITERATION, draw_curve
+from .curve import CURVE_MAX_ITERATION, draw_curve, lift_labels
 from .geometry import (WORLD, Z_CURVE, Z_MARK, Z_PATH, Z_ROUTE, camera_pose_for, project,
                        square)
 from .handover import HandoverMarks
@@ -143,7 +143,7 @@ class SceneView:
         self.voxels = VoxelLayers(self.scene, self.traffic)
         self.voxel_mode = False
         self.slice_z: int | None = None
-        self.xray = False
+        self.xray = True  # the voxel view opens with the obstacles translucent (issue 22)
         self.show_free = False
         self._build_static()
         self.trajectory = TrajectoryLayer(self, TrajectoryOverlay())  # issue 14
@@ -424,6 +424,8 @@ class SceneView:
                                  fast=_fast(snap), image_key=self._image_key,
                                  grid_key=self._grid_key, centres=self._centres,
                                  cell=self._cell, block=self._block)
+            lift_labels(self._curve_nodes, self.blocks3d.shown if self.mode_3d else None,
+                        self._block_height() * 1.02)
             self.handovers.update(snap, self._centres, self._grid_key)
             self.trajectory.update(snap, self._grid_key, self._block_height() * 0.55
                                    if self.mode_3d else 0.0)
@@ -566,9 +568,9 @@ class SceneView:
         lift = self._block_height() * 0.55 if self.mode_3d else 0.0
         self._frame_path.position = (0.0, 0.0, lift + Z_PATH * WORLD)
         self._frame_marks.position = (0.0, 0.0, lift)
-        # In 3D the numbers sit just over the blocks' tops, so none is buried in a block.
-        self._frame_labels.position = (0.0, 0.0, self._block_height() * 1.05
-                                       if self.mode_3d else 0.0)
+        # In 3D each number lies in its own cell: on the floor, or on its block's top
+        # (``curve.lift_labels``); a frame lifting them all put them a row up in the view.
+        self._frame_labels.position = (0.0, 0.0, 0.0)
         self.det.set_visible(not self.mode_3d)  # in 3D the blocks show O
         for h in self._curve_nodes:
             h.visible = self.show_curve

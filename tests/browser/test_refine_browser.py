@@ -38,9 +38,9 @@ def test_refine_button_opens_the_tight_space(page, shots_dir):
     page.wait_server(lambda s: s.iteration == 4, what="the viewer at iteration 4")
 
     body = _wait_body(page, r"iteration\s+sealed area\s+moves\s+coverage")
-    assert re.search(r"3\s+0\.140625\s+57\s+100\.0 %", body)
-    assert re.search(r"4\s+0\s+273\s+100\.0 %", body)
-    assert re.search(r"5\s+0\s+1,041\s+100\.0 %", body)
+    assert re.search(r"3\s+14\.06 %\s+57\s+100\.0 %", body)
+    assert re.search(r"4\s+0 %\s+273\s+100\.0 %", body)
+    assert re.search(r"5\s+0 %\s+1,041\s+100\.0 %", body)
     assert "minimum at iteration 4" in body
     _wait_body(page, r"hilbert iteration 4 \(16×16\)")  # the status line
 

@@ -53,15 +53,17 @@ def test_voxels_step_slice_xray_click(page, shots_dir):
     snap = page.wait_server(lambda s: s.t >= 5, what="five steps")
     page.wait_frames(3)
     assert view.voxels.visited.count == len(np.unique(snap.path))
-    # X-ray: obstacles translucent, the picture changes.
+    # X-ray: on at first (the obstacles translucent, so the run shows through them); off
+    # makes them solid, and the picture changes.
     pg.get_by_role("tab", name="View").click()
-    before = page.canvas_pixels()
-    pg.get_by_label("X-ray").check()
-    page.wait_server(lambda s: view.xray, what="x-ray on")
-    after = page.wait_pixels_change(before, min_changed=2000)
+    assert pg.get_by_label("X-ray").is_checked()
+    assert view.xray and view.voxels.obstacles.nodes[0].opacity is not None
     pg.screenshot(path=str(shots_dir / "voxels_xray.png"))
-    assert view.voxels.obstacles.nodes[0].opacity is not None
+    before = page.canvas_pixels()
     pg.get_by_label("X-ray").uncheck()
+    page.wait_server(lambda s: not view.xray, what="x-ray off")
+    after = page.wait_pixels_change(before, min_changed=2000)
+    assert view.voxels.obstacles.nodes[0].opacity is None
     # One layer: the slice image at z = 8 replaces the boxes.
     pg.get_by_label("One layer").check()
     box = page.slider_number_box("Layer z")

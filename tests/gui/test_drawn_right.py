@@ -95,3 +95,73 @@ def test_start_marker_sits_in_cell_zero_on_changing_maps(app) -> None:
         cell = WORLD / app.view.side
         pos = np.asarray(app.view.markers.start.position, float)
         assert np.allclose(pos[:2], ((x + 0.5) * cell, (y + 0.5) * cell)), (name, pos)
+
+
+def _look_at_project(pose: dict, pts: np.ndarray, aspect: float = 1.6) -> np.ndarray:
+    """(k, 2) screen points (0..1, y down) of world points, as the 3D camera sees them."""
+    pos, at, up = (np.asarray(pose[k], float) for k in ("position", "look_at", "up"))
+    f = (at - pos) / np.linalg.norm(at - pos)
+    r = np.cross(f, up)
+    r /= np.linalg.norm(r)
+    d = np.cross(f, r)
+    rel = np.asarray(pts, float) - pos
+    th = np.tan(pose["fov"] / 2)
+    depth = rel @ f
+    return np.stack([0.5 + (rel @ r) / depth / (2 * th * aspect),
+                     0.5 + (rel @ d) / depth / (2 * th)], axis=1)
+
+
+def _inside(poly: np.ndarray, p: np.ndarray) -> bool:
+    """Whether p is inside the convex polygon (vertices in order)."""
+    signs = []
+    for a, b in zip(poly, np.roll(poly, -1, axis=0)):
+        signs.append(np.sign((b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0])))
+    signs = [s for s in signs if s != 0]
+    return all(s == signs[0] for s in signs)
+
+
+def test_3d_view_of_a_2d_map_puts_each_number_in_its_cell(app) -> None:
+    """From the 3D camera, each waypoint number's anchor (its top-left corner) falls inside
+    its own cell as seen: the floor of a free cell, the top of a block."""
+    c, view = app.controller, app.view
+    c.load_static("example1")
+    c.step(24)
+    view.set_3d(True)
+    app.refresh()
+    s = c.snapshot()
+    pose = view.camera_pose_for(True)
+    cell = WORLD / view.side
+    top = 0.8 * cell  # the blocks' height
+    blocks = view.blocks3d.shown
+    assert blocks is not None and blocks.sum() >= 10
+    frame = np.asarray(view._frame_labels.position, float)
+    labels = [h for h in view._curve_nodes if h.name.startswith("/curve/labels/")]
+    assert len(labels) == len(s.cells) == 64
+    outside = []
+    for h in labels:
+        i = int(h.name.rsplit("/", 1)[1])
+        x, y = (int(u) for u in s.cells[i])
+        z = top if blocks[i] else 0.0
+        face = np.array([(x, y, z), (x + 1, y, z), (x + 1, y + 1, z), (x, y + 1, z)],
+                        float) * np.array([cell, cell, 1.0])
+        anchor = _look_at_project(pose, (frame + np.asarray(h.position, float))[None])[0]
+        if not _inside(_look_at_project(pose, face), anchor):
+            outside.append((i, (x, y)))
+    assert outside == [], f"numbers seen outside their cells: {outside}"
+
+
+def test_the_voxel_view_opens_in_x_ray(app) -> None:
+    """A 3D curve opens with its obstacles translucent, so the path and the agent inside
+    the cube show; the View tab's X-ray box says so and turns it off."""
+    from app.scene.voxels import XRAY_OPACITY
+
+    c, view, panel = app.controller, app.view, app.panel
+    c.load_static("warehouse_3d")
+    c.step(40)
+    app.refresh()
+    assert view.voxel_mode and view.xray
+    assert all(h.opacity == XRAY_OPACITY for h in view.voxels.obstacles.nodes)
+    assert panel.view_tab.xray.value is True
+    view.set_xray(False)
+    app.refresh()
+    assert all(h.opacity is None for h in view.voxels.obstacles.nodes)
