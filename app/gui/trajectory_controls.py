@@ -9,7 +9,7 @@ import math
 from typing import TYPE_CHECKING
 
 from ..session import UserError
-from ..session.trajectory import METHODS, TrajectoryOverlay, TrajectoryResult
+from ..session.trajectory import FORWARD_ONLY, METHODS, TrajectoryOverlay, TrajectoryResult
 from .common import TabContext
 
 if TYPE_CHECKING:
@@ -17,9 +17,9 @@ if TYPE_CHECKING:
 
 # viser 1.1 defines GuiInputHandle.value's setter apart from its getter, so mypy reads the
 # property as read-only: each ``handle.value = ...`` here carries ``# type: ignore[misc]``.
-METHOD_HINT = ("arc: each corner a circular arc of radius R <= d/2 = 0.5; dubins: shortest "
-               "Dubins paths for a turning radius R > 0.5; spline: a curvature-limited "
-               "smoothing spline")
+METHOD_HINT = ("arc: each corner a circular arc of radius R <= d/2 = 0.5; dubins: a car of "
+               "turning radius R > 0.5 (shortest Dubins paths, or Reeds–Shepp reversing); "
+               "spline: a curvature-limited smoothing spline")
 
 
 def _num(v: float, digits: int = 3) -> str:
@@ -37,7 +37,8 @@ def certificate_text(res: TrajectoryResult | None, t: int) -> str:
     if res is None:
         return ""
     s = res.settings
-    head = f"**Trajectory** ({s.method}, R = {s.turning_radius:g}, a = {s.robot_radius:g})"
+    how = s.method + (", reversing" if s.reverse else "")
+    head = f"**Trajectory** ({how}, R = {s.turning_radius:g}, a = {s.robot_radius:g})"
     if res.error:
         return f"{head}: ⚠ {res.error}"
     if not res.agents:
@@ -90,6 +91,7 @@ class TrajectoryControls:
     method: GuiDropdownHandle[str]
     turning_radius: GuiNumberHandle[float]
     robot_radius: GuiNumberHandle[float]
+    reverse: GuiCheckboxHandle
 
     def __init__(self, ctx: TabContext) -> None:
         self.ctx = ctx
@@ -110,6 +112,11 @@ class TrajectoryControls:
         self.robot_radius = gui.add_number(
             "a (robot radius)", float(s.robot_radius), step=0.05,
             hint="The robot's disc, in cells: the clearance it needs and its footprint")
+        # Dubins only: why it reverses, and the box that lets it drive forward only.
+        self.reverse = gui.add_checkbox(
+            "Reverse (Reeds–Shepp)", s.reverse, visible=s.method == "dubins",
+            hint="The car may back up: Reeds–Shepp joins instead of forward-only Dubins")
+        self.why_md = gui.add_markdown(f"*{FORWARD_ONLY}*", visible=s.method == "dubins")
         on = ctx.on
         on(self.show, "Trajectory", lambda e: self.set_enabled(self.show.value))
         on(self.method, "Trajectory", lambda e: self.apply(e.client, method=self.method.value))
@@ -117,6 +124,7 @@ class TrajectoryControls:
            lambda e: self.apply(e.client, turning_radius=self.turning_radius.value))
         on(self.robot_radius, "Trajectory",
            lambda e: self.apply(e.client, robot_radius=self.robot_radius.value))
+        on(self.reverse, "Trajectory", lambda e: self.apply(e.client, reverse=self.reverse.value))
 
     def set_enabled(self, on: bool) -> None:
         self.overlay.set_enabled(on)
@@ -146,3 +154,8 @@ class TrajectoryControls:
             self.turning_radius.value = float(s.turning_radius)  # type: ignore[misc]
         if self.robot_radius.value != s.robot_radius:
             self.robot_radius.value = float(s.robot_radius)  # type: ignore[misc]
+        dubins = s.method == "dubins"
+        if self.reverse.value != s.reverse:
+            self.reverse.value = s.reverse  # type: ignore[misc]
+        if self.reverse.visible != dubins:
+            self.reverse.visible = self.why_md.visible = dubins

@@ -34,7 +34,15 @@ METHODS = ("arc", "dubins", "spline")
 DEFAULT_METHOD = "arc"
 DEFAULT_TURNING_RADIUS = 0.5  # d/2: arc's largest radius, tangent to both legs of a corner
 DEFAULT_ROBOT_RADIUS = 0.25
-METHOD_DEFAULT_R = {"arc": 0.5, "dubins": 1.0, "spline": 0.25}  # the core's defaults
+# R when a method is picked whose range the R in force is outside of.  Dubins: just above
+# d/2 = 0.5, where its loops are smallest (Example 1, reversing: 2 certificate violations
+# at R = 0.6, 3 at 0.51 and 0.75, 5 at 1; forward only: 24 to 36 at any R).
+METHOD_DEFAULT_R = {"arc": 0.5, "dubins": 0.6, "spline": 0.25}
+# Why Dubins is picked with reversing on (the one line the Trajectory folder shows):
+FORWARD_ONLY = ("A forward-only car (Dubins) cannot follow this path: it turns 90° inside a "
+                "cell and U-turns between neighbouring cells, tighter than any R > d/2 = 0.5, "
+                "so each such corner becomes a loop out of its cells; reversing "
+                "(Reeds–Shepp) backs into the turn instead.")
 MAX_RADIUS = 1000.0  # cells: beyond this a radius is a typing slip, not a robot
 PLAY_BUDGET_S = 0.03  # while playing, recompute only if the last smoothing took less ...
 PLAY_REFRESH_S = 1.0  # ... and at most this often
@@ -42,11 +50,13 @@ PLAY_REFRESH_S = 1.0  # ... and at most this often
 
 @dataclass(frozen=True)
 class TrajectorySettings:
-    """The Trajectory controls: method, R (turning radius) and a (robot radius), in cells."""
+    """The Trajectory controls: method, R (turning radius) and a (robot radius), in cells;
+    ``reverse``: Dubins may drive backwards (Reeds–Shepp joins)."""
 
     method: str = DEFAULT_METHOD
     turning_radius: float = DEFAULT_TURNING_RADIUS
     robot_radius: float = DEFAULT_ROBOT_RADIUS
+    reverse: bool = False
 
 
 def _radius(value: Any, what: str, *, zero_ok: bool) -> float:
@@ -66,14 +76,17 @@ def _radius(value: Any, what: str, *, zero_ok: bool) -> float:
     return v
 
 
-def check_settings(method: Any, turning_radius: Any, robot_radius: Any) -> TrajectorySettings:
+def check_settings(method: Any, turning_radius: Any, robot_radius: Any,
+                   reverse: Any = False) -> TrajectorySettings:
     """The settings, or UserError naming the field that is wrong.  The method's own limits
     (arc: R <= d/2, dubins: R > d/2) are the core's, checked when smoothing."""
     if not isinstance(method, str) or method not in METHODS:
         raise UserError(f"trajectory method: {method!r} is not one of {', '.join(METHODS)}")
     r = _radius(turning_radius, "R (turning radius)", zero_ok=False)
     a = _radius(robot_radius, "a (robot radius)", zero_ok=True)
-    return TrajectorySettings(method, r, a)
+    if not isinstance(reverse, (bool, np.bool_)):
+        raise UserError(f"reverse: {reverse!r} is not true or false")
+    return TrajectorySettings(method, r, a, bool(reverse) and method == "dubins")
 
 
 @dataclass(frozen=True, eq=False)
@@ -160,7 +173,7 @@ def smooth_snapshot(snap, settings: TrajectorySettings, key: tuple | None = None
         free_xy = np.unique(cells[path], axis=0)  # the cells its grid path covered
         try:
             traj = smooth(centres, method=settings.method,
-                          turning_radius=settings.turning_radius)
+                          turning_radius=settings.turning_radius, reverse=settings.reverse)
             cert = certify(traj, detected_xy=detected_xy, truth_xy=truth_xy, free_xy=free_xy,
                            robot_radius=settings.robot_radius,
                            turning_radius=settings.turning_radius,
@@ -222,16 +235,21 @@ class TrajectoryOverlay:
             self.enabled = bool(on)
 
     def set_settings(self, method: Any = None, turning_radius: Any = None,
-                     robot_radius: Any = None) -> str:
+                     robot_radius: Any = None, reverse: Any = None) -> str:
         """Change some settings (None: keep); UserError naming the field, the settings then
         unchanged.  A new method whose range the R in force is outside of (arc's R <= d/2,
         dubins' R > d/2) takes that method's default R; the note returned says so ("" when
-        nothing but the change asked for changed)."""
+        nothing but the change asked for changed).  Picking dubins turns reversing on (a
+        forward-only car cannot follow a grid path, ``FORWARD_ONLY``) unless ``reverse``
+        says otherwise."""
         with self.lock:
             s = self.settings
+            if reverse is None:
+                reverse = s.reverse or (method == "dubins" and s.method != "dubins")
             new = check_settings(s.method if method is None else method,
                                  s.turning_radius if turning_radius is None else turning_radius,
-                                 s.robot_radius if robot_radius is None else robot_radius)
+                                 s.robot_radius if robot_radius is None else robot_radius,
+                                 reverse)
             note = ""
             try:
                 check_with_core(new)

@@ -165,3 +165,33 @@ def test_the_voxel_view_opens_in_x_ray(app) -> None:
     view.set_xray(False)
     app.refresh()
     assert all(h.opacity is None for h in view.voxels.obstacles.nodes)
+
+
+def test_dubins_in_the_trajectory_box_makes_a_sensible_demo(app) -> None:
+    """Picking Dubins on Example 1 gives an R just above d/2 and reversing (Reeds–Shepp):
+    the car stays near its cells with few violations, and the folder says in one line why a
+    forward-only car cannot follow the path (which, turned back on, loops everywhere)."""
+    c, panel = app.controller, app.panel
+    c.load_static("example1")
+    c.run_to_end()
+    tr = panel.run.trajectory
+    panel.guard("Trajectory", lambda: tr.set_enabled(True), None)
+    panel.guard("Trajectory", lambda: tr.apply(method="dubins"), None)
+    app.refresh()
+    s = tr.overlay.settings
+    assert (s.method, s.turning_radius, s.reverse) == ("dubins", 0.6, True)
+    assert tr.reverse.visible and tr.reverse.value and tr.why_md.visible
+    assert "forward-only car (Dubins) cannot follow this path" in tr.why_md.content
+    res = tr.overlay.result
+    assert res is not None and not res.error, res and res.error
+    cert = res.agents[0].certificate
+    assert res.violations <= 3
+    assert cert.min_clearance_boundary > -0.25  # no loop far outside the region
+    assert cert.length < 1.5 * cert.grid_length
+    panel.guard("Trajectory", lambda: tr.apply(reverse=False), None)  # forward only
+    app.refresh()
+    res = tr.overlay.result
+    assert res.settings.reverse is False and res.violations >= 20
+    panel.guard("Trajectory", lambda: tr.apply(method="arc"), None)
+    app.refresh()
+    assert not tr.reverse.visible and not tr.why_md.visible

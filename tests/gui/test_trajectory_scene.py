@@ -193,16 +193,17 @@ def test_several_agents_draw_one_curve_each_in_its_colour(app) -> None:
 
 
 def test_each_method_draws_and_a_switch_to_dubins_takes_its_r(app) -> None:
-    """Dubins needs R > d/2: switching to it with R = 0.5 takes the core's default R = 1,
-    and says so; each method's curve is drawn with the certificate's curvature limit."""
+    """Dubins needs R > d/2: switching to it with R = 0.5 takes the demo's R = 0.6 (just
+    above d/2, issue 22), and says so; each method's curve is drawn with the certificate's
+    curvature limit."""
     c = app.controller
     c.load_static("example1")
     c.run_to_end()
     layer = _show(app)
     panel = app.panel
     panel.guard("Trajectory", lambda: panel.trajectory.apply(method="dubins"), None)
-    assert panel.notices[-1].startswith("Trajectory: R (turning radius) set to 1:")
-    assert panel.trajectory.turning_radius.value == 1.0
+    assert panel.notices[-1].startswith("Trajectory: R (turning radius) set to 0.6:")
+    assert panel.trajectory.turning_radius.value == 0.6
     for method in ("dubins", "spline", "arc"):
         if method != "dubins":
             panel.guard("Trajectory", lambda m=method: panel.trajectory.apply(method=m), None)
