@@ -3,7 +3,9 @@
 
 A figure shows what the paper's Fig. "normal" shows: the grid, G faint, the SFC, the modified
 path bold, the blocked cells shaded with the detected ones marked, and the waypoint numbers at
-small iterations.
+small iterations.  Its colours are the viewer's (``app.scene.palette``), as the recordings'
+are: the same path, agents, start, obstacles and trajectory marks in all three.  Each number
+sits in its cell's top-left corner with a white halo, clear of the path through the centres.
 """
 
 from __future__ import annotations
@@ -42,11 +44,16 @@ def _save(fig, out: Path) -> Path:
     """Lay out, write through a temporary file (a full disk leaves no half-written figure)
     and close the figure, whatever happens."""
     fig.tight_layout()
-    try:
-        write_atomic(out, lambda tmp: fig.savefig(tmp, format=out.suffix.lower()[1:]))
+    try:  # "tight": a legend placed outside the panels is kept in the file
+        write_atomic(out, lambda tmp: fig.savefig(tmp, format=out.suffix.lower()[1:],
+                                                  bbox_inches="tight"))
     finally:
         _pyplot().close(fig)
     return out
+
+
+def _hex(rgb) -> str:
+    return "#" + "".join(f"{int(c):02x}" for c in rgb)
 
 
 def draw_run(result: RunResult | TeamResult, out: Path, *, numbers: bool | None = None,
@@ -55,9 +62,24 @@ def draw_run(result: RunResult | TeamResult, out: Path, *, numbers: bool | None 
     ``trajectories``: ``smooth_run``'s (trajectory, certificate) pairs, drawn over the path
     with their fallbacks and violations."""
     check_figure_output(out)
+    return _save(run_figure(result, numbers=numbers, trajectories=trajectories), out)
+
+
+def run_figure(result: RunResult | TeamResult, *, numbers: bool | None = None,
+               trajectories: list | None = None):
+    """The matplotlib figure ``draw_run`` writes (the caller closes it)."""
     plt = _pyplot()
+    from matplotlib.artist import Artist
     from matplotlib.collections import LineCollection, PatchCollection
-    from matplotlib.patches import Rectangle
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch, Rectangle
+
+    from app.scene.palette import (AGENT_COLOURS, AGENT_RING_RGB, CURVE_RGB, DETECTED,
+                                   PALETTE, PATH_RGB, PIVOT_RGB, START_RGB, TRAJECTORY_RGB,
+                                   TRUTH, VIOLATION_RGB)
+
+    o_rgb, truth_rgb = _hex(PALETTE[DETECTED]), _hex(PALETTE[TRUTH])
+    ring = _hex(AGENT_RING_RGB)
 
     graph, planner = result.graph, result.planner
     n = graph.n
@@ -75,14 +97,10 @@ def draw_run(result: RunResult | TeamResult, out: Path, *, numbers: bool | None 
     ax.set_ylim(0, 1)
     ax.set_xticks([])
     ax.set_yticks([])
-    for v in np.flatnonzero(blocked):
+    for v in np.flatnonzero(blocked | detected):
         (x, y), d = lo[v], sz[v]
-        ax.add_patch(Rectangle((x, y), d, d, facecolor="#8d6e63" if detected[v] else "#bcaaa4",
+        ax.add_patch(Rectangle((x, y), d, d, facecolor=o_rgb if detected[v] else truth_rgb,
                                edgecolor="none", zorder=1))
-        if detected[v]:
-            a, b = x + 0.2 * d, x + 0.8 * d
-            ax.plot([a, b], [y + 0.2 * d, y + 0.8 * d], color="#3e2723", lw=1, zorder=2)
-            ax.plot([a, b], [y + 0.8 * d, y + 0.2 * d], color="#3e2723", lw=1, zorder=2)
     if n <= 4096:
         ax.add_collection(PatchCollection(
             [Rectangle(tuple(lo[v]), sz[v], sz[v]) for v in range(n)], facecolor="none",
@@ -90,24 +108,25 @@ def draw_run(result: RunResult | TeamResult, out: Path, *, numbers: bool | None 
         e = graph.edges
         ax.add_collection(LineCollection(list(np.stack([centres[e[:, 0]], centres[e[:, 1]]], 1)),
                                          colors="#cfd8dc", linewidths=0.4, zorder=0.5))
-    ax.plot(centres[:, 0], centres[:, 1], color="#90caf9", lw=1.0, zorder=3,
+    ax.plot(centres[:, 0], centres[:, 1], color=_hex(CURVE_RGB), lw=1.0, zorder=3,
             label=f"{result.curve} curve")
-    if isinstance(result, TeamResult):  # each agent's path in its own colour
-        cmap = plt.get_cmap("tab10")
+    # As the viewer draws them: agent i's path and its disc (white ring) in AGENT_COLOURS[i],
+    # the lone agent's in agent 0's; the start a diamond.
+    if isinstance(result, TeamResult):
         team = result.planner
-        for i in range(team.k):
-            path = centres[team.path(i)]
-            ax.plot(path[:, 0], path[:, 1], color=cmap(i % 10), lw=2.0 if n <= 1024 else 1.0,
-                    zorder=4, solid_capstyle="round", label=f"agent {i}")
-            ax.plot(*centres[team.starts[i]], "o", color=cmap(i % 10), ms=7, zorder=5,
-                    markeredgecolor="#000000")
+        ends = [(team.path(i), team.starts[i], AGENT_COLOURS[i % len(AGENT_COLOURS)],
+                 f"agent {i}") for i in range(team.k)]
     else:
         one = result.planner
-        path = centres[one.path]
-        ax.plot(path[:, 0], path[:, 1], color="#c62828", lw=2.4 if n <= 1024 else 1.2,
-                zorder=4, solid_capstyle="round", label="modified path")
-        ax.plot(*centres[one.start], "o", color="#2e7d32", ms=8, zorder=5, label="start")
-        ax.plot(*centres[one.current], "s", color="#000000", ms=6, zorder=5, label="end")
+        ends = [(one.path, one.start, PATH_RGB, "modified path")]
+    for path_idx, _start, rgb, label in ends:
+        path = centres[np.asarray(path_idx)]
+        ax.plot(path[:, 0], path[:, 1], color=_hex(rgb), lw=2.4 if n <= 1024 else 1.2,
+                zorder=4, solid_capstyle="round", label=label)
+        ax.plot(*path[-1], "o", color=_hex(rgb), ms=9, mec=ring, mew=2, zorder=5.2)
+    starts = np.array([centres[s] for _, s, _, _ in ends])
+    ax.plot(starts[:, 0], starts[:, 1], "D", color=_hex(START_RGB), ms=7, lw=0, zorder=5.1,
+            label="start")
     cert_line = ""
     if trajectories:
         from sfc_core.curves import get_curve
@@ -115,16 +134,16 @@ def draw_run(result: RunResult | TeamResult, out: Path, *, numbers: bool | None 
         side = get_curve(result.curve).side(result.iteration)
         for i, (traj, cert) in enumerate(trajectories):
             xy = traj.samples[:, :2] / side
-            ax.plot(xy[:, 0], xy[:, 1], color="#1a237e", lw=1.2 if n <= 1024 else 0.6,
+            ax.plot(xy[:, 0], xy[:, 1], color=_hex(TRAJECTORY_RGB), lw=1.2 if n <= 1024 else 0.6,
                     zorder=4.5, label=f"{traj.method} trajectory" if i == 0 else None)
             if traj.fallbacks:
                 f = np.array([(fb.x, fb.y) for fb in traj.fallbacks]) / side
-                ax.plot(f[:, 0], f[:, 1], "D", color="#ff8f00", ms=5, zorder=5.5,
+                ax.plot(f[:, 0], f[:, 1], "D", color=_hex(PIVOT_RGB), ms=5, zorder=5.5,
                         markeredgecolor="#000000", lw=0,
                         label=f"fallback ({traj.fallbacks[0].kind})" if i == 0 else None)
             if cert.violations:
                 v = xy[[w.sample for w in cert.violations]]
-                ax.plot(v[:, 0], v[:, 1], "x", color="#d50000", ms=6, mew=1.5, zorder=6,
+                ax.plot(v[:, 0], v[:, 1], "x", color=_hex(VIOLATION_RGB), ms=6, mew=1.5, zorder=6,
                         label="violation" if i == 0 else None)
         c = trajectories[0][1]
         cert_line = (f"\n{trajectories[0][0].method}: length {c.length:.1f} "
@@ -132,9 +151,14 @@ def draw_run(result: RunResult | TeamResult, out: Path, *, numbers: bool | None 
                      f"min clearance {c.min_clearance_truth:.2f}, coverage loss "
                      f"{c.coverage_loss}, {c.fallbacks} fallbacks")
     if numbers:
+        # In the cell's top-left corner, as in the viewer, on a white plate (a halo that
+        # keeps the number a text in an SVG): the path and the curve run through the
+        # centres, so nothing strikes a number through.
+        plate = dict(boxstyle="round,pad=0.12", facecolor="white", edgecolor="none",
+                     alpha=0.85)
         for i, (x, y) in enumerate(centres):
-            ax.text(x, y - 0.28 * sz[i], str(i), ha="center", va="center", fontsize=7,
-                    zorder=6, color="#37474f")
+            ax.text(x - 0.42 * sz[i], y + 0.42 * sz[i], str(i), ha="left", va="top",
+                    fontsize=7, zorder=6, color="#37474f", bbox=plate)
     m = result.metrics
     where = "mosaic" if graph.areas is not None else f"{result.curve} iteration {result.iteration}"
     tm = result.metrics if isinstance(result, TeamResult) else None
@@ -143,9 +167,19 @@ def draw_run(result: RunResult | TeamResult, out: Path, *, numbers: bool | None 
     ax.set_title(f"{result.name}\n{where}{headline}, "
                  f"{planner.strategy}: {m.moves} moves, {m.unique} cells, "
                  f"{m.detected} detected{cert_line}", fontsize=10)
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.02), ncol=4, fontsize=8,
-              frameon=False)
-    return _save(fig, out)
+    handles, labels = ax.get_legend_handles_labels()
+    swatches: list[tuple[Artist, str]] = [
+        (Patch(facecolor=o_rgb, edgecolor="none"), "detected obstacle (O)")]
+    if (blocked & ~detected).any():
+        swatches.append((Patch(facecolor=truth_rgb, edgecolor="none"),
+                         "blocked, never sensed"))
+    swatches.append((Line2D([], [], ls="", marker="o", color=_hex(ends[0][2]), ms=9, mec=ring,
+                            mew=2), "agent at the end" if len(ends) == 1 else "agents at the end"))
+    handles += [h for h, _ in swatches]
+    labels += [t for _, t in swatches]
+    ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.02), ncol=3,
+              fontsize=8, frameon=False)
+    return fig
 
 
 def read_rows(path: Path) -> list[dict]:
@@ -190,14 +224,34 @@ def plot_sweep(csv_path: Path, out: Path, *, metric: str = "length",
     rows = [r for r in rows if int(r.get("agents") or 1) == 1] or rows
     if metric not in rows[0]:
         raise ValueError(f"--metric: {metric!r} is not a column of {csv_path.name}")
+    return _save(sweep_figure(rows, metric, x), out)
+
+
+# Series colours a reader tells apart on white (Okabe & Ito's, yellow left out, and Tol's
+# muted), in that order; each strategy has its own line style and marker as well.
+SERIES_COLOURS = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9",
+                  "#000000", "#882255", "#999933", "#44AA99", "#AA4499", "#332288")
+STRATEGY_STYLES = (("-", "o"), ("--", "s"), (":", "^"), ("-.", "D"))
+
+
+def sweep_figure(rows: list[dict], metric: str, x: str):
+    """``plot_sweep``'s figure: a grid of panels (grid size x clustering, at most three a
+    row), one legend beside them naming every curve / strategy once."""
     plt = _pyplot()
+    import math
+
     panels = sorted({(int(r["side"]), float(r["clustering"])) for r in rows})
     curves = sorted({r["curve"] for r in rows})
     strategies = sorted({r["strategy"] for r in rows})
-    colour = {c: plt.get_cmap("tab10")(i % 10) for i, c in enumerate(curves)}
-    dash = {s: ("-", "--", ":", "-.")[i % 4] for i, s in enumerate(strategies)}
-    fig, axes = plt.subplots(1, len(panels), figsize=(5.5 * len(panels), 4.2), squeeze=False)
-    for ax, (side, clus) in zip(axes[0], panels):
+    colour = {c: SERIES_COLOURS[i % len(SERIES_COLOURS)] for i, c in enumerate(curves)}
+    style = {s: STRATEGY_STYLES[i % len(STRATEGY_STYLES)] for i, s in enumerate(strategies)}
+    ncols = min(3, len(panels))
+    nrows = math.ceil(len(panels) / ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(4.6 * ncols, 3.6 * nrows), squeeze=False)
+    for ax in axes.ravel()[len(panels):]:
+        ax.set_visible(False)
+    handles: dict[str, object] = {}
+    for ax, (side, clus) in zip(axes.ravel(), panels):
         series: dict[tuple, dict[float, list[float]]] = defaultdict(lambda: defaultdict(list))
         for r in rows:
             if int(r["side"]) == side and float(r["clustering"]) == clus:
@@ -209,15 +263,22 @@ def plot_sweep(csv_path: Path, out: Path, *, metric: str = "length",
             xs = np.array(sorted(pts))
             mean = np.array([np.mean(pts[v]) for v in xs])
             sd = np.array([np.std(pts[v], ddof=1) if len(pts[v]) > 1 else 0.0 for v in xs])
-            ax.plot(xs, mean, marker="o", ms=3, color=colour[curve], ls=dash[strategy],
-                    label=f"{curve} / {strategy}")
+            ls, marker = style[strategy]
+            label = f"{curve} / {strategy}"
+            (line,) = ax.plot(xs, mean, marker=marker, ms=4, color=colour[curve], ls=ls,
+                              lw=1.5, label=label)
+            handles.setdefault(label, line)
             ax.fill_between(xs, mean - sd, mean + sd, color=colour[curve], alpha=0.08)
         ax.set_title(f"{side} x {side} cells, clustering {clus:g} (mean +- sd)", fontsize=10)
         ax.set_xlabel("blocked fraction" if x == "fraction" else "blocked cells")
         ax.set_ylabel(metric)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, ncol=2)
-    return _save(fig, out)
+    fig.tight_layout()
+    # One legend for every panel, outside them (right of the grid): none covers the data.
+    fig.legend(list(handles.values()), list(handles), loc="center left",
+               bbox_to_anchor=(1.0, 0.5), fontsize=8, frameon=False,
+               title="curve / strategy", title_fontsize=9)
+    return fig
 
 
 def plot_agents(rows: list[dict], out: Path) -> Path:

@@ -210,10 +210,15 @@ class FrameRenderer:
             h = 0.42 * cp * (1 if self.layout.block is None else self.layout.block[state.target])
             d.rectangle((x - h, y - h, x + h, y + h), outline=ROUTE_I,
                         width=max(2, int(cp / 10)))
+        # As the viewer draws them: the start a diamond, the agent a disc in its path's
+        # colour on a white ring.
         x, y = self.centres[self.start] + off
-        d.rectangle((x - r / 2, y - r / 2, x + r / 2, y + r / 2), fill=START_I)
+        d.polygon([(x, y - r * 0.8), (x + r * 0.8, y), (x, y + r * 0.8), (x - r * 0.8, y)],
+                  fill=START_I)
         x, y = self.centres[state.current] + off
-        d.ellipse((x - r, y - r, x + r, y + r), fill=AGENT_I, outline=TEXT_I)
+        ring = max(1.5, 0.25 * r)
+        d.ellipse((x - r - ring, y - r - ring, x + r + ring, y + r + ring), fill=WHITE_I)
+        d.ellipse((x - r, y - r, x + r, y + r), fill=AGENT_I)
         head = f"step {state.t:,} / {state.total:,}  ·  {state.moves:,} moves"
         d.text((8, HEADER_PX / 2), f"{self.title}  ·  {head}" if self.title else head,
                fill=TEXT_I, font=self.font, anchor="lm")
