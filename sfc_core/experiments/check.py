@@ -130,12 +130,20 @@ def run_check(cases: list[Path], *, workers: int | None = None, scheduler: str |
     if len(cases) > MAX_CASES:
         raise ValueError(f"check: {len(cases):,} cases, over the limit of {MAX_CASES:,}")
     todo = [str(p) for p in cases]
+    rows: list[dict[str, Any]] = []
     if scheduler:
         check_scheduler(scheduler)
         source = run_dask(todo, scheduler, work=run_case, crashed=crash_row)
     else:
+        if todo and min(workers or os.cpu_count() or 1, len(todo)) > 1:
+            # The first case here, before the pool forks: its workers inherit the loaded
+            # kernels instead of each loading them again (a second or more apiece, against
+            # a few milliseconds a case at iteration 6).
+            rows.append(run_case(todo[0]))
+            if on_row:
+                on_row(rows[0])
+            todo = todo[1:]
         source = run_local(todo, workers, work=run_case, crashed=crash_row)
-    rows: list[dict[str, Any]] = []
     try:
         for row in source:
             rows.append(row)
