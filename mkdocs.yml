@@ -46,6 +46,7 @@ nav:
       - Mosaics: guide/mosaics.md
       - Tight spaces: guide/sensing.md
       - Strategies and experiments: guide/experiments.md
+      - Test cases and check: guide/test-cases.md
       - Command line: guide/cli.md
   - Reference:
       - Scenario format: scenarios.md

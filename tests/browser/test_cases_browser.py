@@ -60,7 +60,8 @@ def _wait_file(folder, pattern: str, timeout: float = 30.0):
     raise AssertionError(f"no {pattern} in {folder}")
 
 
-def test_save_as_test_case_reload_check_all_pass(cpage: Page, shots_dir) -> None:
+@pytest.mark.screenshots
+def test_save_as_test_case_reload_check_all_pass(cpage: Page, docs_shot) -> None:
     page, app = cpage.page, cpage.app
     folder = app.cases_folder
     cpage.load_example1("Files")
@@ -111,7 +112,8 @@ def test_save_as_test_case_reload_check_all_pass(cpage: Page, shots_dir) -> None
     assert by_case == {"Browser case": "✓ pass", "Too few moves": "✗ fail"}, by_case
     assert "moves 56 (expected <= 40)" in text
     page.wait_for_function("() => document.body.innerText.includes('1 passed, 1 failed')")
-    page.screenshot(path=str(shots_dir / "cases_gallery.png"))
+    page.locator(".sfc-case").last.scroll_into_view_if_needed()
+    docs_shot(page, "cases_gallery")
 
     # a click on a case loads it
     app.controller.load_static("annulus")
