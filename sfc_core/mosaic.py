@@ -152,19 +152,35 @@ class Mosaic:
         resolution.  An item is a shape in the unit square, or a (shape, clip) pair whose
         shape applies only to cells with their centre inside the clip rectangle (a region's
         own shapes, kept to that region when the mosaic is split or merged later)."""
-        from .map import rasterize_shape
+        from .map.raster import MAX_SHAPE_CELLS, MAX_SHAPES, paint_shape
 
+        if len(shapes) > MAX_SHAPES:
+            raise ValueError(f"shapes: {len(shapes):,} shapes, over the limit of "
+                             f"{MAX_SHAPES:,}")
         out = np.zeros(self.graph.n, dtype=bool)
         centres = self.graph.centres
-        for i, region in enumerate(self.regions):
-            a, b = self.offsets[i], self.offsets[i + 1]
+        work: list[tuple[int, int, list]] = []
+        total = 0
+        for i, region in enumerate(self.regions):  # the cost of it all, before any of it
             side = get_curve(region.curve).side(region.iteration)
-            cells = curve_cells(region.curve, region.iteration)
+            local = []
             for item in shapes:
                 shape, clip = item if isinstance(item, tuple) else (item, None)
                 if clip is not None and not rects_overlap(clip, region.rect):
                     continue
-                grid = rasterize_shape(to_local(shape, region.rect), (side, side))
+                total += side * side  # each is read back over the region's cells
+                local.append((to_local(shape, region.rect), clip))
+            work.append((i, side, local))
+        if total > MAX_SHAPE_CELLS:
+            raise ValueError(f"shapes: the shapes cover about {total:,} cells of the "
+                             f"mosaic's regions, over the limit of {MAX_SHAPE_CELLS:,}")
+        for i, side, local in work:
+            region = self.regions[i]
+            a, b = self.offsets[i], self.offsets[i + 1]
+            cells = curve_cells(region.curve, region.iteration)
+            for shape, clip in local:
+                grid = np.zeros((side, side), dtype=bool)
+                paint_shape(grid, shape)
                 hit = grid[cells[:, 1], cells[:, 0]]
                 if clip is not None:
                     cx, cy = centres[a:b, 0], centres[a:b, 1]

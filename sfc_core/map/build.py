@@ -14,7 +14,13 @@ from .clutter import random_mask
 from .generate import check_generate, generate_grid
 from .movingai import place_map, read_movingai
 from .ros import check_unknown, read_ros_map
-from .raster import grid_to_mask, mask_from_cells, mask_from_indices, rasterize_shape
+from .raster import (
+    check_shapes,
+    grid_to_mask,
+    mask_from_cells,
+    mask_from_indices,
+    paint_shape,
+)
 from .shapes import SHAPES_3D, Obstacles, check_shape
 
 
@@ -102,10 +108,13 @@ def build_mask_report(
     shape = index_grid(cells).shape  # (H, W), or (D, H, W) in 3D
     if spec.shapes:
         grid = np.zeros(shape, dtype=bool)
+        check_shapes(spec.shapes, (), f"{field}.shapes")  # the count first
         for i, s in enumerate(spec.shapes):
             check_shape(s, field=f"{field}.shapes[{i}]")
+        check_shapes(spec.shapes, shape, f"{field}.shapes")
+        for i, s in enumerate(spec.shapes):
             try:
-                grid |= rasterize_shape(s, shape)
+                paint_shape(grid, s)
             except ValueError as e:
                 raise ValueError(f"{field}.shapes[{i}]: {e}") from None
         mask |= grid_to_mask(cells, grid)

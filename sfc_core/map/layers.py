@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..layout import Layout
-from .raster import rasterize_shape
+from .raster import check_shapes, paint_shape
 
 
 def area_fraction(grid: np.ndarray, new_side: int) -> np.ndarray:
@@ -76,8 +76,9 @@ class MapLayers:
     @staticmethod
     def rasterise(shapes: tuple, side: int) -> np.ndarray:
         grid = np.zeros((side, side), dtype=bool)
+        check_shapes(shapes, (side, side))
         for s in shapes:
-            grid |= rasterize_shape(s, (side, side))
+            paint_shape(grid, s)
         return grid
 
     def grid(self) -> np.ndarray:

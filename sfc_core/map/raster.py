@@ -130,29 +130,38 @@ def _snap(v: np.ndarray) -> np.ndarray:
     return np.where(np.abs(v - r) < _SNAP, r, v)
 
 
-def rasterize_rect(rect: Sequence[float], grid_shape: tuple[int, int]) -> np.ndarray:
-    """``[y, x]`` mask of the cells whose open interior meets the box: interval overlap."""
+Window = tuple[int, int, int, int]  # rows y0..y1 - 1, columns x0..x1 - 1 of a [y, x] grid
+
+
+def rasterize_rect(rect: Sequence[float], grid_shape: tuple[int, int],
+                   window: Window | None = None) -> np.ndarray:
+    """``[y, x]`` mask of the cells whose open interior meets the box: interval overlap
+    (of the ``window``'s cells only, when given)."""
     height, width = grid_shape
-    x0, x1 = _snap(np.array([rect[0], rect[2]]) * width)
-    y0, y1 = _snap(np.array([rect[1], rect[3]]) * height)
-    xs, ys = np.arange(width), np.arange(height)
-    cols = np.maximum(xs, x0) < np.minimum(xs + 1, x1)
-    rows = np.maximum(ys, y0) < np.minimum(ys + 1, y1)
+    y0, y1, x0, x1 = window or (0, height, 0, width)
+    bx0, bx1 = _snap(np.array([rect[0], rect[2]]) * width)
+    by0, by1 = _snap(np.array([rect[1], rect[3]]) * height)
+    xs, ys = np.arange(x0, x1), np.arange(y0, y1)
+    cols = np.maximum(xs, bx0) < np.minimum(xs + 1, bx1)
+    rows = np.maximum(ys, by0) < np.minimum(ys + 1, by1)
     return rows[:, None] & cols[None, :]
 
 
 def rasterize_circle(
-    center: Sequence[float], radius: float, grid_shape: tuple[int, int]
+    center: Sequence[float], radius: float, grid_shape: tuple[int, int],
+    window: Window | None = None,
 ) -> np.ndarray:
-    """``[y, x]`` mask of the cells whose closest point to the centre is nearer than radius.
+    """``[y, x]`` mask of the cells whose closest point to the centre is nearer than radius
+    (of the ``window``'s cells only, when given).
 
     The open disc meets the open square exactly then: the disc contains a neighbourhood of that
     closest point, and every neighbourhood of a point of the closed square reaches inside it.
     """
     height, width = grid_shape
+    y0, y1, x0, x1 = window or (0, height, 0, width)
     cx, rx = _snap(np.array([center[0], radius]) * width)
     cy, ry = _snap(np.array([center[1], radius]) * height)
-    xs, ys = np.arange(width), np.arange(height)
+    xs, ys = np.arange(x0, x1), np.arange(y0, y1)
     dx = (np.clip(cx, xs, xs + 1) - cx) / rx
     dy = (np.clip(cy, ys, ys + 1) - cy) / ry
     return dy[:, None] ** 2 + dx[None, :] ** 2 < 1.0
@@ -363,3 +372,76 @@ def shape_mask(cells: np.ndarray, shape: Shape) -> np.ndarray:
     """Waypoint mask of the cells a shape blocks, for a curve whose cells are ``cells``."""
     check_shape(shape)
     return grid_to_mask(cells, rasterize_shape(shape, index_grid(cells).shape))
+
+
+# --------------------------------------------------------------------------- many shapes
+
+MAX_SHAPES = 10_000  # shapes in one scenario
+MAX_SHAPE_CELLS = 1 << 27  # cells rasterised over all of them (their boxes; a polygon's
+#                            grid): about 134 million, a few seconds (issue 25, item 3)
+
+
+def _span(lo: float, hi: float, n: int) -> tuple[int, int]:
+    """The cells ``a..b - 1`` of ``n`` an interval lo..hi (in cells) may meet, one spare
+    each side against rounding; empty as (0, 0)."""
+    a = int(max(0.0, min(float(n), np.floor(lo) - 1)))
+    b = int(max(0.0, min(float(n), np.ceil(hi) + 1)))
+    return (a, b) if b > a else (0, 0)
+
+
+def shape_window(shape: Shape, grid_shape: tuple[int, ...]) -> Window | None:
+    """The cells of a ``[y, x]`` grid a rect or a circle may block (its box), or None for a
+    shape rasterised over the whole grid (a polygon, a 3D shape)."""
+    if len(grid_shape) != 2:
+        return None
+    height, width = grid_shape
+    if isinstance(shape, Rect):
+        x0, y0, x1, y1 = shape.rect
+    elif isinstance(shape, Circle):
+        (cx, cy), r = shape.center, abs(shape.radius)
+        x0, y0, x1, y1 = cx - r, cy - r, cx + r, cy + r
+    else:
+        return None
+    ya, yb = _span(min(y0, y1) * height, max(y0, y1) * height, height)
+    xa, xb = _span(min(x0, x1) * width, max(x0, x1) * width, width)
+    return ya, yb, xa, xb
+
+
+def check_shapes(shapes: Sequence[Shape], grid_shape: tuple[int, ...],
+                 field: str = "shapes") -> None:
+    """ValueError naming ``field`` when there are more than MAX_SHAPES shapes, or they
+    would rasterise more than MAX_SHAPE_CELLS cells together: checked before any is.  An
+    empty ``grid_shape`` checks the count alone."""
+    if len(shapes) > MAX_SHAPES:
+        raise ValueError(f"{field}: {len(shapes):,} shapes, over the limit of "
+                         f"{MAX_SHAPES:,} (merge them, or draw the map as cells)")
+    if not grid_shape:
+        return  # the count only
+    whole = int(np.prod(grid_shape))
+    total = 0
+    for s in shapes:
+        w = shape_window(s, grid_shape)
+        total += whole if w is None else (w[1] - w[0]) * (w[3] - w[2])
+    if total > MAX_SHAPE_CELLS:
+        raise ValueError(f"{field}: the {len(shapes):,} shapes cover about {total:,} cells "
+                         f"of the {' x '.join(map(str, grid_shape[::-1]))} grid, over the "
+                         f"limit of {MAX_SHAPE_CELLS:,} (fewer or smaller shapes, fewer "
+                         "polygons, or a lower iteration)")
+
+
+def paint_shape(grid: np.ndarray, shape: Shape) -> None:
+    """``grid |= rasterize_shape(shape, grid.shape)``, computed over the shape's box only
+    when it has one (a small circle on a big grid costs its box, not the grid)."""
+    w = shape_window(shape, grid.shape)
+    if w is None:
+        grid |= rasterize_shape(shape, grid.shape)
+        return
+    y0, y1, x0, x1 = w
+    if y1 <= y0 or x1 <= x0:
+        return
+    plane = (grid.shape[0], grid.shape[1])
+    if isinstance(shape, Rect):
+        grid[y0:y1, x0:x1] |= rasterize_rect(shape.rect, plane, w)
+    else:
+        assert isinstance(shape, Circle)
+        grid[y0:y1, x0:x1] |= rasterize_circle(shape.center, shape.radius, plane, w)

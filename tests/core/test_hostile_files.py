@@ -34,12 +34,12 @@ def test_a_yaml_alias_bomb_is_refused_at_its_first_alias(key) -> None:
 def test_the_message_of_a_bad_value_is_one_short_line() -> None:
     """A five-level bomb expanded (before aliases were refused) gave a 5.2 MB "one line";
     a huge list without aliases still gives a line of a few dozen characters."""
-    text = "image: f.pgm\nresolution: 0.05\norigin: [" + ",".join(["x"] * 100_000) + "]\n"
+    text = "image: f.pgm\nresolution: 0.05\norigin: [" + ",".join(["x"] * 10_000) + "]\n"
     with pytest.raises(ValueError) as e:
         parse_ros_yaml(text, "big.yaml")
     msg = str(e.value)
     assert msg == ("big.yaml: origin: must be [x, y, yaw], three finite numbers, got a list "
-                   "of 100,000 items")
+                   "of 10,000 items")
 
 
 @pytest.mark.parametrize("line, field", [
@@ -65,3 +65,73 @@ def test_errors_never_echo_a_string_read_from_the_yaml(tmp_path, line, field) ->
     msg = str(e.value)
     assert field in msg, msg
     assert "SECRETTOKEN123" not in msg
+
+
+# --------------------------------------------------------------------------- many shapes
+
+
+def test_a_shape_painted_over_its_box_equals_the_whole_grid_rasterised() -> None:
+    import numpy as np
+
+    from sfc_core.map.raster import paint_shape, rasterize_shape
+    from sfc_core.map.shapes import Circle, Rect
+
+    rng = np.random.default_rng(25)
+    for _ in range(400):
+        h = w = int(rng.choice([1, 2, 7, 16, 64]))
+        if rng.random() < 0.5:
+            c = rng.uniform(-0.3, 1.3, 2)
+            shape = Circle(center=(float(c[0]), float(c[1])),
+                           radius=float(rng.choice([1e-4, 0.01, 0.2, 0.9, 3.0])))
+        else:
+            x = np.sort(rng.uniform(-0.3, 1.3, 2))
+            y = np.sort(rng.uniform(-0.3, 1.3, 2))
+            if rng.random() < 0.3:  # on cell borders exactly
+                x, y = np.round(x * w) / w, np.round(y * h) / h
+            shape = Rect(rect=(float(x[0]), float(y[0]), float(x[1]), float(y[1])))
+        grid = np.zeros((h, w), dtype=bool)
+        paint_shape(grid, shape)
+        assert (grid == rasterize_shape(shape, (h, w))).all(), (shape, h)
+
+
+def _circles(n: int, iteration: int = 10, radius: float = 0.0004) -> dict:
+    return {"name": "c", "iteration": iteration, "obstacles": {"shapes": [
+        {"type": "circle", "center": [(i % 1000 + 0.5) / 1000, (i // 1000 + 0.5) / 1000],
+         "radius": radius} for i in range(1, n + 1)]}}
+
+
+def test_more_shapes_than_the_cap_are_refused_before_any_is_rasterised() -> None:
+    """100,000 circles at iteration 10 took 125 s of CPU; each cost the whole grid."""
+    import msgspec
+
+    from sfc_core.map.raster import MAX_SHAPES
+    from sfc_core.scenario import ScenarioError, parse_scenario
+
+    with pytest.raises(ScenarioError, match=r"obstacles\.shapes: 100,000 shapes, over the "
+                       rf"limit of {MAX_SHAPES:,}"):
+        parse_scenario(msgspec.json.encode(_circles(100_000)))
+
+
+def test_shapes_whose_boxes_cover_too_many_cells_are_refused() -> None:
+    import msgspec
+
+    from sfc_core.map.raster import MAX_SHAPE_CELLS
+    from sfc_core.scenario import ScenarioError, parse_scenario
+
+    big = _circles(1000, radius=0.5)  # each circle's box is the whole 1024 x 1024 grid
+    with pytest.raises(ScenarioError, match=rf"over the limit of {MAX_SHAPE_CELLS:,}"):
+        parse_scenario(msgspec.json.encode(big))
+
+
+def test_ten_thousand_small_circles_load_and_block_their_cells() -> None:
+    """At the cap, small shapes cost their boxes: 10,000 circles at iteration 10 (they took
+    about 37 s each 10,000 before, a whole grid per shape)."""
+    import msgspec
+    import numpy as np
+
+    from sfc_core.map.raster import MAX_SHAPES
+    from sfc_core.scenario import parse_scenario
+
+    sc = parse_scenario(msgspec.json.encode(_circles(MAX_SHAPES)))
+    blocked = sc.blocked_mask()
+    assert 0 < int(np.count_nonzero(blocked)) <= 4 * MAX_SHAPES
