@@ -631,14 +631,14 @@ def scenario_from_movingai(text: str, name: str, curve: str = "hilbert") -> Scen
     k, grid, start, warnings = _fit_rows(
         rows, curve, "MovingAI map",
         " (a scenario's \"floors\" stacks maps as a 3D curve's layers)")
-    blocked: list[tuple[int, ...]] = [(int(x), int(y)) for y, x in np.argwhere(grid)]
+    blocked = _blocked_indices(grid, curve, k)
     spec = ScenarioSpec(
         name=name,
         description=f"MovingAI map, {rows.shape[1]} x {rows.shape[0]}, on {curve} iteration {k}",
         curve=curve,
         iteration=k,
         start=start,
-        obstacles=Obstacles(cells=blocked),
+        obstacles=Obstacles(indices=blocked),
     )
     return _validated(spec, Path.cwd(), [f"map: {w}" for w in warnings])
 
@@ -668,6 +668,13 @@ def _fit_rows(rows: np.ndarray, curve: str, what: str, hint: str = ""
     return k, grid, start, warnings
 
 
+def _blocked_indices(grid: np.ndarray, curve: str, k: int) -> Any:
+    """The waypoints a placed map blocks, as an int64 array (``indices``, which encodes as
+    its list): a million blocked cells as (x, y) tuples took about 370 MB (issue 25)."""
+    cells = curve_cells(curve, k)
+    return np.flatnonzero(grid[cells[:, 1], cells[:, 0]]).astype(np.int64)
+
+
 def scenario_from_ros(yaml_text: str, image: bytes, name: str, curve: str = "hilbert",
                       unknown: str = "blocked", yaml_name: str = "map.yaml") -> Scenario:
     """A self-contained scenario (blocked ``cells``) from a ROS map's yaml text and image
@@ -678,14 +685,17 @@ def scenario_from_ros(yaml_text: str, image: bytes, name: str, curve: str = "hil
         ros = decode_ros(yaml_text, image, yaml_name)
     except ValueError as e:
         raise ScenarioError(f"ros_map: {e}") from None
-    rows = ros.rows(unknown)
+    rows, meta = ros.rows(unknown), ros.meta
+    del ros  # its full-size classes: the upload's memory is a small multiple of its size
     k, grid, start, warnings = _fit_rows(rows, curve, "ROS map")
-    blocked: list[tuple[int, ...]] = [(int(x), int(y)) for y, x in np.argwhere(grid)]
+    (height, width), resolution = rows.shape, meta.resolution
+    del rows
+    blocked = _blocked_indices(grid, curve, k)
     spec = ScenarioSpec(
         name=name, curve=curve, iteration=k, start=start,
-        description=(f"ROS map {yaml_name}, {rows.shape[1]} x {rows.shape[0]} at "
-                     f"{ros.meta.resolution:g} m per cell, on {curve} iteration {k}"),
-        obstacles=Obstacles(cells=blocked))
+        description=(f"ROS map {yaml_name}, {width} x {height} at "
+                     f"{resolution:g} m per cell, on {curve} iteration {k}"),
+        obstacles=Obstacles(indices=blocked))
     return _validated(spec, Path.cwd(), [f"ros_map: {w}" for w in warnings])
 
 

@@ -79,10 +79,11 @@ def state_from(sc: Scenario, origin: str | None = None) -> MapState:
     starts = tuple(sc.starts)
     start = starts[0] if starts else int(sc.start)
     drawn = DrawnMap(layout.curve, layout.iteration, layers, start)
-    d = sc.to_dict()
-    timing = (d.get("patience"), d.get("retry"), d.get("retries"))
+    spec = sc.spec  # not sc.to_dict(): that lists every blocked cell again, as Python ints
+    timing = (spec.patience, spec.retry, spec.retries)
+    dynamic = tuple(sc.to_dict().get("dynamic") or ()) if spec.dynamic else ()
     return MapState(layout, layers, start, sc.name, sc.description, drawn, {}, False, origin,
-                    starts, tuple(d.get("dynamic") or ()), timing)
+                    starts, dynamic, timing)
 
 
 def import_note(name: str, content: bytes, sc: Scenario, state: MapState) -> str:

@@ -27,6 +27,7 @@ from __future__ import annotations
 import io
 import json
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
@@ -70,10 +71,9 @@ class RosMap:
 
     def rows(self, unknown: str = "blocked") -> np.ndarray:
         """(H, W) bool, True = blocked, row 0 = top (``place_map``'s input)."""
-        blocked = self.cls == OCCUPIED
-        if unknown == "blocked":
-            blocked |= self.cls == UNKNOWN
-        return blocked
+        if unknown == "blocked":  # one pass, no second full-size mask
+            return self.cls != FREE
+        return self.cls == OCCUPIED
 
 
 def _number(doc: dict, key: str, where: str, default: float | None = None) -> float:
@@ -179,8 +179,14 @@ def _pgm_tokens(raw: bytes, count: int, pos: int, name: str) -> tuple[list[int],
     return out, pos
 
 
-def read_pgm(raw: bytes, name: str = "map.pgm") -> np.ndarray:
-    """(H, W) float array in 0..1 (the value over maxval) of a P2 or P5 PGM."""
+MAX_DECODED_BYTES = 32 << 20  # an image's pixels once decoded: 4096 x 4096 gray (8 or 16
+#                               bits), 2896 x 2896 RGB or RGBA (map_saver writes gray)
+STRIP_ROWS = 32  # rows classified at a time: the float copies are a strip's, not the image's
+
+
+def _pgm_header(raw: bytes, name: str) -> tuple[bytes, int, int, int, int]:
+    """(magic, width, height, maxval, position of the first pixel byte), checked before any
+    pixel is read."""
     magic = raw[:2]
     if magic not in (b"P2", b"P5"):
         raise ValueError(f"{name}: not a PGM (expected P2 or P5 at the start)")
@@ -188,43 +194,65 @@ def read_pgm(raw: bytes, name: str = "map.pgm") -> np.ndarray:
     if width == 0 or height == 0:
         raise ValueError(f"{name}: header: {width} x {height} pixels; need at least 1 x 1")
     if width * height > MAX_MAP_CELLS:
-        raise ValueError(f"{name}: header: {width} x {height} pixels is over the limit of "
+        raise ValueError(f"{name}: header: {width:,} x {height:,} pixels is over the limit of "
                          f"{MAX_MAP_CELLS:,} (4096 x 4096)")
     if not 0 < maxval < 65536:
-        raise ValueError(f"{name}: header: maxval {maxval} must be within 1..65535")
+        raise ValueError(f"{name}: header: maxval must be within 1..65535, got {maxval}")
+    return magic, width, height, maxval, pos
+
+
+def _pgm_values(raw: bytes, name: str) -> tuple[np.ndarray, int]:
+    """The (H, W) pixel values of a P2 or P5 PGM (uint8, uint16 or int32; a P5's a view of
+    ``raw``, no copy) and maxval.  A P2 is parsed by numpy, never split into a list of
+    words (a 64 MB P2 took 1 GB so)."""
+    magic, width, height, maxval, pos = _pgm_header(raw, name)
+    count = width * height
     if magic == b"P5":
         pos += 1  # the one whitespace byte after maxval
         dtype = np.dtype(">u2") if maxval > 255 else np.dtype(np.uint8)
-        need = width * height * dtype.itemsize
-        body = raw[pos:pos + need]
-        if len(body) < need:
-            got = len(body) // dtype.itemsize
+        need = count * dtype.itemsize
+        view = memoryview(raw)[pos:pos + need]
+        if len(view) < need:
+            got = len(view) // dtype.itemsize
             raise ValueError(f"{name}: pixel ({got % width}, {got // width}): the file ends "
-                             f"after {got:,} of {width * height:,} pixels")
-        values = np.frombuffer(body, dtype=dtype).reshape(height, width).astype(np.int64)
+                             f"after {got:,} of {count:,} pixels")
+        values: np.ndarray = np.frombuffer(view, dtype=dtype).reshape(height, width)
     else:
-        words = raw[pos:].split()
-        if len(words) < width * height:
-            got = len(words)
+        body = raw[pos:]
+        bad = body.translate(None, b"0123456789 \t\r\n\x0b\x0c")
+        if bad:
+            at = body.index(bad[:1])
+            i = len(body[:at].split())
+            raise ValueError(f"{name}: pixel ({i % width}, {i // width}): "
+                             "not a whole number")
+        long = re.search(rb"\d{6}", body)
+        if long is not None:  # past any maxval; and int32 holds what is left
+            i = len(body[:long.start()].split())
+            raise ValueError(f"{name}: pixel ({i % width}, {i // width}): over maxval "
+                             f"{maxval}")
+        flat = np.fromstring(body, dtype=np.int32, sep=" ") if body.strip() else \
+            np.zeros(0, np.int32)
+        if len(flat) < count:
+            got = len(flat)
             raise ValueError(f"{name}: pixel ({got % width}, {got // width}): the file ends "
-                             f"after {got:,} of {width * height:,} pixels")
-        try:
-            values = np.array(words[:width * height], dtype=np.int64).reshape(height, width)
-        except ValueError:
-            bad = next(i for i, w in enumerate(words) if not w.isdigit())
-            raise ValueError(f"{name}: pixel ({bad % width}, {bad // width}): "
-                             "not a whole number") from None
-    over = np.argwhere(values > maxval)
-    if len(over):
-        r, c = (int(v) for v in over[0])
+                             f"after {got:,} of {count:,} pixels")
+        values = flat[:count].reshape(height, width)
+    if int(values.max()) > maxval:
+        r, c = divmod(int(np.argmax(values.ravel() > maxval)), width)
         raise ValueError(f"{name}: pixel ({c}, {r}): {int(values[r, c])} is over maxval "
                          f"{maxval}")
+    return values, maxval
+
+
+def read_pgm(raw: bytes, name: str = "map.pgm") -> np.ndarray:
+    """(H, W) float array in 0..1 (the value over maxval) of a P2 or P5 PGM."""
+    values, maxval = _pgm_values(raw, name)
     return values / maxval
 
 
-def read_png(raw: bytes, name: str = "map.png") -> tuple[np.ndarray, np.ndarray | None]:
-    """(H, W) float 0..1 lightness (channels averaged, as map_server does) and the alpha in
-    0..1 (None without one) of a PNG, read with Pillow."""
+def _open_png(raw: bytes, name: str):
+    """The PNG, decoded after its size is checked against MAX_MAP_CELLS pixels and
+    MAX_DECODED_BYTES decoded (75 KB of PNG can hold 4096 x 4096 RGBA)."""
     try:
         from PIL import Image
     except ImportError:
@@ -236,22 +264,51 @@ def read_png(raw: bytes, name: str = "map.png") -> tuple[np.ndarray, np.ndarray 
             raise ValueError
         w, h = img.size
         if w * h > MAX_MAP_CELLS:
-            raise ValueError(f"{name}: {w} x {h} pixels is over the limit of "
+            raise ValueError(f"{name}: {w:,} x {h:,} pixels is over the limit of "
                              f"{MAX_MAP_CELLS:,} (4096 x 4096)")
+        # What Pillow holds a pixel in: a byte for gray or a palette, two for 16-bit gray,
+        # four for anything else (gray with alpha and RGB too).
+        per_pixel = (1 if img.mode in ("1", "L", "P") else
+                     2 if img.mode.startswith("I;16") else 4)
+        if w * h * per_pixel > MAX_DECODED_BYTES:
+            raise ValueError(f"{name}: {w:,} x {h:,} pixels of {img.mode} decode to "
+                             f"{w * h * per_pixel:,} bytes, over the limit of "
+                             f"{MAX_DECODED_BYTES >> 20} MB (save it as grayscale)")
         img.load()
     except ValueError as e:
         raise ValueError(str(e) or f"{name}: not a PNG image") from None
-    except Exception:  # Pillow's many decode errors: one message
+    except Exception:  # Pillow's many decode errors (and its own bomb check): one message
         raise ValueError(f"{name}: not a readable PNG image") from None
-    alpha = None
+    return img
+
+
+def _png_strip(img, r0: int, r1: int) -> tuple[np.ndarray, np.ndarray | None]:
+    """Rows r0..r1 - 1 of a decoded PNG as map_server reads them: lightness 0..1 (channels
+    averaged) and alpha 0..1 (None without one)."""
+    part = img.crop((0, r0, img.size[0], r1))
     if img.mode in ("I", "I;16", "I;16B"):
-        a = np.asarray(img, dtype=np.float64)
-        return a / (65535.0 if a.max() > 255 else 255.0), None
+        a = np.asarray(part, dtype=np.float64)
+        return a / (65535.0 if img.info.get("_sfc_wide") else 255.0), None
     if "A" in img.getbands() or (img.mode == "P" and "transparency" in img.info):
-        rgba = np.asarray(img.convert("RGBA"), dtype=np.float64) / 255.0
+        rgba = np.asarray(part.convert("RGBA"), dtype=np.float64) / 255.0
         return rgba[..., :3].mean(axis=2), rgba[..., 3]
-    rgb = np.asarray(img.convert("RGB"), dtype=np.float64) / 255.0
-    return rgb.mean(axis=2), alpha
+    rgb = np.asarray(part.convert("RGB"), dtype=np.float64) / 255.0
+    return rgb.mean(axis=2), None
+
+
+def read_png(raw: bytes, name: str = "map.png") -> tuple[np.ndarray, np.ndarray | None]:
+    """(H, W) float 0..1 lightness (channels averaged, as map_server does) and the alpha in
+    0..1 (None without one) of a PNG, read with Pillow."""
+    img = _open_png(raw, name)
+    _mark_wide(img)
+    return _png_strip(img, 0, img.size[1])
+
+
+def _mark_wide(img) -> None:
+    """A 16-bit image's scale, from its largest value (as before: over 255 is 16-bit)."""
+    if img.mode in ("I", "I;16", "I;16B"):
+        lo, hi = img.getextrema()
+        img.info["_sfc_wide"] = hi > 255
 
 
 def classify(value: np.ndarray, alpha: np.ndarray | None, meta: RosMeta) -> np.ndarray:
@@ -281,14 +338,30 @@ def image_path(yaml_path: Path, meta: RosMeta) -> Path:
 def decode_ros(yaml_text: str, image: bytes, yaml_name: str = "map.yaml") -> RosMap:
     """A map from the yaml's text and the image's bytes (PGM or PNG, told by its bytes)."""
     meta = parse_ros_yaml(yaml_text, yaml_name)
-    img_name = PurePosixPath(meta.image.replace("\\", "/")).name or meta.image
+    img_name = (PurePosixPath(meta.image.replace("\\", "/")).name or meta.image)[:60]
+    # Classified a strip of rows at a time: the float copies (8 bytes a channel) are a
+    # strip's; the whole image stays in its file's own bytes (issue 25, item 3).
     if image[:8] == b"\x89PNG\r\n\x1a\n":
-        value, alpha = read_png(image, img_name)
+        img = _open_png(image, img_name)
+        _mark_wide(img)
+        width, height = img.size
+
+        def strip(r0: int, r1: int) -> tuple[np.ndarray, np.ndarray | None]:
+            return _png_strip(img, r0, r1)
     elif image[:2] in (b"P2", b"P5"):
-        value, alpha = read_pgm(image, img_name), None
+        values, maxval = _pgm_values(image, img_name)
+        height, width = values.shape
+
+        def strip(r0: int, r1: int) -> tuple[np.ndarray, np.ndarray | None]:
+            return values[r0:r1] / maxval, None
     else:
         raise ValueError(f"{img_name}: neither a PGM (P2, P5) nor a PNG image")
-    return RosMap(meta, classify(value, alpha, meta))
+    cls = np.empty((height, width), dtype=np.int8)
+    for r0 in range(0, height, STRIP_ROWS):
+        r1 = min(height, r0 + STRIP_ROWS)
+        value, alpha = strip(r0, r1)
+        cls[r0:r1] = classify(value, alpha, meta)
+    return RosMap(meta, cls)
 
 
 def read_ros_map(yaml_path: Path, *, field: str = "ros_map") -> RosMap:

@@ -135,3 +135,92 @@ def test_ten_thousand_small_circles_load_and_block_their_cells() -> None:
     sc = parse_scenario(msgspec.json.encode(_circles(MAX_SHAPES)))
     blocked = sc.blocked_mask()
     assert 0 < int(np.count_nonzero(blocked)) <= 4 * MAX_SHAPES
+
+
+# --------------------------------------------------------------------------- image bombs
+
+PEAK_CHILD = r"""
+import sys, resource
+from pathlib import Path
+from sfc_core.scenario import ScenarioError, parse_scenario, scenario_from_ros
+
+def hwm():
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) * 1024
+# Warm up on an iteration-10 map (its curve's cells are cached), so the peak after is the
+# upload's own.
+parse_scenario(b'{"iteration": 10, "obstacles": {"indices": [5]}}')
+image = Path(sys.argv[2]).read_bytes()
+yaml = Path(sys.argv[1]).read_text()
+before = hwm()
+try:
+    scenario_from_ros(yaml, image, "bomb")
+    out = "loaded"
+except ScenarioError as e:
+    out = str(e)
+print(hwm() - before, len(image) + len(yaml))
+print(out)
+"""
+
+
+def _peak(tmp_path, image: bytes, name: str) -> tuple[int, int, str]:
+    import subprocess
+    import sys
+
+    from helpers import ROOT
+
+    (tmp_path / "b.yaml").write_text(f"image: {name}\nresolution: 0.05\norigin: [0, 0, 0]\n")
+    (tmp_path / name).write_bytes(image)
+    done = subprocess.run([sys.executable, "-c", PEAK_CHILD, str(tmp_path / "b.yaml"),
+                           str(tmp_path / name)], cwd=ROOT, capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr
+    grew, size, out = done.stdout.split("\n")[0].split() + [done.stdout.split("\n")[1]]
+    return int(grew), int(size), out
+
+
+def _png(mode: str, side: int, value: int) -> bytes:
+    import io
+
+    import numpy as np
+    from PIL import Image
+
+    bands = len(mode)
+    img = np.full((side, side, bands) if bands > 1 else (side, side), value, np.uint8)
+    if bands > 1:
+        img[..., -1] = 255
+    img[-1, 0] = 254  # the start's corner free
+    buf = io.BytesIO()
+    Image.fromarray(img, mode).save(buf, format="PNG", optimize=True)
+    return buf.getvalue()
+
+
+BAR = 64 << 20  # the issue's fixed part: an upload costs at most 4x its size plus this
+
+
+@pytest.mark.subprocess
+@pytest.mark.parametrize("mode, value", [("RGBA", 255), ("LA", 255), ("L", 255), ("L", 0)])
+def test_a_small_png_of_many_pixels_costs_a_small_multiple_of_its_size(tmp_path, mode,
+                                                                       value) -> None:
+    """75 KB of 4096 x 4096 RGBA took the server from 233 MB to 1.04 GB.  Gray loads, all
+    blocked but a corner too (a million blocked cells on iteration 10); RGBA and gray with
+    alpha (four bytes a pixel in Pillow) are refused by their decoded size, undecoded."""
+    grew, size, out = _peak(tmp_path, _png(mode, 4096, value), "b.png")
+    assert size < 200_000
+    assert grew <= 4 * size + BAR, (grew >> 20, out)
+    if mode in ("RGBA", "LA"):
+        assert f"pixels of {mode} decode to 67,108,864 bytes, over the limit of 32 MB" in out
+    else:
+        assert out == "loaded"
+
+
+@pytest.mark.subprocess
+def test_a_64_mb_p2_pgm_costs_a_small_multiple_of_its_size(tmp_path) -> None:
+    """It peaked at 1.09 GB: a list of 16.7 million words."""
+    head = b"P2\n4096 4096\n255\n"
+    body = b"254 " * (4096 * 4096)
+    grew, size, out = _peak(tmp_path, head + body, "b.pgm")
+    assert size > 64 << 20
+    assert grew <= 4 * size + BAR, (grew >> 20, out)
+    assert out == "loaded"
