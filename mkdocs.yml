@@ -37,6 +37,8 @@ nav:
   - Home: index.md
   - User guide:
       - The viewer: guide/viewer.md
+      - Editing a map: guide/editing.md
+      - Files and uploads: guide/files.md
       - The lesson and recordings: guide/lesson.md
       - Several agents: guide/agents.md
       - Obstacles that change: guide/changing-maps.md

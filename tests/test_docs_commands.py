@@ -71,12 +71,34 @@ def _command_lines(body: list[str]) -> list[str]:
     return [shlex.split(c, comments=True) for c in cmds if c]
 
 
+def _synopsis_lines(body: list[str]) -> list[str]:
+    """The ``sfc-viewer`` lines of a text block, with their indented continuations."""
+    out, inside = [], False
+    for line in body:
+        if line.lstrip().startswith("sfc-viewer"):
+            inside = True
+        elif not (inside and line.startswith((" ", "\t")) and line.strip()):
+            inside = False
+        if inside:
+            out.append(line)
+    # a continuation line is joined to its command by a trailing backslash
+    joined: list[str] = []
+    for line in out:
+        if joined and not line.lstrip().startswith("sfc-viewer"):
+            joined[-1] = joined[-1].rstrip("\\ ") + " " + line.strip()
+        else:
+            joined.append(line)
+    return joined
+
+
 def _blocks(kind: set[str]):
     """One param per block: its commands run in order, in one folder (a sweep's CSV is then
     there for the plot on the next line)."""
     for page in _pages():
         for info, line, body in _fences(page):
             if info in kind:
+                if info in SYNOPSIS:  # a synopsis among other text: its sfc-viewer lines
+                    body = _synopsis_lines(body)
                 cmds = [argv for argv in _command_lines(body) if argv]
                 if cmds:
                     yield pytest.param(cmds, id=f"{page.relative_to(ROOT)}:{line}")
