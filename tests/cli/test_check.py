@@ -170,3 +170,22 @@ def test_hidden_folders_are_not_walked(tmp_path) -> None:
     write(tmp_path / "a.json", {"moves": {"max": 56}})
     ran = run_cli("check", str(tmp_path), "--workers", "1")
     assert ran.returncode == 0 and "1 cases: 1 passed" in ran.stdout
+
+
+@pytest.mark.subprocess  # a scheduler and two worker processes
+def test_the_same_rows_on_a_local_dask_cluster(tmp_path) -> None:
+    distributed = pytest.importorskip("distributed")
+    for i, cap in enumerate([56, 55, 60]):
+        write(tmp_path / f"c{i}.json", {"moves": {"max": cap}})
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        dask = run_cli("check", str(tmp_path), "--scheduler", cluster.scheduler_address,
+                       "--json")
+        ran_there = {p: tp.states for p, tp in cluster.scheduler.task_prefixes.items()}
+    assert "run_case" in ran_there, ran_there  # the cases ran on the cluster, not here
+    local = run_cli("check", str(tmp_path), "--workers", "1", "--json")
+    assert dask.returncode == local.returncode == 1, dask.stderr
+    rows = [[{k: v for k, v in r.items() if k != "seconds"} for r in json.loads(x.stdout)["cases"]]
+            for x in (dask, local)]
+    assert rows[0] == rows[1] and [r["status"] for r in rows[0]] == ["pass", "fail", "pass"]
+    assert json.loads(dask.stdout)["summary"]["workers"].startswith("tcp://127.0.0.1:")
