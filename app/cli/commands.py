@@ -493,6 +493,11 @@ def cmd_serve(args: argparse.Namespace) -> int:
         except ValueError as e:
             print(f"sfc-viewer: error: --allow-origin: {e}", file=sys.stderr)
             return 2
+    cases = getattr(args, "cases", None)
+    if cases:  # read by app.session.cases; the server's own folder, never a browser's
+        if Path(cases).exists() and not Path(cases).is_dir():
+            return fail(f"--cases: {cases} is not a folder")
+        os.environ["SFC_VIEWER_CASES"] = str(Path(cases).expanduser().resolve())
     return serve(host=args.host, port=args.port, scenario=args.scenario,
                  allow_origins=tuple(args.allow_origin))
 

@@ -51,6 +51,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="another page origin (scheme://host:port) whose pages may use "
                        "the viewer, e.g. a reverse proxy's; repeatable.  By default only "
                        "the viewer's own page may (README: Security and limits)")
+        p.add_argument("--cases", metavar="DIR",
+                       help="the folder Files > Test cases saves to and shows (default "
+                       "$SFC_VIEWER_CASES, else ~/.sfc-viewer/cases)")
 
     serve_options(parser)
     serve_options(sub.add_parser("serve", help="start the live viewer (the default)"))

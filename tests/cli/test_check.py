@@ -189,3 +189,47 @@ def test_the_same_rows_on_a_local_dask_cluster(tmp_path) -> None:
             for x in (dask, local)]
     assert rows[0] == rows[1] and [r["status"] for r in rows[0]] == ["pass", "fail", "pass"]
     assert json.loads(dask.stdout)["summary"]["workers"].startswith("tcp://127.0.0.1:")
+
+
+def test_a_run_that_raises_is_an_error_row_and_exit_1(tmp_path, monkeypatch) -> None:
+    import sfc_core.expect as expect
+
+    real = expect.evaluate
+
+    def flaky(sc):
+        if sc.name == "boom":
+            raise MemoryError("simulated")
+        return real(sc)
+
+    monkeypatch.setattr(expect, "evaluate", flaky)
+    write(tmp_path / "a.json", {"moves": {"max": 56}})
+    write(tmp_path / "b.json", {"moves": {"max": 56}}, name="boom")
+    out = tmp_path / "r.xml"
+    ran = run_cli("check", str(tmp_path), "--workers", "1", "--junit", str(out))
+    assert ran.returncode == 1, ran.stdout + ran.stderr  # the code under test failed
+    assert "ERROR b.json" in ran.stdout.replace(str(tmp_path) + "/", "")
+    assert "run: MemoryError: simulated" in ran.stdout
+    (error,) = [c.find("error") for c in junit(out).iter("testcase") if c.find("error") is not None]
+    assert error.get("type") == "run" and error.get("message") == "run: MemoryError: simulated"
+
+
+def test_serve_cases_names_the_viewers_folder(tmp_path, monkeypatch) -> None:
+    import app.viewer
+
+    seen = {}
+
+    def fake_serve(**kw):
+        from app.session.cases import default_cases_dir
+
+        seen["dir"] = default_cases_dir()
+        return 0
+
+    monkeypatch.setattr(app.viewer, "serve", fake_serve)
+    monkeypatch.setenv("SFC_VIEWER_CASES", "unset")  # so the test's own setting is undone
+    monkeypatch.delenv("SFC_VIEWER_CASES")
+    assert run_cli("serve", "--port", "0", "--cases", str(tmp_path / "mine")).returncode == 0
+    assert seen["dir"] == tmp_path / "mine"
+    plain = tmp_path / "plain"
+    plain.write_text("x")
+    ran = run_cli("serve", "--cases", str(plain))
+    assert ran.returncode == 2 and ran.stderr.startswith("sfc-viewer: error: --cases: ")
