@@ -12,6 +12,8 @@ from pathlib import Path
 import pytest
 from helpers import STATIC, run_cli
 
+from sfc_core.experiments.check import run_case as REAL_RUN_CASE
+
 EXAMPLE1 = json.loads((STATIC / "example1.json").read_text())
 BARE = {k: v for k, v in EXAMPLE1.items() if k != "expect"}
 
@@ -233,3 +235,24 @@ def test_serve_cases_names_the_viewers_folder(tmp_path, monkeypatch) -> None:
     plain.write_text("x")
     ran = run_cli("serve", "--cases", str(plain))
     assert ran.returncode == 2 and ran.stderr.startswith("sfc-viewer: error: --cases: ")
+
+
+def _dies_on_b(path: str) -> dict:
+    import os
+
+    if path.endswith("b.json"):
+        os._exit(3)  # a worker killed mid-case (the OOM killer, a segfault)
+    return REAL_RUN_CASE(path)
+
+
+@pytest.mark.subprocess  # forked workers
+def test_a_worker_that_dies_is_that_cases_error_and_the_rest_run(tmp_path, monkeypatch) -> None:
+    import sfc_core.experiments.check as check
+
+    for name in ("a", "b", "c", "d"):
+        write(tmp_path / f"{name}.json", {"moves": {"max": 56}})
+    monkeypatch.setattr(check, "run_case", _dies_on_b)
+    rows = check.run_check(check.find_cases([tmp_path]).cases, workers=2)
+    assert [Path(r["file"]).name for r in rows] == ["a.json", "b.json", "c.json", "d.json"]
+    assert [r["status"] for r in rows] == ["pass", "error", "pass", "pass"]
+    assert rows[1]["error"] == "worker crashed on this case (twice)"
