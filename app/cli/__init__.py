@@ -8,6 +8,7 @@
     sfc-viewer figure SCENARIO -o out.svg|out.png [--strategy S] [--numbers]
     sfc-viewer plot results.csv -o plot.png [--metric M] [--x fraction|count]
     sfc-viewer export SCENARIO [--ros out.yaml] [--movingai out.map] [--mcap run.mcap]
+    sfc-viewer check PATH... [--workers N | --scheduler URL] [--junit out.xml] [--json]
     sfc-viewer sweep --curve C,... --strategy S,... --iteration 5 --blocked 0:0.4:0.05
                      --clustering 0,0.5 --runs 50 --seed 1 [--workers N | --scheduler URL] -o F
                      [--map-kind random|maze|rooms|recursive_division]
