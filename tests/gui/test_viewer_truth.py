@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from app.scene.curve import LABEL_Z
+
 from app.gui.edit_tab import CLICK_START
 from app.gui.files_tab import CURRENT_MAP
 from app.gui.run_tab import SAME_AS_A
@@ -289,10 +291,18 @@ def test_3d_view_keeps_the_waypoint_numbers_over_the_blocks(app) -> None:
     app.refresh()
     labels = [h for h in view._curve_nodes if h.name.startswith("/curve/labels/")]
     assert len(labels) == 64 and all(h.visible for h in labels)  # as in 2D, iteration <= 4
-    assert view._frame_labels.position[2] > view._block_height()  # over the block tops
+    # None is buried in a block: a block's number on its top, the others on the floor of
+    # their cells (issue 22: lifting them all put them a row up from the camera).
+    blocks = view.blocks3d.shown
+    assert blocks is not None and blocks.any()
+    for h in labels:
+        i = int(h.name.rsplit("/", 1)[1])
+        z = float(view._frame_labels.position[2]) + float(h.position[2])
+        assert (z > view._block_height()) == bool(blocks[i]), i
     view.set_3d(False)
     app.refresh()
     assert view._frame_labels.position[2] == 0.0
+    assert all(float(h.position[2]) == LABEL_Z for h in labels)
 
 
 def test_compare_shows_b_in_the_plot_and_the_log_and_beside_a(app) -> None:
