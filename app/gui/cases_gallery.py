@@ -80,7 +80,10 @@ class CasesGallery:
         on(self.btn_save, "Save as test case", lambda e: self.save(e.client), button=True)
         on(self.source, "Gallery", lambda e: self.refresh_later())
         on(self.btn_check, "Check all", lambda e: self.check_all(e.client), button=True)
-        self.refresh_later()
+        if self.gallery.has_cases(self.folder()):
+            self.refresh_later()
+        else:  # nothing to run: drawn now, so the panel is whole once it is built
+            self.refresh()
 
     # ------------------------------------------------------------------ the folder shown
     def folder(self) -> Path:

@@ -204,6 +204,9 @@ class CaseGallery:
         self._status: dict[str, tuple[str, str]] = {}
         self.lock = threading.Lock()
 
+    def has_cases(self, folder: Path) -> bool:
+        return folder.is_dir() and bool(find_cases([folder]).cases)
+
     def cases(self, folder: Path) -> tuple[list[Case], int]:
         """(the cards, how many cases the folder holds in all) for ``folder``: every JSON
         file with an ``expect`` under it, in the order ``check`` runs them."""
