@@ -8,5 +8,5 @@
 The front ends are the command line (``app.cli``), the viewer (``app.viewer``, ``app.gui``)
 and the notebook API (``app.share``).  Each calls down into this package, ``app.session`` and
 ``app.scene``; none imports another, and nothing here imports a front end
-(``tests/test_layering.py`` holds this).
+(``tests/test_front_ends.py`` holds this).
 """
