@@ -67,6 +67,7 @@ from .path_image import PATH_IMAGE_MIN_SIDE, PATH_LIVE_MAX, PathImage
 from .png import encode_indexed_png
 from .sensing import SensingDisc
 from .raycast import first_solid, plane_cell
+from .rectpick import cells_covered
 from .texture import cell_states, image_index
 from .trajectory import TrajectoryLayer
 from .voxels import VoxelLayers, voxel_camera_pose
@@ -338,16 +339,12 @@ class SceneView:
         return out
 
     def cells_in_screen_rect(self, camera, smin, smax) -> np.ndarray:
-        """(k, 2) lattice cells whose centres the client's camera shows inside the screen
-        rectangle (OpenCV image coordinates in 0..1).  Works for any camera pose."""
+        """(k, 2) cells of the finest lattice that the screen rectangle (OpenCV image
+        coordinates in 0..1) covers, as the client's camera shows them: every cell it
+        overlaps (``rectpick.cells_covered``).  Works for any camera pose."""
         if self._snap is None:
             return np.zeros((0, 2), np.int64)
-        cells = self._snap.cells
-        u, v, depth = self.project(camera, self.cell_centres_world(cells))
-        u0, v0 = min(smin[0], smax[0]), min(smin[1], smax[1])
-        u1, v1 = max(smin[0], smax[0]), max(smin[1], smax[1])
-        inside = (depth > 0) & (u >= u0) & (u <= u1) & (v >= v0) & (v <= v1)
-        return cells[inside].astype(np.int64)
+        return cells_covered(camera, self._side, self._cell, smin, smax)
 
     def camera_pose(self, mode_3d: bool | None = None) -> dict:
         if self.voxel_mode:

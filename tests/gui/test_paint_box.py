@@ -1,0 +1,76 @@
+"""Issue 22 §3, Shift+drag: the box paints every cell it covers, not only those whose centre
+falls inside it (dragging from near the centre of (4, 5) to near that of (5, 7) showed a box
+over six cells and painted two), under the 2D camera and the 3D one."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+
+from app.scene.geometry import WORLD, camera_pose_for, project
+
+
+def _camera(pose: dict, aspect: float = 1.4) -> SimpleNamespace:
+    """A client camera (position, wxyz, fov, aspect) looking as ``pose`` says."""
+    pos, at, up = (np.asarray(pose[k], float) for k in ("position", "look_at", "up"))
+    f = (at - pos) / np.linalg.norm(at - pos)
+    r = np.cross(f, up)
+    r /= np.linalg.norm(r)
+    d = np.cross(f, r)
+    m = np.column_stack([r, d, f])  # camera (OpenCV: x right, y down, z forward) to world
+    w = np.sqrt(max(1e-12, 1 + m[0, 0] + m[1, 1] + m[2, 2])) / 2
+    x = (m[2, 1] - m[1, 2]) / (4 * w)
+    y = (m[0, 2] - m[2, 0]) / (4 * w)
+    z = (m[1, 0] - m[0, 1]) / (4 * w)
+    return SimpleNamespace(position=tuple(pos), wxyz=(w, x, y, z), fov=pose["fov"],
+                           aspect=aspect)
+
+
+def _screen(cam, cell: float, xy) -> tuple[float, float]:
+    u, v, _ = project(cam, np.array([[xy[0] * cell, xy[1] * cell, 0.0]]))
+    return float(u[0]), float(v[0])
+
+
+def _box(app, cam, a, b):
+    """The paint callback's event for a drag from grid point a to b (in cells)."""
+    cell = WORLD / app.view.side
+    return SimpleNamespace(client=SimpleNamespace(camera=cam), screen_min=_screen(cam, cell, a),
+                           screen_max=_screen(cam, cell, b))
+
+
+def test_the_camera_helper_projects_like_the_view() -> None:
+    cam = _camera(camera_pose_for(False))
+    u, v, depth = project(cam, np.array([[WORLD / 2, WORLD / 2, 0.0], [WORLD / 2, WORLD, 0.0]]))
+    assert depth.min() > 0 and abs(u[0] - 0.5) < 1e-3 and abs(v[0] - 0.5) < 1e-3
+    assert v[1] < v[0]  # +y is up on screen
+
+
+def test_shift_drag_paints_every_cell_the_box_covers(app) -> None:
+    c, panel = app.controller, app.panel
+    c.load_static("example1")
+    app.refresh()
+    cam = _camera(camera_pose_for(False))
+    before = c.snapshot().blocked.copy()
+    panel.guard("Paint", lambda: panel.edit.rect(_box(app, cam, (4.4, 5.4), (5.4, 7.4)), True),
+                None)
+    s = c.snapshot()
+    painted = {tuple(int(u) for u in s.cells[i]) for i in np.flatnonzero(s.blocked & ~before)}
+    assert painted == {(x, y) for x in (4, 5) for y in (5, 6, 7)} - {
+        tuple(int(u) for u in s.cells[i]) for i in np.flatnonzero(before)}
+    assert len(painted) == 6  # all six were free
+
+
+def test_the_box_covers_the_cells_it_overlaps_in_3d(app) -> None:
+    view = app.view
+    app.controller.load_static("example1")
+    app.refresh()
+    cam = _camera(camera_pose_for(True))
+    cell = WORLD / view.side
+    # a box over the middle of cell (2, 2) only, and one across the corner of four cells
+    inner = view.cells_in_screen_rect(cam, _screen(cam, cell, (2.3, 2.3)),
+                                      _screen(cam, cell, (2.7, 2.7)))
+    assert {tuple(map(int, p)) for p in inner} == {(2, 2)}
+    corner = view.cells_in_screen_rect(cam, _screen(cam, cell, (3.9, 3.9)),
+                                       _screen(cam, cell, (4.1, 4.1)))
+    assert {tuple(map(int, p)) for p in corner} >= {(3, 3), (4, 3), (3, 4), (4, 4)}
