@@ -229,14 +229,14 @@ def plot_sweep(csv_path: Path, out: Path, *, metric: str = "length",
 
 # Series colours a reader tells apart on white (Okabe & Ito's, yellow left out, and Tol's
 # muted), in that order; each strategy has its own line style and marker as well.
-SERIES_COLOURS = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9",
-                  "#000000", "#882255", "#999933", "#44AA99", "#AA4499", "#332288")
+SERIES_COLOURS = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#000000", "#E69F00",
+                  "#56B4E9", "#882255", "#999933", "#44AA99", "#AA4499", "#332288")
 STRATEGY_STYLES = (("-", "o"), ("--", "s"), (":", "^"), ("-.", "D"))
 
 
 def sweep_figure(rows: list[dict], metric: str, x: str):
     """``plot_sweep``'s figure: a grid of panels (grid size x clustering, at most three a
-    row), one legend beside them naming every curve / strategy once."""
+    row, four as 2 x 2), one legend beside them naming every curve / strategy once."""
     plt = _pyplot()
     import math
 
@@ -245,7 +245,7 @@ def sweep_figure(rows: list[dict], metric: str, x: str):
     strategies = sorted({r["strategy"] for r in rows})
     colour = {c: SERIES_COLOURS[i % len(SERIES_COLOURS)] for i, c in enumerate(curves)}
     style = {s: STRATEGY_STYLES[i % len(STRATEGY_STYLES)] for i, s in enumerate(strategies)}
-    ncols = min(3, len(panels))
+    ncols = 2 if len(panels) == 4 else min(3, len(panels))
     nrows = math.ceil(len(panels) / ncols)
     fig, axes = plt.subplots(nrows, ncols, figsize=(4.6 * ncols, 3.6 * nrows), squeeze=False)
     for ax in axes.ravel()[len(panels):]:

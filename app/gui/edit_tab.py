@@ -17,6 +17,7 @@ from ..session import Mode, UserError, refined_iteration
 from ..session.snapshot import RegionView
 from ..session.regions import CROSSINGS, MAX_MOSAIC_SIDE
 from ..session.voxels import MAX_VIEW_ITERATION
+from .paint_preview import PaintPreview
 from .common import TabContext, mode_of
 
 if TYPE_CHECKING:
@@ -229,6 +230,10 @@ class EditTab:
         @scene.on_rect_select(modifier="shift")
         def _(event) -> None:
             guard("Paint", lambda: self.rect(event, True), event.client)
+
+        # While the box is dragged over the grid, the cells it will paint are outlined.
+        self.paint_preview = PaintPreview(self.view)
+        self.paint_preview.attach(self.view.cells)
 
         @scene.on_rect_select(modifier="cmd/ctrl")
         def _(event) -> None:

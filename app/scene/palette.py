@@ -79,6 +79,7 @@ PIVOT_RGB = (0xD6, 0x33, 0x84)
 THREE_POINT_RGB = (0x6A, 0x4C, 0x93)
 BLOCK_DETECTED_RGB = (0x2A, 0x2A, 0x30)
 BLOCK_TRUTH_RGB = (0x70, 0x7A, 0x90)
+PAINT_BOX_RGB = (0xFF, 0x00, 0xFF)  # the cells a Shift/Ctrl+drag box will paint or erase
 
 # Every role drawn as a mark over the cells (a line, a marker, a square): no two alike.
 ROLE_COLOURS: dict[str, tuple[int, int, int]] = {
@@ -96,6 +97,7 @@ ROLE_COLOURS: dict[str, tuple[int, int, int]] = {
     "three-point turn": THREE_POINT_RGB,
     "handover": HANDOVER_RGB,
     "region border": REGION_RGB,
+    "paint box (while dragging)": PAINT_BOX_RGB,
 }
 
 

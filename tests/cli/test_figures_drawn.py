@@ -162,3 +162,33 @@ def test_plot_cli_writes_the_grid(tmp_path) -> None:
 
     w, h = Image.open(tmp_path / "p.png").size
     assert h > 0.45 * w, f"{w} x {h}: a strip"  # a 2 x 2 grid with its legend, not 2200 x 420
+
+
+@pytest.mark.screenshots
+def test_the_readmes_figure_and_plot(tmp_path) -> None:
+    """The README's pictures of ``figure`` and ``plot``, made here: into docs/screenshots
+    with ``SFC_DOCS_SHOTS=1`` (``make screenshots``), else into a temporary folder."""
+    import os
+
+    from app.cli.figures import draw_run
+
+    out = (ROOT / "docs" / "screenshots" if os.environ.get("SFC_DOCS_SHOTS") == "1"
+           else tmp_path)
+    out.mkdir(parents=True, exist_ok=True)
+    from sfc_core.experiments.sweep import COLUMNS, SweepSpec, run_sweep
+
+    fig = draw_run(run_scenario(load_scenario(EX1)), out / "figure_example1.png", numbers=True)
+    # a real sweep: five curves, three strategies, two sizes, two clusterings
+    rows = run_sweep(SweepSpec(curves=("hilbert", "moore", "gilbert", "zorder", "boustrophedon"),
+                               strategies=("paper", "nearest", "ba-star"), iterations=(3, 4),
+                               blocked=(0.0, 0.1, 0.2), clusterings=(0.0, 0.6), runs=3,
+                               seed=1), workers=1)
+    path = tmp_path / "r.csv"
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=COLUMNS)
+        w.writeheader()
+        w.writerows(rows)
+    from app.cli.figures import plot_sweep
+
+    plot = plot_sweep(path, out / "plot_grid.png", metric="revisits")
+    assert fig.stat().st_size > 10_000 and plot.stat().st_size > 10_000
