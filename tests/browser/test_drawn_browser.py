@@ -34,6 +34,14 @@ def _near(img: np.ndarray, rgb, tol: int = 40) -> np.ndarray:
     return np.abs(img - np.array(rgb, np.int16)).sum(axis=-1) < tol
 
 
+def _magenta(img: np.ndarray) -> np.ndarray:
+    """Pixels of the paint box's outline (PAINT_BOX_RGB, #ff00ff; software GL renders its
+    lines about (205, 40, 233)): red and blue high, green low."""
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    assert PAINT_BOX_RGB == (0xFF, 0x00, 0xFF)
+    return (r > 180) & (g < 110) & (b > 180)
+
+
 def _cell_patch(page, img: np.ndarray, x: int, y: int, r: int = 3, dx: float = 0.0,
                 dy: float = 0.0) -> np.ndarray:
     """The canvas pixels round the point (x + 0.5 + dx, y + 0.5 + dy) of cell (x, y)."""
@@ -52,6 +60,11 @@ def _wait_canvas(page, check, what: str, timeout: float = 60.0) -> np.ndarray:
         if check(img):
             return img
         if time.time() > deadline:
+            import imageio.v3 as iio
+
+            from conftest import DOCS_SHOTS  # noqa: F401  (the shots folder is beside it)
+
+            iio.imwrite("/tmp/sfc-viewer-shots/drawn_failed.png", img.astype(np.uint8))
             raise AssertionError(f"the canvas never showed {what}")
         time.sleep(0.3)
 
@@ -72,13 +85,14 @@ def test_door_cells_walked_through_are_drawn_visited(class_page, docs_shot):
     page.wait_server(lambda s: s.t == 60, what="step 60")
     door = [(4, 4), (5, 4)]
 
-    def open_now(img):  # O's dark frame with the white centre of an open cell
-        return all(_near(_cell_patch(page, img, x, y, 2), OPENED_RGB, 30).mean() > 0.8
-                   for x, y in door)
+    def open_now(img):  # O's dark frame with the white centre of an open cell (the faint
+        # curve runs through the centre: look a little beside it)
+        return all(_near(_cell_patch(page, img, x, y, 1, dx=0.13, dy=-0.13), OPENED_RGB,
+                         30).mean() > 0.8 for x, y in door)
 
     _wait_canvas(page, open_now, "the door drawn 'detected, open now'")
     page.wait_frames(3)
-    docs_shot(page.page, "door_open_now")
+    docs_shot(page.page, "door_open_now", width=720)
     c.scrub(c.snapshot().total)
     page.wait_server(lambda s: s.t == s.total, what="the run's end")
     visited = [tuple(PALETTE[VISIT0 + k]) for k in range(6)]
@@ -95,7 +109,7 @@ def test_door_cells_walked_through_are_drawn_visited(class_page, docs_shot):
 
     _wait_canvas(page, drawn_visited, "the door cells drawn visited")
     page.wait_frames(3)
-    docs_shot(page.page, "door_visited")
+    docs_shot(page.page, "door_visited", width=720)
 
 
 def test_start_in_cell_zero_and_four_agents_apart(class_page, docs_shot):
@@ -118,7 +132,7 @@ def test_start_in_cell_zero_and_four_agents_apart(class_page, docs_shot):
     assert min(counts) > 200, counts  # every agent's path and disc in its own colour
     assert int(_near(img, MOVER_RGB, 30).sum()) > 50  # the movers, violet
     page.wait_frames(3)
-    docs_shot(page.page, "four_agents")
+    docs_shot(page.page, "four_agents", width=720)
     c.set_agents(1)
 
 
@@ -134,7 +148,7 @@ def test_3d_numbers_in_their_cells(class_page, docs_shot):
         "() => window.__viserMutable.nodeRefFromName['/blocks']")
     time.sleep(2)
     page.wait_frames(5)
-    docs_shot(page.page, "labels_3d")
+    docs_shot(page.page, "labels_3d", width=720)
     page.page.get_by_label("3D view").uncheck()
     page.wait_server(lambda s: not page.app.view.mode_3d, what="3D off")
     page.page.get_by_role("button", name="Reset camera").click()
@@ -162,9 +176,9 @@ def test_shift_drag_outlines_then_paints_what_the_box_covers(class_page, docs_sh
         time.sleep(0.1)
     shown = next(iter(preview.cells.values()))
     assert {tuple(map(int, p)) for p in shown} == {(x, y) for x in (4, 5) for y in (5, 6, 7)}
-    _wait_canvas(page, lambda im: int(_near(im, PAINT_BOX_RGB, 60).sum()) > 300,
+    _wait_canvas(page, lambda im: int(_magenta(im).sum()) > 300,
                  "the outline of the cells to paint")
-    docs_shot(pg, "paint_box")
+    docs_shot(pg, "paint_box", width=720)
     pg.mouse.up()
     pg.keyboard.up("Shift")
     snap = page.wait_server(
@@ -173,7 +187,7 @@ def test_shift_drag_outlines_then_paints_what_the_box_covers(class_page, docs_sh
                for i in np.flatnonzero(np.asarray(snap.blocked, bool) & ~before)}
     assert painted == {(x, y) for x in (4, 5) for y in (5, 6, 7)}
     page.wait_server(lambda s: not preview.cells, what="the outline gone")
-    _wait_canvas(page, lambda im: int(_near(im, PAINT_BOX_RGB, 60).sum()) < 20,
+    _wait_canvas(page, lambda im: int(_magenta(im).sum()) < 20,
                  "no outline after the release")
     c.undo()
 
@@ -189,7 +203,7 @@ def test_the_voxel_view_shows_the_run_through_x_ray(class_page, docs_shot):
     path = AGENT_COLOURS[0]
     img = _wait_canvas(page, lambda im: int(_near(im, path, 60).sum()) > 300,
                        "the path and agent through the boxes")
-    docs_shot(page.page, "voxels_xray")
+    docs_shot(page.page, "voxels_xray", width=720)
     assert page.app.view.xray
     assert int(_near(img, path, 60).sum()) > 300
 

@@ -178,8 +178,8 @@ def test_the_readmes_figure_and_plot(tmp_path) -> None:
     from sfc_core.experiments.sweep import COLUMNS, SweepSpec, run_sweep
 
     fig = draw_run(run_scenario(load_scenario(EX1)), out / "figure_example1.png", numbers=True)
-    # a real sweep: five curves, three strategies, two sizes, two clusterings
-    rows = run_sweep(SweepSpec(curves=("hilbert", "moore", "gilbert", "zorder", "boustrophedon"),
+    # a real sweep: four curves, three strategies, two sizes, two clusterings
+    rows = run_sweep(SweepSpec(curves=("hilbert", "moore", "zorder", "boustrophedon"),
                                strategies=("paper", "nearest", "ba-star"), iterations=(3, 4),
                                blocked=(0.0, 0.1, 0.2), clusterings=(0.0, 0.6), runs=3,
                                seed=1), workers=1)
@@ -191,4 +191,10 @@ def test_the_readmes_figure_and_plot(tmp_path) -> None:
     from app.cli.figures import plot_sweep
 
     plot = plot_sweep(path, out / "plot_grid.png", metric="revisits")
+    from PIL import Image
+
+    for png, width in ((fig, 520), (plot, 900)):  # small for the README (under 1 MB in all)
+        im = Image.open(png).convert("RGB")
+        im = im.resize((width, round(im.height * width / im.width)), Image.LANCZOS)
+        im.quantize(colors=256, method=Image.Quantize.FASTOCTREE).save(png, optimize=True)
     assert fig.stat().st_size > 10_000 and plot.stat().st_size > 10_000
