@@ -517,3 +517,12 @@ def cmd_record(args: argparse.Namespace) -> int:
 
 
 HANDLERS["record"] = cmd_record
+
+
+def cmd_share(args: argparse.Namespace) -> int:
+    from app.cli.share import cmd_share as share
+
+    return share(args)
+
+
+HANDLERS["share"] = cmd_share

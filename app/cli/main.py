@@ -208,8 +208,10 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--force", action="store_true", help="overwrite existing output")
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
     from app.cli.export import add_parser as add_export
+    from app.cli.share import add_parser as add_share
 
     add_export(sub)
+    add_share(sub)
     return parser
 
 

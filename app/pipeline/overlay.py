@@ -1,0 +1,169 @@
+"""What a replay shows beside the viewer's drawing: a replay carries the scene only, never the
+GUI panel, so the title and step, the narration of the frame's last event (the event log's
+line, in the paper's words) and a legend of only what this run draws are scene labels and
+swatches beside the grid.  The camera frames the grid and the legend together."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from app.scene.curve import CURVE_MAX_ITERATION, LABEL_MAX_ITERATION
+from app.scene.geometry import WORLD
+from app.scene.palette import (AGENT_COLOURS, AGENT_RGB, BLOCK_DETECTED_RGB, BLOCK_TRUTH_RGB,
+                               CURVE_RGB, DETECTED, FREE, FRONTIER, FRONTIER_TRUTH, HEAT,
+                               MOVER_RGB, MOVER_TRAIL_RGB, PALETTE, PATH_RGB, REGION_RGB,
+                               ROUTE_RGB, SPAN_RGB, START_RGB, TRAJECTORY_RGB, TRUTH, VISIT0)
+
+TEXT_H = 0.026 * WORLD  # the narration's letters, in scene units
+LEGEND_H = 0.022 * WORLD
+ROW = 0.034 * WORLD  # a legend row
+LEGEND_X = 1.025 * WORLD  # the legend's swatches stand right of the grid
+LEGEND_W = 0.46 * WORLD  # room for the longest entry
+ASPECT = 1.6  # the page's width over height the camera frames for (a slide, an iframe)
+MAX_AGENT_ROWS = 6
+
+
+def legend_entries(first, last, trajectory: bool) -> list[tuple[tuple[int, ...], str]]:
+    """(colour, text) of each thing this run's replay draws, from its first and last
+    snapshots."""
+    rgb = lambda c: tuple(int(v) for v in c)  # noqa: E731
+    rows: list[tuple[tuple[int, ...], str]] = []
+    voxels = getattr(last, "dim", 2) == 3
+    blocked = bool(np.asarray(last.blocked).any())
+    if voxels:
+        if blocked:
+            rows.append((rgb(BLOCK_TRUTH_RGB), "blocked, not yet detected"))
+        if np.asarray(last.detected).any():
+            rows.append((rgb(BLOCK_DETECTED_RGB), "detected obstacle O"))
+    else:
+        rows.append((rgb(PALETTE[FREE]), "free, not yet known"))
+        if blocked:
+            rows.append((rgb(PALETTE[TRUTH]), "blocked, not yet detected (truth)"))
+        if np.asarray(last.detected).any():
+            rows.append((rgb(PALETTE[DETECTED]), "detected obstacle O"))
+        rows.append((rgb(PALETTE[FRONTIER]), "frontier A(V,G) − O"))
+        if blocked:
+            rows.append((rgb(PALETTE[FRONTIER_TRUTH]), "frontier cell that is blocked"))
+    rows.append((rgb(PALETTE[VISIT0]), "visited V, once"))
+    if int(np.asarray(last.visit_count).max(initial=0)) > 1:
+        rows.append((rgb(PALETTE[VISIT0 + HEAT - 1]), f"visited {HEAT}+ times (darker: more)"))
+    agents = last.agents
+    if len(agents) > 1:
+        for a in agents[:MAX_AGENT_ROWS]:
+            rows.append((rgb(AGENT_COLOURS[a.index % len(AGENT_COLOURS)]),
+                         f"agent {a.index}: path, marker, its segment's tint"))
+        if len(agents) > MAX_AGENT_ROWS:
+            rows.append((rgb(AGENT_COLOURS[MAX_AGENT_ROWS % len(AGENT_COLOURS)]),
+                         f"… {len(agents)} agents, each its own colour"))
+    elif len(agents) == 1:
+        rows.append((rgb(AGENT_COLOURS[0]), "agent c and its modified path"))
+        rows.append((rgb(ROUTE_RGB), "target p (box) and route R"))
+    else:
+        rows.append((rgb(PATH_RGB), "modified path"))
+        rows.append((rgb(AGENT_RGB), "agent c"))
+        rows.append((rgb(ROUTE_RGB), "target p (box) and route R"))
+    rows.append((rgb(START_RGB), "start"))
+    if last.movers is not None and len(last.movers):
+        rows.append((rgb(MOVER_RGB), "mover (an obstacle that walks)"))
+        rows.append((rgb(MOVER_TRAIL_RGB), "a mover's next cells"))
+    if getattr(last, "spans", None) is not None:
+        rows.append((rgb(SPAN_RGB), "blocked at this step (by the schedule)"))
+    if not voxels and int(last.side) <= 2 ** CURVE_MAX_ITERATION:
+        numbers = (last.cell_block is None and last.iteration <= LABEL_MAX_ITERATION
+                   and int(last.side) <= 2 ** LABEL_MAX_ITERATION)
+        rows.append((rgb(CURVE_RGB), "original curve (faint)" + (", waypoint numbers"
+                                                                 if numbers else "")))
+    if last.regions:
+        rows.append((rgb(REGION_RGB), "a mosaic region's border"))
+    if trajectory:
+        rows.append((rgb(TRAJECTORY_RGB), "smoothed trajectory"))
+    return rows
+
+
+def headline(snap, title: str) -> str:
+    m = snap.metrics
+    steps = "clock step" if snap.agents else "step"
+    return (f"{title} · {steps} {snap.clock:,} / {snap.clock_total:,} · "
+            f"{int(m['moves']):,} moves · coverage {float(m['coverage']):.0f} %")
+
+
+def narration(snap) -> str:
+    return snap.log[-1] if snap.log else "start: nothing visited yet"
+
+
+class ReplayOverlay:
+    """The title, the narration and the legend, as scene nodes under ``/replay``."""
+
+    def __init__(self, scene, title: str, note: str = "") -> None:
+        self.scene = scene
+        self.title = title
+        self.note = note
+        self.head = None
+        self.line = None
+        self.rows: list[tuple[tuple[int, ...], str]] = []
+
+    def build(self, first, last, view, trajectory: bool = False) -> None:
+        """The legend and the camera, from the run's first and last snapshots (after the
+        view drew the first)."""
+        sc = self.scene
+        voxels = getattr(first, "dim", 2) == 3
+        self.rows = legend_entries(first, last, trajectory)
+        if voxels:  # beside the cube, lying on its floor's plane, read from the camera
+            x0, top, z = -0.05 * WORLD, 1.32 * WORLD, 0.0
+            lx, ly = 1.12 * WORLD, 1.0 * WORLD
+        else:
+            x0, top, z = 0.0, WORLD + 0.075 * WORLD, 0.02
+            lx, ly = LEGEND_X, WORLD
+        # viser rebuilds every label of a group (same depth test, same font bucket) when one
+        # label's text changes: the two that change each frame get a group of their own
+        # (depth-tested; nothing lies over them), or the legend would be rebuilt each frame
+        # and, on a slow client, never be drawn.
+        self.head = sc.add_label("/replay/head", "", position=(x0, top, z),
+                                 font_size_mode="scene", font_scene_height=TEXT_H,
+                                 anchor="bottom-left", depth_test=True)
+        self.line = sc.add_label("/replay/narration", "", position=(x0, top - 0.035 * WORLD, z),
+                                 font_size_mode="scene", font_scene_height=0.85 * TEXT_H,
+                                 anchor="bottom-left", depth_test=True)
+        if self.note:
+            sc.add_label("/replay/note", self.note, position=(x0, -0.02 * WORLD, z),
+                         font_size_mode="scene", font_scene_height=0.8 * TEXT_H,
+                         anchor="top-left")
+        pts = np.array([(lx, ly - (i + 0.5) * ROW, z) for i in range(len(self.rows))],
+                       np.float32)
+        cols = np.array([c for c, _ in self.rows], np.uint8)
+        sc.add_label("/replay/legend/title", "legend", position=(lx - 0.01 * WORLD, ly + 0.004 *
+                                                                  WORLD, z),
+                     font_size_mode="scene", font_scene_height=LEGEND_H, anchor="bottom-left")
+        sc.add_point_cloud("/replay/legend/swatches", pts, cols, point_size=0.011 * WORLD,
+                           point_shape="square")
+        for i, (_, text) in enumerate(self.rows):
+            sc.add_label(f"/replay/legend/{i}", text,
+                         position=(lx + 0.022 * WORLD, pts[i, 1], z), font_size_mode="scene",
+                         font_scene_height=LEGEND_H, anchor="center-left")
+        if not voxels:
+            self.frame_camera(view.server, len(self.rows))
+
+    def frame_camera(self, server, rows: int) -> None:
+        """Straight down on the grid and the legend (as the viewer looks, a hair off the
+        vertical so that up on the screen is +y), wide enough for both."""
+        x0, x1 = -0.02 * WORLD, LEGEND_X + LEGEND_W
+        y0 = (-0.06 if self.note else -0.02) * WORLD
+        y1 = WORLD + 0.11 * WORLD
+        y0 = min(y0, WORLD - (rows + 1) * ROW)
+        cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+        fov = math.radians(14)
+        half = max((y1 - y0) / 2, (x1 - x0) / 2 / ASPECT) * 1.03
+        h = half / math.tan(fov / 2)
+        cam = server.initial_camera
+        cam.fov = fov
+        cam.position = (cx, cy - 1e-3 * h, h)
+        cam.look_at = (cx, cy, 0.0)
+        cam.up = (0.0, 0.0, 1.0)
+
+    def update(self, snap) -> None:
+        if self.head is None or self.line is None:
+            return
+        self.head.text = headline(snap, self.title)
+        self.line.text = narration(snap)
