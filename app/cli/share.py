@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from pathlib import Path
 
 from app.pipeline.replay import DEFAULT_FPS, DEFAULT_MAX_MB, FPS_RANGE, ShareOptions, build_replay
@@ -60,6 +61,9 @@ def cmd_share(args: argparse.Namespace) -> int:
 
     from app.outputs import OutputError
     from app.outputs import check_output as check_folder
+    from app.pipeline.replay import planned_controller
+
+    t0 = time.perf_counter()
 
     out = Path(args.output)
     options = ShareOptions(strategy=args.strategy, agents=args.agents, split=args.split,
@@ -67,16 +71,18 @@ def cmd_share(args: argparse.Namespace) -> int:
                            fps=args.fps, max_mb=args.max_mb)
     progress = Progress(TextColumn("share"), BarColumn(), MofNCompleteColumn(),
                         TextColumn("frames"), TimeElapsedColumn(),
-                        console=Console(stderr=True), disable=args.quiet or args.json,
+                        console=Console(stderr=True),
+                        disable=args.quiet or args.json or not sys.stderr.isatty(),
                         transient=True)
     try:
         if out.suffix.lower() not in SUFFIXES:
             raise ValueError(f"-o: {out.name} must end in .html")
         check_folder(out)
         options.checked()  # before any work
+        ctl = planned_controller(args.scenario, options)  # a bad scenario fails here
         with progress:
             bar = progress.add_task("share", total=None)
-            replay = build_replay(args.scenario, options,
+            replay = build_replay(args.scenario, options, controller=ctl,
                                   progress=lambda i, n: progress.update(bar, completed=i,
                                                                         total=n))
         replay.save(out)
@@ -84,6 +90,7 @@ def cmd_share(args: argparse.Namespace) -> int:
         return fail(str(exc))
     except ValueError as exc:  # ShareError, UserError, ScenarioError
         return fail(str(exc))
+    replay.seconds = time.perf_counter() - t0  # the plan too
     summary = {"output": str(out), "bytes": replay.bytes, "frames": replay.frames,
                "steps_per_frame": replay.steps_per_frame, "steps": replay.total,
                "thinned": replay.thinned, "max_mb": replay.max_mb,

@@ -120,10 +120,11 @@ class ReplayOverlay:
         # label's text changes: the two that change each frame get a group of their own
         # (depth-tested; nothing lies over them), or the legend would be rebuilt each frame
         # and, on a slow client, never be drawn.
-        self.head = sc.add_label("/replay/head", "", position=(x0, top, z),
+        self.head = sc.add_label("/replay/head", headline(first, self.title), position=(x0, top, z),
                                  font_size_mode="scene", font_scene_height=TEXT_H,
                                  anchor="bottom-left", depth_test=True)
-        self.line = sc.add_label("/replay/narration", "", position=(x0, top - 0.035 * WORLD, z),
+        self.line = sc.add_label("/replay/narration", narration(first),
+                                 position=(x0, top - 0.035 * WORLD, z),
                                  font_size_mode="scene", font_scene_height=0.85 * TEXT_H,
                                  anchor="bottom-left", depth_test=True)
         if self.note:
@@ -165,5 +166,7 @@ class ReplayOverlay:
     def update(self, snap) -> None:
         if self.head is None or self.line is None:
             return
-        self.head.text = headline(snap, self.title)
-        self.line.text = narration(snap)
+        for node, text in ((self.head, headline(snap, self.title)),
+                           (self.line, narration(snap))):
+            if node.text != text:  # each assignment is a message
+                node.text = text

@@ -117,7 +117,10 @@ class Replay:
 
         out = Path(out)
         data = self.html.encode("utf-8")
-        write_atomic(out, lambda tmp: tmp.write_bytes(data))
+        def write(tmp: Path) -> None:
+            tmp.write_bytes(data)
+
+        write_atomic(out, write)
         return out
 
 
@@ -303,3 +306,35 @@ def share_controller(live, options: ShareOptions = ShareOptions(), **kw) -> Repl
     opts = ShareOptions(**{**options.__dict__, "strategy": options.strategy or strategy,
                            "title": options.title or name})
     return build_replay(scenario, opts, **kw)
+
+
+def recording(html: str) -> dict:
+    """The recording a replay page holds, decoded as viser's player reads it (base64, then
+    zstd, then msgpack): ``durationSeconds`` and ``messages``, a list of (time, message)."""
+    import base64
+    import re
+
+    import msgspec
+    import zstandard
+
+    found = re.search(r'window\.__VISER_EMBED_DATA__="([^"]+)"', html)
+    if found is None:
+        raise ValueError("replay: the page holds no viser recording")
+    raw = base64.b64decode(found.group(1))
+    size = int.from_bytes(raw[:8], "little")
+    inner = zstandard.ZstdDecompressor().decompress(raw[8:], max_output_size=size)
+    n = int.from_bytes(inner[:8], "little")
+    return msgspec.msgpack.decode(inner[8:8 + n])
+
+
+def label_texts(doc: dict, name: str) -> list[tuple[float, str]]:
+    """Each (time, text) a label of the recording shows, in order."""
+    out = []
+    for t, m in doc["messages"]:
+        if m.get("name") != name:
+            continue
+        if m["type"] == "LabelMessage":
+            out.append((t, m["props"]["text"]))
+        elif m["type"] == "SceneNodeUpdateMessage" and "text" in m.get("updates", {}):
+            out.append((t, m["updates"]["text"]))
+    return out
