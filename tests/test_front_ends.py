@@ -86,7 +86,7 @@ def test_no_front_end_imports_another_and_nothing_below_imports_one():
 
 
 def test_the_three_front_ends_call_the_one_pipeline():
-    """The record pipeline has both of its callers, the documents the command line."""
+    """The replay pipeline has all three callers, the record pipeline both of its own."""
     mods = _modules()
 
     def users(target: str) -> set[str]:
@@ -98,6 +98,7 @@ def test_the_three_front_ends_call_the_one_pipeline():
                     out.add(front)
         return out
 
+    assert users("app.pipeline.replay") == {"cli", "viewer", "notebook"}
     assert users("app.pipeline.record") == {"cli", "viewer"}
     assert users("app.pipeline.documents") >= {"cli"}
 

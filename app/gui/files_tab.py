@@ -12,6 +12,7 @@ from ..session.trajectory import trajectory_csv, trajectory_json
 from .cases_gallery import CasesGallery
 from .common import TabContext
 from .record_button import RecordButton
+from .share_button import ShareButton
 
 if TYPE_CHECKING:
     from viser import GuiButtonHandle, GuiDropdownHandle, GuiUploadButtonHandle
@@ -61,6 +62,7 @@ class FilesTab:
             "certificate, fallbacks")
         self.btn_dl_png = gui.add_button("Save picture (PNG)")
         self.recorder = RecordButton(ctx)
+        self.sharer = ShareButton(ctx)  # one HTML replay (issue 23)
         self.cases = CasesGallery(ctx)  # Save as test case, the gallery (issue 30)
         self._wire()
 

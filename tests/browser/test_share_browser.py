@@ -51,14 +51,26 @@ def pages(tmp_path_factory):
 
 class Replay:
     def __init__(self, page) -> None:
-        self.page = page
+        self.page = page  # screenshots and the mouse
+        self.doc = page  # the player's document: the page, or an iframe of it
+        self.offset = np.zeros(2)  # the document's top left on the page
         self.requests: list[str] = []
         page.on("request", lambda r: self.requests.append(r.url))
+        page.set_default_timeout(TIMEOUT_MS)
 
     def open(self, path: Path) -> None:
-        p = self.page
-        p.set_default_timeout(TIMEOUT_MS)
-        p.goto(path.as_uri())
+        self.page.goto(path.as_uri())
+        self.ready()
+
+    def open_frame(self, frame, element) -> None:
+        """Play the page an iframe holds (``element``: its iframe on the outer page)."""
+        self.doc = frame
+        box = element.bounding_box()
+        self.offset = np.array([box["x"], box["y"]])
+        self.ready()
+
+    def ready(self) -> None:
+        p = self.doc
         p.wait_for_function("() => window.__viserMutable && "
                             "window.__viserMutable.nodeRefFromName['/border'] && "
                             "('/replay/head' in window.__viserMutable.nodeRefFromName)")
@@ -72,11 +84,15 @@ class Replay:
     PAUSE = "button:has(svg.tabler-icon-player-pause-filled)"
 
     def pause(self) -> None:
-        self.page.locator(self.PAUSE).first.click()
-        self.page.locator(self.PLAY).first.wait_for()
+        if self.doc is self.page:
+            self.doc.locator(self.PAUSE).first.click()
+        else:  # in an iframe Playwright's click never lands: the player's own Space key
+            self.doc.evaluate("() => window.dispatchEvent(new KeyboardEvent('keydown', "
+                              "{code: 'Space'}))")
+        self.doc.locator(self.PLAY).first.wait_for()
 
     def time_box(self):
-        return self.page.locator("input.mantine-NumberInput-input").first
+        return self.doc.locator("input.mantine-NumberInput-input").first
 
     def now(self) -> float:
         return float(self.time_box().input_value())
@@ -85,18 +101,18 @@ class Replay:
         """Type a time into the player's box (it pauses there)."""
         box = self.time_box()
         box.fill(f"{t:.2f}")
-        self.page.wait_for_function(
+        self.doc.wait_for_function(
             "(t) => Math.abs(parseFloat(document.querySelector("
             "'input.mantine-NumberInput-input').value) - t) < 0.06", arg=t)
 
     def scrub(self, share: float) -> float:
         """Click the scrubber ``share`` of the way along; the time it shows then."""
         # The time box keeps the focus after typing; its blur would commit its old value.
-        self.page.evaluate("() => document.activeElement && document.activeElement.blur()")
-        box = self.page.locator(".mantine-Slider-track").first.bounding_box()
+        self.doc.evaluate("() => document.activeElement && document.activeElement.blur()")
+        box = self.doc.locator(".mantine-Slider-track").first.bounding_box()
         before = self.now()
         self.page.mouse.click(box["x"] + box["width"] * share, box["y"] + box["height"] / 2)
-        self.page.wait_for_function(
+        self.doc.wait_for_function(
             "(t) => parseFloat(document.querySelector('input.mantine-NumberInput-input')"
             ".value) !== t", arg=before)
         return self.now()
@@ -107,22 +123,22 @@ class Replay:
         self.seek((rep.frames - 1) / 10 + 1.0)
 
     def play(self) -> None:
-        self.page.locator(self.PLAY).first.click()
-        self.page.locator(self.PAUSE).first.wait_for()
+        self.doc.locator(self.PLAY).first.click()
+        self.doc.locator(self.PAUSE).first.wait_for()
 
     def cell_points(self, cells: np.ndarray, side: int) -> np.ndarray:
         """Page (x, y) of a point inside each cell: its lower right quarter, clear of the
         waypoint number (top left), the curve and the path (through the centre)."""
         c = 10.0 / side
         world = [((x + 0.8) * c, (y + 0.2) * c, 0.0) for x, y in cells.tolist()]
-        return np.array(self.page.evaluate(
+        return np.array(self.doc.evaluate(
             """(pts) => { const m = window.__viserMutable; const cam = m.camera;
             const ref = m.nodeRefFromName['/border']; ref.updateWorldMatrix(true, false);
             const r = m.canvas.getBoundingClientRect();
             return pts.map(([x, y, z]) => {
               const v = cam.position.clone().set(x, y, z); ref.localToWorld(v); v.project(cam);
               return [r.left + (v.x + 1) / 2 * r.width, r.top + (1 - v.y) / 2 * r.height]; });
-            }""", world))
+            }""", world)) + self.offset
 
     def pixels(self) -> np.ndarray:
         import imageio.v3 as iio
@@ -230,3 +246,77 @@ def test_a_mover_scenario_and_two_agents_replay_to_their_end(pages, replay, shot
     assert len(det) and ok[det].mean() >= 0.8
     replay.page.screenshot(path=str(shots_dir / f"share_{key}_last.png"))
     assert all(u.startswith(LOCAL) for u in replay.requests)
+
+
+def run_notebook(path: Path, cwd: Path) -> list:
+    """Run a notebook's code cells in order, in one namespace, from ``cwd`` (as a kernel
+    would; nbclient is not needed), and return the value each cell ends with, as a notebook
+    shows it."""
+    import ast
+    import json
+    import os
+
+    ns: dict = {}
+    shown = []
+    old = os.getcwd()
+    os.chdir(cwd)
+    try:
+        for cell in json.loads(path.read_text())["cells"]:
+            if cell["cell_type"] != "code":
+                continue
+            tree = ast.parse("".join(cell["source"]))
+            last = tree.body[-1] if tree.body and isinstance(tree.body[-1], ast.Expr) else None
+            body = tree.body[:-1] if last is not None else tree.body
+            exec(compile(ast.Module(body, []), "<cell>", "exec"), ns)
+            if last is not None:
+                shown.append(eval(compile(ast.Expression(last.value), "<cell>", "eval"), ns))
+    finally:
+        os.chdir(old)
+    return shown
+
+
+def test_the_lesson_notebook_shows_its_replays_inline(browser, tmp_path, shots_dir):
+    """examples/lesson.ipynb: Example 1 and the movers, each an iframe with its page in
+    srcdoc (``_repr_html_``), playing offline to its last frame; and its save cell's file."""
+    root = Path(__file__).resolve().parents[2]
+    shown = run_notebook(root / "examples" / "lesson.ipynb", tmp_path)
+    inline = [v for v in shown if hasattr(v, "_repr_html_")]
+    assert len(inline) == 2 and (tmp_path / "example1.html").stat().st_size > 500_000
+    ctx = browser.new_context(viewport={"width": 1100, "height": 1300})
+    ctx.route("**/*", lambda route: route.continue_() if route.request.url.startswith(LOCAL)
+              else route.abort())
+    try:
+        page = ctx.new_page()
+        r = Replay(page)
+        page.set_content("<html><body style='margin:0'>" + "".join(
+            f"<div style='margin:8px'>{v._repr_html_()}</div>" for v in inline)
+            + "</body></html>")
+        frames = page.locator("iframe")
+        assert frames.count() == 2
+        for i, (value, scenario) in enumerate(zip(inline, ["example1", "crossing_movers"])):
+            element = frames.nth(i)
+            element.scroll_into_view_if_needed()
+            r.open_frame(element.element_handle().content_frame(), element)
+            r.to_last_frame(value.page)
+            ctl = controller(scenario)
+            ctl.scrub(ctl.snapshot().clock_total)
+            r.wait_cells(ctl.snapshot(), share=0.9)
+            page.screenshot(path=str(shots_dir / f"share_notebook_{i}.png"))
+        assert r.requests and all(u.startswith(LOCAL + ("about:",)) for u in r.requests), \
+            sorted({u.split(":")[0] for u in r.requests})
+    finally:
+        ctx.close()
+
+
+def test_the_viewer_share_button_downloads_the_page(page):
+    """Files > Share as HTML: the page of the run on screen arrives as a download."""
+    page.load_example1(tab="Files")
+    with page.page.expect_download(timeout=TIMEOUT_MS) as got:
+        page.page.get_by_role("button", name="Share as HTML").click()
+    dl = got.value
+    assert dl.suggested_filename == "sfc-viewer-example-1-normal-obstacles.html"
+    text = Path(dl.path()).read_text(encoding="utf-8")
+    assert text.startswith("<!doctype html>") and '"generator": "sfc-viewer share"' in text
+    assert '"steps": 66' in text and "window.__VISER_EMBED_DATA__" in text
+    assert all(u.startswith("http://127.0.0.1") or u.startswith(("data:", "blob:"))
+               for u in page.requests)
