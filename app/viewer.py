@@ -196,6 +196,7 @@ class App:
         self.frames_held = 0  # loop periods that drew nothing because a tab was behind
         self.sync = FrameSync(server)
         self.frame_seconds: list[float] = []  # server time of recent frames (draw + sync)
+        self.links: Any = None  # the link parameters' reader (app.gui.link_params)
         controller.subscribe(self._on_change)
 
     def __iter__(self):
@@ -356,6 +357,10 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
                                                          "Upload", reason))
         limits.install(server)  # before any tab can connect and send
         server.upload_limits = limits
+        from .gui.link_params import LinkParams
+
+        links = LinkParams(server, controller, panel.notify)  # ?scenario=NAME&speed=S
+        app.links = links
     except BaseException:
         server.stop()
         close = getattr(controller, "close", None)
@@ -376,6 +381,10 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
         except Exception:
             log.exception("setting a new client's camera failed")
         panel.greet(client)
+        try:
+            links.greet(client)
+        except Exception:
+            log.exception("asking a new client for its link failed")
 
     for client in server.get_clients().values():  # tabs that connected during the build
         try:

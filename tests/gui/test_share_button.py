@@ -53,3 +53,26 @@ def test_share_button_replays_the_map_as_drawn_and_the_agents_in_force(app):
     legend = {t for i in range(20) for _, t in label_texts(recording(html),
                                                            f"/replay/legend/{i}")}
     assert "agent 1: path, marker, its segment's tint" in legend
+
+
+def test_link_params_load_the_scenario_and_set_the_speed(app):
+    from app.gui.link_params import parse
+
+    assert parse("?scenario=door&speed=20&speed=50&other=1") == {"scenario": "door",
+                                                                 "speed": "50"}
+    assert parse("") == {} and parse("?scenario=") == {}
+    links = app.links
+    links.apply(12345, {"scenario": "door", "speed": "50"})  # a tab that has gone: no notice
+    snap = app.controller.snapshot()
+    assert snap.static_name == "door" and snap.speed == 50
+    version = snap.version
+    links.apply(12345, {"scenario": "door"})  # the scenario shown: not reloaded
+    assert app.controller.snapshot().version == version
+    before = len(app.panel.errors)
+    links.apply(12345, {"scenario": "nope"})
+    links.apply(12345, {"speed": "fast"})
+    links.apply(12345, {"speed": "0"})
+    errs = app.panel.errors[before:]
+    assert len(errs) == 3 and "link: scenario='nope' is not a static" in errs[0]
+    assert "speed='fast' is not a number" in errs[1] and "speed: 0 is outside" in errs[2]
+    assert app.controller.snapshot().static_name == "door"
