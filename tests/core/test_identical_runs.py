@@ -1,0 +1,18 @@
+"""Issue 27: a faster kernel must give the very same runs.  ``run --json`` on every static
+scenario and on 200 seeded random maps (every 2D curve and strategy, random starts) must hash
+to what the kernel before issue 27 printed, timing fields aside (``tests/identical_runs.py``
+records and explains the digests)."""
+
+from __future__ import annotations
+
+import json
+
+from identical_runs import RECORD, run_all
+
+
+def test_run_json_is_byte_identical_to_the_record():
+    want = json.loads(RECORD.read_text())
+    got = run_all()
+    assert set(got) == set(want)
+    differ = sorted(k for k in want if got[k] != want[k])
+    assert not differ, f"run --json changed on {len(differ)} cases: {differ[:10]}"
