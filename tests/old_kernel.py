@@ -4,6 +4,8 @@ maps; then deleted.  A copy of sfc_core/kernels/{heap,bfs,strategies,step}.py at
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numba as nb
 import numpy as np
 
@@ -340,9 +342,19 @@ def advance(adj, cells, search, state, max_events, events):
         n_ev += 1
     return n_ev
 
+class Cells(NamedTuple):
+    """The old kernel's per-waypoint arrays: its frontier was a heap and a queued mask."""
+
+    blocked: np.ndarray
+    visits: np.ndarray
+    detected: np.ndarray
+    queued: np.ndarray
+    heap: np.ndarray
+
+
 def old_plan(graph, blocked, start=0, strategy="paper"):
     """Run the old kernel to the end: (kind, cell, source, target) of its events."""
-    from sfc_core.kernels.arrays import Adjacency, Cells, Events, Search
+    from sfc_core.kernels.arrays import Adjacency, Events, Search
     from sfc_core.strategies import strategy_code
 
     code = strategy_code(strategy)

@@ -85,3 +85,38 @@ def bits_next(bits, offsets, x):
         level -= 1
         i = (i << 6) | trailing_zeros(bits[offsets[level] + i])
     return i
+
+
+@nb.njit(cache=True, inline="always")
+def bits_first(bits, offsets):
+    """The least set cell, or -1: one word read a level, from the top (the single planner's
+    p = min(A(V, G) - O))."""
+    i = 0
+    for level in range(len(offsets) - 2, -1, -1):
+        word = bits[offsets[level] + i]
+        if word == 0:
+            return -1  # only the top word can be 0: each bit above a word says it is not
+        i = (i << 6) | trailing_zeros(word)
+    return i
+
+
+def tree_from_mask(mask: np.ndarray) -> np.ndarray:
+    """The words of the bit tree (``bit_tree(len(mask))``'s layout) holding the cells of
+    ``mask``, by numpy: a frontier rebuilt at once (``resume_from``)."""
+    words: list[np.ndarray] = []
+    level = np.asarray(mask, np.bool_)
+    while True:
+        nw = max((len(level) + 63) // 64, 1)
+        padded = np.zeros(nw * 64, np.bool_)
+        padded[: len(level)] = level
+        w = np.packbits(padded, bitorder="little").view("<u8").astype(np.uint64)
+        words.append(w)
+        if nw == 1:
+            return np.concatenate(words)
+        level = w != 0
+
+
+def tree_cells(bits: np.ndarray, n: int) -> np.ndarray:
+    """The set cells at level 0, ascending (int32)."""
+    level0 = bits[: (max(n, 1) + 63) // 64].astype("<u8").view(np.uint8)
+    return np.flatnonzero(np.unpackbits(level0, bitorder="little")[:n]).astype(np.int32)

@@ -5,90 +5,181 @@ In plain Python the per-step overhead alone would put an iteration-10 run (1M ce
 several seconds, and no graph library offers an incremental "min frontier + route through
 known cells" search.  The loop is resumable: everything it needs between calls is in
 ``Cells``, the scalar ``state`` (indexed by ``Slot``) and the route in ``Search``.
+
+The frontier A(V, G) - O is a 64-ary bit tree (``counts``), kept exact: a cell is set when a
+neighbour is visited and it is neither visited nor detected, cleared when it is visited or
+detected.  The paper's p = min(A(V, G) - O) is then one word read a level.  Routes longer
+than a step are searched within a bound on a lattice (``route``), else by the BFS of
+``bfs.route_to_sense``; both give the same route.
 """
 
 from __future__ import annotations
 
 import numba as nb
+import numpy as np
 
-from .bfs import route_to_sense
+from .bfs import nearest_open, penultimate, route_to_sense, walk_back
 from .codes import NO_TARGET, EventKind, Slot, Strategy
-from .heap import heap_push
-from .strategies import lowest_open, select
+from .counts import bits_clear, bits_first, bits_set
+from .route import BOUND_FROM, close_within, route_within
+
+_ONE = np.uint64(1)
 
 
 @nb.njit(cache=True)
-def advance(adj, cells, search, state, max_events, events):
+def advance(adj, cells, search, lattice, state, max_events, events):
     """Run until ``max_events`` events are written to ``events`` or the run finishes; return
     how many were written."""
     # Every array is taken out of its tuple once, here, and the hot calls get them one by
-    # one, by keyword: a field read in the loop, or a tuple passed to a call, costs a
-    # reference count per array each time, which slowed the loop by a quarter.
+    # one: a field read in the loop, or a tuple passed to a call, costs a reference count per
+    # array each time, which slowed the loop by a quarter.
     blocked, visits, detected = cells.blocked, cells.visits, cells.detected
-    queued, heap = cells.queued, cells.heap
+    front, offsets = cells.front, cells.front_offsets
     route, seen, parent, dist, queue = (search.route, search.seen, search.parent, search.dist,
                                         search.queue)
-    ptr, idx = adj.ptr, adj.idx
+    xs, ys, zs, closed, now, later = (lattice.xs, lattice.ys, lattice.zs, lattice.closed,
+                                      lattice.now, lattice.later)
+    bounded = len(xs) > 0
+    ptr, idx, didx = adj.ptr, adj.idx, adj.by_direction
     ev_kind, ev_cell, ev_source, ev_target = events.kind, events.cell, events.source, events.target
+    # The scalar state lives in locals while the loop runs: a slot of ``state`` is memory
+    # that any store to another array might alias, so each of its reads was a load.
+    c = state[Slot.CURRENT]
+    p = state[Slot.TARGET]
+    rlen = state[Slot.ROUTE_LEN]
+    rpos = state[Slot.ROUTE_POS]
+    stamp = state[Slot.STAMP]
+    moves = state[Slot.MOVES]
+    strategy = state[Slot.STRATEGY]
+    done = state[Slot.DONE]
     n_ev = 0
-    while n_ev < max_events and state[Slot.DONE] == 0:
-        c = state[Slot.CURRENT]
-        if state[Slot.TARGET] == NO_TARGET:
-            state[Slot.STAMP] += 1
-            stamp = state[Slot.STAMP]
-            if state[Slot.STRATEGY] == Strategy.PAPER:
-                # The paper's rule, unrolled here: it is the hot path, and an inlined call
-                # costs a reference count per array argument on every step.
-                size = lowest_open(state[Slot.HEAP_SIZE], heap=heap, visits=visits,
-                                   detected=detected)
-                p = heap[0] if size > 0 else -1
-                rlen = 0 if p < 0 else route_to_sense(
-                    ptr, idx, visits, c, p, stamp, route=route, seen=seen, parent=parent,
-                    dist=dist, queue=queue)
+    while n_ev < max_events and done == 0:
+        src = c
+        if p == NO_TARGET:
+            rlen = 0
+            rpos = 0
+            if strategy == Strategy.PAPER:
+                p = bits_first(front, offsets)
+                if p >= 0:
+                    next_to_c = False
+                    for k in range(ptr[p], ptr[p + 1]):
+                        if idx[k] == c:
+                            next_to_c = True
+                            break
+                    if not next_to_c:
+                        stamp += 2
+                        rlen = -1
+                        if bounded and (abs(xs[c] - xs[p]) + abs(ys[c] - ys[p])
+                                        + abs(zs[c] - zs[p]) >= BOUND_FROM):
+                            if close_within(ptr, idx, visits, xs, ys, zs, c, p, stamp - 1,
+                                            seen, dist, closed, now, later) >= 0:
+                                rlen = route_within(ptr, idx, visits, c, p, stamp, closed,
+                                                    route, seen, parent, dist, queue)
+                        if rlen < 0:
+                            rlen = route_to_sense(ptr, idx, visits, c, p, stamp, route, seen,
+                                                  parent, dist, queue)
             else:
-                p, rlen, size = select(state[Slot.STRATEGY], adj, cells,
-                                       state[Slot.HEAP_SIZE], c, search, stamp)
-            state[Slot.HEAP_SIZE] = size
+                # nearest and BA*: first a look at c's own neighbours (the usual case, no
+                # search), in index order (nearest) or compass order (BA*).
+                order = idx if strategy == Strategy.NEAREST else didx
+                p = -1
+                for k in range(ptr[c], ptr[c + 1]):
+                    w = order[k]
+                    if visits[w] == 0 and not detected[w]:
+                        p = w
+                        break
+                if p < 0:
+                    stamp += 1
+                    q, p_near, d = nearest_open(ptr, idx, visits, detected, c, stamp, seen,
+                                                parent, dist, queue)
+                    if q >= 0:
+                        if strategy == Strategy.NEAREST:
+                            p = p_near
+                            q = penultimate(ptr, idx, visits, p, d, stamp, seen, dist)
+                        else:
+                            for k in range(ptr[q], ptr[q + 1]):
+                                w = didx[k]
+                                if visits[w] == 0 and not detected[w]:
+                                    p = w
+                                    break
+                        rlen = walk_back(q, d, parent, route)
             if p < 0:
-                state[Slot.DONE] = 1
+                done = 1
                 ev_kind[n_ev] = EventKind.FINISH
                 ev_cell[n_ev] = c
                 ev_source[n_ev] = c
                 ev_target[n_ev] = NO_TARGET
                 n_ev += 1
                 break
-            state[Slot.TARGET] = p
-            state[Slot.ROUTE_LEN] = rlen
-            state[Slot.ROUTE_POS] = 0
-        p = state[Slot.TARGET]
-        if state[Slot.ROUTE_POS] < state[Slot.ROUTE_LEN]:
-            nxt = route[state[Slot.ROUTE_POS]]
-            state[Slot.ROUTE_POS] += 1
-            visits[nxt] += 1
-            state[Slot.CURRENT] = nxt
-            state[Slot.MOVES] += 1
-            ev_kind[n_ev] = EventKind.MOVE
-            ev_cell[n_ev] = nxt
-        elif blocked[p]:
+        if rpos < rlen:
+            # The route's moves in one tight loop: each is a step onto a visited cell.
+            stop = min(rlen - rpos, max_events - n_ev)
+            for j in range(stop):
+                ev_source[n_ev + j] = c
+                c = route[rpos + j]
+                visits[c] += 1
+                ev_kind[n_ev + j] = EventKind.MOVE
+                ev_cell[n_ev + j] = c
+                ev_target[n_ev + j] = p
+            rpos += stop
+            moves += stop
+            n_ev += stop
+            continue
+        if blocked[p]:
             detected[p] = True
-            state[Slot.TARGET] = NO_TARGET
+            _clear(front, offsets, p)
             ev_kind[n_ev] = EventKind.DETECT
             ev_cell[n_ev] = p
+            ev_target[n_ev] = p
+            p = NO_TARGET
         else:
             visits[p] += 1
-            state[Slot.CURRENT] = p
-            state[Slot.MOVES] += 1
-            state[Slot.TARGET] = NO_TARGET
-            size = state[Slot.HEAP_SIZE]
+            c = p
+            moves += 1
+            _clear(front, offsets, p)
             for k in range(ptr[p], ptr[p + 1]):
+                # Branch-free: whether w is open is a coin toss on a cluttered map.
                 w = idx[k]
-                if not queued[w] and visits[w] == 0 and not detected[w]:
-                    queued[w] = True
-                    size = heap_push(heap, size, w)
-            state[Slot.HEAP_SIZE] = size
+                is_open = np.uint64((visits[w] == 0) & (not detected[w]))
+                i = w >> 6
+                old = front[i]
+                if old != 0:
+                    front[i] = old | (is_open << np.uint64(w & 63))
+                elif is_open:
+                    bits_set(front, offsets, w)  # the levels above learn of the word
             ev_kind[n_ev] = EventKind.VISIT
             ev_cell[n_ev] = p
-        ev_source[n_ev] = c
-        ev_target[n_ev] = p
+            ev_target[n_ev] = p
+            p = NO_TARGET
+        ev_source[n_ev] = src
         n_ev += 1
+    state[Slot.CURRENT] = c
+    state[Slot.TARGET] = p
+    state[Slot.ROUTE_LEN] = rlen
+    state[Slot.ROUTE_POS] = rpos
+    state[Slot.STAMP] = stamp
+    state[Slot.MOVES] = moves
+    state[Slot.DONE] = done
     return n_ev
+
+
+@nb.njit(cache=True, inline="always")
+def _set(front, offsets, w):
+    """Add w to the bit tree: one word when its word already holds a cell (the upper levels
+    say so already)."""
+    i = w >> 6
+    old = front[i]
+    if old == 0:
+        bits_set(front, offsets, w)
+    else:
+        front[i] = old | (_ONE << np.uint64(w & 63))
+
+
+@nb.njit(cache=True, inline="always")
+def _clear(front, offsets, w):
+    i = w >> 6
+    new = front[i] & ~(_ONE << np.uint64(w & 63))
+    if new == 0:
+        bits_clear(front, offsets, w)
+    else:
+        front[i] = new

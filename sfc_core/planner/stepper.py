@@ -20,9 +20,9 @@ is the visited neighbour of p nearest to c, lowest waypoint index first, and the
 is the BFS tree path that expands neighbours in ascending index order (``kernels.bfs``).
 
 The choice of p is a strategy (``sfc_core.strategies``): ``paper`` is the rule above;
-``nearest`` and ``ba-star`` share everything else.  The frontier is a binary min-heap with
-lazy deletion and the route a BFS over visited cells from c, all in the numba-compiled loop
-``kernels.step.advance``.
+``nearest`` and ``ba-star`` share everything else.  The frontier is a bit tree with
+find-first-set and the route a search over visited cells from c (bounded by A* on a lattice,
+the same route as the plain BFS), all in the numba-compiled loop ``kernels.step.advance``.
 """
 
 from __future__ import annotations
@@ -32,9 +32,9 @@ import time
 import numpy as np
 
 from ..grid import CellGraph
-from ..kernels.arrays import Adjacency, Cells, Search
+from ..kernels.arrays import Adjacency, Cells, Lattice, Search
 from ..kernels.codes import NO_TARGET, SLOTS, EventKind, Slot, Strategy
-from ..kernels.heap import heap_push
+from ..kernels.counts import bit_tree, bits_set, tree_cells, tree_from_mask
 from ..kernels.step import advance
 from ..strategies import strategy_code
 from .events import Event, EventLog
@@ -57,7 +57,9 @@ def _warm_up() -> None:
             cells = Cells.empty(np.zeros(2, np.bool_))
             cells.visits[0] = 1
             log = EventLog(4)
-            advance(Adjacency.of(ptr, idx), cells, Search.empty(2), state, 4, log.buffers())
+            for lattice in (Lattice.of(None, 2), Lattice.of(np.array([[0, 0], [1, 0]]), 2)):
+                advance(Adjacency.of(ptr, idx), cells, Search.empty(2), lattice, state, 4,
+                        log.buffers())
 
 
 def frontier_mask(graph: CellGraph, visited: np.ndarray, detected: np.ndarray) -> np.ndarray:
@@ -177,19 +179,16 @@ class OnlineEvasionPlanner(Stepper):
                                  graph.nbr_idx_by_direction if code == Strategy.BA_STAR
                                  else None)
         self._cells = Cells(self._blocked, self.visit_count, self._detected,
-                            np.zeros(graph.n, np.bool_), np.empty(graph.n, np.int32))
+                            *bit_tree(graph.n))
         self._search = Search.empty(graph.n)
+        # A bounded route search needs unit steps between neighbours: any graph but a mosaic.
+        self._lattice = Lattice.of(graph.cells if graph.areas is None else None, graph.n)
         self._state = np.zeros(SLOTS, np.int64)
         self._state[Slot.STRATEGY] = code
         self._state[Slot.CURRENT] = start
         self._state[Slot.TARGET] = NO_TARGET
-        queued, heap = self._cells.queued, self._cells.heap
-        queued[start] = True
-        size = 0
         for w in graph.neighbours(start):
-            queued[w] = True
-            size = heap_push(heap, size, np.int32(w))
-        self._state[Slot.HEAP_SIZE] = size
+            bits_set(self._cells.front, self._cells.front_offsets, int(w))
 
     def resume_from(self, visited: np.ndarray, detected: np.ndarray) -> None:
         """Start from what an earlier run already knows: V and O as masks (the agent is on
@@ -201,11 +200,7 @@ class OnlineEvasionPlanner(Stepper):
             raise ValueError("resume_from: call it before stepping, with the start in V")
         self.visit_count[visited] = np.maximum(self.visit_count[visited], 1)
         self._detected[:] = detected
-        front = frontier_mask(self.graph, visited, detected)
-        cells = np.flatnonzero(front).astype(np.int32)  # ascending: already a valid heap
-        self._cells.queued[:] = visited | front
-        self._cells.heap[: len(cells)] = cells
-        self._state[Slot.HEAP_SIZE] = len(cells)
+        self._cells.front[:] = tree_from_mask(frontier_mask(self.graph, visited, detected))
 
     # -- state, in the paper's words -------------------------------------------------------
     @property
@@ -230,10 +225,8 @@ class OnlineEvasionPlanner(Stepper):
 
     @property
     def frontier(self) -> np.ndarray:
-        """A(V, G) - O, ascending (read off the heap, which holds all of it)."""
-        cand = self._cells.heap[: self._state[Slot.HEAP_SIZE]]
-        keep = (self.visit_count[cand] == 0) & ~self._detected[cand]
-        return np.sort(cand[keep])
+        """A(V, G) - O, ascending (read off the bit tree, which holds it exactly)."""
+        return tree_cells(self._cells.front, self.graph.n)
 
     @property
     def finished(self) -> bool:
@@ -250,8 +243,8 @@ class OnlineEvasionPlanner(Stepper):
             return 0
         self.log.reserve(max_events)
         t0 = time.perf_counter()
-        got = advance(self._adj, self._cells, self._search, self._state, max_events,
-                      self.log.buffers())
+        got = advance(self._adj, self._cells, self._search, self._lattice, self._state,
+                      max_events, self.log.buffers())
         self.seconds += time.perf_counter() - t0
         self.log.size += got
         return got
