@@ -44,29 +44,6 @@ class Cells(NamedTuple):
         return cls(blocked, np.zeros(n, np.int32), np.zeros(n, np.bool_), *bit_tree(n))
 
 
-class Lattice(NamedTuple):
-    """A bounded route search's needs (``route``): each cell's integer coordinates, when G is
-    a lattice (every edge joins cells one apart on one axis), and A*'s scratch.  Empty arrays
-    on any other graph (a mosaic), where the search is the plain BFS."""
-
-    xs: np.ndarray  # (n,) int32
-    ys: np.ndarray  # (n,) int32
-    zs: np.ndarray  # (n,) int32: the layer on voxels, zeros on a 2D curve
-    closed: np.ndarray  # (n,) int32 stamps: what A* closed
-    now: np.ndarray  # (n,) int32: A*'s bucket of the least f
-    later: np.ndarray  # (n,) int32: and of f + 2
-
-    @classmethod
-    def of(cls, cells: np.ndarray | None, n: int) -> Lattice:
-        if cells is None:
-            e = np.zeros(0, np.int32)
-            return cls(e, e, e, e, e, e)
-        xy = np.asarray(cells, np.int32)
-        zs = xy[:, 2].copy() if xy.shape[1] == 3 else np.zeros(n, np.int32)
-        return cls(xy[:, 0].copy(), xy[:, 1].copy(), zs, np.zeros(n, np.int32),
-                   np.empty(n, np.int32), np.empty(n, np.int32))
-
-
 class Search(NamedTuple):
     """Scratch of the breadth-first searches through V.  ``seen[v] == stamp`` marks what the
     search with that stamp discovered, so nothing is cleared between searches."""

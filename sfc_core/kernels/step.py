@@ -8,9 +8,8 @@ known cells" search.  The loop is resumable: everything it needs between calls i
 
 The frontier A(V, G) - O is a 64-ary bit tree (``counts``), kept exact: a cell is set when a
 neighbour is visited and it is neither visited nor detected, cleared when it is visited or
-detected.  The paper's p = min(A(V, G) - O) is then one word read a level.  Routes longer
-than a step are searched within a bound on a lattice (``route``), else by the BFS of
-``bfs.route_to_sense``; both give the same route.
+detected.  The paper's p = min(A(V, G) - O) is then one word read a level.  A route is
+searched by ``route.route_bfs``, the same route as ``bfs.route_to_sense``'s.
 """
 
 from __future__ import annotations
@@ -18,16 +17,16 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .bfs import nearest_open, penultimate, route_to_sense, walk_back
+from .bfs import nearest_open, penultimate, walk_back
 from .codes import NO_TARGET, EventKind, Slot, Strategy
 from .counts import bits_clear, bits_first, bits_set
-from .route import BOUND_FROM, close_within, route_within
+from .route import route_bfs
 
 _ONE = np.uint64(1)
 
 
 @nb.njit(cache=True)
-def advance(adj, cells, search, lattice, state, max_events, events):
+def advance(adj, cells, search, state, max_events, events):
     """Run until ``max_events`` events are written to ``events`` or the run finishes; return
     how many were written."""
     # Every array is taken out of its tuple once, here, and the hot calls get them one by
@@ -37,9 +36,6 @@ def advance(adj, cells, search, lattice, state, max_events, events):
     front, offsets = cells.front, cells.front_offsets
     route, seen, parent, dist, queue = (search.route, search.seen, search.parent, search.dist,
                                         search.queue)
-    xs, ys, zs, closed, now, later = (lattice.xs, lattice.ys, lattice.zs, lattice.closed,
-                                      lattice.now, lattice.later)
-    bounded = len(xs) > 0
     ptr, idx, didx = adj.ptr, adj.idx, adj.by_direction
     ev_kind, ev_cell, ev_source, ev_target = events.kind, events.cell, events.source, events.target
     # The scalar state lives in locals while the loop runs: a slot of ``state`` is memory
@@ -63,21 +59,11 @@ def advance(adj, cells, search, lattice, state, max_events, events):
                 if p >= 0:
                     next_to_c = False
                     for k in range(ptr[p], ptr[p + 1]):
-                        if idx[k] == c:
-                            next_to_c = True
-                            break
+                        next_to_c |= idx[k] == c
                     if not next_to_c:
-                        stamp += 2
-                        rlen = -1
-                        if bounded and (abs(xs[c] - xs[p]) + abs(ys[c] - ys[p])
-                                        + abs(zs[c] - zs[p]) >= BOUND_FROM):
-                            if close_within(ptr, idx, visits, xs, ys, zs, c, p, stamp - 1,
-                                            seen, dist, closed, now, later) >= 0:
-                                rlen = route_within(ptr, idx, visits, c, p, stamp, closed,
-                                                    route, seen, parent, dist, queue)
-                        if rlen < 0:
-                            rlen = route_to_sense(ptr, idx, visits, c, p, stamp, route, seen,
-                                                  parent, dist, queue)
+                        stamp += 1
+                        rlen = route_bfs(ptr, idx, visits, c, p, stamp, route, seen, parent,
+                                         queue)
             else:
                 # nearest and BA*: first a look at c's own neighbours (the usual case, no
                 # search), in index order (nearest) or compass order (BA*).

@@ -21,8 +21,8 @@ is the BFS tree path that expands neighbours in ascending index order (``kernels
 
 The choice of p is a strategy (``sfc_core.strategies``): ``paper`` is the rule above;
 ``nearest`` and ``ba-star`` share everything else.  The frontier is a bit tree with
-find-first-set and the route a search over visited cells from c (bounded by A* on a lattice,
-the same route as the plain BFS), all in the numba-compiled loop ``kernels.step.advance``.
+find-first-set and the route a BFS over visited cells from c, all in the numba-compiled loop
+``kernels.step.advance``.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ import time
 import numpy as np
 
 from ..grid import CellGraph
-from ..kernels.arrays import Adjacency, Cells, Lattice, Search
+from ..kernels.arrays import Adjacency, Cells, Search
 from ..kernels.codes import NO_TARGET, SLOTS, EventKind, Slot, Strategy
 from ..kernels.counts import bit_tree, bits_set, tree_cells, tree_from_mask
 from ..kernels.step import advance
@@ -57,9 +57,7 @@ def _warm_up() -> None:
             cells = Cells.empty(np.zeros(2, np.bool_))
             cells.visits[0] = 1
             log = EventLog(4)
-            for lattice in (Lattice.of(None, 2), Lattice.of(np.array([[0, 0], [1, 0]]), 2)):
-                advance(Adjacency.of(ptr, idx), cells, Search.empty(2), lattice, state, 4,
-                        log.buffers())
+            advance(Adjacency.of(ptr, idx), cells, Search.empty(2), state, 4, log.buffers())
 
 
 def frontier_mask(graph: CellGraph, visited: np.ndarray, detected: np.ndarray) -> np.ndarray:
@@ -181,8 +179,6 @@ class OnlineEvasionPlanner(Stepper):
         self._cells = Cells(self._blocked, self.visit_count, self._detected,
                             *bit_tree(graph.n))
         self._search = Search.empty(graph.n)
-        # A bounded route search needs unit steps between neighbours: any graph but a mosaic.
-        self._lattice = Lattice.of(graph.cells if graph.areas is None else None, graph.n)
         self._state = np.zeros(SLOTS, np.int64)
         self._state[Slot.STRATEGY] = code
         self._state[Slot.CURRENT] = start
@@ -243,8 +239,8 @@ class OnlineEvasionPlanner(Stepper):
             return 0
         self.log.reserve(max_events)
         t0 = time.perf_counter()
-        got = advance(self._adj, self._cells, self._search, self._lattice, self._state,
-                      max_events, self.log.buffers())
+        got = advance(self._adj, self._cells, self._search, self._state, max_events,
+                      self.log.buffers())
         self.seconds += time.perf_counter() - t0
         self.log.size += got
         return got
