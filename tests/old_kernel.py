@@ -11,6 +11,8 @@ import numpy as np
 
 from sfc_core.kernels.codes import NO_TARGET, SLOTS, EventKind, Slot, Strategy
 
+HEAP_SIZE = SLOTS  # the old kernel's own slot, past the new kernel's: its heap's size
+
 
 
 
@@ -288,7 +290,7 @@ def advance(adj, cells, search, state, max_events, events):
             if state[Slot.STRATEGY] == Strategy.PAPER:
                 # The paper's rule, unrolled here: it is the hot path, and an inlined call
                 # costs a reference count per array argument on every step.
-                size = lowest_open(state[Slot.HEAP_SIZE], heap=heap, visits=visits,
+                size = lowest_open(state[HEAP_SIZE], heap=heap, visits=visits,
                                    detected=detected)
                 p = heap[0] if size > 0 else -1
                 rlen = 0 if p < 0 else route_to_sense(
@@ -296,8 +298,8 @@ def advance(adj, cells, search, state, max_events, events):
                     dist=dist, queue=queue)
             else:
                 p, rlen, size = select(state[Slot.STRATEGY], adj, cells,
-                                       state[Slot.HEAP_SIZE], c, search, stamp)
-            state[Slot.HEAP_SIZE] = size
+                                       state[HEAP_SIZE], c, search, stamp)
+            state[HEAP_SIZE] = size
             if p < 0:
                 state[Slot.DONE] = 1
                 ev_kind[n_ev] = EventKind.FINISH
@@ -328,13 +330,13 @@ def advance(adj, cells, search, state, max_events, events):
             state[Slot.CURRENT] = p
             state[Slot.MOVES] += 1
             state[Slot.TARGET] = NO_TARGET
-            size = state[Slot.HEAP_SIZE]
+            size = state[HEAP_SIZE]
             for k in range(ptr[p], ptr[p + 1]):
                 w = idx[k]
                 if not queued[w] and visits[w] == 0 and not detected[w]:
                     queued[w] = True
                     size = heap_push(heap, size, w)
-            state[Slot.HEAP_SIZE] = size
+            state[HEAP_SIZE] = size
             ev_kind[n_ev] = EventKind.VISIT
             ev_cell[n_ev] = p
         ev_source[n_ev] = c
@@ -364,7 +366,7 @@ def old_plan(graph, blocked, start=0, strategy="paper"):
     cells = Cells(np.asarray(blocked, np.bool_).copy(), np.zeros(n, np.int32),
                   np.zeros(n, np.bool_), np.zeros(n, np.bool_), np.empty(n, np.int32))
     cells.visits[start] = 1
-    state = np.zeros(SLOTS, np.int64)
+    state = np.zeros(SLOTS + 1, np.int64)
     state[Slot.STRATEGY] = code
     state[Slot.CURRENT] = start
     state[Slot.TARGET] = NO_TARGET
@@ -373,7 +375,7 @@ def old_plan(graph, blocked, start=0, strategy="paper"):
     for w in graph.neighbours(start):
         cells.queued[w] = True
         size = heap_push(cells.heap, size, np.int32(w))
-    state[Slot.HEAP_SIZE] = size
+    state[HEAP_SIZE] = size
     cap = 3 * n + 8
     ev = Events(np.empty(cap, np.int8), np.empty(cap, np.int32), np.empty(cap, np.int32),
                 np.empty(cap, np.int32))

@@ -2,8 +2,9 @@
 
 - ``codes``: the integer codes they share with Python (EventKind, Strategy, Slot).
 - ``arrays``: their arrays, grouped by role into NamedTuples (Adjacency, Cells, Search, Events).
-- ``heap``: the frontier's binary min-heap.
+- ``counts``: the 64-ary bit tree that holds a frontier.
 - ``bfs``: the breadth-first searches (routes through V, a handover's walk, the reachable set).
+- ``route``: the single agent's route search.
 - ``strategies``: the next-waypoint rules.
 - ``step``: the planner's resumable loop.
 

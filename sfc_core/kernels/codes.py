@@ -40,11 +40,10 @@ class Slot(IntEnum):
     TARGET = 1  # p, or NO_TARGET between choices
     ROUTE_LEN = 2  # cells of R still to walk before sensing p, as written in the route buffer
     ROUTE_POS = 3  # how many of them have been walked
-    HEAP_SIZE = 4  # entries of the frontier heap (lazy deletion: some may be closed)
-    STAMP = 5  # the BFS stamp of the latest search
-    DONE = 6  # 1 once FINISH is emitted
-    MOVES = 7  # moves so far
-    STRATEGY = 8  # a Strategy code
+    STAMP = 4  # the BFS stamp of the latest search
+    DONE = 5  # 1 once FINISH is emitted
+    MOVES = 6  # moves so far
+    STRATEGY = 7  # a Strategy code
 
 
 SLOTS = len(Slot)

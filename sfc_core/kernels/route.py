@@ -56,3 +56,4 @@ def route_bfs(ptr, idx, visits, c, p, stamp, route, seen, parent, queue):
                     # No other neighbour of p can win the tie, and w's tree path is final.
                     return walk_back(w, du + 1, parent=parent, route=route)
     return walk_back(best, du + 1, parent=parent, route=route)
+

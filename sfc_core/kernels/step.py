@@ -17,10 +17,10 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .bfs import nearest_open, penultimate, walk_back
 from .codes import NO_TARGET, EventKind, Slot, Strategy
 from .counts import bits_clear, bits_first, bits_set
 from .route import route_bfs
+from .strategies import first_open, search_near
 
 _ONE = np.uint64(1)
 
@@ -67,28 +67,12 @@ def advance(adj, cells, search, state, max_events, events):
             else:
                 # nearest and BA*: first a look at c's own neighbours (the usual case, no
                 # search), in index order (nearest) or compass order (BA*).
-                order = idx if strategy == Strategy.NEAREST else didx
-                p = -1
-                for k in range(ptr[c], ptr[c + 1]):
-                    w = order[k]
-                    if visits[w] == 0 and not detected[w]:
-                        p = w
-                        break
+                p = first_open(ptr, idx if strategy == Strategy.NEAREST else didx, visits,
+                               detected, c)
                 if p < 0:
                     stamp += 1
-                    q, p_near, d = nearest_open(ptr, idx, visits, detected, c, stamp, seen,
-                                                parent, dist, queue)
-                    if q >= 0:
-                        if strategy == Strategy.NEAREST:
-                            p = p_near
-                            q = penultimate(ptr, idx, visits, p, d, stamp, seen, dist)
-                        else:
-                            for k in range(ptr[q], ptr[q + 1]):
-                                w = didx[k]
-                                if visits[w] == 0 and not detected[w]:
-                                    p = w
-                                    break
-                        rlen = walk_back(q, d, parent, route)
+                    p, rlen = search_near(strategy, ptr, idx, didx, visits, detected, c,
+                                          stamp, route, seen, parent, dist, queue)
             if p < 0:
                 done = 1
                 ev_kind[n_ev] = EventKind.FINISH
@@ -150,19 +134,8 @@ def advance(adj, cells, search, state, max_events, events):
 
 
 @nb.njit(cache=True, inline="always")
-def _set(front, offsets, w):
-    """Add w to the bit tree: one word when its word already holds a cell (the upper levels
-    say so already)."""
-    i = w >> 6
-    old = front[i]
-    if old == 0:
-        bits_set(front, offsets, w)
-    else:
-        front[i] = old | (_ONE << np.uint64(w & 63))
-
-
-@nb.njit(cache=True, inline="always")
 def _clear(front, offsets, w):
+    """Take w out of the bit tree: one word unless that word empties."""
     i = w >> 6
     new = front[i] & ~(_ONE << np.uint64(w & 63))
     if new == 0:

@@ -4,9 +4,9 @@ names, codes and descriptions are in ``sfc_core.strategies``.
 
 ``paper`` (Wakode & Sinha, "Online Obstacle evasion with Space-Filling Curves", Sec. IV-A,
 Algorithm 1, line 5): p = min(A(V, G) - O), the lowest waypoint index in the frontier, so
-that the SFC is followed wherever there is no obstacle.  The loop calls ``lowest_open``
-straight from its body, then routes to R[-2] with ``bfs.route_to_sense``: this rule is the
-hot path, and going through ``select`` costs a reference count per array on every step.
+that the SFC is followed wherever there is no obstacle.  The loop reads it off the frontier's
+bit tree itself (``counts.bits_first``) and routes to R[-2] with ``route.route_bfs``: this
+rule is the hot path.
 
 ``nearest``: the nearest frontier cell by route length, ties broken by waypoint index.  The
 paper's Remark (Sec. IV-A) notes that "there can be multiple strategies to select the next
@@ -32,63 +32,36 @@ from __future__ import annotations
 
 import numba as nb
 
-from .bfs import is_open, nearest_open, penultimate, walk_back
+from .bfs import nearest_open, penultimate, walk_back
 from .codes import Strategy
-from .heap import heap_pop
 
 
 @nb.njit(cache=True, inline="always")
-def lowest_open(size, heap, visits, detected):
-    """The paper's rule: drop the heap's visited or detected cells from the top (lazy
-    deletion); return the new size.  heap[0] is then p = min(A(V, G) - O), unless the heap
-    is empty.  (Arrays one by one, by keyword, as on every hot path: see ``arrays``.)"""
-    while size > 0 and (visits[heap[0]] > 0 or detected[heap[0]]):
-        size = heap_pop(heap, size)
-    return size
-
-
-@nb.njit(cache=True, inline="always")
-def nearest_select(adj, cells, size, c, search, stamp):
-    ptr, idx, visits, detected = adj.ptr, adj.idx, cells.visits, cells.detected
-    seen, parent, dist = search.seen, search.parent, search.dist
-    q, p, d = nearest_open(ptr, idx, visits, detected, c, stamp, seen=seen, parent=parent,
-                           dist=dist, queue=search.queue)
-    if p < 0:
-        return -1, 0, size
-    if d == 0:
-        return p, 0, size
-    q = penultimate(ptr, idx, visits, p, d, stamp, seen=seen, dist=dist)
-    return p, walk_back(q, d, parent=parent, route=search.route), size
-
-
-@nb.njit(cache=True, inline="always")
-def _first_open(adj, visits, detected, v):
-    ptr, didx = adj.ptr, adj.by_direction
+def first_open(ptr, order, visits, detected, v):
+    """The first neighbour of v in ``order`` (``idx``: ascending; ``by_direction``: BA*'s
+    compass) that is neither visited nor detected, or -1.  Branch-free: whether a neighbour
+    is open is a coin toss on a cluttered map, which the CPU would mispredict."""
+    p = -1
     for k in range(ptr[v], ptr[v + 1]):
-        w = didx[k]
-        if is_open(visits, detected, w):
-            return w
-    return -1
+        w = order[k]
+        p = w if (p < 0) & (visits[w] == 0) & (not detected[w]) else p
+    return p
 
 
-@nb.njit(cache=True, inline="always")
-def bastar_select(adj, cells, size, c, search, stamp):
-    visits, detected = cells.visits, cells.detected
-    p = _first_open(adj, visits, detected, c)
-    if p >= 0:
-        return p, 0, size
-    s, _, d = nearest_open(adj.ptr, adj.idx, visits, detected, c, stamp, seen=search.seen,
-                           parent=search.parent, dist=search.dist, queue=search.queue)
-    if s < 0:
-        return -1, 0, size
-    return (_first_open(adj, visits, detected, s),
-            walk_back(s, d, parent=search.parent, route=search.route), size)
-
-
-@nb.njit(cache=True, inline="always")
-def select(strategy, adj, cells, size, c, search, stamp):
-    """The rules other than the paper's (which the loop runs inline): (p, route length,
-    heap size), with p = -1 when A(V, G) - O is empty and the route in ``search.route``."""
+# A call, not inlined: inlined, its search made the whole loop slower, the paper's rule
+# included (iteration 8, empty map: 2.8 -> 4.3 ms).
+@nb.njit(cache=True)
+def search_near(strategy, ptr, idx, didx, visits, detected, c, stamp, route, seen, parent,
+                dist, queue):
+    """``nearest`` and BA* when c has no open neighbour: (p, route length), the route in
+    ``route``; p = -1 when A(V, G) - O is empty.  nearest: the open cell nearest by route
+    (lowest index), reached from its lowest-index visited neighbour at that distance; BA*:
+    the nearest backtracking point (lowest index) and its first open neighbour by compass."""
+    q, p, d = nearest_open(ptr, idx, visits, detected, c, stamp, seen, parent, dist, queue)
+    if q < 0:
+        return -1, 0
     if strategy == Strategy.NEAREST:
-        return nearest_select(adj, cells, size, c, search, stamp)
-    return bastar_select(adj, cells, size, c, search, stamp)
+        q = penultimate(ptr, idx, visits, p, d, stamp, seen, dist)
+    else:
+        p = first_open(ptr, didx, visits, detected, q)
+    return p, walk_back(q, d, parent, route)
