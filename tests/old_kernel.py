@@ -376,9 +376,12 @@ def old_plan(graph, blocked, start=0, strategy="paper"):
         cells.queued[w] = True
         size = heap_push(cells.heap, size, np.int32(w))
     state[HEAP_SIZE] = size
-    cap = 3 * n + 8
-    ev = Events(np.empty(cap, np.int8), np.empty(cap, np.int32), np.empty(cap, np.int32),
-                np.empty(cap, np.int32))
-    got = advance(adj, cells, Search.empty(n), state, cap, ev)
-    assert state[Slot.DONE] == 1
-    return ev.kind[:got], ev.cell[:got], ev.source[:got], ev.target[:got]
+    parts = []
+    search = Search.empty(n)
+    while state[Slot.DONE] == 0:  # a run may take more events than any fixed guess
+        cap = 3 * n + 8
+        ev = Events(np.empty(cap, np.int8), np.empty(cap, np.int32), np.empty(cap, np.int32),
+                    np.empty(cap, np.int32))
+        got = advance(adj, cells, search, state, cap, ev)
+        parts.append([a[:got] for a in ev])
+    return tuple(np.concatenate([p[i] for p in parts]) for i in range(4))
