@@ -34,17 +34,32 @@ class Found:
     labels: dict[Path, str]  # each case's path from the folder given (with it), for reports
 
 
+class _Probe(msgspec.Struct):
+    """A file's ``expect`` left unparsed; every other key skipped without being built (a
+    big run document in the folder costs a scan, not millions of Python objects)."""
+
+    expect: msgspec.Raw = msgspec.Raw(b"")
+
+
 def _has_expect(path: Path) -> bool:
     """Whether the file is a JSON object with an ``expect`` key (read, not validated: a bad
-    file with one is the worker's to report).  Unreadable or not JSON: counted as a case, so
+    file with one is the worker's to report).  Bigger than any scenario may be: not a case
+    (a run's JSON, say).  Unreadable, not JSON, or not a regular file: counted as a case, so
     its error is reported rather than the file quietly left out."""
+    from ..map.files import MAX_SCENARIO_BYTES, read_file
+
     try:
-        with open(path, "rb") as fh:
-            data = fh.read()
-        doc = msgspec.json.decode(data)
-    except (OSError, msgspec.DecodeError):
+        if os.stat(path).st_size > MAX_SCENARIO_BYTES:
+            return False
+        data = read_file(path, "scenario")
+    except (OSError, ValueError):
         return True
-    return isinstance(doc, dict) and "expect" in doc
+    try:
+        return len(msgspec.json.decode(data, type=_Probe).expect) > 0
+    except msgspec.ValidationError:  # JSON, but no object: no scenario
+        return False
+    except msgspec.DecodeError:
+        return True
 
 
 def find_cases(paths: Iterable[str | os.PathLike[str]]) -> Found:

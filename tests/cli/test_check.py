@@ -256,3 +256,24 @@ def test_a_worker_that_dies_is_that_cases_error_and_the_rest_run(tmp_path, monke
     assert [Path(r["file"]).name for r in rows] == ["a.json", "b.json", "c.json", "d.json"]
     assert [r["status"] for r in rows] == ["pass", "error", "pass", "pass"]
     assert rows[1]["error"] == "worker crashed on this case (twice)"
+
+
+def test_a_folder_walk_reads_no_more_than_it_must(tmp_path) -> None:
+    """A FIFO named like a case is reported, not waited on; a JSON list and a JSON file
+    bigger than any scenario are left out, as files without `expect` are."""
+    import os
+
+    from sfc_core.experiments.check import find_cases
+    from sfc_core.map.files import MAX_SCENARIO_BYTES
+
+    write(tmp_path / "a.json", {"moves": {"max": 56}})
+    os.mkfifo(tmp_path / "fifo.json")
+    (tmp_path / "list.json").write_text("[1, 2]")
+    with open(tmp_path / "huge.json", "wb") as fh:
+        fh.truncate(MAX_SCENARIO_BYTES + 1)
+    found = find_cases([tmp_path])
+    assert [p.name for p in found.cases] == ["a.json", "fifo.json"]
+    assert sorted(p.name for p in found.skipped) == ["huge.json", "list.json"]
+    ran = run_cli("check", str(tmp_path), "--workers", "1")
+    assert ran.returncode == 2
+    assert "fifo.json" in ran.stdout and "is a FIFO, not a regular file" in ran.stdout
