@@ -20,7 +20,10 @@ PROGRESS_FROM = 8  # cases: fewer finish before a bar would be worth drawing
 def add_parser(sub) -> None:
     """The ``check`` sub-command's options."""
     p = sub.add_parser("check", help="run a folder of test cases (scenarios with an "
-                       "`expect`) and check their bounds; JUnit XML for CI")
+                       "`expect`) and check their bounds; JUnit XML for CI",
+                       description="Run every scenario with an `expect` and hold it to its "
+                       "bounds.  Exit codes: 0 every case passed, 1 a case failed (or its run "
+                       "raised), 2 bad input (docs/guide/test-cases.md).")
     p.add_argument("paths", nargs="+", metavar="PATH",
                    help="scenario files or folders (walked recursively for *.json)")
     where = p.add_mutually_exclusive_group()
@@ -29,8 +32,8 @@ def add_parser(sub) -> None:
     p.add_argument("--junit", metavar="OUT.xml",
                    help="write JUnit XML: one testcase per scenario, a failure naming the "
                    "bound and the value got")
-    p.add_argument("--json", action="store_true", help="print one JSON object (README: "
-                   "Test cases) instead of the table")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of "
+                   "the table (its keys: docs/guide/test-cases.md)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
