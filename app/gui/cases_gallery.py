@@ -39,6 +39,20 @@ def card_html(name: str, thumb: str, status: str | None, detail: str, file: str)
         f'<span style="color:#555"> {html.escape(detail[:160])}</span></div></div>')
 
 
+def describe_bound(bound: Any) -> str:
+    """``{"max": 59}`` -> ``≤ 59``, as a person reads it."""
+    if isinstance(bound, bool):
+        return "true" if bound else "false"
+    ((kind, v),) = bound.items()
+    if kind == "between":
+        return f"in {v[0]:g}..{v[1]:g}"
+    return {"max": "≤", "min": "≥", "equals": "="}.get(kind, kind) + f" {v:g}"
+
+
+def _got(v: Any) -> str:
+    return ("true" if v else "false") if isinstance(v, bool) else f"{v:g}"
+
+
 class CasesGallery:
     """The controls (built inside the Files tab) and the cards, rebuilt when the folder or the
     results change."""
@@ -49,6 +63,7 @@ class CasesGallery:
     source: GuiDropdownHandle[str]
     btn_check: GuiButtonHandle
     summary: GuiMarkdownHandle
+    preview_md: GuiMarkdownHandle
 
     def __init__(self, ctx: TabContext, gallery: CaseGallery | None = None) -> None:
         self.ctx = ctx
@@ -68,6 +83,7 @@ class CasesGallery:
                 "Margin %", initial_value=5.0, min=0.0, max=100.0, step=0.5,
                 hint="Slack on each bound made from this run: moves and revisits may be this "
                 "much higher, coverage this much lower; 0 pins this run exactly")
+            self.preview_md = gui.add_markdown("", visible=False)
             self.btn_save = gui.add_button(
                 "Save as test case", hint="The map as a scenario file with an `expect` made "
                 "from its run (the whole run, as sfc-viewer check makes it)")
@@ -78,6 +94,7 @@ class CasesGallery:
             self.box = gui.add_folder("Cases")
         on = ctx.on
         on(self.btn_save, "Save as test case", lambda e: self.save(e.client), button=True)
+        on(self.margin, "Margin %", lambda e: self.preview())
         on(self.source, "Gallery", lambda e: self.refresh_later())
         on(self.btn_check, "Check all", lambda e: self.check_all(e.client), button=True)
         if self.gallery.has_cases(self.folder()):
@@ -133,6 +150,14 @@ class CasesGallery:
                                         f"{checked.count('error')} errors** of {total}")
 
     # ------------------------------------------------------------------ actions
+    def preview(self) -> None:
+        """What a save would write with this margin, beside what this map's run gives."""
+        values, expect = self.gallery.preview(self.controller, float(self.margin.value) / 100)
+        self.preview_md.content = "**Would save** " + ", ".join(
+            f"{k} {describe_bound(v)} ({_got(values.get(k))})" for k, v in expect.items()
+            if k in values) + "  \n*(this run's values in brackets)*"
+        self.preview_md.visible = True
+
     def save(self, client) -> None:
         name = self.name.value.strip() or self.controller.snapshot().scenario_name or "case"
         margin = float(self.margin.value) / 100.0

@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from sfc_core.expect import KINDS, expect_from_values, measure
+from sfc_core.expect import KINDS, OVERRIDES, expect_from_values, measure
 from sfc_core.experiments.check import find_cases, run_case
 from sfc_core.scenario import Scenario, ScenarioError, load_scenario, parse_scenario, save_scenario
 
@@ -202,6 +202,7 @@ class CaseGallery:
         self.folder = Path(folder) if folder is not None else default_cases_dir()
         self._thumbs: dict[tuple[str, int, int], tuple[str, str]] = {}
         self._status: dict[str, tuple[str, str]] = {}
+        self._preview: dict[tuple[int, str], tuple[dict, dict, list[str]]] = {}
         self.lock = threading.Lock()
 
     def has_cases(self, folder: Path) -> bool:
@@ -268,6 +269,27 @@ class CaseGallery:
             if on_row:
                 on_row(row)
         return rows
+
+    def preview(self, controller: Controller, margin: float) -> tuple[dict, dict]:
+        """(the run's values, the ``expect`` a save would write) for the map on screen with
+        ``margin``; the run is made once per map and strategy (cached), a new margin only
+        widens its bounds again."""
+        content = controller.scenario_json()
+        key = (hash(content), controller.strategy)
+        with self.lock:
+            cached = self._preview.get(key)
+        if cached is None:
+            doc, values = case_document(content, controller.strategy, 0.0, "preview")
+            cached = (values, {k: v for k, v in doc["expect"].items() if k in OVERRIDES},
+                      [k for k in doc["expect"] if k in KINDS])
+            with self.lock:
+                self._preview = {key: cached}  # the last map only
+        values, overrides, keys = cached
+        try:
+            expect = {**overrides, **expect_from_values(values, margin, keys=keys)}
+        except ValueError as e:
+            raise UserError(f"save as test case: {e}") from None
+        return values, expect
 
     def save_current(self, controller: Controller, name: str, margin: float) -> tuple[Path,
                                                                                        dict]:

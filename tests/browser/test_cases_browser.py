@@ -72,6 +72,9 @@ def test_save_as_test_case_reload_check_all_pass(cpage: Page, docs_shot) -> None
     margin = page.get_by_label("Margin %")
     margin.fill("10")
     margin.press("Tab")
+    # before saving, the panel shows what a save would write beside this run's values
+    page.wait_for_function("() => document.body.innerText.includes('moves ≤ 62 (56)')")
+    assert "reachable = 51 (51)" in page.inner_text("body")
     page.get_by_role("button", name="Save as test case").click()
     (path,) = _wait_file(folder, "Browser_case*.json")
     doc = json.loads(path.read_text())

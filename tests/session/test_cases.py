@@ -110,3 +110,15 @@ def test_gallery_lists_and_checks_a_folder(ctl, tmp_path) -> None:
     assert [(c.name, c.status) for c in cards] == [("bad", "fail"), ("good", "pass")]
     assert cards[0].detail == "moves 56 (expected <= 3)"
     assert np.all([c.error is None for c in cards])
+
+
+def test_preview_is_what_a_save_writes(ctl, tmp_path) -> None:
+    g = CaseGallery(tmp_path)
+    for margin in (0.0, 0.1, 0.25):
+        values, expect = g.preview(ctl, margin)
+        _, saved = g.save_current(ctl, f"m{margin}", margin)
+        assert expect == saved
+        assert values["moves"] == 56
+    ctl.load_static("door")
+    values, expect = g.preview(ctl, 0.0)  # a new map: run afresh, not the cached one
+    assert values["makespan"] == 438 and expect["makespan"] == {"max": 438}
