@@ -42,7 +42,13 @@ from .grid import index_grid
 from .map import Obstacles, build_mask_report, parse_movingai, place_map, read_file
 from .map.build import check_dimension, curve_dim
 from .map.shapes import SHAPES_3D
-from .map.dynamic import DynamicEntry, Schedule, check_entries, compile_schedule
+from .map.dynamic import (
+    DynamicEntry,
+    Schedule,
+    check_entries,
+    check_timing,
+    compile_schedule,
+)
 
 __all__ = [
     "Scenario", "ScenarioError", "ScenarioSpec", "load_scenario", "parse_scenario",
@@ -493,6 +499,7 @@ def _check_dynamic(spec: ScenarioSpec, mask: np.ndarray, cells: np.ndarray | Non
             raise ValueError(f"{used[0]}: a changing map runs on one curve only, and this "
                              f"scenario is a mosaic of {mosaic_regions} regions")
         return
+    check_timing(spec.patience, spec.retry, spec.retries, index_grid(cells).shape[-1])
     if spec.dynamic and cells.shape[1] == 3:
         raise ValueError(f"dynamic: a changing map runs on a 2D curve only; curve "
                          f"{spec.curve!r} is 3D")

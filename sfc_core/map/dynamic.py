@@ -29,13 +29,35 @@ import msgspec
 import numpy as np
 
 __all__ = [
-    "INFINITY", "MAX_TIME", "MAX_WALK_CELLS", "DynamicEntry", "Schedule", "check_entries",
-    "compile_schedule", "empty_schedule", "entry_kind",
+    "INFINITY", "MAX_RETRIES", "MAX_TIME", "MAX_WALK_CELLS", "MAX_WAIT_SIDES", "DynamicEntry",
+    "Schedule", "check_entries", "check_timing", "compile_schedule", "empty_schedule",
+    "entry_kind",
 ]
 
 INFINITY = np.iinfo(np.int64).max  # a span's end when it never vanishes
 MAX_TIME = 1 << 62  # times in a file stay below this, so t + a walk's length never overflows
 MAX_WALK_CELLS = 1 << 25  # random walks' cells in all (128 MiB of int32) for the default horizon
+# The timing settings, bounded by what a run can use (issue 25, item 4): each try of a
+# detected cell routes the agent back to it and, once nothing else is left, waits ``retry``
+# steps a try; ``patience`` steps are waited, a step at a time, before a blocked route cell.
+# 10**9 retries took 3.2 GiB or ran for hours on a 16 x 16 map.  With these caps a run's
+# steps are at most a fixed multiple of the map's (retries x cells, retry x side).
+MAX_RETRIES = 16  # tries of a detected cell (default 3)
+MAX_WAIT_SIDES = 64  # retry and patience, in grid sides (retry's default is 4 sides)
+
+
+def check_timing(patience: int | None, retry: int | None, retries: int | None,
+                 side: int) -> None:
+    """ValueError naming ``patience``, ``retry`` or ``retries`` when past what a run on a
+    grid of ``side`` can use (None: the default, always within)."""
+    most = MAX_WAIT_SIDES * max(1, int(side))
+    for name, value, cap, why in (
+            ("patience", patience, most, f"{MAX_WAIT_SIDES} x the grid's side {side}"),
+            ("retry", retry, most, f"{MAX_WAIT_SIDES} x the grid's side {side}"),
+            ("retries", retries, MAX_RETRIES, "each try routes back to every cell still "
+             "detected")):
+        if value is not None and value > cap:
+            raise ValueError(f"{name}: {value} is over the limit of {cap:,} ({why})")
 
 
 class DynamicEntry(msgspec.Struct, frozen=True, forbid_unknown_fields=True):

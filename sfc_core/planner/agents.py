@@ -198,6 +198,10 @@ class MultiAgentPlanner:
         if dynamic and (patience < 0 or retries < 0 or (retry is not None and retry < 1)):
             raise ValueError(f"patience, retry, retries: {patience}, {retry}, {retries} must be "
                              ">= 0, >= 1 and >= 0")
+        if dynamic:  # bounded by what a run can use (the scenario checks it the same way)
+            from ..map.dynamic import check_timing
+
+            check_timing(patience, retry, retries, round(n ** 0.5))
         self._state[Team.DYNAMIC] = int(dynamic)
         self._state[Team.MOVERS] = movers  # on the timing wheel
         self._state[Team.PATIENCE] = patience
