@@ -38,8 +38,11 @@ def _scenario(text: str):
     if path.suffix.lower() == ".map":
         from sfc_core.map import read_movingai
 
+        from sfc_core.map.files import read_text
+        from sfc_core.map.movingai import MAX_MAP_BYTES
+
         read_movingai(path, field="scenario")  # the file's own errors, named
-        return scenario_from_movingai(path.read_text("utf-8-sig"), path.stem)
+        return scenario_from_movingai(read_text(path, "scenario", MAX_MAP_BYTES), path.stem)
     return load_scenario(path)
 
 

@@ -148,14 +148,22 @@ def draw_run(result: RunResult | TeamResult, out: Path, *, numbers: bool | None 
     return _save(fig, out)
 
 
+MAX_CSV_BYTES = 16 << 20  # a sweep's CSV (100,000 rows are about 10 MB)
+
+
 def read_rows(path: Path) -> list[dict]:
+    """The rows of a sweep's CSV, read with the project's reader (regular files only: a FIFO
+    hung and /dev/zero ran out of memory; at most MAX_CSV_BYTES)."""
+    import io
+
+    from sfc_core.map.files import read_text
+
+    text = read_text(Path(path), "results", MAX_CSV_BYTES)
     try:
-        with open(path, newline="") as f:
-            rows = list(csv.DictReader(f))
-    except FileNotFoundError:
-        raise ValueError(f"results: {path} does not exist") from None
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
-        raise ValueError(f"results: cannot read {path}: {exc}") from None
+        rows = list(csv.DictReader(io.StringIO(text, newline="")))
+    except csv.Error as exc:
+        raise ValueError(f"results: {Path(path).name} is not a readable CSV: "
+                         f"{str(exc)[:80]}") from None
     need = {"curve", "strategy", "iteration", "blocked_fraction", "clustering", "error"}
     if not rows or not need <= set(rows[0]):
         raise ValueError(f"results: {path} is not a sweep CSV (needs {', '.join(sorted(need))})")

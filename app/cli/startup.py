@@ -56,12 +56,20 @@ def scenario_cells(path: str | os.PathLike[str], curve: str | None = None,
     """How many cells ``run`` will plan on for this file and these overrides, or None when a
     cheap look cannot tell (not a regular file, too big, not JSON, odd values)."""
     try:
-        info = os.stat(path)
-        if not stat.S_ISREG(info.st_mode) or info.st_size > PEEK_BYTES:
-            return None  # a FIFO or a device must not be opened here: the load refuses it
-        with open(path, "rb") as f:
-            doc = json.loads(f.read())
-    except (OSError, ValueError):
+        # As the project's reader does (sfc_core.map.files, whose import would load numpy
+        # before the mode is set): opened non-blocking, checked on the open file, capped.
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+        try:
+            info = os.fstat(fd)
+            if not stat.S_ISREG(info.st_mode) or info.st_size > PEEK_BYTES:
+                return None  # a FIFO or a device is not read here: the load refuses it
+            data = os.read(fd, PEEK_BYTES + 1)
+        finally:
+            os.close(fd)
+        if len(data) > PEEK_BYTES:
+            return None
+        doc = json.loads(data)
+    except (OSError, ValueError, TypeError, RecursionError):  # nested 1,500 deep: the load's
         return None
     if not isinstance(doc, dict):
         return None

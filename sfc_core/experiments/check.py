@@ -38,11 +38,11 @@ def _has_expect(path: Path) -> bool:
     """Whether the file is a JSON object with an ``expect`` key (read, not validated: a bad
     file with one is the worker's to report).  Unreadable or not JSON: counted as a case, so
     its error is reported rather than the file quietly left out."""
-    try:
-        with open(path, "rb") as fh:
-            data = fh.read()
-        doc = msgspec.json.decode(data)
-    except (OSError, msgspec.DecodeError):
+    from ..map.files import read_file
+
+    try:  # the project's reader: a FIFO named *.json is refused, never waited on
+        doc = msgspec.json.decode(read_file(Path(path), "scenario"))
+    except (OSError, ValueError, msgspec.DecodeError):
         return True
     return isinstance(doc, dict) and "expect" in doc
 

@@ -3,9 +3,12 @@ traceback, a hang or gigabytes."""
 
 from __future__ import annotations
 
+import os
+import re
 import subprocess
 import sys
 
+import pytest
 from core.test_hostile_files import alias_bomb
 from helpers import ROOT, run_cli
 
@@ -30,3 +33,74 @@ def test_run_on_a_yaml_alias_bomb_is_one_line_at_once(tmp_path) -> None:
     assert r.returncode == 2
     one_line(r.stderr, "laughs.yaml: not valid YAML (line 3): an alias")
     assert len(r.stderr) < 200
+
+
+# --------------------------------------------------------------------------- item 5: readers
+
+
+@pytest.mark.parametrize("what", ["device", "fifo", "directory", "sparse"])
+def test_plot_reads_its_csv_with_the_projects_reader(tmp_path, what) -> None:
+    """``plot /dev/zero`` ended in a MemoryError after 13 s and 3.7 GB, ``plot FIFO`` hung,
+    a 1 GB sparse CSV took 2.2 GB."""
+    pytest.importorskip("matplotlib")
+    if what == "device":
+        path, needle = "/dev/zero", "is a device, not a regular file"
+    elif what == "fifo":
+        path, needle = str(tmp_path / "pipe.csv"), "is a FIFO, not a regular file"
+        os.mkfifo(path)
+    elif what == "directory":
+        path, needle = str(tmp_path), "is a directory, not a regular file"
+    else:
+        path, needle = str(tmp_path / "sparse.csv"), "over the 16 MB limit"
+        with open(path, "wb") as f:
+            f.truncate(1 << 30)
+    r = run_cli("plot", path, "-o", str(tmp_path / "out.png"))
+    assert r.returncode == 2
+    one_line(r.stderr, "results: ", needle)
+
+
+# Every place the program reads a file, and why it may: the project's reader
+# (sfc_core/map/files.py) is the one for any file a user names; the others read the
+# program's own files.
+READS = {
+    "sfc_core/map/files.py": "the project's reader itself (os.open, non-blocking, capped)",
+    "app/cli/endtoend.py": "bench --end-to-end: /proc/self/status and the child's own output",
+    "sfc_core/experiments/bench.py": "/proc/cpuinfo",
+    "sfc_core/diskcache.py": "the cache's own entries, written by it",
+    "app/gui/record_button.py": "the recording the viewer itself just wrote",
+    "app/gui/cases_gallery.py": "static_scenarios/ (the repository's own cases)",
+}
+READ_CALL = re.compile(r"(?<![\w.])open\(|\.read_text\(|\.read_bytes\(|np\.load\(|"
+                       r"json\.load\(|loadtxt\(|fromfile\(")
+
+
+def test_every_read_of_a_file_goes_through_the_projects_reader() -> None:
+    """Lists each ``open(`` (and read_text, read_bytes, np.load, ...) in app/ and
+    sfc_core/: one outside READS is a file read around the reader's checks."""
+    found = {}
+    for tree in ("app", "sfc_core"):
+        for py in sorted((ROOT / tree).rglob("*.py")):
+            rel = py.relative_to(ROOT).as_posix()
+            for n, line in enumerate(py.read_text().splitlines(), 1):
+                code = line.split("#")[0]
+                if READ_CALL.search(code) and "os.open(" not in code \
+                        and "Image.open(io.BytesIO" not in code \
+                        and not re.search(r"open\(\w+, \"w", code) \
+                        and not re.search(r"fdopen\(fd, \"wb\"\)|open\(path, \"wb\"\)|"
+                                          r"open\(tmp, \"w\"|open\(out, \"wb\"\)", code):
+                    found.setdefault(rel, []).append(f"{n}: {line.strip()}")
+    stray = {f: lines for f, lines in found.items() if f not in READS}
+    assert stray == {}, stray
+
+
+# --------------------------------------------------------------------------- item 6: one line
+
+
+@pytest.mark.subprocess
+@pytest.mark.parametrize("doc", ['{"a":' * 1500 + "1" + "}" * 1500, "[" * 1500 + "]" * 1500])
+def test_run_on_a_json_nested_1500_deep_is_one_line(tmp_path, doc) -> None:
+    """A RecursionError traceback from the start-up peek (app/cli/startup.py)."""
+    (tmp_path / "deep.json").write_text(doc)
+    done = cli("run", str(tmp_path / "deep.json"), timeout=120)
+    assert done.returncode == 2
+    one_line(done.stderr, "scenario: ")
