@@ -630,13 +630,16 @@ def with_overrides(
     split: str | None = None,
 ) -> Scenario:
     """The scenario with some settings replaced (None keeps one), validated afresh: shapes and
-    maps are rasterised again for the new grid, and indices must still fit it."""
+    maps are rasterised again for the new grid, and indices must still fit it.  Its
+    ``expect`` is left out: it is about the file's own run, which this one is not (so
+    ``run --curve hilbert3d`` on a case that bounds a 2D trajectory still runs)."""
     changes = {"curve": curve, "iteration": iteration, "start": start, "agents": agents,
                "split": split}
     changes = {k: v for k, v in changes.items() if v is not None}
     if not changes:
         return scenario
-    return _validated(msgspec.structs.replace(scenario.spec, **changes), scenario.base_dir)
+    return _validated(msgspec.structs.replace(scenario.spec, expect=None, **changes),
+                      scenario.base_dir)
 
 
 def scenario_from_movingai(text: str, name: str, curve: str = "hilbert") -> Scenario:

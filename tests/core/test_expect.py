@@ -246,3 +246,13 @@ def test_expect_from_values_is_met_by_its_run_and_by_no_worse_one() -> None:
     assert evaluate(case(loose)).passed
     with pytest.raises(ValueError, match="^margin: "):
         expect_from_values(values, -0.1)
+
+
+def test_a_run_with_other_settings_is_not_held_to_the_files_expect() -> None:
+    """``run --curve hilbert3d`` on Example 1, whose expect bounds its 2D trajectory, runs:
+    the overridden scenario drops the expect (it is about the file's own run)."""
+    sc = case({"max_curvature": {"max": 2.0}, "moves": {"max": 56}})
+    three = with_overrides(sc, curve="hilbert3d")
+    assert three.curve == "hilbert3d" and three.spec.expect is None
+    assert with_overrides(sc, agents=2).spec.expect is None
+    assert with_overrides(sc).spec.expect is sc.spec.expect  # nothing changed: the same file
