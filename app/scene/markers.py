@@ -10,12 +10,24 @@ import numpy as np
 
 from .append import UPDATE_OVERHEAD, Traffic
 from .geometry import WORLD, Z_MARK, Z_PATH, Z_ROUTE, square
-from .palette import AGENT_RGB, ROUTE_RGB, START_RGB, TARGET_RGB
+from .palette import AGENT_RGB, AGENT_RING_RGB, ROUTE_RGB, START_RGB, TARGET_RGB
 
 if TYPE_CHECKING:
     from viser import LineSegmentsHandle, PointCloudHandle
 
 ROUTE_MIN_S = 0.25  # while playing fast, R is drawn only if walking it takes this long
+RING = 1.25  # an agent marker's white ring, as a share of its disc
+
+
+def add_agent_marker(scene, name: str, rgb, size: float, visible: bool = True):
+    """An agent's disc in its colour (the colour of its path too) over a white ring: a child
+    node, so it moves, hides and goes with the disc and costs no message of its own."""
+    disc = scene.add_point_cloud(name, np.zeros((1, 3), np.float32), rgb, point_size=size,
+                                 point_shape="circle", point_shading="flat", visible=visible)
+    scene.add_point_cloud(f"{name}/ring", np.array([[0.0, 0.0, -0.001 * WORLD]], np.float32),
+                          AGENT_RING_RGB, point_size=size * RING, point_shape="circle",
+                          point_shading="flat")
+    return disc
 
 
 class TargetRoute:
@@ -136,24 +148,34 @@ class Markers:
         """The nodes for a new grid, sized to its cell."""
         m = marker_size
         sc = self.scene
-        self.agent = sc.add_point_cloud(
-            "/marks/agent", np.zeros((1, 3), np.float32), AGENT_RGB, point_size=m,
-            point_shape="circle", point_shading="flat")
+        self.agent = add_agent_marker(sc, "/marks/agent", AGENT_RGB, m)
         self.start = sc.add_point_cloud(
             "/marks/start", np.zeros((1, 3), np.float32), START_RGB, point_size=m * 0.8,
             point_shape="diamond", point_shading="flat")
         self.p_r.build(cell, route_thickness)
         self._marks = None
 
-    def hide_agent_marks(self) -> None:
-        """A run of several agents draws its own agents (``agents.AgentLayers``): the single
-        agent, its target and route go (the start stays); ``update`` brings them back."""
-        assert self.agent and self.target and self.route, "build() comes first"
+    def hide_agent_marks(self, start: int,
+                         centre: Callable[[int], tuple[float, ...]]) -> None:
+        """A run of several agents (and every run on a map that changes with time) draws
+        its own agents (``agents.AgentLayers``): the single agent, its target and route go;
+        the start stays, in cell ``start``; ``update`` brings them back."""
+        assert self.agent and self.start and self.target and self.route, \
+            "build() comes first"
         if self.agent.visible:
             self.agent.visible = False
             self.traffic.add("marks", 0, overhead=UPDATE_OVERHEAD)
         self.p_r.hide()
+        self._place_start(start, centre)
         self._marks = None
+
+    def _place_start(self, start: int, centre: Callable[[int], tuple[float, ...]]) -> None:
+        assert self.start is not None, "build() comes first"
+        sx, sy, *sz = centre(start)
+        pos = (sx, sy, Z_MARK * WORLD + (sz[0] if sz else 0.0))
+        if tuple(self.start.position) != pos:
+            self.start.position = pos
+            self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)
 
     def update(self, snap, centre: Callable[[int], tuple[float, ...]], centres: np.ndarray,
                *, fast: bool, flicker: bool, finished: bool) -> None:
@@ -180,9 +202,7 @@ class Markers:
                 self.agent.position = (cx, cy, z + 0.002 * WORLD + (cz[0] if cz else 0.0))
                 self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)
             if marks[1] != old[1]:
-                sx, sy, *sz = centre(snap.start)
-                self.start.position = (sx, sy, z + (sz[0] if sz else 0.0))
-                self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)
+                self._place_start(snap.start, centre)
             if marks[2] != old[2]:
                 self.p_r.set_target(target, centre, z)
         self.p_r.set_route(snap.route, snap.target, snap.current, len(snap.path), snap.speed,
