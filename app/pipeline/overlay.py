@@ -60,6 +60,9 @@ def legend_entries(first, last, trajectory: bool) -> list[tuple[tuple[int, ...],
     elif len(agents) == 1:
         rows.append((rgb(AGENT_COLOURS[0]), "agent c and its modified path"))
         rows.append((rgb(ROUTE_RGB), "target p (box) and route R"))
+    elif rgb(PATH_RGB) == rgb(AGENT_RGB):
+        rows.append((rgb(AGENT_RGB), "agent c and its modified path"))
+        rows.append((rgb(ROUTE_RGB), "target p (box) and route R"))
     else:
         rows.append((rgb(PATH_RGB), "modified path"))
         rows.append((rgb(AGENT_RGB), "agent c"))

@@ -64,8 +64,8 @@ def test_example1_page_replays_every_event_with_its_narration(tmp_path, capsys):
     assert lines[30] == Controller_line(EXAMPLE1, 30)
     legend = {text for name in [f"/replay/legend/{i}" for i in range(20)]
               for _, text in label_texts(doc, name)}
-    assert {"detected obstacle O", "frontier A(V,G) − O", "visited V, once", "modified path",
-            "agent c", "target p (box) and route R",
+    assert {"detected obstacle O", "frontier A(V,G) − O", "visited V, once",
+            "agent c and its modified path", "target p (box) and route R",
             "original curve (faint), waypoint numbers"} <= legend
     assert not any("agent 1" in t or "mover" in t for t in legend)  # not drawn: not listed
     # the viewer's own drawing is in it: the cell image, the waypoint numbers, the path
