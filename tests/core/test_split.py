@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from sfc_core.curves import CURVES
 from sfc_core.grid import graph_for, index_grid
-from sfc_core.planner.split import BALANCE, SPLITS, segment_costs, split_curve
+from sfc_core.planner.split import SPLITS, segment_costs, split_curve
 
 
 def random_blocked(n: int, fraction: float, seed: int, keep: int = 0) -> np.ndarray:
@@ -43,20 +43,41 @@ def test_equal_cuts_equal_index_ranges(k: int) -> None:
         assert (sizes == 256 // k).all()
 
 
-@pytest.mark.parametrize("seed", range(20))
-def test_balanced_gives_equal_free_cells_on_random_maps(seed: int) -> None:
-    g = graph_for("hilbert", 5)
-    k = 2 + seed % 7
-    blocked = random_blocked(g.n, 0.05 * (seed % 8), seed)
-    seg = split_curve(g, blocked, k).segments
-    assert_partition(seg, g.n, k)
-    counts = free_counts(blocked, seg)
-    share = counts.sum() / k  # within 1, or the equal cut's when that is within BALANCE
-    assert (counts.max() - counts.min() <= 1
-            or np.abs(counts - share).max() <= max(1.0, BALANCE * share))
-    assert counts.sum() == (~blocked).sum()
-    equal = free_counts(blocked, split_curve(g, blocked, k, "equal").segments)
-    assert counts.max() - counts.min() <= equal.max() - equal.min()
+# docs/guide/cli.md, "Several agents": the equal index cut is kept when each of its segments
+# holds the equal share of free cells to within 1 % (at least one cell); otherwise segment i
+# begins at the free cell of rank floor(i * total / K).  Stated here, not read from the code.
+ALLOWANCE = 0.01
+
+
+def balanced_by_definition(blocked: np.ndarray, equal: np.ndarray, k: int) -> list | None:
+    """The free-cell counts the definition above gives, or None when it keeps ``equal``."""
+    total = int((~blocked).sum())
+    share = total / k
+    if np.abs(free_counts(blocked, equal) - share).max() <= max(1.0, ALLOWANCE * share):
+        return None
+    return [(i + 1) * total // k - i * total // k for i in range(k)]
+
+
+def test_balanced_gives_equal_free_cells_on_random_maps() -> None:
+    kept = near = 0  # maps where the equal cut is kept; where it is off by 1-3 %
+    for seed in range(300):
+        g = graph_for("hilbert", 4 + seed % 3)
+        k = 2 + seed % 7
+        blocked = random_blocked(g.n, 0.05 * (seed % 8), seed)
+        seg = split_curve(g, blocked, k).segments
+        assert_partition(seg, g.n, k)
+        equal = split_curve(g, blocked, k, "equal").segments  # test_equal_cuts_... above
+        want = balanced_by_definition(blocked, equal, k)
+        if want is None:
+            kept += 1
+            assert seg.tolist() == equal.tolist(), seed
+            continue
+        share = (~blocked).sum() / k
+        near += bool(np.abs(free_counts(blocked, equal) - share).max() <= 0.03 * share)
+        assert free_counts(blocked, seg).tolist() == want, seed
+        assert not blocked[seg[1:, 0]].any(), seed  # each later segment begins on a free cell
+    # both branches are exercised, and a looser allowance (3 %) would fail some maps
+    assert kept >= 30 and near >= 30, (kept, near)
 
 
 def test_k1_is_the_whole_curve_from_the_scenario_start() -> None:
@@ -167,10 +188,12 @@ def test_split_properties(curve, fraction, seed, k, split, n_starts, data) -> No
     assert not blocked[s.starts].any()
     assert s.starts[:n_starts].tolist() == given_starts
     if split == "balanced" and not given_starts:
-        counts = free_counts(blocked, s.segments)
-        share = counts.sum() / k
-        assert (counts.max() - counts.min() <= 1
-                or np.abs(counts - share).max() <= max(1.0, BALANCE * share))
+        equal = split_curve(g, blocked, k, "equal", start=start).segments
+        want = balanced_by_definition(blocked, equal, k)
+        if want is None:
+            assert s.segments.tolist() == equal.tolist()
+        else:
+            assert free_counts(blocked, s.segments).tolist() == want
     if split == "balanced" and n_starts == k:  # never worse than the free-cell cut
         base = split_curve(g, blocked, k, start=start).segments
         assert (segment_costs(g, blocked, s.segments, given_starts).max()
