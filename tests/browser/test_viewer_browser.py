@@ -127,7 +127,25 @@ def test_step_and_run_to_end_advance_the_planner(page, shots_dir):
     page.page.screenshot(path=str(shots_dir / "04_finished.png"))
     body = page.page.inner_text("body")
     assert "finished" in body
-    assert "Coverage over time" in body or page.app.panel.uplot.visible
+    # The coverage plot on the page: a uPlot chart laid out at a size, titled "Coverage over
+    # time", whose data end at the run's 56 moves and its final coverage (not the server's
+    # visible flag, which is set whether or not the page draws it).
+    want = snap.coverage_series
+    chart = page.page.wait_for_function(
+        "() => { const u = (window.__viserTestpoints || {}).uplots || {};"
+        " for (const k of Object.keys(u)) { const ch = u[k].chart;"
+        "  if (!ch || !ch.root || !ch.root.isConnected || ch.root.offsetParent === null)"
+        "   continue;"
+        "  const t = ch.root.querySelector('.u-title');"
+        "  const r = ch.root.getBoundingClientRect();"
+        "  return {title: t ? t.textContent : null, w: r.width, h: r.height,"
+        "          x: Array.from(ch.data[0]), y: Array.from(ch.data[1])}; }"
+        " return null; }", timeout=30_000).json_value()
+    assert chart["title"] == "Coverage over time"
+    assert chart["w"] > 100 and chart["h"] > 100
+    assert chart["x"] == [float(m) for m, _ in want] and chart["x"][-1] == 56
+    assert chart["y"] == pytest.approx([c for _, c in want])
+    assert chart["y"][-1] == pytest.approx(snap.metrics["coverage"])
 
 
 def test_switching_the_iteration_rerenders(page, shots_dir):
