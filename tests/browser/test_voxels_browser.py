@@ -9,6 +9,8 @@ import pytest
 
 pytest.importorskip("playwright")
 
+from app.scene.palette import DETECTED, FRONTIER_TRUTH, PALETTE, TRUTH  # noqa: E402
+from app.scene.texture import cell_states  # noqa: E402
 from sfc_core.curves import CURVES  # noqa: E402
 
 pytestmark = pytest.mark.skipif("hilbert3d" not in CURVES,
@@ -26,6 +28,55 @@ def _page_xy(page, world):
     assert depth[0] > 0
     box = page.canvas_box()
     return box["x"] + float(u[0]) * box["width"], box["y"] + float(v[0]) * box["height"]
+
+
+_SLICE_JS = """(side) => {
+  const m = window.__viserMutable, g = m.nodeRefFromName['/voxels/slice'];
+  if (!g || !g.visible) return null;
+  let img = null;
+  g.traverse((o) => { if (o.material && o.material.map && o.material.map.image)
+                        img = o.material.map.image; });
+  if (!img || !img.width) return null;
+  const c = document.createElement('canvas');
+  c.width = img.width; c.height = img.height;
+  const ctx = c.getContext('2d');
+  ctx.drawImage(img, 0, 0);
+  const d = ctx.getImageData(0, 0, c.width, c.height).data, f = c.width / side, rgb = [];
+  for (let y = 0; y < side; y++) {  // row y of the image is cell row y (viser: row 0 at -y)
+    const row = [];
+    for (let x = 0; x < side; x++) {
+      const i = 4 * (Math.floor((y + 0.5) * f) * c.width + Math.floor((x + 0.5) * f));
+      row.push([d[i], d[i + 1], d[i + 2]]);
+    }
+    rgb.push(row);
+  }
+  let boxes = 0;
+  for (const [name, node] of Object.entries(m.nodeRefFromName))
+    if (/^[/]voxels[/](obstacles|visited|free)[/]/.test(name) && node && node.visible) boxes++;
+  return {z: g.position.z, rgb: rgb, boxes_shown: boxes};
+}"""
+
+
+def _page_slice(page, z: int, want: np.ndarray, timeout: float = 30.0) -> dict:
+    """The slice as the page has it (its height, its texture's colour at each cell's
+    centre, how many box nodes are visible): once it is at layer z's height with the
+    colours ``want`` (a texture is decoded a few frames after it arrives), or as it is at
+    the timeout."""
+    import time
+
+    view = page.app.view
+    deadline = time.time() + timeout
+    got = None
+    while True:
+        got = page.page.evaluate(_SLICE_JS, view.voxels.side)
+        if got:
+            got["rgb"] = np.array(got["rgb"], np.uint8)
+            if (abs(got["z"] - (z + 0.5) * view._cell) < 1e-6
+                    and np.array_equal(got["rgb"], want)) or time.time() > deadline:
+                return got
+        elif time.time() > deadline:
+            raise AssertionError(f"the page shows no slice (layer {z} wanted)")
+        time.sleep(0.2)
 
 
 def test_voxels_step_slice_xray_click(page, shots_dir):
@@ -67,12 +118,24 @@ def test_voxels_step_slice_xray_click(page, shots_dir):
     box = page.slider_number_box("Layer z")
     box.fill("8")
     box.press("Enter")
-    deadline_ok = page.wait_server(lambda s: view.slice_z == 8, what="layer 8")
-    assert deadline_ok is not None
+    page.wait_server(lambda s: view.slice_z == 8, what="layer 8")
     page.wait_pixels_change(after, min_changed=2000)
     page.wait_frames(3)
     pg.screenshot(path=str(shots_dir / "voxels_slice.png"))
-    assert view.voxels.slice_node.visible
+    # What the page shows: the slice at layer 8's height, every box layer hidden, and its
+    # texture, read back in the page, holds layer 8's cells (blocked ones in an obstacle
+    # colour, and no others).
+    snap = ctl.snapshot()
+    grid = np.asarray(snap.voxel_grid)
+    want = PALETTE[cell_states(snap, view.show_truth)[grid[8]]]
+    shown = _page_slice(page, 8, want)
+    assert shown["z"] == pytest.approx((8 + 0.5) * view._cell)
+    assert shown["boxes_shown"] == 0
+    np.testing.assert_array_equal(shown["rgb"], want)
+    obstacle = [tuple(PALETTE[i]) for i in (TRUTH, DETECTED, FRONTIER_TRUTH)]
+    drawn_blocked = np.array([[tuple(c) in obstacle for c in row] for row in shown["rgb"]])
+    np.testing.assert_array_equal(drawn_blocked,
+                                  np.asarray(snap.blocked | snap.detected)[grid[8]])
     # Click a voxel of the layer that the agent has not sensed: it toggles.
     snap = ctl.snapshot()
     grid = np.asarray(snap.voxel_grid)
