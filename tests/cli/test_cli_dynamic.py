@@ -6,9 +6,12 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 from helpers import ROOT
 from helpers import run_cli as cli
+
+from sfc_core.grid import graph_for, index_grid
 
 WALL = {"cells": [[1, 1]], "appear": 0, "vanish": 40}
 BAD = [
@@ -57,8 +60,43 @@ def test_a_mosaic_refuses_a_changing_map(tmp_path: Path) -> None:
                                      "curve only")
 
 
+def _eventually_free(scn: dict) -> np.ndarray:
+    """From the scenario file alone: the free cells that no span blocks for good, off every
+    looping mover's walk and a stopping mover's last cell, reachable from the start through
+    such cells (igraph) -- the cells the completeness claim is about."""
+    graph = graph_for(scn["curve"], scn["iteration"])
+    at = index_grid(graph.cells)
+    never = np.zeros(graph.n, bool)
+    never[[int(at[y, x]) for x, y in scn["obstacles"]["cells"]]] = True
+    for entry in scn["dynamic"]:
+        if "mover" in entry:
+            walk = entry["mover"] if entry.get("loop") else entry["mover"][-1:]
+            never[[int(at[y, x]) for x, y in walk]] = True
+        elif entry.get("vanish") is None:
+            never[[int(at[y, x]) for x, y in entry["cells"]]] = True
+    return graph.reachable(scn["start"], never)
+
+
 @pytest.mark.parametrize("name", ["door", "crossing_movers"])
-def test_the_dynamic_static_scenarios_run(name: str) -> None:
-    out = cli("run", str(ROOT / "static_scenarios" / f"{name}.json"), "--json")
+def test_the_dynamic_static_scenarios_cover_every_eventually_free_cell(name: str) -> None:
+    path = ROOT / "static_scenarios" / f"{name}.json"
+    scn = json.loads(path.read_text())
+    out = cli("run", str(path), "--json")
     assert out.returncode == 0, out.stderr
-    assert json.loads(out.stdout)["metrics"]["coverage"] > 0
+    doc = json.loads(out.stdout)
+    m = doc["metrics"]
+    assert doc["finished"] and m["standoffs"] == 0 and m["never_free_when_sensed"] == 0
+    want = _eventually_free(scn)
+    visited = np.zeros(len(want), bool)
+    visited[doc["path"]] = True
+    missed = np.flatnonzero(want & ~visited).tolist()
+    assert not missed, f"eventually free cells never visited: {missed}"
+    assert m["eventually_free"] == int(want.sum())
+    assert m["coverage_of_eventually_free"] == 100.0
+    # the agent never stood where a mover was at that step
+    pos, movers = np.asarray(doc["positions"]), np.asarray(doc["movers"])
+    assert not (movers == pos[:len(movers), None]).any()
+    if name == "door":  # through the door, only once it has opened at t = 40
+        at = index_grid(graph_for("hilbert", 4).cells)
+        door = [int(at[4, 4]), int(at[4, 5])]
+        assert visited[door].all() and np.isin(pos[:40], door).sum() == 0
