@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -48,3 +49,19 @@ def run_cli(*args: str) -> Ran:
     finally:
         os.chdir(here)
     return Ran(code, out.getvalue(), err.getvalue())
+
+
+CLAIMS_ENV = "SFC_README_CLAIMS"
+
+
+def claim(count: int) -> None:
+    """The running test ran ``count`` random cases: the figure the docs give for it.  When
+    $SFC_README_CLAIMS names a file (tests/test_readme_claims.py sets it and runs the tests
+    the docs name), a line {"test": node id, "count": count} is appended to it; otherwise
+    nothing happens."""
+    out = os.environ.get(CLAIMS_ENV)
+    if not out:
+        return
+    node = os.environ.get("PYTEST_CURRENT_TEST", "").rsplit(" (", 1)[0]
+    with open(out, "a", encoding="utf-8") as f:
+        f.write(json.dumps({"test": node, "count": int(count)}) + "\n")

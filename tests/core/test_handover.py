@@ -4,9 +4,11 @@ paused and lazy sensing of C."""
 
 from __future__ import annotations
 
+from collections import deque
+
 import numpy as np
 import pytest
-from helpers import STATIC
+from helpers import STATIC, claim
 
 from sfc_core.metrics import compute_metrics
 from sfc_core.mosaic import Region, build_mosaic
@@ -97,6 +99,45 @@ def test_lemma1_and_the_event_log_on_random_mosaics(seed):
     np.testing.assert_array_equal(run.visit_count, np.bincount(path, minlength=g.n))
     assert run.moves == len(path) - 1 and run.current == path[-1]
     assert len(run.frontier) == 0 and run.target is None and run.route == []
+
+
+def python_parents(self, source: int) -> tuple[np.ndarray, np.ndarray]:
+    """The plain-Python search the crossing used before it moved to numba: breadth first
+    from ``source`` through V (visited cells), neighbours in ascending index order, the
+    first cell to reach a neighbour its parent; every call searches afresh."""
+    g = self.graph
+    dist = np.full(g.n, -1, np.int64)
+    parent = np.full(g.n, -1, np.int64)
+    dist[source] = 0
+    queue = deque([source])
+    while queue:
+        u = queue.popleft()
+        for w in sorted(int(v) for v in g.neighbours(u)):
+            if self.visit_count[w] == 0 or dist[w] >= 0:
+                continue
+            dist[w] = dist[u] + 1
+            parent[w] = u
+            queue.append(w)
+    return dist, parent
+
+
+def test_the_crossing_search_gives_the_python_searchs_event_logs_on_400_random_mosaics(
+        monkeypatch):
+    """docs/performance.md: the search for B through V runs in numba (``bfs_visited``, its
+    result kept while V does not grow) with the same event logs as the plain-Python search
+    it replaced, on 400 random mosaics."""
+    runs = crossings = 0
+    for seed in range(400):
+        m, blocked, start, strategy = random_case(seed)
+        fast = plan_handover(m, blocked, start, strategy)
+        with monkeypatch.context() as patched:
+            patched.setattr(HandoverPlanner, "_parents_from", python_parents)
+            slow = plan_handover(m, blocked, start, strategy)
+        assert_same_log(fast, slow)
+        runs += 1
+        crossings += len(fast.handovers)
+    assert crossings > 2 * runs  # the crossings, where the search is used, were many
+    claim(runs)
 
 
 def test_the_paper_remark_on_the_static_mosaic():
