@@ -7,6 +7,7 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 import numpy as np
+from helpers import claim
 
 from sfc_core.grid import graph_for, index_grid
 from sfc_core.kernels.codes import EventKind
@@ -133,9 +134,58 @@ def test_an_empty_schedule_is_the_static_run():
                                 static.log.target)))
 
 
-def test_two_thousand_random_schedules_never_put_an_agent_on_a_blocked_cell():
+def eventually_free_by_hand(graph, blocked, spans, walks, m: MultiAgentPlanner) -> np.ndarray:
+    """(n,) bool, from the test's own spans and walks: free from the schedule's last change
+    on (no static obstacle, no span that never vanishes, not on a looping mover's walk nor a
+    stopping mover's last cell, nor a cell a mover waits on for good, ``stuck_by_stepping``),
+    minus the cells reported never free when sensed (in O at the end, no static obstacle),
+    and reachable from a start through such cells (igraph)."""
+    free = ~blocked.copy()
+    for c, _, b in spans:
+        if b == NEVER:
+            free[c] = False
+    for walk, _, loop in walks:
+        free[walk if loop else walk[-1:]] = False
+    for c in stuck_by_stepping(m, walks):
+        if c >= 0:
+            free[c] = False
+    free &= ~(m.detected & ~blocked)  # reported, never hidden
+    out = np.zeros(graph.n, bool)
+    for s in m.starts:
+        if free[s]:
+            out |= graph.reachable(int(s), ~free)
+    return out
+
+
+def check_reports(blocked, spans, m: MultiAgentPlanner, retries: int) -> dict[int, int]:
+    """Each detection is of a cell blocked at that step (a static obstacle, a span, a mover
+    or another agent on it): reported, never made up.  Returns, for each cell reported never
+    free when sensed (in O at the end, no static obstacle), how often it was tried: sensed
+    blocked, or given up for want of a route."""
+    log = m.log
+    time, kind, cell, target = (np.asarray(log.time), np.asarray(log.kind),
+                                np.asarray(log.cell), np.asarray(log.target))
+    movers, pos = m.mover_positions, m.positions
+    for e in np.flatnonzero(kind == EventKind.DETECT):
+        t, c = int(time[e]), int(cell[e])
+        assert (blocked[c] or span_blocked(spans, c, t) or c in movers[t].tolist()
+                or c in pos[t].tolist()), f"{c} detected at {t}, but it was free"
+    gave_up = (kind == EventKind.REROUTE) & (cell == -1)
+    return {int(c): int(((kind == EventKind.DETECT) & (cell == c)).sum()
+                        + (gave_up & (target == c)).sum())
+            for c in np.flatnonzero(m.detected & ~blocked)}
+
+
+def test_two_thousand_random_schedules_keep_safety_termination_and_completeness():
+    """Safety (never on a cell blocked then, never where a mover stands), termination, sound
+    standoff finishes and detections, and completeness as docs/guide/cli.md ("A changing
+    map") defines it: every eventually free cell reachable from a start without crossing a
+    cell reported as never free when sensed is visited, and each reported cell was tried
+    the whole budget (retries + 1 times), blocked each time -- except in a run that ended in
+    a standoff (an agent that can never move again; the cells behind the mover it waits for
+    stay unvisited), and those are counted."""
     rng = np.random.default_rng(12)
-    runs = standoffs = 0
+    runs = standoffs = standoff_runs = short = 0
     while runs < 2000:
         graph = graph_for("hilbert", int(rng.integers(2, 5)))
         blocked = rng.random(graph.n) < rng.choice([0.0, 0.1, 0.25])
@@ -146,15 +196,30 @@ def test_two_thousand_random_schedules_never_put_an_agent_on_a_blocked_cell():
         sched, spans, walks = random_schedule(rng, graph, blocked)
         starts = rng.choice(free, k, replace=False).tolist()
         cuts = np.linspace(0, graph.n, k + 1).astype(int)
+        patience, retry, retries = (int(rng.integers(0, 4)), int(rng.integers(1, 30)),
+                                    int(rng.integers(0, 4)))
         m = MultiAgentPlanner(graph, blocked, starts, np.stack([cuts[:-1], cuts[1:] - 1], 1),
-                              schedule=sched, patience=int(rng.integers(0, 4)),
-                              retry=int(rng.integers(1, 30)), retries=int(rng.integers(0, 4)))
+                              schedule=sched, patience=patience, retry=retry, retries=retries)
         m.run_to_end(max_steps=200 * graph.n)  # the retry budget bounds every run
         assert m.finished, "the run did not terminate"
         check_safety(graph, blocked, spans, walks, m)
-        standoffs += check_standoff_finishes(graph, blocked, walks, m)
+        tries = check_reports(blocked, spans, m, retries)
+        seen = check_standoff_finishes(graph, blocked, walks, m)
+        standoffs += seen
+        standoff_runs += bool(seen)
+        missed = np.flatnonzero(eventually_free_by_hand(graph, blocked, spans, walks, m)
+                                & ~m.visited)
+        if seen:
+            short += bool(len(missed))
+        else:
+            assert not len(missed), f"run {runs}: eventually free cells {missed} not visited"
+            assert all(n == retries + 1 for n in tries.values()), \
+                f"run {runs}: a cell reported never free was not tried {retries} + 1 times"
         runs += 1
-    assert standoffs > 20  # the check above was put to the test
+    # docs/performance.md: "The 2,000 random schedules also check each such finish against
+    # movers_stuck: 65 of them"; docs/guide/cli.md: of those, 2 leave cells unvisited.
+    assert (standoffs, short) == (65, 2), (standoffs, standoff_runs, short)
+    claim(runs)
 
 
 def test_far_movers_are_stepped_lazily_yet_exactly():
