@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import claim
 
 from sfc_core.grid import graph_for
 from sfc_core.planner import plan
@@ -74,7 +75,8 @@ def random_team(rng, iteration: int, k: int, fraction: float):
 
 def test_one_agent_is_the_single_agent_run():
     rng = np.random.default_rng(11)
-    for trial in range(60):
+    trial = 0
+    while trial < 60:
         it = int(rng.integers(1, 6))
         graph = graph_for("hilbert", it)
         blocked = rng.random(graph.n) < rng.choice([0.0, 0.1, 0.3, 0.5])
@@ -92,6 +94,8 @@ def test_one_agent_is_the_single_agent_run():
         assert np.array_equal(team.visited, single.visited)
         assert np.array_equal(team.detected, single.detected)
         assert team.waits[0] == 0 and team.finished_at[0] == single.moves
+        trial += 1
+    claim(trial)
 
 
 def test_two_thousand_random_teams_keep_every_property():
@@ -107,6 +111,7 @@ def test_two_thousand_random_teams_keep_every_property():
         m.run_to_end(max_steps=8 * graph.n * len(starts))  # a deadlock would stop here unfinished
         check_team(graph, blocked, m)
         runs += 1
+    claim(runs)
 
 
 def test_failures_keep_coverage_complete_while_one_agent_lives():
@@ -130,6 +135,7 @@ def test_failures_keep_coverage_complete_while_one_agent_lives():
             else:  # it finished before its failure step
                 assert 0 <= m.finished_at[a] <= t
         runs += 1
+    claim(runs)
 
 
 def test_a_stopped_agent_leaves_its_segment_to_the_others():

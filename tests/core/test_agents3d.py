@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from helpers import graph_for
+from helpers import claim, graph_for
 from test_agents import check_team, random_cut
 from test_planner_properties3d import THREE_D, voxel_map
 
@@ -40,6 +40,7 @@ def test_teams_on_random_voxel_maps_keep_every_property(curve, iteration, runs):
         m.run_to_end(max_steps=8 * graph.n * k)  # a deadlock would stop here unfinished
         check_team(graph, blocked, m)
         done += 1
+    claim(done)
 
 
 def _astar(graph, visits, c, p):

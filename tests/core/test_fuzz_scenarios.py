@@ -3,7 +3,9 @@
 the bytes, the only exception that may escape is the documented ``ScenarioError``, and no
 numpy warning may be printed (warnings are errors here).
 
-13 scenarios x 2 kinds x 200 examples = 5,200 cases (README: Security and limits)."""
+Every static scenario x 2 kinds x ``EXAMPLES`` examples (``WANTED``; 7,200 with 18 scenarios).
+Each test reports the examples it ran (``helpers.claim``), and tests/test_readme_claims.py
+holds the figure in docs/security.md to their sum."""
 
 from __future__ import annotations
 
@@ -13,7 +15,7 @@ import warnings
 from pathlib import Path
 
 import pytest
-from helpers import ROOT
+from helpers import ROOT, claim
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -21,6 +23,7 @@ from sfc_core.scenario import ScenarioError, load_scenario, with_overrides
 
 STATIC = sorted((ROOT / "static_scenarios").glob("*.json"))
 EXAMPLES = 200
+WANTED = len(STATIC) * 2 * EXAMPLES
 WORK = Path(tempfile.mkdtemp(prefix="sfc-fuzz-"))
 
 
@@ -92,7 +95,9 @@ def test_byte_mutations_raise_only_scenario_error(source):
     def check(mutated, over):
         load_like_the_cli(mutated, over)
 
+    before = len(CASES)
     check()
+    claim(len(CASES) - before)
 
 
 # --------------------------------------------------------------------------- structure
@@ -160,12 +165,14 @@ def test_structural_mutations_raise_only_scenario_error(source):
     def check(mutated, over):
         load_like_the_cli(mutated, over)
 
+    before = len(CASES)
     check()
+    claim(len(CASES) - before)
 
 
 def test_zz_the_fuzz_ran_its_cases(request):
-    """Last in the file: when the whole file runs, hypothesis really ran 5,000+ cases."""
+    """Last in the file: when the whole file runs, hypothesis really ran every case."""
     selected = [i for i in request.session.items if i.module is request.module]
     if len(selected) < 2 * len(STATIC) + 1:
         pytest.skip("only part of the fuzz was selected")
-    assert len(CASES) >= 5000
+    assert len(CASES) == WANTED

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import claim
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -59,8 +60,9 @@ def balanced_by_definition(blocked: np.ndarray, equal: np.ndarray, k: int) -> li
 
 
 def test_balanced_gives_equal_free_cells_on_random_maps() -> None:
-    kept = near = 0  # maps where the equal cut is kept; where it is off by 1-3 %
+    kept = near = maps = 0  # maps where the equal cut is kept; where it is off by 1-3 %
     for seed in range(300):
+        maps += 1
         g = graph_for("hilbert", 4 + seed % 3)
         k = 2 + seed % 7
         blocked = random_blocked(g.n, 0.05 * (seed % 8), seed)
@@ -78,6 +80,7 @@ def test_balanced_gives_equal_free_cells_on_random_maps() -> None:
         assert not blocked[seg[1:, 0]].any(), seed  # each later segment begins on a free cell
     # both branches are exercised, and a looser allowance (3 %) would fail some maps
     assert kept >= 30 and near >= 30, (kept, near)
+    claim(maps)
 
 
 def test_k1_is_the_whole_curve_from_the_scenario_start() -> None:

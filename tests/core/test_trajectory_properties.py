@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import claim
 
 from sfc_core.run import run_blocked
 from sfc_core.trajectory import smooth_run
@@ -99,6 +100,7 @@ def test_certificate_agrees_with_an_independent_recomputation(method, radius, fa
         check_certificate(run, traj, cert, 0.25)
         seen += 1
     assert seen == count
+    claim(seen)
 
 
 def test_arc_at_half_a_cell_is_g1_and_stays_in_the_visited_cells():
