@@ -42,7 +42,13 @@ from .grid import index_grid
 from .map import Obstacles, build_mask_report, parse_movingai, place_map, read_file
 from .map.build import check_dimension, curve_dim
 from .map.shapes import SHAPES_3D
-from .map.dynamic import DynamicEntry, Schedule, check_entries, compile_schedule
+from .map.dynamic import (
+    DynamicEntry,
+    Schedule,
+    check_entries,
+    check_timing,
+    compile_schedule,
+)
 
 __all__ = [
     "Scenario", "ScenarioError", "ScenarioSpec", "load_scenario", "parse_scenario",
@@ -493,6 +499,7 @@ def _check_dynamic(spec: ScenarioSpec, mask: np.ndarray, cells: np.ndarray | Non
             raise ValueError(f"{used[0]}: a changing map runs on one curve only, and this "
                              f"scenario is a mosaic of {mosaic_regions} regions")
         return
+    check_timing(spec.patience, spec.retry, spec.retries, index_grid(cells).shape[-1])
     if spec.dynamic and cells.shape[1] == 3:
         raise ValueError(f"dynamic: a changing map runs on a 2D curve only; curve "
                          f"{spec.curve!r} is 3D")
@@ -623,13 +630,16 @@ def with_overrides(
     split: str | None = None,
 ) -> Scenario:
     """The scenario with some settings replaced (None keeps one), validated afresh: shapes and
-    maps are rasterised again for the new grid, and indices must still fit it."""
+    maps are rasterised again for the new grid, and indices must still fit it.  Its
+    ``expect`` is left out: it is about the file's own run, which this one is not (so
+    ``run --curve hilbert3d`` on a case that bounds a 2D trajectory still runs)."""
     changes = {"curve": curve, "iteration": iteration, "start": start, "agents": agents,
                "split": split}
     changes = {k: v for k, v in changes.items() if v is not None}
     if not changes:
         return scenario
-    return _validated(msgspec.structs.replace(scenario.spec, **changes), scenario.base_dir)
+    return _validated(msgspec.structs.replace(scenario.spec, expect=None, **changes),
+                      scenario.base_dir)
 
 
 def scenario_from_movingai(text: str, name: str, curve: str = "hilbert") -> Scenario:
@@ -646,14 +656,14 @@ def scenario_from_movingai(text: str, name: str, curve: str = "hilbert") -> Scen
     k, grid, start, warnings = _fit_rows(
         rows, curve, "MovingAI map",
         " (a scenario's \"floors\" stacks maps as a 3D curve's layers)")
-    blocked: list[tuple[int, ...]] = [(int(x), int(y)) for y, x in np.argwhere(grid)]
+    blocked = _blocked_indices(grid, curve, k)
     spec = ScenarioSpec(
         name=name,
         description=f"MovingAI map, {rows.shape[1]} x {rows.shape[0]}, on {curve} iteration {k}",
         curve=curve,
         iteration=k,
         start=start,
-        obstacles=Obstacles(cells=blocked),
+        obstacles=Obstacles(indices=blocked),
     )
     return _validated(spec, Path.cwd(), [f"map: {w}" for w in warnings])
 
@@ -683,6 +693,13 @@ def _fit_rows(rows: np.ndarray, curve: str, what: str, hint: str = ""
     return k, grid, start, warnings
 
 
+def _blocked_indices(grid: np.ndarray, curve: str, k: int) -> Any:
+    """The waypoints a placed map blocks, as an int64 array (``indices``, which encodes as
+    its list): a million blocked cells as (x, y) tuples took about 370 MB (issue 25)."""
+    cells = curve_cells(curve, k)
+    return np.flatnonzero(grid[cells[:, 1], cells[:, 0]]).astype(np.int64)
+
+
 def scenario_from_ros(yaml_text: str, image: bytes, name: str, curve: str = "hilbert",
                       unknown: str = "blocked", yaml_name: str = "map.yaml") -> Scenario:
     """A self-contained scenario (blocked ``cells``) from a ROS map's yaml text and image
@@ -693,14 +710,17 @@ def scenario_from_ros(yaml_text: str, image: bytes, name: str, curve: str = "hil
         ros = decode_ros(yaml_text, image, yaml_name)
     except ValueError as e:
         raise ScenarioError(f"ros_map: {e}") from None
-    rows = ros.rows(unknown)
+    rows, meta = ros.rows(unknown), ros.meta
+    del ros  # its full-size classes: the upload's memory is a small multiple of its size
     k, grid, start, warnings = _fit_rows(rows, curve, "ROS map")
-    blocked: list[tuple[int, ...]] = [(int(x), int(y)) for y, x in np.argwhere(grid)]
+    (height, width), resolution = rows.shape, meta.resolution
+    del rows
+    blocked = _blocked_indices(grid, curve, k)
     spec = ScenarioSpec(
         name=name, curve=curve, iteration=k, start=start,
-        description=(f"ROS map {yaml_name}, {rows.shape[1]} x {rows.shape[0]} at "
-                     f"{ros.meta.resolution:g} m per cell, on {curve} iteration {k}"),
-        obstacles=Obstacles(cells=blocked))
+        description=(f"ROS map {yaml_name}, {width} x {height} at "
+                     f"{resolution:g} m per cell, on {curve} iteration {k}"),
+        obstacles=Obstacles(indices=blocked))
     return _validated(spec, Path.cwd(), [f"ros_map: {w}" for w in warnings])
 
 

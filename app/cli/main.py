@@ -51,6 +51,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="another page origin (scheme://host:port) whose pages may use "
                        "the viewer, e.g. a reverse proxy's; repeatable.  By default only "
                        "the viewer's own page may (README: Security and limits)")
+        p.add_argument("--cases", metavar="DIR",
+                       help="the folder Files > Test cases saves to and shows (default "
+                       "$SFC_VIEWER_CASES, else ~/.sfc-viewer/cases)")
 
     serve_options(parser)
     serve_options(sub.add_parser("serve", help="start the live viewer (the default)"))
@@ -209,8 +212,10 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
     from app.cli.check import add_parser as add_check
     from app.cli.export import add_parser as add_export
+    from app.cli.share import add_parser as add_share
 
     add_export(sub)
+    add_share(sub)
     add_check(sub)
     return parser
 

@@ -34,17 +34,32 @@ class Found:
     labels: dict[Path, str]  # each case's path from the folder given (with it), for reports
 
 
+class _Probe(msgspec.Struct):
+    """A file's ``expect`` left unparsed; every other key skipped without being built (a
+    big run document in the folder costs a scan, not millions of Python objects)."""
+
+    expect: msgspec.Raw = msgspec.Raw(b"")
+
+
 def _has_expect(path: Path) -> bool:
     """Whether the file is a JSON object with an ``expect`` key (read, not validated: a bad
-    file with one is the worker's to report).  Unreadable or not JSON: counted as a case, so
+    file with one is the worker's to report).  Bigger than any scenario may be: not a case
+    (a run's JSON, say).  Unreadable, not JSON, or not a regular file: counted as a case, so
     its error is reported rather than the file quietly left out."""
+    from ..map.files import MAX_SCENARIO_BYTES, read_file
+
     try:
-        with open(path, "rb") as fh:
-            data = fh.read()
-        doc = msgspec.json.decode(data)
-    except (OSError, msgspec.DecodeError):
+        if os.stat(path).st_size > MAX_SCENARIO_BYTES:
+            return False
+        data = read_file(path, "scenario")
+    except (OSError, ValueError):
         return True
-    return isinstance(doc, dict) and "expect" in doc
+    try:
+        return len(msgspec.json.decode(data, type=_Probe).expect) > 0
+    except msgspec.ValidationError:  # JSON, but no object: no scenario
+        return False
+    except msgspec.DecodeError:
+        return True
 
 
 def find_cases(paths: Iterable[str | os.PathLike[str]]) -> Found:
@@ -130,12 +145,20 @@ def run_check(cases: list[Path], *, workers: int | None = None, scheduler: str |
     if len(cases) > MAX_CASES:
         raise ValueError(f"check: {len(cases):,} cases, over the limit of {MAX_CASES:,}")
     todo = [str(p) for p in cases]
+    rows: list[dict[str, Any]] = []
     if scheduler:
         check_scheduler(scheduler)
         source = run_dask(todo, scheduler, work=run_case, crashed=crash_row)
     else:
+        if todo and min(workers or os.cpu_count() or 1, len(todo)) > 1:
+            # The first case here, before the pool forks: its workers inherit the loaded
+            # kernels instead of each loading them again (a second or more apiece, against
+            # a few milliseconds a case at iteration 6).
+            rows.append(run_case(todo[0]))
+            if on_row:
+                on_row(rows[0])
+            todo = todo[1:]
         source = run_local(todo, workers, work=run_case, crashed=crash_row)
-    rows: list[dict[str, Any]] = []
     try:
         for row in source:
             rows.append(row)

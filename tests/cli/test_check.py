@@ -12,6 +12,8 @@ from pathlib import Path
 import pytest
 from helpers import STATIC, run_cli
 
+from sfc_core.experiments.check import run_case as REAL_RUN_CASE
+
 EXAMPLE1 = json.loads((STATIC / "example1.json").read_text())
 BARE = {k: v for k, v in EXAMPLE1.items() if k != "expect"}
 
@@ -170,3 +172,108 @@ def test_hidden_folders_are_not_walked(tmp_path) -> None:
     write(tmp_path / "a.json", {"moves": {"max": 56}})
     ran = run_cli("check", str(tmp_path), "--workers", "1")
     assert ran.returncode == 0 and "1 cases: 1 passed" in ran.stdout
+
+
+@pytest.mark.subprocess  # a scheduler and two worker processes
+def test_the_same_rows_on_a_local_dask_cluster(tmp_path) -> None:
+    distributed = pytest.importorskip("distributed")
+    for i, cap in enumerate([56, 55, 60]):
+        write(tmp_path / f"c{i}.json", {"moves": {"max": cap}})
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        dask = run_cli("check", str(tmp_path), "--scheduler", cluster.scheduler_address,
+                       "--json")
+        ran_there = {p: tp.states for p, tp in cluster.scheduler.task_prefixes.items()}
+    assert "run_case" in ran_there, ran_there  # the cases ran on the cluster, not here
+    local = run_cli("check", str(tmp_path), "--workers", "1", "--json")
+    assert dask.returncode == local.returncode == 1, dask.stderr
+    rows = [[{k: v for k, v in r.items() if k != "seconds"} for r in json.loads(x.stdout)["cases"]]
+            for x in (dask, local)]
+    assert rows[0] == rows[1] and [r["status"] for r in rows[0]] == ["pass", "fail", "pass"]
+    assert json.loads(dask.stdout)["summary"]["workers"].startswith("tcp://127.0.0.1:")
+
+
+def test_a_run_that_raises_is_an_error_row_and_exit_1(tmp_path, monkeypatch) -> None:
+    import sfc_core.expect as expect
+
+    real = expect.evaluate
+
+    def flaky(sc):
+        if sc.name == "boom":
+            raise MemoryError("simulated")
+        return real(sc)
+
+    monkeypatch.setattr(expect, "evaluate", flaky)
+    write(tmp_path / "a.json", {"moves": {"max": 56}})
+    write(tmp_path / "b.json", {"moves": {"max": 56}}, name="boom")
+    out = tmp_path / "r.xml"
+    ran = run_cli("check", str(tmp_path), "--workers", "1", "--junit", str(out))
+    assert ran.returncode == 1, ran.stdout + ran.stderr  # the code under test failed
+    assert "ERROR b.json" in ran.stdout.replace(str(tmp_path) + "/", "")
+    assert "run: MemoryError: simulated" in ran.stdout
+    (error,) = [c.find("error") for c in junit(out).iter("testcase") if c.find("error") is not None]
+    assert error.get("type") == "run" and error.get("message") == "run: MemoryError: simulated"
+
+
+def test_serve_cases_names_the_viewers_folder(tmp_path, monkeypatch) -> None:
+    import app.viewer
+
+    seen = {}
+
+    def fake_serve(**kw):
+        from app.session.cases import default_cases_dir
+
+        seen["dir"] = default_cases_dir()
+        return 0
+
+    monkeypatch.setattr(app.viewer, "serve", fake_serve)
+    monkeypatch.setenv("SFC_VIEWER_CASES", "unset")  # so the test's own setting is undone
+    monkeypatch.delenv("SFC_VIEWER_CASES")
+    assert run_cli("serve", "--port", "0", "--cases", str(tmp_path / "mine")).returncode == 0
+    assert seen["dir"] == tmp_path / "mine"
+    plain = tmp_path / "plain"
+    plain.write_text("x")
+    ran = run_cli("serve", "--cases", str(plain))
+    assert ran.returncode == 2 and ran.stderr.startswith("sfc-viewer: error: --cases: ")
+
+
+def _dies_on_b(path: str) -> dict:
+    import os
+
+    if path.endswith("b.json"):
+        os._exit(3)  # a worker killed mid-case (the OOM killer, a segfault)
+    return REAL_RUN_CASE(path)
+
+
+@pytest.mark.subprocess  # forked workers
+def test_a_worker_that_dies_is_that_cases_error_and_the_rest_run(tmp_path, monkeypatch) -> None:
+    import sfc_core.experiments.check as check
+
+    for name in ("a", "b", "c", "d"):
+        write(tmp_path / f"{name}.json", {"moves": {"max": 56}})
+    monkeypatch.setattr(check, "run_case", _dies_on_b)
+    rows = check.run_check(check.find_cases([tmp_path]).cases, workers=2)
+    assert [Path(r["file"]).name for r in rows] == ["a.json", "b.json", "c.json", "d.json"]
+    assert [r["status"] for r in rows] == ["pass", "error", "pass", "pass"]
+    assert rows[1]["error"] == "worker crashed on this case (twice)"
+
+
+def test_a_folder_walk_reads_no_more_than_it_must(tmp_path) -> None:
+    """A FIFO named like a case is reported, not waited on; a JSON list and a JSON file
+    bigger than any scenario are left out, as files without `expect` are."""
+    import os
+
+    from sfc_core.experiments.check import find_cases
+    from sfc_core.map.files import MAX_SCENARIO_BYTES
+
+    write(tmp_path / "a.json", {"moves": {"max": 56}})
+    os.mkfifo(tmp_path / "fifo.json")
+    (tmp_path / "list.json").write_text("[1, 2]")
+    with open(tmp_path / "huge.json", "wb") as fh:
+        fh.truncate(MAX_SCENARIO_BYTES + 1)
+    found = find_cases([tmp_path])
+    assert [p.name for p in found.cases] == ["a.json", "fifo.json"]
+    assert sorted(p.name for p in found.skipped) == ["huge.json", "list.json"]
+    ran = run_cli("check", str(tmp_path), "--workers", "1")
+    assert ran.returncode == 2
+    assert "fifo.json" in ran.stdout and "is a FIFO, not a regular file" in ran.stdout
