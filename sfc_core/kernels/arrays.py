@@ -33,14 +33,15 @@ class Cells(NamedTuple):
     blocked: np.ndarray  # (n,) bool: the ground truth, read only when a cell is sensed
     visits: np.ndarray  # (n,) int32: visit counts; V is visits > 0
     detected: np.ndarray  # (n,) bool: O
-    queued: np.ndarray  # (n,) bool: ever pushed on the heap, so each cell enters it once
-    heap: np.ndarray  # (n,) int32: A(V, G) - O as a min-heap with lazy deletion
+    front: np.ndarray  # uint64 words of a 64-ary bit tree (``counts``): A(V, G) - O exactly
+    front_offsets: np.ndarray  # int64: each level's first word in ``front``
 
     @classmethod
     def empty(cls, blocked: np.ndarray) -> Cells:
+        from .counts import bit_tree
+
         n = len(blocked)
-        return cls(blocked, np.zeros(n, np.int32), np.zeros(n, np.bool_),
-                   np.zeros(n, np.bool_), np.empty(n, np.int32))
+        return cls(blocked, np.zeros(n, np.int32), np.zeros(n, np.bool_), *bit_tree(n))
 
 
 class Search(NamedTuple):
