@@ -40,6 +40,7 @@ nav:
       - Editing a map: guide/editing.md
       - Files and uploads: guide/files.md
       - The lesson and recordings: guide/lesson.md
+      - Share a run: guide/share.md
       - Several agents: guide/agents.md
       - Obstacles that change: guide/changing-maps.md
       - 3D voxels: guide/voxels.md

@@ -159,3 +159,13 @@ def test_frames_show_every_nth_step_and_the_last():
     assert [text.split(" · ")[1] for _, text in heads] == [
         "step 0 / 66", "step 20 / 66", "step 40 / 66", "step 60 / 66", "step 66 / 66"]
     assert [t for t, _ in heads] == pytest.approx([0, 0.25, 0.5, 0.75, 1.0])
+
+
+def test_the_docs_example1_file_is_a_replay_of_example1_under_6_mb():
+    """docs/share/example1.html (linked from the README): made by `sfc-viewer share example1`
+    and committed only because it is under 6 MB."""
+    path = STATIC.parent / "docs" / "share" / "example1.html"
+    assert path.stat().st_size < 6_000_000
+    html = path.read_text(encoding="utf-8")
+    heads = label_texts(recording(html), "/replay/head")
+    assert len(heads) == 67 and heads[-1][1].startswith("Example 1: normal obstacles · step 66")
