@@ -85,7 +85,7 @@ class UploadLimits:
             return broadcast(message)
 
         ws.queue_message = queue_message
-        if gui._websock_interface is not ws:
+        if gui._websock_interface is not ws:  # viser's upload internals: no public hook
             raise RuntimeError("viser's GUI sends through another interface; the upload "
                                "acknowledgements cannot be kept to their tab")
 
@@ -96,6 +96,7 @@ class UploadLimits:
             live = self._live.get(message.transfer_uuid)
         if live is None:
             return  # refused or dropped: nobody waits for it
+        # viser's upload internals (no public hook)
         state = self._ws._client_state_from_id.get(live[0])
         if state is not None:
             state.message_buffer.push(message)
@@ -109,8 +110,9 @@ class UploadLimits:
             self._live.pop(transfer_uuid, None)
         if state is None or source_component_uuid is None:
             return
+        # viser's upload internals (no public hook)
         handle = gui._gui_input_handle_from_uuid.get(source_component_uuid, None)
-        if handle is None or handle._impl.removed:
+        if handle is None or handle._impl.removed:  # viser's upload internals: no public hook
             return
         parts = state["parts"]
         if len(parts) != state["part_count"]:
@@ -123,19 +125,21 @@ class UploadLimits:
                          "announced; dropped")
             return
         file = UploadedFile(name=state["filename"], content=content)
-        impl = handle._impl
+        impl = handle._impl  # viser's upload internals: no public hook
         impl.value = file
         impl.update_timestamp = time.time()
-        client = gui._resolve_client(client_id)
+        client = gui._resolve_client(client_id)  # viser's upload internals: no public hook
         if client is None:
             return
+        # viser's upload internals (no public hook)
         from viser._threadpool_exceptions import print_threadpool_errors
 
         for cb in impl.update_cb:
             event = UploadEvent(client, client_id, handle, file)
             if inspect.iscoroutinefunction(cb):
-                gui._event_loop.create_task(cb(event))
+                gui._event_loop.create_task(cb(event))  # viser's upload internals: no public hook
             else:
+                # viser's upload internals (no public hook)
                 gui._thread_executor.submit(cb, event).add_done_callback(
                     print_threadpool_errors)
 

@@ -27,7 +27,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from sfc_core.expect import expect_from_values, measure  # noqa: E402
+from sfc_core.case import measure  # noqa: E402
+from sfc_core.expect import expect_from_values  # noqa: E402
 from sfc_core.experiments.bench import machine  # noqa: E402
 from sfc_core.scenario import parse_scenario  # noqa: E402
 

@@ -21,8 +21,6 @@ that starts with the key (``expect.moves: ...``).  ``evaluate`` runs the scenari
 from __future__ import annotations
 
 import math
-import time
-from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import msgspec
@@ -30,8 +28,8 @@ import msgspec
 if TYPE_CHECKING:
     from .scenario import Scenario
 
-__all__ = ["Bound", "Expect", "KINDS", "OVERRIDES", "Outcome", "CaseResult", "check_expect",
-           "describe", "evaluate", "expect_from_values", "measure", "target_scenario"]
+__all__ = ["Bound", "Expect", "KINDS", "OVERRIDES", "bounds_of", "check_expect", "describe",
+           "expect_from_values", "holds"]
 
 Number = int | float
 
@@ -192,62 +190,6 @@ def check_expect(sc: Scenario) -> None:
     if strategy != "paper" and (agents > 1 or sc.dynamic):
         why = "several agents" if agents > 1 else "a changing map (dynamic)"
         raise ValueError(f"expect.strategy: {why} run the paper's rule only, not {strategy!r}")
-    if expect.curve is not None or expect.agents is not None:
-        try:
-            target_scenario(sc)
-        except ValueError as e:  # ScenarioError is one
-            key = "curve" if expect.curve is not None else "agents"
-            raise ValueError(f"expect.{key}: the run it asks for does not fit this scenario: "
-                             f"{e}") from None
-
-
-def target_scenario(sc: Scenario) -> Scenario:
-    """The scenario as ``expect``'s overrides run it (itself when there are none), its own
-    ``expect`` left out (it is about this run, not a further one)."""
-    from dataclasses import replace
-
-    from .scenario import with_overrides
-
-    expect = sc.spec.expect
-    if expect is None or (expect.curve is None and expect.agents is None):
-        return sc
-    bare = replace(sc, spec=msgspec.structs.replace(sc.spec, expect=None))
-    return with_overrides(bare, curve=expect.curve, agents=expect.agents)
-
-
-def measure(sc: Scenario, keys: list[str] | None = None) -> tuple[dict[str, Any], dict]:
-    """Run ``sc`` as its ``expect`` says (overrides applied) and return (every metric the
-    bounds can name, the run's settings).  ``keys`` limits the costly ones (a trajectory is
-    smoothed only when asked for)."""
-    from .metrics import TeamMetrics, never_free_when_sensed
-    from .run import run_scenario
-
-    expect = sc.spec.expect or Expect()
-    target = target_scenario(sc)
-    strategy = expect.strategy or "paper"
-    result = run_scenario(target, strategy=strategy)
-    m = result.metrics
-    p = result.planner
-    values: dict[str, Any] = {
-        "coverage": float(m.coverage), "moves": int(m.moves), "revisits": int(m.revisits),
-        "makespan": int(m.makespan) if isinstance(m, TeamMetrics) else int(m.moves),
-        "detected": int(m.detected), "undetected": int(m.undetected),
-        "finished": bool(p.finished), "reachable": int(m.reachable),
-        "never_free_when_sensed": int(getattr(m, "never_free_when_sensed",
-                                              len(never_free_when_sensed(p)))),  # type: ignore[arg-type]
-    }
-    keys = list(KINDS) if keys is None else keys
-    if any(k in keys for k in TRAJECTORY_KEYS):
-        from .trajectory import smooth_run
-
-        pairs = smooth_run(result, method=expect.trajectory or "arc")
-        values["max_curvature"] = max(float(c.max_curvature) for _, c in pairs)
-        values["min_clearance_truth"] = min(float(c.min_clearance_truth) for _, c in pairs)
-    run = {"curve": target.curve, "iteration": target.iteration, "agents": target.agents,
-           "strategy": strategy}
-    if any(k in keys for k in TRAJECTORY_KEYS):
-        run["trajectory"] = expect.trajectory or "arc"
-    return values, run
 
 
 def _fmt(v: Number) -> str:
@@ -286,53 +228,6 @@ def holds(bound: Bound | bool, value: Any) -> bool:
         return _close(value, bound.equals)  # type: ignore[arg-type]
     a, b = bound.between  # type: ignore[misc]
     return (a <= value <= b) or _close(value, a) or _close(value, b)
-
-
-@dataclass(frozen=True)
-class Outcome:
-    """One bound against the value the run gave."""
-
-    key: str
-    bound: str  # as ``describe`` writes it
-    written: Any  # as in the file: {"max": 56}, or true
-    value: Any
-    passed: bool
-
-    def as_dict(self) -> dict[str, Any]:
-        return {"key": self.key, "bound": self.written, "text": self.bound,
-                "value": self.value, "passed": self.passed}
-
-
-@dataclass(frozen=True)
-class CaseResult:
-    name: str
-    outcomes: tuple[Outcome, ...]
-    run: dict = field(default_factory=dict)
-    seconds: float = 0.0
-
-    @property
-    def passed(self) -> bool:
-        return all(o.passed for o in self.outcomes)
-
-    @property
-    def failures(self) -> list[Outcome]:
-        return [o for o in self.outcomes if not o.passed]
-
-
-def evaluate(sc: Scenario) -> CaseResult:
-    """Run the scenario as its ``expect`` says and hold every bound to the value got.
-    ValueError if the scenario has no ``expect``."""
-    expect = sc.spec.expect
-    if expect is None:
-        raise ValueError("expect: the scenario has none; nothing to check")
-    pairs = bounds_of(expect)
-    t0 = time.perf_counter()
-    values, run = measure(sc, [k for k, _ in pairs])
-    seconds = time.perf_counter() - t0
-    written = msgspec.to_builtins(expect)
-    outcomes = tuple(Outcome(k, describe(k, b), written[k], values[k], holds(b, values[k]))
-                     for k, b in pairs)
-    return CaseResult(sc.name, outcomes, run, seconds)
 
 
 def _round_up(v: float, digits: int = 3) -> float:

@@ -584,15 +584,37 @@ def _validated(spec: ScenarioSpec, base_dir: Path, warnings: list[str] | None = 
 
 
 def _with_expect(sc: Scenario) -> Scenario:
-    """``sc`` once its ``expect`` is checked (``sfc_core.expect.check_expect``)."""
-    if sc.spec.expect is not None:
+    """``sc`` once its ``expect`` is checked (``sfc_core.expect.check_expect``), and the run
+    its overrides ask for is made once, so a scenario they do not fit (a curve on another
+    lattice, more agents than free cells) is refused at load time."""
+    expect = sc.spec.expect
+    if expect is not None:
         from .expect import check_expect
 
         try:
             check_expect(sc)
         except ValueError as e:
             raise ScenarioError(str(e)) from None
+        if expect.curve is not None or expect.agents is not None:
+            try:
+                target_scenario(sc)
+            except ValueError as e:  # ScenarioError is one
+                key = "curve" if expect.curve is not None else "agents"
+                raise ScenarioError(f"expect.{key}: the run it asks for does not fit this "
+                                    f"scenario: {e}") from None
     return sc
+
+
+def target_scenario(sc: Scenario) -> Scenario:
+    """The scenario as ``expect``'s overrides run it (itself when there are none), its own
+    ``expect`` left out (it is about this run, not a further one)."""
+    from dataclasses import replace
+
+    expect = sc.spec.expect
+    if expect is None or (expect.curve is None and expect.agents is None):
+        return sc
+    bare = replace(sc, spec=msgspec.structs.replace(sc.spec, expect=None))
+    return with_overrides(bare, curve=expect.curve, agents=expect.agents)
 
 
 def parse_scenario(data: bytes | str, base_dir: str | Path | None = None, *,

@@ -18,7 +18,7 @@ import threading
 from collections.abc import Callable
 from urllib.parse import parse_qs
 
-from viser import _messages as _m
+from viser import _messages as _m  # viser's own message base: a tab's message to us
 
 log = logging.getLogger("sfc_viewer")
 
@@ -53,9 +53,11 @@ class LinkParams:
         self.controller = controller
         self.notify = notify
         self.applied: list[tuple[int, dict]] = []  # (client id, params) applied, for tests
+        # viser has no public hook for a custom message from a tab
         server._websock_server.register_handler(SfcLinkParams, self._answer)
 
     def greet(self, client) -> None:
+        # one tab only: viser's public run-JavaScript goes to every tab
         client._websock_connection.queue_message(_m.RunJavascriptMessage(source=_ASK_JS))
 
     def _answer(self, client_id: int, message: SfcLinkParams) -> None:

@@ -2,7 +2,7 @@
 run, and a folder of cases shown as a gallery (a thumbnail of each map and its path, its
 name, pass or fail once checked).
 
-Everything here is the pipeline's: the run is ``sfc_core``'s (``sfc_core.expect.measure``,
+Everything here is the pipeline's: the run is ``sfc_core``'s (``sfc_core.case.measure``,
 the very run ``sfc-viewer check`` makes), the check is ``sfc_core.experiments.check``'s.
 The Files tab (``app.gui.cases_gallery``) only shows what this module returns.
 
@@ -24,7 +24,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from sfc_core.expect import KINDS, OVERRIDES, expect_from_values, measure
+from sfc_core.case import measure
+from sfc_core.expect import KINDS, OVERRIDES, expect_from_values
 from sfc_core.experiments.check import find_cases, run_case
 from sfc_core.scenario import Scenario, ScenarioError, load_scenario, parse_scenario, save_scenario
 
@@ -233,7 +234,7 @@ class CaseGallery:
                 sc = load_scenario(path)
                 if sc.spec.expect is None:
                     raise ScenarioError("expect: the scenario has none")
-                from sfc_core.expect import target_scenario
+                from sfc_core.scenario import target_scenario
                 from sfc_core.run import run_scenario
 
                 target = target_scenario(sc)

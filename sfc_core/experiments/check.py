@@ -104,7 +104,7 @@ def _finite(v: Any) -> Any:
 def run_case(path: str) -> dict[str, Any]:
     """One file checked: its row (never raises; a bad file or a failed run is the row's
     ``error``)."""
-    from ..expect import evaluate
+    from ..case import evaluate
     from ..scenario import ScenarioError, load_scenario
 
     row: dict[str, Any] = {"file": str(path), "name": Path(path).stem, "status": "error",

@@ -194,16 +194,16 @@ def test_the_same_rows_on_a_local_dask_cluster(tmp_path) -> None:
 
 
 def test_a_run_that_raises_is_an_error_row_and_exit_1(tmp_path, monkeypatch) -> None:
-    import sfc_core.expect as expect
+    import sfc_core.case as case
 
-    real = expect.evaluate
+    real = case.evaluate
 
     def flaky(sc):
         if sc.name == "boom":
             raise MemoryError("simulated")
         return real(sc)
 
-    monkeypatch.setattr(expect, "evaluate", flaky)
+    monkeypatch.setattr(case, "evaluate", flaky)
     write(tmp_path / "a.json", {"moves": {"max": 56}})
     write(tmp_path / "b.json", {"moves": {"max": 56}}, name="boom")
     out = tmp_path / "r.xml"

@@ -9,13 +9,8 @@ import json
 import pytest
 from helpers import STATIC
 
-from sfc_core.expect import (
-    KINDS,
-    evaluate,
-    expect_from_values,
-    holds,
-    measure,
-)
+from sfc_core.case import evaluate, measure
+from sfc_core.expect import KINDS, expect_from_values, holds
 from sfc_core.run import run_scenario
 from sfc_core.scenario import ScenarioError, parse_scenario, with_overrides
 

@@ -12,7 +12,7 @@ from helpers import STATIC
 
 from app.session import Controller, UserError
 from app.session.cases import CaseGallery, file_stem, thumbnail
-from sfc_core.expect import evaluate
+from sfc_core.case import evaluate
 from sfc_core.run import run_scenario
 from sfc_core.scenario import load_scenario
 
