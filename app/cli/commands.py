@@ -27,6 +27,9 @@ def refuse_3d(scenario, command: str, instead: str) -> None:
                          f"({instead})")
 
 
+MAX_FAIL_STEP = 1 << 62  # as a dynamic entry's times: past it, nothing a run reaches
+
+
 def parse_failures(texts: list[str], agents: int) -> dict[int, int]:
     """``--fail I@T`` values as {agent: step}; ValueError naming ``--fail``."""
     out: dict[int, int] = {}
@@ -37,7 +40,11 @@ def parse_failures(texts: list[str], agents: int) -> dict[int, int]:
         except ValueError:
             agent = step = -1
         if not sep or agent < 0 or step < 0 or not i.strip().isdigit():
-            raise ValueError(f"--fail: {text!r} must be AGENT@STEP with whole numbers, e.g. 1@40")
+            raise ValueError(f"--fail: {text[:40]!r} must be AGENT@STEP with whole numbers, "
+                             "e.g. 1@40")
+        if step > MAX_FAIL_STEP:  # the kernel keeps steps in int64 (it raised OverflowError)
+            raise ValueError(f"--fail: step {t.strip()[:40]} is past any run (at most "
+                             f"{MAX_FAIL_STEP:,})")
         if agent >= agents:
             raise ValueError(f"--fail: agent {agent} is outside 0..{agents - 1} "
                              f"({agents} agent{'s' * (agents > 1)})")
@@ -199,11 +206,19 @@ def _bench_floor(args: argparse.Namespace) -> int:
 
 def _bench_end_to_end(args: argparse.Namespace) -> int:
     from app.cli.endtoend import bench_end_to_end
+    from app.cli.stdout import StdoutError
 
     repeat = 3 if args.repeat is None else args.repeat
     if repeat < 1:
         return fail("--repeat: must be at least 1")
-    table = bench_end_to_end(repeat, curve=args.curve, out_dir=getattr(args, "out_dir", None))
+    out_dir = getattr(args, "out_dir", None)
+    try:
+        table = bench_end_to_end(repeat, curve=args.curve, out_dir=out_dir)
+    except OSError as exc:  # the folder for its files (a read-only one, a file, none)
+        if isinstance(exc, StdoutError):
+            raise
+        where = out_dir if out_dir is not None else "the temporary folder"
+        return fail(f"--out-dir: cannot write in {where}: {exc.strerror or exc}", 1)
     json.dump(table, sys.stdout, indent=1)
     sys.stdout.write("\n")
     gb = table["max_json_peak_rss_bytes"] / 1e9

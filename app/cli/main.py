@@ -4,6 +4,7 @@ Ctrl-C and a closed pipe into exit codes."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import gc
 import os
 import sys
@@ -230,8 +231,13 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "run":
             skip_blas_probe()
     handler = HANDLERS.get(args.command, cmd_serve)
+    from app.cli.stdout import StdoutError, guarded, silence
+
     try:
-        code = handler(args)
+        # The viewer keeps serving with a broken stdout; every other command's output
+        # is its result, and failing to write it is an error.
+        with guarded() if handler is not cmd_serve else contextlib.nullcontext():
+            code = handler(args)
         if argv is None and args.command == "run":
             # The process ends next: its last garbage collection would walk every object
             # numba's compiler made (0.3 s after a big run, which the user waits for);
@@ -240,6 +246,11 @@ def main(argv: list[str] | None = None) -> int:
         return code
     except KeyboardInterrupt:
         return 130
+    except StdoutError as exc:  # `run --json > /dev/full`: one line, not a traceback
+        silence()
+        print(f"sfc-viewer: error: cannot write to standard output: {exc.strerror}",
+              file=sys.stderr)
+        return 1
     except BrokenPipeError:  # e.g. `sfc-viewer run ... | head`: the reader has had enough
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0

@@ -21,6 +21,25 @@ METHODS = ("arc", "dubins", "spline")
 FALLBACKS = ("pivot", "three_point")
 MAX_SPACING = 0.05  # d / 20
 SPLINE_R = 0.25  # spline's default R: at d/2 no curvature-continuous curve makes a 1-cell U-turn
+MAX_SAMPLES = 6_000_000  # samples of one trajectory (240 MB of them): estimated before any is
+#                          made (issue 25: dubins at R = 1e4 asked for 3.6 GB, spline at
+#                          iteration 10 ran 4.5 minutes)
+
+
+def _check_samples(length: float, spacing: float, pieces: int, method: str,
+                   turning_radius: float | None) -> None:
+    """ValueError when a trajectory ``length`` cells long would take more than MAX_SAMPLES
+    samples, naming what would help: a smaller turning radius where it is the cause."""
+    est = length / spacing + 2 * pieces
+    if est <= MAX_SAMPLES:
+        return
+    if method == "dubins" and turning_radius is not None and turning_radius > 1.0:
+        raise ValueError(f"turning_radius: at R = {turning_radius:g} the trajectory is about "
+                         f"{length:,.0f} cells long, {est:,.0f} samples, over the limit of "
+                         f"{MAX_SAMPLES:,}; a smaller turning radius shortens its loops")
+    raise ValueError(f"samples: the path is about {length:,.0f} cells long, {est:,.0f} "
+                     f"samples at d/20, over the limit of {MAX_SAMPLES:,}; smooth the run of "
+                     "a smaller map (a lower iteration)")
 
 
 def _check(method: str, turning_radius: float | None, spacing: float, fallback: str) -> None:
@@ -59,6 +78,10 @@ def smooth(centres: np.ndarray, *, method: str = "arc", turning_radius: float | 
     centres = np.asarray(centres, dtype=np.float64).reshape(-1, 2)
     if not len(centres):
         raise ValueError("centres: the path is empty")
+    # Every method is at least as long as the path (arc and spline about that): checked
+    # before anything is built; dubins again from its pieces' lengths.
+    length = float(np.linalg.norm(np.diff(centres, axis=0), axis=1).sum())
+    _check_samples(length, spacing, len(centres), "", None)
     if method == "arc":
         return arc_trajectory(centres, 0.5 if turning_radius is None else float(turning_radius),
                               spacing, fallback)
@@ -67,6 +90,9 @@ def smooth(centres: np.ndarray, *, method: str = "arc", turning_radius: float | 
 
         big_r = 1.0 if turning_radius is None else float(turning_radius)
         pieces, pts = dubins_pieces(centres, big_r, reverse)
+        total = float(np.sum(pieces.length))
+        _check_samples(total if np.isfinite(total) else float("inf"), spacing,
+                       len(pieces.length), method, turning_radius)
         if not len(pieces.length):
             return Trajectory(method, np.array([[pts[0, 0], pts[0, 1], 0.0, 0.0, 0.0]]), (),
                               pts, np.ones(1, np.int8))

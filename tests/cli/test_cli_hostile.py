@@ -15,8 +15,10 @@ from helpers import ROOT, run_cli
 
 def cli(*args: str, timeout: float = 120, **kw) -> subprocess.CompletedProcess:
     """As a user runs it: a regression that hangs or eats memory fails, never stalls."""
-    return subprocess.run([sys.executable, "-m", "app.cli", *args], cwd=ROOT,
-                          capture_output=True, text=True, timeout=timeout, **kw)
+    if "stdout" not in kw:
+        kw["capture_output"] = True
+    return subprocess.run([sys.executable, "-m", "app.cli", *args], cwd=ROOT, text=True,
+                          timeout=timeout, **kw)
 
 
 def one_line(err: str, *needles: str) -> None:
@@ -104,3 +106,66 @@ def test_run_on_a_json_nested_1500_deep_is_one_line(tmp_path, doc) -> None:
     done = cli("run", str(tmp_path / "deep.json"), timeout=120)
     assert done.returncode == 2
     one_line(done.stderr, "scenario: ")
+
+
+EXAMPLE1 = str(ROOT / "static_scenarios" / "example1.json")
+
+
+@pytest.mark.subprocess
+@pytest.mark.parametrize("argv", [
+    ["run", EXAMPLE1, "--json"], ["run", EXAMPLE1], ["smooth", EXAMPLE1, "--json"],
+    ["refine", EXAMPLE1, "--json"], ["iteration", "--side", "64", "--radius", "3", "--json"],
+])
+def test_a_full_standard_output_is_one_line_and_exit_1(argv) -> None:
+    with open("/dev/full", "w") as full:
+        done = cli(*argv, stdout=full, stderr=subprocess.PIPE)
+    assert done.returncode == 1
+    one_line(done.stderr, "cannot write to standard output: No space left on device")
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["run", EXAMPLE1, "--fail", "0@9223372036854775808"],
+     "--fail: step 9223372036854775808 is past any run"),
+    (["run", EXAMPLE1, "--agents", "2", "--fail", "1@" + "9" * 400],
+     "--fail: step 9999999999999999999999999999999999999999 is past any run"),
+    (["smooth", EXAMPLE1, "--method", "dubins", "--turning-radius", "1e6"],
+     "--turning-radius: at R = 1e+06 the trajectory is about"),
+    (["smooth", EXAMPLE1, "--method", "dubins", "--turning-radius", "1e4"],
+     "over the limit of 6,000,000; a smaller turning radius"),
+])
+def test_numbers_past_what_a_command_can_use_are_one_line(argv, needle) -> None:
+    """An OverflowError; a RuntimeError at R = 1e6 and a MemoryError at 3.6 GB at 1e4."""
+    r = run_cli(*argv)
+    assert r.returncode == 2
+    one_line(r.stderr, needle)
+    assert len(r.stderr) < 300
+
+
+@pytest.mark.parametrize("method", ["arc", "dubins", "spline"])
+def test_a_trajectory_over_the_sample_cap_is_refused_before_it_is_built(method) -> None:
+    """Iteration 10 with 10 % clutter: dubins raised a MemoryError after 10 s and 2.9 GB,
+    spline ran 4.5 minutes.  A boustrophedon of 400,000 cells is refused at once."""
+    import numpy as np
+
+    from sfc_core.trajectory import MAX_SAMPLES, smooth
+
+    side = 632
+    ys, xs = np.divmod(np.arange(side * side), side)
+    xs = np.where(ys % 2 == 0, xs, side - 1 - xs)
+    centres = np.stack([xs, ys], axis=1) + 0.5
+    with pytest.raises(ValueError) as e:
+        smooth(centres, method=method)
+    assert str(e.value).startswith("samples: the path is about 399,423 cells long")
+    assert f"over the limit of {MAX_SAMPLES:,}" in str(e.value)
+
+
+@pytest.mark.parametrize("where", ["file", "missing"])
+def test_bench_end_to_end_into_a_folder_it_cannot_write_is_one_line(tmp_path, where) -> None:
+    out = tmp_path / "plain"
+    if where == "file":
+        out.write_text("x")
+    else:
+        out = tmp_path / "missing" / "deeper"
+    r = run_cli("bench", "--end-to-end", "--out-dir", str(out))
+    assert r.returncode == 1
+    one_line(r.stderr, f"--out-dir: cannot write in {out}: ")
