@@ -180,8 +180,43 @@ class CasesGallery:
             except OSError as e:
                 raise UserError(f"open case: cannot read {path.name}: {e.strerror}") from None
             note = c.load_upload(path.name, content)
-        self.ctx.notify(client, "Open case", note or f"loaded {path.name}",
+        notes = [note] if note else []
+        notes += self._run_as_checked(path)
+        self.ctx.notify(client, "Open case", "; ".join(notes) or f"loaded {path.name}",
                         color="yellow" if note else "green", error=False)
+
+    def _run_as_checked(self, path: Path) -> list[str]:
+        """The viewer's strategy and agents set as the case's ``expect`` runs them, so the
+        run on screen is the one the case checks (a curve override is told, not applied: it
+        would redraw the map on another lattice)."""
+        from sfc_core.scenario import ScenarioError, load_scenario
+
+        try:
+            expect = load_scenario(path).spec.expect
+        except ScenarioError:
+            return []
+        if expect is None:
+            return []
+        c, out = self.controller, []
+        strategy = expect.strategy or "paper"
+
+        def agents() -> None:
+            if expect.agents is not None and expect.agents != c.agents:
+                c.set_agents(expect.agents)
+                out.append(f"agents {expect.agents}, as the case's expect runs it")
+
+        def rule() -> None:
+            if strategy != c.strategy:
+                c.set_strategy(strategy)
+                out.append(f"strategy {strategy}, as the case's expect runs it")
+
+        # several agents run the paper's rule only: the paper's first, another rule last
+        for step in ((rule, agents) if strategy == "paper" else (agents, rule)):
+            step()
+        if expect.curve is not None:
+            out.append(f"the case's expect runs it on {expect.curve}; choose that curve on "
+                       "the Edit tab to see that run")
+        return out
 
     @property
     def busy(self) -> bool:
