@@ -42,7 +42,13 @@ from .grid import index_grid
 from .map import Obstacles, build_mask_report, parse_movingai, place_map, read_file
 from .map.build import check_dimension, curve_dim
 from .map.shapes import SHAPES_3D
-from .map.dynamic import DynamicEntry, Schedule, check_entries, compile_schedule
+from .map.dynamic import (
+    DynamicEntry,
+    Schedule,
+    check_entries,
+    check_timing,
+    compile_schedule,
+)
 
 __all__ = [
     "Scenario", "ScenarioError", "ScenarioSpec", "load_scenario", "parse_scenario",
@@ -493,6 +499,7 @@ def _check_dynamic(spec: ScenarioSpec, mask: np.ndarray, cells: np.ndarray | Non
             raise ValueError(f"{used[0]}: a changing map runs on one curve only, and this "
                              f"scenario is a mosaic of {mosaic_regions} regions")
         return
+    check_timing(spec.patience, spec.retry, spec.retries, index_grid(cells).shape[-1])
     if spec.dynamic and cells.shape[1] == 3:
         raise ValueError(f"dynamic: a changing map runs on a 2D curve only; curve "
                          f"{spec.curve!r} is 3D")
@@ -577,15 +584,37 @@ def _validated(spec: ScenarioSpec, base_dir: Path, warnings: list[str] | None = 
 
 
 def _with_expect(sc: Scenario) -> Scenario:
-    """``sc`` once its ``expect`` is checked (``sfc_core.expect.check_expect``)."""
-    if sc.spec.expect is not None:
+    """``sc`` once its ``expect`` is checked (``sfc_core.expect.check_expect``), and the run
+    its overrides ask for is made once, so a scenario they do not fit (a curve on another
+    lattice, more agents than free cells) is refused at load time."""
+    expect = sc.spec.expect
+    if expect is not None:
         from .expect import check_expect
 
         try:
             check_expect(sc)
         except ValueError as e:
             raise ScenarioError(str(e)) from None
+        if expect.curve is not None or expect.agents is not None:
+            try:
+                target_scenario(sc)
+            except ValueError as e:  # ScenarioError is one
+                key = "curve" if expect.curve is not None else "agents"
+                raise ScenarioError(f"expect.{key}: the run it asks for does not fit this "
+                                    f"scenario: {e}") from None
     return sc
+
+
+def target_scenario(sc: Scenario) -> Scenario:
+    """The scenario as ``expect``'s overrides run it (itself when there are none), its own
+    ``expect`` left out (it is about this run, not a further one)."""
+    from dataclasses import replace
+
+    expect = sc.spec.expect
+    if expect is None or (expect.curve is None and expect.agents is None):
+        return sc
+    bare = replace(sc, spec=msgspec.structs.replace(sc.spec, expect=None))
+    return with_overrides(bare, curve=expect.curve, agents=expect.agents)
 
 
 def parse_scenario(data: bytes | str, base_dir: str | Path | None = None, *,
@@ -623,13 +652,16 @@ def with_overrides(
     split: str | None = None,
 ) -> Scenario:
     """The scenario with some settings replaced (None keeps one), validated afresh: shapes and
-    maps are rasterised again for the new grid, and indices must still fit it."""
+    maps are rasterised again for the new grid, and indices must still fit it.  Its
+    ``expect`` is left out: it is about the file's own run, which this one is not (so
+    ``run --curve hilbert3d`` on a case that bounds a 2D trajectory still runs)."""
     changes = {"curve": curve, "iteration": iteration, "start": start, "agents": agents,
                "split": split}
     changes = {k: v for k, v in changes.items() if v is not None}
     if not changes:
         return scenario
-    return _validated(msgspec.structs.replace(scenario.spec, **changes), scenario.base_dir)
+    return _validated(msgspec.structs.replace(scenario.spec, expect=None, **changes),
+                      scenario.base_dir)
 
 
 def scenario_from_movingai(text: str, name: str, curve: str = "hilbert") -> Scenario:

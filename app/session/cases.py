@@ -2,7 +2,7 @@
 run, and a folder of cases shown as a gallery (a thumbnail of each map and its path, its
 name, pass or fail once checked).
 
-Everything here is the pipeline's: the run is ``sfc_core``'s (``sfc_core.expect.measure``,
+Everything here is the pipeline's: the run is ``sfc_core``'s (``sfc_core.case.measure``,
 the very run ``sfc-viewer check`` makes), the check is ``sfc_core.experiments.check``'s.
 The Files tab (``app.gui.cases_gallery``) only shows what this module returns.
 
@@ -24,7 +24,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from sfc_core.expect import KINDS, expect_from_values, measure
+from sfc_core.case import measure
+from sfc_core.expect import KINDS, OVERRIDES, expect_from_values
 from sfc_core.experiments.check import find_cases, run_case
 from sfc_core.scenario import Scenario, ScenarioError, load_scenario, parse_scenario, save_scenario
 
@@ -202,6 +203,7 @@ class CaseGallery:
         self.folder = Path(folder) if folder is not None else default_cases_dir()
         self._thumbs: dict[tuple[str, int, int], tuple[str, str]] = {}
         self._status: dict[str, tuple[str, str]] = {}
+        self._preview: dict[tuple[int, str], tuple[dict, dict, list[str]]] = {}
         self.lock = threading.Lock()
 
     def has_cases(self, folder: Path) -> bool:
@@ -232,7 +234,7 @@ class CaseGallery:
                 sc = load_scenario(path)
                 if sc.spec.expect is None:
                     raise ScenarioError("expect: the scenario has none")
-                from sfc_core.expect import target_scenario
+                from sfc_core.scenario import target_scenario
                 from sfc_core.run import run_scenario
 
                 target = target_scenario(sc)
@@ -268,6 +270,27 @@ class CaseGallery:
             if on_row:
                 on_row(row)
         return rows
+
+    def preview(self, controller: Controller, margin: float) -> tuple[dict, dict]:
+        """(the run's values, the ``expect`` a save would write) for the map on screen with
+        ``margin``; the run is made once per map and strategy (cached), a new margin only
+        widens its bounds again."""
+        content = controller.scenario_json()
+        key = (hash(content), controller.strategy)
+        with self.lock:
+            cached = self._preview.get(key)
+        if cached is None:
+            doc, values = case_document(content, controller.strategy, 0.0, "preview")
+            cached = (values, {k: v for k, v in doc["expect"].items() if k in OVERRIDES},
+                      [k for k in doc["expect"] if k in KINDS])
+            with self.lock:
+                self._preview = {key: cached}  # the last map only
+        values, overrides, keys = cached
+        try:
+            expect = {**overrides, **expect_from_values(values, margin, keys=keys)}
+        except ValueError as e:
+            raise UserError(f"save as test case: {e}") from None
+        return values, expect
 
     def save_current(self, controller: Controller, name: str, margin: float) -> tuple[Path,
                                                                                        dict]:
