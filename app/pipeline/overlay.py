@@ -113,41 +113,68 @@ class ReplayOverlay:
         sc = self.scene
         voxels = getattr(first, "dim", 2) == 3
         self.rows = legend_entries(first, last, trajectory)
-        if voxels:  # beside the cube, lying on its floor's plane, read from the camera
-            x0, top, z = -0.05 * WORLD, 1.32 * WORLD, 0.0
-            lx, ly = 1.12 * WORLD, 1.0 * WORLD
-        else:
-            x0, top, z = 0.0, WORLD + 0.075 * WORLD, 0.02
-            lx, ly = LEGEND_X, WORLD
         # viser rebuilds every label of a group (same depth test, same font bucket) when one
         # label's text changes: the two that change each frame get a group of their own
         # (depth-tested; nothing lies over them), or the legend would be rebuilt each frame
         # and, on a slow client, never be drawn.
-        self.head = sc.add_label("/replay/head", headline(first, self.title), position=(x0, top, z),
-                                 font_size_mode="scene", font_scene_height=TEXT_H,
-                                 anchor="bottom-left", depth_test=True)
-        self.line = sc.add_label("/replay/narration", narration(first),
-                                 position=(x0, top - 0.035 * WORLD, z),
-                                 font_size_mode="scene", font_scene_height=0.85 * TEXT_H,
-                                 anchor="bottom-left", depth_test=True)
+        if voxels:
+            # Seen obliquely: the text at a fixed size on screen, over the cube's top back
+            # edge; the legend a column down the right of the cube (rows step down in z).
+            def font(h: float, changing: bool = False) -> dict:
+                return dict(font_size_mode="screen", font_screen_scale=h / TEXT_H * 1.1,
+                            depth_test=changing)
+
+            head_at = (-0.1 * WORLD, -0.1 * WORLD, 1.25 * WORLD)
+            line_at = head_at
+            line_anchor = "top-left"
+            note_at = (WORLD, 0.0, -0.05 * WORLD)
+            rows_at = [(1.2 * WORLD, 0.85 * WORLD, WORLD - (i + 0.5) * 0.075 * WORLD)
+                       for i in range(len(self.rows))]
+            text_off = np.array([0.0, 0.05 * WORLD, 0.0])
+            title_at = (1.2 * WORLD, 0.85 * WORLD, 1.02 * WORLD)
+            swatch = 0.02 * WORLD
+        else:
+            def font(h: float, changing: bool = False) -> dict:
+                return dict(font_size_mode="scene", font_scene_height=h, depth_test=changing)
+
+            head_at = (0.0, WORLD + 0.075 * WORLD, 0.02)
+            line_at = (0.0, WORLD + 0.04 * WORLD, 0.02)
+            line_anchor = "bottom-left"
+            note_at = (0.0, -0.02 * WORLD, 0.02)
+            rows_at = [(LEGEND_X, WORLD - (i + 0.5) * ROW, 0.02) for i in range(len(self.rows))]
+            text_off = np.array([0.022 * WORLD, 0.0, 0.0])
+            title_at = (LEGEND_X - 0.01 * WORLD, WORLD + 0.004 * WORLD, 0.02)
+            swatch = 0.011 * WORLD
+        self.head = sc.add_label("/replay/head", headline(first, self.title), position=head_at,
+                                 anchor="bottom-left", **font(TEXT_H, True))
+        self.line = sc.add_label("/replay/narration", narration(first), position=line_at,
+                                 anchor=line_anchor, **font(0.85 * TEXT_H, True))
         if self.note:
-            sc.add_label("/replay/note", self.note, position=(x0, -0.02 * WORLD, z),
-                         font_size_mode="scene", font_scene_height=0.8 * TEXT_H,
-                         anchor="top-left")
-        pts = np.array([(lx, ly - (i + 0.5) * ROW, z) for i in range(len(self.rows))],
-                       np.float32)
-        cols = np.array([c for c, _ in self.rows], np.uint8)
-        sc.add_label("/replay/legend/title", "legend", position=(lx - 0.01 * WORLD, ly + 0.004 *
-                                                                  WORLD, z),
-                     font_size_mode="scene", font_scene_height=LEGEND_H, anchor="bottom-left")
-        sc.add_point_cloud("/replay/legend/swatches", pts, cols, point_size=0.011 * WORLD,
+            sc.add_label("/replay/note", self.note, position=note_at, anchor="top-left",
+                         **font(0.8 * TEXT_H))
+        pts = np.array(rows_at, np.float32).reshape(-1, 3)
+        cols = np.array([c for c, _ in self.rows], np.uint8).reshape(-1, 3)
+        sc.add_label("/replay/legend/title", "legend", position=title_at, anchor="bottom-left",
+                     **font(LEGEND_H))
+        sc.add_point_cloud("/replay/legend/swatches", pts, cols, point_size=swatch,
                            point_shape="square")
         for i, (_, text) in enumerate(self.rows):
-            sc.add_label(f"/replay/legend/{i}", text,
-                         position=(lx + 0.022 * WORLD, pts[i, 1], z), font_size_mode="scene",
-                         font_scene_height=LEGEND_H, anchor="center-left")
-        if not voxels:
+            sc.add_label(f"/replay/legend/{i}", text, position=tuple(pts[i] + text_off),
+                         anchor="center-left", **font(LEGEND_H))
+        if voxels:
+            self.frame_voxels(view.server)
+        else:
             self.frame_camera(view.server, len(self.rows))
+
+    def frame_voxels(self, server) -> None:
+        """The viewer's oblique view of the cube, from further back and turned right, so the
+        title over the cube and the legend right of it are in view."""
+        cam = server.initial_camera
+        look = np.array([0.62, 0.55, 0.5]) * WORLD
+        pos = np.array(cam.position, float)
+        base = np.array(cam.look_at, float)
+        cam.look_at = tuple(look)
+        cam.position = tuple(look + 1.25 * (pos - base))
 
     def frame_camera(self, server, rows: int) -> None:
         """Straight down on the grid and the legend (as the viewer looks, a hair off the

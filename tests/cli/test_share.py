@@ -169,3 +169,18 @@ def test_the_docs_example1_file_is_a_replay_of_example1_under_6_mb():
     html = path.read_text(encoding="utf-8")
     heads = label_texts(recording(html), "/replay/head")
     assert len(heads) == 67 and heads[-1][1].startswith("Example 1: normal obstacles · step 66")
+
+
+def test_voxels_and_a_mosaic_replay_with_their_own_drawing():
+    vox = build_replay("two_floors_3d", ShareOptions(steps_per_frame=2000))
+    doc = recording(vox.html)
+    names = {str(m.get("name")) for _, m in doc["messages"]}
+    assert any(n.startswith("/voxels") for n in names), sorted(names)[:30]
+    legend = {t for i in range(20) for _, t in label_texts(doc, f"/replay/legend/{i}")}
+    assert "blocked, not yet detected" in legend and "frontier A(V,G) − O" not in legend
+    assert label_texts(doc, "/replay/head")[-1][1].startswith("Two floors (3D) · step 4,328")
+    mosaic = build_replay("nonuniform_mosaic", ShareOptions(steps_per_frame=100))
+    doc = recording(mosaic.html)
+    legend = {t for i in range(20) for _, t in label_texts(doc, f"/replay/legend/{i}")}
+    assert "a mosaic region's border" in legend
+    assert "/regions" in {m.get("name") for _, m in doc["messages"]}
