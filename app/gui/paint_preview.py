@@ -21,6 +21,7 @@ if TYPE_CHECKING:
 
 NODE = "/paint_preview"
 OUTLINE_MAX = 4096  # cells outlined one by one; a bigger box is outlined as a whole
+PREVIEW_3D_MAX_SIDE = 256
 
 
 def outline(cells: np.ndarray, cell: float) -> np.ndarray:
@@ -57,7 +58,10 @@ class PaintPreview:
 
     async def on_drag(self, event) -> None:
         client = event.client
-        if event.phase == "end" or self.view.voxel_mode:
+        # No outline where working it out would hold viser's loop up (the 3D view of a grid
+        # over 256 x 256: about 0.1 s to 0.8 s a move, rectpick.py); the release paints.
+        if event.phase == "end" or self.view.voxel_mode or (
+                self.view.mode_3d and self.view.side > PREVIEW_3D_MAX_SIDE):
             self.clear(client)
             return
         cells = self.view.cells_in_screen_rect(client.camera, event.start_screen_pos,

@@ -74,3 +74,22 @@ def test_the_box_covers_the_cells_it_overlaps_in_3d(app) -> None:
     corner = view.cells_in_screen_rect(cam, _screen(cam, cell, (3.9, 3.9)),
                                        _screen(cam, cell, (4.1, 4.1)))
     assert {tuple(map(int, p)) for p in corner} >= {(3, 3), (4, 3), (3, 4), (4, 4)}
+
+
+def test_the_fast_cover_equals_testing_every_cell() -> None:
+    """cells_covered reads the interior off and tests only the footprint's ring: on random
+    boxes, under the 2D and the 3D camera, it finds what testing every cell finds."""
+    from app.scene.rectpick import _grid, _overlaps, cells_covered
+
+    rng = np.random.default_rng(4)
+    side = 32
+    cell = WORLD / side
+    every = _grid(0, side, 0, side)
+    for mode_3d in (False, True):
+        cam = _camera(camera_pose_for(mode_3d))
+        for _ in range(60):
+            a, b = rng.uniform(0.05, 0.95, 2), rng.uniform(0.05, 0.95, 2)
+            smin, smax = tuple(np.minimum(a, b)), tuple(np.maximum(a, b))
+            fast = {tuple(map(int, p)) for p in cells_covered(cam, side, cell, smin, smax)}
+            slow = every[_overlaps(cam, every, cell, 0.0, (*smin, *smax))]
+            assert fast == {tuple(map(int, p)) for p in slow}, (mode_3d, smin, smax)
