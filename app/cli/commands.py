@@ -192,7 +192,8 @@ def _bench_floor(args: argparse.Namespace) -> int:
         print(f"{r['curve']} {r['iteration']}, {r['blocked_fraction']:.0%}, {r['strategy']}: "
               f"planner {r['planner_seconds'] * 1e3:.1f} ms ({r['moves']:,} moves, "
               f"{r['planner_ns_per_move']:.0f} ns a move), floor {r['floor_seconds'] * 1e3:.1f}"
-              f" ms, ratio {r['ratio']:.2f}x{bar}", file=sys.stderr)
+              f" ms, ratio {r['ratio']:.2f}x{bar}; CPU time {r['planner_cpu_seconds'] * 1e3:.1f}"
+              f" / {r['floor_cpu_seconds'] * 1e3:.1f} ms, {r['cpu_ratio']:.2f}x", file=sys.stderr)
     print(f"best of {repeat}; load average {table['load_average'][0]:.2f}", file=sys.stderr)
     return 0
 

@@ -5,9 +5,11 @@ once, over the planner's own CSR of neighbours (in curve order).  It does less t
 planner, which must also keep the frontier A(V, G) - O, find routes through V and log each
 event (Wakode & Sinha, Algorithm 1), so it is a floor and not a target.  Both are timed in
 the same process, interleaved round by round so that a slow spell of the shared machine
-weighs on both alike, and each figure is the best of its rounds.  The planner's figure is
-its own seconds inside the compiled loop (``planner.seconds``, what ``run --json`` reports),
-with the event log reserved for the whole run first, as ``sfc-viewer run`` does."""
+weighs on both alike, and each figure is the best of its rounds, in wall seconds and in the
+thread's CPU seconds (``time.thread_time``), which a loaded machine disturbs less.  The
+planner's wall figure is its own seconds inside the compiled loop (``planner.seconds``, what
+``run --json`` reports), with the event log reserved for the whole run first, as ``sfc-viewer
+run`` does."""
 
 from __future__ import annotations
 
@@ -19,7 +21,8 @@ import numpy as np
 
 from ..curves import check_iteration, get_curve
 from ..grid import graph_for
-from ..run import plan_reserved
+from ..planner import OnlineEvasionPlanner
+from ..run import EVENTS_PER_CELL, plan_reserved
 from .bench import machine
 
 
@@ -43,12 +46,23 @@ def floor_bfs(ptr, idx, blocked, start, seen, queue):
     return tail
 
 
-def _floor_seconds(graph, blocked: np.ndarray, start: int) -> tuple[float, int]:
+def _floor_seconds(graph, blocked: np.ndarray, start: int) -> tuple[float, float, int]:
+    """(wall, this thread's CPU) seconds of one floor BFS, and the cells it reached."""
     seen = np.zeros(graph.n, np.uint8)
     queue = np.empty(graph.n, np.int32)
-    t0 = time.perf_counter()
+    c0, t0 = time.thread_time(), time.perf_counter()
     got = floor_bfs(graph.nbr_ptr, graph.nbr_idx, blocked, start, seen, queue)
-    return time.perf_counter() - t0, int(got)
+    return time.perf_counter() - t0, time.thread_time() - c0, int(got)
+
+
+def _plan_seconds(graph, blocked: np.ndarray, start: int, strategy: str):
+    """(the planner's own wall seconds, this thread's CPU seconds of its run, the planner),
+    the event log reserved for the whole run first, as ``plan_reserved`` does."""
+    planner = OnlineEvasionPlanner(graph, blocked, start, strategy)
+    planner.log.reserve(EVENTS_PER_CELL * graph.n)
+    c0 = time.thread_time()
+    planner.run_to_end()
+    return planner.seconds, time.thread_time() - c0, planner
 
 
 def random_blocked(n: int, fraction: float, start: int = 0, seed: int = 1) -> np.ndarray:
@@ -68,19 +82,23 @@ def floor_row(curve: str, iteration: int, fraction: float, strategy: str = "pape
     _floor_seconds(graph, blocked, 0)  # warm-up: numba's compile or cache load
     small = graph_for(curve, get_curve(curve).min_iteration + 1)
     plan_reserved(small, random_blocked(small.n, fraction), 0, strategy)
-    best_plan = best_floor = float("inf")
+    best_plan = best_floor = cpu_plan = cpu_floor = float("inf")
     moves = events = reached = 0
     for _ in range(repeat):
-        f_s, reached = _floor_seconds(graph, blocked, 0)
-        best_floor = min(best_floor, f_s)
-        run = plan_reserved(graph, blocked, 0, strategy)
-        best_plan = min(best_plan, run.seconds)
+        f_s, f_cpu, reached = _floor_seconds(graph, blocked, 0)
+        best_floor, cpu_floor = min(best_floor, f_s), min(cpu_floor, f_cpu)
+        p_s, p_cpu, run = _plan_seconds(graph, blocked, 0, strategy)
+        best_plan, cpu_plan = min(best_plan, p_s), min(cpu_plan, p_cpu)
         moves, events = run.moves, len(run.log)
     return {
         "curve": curve, "iteration": iteration, "cells": graph.n, "strategy": strategy,
         "blocked_fraction": fraction, "reached": reached, "moves": moves, "events": events,
         "planner_seconds": round(best_plan, 9), "floor_seconds": round(best_floor, 9),
         "ratio": round(best_plan / best_floor, 3),
+        # CPU time of this thread: what a loaded machine disturbs least (other jobs take the
+        # core away between the two clocks' reads, not inside this thread's own seconds)
+        "planner_cpu_seconds": round(cpu_plan, 9), "floor_cpu_seconds": round(cpu_floor, 9),
+        "cpu_ratio": round(cpu_plan / max(cpu_floor, 1e-9), 3),
         "planner_ns_per_move": round(best_plan / max(moves, 1) * 1e9, 1),
         "floor_ns_per_cell": round(best_floor / max(reached, 1) * 1e9, 1),
     }

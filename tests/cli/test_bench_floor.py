@@ -46,6 +46,8 @@ def test_bench_floor_prints_both_and_the_ratio():
         assert r["moves"] == run.moves and r["events"] == len(run.log)
         assert r["reached"] == int(run.visited.sum())  # Lemma 1: V is the floor's set
         assert r["ratio"] == pytest.approx(r["planner_seconds"] / r["floor_seconds"], rel=2e-3)
+        assert r["cpu_ratio"] == pytest.approx(
+            r["planner_cpu_seconds"] / max(r["floor_cpu_seconds"], 1e-9), rel=2e-3)
     assert rows[0]["reached"] == 256 and rows[1]["reached"] < 256
     lines = out.stderr.splitlines()
     assert len(lines) == 5 and "ratio" in lines[0] and "load average" in lines[-1]
