@@ -553,7 +553,8 @@ def _check_ros_image(where: str, yaml_path: Path, root: Path) -> None:
     except (ValueError, OSError, RuntimeError, UnicodeDecodeError):
         return
     if not target.is_relative_to(root):
-        raise ScenarioError(f"{where}: {yaml_path.name}: image: {meta.image!r} is outside "
+        # The yaml's own words are not echoed (issue 25, item 8): the image it names is.
+        raise ScenarioError(f"{where}: {yaml_path.name}: image: the image it names is outside "
                             f"{root.name}/; an uploaded scenario may only name maps there "
                             "(upload the yaml and its image instead)")
 

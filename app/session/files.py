@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import os
+import re
 import threading
 from collections.abc import Iterator
 from pathlib import Path, PurePosixPath
@@ -228,8 +230,19 @@ class Files:
                 return parse_scenario(content, base_dir,
                                       confine=None if trusted else self.static_dir)
         except ScenarioError as e:
-            raise UserError(f"{action} {name}: {e}") from None
-        raise UserError(f"{action}: {name!r} is neither a scenario .json nor a MovingAI .map")
+            message = str(e) if trusted else self.without_server_paths(str(e))
+            raise UserError(f"{action} {name}: {message}") from None
+        raise UserError(f"{action}: {clip(name)} is neither a scenario .json nor a MovingAI "
+                        ".map")
+
+    def without_server_paths(self, message: str) -> str:
+        """A message for a tab, with no absolute path of the server's in it: the static
+        folder's files are named from inside it (``'maps/x.yaml' is a FIFO``), anything
+        else the server reads by its name alone."""
+        for root in (self.static_dir, self.static_dir.resolve(), REPO):
+            for prefix in (f"'{root}{os.sep}", f"{root}{os.sep}"):
+                message = message.replace(prefix, "'" if prefix.startswith("'") else "")
+        return re.sub(r"'(/[^']*/)([^'/]+)'", r"'\2'", message)
 
     def install(self, sc: Scenario, origin: str | None = None) -> None:
         """Make ``sc`` the scenario, drawn where it says, run by the agents it says (under

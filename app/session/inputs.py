@@ -81,7 +81,9 @@ def guarded(action: str):
                 raise UserError(f"{action}: {e}") from None
             except Exception as e:  # a bug must not take the callback thread down
                 log.exception("%s failed", action)
-                raise UserError(f"{action}: internal error ({type(e).__name__}: {e})") from e
+                # Cut short: an exception's text may quote what it was given.
+                raise UserError(f"{action}: internal error ({type(e).__name__}: "
+                                f"{str(e)[:80]})") from e
 
         return wrapper
 
