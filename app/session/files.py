@@ -10,7 +10,6 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
-import re
 import threading
 from collections.abc import Iterator
 from pathlib import Path, PurePosixPath
@@ -237,12 +236,12 @@ class Files:
 
     def without_server_paths(self, message: str) -> str:
         """A message for a tab, with no absolute path of the server's in it: the static
-        folder's files are named from inside it (``'maps/x.yaml' is a FIFO``), anything
-        else the server reads by its name alone."""
+        folder's files are named from inside it (``'maps/x.yaml' is a FIFO``); a path the
+        upload itself gave is its own words, shown as given."""
         for root in (self.static_dir, self.static_dir.resolve(), REPO):
             for prefix in (f"'{root}{os.sep}", f"{root}{os.sep}"):
                 message = message.replace(prefix, "'" if prefix.startswith("'") else "")
-        return re.sub(r"'(/[^']*/)([^'/]+)'", r"'\2'", message)
+        return message
 
     def install(self, sc: Scenario, origin: str | None = None) -> None:
         """Make ``sc`` the scenario, drawn where it says, run by the agents it says (under
