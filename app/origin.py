@@ -56,6 +56,22 @@ def normal_origin(origin: str) -> str:
     return f"{parts.scheme}://{host}" + ("" if port in (None, default) else f":{port}")
 
 
+def canonical_host(host: str) -> str:
+    """The address the system binds for ``host``, written out: ``0`` is 0.0.0.0 (all
+    addresses) and ``127.1`` is 127.0.0.1 to the socket library (inet_aton's short forms),
+    so the origin check and the printed address must read them so too.  Names and IPv6
+    stay as given."""
+    import socket
+
+    h = host.strip()
+    if h and all(c in "0123456789.xXabcdefABCDEF" for c in h):
+        try:
+            return socket.inet_ntoa(socket.inet_aton(h))
+        except OSError:
+            return h
+    return h
+
+
 def is_loopback(host: str) -> bool:
     h = host.strip("[]")
     if h == "localhost":
@@ -70,7 +86,7 @@ class OriginGuard:
     """Decides whether a request's Origin is the server's own (module docstring)."""
 
     def __init__(self, host: str, allow_origins: Iterable[str] = ()) -> None:
-        self.host = host
+        self.host = canonical_host(host)
         self.allowed_extra = {normal_origin(o) for o in allow_origins}
         self.refused = 0  # handshakes refused so far (the tests read it)
 

@@ -318,6 +318,9 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
     anything is bound.  ``autosave_path=None`` keeps the controller's default
     (``$SFC_VIEWER_AUTOSAVE`` or ~/.sfc-viewer/last.json).  The websocket opens only for
     the viewer's own page and ``allow_origins`` (``app.origin``)."""
+    from .origin import canonical_host
+
+    host = canonical_host(host)  # `--host 0` is 0.0.0.0, all addresses
     check_port_free(host, port)
     from .session import Controller
 
@@ -334,6 +337,9 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
     from .session import MAX_UPLOAD
     from .upload_limits import UploadLimits
 
+    from .quiet_log import install as quiet_handler_errors
+
+    quiet_handler_errors()  # a malformed message: one line in the log, rate-limited
     guard = OriginGuard(host, allow_origins)
     with guarding(guard):
         server = viser.ViserServer(host=host, port=port, verbose=False)
@@ -412,6 +418,9 @@ def serve(host: str = "127.0.0.1", port: int = 8080, scenario=None,
     scenario cannot be opened)."""
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     log.setLevel(logging.INFO)
+    from .origin import canonical_host
+
+    host = canonical_host(host)  # `--host 0` serves on every address, and says so
     try:
         app = build_app(host, port, scenario, autosave_path, allow_origins=allow_origins)
     except PortBusyError as exc:

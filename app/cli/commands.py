@@ -314,6 +314,9 @@ def cmd_figure(args: argparse.Namespace) -> int:
     return 0
 
 
+SMOOTH_RANGE = (1e-9, 1e9)  # --speed, --turn-rate and --cell-size
+
+
 def _smooth_check(args: argparse.Namespace) -> None:
     """The smooth command's numbers, each named by its option; ValueError on a bad one."""
     import math
@@ -331,6 +334,10 @@ def _smooth_check(args: argparse.Namespace) -> None:
                         ("--cell-size", args.cell_size)):
         if value is not None and value <= 0:
             raise ValueError(f"{name}: {value} must be positive")
+        # Past these the times and lengths overflow or vanish in float64 (numpy warned).
+        if value is not None and not SMOOTH_RANGE[0] <= value <= SMOOTH_RANGE[1]:
+            raise ValueError(f"{name}: {value:g} must be within {SMOOTH_RANGE[0]:g}.."
+                             f"{SMOOTH_RANGE[1]:g}")
     if args.reverse and args.method != "dubins":
         raise ValueError(f"--reverse: only dubins drives backwards, not {args.method}")
 

@@ -180,15 +180,23 @@ def run_cli(spec: SweepSpec, out: Path, *, workers: int | None, scheduler: str |
     def write_summary(tmp: Path) -> None:
         tmp.write_text(summary)
 
+    summary_failed = False
     try:
         write_atomic(side, write_summary)
         where = f"summary in {side}"
-    except OutputError:
-        where = f"no summary ({side} could not be written)"
+    except OutputError as e:
+        summary_failed = True  # the user asked for it: an error, exit 1 (issue 25, item 9)
+        reason = str(e).rpartition(": ")[2] or "could not be written"
+        where = f"no summary ({side} could not be written: {reason})"
     if failure is not None:
         raise OutputError(f"{failure}; stopped: {len(written)} of {total} runs kept in {out}, "
                           f"{where}")
     errors = sum(1 for r in written if r.get("error"))
     print(f"{len(written)} of {total} runs written to {out} ({errors} errors); "
           f"{where}" + ("; interrupted" if interrupted else ""), file=sys.stderr)
-    return 130 if interrupted else 0
+    if interrupted:
+        return 130
+    if summary_failed:
+        print(f"sfc-viewer: error: -o: cannot write the summary {side}", file=sys.stderr)
+        return 1
+    return 0

@@ -169,3 +169,49 @@ def test_bench_end_to_end_into_a_folder_it_cannot_write_is_one_line(tmp_path, wh
     r = run_cli("bench", "--end-to-end", "--out-dir", str(out))
     assert r.returncode == 1
     one_line(r.stderr, f"--out-dir: cannot write in {out}: ")
+
+
+# --------------------------------------------------------------------------- item 9: small
+
+
+def test_sweep_exits_1_when_its_summary_cannot_be_written(tmp_path, monkeypatch) -> None:
+    """It exited 0 (issue 25, item 9).  The disk fills after the last row."""
+    import app.cli.sweep as sweep
+    from app.outputs import OutputError
+
+    real = sweep.write_atomic
+
+    def full(path, write, *a, **kw):
+        if str(path).endswith(".summary.json"):
+            raise OutputError(f"-o: cannot write {path}: No space left on device")
+        return real(path, write, *a, **kw)
+
+    monkeypatch.setattr(sweep, "write_atomic", full)
+    out = tmp_path / "r.csv"
+    r = run_cli("sweep", "--iteration", "2", "--blocked", "0", "--runs", "1", "--workers",
+                "1", "--quiet", "-o", str(out))
+    assert r.returncode == 1, r.stderr
+    assert "could not be written: No space left on device)" in r.stderr
+    assert "Traceback" not in r.stderr
+    assert r.stderr.strip().splitlines()[-1].startswith("sfc-viewer: error: -o: cannot "
+                                                        "write the summary")
+    assert out.read_text().count("\n") == 3  # the header and both runs: kept
+
+
+@pytest.mark.parametrize("option, value", [("--speed", "1e-320"), ("--cell-size", "1e308"),
+                                           ("--turn-rate", "1e-320")])
+def test_smooth_numbers_that_overflow_are_refused_not_warned_about(option, value) -> None:
+    """numpy printed RuntimeWarnings (overflow in divide / multiply)."""
+    r = run_cli("smooth", EXAMPLE1, option, value, "--json")
+    assert r.returncode == 2
+    one_line(r.stderr, f"{option}: ", "must be within 1e-09..1e+09")
+
+
+@pytest.mark.parametrize("option, value", [("--speed", "1e-9"), ("--cell-size", "1e9")])
+def test_smooth_at_the_ends_of_the_range_prints_no_warning(option, value) -> None:
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        r = run_cli("smooth", EXAMPLE1, option, value, "--json")
+    assert r.returncode == 0 and r.stderr == "", r.stderr

@@ -124,3 +124,17 @@ def test_a_wildcard_bind_prints_its_real_address_and_warns_there_is_no_login(tmp
         _, err = p.communicate(timeout=30)
     assert "has no login" in err and "bound to 0.0.0.0" in err
     assert p.returncode == 0
+
+
+def test_host_0_is_read_as_every_address() -> None:
+    """``--host 0`` printed "serving on http://0:PORT/" and its Origin check did not treat
+    0 as all addresses (issue 25, item 9): the socket library binds "0" as 0.0.0.0."""
+    from app.origin import canonical_host
+    from app.viewer import serving_url
+
+    assert canonical_host("0") == "0.0.0.0" and canonical_host("127.1") == "127.0.0.1"
+    assert canonical_host("localhost") == "localhost" and canonical_host("::1") == "::1"
+    g = OriginGuard("0")
+    assert g.allows("http://192.168.1.7:8080", "192.168.1.7:8080", 8080)  # its own page
+    assert not g.allows("http://evil.example", "192.168.1.7:8080", 8080)
+    assert "every address of this machine" in serving_url(canonical_host("0"), 8080)

@@ -229,3 +229,39 @@ def test_a_new_tab_gets_as_many_messages_after_a_hundred_uploads_as_before(app) 
         assert tab.types.count("FileTransferPartAck") == 101 * 3
     finally:
         tab.close()
+
+
+def test_malformed_messages_are_one_rate_limited_line_each_in_the_log(app, caplog) -> None:
+    """About 14 lines of traceback each (issue 25, item 9); the server still serves."""
+    import logging
+
+    from app.quiet_log import install
+
+    flt = install()
+    flt._last, flt.lines, flt.held = -float("inf"), 0, 0
+    caplog.set_level(logging.INFO, logger="websockets.server")
+    for payload in (b"\x00junk", msgspec.msgpack.encode({"type": "NoSuchMessage"}),
+                    msgspec.msgpack.encode({"type": "FileTransferPart", "x": 1}),
+                    msgspec.msgpack.encode([1, 2, 3])) * 3:
+        tab = Tab(app)
+        try:
+            tab.ws.send(payload)
+            deadline = time.time() + 10
+            while time.time() < deadline and tab.ws.close_code is None:
+                time.sleep(0.05)
+        finally:
+            tab.close()
+    deadline = time.time() + 10
+    while flt.lines + flt.held < 12 and time.time() < deadline:
+        time.sleep(0.05)
+    records = [r for r in caplog.records
+               if r.name == "websockets.server" and r.levelno >= logging.WARNING]
+    assert flt.lines == 1 and flt.held == 11, (flt.lines, flt.held)
+    assert len(records) == 1 and records[0].exc_info is None
+    line = records[0].getMessage()
+    assert line.startswith("a tab's message did not decode (") and "\n" not in line
+    good = Tab(app)  # and a good tab is served
+    try:
+        assert good.replayed.wait(60)
+    finally:
+        good.close()
