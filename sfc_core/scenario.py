@@ -553,7 +553,8 @@ def _check_ros_image(where: str, yaml_path: Path, root: Path) -> None:
     except (ValueError, OSError, RuntimeError, UnicodeDecodeError):
         return
     if not target.is_relative_to(root):
-        raise ScenarioError(f"{where}: {yaml_path.name}: image: {meta.image!r} is outside "
+        # The yaml's own words are not echoed (issue 25, item 8): the image it names is.
+        raise ScenarioError(f"{where}: {yaml_path.name}: image: the image it names is outside "
                             f"{root.name}/; an uploaded scenario may only name maps there "
                             "(upload the yaml and its image instead)")
 
@@ -584,15 +585,37 @@ def _validated(spec: ScenarioSpec, base_dir: Path, warnings: list[str] | None = 
 
 
 def _with_expect(sc: Scenario) -> Scenario:
-    """``sc`` once its ``expect`` is checked (``sfc_core.expect.check_expect``)."""
-    if sc.spec.expect is not None:
+    """``sc`` once its ``expect`` is checked (``sfc_core.expect.check_expect``), and the run
+    its overrides ask for is made once, so a scenario they do not fit (a curve on another
+    lattice, more agents than free cells) is refused at load time."""
+    expect = sc.spec.expect
+    if expect is not None:
         from .expect import check_expect
 
         try:
             check_expect(sc)
         except ValueError as e:
             raise ScenarioError(str(e)) from None
+        if expect.curve is not None or expect.agents is not None:
+            try:
+                target_scenario(sc)
+            except ValueError as e:  # ScenarioError is one
+                key = "curve" if expect.curve is not None else "agents"
+                raise ScenarioError(f"expect.{key}: the run it asks for does not fit this "
+                                    f"scenario: {e}") from None
     return sc
+
+
+def target_scenario(sc: Scenario) -> Scenario:
+    """The scenario as ``expect``'s overrides run it (itself when there are none), its own
+    ``expect`` left out (it is about this run, not a further one)."""
+    from dataclasses import replace
+
+    expect = sc.spec.expect
+    if expect is None or (expect.curve is None and expect.agents is None):
+        return sc
+    bare = replace(sc, spec=msgspec.structs.replace(sc.spec, expect=None))
+    return with_overrides(bare, curve=expect.curve, agents=expect.agents)
 
 
 def parse_scenario(data: bytes | str, base_dir: str | Path | None = None, *,

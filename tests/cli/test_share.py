@@ -64,8 +64,8 @@ def test_example1_page_replays_every_event_with_its_narration(tmp_path, capsys):
     assert lines[30] == Controller_line(EXAMPLE1, 30)
     legend = {text for name in [f"/replay/legend/{i}" for i in range(20)]
               for _, text in label_texts(doc, name)}
-    assert {"detected obstacle O", "frontier A(V,G) − O", "visited V, once", "modified path",
-            "agent c", "target p (box) and route R",
+    assert {"detected obstacle O", "frontier A(V,G) − O", "visited V, once",
+            "agent c and its modified path", "target p (box) and route R",
             "original curve (faint), waypoint numbers"} <= legend
     assert not any("agent 1" in t or "mover" in t for t in legend)  # not drawn: not listed
     # the viewer's own drawing is in it: the cell image, the waypoint numbers, the path
@@ -159,3 +159,28 @@ def test_frames_show_every_nth_step_and_the_last():
     assert [text.split(" · ")[1] for _, text in heads] == [
         "step 0 / 66", "step 20 / 66", "step 40 / 66", "step 60 / 66", "step 66 / 66"]
     assert [t for t, _ in heads] == pytest.approx([0, 0.25, 0.5, 0.75, 1.0])
+
+
+def test_the_docs_example1_file_is_a_replay_of_example1_under_6_mb():
+    """docs/share/example1.html (linked from the README): made by `sfc-viewer share example1`
+    and committed only because it is under 6 MB."""
+    path = STATIC.parent / "docs" / "share" / "example1.html"
+    assert path.stat().st_size < 6_000_000
+    html = path.read_text(encoding="utf-8")
+    heads = label_texts(recording(html), "/replay/head")
+    assert len(heads) == 67 and heads[-1][1].startswith("Example 1: normal obstacles · step 66")
+
+
+def test_voxels_and_a_mosaic_replay_with_their_own_drawing():
+    vox = build_replay("two_floors_3d", ShareOptions(steps_per_frame=2000))
+    doc = recording(vox.html)
+    names = {str(m.get("name")) for _, m in doc["messages"]}
+    assert any(n.startswith("/voxels") for n in names), sorted(names)[:30]
+    legend = {t for i in range(20) for _, t in label_texts(doc, f"/replay/legend/{i}")}
+    assert "blocked, not yet detected" in legend and "frontier A(V,G) − O" not in legend
+    assert label_texts(doc, "/replay/head")[-1][1].startswith("Two floors (3D) · step 4,328")
+    mosaic = build_replay("nonuniform_mosaic", ShareOptions(steps_per_frame=100))
+    doc = recording(mosaic.html)
+    legend = {t for i in range(20) for _, t in label_texts(doc, f"/replay/legend/{i}")}
+    assert "a mosaic region's border" in legend
+    assert "/regions" in {m.get("name") for _, m in doc["messages"]}
