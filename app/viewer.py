@@ -342,7 +342,8 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
             raise PortBusyError(errno.EADDRINUSE, f"port {port} on {host} is already in use "
                                 f"(viser would have moved to {got}); pass --port to choose "
                                 "another")
-        server.gui.configure_theme(show_share_button=False)
+        # The theme (no share button, the panel's width) is configured once, by the Panel:
+        # a second call raced the first in the browser and the panel's width varied.
         view = SceneView(server)
         view.apply_camera(None)
         app_ref: dict = {}
