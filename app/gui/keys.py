@@ -26,9 +26,18 @@ if TYPE_CHECKING:
 # glyphs that plain fonts have (headless Chromium drew the media-control ones as boxes).
 START, BACK, PLAY, STEP, END, RESET = "|◀", "◀", "▶ ‖", "▶", "▶|", "⟲"
 TOOLBAR = (START, BACK, PLAY, STEP, END, RESET)
-# Speed presets, keys 1-9: steps per second on the speed slider's log scale.
+# Speed presets, keys 1-9, each labelled with its rate in steps per second (unique button
+# labels: the key listener finds the buttons by them).
 SPEEDS = (1, 2, 5, 10, 20, 50, 100, 1000, 10000)
-PRESETS = tuple(f"{i}×" for i in range(1, 10))  # "1×" .. "9×": unique button labels
+
+
+def rate_label(speed: float) -> str:
+    """"5/s", "1k/s", "10k/s": a preset's label, its rate in steps per second."""
+    v = int(speed)
+    return f"{v // 1000}k/s" if v >= 1000 and v % 1000 == 0 else f"{v}/s"
+
+
+PRESETS = tuple(rate_label(s) for s in SPEEDS)
 KEYS = {" ": PLAY, "ArrowRight": STEP, "ArrowLeft": BACK, "Home": START, "End": END,
         "r": RESET, "R": RESET, **{str(i): PRESETS[i - 1] for i in range(1, 10)}}
 
@@ -61,8 +70,9 @@ def key_html() -> str:
 
 
 class KeyToolbar:
-    """The toolbar (start, back, play/pause, step, end, reset), the speed presets, the key
-    help and the key listener."""
+    """The toolbar (start, back, play/pause, step, end, reset), the speed presets
+    (``add_presets``), the key help and the key listener (``add_help``); the caller places
+    the speed box and the timeline between them."""
 
     toolbar: GuiButtonGroupHandle
     presets: GuiButtonGroupHandle
@@ -78,14 +88,18 @@ class KeyToolbar:
         self.toolbar = gui.add_button_group(
             "Steps", TOOLBAR, hint="Start, one step back, play/pause, one step, end, reset "
             "(keys Home, ←, space, →, End, R)")
-        self.presets = gui.add_button_group("Speed", PRESETS, hint="Keys 1–9: " + ", ".join(
-            f"{s:,}" for s in SPEEDS) + " steps/s")
+        ctx.on(self.toolbar, "Keys", lambda e: self.press(e.target.value, e.client),
+               button=True)
+
+    def add_presets(self, gui) -> None:
+        self.presets = gui.add_button_group("Presets", PRESETS, hint="Steps per second; "
+                                            "keys 1–9 choose them in this order")
+        self.ctx.on(self.presets, "Speed", lambda e: self.preset(e.target.value), button=True)
+
+    def add_help(self, gui) -> None:
         self.help_md = gui.add_html(
             '<div class="sfc-keys" style="font-size:11px;padding:0 8px;color:#555">'
             + _md_to_html(KEY_HELP) + "</div>" + key_html())
-        ctx.on(self.toolbar, "Keys", lambda e: self.press(e.target.value, e.client),
-               button=True)
-        ctx.on(self.presets, "Speed", lambda e: self.preset(e.target.value), button=True)
 
     def press(self, label: str, client=None) -> None:
         """One toolbar button (or its key)."""

@@ -39,19 +39,25 @@ class LessonPanel:
         self.index = 0
         self._run: Run | None = None  # the run the lesson tells; another one ends it
         self._nodes: list = []
+        # Built at the top of the panel (issue 22: the lesson's text and its Next are in
+        # view beside the grid, in every tab); the start button goes in the Run tab
+        # (``add_start``).
         gui = ctx.gui
-        self.btn_start = gui.add_button(
-            "Lesson: Example 1", hint="Step through the paper's Example 1 one decision at a "
-            "time (on the map shown, when it is Example 1 or an edit of it)")
-        self.btn_back = gui.add_button("Back", visible=False, hint="The previous decision")
         self.btn_next = gui.add_button("Next", visible=False, hint="The next decision")
-        self.btn_end = gui.add_button("End lesson", visible=False)
+        self.btn_back = gui.add_button("Back", visible=False, hint="The previous decision")
         self.text_md = gui.add_markdown("", visible=False)
+        self.btn_end = gui.add_button("End lesson", visible=False)
         on = ctx.on
-        on(self.btn_start, "Lesson", lambda e: self.start(), button=True)
         on(self.btn_next, "Lesson", lambda e: self.go(self.index + 1), button=True)
         on(self.btn_back, "Lesson", lambda e: self.go(self.index - 1), button=True)
         on(self.btn_end, "Lesson", lambda e: self.end(), button=True)
+
+    def add_start(self, gui) -> None:
+        """The lesson's start button, where the caller's context puts it (the Run tab)."""
+        self.btn_start = gui.add_button(
+            "Lesson: Example 1", hint="Step through the paper's Example 1 one decision at a "
+            "time (on the map shown, when it is Example 1 or an edit of it)")
+        self.ctx.on(self.btn_start, "Lesson", lambda e: self.start(), button=True)
 
     @property
     def active(self) -> bool:

@@ -18,12 +18,13 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from ..callbacks import GuardedCallbacks
-from ..scene.palette import legend_html
 from ..session import Mode, UserError
 from .common import LOG_STYLE, NOTICE_STYLE, TabContext, mode_of
 from .edit_tab import EditTab
 from .experiments_tab import ExperimentsPanel, build_experiments_tab
 from .files_tab import FilesTab
+from .lesson_panel import LessonPanel
+from .now_panel import NOW_STYLE, NowPanel
 from .run_tab import RunTab
 from .view_tab import ViewTab
 
@@ -89,26 +90,35 @@ class Panel(GuardedCallbacks):
         # The event log's style rides once with the title (always shown), so the log's
         # frequent updates carry only its lines.
         self.title = gui.add_html(
-            LOG_STYLE + NOTICE_STYLE + '<div style="font-weight:700;font-size:14px;padding:0 4px">'
+            LOG_STYLE + NOTICE_STYLE + NOW_STYLE
+            + '<div style="font-weight:700;font-size:14px;padding:0 4px">'
             "Online obstacle evasion on a space-filling curve</div>")
         self.status = gui.add_markdown("")
+        ctx = TabContext(server=self.server, controller=c, view=self.view, on=self.on,
+                         guard=self.guard, notify=self.notify,
+                         request_redraw=lambda: self.request_redraw(),
+                         stop_run=lambda: self.run.stop())
+        # What a class must see beside the grid in every tab (issue 22 §2): the lesson's
+        # Next and text while it runs, the key metrics, the narration and the legend of
+        # what is drawn; the transport opens the Run tab just below.
+        self.now = NowPanel(gui, self.view)
+        self.lesson = LessonPanel(ctx)
+        self.now.add_narration(gui)
         # What the map is and where it came from: a restored session, Undo and Redo of
         # every map edit, and the scenario's own description.
         self.restored_md = gui.add_markdown("", visible=False)
         self.problem_md = gui.add_markdown("", visible=False)  # the autosave is failing
         self.btn_fresh = gui.add_button(f"Start from {DEFAULT_TITLE} instead", visible=False,
                                         hint="Leave the restored session (Undo brings it back)")
-        self.btn_undo = gui.add_button("Undo", disabled=True, hint="Undo the last map edit")
-        self.btn_redo = gui.add_button("Redo", disabled=True, hint="Redo the last undone edit")
+        self.btn_undo = gui.add_button("Undo", disabled=True, visible=False,
+                                       hint="Undo the last map edit")
+        self.btn_redo = gui.add_button("Redo", disabled=True, visible=False,
+                                       hint="Redo the last undone edit")
         with gui.add_folder("About this scenario", expand_by_default=False):
             self.about_md = gui.add_markdown("")
-        ctx = TabContext(server=self.server, controller=c, view=self.view, on=self.on,
-                         guard=self.guard, notify=self.notify,
-                         request_redraw=lambda: self.request_redraw(),
-                         stop_run=lambda: self.run.stop())
         tabs = gui.add_tab_group()
         with tabs.add_tab("Run"):
-            self.run = RunTab(ctx, snap)
+            self.run = RunTab(ctx, snap, self.lesson)
         with tabs.add_tab("Edit"):
             self.edit = EditTab(ctx, snap)
         with tabs.add_tab("Files"):
@@ -118,8 +128,6 @@ class Panel(GuardedCallbacks):
         self.experiments = build_experiments_tab(self.server, tabs.add_tab("Experiments"),
                                                  get_map_info=self.controller.snapshot)
         self.tabs = tabs
-        with gui.add_folder("Legend"):
-            gui.add_html(legend_html())
         on = self.on
         on(self.btn_undo, "Undo", lambda e: self._history(e.client, c.undo, "Undo"), button=True)
         on(self.btn_redo, "Redo", lambda e: self._history(e.client, c.redo, "Redo"), button=True)
@@ -180,15 +188,19 @@ class Panel(GuardedCallbacks):
         self.edit.sync(snap)
         self.files.sync(snap)
         self.view_tab.sync(snap)
+        self.now.sync(snap, self.lesson.active)
         self._sync_map(snap)
         self.status.content = self._status_text(snap)
 
     def _sync_map(self, snap) -> None:
         """Undo and Redo, the restored-session offer, the autosave's trouble, the about."""
         undo, redo = snap.undo_label, snap.redo_label
+        # Shown only when there is something to undo or redo: the room is the demo's.
         self.btn_undo.disabled = undo is None
+        self.btn_undo.visible = undo is not None
         self.btn_undo.label = f"Undo {undo}" if undo else "Undo"
         self.btn_redo.disabled = redo is None
+        self.btn_redo.visible = redo is not None
         self.btn_redo.label = f"Redo {redo}" if redo else "Redo"
         at = snap.restored_at
         self.restored_md.visible = self.btn_fresh.visible = at is not None

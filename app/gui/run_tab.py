@@ -59,13 +59,7 @@ SAME_AS_A = "same as A"  # compare mode: B's curve (strategy, crossing) follows 
 COMPARE_DEFAULT_STRATEGY = SAME_AS_A
 
 
-def speed_to_slider(speed: float) -> float:
-    return round(math.log10(max(1.0, min(10000.0, float(speed)))), 2)
-
-
-def slider_to_speed(x: float) -> float:
-    v = 10.0 ** float(x)
-    return float(max(1, min(10000, round(v, 2 if v < 10 else 0))))
+SPEED_LABEL = "Speed, steps/s"
 
 
 class RunTab:
@@ -77,7 +71,7 @@ class RunTab:
     btn_run: GuiButtonHandle
     btn_cancel: GuiButtonHandle
     progress: GuiProgressBarHandle
-    speed: GuiSliderHandle[float]
+    speed: GuiNumberHandle[float]
     speed_num: GuiNumberHandle[float]
     timeline: GuiSliderHandle[int]
     compare_on: GuiCheckboxHandle
@@ -96,7 +90,7 @@ class RunTab:
     uplot: GuiUplotHandle
     log_md: GuiHtmlHandle
 
-    def __init__(self, ctx: TabContext, snap) -> None:
+    def __init__(self, ctx: TabContext, snap, lesson: LessonPanel) -> None:
         self.ctx = ctx
         self.controller = ctx.controller
         self._run_thread: threading.Thread | None = None
@@ -111,19 +105,20 @@ class RunTab:
         self.btn_run = gui.add_button("Run to end", hint="Compute the rest of the run")
         self.btn_cancel = gui.add_button("Cancel run", color="red", visible=False)
         self.progress = gui.add_progress_bar(0.0, visible=False, animated=True)
-        self.speed = gui.add_slider("Speed (log10)", 0.0, 4.0, 0.05,
-                                    speed_to_slider(snap.speed),
-                                    marks=((0, "1"), (1, "10"), (2, "100"), (3, "1k"),
-                                           (4, "10k")),
-                                    hint="Steps per second, 1 to 10,000 (log scale)")
-        self.speed_num = gui.add_number("Steps / s", float(snap.speed), min=1, max=10000,
-                                        step=1)
+        self.keys = KeyToolbar(ctx, self.run_to_end, self.play_pause, self.reset)
+        # One speed control, in steps per second (issue 22): the box, and presets that say
+        # their rate (keys 1-9).
+        self.speed = gui.add_number(SPEED_LABEL, float(snap.speed), min=1, max=10000, step=1,
+                                    hint="Steps per second while playing, 1 to 10,000")
+        self.speed_num = self.speed  # the former name of the box
+        self.keys.add_presets(gui)
         self.timeline = gui.add_slider("Timeline", 0, max(1, snap.clock_total), 1,
                                        snap.clock,
                                        hint="Scrub through the steps taken so far")
-        self.keys = KeyToolbar(ctx, self.run_to_end, self.play_pause, self.reset)
+        self.keys.add_help(gui)
+        self.lesson = lesson
         with gui.add_folder("Lesson"):
-            self.lesson = LessonPanel(ctx)
+            lesson.add_start(gui)
         with gui.add_folder("Agents"):
             self.agents_num = gui.add_number(
                 "Agents", int(snap.k), min=1, max=MAX_AGENTS, step=1,
@@ -179,8 +174,7 @@ class RunTab:
         on(self.btn_reset, "Reset", lambda e: self.reset(), button=True)
         on(self.btn_run, "Run to end", lambda e: self.run_to_end(e.client), button=True)
         on(self.btn_cancel, "Run to end", lambda e: self.cancel_clicked(), button=True)
-        on(self.speed, "Speed", lambda e: self.set_speed(slider_to_speed(self.speed.value)))
-        on(self.speed_num, "Speed", lambda e: self.set_speed(self.speed_num.value))
+        on(self.speed, "Speed", lambda e: self.set_speed(self.speed.value))
         on(self.timeline, "Timeline", lambda e: c.scrub(int(self.timeline.value)))
         on(self.compare_on, "Compare", lambda e: self.apply_compare())
         on(self.compare_curve, "Compare",
@@ -360,8 +354,7 @@ class RunTab:
             self._mosaic = mosaic
             self.compare_crossing.visible = mosaic
             self.compare_curve.visible = not mosaic
-        self.speed.value = speed_to_slider(snap.speed)  # type: ignore[misc]
-        self.speed_num.value = float(snap.speed)  # type: ignore[misc]
+        self.speed.value = float(snap.speed)  # type: ignore[misc]
         self.metrics_md.content = self.metrics_text(snap)
         self.trajectory.sync()
         self.trajectory_md.content = certificate_text(self.trajectory.overlay.result

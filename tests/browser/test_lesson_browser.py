@@ -81,7 +81,7 @@ def test_keys_step_the_run(page):
     pg.keyboard.press("r")
     page.wait_server(lambda s: s.clock == 0 and s.total == 0, what="R: reset")
     # typing into a number box is left alone: a digit there is no speed preset
-    box = pg.get_by_label("Steps / s")
+    box = pg.get_by_label("Speed, steps/s")
     box.click()
     box.press("End")
     page.wait_server(lambda s: s.clock == 0, what="End typed in a box moves nothing")

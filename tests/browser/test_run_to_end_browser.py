@@ -58,7 +58,7 @@ def test_the_page_answers_during_run_to_end_and_cancel_pauses(page, slow_planner
     page.wait_server(lambda s: s.busy, what="the run to end to start")
 
     # Another control, during the run: the server takes it while the plan goes on.
-    box = p.get_by_label("Steps / s", exact=True)
+    box = p.get_by_label("Speed, steps/s", exact=True)
     box.fill("77")
     box.press("Enter")
     snap = page.wait_server(lambda s: s.speed == 77, what="the speed change")

@@ -52,7 +52,7 @@ def test_page_loads_and_canvas_is_not_blank(page, shots_dir):
     colours = {tuple(c) for c in img.reshape(-1, 3)[::97].tolist()}
     assert len(colours) > 8
     body = page.page.inner_text("body")
-    for word in ("Step", "Play", "Reset", "Run to end", "Legend"):
+    for word in ("Step", "Play", "Reset", "Run to end", "not yet known", "agent c"):
         assert word in body
 
 

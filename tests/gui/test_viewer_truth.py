@@ -241,16 +241,17 @@ def test_log_lines_name_cells_not_steps_in_both_narrations(ctl) -> None:
 
 
 def test_legend_has_the_ochre_frontier_cell_that_is_blocked(app) -> None:
-    from app.scene.palette import FRONTIER_TRUTH, PALETTE, legend_html
+    from app.scene.palette import FRONTIER_TRUTH, PALETTE
     from app.scene.palette import hex_rgb as _hex
 
     c, view = app.controller, app.view
     ochre = _hex(PALETTE[FRONTIER_TRUTH])
-    assert f"background:{ochre}" in legend_html()
     c.step(20)  # Example 1 at 20: the frontier holds 22, blocked but not yet sensed
     app.refresh()
     states = view.cell_states(c.snapshot())
     assert (states == FRONTIER_TRUTH).any()  # the shade the legend now names is drawn
+    shown = app.panel.now.html.content
+    assert f"background:{ochre}" in shown and 'data-role="frontier_truth"' in shown
 
 
 def test_iteration_8_says_the_curve_is_hidden_not_drawn(app) -> None:
