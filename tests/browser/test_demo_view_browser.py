@@ -1,0 +1,187 @@
+"""Issue 22 §2, the demo is in view: at 1280 x 800 (a class's projector) the narration, the
+key metrics and a legend of only what is drawn are inside the viewport, beside the grid,
+without scrolling the panel: on the opening view, after steps, and after each Next of the
+lesson.  No colour code is shown to the user.  The pictures go to the docs
+(``make screenshots``)."""
+
+from __future__ import annotations
+
+import re
+import time
+
+import pytest
+
+pytestmark = [pytest.mark.browser, pytest.mark.screenshots]
+
+W, H = 1280, 800
+HEX = re.compile(r"#[0-9a-fA-F]{6}\b")
+
+
+@pytest.fixture(scope="module")
+def class_page(browser, viewer):
+    from conftest import Page
+
+    ctx = browser.new_context(viewport={"width": W, "height": H})
+    p = Page(ctx.new_page(), viewer)
+    p.open()
+    yield p
+    ctx.close()
+
+
+def _box(pg, selector: str) -> dict | None:
+    """The element's box in the viewport (None when it is not on the page or hidden)."""
+    return pg.evaluate(
+        """(sel) => { const e = document.querySelector(sel);
+            if (!e) return null; const r = e.getBoundingClientRect();
+            if (r.width === 0 || r.height === 0) return null;
+            return {x: r.x, y: r.y, w: r.width, h: r.height,
+                    text: e.innerText}; }""", selector)
+
+
+def _in_view(pg, selector: str, what: str) -> dict:
+    """The element is on the page, wholly inside the 1280 x 800 viewport, and not covered
+    (the point at its middle hits it)."""
+    b = _box(pg, selector)
+    assert b is not None, f"{what}: not on the page ({selector})"
+    assert b["x"] >= 0 and b["y"] >= 0 and b["x"] + b["w"] <= W + 0.5 \
+        and b["y"] + b["h"] <= H + 0.5, f"{what} is outside the viewport: {b}"
+    hit = pg.evaluate(
+        """([sel, x, y]) => { const e = document.querySelector(sel);
+            const h = document.elementFromPoint(x, y); return !!h && e.contains(h); }""",
+        [selector, b["x"] + b["w"] / 2, b["y"] + min(b["h"] / 2, 10)])
+    assert hit, f"{what} is covered by something else"
+    return b
+
+
+def _panel_scroll(pg) -> float:
+    """How far any scrollable part of the panel is scrolled (0: as the page opens)."""
+    return float(pg.evaluate(
+        """() => { let m = 0; for (const e of document.querySelectorAll('*')) {
+            if (e.scrollHeight > e.clientHeight && e.scrollTop > m) m = e.scrollTop; }
+            return m; }"""))
+
+
+def _reset_scroll(pg) -> None:
+    # Playwright scrolls a button into view to click it; a user at 1280 x 800 does not
+    # need to: put the panel back as it opens, then look.
+    pg.evaluate("() => { for (const e of document.querySelectorAll('*')) e.scrollTop = 0; }")
+
+
+def _roles(pg) -> list[str]:
+    return pg.evaluate("() => Array.from(document.querySelectorAll('.sfc-legend-row'))"
+                       ".map(e => e.dataset.role)")
+
+
+def _wait(pg, predicate_js: str, arg=None, timeout_ms: int = 30_000) -> None:
+    pg.wait_for_function(predicate_js, arg=arg, timeout=timeout_ms)
+
+
+def _metric(pg, name: str) -> str:
+    return pg.evaluate(
+        """(name) => { for (const d of document.querySelectorAll('.sfc-metrics div')) {
+            const s = d.querySelector('span'); if (s && s.innerText === name)
+            return d.querySelector('b').innerText; } return null; }""", name)
+
+
+def _check_in_view(pg, *, narration: str) -> None:
+    _reset_scroll(pg)
+    assert _panel_scroll(pg) == 0
+    _in_view(pg, ".sfc-metrics", "the metrics")
+    legend = _in_view(pg, ".sfc-legend", "the legend")
+    assert not HEX.search(legend["text"]), legend["text"]
+    _in_view(pg, narration, "the narration")
+    canvas = pg.locator("canvas").first.bounding_box()
+    assert legend["x"] >= canvas["x"] + canvas["width"] - 1, "the legend is not beside the grid"
+
+
+def test_opening_view_explains_its_colours(class_page, docs_shot):
+    page = class_page
+    page.load_example1("Run")
+    pg = page.page
+    _wait(pg, "() => document.querySelector('.sfc-narration') && document.querySelector("
+          "'.sfc-narration').innerText.includes('knows nothing of the map')")
+    _check_in_view(pg, narration=".sfc-narration")
+    roles = _roles(pg)
+    # Example 1 at t = 0: the unknown cells, the ground truth's obstacles, the frontier
+    # {1, 3}, the start cell visited, the curve, the agent, p and the start; nothing else.
+    assert roles == ["free", "truth", "frontier", "visited", "curve", "agent", "target",
+                     "start"], roles
+    for h in ("Step", "Play"):  # the transport too
+        b = pg.get_by_role("button", name=h, exact=True).bounding_box()
+        assert b is not None and b["y"] + b["height"] <= H, h
+    body = pg.inner_text("body")
+    assert not HEX.search(body), HEX.findall(body)
+    assert _metric(pg, "step") == "0" and _metric(pg, "moves") == "0"
+    docs_shot(pg, "opening")
+
+
+def test_after_steps_the_legend_gains_only_what_is_drawn(class_page):
+    page = class_page
+    page.load_example1("Run")
+    pg = page.page
+    step = pg.get_by_role("button", name="Step", exact=True)
+    for _ in range(22):  # 22 is sensed blocked from 21: O is no longer empty
+        step.click()
+    page.wait_server(lambda s: s.t == 22, what="22 steps")
+    _wait(pg, "() => Array.from(document.querySelectorAll('.sfc-legend-row'))"
+          ".some(e => e.dataset.role === 'detected')")
+    _wait(pg, "(t) => { const n = document.querySelector('.sfc-narration');"
+          " return n && n.dataset.t === String(t); }", arg=22)
+    _check_in_view(pg, narration=".sfc-narration")
+    narration = pg.inner_text(".sfc-narration")
+    assert narration == page.snapshot().log[-1]  # the event log's newest line
+    assert "22 is blocked" in narration
+    roles = _roles(pg)
+    assert "detected" in roles and "path" in roles and "compare" not in roles
+    assert _metric(pg, "step") == "22" and _metric(pg, "moves") == "21"
+    # Ground truth off: its grey cells go from the grid, and from the legend.
+    pg.get_by_role("tab", name="View").click()
+    pg.get_by_label("Show ground truth").uncheck()
+    _wait(pg, "() => !Array.from(document.querySelectorAll('.sfc-legend-row'))"
+          ".some(e => e.dataset.role === 'truth')")
+    pg.get_by_label("Show ground truth").check()
+    _wait(pg, "() => Array.from(document.querySelectorAll('.sfc-legend-row'))"
+          ".some(e => e.dataset.role === 'truth')")
+    pg.get_by_role("tab", name="Run").click()
+
+
+def test_each_next_of_the_lesson_keeps_narration_metrics_and_legend_in_view(
+        class_page, docs_shot):
+    page = class_page
+    page.load_example1("Run")
+    pg = page.page
+    pg.get_by_role("button", name="Lesson: Example 1").click()
+    _wait(pg, "() => document.body.innerText.includes('Press Next for the first')")
+    lesson = page.app.panel.run.lesson
+    n = len(lesson.steps)
+    assert n > 10
+    nxt = pg.get_by_role("button", name="Next", exact=True)
+    seen = 0
+    for i in range(1, n):
+        nxt.click()
+        title = lesson.steps[i].title
+        _wait(pg, "(t) => document.body.innerText.includes(t)", arg=title)
+        step = lesson.steps[i]
+        page.wait_server(lambda s, t=step.t: s.clock == t, what=f"cursor at {step.t}")
+        _wait(pg, "(t) => { const m = Array.from(document.querySelectorAll("
+              "'.sfc-metrics div')).find(d => d.querySelector('span').innerText === 'step');"
+              " return m && m.querySelector('b').innerText === t; }",
+              arg=f"{page.snapshot().clock:,}")
+        # The lesson's text is the narration: its title and its last line are in view.
+        _reset_scroll(pg)
+        text = pg.get_by_text(title, exact=True).first.bounding_box()
+        assert text is not None and 0 <= text["y"] and text["y"] + text["height"] <= H, \
+            (title, text)
+        # End lesson sits just below the text: in view, so is the whole text.
+        end = pg.get_by_role("button", name="End lesson").bounding_box()
+        assert end is not None and end["y"] + end["height"] <= H, (title, end)
+        _check_in_view(pg, narration=".sfc-metrics")
+        nb = pg.get_by_role("button", name="Next", exact=True).bounding_box()
+        assert nb is not None and nb["y"] + nb["height"] <= H
+        if i == 3:
+            docs_shot(pg, "lesson_in_view")
+        seen += 1
+    assert seen == n - 1
+    pg.get_by_role("button", name="End lesson").click()
+    page.wait_server(lambda s: not lesson.active, what="lesson ended")
+    time.sleep(0.2)
