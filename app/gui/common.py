@@ -19,15 +19,34 @@ LOG_STYLE = (
     ".sfc-lines{font-family:monospace;font-size:11px;line-height:1.35;white-space:pre-wrap;"
     "word-break:break-word;background:#f6f6f4;border-radius:4px;padding:4px 6px;"
     "margin-top:2px}</style>")
-# Notifications: viser stacks them over the canvas' top left, on the grid's top-left cells;
-# here they sit at the bottom right, over the panel's foot (the Legend) instead.  And
-# viser's own "File uploaded successfully." (its upload button's notification, id
-# "upload-<uuid>", once done it has a close button) is hidden: the panel's own notice says
-# how the upload went, the red error when it failed (FilesTab.upload).
+# Notifications: viser stacks them over the canvas' top left, on the grid's first cells, and
+# a stack at the panel's foot covered the controls a user needs next (three at once hid Seed
+# and Generate).  Here they sit over the canvas' top right, beside the panel and never on
+# it: newest first, compact, at most NOTICE_BAND of the window's height (the band scrolls
+# when more arrive at once, so none is lost), and clicks other than on a notice's close
+# button go through to the grid beneath.  The curve's top-right cells are the ones a
+# Hilbert run visits last.  And viser's own "File uploaded successfully." (its upload
+# button's notification, id "upload-<uuid>", once done it has a close button) is hidden:
+# the panel's own notice says how the upload went, the red error when it failed
+# (FilesTab.upload).
+NOTICE_RIGHT_PX = 24 * 16 + 12  # the docked panel's width (Panel: PANEL_WIDTH_PX) and a gap
 NOTICE_STYLE = (
-    "<style>.mantine-Notifications-root{position:fixed!important;top:auto!important;"
-    "left:auto!important;right:12px!important;bottom:12px!important;transform:none!important;"
-    "width:min(20em,calc(100vw - 24px))!important}"
+    "<style>.mantine-Notifications-root:has(.mantine-Notification-root){position:fixed"
+    f"!important;top:8px!important;left:auto!important;right:{NOTICE_RIGHT_PX}px!important;"
+    "bottom:auto!important;transform:none!important;"
+    "width:min(300px,calc(100vw - 420px))!important;z-index:400!important;"
+    "max-height:45vh;overflow-y:auto;overflow-anchor:none;pointer-events:none!important;"
+    "--notifications-container-width:100%!important}"
+    ".mantine-Notifications-root>div:has(.mantine-Notification-root){display:flex;"
+    "flex-direction:column-reverse;gap:3px}"
+    ".mantine-Notifications-root .mantine-Notification-root{flex:none;margin:0!important;"
+    "max-width:none!important;width:100%!important;pointer-events:none!important;"
+    "padding:4px 28px 4px 12px!important;min-height:0!important;box-shadow:0 1px 4px"
+    " rgba(0,0,0,.3)}"
+    ".mantine-Notifications-root .mantine-Notification-closeButton{pointer-events:auto}"
+    ".mantine-Notifications-root .mantine-Notification-title{font-size:12px;margin:0}"
+    ".mantine-Notifications-root .mantine-Notification-description{font-size:11px;"
+    "line-height:1.3}"
     ".mantine-Notification-root[id^='upload-']:has(.mantine-Notification-closeButton)"
     "{display:none!important}</style>")
 

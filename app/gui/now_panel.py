@@ -24,7 +24,7 @@ NOW_STYLE = (
     ".sfc-metrics div{background:#f1f3f5;border-radius:4px;padding:2px 4px;"
     "text-align:center;line-height:1.15}"
     ".sfc-metrics b{display:block;font-size:15px;font-variant-numeric:tabular-nums}"
-    ".sfc-metrics span{font-size:10px;color:#555}"
+    ".sfc-metrics span{display:block;font-size:10px;color:#555}"
     ".sfc-narration{font-size:12px;line-height:1.35;background:#fff8e1;border-left:3px solid"
     " #f77f00;padding:3px 6px;margin:2px 0 4px;border-radius:2px}"
     ".sfc-narration i{color:#666}"
@@ -36,6 +36,9 @@ NOW_STYLE = (
     "box-sizing:border-box}"
     ".sfc-busy{font-size:12px;font-weight:600;color:#8a4b00;background:#fff3cd;"
     "border:1px solid #f0c36d;border-radius:4px;padding:3px 6px;margin:2px 6px}"
+    # A slider's number box (viser: an inline 3rem) holds 7 digits: the timeline's step
+    # 1694204 of a 1024 x 1024 run, not "169420".
+    ".mantine-NumberInput-root[style*='width: 3rem']{width:4.6rem!important}"
     ".sfc-big .sfc-metrics b{font-size:24px}.sfc-big .sfc-metrics span{font-size:13px}"
     ".sfc-big .sfc-narration{font-size:16px}.sfc-big .sfc-legend{font-size:14px;"
     "grid-template-columns:1fr}</style>")
@@ -56,7 +59,7 @@ def metrics_html(snap) -> str:
         cells = [(step, "step"), (g("moves"), "moves"), (g("revisits"), "revisits"),
                  (f"{cov} %" if cov != "–" else cov, "coverage")]
         return (f'<div class="sfc-metrics"{who}>' + "".join(
-            f"<div><b>{html.escape(v)}</b><span>{html.escape(k)}</span></div>"
+            f"<div><span>{html.escape(k)}</span><b>{html.escape(v)}</b></div>"
             for v, k in cells) + "</div>")
 
     out = row(snap.metrics, f"{int(snap.clock):,}", ' data-run="A"')

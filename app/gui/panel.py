@@ -38,6 +38,7 @@ if TYPE_CHECKING:
 
     from ..scene import SceneView
 
+PANEL_WIDTH_PX = 24 * 16  # viser's control_width="large" (24em of 16 px)
 TEXT_HZ = 2.0  # timeline, metrics and log refresh rate while playing
 DEFAULT_TITLE = "Example 1"  # the default scenario, as the restored-session offer names it
 
@@ -87,6 +88,10 @@ class Panel(GuardedCallbacks):
         snap = c.snapshot()
         gui.configure_theme(show_share_button=False, control_width="large")
         gui.main_panel.dock_right()  # keep the grid clear of the panel
+        # The docked region's width, explicitly: a dock that the browser applied before the
+        # theme's control_width kept viser's default 20em (323 px instead of 387 px, in
+        # about 3 loads of 25).
+        gui.main_panel.set_width(PANEL_WIDTH_PX)
         # The event log's style rides once with the title (always shown), so the log's
         # frequent updates carry only its lines.
         self.title = gui.add_html(

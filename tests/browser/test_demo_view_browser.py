@@ -185,3 +185,92 @@ def test_each_next_of_the_lesson_keeps_narration_metrics_and_legend_in_view(
     pg.get_by_role("button", name="End lesson").click()
     page.wait_server(lambda s: not lesson.active, what="lesson ended")
     time.sleep(0.2)
+
+
+_CONTROLS_JS = """() => {
+  const out = [];
+  for (const e of document.querySelectorAll(
+      'button, input:not([type=hidden]), select, textarea, [role=slider], [role=tab]')) {
+    if (e.closest('.mantine-Notifications-root')) continue;
+    const r = e.getBoundingClientRect();
+    if (r.width === 0 || r.height === 0) continue;
+    if (r.bottom <= 0 || r.top >= window.innerHeight) continue;
+    out.push({x: r.x, y: r.y, w: r.width, h: r.height,
+              name: (e.innerText || e.getAttribute('aria-label') || e.id || e.tagName)
+                    .trim().slice(0, 40)});
+  }
+  return out; }"""
+_NOTICES_JS = """() => Array.from(document.querySelectorAll('.mantine-Notification-root'))
+  .filter(e => getComputedStyle(e).display !== 'none').map(e => {
+    // What of the notice is really on screen: clipped by its scrolling band.
+    const r = e.getBoundingClientRect();
+    const band = e.closest('.mantine-Notifications-root').getBoundingClientRect();
+    const top = Math.max(r.top, band.top), bottom = Math.min(r.bottom, band.bottom);
+    return {x: r.x, y: top, w: r.width, h: Math.max(0, bottom - top),
+            full: bottom - top >= r.height - 1, text: e.innerText.slice(0, 60)}; })"""
+
+
+def _overlap(a: dict, b: dict) -> bool:
+    return (a["x"] < b["x"] + b["w"] - 1 and b["x"] < a["x"] + a["w"] - 1
+            and a["y"] < b["y"] + b["h"] - 1 and b["y"] < a["y"] + a["h"] - 1)
+
+
+def test_three_notifications_cover_no_control(class_page):
+    # Iteration 8 with random clutter: three notices at once hid Seed and Generate.
+    page = class_page
+    page.load_example1("Edit")
+    pg = page.page
+    # The conftest hides every notification (the software-WebGL one covers the canvas);
+    # here they must show.
+    pg.add_style_tag(content=".mantine-Notification-root{display:flex!important}")
+    seed = pg.get_by_label("Seed", exact=True)
+    seed.scroll_into_view_if_needed()
+    client = page.client()
+    titles = [f"Notice {i}" for i in range(3)]
+    for i, t in enumerate(titles):
+        page.app.panel.notify(client, t, f"the {i}th of three notices at once: long enough "
+                              "to take two lines in the panel's width", color="yellow",
+                              error=False)
+    _wait(pg, "(ts) => ts.every(t => document.body.innerText.includes(t))", arg=titles)
+    time.sleep(0.6)  # the notices' slide-in
+    notices = [n for n in pg.evaluate(_NOTICES_JS) if n["h"] > 0]
+    assert notices, "no notification on screen"
+    newest = [n for n in notices if n["text"].startswith(titles[-1])]
+    assert newest and newest[0]["full"], ("the newest notice is not wholly shown", notices)
+    controls = pg.evaluate(_CONTROLS_JS)
+    names = {c["name"] for c in controls}
+    assert "Apply random obstacles" in names and "Generate" in names, names
+    covered = [(c["name"], n["text"]) for c in controls for n in notices if _overlap(c, n)]
+    assert not covered, covered
+    # ... nor the panel at all: they sit beside it, over the canvas.
+    canvas = pg.locator("canvas").first.bounding_box()
+    assert all(n["x"] + n["w"] <= canvas["x"] + canvas["width"] + 1 for n in notices), notices
+    # A click on a notice's body reaches the grid beneath (it toggles a cell there).
+    top = notices[-1] if notices[-1]["y"] <= notices[0]["y"] else notices[0]
+    hit = pg.evaluate("([x, y]) => document.elementFromPoint(x, y).tagName",
+                      [top["x"] + top["w"] / 3, top["y"] + top["h"] / 2])
+    assert hit == "CANVAS", hit
+    # All three are kept (the band scrolls): none is lost.
+    texts = pg.evaluate("() => Array.from(document.querySelectorAll("
+                        "'.mantine-Notification-root')).map(e => e.innerText)")
+    assert all(any(t in x for x in texts) for t in titles), texts
+    pg.get_by_role("tab", name="Run").click()
+
+
+def test_panel_width_is_the_same_on_every_load(browser, viewer):
+    # viser docked the panel at its default 20em when the dock reached the browser before
+    # the theme's width: 323 px instead of 387 px, in about 3 loads of 25.
+    from conftest import Page
+
+    widths = []
+    for _ in range(4):
+        ctx = browser.new_context(viewport={"width": W, "height": H})
+        p = Page(ctx.new_page(), viewer)
+        p.open()
+        widths.append(round(p.page.evaluate(
+            "() => { let e = document.querySelector('[role=tablist]'), w = 0;"
+            " while (e) { const r = e.getBoundingClientRect();"
+            " if (r.width > w && r.width < 0.6 * window.innerWidth) w = r.width;"
+            " e = e.parentElement; } return w; }")))
+        ctx.close()
+    assert len(set(widths)) == 1 and widths[0] >= 24 * 16, widths
