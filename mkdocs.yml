@@ -37,6 +37,8 @@ nav:
   - Home: index.md
   - User guide:
       - The viewer: guide/viewer.md
+      - Editing a map: guide/editing.md
+      - Files and uploads: guide/files.md
       - The lesson and recordings: guide/lesson.md
       - Several agents: guide/agents.md
       - Obstacles that change: guide/changing-maps.md
@@ -46,6 +48,7 @@ nav:
       - Mosaics: guide/mosaics.md
       - Tight spaces: guide/sensing.md
       - Strategies and experiments: guide/experiments.md
+      - Test cases and check: guide/test-cases.md
       - Command line: guide/cli.md
   - Reference:
       - Scenario format: scenarios.md
@@ -57,6 +60,8 @@ nav:
   - The code: architecture.md
 exclude_docs: |
   hooks.py
+  scenario_keys.py
+  __pycache__/
 validation:
   omitted_files: warn
   absolute_links: warn
