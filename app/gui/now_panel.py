@@ -39,9 +39,14 @@ NOW_STYLE = (
     # A slider's number box (viser: an inline 3rem) holds 7 digits: the timeline's step
     # 1694204 of a 1024 x 1024 run, not "169420".
     ".mantine-NumberInput-root[style*='width: 3rem']{width:4.6rem!important}"
-    ".sfc-big .sfc-metrics b{font-size:24px}.sfc-big .sfc-metrics span{font-size:13px}"
-    ".sfc-big .sfc-narration{font-size:16px}.sfc-big .sfc-legend{font-size:14px;"
-    "grid-template-columns:1fr}</style>")
+    # Presentation mode: larger type, black on white, heavier borders.
+    ".sfc-big .sfc-metrics div{background:#fff;border:2px solid #000}"
+    ".sfc-big .sfc-metrics b{font-size:24px;color:#000}"
+    ".sfc-big .sfc-metrics span{font-size:13px;color:#000;font-weight:600}"
+    ".sfc-big .sfc-narration{font-size:16px;color:#000;background:#fff;"
+    "border-left:5px solid #000}"
+    ".sfc-big .sfc-legend{font-size:14px;color:#000;grid-template-columns:1fr}"
+    ".sfc-big .sfc-legend .sw{border:2px solid #000}</style>")
 
 
 def metrics_html(snap) -> str:

@@ -13,6 +13,7 @@ real user input reaches the controller.
 from __future__ import annotations
 
 import html
+import threading
 import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
@@ -26,6 +27,7 @@ from .files_tab import FilesTab
 from .lesson_panel import LessonPanel
 from .now_panel import NOW_STYLE, NowPanel
 from .run_tab import RunTab
+from .view_settings import ViewSettings, ViewSettingsStore
 from .view_tab import ViewTab
 
 if TYPE_CHECKING:
@@ -39,6 +41,7 @@ if TYPE_CHECKING:
     from ..scene import SceneView
 
 PANEL_WIDTH_PX = 24 * 16  # viser's control_width="large" (24em of 16 px)
+BUSY_AFTER_S = 0.3  # an action taking longer says it is working, and refuses other clicks
 TEXT_HZ = 2.0  # timeline, metrics and log refresh rate while playing
 DEFAULT_TITLE = "Example 1"  # the default scenario, as the restored-session offer names it
 
@@ -63,9 +66,73 @@ class Panel(GuardedCallbacks):
     files: FilesTab
     view_tab: ViewTab
     experiments: ExperimentsPanel
+    busy_html: GuiHtmlHandle
+    _busy: tuple[str, float] | None
 
     def after_callback(self) -> None:
         self.request_redraw()
+
+    # ---------------------------------------------------------------- busy
+    def guard(self, title: str, fn: Callable[[], None], client) -> None:
+        """Run one user action at a time.  An action still working after BUSY_AFTER_S says
+        so at the top of the panel (``busy_html``, every tab); a click made meanwhile is
+        not queued behind it, unseen, to apply seconds later: it is refused, with a note
+        to the tab that made it."""
+        if not self._work.acquire(timeout=BUSY_AFTER_S):
+            self._refuse(title, client)
+            return
+        outer = self._busy is None  # a guard inside a guard (same thread) is one action
+        timer = None
+        if outer:
+            self._busy = (title, self.clock())
+            timer = threading.Timer(BUSY_AFTER_S, self._show_busy)
+            timer.daemon = True
+            timer.start()
+        try:
+            GuardedCallbacks.guard(self, title, fn, client)
+        finally:
+            if outer:
+                if timer is not None:
+                    timer.cancel()
+                self._busy = None
+                self._hide_busy()
+            self._work.release()
+
+    @property
+    def busy(self) -> str | None:
+        """The action working now (its title), or None."""
+        b = self._busy
+        return None if b is None else b[0]
+
+    def _refuse(self, title: str, client) -> None:
+        b = self._busy
+        what = b[0] if b is not None else "another action"
+        since = self.clock() - b[1] if b is not None else 0.0
+        key = id(client)
+        now = self.clock()
+        if now - self._refused.get(key, -1e9) < 1.0:  # a held key: one note a second
+            self.refused_clicks += 1
+            return
+        self._refused[key] = now
+        self.refused_clicks += 1
+        self.notify(client, title, f"not done: {what} is still working ({since:.1f} s so "
+                    "far); nothing was queued, try again when it has finished",
+                    color="yellow", error=False)
+
+    def _show_busy(self) -> None:
+        with self._busy_lock:
+            b = self._busy
+            if b is None:
+                return
+            self.busy_html.content = (
+                f'<div class="sfc-busy" data-busy="{html.escape(b[0])}">⏳ {html.escape(b[0])}'
+                ": working… Other clicks are refused until it is done.</div>")
+            self.busy_html.visible = True
+
+    def _hide_busy(self) -> None:
+        with self._busy_lock:
+            if self.busy_html.visible:
+                self.busy_html.visible = False
 
     def __init__(self, server, controller, view: SceneView, *,
                  request_redraw: Callable[[], None] = lambda: None) -> None:
@@ -77,6 +144,11 @@ class Panel(GuardedCallbacks):
         self._text_time = 0.0
         self.clock = time.perf_counter  # "now" for the text throttle (a benchmark's clock)
         self._problem: str | None = None
+        self._work = threading.RLock()  # one user action at a time (``guard``)
+        self._busy = None  # (title, since) of the action working
+        self._busy_lock = threading.Lock()
+        self._refused: dict[int, float] = {}  # client -> when its last refusal was told
+        self.refused_clicks = 0
         self._about: tuple | None = None
         GuardedCallbacks.__init__(self)
         self._build()
@@ -86,6 +158,10 @@ class Panel(GuardedCallbacks):
         gui = self.gui
         c = self.controller
         snap = c.snapshot()
+        # The view as it was left (view.json beside the autosave), before any control
+        # shows it.
+        self.view_settings = ViewSettingsStore(getattr(c, "autosave_path", None))
+        self._apply_view_settings(self.view_settings.settings)
         gui.configure_theme(show_share_button=False, control_width="large")
         gui.main_panel.dock_right()  # keep the grid clear of the panel
         # The docked region's width, explicitly: a dock that the browser applied before the
@@ -98,6 +174,7 @@ class Panel(GuardedCallbacks):
             LOG_STYLE + NOTICE_STYLE + NOW_STYLE
             + '<div style="font-weight:700;font-size:14px;padding:0 4px">'
             "Online obstacle evasion on a space-filling curve</div>")
+        self.busy_html = gui.add_html("", visible=False)  # an action over BUSY_AFTER_S
         self.status = gui.add_markdown("")
         ctx = TabContext(server=self.server, controller=c, view=self.view, on=self.on,
                          guard=self.guard, notify=self.notify,
@@ -130,6 +207,7 @@ class Panel(GuardedCallbacks):
             self.files = FilesTab(ctx)
         with tabs.add_tab("View"):
             self.view_tab = ViewTab(ctx)
+        self._wire_view_settings()
         self.experiments = build_experiments_tab(self.server, tabs.add_tab("Experiments"),
                                                  get_map_info=self.controller.snapshot)
         self.tabs = tabs
@@ -137,6 +215,40 @@ class Panel(GuardedCallbacks):
         on(self.btn_undo, "Undo", lambda e: self._history(e.client, c.undo, "Undo"), button=True)
         on(self.btn_redo, "Redo", lambda e: self._history(e.client, c.redo, "Redo"), button=True)
         on(self.btn_fresh, "Start afresh", lambda e: c.start_fresh(), button=True)
+
+    def _apply_view_settings(self, vs: ViewSettings) -> None:
+        v = self.view
+        v.set_show_truth(vs.show_truth)
+        v.set_show_curve(vs.show_curve)
+        v.set_3d(vs.mode_3d)
+        v.set_presentation(vs.presentation)
+        if vs.mode_3d:
+            v.apply_camera(None)  # new tabs open on the 3D camera
+
+    def _wire_view_settings(self) -> None:
+        vt = self.view_tab
+        self.now.big = self.view.presentation
+        self.on(vt.presentation, "Presentation mode",
+                lambda e: self.set_presentation(bool(vt.presentation.value)))
+        for h in (vt.truth, vt.show_curve, vt.mode3d):
+            self.on(h, "View settings", lambda e: self.save_view_settings())
+
+    def set_presentation(self, on: bool) -> None:
+        """Presentation mode: the scene's sizes and colours, the panel's type, saved."""
+        self.view.set_presentation(on)
+        self.now.big = on
+        if bool(self.view_tab.presentation.value) != on:
+            self.view_tab.presentation.value = on  # type: ignore[misc]
+        self.save_view_settings()
+        self.request_redraw()
+        self.sync(self.controller.snapshot(), force=True)
+
+    def save_view_settings(self) -> None:
+        vt = self.view_tab
+        self.view_settings.update(show_truth=bool(vt.truth.value),
+                                  show_curve=bool(vt.show_curve.value),
+                                  mode_3d=bool(vt.mode3d.value),
+                                  presentation=bool(vt.presentation.value))
 
     def __getattr__(self, name: str) -> Any:
         # Only for names the panel itself lacks: a tab's control or state by its name.

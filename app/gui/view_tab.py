@@ -18,6 +18,7 @@ class ViewTab:
     show_curve: GuiCheckboxHandle
     mode3d: GuiCheckboxHandle
     btn_camera: GuiButtonHandle
+    presentation: GuiCheckboxHandle
     notice_md: GuiMarkdownHandle
 
     def __init__(self, ctx: TabContext) -> None:
@@ -30,6 +31,10 @@ class ViewTab:
         self.show_curve = gui.add_checkbox("Show curve", view.show_curve)
         self.mode3d = gui.add_checkbox("3D view", view.mode_3d)
         self.btn_camera = gui.add_button("Reset camera")
+        self.presentation = gui.add_checkbox(
+            "Presentation mode", view.presentation,
+            hint="For a projector: larger numbers, markers and type, high-contrast cells "
+                 "(saved with the view settings)")
         # A 3D curve's voxels (issue 13); shown only while the curve is 3D.
         self.voxels_folder = gui.add_folder("3D voxels", visible=False)
         with self.voxels_folder:

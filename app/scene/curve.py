@@ -14,7 +14,7 @@ LABEL_MAX_ITERATION = 4  # waypoint numbers up to here (256 labels)
 
 
 def draw_curve(scene, traffic: Traffic, snap, cen: np.ndarray, c: float, px: float, *,
-               mosaic: bool, visible: bool) -> list:
+               mosaic: bool, visible: bool, label_scale: float = 1.0) -> list:
     """The curve's line node and label nodes for the snapshot's grid: cell centres ``cen``,
     cell side ``c`` in scene units, about ``px`` pixels on screen."""
     side = int(snap.side)
@@ -35,7 +35,7 @@ def draw_curve(scene, traffic: Traffic, snap, cen: np.ndarray, c: float, px: flo
         traffic.add("curve", seg.nbytes)
     if not mosaic and k <= LABEL_MAX_ITERATION \
             and side <= 2 ** LABEL_MAX_ITERATION:
-        scale = float(np.clip(px / 70.0, 0.55, 1.0))
+        scale = float(np.clip(px / 70.0, 0.55, 1.0)) * label_scale
         for i, (x, y) in enumerate(snap.cells.tolist()):
             nodes.append(scene.add_label(
                 f"/curve/labels/{i}", str(i),

@@ -61,6 +61,7 @@ from .geometry import (WORLD, Z_CURVE, Z_MARK, Z_PATH, Z_ROUTE, camera_pose_for,
 from .handover import HandoverMarks
 from .markers import Markers
 from .movers import MoverLayer
+from .contrast import HIGH_CONTRAST, PRESENTATION_SCALE
 from .palette import AGENT_COLOURS, COMPARE_RGB, DETECTED, PALETTE, PATH_RGB, REGION_RGB
 from .path import PATH_LINES_MAX_SIDE, ComparePath, sync_long_path, sync_path
 from .path_image import PATH_IMAGE_MIN_SIDE, PATH_LIVE_MAX, PathImage
@@ -145,6 +146,10 @@ class SceneView:
         self.slice_z: int | None = None
         self.xray = False
         self.show_free = False
+        # Presentation mode (issue 22): larger markers, path and numbers, and the cells in
+        # high contrast; ``cell_palette`` is what the cells are drawn in.
+        self.presentation = False
+        self.cell_palette = PALETTE
         self._build_static()
         self.trajectory = TrajectoryLayer(self, TrajectoryOverlay())  # issue 14
 
@@ -227,6 +232,16 @@ class SceneView:
     def set_show_free(self, on: bool) -> None:
         with self.lock:
             self.show_free = bool(on)
+
+    def set_presentation(self, on: bool) -> None:
+        """Presentation mode on or off: the grid is built again at the new sizes."""
+        with self.lock:
+            if bool(on) == self.presentation:
+                return
+            self.presentation = bool(on)
+            self.cell_palette = HIGH_CONTRAST if on else PALETTE
+            self._grid_key = None
+            self._image_key = None
 
     def set_sensing_disc(self, radius: float | None) -> None:
         """Show a circle of ``radius`` (a share of the region's side: s / L, so 1 is the
@@ -529,7 +544,9 @@ class SceneView:
             self.traffic.add("regions", segs.nbytes)
         c = self._cell
         px = 900.0 / self._side  # a cell's size on a typical screen
-        self.path.style = dict(color=PATH_RGB, thickness=float(np.clip(0.4 * px, 1.6, 6.0)))
+        big = PRESENTATION_SCALE if self.presentation else 1.0
+        self.path.style = dict(color=PATH_RGB,
+                               thickness=big * float(np.clip(0.4 * px, 1.6, 6.0)))
         self.det.style = dict(color=tuple(int(v) for v in PALETTE[DETECTED]), size=0.46 * c,
                               shape="square",
                               precision="float32" if self._side >= 256 else "float16")
@@ -538,10 +555,10 @@ class SceneView:
             h.remove()
         self._curve_nodes = draw_curve(self.scene, self.traffic, snap, cen, c, px,
                                        mosaic=self._block is not None,
-                                       visible=self.show_curve)
+                                       visible=self.show_curve, label_scale=big)
         # Markers sized to the cell, with a floor so they stay visible at iteration 10.
         # (viser draws a point of point_size s about 2 s wide in world units.)
-        m = max(0.36 * c, WORLD / 160)
+        m = max(0.36 * c, WORLD / 160) * big
         self.markers.build(m, c, max(2.0, self.path.style["thickness"] * 0.7))
         self.compare.build(m)  # B's agent; B's path restarts
         thick = float(self.path.style["thickness"])
@@ -716,7 +733,7 @@ class SceneView:
         # zlib level: tight when idle, fast while playing (a frame has a few ms).
         level = 6 if img.size <= 1 << 16 or (not _playing(snap) and img.size <= 1 << 18) \
             else (3 if img.size <= 1 << 18 else 1)
-        png = encode_indexed_png(img, PALETTE, level=level)
+        png = encode_indexed_png(img, self.cell_palette, level=level)
         self.cells._data = png  # the props field viser's own image setter writes
         self._image_encode_s = time.perf_counter() - t0
         self._image_time = self.clock()

@@ -274,3 +274,29 @@ def test_panel_width_is_the_same_on_every_load(browser, viewer):
             " e = e.parentElement; } return w; }")))
         ctx.close()
     assert len(set(widths)) == 1 and widths[0] >= 24 * 16, widths
+
+
+def test_presentation_mode_in_the_browser(class_page, docs_shot):
+    page = class_page
+    page.load_example1("View")
+    pg = page.page
+    size0 = float(pg.evaluate(
+        "() => parseFloat(getComputedStyle(document.querySelector('.sfc-metrics b')).fontSize)"))
+    before = page.canvas_pixels()
+    pg.get_by_label("Presentation mode").check()
+    page.wait_server(lambda s: page.app.view.presentation, what="presentation mode on")
+    _wait(pg, "() => document.querySelector('.sfc-now.sfc-big')")
+    size1 = float(pg.evaluate(
+        "() => parseFloat(getComputedStyle(document.querySelector('.sfc-metrics b')).fontSize)"))
+    assert size1 >= 1.5 * size0, (size0, size1)
+    # the grid is drawn again, in high contrast: the free cells turn white
+    after = page.wait_pixels_change(before, min_changed=5000)
+    white = (after >= 250).all(axis=2).sum()
+    assert white > 2 * max(1, (before >= 250).all(axis=2).sum()), white
+    pg.get_by_role("tab", name="Run").click()
+    _check_in_view(pg, narration=".sfc-narration")
+    docs_shot(pg, "presentation")
+    pg.get_by_role("tab", name="View").click()
+    pg.get_by_label("Presentation mode").uncheck()
+    page.wait_server(lambda s: not page.app.view.presentation, what="presentation mode off")
+    pg.get_by_role("tab", name="Run").click()

@@ -27,3 +27,113 @@ def test_the_theme_is_configured_once_with_the_panels_width(tmp_path, monkeypatc
         assert calls[0]["control_width"] == "large"
     finally:
         a.stop()
+
+
+def _until(predicate, what: str, timeout: float = 30.0) -> None:
+    import time
+
+    deadline = time.time() + timeout
+    while not predicate():
+        if time.time() > deadline:
+            raise AssertionError(f"timed out waiting for {what}")
+        time.sleep(0.02)
+
+
+def test_a_long_action_says_it_is_working_and_refuses_other_clicks(app) -> None:
+    # After a cancelled 1024² run, choosing a scenario showed nothing for 9 s, and the
+    # clicks made meanwhile were applied afterwards.
+    import threading
+
+    panel, c = app.panel, app.controller
+    release = threading.Event()
+    entered = threading.Event()
+
+    def slow_load() -> None:  # stands for a load that takes seconds
+        entered.set()
+        release.wait(30)
+
+    t = threading.Thread(target=panel.guard, args=("Scenario", slow_load, None))
+    t.start()
+    try:
+        entered.wait(10)
+        _until(lambda: panel.busy_html.visible, "the busy line")
+        assert "Scenario" in panel.busy_html.content and "working" in panel.busy_html.content
+        before = c.snapshot().t
+        stepped = []
+        # A Step clicked meanwhile: not run now, not run later.
+        b = threading.Thread(target=panel.guard,
+                             args=("Step", lambda: stepped.append(c.step(1)), None))
+        b.start()
+        b.join(30)
+        assert not b.is_alive(), "the refused click waited for the long action"
+        assert stepped == []
+        assert panel.notices[-1].startswith("Step: not done: Scenario is still working")
+    finally:
+        release.set()
+        t.join(30)
+    _until(lambda: not panel.busy_html.visible, "the busy line to go")
+    assert panel.busy is None and stepped == [] and c.snapshot().t == before
+    # Once it is done, the next click works at once.
+    panel.guard("Step", lambda: c.step(1), None)
+    assert c.snapshot().t == before + 1
+
+
+def test_a_quick_action_shows_no_busy_line(app) -> None:
+    panel, c = app.panel, app.controller
+    shown = []
+    panel.guard("Step", lambda: (c.step(1), shown.append(panel.busy_html.visible)), None)
+    assert shown == [False] and not panel.busy_html.visible and panel.busy is None
+
+
+def test_presentation_mode_enlarges_and_is_saved_with_the_view_settings(tmp_path) -> None:
+    import json
+
+    from app.scene.contrast import HIGH_CONTRAST
+    from app.scene.palette import PALETTE
+    from app.viewer import build_app
+
+    autosave = tmp_path / "last.json"
+    a = build_app("127.0.0.1", 0, None, autosave, start_loop=False)
+    try:
+        view, panel = a.view, a.panel
+        a.refresh()
+        size0 = float(view.agent.point_size)
+        path0 = float(view.path.style["thickness"])
+        assert not view.presentation and view.cell_palette is PALETTE
+        assert "sfc-big" not in panel.now.html.content
+        panel.set_presentation(True)
+        a.refresh()
+        assert view.presentation and panel.view_tab.presentation.value
+        assert float(view.agent.point_size) > 1.4 * size0
+        assert float(view.path.style["thickness"]) > 1.4 * path0
+        assert "sfc-big" in panel.now.html.content
+        # the cells are drawn in the high-contrast palette: its detected black is in the PNG
+        assert (HIGH_CONTRAST != PALETTE).any() and view.cell_palette is HIGH_CONTRAST
+        saved = json.loads((tmp_path / "view.json").read_text())
+        assert saved["presentation"] is True
+        panel.view_tab.truth.value = False  # type: ignore[misc]
+        panel.save_view_settings()
+    finally:
+        a.stop()
+    # The next start opens as it was left.
+    b = build_app("127.0.0.1", 0, None, autosave, start_loop=False)
+    try:
+        assert b.view.presentation and b.panel.view_tab.presentation.value
+        assert not b.view.show_truth and not b.panel.view_tab.truth.value
+        assert "sfc-big" in b.panel.now.html.content
+        b.panel.set_presentation(False)
+        assert not b.view.presentation and b.view.cell_palette is PALETTE
+    finally:
+        b.stop()
+    assert json.loads((tmp_path / "view.json").read_text())["presentation"] is False
+
+
+def test_a_malformed_view_settings_file_is_ignored(tmp_path) -> None:
+    from app.viewer import build_app
+
+    (tmp_path / "view.json").write_text('{"presentation": "yes", "show_truth": false, ')
+    a = build_app("127.0.0.1", 0, None, tmp_path / "last.json", start_loop=False)
+    try:
+        assert not a.view.presentation and a.view.show_truth
+    finally:
+        a.stop()

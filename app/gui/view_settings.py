@@ -1,0 +1,68 @@
+"""The view settings (the View tab's switches: ground truth, the curve, 3D, presentation
+mode), kept beside the autosave as ``view.json`` so that the next start opens the viewer as
+it was left: a projector's presentation mode stays on.
+
+A missing, unreadable or malformed file is ignored (the defaults apply, with one line in the
+log); a write that fails is logged and never stops the viewer.  Without an autosave file
+(``$SFC_VIEWER_AUTOSAVE`` off, or tests) the settings live for the session only."""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import asdict, dataclass, fields, replace
+from pathlib import Path
+
+import msgspec
+
+from sfc_core.scenario import atomic_write
+
+log = logging.getLogger("sfc_viewer")
+
+FILE_NAME = "view.json"
+
+
+@dataclass(frozen=True)
+class ViewSettings:
+    show_truth: bool = True
+    show_curve: bool = True
+    mode_3d: bool = False
+    presentation: bool = False  # larger numbers, markers and type; high contrast
+
+
+class ViewSettingsStore:
+    """Reads and writes ``view.json`` next to the autosave (``path=None``: memory only)."""
+
+    def __init__(self, autosave_path: Path | None) -> None:
+        self.path = None if autosave_path is None else Path(autosave_path).with_name(FILE_NAME)
+        self.settings = self._read()
+
+    def _read(self) -> ViewSettings:
+        if self.path is None or not self.path.exists():
+            return ViewSettings()
+        try:
+            raw = msgspec.json.decode(self.path.read_bytes())
+        except (OSError, msgspec.DecodeError) as exc:
+            log.warning("view settings: %s is unreadable (%s); using the defaults",
+                        self.path, exc)
+            return ViewSettings()
+        if not isinstance(raw, dict):
+            log.warning("view settings: %s is not an object; using the defaults", self.path)
+            return ViewSettings()
+        known = {f.name for f in fields(ViewSettings)}
+        good = {k: v for k, v in raw.items() if k in known and isinstance(v, bool)}
+        return ViewSettings(**good)
+
+    def update(self, **changes: bool) -> ViewSettings:
+        new = replace(self.settings, **{k: bool(v) for k, v in changes.items()})
+        if new != self.settings:
+            self.settings = new
+            self._write()
+        return new
+
+    def _write(self) -> None:
+        if self.path is None:
+            return
+        try:
+            atomic_write(self.path, msgspec.json.encode(asdict(self.settings)))
+        except OSError as exc:
+            log.warning("view settings: cannot write %s: %s", self.path, exc)
