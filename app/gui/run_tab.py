@@ -94,6 +94,7 @@ class RunTab:
         self.ctx = ctx
         self.controller = ctx.controller
         self._run_thread: threading.Thread | None = None
+        self._running = False  # a run to end is in progress (its thread sets it back)
         self.cancel_event = threading.Event()  # the run to end in progress stops when set
         self._user_cancel: threading.Event | None = None
         self._uplot_key: tuple | None = None
@@ -193,8 +194,9 @@ class RunTab:
 
     # ---------------------------------------------------------------- actions
     def run_to_end(self, client) -> None:
-        if self._run_thread is not None and self._run_thread.is_alive():
+        if self.running_to_end:
             raise UserError("run to end: already running")
+        self._running = True
         self.cancel_event = cancel = threading.Event()
         self.progress.value = 0.0  # type: ignore[misc]
         self.progress.visible = True
@@ -220,16 +222,23 @@ class RunTab:
                 log.exception("run to end failed")
                 self.ctx.notify(client, "Run to end", f"internal error: {exc}")
             finally:
+                # Done before the redraw it asks for: that frame's buttons must see the run
+                # over (a thread still alive then left Run to end disabled after a Cancel).
+                self._running = False
                 self.progress.visible = False
                 self.btn_cancel.visible = False
                 self.ctx.request_redraw()
 
         self._run_thread = threading.Thread(target=work, name="run-to-end", daemon=True)
-        self._run_thread.start()
+        try:
+            self._run_thread.start()
+        except BaseException:
+            self._running = False
+            raise
 
     @property
     def running_to_end(self) -> bool:
-        return self._run_thread is not None and self._run_thread.is_alive()
+        return self._running
 
     def cancel_clicked(self) -> None:
         # Reset, loads and compare changes set the same event to stop a run to end; only

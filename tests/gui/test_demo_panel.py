@@ -137,3 +137,30 @@ def test_a_malformed_view_settings_file_is_ignored(tmp_path) -> None:
         assert not a.view.presentation and a.view.show_truth
     finally:
         a.stop()
+
+
+def test_run_to_end_is_enabled_again_in_the_frame_after_a_cancel(app) -> None:
+    # The frame the run's end asks for drew the buttons while the run's thread was still
+    # alive, so Run to end stayed disabled after a Cancel (seen in Chromium under load).
+    import threading
+
+    panel, c = app.panel, app.controller
+    c.set_iteration(6)
+    drawn = threading.Event()
+
+    def draw_now() -> None:  # the loop drawing at once, on the thread that asked
+        app.refresh()
+        if not panel.run.progress.visible:
+            drawn.set()
+
+    panel.request_redraw = draw_now
+    # A run to end the user cancels at once (the plan itself is not what is tested).
+    panel.run.controller = type("Cancelled", (), {
+        "run_to_end": staticmethod(lambda progress, cancel: "cancelled"),
+        "snapshot": c.snapshot})()
+    panel.run.run_to_end(None)
+    assert drawn.wait(30)
+    panel.run.cancel_run(30)
+    snap = c.snapshot()
+    assert not snap.finished
+    assert not panel.run.btn_run.disabled, "Run to end is still disabled after the cancel"
