@@ -29,6 +29,7 @@ from .now_panel import NOW_STYLE, NowPanel
 from .run_tab import RunTab
 from .view_settings import ViewSettings, ViewSettingsStore
 from .view_tab import ViewTab
+from .words import rate
 
 if TYPE_CHECKING:
     from viser import (
@@ -356,7 +357,7 @@ class Panel(GuardedCallbacks):
                 f" · start "
                 f"{snap.start} ({start_xy})  \n"
                 f"**{mode}** · step {snap.clock:,} / {snap.clock_total:,} · "
-                f"{snap.speed:g} steps/s")
+                f"{rate(snap.speed)}")
         cmp = snap.compare
         if cmp is not None:
             state = "finished" if cmp.finished and cmp.t == cmp.total else f"step {cmp.t:,}"
