@@ -19,15 +19,16 @@ from .palette import (AGENT_COLOURS, AGENT_RGB, COMPARE_RGB, CURVE_RGB, FRONTIER
                       FRONTIER_TRUTH, HANDOVER_RGB, HEAT, MOVER_RGB, PALETTE, PATH_RGB,
                       PIVOT_RGB, REGION_RGB, ROUTE_RGB, SENSING_RGB, SPAN_RGB, START_RGB,
                       THREE_POINT_RGB, TINT0, TRAJECTORY_RGB, TRUTH, VIOLATION_RGB, VISIT0,
-                      DETECTED, FREE, FOOTPRINT_RGB, hex_rgb)
+                      DETECTED, FREE, FOOTPRINT_RGB, OPENED_RGB, hex_rgb)
 from .path import PATH_LINES_MAX_SIDE
+from .texture import opened_cells
 
 
 
 @dataclass(frozen=True)
 class Entry:
     """One legend row: its role (a stable key, for tests), its swatch colours (one, or a
-    ramp) and shape ("cell", "line", "disc", "box", "ring", "diamond"), and the words."""
+    ramp) and shape ("cell", "line", "disc", "box", "ring", "diamond", "hollow"), and the words."""
 
     role: str
     colours: tuple[tuple[int, int, int], ...]
@@ -77,8 +78,12 @@ def entries(snap, view=None) -> list[Entry]:
     if spans is not None and spans.any():
         add("span", SPAN_RGB, "cell", "blocked at this step (a door shut, an obstacle "
             "that comes and goes)")
-    if detected.any():
+    opened = opened_cells(snap) & ~visited if show_truth else np.zeros(len(blocked), bool)
+    if (detected & ~visited & ~opened).any():
         add("detected", PALETTE[DETECTED], "cell", "detected obstacle, in O")
+    if opened.any():
+        add("opened", [PALETTE[DETECTED], OPENED_RGB], "hollow",
+            "detected, open now: in O, but the map has opened it since")
     fr_free = in_frontier & ~detected & ~visited
     fr_blocked = fr_free & truth_shown
     if (fr_free & ~fr_blocked).any():
@@ -148,6 +153,10 @@ def _swatch(colours, shape: str, size: int) -> str:
         w = max(4, size // 2)
         return "".join(f'<span class="sw" style="width:{w}px;height:{size}px;border-radius:0;'
                        f'background:{hex_rgb(c)}"></span>' for c in colours)
+    if shape == "hollow":  # a light square inside a dark one (O's "open now")
+        return (f'<span class="sw" style="width:{size}px;height:{size}px;'
+                f'background:{hex_rgb(colours[1])};border:3px solid {hex_rgb(colours[0])}">'
+                "</span>")
     if len(colours) > 1:
         return "".join(_swatch((c,), shape, size) for c in colours)
     c = hex_rgb(colours[0])

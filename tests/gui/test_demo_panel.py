@@ -164,3 +164,50 @@ def test_run_to_end_is_enabled_again_in_the_frame_after_a_cancel(app) -> None:
     snap = c.snapshot()
     assert not snap.finished
     assert not panel.run.btn_run.disabled, "Run to end is still disabled after the cancel"
+
+
+def test_the_legend_lists_what_is_drawn_and_nothing_else(app) -> None:
+    import re
+
+    import numpy as np
+
+    from app.scene.legend import entries
+    from app.scene.texture import cell_states
+
+    c, view, panel = app.controller, app.view, app.panel
+
+    def roles() -> list[str]:
+        app.refresh()
+        return [e.role for e in entries(c.snapshot(), view)]
+
+    def cell_roles_drawn() -> set[str]:
+        """The cell states the texture really holds, by legend role."""
+        from app.scene import palette as pal
+
+        s = set(np.unique(cell_states(c.snapshot(), view.show_truth)).tolist())
+        name = {pal.FREE: "free", pal.TRUTH: "truth", pal.DETECTED: "detected",
+                pal.FRONTIER: "frontier", pal.FRONTIER_TRUTH: "frontier_truth",
+                pal.SPAN: "span", pal.OPENED: "opened"}
+        out = {name[v] for v in s if v in name}
+        if any(pal.VISIT0 <= v < pal.VISIT0 + pal.HEAT for v in s):
+            out.add("visited")
+        return out
+
+    cell_roles = {"free", "truth", "detected", "frontier", "frontier_truth", "span",
+                  "opened", "visited"}
+    r = roles()
+    assert set(r) & cell_roles == cell_roles_drawn()
+    assert "detected" not in r and "path" not in r and "compare" not in r
+    c.step(22)  # 22 sensed blocked: O, the path
+    r = roles()
+    assert {"detected", "path"} <= set(r) and set(r) & cell_roles == cell_roles_drawn()
+    view.set_show_truth(False)
+    r = roles()
+    assert "truth" not in r and set(r) & cell_roles == cell_roles_drawn()
+    view.set_show_truth(True)
+    c.set_compare(None, "paper")
+    assert "compare" in roles()
+    c.set_compare(None, None)
+    # The user sees swatches and words, never a colour code.
+    text = re.sub(r"<[^>]+>", " ", panel.now.html.content)
+    assert not re.search(r"#[0-9a-fA-F]{6}", text), text
