@@ -83,7 +83,7 @@ def test_keys_step_the_run(page):
     # typing into a number box is left alone: End there moves the caret, not the run.  The
     # key listener (on window, capture phase) stops every key it handles before the page
     # sees it, so End reaching the box's own listener is the sign that it was left alone.
-    box = pg.get_by_label("Steps / s")
+    box = pg.get_by_label("Speed, steps/s")
     box.click()
     box.evaluate("(el) => { window.__endInBox = null; el.addEventListener('keydown', (e) => {"
                  " if (e.key === 'End') window.__endInBox = e.defaultPrevented; }); }")
