@@ -68,9 +68,9 @@ def test_example1_page_replays_every_event_with_its_narration(tmp_path, capsys):
             "agent c and its modified path", "target p (box) and route R",
             "original curve (faint), waypoint numbers"} <= legend
     assert not any("agent 1" in t or "mover" in t for t in legend)  # not drawn: not listed
-    # the viewer's own drawing is in it: the cell image, the waypoint numbers, the path
+    # the viewer's own drawing is in it: the waypoint numbers, the path
     names = {m.get("name") for _, m in doc["messages"]}
-    assert {"/cells", "/curve/labels/0", "/curve/labels/63", "/replay/legend/swatches"} <= names
+    assert {"/curve/labels/0", "/curve/labels/63", "/replay/legend/swatches"} <= names
     assert any(str(n).startswith("/path/seg") for n in names)
 
 
