@@ -50,7 +50,7 @@ def test_example1_page_replays_every_event_with_its_narration(tmp_path, capsys):
     end = final_log(EXAMPLE1)
     assert summary["steps"] == end.total == 66
     assert summary["frames"] == 67 and summary["steps_per_frame"] == 1
-    assert not summary["thinned"] and summary["bytes"] == out.stat().st_size
+    assert not summary["thinned"] and summary["bytes"] == out.stat().st_size < 6_000_000
     html = out.read_text()
     assert "Example 1: normal obstacles · sfc-viewer replay</title>" in html
     doc = recording(html)
@@ -184,3 +184,27 @@ def test_voxels_and_a_mosaic_replay_with_their_own_drawing():
     legend = {t for i in range(20) for _, t in label_texts(doc, f"/replay/legend/{i}")}
     assert "a mosaic region's border" in legend
     assert "/regions" in {m.get("name") for _, m in doc["messages"]}
+
+
+def test_trajectory_is_drawn_and_listed():
+    r = build_replay("example1", ShareOptions(trajectory="arc", steps_per_frame=33))
+    doc = recording(r.html)
+    legend = {t for i in range(20) for _, t in label_texts(doc, f"/replay/legend/{i}")}
+    assert "smoothed trajectory" in legend
+    def curves(d) -> int:  # the smoothed curve's line nodes
+        return sum(m["type"] == "LineSegmentsMessage" and str(m.get("name")).startswith(
+            "/trajectory/curve") for _, m in d["messages"])
+
+    assert curves(doc) >= 2  # redrawn as the path grows
+    assert curves(recording(build_replay("example1", ShareOptions(steps_per_frame=33)).html)) == 0
+
+
+def test_a_64x64_run_at_20_percent_fits_in_25_mb(tmp_path):
+    """Issue 23's size bar (the benchmark records the time)."""
+    doc = {"name": "64x64 at 20%", "curve": "hilbert", "iteration": 6, "start": 0,
+           "obstacles": {"random": {"fraction": 0.2, "seed": 0}}}
+    path = tmp_path / "c.json"
+    path.write_text(json.dumps(doc))
+    r = build_replay(path)
+    assert r.total > 1000 and r.frames <= 301 and not r.thinned
+    assert r.bytes <= 25_000_000
