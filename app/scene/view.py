@@ -61,12 +61,14 @@ from .geometry import (WORLD, Z_CURVE, Z_MARK, Z_PATH, Z_ROUTE, camera_pose_for,
 from .handover import HandoverMarks
 from .markers import Markers
 from .movers import MoverLayer
+from .contrast import HIGH_CONTRAST, PRESENTATION_SCALE
 from .palette import AGENT_COLOURS, COMPARE_RGB, DETECTED, PALETTE, PATH_RGB, REGION_RGB
 from .path import PATH_LINES_MAX_SIDE, ComparePath, sync_long_path, sync_path
 from .path_image import PATH_IMAGE_MIN_SIDE, PATH_LIVE_MAX, PathImage
 from .png import encode_indexed_png
 from .sensing import SensingDisc
 from .raycast import first_solid, plane_cell
+from .rectpick import cells_covered
 from .texture import cell_states, image_index
 from .trajectory import TrajectoryLayer
 from .voxels import VoxelLayers, voxel_camera_pose
@@ -145,6 +147,10 @@ class SceneView:
         self.slice_z: int | None = None
         self.xray = True  # the voxel view opens with the obstacles translucent (issue 22)
         self.show_free = False
+        # Presentation mode (issue 22): larger markers, path and numbers, and the cells in
+        # high contrast; ``cell_palette`` is what the cells are drawn in.
+        self.presentation = False
+        self.cell_palette = PALETTE
         self._build_static()
         self.trajectory = TrajectoryLayer(self, TrajectoryOverlay())  # issue 14
 
@@ -227,6 +233,16 @@ class SceneView:
     def set_show_free(self, on: bool) -> None:
         with self.lock:
             self.show_free = bool(on)
+
+    def set_presentation(self, on: bool) -> None:
+        """Presentation mode on or off: the grid is built again at the new sizes."""
+        with self.lock:
+            if bool(on) == self.presentation:
+                return
+            self.presentation = bool(on)
+            self.cell_palette = HIGH_CONTRAST if on else PALETTE
+            self._grid_key = None
+            self._image_key = None
 
     def set_sensing_disc(self, radius: float | None) -> None:
         """Show a circle of ``radius`` (a share of the region's side: s / L, so 1 is the
@@ -338,16 +354,12 @@ class SceneView:
         return out
 
     def cells_in_screen_rect(self, camera, smin, smax) -> np.ndarray:
-        """(k, 2) lattice cells whose centres the client's camera shows inside the screen
-        rectangle (OpenCV image coordinates in 0..1).  Works for any camera pose."""
+        """(k, 2) cells of the finest lattice that the screen rectangle (OpenCV image
+        coordinates in 0..1) covers, as the client's camera shows them: every cell it
+        overlaps (``rectpick.cells_covered``).  Works for any camera pose."""
         if self._snap is None:
             return np.zeros((0, 2), np.int64)
-        cells = self._snap.cells
-        u, v, depth = self.project(camera, self.cell_centres_world(cells))
-        u0, v0 = min(smin[0], smax[0]), min(smin[1], smax[1])
-        u1, v1 = max(smin[0], smax[0]), max(smin[1], smax[1])
-        inside = (depth > 0) & (u >= u0) & (u <= u1) & (v >= v0) & (v <= v1)
-        return cells[inside].astype(np.int64)
+        return cells_covered(camera, self._side, self._cell, smin, smax)
 
     def camera_pose(self, mode_3d: bool | None = None) -> dict:
         if self.voxel_mode:
@@ -531,7 +543,9 @@ class SceneView:
             self.traffic.add("regions", segs.nbytes)
         c = self._cell
         px = 900.0 / self._side  # a cell's size on a typical screen
-        self.path.style = dict(color=PATH_RGB, thickness=float(np.clip(0.4 * px, 1.6, 6.0)))
+        big = PRESENTATION_SCALE if self.presentation else 1.0
+        self.path.style = dict(color=PATH_RGB,
+                               thickness=big * float(np.clip(0.4 * px, 1.6, 6.0)))
         self.det.style = dict(color=tuple(int(v) for v in PALETTE[DETECTED]), size=0.46 * c,
                               shape="square",
                               precision="float32" if self._side >= 256 else "float16")
@@ -540,10 +554,10 @@ class SceneView:
             h.remove()
         self._curve_nodes = draw_curve(self.scene, self.traffic, snap, cen, c, px,
                                        mosaic=self._block is not None,
-                                       visible=self.show_curve)
+                                       visible=self.show_curve, label_scale=big)
         # Markers sized to the cell, with a floor so they stay visible at iteration 10.
         # (viser draws a point of point_size s about 2 s wide in world units.)
-        m = max(0.36 * c, WORLD / 160)
+        m = max(0.36 * c, WORLD / 160) * big
         self.markers.build(m, c, max(2.0, self.path.style["thickness"] * 0.7))
         self.compare.build(m)  # B's agent; B's path restarts
         thick = float(self.path.style["thickness"])
@@ -718,7 +732,7 @@ class SceneView:
         # zlib level: tight when idle, fast while playing (a frame has a few ms).
         level = 6 if img.size <= 1 << 16 or (not _playing(snap) and img.size <= 1 << 18) \
             else (3 if img.size <= 1 << 18 else 1)
-        png = encode_indexed_png(img, PALETTE, level=level)
+        png = encode_indexed_png(img, self.cell_palette, level=level)
         self.cells._data = png  # the props field viser's own image setter writes
         self._image_encode_s = time.perf_counter() - t0
         self._image_time = self.clock()
