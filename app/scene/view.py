@@ -332,18 +332,15 @@ class SceneView:
             return None if hit is None else (hit[0], hit[1], 0)
 
     def voxels_in_screen_rect(self, camera, smin, smax) -> np.ndarray:
-        """(k, 2) (x, y) of the current slice's voxels whose centres the camera shows inside
-        the screen rectangle; empty without a slice."""
+        """(k, 2) (x, y) of the current slice's voxels that the screen rectangle covers, as
+        the camera shows the slice (its plane through the voxels' centres; every voxel it
+        overlaps, ``rectpick.cells_covered``); empty without a slice."""
         with self.lock:
             z = self.slice_z
             if not self.voxel_mode or z is None or not 0 <= z < self._side:
                 return np.zeros((0, 2), np.int64)
-            ids = np.asarray(self._snap.voxel_grid)[z].ravel()
-            u, v, depth = self.project(camera, self._centres[ids])
-            u0, v0 = min(smin[0], smax[0]), min(smin[1], smax[1])
-            u1, v1 = max(smin[0], smax[0]), max(smin[1], smax[1])
-            inside = (depth > 0) & (u >= u0) & (u <= u1) & (v >= v0) & (v <= v1)
-            return np.asarray(self._snap.cells)[ids[inside], :2].astype(np.int64)
+            return cells_covered(camera, self._side, self._cell, smin, smax,
+                                 z=(z + 0.5) * self._cell)
 
     project = staticmethod(project)
 

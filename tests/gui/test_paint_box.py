@@ -93,3 +93,35 @@ def test_the_fast_cover_equals_testing_every_cell() -> None:
             fast = {tuple(map(int, p)) for p in cells_covered(cam, side, cell, smin, smax)}
             slow = every[_overlaps(cam, every, cell, 0.0, (*smin, *smax))]
             assert fast == {tuple(map(int, p)) for p in slow}, (mode_3d, smin, smax)
+
+
+def test_a_box_in_a_voxel_layer_covers_what_it_overlaps(app) -> None:
+    from app.scene.voxels import voxel_camera_pose
+
+    c, view = app.controller, app.view
+    c.load_static("warehouse_3d")
+    app.refresh()
+    view.set_slice(8)
+    app.refresh()
+    cam = _camera(voxel_camera_pose())
+    cell = WORLD / view.side
+    z = 8.5 * cell  # the layer's plane, through its voxels' centres
+
+    def at(x, y):
+        u, v, _ = project(cam, np.array([[x * cell, y * cell, z]]))
+        return float(u[0]), float(v[0])
+
+    from app.scene.rectpick import _grid, _overlaps
+
+    a, b = at(4.4, 5.4), at(5.4, 7.4)
+    smin, smax = tuple(np.minimum(a, b)), tuple(np.maximum(a, b))
+    got = {tuple(map(int, p)) for p in view.voxels_in_screen_rect(cam, smin, smax)}
+    every = _grid(0, view.side, 0, view.side)
+    want = {tuple(map(int, p)) for p in every[_overlaps(cam, every, cell, z, (*smin, *smax))]}
+    assert got == want
+    # ... more than the voxels whose centres fall in the box (the old rule)
+    centres = np.column_stack([(every + 0.5) * cell, np.full(len(every), z)])
+    u, v, _ = project(cam, centres)
+    inside = (u >= smin[0]) & (u <= smax[0]) & (v >= smin[1]) & (v <= smax[1])
+    assert {tuple(map(int, p)) for p in every[inside]} < got
+    assert {(x, y) for x in (4, 5) for y in (5, 6, 7)} <= got
