@@ -15,7 +15,7 @@ narration of each frame's last event in the paper's words and a legend of what i
 
 A frame shows every ``steps_per_frame``-th step (by default enough that there are at most
 ``MAX_FRAMES``); a file over ``max_mb`` is drawn again with fewer frames, and its page says
-so.  MB here is 10^6 bytes.
+so (as it says when a frame shows more than one step).  MB here is 10^6 bytes.
 """
 
 from __future__ import annotations
@@ -268,7 +268,7 @@ def build_replay(scenario: Scenario | str | Path, options: ShareOptions = ShareO
     base = client_bytes()
     html, frames = "", 0
     for attempt in range(THIN_TRIES):
-        note = thin_note(spf, total, options.max_mb) if thinned else ""
+        note = frame_note(spf, total, options.max_mb, thinned)
         html, frames = draw_html(ctl, spf, options, title, note, progress, cancel)
         size = len(html.encode("utf-8"))
         if size <= cap:
@@ -282,14 +282,20 @@ def build_replay(scenario: Scenario | str | Path, options: ShareOptions = ShareO
         ratio = (size - base) / max(0.9 * cap - base, 1)
         spf = min(max(total, 1), max(spf + 1, math.ceil(spf * ratio)))
         thinned = True
-    notes = [thin_note(spf, total, options.max_mb)] if thinned else []
+    note = frame_note(spf, total, options.max_mb, thinned)
+    notes = [note] if note else []
     return Replay(html, title, frames, spf, total, thinned, time.perf_counter() - t0,
                   options.max_mb, notes)
 
 
-def thin_note(spf: int, total: int, max_mb: float) -> str:
-    return (f"Frames thinned to stay under {max_mb:g} MB: one frame every {spf:,} steps of "
-            f"{total:,} (--steps-per-frame, --max-mb).")
+def frame_note(spf: int, total: int, max_mb: float, thinned: bool) -> str:
+    """What the page says under the grid of the frames it left out ("" when none)."""
+    if thinned:
+        return (f"Frames thinned to stay under {max_mb:g} MB: one frame every {spf:,} steps "
+                f"of {total:,} (--steps-per-frame, --max-mb).")
+    if spf > 1:
+        return f"One frame every {spf:,} steps of {total:,} (--steps-per-frame)."
+    return ""
 
 
 def share_controller(live, options: ShareOptions = ShareOptions(), **kw) -> Replay:

@@ -95,6 +95,8 @@ def test_two_agents_and_movers_list_what_they_draw(tmp_path):
     names = {m.get("name") for _, m in doc["messages"]}
     assert any("mover" in str(n) for n in names), sorted(map(str, names))[:40]
     assert movers.frames <= 301 and movers.steps_per_frame == -(-movers.total // 300)
+    assert [t for _, t in label_texts(doc, "/replay/note")] == movers.notes == [
+        f"One frame every {movers.steps_per_frame} steps of {movers.total} (--steps-per-frame)."]
 
 
 def test_a_large_run_is_thinned_under_the_cap_and_says_so(tmp_path):
