@@ -50,7 +50,7 @@ def test_example1_page_replays_every_event_with_its_narration(tmp_path, capsys):
     end = final_log(EXAMPLE1)
     assert summary["steps"] == end.total == 66
     assert summary["frames"] == 67 and summary["steps_per_frame"] == 1
-    assert not summary["thinned"] and summary["bytes"] == out.stat().st_size
+    assert not summary["thinned"] and summary["bytes"] == out.stat().st_size < 6_000_000
     html = out.read_text()
     assert "Example 1: normal obstacles · sfc-viewer replay</title>" in html
     doc = recording(html)
@@ -68,9 +68,9 @@ def test_example1_page_replays_every_event_with_its_narration(tmp_path, capsys):
             "agent c and its modified path", "target p (box) and route R",
             "original curve (faint), waypoint numbers"} <= legend
     assert not any("agent 1" in t or "mover" in t for t in legend)  # not drawn: not listed
-    # the viewer's own drawing is in it: the cell image, the waypoint numbers, the path
+    # the viewer's own drawing is in it: the waypoint numbers, the path
     names = {m.get("name") for _, m in doc["messages"]}
-    assert {"/cells", "/curve/labels/0", "/curve/labels/63", "/replay/legend/swatches"} <= names
+    assert {"/curve/labels/0", "/curve/labels/63", "/replay/legend/swatches"} <= names
     assert any(str(n).startswith("/path/seg") for n in names)
 
 
@@ -95,6 +95,8 @@ def test_two_agents_and_movers_list_what_they_draw(tmp_path):
     names = {m.get("name") for _, m in doc["messages"]}
     assert any("mover" in str(n) for n in names), sorted(map(str, names))[:40]
     assert movers.frames <= 301 and movers.steps_per_frame == -(-movers.total // 300)
+    assert [t for _, t in label_texts(doc, "/replay/note")] == movers.notes == [
+        f"One frame every {movers.steps_per_frame} steps of {movers.total} (--steps-per-frame)."]
 
 
 def test_a_large_run_is_thinned_under_the_cap_and_says_so(tmp_path):
@@ -184,3 +186,27 @@ def test_voxels_and_a_mosaic_replay_with_their_own_drawing():
     legend = {t for i in range(20) for _, t in label_texts(doc, f"/replay/legend/{i}")}
     assert "a mosaic region's border" in legend
     assert "/regions" in {m.get("name") for _, m in doc["messages"]}
+
+
+def test_trajectory_is_drawn_and_listed():
+    r = build_replay("example1", ShareOptions(trajectory="arc", steps_per_frame=33))
+    doc = recording(r.html)
+    legend = {t for i in range(20) for _, t in label_texts(doc, f"/replay/legend/{i}")}
+    assert "smoothed trajectory" in legend
+    def curves(d) -> int:  # the smoothed curve's line nodes
+        return sum(m["type"] == "LineSegmentsMessage" and str(m.get("name")).startswith(
+            "/trajectory/curve") for _, m in d["messages"])
+
+    assert curves(doc) >= 2  # redrawn as the path grows
+    assert curves(recording(build_replay("example1", ShareOptions(steps_per_frame=33)).html)) == 0
+
+
+def test_a_64x64_run_at_20_percent_fits_in_25_mb(tmp_path):
+    """Issue 23's size bar (the benchmark records the time)."""
+    doc = {"name": "64x64 at 20%", "curve": "hilbert", "iteration": 6, "start": 0,
+           "obstacles": {"random": {"fraction": 0.2, "seed": 0}}}
+    path = tmp_path / "c.json"
+    path.write_text(json.dumps(doc))
+    r = build_replay(path)
+    assert r.total > 1000 and r.frames <= 301 and not r.thinned
+    assert r.bytes <= 25_000_000
