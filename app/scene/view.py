@@ -557,7 +557,9 @@ class SceneView:
                                        visible=self.show_curve, label_scale=big)
         # Markers sized to the cell, with a floor so they stay visible at iteration 10.
         # (viser draws a point of point_size s about 2 s wide in world units.)
-        m = max(0.36 * c, WORLD / 160) * big
+        m = max(0.36 * c, WORLD / 160)
+        if self.presentation:  # larger, but on a small grid still inside its cell
+            m = min(big * m, 0.40 * c) if self._side < 32 else big * m
         self.markers.build(m, c, max(2.0, self.path.style["thickness"] * 0.7))
         self.compare.build(m)  # B's agent; B's path restarts
         thick = float(self.path.style["thickness"])

@@ -99,12 +99,19 @@ def test_presentation_mode_enlarges_and_is_saved_with_the_view_settings(tmp_path
         a.refresh()
         size0 = float(view.agent.point_size)
         path0 = float(view.path.style["thickness"])
+
+        def label_scale() -> float:
+            return max(float(h.font_screen_scale) for h in view._curve_nodes
+                       if hasattr(h, "font_screen_scale"))
+
+        font0 = label_scale()
         assert not view.presentation and view.cell_palette is PALETTE
         assert "sfc-big" not in panel.now.html.content
         panel.set_presentation(True)
         a.refresh()
         assert view.presentation and panel.view_tab.presentation.value
-        assert float(view.agent.point_size) > 1.4 * size0
+        assert float(view.agent.point_size) > 1.05 * size0  # 8 x 8: up to its cell's edge
+        assert label_scale() > 1.5 * font0  # the waypoint numbers
         assert float(view.path.style["thickness"]) > 1.4 * path0
         assert "sfc-big" in panel.now.html.content
         # the cells are drawn in the high-contrast palette: its detected black is in the PNG
