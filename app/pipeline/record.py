@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import copy
 import math
+import os
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -304,18 +305,40 @@ def write_mp4(frames: Iterator[np.ndarray], out: Path, fps: int) -> None:
 
     writer = None
     try:
-        for f in frames:
-            rgb = REC_PALETTE[f]
-            if writer is None:
-                h, w = f.shape
-                writer = imageio_ffmpeg.write_frames(
-                    str(out), (w, h), fps=fps, codec="libx264", pix_fmt_out="yuv420p",
-                    macro_block_size=2, quality=7, output_params=["-f", "mp4"])
-                writer.send(None)
-            writer.send(np.ascontiguousarray(rgb))
-    finally:
-        if writer is not None:
-            writer.close()
+        try:
+            for f in frames:
+                rgb = REC_PALETTE[f]
+                if writer is None:
+                    h, w = f.shape
+                    # ffmpeg quiet: a failure is our one line, not its own lines first
+                    writer = imageio_ffmpeg.write_frames(
+                        str(out), (w, h), fps=fps, codec="libx264", pix_fmt_out="yuv420p",
+                        macro_block_size=2, quality=7, output_params=["-f", "mp4"],
+                        ffmpeg_log_level="quiet")
+                    writer.send(None)
+                writer.send(np.ascontiguousarray(rgb))
+        finally:
+            if writer is not None:
+                writer.close()
+    except OSError as e:
+        raise _why_ffmpeg_failed(e, out) from None
+
+
+def _why_ffmpeg_failed(exc: OSError, out: Path) -> OSError:
+    """ffmpeg's failure with its reason: imageio-ffmpeg raises a bare IOError (it was
+    "cannot write ...: OSError" after ffmpeg's own lines, issue 25, item 9)."""
+    import errno
+
+    if exc.strerror:
+        return exc
+    try:
+        st = os.statvfs(out.parent)
+        full = st.f_bavail * st.f_frsize < (1 << 20)
+    except OSError:
+        full = False
+    if full:
+        return OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+    return OSError(errno.EIO, "ffmpeg could not write the video")
 
 
 def record_run(run, out: Path, options: RecordOptions, *, title: str = "",

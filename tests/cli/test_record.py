@@ -102,3 +102,35 @@ def test_a_scenario_a_recording_cannot_draw_is_refused_by_name(tmp_path):
     r = run_cli("record", str(ROOT / "static_scenarios" / "warehouse_3d.json"), "-o",
                 str(tmp_path / "x.gif"))
     assert r.returncode == 2 and "curve:" in r.stderr and "3D" in r.stderr
+
+
+@pytest.fixture
+def tiny_disk(tmp_path):
+    """A 64 KB tmpfs (root in a container that allows mounts), else the test is skipped."""
+    import subprocess
+
+    where = tmp_path / "tiny"
+    where.mkdir()
+    done = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(where)],
+                          capture_output=True)
+    if done.returncode != 0:
+        pytest.skip("cannot mount a small tmpfs here")
+    yield where
+    subprocess.run(["umount", str(where)], check=False)
+
+
+def test_mp4_on_a_full_disk_is_one_line_with_the_reason(tiny_disk):
+    """ffmpeg's own lines came first, then "cannot write ...: OSError" (issue 25, item 9)."""
+    if not have_ffmpeg():
+        pytest.skip("needs imageio-ffmpeg")
+    import subprocess
+    import sys
+
+    out = tiny_disk / "run.mp4"
+    done = subprocess.run([sys.executable, "-m", "app.cli", "record",
+                           str(ROOT / "static_scenarios" / "sparse_100.json"), "-o", str(out),
+                           "--size", "400", "--quiet"], cwd=ROOT, capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 1
+    assert done.stderr == f"sfc-viewer: error: -o: cannot write {out}: No space left on device\n"
+    assert not list(tiny_disk.iterdir())  # no half file
