@@ -199,7 +199,8 @@ def _bench_floor(args: argparse.Namespace) -> int:
         print(f"{r['curve']} {r['iteration']}, {r['blocked_fraction']:.0%}, {r['strategy']}: "
               f"planner {r['planner_seconds'] * 1e3:.1f} ms ({r['moves']:,} moves, "
               f"{r['planner_ns_per_move']:.0f} ns a move), floor {r['floor_seconds'] * 1e3:.1f}"
-              f" ms, ratio {r['ratio']:.2f}x{bar}", file=sys.stderr)
+              f" ms, ratio {r['ratio']:.2f}x{bar}; CPU time {r['planner_cpu_seconds'] * 1e3:.1f}"
+              f" / {r['floor_cpu_seconds'] * 1e3:.1f} ms, {r['cpu_ratio']:.2f}x", file=sys.stderr)
     print(f"best of {repeat}; load average {table['load_average'][0]:.2f}", file=sys.stderr)
     return 0
 
@@ -314,6 +315,9 @@ def cmd_figure(args: argparse.Namespace) -> int:
     return 0
 
 
+SMOOTH_RANGE = (1e-9, 1e9)  # --speed, --turn-rate and --cell-size
+
+
 def _smooth_check(args: argparse.Namespace) -> None:
     """The smooth command's numbers, each named by its option; ValueError on a bad one."""
     import math
@@ -331,6 +335,10 @@ def _smooth_check(args: argparse.Namespace) -> None:
                         ("--cell-size", args.cell_size)):
         if value is not None and value <= 0:
             raise ValueError(f"{name}: {value} must be positive")
+        # Past these the times and lengths overflow or vanish in float64 (numpy warned).
+        if value is not None and not SMOOTH_RANGE[0] <= value <= SMOOTH_RANGE[1]:
+            raise ValueError(f"{name}: {value:g} must be within {SMOOTH_RANGE[0]:g}.."
+                             f"{SMOOTH_RANGE[1]:g}")
     if args.reverse and args.method != "dubins":
         raise ValueError(f"--reverse: only dubins drives backwards, not {args.method}")
 
