@@ -46,13 +46,18 @@ lint: install
 # Two workers (the suite's tests are independent: ports are 0, files under tmp_path), a test
 # file per worker so module fixtures are built once.
 test: install browser lint docs
-	$(BIN)/python -m pytest -q -n 2 --dist loadfile
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile -m "not soak"
 
 # The edit-test loop: everything but the browser tests and the few that start other programs
 # (sfc-viewer itself: entry points, exit codes, signals; a Dask cluster); make test stays the
 # whole suite.
 test-fast: install lint
-	$(BIN)/python -m pytest -q -m "not browser and not subprocess"
+	$(BIN)/python -m pytest -q -m "not browser and not subprocess and not soak"
+
+# The live server for 10 minutes (issue 25): 8 scripted websocket tabs and a random driver;
+# RSS, the log, every tab's last frame and the autosave checked.  SFC_SOAK_SECONDS shortens it.
+soak: install
+	SFC_SOAK=1 $(BIN)/python -m pytest -q -m soak tests/gui/test_soak.py
 
 # The docs site (mkdocs-material): --strict, so a broken link, anchor or missing page fails.
 docs: install

@@ -11,6 +11,7 @@ from __future__ import annotations
 import io
 import json
 import queue
+import re
 import threading
 import time
 import uuid
@@ -36,8 +37,9 @@ def _messages(raw: bytes) -> list[dict]:
 class Tab:
     """A websocket tab: it counts every message it receives, keeps its notices, uploads."""
 
-    def __init__(self, app) -> None:
+    def __init__(self, app, answers: bool = False) -> None:
         self.app = app
+        self.answers = answers  # run the frame probes, as the browser does (the soak test)
         self.ws = connect(f"ws://127.0.0.1:{app.port}", origin=f"http://127.0.0.1:{app.port}",
                           subprotocols=[f"viser-v{viser.__version__}"], max_size=None,
                           open_timeout=30)
@@ -62,6 +64,11 @@ class Tab:
                     if m.get("type") == "NotificationShowMessage":
                         p = m["props"]
                         self.notices.put((p["title"], p["body"]))
+                    if self.answers and m.get("type") == "RunJavascriptMessage":
+                        probe = re.search(r"frame: (\d+)", m.get("source", ""))
+                        if probe:
+                            self.ws.send(msgspec.msgpack.encode(
+                                {"type": "SfcFrameAck", "frame": int(probe.group(1))}))
                     if m.get("type") == "ReplayDoneMessage" and not self.replayed.is_set():
                         self.backlog = self.count - 1
                         self.replayed.set()
