@@ -223,8 +223,8 @@ def test_three_notifications_cover_no_control(class_page):
     # The conftest hides every notification (the software-WebGL one covers the canvas);
     # here they must show.
     pg.add_style_tag(content=".mantine-Notification-root{display:flex!important}")
-    seed = pg.get_by_label("Seed", exact=True)
-    seed.scroll_into_view_if_needed()
+    # Generate at the panel's foot, Seed above it, as a user scrolls to them
+    pg.get_by_role("button", name="Generate", exact=True).scroll_into_view_if_needed()
     client = page.client()
     titles = [f"Notice {i}" for i in range(3)]
     for i, t in enumerate(titles):
@@ -300,3 +300,46 @@ def test_presentation_mode_in_the_browser(class_page, docs_shot):
     pg.get_by_label("Presentation mode").uncheck()
     page.wait_server(lambda s: not page.app.view.presentation, what="presentation mode off")
     pg.get_by_role("tab", name="Run").click()
+
+
+def test_the_timeline_box_shows_seven_digits(class_page):
+    # At iteration 10 the box read "169420" for step 1,694,204: viser's 3rem box cut it.
+    page = class_page
+    page.load_example1("Run")
+    pg = page.page
+    tl = page.app.panel.run.timeline
+    try:
+        tl.max = 1_694_204
+        tl.value = 1_694_204  # type: ignore[misc]
+        lab = pg.locator("label", has_text="Timeline").first
+        slider_id = lab.get_attribute("for")
+        box = pg.locator(f'[id="{slider_id}"]').locator("xpath=..").locator(
+            "input.mantine-NumberInput-input")
+        pg.wait_for_function("(e) => e.value === '1694204'", arg=box.element_handle())
+        fits = box.evaluate("e => [e.scrollWidth, e.clientWidth]")
+        assert fits[0] <= fits[1], f"the box cuts its digits: {fits}"
+    finally:
+        page.app.controller.reset()
+        page.app.refresh()
+
+
+def test_one_speed_control_in_steps_per_second(class_page):
+    # There were three: a log10 slider showing "1.48", a steps/s box, and presets where
+    # "3×" meant 5 steps/s.
+    page = class_page
+    page.load_example1("Run")
+    pg = page.page
+    body = pg.inner_text("body")
+    assert "log10" not in body and "3×" not in body
+    labels = pg.evaluate("() => Array.from(document.querySelectorAll('button'))"
+                         ".map(b => b.innerText.trim()).filter(t => t.endsWith('/s'))")
+    assert labels == ["1/s", "2/s", "5/s", "10/s", "20/s", "50/s", "100/s", "1k/s", "10k/s"]
+    pg.get_by_role("button", name="5/s", exact=True).click()
+    page.wait_server(lambda s: s.speed == 5, what="5/s: 5 steps/s")
+    box = pg.get_by_label("Speed, steps/s", exact=True)
+    pg.wait_for_function("(e) => e.value === '5'", arg=box.element_handle())
+    box.fill("250")
+    box.press("Enter")
+    page.wait_server(lambda s: s.speed == 250, what="the box: 250 steps/s")
+    # A rate the presets do not hold is still shown, in steps per second, in the status.
+    pg.wait_for_function("() => document.body.innerText.includes('250 steps/s')")
