@@ -8,7 +8,7 @@ tested against the rectangle by separating axes: the rectangle's two and the qua
 edge normals.  Only cells overlapping the bounding box of the rectangle's footprint on the
 grid (its corners' rays met with the plane) can be covered; those well inside the footprint
 are, and only the ring between is tested (under the 2D camera, which looks straight down,
-the ring is one cell wide).  Measured on the 2-core Xeon at a load of 9 to 13, a box over a
+the ring is one cell wide).  Measured on the 2-core AMD EPYC at a load of 9 to 13, a box over a
 sixth of a 1024 x 1024 grid: 2.6 s testing every cell; 13 ms so under the 2D camera, 0.84 s
 under the 3D one (its footprint is a trapezoid: a wider ring)."""
 
