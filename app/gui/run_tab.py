@@ -15,6 +15,7 @@ import numpy as np
 from sfc_core.curves import CURVES
 from sfc_core.strategies import DESCRIPTIONS, STRATEGIES
 
+from ..scene.compare_grid import COMPARE_LAYOUTS
 from ..scene.palette import AGENT_COLOURS, COMPARE_RGB, PATH_RGB, hex_rgb
 from .words import count
 from ..session import Mode, UserError
@@ -69,6 +70,15 @@ def slider_to_speed(x: float) -> float:
     return float(max(1, min(10000, round(v, 2 if v < 10 else 0))))
 
 
+def log_numbering(snap) -> tuple[str, str]:
+    """Whose numbering run A's and run B's log lines name cells in: each run's curve (a
+    mosaic's B runs on A's mosaic, so both use its numbering)."""
+    cmp = snap.compare
+    if snap.regions:
+        return "mosaic numbering", "mosaic numbering"
+    return f"{snap.curve} numbering", f"{cmp.curve if cmp is not None else snap.curve} numbering"
+
+
 class RunTab:
     """The Run tab's controls (built inside the tab's context) and what they do."""
 
@@ -86,6 +96,7 @@ class RunTab:
     compare_strategy: GuiDropdownHandle[str]
     compare_crossing: GuiDropdownHandle[str]
     compare_agents: GuiDropdownHandle[str]
+    compare_layout: GuiDropdownHandle[str]
     agents_num: GuiNumberHandle[int]
     split: GuiDropdownHandle[str]
     stop_which: GuiDropdownHandle[str]
@@ -158,6 +169,10 @@ class RunTab:
                 "B agents", (SAME_AS_A, *(str(k) for k in range(1, MAX_AGENTS + 1))),
                 initial_value=SAME_AS_A,
                 hint="B's agent count: K against K' on the shared clock")
+            self.compare_layout = gui.add_dropdown(
+                "Compare layout", COMPARE_LAYOUTS, initial_value=ctx.view.compare_layout,
+                hint="side by side: B on its own grid right of A's, each with its own "
+                "cells, path, agent and numbers; overlay: B's path and agent over A's grid")
         with gui.add_folder("Trajectory"):  # issue 14: what a robot can drive
             self.trajectory = TrajectoryControls(ctx)
         self.metrics_md = gui.add_markdown("")
@@ -192,6 +207,7 @@ class RunTab:
            lambda e: self.apply_compare() if self.compare_on.value else None)
         on(self.compare_agents, "Compare",
            lambda e: self.apply_compare() if self.compare_on.value else None)
+        on(self.compare_layout, "Compare layout", lambda e: self.set_compare_layout())
         on(self.agents_num, "Agents",
            lambda e: self.set_agents(self.agents_num.value, e.client))
         on(self.split, "Split", lambda e: self.set_split(self.split.value, e.client))
@@ -301,6 +317,11 @@ class RunTab:
         if word != "agent" or not num.isdigit():
             raise UserError(f"stop agent: {choice!r} names no agent")
         self.controller.stop_agent(int(num))
+
+    def set_compare_layout(self) -> None:
+        """B side by side on its own grid, or over A's (a view setting: the runs go on)."""
+        self.ctx.view.set_compare_layout(self.compare_layout.value)
+        self.ctx.request_redraw()
 
     def apply_compare(self) -> None:
         """Compare on with B's chosen curve and strategy, or off."""
@@ -472,20 +493,24 @@ class RunTab:
 
     @staticmethod
     def log_text(snap, n: int = LOG_LINES) -> str:
-        """The event log, newest first; with compare on, run A's and then run B's."""
+        """The event log, newest first; with compare on, run A's and then run B's, each
+        line saying whose numbering its cells are in ("B (moore numbering): at cell 63:
+        ..."): B on another curve numbers the cells its own way (issue 22 §4)."""
         cmp = snap.compare
 
-        def block(title: str, log) -> str:
+        def block(title: str, log, prefix: str = "") -> str:
             lines = list(log)[-n:][::-1]  # newest first
             head = f'<div class="sfc-log"><b>{title}</b> <span>(newest first)</span>'
             if not lines:
                 return head + '<p><i>nothing yet: press Step or Play</i></p></div>'
-            body = "".join(f"<div>{html.escape(line)}</div>" for line in lines)
+            body = "".join(f"<div>{html.escape(prefix + line)}</div>" for line in lines)
             return f'{head}<div class="sfc-lines">{body}</div></div>'
 
         if cmp is None:
             return block("Event log", snap.log)
-        return block("Event log, run A", snap.log) + block("Event log, run B", cmp.log)
+        a, b = log_numbering(snap)
+        return (block(f"Event log, run A ({a})", snap.log, f"A ({a}): ")
+                + block(f"Event log, run B ({b})", cmp.log, f"B ({b}): "))
 
     def _sync_uplot(self, snap, finished: bool) -> None:
         """Coverage over moves at the end of the run; with compare on, A's and B's (dashed)

@@ -18,9 +18,10 @@ FLOOR_Z = 0.001 * WORLD  # 3D: on the floor (lifted as high as the 2D marks, see
 
 
 def draw_curve(scene, traffic: Traffic, snap, cen: np.ndarray, c: float, px: float, *,
-               mosaic: bool, visible: bool) -> list:
+               mosaic: bool, visible: bool, root: str = "/curve") -> list:
     """The curve's line node and label nodes for the snapshot's grid: cell centres ``cen``,
-    cell side ``c`` in scene units, about ``px`` pixels on screen."""
+    cell side ``c`` in scene units, about ``px`` pixels on screen; under ``root`` (run B's
+    own grid draws its curve under its own, ``compare_grid.CompareGrid``)."""
     side = int(snap.side)
     nodes: list = []
     k = snap.iteration
@@ -34,15 +35,16 @@ def draw_curve(scene, traffic: Traffic, snap, cen: np.ndarray, c: float, px: flo
             seg = seg[region[:-1] == region[1:]]
         thick = float(np.clip(0.12 * px, 1.0, 2.5))
         nodes.append(scene.add_line_segments(
-            "/curve/lines", seg, CURVE_RGB, thickness=thick, thickness_units="screen",
+            f"{root}/lines", seg, CURVE_RGB, thickness=thick, thickness_units="screen",
             visible=visible))
         traffic.add("curve", seg.nbytes)
+    labels = LABELS if root == "/curve" else f"{root}/labels"
     if not mosaic and k <= LABEL_MAX_ITERATION \
             and side <= 2 ** LABEL_MAX_ITERATION:
         scale = float(np.clip(px / 70.0, 0.55, 1.0))
         for i, (x, y) in enumerate(snap.cells.tolist()):
             nodes.append(scene.add_label(
-                f"{LABELS}/{i}", str(i),
+                f"{labels}/{i}", str(i),
                 position=((x + 0.06) * c, (y + 0.94) * c, LABEL_Z),
                 font_screen_scale=scale, anchor="top-left", visible=visible))
             traffic.add("labels", len(str(i)))

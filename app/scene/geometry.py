@@ -30,17 +30,29 @@ def project(camera, world: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
     return u, v, depth
 
 
-def camera_pose_for(mode_3d: bool) -> dict:
+WIDE = 2.12 * WORLD  # two grids side by side (compare): A's, a gap, B's
+WIDE_ASPECT = 1.15  # a canvas's width / height beside the panel at 1280 x 800, when unknown
+
+
+def camera_pose_for(mode_3d: bool, wide: bool = False, aspect: float | None = None) -> dict:
     """Where a client's camera goes: straight down from far away with a small fov (2D),
-    a hair off vertical so "up" on screen is +y; or an oblique view (3D)."""
+    a hair off vertical so "up" on screen is +y; or an oblique view (3D).  ``wide``: frame
+    two grids side by side (compare), the canvas ``aspect`` (width / height) wide."""
     c = WORLD / 2
+    cx, scale = c, 1.0
+    if wide:
+        a = float(aspect) if aspect and aspect > 0 else WIDE_ASPECT
+        cx = WIDE / 2
+        # the vertical half-extent that shows the whole width (and the titles over it)
+        scale = max(1.0, (0.54 * WIDE / a) / (0.56 * WORLD))
     if mode_3d:
         fov = math.radians(40)
-        return dict(position=(c, c - 1.3 * WORLD, 1.2 * WORLD), look_at=(c, 0.47 * WORLD, 0.0),
-                    up=(0.0, 0.0, 1.0), fov=fov)
+        return dict(position=(cx, c - 1.3 * WORLD * scale, 1.2 * WORLD * scale),
+                    look_at=(cx, 0.47 * WORLD, 0.0), up=(0.0, 0.0, 1.0), fov=fov)
     fov = math.radians(14)
-    h = 0.56 * WORLD / math.tan(fov / 2)
-    return dict(position=(c, c - 1e-3 * h, h), look_at=(c, c, 0.0), up=(0.0, 0.0, 1.0),
+    h = 0.56 * WORLD * scale / math.tan(fov / 2)
+    cy = c + (0.03 * WORLD if wide else 0.0)  # room for the titles over the grids
+    return dict(position=(cx, cy - 1e-3 * h, h), look_at=(cx, cy, 0.0), up=(0.0, 0.0, 1.0),
                 fov=fov)
 
 

@@ -4,8 +4,10 @@ common prefix first), its long-path form whose older part is painted into a ``Pa
 and compare mode's run B (its path and its agent).
 
 Run B's path is drawn in unit-square coordinates, so a B on another lattice (peano's 3^k)
-lies over the same square, a fifth of a cell up and right of A's and thinner, so that where
-both take the same step both lines show side by side.  Beyond 256 x 256 it is not drawn.
+fills the same square: side by side (the default, issue 22 §4) on B's own grid to the right
+of A's (``compare_grid.CompareGrid``), as thick as A's; as an overlay over A's grid, a fifth
+of a cell up and right of A's and thinner, so that where both take the same step both lines
+show.  Beyond 256 x 256 it is not drawn.
 """
 
 from __future__ import annotations
@@ -111,9 +113,11 @@ class ComparePath:
         self.key = None
         self._agent_pos = None
 
-    def update(self, cmp, grid_key, cell: float, thickness: float) -> None:
+    def update(self, cmp, grid_key, cell: float, thickness: float,
+               offset: float | None = None) -> None:
         """Draw run B (``snap.compare``, None: take it away); ``cell`` is A's cell side and
-        ``thickness`` A's line width."""
+        ``thickness`` A's line width; ``offset``: B's own grid's left edge (side by side),
+        None to draw B over A's grid."""
         if cmp is None:
             if self.key is not None:
                 self.path.clear()
@@ -126,7 +130,7 @@ class ComparePath:
                     self.traffic.add("marks", 0, overhead=UPDATE_OVERHEAD)
             return
         block = cmp.cell_block
-        key = (grid_key, cmp.curve, cmp.iteration, block is None)
+        key = (grid_key, cmp.curve, cmp.iteration, block is None, offset)
         if key != self.key:
             self.key = key
             self.side = int(cmp.side)
@@ -134,14 +138,19 @@ class ComparePath:
             cen = np.zeros((len(cmp.cells), 3), np.float32)
             half = 0.5 if block is None else np.asarray(block)[:, None] / 2.0  # a mosaic
             cen[:, :2] = (np.asarray(cmp.cells) + half) * cb
-            # Beside A's path, not over it: where both runs take the same step, B's thinner
-            # purple line runs a fifth of a cell up and right of A's red one.
-            cen[:, :2] += COMPARE_OFFSET * min(cb, cell)
+            if offset is None:
+                # Beside A's path, not over it: where both runs take the same step, B's
+                # thinner line runs a fifth of a cell up and right of A's.
+                cen[:, :2] += COMPARE_OFFSET * min(cb, cell)
+                width = max(1.5, 0.5 * thickness)
+            else:  # on B's own grid
+                cen[:, 0] += offset
+                width = thickness
             cen[:, 2] = 0.001 * WORLD  # just above A's path, below the route R
             self.centres = cen
             self.path.clear()
             self._drawn = np.zeros(0, np.int32)
-            self.path.style = dict(color=COMPARE_RGB, thickness=max(1.5, 0.5 * thickness))
+            self.path.style = dict(color=COMPARE_RGB, thickness=width)
         if self.side <= PATH_LINES_MAX_SIDE:
             path = np.asarray(cmp.path)
             if sync_path(self.path, self.centres, self._drawn, path) is not None:

@@ -23,9 +23,11 @@ wire is kept proportional to what changed (viser re-sends a whole array on every
   route R is one node whose points change when a new detour starts (``markers.Markers``).
 - The original curve is drawn faint where it can be seen (iteration <= 7), with the waypoint
   numbers as labels at iteration <= 4 (in 3D too, lifted over the blocks).
-- Compare mode (``snap.compare``): run B's path is a second append-only layer in its own
-  colour and B's agent a smaller marker on top (``path.ComparePath``); the cell texture
-  (visit heat, frontier, O) is run A's.
+- Compare mode (``snap.compare``): side by side (the default), run B is a second grid to
+  the right of A's with its own cells, curve, numbers and title (``compare_grid``), and the
+  camera frames both; as an overlay, B's path and agent lie over A's grid a fifth of a cell
+  aside and the cells are A's.  B's path is a second append-only layer in its own colour
+  and B's agent a smaller marker (``path.ComparePath``).
 - The sensing disc (optional): a circle of the sensing radius s around the agent, one
   line-segment node that only moves with the agent (its points change with the radius).  The
   radius is given as a share of the region's side (s / L), since the region is the grid.
@@ -55,6 +57,7 @@ if TYPE_CHECKING:
 from .agents import AgentLayers
 from .append import AppendLayer, Traffic
 from .blocks import Blocks3D
+from .compare_grid import COMPARE_LAYOUTS, OFFSET, SIDE_BY_SIDE, CompareGrid
 from .curve import CURVE_MAX_ITERATION, draw_curve, lift_labels
 from .geometry import (WORLD, Z_CURVE, Z_MARK, Z_PATH, Z_ROUTE, camera_pose_for, project,
                        square)
@@ -146,6 +149,8 @@ class SceneView:
         self.slice_z: int | None = None
         self.xray = True  # the voxel view opens with the obstacles translucent (issue 22)
         self.show_free = False
+        self.compare_layout = SIDE_BY_SIDE  # or "overlay" (issue 22 §4)
+        self._wide = False  # the cameras frame two grids (compare side by side)
         self._build_static()
         self.trajectory = TrajectoryLayer(self, TrajectoryOverlay())  # issue 14
 
@@ -166,6 +171,7 @@ class SceneView:
         self.path = AppendLayer(self, "/path/seg", "segments")
         self.path_image = PathImage(self, "/path/image")
         self.compare = ComparePath(self)
+        self.compare_grid = CompareGrid(sc, self.traffic)  # run B's own grid, side by side
         # Several agents (issue 11): A's in their colours, B's (compare) in B's colour.
         self.team = AgentLayers(self, "/path/agents", "/marks/agents")
         self.team_b = AgentLayers(self, "/path/agents_b", "/marks/agents_b")
@@ -228,6 +234,23 @@ class SceneView:
     def set_show_free(self, on: bool) -> None:
         with self.lock:
             self.show_free = bool(on)
+
+    def set_compare_layout(self, layout: str) -> None:
+        """Compare's run B "side by side" (its own grid beside A's) or "overlay" (over
+        A's grid)."""
+        if layout not in COMPARE_LAYOUTS:
+            from ..session.inputs import UserError
+
+            raise UserError(f"compare layout: {layout!r} is not one of "
+                            f"{', '.join(COMPARE_LAYOUTS)}")
+        with self.lock:
+            self.compare_layout = layout
+
+    def side_by_side(self, snap=None) -> bool:
+        """Whether run B is drawn as its own grid (compare on, side by side, a 2D map)."""
+        snap = self._snap if snap is None else snap
+        return (snap is not None and snap.compare is not None and not self.voxel_mode
+                and getattr(snap, "dim", 2) != 3 and self.compare_layout == SIDE_BY_SIDE)
 
     def set_sensing_disc(self, radius: float | None) -> None:
         """Show a circle of ``radius`` (a share of the region's side: s / L, so 1 is the
@@ -349,13 +372,20 @@ class SceneView:
     def camera_pose(self, mode_3d: bool | None = None) -> dict:
         if self.voxel_mode:
             return voxel_camera_pose()
-        return self.camera_pose_for(self.mode_3d if mode_3d is None else mode_3d)
+        return self.camera_pose_for(self.mode_3d if mode_3d is None else mode_3d,
+                                    wide=self._wide)
 
     camera_pose_for = staticmethod(camera_pose_for)
 
     def apply_camera(self, camera=None) -> None:
         """Point one client's camera (or the initial camera of new clients) at the grid."""
         pose = self.camera_pose()
+        if self._wide and not self.voxel_mode and camera is not None:
+            try:
+                aspect = float(camera.aspect)
+            except Exception:  # a tab that has not sent its canvas size yet
+                aspect = None
+            pose = self.camera_pose_for(self.mode_3d, wide=True, aspect=aspect)
         target = self.server.initial_camera if camera is None else camera
         target.fov = pose["fov"]
         target.position = pose["position"]
@@ -399,8 +429,10 @@ class SceneView:
                              lines=self.path_lines(), targets=True, fast=fast,
                              flicker=fast and snap.speed > 2 * self.frame_rate(),
                              speed=snap.speed, long_paths=self.path_image_on())
+            beside = self.side_by_side(snap)
             self.compare.update(snap.compare, self._grid_key, self._cell,
-                                float(self.path.style.get("thickness", 3.0)))
+                                float(self.path.style.get("thickness", 3.0)),
+                                OFFSET if beside else None)
             cmp = snap.compare
             # B's agent 0 is ComparePath's; the others are drawn alike beside it.
             self.team_b.update(cmp.agents[1:] if cmp is not None else (),
@@ -415,8 +447,17 @@ class SceneView:
             else:
                 self._update_markers(snap)
             self.disc.update(self.centre(snap.current))
-            if self._image_due(snap):
+            due = self._image_due(snap)
+            if due:
                 self._update_image(snap)
+            if beside:  # B's cells change in the frame A's do: both show one step
+                self.compare_grid.update(snap, self._grid_key, show_truth=self.show_truth,
+                                         show_curve=self.show_curve, image_due=due)
+            else:
+                self.compare_grid.hide()
+            if beside != self._wide:  # two grids, or one again: the cameras frame them
+                self._wide = beside
+                self._point_cameras()
             self.blocks3d.update(snap, mode_3d=self.mode_3d, show_truth=self.show_truth,
                                  fast=_fast(snap), image_key=self._image_key,
                                  grid_key=self._grid_key, centres=self._centres,
@@ -468,6 +509,8 @@ class SceneView:
                                  cell=self._cell, block=None)
             self.team.update((), self._centres, AGENT_COLOURS, key=None, lines=False)
             self.compare.update(None, None, self._cell, 1.0)
+            self.compare_grid.hide()
+            self._wide = False
             # The path and the marks stand at the voxels' centres, not lifted over a plane.
             self._frame_path.position = (0.0, 0.0, 0.0)
             self._frame_marks.position = (0.0, 0.0, -Z_MARK_WORLD)

@@ -163,6 +163,14 @@ class CompareSnapshot:
     agents: tuple[AgentView, ...] = ()  # B's agents when the runs share the clock
     k: int = 1  # B's agent count
     follows_agents: bool = True  # B's agent count was left "same as A"
+    # B's own state at t, on B's waypoints, for its own grid beside A's (issue 22 §4):
+    # ground truth in effect, O, visit counts, A(V, G) - O, and on a mosaic the
+    # [y, x] -> waypoint map of A's mosaic (None on a lattice).
+    blocked: np.ndarray | None = None
+    detected: np.ndarray | None = None
+    visit_count: np.ndarray | None = None
+    frontier: np.ndarray | None = None
+    order: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -436,6 +444,12 @@ class SnapshotBuilder:
             return None
         t = min(self.ctl.cursor, rb.total)
         w = rb.walk_to(t)
+        visits = w.visits.copy()
+        detected = w.detected.copy()
+        frontier = np.array(w.front, dtype=np.int32)
+        blocked = rb.mask_at(t)
+        for a in (visits, detected, frontier):
+            a.setflags(write=False)
         path = rb.path_at(t)
         lo = max(0, t - LOG_LINES)
         if isinstance(rb, AgentsRun):
@@ -454,7 +468,7 @@ class SnapshotBuilder:
             path=path,
             current=int(path[-1]),
             finished=rb.finished,
-            metrics=run_metrics(rb, t, w.visits, w.detected, rb.mask_at(t)),
+            metrics=run_metrics(rb, t, visits, detected, blocked),
             t=t,
             total=rb.total,
             follows_curve=curve_spec is None,
@@ -468,4 +482,9 @@ class SnapshotBuilder:
             agents=agent_views(rb, t) if isinstance(rb, AgentsRun) else (),
             k=rb.k if isinstance(rb, AgentsRun) else 1,
             follows_agents=cmp.agents is None,
+            blocked=blocked,
+            detected=detected,
+            visit_count=visits,
+            frontier=frontier,
+            order=rb.layout.order if rb.layout.is_mosaic else None,
         )

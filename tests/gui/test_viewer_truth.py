@@ -311,6 +311,7 @@ def test_compare_shows_b_in_the_plot_and_the_log_and_beside_a(app) -> None:
     from app.scene.path import COMPARE_OFFSET
 
     c, view, panel = app.controller, app.view, app.panel
+    view.set_compare_layout("overlay")  # B over A's grid (side by side: test_compare_grid)
     c.set_compare(None, "ba-star")
     c.run_to_end()
     app.refresh()

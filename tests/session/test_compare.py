@@ -454,12 +454,13 @@ def test_run_json_has_both_runs(ctl: Controller) -> None:
 # --------------------------------------------------------------------------- server level
 
 
-def test_view_and_panel_show_both_runs(app) -> None:
+def test_overlay_view_and_panel_show_both_runs(app) -> None:
     from app.scene.geometry import WORLD
     from app.scene.palette import COMPARE_RGB
     from app.scene.path import COMPARE_OFFSET
 
     c, view, panel = app.controller, app.view, app.panel
+    view.set_compare_layout("overlay")  # side by side is the default (test_compare_grid.py)
     panel.compare_strategy.value = "ba-star"
     panel.compare_on.value = True
     panel.run.apply_compare()  # what the checkbox's callback does
@@ -496,11 +497,12 @@ def test_view_and_panel_show_both_runs(app) -> None:
     assert "| metric | value |" in panel.metrics_md.content
 
 
-def test_view_draws_b_on_another_lattice_over_the_same_square(app) -> None:
+def test_overlay_draws_b_on_another_lattice_over_the_same_square(app) -> None:
     from app.scene.geometry import WORLD
     from app.scene.path import COMPARE_OFFSET
 
     c, view = app.controller, app.view
+    view.set_compare_layout("overlay")
     c.set_compare("peano", None)
     c.run_to_end()
     app.refresh()
