@@ -86,7 +86,8 @@ class CompareGrid:
             self.image_key = None
 
     def update(self, snap, grid_key, *, show_truth: bool, show_curve: bool,
-               image_due: bool, palette: np.ndarray = PALETTE) -> None:
+               image_due: bool, palette: np.ndarray = PALETTE,
+               label_scale: float = 1.0) -> None:
         """Draw run B (``snap.compare``) as its own grid.  ``image_due``: A's cells are
         redrawn in this frame, so B's are too (they show the same step); a grid just shown
         or rebuilt is drawn at once."""
@@ -94,9 +95,10 @@ class CompareGrid:
         if cmp is None:
             self.hide()
             return
-        key = (grid_key, cmp.curve, cmp.iteration, cmp.side, cmp.cell_block is None)
+        key = (grid_key, cmp.curve, cmp.iteration, cmp.side, cmp.cell_block is None,
+               label_scale)
         if key != self.key:
-            self._build(snap, cmp, key, show_curve)
+            self._build(snap, cmp, key, show_curve, label_scale)
             image_due = True
         if not self.shown:
             self.shown = True
@@ -106,7 +108,7 @@ class CompareGrid:
         for h in self.curve_nodes:
             if h.visible != show_curve:
                 h.visible = show_curve
-        ikey = (snap.version, show_truth, id(palette))
+        ikey = (snap.version, show_truth, id(palette))  # a palette is a module constant
         if image_due and ikey != self.image_key:
             self.states = cell_states(cmp, show_truth)
             img = image_index(self.states, self.order, self.side, self.block)
@@ -124,7 +126,7 @@ class CompareGrid:
             self.title_a.text, self.title_b.text = titles
             self.traffic.add("compare_titles", sum(len(s) for s in titles))
 
-    def _build(self, snap, cmp, key: tuple, show_curve: bool) -> None:
+    def _build(self, snap, cmp, key: tuple, show_curve: bool, label_scale: float) -> None:
         self.key = key
         self.image_key = None
         self.side = side = int(cmp.side)
@@ -141,7 +143,7 @@ class CompareGrid:
                                cell_region=snap.cell_region if block is not None else None)
         self.curve_nodes = draw_curve(self.scene, self.traffic, grid, cen, c, 900.0 / side,
                                       mosaic=block is not None, visible=show_curve,
-                                      root="/compare/curve")
+                                      label_scale=label_scale, root="/compare/curve")
         if self.region_lines is not None:
             self.region_lines.remove()
             self.region_lines = None

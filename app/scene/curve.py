@@ -18,7 +18,8 @@ FLOOR_Z = 0.001 * WORLD  # 3D: on the floor (lifted as high as the 2D marks, see
 
 
 def draw_curve(scene, traffic: Traffic, snap, cen: np.ndarray, c: float, px: float, *,
-               mosaic: bool, visible: bool, root: str = "/curve") -> list:
+               mosaic: bool, visible: bool, label_scale: float = 1.0,
+               root: str = "/curve") -> list:
     """The curve's line node and label nodes for the snapshot's grid: cell centres ``cen``,
     cell side ``c`` in scene units, about ``px`` pixels on screen; under ``root`` (run B's
     own grid draws its curve under its own, ``compare_grid.CompareGrid``)."""
@@ -41,7 +42,7 @@ def draw_curve(scene, traffic: Traffic, snap, cen: np.ndarray, c: float, px: flo
     labels = LABELS if root == "/curve" else f"{root}/labels"
     if not mosaic and k <= LABEL_MAX_ITERATION \
             and side <= 2 ** LABEL_MAX_ITERATION:
-        scale = float(np.clip(px / 70.0, 0.55, 1.0))
+        scale = float(np.clip(px / 70.0, 0.55, 1.0)) * label_scale
         for i, (x, y) in enumerate(snap.cells.tolist()):
             nodes.append(scene.add_label(
                 f"{labels}/{i}", str(i),

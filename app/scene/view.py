@@ -64,6 +64,7 @@ from .geometry import (WORLD, Z_CURVE, Z_MARK, Z_PATH, Z_ROUTE, camera_pose_for,
 from .handover import HandoverMarks
 from .markers import Markers
 from .movers import MoverLayer
+from .contrast import HIGH_CONTRAST, PRESENTATION_SCALE
 from .palette import AGENT_COLOURS, COMPARE_RGB, DETECTED, PALETTE, PATH_RGB, REGION_RGB
 from .path import PATH_LINES_MAX_SIDE, ComparePath, sync_long_path, sync_path
 from .path_image import PATH_IMAGE_MIN_SIDE, PATH_LIVE_MAX, PathImage
@@ -151,6 +152,10 @@ class SceneView:
         self.show_free = False
         self.compare_layout = SIDE_BY_SIDE  # or "overlay" (issue 22 §4)
         self._wide = False  # the cameras frame two grids (compare side by side)
+        # Presentation mode (issue 22): larger markers, path and numbers, and the cells in
+        # high contrast; ``cell_palette`` is what the cells are drawn in.
+        self.presentation = False
+        self.cell_palette = PALETTE
         self._build_static()
         self.trajectory = TrajectoryLayer(self, TrajectoryOverlay())  # issue 14
 
@@ -251,6 +256,15 @@ class SceneView:
         snap = self._snap if snap is None else snap
         return (snap is not None and snap.compare is not None and not self.voxel_mode
                 and getattr(snap, "dim", 2) != 3 and self.compare_layout == SIDE_BY_SIDE)
+    def set_presentation(self, on: bool) -> None:
+        """Presentation mode on or off: the grid is built again at the new sizes."""
+        with self.lock:
+            if bool(on) == self.presentation:
+                return
+            self.presentation = bool(on)
+            self.cell_palette = HIGH_CONTRAST if on else PALETTE
+            self._grid_key = None
+            self._image_key = None
 
     def set_sensing_disc(self, radius: float | None) -> None:
         """Show a circle of ``radius`` (a share of the region's side: s / L, so 1 is the
@@ -340,18 +354,15 @@ class SceneView:
             return None if hit is None else (hit[0], hit[1], 0)
 
     def voxels_in_screen_rect(self, camera, smin, smax) -> np.ndarray:
-        """(k, 2) (x, y) of the current slice's voxels whose centres the camera shows inside
-        the screen rectangle; empty without a slice."""
+        """(k, 2) (x, y) of the current slice's voxels that the screen rectangle covers, as
+        the camera shows the slice (its plane through the voxels' centres; every voxel it
+        overlaps, ``rectpick.cells_covered``); empty without a slice."""
         with self.lock:
             z = self.slice_z
             if not self.voxel_mode or z is None or not 0 <= z < self._side:
                 return np.zeros((0, 2), np.int64)
-            ids = np.asarray(self._snap.voxel_grid)[z].ravel()
-            u, v, depth = self.project(camera, self._centres[ids])
-            u0, v0 = min(smin[0], smax[0]), min(smin[1], smax[1])
-            u1, v1 = max(smin[0], smax[0]), max(smin[1], smax[1])
-            inside = (depth > 0) & (u >= u0) & (u <= u1) & (v >= v0) & (v <= v1)
-            return np.asarray(self._snap.cells)[ids[inside], :2].astype(np.int64)
+            return cells_covered(camera, self._side, self._cell, smin, smax,
+                                 z=(z + 0.5) * self._cell)
 
     project = staticmethod(project)
 
@@ -452,7 +463,10 @@ class SceneView:
                 self._update_image(snap)
             if beside:  # B's cells change in the frame A's do: both show one step
                 self.compare_grid.update(snap, self._grid_key, show_truth=self.show_truth,
-                                         show_curve=self.show_curve, image_due=due)
+                                         show_curve=self.show_curve, image_due=due,
+                                         palette=self.cell_palette,
+                                         label_scale=PRESENTATION_SCALE if self.presentation
+                                         else 1.0)
             else:
                 self.compare_grid.hide()
             if beside != self._wide:  # two grids, or one again: the cameras frame them
@@ -571,7 +585,9 @@ class SceneView:
             self.traffic.add("regions", segs.nbytes)
         c = self._cell
         px = 900.0 / self._side  # a cell's size on a typical screen
-        self.path.style = dict(color=PATH_RGB, thickness=float(np.clip(0.4 * px, 1.6, 6.0)))
+        big = PRESENTATION_SCALE if self.presentation else 1.0
+        self.path.style = dict(color=PATH_RGB,
+                               thickness=big * float(np.clip(0.4 * px, 1.6, 6.0)))
         self.det.style = dict(color=tuple(int(v) for v in PALETTE[DETECTED]), size=0.46 * c,
                               shape="square",
                               precision="float32" if self._side >= 256 else "float16")
@@ -580,10 +596,12 @@ class SceneView:
             h.remove()
         self._curve_nodes = draw_curve(self.scene, self.traffic, snap, cen, c, px,
                                        mosaic=self._block is not None,
-                                       visible=self.show_curve)
+                                       visible=self.show_curve, label_scale=big)
         # Markers sized to the cell, with a floor so they stay visible at iteration 10.
         # (viser draws a point of point_size s about 2 s wide in world units.)
         m = max(0.36 * c, WORLD / 160)
+        if self.presentation:  # larger, but on a small grid still inside its cell
+            m = min(big * m, 0.40 * c) if self._side < 32 else big * m
         self.markers.build(m, c, max(2.0, self.path.style["thickness"] * 0.7))
         self.compare.build(m)  # B's agent; B's path restarts
         thick = float(self.path.style["thickness"])
@@ -758,7 +776,7 @@ class SceneView:
         # zlib level: tight when idle, fast while playing (a frame has a few ms).
         level = 6 if img.size <= 1 << 16 or (not _playing(snap) and img.size <= 1 << 18) \
             else (3 if img.size <= 1 << 18 else 1)
-        png = encode_indexed_png(img, PALETTE, level=level)
+        png = encode_indexed_png(img, self.cell_palette, level=level)
         self.cells._data = png  # the props field viser's own image setter writes
         self._image_encode_s = time.perf_counter() - t0
         self._image_time = self.clock()
