@@ -2,7 +2,8 @@
 Example 1, paused at step 30 where the runs differ.  Two grids are on the canvas, B's to the
 right of A's and both in view, and each cell of each grid, read back from a screenshot, is
 in the colour of its own run's state at that step (where the runs differ, B's grid shows B's
-visits and A's grid A's).  Saves docs/screenshots/compare.png (``make screenshots``)."""
+visits and A's grid A's), at 1280 x 800.  Saves docs/screenshots/compare.png (``make
+screenshots``)."""
 
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ from app.scene.geometry import WORLD
 from app.scene.palette import HEAT, PALETTE, VISIT0
 from app.scene.texture import cell_states
 
-pytestmark = pytest.mark.browser
+pytestmark = [pytest.mark.browser, pytest.mark.screenshots]
 
 STEPS = 30
 PROBE = (0.78, 0.22)  # where in a cell its colour is read: clear of the path (through the
@@ -43,8 +44,21 @@ def _states_seen(page, img: np.ndarray, pts: np.ndarray) -> np.ndarray:
     return np.argmin(((px[:, None, :] - pal[None, :, :]) ** 2).sum(axis=2), axis=1)
 
 
-def test_compare_side_by_side_two_grids_each_shaded_by_its_own_run(page, docs_shot,
+@pytest.fixture(scope="module")
+def class_page(browser, viewer):
+    """The page at 1280 x 800, a class's projector."""
+    from conftest import Page
+
+    ctx = browser.new_context(viewport={"width": 1280, "height": 800})
+    p = Page(ctx.new_page(), viewer)
+    p.open()
+    yield p
+    ctx.close()
+
+
+def test_compare_side_by_side_two_grids_each_shaded_by_its_own_run(class_page, docs_shot,
                                                                      shots_dir):
+    page = class_page
     app = page.app
     c = app.controller
     page.load_example1("Run")
