@@ -46,7 +46,12 @@ class Errors(logging.Handler):
 
     def emit(self, record: logging.LogRecord) -> None:
         if record.exc_info or record.levelno >= logging.ERROR:
-            self.bad.append(f"{record.name}: {record.getMessage()[:200]}")
+            import traceback
+
+            where = ""
+            if isinstance(record.exc_info, tuple):
+                where = " | ".join(traceback.format_exception(*record.exc_info)[-3:])
+            self.bad.append(f"{record.name}: {record.getMessage()[:200]} {where[-600:]}")
 
 
 def test_the_server_holds_up_for_ten_minutes(tmp_path) -> None:
@@ -152,8 +157,7 @@ def test_the_server_holds_up_for_ten_minutes(tmp_path) -> None:
             tab.close()
         app.stop()  # flushes the autosave
         logging.getLogger().removeHandler(errors)
-    assert problems == [], problems[:10]
-    assert errors.bad == [], errors.bad[:10]
+    assert (problems, errors.bad) == ([], []), (problems[:10], errors.bad[:10])
     assert done.get("json", 0) > 0 and done.get("click", 0) > 0, done
     assert abs(rss_end - rss_first) <= 0.10 * rss_first, (rss_first >> 20, rss_end >> 20)
     assert len(acked) == TABS and all(f == frame for f in acked.values()), (frame, acked)
