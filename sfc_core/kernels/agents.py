@@ -32,9 +32,9 @@ import numba as nb
 import numpy as np
 
 from .astar import route_astar
-from .bfs import route_to_sense
 from .codes import NO_TARGET, STANDOFF, EventKind
 from .counts import bits_clear, bits_next, bits_set
+from .route import route_bfs
 
 
 class AgentStatus(IntEnum):
@@ -761,8 +761,9 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                         rl = 0
                     elif k == 1 and not (dynamic and abs(xs[c] - xs[p]) + abs(ys[c] - ys[p]) >
                                        NEAR):
-                        rl = route_to_sense(ptr, idx, visits, c, p, st[Team.STAMP], route=route,
-                                            seen=seen, parent=parent, dist=dist, queue=queue)
+                        # (route_bfs: route_to_sense's answer, branch-free; issue 27)
+                        rl = route_bfs(ptr, idx, visits, c, p, st[Team.STAMP], route=route,
+                                       seen=seen, parent=parent, queue=queue)
                     else:
                         rl = route_astar(ptr, idx, visits, xs, ys, zs, c, p, st[Team.STAMP], route,
                                          seen, parent, dist, closed, now, later, NEVER)
