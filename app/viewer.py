@@ -69,10 +69,13 @@ def check_port_free(host: str, port: int) -> None:
 
 @dataclasses.dataclass
 class SfcFrameAck(_m.Message, include_in_scene_serialization=False):
-    """Tab -> server: this tab has applied every message up to the end of frame ``frame``.
-    (viser decodes incoming messages by class name over all Message subclasses.)"""
+    """Tab -> server: this tab has applied every message up to the end of frame ``frame``,
+    and (``loaded``) the token of the hidden cell base the frame asked about if this tab
+    has decoded its texture, else -1 (``scene.cells``).  (viser decodes incoming messages
+    by class name over all Message subclasses.)"""
 
     frame: int
+    loaded: int = -1
 
 
 @dataclasses.dataclass
@@ -89,9 +92,17 @@ class RunJavascriptMessage(_m.RunJavascriptMessage, include_in_scene_serializati
 _m.Message._subclass_from_type_string.cache_clear()
 
 # Runs in the tab's main thread when the tab's queue reaches it (in order, after the frame's
-# scene and GUI messages); sendMessage is viser's own client-to-server path.
+# scene and GUI messages); sendMessage is viser's own client-to-server path.  ``watch``: the
+# hidden image node whose texture the tab reports as decoded (its material has the map).
 _PROBE_JS = ("const m = window.__viserMutable; "
-             "if (m && m.sendMessage) m.sendMessage({type: 'SfcFrameAck', frame: %d});")
+             "if (m && m.sendMessage) m.sendMessage({type: 'SfcFrameAck', frame: %d, "
+             "loaded: -1});")
+_PROBE_WATCH_JS = (
+    "const m = window.__viserMutable; if (m && m.sendMessage) { let ok = -1; "
+    "const g = m.nodeRefFromName && m.nodeRefFromName[%s]; "
+    "if (g) g.traverse((o) => { const t = o.material && o.material.map; "
+    "if (t && t.image && (t.image.naturalWidth || t.image.width)) ok = %d; }); "
+    "m.sendMessage({type: 'SfcFrameAck', frame: %d, loaded: ok}); }")
 
 
 class FrameSync:
@@ -111,6 +122,7 @@ class FrameSync:
         self.frame = 0  # the newest frame probed
         self._sent_at: collections.deque[tuple[int, float]] = collections.deque(maxlen=1024)
         self._acked: dict[int, int] = {}  # client id -> newest frame it has applied
+        self._loaded: dict[int, int] = {}  # client id -> newest watched token it decoded
         # seconds from a frame's probe to a tab's answer (the newest, for benchmarks)
         self.round_trips: collections.deque[float] = collections.deque(maxlen=4096)
         self.skipped = 0  # times a tab behind was not waited for (hung or throttled)
@@ -125,9 +137,12 @@ class FrameSync:
         now = self.clock()
         try:
             frame = int(message.frame)
+            loaded = int(message.loaded)
         except (TypeError, ValueError, OverflowError):
             return  # not our page's answer: nothing to record
         with self._lock:
+            if loaded > self._loaded.get(client_id, -1):
+                self._loaded[client_id] = loaded
             if frame > self._acked.get(client_id, -1):
                 self._acked[client_id] = frame
                 t = next((t for f, t in reversed(self._sent_at) if f == frame), None)
@@ -137,15 +152,39 @@ class FrameSync:
     def forget(self, client_id: int) -> None:
         with self._lock:
             self._acked.pop(client_id, None)
+            self._loaded.pop(client_id, None)
 
-    def mark(self) -> int:
-        """Number this frame and queue its probe (call inside ``server.atomic()``)."""
+    def mark(self, watch: tuple[str, int] | None = None) -> int:
+        """Number this frame and queue its probe (call inside ``server.atomic()``);
+        ``watch`` = (node name, token): the probe also asks whether that image is decoded."""
         with self._lock:
             self.frame += 1
             frame = self.frame
             self._sent_at.append((frame, self.clock()))
-        self._ws.queue_message(RunJavascriptMessage(source=_PROBE_JS % frame))
+        if watch is None:
+            js = _PROBE_JS % frame
+        else:
+            import json
+
+            js = _PROBE_WATCH_JS % (json.dumps(watch[0]), int(watch[1]), frame)
+        self._ws.queue_message(RunJavascriptMessage(source=js))
         return frame
+
+    def all_have(self, token: int) -> bool:
+        """Whether every tab that answers probes has decoded the watched image ``token``
+        (a tab that never answered, or stopped answering, does not count; no tab: True)."""
+        live = set(self.server.get_clients())
+        now = self.clock()
+        with self._lock:
+            sent = dict(self._sent_at)
+            for cid, got in self._acked.items():
+                if cid not in live or self._loaded.get(cid, -1) >= token:
+                    continue
+                t = sent.get(got + 1)
+                if got < self.frame and (t is None or now - t > self.stall_s):
+                    continue  # hung or throttled
+                return False
+            return True
 
     def acked(self) -> dict[int, int]:
         with self._lock:
@@ -225,14 +264,15 @@ class App:
             snap = self.controller.snapshot()
         t0 = time.perf_counter()
         with self.server.atomic():
-            self.view.draw(snap)
+            drawn = self.view.draw(snap, self.sync.all_have) is not False
             self.panel.sync(snap)
-            self.sync.mark()
+            self.sync.mark(self.view.watch())
         self.frame_seconds.append(time.perf_counter() - t0)
         del self.frame_seconds[:-600]
+        # Not drawn: the view waits for the tabs to decode a new cell base; try again.
         self._drawn_version = (snap.version, self.view.show_truth, self.view.mode_3d,
-                               self.view.show_curve)
-        self.frames += 1
+                               self.view.show_curve) if drawn else None
+        self.frames += drawn
 
     def start(self) -> App:
         self.refresh(self.controller.snapshot())

@@ -182,7 +182,7 @@ def bench_server(speeds: list[float]) -> dict:
             # From 128 x 128 the older path is one image (PathImage): the final scene holds it
             # instead of those segments, so the ratios below stay "sent / what is drawn".
             final_path_image = len(view.path_image.last_png or b"")
-            final_png = len(view.last_png)
+            final_png = len(view.last_png or b"")
             final = final_path + final_path_image + final_png
             runs.append({
                 "speed_steps_per_s": speed,

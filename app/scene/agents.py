@@ -75,8 +75,9 @@ class AgentLayers:
             layer.style = dict(color=colours[i], thickness=self.thickness)
             self.layers.append(layer)
             self.markers.append(self.scene.add_point_cloud(
-                f"{self.mark_prefix}/{i}", np.zeros((1, 3), np.float32), colours[i],
-                point_size=size, point_shape="circle", point_shading="flat"))
+                f"{self.mark_prefix}/{i}", np.full((1, 3), -1e4, np.float32), colours[i],
+                point_size=size, point_shape="circle", point_shading="flat",
+                precision="float32"))
             self.traffic.add("agents", 12)
             self.drawn.append(np.zeros(0, np.int32))
             self.positions.append(None)
@@ -133,7 +134,7 @@ class AgentLayers:
             pos = (x, y, z)
             if pos != self.positions[i]:
                 self.positions[i] = pos
-                self.markers[i].position = pos
+                self.markers[i].points = np.asarray([pos], np.float32)  # props: cells.py
                 self.traffic.add("agents", 12, overhead=UPDATE_OVERHEAD)
             # A stopped agent's marker stays where it stopped, as a square (its cell is
             # passable): it stays in its colour, so the map still says whose path it was.

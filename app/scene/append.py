@@ -105,6 +105,13 @@ class AppendLayer:
         handle.remove()
         self.view.traffic.add(self.name, 0, overhead=UPDATE_OVERHEAD)
 
+    def _park(self, handle) -> None:
+        """Empty a slot by moving its one item out of sight, not by hiding it: viser's
+        client applies visibility a frame before points, so a slot shown again would
+        flash its old items (``cells.py``)."""
+        far = np.full((1, 2, 3) if self.kind == "segments" else (1, 3), -1e4, np.float32)
+        self._set_items(handle, far)
+
     def _set_visible(self, handle, on: bool) -> None:
         if handle.visible != on:
             handle.visible = on
@@ -174,7 +181,7 @@ class AppendLayer:
         self.done, self.small = kept, []
         for i, si in enumerate(self.slot_items):
             if si is None:  # stale copies: their items were in merged nodes, maybe cut now
-                self._set_visible(self.slots[i], False)
+                self._park(self.slots[i])
                 continue
             items, start = si
             if start + len(items) <= n:
@@ -184,7 +191,7 @@ class AppendLayer:
                 self._set_items(self.slots[i], part)
                 self.slot_items[i] = (part, start)
             else:
-                self._set_visible(self.slots[i], False)
+                self._park(self.slots[i])
                 self.slot_items[i] = None
         # Keep using slots after the live ones only (their order does not matter, but a
         # stale slot must not be mistaken for a live one).
@@ -194,8 +201,8 @@ class AppendLayer:
         self.visible = bool(on)
         for handle, _, _ in self._all_nodes():
             self._set_visible(handle, self.visible)
-        for handle, si in zip(self.slots, self.slot_items):
-            self._set_visible(handle, self.visible and si is not None)
+        for handle in self.slots:
+            self._set_visible(handle, self.visible)
 
     def clear(self) -> None:
         for handle, _, _ in self._all_nodes():

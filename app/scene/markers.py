@@ -1,5 +1,10 @@
-"""The agent, the start and the target p: single nodes that only move (a pose update); and
-the route R, one node whose points change when a new detour starts."""
+"""The agent, the start and the target p: single nodes whose points move; and the route R,
+one node whose points change when a new detour starts.
+
+They move by their ``points`` (props), never by ``position`` or ``visible`` (a pose, which
+viser's browser client applies one frame before props): the cells' overlay changes as
+props, so only then do the marks and the cells of one step reach the screen in one frame
+(``cells.py``).  Hidden means moved far out of sight (``FAR``)."""
 
 from __future__ import annotations
 
@@ -16,6 +21,17 @@ if TYPE_CHECKING:
     from viser import LineSegmentsHandle, PointCloudHandle
 
 ROUTE_MIN_S = 0.25  # while playing fast, R is drawn only if walking it takes this long
+FAR = (-1e4, -1e4, -1e4)  # where a hidden mark goes (out of any camera's sight)
+
+
+def at(p) -> np.ndarray:
+    """One point at ``p``, as a point cloud's ``points``."""
+    return np.asarray([p], np.float32)
+
+
+def point_of(node) -> np.ndarray:
+    """Where a one-point mark stands (its node's position plus its point)."""
+    return np.asarray(node.position, float) + np.asarray(node.points, float)[0]
 
 
 class TargetRoute:
@@ -38,14 +54,25 @@ class TargetRoute:
     def build(self, cell: float, route_thickness: float) -> None:
         """The nodes for a new grid, sized to its cell."""
         half = max(0.5 * cell, WORLD / 160)
+        self._half = half
         self.target = self.scene.add_line_segments(
-            self.names[0], square(-half, -half, half, half, 0.0), self.rgb[0],
-            thickness=3.0, thickness_units="screen", visible=False)
+            self.names[0], self._square(FAR, 0.0), self.rgb[0],
+            thickness=3.0, thickness_units="screen")
         self.route = self.scene.add_line_segments(
-            self.names[1], np.zeros((1, 2, 3), np.float32), self.rgb[1],
-            thickness=route_thickness, thickness_units="screen", visible=False)
+            self.names[1], self._far_segment(), self.rgb[1],
+            thickness=route_thickness, thickness_units="screen")
+        self.target_at: tuple | None = None  # where p's square stands (None: hidden)
+        self.route_shown = False
         self._route_key = None
         self._shown = -1
+
+    def _square(self, p, z: float) -> np.ndarray:
+        h = self._half
+        return square(p[0] - h, p[1] - h, p[0] + h, p[1] + h, z)
+
+    @staticmethod
+    def _far_segment() -> np.ndarray:
+        return np.asarray([[FAR, FAR]], np.float32)
 
     def remove(self) -> None:
         for node in (self.target, self.route):
@@ -55,10 +82,14 @@ class TargetRoute:
         self.target = self.route = None
 
     def hide(self) -> None:
-        for node in (self.target, self.route):
-            if node is not None and node.visible:
-                node.visible = False
-                self.traffic.add("marks", 0, overhead=UPDATE_OVERHEAD)
+        if self.target is not None and self.target_at is not None:
+            self.target.points = self._square(FAR, 0.0)
+            self.target_at = None
+            self.traffic.add("marks", 96, overhead=UPDATE_OVERHEAD)
+        if self.route is not None and self.route_shown:
+            self.route.points = self._far_segment()
+            self.route_shown = False
+            self.traffic.add("marks", 24, overhead=UPDATE_OVERHEAD)
         self._shown = -1
         self._route_key = None
 
@@ -70,12 +101,13 @@ class TargetRoute:
             return
         self._shown = target
         if target is None:
-            self.target.visible = False
+            self.target.points = self._square(FAR, 0.0)
+            self.target_at = None
         else:
             tx, ty, *tz = centre(target)  # (x, y), or (x, y, z) in a voxel
-            self.target.position = (tx, ty, z + (tz[0] if tz else 0.0))
-            self.target.visible = True
-        self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)
+            self.target_at = (tx, ty, z + (tz[0] if tz else 0.0))
+            self.target.points = self._square(self.target_at, self.target_at[2])
+        self.traffic.add("marks", 96, overhead=UPDATE_OVERHEAD)
 
     def set_route(self, route, target: int | None, current: int, path_len: int,
                   speed: float, centres: np.ndarray, *, fast: bool) -> None:
@@ -94,16 +126,17 @@ class TargetRoute:
             return
         self._route_key = key
         if key is None:
-            if self.route.visible:
-                self.route.visible = False
-                self.traffic.add("route", 0, overhead=UPDATE_OVERHEAD)
+            if self.route_shown:
+                self.route.points = self._far_segment()
+                self.route_shown = False
+                self.traffic.add("route", 24, overhead=UPDATE_OVERHEAD)
             return
         pts = centres[np.asarray(route)].copy()
         pts[:, 2] += (Z_ROUTE - Z_PATH) * WORLD  # over the cells (0) or in the voxels
         seg = np.stack([pts[:-1], pts[1:]], axis=1)
         self.route_cells = set(route)
         self.route.points = seg
-        self.route.visible = True
+        self.route_shown = True
         self.traffic.add("route", seg.nbytes, messages=2, overhead=UPDATE_OVERHEAD)
 
 
@@ -137,11 +170,12 @@ class Markers:
         m = marker_size
         sc = self.scene
         self.agent = sc.add_point_cloud(
-            "/marks/agent", np.zeros((1, 3), np.float32), AGENT_RGB, point_size=m,
-            point_shape="circle", point_shading="flat")
+            "/marks/agent", at(FAR), AGENT_RGB, point_size=m,
+            point_shape="circle", point_shading="flat", precision="float32")
         self.start = sc.add_point_cloud(
-            "/marks/start", np.zeros((1, 3), np.float32), START_RGB, point_size=m * 0.8,
-            point_shape="diamond", point_shading="flat")
+            "/marks/start", at(FAR), START_RGB, point_size=m * 0.8,
+            point_shape="diamond", point_shading="flat", precision="float32")
+        self.agent_shown = True
         self.p_r.build(cell, route_thickness)
         self._marks = None
 
@@ -149,9 +183,10 @@ class Markers:
         """A run of several agents draws its own agents (``agents.AgentLayers``): the single
         agent, its target and route go (the start stays); ``update`` brings them back."""
         assert self.agent and self.target and self.route, "build() comes first"
-        if self.agent.visible:
-            self.agent.visible = False
-            self.traffic.add("marks", 0, overhead=UPDATE_OVERHEAD)
+        if self.agent_shown:
+            self.agent.points = at(FAR)
+            self.agent_shown = False
+            self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)
         self.p_r.hide()
         self._marks = None
 
@@ -172,16 +207,15 @@ class Markers:
         marks = (snap.current, snap.start, target)
         old = self._marks or (None, None, -1)
         if marks != old:
-            if not self.agent.visible:  # after a run of several agents
-                self.agent.visible = True
             self._marks = marks
-            if marks[0] != old[0]:
+            if marks[0] != old[0] or not self.agent_shown:  # (after several agents)
                 cx, cy, *cz = centre(snap.current)
-                self.agent.position = (cx, cy, z + 0.002 * WORLD + (cz[0] if cz else 0.0))
+                self.agent.points = at((cx, cy, z + 0.002 * WORLD + (cz[0] if cz else 0.0)))
+                self.agent_shown = True
                 self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)
             if marks[1] != old[1]:
                 sx, sy, *sz = centre(snap.start)
-                self.start.position = (sx, sy, z + (sz[0] if sz else 0.0))
+                self.start.points = at((sx, sy, z + (sz[0] if sz else 0.0)))
                 self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)
             if marks[2] != old[2]:
                 self.p_r.set_target(target, centre, z)

@@ -106,7 +106,7 @@ class ComparePath:
         self.agent = self.scene.add_point_cloud(
             "/marks/agent_b", np.zeros((1, 3), np.float32), COMPARE_RGB,
             point_size=marker_size * 0.7, point_shape="circle", point_shading="flat",
-            visible=False)
+            visible=False, precision="float32")
         self.path.clear()
         self._drawn = np.zeros(0, np.int32)
         self.key = None
@@ -152,7 +152,7 @@ class ComparePath:
         assert self.agent is not None, "build() comes first"
         if pos != self._agent_pos:
             self._agent_pos = pos
-            self.agent.position = pos
+            self.agent.points = np.asarray([pos], np.float32)  # props, as A's (cells.py)
             if not self.agent.visible:
                 self.agent.visible = True
             self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)

@@ -5,12 +5,11 @@ its side, so the camera and the line widths do not depend on the iteration.  Wha
 wire is kept proportional to what changed (viser re-sends a whole array on every assignment):
 
 - Cell states (free, blocked-not-yet-detected, detected O, frontier, visited with a revisit heat
-  shade) are ONE indexed-colour PNG texture, encoded here (palette PNG, exact colours, "Up"
-  filter rows for the upsampling): 1,048,576 cells at iteration 10 are one 1024 x 1024 image.
-  At teaching speeds (up to ``TEACHING_SPEED`` steps/s) it is redrawn whenever the state
-  changes, so every frame shows the state at its step.  Played faster, a big image is
-  refreshed only as often as a byte budget allows (a share of the path bytes, see
-  ``_image_due``); any other change redraws it at once.
+  shade) are a base texture (one indexed-colour PNG, shown only once every tab has decoded
+  it) under an overlay of square points for the cells that changed since (``cells.py``), so
+  every frame a tab shows is one state of the run: V, O, the frontier, p, R, the path and
+  the agent all change as props of one React commit in the browser, never as a pose (which
+  the client applies a frame earlier) or a texture (which it decodes frames later).
 - The modified path and the detections are append-only layers (``append.AppendLayer``): a frame
   overwrites one of a few reusable slot nodes with only its new segments, and full sets of
   slots are merged into final nodes, so a segment is sent about twice and a run never re-sends
@@ -64,22 +63,18 @@ from .movers import MoverLayer
 from .palette import AGENT_COLOURS, COMPARE_RGB, DETECTED, PALETTE, PATH_RGB, REGION_RGB
 from .path import PATH_LINES_MAX_SIDE, ComparePath, sync_long_path, sync_path
 from .path_image import PATH_IMAGE_MIN_SIDE, PATH_LIVE_MAX, PathImage
-from .png import encode_indexed_png
 from .sensing import SensingDisc
 from .raycast import first_solid, plane_cell
+from .cells import CellLayer
 from .texture import cell_states, image_index
 from .trajectory import TrajectoryLayer
 from .voxels import VoxelLayers, voxel_camera_pose
 
-# Up to TEACHING_SPEED steps/s every frame shows the state at its step (V, O, the frontier,
-# p and R): a class watches each step, and a few images a second cost little.  The throttles
-# below apply only above it, where the bytes of a frame-by-frame image really bind.
+# Up to TEACHING_SPEED steps/s p and R are drawn in every frame; above it, at more than two
+# steps a frame, p would only flicker next to the agent and a short R is left out.
 TEACHING_SPEED = 100.0
-IMAGE_BYTES_PER_S = 2_000_000  # ... there a big image lowers the frame rate to stay under this
-TEACHING_MIN_FPS = 10.0  # ... but not below this (the loop caps a frame's dt at 0.1 s)
-SMALL_IMAGE = 8192  # PNG bytes: images this small are refreshed every frame while playing
-IMAGE_SHARE = 0.05  # ... larger ones may cost this share of the path bytes (see _image_due)
-DETECT_BATCH_S = 0.5  # while playing fast, new detections are sent at most this often
+DETECT_BATCH_S = 0.5
+CAMERA_NEAR = 0.1  # while playing fast, new detections are sent at most this often
 Z_MARK_WORLD = Z_MARK * WORLD
 
 
@@ -112,7 +107,6 @@ class SceneView:
         self.mode_3d = mode_3d
         self.last_frame_seconds = 0.0
         self.last_build_seconds = 0.0
-        self.image_refreshes = 0
         self._snap: Any = None  # the last Snapshot drawn
         self._dirty_style = True
         self._grid_key: tuple | None = None
@@ -130,10 +124,6 @@ class SceneView:
         self._drawn_detected: np.ndarray | None = None
         self._det_time = 0.0
         self._image_key: tuple | None = None  # (snapshot version, truth shown) drawn
-        self._image_time = 0.0
-        self._image_png_len = 0
-        self._image_encode_s = 0.0
-        self._run_img_bytes = 0
         self._run_path_bytes = 0
         self.blocks3d = Blocks3D(self.scene, self.traffic)
         self.disc = SensingDisc(self.scene, self.traffic)
@@ -159,9 +149,8 @@ class SceneView:
         self._frame_marks = sc.add_frame("/marks", show_axes=False)
         # The waypoint numbers, lifted over the blocks in 3D.
         self._frame_labels = sc.add_frame("/curve/labels", show_axes=False)
-        self.cells = sc.add_image("/cells", np.zeros((2, 2, 3), np.uint8), WORLD, WORLD,
-                                  format="png", position=(WORLD / 2, WORLD / 2, 0.0),
-                                  cast_shadow=False, receive_shadow=False)
+        self.cell_layer = CellLayer(sc, self.traffic)
+        self.cells = self.cell_layer.root  # the /cells frame: bases, overlay, grid lines
         self.path = AppendLayer(self, "/path/seg", "segments")
         self.path_image = PathImage(self, "/path/image")
         self.compare = ComparePath(self)
@@ -361,6 +350,9 @@ class SceneView:
         pose = self.camera_pose()
         target = self.server.initial_camera if camera is None else camera
         target.fov = pose["fov"]
+        # The near plane at 0.1, not viser's 0.01: ten times the depth resolution, which
+        # the cells' overlay needs a hair over the base from 45 units away.
+        target.near = CAMERA_NEAR
         target.position = pose["position"]
         target.look_at = pose["look_at"]
         if camera is None:
@@ -375,13 +367,16 @@ class SceneView:
             if self._snap is not None:
                 self.draw(self._snap)
 
-    def draw(self, snap) -> None:
+    def draw(self, snap, tabs_have=None) -> bool:
+        """Draw ``snap``; False when it is not drawn yet (the tabs are decoding the cell
+        base it needs: nothing is sent but the base, so they keep the last state whole).
+        ``tabs_have(token)``: whether every tab has decoded that base (None: no tabs)."""
         with self.lock:
             t0 = time.perf_counter()
             if getattr(snap, "dim", 2) == 3:
                 self._draw_voxels(snap)
                 self.last_frame_seconds = time.perf_counter() - t0
-                return
+                return True
             if self.voxel_mode:
                 self._leave_voxels()
             grid_key = (snap.grid_version, snap.curve, snap.iteration, snap.side,
@@ -392,6 +387,14 @@ class SceneView:
                 self._rebuild_grid(snap)
             if self._dirty_style:
                 self._apply_style()
+            # The cells first: if they cannot be shown whole yet, nothing else moves.
+            if not self.cell_layer.update(self.cell_states(snap),
+                                          tabs_have or (lambda _t: True),
+                                          playing=_playing(snap)):
+                self._image_key = None
+                self.last_frame_seconds = time.perf_counter() - t0
+                return False
+            self._image_key = (snap.version, self.show_truth)
             several = bool(snap.agents)
             if several:
                 self._clear_single_path()
@@ -418,8 +421,6 @@ class SceneView:
             else:
                 self._update_markers(snap)
             self.disc.update(self.centre(snap.current))
-            if self._image_due(snap):
-                self._update_image(snap)
             self.blocks3d.update(snap, mode_3d=self.mode_3d, show_truth=self.show_truth,
                                  fast=_fast(snap), image_key=self._image_key,
                                  grid_key=self._grid_key, centres=self._centres,
@@ -431,6 +432,15 @@ class SceneView:
             self.last_frame_seconds = dt
             if rebuilt:
                 self.last_build_seconds = dt
+            return True
+
+    def watch(self) -> tuple[str, int] | None:
+        """The hidden cell base this frame's probe asks each tab about (``FrameSync``)."""
+        return None if self.voxel_mode else self.cell_layer.watch()
+
+    def cell_palette(self) -> np.ndarray:
+        """(states, 3) RGB of each cell state on this grid."""
+        return PALETTE
 
     # ---- a 3D curve's voxels (issue 13)
     def _set_2d_visible(self, on: bool) -> None:
@@ -556,8 +566,10 @@ class SceneView:
         self._drawn_path = np.zeros(0, np.int32)
         self._drawn_detected = np.zeros(len(snap.cells), bool)
         self._image_key = None
+        self.cell_layer.build(self._side, self._order, self._block, cen, c,
+                              self.cell_palette())
         self.blocks3d.invalidate()
-        self._run_img_bytes = self._run_path_bytes = 0
+        self._run_path_bytes = 0
         self._dirty_style = True
 
     def _apply_style(self) -> None:
@@ -624,7 +636,6 @@ class SceneView:
         if cut is None:
             return
         if cut:
-            self._run_img_bytes = 0
             self._run_path_bytes = 0
         self._run_path_bytes += sum(self.traffic.bytes.get(k, 0) for k in names) - before
         self._drawn_path = path.copy()
@@ -672,35 +683,20 @@ class SceneView:
     def frame_rate(self, speed: float | None = None) -> float:
         """Frames per second the viewer loop draws at while playing: 60 on grids up to
         128 x 128; from 256 x 256 on, where each frame's message overhead counts, 30, or down
-        to 20 when playing under 480 steps/s so that a frame carries at least 16 moves.  At
-        teaching speeds every frame carries a new cell image, so a big one (iteration 10:
-        about 200 KB) lowers the rate to keep within IMAGE_BYTES_PER_S."""
+        to 20 when playing under 480 steps/s so that a frame carries at least 16 moves."""
         if speed is None:
             speed = self._snap.speed if self._snap is not None else 1e9
-        fps = 60.0 if self._side <= 128 else float(np.clip(speed / 16.0, 20.0, 30.0))
-        if speed <= TEACHING_SPEED and self._image_png_len > 0:
-            fps = min(fps, max(TEACHING_MIN_FPS, IMAGE_BYTES_PER_S / self._image_png_len))
-        return fps
+        return 60.0 if self._side <= 128 else float(np.clip(speed / 16.0, 20.0, 30.0))
 
-    # image
-    def _image_due(self, snap) -> bool:
-        key = (snap.version, self.show_truth)
-        if key == self._image_key:
-            return False
-        if not _fast(snap) or self._image_key is None:
-            return True  # paused, stepping or at teaching speed: draw at once
-        now = self.clock()
-        if now - self._image_time < max(1 / 30, 4 * self._image_encode_s):
-            return False
-        if self._image_png_len <= SMALL_IMAGE:
-            return True
-        if not self.path_lines():  # the image is the path: refresh it about once a second
-            return now - self._image_time >= max(1.0, 8 * self._image_encode_s)
-        # Played fast, the path and the detections show the motion; the cell image (visit
-        # heat, frontier) follows as a byte budget allows: IMAGE_SHARE of the path bytes
-        # sent in this run plus two images, so big grids do not re-send it every frame.
-        return self._run_img_bytes + self._image_png_len <= \
-            IMAGE_SHARE * self._run_path_bytes + 2 * self._image_png_len
+    @property
+    def last_png(self) -> bytes | None:
+        """The newest cell base sent (a palette PNG)."""
+        return self.cell_layer.last_png
+
+    @property
+    def image_refreshes(self) -> int:
+        """Cell bases sent."""
+        return self.cell_layer.rebakes
 
     def cell_states(self, snap) -> np.ndarray:
         """Palette index of every waypoint."""
@@ -709,23 +705,6 @@ class SceneView:
     def image_index(self, snap) -> np.ndarray:
         """The (H, W) palette-index texture of the snapshot (``texture.image_index``)."""
         return image_index(self.cell_states(snap), self._order, self._side, self._block)
-
-    def _update_image(self, snap) -> None:
-        t0 = time.perf_counter()
-        img = self.image_index(snap)
-        # zlib level: tight when idle, fast while playing (a frame has a few ms).
-        level = 6 if img.size <= 1 << 16 or (not _playing(snap) and img.size <= 1 << 18) \
-            else (3 if img.size <= 1 << 18 else 1)
-        png = encode_indexed_png(img, PALETTE, level=level)
-        self.cells._data = png  # the props field viser's own image setter writes
-        self._image_encode_s = time.perf_counter() - t0
-        self._image_time = self.clock()
-        self._image_png_len = len(png)
-        self._run_img_bytes += len(png)
-        self._image_key = (snap.version, self.show_truth)
-        self.image_refreshes += 1
-        self.traffic.add("image", len(png))
-        self.last_png = png
 
     # 3D blocks
     def stats(self) -> dict:
@@ -739,7 +718,9 @@ class SceneView:
             "agent_path_segments": [layer.count for layer in self.team.layers],
             "detection_nodes": self.det.nodes,
             "image_refreshes": self.image_refreshes,
-            "image_png_bytes": self._image_png_len,
+            "image_png_bytes": self.cell_layer.png_len,
+            "overlay_cells": self.cell_layer.overlay_cells,
+            "frames_held": self.cell_layer.holds,
             "traffic_bytes": dict(self.traffic.bytes),
             "traffic_total": self.traffic.total,
         }

@@ -1,0 +1,249 @@
+"""The cell states on screen, so that every frame a tab shows is ONE state of the run
+(issue 22 §1).
+
+Why not a texture alone: viser's browser client applies a scene node's pose and visibility
+in the frame its message is drained, a node's props (points, colours, new nodes) at the
+React commit right after that frame, and an image's texture only once the browser has
+decoded it, which is frames later; and a newer image cancels the decode of the one before
+it (``useAsyncTexture``), so while one arrives every frame the texture never changes at all
+(issue 22 saw the shading stay at step 0 at 20 steps/s).  So what changes from one step to
+the next travels as props only (the point clouds' ``points``), which one React commit
+applies together, and the texture is only ever shown once every tab has decoded it.
+
+- The *base*: one indexed-colour PNG of every cell's state (``texture.image_index``), as
+  at some step.  It never changes; a new one is a new node, sent hidden.
+- The *overlay*: one flat square point cloud per cell state (its colour fixed, so only its
+  ``points`` change), holding each cell whose state now differs from a base a tab may be
+  showing.  Drawn over the base, it makes the frame the state at its step, whatever the
+  base.
+- When the overlay grows past ``REBAKE`` cells a new base of the current state is sent
+  hidden.  Every frame's probe (``viewer.FrameSync``) asks each tab whether its texture is
+  decoded; once every tab says so it is shown, the old base goes and the overlay shrinks,
+  in one frame.  While two bases are live the overlay covers the cells where either
+  differs from the state, so it does not matter which one a tab draws.
+- A jump that would need more than ``HOLD`` overlay cells (a scrub, a reset on a big grid)
+  is not drawn at all until the new base is decoded everywhere: the tabs keep showing the
+  last state until they can show the new one whole (``update`` returns False).
+- Grid lines, where a cell is big enough to have them, are one line node over the
+  overlay, so an overlay cell looks like a base cell.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from .append import MSG_OVERHEAD, UPDATE_OVERHEAD, Traffic
+from .geometry import WORLD
+from .png import encode_indexed_png
+from .texture import image_index
+
+REBAKE = 2048  # overlay cells that make a new base worth sending
+HOLD = 16384  # overlay cells beyond which a frame waits for the new base instead
+PENDING_MAX_S = 10.0  # a tab that has not decoded a base in this long no longer holds it
+Z_OVERLAY = 0.0015 * WORLD  # over the base (z = 0), under the curve (Z_CURVE)
+FAR = np.array([[-1e4, -1e4, -1e4]], np.float32)  # where an empty cloud's one point goes
+GRID_LINE_MIN_PX = 12.0  # a cell this many pixels wide (at the usual zoom) gets lines
+GRID_LINE_RGB = (0xD2, 0xD0, 0xC8)
+
+
+class _Base:
+    def __init__(self, token: int, node, states: np.ndarray) -> None:
+        self.token = token
+        self.node = node
+        self.states = states
+        self.sent_at = time.monotonic()
+
+    @property
+    def name(self) -> str:
+        return f"/cells/base/{self.token}"
+
+
+class CellLayer:
+    """The cells of one 2D grid: bases, overlay and grid lines under ``/cells``."""
+
+    def __init__(self, scene, traffic: Traffic) -> None:
+        self.scene = scene
+        self.traffic = traffic
+        self.root = scene.add_frame("/cells", show_axes=False)
+        self.palette = np.zeros((1, 3), np.uint8)
+        self.shown: _Base | None = None
+        self.pending: _Base | None = None
+        self._token = 0
+        self._clouds: dict[tuple[int, int], object] = {}  # (state, block) -> node
+        self._cloud_cells: dict[tuple[int, int], np.ndarray] = {}
+        self._lines = None
+        self._order = np.zeros((0, 0), np.int64)
+        self._side = 0
+        self._block: np.ndarray | None = None
+        self._centres = np.zeros((0, 3), np.float32)
+        self._cell = WORLD
+        self.overlay_cells = 0  # cells the overlay draws now
+        self.rebakes = 0
+        self.holds = 0
+        self.last_png: bytes | None = None
+        self.png_len = 0
+        self.encode_s = 0.0
+
+    # ---- a new grid
+    def build(self, side: int, order: np.ndarray, block: np.ndarray | None,
+              centres: np.ndarray, cell: float, palette: np.ndarray) -> None:
+        self.clear()
+        self._side, self._order, self._block = int(side), order, block
+        self._centres = centres
+        self._cell = cell
+        self.palette = np.asarray(palette, np.uint8)
+        px = 900.0 / self._side
+        if px >= GRID_LINE_MIN_PX:
+            self._lines = self._grid_lines(max(1.0, min(3.0, 0.03 * px)))
+
+    def clear(self) -> None:
+        for b in (self.shown, self.pending):
+            if b is not None:
+                b.node.remove()
+        self.shown = self.pending = None
+        for node in self._clouds.values():
+            node.remove()  # type: ignore[attr-defined]
+        self._clouds, self._cloud_cells = {}, {}
+        if self._lines is not None:
+            self._lines.remove()
+            self._lines = None
+        self.overlay_cells = 0
+
+    def set_palette(self, palette: np.ndarray) -> None:
+        """New cell colours (the bases are re-sent with them)."""
+        palette = np.asarray(palette, np.uint8)
+        if palette.shape == self.palette.shape and (palette == self.palette).all():
+            return
+        grid = (self._side, self._order, self._block, self._centres, self._cell)
+        self.build(*grid, palette)
+
+    def _grid_lines(self, thickness: float):
+        c = self._cell
+        z = 1.6 * Z_OVERLAY
+        if self._block is None:
+            n = self._side
+            t = np.arange(n + 1, dtype=np.float32) * c
+            lo, hi = 0.0, n * c
+            v = np.stack([np.stack([np.c_[t, np.full_like(t, lo)], np.c_[t, np.full_like(t, hi)]],
+                                   axis=1)], axis=0)[0]
+            h = v[:, :, ::-1].copy()
+            seg2 = np.concatenate([v, h])
+        else:
+            if len(self._centres) > 4096:
+                return None
+            half = (self._block[:, None] * 0.5 * c).astype(np.float32)
+            lo = self._centres[:, :2] - half
+            hi = self._centres[:, :2] + half
+            corners = [np.c_[lo[:, 0], lo[:, 1]], np.c_[hi[:, 0], lo[:, 1]],
+                       np.c_[hi[:, 0], hi[:, 1]], np.c_[lo[:, 0], hi[:, 1]]]
+            seg2 = np.concatenate([np.stack([corners[i], corners[(i + 1) % 4]], axis=1)
+                                   for i in range(4)])
+        seg = np.zeros((len(seg2), 2, 3), np.float32)
+        seg[:, :, :2] = seg2
+        seg[:, :, 2] = z
+        self.traffic.add("cells", seg.nbytes)
+        return self.scene.add_line_segments("/cells/lines", seg, GRID_LINE_RGB,
+                                            thickness=thickness, thickness_units="screen")
+
+    # ---- bases
+    def _new_base(self, states: np.ndarray, visible: bool, playing: bool) -> _Base:
+        t0 = time.perf_counter()
+        img = image_index(states, self._order, self._side, self._block)
+        level = 6 if img.size <= 1 << 16 or (not playing and img.size <= 1 << 18) else (
+            3 if img.size <= 1 << 18 else 1)
+        png = encode_indexed_png(img, self.palette, level=level)
+        self._token += 1
+        name = f"/cells/base/{self._token}"
+        node = self.scene.add_image(name, np.zeros((2, 2, 3), np.uint8), WORLD, WORLD,
+                                    format="png", position=(WORLD / 2, WORLD / 2, 0.0),
+                                    cast_shadow=False, receive_shadow=False, visible=visible)
+        node._data = png  # the props field viser's own image setter writes
+        self.encode_s = time.perf_counter() - t0
+        self.last_png = png
+        self.png_len = len(png)
+        self.rebakes += 1
+        self.traffic.add("image", len(png), messages=2)
+        return _Base(self._token, node, states.copy())
+
+    def watch(self) -> tuple[str, int] | None:
+        """The hidden base each tab is asked about in this frame's probe."""
+        return None if self.pending is None else (self.pending.name, self.pending.token)
+
+    # ---- a frame
+    def update(self, states: np.ndarray, tabs_have: Callable[[int], bool], *,
+               playing: bool) -> bool:
+        """Show ``states`` (palette index per waypoint).  False: not drawn, the frame waits
+        for a base the tabs are still decoding (draw nothing else either)."""
+        states = np.asarray(states)
+        if self.pending is not None and (
+                tabs_have(self.pending.token)
+                or time.monotonic() - self.pending.sent_at > PENDING_MAX_S):
+            # Shown in this frame; the old base goes with it (both agree off the overlay).
+            self.pending.node.visible = True
+            if self.shown is not None:
+                self.shown.node.remove()
+            self.traffic.add("image", 0, messages=2, overhead=UPDATE_OVERHEAD)
+            self.shown, self.pending = self.pending, None
+        if self.shown is None:  # no base decoded yet (a new grid): the overlay is all
+            diff = np.ones(len(states), bool)
+        else:
+            diff = states != self.shown.states
+            if self.pending is not None:
+                diff |= states != self.pending.states
+        n = int(diff.sum())
+        if self.pending is None and (n > REBAKE or self.shown is None):
+            self.pending = self._new_base(states, False, playing)
+        if n > HOLD:
+            self.holds += 1
+            return False
+        self._draw_overlay(states, diff)
+        return True
+
+    def _draw_overlay(self, states: np.ndarray, diff: np.ndarray) -> None:
+        idx = np.flatnonzero(diff)
+        block = self._block
+        keys = states[idx].astype(np.int64) * 1024 + (block[idx] if block is not None else 1)
+        want: dict[tuple[int, int], np.ndarray] = {}
+        if len(idx):
+            order = np.argsort(keys, kind="stable")
+            ks, starts = np.unique(keys[order], return_index=True)
+            for j, k in enumerate(ks.tolist()):
+                end = starts[j + 1] if j + 1 < len(ks) else len(order)
+                want[(k // 1024, k % 1024)] = idx[order[starts[j]:end]]
+        for key in set(self._cloud_cells) | set(want):
+            cells = want.get(key)
+            old = self._cloud_cells.get(key)
+            if cells is None:
+                if old is not None and len(old):
+                    self._set_points(key, None)
+                continue
+            if old is not None and len(old) == len(cells) and (old == cells).all():
+                continue
+            self._set_points(key, cells)
+        self.overlay_cells = len(idx)
+
+    def _set_points(self, key: tuple[int, int], cells: np.ndarray | None) -> None:
+        if cells is None or not len(cells):
+            pts = FAR
+            self._cloud_cells[key] = np.zeros(0, np.int64)
+        else:
+            pts = self._centres[cells].copy()
+            pts[:, 2] = Z_OVERLAY
+            self._cloud_cells[key] = cells
+        node = self._clouds.get(key)
+        if node is None:
+            state, b = key
+            # A flat square point is 2 x point_size wide in world units; a hair more
+            # than a cell, so rounding leaves no seam between two overlay cells.
+            size = 0.5 * self._cell * b * 1.03
+            rgb = tuple(int(v) for v in self.palette[state])
+            self._clouds[key] = self.scene.add_point_cloud(
+                f"/cells/over/{state}_{b}", pts, rgb, point_size=size,
+                point_shape="square", point_shading="flat", precision="float32")
+            self.traffic.add("cells", pts.nbytes, overhead=MSG_OVERHEAD)
+        else:
+            node.points = pts  # type: ignore[attr-defined]
+            self.traffic.add("cells", pts.nbytes, overhead=UPDATE_OVERHEAD)

@@ -1,0 +1,296 @@
+"""The frame check of issue 22 §1: every frame a tab shows is ONE state of the run.
+
+The states come from ``sfc-viewer run --json`` (the CLI, run as a separate process on the
+scenario the viewer has loaded), replayed here independently of the viewer: after the first
+k events, V with its visit counts, O, the frontier A(V, G) - O (4-neighbours of V, on the
+lattice, that are neither in V nor in O) and the agent's cell.  Every frame the tab renders is
+read back (``CAPTURE_JS``: right after each animation frame that rendered, the WebGL
+drawing buffer, which is what the page then shows; a screenshot would see only a few of
+them) cell by cell (a few pixels in each cell, away from its centre where the curve,
+the path and the route run, and away from its top-left corner where a waypoint number
+sits), each pixel classed as the nearest cell colour of the view's palette, and the agent's
+disc found by its colour.  The frame matches prefix k when the agent stands on k's cell and
+every cell read matches k's state.  A cell none of whose pixels is a cell colour (under the
+agent, a marker or a label) is not read.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from app.scene.palette import (AGENT_RGB, DETECTED, FREE, FRONTIER, FRONTIER_TRUTH, HEAT,
+                               TRUTH, VISIT0)
+
+MOVE, VISIT, DETECT = 0, 1, 2  # run --json's events.kinds order (checked in load)
+COLOUR_TOL = 12  # summed |RGB| distance from a palette colour to class a pixel as it
+AGENT_TOL = 60
+# Where a cell is read, as fractions of the cell from its low corner (x right, y up): three
+# points off the centre lines and off the top-left corner.
+SAMPLES = ((0.22, 0.22), (0.78, 0.22), (0.78, 0.78))
+
+
+@dataclasses.dataclass
+class Run:
+    """A run --json read as its prefixes."""
+
+    side: int
+    cells: np.ndarray  # (n, 2) waypoint -> (x, y)
+    start: int
+    blocked: np.ndarray  # (n,) bool ground truth
+    kind: np.ndarray
+    cell: np.ndarray
+    json: dict
+
+    @property
+    def events(self) -> int:
+        return len(self.kind)
+
+    def agent_at(self) -> np.ndarray:
+        """(events + 1,) the agent's waypoint after each prefix."""
+        out = np.empty(self.events + 1, np.int64)
+        cur = self.start
+        out[0] = cur
+        for i, (k, c) in enumerate(zip(self.kind, self.cell)):
+            if k in (MOVE, VISIT):
+                cur = int(c)
+            out[i + 1] = cur
+        return out
+
+    def states(self, k: int) -> np.ndarray:
+        """Palette index of every waypoint after the first k events (show_truth on, one
+        agent, a static map)."""
+        n = len(self.cells)
+        visits = np.zeros(n, np.int64)
+        visits[self.start] = 1
+        det = np.zeros(n, bool)
+        for kd, c in zip(self.kind[:k], self.cell[:k]):
+            if kd in (MOVE, VISIT):
+                visits[c] += 1
+            elif kd == DETECT:
+                det[c] = True
+        grid = np.full((self.side, self.side), -1, np.int64)
+        grid[self.cells[:, 0], self.cells[:, 1]] = np.arange(n)
+        vis_xy = np.zeros((self.side, self.side), bool)
+        vis_xy[self.cells[:, 0], self.cells[:, 1]] = visits > 0
+        near = np.zeros_like(vis_xy)
+        near[1:, :] |= vis_xy[:-1, :]
+        near[:-1, :] |= vis_xy[1:, :]
+        near[:, 1:] |= vis_xy[:, :-1]
+        near[:, :-1] |= vis_xy[:, 1:]
+        front = near[self.cells[:, 0], self.cells[:, 1]] & (visits == 0) & ~det
+        s = np.full(n, FREE, np.int64)
+        s[self.blocked] = TRUTH
+        s[front] = np.where(self.blocked[front], FRONTIER_TRUTH, FRONTIER)
+        s[det] = DETECTED
+        v = visits > 0
+        s[v] = VISIT0 - 1 + np.minimum(visits[v], HEAT)
+        return s
+
+
+def run_cli(scenario_json: bytes, tmp: Path) -> Run:
+    """``sfc-viewer run <scenario> --json`` in a child process."""
+    path = tmp / "frame_check_scenario.json"
+    path.write_bytes(scenario_json)
+    out = subprocess.run([sys.executable, "-m", "app.cli", "run", str(path), "--json"],
+                         capture_output=True, check=True, timeout=600).stdout
+    d = json.loads(out)
+    kinds = d["events"]["kinds"]
+    assert kinds[:3] == ["move", "visit", "detect"], kinds
+    cells = np.asarray(d["cells"], np.int64)
+    blocked = np.zeros(len(cells), bool)
+    blocked[np.asarray(d["initial_blocked"], np.int64)] = True
+    return Run(side=int(d["side"]), cells=cells, start=int(d["start"]), blocked=blocked,
+               kind=np.asarray(d["events"]["kind"], np.int64),
+               cell=np.asarray(d["events"]["cell"], np.int64), json=d)
+
+
+@dataclasses.dataclass
+class Frame:
+    """What one screenshot shows."""
+
+    agent: int | None  # the waypoint under the agent's disc
+    seen: np.ndarray  # (n,) palette index read per waypoint, -1 where not read
+    agent_px: int
+    rgb: np.ndarray | None = None  # (n, samples, 3) the pixels read, where known
+
+
+# Installed before the page's own scripts (``context.add_init_script``): wraps
+# requestAnimationFrame so that after each callback that rendered a new frame (three.js'
+# renderer.info frame counter moved) the drawing buffer is read at the sample points, and
+# the agent's colour located; ``__sfcFrames.take()`` hands the frames over.
+CAPTURE_JS = r"""
+(() => {
+  const F = window.__sfcFrames = {on: false, pts: null, agent: [0, 0, 0], tol: 60,
+                                  out: [], last: -1, err: null, buf: null};
+  const raf = window.requestAnimationFrame.bind(window);
+  window.requestAnimationFrame = (cb) => raf((t) => {
+    cb(t);
+    if (F.on) { try { F.grab(); } catch (e) { F.err = String(e); } }
+  });
+  F.setup = (a) => { F.pts = a.pts; F.agent = a.agent; F.tol = a.tol; F.out = [];
+                     F.last = -1; F.on = true; };
+  F.stop = () => { F.on = false; };
+  F.take = () => { const o = F.out; F.out = []; return {frames: o, err: F.err}; };
+  F.grab = () => {
+    const tp = window.__viserTestpoints;
+    if (!tp || !tp.rendererInfo) return;
+    const fr = tp.rendererInfo.render.frame;
+    if (fr === F.last) return;
+    F.last = fr;
+    const m = window.__viserMutable;
+    const cv = m && m.canvas;
+    if (!cv) return;
+    const gl = cv.getContext('webgl2');
+    const W = gl.drawingBufferWidth, H = gl.drawingBufferHeight;
+    if (!F.buf || F.buf.length !== W * H * 4) F.buf = new Uint8Array(W * H * 4);
+    gl.readPixels(0, 0, W, H, gl.RGBA, gl.UNSIGNED_BYTE, F.buf);
+    const sx = W / cv.clientWidth, sy = H / cv.clientHeight, b = F.buf, p = F.pts;
+    const rgb = new Array(p.length / 2 * 3);
+    for (let i = 0; i < p.length / 2; i++) {
+      const x = Math.floor(p[2 * i] * sx), y = H - 1 - Math.floor(p[2 * i + 1] * sy);
+      if (x < 0 || y < 0 || x >= W || y >= H) { rgb[3 * i] = rgb[3 * i + 1] = rgb[3 * i + 2] = -1; continue; }
+      const o = 4 * (y * W + x);
+      rgb[3 * i] = b[o]; rgb[3 * i + 1] = b[o + 1]; rgb[3 * i + 2] = b[o + 2];
+    }
+    let n = 0, mx = 0, my = 0;
+    const [ar, ag, ab] = F.agent;
+    for (let o = 0, k = 0; o < b.length; o += 4, k++) {
+      if (Math.abs(b[o] - ar) + Math.abs(b[o + 1] - ag) + Math.abs(b[o + 2] - ab) <= F.tol) {
+        n++; mx += k % W; my += Math.floor(k / W);
+      }
+    }
+    F.out.push({frame: fr, t: performance.now(), rgb: rgb, n: n,
+                x: n ? mx / n / sx : -1, y: n ? (H - 1 - my / n) / sy : -1});
+    if (F.out.length > 4000) F.out.shift();
+  };
+})();
+"""
+
+
+class Reader:
+    """Reads screenshots of one tab whose camera does not move."""
+
+    def __init__(self, view, camera, run: Run, palette: np.ndarray, box: dict) -> None:
+        self.run = run
+        # Only the states a lone agent's run on a static map shows (not the grid line's
+        # colour, the agents' tints or the changing map's).
+        self.palette = np.asarray(palette, np.int16)[:VISIT0 + HEAT]
+        side = run.side
+        c = float(view._cell) if hasattr(view, "_cell") else 10.0 / side
+        pts = []
+        for fx, fy in SAMPLES:
+            w = np.zeros((len(run.cells), 3))
+            w[:, 0] = (run.cells[:, 0] + fx) * c
+            w[:, 1] = (run.cells[:, 1] + fy) * c
+            pts.append(w)
+        centres = np.zeros((len(run.cells), 3))
+        centres[:, :2] = (run.cells + 0.5) * c
+        self.w, self.h = int(round(box["width"])), int(round(box["height"]))
+        self.uv = []
+        for w in pts:
+            u, v, depth = view.project(camera, w)
+            assert (depth > 0).all()
+            self.uv.append((np.round(u * self.w).astype(int), np.round(v * self.h).astype(int)))
+        u, v, _ = view.project(camera, centres)
+        self.centre_px = np.stack([u * self.w, v * self.h], axis=1)
+        self.cell_px = float(np.hypot(*(self.centre_px[1] - self.centre_px[0]))) if len(
+            run.cells) > 1 else 1.0
+
+    def points(self) -> list[float]:
+        """The sample points in canvas CSS pixels, (x, y) flat, in read_rgb's order."""
+        xy = np.concatenate([np.stack([u, v], axis=1) for u, v in self.uv])
+        return xy.astype(float).ravel().tolist()
+
+    def read_rgb(self, rgb: list[int], n: int, x: float, y: float) -> Frame:
+        """A captured frame (``CAPTURE_JS``) as read."""
+        a = np.asarray(rgb, np.int16).reshape(len(self.uv), -1, 3)
+        votes_a = np.stack([np.where(a[j, :, 0] < 0, -1, self.classify(a[j]))
+                            for j in range(len(self.uv))], axis=1)
+        f = self._frame(votes_a, n, None if n < 4 else np.array([x, y]))
+        f.rgb = a.transpose(1, 0, 2)
+        return f
+
+    def classify(self, rgb: np.ndarray) -> np.ndarray:
+        d = np.abs(rgb[:, None, :].astype(np.int16) - self.palette[None, :, :]).sum(axis=2)
+        best = d.argmin(axis=1)
+        return np.where(d[np.arange(len(rgb)), best] <= COLOUR_TOL, best, -1)
+
+    def read(self, img: np.ndarray, agent_rgb=AGENT_RGB) -> Frame:
+        img = img[..., :3].astype(np.int16)
+        h, w = img.shape[:2]
+        votes = []
+        for u, v in self.uv:
+            ok = (u >= 0) & (u < w) & (v >= 0) & (v < h)
+            cls = np.full(len(u), -1)
+            cls[ok] = self.classify(img[v[ok], u[ok]])
+            votes.append(cls)
+        votes_a = np.stack(votes, axis=1)  # (n, samples)
+        mask = np.abs(img - np.asarray(agent_rgb, np.int16)).sum(axis=2) <= AGENT_TOL
+        ys, xs = np.nonzero(mask)
+        return self._frame(votes_a, len(xs), np.array([xs.mean(), ys.mean()])
+                           if len(xs) >= 4 else None)
+
+    def _frame(self, votes_a: np.ndarray, agent_px: int, p: np.ndarray | None) -> Frame:
+        seen = np.full(len(self.run.cells), -1)
+        for j in range(votes_a.shape[1]):
+            col = votes_a[:, j]
+            take = (seen == -1) & (col >= 0)
+            seen[take] = col[take]
+        # Pixels of two different cell colours inside one cell: keep it as a conflict
+        # (-2), which no state matches.
+        for j in range(votes_a.shape[1]):
+            col = votes_a[:, j]
+            seen[(col >= 0) & (seen >= 0) & (col != seen)] = -2
+        agent = None
+        if p is not None:
+            d = np.hypot(*(self.centre_px - p).T)
+            if d.min() < 0.5 * self.cell_px:
+                agent = int(d.argmin())
+        return Frame(agent=agent, seen=seen, agent_px=int(agent_px))
+
+
+class Matcher:
+    """Which prefixes of the run a frame is."""
+
+    def __init__(self, run: Run) -> None:
+        self.run = run
+        self.agent_at = run.agent_at()
+        self._cache: dict[int, np.ndarray] = {}
+
+    def state(self, k: int) -> np.ndarray:
+        if k not in self._cache:
+            self._cache[k] = self.run.states(k)
+        return self._cache[k]
+
+    def match(self, frame: Frame) -> tuple[list[int], str]:
+        """The prefixes k this frame is; with none, why (the closest prefix's misfits)."""
+        if frame.agent is None:
+            return [], f"no agent disc found ({frame.agent_px} agent-coloured pixels)"
+        ks = np.flatnonzero(self.agent_at == frame.agent)
+        if not len(ks):
+            return [], f"the agent stands on {frame.agent}, where the run never goes"
+        read = frame.seen != -1
+        best = None
+        out = []
+        for k in ks.tolist():
+            bad = np.flatnonzero(read & (frame.seen != self.state(k)))
+            if not len(bad):
+                out.append(k)
+            elif best is None or len(bad) < len(best[1]):
+                best = (k, bad)
+        if out:
+            return out, ""
+        assert best is not None
+        k, bad = best
+        exp = self.state(k)
+        ex = ", ".join(f"{int(b)}: saw {int(frame.seen[b])} want {int(exp[b])}"
+                       + ("" if frame.rgb is None else f" {frame.rgb[b].tolist()}")
+                       for b in bad[:6])
+        return [], (f"agent on {frame.agent} (prefixes {ks.tolist()[:12]}); closest prefix {k} "
+                    f"has {len(bad)} of {int(read.sum())} cells read wrong ({ex})")
