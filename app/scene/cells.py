@@ -178,6 +178,9 @@ class CellLayer:
         """Show ``states`` (palette index per waypoint).  False: not drawn, the frame waits
         for a base the tabs are still decoding (draw nothing else either)."""
         states = np.asarray(states)
+        diff = self._diff(states)
+        if self.pending is None and (self.shown is None or int(diff.sum()) > REBAKE):
+            self.pending = self._new_base(states, False, playing)
         if self.pending is not None and (
                 tabs_have(self.pending.token)
                 or time.monotonic() - self.pending.sent_at > PENDING_MAX_S):
@@ -187,20 +190,22 @@ class CellLayer:
                 self.shown.node.remove()
             self.traffic.add("image", 0, messages=2, overhead=UPDATE_OVERHEAD)
             self.shown, self.pending = self.pending, None
-        if self.shown is None:  # no base decoded yet (a new grid): the overlay is all
-            diff = np.ones(len(states), bool)
-        else:
-            diff = states != self.shown.states
-            if self.pending is not None:
-                diff |= states != self.pending.states
-        n = int(diff.sum())
-        if self.pending is None and (n > REBAKE or self.shown is None):
-            self.pending = self._new_base(states, False, playing)
-        if n > HOLD:
+            diff = self._diff(states)
+        if int(diff.sum()) > HOLD:
             self.holds += 1
             return False
         self._draw_overlay(states, diff)
         return True
+
+    def _diff(self, states: np.ndarray) -> np.ndarray:
+        """The cells the overlay must carry: where the state differs from a base a tab may
+        draw (every cell while none is decoded yet, on a new grid)."""
+        if self.shown is None:
+            return np.ones(len(states), bool)
+        diff = states != self.shown.states
+        if self.pending is not None:
+            diff |= states != self.pending.states
+        return diff
 
     def _draw_overlay(self, states: np.ndarray, diff: np.ndarray) -> None:
         idx = np.flatnonzero(diff)

@@ -30,8 +30,15 @@ def at(p) -> np.ndarray:
 
 
 def point_of(node) -> np.ndarray:
-    """Where a one-point mark stands (its node's position plus its point)."""
-    return np.asarray(node.position, float) + np.asarray(node.points, float)[0]
+    """Where a mark stands: its node's position plus the middle of its points (a point,
+    or the segments of p's square)."""
+    pts = np.asarray(node.points, float).reshape(-1, 3)
+    return np.asarray(node.position, float) + pts.mean(axis=0)
+
+
+def shown(node) -> bool:
+    """Whether a mark is in sight (visible, and not parked at FAR)."""
+    return bool(node.visible) and bool(np.abs(point_of(node)).max() < 1e3)
 
 
 class TargetRoute:

@@ -1,6 +1,6 @@
 """The modified path as lines: an append-only layer brought from the path drawn to the path
 now (only the new segments are sent; after a scrub back or a new run it is cut back to the
-common prefix first), its long-path form whose older part is painted into a ``PathImage``,
+common prefix first), its long-path form of which only the recent tail is lines,
 and compare mode's run B (its path and its agent).
 
 Run B's path is drawn in unit-square coordinates, so a B on another lattice (peano's 3^k)
@@ -65,9 +65,10 @@ def sync_path(layer: AppendLayer, cen: np.ndarray, drawn: np.ndarray,
 
 def sync_long_path(layer: AppendLayer, image: PathImage, cen: np.ndarray, drawn: np.ndarray,
                    path: np.ndarray) -> bool | None:
-    """``sync_path`` for grids where the path image is on: its first ``image.baked``
-    segments are painted in the image and the line layer holds the ones after; once those
-    would pass PATH_LIVE_MAX, all are painted in."""
+    """``sync_path`` for grids where only the path's recent tail is lines: its first
+    ``image.baked`` segments are left out and the line layer holds the ones after; once
+    those would pass PATH_LIVE_MAX, the layer is cut back to the last PATH_LIVE_MAX / 2
+    (in one frame: removals and new nodes reach a tab in one commit)."""
     if _unchanged(drawn, path):
         return None
     d = len(drawn)
@@ -77,7 +78,7 @@ def sync_long_path(layer: AppendLayer, image: PathImage, cen: np.ndarray, drawn:
     total = max(len(path) - 1, 0)
     if keep < image.baked or total - image.baked > PATH_LIVE_MAX:
         layer.clear()
-        image.bake(cen, path, total if total - min(keep, image.baked) > PATH_LIVE_MAX else keep)
+        image.bake(cen, path, max(0, total - PATH_LIVE_MAX // 2))
     else:
         layer.truncate(keep - image.baked)
     new = path[image.baked + layer.count:]

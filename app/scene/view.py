@@ -15,9 +15,9 @@ wire is kept proportional to what changed (viser re-sends a whole array on every
   slots are merged into final nodes, so a segment is sent about twice and a run never re-sends
   the whole path.  Scrubbing back re-sends only the node it cuts; a new grid starts afresh.
   Beyond 256 x 256 a cell is under 2 px, and the visited cells show the path instead of lines.
-  From 128 x 128 only the path's last ``PATH_LIVE_MAX`` segments are lines; the older ones are
-  painted into one transparent image (``PathImage``, path_image.py), so a tab's frame does not
-  grow with it.
+  From 64 x 64 only the path's recent tail (up to ``PATH_LIVE_MAX`` segments) is lines; the
+  older part is carried by the visit shading (path_image.py), so a tab's frame does not grow
+  with it.
 - The agent, the start and the target p are single nodes that only move (a pose update); the
   route R is one node whose points change when a new detour starts (``markers.Markers``).
 - The original curve is drawn faint where it can be seen (iteration <= 7), with the waypoint
@@ -597,9 +597,9 @@ class SceneView:
             parts.append(f"At {self._side}×{self._side} a cell is under 2 px: the path is shown by "
                          "the visited cells (the blue heat) rather than as lines.")
         if self.path_image_on() and self.path_image.baked:
-            parts.append(f"The modified path is long: its last {PATH_LIVE_MAX:,} steps are "
-                         "drawn as lines, the earlier ones painted into an image (the same "
-                         "red line), so each tab draws it at a cost that does not grow.")
+            parts.append(f"The modified path is long: only its last {PATH_LIVE_MAX // 2:,} to "
+                         f"{PATH_LIVE_MAX:,} steps are drawn as lines; the visited cells' "
+                         "shading shows where it went before.")
         if self._side > 2 ** CURVE_MAX_ITERATION:
             k = getattr(self._snap, "iteration", None)
             here = f"iteration {k}" if k is not None else f"{self._side}×{self._side}"
@@ -619,7 +619,7 @@ class SceneView:
         return self._side <= PATH_LINES_MAX_SIDE
 
     def path_image_on(self) -> bool:
-        """Whether the older part of a long path is painted into an image (PathImage)."""
+        """Whether only the recent tail of a long path is drawn as lines (PathImage)."""
         return PATH_IMAGE_MIN_SIDE <= self._side <= PATH_LINES_MAX_SIDE
 
     def _update_path(self, snap) -> None:

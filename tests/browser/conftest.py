@@ -181,7 +181,10 @@ class Page:
 
 @pytest.fixture(scope="module")
 def page(browser, viewer):
+    from framecheck import CAPTURE_JS  # reads back each frame, when a test asks
+
     ctx = browser.new_context(viewport={"width": 1400, "height": 900})
+    ctx.add_init_script(CAPTURE_JS)
     p = Page(ctx.new_page(), viewer)
     p.open()
     yield p

@@ -17,9 +17,11 @@ agent, a marker or a label) is not read.
 from __future__ import annotations
 
 import dataclasses
+import io
 import json
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -151,12 +153,17 @@ CAPTURE_JS = r"""
     if (!F.buf || F.buf.length !== W * H * 4) F.buf = new Uint8Array(W * H * 4);
     gl.readPixels(0, 0, W, H, gl.RGBA, gl.UNSIGNED_BYTE, F.buf);
     const sx = W / cv.clientWidth, sy = H / cv.clientHeight, b = F.buf, p = F.pts;
-    const rgb = new Array(p.length / 2 * 3);
+    // (points are inside the canvas: Reader passes only those)
+    const rgb = new Uint8Array(p.length / 2 * 3);
     for (let i = 0; i < p.length / 2; i++) {
-      const x = Math.floor(p[2 * i] * sx), y = H - 1 - Math.floor(p[2 * i + 1] * sy);
-      if (x < 0 || y < 0 || x >= W || y >= H) { rgb[3 * i] = rgb[3 * i + 1] = rgb[3 * i + 2] = -1; continue; }
+      const x = Math.min(W - 1, Math.floor(p[2 * i] * sx));
+      const y = Math.max(0, H - 1 - Math.floor(p[2 * i + 1] * sy));
       const o = 4 * (y * W + x);
       rgb[3 * i] = b[o]; rgb[3 * i + 1] = b[o + 1]; rgb[3 * i + 2] = b[o + 2];
+    }
+    let str = '';
+    for (let i = 0; i < rgb.length; i += 8192) {
+      str += String.fromCharCode.apply(null, rgb.subarray(i, i + 8192));
     }
     let n = 0, mx = 0, my = 0;
     const [ar, ag, ab] = F.agent;
@@ -165,9 +172,9 @@ CAPTURE_JS = r"""
         n++; mx += k % W; my += Math.floor(k / W);
       }
     }
-    F.out.push({frame: fr, t: performance.now(), rgb: rgb, n: n,
+    F.out.push({frame: fr, t: performance.now(), rgb: btoa(str), n: n,
                 x: n ? mx / n / sx : -1, y: n ? (H - 1 - my / n) / sy : -1});
-    if (F.out.length > 4000) F.out.shift();
+    if (F.out.length > 400) F.out.shift();
   };
 })();
 """
@@ -197,6 +204,10 @@ class Reader:
             u, v, depth = view.project(camera, w)
             assert (depth > 0).all()
             self.uv.append((np.round(u * self.w).astype(int), np.round(v * self.h).astype(int)))
+        # The cells all of whose sample points are on the canvas: only those are read.
+        self.on = np.ones(len(run.cells), bool)
+        for u, v in self.uv:
+            self.on &= (u >= 0) & (u < self.w) & (v >= 0) & (v < self.h)
         u, v, _ = view.project(camera, centres)
         self.centre_px = np.stack([u * self.w, v * self.h], axis=1)
         self.cell_px = float(np.hypot(*(self.centre_px[1] - self.centre_px[0]))) if len(
@@ -204,12 +215,16 @@ class Reader:
 
     def points(self) -> list[float]:
         """The sample points in canvas CSS pixels, (x, y) flat, in read_rgb's order."""
-        xy = np.concatenate([np.stack([u, v], axis=1) for u, v in self.uv])
+        xy = np.concatenate([np.stack([u[self.on], v[self.on]], axis=1) for u, v in self.uv])
         return xy.astype(float).ravel().tolist()
 
-    def read_rgb(self, rgb: list[int], n: int, x: float, y: float) -> Frame:
-        """A captured frame (``CAPTURE_JS``) as read."""
-        a = np.asarray(rgb, np.int16).reshape(len(self.uv), -1, 3)
+    def read_rgb(self, rgb: str, n: int, x: float, y: float) -> Frame:
+        """A captured frame (``CAPTURE_JS``: base64 RGB at ``points()``) as read."""
+        import base64
+
+        got = np.frombuffer(base64.b64decode(rgb), np.uint8).astype(np.int16)
+        a = np.full((len(self.uv), len(self.on), 3), -1, np.int16)
+        a[:, self.on] = got.reshape(len(self.uv), -1, 3)
         votes_a = np.stack([np.where(a[j, :, 0] < 0, -1, self.classify(a[j]))
                             for j in range(len(self.uv))], axis=1)
         f = self._frame(votes_a, n, None if n < 4 else np.array([x, y]))
@@ -294,3 +309,120 @@ class Matcher:
                        for b in bad[:6])
         return [], (f"agent on {frame.agent} (prefixes {ks.tolist()[:12]}); closest prefix {k} "
                     f"has {len(bad)} of {int(read.sum())} cells read wrong ({ex})")
+
+
+# ---- driving a run in the browser and checking its frames
+def _pixels(page) -> np.ndarray:
+    import imageio.v3 as iio
+
+    return iio.imread(io.BytesIO(page.page.screenshot(clip=page.canvas_box())))
+
+
+def _palette(view) -> np.ndarray:
+    get = getattr(view, "cell_palette", None)
+    if get is not None:
+        return get()
+    from app.scene.palette import PALETTE
+
+    return PALETTE
+
+
+def _reader(page, run) -> Reader:
+    view = page.app.view
+    return Reader(view, page.client().camera, run, _palette(view), page.canvas_box())
+
+
+def _check_frames(pages, run, shots_dir, label: str, *,
+                  max_seconds: float = 40.0) -> tuple[list[int], list[str]]:
+    """Every frame each page renders while the run plays (``CAPTURE_JS``), until it
+    finishes (or the budget is spent) and its last frames are in.  Returns the prefixes
+    matched (per page the least one >= the one before) and the failures."""
+    c = pages[0].app.controller
+    matcher = Matcher(run)
+    readers = [_reader(p, run) for p in pages]
+    for p, r in zip(pages, readers):
+        p.page.evaluate("(a) => window.__sfcFrames.setup(a)",
+                        {"pts": r.points(), "agent": [int(v) for v in AGENT_RGB],
+                         "tol": AGENT_TOL})
+    last = [0] * len(pages)
+    seen_k: list[int] = []
+    fails: list[str] = []
+    c.play()
+    t0 = time.time()
+    done_at = None
+    while True:
+        time.sleep(0.5)
+        for i, (p, r) in enumerate(zip(pages, readers)):
+            got = p.page.evaluate("() => window.__sfcFrames.take()")
+            assert not got["err"], got["err"]
+            for f in got["frames"]:
+                ks, why = matcher.match(r.read_rgb(f["rgb"], f["n"], f["x"], f["y"]))
+                ahead = [k for k in ks if k >= last[i]]
+                if not ks:
+                    fails.append(f"tab {i} frame {f['frame']}: {why}")
+                elif not ahead:
+                    fails.append(f"tab {i} frame {f['frame']}: went back from prefix "
+                                 f"{last[i]} to {ks}")
+                else:
+                    last[i] = ahead[0]
+                    seen_k.append(ahead[0])
+        if done_at is None and (c.snapshot().mode.value != "running"
+                                or time.time() - t0 > max_seconds):
+            done_at = time.time()
+        elif done_at is not None and time.time() - done_at > 2.0:
+            break
+    for p in pages:
+        p.page.evaluate("() => window.__sfcFrames.stop()")
+    return seen_k, fails
+
+
+def _check_final(pages, run, shots_dir, label: str) -> None:
+    """Once the run has finished, every tab shows the state after the last event."""
+    c = pages[0].app.controller
+    deadline = time.time() + 120
+    while c.snapshot().mode.value != "finished":
+        assert time.time() < deadline, "the run did not finish"
+        time.sleep(0.2)
+    matcher = Matcher(run)
+    final = matcher.state(run.events)
+    for i, p in enumerate(pages):
+        reader = _reader(p, run)
+        deadline = time.time() + 60
+        while True:  # the last frames may still be on their way
+            img = _pixels(p)
+            frame = reader.read(img)
+            ks, why = matcher.match(frame)
+            if any(np.array_equal(matcher.state(k), final) and
+                   matcher.agent_at[k] == matcher.agent_at[-1] for k in ks):
+                break
+            if time.time() > deadline:
+                import imageio.v3 as iio
+
+                iio.imwrite(shots_dir / f"frames_{label}_final_tab{i}.png", img)
+                raise AssertionError(f"tab {i}: the finished run shows prefixes {ks}, not "
+                                     f"the final state ({run.events} events): {why}")
+            time.sleep(0.5)
+
+
+def play(pages, run, shots_dir, label: str, speed: float, *, min_frames: int,
+         finish: bool = True, max_seconds: float = 40.0) -> list[int]:
+    """Play the loaded run at ``speed`` on the controller; every frame each page renders
+    must be one prefix of ``run`` (never going back), and with ``finish`` the finished
+    run's screenshot the final state.  Returns the prefixes seen."""
+    c = pages[0].app.controller
+    for p in pages:
+        p.wait_frames(3)
+    c.set_speed(speed)
+    try:
+        seen, fails = _check_frames(pages, run, shots_dir, label, max_seconds=max_seconds)
+    finally:
+        if not finish:
+            c.pause()
+    assert not fails, f"{len(fails)} of {len(seen) + len(fails)} frames are no one " \
+                      "state of the run:\n" + "\n".join(fails[:10])
+    assert len(seen) >= min_frames, f"only {len(seen)} frames rendered"
+    assert len(set(seen)) >= min(3, len(seen)), f"the frames saw too little: {seen}"
+    if finish:
+        _check_final(pages, run, shots_dir, label)
+    pages[0].page.screenshot(path=str(shots_dir / f"frames_{label}.png"))
+    return seen

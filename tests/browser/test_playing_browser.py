@@ -75,20 +75,28 @@ def test_visited_shading_grows_while_playing_sparse_300_at_5_steps_per_second(pa
     _play_and_count(page, shots_dir, "sparse_300")
 
 
-def test_visited_shading_grows_on_a_big_grid_at_5_steps_per_second(page, shots_dir):
-    """Iteration 8: the cell image is over the old byte budget's 8 KB from the first step,
-    so it used to stop after two refreshes while the agent went on.  The camera looks at
-    the start's corner (32 x 32 cells), where the run begins, so the cells are big enough
-    on screen to count."""
+def test_every_frame_is_one_state_on_a_big_grid_at_5_steps_per_second(page, shots_dir,
+                                                                     tmp_path):
+    """Iteration 8: the cell texture is over the old byte budget's 8 KB from the first step,
+    so it used to stop after two refreshes while the agent went on, and later trailed it
+    (issue 29: V grown by 4 read as 99 pixels fewer).  Now each frame the tab renders is
+    read cell by cell and must be one event prefix of run --json (framecheck.py).  The
+    camera looks at the start's corner (about 40 x 40 cells, the corner a few cells in
+    from the canvas' edge, so the agent's disc is never cut), where the run begins, so the
+    cells are big enough on screen to read; cells off screen are not read."""
+    from framecheck import play, run_cli
+
     c, view = page.app.controller, page.app.view
     c.load_static("sparse_300")
     c.set_iteration(8)
     c.set_random(0.25, 0.6, 7)
     page.wait_server(lambda s: s.iteration == 8 and s.t == 0, what="iteration 8")
+    run = run_cli(c.scenario_json(), tmp_path)
+    assert run.side == 256
     cam = page.client().camera
     pose = view.camera_pose_for(False)
-    zoom = 8.0
-    cx = cy = WORLD / (2 * zoom)
+    zoom = 6.0
+    cx = cy = WORLD / 16
     h = pose["position"][2] / zoom
     cam.fov = pose["fov"]
     cam.position = (cx, cy - 1e-3 * h, h)  # viser moves look_at with the position: first
@@ -98,7 +106,11 @@ def test_visited_shading_grows_on_a_big_grid_at_5_steps_per_second(page, shots_d
     while time.time() < deadline and np.abs(
             np.asarray(page.client().camera.look_at)[:2] - (cx, cy)).max() > 1e-3:
         time.sleep(0.1)
+    page.page.get_by_role("tab", name="Run").click()
     try:
-        _play_and_count(page, shots_dir, "iteration_8")
+        seen = play([page], run, shots_dir, "iteration_8_5_steps", 5, min_frames=10,
+                    finish=False, max_seconds=20)
     finally:
         view.apply_camera(page.client().camera)
+    # The run went on while the frames were read, and they followed it.
+    assert max(seen) >= 40 and len(set(seen)) >= 10, seen

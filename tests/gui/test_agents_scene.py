@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from app.scene.palette import AGENT_COLOURS
+from app.scene.markers import point_of, shown
 
 
 def _walk(positions: np.ndarray, targets: np.ndarray, t: int, i: int, p: int) -> list[int]:
@@ -63,20 +64,20 @@ def test_each_agents_target_and_route_are_drawn_in_its_colour(app, mode_3d) -> N
         app.refresh(snap)
         team = view.team
         assert len(team.targets) == 3
-        assert not view.target.visible and not view.route.visible  # the single agent's
+        assert not shown(view.target) and not shown(view.route)  # the single agent's
         for a in snap.agents:
             tr = team.targets[a.index]
             # under the frames 3D lifts with the single agent's p and R
             assert tr.target.name.startswith("/marks/") and tr.route.name.startswith("/path/")
             assert tuple(np.asarray(tr.target.colors).reshape(-1, 3)[0]) == AGENT_COLOURS[a.index]
             if a.target is None:
-                assert not tr.target.visible
+                assert not shown(tr.target)
                 continue
-            assert tr.target.visible, f"agent {a.index}'s p hidden at step {snap.t}"
-            np.testing.assert_allclose(tr.target.position[:2], view.centre(a.target),
+            assert shown(tr.target), f"agent {a.index}'s p hidden at step {snap.t}"
+            np.testing.assert_allclose(point_of(tr.target)[:2], view.centre(a.target),
                                        atol=1e-6)
             if len(a.route) > 2:
-                assert tr.route.visible, f"agent {a.index}'s R hidden at step {snap.t}"
+                assert shown(tr.route), f"agent {a.index}'s R hidden at step {snap.t}"
                 pts = np.asarray(tr.route.points)
                 np.testing.assert_allclose(pts[-1, 1, :2], view.centre(a.target), atol=1e-5)
                 assert a.current in tr.route_cells
@@ -90,7 +91,7 @@ def test_each_agents_target_and_route_are_drawn_in_its_colour(app, mode_3d) -> N
     c.set_agents(1)
     c.step(1)
     app.refresh()
-    assert view.team.targets == [] and view.target.visible
+    assert view.team.targets == [] and shown(view.target)
 
 
 def test_long_agent_paths_are_painted_into_their_images(app) -> None:

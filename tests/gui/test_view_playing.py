@@ -15,11 +15,12 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from app.scene.palette import DETECTED, FRONTIER, FRONTIER_TRUTH, VISIT0
+from app.scene.markers import point_of, shown
+from app.scene.palette import DETECTED, FRONTIER, FRONTIER_TRUTH, HEAT, VISIT0
 
 
 def _decoded_states(png: bytes, side: int) -> np.ndarray:
-    """The palette index at each cell's centre of the sent texture, as an (side, side)
+    """The palette index at each cell's centre of a cell base texture, as an (side, side)
     array indexed [x, y]."""
     img = np.asarray(Image.open(io.BytesIO(png)))
     assert img.ndim == 2, "the cell image is an indexed PNG"
@@ -29,31 +30,61 @@ def _decoded_states(png: bytes, side: int) -> np.ndarray:
     return centre.T
 
 
-def _check_frame(app, snap) -> None:
-    view = app.view
+def shown_states(view, snap, base=None) -> np.ndarray:
+    """Per waypoint, the cell state a tab draws from what the scene holds: the shown base
+    texture (or ``base``), with each overlay cloud's points over it."""
+    layer = view.cell_layer
     cells = np.asarray(snap.cells)
     side = int(snap.side)
-    got = _decoded_states(view.last_png, side)[cells[:, 0], cells[:, 1]]  # per waypoint
-    visited = np.asarray(snap.visit_count) > 0
-    np.testing.assert_array_equal(got >= VISIT0, visited, err_msg=f"V at step {snap.t}")
-    detected = np.asarray(snap.detected, bool)
-    np.testing.assert_array_equal(got == DETECTED, detected, err_msg=f"O at step {snap.t}")
-    frontier = np.zeros(len(cells), bool)
-    frontier[np.asarray(snap.frontier, np.int64)] = True
-    np.testing.assert_array_equal(np.isin(got, (FRONTIER, FRONTIER_TRUTH)), frontier,
-                                  err_msg=f"frontier at step {snap.t}")
+    b = base or layer.shown
+    got = _decoded_states(b.node._data, side)[cells[:, 0], cells[:, 1]].astype(np.int64)
+    order = view._order
+    for (state, _), node in layer._clouds.items():
+        pts = np.asarray(node.points, float)
+        pts = pts[np.abs(pts).max(axis=1) < 1e3]  # not parked far away
+        xy = np.floor(pts[:, :2] / view._cell).astype(int)
+        got[order[xy[:, 1], xy[:, 0]]] = state
+    return got
+
+
+def _check_frame(app, snap, marks: bool = True) -> None:
+    """The frame drawn for ``snap`` shows its step: the cells, the agent; with ``marks``
+    (at teaching speed) O's points, p and R too."""
+    view = app.view
+    cells = np.asarray(snap.cells)
+    layer = view.cell_layer
+    bases = [layer.shown] + ([layer.pending] if layer.pending is not None else [])
+    for base in bases:  # whichever base a tab draws, the overlay makes it this step's
+        got = shown_states(view, snap, base)
+        visited = np.asarray(snap.visit_count) > 0
+        is_visit = (got >= VISIT0) & (got < VISIT0 + HEAT)  # the visit shades, no other
+        np.testing.assert_array_equal(is_visit, visited, err_msg=f"V at step {snap.t}")
+        heat = VISIT0 - 1 + np.minimum(np.asarray(snap.visit_count)[visited], HEAT)
+        np.testing.assert_array_equal(got[visited], heat, err_msg=f"heat at step {snap.t}")
+        detected = np.asarray(snap.detected, bool)
+        np.testing.assert_array_equal(got == DETECTED, detected,
+                                      err_msg=f"O at step {snap.t}")
+        frontier = np.zeros(len(cells), bool)
+        frontier[np.asarray(snap.frontier, np.int64)] = True
+        np.testing.assert_array_equal(np.isin(got, (FRONTIER, FRONTIER_TRUTH)), frontier,
+                                      err_msg=f"frontier at step {snap.t}")
+    # The agent's marker stands on the agent's cell.
+    np.testing.assert_allclose(point_of(view.agent)[:2], view.centre(snap.current), atol=1e-5,
+                               err_msg=f"agent at step {snap.t}")
+    if not marks:
+        return
     # O is also drawn as points over the image: every detection of this step is there.
     assert view.det.count == int(detected.sum()), f"detections at step {snap.t}"
     # p: the target walked to, or between targets the next one, min(A(V,G) - O).
     p = snap.target if snap.target is not None else (
         int(snap.frontier[0]) if len(snap.frontier) else None)
     if p is not None and getattr(snap.mode, "value", snap.mode) != "finished":
-        assert view.target.visible, f"p hidden at step {snap.t}"
-        np.testing.assert_allclose(view.target.position[:2], view.centre(p), atol=1e-6,
+        assert shown(view.target), f"p hidden at step {snap.t}"
+        np.testing.assert_allclose(point_of(view.target)[:2], view.centre(p), atol=1e-5,
                                    err_msg=f"p at step {snap.t}")
     # R: a detour (more than one step) is drawn, from where it began to p, through c.
     if len(snap.route) > 2 and snap.target is not None:
-        assert view.route.visible, f"R hidden at step {snap.t} ({len(snap.route)} cells)"
+        assert shown(view.route), f"R hidden at step {snap.t} ({len(snap.route)} cells)"
         end = np.asarray(view.route.points)[-1, 1, :2]
         np.testing.assert_allclose(end, view.centre(snap.target), atol=1e-5,
                                    err_msg=f"R's end at step {snap.t}")
@@ -85,7 +116,9 @@ def test_every_frame_shows_its_step_while_playing(app, iteration, speed, frames)
         sim[0] += dt
         c.tick(dt)
         snap = c.snapshot()
+        drawn = app.frames
         app.refresh(snap)
+        assert app.frames == drawn + 1, f"step {snap.t} was not drawn"  # no frame dropped
         assert getattr(snap.mode, "value", snap.mode) == "running"
         _check_frame(app, snap)
         routes += len(snap.route) > 2
@@ -103,9 +136,11 @@ def test_every_frame_shows_its_step_while_playing(app, iteration, speed, frames)
     assert routes > 0 and detections > 5
 
 
-def test_fast_play_on_a_big_grid_still_follows_the_byte_budget(app) -> None:
-    """Above teaching speed the cell image of a big grid is refreshed as the budget allows,
-    not every frame (the throttle still binds where it should)."""
+def test_fast_play_on_a_big_grid_sends_few_bases(app) -> None:
+    """Above teaching speed a big grid's cell base is re-sent only when the overlay has
+    grown past REBAKE cells, not every frame, and every frame still shows its step."""
+    from app.scene.cells import REBAKE
+
     c, view, panel = app.controller, app.view, app.panel
     c.set_iteration(8)
     c.set_random(0.25, 0.6, 7)
@@ -116,18 +151,22 @@ def test_fast_play_on_a_big_grid_still_follows_the_byte_budget(app) -> None:
     c.play()
     dt = 1.0 / view.frame_rate(1000)
     before = view.image_refreshes
-    for _ in range(300):
+    for i in range(300):
         sim[0] += dt
         c.tick(dt)
-        app.refresh(c.snapshot())
+        snap = c.snapshot()
+        app.refresh(snap)
+        assert view.cell_layer.overlay_cells <= REBAKE + 1000 * dt * 8
+        if i % 50 == 0:
+            _check_frame(app, snap, marks=False)
     assert 0 < view.image_refreshes - before < 60
 
 
-def test_a_big_image_at_teaching_speed_lowers_the_frame_rate_not_the_image(app) -> None:
-    """Iteration 10 at 100 steps/s: each frame still carries the image of its step; the
-    frame rate drops so that the images stay within the view's byte rate."""
-    from app.scene.view import IMAGE_BYTES_PER_S, TEACHING_MIN_FPS
-
+def test_iteration_10_at_teaching_speed_draws_every_frame_at_the_full_rate(app) -> None:
+    """Iteration 10 at 100 steps/s: each frame shows the state of its step, and none is
+    dropped to save bytes (the old texture build drew it at 10 frames a second, and sent
+    a 200 KB image a frame): the loop's rate stays at the big-grid rate, each refresh
+    draws, and what a frame sends is the overlay's change, not the whole grid."""
     c, view, panel = app.controller, app.view, app.panel
     c.set_iteration(10)
     c.set_random(0.25, 0.6, 3)
@@ -137,21 +176,19 @@ def test_a_big_image_at_teaching_speed_lowers_the_frame_rate_not_the_image(app) 
     c.set_speed(100)
     c.play()
     sent = []
-    for _ in range(12):
+    for _ in range(40):
         dt = 1.0 / view.frame_rate()
         sim[0] += dt
         c.tick(dt)
         snap = c.snapshot()
+        bytes0, drawn = view.traffic.total, app.frames
         app.refresh(snap)
-        sent.append(len(view.last_png))
-        cells = np.asarray(snap.cells)
-        got = _decoded_states(view.last_png, 1024)[cells[:, 0], cells[:, 1]]
-        np.testing.assert_array_equal(got >= VISIT0, np.asarray(snap.visit_count) > 0)
-    rate = view.frame_rate()
-    assert snap.t > 100 and np.mean(sent) > 100_000  # a big image, a run under way
-    assert TEACHING_MIN_FPS <= rate < 20.0
-    # Within the byte rate, unless that would take the frame rate under its floor.
-    assert rate * np.mean(sent) <= 1.05 * max(IMAGE_BYTES_PER_S, TEACHING_MIN_FPS * np.mean(sent))
+        assert app.frames == drawn + 1, f"step {snap.t} was not drawn"
+        sent.append(view.traffic.total - bytes0)
+        _check_frame(app, snap)
+    assert snap.t >= 40 * 100 / 30 * 0.9  # the run went on at its speed
+    assert view.frame_rate() >= 20.0
+    assert np.median(sent) < 50_000, sent  # not a 1024 x 1024 image a frame
 
 
 def test_3d_blocks_follow_o_at_teaching_speed_and_only_o(app) -> None:

@@ -17,6 +17,7 @@ from sfc_core.layout import lattice_layout as _layout
 from sfc_core.map import MapLayers
 from sfc_core.metrics import compute_metrics
 from sfc_core.planner import OnlineEvasionPlanner, plan
+from app.scene.markers import point_of
 
 EXAMPLE1 = [22, 23, 24, 25, 49, 50, 55, 56, 59, 60, 61, 62, 63]
 EXAMPLE1_EVENTS = {"paper": 66, "ba-star": 79}  # moves 56 and 69
@@ -470,7 +471,7 @@ def test_view_and_panel_show_both_runs(app) -> None:
     assert view.path_b.count == 5 and view.agent_b.visible
     x, y = s.compare.cells[s.compare.current]
     # B's path and agent sit a fifth of a cell up and right of A's (both lines show)
-    np.testing.assert_allclose(view.agent_b.position[:2],
+    np.testing.assert_allclose(point_of(view.agent_b)[:2],
                                ((x + 0.5 + COMPARE_OFFSET) * WORLD / 8,
                                 (y + 0.5 + COMPARE_OFFSET) * WORLD / 8), atol=1e-6)
     assert tuple(view.path_b.style["color"]) == COMPARE_RGB

@@ -14,6 +14,7 @@ from app.session import Controller, UserError, refined_iteration
 from sfc_core.experiments.refine import refine
 from sfc_core.scenario import load_scenario, parse_scenario
 from sfc_core.sensing import half_diagonal, min_iteration, paper_iteration
+from app.scene.markers import point_of
 
 # --------------------------------------------------------------------------- refine
 
@@ -226,7 +227,7 @@ def test_sensing_disc_follows_the_agent(app) -> None:
         return ((x + 0.5) * WORLD / s.side, (y + 0.5) * WORLD / s.side)
 
     np.testing.assert_allclose(disc.position[:2], agent_xy(), atol=1e-6)
-    np.testing.assert_allclose(disc.position[:2], view.agent.position[:2], atol=1e-6)
+    np.testing.assert_allclose(disc.position[:2], point_of(view.agent)[:2], atol=1e-6)
     before = tuple(disc.position)
     c.step(1)
     app.refresh()
