@@ -134,13 +134,14 @@ class FrameSync:
 
     def _ack(self, client_id: int, message: SfcFrameAck) -> None:
         # On viser's event loop: record only.
+        # viser has decoded ``frame`` as an int already (a tab whose answer does not decode
+        # is dropped before it gets here); what is left to refuse is a frame never probed.
         now = self.clock()
-        try:
-            frame = int(message.frame)
-            loaded = int(message.loaded)
-        except (TypeError, ValueError, OverflowError):
-            return  # not our page's answer: nothing to record
+        frame = message.frame
+        loaded = message.loaded
         with self._lock:
+            if not 0 < frame <= self.frame:
+                return  # no probe of ours asked for it: a tab that says so is not believed
             if loaded > self._loaded.get(client_id, -1):
                 self._loaded[client_id] = loaded
             if frame > self._acked.get(client_id, -1):
@@ -234,6 +235,7 @@ class App:
         self.frames_held = 0  # loop periods that drew nothing because a tab was behind
         self.sync = FrameSync(server)
         self.frame_seconds: list[float] = []  # server time of recent frames (draw + sync)
+        self.links: Any = None  # the link parameters' reader (app.gui.link_params)
         controller.subscribe(self._on_change)
 
     def __iter__(self):
@@ -356,6 +358,9 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
     anything is bound.  ``autosave_path=None`` keeps the controller's default
     (``$SFC_VIEWER_AUTOSAVE`` or ~/.sfc-viewer/last.json).  The websocket opens only for
     the viewer's own page and ``allow_origins`` (``app.origin``)."""
+    from .origin import canonical_host
+
+    host = canonical_host(host)  # `--host 0` is 0.0.0.0, all addresses
     check_port_free(host, port)
     from .session import Controller
 
@@ -372,6 +377,9 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
     from .session import MAX_UPLOAD
     from .upload_limits import UploadLimits
 
+    from .quiet_log import install as quiet_handler_errors
+
+    quiet_handler_errors()  # a malformed message: one line in the log, rate-limited
     guard = OriginGuard(host, allow_origins)
     with guarding(guard):
         server = viser.ViserServer(host=host, port=port, verbose=False)
@@ -382,7 +390,8 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
             raise PortBusyError(errno.EADDRINUSE, f"port {port} on {host} is already in use "
                                 f"(viser would have moved to {got}); pass --port to choose "
                                 "another")
-        server.gui.configure_theme(show_share_button=False)
+        # The theme (no share button, the panel's width) is configured once, by the Panel:
+        # a second call raced the first in the browser and the panel's width varied.
         view = SceneView(server)
         view.apply_camera(None)
         app_ref: dict = {}
@@ -395,6 +404,10 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
                                                          "Upload", reason))
         limits.install(server)  # before any tab can connect and send
         server.upload_limits = limits
+        from .gui.link_params import LinkParams
+
+        links = LinkParams(server, controller, panel.notify)  # ?scenario=NAME&speed=S
+        app.links = links
     except BaseException:
         server.stop()
         close = getattr(controller, "close", None)
@@ -405,6 +418,7 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
     @server.on_client_disconnect
     def _(client) -> None:
         limits.forget_client(client.client_id)
+        controller.forget_uploads(client.client_id)
         app.sync.forget(client.client_id)
 
     @server.on_client_connect
@@ -414,6 +428,10 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
         except Exception:
             log.exception("setting a new client's camera failed")
         panel.greet(client)
+        try:
+            links.greet(client)
+        except Exception:
+            log.exception("asking a new client for its link failed")
 
     for client in server.get_clients().values():  # tabs that connected during the build
         try:
@@ -441,6 +459,9 @@ def serve(host: str = "127.0.0.1", port: int = 8080, scenario=None,
     scenario cannot be opened)."""
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     log.setLevel(logging.INFO)
+    from .origin import canonical_host
+
+    host = canonical_host(host)  # `--host 0` serves on every address, and says so
     try:
         app = build_app(host, port, scenario, autosave_path, allow_origins=allow_origins)
     except PortBusyError as exc:

@@ -27,6 +27,9 @@ def refuse_3d(scenario, command: str, instead: str) -> None:
                          f"({instead})")
 
 
+MAX_FAIL_STEP = 1 << 62  # as a dynamic entry's times: past it, nothing a run reaches
+
+
 def parse_failures(texts: list[str], agents: int) -> dict[int, int]:
     """``--fail I@T`` values as {agent: step}; ValueError naming ``--fail``."""
     out: dict[int, int] = {}
@@ -37,7 +40,11 @@ def parse_failures(texts: list[str], agents: int) -> dict[int, int]:
         except ValueError:
             agent = step = -1
         if not sep or agent < 0 or step < 0 or not i.strip().isdigit():
-            raise ValueError(f"--fail: {text!r} must be AGENT@STEP with whole numbers, e.g. 1@40")
+            raise ValueError(f"--fail: {text[:40]!r} must be AGENT@STEP with whole numbers, "
+                             "e.g. 1@40")
+        if step > MAX_FAIL_STEP:  # the kernel keeps steps in int64 (it raised OverflowError)
+            raise ValueError(f"--fail: step {t.strip()[:40]} is past any run (at most "
+                             f"{MAX_FAIL_STEP:,})")
         if agent >= agents:
             raise ValueError(f"--fail: agent {agent} is outside 0..{agents - 1} "
                              f"({agents} agent{'s' * (agents > 1)})")
@@ -137,12 +144,14 @@ def cmd_bench(args: argparse.Namespace) -> int:
         return _bench_startup(args)
     if getattr(args, "end_to_end", False):
         return _bench_end_to_end(args)
+    if getattr(args, "floor", False):
+        return _bench_floor(args)
     from sfc_core.curves import CURVES
     from sfc_core.experiments.bench import run_bench
 
     args.repeat = 3 if args.repeat is None else args.repeat
     try:
-        iterations = [int(v) for v in args.iterations.split(",")]
+        iterations = [int(v) for v in (args.iterations or "6,8,10").split(",")]
         fractions = [float(v) for v in args.fractions.split(",")]
     except ValueError:
         return fail("--iterations and --fractions take comma-separated numbers")
@@ -159,13 +168,57 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
-def _bench_end_to_end(args: argparse.Namespace) -> int:
-    from app.cli.endtoend import bench_end_to_end
+def _bench_floor(args: argparse.Namespace) -> int:
+    from sfc_core.curves import CURVES
+    from sfc_core.experiments.floor import run_floor
+    from sfc_core.strategies import STRATEGIES
 
     repeat = 3 if args.repeat is None else args.repeat
     if repeat < 1:
         return fail("--repeat: must be at least 1")
-    table = bench_end_to_end(repeat, curve=args.curve, out_dir=getattr(args, "out_dir", None))
+    try:
+        iterations = [int(v) for v in (args.iterations or "10").split(",")]
+        fractions = [float(v) for v in args.fractions.split(",")]
+    except ValueError:
+        return fail("--iterations and --fractions take comma-separated numbers")
+    strategies = args.strategy.split(",")
+    bad = [s for s in strategies if s not in STRATEGIES]
+    if bad:
+        return fail(f"--strategy: {bad[0]!r} is not one of {', '.join(STRATEGIES)}")
+    c = CURVES[args.curve]
+    if any(not c.min_iteration <= k <= c.max_iteration for k in iterations):
+        return fail(f"--iterations: each must be within {c.min_iteration}..{c.max_iteration}"
+                    f" for curve {args.curve!r}")
+    if any(not 0 <= f < 1 for f in fractions):
+        return fail("--fractions: each must be within [0, 1)")
+    table = run_floor([args.curve], strategies, iterations, fractions, repeat)
+    json.dump(table, sys.stdout, indent=1)
+    sys.stdout.write("\n")
+    for r in table["rows"]:
+        bar = f" (bar {r['bar']:g}x)" if r["bar"] is not None and r["iteration"] == 10 else ""
+        print(f"{r['curve']} {r['iteration']}, {r['blocked_fraction']:.0%}, {r['strategy']}: "
+              f"planner {r['planner_seconds'] * 1e3:.1f} ms ({r['moves']:,} moves, "
+              f"{r['planner_ns_per_move']:.0f} ns a move), floor {r['floor_seconds'] * 1e3:.1f}"
+              f" ms, ratio {r['ratio']:.2f}x{bar}", file=sys.stderr)
+    print(f"best of {repeat}; load average {table['load_average'][0]:.2f}", file=sys.stderr)
+    return 0
+
+
+def _bench_end_to_end(args: argparse.Namespace) -> int:
+    from app.cli.endtoend import bench_end_to_end
+    from app.cli.stdout import StdoutError
+
+    repeat = 3 if args.repeat is None else args.repeat
+    if repeat < 1:
+        return fail("--repeat: must be at least 1")
+    out_dir = getattr(args, "out_dir", None)
+    try:
+        table = bench_end_to_end(repeat, curve=args.curve, out_dir=out_dir)
+    except OSError as exc:  # the folder for its files (a read-only one, a file, none)
+        if isinstance(exc, StdoutError):
+            raise
+        where = out_dir if out_dir is not None else "the temporary folder"
+        return fail(f"--out-dir: cannot write in {where}: {exc.strerror or exc}", 1)
     json.dump(table, sys.stdout, indent=1)
     sys.stdout.write("\n")
     gb = table["max_json_peak_rss_bytes"] / 1e9
@@ -261,6 +314,9 @@ def cmd_figure(args: argparse.Namespace) -> int:
     return 0
 
 
+SMOOTH_RANGE = (1e-9, 1e9)  # --speed, --turn-rate and --cell-size
+
+
 def _smooth_check(args: argparse.Namespace) -> None:
     """The smooth command's numbers, each named by its option; ValueError on a bad one."""
     import math
@@ -278,48 +334,16 @@ def _smooth_check(args: argparse.Namespace) -> None:
                         ("--cell-size", args.cell_size)):
         if value is not None and value <= 0:
             raise ValueError(f"{name}: {value} must be positive")
+        # Past these the times and lengths overflow or vanish in float64 (numpy warned).
+        if value is not None and not SMOOTH_RANGE[0] <= value <= SMOOTH_RANGE[1]:
+            raise ValueError(f"{name}: {value:g} must be within {SMOOTH_RANGE[0]:g}.."
+                             f"{SMOOTH_RANGE[1]:g}")
     if args.reverse and args.method != "dubins":
         raise ValueError(f"--reverse: only dubins drives backwards, not {args.method}")
 
 
-def smooth_document(pairs, d: float = 1.0) -> dict:
-    """The smooth command's JSON: samples, certificate and fallbacks in metres for a cell of
-    side ``d``; one agent's at the top level, several agents' as ``agents``, a list."""
-    def one(traj, cert) -> dict:
-        return {"samples": traj.scaled(d).tolist(),
-                "gear": traj.gears.tolist(),
-                "certificate": cert.scaled(d).as_dict(),
-                "fallbacks": [{**f.as_dict(), "x": f.x * d, "y": f.y * d}
-                              for f in traj.fallbacks]}
-    docs = [one(t, c) for t, c in pairs]
-    return docs[0] if len(docs) == 1 else {"agents": docs}
-
-
-def write_samples_csv(pairs, out: Path, d: float = 1.0) -> None:
-    """The samples as CSV, one row each: x, y, heading, curvature, s, gear; with several
-    agents an ``agent`` column first."""
-    import numpy as np
-
-    from app.outputs import write_atomic
-
-    several = len(pairs) > 1
-    head = ("agent," if several else "") + "x,y,heading,curvature,s,gear\n"
-
-    def write(tmp: Path) -> None:
-        with open(tmp, "w", encoding="utf-8") as fh:
-            fh.write(head)
-            for i, (traj, _) in enumerate(pairs):
-                table = np.column_stack([traj.scaled(d), traj.gears])
-                fmt = ["%.9g"] * 5 + ["%d"]
-                if several:
-                    table = np.column_stack([np.full(len(table), i), table])
-                    fmt = ["%d"] + fmt
-                np.savetxt(fh, table, fmt=fmt, delimiter=",")
-
-    write_atomic(out, write)
-
-
 def cmd_smooth(args: argparse.Namespace) -> int:
+    from app.pipeline.documents import smooth_document, write_samples_csv
     from app.outputs import OutputError, check_output
     from sfc_core.run import run_scenario
     from sfc_core.scenario import ScenarioError, load_scenario
@@ -491,6 +515,11 @@ def cmd_serve(args: argparse.Namespace) -> int:
         except ValueError as e:
             print(f"sfc-viewer: error: --allow-origin: {e}", file=sys.stderr)
             return 2
+    cases = getattr(args, "cases", None)
+    if cases:  # read by app.session.cases; the server's own folder, never a browser's
+        if Path(cases).exists() and not Path(cases).is_dir():
+            return fail(f"--cases: {cases} is not a folder")
+        os.environ["SFC_VIEWER_CASES"] = str(Path(cases).expanduser().resolve())
     return serve(host=args.host, port=args.port, scenario=args.scenario,
                  allow_origins=tuple(args.allow_origin))
 
@@ -515,3 +544,21 @@ def cmd_record(args: argparse.Namespace) -> int:
 
 
 HANDLERS["record"] = cmd_record
+
+
+def cmd_share(args: argparse.Namespace) -> int:
+    from app.cli.share import cmd_share as share
+
+    return share(args)
+
+
+HANDLERS["share"] = cmd_share
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    from app.cli.check import cmd_check as check
+
+    return check(args)
+
+
+HANDLERS["check"] = cmd_check

@@ -4,6 +4,7 @@ Ctrl-C and a closed pipe into exit codes."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import gc
 import os
 import sys
@@ -51,6 +52,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="another page origin (scheme://host:port) whose pages may use "
                        "the viewer, e.g. a reverse proxy's; repeatable.  By default only "
                        "the viewer's own page may (README: Security and limits)")
+        p.add_argument("--cases", metavar="DIR",
+                       help="the folder Files > Test cases saves to and shows (default "
+                       "$SFC_VIEWER_CASES, else ~/.sfc-viewer/cases)")
 
     serve_options(parser)
     serve_options(sub.add_parser("serve", help="start the live viewer (the default)"))
@@ -80,7 +84,7 @@ def build_parser() -> argparse.ArgumentParser:
                      " e.g. path,metrics")
 
     bench = sub.add_parser("bench", help="time curve generation and full planner runs")
-    bench.add_argument("--iterations", default="6,8,10")
+    bench.add_argument("--iterations", default=None, help="default 6,8,10; 10 with --floor")
     bench.add_argument("--fractions", default="0,0.3")
     bench.add_argument("--repeat", type=int, default=None,
                        help="rounds: best of 3 by default; with --startup, median of 7")
@@ -91,6 +95,12 @@ def build_parser() -> argparse.ArgumentParser:
                        help="time the whole `sfc-viewer run` process (with and without "
                        "--json) on iteration 10 with 30%% random obstacles, against the "
                        "planner's own seconds; best of 3 rounds")
+    bench.add_argument("--floor", action="store_true",
+                       help="time the planner against one compiled BFS over the same grid"
+                       " (the floor), in the same run; default iteration 10 at 0 and 30%%"
+                       " obstacles, best of 3 interleaved rounds")
+    bench.add_argument("--strategy", default="paper", metavar="S,...",
+                       help="with --floor: comma-separated strategies (default paper)")
     bench.add_argument("--out-dir", default=None,
                        help="with --end-to-end: where out.json is written (default /dev/shm"
                        " where it exists: the disk's own write times vary tenfold here)")
@@ -201,9 +211,13 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("-o", "--output", required=True, help="CSV file to write")
     sweep.add_argument("--force", action="store_true", help="overwrite existing output")
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    from app.cli.check import add_parser as add_check
     from app.cli.export import add_parser as add_export
+    from app.cli.share import add_parser as add_share
 
     add_export(sub)
+    add_share(sub)
+    add_check(sub)
     return parser
 
 
@@ -217,8 +231,13 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "run":
             skip_blas_probe()
     handler = HANDLERS.get(args.command, cmd_serve)
+    from app.cli.stdout import StdoutError, guarded, silence
+
     try:
-        code = handler(args)
+        # The viewer keeps serving with a broken stdout; every other command's output
+        # is its result, and failing to write it is an error.
+        with guarded() if handler is not cmd_serve else contextlib.nullcontext():
+            code = handler(args)
         if argv is None and args.command == "run":
             # The process ends next: its last garbage collection would walk every object
             # numba's compiler made (0.3 s after a big run, which the user waits for);
@@ -227,6 +246,11 @@ def main(argv: list[str] | None = None) -> int:
         return code
     except KeyboardInterrupt:
         return 130
+    except StdoutError as exc:  # `run --json > /dev/full`: one line, not a traceback
+        silence()
+        print(f"sfc-viewer: error: cannot write to standard output: {exc.strerror}",
+              file=sys.stderr)
+        return 1
     except BrokenPipeError:  # e.g. `sfc-viewer run ... | head`: the reader has had enough
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0

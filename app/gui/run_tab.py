@@ -15,7 +15,8 @@ import numpy as np
 from sfc_core.curves import CURVES
 from sfc_core.strategies import DESCRIPTIONS, STRATEGIES
 
-from ..scene.palette import AGENT_COLOURS, hex_rgb
+from ..scene.palette import AGENT_COLOURS, COMPARE_RGB, PATH_RGB, hex_rgb
+from .words import count
 from ..session import Mode, UserError
 from ..session.agents import MAX_AGENTS, SPLIT_CHOICES
 from ..session.regions import CROSSINGS
@@ -47,25 +48,19 @@ LOG_LINES = 15
 LOG_LINES_PLAYING = 6  # fewer while playing: they scroll past too fast to read anyway
 PLOT_HEIGHT = 230  # px, the coverage plot
 PLOT_SERIES_A: tuple[Series, ...] = ({"label": "moves"},
-                                     {"label": "coverage %", "stroke": "#e63946",
+                                     {"label": "coverage %", "stroke": hex_rgb(PATH_RGB),
                                       "width": 2})
 PLOT_SERIES_AB: tuple[Series, ...] = (
     {"label": "moves"},
-    {"label": "A coverage %", "stroke": "#e63946", "width": 2},
-    {"label": "B coverage %", "stroke": "#7b2cbf", "width": 2, "dash": (6, 4)})
+    {"label": "A coverage %", "stroke": hex_rgb(PATH_RGB), "width": 2},
+    {"label": "B coverage %", "stroke": hex_rgb(COMPARE_RGB), "width": 2, "dash": (6, 4)})
 SAME_AS_A = "same as A"  # compare mode: B's curve (strategy, crossing) follows A's
 # B's strategy before the user picks one: A's own, so that B differs from A only in what
 # the user changed (the README's 405 against 421 is the crossing alone).
 COMPARE_DEFAULT_STRATEGY = SAME_AS_A
 
 
-def speed_to_slider(speed: float) -> float:
-    return round(math.log10(max(1.0, min(10000.0, float(speed)))), 2)
-
-
-def slider_to_speed(x: float) -> float:
-    v = 10.0 ** float(x)
-    return float(max(1, min(10000, round(v, 2 if v < 10 else 0))))
+SPEED_LABEL = "Speed, steps/s"
 
 
 class RunTab:
@@ -77,7 +72,7 @@ class RunTab:
     btn_run: GuiButtonHandle
     btn_cancel: GuiButtonHandle
     progress: GuiProgressBarHandle
-    speed: GuiSliderHandle[float]
+    speed: GuiNumberHandle[float]
     speed_num: GuiNumberHandle[float]
     timeline: GuiSliderHandle[int]
     compare_on: GuiCheckboxHandle
@@ -96,10 +91,11 @@ class RunTab:
     uplot: GuiUplotHandle
     log_md: GuiHtmlHandle
 
-    def __init__(self, ctx: TabContext, snap) -> None:
+    def __init__(self, ctx: TabContext, snap, lesson: LessonPanel) -> None:
         self.ctx = ctx
         self.controller = ctx.controller
         self._run_thread: threading.Thread | None = None
+        self._running = False  # a run to end is in progress (its thread sets it back)
         self.cancel_event = threading.Event()  # the run to end in progress stops when set
         self._user_cancel: threading.Event | None = None
         self._uplot_key: tuple | None = None
@@ -111,19 +107,20 @@ class RunTab:
         self.btn_run = gui.add_button("Run to end", hint="Compute the rest of the run")
         self.btn_cancel = gui.add_button("Cancel run", color="red", visible=False)
         self.progress = gui.add_progress_bar(0.0, visible=False, animated=True)
-        self.speed = gui.add_slider("Speed (log10)", 0.0, 4.0, 0.05,
-                                    speed_to_slider(snap.speed),
-                                    marks=((0, "1"), (1, "10"), (2, "100"), (3, "1k"),
-                                           (4, "10k")),
-                                    hint="Steps per second, 1 to 10,000 (log scale)")
-        self.speed_num = gui.add_number("Steps / s", float(snap.speed), min=1, max=10000,
-                                        step=1)
+        self.keys = KeyToolbar(ctx, self.run_to_end, self.play_pause, self.reset)
+        # One speed control, in steps per second (issue 22): the box, and presets that say
+        # their rate (keys 1-9).
+        self.speed = gui.add_number(SPEED_LABEL, float(snap.speed), min=1, max=10000, step=1,
+                                    hint="Steps per second while playing, 1 to 10,000")
+        self.speed_num = self.speed  # the former name of the box
+        self.keys.add_presets(gui)
         self.timeline = gui.add_slider("Timeline", 0, max(1, snap.clock_total), 1,
                                        snap.clock,
                                        hint="Scrub through the steps taken so far")
-        self.keys = KeyToolbar(ctx, self.run_to_end, self.play_pause, self.reset)
+        self.keys.add_help(gui)
+        self.lesson = lesson
         with gui.add_folder("Lesson"):
-            self.lesson = LessonPanel(ctx)
+            lesson.add_start(gui)
         with gui.add_folder("Agents"):
             self.agents_num = gui.add_number(
                 "Agents", int(snap.k), min=1, max=MAX_AGENTS, step=1,
@@ -179,8 +176,7 @@ class RunTab:
         on(self.btn_reset, "Reset", lambda e: self.reset(), button=True)
         on(self.btn_run, "Run to end", lambda e: self.run_to_end(e.client), button=True)
         on(self.btn_cancel, "Run to end", lambda e: self.cancel_clicked(), button=True)
-        on(self.speed, "Speed", lambda e: self.set_speed(slider_to_speed(self.speed.value)))
-        on(self.speed_num, "Speed", lambda e: self.set_speed(self.speed_num.value))
+        on(self.speed, "Speed", lambda e: self.set_speed(self.speed.value))
         on(self.timeline, "Timeline", lambda e: c.scrub(int(self.timeline.value)))
         on(self.compare_on, "Compare", lambda e: self.apply_compare())
         on(self.compare_curve, "Compare",
@@ -199,8 +195,9 @@ class RunTab:
 
     # ---------------------------------------------------------------- actions
     def run_to_end(self, client) -> None:
-        if self._run_thread is not None and self._run_thread.is_alive():
+        if self.running_to_end:
             raise UserError("run to end: already running")
+        self._running = True
         self.cancel_event = cancel = threading.Event()
         self.progress.value = 0.0  # type: ignore[misc]
         self.progress.visible = True
@@ -226,16 +223,23 @@ class RunTab:
                 log.exception("run to end failed")
                 self.ctx.notify(client, "Run to end", f"internal error: {exc}")
             finally:
+                # Done before the redraw it asks for: that frame's buttons must see the run
+                # over (a thread still alive then left Run to end disabled after a Cancel).
+                self._running = False
                 self.progress.visible = False
                 self.btn_cancel.visible = False
                 self.ctx.request_redraw()
 
         self._run_thread = threading.Thread(target=work, name="run-to-end", daemon=True)
-        self._run_thread.start()
+        try:
+            self._run_thread.start()
+        except BaseException:
+            self._running = False
+            raise
 
     @property
     def running_to_end(self) -> bool:
-        return self._run_thread is not None and self._run_thread.is_alive()
+        return self._running
 
     def cancel_clicked(self) -> None:
         # Reset, loads and compare changes set the same event to stop a run to end; only
@@ -360,8 +364,7 @@ class RunTab:
             self._mosaic = mosaic
             self.compare_crossing.visible = mosaic
             self.compare_curve.visible = not mosaic
-        self.speed.value = speed_to_slider(snap.speed)  # type: ignore[misc]
-        self.speed_num.value = float(snap.speed)  # type: ignore[misc]
+        self.speed.value = float(snap.speed)  # type: ignore[misc]
         self.metrics_md.content = self.metrics_text(snap)
         self.trajectory.sync()
         self.trajectory_md.content = certificate_text(self.trajectory.overlay.result
@@ -382,10 +385,19 @@ class RunTab:
 
             return [g("moves"), g("unique"), g("revisits"),
                     f"{g('coverage', '{:.1f}')} % of {g('reachable')}", g("detected"),
-                    g("undetected"), g("length", "{:.4f}"), g("sealed_area", "{:.6g}")]
+                    g("undetected"), length(m), sealed(m)]
+
+        def length(m: dict) -> str:  # in region sides L (the region is the unit square)
+            v = m.get("length")
+            return "–" if v is None else f"{v:,.3f} L"
+
+        def sealed(m: dict) -> str:  # a share of the unit square
+            v = m.get("sealed_area")
+            return "–" if v is None else f"{100 * v:.3g} % of the region"
 
         names = ["moves", "distinct cells", "revisits", "coverage of reachable",
-                 "obstacles detected", "obstacles undetected", "path length", "sealed area"]
+                 "obstacles detected", "obstacles undetected", "path length",
+                 "sealed area¹"]
         cols = [column(snap.metrics or {})]
         cmp = snap.compare
         if cmp is None:
@@ -402,7 +414,10 @@ class RunTab:
                     "| metric | A | B |\n|---|---:|---:|\n")
         body = "\n".join("| " + " | ".join([k, *vals]) + " |"
                          for k, *vals in zip(names, *cols))
-        return head + body
+        return head + body + (
+            "\n\nPath length in L, the side of the region (an L × L square).  "
+            "¹ Sealed: free cells no route from the start reaches (walled off, or a gap "
+            "narrower than a cell); raise the iteration to open a gap.")
 
     def _sync_agents(self, snap) -> None:
         if int(self.agents_num.value) != snap.k:
@@ -448,12 +463,13 @@ class RunTab:
             return ""
         colours = [hex_rgb(c) for c in AGENT_COLOURS]
         waits = sum(a.waits for a in snap.agents)
-        head = (f"{len(snap.agents)} agents ({snap.split} split) · step {snap.t:,} · "
+        head = (f"{count(len(snap.agents), 'agent')} ({snap.split} split) · step {snap.t:,} · "
                 f"waits {waits:,} · overlap {snap.overlap:,} cells")
         out = table(html.escape(head), snap.agents, colours)
         cmp = snap.compare
         if cmp is not None and cmp.agents:
-            out += table(f"Run B: {len(cmp.agents)} agents", cmp.agents, ["#7b2cbf"])
+            out += table(f"Run B: {count(len(cmp.agents), 'agent')}", cmp.agents,
+                         [hex_rgb(COMPARE_RGB)])
         return out
 
     @staticmethod

@@ -14,12 +14,11 @@ import numpy as np
 
 from .append import UPDATE_OVERHEAD, AppendLayer
 from .geometry import WORLD, Z_MARK
-from .markers import TargetRoute
+from .markers import AgentMarker, TargetRoute, add_agent_marker
 from .path import sync_long_path, sync_path
 from .path_image import PathImage
 
 if TYPE_CHECKING:
-    from viser import PointCloudHandle
 
     from .view import SceneView
 
@@ -34,7 +33,7 @@ class AgentLayers:
         self.traffic = view.traffic
         self.path_prefix, self.mark_prefix = path_prefix, mark_prefix
         self.layers: list[AppendLayer] = []
-        self.markers: list[PointCloudHandle] = []
+        self.markers: list[AgentMarker] = []
         self.targets: list[TargetRoute] = []  # each agent's p and R (A's agents only)
         self.images: list[PathImage] = []  # each path's older part, where the view paints it
         self.drawn: list[np.ndarray] = []
@@ -74,10 +73,8 @@ class AgentLayers:
                                 final=64, fanout1=8)
             layer.style = dict(color=colours[i], thickness=self.thickness)
             self.layers.append(layer)
-            self.markers.append(self.scene.add_point_cloud(
-                f"{self.mark_prefix}/{i}", np.full((1, 3), -1e4, np.float32), colours[i],
-                point_size=size, point_shape="circle", point_shading="flat",
-                precision="float32"))
+            self.markers.append(add_agent_marker(self.scene, f"{self.mark_prefix}/{i}",
+                                                 colours[i], size))
             self.traffic.add("agents", 12)
             self.drawn.append(np.zeros(0, np.int32))
             self.positions.append(None)

@@ -15,13 +15,14 @@ import numpy as np
 
 from .append import UPDATE_OVERHEAD, Traffic
 from .geometry import WORLD, Z_MARK, Z_PATH, Z_ROUTE, square
-from .palette import AGENT_RGB, ROUTE_RGB, START_RGB, TARGET_RGB
+from .palette import AGENT_RGB, AGENT_RING_RGB, ROUTE_RGB, START_RGB, TARGET_RGB
 
 if TYPE_CHECKING:
     from viser import LineSegmentsHandle, PointCloudHandle
 
 ROUTE_MIN_S = 0.25  # while playing fast, R is drawn only if walking it takes this long
 FAR = (-1e4, -1e4, -1e4)  # where a hidden mark goes (out of any camera's sight)
+RING = 1.25  # an agent marker's white ring, as a share of its disc
 
 
 def at(p) -> np.ndarray:
@@ -39,6 +40,56 @@ def point_of(node) -> np.ndarray:
 def shown(node) -> bool:
     """Whether a mark is in sight (visible, and not parked at FAR)."""
     return bool(node.visible) and bool(np.abs(point_of(node)).max() < 1e3)
+
+
+class AgentMarker:
+    """An agent's disc in its colour (the colour of its path too) over a white ring (a
+    child node, so it hides and goes with the disc).  Both move by their points, together
+    (``points``), so the marker moves in the same frame as the cells (see above); the
+    rest reads and writes the disc's node."""
+
+    def __init__(self, scene, name: str, rgb, size: float, visible: bool = True) -> None:
+        self.disc = scene.add_point_cloud(name, at(FAR), rgb, point_size=size,
+                                          point_shape="circle", point_shading="flat",
+                                          visible=visible, precision="float32")
+        self.ring = scene.add_point_cloud(f"{name}/ring", at(FAR), AGENT_RING_RGB,
+                                          point_size=size * RING, point_shape="circle",
+                                          point_shading="flat", precision="float32")
+
+    @property
+    def points(self) -> np.ndarray:
+        return self.disc.points
+
+    @points.setter
+    def points(self, pts) -> None:
+        pts = np.asarray(pts, np.float32)
+        self.disc.points = pts
+        self.ring.points = pts - np.asarray([0.0, 0.0, 0.001 * WORLD], np.float32)
+
+    @property
+    def visible(self) -> bool:
+        return self.disc.visible
+
+    @visible.setter
+    def visible(self, on: bool) -> None:
+        self.disc.visible = on
+
+    @property
+    def point_shape(self):
+        return self.disc.point_shape
+
+    @point_shape.setter
+    def point_shape(self, shape) -> None:
+        self.disc.point_shape = shape
+        self.ring.point_shape = shape
+
+    def __getattr__(self, name: str):
+        return getattr(self.disc, name)
+
+
+def add_agent_marker(scene, name: str, rgb, size: float, visible: bool = True) -> AgentMarker:
+    """An agent's marker (``AgentMarker``)."""
+    return AgentMarker(scene, name, rgb, size, visible)
 
 
 class TargetRoute:
@@ -154,7 +205,7 @@ class Markers:
         self.scene = scene
         self.traffic = traffic
         # Made with each grid (their size is a cell's): None until the first build().
-        self.agent: PointCloudHandle | None = None
+        self.agent: AgentMarker | None = None
         self.start: PointCloudHandle | None = None
         self.p_r = TargetRoute(scene, traffic, "/marks/target", "/path/route", TARGET_RGB,
                                ROUTE_RGB)
@@ -176,9 +227,7 @@ class Markers:
         """The nodes for a new grid, sized to its cell."""
         m = marker_size
         sc = self.scene
-        self.agent = sc.add_point_cloud(
-            "/marks/agent", at(FAR), AGENT_RGB, point_size=m,
-            point_shape="circle", point_shading="flat", precision="float32")
+        self.agent = add_agent_marker(sc, "/marks/agent", AGENT_RGB, m)
         self.start = sc.add_point_cloud(
             "/marks/start", at(FAR), START_RGB, point_size=m * 0.8,
             point_shape="diamond", point_shading="flat", precision="float32")
@@ -186,16 +235,28 @@ class Markers:
         self.p_r.build(cell, route_thickness)
         self._marks = None
 
-    def hide_agent_marks(self) -> None:
-        """A run of several agents draws its own agents (``agents.AgentLayers``): the single
-        agent, its target and route go (the start stays); ``update`` brings them back."""
-        assert self.agent and self.target and self.route, "build() comes first"
+    def hide_agent_marks(self, start: int,
+                         centre: Callable[[int], tuple[float, ...]]) -> None:
+        """A run of several agents (and every run on a map that changes with time) draws
+        its own agents (``agents.AgentLayers``): the single agent, its target and route go;
+        the start stays, in cell ``start``; ``update`` brings them back."""
+        assert self.agent and self.start and self.target and self.route, \
+            "build() comes first"
         if self.agent_shown:
             self.agent.points = at(FAR)
             self.agent_shown = False
             self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)
         self.p_r.hide()
+        self._place_start(start, centre)
         self._marks = None
+
+    def _place_start(self, start: int, centre: Callable[[int], tuple[float, ...]]) -> None:
+        assert self.start is not None, "build() comes first"
+        sx, sy, *sz = centre(start)
+        pos = at((sx, sy, Z_MARK * WORLD + (sz[0] if sz else 0.0)))
+        if not np.array_equal(np.asarray(self.start.points), pos):
+            self.start.points = pos
+            self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)
 
     def update(self, snap, centre: Callable[[int], tuple[float, ...]], centres: np.ndarray,
                *, fast: bool, flicker: bool, finished: bool) -> None:
@@ -221,9 +282,7 @@ class Markers:
                 self.agent_shown = True
                 self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)
             if marks[1] != old[1]:
-                sx, sy, *sz = centre(snap.start)
-                self.start.points = at((sx, sy, z + (sz[0] if sz else 0.0)))
-                self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)
+                self._place_start(snap.start, centre)
             if marks[2] != old[2]:
                 self.p_r.set_target(target, centre, z)
         self.p_r.set_route(snap.route, snap.target, snap.current, len(snap.path), snap.speed,

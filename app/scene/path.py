@@ -16,11 +16,11 @@ import numpy as np
 
 from .append import UPDATE_OVERHEAD, AppendLayer
 from .geometry import WORLD, Z_MARK
+from .markers import AgentMarker, add_agent_marker
 from .palette import COMPARE_RGB
 from .path_image import PATH_LIVE_MAX, PathImage
 
 if TYPE_CHECKING:
-    from viser import PointCloudHandle
 
     from .view import SceneView
 
@@ -95,7 +95,7 @@ class ComparePath:
         self.scene = view.scene
         self.traffic = view.traffic
         self.path = AppendLayer(view, "/path/b", "segments")
-        self.agent: PointCloudHandle | None = None  # B's agent's node, made with each grid
+        self.agent: AgentMarker | None = None  # B's agent's node, made with each grid
         self.centres = np.zeros((0, 3), np.float32)  # (n_B, 3) B's cell centres in the scene
         self.side = 0  # B's lattice side, 0 when no run B is drawn
         self.key: tuple | None = None  # (A's grid key, B's curve, B's iteration, lattice)
@@ -104,10 +104,8 @@ class ComparePath:
 
     def build(self, marker_size: float) -> None:
         """B's agent node for a new grid (hidden until a run B is shown); its path restarts."""
-        self.agent = self.scene.add_point_cloud(
-            "/marks/agent_b", np.zeros((1, 3), np.float32), COMPARE_RGB,
-            point_size=marker_size * 0.7, point_shape="circle", point_shading="flat",
-            visible=False, precision="float32")
+        self.agent = add_agent_marker(self.scene, "/marks/agent_b", COMPARE_RGB,
+                                      marker_size * 0.7, visible=False)
         self.path.clear()
         self._drawn = np.zeros(0, np.int32)
         self.key = None

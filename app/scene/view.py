@@ -54,18 +54,20 @@ if TYPE_CHECKING:
 from .agents import AgentLayers
 from .append import AppendLayer, Traffic
 from .blocks import Blocks3D
-from .curve import CURVE_MAX_ITERATION, draw_curve
+from .curve import CURVE_MAX_ITERATION, draw_curve, lift_labels
 from .geometry import (WORLD, Z_CURVE, Z_MARK, Z_PATH, Z_ROUTE, camera_pose_for, project,
                        square)
 from .handover import HandoverMarks
 from .markers import Markers
 from .movers import MoverLayer
+from .contrast import HIGH_CONTRAST, PRESENTATION_SCALE
 from .palette import AGENT_COLOURS, COMPARE_RGB, DETECTED, PALETTE, PATH_RGB, REGION_RGB
 from .path import PATH_LINES_MAX_SIDE, ComparePath, sync_long_path, sync_path
 from .path_image import PATH_IMAGE_MIN_SIDE, PATH_LIVE_MAX, PathImage
 from .sensing import SensingDisc
 from .raycast import first_solid, plane_cell
 from .cells import CellLayer
+from .rectpick import cells_covered
 from .texture import cell_states, image_index
 from .trajectory import TrajectoryLayer
 from .voxels import VoxelLayers, voxel_camera_pose
@@ -133,8 +135,12 @@ class SceneView:
         self.voxels = VoxelLayers(self.scene, self.traffic)
         self.voxel_mode = False
         self.slice_z: int | None = None
-        self.xray = False
+        self.xray = True  # the voxel view opens with the obstacles translucent (issue 22)
         self.show_free = False
+        # Presentation mode (issue 22): larger markers, path and numbers, and the cells in
+        # high contrast; ``cell_palette`` is what the cells are drawn in.
+        self.presentation = False
+        self.cell_palette = PALETTE
         self._build_static()
         self.trajectory = TrajectoryLayer(self, TrajectoryOverlay())  # issue 14
 
@@ -216,6 +222,16 @@ class SceneView:
     def set_show_free(self, on: bool) -> None:
         with self.lock:
             self.show_free = bool(on)
+
+    def set_presentation(self, on: bool) -> None:
+        """Presentation mode on or off: the grid is built again at the new sizes."""
+        with self.lock:
+            if bool(on) == self.presentation:
+                return
+            self.presentation = bool(on)
+            self.cell_palette = HIGH_CONTRAST if on else PALETTE
+            self._grid_key = None
+            self._image_key = None
 
     def set_sensing_disc(self, radius: float | None) -> None:
         """Show a circle of ``radius`` (a share of the region's side: s / L, so 1 is the
@@ -327,16 +343,12 @@ class SceneView:
         return out
 
     def cells_in_screen_rect(self, camera, smin, smax) -> np.ndarray:
-        """(k, 2) lattice cells whose centres the client's camera shows inside the screen
-        rectangle (OpenCV image coordinates in 0..1).  Works for any camera pose."""
+        """(k, 2) cells of the finest lattice that the screen rectangle (OpenCV image
+        coordinates in 0..1) covers, as the client's camera shows them: every cell it
+        overlaps (``rectpick.cells_covered``).  Works for any camera pose."""
         if self._snap is None:
             return np.zeros((0, 2), np.int64)
-        cells = self._snap.cells
-        u, v, depth = self.project(camera, self.cell_centres_world(cells))
-        u0, v0 = min(smin[0], smax[0]), min(smin[1], smax[1])
-        u1, v1 = max(smin[0], smax[0]), max(smin[1], smax[1])
-        inside = (depth > 0) & (u >= u0) & (u <= u1) & (v >= v0) & (v <= v1)
-        return cells[inside].astype(np.int64)
+        return cells_covered(camera, self._side, self._cell, smin, smax)
 
     def camera_pose(self, mode_3d: bool | None = None) -> dict:
         if self.voxel_mode:
@@ -417,7 +429,7 @@ class SceneView:
             self._update_detections(snap)
             self.dynamic.update(snap, self._centres, self._grid_key, self.show_truth)
             if several:
-                self.markers.hide_agent_marks()
+                self.markers.hide_agent_marks(snap.start, self.centre)
             else:
                 self._update_markers(snap)
             self.disc.update(self.centre(snap.current))
@@ -425,6 +437,8 @@ class SceneView:
                                  fast=_fast(snap), image_key=self._image_key,
                                  grid_key=self._grid_key, centres=self._centres,
                                  cell=self._cell, block=self._block)
+            lift_labels(self._curve_nodes, self.blocks3d.shown if self.mode_3d else None,
+                        self._block_height() * 1.02)
             self.handovers.update(snap, self._centres, self._grid_key)
             self.trajectory.update(snap, self._grid_key, self._block_height() * 0.55
                                    if self.mode_3d else 0.0)
@@ -437,10 +451,6 @@ class SceneView:
     def watch(self) -> tuple[str, int] | None:
         """The hidden cell base this frame's probe asks each tab about (``FrameSync``)."""
         return None if self.voxel_mode else self.cell_layer.watch()
-
-    def cell_palette(self) -> np.ndarray:
-        """(states, 3) RGB of each cell state on this grid."""
-        return PALETTE
 
     # ---- a 3D curve's voxels (issue 13)
     def _set_2d_visible(self, on: bool) -> None:
@@ -539,7 +549,9 @@ class SceneView:
             self.traffic.add("regions", segs.nbytes)
         c = self._cell
         px = 900.0 / self._side  # a cell's size on a typical screen
-        self.path.style = dict(color=PATH_RGB, thickness=float(np.clip(0.4 * px, 1.6, 6.0)))
+        big = PRESENTATION_SCALE if self.presentation else 1.0
+        self.path.style = dict(color=PATH_RGB,
+                               thickness=big * float(np.clip(0.4 * px, 1.6, 6.0)))
         self.det.style = dict(color=tuple(int(v) for v in PALETTE[DETECTED]), size=0.46 * c,
                               shape="square",
                               precision="float32" if self._side >= 256 else "float16")
@@ -548,10 +560,10 @@ class SceneView:
             h.remove()
         self._curve_nodes = draw_curve(self.scene, self.traffic, snap, cen, c, px,
                                        mosaic=self._block is not None,
-                                       visible=self.show_curve)
+                                       visible=self.show_curve, label_scale=big)
         # Markers sized to the cell, with a floor so they stay visible at iteration 10.
         # (viser draws a point of point_size s about 2 s wide in world units.)
-        m = max(0.36 * c, WORLD / 160)
+        m = max(0.36 * c, WORLD / 160) * big
         self.markers.build(m, c, max(2.0, self.path.style["thickness"] * 0.7))
         self.compare.build(m)  # B's agent; B's path restarts
         thick = float(self.path.style["thickness"])
@@ -567,7 +579,7 @@ class SceneView:
         self._drawn_detected = np.zeros(len(snap.cells), bool)
         self._image_key = None
         self.cell_layer.build(self._side, self._order, self._block, cen, c,
-                              self.cell_palette())
+                              self.cell_palette)
         self.blocks3d.invalidate()
         self._run_path_bytes = 0
         self._dirty_style = True
@@ -578,9 +590,9 @@ class SceneView:
         lift = self._block_height() * 0.55 if self.mode_3d else 0.0
         self._frame_path.position = (0.0, 0.0, lift + Z_PATH * WORLD)
         self._frame_marks.position = (0.0, 0.0, lift)
-        # In 3D the numbers sit just over the blocks' tops, so none is buried in a block.
-        self._frame_labels.position = (0.0, 0.0, self._block_height() * 1.05
-                                       if self.mode_3d else 0.0)
+        # In 3D each number lies in its own cell: on the floor, or on its block's top
+        # (``curve.lift_labels``); a frame lifting them all put them a row up in the view.
+        self._frame_labels.position = (0.0, 0.0, 0.0)
         self.det.set_visible(not self.mode_3d)  # in 3D the blocks show O
         for h in self._curve_nodes:
             h.visible = self.show_curve

@@ -319,12 +319,11 @@ def _pixels(page) -> np.ndarray:
 
 
 def _palette(view) -> np.ndarray:
-    get = getattr(view, "cell_palette", None)
-    if get is not None:
-        return get()
+    """The colours the view draws the cells in (presentation mode has its own)."""
     from app.scene.palette import PALETTE
 
-    return PALETTE
+    pal = getattr(view, "cell_palette", PALETTE)
+    return np.asarray(pal() if callable(pal) else pal)
 
 
 def _reader(page, run) -> Reader:
