@@ -9,15 +9,15 @@ drawing buffer, which is what the page then shows; a screenshot would see only a
 them) cell by cell (a few pixels in each cell, away from its centre where the curve,
 the path and the route run, and away from its top-left corner where a waypoint number
 sits), each pixel classed as the nearest cell colour of the view's palette, and the agent's
-disc found by its colour.  The frame matches prefix k when the agent stands on k's cell and
-every cell read matches k's state.  A cell none of whose pixels is a cell colour (under the
+disc found where the frame drew it (its geometry through the camera: its colour is its
+path's).  The frame matches prefix k when the agent stands on k's cell and every cell read
+matches k's state.  A cell none of whose pixels is a cell colour (under the
 agent, a marker or a label) is not read.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import io
 import json
 import subprocess
 import sys
@@ -26,12 +26,11 @@ from pathlib import Path
 
 import numpy as np
 
-from app.scene.palette import (AGENT_RGB, DETECTED, FREE, FRONTIER, FRONTIER_TRUTH, HEAT,
+from app.scene.palette import (DETECTED, FREE, FRONTIER, FRONTIER_TRUTH, HEAT,
                                TRUTH, VISIT0)
 
 MOVE, VISIT, DETECT = 0, 1, 2  # run --json's events.kinds order (checked in load)
 COLOUR_TOL = 12  # summed |RGB| distance from a palette colour to class a pixel as it
-AGENT_TOL = 60
 # Where a cell is read, as fractions of the cell from its low corner (x right, y up): three
 # points off the centre lines and off the top-left corner.
 SAMPLES = ((0.22, 0.22), (0.78, 0.22), (0.78, 0.78))
@@ -135,7 +134,7 @@ CAPTURE_JS = r"""
     cb(t);
     if (F.on) { try { F.grab(); } catch (e) { F.err = String(e); } }
   });
-  F.setup = (a) => { F.pts = a.pts; F.agent = a.agent; F.tol = a.tol; F.out = [];
+  F.setup = (a) => { F.pts = a.pts; F.agentNode = a.agentNode; F.out = [];
                      F.last = -1; F.on = true; };
   F.stop = () => { F.on = false; };
   F.take = () => { const o = F.out; F.out = []; return {frames: o, err: F.err}; };
@@ -165,15 +164,24 @@ CAPTURE_JS = r"""
     for (let i = 0; i < rgb.length; i += 8192) {
       str += String.fromCharCode.apply(null, rgb.subarray(i, i + 8192));
     }
-    let n = 0, mx = 0, my = 0;
-    const [ar, ag, ab] = F.agent;
-    for (let o = 0, k = 0; o < b.length; o += 4, k++) {
-      if (Math.abs(b[o] - ar) + Math.abs(b[o + 1] - ag) + Math.abs(b[o + 2] - ab) <= F.tol) {
-        n++; mx += k % W; my += Math.floor(k / W);
-      }
+    // The agent's disc: where this frame drew its point (its geometry and the node's
+    // world matrix as rendered, through the camera), in canvas CSS pixels.  (Its colour is
+    // its path's, so the pixels alone do not find it.)
+    let n = 0, ax = -1, ay = -1;
+    const g = m.nodeRefFromName && m.nodeRefFromName[F.agentNode];
+    if (g && m.camera) {
+      g.traverse((o) => {
+        if (n || !o.isPoints || !o.geometry || !o.geometry.attributes.position) return;
+        const a = o.geometry.attributes.position;
+        const v = new o.position.constructor(a.getX(0), a.getY(0), a.getZ(0));
+        o.localToWorld(v);
+        v.project(m.camera);
+        if (Math.abs(v.x) <= 1 && Math.abs(v.y) <= 1 && o.visible) {
+          n = 1; ax = (v.x + 1) / 2 * cv.clientWidth; ay = (1 - v.y) / 2 * cv.clientHeight;
+        }
+      });
     }
-    F.out.push({frame: fr, t: performance.now(), rgb: btoa(str), n: n,
-                x: n ? mx / n / sx : -1, y: n ? (H - 1 - my / n) / sy : -1});
+    F.out.push({frame: fr, t: performance.now(), rgb: btoa(str), n: n, x: ax, y: ay});
     if (F.out.length > 400) F.out.shift();
   };
 })();
@@ -227,7 +235,7 @@ class Reader:
         a[:, self.on] = got.reshape(len(self.uv), -1, 3)
         votes_a = np.stack([np.where(a[j, :, 0] < 0, -1, self.classify(a[j]))
                             for j in range(len(self.uv))], axis=1)
-        f = self._frame(votes_a, n, None if n < 4 else np.array([x, y]))
+        f = self._frame(votes_a, n, None if n < 1 else np.array([x, y]))
         f.rgb = a.transpose(1, 0, 2)
         return f
 
@@ -235,21 +243,6 @@ class Reader:
         d = np.abs(rgb[:, None, :].astype(np.int16) - self.palette[None, :, :]).sum(axis=2)
         best = d.argmin(axis=1)
         return np.where(d[np.arange(len(rgb)), best] <= COLOUR_TOL, best, -1)
-
-    def read(self, img: np.ndarray, agent_rgb=AGENT_RGB) -> Frame:
-        img = img[..., :3].astype(np.int16)
-        h, w = img.shape[:2]
-        votes = []
-        for u, v in self.uv:
-            ok = (u >= 0) & (u < w) & (v >= 0) & (v < h)
-            cls = np.full(len(u), -1)
-            cls[ok] = self.classify(img[v[ok], u[ok]])
-            votes.append(cls)
-        votes_a = np.stack(votes, axis=1)  # (n, samples)
-        mask = np.abs(img - np.asarray(agent_rgb, np.int16)).sum(axis=2) <= AGENT_TOL
-        ys, xs = np.nonzero(mask)
-        return self._frame(votes_a, len(xs), np.array([xs.mean(), ys.mean()])
-                           if len(xs) >= 4 else None)
 
     def _frame(self, votes_a: np.ndarray, agent_px: int, p: np.ndarray | None) -> Frame:
         seen = np.full(len(self.run.cells), -1)
@@ -286,7 +279,7 @@ class Matcher:
     def match(self, frame: Frame) -> tuple[list[int], str]:
         """The prefixes k this frame is; with none, why (the closest prefix's misfits)."""
         if frame.agent is None:
-            return [], f"no agent disc found ({frame.agent_px} agent-coloured pixels)"
+            return [], "no agent disc drawn on the canvas"
         ks = np.flatnonzero(self.agent_at == frame.agent)
         if not len(ks):
             return [], f"the agent stands on {frame.agent}, where the run never goes"
@@ -312,12 +305,6 @@ class Matcher:
 
 
 # ---- driving a run in the browser and checking its frames
-def _pixels(page) -> np.ndarray:
-    import imageio.v3 as iio
-
-    return iio.imread(io.BytesIO(page.page.screenshot(clip=page.canvas_box())))
-
-
 def _palette(view) -> np.ndarray:
     """The colours the view draws the cells in (presentation mode has its own)."""
     from app.scene.palette import PALETTE
@@ -332,30 +319,36 @@ def _reader(page, run) -> Reader:
 
 
 def _check_frames(pages, run, shots_dir, label: str, *,
-                  max_seconds: float = 40.0) -> tuple[list[int], list[str]]:
+                  max_seconds: float = 40.0) -> tuple[list[int], list[str], list]:
     """Every frame each page renders while the run plays (``CAPTURE_JS``), until it
     finishes (or the budget is spent) and its last frames are in.  Returns the prefixes
-    matched (per page the least one >= the one before) and the failures."""
+    matched (per page the least one >= the one before), the failures and each page's
+    last frame."""
     c = pages[0].app.controller
     matcher = Matcher(run)
     readers = [_reader(p, run) for p in pages]
     for p, r in zip(pages, readers):
         p.page.evaluate("(a) => window.__sfcFrames.setup(a)",
-                        {"pts": r.points(), "agent": [int(v) for v in AGENT_RGB],
-                         "tol": AGENT_TOL})
+                        {"pts": r.points(), "agentNode": "/marks/agent"})
     last = [0] * len(pages)
+    last_frame: list = [None] * len(pages)
     seen_k: list[int] = []
     fails: list[str] = []
     c.play()
     t0 = time.time()
     done_at = None
+    quiet_since = time.time()
     while True:
         time.sleep(0.5)
+        got_any = False
         for i, (p, r) in enumerate(zip(pages, readers)):
             got = p.page.evaluate("() => window.__sfcFrames.take()")
             assert not got["err"], got["err"]
+            got_any |= bool(got["frames"])
             for f in got["frames"]:
-                ks, why = matcher.match(r.read_rgb(f["rgb"], f["n"], f["x"], f["y"]))
+                frame = r.read_rgb(f["rgb"], f["n"], f["x"], f["y"])
+                last_frame[i] = frame
+                ks, why = matcher.match(frame)
                 ahead = [k for k in ks if k >= last[i]]
                 if not ks:
                     fails.append(f"tab {i} frame {f['frame']}: {why}")
@@ -365,42 +358,35 @@ def _check_frames(pages, run, shots_dir, label: str, *,
                 else:
                     last[i] = ahead[0]
                     seen_k.append(ahead[0])
+        if got_any:
+            quiet_since = time.time()
         if done_at is None and (c.snapshot().mode.value != "running"
                                 or time.time() - t0 > max_seconds):
             done_at = time.time()
-        elif done_at is not None and time.time() - done_at > 2.0:
-            break
+        elif done_at is not None:
+            # Over when every tab has applied the last frame sent and rendered nothing
+            # new for a while (or a minute has passed).
+            sync = pages[0].app.sync
+            applied = all(f >= sync.frame for f in sync.acked().values())
+            if applied and time.time() - quiet_since > 2.0 or time.time() - done_at > 60:
+                break
     for p in pages:
         p.page.evaluate("() => window.__sfcFrames.stop()")
-    return seen_k, fails
+    return seen_k, fails, last_frame
 
 
-def _check_final(pages, run, shots_dir, label: str) -> None:
-    """Once the run has finished, every tab shows the state after the last event."""
-    c = pages[0].app.controller
-    deadline = time.time() + 120
-    while c.snapshot().mode.value != "finished":
-        assert time.time() < deadline, "the run did not finish"
-        time.sleep(0.2)
+def _check_final(run, last: list) -> None:
+    """Once the run has finished, the last frame each tab rendered (the one it shows) is
+    the state after the last event."""
     matcher = Matcher(run)
     final = matcher.state(run.events)
-    for i, p in enumerate(pages):
-        reader = _reader(p, run)
-        deadline = time.time() + 60
-        while True:  # the last frames may still be on their way
-            img = _pixels(p)
-            frame = reader.read(img)
-            ks, why = matcher.match(frame)
-            if any(np.array_equal(matcher.state(k), final) and
-                   matcher.agent_at[k] == matcher.agent_at[-1] for k in ks):
-                break
-            if time.time() > deadline:
-                import imageio.v3 as iio
-
-                iio.imwrite(shots_dir / f"frames_{label}_final_tab{i}.png", img)
-                raise AssertionError(f"tab {i}: the finished run shows prefixes {ks}, not "
-                                     f"the final state ({run.events} events): {why}")
-            time.sleep(0.5)
+    for i, frame in enumerate(last):
+        assert frame is not None, f"tab {i} rendered no frame"
+        ks, why = matcher.match(frame)
+        assert any(np.array_equal(matcher.state(k), final)
+                   and matcher.agent_at[k] == matcher.agent_at[-1] for k in ks), \
+            f"tab {i}: the finished run shows prefixes {ks}, not the final state " \
+            f"({run.events} events): {why}"
 
 
 def play(pages, run, shots_dir, label: str, speed: float, *, min_frames: int,
@@ -413,7 +399,8 @@ def play(pages, run, shots_dir, label: str, speed: float, *, min_frames: int,
         p.wait_frames(3)
     c.set_speed(speed)
     try:
-        seen, fails = _check_frames(pages, run, shots_dir, label, max_seconds=max_seconds)
+        seen, fails, last = _check_frames(pages, run, shots_dir, label,
+                                          max_seconds=max_seconds)
     finally:
         if not finish:
             c.pause()
@@ -422,6 +409,7 @@ def play(pages, run, shots_dir, label: str, speed: float, *, min_frames: int,
     assert len(seen) >= min_frames, f"only {len(seen)} frames rendered"
     assert len(set(seen)) >= min(3, len(seen)), f"the frames saw too little: {seen}"
     if finish:
-        _check_final(pages, run, shots_dir, label)
+        assert c.snapshot().mode.value == "finished", "the run did not finish"
+        _check_final(run, last)
     pages[0].page.screenshot(path=str(shots_dir / f"frames_{label}.png"))
     return seen

@@ -94,9 +94,10 @@ def test_each_agents_target_and_route_are_drawn_in_its_colour(app, mode_3d) -> N
     assert view.team.targets == [] and shown(view.target)
 
 
-def test_long_agent_paths_are_painted_into_their_images(app) -> None:
-    """At 128 x 128 each agent's older path is painted into an image in its colour, as the
-    single agent's is; the lines left stay few (a tab's frame does not grow with K paths)."""
+def test_long_agent_paths_are_drawn_as_their_tails(app) -> None:
+    """At 128 x 128 only each agent's recent path is lines, as the single agent's is; the
+    older part is carried by the visit shading, and the lines stay few (a tab's frame does
+    not grow with K paths)."""
     from app.scene.path_image import PATH_LIVE_MAX
 
     c, view = app.controller, app.view
@@ -111,11 +112,10 @@ def test_long_agent_paths_are_painted_into_their_images(app) -> None:
         layer, image = team.layers[a.index], team.images[a.index]
         assert layer.count <= PATH_LIVE_MAX
         assert image.baked + layer.count == len(a.path) - 1
-        assert len(a.path) - 1 > PATH_LIVE_MAX  # long enough to be painted
-        assert image.baked > 0 and image.handle is not None
-        assert image.handle.name.startswith("/path/")
-        assert image.rgb == AGENT_COLOURS[a.index]
-    c.scrub(10)  # back into the painted part: painted again up to there
+        assert len(a.path) - 1 > PATH_LIVE_MAX  # long enough to be cut
+        assert image.baked > 0 and layer.count >= PATH_LIVE_MAX // 2
+        assert tuple(layer.style["color"]) == AGENT_COLOURS[a.index]
+    c.scrub(10)  # back before the cut: the lines are the whole path again
     app.refresh()
     for a in c.snapshot().agents:
         layer, image = team.layers[a.index], team.images[a.index]
