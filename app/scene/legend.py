@@ -132,7 +132,10 @@ def entries(snap, view=None) -> list[Entry]:
     if movers is not None and (np.asarray(movers) >= 0).any():
         add("movers", MOVER_RGB, "disc", "moving obstacles (movers) and their next cells")
     if snap.compare is not None:
-        add("compare", COMPARE_RGB, "disc", "run B: its path (thin) and agent")
+        beside = getattr(view, "compare_layout", "side by side") == "side by side"
+        add("compare", COMPARE_RGB, "disc",
+            "run B: its path and agent, on its own grid (right)" if beside
+            else "run B: its path (thin) and agent")
     if view is not None and getattr(view, "sensing_radius", None) is not None:
         add("sensing", SENSING_RGB, "ring", "sensing disc of radius s")
     overlay = getattr(getattr(view, "trajectory", None), "overlay", None)
