@@ -172,6 +172,24 @@ class CellLayer:
         """The hidden base each tab is asked about in this frame's probe."""
         return None if self.pending is None else (self.pending.name, self.pending.token)
 
+    def drawn_states(self) -> np.ndarray:
+        """Per waypoint, the state a tab draws now, read off the nodes: the shown base's
+        states with each overlay cloud's points over them (for tests and pictures)."""
+        assert self.shown is not None, "nothing drawn yet"
+        got = self.shown.states.astype(np.int64).copy()
+        for (state, _b), node in self._clouds.items():
+            pts = np.asarray(node.points, float)  # type: ignore[attr-defined]
+            pts = pts[np.abs(pts).max(axis=1) < 1e3]  # not parked far away
+            if not len(pts):
+                continue
+            if self._block is None:
+                xy = np.floor(pts[:, :2] / self._cell).astype(int)
+                got[self._order[xy[:, 1], xy[:, 0]]] = state
+            else:  # a mosaic cell: its centre
+                d = np.abs(self._centres[None, :, :2] - pts[:, None, :2]).sum(axis=2)
+                got[d.argmin(axis=1)] = state
+        return got
+
     # ---- a frame
     def update(self, states: np.ndarray, tabs_have: Callable[[int], bool], *,
                playing: bool) -> bool:

@@ -77,7 +77,8 @@ def test_b_grid_is_drawn_with_b_own_state_beside_a(app) -> None:
     p, cells = moore_reference(s, STEPS)
     assert cmp.t == len(p.log) == STEPS
     tb = texels(grid.last_png, 8)
-    ta = texels(view.last_png, 8)
+    ta = np.zeros((8, 8), np.int64)  # A's cells as drawn: its base under its overlay
+    ta[s.cells[:, 1], s.cells[:, 0]] = view.cell_layer.drawn_states()
     at_b = tb[cells[:, 1], cells[:, 0]]  # B's texel of each of B's waypoints
     visited = np.asarray(p.visit_count) > 0
     np.testing.assert_array_equal((at_b >= VISIT0) & (at_b < VISIT0 + HEAT), visited)
