@@ -178,7 +178,7 @@ class CellLayer:
         assert self.shown is not None, "nothing drawn yet"
         got = self.shown.states.astype(np.int64).copy()
         for (state, _b), node in self._clouds.items():
-            pts = np.asarray(node.points, float)  # type: ignore[attr-defined]
+            pts = np.asarray(node.points, np.float64)  # type: ignore[attr-defined]
             pts = pts[np.abs(pts).max(axis=1) < 1e3]  # not parked far away
             if not len(pts):
                 continue
