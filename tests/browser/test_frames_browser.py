@@ -1,0 +1,69 @@
+"""Every frame a tab shows is ONE state of the run (issue 22 §1), in real Chromium with
+software GL: every frame a tab renders while playing is read back cell by cell, and the
+agent's disc found, and each must be one event prefix of ``sfc-viewer run --json``
+(framecheck.py), never going back.  The finished run must show the final state (read from
+a screenshot).  A tab that cannot keep up may skip states, never mix two."""
+
+from __future__ import annotations
+
+import pytest
+from conftest import Page
+from framecheck import CAPTURE_JS, play, run_cli
+
+pytestmark = pytest.mark.browser
+
+
+@pytest.fixture(scope="module")
+def page(browser, viewer):
+    """A tab a little smaller than the other tests' (screenshots come faster)."""
+    ctx = browser.new_context(viewport={"width": 1100, "height": 760})
+    ctx.add_init_script(CAPTURE_JS)
+    p = Page(ctx.new_page(), viewer)
+    p.open()
+    yield p
+    ctx.close()
+
+
+def _example1(page, tmp_path):
+    c = page.app.controller
+    c.load_static("example1")
+    page.wait_server(lambda s: s.iteration == 3 and s.t == 0, what="Example 1 loaded")
+    return run_cli(c.scenario_json(), tmp_path)
+
+
+@pytest.mark.parametrize("speed, min_frames", [(5, 10), (20, 4), (50, 2)])
+def test_every_frame_is_one_state_example1(page, tmp_path, shots_dir, speed, min_frames):
+    run = _example1(page, tmp_path)
+    assert run.events == 66
+    page.page.get_by_role("tab", name="Run").click()
+    play([page], run, shots_dir, f"example1_{speed}", speed, min_frames=min_frames)
+
+
+def test_every_frame_is_one_state_64x64_20_percent(page, tmp_path, shots_dir):
+    c = page.app.controller
+    c.load_static("example1")
+    c.set_iteration(6)
+    c.set_random(0.2, 0.0, 11)
+    page.wait_server(lambda s: s.iteration == 6 and s.t == 0, what="iteration 6")
+    run = run_cli(c.scenario_json(), tmp_path)
+    assert run.side == 64 and 0.15 < run.blocked.mean() < 0.25
+    seen = play([page], run, shots_dir, "64x64", 20, min_frames=10, finish=False,
+                 max_seconds=30)
+    assert max(seen) > 40
+
+
+def test_every_frame_is_one_state_in_three_tabs(browser, viewer, tmp_path, shots_dir):
+    contexts, pages = [], []
+    try:
+        for _ in range(3):
+            ctx = browser.new_context(viewport={"width": 1000, "height": 760})
+            ctx.add_init_script(CAPTURE_JS)
+            p = Page(ctx.new_page(), viewer)
+            p.open()
+            contexts.append(ctx)
+            pages.append(p)
+        run = _example1(pages[0], tmp_path)
+        play(pages, run, shots_dir, "three_tabs", 10, min_frames=3)
+    finally:
+        for ctx in contexts:
+            ctx.close()
