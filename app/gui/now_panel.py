@@ -12,6 +12,7 @@ import html
 from typing import TYPE_CHECKING
 
 from ..scene.legend import entries, legend_html
+from .run_tab import log_numbering  # each run names cells in its own numbering
 
 if TYPE_CHECKING:
     from viser import GuiHtmlHandle
@@ -88,7 +89,8 @@ def narration_text(snap) -> str:
         return "(no event log for this run)"
     line = log[-1]
     if snap.compare is not None and snap.compare.log:
-        return f"A: {line}\nB: {snap.compare.log[-1]}"
+        a, b = log_numbering(snap)
+        return f"A ({a}): {line}\nB ({b}): {snap.compare.log[-1]}"
     return line
 
 

@@ -1,11 +1,13 @@
 """The modified path as lines: an append-only layer brought from the path drawn to the path
 now (only the new segments are sent; after a scrub back or a new run it is cut back to the
-common prefix first), its long-path form whose older part is painted into a ``PathImage``,
+common prefix first), its long-path form of which only the recent tail is lines,
 and compare mode's run B (its path and its agent).
 
 Run B's path is drawn in unit-square coordinates, so a B on another lattice (peano's 3^k)
-lies over the same square, a fifth of a cell up and right of A's and thinner, so that where
-both take the same step both lines show side by side.  Beyond 256 x 256 it is not drawn.
+fills the same square: side by side (the default, issue 22 §4) on B's own grid to the right
+of A's (``compare_grid.CompareGrid``), as thick as A's; as an overlay over A's grid, a fifth
+of a cell up and right of A's and thinner, so that where both take the same step both lines
+show.  Beyond 256 x 256 it is not drawn.
 """
 
 from __future__ import annotations
@@ -16,12 +18,11 @@ import numpy as np
 
 from .append import UPDATE_OVERHEAD, AppendLayer
 from .geometry import WORLD, Z_MARK
-from .markers import add_agent_marker
+from .markers import AgentMarker, add_agent_marker
 from .palette import COMPARE_RGB
 from .path_image import PATH_LIVE_MAX, PathImage
 
 if TYPE_CHECKING:
-    from viser import PointCloudHandle
 
     from .view import SceneView
 
@@ -66,9 +67,10 @@ def sync_path(layer: AppendLayer, cen: np.ndarray, drawn: np.ndarray,
 
 def sync_long_path(layer: AppendLayer, image: PathImage, cen: np.ndarray, drawn: np.ndarray,
                    path: np.ndarray) -> bool | None:
-    """``sync_path`` for grids where the path image is on: its first ``image.baked``
-    segments are painted in the image and the line layer holds the ones after; once those
-    would pass PATH_LIVE_MAX, all are painted in."""
+    """``sync_path`` for grids where only the path's recent tail is lines: its first
+    ``image.baked`` segments are left out and the line layer holds the ones after; once
+    those would pass PATH_LIVE_MAX, the layer is cut back to the last PATH_LIVE_MAX / 2
+    (in one frame: removals and new nodes reach a tab in one commit)."""
     if _unchanged(drawn, path):
         return None
     d = len(drawn)
@@ -78,7 +80,7 @@ def sync_long_path(layer: AppendLayer, image: PathImage, cen: np.ndarray, drawn:
     total = max(len(path) - 1, 0)
     if keep < image.baked or total - image.baked > PATH_LIVE_MAX:
         layer.clear()
-        image.bake(cen, path, total if total - min(keep, image.baked) > PATH_LIVE_MAX else keep)
+        image.bake(cen, path, max(0, total - PATH_LIVE_MAX // 2))
     else:
         layer.truncate(keep - image.baked)
     new = path[image.baked + layer.count:]
@@ -95,7 +97,7 @@ class ComparePath:
         self.scene = view.scene
         self.traffic = view.traffic
         self.path = AppendLayer(view, "/path/b", "segments")
-        self.agent: PointCloudHandle | None = None  # B's agent's node, made with each grid
+        self.agent: AgentMarker | None = None  # B's agent's node, made with each grid
         self.centres = np.zeros((0, 3), np.float32)  # (n_B, 3) B's cell centres in the scene
         self.side = 0  # B's lattice side, 0 when no run B is drawn
         self.key: tuple | None = None  # (A's grid key, B's curve, B's iteration, lattice)
@@ -111,9 +113,11 @@ class ComparePath:
         self.key = None
         self._agent_pos = None
 
-    def update(self, cmp, grid_key, cell: float, thickness: float) -> None:
+    def update(self, cmp, grid_key, cell: float, thickness: float,
+               offset: float | None = None) -> None:
         """Draw run B (``snap.compare``, None: take it away); ``cell`` is A's cell side and
-        ``thickness`` A's line width."""
+        ``thickness`` A's line width; ``offset``: B's own grid's left edge (side by side),
+        None to draw B over A's grid."""
         if cmp is None:
             if self.key is not None:
                 self.path.clear()
@@ -126,7 +130,7 @@ class ComparePath:
                     self.traffic.add("marks", 0, overhead=UPDATE_OVERHEAD)
             return
         block = cmp.cell_block
-        key = (grid_key, cmp.curve, cmp.iteration, block is None)
+        key = (grid_key, cmp.curve, cmp.iteration, block is None, offset)
         if key != self.key:
             self.key = key
             self.side = int(cmp.side)
@@ -134,14 +138,19 @@ class ComparePath:
             cen = np.zeros((len(cmp.cells), 3), np.float32)
             half = 0.5 if block is None else np.asarray(block)[:, None] / 2.0  # a mosaic
             cen[:, :2] = (np.asarray(cmp.cells) + half) * cb
-            # Beside A's path, not over it: where both runs take the same step, B's thinner
-            # purple line runs a fifth of a cell up and right of A's red one.
-            cen[:, :2] += COMPARE_OFFSET * min(cb, cell)
+            if offset is None:
+                # Beside A's path, not over it: where both runs take the same step, B's
+                # thinner line runs a fifth of a cell up and right of A's.
+                cen[:, :2] += COMPARE_OFFSET * min(cb, cell)
+                width = max(1.5, 0.5 * thickness)
+            else:  # on B's own grid
+                cen[:, 0] += offset
+                width = thickness
             cen[:, 2] = 0.001 * WORLD  # just above A's path, below the route R
             self.centres = cen
             self.path.clear()
             self._drawn = np.zeros(0, np.int32)
-            self.path.style = dict(color=COMPARE_RGB, thickness=max(1.5, 0.5 * thickness))
+            self.path.style = dict(color=COMPARE_RGB, thickness=width)
         if self.side <= PATH_LINES_MAX_SIDE:
             path = np.asarray(cmp.path)
             if sync_path(self.path, self.centres, self._drawn, path) is not None:
@@ -151,7 +160,7 @@ class ComparePath:
         assert self.agent is not None, "build() comes first"
         if pos != self._agent_pos:
             self._agent_pos = pos
-            self.agent.position = pos
+            self.agent.points = np.asarray([pos], np.float32)  # props, as A's (cells.py)
             if not self.agent.visible:
                 self.agent.visible = True
             self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)
