@@ -39,9 +39,12 @@ class ViewSettingsStore:
     def _read(self) -> ViewSettings:
         if self.path is None or not self.path.exists():
             return ViewSettings()
-        try:
-            raw = msgspec.json.decode(self.path.read_bytes())
-        except (OSError, msgspec.DecodeError) as exc:
+        from sfc_core.map.files import read_file
+
+        try:  # the project's reader: a FIFO or a device here must not hang the viewer
+            raw = msgspec.json.decode(read_file(self.path, "view settings",
+                                                max_bytes=1 << 20))
+        except (OSError, ValueError, msgspec.DecodeError) as exc:
             log.warning("view settings: %s is unreadable (%s); using the defaults",
                         self.path, exc)
             return ViewSettings()
