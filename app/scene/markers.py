@@ -111,7 +111,7 @@ class TargetRoute:
 
     def build(self, cell: float, route_thickness: float) -> None:
         """The nodes for a new grid, sized to its cell."""
-        half = max(0.5 * cell, WORLD / 160)
+        half = max(0.5 * cell, 0.0084 * WORLD * 1.2)  # >= 12 px a side (view.MARKER_MIN)
         self._half = half
         self.target = self.scene.add_line_segments(
             self.names[0], self._square(FAR, 0.0), self.rgb[0],
@@ -229,7 +229,7 @@ class Markers:
         sc = self.scene
         self.agent = add_agent_marker(sc, "/marks/agent", AGENT_RGB, m)
         self.start = sc.add_point_cloud(
-            "/marks/start", at(FAR), START_RGB, point_size=m * 0.8,
+            "/marks/start", at(FAR), START_RGB, point_size=max(m * 0.8, 0.0084 * WORLD * 1.2),
             point_shape="diamond", point_shading="flat", precision="float32")
         self.agent_shown = True
         self.p_r.build(cell, route_thickness)

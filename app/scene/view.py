@@ -78,8 +78,10 @@ from .voxels import VoxelLayers, voxel_camera_pose
 # Up to TEACHING_SPEED steps/s p and R are drawn in every frame; above it, at more than two
 # steps a frame, p would only flicker next to the agent and a short R is left out.
 TEACHING_SPEED = 100.0
-DETECT_BATCH_S = 0.5
-CAMERA_NEAR = 0.1  # while playing fast, new detections are sent at most this often
+DETECT_BATCH_S = 0.5  # while playing fast, new detections are sent at most this often
+CAMERA_NEAR = 0.1
+# The 2D camera shows 1.12 WORLD of height: 12 px of an 800 px canvas is 0.0168 WORLD.
+MARKER_MIN = 0.0084 * WORLD * 1.2  # a marker's point_size floor (2x wide), with a margin
 Z_MARK_WORLD = Z_MARK * WORLD
 
 
@@ -602,9 +604,10 @@ class SceneView:
         self._curve_nodes = draw_curve(self.scene, self.traffic, snap, cen, c, px,
                                        mosaic=self._block is not None,
                                        visible=self.show_curve, label_scale=big)
-        # Markers sized to the cell, with a floor so they stay visible at iteration 10.
+        # Markers sized to the cell, with a floor so they stay visible on big grids: at
+        # least 12 px on an 800 px tall canvas under the 2D camera (issue 22 §5).
         # (viser draws a point of point_size s about 2 s wide in world units.)
-        m = max(0.36 * c, WORLD / 160)
+        m = max(0.36 * c, MARKER_MIN)
         if self.presentation:  # larger, but on a small grid still inside its cell
             m = min(big * m, 0.40 * c) if self._side < 32 else big * m
         self.markers.build(m, c, max(2.0, self.path.style["thickness"] * 0.7))

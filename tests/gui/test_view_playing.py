@@ -222,3 +222,25 @@ def test_3d_blocks_follow_o_at_teaching_speed_and_only_o(app) -> None:
         last_det = det
     assert snap.t >= 45 and changes >= 3
     assert sends == changes, (sends, changes, snap.t)
+
+
+@pytest.mark.parametrize("iteration", [6, 8, 10])
+def test_marks_are_at_least_12_px_on_big_grids(app, iteration) -> None:
+    """Issue 22 §5: from 64 x 64 on, the agent, the target and the start are at least
+    12 px on an 800 px tall canvas under the 2D camera (a point of point_size s is 2 s
+    wide; p's square spans its segments)."""
+    import math
+
+    from app.scene.geometry import camera_pose_for
+
+    c, view = app.controller, app.view
+    c.set_iteration(iteration)
+    c.set_random(0.2, 0.0, 3)
+    c.step(3)
+    app.refresh()
+    pose = camera_pose_for(False)
+    px_per_unit = 800 / (2 * pose["position"][2] * math.tan(pose["fov"] / 2))
+    assert 2 * view.agent.point_size * px_per_unit >= 12
+    assert 2 * view.markers.start.point_size * px_per_unit >= 12
+    sq = np.asarray(view.target.points).reshape(-1, 3)
+    assert (sq[:, 0].max() - sq[:, 0].min()) * px_per_unit >= 12
