@@ -14,12 +14,11 @@ import numpy as np
 
 from .append import UPDATE_OVERHEAD, AppendLayer
 from .geometry import WORLD, Z_MARK
-from .markers import TargetRoute, add_agent_marker
+from .markers import AgentMarker, TargetRoute, add_agent_marker
 from .path import sync_long_path, sync_path
 from .path_image import PathImage
 
 if TYPE_CHECKING:
-    from viser import PointCloudHandle
 
     from .view import SceneView
 
@@ -34,7 +33,7 @@ class AgentLayers:
         self.traffic = view.traffic
         self.path_prefix, self.mark_prefix = path_prefix, mark_prefix
         self.layers: list[AppendLayer] = []
-        self.markers: list[PointCloudHandle] = []
+        self.markers: list[AgentMarker] = []
         self.targets: list[TargetRoute] = []  # each agent's p and R (A's agents only)
         self.images: list[PathImage] = []  # each path's older part, where the view paints it
         self.drawn: list[np.ndarray] = []
@@ -132,7 +131,7 @@ class AgentLayers:
             pos = (x, y, z)
             if pos != self.positions[i]:
                 self.positions[i] = pos
-                self.markers[i].position = pos
+                self.markers[i].points = np.asarray([pos], np.float32)  # props: cells.py
                 self.traffic.add("agents", 12, overhead=UPDATE_OVERHEAD)
             # A stopped agent's marker stays where it stopped, as a square (its cell is
             # passable): it stays in its colour, so the map still says whose path it was.
