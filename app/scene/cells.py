@@ -30,6 +30,7 @@ applies together, and the texture is only ever shown once every tab has decoded 
 
 from __future__ import annotations
 
+import itertools
 import time
 from collections.abc import Callable
 
@@ -49,6 +50,11 @@ GRID_LINE_MIN_PX = 12.0  # a cell this many pixels wide (at the usual zoom) gets
 GRID_LINE_RGB = (0xD2, 0xD0, 0xC8)
 
 
+# One numbering for every layer's bases (A's and Compare's B's), so that a tab's newest
+# decoded token (``viewer.FrameSync``) means the same whichever layer's base was watched.
+_TOKENS = itertools.count(1)
+
+
 class _Base:
     def __init__(self, token: int, node, states: np.ndarray) -> None:
         self.token = token
@@ -58,16 +64,18 @@ class _Base:
 
     @property
     def name(self) -> str:
-        return f"/cells/base/{self.token}"
+        return self.node.name
 
 
 class CellLayer:
-    """The cells of one 2D grid: bases, overlay and grid lines under ``/cells``."""
+    """The cells of one 2D grid: bases, overlay and grid lines under ``root`` (``/cells``;
+    Compare's run B draws its own grid under ``/compare/cells``)."""
 
-    def __init__(self, scene, traffic: Traffic) -> None:
+    def __init__(self, scene, traffic: Traffic, root: str = "/cells") -> None:
         self.scene = scene
         self.traffic = traffic
-        self.root = scene.add_frame("/cells", show_axes=False)
+        self.prefix = root
+        self.root = scene.add_frame(root, show_axes=False)
         self.palette = np.zeros((1, 3), np.uint8)
         self.shown: _Base | None = None
         self.pending: _Base | None = None
@@ -145,7 +153,7 @@ class CellLayer:
         seg[:, :, :2] = seg2
         seg[:, :, 2] = z
         self.traffic.add("cells", seg.nbytes)
-        return self.scene.add_line_segments("/cells/lines", seg, GRID_LINE_RGB,
+        return self.scene.add_line_segments(f"{self.prefix}/lines", seg, GRID_LINE_RGB,
                                             thickness=thickness, thickness_units="screen")
 
     # ---- bases
@@ -155,8 +163,8 @@ class CellLayer:
         level = 6 if img.size <= 1 << 16 or (not playing and img.size <= 1 << 18) else (
             3 if img.size <= 1 << 18 else 1)
         png = encode_indexed_png(img, self.palette, level=level)
-        self._token += 1
-        name = f"/cells/base/{self._token}"
+        self._token = next(_TOKENS)
+        name = f"{self.prefix}/base/{self._token}"
         node = self.scene.add_image(name, np.zeros((2, 2, 3), np.uint8), WORLD, WORLD,
                                     format="png", position=(WORLD / 2, WORLD / 2, 0.0),
                                     cast_shadow=False, receive_shadow=False, visible=visible)
@@ -264,7 +272,7 @@ class CellLayer:
             size = 0.5 * self._cell * b * 1.03
             rgb = tuple(int(v) for v in self.palette[state])
             self._clouds[key] = self.scene.add_point_cloud(
-                f"/cells/over/{state}_{b}", pts, rgb, point_size=size,
+                f"{self.prefix}/over/{state}_{b}", pts, rgb, point_size=size,
                 point_shape="square", point_shading="flat", precision="float32")
             self.traffic.add("cells", pts.nbytes, overhead=MSG_OVERHEAD)
         else:

@@ -4,9 +4,9 @@ numbers (B's numbering, which may be another curve's), and a title over each gri
 run's numbers (step, moves, revisits, coverage).  B's path and agent are ``path.ComparePath``'s,
 drawn at ``offset`` to the right.
 
-B's cells are drawn with the mechanism A's are (``texture.image_index`` into one indexed PNG
-on one image node) and refreshed in the same frame as A's (``SceneView.draw`` passes whether
-A's image was due), so the two grids always show the same step of the shared clock.
+B's cells are drawn with the mechanism A's are (``cells.CellLayer``: a base texture under an
+overlay of square points for the cells changed since, under ``/compare/cells``) in the same
+frame as A's, so the two grids always show the same step of the shared clock.
 
 The grid is a frame node ``/compare`` at (``offset``, 0, 0): its children are placed in the
 same local coordinates as A's grid ([0, WORLD] squared), so B on another lattice (peano's 3^k)
@@ -26,8 +26,8 @@ from .append import Traffic
 from .curve import draw_curve
 from .geometry import WORLD, Z_ROUTE, square
 from .palette import PALETTE, REGION_RGB
-from .png import encode_indexed_png
-from .texture import cell_states, image_index
+from .cells import CellLayer
+from .texture import cell_states
 
 SIDE_BY_SIDE, OVERLAY = "side by side", "overlay"
 COMPARE_LAYOUTS = (SIDE_BY_SIDE, OVERLAY)
@@ -54,9 +54,7 @@ class CompareGrid:
         self.traffic = traffic
         self.root = scene.add_frame("/compare", show_axes=False, position=(OFFSET, 0.0, 0.0),
                                     visible=False)
-        self.cells = scene.add_image("/compare/cells", np.zeros((2, 2, 3), np.uint8), WORLD,
-                                     WORLD, format="png", position=(WORLD / 2, WORLD / 2, 0.0),
-                                     cast_shadow=False, receive_shadow=False)
+        self.cell_layer = CellLayer(scene, traffic, root="/compare/cells")
         self.border = scene.add_line_segments(
             "/compare/border", square(0, 0, WORLD, WORLD, 0.0), (0x55, 0x55, 0x5C),
             thickness=1.5, thickness_units="screen")
@@ -72,7 +70,6 @@ class CompareGrid:
         self.side = 0
         self.block: np.ndarray | None = None
         self.states = np.zeros(0, np.uint8)  # B's cells' palette indices, as drawn
-        self.last_png: bytes | None = None
         self.curve_nodes: list = []
         self.region_lines = None
         self._titles: tuple[str, str] = ("", "")
@@ -85,12 +82,21 @@ class CompareGrid:
             self.key = None
             self.image_key = None
 
+    @property
+    def last_png(self) -> bytes | None:
+        """B's newest cell base sent (a palette PNG)."""
+        return self.cell_layer.last_png
+
+    def watch(self) -> tuple[str, int] | None:
+        """B's hidden cell base a frame's probe may ask the tabs about."""
+        return self.cell_layer.watch() if self.shown else None
+
     def update(self, snap, grid_key, *, show_truth: bool, show_curve: bool,
-               image_due: bool, palette: np.ndarray = PALETTE,
-               label_scale: float = 1.0) -> None:
-        """Draw run B (``snap.compare``) as its own grid.  ``image_due``: A's cells are
-        redrawn in this frame, so B's are too (they show the same step); a grid just shown
-        or rebuilt is drawn at once."""
+               image_due: bool = True, palette: np.ndarray = PALETTE,
+               label_scale: float = 1.0, tabs_have=None, playing: bool = False) -> None:
+        """Draw run B (``snap.compare``) as its own grid, at the step A's is drawn at.
+        ``tabs_have(token)``: whether every tab has decoded that cell base (None: no tabs);
+        ``image_due`` is kept for callers of the texture era and ignored."""
         cmp = snap.compare
         if cmp is None:
             self.hide()
@@ -99,24 +105,20 @@ class CompareGrid:
                label_scale)
         if key != self.key:
             self._build(snap, cmp, key, show_curve, label_scale)
-            image_due = True
         if not self.shown:
             self.shown = True
             self.root.visible = True
             self.title_a.visible = True
-            image_due = True
         for h in self.curve_nodes:
             if h.visible != show_curve:
                 h.visible = show_curve
         ikey = (snap.version, show_truth, id(palette))  # a palette is a module constant
-        if image_due and ikey != self.image_key:
+        if ikey != self.image_key:
+            self.cell_layer.set_palette(palette)
             self.states = cell_states(cmp, show_truth)
-            img = image_index(self.states, self.order, self.side, self.block)
-            png = encode_indexed_png(img, palette, level=6 if img.size <= 1 << 16 else 1)
-            self.cells._data = png  # the props field viser's own image setter writes
-            self.last_png = png
-            self.image_key = ikey
-            self.traffic.add("compare_image", len(png))
+            if self.cell_layer.update(self.states, tabs_have or (lambda _t: True),
+                                      playing=playing):
+                self.image_key = ikey
         titles = (run_title("A", snap.curve, snap.strategy, snap.t, snap.total, snap.metrics,
                             snap.finished, snap.crossing if snap.regions else None),
                   run_title("B", cmp.curve, cmp.strategy, cmp.t, cmp.total, cmp.metrics,
@@ -137,6 +139,7 @@ class CompareGrid:
         cen = np.zeros((len(cmp.cells), 3), np.float32)
         half = 0.5 if self.block is None else self.block[:, None] * 0.5
         cen[:, :2] = (np.asarray(cmp.cells) + half) * c
+        self.cell_layer.build(side, self.order, self.block, cen, c, PALETTE)
         for h in self.curve_nodes:
             h.remove()
         grid = SimpleNamespace(side=side, iteration=cmp.iteration, cells=np.asarray(cmp.cells),

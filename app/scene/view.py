@@ -465,10 +465,11 @@ class SceneView:
             self.disc.update(self.centre(snap.current))
             if beside:  # B's cells change in the frame A's do: both show one step
                 self.compare_grid.update(snap, self._grid_key, show_truth=self.show_truth,
-                                         show_curve=self.show_curve, image_due=True,
+                                         show_curve=self.show_curve,
                                          palette=self.cell_palette,
                                          label_scale=PRESENTATION_SCALE if self.presentation
-                                         else 1.0)
+                                         else 1.0, tabs_have=tabs_have,
+                                         playing=_playing(snap))
             else:
                 self.compare_grid.hide()
             if beside != self._wide:  # two grids, or one again: the cameras frame them
@@ -491,7 +492,9 @@ class SceneView:
 
     def watch(self) -> tuple[str, int] | None:
         """The hidden cell base this frame's probe asks each tab about (``FrameSync``)."""
-        return None if self.voxel_mode else self.cell_layer.watch()
+        if self.voxel_mode:
+            return None
+        return self.cell_layer.watch() or self.compare_grid.watch()
 
     # ---- a 3D curve's voxels (issue 13)
     def _set_2d_visible(self, on: bool) -> None:

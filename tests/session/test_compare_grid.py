@@ -33,6 +33,20 @@ def texels(png: bytes, side: int) -> np.ndarray:
     return img[f // 2::f, f // 2::f]
 
 
+def drawn(layer, cells, side: int) -> np.ndarray:
+    """(side, side) [y, x] palette index a tab draws in each cell: the layer's shown base
+    with its overlay over it (``cells.CellLayer.drawn_states``); the base's own texels
+    where the overlay leaves a cell alone."""
+    states = layer.drawn_states()
+    out = np.zeros((side, side), np.int64)
+    cells = np.asarray(cells)
+    out[cells[:, 1], cells[:, 0]] = states
+    base = texels(layer.shown.node._data, side)  # the base image as sent
+    same = states == layer.shown.states
+    assert (base[cells[same, 1], cells[same, 0]] == states[same]).all()
+    return out
+
+
 def agent_xy(node) -> np.ndarray:
     """Where a marker stands: its pose plus its one point (one of them moves it)."""
     return (np.asarray(node.position, float) + np.asarray(node.points, float)[0])[:2]
@@ -127,17 +141,17 @@ def test_b_grid_is_drawn_with_b_own_state_beside_a(app) -> None:
 def test_b_grid_follows_the_shared_clock_and_scrubs_back(app) -> None:
     s = on_example1_hilbert_vs_moore(app, 10)
     grid = app.view.compare_grid
-    before = grid.last_png
+    before = grid.cell_layer.drawn_states().copy()
     app.controller.step(15)
     app.refresh()
-    assert grid.last_png != before
     p, cells = moore_reference(s, 25)
-    tb = texels(grid.last_png, 8)[cells[:, 1], cells[:, 0]]
+    tb = drawn(grid.cell_layer, cells, 8)[cells[:, 1], cells[:, 0]]
+    assert (tb != before).any()
     np.testing.assert_array_equal((tb >= VISIT0) & (tb < VISIT0 + HEAT),
                                   np.asarray(p.visit_count) > 0)
     app.controller.scrub(10)
     app.refresh()
-    assert grid.last_png == before  # the same state, the same picture
+    np.testing.assert_array_equal(grid.cell_layer.drawn_states(), before)  # the same state
 
 
 def test_overlay_is_an_option_and_bad_layouts_are_one_line(app) -> None:
