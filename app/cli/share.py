@@ -22,8 +22,12 @@ SUFFIXES = (".html", ".htm")
 
 
 def add_parser(sub) -> None:
-    from app.session.trajectory import METHODS
     from sfc_core.strategies import STRATEGIES
+
+    # smooth's methods, written out as smooth's --method is: importing the trajectory package
+    # here would load numpy and numba before the start-up peek sets the kernels' mode
+    # (tests/cli/test_startup.py)
+    methods = ("arc", "dubins", "spline")
 
     p = sub.add_parser("share", help="one self-contained HTML file that replays a run with no "
                        "server (README: Share a run)")
@@ -35,7 +39,7 @@ def add_parser(sub) -> None:
                    help="agents sharing the curve (default: the scenario's, or 1)")
     p.add_argument("--split", choices=["balanced", "equal"], default=None,
                    help="how the curve is cut among the agents (default: the scenario's)")
-    p.add_argument("--trajectory", nargs="?", const="arc", default=None, choices=list(METHODS),
+    p.add_argument("--trajectory", nargs="?", const="arc", default=None, choices=list(methods),
                    metavar="METHOD", help="draw the smoothed trajectory over the path (arc, "
                    "the default, dubins or spline)")
     p.add_argument("--steps-per-frame", type=int, default=None, metavar="N",
