@@ -61,17 +61,18 @@ soak: install
 
 # The docs site (mkdocs-material): --strict, so a broken link, anchor or missing page fails.
 docs: install
-	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
 
 docs-serve: install
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs serve --dev-addr 127.0.0.1:8000
 
-# The PNGs and the GIF under docs/screenshots, made by the browser tests that take them (marked
+# The PNGs and the GIF under docs/screenshots, and the shared Example 1 the docs link, made by the browser tests that take them (marked
 # `screenshots`; make test runs them too, writing to a temporary folder instead).
 screenshots: install browser
 	SFC_DOCS_SHOTS=1 $(BIN)/python -m pytest -q -m screenshots
 	$(BIN)/sfc-viewer record static_scenarios/example1.json -o docs/screenshots/example1.gif \
 	  --numbers --size 480 --fps 8
+	$(BIN)/sfc-viewer share example1 -o docs/share/example1.html --quiet
 
 bench: install
 	$(BIN)/sfc-viewer bench

@@ -8,7 +8,7 @@ The least iteration is therefore the smallest k >= 0 with
     L / (base^k * sqrt(2)) <= s,   i.e.   k = ceil(log_base(L / (s * sqrt(2)))).
 
 The paper prints k >= ceil(log2(A / (s * sqrt(2)) - 1)), with A the region's area; see the
-README for why the two differ.
+docs (The algorithm) for why the two differ.
 
 In 3D (``dim=3``, voxels) the region is a cube of side L and the agent must see a whole voxel
 of side a = L / base^k: its half space-diagonal is a * sqrt(3) / 2, so k is the least with

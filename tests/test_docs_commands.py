@@ -219,3 +219,42 @@ def test_the_readmes_images_are_small_and_exist():
     sizes = {i: (ROOT / i).stat().st_size for i in images}
     assert sum(sizes.values()) < 1_000_000, f"README images over 1 MB: {sizes}"
     assert len(text.splitlines()) <= 260, "the README is for users: about 250 lines at most"
+
+
+def _shipped_figures() -> dict[str, dict[str, int]]:
+    """Each shipped scenario's moves and steps as ``run --json`` gives them (steps: the
+    clock's count on a map that changes, else the run's events)."""
+    from app.cli.main import main
+
+    out = {}
+    for path in sorted((ROOT / "static_scenarios").glob("*.json")):
+        buf = io.StringIO()
+        with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(io.StringIO()):
+            assert main(["run", str(path), "--fields", "metrics,events"]) == 0
+        doc = json.loads(buf.getvalue())
+        m = doc["metrics"]
+        events = doc["events"]  # columns of equal length
+        n_events = len(events["kind"]) if isinstance(events, dict) else len(events)
+        out[path.stem] = {"moves": m["moves"], "steps": m.get("makespan", n_events)}
+    out["Example 1"] = out["example1"]
+    return out
+
+
+def test_prose_figures_of_shipped_scenarios_are_what_run_gives():
+    """A sentence that names a shipped scenario (``door.json``, ``example1``, "Example 1")
+    and gives "N steps" or "N moves" of it must give run's own figure: "door.json runs to
+    its end (438 steps, 358 moves)"."""
+    figures = _shipped_figures()
+    wrong = []
+    for page in _pages():
+        text = re.sub(r"```.*?```", " ", page.read_text(), flags=re.S).replace("\n", " ")
+        for sentence in re.split(r"(?<=[.;:|])\s+", text):
+            named = [n for n in figures if re.search(rf"(?<![\w/-]){re.escape(n)}(\.json)?\b"
+                                                     rf"(?![\w-])", sentence)]
+            if len(named) != 1 or re.search(r"agents|--\w|iteration \d|trajectory", sentence):
+                continue  # two scenarios, or another run of it than its own: not checked
+            for value, unit in re.findall(r"(\d[\d,]*) (steps|moves)\b(?!/)", sentence):
+                if int(value.replace(",", "")) != figures[named[0]][unit]:
+                    wrong.append(f"{page.relative_to(ROOT)}: {named[0]} {value} {unit}, run "
+                                 f"gives {figures[named[0]][unit]}: {sentence[:100]}")
+    assert not wrong, "\n".join(wrong)

@@ -89,7 +89,7 @@ def _progress(total: int, quiet: bool):
 
 def document(rows: list[dict[str, Any]], skipped: list[Path], problems: list[str],
              workers: int | str, seconds: float) -> dict[str, Any]:
-    """``check --json``: every case's row and the totals (keys in README: Test cases)."""
+    """``check --json``: every case's row and the totals (keys in docs/guide/test-cases.md)."""
     status = [r["status"] for r in rows]
     return {
         "cases": [{k: v for k, v in r.items() if k != "bad_input"} for r in rows],

@@ -51,7 +51,7 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--allow-origin", action="append", default=[], metavar="ORIGIN",
                        help="another page origin (scheme://host:port) whose pages may use "
                        "the viewer, e.g. a reverse proxy's; repeatable.  By default only "
-                       "the viewer's own page may (README: Security and limits)")
+                       "the viewer's own page may (docs/security.md)")
         p.add_argument("--cases", metavar="DIR",
                        help="the folder Files > Test cases saves to and shows (default "
                        "$SFC_VIEWER_CASES, else ~/.sfc-viewer/cases)")
@@ -120,7 +120,7 @@ def build_parser() -> argparse.ArgumentParser:
                         " dubins or spline)")
 
     smooth = sub.add_parser("smooth", help="a trajectory a robot can drive, and its "
-                            "certificate (README: Trajectories)")
+                            "certificate (docs/guide/trajectories.md)")
     smooth.add_argument("scenario", help="scenario JSON file")
     smooth.add_argument("--method", choices=["arc", "dubins", "spline"], default="arc")
     smooth.add_argument("--turning-radius", type=float, metavar="R",

@@ -30,7 +30,7 @@ def add_parser(sub) -> None:
     methods = ("arc", "dubins", "spline")
 
     p = sub.add_parser("share", help="one self-contained HTML file that replays a run with no "
-                       "server (README: Share a run)")
+                       "server (docs/guide/share.md)")
     p.add_argument("scenario", help="scenario file, or a static scenario's name (example1)")
     p.add_argument("-o", "--output", required=True, help="run.html")
     p.add_argument("--strategy", choices=list(STRATEGIES), default=None,

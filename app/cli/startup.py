@@ -24,7 +24,7 @@ import sys
 import time
 from pathlib import Path
 
-# Measured (2-core Xeon, see README "Performance"): interpreted, a run on 4,096 cells with
+# Measured (2-core Xeon, see docs/performance.md): interpreted, a run on 4,096 cells with
 # 30 % random obstacles still starts and finishes sooner than loading the machine code does
 # (0.52 s against 0.66 s wall, 0.86 s against 1.03 s for `nearest`), and on 16,384 cells
 # it is slower (1.17 s against 0.92 s).

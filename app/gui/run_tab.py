@@ -57,7 +57,7 @@ PLOT_SERIES_AB: tuple[Series, ...] = (
     {"label": "B coverage %", "stroke": hex_rgb(COMPARE_RGB), "width": 2, "dash": (6, 4)})
 SAME_AS_A = "same as A"  # compare mode: B's curve (strategy, crossing) follows A's
 # B's strategy before the user picks one: A's own, so that B differs from A only in what
-# the user changed (the README's 405 against 421 is the crossing alone).
+# the user changed (the docs' 405 against 421, Mosaics, is the crossing alone).
 COMPARE_DEFAULT_STRATEGY = SAME_AS_A
 
 

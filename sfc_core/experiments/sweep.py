@@ -39,7 +39,7 @@ TEAM_METRICS = [f for f in TeamMetrics.__dataclass_fields__ if f not in METRICS 
 SPLITS = ("balanced", "equal")  # sfc_core.planner.split.SPLITS
 MAX_AGENTS = 64
 
-# Limits, checked before anything is allocated (README: Security and limits).  A task costs
+# Limits, checked before anything is allocated (docs/security.md).  A task costs
 # about 0.2 ms to seed and a row about 1 KB held for the summary.
 MAX_VALUES = 1000  # values of one option (--blocked 0:0.5:1e-12 would be 5e11)
 MAX_MAPS = 100_000  # maps (tasks) in one sweep; also the largest --runs
