@@ -9,6 +9,7 @@ import json
 import numpy as np
 
 from app.scene.geometry import WORLD
+from app.scene.markers import point_of
 from app.scene.palette import DETECTED, OPENED, SPAN, VISIT0
 from tests.helpers import run_cli
 
@@ -93,7 +94,7 @@ def test_start_marker_sits_in_cell_zero_on_changing_maps(app) -> None:
         s = c.snapshot()
         x, y = (int(u) for u in s.cells[s.start])
         cell = WORLD / app.view.side
-        pos = np.asarray(app.view.markers.start.position, float)
+        pos = point_of(app.view.markers.start)
         assert np.allclose(pos[:2], ((x + 0.5) * cell, (y + 0.5) * cell)), (name, pos)
 
 

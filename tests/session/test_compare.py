@@ -17,6 +17,7 @@ from sfc_core.layout import lattice_layout as _layout
 from sfc_core.map import MapLayers
 from sfc_core.metrics import compute_metrics
 from sfc_core.planner import OnlineEvasionPlanner, plan
+from app.scene.markers import point_of
 
 EXAMPLE1 = [22, 23, 24, 25, 49, 50, 55, 56, 59, 60, 61, 62, 63]
 EXAMPLE1_EVENTS = {"paper": 66, "ba-star": 79}  # moves 56 and 69
@@ -454,12 +455,13 @@ def test_run_json_has_both_runs(ctl: Controller) -> None:
 # --------------------------------------------------------------------------- server level
 
 
-def test_view_and_panel_show_both_runs(app) -> None:
+def test_overlay_view_and_panel_show_both_runs(app) -> None:
     from app.scene.geometry import WORLD
     from app.scene.palette import COMPARE_RGB
     from app.scene.path import COMPARE_OFFSET
 
     c, view, panel = app.controller, app.view, app.panel
+    view.set_compare_layout("overlay")  # side by side is the default (test_compare_grid.py)
     panel.compare_strategy.value = "ba-star"
     panel.compare_on.value = True
     panel.run.apply_compare()  # what the checkbox's callback does
@@ -470,7 +472,7 @@ def test_view_and_panel_show_both_runs(app) -> None:
     assert view.path_b.count == 5 and view.agent_b.visible
     x, y = s.compare.cells[s.compare.current]
     # B's path and agent sit a fifth of a cell up and right of A's (both lines show)
-    np.testing.assert_allclose(view.agent_b.position[:2],
+    np.testing.assert_allclose(point_of(view.agent_b)[:2],
                                ((x + 0.5 + COMPARE_OFFSET) * WORLD / 8,
                                 (y + 0.5 + COMPARE_OFFSET) * WORLD / 8), atol=1e-6)
     assert tuple(view.path_b.style["color"]) == COMPARE_RGB
@@ -496,11 +498,12 @@ def test_view_and_panel_show_both_runs(app) -> None:
     assert "| metric | value |" in panel.metrics_md.content
 
 
-def test_view_draws_b_on_another_lattice_over_the_same_square(app) -> None:
+def test_overlay_draws_b_on_another_lattice_over_the_same_square(app) -> None:
     from app.scene.geometry import WORLD
     from app.scene.path import COMPARE_OFFSET
 
     c, view = app.controller, app.view
+    view.set_compare_layout("overlay")
     c.set_compare("peano", None)
     c.run_to_end()
     app.refresh()
