@@ -7,12 +7,15 @@ from __future__ import annotations
 
 import json
 
-from identical_runs import RECORD, run_all
+from helpers import claim
+from identical_runs import RECORD, random_scenarios, run_all
 
 
 def test_run_json_is_byte_identical_to_the_record():
     want = json.loads(RECORD.read_text())
     got = run_all()
+    claim(sum(1 for k in got if k.startswith("random_")))  # the docs' 200 random maps
+    assert len(random_scenarios()) == 200
     assert set(got) == set(want)
     differ = sorted(k for k in want if got[k] != want[k])
     assert not differ, f"run --json changed on {len(differ)} cases: {differ[:10]}"
