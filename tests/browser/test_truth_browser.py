@@ -52,12 +52,18 @@ def test_bad_upload_shows_only_the_red_error_and_notices_stay_off_the_grid(live,
     texts = [n["text"] for n in shown]
     assert any("upload bad.map: map:" in t for t in texts), texts
     assert not any("uploaded successfully" in t for t in texts), texts
-    # Every notification clears the grid (whose corners this tab's camera projects).
+    # Every notification stays off the panel's controls and over at most the grid's top
+    # quarter.  It used to have to clear the grid entirely, which put the
+    # notices over the panel, where three at once hid Seed and Generate (issue 22 §2); beside
+    # a grid that fills the canvas there is no room for one, so they now stack over the
+    # canvas' top right for a few seconds, and clicks pass through them to the cells.
     side = p.app.view.side
     xs, ys = zip(*(p.cell_xy(x, y) for x, y in ((0, 0), (side - 1, side - 1))))
     gx0, gx1, gy0, gy1 = min(xs), max(xs), min(ys), max(ys)
+    canvas = p.canvas_box()
     for n in shown:
-        assert n["x0"] > gx1 or n["x1"] < gx0 or n["y0"] > gy1 or n["y1"] < gy0, (n, gx0, gx1)
+        assert n["x1"] <= canvas["x"] + canvas["width"] + 1, (n, canvas)  # not over the panel
+        assert n["y1"] <= gy0 + (gy1 - gy0) / 4, (n, gx0, gx1, gy0, gy1)
 
     # A good upload: the panel's own word on it, still not viser's.
     _upload(p, tmp_path, "fine.map", b"type octile\nheight 8\nwidth 8\nmap\n" + b"........\n" * 8)

@@ -172,8 +172,9 @@ def test_an_uploaded_scenario_may_not_reach_out_through_the_yaml_image(tmp_path)
     (tmp_path / "secret.pgm").write_bytes(p2(PIXELS))
     (root / "floor.yaml").write_text(YAML.replace("floor.pgm", "../secret.pgm"))
     doc = json.dumps({"iteration": 2, "obstacles": {"ros_map": "floor.yaml"}})
+    # the image's name is read from the yaml, so the message does not echo it (issue 25, item 8)
     with pytest.raises(ScenarioError, match=r"^obstacles\.ros_map: floor\.yaml: image: "
-                       r"'\.\./secret\.pgm' is outside static/"):
+                       r"the image it names is outside static/"):
         parse_scenario(doc, root, confine=root)
     with pytest.raises(ScenarioError, match=r"^obstacles\.ros_map: '\.\./x\.yaml' is outside"):
         parse_scenario(doc.replace("floor.yaml", "../x.yaml"), root, confine=root)

@@ -337,6 +337,7 @@ def test_panel_compare_on_a_mosaic_offers_the_crossing(tmp_path) -> None:
         panel.compare_strategy.value = "paper"
         panel.compare_on.value = True
         panel.run.apply_compare()  # what the checkbox's callback does
+        view.set_compare_layout("overlay")  # side by side is the default (test_compare_grid.py)
         c.run_to_end()
         app.refresh()
         s = c.snapshot()
