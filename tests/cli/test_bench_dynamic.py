@@ -55,8 +55,9 @@ def test_bench_dynamic_main_on_a_tiny_setting(bench, tmp_path: Path, capsys) -> 
     assert isinstance(late, DynamicMetrics) and late.coverage_of_eventually_free == 100.0
     assert (plan["changing_no_movers_moves"], plan["changing_no_movers_retried"]) == (
         late.moves, late.retried) and late.retried > 0
+    # the ratio is printed to 3 decimals: half a unit of the last one, or 1 %
     assert plan["ratio"] == pytest.approx(plan["movers_seconds"] / plan["static_seconds"],
-                                          rel=1e-2)
+                                          rel=1e-2, abs=5e-4)
     assert plan["met"] == (plan["movers_seconds"] <= 3 * plan["static_seconds"])
 
     printed = capsys.readouterr().out
