@@ -5,10 +5,12 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from ..scene.follow import ZOOMS, parse_zoom, zoom_label
 from .common import TabContext
 
 if TYPE_CHECKING:
-    from viser import GuiButtonHandle, GuiCheckboxHandle, GuiMarkdownHandle
+    from viser import (GuiButtonHandle, GuiCheckboxHandle, GuiDropdownHandle,
+                       GuiMarkdownHandle)
 
 
 class ViewTab:
@@ -18,6 +20,8 @@ class ViewTab:
     show_curve: GuiCheckboxHandle
     mode3d: GuiCheckboxHandle
     btn_camera: GuiButtonHandle
+    zoom: GuiDropdownHandle
+    follow: GuiCheckboxHandle
     presentation: GuiCheckboxHandle
     notice_md: GuiMarkdownHandle
 
@@ -31,6 +35,14 @@ class ViewTab:
         self.show_curve = gui.add_checkbox("Show curve", view.show_curve)
         self.mode3d = gui.add_checkbox("3D view", view.mode_3d)
         self.btn_camera = gui.add_button("Reset camera")
+        # Large grids (issue 22 §5): come closer and go with the agent (2D view).
+        self.zoom = gui.add_dropdown("Zoom", [zoom_label(z) for z in ZOOMS],
+                                     initial_value=zoom_label(1),
+                                     hint="Show a part of the grid this many times larger "
+                                          "(2D view)")
+        self.follow = gui.add_checkbox("Follow the agent", False,
+                                       hint="Keep the view centred on the agent while it "
+                                            "moves (2D view; use with Zoom)")
         self.presentation = gui.add_checkbox(
             "Presentation mode", view.presentation,
             hint="For a projector: larger numbers, markers and type, high-contrast cells "
@@ -51,13 +63,24 @@ class ViewTab:
         on(self.truth, "Ground truth", lambda e: view.set_show_truth(self.truth.value))
         on(self.show_curve, "Curve", lambda e: view.set_show_curve(self.show_curve.value))
         on(self.mode3d, "3D view", lambda e: self.set_3d(e.client))
-        on(self.btn_camera, "Camera", lambda e: view.apply_camera(e.client.camera),
-           button=True)
+        on(self.btn_camera, "Camera", lambda e: self.reset_camera(e.client), button=True)
+        on(self.zoom, "Zoom", lambda e: view.set_zoom(parse_zoom(self.zoom.value)))
+        on(self.follow, "Follow the agent", lambda e: view.set_follow(self.follow.value))
         on(self.slice_on, "Layer", lambda e: self.apply_slice())
         on(self.slice_z, "Layer", lambda e: self.apply_slice())
         on(self.xray, "X-ray", lambda e: view.set_xray(self.xray.value))
         on(self.show_free, "Free voxels", lambda e: view.set_show_free(self.show_free.value))
         self._voxel_side = 0
+
+    def reset_camera(self, client) -> None:
+        """The whole grid again: zoom back to 1 and follow off, then this tab's camera."""
+        if self.zoom.value != zoom_label(1):
+            self.zoom.value = zoom_label(1)  # type: ignore[misc]
+        if self.follow.value:
+            self.follow.value = False  # type: ignore[misc]
+        self.view.set_zoom(1)
+        self.view.set_follow(False)
+        self.view.apply_camera(client.camera)
 
     def apply_slice(self) -> None:
         self.view.set_slice(int(self.slice_z.value) if self.slice_on.value else None)

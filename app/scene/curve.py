@@ -1,5 +1,11 @@
 """The original curve, drawn faint where it can be seen (iteration <= 7), with the waypoint
-numbers as labels at iteration <= 4."""
+numbers as labels at iteration <= 4.
+
+From 64 x 64 (``CURVE_IMAGE_MIN_SIDE``) a lattice's curve is one transparent palette PNG
+instead of line segments: Chromium's software GL (SwiftShader) pays per segment, and the
+4,096 segments of iteration 6 held a tab to about 5 frames a second while playing
+(``benchmarks/bench_fps.py``; docs/performance.md).  The curve never changes during a
+run, so the texture decoding frames late (``cells.py``) does not matter here."""
 
 from __future__ import annotations
 
@@ -8,9 +14,12 @@ import numpy as np
 from .append import Traffic
 from .geometry import WORLD, Z_CURVE, Z_MARK
 from .palette import CURVE_RGB
+from .png import encode_indexed_png
 
 CURVE_MAX_ITERATION = 7  # draw the original curve's lines up to here (16,384 cells)
 LABEL_MAX_ITERATION = 4  # waypoint numbers up to here (256 labels)
+CURVE_IMAGE_MIN_SIDE = 64  # from here a lattice's curve is an image, not lines
+CURVE_TEXELS = 1024  # the curve image's side in texels
 LABELS = "/curve/labels"
 LABEL_Z = Z_MARK * WORLD  # 2D: over the path, seen from straight above
 FLOOR_Z = 0.001 * WORLD  # 3D: on the floor (lifted as high as the 2D marks, seen from the
@@ -26,7 +35,17 @@ def draw_curve(scene, traffic: Traffic, snap, cen: np.ndarray, c: float, px: flo
     side = int(snap.side)
     nodes: list = []
     k = snap.iteration
-    if side <= 2 ** CURVE_MAX_ITERATION and len(snap.cells) > 1:
+    if (side <= 2 ** CURVE_MAX_ITERATION and len(snap.cells) > 1 and not mosaic
+            and side >= CURVE_IMAGE_MIN_SIDE):
+        png = curve_png(np.asarray(snap.cells), side)
+        node = scene.add_image(f"{root}/image", np.zeros((2, 2, 3), np.uint8), WORLD, WORLD,
+                               format="png", position=(WORLD / 2, WORLD / 2,
+                                                       Z_CURVE * WORLD),
+                               cast_shadow=False, receive_shadow=False, visible=visible)
+        node._data = png  # the props field viser's own image setter writes (as cells.py)
+        nodes.append(node)
+        traffic.add("curve", len(png))
+    elif side <= 2 ** CURVE_MAX_ITERATION and len(snap.cells) > 1:
         seg = np.stack([cen[:-1], cen[1:]], axis=1).copy()
         seg[:, :, 2] = Z_CURVE * WORLD
         region = snap.cell_region
@@ -50,6 +69,33 @@ def draw_curve(scene, traffic: Traffic, snap, cen: np.ndarray, c: float, px: flo
                 font_screen_scale=scale, anchor="top-left", visible=visible))
             traffic.add("labels", len(str(i)))
     return nodes
+
+
+def curve_index(cells: np.ndarray, side: int, texels: int = CURVE_TEXELS) -> np.ndarray:
+    """(texels, texels) uint8: 1 on the curve (a line from the centre of each waypoint to
+    the next one's, a jump too, about 1/16 of a cell wide), 0 elsewhere; cell (x, y) at rows
+    [y*f, (y+1)*f) (an image's row 0 lies at -y)."""
+    f = max(1, texels // side)
+    n = side * f
+    img = np.zeros((n, n), np.uint8)
+    w = max(1, f // 16)
+    c = np.asarray(cells, np.int64) * f + f // 2 - w // 2  # each cell's centre texel
+    a, d = c[:-1], c[1:] - c[:-1]
+    length = np.abs(d).max(axis=1) + 1  # texels along each segment
+    seg = np.repeat(np.arange(len(a)), length)
+    start = np.cumsum(length) - length
+    t = (np.arange(len(seg)) - start[seg]) / np.maximum(length[seg] - 1, 1)
+    xy = np.rint(a[seg] + t[:, None] * d[seg]).astype(np.int64)
+    for ox in range(w):
+        for oy in range(w):
+            img[np.clip(xy[:, 1] + oy, 0, n - 1), np.clip(xy[:, 0] + ox, 0, n - 1)] = 1
+    return img
+
+
+def curve_png(cells: np.ndarray, side: int) -> bytes:
+    """The curve as a palette PNG: transparent, and the curve's grey a little see-through."""
+    palette = np.array([(0, 0, 0), CURVE_RGB], np.uint8)
+    return encode_indexed_png(curve_index(cells, side), palette, alpha=bytes([0, 230]))
 
 
 def lift_labels(nodes: list, blocks: np.ndarray | None, top: float) -> None:

@@ -36,16 +36,42 @@ PALETTE = np.array(
         (0x1F, 0x1F, 0x24),  # detected obstacle O
         (0xFF, 0xD1, 0x66),  # frontier A(V,G) - O
         (0xC9, 0xA8, 0x5A),  # frontier cell that is blocked (not yet sensed)
-        (0xD4, 0xE6, 0xF7),  # visited once
-        (0xAC, 0xCB, 0xEC),  # twice
-        (0x82, 0xAE, 0xDE),  # 3
-        (0x5B, 0x8F, 0xCC),  # 4
-        (0x3C, 0x6F, 0xB0),  # 5
-        (0x25, 0x4F, 0x8A),  # 6 or more
+        *([(0, 0, 0)] * 6),  # visited 1 .. 6+ times: VISIT_RAMP, below
         (0xD2, 0xD0, 0xC8),  # grid line
     ],
     dtype=np.uint8,
 )
+
+
+def lab_to_srgb(lab: np.ndarray) -> np.ndarray:
+    """CIE L*a*b* (D65) to 8-bit sRGB, clipped to the gamut."""
+    lab = np.asarray(lab, float).reshape(-1, 3)
+    fy = (lab[:, 0] + 16) / 116
+    f = np.stack([fy + lab[:, 1] / 500, fy, fy - lab[:, 2] / 200], axis=1)
+    xyz = np.where(f > 6 / 29, f ** 3, 3 * (6 / 29) ** 2 * (f - 4 / 29))
+    xyz *= np.array([0.95047, 1.0, 1.08883])
+    m = np.array([[3.2406, -1.5372, -0.4986], [-0.9689, 1.8758, 0.0415],
+                  [0.0557, -0.2040, 1.0570]])
+    lin = np.clip(xyz @ m.T, 0, 1)
+    rgb = np.where(lin <= 0.0031308, 12.92 * lin, 1.055 * lin ** (1 / 2.4) - 0.055)
+    return np.round(rgb * 255).astype(np.uint8)
+
+
+def visit_ramp(n: int = HEAT) -> np.ndarray:
+    """The visit counts' colour map, (n, 3) uint8 from once to n+ times: perceptually
+    sequential, in equal steps of CIE lightness L* (92 down to 30) at one blue hue with
+    the chroma rising, so each revisit level is as far from the next as any other and the
+    order reads without a key (issue 22 §5); blue, which no agent, the frontier nor the
+    obstacles use."""
+    t = np.linspace(0.0, 1.0, n)
+    hue = np.radians(255.0)
+    light = 92.0 - 62.0 * t
+    chroma = 12.0 + 33.0 * t
+    return lab_to_srgb(np.stack([light, chroma * np.cos(hue), chroma * np.sin(hue)], axis=1))
+
+
+VISIT_RAMP = visit_ramp()
+PALETTE[VISIT0: VISIT0 + HEAT] = VISIT_RAMP
 PALETTE = np.concatenate([PALETTE, np.round(
     (1 - TINT_SHARE) * PALETTE[FREE] + TINT_SHARE * np.array(AGENT_COLOURS)).astype(np.uint8)])
 # Obstacles that change with time (issue 12): a cell a span blocks at the cursor's step (a

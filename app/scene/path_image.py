@@ -19,7 +19,7 @@ if TYPE_CHECKING:
 # From 64 x 64 only the path's recent tail is lines: between PATH_LIVE_MAX / 2 and
 # PATH_LIVE_MAX segments; the older path is shown by the visited cells' shading.
 PATH_IMAGE_MIN_SIDE = 64
-PATH_LIVE_MAX = 1024
+PATH_LIVE_MAX = 256  # SwiftShader pays per line segment (docs/performance.md)
 
 
 class PathImage:

@@ -60,6 +60,7 @@ from .compare_grid import COMPARE_LAYOUTS, OFFSET, SIDE_BY_SIDE, CompareGrid
 from .curve import CURVE_MAX_ITERATION, draw_curve, lift_labels
 from .geometry import (WORLD, Z_CURVE, Z_MARK, Z_PATH, Z_ROUTE, camera_pose_for, project,
                        square)
+from .follow import CameraFollow, view_centre, zoomed_pose
 from .handover import HandoverMarks
 from .markers import Markers
 from .movers import MoverLayer
@@ -148,6 +149,7 @@ class SceneView:
         # high contrast; ``cell_palette`` is what the cells are drawn in.
         self.presentation = False
         self.cell_palette = PALETTE
+        self.camera_follow = CameraFollow()  # the 2D camera's zoom and follow (issue 22 §5)
         self._build_static()
         self.trajectory = TrajectoryLayer(self, TrajectoryOverlay())  # issue 14
 
@@ -247,6 +249,53 @@ class SceneView:
         snap = self._snap if snap is None else snap
         return (snap is not None and snap.compare is not None and not self.voxel_mode
                 and getattr(snap, "dim", 2) != 3 and self.compare_layout == SIDE_BY_SIDE)
+    def set_zoom(self, zoom: int) -> None:
+        """Show 1/zoom of the grid's side (1: the whole grid), in every tab now."""
+        with self.lock:
+            self.camera_follow.zoom = int(zoom)
+            self.camera_follow.sent = None
+            self._point_cameras()
+
+    def set_follow(self, on: bool) -> None:
+        """Keep the 2D view centred on the agent (inside the grid) in every tab."""
+        with self.lock:
+            self.camera_follow.follow = bool(on)
+            self.camera_follow.sent = None
+            self._point_cameras()
+
+    def _flat_view(self) -> bool:
+        """Whether the camera is the plain 2D top view that zoom and follow move."""
+        return not (self.mode_3d or self.voxel_mode or self._wide)
+
+    def _view_centre(self) -> tuple[float, float]:
+        f = self.camera_follow
+        agent = None
+        if f.follow and self._snap is not None and self._side:
+            try:
+                agent = self.centre(int(self._snap.current))[:2]
+            except (IndexError, TypeError, ValueError):
+                agent = None
+        return view_centre(f.zoom, agent)  # type: ignore[arg-type]
+
+    def _follow_cameras(self) -> None:
+        """In a drawn frame: move every tab's camera with the agent (follow on), only when
+        the view's centre changed; untouched while neither zoom nor follow was ever set."""
+        f = self.camera_follow
+        if not self._flat_view() or (not f.active and f.sent is None):
+            return
+        cx, cy = self._view_centre()
+        key = (round(cx, 4), round(cy, 4), float(f.zoom))
+        if key == f.sent:
+            return
+        f.sent = key
+        pose = zoomed_pose(self.camera_pose(), f.zoom, (cx, cy))
+        for client in self.server.get_clients().values():
+            try:  # only the pose: the fov and near plane stay as apply_camera set them
+                client.camera.position = pose["position"]
+                client.camera.look_at = pose["look_at"]
+            except Exception:  # a tab that just left, or has not sent its camera yet
+                pass
+
     def set_presentation(self, on: bool) -> None:
         """Presentation mode on or off: the grid is built again at the new sizes."""
         with self.lock:
@@ -388,6 +437,8 @@ class SceneView:
             except Exception:  # a tab that has not sent its canvas size yet
                 aspect = None
             pose = self.camera_pose_for(self.mode_3d, wide=True, aspect=aspect)
+        if self._flat_view() and self.camera_follow.active:
+            pose = zoomed_pose(pose, self.camera_follow.zoom, self._view_centre())
         target = self.server.initial_camera if camera is None else camera
         target.fov = pose["fov"]
         # The near plane at 0.1, not viser's 0.01: ten times the depth resolution, which
@@ -463,6 +514,7 @@ class SceneView:
             else:
                 self._update_markers(snap)
             self.disc.update(self.centre(snap.current))
+            self._follow_cameras()
             if beside:  # B's cells change in the frame A's do: both show one step
                 self.compare_grid.update(snap, self._grid_key, show_truth=self.show_truth,
                                          show_curve=self.show_curve,
