@@ -35,6 +35,9 @@ NOW_STYLE = (
     ".sfc-legend-row .sws{display:inline-flex;flex:none;gap:1px;align-items:center}"
     ".sfc-legend .sw{display:inline-block;border:1px solid #777;border-radius:2px;"
     "box-sizing:border-box}"
+    # A colour map's scale (the visit counts): each swatch with its number under it.
+    ".sfc-step{display:inline-flex;flex-direction:column;align-items:center;gap:0}"
+    ".sfc-step i{font-style:normal;font-size:9px;line-height:1;color:#333}"
     ".sfc-busy{font-size:12px;font-weight:600;color:#8a4b00;background:#fff3cd;"
     "border:1px solid #f0c36d;border-radius:4px;padding:3px 6px;margin:2px 6px}"
     # A slider's number box (viser: an inline 3rem) holds 7 digits: the timeline's step

@@ -22,6 +22,7 @@ class ViewTab:
     btn_camera: GuiButtonHandle
     zoom: GuiDropdownHandle
     follow: GuiCheckboxHandle
+    scene_legend: GuiCheckboxHandle
     presentation: GuiCheckboxHandle
     notice_md: GuiMarkdownHandle
 
@@ -43,6 +44,10 @@ class ViewTab:
         self.follow = gui.add_checkbox("Follow the agent", False,
                                        hint="Keep the view centred on the agent while it "
                                             "moves (2D view; use with Zoom)")
+        self.scene_legend = gui.add_checkbox(
+            "Legend in the scene", False,
+            hint="Draw the legend beside the grid, so it is in every screenshot, picture "
+                 "and recording (2D view)")
         self.presentation = gui.add_checkbox(
             "Presentation mode", view.presentation,
             hint="For a projector: larger numbers, markers and type, high-contrast cells "
@@ -66,6 +71,8 @@ class ViewTab:
         on(self.btn_camera, "Camera", lambda e: self.reset_camera(e.client), button=True)
         on(self.zoom, "Zoom", lambda e: view.set_zoom(parse_zoom(self.zoom.value)))
         on(self.follow, "Follow the agent", lambda e: view.set_follow(self.follow.value))
+        on(self.scene_legend, "Legend in the scene",
+           lambda e: view.set_scene_legend(self.scene_legend.value))
         on(self.slice_on, "Layer", lambda e: self.apply_slice())
         on(self.slice_z, "Layer", lambda e: self.apply_slice())
         on(self.xray, "X-ray", lambda e: view.set_xray(self.xray.value))

@@ -34,6 +34,7 @@ class Entry:
     colours: tuple[tuple[int, int, int], ...]
     shape: str
     text: str
+    labels: tuple[str, ...] = ()  # a scale's number under each swatch (the visit counts)
 
 
 def _rgb(c) -> tuple[int, int, int]:
@@ -47,9 +48,9 @@ def entries(snap, view=None) -> list[Entry]:
     show_curve = True if view is None else bool(view.show_curve)
     out: list[Entry] = []
 
-    def add(role: str, colours, shape: str, text: str) -> None:
+    def add(role: str, colours, shape: str, text: str, labels: tuple[str, ...] = ()) -> None:
         cols = tuple(_rgb(c) for c in (colours if isinstance(colours, list) else [colours]))
-        out.append(Entry(role, cols, shape, text))
+        out.append(Entry(role, cols, shape, text, labels))
 
     blocked = np.asarray(snap.blocked, bool)
     detected = np.asarray(snap.detected, bool)
@@ -99,8 +100,8 @@ def entries(snap, view=None) -> list[Entry]:
         else:
             ramp = [PALETTE[VISIT0 + i] for i in range(top)]
             most = f"{HEAT}+" if top == HEAT else str(top)
-            add("visited", ramp, "cell", f"visited, in V: once … {most} times (darker: "
-                "more revisits)")
+            counts = tuple(str(i + 1) for i in range(top - 1)) + (most,)
+            add("visited", ramp, "scale", "visited, in V: times (darker: more)", counts)
     if getattr(snap, "regions", None):
         add("regions", REGION_RGB, "line", "region borders of the mosaic")
 
@@ -151,8 +152,18 @@ def entries(snap, view=None) -> list[Entry]:
     return out
 
 
-def _swatch(colours, shape: str, size: int) -> str:
-    if len(colours) > 1 and shape == "cell":  # a ramp: the shades side by side
+def _scale(colours, labels, size: int) -> str:
+    """A colour map's swatches side by side, each with its number under it."""
+    return "".join(
+        f'<span class="sfc-step"><span class="sw" style="width:{size}px;height:{size}px;'
+        f'border-radius:0;background:{hex_rgb(c)}"></span><i>{html.escape(t)}</i></span>'
+        for c, t in zip(colours, labels))
+
+
+def _swatch(colours, shape: str, size: int, labels: tuple[str, ...] = ()) -> str:
+    if shape == "scale" and labels:
+        return _scale(colours, labels, size)
+    if len(colours) > 1 and shape in ("cell", "scale"):  # a ramp: the shades side by side
         w = max(4, size // 2)
         return "".join(f'<span class="sw" style="width:{w}px;height:{size}px;border-radius:0;'
                        f'background:{hex_rgb(c)}"></span>' for c in colours)
@@ -185,6 +196,6 @@ def legend_html(items: list[Entry], size: int = 12) -> str:
     """The legend as compact rows of swatches and words (no colour codes)."""
     rows = "".join(
         f'<div class="sfc-legend-row" data-role="{e.role}">'
-        f'<span class="sws">{_swatch(e.colours, e.shape, size)}</span>'
+        f'<span class="sws">{_swatch(e.colours, e.shape, size, e.labels)}</span>'
         f'<span>{html.escape(e.text)}</span></div>' for e in items)
     return f'<div class="sfc-legend">{rows}</div>'

@@ -61,6 +61,8 @@ from .curve import CURVE_MAX_ITERATION, draw_curve, lift_labels
 from .geometry import (WORLD, Z_CURVE, Z_MARK, Z_PATH, Z_ROUTE, camera_pose_for, project,
                        square)
 from .follow import CameraFollow, view_centre, zoomed_pose
+from .legend import entries as legend_entries
+from .scene_legend import SceneLegend, framing
 from .handover import HandoverMarks
 from .markers import Markers
 from .movers import MoverLayer
@@ -80,6 +82,7 @@ from .voxels import VoxelLayers, voxel_camera_pose
 # steps a frame, p would only flicker next to the agent and a short R is left out.
 TEACHING_SPEED = 100.0
 DETECT_BATCH_S = 0.5  # while playing fast, new detections are sent at most this often
+LEGEND_S = 0.5  # while playing, the legend in the scene looks at what is drawn this often
 CAMERA_NEAR = 0.1
 # The 2D camera shows 1.12 WORLD of height: 12 px of an 800 px canvas is 0.0168 WORLD.
 MARKER_MIN = 0.0084 * WORLD * 1.2  # a marker's point_size floor (2x wide), with a margin
@@ -151,6 +154,10 @@ class SceneView:
         self.cell_palette = PALETTE
         self.camera_follow = CameraFollow()  # the 2D camera's zoom and follow (issue 22 §5)
         self._build_static()
+        # The legend beside the grid (issue 22 §2), off until the View tab turns it on;
+        # while playing it is looked at every LEGEND_S.
+        self.scene_legend = SceneLegend(self.scene)
+        self._legend_time = -1e9
         self.trajectory = TrajectoryLayer(self, TrajectoryOverlay())  # issue 14
 
     # ---- static nodes
@@ -254,6 +261,28 @@ class SceneView:
         with self.lock:
             self.camera_follow.zoom = int(zoom)
             self.camera_follow.sent = None
+            self._point_cameras()
+
+    def set_scene_legend(self, on: bool) -> None:
+        """The legend drawn in the scene beside the grid (and the 2D camera framing both)."""
+        with self.lock:
+            self.scene_legend.set_enabled(on)
+            self._legend_time = -1e9
+            if on and self._snap is not None and not self.voxel_mode:
+                self._sync_scene_legend(self._snap)
+            self._point_cameras()
+
+    def _sync_scene_legend(self, snap) -> None:
+        lg = self.scene_legend
+        if not lg.enabled or self.voxel_mode:
+            return
+        now = self.clock()
+        if _playing(snap) and now - self._legend_time < LEGEND_S:
+            return
+        self._legend_time = now
+        rows = lg.rows
+        lg.update(legend_entries(snap, self))
+        if lg.rows != rows:  # the camera frames the legend's rows
             self._point_cameras()
 
     def set_follow(self, on: bool) -> None:
@@ -439,6 +468,12 @@ class SceneView:
             pose = self.camera_pose_for(self.mode_3d, wide=True, aspect=aspect)
         if self._flat_view() and self.camera_follow.active:
             pose = zoomed_pose(pose, self.camera_follow.zoom, self._view_centre())
+        elif self._flat_view() and self.scene_legend.enabled:
+            try:
+                aspect = float(camera.aspect) if camera is not None else None
+            except Exception:  # a tab that has not sent its canvas size yet
+                aspect = None
+            pose = framing(pose, aspect, self.scene_legend.rows)
         target = self.server.initial_camera if camera is None else camera
         target.fov = pose["fov"]
         # The near plane at 0.1, not viser's 0.01: ten times the depth resolution, which
@@ -536,6 +571,8 @@ class SceneView:
             self.handovers.update(snap, self._centres, self._grid_key)
             self.trajectory.update(snap, self._grid_key, self._block_height() * 0.55
                                    if self.mode_3d else 0.0)
+            if not self.mode_3d:
+                self._sync_scene_legend(snap)
             dt = time.perf_counter() - t0
             self.last_frame_seconds = dt
             if rebuilt:
@@ -579,6 +616,7 @@ class SceneView:
         entering = not self.voxel_mode
         if entering:
             self.voxel_mode = True
+            self.scene_legend.clear()
             self._set_2d_visible(False)
             self.blocks3d.update(snap, mode_3d=False, show_truth=False, fast=False,
                                  image_key=None, grid_key=None, centres=self._centres,

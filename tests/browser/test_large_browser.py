@@ -76,8 +76,8 @@ def _settled(page, r: int = 3, timeout: float = 60.0):
     from PIL import Image
 
     Image.fromarray(img.astype(np.uint8)).save("/tmp/sfc-viewer-shots/large_unsettled.png")
-    raise AssertionError(f"the agent's disc did not settle on screen (last {last}; the "
-                         "picture: large_unsettled.png in the shots folder)")
+    raise AssertionError(f"no agent's disc at least {2 * r + 1} px wide stood still on screen "
+                         f"(last {last}; the picture: large_unsettled.png in the shots folder)")
 
 
 def _random_map(page, iteration: int) -> None:
@@ -143,15 +143,14 @@ def test_zoom_and_follow_move_the_view_with_the_agent(page, shots_dir, docs_shot
     c.step(40)  # off the start, whose marker lies over the agent's at t = 0
     try:
         _, whole = _settled(page)
+        page.page.get_by_role("tab", name="View").click()
+        page.page.get_by_label("Follow the agent").check()
+        page.wait_server(lambda s: view.camera_follow.follow, what="follow on")
         _choose_zoom(page, "4×")
         img, near = _settled(page)
         # Zoom 4: a quarter of the grid's side fills the view, so the disc (a fixed size
         # in the scene) is about four times as wide on screen.
         assert 3.0 <= near[2] / whole[2] <= 5.0, (whole, near)
-
-        follow = page.page.get_by_label("Follow the agent")
-        follow.check()
-        page.wait_server(lambda s: view.camera_follow.follow, what="follow on")
         h, w = img.shape[:2]
         half_cells = 64 * 0.56 / 4  # the view's half-height in cells at zoom 4
 
@@ -168,7 +167,7 @@ def test_zoom_and_follow_move_the_view_with_the_agent(page, shots_dir, docs_shot
             if not inside(s):
                 continue
             cell = tuple(int(v) for v in s.cells[s.current])
-            if seen and abs(cell[0] - seen[0][0]) + abs(cell[1] - seen[0][1]) < 6:
+            if seen and abs(cell[0] - seen[0][0][0]) + abs(cell[1] - seen[0][0][1]) < 6:
                 continue
             img, disc = _settled(page)
             page.page.screenshot(path=str(shots_dir / f"large_follow_{len(seen)}.png"))
