@@ -111,6 +111,27 @@ def run_cli(scenario_json: bytes, tmp: Path) -> Run:
                cell=np.asarray(d["events"]["cell"], np.int64), json=d)
 
 
+def run_cli_on_curve(run_a: Run, curve: str, tmp: Path) -> Run:
+    """``run --json`` of run A's map and start cell on another ``curve`` of the same side
+    (Compare's run B, ``session.compare``: the same blocked cells and the same start
+    cell, in B's own numbering), the obstacles given as cells."""
+    doc = dict(run_a.json.get("scenario") or {})
+    doc = {"name": "compare B", "curve": curve, "iteration": int(np.log2(run_a.side)),
+           "start": 0,
+           "obstacles": {"cells": run_a.cells[run_a.blocked].tolist()}}
+    start_xy = run_a.cells[run_a.start].tolist()
+    (tmp / "b").mkdir(exist_ok=True)
+    b = run_cli(json.dumps(doc).encode(), tmp / "b")
+    at = [i for i, xy in enumerate(b.cells.tolist()) if xy == start_xy]
+    if at != [b.start]:
+        doc["start"] = at[0]
+        b = run_cli(json.dumps(doc).encode(), tmp / "b")
+    assert b.cells[b.start].tolist() == start_xy
+    assert {tuple(v) for v in b.cells[b.blocked].tolist()} == \
+        {tuple(v) for v in run_a.cells[run_a.blocked].tolist()}
+    return b
+
+
 @dataclasses.dataclass
 class Frame:
     """What one screenshot shows."""
@@ -134,8 +155,8 @@ CAPTURE_JS = r"""
     cb(t);
     if (F.on) { try { F.grab(); } catch (e) { F.err = String(e); } }
   });
-  F.setup = (a) => { F.pts = a.pts; F.agentNode = a.agentNode; F.out = [];
-                     F.last = -1; F.on = true; };
+  F.setup = (a) => { F.pts = a.pts; F.agentNode = a.agentNode; F.marks = a.marks || [];
+                     F.out = []; F.last = -1; F.on = true; };
   F.stop = () => { F.on = false; };
   F.take = () => { const o = F.out; F.out = []; return {frames: o, err: F.err}; };
   F.grab = () => {
@@ -181,7 +202,33 @@ CAPTURE_JS = r"""
         }
       });
     }
-    F.out.push({frame: fr, t: performance.now(), rgb: btoa(str), n: n, x: ax, y: ay});
+    // Every other mark (``F.marks``: agents, movers, run B's agent): the scene (x, y, z)
+    // of each point it drew in this frame (its geometry under the node's world matrix as
+    // rendered), or nothing when it, or a node above it, is hidden.
+    const marks = [];
+    const root = m.nodeRefFromName && m.nodeRefFromName[''];
+    for (const name of (root ? F.marks : [])) {
+      const pts = [];
+      const h = m.nodeRefFromName && m.nodeRefFromName[name];
+      let on = !!h;
+      for (let o = h; o; o = o.parent) if (!o.visible) on = false;
+      let done = false;
+      if (on) h.traverse((o) => {
+        if (done || !o.isPoints || !o.visible || !o.geometry ||
+            !o.geometry.attributes.position) return;
+        done = true;  // the node's own cloud (a ring below it repeats its points)
+        const a = o.geometry.attributes.position;
+        for (let i = 0; i < Math.min(a.count, 256); i++) {
+          const v = new o.position.constructor(a.getX(i), a.getY(i), a.getZ(i));
+          o.localToWorld(v);
+          root.worldToLocal(v);  // three.js' y-up world -> the scene's (viser's root node)
+          pts.push(v.x, v.y, v.z);
+        }
+      });
+      marks.push(pts);
+    }
+    F.out.push({frame: fr, t: performance.now(), rgb: btoa(str), n: n, x: ax, y: ay,
+                marks: marks});
     if (F.out.length > 400) F.out.shift();
   };
 })();
@@ -189,23 +236,36 @@ CAPTURE_JS = r"""
 
 
 class Reader:
-    """Reads screenshots of one tab whose camera does not move."""
+    """Reads one grid's cells in the frames of one tab whose camera does not move: ``run``'s
+    cells, ``cell`` scene units wide (the view's), ``offset`` to the right in the scene
+    (Compare's run B beside A).  Each sample is classed as the nearest colour of
+    ``palette`` (by default the states a lone agent's run on a static map shows: not the
+    grid line's colour, the agents' tints or the changing map's), then mapped through
+    ``coarse`` when given (palette index -> class, -1: not read)."""
 
-    def __init__(self, view, camera, run: Run, palette: np.ndarray, box: dict) -> None:
+    def __init__(self, view, camera, run: Run, palette: np.ndarray, box: dict, *,
+                 cell: float | None = None, offset: float = 0.0,
+                 coarse: np.ndarray | None = None) -> None:
         self.run = run
-        # Only the states a lone agent's run on a static map shows (not the grid line's
-        # colour, the agents' tints or the changing map's).
-        self.palette = np.asarray(palette, np.int16)[:VISIT0 + HEAT]
+        pal = np.asarray(palette, np.int16)
+        self.palette = pal if coarse is not None else pal[:VISIT0 + HEAT]
+        self.coarse = coarse
         side = run.side
-        c = float(view._cell) if hasattr(view, "_cell") else 10.0 / side
+        c = cell if cell is not None else (
+            float(view._cell) if hasattr(view, "_cell") else 10.0 / side)
+        self.cell = c
+        self.offset = offset
         pts = []
         for fx, fy in SAMPLES:
             w = np.zeros((len(run.cells), 3))
-            w[:, 0] = (run.cells[:, 0] + fx) * c
+            w[:, 0] = (run.cells[:, 0] + fx) * c + offset
             w[:, 1] = (run.cells[:, 1] + fy) * c
             pts.append(w)
         centres = np.zeros((len(run.cells), 3))
         centres[:, :2] = (run.cells + 0.5) * c
+        centres[:, 0] += offset
+        self.grid = np.full((side, side), -1, np.int64)
+        self.grid[run.cells[:, 0], run.cells[:, 1]] = np.arange(len(run.cells))
         self.w, self.h = int(round(box["width"])), int(round(box["height"]))
         self.uv = []
         for w in pts:
@@ -221,6 +281,23 @@ class Reader:
         self.cell_px = float(np.hypot(*(self.centre_px[1] - self.centre_px[0]))) if len(
             run.cells) > 1 else 1.0
 
+    @property
+    def n_values(self) -> int:
+        """RGB triples this grid's samples take in a captured frame."""
+        return len(self.uv) * int(self.on.sum())
+
+    def cells_at(self, xyz) -> list[int]:
+        """The waypoints under a mark's points (world (x, y, z) flat, as ``CAPTURE_JS``
+        gives them), in its order; points parked out of sight or off this grid are left
+        out."""
+        p = np.asarray(xyz, float).reshape(-1, 3)
+        p = p[(np.abs(p).max(axis=1) < 1e3) & (p[:, 2] > -1e-3)]
+        ij = np.floor(np.c_[(p[:, 0] - self.offset) / self.cell, p[:, 1] / self.cell]
+                      ).astype(np.int64)
+        side = self.run.side
+        ok = (ij >= 0).all(axis=1) & (ij < side).all(axis=1)
+        return [int(self.grid[i, j]) for i, j in ij[ok]]
+
     def points(self) -> list[float]:
         """The sample points in canvas CSS pixels, (x, y) flat, in read_rgb's order."""
         xy = np.concatenate([np.stack([u[self.on], v[self.on]], axis=1) for u, v in self.uv])
@@ -230,7 +307,8 @@ class Reader:
         """A captured frame (``CAPTURE_JS``: base64 RGB at ``points()``) as read."""
         import base64
 
-        got = np.frombuffer(base64.b64decode(rgb), np.uint8).astype(np.int16)
+        got = np.frombuffer(base64.b64decode(rgb) if isinstance(rgb, str) else rgb,
+                            np.uint8).astype(np.int16)
         a = np.full((len(self.uv), len(self.on), 3), -1, np.int16)
         a[:, self.on] = got.reshape(len(self.uv), -1, 3)
         votes_a = np.stack([np.where(a[j, :, 0] < 0, -1, self.classify(a[j]))
@@ -242,7 +320,10 @@ class Reader:
     def classify(self, rgb: np.ndarray) -> np.ndarray:
         d = np.abs(rgb[:, None, :].astype(np.int16) - self.palette[None, :, :]).sum(axis=2)
         best = d.argmin(axis=1)
-        return np.where(d[np.arange(len(rgb)), best] <= COLOUR_TOL, best, -1)
+        got = np.where(d[np.arange(len(rgb)), best] <= COLOUR_TOL, best, -1)
+        if self.coarse is not None:
+            got = np.where(got >= 0, self.coarse[np.maximum(got, 0)], -1)
+        return got
 
     def _frame(self, votes_a: np.ndarray, agent_px: int, p: np.ndarray | None) -> Frame:
         seen = np.full(len(self.run.cells), -1)
@@ -313,23 +394,167 @@ def _palette(view) -> np.ndarray:
     return np.asarray(pal() if callable(pal) else pal)
 
 
-def _reader(page, run) -> Reader:
+def _reader(page, run, **kw) -> Reader:
     view = page.app.view
-    return Reader(view, page.client().camera, run, _palette(view), page.canvas_box())
+    return Reader(view, page.client().camera, run, _palette(view), page.canvas_box(), **kw)
 
 
-def _check_frames(pages, run, shots_dir, label: str, *,
-                  max_seconds: float = 40.0) -> tuple[list[int], list[str], list]:
+class SingleCheck:
+    """A lone agent on a static map: a frame is prefix k when the agent's disc stands on
+    k's cell and every cell read is k's state (``Matcher``); its clock is k."""
+
+    marks: tuple[str, ...] = ()
+    mark_grid: tuple[int, ...] = ()  # the reader (grid) each mark stands on
+
+    def __init__(self, run: Run) -> None:
+        self.run = run
+        self.matcher = Matcher(run)
+        self.last = run.events
+
+    def readers(self, page) -> list[Reader]:
+        return [_reader(page, self.run)]
+
+    def match(self, frames: list[Frame], marks: list[list[int]]) -> tuple[list[int], str]:
+        return self.matcher.match(frames[0])
+
+    def is_final(self, frames: list[Frame], marks: list[list[int]]) -> tuple[bool, str]:
+        ks, why = self.match(frames, marks)
+        m = self.matcher
+        final = m.state(self.run.events)
+        ok = any(np.array_equal(m.state(k), final) and m.agent_at[k] == m.agent_at[-1]
+                 for k in ks)
+        return ok, f"prefixes {ks}, not the final state ({self.run.events} events): {why}"
+
+
+class CompareCheck:
+    """Compare side by side: run A on its grid, run B on its own grid ``offset`` to the
+    right (B's cells read there, B's agent from ``/marks/agent_b``), both on one clock t,
+    each run showing min(t, its own events) (``session.compare``).  A frame is clock t
+    when A's half is A's prefix min(t, A) and B's half B's prefix min(t, B)."""
+
+    marks = ("/marks/agent_b",)
+    mark_grid = (1,)
+
+    def __init__(self, run_a: Run, run_b: Run, offset: float) -> None:
+        self.a, self.b, self.offset = run_a, run_b, offset
+        self.ma, self.mb = Matcher(run_a), Matcher(run_b)
+        self.last = max(run_a.events, run_b.events)
+
+    def readers(self, page) -> list[Reader]:
+        return [_reader(page, self.a),
+                _reader(page, self.b, cell=10.0 / self.b.side, offset=self.offset)]
+
+    def _halves(self, frames, marks):
+        fb = frames[1]
+        fb.agent = marks[0][0] if len(marks[0]) == 1 else None
+        return self.ma.match(frames[0]), self.mb.match(fb)
+
+    def match(self, frames: list[Frame], marks: list[list[int]]) -> tuple[list[int], str]:
+        (ka, wa), (kb, wb) = self._halves(frames, marks)
+        ea, eb = self.a.events, self.b.events
+        sa, sb = set(ka), set(kb)
+        ts = [t for t in range(self.last + 1) if min(t, ea) in sa and min(t, eb) in sb]
+        if ts:
+            return ts, ""
+        return [], (f"A's half is prefix {ka[:8]} {wa}; B's half is prefix {kb[:8]} {wb}: "
+                    "no one step of the shared clock")
+
+    def is_final(self, frames, marks) -> tuple[bool, str]:
+        ts, why = self.match(frames, marks)
+        return self.last in ts, f"clock {ts[:8]}, not the final step {self.last}: {why}"
+
+
+class TeamCheck:
+    """A run on the shared clock (several agents, a changing map): a frame is step t when
+    agent i's marker (``/marks/agents/i``) stands on ``positions[i][t]``, the movers'
+    markers (``/marks/movers``) on the movers' cells at t, and every cell read is visited
+    exactly when some agent has stood on it by t (coarse: a visit shade, or not)."""
+
+    def __init__(self, run: Run, doc: dict, *, movers: bool = False) -> None:
+        from app.scene.palette import GRIDLINE, OPENED, PALETTE
+
+        self.run = run
+        self.pos = np.asarray([a["positions"] for a in doc["agents"]], np.int64)
+        self.T = self.pos.shape[1] - 1
+        self.last = self.T
+        k = len(self.pos)
+        self.marks = tuple(f"/marks/agents/{i}" for i in range(k)) + (
+            ("/marks/movers",) if movers else ())
+        self.mark_grid = (0,) * len(self.marks)
+        self.movers = None
+        if movers:
+            mv = [np.asarray(m, np.int64) for m in doc["movers"]]
+            self.movers = [np.sort(mv[min(t, len(mv) - 1)][mv[min(t, len(mv) - 1)] >= 0])
+                           for t in range(self.T + 1)]
+        n = len(run.cells)
+        seen = np.zeros((self.T + 1, n), bool)
+        seen[np.arange(self.T + 1)[:, None], self.pos.T] = True
+        self.visited = np.logical_or.accumulate(seen, axis=0)
+        # Coarse classes: a visit shade 1, every other state 0; the grid line and the white
+        # "open now" (the agents' rings are white too) are not read.
+        coarse = np.zeros(len(PALETTE), np.int64)
+        coarse[VISIT0:VISIT0 + HEAT] = 1
+        coarse[[GRIDLINE, OPENED]] = -1
+        self.coarse = coarse
+
+    def readers(self, page) -> list[Reader]:
+        return [_reader(page, self.run, coarse=self.coarse)]
+
+    def _marks_at(self, marks: list[list[int]]) -> np.ndarray:
+        k = len(self.pos)
+        ok = np.ones(self.T + 1, bool)
+        for i in range(k):
+            if len(marks[i]) != 1:
+                return np.zeros(self.T + 1, bool)
+            ok &= self.pos[i] == marks[i][0]
+        if self.movers is not None:
+            got = np.sort(np.asarray(marks[k], np.int64))
+            ok &= np.array([len(m) == len(got) and bool((m == got).all())
+                            for m in self.movers])
+        return ok
+
+    def match(self, frames: list[Frame], marks: list[list[int]]) -> tuple[list[int], str]:
+        f = frames[0]
+        ts = np.flatnonzero(self._marks_at(marks))
+        if not len(ts):
+            return [], (f"the markers stand on {marks}, which no step shows (agents at step "
+                        "0: " + str(self.pos[:, 0].tolist()) + ")")
+        read = f.seen != -1
+        out, best = [], None
+        for t in ts.tolist():
+            bad = np.flatnonzero(read & (f.seen != self.visited[t]))
+            if not len(bad):
+                out.append(t)
+            elif best is None or len(bad) < len(best[1]):
+                best = (t, bad)
+        if out:
+            return out, ""
+        assert best is not None
+        t, bad = best
+        ex = ", ".join(f"{int(b)}: saw {int(f.seen[b])} want {int(self.visited[t][b])}"
+                       + ("" if f.rgb is None else f" {f.rgb[b].tolist()}") for b in bad[:6])
+        return [], (f"markers at steps {ts.tolist()[:12]}; closest step {t} has {len(bad)} of "
+                    f"{int(read.sum())} cells read wrong (1: visited; {ex})")
+
+    def is_final(self, frames, marks) -> tuple[bool, str]:
+        ts, why = self.match(frames, marks)
+        return self.T in ts, f"steps {ts[:8]}, not the final step {self.T}: {why}"
+
+
+def _check_frames(pages, check, *, max_seconds: float = 40.0
+                  ) -> tuple[list[int], list[str], list]:
     """Every frame each page renders while the run plays (``CAPTURE_JS``), until it
-    finishes (or the budget is spent) and its last frames are in.  Returns the prefixes
-    matched (per page the least one >= the one before), the failures and each page's
-    last frame."""
+    finishes (or the budget is spent) and its last frames are in.  Returns the clock
+    values matched (per page the least one >= the one before), the failures and each
+    page's last frame (its grids' Frames and its marks' cells)."""
+    import base64
+
     c = pages[0].app.controller
-    matcher = Matcher(run)
-    readers = [_reader(p, run) for p in pages]
-    for p, r in zip(pages, readers):
+    readers = [check.readers(p) for p in pages]
+    for p, rs in zip(pages, readers):
+        pts = [x for r in rs for x in r.points()]
         p.page.evaluate("(a) => window.__sfcFrames.setup(a)",
-                        {"pts": r.points(), "agentNode": "/marks/agent"})
+                        {"pts": pts, "agentNode": "/marks/agent", "marks": list(check.marks)})
     last = [0] * len(pages)
     last_frame: list = [None] * len(pages)
     seen_k: list[int] = []
@@ -341,20 +566,26 @@ def _check_frames(pages, run, shots_dir, label: str, *,
     while True:
         time.sleep(0.5)
         got_any = False
-        for i, (p, r) in enumerate(zip(pages, readers)):
+        for i, (p, rs) in enumerate(zip(pages, readers)):
             got = p.page.evaluate("() => window.__sfcFrames.take()")
             assert not got["err"], got["err"]
             got_any |= bool(got["frames"])
             for f in got["frames"]:
-                frame = r.read_rgb(f["rgb"], f["n"], f["x"], f["y"])
-                last_frame[i] = frame
-                ks, why = matcher.match(frame)
+                raw = base64.b64decode(f["rgb"])
+                frames, at = [], 0
+                for j, r in enumerate(rs):
+                    part = raw[at: at + 3 * r.n_values]
+                    at += 3 * r.n_values
+                    frames.append(r.read_rgb(part, f["n"] if j == 0 else 0, f["x"], f["y"]))
+                marks = [rs[g].cells_at(m) for g, m in zip(check.mark_grid, f["marks"])]
+                last_frame[i] = (frames, marks)
+                ks, why = check.match(frames, marks)
                 ahead = [k for k in ks if k >= last[i]]
                 if not ks:
                     fails.append(f"tab {i} frame {f['frame']}: {why}")
                 elif not ahead:
-                    fails.append(f"tab {i} frame {f['frame']}: went back from prefix "
-                                 f"{last[i]} to {ks}")
+                    fails.append(f"tab {i} frame {f['frame']}: went back from {last[i]} to "
+                                 f"{ks[:8]}")
                 else:
                     last[i] = ahead[0]
                     seen_k.append(ahead[0])
@@ -375,32 +606,19 @@ def _check_frames(pages, run, shots_dir, label: str, *,
     return seen_k, fails, last_frame
 
 
-def _check_final(run, last: list) -> None:
-    """Once the run has finished, the last frame each tab rendered (the one it shows) is
-    the state after the last event."""
-    matcher = Matcher(run)
-    final = matcher.state(run.events)
-    for i, frame in enumerate(last):
-        assert frame is not None, f"tab {i} rendered no frame"
-        ks, why = matcher.match(frame)
-        assert any(np.array_equal(matcher.state(k), final)
-                   and matcher.agent_at[k] == matcher.agent_at[-1] for k in ks), \
-            f"tab {i}: the finished run shows prefixes {ks}, not the final state " \
-            f"({run.events} events): {why}"
-
-
 def play(pages, run, shots_dir, label: str, speed: float, *, min_frames: int,
-         finish: bool = True, max_seconds: float = 40.0) -> list[int]:
+         finish: bool = True, max_seconds: float = 40.0, check=None) -> list[int]:
     """Play the loaded run at ``speed`` on the controller; every frame each page renders
-    must be one prefix of ``run`` (never going back), and with ``finish`` the finished
-    run's screenshot the final state.  Returns the prefixes seen."""
+    must be one state of ``run`` (``check``, by default ``SingleCheck(run)``; never going
+    back), and with ``finish`` the finished run's last frame the final state.  Returns the
+    clock values seen."""
+    check = SingleCheck(run) if check is None else check
     c = pages[0].app.controller
     for p in pages:
         p.wait_frames(3)
     c.set_speed(speed)
     try:
-        seen, fails, last = _check_frames(pages, run, shots_dir, label,
-                                          max_seconds=max_seconds)
+        seen, fails, last = _check_frames(pages, check, max_seconds=max_seconds)
     finally:
         if not finish:
             c.pause()
@@ -410,6 +628,9 @@ def play(pages, run, shots_dir, label: str, speed: float, *, min_frames: int,
     assert len(set(seen)) >= min(3, len(seen)), f"the frames saw too little: {seen}"
     if finish:
         assert c.snapshot().mode.value == "finished", "the run did not finish"
-        _check_final(run, last)
+        for i, fm in enumerate(last):
+            assert fm is not None, f"tab {i} rendered no frame"
+            ok, why = check.is_final(*fm)
+            assert ok, f"tab {i}: the finished run shows {why}"
     pages[0].page.screenshot(path=str(shots_dir / f"frames_{label}.png"))
     return seen
