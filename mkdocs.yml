@@ -51,6 +51,7 @@ nav:
       - Strategies and experiments: guide/experiments.md
       - Test cases and check: guide/test-cases.md
       - Command line: guide/cli.md
+      - Every feature on every map: guide/map-kinds.md
   - Reference:
       - Scenario format: scenarios.md
       - CLI reference: reference/cli.md

@@ -298,7 +298,7 @@ def cmd_figure(args: argparse.Namespace) -> int:
         check_figure_output(Path(args.output))  # before the run: a bad -o wastes no time
         scenario = load_scenario(Path(args.scenario))
         refuse_3d(scenario, "figure", "a 3D run is drawn by the viewer, or exported with "
-                  "`sfc-viewer run --json`")
+                  "sfc-viewer run --json")
         result = run_scenario(scenario, strategy=args.strategy)
         trajectories = None
         if getattr(args, "trajectory", None):
@@ -422,7 +422,8 @@ def cmd_refine(args: argparse.Namespace) -> int:
 
     try:
         scenario = load_scenario(Path(args.scenario))
-        refuse_3d(scenario, "refine", "run it at a higher --iteration instead")
+        refuse_3d(scenario, "refine", "the map layers it re-grids are 2D; run the voxels at "
+                  "a higher --iteration instead, which rasterises their shapes again")
         rows = refine(scenario, args.max_iteration, args.strategy, args.crossing)
     except (ScenarioError, ValueError) as exc:
         message = str(exc)

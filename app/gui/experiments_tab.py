@@ -192,8 +192,8 @@ class ExperimentsPanel(GuardedCallbacks):
             raise ExperimentError(
                 f"iteration: {k} gives {three[0]} {n:,} voxels a map; this tab sweeps 3D "
                 f"curves up to iteration {MAX_3D_ITERATION} "
-                f"({CURVES[three[0]].side(MAX_3D_ITERATION) ** 3:,} voxels); use "
-                "`sfc-viewer sweep` for bigger ones")
+                f"({CURVES[three[0]].side(MAX_3D_ITERATION) ** 3:,} voxels) to stay "
+                "responsive; use sfc-viewer sweep for bigger ones")
         blocked = blocked_range(self.blocked_start.value, self.blocked_stop.value,
                                 self.blocked_step.value)
         for f in blocked:

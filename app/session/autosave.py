@@ -16,6 +16,7 @@ reading it back at start-up.
 
 from __future__ import annotations
 
+import base64
 import dataclasses
 import hashlib
 import logging
@@ -29,6 +30,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import msgspec
+import numpy as np
 
 from sfc_core.curves import CURVES, check_iteration
 from sfc_core.layout import Layout, lattice_layout
@@ -47,7 +49,7 @@ from .mapstate import (
     encode_state,
 )
 from .regions import mosaic_dict
-from .voxels import is_3d
+from .voxels import UNDO_DEPTH, is_3d
 
 if TYPE_CHECKING:
     from .controller import Controller
@@ -161,6 +163,37 @@ def keep_backup(path: Path) -> str:
     except OSError as e:
         return f"it could not be kept as a backup ({e})"
     return f"kept it as {str(backup)!r}"
+
+
+def voxel_stack(entries: list[tuple[np.ndarray, int, str]]) -> list[dict]:
+    """A 3D map's Undo (or Redo) stack for the session file: each step's voxel mask packed
+    8 to a byte in base64, its start and its label; the newest steps first within
+    AUTOSAVE_HISTORY_BYTES."""
+    budget = AUTOSAVE_HISTORY_BYTES
+    out = []
+    for mask, start, label in reversed(entries):
+        raw = base64.b64encode(np.packbits(np.asarray(mask, bool)).tobytes()).decode()
+        budget -= len(raw)
+        if budget < 0:
+            break
+        out.append({"mask": raw, "start": int(start), "label": str(label)})
+    return out[::-1]
+
+
+def unpack_voxel_stack(items: Any, n: int) -> list[tuple[np.ndarray, int, str]]:
+    """``voxel_stack`` read back for a map of ``n`` voxels; ValueError on a damaged entry."""
+    if not isinstance(items, list):
+        raise ValueError("a 3D Undo stack is not a list")
+    out = []
+    for e in items:
+        bits = np.frombuffer(base64.b64decode(e["mask"], validate=True), np.uint8)
+        if len(bits) != (n + 7) // 8:
+            raise ValueError(f"a 3D Undo step holds {len(bits) * 8} voxels, not {n}")
+        start = e["start"]
+        if not isinstance(start, int) or not 0 <= start < n:
+            raise ValueError(f"a 3D Undo step's start {start!r} is not a voxel")
+        out.append((np.unpackbits(bits)[:n].astype(bool), start, str(e["label"])))
+    return out[-UNDO_DEPTH:]
 
 
 def session_path(path: Path) -> Path:
@@ -291,7 +324,10 @@ class SessionSaving:
             # The map shown is the scenario; a 3D one keeps the 2D map in the session.
             if voxels.active:
                 d = voxels.scenario_dict(lists=False)
-                shown3d: dict | None = {"origin": voxels.origin, "edited": voxels.edited}
+                shown3d: dict | None = {"origin": voxels.origin, "edited": voxels.edited,
+                                        "n": len(voxels.mask),
+                                        "undo": voxel_stack(voxels.undo),
+                                        "redo": voxel_stack(voxels.redo)}
             else:
                 d = scenario_dict(current, lists=False, agents=self.ctl.agents,
                                   split=self.ctl.split)
@@ -392,6 +428,17 @@ class SessionSaving:
         origin = meta.get("origin")
         voxels.origin = origin if isinstance(origin, str) else None
         voxels.edited = bool(meta.get("edited", True))
+        try:  # the 3D map's Undo and Redo, when they belong to the voxels just loaded
+            n = len(voxels.mask)
+            if meta.get("n") == n:
+                voxels.undo = unpack_voxel_stack(meta.get("undo", []), n)
+                voxels.redo = unpack_voxel_stack(meta.get("redo", []), n)
+        except (ValueError, TypeError, KeyError) as e:
+            voxels.undo, voxels.redo = [], []
+            msg = (f"autosave: kept the 3D map but not its Undo history of "
+                   f"{str(self.path)!r} ({type(e).__name__}: {e})")
+            log.warning(msg)
+            self.ctl.startup_warnings.append(msg)
 
     def _saver_changed(self) -> None:
         """The autosave started failing, or works again: the panel says so."""

@@ -23,6 +23,7 @@ from sfc_core.strategies import STRATEGIES
 from .agents import MAX_AGENTS, AgentsRun
 from .editing import with_first
 from .inputs import UserError, integer
+from .refusals import AGENTS_ON_MOSAIC, COMPARE_CHANGING_CURVE, COMPARE_CHANGING_STRATEGY
 from .regions import CROSSINGS
 from .timeline import Run
 
@@ -128,6 +129,9 @@ class Comparison:
                 raise UserError("compare: crossing: the scenario is not a mosaic, so there "
                                 "are no regions to cross (split it first)")
             spec = (curve, strategy, crossing)
+            self._fits_changing_map(curve, strategy)
+            if mosaic and kb is not None and kb > 1:
+                raise UserError(f"compare: {AGENTS_ON_MOSAIC}")
             several = max(kb or 1, self.ctl.agents) > 1
             if several and (strategy or self.ctl.strategy) != "paper":
                 raise UserError("compare: agents: several agents follow the paper's rule "
@@ -154,6 +158,22 @@ class Comparison:
                 self.spec, self.agents = old
                 raise
         ctl.changed()
+
+    def _fits_changing_map(self, curve: str | None, strategy: str | None) -> None:
+        """UserError when B's choice would run A's changing map static or by another rule:
+        the schedule is written on the drawn lattice's waypoints (random walkers start on
+        waypoints), and the clocked planner follows the paper's rule only."""
+        ctl = self.ctl
+        maps = ctl.maps
+        lay = maps.layout
+        if not (maps.dynamic and not lay.is_mosaic and maps.drawn is not None
+                and maps.drawn.lattice == (lay.curve, lay.iteration)):
+            return
+        if curve is not None and curve != lay.curve:
+            raise UserError(COMPARE_CHANGING_CURVE.format(
+                curve=curve, drawn=f"{lay.curve} iteration {lay.iteration}"))
+        if strategy is not None and strategy != "paper":
+            raise UserError(COMPARE_CHANGING_STRATEGY.format(strategy=strategy))
 
     def shown_spec(self) -> tuple | None:
         """B's choice as given (None entries: same as A), or None: on a plain grid

@@ -46,6 +46,7 @@ from .files import STATIC_DIR, Files
 from .inputs import UserError, guarded, integer, number, public
 from .mode import Mode, check
 from .notify import Subscribers
+from .refusals import AGENTS_ON_MOSAIC, AGENTS_ON_VOXELS, COMPARE_ON_VOXELS
 from .regions import Regions
 from .resolution import Resolution
 from .snapshot import Snapshot, SnapshotBuilder
@@ -511,8 +512,9 @@ class Controller:
         if n == self._agents:
             return ""
         if n > 1 and self.voxels.active:
-            raise UserError("agents: a 3D curve runs one agent (several agents share 2D "
-                            "curves)")
+            raise UserError(AGENTS_ON_VOXELS)
+        if n > 1 and self.maps.layout.is_mosaic:
+            raise UserError(AGENTS_ON_MOSAIC)
         self._check_several(n, "agents")
         before = (self._mode, self._t, self.clock_total())
         self.pause_if_running()
@@ -611,8 +613,8 @@ class Controller:
             from .voxels import is_3d
 
             if self.voxels.layout is not None:
-                raise UserError("compare: compare mode runs on 2D curves only (the curve "
-                                f"{self.voxels.layout.curve} is 3D)")
+                raise UserError("compare: " + COMPARE_ON_VOXELS.format(
+                    curve=self.voxels.layout.curve))
             if isinstance(curve, str) and curve in CURVES and is_3d(curve):
                 raise UserError(f"compare: B's curve {curve} is 3D; compare two 2D curves")
         self.comparison.set(curve, strategy, crossing, agents)

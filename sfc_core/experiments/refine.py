@@ -43,6 +43,14 @@ def _start_at(cells_from: np.ndarray, start: int, cells_to: np.ndarray) -> int:
     return int(index_grid(cells_to)[y, x])
 
 
+# Why a changing map is refused (docs/guide/map-kinds.md), and what to do instead.
+DYNAMIC_REFUSAL = (
+    "refine re-grids the map at each iteration, and a schedule belongs to the lattice it "
+    "was written on (a mover that steps one cell a tick here would jump two cells a tick "
+    "one iteration up); refine the map without 'dynamic', then write the schedule for the "
+    "iteration refine chose")
+
+
 def refine(scenario, max_iteration: int | None = None, strategy: str = "paper",
            crossing: str = "unified", max_side: int | None = None) -> list[RefineRow]:
     """The table of iteration against sealed area, moves and coverage (``crossing``: how a
@@ -50,6 +58,8 @@ def refine(scenario, max_iteration: int | None = None, strategy: str = "paper",
     mosaic's cells stay at least 1/max_side of the square)."""
     if crossing not in ("unified", "handover"):
         raise ValueError(f"crossing: {crossing!r} must be unified or handover")
+    if scenario.dynamic:
+        raise ValueError(f"dynamic: {DYNAMIC_REFUSAL}")
     if scenario.mosaic is not None:
         return refine_mosaic(scenario, max_iteration, strategy, crossing, max_side)
     curve = get_curve(scenario.curve)

@@ -104,6 +104,14 @@ def smooth(centres: np.ndarray, *, method: str = "arc", turning_radius: float | 
                              else float(turning_radius), spacing)
 
 
+# Why a changing map is refused (docs/guide/map-kinds.md), and what to do instead.
+DYNAMIC_REFUSAL = (
+    "dynamic: a certificate holds a trajectory to one map, and this one changes with time "
+    "(a mover detected at one step stands where the path goes later: false clearance "
+    "violations); smooth the map without 'dynamic', or drive the positions of run --json, "
+    "which wait for the movers")
+
+
 def _agents(result: RunResult | TeamResult) -> list[tuple[np.ndarray, np.ndarray]]:
     """Each agent's path (waypoints) and the cells it detected (waypoints)."""
     from ..run import TeamResult
@@ -130,11 +138,15 @@ def smooth_run(result: RunResult | TeamResult, *, method: str = "arc",
     graph = result.graph
     if graph.areas is not None:
         raise ValueError("scenario: a mosaic's cells differ in size; a trajectory needs one "
-                         "lattice of equal cells")
+                         "lattice of equal cells (drop 'regions' and smooth the map on one "
+                         "curve at the finest iteration)")
     cells = np.asarray(graph.cells, dtype=np.int64)
     if cells.shape[1] != 2:
         raise ValueError(f"curve: a trajectory is smoothed in the plane; this run is on "
-                         f"{cells.shape[1]}D voxels")
+                         f"{cells.shape[1]}D voxels (3D trajectories are not built yet; "
+                         f"the voxel path is in run --json)")
+    if getattr(result.planner, "dynamic", False):
+        raise ValueError(DYNAMIC_REFUSAL)
     side = (int(cells[:, 0].max()) + 1, int(cells[:, 1].max()) + 1)
     truth = cells[np.asarray(result.planner.blocked, dtype=bool)]
     out = []

@@ -40,7 +40,7 @@ def test_3d_curve_runs_the_same_planner_and_back_to_2d(ctl):
         ctl.toggle_cell(1, 1, 16)
     with pytest.raises(UserError, match="iteration 7 has 2,097,152 voxels"):
         ctl.set_iteration(7)
-    with pytest.raises(UserError, match="agents: a 3D curve runs one agent"):
+    with pytest.raises(UserError, match="agents: the viewer runs one agent on voxels"):
         ctl.set_agents(2)
     with pytest.raises(UserError, match="compare"):
         ctl.set_compare("hilbert3d")

@@ -1,0 +1,21 @@
+"""The viewer's refusals of a feature on a kind of map: each line says why and what to do
+instead, and docs/guide/map-kinds.md prints each one as it is (tests/test_map_kinds.py)."""
+
+from __future__ import annotations
+
+AGENTS_ON_VOXELS = (
+    "agents: the viewer runs one agent on voxels (a team's paths are drawn in the plane); "
+    "sfc-viewer run --agents K plans a team on them")
+AGENTS_ON_MOSAIC = (
+    "agents: a team shares one clock, a move a step between equal cells, and a mosaic's "
+    "cells differ in size; set Agents to 1, or merge the regions back into one curve")
+COMPARE_ON_VOXELS = (
+    "compare mode runs on 2D curves only (the curve {curve} is 3D); compare 3D curves in "
+    "the Experiments tab or with sfc-viewer sweep")
+COMPARE_CHANGING_CURVE = (
+    "compare: B's curve {curve} would run this changing map static: its schedule is "
+    "written on {drawn}'s waypoints; compare agent counts on {drawn} (B's agents), or "
+    "save the map without its schedule first")
+COMPARE_CHANGING_STRATEGY = (
+    "compare: B's strategy {strategy}: a changing map runs the paper's rule only; "
+    "compare agent counts instead (B's agents)")
