@@ -50,6 +50,7 @@ nav:
       - Tight spaces: guide/sensing.md
       - Strategies and experiments: guide/experiments.md
       - Test cases and check: guide/test-cases.md
+      - A class server: guide/class.md
       - Command line: guide/cli.md
   - Reference:
       - Scenario format: scenarios.md

@@ -157,8 +157,9 @@ _patch_lock = threading.Lock()
 
 
 @contextlib.contextmanager
-def guarding(guard: OriginGuard) -> Iterator[None]:
-    """While the body starts a viser server, its websocket server checks origins.
+def guarding(guard: OriginGuard, gate=None) -> Iterator[None]:
+    """While the body starts a viser server, its websocket server checks origins (and,
+    with ``gate``, an ``app.join_token.TokenGate``, the join token after the origin).
 
     viser calls ``websockets.asyncio.server.serve(..., process_request=...)`` from its own
     thread and waits for the port to be bound before its constructor returns, so the wrapper
@@ -169,7 +170,10 @@ def guarding(guard: OriginGuard) -> Iterator[None]:
         original = ws_server.serve
 
         def serve(*args, **kwargs):
-            kwargs["process_request"] = guard.wrap(kwargs.get("process_request"))
+            inner = kwargs.get("process_request")
+            if gate is not None:
+                inner = gate.wrap(inner)
+            kwargs["process_request"] = guard.wrap(inner)
             return original(*args, **kwargs)
 
         # A function in place of websockets' serve class, for viser's one call to it.

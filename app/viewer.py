@@ -236,6 +236,7 @@ class App:
         self.sync = FrameSync(server)
         self.frame_seconds: list[float] = []  # server time of recent frames (draw + sync)
         self.links: Any = None  # the link parameters' reader (app.gui.link_params)
+        self.tokens: Any = None  # the join tokens (app.join_token.JoinTokens)
         controller.subscribe(self._on_change)
 
     def __iter__(self):
@@ -244,6 +245,13 @@ class App:
     @property
     def port(self) -> int:
         return self.server.get_port()
+
+    @property
+    def join_urls(self) -> tuple[str, str]:
+        """(presenter URL, student URL), with the token when one is asked for."""
+        from .join_token import join_urls
+
+        return join_urls(self.tokens, self.server.get_host(), self.port)
 
     @property
     def url(self) -> str:
@@ -351,8 +359,13 @@ class App:
 
 def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
               autosave_path: Path | str | None = None, *, start_loop: bool = True,
-              allow_origins: tuple[str, ...] = ()) -> App:
+              allow_origins: tuple[str, ...] = (), token: str | None = None,
+              no_token: bool = False) -> App:
     """Build controller + server + view + panel and start the loop; does not block.
+
+    Beyond loopback the websocket needs a join token (``app.join_token``): random ones are
+    made (``app.tokens``, ``app.join_urls``); ``token`` sets the students' token (and on
+    loopback turns the check on, as tests do), ``no_token`` turns it off.
 
     The port is checked and the scenario opened (a bad file raises UserError) before
     anything is bound.  ``autosave_path=None`` keeps the controller's default
@@ -360,7 +373,11 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
     the viewer's own page and ``allow_origins`` (``app.origin``)."""
     from .origin import canonical_host
 
+    from .join_token import TokenGate, make_tokens
+    from .origin import is_loopback
+
     host = canonical_host(host)  # `--host 0` is 0.0.0.0, all addresses
+    tokens = make_tokens(is_loopback(host), token, no_token)  # TokenError: a bad --token
     check_port_free(host, port)
     from .session import Controller
 
@@ -381,9 +398,11 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
 
     quiet_handler_errors()  # a malformed message: one line in the log, rate-limited
     guard = OriginGuard(host, allow_origins)
-    with guarding(guard):
+    gate = TokenGate(tokens)
+    with guarding(guard, gate):
         server = viser.ViserServer(host=host, port=port, verbose=False)
     server.origin_guard = guard
+    server.token_gate = gate
     try:
         if port != 0 and server.get_port() != port:
             got = server.get_port()
@@ -398,6 +417,7 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
         panel = Panel(server, controller, view,
                       request_redraw=lambda: app_ref["app"].request_redraw() if app_ref else None)
         app = App(server, controller, view, panel)
+        app.tokens = tokens
         app_ref["app"] = app
         limits = UploadLimits(
             MAX_UPLOAD, lambda cid, reason: panel.notify(server.get_clients().get(cid),
@@ -454,7 +474,8 @@ def serving_url(host: str, port: int) -> str:
 
 
 def serve(host: str = "127.0.0.1", port: int = 8080, scenario=None,
-          autosave_path: Path | str | None = None, allow_origins: tuple[str, ...] = ()) -> int:
+          autosave_path: Path | str | None = None, allow_origins: tuple[str, ...] = (),
+          token: str | None = None, no_token: bool = False) -> int:
     """Run the viewer until Ctrl+C.  Returns the exit code (2 when the port is busy or the
     scenario cannot be opened)."""
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
@@ -463,7 +484,8 @@ def serve(host: str = "127.0.0.1", port: int = 8080, scenario=None,
 
     host = canonical_host(host)  # `--host 0` serves on every address, and says so
     try:
-        app = build_app(host, port, scenario, autosave_path, allow_origins=allow_origins)
+        app = build_app(host, port, scenario, autosave_path, allow_origins=allow_origins,
+                        token=token, no_token=no_token)
     except PortBusyError as exc:
         print(f"sfc-viewer: error: {exc.strerror}", file=sys.stderr)
         return 2
@@ -477,10 +499,11 @@ def serve(host: str = "127.0.0.1", port: int = 8080, scenario=None,
         print(f"sfc-viewer: warning: {w}", file=sys.stderr)
     from .origin import is_loopback
 
-    if not is_loopback(host):
-        print(f"sfc-viewer: warning: bound to {host}, so other machines can reach the viewer, "
-              "and it has no login: anyone who can reach this port can edit the map",
-              file=sys.stderr, flush=True)
+    if not is_loopback(host) and not app.tokens.required:
+        bar = "!" * 78
+        print(f"{bar}\nsfc-viewer: WARNING: --no-token: bound to {host} with NO join token. "
+              "Anyone who can reach this port can open the viewer and edit the map.\n"
+              f"{bar}", file=sys.stderr, flush=True)
     done = threading.Event()
     if threading.current_thread() is threading.main_thread():
         # SIGTERM (kill, systemd, docker stop) stops as cleanly as Ctrl+C: the autosave is
@@ -488,6 +511,11 @@ def serve(host: str = "127.0.0.1", port: int = 8080, scenario=None,
         signal.signal(signal.SIGTERM, lambda *_: done.set())
     print(f"sfc-viewer: serving on {serving_url(host, app.port)}  (Ctrl+C to stop)",
           flush=True)
+    if app.tokens.required:
+        # The one place a token is ever written out (never in the log or the autosave).
+        presenter, student = app.join_urls
+        print(f"sfc-viewer: presenter: {presenter}\nsfc-viewer: students:  {student}",
+              flush=True)
     try:
         while not done.wait(0.5):
             pass

@@ -521,8 +521,11 @@ def cmd_serve(args: argparse.Namespace) -> int:
         if Path(cases).exists() and not Path(cases).is_dir():
             return fail(f"--cases: {cases} is not a folder")
         os.environ["SFC_VIEWER_CASES"] = str(Path(cases).expanduser().resolve())
+    if args.token is not None and args.no_token:
+        return fail("--token and --no-token contradict each other; pass one")
     return serve(host=args.host, port=args.port, scenario=args.scenario,
-                 allow_origins=tuple(args.allow_origin))
+                 allow_origins=tuple(args.allow_origin), token=args.token,
+                 no_token=args.no_token)
 
 
 

@@ -52,6 +52,14 @@ def build_parser() -> argparse.ArgumentParser:
                        help="another page origin (scheme://host:port) whose pages may use "
                        "the viewer, e.g. a reverse proxy's; repeatable.  By default only "
                        "the viewer's own page may (docs/security.md)")
+        p.add_argument("--token", metavar="TOKEN",
+                       help="the students' join token (default: a random one whenever "
+                       "--host is not loopback; given on loopback, it is asked for there "
+                       "too).  The presenter's link has its own random token "
+                       "(docs/guide/class.md)")
+        p.add_argument("--no-token", action="store_true",
+                       help="no join token beyond loopback: anyone who reaches the port may "
+                       "use the viewer (warned loudly)")
         p.add_argument("--cases", metavar="DIR",
                        help="the folder Files > Test cases saves to and shows (default "
                        "$SFC_VIEWER_CASES, else ~/.sfc-viewer/cases)")

@@ -103,7 +103,7 @@ def test_cli_refuses_a_bad_allow_origin(capsys) -> None:
 
 
 @pytest.mark.subprocess
-def test_a_wildcard_bind_prints_its_real_address_and_warns_there_is_no_login(tmp_path) -> None:
+def test_a_wildcard_bind_prints_its_real_address_and_asks_a_token(tmp_path) -> None:
     import os
     import signal
     import subprocess
@@ -122,7 +122,9 @@ def test_a_wildcard_bind_prints_its_real_address_and_warns_there_is_no_login(tmp
     finally:
         p.send_signal(signal.SIGTERM)
         _, err = p.communicate(timeout=30)
-    assert "has no login" in err and "bound to 0.0.0.0" in err
+    # issue 28: beyond loopback a join token is asked for (tests/gui/test_join_token.py),
+    # so the old "no login" warning is only for --no-token
+    assert "no login" not in err and "NO join token" not in err
     assert p.returncode == 0
 
 
