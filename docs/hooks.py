@@ -9,7 +9,6 @@
 
 from __future__ import annotations
 
-import argparse
 import os
 import re
 import sys
@@ -30,18 +29,15 @@ def _importable() -> None:
 
 def cli_reference() -> str:
     os.environ["COLUMNS"] = "100"  # argparse wraps to the terminal; the page must not vary
-    from app.cli.main import build_parser
+    from app.cli.main import build_parser, subcommands
 
     parser = build_parser()
     parser.prog = "sfc-viewer"
     out = ["## sfc-viewer", "", "```text", parser.format_help().rstrip(), "```", ""]
-    for action in parser._actions:
-        if isinstance(action, argparse._SubParsersAction):
-            helps = {a.dest: a.help for a in action._choices_actions}
-            for name, sub in action.choices.items():
-                sub.prog = f"sfc-viewer {name}"
-                out += [f"## sfc-viewer {name}", "", helps.get(name) or "", "",
-                        "```text", sub.format_help().rstrip(), "```", ""]
+    for name, (help_line, sub) in subcommands(parser).items():
+        sub.prog = f"sfc-viewer {name}"
+        out += [f"## sfc-viewer {name}", "", help_line, "",
+                "```text", sub.format_help().rstrip(), "```", ""]
     return "\n".join(out)
 
 

@@ -111,14 +111,10 @@ def test_every_fence_says_what_it_is():
 
 
 def _subparsers() -> dict[str, argparse.ArgumentParser]:
-    from app.cli.main import build_parser
+    from app.cli.main import build_parser, subcommands
 
     parser = build_parser()
-    subs = {"": parser}
-    for action in parser._actions:
-        if isinstance(action, argparse._SubParsersAction):
-            subs.update(action.choices)
-    return subs
+    return {"": parser} | {name: sub for name, (_, sub) in subcommands(parser).items()}
 
 
 def _flags(parser: argparse.ArgumentParser) -> set[str]:

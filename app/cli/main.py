@@ -34,6 +34,17 @@ class _CurveNames:
 CURVE_NAMES = _CurveNames()
 
 
+def subcommands(parser: argparse.ArgumentParser) -> dict[str, tuple[str, argparse.ArgumentParser]]:
+    """Each command's name, its one-line help and its parser (the docs and their tests read
+    them; argparse keeps them in a private action)."""
+    out: dict[str, tuple[str, argparse.ArgumentParser]] = {}
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            helps = {a.dest: a.help or "" for a in action._choices_actions}
+            out.update({name: (helps.get(name, ""), sub) for name, sub in action.choices.items()})
+    return out
+
+
 def build_parser() -> argparse.ArgumentParser:
     from sfc_core.strategies import STRATEGIES
 

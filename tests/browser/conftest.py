@@ -91,6 +91,17 @@ class Page:
         self.page.get_by_role("tab", name=tab).click()
         self.wait_frames(3)
 
+    def wait_text(self, *parts: str, timeout: float = 30.0) -> str:
+        """Poll the page's text until it holds every one of ``parts``; the text seen."""
+        deadline = time.time() + timeout
+        body = ""
+        while time.time() < deadline:
+            body = self.page.inner_text("body")
+            if all(p in body for p in parts):
+                return body
+            time.sleep(0.1)
+        raise AssertionError(f"the page never showed {[p for p in parts if p not in body]!r}")
+
     def frame(self) -> int:
         return int(self.page.evaluate("() => window.__viserTestpoints.rendererInfo.render.frame"))
 
@@ -185,6 +196,16 @@ def page(browser, viewer):
 
     ctx = browser.new_context(viewport={"width": 1400, "height": 900})
     ctx.add_init_script(CAPTURE_JS)
+    p = Page(ctx.new_page(), viewer)
+    p.open()
+    yield p
+    ctx.close()
+
+
+@pytest.fixture(scope="module")
+def class_page(browser, viewer):
+    """The page at 1280 x 800, a class's projector (issue 22)."""
+    ctx = browser.new_context(viewport={"width": 1280, "height": 800})
     p = Page(ctx.new_page(), viewer)
     p.open()
     yield p

@@ -44,18 +44,6 @@ def _states_seen(page, img: np.ndarray, pts: np.ndarray) -> np.ndarray:
     return np.argmin(((px[:, None, :] - pal[None, :, :]) ** 2).sum(axis=2), axis=1)
 
 
-@pytest.fixture(scope="module")
-def class_page(browser, viewer):
-    """The page at 1280 x 800, a class's projector."""
-    from conftest import Page
-
-    ctx = browser.new_context(viewport={"width": 1280, "height": 800})
-    p = Page(ctx.new_page(), viewer)
-    p.open()
-    yield p
-    ctx.close()
-
-
 def test_compare_side_by_side_two_grids_each_shaded_by_its_own_run(class_page, docs_shot,
                                                                      shots_dir):
     page = class_page

@@ -17,17 +17,6 @@ W, H = 1280, 800
 HEX = re.compile(r"#[0-9a-fA-F]{6}\b")
 
 
-@pytest.fixture(scope="module")
-def class_page(browser, viewer):
-    from conftest import Page
-
-    ctx = browser.new_context(viewport={"width": W, "height": H})
-    p = Page(ctx.new_page(), viewer)
-    p.open()
-    yield p
-    ctx.close()
-
-
 def _box(pg, selector: str) -> dict | None:
     """The element's box in the viewport (None when it is not on the page or hidden)."""
     return pg.evaluate(

@@ -14,28 +14,6 @@ import pytest
 pytestmark = [pytest.mark.browser, pytest.mark.screenshots]
 
 
-@pytest.fixture(scope="module")
-def class_page(browser, viewer):
-    from conftest import Page
-
-    ctx = browser.new_context(viewport={"width": 1280, "height": 800})
-    p = Page(ctx.new_page(), viewer)
-    p.open()
-    yield p
-    ctx.close()
-
-
-def _wait_text(page, *parts: str, timeout: float = 30.0) -> str:
-    deadline = time.time() + timeout
-    body = ""
-    while time.time() < deadline:
-        body = page.page.inner_text("body")
-        if all(p in body for p in parts):
-            return body
-        time.sleep(0.1)
-    raise AssertionError(f"the page never showed {[p for p in parts if p not in body]!r}")
-
-
 def test_viewer_mid_run(class_page, docs_shot):
     page = class_page
     page.load_example1("Run")
@@ -55,11 +33,11 @@ def test_lesson_third_decision(class_page, docs_shot):
     page.load_example1("Run")
     pg = page.page
     pg.get_by_role("button", name="Lesson: Example 1").click()
-    _wait_text(page, "Lesson: Example 1")
+    page.wait_text("Lesson: Example 1")
     nxt = pg.get_by_role("button", name="Next", exact=True)
     for _ in range(3):
         nxt.click()
-    _wait_text(page, "Decisions 3–22 of 59", "p = 22", "from 21, 22 is blocked")
+    page.wait_text("Decisions 3–22 of 59", "p = 22", "from 21, 22 is blocked")
     page.wait_server(lambda s: s.clock == 21, what="the lesson's cursor at 21")
     page.wait_frames(3)
     docs_shot(pg, "lesson")

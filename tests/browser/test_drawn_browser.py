@@ -19,17 +19,6 @@ from app.scene.palette import (AGENT_COLOURS, DETECTED, MOVER_RGB, OPENED_RGB, P
 pytestmark = [pytest.mark.browser, pytest.mark.screenshots]
 
 
-@pytest.fixture(scope="module")
-def class_page(browser, viewer):
-    from conftest import Page
-
-    ctx = browser.new_context(viewport={"width": 1280, "height": 800})
-    p = Page(ctx.new_page(), viewer)
-    p.open()
-    yield p
-    ctx.close()
-
-
 def _near(img: np.ndarray, rgb, tol: int = 40) -> np.ndarray:
     return np.abs(img - np.array(rgb, np.int16)).sum(axis=-1) < tol
 

@@ -12,36 +12,24 @@ import pytest
 pytestmark = pytest.mark.browser
 
 
-def _wait_text(page, *parts: str, timeout: float = 30.0) -> str:
-    deadline = time.time() + timeout
-    body = ""
-    while time.time() < deadline:
-        body = page.page.inner_text("body")
-        if all(p in body for p in parts):
-            return body
-        time.sleep(0.1)
-    missing = [p for p in parts if p not in body]
-    raise AssertionError(f"the panel never showed {missing!r}")
-
-
 def test_three_next_clicks_show_the_papers_first_three_decisions(page, shots_dir):
     page.load_example1("Run")
     pg = page.page
     pg.get_by_role("button", name="Lesson: Example 1").click()
-    _wait_text(page, "Lesson: Example 1", "Press Next for the first")
+    page.wait_text("Lesson: Example 1", "Press Next for the first")
     nxt = pg.get_by_role("button", name="Next", exact=True)
     # 1: at 0, A(V, G) - O holds 1 (the paper's {1, 2, 3}; 2 touches 0 at a corner only)
     nxt.click()
-    _wait_text(page, "Decision 1 of 59", "V = {0}", "A(V, G) − O = {1, 3}", "p = 1",
+    page.wait_text("Decision 1 of 59", "V = {0}", "A(V, G) − O = {1, 3}", "p = 1",
                "from 0, 1 is free", "{2} touches V only at a corner")
     page.wait_server(lambda s: s.clock == 0, what="cursor at t = 0")
     # 2: V = {0, 1}, the agent goes to 2
     nxt.click()
-    _wait_text(page, "Decision 2 of 59", "V = {0, 1}", "p = 2", "from 1, 2 is free")
+    page.wait_text("Decision 2 of 59", "V = {0, 1}", "p = 2", "from 1, 2 is free")
     page.wait_server(lambda s: s.clock == 1 and s.current == 1, what="cursor at t = 1")
     # 3: it follows the curve till 21, when the obstacle is detected at 22
     nxt.click()
-    _wait_text(page, "Decisions 3–22 of 59", "V = {0, 1, …, 21}", "p = 22",
+    page.wait_text("Decisions 3–22 of 59", "V = {0, 1, …, 21}", "p = 22",
                "from 21, 22 is blocked",
                "Now A(V, G) − O = {23, 29, 30, 31, 53, 54, 57, 58}")
     page.wait_server(lambda s: s.clock == 21 and s.current == 21, what="cursor at 21")
@@ -50,7 +38,7 @@ def test_three_next_clicks_show_the_papers_first_three_decisions(page, shots_dir
     pg.screenshot(path=str(shots_dir / "lesson_3.png"))
     # Back returns to decision 2
     pg.get_by_role("button", name="Back", exact=True).click()
-    _wait_text(page, "Decision 2 of 59")
+    page.wait_text("Decision 2 of 59")
     pg.get_by_role("button", name="End lesson").click()
     page.wait_server(lambda s: not page.app.panel.run.lesson.active, what="lesson ended")
 
@@ -58,7 +46,7 @@ def test_three_next_clicks_show_the_papers_first_three_decisions(page, shots_dir
 def test_keys_step_the_run(page):
     page.load_example1("Run")
     pg = page.page
-    _wait_text(page, "space play/pause")
+    page.wait_text("space play/pause")
     pg.locator(".sfc-keys").click()  # the key help: focus off every input
     pg.evaluate("() => document.activeElement && document.activeElement.blur()")
     pg.keyboard.press("ArrowRight")

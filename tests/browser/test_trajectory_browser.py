@@ -26,14 +26,6 @@ def _navy(img: np.ndarray) -> int:
     return int(((r < 25) & (g < 40) & (b > 30) & (b < 75) & (b > r + 25)).sum())
 
 
-def _wait_text(page, text: str, timeout: float = 30.0) -> None:
-    deadline = time.time() + timeout
-    while text not in page.page.inner_text("body"):
-        if time.time() > deadline:
-            raise AssertionError(f"the page never showed {text!r}")
-        time.sleep(0.2)
-
-
 def test_trajectory_on_a_finished_run_change_r_download_csv(page, shots_dir):
     app = page.app
     page.load_example1("Run")
@@ -47,7 +39,7 @@ def test_trajectory_on_a_finished_run_change_r_download_csv(page, shots_dir):
     page.page.wait_for_function(
         "() => window.__viserMutable.nodeRefFromName['/trajectory/curve/0']"
         " && window.__viserMutable.nodeRefFromName['/trajectory/footprint']")
-    _wait_text(page, "max curvature")
+    page.wait_text("max curvature")
     assert "R = 0.5, a = 0.25" in page.page.inner_text("body")
     # The curve (near-black) and the footprint's green shade over the grid.
     deadline = time.time() + 30
@@ -67,7 +59,7 @@ def test_trajectory_on_a_finished_run_change_r_download_csv(page, shots_dir):
     box = page.page.get_by_label("R (turning radius)", exact=True)
     box.fill("0.3")
     box.press("Enter")
-    _wait_text(page, "R = 0.3, a = 0.25")
+    page.wait_text("R = 0.3, a = 0.25")
     page.wait_server(lambda s: app.view.trajectory.drawn is not None
                      and app.view.trajectory.drawn.settings.turning_radius == 0.3,
                      what="the trajectory redrawn with R = 0.3")
