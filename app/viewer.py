@@ -377,9 +377,11 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
     from .session import MAX_UPLOAD
     from .upload_limits import UploadLimits
 
+    from .loop_events import install as loop_safe_wakeups
     from .quiet_log import install as quiet_handler_errors
 
     quiet_handler_errors()  # a malformed message: one line in the log, rate-limited
+    loop_safe_wakeups()  # viser's push from our threads must not touch the loop's Event
     guard = OriginGuard(host, allow_origins)
     with guarding(guard):
         server = viser.ViserServer(host=host, port=port, verbose=False)

@@ -1,0 +1,70 @@
+"""viser's message wake-up made safe to call from any thread (a shim for viser 1.1.1).
+
+Why: ``AsyncMessageBuffer.push`` (``viser/infra/_async_message_buffer.py``) is called from
+whichever thread changes a handle (our animation loop, the GUI callbacks in viser's thread
+pool), and it calls ``message_event.set()`` directly on an ``asyncio.Event`` that belongs
+to the server's event loop thread.  ``asyncio.Event.set`` walks the event's deque of
+waiters while the loop thread adds and removes waiters in ``Event.wait``: under load the
+pushing thread raised ``RuntimeError: deque mutated during iteration`` out of ``push``,
+cutting the frame it was drawing short (twice in the first 10-minute soak, issue 25).
+asyncio objects may only be touched on their loop's thread; ``push`` already wakes the loop
+a second time with ``call_soon_threadsafe``, so the direct call only has to be kept off
+other threads.
+
+How: every ``AsyncMessageBuffer`` gets a ``LoopEvent`` as its ``message_event``.  On the
+loop's own thread ``set`` is asyncio's; from any other thread it is handed to the loop with
+``call_soon_threadsafe``.  viser reads the event only on the loop thread (its window
+generator), so nothing waits on the direct call.  viser itself is not forked: the buffer's
+constructor is wrapped once, before the server starts, by ``install``.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import functools
+from asyncio import AbstractEventLoop
+
+from viser.infra import _async_message_buffer as _amb  # viser's own module: no public hook
+
+
+class LoopEvent(asyncio.Event):
+    """An ``asyncio.Event`` of one loop whose ``set`` may be called from any thread."""
+
+    def __init__(self, loop: AbstractEventLoop) -> None:
+        super().__init__()
+        self.owner_loop = loop
+
+    def set(self) -> None:
+        try:
+            on_loop = asyncio.get_running_loop() is self.owner_loop
+        except RuntimeError:  # no loop runs in this thread
+            on_loop = False
+        if on_loop:
+            super().set()
+            return
+        try:
+            self.owner_loop.call_soon_threadsafe(super().set)
+        except RuntimeError:
+            pass  # the loop is closed (a write after stop): nobody is left to wake
+
+
+def install() -> None:
+    """Give every AsyncMessageBuffer made from now on a LoopEvent (idempotent)."""
+    cls = _amb.AsyncMessageBuffer
+    if getattr(cls.__init__, "_sfc_loop_events", False):
+        return
+    original = cls.__init__
+
+    @functools.wraps(original)
+    def __init__(self, *args, **kwargs) -> None:
+        original(self, *args, **kwargs)
+        if not isinstance(self.message_event, LoopEvent):
+            self.message_event = LoopEvent(self.event_loop)
+
+    __init__._sfc_loop_events = True  # type: ignore[attr-defined]
+    cls.__init__ = __init__  # type: ignore[method-assign]
+
+
+def installed(buffer) -> bool:
+    """True when ``buffer`` (an AsyncMessageBuffer) wakes its loop only from its thread."""
+    return isinstance(buffer.message_event, LoopEvent)
