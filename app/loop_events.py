@@ -51,7 +51,7 @@ class LoopEvent(asyncio.Event):
 def install() -> None:
     """Give every AsyncMessageBuffer made from now on a LoopEvent (idempotent)."""
     cls = _amb.AsyncMessageBuffer
-    if getattr(cls.__init__, "_sfc_loop_events", False):
+    if getattr(cls.__init__, "sfc_loop_events", False):
         return
     original = cls.__init__
 
@@ -61,7 +61,7 @@ def install() -> None:
         if not isinstance(self.message_event, LoopEvent):
             self.message_event = LoopEvent(self.event_loop)
 
-    __init__._sfc_loop_events = True  # type: ignore[attr-defined]
+    __init__.sfc_loop_events = True  # type: ignore[attr-defined]
     cls.__init__ = __init__  # type: ignore[method-assign]
 
 
