@@ -297,8 +297,6 @@ def cmd_figure(args: argparse.Namespace) -> int:
     try:
         check_figure_output(Path(args.output))  # before the run: a bad -o wastes no time
         scenario = load_scenario(Path(args.scenario))
-        refuse_3d(scenario, "figure", "a 3D run is drawn by the viewer, or exported with "
-                  "sfc-viewer run --json")
         result = run_scenario(scenario, strategy=args.strategy)
         trajectories = None
         if getattr(args, "trajectory", None):

@@ -40,10 +40,11 @@ def check_figure_output(out: Path) -> None:
     check_output(out)
 
 
-def _save(fig, out: Path) -> Path:
-    """Lay out, write through a temporary file (a full disk leaves no half-written figure)
-    and close the figure, whatever happens."""
-    fig.tight_layout()
+def _save(fig, out: Path, layout: bool = True) -> Path:
+    """Lay out (unless the figure is laid out already), write through a temporary file (a
+    full disk leaves no half-written figure) and close the figure, whatever happens."""
+    if layout:
+        fig.tight_layout()
     try:  # "tight": a legend placed outside the panels is kept in the file
         write_atomic(out, lambda tmp: fig.savefig(tmp, format=out.suffix.lower()[1:],
                                                   bbox_inches="tight"))
@@ -62,6 +63,13 @@ def draw_run(result: RunResult | TeamResult, out: Path, *, numbers: bool | None 
     ``trajectories``: ``smooth_run``'s (trajectory, certificate) pairs, drawn over the path
     with their fallbacks and violations."""
     check_figure_output(out)
+    if result.graph.cells.shape[1] == 3:  # voxels: small multiples of the z layers
+        from app.cli.figures3d import voxel_figure
+
+        if trajectories:
+            raise ValueError("--trajectory: a trajectory is smoothed in the plane; this run "
+                             "is on 3D voxels (leave --trajectory out)")
+        return _save(voxel_figure(result, numbers=numbers), out, layout=False)
     return _save(run_figure(result, numbers=numbers, trajectories=trajectories), out)
 
 

@@ -131,7 +131,8 @@ def build_parser() -> argparse.ArgumentParser:
     figure.add_argument("-o", "--output", required=True, help="out.svg, out.png or out.pdf")
     figure.add_argument("--strategy", choices=list(STRATEGIES), default="paper")
     figure.add_argument("--numbers", action=argparse.BooleanOptionalAction, default=None,
-                        help="waypoint numbers (default: on up to 8 x 8)")
+                        help="waypoint numbers (default: on up to 8 x 8, and on voxels up to "
+                        "4 x 4 layers)")
 
     figure.add_argument("--trajectory", nargs="?", const="arc", default=None,
                         choices=["arc", "dubins", "spline"], metavar="METHOD",

@@ -89,11 +89,8 @@ def test_overriding_onto_a_curve_of_the_other_dimension_names_the_field() -> Non
     assert out.returncode == 2 and "iteration: 8 is outside 1..7" in out.stderr
 
 
-def test_figure_and_refine_refuse_3d_by_name(tmp_path) -> None:
-    out = cli("figure", str(WAREHOUSE), "-o", str(tmp_path / "w.svg"))
-    assert out.returncode == 2 and not (tmp_path / "w.svg").exists()
-    assert out.stderr.startswith("sfc-viewer: error: curve: 'hilbert3d' is 3D; figure works "
-                                 "on 2D curves only")
+def test_refine_refuses_3d_by_name() -> None:
+    # (figure draws voxels since issue 26: tests/cli/test_figures_voxels.py)
     out = cli("refine", str(FLOORS))
     assert out.returncode == 2
     assert out.stderr.startswith("sfc-viewer: error: curve: 'hilbert3d' is 3D; refine")

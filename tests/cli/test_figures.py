@@ -34,9 +34,6 @@ def svg_root(path: Path):
 
 @pytest.mark.parametrize("scenario", STATIC, ids=[p.stem for p in STATIC])
 def test_figure_of_every_static_scenario(scenario, tmp_path):
-    if load_scenario(scenario).cells().shape[1] == 3:
-        pytest.skip("a figure is drawn of a 2D run only; `figure` refuses a 3D scenario by "
-                    "name (tests/cli/test_cli_3d.py)")
     result = run_scenario(load_scenario(scenario))
     svg = draw_run(result, tmp_path / "f.svg")
     png = draw_run(result, tmp_path / "f.png")
