@@ -1,7 +1,9 @@
-"""``run --json`` on every static scenario and on 200 seeded random maps, each reduced to a
+"""``run --json`` on every static scenario, on 200 seeded random maps and on 120 seeded runs of
+the team planner (several agents, voxels, failures, changing maps), each reduced to a
 SHA-256 of its bytes with the timing fields zeroed: the record that a faster kernel gives
 byte-identical runs (issue 27).  ``tests/data/identical_runs.json`` holds the digests the
-kernel before issue 27 printed; ``tests/core/test_identical_runs.py`` compares against it.
+kernel before issue 27 printed (the team runs': the team loop before its issue-27 work);
+``tests/core/test_identical_runs.py`` compares against it.
 
     .venv/bin/python tests/identical_runs.py --write   # re-record (only for a change of the
                                                         # document itself, never a kernel's)
@@ -56,6 +58,44 @@ def random_scenarios(count: int = 200, seed: int = 27) -> list[tuple[str, dict, 
     return out
 
 
+def team_scenarios(count: int = 120, seed: int = 2711) -> list[tuple[str, dict, list[str]]]:
+    """(name, scenario, extra CLI args) for ``count`` seeded runs of the team planner: K = 2-8
+    agents on every 2D curve and on voxels (hilbert3d, gilbert3d), either split, some with a
+    failure (``--fail``); every third a changing map (2D: 1-60 random movers, at most an
+    eighth of the cells, and a span), with one agent or a few.  Iterations up to 7 (peano 4,
+    voxels 3), so some runs are long enough for the A* of far targets and the movers' timing
+    wheel to matter."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(count):
+        dynamic = i % 3 == 2
+        voxels = not dynamic and i % 5 == 1
+        curve = (("hilbert3d", "gilbert3d")[i % 2] if voxels else
+                 CURVES_2D[int(rng.integers(len(CURVES_2D)))])
+        top = 3 if voxels else 4 if curve == "peano" else 7 if i % 4 == 0 else 5
+        iteration = int(rng.integers(2, top + 1))
+        base = 3 if curve == "peano" else 2
+        n = base ** (iteration * (3 if voxels else 2))
+        k = int(rng.integers(1, 4)) if dynamic else int(rng.integers(2, 9))
+        k = min(k, n // 4)
+        fraction = round(float(rng.uniform(0, 0.4)), 3)
+        scenario: dict = {"name": f"team {i}", "curve": curve, "iteration": iteration,
+                          "start": 0,
+                          "obstacles": {"random": {"fraction": fraction,
+                                                   "seed": int(rng.integers(1 << 30))}}}
+        if dynamic:
+            scenario["dynamic"] = [{"random_movers": min(int(rng.integers(1, 61)), n // 8),
+                                    "seed": int(rng.integers(1 << 30))},
+                                   {"indices": [int(rng.integers(1, n))],
+                                    "appear": int(rng.integers(0, 50)),
+                                    "vanish": int(rng.integers(60, 400))}]
+        args = ["--agents", str(k), "--split", ("balanced", "equal")[i % 2]]
+        if k > 1 and i % 7 == 3:
+            args += ["--fail", f"{int(rng.integers(k))}@{int(rng.integers(1, 40))}"]
+        out.append((f"team_{i:03d}", scenario, args))
+    return out
+
+
 def run_all() -> dict[str, str]:
     """The digests of today's build, by case name."""
     got: dict[str, str] = {}
@@ -71,6 +111,11 @@ def run_all() -> dict[str, str]:
             # that line is the case's record then.
             path.write_text(json.dumps(scenario))
             out = run_cli("run", str(path), "--json", "--strategy", strategy)
+            got[name] = digest(out.stdout if out.returncode == 0 else out.stderr)
+        for name, scenario, args in team_scenarios():
+            path = Path(tmp) / f"{name}.json"
+            path.write_text(json.dumps(scenario))
+            out = run_cli("run", str(path), "--json", *args)
             got[name] = digest(out.stdout if out.returncode == 0 else out.stderr)
     return got
 
