@@ -218,6 +218,7 @@ class Lattice(NamedTuple):
     closed: np.ndarray  # (n,) int32 stamps
     now: np.ndarray  # (n,) int32: A*'s bucket of the least f
     later: np.ndarray  # (n,) int32: and of f + 2
+    axis: np.ndarray  # (nnz,) int8: each CSR entry's step (``astar.step_axes``)
 
 
 @nb.njit(cache=True)
@@ -600,8 +601,8 @@ def standoff(c, t, ptr, idx, blocked, ch):
 
 
 @nb.njit(cache=True)
-def wait_or_reroute(i, u, t, ptr, idx, visits, xs, ys, zs, team, routes, search, closed, now,
-                    later, ch, st, ev, detected, frontier, levels, again, unknown, part,
+def wait_or_reroute(i, u, t, ptr, idx, axis, visits, xs, ys, zs, team, routes, search, closed,
+                    now, later, ch, st, ev, detected, frontier, levels, again, unknown, part,
                     pairs, blocked, movers_on):
     """Agent i's next route cell u is blocked now: it waits, up to its patience; then it
     searches a route round u and the movers (A*, with them closed beforehand).  No route, or
@@ -622,8 +623,8 @@ def wait_or_reroute(i, u, t, ptr, idx, visits, xs, ys, zs, team, routes, search,
         if ch.mover_cell[j] >= 0:
             closed[ch.mover_cell[j]] = stamp
     closed[c] = 0
-    rl = route_astar(ptr, idx, visits, xs, ys, zs, c, p, stamp, search.route, search.seen,
-                     search.parent, search.dist, closed, now, later, DETOUR)
+    rl = route_astar(ptr, idx, axis, visits, xs, ys, zs, c, p, stamp, search.route,
+                     search.seen, search.parent, search.dist, closed, now, later, DETOUR)
     ch.rerouted[p] += 1
     if rl < 0 or rl > routes.shape[1] or ch.rerouted[p] > st[Team.RETRIES] + 1:
         ch.rerouted[p] = 0
@@ -663,7 +664,7 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                                         search.queue)
     xs, ys, closed = lattice.xs, lattice.ys, lattice.closed
     zs = lattice.zs
-    now, later = lattice.now, lattice.later
+    now, later, axis = lattice.now, lattice.later, lattice.axis
     ch, movers_on = changes, known.movers_on
     span_ptr, span_from, span_until = ch.span_ptr, ch.span_from, ch.span_until
     retry_queue, detected_at, tries, wanted = ch.queue, ch.detected_at, ch.tries, ch.wanted
@@ -765,8 +766,9 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                         rl = route_bfs(ptr, idx, visits, c, p, st[Team.STAMP], route=route,
                                        seen=seen, parent=parent, queue=queue)
                     else:
-                        rl = route_astar(ptr, idx, visits, xs, ys, zs, c, p, st[Team.STAMP], route,
-                                         seen, parent, dist, closed, now, later, NEVER)
+                        rl = route_astar(ptr, idx, axis, visits, xs, ys, zs, c, p,
+                                         st[Team.STAMP], route, seen, parent, dist, closed, now,
+                                         later, NEVER)
                     if rl < 0:  # cannot happen: targets are chosen reachable and jobs are
                         team[i, Col.TARGET] = NO_TARGET  # handed between neighbours
                         break
@@ -819,7 +821,8 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                 if dynamic and (blocked[u] or movers_on[u] > 0 or (
                         span_ptr[u] < span_ptr[u + 1] and blocked_now(
                             u, t, blocked, movers_on, span_ptr, span_from, span_until))):
-                    u = wait_or_reroute(i, u, t, ptr, idx, visits, xs, ys, zs, team, routes, search,
+                    u = wait_or_reroute(i, u, t, ptr, idx, axis, visits, xs, ys, zs, team, routes,
+                                        search,
                                         closed, now, later, ch, st, ev, detected, frontier,
                                         levels, again, unknown, part, pairs, blocked,
                                         movers_on)

@@ -19,9 +19,23 @@ import numpy as np
 from .bfs import walk_back
 
 
+def step_axes(ptr: np.ndarray, idx: np.ndarray, xs: np.ndarray, ys: np.ndarray,
+              zs: np.ndarray) -> np.ndarray:
+    """The step of every CSR entry of a lattice (route_astar's ``axis``): 0 +x, 1 -x, 2 +y,
+    3 -y, 4 +z, 5 -z; 6 for a step that is not one unit along one axis."""
+    rows = np.repeat(np.arange(len(ptr) - 1), np.diff(ptr))
+    d = [np.asarray(a, np.int64)[idx] - np.asarray(a, np.int64)[rows] for a in (xs, ys, zs)]
+    axis = np.where(d[0] != 0, np.where(d[0] > 0, 0, 1),
+                    np.where(d[1] != 0, np.where(d[1] > 0, 2, 3), np.where(d[2] > 0, 4, 5)))
+    # A mosaic's steps between regions are not unit steps; its one agent never runs A*
+    # (a team and a changing map are refused there), and code 6 is never "nearer".
+    axis[np.abs(d[0]) + np.abs(d[1]) + np.abs(d[2]) != 1] = 6
+    return axis.astype(np.int8)
+
+
 @nb.njit(cache=True)
-def route_astar(ptr, idx, visits, xs, ys, zs, c, p, stamp, route, seen, parent, dist, closed,
-                now, later, slack):
+def route_astar(ptr, idx, axis, visits, xs, ys, zs, c, p, stamp, route, seen, parent, dist,
+                closed, now, later, slack):
     """Route from c through V to a visited neighbour of p nearest to c; fills ``route`` with
     the cells after c and returns their number (0: c is next to p; -1: none, or none at most
     ``slack`` cells longer than the Manhattan distance: a bound for detours, whose failed
@@ -31,7 +45,13 @@ def route_astar(ptr, idx, visits, xs, ys, zs, c, p, stamp, route, seen, parent, 
     f + 2 (a bucket queue): O(1) a push, where a binary heap cost a quarter of the run.
     ``now`` and ``later`` are scratch of n cells each (a cell enters a bucket once).  ``zs``
     is each cell's layer on voxels (zeros on a 2D curve): the distance is over every axis, or
-    a voxel a layer off p would pass for p's neighbour."""
+    a voxel a layer off p would pass for p's neighbour.
+
+    ``axis[k]`` is the step of CSR entry k (``step_axes``: 0 +x, 1 -x, 2 +y, 3 -y, 4 +z,
+    5 -z), so whether a neighbour is nearer p is one bit of a mask made once per closed cell,
+    not three coordinate reads per neighbour; and a closed cell is next to p exactly when
+    its f is its g (f = g + h - 1 holds at the close: the heuristic is consistent and every
+    push is at f or f + 2), with no coordinate read at all (issue 27)."""
     for k in range(ptr[p], ptr[p + 1]):
         if idx[k] == c:
             return 0
@@ -55,8 +75,12 @@ def route_astar(ptr, idx, visits, xs, ys, zs, c, p, stamp, route, seen, parent, 
             continue
         closed[v] = stamp
         dv = np.int64(dist[v])  # int64 in Python too (the CLI runs small maps without JIT)
-        if v != c and abs(xs[v] - px) + abs(ys[v] - py) + abs(zs[v] - pz) == 1:
+        if dv == f and v != c:  # h(v) = 1
             return walk_back(v, dv, parent=parent, route=route)
+        dx, dy, dz = px - xs[v], py - ys[v], pz - zs[v]
+        # bit a of ``nearer``: a step along axis code a brings a cell nearer p
+        nearer = (np.int64(dx > 0) | np.int64(dx < 0) << 1 | np.int64(dy > 0) << 2 |
+                  np.int64(dy < 0) << 3 | np.int64(dz > 0) << 4 | np.int64(dz < 0) << 5)
         for k in range(ptr[v], ptr[v + 1]):
             w = idx[k]
             if visits[w] == 0 or closed[w] == stamp:
@@ -66,7 +90,7 @@ def route_astar(ptr, idx, visits, xs, ys, zs, c, p, stamp, route, seen, parent, 
             seen[w] = stamp
             dist[w] = dv + 1
             parent[w] = v
-            if dv + abs(xs[w] - px) + abs(ys[w] - py) + abs(zs[w] - pz) == f:  # g + 1 + h - 1
+            if (nearer >> axis[k]) & 1:  # h(w) = h(v) - 1: f stays (g + 1 + h(w) - 1)
                 now[n_now] = w
                 n_now += 1
             else:

@@ -36,6 +36,7 @@ from ..kernels.agents import (
     WHEEL, Lattice, Seg, Team, advance_team, mark_visited, walk_boxes, walk_place,
 )
 from ..kernels.arrays import Search
+from ..kernels.astar import step_axes
 from ..kernels.codes import EventKind
 from ..kernels.counts import bit_tree
 from .stepper import checked_truth
@@ -175,7 +176,8 @@ class MultiAgentPlanner:
         scratch = n  # A*'s buckets: a team's routes, and any re-route round a blocked cell
         zs = xy[:, 2].copy() if graph.dim == 3 else np.zeros(n, np.int32)  # A* on voxels
         self._lattice = Lattice(xy[:, 0].copy(), xy[:, 1].copy(), zs, np.zeros(n, np.int32),
-                                np.empty(scratch, np.int32), np.empty(scratch, np.int32))
+                                np.empty(scratch, np.int32), np.empty(scratch, np.int32),
+                                step_axes(self._ptr, self._idx, xy[:, 0], xy[:, 1], zs))
         self._state = np.zeros(TEAM_SLOTS, np.int64)
         self._state[Team.RANGES] = k
         for i, s in enumerate(self.starts):

@@ -11,7 +11,7 @@ from helpers import claim, graph_for
 from test_agents import check_team, random_cut
 from test_planner_properties3d import THREE_D, voxel_map
 
-from sfc_core.kernels.astar import route_astar
+from sfc_core.kernels.astar import route_astar, step_axes
 from sfc_core.planner.agents import MultiAgentPlanner
 
 # maps per (curve, iteration): many small cubes, some at order 3 (512 voxels)
@@ -49,9 +49,10 @@ def _astar(graph, visits, c, p):
     scratch = [np.zeros(n, np.int32) for _ in range(4)]
     route, seen, parent, dist = (np.zeros(n, np.int32), *scratch[:3])
     closed, now, later = scratch[3], np.zeros(n, np.int32), np.zeros(n, np.int32)
-    rl = route_astar(graph.nbr_ptr, graph.nbr_idx, visits, xyz[:, 0].copy(),
-                     xyz[:, 1].copy(), xyz[:, 2].copy(), c, p, 1, route, seen, parent, dist,
-                     closed, now, later, n)
+    xs, ys, zs = xyz[:, 0].copy(), xyz[:, 1].copy(), xyz[:, 2].copy()
+    axis = step_axes(graph.nbr_ptr, graph.nbr_idx, xs, ys, zs)
+    rl = route_astar(graph.nbr_ptr, graph.nbr_idx, axis, visits, xs, ys, zs, c, p, 1, route,
+                     seen, parent, dist, closed, now, later, n)
     return rl, route[:max(rl, 0)]
 
 
