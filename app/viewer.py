@@ -236,6 +236,8 @@ class App:
         self.sync = FrameSync(server)
         self.frame_seconds: list[float] = []  # server time of recent frames (draw + sync)
         self.links: Any = None  # the link parameters' reader (app.gui.link_params)
+        # set once sfc_core.warm has compiled (or loaded) every kernel (build_app)
+        self.kernels_warm = threading.Event()
         self.tokens: Any = None  # the join tokens (app.join_token.JoinTokens)
         controller.subscribe(self._on_change)
 
@@ -381,6 +383,22 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
     check_port_free(host, port)
     from .session import Controller
 
+    # The kernels a later scenario needs (several agents, a changing map) are compiled now,
+    # in a thread holding no lock: compiled by that scenario's load, under the controller's
+    # lock, a cold cache stalled every tab for minutes (sfc_core.warm, issue 25's soak).
+    kernels_warm = threading.Event()
+
+    def warm() -> None:
+        try:
+            from sfc_core.warm import warm_kernels
+
+            warm_kernels()
+        except Exception:  # a viewer without them still works: each compiles when needed
+            log.exception("compiling the kernels failed")
+        finally:
+            kernels_warm.set()
+
+    threading.Thread(target=warm, name="warm-kernels", daemon=True).start()
     kwargs: dict[str, Any] = {}
     if autosave_path is not None:
         kwargs["autosave_path"] = Path(autosave_path)
@@ -419,6 +437,7 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
         panel = Panel(server, controller, view,
                       request_redraw=lambda: app_ref["app"].request_redraw() if app_ref else None)
         app = App(server, controller, view, panel)
+        app.kernels_warm = kernels_warm
         app.tokens = tokens
         app_ref["app"] = app
         limits = UploadLimits(
