@@ -57,6 +57,10 @@ def _hex(rgb) -> str:
     return "#" + "".join(f"{int(c):02x}" for c in rgb)
 
 
+hex_colour = _hex  # for the voxel figure (app/cli/figures3d.py)
+pyplot = _pyplot
+
+
 def draw_run(result: RunResult | TeamResult, out: Path, *, numbers: bool | None = None,
              trajectories: list | None = None) -> Path:
     """Write a figure of a finished run; numbers default to on at iterations <= 3.

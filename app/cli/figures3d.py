@@ -40,9 +40,10 @@ def layer_counts(cells: np.ndarray, path: np.ndarray, detected: np.ndarray) -> l
 
 def voxel_figure(result: RunResult | TeamResult, *, numbers: bool | None = None):
     """The matplotlib figure of a finished voxel run (the caller saves and closes it)."""
-    from app.cli.figures import _hex, _pyplot
+    from app.cli.figures import hex_colour as _hex
+    from app.cli.figures import pyplot
 
-    plt = _pyplot()
+    plt = pyplot()
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
