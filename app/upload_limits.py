@@ -58,10 +58,26 @@ class UploadLimits:
         self._live: dict[str, list] = {}  # transfer uuid -> [client id, announced, received]
 
     def install(self, server) -> None:
+        # viser's own interface: the one place handlers live
+        self._install_on(server._websock_server, server.gui)
+
+    def for_client(self, client) -> UploadLimits:
+        """The same limits on one tab's own GUI (``client.gui``, app.classroom): its
+        uploads arrive through its connection's handlers, not the server's.  The
+        transfers in flight (and so the cap over all tabs) are shared with this one."""
+        child = UploadLimits(self.max_bytes, self.on_refused, self.max_transfers,
+                             self.max_total)
+        child._live, child._lock, child.refused = self._live, self._lock, self.refused
+        conn = client._websock_connection  # viser 1.1: a tab's uploads' handlers live here
+        child._to_client = conn.queue_message
+        child._install_on(conn, client.gui)
+        return child
+
+    _to_client: Callable[[Any], None] | None = None
+
+    def _install_on(self, ws, gui) -> None:
         from viser import _messages  # the upload messages' types (viser exports none)
 
-        ws = server._websock_server  # viser's own interface: the one place handlers live
-        gui = server.gui
         self._ws = ws
         self._gui = gui
         handlers = ws._incoming_handlers  # viser's handlers by message type, wrapped below
@@ -96,6 +112,9 @@ class UploadLimits:
             live = self._live.get(message.transfer_uuid)
         if live is None:
             return  # refused or dropped: nobody waits for it
+        if self._to_client is not None:  # a tab's own GUI: its connection is its own
+            self._to_client(message)
+            return
         # viser's upload internals (no public hook)
         state = self._ws._client_state_from_id.get(live[0])
         if state is not None:

@@ -220,8 +220,9 @@ class FrameSync:
 class App:
     """The running viewer: unpacks as ``server, controller, view, panel``."""
 
-    def __init__(self, server, controller, view, panel) -> None:
+    def __init__(self, server, controller, view, panel, *, ticks: bool = True) -> None:
         self.server = server
+        self.ticks = ticks  # False: another thread ticks the controller (app.classroom)
         self.controller = controller
         self.view = view
         self.panel = panel
@@ -308,7 +309,8 @@ class App:
             last = now
             try:
                 if running:
-                    self.controller.tick(dt)
+                    if self.ticks:
+                        self.controller.tick(dt)
                     if not self.sync.ready():
                         # A tab is still applying earlier frames: the run goes on, and
                         # the next frame drawn carries everything since.
@@ -333,6 +335,22 @@ class App:
         if snap is None:
             return ""
         return getattr(snap.mode, "value", snap.mode)
+
+    def detach(self) -> None:
+        """A tab's loop stops (app.classroom): the loop, its run to end, its subscription
+        and its handlers; the controller and the server go on."""
+        self._stop.set()
+        self._wake.set()
+        try:
+            self.panel.cancel_run(wait=5.0)
+            self.panel.experiments.close(wait=5.0)
+        except Exception:
+            log.exception("cancelling a tab's run failed")
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self._thread.join(5.0)
+        unsubscribe = getattr(self.controller, "unsubscribe", None)
+        if unsubscribe is not None:
+            unsubscribe(self._on_change)
 
     def stop(self) -> None:
         """Stop the loop, any run to end, and the server; safe to call twice."""
@@ -360,12 +378,18 @@ class App:
 def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
               autosave_path: Path | str | None = None, *, start_loop: bool = True,
               allow_origins: tuple[str, ...] = (), token: str | None = None,
-              no_token: bool = False) -> App:
+              no_token: bool = False, sessions: str = "shared",
+              max_sessions: int | None = None, grace_s: float | None = None) -> App:
     """Build controller + server + view + panel and start the loop; does not block.
 
     Beyond loopback the websocket needs a join token (``app.join_token``): random ones are
     made (``app.tokens``, ``app.join_urls``); ``token`` sets the students' token (and on
     loopback turns the check on, as tests do), ``no_token`` turns it off.
+
+    ``sessions="shared"`` (the default here, and what the tests of one shared map rely on):
+    one Controller, drawn into viser's shared scene and GUI, so every tab drives one map.
+    ``"per-tab"`` or ``"follow"``: a class server (``app.classroom``); use ``build_class``,
+    which returns it typed as a ``ClassApp`` (``app.controller`` is the presenter's).
 
     The port is checked and the scenario opened (a bad file raises UserError) before
     anything is bound.  ``autosave_path=None`` keeps the controller's default
@@ -376,6 +400,10 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
     from .join_token import TokenGate, make_tokens
     from .origin import is_loopback
 
+    from .classroom import SESSION_MODES
+
+    if sessions not in SESSION_MODES:
+        raise ValueError(f"--sessions: {sessions!r} is not one of {', '.join(SESSION_MODES)}")
     host = canonical_host(host)  # `--host 0` is 0.0.0.0, all addresses
     tokens = make_tokens(is_loopback(host), token, no_token)  # TokenError: a bad --token
     check_port_free(host, port)
@@ -403,6 +431,9 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
         server = viser.ViserServer(host=host, port=port, verbose=False)
     server.origin_guard = guard
     server.token_gate = gate
+    if sessions != "shared":
+        return _build_class(server, controller, tokens, scenario, sessions,  # type: ignore
+                            max_sessions, grace_s)
     try:
         if port != 0 and server.get_port() != port:
             got = server.get_port()
@@ -465,6 +496,99 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
     return app
 
 
+def build_class(host: str = "127.0.0.1", port: int = 0, scenario=None,
+                autosave_path: Path | str | None = None, *, sessions: str = "per-tab",
+                **kwargs: Any) -> ClassApp:
+    """``build_app`` for a class server (``sessions`` per-tab or follow)."""
+    if sessions == "shared":
+        raise ValueError("build_class: sessions='shared' is build_app's")
+    return build_app(host, port, scenario, autosave_path, sessions=sessions,  # type: ignore
+                     **kwargs)
+
+
+class ClassApp:
+    """A class server (``app.classroom``): no shared view or panel; a tab's own are in
+    ``classroom.tabs``."""
+
+    def __init__(self, server, controller, classroom, tokens) -> None:
+        self.server = server
+        self.controller = controller  # the presenter's
+        self.classroom = classroom
+        self.tokens = tokens
+        self.links: Any = None
+
+    @property
+    def port(self) -> int:
+        return self.server.get_port()
+
+    @property
+    def join_urls(self) -> tuple[str, str]:
+        from .join_token import join_urls
+
+        return join_urls(self.tokens, self.server.get_host(), self.port)
+
+    def stop(self) -> None:
+        try:
+            self.classroom.stop()
+        except Exception:
+            log.exception("stopping the class failed")
+        try:
+            self.server.stop()
+        except Exception:
+            log.exception("stopping the server failed")
+        try:
+            self.controller.close()
+        except Exception:
+            log.exception("closing the controller failed")
+
+
+def _build_class(server, controller, tokens, scenario, mode, max_sessions,
+                 grace_s) -> ClassApp:
+    from .classroom import GRACE_S, MAX_SESSIONS, Classroom
+    from .session import MAX_UPLOAD
+    from .upload_limits import UploadLimits
+
+    try:
+        server.gui.configure_theme(show_share_button=False, control_width="large")
+        classroom = Classroom(server, controller, mode=mode, scenario=scenario,
+                              max_sessions=MAX_SESSIONS if max_sessions is None
+                              else max_sessions,
+                              grace_s=GRACE_S if grace_s is None else grace_s,
+                              has_tokens=tokens.required)
+
+        def refused(cid, reason) -> None:
+            client = server.get_clients().get(cid)
+            if client is not None:
+                client.add_notification("Upload", reason, color="red")
+
+        limits = UploadLimits(MAX_UPLOAD, refused)
+        limits.install(server)
+        server.upload_limits = limits
+    except BaseException:
+        server.stop()
+        controller.close()
+        raise
+    app = ClassApp(server, controller, classroom, tokens)
+
+    @server.on_client_disconnect
+    def _(client) -> None:
+        limits.forget_client(client.client_id)
+        controller.forget_uploads(client.client_id)
+        classroom.disconnect(client.client_id)
+
+    @server.on_client_connect
+    def _(client) -> None:
+        try:
+            classroom.connect(client)
+        except Exception:
+            log.exception("greeting a new tab failed")
+
+    for client in server.get_clients().values():
+        classroom.connect(client)
+    classroom.start()
+    return app
+
+
 def serving_url(host: str, port: int) -> str:
     """The address the viewer really serves on: the bound host, or for a wildcard bind this
     machine's name (any of its addresses works)."""
@@ -475,7 +599,8 @@ def serving_url(host: str, port: int) -> str:
 
 def serve(host: str = "127.0.0.1", port: int = 8080, scenario=None,
           autosave_path: Path | str | None = None, allow_origins: tuple[str, ...] = (),
-          token: str | None = None, no_token: bool = False) -> int:
+          token: str | None = None, no_token: bool = False, sessions: str = "per-tab",
+          max_sessions: int | None = None) -> int:
     """Run the viewer until Ctrl+C.  Returns the exit code (2 when the port is busy or the
     scenario cannot be opened)."""
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
@@ -484,8 +609,9 @@ def serve(host: str = "127.0.0.1", port: int = 8080, scenario=None,
 
     host = canonical_host(host)  # `--host 0` serves on every address, and says so
     try:
-        app = build_app(host, port, scenario, autosave_path, allow_origins=allow_origins,
-                        token=token, no_token=no_token)
+        app: Any = build_app(host, port, scenario, autosave_path,
+                             allow_origins=allow_origins, token=token, no_token=no_token,
+                             sessions=sessions, max_sessions=max_sessions)
     except PortBusyError as exc:
         print(f"sfc-viewer: error: {exc.strerror}", file=sys.stderr)
         return 2
@@ -511,6 +637,9 @@ def serve(host: str = "127.0.0.1", port: int = 8080, scenario=None,
         signal.signal(signal.SIGTERM, lambda *_: done.set())
     print(f"sfc-viewer: serving on {serving_url(host, app.port)}  (Ctrl+C to stop)",
           flush=True)
+    if sessions != "shared":
+        print(f"sfc-viewer: sessions: {sessions} (the first tab, or the presenter's link, "
+              f"presents; up to {app.classroom.max_sessions} students)", flush=True)
     if app.tokens.required:
         # The one place a token is ever written out (never in the log or the autosave).
         presenter, student = app.join_urls

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from helpers import ROOT
 
-FRONT_ENDS = {"cli": ("app.cli",), "viewer": ("app.viewer", "app.gui"),
+FRONT_ENDS = {"cli": ("app.cli",), "viewer": ("app.viewer", "app.gui", "app.classroom"),
               "notebook": ("app.share",)}
 # (importing module, function it is in, front end imported): the launcher above
 ALLOWED = {("app.cli.commands", "cmd_serve", "viewer")}

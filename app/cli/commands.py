@@ -523,9 +523,12 @@ def cmd_serve(args: argparse.Namespace) -> int:
         os.environ["SFC_VIEWER_CASES"] = str(Path(cases).expanduser().resolve())
     if args.token is not None and args.no_token:
         return fail("--token and --no-token contradict each other; pass one")
+    if not 1 <= args.max_sessions <= 1000:
+        return fail(f"--max-sessions: {args.max_sessions} is not between 1 and 1000")
     return serve(host=args.host, port=args.port, scenario=args.scenario,
                  allow_origins=tuple(args.allow_origin), token=args.token,
-                 no_token=args.no_token)
+                 no_token=args.no_token, sessions=args.sessions,
+                 max_sessions=args.max_sessions)
 
 
 

@@ -60,6 +60,15 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--no-token", action="store_true",
                        help="no join token beyond loopback: anyone who reaches the port may "
                        "use the viewer (warned loudly)")
+        p.add_argument("--sessions", choices=["per-tab", "follow", "shared"],
+                       default="per-tab",
+                       help="per-tab (default): the first tab presents and every other tab "
+                       "has its own map and run; follow: the other tabs follow the "
+                       "presenter read-only until they press 'My own session'; shared: one "
+                       "map for every tab, as for a projector (docs/guide/class.md)")
+        p.add_argument("--max-sessions", type=int, default=30, metavar="N",
+                       help="student tabs served at once (default 30); the next is told the "
+                       "class is full")
         p.add_argument("--cases", metavar="DIR",
                        help="the folder Files > Test cases saves to and shows (default "
                        "$SFC_VIEWER_CASES, else ~/.sfc-viewer/cases)")

@@ -246,6 +246,10 @@ class Controller:
             raise UserError("subscribe: expected a callable")
         self.subscribers.add(fn)
 
+    def unsubscribe(self, fn: Callable[[Snapshot], None]) -> None:
+        """A tab that went away (app.classroom) stops getting snapshots."""
+        self.subscribers.remove(fn)
+
     def notify(self) -> None:
         """Deliver the newest snapshot to the subscribers (never blocks on another
         delivery)."""

@@ -26,6 +26,11 @@ class Subscribers:
         with self._lock:
             self._fns.append(fn)
 
+    def remove(self, fn: Callable[[Any], None]) -> None:
+        with self._lock:
+            if fn in self._fns:
+                self._fns.remove(fn)
+
     def deliver(self) -> None:
         """Deliver the newest snapshot.  If a delivery is in progress (another thread, or
         a subscriber that edits), it picks the change up before it finishes."""

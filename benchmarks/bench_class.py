@@ -1,0 +1,284 @@
+"""A class on one server (issue 28): 30 scripted websocket tabs and a presenter.
+
+    .venv/bin/python benchmarks/bench_class.py [--clients 30] [--play-s 6] [--json out.json]
+
+One class server (the real ``build_class``: per-tab sessions on viser's per-client scene and
+GUI) on 127.0.0.1.  The presenter's tab plays Example 1 at iteration 5 at 20 steps/s.  Of
+the ``--clients`` scripted tabs (``tests/gui/class_client.py``: they answer what viser's
+browser client answers, no browser), the first half each open their own session on
+Example 1, set iteration 4 with the slider, toggle three cells with scene clicks, press
+Step five times, play at 20 steps/s and press Run to end; the other half press "Follow the
+presenter".  Reported:
+
+  - action-to-frame latency: from a tab sending an action (the iteration slider, a cell
+    click, Step, Play) to that tab receiving the frame that shows it; p50 and p95 over all
+    of them, and each client's p95 (the worst one printed); Run to end (a whole run) and
+    Follow (a whole new panel) are reported apart, by action;
+  - the server's CPU (% of one core over the run) and RSS: idle (server up, no tab), with
+    every tab attached, and the difference per session;
+  - the presenter's frame rate: frames (probes) its tab received per second while playing
+    with the followers attached, and the loop's own drawn frames;
+  - leaks: every message every tab received is checked for another session's state (the
+    status line's iteration: own sessions 3 or 4, the presenter's 5; the Undo label's
+    cell: only the tab's own).  Any leak is printed and makes the exit code 1.
+
+Bars (issue 28): p95 <= 150 ms, RSS <= 40 MB a session above the idle server, no leak.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import psutil
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / "tests" / "gui"))
+
+from class_client import ClassTab  # type: ignore[import-not-found]  # noqa: E402
+
+ITER_RE = re.compile(r"iteration (\d+) \(")
+UNDO_RE = re.compile(r"Undo toggle \((\d+), (\d+)\)")
+STEP_RE = re.compile(r"\*\*(\w+)\*\* · step ([\d,]+) / ([\d,]+)")
+
+
+def served(app, t):
+    for tab in list(app.classroom.tabs.values()):
+        if t.sid is not None and tab.sid == t.sid and tab.app is not None:
+            return tab
+    return None
+
+
+def wait(fn, timeout=120.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        got = fn()
+        if got:
+            return got
+        time.sleep(0.01)
+    raise TimeoutError("waited in vain")
+
+
+class Watch:
+    """The newest status (mode, step, iteration) and Undo label a tab has received."""
+
+    def __init__(self, tab: ClassTab) -> None:
+        self.tab = tab
+
+    def status(self):
+        for text in self.tab.texts():
+            m = STEP_RE.search(text)
+            if m:
+                it = ITER_RE.search(text)
+                return (m.group(1), int(m.group(2).replace(",", "")),
+                        int(m.group(3).replace(",", "")), int(it.group(1)) if it else None)
+        return None
+
+    def labels(self) -> list[str]:
+        with self.tab.lock:
+            return [str(p.get("label", "")) for p in self.tab.gui.values()]
+
+
+KINDS: dict[str, list[float]] = {}  # action -> latencies (s) over all clients
+_KINDS_LOCK = threading.Lock()
+
+
+def timed(tab: ClassTab, send, until, lat: list[float], timeout=60.0, kind="") -> None:
+    """Send an action, wait for the frame that shows it; its latency into ``lat`` (the
+    interactive actions) or only into its kind's list (Run to end, Follow: whole runs and
+    whole panels, reported apart)."""
+    t0 = time.monotonic()
+    send()
+    wait(until, timeout)
+    dt = time.monotonic() - t0
+    if kind not in ("run to end", "follow"):
+        lat.append(dt)
+    with _KINDS_LOCK:
+        KINDS.setdefault(kind, []).append(dt)
+
+
+def click_cell(tab: ClassTab, app, x: int, y: int) -> None:
+    view = served(app, tab).app.view
+    cell = float(view._cell)  # the view's cell size: a ray straight down onto (x, y)
+    tab.send({"type": "ScenePointerMessage", "event_type": "click",
+              "ray_origin": [(x + 0.5) * cell, (y + 0.5) * cell, 50.0],
+              "ray_direction": [0.0, 0.0, -1.0], "screen_pos": [[0.5, 0.5]],
+              "modifier": None})
+
+
+def gui_set(tab: ClassTab, label: str, value) -> None:
+    uuid = tab.wait_for(lambda: tab.find(label))
+    tab.send({"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"value": value}})
+
+
+def own_client(app, tab: ClassTab, i: int, lat: list[float], errors: list[str]) -> None:
+    w = Watch(tab)
+    try:
+        timed(tab, lambda: gui_set(tab, "Iteration", 4),
+              lambda: (s := w.status()) and s[3] == 4, lat, kind="iteration")
+        for k in range(3):
+            x, y = (i % 16), 15 - k  # a cell only this client toggles
+            timed(tab, lambda x=x, y=y: click_cell(tab, app, x, y),
+                  lambda x=x, y=y: f"Undo toggle ({x}, {y})" in w.labels(), lat,
+                  kind="toggle")
+        for _ in range(5):
+            before = w.status()[1]
+            timed(tab, lambda: tab.click("Step"),
+                  lambda b=before: (s := w.status()) and s[1] > b, lat, kind="step")
+        gui_set(tab, "Speed, steps/s", 20)
+        wait(lambda: served(app, tab).controller.speed == 20)
+        before = w.status()[1]
+        timed(tab, lambda: tab.click("Play"),
+              lambda b=before: (s := w.status()) and s[0] == "running", lat, kind="play")
+        time.sleep(PLAY_S)
+        timed(tab, lambda: tab.click("Run to end"),
+              lambda: (s := w.status()) and s[0] == "finished" and s[1] == s[2], lat,
+              timeout=120, kind="run to end")
+    except Exception as e:
+        errors.append(f"own {i}: {type(e).__name__}: {e}")
+
+
+def follow_client(app, tab: ClassTab, i: int, lat: list[float], errors: list[str]) -> None:
+    w = Watch(tab)
+    try:
+        timed(tab, lambda: tab.click("Follow the presenter"),
+              lambda: (s := w.status()) and s[3] == 5, lat, kind="follow")
+        tab.switched = time.monotonic()
+    except Exception as e:
+        errors.append(f"follow {i}: {type(e).__name__}: {e}")
+
+
+def leaks(tab: ClassTab, kind: str, i: int, since: float | None) -> list[str]:
+    """Every message the tab received that carries another session's state."""
+    out = []
+    with tab.lock:
+        log = list(tab.log)
+    for t, msg in log:
+        texts = []
+        for part in (msg.get("props", {}), msg.get("updates", {})):
+            if isinstance(part, dict):
+                texts += [str(v) for k, v in part.items()
+                          if k in ("markdown", "_markdown", "content", "label")]
+        for text in texts:
+            it = ITER_RE.search(text) if STEP_RE.search(text) else None
+            if it:
+                n = int(it.group(1))
+                if kind == "own" and n not in (3, 4):
+                    out.append(f"own {i}: a status line of iteration {n}")
+                if kind == "follow" and since is not None and t > since and n != 5:
+                    out.append(f"follower {i}: after following, a status of iteration {n}")
+            for m in UNDO_RE.finditer(text):
+                x, y = int(m.group(1)), int(m.group(2))
+                if kind != "own" or x != i % 16:
+                    out.append(f"{kind} {i}: an Undo label of another's cell ({x}, {y})")
+    return out
+
+
+PLAY_S = 6.0
+
+
+def main(argv=None) -> int:
+    global PLAY_S
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--clients", type=int, default=30)
+    ap.add_argument("--play-s", type=float, default=6.0)
+    ap.add_argument("--json", help="write the figures here")
+    args = ap.parse_args(argv)
+    PLAY_S = args.play_s
+    from app.viewer import build_class
+
+    proc = psutil.Process(os.getpid())
+    tmp = Path(tempfile.mkdtemp(prefix="bench-class-"))
+    app = build_class("127.0.0.1", 0, None, tmp / "last.json", sessions="per-tab",
+                      max_sessions=args.clients)
+    time.sleep(1.0)
+    rss_idle = proc.memory_info().rss
+    load0 = os.getloadavg()
+    presenter = ClassTab(app.port)
+    wait(lambda: served(app, presenter))
+    pc = app.controller
+    pc.set_iteration(5)
+    pc.set_speed(20)
+    tb = time.monotonic()
+    tabs = [ClassTab(app.port) for _ in range(args.clients)]
+    wait(lambda: all(served(app, t) for t in tabs), timeout=600)
+    built = time.monotonic() - tb
+    half = args.clients // 2
+    lat_by: dict[int, list[float]] = {i: [] for i in range(args.clients)}
+    errors: list[str] = []
+    cpu0 = proc.cpu_times()
+    t0 = time.monotonic()
+    pc.play()
+    pres_frames0 = len([1 for _, m in presenter.log if m.get("type") == "RunJavascriptMessage"])
+    loop_frames0 = served(app, presenter).app.frames
+    threads = []
+    for i, t in enumerate(tabs):
+        fn = own_client if i < half else follow_client
+        th = threading.Thread(target=fn, args=(app, t, i, lat_by[i], errors), daemon=True)
+        th.start()
+        threads.append(th)
+    for th in threads:
+        th.join(600)
+    t1 = time.monotonic()
+    pres_frames = len([1 for _, m in presenter.log
+                       if m.get("type") == "RunJavascriptMessage"]) - pres_frames0
+    loop_frames = served(app, presenter).app.frames - loop_frames0
+    cpu1 = proc.cpu_times()
+    rss_all = proc.memory_info().rss
+    load1 = os.getloadavg()
+    presenter_running = pc.snapshot().mode.value
+    lat = np.array([x for v in lat_by.values() for x in v]) * 1000
+    per_client_p95 = [float(np.percentile(v, 95)) * 1000 for v in lat_by.values() if v]
+    found = []
+    for i, t in enumerate(tabs):
+        found += leaks(t, "own" if i < half else "follow", i, getattr(t, "switched", None))
+    found += [x.replace("own", "presenter") for x in leaks(presenter, "presenter", -1, None)
+              if "Undo" in x]
+    sessions = 1 + args.clients
+    cpu_s = (cpu1.user - cpu0.user) + (cpu1.system - cpu0.system)
+    fig = {
+        "clients": args.clients, "own": half, "followers": args.clients - half,
+        "actions": int(lat.size),
+        "latency_ms": {"p50": round(float(np.percentile(lat, 50)), 1),
+                       "p95": round(float(np.percentile(lat, 95)), 1),
+                       "max": round(float(lat.max()), 1),
+                       "worst_client_p95": round(max(per_client_p95), 1)},
+        "server_cpu_percent_of_one_core": round(100 * cpu_s / (t1 - t0), 1),
+        "rss_mb": {"idle": round(rss_idle / 2**20, 1), "all_tabs": round(rss_all / 2**20, 1),
+                   "per_session": round((rss_all - rss_idle) / 2**20 / sessions, 2)},
+        "presenter_fps": round(pres_frames / (t1 - t0), 1),
+        "presenter_loop_fps": round(loop_frames / (t1 - t0), 1),
+        "presenter_mode_at_end": presenter_running,
+        "by_action_ms": {k: {"n": len(v), "p50": round(float(np.percentile(v, 50)) * 1000, 1),
+                             "p95": round(float(np.percentile(v, 95)) * 1000, 1)}
+                         for k, v in sorted(KINDS.items())},
+        "tabs_built_s": round(built, 1),
+        "run_s": round(t1 - t0, 1),
+        "errors": errors, "leaks": found[:20], "leak_count": len(found),
+        "loadavg_before": [round(x, 2) for x in load0],
+        "loadavg_after": [round(x, 2) for x in load1],
+        "cpus": os.cpu_count(),
+    }
+    fig["bars"] = {"p95<=150ms": fig["latency_ms"]["p95"] <= 150,
+                   "rss<=40MB/session": fig["rss_mb"]["per_session"] <= 40,
+                   "no leaks": not found}
+    print(json.dumps(fig, indent=2))
+    if args.json:
+        Path(args.json).write_text(json.dumps(fig, indent=2))
+    for t in tabs + [presenter]:
+        t.close()
+    app.stop()
+    return 0 if not found and not errors else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,145 @@
+"""A scripted class tab (issue 28): a websocket client that behaves as viser's browser
+client does for what the class server asks of a tab: it sends its camera, answers the
+session question with its sessionStorage id, runs the frame probes, and records every
+message with the time it arrived.  Used by tests/gui/test_classroom.py and
+benchmarks/bench_class.py."""
+
+from __future__ import annotations
+
+import json
+import re
+import threading
+import time
+
+import msgspec
+import viser
+import zstandard
+from websockets.sync.client import connect
+
+PROBE = re.compile(r"frame: (\d+)")
+OFFER = re.compile(r"id = (\"[^\"]*\"); window\.sessionStorage")
+STEP = re.compile(r"step ([\d,]+) / ([\d,]+)")
+
+
+def messages(raw: bytes) -> list[dict]:
+    """The messages of one viser window (16-byte header, zstd msgpack, binary tail)."""
+    size = int.from_bytes(raw[0:8], "little")
+    clen = int.from_bytes(raw[8:16], "little")
+    inner = zstandard.ZstdDecompressor().decompress(raw[16:16 + clen], max_output_size=size)
+    return msgspec.msgpack.decode(inner)["messages"]
+
+
+class ClassTab:
+    """One tab.  ``sid``: the id in its sessionStorage (None: take the server's offer, as a
+    new tab does); ``token``: put on the websocket's URL."""
+
+    def __init__(self, port: int, sid: str | None = None, token: str | None = None) -> None:
+        self.port = port
+        self.sid = sid
+        path = f"/?token={token}" if token else "/"
+        self.ws = connect(f"ws://127.0.0.1:{port}{path}", origin=f"http://127.0.0.1:{port}",
+                          subprotocols=[f"viser-v{viser.__version__}"], max_size=None,
+                          open_timeout=30)
+        self._send_lock = threading.Lock()
+        self.send({"type": "ViewerCameraMessage", "wxyz": [1.0, 0.0, 0.0, 0.0],
+                   "position": [0.0, 0.0, 10.0], "fov": 0.5, "near": 0.01, "far": 1000.0,
+                   "image_height": 600, "image_width": 800, "look_at": [0.0, 0.0, 0.0],
+                   "up_direction": [0.0, 1.0, 0.0]})
+        self.log: list[tuple[float, dict]] = []  # (arrival time, message), every one
+        self.gui: dict[str, dict] = {}  # uuid -> the GUI element's props as last sent
+        self.steps: list[tuple[float, int]] = []  # (time, step) of the status line
+        self.closed = threading.Event()
+        self.answered = threading.Event()  # the session question was answered
+        self.lock = threading.Lock()
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def send(self, msg: dict) -> None:
+        with self._send_lock:
+            self.ws.send(msgspec.msgpack.encode(msg))
+
+    def _read(self) -> None:
+        try:
+            for raw in self.ws:
+                now = time.monotonic()
+                for msg in messages(raw):
+                    self._take(now, msg)
+        except Exception:
+            pass
+        self.closed.set()
+
+    def _take(self, now: float, msg: dict) -> None:
+        with self.lock:
+            self.log.append((now, msg))
+        t = msg.get("type", "")
+        if t == "RunJavascriptMessage":
+            src = msg.get("source", "")
+            m = OFFER.search(src)
+            if m and "SfcSessionHello" in src:
+                if self.sid is None:
+                    self.sid = json.loads(m.group(1))
+                self.send({"type": "SfcSessionHello", "id": self.sid})
+                self.answered.set()
+            elif "SfcLinkParams" in src:
+                self.send({"type": "SfcLinkParams", "search": ""})
+            else:
+                p = PROBE.search(src)
+                if p:
+                    self.send({"type": "SfcFrameAck", "frame": int(p.group(1)),
+                               "loaded": -1})
+        elif t.startswith("Gui") and "uuid" in msg:
+            uuid = msg["uuid"]
+            with self.lock:
+                if t == "GuiUpdateMessage":
+                    self.gui.setdefault(uuid, {}).update(msg.get("updates", {}))
+                elif t == "GuiRemoveMessage":
+                    self.gui.pop(uuid, None)
+                else:
+                    props = dict(msg.get("props", {}))
+                    props["_type"] = t
+                    self.gui[uuid] = props
+            self._status(now)
+
+    def _status(self, now: float) -> None:
+        for props in list(self.gui.values()):
+            m = STEP.search(str(props.get("_markdown", props.get("markdown", ""))))
+            if m:
+                step = int(m.group(1).replace(",", ""))
+                if not self.steps or self.steps[-1][1] != step:
+                    self.steps.append((now, step))
+                return
+
+    # -- what the tab shows
+    def find(self, label: str) -> str | None:
+        """The uuid of the GUI element with this label (None: not shown)."""
+        with self.lock:
+            for uuid, props in self.gui.items():
+                if props.get("label") == label:
+                    return uuid
+        return None
+
+    def texts(self) -> list[str]:
+        with self.lock:
+            return [str(p.get("_markdown", p.get("markdown", p.get("content", ""))))
+                    for p in self.gui.values()]
+
+    def click(self, label: str) -> float:
+        """Press a button as the browser does; returns when it was sent."""
+        uuid = self.wait_for(lambda: self.find(label))
+        t = time.monotonic()
+        self.send({"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"value": True}})
+        return t
+
+    def wait_for(self, fn, timeout: float = 60.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            got = fn()
+            if got:
+                return got
+            time.sleep(0.02)
+        raise TimeoutError(f"a class tab waited {timeout:.0f} s in vain")
+
+    def close(self) -> None:
+        try:
+            self.ws.close()
+        except Exception:
+            pass

@@ -1,0 +1,237 @@
+"""A class server (issue 28): per-tab sessions, following the presenter, handing out a map,
+the cap, freeing a session after its tabs left, and saved sessions.  Real viewers on
+127.0.0.1 with scripted websocket tabs (``class_client.ClassTab``) that answer what viser's
+browser client answers; actions are the tabs' own button presses where a tab has one."""
+
+from __future__ import annotations
+
+import re
+import time
+
+import pytest
+
+from app.viewer import build_class
+
+from class_client import ClassTab
+
+NAME = re.compile(r"^\*\*(.+?)(?: \(edited\))?\*\* · .*\n\*\*\w+\*\* · step ", re.M)
+
+
+@pytest.fixture
+def make(tmp_path):
+    apps, tabs = [], []
+
+    def _make(**kw):
+        kw.setdefault("sessions", "per-tab")
+        a = build_class("127.0.0.1", 0, None, tmp_path / "last.json", **kw)
+        apps.append(a)
+        return a
+
+    def _tab(a, **kw):
+        t = ClassTab(a.port, **kw)
+        tabs.append(t)
+        t.wait_for(lambda: _served(a, t))
+        return t
+
+    yield _make, _tab
+    for t in tabs:
+        t.close()
+    for a in apps:
+        a.stop()
+
+
+def _served(a, t):
+    """The server's Tab for a scripted tab, once its panel is built."""
+    for tab in list(a.classroom.tabs.values()):
+        if t.sid is not None and tab.sid == t.sid and tab.app is not None:
+            return tab
+    return None
+
+
+def _step_of(t) -> int:
+    return t.steps[-1][1] if t.steps else -1
+
+
+def test_each_tab_after_the_first_has_its_own_map_run_and_undo(make) -> None:
+    mk, tab = make
+    a = mk()
+    p, s1, s2 = tab(a), tab(a), tab(a)
+    kinds = [_served(a, t).kind for t in (p, s1, s2)]
+    assert kinds == ["presenter", "own", "own"]
+    c1, c2 = _served(a, s1).controller, _served(a, s2).controller
+    assert len({id(a.controller), id(c1), id(c2)}) == 3
+    for _ in range(3):
+        s1.click("Step")
+    s1.wait_for(lambda: _step_of(s1) == 3)
+    assert c1.snapshot().clock == 3
+    assert c2.snapshot().clock == 0 and a.controller.snapshot().clock == 0
+    # A map edit in one session is not in another, and its Undo is its own.
+    c2.toggle_cell(5, 5)
+    assert c2.snapshot().undo_label is not None
+    assert c1.snapshot().undo_label is None and a.controller.snapshot().undo_label is None
+    assert c1.scenario_json() != c2.scenario_json()
+    time.sleep(0.5)  # frames in flight arrive
+    assert _step_of(p) == 0 and _step_of(s2) == 0
+
+
+def test_no_tab_ever_receives_another_sessions_state(make) -> None:
+    """Each session shows a scenario of its own; every status line any tab received, in
+    every message, names its own session's scenario (or the first one all start from)."""
+    mk, tab = make
+    a = mk()
+    p, s1, s2 = tab(a), tab(a), tab(a)
+    names = [n for n in a.controller.static_names() if n != "example1"]
+    picks = {"p": names[1], "s1": names[2], "s2": names[3]}
+    a.controller.load_static(picks["p"])
+    _served(a, s1).controller.load_static(picks["s1"])
+    _served(a, s2).controller.load_static(picks["s2"])
+    for t in (p, s1, s2):
+        for _ in range(2):
+            t.click("Step")
+    seen: dict[str, set[str]] = {}
+    time.sleep(0.5)
+    for key, t in (("p", p), ("s1", s1), ("s2", s2)):
+        t.wait_for(lambda t=t: _step_of(t) == 2)
+        with t.lock:
+            log = list(t.log)
+        got = set()
+        for _, msg in log:
+            for text in _texts(msg):
+                got |= {m.group(1) for m in NAME.finditer(text)}
+        seen[key] = got
+        assert got, f"{key}: no status line seen"
+    first = {"Example 1: normal obstacles"}
+    titles = {k: _title(a, v) for k, v in picks.items()}
+    for key, got in seen.items():
+        assert got <= first | {titles[key]}, (key, got, titles)
+        assert titles[key] in got
+
+
+def _title(a, name: str) -> str:
+    import json
+
+    from app.session.files import STATIC_DIR
+
+    return json.loads((STATIC_DIR / f"{name}.json").read_text()).get("name", name)
+
+
+def _texts(msg: dict) -> list[str]:
+    out = []
+    for part in (msg.get("props", {}), msg.get("updates", {})):
+        for k in ("markdown", "_markdown", "content"):
+            v = part.get(k) if isinstance(part, dict) else None
+            if isinstance(v, str):
+                out.append(v)
+    return out
+
+
+def test_a_follower_mirrors_the_presenter_refuses_clicks_and_can_take_its_own(make) -> None:
+    mk, tab = make
+    a = mk(sessions="follow")
+    p, f = tab(a), tab(a)
+    assert _served(a, f).kind == "follow"
+    a.controller.toggle_cell(6, 6)
+    for _ in range(2):
+        p.click("Step")
+    f.wait_for(lambda: _step_of(f) == 2)  # the follower shows the presenter's step
+    f.click("Step")  # refused: read-only
+    f.wait_for(lambda: _served(a, f).app.panel.refused_clicks >= 1)
+    time.sleep(0.5)
+    assert a.controller.snapshot().clock == 2
+    presenter_map = a.controller.scenario_json()
+    f.click("My own session from here")
+    own = f.wait_for(lambda: (t if (t := _served(a, f)) is not None and t.kind == "own"
+                              else None))
+    assert own.controller is not a.controller
+    assert own.controller.scenario_json() == presenter_map  # the presenter's map ...
+    assert own.controller.snapshot().clock == 2  # ... at the presenter's step
+    f.wait_for(lambda: f.find("Follow the presenter"))
+    f.click("Step")  # its Step moves its own run only
+    f.wait_for(lambda: own.controller.snapshot().clock == 3)
+    assert a.controller.snapshot().clock == 2
+
+
+def test_the_presenter_hands_out_its_map_to_every_own_session(make) -> None:
+    mk, tab = make
+    a = mk()
+    p, s1, s2 = tab(a), tab(a), tab(a)
+    a.controller.toggle_cell(4, 2)
+    a.controller.toggle_cell(2, 4)
+    want = a.controller.scenario_json()
+    assert _served(a, s1).controller.scenario_json() != want
+    p.click("Hand out this map")
+    for t in (s1, s2):
+        t.wait_for(lambda t=t: _served(a, t).controller.scenario_json() == want)
+
+
+def test_the_tab_over_the_cap_is_told_the_class_is_full(make) -> None:
+    mk, tab = make
+    a = mk(max_sessions=2)
+    p = tab(a)
+    tab(a), tab(a)  # two students
+    late = ClassTab(a.port)
+    try:
+        late.wait_for(lambda: any("class server is full" in x for x in late.texts()))
+        assert a.classroom.refused_full == 1 and a.classroom.students() == 2
+        assert not [t for t in a.classroom.tabs.values() if t.sid == late.sid]
+    finally:
+        late.close()
+    again = tab(a, sid=p.sid)  # still serving: the presenter's (reloaded) tab is never refused
+    assert _served(a, again).kind == "presenter"
+
+
+def test_a_session_is_freed_after_its_tab_left_and_comes_back_from_its_autosave(make) -> None:
+    mk, tab = make
+    a = mk(grace_s=1.0)
+    tab(a)
+    s = tab(a)
+    served = _served(a, s)
+    served.controller.toggle_cell(3, 6)
+    edited = served.controller.scenario_json()
+    # Back within the grace: the same live session.
+    s.close()
+    s.wait_for(lambda: not _served(a, s))
+    back = tab(a, sid=s.sid)
+    assert _served(a, back).controller is served.controller
+    back.close()
+    sid = s.sid
+    t0 = time.monotonic()
+    back.wait_for(lambda: sid not in a.classroom.sessions, timeout=60)
+    assert time.monotonic() - t0 < 60  # freed within the minute the issue allows
+    assert a.classroom.freed == 1
+    # Later: from its autosave (its own folder), with the edit.
+    again = tab(a, sid=sid)
+    c = _served(a, again).controller
+    assert c is not served.controller and c.scenario_json() == edited
+
+
+def test_saved_sessions_are_capped_oldest_first(make, tmp_path) -> None:
+    import os
+
+    mk, _ = make
+    a = mk()
+    room = a.classroom
+    room.max_saved = 2
+    root = room.sessions_dir
+    for i in range(4):
+        d = root / f"saved-session-{i:02d}-abcdef"
+        d.mkdir(parents=True)
+        (d / "last.json").write_text("{}" * (10 + i))
+        os.utime(d / "last.json", (1000 + i, 1000 + i))
+    dropped = room.trim_saved()
+    assert sorted(d.name for d in dropped) == ["saved-session-00-abcdef",
+                                               "saved-session-01-abcdef"]
+    room.max_saved, room.max_saved_bytes = 100, 30
+    assert [d.name for d in room.trim_saved()] == ["saved-session-02-abcdef"]
+
+
+def test_with_tokens_the_presenters_token_presents_whoever_comes_first(make) -> None:
+    mk, tab = make
+    a = mk(token="students-token-1")
+    s = tab(a, token="students-token-1")
+    p = tab(a, token=a.tokens.presenter)
+    assert _served(a, s).kind == "own" and _served(a, p).kind == "presenter"
+    assert _served(a, p).controller is a.controller
+    # the students' tab never got the presenter's token
+    with s.lock:
+        assert not any(a.tokens.presenter in repr(m) for _, m in s.log)
