@@ -34,6 +34,17 @@ class _CurveNames:
 CURVE_NAMES = _CurveNames()
 
 
+def subcommands(parser: argparse.ArgumentParser) -> dict[str, tuple[str, argparse.ArgumentParser]]:
+    """Each command's name, its one-line help and its parser (the docs and their tests read
+    them; argparse keeps them in a private action)."""
+    out: dict[str, tuple[str, argparse.ArgumentParser]] = {}
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            helps = {a.dest: a.help or "" for a in action._choices_actions}
+            out.update({name: (helps.get(name, ""), sub) for name, sub in action.choices.items()})
+    return out
+
+
 def build_parser() -> argparse.ArgumentParser:
     from sfc_core.strategies import STRATEGIES
 
@@ -129,7 +140,8 @@ def build_parser() -> argparse.ArgumentParser:
     figure.add_argument("-o", "--output", required=True, help="out.svg, out.png or out.pdf")
     figure.add_argument("--strategy", choices=list(STRATEGIES), default="paper")
     figure.add_argument("--numbers", action=argparse.BooleanOptionalAction, default=None,
-                        help="waypoint numbers (default: on up to 8 x 8)")
+                        help="waypoint numbers (default: on up to 8 x 8, and on voxels up to "
+                        "4 x 4 layers)")
 
     figure.add_argument("--trajectory", nargs="?", const="arc", default=None,
                         choices=["arc", "dubins", "spline"], metavar="METHOD",
