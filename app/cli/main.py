@@ -38,9 +38,9 @@ def subcommands(parser: argparse.ArgumentParser) -> dict[str, tuple[str, argpars
     """Each command's name, its one-line help and its parser (the docs and their tests read
     them; argparse keeps them in a private action)."""
     out: dict[str, tuple[str, argparse.ArgumentParser]] = {}
-    for action in parser._actions:
-        if isinstance(action, argparse._SubParsersAction):
-            helps = {a.dest: a.help or "" for a in action._choices_actions}
+    for action in parser._actions:  # argparse lists sub-commands only in private actions
+        if isinstance(action, argparse._SubParsersAction):  # (no public accessor)
+            helps = {a.dest: a.help or "" for a in action._choices_actions}  # their helps
             out.update({name: (helps.get(name, ""), sub) for name, sub in action.choices.items()})
     return out
 
