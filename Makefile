@@ -55,9 +55,10 @@ test-fast: install lint
 	$(BIN)/python -m pytest -q -m "not browser and not subprocess and not soak"
 
 # The live server for 10 minutes (issue 25): 8 scripted websocket tabs and a random driver;
-# RSS, the log, every tab's last frame and the autosave checked.  SFC_SOAK_SECONDS shortens it.
-soak: install
-	SFC_SOAK=1 $(BIN)/python -m pytest -q -m soak tests/gui/test_soak.py
+# RSS, the log, every tab's last frame (and a Chromium tab's scene) and the autosave checked;
+# -s prints its figures.  SFC_SOAK_SECONDS shortens it.
+soak: install browser
+	SFC_SOAK=1 $(BIN)/python -m pytest -q -s -m soak tests/gui/test_soak.py
 
 # The docs site (mkdocs-material): --strict, so a broken link, anchor or missing page fails.
 docs: install
