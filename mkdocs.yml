@@ -50,7 +50,9 @@ nav:
       - Tight spaces: guide/sensing.md
       - Strategies and experiments: guide/experiments.md
       - Test cases and check: guide/test-cases.md
+      - A class server: guide/class.md
       - Command line: guide/cli.md
+      - Every feature on every map: guide/map-kinds.md
   - Reference:
       - Scenario format: scenarios.md
       - CLI reference: reference/cli.md

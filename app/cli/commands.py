@@ -297,8 +297,6 @@ def cmd_figure(args: argparse.Namespace) -> int:
     try:
         check_figure_output(Path(args.output))  # before the run: a bad -o wastes no time
         scenario = load_scenario(Path(args.scenario))
-        refuse_3d(scenario, "figure", "a 3D run is drawn by the viewer, or exported with "
-                  "`sfc-viewer run --json`")
         result = run_scenario(scenario, strategy=args.strategy)
         trajectories = None
         if getattr(args, "trajectory", None):
@@ -422,7 +420,8 @@ def cmd_refine(args: argparse.Namespace) -> int:
 
     try:
         scenario = load_scenario(Path(args.scenario))
-        refuse_3d(scenario, "refine", "run it at a higher --iteration instead")
+        refuse_3d(scenario, "refine", "the map layers it re-grids are 2D; run the voxels at "
+                  "a higher --iteration instead, which rasterises their shapes again")
         rows = refine(scenario, args.max_iteration, args.strategy, args.crossing)
     except (ScenarioError, ValueError) as exc:
         message = str(exc)
@@ -521,8 +520,14 @@ def cmd_serve(args: argparse.Namespace) -> int:
         if Path(cases).exists() and not Path(cases).is_dir():
             return fail(f"--cases: {cases} is not a folder")
         os.environ["SFC_VIEWER_CASES"] = str(Path(cases).expanduser().resolve())
+    if args.token is not None and args.no_token:
+        return fail("--token and --no-token contradict each other; pass one")
+    if not 1 <= args.max_sessions <= 1000:
+        return fail(f"--max-sessions: {args.max_sessions} is not between 1 and 1000")
     return serve(host=args.host, port=args.port, scenario=args.scenario,
-                 allow_origins=tuple(args.allow_origin))
+                 allow_origins=tuple(args.allow_origin), token=args.token,
+                 no_token=args.no_token, sessions=args.sessions,
+                 max_sessions=args.max_sessions)
 
 
 

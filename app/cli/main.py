@@ -34,6 +34,17 @@ class _CurveNames:
 CURVE_NAMES = _CurveNames()
 
 
+def subcommands(parser: argparse.ArgumentParser) -> dict[str, tuple[str, argparse.ArgumentParser]]:
+    """Each command's name, its one-line help and its parser (the docs and their tests read
+    them; argparse keeps them in a private action)."""
+    out: dict[str, tuple[str, argparse.ArgumentParser]] = {}
+    for action in parser._actions:  # argparse lists sub-commands only in private actions
+        if isinstance(action, argparse._SubParsersAction):  # (no public accessor)
+            helps = {a.dest: a.help or "" for a in action._choices_actions}  # their helps
+            out.update({name: (helps.get(name, ""), sub) for name, sub in action.choices.items()})
+    return out
+
+
 def build_parser() -> argparse.ArgumentParser:
     from sfc_core.strategies import STRATEGIES
 
@@ -52,6 +63,23 @@ def build_parser() -> argparse.ArgumentParser:
                        help="another page origin (scheme://host:port) whose pages may use "
                        "the viewer, e.g. a reverse proxy's; repeatable.  By default only "
                        "the viewer's own page may (docs/security.md)")
+        p.add_argument("--token", metavar="TOKEN",
+                       help="the students' join token (default: a random one whenever "
+                       "--host is not loopback; given on loopback, it is asked for there "
+                       "too).  The presenter's link has its own random token "
+                       "(docs/guide/class.md)")
+        p.add_argument("--no-token", action="store_true",
+                       help="no join token beyond loopback: anyone who reaches the port may "
+                       "use the viewer (warned loudly)")
+        p.add_argument("--sessions", choices=["per-tab", "follow", "shared"],
+                       default="per-tab",
+                       help="per-tab (default): the first tab presents and every other tab "
+                       "has its own map and run; follow: the other tabs follow the "
+                       "presenter read-only until they press 'My own session'; shared: one "
+                       "map for every tab, as for a projector (docs/guide/class.md)")
+        p.add_argument("--max-sessions", type=int, default=30, metavar="N",
+                       help="student tabs served at once (default 30); the next is told the "
+                       "class is full")
         p.add_argument("--cases", metavar="DIR",
                        help="the folder Files > Test cases saves to and shows (default "
                        "$SFC_VIEWER_CASES, else ~/.sfc-viewer/cases)")
@@ -112,7 +140,8 @@ def build_parser() -> argparse.ArgumentParser:
     figure.add_argument("-o", "--output", required=True, help="out.svg, out.png or out.pdf")
     figure.add_argument("--strategy", choices=list(STRATEGIES), default="paper")
     figure.add_argument("--numbers", action=argparse.BooleanOptionalAction, default=None,
-                        help="waypoint numbers (default: on up to 8 x 8)")
+                        help="waypoint numbers (default: on up to 8 x 8, and on voxels up to "
+                        "4 x 4 layers)")
 
     figure.add_argument("--trajectory", nargs="?", const="arc", default=None,
                         choices=["arc", "dubins", "spline"], metavar="METHOD",
