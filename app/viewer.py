@@ -548,6 +548,11 @@ class ClassApp:
 
         return join_urls(self.tokens, self.server.get_host(), self.port)
 
+    @property
+    def url(self) -> str:
+        host = self.server.get_host()
+        return f"http://{'127.0.0.1' if host in ('0.0.0.0', '') else host}:{self.port}/"
+
     def stop(self) -> None:
         try:
             self.classroom.stop()

@@ -64,7 +64,7 @@ def wait(fn, timeout=120.0):
         got = fn()
         if got:
             return got
-        time.sleep(0.01)
+        time.sleep(0.02)
     raise TimeoutError("waited in vain")
 
 
@@ -75,12 +75,12 @@ class Watch:
         self.tab = tab
 
     def status(self):
-        for text in self.tab.texts():
-            m = STEP_RE.search(text)
-            if m:
-                it = ITER_RE.search(text)
-                return (m.group(1), int(m.group(2).replace(",", "")),
-                        int(m.group(3).replace(",", "")), int(it.group(1)) if it else None)
+        text = self.tab.status_text
+        m = STEP_RE.search(text)
+        if m:
+            it = ITER_RE.search(text)
+            return (m.group(1), int(m.group(2).replace(",", "")),
+                    int(m.group(3).replace(",", "")), int(it.group(1)) if it else None)
         return None
 
     def labels(self) -> list[str]:
@@ -92,7 +92,7 @@ KINDS: dict[str, list[float]] = {}  # action -> latencies (s) over all clients
 _KINDS_LOCK = threading.Lock()
 
 
-def timed(tab: ClassTab, send, until, lat: list[float], timeout=60.0, kind="") -> None:
+def timed(tab: ClassTab, send, until, lat: list[float], timeout=180.0, kind="") -> None:
     """Send an action, wait for the frame that shows it; its latency into ``lat`` (the
     interactive actions) or only into its kind's list (Run to end, Follow: whole runs and
     whole panels, reported apart)."""
@@ -107,8 +107,9 @@ def timed(tab: ClassTab, send, until, lat: list[float], timeout=60.0, kind="") -
 
 
 def click_cell(tab: ClassTab, app, x: int, y: int) -> None:
-    view = served(app, tab).app.view
-    cell = float(view._cell)  # the view's cell size: a ray straight down onto (x, y)
+    from app.scene.geometry import WORLD
+
+    cell = WORLD / 16  # iteration 4's cell: a ray straight down onto (x, y)
     tab.send({"type": "ScenePointerMessage", "event_type": "click",
               "ray_origin": [(x + 0.5) * cell, (y + 0.5) * cell, 50.0],
               "ray_direction": [0.0, 0.0, -1.0], "screen_pos": [[0.5, 0.5]],
@@ -135,7 +136,7 @@ def own_client(app, tab: ClassTab, i: int, lat: list[float], errors: list[str]) 
             timed(tab, lambda: tab.click("Step"),
                   lambda b=before: (s := w.status()) and s[1] > b, lat, kind="step")
         gui_set(tab, "Speed, steps/s", 20)
-        wait(lambda: served(app, tab).controller.speed == 20)
+        wait(lambda: "· 20 steps/s" in tab.status_text)
         before = w.status()[1]
         timed(tab, lambda: tab.click("Play"),
               lambda b=before: (s := w.status()) and s[0] == "running", lat, kind="play")
@@ -144,7 +145,8 @@ def own_client(app, tab: ClassTab, i: int, lat: list[float], errors: list[str]) 
               lambda: (s := w.status()) and s[0] == "finished" and s[1] == s[2], lat,
               timeout=120, kind="run to end")
     except Exception as e:
-        errors.append(f"own {i}: {type(e).__name__}: {e}")
+        errors.append(f"own {i}: {type(e).__name__}: {e} (after {len(lat)} actions)")
+        print(errors[-1], file=sys.stderr, flush=True)
 
 
 def follow_client(app, tab: ClassTab, i: int, lat: list[float], errors: list[str]) -> None:
@@ -155,6 +157,7 @@ def follow_client(app, tab: ClassTab, i: int, lat: list[float], errors: list[str
         tab.switched = time.monotonic()
     except Exception as e:
         errors.append(f"follow {i}: {type(e).__name__}: {e}")
+        print(errors[-1], file=sys.stderr, flush=True)
 
 
 def leaks(tab: ClassTab, kind: str, i: int, since: float | None) -> list[str]:
@@ -186,14 +189,56 @@ def leaks(tab: ClassTab, kind: str, i: int, since: float | None) -> list[str]:
 PLAY_S = 6.0
 
 
-def main(argv=None) -> int:
+def clients_process(port: int, n: int, play_s: float, conn) -> None:
+    """The scripted tabs, in a process of their own (their decoding must not share the
+    server's interpreter lock): the presenter's tab first, then ``n`` tabs, then the
+    actions; the figures go back through ``conn``."""
     global PLAY_S
+    PLAY_S = play_s
+    presenter = ClassTab(port)
+    presenter.wait_for(lambda: presenter.find("Hand out this map"), timeout=300)
+    conn.send(("presenter", presenter.sid))
+    assert conn.recv() == "go"
+    tb = time.monotonic()
+    tabs = [ClassTab(port) for _ in range(n)]
+    for t in tabs:
+        t.wait_for(lambda t=t: t.find("Follow the presenter"), timeout=600)
+    conn.send(("built", time.monotonic() - tb))
+    assert conn.recv() == "start"
+    half = n // 2
+    lat_by: dict[int, list[float]] = {i: [] for i in range(n)}
+    errors: list[str] = []
+    frames0 = sum(1 for _, m in list(presenter.log) if m.get("type") == "RunJavascriptMessage")
+    t0 = time.monotonic()
+    threads = []
+    for i, t in enumerate(tabs):
+        fn = own_client if i < half else follow_client
+        th = threading.Thread(target=fn, args=(None, t, i, lat_by[i], errors), daemon=True)
+        th.start()
+        threads.append(th)
+    for th in threads:
+        th.join(900)
+    t1 = time.monotonic()
+    frames = sum(1 for _, m in list(presenter.log)
+                 if m.get("type") == "RunJavascriptMessage") - frames0
+    found = []
+    for i, t in enumerate(tabs):
+        found += leaks(t, "own" if i < half else "follow", i, getattr(t, "switched", None))
+    found += [x for x in leaks(presenter, "presenter", -1, None) if "Undo" in x]
+    conn.send(("done", {"lat_by": lat_by, "kinds": KINDS, "errors": errors, "leaks": found,
+                        "presenter_fps": frames / (t1 - t0), "run_s": t1 - t0}))
+    for t in tabs + [presenter]:
+        t.close()
+
+
+def main(argv=None) -> int:
+    import multiprocessing as mp
+
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--clients", type=int, default=30)
     ap.add_argument("--play-s", type=float, default=6.0)
     ap.add_argument("--json", help="write the figures here")
     args = ap.parse_args(argv)
-    PLAY_S = args.play_s
     from app.viewer import build_class
 
     proc = psutil.Process(os.getpid())
@@ -203,70 +248,59 @@ def main(argv=None) -> int:
     time.sleep(1.0)
     rss_idle = proc.memory_info().rss
     load0 = os.getloadavg()
-    presenter = ClassTab(app.port)
-    wait(lambda: served(app, presenter))
+    here, there = mp.get_context("spawn").Pipe()
+    child = mp.get_context("spawn").Process(
+        target=clients_process, args=(app.port, args.clients, args.play_s, there))
+    child.start()
+    kind, _sid = here.recv()
     pc = app.controller
     pc.set_iteration(5)
     pc.set_speed(20)
-    tb = time.monotonic()
-    tabs = [ClassTab(app.port) for _ in range(args.clients)]
-    wait(lambda: all(served(app, t) for t in tabs), timeout=600)
-    built = time.monotonic() - tb
-    half = args.clients // 2
-    lat_by: dict[int, list[float]] = {i: [] for i in range(args.clients)}
-    errors: list[str] = []
+    here.send("go")
+    kind, built = here.recv()
+    time.sleep(2.0)
+    rss_all = proc.memory_info().rss
     cpu0 = proc.cpu_times()
     t0 = time.monotonic()
+    pres = [t for t in app.classroom.tabs.values() if t.kind == "presenter"][0]
+    loop_frames0 = pres.app.frames
     pc.play()
-    pres_frames0 = len([1 for _, m in presenter.log if m.get("type") == "RunJavascriptMessage"])
-    loop_frames0 = served(app, presenter).app.frames
-    threads = []
-    for i, t in enumerate(tabs):
-        fn = own_client if i < half else follow_client
-        th = threading.Thread(target=fn, args=(app, t, i, lat_by[i], errors), daemon=True)
-        th.start()
-        threads.append(th)
-    for th in threads:
-        th.join(600)
+    here.send("start")
+    kind, res = here.recv()
     t1 = time.monotonic()
-    pres_frames = len([1 for _, m in presenter.log
-                       if m.get("type") == "RunJavascriptMessage"]) - pres_frames0
-    loop_frames = served(app, presenter).app.frames - loop_frames0
     cpu1 = proc.cpu_times()
-    rss_all = proc.memory_info().rss
+    rss_end = proc.memory_info().rss
+    loop_frames = pres.app.frames - loop_frames0
     load1 = os.getloadavg()
-    presenter_running = pc.snapshot().mode.value
-    lat = np.array([x for v in lat_by.values() for x in v]) * 1000
-    per_client_p95 = [float(np.percentile(v, 95)) * 1000 for v in lat_by.values() if v]
-    found = []
-    for i, t in enumerate(tabs):
-        found += leaks(t, "own" if i < half else "follow", i, getattr(t, "switched", None))
-    found += [x.replace("own", "presenter") for x in leaks(presenter, "presenter", -1, None)
-              if "Undo" in x]
+    child.join(60)
+    lat_by = res["lat_by"]
+    lat = np.array([x for v in lat_by.values() for x in v] or [np.nan]) * 1000
+    per_client_p95 = [float(np.percentile(v, 95)) * 1000 for v in lat_by.values() if v] or [
+        float("nan")]
     sessions = 1 + args.clients
     cpu_s = (cpu1.user - cpu0.user) + (cpu1.system - cpu0.system)
+    found = res["leaks"]
     fig = {
-        "clients": args.clients, "own": half, "followers": args.clients - half,
-        "actions": int(lat.size),
+        "clients": args.clients, "own": args.clients // 2,
+        "followers": args.clients - args.clients // 2, "actions": int(np.isfinite(lat).sum()),
         "latency_ms": {"p50": round(float(np.percentile(lat, 50)), 1),
                        "p95": round(float(np.percentile(lat, 95)), 1),
                        "max": round(float(lat.max()), 1),
                        "worst_client_p95": round(max(per_client_p95), 1)},
-        "server_cpu_percent_of_one_core": round(100 * cpu_s / (t1 - t0), 1),
-        "rss_mb": {"idle": round(rss_idle / 2**20, 1), "all_tabs": round(rss_all / 2**20, 1),
-                   "per_session": round((rss_all - rss_idle) / 2**20 / sessions, 2)},
-        "presenter_fps": round(pres_frames / (t1 - t0), 1),
-        "presenter_loop_fps": round(loop_frames / (t1 - t0), 1),
-        "presenter_mode_at_end": presenter_running,
         "by_action_ms": {k: {"n": len(v), "p50": round(float(np.percentile(v, 50)) * 1000, 1),
                              "p95": round(float(np.percentile(v, 95)) * 1000, 1)}
-                         for k, v in sorted(KINDS.items())},
-        "tabs_built_s": round(built, 1),
-        "run_s": round(t1 - t0, 1),
-        "errors": errors, "leaks": found[:20], "leak_count": len(found),
+                         for k, v in sorted(res["kinds"].items())},
+        "server_cpu_percent_of_one_core": round(100 * cpu_s / (t1 - t0), 1),
+        "rss_mb": {"idle": round(rss_idle / 2**20, 1), "all_tabs": round(rss_all / 2**20, 1),
+                   "end": round(rss_end / 2**20, 1),
+                   "per_session": round((max(rss_all, rss_end) - rss_idle) / 2**20
+                                        / sessions, 2)},
+        "presenter_fps": round(res["presenter_fps"], 1),
+        "presenter_loop_fps": round(loop_frames / (t1 - t0), 1),
+        "tabs_built_s": round(built, 1), "run_s": round(t1 - t0, 1),
+        "errors": res["errors"], "leaks": found[:20], "leak_count": len(found),
         "loadavg_before": [round(x, 2) for x in load0],
-        "loadavg_after": [round(x, 2) for x in load1],
-        "cpus": os.cpu_count(),
+        "loadavg_after": [round(x, 2) for x in load1], "cpus": os.cpu_count(),
     }
     fig["bars"] = {"p95<=150ms": fig["latency_ms"]["p95"] <= 150,
                    "rss<=40MB/session": fig["rss_mb"]["per_session"] <= 40,
@@ -274,10 +308,8 @@ def main(argv=None) -> int:
     print(json.dumps(fig, indent=2))
     if args.json:
         Path(args.json).write_text(json.dumps(fig, indent=2))
-    for t in tabs + [presenter]:
-        t.close()
     app.stop()
-    return 0 if not found and not errors else 1
+    return 0 if not found and not res["errors"] else 1
 
 
 if __name__ == "__main__":

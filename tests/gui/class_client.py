@@ -50,6 +50,7 @@ class ClassTab:
         self.steps: list[tuple[float, int]] = []  # (time, step) of the status line
         self.closed = threading.Event()
         self.answered = threading.Event()  # the session question was answered
+        self.status_text = ""  # the newest status line ("**ready** · step 0 / 0 ...")
         self.lock = threading.Lock()
         threading.Thread(target=self._read, daemon=True).start()
 
@@ -90,23 +91,26 @@ class ClassTab:
             uuid = msg["uuid"]
             with self.lock:
                 if t == "GuiUpdateMessage":
-                    self.gui.setdefault(uuid, {}).update(msg.get("updates", {}))
+                    props = self.gui.setdefault(uuid, {})
+                    props.update(msg.get("updates", {}))
                 elif t == "GuiRemoveMessage":
                     self.gui.pop(uuid, None)
+                    props = {}
                 else:
                     props = dict(msg.get("props", {}))
                     props["_type"] = t
                     self.gui[uuid] = props
-            self._status(now)
+            self._status(now, props)
 
-    def _status(self, now: float) -> None:
-        for props in list(self.gui.values()):
-            m = STEP.search(str(props.get("_markdown", props.get("markdown", ""))))
-            if m:
-                step = int(m.group(1).replace(",", ""))
-                if not self.steps or self.steps[-1][1] != step:
-                    self.steps.append((now, step))
-                return
+    def _status(self, now: float, props: dict) -> None:
+        """Only the element that changed is read (a tab has hundreds)."""
+        text = str(props.get("_markdown", props.get("markdown", "")))
+        m = STEP.search(text)
+        if m:
+            self.status_text = text
+            step = int(m.group(1).replace(",", ""))
+            if not self.steps or self.steps[-1][1] != step:
+                self.steps.append((now, step))
 
     # -- what the tab shows
     def find(self, label: str) -> str | None:
@@ -135,7 +139,7 @@ class ClassTab:
             got = fn()
             if got:
                 return got
-            time.sleep(0.02)
+            time.sleep(0.05)
         raise TimeoutError(f"a class tab waited {timeout:.0f} s in vain")
 
     def close(self) -> None:

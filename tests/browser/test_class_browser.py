@@ -1,0 +1,106 @@
+"""A class server in real Chromium (issue 28): three tabs, a presenter, a follower and an
+own session.  The follower shows the presenter's step; the own-session tab shows its own
+edit; a click in either of those changes nothing in the presenter's view (its pixels and
+its map)."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+from conftest import Page
+
+
+@pytest.fixture()
+def klass(tmp_path):
+    from app.viewer import build_class
+
+    a = build_class("127.0.0.1", 0, None, tmp_path / "last.json", sessions="per-tab")
+    yield a
+    a.stop()
+
+
+def _tab(app, page: Page):
+    """The server's Tab for a page (its id in the page's sessionStorage)."""
+    sid = page.page.evaluate("() => window.sessionStorage.getItem('sfc-viewer-session')")
+    deadline = time.time() + 60
+    while time.time() < deadline:
+        for t in list(app.classroom.tabs.values()):
+            if t.sid == sid and t.app is not None:
+                return t
+        time.sleep(0.1)
+    raise AssertionError("no served tab for the page")
+
+
+def _cell_xy(tab, page: Page, x: int, y: int) -> tuple[float, float]:
+    view = tab.app.view
+    u, v, depth = view.project(tab.client.camera, view.cell_centres_world([(x, y)]))
+    assert depth[0] > 0
+    box = page.canvas_box()
+    return box["x"] + float(u[0]) * box["width"], box["y"] + float(v[0]) * box["height"]
+
+
+def _open(browser, app) -> Page:
+    ctx = browser.new_context(viewport={"width": 1280, "height": 800})
+    p = Page(ctx.new_page(), app)
+    p.open()
+    return p
+
+
+def test_presenter_follower_and_own_session_in_three_tabs(browser, klass) -> None:
+    presenter = _open(browser, klass)
+    pt = _tab(klass, presenter)
+    assert pt.kind == "presenter"
+    follower = _open(browser, klass)
+    own = _open(browser, klass)
+    ot = _tab(klass, own)
+    assert ot.kind == "own"
+    # The second tab follows the presenter with its one button.
+    follower.page.get_by_role("button", name="Follow the presenter").click()
+    follower.wait_text("Following the presenter")
+    ft = _tab(klass, follower)
+    assert ft.kind == "follow"
+    follower.wait_frames(3)
+
+    # The presenter steps; the follower shows that step, the own session does not move.
+    for _ in range(3):
+        presenter.page.get_by_role("button", name="Step").click()
+    presenter.wait_text("step 3 /")
+    follower.wait_text("step 3 /", timeout=60)
+    assert "step 0 /" in own.page.inner_text("body")
+
+    presenter.wait_frames(5)
+    time.sleep(1.0)
+    before_map = klass.controller.scenario_json()
+    before_px = presenter.canvas_pixels()
+
+    # The own session's tab: a click on a free cell not yet sensed toggles it there.
+    own_px = own.canvas_pixels()
+    own.page.mouse.click(*_cell_xy(ot, own, 6, 1))
+    own.wait_text("Undo toggle (6, 1)", timeout=60)
+    assert ot.controller.scenario_json() != before_map
+    own.wait_pixels_change(own_px, timeout=60)
+
+    # The follower's click and Step are refused; the presenter's map stays.
+    follower.page.mouse.click(*_cell_xy(ft, follower, 6, 1))
+    follower.page.get_by_role("button", name="Step").click()
+    deadline = time.time() + 30
+    while ft.app.panel.refused_clicks < 2:
+        assert time.time() < deadline, "the follower's actions were not refused"
+        time.sleep(0.1)
+    assert klass.controller.scenario_json() == before_map
+    assert klass.controller.snapshot().clock == 3
+
+    # ... and the presenter's view: the same pixels as before either click.
+    presenter.wait_frames(5)
+    time.sleep(1.0)
+    after_px = presenter.canvas_pixels()
+    changed = int((np.abs(after_px - before_px).sum(axis=2) > 30).sum())
+    assert changed < 20, f"{changed} pixels of the presenter's view changed"
+    assert "step 3 /" in presenter.page.inner_text("body")
+    assert "Undo toggle" not in presenter.page.inner_text("body")
+    for p in (presenter, follower, own):
+        assert all(u.startswith(f"http://127.0.0.1:{klass.port}") or u.startswith("data:")
+                   or u.startswith("blob:") for u in p.requests), p.requests
+        p.page.context.close()
