@@ -248,9 +248,6 @@ def _msgspec_message(message: str) -> str:
     if re.fullmatch(r"obstacles\.shapes\[\d+\]\.type", where):
         what += ("; expected 'rect', 'circle' or 'polygon' (2D), or 'box', 'sphere' or "
                  "'cylinder' (3D)")
-    if re.fullmatch(r"dynamic\[\d+\]\.(cells|mover)\[\d+\]", where) and \
-            what == "expected array of length 2":
-        what += " (x, y): a changing map runs on a 2D curve only"
     return f"{where}: {what}"
 
 
@@ -487,10 +484,6 @@ MOSAIC_NO_CLOCK = (
     "in O, never visited), and the clocked planner (waits, retries, movers) steps one move "
     "between equal cells, which a mosaic's are not; drop 'regions' and run the map on one "
     "curve at the finest iteration to keep the schedule")
-VOXELS_NO_CLOCK = (
-    "a schedule's spans and movers are cells (x, y) of one plane, a mover stepping between "
-    "its 4 neighbours; plan the voxels without 'dynamic', or a layer as a 2D scenario "
-    "with it")
 
 
 def _check_dynamic(spec: ScenarioSpec, mask: np.ndarray, cells: np.ndarray | None,
@@ -516,9 +509,6 @@ def _check_dynamic(spec: ScenarioSpec, mask: np.ndarray, cells: np.ndarray | Non
                              f"{mosaic_regions} regions)")
         return
     check_timing(spec.patience, spec.retry, spec.retries, index_grid(cells).shape[-1])
-    if spec.dynamic and cells.shape[1] == 3:
-        raise ValueError(f"dynamic: a changing map runs on a 2D curve only; curve "
-                         f"{spec.curve!r} is 3D ({VOXELS_NO_CLOCK})")
     if spec.dynamic:
         check_entries(spec.dynamic, index_grid(cells), mask)
 

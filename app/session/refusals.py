@@ -19,3 +19,7 @@ COMPARE_CHANGING_CURVE = (
 COMPARE_CHANGING_STRATEGY = (
     "compare: B's strategy {strategy}: a changing map runs the paper's rule only; "
     "compare agent counts instead (B's agents)")
+VOXELS_CHANGING = (
+    "scenario: {name!r} has obstacles that move, and the viewer draws voxels without a "
+    "clock (their movers and spans would not be shown); sfc-viewer run plans it with its "
+    "schedule, and the viewer shows it without 'dynamic'")

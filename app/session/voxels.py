@@ -23,6 +23,7 @@ from sfc_core.map import random_mask
 from sfc_core.scenario import Scenario
 
 from .inputs import UserError, coord, random_inputs
+from .refusals import VOXELS_CHANGING
 from .mode import Mode
 from .timeline import Run
 
@@ -157,6 +158,8 @@ class VoxelMap:
             raise UserError("scenario: compare mode runs on 2D curves only; turn compare "
                             f"off before loading the 3D scenario {sc.name!r}")
         check_view_iteration(sc.curve, sc.iteration, "scenario")
+        if sc.spec.dynamic:  # drawn static it would be another map than the file's
+            raise UserError(VOXELS_CHANGING.format(name=sc.name))
         layout = lattice_layout(sc.curve, sc.iteration)
         mask = np.asarray(sc.blocked_mask(), bool).copy()
         starts = list(sc.starts)

@@ -938,7 +938,8 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                     for i in range(k):
                         if team[i, Col.STATUS] != AgentStatus.FAILED:
                             c = team[i, Col.CELL]
-                            gap = min(gap, abs(xs[c] - xs[w]) + abs(ys[c] - ys[w]))
+                            gap = min(gap, abs(xs[c] - xs[w]) + abs(ys[c] - ys[w])
+                                      + abs(zs[c] - zs[w]))  # zs: 0 in 2D
                     if gap <= TRACK:
                         movers_on[w] += 1
                         mover_cell[j] = w

@@ -64,11 +64,11 @@ class DynamicEntry(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     """One ``dynamic`` entry as written: which keys are present says its kind (``UNSET``
     keys are left out of a saved file, so an entry round-trips as it was written)."""
 
-    cells: list[tuple[int, int]] | msgspec.UnsetType = msgspec.UNSET
+    cells: list[tuple[int, ...]] | msgspec.UnsetType = msgspec.UNSET  # (x, y) or (x, y, z)
     indices: list[int] | msgspec.UnsetType = msgspec.UNSET
     appear: int | msgspec.UnsetType = msgspec.UNSET
     vanish: int | None | msgspec.UnsetType = msgspec.UNSET
-    mover: list[tuple[int, int]] | msgspec.UnsetType = msgspec.UNSET
+    mover: list[tuple[int, ...]] | msgspec.UnsetType = msgspec.UNSET
     start: int | msgspec.UnsetType = msgspec.UNSET
     loop: bool | msgspec.UnsetType = msgspec.UNSET
     random_movers: int | msgspec.UnsetType = msgspec.UNSET
@@ -192,23 +192,38 @@ def _time(value: int, where: str) -> int:
     return int(value)
 
 
+def _cell(c: Sequence[Any]) -> str:
+    return "(" + ", ".join(str(v) for v in c) + ")"
+
+
 def _xy_to_index(xy: Sequence[Sequence[int]], grid: np.ndarray, where: str) -> np.ndarray:
-    """Waypoint indices of cells ``(x, y)``; ValueError naming the first outside the grid."""
-    height, width = grid.shape
+    """Waypoint indices of cells ``(x, y)`` on a ``[y, x]`` grid, ``(x, y, z)`` on a voxel
+    ``[z, y, x]`` grid; ValueError naming the first of the other dimension or outside."""
+    dim = grid.ndim
+    for i, c in enumerate(xy):
+        if len(c) != dim:
+            raise ValueError(f"{where}[{i}]: {_cell(c)} has {len(c)} coordinates; the grid is "
+                             f"{dim}D, so a cell is {'(x, y, z)' if dim == 3 else '(x, y)'}")
     try:
-        arr = np.asarray(xy, dtype=np.int64).reshape(-1, 2)
+        arr = np.asarray(xy, dtype=np.int64).reshape(-1, dim)
     except OverflowError:  # past int64: compared as Python ints, and refused below
-        arr = np.asarray(xy, dtype=object).reshape(-1, 2)
-    x, y = arr[:, 0], arr[:, 1]
-    bad = np.flatnonzero((x < 0) | (x >= width) | (y < 0) | (y >= height))
-    if bad.size:
-        i = int(bad[0])
-        raise ValueError(f"{where}[{i}]: ({x[i]}, {y[i]}) is outside the {width} x {height} "
-                         f"grid (x 0..{width - 1}, y 0..{height - 1})")
-    idx = grid[y.astype(np.int64), x.astype(np.int64)].astype(np.int64)
+        arr = np.asarray(xy, dtype=object).reshape(-1, dim)
+    shape = grid.shape[::-1]  # (width, height[, depth])
+    bad = np.zeros(len(arr), dtype=bool)
+    for a in range(dim):
+        bad |= (arr[:, a] < 0) | (arr[:, a] >= shape[a])
+    bad_at = np.flatnonzero(bad)
+    if bad_at.size:
+        i = int(bad_at[0])
+        size = " x ".join(str(v) for v in shape)
+        ranges = ", ".join(f"{n} 0..{m - 1}" for n, m in zip("xyz", shape))
+        raise ValueError(f"{where}[{i}]: {_cell(arr[i])} is outside the {size} grid "
+                         f"({ranges})")
+    at = tuple(arr[:, a].astype(np.int64) for a in reversed(range(dim)))
+    idx = grid[at].astype(np.int64)
     if (idx < 0).any():  # a lattice that is not a full rectangle
         i = int(np.flatnonzero(idx < 0)[0])
-        raise ValueError(f"{where}[{i}]: ({x[i]}, {y[i]}) is not a cell of the curve")
+        raise ValueError(f"{where}[{i}]: {_cell(arr[i])} is not a cell of the curve")
     return idx
 
 
@@ -224,7 +239,7 @@ def _indices(values: Sequence[int] | np.ndarray, n: int, where: str) -> np.ndarr
     return idx.astype(np.int64)
 
 
-def _check_walk(xy: list[tuple[int, int]], idx: np.ndarray, static_blocked: np.ndarray,
+def _check_walk(xy: list[tuple[int, ...]], idx: np.ndarray, static_blocked: np.ndarray,
                 loop: bool, where: str) -> None:
     if len(xy) == 0:
         raise ValueError(f"{where}.mover: a mover needs at least one cell")
@@ -232,16 +247,15 @@ def _check_walk(xy: list[tuple[int, int]], idx: np.ndarray, static_blocked: np.n
     on_wall = np.flatnonzero(static_blocked[idx])
     if on_wall.size:
         i = int(on_wall[0])
-        raise ValueError(f"{where}.mover[{i}]: ({pts[i, 0]}, {pts[i, 1]}) is a static "
-                         "obstacle")
+        raise ValueError(f"{where}.mover[{i}]: {_cell(pts[i])} is a static obstacle")
     jump = np.flatnonzero(np.abs(np.diff(pts, axis=0)).sum(axis=1) > 1)
     if jump.size:
         i = int(jump[0]) + 1
-        raise ValueError(f"{where}.mover[{i}]: ({pts[i, 0]}, {pts[i, 1]}) is not next to "
-                         f"({pts[i - 1, 0]}, {pts[i - 1, 1]})")
+        raise ValueError(f"{where}.mover[{i}]: {_cell(pts[i])} is not next to "
+                         f"{_cell(pts[i - 1])}")
     if loop and np.abs(pts[-1] - pts[0]).sum() > 1:
-        raise ValueError(f"{where}.loop: the last cell ({pts[-1, 0]}, {pts[-1, 1]}) is not "
-                         f"next to the first ({pts[0, 0]}, {pts[0, 1]}), so the walk cannot "
+        raise ValueError(f"{where}.loop: the last cell {_cell(pts[-1])} is not "
+                         f"next to the first {_cell(pts[0])}, so the walk cannot "
                          "repeat")
 
 
@@ -311,26 +325,38 @@ def _merged_spans(owner: np.ndarray, t0: np.ndarray, t1: np.ndarray, n: int
     return ptr.astype(np.int32), t0.astype(np.int64), t1.astype(np.int64)
 
 
+def draws(grid: np.ndarray) -> int:
+    """The random draw of a walker's step: 0..11 on a 2D grid (12 is a multiple of every
+    degree 1..4), 0..59 on voxels (60, of every degree 1..6), so the choice is uniform."""
+    return 12 if grid.ndim == 2 else 60
+
+
 def _step_table(grid: np.ndarray, static_blocked: np.ndarray) -> np.ndarray:
-    """(n, 12) int32: a walker on v drawing r in 0..11 goes to its (r mod deg)-th free
-    4-neighbour (12 is a multiple of every degree 1..4, so the choice is uniform); with no
-    free neighbour it stays on v."""
+    """(n, R) int32, R = ``draws(grid)``: a walker on v drawing r in 0..R-1 goes to its
+    (r mod deg)-th free neighbour (4 in 2D, 6 on voxels); with none free it stays on v."""
     n = len(static_blocked)
-    height, width = grid.shape
-    nbr = np.full((n, 4), -1, dtype=np.int64)
-    ys, xs = np.nonzero(grid >= 0)
-    v = grid[ys, xs].astype(np.int64)
-    for d, (dx, dy) in enumerate(((0, 1), (0, -1), (1, 0), (-1, 0))):
-        x2, y2 = xs + dx, ys + dy
-        ok = (x2 >= 0) & (x2 < width) & (y2 >= 0) & (y2 < height)
+    dim = grid.ndim
+    # In the grid's own axes, (dy, dx) or (dz, dy, dx): y + 1, y - 1, x + 1, x - 1 (the
+    # order seeded 2D walks were always drawn in), then z + 1, z - 1.
+    steps = [(1, 0), (-1, 0), (0, 1), (0, -1)] if dim == 2 else [
+        (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1), (1, 0, 0), (-1, 0, 0)]
+    nbr = np.full((n, len(steps)), -1, dtype=np.int64)
+    at = np.nonzero(grid >= 0)  # grid's own axes: (y, x) or (z, y, x)
+    v = grid[at].astype(np.int64)
+    for d, delta in enumerate(steps):
+        to = [a + o for a, o in zip(at, delta)]
+        ok = np.ones(len(v), dtype=bool)
+        for a, size in zip(to, grid.shape):
+            ok &= (a >= 0) & (a < size)
         u = np.full(len(v), -1, dtype=np.int64)
-        u[ok] = grid[y2[ok], x2[ok]]
+        u[ok] = grid[tuple(a[ok] for a in to)]
         u[(u >= 0) & static_blocked[np.maximum(u, 0)]] = -1
         nbr[v, d] = u
     nbr = np.take_along_axis(nbr, np.argsort(nbr < 0, axis=1, kind="stable"), axis=1)
     deg = np.maximum((nbr >= 0).sum(axis=1), 1)
-    pick = nbr[:, None, :].repeat(12, axis=1)  # (n, 12, 4)
-    r = np.arange(12)[None, :] % deg[:, None]  # (n, 12)
+    big_r = draws(grid)
+    pick = nbr[:, None, :].repeat(big_r, axis=1)  # (n, R, 4 or 6)
+    r = np.arange(big_r)[None, :] % deg[:, None]  # (n, R)
     table = np.take_along_axis(pick, r[:, :, None], axis=2)[:, :, 0]
     own = np.arange(n, dtype=np.int64)[:, None]
     return np.where(table >= 0, table, own).astype(np.int32)
@@ -351,20 +377,21 @@ def _random_walks(entries: list[tuple[int, int]], grid: np.ndarray, static_block
     out[0] = np.concatenate(firsts) if firsts else []
     if horizon == 0 or w == 0:
         return out.T.copy()
-    # Positions are kept times 12 (the table's values too), so a step is one add and one
+    # Positions are kept times R (the table's values too), so a step is one add and one
     # take: a third fewer numpy calls in the one loop that cannot be vectorised.
-    table = (_step_table(grid, static_blocked) * 12).ravel()
-    out[0] *= 12
+    big_r = draws(grid)
+    table = (_step_table(grid, static_blocked) * big_r).ravel()
+    out[0] *= big_r
     block = max(1, min(horizon, (1 << 22) // w))
     idx = np.empty(w, dtype=np.int32)
     for t0 in range(0, horizon, block):
         steps = min(block, horizon - t0)
-        r = np.concatenate([g.integers(0, 12, size=(steps, k), dtype=np.int32)
+        r = np.concatenate([g.integers(0, big_r, size=(steps, k), dtype=np.int32)
                             for g, (k, _) in zip(gens, entries)], axis=1)
         for s in range(steps):
             np.add(out[t0 + s], r[s], out=idx)
             np.take(table, idx, out=out[t0 + s + 1])
-    out //= 12
+    out //= big_r
     return out.T.copy()
 
 
@@ -378,7 +405,7 @@ def compile_schedule(entries: Iterable[DynamicEntry | Mapping[str, Any]] | None,
     ``MAX_WALK_CELLS`` cells), then stay."""
     static_blocked = np.asarray(static_blocked, dtype=bool)
     grid = np.asarray(cells_to_index)
-    assert grid.shape == (side, side) and len(static_blocked) == n
+    assert grid.shape == (side,) * grid.ndim and len(static_blocked) == n
     checked = check_entries(entries or [], grid, static_blocked)
     if not checked:
         return empty_schedule(n)

@@ -194,9 +194,9 @@ class MultiAgentPlanner:
         self._changes = self._changes_of(schedule, n, self._lattice)
         movers = len(self._changes.walk_start)
         dynamic = movers > 0 or int(self._changes.span_ptr[-1]) > 0
-        if dynamic and graph.dim != 2:  # the movers' gaps to agents are measured in x and y
-            raise ValueError("dynamic: obstacles that change with time run on a 2D curve; "
-                             "this one is 3D")
+        # On voxels the kernel's gaps between movers and agents are measured in x and y only:
+        # never more than the 6-neighbour distance, so a mover is looked at no later than
+        # it could be met (safe, if it tracks a few more movers than it needs to).
         if dynamic and (patience < 0 or retries < 0 or (retry is not None and retry < 1)):
             raise ValueError(f"patience, retry, retries: {patience}, {retry}, {retries} must be "
                              ">= 0, >= 1 and >= 0")

@@ -231,15 +231,9 @@ def test_a_start_as_a_voxel_and_a_team_of_voxel_starts() -> None:
     assert result.metrics.coverage == 100.0
 
 
-def test_dynamic_and_mosaics_refuse_3d_by_name() -> None:
-    assert error(dynamic=[{"indices": [3], "appear": 2}]) == (
-        "dynamic: a changing map runs on a 2D curve only; curve 'hilbert3d' is 3D (a "
-        "schedule's spans and movers are cells (x, y) of one plane, a mover stepping between "
-        "its 4 neighbours; plan the voxels without 'dynamic', or a layer as a 2D scenario "
-        "with it)")
-    assert error(dynamic=[{"cells": [[1, 0, 0]]}]) == (
-        "dynamic[0].cells[0]: expected array of length 2 (x, y): a changing map runs on a "
-        "2D curve only")
+def test_mosaics_refuse_3d_by_name() -> None:
+    # A changing map runs on voxels since issue 26 (tests/core/test_dynamic_voxels.py).
+    assert scenario({}, dynamic=[{"indices": [3], "appear": 2}]).schedule().spans_at(2)[3]
     region = {"rect": [0, 0, 1, 1], "iteration": 2, "curve": "hilbert3d"}
     with pytest.raises(ScenarioError, match=r"^regions\[0\].curve: 'hilbert3d' is 3D"):
         parse_scenario(json.dumps({"regions": [region]}))

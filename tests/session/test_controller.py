@@ -88,8 +88,12 @@ def test_a_mosaic_loads_with_its_geometry(ctl: Controller) -> None:
     np.testing.assert_array_equal(s.blocked, sc.blocked_mask())
 
 
+# A voxel map with a clock: the viewer refuses it in one line (docs/guide/map-kinds.md).
+CLOCKED_VOXELS = {"warehouse_forklifts_3d"}
+
+
 @pytest.mark.parametrize("name", sorted(p.stem for p in STATIC.glob("*.json")
-                                        if p.stem not in MOSAICS))
+                                        if p.stem not in MOSAICS | CLOCKED_VOXELS))
 def test_every_static_scenario_loads(ctl: Controller, name: str) -> None:
     ctl.load_static(name)
     s = ctl.snapshot()
@@ -98,6 +102,15 @@ def test_every_static_scenario_loads(ctl: Controller, name: str) -> None:
         sc.curve, sc.iteration, sc.start, sc.name)
     np.testing.assert_array_equal(s.blocked, sc.blocked_mask())
     assert s.mode == Mode.READY
+
+
+def test_a_voxel_map_with_a_clock_is_refused_by_name(ctl: Controller) -> None:
+    before = ctl.snapshot().scenario_name
+    for name in sorted(CLOCKED_VOXELS):
+        with pytest.raises(UserError, match=r"^scenario: .* has obstacles that move, and the "
+                           r"viewer draws voxels without a clock"):
+            ctl.load_static(name)
+    assert ctl.snapshot().scenario_name == before  # the map shown stays
 
 
 def test_unknown_static_name(ctl: Controller) -> None:
