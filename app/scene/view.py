@@ -60,6 +60,9 @@ from .compare_grid import COMPARE_LAYOUTS, OFFSET, SIDE_BY_SIDE, CompareGrid
 from .curve import CURVE_MAX_ITERATION, draw_curve, lift_labels
 from .geometry import (WORLD, Z_CURVE, Z_MARK, Z_PATH, Z_ROUTE, camera_pose_for, project,
                        square)
+from .follow import CameraFollow, view_centre, zoomed_pose
+from .legend import entries as legend_entries
+from .scene_legend import SceneLegend, framing
 from .handover import HandoverMarks
 from .markers import Markers
 from .movers import MoverLayer
@@ -79,6 +82,7 @@ from .voxels import VoxelLayers, voxel_camera_pose
 # steps a frame, p would only flicker next to the agent and a short R is left out.
 TEACHING_SPEED = 100.0
 DETECT_BATCH_S = 0.5  # while playing fast, new detections are sent at most this often
+LEGEND_S = 0.5  # while playing, the legend in the scene looks at what is drawn this often
 CAMERA_NEAR = 0.1
 # The 2D camera shows 1.12 WORLD of height: 12 px of an 800 px canvas is 0.0168 WORLD.
 MARKER_MIN = 0.0084 * WORLD * 1.2  # a marker's point_size floor (2x wide), with a margin
@@ -148,7 +152,12 @@ class SceneView:
         # high contrast; ``cell_palette`` is what the cells are drawn in.
         self.presentation = False
         self.cell_palette = PALETTE
+        self.camera_follow = CameraFollow()  # the 2D camera's zoom and follow (issue 22 §5)
         self._build_static()
+        # The legend beside the grid (issue 22 §2), off until the View tab turns it on;
+        # while playing it is looked at every LEGEND_S.
+        self.scene_legend = SceneLegend(self.scene)
+        self._legend_time = -1e9
         self.trajectory = TrajectoryLayer(self, TrajectoryOverlay())  # issue 14
 
     # ---- static nodes
@@ -247,6 +256,75 @@ class SceneView:
         snap = self._snap if snap is None else snap
         return (snap is not None and snap.compare is not None and not self.voxel_mode
                 and getattr(snap, "dim", 2) != 3 and self.compare_layout == SIDE_BY_SIDE)
+    def set_zoom(self, zoom: int) -> None:
+        """Show 1/zoom of the grid's side (1: the whole grid), in every tab now."""
+        with self.lock:
+            self.camera_follow.zoom = int(zoom)
+            self.camera_follow.sent = None
+            self._point_cameras()
+
+    def set_scene_legend(self, on: bool) -> None:
+        """The legend drawn in the scene beside the grid (and the 2D camera framing both)."""
+        with self.lock:
+            self.scene_legend.set_enabled(on)
+            self._legend_time = -1e9
+            if on and self._snap is not None and not self.voxel_mode:
+                self._sync_scene_legend(self._snap)
+            self._point_cameras()
+
+    def _sync_scene_legend(self, snap) -> None:
+        lg = self.scene_legend
+        if not lg.enabled or self.voxel_mode:
+            return
+        now = self.clock()
+        if _playing(snap) and now - self._legend_time < LEGEND_S:
+            return
+        self._legend_time = now
+        rows = lg.rows
+        lg.update(legend_entries(snap, self))
+        if lg.rows != rows:  # the camera frames the legend's rows
+            self._point_cameras()
+
+    def set_follow(self, on: bool) -> None:
+        """Keep the 2D view centred on the agent (inside the grid) in every tab."""
+        with self.lock:
+            self.camera_follow.follow = bool(on)
+            self.camera_follow.sent = None
+            self._point_cameras()
+
+    def _flat_view(self) -> bool:
+        """Whether the camera is the plain 2D top view that zoom and follow move."""
+        return not (self.mode_3d or self.voxel_mode or self._wide)
+
+    def _view_centre(self) -> tuple[float, float]:
+        f = self.camera_follow
+        agent = None
+        if f.follow and self._snap is not None and self._side:
+            try:
+                agent = self.centre(int(self._snap.current))[:2]
+            except (IndexError, TypeError, ValueError):
+                agent = None
+        return view_centre(f.zoom, agent)  # type: ignore[arg-type]
+
+    def _follow_cameras(self) -> None:
+        """In a drawn frame: move every tab's camera with the agent (follow on), only when
+        the view's centre changed; untouched while neither zoom nor follow was ever set."""
+        f = self.camera_follow
+        if not self._flat_view() or (not f.active and f.sent is None):
+            return
+        cx, cy = self._view_centre()
+        key = (round(cx, 4), round(cy, 4), float(f.zoom))
+        if key == f.sent:
+            return
+        f.sent = key
+        pose = zoomed_pose(self.camera_pose(), f.zoom, (cx, cy))
+        for client in self.server.get_clients().values():
+            try:  # only the pose: the fov and near plane stay as apply_camera set them
+                client.camera.position = pose["position"]
+                client.camera.look_at = pose["look_at"]
+            except Exception:  # a tab that just left, or has not sent its camera yet
+                pass
+
     def set_presentation(self, on: bool) -> None:
         """Presentation mode on or off: the grid is built again at the new sizes."""
         with self.lock:
@@ -388,6 +466,14 @@ class SceneView:
             except Exception:  # a tab that has not sent its canvas size yet
                 aspect = None
             pose = self.camera_pose_for(self.mode_3d, wide=True, aspect=aspect)
+        if self._flat_view() and self.camera_follow.active:
+            pose = zoomed_pose(pose, self.camera_follow.zoom, self._view_centre())
+        elif self._flat_view() and self.scene_legend.enabled:
+            try:
+                aspect = float(camera.aspect) if camera is not None else None
+            except Exception:  # a tab that has not sent its canvas size yet
+                aspect = None
+            pose = framing(pose, aspect, self.scene_legend.rows)
         target = self.server.initial_camera if camera is None else camera
         target.fov = pose["fov"]
         # The near plane at 0.1, not viser's 0.01: ten times the depth resolution, which
@@ -463,6 +549,7 @@ class SceneView:
             else:
                 self._update_markers(snap)
             self.disc.update(self.centre(snap.current))
+            self._follow_cameras()
             if beside:  # B's cells change in the frame A's do: both show one step
                 self.compare_grid.update(snap, self._grid_key, show_truth=self.show_truth,
                                          show_curve=self.show_curve,
@@ -484,6 +571,8 @@ class SceneView:
             self.handovers.update(snap, self._centres, self._grid_key)
             self.trajectory.update(snap, self._grid_key, self._block_height() * 0.55
                                    if self.mode_3d else 0.0)
+            if not self.mode_3d:
+                self._sync_scene_legend(snap)
             dt = time.perf_counter() - t0
             self.last_frame_seconds = dt
             if rebuilt:
@@ -527,6 +616,7 @@ class SceneView:
         entering = not self.voxel_mode
         if entering:
             self.voxel_mode = True
+            self.scene_legend.clear()
             self._set_2d_visible(False)
             self.blocks3d.update(snap, mode_3d=False, show_truth=False, fast=False,
                                  image_key=None, grid_key=None, centres=self._centres,
