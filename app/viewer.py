@@ -293,8 +293,14 @@ class App:
         return self
 
     def _loop(self) -> None:
+        from .heap import TRIM_EVERY_S, trim
+
         last = time.perf_counter()
+        trimmed = last
         while not self._stop.is_set():
+            if last - trimmed > TRIM_EVERY_S:  # freed memory back to the system (app.heap)
+                trimmed = last
+                trim()
             running = self._mode() == "running"
             period = 1.0 / min(FPS, self.view.frame_rate())
             if running:
@@ -387,6 +393,9 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
     # in a thread holding no lock: compiled by that scenario's load, under the controller's
     # lock, a cold cache stalled every tab for minutes (sfc_core.warm, issue 25's soak).
     kernels_warm = threading.Event()
+    from .heap import limit_arenas
+
+    limit_arenas()  # before the server's threads start (app.heap: the soak's RSS)
 
     def warm() -> None:
         try:

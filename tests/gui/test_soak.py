@@ -17,6 +17,7 @@ end and recorded in docs/security.md."""
 
 from __future__ import annotations
 
+import collections
 import importlib.util
 import json
 import logging
@@ -85,6 +86,11 @@ class SoakTab(Tab):
 
     ended: str = ""
 
+    def __init__(self, app, answers: bool = False) -> None:
+        super().__init__(app, answers)
+        # The types of the last messages only: this process's RSS is the server's.
+        self.types = collections.deque(self.types, maxlen=1000)  # type: ignore[assignment]
+
     def _read(self) -> None:
         super()._read()
         self.ended = f"connection ended ({self.ws.close_code} {self.ws.close_reason!r})"
@@ -127,6 +133,19 @@ def scene_differences(app, page) -> list[str]:
               or (pts is not None and g["pts"] != pts)):
             out.append(f"{n} ({kind}): server {pos.round(3).tolist()} {h.visible} {pts}, "
                        f"page {g}")
+    return out
+
+
+def _census(app) -> dict[str, int]:
+    """What could grow: viser's persistent buffer and client states, and Python's objects by
+    type (the soak prints what grew most when RSS does)."""
+    import gc
+
+    ws = app.server._websock_server  # viser's own structures
+    out = {"buffer messages": len(ws._broadcast_buffer.message_from_id),
+           "client states": len(ws._client_state_from_id),
+           "scene nodes": len(app.server.scene._handle_from_node_name)}
+    out.update(collections.Counter(type(o).__name__ for o in gc.get_objects()))
     return out
 
 
@@ -269,6 +288,7 @@ def test_the_server_holds_up_for_ten_minutes(tmp_path) -> None:
             t.start()
         time.sleep(min(60.0, SECONDS / 2))
         rss_first = _rss()
+        census_first = _census(app)
         time.sleep(max(0.0, SECONDS - (time.time() - t0)))
         stop.set()
         for t in threads:
@@ -279,6 +299,7 @@ def test_the_server_holds_up_for_ten_minutes(tmp_path) -> None:
         app.request_redraw()
         time.sleep(2.0)
         rss_end = _rss()
+        census_end = _census(app)
         final = app.controller.scenario_json()
         frame = app.sync.frame
         # Chromium applies the last frame in its own time (software GL, under load).
@@ -301,6 +322,9 @@ def test_the_server_holds_up_for_ten_minutes(tmp_path) -> None:
     print(f"soak {SECONDS:.0f} s: RSS {rss_first >> 20} -> {rss_end >> 20} MB, frame {frame}, "
           f"actions {dict(sorted(done.items()))}, {refusals.count} one-line refusals, "
           f"event loop's longest stall {stall['max']:.2f} s, load {load_start} -> {load_end}")
+    grew = sorted(((census_end.get(k, 0) - v, k) for k, v in census_first.items()),
+                  reverse=True)[:12]
+    print("grew most from minute 1 to the end:", grew)
     assert (problems, errors.bad) == ([], []), (problems[:10], errors.bad[:10])
     assert done.get("json", 0) > 0 and done.get("click", 0) > 0, done
     assert abs(rss_end - rss_first) <= 0.10 * rss_first, (rss_first >> 20, rss_end >> 20)
