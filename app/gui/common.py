@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from viser import GuiApi, ViserServer
@@ -70,7 +70,7 @@ class TabContext:
     controller: Controller
     view: SceneView
     on: Callable[..., None]
-    guard: Callable[[str, Callable[[], Any], Any], None]
+    guard: Callable[..., None]  # (title, fn, client, wait=False): Panel.guard
     notify: Notify
     request_redraw: Callable[[], None]
     stop_run: Callable[[], None]

@@ -91,7 +91,7 @@ class FilesTab:
                 return
             f = uploaded_file(event)  # this tab's file: the button's value is every tab's
             self.ctx.guard("Upload", lambda: self.upload_file(event.client, f.name, f.content),
-                           event.client)
+                           event.client, wait=True)  # a file is not a click: it waits its turn
 
     def sync(self, snap) -> None:
         """The Scenario dropdown: the static scenario the map was loaded from, while it is

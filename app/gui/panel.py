@@ -43,6 +43,7 @@ if TYPE_CHECKING:
 
 PANEL_WIDTH_PX = 24 * 16  # viser's control_width="large" (24em of 16 px)
 BUSY_AFTER_S = 0.3  # an action taking longer says it is working, and refuses other clicks
+UPLOAD_WAIT_S = 300.0  # an upload waits this long for the action working before it
 TEXT_HZ = 2.0  # timeline, metrics and log refresh rate while playing
 DEFAULT_TITLE = "Example 1"  # the default scenario, as the restored-session offer names it
 
@@ -74,12 +75,14 @@ class Panel(GuardedCallbacks):
         self.request_redraw()
 
     # ---------------------------------------------------------------- busy
-    def guard(self, title: str, fn: Callable[[], None], client) -> None:
+    def guard(self, title: str, fn: Callable[[], None], client, *, wait: bool = False) -> None:
         """Run one user action at a time.  An action still working after BUSY_AFTER_S says
         so at the top of the panel (``busy_html``, every tab); a click made meanwhile is
         not queued behind it, unseen, to apply seconds later: it is refused, with a note
-        to the tab that made it."""
-        if not self._work.acquire(timeout=BUSY_AFTER_S):
+        to the tab that made it.  ``wait``: an upload, a file the user handed over, waits
+        its turn (up to UPLOAD_WAIT_S) instead, and its notice says how it went (issue 25
+        item 2: four tabs uploading at once each get their own file loaded)."""
+        if not self._work.acquire(timeout=UPLOAD_WAIT_S if wait else BUSY_AFTER_S):
             self._refuse(title, client)
             return
         outer = self._busy is None  # a guard inside a guard (same thread) is one action

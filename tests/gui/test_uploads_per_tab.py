@@ -214,6 +214,20 @@ def _backlog(app) -> tuple[int, list[str]]:
         tab.close()
 
 
+def _settled_backlog(app) -> tuple[int, list[str]]:
+    """``_backlog`` once the drawing of the last load has all gone out: the same count
+    twice, a second apart (under load, 0.5 s after a load caught it half drawn: 508 or 882
+    messages, then 1,054)."""
+    last = _backlog(app)
+    for _ in range(60):
+        time.sleep(1.0)
+        now = _backlog(app)
+        if now[0] == last[0]:
+            return now
+        last = now
+    raise AssertionError(f"the backlog never settled ({last[0]} messages)")
+
+
 def test_a_new_tab_gets_as_many_messages_after_a_hundred_uploads_as_before(app) -> None:
     """One 8 MB upload added 17 acknowledgements to the persistent buffer, for good; after
     a flood, a new tab was sent 5,553 messages instead of 411, with the other tabs'
@@ -223,13 +237,11 @@ def test_a_new_tab_gets_as_many_messages_after_a_hundred_uploads_as_before(app) 
         content = scenario("same.json", 0)
         tab.upload("same.json", content)
         assert tab.upload_notice() == "loaded same.json"
-        time.sleep(0.5)  # the redraw after the load has gone out
-        before, _ = _backlog(app)
+        before, _ = _settled_backlog(app)
         for _ in range(100):
             tab.upload("same.json", content)
             assert tab.upload_notice() == "loaded same.json"
-        time.sleep(0.5)
-        after, types = _backlog(app)
+        after, types = _settled_backlog(app)
         assert "FileTransferPartAck" not in types
         assert after == before, (before, after)
         # The tab that uploaded was told of each of its parts all the same.
