@@ -186,22 +186,29 @@ def test_the_server_holds_up_for_ten_minutes(tmp_path) -> None:
             r += 1
             kind = rng.choice(["json", "bad", "ros", "junk"])
             try:
+                # Each upload's own notice, in order: its file loaded, its refusal named.
                 if kind == "json":
                     name = f"t{k}_{r}.json"
                     tab.upload(name, scenario(name, k % 4))
+                    want = f"loaded {name}"
                 elif kind == "bad":
                     tab.upload(f"bad{k}.json", b'{"iteration": 99, "start": -1}')
+                    want = "iteration"
                 elif kind == "ros":
-                    yaml, png = ros_pair(f"b{k}_{r}", k % 8)
-                    tab.upload(f"b{k}_{r}.yaml", yaml, part=4096)
-                    tab.upload_notice(timeout=120)
-                    tab.upload(f"b{k}_{r}.png", png, part=4096)
-                else:  # a junk upload: announced 10 parts for 5 bytes
+                    stem = f"b{k}_{r}"
+                    yaml, png = ros_pair(stem, k % 8)
+                    tab.upload(f"{stem}.yaml", yaml, part=4096)
+                    first = tab.upload_notice(timeout=120)
+                    if first != f"{stem}.yaml: now upload its image, {stem}.png":
+                        problems.append(f"tab {k} {stem}.yaml was told {first!r}")
+                    tab.upload(f"{stem}.png", png, part=4096)
+                    want = f"loaded {stem}.png"
+                else:  # a junk upload: announced 5 parts for 5 bytes, refused at its start
                     tab.upload(f"junk{k}.json", b"xxxxx", part=1)
-                    done["junk"] = done.get("junk", 0) + 1
-                    time.sleep(rng.uniform(0.5, 2.0))
-                    continue
-                tab.upload_notice(timeout=120)
+                    want = "announced 5 parts for 5 bytes"
+                body = tab.upload_notice(timeout=120)
+                if want not in body:
+                    problems.append(f"tab {k} {kind} was told {body!r}, not {want!r}")
                 done[kind] = done.get(kind, 0) + 1
             except Exception as e:  # a notice that never came
                 problems.append(f"tab {k} {kind} at {time.time() - t0:.0f} s: {e}")
