@@ -604,7 +604,7 @@ class ReadOnlyPanel(Panel):
     """A follower's panel: it shows the presenter's state and refuses every action (nothing
     reaches the presenter's Controller from this tab)."""
 
-    def guard(self, title, fn, client) -> None:
+    def guard(self, title, fn, client, *, wait: bool = False) -> None:
         self.refused_clicks += 1
         self.notify(client, title, "not done: this tab follows the presenter and only "
                     "watches; press \"My own session from here\" to change the map",
