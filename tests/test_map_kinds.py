@@ -169,18 +169,22 @@ def undo_autosaved(kind: str, tmp: Path) -> None:
 
 
 def experiments(kind: str, app) -> None:
-    panel = app.panel.experiments
-    three = kind == "voxels"
-    for name, box in panel.curve_boxes.items():
-        box.value = name == ("hilbert3d" if three else "hilbert")
-    panel.iteration.value = 6 if three else 7
     from app.session.experiments import ExperimentError
 
+    panel = app.panel.experiments
+    three = kind == "voxels"
+    curve = "hilbert3d" if three else "hilbert"
+    for name, box in panel.curve_boxes.items():
+        box.value = name == curve
+    if three:  # the largest order the tab sweeps on voxels, a few seconds in the CLI
+        panel.iteration.value = 6
+        assert panel.spec().iterations == (6,)
+    panel.iteration.value = 7
     try:
         spec = panel.spec()
     except ExperimentError as e:
         raise Refused(str(e)) from None
-    assert spec.iterations == (7,) and spec.curves == ("hilbert",)
+    assert spec.iterations == (7,) and spec.curves == (curve,)
 
 
 PROBES: dict[str, tuple[str, Callable]] = {

@@ -43,9 +43,10 @@ if TYPE_CHECKING:
 
 PLOT_HZ = 2.0
 ITERATIONS = (1, 7)  # the slider's range: small maps, this runs in the viewer's process
-# 3D curves sweep here up to 32,768 voxels a map (2D's iteration 7 is 16,384 cells); order 7
-# is 2.1M voxels, seconds a run, which belongs to `sfc-viewer sweep`.
-MAX_3D_ITERATION = 5
+# 3D curves sweep here up to 262,144 voxels a map (order 6: 0.04-0.26 s a run with
+# `sfc-viewer sweep` at a load of 28, issue 26); order 7 is 2.1M voxels, seconds a run, which
+# belongs to `sfc-viewer sweep`.
+MAX_3D_ITERATION = 6
 PALETTE = ("#1d3557", "#e63946", "#2a9d8f", "#f4a261", "#6a4c93", "#8ab17d", "#e76f51",
            "#457b9d", "#b5838d", "#264653", "#ffb703", "#219ebc")
 METRIC_LABELS = {"revisits": "revisits", "moves": "moves", "length": "path length",

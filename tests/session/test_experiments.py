@@ -409,12 +409,12 @@ def test_panel_sweeps_3d_curves_on_their_own_voxel_map(panel):
     assert [s["label"] for s in p.uplot.series][1:] == [
         "hilbert / paper", "hilbert3d / paper", "boustrophedon3d / paper"]
     # a 3D map too big for the viewer's process is refused by name, before anything runs
-    set_inputs(p, curves=("hilbert3d",), k=6)
+    set_inputs(p, curves=("hilbert3d",), k=7)
     fire(p.btn_run, client)
     title, body, color = client.notes[-1]
     assert color == "red" and body.startswith(
-        "iteration: 6 gives hilbert3d 262,144 voxels a map; this tab sweeps 3D curves up to "
-        "iteration 5")
+        "iteration: 7 gives hilbert3d 2,097,152 voxels a map; this tab sweeps 3D curves up "
+        "to iteration 6")
     assert len(p.runner.rows()) == len(rows)
     # the viewer's 3D curve is ticked by "Use the viewer's curve and iteration"
     p.get_map_info = lambda: {"curve": "gilbert3d", "iteration": 4}
