@@ -159,7 +159,12 @@ class CellLayer:
     # ---- bases
     def _new_base(self, states: np.ndarray, visible: bool, playing: bool) -> _Base:
         t0 = time.perf_counter()
-        img = image_index(states, self._order, self._side, self._block)
+        # No grid lines in the texture where the line node draws them: the browser samples
+        # the texture through mipmaps when it lowers the canvas' resolution (a busy tab,
+        # software GL), and a baked line then bled into its cell's low edge, in a shade
+        # that is another state's colour (a 5-times visited cell read as the ground truth).
+        img = image_index(states, self._order, self._side, self._block,
+                          lines=self._lines is None or self._block is not None)
         level = 6 if img.size <= 1 << 16 or (not playing and img.size <= 1 << 18) else (
             3 if img.size <= 1 << 18 else 1)
         png = encode_indexed_png(img, self.palette, level=level)

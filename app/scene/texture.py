@@ -54,9 +54,9 @@ def opened_cells(snap) -> np.ndarray:
 
 
 def image_index(states: np.ndarray, order: np.ndarray, side: int,
-            block: np.ndarray | None) -> np.ndarray:
+            block: np.ndarray | None, lines: bool = True) -> np.ndarray:
     """The (H, W) palette-index texture: cell (x, y) at [y, x], upsampled for small grids,
-    with grid lines when a cell is at least 8 texels wide."""
+    with grid lines when a cell is at least 8 texels wide (and ``lines``)."""
     img = states[order]
     f = max(1, TEXTURE_TARGET // side)
     if f > 1:
@@ -71,7 +71,7 @@ def image_index(states: np.ndarray, order: np.ndarray, side: int,
         if f >= 4:
             img[edge] = GRIDLINE
         return img
-    if f >= 8:  # thin grid lines on each cell's low edges, and the far border
+    if f >= 8 and lines:  # thin grid lines on each cell's low edges, and the far border
         w = max(1, f // 32)
         for o in range(w):
             img[o::f, :] = GRIDLINE

@@ -45,16 +45,6 @@ def test_every_frame_is_one_state_example1(page, tmp_path, shots_dir, speed, min
     play([page], run, shots_dir, f"example1_{speed}", speed, min_frames=min_frames)
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "open (issue 22 §1), reproduced 4 of 4 times when the first 64x64 base is Example 1's "
-    "iteration-6 map (set_random only after that base is shown), so the overlay passes "
-    "cells.REBAKE and a new base is shown at about prefix 1,450: from then on, while playing, "
-    "cell 120 (5, 9) reads (154, 165, 188), near the ground truth's colour, at its two lower "
-    "samples and its own state at the upper one; once paused it reads right.  The shown "
-    "base's decoded image has the right texels there, and no overlay point, marker or "
-    "detection square is drawn over it; the cause is not found (next suspect: the base "
-    "image's transparent, mipmapped material).  Alone the test usually passes: the first "
-    "base is then often the random map's, and the overlay stays under REBAKE"))
 def test_every_frame_is_one_state_64x64_20_percent(page, tmp_path, shots_dir):
     c = page.app.controller
     c.load_static("example1")
