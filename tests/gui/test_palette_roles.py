@@ -81,12 +81,15 @@ def test_the_scene_draws_each_role_in_its_colour(app) -> None:
 
     c.load_static("crossing_movers")
     c.set_agents(4)
-    c.set_compare(curve="moore")
+    # B with one agent against A's four: B on another curve would run a changing map static,
+    # which Compare refuses (issue 26)
+    c.set_compare(agents=1)
     c.step(30)
     app.refresh()
     shown = {f"agent {i}": _rgb(m) for i, m in enumerate(view.team.markers)}
     assert len(shown) == 4
     shown["movers"] = _rgb(view.dynamic.movers)
+    assert view.agent_b.visible, "run B's agent is not drawn"
     shown["compare: run B"] = _rgb(view.agent_b)
     shown["start"] = _rgb(view.markers.start)
     names = list(shown)
