@@ -344,24 +344,8 @@ class App:
             return ""
         return getattr(snap.mode, "value", snap.mode)
 
-    def detach(self) -> None:
-        """A tab's loop stops (app.classroom): the loop, its run to end, its subscription
-        and its handlers; the controller and the server go on."""
-        self._stop.set()
-        self._wake.set()
-        try:
-            self.panel.cancel_run(wait=5.0)
-            self.panel.experiments.close(wait=5.0)
-        except Exception:
-            log.exception("cancelling a tab's run failed")
-        if self._thread is not None and self._thread is not threading.current_thread():
-            self._thread.join(5.0)
-        unsubscribe = getattr(self.controller, "unsubscribe", None)
-        if unsubscribe is not None:
-            unsubscribe(self._on_change)
-
-    def stop(self) -> None:
-        """Stop the loop, any run to end, and the server; safe to call twice."""
+    def _stop_loop(self) -> None:
+        """The loop and any run to end or sweep stop (waited for, a few seconds at most)."""
         self._stop.set()
         self._wake.set()
         try:
@@ -371,6 +355,18 @@ class App:
             log.exception("cancelling the run failed")
         if self._thread is not None and self._thread is not threading.current_thread():
             self._thread.join(5.0)
+
+    def detach(self) -> None:
+        """A tab's loop stops (app.classroom): the loop, its run to end, its subscription
+        and its handlers; the controller and the server go on."""
+        self._stop_loop()
+        unsubscribe = getattr(self.controller, "unsubscribe", None)
+        if unsubscribe is not None:
+            unsubscribe(self._on_change)
+
+    def stop(self) -> None:
+        """Stop the loop, any run to end, and the server; safe to call twice."""
+        self._stop_loop()
         try:
             self.server.stop()
         except Exception:

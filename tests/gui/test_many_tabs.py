@@ -145,9 +145,16 @@ def test_a_tab_that_never_answers_holds_nothing_back(app) -> None:
     try:
         _wait(lambda: mute.received)
         frames0, held0 = app.frames, app.frames_held
-        _play(app, 1.5)
+        # Until 20 frames are drawn, however long a loaded machine takes (a fixed 1.5 s drew
+        # only 17 at load 7): what is held is the question, not the rate.
+        c = app.controller
+        c.set_speed(500)
+        c.play()
+        try:
+            _wait(lambda: app.frames - frames0 > 20, timeout=60.0)
+        finally:
+            c.pause()
         assert app.frames_held == held0
-        assert app.frames - frames0 > 20
         assert app.sync.behind() == []
     finally:
         mute.close()
