@@ -479,11 +479,9 @@ MAX_STEPS_SETTING = (1 << 31) - 1  # patience, retry, retries: the kernel keeps 
 
 # Why a changing map is refused where it is, and what to do instead (docs/guide/map-kinds.md).
 MOSAIC_NO_CLOCK = (
-    "a mosaic has no clock: the paper's handover (Sec. V) covers it region by region with "
-    "the one-agent planner, which senses each cell once (a door that opens later would stay "
-    "in O, never visited), and the clocked planner (waits, retries, movers) steps one move "
-    "between equal cells, which a mosaic's are not; drop 'regions' and run the map on one "
-    "curve at the finest iteration to keep the schedule")
+    "a mosaic has no clock: the paper's handover (Sec. V) senses each cell once per region, "
+    "so a door that opens later would stay in O, and the clocked planner needs equal cells; "
+    "drop 'regions' and run the map on one curve at its finest iteration")
 
 
 def _check_dynamic(spec: ScenarioSpec, mask: np.ndarray, cells: np.ndarray | None,

@@ -56,8 +56,8 @@ def test_a_mosaic_refuses_a_changing_map(tmp_path: Path) -> None:
         path.write_text(json.dumps(scn | {key: value}))
         out = cli("run", str(path))
         assert out.returncode == 2
-        assert out.stderr.startswith(f"sfc-viewer: error: {key}: a changing map runs on one "
-                                     "curve only")
+        assert out.stderr.startswith(f"sfc-viewer: error: {key}: a mosaic has no clock: ")
+        assert out.stderr.count("\n") == 1
 
 
 def _eventually_free(scn: dict) -> np.ndarray:

@@ -71,20 +71,3 @@ def test_the_route_ends_on_a_face_of_p_not_a_layer_off():
     assert rl == 3
     walk = graph.cells[np.concatenate([[c], route])]
     assert (np.abs(np.diff(walk, axis=0)).sum(axis=1) == 1).all()
-
-
-def test_a_changing_map_on_voxels_is_refused_by_name():
-    # The movers' gaps to the agents (phase 5 of kernels.agents.advance_team) are planar: a changing
-    # map stays 2D (the scenario refuses ``dynamic`` on a 3D curve too).
-    from sfc_core.map.dynamic import Schedule
-
-    graph = graph_for("hilbert3d", 2)
-    ptr = np.zeros(graph.n + 1, np.int32)
-    ptr[6:] = 1  # voxel 5 blocked from step 2 on
-    schedule = Schedule(ptr, np.array([2], np.int64), np.array([10 ** 9], np.int64),
-                        np.zeros(1, np.int32), np.zeros(0, np.int32), np.zeros(0, np.int64),
-                        np.zeros(0, bool))
-    with pytest.raises(ValueError, match="^dynamic: obstacles that change with time run on a "
-                                         "2D curve"):
-        MultiAgentPlanner(graph, np.zeros(graph.n, bool), [0, 32], [(0, 31), (32, 63)],
-                          schedule=schedule)

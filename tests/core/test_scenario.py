@@ -49,7 +49,7 @@ def test_static_scenarios_are_all_there() -> None:
         "investigation_5", "nonuniform_4", "nonuniform_2", "nonuniform_1", "annulus",
         "tight_space", "movingai_demo", "movingai_arena", "nonuniform_mosaic", "door",
         "crossing_movers",
-        "warehouse_3d", "two_floors_3d",
+        "warehouse_3d", "two_floors_3d", "warehouse_forklifts_3d",
     }
 
 
