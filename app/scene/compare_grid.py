@@ -34,16 +34,20 @@ COMPARE_LAYOUTS = (SIDE_BY_SIDE, OVERLAY)
 GAP = 0.12 * WORLD  # between A's grid and B's
 OFFSET = WORLD + GAP  # B's grid's left edge in the scene
 TITLE_Y = WORLD + 0.015 * WORLD  # the titles' baseline, just over the grids
+NUMBERS_Y = -0.015 * WORLD  # the numbers' top line, just under the grids
 
 
 def run_title(which: str, curve: str, strategy: str, t: int, total: int, metrics,
-              finished: bool, crossing: str | None = None) -> str:
-    """The line over a grid: which run, its numbering and rule, and its numbers now."""
+              finished: bool, crossing: str | None = None) -> tuple[str, str]:
+    """The two lines of a grid: over it, which run with its numbering and rule; under it, its
+    numbers now.  Two short lines, since one long one ran across the gap into B's grid at
+    1280 x 800 (the grids are about 310 px wide there)."""
     how = f"{crossing} crossing, {strategy}" if crossing else f"{curve} numbering, {strategy}"
     m = metrics or {}
     end = " · finished" if finished and t >= total else ""
-    return (f"{which} ({how}) · step {t:,} · moves {m.get('moves', 0):,} · "
-            f"revisits {m.get('revisits', 0):,} · coverage {m.get('coverage', 0.0):.1f} %{end}")
+    return (f"{which} ({how}){end}",
+            f"step {t:,} · moves {m.get('moves', 0):,} · revisits {m.get('revisits', 0):,} · "
+            f"coverage {m.get('coverage', 0.0):.1f} %")
 
 
 class CompareGrid:
@@ -60,9 +64,16 @@ class CompareGrid:
             thickness=1.5, thickness_units="screen")
         self.title_b = scene.add_label("/compare/title", "", position=(0.0, TITLE_Y, 0.0),
                                        anchor="bottom-left", font_screen_scale=0.9)
+        self.numbers_b = scene.add_label("/compare/numbers", "",
+                                         position=(0.0, NUMBERS_Y, 0.0), anchor="top-left",
+                                         font_screen_scale=0.9)
+        # A's lines are not under /compare (which is moved by B's offset), so hidden apart.
         self.title_a = scene.add_label("/compare_title_a", "", position=(0.0, TITLE_Y, 0.0),
                                        anchor="bottom-left", font_screen_scale=0.9,
                                        visible=False)
+        self.numbers_a = scene.add_label("/compare_numbers_a", "",
+                                         position=(0.0, NUMBERS_Y, 0.0), anchor="top-left",
+                                         font_screen_scale=0.9, visible=False)
         self.shown = False
         self.key: tuple | None = None  # (A's grid key, B's lattice) of B's grid nodes
         self.image_key: tuple | None = None  # (snapshot version, truth, palette) drawn
@@ -72,13 +83,13 @@ class CompareGrid:
         self.states = np.zeros(0, np.uint8)  # B's cells' palette indices, as drawn
         self.curve_nodes: list = []
         self.region_lines = None
-        self._titles: tuple[str, str] = ("", "")
+        self._titles: tuple[tuple[str, str], ...] = ()
 
     def hide(self) -> None:
         if self.shown:
             self.shown = False
             self.root.visible = False
-            self.title_a.visible = False
+            self.title_a.visible = self.numbers_a.visible = False
             self.key = None
             self.image_key = None
 
@@ -108,7 +119,7 @@ class CompareGrid:
         if not self.shown:
             self.shown = True
             self.root.visible = True
-            self.title_a.visible = True
+            self.title_a.visible = self.numbers_a.visible = True
         for h in self.curve_nodes:
             if h.visible != show_curve:
                 h.visible = show_curve
@@ -125,8 +136,9 @@ class CompareGrid:
                             cmp.finished, cmp.crossing if snap.regions else None))
         if titles != self._titles:
             self._titles = titles
-            self.title_a.text, self.title_b.text = titles
-            self.traffic.add("compare_titles", sum(len(s) for s in titles))
+            (self.title_a.text, self.numbers_a.text), (self.title_b.text,
+                                                         self.numbers_b.text) = titles
+            self.traffic.add("compare_titles", sum(len(s) for pair in titles for s in pair))
 
     def _build(self, snap, cmp, key: tuple, show_curve: bool, label_scale: float) -> None:
         self.key = key

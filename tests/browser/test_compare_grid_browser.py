@@ -105,3 +105,27 @@ def test_compare_side_by_side_two_grids_each_shaded_by_its_own_run(class_page, d
     ua, _, _ = app.view.project(cam, np.array([[WORLD, 0.0, 0.0]]))
     ub, _, _ = app.view.project(cam, np.array([[OFFSET, 0.0, 0.0]]))
     assert ub[0] > ua[0]
+
+    # Each grid's lines stay over and under their own grid: no text in the gap between
+    # them (one long title ran across it into B's at 1280 x 800 once both had finished, its
+    # longest).  The bands: 20 px over the grids' top edge, 20 px under their bottom edge.
+    app.controller.step(10_000)
+    page.wait_server(lambda s: s.finished and s.compare.finished and s.compare.t == s.compare.total,
+                     what="both runs finished")
+    page.wait_frames(5)
+    time.sleep(1.0)
+    page.wait_frames(3)
+    img = page.canvas_pixels()
+    page.page.screenshot(path=str(shots_dir / "compare_finished.png"))
+    cam = page.client().camera
+    h, w = img.shape[:2]
+    _, (top, bottom), _ = app.view.project(cam, np.array([[WORLD, WORLD, 0.0],
+                                                         [WORLD, 0.0, 0.0]]))
+    x0, x1 = int(ua[0] * w) + 3, int(ub[0] * w) - 3
+    y_top, y_bottom = int(top * h), int(bottom * h)
+    dark = img.sum(axis=-1) < 400
+    for name, rows in (("over", slice(max(y_top - 20, 0), y_top - 2)),
+                       ("under", slice(y_bottom + 2, min(y_bottom + 20, h)))):
+        assert dark[rows, x0:x1].sum() == 0, f"text in the gap between the grids, {name} them"
+    assert dark[max(y_top - 20, 0):y_top - 2, :x0].sum() > 50, "A's title is not drawn"
+    assert dark[y_bottom + 2:y_bottom + 20, :x0].sum() > 50, "A's numbers are not drawn"

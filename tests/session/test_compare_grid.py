@@ -123,10 +123,10 @@ def test_b_grid_is_drawn_with_b_own_state_beside_a(app) -> None:
     assert view.path_b.style["thickness"] == view.path.style["thickness"]
 
     # Each grid's title carries its run's numbers.
-    assert re.search(rf"A \(hilbert numbering, paper\) · step {s.t} · moves "
-                     rf"{s.metrics['moves']} ", grid.title_a.text)
-    assert re.search(rf"B \(moore numbering, paper\) · step {cmp.t} · moves {p.moves} ",
-                     grid.title_b.text)
+    assert grid.title_a.text.startswith("A (hilbert numbering, paper)")
+    assert grid.numbers_a.text.startswith(f"step {s.t} · moves {s.metrics['moves']} ")
+    assert grid.title_b.text.startswith("B (moore numbering, paper)")
+    assert grid.numbers_b.text.startswith(f"step {cmp.t} · moves {p.moves} ")
 
     # The camera frames both grids (and is back on one when compare goes off).
     pose = view.camera_pose()
