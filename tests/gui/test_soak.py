@@ -22,9 +22,11 @@ import importlib.util
 import json
 import logging
 import os
+import queue
 import random
 import threading
 import time
+import uuid as uuid_mod
 from pathlib import Path
 
 import pytest
@@ -32,9 +34,12 @@ import numpy as np
 import viser
 from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
-from test_uploads_per_tab import Tab, ros_pair, scenario
+from class_client import ClassTab
+from test_uploads_per_tab import ros_pair, scenario
 
-from app.session import Controller, UserError
+from app.gui.run_tab import SPEED_LABEL
+from app.session import Controller
+from app.session.mode import Mode
 from app.viewer import build_app
 
 pytestmark = [pytest.mark.soak,
@@ -42,6 +47,7 @@ pytestmark = [pytest.mark.soak,
 
 SECONDS = float(os.environ.get("SFC_SOAK_SECONDS", "600"))
 TABS = 8
+UPLOAD_LABEL = "Upload scenario (.json / .map)"
 
 
 def _rss() -> int:
@@ -80,27 +86,77 @@ class Refusals(logging.Handler):
             self.count += 1
 
 
-class SoakTab(Tab):
-    """A scripted tab that says why its connection ended (a notice that never comes is
-    then told apart from a tab the server closed)."""
+class SoakTab(ClassTab):
+    """A scripted tab (tests/gui/class_client.py's, which runs the frame probes and keeps
+    every GUI element it is sent) that also uploads as viser's browser client does, keeps
+    its notices, and says why its connection ended (a notice that never comes is then told
+    apart from a tab the server closed)."""
 
-    ended: str = ""
+    def __init__(self, port: int) -> None:
+        self.notices: queue.Queue = queue.Queue()
+        super().__init__(port)
+        # The last messages only: this process's RSS is the server's.
+        self.log = collections.deque(maxlen=200)  # type: ignore[assignment]
 
-    def __init__(self, app, answers: bool = False) -> None:
-        super().__init__(app, answers)
-        # The types of the last messages only: this process's RSS is the server's.
-        self.types = collections.deque(self.types, maxlen=1000)  # type: ignore[assignment]
+    @property
+    def ended(self) -> str:
+        if not self.closed.is_set():
+            return ""
+        return f"connection ended ({self.ws.close_code} {self.ws.close_reason!r})"
 
-    def _read(self) -> None:
-        super()._read()
-        self.ended = f"connection ended ({self.ws.close_code} {self.ws.close_reason!r})"
+    def _take(self, now: float, msg: dict) -> None:
+        if msg.get("type") == "NotificationShowMessage":
+            p = msg["props"]
+            self.notices.put((p["title"], p["body"]))
+        super()._take(now, msg)
+
+    def find_all(self, label: str) -> list[str]:
+        with self.lock:
+            return [u for u, p in self.gui.items() if p.get("label") == label]
+
+    def props(self, uuid: str) -> dict:
+        with self.lock:
+            return dict(self.gui.get(uuid, {}))
+
+    def set_value(self, uuid: str, value) -> None:
+        """What the browser sends when a dropdown, slider, number or checkbox changes."""
+        self.send({"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"value": value}})
+
+    def press(self, uuid: str) -> None:
+        self.set_value(uuid, True)
+
+    def click_cell(self, x: int, y: int, cell: float) -> None:
+        """A click on cell (x, y) as the browser sends it: the ray from the camera through
+        the pixel, straight down onto the cell's centre."""
+        self.send({"type": "ScenePointerMessage", "event_type": "click",
+                   "ray_origin": [(x + 0.5) * cell, (y + 0.5) * cell, 10.0],
+                   "ray_direction": [0.0, 0.0, -1.0], "screen_pos": [[0.5, 0.5]],
+                   "modifier": None})
+
+    def upload(self, name: str, content: bytes, part: int = 2048) -> None:
+        tid = str(uuid_mod.uuid4())
+        parts = [content[i:i + part] for i in range(0, len(content), part)]
+        src = self.wait_for(lambda: self.find(UPLOAD_LABEL))
+        self.send({"type": "FileTransferStartUpload", "source_component_uuid": src,
+                   "transfer_uuid": tid, "filename": name, "mime_type": "application/json",
+                   "part_count": len(parts), "size_bytes": len(content)})
+        for i, p in enumerate(parts):
+            self.send({"type": "FileTransferPart", "source_component_uuid": src,
+                       "transfer_uuid": tid, "part_index": i, "content": p})
+
+    def notice(self, title: str, timeout: float = 120.0) -> str:
+        deadline = time.time() + timeout
+        try:
+            while True:
+                t, body = self.notices.get(timeout=max(0.1, deadline - time.time()))
+                if t == title:
+                    return body
+        except queue.Empty:
+            raise AssertionError(f"no {title!r} notice in {timeout:.0f} s; "
+                                 f"{self.ended or 'still connected'}") from None
 
     def upload_notice(self, timeout: float = 120.0) -> str:
-        try:
-            return super().upload_notice(timeout)
-        except Exception:
-            raise AssertionError(f"no upload notice in {timeout:.0f} s; "
-                                 f"{self.ended or 'still connected'}") from None
+        return self.notice("Upload", timeout)
 
 
 # Chromium's scene, read node by node: its position, whether it is visible and, for a
@@ -177,78 +233,123 @@ def test_the_server_holds_up_for_ten_minutes(tmp_path) -> None:
     done: dict[str, int] = {}
     problems: list[str] = []
 
-    def uploader(k: int) -> None:
+    took: collections.Counter = collections.Counter()  # actions that changed the server
+
+    def until(cond, timeout: float = 15.0) -> bool:
+        """Whether the server's state meets ``cond(snapshot)`` within ``timeout``."""
+        deadline = time.time() + timeout
+        while time.time() < deadline:
+            if cond(app.controller.snapshot()):
+                return True
+            time.sleep(0.1)
+        return False
+
+    def upload(k: int, r: int, rng: random.Random, tab: SoakTab) -> str:
+        kind = rng.choice(["json", "bad", "ros", "junk"])
+        # Each upload's own notice, in order: its file loaded, its refusal named.
+        if kind == "json":
+            name = f"t{k}_{r}.json"
+            tab.upload(name, scenario(name, k % 4))
+            want = f"loaded {name}"
+        elif kind == "bad":
+            tab.upload(f"bad{k}.json", b'{"iteration": 99, "start": -1}')
+            want = "iteration"
+        elif kind == "ros":
+            stem = f"b{k}_{r}"
+            yaml, png = ros_pair(stem, k % 8)
+            tab.upload(f"{stem}.yaml", yaml, part=4096)
+            first = tab.upload_notice(timeout=120)
+            if first != f"{stem}.yaml: now upload its image, {stem}.png":
+                problems.append(f"tab {k} {stem}.yaml was told {first!r}")
+            tab.upload(f"{stem}.png", png, part=4096)
+            want = f"loaded {stem}.png"
+        else:  # a junk upload: announced 5 parts for 5 bytes, refused at its start
+            tab.upload(f"junk{k}.json", b"xxxxx", part=1)
+            want = "announced 5 parts for 5 bytes"
+        body = tab.upload_notice(timeout=120)
+        if want not in body:
+            problems.append(f"tab {k} {kind} was told {body!r}, not {want!r}")
+        elif kind in ("json", "ros"):
+            took[kind] += 1
+        return kind
+
+    def drive(rng: random.Random, tab: SoakTab) -> str:
+        """One action as a browser sends it: a click on the scene, or a GUI element's new
+        value.  ``took`` counts it when the server's state then changed as it should (the
+        same map still shown, so another tab's load is not taken for it)."""
+        action = rng.choice(["click", "curve", "iteration", "step", "play", "end",
+                             "cancel", "static"])
+        before = app.controller.snapshot()
+
+        def same(s) -> bool:
+            return (s.scenario_name == before.scenario_name
+                    and s.grid_version == before.grid_version)
+
+        if action == "click":
+            v = rng.randrange(len(before.cells))
+            x, y = (int(c) for c in before.cells[v])
+            was = bool(before.blocked[v])
+            tab.click_cell(x, y, app.view._cell)  # the world size of a cell, as drawn
+            ok = until(lambda s: same(s) and bool(s.blocked[v]) != was)
+        elif action == "curve":
+            u = tab.wait_for(lambda: tab.find("Curve"))
+            want = rng.choice([c for c in tab.props(u)["options"] if c != before.curve])
+            tab.set_value(u, want)
+            ok = until(lambda s: s.curve == want and s.scenario_name == before.scenario_name)
+        elif action == "iteration":
+            # Two sliders say "Iteration" (Edit's and Experiments'): the Edit tab's one.
+            u = app.panel.edit.iteration._impl.uuid
+            assert u in tab.wait_for(lambda: tab.find_all("Iteration")), "no Iteration slider"
+            want = rng.choice([i for i in (3, 4, 5, 6) if i != before.iteration])
+            tab.set_value(u, want)
+            ok = until(lambda s: s.iteration == want
+                       and s.scenario_name == before.scenario_name)
+        elif action == "step":
+            tab.press(tab.wait_for(lambda: tab.find("Step")))
+            ok = until(lambda s: same(s) and s.t > before.t, 5.0)
+        elif action == "play":
+            tab.set_value(tab.wait_for(lambda: tab.find(SPEED_LABEL)), 200)
+            play = tab.wait_for(lambda: tab.find("Play") or tab.find("Pause"))
+            tab.press(play)
+            ok = until(lambda s: same(s) and s.mode == Mode.RUNNING, 5.0)
+            time.sleep(rng.uniform(0.2, 1.0))
+            if app.controller.snapshot().mode == Mode.RUNNING:
+                tab.press(play)  # the same button now says Pause
+        elif action == "end":
+            tab.press(tab.wait_for(lambda: tab.find("Run to end")))
+            ok = until(lambda s: same(s) and s.mode == Mode.FINISHED)
+        elif action == "cancel":
+            tab.press(tab.wait_for(lambda: tab.find("Run to end")))
+            time.sleep(rng.uniform(0.0, 0.2))
+            tab.press(tab.wait_for(lambda: tab.find("Cancel run")))
+            ok = until(lambda s: same(s) and not s.busy and s.mode != Mode.FINISHED, 10.0)
+        else:  # a shipped scenario: the Files tab's dropdown, then its Load button
+            u = tab.wait_for(lambda: tab.find("Scenario"))
+            want = rng.choice([o for o in tab.props(u)["options"][1:]
+                               if o != before.scenario_name])
+            tab.set_value(u, want)
+            time.sleep(0.1)
+            tab.press(tab.wait_for(lambda: tab.find("Load scenario")))
+            ok = until(lambda s: s.scenario_name != before.scenario_name)
+        if ok:
+            took[action] += 1
+        return action
+
+    def tab_loop(k: int) -> None:
+        """One of the 8 scripted tabs: it uploads and drives, at random."""
         rng = random.Random(k)
-        tab = SoakTab(app, answers=True)
+        tab = SoakTab(app.port)
         tabs.append(tab)
         r = 0
         while not stop.is_set():
             r += 1
-            kind = rng.choice(["json", "bad", "ros", "junk"])
+            what = "upload" if rng.random() < 0.4 else "drive"
             try:
-                # Each upload's own notice, in order: its file loaded, its refusal named.
-                if kind == "json":
-                    name = f"t{k}_{r}.json"
-                    tab.upload(name, scenario(name, k % 4))
-                    want = f"loaded {name}"
-                elif kind == "bad":
-                    tab.upload(f"bad{k}.json", b'{"iteration": 99, "start": -1}')
-                    want = "iteration"
-                elif kind == "ros":
-                    stem = f"b{k}_{r}"
-                    yaml, png = ros_pair(stem, k % 8)
-                    tab.upload(f"{stem}.yaml", yaml, part=4096)
-                    first = tab.upload_notice(timeout=120)
-                    if first != f"{stem}.yaml: now upload its image, {stem}.png":
-                        problems.append(f"tab {k} {stem}.yaml was told {first!r}")
-                    tab.upload(f"{stem}.png", png, part=4096)
-                    want = f"loaded {stem}.png"
-                else:  # a junk upload: announced 5 parts for 5 bytes, refused at its start
-                    tab.upload(f"junk{k}.json", b"xxxxx", part=1)
-                    want = "announced 5 parts for 5 bytes"
-                body = tab.upload_notice(timeout=120)
-                if want not in body:
-                    problems.append(f"tab {k} {kind} was told {body!r}, not {want!r}")
+                kind = upload(k, r, rng, tab) if what == "upload" else drive(rng, tab)
                 done[kind] = done.get(kind, 0) + 1
-            except Exception as e:  # a notice that never came
-                problems.append(f"tab {k} {kind} at {time.time() - t0:.0f} s: {e}")
+            except Exception as e:  # a notice that never came, an element never shown
+                problems.append(f"tab {k} {what} at {time.time() - t0:.0f} s: {e!r}")
             time.sleep(rng.uniform(0.2, 2.0))
-
-    def driver() -> None:
-        rng = random.Random(99)
-        c = app.controller
-        while not stop.is_set():
-            action = rng.choice(["click", "curve", "iteration", "step", "play", "end",
-                                 "cancel", "static"])
-            try:
-                snap = c.snapshot()
-                side = int(getattr(snap, "side", 0) or 16)
-                if action == "click":
-                    c.toggle_cell(rng.randrange(side), rng.randrange(side))
-                elif action == "curve":
-                    c.set_curve(rng.choice(["hilbert", "moore", "zorder"]))
-                elif action == "iteration":
-                    c.set_iteration(rng.choice([3, 4, 5, 6]))
-                elif action == "step":
-                    c.step(rng.randrange(1, 50))
-                elif action == "play":
-                    c.set_speed(200)
-                    c.play()
-                    time.sleep(rng.uniform(0.2, 1.0))
-                    c.pause()
-                elif action in ("end", "cancel"):
-                    app.panel.run.run_to_end(None) if hasattr(app.panel, "run") else None
-                    time.sleep(rng.uniform(0.0, 0.5))
-                    if action == "cancel":
-                        app.panel.cancel_run(wait=5.0)
-                else:
-                    c.load_static(rng.choice(["example1", "sparse_100", "door"]))
-                done[action] = done.get(action, 0) + 1
-            except UserError:
-                pass  # an expected refusal (a run already going, say)
-            except Exception as e:
-                problems.append(f"driver {action}: {e!r}")
-            time.sleep(rng.uniform(0.05, 0.5))
 
     def vandal() -> None:
         """Tabs that send a message that does not decode (viser closes each)."""
@@ -281,8 +382,8 @@ def test_the_server_holds_up_for_ten_minutes(tmp_path) -> None:
             stall["max"] = max(stall["max"], time.monotonic() - t)
 
     tabs: list = []
-    threads = [threading.Thread(target=uploader, args=(k,), daemon=True) for k in range(TABS)]
-    threads += [threading.Thread(target=f, daemon=True) for f in (driver, vandal, loop_lag)]
+    threads = [threading.Thread(target=tab_loop, args=(k,), daemon=True) for k in range(TABS)]
+    threads += [threading.Thread(target=f, daemon=True) for f in (vandal, loop_lag)]
     pw = sync_playwright().start()
     browser = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=LAUNCH_ARGS)
     try:
@@ -327,13 +428,18 @@ def test_the_server_holds_up_for_ten_minutes(tmp_path) -> None:
         logging.getLogger().removeHandler(errors)
         logging.getLogger().removeHandler(refusals)
     print(f"soak {SECONDS:.0f} s: RSS {rss_first >> 20} -> {rss_end >> 20} MB, frame {frame}, "
-          f"actions {dict(sorted(done.items()))}, {refusals.count} one-line refusals, "
+          f"actions {dict(sorted(done.items()))}, took effect {dict(sorted(took.items()))}, "
+          f"{refusals.count} one-line refusals, "
           f"event loop's longest stall {stall['max']:.2f} s, load {load_start} -> {load_end}")
     grew = sorted(((census_end.get(k, 0) - v, k) for k, v in census_first.items()),
                   reverse=True)[:12]
     print("grew most from minute 1 to the end:", grew)
     assert (problems, errors.bad) == ([], []), (problems[:10], errors.bad[:10])
-    assert done.get("json", 0) > 0 and done.get("click", 0) > 0, done
+    # Every kind of action changed the server's state a few times: messages it ignored
+    # (a malformed click, a stale uuid) would leave its count at 0.
+    kinds = ("json", "ros", "click", "curve", "iteration", "step", "play", "end", "cancel",
+             "static")
+    assert all(took[k] >= 3 for k in kinds), ({k: took[k] for k in kinds}, done)
     assert abs(rss_end - rss_first) <= 0.10 * rss_first, (rss_first >> 20, rss_end >> 20)
     assert len(acked) == TABS + 1 and all(f == frame for f in acked.values()), (frame, acked)
     assert differences == [], differences[:10]
