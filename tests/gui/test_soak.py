@@ -1,8 +1,12 @@
-"""The soak test of the live server (issue 25): 8 scripted websocket tabs upload valid and
-invalid files, a vandal opens tabs that send malformed messages, and a driver clicks cells,
-changes curves and iterations, steps, plays, runs to the end and cancels, at random, for 10
-minutes ($SFC_SOAK_SECONDS), while one real Chromium tab watches.  Marked ``soak``: ``make
-test`` skips it, ``make soak`` runs it.
+"""The soak test of the live server (issue 25): for 10 minutes ($SFC_SOAK_SECONDS) 8 scripted
+websocket tabs, at random, upload valid and invalid files and click cells, change curves
+and iterations, step, play, run to the end, cancel and load scenarios, a vandal opens tabs
+that send malformed messages, and one real Chromium tab watches.  Every action goes through
+the websocket as the browser sends it (a scene click is a ``ScenePointerMessage``; a button,
+dropdown, slider or number a ``GuiUpdateMessage`` with the element's uuid, found by its
+label), and counts as taking effect only when the server's state then changed as it should;
+each kind must take effect a few times.  Marked ``soak``: ``make test`` skips it, ``make
+soak`` runs it.
 
 Passes when the server's RSS at the end is within 10 % of its value after the first minute,
 no exception reaches the log beyond the expected one-line refusals, every tab (the scripted
@@ -280,6 +284,8 @@ def test_the_server_holds_up_for_ten_minutes(tmp_path) -> None:
         action = rng.choice(["click", "curve", "iteration", "step", "play", "end",
                              "cancel", "static"])
         before = app.controller.snapshot()
+        if action == "click" and before.cells.shape[1] != 2:
+            action = "static"  # a 3D map (a shipped one) is clicked layer by layer: load a 2D one
 
         def same(s) -> bool:
             return (s.scenario_name == before.scenario_name
@@ -287,7 +293,7 @@ def test_the_server_holds_up_for_ten_minutes(tmp_path) -> None:
 
         if action == "click":
             v = rng.randrange(len(before.cells))
-            x, y = (int(c) for c in before.cells[v])
+            x, y = (int(c) for c in before.cells[v][:2])
             was = bool(before.blocked[v])
             tab.click_cell(x, y, app.view._cell)  # the world size of a cell, as drawn
             ok = until(lambda s: same(s) and bool(s.blocked[v]) != was)
