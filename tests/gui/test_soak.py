@@ -299,7 +299,9 @@ def test_the_server_holds_up_for_ten_minutes(tmp_path) -> None:
             ok = until(lambda s: same(s) and bool(s.blocked[v]) != was)
         elif action == "curve":
             u = tab.wait_for(lambda: tab.find("Curve"))
-            want = rng.choice([c for c in tab.props(u)["options"] if c != before.curve])
+            # The 2D curves on 2^n grids (the uploads' 16x16 ROS maps load as they are).
+            want = rng.choice([c for c in tab.props(u)["options"]
+                               if c in ("hilbert", "moore", "zorder") and c != before.curve])
             tab.set_value(u, want)
             ok = until(lambda s: s.curve == want and s.scenario_name == before.scenario_name)
         elif action == "iteration":
@@ -325,9 +327,10 @@ def test_the_server_holds_up_for_ten_minutes(tmp_path) -> None:
             tab.press(tab.wait_for(lambda: tab.find("Run to end")))
             ok = until(lambda s: same(s) and s.mode == Mode.FINISHED)
         elif action == "cancel":
+            cancel = tab.wait_for(lambda: tab.find("Cancel run"))
             tab.press(tab.wait_for(lambda: tab.find("Run to end")))
-            time.sleep(rng.uniform(0.0, 0.2))
-            tab.press(tab.wait_for(lambda: tab.find("Cancel run")))
+            until(lambda s: s.busy, 2.0)  # the run has begun (a short one may end first)
+            tab.press(cancel)
             ok = until(lambda s: same(s) and not s.busy and s.mode != Mode.FINISHED, 10.0)
         else:  # a shipped scenario: the Files tab's dropdown, then its Load button
             u = tab.wait_for(lambda: tab.find("Scenario"))
