@@ -327,9 +327,15 @@ def test_the_server_holds_up_for_ten_minutes(tmp_path) -> None:
             tab.press(tab.wait_for(lambda: tab.find("Run to end")))
             ok = until(lambda s: same(s) and s.mode == Mode.FINISHED)
         elif action == "cancel":
+            # A run long enough to cancel: iteration 8 (65,536 cells) first, then Run to
+            # end and Cancel (on iteration 3-6 the run often ended before Cancel came).
+            u = app.panel.edit.iteration._impl.uuid
+            tab.set_value(u, 8)
+            if until(lambda s: s.iteration == 8 and not s.busy):
+                before = app.controller.snapshot()
             cancel = tab.wait_for(lambda: tab.find("Cancel run"))
             tab.press(tab.wait_for(lambda: tab.find("Run to end")))
-            until(lambda s: s.busy, 2.0)  # the run has begun (a short one may end first)
+            time.sleep(rng.uniform(0.05, 0.3))
             tab.press(cancel)
             ok = until(lambda s: same(s) and not s.busy and s.mode != Mode.FINISHED, 10.0)
         else:  # a shipped scenario: the Files tab's dropdown, then its Load button
