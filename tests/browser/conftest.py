@@ -212,6 +212,20 @@ def class_page(browser, viewer):
     ctx.close()
 
 
+@pytest.fixture(scope="module")
+def frame_page(browser, viewer):
+    """The frame check's tab (framecheck.py reads back each frame it draws), a little smaller
+    than the other tests' so that screenshots come faster."""
+    from framecheck import CAPTURE_JS
+
+    ctx = browser.new_context(viewport={"width": 1100, "height": 760})
+    ctx.add_init_script(CAPTURE_JS)
+    p = Page(ctx.new_page(), viewer)
+    p.open()
+    yield p
+    ctx.close()
+
+
 DOCS_SHOTS = Path(__file__).resolve().parents[2] / "docs" / "screenshots"
 
 

@@ -87,11 +87,13 @@ def test_the_right_tokens_open_and_give_their_role(gated) -> None:
         (f"/?token={TOKEN}", None, STUDENT),
         ("/", {"Cookie": f"sfc_join_{port}={gated.tokens.presenter}"}, PRESENTER),
     ]:
-        before = set(gated.server.get_clients())
+        # Connections, not get_clients(): viser lists a client only once it has sent its
+        # camera, so the student's connection, closed but not yet gone, read as the
+        # presenter's new one (a clean CI: role None).  The role is per connection.
+        conns = gated.server._websock_server._live_connections
+        before = set(conns)
         status, ws = _open(gated, path, headers)
         assert status == 101
-        # viser lists a client once it has sent its camera; the role is per connection
-        conns = gated.server._websock_server._live_connections
         deadline = time.monotonic() + 10
         new = []
         while time.monotonic() < deadline and not new:
