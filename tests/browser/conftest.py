@@ -190,40 +190,36 @@ class Page:
             time.sleep(0.25)
 
 
-@pytest.fixture(scope="module")
-def page(browser, viewer):
-    from framecheck import CAPTURE_JS  # reads back each frame, when a test asks
+def _tab(browser, viewer, width: int, height: int, capture: bool):
+    """A tab of its own context at ``width`` x ``height``, open on the viewer; ``capture``:
+    framecheck.py reads back each frame it draws, when a test asks."""
+    from framecheck import CAPTURE_JS
 
-    ctx = browser.new_context(viewport={"width": 1400, "height": 900})
-    ctx.add_init_script(CAPTURE_JS)
+    ctx = browser.new_context(viewport={"width": width, "height": height})
+    if capture:
+        ctx.add_init_script(CAPTURE_JS)
     p = Page(ctx.new_page(), viewer)
     p.open()
     yield p
     ctx.close()
+
+
+@pytest.fixture(scope="module")
+def page(browser, viewer):
+    yield from _tab(browser, viewer, 1400, 900, capture=True)
 
 
 @pytest.fixture(scope="module")
 def class_page(browser, viewer):
     """The page at 1280 x 800, a class's projector (issue 22)."""
-    ctx = browser.new_context(viewport={"width": 1280, "height": 800})
-    p = Page(ctx.new_page(), viewer)
-    p.open()
-    yield p
-    ctx.close()
+    yield from _tab(browser, viewer, 1280, 800, capture=False)
 
 
 @pytest.fixture(scope="module")
 def frame_page(browser, viewer):
-    """The frame check's tab (framecheck.py reads back each frame it draws), a little smaller
-    than the other tests' so that screenshots come faster."""
-    from framecheck import CAPTURE_JS
-
-    ctx = browser.new_context(viewport={"width": 1100, "height": 760})
-    ctx.add_init_script(CAPTURE_JS)
-    p = Page(ctx.new_page(), viewer)
-    p.open()
-    yield p
-    ctx.close()
+    """The frame check's tab, a little smaller than the other tests' so that screenshots
+    come faster."""
+    yield from _tab(browser, viewer, 1100, 760, capture=True)
 
 
 DOCS_SHOTS = Path(__file__).resolve().parents[2] / "docs" / "screenshots"
