@@ -217,7 +217,31 @@ class FrameSync:
         return not self.behind()
 
 
-class App:
+class _Served:
+    """Where a viewer (one shared map, or a class server) is served: its ``server`` (viser)
+    and ``tokens`` (app.join_token) are set by the subclass."""
+
+    server: Any  # viser.ViserServer (imported late, for start-up)
+    tokens: Any
+
+    @property
+    def port(self) -> int:
+        return self.server.get_port()
+
+    @property
+    def join_urls(self) -> tuple[str, str]:
+        """(presenter URL, student URL), with the token when one is asked for."""
+        from .join_token import join_urls
+
+        return join_urls(self.tokens, self.server.get_host(), self.port)
+
+    @property
+    def url(self) -> str:
+        host = self.server.get_host()
+        return f"http://{'127.0.0.1' if host in ('0.0.0.0', '') else host}:{self.port}/"
+
+
+class App(_Served):
     """The running viewer: unpacks as ``server, controller, view, panel``."""
 
     def __init__(self, server, controller, view, panel, *, ticks: bool = True) -> None:
@@ -244,22 +268,6 @@ class App:
 
     def __iter__(self):
         return iter((self.server, self.controller, self.view, self.panel))
-
-    @property
-    def port(self) -> int:
-        return self.server.get_port()
-
-    @property
-    def join_urls(self) -> tuple[str, str]:
-        """(presenter URL, student URL), with the token when one is asked for."""
-        from .join_token import join_urls
-
-        return join_urls(self.tokens, self.server.get_host(), self.port)
-
-    @property
-    def url(self) -> str:
-        host = self.server.get_host()
-        return f"http://{'127.0.0.1' if host in ('0.0.0.0', '') else host}:{self.port}/"
 
     # -- loop
     def _on_change(self, snap) -> None:
@@ -532,7 +540,7 @@ def build_class(host: str = "127.0.0.1", port: int = 0, scenario=None,
                      **kwargs)
 
 
-class ClassApp:
+class ClassApp(_Served):
     """A class server (``app.classroom``): no shared view or panel; a tab's own are in
     ``classroom.tabs``."""
 
@@ -542,21 +550,6 @@ class ClassApp:
         self.classroom = classroom
         self.tokens = tokens
         self.links: Any = None
-
-    @property
-    def port(self) -> int:
-        return self.server.get_port()
-
-    @property
-    def join_urls(self) -> tuple[str, str]:
-        from .join_token import join_urls
-
-        return join_urls(self.tokens, self.server.get_host(), self.port)
-
-    @property
-    def url(self) -> str:
-        host = self.server.get_host()
-        return f"http://{'127.0.0.1' if host in ('0.0.0.0', '') else host}:{self.port}/"
 
     def stop(self) -> None:
         try:
