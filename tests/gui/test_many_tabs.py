@@ -14,20 +14,12 @@ import time
 import msgspec
 import pytest
 import viser
-import zstandard
+from class_client import messages  # one viser window decoded, as a tab reads it
 from websockets.sync.client import connect
 
 from app.viewer import FRAME_DEPTH, STALL_S, SfcFrameAck, build_app
 
 PROBE = re.compile(r"frame: (\d+)")
-
-
-def _messages(raw: bytes) -> list[dict]:
-    """The messages of one viser window (16-byte header, zstd msgpack, binary tail)."""
-    size = int.from_bytes(raw[0:8], "little")
-    clen = int.from_bytes(raw[8:16], "little")
-    inner = zstandard.ZstdDecompressor().decompress(raw[16:16 + clen], max_output_size=size)
-    return msgspec.msgpack.decode(inner)["messages"]
 
 
 class ScriptedTab:
@@ -57,7 +49,7 @@ class ScriptedTab:
     def _read(self) -> None:
         try:
             for raw in self.ws:
-                frames = [int(m.group(1)) for msg in _messages(raw)
+                frames = [int(m.group(1)) for msg in messages(raw)
                           if msg.get("type") == "RunJavascriptMessage"
                           for m in [PROBE.search(msg.get("source", ""))] if m]
                 self.received += frames
