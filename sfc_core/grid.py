@@ -74,6 +74,14 @@ class CellGraph:
         return self.nbr_idx[order].astype(np.int32)
 
     @cached_property
+    def lattice_codes(self):
+        """The row-major view of a full 2D lattice for the paper's route search
+        (``kernels.lattice.lattice_codes``), or None when G is not one (a mosaic, voxels)."""
+        from .kernels.lattice import lattice_codes
+
+        return lattice_codes(self.nbr_ptr, self.nbr_idx, self.cells)
+
+    @cached_property
     def igraph(self):
         """G as an igraph Graph (imported here: igraph pulls in matplotlib when it is
         installed, seconds that a planner run need not pay)."""

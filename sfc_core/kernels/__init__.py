@@ -5,6 +5,7 @@
 - ``counts``: the 64-ary bit tree that holds a frontier.
 - ``bfs``: the breadth-first searches (routes through V, a handover's walk, the reachable set).
 - ``route``: the single agent's route search.
+- ``lattice``: the same route on a full 2D lattice, from both ends over a row-major copy.
 - ``strategies``: the next-waypoint rules.
 - ``step``: the planner's resumable loop.
 

@@ -19,6 +19,7 @@ import numpy as np
 
 from .codes import NO_TARGET, EventKind, Slot, Strategy
 from .counts import bits_clear, bits_first, bits_set
+from .lattice import RESTAMP, VISITED, route_lattice
 from .route import route_bfs
 from .strategies import first_open, search_near
 
@@ -26,7 +27,7 @@ _ONE = np.uint64(1)
 
 
 @nb.njit(cache=True)
-def advance(adj, cells, search, state, max_events, events):
+def advance(adj, cells, search, lattice, state, max_events, events):
     """Run until ``max_events`` events are written to ``events`` or the run finishes; return
     how many were written."""
     # Every array is taken out of its tuple once, here, and the hot calls get them one by
@@ -38,6 +39,11 @@ def advance(adj, cells, search, state, max_events, events):
                                         search.queue)
     ptr, idx, didx = adj.ptr, adj.idx, adj.by_direction
     ev_kind, ev_cell, ev_source, ev_target = events.kind, events.cell, events.source, events.target
+    # The paper's route on a full 2D lattice is searched row-major (``lattice``); width 0:
+    # through the CSR.
+    rm_of, l_ci, l_cell, l_sab, l_lab, l_queue, l_wp = (
+        lattice.rm_of, lattice.ci_of, lattice.cell, lattice.sab, lattice.lab, lattice.queue,
+        lattice.width)
     # The scalar state lives in locals while the loop runs: a slot of ``state`` is memory
     # that any store to another array might alias, so each of its reads was a load.
     c = state[Slot.CURRENT]
@@ -62,8 +68,17 @@ def advance(adj, cells, search, state, max_events, events):
                         next_to_c |= idx[k] == c
                     if not next_to_c:
                         stamp += 1
-                        rlen = route_bfs(ptr, idx, visits, c, p, stamp, route, seen, parent,
-                                         queue)
+                        if l_wp > 0:
+                            if stamp > RESTAMP:  # (never at a million cells: ~1.4 M)
+                                l_sab[:] = 0
+                                seen[:] = 0
+                                stamp = 1
+                            rlen = route_lattice(l_cell, l_sab, l_lab, l_ci, l_wp, rm_of[c],
+                                                 rm_of[p], stamp, route, l_queue)
+                            stamp += rlen  # the values it wrote: stamp .. stamp + rlen
+                        else:
+                            rlen = route_bfs(ptr, idx, visits, c, p, stamp, route, seen,
+                                             parent, queue)
             else:
                 # nearest and BA*: first a look at c's own neighbours (the usual case, no
                 # search), in index order (nearest) or compass order (BA*).
@@ -104,6 +119,8 @@ def advance(adj, cells, search, state, max_events, events):
             p = NO_TARGET
         else:
             visits[p] += 1
+            if l_wp > 0:
+                l_cell[rm_of[p]] |= VISITED
             c = p
             moves += 1
             _clear(front, offsets, p)

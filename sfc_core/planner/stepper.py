@@ -34,7 +34,8 @@ import numpy as np
 from ..grid import CellGraph
 from ..kernels.arrays import Adjacency, Cells, Search
 from ..kernels.codes import NO_TARGET, SLOTS, EventKind, Slot, Strategy
-from ..kernels.counts import bit_tree, bits_set, tree_cells, tree_from_mask
+from ..kernels.counts import INTERPRETED, bit_tree, bits_set, tree_cells, tree_from_mask
+from ..kernels.lattice import VISITED, lattice_for, no_lattice
 from ..kernels.step import advance
 from ..strategies import strategy_code
 from .events import Event, EventLog
@@ -57,7 +58,8 @@ def _warm_up() -> None:
             cells = Cells.empty(np.zeros(2, np.bool_))
             cells.visits[0] = 1
             log = EventLog(4)
-            advance(Adjacency.of(ptr, idx), cells, Search.empty(2), state, 4, log.buffers())
+            advance(Adjacency.of(ptr, idx), cells, Search.empty(2), no_lattice(), state, 4,
+                    log.buffers())
 
 
 def frontier_mask(graph: CellGraph, visited: np.ndarray, detected: np.ndarray) -> np.ndarray:
@@ -179,6 +181,10 @@ class OnlineEvasionPlanner(Stepper):
         self._cells = Cells(self._blocked, self.visit_count, self._detected,
                             *bit_tree(graph.n))
         self._search = Search.empty(graph.n)
+        # The paper's route searched row-major on a full 2D lattice (``kernels.lattice``);
+        # interpreted (a small map's fast start), the CSR's search costs nothing to set up.
+        self._lattice = (lattice_for(graph.lattice_codes, self.visit_count)
+                         if code == Strategy.PAPER and not INTERPRETED else no_lattice())
         self._state = np.zeros(SLOTS, np.int64)
         self._state[Slot.STRATEGY] = code
         self._state[Slot.CURRENT] = start
@@ -197,6 +203,9 @@ class OnlineEvasionPlanner(Stepper):
         self.visit_count[visited] = np.maximum(self.visit_count[visited], 1)
         self._detected[:] = detected
         self._cells.front[:] = tree_from_mask(frontier_mask(self.graph, visited, detected))
+        lat = self._lattice
+        if lat.width:
+            lat.cell[lat.rm_of[self.visit_count > 0]] |= VISITED
 
     # -- state, in the paper's words -------------------------------------------------------
     @property
@@ -239,8 +248,8 @@ class OnlineEvasionPlanner(Stepper):
             return 0
         self.log.reserve(max_events)
         t0 = time.perf_counter()
-        got = advance(self._adj, self._cells, self._search, self._state, max_events,
-                      self.log.buffers())
+        got = advance(self._adj, self._cells, self._search, self._lattice, self._state,
+                      max_events, self.log.buffers())
         self.seconds += time.perf_counter() - t0
         self.log.size += got
         return got

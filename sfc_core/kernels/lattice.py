@@ -1,0 +1,243 @@
+"""The route R of Algorithm 1 (Wakode & Sinha, Sec. IV-A, line 6) on a full W x H lattice,
+searched over a row-major copy of the grid kept beside the curve order: the same route as
+``route.route_bfs``, found with no CSR reads.
+
+In curve order a cell's neighbours are four entries of the CSR (``ptr``, then ``idx``), and
+their visit counts lie anywhere in a 4 MB array.  Row-major, a neighbour is ``u +- 1`` or
+``u +- W`` of a grid padded by one cell on every side (pads are never visited, so no bound is
+tested), and one byte per cell holds both whether it is visited (bit 7) and the order of its
+four neighbours by waypoint index (bits 0-5: three 2-bit directions, the fourth follows).
+Expanding each cell's neighbours in that order is what makes the BFS tree path the one of
+``bfs.route_to_sense`` (the lexicographically least shortest path): the tie rule is kept
+exactly, only the memory it reads is smaller and nearer.  The seen stamp and the BFS parent
+of a cell sit side by side (``sp[2u]``, ``sp[2u + 1]``), one cache line for both.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numba as nb
+import numpy as np
+
+VISITED = 0x80  # bit 7 of a lattice cell byte
+
+
+class Lattice(NamedTuple):
+    """The row-major view of a full 2D lattice (``width`` 0: the graph is not one)."""
+
+    rm_of: np.ndarray  # (n,) int32: waypoint -> padded row-major cell
+    ci_of: np.ndarray  # (P,) int32: padded row-major cell -> waypoint (-1: pad)
+    cell: np.ndarray  # (P,) uint8: neighbour order (bits 0-5) | VISITED
+    sab: np.ndarray  # (2P,) int32: per cell, the two searches' base + distance
+    lab: np.ndarray  # (P,) int32: the backward search's label (see ``route_lattice``)
+    queue: np.ndarray  # (3P,) int32: the two searches' queues and the meeting cells
+    width: int  # the padded row's length, W + 2
+
+
+def no_lattice() -> Lattice:
+    return Lattice(np.zeros(1, np.int32), np.zeros(1, np.int32), np.zeros(1, np.uint8),
+                   np.zeros(2, np.int32), np.zeros(1, np.int32), np.zeros(3, np.int32), 0)
+
+
+@nb.njit(cache=True)
+def _codes(ptr, idx, rm_of, ci_of, wp, order):
+    """Each cell's neighbour order by waypoint index into ``order`` (pads, index -1, sort
+    last); False if the CSR is not the 4-neighbour lattice of the row-major layout."""
+    n = len(rm_of)
+    offs = np.array([-1, 1, -wp, wp], np.int64)
+    keys = np.empty(4, np.int64)
+    dirs = np.empty(4, np.int64)
+    for v in range(n):
+        u = rm_of[v]
+        inside = 0
+        for d in range(4):
+            w = ci_of[u + offs[d]]
+            keys[d] = w if w >= 0 else n + d
+            inside += w >= 0
+        if ptr[v + 1] - ptr[v] != inside:
+            return False
+        for d in range(4):
+            dirs[d] = d
+        for i in range(1, 4):  # insertion sort of four
+            j = i
+            while j > 0 and keys[dirs[j - 1]] > keys[dirs[j]]:
+                dirs[j - 1], dirs[j] = dirs[j], dirs[j - 1]
+                j -= 1
+        for i in range(inside):
+            if idx[ptr[v] + i] != keys[dirs[i]]:
+                return False
+        order[u] = dirs[0] | (dirs[1] << 2) | (dirs[2] << 4)
+    return True
+
+
+def lattice_codes(ptr: np.ndarray, idx: np.ndarray, cells: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int] | None:
+    """(rm_of, ci_of, order, width) for a graph whose CSR is exactly the 4-neighbour lattice
+    of its cells on a full W x H rectangle, else None (a mosaic, voxels)."""
+    cells = np.asarray(cells)
+    n = len(cells)
+    if cells.ndim != 2 or cells.shape[1] != 2 or n == 0 or len(ptr) != n + 1:
+        return None
+    w, h = (int(cells[:, j].max()) + 1 for j in range(2))
+    if w * h != n or int(cells.min()) < 0:
+        return None
+    wp = w + 2
+    rm_of = ((cells[:, 1].astype(np.int64) + 1) * wp + cells[:, 0] + 1).astype(np.int32)
+    ci_of = np.full(wp * (h + 2), -1, np.int32)
+    ci_of[rm_of] = np.arange(n, dtype=np.int32)
+    if int((ci_of >= 0).sum()) != n:
+        return None  # two waypoints on one cell
+    order = np.zeros(len(ci_of), np.uint8)
+    if not _codes(ptr, idx, rm_of, ci_of, wp, order):
+        return None
+    return rm_of, ci_of, order, wp
+
+
+def lattice_for(codes: tuple[np.ndarray, np.ndarray, np.ndarray, int] | None,
+                visits: np.ndarray) -> Lattice:
+    """One run's lattice: the shared codes, this run's visited bits and search scratch."""
+    if codes is None:
+        return no_lattice()
+    rm_of, ci_of, order, wp = codes
+    cell = order.copy()
+    cell[rm_of[visits > 0]] |= VISITED
+    size = len(cell)
+    return Lattice(rm_of, ci_of, cell, np.zeros(2 * size, np.int32), np.zeros(size, np.int32),
+                   np.empty(3 * size, np.int32), wp)
+
+
+@nb.njit(cache=True, inline="always")
+def _all_dirs(code):
+    """The four directions of a cell's order as one byte (the fourth is 6 minus the rest)."""
+    c6 = code & 0x3F
+    return c6 | ((6 - (c6 & 3) - ((c6 >> 2) & 3) - (c6 >> 4)) << 6)
+
+
+@nb.njit(cache=True, inline="always")
+def _offset(d, wp):
+    """Direction 0, 1, 2, 3 -> -1, +1, -wp, +wp."""
+    return (1 + (d >> 1) * (wp - 1)) * ((d & 1) * 2 - 1)
+
+
+RESTAMP = 1 << 30  # a base past this starts the values afresh (int32 room for base + d)
+
+
+@nb.njit(cache=True)
+def route_lattice(cell, sab, lab, ci_of, wp, c, p, base, route, queue):
+    """``route.route_bfs``'s route, by a search from both ends: c and p are row-major cells
+    (c not next to p); the route's waypoints go to ``route`` and their number d is
+    returned.  ``base`` must exceed every value of ``sab``: the values written are base to
+    base + d, or their negatives, so the next search's base is base + d + 1.
+
+    The single search from c fills a disc of radius d; most long routes are detours round a
+    wall to a p two cells away, where two discs of radius d / 2 hold about half the cells.
+    Forward from c (``sab[2u]`` = base + the distance da from c) and backward from Q, p's
+    visited neighbours (``sab[2u + 1]`` = base + db, the distance to the nearest of Q, and
+    in ``lab`` the least index among the cells of Q at that distance), a whole level at a
+    time, the smaller frontier first.  When a level meets the other side at forward level la
+    and backward level lb, d = la + lb and every shortest route to Q passes a meeting cell at
+    la; R[-2] is q, the least label among them (the tie of ``bfs.route_to_sense``).  The
+    route is then the lexicographically least shortest path to q, which is the BFS tree path
+    of the single search: up to la, cell by cell the first neighbour in index order that lies
+    on a shortest path to q (marked back from the meeting cells labelled q); beyond it, the
+    first neighbour one step nearer q (db one less, label q)."""
+    size = len(cell)
+    qa, qb, qm = 0, size, 2 * size  # the queues' and the meeting list's offsets
+    sab[2 * c] = base
+    queue[qa] = c
+    ha, ta = 0, 1
+    hb, tb = 0, 0
+    dirs = _all_dirs(cell[p])
+    for j in range(4):
+        w = p + _offset((dirs >> (2 * j)) & 3, wp)
+        if cell[w] >= VISITED:
+            sab[2 * w + 1] = base
+            lab[w] = ci_of[w]
+            queue[qb + tb] = w
+            tb += 1
+    la, lb = 0, 0  # levels expanded on each side
+    meets = 0
+    while meets == 0 and ha < ta and hb < tb:
+        if ta - ha <= tb - hb:
+            end = ta
+            nxt = base + la + 1
+            while ha < end:
+                u = queue[qa + ha]
+                ha += 1
+                dirs = _all_dirs(cell[u])
+                for j in range(4):
+                    w = u + _offset((dirs >> (2 * j)) & 3, wp)
+                    # Branch-free (whether w joins is a coin toss on a cluttered map).
+                    sw = sab[2 * w]
+                    fresh = (cell[w] >= VISITED) & (sw < base)
+                    sab[2 * w] = nxt if fresh else sw
+                    queue[qa + ta] = w
+                    ta += fresh
+                    if fresh & (sab[2 * w + 1] >= base):
+                        queue[qm + meets] = w
+                        meets += 1
+            la += 1
+        else:
+            end = tb
+            nxt = base + lb + 1
+            while hb < end:
+                u = queue[qb + hb]
+                hb += 1
+                lu = lab[u]
+                dirs = _all_dirs(cell[u])
+                for j in range(4):
+                    w = u + _offset((dirs >> (2 * j)) & 3, wp)
+                    sw = sab[2 * w + 1]
+                    vis = cell[w] >= VISITED
+                    fresh = vis & (sw < base)
+                    lw = lab[w]
+                    # the least label among Q's cells at the least distance
+                    lab[w] = lu if fresh | (vis & (sw == nxt) & (lu < lw)) else lw
+                    sab[2 * w + 1] = nxt if fresh else sw
+                    queue[qb + tb] = w
+                    tb += fresh
+                    if fresh & (sab[2 * w] >= base):
+                        queue[qm + meets] = w
+                        meets += 1
+            lb += 1
+    d = la + lb
+    q = -1
+    for i in range(meets):
+        lq = lab[queue[qm + i]]
+        q = lq if q < 0 or lq < q else q
+    # Mark the cells up to la on a shortest path to q.
+    hm, tm = 0, 0
+    top = base + la
+    for i in range(meets):
+        x = queue[qm + i]
+        if lab[x] == q and sab[2 * x] == top:
+            sab[2 * x] = -top  # negated: on a shortest path to q
+            queue[qa + tm] = x
+            tm += 1
+    while hm < tm:
+        x = queue[qa + hm]
+        hm += 1
+        below = -sab[2 * x] - 1  # the value of the cells one step nearer c
+        if below < base:
+            continue
+        dirs = _all_dirs(cell[x])
+        for j in range(4):
+            y = x + _offset((dirs >> (2 * j)) & 3, wp)
+            if sab[2 * y] == below:
+                sab[2 * y] = -below
+                queue[qa + tm] = y
+                tm += 1
+    u = c
+    for k in range(1, d + 1):
+        dirs = _all_dirs(cell[u])
+        for j in range(4):
+            w = u + _offset((dirs >> (2 * j)) & 3, wp)
+            if k <= la:
+                if sab[2 * w] == -(base + k):
+                    break
+            elif (sab[2 * w + 1] == base + d - k) & (lab[w] == q):
+                break
+        route[k - 1] = ci_of[w]
+        u = w
+    return d
