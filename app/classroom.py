@@ -215,6 +215,7 @@ class Classroom:
         self.sessions: dict[str, Session] = {}  # own sessions by id
         self.tabs: dict[int, Tab] = {}  # client id -> tab
         self.followers: set[int] = set()
+        self.presenter_view: Any = None  # the presenter's View-tab switches (a ViewState)
         self.max_saved = MAX_SAVED
         self.max_saved_bytes = MAX_SAVED_BYTES
         self.refused_full = 0  # tabs told the class is full
@@ -413,8 +414,30 @@ class Classroom:
             if limits is not None and getattr(tab, "limits", None) is None:
                 tab.limits = limits.for_client(tab.client)  # once per tab: it wraps
             self._add_bar(tab)
-            tab.app = build_tab(facade, tab.controller, read_only=tab.kind == FOLLOW,
-                                notify_client=tab.client)
+            mirror = None
+            if tab.kind == FOLLOW:
+                def mirror(tab=tab) -> None:
+                    app = tab.app
+                    if app is not None:
+                        app.panel.mirror_view(self.presenter_view, tab.client)
+            tab.app = app = build_tab(facade, tab.controller, read_only=tab.kind == FOLLOW,
+                                      notify_client=tab.client, before_draw=mirror)
+            if tab.kind == FOLLOW:
+                # built before tab.app was set: the first frame could not mirror yet
+                app.request_redraw()
+            elif tab.kind == PRESENTER:
+                app.panel.view_listener = self._presenter_view
+                self._presenter_view(app.panel.view_tab.state())
+
+    def _presenter_view(self, state) -> None:
+        """A presenter's tab changed its View tab (or opened): every follower shows it,
+        drawn in its next frame."""
+        self.presenter_view = state
+        with self.lock:
+            apps = [t.app for t in self.tabs.values() if t.kind == FOLLOW]
+        for app in apps:
+            if app is not None:
+                app.request_redraw()
 
     def _add_bar(self, tab: Tab) -> None:
         """The class bar at the top of the tab's panel: who this tab is, and its button."""
@@ -570,7 +593,7 @@ class Classroom:
 
 
 def build_tab(facade: ClientServer, controller, *, read_only: bool = False,
-              notify_client=None):
+              notify_client=None, before_draw=None):
     """One tab's scene view, panel and draw loop (``app.viewer.App``, not ticking: the
     class's one thread ticks) on its own client scene and GUI; started."""
     from .gui.link_params import LinkParams
@@ -583,6 +606,7 @@ def build_tab(facade: ClientServer, controller, *, read_only: bool = False,
     panel = cls(facade, controller, view,
                 request_redraw=lambda: app_ref["app"].request_redraw() if app_ref else None)
     app = App(facade, controller, view, panel, ticks=False)
+    app.before_draw = before_draw
     app_ref["app"] = app
     client = facade.client
     try:

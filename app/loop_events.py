@@ -28,11 +28,18 @@ from viser.infra import _async_message_buffer as _amb  # viser's own module: no 
 
 
 class LoopEvent(asyncio.Event):
-    """An ``asyncio.Event`` of one loop whose ``set`` may be called from any thread."""
+    """An ``asyncio.Event`` of one loop whose ``set`` may be called from any thread.
+
+    Off the loop, one wake-up is in flight at a time: ``push`` calls ``set`` for every
+    message, and each hand-over is a write to the loop's self-pipe (a class server's 31
+    tabs drawing 256 labels each spent more time in that write than in the drawing).  A
+    set that finds a wake-up pending adds nothing: the pending one runs after the message
+    it announces was buffered, so the window generator sees it."""
 
     def __init__(self, loop: AbstractEventLoop) -> None:
         super().__init__()
         self.owner_loop = loop
+        self._wake_pending = False
 
     def set(self) -> None:
         try:
@@ -42,10 +49,17 @@ class LoopEvent(asyncio.Event):
         if on_loop:
             super().set()
             return
+        if self._wake_pending:
+            return
+        self._wake_pending = True
         try:
-            self.owner_loop.call_soon_threadsafe(super().set)
+            self.owner_loop.call_soon_threadsafe(self._set_on_loop)
         except RuntimeError:
-            pass  # the loop is closed (a write after stop): nobody is left to wake
+            self._wake_pending = False  # the loop is closed (a write after stop)
+
+    def _set_on_loop(self) -> None:
+        self._wake_pending = False  # first: a set from now on schedules its own wake-up
+        super().set()
 
 
 def install() -> None:

@@ -40,6 +40,7 @@ log = logging.getLogger("sfc_viewer")
 FPS = 60.0
 IDLE_WAIT = 0.05  # seconds between polls of the controller when idle (its snapshot is cached)
 FRAME_DEPTH = 1  # frames a tab may have in flight (sent, not yet applied) before we hold back
+REDRAW_S = 0.25  # playing, a frame with no new state is drawn again this often (see _loop)
 STALL_S = 2.0  # a tab that has not applied a frame this long after it was sent stops holding
 # the others back (a hung or throttled tab) until it answers again
 
@@ -255,12 +256,15 @@ class App(_Served):
         self._latest = None
         self._latest_lock = threading.Lock()
         self._drawn_version: tuple | None = None
+        self._refreshed_at = -1e9  # perf_counter of the last frame drawn
         self._thread: threading.Thread | None = None
         self.frames = 0
         self.frames_held = 0  # loop periods that drew nothing because a tab was behind
         self.sync = FrameSync(server)
         self.frame_seconds: list[float] = []  # server time of recent frames (draw + sync)
         self.links: Any = None  # the link parameters' reader (app.gui.link_params)
+        # run first in every frame drawn (a follower's tab mirrors the presenter's View tab)
+        self.before_draw: Any = None
         # set once sfc_core.warm has compiled (or loaded) every kernel (build_app)
         self.kernels_warm = threading.Event()
         self.tokens: Any = None  # the join tokens (app.join_token.JoinTokens)
@@ -284,11 +288,14 @@ class App(_Served):
         if snap is None:
             snap = self.controller.snapshot()
         t0 = time.perf_counter()
+        if self.before_draw is not None:
+            self.before_draw()
         with self.server.atomic():
             drawn = self.view.draw(snap, self.sync.all_have) is not False
             self.panel.sync(snap)
             self.sync.mark(self.view.watch())
-        self.frame_seconds.append(time.perf_counter() - t0)
+        self._refreshed_at = time.perf_counter()
+        self.frame_seconds.append(self._refreshed_at - t0)
         del self.frame_seconds[:-600]
         # Not drawn: the view waits for the tabs to decode a new cell base; try again.
         self._drawn_version = (snap.version, self.view.show_truth, self.view.mode_3d,
@@ -339,7 +346,12 @@ class App(_Served):
                     self._latest = snap
                 key = (snap.version, self.view.show_truth, self.view.mode_3d,
                        self.view.show_curve)
-                if key != self._drawn_version or running:
+                # Playing, a frame with no new state is drawn only now and then, for what
+                # is throttled by the clock (the text at TEXT_HZ, batched detections): at
+                # 20 steps/s two frames in three were the same state sent again, to every
+                # tab (a class server's 31 loops spent their time so).
+                if key != self._drawn_version or (
+                        running and now - self._refreshed_at >= REDRAW_S):
                     self.refresh(snap)
             except Exception:  # the loop must survive anything
                 log.exception("animation frame failed")
@@ -456,7 +468,10 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
     from .loop_events import install as loop_safe_wakeups
     from .quiet_log import install as quiet_handler_errors
 
+    from .prop_hints import install as hints_once
+
     quiet_handler_errors()  # a malformed message: one line in the log, rate-limited
+    hints_once()  # viser's per-handle type hints, once per class (app.prop_hints)
     loop_safe_wakeups()  # viser's push from our threads must not touch the loop's Event
     guard = OriginGuard(host, allow_origins)
     gate = TokenGate(tokens)
@@ -465,8 +480,10 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
     server.origin_guard = guard
     server.token_gate = gate
     if sessions != "shared":
-        return _build_class(server, controller, tokens, scenario, sessions,  # type: ignore
-                            max_sessions, grace_s)
+        klass = _build_class(server, controller, tokens, scenario, sessions,
+                             max_sessions, grace_s)
+        klass.kernels_warm = kernels_warm
+        return klass  # type: ignore[return-value]
     try:
         if port != 0 and server.get_port() != port:
             got = server.get_port()
@@ -550,6 +567,8 @@ class ClassApp(_Served):
         self.classroom = classroom
         self.tokens = tokens
         self.links: Any = None
+        # set once sfc_core.warm has compiled (or loaded) every kernel (build_app)
+        self.kernels_warm = threading.Event()
 
     def stop(self) -> None:
         try:

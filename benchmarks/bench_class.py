@@ -51,10 +51,11 @@ UNDO_RE = re.compile(r"Undo toggle \((\d+), (\d+)\)")
 STEP_RE = re.compile(r"\*\*(\w+)\*\* · step ([\d,]+) / ([\d,]+)")
 
 
-def served(app, t):
+def presenter_app(app):
+    """The presenter's tab's App once its panel is built (None before)."""
     for tab in list(app.classroom.tabs.values()):
-        if t.sid is not None and tab.sid == t.sid and tab.app is not None:
-            return tab
+        if tab.kind == "presenter" and (a := tab.app) is not None:
+            return a
     return None
 
 
@@ -245,6 +246,9 @@ def main(argv=None) -> int:
     tmp = Path(tempfile.mkdtemp(prefix="bench-class-"))
     app = build_class("127.0.0.1", 0, None, tmp / "last.json", sessions="per-tab",
                       max_sessions=args.clients)
+    # The kernels compile (or load from numba's cache) in a thread: an action timed before
+    # they are ready measures the compiler (the first Iteration change waited 16 s on it).
+    app.kernels_warm.wait(900)
     time.sleep(1.0)
     rss_idle = proc.memory_info().rss
     load0 = os.getloadavg()
@@ -261,16 +265,21 @@ def main(argv=None) -> int:
     time.sleep(2.0)
     rss_all = proc.memory_info().rss
     cpu0 = proc.cpu_times()
+    tabs_proc = psutil.Process(child.pid)
+    tabs_cpu0 = tabs_proc.cpu_times()
     t0 = time.monotonic()
-    pres = [t for t in app.classroom.tabs.values() if t.kind == "presenter"][0]
-    loop_frames0 = pres.app.frames
+    # The presenter's App, held: a tab's ``app`` is None until its panel is built and
+    # again once it is detached (app.classroom), so it is read once it is there.
+    pres_app = wait(lambda: presenter_app(app))
+    loop_frames0 = pres_app.frames
     pc.play()
     here.send("start")
     kind, res = here.recv()
     t1 = time.monotonic()
     cpu1 = proc.cpu_times()
+    tabs_cpu1 = tabs_proc.cpu_times()
     rss_end = proc.memory_info().rss
-    loop_frames = pres.app.frames - loop_frames0
+    loop_frames = pres_app.frames - loop_frames0
     load1 = os.getloadavg()
     child.join(60)
     lat_by = res["lat_by"]
@@ -291,6 +300,12 @@ def main(argv=None) -> int:
                              "p95": round(float(np.percentile(v, 95)) * 1000, 1)}
                          for k, v in sorted(res["kinds"].items())},
         "server_cpu_percent_of_one_core": round(100 * cpu_s / (t1 - t0), 1),
+        "server_cpu_s": round(cpu_s, 1),
+        # the scripted tabs' own process (decoding every message of 31 tabs): when it has
+        # no CPU left, acks and reads lag and every latency with them
+        "tabs_cpu_percent_of_one_core": round(
+            100 * ((tabs_cpu1.user - tabs_cpu0.user) + (tabs_cpu1.system - tabs_cpu0.system))
+            / (t1 - t0), 1),
         "rss_mb": {"idle": round(rss_idle / 2**20, 1), "all_tabs": round(rss_all / 2**20, 1),
                    "end": round(rss_end / 2**20, 1),
                    "per_session": round((max(rss_all, rss_end) - rss_idle) / 2**20

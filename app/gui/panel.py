@@ -70,8 +70,26 @@ class Panel(GuardedCallbacks):
     experiments: ExperimentsPanel
     busy_html: GuiHtmlHandle
     _busy: tuple[str, float] | None
+    _view_published: Any  # the View-tab switches last told to ``view_listener``
 
     def after_callback(self) -> None:
+        self.request_redraw()
+        listener = self.view_listener
+        if listener is not None:  # a presenter's tab: the class mirrors its View tab
+            state = self.view_tab.state()
+            if state != self._view_published:
+                self._view_published = state
+                listener(state)
+
+    def mirror_view(self, state, client) -> None:
+        """Show another tab's View-tab switches (``ViewState``) here: a follower shows what
+        the presenter shows (app.classroom); nothing is saved."""
+        if state is None or state == self.view_tab.state():
+            return
+        if state.presentation != self.view.presentation:
+            self.view.set_presentation(state.presentation)
+            self.now.big = state.presentation
+        self.view_tab.mirror(state, client)
         self.request_redraw()
 
     # ---------------------------------------------------------------- busy
@@ -154,6 +172,9 @@ class Panel(GuardedCallbacks):
         self._refused: dict[int, float] = {}  # client -> when its last refusal was told
         self.refused_clicks = 0
         self._about: tuple | None = None
+        # Told the View tab's switches (a ViewState) after a user changed them, when set.
+        self.view_listener: Callable[[Any], None] | None = None
+        self._view_published = None
         GuardedCallbacks.__init__(self)
         self._build()
 

@@ -3,7 +3,7 @@ scene leaves out at this size."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 from ..scene.follow import ZOOMS, parse_zoom, zoom_label
 from .common import TabContext
@@ -11,6 +11,25 @@ from .common import TabContext
 if TYPE_CHECKING:
     from viser import (GuiButtonHandle, GuiCheckboxHandle, GuiDropdownHandle,
                        GuiMarkdownHandle)
+
+
+class ViewState(NamedTuple):
+    """What the View tab's switches show: what a follower's tab mirrors (app.classroom)."""
+
+    truth: bool
+    show_curve: bool
+    mode3d: bool
+    zoom: str
+    follow: bool
+    scene_legend: bool
+    presentation: bool
+    slice_on: bool
+    slice_z: int
+    xray: bool
+    show_free: bool
+
+
+VIEW_FIELDS = tuple(ViewState.__annotations__)  # each is the ViewTab control of that name
 
 
 class ViewTab:
@@ -78,6 +97,38 @@ class ViewTab:
         on(self.xray, "X-ray", lambda e: view.set_xray(self.xray.value))
         on(self.show_free, "Free voxels", lambda e: view.set_show_free(self.show_free.value))
         self._voxel_side = 0
+
+    def state(self) -> ViewState:
+        return ViewState(*(getattr(self, f).value for f in VIEW_FIELDS))
+
+    def mirror(self, state: ViewState, client) -> None:
+        """Show ``state`` (another tab's switches) in this tab: its controls and its view,
+        as if its own user had set them (nothing is saved: the settings are the other
+        tab's).  ``client``: this tab's, whose camera follows a 2D/3D switch."""
+        was = self.state()
+        for f in VIEW_FIELDS:
+            h: Any = getattr(self, f)
+            if h.value != getattr(state, f):
+                h.value = getattr(state, f)  # a programmatic update: no callback acts on it
+        view = self.view
+        if state.truth != was.truth:
+            view.set_show_truth(state.truth)
+        if state.show_curve != was.show_curve:
+            view.set_show_curve(state.show_curve)
+        if state.mode3d != was.mode3d:
+            self.set_3d(client)
+        if state.zoom != was.zoom:
+            view.set_zoom(parse_zoom(state.zoom))
+        if state.follow != was.follow:
+            view.set_follow(state.follow)
+        if state.scene_legend != was.scene_legend:
+            view.set_scene_legend(state.scene_legend)
+        if (state.slice_on, state.slice_z) != (was.slice_on, was.slice_z):
+            self.apply_slice()
+        if state.xray != was.xray:
+            view.set_xray(state.xray)
+        if state.show_free != was.show_free:
+            view.set_show_free(state.show_free)
 
     def reset_camera(self, client) -> None:
         """The whole grid again: zoom back to 1 and follow off, then this tab's camera."""

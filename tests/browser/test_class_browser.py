@@ -86,7 +86,8 @@ def test_presenter_follower_and_own_session_in_three_tabs(browser, klass) -> Non
     follower.page.mouse.click(*_cell_xy(ft, follower, 6, 1))
     follower.page.get_by_role("button", name="Step").click()
     deadline = time.time() + 30
-    while ft.app.panel.refused_clicks < 2:
+    follower_app = ft.app  # held: a tab's app is None again once detached
+    while follower_app.panel.refused_clicks < 2:
         assert time.time() < deadline, "the follower's actions were not refused"
         time.sleep(0.1)
     assert klass.controller.scenario_json() == before_map

@@ -133,6 +133,21 @@ class ClassTab:
         self.send({"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"value": True}})
         return t
 
+    def set_value(self, label: str, value) -> float:
+        """Set a control (a checkbox, a dropdown, a slider) as the browser does."""
+        uuid = self.wait_for(lambda: self.find(label))
+        t = time.monotonic()
+        self.send({"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"value": value}})
+        return t
+
+    def value(self, label: str):
+        """The value this tab shows in the control with this label (None: not shown)."""
+        with self.lock:
+            for props in self.gui.values():
+                if props.get("label") == label:
+                    return props.get("value")
+        return None
+
     def wait_for(self, fn, timeout: float = 60.0):
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:

@@ -135,7 +135,8 @@ def test_a_follower_mirrors_the_presenter_refuses_clicks_and_can_take_its_own(ma
         p.click("Step")
     f.wait_for(lambda: _step_of(f) == 2)  # the follower shows the presenter's step
     f.click("Step")  # refused: read-only
-    f.wait_for(lambda: _served(a, f).app.panel.refused_clicks >= 1)
+    follower_app = _served(a, f).app  # held: a tab's app is None again once detached
+    f.wait_for(lambda: follower_app.panel.refused_clicks >= 1)
     time.sleep(0.5)
     assert a.controller.snapshot().clock == 2
     presenter_map = a.controller.scenario_json()
@@ -149,6 +150,43 @@ def test_a_follower_mirrors_the_presenter_refuses_clicks_and_can_take_its_own(ma
     f.click("Step")  # its Step moves its own run only
     f.wait_for(lambda: own.controller.snapshot().clock == 3)
     assert a.controller.snapshot().clock == 2
+
+
+_FIELD = {"3D view": "mode3d", "Show curve": "show_curve", "Zoom": "zoom",
+          "Presentation mode": "presentation"}
+
+
+def test_a_follower_mirrors_the_presenters_view_tab_live(make) -> None:
+    """The presenter's View-tab switches (2D/3D, curve, zoom, presentation mode) show in
+    every follower's view and its own controls, in a follower that was there and in one that
+    comes later; the follower's own switches stay refused."""
+    mk, tab = make
+    a = mk(sessions="follow")
+    p, f = tab(a), tab(a)
+    fv = _served(a, f).app.view
+    assert _served(a, f).kind == "follow" and not fv.mode_3d and fv.show_curve
+    room, panel = a.classroom, _served(a, p).app.panel
+    for label, value in (("3D view", True), ("Show curve", False), ("Zoom", "4×"),
+                         ("Presentation mode", True)):
+        p.set_value(label, value)  # one at a time, as a user does (the panel's guard)
+        p.wait_for(lambda label=label, value=value: panel.busy is None and (
+            room.presenter_view._asdict()[_FIELD[label]] == value))
+    f.wait_for(lambda: fv.mode_3d and not fv.show_curve and fv.presentation
+               and fv.camera_follow.zoom == 4)
+    # ... and the follower's own panel shows the switches as the presenter set them.
+    f.wait_for(lambda: f.value("3D view") is True and f.value("Show curve") is False
+               and f.value("Zoom") == "4×" and f.value("Presentation mode") is True)
+    late = tab(a)
+    lv = _served(a, late).app.view
+    late.wait_for(lambda: lv.mode_3d and not lv.show_curve and lv.presentation)
+    p.set_value("3D view", False)
+    f.wait_for(lambda: not fv.mode_3d and not lv.mode_3d)
+    # A follower's own switch is refused and changes nothing, there or at the presenter.
+    refused = _served(a, f).app.panel.refused_clicks
+    f.set_value("Show curve", True)
+    f.wait_for(lambda: _served(a, f).app.panel.refused_clicks > refused)
+    time.sleep(0.3)
+    assert not fv.show_curve and not _served(a, p).app.view.show_curve
 
 
 def test_the_presenter_hands_out_its_map_to_every_own_session(make) -> None:
