@@ -26,7 +26,7 @@ is zero can never grow again, so an agent standing in it is finished for good.
 from __future__ import annotations
 
 from enum import IntEnum
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numba as nb
 import numpy as np
@@ -34,6 +34,7 @@ import numpy as np
 from .astar import route_astar
 from .codes import NO_TARGET, STANDOFF, EventKind
 from .counts import bits_clear, bits_next, bits_set
+from .lattice import RESTAMP, VISITED, astar_lattice, route_lattice
 from .route import route_bfs
 
 
@@ -219,6 +220,12 @@ class Lattice(NamedTuple):
     now: np.ndarray  # (n,) int32: A*'s bucket of the least f
     later: np.ndarray  # (n,) int32: and of f + 2
     axis: np.ndarray  # (nnz,) int8: each CSR entry's step (``astar.step_axes``)
+    # On a full 2D lattice (``grid.width`` > 0) the routes are searched row-major instead
+    # (``kernels.lattice``: the same routes): the grid, and A*'s scratch over it.
+    grid: Any
+    asd: np.ndarray  # (4P,) int32
+    rm_now: np.ndarray  # (P,) int32
+    rm_later: np.ndarray  # (P,) int32
 
 
 @nb.njit(cache=True)
@@ -665,6 +672,9 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
     xs, ys, closed = lattice.xs, lattice.ys, lattice.closed
     zs = lattice.zs
     now, later, axis = lattice.now, lattice.later, lattice.axis
+    grid, asd, rm_now, rm_later = lattice.grid, lattice.asd, lattice.rm_now, lattice.rm_later
+    rm_of, l_ci, l_cell, l_sab, l_lab, l_queue, l_wp = (
+        grid.rm_of, grid.ci_of, grid.cell, grid.sab, grid.lab, grid.queue, grid.width)
     ch, movers_on = changes, known.movers_on
     span_ptr, span_from, span_until = ch.span_ptr, ch.span_from, ch.span_until
     retry_queue, detected_at, tries, wanted = ch.queue, ch.detected_at, ch.tries, ch.wanted
@@ -749,6 +759,12 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                     team[i, Col.ROUTE_LEN] = -1
                 p = team[i, Col.TARGET]
                 if team[i, Col.ROUTE_LEN] < 0:
+                    if st[Team.STAMP] > RESTAMP:  # (never: ~ the moves, far below)
+                        seen[:] = 0
+                        closed[:] = 0
+                        l_sab[:] = 0
+                        asd[:] = 0
+                        st[Team.STAMP] = 0
                     st[Team.STAMP] += 1
                     # One agent: the paper's run, ties and all (BFS).  On a changing map,
                     # where the run is its own anyway, a far target (a retry, typically) is
@@ -763,8 +779,16 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                     elif k == 1 and not (dynamic and abs(xs[c] - xs[p]) + abs(ys[c] - ys[p]) >
                                        NEAR):
                         # (route_bfs: route_to_sense's answer, branch-free; issue 27)
-                        rl = route_bfs(ptr, idx, visits, c, p, st[Team.STAMP], route=route,
-                                       seen=seen, parent=parent, queue=queue)
+                        if l_wp > 0:
+                            rl = route_lattice(l_cell, l_sab, l_lab, l_ci, l_wp, rm_of[c],
+                                               rm_of[p], st[Team.STAMP], route, l_queue)
+                            st[Team.STAMP] += rl  # it wrote stamp .. stamp + rl
+                        else:
+                            rl = route_bfs(ptr, idx, visits, c, p, st[Team.STAMP], route=route,
+                                           seen=seen, parent=parent, queue=queue)
+                    elif l_wp > 0:
+                        rl = astar_lattice(l_cell, asd, l_ci, l_wp, rm_of[c], rm_of[p],
+                                           st[Team.STAMP], route, rm_now, rm_later, NEVER)
                     else:
                         rl = route_astar(ptr, idx, axis, visits, xs, ys, zs, c, p,
                                          st[Team.STAMP], route, seen, parent, dist, closed, now,
@@ -853,6 +877,8 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                 team[i, Col.CELL] = u
                 team[i, Col.MOVES] += 1
                 visits[u] += 1
+                if l_wp > 0:
+                    l_cell[rm_of[u]] |= VISITED
                 if team[i, Col.TARGET] < 0:  # stepping aside for a mover
                     emit(ev, st, tick, i, EventKind.MOVE, u, c, NO_TARGET)
                 elif team[i, Col.ROUTE_POS] < team[i, Col.ROUTE_LEN]:

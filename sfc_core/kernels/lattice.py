@@ -241,3 +241,72 @@ def route_lattice(cell, sab, lab, ci_of, wp, c, p, base, route, queue):
         route[k - 1] = ci_of[w]
         u = w
     return d
+
+
+def astar_scratch(lattice: Lattice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A team's A* scratch over the lattice (``astar_lattice``): per cell its seen stamp,
+    distance, parent and closed stamp, interleaved, and the two buckets."""
+    size = len(lattice.cell)
+    return (np.zeros(4 * size, np.int32), np.empty(size, np.int32),
+            np.empty(size, np.int32))
+
+
+@nb.njit(cache=True)
+def astar_lattice(cell, asd, ci_of, wp, c, p, stamp, route, now, later, slack):
+    """``astar.route_astar`` over the lattice, step for step (the same neighbour order, the
+    same two buckets, so the same route and ties): c and p are row-major cells; the route's
+    waypoints go to ``route``; returns their number (0: c is next to p; -1: none within
+    ``slack``).  Seen stamp, distance, parent and closed stamp of a cell are
+    ``asd[4u:4u + 4]``, one cache line; whether a step brings a cell nearer p is read off
+    its direction, with no coordinate array."""
+    dirs = _all_dirs(cell[p])
+    for j in range(4):
+        if p + _offset((dirs >> (2 * j)) & 3, wp) == c:
+            return 0
+    px, py = p % wp, p // wp
+    asd[4 * c] = stamp
+    asd[4 * c + 1] = 0
+    f = abs(c % wp - px) + abs(c // wp - py) - 1
+    f_max = np.int64(f) + slack
+    n_now, n_later = 1, 0
+    now[0] = c
+    while True:
+        if n_now == 0:
+            if n_later == 0 or f + 2 > f_max:
+                return -1
+            now, later = later, now
+            n_now, n_later = n_later, 0
+            f += 2
+        n_now -= 1
+        v = now[n_now]
+        if asd[4 * v + 3] == stamp:
+            continue
+        asd[4 * v + 3] = stamp
+        dv = np.int64(asd[4 * v + 1])
+        if dv == f and v != c:  # h(v) = 1
+            u = v
+            for i in range(dv - 1, -1, -1):
+                route[i] = ci_of[u]
+                u = asd[4 * u + 2]
+            return dv
+        dx, dy = px - v % wp, py - v // wp
+        # bit d: a step in direction d (-x, +x, -y, +y) brings a cell nearer p
+        nearer = (np.int64(dx < 0) | np.int64(dx > 0) << 1 | np.int64(dy < 0) << 2 |
+                  np.int64(dy > 0) << 3)
+        vdirs = _all_dirs(cell[v])
+        for j in range(4):
+            d = (vdirs >> (2 * j)) & 3
+            w = v + _offset(d, wp)
+            if cell[w] < VISITED or asd[4 * w + 3] == stamp:
+                continue
+            if asd[4 * w] == stamp and asd[4 * w + 1] <= dv + 1:
+                continue
+            asd[4 * w] = stamp
+            asd[4 * w + 1] = dv + 1
+            asd[4 * w + 2] = v
+            if (nearer >> d) & 1:
+                now[n_now] = w
+                n_now += 1
+            else:
+                later[n_later] = w
+                n_later += 1

@@ -38,7 +38,8 @@ from ..kernels.agents import (
 from ..kernels.arrays import Search
 from ..kernels.astar import step_axes
 from ..kernels.codes import EventKind
-from ..kernels.counts import bit_tree
+from ..kernels.counts import INTERPRETED, bit_tree
+from ..kernels.lattice import astar_scratch, lattice_for, no_lattice
 from .stepper import checked_truth
 
 __all__ = ["AgentStatus", "MultiAgentPlanner", "TeamLog", "plan_agents"]
@@ -175,9 +176,11 @@ class MultiAgentPlanner:
         xy = graph.cells.astype(np.int32)
         scratch = n  # A*'s buckets: a team's routes, and any re-route round a blocked cell
         zs = xy[:, 2].copy() if graph.dim == 3 else np.zeros(n, np.int32)  # A* on voxels
+        nothing = no_lattice()
         self._lattice = Lattice(xy[:, 0].copy(), xy[:, 1].copy(), zs, np.zeros(n, np.int32),
                                 np.empty(scratch, np.int32), np.empty(scratch, np.int32),
-                                step_axes(self._ptr, self._idx, xy[:, 0], xy[:, 1], zs))
+                                step_axes(self._ptr, self._idx, xy[:, 0], xy[:, 1], zs),
+                                nothing, nothing.sab, nothing.lab, nothing.lab)
         self._state = np.zeros(TEAM_SLOTS, np.int64)
         self._state[Team.RANGES] = k
         for i, s in enumerate(self.starts):
@@ -187,6 +190,11 @@ class MultiAgentPlanner:
             mark_visited(int(s), self._ptr, self._idx, kn.visits, kn.detected, kn.frontier,
                          kn.levels, kn.again,
                          kn.unknown, kn.part, kn.part_size, kn.open_pairs)
+        if not INTERPRETED and graph.lattice_codes is not None:
+            # routes searched row-major on a full 2D lattice (``kernels.lattice``): the same
+            grid = lattice_for(graph.lattice_codes, self._known.visits)  # routes, faster
+            self._lattice = self._lattice._replace(grid=grid, **dict(zip(
+                ("asd", "rm_now", "rm_later"), astar_scratch(grid), strict=True)))
         deg = np.diff(self._ptr)
         self._room = k * (3 * int(deg.max(initial=0)) + 5)  # (sensing around: 2 a cell)
         self._positions = np.empty((1024, k), np.int32)
