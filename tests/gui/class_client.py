@@ -21,21 +21,46 @@ OFFER = re.compile(r"id = (\"[^\"]*\"); window\.sessionStorage")
 STEP = re.compile(r"step ([\d,]+) / ([\d,]+)")
 
 
-def messages(raw: bytes) -> list[dict]:
-    """The messages of one viser window (16-byte header, zstd msgpack, binary tail)."""
+def messages(raw: bytes, arrays: bool = False) -> list[dict]:
+    """The messages of one viser window (16-byte header, zstd msgpack, binary tail).
+    ``arrays``: each array's placeholder (``{"__binary_index": i, "dtype": ...}``) becomes
+    the flat numpy array it stands for, read from the tail (8-byte aligned, in order)."""
     size = int.from_bytes(raw[0:8], "little")
     clen = int.from_bytes(raw[8:16], "little")
     inner = zstandard.ZstdDecompressor().decompress(raw[16:16 + clen], max_output_size=size)
-    return msgspec.msgpack.decode(inner)["messages"]
+    window = msgspec.msgpack.decode(inner)
+    if not arrays:
+        return window["messages"]
+    import numpy as np
+
+    bufs, at = [], 16 + clen
+    for n in window.get("binaryBufferLengths", ()):
+        at += (8 - at % 8) % 8
+        bufs.append(raw[at:at + n])
+        at += n
+
+    def fill(v):
+        if isinstance(v, dict):
+            if "__binary_index" in v and "dtype" in v:
+                return np.frombuffer(bufs[v["__binary_index"]], dtype=np.dtype(v["dtype"]))
+            return {k: fill(x) for k, x in v.items()}
+        if isinstance(v, list):
+            return [fill(x) for x in v]
+        return v
+
+    return [fill(m) for m in window["messages"]]
 
 
 class ClassTab:
     """One tab.  ``sid``: the id in its sessionStorage (None: take the server's offer, as a
-    new tab does); ``token``: put on the websocket's URL."""
+    new tab does); ``token``: put on the websocket's URL; ``arrays``: keep the arrays the
+    messages carry (the points of a cloud), for tests that read them."""
 
-    def __init__(self, port: int, sid: str | None = None, token: str | None = None) -> None:
+    def __init__(self, port: int, sid: str | None = None, token: str | None = None,
+                 arrays: bool = False) -> None:
         self.port = port
         self.sid = sid
+        self.arrays = arrays  # decode the arrays messages carry (``messages``)
         path = f"/?token={token}" if token else "/"
         self.ws = connect(f"ws://127.0.0.1:{port}{path}", origin=f"http://127.0.0.1:{port}",
                           subprotocols=[f"viser-v{viser.__version__}"], max_size=None,
@@ -62,7 +87,7 @@ class ClassTab:
         try:
             for raw in self.ws:
                 now = time.monotonic()
-                for msg in messages(raw):
+                for msg in messages(raw, self.arrays):
                     self._take(now, msg)
         except Exception:
             pass

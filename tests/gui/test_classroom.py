@@ -75,16 +75,31 @@ def test_each_tab_after_the_first_has_its_own_map_run_and_undo(make) -> None:
 
 
 def test_no_tab_ever_receives_another_sessions_state(make) -> None:
-    """Each session shows a scenario of its own; every status line any tab received, in
-    every message, names its own session's scenario (or the first one all start from)."""
+    """Each session shows a scenario of its own; in every message any tab received, every
+    status line names its own session's scenario (or the first one all start from), and
+    every cell picture (the texture a tab draws the map from) carries one of its own
+    session's maps, never another's."""
     mk, tab = make
     a = mk()
-    p, s1, s2 = tab(a), tab(a), tab(a)
+    p, s1, s2 = tab(a, arrays=True), tab(a, arrays=True), tab(a, arrays=True)
     names = [n for n in a.controller.static_names() if n != "example1"]
-    picks = {"p": names[1], "s1": names[2], "s2": names[3]}
-    a.controller.load_static(picks["p"])
-    _served(a, s1).controller.load_static(picks["s1"])
-    _served(a, s2).controller.load_static(picks["s2"])
+    controllers = {"p": a.controller, "s1": _served(a, s1).controller,
+                   "s2": _served(a, s2).controller}
+    maps = {k: [_obstacles(c.snapshot())] for k, c in controllers.items()}
+    # Three maps that differ from each other and from the first one, each with obstacles.
+    picks: dict[str, str] = {}
+    for key, c in controllers.items():
+        for name in names:
+            if name in picks.values():
+                continue
+            c.load_static(name)
+            m = _obstacles(c.snapshot())
+            mine = m[1].any() and all(not _same(m, o) for v in maps.values() for o in v)
+            maps[key].append(m)  # every map this session had, its tab may have shown
+            if mine:
+                picks[key] = name
+                break
+        assert key in picks, "no scenario with a map of its own left"
     for t in (p, s1, s2):
         for _ in range(2):
             t.click("Step")
@@ -105,6 +120,117 @@ def test_no_tab_ever_receives_another_sessions_state(make) -> None:
     for key, got in seen.items():
         assert got <= first | {titles[key]}, (key, got, titles)
         assert titles[key] in got
+    for key, t in (("p", p), ("s1", s1), ("s2", s2)):
+        with t.lock:
+            bases = _bases([m for _, m in t.log])
+        assert bases, f"{key}: no cell picture seen"
+        for i, img in enumerate(bases):
+            # One of this session's maps (the picks differ from every map any session had,
+            # so another session's pick never passes for one of these).
+            other = [k for k, v in maps.items() if k != key and _shows(img, v[-1])]
+            assert any(_shows(img, m) for m in maps[key]), \
+                f"{key}: cell picture {i} of {len(bases)} is not of its session's maps " \
+                f"(it shows the map of {other or 'no session'})"
+        assert _shows(bases[-1], maps[key][-1]), f"{key}: its last picture is not its map"
+        # The cells drawn over the picture (point clouds, a cloud per state): every
+        # obstacle cloud's cells are obstacles of one of the session's maps.
+        clouds = _obstacle_clouds([m for _, m in t.log])
+        assert clouds, f"{key}: no obstacle drawn over the picture"
+        for i, pts in enumerate(clouds):
+            assert any(_on_obstacles(pts, m) for m in maps[key]), \
+                f"{key}: obstacle cloud {i} of {len(clouds)} is not on its session's maps"
+
+
+def _obstacles(snap):
+    """(side, the obstacles as a bool grid [y, x]) of a snapshot's map."""
+    import numpy as np
+
+    side = int(snap.side)
+    grid = np.zeros((side, side), bool)
+    xy = np.asarray(snap.cells, int)
+    grid[xy[:, 1], xy[:, 0]] = np.asarray(snap.blocked, bool)
+    return side, grid
+
+
+def _same(m, o) -> bool:
+    return m[0] == o[0] and bool((m[1] == o[1]).all())
+
+
+def _bases(messages: list[dict]) -> list:
+    """Every cell picture (a ``/cells/base/`` image) the messages carry, as palette
+    indices (H, W), whether sent with its node or as an update of it."""
+    import io
+
+    import numpy as np
+    from PIL import Image
+
+    out = []
+    for m in messages:
+        if "/base/" not in str(m.get("name", "")):
+            continue
+        part = m.get("props") if m.get("type") == "ImageMessage" else m.get("updates")
+        data = part.get("_data") if isinstance(part, dict) else None
+        if isinstance(data, bytes | bytearray) and len(data) > 8:
+            im = Image.open(io.BytesIO(bytes(data)))
+            if im.size == (2, 2):
+                continue  # the placeholder the node is made with, before its picture
+            assert im.mode == "P", im.mode  # a palette PNG: its pixels are cell states
+            out.append(np.asarray(im))
+    return out
+
+
+def _obstacle_clouds(messages: list[dict]) -> list:
+    """The points (n, 2) of every obstacle cloud drawn over the cell picture (``/cells/over/``
+    of an obstacle state), as sent with the node or in an update of it; parked ones left
+    out."""
+    import numpy as np
+
+    from app.scene.palette import DETECTED, FRONTIER_TRUTH, TRUTH
+
+    out = []
+    for m in messages:
+        name = str(m.get("name", ""))
+        if not name.startswith("/cells/over/"):
+            continue
+        if int(name.rsplit("/", 1)[1].split("_")[0]) not in (TRUTH, FRONTIER_TRUTH, DETECTED):
+            continue
+        part = m.get("props") if m.get("type") == "PointCloudMessage" else m.get("updates")
+        pts = part.get("points") if isinstance(part, dict) else None
+        if isinstance(pts, np.ndarray):
+            pts = pts.astype(np.float64).reshape(-1, 3)[:, :2]
+            pts = pts[np.abs(pts).max(axis=1) < 1e3]
+            if len(pts):
+                out.append(pts)
+    return out
+
+
+def _on_obstacles(pts, m) -> bool:
+    """Whether every point stands on an obstacle of map ``m`` (at its cells' centres)."""
+    import numpy as np
+
+    from app.scene.geometry import WORLD
+
+    side, grid = m
+    xy = pts / (WORLD / side)
+    cell = np.floor(xy).astype(int)
+    if (cell < 0).any() or (cell >= side).any() or np.abs(xy - cell - 0.5).max() > 0.01:
+        return False
+    return bool(grid[cell[:, 1], cell[:, 0]].all())
+
+
+def _shows(img, m) -> bool:
+    """Whether a cell picture is of map ``m``: its side, and obstacles (ground truth, or
+    detected) exactly where the map has them, read at each cell's centre."""
+    from app.scene.palette import DETECTED, FRONTIER_TRUTH, TRUTH
+
+    side, grid = m
+    h = img.shape[0]
+    if img.shape[0] != img.shape[1] or h % side:
+        return False
+    f = h // side
+    centre = img[f // 2::f, f // 2::f][:side, :side]
+    shown = (centre == TRUTH) | (centre == FRONTIER_TRUTH) | (centre == DETECTED)
+    return bool((shown == grid).all())
 
 
 def _title(a, name: str) -> str:
