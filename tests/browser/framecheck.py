@@ -563,6 +563,7 @@ def _check_frames(pages, check, *, max_seconds: float = 40.0
     t0 = time.time()
     done_at = None
     quiet_since = time.time()
+    polls_after = -1  # polls with frames since every tab had applied the last frame
     while True:
         time.sleep(0.5)
         got_any = False
@@ -595,11 +596,20 @@ def _check_frames(pages, check, *, max_seconds: float = 40.0
                                 or time.time() - t0 > max_seconds):
             done_at = time.time()
         elif done_at is not None:
-            # Over when every tab has applied the last frame sent and rendered nothing
-            # new for a while (or a minute has passed).
+            # Over when every tab has applied the last frame sent and then rendered nothing
+            # new for a while, or rendered frames in two polls since (a tab whose canvas
+            # renders all the time is never quiet: each check waited out the minute
+            # below), or a minute has passed.
             sync = pages[0].app.sync
             applied = all(f >= sync.frame for f in sync.acked().values())
-            if applied and time.time() - quiet_since > 2.0 or time.time() - done_at > 60:
+            if not applied:
+                polls_after = -1
+            elif polls_after < 0:
+                polls_after = 0  # this poll's frames may predate the last frame's
+            elif got_any:
+                polls_after += 1
+            if applied and (time.time() - quiet_since > 2.0 or polls_after >= 2) \
+                    or time.time() - done_at > 60:
                 break
     for p in pages:
         p.page.evaluate("() => window.__sfcFrames.stop()")

@@ -105,3 +105,54 @@ def test_presenter_follower_and_own_session_in_three_tabs(browser, klass) -> Non
         assert all(u.startswith(f"http://127.0.0.1:{klass.port}") or u.startswith("data:")
                    or u.startswith("blob:") for u in p.requests), p.requests
         p.page.context.close()
+
+
+def test_the_presenters_frames_are_each_one_state_with_29_followers(browser, tmp_path,
+                                                                     shots_dir) -> None:
+    """The frame check (framecheck.py: every frame the presenter's Chromium tab renders
+    while playing is one state of ``run --json``, never going back; the finished run shows
+    the final state) with 29 scripted followers attached (class_client.ClassTab, as
+    benchmarks/bench_class.py drives them), each following the presenter to the end."""
+    import sys
+    from pathlib import Path
+
+    from framecheck import CAPTURE_JS, play, run_cli
+
+    from app.viewer import build_class
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "gui"))
+    from class_client import ClassTab
+
+    a = build_class("127.0.0.1", 0, None, tmp_path / "last.json", sessions="follow",
+                    max_sessions=29)
+    followers: list = []
+    ctx = browser.new_context(viewport={"width": 1100, "height": 760})
+    try:
+        ctx.add_init_script(CAPTURE_JS)
+        p = Page(ctx.new_page(), a)
+        p.open()
+        pt = _tab(a, p)
+        assert pt.kind == "presenter"
+        p.app = pt.app  # the page's view, controller and frame probes are its tab's
+        followers = [ClassTab(a.port) for _ in range(29)]
+        deadline = time.time() + 120
+        while sum(1 for t in list(a.classroom.tabs.values())
+                  if t.kind == "follow" and t.app is not None) < 29:
+            assert time.time() < deadline, "the 29 followers' tabs were not all built"
+            time.sleep(0.1)
+        c = a.controller
+        c.load_static("example1")
+        p.wait_server(lambda s: s.iteration == 3 and s.t == 0, what="Example 1 loaded")
+        run = run_cli(c.scenario_json(), tmp_path)
+        p.page.get_by_role("tab", name="Run").click()
+        play([p], run, shots_dir, "class_29_followers", 20, min_frames=4)
+        # ... and every follower was shown the run to its end.
+        end = f"step {run.events} / {run.events}"
+        for f in followers:
+            f.wait_for(lambda f=f: "**finished**" in f.status_text and end in f.status_text,
+                       timeout=60)
+    finally:
+        for f in followers:
+            f.close()
+        ctx.close()
+        a.stop()
