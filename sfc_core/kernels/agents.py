@@ -147,10 +147,10 @@ class Changes(NamedTuple):
     walk_cells: np.ndarray  # (L,) int32
     walk_start: np.ndarray  # (M,) int64
     walk_loop: np.ndarray  # (M,) bool
-    walk_box: np.ndarray  # (L // BOX + M + 1, 4) int32: x min, x max, y min, y max of each
-    # stretch of BOX steps of a walk (``walk_boxes``)
-    mover_box: np.ndarray  # (M, 5) int32: a mover's current row of walk_box (x min, x max, y
-    # min, y max) and its stretch (-1: none yet), kept hot: walk_box read at random missed
+    walk_box: np.ndarray  # (L // BOX + M + 1, 6) int32: x min, x max, y min, y max, z min,
+    # z max of each stretch of BOX steps of a walk (``walk_boxes``; z is 0 in 2D)
+    mover_box: np.ndarray  # (M, 7) int32: a mover's current row of walk_box and its stretch
+    # (-1: none yet), kept hot: walk_box read at random missed
     mover_cell: np.ndarray  # (M,) int32: where a tracked mover is (in movers_on); -1: not
     mover_delay: np.ndarray  # (M,) int64: steps it has waited for agents so far
     wheel: np.ndarray  # (WHEEL,) int32: the first mover to look at at step s (slot s mod
@@ -335,12 +335,14 @@ def wheel_put(wheel, wheel_next, j, tick, wake):
 
 
 def walk_boxes(walk_ptr: np.ndarray, walk_cells: np.ndarray, xs: np.ndarray,
-               ys: np.ndarray) -> np.ndarray:
+               ys: np.ndarray, zs: np.ndarray) -> np.ndarray:
     """``Changes.walk_box``: the bounding box of every stretch of ``BOX`` steps of every walk,
     mover j's from row walk_ptr[j] // BOX + j on (room for its partial stretches at both
-    ends)."""
+    ends).  On voxels the box has its layers too: a box of x and y alone put a mover a few
+    layers off at distance 0, and it was looked at every step (a quarter of a run with 20
+    movers at iteration 5; issue 26)."""
     m = len(walk_ptr) - 1
-    boxes = np.zeros((int(walk_ptr[-1]) // BOX + m + 1, 4), np.int32)
+    boxes = np.zeros((int(walk_ptr[-1]) // BOX + m + 1, 6), np.int32)
     for j in range(m):
         first, last = int(walk_ptr[j]), int(walk_ptr[j + 1])
         if last == first:
@@ -348,9 +350,10 @@ def walk_boxes(walk_ptr: np.ndarray, walk_cells: np.ndarray, xs: np.ndarray,
         cells = walk_cells[first:last]
         pad = (-len(cells)) % BOX
         cells = np.concatenate([cells, np.full(pad, cells[-1], cells.dtype)]).reshape(-1, BOX)
-        x, y = xs[cells], ys[cells]
+        x, y, z = xs[cells], ys[cells], zs[cells]
         row = first // BOX + j
-        boxes[row: row + len(cells)] = np.stack([x.min(1), x.max(1), y.min(1), y.max(1)], 1)
+        boxes[row: row + len(cells)] = np.stack([x.min(1), x.max(1), y.min(1), y.max(1),
+                                                 z.min(1), z.max(1)], 1)
     return boxes
 
 
@@ -894,19 +897,21 @@ def advance_team(ptr, idx, known, lattice, changes, team, routes, stack, segs, s
                 place = walk_place(a, count, walk_loop[j])
                 if was < 0:
                     stretch = place // BOX
-                    if mover_box[j, 4] != stretch:
+                    if mover_box[j, 6] != stretch:
                         b = first // BOX + j + stretch  # (its boxes start at first // BOX + j)
-                        for e in range(4):
+                        for e in range(6):
                             mover_box[j, e] = walk_box[b, e]
-                        mover_box[j, 4] = stretch
+                        mover_box[j, 6] = stretch
                     x0, x1 = mover_box[j, 0], mover_box[j, 1]
                     y0, y1 = mover_box[j, 2], mover_box[j, 3]
+                    z0, z1 = mover_box[j, 4], mover_box[j, 5]
                     near = NEVER
                     for i in range(k):
                         if team[i, Col.STATUS] != AgentStatus.FAILED:
                             c = team[i, Col.CELL]
                             near = min(near, max(0, x0 - xs[c], xs[c] - x1) +
-                                       max(0, y0 - ys[c], ys[c] - y1))
+                                       max(0, y0 - ys[c], ys[c] - y1) +
+                                       max(0, z0 - zs[c], zs[c] - z1))  # zs: 0 in 2D
                     if near > TRACK + 1:  # still far for sure: no need to know where exactly
                         # it stays in the box to its stretch's end (untracked, it never
                         # waits), so only the agents close in on it, a cell a step at most

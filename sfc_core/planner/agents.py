@@ -194,9 +194,6 @@ class MultiAgentPlanner:
         self._changes = self._changes_of(schedule, n, self._lattice)
         movers = len(self._changes.walk_start)
         dynamic = movers > 0 or int(self._changes.span_ptr[-1]) > 0
-        # On voxels the kernel's gaps between movers and agents are measured in x and y only:
-        # never more than the 6-neighbour distance, so a mover is looked at no later than
-        # it could be met (safe, if it tracks a few more movers than it needs to).
         if dynamic and (patience < 0 or retries < 0 or (retry is not None and retry < 1)):
             raise ValueError(f"patience, retry, retries: {patience}, {retry}, {retries} must be "
                              ">= 0, >= 1 and >= 0")
@@ -247,8 +244,9 @@ class MultiAgentPlanner:
         wheel = np.full(WHEEL, -1, np.int32)  # every mover is looked at first at step 1, in
         wheel[1] = 0 if movers else -1  # a chain 0 -> 1 -> ... -> M - 1
         return Changes(
-            *spans, *walk, walk_box=walk_boxes(walk[0], walk[1], lattice.xs, lattice.ys),
-            mover_box=np.full((movers, 5), -1, np.int32),
+            *spans, *walk,
+            walk_box=walk_boxes(walk[0], walk[1], lattice.xs, lattice.ys, lattice.zs),
+            mover_box=np.full((movers, 7), -1, np.int32),
             mover_cell=np.full(movers, -1, np.int32), mover_delay=np.zeros(movers, np.int64),
             wheel=wheel, wheel_next=np.append(np.arange(1, movers), -1)[:movers].astype(np.int32),
             detected_at=np.full(n, -1, np.int64),

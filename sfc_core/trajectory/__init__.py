@@ -6,7 +6,7 @@ Cell units throughout: cell (x, y) is the square [x, x+1] x [y, y+1], a waypoint
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -141,12 +141,12 @@ def smooth_run(result: RunResult | TeamResult, *, method: str = "arc",
                          "lattice of equal cells (drop 'regions' and smooth the map on one "
                          "curve at the finest iteration)")
     cells = np.asarray(graph.cells, dtype=np.int64)
-    if cells.shape[1] != 2:
-        raise ValueError(f"curve: a trajectory is smoothed in the plane; this run is on "
-                         f"{cells.shape[1]}D voxels (3D trajectories are not built yet; "
-                         f"the voxel path is in run --json)")
     if getattr(result.planner, "dynamic", False):
         raise ValueError(DYNAMIC_REFUSAL)
+    if cells.shape[1] == 3:
+        return _smooth_voxels(result, cells, method=method, turning_radius=turning_radius,
+                              robot_radius=robot_radius, speed=speed, turn_rate=turn_rate,
+                              spacing=spacing, reverse=reverse, fallback=fallback)
     side = (int(cells[:, 0].max()) + 1, int(cells[:, 1].max()) + 1)
     truth = cells[np.asarray(result.planner.blocked, dtype=bool)]
     out = []
@@ -158,6 +158,41 @@ def smooth_run(result: RunResult | TeamResult, *, method: str = "arc",
         cert = certify(traj, detected_xy=cells[detected], truth_xy=truth,
                        free_xy=cells[np.unique(path)], robot_radius=robot_radius,
                        turning_radius=limit, speed=speed, turn_rate=turn_rate, side=side)
+        out.append((traj, cert))
+    return out
+
+
+def _smooth_voxels(result: RunResult | TeamResult, cells: np.ndarray, *, method: str,
+                   turning_radius: float | None, robot_radius: float, speed: float,
+                   turn_rate: float | None, spacing: float, reverse: bool, fallback: str
+                   ) -> list[tuple[Any, Certificate]]:
+    """``smooth_run`` on voxels (a drone): ``arc`` fillets in the plane of each turn
+    (``arc3d``), pivots at reversals, certified against the voxels (``certify3``)."""
+    from .arc3d import arc3d_trajectory
+    from .certificate3d import certify3
+
+    if method != "arc":
+        raise ValueError(f"method: {method} is a ground robot's (in the plane); on voxels "
+                         f"smooth with arc (a fillet in the plane of each turn)")
+    if fallback != "pivot":
+        raise ValueError(f"fallback: {fallback} is a car's turn; a drone on voxels turns in "
+                         f"place, use pivot")
+    if reverse:
+        raise ValueError("reverse: a drone on voxels flies forwards; leave --reverse out")
+    _check(method, turning_radius, spacing, fallback)
+    r = 0.5 if turning_radius is None else float(turning_radius)
+    side = tuple(int(cells[:, e].max()) + 1 for e in range(3))
+    truth = cells[np.asarray(result.planner.blocked, dtype=bool)]
+    out: list[tuple[Any, Certificate]] = []
+    for path, detected in _agents(result):
+        centres = cells[path] + 0.5
+        length = float(np.linalg.norm(np.diff(centres, axis=0), axis=1).sum())
+        _check_samples(length, spacing, len(centres), "", None)
+        traj = arc3d_trajectory(centres, r, spacing)
+        cert = certify3(traj, detected=cells[detected], truth=truth,
+                        free=cells[np.unique(path)], robot_radius=robot_radius,
+                        turning_radius=r, side=side, speed=speed,  # type: ignore[arg-type]
+                        turn_rate=turn_rate)
         out.append((traj, cert))
     return out
 
