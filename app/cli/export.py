@@ -27,8 +27,8 @@ def add_parser(sub) -> None:
                    help="the next-waypoint rule of the run written to --mcap")
     p.add_argument("--trajectory", choices=["arc", "dubins", "spline", "none"], default="arc",
                    help="the smoothed trajectory written to --mcap as a second Path per agent "
-                   "(/sfc/trajectory; default arc at r = d/2; none: leave it out; a mosaic or "
-                   "a 3D run has none)")
+                   "(/sfc/trajectory; default arc at r = d/2; none: leave it out; a mosaic "
+                   "has none; on voxels arc only, with z)")
 
 
 def _scenario(text: str):
@@ -63,11 +63,14 @@ def cmd_export(args: argparse.Namespace) -> int:
         if args.ros:
             check_output(Path(args.ros).with_suffix(".pgm"), "--ros")
         scenario = _scenario(args.scenario)
-        grid = scenario_grid(scenario)
+        voxels = scenario.mosaic is None and scenario.cells().shape[1] == 3
+        # voxels: --mcap writes their Paths (with z); the map formats are 2D and say so
+        grid = None if voxels and not (args.ros or args.movingai) else scenario_grid(scenario)
         resolution, origin = ros_frame(scenario)
         written: list[Path] = []
         if args.ros:
             yaml_path = Path(args.ros)
+            assert grid is not None  # (scenario_grid refused voxels above)
             image, text, pgm = ros_files(grid, yaml_path, resolution, origin)
             write_atomic(image, _writer(pgm), "--ros")
             write_atomic(yaml_path, _writer(text), "--ros")
@@ -75,6 +78,7 @@ def cmd_export(args: argparse.Namespace) -> int:
         if args.movingai:
             from sfc_core.map.export import movingai_text
 
+            assert grid is not None
             body = movingai_text(grid).encode()
             write_atomic(Path(args.movingai), _writer(body), "--movingai")
             written.append(Path(args.movingai))
@@ -108,12 +112,16 @@ def _write_mcap(scenario, grid, out: Path, strategy: str, resolution: float, ori
     cells = scenario.cells()
     k = getattr(p, "k", None)  # a team's planner: one path per agent, a method
     paths = [p.path(i) for i in range(k)] if k is not None else [p.path]
-    where = index_grid(cells)
-    detected = np.asarray(p.detected, dtype=bool)[where]
-    visited = np.asarray(p.visited, dtype=bool)[where]
+    if cells.shape[1] == 3:  # voxels: no OccupancyGrid (2D), the Paths carry z
+        detected = np.asarray(p.detected, dtype=bool)
+        visited = np.asarray(p.visited, dtype=bool)
+    else:
+        where = index_grid(cells)
+        detected = np.asarray(p.detected, dtype=bool)[where]
+        visited = np.asarray(p.visited, dtype=bool)[where]
 
     trajectories = []
-    if trajectory != "none" and cells.shape[1] == 2 and result.graph.areas is None:
+    if trajectory != "none" and result.graph.areas is None:
         from sfc_core.trajectory import smooth_run
 
         trajectories = [traj.samples for traj, _ in smooth_run(result, method=trajectory)]

@@ -120,6 +120,26 @@ def headings(xy: np.ndarray) -> np.ndarray:
     return out
 
 
+def pitches(xyz: np.ndarray) -> np.ndarray:
+    """Pitch of each pose of a path of voxels (positive nose down): along the move into it
+    (the first: out of it), a wait keeping the last; a vertical move pitches by -+pi/2 and
+    keeps the yaw it had."""
+    xyz = np.asarray(xyz, dtype=float).reshape(-1, 3)
+    n = len(xyz)
+    if n < 2:
+        return np.zeros(n)
+    d = np.diff(xyz, axis=0)
+    moving = np.any(d != 0, axis=1)
+    p_in = -np.arctan2(d[:, 2], np.hypot(d[:, 0], d[:, 1]))
+    idx = np.where(moving, np.arange(n - 1), -1)
+    np.maximum.accumulate(idx, out=idx)
+    first = p_in[int(np.argmax(moving))] if moving.any() else 0.0
+    out = np.empty(n)
+    out[0] = first
+    out[1:] = np.where(idx >= 0, p_in[np.maximum(idx, 0)], first)
+    return out
+
+
 # ROS 2 CDR (little-endian, XCDR1), written here with numpy: a Python dict per pose, as the
 # mcap-ros2 writer takes them, costs about 2.5 KB each (500 MB for an iteration-8 maze).  The
 # encoding is checked by decoding the file with mcap-ros2-support (tests/cli/test_export.py).
@@ -138,24 +158,35 @@ def _pad(buf: bytearray, align: int) -> None:
 
 def path_cdr(xy: np.ndarray, resolution: float, origin: Sequence[float],
              yaw: np.ndarray | None = None, seconds: np.ndarray | None = None,
-             centres: bool = True) -> bytes:
+             centres: bool = True, pitch: np.ndarray | None = None) -> bytes:
     """The CDR bytes of a nav_msgs/msg/Path of a path of cells: one PoseStamped per step,
     stamped step x STEP_SECONDS, at the cell's centre, facing ``headings``.  A trajectory's
     samples give their own ``yaw`` and ``seconds`` and are points already (``centres``
-    False: (x, y) in cell units, not a cell whose centre is taken)."""
-    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    False: (x, y) in cell units, not a cell whose centre is taken).  ``xy`` may be (n, 3) on
+    voxels: z is written too, and ``pitch`` (rad, positive nose down, as ROS's y axis turns)
+    tilts each pose (default: along the move into it)."""
+    xy = np.asarray(xy, dtype=float)
+    xy = xy.reshape(-1, 3 if xy.ndim == 2 and xy.shape[1] == 3 else 2)
     n = len(xy)
     if seconds is None:
         seconds = np.arange(n) * STEP_SECONDS
     ns = np.rint(np.asarray(seconds, dtype=float) * 1e9).astype(np.int64)
     if yaw is None:
-        yaw = headings(xy)
+        yaw = headings(xy[:, :2])
+    if pitch is None:
+        pitch = pitches(xy) if xy.shape[1] == 3 else np.zeros(n)
     shift = 0.5 if centres else 0.0
     values = np.zeros((n, 7))
     values[:, 0] = float(origin[0]) + (xy[:, 0] + shift) * resolution
     values[:, 1] = float(origin[1]) + (xy[:, 1] + shift) * resolution
-    values[:, 5] = np.sin(yaw / 2)
-    values[:, 6] = np.cos(yaw / 2)
+    if xy.shape[1] == 3:
+        values[:, 2] = (xy[:, 2] + shift) * resolution
+    # yaw about z, then pitch about the new y (no roll)
+    cy, sy, cp, sp = np.cos(yaw / 2), np.sin(yaw / 2), np.cos(pitch / 2), np.sin(pitch / 2)
+    values[:, 3] = -sy * sp
+    values[:, 4] = cy * sp
+    values[:, 5] = sy * cp
+    values[:, 6] = cy * cp
     t_end = int(ns[-1]) if n else 0
     body = bytearray(_header(t_end // 10**9, t_end % 10**9))
     body += np.uint32(n).astype("<u4").tobytes()
@@ -210,7 +241,7 @@ def path_topics(k: int, name: str = "path") -> list[str]:
     return [f"/sfc/{name}"] if k == 1 else [f"/sfc/agent{i}/{name}" for i in range(k)]
 
 
-def write_mcap(path: Path, paths_xy: Sequence[np.ndarray], truth: np.ndarray,
+def write_mcap(path: Path, paths_xy: Sequence[np.ndarray], truth: np.ndarray | None,
                detected: np.ndarray, visited: np.ndarray, resolution: float = 1.0,
                origin: Sequence[float] = (0.0, 0.0, 0.0),
                trajectories: Sequence[np.ndarray] = ()) -> dict[str, int]:
@@ -218,8 +249,10 @@ def write_mcap(path: Path, paths_xy: Sequence[np.ndarray], truth: np.ndarray,
     blocked, 0 free) and the detected map on ``/sfc/detected_map`` (100 detected, 0 visited,
     -1 never known); ``truth``, ``detected`` and ``visited`` are ``[y, x]`` bool grids.
     ``trajectories``: each agent's smoothed samples (``sfc_core.trajectory``: x, y, heading,
-    curvature, s, in cell units), a second Path per agent (``/sfc/trajectory``), stamped by
-    arc length at one cell a second.  Returns the messages written per topic."""
+    curvature, s, in cell units; on voxels x, y, z, tangent, curvature, s), a second Path
+    per agent (``/sfc/trajectory``), stamped by arc length at one cell a second.  On voxels
+    (``paths_xy`` of (x, y, z) rows, ``truth`` None or 3D) only the Paths are written, with
+    z.  Returns the messages written per topic."""
     try:
         from mcap.writer import Writer
     except ImportError:
@@ -242,15 +275,24 @@ def write_mcap(path: Path, paths_xy: Sequence[np.ndarray], truth: np.ndarray,
             writer.add_message(channel, t, data, t)
             counts[topic] = counts.get(topic, 0) + 1
 
-        put("/sfc/map", grid_schema,
-            grid_cdr(np.where(truth, 100, 0).astype(np.int8), resolution, origin), 0)
+        if truth is not None and truth.ndim == 2:  # an OccupancyGrid is 2D: voxels, Paths only
+            put("/sfc/map", grid_schema,
+                grid_cdr(np.where(truth, 100, 0).astype(np.int8), resolution, origin), 0)
         for topic, xy in zip(path_topics(len(paths_xy)), paths_xy):
             put(topic, path_schema, path_cdr(xy, resolution, origin), t_end)
         for topic, samples in zip(path_topics(len(trajectories), "trajectory"), trajectories):
+            if samples.shape[1] == 8:  # voxels (``arc3d``): x, y, z, tangent, curvature, s
+                tx, ty, tz = samples[:, 3], samples[:, 4], samples[:, 5]
+                put(topic, path_schema,
+                    path_cdr(samples[:, :3], resolution, origin, yaw=np.arctan2(ty, tx),
+                             pitch=-np.arctan2(tz, np.hypot(tx, ty)), seconds=samples[:, 7],
+                             centres=False), t_end)
+                continue
             put(topic, path_schema,
                 path_cdr(samples[:, :2], resolution, origin, yaw=samples[:, 2],
                          seconds=samples[:, 4], centres=False), t_end)
-        put("/sfc/detected_map", grid_schema,
-            grid_cdr(known, resolution, origin, t_end / 1e9), t_end)
+        if truth is not None and truth.ndim == 2:
+            put("/sfc/detected_map", grid_schema,
+                grid_cdr(known, resolution, origin, t_end / 1e9), t_end)
         writer.finish()
     return counts

@@ -223,6 +223,42 @@ def test_mcap_holds_the_smoothed_trajectory_as_a_second_topic(tmp_path):
     assert r.returncode == 0 and "/sfc/trajectory" not in {t for t, _, _ in _read_mcap(out)}
 
 
+def test_mcap_on_voxels_holds_the_paths_with_z(tmp_path):
+    """Issue 26: on voxels --mcap writes the grid path and the drone's trajectory as
+    nav_msgs/Path with z, each pose facing its tangent (yaw and pitch), and no
+    OccupancyGrid (2D)."""
+    pytest.importorskip("mcap_ros2")
+    from sfc_core.trajectory import smooth_run
+
+    scn = STATIC / "two_floors_3d.json"
+    out = tmp_path / "drone.mcap"
+    r = cli("export", str(scn), "--mcap", str(out))
+    assert r.returncode == 0, r.stderr
+    result = run_scenario(load_scenario(scn))
+    [(traj, _)] = smooth_run(result)
+    topics = {t: (s, m) for t, s, m in _read_mcap(out)}
+    assert set(topics) == {"/sfc/path", "/sfc/trajectory"}
+    _, path = topics["/sfc/path"]
+    cells = result.graph.cells[result.planner.path]
+    got = np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z]
+                    for p in path.poses])
+    np.testing.assert_allclose(got, cells + 0.5)
+    schema, msg = topics["/sfc/trajectory"]
+    assert schema == "nav_msgs/msg/Path" and len(msg.poses) == len(traj.samples)
+    pos = np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z]
+                    for p in msg.poses])
+    np.testing.assert_allclose(pos, traj.samples[:, :3], atol=1e-9)
+    assert np.ptp(pos[:, 2]) > 1
+    # the pose's x axis, rotated by its quaternion, is the sample's tangent
+    q = np.array([[p.pose.orientation.x, p.pose.orientation.y, p.pose.orientation.z,
+                   p.pose.orientation.w] for p in msg.poses])
+    x, y, z, w = q.T
+    axis = np.stack([1 - 2 * (y * y + z * z), 2 * (x * y + z * w), 2 * (x * z - y * w)], 1)
+    np.testing.assert_allclose(axis, traj.samples[:, 3:6], atol=1e-9)
+    stamps = [p.header.stamp.sec + p.header.stamp.nanosec * 1e-9 for p in msg.poses]
+    np.testing.assert_allclose(stamps, traj.samples[:, 7], atol=1e-8)
+
+
 def test_a_real_benchmark_maps_rows_are_placed_top_first(tmp_path):
     """static_scenarios/maps/arena.map is the MovingAI benchmark's DAO 'arena' (Sturtevant
     2012), 49 x 49, whose second row from the top and second from the bottom differ: the

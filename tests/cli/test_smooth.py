@@ -102,3 +102,34 @@ def test_a_voxel_run_is_refused_by_name():
     ran = run_cli("smooth", str(ROOT / "static_scenarios" / "warehouse_3d.json"))
     assert ran.returncode == 2
     assert ran.stderr.count("\n") == 1 and "curve:" in ran.stderr and "3D" in ran.stderr
+
+
+def test_smooth_on_voxels_writes_3d_samples_and_refuses_the_ground_methods(tmp_path):
+    """Issue 26: a drone's trajectory.  --json has "dim": 3 and the columns x, y, z, tangent,
+    curvature, s; --cell-size scales z too; -o writes those columns; the ground robot's
+    methods and a car's fallback are refused in one line that says what to use."""
+    floors = str(ROOT / "static_scenarios" / "two_floors_3d.json")
+    out = tmp_path / "drone.csv"
+    ran = run_cli("smooth", floors, "--json", "-o", str(out))
+    assert ran.returncode == 0, ran.stderr
+    doc = json.loads(ran.stdout)
+    assert doc["dim"] == 3 and doc["columns"] == ["x", "y", "z", "tx", "ty", "tz",
+                                                  "curvature", "s"]
+    samples = np.array(doc["samples"])
+    assert samples.shape[1] == 8 and np.ptp(samples[:, 2]) > 1  # it changes floor
+    cert = doc["certificate"]
+    assert KEYS <= set(cert) and cert["violations"] == [] and cert["coverage_loss"] == 0
+    assert cert["max_curvature"] == pytest.approx(2.0) and cert["length"] < cert["grid_length"]
+    assert cert["length"] == pytest.approx(samples[-1, 7])
+    assert doc["fallbacks"] and {"x", "y", "z"} <= set(doc["fallbacks"][0])
+    with open(out) as fh:
+        rows = list(csv.reader(fh))
+    assert rows[0] == ["x", "y", "z", "tx", "ty", "tz", "curvature", "s", "gear"]
+    assert len(rows) == len(samples) + 1
+    two = json.loads(run_cli("smooth", floors, "--json", "--cell-size", "2").stdout)
+    assert np.allclose(np.array(two["samples"])[:, :3], 2 * samples[:, :3])
+    for flag, line in ((("--method", "dubins"), "--method: dubins is a ground robot's"),
+                       (("--fallback", "three_point"), "--fallback: three_point is a car's")):
+        bad = run_cli("smooth", floors, *flag)
+        assert bad.returncode == 2 and bad.stderr.startswith("sfc-viewer: error: " + line)
+        assert bad.stderr.count("\n") == 1
