@@ -48,7 +48,7 @@ lint: install
 # clean CI with two used 61 % of the two cores (11 CPU-minutes in 14:12).  A test file per
 # worker, so module fixtures are built once; the long files go first (tests/conftest.py).
 test: install browser lint docs
-	$(BIN)/python -m pytest -q -n 3 --dist loadfile -m "not soak"
+	$(BIN)/python -m pytest -q -n 3 --dist loadfile --no-loadscope-reorder -m "not soak"
 
 # The edit-test loop: everything but the browser tests and the few that start other programs
 # (sfc-viewer itself: entry points, exit codes, signals; a Dask cluster); make test stays the

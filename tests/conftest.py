@@ -26,9 +26,103 @@ def app(tmp_path):
 
 
 def pytest_collection_modifyitems(session, config, items):
-    # `--dist loadfile` hands the files out in this order: the long files first (browser, then
-    # those starting other programs), so that both workers finish together on the many short
-    # ones instead of one waiting for the other's last long file (a clean CI was 39 % idle).
+    # `--dist loadfile --no-loadscope-reorder` hands the files out in this order (without the
+    # flag xdist reorders them by their number of tests, which put the long browser files
+    # last): longest first by tests/durations.json, so that no worker starts a long file while
+    # the others are nearly done.  A file not yet measured counts as its kind's usual cost.
+    from durations import load
+
+    measured = load()
     heavy = {item.path for item in items if item.get_closest_marker("subprocess")}
-    items.sort(key=lambda item: 0 if "/browser/" in str(item.path) else
-               1 if item.path in heavy else 2)
+
+    def seconds(item) -> float:
+        rel = item.path.relative_to(config.rootpath).as_posix()
+        if rel in measured:
+            return measured[rel]
+        return 60.0 if "/browser/" in rel else 20.0 if item.path in heavy else 1.0
+
+    items.sort(key=lambda item: -seconds(item))
+
+
+# The docs' "N random ..." figures (tests/test_readme_claims.py) are held to the counts their
+# tests report.  A session that runs every one of those tests whole checks them at its end
+# from this run's own counts instead of running them a second time in a child pytest: the
+# controller names one file for the counts in $SFC_README_CLAIMS before the workers start,
+# and each worker appends to it.
+_RERUN = "tests/test_readme_claims.py::test_the_named_tests_run_the_counts_the_docs_give"
+
+
+def pytest_configure(config):
+    import os
+    import tempfile
+
+    from helpers import CLAIMS_ENV
+
+    if hasattr(config, "workerinput") or os.environ.get(CLAIMS_ENV):
+        return
+    fd, path = tempfile.mkstemp(prefix="sfc-claims-", suffix=".jsonl")
+    os.close(fd)
+    os.environ[CLAIMS_ENV] = config._sfc_claims = path
+
+
+def pytest_deselected(items):
+    _deselected.update(item.nodeid for item in items)
+
+
+_deselected: set[str] = set()
+
+
+def pytest_collection_finish(session):
+    import json
+    import os
+
+    from helpers import CLAIMS_ENV
+    from test_readme_claims import claims
+
+    ids = [item.nodeid for item in session.items]
+    rerun = [item for item in session.items if item.nodeid == _RERUN]
+    if not rerun or not os.environ.get(CLAIMS_ENV):
+        return
+
+    def whole(c) -> bool:
+        mine = (f"{c.node}[", f"{c.path}::") if c.name is None else (f"{c.node}[",)
+        named = lambda i: i == c.node or i.startswith(mine)  # noqa: E731
+        return any(map(named, ids)) and not any(map(named, _deselected))
+
+    if all(whole(c) for c in claims() if c.path is not None):
+        rerun[0].add_marker(pytest.mark.skip(
+            reason="this session runs every test the docs' figures name: their counts are "
+                   "checked at its end (tests/conftest.py)"))
+        with open(os.environ[CLAIMS_ENV], "a", encoding="utf-8") as f:
+            f.write(json.dumps({"whole": True}) + "\n")
+
+
+def pytest_sessionfinish(session, exitstatus):
+    import json
+    import os
+    from pathlib import Path
+
+    path = getattr(session.config, "_sfc_claims", None)
+    if path is None:
+        return
+    from test_readme_claims import claims, count_problems
+
+    lines = Path(path).read_text(encoding="utf-8").splitlines()
+    os.unlink(path)
+    # Only a whole, passing session has every count: a failed or stopped one says so already.
+    if exitstatus != 0 or not any(json.loads(line).get("whole") for line in lines):
+        return
+    reported = [r for r in map(json.loads, lines) if "test" in r]
+    problems = count_problems([c for c in claims() if c.path is not None], reported)
+    if problems:
+        session.config._sfc_claim_problems = problems
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    problems = getattr(config, "_sfc_claim_problems", None)
+    if problems:
+        terminalreporter.section("the docs' figures against the counts their tests ran",
+                                 red=True)
+        for line in problems:
+            terminalreporter.write_line(f"FAILED {line}")

@@ -135,7 +135,9 @@ def test_every_claim_names_a_test_that_reports_its_count():
 @pytest.mark.subprocess
 def test_the_named_tests_run_the_counts_the_docs_give(tmp_path):
     """Runs every test a claim names (a child pytest: minutes of property tests) and holds
-    each figure to the count the test reported."""
+    each figure to the count the test reported.  A session that runs all those tests itself
+    (``make test``) skips this and checks the counts they reported at its end instead
+    (tests/conftest.py), rather than running them twice."""
     found = [c for c in claims() if c.path is not None]
     nodes = sorted({c.node for c in found})
     out = tmp_path / "claims.jsonl"
@@ -144,8 +146,18 @@ def test_the_named_tests_run_the_counts_the_docs_give(tmp_path):
                            "-p", "no:xdist", *nodes], cwd=ROOT, env=env, capture_output=True,
                           text=True, timeout=3600)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-2000:]
-    reported = [json.loads(line) for line in out.read_text().splitlines()] \
-        if out.exists() else []
+    problems = count_problems(found, read_counts(out))
+    assert not problems, "\n".join(problems)
+
+
+def read_counts(path: Path) -> list[dict]:
+    """The {"test", "count"} lines helpers.claim appended to ``path``."""
+    lines = path.read_text(encoding="utf-8").splitlines() if path.exists() else []
+    return [r for r in map(json.loads, lines) if "test" in r]
+
+
+def count_problems(found: list[Claim], reported: list[dict]) -> list[str]:
+    """One line for each claim whose test ran another number of cases than the docs say."""
     problems = []
     for c in found:
         prefix = f"{c.node}[" if c.name else f"{c.path}::"
@@ -153,4 +165,4 @@ def test_the_named_tests_run_the_counts_the_docs_give(tmp_path):
                   if r["test"] == c.node or r["test"].startswith(prefix))
         if got < c.count if c.at_least else got != c.count:
             problems.append(f"{c.where()}: {c.node} ran {got}")
-    assert not problems, "\n".join(problems)
+    return problems
