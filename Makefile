@@ -43,12 +43,14 @@ lint: install
 	$(BIN)/ruff check .
 	$(BIN)/mypy
 
-# Three workers on 2 cores (the suite's tests are independent: ports are 0, files under
-# tmp_path), since browser tests spend much of their time waiting on Chromium's frames: a
-# clean CI with two used 61 % of the two cores (11 CPU-minutes in 14:12).  A test file per
-# worker, so module fixtures are built once; the long files go first (tests/conftest.py).
+# Four workers on 2 cores (the suite's tests are independent: ports are 0, files under
+# tmp_path), since the browser tests spend most of their time waiting on Chromium's frames: a
+# clean CI with three used 0.8 of a core on average (12.2 CPU-minutes in 15:16).  A test file
+# per worker, so module fixtures are built once; the longest files go first
+# (tests/conftest.py, tests/durations.json): without --no-loadscope-reorder xdist would
+# reorder them by their number of tests, which ran the long browser files last.
 test: install browser lint docs
-	$(BIN)/python -m pytest -q -n 3 --dist loadfile --no-loadscope-reorder -m "not soak"
+	$(BIN)/python -m pytest -q -n 4 --dist loadfile --no-loadscope-reorder -m "not soak"
 
 # The edit-test loop: everything but the browser tests and the few that start other programs
 # (sfc-viewer itself: entry points, exit codes, signals; a Dask cluster); make test stays the

@@ -2,7 +2,7 @@
 which ``make test``'s workers take the files (tests/conftest.py): longest first, so that no
 worker starts a long file when the others are nearly done.
 
-    .venv/bin/python -m pytest -n 3 --dist loadfile --junitxml=/tmp/suite.xml
+    .venv/bin/python -m pytest -n 4 --dist loadfile --no-loadscope-reorder --junitxml=/tmp/suite.xml
     .venv/bin/python tests/durations.py /tmp/suite.xml     # rewrites tests/durations.json
 """
 
