@@ -285,8 +285,11 @@ class App(_Served):
             snap = self.controller.snapshot()
         t0 = time.perf_counter()
         with self.server.atomic():
-            drawn = self.view.draw(snap, self.sync.all_have) is not False
-            self.panel.sync(snap)
+            # The panel's text and the scene's (Compare's titles) change in one frame, and
+            # only in a frame whose scene is drawn: they always show the same step.
+            text = self.panel.text_due(snap)
+            drawn = self.view.draw(snap, self.sync.all_have, text=text) is not False
+            self.panel.sync(snap, text=text and drawn)
             self.sync.mark(self.view.watch())
         self.frame_seconds.append(time.perf_counter() - t0)
         del self.frame_seconds[:-600]

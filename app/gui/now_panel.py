@@ -71,7 +71,9 @@ def metrics_html(snap) -> str:
             f"<div><span>{html.escape(k)}</span><b>{html.escape(v)}</b></div>"
             for v, k in cells) + "</div>")
 
-    out = row(snap.metrics, f"{int(snap.clock):,}", ' data-run="A"')
+    # A's own step, min(clock, A's total), as its moves and coverage are (and its title
+    # in the scene): not the shared clock, which runs on while B is still going.
+    out = row(snap.metrics, f"{int(snap.t):,}", ' data-run="A"')
     cmp = snap.compare
     if cmp is not None:
         out = (out.replace("<span>step</span>", "<span>step (A)</span>")

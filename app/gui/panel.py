@@ -296,15 +296,21 @@ class Panel(GuardedCallbacks):
         self.notify(client, title, body, color="blue", error=False)
 
     # ---------------------------------------------------------------- sync from a snapshot
-    def sync(self, snap, *, force: bool = False) -> None:
-        """Bring every control in line with the snapshot.  While playing, only the Play /
-        Pause button follows every frame; the rest (timeline, metrics, log) at TEXT_HZ."""
+    def text_due(self, snap) -> bool:
+        """Whether this frame brings the text (timeline, metrics, log) up to date: always
+        unless playing, and then at TEXT_HZ.  The scene's text (Compare's titles) follows
+        the same answer, so the panel and the scene never show two steps in one frame."""
         running = mode_of(snap) == Mode.RUNNING.value
+        return not running or self.clock() - self._text_time >= 1.0 / TEXT_HZ
+
+    def sync(self, snap, *, force: bool = False, text: bool | None = None) -> None:
+        """Bring every control in line with the snapshot.  While playing, only the Play /
+        Pause button follows every frame; the rest (timeline, metrics, log) at TEXT_HZ
+        (``text``: the caller's ``text_due`` of this frame; None: asked here)."""
         self.run.sync_buttons(snap)
-        now = self.clock()
-        if not force and running and now - self._text_time < 1.0 / TEXT_HZ:
+        if not force and not (self.text_due(snap) if text is None else text):
             return
-        self._text_time = now
+        self._text_time = self.clock()
         self.run.sync(snap)
         self.edit.sync(snap)
         self.files.sync(snap)

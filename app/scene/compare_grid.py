@@ -92,6 +92,7 @@ class CompareGrid:
             self.title_a.visible = self.numbers_a.visible = False
             self.key = None
             self.image_key = None
+            self._titles = ()  # shown again: its titles come up to date in that frame
 
     @property
     def last_png(self) -> bytes | None:
@@ -104,10 +105,13 @@ class CompareGrid:
 
     def update(self, snap, grid_key, *, show_truth: bool, show_curve: bool,
                image_due: bool = True, palette: np.ndarray = PALETTE,
-               label_scale: float = 1.0, tabs_have=None, playing: bool = False) -> None:
+               label_scale: float = 1.0, tabs_have=None, playing: bool = False,
+               text: bool = True) -> None:
         """Draw run B (``snap.compare``) as its own grid, at the step A's is drawn at.
         ``tabs_have(token)``: whether every tab has decoded that cell base (None: no tabs);
-        ``image_due`` is kept for callers of the texture era and ignored."""
+        ``text``: bring the titles up to date (the viewer asks it in the frames the panel's
+        metrics change, so both show one step); ``image_due`` is kept for callers of the
+        texture era and ignored."""
         cmp = snap.compare
         if cmp is None:
             self.hide()
@@ -130,6 +134,8 @@ class CompareGrid:
             if self.cell_layer.update(self.states, tabs_have or (lambda _t: True),
                                       playing=playing):
                 self.image_key = ikey
+        if not text and self._titles:
+            return
         titles = (run_title("A", snap.curve, snap.strategy, snap.t, snap.total, snap.metrics,
                             snap.finished, snap.crossing if snap.regions else None),
                   run_title("B", cmp.curve, cmp.strategy, cmp.t, cmp.total, cmp.metrics,
@@ -143,6 +149,7 @@ class CompareGrid:
     def _build(self, snap, cmp, key: tuple, show_curve: bool, label_scale: float) -> None:
         self.key = key
         self.image_key = None
+        self._titles = ()  # a new B: its titles in this frame
         self.side = side = int(cmp.side)
         c = WORLD / side
         block = cmp.cell_block

@@ -493,10 +493,12 @@ class SceneView:
             if self._snap is not None:
                 self.draw(self._snap)
 
-    def draw(self, snap, tabs_have=None) -> bool:
+    def draw(self, snap, tabs_have=None, *, text: bool = True) -> bool:
         """Draw ``snap``; False when it is not drawn yet (the tabs are decoding the cell
         base it needs: nothing is sent but the base, so they keep the last state whole).
-        ``tabs_have(token)``: whether every tab has decoded that base (None: no tabs)."""
+        ``tabs_have(token)``: whether every tab has decoded that base (None: no tabs);
+        ``text``: whether the scene's text (Compare's titles) comes up to date in this
+        frame, which the viewer asks in the frames the panel's text does (``Panel.text_due``)."""
         with self.lock:
             t0 = time.perf_counter()
             if getattr(snap, "dim", 2) == 3:
@@ -556,7 +558,7 @@ class SceneView:
                                          palette=self.cell_palette,
                                          label_scale=PRESENTATION_SCALE if self.presentation
                                          else 1.0, tabs_have=tabs_have,
-                                         playing=_playing(snap))
+                                         playing=_playing(snap), text=text)
             else:
                 self.compare_grid.hide()
             if beside != self._wide:  # two grids, or one again: the cameras frame them

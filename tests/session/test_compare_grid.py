@@ -191,3 +191,41 @@ def test_event_log_says_whose_numbering_each_line_uses(app) -> None:
                          "empty; finished"
     assert s.current != cmp.current  # the same words would name two different numbers
     assert "Event log, run B (moore numbering)" in html
+
+
+def _steps_shown(app) -> tuple[tuple[int, int], tuple[int, int]]:
+    """(A, B): the step the panel's metrics show, and the step the scene's title under that
+    grid shows."""
+    html = app.panel.now.html.content
+    panel = [int(re.search(rf'data-run="{r}"><div><span>step \({r}\)</span><b>([\d,]+)</b>',
+                           html).group(1).replace(",", "")) for r in "AB"]
+    grid = app.view.compare_grid
+    scene = [int(re.match(r"step ([\d,]+) ", n.text).group(1).replace(",", ""))
+             for n in (grid.numbers_a, grid.numbers_b)]
+    return (panel[0], scene[0]), (panel[1], scene[1])
+
+
+def test_the_panel_and_the_scene_titles_show_one_step_in_each_frame(app) -> None:
+    """Issue 22 §1: A's title in the scene said "step 66" (A's own step: it had finished)
+    while the panel said "step (A) 74" (the shared clock, which runs on while B goes); and
+    while playing the titles moved every frame, the panel's metrics at its text rate.  Now
+    in every frame both show one step per run: A's own, min(clock, A's total)."""
+    c = app.controller
+    c.load_static("example1")
+    c.set_compare("moore", None)
+    app.refresh()
+    c.set_speed(40)
+    c.play()
+    frames, moved = 0, set()
+    while c.snapshot().mode.value == "running" and frames < 2000:
+        c.tick(1 / 60)
+        app.refresh()
+        frames += 1
+        (pa, sa), (pb, sb) = _steps_shown(app)
+        assert pa == sa and pb == sb, f"frame {frames}: panel A {pa} B {pb}, scene A {sa} B {sb}"
+        moved.add(pa)
+    assert len(moved) > 1, "the metrics never moved while playing"
+    s = c.snapshot()
+    assert s.clock == s.compare.total > s.total, "this case wants A to finish first"
+    (pa, sa), (pb, sb) = _steps_shown(app)
+    assert pa == sa == s.total and pb == sb == s.compare.total
