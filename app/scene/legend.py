@@ -18,9 +18,10 @@ from .curve import CURVE_MAX_ITERATION
 from .palette import (AGENT_COLOURS, AGENT_RGB, COMPARE_RGB, CURVE_RGB, FRONTIER,
                       FRONTIER_TRUTH, HANDOVER_RGB, HEAT, MOVER_RGB, PALETTE, PATH_RGB,
                       PIVOT_RGB, REGION_RGB, ROUTE_RGB, SENSING_RGB, SPAN_RGB, START_RGB,
+                      TARGET_B_RGB,
                       THREE_POINT_RGB, TINT0, TRAJECTORY_RGB, TRUTH, VIOLATION_RGB, VISIT0,
                       DETECTED, FREE, FOOTPRINT_RGB, OPENED_RGB, hex_rgb)
-from .path import PATH_LINES_MAX_SIDE
+from .path import PATH_LINES_MAX_SIDE, compare_target
 from .texture import opened_cells
 
 
@@ -137,6 +138,9 @@ def entries(snap, view=None) -> list[Entry]:
         add("compare", COMPARE_RGB, "disc",
             "run B: its path and agent, on its own grid (right)" if beside
             else "run B: its path (thin) and agent")
+        if compare_target(snap.compare) is not None:  # as path.ComparePath draws it
+            add("compare_target", TARGET_B_RGB, "box",
+                "run B's target p and route R")
     if view is not None and getattr(view, "sensing_radius", None) is not None:
         add("sensing", SENSING_RGB, "ring", "sensing disc of radius s")
     overlay = getattr(getattr(view, "trajectory", None), "overlay", None)

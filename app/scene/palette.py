@@ -94,6 +94,10 @@ AGENT_RGB = AGENT_COLOURS[0]  # ... and its marker
 AGENT_RING_RGB = (0xFF, 0xFF, 0xFF)  # the ring round every agent's marker
 START_RGB = (0x11, 0x8A, 0xB2)
 COMPARE_RGB = (0x1B, 0x5E, 0x20)  # compare mode's run B: path and agent
+# ... and B's target p and route R: a turquoise, apart from every other role and cell
+# state (CIE76 >= 30; A's p and R are the orange above)
+TARGET_B_RGB = (0x00, 0xCE, 0xD1)
+ROUTE_B_RGB = TARGET_B_RGB
 HANDOVER_RGB = (0x6F, 0x4E, 0x37)  # a mosaic's handover crossings: the B -> C steps
 SENSING_RGB = (0x00, 0x6D, 0x77)  # the sensing disc around the agent
 # The smoothed trajectory (issue 14): its curve, the robot's swept footprint, violations of
@@ -114,6 +118,7 @@ ROLE_COLOURS: dict[str, tuple[int, int, int]] = {
     "start": START_RGB,
     "movers": MOVER_RGB,
     "compare: run B": COMPARE_RGB,
+    "compare: run B's target p and route R": TARGET_B_RGB,
     "original curve": CURVE_RGB,
     "sensing disc": SENSING_RGB,
     "trajectory": TRAJECTORY_RGB,
@@ -148,6 +153,7 @@ LEGEND = [
     (hex_rgb(ROUTE_RGB), "target p (box) and route R"),
     (hex_rgb(START_RGB), "start"),
     (hex_rgb(COMPARE_RGB), "compare: run B's path (thin) and agent"),
+    (hex_rgb(TARGET_B_RGB), "compare: run B's target p (box) and route R"),
     (hex_rgb(SENSING_RGB), "sensing disc of radius s (when shown)"),
     (hex_rgb(AGENT_COLOURS[1]), "several agents: each its own colour (path, marker, "
      "faint tint of its segment; a square marker: stopped)"),

@@ -18,8 +18,8 @@ import numpy as np
 
 from .append import UPDATE_OVERHEAD, AppendLayer
 from .geometry import WORLD, Z_MARK
-from .markers import AgentMarker, add_agent_marker
-from .palette import COMPARE_RGB
+from .markers import AgentMarker, TargetRoute, add_agent_marker
+from .palette import COMPARE_RGB, ROUTE_B_RGB, TARGET_B_RGB
 from .path_image import PATH_LIVE_MAX, PathImage
 
 if TYPE_CHECKING:
@@ -89,6 +89,22 @@ def sync_long_path(layer: AppendLayer, image: PathImage, cen: np.ndarray, drawn:
     return cut
 
 
+def compare_target(cmp) -> int | None:
+    """The target p run B's grid marks (as A's, ``markers.Markers``): the one B walks to;
+    between two targets the next, min(A(V, G) - O), the first of B's frontier; none once
+    B is over.  A B on the shared clock (several agents, a changing map): its agent 0's
+    p, as A's agents' are drawn (``agents.AgentLayers``)."""
+    if cmp is None:
+        return None
+    if cmp.agents:
+        return cmp.agents[0].target
+    if cmp.target is not None:
+        return int(cmp.target)
+    over = cmp.finished and cmp.t >= cmp.total
+    front = cmp.frontier
+    return int(front[0]) if front is not None and len(front) and not over else None
+
+
 class ComparePath:
     """Run B in the scene: its path layer (own lattice, unit-square coordinates) and its
     agent, a smaller marker on top of A's."""
@@ -98,6 +114,10 @@ class ComparePath:
         self.traffic = view.traffic
         self.path = AppendLayer(view, "/path/b", "segments")
         self.agent: AgentMarker | None = None  # B's agent's node, made with each grid
+        # B's target p and route R, in B's colours, made with each of B's lattices
+        self.p_r = TargetRoute(view.scene, view.traffic, "/marks/target_b", "/path/route_b",
+                               TARGET_B_RGB, ROUTE_B_RGB)
+        self._p_r_built = False
         self.centres = np.zeros((0, 3), np.float32)  # (n_B, 3) B's cell centres in the scene
         self.side = 0  # B's lattice side, 0 when no run B is drawn
         self.key: tuple | None = None  # (A's grid key, B's curve, B's iteration, lattice)
@@ -112,12 +132,16 @@ class ComparePath:
         self._drawn = np.zeros(0, np.int32)
         self.key = None
         self._agent_pos = None
+        if self._p_r_built:
+            self.p_r.hide()
 
     def update(self, cmp, grid_key, cell: float, thickness: float,
-               offset: float | None = None) -> None:
+               offset: float | None = None, *, fast: bool = False, flicker: bool = False,
+               speed: float = 1.0) -> None:
         """Draw run B (``snap.compare``, None: take it away); ``cell`` is A's cell side and
         ``thickness`` A's line width; ``offset``: B's own grid's left edge (side by side),
-        None to draw B over A's grid."""
+        None to draw B over A's grid; ``fast``, ``flicker``, ``speed``: as A's p and R
+        are drawn (``markers.Markers.update``)."""
         if cmp is None:
             if self.key is not None:
                 self.path.clear()
@@ -128,6 +152,8 @@ class ComparePath:
                 if self.agent is not None and self.agent.visible:
                     self.agent.visible = False
                     self.traffic.add("marks", 0, overhead=UPDATE_OVERHEAD)
+                if self._p_r_built:
+                    self.p_r.hide()
             return
         block = cmp.cell_block
         key = (grid_key, cmp.curve, cmp.iteration, block is None, offset)
@@ -151,6 +177,8 @@ class ComparePath:
             self.path.clear()
             self._drawn = np.zeros(0, np.int32)
             self.path.style = dict(color=COMPARE_RGB, thickness=width)
+            self.p_r.build(cb if offset is not None else min(cb, cell), max(2.0, 0.7 * width))
+            self._p_r_built = True
         if self.side <= PATH_LINES_MAX_SIDE:
             path = np.asarray(cmp.path)
             if sync_path(self.path, self.centres, self._drawn, path) is not None:
@@ -164,3 +192,10 @@ class ComparePath:
             if not self.agent.visible:
                 self.agent.visible = True
             self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)
+        # B's p and R: props in the frame B's cells and agent change (markers.py)
+        target = None if flicker else compare_target(cmp)
+        self.p_r.set_target(target, lambda v: tuple(float(c) for c in self.centres[v][:2]),
+                            Z_MARK * WORLD)
+        a0 = cmp.agents[0] if cmp.agents else cmp
+        self.p_r.set_route(a0.route, a0.target, int(a0.current), len(a0.path), speed,
+                           self.centres, fast=fast)

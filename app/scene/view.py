@@ -536,7 +536,9 @@ class SceneView:
             beside = self.side_by_side(snap)
             self.compare.update(snap.compare, self._grid_key, self._cell,
                                 float(self.path.style.get("thickness", 3.0)),
-                                OFFSET if beside else None)
+                                OFFSET if beside else None, fast=fast,
+                                flicker=fast and snap.speed > 2 * self.frame_rate(),
+                                speed=snap.speed)
             cmp = snap.compare
             # B's agent 0 is ComparePath's; the others are drawn alike beside it.
             self.team_b.update(cmp.agents[1:] if cmp is not None else (),

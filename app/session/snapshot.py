@@ -171,6 +171,10 @@ class CompareSnapshot:
     visit_count: np.ndarray | None = None
     frontier: np.ndarray | None = None
     order: np.ndarray | None = None
+    # B's target p and the route R = [c, ..., p] still to walk at t, as A's (None / ()
+    # between targets, and for B's several agents, which draw their own)
+    target: int | None = None
+    route: tuple[int, ...] = ()
 
 
 @dataclass(frozen=True, eq=False)
@@ -451,6 +455,7 @@ class SnapshotBuilder:
         for a in (visits, detected, frontier):
             a.setflags(write=False)
         path = rb.path_at(t)
+        target, route = rb.target_route(t, int(path[-1]))
         lo = max(0, t - LOG_LINES)
         if isinstance(rb, AgentsRun):
             lo, lines = rb.log_lines(t, LOG_LINES)
@@ -487,4 +492,6 @@ class SnapshotBuilder:
             visit_count=visits,
             frontier=frontier,
             order=rb.layout.order if rb.layout.is_mosaic else None,
+            target=target,
+            route=tuple(route),
         )

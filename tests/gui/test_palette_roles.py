@@ -91,6 +91,14 @@ def test_the_scene_draws_each_role_in_its_colour(app) -> None:
     shown["movers"] = _rgb(view.dynamic.movers)
     assert view.agent_b.visible, "run B's agent is not drawn"
     shown["compare: run B"] = _rgb(view.agent_b)
+    pr = view.compare.p_r
+    for _ in range(30):  # B's lone agent on the shared clock marks p only on a detour
+        if pr.target_at is not None:
+            break
+        c.step(1)
+        app.refresh()
+    assert pr.target_at is not None, "run B's target p is not drawn"
+    shown["compare: run B's target p and route R"] = _rgb(pr.target)
     shown["start"] = _rgb(view.markers.start)
     names = list(shown)
     d, i, j = closest_pair(list(shown.values()))
