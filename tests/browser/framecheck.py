@@ -47,10 +47,38 @@ class Run:
     kind: np.ndarray
     cell: np.ndarray
     json: dict
+    target: np.ndarray | None = None  # events.target: p of each event (-1: none)
 
     @property
     def events(self) -> int:
         return len(self.kind)
+
+    def target_at(self, k: int, state: np.ndarray | None = None) -> int:
+        """The target p the view draws after the first k events (-1: none): while the agent
+        walks a route (the last event a move), that walk's p; between two targets the next
+        one, min(A(V, G) - O), the first of the frontier (``markers``); none once the run
+        is over.  ``state``: ``states(k)``, when known."""
+        if k and self.kind[k - 1] == MOVE:
+            return int(self.target[k - 1])
+        if k >= self.events:
+            return -1
+        state = self.states(k) if state is None else state
+        front = np.flatnonzero(np.isin(state, (FRONTIER, FRONTIER_TRUTH)))
+        return int(front[0]) if len(front) else -1
+
+    def routes(self) -> list[tuple[int, ...]]:
+        """Per prefix k, the route R = [c, ..., p] still to walk (() between targets): the
+        cell the last move reached, the moves after it, p."""
+        out: list[tuple[int, ...]] = [()] * (self.events + 1)
+        for k in range(1, self.events + 1):
+            if self.kind[k - 1] != MOVE:
+                continue
+            j = k
+            while j < self.events and self.kind[j] == MOVE:
+                j += 1
+            out[k] = (int(self.cell[k - 1]), *map(int, self.cell[k:j]),
+                      int(self.target[k - 1]))
+        return out
 
     def agent_at(self) -> np.ndarray:
         """(events + 1,) the agent's waypoint after each prefix."""
@@ -108,7 +136,8 @@ def run_cli(scenario_json: bytes, tmp: Path) -> Run:
     blocked[np.asarray(d["initial_blocked"], np.int64)] = True
     return Run(side=int(d["side"]), cells=cells, start=int(d["start"]), blocked=blocked,
                kind=np.asarray(d["events"]["kind"], np.int64),
-               cell=np.asarray(d["events"]["cell"], np.int64), json=d)
+               cell=np.asarray(d["events"]["cell"], np.int64), json=d,
+               target=np.asarray(d["events"]["target"], np.int64))
 
 
 def run_cli_on_curve(run_a: Run, curve: str, tmp: Path) -> Run:
@@ -202,9 +231,10 @@ CAPTURE_JS = r"""
         }
       });
     }
-    // Every other mark (``F.marks``: agents, movers, run B's agent): the scene (x, y, z)
-    // of each point it drew in this frame (its geometry under the node's world matrix as
-    // rendered), or nothing when it, or a node above it, is hidden.
+    // Every other mark (``F.marks``: agents, movers, run B's agent, p's square, the route
+    // R): the scene (x, y, z) of each point it drew in this frame (a point cloud's points,
+    // line segments' ends; its geometry under the node's world matrix as rendered), or
+    // nothing when it, or a node above it, is hidden.
     const marks = [];
     const root = m.nodeRefFromName && m.nodeRefFromName[''];
     for (const name of (root ? F.marks : [])) {
@@ -213,16 +243,25 @@ CAPTURE_JS = r"""
       let on = !!h;
       for (let o = h; o; o = o.parent) if (!o.visible) on = false;
       let done = false;
+      const put = (o, a, i) => {
+        const v = new o.position.constructor(a.getX(i), a.getY(i), a.getZ(i));
+        o.localToWorld(v);
+        root.worldToLocal(v);  // three.js' y-up world -> the scene's (viser's root node)
+        pts.push(v.x, v.y, v.z);
+      };
       if (on) h.traverse((o) => {
-        if (done || !o.isPoints || !o.visible || !o.geometry ||
-            !o.geometry.attributes.position) return;
-        done = true;  // the node's own cloud (a ring below it repeats its points)
-        const a = o.geometry.attributes.position;
-        for (let i = 0; i < Math.min(a.count, 256); i++) {
-          const v = new o.position.constructor(a.getX(i), a.getY(i), a.getZ(i));
-          o.localToWorld(v);
-          root.worldToLocal(v);  // three.js' y-up world -> the scene's (viser's root node)
-          pts.push(v.x, v.y, v.z);
+        if (done || !o.visible || !o.geometry) return;
+        const at = o.geometry.attributes;
+        if (o.isPoints && at.position) {
+          done = true;  // the node's own cloud (a ring below it repeats its points)
+          for (let i = 0; i < Math.min(at.position.count, 256); i++) put(o, at.position, i);
+        } else if ((o.isLineSegments2 || o.type === 'LineSegments2') && at.instanceStart) {
+          // p's square and the route R: each segment's two ends, in order
+          done = true;
+          for (let i = 0; i < Math.min(at.instanceStart.count, 1024); i++) {
+            put(o, at.instanceStart, i);
+            put(o, at.instanceEnd, i);
+          }
         }
       });
       marks.push(pts);
@@ -297,6 +336,26 @@ class Reader:
         side = self.run.side
         ok = (ij >= 0).all(axis=1) & (ij < side).all(axis=1)
         return [int(self.grid[i, j]) for i, j in ij[ok]]
+
+    def square_at(self, xyz) -> list[int]:
+        """The waypoint p's square stands on (its segments' ends, centred on the cell; its
+        corners lie on the cell's edges), [] when it is hidden."""
+        p = np.asarray(xyz, float).reshape(-1, 3)
+        p = p[(np.abs(p).max(axis=1) < 1e3) & (p[:, 2] > -1e-3)]
+        return self.cells_at(p.mean(axis=0)) if len(p) else []
+
+    def route_at(self, xyz) -> list[int]:
+        """The waypoints the route R's segments join, in order ([] when it is hidden)."""
+        out: list[int] = []
+        for v in self.cells_at(xyz):
+            if not out or out[-1] != v:
+                out.append(v)
+        return out
+
+    def mark_cells(self, kind: str, xyz) -> list[int]:
+        """A mark's waypoints: "point" (a marker's points), "square" (p), "route" (R)."""
+        return {"point": self.cells_at, "square": self.square_at,
+                "route": self.route_at}[kind](xyz)
 
     def points(self) -> list[float]:
         """The sample points in canvas CSS pixels, (x, y) flat, in read_rgb's order."""
@@ -399,23 +458,61 @@ def _reader(page, run, **kw) -> Reader:
     return Reader(view, page.client().camera, run, _palette(view), page.canvas_box(), **kw)
 
 
+class TargetRouteCheck:
+    """Whether the target p and the route R a frame draws are prefix k's (``Run.target_at``,
+    ``Run.routes``): p exactly; R hidden while the route left is one step or none (only a
+    detour is drawn), else R as drawn when the walk's first frame showed it, which is the
+    route at some prefix j <= k of the same walk (it is drawn once per target)."""
+
+    def __init__(self, run: Run, state) -> None:
+        self.run, self.state = run, state  # state(k): run.states(k), cached
+        self.r = run.routes()
+        # the prefix each walk began at (its first move), per prefix inside it
+        self.walk = np.arange(run.events + 1)
+        for k in range(2, run.events + 1):
+            if run.kind[k - 1] == MOVE and run.kind[k - 2] == MOVE:
+                self.walk[k] = self.walk[k - 1]
+
+    def p(self, k: int) -> int:
+        return self.run.target_at(k, self.state(k))
+
+    def ok(self, k: int, p: list[int], r: list[int]) -> bool:
+        want_p = [] if self.p(k) < 0 else [self.p(k)]
+        if p != want_p:
+            return False
+        if len(self.r[k]) <= 2:
+            return r == []
+        return any(tuple(r) == self.r[j] for j in range(int(self.walk[k]), k + 1))
+
+    def why(self, ks: list[int], p: list[int], r: list[int]) -> str:
+        want = "; ".join(f"{k}: p {self.p(k)} R {list(self.r[k])}" for k in ks[:4])
+        return f"p drawn on {p}, R on {r}; the prefixes the cells are ({want}) differ"
+
+
 class SingleCheck:
     """A lone agent on a static map: a frame is prefix k when the agent's disc stands on
-    k's cell and every cell read is k's state (``Matcher``); its clock is k."""
+    k's cell, every cell read is k's state (``Matcher``) and p's square and the route R
+    are k's (``TargetRouteCheck``); its clock is k."""
 
-    marks: tuple[str, ...] = ()
-    mark_grid: tuple[int, ...] = ()  # the reader (grid) each mark stands on
+    marks: tuple[str, ...] = ("/marks/target", "/path/route")
+    mark_grid: tuple[int, ...] = (0, 0)  # the reader (grid) each mark stands on
+    mark_kind: tuple[str, ...] = ("square", "route")
 
     def __init__(self, run: Run) -> None:
         self.run = run
         self.matcher = Matcher(run)
+        self.pr = TargetRouteCheck(run, self.matcher.state)
         self.last = run.events
 
     def readers(self, page) -> list[Reader]:
         return [_reader(page, self.run)]
 
     def match(self, frames: list[Frame], marks: list[list[int]]) -> tuple[list[int], str]:
-        return self.matcher.match(frames[0])
+        ks, why = self.matcher.match(frames[0])
+        if not ks:
+            return ks, why
+        out = [k for k in ks if self.pr.ok(k, marks[0], marks[1])]
+        return (out, "") if out else ([], self.pr.why(ks, marks[0], marks[1]))
 
     def is_final(self, frames: list[Frame], marks: list[list[int]]) -> tuple[bool, str]:
         ks, why = self.match(frames, marks)
@@ -428,26 +525,41 @@ class SingleCheck:
 
 class CompareCheck:
     """Compare side by side: run A on its grid, run B on its own grid ``offset`` to the
-    right (B's cells read there, B's agent from ``/marks/agent_b``), both on one clock t,
-    each run showing min(t, its own events) (``session.compare``).  A frame is clock t
-    when A's half is A's prefix min(t, A) and B's half B's prefix min(t, B)."""
+    right (B's cells read there, B's agent from ``/marks/agent_b``, B's p and R from
+    ``/marks/target_b`` and ``/path/route_b``), both on one clock t, each run showing
+    min(t, its own events) (``session.compare``).  A frame is clock t when A's half
+    (cells, agent, p, R) is A's prefix min(t, A) and B's half B's prefix min(t, B)."""
 
-    marks = ("/marks/agent_b",)
-    mark_grid = (1,)
+    marks = ("/marks/agent_b", "/marks/target", "/path/route", "/marks/target_b",
+             "/path/route_b")
+    mark_grid = (1, 0, 0, 1, 1)
+    mark_kind = ("point", "square", "route", "square", "route")
 
     def __init__(self, run_a: Run, run_b: Run, offset: float) -> None:
         self.a, self.b, self.offset = run_a, run_b, offset
         self.ma, self.mb = Matcher(run_a), Matcher(run_b)
+        self.pra = TargetRouteCheck(run_a, self.ma.state)
+        self.prb = TargetRouteCheck(run_b, self.mb.state)
         self.last = max(run_a.events, run_b.events)
 
     def readers(self, page) -> list[Reader]:
         return [_reader(page, self.a),
                 _reader(page, self.b, cell=10.0 / self.b.side, offset=self.offset)]
 
+    @staticmethod
+    def _with_pr(got: tuple[list[int], str], pr: TargetRouteCheck, p: list[int],
+                 r: list[int]) -> tuple[list[int], str]:
+        ks, why = got
+        if not ks:
+            return ks, why
+        out = [k for k in ks if pr.ok(k, p, r)]
+        return (out, "") if out else ([], pr.why(ks, p, r))
+
     def _halves(self, frames, marks):
         fb = frames[1]
         fb.agent = marks[0][0] if len(marks[0]) == 1 else None
-        return self.ma.match(frames[0]), self.mb.match(fb)
+        return (self._with_pr(self.ma.match(frames[0]), self.pra, marks[1], marks[2]),
+                self._with_pr(self.mb.match(fb), self.prb, marks[3], marks[4]))
 
     def match(self, frames: list[Frame], marks: list[list[int]]) -> tuple[list[int], str]:
         (ka, wa), (kb, wb) = self._halves(frames, marks)
@@ -467,11 +579,20 @@ class CompareCheck:
 class TeamCheck:
     """A run on the shared clock (several agents, a changing map): a frame is step t when
     agent i's marker (``/marks/agents/i``) stands on ``positions[i][t]``, the movers'
-    markers (``/marks/movers``) on the movers' cells at t, and every cell read is visited
-    exactly when some agent has stood on it by t (coarse: a visit shade, or not)."""
+    markers (``/marks/movers``) on the movers' cells at t, and every cell read is step t's
+    coarse class (``classes``): visited (some agent has stood on it by t), in O, on the
+    frontier A(V, G) - O (a 4-neighbour of V in neither), or none of these.
 
-    def __init__(self, run: Run, doc: dict, *, movers: bool = False) -> None:
-        from app.scene.palette import GRIDLINE, OPENED, PALETTE
+    O's steps are read off the document where it has them: a changing map's
+    ``detected_at`` (a detection at step s shows from s + 1; the cell goes back into the
+    frontier ``retry`` steps later, so after that it may be either until sensed again).  A
+    static run's document has no detection steps (it stays as it was, issue 12), so there
+    a blocked neighbour of V may be in O or on the frontier; a free one is on the
+    frontier exactly."""
+
+    def __init__(self, run: Run, doc: dict, *, movers: bool = False,
+                 retry: int | None = None) -> None:
+        from app.scene.palette import GRIDLINE, OPENED, PALETTE, SPAN
 
         self.run = run
         self.pos = np.asarray([a["positions"] for a in doc["agents"]], np.int64)
@@ -490,12 +611,49 @@ class TeamCheck:
         seen = np.zeros((self.T + 1, n), bool)
         seen[np.arange(self.T + 1)[:, None], self.pos.T] = True
         self.visited = np.logical_or.accumulate(seen, axis=0)
-        # Coarse classes: a visit shade 1, every other state 0; the grid line and the white
-        # "open now" (the agents' rings are white too) are not read.
+        self.classes, self.either = self._classes(doc, retry or 4 * run.side)
+        # Coarse classes (``classes``' numbers); the grid line, the white "open now" (the
+        # agents' rings are white too) and a span's brown (the truth over O) are not read.
         coarse = np.zeros(len(PALETTE), np.int64)
-        coarse[VISIT0:VISIT0 + HEAT] = 1
-        coarse[[GRIDLINE, OPENED]] = -1
+        coarse[VISIT0:VISIT0 + HEAT] = self.C_VISITED
+        coarse[[FRONTIER, FRONTIER_TRUTH]] = self.C_FRONTIER
+        coarse[DETECTED] = self.C_O
+        coarse[[GRIDLINE, OPENED, SPAN]] = -1
         self.coarse = coarse
+
+    C_OTHER, C_VISITED, C_FRONTIER, C_O = 0, 1, 2, 3  # the coarse classes
+
+    def _classes(self, doc: dict, retry: int) -> tuple[np.ndarray, np.ndarray]:
+        """(T + 1, n) each cell's class at each step, and where O or the frontier are both
+        right."""
+        run, T = self.run, self.T
+        n = len(run.cells)
+        det = np.concatenate([np.asarray(a["detected"], np.int64) for a in doc["agents"]])
+        timed = all("detected_at" in a for a in doc["agents"])
+        at = np.concatenate([np.asarray(a["detected_at"], np.int64) for a in doc["agents"]]
+                            ) if timed else np.full(len(det), 10 ** 9, np.int64)
+        grid = np.zeros((run.side, run.side), bool)
+        x, y = run.cells[:, 0], run.cells[:, 1]
+        out = np.zeros((T + 1, n), np.int8)
+        either = np.zeros((T + 1, n), bool)
+        for t in range(T + 1):
+            v = self.visited[t]
+            o = np.zeros(n, bool)
+            o[det[(at + 1 <= t) & (t <= at + retry)]] = True
+            late = np.zeros(n, bool)
+            late[det[t > at + retry]] = True
+            grid[:] = False
+            grid[x, y] = v
+            near = np.zeros_like(grid)
+            near[1:] |= grid[:-1]
+            near[:-1] |= grid[1:]
+            near[:, 1:] |= grid[:, :-1]
+            near[:, :-1] |= grid[:, 1:]
+            nv = near[x, y] & ~v
+            out[t] = np.where(v, self.C_VISITED, np.where(o, self.C_O, np.where(
+                nv, self.C_FRONTIER, self.C_OTHER)))
+            either[t] = ~v & ((late & ~o) | (nv & run.blocked if not timed else False))
+        return out, either
 
     def readers(self, page) -> list[Reader]:
         return [_reader(page, self.run, coarse=self.coarse)]
@@ -520,9 +678,11 @@ class TeamCheck:
             return [], (f"the markers stand on {marks}, which no step shows (agents at step "
                         "0: " + str(self.pos[:, 0].tolist()) + ")")
         read = f.seen != -1
+        o_or_f = np.isin(f.seen, (self.C_FRONTIER, self.C_O))
         out, best = [], None
         for t in ts.tolist():
-            bad = np.flatnonzero(read & (f.seen != self.visited[t]))
+            bad = np.flatnonzero(read & (f.seen != self.classes[t])
+                                 & ~(self.either[t] & o_or_f))
             if not len(bad):
                 out.append(t)
             elif best is None or len(bad) < len(best[1]):
@@ -531,10 +691,10 @@ class TeamCheck:
             return out, ""
         assert best is not None
         t, bad = best
-        ex = ", ".join(f"{int(b)}: saw {int(f.seen[b])} want {int(self.visited[t][b])}"
+        ex = ", ".join(f"{int(b)}: saw {int(f.seen[b])} want {int(self.classes[t][b])}"
                        + ("" if f.rgb is None else f" {f.rgb[b].tolist()}") for b in bad[:6])
         return [], (f"markers at steps {ts.tolist()[:12]}; closest step {t} has {len(bad)} of "
-                    f"{int(read.sum())} cells read wrong (1: visited; {ex})")
+                    f"{int(read.sum())} cells read wrong (1: visited, 2: frontier, 3: O; {ex})")
 
     def is_final(self, frames, marks) -> tuple[bool, str]:
         ts, why = self.match(frames, marks)
@@ -562,14 +722,13 @@ def _check_frames(pages, check, *, max_seconds: float = 40.0
     c.play()
     t0 = time.time()
     done_at = None
-    quiet_since = time.time()
+    applied_at: float | None = None
+    frames_then = 0
     while True:
         time.sleep(0.5)
-        got_any = False
         for i, (p, rs) in enumerate(zip(pages, readers)):
             got = p.page.evaluate("() => window.__sfcFrames.take()")
             assert not got["err"], got["err"]
-            got_any |= bool(got["frames"])
             for f in got["frames"]:
                 raw = base64.b64decode(f["rgb"])
                 frames, at = [], 0
@@ -577,7 +736,9 @@ def _check_frames(pages, check, *, max_seconds: float = 40.0
                     part = raw[at: at + 3 * r.n_values]
                     at += 3 * r.n_values
                     frames.append(r.read_rgb(part, f["n"] if j == 0 else 0, f["x"], f["y"]))
-                marks = [rs[g].cells_at(m) for g, m in zip(check.mark_grid, f["marks"])]
+                kinds = getattr(check, "mark_kind", ("point",) * len(check.marks))
+                marks = [rs[g].mark_cells(kd, m)
+                         for g, kd, m in zip(check.mark_grid, kinds, f["marks"])]
                 last_frame[i] = (frames, marks)
                 ks, why = check.match(frames, marks)
                 ahead = [k for k in ks if k >= last[i]]
@@ -589,17 +750,23 @@ def _check_frames(pages, check, *, max_seconds: float = 40.0
                 else:
                     last[i] = ahead[0]
                     seen_k.append(ahead[0])
-        if got_any:
-            quiet_since = time.time()
         if done_at is None and (c.snapshot().mode.value != "running"
                                 or time.time() - t0 > max_seconds):
             done_at = time.time()
         elif done_at is not None:
             # Over when every tab has applied the last frame sent and rendered nothing
             # new for a while (or a minute has passed).
+            # Over when every tab still open has applied the last frame sent and has
+            # rendered a few frames since (the page renders on while idle, so "nothing new
+            # for a while" never came and every case waited the whole minute).
             sync = pages[0].app.sync
-            applied = all(f >= sync.frame for f in sync.acked().values())
-            if applied and time.time() - quiet_since > 2.0 or time.time() - done_at > 60:
+            live = set(pages[0].app.server.get_clients())
+            applied = all(f >= sync.frame for cid, f in sync.acked().items() if cid in live)
+            if applied and applied_at is None:
+                applied_at, frames_then = time.time(), len(seen_k) + len(fails)
+            if applied_at is not None and time.time() - applied_at > 1.0 and \
+                    len(seen_k) + len(fails) - frames_then >= 2 * len(pages) or \
+                    time.time() - done_at > 60:
                 break
     for p in pages:
         p.page.evaluate("() => window.__sfcFrames.stop()")
