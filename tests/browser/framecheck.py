@@ -199,15 +199,25 @@ CAPTURE_JS = r"""
     if (!cv) return;
     const gl = cv.getContext('webgl2');
     const W = gl.drawingBufferWidth, H = gl.drawingBufferHeight;
-    if (!F.buf || F.buf.length !== W * H * 4) F.buf = new Uint8Array(W * H * 4);
-    gl.readPixels(0, 0, W, H, gl.RGBA, gl.UNSIGNED_BYTE, F.buf);
-    const sx = W / cv.clientWidth, sy = H / cv.clientHeight, b = F.buf, p = F.pts;
+    const sx = W / cv.clientWidth, sy = H / cv.clientHeight, p = F.pts;
     // (points are inside the canvas: Reader passes only those)
+    const px = (i) => Math.min(W - 1, Math.floor(p[2 * i] * sx));
+    const py = (i) => Math.max(0, H - 1 - Math.floor(p[2 * i + 1] * sy));
+    // Only the box round the sample points is read (the grids, not the whole canvas):
+    // reading the drawing buffer is most of what a frame's capture costs in software GL.
+    let x0 = W, x1 = 0, y0 = H, y1 = 0;
+    for (let i = 0; i < p.length / 2; i++) {
+      const x = px(i), y = py(i);
+      if (x < x0) x0 = x; if (x > x1) x1 = x; if (y < y0) y0 = y; if (y > y1) y1 = y;
+    }
+    const bw = Math.max(1, x1 - x0 + 1), bh = Math.max(1, y1 - y0 + 1);
+    if (!F.buf || F.buf.length !== bw * bh * 4) F.buf = new Uint8Array(bw * bh * 4);
+    gl.readPixels(Math.min(x0, W - 1), Math.min(y0, H - 1), bw, bh, gl.RGBA,
+                  gl.UNSIGNED_BYTE, F.buf);
+    const b = F.buf;
     const rgb = new Uint8Array(p.length / 2 * 3);
     for (let i = 0; i < p.length / 2; i++) {
-      const x = Math.min(W - 1, Math.floor(p[2 * i] * sx));
-      const y = Math.max(0, H - 1 - Math.floor(p[2 * i + 1] * sy));
-      const o = 4 * (y * W + x);
+      const o = 4 * ((py(i) - y0) * bw + (px(i) - x0));
       rgb[3 * i] = b[o]; rgb[3 * i + 1] = b[o + 1]; rgb[3 * i + 2] = b[o + 2];
     }
     let str = '';

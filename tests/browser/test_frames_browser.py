@@ -6,6 +6,8 @@ a screenshot).  A tab that cannot keep up may skip states, never mix two."""
 
 from __future__ import annotations
 
+import time
+
 import pytest
 from conftest import Page
 from framecheck import CAPTURE_JS, play, run_cli
@@ -47,6 +49,13 @@ def test_every_frame_is_one_state_64x64_20_percent(page, tmp_path, shots_dir):
 
 
 def test_every_frame_is_one_state_in_three_tabs(browser, viewer, tmp_path, shots_dir):
+    # Example 1 before the tabs open: each new tab would load the 64 x 64 map the case
+    # before left (a minute of the three, in the suite)
+    viewer.controller.load_static("example1")
+    deadline = time.time() + 30
+    while not (viewer.controller.snapshot().iteration == 3 and viewer.view.side == 8):
+        assert time.time() < deadline, "Example 1 was not drawn"
+        time.sleep(0.05)
     contexts, pages = [], []
     try:
         for _ in range(3):
