@@ -127,8 +127,9 @@ class AgentLayers:
                         sync_path(self.layers[i], centres, self.drawn[i], path))
                 if sync is not None:
                     self.drawn[i] = path.copy()
-            x, y = (float(v) for v in centres[int(a.current), :2])
-            pos = (x, y, z)
+            # (a voxel's centre has its z; in the plane z is 0)
+            x, y, zc = (float(v) for v in centres[int(a.current), :3])
+            pos = (x, y, z + zc)
             if pos != self.positions[i]:
                 self.positions[i] = pos
                 self.markers[i].points = np.asarray([pos], np.float32)  # props: cells.py

@@ -653,7 +653,13 @@ class SceneView:
             self.voxels.build(snap, self._centres, c)
         if entering:
             self._point_cameras()
-        self._update_path(snap)
+        if snap.agents:  # a team on voxels: each agent's path and marker, as in 2D
+            self._clear_single_path()
+            self.team.update(snap.agents, self._centres, AGENT_COLOURS, key=self._grid_key,
+                             lines=self.path_lines())
+        else:
+            self.team.update((), self._centres, AGENT_COLOURS, key=None, lines=False)
+            self._update_path(snap)
         self._update_markers(snap)
         self.voxels.update(snap, show_truth=self.show_truth, show_free=self.show_free,
                            xray=self.xray, slice_z=self.slice_z)

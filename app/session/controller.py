@@ -46,7 +46,7 @@ from .files import STATIC_DIR, Files
 from .inputs import UserError, guarded, integer, number, public
 from .mode import Mode, check
 from .notify import Subscribers
-from .refusals import AGENTS_ON_MOSAIC, AGENTS_ON_VOXELS, COMPARE_ON_VOXELS
+from .refusals import AGENTS_ON_MOSAIC, COMPARE_ON_VOXELS
 from .regions import Regions
 from .resolution import Resolution
 from .snapshot import Snapshot, SnapshotBuilder
@@ -138,7 +138,13 @@ class Controller:
 
     def new_run(self) -> None:
         if self.voxels.active:
-            self.set_run(self.voxels.fresh_run())
+            vox = self.voxels
+            if self._agents > 1:  # a team on voxels: split and stealing as in 2D
+                assert vox.layout is not None
+                self.set_run(self.agents_run(vox.layout, vox.mask.copy(), vox.start,
+                                             self._agents))
+                return
+            self.set_run(vox.fresh_run())
             return
         maps = self.maps
         mask = maps.layers.render(maps.layout, maps.start)
@@ -478,7 +484,8 @@ class Controller:
         if k > 1 and self._strategy != "paper":
             raise UserError(f"{what}: several agents follow the paper's rule only; the "
                             f"strategy is {self._strategy} (set it to paper first)")
-        if k > 1 and self.maps.layout.is_mosaic and self.mosaic.crossing == "handover":
+        if k > 1 and not self.voxels.active and self.maps.layout.is_mosaic and \
+                self.mosaic.crossing == "handover":
             raise UserError(f"{what}: several agents cross a mosaic unified only; the "
                             "crossing is handover (set it to unified first)")
 
@@ -515,8 +522,6 @@ class Controller:
             raise UserError(f"agents: {n} is outside 1..{MAX_AGENTS}")
         if n == self._agents:
             return ""
-        if n > 1 and self.voxels.active:
-            raise UserError(AGENTS_ON_VOXELS)
         if n > 1 and self.maps.layout.is_mosaic:
             raise UserError(AGENTS_ON_MOSAIC)
         self._check_several(n, "agents")

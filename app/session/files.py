@@ -250,22 +250,12 @@ class Files:
         if is_3d(sc.curve):
             if self.ctl.maps.layout is None:
                 self.install(self.default_scenario(), DEFAULT_STATIC)
-            self.one_agent_on_voxels(sc, "scenario")
             with self.agents_of(sc, "scenario"):
                 self.ctl.voxels.load(sc, origin)
             return
         state = state_from(sc, origin)
         with self.agents_of(sc, "scenario"):
             self.ctl.maps.install(state, sc.warnings)
-
-    @staticmethod
-    def one_agent_on_voxels(sc: Scenario, action: str) -> None:
-        """UserError naming ``agents`` when a 3D scenario asks for a team: the viewer draws
-        one agent on voxels (``sfc-viewer run`` plans the team)."""
-        if sc.agents > 1:
-            raise UserError(f"{action}: agents: {sc.agents} agents on the 3D curve "
-                            f"{sc.curve}; the viewer runs one agent on voxels (plan the "
-                            "team with `sfc-viewer run --agents`)")
 
     @contextlib.contextmanager
     def agents_of(self, sc: Scenario, action: str) -> Iterator[str]:
@@ -357,7 +347,6 @@ class Files:
         """A 3D scenario's load: its voxels are shown, the 2D map is kept as it was (the
         curve dropdown's 2D curves give it back).  Returns the load's note."""
         ctl = self.ctl
-        self.one_agent_on_voxels(sc, label)
         note = f"{shown}: " + "; ".join(sc.warnings) if sc.warnings else ""
         before_version = ctl.version
         try:

@@ -3,9 +3,6 @@ instead, and docs/guide/map-kinds.md prints each one as it is (tests/test_map_ki
 
 from __future__ import annotations
 
-AGENTS_ON_VOXELS = (
-    "agents: the viewer runs one agent on voxels (a team's paths are drawn in the plane); "
-    "sfc-viewer run --agents K plans a team on them")
 AGENTS_ON_MOSAIC = (
     "agents: a team shares one clock, a move a step between equal cells, and a mosaic's "
     "cells differ in size; set Agents to 1, or merge the regions back into one curve")

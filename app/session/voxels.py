@@ -92,8 +92,6 @@ class VoxelMap:
         if ctl.comparison.spec is not None:
             raise UserError("curve: compare mode runs on 2D curves only; turn compare off "
                             "before picking a 3D curve")
-        if ctl.agents > 1:
-            raise UserError("curve: a 3D curve runs one agent; set Agents to 1 first")
         k = self._last_iteration if k is None else int(k)
         check_view_iteration(curve, k, "curve" if self.layout is None or
                              self.layout.curve != curve else "iteration")

@@ -4,6 +4,8 @@ under the pointer."""
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
@@ -11,6 +13,7 @@ pytest.importorskip("playwright")
 
 from app.scene.palette import DETECTED, FRONTIER_TRUTH, PALETTE, TRUTH  # noqa: E402
 from app.scene.texture import cell_states  # noqa: E402
+from app.scene.view import Z_MARK_WORLD  # noqa: E402
 from sfc_core.curves import CURVES  # noqa: E402
 
 pytestmark = pytest.mark.skipif("hilbert3d" not in CURVES,
@@ -190,3 +193,45 @@ def test_uploading_warehouse_3d_draws_its_voxels(page, shots_dir):
     view = page.app.view
     assert view.voxel_mode and not view.cells.visible
     assert view.voxels.obstacles.count == int(np.count_nonzero(want)) > 0
+    # A team on voxels (issue 26): the Agents control splits the curve as in 2D; each
+    # agent's marker stands in its own voxel in the page (its point, read from the page's
+    # scene, is the voxel's centre), and its path is drawn in its colour.
+    pg.get_by_role("tab", name="Run").click()
+    box = pg.get_by_label("Agents", exact=True)
+    box.fill("3")
+    box.press("Enter")
+    page.wait_server(lambda s: s.k == 3 and len(s.agents) == 3, what="3 agents on voxels")
+    for _ in range(4):
+        pg.get_by_role("button", name="Step", exact=True).click()
+    snap = page.wait_server(lambda s: s.t == 4, what="four clock steps")
+    want = {i: (np.asarray(snap.cells[int(a.current)], float) + 0.5) * view._cell
+            for i, a in enumerate(snap.agents)}
+    deadline = time.time() + 30
+    got: dict = {}
+    while time.time() < deadline:
+        got = pg.evaluate(_MARKERS_JS, 3) or {}
+        if len(got) == 3 and all(np.allclose(np.array(got[str(i)]) - (0, 0, Z_MARK_WORLD),
+                                             want[i], atol=1e-3) for i in range(3)):
+            break
+        time.sleep(0.2)
+    pg.screenshot(path=str(shots_dir / "voxels_team.png"))
+    assert len(got) == 3, got
+    for i in range(3):
+        np.testing.assert_allclose(np.array(got[str(i)]) - (0, 0, Z_MARK_WORLD), want[i],
+                                   atol=1e-3)
+    assert len(view.team.layers) == 3 and not len(view._drawn_path)
+    assert all(len(d) == len(a.path) for d, a in zip(view.team.drawn, snap.agents))
+
+
+_MARKERS_JS = """(k) => {
+  const m = window.__viserMutable, out = {};
+  for (let i = 0; i < k; i++) {
+    const g = m.nodeRefFromName['/marks/agents/' + i];
+    if (!g) continue;
+    g.traverse((o) => { const p = o.geometry && o.geometry.attributes &&
+                                  o.geometry.attributes.position;
+                        if (p && p.count >= 1 && !(i in out))  // the disc, not its ring
+                          out[i] = [p.getX(0), p.getY(0), p.getZ(0)]; });
+  }
+  return out;
+}"""

@@ -40,8 +40,11 @@ def test_3d_curve_runs_the_same_planner_and_back_to_2d(ctl):
         ctl.toggle_cell(1, 1, 16)
     with pytest.raises(UserError, match="iteration 7 has 2,097,152 voxels"):
         ctl.set_iteration(7)
-    with pytest.raises(UserError, match="agents: the viewer runs one agent on voxels"):
-        ctl.set_agents(2)
+    ctl.set_agents(2)  # a team on voxels (issue 26), split as in 2D
+    team = ctl.snapshot()
+    assert team.k == 2 and len(team.agents) == 2 and team.t == 0
+    assert len({int(a.current) for a in team.agents}) == 2
+    ctl.set_agents(1)
     with pytest.raises(UserError, match="compare"):
         ctl.set_compare("hilbert3d")
     ctl.set_curve(before.curve)
@@ -112,15 +115,21 @@ def test_a_3d_upload_and_its_scenario_download_round_trip(ctl):
     np.testing.assert_array_equal(ctl.snapshot().blocked, s.blocked)
 
 
-def test_a_3d_scenario_with_a_team_is_refused_by_name(ctl):
+def test_a_3d_scenario_with_a_team_runs_its_team(ctl):
+    """Issue 26: a 3D file's "agents" set the Agents control and run the team on voxels,
+    as the CLI plans it (same split, same finish)."""
+    from sfc_core.run import run_scenario
     from sfc_core.scenario import parse_scenario
 
     doc = b'{"curve": "hilbert3d", "iteration": 2, "agents": 2}'
-    assert parse_scenario(doc).agents == 2  # a valid file: `sfc-viewer run` plans it
-    before = ctl.snapshot()
-    with pytest.raises(UserError, match="agents: 2 agents on the 3D curve hilbert3d"):
-        ctl.load_upload("team.json", doc)
-    assert ctl.snapshot().dim == 2 and ctl.snapshot().version == before.version
+    ctl.load_upload("team.json", doc)
+    snap = ctl.snapshot()
+    assert snap.dim == 3 and snap.k == 2 and ctl.agents == 2
+    ctl.run_to_end()
+    cli = run_scenario(parse_scenario(doc)).planner
+    assert ctl.run.planner.time == cli.time
+    for i in range(2):
+        np.testing.assert_array_equal(ctl.run.planner.path(i), cli.path(i))
 
 
 def test_the_3d_map_is_autosaved_and_restored(tmp_path):
