@@ -291,8 +291,11 @@ class App(_Served):
         if self.before_draw is not None:
             self.before_draw()
         with self.server.atomic():
-            drawn = self.view.draw(snap, self.sync.all_have) is not False
-            self.panel.sync(snap)
+            # The panel's text and the scene's (Compare's titles) change in one frame, and
+            # only in a frame whose scene is drawn: they always show the same step.
+            text = self.panel.text_due(snap)
+            drawn = self.view.draw(snap, self.sync.all_have, text=text) is not False
+            self.panel.sync(snap, text=text and drawn)
             self.sync.mark(self.view.watch())
         self._refreshed_at = time.perf_counter()
         self.frame_seconds.append(self._refreshed_at - t0)
