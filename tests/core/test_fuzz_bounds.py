@@ -4,8 +4,9 @@ cell), set in turn to 0, its largest value, one past it, 2^31 - 1, 2^31, 2^63, N
 Each is loaded as ``sfc-viewer run`` loads it and, when it loads, run to the end: the only
 exception allowed is the one-line ScenarioError, and no run takes over 30 s of CPU or the
 process over 2 GB (CPU seconds, not the wall clock: at the load of a busy CI the wall clock
-counts the other processes' time, and a 32 s iteration-7 voxel run at load 20 failed this).  One child process per scenario, so a hang or a blow-up is that scenario's
-failure, and the memory is the child's own."""
+counts the other processes' time, and a 32 s iteration-7 voxel run at load 20 failed this).
+One child process per scenario, so a hang or a blow-up is that scenario's failure, and the
+memory is the child's own."""
 
 from __future__ import annotations
 
