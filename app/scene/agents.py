@@ -109,8 +109,8 @@ class AgentLayers:
         self._grow(len(agents), colours, self.marker_size * scale, targets)
         z = Z_MARK * WORLD + lift
 
-        def centre(c: int) -> tuple[float, float]:
-            return float(centres[c, 0]), float(centres[c, 1])
+        def centre(c: int) -> tuple[float, ...]:  # a voxel's has its z, the plane's is 0
+            return tuple(float(v) for v in centres[c, :3])
 
         for i, a in enumerate(agents):
             if targets:

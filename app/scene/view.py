@@ -657,14 +657,15 @@ class SceneView:
             self.voxels.build(snap, self._centres, c)
         if entering:
             self._point_cameras()
-        if snap.agents:  # a team on voxels: each agent's path and marker, as in 2D
+        if snap.agents:  # a team on voxels: each agent's path, marker and p, as in 2D
             self._clear_single_path()
             self.team.update(snap.agents, self._centres, AGENT_COLOURS, key=self._grid_key,
-                             lines=self.path_lines())
+                             lines=self.path_lines(), targets=True)
+            self.markers.hide_agent_marks(snap.start, self.centre)
         else:
             self.team.update((), self._centres, AGENT_COLOURS, key=None, lines=False)
             self._update_path(snap)
-        self._update_markers(snap)
+            self._update_markers(snap)
         self.voxels.update(snap, show_truth=self.show_truth, show_free=self.show_free,
                            xray=self.xray, slice_z=self.slice_z)
         if rebuilt:

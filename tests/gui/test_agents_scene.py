@@ -120,3 +120,30 @@ def test_long_agent_paths_are_drawn_as_their_tails(app) -> None:
     for a in c.snapshot().agents:
         layer, image = team.layers[a.index], team.images[a.index]
         assert image.baked + layer.count == len(a.path) - 1 <= 10
+
+
+def test_a_team_on_voxels_draws_each_agents_p_and_not_the_single_agents(app) -> None:
+    """On voxels, as in 2D: a team's p are each agent's own square in its voxel, and the
+    single agent's p, R and disc are not drawn (an orange square stayed at the start)."""
+    c, view = app.controller, app.view
+    c.load_static("warehouse_3d")
+    c.set_agents(3)
+    targets = 0
+    for _ in range(12):
+        c.step(1)
+        snap = c.snapshot()
+        app.refresh(snap)
+        assert view.voxel_mode and len(snap.agents) == 3
+        assert not shown(view.target) and not shown(view.route), f"step {snap.t}"
+        assert len(view.team.targets) == 3
+        for a in snap.agents:
+            tr = view.team.targets[a.index]
+            if a.target is None:
+                assert not shown(tr.target)
+                continue
+            targets += 1
+            assert shown(tr.target), f"agent {a.index}'s p hidden at step {snap.t}"
+            at, voxel = point_of(tr.target), view.centre(a.target)
+            np.testing.assert_allclose(at[:2], voxel[:2], atol=1e-5)
+            assert abs(at[2] - voxel[2]) < 0.5 * view._cell, "p stands outside its voxel"
+    assert targets > 0
