@@ -1,25 +1,26 @@
 """The original curve, drawn faint where it can be seen (iteration <= 7), with the waypoint
 numbers as labels at iteration <= 4.
 
-From 64 x 64 (``CURVE_IMAGE_MIN_SIDE``) a lattice's curve is one transparent palette PNG
-instead of line segments: Chromium's software GL (SwiftShader) pays per segment, and the
-4,096 segments of iteration 6 held a tab to about 5 frames a second while playing
-(``benchmarks/bench_fps.py``; docs/performance.md).  The curve never changes during a
-run, so the texture decoding frames late (``cells.py``) does not matter here."""
+From 64 x 64 (``CURVE_IMAGE_MIN_SIDE``) a lattice's curve is one unlit mesh of thin flat
+quads (``glb.py``) instead of line segments or an image: Chromium's software GL
+(SwiftShader) pays per line segment (the 4,096 segments of iteration 6 held a tab to about
+5 frames a second while playing) and for every pixel a whole-grid transparent image covers,
+while the quads cover only the curve's own pixels (``benchmarks/bench_fps.py``;
+docs/performance.md).  The curve never changes during a run, so the mesh being parsed
+frames after its message (``cells.py``) does not matter here."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from .append import Traffic
-from .geometry import WORLD, Z_CURVE, Z_MARK
+from .geometry import PX_WORLD, WORLD, Z_CURVE, Z_MARK
+from .glb import quads, unlit_glb
 from .palette import CURVE_RGB
-from .png import encode_indexed_png
 
 CURVE_MAX_ITERATION = 7  # draw the original curve's lines up to here (16,384 cells)
 LABEL_MAX_ITERATION = 4  # waypoint numbers up to here (256 labels)
-CURVE_IMAGE_MIN_SIDE = 64  # from here a lattice's curve is an image, not lines
-CURVE_TEXELS = 1024  # the curve image's side in texels
+CURVE_IMAGE_MIN_SIDE = 64  # from here a lattice's curve is a mesh of quads, not lines
 LABELS = "/curve/labels"
 LABEL_Z = Z_MARK * WORLD  # 2D: over the path, seen from straight above
 FLOOR_Z = 0.001 * WORLD  # 3D: on the floor (lifted as high as the 2D marks, seen from the
@@ -37,14 +38,10 @@ def draw_curve(scene, traffic: Traffic, snap, cen: np.ndarray, c: float, px: flo
     k = snap.iteration
     if (side <= 2 ** CURVE_MAX_ITERATION and len(snap.cells) > 1 and not mosaic
             and side >= CURVE_IMAGE_MIN_SIDE):
-        png = curve_png(np.asarray(snap.cells), side)
-        node = scene.add_image(f"{root}/image", np.zeros((2, 2, 3), np.uint8), WORLD, WORLD,
-                               format="png", position=(WORLD / 2, WORLD / 2,
-                                                       Z_CURVE * WORLD),
-                               cast_shadow=False, receive_shadow=False, visible=visible)
-        node._data = png  # the props field viser's own image setter writes (as cells.py)
-        nodes.append(node)
-        traffic.add("curve", len(png))
+        glb = curve_glb(np.asarray(snap.cells), side)
+        nodes.append(scene.add_glb(f"{root}/mesh", glb, cast_shadow=False,
+                                   receive_shadow=False, visible=visible))
+        traffic.add("curve", len(glb))
     elif side <= 2 ** CURVE_MAX_ITERATION and len(snap.cells) > 1:
         seg = np.stack([cen[:-1], cen[1:]], axis=1).copy()
         seg[:, :, 2] = Z_CURVE * WORLD
@@ -71,31 +68,15 @@ def draw_curve(scene, traffic: Traffic, snap, cen: np.ndarray, c: float, px: flo
     return nodes
 
 
-def curve_index(cells: np.ndarray, side: int, texels: int = CURVE_TEXELS) -> np.ndarray:
-    """(texels, texels) uint8: 1 on the curve (a line from the centre of each waypoint to
-    the next one's, a jump too, about 1/16 of a cell wide), 0 elsewhere; cell (x, y) at rows
-    [y*f, (y+1)*f) (an image's row 0 lies at -y)."""
-    f = max(1, texels // side)
-    n = side * f
-    img = np.zeros((n, n), np.uint8)
-    w = max(1, f // 16)
-    c = np.asarray(cells, np.int64) * f + f // 2 - w // 2  # each cell's centre texel
-    a, d = c[:-1], c[1:] - c[:-1]
-    length = np.abs(d).max(axis=1) + 1  # texels along each segment
-    seg = np.repeat(np.arange(len(a)), length)
-    start = np.cumsum(length) - length
-    t = (np.arange(len(seg)) - start[seg]) / np.maximum(length[seg] - 1, 1)
-    xy = np.rint(a[seg] + t[:, None] * d[seg]).astype(np.int64)
-    for ox in range(w):
-        for oy in range(w):
-            img[np.clip(xy[:, 1] + oy, 0, n - 1), np.clip(xy[:, 0] + ox, 0, n - 1)] = 1
-    return img
-
-
-def curve_png(cells: np.ndarray, side: int) -> bytes:
-    """The curve as a palette PNG: transparent, and the curve's grey a little see-through."""
-    palette = np.array([(0, 0, 0), CURVE_RGB], np.uint8)
-    return encode_indexed_png(curve_index(cells, side), palette, alpha=bytes([0, 230]))
+def curve_glb(cells: np.ndarray, side: int) -> bytes:
+    """The curve as flat quads from each waypoint's centre to the next one's (a jump too),
+    1/10 of a cell wide, at least 1.1 px at zoom 1 (thinner, software GL's rasteriser,
+    which does not smooth edges, leaves gaps in it)."""
+    c = WORLD / side
+    centres = (np.asarray(cells, np.float64) + 0.5) * c
+    width = max(c / 10, 1.1 * PX_WORLD)
+    v, f = quads(centres[:-1], centres[1:], width, Z_CURVE * WORLD)
+    return unlit_glb([(v, f, CURVE_RGB)])
 
 
 def lift_labels(nodes: list, blocks: np.ndarray | None, top: float) -> None:

@@ -9,6 +9,7 @@ import numpy as np
 
 WORLD = 10.0  # the grid's side in scene units
 Z_CURVE, Z_PATH, Z_ROUTE, Z_MARK = 0.004, 0.008, 0.010, 0.014  # x WORLD, 2D layering
+PX_WORLD = 1.12 * WORLD / 800  # one pixel of an 800 px canvas in the 2D view at zoom 1
 
 
 def project(camera, world: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -84,6 +84,12 @@ TEACHING_SPEED = 100.0
 DETECT_BATCH_S = 0.5  # while playing fast, new detections are sent at most this often
 LEGEND_S = 0.5  # while playing, the legend in the scene looks at what is drawn this often
 CAMERA_NEAR = 0.1
+# The flat 2D view's near plane: past the 1-unit distance at which viser's client keeps its
+# background-image quad in front of the camera, so that the quad (drawn over the whole
+# canvas in every frame, and discarded pixel by pixel when no background is set) is
+# clipped whole; about 14 % of a frame in software GL (docs/performance.md).  The closest
+# 2D view (zoom 32) is 1.4 units above the grid.
+CAMERA_NEAR_FLAT = 1.2
 # The 2D camera shows 1.12 WORLD of height: 12 px of an 800 px canvas is 0.0168 WORLD.
 MARKER_MIN = 0.0084 * WORLD * 1.2  # a marker's point_size floor (2x wide), with a margin
 Z_MARK_WORLD = Z_MARK * WORLD
@@ -478,7 +484,8 @@ class SceneView:
         target.fov = pose["fov"]
         # The near plane at 0.1, not viser's 0.01: ten times the depth resolution, which
         # the cells' overlay needs a hair over the base from 45 units away.
-        target.near = CAMERA_NEAR
+        flat = not (self.mode_3d or self.voxel_mode)  # a top view (Compare's two grids too)
+        target.near = CAMERA_NEAR_FLAT if flat else CAMERA_NEAR
         target.position = pose["position"]
         target.look_at = pose["look_at"]
         if camera is None:
