@@ -179,14 +179,16 @@ class SceneView:
         self._frame_labels = sc.add_frame("/curve/labels", show_axes=False)
         self.cell_layer = CellLayer(sc, self.traffic)
         self.cells = self.cell_layer.root  # the /cells frame: bases, overlay, grid lines
-        self.path = AppendLayer(self, "/path/seg", "segments")
+        # Few slots: every node is a draw call, and software GL pays about a millisecond
+        # for each (docs/performance.md); an item is then sent about three times, not two.
+        self.path = AppendLayer(self, "/path/seg", "segments", fanout=8, fanout1=4)
         self.path_image = PathImage(self, "/path/image")
         self.compare = ComparePath(self)
         self.compare_grid = CompareGrid(sc, self.traffic)  # run B's own grid, side by side
         # Several agents (issue 11): A's in their colours, B's (compare) in B's colour.
         self.team = AgentLayers(self, "/path/agents", "/marks/agents")
         self.team_b = AgentLayers(self, "/path/agents_b", "/marks/agents_b")
-        self.det = AppendLayer(self, "/marks/det", "points")
+        self.det = AppendLayer(self, "/marks/det", "points", fanout=8, fanout1=4)
         self.dynamic = MoverLayer(self)  # issue 12: spans blocked now, movers, their trails
         self.border = sc.add_line_segments(
             "/border", square(0, 0, WORLD, WORLD, 0.0), (0x55, 0x55, 0x5C),
