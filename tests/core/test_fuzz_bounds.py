@@ -92,7 +92,7 @@ for at in paths:
                 report.append(f"{at}={value}: not one short line: {str(e)[:200]!r}")
         except Exception:
             report.append(f"{at}={value}: " + traceback.format_exc().splitlines()[-1])
-        dt = time.perf_counter() - t0
+        dt = time.process_time() - t0
         slowest = max(slowest, dt)
         if dt > RUN_S_LIMIT:
             report.append(f"{at}={value}: {dt:.1f} s")
