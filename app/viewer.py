@@ -256,6 +256,10 @@ class App(_Served):
         self._latest = None
         self._latest_lock = threading.Lock()
         self._drawn_version: tuple | None = None
+        # Bumped by every request_redraw: part of what a frame was drawn for, so a request
+        # made while a frame is being drawn (a run to end's end, read by that frame's buttons
+        # too early) brings one more frame rather than being overwritten by that frame's key.
+        self._redraws = 0
         self._refreshed_at = -1e9  # perf_counter of the last frame drawn
         self._thread: threading.Thread | None = None
         self.frames = 0
@@ -280,7 +284,7 @@ class App(_Served):
         self._wake.set()
 
     def request_redraw(self) -> None:
-        self._drawn_version = None
+        self._redraws += 1
         self._wake.set()
 
     def refresh(self, snap=None) -> None:
@@ -288,6 +292,7 @@ class App(_Served):
         if snap is None:
             snap = self.controller.snapshot()
         t0 = time.perf_counter()
+        asked = self._redraws
         if self.before_draw is not None:
             self.before_draw()
         with self.server.atomic():
@@ -302,7 +307,7 @@ class App(_Served):
         del self.frame_seconds[:-600]
         # Not drawn: the view waits for the tabs to decode a new cell base; try again.
         self._drawn_version = (snap.version, self.view.show_truth, self.view.mode_3d,
-                               self.view.show_curve) if drawn else None
+                               self.view.show_curve, asked) if drawn else None
         self.frames += drawn
 
     def start(self) -> App:
@@ -348,7 +353,7 @@ class App(_Served):
                 with self._latest_lock:
                     self._latest = snap
                 key = (snap.version, self.view.show_truth, self.view.mode_3d,
-                       self.view.show_curve)
+                       self.view.show_curve, self._redraws)
                 # Playing, a frame with no new state is drawn only now and then, for what
                 # is throttled by the clock (the text at TEXT_HZ, batched detections): at
                 # 20 steps/s two frames in three were the same state sent again, to every

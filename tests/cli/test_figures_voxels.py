@@ -126,8 +126,10 @@ def test_a_trajectory_on_voxels_is_refused_in_one_line(tmp_path) -> None:
     r = run_cli("figure", str(ROOT / "static_scenarios" / "warehouse_3d.json"), "-o",
                 str(out), "--trajectory")
     assert r.returncode == 2 and not out.exists()
-    assert r.stderr.startswith("sfc-viewer: error: curve: a trajectory is smoothed in the "
-                               "plane; this run is on 3D voxels") and r.stderr.count("\n") == 1
+    # The flag is named, and what to do instead (smooth on voxels is `smooth`'s, issue 26).
+    assert r.stderr.startswith("sfc-viewer: error: --trajectory: a trajectory is smoothed in "
+                               "the plane; this run is on 3D voxels (leave --trajectory out)")
+    assert r.stderr.count("\n") == 1
 
 
 @pytest.mark.screenshots

@@ -98,12 +98,6 @@ def test_figure_draws_the_trajectory(tmp_path):
     assert "violation" in traj.read_text()
 
 
-def test_a_voxel_run_is_refused_by_name():
-    ran = run_cli("smooth", str(ROOT / "static_scenarios" / "warehouse_3d.json"))
-    assert ran.returncode == 2
-    assert ran.stderr.count("\n") == 1 and "curve:" in ran.stderr and "3D" in ran.stderr
-
-
 def test_smooth_on_voxels_writes_3d_samples_and_refuses_the_ground_methods(tmp_path):
     """Issue 26: a drone's trajectory.  --json has "dim": 3 and the columns x, y, z, tangent,
     curvature, s; --cell-size scales z too; -o writes those columns; the ground robot's
