@@ -278,9 +278,12 @@ class Classroom:
         with self.lock:
             for sid, s in list(self.sessions.items()):
                 if not s.tabs and s.left_at is not None and now - s.left_at >= self.grace_s:
-                    self._close(self.sessions.pop(sid))
-                    gone.append(sid)
+                    # Saved and counted before it leaves the table: whoever sees it gone
+                    # (without the lock) sees it freed.
+                    self._close(s)
                     self.freed += 1
+                    del self.sessions[sid]
+                    gone.append(sid)
         return gone
 
     def _close(self, s: Session) -> None:
