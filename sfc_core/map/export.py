@@ -100,44 +100,38 @@ def _stamp(seconds: float) -> tuple[int, int]:
     return ns // 1_000_000_000, ns % 1_000_000_000
 
 
-def headings(xy: np.ndarray) -> np.ndarray:
-    """Yaw of each pose of a path of cells: the direction of the move into it (the first
-    pose: of the move out of it); a wait keeps the heading it had."""
-    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
-    n = len(xy)
+def _along_moves(pts: np.ndarray, angle) -> np.ndarray:
+    """Each pose's ``angle`` (of a move's (dx, dy[, dz])) along the move into it (the first
+    pose: out of it), a wait keeping the angle it had."""
+    n = len(pts)
     if n < 2:
         return np.zeros(n)
-    d = np.diff(xy, axis=0)
+    d = np.diff(pts, axis=0)
     moving = np.any(d != 0, axis=1)
-    yaw_in = np.arctan2(d[:, 1], d[:, 0])
+    a_in = angle(d)
     # the last move at or before each pose (forward fill over waits)
     idx = np.where(moving, np.arange(n - 1), -1)
     np.maximum.accumulate(idx, out=idx)
-    first = yaw_in[int(np.argmax(moving))] if moving.any() else 0.0
+    first = a_in[int(np.argmax(moving))] if moving.any() else 0.0
     out = np.empty(n)
     out[0] = first
-    out[1:] = np.where(idx >= 0, yaw_in[np.maximum(idx, 0)], first)
+    out[1:] = np.where(idx >= 0, a_in[np.maximum(idx, 0)], first)
     return out
+
+
+def headings(xy: np.ndarray) -> np.ndarray:
+    """Yaw of each pose of a path of cells: the direction of the move into it (the first
+    pose: of the move out of it); a wait keeps the heading it had."""
+    return _along_moves(np.asarray(xy, dtype=float).reshape(-1, 2),
+                        lambda d: np.arctan2(d[:, 1], d[:, 0]))
 
 
 def pitches(xyz: np.ndarray) -> np.ndarray:
     """Pitch of each pose of a path of voxels (positive nose down): along the move into it
     (the first: out of it), a wait keeping the last; a vertical move pitches by -+pi/2 and
     keeps the yaw it had."""
-    xyz = np.asarray(xyz, dtype=float).reshape(-1, 3)
-    n = len(xyz)
-    if n < 2:
-        return np.zeros(n)
-    d = np.diff(xyz, axis=0)
-    moving = np.any(d != 0, axis=1)
-    p_in = -np.arctan2(d[:, 2], np.hypot(d[:, 0], d[:, 1]))
-    idx = np.where(moving, np.arange(n - 1), -1)
-    np.maximum.accumulate(idx, out=idx)
-    first = p_in[int(np.argmax(moving))] if moving.any() else 0.0
-    out = np.empty(n)
-    out[0] = first
-    out[1:] = np.where(idx >= 0, p_in[np.maximum(idx, 0)], first)
-    return out
+    return _along_moves(np.asarray(xyz, dtype=float).reshape(-1, 3),
+                        lambda d: -np.arctan2(d[:, 2], np.hypot(d[:, 0], d[:, 1])))
 
 
 # ROS 2 CDR (little-endian, XCDR1), written here with numpy: a Python dict per pose, as the

@@ -127,17 +127,23 @@ def clearances(xy: np.ndarray, s: np.ndarray, blocked: np.ndarray, need: float
             out[i] = found
         if found < best:
             best = found
-        # skip the samples that stay at least ``bar`` away however they move
-        known = min(found, floor)
-        j = i + 1
-        if not np.isfinite(known):  # no blocked cell anywhere
-            j = n
-        else:
-            margin = known - max(need, best)
-            while margin > 0 and j < n and s[j] - s[i] < margin:
-                j += 1
-        i = j
+        i = next_sample(s, i, min(found, floor), need, best)
     return out, best
+
+
+@nb.njit(cache=True)
+def next_sample(s: np.ndarray, i: int, known: float, need: float, best: float) -> int:
+    """The next sample whose clearance may come below the bar, after sample ``i`` known to
+    be at least ``known`` away (+inf: no blocked cell anywhere): the distance is 1-Lipschitz
+    in arc length ``s``, so the samples closer along the path than the margin are skipped."""
+    n = s.shape[0]
+    if not np.isfinite(known):
+        return n
+    j = i + 1
+    margin = known - max(need, best)
+    while margin > 0 and j < n and s[j] - s[i] < margin:
+        j += 1
+    return j
 
 
 @nb.njit(cache=True)

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 import numba as nb
 import numpy as np
 
-from .certificate import CURVATURE_TOL, Certificate, Violation, _runs
+from .certificate import CURVATURE_TOL, Certificate, Violation, _runs, next_sample
 
 if TYPE_CHECKING:
     from .arc3d import Trajectory3
@@ -63,15 +63,7 @@ def clearances3(xyz: np.ndarray, s: np.ndarray, blocked: np.ndarray, need: float
             out[i] = found
         if found < best:
             best = found
-        known = min(found, floor)
-        j = i + 1
-        if not np.isfinite(known):
-            j = n
-        else:
-            margin = known - max(need, best)
-            while margin > 0 and j < n and s[j] - s[i] < margin:
-                j += 1
-        i = j
+        i = next_sample(s, i, min(found, floor), need, best)
     return out, best
 
 
