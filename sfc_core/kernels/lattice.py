@@ -6,7 +6,8 @@ In curve order a cell's neighbours are four entries of the CSR (``ptr``, then ``
 their visit counts lie anywhere in a 4 MB array.  Row-major, a neighbour is ``u +- 1`` or
 ``u +- W`` of a grid padded by one cell on every side (pads are never visited, so no bound is
 tested), and one byte per cell holds both whether it is visited (bit 7) and the order of its
-four neighbours by waypoint index (bits 0-5: three 2-bit directions, the fourth follows).
+four neighbours by waypoint index (bits 0-5: three 2-bit directions, the fourth follows);
+bit 6 closes a cell to ``kernels.near_lattice``'s search for open cells (pads, detected cells).
 Expanding each cell's neighbours in that order is what makes the BFS tree path the one of
 ``bfs.route_to_sense`` (the lexicographically least shortest path): the tie rule is kept
 exactly, only the memory it reads is smaller and nearer.  The seen stamp and the BFS parent
@@ -21,6 +22,9 @@ import numba as nb
 import numpy as np
 
 VISITED = 0x80  # bit 7 of a lattice cell byte
+# bit 6: not open to a search for open cells: a pad, or (in the single agent's loop) a
+# detected cell; a byte below CLOSED is an open cell (``kernels.near_lattice``)
+CLOSED = 0x40
 
 
 class Lattice(NamedTuple):
@@ -28,7 +32,7 @@ class Lattice(NamedTuple):
 
     rm_of: np.ndarray  # (n,) int32: waypoint -> padded row-major cell
     ci_of: np.ndarray  # (P,) int32: padded row-major cell -> waypoint (-1: pad)
-    cell: np.ndarray  # (P,) uint8: neighbour order (bits 0-5) | VISITED
+    cell: np.ndarray  # (P,) uint8: neighbour order (bits 0-5) | CLOSED | VISITED
     sab: np.ndarray  # (2P,) int32: per cell, the two searches' base + distance
     lab: np.ndarray  # (P,) int32: the backward search's label (see ``route_lattice``)
     queue: np.ndarray  # (3P,) int32: the two searches' queues and the meeting cells
@@ -88,7 +92,7 @@ def lattice_codes(ptr: np.ndarray, idx: np.ndarray, cells: np.ndarray
     ci_of[rm_of] = np.arange(n, dtype=np.int32)
     if int((ci_of >= 0).sum()) != n:
         return None  # two waypoints on one cell
-    order = np.zeros(len(ci_of), np.uint8)
+    order = np.full(len(ci_of), CLOSED, np.uint8)  # pads stay closed
     if not _codes(ptr, idx, rm_of, ci_of, wp, order):
         return None
     return rm_of, ci_of, order, wp
@@ -108,14 +112,14 @@ def lattice_for(codes: tuple[np.ndarray, np.ndarray, np.ndarray, int] | None,
 
 
 @nb.njit(cache=True, inline="always")
-def _all_dirs(code):
+def all_dirs(code):
     """The four directions of a cell's order as one byte (the fourth is 6 minus the rest)."""
     c6 = code & 0x3F
     return c6 | ((6 - (c6 & 3) - ((c6 >> 2) & 3) - (c6 >> 4)) << 6)
 
 
 @nb.njit(cache=True, inline="always")
-def _offset(d, wp):
+def step_offset(d, wp):
     """Direction 0, 1, 2, 3 -> -1, +1, -wp, +wp."""
     return (1 + (d >> 1) * (wp - 1)) * ((d & 1) * 2 - 1)
 
@@ -148,9 +152,9 @@ def route_lattice(cell, sab, lab, ci_of, wp, c, p, base, route, queue):
     queue[qa] = c
     ha, ta = 0, 1
     hb, tb = 0, 0
-    dirs = _all_dirs(cell[p])
+    dirs = all_dirs(cell[p])
     for j in range(4):
-        w = p + _offset((dirs >> (2 * j)) & 3, wp)
+        w = p + step_offset((dirs >> (2 * j)) & 3, wp)
         if cell[w] >= VISITED:
             sab[2 * w + 1] = base
             lab[w] = ci_of[w]
@@ -165,9 +169,9 @@ def route_lattice(cell, sab, lab, ci_of, wp, c, p, base, route, queue):
             while ha < end:
                 u = queue[qa + ha]
                 ha += 1
-                dirs = _all_dirs(cell[u])
+                dirs = all_dirs(cell[u])
                 for j in range(4):
-                    w = u + _offset((dirs >> (2 * j)) & 3, wp)
+                    w = u + step_offset((dirs >> (2 * j)) & 3, wp)
                     # Branch-free (whether w joins is a coin toss on a cluttered map).
                     sw = sab[2 * w]
                     fresh = (cell[w] >= VISITED) & (sw < base)
@@ -185,9 +189,9 @@ def route_lattice(cell, sab, lab, ci_of, wp, c, p, base, route, queue):
                 u = queue[qb + hb]
                 hb += 1
                 lu = lab[u]
-                dirs = _all_dirs(cell[u])
+                dirs = all_dirs(cell[u])
                 for j in range(4):
-                    w = u + _offset((dirs >> (2 * j)) & 3, wp)
+                    w = u + step_offset((dirs >> (2 * j)) & 3, wp)
                     sw = sab[2 * w + 1]
                     vis = cell[w] >= VISITED
                     fresh = vis & (sw < base)
@@ -221,18 +225,18 @@ def route_lattice(cell, sab, lab, ci_of, wp, c, p, base, route, queue):
         below = -sab[2 * x] - 1  # the value of the cells one step nearer c
         if below < base:
             continue
-        dirs = _all_dirs(cell[x])
+        dirs = all_dirs(cell[x])
         for j in range(4):
-            y = x + _offset((dirs >> (2 * j)) & 3, wp)
+            y = x + step_offset((dirs >> (2 * j)) & 3, wp)
             if sab[2 * y] == below:
                 sab[2 * y] = -below
                 queue[qa + tm] = y
                 tm += 1
     u = c
     for k in range(1, d + 1):
-        dirs = _all_dirs(cell[u])
+        dirs = all_dirs(cell[u])
         for j in range(4):
-            w = u + _offset((dirs >> (2 * j)) & 3, wp)
+            w = u + step_offset((dirs >> (2 * j)) & 3, wp)
             if k <= la:
                 if sab[2 * w] == -(base + k):
                     break
@@ -259,9 +263,9 @@ def astar_lattice(cell, asd, ci_of, wp, c, p, stamp, route, now, later, slack):
     ``slack``).  Seen stamp, distance, parent and closed stamp of a cell are
     ``asd[4u:4u + 4]``, one cache line; whether a step brings a cell nearer p is read off
     its direction, with no coordinate array."""
-    dirs = _all_dirs(cell[p])
+    dirs = all_dirs(cell[p])
     for j in range(4):
-        if p + _offset((dirs >> (2 * j)) & 3, wp) == c:
+        if p + step_offset((dirs >> (2 * j)) & 3, wp) == c:
             return 0
     px, py = p % wp, p // wp
     asd[4 * c] = stamp
@@ -293,10 +297,10 @@ def astar_lattice(cell, asd, ci_of, wp, c, p, stamp, route, now, later, slack):
         # bit d: a step in direction d (-x, +x, -y, +y) brings a cell nearer p
         nearer = (np.int64(dx < 0) | np.int64(dx > 0) << 1 | np.int64(dy < 0) << 2 |
                   np.int64(dy > 0) << 3)
-        vdirs = _all_dirs(cell[v])
+        vdirs = all_dirs(cell[v])
         for j in range(4):
             d = (vdirs >> (2 * j)) & 3
-            w = v + _offset(d, wp)
+            w = v + step_offset(d, wp)
             if cell[w] < VISITED or asd[4 * w + 3] == stamp:
                 continue
             if asd[4 * w] == stamp and asd[4 * w + 1] <= dv + 1:

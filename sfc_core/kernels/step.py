@@ -19,7 +19,8 @@ import numpy as np
 
 from .codes import NO_TARGET, EventKind, Slot, Strategy
 from .counts import bits_clear, bits_first, bits_set
-from .lattice import RESTAMP, VISITED, route_lattice
+from .lattice import CLOSED, RESTAMP, VISITED, route_lattice
+from .near_lattice import COMPASS, open_first, search_near_lattice
 from .route import route_bfs
 from .strategies import first_open, search_near
 
@@ -79,6 +80,21 @@ def advance(adj, cells, search, lattice, state, max_events, events):
                         else:
                             rlen = route_bfs(ptr, idx, visits, c, p, stamp, route, seen,
                                              parent, queue)
+            elif l_wp > 0:
+                # nearest and BA* on the lattice (``near_lattice``): the same choices.
+                rc = rm_of[c]
+                w = open_first(l_cell, rc, l_cell[rc] if strategy == Strategy.NEAREST
+                               else COMPASS, l_wp)
+                if w >= 0:
+                    p = l_ci[w]
+                else:
+                    stamp += 1
+                    if stamp > RESTAMP:
+                        l_sab[:] = 0
+                        stamp = 1
+                    p, rlen, used = search_near_lattice(strategy, l_cell, l_sab, l_ci, l_wp,
+                                                        rc, stamp, route, l_queue)
+                    stamp += used
             else:
                 # nearest and BA*: first a look at c's own neighbours (the usual case, no
                 # search), in index order (nearest) or compass order (BA*).
@@ -112,6 +128,8 @@ def advance(adj, cells, search, lattice, state, max_events, events):
             continue
         if blocked[p]:
             detected[p] = True
+            if l_wp > 0:
+                l_cell[rm_of[p]] |= CLOSED
             _clear(front, offsets, p)
             ev_kind[n_ev] = EventKind.DETECT
             ev_cell[n_ev] = p

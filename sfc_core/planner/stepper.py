@@ -35,7 +35,8 @@ from ..grid import CellGraph
 from ..kernels.arrays import Adjacency, Cells, Search
 from ..kernels.codes import NO_TARGET, SLOTS, EventKind, Slot, Strategy
 from ..kernels.counts import INTERPRETED, bit_tree, bits_set, tree_cells, tree_from_mask
-from ..kernels.lattice import VISITED, lattice_for, no_lattice
+from ..kernels.lattice import CLOSED, VISITED, lattice_for, no_lattice
+from ..kernels.near_lattice import compass_fits
 from ..kernels.step import advance
 from ..strategies import strategy_code
 from .events import Event, EventLog
@@ -181,10 +182,14 @@ class OnlineEvasionPlanner(Stepper):
         self._cells = Cells(self._blocked, self.visit_count, self._detected,
                             *bit_tree(graph.n))
         self._search = Search.empty(graph.n)
-        # The paper's route searched row-major on a full 2D lattice (``kernels.lattice``);
-        # interpreted (a small map's fast start), the CSR's search costs nothing to set up.
-        self._lattice = (lattice_for(graph.lattice_codes, self.visit_count)
-                         if code == Strategy.PAPER and not INTERPRETED else no_lattice())
+        # The searches run row-major on a full 2D lattice (``kernels.lattice``,
+        # ``kernels.near_lattice``); interpreted (a small map's fast start), the CSR's
+        # searches cost nothing to set up.
+        codes = None if INTERPRETED else graph.lattice_codes
+        if codes is not None and code == Strategy.BA_STAR and not compass_fits(
+                graph.nbr_ptr, graph.nbr_idx_by_direction, codes[0], codes[1], codes[3]):
+            codes = None
+        self._lattice = lattice_for(codes, self.visit_count)
         self._state = np.zeros(SLOTS, np.int64)
         self._state[Slot.STRATEGY] = code
         self._state[Slot.CURRENT] = start
@@ -206,6 +211,7 @@ class OnlineEvasionPlanner(Stepper):
         lat = self._lattice
         if lat.width:
             lat.cell[lat.rm_of[self.visit_count > 0]] |= VISITED
+            lat.cell[lat.rm_of[self._detected]] |= CLOSED
 
     # -- state, in the paper's words -------------------------------------------------------
     @property

@@ -1,10 +1,12 @@
 """Issue 27: the paper's route searched from both ends over the row-major lattice
 (``sfc_core.kernels.lattice``) gives the very runs of the CSR search (``route.route_bfs``,
-still the search on a mosaic), event for event, on seeded random maps of every 2D curve."""
+still the search on a mosaic), event for event, on seeded random maps of every 2D curve; and
+so do nearest's and BA*'s one-ended searches over it (``sfc_core.kernels.near_lattice``)."""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from helpers import claim, graph_for
 
 from sfc_core.kernels.lattice import no_lattice
@@ -39,6 +41,28 @@ def test_the_lattice_route_gives_the_csr_routes_runs_on_120_random_maps():
         routed += int((a[0] == 0).sum())
     claim(120)
     assert routed > 10_000  # the maps needed routes, not only steps along the curve
+
+
+@pytest.mark.parametrize("strategy", ["nearest", "ba-star"])
+def test_nearest_and_ba_star_on_the_lattice_give_the_csr_runs_on_120_random_maps(strategy):
+    rng = np.random.default_rng(2028)
+    searched = 0
+    for i in range(120):
+        curve = CURVES[i % len(CURVES)]
+        graph = graph_for(curve, int(rng.integers(2, 5 if curve == "peano" else 7)))
+        blocked = rng.random(graph.n) < rng.uniform(0.0, 0.45)
+        start = int(rng.integers(graph.n)) if i % 2 else 0
+        blocked[start] = False
+        fast = OnlineEvasionPlanner(graph, blocked, start, strategy)
+        assert fast._lattice.width == int(graph.cells[:, 0].max()) + 3  # the lattice is used
+        slow = OnlineEvasionPlanner(graph, blocked, start, strategy)
+        slow._lattice = no_lattice()
+        a, b = _log(fast), _log(slow)
+        for x, y in zip(a, b, strict=True):
+            assert np.array_equal(x, y), (curve, i)
+        searched += int((a[0] == 0).sum())
+    claim(120)
+    assert searched > 5_000  # the maps needed searches, not only steps to a neighbour
 
 
 def test_only_a_full_lattice_gets_the_row_major_view():
