@@ -34,7 +34,8 @@ class Lattice(NamedTuple):
     ci_of: np.ndarray  # (P,) int32: padded row-major cell -> waypoint (-1: pad)
     cell: np.ndarray  # (P,) uint8: neighbour order (bits 0-5) | CLOSED | VISITED
     sab: np.ndarray  # (2P,) int32: per cell, the two searches' base + distance
-    lab: np.ndarray  # (P,) int32: the backward search's label (see ``route_lattice``)
+    lab: np.ndarray  # (P,) int32: the backward search's label (see ``route_lattice``), or
+    # nearest's and BA*'s search word (``near_lattice``)
     queue: np.ndarray  # (3P,) int32: the two searches' queues and the meeting cells
     width: int  # the padded row's length, W + 2
 

@@ -10,8 +10,9 @@ or neither (bit 6: detected, or a pad of the border), so a neighbour costs one b
 where the CSR search read its index, its visit count and its detected flag from three arrays
 scattered in curve order.  A cell's neighbours are expanded in the order of their waypoint
 indices (the byte's bits 0-5), so the BFS tree, its ties and the routes are those of
-``bfs.nearest_open``.  Seen stamp and distance are one value per cell (base + distance, the
-base growing past every value written, so nothing is cleared) beside the BFS parent.
+``bfs.nearest_open``.  Seen stamp, distance and BFS parent are one int32 per cell (base +
+distance, the base growing past every value written so nothing is cleared, and the step that
+reached the cell).
 """
 
 from __future__ import annotations
@@ -40,48 +41,68 @@ def open_first(cell, u, code, wp):
     return p
 
 
+SEEN = (1 << 30) - 1  # a search word's low 30 bits: base + distance; bits 30-31: the step in
+NEAR_RESTAMP = 1 << 29  # a base past this starts the words afresh (room for base + d)
+
+
 @nb.njit(cache=True)
-def search_near_lattice(strategy, cell, sab, ci_of, wp, c, base, route, queue):
+def search_near_lattice(strategy, cell, word, ci_of, wp, c, base, route, queue):
     """``strategies.search_near`` on the lattice, for a c (row-major) with no open
     neighbour: (p, route length, the largest distance written), p a waypoint (-1 when
-    A(V, G) - O is empty), the route's waypoints in ``route``.  ``base`` must exceed every
-    value of ``sab[0::2]``; the values written are base to base + the distance returned.
+    A(V, G) - O is empty), the route's waypoints in ``route``.  ``base`` must exceed the low
+    30 bits of every ``word``; those written are base to base + the distance returned.
 
-    The BFS from c (``sab[2u]`` = base + distance, ``sab[2u + 1]`` the parent) stops
-    enqueueing once a cell at distance d has an open neighbour and scans the rest of that
-    level: q is then the lowest-index such cell and p the lowest-index open cell next to any
-    cell of the level (``bfs.nearest_open``).  nearest goes to p from its lowest-index
-    visited neighbour at distance d (``bfs.penultimate``); BA* to q's first open neighbour
-    by compass."""
-    sab[2 * c] = base
+    The BFS from c holds one int32 a cell: base + its distance, and in bits 30-31 the
+    direction of the step that reached it (its BFS parent), so the search touches 4 bytes a
+    cell beside the lattice byte (a parent array beside the stamps was a third slower).  A
+    level is enqueued branch-free (whether a neighbour joins is a coin toss on a cluttered
+    map); once a cell at distance d has an open neighbour nothing more is enqueued, the rest
+    of that level is scanned, and q is the lowest-index cell of it with an open neighbour,
+    p the lowest-index open cell next to any (``bfs.nearest_open``).  nearest goes to p from
+    its lowest-index visited neighbour at distance d (``bfs.penultimate``); BA* to q's first
+    open neighbour by compass.  The route is q's BFS tree path, walked back by the steps."""
+    word[c] = base
     queue[0] = c
-    head, tail = 0, 1
+    head, tail, end = 0, 1, 1  # ``end``: the end of the level being dequeued
     best_q, best_p, best_d = -1, -1, -1  # row-major cells
     big = np.int64(len(ci_of))
     qi, pi = big, big  # their waypoint indices
+    du = 0
     while head < tail:
+        if head == end:
+            if best_d >= 0:
+                break  # the whole level best_d has been scanned
+            du += 1
+            end = tail
         u = queue[head]
         head += 1
-        du = sab[2 * u] - base
-        if best_d >= 0 and du > best_d:
-            break  # the whole level best_d has been scanned
         dirs = all_dirs(cell[u])
+        if best_d < 0:
+            nxt = base + du + 1
+            near = False  # u has an open neighbour
+            for j in range(4):
+                d = (dirs >> (2 * j)) & 3
+                w = u + step_offset(d, wp)
+                b = cell[w]
+                sw = word[w]
+                fresh = (b >= VISITED) & ((sw & SEEN) < base)
+                near |= b < CLOSED
+                word[w] = (nxt | (d << 30)) if fresh else sw
+                queue[tail] = w
+                tail += fresh
+            if not near:
+                continue
         for j in range(4):
             w = u + step_offset((dirs >> (2 * j)) & 3, wp)
-            b = cell[w]
-            if b < CLOSED:
+            if cell[w] < CLOSED:
                 ui, wi = ci_of[u], ci_of[w]
                 if ui < qi:
                     best_q, qi = u, ui
                 if wi < pi:
                     best_p, pi = w, wi
                 best_d = du
-            elif best_d < 0 and b >= VISITED and sab[2 * w] < base:
-                sab[2 * w] = base + du + 1
-                sab[2 * w + 1] = u
-                queue[tail] = w
-                tail += 1
-    used = sab[2 * queue[tail - 1]] - base
+    # (a level past d may hold cells enqueued beside a cell at d: harmless, farther than d)
+    used = (word[queue[tail - 1]] & SEEN) - base
     if best_q < 0:
         return -1, 0, used
     top = base + best_d
@@ -90,7 +111,7 @@ def search_near_lattice(strategy, cell, sab, ci_of, wp, c, base, route, queue):
         dirs = all_dirs(cell[best_p])
         for j in range(4):
             w = best_p + step_offset((dirs >> (2 * j)) & 3, wp)
-            if (cell[w] >= VISITED) and (sab[2 * w] == top) and (ci_of[w] < qi):
+            if (cell[w] >= VISITED) & ((word[w] & SEEN) == top) & (ci_of[w] < qi):
                 q, qi = w, ci_of[w]
         p = pi
     else:
@@ -99,7 +120,7 @@ def search_near_lattice(strategy, cell, sab, ci_of, wp, c, base, route, queue):
     v = q
     for i in range(best_d - 1, -1, -1):
         route[i] = ci_of[v]
-        v = sab[2 * v + 1]
+        v -= step_offset((word[v] >> 30) & 3, wp)
     return p, best_d, used
 
 

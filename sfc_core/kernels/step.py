@@ -20,7 +20,7 @@ import numpy as np
 from .codes import NO_TARGET, EventKind, Slot, Strategy
 from .counts import bits_clear, bits_first, bits_set
 from .lattice import CLOSED, RESTAMP, VISITED, route_lattice
-from .near_lattice import COMPASS, open_first, search_near_lattice
+from .near_lattice import COMPASS, NEAR_RESTAMP, open_first, search_near_lattice
 from .route import route_bfs
 from .strategies import first_open, search_near
 
@@ -89,10 +89,11 @@ def advance(adj, cells, search, lattice, state, max_events, events):
                     p = l_ci[w]
                 else:
                     stamp += 1
-                    if stamp > RESTAMP:
-                        l_sab[:] = 0
+                    if stamp > NEAR_RESTAMP:
+                        l_lab[:] = 0
                         stamp = 1
-                    p, rlen, used = search_near_lattice(strategy, l_cell, l_sab, l_ci, l_wp,
+                    # ``lab`` is their search's word (the paper's route does not run here)
+                    p, rlen, used = search_near_lattice(strategy, l_cell, l_lab, l_ci, l_wp,
                                                         rc, stamp, route, l_queue)
                     stamp += used
             else:
