@@ -20,7 +20,7 @@ import numpy as np
 from .codes import NO_TARGET, EventKind, Slot, Strategy
 from .counts import bits_clear, bits_first, bits_set
 from .lattice import CLOSED, RESTAMP, VISITED, route_lattice
-from .near_lattice import COMPASS, NEAR_RESTAMP, open_first, search_near_lattice
+from .near_lattice import NEAR_RESTAMP, search_near_lattice
 from .route import route_bfs
 from .strategies import first_open, search_near
 
@@ -80,31 +80,27 @@ def advance(adj, cells, search, lattice, state, max_events, events):
                         else:
                             rlen = route_bfs(ptr, idx, visits, c, p, stamp, route, seen,
                                              parent, queue)
-            elif l_wp > 0:
-                # nearest and BA* on the lattice (``near_lattice``): the same choices.
-                rc = rm_of[c]
-                w = open_first(l_cell, rc, l_cell[rc] if strategy == Strategy.NEAREST
-                               else COMPASS, l_wp)
-                if w >= 0:
-                    p = l_ci[w]
-                else:
-                    stamp += 1
-                    if stamp > NEAR_RESTAMP:
-                        l_lab[:] = 0
-                        stamp = 1
-                    # ``lab`` is their search's word (the paper's route does not run here)
-                    p, rlen, used = search_near_lattice(strategy, l_cell, l_lab, l_ci, l_wp,
-                                                        rc, stamp, route, l_queue)
-                    stamp += used
             else:
                 # nearest and BA*: first a look at c's own neighbours (the usual case, no
-                # search), in index order (nearest) or compass order (BA*).
+                # search), in index order (nearest) or compass order (BA*); then, unless
+                # A(V, G) - O is empty, a search (on a full 2D lattice over its row-major
+                # copy, ``near_lattice``: the same choices).
                 p = first_open(ptr, idx if strategy == Strategy.NEAREST else didx, visits,
                                detected, c)
-                if p < 0:
+                if p < 0 and bits_first(front, offsets) >= 0:
                     stamp += 1
-                    p, rlen = search_near(strategy, ptr, idx, didx, visits, detected, c,
-                                          stamp, route, seen, parent, dist, queue)
+                    if l_wp > 0:
+                        if stamp > NEAR_RESTAMP:
+                            l_lab[:] = 0
+                            stamp = 1
+                        # ``lab`` is their search's word (the paper's route does not run)
+                        p, rlen, used = search_near_lattice(strategy, l_cell, l_lab, l_ci,
+                                                            l_wp, rm_of[c], stamp, route,
+                                                            l_queue)
+                        stamp += used
+                    else:
+                        p, rlen = search_near(strategy, ptr, idx, didx, visits, detected, c,
+                                              stamp, route, seen, parent, dist, queue)
             if p < 0:
                 done = 1
                 ev_kind[n_ev] = EventKind.FINISH
