@@ -19,7 +19,7 @@ import numpy as np
 
 from .codes import NO_TARGET, EventKind, Slot, Strategy
 from .counts import bits_clear, bits_first, bits_set
-from .lattice import CLOSED, RESTAMP, VISITED, route_lattice
+from .lattice import CLOSED, RESTAMP, VISITED, route_lattice, step_offset
 from .near_lattice import NEAR_RESTAMP, search_near_lattice
 from .route import route_bfs
 from .strategies import first_open, search_near
@@ -134,21 +134,33 @@ def advance(adj, cells, search, lattice, state, max_events, events):
             p = NO_TARGET
         else:
             visits[p] += 1
-            if l_wp > 0:
-                l_cell[rm_of[p]] |= VISITED
             c = p
             moves += 1
             _clear(front, offsets, p)
-            for k in range(ptr[p], ptr[p + 1]):
-                # Branch-free: whether w is open is a coin toss on a cluttered map.
-                w = idx[k]
-                is_open = np.uint64((visits[w] == 0) & (not detected[w]))
-                i = w >> 6
-                old = front[i]
-                if old != 0:
-                    front[i] = old | (is_open << np.uint64(w & 63))
-                elif is_open:
-                    bits_set(front, offsets, w)  # the levels above learn of the word
+            if l_wp > 0:
+                rp = rm_of[p]
+                l_cell[rp] |= VISITED
+                for d in range(4):
+                    u = rp + step_offset(d, l_wp)
+                    is_open = np.uint64(l_cell[u] < CLOSED)
+                    w = max(l_ci[u], 0)  # (a pad is closed: cell 0's word is rewritten)
+                    i = w >> 6
+                    old = front[i]
+                    if old != 0:
+                        front[i] = old | (is_open << np.uint64(w & 63))
+                    elif is_open:
+                        bits_set(front, offsets, w)
+            else:
+                for k in range(ptr[p], ptr[p + 1]):
+                    # Branch-free: whether w is open is a coin toss on a cluttered map.
+                    w = idx[k]
+                    is_open = np.uint64((visits[w] == 0) & (not detected[w]))
+                    i = w >> 6
+                    old = front[i]
+                    if old != 0:
+                        front[i] = old | (is_open << np.uint64(w & 63))
+                    elif is_open:
+                        bits_set(front, offsets, w)  # the levels above learn of the word
             ev_kind[n_ev] = EventKind.VISIT
             ev_cell[n_ev] = p
             ev_target[n_ev] = p
