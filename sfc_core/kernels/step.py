@@ -20,7 +20,7 @@ import numpy as np
 from .codes import NO_TARGET, EventKind, Slot, Strategy
 from .counts import bits_clear, bits_first, bits_set
 from .lattice import CLOSED, RESTAMP, VISITED, route_lattice, step_offset
-from .near_lattice import NEAR_RESTAMP, search_near_lattice
+from .near_lattice import COMPASS, NEAR_RESTAMP, open_first, search_near_lattice
 from .route import route_bfs
 from .strategies import first_open, search_near
 
@@ -85,8 +85,12 @@ def advance(adj, cells, search, lattice, state, max_events, events):
                 # search), in index order (nearest) or compass order (BA*); then, unless
                 # A(V, G) - O is empty, a search (on a full 2D lattice over its row-major
                 # copy, ``near_lattice``: the same choices).
-                p = first_open(ptr, idx if strategy == Strategy.NEAREST else didx, visits,
-                               detected, c)
+                if l_wp > 0 and strategy == Strategy.BA_STAR:
+                    w = open_first(l_cell, rm_of[c], COMPASS, l_wp)
+                    p = l_ci[w] if w >= 0 else -1
+                else:
+                    p = first_open(ptr, idx if strategy == Strategy.NEAREST else didx, visits,
+                                   detected, c)
                 if p < 0 and bits_first(front, offsets) >= 0:
                     stamp += 1
                     if l_wp > 0:
