@@ -85,8 +85,10 @@ def advance(adj, cells, search, lattice, state, max_events, events):
                 # search), in index order (nearest) or compass order (BA*); then, unless
                 # A(V, G) - O is empty, a search (on a full 2D lattice over its row-major
                 # copy, ``near_lattice``: the same choices).
-                if l_wp > 0 and strategy == Strategy.BA_STAR:
-                    w = open_first(l_cell, rm_of[c], COMPASS, l_wp)
+                if l_wp > 0:
+                    rc = rm_of[c]
+                    w = open_first(l_cell, rc, COMPASS if strategy == Strategy.BA_STAR
+                                   else l_cell[rc], l_wp)
                     p = l_ci[w] if w >= 0 else -1
                 else:
                     p = first_open(ptr, idx if strategy == Strategy.NEAREST else didx, visits,
