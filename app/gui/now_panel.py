@@ -113,6 +113,7 @@ class NowPanel:
         self.html = gui.add_html("")
         self._shown: tuple[str, str] | None = None
         self.legend_roles: tuple[str, ...] = ()
+        self.legend_texts: tuple[str, ...] = ()
 
     def add_narration(self, gui) -> None:
         self.narration = gui.add_html("")
@@ -120,6 +121,7 @@ class NowPanel:
     def render(self, snap, lesson_active: bool) -> tuple[str, str]:
         items = entries(snap, self.view)
         self.legend_roles = tuple(e.role for e in items)
+        self.legend_texts = tuple(e.text for e in items)
         cls = "sfc-now sfc-big" if self.big else "sfc-now"
         top = (f'<div class="{cls}">' + metrics_html(snap)
                + legend_html(items, size=18 if self.big else 12) + "</div>")

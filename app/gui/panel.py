@@ -26,6 +26,7 @@ from .experiments_tab import ExperimentsPanel, build_experiments_tab
 from .files_tab import FilesTab
 from .lesson_panel import LessonPanel
 from .now_panel import NOW_STYLE, NowPanel
+from .panel_fit import legend_bottom_px
 from .run_tab import RunTab
 from .view_settings import ViewSettings, ViewSettingsStore
 from .view_tab import ViewTab
@@ -339,6 +340,10 @@ class Panel(GuardedCallbacks):
         self.now.sync(snap, self.lesson.active)
         self._sync_map(snap)
         self.status.content = self._status_text(snap)
+        # Where the panel's legend ends: the scene draws it too for a tab too short for it.
+        self.view.set_panel_legend_bottom(legend_bottom_px(
+            self.status.content, 1 if snap.compare is None else 2, list(self.now.legend_texts),
+            big=self.now.big))
 
     def _sync_map(self, snap) -> None:
         """Undo and Redo, the restored-session offer, the autosave's trouble, the about."""

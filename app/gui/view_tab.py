@@ -6,6 +6,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 from ..scene.follow import ZOOMS, parse_zoom, zoom_label
+from ..scene.scene_legend import LEGEND_AUTO, LEGEND_OFF, LEGEND_ON
 from .common import TabContext
 
 if TYPE_CHECKING:
@@ -21,7 +22,7 @@ class ViewState(NamedTuple):
     mode3d: bool
     zoom: str
     follow: bool
-    scene_legend: bool
+    scene_legend: str
     presentation: bool
     slice_on: bool
     slice_z: int
@@ -30,6 +31,10 @@ class ViewState(NamedTuple):
 
 
 VIEW_FIELDS = tuple(ViewState.__annotations__)  # each is the ViewTab control of that name
+# "Legend in the scene": the dropdown's words for SceneView.legend_mode
+LEGEND_LABELS = {LEGEND_AUTO: "when the panel cannot show it", LEGEND_ON: "always",
+                 LEGEND_OFF: "never"}
+LEGEND_OF_LABEL = {v: k for k, v in LEGEND_LABELS.items()}
 
 
 class ViewTab:
@@ -41,7 +46,7 @@ class ViewTab:
     btn_camera: GuiButtonHandle
     zoom: GuiDropdownHandle
     follow: GuiCheckboxHandle
-    scene_legend: GuiCheckboxHandle
+    scene_legend: GuiDropdownHandle
     presentation: GuiCheckboxHandle
     notice_md: GuiMarkdownHandle
 
@@ -63,10 +68,12 @@ class ViewTab:
         self.follow = gui.add_checkbox("Follow the agent", False,
                                        hint="Keep the view centred on the agent while it "
                                             "moves (2D view; use with Zoom)")
-        self.scene_legend = gui.add_checkbox(
-            "Legend in the scene", False,
-            hint="Draw the legend beside the grid, so it is in every screenshot, picture "
-                 "and recording (2D view)")
+        self.scene_legend = gui.add_dropdown(
+            "Legend in the scene", tuple(LEGEND_LABELS.values()),
+            initial_value=LEGEND_LABELS[view.legend_mode],
+            hint="Draw the legend beside the grid (2D view): by default where the window "
+                 "is too short for the panel's legend; always, so that it is in every "
+                 "screenshot and picture; or never")
         self.presentation = gui.add_checkbox(
             "Presentation mode", view.presentation,
             hint="For a projector: larger numbers, markers and type, high-contrast cells "
@@ -91,7 +98,7 @@ class ViewTab:
         on(self.zoom, "Zoom", lambda e: view.set_zoom(parse_zoom(self.zoom.value)))
         on(self.follow, "Follow the agent", lambda e: view.set_follow(self.follow.value))
         on(self.scene_legend, "Legend in the scene",
-           lambda e: view.set_scene_legend(self.scene_legend.value))
+           lambda e: view.set_legend_mode(LEGEND_OF_LABEL[self.scene_legend.value]))
         on(self.slice_on, "Layer", lambda e: self.apply_slice())
         on(self.slice_z, "Layer", lambda e: self.apply_slice())
         on(self.xray, "X-ray", lambda e: view.set_xray(self.xray.value))
@@ -122,7 +129,7 @@ class ViewTab:
         if state.follow != was.follow:
             view.set_follow(state.follow)
         if state.scene_legend != was.scene_legend:
-            view.set_scene_legend(state.scene_legend)
+            view.set_legend_mode(LEGEND_OF_LABEL[state.scene_legend])
         if (state.slice_on, state.slice_z) != (was.slice_on, was.slice_z):
             self.apply_slice()
         if state.xray != was.xray:

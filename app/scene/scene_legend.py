@@ -5,8 +5,10 @@ screenshot, "Save picture" and recording of the canvas.
 The same entries as the panel's (``legend.entries``: only what is drawn now), as one point
 cloud of swatches and one label a row; the visit counts' colour map as its swatches with
 the count under each.  Nodes are rebuilt only when the entries change (a role appears or
-goes), so a frame while playing sends nothing here.  The View tab's switch turns it on;
-the 2D camera then frames the grid and the legend together (``framing``)."""
+goes), so a frame while playing sends nothing here.  It is drawn when the View tab says
+"always", or by default when a tab's window is too short for the panel to show its legend
+(``SceneView.legend_wanted``, ``app.gui.panel_fit``); the 2D camera then frames the grid (or
+Compare's two grids) and the legend together (``framing``)."""
 
 from __future__ import annotations
 
@@ -14,17 +16,25 @@ import math
 
 import numpy as np
 
+from .compare_grid import OFFSET
 from .geometry import WORLD
 from .legend import Entry
 
 ROOT = "/legend"
 X = 1.03 * WORLD  # the swatches' column, right of the grid
-ROW = 0.038 * WORLD  # one row
-TEXT_H = 0.021 * WORLD  # the letters' height in scene units
-SWATCH = 0.011 * WORLD  # a swatch's point_size (a square about twice as wide)
-STEP = 0.026 * WORLD  # between a scale's swatches
+X_WIDE = OFFSET + X  # right of B's grid, with Compare side by side
+_ROW = 0.038 * WORLD  # one row (at scale 1)
+_TEXT_H = 0.021 * WORLD  # the letters' height in scene units
+_SWATCH = 0.011 * WORLD  # a swatch's point_size (a square about twice as wide)
+_STEP = 0.026 * WORLD  # between a scale's swatches
 WIDTH = 0.62 * WORLD  # room for the longest entry, right of the grid
+MAX_SCALE = 2.2
+WIDEN = 1.25  # a larger legend may widen the view this much (the grids shrink)
 Z = 0.02
+# The View tab's "Legend in the scene": by default where a tab's window is too short for the
+# panel's legend, always, or never.
+LEGEND_AUTO, LEGEND_ON, LEGEND_OFF = "auto", "on", "off"
+LEGEND_MODES = (LEGEND_AUTO, LEGEND_ON, LEGEND_OFF)
 
 
 class SceneLegend:
@@ -37,6 +47,8 @@ class SceneLegend:
         self.key: tuple | None = None
         self.texts: list[str] = []  # each row's words, as drawn (for tests)
         self.rows = 8  # rows drawn (the camera frames them)
+        self.x = X  # the swatches' column (X, or X_WIDE right of Compare's B)
+        self.scale = 1.0  # its size: larger where a wide canvas has room beside the grid
 
     def set_enabled(self, on: bool) -> None:
         self.enabled = bool(on)
@@ -48,30 +60,35 @@ class SceneLegend:
             n.remove()
         self.nodes, self.key, self.texts = [], None, []
 
-    def update(self, items: list[Entry]) -> None:
-        """Draw ``items`` (the panel's entries) if they differ from what is drawn."""
+    def update(self, items: list[Entry], x: float = X, scale: float = 1.0) -> None:
+        """Draw ``items`` (the panel's entries) at column ``x``, ``scale`` times the usual
+        size, if they differ from what is drawn."""
         if not self.enabled:
             return
-        key = tuple((e.role, e.colours, e.text, e.labels) for e in items)
+        key = (x, scale, *((e.role, e.colours, e.text, e.labels) for e in items))
         if key == self.key:
             return
         self.clear()
         self.key = key
+        self.x = x0 = float(x)
+        self.scale = k = float(scale)
+        ROW, TEXT_H, STEP, SWATCH = (v * k for v in (_ROW, _TEXT_H, _STEP, _SWATCH))
         sc = self.scene
         font = dict(font_size_mode="scene", font_scene_height=TEXT_H, depth_test=False)
         pts, cols = [], []
         y = WORLD - 0.5 * ROW
-        self.nodes.append(sc.add_label(f"{ROOT}/title", "legend", position=(X - 0.01 * WORLD,
+        self.nodes.append(sc.add_label(f"{ROOT}/title", "legend", position=(x0 - 0.01 * WORLD,
                                        WORLD + 0.01 * WORLD, Z), anchor="bottom-left",
                                        **font))
         for i, e in enumerate(items):
-            x = X
+            x = x0
             if e.labels:  # a colour map: each swatch with its count under it
                 for j, (c, t) in enumerate(zip(e.colours, e.labels)):
-                    pts.append((x + j * STEP, y + 0.004 * WORLD, Z))
+                    pts.append((x + j * STEP, y + 0.004 * WORLD * k, Z))
                     cols.append(c)
                     self.nodes.append(sc.add_label(
-                        f"{ROOT}/scale/{j}", t, position=(x + j * STEP, y - 0.012 * WORLD, Z),
+                        f"{ROOT}/scale/{j}", t, position=(x + j * STEP, y - 0.012 * WORLD * k,
+                                                          Z),
                         anchor="center-center", font_size_mode="scene",
                         font_scene_height=0.75 * TEXT_H, depth_test=False))
                 x += len(e.colours) * STEP
@@ -81,7 +98,7 @@ class SceneLegend:
                     cols.append(c)
                 x += min(len(e.colours), 4) * STEP
             self.nodes.append(sc.add_label(f"{ROOT}/{i}", e.text,
-                                           position=(x + 0.004 * WORLD, y, Z),
+                                           position=(x + 0.004 * WORLD * k, y, Z),
                                            anchor="center-left", **font))
             self.texts.append(e.text)
             y -= ROW * (1.3 if e.labels else 1.0)
@@ -93,13 +110,34 @@ class SceneLegend:
         self.rows = len(items)
 
 
-def framing(pose: dict, aspect: float | None, rows: int) -> dict:
-    """The 2D pose (straight down, a hair off vertical) widened to the grid and the legend
-    right of it, for a canvas ``aspect`` (width / height) wide."""
+def _grid_box(x: float, wide: bool) -> tuple[float, float, float, float]:
+    """The grids' box (x0, x1, y0, y1) the camera shows beside a legend at column ``x``:
+    Compare's two with their titles over and numbers under them."""
+    return (-0.02 * WORLD, x - 0.03 * WORLD, -0.05 * WORLD if wide else -0.02 * WORLD,
+            WORLD + (0.07 if wide else 0.05) * WORLD)
+
+
+def legend_scale(aspect: float | None, rows: int, x: float = X, wide: bool = False) -> float:
+    """How many times its usual size the legend is drawn for a canvas ``aspect`` wide: as
+    large as the room beside the grid allows without widening the view past the grid's
+    height by more than WIDEN (a short, wide window), from 1 to MAX_SCALE."""
     a = float(aspect) if aspect and aspect > 0 else 1.15
-    x0, x1 = -0.02 * WORLD, X + WIDTH
-    y0 = min(-0.02 * WORLD, WORLD - (rows + 2) * ROW)
-    y1 = WORLD + 0.05 * WORLD
+    x0, x1, y0, y1 = _grid_box(x, wide)
+    h = y1 - y0
+    by_height = h / ((rows + 2) * _ROW)
+    by_width = (WIDEN * h * a - (x - x0)) / WIDTH
+    return max(1.0, min(MAX_SCALE, by_height, by_width))
+
+
+def framing(pose: dict, aspect: float | None, rows: int, x: float = X,
+            wide: bool = False, scale: float = 1.0) -> dict:
+    """The 2D pose (straight down, a hair off vertical) widened to the grid and the legend
+    right of it (its column at ``x``, ``scale`` times its usual size), for a canvas
+    ``aspect`` (width / height) wide; ``wide``: Compare's two grids."""
+    a = float(aspect) if aspect and aspect > 0 else 1.15
+    x0, _, y0, y1 = _grid_box(x, wide)
+    x1 = x + WIDTH * scale
+    y0 = min(y0, WORLD - (rows + 2) * _ROW * scale)
     cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
     fov = float(pose["fov"])
     half = max((y1 - y0) / 2, (x1 - x0) / 2 / a) * 1.02

@@ -62,7 +62,10 @@ from .geometry import (WORLD, Z_CURVE, Z_MARK, Z_PATH, Z_ROUTE, camera_pose_for,
                        square)
 from .follow import CameraFollow, view_centre, zoomed_pose
 from .legend import entries as legend_entries
-from .scene_legend import SceneLegend, framing
+from .scene_legend import X as LEGEND_X
+from .scene_legend import X_WIDE as LEGEND_X_WIDE
+from .scene_legend import LEGEND_AUTO, LEGEND_MODES, LEGEND_OFF, LEGEND_ON, SceneLegend, framing
+from .scene_legend import legend_scale
 from .handover import HandoverMarks
 from .markers import Markers
 from .movers import MoverLayer
@@ -160,10 +163,18 @@ class SceneView:
         self.cell_palette = PALETTE
         self.camera_follow = CameraFollow()  # the 2D camera's zoom and follow (issue 22 §5)
         self._build_static()
-        # The legend beside the grid (issue 22 §2), off until the View tab turns it on;
-        # while playing it is looked at every LEGEND_S.
+        # The legend beside the grid (issue 22 §2): by default (LEGEND_AUTO) drawn while a
+        # tab's window is shorter than the panel's legend reaches (``panel_legend_px``, the
+        # panel's estimate; None: no panel); while playing it is looked at every LEGEND_S.
         self.scene_legend = SceneLegend(self.scene)
+        self.legend_mode = LEGEND_AUTO
+        self.panel_legend_px: float | None = None
         self._legend_time = -1e9
+        # Each tab's canvas (aspect, height) its camera was last framed for: a canvas that
+        # changes (the panel docked after the first frame, a resized window) is framed
+        # again where the framing depends on it (Compare's two grids, the legend).
+        self._framed: dict[int, tuple] = {}
+        self._watched: set[int] = set()
         self.trajectory = TrajectoryLayer(self, TrajectoryOverlay())  # issue 14
 
     # ---- static nodes
@@ -272,25 +283,90 @@ class SceneView:
             self._point_cameras()
 
     def set_scene_legend(self, on: bool) -> None:
-        """The legend drawn in the scene beside the grid (and the 2D camera framing both)."""
-        with self.lock:
-            self.scene_legend.set_enabled(on)
-            self._legend_time = -1e9
-            if on and self._snap is not None and not self.voxel_mode:
-                self._sync_scene_legend(self._snap)
-            self._point_cameras()
+        """The legend drawn in the scene beside the grid always (True) or never."""
+        self.set_legend_mode(LEGEND_ON if on else LEGEND_OFF)
 
-    def _sync_scene_legend(self, snap) -> None:
+    def set_legend_mode(self, mode: str) -> None:
+        """"auto" (drawn while a tab's window is too short for the panel's legend), "on"
+        or "off"."""
+        if mode not in LEGEND_MODES:
+            from ..session.inputs import UserError
+
+            raise UserError(f"legend in the scene: {mode!r} is not one of "
+                            f"{', '.join(LEGEND_MODES)}")
+        with self.lock:
+            self.legend_mode = mode
+            self._refresh_legend()
+
+    def set_panel_legend_bottom(self, px: float | None) -> None:
+        """Where the panel's legend ends on the page (CSS px from the top; None: no
+        panel), as the panel works it out (``app.gui.panel_fit``)."""
+        with self.lock:
+            if px == self.panel_legend_px:
+                return
+            self.panel_legend_px = px
+            self._refresh_legend()
+
+    def legend_wanted(self) -> bool:
+        """Whether the legend is drawn in the scene now: a 2D view, and "on", or "auto"
+        while some tab's window is shorter than the panel's legend reaches."""
+        if self.mode_3d or self.voxel_mode or self.legend_mode == LEGEND_OFF:
+            return False
+        if self.legend_mode == LEGEND_ON:
+            return True
+        px = self.panel_legend_px
+        if px is None:
+            return False
+        for client in list(self.server.get_clients().values()):
+            try:
+                h = int(client.camera.image_height)
+            except Exception:  # a tab that just left
+                continue
+            if 0 < h < px:
+                return True
+        return False
+
+    def _refresh_legend(self) -> None:
+        """Draw or remove the legend as ``legend_wanted`` says (the cameras follow)."""
+        want = self.legend_wanted()
+        lg = self.scene_legend
+        if want == lg.enabled:
+            return
+        lg.set_enabled(want)
+        self._legend_time = -1e9
+        if want and self._snap is not None:
+            self._sync_scene_legend(self._snap)
+        self._point_cameras()
+
+    def _legend_x(self) -> float:
+        return LEGEND_X_WIDE if self._wide else LEGEND_X
+
+    def _narrowest_aspect(self) -> float | None:
+        """The narrowest canvas of the tabs (the shared legend's size must suit it)."""
+        got = []
+        for client in list(self.server.get_clients().values()):
+            try:
+                if int(client.camera.image_height) > 0:
+                    got.append(float(client.camera.aspect))
+            except Exception:  # a tab that just left
+                continue
+        return min(got) if got else None
+
+    def _sync_scene_legend(self, snap, force: bool = False) -> None:
         lg = self.scene_legend
         if not lg.enabled or self.voxel_mode:
             return
         now = self.clock()
-        if _playing(snap) and now - self._legend_time < LEGEND_S:
+        x = self._legend_x()
+        if (not force and _playing(snap) and now - self._legend_time < LEGEND_S
+                and x == lg.x):
             return
         self._legend_time = now
-        rows = lg.rows
-        lg.update(legend_entries(snap, self))
-        if lg.rows != rows:  # the camera frames the legend's rows
+        was = (lg.rows, lg.x, lg.scale)
+        items = legend_entries(snap, self)
+        lg.update(items, x, legend_scale(self._narrowest_aspect(), len(items), x,
+                                         wide=self._wide))
+        if (lg.rows, lg.x, lg.scale) != was:  # the cameras frame the legend
             self._point_cameras()
 
     def set_follow(self, on: bool) -> None:
@@ -468,20 +544,21 @@ class SceneView:
     def apply_camera(self, camera=None) -> None:
         """Point one client's camera (or the initial camera of new clients) at the grid."""
         pose = self.camera_pose()
-        if self._wide and not self.voxel_mode and camera is not None:
+        aspect = None
+        if camera is not None:
+            self._watch_camera(camera)
             try:
                 aspect = float(camera.aspect)
             except Exception:  # a tab that has not sent its canvas size yet
                 aspect = None
+        if self._wide and not self.voxel_mode and camera is not None:
             pose = self.camera_pose_for(self.mode_3d, wide=True, aspect=aspect)
         if self._flat_view() and self.camera_follow.active:
             pose = zoomed_pose(pose, self.camera_follow.zoom, self._view_centre())
-        elif self._flat_view() and self.scene_legend.enabled:
-            try:
-                aspect = float(camera.aspect) if camera is not None else None
-            except Exception:  # a tab that has not sent its canvas size yet
-                aspect = None
-            pose = framing(pose, aspect, self.scene_legend.rows)
+        elif (self._flat_view() or (self._wide and not self.mode_3d)) \
+                and self.scene_legend.enabled:
+            pose = framing(pose, aspect, self.scene_legend.rows, self.scene_legend.x,
+                           wide=self._wide, scale=self.scene_legend.scale)
         target = self.server.initial_camera if camera is None else camera
         target.fov = pose["fov"]
         # The near plane at 0.1, not viser's 0.01: ten times the depth resolution, which
@@ -494,6 +571,51 @@ class SceneView:
             target.up = pose["up"]
         else:
             target.up_direction = pose["up"]
+
+    @staticmethod
+    def _canvas(camera) -> tuple:
+        try:
+            return (round(float(camera.aspect), 3), int(camera.image_height))
+        except Exception:  # no size yet
+            return (0.0, 0)
+
+    def _watch_camera(self, camera) -> None:
+        """Note the canvas this tab's camera is framed for, and (once a tab) be told when
+        its canvas changes."""
+        try:
+            cid = camera.client.client_id
+        except Exception:  # not a viser camera (tests' stand-ins)
+            return
+        self._framed[cid] = self._canvas(camera)
+        if cid not in self._watched:
+            self._watched.add(cid)
+            camera.on_update(self._camera_moved)
+
+    def _camera_moved(self, camera) -> None:
+        """A tab's camera message: when its canvas changed size (the panel docked beside
+        it after the first frame, a resized window, a browser's zoom), the legend is
+        looked at again and the framings that depend on the canvas are made again; a
+        user's own orbit or pan (the same canvas) is left alone."""
+        canvas = self._canvas(camera)
+        with self.lock:
+            cid = camera.client.client_id
+            if canvas == self._framed.get(cid) or canvas[1] == 0:
+                return
+            self._framed[cid] = canvas
+            was = self.scene_legend.enabled
+            self._refresh_legend()  # points every camera when the legend came or went
+            lg = self.scene_legend
+            if lg.enabled and was and self._snap is not None:
+                scale = lg.scale
+                self._sync_scene_legend(self._snap, force=True)  # its size for this canvas
+                if lg.scale != scale:
+                    return  # every camera was pointed
+            if lg.enabled == was and not self.camera_follow.active and (
+                    self._wide or lg.enabled):
+                try:
+                    self.apply_camera(camera)
+                except Exception:  # a tab that just left
+                    pass
 
     # ---- drawing
     def redraw(self) -> None:
@@ -584,6 +706,7 @@ class SceneView:
             self.handovers.update(snap, self._centres, self._grid_key)
             self.trajectory.update(snap, self._grid_key, self._block_height() * 0.55
                                    if self.mode_3d else 0.0)
+            self._refresh_legend()
             if not self.mode_3d:
                 self._sync_scene_legend(snap)
             dt = time.perf_counter() - t0
@@ -629,7 +752,7 @@ class SceneView:
         entering = not self.voxel_mode
         if entering:
             self.voxel_mode = True
-            self.scene_legend.clear()
+            self.scene_legend.set_enabled(False)  # 2D only; drawn again on leaving
             self._set_2d_visible(False)
             self.blocks3d.update(snap, mode_3d=False, show_truth=False, fast=False,
                                  image_key=None, grid_key=None, centres=self._centres,

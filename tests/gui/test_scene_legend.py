@@ -71,3 +71,71 @@ def test_the_scene_legend_is_the_panels_and_follows_what_is_drawn(app) -> None:
     view.set_scene_legend(False)
     assert not view.scene_legend.nodes
     assert X > WORLD
+
+
+class _Camera:
+    """A tab's camera as the view reads and sets it (viser's CameraHandle's parts)."""
+
+    def __init__(self, client, width: int, height: int) -> None:
+        self.client = client
+        self.image_width, self.image_height = width, height
+        self.fov, self.near, self.position, self.look_at = 0.3, 0.1, (0, 0, 1), (0, 0, 0)
+        self.up_direction = (0, 0, 1)
+        self.callbacks: list = []
+
+    @property
+    def aspect(self) -> float:
+        return self.image_width / self.image_height
+
+    def on_update(self, cb) -> None:
+        self.callbacks.append(cb)
+
+    def resize(self, width: int, height: int) -> None:
+        """The tab's canvas changed: viser tells the server with a camera message."""
+        self.image_width, self.image_height = width, height
+        for cb in self.callbacks:
+            cb(self)
+
+
+class _Client:
+    client_id = 7
+
+    def __init__(self, width: int, height: int) -> None:
+        self.camera = _Camera(self, width, height)
+
+
+def test_the_legend_is_in_the_scene_where_the_window_is_too_short_for_the_panels(
+        app, monkeypatch) -> None:
+    # The panel's legend ends about 300 px down the page on Example 1 (panel_fit): a tab
+    # 800 px high shows it there; one 260 px high does not, so the scene draws it.
+    from app.gui.panel_fit import legend_bottom_px
+
+    c, view, panel = app.controller, app.view, app.panel
+    client = _Client(892, 800)
+    monkeypatch.setattr(app.server, "get_clients", lambda: {client.client_id: client})
+    view.apply_camera(client.camera)
+    app.refresh()
+    panel.sync(c.snapshot(), force=True)
+    px = view.panel_legend_px
+    assert px == legend_bottom_px(panel.status.content, 1, list(panel.now.legend_texts))
+    assert 250 < px < 400, px
+    assert view.legend_mode == "auto" and not view.scene_legend.nodes
+    client.camera.resize(892, 260)  # the window made short: drawn, and framed
+    assert view.scene_legend.enabled and view.scene_legend.texts == [
+        e.text for e in entries(c.snapshot(), view)]
+    assert client.camera.look_at[0] > WORLD / 2 + 0.1 * WORLD  # the view takes the legend in
+    # presentation mode's larger type needs more of the page
+    panel.set_presentation(True)
+    assert view.panel_legend_px > px + 30
+    panel.set_presentation(False)
+    client.camera.resize(892, 800)
+    assert not view.scene_legend.enabled and not view.scene_legend.nodes
+    assert abs(client.camera.look_at[0] - WORLD / 2) < 1e-6
+    # the View tab's override: always, or never, whatever the window
+    view.set_legend_mode("on")
+    assert view.scene_legend.nodes
+    view.set_legend_mode("off")
+    client.camera.resize(892, 260)
+    assert not view.scene_legend.nodes
+    view.set_legend_mode("auto")
+    assert view.scene_legend.nodes

@@ -1,0 +1,54 @@
+"""Where the panel's legend ends on the page (issue 22 §2): the scene draws the legend beside
+the grid by default when a tab's window is too short for the panel to show it without
+scrolling (a projector at 1024 x 768, a browser zoomed to 150 %, presentation mode's larger
+type with many entries).
+
+The server never sees the page's layout, only each tab's canvas size (the camera's
+``image_height``: the window's height, the panel being docked beside the canvas), so the
+legend's bottom edge is worked out from the panel's own layout: the rows above it (viser's
+title bar, the title, the status lines, the metrics) and the legend's rows, each as tall as
+its longest entry wraps to.  The constants were measured in Chromium at 1280 x 800
+(``tests/browser/test_demo_view_browser.py`` holds the estimate to the page's own boxes);
+the widths in characters lean short, so a borderline case gets the legend in the scene too.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+TOP_PX = 97  # viser's title bar and the panel's title, down to the status's first line
+STATUS_LINE_PX = 19  # one line of the status (14 px type)
+STATUS_CHARS = 57  # characters a status line holds (the panel's width at 14 px)
+METRICS_PX = 37  # a row of the four numbers, with its margin
+METRICS_BIG_PX = 54.5
+LEGEND_LINE_PX = 14.1  # a legend entry's line (11 px type, line-height 1.25, the gap)
+LEGEND_CHARS = 30  # characters a legend line holds in one of its two columns
+LEGEND_BIG_ROW_PX = 18.8  # presentation mode: one column, 18 px swatches, 14 px type
+LEGEND_BIG_CHARS = 56
+MARGIN_PX = 2  # the block's padding under the legend
+
+
+def _lines(text: str, chars: int) -> int:
+    return max(1, math.ceil(len(text) / chars))
+
+
+def status_lines(markdown: str) -> int:
+    """The lines the status markdown takes (its ``  \\n`` breaks, each wrapped)."""
+    plain = re.sub(r"[*_]", "", markdown)
+    return sum(_lines(part, STATUS_CHARS) for part in plain.split("  \n"))
+
+
+def legend_bottom_px(status_markdown: str, metric_rows: int, texts: list[str],
+                     big: bool = False) -> float:
+    """The legend's bottom edge in CSS px from the top of the page, for the panel showing
+    ``status_markdown``, ``metric_rows`` rows of numbers (two with Compare) and legend
+    entries of these ``texts``; ``big``: presentation mode's type."""
+    y = float(TOP_PX + STATUS_LINE_PX * status_lines(status_markdown))
+    y += (METRICS_BIG_PX if big else METRICS_PX) * max(1, metric_rows)
+    if big:
+        return y + sum(LEGEND_BIG_ROW_PX * _lines(t, LEGEND_BIG_CHARS) for t in texts) \
+            + MARGIN_PX
+    for i in range(0, len(texts), 2):  # two columns: a row is as tall as its taller entry
+        y += LEGEND_LINE_PX * max(_lines(t, LEGEND_CHARS) for t in texts[i:i + 2])
+    return y + MARGIN_PX
