@@ -9,7 +9,10 @@ from __future__ import annotations
 import re
 import time
 
+import numpy as np
 import pytest
+
+from app.scene.legend import entries as legend_entries
 
 pytestmark = [pytest.mark.browser, pytest.mark.screenshots]
 
@@ -332,3 +335,130 @@ def test_one_speed_control_in_steps_per_second(class_page):
     page.wait_server(lambda s: s.speed == 250, what="the box: 250 steps/s")
     # A rate the presets do not hold is still shown, in steps per second, in the status.
     pg.wait_for_function("() => document.body.innerText.includes('250 steps/s')")
+
+
+def _legend_bottom(pg) -> float:
+    return float(pg.evaluate(
+        "() => document.querySelector('.sfc-legend').getBoundingClientRect().bottom"))
+
+
+def _scene_legend_seen(page, img) -> list[str]:
+    """The scene legend's entries whose swatch shows in its colour in the canvas picture
+    ``img``, with letters (dark pixels) just right of it: read from the screenshot."""
+    lg = page.app.view.scene_legend
+    nodes = {n.name: n for n in lg.nodes}
+    sw = nodes["/legend/swatches"]
+    pts, cols = np.asarray(sw.points, float), np.asarray(sw.colors, int).reshape(-1, 3)
+    cam = page.client().camera
+    h, w = img.shape[:2]
+    u, v, _ = page.app.view.project(cam, pts)
+    shown = set()
+    for (x, y), c in zip(zip(u * w, v * h), cols):
+        if not (0 <= x < w and 0 <= y < h):
+            continue
+        patch = img[int(y) - 1:int(y) + 2, int(x) - 1:int(x) + 2].reshape(-1, 3)
+        if (np.abs(patch - c).sum(axis=1) < 40).any():
+            shown.add((round(float(y)), tuple(c)))
+    seen = []
+    for i, text in enumerate(lg.texts):
+        node = nodes[f"/legend/{i}"]
+        (lx,), (ly,), _ = page.app.view.project(cam, np.asarray([node.position], float))
+        x0, y0 = int(lx * w), int(ly * h)
+        words = img[max(y0 - 4, 0):y0 + 4, x0:min(x0 + 60, w)]
+        if words.size and (words.sum(axis=2) < 300).sum() >= 5 and any(
+                abs(y - y0) <= 4 for y, _ in shown):
+            seen.append(text)
+    return seen
+
+
+def test_the_legend_is_drawn_in_the_scene_when_the_panel_cannot_show_it(class_page,
+                                                                        shots_dir):
+    page = class_page
+    page.load_example1("Run")
+    pg, view = page.page, page.app.view
+    try:
+        # 1280 x 800: the panel shows the legend, so the scene does not (the panel's own
+        # estimate of where its legend ends is the page's, within a few px)
+        _wait(pg, "() => document.querySelector('.sfc-legend')")
+        page.wait_server(lambda s: view.panel_legend_px is not None, what="the estimate")
+        assert abs(view.panel_legend_px - _legend_bottom(pg)) < 20, (
+            view.panel_legend_px, _legend_bottom(pg))
+        assert not view.scene_legend.enabled and not view.scene_legend.nodes
+        # a short window (a projector's, a browser zoomed in): the panel's legend ends
+        # below the window, so the scene draws it beside the grid, whole in the canvas
+        pg.set_viewport_size({"width": W, "height": 300})
+        page.wait_server(lambda s: view.scene_legend.enabled and view.scene_legend.nodes,
+                         what="the legend in the scene")
+        _reset_scroll(pg)
+        assert _legend_bottom(pg) > 300  # the page agrees: not in view without scrolling
+        want = list(view.scene_legend.texts)
+        assert want == [e.text for e in legend_entries(page.snapshot(), view)]
+        deadline = time.time() + 30
+        while True:
+            page.wait_frames(3)
+            img = page.canvas_pixels()
+            seen = _scene_legend_seen(page, img)
+            if seen == want or time.time() > deadline:
+                break
+            time.sleep(0.3)
+        pg.screenshot(path=str(shots_dir / "legend_in_scene.png"))
+        assert seen == want, (seen, want)
+        # the View tab's override: never (and back to the default)
+        pg.get_by_role("tab", name="View").click()
+        pg.get_by_label("Legend in the scene").click()
+        pg.get_by_role("option", name="never").click()
+        page.wait_server(lambda s: not view.scene_legend.nodes, what="the legend removed")
+        view.set_legend_mode("auto")
+        page.app.panel.view_tab.scene_legend.value = "when the panel cannot show it"
+        page.wait_server(lambda s: view.scene_legend.nodes, what="the legend back")
+    finally:
+        view.set_legend_mode("auto")
+        page.app.panel.view_tab.scene_legend.value = "when the panel cannot show it"
+        pg.set_viewport_size({"width": W, "height": H})
+        page.wait_server(lambda s: not view.scene_legend.enabled, what="no legend at 800")
+        pg.get_by_role("tab", name="Run").click()
+
+
+def test_compare_side_by_side_keeps_bs_right_column_in_view_as_the_canvas_narrows(
+        class_page, shots_dir):
+    # B's right columns went under the panel when the tab's camera had been framed for a
+    # canvas wider than the one it got (the panel docked after the first camera message).
+    from app.scene.compare_grid import OFFSET
+    from app.scene.geometry import WORLD
+
+    page = class_page
+    app = page.app
+    page.load_example1("Run")
+    app.controller.set_compare("moore", None)
+    pg = page.page
+    try:
+        page.wait_server(lambda s: s.compare is not None, what="compare on")
+        pg.set_viewport_size({"width": 1100, "height": H})  # the canvas 892 -> 712 px
+        deadline = time.time() + 30
+        while True:
+            time.sleep(0.3)
+            page.wait_frames(3)
+            cam = page.client().camera
+            # B's right column: its cells' centres and the grid's right edge, as seen
+            side = page.snapshot().compare.side
+            c = WORLD / side
+            col = np.array([[OFFSET + WORLD - c / 2, (y + 0.5) * c, 0.0] for y in range(side)]
+                           + [[OFFSET + WORLD, WORLD / 2, 0.0], [0.0, WORLD / 2, 0.0]])
+            u, v, _ = app.view.project(cam, col)
+            if ((u > 0) & (u < 1)).all() or time.time() > deadline:
+                break
+        img = page.canvas_pixels()
+        pg.screenshot(path=str(shots_dir / "compare_narrow.png"))
+        assert ((u > 0) & (u < 1)).all(), f"B's right column or A's left edge out of view: {u}"
+        box = page.canvas_box()
+        panel_x = pg.evaluate("() => document.querySelector('.sfc-now')"
+                              ".getBoundingClientRect().left")
+        assert box["x"] + u.max() * box["width"] < panel_x, "under the panel"
+        # ... and drawn there: B's right column's cells are not the page's background
+        h, w = img.shape[:2]
+        px = img[(v[:side] * h).astype(int), (u[:side] * w).astype(int) - 6]
+        assert (np.abs(px - 255).sum(axis=1) > 10).all(), px  # the canvas is white
+    finally:
+        app.controller.set_compare("off")
+        pg.set_viewport_size({"width": W, "height": H})
+        page.wait_server(lambda s: s.compare is None, what="compare off")

@@ -139,3 +139,34 @@ def test_the_legend_is_in_the_scene_where_the_window_is_too_short_for_the_panels
     assert not view.scene_legend.nodes
     view.set_legend_mode("auto")
     assert view.scene_legend.nodes
+
+
+def test_a_tab_whose_canvas_narrows_is_framed_again_for_compares_two_grids(
+        app, monkeypatch) -> None:
+    # The tab's first camera message came before the panel docked beside the canvas
+    # (1100 px wide, then 712): framed for the wide canvas, B's right columns were out
+    # of view until the camera was framed again for the canvas as it is.
+    import math
+
+    from app.scene.compare_grid import OFFSET
+
+    c, view = app.controller, app.view
+    client = _Client(1100, 760)
+    monkeypatch.setattr(app.server, "get_clients", lambda: {client.client_id: client})
+    c.set_compare("moore", None)
+    app.refresh()
+    view.apply_camera(client.camera)
+
+    def b_in_view() -> bool:
+        cam = client.camera
+        half_w = math.tan(cam.fov / 2) * cam.position[2] * cam.aspect
+        return (cam.look_at[0] - half_w <= 0.0
+                and OFFSET + WORLD <= cam.look_at[0] + half_w)
+
+    assert b_in_view()
+    client.camera.resize(712, 760)
+    assert b_in_view()
+    # a user's own camera move on the same canvas is left alone
+    client.camera.position = (1.0, 2.0, 3.0)
+    client.camera.resize(712, 760)
+    assert client.camera.position == (1.0, 2.0, 3.0)
