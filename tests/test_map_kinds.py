@@ -119,7 +119,8 @@ def several_agents(kind: str, ctl) -> None:
 def compare(choice: dict, check: Callable) -> Callable:
     def probe(kind: str, ctl) -> None:
         ctl.load_static(SCENARIO[kind])
-        viewer(lambda: ctl.set_compare(**choice))
+        viewer(lambda: ctl.set_compare(**{k: v.get(kind, v[None]) if isinstance(v, dict)
+                                           else v for k, v in choice.items()}))
         ctl.run_to_end()
         b = ctl.comparison.run_b
         assert b is not None and b.finished, kind
@@ -127,8 +128,13 @@ def compare(choice: dict, check: Callable) -> Callable:
     return probe
 
 
-def b_on_moore(kind, ctl, b) -> None:
-    assert b.layout.curve == "moore" and b.layout.curve != ctl.maps.layout.curve
+# B's other curve: one of the map's dimension (voxels: a 3D curve)
+OTHER_CURVE = {None: "moore", "voxels": "gilbert3d"}
+
+
+def b_on_other_curve(kind, ctl, b) -> None:
+    a = ctl.voxels.layout or ctl.maps.layout
+    assert b.layout.curve == OTHER_CURVE.get(kind, OTHER_CURVE[None]) != a.curve
 
 
 def b_nearest(kind, ctl, b) -> None:
@@ -193,7 +199,8 @@ PROBES: dict[str, tuple[str, Callable]] = {
     "`refine`": ("tmp", refine),
     "changing obstacles (`dynamic`)": ("tmp", dynamic),
     "viewer: several agents": ("ctl", several_agents),
-    "viewer: Compare, B on another curve": ("ctl", compare({"curve": "moore"}, b_on_moore)),
+    "viewer: Compare, B on another curve": (
+        "ctl", compare({"curve": OTHER_CURVE}, b_on_other_curve)),
     "viewer: Compare, B with another strategy": (
         "ctl", compare({"strategy": "nearest"}, b_nearest)),
     "viewer: Compare, B with other agents": ("ctl", compare({"agents": 3}, b_three)),

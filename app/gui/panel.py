@@ -392,7 +392,8 @@ class Panel(GuardedCallbacks):
         if cmp is not None:
             state = "finished" if cmp.finished and cmp.t == cmp.total else f"step {cmp.t:,}"
             grid_b = (f"the same regions, {cmp.crossing} crossing" if regions else
-                      f"{cmp.curve} iteration {cmp.iteration} ({cmp.side}×{cmp.side})")
+                      f"{cmp.curve} iteration {cmp.iteration} ({cmp.side}×{cmp.side}"
+                      + (f"×{cmp.side} voxels)" if getattr(snap, "dim", 2) == 3 else ")"))
             text += f"  \n**compare** · B: {grid_b} · {cmp.strategy} · {state}"
         notice = self.view.notice
         return text + (f"  \n*{notice}*" if notice else "")

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from sfc_core.curves import CURVES
+from sfc_core.curves import CURVES, get_curve
 from sfc_core.strategies import DESCRIPTIONS, STRATEGIES
 
 from ..scene.compare_grid import COMPARE_LAYOUTS
@@ -64,6 +64,12 @@ COMPARE_DEFAULT_STRATEGY = SAME_AS_A
 SPEED_LABEL = "Speed, steps/s"
 
 
+def compare_curves(dim: int) -> tuple[str, ...]:
+    """B's curve choices on a map of dimension ``dim``: "same as A" and the curves of that
+    dimension (B runs on the same map: voxels on a 3D curve, cells on a 2D one)."""
+    return (SAME_AS_A, *(c for c in CURVES if (get_curve(c).dim == 3) == (dim == 3)))
+
+
 def log_numbering(snap) -> tuple[str, str]:
     """Whose numbering run A's and run B's log lines name cells in: each run's curve (a
     mosaic's B runs on A's mosaic, so both use its numbering)."""
@@ -111,6 +117,7 @@ class RunTab:
         self._user_cancel: threading.Event | None = None
         self._uplot_key: tuple | None = None
         self._mosaic: bool | None = None  # the compare controls were last shown for this
+        self._dim = 2  # B's curves offered are of this dimension (3: voxels)
         gui = ctx.gui
         self.btn_step = gui.add_button("Step", hint="One move or one detection")
         self.btn_play = gui.add_button("Play", hint="Animate at the chosen speed")
@@ -151,7 +158,7 @@ class RunTab:
                 "Compare with run B", snap.compare is not None,
                 hint="A second run on the same map, drawn in purple, stepped together")
             self.compare_curve = gui.add_dropdown(
-                "B curve", (SAME_AS_A, *CURVES), initial_value=SAME_AS_A,
+                "B curve", compare_curves(2), initial_value=SAME_AS_A,
                 hint="Another lattice (peano) uses the iteration with the nearest side")
             self.compare_strategy = gui.add_dropdown(
                 "B strategy", (SAME_AS_A, *STRATEGIES),
@@ -368,6 +375,15 @@ class RunTab:
         self.lesson.sync(snap)
         self.timeline.max = max(1, int(snap.clock_total))
         self.timeline.value = int(snap.clock)  # type: ignore[misc]
+        dim = getattr(snap, "dim", 2)
+        if dim != self._dim:  # B's curve is one of the map's dimension (voxels: a 3D one)
+            self._dim = dim
+            options = compare_curves(dim)
+            if tuple(self.compare_curve.options) != options:
+                keep = self.compare_curve.value
+                self.compare_curve.options = options
+                self.compare_curve.value = (  # type: ignore[misc]
+                    keep if keep in options else SAME_AS_A)
         cmp = snap.compare
         self.compare_on.value = cmp is not None  # type: ignore[misc]
         if cmp is not None:

@@ -201,14 +201,19 @@ class TargetRoute:
 class Markers:
     """The agent, start, target and route nodes of one grid, and what they show."""
 
-    def __init__(self, scene, traffic: Traffic) -> None:
+    def __init__(self, scene, traffic: Traffic, marks: str = "/marks", path: str = "/path",
+                 agent_rgb=AGENT_RGB, target_rgb=TARGET_RGB, route_rgb=ROUTE_RGB) -> None:
+        """``marks``, ``path``: the frames the nodes go under (Compare's B on voxels has
+        its own, beside A's cube), and the nodes' colours."""
         self.scene = scene
         self.traffic = traffic
+        self.marks_root = marks
+        self.agent_rgb = agent_rgb
         # Made with each grid (their size is a cell's): None until the first build().
         self.agent: AgentMarker | None = None
         self.start: PointCloudHandle | None = None
-        self.p_r = TargetRoute(scene, traffic, "/marks/target", "/path/route", TARGET_RGB,
-                               ROUTE_RGB)
+        self.p_r = TargetRoute(scene, traffic, f"{marks}/target", f"{path}/route", target_rgb,
+                               route_rgb)
         self._marks: tuple | None = None  # (agent, start, target) drawn
 
     @property
@@ -227,9 +232,9 @@ class Markers:
         """The nodes for a new grid, sized to its cell."""
         m = marker_size
         sc = self.scene
-        self.agent = add_agent_marker(sc, "/marks/agent", AGENT_RGB, m)
+        self.agent = add_agent_marker(sc, f"{self.marks_root}/agent", self.agent_rgb, m)
         self.start = sc.add_point_cloud(
-            "/marks/start", at(FAR), START_RGB, point_size=max(m * 0.8, 0.0084 * WORLD * 1.2),
+            f"{self.marks_root}/start", at(FAR), START_RGB, point_size=max(m * 0.8, 0.0084 * WORLD * 1.2),
             point_shape="diamond", point_shading="flat", precision="float32")
         self.agent_shown = True
         self.p_r.build(cell, route_thickness)

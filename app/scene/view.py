@@ -57,6 +57,7 @@ from .agents import AgentLayers
 from .append import AppendLayer, Traffic
 from .blocks import Blocks3D
 from .compare_grid import COMPARE_LAYOUTS, OFFSET, SIDE_BY_SIDE, CompareGrid
+from .compare_voxels import CompareVoxels
 from .curve import CURVE_MAX_ITERATION, draw_curve, lift_labels
 from .geometry import (WORLD, Z_CURVE, Z_MARK, Z_PATH, Z_ROUTE, camera_pose_for, project,
                        square)
@@ -185,6 +186,7 @@ class SceneView:
         self.path_image = PathImage(self, "/path/image")
         self.compare = ComparePath(self)
         self.compare_grid = CompareGrid(sc, self.traffic)  # run B's own grid, side by side
+        self.compare_vox = CompareVoxels(self)  # run B's own cube, on voxels (issue 26)
         # Several agents (issue 11): A's in their colours, B's (compare) in B's colour.
         self.team = AgentLayers(self, "/path/agents", "/marks/agents")
         self.team_b = AgentLayers(self, "/path/agents_b", "/marks/agents_b")
@@ -459,7 +461,7 @@ class SceneView:
 
     def camera_pose(self, mode_3d: bool | None = None) -> dict:
         if self.voxel_mode:
-            return voxel_camera_pose()
+            return voxel_camera_pose(wide=self._wide)
         return self.camera_pose_for(self.mode_3d if mode_3d is None else mode_3d,
                                     wide=self._wide)
 
@@ -511,7 +513,7 @@ class SceneView:
         with self.lock:
             t0 = time.perf_counter()
             if getattr(snap, "dim", 2) == 3:
-                self._draw_voxels(snap)
+                self._draw_voxels(snap, text)
                 self.last_frame_seconds = time.perf_counter() - t0
                 return True
             if self.voxel_mode:
@@ -620,11 +622,13 @@ class SceneView:
     def _leave_voxels(self) -> None:
         self.voxel_mode = False
         self.voxels.remove()
+        self.compare_vox.hide()
+        self._wide = False
         self._set_2d_visible(True)
         self._grid_key = None  # the 2D grid is built afresh
         self._point_cameras()
 
-    def _draw_voxels(self, snap) -> None:
+    def _draw_voxels(self, snap, text: bool = True) -> None:
         t0 = time.perf_counter()
         entering = not self.voxel_mode
         if entering:
@@ -677,6 +681,12 @@ class SceneView:
             self._update_markers(snap)
         self.voxels.update(snap, show_truth=self.show_truth, show_free=self.show_free,
                            xray=self.xray, slice_z=self.slice_z)
+        self.compare_vox.update(snap, self._grid_key, show_truth=self.show_truth,
+                                show_free=self.show_free, xray=self.xray,
+                                slice_z=self.slice_z, text=text)
+        if self.compare_vox.shown != self._wide:  # two cubes, or one again: frame them
+            self._wide = self.compare_vox.shown
+            self._point_cameras()
         if rebuilt:
             self.last_build_seconds = time.perf_counter() - t0
 

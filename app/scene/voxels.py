@@ -28,6 +28,7 @@ from .png import encode_indexed_png
 from .texture import cell_states, image_index
 
 CHUNK = 1024  # boxes per batched-mesh node
+COMPARE_RIGHT = 1.25 * WORLD  # Compare's run B: its cube's left face, right of A's
 XRAY_OPACITY = 0.18
 OBSTACLE_SIZE = 0.94  # a box's side, in cells
 VISITED_SIZE = 0.34
@@ -41,9 +42,15 @@ _CUBE_F = np.array([[0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5
                    np.uint32)
 
 
-def voxel_camera_pose() -> dict:
-    """An oblique view of the whole cube from the front right, +z up."""
+def voxel_camera_pose(wide: bool = False) -> dict:
+    """An oblique view of the whole cube from the front right, +z up; ``wide``: of two
+    cubes side by side (Compare's run B right of A's, ``right`` apart), from the front."""
     c = WORLD / 2
+    if wide:
+        mid = (WORLD + COMPARE_RIGHT) / 2
+        return dict(position=(mid + 0.55 * WORLD, c - 3.1 * WORLD, c + 2.1 * WORLD),
+                    look_at=(mid + 0.12 * WORLD, c, 0.30 * WORLD), up=(0.0, 0.0, 1.0),
+                    fov=math.radians(40))
     return dict(position=(c + 1.25 * WORLD, c - 1.55 * WORLD, c + 1.35 * WORLD),
                 look_at=(c, c, 0.42 * WORLD), up=(0.0, 0.0, 1.0), fov=math.radians(40))
 
@@ -143,12 +150,14 @@ class BoxChunks:
 class VoxelLayers:
     """The voxel map's nodes: obstacles, visited, free, the cube's outline and the slice."""
 
-    def __init__(self, scene, traffic: Traffic) -> None:
+    def __init__(self, scene, traffic: Traffic, root: str = "/voxels") -> None:
+        """``root``: the frame the nodes go under (Compare's run B has its own cube)."""
         self.scene = scene
         self.traffic = traffic
-        self.obstacles = BoxChunks(scene, traffic, "/voxels/obstacles", OBSTACLE_SIZE)
-        self.visited = BoxChunks(scene, traffic, "/voxels/visited", VISITED_SIZE)
-        self.free = BoxChunks(scene, traffic, "/voxels/free", FREE_SIZE)
+        self.root = root
+        self.obstacles = BoxChunks(scene, traffic, f"{root}/obstacles", OBSTACLE_SIZE)
+        self.visited = BoxChunks(scene, traffic, f"{root}/visited", VISITED_SIZE)
+        self.free = BoxChunks(scene, traffic, f"{root}/free", FREE_SIZE)
         self.cage = None
         self.slice_node = None
         self.side = 0
@@ -181,10 +190,10 @@ class VoxelLayers:
         edges = np.concatenate([square(0, 0, w, w, 0.0), square(0, 0, w, w, w),
                                 np.array([[(x, y, 0.0), (x, y, w)] for x in (0, w)
                                           for y in (0, w)], np.float32)]).astype(np.float32)
-        self.cage = self.scene.add_line_segments("/voxels/cage", edges, (0x55, 0x55, 0x5C),
+        self.cage = self.scene.add_line_segments(f"{self.root}/cage", edges, (0x55, 0x55, 0x5C),
                                                  thickness=1.5, thickness_units="screen")
         self.slice_node = self.scene.add_image(
-            "/voxels/slice", np.zeros((2, 2, 3), np.uint8), WORLD, WORLD, format="png",
+            f"{self.root}/slice", np.zeros((2, 2, 3), np.uint8), WORLD, WORLD, format="png",
             position=(WORLD / 2, WORLD / 2, 0.0), cast_shadow=False, receive_shadow=False,
             visible=False)
         self._slice_key = None

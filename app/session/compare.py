@@ -16,7 +16,10 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from sfc_core.curves import CURVES
+import numpy as np
+
+from sfc_core.curves import CURVES, get_curve
+from sfc_core.grid import index_grid
 from sfc_core.layout import Layout, lattice_layout, nearest_iteration
 from sfc_core.strategies import STRATEGIES
 
@@ -52,7 +55,7 @@ class Comparison:
         lattice the iteration whose side is nearest A's."""
         assert self.spec is not None  # asked only with compare on
         curve_spec, strategy_spec, crossing_spec = self.spec
-        a = self.ctl.maps.layout
+        a = self.ctl.voxels.layout or self.ctl.maps.layout
         curve = curve_spec or a.curve
         strategy = strategy_spec or self.ctl.strategy
         crossing = crossing_spec or self.ctl.mosaic.crossing
@@ -67,6 +70,33 @@ class Comparison:
         if spec is not None and (spec[0] if layout.is_mosaic else spec[2]) is not None:
             self.spec = None
 
+    def fit_dim(self, dim: int) -> None:
+        """Compare off when B's own curve is of another dimension than the map now shown
+        (a 2D curve's B on voxels, or a 3D curve's B back on the 2D map)."""
+        spec = self.spec
+        if spec is not None and spec[0] is not None and (get_curve(spec[0]).dim == 3) != (
+                dim == 3):
+            self.spec, self.agents, self.run_b = None, None, None
+
+    def _make_b_voxels(self, curve: str, strategy: str, k: int) -> Run:
+        """Run B on the voxel map shown: the same voxels (by place, on B's curve's waypoint
+        order) and the same start voxel; on the shared clock when A or B has agents."""
+        ctl = self.ctl
+        vox = ctl.voxels
+        a = vox.layout
+        assert a is not None and vox.grid is not None
+        if curve == a.curve and k == a.iteration:
+            b, mask, start = a, vox.mask.copy(), vox.start
+        else:
+            b = lattice_layout(curve, k)
+            xyz = np.asarray(b.cells, np.int64)
+            mask = np.asarray(vox.mask, bool)[vox.grid[xyz[:, 2], xyz[:, 1], xyz[:, 0]]]
+            sx, sy, sz = (int(v) for v in a.cells[vox.start])
+            start = int(index_grid(b.cells)[sz, sy, sx])
+        if ctl.team_clock():
+            return ctl.agents_run(b, mask, start, self.agents or ctl.agents)
+        return Run(b, mask, start, strategy)
+
     def make_b(self) -> Run | None:
         """Run B at t = 0 (None with compare off): A's map (carried by area onto another
         lattice), A's start cell; on a mosaic, A's mosaic with B's strategy and crossing."""
@@ -75,6 +105,8 @@ class Comparison:
         ctl = self.ctl
         maps = ctl.maps
         curve, strategy, k, crossing = self.choice()
+        if ctl.voxels.active:
+            return self._make_b_voxels(curve, strategy, k)
         if ctl.clocked():  # A or B has several agents: B on the shared clock too
             kb = self.agents or ctl.agents
             if maps.layout.is_mosaic:
@@ -99,7 +131,7 @@ class Comparison:
     def set(self, curve: str | None, strategy: str | None, crossing: str | None,
             agents: int | None = None) -> None:
         """See ``Controller.set_compare``."""
-        mosaic = self.ctl.maps.layout.is_mosaic
+        mosaic = not self.ctl.voxels.active and self.ctl.maps.layout.is_mosaic
         kb = None
         if agents is not None and not _is_off(agents):
             kb = integer(agents, "compare: agents")
@@ -166,6 +198,8 @@ class Comparison:
         ctl = self.ctl
         maps = ctl.maps
         lay = maps.layout
+        if ctl.voxels.active:  # the viewer draws voxels without a clock (VOXELS_CHANGING)
+            return
         if not (maps.dynamic and not lay.is_mosaic and maps.drawn is not None
                 and maps.drawn.lattice == (lay.curve, lay.iteration)):
             return
@@ -179,6 +213,6 @@ class Comparison:
         """B's choice as given (None entries: same as A), or None: on a plain grid
         (curve, strategy), on a mosaic (curve, strategy, crossing)."""
         spec = self.spec
-        if spec is None or self.ctl.maps.layout.is_mosaic:
+        if spec is None or (not self.ctl.voxels.active and self.ctl.maps.layout.is_mosaic):
             return spec
         return spec[:2]

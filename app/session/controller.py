@@ -46,7 +46,7 @@ from .files import STATIC_DIR, Files
 from .inputs import UserError, guarded, integer, number, public
 from .mode import Mode, check
 from .notify import Subscribers
-from .refusals import AGENTS_ON_MOSAIC, COMPARE_ON_VOXELS
+from .refusals import AGENTS_ON_MOSAIC, COMPARE_2D_ON_VOXELS
 from .regions import Regions
 from .resolution import Resolution
 from .snapshot import Snapshot, SnapshotBuilder
@@ -139,7 +139,8 @@ class Controller:
     def new_run(self) -> None:
         if self.voxels.active:
             vox = self.voxels
-            if self._agents > 1:  # a team on voxels: split and stealing as in 2D
+            # a team on voxels (split and stealing as in 2D), or B's team on the same clock
+            if self.team_clock():
                 assert vox.layout is not None
                 self.set_run(self.agents_run(vox.layout, vox.mask.copy(), vox.start,
                                              self._agents))
@@ -157,7 +158,7 @@ class Controller:
         with obstacles that change with time (``dynamic``: (entries, timing, drawn map), by
         default the current map's) runs on the team planner, with one agent or several."""
         dyn = self.dynamic_for(layout, mask, dynamic)
-        if self._team_clock() or dyn is not None:
+        if self.team_clock() or dyn is not None:
             return self.agents_run(layout, mask, start, self._agents, starts, dyn)
         return Run(layout, mask, start, self._strategy, self.mosaic.crossing)
 
@@ -194,9 +195,9 @@ class Controller:
         lay = maps.layout
         dynamic = bool(maps.dynamic) and lay is not None and not lay.is_mosaic \
             and maps.drawn is not None and maps.drawn.lattice == (lay.curve, lay.iteration)
-        return dynamic or self._team_clock()
+        return dynamic or self.team_clock()
 
-    def _team_clock(self) -> bool:
+    def team_clock(self) -> bool:
         return self._agents > 1 or (self.comparison.spec is not None
                                     and (self.comparison.agents or 1) > 1)
 
@@ -618,13 +619,13 @@ class Controller:
         choice = (curve, strategy, crossing, agents)
         off = (any(isinstance(v, str) and v.lower() == "off" for v in choice)
                or all(v is None for v in choice))
-        if not off:
+        if not off and isinstance(curve, str) and curve in CURVES:
             from .voxels import is_3d
 
-            if self.voxels.layout is not None:
-                raise UserError("compare: " + COMPARE_ON_VOXELS.format(
-                    curve=self.voxels.layout.curve))
-            if isinstance(curve, str) and curve in CURVES and is_3d(curve):
+            if self.voxels.layout is not None and not is_3d(curve):
+                raise UserError("compare: " + COMPARE_2D_ON_VOXELS.format(
+                    curve=curve, shown=self.voxels.layout.curve))
+            if self.voxels.layout is None and is_3d(curve):
                 raise UserError(f"compare: B's curve {curve} is 3D; compare two 2D curves")
         self.comparison.set(curve, strategy, crossing, agents)
 

@@ -6,9 +6,9 @@ from __future__ import annotations
 AGENTS_ON_MOSAIC = (
     "agents: a team shares one clock, a move a step between equal cells, and a mosaic's "
     "cells differ in size; set Agents to 1, or merge the regions back into one curve")
-COMPARE_ON_VOXELS = (
-    "compare mode runs on 2D curves only (the curve {curve} is 3D); compare 3D curves in "
-    "the Experiments tab or with sfc-viewer sweep")
+COMPARE_2D_ON_VOXELS = (
+    "B's curve {curve} is 2D and the map shown is voxels on {shown}; pick a 3D curve for "
+    "B (hilbert3d, gilbert3d, boustrophedon3d) or same as A")
 COMPARE_CHANGING_CURVE = (
     "compare: B's curve {curve} would run this changing map static: its schedule is "
     "written on {drawn}'s waypoints; compare agent counts on {drawn} (B's agents), or "

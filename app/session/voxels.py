@@ -89,15 +89,13 @@ class VoxelMap:
         The voxels keep their places (by cell, on the same side) across 3D curves; a new
         side, or the first 3D curve, starts from seeded clutter."""
         ctl = self.ctl
-        if ctl.comparison.spec is not None:
-            raise UserError("curve: compare mode runs on 2D curves only; turn compare off "
-                            "before picking a 3D curve")
         k = self._last_iteration if k is None else int(k)
         check_view_iteration(curve, k, "curve" if self.layout is None or
                              self.layout.curve != curve else "iteration")
         if self.layout is not None and (self.layout.curve, self.layout.iteration) == (curve, k):
             return
         ctl.pause_if_running()
+        ctl.comparison.fit_dim(3)  # a B on a 2D curve of its own: compare off
         layout = lattice_layout(curve, k)
         grid = index_grid(layout.cells)
         side = int(grid.shape[0])
@@ -131,6 +129,7 @@ class VoxelMap:
         if not self.active:
             return
         self._kept = self._keep()
+        self.ctl.comparison.fit_dim(2)  # a B on a 3D curve of its own: compare off
         self.layout, self.grid = None, None
         self.mask = np.zeros(0, bool)
         self.undo.clear()
@@ -152,9 +151,6 @@ class VoxelMap:
         map on the same curve and iteration is undoable; another lattice starts new stacks
         (they hold masks in the old curve's waypoint order)."""
         ctl = self.ctl
-        if ctl.comparison.spec is not None:
-            raise UserError("scenario: compare mode runs on 2D curves only; turn compare "
-                            f"off before loading the 3D scenario {sc.name!r}")
         check_view_iteration(sc.curve, sc.iteration, "scenario")
         if sc.spec.dynamic:  # drawn static it would be another map than the file's
             raise UserError(VOXELS_CHANGING.format(name=sc.name))
@@ -163,6 +159,7 @@ class VoxelMap:
         starts = list(sc.starts)
         start = int(starts[0]) if starts else int(sc.start)
         ctl.pause_if_running()
+        ctl.comparison.fit_dim(3)
         if self.layout is not None and (self.layout.curve, self.layout.iteration) == (
                 layout.curve, layout.iteration):
             self._remember(f"load {sc.name}")
@@ -219,7 +216,8 @@ class VoxelMap:
         ctl = self.ctl
         ctl.pause_if_running()
         run = ctl.run
-        online = ctl.mode == Mode.PAUSED
+        # With compare on, an edit restarts both runs at t = 0 (as on a 2D map).
+        online = ctl.mode == Mode.PAUSED and ctl.comparison.run_b is None
         t = ctl.cursor if online else 0
         if online:
             shown = np.asarray(run.mask_at(t), bool)

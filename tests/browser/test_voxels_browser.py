@@ -168,7 +168,7 @@ def test_voxels_step_slice_xray_click(page, shots_dir):
     assert not view.voxels.obstacles.nodes
 
 
-def test_uploading_warehouse_3d_draws_its_voxels(page, shots_dir):
+def test_uploading_warehouse_3d_draws_its_voxels(page, shots_dir, docs_shot):
     """A 3D scenario file through the Files tab's upload: the viewer switches to voxels and
     draws the warehouse's racks, pillars and lamp as boxes."""
     from pathlib import Path
@@ -221,6 +221,42 @@ def test_uploading_warehouse_3d_draws_its_voxels(page, shots_dir):
                                    atol=1e-3)
     assert len(view.team.layers) == 3 and not len(view._drawn_path)
     assert all(len(d) == len(a.path) for d, a in zip(view.team.drawn, snap.agents))
+    # Compare on voxels (issue 26): B on another 3D curve (B curve offers the 3D curves
+    # only), drawn as a second cube right of A's with B's three agents in their voxels of
+    # B's cube, as the page's scene has them; B's grid and both metric columns in the panel.
+    from app.scene.voxels import COMPARE_RIGHT
+
+    pg.get_by_label("B curve", exact=True).click()
+    assert pg.get_by_role("option", name="moore", exact=True).count() == 0
+    pg.get_by_role("option", name="gilbert3d", exact=True).click()
+    pg.get_by_label("Compare with run B").check()
+    page.wait_server(lambda s: s.compare is not None and s.compare.curve == "gilbert3d"
+                     and s.t == 0, what="compare on, B on gilbert3d")
+    for _ in range(3):
+        pg.get_by_role("button", name="Step", exact=True).click()
+    snap = page.wait_server(lambda s: s.t == 3 and s.compare.t == 3, what="three steps")
+    cmp = snap.compare
+    assert len(cmp.agents) == 3
+    want_b = {i: (np.asarray(cmp.cells[int(a.current)], float) + 0.5) * view._cell
+            + (COMPARE_RIGHT, 0.0, 0.0) for i, a in enumerate(cmp.agents)}
+    deadline = time.time() + 30
+    got = {}
+    while time.time() < deadline:
+        got = pg.evaluate(_B_MARKERS_JS, 3) or {}
+        if len(got) == 3 and all(np.allclose(got[str(i)], want_b[i], atol=1e-3)
+                                 for i in range(3)):
+            break
+        time.sleep(0.2)
+    body = page.wait_text("B: gilbert3d iteration 4 (16×16×16 voxels)",
+                          "A: hilbert3d, paper", "B: gilbert3d, paper")
+    pg.screenshot(path=str(shots_dir / "voxels_compare.png"))
+    docs_shot(pg, "voxels_compare")
+    assert len(got) == 3, got
+    for i in range(3):
+        np.testing.assert_allclose(got[str(i)], want_b[i], atol=1e-3)
+    assert "| metric | A | B |" not in body  # the table is rendered, not its markdown
+    assert pg.evaluate("() => !!window.__viserMutable.nodeRefFromName"
+                       "['/compare_vox/voxels/obstacles/0']")
 
 
 _MARKERS_JS = """(k) => {
@@ -232,6 +268,28 @@ _MARKERS_JS = """(k) => {
                                   o.geometry.attributes.position;
                         if (p && p.count >= 1 && !(i in out))  // the disc, not its ring
                           out[i] = [p.getX(0), p.getY(0), p.getZ(0)]; });
+  }
+  return out;
+}"""
+
+
+# B's agents' markers where the page draws them: each disc's point in the scene's z-up
+# coordinates, through every node's own transform up to and including B's cube's frame
+# (which stands at COMPARE_RIGHT) and the marks' frame (which takes Z_MARK back).
+_B_MARKERS_JS = """(k) => {
+  const m = window.__viserMutable, out = {}, cube = m.nodeRefFromName['/compare_vox'];
+  if (!cube) return out;
+  for (let i = 0; i < k; i++) {
+    const g = m.nodeRefFromName['/compare_vox/marks/agents/' + i];
+    if (!g) continue;
+    g.traverse((o) => { const p = o.geometry && o.geometry.attributes &&
+                                  o.geometry.attributes.position;
+                        if (!p || p.count < 1 || (i in out)) return;
+                        const v = o.position.clone().set(p.getX(0), p.getY(0), p.getZ(0));
+                        let n = o;
+                        while (n) { n.updateMatrix(); v.applyMatrix4(n.matrix);
+                                    if (n === cube) break; n = n.parent; }
+                        if (n === cube) out[i] = [v.x, v.y, v.z]; });
   }
   return out;
 }"""

@@ -50,3 +50,45 @@ def layer_order(s) -> np.ndarray:
     path = np.asarray(s.path)
     _, first = np.unique(path, return_index=True)
     return path[np.sort(first)]
+
+
+def test_compare_on_voxels_draws_run_b_as_a_second_cube(app) -> None:
+    """Compare on voxels (issue 26): B's cube right of A's holds B's voxels (by B's
+    waypoints), B's visited voxels, path and agent at the step A's cube shows, a title and
+    numbers over each cube, and the camera frames both; compare off takes it away."""
+    from app.scene.compare_voxels import ROOT
+    from app.scene.geometry import WORLD, Z_MARK
+    from app.scene.voxels import COMPARE_RIGHT, voxel_camera_pose
+
+    c = app.controller
+    c.load_static("warehouse_3d")
+    c.set_compare(curve="gilbert3d")
+    c.step(30)
+    app.refresh()
+    view, s = app.view, c.snapshot()
+    cmp, b = s.compare, app.view.compare_vox
+    assert cmp is not None and cmp.t == s.t == 30 and b.shown and b.root.visible
+    assert tuple(b.root.position) == (COMPARE_RIGHT, 0.0, 0.0)
+    cell = WORLD / cmp.side
+    cen = (np.asarray(cmp.cells, np.float64) + 0.5) * cell
+    ob = np.flatnonzero(np.asarray(cmp.blocked) | np.asarray(cmp.detected))
+    assert b.voxels.obstacles.count == len(ob) > 0
+    drawn = np.concatenate([np.asarray(h.batched_positions) for h in b.voxels.obstacles.nodes])
+    np.testing.assert_allclose(drawn[:len(ob)], cen[ob], rtol=1e-6)
+    assert all(n.name.startswith(f"{ROOT}/voxels/") for n in b.voxels.obstacles.nodes)
+    assert b.voxels.visited.count == len(np.unique(cmp.path))
+    assert b.path.count == len(cmp.path) - 1 > 0
+    agent = np.asarray(b.markers.agent.points)[0]
+    np.testing.assert_allclose(agent, cen[cmp.current] + (0, 0, (Z_MARK + 0.002) * WORLD),
+                               atol=1e-4)
+    assert b.title_b.text.startswith("B (gilbert3d numbering, paper)")
+    assert f"moves {cmp.metrics.moves:,}" in b.numbers_b.text
+    assert b.title_a.text.startswith("A (hilbert3d numbering, paper)") and b.title_a.visible
+    assert view.camera_pose() == voxel_camera_pose(wide=True)
+    # the panel's metrics table has a column for each run
+    md = app.panel.run.metrics_md.content
+    assert "| metric | A | B |" in md and "gilbert3d" in md
+    c.set_compare(None, None)
+    app.refresh()
+    assert not b.shown and not b.root.visible and not b.voxels.obstacles.nodes
+    assert view.camera_pose() == voxel_camera_pose()

@@ -45,8 +45,8 @@ def test_3d_curve_runs_the_same_planner_and_back_to_2d(ctl):
     assert team.k == 2 and len(team.agents) == 2 and team.t == 0
     assert len({int(a.current) for a in team.agents}) == 2
     ctl.set_agents(1)
-    with pytest.raises(UserError, match="compare"):
-        ctl.set_compare("hilbert3d")
+    with pytest.raises(UserError, match="compare: B's curve moore is 2D"):
+        ctl.set_compare("moore")  # B runs on the same voxels: a 3D curve (issue 26)
     ctl.set_curve(before.curve)
     back = ctl.snapshot()
     assert back.dim == 2 and back.side == before.side
