@@ -239,6 +239,8 @@ def main(argv=None) -> int:
     ap.add_argument("--clients", type=int, default=30)
     ap.add_argument("--play-s", type=float, default=6.0)
     ap.add_argument("--json", help="write the figures here")
+    ap.add_argument("--profile", help="py-spy the server (GIL holders, raw stacks) over the "
+                    "class's run only, into this file (needs py-spy)")
     args = ap.parse_args(argv)
     from app.viewer import build_class
 
@@ -272,6 +274,17 @@ def main(argv=None) -> int:
     # again once it is detached (app.classroom), so it is read once it is there.
     pres_app = wait(lambda: presenter_app(app))
     loop_frames0 = pres_app.frames
+    spy = None
+    if args.profile:
+        import shutil
+        import subprocess
+
+        spy = subprocess.Popen([shutil.which("py-spy") or str(Path(sys.executable).parent
+                                                             / "py-spy"),
+                                "record", "--gil", "--rate", "200", "--format", "raw",
+                                "--pid", str(os.getpid()), "-o", args.profile],
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(1.0)  # attached
     pc.play()
     here.send("start")
     kind, res = here.recv()
@@ -281,6 +294,11 @@ def main(argv=None) -> int:
     rss_end = proc.memory_info().rss
     loop_frames = pres_app.frames - loop_frames0
     load1 = os.getloadavg()
+    if spy is not None:
+        import signal
+
+        spy.send_signal(signal.SIGINT)
+        spy.wait(60)
     child.join(60)
     lat_by = res["lat_by"]
     lat = np.array([x for v in lat_by.values() for x in v] or [np.nan]) * 1000

@@ -164,6 +164,7 @@ class Panel(GuardedCallbacks):
         self.request_redraw = request_redraw
         self.gui = server.gui
         self._text_time = 0.0
+        self._text_mode = ""  # the mode the text shown last was drawn in
         self.clock = time.perf_counter  # "now" for the text throttle (a benchmark's clock)
         self._problem: str | None = None
         self._work = threading.RLock()  # one user action at a time (``guard``)
@@ -319,10 +320,14 @@ class Panel(GuardedCallbacks):
     # ---------------------------------------------------------------- sync from a snapshot
     def text_due(self, snap) -> bool:
         """Whether this frame brings the text (timeline, metrics, log) up to date: always
-        unless playing, and then at TEXT_HZ.  The scene's text (Compare's titles) follows
-        the same answer, so the panel and the scene never show two steps in one frame."""
-        running = mode_of(snap) == Mode.RUNNING.value
-        return not running or self.clock() - self._text_time >= 1.0 / TEXT_HZ
+        unless playing, and then at TEXT_HZ, and in the first frame of a run (the status
+        says "running" with the Play press that started it: held to TEXT_HZ, a class's
+        Play showed in its status line half a second late).  The scene's text (Compare's
+        titles) follows the same answer, so the panel and the scene never show two steps in
+        one frame."""
+        mode = mode_of(snap)
+        return (mode != Mode.RUNNING.value or mode != self._text_mode
+                or self.clock() - self._text_time >= 1.0 / TEXT_HZ)
 
     def sync(self, snap, *, force: bool = False, text: bool | None = None) -> None:
         """Bring every control in line with the snapshot.  While playing, only the Play /
@@ -332,6 +337,7 @@ class Panel(GuardedCallbacks):
         if not force and not (self.text_due(snap) if text is None else text):
             return
         self._text_time = self.clock()
+        self._text_mode = mode_of(snap)
         self.run.sync(snap)
         self.edit.sync(snap)
         self.files.sync(snap)

@@ -244,3 +244,24 @@ def test_marks_are_at_least_12_px_on_big_grids(app, iteration) -> None:
     assert 2 * view.markers.start.point_size * px_per_unit >= 12
     sq = np.asarray(view.target.points).reshape(-1, 3)
     assert (sq[:, 0].max() - sq[:, 0].min()) * px_per_unit >= 12
+
+
+def test_the_frame_after_play_says_running(app) -> None:
+    """Play's first frame brings the status line ("running"), even when the text was
+    synced a moment before (issue 28: held to the 2 Hz text throttle, a class's Play showed
+    in its status half a second late); while playing, the text then waits its turn."""
+    c, panel = app.controller, app.panel
+    sim = [time.perf_counter()]
+    panel.clock = lambda: sim[0]
+    app.refresh()  # the text is synced now ("ready")
+    assert "running" not in panel.status.content
+    c.set_speed(20)
+    c.play()
+    sim[0] += 0.01  # one frame later: far under 1 / TEXT_HZ
+    app.refresh(c.snapshot())
+    assert "**running**" in panel.status.content
+    sim[0] += 0.01
+    c.tick(0.5)  # ten steps on
+    app.refresh(c.snapshot())
+    assert "step 0 /" in panel.status.content or "step 1 /" in panel.status.content, \
+        "while playing, the text keeps to its throttle"
