@@ -29,7 +29,8 @@ from .now_panel import NOW_STYLE, NowPanel
 from .panel_fit import legend_bottom_px
 from .run_tab import RunTab
 from .view_settings import ViewSettings, ViewSettingsStore
-from .view_tab import ViewTab
+from ..scene.follow import parse_zoom
+from .view_tab import LEGEND_OF_LABEL, ViewTab
 from .words import rate
 
 if TYPE_CHECKING:
@@ -249,6 +250,9 @@ class Panel(GuardedCallbacks):
         v.set_show_curve(vs.show_curve)
         v.set_3d(vs.mode_3d)
         v.set_presentation(vs.presentation)
+        v.set_zoom(vs.zoom)
+        v.set_follow(vs.follow)
+        v.set_legend_mode(vs.scene_legend)
         if vs.mode_3d:
             v.apply_camera(None)  # new tabs open on the 3D camera
 
@@ -257,8 +261,11 @@ class Panel(GuardedCallbacks):
         self.now.big = self.view.presentation
         self.on(vt.presentation, "Presentation mode",
                 lambda e: self.set_presentation(bool(vt.presentation.value)))
-        for h in (vt.truth, vt.show_curve, vt.mode3d):
+        for h in (vt.truth, vt.show_curve, vt.mode3d, vt.zoom, vt.follow, vt.scene_legend):
             self.on(h, "View settings", lambda e: self.save_view_settings())
+        # Reset camera sets zoom 1 and follow off (after the View tab's own callback)
+        self.on(vt.btn_camera, "View settings", lambda e: self.save_view_settings(),
+                button=True)
 
     def set_presentation(self, on: bool) -> None:
         """Presentation mode: the scene's sizes and colours, the panel's type, saved."""
@@ -275,7 +282,10 @@ class Panel(GuardedCallbacks):
         self.view_settings.update(show_truth=bool(vt.truth.value),
                                   show_curve=bool(vt.show_curve.value),
                                   mode_3d=bool(vt.mode3d.value),
-                                  presentation=bool(vt.presentation.value))
+                                  presentation=bool(vt.presentation.value),
+                                  zoom=parse_zoom(vt.zoom.value),
+                                  follow=bool(vt.follow.value),
+                                  scene_legend=LEGEND_OF_LABEL[vt.scene_legend.value])
 
     def __getattr__(self, name: str) -> Any:
         # Only for names the panel itself lacks: a tab's control or state by its name.

@@ -62,10 +62,10 @@ class ViewTab:
         self.btn_camera = gui.add_button("Reset camera")
         # Large grids (issue 22 §5): come closer and go with the agent (2D view).
         self.zoom = gui.add_dropdown("Zoom", [zoom_label(z) for z in ZOOMS],
-                                     initial_value=zoom_label(1),
+                                     initial_value=zoom_label(view.camera_follow.zoom),
                                      hint="Show a part of the grid this many times larger "
                                           "(2D view)")
-        self.follow = gui.add_checkbox("Follow the agent", False,
+        self.follow = gui.add_checkbox("Follow the agent", view.camera_follow.follow,
                                        hint="Keep the view centred on the agent while it "
                                             "moves (2D view; use with Zoom)")
         self.scene_legend = gui.add_dropdown(

@@ -147,6 +147,9 @@ def test_zoom_and_follow_move_the_view_with_the_agent(page, shots_dir, docs_shot
         page.page.get_by_label("Follow the agent").check()
         page.wait_server(lambda s: view.camera_follow.follow, what="follow on")
         _choose_zoom(page, "4×")
+        # saved with the view settings (the next start opens so)
+        saved = page.app.panel.view_settings.settings
+        assert (saved.zoom, saved.follow) == (4, True), saved
         img, near = _settled(page)
         # Zoom 4: a quarter of the grid's side fills the view, so the disc (a fixed size
         # in the scene) is about four times as wide on screen.
@@ -184,3 +187,7 @@ def test_zoom_and_follow_move_the_view_with_the_agent(page, shots_dir, docs_shot
     finally:
         view.set_follow(False)
         view.set_zoom(1)
+        vt = page.app.panel.view_tab
+        vt.follow.value = False
+        vt.zoom.value = "whole grid"
+        page.app.panel.save_view_settings()

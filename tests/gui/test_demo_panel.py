@@ -218,3 +218,48 @@ def test_the_legend_lists_what_is_drawn_and_nothing_else(app) -> None:
     # The user sees swatches and words, never a colour code.
     text = re.sub(r"<[^>]+>", " ", panel.now.html.content)
     assert not re.search(r"#[0-9a-fA-F]{6}", text), text
+
+
+def test_zoom_follow_and_the_scene_legend_are_saved_with_the_view_settings(tmp_path) -> None:
+    import json
+
+    from app.viewer import build_app
+
+    autosave = tmp_path / "last.json"
+    a = build_app("127.0.0.1", 0, None, autosave, start_loop=False)
+    try:
+        vt, view = a.panel.view_tab, a.view
+        assert vt.zoom.value == "whole grid" and not vt.follow.value
+        # as the View tab's controls do on a user's change (their callbacks)
+        vt.zoom.value = "4×"  # type: ignore[misc]
+        view.set_zoom(4)
+        vt.follow.value = True  # type: ignore[misc]
+        view.set_follow(True)
+        vt.scene_legend.value = "always"  # type: ignore[misc]
+        view.set_legend_mode("on")
+        a.panel.save_view_settings()
+        saved = json.loads((tmp_path / "view.json").read_text())
+        assert (saved["zoom"], saved["follow"], saved["scene_legend"]) == (4, True, "on")
+    finally:
+        a.stop()
+    # The next start opens zoomed in on the agent, following it, the legend in the scene.
+    b = build_app("127.0.0.1", 0, None, autosave, start_loop=False)
+    try:
+        vt, view = b.panel.view_tab, b.view
+        assert (view.camera_follow.zoom, view.camera_follow.follow) == (4, True)
+        assert vt.zoom.value == "4×" and vt.follow.value
+        assert view.legend_mode == "on" and vt.scene_legend.value == "always"
+        b.refresh()
+        cam = b.server.initial_camera  # new tabs: 1/4 of the grid, over the agent
+        whole = view.camera_pose_for(False)
+        assert float(cam.position[2]) < 0.3 * whole["position"][2]
+    finally:
+        b.stop()
+    # A zoom the View tab does not offer, or a wrong type, is ignored (the default).
+    (tmp_path / "view.json").write_text('{"zoom": 3, "follow": "yes", "scene_legend": 1}')
+    c = build_app("127.0.0.1", 0, None, autosave, start_loop=False)
+    try:
+        assert c.view.camera_follow.zoom == 1 and not c.view.camera_follow.follow
+        assert c.view.legend_mode == "auto"
+    finally:
+        c.stop()
