@@ -1,6 +1,7 @@
 """The smoothed trajectory in the scene (issue 14): the curve over the grid path, the swept
 footprint (the robot's disc of radius a along it) shaded, violations in red and the
-fallbacks (pivot, three-point turn) marked.
+fallbacks (pivot, three-point turn) marked.  On voxels (issue 26) a drone's curve is a 3D
+line through the voxels, its violations and pivots where they are (``_draw_3d``).
 
 What is drawn, and why so:
 
@@ -52,6 +53,7 @@ CURVE_TEXELS = 0.75  # a painted curve's half-width, in texels
 MAX_MARKS = 4096  # violation points drawn (evenly thinned beyond)
 CHORD_PX = 0.33  # an arc's chords stay within this many pixels of it
 SCREEN_PX = 900.0  # the grid's side on a typical screen, in pixels
+SCREEN_PX_3D = 450.0  # the voxel cube's side as its oblique camera shows it, about
 
 FOOTPRINT_ALPHA = 0x5C  # the footprint's shade: the cells show through
 FALLBACK_STYLE = {"pivot": (PIVOT_RGB, "diamond"), "three_point": (THREE_POINT_RGB, "square")}
@@ -73,20 +75,23 @@ def agent_rgb(agent: int | None) -> tuple[tuple[int, int, int], tuple[int, int, 
 
 def drawn_indices(samples: np.ndarray, px_per_cell: float) -> np.ndarray:
     """The samples a line needs on screen: both ends, every end of a straight stretch, and
-    along a curved stretch one sample per chord that keeps within CHORD_PX of the arc."""
+    along a curved stretch one sample per chord that keeps within CHORD_PX of the arc.
+    ``samples``: a 2D trajectory's (x, y, heading, curvature, s) or a drone's on voxels
+    (x, y, z, tx, ty, tz, curvature, s)."""
     n = len(samples)
     if n <= 2:
         return np.arange(n)
-    kappa = np.abs(samples[:, 3])
+    three = samples.shape[1] == 8
+    kappa = np.abs(samples[:, 6 if three else 3])
     curved = kappa > 1e-9
-    s = samples[:, 4]
+    s = samples[:, 7 if three else 4]
     k_max = float(kappa.max()) if curved.any() else 0.0
     keep = np.zeros(n, bool)
     keep[[0, -1]] = True
     change = np.flatnonzero(curved[1:] != curved[:-1])
     keep[change] = keep[change + 1] = True
     # A jump in place (a pivot: the same point, a new heading) keeps its ends too.
-    xy = samples[:, :2]
+    xy = samples[:, :3 if three else 2]
     still = np.flatnonzero(np.abs(np.diff(xy, axis=0)).sum(axis=1) < 1e-12)
     keep[still] = keep[still + 1] = True
     if k_max > 0:
@@ -202,6 +207,9 @@ class TrajectoryLayer:
             self._draw(res)
 
     def _draw(self, res: TrajectoryResult) -> None:
+        if res.agents[0].trajectory.samples.shape[1] == 8:
+            self._draw_3d(res)
+            return
         side = max(self.view.side, 1)
         cell = WORLD / side
         px = SCREEN_PX / side
@@ -224,6 +232,59 @@ class TrajectoryLayer:
                     thickness=max(1.5, 0.6 * thick), thickness_units="screen")
                 self.traffic.add("trajectory", segs.nbytes)
         self._draw_marks(res, cell)
+
+    def _draw_3d(self, res: TrajectoryResult) -> None:
+        """A drone's trajectory on voxels: each agent's curve a 3D line through the voxel
+        centres' space (the path's frame: no lift), its violations and pivots points where
+        they are.  No footprint: the robot's ball swept along the curve would hide the
+        voxels it flies between; the certificate in the panel gives its clearances.  A curve
+        of more than MAX_LINE_SEGMENTS points in all is thinned evenly (iteration 6)."""
+        side = max(self.view.side, 1)
+        cell = WORLD / side
+        px = SCREEN_PX_3D / side
+        thick = float(self.view.path.style.get("thickness", 3.0))
+        keeps = [drawn_indices(np.asarray(a.trajectory.samples, np.float64), px)
+                 for a in res.agents]
+        total = sum(len(k) for k in keeps)
+        if total > MAX_LINE_SEGMENTS:
+            keeps = [thin(k, max(2, MAX_LINE_SEGMENTS * len(k) // total)) for k in keeps]
+        self.footprint_texels = 0
+        self.raster = np.zeros((0, 0), np.uint8)
+        for a, keep in zip(res.agents, keeps):
+            samples = np.asarray(a.trajectory.samples, np.float64)
+            i = 0 if a.agent is None else int(a.agent)
+            if len(keep) < 2:
+                continue
+            pts = (samples[keep, :3] * cell).astype(np.float32)
+            segs = np.ascontiguousarray(np.stack([pts[:-1], pts[1:]], axis=1))
+            self.lines[i] = self.scene.add_line_segments(
+                f"/trajectory/curve/{i}", segs, agent_rgb(a.agent)[0],
+                thickness=max(1.5, 0.6 * thick), thickness_units="screen")
+            self.traffic.add("trajectory", segs.nbytes)
+        size = max(0.22 * cell, WORLD / 300)
+        bad = []
+        for a in res.agents:
+            samples = np.asarray(a.trajectory.samples, np.float64)
+            idx = np.unique(np.array([v.sample for v in a.certificate.violations], np.int64))
+            idx = idx[(idx >= 0) & (idx < len(samples))]
+            if len(idx):
+                bad.append(samples[idx, :3])
+        if bad:
+            xyz = np.concatenate(bad)
+            pts = (xyz[thin(np.arange(len(xyz)), MAX_MARKS)] * cell).astype(np.float32)
+            self.violations = self.scene.add_point_cloud(
+                "/trajectory/violations", pts, VIOLATION_RGB, point_size=size,
+                point_shape="circle", point_shading="flat", precision="float32")
+            self.traffic.add("trajectory", pts.nbytes)
+        for kind, (rgb, shape) in FALLBACK_STYLE.items():
+            where = [(f.x, f.y, f.z) for a in res.agents for f in a.trajectory.fallbacks
+                     if f.kind == kind]
+            if where:
+                pts = (np.asarray(where, np.float64) * cell).astype(np.float32)
+                self.fallbacks[kind] = self.scene.add_point_cloud(
+                    f"/trajectory/fallback_{kind}", pts, rgb, point_size=size,
+                    point_shape=shape, point_shading="flat", precision="float32")
+                self.traffic.add("trajectory", pts.nbytes)
 
     def _draw_footprint(self, res: TrajectoryResult, side: int,
                         paint_curve: list[bool]) -> None:

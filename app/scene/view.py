@@ -681,6 +681,7 @@ class SceneView:
             self._update_markers(snap)
         self.voxels.update(snap, show_truth=self.show_truth, show_free=self.show_free,
                            xray=self.xray, slice_z=self.slice_z)
+        self.trajectory.update(snap, self._grid_key, 0.0)  # in the voxels' own space
         self.compare_vox.update(snap, self._grid_key, show_truth=self.show_truth,
                                 show_free=self.show_free, xray=self.xray,
                                 slice_z=self.slice_z, text=text)

@@ -161,8 +161,8 @@ def smooth_snapshot(snap, settings: TrajectorySettings, key: tuple | None = None
     from sfc_core.trajectory import certify, smooth
 
     cells = np.asarray(snap.cells)
-    if cells.ndim == 2 and cells.shape[1] != 2:
-        return done(note="voxels: trajectories are smoothed in the plane (a 2D curve)")
+    if cells.ndim == 2 and cells.shape[1] == 3:
+        return _smooth_voxels(snap, settings, cells, done)
     detected_xy = cells[np.asarray(snap.detected, bool)]
     truth_xy = cells[np.asarray(snap.blocked, bool)]
     out = []
@@ -182,6 +182,36 @@ def smooth_snapshot(snap, settings: TrajectorySettings, key: tuple | None = None
             return done(error=in_our_words(str(e)))
         except NotImplementedError as e:
             return done(error=f"trajectory method: {settings.method} is not available ({e})")
+        out.append(AgentTrajectory(agent, traj, cert, len(path)))
+    if not out:
+        return done(note="the path has one waypoint so far: step the run to smooth it")
+    return done(out)
+
+
+def _smooth_voxels(snap, settings: TrajectorySettings, cells: np.ndarray, done
+                   ) -> TrajectoryResult:
+    """``smooth_snapshot`` on voxels: a drone's (``sfc_core.trajectory.smooth3``: arc
+    fillets in the plane of each turn, pivots at dead ends), certified against the voxels
+    detected by t and the ground truth then (``certify3``), as ``smooth`` does on voxels."""
+    from sfc_core.trajectory import smooth3
+    from sfc_core.trajectory.certificate3d import certify3
+
+    detected = cells[np.asarray(snap.detected, bool)]
+    truth = cells[np.asarray(snap.blocked, bool)]
+    side = (int(snap.side),) * 3
+    out = []
+    for agent, path in _paths(snap):
+        if len(path) < 2:
+            continue
+        try:
+            traj = smooth3(cells[path].astype(np.float64) + 0.5, method=settings.method,
+                           turning_radius=settings.turning_radius, reverse=settings.reverse)
+            cert = certify3(traj, detected=detected, truth=truth,
+                            free=np.unique(cells[path], axis=0),
+                            robot_radius=settings.robot_radius,
+                            turning_radius=settings.turning_radius, side=side)
+        except ValueError as e:
+            return done(error=in_our_words(str(e)))
         out.append(AgentTrajectory(agent, traj, cert, len(path)))
     if not out:
         return done(note="the path has one waypoint so far: step the run to smooth it")
@@ -322,15 +352,18 @@ def trajectory_json(res: TrajectoryResult) -> bytes:
 
 def trajectory_csv(res: TrajectoryResult) -> bytes:
     """The samples as the CLI's ``smooth -o traj.csv`` writes them: x, y, heading, curvature,
-    s, gear; with several agents an ``agent`` column first."""
+    s, gear (on voxels x, y, z, tx, ty, tz, curvature, s, gear); with several agents an
+    ``agent`` column first."""
     res = _usable(res, "download trajectory CSV")
     several = len(res.agents) > 1
+    three = res.agents[0].trajectory.samples.shape[1] == 8  # a drone's, on voxels
+    columns = "x,y,z,tx,ty,tz,curvature,s" if three else "x,y,heading,curvature,s"
     out = io.StringIO()
-    out.write(("agent," if several else "") + "x,y,heading,curvature,s,gear\n")
+    out.write(("agent," if several else "") + columns + ",gear\n")
     for i, a in enumerate(res.agents):
         traj = a.trajectory
         table = np.column_stack([traj.samples, traj.gears])
-        fmt = ["%.9g"] * 5 + ["%d"]
+        fmt = ["%.9g"] * traj.samples.shape[1] + ["%d"]
         if several:
             table = np.column_stack([np.full(len(table), i), table])
             fmt = ["%d", *fmt]

@@ -162,14 +162,12 @@ def smooth_run(result: RunResult | TeamResult, *, method: str = "arc",
     return out
 
 
-def _smooth_voxels(result: RunResult | TeamResult, cells: np.ndarray, *, method: str,
-                   turning_radius: float | None, robot_radius: float, speed: float,
-                   turn_rate: float | None, spacing: float, reverse: bool, fallback: str
-                   ) -> list[tuple[Any, Certificate]]:
-    """``smooth_run`` on voxels (a drone): ``arc`` fillets in the plane of each turn
-    (``arc3d``), pivots at reversals, certified against the voxels (``certify3``)."""
+def smooth3(centres: np.ndarray, *, method: str = "arc", turning_radius: float | None = None,
+            spacing: float = MAX_SPACING, reverse: bool = False, fallback: str = "pivot"):
+    """A drone's trajectory through the voxel centres ``centres`` (P, 3): ``arc`` fillets in
+    the plane of each turn, pivots at reversals (``arc3d``); ValueError naming the field
+    for a ground robot's method, fallback or reversing, or an R out of arc's range."""
     from .arc3d import arc3d_trajectory
-    from .certificate3d import certify3
 
     if method != "arc":
         raise ValueError(f"method: {method} is a ground robot's (in the plane); on voxels "
@@ -181,14 +179,27 @@ def _smooth_voxels(result: RunResult | TeamResult, cells: np.ndarray, *, method:
         raise ValueError("reverse: a drone on voxels flies forwards; leave --reverse out")
     _check(method, turning_radius, spacing, fallback)
     r = 0.5 if turning_radius is None else float(turning_radius)
+    centres = np.asarray(centres, np.float64).reshape(-1, 3)
+    length = float(np.linalg.norm(np.diff(centres, axis=0), axis=1).sum())
+    _check_samples(length, spacing, len(centres), "", None)
+    return arc3d_trajectory(centres, r, spacing)
+
+
+def _smooth_voxels(result: RunResult | TeamResult, cells: np.ndarray, *, method: str,
+                   turning_radius: float | None, robot_radius: float, speed: float,
+                   turn_rate: float | None, spacing: float, reverse: bool, fallback: str
+                   ) -> list[tuple[Any, Certificate]]:
+    """``smooth_run`` on voxels (a drone): ``arc`` fillets in the plane of each turn
+    (``arc3d``), pivots at reversals, certified against the voxels (``certify3``)."""
+    from .certificate3d import certify3
+
+    r = 0.5 if turning_radius is None else float(turning_radius)
     side = tuple(int(cells[:, e].max()) + 1 for e in range(3))
     truth = cells[np.asarray(result.planner.blocked, dtype=bool)]
     out: list[tuple[Any, Certificate]] = []
     for path, detected in _agents(result):
-        centres = cells[path] + 0.5
-        length = float(np.linalg.norm(np.diff(centres, axis=0), axis=1).sum())
-        _check_samples(length, spacing, len(centres), "", None)
-        traj = arc3d_trajectory(centres, r, spacing)
+        traj = smooth3(cells[path] + 0.5, method=method, turning_radius=turning_radius,
+                       spacing=spacing, reverse=reverse, fallback=fallback)
         cert = certify3(traj, detected=cells[detected], truth=truth,
                         free=cells[np.unique(path)], robot_radius=robot_radius,
                         turning_radius=r, side=side, speed=speed,  # type: ignore[arg-type]
@@ -198,4 +209,4 @@ def _smooth_voxels(result: RunResult | TeamResult, cells: np.ndarray, *, method:
 
 
 __all__ = ["Certificate", "Fallback", "METHODS", "Trajectory", "Violation", "certify",
-           "smooth", "smooth_run"]
+           "smooth", "smooth3", "smooth_run"]

@@ -107,6 +107,31 @@ def test_voxels_step_slice_xray_click(page, shots_dir):
     snap = page.wait_server(lambda s: s.t >= 5, what="five steps")
     page.wait_frames(3)
     assert view.voxels.visited.count == len(np.unique(snap.path))
+    # The drone's trajectory (issue 26): Show trajectory draws the smoothed curve in 3D;
+    # its vertices, read from the page's scene, are the smoothed samples in voxel space
+    # (the ones a line needs on screen), and it climbs out of the start's layer.
+    from app.scene.trajectory import SCREEN_PX_3D, drawn_indices
+
+    ctl.step(55)
+    snap = page.wait_server(lambda s: s.t >= 60, what="sixty steps")
+    pg.get_by_label("Show trajectory", exact=True).check()
+    page.wait_text("max curvature")
+    res = page.wait_server(lambda s: view.trajectory.drawn is not None
+                           and view.trajectory.drawn.t == snap.t, what="the trajectory")
+    res = view.trajectory.drawn
+    samples = np.asarray(res.agents[0].trajectory.samples, np.float64)
+    want = samples[drawn_indices(samples, SCREEN_PX_3D / 16), :3] * view._cell
+    deadline = time.time() + 30
+    got = np.zeros((0, 3))
+    while time.time() < deadline:
+        got = np.asarray(pg.evaluate(_CURVE_JS) or [], np.float64).reshape(-1, 3)
+        if got.shape == want.shape and np.allclose(got, want, atol=1e-3):
+            break
+        time.sleep(0.2)
+    np.testing.assert_allclose(got, want, atol=1e-3)
+    assert np.ptp(got[:, 2]) >= view._cell  # a 3D line, not one in a plane
+    pg.screenshot(path=str(shots_dir / "voxels_trajectory.png"))
+    pg.get_by_label("Show trajectory", exact=True).uncheck()
     # X-ray: on at first (the obstacles translucent, so the run shows through them); off
     # makes them solid, and the picture changes.
     pg.get_by_role("tab", name="View").click()
@@ -291,5 +316,30 @@ _B_MARKERS_JS = """(k) => {
                                     if (n === cube) break; n = n.parent; }
                         if (n === cube) out[i] = [v.x, v.y, v.z]; });
   }
+  return out;
+}"""
+
+
+# The trajectory's curve where the page draws it: its polyline's vertices (each segment's
+# start, then the last one's end) in the scene's z-up coordinates (viser's root node).
+_CURVE_JS = """() => {
+  const m = window.__viserMutable, root = m.nodeRefFromName[''];
+  const h = m.nodeRefFromName['/trajectory/curve/0'];
+  if (!h || !root) return null;
+  let out = null;
+  h.traverse((o) => {
+    const at = o.geometry && o.geometry.attributes;
+    if (out || !at || !at.instanceStart) return;
+    const put = (a, i) => {
+      const v = new o.position.constructor(a.getX(i), a.getY(i), a.getZ(i));
+      o.localToWorld(v);
+      root.worldToLocal(v);
+      out.push([v.x, v.y, v.z]);
+    };
+    out = [];
+    const n = at.instanceStart.count;
+    for (let i = 0; i < n; i++) put(at.instanceStart, i);
+    if (n) put(at.instanceEnd, n - 1);
+  });
   return out;
 }"""

@@ -14,7 +14,9 @@ from app.scene.geometry import WORLD
 from app.scene.palette import AGENT_COLOURS
 from app.scene.trajectory import (
     CHORD_PX,
+    MAX_LINE_SEGMENTS,
     SCREEN_PX,
+    SCREEN_PX_3D,
     agent_rgb,
     drawn_indices,
     stamp_discs,
@@ -214,3 +216,53 @@ def test_each_method_draws_and_a_switch_to_dubins_takes_its_r(app) -> None:
         assert cert.curvature_limit == pytest.approx(1 / res.settings.turning_radius)
         assert layer.lines[0] is not None
     assert res.settings.turning_radius == 0.5  # back on arc: its default again
+
+
+def test_a_drones_trajectory_on_voxels_is_drawn_in_3d_on_smooths_samples(app) -> None:
+    """On voxels (issue 26) the curve is a 3D line whose every vertex is one of the samples
+    ``smooth --json`` gives for the same run (in the voxels' own space), both ends and
+    every pivot included; the certificate in the panel is the CLI's; no footprint."""
+    import json
+
+    from helpers import STATIC, run_cli
+
+    c = app.controller
+    c.load_static("warehouse_3d")
+    c.run_to_end()
+    layer = _show(app)
+    doc = json.loads(run_cli("smooth", str(STATIC / "warehouse_3d.json"), "--json").stdout)
+    assert doc["dim"] == 3 and layer.drawn is not None and len(layer.drawn.agents) == 1
+    samples = np.asarray(doc["samples"], np.float64)
+    cell = WORLD / 16
+    segs = np.asarray(layer.lines[0].points, np.float64)
+    pts = np.concatenate([segs[:1, 0], segs[:, 1]]) / cell  # the line's vertices, in voxels
+    assert np.array_equal(segs[1:, 0], segs[:-1, 1])  # one unbroken polyline
+    keep = drawn_indices(samples, SCREEN_PX_3D / 16)
+    assert len(keep) <= MAX_LINE_SEGMENTS  # else thinned evenly: not what is read here
+    np.testing.assert_allclose(pts, samples[keep, :3], atol=1e-5)
+    assert len(keep) > 100 and keep[0] == 0 and keep[-1] == len(samples) - 1
+    # the line leaves the plane: it climbs through the warehouse's floors
+    assert np.ptp(pts[:, 2]) > 5
+    # every vertex between two kept samples is within a third of a pixel of the arc
+    worst = 0.0
+    for i, j in zip(keep[:-1], keep[1:]):
+        seg = samples[i:j + 1, :3]
+        ab = seg[-1] - seg[0]
+        t = np.clip(((seg - seg[0]) @ ab) / max(float(ab @ ab), 1e-300), 0.0, 1.0)
+        worst = max(worst, float(np.linalg.norm(seg - (seg[0] + t[:, None] * ab),
+                                                axis=1).max()))
+    assert worst * SCREEN_PX_3D / 16 <= CHORD_PX + 1e-6
+    pivots = [f for f in doc["fallbacks"] if f["kind"] == "pivot"]
+    if pivots:
+        drawn = np.asarray(layer.fallbacks["pivot"].points, np.float64) / cell
+        np.testing.assert_allclose(drawn, [[f["x"], f["y"], f["z"]] for f in pivots],
+                                   atol=1e-5)
+    assert layer.footprint is None and layer.violations is None
+    cert = doc["certificate"]
+    mine = layer.drawn.agents[0].certificate
+    assert mine.coverage_loss == cert["coverage_loss"] == 0 and cert["violations"] == []
+    assert mine.length == pytest.approx(cert["length"])
+    assert mine.min_clearance_truth == pytest.approx(cert["min_clearance_truth"])
+    text = app.panel.run.trajectory_md.content
+    assert "**Trajectory** (arc, R = 0.5, a = 0.25)" in text and "⚠" not in text
+    assert f"{cert['length']:,.2f}" in text and f"{len(pivots)} pivot" in text

@@ -192,8 +192,21 @@ def test_nothing_to_smooth_says_so(app) -> None:
         trajectory_csv(res)
 
 
-def test_voxels_get_a_note_not_a_trajectory(app) -> None:
-    """A 3D run has no planar trajectory: the folder says so instead of failing."""
+def test_voxels_get_a_drones_trajectory_as_smooth_gives_it(app) -> None:
+    """On voxels (issue 26) the folder smooths a drone's trajectory (arc fillets in 3D):
+    at the end of the run its samples and certificate are ``smooth_run``'s (the CLI's);
+    a ground robot's method is refused in one line naming the field; the CSV download has
+    the 3D columns."""
     snap = _finished(app, "warehouse_3d")
     res = smooth_snapshot(snap, TrajectorySettings())
-    assert not res.agents and not res.error and "voxels" in res.note
+    assert not res.error and not res.note and len(res.agents) == 1
+    mine = res.agents[0]
+    (traj, cert), = smooth_run(run_scenario(load_scenario(STATIC / "warehouse_3d.json")))
+    np.testing.assert_array_equal(mine.trajectory.samples, traj.samples)
+    assert mine.trajectory.samples.shape[1] == 8
+    assert mine.certificate.as_dict() == cert.as_dict()
+    assert trajectory_csv(res).decode().splitlines()[0] == "x,y,z,tx,ty,tz,curvature,s,gear"
+    doc = json.loads(trajectory_json(res))
+    assert doc["dim"] == 3 and len(doc["samples"]) == len(traj.samples)
+    bad = smooth_snapshot(snap, TrajectorySettings(method="dubins", turning_radius=0.6))
+    assert not bad.agents and bad.error.startswith("trajectory method: dubins is a ground")
