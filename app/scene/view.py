@@ -558,7 +558,7 @@ class SceneView:
         if self._flat_view() and self.camera_follow.active:
             pose = zoomed_pose(pose, self.camera_follow.zoom, self._view_centre())
         elif (self._flat_view() or (self._wide and not self.mode_3d)) \
-                and self.scene_legend.enabled:
+                and self.scene_legend.enabled and not self.voxel_mode:  # (voxels: none)
             pose = framing(pose, aspect, self.scene_legend.rows, self.scene_legend.x,
                            wide=self._wide, scale=self.scene_legend.scale)
         target = self.server.initial_camera if camera is None else camera
