@@ -234,8 +234,9 @@ class Markers:
         sc = self.scene
         self.agent = add_agent_marker(sc, f"{self.marks_root}/agent", self.agent_rgb, m)
         self.start = sc.add_point_cloud(
-            f"{self.marks_root}/start", at(FAR), START_RGB, point_size=max(m * 0.8, 0.0084 * WORLD * 1.2),
-            point_shape="diamond", point_shading="flat", precision="float32")
+            f"{self.marks_root}/start", at(FAR), START_RGB,
+            point_size=max(m * 0.8, 0.0084 * WORLD * 1.2), point_shape="diamond",
+            point_shading="flat", precision="float32")
         self.agent_shown = True
         self.p_r.build(cell, route_thickness)
         self._marks = None
