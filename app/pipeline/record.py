@@ -1,7 +1,9 @@
 """Recorded runs, for ``sfc-viewer record`` and the viewer's Record button alike: a run
 rendered frame by frame as the viewer draws it (cells in the viewer's palette, the faint
 curve, the bold modified path, the agent c, the target p and the route R) into a GIF, or an
-MP4 where imageio-ffmpeg is installed (the ``[figures]`` extra).
+MP4 where imageio-ffmpeg is installed (the ``[figures]`` extra).  A recording carries no
+panel, so each frame has the legend of what it draws (issue 22 §2) in a column right of the
+grid: only the entries that frame shows, in its colours, never a colour code.
 
 Every frame is read off the viewer's own timeline (``app.session.timeline.Run``: its walker,
 path, route and ground truth at t) and coloured by the viewer's ``cell_states``, so nothing
@@ -22,8 +24,9 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from app.scene.palette import (AGENT_RGB, CURVE_RGB, DETECTED, GRIDLINE, PALETTE, PATH_RGB,
-                               ROUTE_RGB, START_RGB)
+from app.scene.palette import (AGENT_RGB, CURVE_RGB, DETECTED, FREE, FRONTIER, FRONTIER_TRUTH,
+                               GRIDLINE, HEAT, PALETTE, PATH_RGB, ROUTE_RGB, START_RGB, TRUTH,
+                               VISIT0)
 from app.scene.texture import cell_states
 
 FORMATS = (".gif", ".mp4")
@@ -44,6 +47,32 @@ PATH_I, ROUTE_I, AGENT_I, START_I, TEXT_I, WHITE_I = range(2 * NB, 2 * NB + 6)
 REC_PALETTE = np.concatenate([PALETTE, _BLEND, np.array(
     [PATH_RGB, ROUTE_RGB, AGENT_RGB, START_RGB, (0x26, 0x32, 0x38), (0xFF, 0xFF, 0xFF)],
     np.uint8)])
+
+
+# The legend's rows: (role, words); a role is drawn when the frame shows it.
+LEGEND_ROWS = (
+    ("free", "not yet known"), ("truth", "blocked, not yet detected"),
+    ("detected", "detected obstacle, in O"), ("frontier", "frontier A(V, G) - O"),
+    ("frontier_truth", "frontier cell, in fact blocked"),
+    ("visited", "visited, in V (darker: more)"), ("curve", "the space-filling curve"),
+    ("path", "modified path"), ("route", "route R to the cell before p"),
+    ("target", "target p, sensed next"), ("agent", "agent c"), ("start", "start"))
+_CELL_ROLES = {"free": FREE, "truth": TRUTH, "detected": DETECTED, "frontier": FRONTIER,
+               "frontier_truth": FRONTIER_TRUTH}
+
+
+def legend_font_px(size: int) -> int:
+    """The legend's type size for a grid ``size`` px wide."""
+    return int(min(max(size / 50, 11), 24))
+
+
+def legend_width(size: int) -> int:
+    """The legend column's width (even: an mp4's yuv420p needs even sides)."""
+    return legend_font_px(size) * 19 // 2 * 2
+
+
+def legend_height(size: int) -> int:
+    return (len(LEGEND_ROWS) * legend_font_px(size) * 3 // 2 + 16) // 2 * 2
 
 
 class RecordError(ValueError):
@@ -119,7 +148,9 @@ class FrameRenderer:
         s = int(options.size) // 2 * 2  # even sides: an mp4's yuv420p needs them
         self.s = s
         self.cell_px = s / side
-        self.height = s + HEADER_PX
+        self.legend_w = legend_width(s)
+        self.height = max(s, legend_height(s)) + HEADER_PX
+        self.width = s + self.legend_w
         # where each pixel of the square lands on the finest lattice; row 0 is the top
         # (largest y), as on the screen
         pix = (np.arange(s) * side) // s
@@ -154,6 +185,8 @@ class FrameRenderer:
         self._path_draw = ImageDraw.Draw(self._path_img)
         self._path_drawn = 0  # path points already painted into _path_img
         self.font = self._font(15)
+        self.legend_font = self._font(legend_font_px(s))
+        self.legend_roles: tuple[str, ...] = ()  # the last frame's legend (tests read it)
 
     def _font(self, size: int):
         from PIL import ImageFont
@@ -196,8 +229,8 @@ class FrameRenderer:
             dark = states[self.own] == DETECTED
             img[self.numbers & ~dark] = TEXT_I
             img[self.numbers & dark] = WHITE_I
-        canvas = np.full((self.height, self.s), WHITE_I, np.uint8)
-        canvas[HEADER_PX:] = img
+        canvas = np.full((self.height, self.width), WHITE_I, np.uint8)
+        canvas[HEADER_PX:HEADER_PX + self.s, :self.s] = img
         im = self.Image.fromarray(canvas, "P")
         d = self.ImageDraw.Draw(im)
         off = np.array([0.0, HEADER_PX])
@@ -223,7 +256,58 @@ class FrameRenderer:
         head = f"step {state.t:,} / {state.total:,}  ·  {state.moves:,} moves"
         d.text((8, HEADER_PX / 2), f"{self.title}  ·  {head}" if self.title else head,
                fill=TEXT_I, font=self.font, anchor="lm")
+        self._draw_legend(d, state, states)
         return np.asarray(im)
+
+    def roles_shown(self, state, states: np.ndarray) -> tuple[str, ...]:
+        """The legend's roles this frame draws (``states``: its cells' palette indices)."""
+        present = set(np.unique(states).tolist())
+        shown = {r for r, i in _CELL_ROLES.items() if i in present}
+        if any(VISIT0 <= i < VISIT0 + HEAT for i in present):
+            shown.add("visited")
+        shown |= {"curve", "agent", "start"}
+        if len(state.path) > 1:
+            shown.add("path")
+        if state.route and len(state.route) >= 2:
+            shown.add("route")
+        if state.target is not None:
+            shown.add("target")
+        return tuple(r for r, _ in LEGEND_ROWS if r in shown)
+
+    def _draw_legend(self, d, state, states: np.ndarray) -> None:
+        """The legend column right of the grid: a swatch and the words of each role the
+        frame shows, top down."""
+        f = legend_font_px(self.s)
+        x0 = self.s + f // 2
+        y = HEADER_PX + f // 2
+        words = dict(LEGEND_ROWS)
+        self.legend_roles = roles = self.roles_shown(state, states)
+        for role in roles:
+            cy = y + f * 3 // 4
+            box = (x0, cy - f // 2, x0 + f, cy + f // 2)
+            if role in _CELL_ROLES:
+                d.rectangle(box, fill=_CELL_ROLES[role], outline=GRIDLINE)
+            elif role == "visited":  # the ramp, lightest to darkest
+                w = f / 3
+                for k in range(3):
+                    i = VISIT0 + round(k * (HEAT - 1) / 2)
+                    d.rectangle((x0 + k * w, box[1], x0 + (k + 1) * w, box[3]), fill=i)
+            elif role == "curve":
+                d.line((x0, cy, x0 + f, cy), fill=NB + FREE, width=max(2, f // 5))
+            elif role in ("path", "route"):
+                d.line((x0, cy, x0 + f, cy), fill=PATH_I if role == "path" else ROUTE_I,
+                       width=max(2, f // 4))
+            elif role == "target":
+                d.rectangle(box, outline=ROUTE_I, width=max(2, f // 6))
+            elif role == "agent":
+                d.ellipse(box, fill=AGENT_I)
+            else:  # the start's diamond
+                r = f / 2
+                d.polygon([(x0 + r, cy - r), (x0 + f, cy), (x0 + r, cy + r), (x0, cy)],
+                          fill=START_I)
+            d.text((x0 + f * 3 // 2, cy), words[role], fill=TEXT_I, font=self.legend_font,
+                   anchor="lm")
+            y += f * 3 // 2
 
 
 def run_state(run, t: int) -> SimpleNamespace:

@@ -10,8 +10,9 @@ from helpers import ROOT, run_cli
 pytest.importorskip("PIL")
 from PIL import Image  # noqa: E402
 
-from app.pipeline.record import (AGENT_I, PATH_I, REC_PALETTE, ROUTE_I, FrameRenderer,  # noqa: E402
-                            RecordOptions, frame_times, have_ffmpeg, run_state, scenario_run)
+from app.pipeline.record import (AGENT_I, LEGEND_ROWS, PATH_I, REC_PALETTE, ROUTE_I,  # noqa: E402
+                                 FrameRenderer, RecordOptions, frame_times, have_ffmpeg,
+                                 legend_height, legend_width, run_state, scenario_run)
 from app.scene.palette import DETECTED, PALETTE, VISIT0  # noqa: E402
 from sfc_core.scenario import load_scenario  # noqa: E402
 
@@ -31,7 +32,7 @@ def test_gif_of_example1_has_a_frame_per_event(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "67 frames of 66 events" in r.stderr
     im = Image.open(out)
-    assert im.format == "GIF" and im.size == (320, 320 + 32)
+    assert im.format == "GIF" and im.size == (320 + legend_width(320), 320 + 32)
     # the held end merges into the last frame: one frame per event count 0..66
     assert im.n_frames == 67
     im.seek(im.n_frames - 1)
@@ -77,7 +78,7 @@ def test_mp4_through_imageio_ffmpeg(tmp_path):
     import imageio_ffmpeg
 
     meta = next(imageio_ffmpeg.read_frames(str(out)))
-    assert tuple(meta["size"]) == (160, 192)
+    assert tuple(meta["size"]) == (160 + legend_width(160), max(160, legend_height(160)) + 32)
 
 
 @pytest.mark.parametrize("args, option", [
@@ -134,3 +135,26 @@ def test_mp4_on_a_full_disk_is_one_line_with_the_reason(tiny_disk):
     assert done.returncode == 1
     assert done.stderr == f"sfc-viewer: error: -o: cannot write {out}: No space left on device\n"
     assert not list(tiny_disk.iterdir())  # no half file
+
+
+def test_each_frame_has_the_legend_of_what_it_draws():
+    # A recording has no panel: the legend is in the frame, right of the grid, with only
+    # the entries that frame shows.
+    from app.scene.palette import FREE, FRONTIER
+
+    run = scenario_run(load_scenario(EX1))
+    r = FrameRenderer(run.layout, run.start, RecordOptions(size=320), "x")
+    first = r.render(run_state(run, 0))
+    roles0 = r.legend_roles
+    last = r.render(run_state(run, run.total))
+    roles1 = r.legend_roles
+    assert {"free", "frontier", "truth", "agent", "start", "curve"} <= set(roles0)
+    assert not {"detected", "path"} & set(roles0)
+    assert {"detected", "path", "visited"} <= set(roles1)
+    assert not {"free", "frontier", "target", "route"} & set(roles1)
+    assert set(roles0) | set(roles1) <= {role for role, _ in LEGEND_ROWS}
+    # ... drawn there: each row's swatch in its colour in the legend's column
+    col0, col1 = first[:, 320:], last[:, 320:]
+    assert (col0 == FREE).any() and (col0 == FRONTIER).any() and not (col0 == DETECTED).any()
+    assert (col1 == DETECTED).any() and (col1 == PATH_I).any() and not (col1 == FRONTIER).any()
+    assert first.shape == (320 + 32, 320 + legend_width(320))
