@@ -524,6 +524,17 @@ class SingleCheck:
         out = [k for k in ks if self.pr.ok(k, marks[0], marks[1])]
         return (out, "") if out else ([], self.pr.why(ks, marks[0], marks[1]))
 
+    def unseen_routes(self, seen: list[int]) -> list[int]:
+        """The prefixes at which R comes or goes (the first step of a detour of more than
+        one step, and the step after it ends, when R must be hidden again) that no frame
+        was matched at: a check that saw none of them says nothing of R's timing (on
+        Example 1 R is drawn at three prefixes only)."""
+        r = self.pr.r
+        edges = [k for k in range(1, self.run.events + 1)
+                 if (len(r[k]) > 2) != (len(r[k - 1]) > 2)]
+        got = set(seen)
+        return [k for k in edges if k not in got]
+
     def is_final(self, frames: list[Frame], marks: list[list[int]]) -> tuple[bool, str]:
         ks, why = self.match(frames, marks)
         m = self.matcher
@@ -591,7 +602,9 @@ class TeamCheck:
     agent i's marker (``/marks/agents/i``) stands on ``positions[i][t]``, the movers'
     markers (``/marks/movers``) on the movers' cells at t, and every cell read is step t's
     coarse class (``classes``): visited (some agent has stood on it by t), in O, on the
-    frontier A(V, G) - O (a 4-neighbour of V in neither), or none of these.
+    frontier A(V, G) - O (a 4-neighbour of V in neither), or none of these; and each
+    agent's own target p and route R (``/marks/agents_target/i``, ``/path/agents_route/i``)
+    hold at t (``pr_faults``).
 
     O's steps are read off the document where it has them: a changing map's
     ``detected_at`` (a detection at step s shows from s + 1; the cell goes back into the
@@ -611,7 +624,11 @@ class TeamCheck:
         k = len(self.pos)
         self.marks = tuple(f"/marks/agents/{i}" for i in range(k)) + (
             ("/marks/movers",) if movers else ())
+        self.pr_at = len(self.marks)  # each agent's p and R follow: (p, R) per agent
+        self.marks += tuple(x for i in range(k)
+                            for x in (f"/marks/agents_target/{i}", f"/path/agents_route/{i}"))
         self.mark_grid = (0,) * len(self.marks)
+        self.mark_kind = ("point",) * self.pr_at + ("square", "route") * k
         self.movers = None
         if movers:
             mv = [np.asarray(m, np.int64) for m in doc["movers"]]
@@ -681,7 +698,47 @@ class TeamCheck:
                             for m in self.movers])
         return ok
 
+    def pr_faults(self, t: int, marks: list[list[int]]) -> list[str]:
+        """What is wrong with the agents' own p and R as drawn, at step t.  The run
+        document has no agent's target, so p and R are held to what Algorithm 1 makes
+        them: p is not yet visited (a p drawn a step late stands on the cell just reached);
+        R, drawn once per detour, ends on p, runs between 4-neighbours through visited
+        cells and has the agent on it at least two steps before p (R is hidden for the
+        last step, so an R a step late shows the agent one step from p)."""
+        out = []
+        vis = self.visited[t]
+        xy = self.run.cells
+        for i in range(len(self.pos)):
+            p, r = marks[self.pr_at + 2 * i], marks[self.pr_at + 2 * i + 1]
+            if len(p) > 1:
+                out.append(f"agent {i}: p on {p}")
+            elif p and vis[p[0]]:
+                out.append(f"agent {i}: p on {p[0]}, visited by step {t}")
+            if not r:
+                continue
+            pos = int(self.pos[i][t])
+            if not p or r[-1] != p[0]:
+                out.append(f"agent {i}: R {r} does not end on p {p}")
+            elif not vis[r[:-1]].all():
+                out.append(f"agent {i}: R {r} runs through unvisited cells")
+            elif pos not in r[:-2]:
+                out.append(f"agent {i}: on {pos}, not two steps or more before p on R {r}")
+            elif (np.abs(np.diff(xy[r], axis=0)).sum(axis=1) != 1).any():
+                out.append(f"agent {i}: R {r} joins cells that are not neighbours")
+        return out
+
     def match(self, frames: list[Frame], marks: list[list[int]]) -> tuple[list[int], str]:
+        got, why = self._match_cells(frames, marks)
+        if not got:
+            return got, why
+        ok = [t for t in got if not self.pr_faults(t, marks)]
+        if ok:
+            return ok, ""
+        return [], f"at step {got[0]} the agents' p and R are wrong: " + "; ".join(
+            self.pr_faults(got[0], marks)[:4])
+
+    def _match_cells(self, frames: list[Frame], marks: list[list[int]]
+                     ) -> tuple[list[int], str]:
         f = frames[0]
         ts = np.flatnonzero(self._marks_at(marks))
         if not len(ts):
@@ -784,11 +841,13 @@ def _check_frames(pages, check, *, max_seconds: float = 40.0
 
 
 def play(pages, run, shots_dir, label: str, speed: float, *, min_frames: int,
-         finish: bool = True, max_seconds: float = 40.0, check=None) -> list[int]:
+         finish: bool = True, max_seconds: float = 40.0, check=None,
+         routes_seen: bool = False) -> list[int]:
     """Play the loaded run at ``speed`` on the controller; every frame each page renders
     must be one state of ``run`` (``check``, by default ``SingleCheck(run)``; never going
-    back), and with ``finish`` the finished run's last frame the final state.  Returns the
-    clock values seen."""
+    back), and with ``finish`` the finished run's last frame the final state;
+    ``routes_seen``: frames at every prefix where R comes or goes were checked (slow
+    enough that no state is skipped).  Returns the clock values seen."""
     check = SingleCheck(run) if check is None else check
     c = pages[0].app.controller
     for p in pages:
@@ -803,6 +862,9 @@ def play(pages, run, shots_dir, label: str, speed: float, *, min_frames: int,
                       "state of the run:\n" + "\n".join(fails[:10])
     assert len(seen) >= min_frames, f"only {len(seen)} frames rendered"
     assert len(set(seen)) >= min(3, len(seen)), f"the frames saw too little: {seen}"
+    if routes_seen:
+        missed = check.unseen_routes(seen)
+        assert not missed, f"no frame was checked at the prefixes {missed}, where R comes or goes"
     if finish:
         assert c.snapshot().mode.value == "finished", "the run did not finish"
         for i, fm in enumerate(last):

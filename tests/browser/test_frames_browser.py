@@ -32,7 +32,10 @@ def test_every_frame_is_one_state_example1(page, tmp_path, shots_dir, speed, min
     run = _example1(page, tmp_path)
     assert run.events == 66
     page.page.get_by_role("tab", name="Run").click()
-    play([page], run, shots_dir, f"example1_{speed}", speed, min_frames=min_frames)
+    # At 5 steps/s every state is drawn (about 2 frames each): R's timing is read where it
+    # comes and goes, so R drawn a step late fails (shown with R from the snapshot before).
+    play([page], run, shots_dir, f"example1_{speed}", speed, min_frames=min_frames,
+         routes_seen=speed <= 5)
 
 
 def test_every_frame_is_one_state_64x64_20_percent(page, tmp_path, shots_dir):
