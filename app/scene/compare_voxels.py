@@ -8,7 +8,8 @@ Everything of B's lies under the frame ``/compare_vox`` at (``COMPARE_RIGHT``, 0
 same local coordinates as A's cube ([0, WORLD] cubed), and is drawn in the frame A's cube
 is, so the two cubes always show the same step of the shared clock.  The camera frames both
 (``voxels.voxel_camera_pose(wide=True)``).  B's waypoints are its own curve's: a B on
-another 3D curve numbers the same voxels otherwise.
+another 3D curve numbers the same voxels otherwise.  Compare layout "overlay" draws B's
+path, agents, p and R over A's cube instead, a fifth of a voxel aside, and no cube of B's.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from .compare_grid import run_title
 from .geometry import WORLD, Z_MARK
 from .markers import Markers
 from .palette import COMPARE_RGB, ROUTE_B_RGB, TARGET_B_RGB
-from .path import sync_path
+from .path import COMPARE_OFFSET, sync_path
 from .voxels import COMPARE_RIGHT, VoxelLayers
 
 if TYPE_CHECKING:
@@ -78,7 +79,8 @@ class CompareVoxels:
         self.numbers_b = sc.add_label(f"{ROOT}/numbers", "", position=(0.0, 0.0, 0.0),
                                       anchor="top-left", font_screen_scale=0.9)
         self.shown = False
-        self.key: tuple | None = None  # (A's grid key, B's curve, iteration, side) drawn
+        self.overlay = False  # B drawn over A's cube (Compare layout "overlay")
+        self.key: tuple | None = None  # (A's grid key, B's lattice, overlay) drawn
         self.centres = np.zeros((0, 3), np.float32)  # B's voxel centres, in the cube
         self.grid = np.zeros((0, 0, 0), np.int64)  # B's [z, y, x] -> waypoint
         self._drawn = np.zeros(0, np.int32)
@@ -114,21 +116,38 @@ class CompareVoxels:
         self.voxels.build(_RunB(cmp, 0, 1.0, self.grid), self.centres, c)
         self.titles = ()
 
+    @property
+    def wide(self) -> bool:
+        """Whether two cubes are drawn side by side (the camera frames both)."""
+        return self.shown and not self.overlay
+
     def update(self, snap, grid_key, *, show_truth: bool, show_free: bool, xray: bool,
-               slice_z: int | None, text: bool = True) -> None:
+               slice_z: int | None, text: bool = True, overlay: bool = False) -> None:
         """Draw run B (``snap.compare``, None: take B's cube away) at the step A's cube is
-        drawn at; ``text``: bring the titles up to date (as ``CompareGrid.update``)."""
+        drawn at; ``text``: bring the titles up to date (as ``CompareGrid.update``);
+        ``overlay`` (Compare layout "overlay"): no cube of B's, its path, agents, p and R
+        over A's cube, a fifth of a voxel aside on every axis (``path.COMPARE_OFFSET``), so
+        that where both runs fly the same step both lines show."""
         cmp = snap.compare
         if cmp is None:
             self.hide()
             return
-        key = (grid_key, cmp.curve, cmp.iteration, cmp.side)
+        key = (grid_key, cmp.curve, cmp.iteration, cmp.side, overlay)
         if key != self.key:
             self._build(cmp, key)
+            self.overlay = overlay
+            if overlay:  # B's cells are A's: only its thinner path and its marks
+                self.voxels.remove()
+                self.path.style["thickness"] = max(1.5, 0.5 * self.path.style["thickness"])
+                o = COMPARE_OFFSET * WORLD / int(cmp.side)
+                self.root.position = (o, o, o)
+            else:
+                self.root.position = (COMPARE_RIGHT, 0.0, 0.0)
+            self.shown = False
         if not self.shown:
             self.shown = True
             self.root.visible = True
-            self.title_a.visible = self.numbers_a.visible = True
+            self.title_a.visible = self.numbers_a.visible = not overlay
         b = _RunB(cmp, snap.version, float(snap.speed), self.grid)
         cen = self.centres
         if cmp.agents:  # B on the shared clock: each agent's path, marker, p and R
@@ -146,6 +165,8 @@ class CompareVoxels:
             finished = bool(cmp.finished) and cmp.t >= cmp.total
             self.markers.update(b, self._centre, cen, fast=False, flicker=False,
                                 finished=finished)
+        if overlay:
+            return
         self.voxels.update(b, show_truth=show_truth, show_free=show_free, xray=xray,
                            slice_z=slice_z)
         if not text and self.titles:

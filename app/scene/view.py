@@ -807,9 +807,10 @@ class SceneView:
         self.trajectory.update(snap, self._grid_key, 0.0)  # in the voxels' own space
         self.compare_vox.update(snap, self._grid_key, show_truth=self.show_truth,
                                 show_free=self.show_free, xray=self.xray,
-                                slice_z=self.slice_z, text=text)
-        if self.compare_vox.shown != self._wide:  # two cubes, or one again: frame them
-            self._wide = self.compare_vox.shown
+                                slice_z=self.slice_z, text=text,
+                                overlay=self.compare_layout != SIDE_BY_SIDE)
+        if self.compare_vox.wide != self._wide:  # two cubes, or one again: frame them
+            self._wide = self.compare_vox.wide
             self._point_cameras()
         if rebuilt:
             self.last_build_seconds = time.perf_counter() - t0

@@ -5,6 +5,7 @@ type checks on two steps in three (benchmarks/bench_voxels.py)."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from app.scene.voxels import CHUNK
 
@@ -88,6 +89,25 @@ def test_compare_on_voxels_draws_run_b_as_a_second_cube(app) -> None:
     # the panel's metrics table has a column for each run
     md = app.panel.run.metrics_md.content
     assert "| metric | A | B |" in md and "gilbert3d" in md
+    # Compare layout "overlay": no cube of B's; B's path and agent over A's cube, a fifth
+    # of a voxel aside on every axis, one cube framed
+    view.set_compare_layout("overlay")
+    app.refresh()
+    o = 0.2 * cell
+    assert b.shown and not b.wide and tuple(b.root.position) == pytest.approx((o, o, o))
+    assert not b.voxels.obstacles.nodes and not b.voxels.visited.nodes
+    assert not b.title_a.visible and b.path.count == len(cmp.path) - 1
+    assert view.camera_pose() == voxel_camera_pose()
+    c.step(1)
+    app.refresh()
+    cmp = c.snapshot().compare
+    agent = np.asarray(b.markers.agent.points)[0]  # in B's frame, which stands at o
+    np.testing.assert_allclose(agent, cen[cmp.current] + (0, 0, (Z_MARK + 0.002) * WORLD),
+                               atol=1e-4)
+    view.set_compare_layout("side by side")
+    app.refresh()
+    assert b.wide and b.voxels.obstacles.count == len(ob) and b.title_a.visible
+    assert view.camera_pose() == voxel_camera_pose(wide=True)
     c.set_compare(None, None)
     app.refresh()
     assert not b.shown and not b.root.visible and not b.voxels.obstacles.nodes
