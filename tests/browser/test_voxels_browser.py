@@ -107,6 +107,31 @@ def test_voxels_step_slice_xray_click(page, shots_dir):
     snap = page.wait_server(lambda s: s.t >= 5, what="five steps")
     page.wait_frames(3)
     assert view.voxels.visited.count == len(np.unique(snap.path))
+    # The drone's trajectory (issue 26): Show trajectory draws the smoothed curve in 3D;
+    # its vertices, read from the page's scene, are the smoothed samples in voxel space
+    # (the ones a line needs on screen), and it climbs out of the start's layer.
+    from app.scene.trajectory import SCREEN_PX_3D, drawn_indices
+
+    ctl.step(55)
+    snap = page.wait_server(lambda s: s.t >= 60, what="sixty steps")
+    pg.get_by_label("Show trajectory", exact=True).check()
+    page.wait_text("max curvature")
+    res = page.wait_server(lambda s: view.trajectory.drawn is not None
+                           and view.trajectory.drawn.t == snap.t, what="the trajectory")
+    res = view.trajectory.drawn
+    samples = np.asarray(res.agents[0].trajectory.samples, np.float64)
+    want = samples[drawn_indices(samples, SCREEN_PX_3D / 16), :3] * view._cell
+    deadline = time.time() + 30
+    got = np.zeros((0, 3))
+    while time.time() < deadline:
+        got = np.asarray(pg.evaluate(_CURVE_JS) or [], np.float64).reshape(-1, 3)
+        if got.shape == want.shape and np.allclose(got, want, atol=1e-3):
+            break
+        time.sleep(0.2)
+    np.testing.assert_allclose(got, want, atol=1e-3)
+    assert np.ptp(got[:, 2]) >= view._cell  # a 3D line, not one in a plane
+    pg.screenshot(path=str(shots_dir / "voxels_trajectory.png"))
+    pg.get_by_label("Show trajectory", exact=True).uncheck()
     # X-ray: on at first (the obstacles translucent, so the run shows through them); off
     # makes them solid, and the picture changes.
     pg.get_by_role("tab", name="View").click()
@@ -168,7 +193,7 @@ def test_voxels_step_slice_xray_click(page, shots_dir):
     assert not view.voxels.obstacles.nodes
 
 
-def test_uploading_warehouse_3d_draws_its_voxels(page, shots_dir):
+def test_uploading_warehouse_3d_draws_its_voxels(page, shots_dir, docs_shot):
     """A 3D scenario file through the Files tab's upload: the viewer switches to voxels and
     draws the warehouse's racks, pillars and lamp as boxes."""
     from pathlib import Path
@@ -221,6 +246,42 @@ def test_uploading_warehouse_3d_draws_its_voxels(page, shots_dir):
                                    atol=1e-3)
     assert len(view.team.layers) == 3 and not len(view._drawn_path)
     assert all(len(d) == len(a.path) for d, a in zip(view.team.drawn, snap.agents))
+    # Compare on voxels (issue 26): B on another 3D curve (B curve offers the 3D curves
+    # only), drawn as a second cube right of A's with B's three agents in their voxels of
+    # B's cube, as the page's scene has them; B's grid and both metric columns in the panel.
+    from app.scene.voxels import COMPARE_RIGHT
+
+    pg.get_by_label("B curve", exact=True).click()
+    assert pg.get_by_role("option", name="moore", exact=True).count() == 0
+    pg.get_by_role("option", name="gilbert3d", exact=True).click()
+    pg.get_by_label("Compare with run B").check()
+    page.wait_server(lambda s: s.compare is not None and s.compare.curve == "gilbert3d"
+                     and s.t == 0, what="compare on, B on gilbert3d")
+    for _ in range(3):
+        pg.get_by_role("button", name="Step", exact=True).click()
+    snap = page.wait_server(lambda s: s.t == 3 and s.compare.t == 3, what="three steps")
+    cmp = snap.compare
+    assert len(cmp.agents) == 3
+    want_b = {i: (np.asarray(cmp.cells[int(a.current)], float) + 0.5) * view._cell
+            + (COMPARE_RIGHT, 0.0, 0.0) for i, a in enumerate(cmp.agents)}
+    deadline = time.time() + 30
+    got = {}
+    while time.time() < deadline:
+        got = pg.evaluate(_B_MARKERS_JS, 3) or {}
+        if len(got) == 3 and all(np.allclose(got[str(i)], want_b[i], atol=1e-3)
+                                 for i in range(3)):
+            break
+        time.sleep(0.2)
+    body = page.wait_text("B: gilbert3d iteration 4 (16×16×16 voxels)",
+                          "A: hilbert3d, paper", "B: gilbert3d, paper")
+    pg.screenshot(path=str(shots_dir / "voxels_compare.png"))
+    docs_shot(pg, "voxels_compare")
+    assert len(got) == 3, got
+    for i in range(3):
+        np.testing.assert_allclose(got[str(i)], want_b[i], atol=1e-3)
+    assert "| metric | A | B |" not in body  # the table is rendered, not its markdown
+    assert pg.evaluate("() => !!window.__viserMutable.nodeRefFromName"
+                       "['/compare_vox/voxels/obstacles/0']")
 
 
 _MARKERS_JS = """(k) => {
@@ -233,5 +294,52 @@ _MARKERS_JS = """(k) => {
                         if (p && p.count >= 1 && !(i in out))  // the disc, not its ring
                           out[i] = [p.getX(0), p.getY(0), p.getZ(0)]; });
   }
+  return out;
+}"""
+
+
+# B's agents' markers where the page draws them: each disc's point in the scene's z-up
+# coordinates, through every node's own transform up to and including B's cube's frame
+# (which stands at COMPARE_RIGHT) and the marks' frame (which takes Z_MARK back).
+_B_MARKERS_JS = """(k) => {
+  const m = window.__viserMutable, out = {}, cube = m.nodeRefFromName['/compare_vox'];
+  if (!cube) return out;
+  for (let i = 0; i < k; i++) {
+    const g = m.nodeRefFromName['/compare_vox/marks/agents/' + i];
+    if (!g) continue;
+    g.traverse((o) => { const p = o.geometry && o.geometry.attributes &&
+                                  o.geometry.attributes.position;
+                        if (!p || p.count < 1 || (i in out)) return;
+                        const v = o.position.clone().set(p.getX(0), p.getY(0), p.getZ(0));
+                        let n = o;
+                        while (n) { n.updateMatrix(); v.applyMatrix4(n.matrix);
+                                    if (n === cube) break; n = n.parent; }
+                        if (n === cube) out[i] = [v.x, v.y, v.z]; });
+  }
+  return out;
+}"""
+
+
+# The trajectory's curve where the page draws it: its polyline's vertices (each segment's
+# start, then the last one's end) in the scene's z-up coordinates (viser's root node).
+_CURVE_JS = """() => {
+  const m = window.__viserMutable, root = m.nodeRefFromName[''];
+  const h = m.nodeRefFromName['/trajectory/curve/0'];
+  if (!h || !root) return null;
+  let out = null;
+  h.traverse((o) => {
+    const at = o.geometry && o.geometry.attributes;
+    if (out || !at || !at.instanceStart) return;
+    const put = (a, i) => {
+      const v = new o.position.constructor(a.getX(i), a.getY(i), a.getZ(i));
+      o.localToWorld(v);
+      root.worldToLocal(v);
+      out.push([v.x, v.y, v.z]);
+    };
+    out = [];
+    const n = at.instanceStart.count;
+    for (let i = 0; i < n; i++) put(at.instanceStart, i);
+    if (n) put(at.instanceEnd, n - 1);
+  });
   return out;
 }"""
