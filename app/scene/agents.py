@@ -66,7 +66,7 @@ class AgentLayers:
         self.key = None
 
     def _grow(self, k: int, colours: list[tuple[int, int, int]], size: float,
-              targets: bool) -> None:
+              targets: bool, target_colour: tuple[int, int, int] | None = None) -> None:
         while len(self.layers) < k:
             i = len(self.layers)
             layer = AppendLayer(self.view, f"{self.path_prefix}/{i}", "segments", fanout=8,
@@ -83,20 +83,23 @@ class AgentLayers:
             self.images.append(image)
             if targets:  # under /marks and /path, so 3D lifts them with the single agent's
                 tr = TargetRoute(self.scene, self.traffic, f"{self.mark_prefix}_target/{i}",
-                                 f"{self.path_prefix}_route/{i}", colours[i], colours[i])
+                                 f"{self.path_prefix}_route/{i}",
+                                 target_colour or colours[i], target_colour or colours[i])
                 tr.build(self.cell, max(2.0, self.thickness * 0.7))
                 self.targets.append(tr)
 
     def update(self, agents, centres: np.ndarray, colours: list[tuple[int, int, int]], *,
                key: tuple | None, lines: bool, lift: float = 0.0, scale: float = 1.0,
                targets: bool = False, fast: bool = False, flicker: bool = False,
-               speed: float = 1.0, long_paths: bool = False) -> None:
+               speed: float = 1.0, long_paths: bool = False,
+               target_colour: tuple[int, int, int] | None = None) -> None:
         """Draw ``agents`` (``Snapshot.agents``; empty: take every node away) over the
         cell ``centres``; ``lines``: whether paths are drawn at this size; ``lift`` raises
         the markers a little (run B's over A's), ``scale`` sizes them; ``targets``: each
         agent's p and R too (``markers.TargetRoute``, as the single agent's: ``fast`` and
         ``flicker`` as there, ``speed`` the playing speed); ``long_paths``: paint each
-        path's older part into its image (``path_image.PathImage``)."""
+        path's older part into its image (``path_image.PathImage``); ``target_colour``:
+        every agent's p and R in this one colour (run B's), not each in its agent's."""
         if not agents:
             if self.layers:
                 self.clear()
@@ -106,7 +109,7 @@ class AgentLayers:
             self.key = key
         if targets and len(self.targets) < len(self.layers):
             self.clear()  # drawn before without p and R
-        self._grow(len(agents), colours, self.marker_size * scale, targets)
+        self._grow(len(agents), colours, self.marker_size * scale, targets, target_colour)
         z = Z_MARK * WORLD + lift
 
         def centre(c: int) -> tuple[float, ...]:  # a voxel's has its z, the plane's is 0

@@ -138,7 +138,9 @@ def entries(snap, view=None) -> list[Entry]:
         add("compare", COMPARE_RGB, "disc",
             "run B: its path and agent, on its own grid (right)" if beside
             else "run B: its path (thin) and agent")
-        if compare_target(snap.compare) is not None:  # as path.ComparePath draws it
+        # as path.ComparePath draws B's agent 0's, and agents.AgentLayers B's others'
+        if compare_target(snap.compare) is not None or any(
+                a.target is not None for a in (getattr(snap.compare, "agents", None) or ())):
             add("compare_target", TARGET_B_RGB, "box",
                 "run B's target p and route R")
     if view is not None and getattr(view, "sensing_radius", None) is not None:

@@ -71,7 +71,8 @@ from .handover import HandoverMarks
 from .markers import Markers
 from .movers import MoverLayer
 from .contrast import HIGH_CONTRAST, PRESENTATION_SCALE
-from .palette import AGENT_COLOURS, COMPARE_RGB, DETECTED, PALETTE, PATH_RGB, REGION_RGB
+from .palette import (AGENT_COLOURS, COMPARE_RGB, DETECTED, PALETTE, PATH_RGB, REGION_RGB,
+                      TARGET_B_RGB)
 from .path import PATH_LINES_MAX_SIDE, ComparePath, sync_long_path, sync_path
 from .path_image import PATH_IMAGE_MIN_SIDE, PATH_LIVE_MAX, PathImage
 from .sensing import SensingDisc
@@ -673,12 +674,17 @@ class SceneView:
                                 flicker=fast and snap.speed > 2 * self.frame_rate(),
                                 speed=snap.speed)
             cmp = snap.compare
-            # B's agent 0 is ComparePath's; the others are drawn alike beside it.
+            # B's agent 0 is ComparePath's; the others are drawn alike beside it, each
+            # with its own p and R in B's target colour.
+            if self.compare.side:
+                self.team_b.cell = WORLD / self.compare.side
             self.team_b.update(cmp.agents[1:] if cmp is not None else (),
                                self.compare.centres, [COMPARE_RGB] * len(AGENT_COLOURS),
                                key=(self.compare.key,),
                                lines=self.compare.side <= PATH_LINES_MAX_SIDE,
-                               lift=0.003 * WORLD, scale=0.7)
+                               lift=0.003 * WORLD, scale=0.7, targets=True, fast=fast,
+                               flicker=fast and snap.speed > 2 * self.frame_rate(),
+                               speed=snap.speed, target_colour=TARGET_B_RGB)
             self._update_detections(snap)
             self.dynamic.update(snap, self._centres, self._grid_key, self.show_truth)
             if several:

@@ -147,3 +147,47 @@ def test_a_team_on_voxels_draws_each_agents_p_and_not_the_single_agents(app) -> 
             np.testing.assert_allclose(at[:2], voxel[:2], atol=1e-5)
             assert abs(at[2] - voxel[2]) < 0.5 * view._cell, "p stands outside its voxel"
     assert targets > 0
+
+
+def test_compares_b_draws_each_of_its_agents_p_and_r(app) -> None:
+    # Run B with three agents beside A: B's agent 0's p and R were drawn (ComparePath),
+    # its agents 1 and 2 had none.  Each is now drawn where B's snapshot has it, in B's
+    # target colour: p on the agent's target, R (a detour of two steps or more) ending
+    # on p, through cells B has visited, the agent on it two steps or more before p.
+    from app.scene.palette import TARGET_B_RGB
+
+    c, view = app.controller, app.view
+    c.set_compare("moore", None, agents=3)
+    app.refresh()
+    centres = view.compare.centres
+
+    def cell(pt) -> int:
+        return int(np.argmin(np.hypot(*(centres[:, :2] - np.asarray(pt)[:2]).T)))
+
+    shown_p = shown_r = 0
+    for _ in range(400):
+        s = c.snapshot()
+        cmp = s.compare
+        assert len(view.team_b.targets) == len(cmp.agents) - 1 == 2
+        visited = np.asarray(cmp.visit_count) > 0
+        for i, tr in enumerate(view.team_b.targets):
+            a = cmp.agents[i + 1]
+            assert tuple(int(v) for v in np.asarray(tr.target.colors).reshape(-1, 3)[0]) \
+                == TARGET_B_RGB
+            p = None if tr.target_at is None else cell(tr.target_at)
+            assert p == a.target, (s.clock, i)
+            shown_p += p is not None
+            if tr.route_shown:
+                shown_r += 1
+                pts = np.asarray(tr.route.points).reshape(-1, 3)
+                r = []
+                for v in map(cell, pts):
+                    if not r or r[-1] != v:
+                        r.append(v)
+                assert r[-1] == p and visited[r[:-1]].all(), (s.clock, i, r)
+                assert int(a.current) in r[:-2], (s.clock, i, r, a.current)
+        if s.finished and cmp.finished:
+            break
+        c.step(1)
+        app.refresh()
+    assert shown_p > 10 and shown_r > 3, (shown_p, shown_r)
