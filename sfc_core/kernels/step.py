@@ -19,8 +19,7 @@ import numpy as np
 
 from .codes import NO_TARGET, EventKind, Slot, Strategy
 from .counts import bits_clear, bits_first, bits_set
-from .lattice import CLOSED, RESTAMP, VISITED, route_lattice, step_offset
-from .near_lattice import COMPASS, NEAR_RESTAMP, open_first, search_near_lattice
+from .lattice import RESTAMP, VISITED, route_lattice
 from .route import route_bfs
 from .strategies import first_open, search_near
 
@@ -82,31 +81,13 @@ def advance(adj, cells, search, lattice, state, max_events, events):
                                              parent, queue)
             else:
                 # nearest and BA*: first a look at c's own neighbours (the usual case, no
-                # search), in index order (nearest) or compass order (BA*); then, unless
-                # A(V, G) - O is empty, a search (on a full 2D lattice over its row-major
-                # copy, ``near_lattice``: the same choices).
-                if l_wp > 0:
-                    rc = rm_of[c]
-                    w = open_first(l_cell, rc, COMPASS if strategy == Strategy.BA_STAR
-                                   else l_cell[rc], l_wp)
-                    p = l_ci[w] if w >= 0 else -1
-                else:
-                    p = first_open(ptr, idx if strategy == Strategy.NEAREST else didx, visits,
-                                   detected, c)
-                if p < 0 and bits_first(front, offsets) >= 0:
+                # search), in index order (nearest) or compass order (BA*).
+                p = first_open(ptr, idx if strategy == Strategy.NEAREST else didx, visits,
+                               detected, c)
+                if p < 0:
                     stamp += 1
-                    if l_wp > 0:
-                        if stamp > NEAR_RESTAMP:
-                            l_lab[:] = 0
-                            stamp = 1
-                        # ``lab`` is their search's word (the paper's route does not run)
-                        p, rlen, used = search_near_lattice(strategy, l_cell, l_lab, l_ci,
-                                                            l_wp, rm_of[c], stamp, route,
-                                                            l_queue)
-                        stamp += used
-                    else:
-                        p, rlen = search_near(strategy, ptr, idx, didx, visits, detected, c,
-                                              stamp, route, seen, parent, dist, queue)
+                    p, rlen = search_near(strategy, ptr, idx, didx, visits, detected, c,
+                                          stamp, route, seen, parent, dist, queue)
             if p < 0:
                 done = 1
                 ev_kind[n_ev] = EventKind.FINISH
@@ -131,8 +112,6 @@ def advance(adj, cells, search, lattice, state, max_events, events):
             continue
         if blocked[p]:
             detected[p] = True
-            if l_wp > 0:
-                l_cell[rm_of[p]] |= CLOSED
             _clear(front, offsets, p)
             ev_kind[n_ev] = EventKind.DETECT
             ev_cell[n_ev] = p
@@ -140,33 +119,21 @@ def advance(adj, cells, search, lattice, state, max_events, events):
             p = NO_TARGET
         else:
             visits[p] += 1
+            if l_wp > 0:
+                l_cell[rm_of[p]] |= VISITED
             c = p
             moves += 1
             _clear(front, offsets, p)
-            if l_wp > 0:
-                rp = rm_of[p]
-                l_cell[rp] |= VISITED
-                for d in range(4):
-                    u = rp + step_offset(d, l_wp)
-                    is_open = np.uint64(l_cell[u] < CLOSED)
-                    w = max(l_ci[u], 0)  # (a pad is closed: cell 0's word is rewritten)
-                    i = w >> 6
-                    old = front[i]
-                    if old != 0:
-                        front[i] = old | (is_open << np.uint64(w & 63))
-                    elif is_open:
-                        bits_set(front, offsets, w)
-            else:
-                for k in range(ptr[p], ptr[p + 1]):
-                    # Branch-free: whether w is open is a coin toss on a cluttered map.
-                    w = idx[k]
-                    is_open = np.uint64((visits[w] == 0) & (not detected[w]))
-                    i = w >> 6
-                    old = front[i]
-                    if old != 0:
-                        front[i] = old | (is_open << np.uint64(w & 63))
-                    elif is_open:
-                        bits_set(front, offsets, w)  # the levels above learn of the word
+            for k in range(ptr[p], ptr[p + 1]):
+                # Branch-free: whether w is open is a coin toss on a cluttered map.
+                w = idx[k]
+                is_open = np.uint64((visits[w] == 0) & (not detected[w]))
+                i = w >> 6
+                old = front[i]
+                if old != 0:
+                    front[i] = old | (is_open << np.uint64(w & 63))
+                elif is_open:
+                    bits_set(front, offsets, w)  # the levels above learn of the word
             ev_kind[n_ev] = EventKind.VISIT
             ev_cell[n_ev] = p
             ev_target[n_ev] = p

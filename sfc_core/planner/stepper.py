@@ -38,6 +38,7 @@ from ..kernels.counts import INTERPRETED, bit_tree, bits_set, tree_cells, tree_f
 from ..kernels.lattice import CLOSED, VISITED, lattice_for, no_lattice
 from ..kernels.near_lattice import compass_fits
 from ..kernels.step import advance
+from ..kernels.step_near import advance_near
 from ..strategies import strategy_code
 from .events import Event, EventLog
 
@@ -59,8 +60,9 @@ def _warm_up() -> None:
             cells = Cells.empty(np.zeros(2, np.bool_))
             cells.visits[0] = 1
             log = EventLog(4)
-            advance(Adjacency.of(ptr, idx), cells, Search.empty(2), no_lattice(), state, 4,
-                    log.buffers())
+            loop = advance if code == Strategy.PAPER else advance_near
+            loop(Adjacency.of(ptr, idx), cells, Search.empty(2), no_lattice(), state, 4,
+                 log.buffers())
 
 
 def frontier_mask(graph: CellGraph, visited: np.ndarray, detected: np.ndarray) -> np.ndarray:
@@ -190,6 +192,8 @@ class OnlineEvasionPlanner(Stepper):
                 graph.nbr_ptr, graph.nbr_idx_by_direction, codes[0], codes[1], codes[3]):
             codes = None
         self._lattice = lattice_for(codes, self.visit_count)
+        # the paper's loop carries none of the other rules' code (``kernels.step_near``)
+        self._loop = advance if code == Strategy.PAPER else advance_near
         self._state = np.zeros(SLOTS, np.int64)
         self._state[Slot.STRATEGY] = code
         self._state[Slot.CURRENT] = start
@@ -254,8 +258,8 @@ class OnlineEvasionPlanner(Stepper):
             return 0
         self.log.reserve(max_events)
         t0 = time.perf_counter()
-        got = advance(self._adj, self._cells, self._search, self._lattice, self._state,
-                      max_events, self.log.buffers())
+        got = self._loop(self._adj, self._cells, self._search, self._lattice, self._state,
+                         max_events, self.log.buffers())
         self.seconds += time.perf_counter() - t0
         self.log.size += got
         return got
