@@ -35,6 +35,8 @@ from typing import Any
 
 from viser import _messages as _m  # the frame probes' message types (FrameSync)
 
+from .scene.opaque_base import patch_js
+
 log = logging.getLogger("sfc_viewer")
 
 FPS = 60.0
@@ -98,6 +100,7 @@ _m.Message._subclass_from_type_string.cache_clear()
 _PROBE_JS = ("const m = window.__viserMutable; "
              "if (m && m.sendMessage) m.sendMessage({type: 'SfcFrameAck', frame: %d, "
              "loaded: -1});")
+_BASE_PATCH_JS = patch_js()
 _PROBE_WATCH_JS = (
     "const m = window.__viserMutable; if (m && m.sendMessage) { let ok = -1; "
     "const g = m.nodeRefFromName && m.nodeRefFromName[%s]; "
@@ -169,7 +172,8 @@ class FrameSync:
             import json
 
             js = _PROBE_WATCH_JS % (json.dumps(watch[0]), int(watch[1]), frame)
-        self._ws.queue_message(RunJavascriptMessage(source=js))
+        # The cell bases set up opaque and unfiltered first (scene.opaque_base: speed only).
+        self._ws.queue_message(RunJavascriptMessage(source=_BASE_PATCH_JS + js))
         return frame
 
     def all_have(self, token: int) -> bool:

@@ -26,7 +26,7 @@ applies together, and the texture is only ever shown once every tab has decoded 
   last state until they can show the new one whole (``update`` returns False).
 - Grid lines, where a cell is big enough to have them, are one node over the overlay, so
   an overlay cell looks like a base cell: line segments, or from ``GRID_MESH_MIN_SIDE``
-  (where there are hundreds of them) thin unlit quads (``glb.py``), which software GL
+  (where there are hundreds of them) unlit GL lines (``glb.py``), which software GL
   draws for a fraction of the segments' cost.
 """
 
@@ -39,8 +39,8 @@ from collections.abc import Callable
 import numpy as np
 
 from .append import MSG_OVERHEAD, UPDATE_OVERHEAD, Traffic
-from .geometry import PX_WORLD, WORLD
-from .glb import quads, unlit_glb
+from .geometry import WORLD
+from .glb import segments, unlit_glb
 from .png import encode_indexed_png
 from .texture import image_index
 
@@ -51,7 +51,7 @@ Z_OVERLAY = 0.0015 * WORLD  # over the base (z = 0), under the curve (Z_CURVE)
 FAR = np.array([[-1e4, -1e4, -1e4]], np.float32)  # where an empty cloud's one point goes
 GRID_LINE_MIN_PX = 12.0  # a cell this many pixels wide (at the usual zoom) gets lines
 GRID_LINE_RGB = (0xD2, 0xD0, 0xC8)
-GRID_MESH_MIN_SIDE = 64  # a lattice this wide gets its grid lines as a mesh of quads
+GRID_MESH_MIN_SIDE = 64  # a lattice this wide gets its grid lines as GL lines (glb.py)
 
 
 # One numbering for every layer's bases (A's and Compare's B's), so that a tab's newest
@@ -143,9 +143,8 @@ class CellLayer:
                                    axis=1)], axis=0)[0]
             h = v[:, :, ::-1].copy()
             seg2 = np.concatenate([v, h])
-            if n >= GRID_MESH_MIN_SIDE:
-                verts, faces = quads(seg2[:, 0], seg2[:, 1], thickness * PX_WORLD, z)
-                glb = unlit_glb([(verts, faces, GRID_LINE_RGB)])
+            if n >= GRID_MESH_MIN_SIDE:  # one pixel wide, as ``thickness`` is here
+                glb = unlit_glb([(segments(seg2[:, 0], seg2[:, 1], z), None, GRID_LINE_RGB)])
                 self.traffic.add("cells", len(glb))
                 return self.scene.add_glb(f"{self.prefix}/lines", glb, cast_shadow=False,
                                           receive_shadow=False)

@@ -1,11 +1,11 @@
 """The original curve, drawn faint where it can be seen (iteration <= 7), with the waypoint
 numbers as labels at iteration <= 4.
 
-From 64 x 64 (``CURVE_IMAGE_MIN_SIDE``) a lattice's curve is one unlit mesh of thin flat
-quads (``glb.py``) instead of line segments or an image: Chromium's software GL
+From 64 x 64 (``CURVE_IMAGE_MIN_SIDE``) a lattice's curve is one unlit mesh of GL lines
+(``glb.py``) instead of line segments or an image: Chromium's software GL
 (SwiftShader) pays per line segment (the 4,096 segments of iteration 6 held a tab to about
 5 frames a second while playing) and for every pixel a whole-grid transparent image covers,
-while the quads cover only the curve's own pixels (``benchmarks/bench_fps.py``;
+while GL lines cover only the curve's own pixels (``benchmarks/bench_fps.py``;
 docs/performance.md).  The curve never changes during a run, so the mesh being parsed
 frames after its message (``cells.py``) does not matter here."""
 
@@ -14,13 +14,13 @@ from __future__ import annotations
 import numpy as np
 
 from .append import Traffic
-from .geometry import PX_WORLD, WORLD, Z_CURVE, Z_MARK
-from .glb import quads, unlit_glb
+from .geometry import WORLD, Z_CURVE, Z_MARK
+from .glb import segments, unlit_glb
 from .palette import CURVE_RGB
 
 CURVE_MAX_ITERATION = 7  # draw the original curve's lines up to here (16,384 cells)
 LABEL_MAX_ITERATION = 4  # waypoint numbers up to here (256 labels)
-CURVE_IMAGE_MIN_SIDE = 64  # from here a lattice's curve is a mesh of quads, not lines
+CURVE_IMAGE_MIN_SIDE = 64  # from here a lattice's curve is GL lines (glb.py), not segments
 LABELS = "/curve/labels"
 LABEL_Z = Z_MARK * WORLD  # 2D: over the path, seen from straight above
 FLOOR_Z = 0.001 * WORLD  # 3D: on the floor (lifted as high as the 2D marks, seen from the
@@ -69,14 +69,13 @@ def draw_curve(scene, traffic: Traffic, snap, cen: np.ndarray, c: float, px: flo
 
 
 def curve_glb(cells: np.ndarray, side: int) -> bytes:
-    """The curve as flat quads from each waypoint's centre to the next one's (a jump too),
-    1/10 of a cell wide, at least 1.1 px at zoom 1 (thinner, software GL's rasteriser,
-    which does not smooth edges, leaves gaps in it)."""
+    """The curve as GL lines from each waypoint's centre to the next one's (a jump too),
+    one pixel wide at any zoom: at zoom 1 as wide as the 1/10 of a cell of the flat quads
+    they replace, for half the software GL time a frame (``glb.py``)."""
     c = WORLD / side
     centres = (np.asarray(cells, np.float64) + 0.5) * c
-    width = max(c / 10, 1.1 * PX_WORLD)
-    v, f = quads(centres[:-1], centres[1:], width, Z_CURVE * WORLD)
-    return unlit_glb([(v, f, CURVE_RGB)])
+    return unlit_glb([(segments(centres[:-1], centres[1:], Z_CURVE * WORLD), None,
+                       CURVE_RGB)])
 
 
 def lift_labels(nodes: list, blocks: np.ndarray | None, top: float) -> None:

@@ -1,12 +1,16 @@
-"""Flat, unlit, opaque triangles for the scene as a minimal glTF binary (``add_glb``).
+"""Flat, unlit, opaque triangles or one-pixel GL lines for the scene as a minimal glTF
+binary (``add_glb``).
 
 Why: in Chromium's software GL (SwiftShader) a scene node costs what it covers on screen
 and how it is shaded.  The static lines of a small grid (the original curve, the grid
 lines) cost a whole-grid transparent, mipmapped image or thick line segments before
 (``benchmarks/bench_fps.py``, docs/performance.md); as a few thousand unlit opaque
-triangles they cover only their own pixels.  viser has no unlit mesh of its own (its
-meshes are lit, so their colours shift), but its GLB loader honours
-``KHR_materials_unlit``.
+triangles they cover only their own pixels.  SwiftShader also pays for every triangle and
+every pixel row a triangle spans, so the 8,190 thin triangles of a 64 x 64 curve cost
+about 20 ms a frame and its 260 grid-line triangles (tall, thin) 17 ms; as GL lines
+(``faces`` None) about half and three quarters of that.  viser has no unlit mesh of its
+own (its meshes are lit, so their colours shift), but its GLB loader honours
+``KHR_materials_unlit`` (for lines it copies the colour into a line material).
 
 The client tone-maps a GLB's materials (three.js ACES filmic, exposure 1) and encodes
 sRGB; ``unlit_factor`` inverts that, so the colour on screen is the one asked for.
@@ -51,13 +55,17 @@ def unlit_factor(rgb) -> list[float]:
             break
         h = 1e-6
         jac = np.stack([(_aces(x + h * e) - _aces(x)) / h for e in np.eye(3)], axis=1)
-        x = np.clip(x - np.linalg.solve(jac, f), 0.0, 64.0)
+        # Below zero too: ACES mixes the channels, so a colour with a zero channel (a
+        # saturated blue) needs a negative input there; the shader does not clamp it.
+        x = np.clip(x - np.linalg.lstsq(jac, f, rcond=None)[0], -64.0, 64.0)
     return [float(v) for v in x] + [1.0]
 
 
-def unlit_glb(parts: list[tuple[np.ndarray, np.ndarray, tuple[int, int, int]]]) -> bytes:
+def unlit_glb(parts: list[tuple[np.ndarray, np.ndarray | None, tuple[int, int, int]]]
+              ) -> bytes:
     """A GLB of one mesh with a primitive per part: ``(vertices (n, 3), faces (m, 3),
-    rgb)``, each in its own unlit, double-sided colour."""
+    rgb)``, each in its own unlit, double-sided colour; ``faces`` None: ``vertices`` are
+    the ends of line segments, two a segment, drawn as GL lines one pixel wide."""
     bin_parts: list[bytes] = []
     views, accessors, prims, materials = [], [], [], []
     offset = 0
@@ -73,20 +81,25 @@ def unlit_glb(parts: list[tuple[np.ndarray, np.ndarray, tuple[int, int, int]]]) 
 
     for verts, faces, rgb in parts:
         v = np.ascontiguousarray(verts, np.float32).reshape(-1, 3)
-        f = np.ascontiguousarray(faces, np.uint32).reshape(-1)
         pv = add(v.tobytes(), 34962)
         accessors.append({"bufferView": pv, "componentType": 5126, "count": len(v),
                           "type": "VEC3", "min": v.min(axis=0).tolist(),
                           "max": v.max(axis=0).tolist()})
-        fi = add(f.tobytes(), 34963)
-        accessors.append({"bufferView": fi, "componentType": 5125, "count": len(f),
-                          "type": "SCALAR"})
+        prim: dict[str, object] = {"attributes": {"POSITION": len(accessors) - 1}}
+        if faces is None:
+            prim["mode"] = 1  # LINES
+        else:
+            f = np.ascontiguousarray(faces, np.uint32).reshape(-1)
+            fi = add(f.tobytes(), 34963)
+            accessors.append({"bufferView": fi, "componentType": 5125, "count": len(f),
+                              "type": "SCALAR"})
+            prim["indices"] = len(accessors) - 1
         materials.append({"pbrMetallicRoughness": {"baseColorFactor": unlit_factor(rgb),
                                                    "metallicFactor": 0.0,
                                                    "roughnessFactor": 1.0},
                           "doubleSided": True, "extensions": {"KHR_materials_unlit": {}}})
-        prims.append({"attributes": {"POSITION": len(accessors) - 2},
-                      "indices": len(accessors) - 1, "material": len(materials) - 1})
+        prim["material"] = len(materials) - 1
+        prims.append(prim)
     body = b"".join(bin_parts)
     doc = {"asset": {"version": "2.0"}, "extensionsUsed": ["KHR_materials_unlit"],
            "scene": 0, "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
@@ -101,23 +114,11 @@ def unlit_glb(parts: list[tuple[np.ndarray, np.ndarray, tuple[int, int, int]]]) 
             + struct.pack("<II", len(body), 0x004E4942) + body)
 
 
-def quads(a: np.ndarray, b: np.ndarray, width: float, z: float) -> tuple[np.ndarray,
-                                                                          np.ndarray]:
-    """Flat rectangles on the plane ``z``, ``width`` wide, from each ``a[i]`` to ``b[i]``
-    ((k, 2) each), reaching ``width / 2`` past both ends so that joined pieces meet
-    without a notch: (4k, 3) vertices, (2k, 3) faces."""
-    a = np.asarray(a, np.float64)
-    b = np.asarray(b, np.float64)
-    d = b - a
-    n = np.linalg.norm(d, axis=1, keepdims=True)
-    u = np.where(n > 0, d / np.where(n > 0, n, 1.0), np.array([[1.0, 0.0]]))
-    h = 0.5 * width
-    p = np.c_[-u[:, 1], u[:, 0]] * h
-    a2, b2 = a - u * h, b + u * h
-    corners = np.stack([a2 - p, a2 + p, b2 + p, b2 - p], axis=1)  # (k, 4, 2)
-    v = np.zeros((len(a), 4, 3), np.float32)
-    v[:, :, :2] = corners
+def segments(a: np.ndarray, b: np.ndarray, z: float) -> np.ndarray:
+    """The (2k, 3) ends of segments from each ``a[i]`` to ``b[i]`` ((k, 2) each) on the
+    plane ``z``, for a lines part of ``unlit_glb``."""
+    v = np.zeros((len(a), 2, 3), np.float32)
+    v[:, 0, :2] = a
+    v[:, 1, :2] = b
     v[:, :, 2] = z
-    base = (np.arange(len(a)) * 4)[:, None]
-    f = np.concatenate([base + np.array([[0, 1, 2]]), base + np.array([[0, 2, 3]])], axis=1)
-    return v.reshape(-1, 3), f.reshape(-1, 3).astype(np.uint32)
+    return v.reshape(-1, 3)
