@@ -46,6 +46,17 @@ def test_every_frame_is_one_state_64x64_20_percent(page, tmp_path, shots_dir):
     seen = play([page], run, shots_dir, "64x64", 20, min_frames=10, finish=False,
                  max_seconds=30)
     assert max(seen) > 40
+    # ... while its cell base is drawn opaque, nearest-filtered, without mipmaps (the
+    # frame rate of issue 22 §5; scene/opaque_base.py): the frames above read it so.
+    bases = page.page.evaluate(_BASES_JS)
+    assert bases and all(b == [False, NEAREST, NEAREST, False] for b in bases), bases
+
+
+_BASES_JS = """() => { const m = window.__viserMutable, out = [];
+  m.nodeRefFromName['/cells/base'].traverse((o) => { const t = o.material && o.material.map;
+    if (t) out.push([o.material.transparent, t.minFilter, t.magFilter, t.generateMipmaps]); });
+  return out; }"""
+NEAREST = 1003  # three.js NearestFilter
 
 
 def test_every_frame_is_one_state_in_three_tabs(browser, viewer, tmp_path, shots_dir):
