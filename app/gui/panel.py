@@ -26,9 +26,11 @@ from .experiments_tab import ExperimentsPanel, build_experiments_tab
 from .files_tab import FilesTab
 from .lesson_panel import LessonPanel
 from .now_panel import NOW_STYLE, NowPanel
+from .panel_fit import legend_bottom_px
 from .run_tab import RunTab
 from .view_settings import ViewSettings, ViewSettingsStore
-from .view_tab import ViewTab
+from ..scene.follow import parse_zoom
+from .view_tab import LEGEND_OF_LABEL, ViewTab
 from .words import rate
 
 if TYPE_CHECKING:
@@ -164,6 +166,7 @@ class Panel(GuardedCallbacks):
         self.request_redraw = request_redraw
         self.gui = server.gui
         self._text_time = 0.0
+        self._text_mode = ""  # the mode the text shown last was drawn in
         self.clock = time.perf_counter  # "now" for the text throttle (a benchmark's clock)
         self._problem: str | None = None
         self._work = threading.RLock()  # one user action at a time (``guard``)
@@ -247,6 +250,9 @@ class Panel(GuardedCallbacks):
         v.set_show_curve(vs.show_curve)
         v.set_3d(vs.mode_3d)
         v.set_presentation(vs.presentation)
+        v.set_zoom(vs.zoom)
+        v.set_follow(vs.follow)
+        v.set_legend_mode(vs.scene_legend)
         if vs.mode_3d:
             v.apply_camera(None)  # new tabs open on the 3D camera
 
@@ -255,8 +261,11 @@ class Panel(GuardedCallbacks):
         self.now.big = self.view.presentation
         self.on(vt.presentation, "Presentation mode",
                 lambda e: self.set_presentation(bool(vt.presentation.value)))
-        for h in (vt.truth, vt.show_curve, vt.mode3d):
+        for h in (vt.truth, vt.show_curve, vt.mode3d, vt.zoom, vt.follow, vt.scene_legend):
             self.on(h, "View settings", lambda e: self.save_view_settings())
+        # Reset camera sets zoom 1 and follow off (after the View tab's own callback)
+        self.on(vt.btn_camera, "View settings", lambda e: self.save_view_settings(),
+                button=True)
 
     def set_presentation(self, on: bool) -> None:
         """Presentation mode: the scene's sizes and colours, the panel's type, saved."""
@@ -273,7 +282,10 @@ class Panel(GuardedCallbacks):
         self.view_settings.update(show_truth=bool(vt.truth.value),
                                   show_curve=bool(vt.show_curve.value),
                                   mode_3d=bool(vt.mode3d.value),
-                                  presentation=bool(vt.presentation.value))
+                                  presentation=bool(vt.presentation.value),
+                                  zoom=parse_zoom(vt.zoom.value),
+                                  follow=bool(vt.follow.value),
+                                  scene_legend=LEGEND_OF_LABEL[vt.scene_legend.value])
 
     def __getattr__(self, name: str) -> Any:
         # Only for names the panel itself lacks: a tab's control or state by its name.
@@ -319,10 +331,14 @@ class Panel(GuardedCallbacks):
     # ---------------------------------------------------------------- sync from a snapshot
     def text_due(self, snap) -> bool:
         """Whether this frame brings the text (timeline, metrics, log) up to date: always
-        unless playing, and then at TEXT_HZ.  The scene's text (Compare's titles) follows
-        the same answer, so the panel and the scene never show two steps in one frame."""
-        running = mode_of(snap) == Mode.RUNNING.value
-        return not running or self.clock() - self._text_time >= 1.0 / TEXT_HZ
+        unless playing, and then at TEXT_HZ, and in the first frame of a run (the status
+        says "running" with the Play press that started it: held to TEXT_HZ, a class's
+        Play showed in its status line half a second late).  The scene's text (Compare's
+        titles) follows the same answer, so the panel and the scene never show two steps in
+        one frame."""
+        mode = mode_of(snap)
+        return (mode != Mode.RUNNING.value or mode != self._text_mode
+                or self.clock() - self._text_time >= 1.0 / TEXT_HZ)
 
     def sync(self, snap, *, force: bool = False, text: bool | None = None) -> None:
         """Bring every control in line with the snapshot.  While playing, only the Play /
@@ -332,6 +348,7 @@ class Panel(GuardedCallbacks):
         if not force and not (self.text_due(snap) if text is None else text):
             return
         self._text_time = self.clock()
+        self._text_mode = mode_of(snap)
         self.run.sync(snap)
         self.edit.sync(snap)
         self.files.sync(snap)
@@ -339,6 +356,10 @@ class Panel(GuardedCallbacks):
         self.now.sync(snap, self.lesson.active)
         self._sync_map(snap)
         self.status.content = self._status_text(snap)
+        # Where the panel's legend ends: the scene draws it too for a tab too short for it.
+        self.view.set_panel_legend_bottom(legend_bottom_px(
+            self.status.content, 1 if snap.compare is None else 2, list(self.now.legend_texts),
+            big=self.now.big))
 
     def _sync_map(self, snap) -> None:
         """Undo and Redo, the restored-session offer, the autosave's trouble, the about."""
@@ -392,7 +413,8 @@ class Panel(GuardedCallbacks):
         if cmp is not None:
             state = "finished" if cmp.finished and cmp.t == cmp.total else f"step {cmp.t:,}"
             grid_b = (f"the same regions, {cmp.crossing} crossing" if regions else
-                      f"{cmp.curve} iteration {cmp.iteration} ({cmp.side}×{cmp.side})")
+                      f"{cmp.curve} iteration {cmp.iteration} ({cmp.side}×{cmp.side}"
+                      + (f"×{cmp.side} voxels)" if getattr(snap, "dim", 2) == 3 else ")"))
             text += f"  \n**compare** · B: {grid_b} · {cmp.strategy} · {state}"
         notice = self.view.notice
         return text + (f"  \n*{notice}*" if notice else "")
