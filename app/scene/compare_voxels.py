@@ -155,7 +155,8 @@ class CompareVoxels:
                 self.path.clear()
                 self._drawn = np.zeros(0, np.int32)
             self.team.update(cmp.agents, cen, [COMPARE_RGB] * len(cmp.agents),
-                             key=self.key, lines=True, targets=True)
+                             key=self.key, lines=True, targets=True,
+                             target_colour=TARGET_B_RGB)  # B's p and R, as in 2D
             self.markers.hide_agent_marks(cmp.start, self._centre)
         else:
             self.team.update((), cen, [COMPARE_RGB], key=None, lines=False)
