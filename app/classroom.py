@@ -221,6 +221,11 @@ class Classroom:
         self.refused_full = 0  # tabs told the class is full
         self.freed = 0  # sessions freed after their grace
         self.lock = threading.RLock()
+        # One tab's view and panel built at a time (a join, Follow, an own session): bulk
+        # work, hundreds of GUI elements each.  Fifteen built at once shared the one
+        # interpreter lock with the clicks and Steps of the tabs already working, and those
+        # waited behind them (benchmarks/bench_class.py); queued, they share it with one.
+        self.build_lock = threading.Lock()
         self._offers: dict[int, str] = {}  # client id -> id offered to a new tab
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -410,7 +415,7 @@ class Classroom:
 
     # ------------------------------------------------------------------ a tab's view
     def _build(self, tab: Tab) -> None:
-        with tab.lock:
+        with self.build_lock, tab.lock:
             facade = ClientServer(self.server, tab.client)
             tab.facade = facade
             limits = getattr(self.server, "upload_limits", None)
@@ -454,16 +459,23 @@ class Classroom:
             text = "**Following the presenter** · read-only"
             btn = gui.add_button("My own session from here", hint="Your own map and run, "
                                  "starting from what the presenter shows")
-            btn.on_click(lambda e: self._guarded(tab, "Own session",
-                                                 lambda: self.own_session(tab)))
+            btn.on_click(lambda e: self._off_pool(tab, "Own session",
+                                                  lambda: self.own_session(tab)))
         else:
             text = "**Your own session** · only you see and change this map"
             btn = gui.add_button("Follow the presenter", hint="Watch the presenter's map "
                                  "(this session is kept)")
-            btn.on_click(lambda e: self._guarded(tab, "Follow",
-                                                 lambda: self.follow(tab)))
+            btn.on_click(lambda e: self._off_pool(tab, "Follow",
+                                                  lambda: self.follow(tab)))
         md = gui.add_markdown(text)
         tab.bar = (md, btn)
+
+    def _off_pool(self, tab: Tab, title: str, fn) -> None:
+        """A new panel for the tab, built in a thread of its own: waiting its turn for
+        ``build_lock`` in viser's callback pool, a class's Follow presses would hold the
+        pool's threads the other tabs' clicks need."""
+        threading.Thread(target=self._guarded, args=(tab, title, fn),
+                         name="sfc-viewer-rebuild", daemon=True).start()
 
     def _guarded(self, tab: Tab, title: str, fn) -> None:
         try:

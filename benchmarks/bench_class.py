@@ -46,6 +46,11 @@ sys.path.insert(0, str(REPO / "tests" / "gui"))
 
 from class_client import ClassTab  # type: ignore[import-not-found]  # noqa: E402
 
+# At import, not in the first click: imported there, the viewer's package (numpy, viser,
+# the kernels) loaded inside the first toggle's timing, in the tabs' process, 15 threads
+# at once: every tab's first click read 1-12 s.
+from app.scene.geometry import WORLD  # noqa: E402
+
 ITER_RE = re.compile(r"iteration (\d+) \(")
 UNDO_RE = re.compile(r"Undo toggle \((\d+), (\d+)\)")
 STEP_RE = re.compile(r"\*\*(\w+)\*\* · step ([\d,]+) / ([\d,]+)")
@@ -108,8 +113,6 @@ def timed(tab: ClassTab, send, until, lat: list[float], timeout=180.0, kind="") 
 
 
 def click_cell(tab: ClassTab, app, x: int, y: int) -> None:
-    from app.scene.geometry import WORLD
-
     cell = WORLD / 16  # iteration 4's cell: a ray straight down onto (x, y)
     tab.send({"type": "ScenePointerMessage", "event_type": "click",
               "ray_origin": [(x + 0.5) * cell, (y + 0.5) * cell, 50.0],
@@ -339,7 +342,11 @@ def main(argv=None) -> int:
                    "rss<=40MB/session": fig["rss_mb"]["per_session"] <= 40,
                    "no leaks": not found}
     print(json.dumps(fig, indent=2))
-    if args.json:
+    if args.json:  # with every latency, in the order sent (the printout has the summary)
+        fig["every_ms"] = {k: [round(x * 1000, 1) for x in v]
+                           for k, v in sorted(res["kinds"].items())}
+        fig["every_ms_by_client"] = {i: [round(x * 1000, 1) for x in v]
+                                     for i, v in lat_by.items()}
         Path(args.json).write_text(json.dumps(fig, indent=2))
     app.stop()
     return 0 if not found and not res["errors"] else 1

@@ -1,5 +1,5 @@
 """The original curve, drawn faint where it can be seen (iteration <= 7), with the waypoint
-numbers as labels at iteration <= 4.
+numbers at iteration <= 4 (one mesh in 2D, ``numbers.py``; labels in 3D).
 
 From 64 x 64 (``CURVE_IMAGE_MIN_SIDE``) a lattice's curve is one unlit mesh of thin flat
 quads (``glb.py``) instead of line segments or an image: Chromium's software GL
@@ -16,6 +16,7 @@ import numpy as np
 from .append import Traffic
 from .geometry import PX_WORLD, WORLD, Z_CURVE, Z_MARK
 from .glb import quads, unlit_glb
+from .numbers import SLOT_H, numbers_glb
 from .palette import CURVE_RGB
 
 CURVE_MAX_ITERATION = 7  # draw the original curve's lines up to here (16,384 cells)
@@ -29,13 +30,13 @@ FLOOR_Z = 0.001 * WORLD  # 3D: on the floor (lifted as high as the 2D marks, see
 
 def draw_curve(scene, traffic: Traffic, snap, cen: np.ndarray, c: float, px: float, *,
                mosaic: bool, visible: bool, label_scale: float = 1.0,
-               root: str = "/curve") -> list:
+               root: str = "/curve", as_labels: bool = False) -> list:
     """The curve's line node and label nodes for the snapshot's grid: cell centres ``cen``,
     cell side ``c`` in scene units, about ``px`` pixels on screen; under ``root`` (run B's
-    own grid draws its curve under its own, ``compare_grid.CompareGrid``)."""
+    own grid draws its curve under its own, ``compare_grid.CompareGrid``); the numbers as
+    labels with ``as_labels`` (``draw_numbers``)."""
     side = int(snap.side)
     nodes: list = []
-    k = snap.iteration
     if (side <= 2 ** CURVE_MAX_ITERATION and len(snap.cells) > 1 and not mosaic
             and side >= CURVE_IMAGE_MIN_SIDE):
         glb = curve_glb(np.asarray(snap.cells), side)
@@ -55,17 +56,47 @@ def draw_curve(scene, traffic: Traffic, snap, cen: np.ndarray, c: float, px: flo
             f"{root}/lines", seg, CURVE_RGB, thickness=thick, thickness_units="screen",
             visible=visible))
         traffic.add("curve", seg.nbytes)
-    labels = LABELS if root == "/curve" else f"{root}/labels"
-    if not mosaic and k <= LABEL_MAX_ITERATION \
-            and side <= 2 ** LABEL_MAX_ITERATION:
-        scale = float(np.clip(px / 70.0, 0.55, 1.0)) * label_scale
-        for i, (x, y) in enumerate(snap.cells.tolist()):
-            nodes.append(scene.add_label(
-                f"{labels}/{i}", str(i),
-                position=((x + 0.06) * c, (y + 0.94) * c, LABEL_Z),
-                font_screen_scale=scale, anchor="top-left", visible=visible))
-            traffic.add("labels", len(str(i)))
+    nodes += draw_numbers(scene, traffic, snap, c, px, mosaic=mosaic, visible=visible,
+                          label_scale=label_scale, root=root, as_labels=as_labels)
     return nodes
+
+
+def has_numbers(snap, mosaic: bool) -> bool:
+    return (not mosaic and snap.iteration <= LABEL_MAX_ITERATION
+            and int(snap.side) <= 2 ** LABEL_MAX_ITERATION)
+
+
+def draw_numbers(scene, traffic: Traffic, snap, c: float, px: float, *, mosaic: bool,
+                 visible: bool, label_scale: float = 1.0, root: str = "/curve",
+                 as_labels: bool = False) -> list:
+    """The waypoint numbers (iteration <= 4): one mesh (``numbers.py``), or with
+    ``as_labels`` (the 3D view, ``lift_labels``) a label per waypoint."""
+    if not has_numbers(snap, mosaic):
+        return []
+    scale = float(np.clip(px / 70.0, 0.55, 1.0)) * label_scale
+    if not as_labels:
+        # a label's text was about 10 px tall at scale 1 on an 800 px canvas; its box
+        # stays under a third of its cell
+        font_px = min(scale * PX_WORLD * 10 / 7, 0.3 * c / SLOT_H)
+        glb = numbers_glb(np.asarray(snap.cells), c, font_px, LABEL_Z)
+        traffic.add("labels", len(glb))
+        return [scene.add_glb(f"{root}/numbers", glb, cast_shadow=False,
+                              receive_shadow=False, visible=visible)]
+    labels = LABELS if root == "/curve" else f"{root}/labels"
+    nodes = []
+    for i, (x, y) in enumerate(snap.cells.tolist()):
+        nodes.append(scene.add_label(
+            f"{labels}/{i}", str(i),
+            position=((x + 0.06) * c, (y + 0.94) * c, LABEL_Z),
+            font_screen_scale=scale, anchor="top-left", visible=visible))
+        traffic.add("labels", len(str(i)))
+    return nodes
+
+
+def is_number(node) -> bool:
+    """Whether a node of ``draw_curve``'s is a waypoint number (its mesh or a label)."""
+    name = str(getattr(node, "name", ""))
+    return name.endswith("/numbers") or "/labels/" in name
 
 
 def curve_glb(cells: np.ndarray, side: int) -> bytes:

@@ -57,7 +57,7 @@ from .agents import AgentLayers
 from .append import AppendLayer, Traffic
 from .blocks import Blocks3D
 from .compare_grid import COMPARE_LAYOUTS, OFFSET, SIDE_BY_SIDE, CompareGrid
-from .curve import CURVE_MAX_ITERATION, draw_curve, lift_labels
+from .curve import CURVE_MAX_ITERATION, draw_curve, draw_numbers, is_number, lift_labels
 from .geometry import (WORLD, Z_CURVE, Z_MARK, Z_PATH, Z_ROUTE, camera_pose_for, project,
                        square)
 from .follow import CameraFollow, view_centre, zoomed_pose
@@ -137,6 +137,7 @@ class SceneView:
         self.region_lines: LineSegmentsHandle | None = None  # a mosaic's region borders
         self.handovers = HandoverMarks(self.scene, self.traffic)  # crossing "handover"
         self._curve_nodes: list = []
+        self._numbers: tuple | None = None  # (grid, cell, px, mosaic, scale, as labels)
         self._drawn_path = np.zeros(0, np.int32)
         self._drawn_detected: np.ndarray | None = None
         self._det_time = 0.0
@@ -579,8 +580,10 @@ class SceneView:
                                  fast=_fast(snap), image_key=self._image_key,
                                  grid_key=self._grid_key, centres=self._centres,
                                  cell=self._cell, block=self._block)
-            lift_labels(self._curve_nodes, self.blocks3d.shown if self.mode_3d else None,
-                        self._block_height() * 1.02)
+            self._swap_numbers()
+            if self.mode_3d:  # in 2D the numbers are one mesh on the plane
+                lift_labels(self._curve_nodes, self.blocks3d.shown,
+                            self._block_height() * 1.02)
             self.handovers.update(snap, self._centres, self._grid_key)
             self.trajectory.update(snap, self._grid_key, self._block_height() * 0.55
                                    if self.mode_3d else 0.0)
@@ -655,6 +658,7 @@ class SceneView:
             for h in self._curve_nodes:
                 h.remove()
             self._curve_nodes = []
+            self._numbers = None
             px = 900.0 / self._side
             self.path.style = dict(color=PATH_RGB, thickness=float(np.clip(0.4 * px, 2.0, 6.0)))
             m = max(0.5 * c, WORLD / 160)
@@ -716,7 +720,10 @@ class SceneView:
             h.remove()
         self._curve_nodes = draw_curve(self.scene, self.traffic, snap, cen, c, px,
                                        mosaic=self._block is not None,
-                                       visible=self.show_curve, label_scale=big)
+                                       visible=self.show_curve, label_scale=big,
+                                       as_labels=self.mode_3d)
+        # what the numbers are drawn again from when 2D and 3D swap mesh and labels
+        self._numbers = (snap, c, px, self._block is not None, big, self.mode_3d)
         # Markers sized to the cell, with a floor so they stay visible on big grids: at
         # least 12 px on an 800 px tall canvas under the 2D camera (issue 22 §5).
         # (viser draws a point of point_size s about 2 s wide in world units.)
@@ -742,6 +749,24 @@ class SceneView:
         self.blocks3d.invalidate()
         self._run_path_bytes = 0
         self._dirty_style = True
+
+    def _swap_numbers(self) -> None:
+        """The waypoint numbers as one mesh in 2D and as labels in 3D (``numbers.py``):
+        drawn again when the view changed between them."""
+        spec = self._numbers
+        if spec is None or spec[5] == self.mode_3d:
+            return
+        snap, c, px, mosaic, big, _ = spec
+        keep = []
+        for h in self._curve_nodes:
+            if is_number(h):
+                h.remove()
+            else:
+                keep.append(h)
+        self._curve_nodes = keep + draw_numbers(
+            self.scene, self.traffic, snap, c, px, mosaic=mosaic, visible=self.show_curve,
+            label_scale=big, as_labels=self.mode_3d)
+        self._numbers = (snap, c, px, mosaic, big, self.mode_3d)
 
     def _apply_style(self) -> None:
         """2D/3D: lift the path and the marks, hide what does not belong to the mode."""

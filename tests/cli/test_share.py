@@ -70,7 +70,7 @@ def test_example1_page_replays_every_event_with_its_narration(tmp_path, capsys):
     assert not any("agent 1" in t or "mover" in t for t in legend)  # not drawn: not listed
     # the viewer's own drawing is in it: the waypoint numbers, the path
     names = {m.get("name") for _, m in doc["messages"]}
-    assert {"/curve/labels/0", "/curve/labels/63", "/replay/legend/swatches"} <= names
+    assert {"/curve/numbers", "/replay/legend/swatches"} <= names
     assert any(str(n).startswith("/path/seg") for n in names)
 
 

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.scene.curve import LABEL_Z
 
 from app.gui.edit_tab import CLICK_START
 from app.gui.files_tab import CURRENT_MAP
@@ -286,12 +285,19 @@ def test_handover_labels_on_one_waypoint_do_not_overlap(app) -> None:
 
 def test_3d_view_keeps_the_waypoint_numbers_over_the_blocks(app) -> None:
     view = app.view
-    labels = [h for h in view._curve_nodes if h.name.startswith("/curve/labels/")]
-    assert len(labels) == 64 and all(h.visible for h in labels)
+
+    def numbers():
+        labels = [h for h in view._curve_nodes if h.name.startswith("/curve/labels/")]
+        mesh = [h for h in view._curve_nodes if h.name == "/curve/numbers"]
+        return labels, mesh
+
+    # 2D: the 64 numbers are one mesh (app.scene.numbers), no label nodes
+    labels, mesh = numbers()
+    assert not labels and len(mesh) == 1 and mesh[0].visible
     view.set_3d(True)
     app.refresh()
-    labels = [h for h in view._curve_nodes if h.name.startswith("/curve/labels/")]
-    assert len(labels) == 64 and all(h.visible for h in labels)  # as in 2D, iteration <= 4
+    labels, mesh = numbers()
+    assert not mesh and len(labels) == 64 and all(h.visible for h in labels)  # iteration <= 4
     # None is buried in a block: a block's number on its top, the others on the floor of
     # their cells (issue 22: lifting them all put them a row up from the camera).
     blocks = view.blocks3d.shown
@@ -303,7 +309,9 @@ def test_3d_view_keeps_the_waypoint_numbers_over_the_blocks(app) -> None:
     view.set_3d(False)
     app.refresh()
     assert view._frame_labels.position[2] == 0.0
-    assert all(float(h.position[2]) == LABEL_Z for h in labels)
+    assert all(h.removed for h in (x._impl for x in labels))
+    labels, mesh = numbers()
+    assert not labels and len(mesh) == 1 and mesh[0].visible
 
 
 def test_compare_shows_b_in_the_plot_and_the_log_and_beside_a(app) -> None:
