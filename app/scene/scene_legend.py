@@ -138,6 +138,7 @@ def framing(pose: dict, aspect: float | None, rows: int, x: float = X,
     x0, _, y0, y1 = _grid_box(x, wide)
     x1 = x + WIDTH * scale
     y0 = min(y0, WORLD - (rows + 2) * _ROW * scale)
+    y1 = max(y1, WORLD + 0.01 * WORLD + 1.4 * _TEXT_H * scale)  # the title "legend" over it
     cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
     fov = float(pose["fov"])
     half = max((y1 - y0) / 2, (x1 - x0) / 2 / a) * 1.02

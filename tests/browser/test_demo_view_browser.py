@@ -372,7 +372,7 @@ def _scene_legend_seen(page, img) -> list[str]:
 
 
 def test_the_legend_is_drawn_in_the_scene_when_the_panel_cannot_show_it(class_page,
-                                                                        shots_dir):
+                                                                        shots_dir, docs_shot):
     page = class_page
     page.load_example1("Run")
     pg, view = page.page, page.app.view
@@ -402,6 +402,7 @@ def test_the_legend_is_drawn_in_the_scene_when_the_panel_cannot_show_it(class_pa
                 break
             time.sleep(0.3)
         pg.screenshot(path=str(shots_dir / "legend_in_scene.png"))
+        docs_shot(pg, "legend_in_scene")
         assert seen == want, (seen, want)
         # the View tab's override: never (and back to the default)
         pg.get_by_role("tab", name="View").click()
