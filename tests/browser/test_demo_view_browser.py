@@ -381,8 +381,12 @@ def test_the_legend_is_drawn_in_the_scene_when_the_panel_cannot_show_it(class_pa
         # estimate of where its legend ends is the page's, within a few px)
         _wait(pg, "() => document.querySelector('.sfc-legend')")
         page.wait_server(lambda s: view.panel_legend_px is not None, what="the estimate")
+        deadline = time.time() + 15  # the page's text comes a frame after the server's
+        while abs(view.panel_legend_px - _legend_bottom(pg)) >= 20 and time.time() < deadline:
+            time.sleep(0.2)
         assert abs(view.panel_legend_px - _legend_bottom(pg)) < 20, (
-            view.panel_legend_px, _legend_bottom(pg))
+            view.panel_legend_px, _legend_bottom(pg), page.app.panel.status.content,
+            page.app.panel.now.legend_texts)
         assert not view.scene_legend.enabled and not view.scene_legend.nodes
         # a short window (a projector's, a browser zoomed in): the panel's legend ends
         # below the window, so the scene draws it beside the grid, whole in the canvas
