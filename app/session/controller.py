@@ -646,9 +646,10 @@ class Controller:
         self.mosaic.set_crossing(name)
 
     def regions(self) -> list[dict]:
-        """The mosaic's regions (rect, iteration, curve, cells), [] on a single lattice."""
+        """The mosaic's regions (rect, iteration, curve, cells), [] on a single lattice (and
+        while voxels are shown: a mosaic kept under them is not the map on screen)."""
         with self.lock:
-            return self.mosaic.regions()
+            return [] if self.voxels.active else self.mosaic.regions()
 
     @public("split")
     def split_region(self, i: int = 0) -> None:

@@ -79,3 +79,20 @@ def test_compare_on_voxels_follows_edits_and_the_dimension(ctl) -> None:
     snap = ctl.snapshot()
     assert snap.dim == 3 and snap.compare is not None
     assert snap.compare.curve == "hilbert3d" and snap.compare.strategy == "nearest"
+
+
+def test_compare_on_voxels_loaded_over_a_mosaic_takes_bs_curve(app) -> None:
+    """Voxels loaded while the 2D map is a mosaic: the map shown has no regions, so the Run
+    tab's Compare takes B's 3D curve (it read the mosaic kept underneath, and B ran on A's
+    curve)."""
+    c = app.controller
+    c.load_static("nonuniform_mosaic")
+    c.load_static("warehouse_3d")
+    assert c.regions() == []
+    run = app.panel.run
+    app.panel.sync(c.snapshot(), force=True)
+    run.compare_curve.value = "gilbert3d"
+    run.compare_on.value = True
+    run.apply_compare()
+    cmp = c.snapshot().compare
+    assert cmp is not None and cmp.curve == "gilbert3d"
