@@ -1,11 +1,11 @@
 """The original curve, drawn faint where it can be seen (iteration <= 7), with the waypoint
-numbers as labels at iteration <= 4.
+numbers at iteration <= 4 (one mesh in 2D, ``numbers.py``; labels in 3D).
 
-From 64 x 64 (``CURVE_IMAGE_MIN_SIDE``) a lattice's curve is one unlit mesh of thin flat
-quads (``glb.py``) instead of line segments or an image: Chromium's software GL
+From 64 x 64 (``CURVE_IMAGE_MIN_SIDE``) a lattice's curve is one unlit mesh of GL lines
+(``glb.py``) instead of line segments or an image: Chromium's software GL
 (SwiftShader) pays per line segment (the 4,096 segments of iteration 6 held a tab to about
 5 frames a second while playing) and for every pixel a whole-grid transparent image covers,
-while the quads cover only the curve's own pixels (``benchmarks/bench_fps.py``;
+while GL lines cover only the curve's own pixels (``benchmarks/bench_fps.py``;
 docs/performance.md).  The curve never changes during a run, so the mesh being parsed
 frames after its message (``cells.py``) does not matter here."""
 
@@ -15,12 +15,13 @@ import numpy as np
 
 from .append import Traffic
 from .geometry import PX_WORLD, WORLD, Z_CURVE, Z_MARK
-from .glb import quads, unlit_glb
+from .glb import segments, unlit_glb
+from .numbers import SLOT_H, numbers_glb
 from .palette import CURVE_RGB
 
 CURVE_MAX_ITERATION = 7  # draw the original curve's lines up to here (16,384 cells)
 LABEL_MAX_ITERATION = 4  # waypoint numbers up to here (256 labels)
-CURVE_IMAGE_MIN_SIDE = 64  # from here a lattice's curve is a mesh of quads, not lines
+CURVE_IMAGE_MIN_SIDE = 64  # from here a lattice's curve is GL lines (glb.py), not segments
 LABELS = "/curve/labels"
 LABEL_Z = Z_MARK * WORLD  # 2D: over the path, seen from straight above
 FLOOR_Z = 0.001 * WORLD  # 3D: on the floor (lifted as high as the 2D marks, seen from the
@@ -29,13 +30,13 @@ FLOOR_Z = 0.001 * WORLD  # 3D: on the floor (lifted as high as the 2D marks, see
 
 def draw_curve(scene, traffic: Traffic, snap, cen: np.ndarray, c: float, px: float, *,
                mosaic: bool, visible: bool, label_scale: float = 1.0,
-               root: str = "/curve") -> list:
+               root: str = "/curve", as_labels: bool = False) -> list:
     """The curve's line node and label nodes for the snapshot's grid: cell centres ``cen``,
     cell side ``c`` in scene units, about ``px`` pixels on screen; under ``root`` (run B's
-    own grid draws its curve under its own, ``compare_grid.CompareGrid``)."""
+    own grid draws its curve under its own, ``compare_grid.CompareGrid``); the numbers as
+    labels with ``as_labels`` (``draw_numbers``)."""
     side = int(snap.side)
     nodes: list = []
-    k = snap.iteration
     if (side <= 2 ** CURVE_MAX_ITERATION and len(snap.cells) > 1 and not mosaic
             and side >= CURVE_IMAGE_MIN_SIDE):
         glb = curve_glb(np.asarray(snap.cells), side)
@@ -55,28 +56,57 @@ def draw_curve(scene, traffic: Traffic, snap, cen: np.ndarray, c: float, px: flo
             f"{root}/lines", seg, CURVE_RGB, thickness=thick, thickness_units="screen",
             visible=visible))
         traffic.add("curve", seg.nbytes)
-    labels = LABELS if root == "/curve" else f"{root}/labels"
-    if not mosaic and k <= LABEL_MAX_ITERATION \
-            and side <= 2 ** LABEL_MAX_ITERATION:
-        scale = float(np.clip(px / 70.0, 0.55, 1.0)) * label_scale
-        for i, (x, y) in enumerate(snap.cells.tolist()):
-            nodes.append(scene.add_label(
-                f"{labels}/{i}", str(i),
-                position=((x + 0.06) * c, (y + 0.94) * c, LABEL_Z),
-                font_screen_scale=scale, anchor="top-left", visible=visible))
-            traffic.add("labels", len(str(i)))
+    nodes += draw_numbers(scene, traffic, snap, c, px, mosaic=mosaic, visible=visible,
+                          label_scale=label_scale, root=root, as_labels=as_labels)
     return nodes
 
 
+def has_numbers(snap, mosaic: bool) -> bool:
+    return (not mosaic and snap.iteration <= LABEL_MAX_ITERATION
+            and int(snap.side) <= 2 ** LABEL_MAX_ITERATION)
+
+
+def draw_numbers(scene, traffic: Traffic, snap, c: float, px: float, *, mosaic: bool,
+                 visible: bool, label_scale: float = 1.0, root: str = "/curve",
+                 as_labels: bool = False) -> list:
+    """The waypoint numbers (iteration <= 4): one mesh (``numbers.py``), or with
+    ``as_labels`` (the 3D view, ``lift_labels``) a label per waypoint."""
+    if not has_numbers(snap, mosaic):
+        return []
+    scale = float(np.clip(px / 70.0, 0.55, 1.0)) * label_scale
+    if not as_labels:
+        # a label's text was about 10 px tall at scale 1 on an 800 px canvas; its box
+        # stays under a third of its cell
+        font_px = min(scale * PX_WORLD * 10 / 7, 0.3 * c / SLOT_H)
+        glb = numbers_glb(np.asarray(snap.cells), c, font_px, LABEL_Z)
+        traffic.add("labels", len(glb))
+        return [scene.add_glb(f"{root}/numbers", glb, cast_shadow=False,
+                              receive_shadow=False, visible=visible)]
+    labels = LABELS if root == "/curve" else f"{root}/labels"
+    nodes = []
+    for i, (x, y) in enumerate(snap.cells.tolist()):
+        nodes.append(scene.add_label(
+            f"{labels}/{i}", str(i),
+            position=((x + 0.06) * c, (y + 0.94) * c, LABEL_Z),
+            font_screen_scale=scale, anchor="top-left", visible=visible))
+        traffic.add("labels", len(str(i)))
+    return nodes
+
+
+def is_number(node) -> bool:
+    """Whether a node of ``draw_curve``'s is a waypoint number (its mesh or a label)."""
+    name = str(getattr(node, "name", ""))
+    return name.endswith("/numbers") or "/labels/" in name
+
+
 def curve_glb(cells: np.ndarray, side: int) -> bytes:
-    """The curve as flat quads from each waypoint's centre to the next one's (a jump too),
-    1/10 of a cell wide, at least 1.1 px at zoom 1 (thinner, software GL's rasteriser,
-    which does not smooth edges, leaves gaps in it)."""
+    """The curve as GL lines from each waypoint's centre to the next one's (a jump too),
+    one pixel wide at any zoom: at zoom 1 as wide as the 1/10 of a cell of the flat quads
+    they replace, for half the software GL time a frame (``glb.py``)."""
     c = WORLD / side
     centres = (np.asarray(cells, np.float64) + 0.5) * c
-    width = max(c / 10, 1.1 * PX_WORLD)
-    v, f = quads(centres[:-1], centres[1:], width, Z_CURVE * WORLD)
-    return unlit_glb([(v, f, CURVE_RGB)])
+    return unlit_glb([(segments(centres[:-1], centres[1:], Z_CURVE * WORLD), None,
+                       CURVE_RGB)])
 
 
 def lift_labels(nodes: list, blocks: np.ndarray | None, top: float) -> None:

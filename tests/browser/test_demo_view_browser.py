@@ -372,7 +372,7 @@ def _scene_legend_seen(page, img) -> list[str]:
 
 
 def test_the_legend_is_drawn_in_the_scene_when_the_panel_cannot_show_it(class_page,
-                                                                        shots_dir):
+                                                                        shots_dir, docs_shot):
     page = class_page
     page.load_example1("Run")
     pg, view = page.page, page.app.view
@@ -381,8 +381,12 @@ def test_the_legend_is_drawn_in_the_scene_when_the_panel_cannot_show_it(class_pa
         # estimate of where its legend ends is the page's, within a few px)
         _wait(pg, "() => document.querySelector('.sfc-legend')")
         page.wait_server(lambda s: view.panel_legend_px is not None, what="the estimate")
+        deadline = time.time() + 15  # the page's text comes a frame after the server's
+        while abs(view.panel_legend_px - _legend_bottom(pg)) >= 20 and time.time() < deadline:
+            time.sleep(0.2)
         assert abs(view.panel_legend_px - _legend_bottom(pg)) < 20, (
-            view.panel_legend_px, _legend_bottom(pg))
+            view.panel_legend_px, _legend_bottom(pg), page.app.panel.status.content,
+            page.app.panel.now.legend_texts)
         assert not view.scene_legend.enabled and not view.scene_legend.nodes
         # a short window (a projector's, a browser zoomed in): the panel's legend ends
         # below the window, so the scene draws it beside the grid, whole in the canvas
@@ -402,6 +406,7 @@ def test_the_legend_is_drawn_in_the_scene_when_the_panel_cannot_show_it(class_pa
                 break
             time.sleep(0.3)
         pg.screenshot(path=str(shots_dir / "legend_in_scene.png"))
+        docs_shot(pg, "legend_in_scene")
         assert seen == want, (seen, want)
         # the View tab's override: never (and back to the default)
         pg.get_by_role("tab", name="View").click()
