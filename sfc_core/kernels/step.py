@@ -112,7 +112,7 @@ def advance(adj, cells, search, lattice, state, max_events, events):
             continue
         if blocked[p]:
             detected[p] = True
-            _clear(front, offsets, p)
+            take_out(front, offsets, p)
             ev_kind[n_ev] = EventKind.DETECT
             ev_cell[n_ev] = p
             ev_target[n_ev] = p
@@ -123,7 +123,7 @@ def advance(adj, cells, search, lattice, state, max_events, events):
                 l_cell[rm_of[p]] |= VISITED
             c = p
             moves += 1
-            _clear(front, offsets, p)
+            take_out(front, offsets, p)
             for k in range(ptr[p], ptr[p + 1]):
                 # Branch-free: whether w is open is a coin toss on a cluttered map.
                 w = idx[k]
@@ -151,7 +151,7 @@ def advance(adj, cells, search, lattice, state, max_events, events):
 
 
 @nb.njit(cache=True, inline="always")
-def _clear(front, offsets, w):
+def take_out(front, offsets, w):
     """Take w out of the bit tree: one word unless that word empties."""
     i = w >> 6
     new = front[i] & ~(_ONE << np.uint64(w & 63))

@@ -18,7 +18,7 @@ from .codes import NO_TARGET, EventKind, Slot, Strategy
 from .counts import bits_first, bits_set
 from .lattice import CLOSED, VISITED, step_offset
 from .near_lattice import COMPASS, NEAR_RESTAMP, open_first, search_near_lattice
-from .step import _clear
+from .step import take_out
 from .strategies import first_open, search_near
 
 
@@ -106,7 +106,7 @@ def advance_near(adj, cells, search, lattice, state, max_events, events):
             detected[p] = True
             if l_wp > 0:
                 l_cell[rm_of[p]] |= CLOSED
-            _clear(front, offsets, p)
+            take_out(front, offsets, p)
             ev_kind[n_ev] = EventKind.DETECT
             ev_cell[n_ev] = p
             ev_target[n_ev] = p
@@ -115,7 +115,7 @@ def advance_near(adj, cells, search, lattice, state, max_events, events):
             visits[p] += 1
             c = p
             moves += 1
-            _clear(front, offsets, p)
+            take_out(front, offsets, p)
             if l_wp > 0:
                 l_cell[rm_of[p]] |= VISITED
             if l_wp > 0 and strategy == Strategy.BA_STAR:
