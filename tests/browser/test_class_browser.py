@@ -121,12 +121,19 @@ def test_the_presenters_frames_are_each_one_state_with_29_followers(browser, tmp
     from app.viewer import build_class
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "gui"))
-    from class_client import ClassTab
+    import multiprocessing as mp
+
+    from class_client import followers_process
 
     a = build_class("127.0.0.1", 0, None, tmp_path / "last.json", sessions="follow",
                     max_sessions=29)
-    followers: list = []
     ctx = browser.new_context(viewport={"width": 1100, "height": 760})
+    here, there = mp.get_context("spawn").Pipe()
+    # The 29 followers in a process of their own (as benchmarks/bench_class.py runs them):
+    # in this one, decoding every message 29 times over, they shared the server's
+    # interpreter lock and slowed the very frames being checked (35-62 s under load).
+    tabs = mp.get_context("spawn").Process(target=followers_process,
+                                           args=(a.port, 29, there), daemon=True)
     try:
         ctx.add_init_script(CAPTURE_JS)
         p = Page(ctx.new_page(), a)
@@ -134,7 +141,8 @@ def test_the_presenters_frames_are_each_one_state_with_29_followers(browser, tmp
         pt = _tab(a, p)
         assert pt.kind == "presenter"
         p.app = pt.app  # the page's view, controller and frame probes are its tab's
-        followers = [ClassTab(a.port) for _ in range(29)]
+        tabs.start()
+        assert here.poll(120) and here.recv() == "connected"
         deadline = time.time() + 120
         while sum(1 for t in list(a.classroom.tabs.values())
                   if t.kind == "follow" and t.app is not None) < 29:
@@ -147,12 +155,15 @@ def test_the_presenters_frames_are_each_one_state_with_29_followers(browser, tmp
         p.page.get_by_role("tab", name="Run").click()
         play([p], run, shots_dir, "class_29_followers", 20, min_frames=4)
         # ... and every follower was shown the run to its end.
-        end = f"step {run.events} / {run.events}"
-        for f in followers:
-            f.wait_for(lambda f=f: "**finished**" in f.status_text and end in f.status_text,
-                       timeout=60)
+        here.send(("end", f"step {run.events} / {run.events}", 60))
+        assert here.poll(120), "the followers' process did not answer"
+        missing = here.recv()
+        assert not missing, missing
     finally:
-        for f in followers:
-            f.close()
+        if tabs.is_alive():
+            here.send(("stop",))
+            tabs.join(30)
+        if tabs.is_alive():
+            tabs.terminate()
         ctx.close()
         a.stop()

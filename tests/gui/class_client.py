@@ -187,3 +187,30 @@ class ClassTab:
             self.ws.close()
         except Exception:
             pass
+
+
+def followers_process(port: int, n: int, conn) -> None:
+    """``n`` tabs in a process of their own (their decoding must not share the server's
+    interpreter lock): connected, then told ``("end", text, timeout)``, each waits until its
+    status line shows the run finished with ``text`` (within ``timeout`` seconds, for all of
+    them); the tabs' shortfalls go back through ``conn`` (an empty list: every tab saw it)."""
+    tabs = [ClassTab(port) for _ in range(n)]
+    try:
+        conn.send("connected")
+        msg = conn.recv()
+        if msg[0] != "end":
+            return
+        _, end, timeout = msg
+        deadline = time.monotonic() + timeout  # one for all: they follow one run
+        missing = []
+        for i, t in enumerate(tabs):
+            try:
+                t.wait_for(lambda t=t: "**finished**" in t.status_text
+                           and end in t.status_text,
+                           timeout=max(0.1, deadline - time.monotonic()))
+            except TimeoutError:
+                missing.append(f"follower {i} shows {t.status_text!r}")
+        conn.send(missing)
+    finally:
+        for t in tabs:
+            t.close()
