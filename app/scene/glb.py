@@ -106,6 +106,12 @@ def unlit_glb(parts: list[tuple[np.ndarray, np.ndarray | None, tuple[int, int, i
            "meshes": [{"primitives": prims}], "materials": materials,
            "accessors": accessors, "bufferViews": views,
            "buffers": [{"byteLength": len(body)}]}
+    return pack_glb(doc, body)
+
+
+def pack_glb(doc: dict, body: bytes) -> bytes:
+    """A binary glTF file: the header, the JSON chunk (padded to 4 bytes with spaces, as
+    the format asks) and the binary chunk ``body`` the document's buffer views index."""
     js = json.dumps(doc, separators=(",", ":")).encode()
     js += b" " * ((-len(js)) % 4)
     total = 12 + 8 + len(js) + 8 + len(body)

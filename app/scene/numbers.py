@@ -14,12 +14,10 @@ as the blocks come and go during a run, which a mesh parsed late could not follo
 from __future__ import annotations
 
 import functools
-import json
-import struct
 
 import numpy as np
 
-from .glb import unlit_factor
+from .glb import pack_glb, unlit_factor
 from .png import encode_rgba_png
 
 # 5 x 7 digits, top row first ("#": ink).
@@ -153,9 +151,4 @@ def textured_glb(verts: np.ndarray, uv: np.ndarray, faces: np.ndarray, png: byte
            "images": [{"bufferView": image_view, "mimeType": "image/png"}],
            "accessors": accessors, "bufferViews": views,
            "buffers": [{"byteLength": len(body)}]}
-    js = json.dumps(doc, separators=(",", ":")).encode()
-    js += b" " * ((-len(js)) % 4)
-    total = 12 + 8 + len(js) + 8 + len(body)
-    return (struct.pack("<III", 0x46546C67, 2, total)
-            + struct.pack("<II", len(js), 0x4E4F534A) + js
-            + struct.pack("<II", len(body), 0x004E4942) + body)
+    return pack_glb(doc, body)

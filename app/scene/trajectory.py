@@ -262,15 +262,8 @@ class TrajectoryLayer:
                 thickness=max(1.5, 0.6 * thick), thickness_units="screen")
             self.traffic.add("trajectory", segs.nbytes)
         size = max(0.22 * cell, WORLD / 300)
-        bad = []
-        for a in res.agents:
-            samples = np.asarray(a.trajectory.samples, np.float64)
-            idx = np.unique(np.array([v.sample for v in a.certificate.violations], np.int64))
-            idx = idx[(idx >= 0) & (idx < len(samples))]
-            if len(idx):
-                bad.append(samples[idx, :3])
-        if bad:
-            xyz = np.concatenate(bad)
+        xyz = violation_samples(res, 3)
+        if xyz is not None:
             pts = (xyz[thin(np.arange(len(xyz)), MAX_MARKS)] * cell).astype(np.float32)
             self.violations = self.scene.add_point_cloud(
                 "/trajectory/violations", pts, VIOLATION_RGB, point_size=size,
@@ -328,15 +321,8 @@ class TrajectoryLayer:
 
     def _draw_marks(self, res: TrajectoryResult, cell: float) -> None:
         size = max(0.22 * cell, WORLD / 300)
-        bad = []
-        for a in res.agents:
-            samples = np.asarray(a.trajectory.samples, np.float64)
-            idx = np.unique(np.array([v.sample for v in a.certificate.violations], np.int64))
-            idx = idx[(idx >= 0) & (idx < len(samples))]
-            if len(idx):
-                bad.append(samples[idx, :2])
-        if bad:
-            xy = np.concatenate(bad)
+        xy = violation_samples(res, 2)
+        if xy is not None:
             xy = xy[thin(np.arange(len(xy)), MAX_MARKS)]
             pts = np.zeros((len(xy), 3), np.float32)
             pts[:, :2] = xy * cell
@@ -357,3 +343,16 @@ class TrajectoryLayer:
                 f"/trajectory/fallback_{kind}", pts, rgb, point_size=size,
                 point_shape=shape, point_shading="flat", precision="float32")
             self.traffic.add("trajectory", pts.nbytes)
+
+
+def violation_samples(res: TrajectoryResult, dims: int) -> np.ndarray | None:
+    """Every agent's samples at which its certificate found a violation, each sample's
+    first ``dims`` coordinates (x, y or x, y, z), or None where there are none."""
+    bad = []
+    for a in res.agents:
+        samples = np.asarray(a.trajectory.samples, np.float64)
+        idx = np.unique(np.array([v.sample for v in a.certificate.violations], np.int64))
+        idx = idx[(idx >= 0) & (idx < len(samples))]
+        if len(idx):
+            bad.append(samples[idx, :dims])
+    return np.concatenate(bad) if bad else None
