@@ -381,12 +381,24 @@ def test_the_legend_is_drawn_in_the_scene_when_the_panel_cannot_show_it(class_pa
         # estimate of where its legend ends is the page's, within a few px)
         _wait(pg, "() => document.querySelector('.sfc-legend')")
         page.wait_server(lambda s: view.panel_legend_px is not None, what="the estimate")
-        deadline = time.time() + 15  # the page's text comes a frame after the server's
-        while abs(view.panel_legend_px - _legend_bottom(pg)) >= 20 and time.time() < deadline:
+        # The estimate is compared with the page's box only once the page shows the
+        # legend the server estimated for: under load the page's panel lags the server's
+        # by seconds (a clean CI at load 10 read 306 px estimated against 237 on the page
+        # while the page still showed another state's legend).
+        deadline = time.time() + 30
+        while True:
+            texts = page.app.panel.now.legend_texts
+            shown = pg.evaluate("() => [...document.querySelectorAll('.sfc-legend-row')]"
+                                ".map(r => r.innerText.replace(/\\s+/g, ' ').trim())")
+            same = len(shown) == len(texts) and all(
+                " ".join(t.split()) in r for t, r in zip(texts, shown))
+            near = abs(view.panel_legend_px - _legend_bottom(pg)) < 20
+            if (same and near) or time.time() > deadline:
+                break
             time.sleep(0.2)
-        assert abs(view.panel_legend_px - _legend_bottom(pg)) < 20, (
-            view.panel_legend_px, _legend_bottom(pg), page.app.panel.status.content,
-            page.app.panel.now.legend_texts)
+        assert same, ("the page never showed the server's legend", texts, shown)
+        assert near, (view.panel_legend_px, _legend_bottom(pg),
+                      page.app.panel.status.content, texts)
         assert not view.scene_legend.enabled and not view.scene_legend.nodes
         # a short window (a projector's, a browser zoomed in): the panel's legend ends
         # below the window, so the scene draws it beside the grid, whole in the canvas
