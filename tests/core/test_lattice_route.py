@@ -22,8 +22,10 @@ def _log(planner: OnlineEvasionPlanner) -> tuple[np.ndarray, ...]:
     return log.kind, log.cell, log.source, log.target
 
 
-def test_the_lattice_route_gives_the_csr_routes_runs_on_120_random_maps():
-    rng = np.random.default_rng(2027)
+def _routes_on_random_maps(seed: int, *strategy: str) -> int:
+    """120 seeded random maps of every 2D curve, each run on the lattice and again on the
+    CSR search (the lattice taken away), every event equal; the routes the runs took."""
+    rng = np.random.default_rng(seed)
     routed = 0
     for i in range(120):
         curve = CURVES[i % len(CURVES)]
@@ -31,36 +33,26 @@ def test_the_lattice_route_gives_the_csr_routes_runs_on_120_random_maps():
         blocked = rng.random(graph.n) < rng.uniform(0.0, 0.45)
         start = int(rng.integers(graph.n)) if i % 2 else 0
         blocked[start] = False
-        fast = OnlineEvasionPlanner(graph, blocked, start)
+        fast = OnlineEvasionPlanner(graph, blocked, start, *strategy)
         assert fast._lattice.width == int(graph.cells[:, 0].max()) + 3  # the lattice is used
-        slow = OnlineEvasionPlanner(graph, blocked, start)
+        slow = OnlineEvasionPlanner(graph, blocked, start, *strategy)
         slow._lattice = no_lattice()
         a, b = _log(fast), _log(slow)
         for x, y in zip(a, b, strict=True):
             assert np.array_equal(x, y), (curve, i)
         routed += int((a[0] == 0).sum())
+    return routed
+
+
+def test_the_lattice_route_gives_the_csr_routes_runs_on_120_random_maps():
+    routed = _routes_on_random_maps(2027)
     claim(120)
     assert routed > 10_000  # the maps needed routes, not only steps along the curve
 
 
 @pytest.mark.parametrize("strategy", ["nearest", "ba-star"])
 def test_nearest_and_ba_star_on_the_lattice_give_the_csr_runs_on_120_random_maps(strategy):
-    rng = np.random.default_rng(2028)
-    searched = 0
-    for i in range(120):
-        curve = CURVES[i % len(CURVES)]
-        graph = graph_for(curve, int(rng.integers(2, 5 if curve == "peano" else 7)))
-        blocked = rng.random(graph.n) < rng.uniform(0.0, 0.45)
-        start = int(rng.integers(graph.n)) if i % 2 else 0
-        blocked[start] = False
-        fast = OnlineEvasionPlanner(graph, blocked, start, strategy)
-        assert fast._lattice.width == int(graph.cells[:, 0].max()) + 3  # the lattice is used
-        slow = OnlineEvasionPlanner(graph, blocked, start, strategy)
-        slow._lattice = no_lattice()
-        a, b = _log(fast), _log(slow)
-        for x, y in zip(a, b, strict=True):
-            assert np.array_equal(x, y), (curve, i)
-        searched += int((a[0] == 0).sum())
+    searched = _routes_on_random_maps(2028, strategy)
     claim(120)
     assert searched > 5_000  # the maps needed searches, not only steps to a neighbour
 
