@@ -65,3 +65,33 @@ def claim(count: int) -> None:
     node = os.environ.get("PYTEST_CURRENT_TEST", "").rsplit(" (", 1)[0]
     with open(out, "a", encoding="utf-8") as f:
         f.write(json.dumps({"test": node, "count": int(count)}) + "\n")
+
+
+def read_glb(glb: bytes):
+    """A textured GLB's positions, texture coordinates, faces and its image (grey), as a
+    tab would read them (``app.scene.numbers``'s meshes); its sampler must be nearest."""
+    import struct
+
+    from PIL import Image
+
+    _, _, total = struct.unpack("<III", glb[:12])
+    assert total == len(glb)
+    jlen, _ = struct.unpack("<II", glb[12:20])
+    doc = json.loads(glb[20:20 + jlen])
+    blen, _ = struct.unpack("<II", glb[20 + jlen:28 + jlen])
+    body = glb[28 + jlen:28 + jlen + blen]
+
+    def view(i):
+        v = doc["bufferViews"][i]
+        return body[v["byteOffset"]:v["byteOffset"] + v["byteLength"]]
+
+    acc = doc["accessors"]
+    prim = doc["meshes"][0]["primitives"][0]
+    pos = np.frombuffer(view(acc[prim["attributes"]["POSITION"]]["bufferView"]),
+                        np.float32).reshape(-1, 3)
+    uv = np.frombuffer(view(acc[prim["attributes"]["TEXCOORD_0"]]["bufferView"]),
+                       np.float32).reshape(-1, 2)
+    faces = np.frombuffer(view(acc[prim["indices"]]["bufferView"]), np.uint32).reshape(-1, 3)
+    img = np.asarray(Image.open(io.BytesIO(view(doc["images"][0]["bufferView"]))).convert("L"))
+    assert doc["samplers"][0]["magFilter"] == 9728  # nearest: the pixel font stays sharp
+    return pos, uv, faces, img

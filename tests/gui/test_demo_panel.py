@@ -103,19 +103,11 @@ def test_presentation_mode_enlarges_and_is_saved_with_the_view_settings(tmp_path
         def label_scale() -> float:
             # the 2D numbers are one mesh (app.scene.numbers): a quad a number, as tall
             # as its font; read the first quad's height from the GLB the tab is sent
-            import struct
-
             import numpy as np
+            from helpers import read_glb
 
             (mesh,) = [h for h in view._curve_nodes if h.name.endswith("/numbers")]
-            glb = mesh.glb_data
-            jlen, _ = struct.unpack("<II", glb[12:20])
-            doc = json.loads(glb[20:20 + jlen])
-            body = glb[28 + jlen:]
-            prim = doc["meshes"][0]["primitives"][0]
-            v = doc["bufferViews"][doc["accessors"][prim["attributes"]["POSITION"]]["bufferView"]]
-            pos = np.frombuffer(body[v["byteOffset"]:v["byteOffset"] + v["byteLength"]],
-                                np.float32).reshape(-1, 3)
+            pos = read_glb(mesh.glb_data)[0]
             return float(np.ptp(pos[:4, 1]))
 
         font0 = label_scale()

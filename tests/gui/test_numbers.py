@@ -4,39 +4,11 @@ quad sits at its cell's top-left corner and shows its own number, read back from
 
 from __future__ import annotations
 
-import io
-import json
-import struct
-
 import numpy as np
-from PIL import Image
+from helpers import read_glb
 
 from app.scene.numbers import _FONT, GLYPH_H, GLYPH_W, PAD, numbers_glb
 from sfc_core.curves.hilbert import hilbert_cells
-
-
-def _read_glb(glb: bytes):
-    _, _, total = struct.unpack("<III", glb[:12])
-    assert total == len(glb)
-    jlen, _ = struct.unpack("<II", glb[12:20])
-    doc = json.loads(glb[20:20 + jlen])
-    blen, _ = struct.unpack("<II", glb[20 + jlen:28 + jlen])
-    body = glb[28 + jlen:28 + jlen + blen]
-
-    def view(i):
-        v = doc["bufferViews"][i]
-        return body[v["byteOffset"]:v["byteOffset"] + v["byteLength"]]
-
-    acc = doc["accessors"]
-    prim = doc["meshes"][0]["primitives"][0]
-    pos = np.frombuffer(view(acc[prim["attributes"]["POSITION"]]["bufferView"]),
-                        np.float32).reshape(-1, 3)
-    uv = np.frombuffer(view(acc[prim["attributes"]["TEXCOORD_0"]]["bufferView"]),
-                       np.float32).reshape(-1, 2)
-    faces = np.frombuffer(view(acc[prim["indices"]]["bufferView"]), np.uint32).reshape(-1, 3)
-    img = np.asarray(Image.open(io.BytesIO(view(doc["images"][0]["bufferView"]))).convert("L"))
-    assert doc["samplers"][0]["magFilter"] == 9728  # nearest: the pixel font stays sharp
-    return pos, uv, faces, img
 
 
 def _expected(text: str) -> np.ndarray:
@@ -54,7 +26,7 @@ def test_each_waypoint_shows_its_own_number_in_its_own_cell() -> None:
     side = 16
     cells = np.asarray(hilbert_cells(4))
     c, px, z = 10.0 / side, 0.016, 0.14
-    pos, uv, faces, img = _read_glb(numbers_glb(cells, c, px, z))
+    pos, uv, faces, img = read_glb(numbers_glb(cells, c, px, z))
     n = len(cells)
     assert len(pos) == 4 * n and len(faces) == 2 * n
     h, w = img.shape
