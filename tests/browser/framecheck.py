@@ -140,14 +140,16 @@ def run_cli(scenario_json: bytes, tmp: Path) -> Run:
                target=np.asarray(d["events"]["target"], np.int64))
 
 
-def run_cli_on_curve(run_a: Run, curve: str, tmp: Path) -> Run:
+def run_cli_on_curve(run_a: Run, curve: str, tmp: Path, agents: int = 1) -> Run:
     """``run --json`` of run A's map and start cell on another ``curve`` of the same side
     (Compare's run B, ``session.compare``: the same blocked cells and the same start
-    cell, in B's own numbering), the obstacles given as cells."""
-    doc = dict(run_a.json.get("scenario") or {})
+    cell, in B's own numbering), the obstacles given as cells; ``agents``: B's agent
+    count (the others placed by the split, as the viewer's B places them)."""
     doc = {"name": "compare B", "curve": curve, "iteration": int(np.log2(run_a.side)),
            "start": 0,
            "obstacles": {"cells": run_a.cells[run_a.blocked].tolist()}}
+    if agents > 1:
+        doc["agents"] = agents
     start_xy = run_a.cells[run_a.start].tolist()
     (tmp / "b").mkdir(exist_ok=True)
     b = run_cli(json.dumps(doc).encode(), tmp / "b")
@@ -597,6 +599,20 @@ class CompareCheck:
         return self.last in ts, f"clock {ts[:8]}, not the final step {self.last}: {why}"
 
 
+def _team_names(i: int) -> tuple[str, str, str]:
+    """Run A's agent i: its marker, its p's square and its route R."""
+    return f"/marks/agents/{i}", f"/marks/agents_target/{i}", f"/path/agents_route/{i}"
+
+
+def _team_b_names(i: int) -> tuple[str, str, str]:
+    """Compare's run B's agent i: agent 0 is drawn as B's lone agent is
+    (``path.ComparePath``), the others by ``view.team_b`` (``agents.AgentLayers``)."""
+    if i == 0:
+        return "/marks/agent_b", "/marks/target_b", "/path/route_b"
+    j = i - 1
+    return f"/marks/agents_b/{j}", f"/marks/agents_b_target/{j}", f"/path/agents_b_route/{j}"
+
+
 class TeamCheck:
     """A run on the shared clock (several agents, a changing map): a frame is step t when
     agent i's marker (``/marks/agents/i``) stands on ``positions[i][t]``, the movers'
@@ -614,7 +630,7 @@ class TeamCheck:
     frontier exactly."""
 
     def __init__(self, run: Run, doc: dict, *, movers: bool = False,
-                 retry: int | None = None) -> None:
+                 retry: int | None = None, names=None) -> None:
         from app.scene.palette import GRIDLINE, OPENED, PALETTE, SPAN
 
         self.run = run
@@ -622,11 +638,11 @@ class TeamCheck:
         self.T = self.pos.shape[1] - 1
         self.last = self.T
         k = len(self.pos)
-        self.marks = tuple(f"/marks/agents/{i}" for i in range(k)) + (
+        names = names or _team_names  # agent i -> its (marker, p, R) nodes
+        self.marks = tuple(names(i)[0] for i in range(k)) + (
             ("/marks/movers",) if movers else ())
         self.pr_at = len(self.marks)  # each agent's p and R follow: (p, R) per agent
-        self.marks += tuple(x for i in range(k)
-                            for x in (f"/marks/agents_target/{i}", f"/path/agents_route/{i}"))
+        self.marks += tuple(x for i in range(k) for x in names(i)[1:])
         self.mark_grid = (0,) * len(self.marks)
         self.mark_kind = ("point",) * self.pr_at + ("square", "route") * k
         self.movers = None
@@ -766,6 +782,45 @@ class TeamCheck:
     def is_final(self, frames, marks) -> tuple[bool, str]:
         ts, why = self.match(frames, marks)
         return self.T in ts, f"steps {ts[:8]}, not the final step {self.T}: {why}"
+
+
+class CompareTeamCheck:
+    """Compare side by side with several agents (on the shared clock, both runs): run A's
+    grid, agents, p and R (``TeamCheck``) and run B's on its own grid ``offset`` to the
+    right (``TeamCheck`` on B's run, B's nodes: ``_team_b_names``), both at one clock t,
+    each run showing min(t, its own last step).  A frame is clock t when A's half is A's
+    step min(t, T_A) and B's half B's step min(t, T_B): every B agent's marker, p and R
+    from that one step of B's run."""
+
+    def __init__(self, run_a: Run, run_b: Run, offset: float) -> None:
+        self.a = TeamCheck(run_a, run_a.json)
+        self.b = TeamCheck(run_b, run_b.json, names=_team_b_names)
+        self.offset = offset
+        self.n_a = len(self.a.marks)
+        self.marks = self.a.marks + self.b.marks
+        self.mark_grid = (0,) * self.n_a + (1,) * len(self.b.marks)
+        self.mark_kind = self.a.mark_kind + self.b.mark_kind
+        self.last = max(self.a.T, self.b.T)
+
+    def readers(self, page) -> list[Reader]:
+        return [_reader(page, self.a.run, coarse=self.a.coarse),
+                _reader(page, self.b.run, cell=10.0 / self.b.run.side, offset=self.offset,
+                        coarse=self.b.coarse)]
+
+    def match(self, frames: list[Frame], marks: list[list[int]]) -> tuple[list[int], str]:
+        ka, wa = self.a.match(frames[:1], marks[:self.n_a])
+        kb, wb = self.b.match(frames[1:], marks[self.n_a:])
+        sa, sb = set(ka), set(kb)
+        ts = [t for t in range(self.last + 1)
+              if min(t, self.a.T) in sa and min(t, self.b.T) in sb]
+        if ts:
+            return ts, ""
+        return [], (f"A's half is step {ka[:8]} {wa}; B's half is step {kb[:8]} {wb}: no "
+                    "one step of the shared clock")
+
+    def is_final(self, frames, marks) -> tuple[bool, str]:
+        ts, why = self.match(frames, marks)
+        return self.last in ts, f"clock {ts[:8]}, not the final step {self.last}: {why}"
 
 
 def _check_frames(pages, check, *, max_seconds: float = 40.0

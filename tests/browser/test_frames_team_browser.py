@@ -8,7 +8,8 @@ from __future__ import annotations
 import time
 
 import pytest
-from framecheck import CompareCheck, TeamCheck, play, run_cli, run_cli_on_curve
+from framecheck import (CompareCheck, CompareTeamCheck, TeamCheck, play, run_cli,
+                        run_cli_on_curve)
 
 from app.scene.compare_grid import OFFSET
 from app.scene.geometry import WORLD
@@ -29,21 +30,29 @@ def _wait_camera(page, look_x: float) -> None:
     page.wait_frames(5)
 
 
-def test_every_frame_is_one_state_with_three_agents(page, tmp_path, shots_dir):
-    """Every agent's marker, and the visited cells, from one step of the shared clock."""
+def test_every_frame_is_one_state_with_three_agents_against_compare(page, tmp_path,
+                                                                    shots_dir):
+    """Three agents, and Compare's run B (moore) with three agents of its own side by side:
+    every agent's marker, p and R, and the visited cells, of A and of B, from one step of
+    the shared clock (one page and one play for both, the suite's time)."""
     c = page.app.controller
     c.load_static("example1")
     c.set_agents(3)
+    c.set_compare("moore", None)
     try:
-        page.wait_server(lambda s: len(s.agents) == 3 and s.t == 0, what="three agents")
-        run = run_cli(c.scenario_json(), tmp_path)
-        assert len(run.json["agents"]) == 3
-        _wait_camera(page, WORLD / 2)
-        seen = play([page], run, shots_dir, "three_agents", 5, min_frames=5,
-                    check=TeamCheck(run, run.json))
+        page.wait_server(lambda s: len(s.agents) == 3 and s.t == 0 and s.compare is not None
+                         and len(s.compare.agents) == 3, what="three agents against three")
+        run_a = run_cli(c.scenario_json(), tmp_path)
+        run_b = run_cli_on_curve(run_a, "moore", tmp_path, agents=3)
+        assert len(run_a.json["agents"]) == len(run_b.json["agents"]) == 3
+        _wait_camera(page, (OFFSET + WORLD) / 2)
+        time.sleep(1.0)  # B's base texture decodes after its message
+        seen = play([page], run_a, shots_dir, "three_agents", 5, min_frames=5,
+                    check=CompareTeamCheck(run_a, run_b, OFFSET))
         assert len(set(seen)) >= 5
     finally:
         c.pause()
+        c.set_compare("off")
         c.set_agents(1)
 
 
