@@ -155,6 +155,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
         fractions = [float(v) for v in args.fractions.split(",")]
     except ValueError:
         return fail("--iterations and --fractions take comma-separated numbers")
+    if args.curve not in CURVES:
+        return fail(f"--curve: {args.curve!r} is not one of {', '.join(CURVES)}")
     c = CURVES[args.curve]
     if any(not c.min_iteration <= k <= c.max_iteration for k in iterations):
         return fail(f"--iterations: each must be within {c.min_iteration}..{c.max_iteration}"
@@ -170,7 +172,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 def _bench_floor(args: argparse.Namespace) -> int:
     from sfc_core.curves import CURVES
-    from sfc_core.experiments.floor import run_floor
+    from sfc_core.experiments.floor import curve_iteration, run_floor
     from sfc_core.strategies import STRATEGIES
 
     repeat = 3 if args.repeat is None else args.repeat
@@ -185,17 +187,25 @@ def _bench_floor(args: argparse.Namespace) -> int:
     bad = [s for s in strategies if s not in STRATEGIES]
     if bad:
         return fail(f"--strategy: {bad[0]!r} is not one of {', '.join(STRATEGIES)}")
-    c = CURVES[args.curve]
-    if any(not c.min_iteration <= k <= c.max_iteration for k in iterations):
-        return fail(f"--iterations: each must be within {c.min_iteration}..{c.max_iteration}"
-                    f" for curve {args.curve!r}")
+    curves = ([n for n, c in CURVES.items() if c.dim == 2] if args.curve == "2d"
+              else args.curve.split(","))
+    bad = [n for n in curves if n not in CURVES]
+    if bad:
+        return fail(f"--curve: {bad[0]!r} is not one of 2d, {', '.join(CURVES)}")
+    for name in curves:
+        c = CURVES[name]
+        if any(not c.min_iteration <= curve_iteration(name, k) <= c.max_iteration
+               for k in iterations):
+            return fail(f"--iterations: each must be within {c.min_iteration}..{c.max_iteration}"
+                        f" for curve {name!r} (as 2^k: {c.base}^i nearest it)")
     if any(not 0 <= f < 1 for f in fractions):
         return fail("--fractions: each must be within [0, 1)")
-    table = run_floor([args.curve], strategies, iterations, fractions, repeat)
+    table = run_floor(curves, strategies, iterations, fractions, repeat)
     json.dump(table, sys.stdout, indent=1)
     sys.stdout.write("\n")
     for r in table["rows"]:
-        bar = f" (bar {r['bar']:g}x)" if r["bar"] is not None and r["iteration"] == 10 else ""
+        bar = ("" if r["bar"] is None else
+               f" (bar {r['bar']:g}x: {'met' if r['within_bar'] else 'NOT met'})")
         print(f"{r['curve']} {r['iteration']}, {r['blocked_fraction']:.0%}, {r['strategy']}: "
               f"planner {r['planner_seconds'] * 1e3:.1f} ms ({r['moves']:,} moves, "
               f"{r['planner_ns_per_move']:.0f} ns a move), floor {r['floor_seconds'] * 1e3:.1f}"

@@ -132,8 +132,10 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--out-dir", default=None,
                        help="with --end-to-end: where out.json is written (default /dev/shm"
                        " where it exists: the disk's own write times vary tenfold here)")
-    bench.add_argument("--curve", choices=CURVE_NAMES, metavar="CURVE", default="hilbert",
-                       help="%(choices)s (default %(default)s)")
+    bench.add_argument("--curve", metavar="CURVE[,...]", default="hilbert",
+                       help="a curve, as `run --curve` (default %(default)s); with --floor,"
+                       " comma-separated, or `2d` for every 2D curve (each at its size"
+                       " nearest 2^k: peano 6 for 10)")
 
     figure = sub.add_parser("figure", help="a static figure of a run, in the paper's style")
     figure.add_argument("scenario")

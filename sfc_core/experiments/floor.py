@@ -13,6 +13,7 @@ run`` does."""
 
 from __future__ import annotations
 
+import math
 import os
 import time
 
@@ -105,17 +106,36 @@ def floor_row(curve: str, iteration: int, fraction: float, strategy: str = "pape
 
 
 BARS = {0.0: 3.0, 0.3: 6.0}  # issue 27's bars at iteration 10: planner / floor
+BAR_SIDE = 2**10  # the size those bars are set at: a million cells
+
+
+def curve_iteration(curve: str, k: int) -> int:
+    """The iteration of ``curve`` whose side is nearest 2^k (in log scale), so that every
+    curve is compared at about the same number of cells: Peano (side 3^i) answers 2^10 with
+    i = 6 (729 x 729), the base-2 curves with k itself."""
+    c = get_curve(curve)
+    return k if c.base == 2 else max(1, round(k * math.log(2) / math.log(c.base)))
 
 
 def run_floor(curves: list[str], strategies: list[str], iterations: list[int],
               fractions: list[float], repeat: int = 3) -> dict:
+    """Every curve x strategy x size x fraction.  ``iterations`` are those of a side-2 curve;
+    each curve runs at its nearest size (``curve_iteration``), and a row's ``bar`` is set
+    only at the bars' size (2^10, or the curve's nearest) for the fractions that have one."""
     for c in curves:
         for k in iterations:
-            check_iteration(c, k)
-    rows = [floor_row(c, k, f, s, repeat) for c in curves for s in strategies
-            for k in iterations for f in fractions]
-    for row in rows:
-        bar = BARS.get(row["blocked_fraction"])
-        row["bar"] = bar
+            check_iteration(c, curve_iteration(c, k))
+    rows = []
+    for c in curves:
+        for s in strategies:
+            for k in iterations:
+                for f in fractions:
+                    row = floor_row(c, curve_iteration(c, k), f, s, repeat)
+                    row["side"] = get_curve(c).side(row["iteration"])
+                    at_bar = curve_iteration(c, int(math.log2(BAR_SIDE))) == row["iteration"]
+                    row["bar"] = BARS.get(f) if at_bar else None
+                    row["within_bar"] = (None if row["bar"] is None
+                                         else bool(row["cpu_ratio"] <= row["bar"]))
+                    rows.append(row)
     return {"machine": machine(), "load_average": [round(v, 2) for v in os.getloadavg()],
             "repeat": repeat, "rows": rows}

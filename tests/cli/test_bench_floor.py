@@ -53,3 +53,44 @@ def test_bench_floor_prints_both_and_the_ratio():
     assert len(lines) == 5 and "ratio" in lines[0] and "load average" in lines[-1]
     bad = cli("bench", "--floor", "--strategy", "paper,fastest")
     assert bad.returncode == 2 and "--strategy" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_bench_floor_takes_several_curves_each_at_its_nearest_size():
+    # --iterations are a side-2 curve's: peano (side 3^i) runs at the i whose side is
+    # nearest 2^k (2^3 = 8 -> 3^2 = 9), and the bars' keys are set only at 2^10's size
+    out = cli("bench", "--floor", "--curve", "zorder,peano", "--iterations", "3",
+              "--fractions", "0.3", "--strategy", "nearest", "--repeat", "1")
+    assert out.returncode == 0, out.stderr
+    rows = json.loads(out.stdout)["rows"]
+    assert [(r["curve"], r["iteration"], r["side"], r["cells"]) for r in rows] == [
+        ("zorder", 3, 8, 64), ("peano", 2, 9, 81)]
+    for r in rows:
+        g = graph_for(r["curve"], r["iteration"])
+        run = plan_reserved(g, random_blocked(g.n, 0.3), 0, "nearest")
+        assert r["moves"] == run.moves and r["reached"] == int(run.visited.sum())
+        assert r["bar"] is None and r["within_bar"] is None
+    assert [ln.split(",")[0] for ln in out.stderr.splitlines()[:2]] == ["zorder 3", "peano 2"]
+    every = cli("bench", "--floor", "--curve", "2d", "--iterations", "1", "--fractions", "0",
+                "--repeat", "1")
+    assert every.returncode == 0, every.stderr
+    assert [r["curve"] for r in json.loads(every.stdout)["rows"]] == [
+        "hilbert", "moore", "peano", "zorder", "boustrophedon", "gilbert"]
+    for bad_args, field in ((("--curve", "hilbert,lissajous"), "--curve"),
+                            (("--curve", "peano", "--iterations", "12"), "--iterations")):
+        bad = cli("bench", "--floor", *bad_args)
+        assert bad.returncode == 2 and field in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_the_bar_is_set_at_its_size_for_every_curve(monkeypatch):
+    from sfc_core.experiments import floor
+    assert [floor.curve_iteration(c, 10) for c in ("hilbert", "peano", "gilbert")] == [10, 6, 10]
+    assert [floor.curve_iteration("peano", k) for k in (1, 4, 6, 8)] == [1, 3, 4, 5]
+    monkeypatch.setattr(floor, "BAR_SIDE", 2**3)  # the bars' size made small: hilbert 3, peano 2
+    rows = floor.run_floor(["hilbert", "peano"], ["paper"], [2, 3], [0.0, 0.1, 0.3],
+                           repeat=1)["rows"]
+    got = [(r["curve"], r["iteration"], r["blocked_fraction"], r["bar"]) for r in rows]
+    assert got == [(c, i, f, b if i == at else None) for c, at, ii in (("hilbert", 3, (2, 3)),
+                                                                        ("peano", 2, (1, 2)))
+                   for i in ii for f, b in ((0.0, 3.0), (0.1, None), (0.3, 6.0))]
+    for r in rows:
+        assert r["within_bar"] == (None if r["bar"] is None else r["cpu_ratio"] <= r["bar"])
