@@ -25,7 +25,7 @@ from sfc_core.grid import index_grid
 from .append import Traffic
 from .curve import draw_curve
 from .geometry import WORLD, Z_ROUTE, square
-from .palette import PALETTE, REGION_RGB
+from .palette import PALETTE, REGION_RGB, tint_b
 from .cells import CellLayer
 from .texture import cell_states
 
@@ -130,7 +130,7 @@ class CompareGrid:
         ikey = (snap.version, show_truth, id(palette))  # a palette is a module constant
         if ikey != self.image_key:
             self.cell_layer.set_palette(palette)
-            self.states = cell_states(cmp, show_truth)
+            self.states = cell_states(cmp, show_truth, tint_b)
             if self.cell_layer.update(self.states, tabs_have or (lambda _t: True),
                                       playing=playing):
                 self.image_key = ikey

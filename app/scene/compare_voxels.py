@@ -25,7 +25,7 @@ from .append import AppendLayer
 from .compare_grid import run_title
 from .geometry import WORLD, Z_MARK
 from .markers import Markers
-from .palette import COMPARE_RGB, ROUTE_B_RGB, TARGET_B_RGB
+from .palette import COMPARE_RGB, ROUTE_B_RGB, TARGET_B_RGB, compare_agent_colours
 from .path import COMPARE_OFFSET, sync_path
 from .voxels import COMPARE_RIGHT, VoxelLayers
 
@@ -154,7 +154,7 @@ class CompareVoxels:
             if len(self._drawn):
                 self.path.clear()
                 self._drawn = np.zeros(0, np.int32)
-            self.team.update(cmp.agents, cen, [COMPARE_RGB] * len(cmp.agents),
+            self.team.update(cmp.agents, cen, compare_agent_colours(len(cmp.agents)),
                              key=self.key, lines=True, targets=True,
                              target_colour=TARGET_B_RGB)  # B's p and R, as in 2D
             self.markers.hide_agent_marks(cmp.start, self._centre)

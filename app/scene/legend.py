@@ -18,7 +18,7 @@ from .curve import CURVE_MAX_ITERATION
 from .palette import (AGENT_COLOURS, AGENT_RGB, COMPARE_RGB, CURVE_RGB, FRONTIER,
                       FRONTIER_TRUTH, HANDOVER_RGB, HEAT, MOVER_RGB, PALETTE, PATH_RGB,
                       PIVOT_RGB, REGION_RGB, ROUTE_RGB, SENSING_RGB, SPAN_RGB, START_RGB,
-                      TARGET_B_RGB,
+                      TARGET_B_RGB, compare_agent_colours,
                       THREE_POINT_RGB, TINT0, TRAJECTORY_RGB, TRUTH, VIOLATION_RGB, VISIT0,
                       DETECTED, FREE, FOOTPRINT_RGB, OPENED_RGB, hex_rgb)
 from .path import PATH_LINES_MAX_SIDE, compare_target
@@ -135,9 +135,15 @@ def entries(snap, view=None) -> list[Entry]:
         add("movers", MOVER_RGB, "disc", "moving obstacles (movers) and their next cells")
     if snap.compare is not None:
         beside = getattr(view, "compare_layout", "side by side") == "side by side"
-        add("compare", COMPARE_RGB, "disc",
-            "run B: its path and agent, on its own grid (right)" if beside
-            else "run B: its path (thin) and agent")
+        kb = len(getattr(snap.compare, "agents", None) or ())
+        where = ", on its own grid (right)" if beside else ""
+        if kb > 1:  # B's agents in B's greens (palette.COMPARE_AGENT_COLOURS)
+            add("compare", compare_agent_colours(kb), "disc",
+                f"run B: its {kb} agents, each its own green (path and disc){where}")
+        else:
+            add("compare", COMPARE_RGB, "disc",
+                f"run B: its path and agent{where}" if beside
+                else "run B: its path (thin) and agent")
         # as path.ComparePath draws B's agent 0's, and agents.AgentLayers B's others'
         if compare_target(snap.compare) is not None or any(
                 a.target is not None for a in (getattr(snap.compare, "agents", None) or ())):

@@ -84,6 +84,30 @@ SPAN_RGB = (0x8D, 0x5B, 0x2E)
 OPENED = SPAN + 1
 OPENED_RGB = (0xFF, 0xFF, 0xFF)
 PALETTE = np.concatenate([PALETTE, np.array([SPAN_RGB, OPENED_RGB], np.uint8)])
+# Compare's run B (issue 22 §3): its agents in B's scheme of greens, agent 0 the deep green
+# a lone B is drawn in; the four are apart from each other (with deuteranopia too), from
+# every role below, from A's first four agents and from every cell state (CIE76 >= 20,
+# tests/gui/test_palette_roles.py).  B's agents past four repeat them in order.
+COMPARE_AGENT_COLOURS: list[tuple[int, int, int]] = [
+    (0x1B, 0x5E, 0x20), (0x76, 0xB9, 0x00), (0x01, 0x3A, 0x20), (0x56, 0x82, 0x03)]
+# ... and the faint tint of each B agent's segment on B's grid, as A's agents' (TINT0)
+TINT_B0 = len(PALETTE)
+PALETTE = np.concatenate([PALETTE, np.round(
+    (1 - TINT_SHARE) * PALETTE[FREE] + TINT_SHARE * np.array(COMPARE_AGENT_COLOURS)
+).astype(np.uint8)])
+
+
+def compare_agent_colours(k: int) -> list[tuple[int, int, int]]:
+    """The colours of run B's agents 0 .. k - 1."""
+    n = len(COMPARE_AGENT_COLOURS)
+    return [COMPARE_AGENT_COLOURS[i % n] for i in range(k)]
+
+
+def tint_b(i: int) -> int:
+    """The palette index of run B's agent i's segment tint."""
+    return TINT_B0 + i % len(COMPARE_AGENT_COLOURS)
+
+
 MOVER_RGB = (0xB0, 0x3B, 0xEB)
 MOVER_TRAIL_RGB = (0xDF, 0xB8, 0xF6)
 PATH_RGB = AGENT_COLOURS[0]  # the lone agent's path
@@ -93,7 +117,7 @@ TARGET_RGB = (0xF7, 0x7F, 0x00)
 AGENT_RGB = AGENT_COLOURS[0]  # ... and its marker
 AGENT_RING_RGB = (0xFF, 0xFF, 0xFF)  # the ring round every agent's marker
 START_RGB = (0x11, 0x8A, 0xB2)
-COMPARE_RGB = (0x1B, 0x5E, 0x20)  # compare mode's run B: path and agent
+COMPARE_RGB = COMPARE_AGENT_COLOURS[0]  # compare mode's run B: path and agent
 # ... and B's target p and route R: a turquoise, apart from every other role and cell
 # state (CIE76 >= 30; A's p and R are the orange above)
 TARGET_B_RGB = (0x00, 0xCE, 0xD1)
@@ -118,6 +142,7 @@ ROLE_COLOURS: dict[str, tuple[int, int, int]] = {
     "start": START_RGB,
     "movers": MOVER_RGB,
     "compare: run B": COMPARE_RGB,
+    **{f"compare: run B's agent {i}": COMPARE_AGENT_COLOURS[i] for i in range(1, 4)},
     "compare: run B's target p and route R": TARGET_B_RGB,
     "original curve": CURVE_RGB,
     "sensing disc": SENSING_RGB,

@@ -11,15 +11,16 @@ from .palette import (DETECTED, FRONTIER, FRONTIER_TRUTH, GRIDLINE, HEAT, OPENED
 TEXTURE_TARGET = 512  # small grids are upsampled to about this many texels a side
 
 
-def cell_states(snap, show_truth: bool) -> np.ndarray:
-    """Palette index of every waypoint."""
+def cell_states(snap, show_truth: bool, tint=lambda i: TINT0 + i) -> np.ndarray:
+    """Palette index of every waypoint; ``tint(i)``: agent i's segment tint (run B's
+    agents have their own, ``palette.tint_b``)."""
     n = len(snap.cells)
     s = np.zeros(n, np.uint8)
     # Several agents: each free cell of a segment in its faint tint (one agent, as on a
     # map that changes with time, owns the whole curve: no tint).
     for a in snap.agents if len(snap.agents) > 1 else ():
         if a.segment is not None:
-            s[a.segment[0]: a.segment[1] + 1] = TINT0 + a.index
+            s[a.segment[0]: a.segment[1] + 1] = tint(a.index)
     blocked = np.asarray(snap.blocked, bool)
     if show_truth:
         s[blocked] = TRUTH

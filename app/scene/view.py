@@ -71,8 +71,8 @@ from .handover import HandoverMarks
 from .markers import Markers
 from .movers import MoverLayer
 from .contrast import HIGH_CONTRAST, PRESENTATION_SCALE
-from .palette import (AGENT_COLOURS, COMPARE_RGB, DETECTED, PALETTE, PATH_RGB, REGION_RGB,
-                      TARGET_B_RGB)
+from .palette import (AGENT_COLOURS, DETECTED, PALETTE, PATH_RGB, REGION_RGB,
+                      TARGET_B_RGB, compare_agent_colours)
 from .path import PATH_LINES_MAX_SIDE, ComparePath, sync_long_path, sync_path
 from .path_image import PATH_IMAGE_MIN_SIDE, PATH_LIVE_MAX, PathImage
 from .sensing import SensingDisc
@@ -680,7 +680,8 @@ class SceneView:
             if self.compare.side:
                 self.team_b.cell = WORLD / self.compare.side
             self.team_b.update(cmp.agents[1:] if cmp is not None else (),
-                               self.compare.centres, [COMPARE_RGB] * len(AGENT_COLOURS),
+                               self.compare.centres,
+                               compare_agent_colours(len(AGENT_COLOURS))[1:],
                                key=(self.compare.key,),
                                lines=self.compare.side <= PATH_LINES_MAX_SIDE,
                                lift=0.003 * WORLD, scale=0.7, targets=True, fast=fast,

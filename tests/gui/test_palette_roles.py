@@ -103,3 +103,47 @@ def test_the_scene_draws_each_role_in_its_colour(app) -> None:
     names = list(shown)
     d, i, j = closest_pair(list(shown.values()))
     assert d >= APART, f"on screen, {names[i]} and {names[j]} look alike (Delta E {d:.1f})"
+
+
+def test_run_bs_agents_are_apart_in_bs_greens() -> None:
+    from app.scene.palette import COMPARE_AGENT_COLOURS
+
+    b = COMPARE_AGENT_COLOURS
+    assert b[0] == COMPARE_RGB
+    for deut in (False, True):
+        d, i, j = closest_pair(b, deuteranopia=deut)
+        assert d >= APART, f"B's agents {i} and {j}: Delta E {d:.1f} (deuteranopia {deut})"
+    cells = [PALETTE[k] for k in (FREE, TRUTH, DETECTED, FRONTIER)] + \
+        [PALETTE[VISIT0 + h] for h in range(HEAT)]
+    for i, c in enumerate(b):
+        assert min(delta_e(c, x) for x in cells) >= APART, f"B's agent {i} near a cell state"
+        for a in AGENT_COLOURS[:4]:
+            assert delta_e(c, a) >= APART and delta_e(c, a, deuteranopia=True) >= APART / 2, \
+                (i, a)
+
+
+def test_compare_draws_each_of_bs_agents_in_its_own_colour(app) -> None:
+    """Four agents against run B's three, side by side: every marker on screen (A's four,
+    B's three, the start, both targets) is a colour of its own, B's agents in B's greens,
+    and B's segments tinted in B's agents' tints (B's three were one deep green, tinted
+    with A's agents' tints)."""
+    from app.scene.palette import COMPARE_AGENT_COLOURS, tint_b
+
+    c, view = app.controller, app.view
+    c.load_static("example1")
+    c.set_agents(4)
+    c.set_compare("moore", None, agents=3)
+    c.step(4)
+    app.refresh()
+    shown = {f"agent {i}": _rgb(m) for i, m in enumerate(view.team.markers)}
+    assert len(shown) == 4
+    assert view.agent_b.visible and len(view.team_b.markers) == 2
+    shown["B's agent 0"] = _rgb(view.agent_b)
+    shown.update({f"B's agent {i + 1}": _rgb(m) for i, m in enumerate(view.team_b.markers)})
+    assert [shown[f"B's agent {i}"] for i in range(3)] == COMPARE_AGENT_COLOURS[:3]
+    shown["start"] = _rgb(view.markers.start)
+    names = list(shown)
+    d, i, j = closest_pair(list(shown.values()))
+    assert d >= APART, f"on screen, {names[i]} and {names[j]} look alike (Delta E {d:.1f})"
+    states = np.asarray(view.compare_grid.states)
+    assert {tint_b(i) for i in range(3)} <= set(states.tolist()), "B's segments not tinted B's"
