@@ -513,6 +513,7 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
         app.kernels_warm = kernels_warm
         app.tokens = tokens
         app_ref["app"] = app
+        view.on_legend_change = app.request_redraw  # the panel's legend follows the scene's
         limits = UploadLimits(
             MAX_UPLOAD, lambda cid, reason: panel.notify(server.get_clients().get(cid),
                                                          "Upload", reason))

@@ -114,6 +114,10 @@ class NowPanel:
         self._shown: tuple[str, str] | None = None
         self.legend_roles: tuple[str, ...] = ()
         self.legend_texts: tuple[str, ...] = ()
+        # The scene draws the legend beside the grid (``SceneView.legend_wanted``): the
+        # panel leaves its own out, so the transport below moves up into view.
+        self.legend_in_scene = False
+        self.narration_shown = ""  # the narration's plain text now ("" with a lesson's)
 
     def add_narration(self, gui) -> None:
         self.narration = gui.add_html("")
@@ -124,10 +128,13 @@ class NowPanel:
         self.legend_texts = tuple(e.text for e in items)
         cls = "sfc-now sfc-big" if self.big else "sfc-now"
         top = (f'<div class="{cls}">' + metrics_html(snap)
-               + legend_html(items, size=18 if self.big else 12) + "</div>")
+               + ("" if self.legend_in_scene else legend_html(items, size=18 if self.big
+                                                              else 12)) + "</div>")
         if lesson_active:  # the lesson's text is shown just above, in its own words
+            self.narration_shown = ""
             return top, ""
-        text = html.escape(narration_text(snap)).replace("\n", "<br>")
+        self.narration_shown = narration_text(snap)
+        text = html.escape(self.narration_shown).replace("\n", "<br>")
         return top, (f'<div class="{cls}"><div class="sfc-narration" data-t="{int(snap.t)}">'
                      f"{text}</div></div>")
 

@@ -26,7 +26,7 @@ from .experiments_tab import ExperimentsPanel, build_experiments_tab
 from .files_tab import FilesTab
 from .lesson_panel import LessonPanel
 from .now_panel import NOW_STYLE, NowPanel
-from .panel_fit import legend_bottom_px
+from .panel_fit import legend_bottom_px, transport_bottom_px
 from .run_tab import RunTab
 from .view_settings import ViewSettings, ViewSettingsStore
 from ..scene.follow import parse_zoom
@@ -345,6 +345,10 @@ class Panel(GuardedCallbacks):
         Pause button follows every frame; the rest (timeline, metrics, log) at TEXT_HZ
         (``text``: the caller's ``text_due`` of this frame; None: asked here)."""
         self.run.sync_buttons(snap)
+        if self.now.legend_in_scene != self.view.scene_legend.enabled:
+            # the scene took the legend over, or gave it back: the panel's follows now
+            self.now.legend_in_scene = self.view.scene_legend.enabled
+            force = True
         if not force and not (self.text_due(snap) if text is None else text):
             return
         self._text_time = self.clock()
@@ -356,10 +360,17 @@ class Panel(GuardedCallbacks):
         self.now.sync(snap, self.lesson.active)
         self._sync_map(snap)
         self.status.content = self._status_text(snap)
-        # Where the panel's legend ends: the scene draws it too for a tab too short for it.
-        self.view.set_panel_legend_bottom(legend_bottom_px(
-            self.status.content, 1 if snap.compare is None else 2, list(self.now.legend_texts),
+        # Where the panel's legend and the transport end (as if the legend were shown):
+        # the scene draws the legend, and the panel leaves it out, for a tab too short.
+        legend = legend_bottom_px(self.status.content, 1 if snap.compare is None else 2,
+                                  list(self.now.legend_texts), big=self.now.big)
+        self.view.set_panel_legend_bottom(legend, transport_bottom_px(
+            legend, self.now.narration_shown,
+            int(bool(self.btn_undo.visible)) + int(bool(self.btn_redo.visible)),
             big=self.now.big))
+        if self.now.legend_in_scene != self.view.scene_legend.enabled:
+            self.now.legend_in_scene = self.view.scene_legend.enabled
+            self.now.sync(snap, self.lesson.active)
 
     def _sync_map(self, snap) -> None:
         """Undo and Redo, the restored-session offer, the autosave's trouble, the about."""

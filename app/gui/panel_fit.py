@@ -1,7 +1,9 @@
-"""Where the panel's legend ends on the page (issue 22 §2): the scene draws the legend beside
-the grid by default when a tab's window is too short for the panel to show it without
-scrolling (a projector at 1024 x 768, a browser zoomed to 150 %, presentation mode's larger
-type with many entries).
+"""Where the panel's legend, and the transport below it, end on the page (issue 22 §2): the
+scene draws the legend beside the grid by default, and the panel then leaves it out, when a
+tab's window is too short for the panel to show the legend and the transport (down to the
+Timeline) without scrolling (a projector at 1024 x 768, a browser zoomed to 150 %, Compare's
+two rows of numbers and two lines of narration at 1280 x 800, presentation mode's larger
+type).
 
 The server never sees the page's layout, only each tab's canvas size (the camera's
 ``image_height``: the window's height, the panel being docked beside the canvas), so the
@@ -52,3 +54,31 @@ def legend_bottom_px(status_markdown: str, metric_rows: int, texts: list[str],
     for i in range(0, len(texts), 2):  # two columns: a row is as tall as its taller entry
         y += LEGEND_LINE_PX * max(_lines(t, LEGEND_CHARS) for t in texts[i:i + 2])
     return y + MARGIN_PX
+
+
+# Below the legend, as measured in Chromium at 1280 x 800 (Example 1, Compare with agents,
+# presentation mode: the same within 2 px): the narration's box, each Undo / Redo button
+# shown, the About row, the tabs and the Run tab down to the Timeline's bottom.
+NARRATION_GAP_PX = 4
+NARRATION_LINE_PX = 16.2  # 12 px type, line-height 1.35
+NARRATION_BIG_LINE_PX = 21.6
+NARRATION_PAD_PX = 7
+NARRATION_CHARS = 56  # characters a narration line holds (leans short)
+NARRATION_BIG_CHARS = 46
+BUTTON_ROW_PX = 32  # an Undo or Redo button and its gap
+TO_TABS_PX = 40  # the last button's (or the narration's) bottom to the tabs' top: the About row
+TABS_TO_TIMELINE_PX = 305  # the tabs' top to the Timeline row's bottom (Run tab)
+
+
+def transport_bottom_px(legend_bottom: float, narration: str, buttons: int,
+                        big: bool = False) -> float:
+    """The Timeline's bottom edge (the transport's last row) in CSS px from the top of the
+    page, with the legend ending at ``legend_bottom``, the ``narration`` text (its lines
+    split at newlines; "" when a lesson shows its own) and ``buttons`` Undo / Redo buttons
+    shown; ``big``: presentation mode's type."""
+    y = legend_bottom + NARRATION_GAP_PX
+    if narration:
+        chars = NARRATION_BIG_CHARS if big else NARRATION_CHARS
+        lines = sum(_lines(part, chars) for part in narration.split("\n"))
+        y += NARRATION_PAD_PX + lines * (NARRATION_BIG_LINE_PX if big else NARRATION_LINE_PX)
+    return y + BUTTON_ROW_PX * buttons + TO_TABS_PX + TABS_TO_TIMELINE_PX

@@ -8,7 +8,9 @@ the count under each.  Nodes are rebuilt only when the entries change (a role ap
 goes), so a frame while playing sends nothing here.  It is drawn when the View tab says
 "always", or by default when a tab's window is too short for the panel to show its legend
 (``SceneView.legend_wanted``, ``app.gui.panel_fit``); the 2D camera then frames the grid (or
-Compare's two grids) and the legend together (``framing``)."""
+Compare's two grids) and the legend together (``framing``).  With Compare side by side it is
+drawn under the two grids, in two columns (``below``): a column right of both grids left
+them and its words too small to read at 1280 x 800."""
 
 from __future__ import annotations
 
@@ -22,12 +24,15 @@ from .legend import Entry
 
 ROOT = "/legend"
 X = 1.03 * WORLD  # the swatches' column, right of the grid
-X_WIDE = OFFSET + X  # right of B's grid, with Compare side by side
+X_WIDE = OFFSET + X  # right of B's grid (Compare draws the legend under both now)
 _ROW = 0.038 * WORLD  # one row (at scale 1)
 _TEXT_H = 0.021 * WORLD  # the letters' height in scene units
 _SWATCH = 0.011 * WORLD  # a swatch's point_size (a square about twice as wide)
 _STEP = 0.026 * WORLD  # between a scale's swatches
 WIDTH = 0.62 * WORLD  # room for the longest entry, right of the grid
+# Under Compare's two grids: the legend's top row, and each of its two columns' width
+Y_BELOW = -0.15 * WORLD
+COLUMN = (OFFSET + WORLD) / 2
 MAX_SCALE = 2.2
 WIDEN = 1.25  # a larger legend may widen the view this much (the grids shrink)
 Z = 0.02
@@ -47,8 +52,9 @@ class SceneLegend:
         self.key: tuple | None = None
         self.texts: list[str] = []  # each row's words, as drawn (for tests)
         self.rows = 8  # rows drawn (the camera frames them)
-        self.x = X  # the swatches' column (X, or X_WIDE right of Compare's B)
+        self.x = X  # the swatches' column (X; 0 under Compare's two grids)
         self.scale = 1.0  # its size: larger where a wide canvas has room beside the grid
+        self.below = False  # under Compare's two grids, in two columns
 
     def set_enabled(self, on: bool) -> None:
         self.enabled = bool(on)
@@ -60,28 +66,36 @@ class SceneLegend:
             n.remove()
         self.nodes, self.key, self.texts = [], None, []
 
-    def update(self, items: list[Entry], x: float = X, scale: float = 1.0) -> None:
+    def update(self, items: list[Entry], x: float = X, scale: float = 1.0,
+               below: bool = False) -> None:
         """Draw ``items`` (the panel's entries) at column ``x``, ``scale`` times the usual
-        size, if they differ from what is drawn."""
+        size, if they differ from what is drawn; ``below``: under Compare's two grids, in
+        two columns from ``x``."""
         if not self.enabled:
             return
-        key = (x, scale, *((e.role, e.colours, e.text, e.labels) for e in items))
+        key = (x, scale, below, *((e.role, e.colours, e.text, e.labels) for e in items))
         if key == self.key:
             return
         self.clear()
         self.key = key
         self.x = x0 = float(x)
         self.scale = k = float(scale)
+        self.below = below
         ROW, TEXT_H, STEP, SWATCH = (v * k for v in (_ROW, _TEXT_H, _STEP, _SWATCH))
         sc = self.scene
         font = dict(font_size_mode="scene", font_scene_height=TEXT_H, depth_test=False)
         pts, cols = [], []
-        y = WORLD - 0.5 * ROW
+        top = Y_BELOW if below else WORLD
+        y = top - 0.5 * ROW
         self.nodes.append(sc.add_label(f"{ROOT}/title", "legend", position=(x0 - 0.01 * WORLD,
-                                       WORLD + 0.01 * WORLD, Z), anchor="bottom-left",
+                                       top + 0.01 * WORLD, Z), anchor="bottom-left",
                                        **font))
         for i, e in enumerate(items):
             x = x0
+            if below:  # row by row, two to a row (as the panel's)
+                x = x0 + (i % 2) * COLUMN
+                y = top - 0.5 * ROW - sum(ROW * (1.3 if any(f.labels for f in items[j:j + 2])
+                                                 else 1.0) for j in range(0, i - i % 2, 2))
             if e.labels:  # a colour map: each swatch with its count under it
                 for j, (c, t) in enumerate(zip(e.colours, e.labels)):
                     pts.append((x + j * STEP, y + 0.004 * WORLD * k, Z))
@@ -101,13 +115,14 @@ class SceneLegend:
                                            position=(x + 0.004 * WORLD * k, y, Z),
                                            anchor="center-left", **font))
             self.texts.append(e.text)
-            y -= ROW * (1.3 if e.labels else 1.0)
+            if not below:
+                y -= ROW * (1.3 if e.labels else 1.0)
         if pts:
             self.nodes.append(sc.add_point_cloud(
                 f"{ROOT}/swatches", np.asarray(pts, np.float32), np.asarray(cols, np.uint8),
                 point_size=SWATCH, point_shape="square", point_shading="flat",
                 precision="float32"))
-        self.rows = len(items)
+        self.rows = (len(items) + 1) // 2 if below else len(items)
 
 
 def _grid_box(x: float, wide: bool) -> tuple[float, float, float, float]:
@@ -117,11 +132,19 @@ def _grid_box(x: float, wide: bool) -> tuple[float, float, float, float]:
             WORLD + (0.07 if wide else 0.05) * WORLD)
 
 
-def legend_scale(aspect: float | None, rows: int, x: float = X, wide: bool = False) -> float:
+def legend_scale(aspect: float | None, rows: int, x: float = X, wide: bool = False,
+                 below: bool = False) -> float:
     """How many times its usual size the legend is drawn for a canvas ``aspect`` wide: as
     large as the room beside the grid allows without widening the view past the grid's
-    height by more than WIDEN (a short, wide window), from 1 to MAX_SCALE."""
+    height by more than WIDEN (a short, wide window), from 1 to MAX_SCALE; ``below``:
+    ``rows`` rows of two under Compare's grids, as large as a column's width and the room
+    the grids leave under them allow."""
     a = float(aspect) if aspect and aspect > 0 else 1.15
+    if below:
+        x0, x1, y0, y1 = _below_box()
+        room = max((x1 - x0) / a - (y1 - y0), 0.0)
+        # (0.8: a column holds the longest entry, swatches and all, within the grids)
+        return max(1.0, min(MAX_SCALE, 0.8 * COLUMN / WIDTH, room / ((rows + 1.5) * _ROW)))
     x0, x1, y0, y1 = _grid_box(x, wide)
     h = y1 - y0
     by_height = h / ((rows + 2) * _ROW)
@@ -129,16 +152,28 @@ def legend_scale(aspect: float | None, rows: int, x: float = X, wide: bool = Fal
     return max(1.0, min(MAX_SCALE, by_height, by_width))
 
 
+def _below_box() -> tuple[float, float, float, float]:
+    """Compare's two grids with their titles and numbers (x0, x1, y0, y1), the legend
+    under them."""
+    return (-0.02 * WORLD, OFFSET + 1.02 * WORLD, Y_BELOW + 0.06 * WORLD, WORLD + 0.07 * WORLD)
+
+
 def framing(pose: dict, aspect: float | None, rows: int, x: float = X,
-            wide: bool = False, scale: float = 1.0) -> dict:
+            wide: bool = False, scale: float = 1.0, below: bool = False) -> dict:
     """The 2D pose (straight down, a hair off vertical) widened to the grid and the legend
     right of it (its column at ``x``, ``scale`` times its usual size), for a canvas
-    ``aspect`` (width / height) wide; ``wide``: Compare's two grids."""
+    ``aspect`` (width / height) wide; ``wide``: Compare's two grids; ``below``: the legend
+    under them (``rows`` rows of two)."""
     a = float(aspect) if aspect and aspect > 0 else 1.15
-    x0, _, y0, y1 = _grid_box(x, wide)
-    x1 = x + WIDTH * scale
-    y0 = min(y0, WORLD - (rows + 2) * _ROW * scale)
-    y1 = max(y1, WORLD + 0.01 * WORLD + 1.4 * _TEXT_H * scale)  # the title "legend" over it
+    if below:
+        x0, x1, y0, y1 = _below_box()
+        y0 = Y_BELOW - (rows + 0.8) * _ROW * scale
+        y1 = y1 + 0.02 * WORLD
+    else:
+        x0, _, y0, y1 = _grid_box(x, wide)
+        x1 = x + WIDTH * scale
+        y0 = min(y0, WORLD - (rows + 2) * _ROW * scale)
+        y1 = max(y1, WORLD + 0.01 * WORLD + 1.4 * _TEXT_H * scale)  # "legend" over it
     cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
     fov = float(pose["fov"])
     half = max((y1 - y0) / 2, (x1 - x0) / 2 / a) * 1.02

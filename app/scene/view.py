@@ -64,7 +64,6 @@ from .geometry import (WORLD, Z_CURVE, Z_MARK, Z_PATH, Z_ROUTE, camera_pose_for,
 from .follow import CameraFollow, view_centre, zoomed_pose
 from .legend import entries as legend_entries
 from .scene_legend import X as LEGEND_X
-from .scene_legend import X_WIDE as LEGEND_X_WIDE
 from .scene_legend import LEGEND_AUTO, LEGEND_MODES, LEGEND_OFF, LEGEND_ON, SceneLegend, framing
 from .scene_legend import legend_scale
 from .handover import HandoverMarks
@@ -172,6 +171,10 @@ class SceneView:
         self.scene_legend = SceneLegend(self.scene)
         self.legend_mode = LEGEND_AUTO
         self.panel_legend_px: float | None = None
+        self.panel_transport_px: float | None = None  # the panel's Timeline's bottom
+        # called when the scene's legend comes or goes (the viewer redraws, so that the
+        # panel leaves its own legend out, or shows it again, in the same frame)
+        self.on_legend_change = lambda: None
         self._legend_time = -1e9
         # Each tab's canvas (aspect, height) its camera was last framed for: a canvas that
         # changes (the panel docked after the first frame, a resized window) is framed
@@ -302,18 +305,22 @@ class SceneView:
             self.legend_mode = mode
             self._refresh_legend()
 
-    def set_panel_legend_bottom(self, px: float | None) -> None:
+    def set_panel_legend_bottom(self, px: float | None,
+                                transport_px: float | None = None) -> None:
         """Where the panel's legend ends on the page (CSS px from the top; None: no
-        panel), as the panel works it out (``app.gui.panel_fit``)."""
+        panel), and its transport (the Timeline, below it; None: not known), as the panel
+        works them out with its legend shown (``app.gui.panel_fit``)."""
         with self.lock:
-            if px == self.panel_legend_px:
+            if (px, transport_px) == (self.panel_legend_px, self.panel_transport_px):
                 return
             self.panel_legend_px = px
+            self.panel_transport_px = transport_px
             self._refresh_legend()
 
     def legend_wanted(self) -> bool:
         """Whether the legend is drawn in the scene now: a 2D view, and "on", or "auto"
-        while some tab's window is shorter than the panel's legend reaches."""
+        while some tab's window is shorter than the panel's legend, or its transport below
+        the legend, reaches (the panel then leaves its legend out)."""
         if self.mode_3d or self.voxel_mode or self.legend_mode == LEGEND_OFF:
             return False
         if self.legend_mode == LEGEND_ON:
@@ -321,6 +328,8 @@ class SceneView:
         px = self.panel_legend_px
         if px is None:
             return False
+        # the legend and the transport must both be in view: the panel cannot show them
+        px = max(px, self.panel_transport_px or 0.0)
         for client in list(self.server.get_clients().values()):
             try:
                 h = int(client.camera.image_height)
@@ -341,9 +350,10 @@ class SceneView:
         if want and self._snap is not None:
             self._sync_scene_legend(self._snap)
         self._point_cameras()
+        self.on_legend_change()
 
     def _legend_x(self) -> float:
-        return LEGEND_X_WIDE if self._wide else LEGEND_X
+        return 0.0 if self._wide else LEGEND_X  # Compare side by side: under both grids
 
     def _narrowest_aspect(self) -> float | None:
         """The narrowest canvas of the tabs (the shared legend's size must suit it)."""
@@ -368,8 +378,10 @@ class SceneView:
         self._legend_time = now
         was = (lg.rows, lg.x, lg.scale)
         items = legend_entries(snap, self)
-        lg.update(items, x, legend_scale(self._narrowest_aspect(), len(items), x,
-                                         wide=self._wide))
+        below = self._wide
+        lg.update(items, x, legend_scale(self._narrowest_aspect(),
+                                         (len(items) + 1) // 2 if below else len(items), x,
+                                         wide=self._wide, below=below), below=below)
         if (lg.rows, lg.x, lg.scale) != was:  # the cameras frame the legend
             self._point_cameras()
 
@@ -562,7 +574,8 @@ class SceneView:
         elif (self._flat_view() or (self._wide and not self.mode_3d)) \
                 and self.scene_legend.enabled and not self.voxel_mode:  # (voxels: none)
             pose = framing(pose, aspect, self.scene_legend.rows, self.scene_legend.x,
-                           wide=self._wide, scale=self.scene_legend.scale)
+                           wide=self._wide, scale=self.scene_legend.scale,
+                           below=self.scene_legend.below)
         target = self.server.initial_camera if camera is None else camera
         target.fov = pose["fov"]
         # The near plane at 0.1, not viser's 0.01: ten times the depth resolution, which

@@ -406,7 +406,8 @@ def test_the_legend_is_drawn_in_the_scene_when_the_panel_cannot_show_it(class_pa
         page.wait_server(lambda s: view.scene_legend.enabled and view.scene_legend.nodes,
                          what="the legend in the scene")
         _reset_scroll(pg)
-        assert _legend_bottom(pg) > 300  # the page agrees: not in view without scrolling
+        # the panel leaves its own out (the transport under it moves up)
+        pg.wait_for_function("() => !document.querySelector('.sfc-legend')")
         want = list(view.scene_legend.texts)
         assert want == [e.text for e in legend_entries(page.snapshot(), view)]
         deadline = time.time() + 30
@@ -446,10 +447,26 @@ def test_compare_side_by_side_keeps_bs_right_column_in_view_as_the_canvas_narrow
     page = class_page
     app = page.app
     page.load_example1("Run")
+    app.controller.set_agents(3)
     app.controller.set_compare("moore", None)
     pg = page.page
     try:
         page.wait_server(lambda s: s.compare is not None, what="compare on")
+        # Three agents a side at 1280 x 800: two rows of numbers and four lines of
+        # narration push the Timeline below the window, so the legend goes into the scene
+        # (under both grids) and the panel leaves its own out: the transport, down to the
+        # Timeline, the narration and the metrics are in view (the Timeline ended at 881).
+        app.controller.step(12)
+        page.wait_server(lambda s: app.view.scene_legend.enabled, what="the legend in the scene")
+        pg.wait_for_function("() => !document.querySelector('.sfc-legend')")
+        _reset_scroll(pg)
+        timeline = pg.evaluate("""() => { const l = [...document.querySelectorAll('label')]
+            .find((e) => e.textContent.trim() === 'Timeline');
+            const i = document.getElementById(l.getAttribute('for'));
+            return (i || l).getBoundingClientRect().bottom; }""")
+        assert timeline <= H, f"the Timeline ends at {timeline} px, below the window"
+        _in_view(pg, ".sfc-narration", "the narration")
+        _in_view(pg, ".sfc-metrics", "the metrics")
         pg.set_viewport_size({"width": 1100, "height": H})  # the canvas 892 -> 712 px
         deadline = time.time() + 30
         while True:
@@ -477,5 +494,6 @@ def test_compare_side_by_side_keeps_bs_right_column_in_view_as_the_canvas_narrow
         assert (np.abs(px - 255).sum(axis=1) > 10).all(), px  # the canvas is white
     finally:
         app.controller.set_compare("off")
+        app.controller.set_agents(1)
         pg.set_viewport_size({"width": W, "height": H})
         page.wait_server(lambda s: s.compare is None, what="compare off")

@@ -170,3 +170,46 @@ def test_a_tab_whose_canvas_narrows_is_framed_again_for_compares_two_grids(
     client.camera.position = (1.0, 2.0, 3.0)
     client.camera.resize(712, 760)
     assert client.camera.position == (1.0, 2.0, 3.0)
+
+
+def test_with_compare_at_1280x800_the_legend_goes_under_the_grids_and_the_transport_up(
+        app, monkeypatch) -> None:
+    # Compare with three agents a side at 1280 x 800 (the canvas 892 x 800): the panel's
+    # legend fits, but the Timeline under it ends about 880 px down (two rows of numbers,
+    # four lines of narration), out of view.  The scene draws the legend under both grids,
+    # in two columns, and the panel leaves its own out; with Compare off it comes back.
+    from app.gui.panel_fit import transport_bottom_px
+    from app.scene.compare_grid import OFFSET
+
+    c, view, panel = app.controller, app.view, app.panel
+    client = _Client(892, 800)
+    monkeypatch.setattr(app.server, "get_clients", lambda: {client.client_id: client})
+    view.apply_camera(client.camera)
+    c.load_static("example1")
+    c.set_agents(3)
+    c.set_compare("moore", None)
+    c.step(12)
+    app.refresh()
+    panel.sync(c.snapshot(), force=True)
+    app.refresh()
+    panel.sync(c.snapshot(), force=True)
+    assert view.panel_legend_px < 800 < view.panel_transport_px, (
+        view.panel_legend_px, view.panel_transport_px)
+    assert view.panel_transport_px == transport_bottom_px(
+        view.panel_legend_px, panel.now.narration_shown,
+        int(bool(panel.btn_undo.visible)) + int(bool(panel.btn_redo.visible)))
+    lg = view.scene_legend
+    assert lg.enabled and lg.below and lg.texts
+    pts = np.asarray(_nodes(view)[f"{ROOT}/swatches"].points)
+    assert (pts[:, 1] < 0).all(), "the legend is not under the grids"
+    assert (pts[:, 0] >= 0).all() and (pts[:, 0] < OFFSET + WORLD).all()
+    assert lg.scale > 1.2, lg.scale  # larger than beside them: readable
+    assert "sfc-legend" not in panel.now.html.content, "the panel still shows its legend"
+    assert "sfc-narration" in panel.now.narration.content
+    c.set_compare("off")
+    c.set_agents(1)
+    app.refresh()
+    panel.sync(c.snapshot(), force=True)
+    app.refresh()
+    assert not view.scene_legend.enabled
+    assert "sfc-legend" in panel.now.html.content
