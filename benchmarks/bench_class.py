@@ -243,7 +243,8 @@ def main(argv=None) -> int:
     ap.add_argument("--play-s", type=float, default=6.0)
     ap.add_argument("--json", help="write the figures here")
     ap.add_argument("--profile", help="py-spy the server (GIL holders, raw stacks) over the "
-                    "class's run only, into this file (needs py-spy)")
+                    "class's run only, into this file (needs py-spy; not paused: paused, the "
+                    "server read p95 3 s against 0.66 s unprofiled)")
     args = ap.parse_args(argv)
     from app.viewer import build_class
 
@@ -284,7 +285,8 @@ def main(argv=None) -> int:
 
         spy = subprocess.Popen([shutil.which("py-spy") or str(Path(sys.executable).parent
                                                              / "py-spy"),
-                                "record", "--gil", "--rate", "200", "--format", "raw",
+                                "record", "--gil", "--nonblocking", "--rate", "200",
+                                "--format", "raw",
                                 "--pid", str(os.getpid()), "-o", args.profile],
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         time.sleep(1.0)  # attached

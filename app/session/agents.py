@@ -254,6 +254,7 @@ class AgentsRun(TruthTimeline):
         """Cut the curve as ``other`` did (at step 0, before anything ran): a map edited
         from step 0 on (a static cell that vanishes later) keeps its agents' segments."""
         assert self.total == 0 and other.k == self.k
+        self.settle_readers()
         self.segments0, self.starts = other.segments0.copy(), other.starts.copy()
         self._starts_visits = np.bincount(self.starts, minlength=self.layout.n).astype(np.int32)
         self.rec = Recorder(self._new_planner())
@@ -294,6 +295,7 @@ class AgentsRun(TruthTimeline):
 
     def stop_agent(self, agent: int) -> None:
         """Stop ``agent`` now (at the run's last step: the caller truncates first)."""
+        self.settle_readers()  # the last step's record is written again
         self.stops.append((self.total, int(agent)))
         self.rec.fail(int(agent))
         self._state = None
@@ -312,6 +314,7 @@ class AgentsRun(TruthTimeline):
 
     def adopt(self, prepared: tuple) -> None:
         rec, a = prepared
+        self.settle_readers()
         if a != self.total:
             raise RuntimeError("adopt: the run changed since prepare_adopt")
         self.rec = rec
@@ -338,6 +341,7 @@ class AgentsRun(TruthTimeline):
     def truncate(self, t: int) -> None:
         """Drop the steps after t: replay the deterministic planner with the recorded edits
         and stops up to t, and check it gives the same positions."""
+        self.settle_readers()
         old = self.rec
         rec = Recorder(self._new_planner())
         edits = [e for e in self.edits if e.t <= t]

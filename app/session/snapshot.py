@@ -5,12 +5,21 @@ A snapshot is immutable (its arrays read-only), so the view and the panel can ke
 across frames and compare versions.  Its records are typed: ``SnapshotMetrics`` (read also
 as a mapping, ``m["coverage"]``, for the panel's table), ``RegionView`` and
 ``HandoverMark`` (named tuples: the view unpacks them positionally).
+
+Its metrics and coverage series are computed when first read (``Later``), not when it is
+built: a playing run gets a snapshot every step (the scene draws each), but the panel reads
+those two at its text rate (2 Hz), and building them every step was a third of a class
+server's interpreter time (issue 28).  They read the run's recorded past, which stepping
+only appends to; whatever rewrites it (an edit mid-run, a stopped agent) first settles the
+snapshots still waiting (``TruthTimeline.settle_readers``), so the content is what it was
+when built.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Iterator, Mapping
+import logging
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -27,8 +36,55 @@ from .timeline import DEFAULT_STRATEGY, LOG_LINES, Run, RunView
 if TYPE_CHECKING:
     from .controller import Controller
 
+log = logging.getLogger("app.session")
+
 SERIES_POINTS = 400  # coverage-over-time samples
 MOVER_TRAIL = 6  # steps ahead of each mover drawn as its faint trail
+
+
+class Later:
+    """A snapshot field's value, computed on first read under ``lock`` (the controller's:
+    the run it reads is advanced under it), then kept."""
+
+    __slots__ = ("_fn", "_lock", "_value", "__weakref__")
+
+    def __init__(self, fn: Callable[[], Any], lock: Any) -> None:
+        self._fn: Callable[[], Any] | None = fn
+        self._lock = lock
+        self._value: Any = None
+
+    def resolve(self) -> Any:
+        if self._fn is not None:
+            with self._lock:
+                fn = self._fn
+                if fn is not None:
+                    self._value = fn()
+                    self._fn = None
+        return self._value
+
+
+class _Lazily:
+    """A dataclass field that may hold a ``Later``: read, it is the computed value."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def __get__(self, obj: Any, cls: Any = None) -> Any:
+        if obj is None:
+            return self
+        v = obj.__dict__[self.name]
+        if isinstance(v, Later):
+            v = v.resolve()
+            obj.__dict__[self.name] = v
+        return v
+
+    def __set__(self, obj: Any, value: Any) -> None:  # the dataclass's __init__ only
+        obj.__dict__[self.name] = value
+
+
+def _lazily(cls: type, *names: str) -> None:
+    for name in names:
+        setattr(cls, name, _Lazily(name))
 
 
 @dataclass(frozen=True)
@@ -177,6 +233,9 @@ class CompareSnapshot:
     route: tuple[int, ...] = ()
 
 
+_lazily(CompareSnapshot, "metrics", "coverage_series")
+
+
 @dataclass(frozen=True, eq=False)
 class Snapshot:
     """Everything the view draws, at the timeline cursor t (0..total).  Arrays are
@@ -255,6 +314,9 @@ class Snapshot:
     voxel_grid: np.ndarray | None = None
 
 
+_lazily(Snapshot, "metrics", "coverage_series")
+
+
 def _dynamic_at(run: Run | AgentsRun, t: int) -> dict:
     """The snapshot's dynamic fields of a run at step t (none for a static one)."""
     if not isinstance(run, AgentsRun) or not run.dynamic:
@@ -283,12 +345,13 @@ def region_views(layout: Layout) -> tuple[RegionView, ...] | None:
 
 
 def run_metrics(run: Run | AgentsRun, t: int, visits: np.ndarray, detected: np.ndarray,
-                blocked: np.ndarray) -> SnapshotMetrics:
+                blocked: np.ndarray, seconds: float | None = None) -> SnapshotMetrics:
     """The run's metrics after its first t events (ground truth ``blocked`` then); for a
-    run of several agents, after t clock steps, over all of them."""
+    run of several agents, after t clock steps, over all of them.  ``seconds``: the
+    planner's time as it was then (default: now)."""
     stamp = run.stamp_at(t)
     view = RunView(run.layout.graph, blocked, run.start, visits > 0, detected,
-                   run.moves_at(t), run.planner.seconds)
+                   run.moves_at(t), run.planner.seconds if seconds is None else seconds)
     m = compute_metrics(view, reachable=run.reachable(stamp, blocked),
                         sealed=run.sealed_area(stamp, blocked))
     extra: dict = {}
@@ -335,6 +398,19 @@ class SnapshotBuilder:
         self._snap: Snapshot | None = None
         self._note_key: tuple = (None, None, None)  # (drawn, layout, overlays) of _note
         self._note = ""
+
+    def later(self, run: Run | AgentsRun, fn: Callable[[], Any]) -> Any:
+        """``fn()`` when first read; settled first if ``run``'s past is rewritten.  (A
+        ``Later``, typed as the value a snapshot's field gives when read.)"""
+        lazy = Later(fn, self.ctl.lock)
+        run.keep_reading(lazy)
+        return lazy
+
+    def _metrics_later(self, run: Run | AgentsRun, t: int, visits: np.ndarray,
+                       detected: np.ndarray, blocked: np.ndarray) -> Any:
+        seconds = run.planner.seconds  # the planner's clock runs on: read it now
+        return self.later(run, lambda: run_metrics(run, t, visits, detected, blocked,
+                                                   seconds))
 
     def build(self) -> Snapshot:
         """The snapshot at the current version (the caller holds the lock)."""
@@ -391,9 +467,9 @@ class SnapshotBuilder:
             t=t,
             total=run.total,
             mode=ctl.mode,
-            metrics=run_metrics(run, t, visits, detected, blocked),
+            metrics=self._metrics_later(run, t, visits, detected, blocked),
             log=lines,
-            coverage_series=coverage_series(run, t),
+            coverage_series=self.later(run, lambda: coverage_series(run, t)),
             speed=ctl.speed,
             scenario_name=voxels.name if voxels.active else maps.name,
             description=voxels.description if voxels.active else maps.description,
@@ -473,7 +549,7 @@ class SnapshotBuilder:
             path=path,
             current=int(path[-1]),
             finished=rb.finished,
-            metrics=run_metrics(rb, t, visits, detected, blocked),
+            metrics=self._metrics_later(rb, t, visits, detected, blocked),
             t=t,
             total=rb.total,
             follows_curve=curve_spec is None,
@@ -481,7 +557,7 @@ class SnapshotBuilder:
             crossing=rb.crossing,
             follows_crossing=crossing_spec is None,
             cell_block=rb.layout.block,
-            coverage_series=tuple(coverage_series(rb, t)),
+            coverage_series=self.later(rb, lambda: tuple(coverage_series(rb, t))),
             log=tuple(lines),
             log_first=lo,
             agents=agent_views(rb, t) if isinstance(rb, AgentsRun) else (),

@@ -270,6 +270,7 @@ class Run(TruthTimeline):
     def adopt(self, prepared: tuple) -> None:
         """Make the planner of ``prepare_adopt`` the live one, with its bookkeeping."""
         planner, a, path, path_len, moves_cum, visits_cum = prepared
+        self.settle_readers()  # the past is kept, but the buffers are swapped: be sure
         if a != self.total:
             raise RuntimeError("adopt: the run changed since prepare_adopt")
         self.planner = planner
@@ -328,6 +329,7 @@ class Run(TruthTimeline):
     def truncate(self, t: int) -> None:
         """Drop the events after t: rebuild the planner at t by replaying the deterministic
         planner with the recorded edits, so stepping continues from there."""
+        self.settle_readers()
         old = self.planner.log
         p = self._new_planner()
         keep = [e for e in self.edits if e.t <= t]

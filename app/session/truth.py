@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import bisect
 import itertools
+import weakref
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -34,6 +36,21 @@ class TruthTimeline:
         self.edits: list[TruthEdit] = []
         self._masks: dict[int, np.ndarray] = {}  # stamp -> mask, small cache
         self._reach: dict[int, tuple[int, float]] = {}  # stamp -> (reachable, sealed area)
+        # The snapshots' fields not yet computed that read this run's past (snapshot.Later)
+        self._readers: weakref.WeakSet[Any] = weakref.WeakSet()
+
+    def keep_reading(self, lazy: Any) -> None:
+        """``lazy`` (a ``snapshot.Later``) reads this run's past when it is first read."""
+        self._readers.add(lazy)
+
+    def settle_readers(self) -> None:
+        """The run's past is about to change (an edit, a truncation, a stopped agent): every
+        snapshot field still waiting to read it is computed now, as it would have been when
+        its snapshot was built.  Stepping on only appends, and needs none of this."""
+        readers = list(self._readers)
+        self._readers.clear()
+        for lazy in readers:
+            lazy.resolve()
 
     def _version_at(self, t: int) -> int:
         """How many edits are in effect after t."""
@@ -74,6 +91,7 @@ class TruthTimeline:
     def new_head(self, t: int, new_mask: np.ndarray) -> np.ndarray:
         """Record that the truth is ``new_mask`` after t (edits at one pause merge into one
         entry); returns the new head, read-only, for the planner's ``set_blocked``."""
+        self.settle_readers()
         base = self.head
         if self.edits and self.edits[-1].t == t:
             last = self.edits.pop()

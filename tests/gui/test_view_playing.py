@@ -265,3 +265,61 @@ def test_the_frame_after_play_says_running(app) -> None:
     app.refresh(c.snapshot())
     assert "step 0 /" in panel.status.content or "step 1 /" in panel.status.content, \
         "while playing, the text keeps to its throttle"
+
+
+def test_the_panel_shows_the_metrics_of_its_step_after_a_pause_and_at_the_end(app) -> None:
+    """The snapshot's metrics and coverage series are computed when the panel reads them
+    (issue 28), a few times a second while playing: after a pause and at the end of a run
+    the panel's table, its key numbers and the coverage plot are those of the step shown,
+    equal to a twin session stepped there and read at once."""
+    from app.session import Controller
+
+    c, panel = app.controller, app.panel
+    sim = [time.perf_counter()]
+    app.view.clock = panel.clock = lambda: sim[0]
+    c.set_speed(40)
+    c.play()
+
+    def play(seconds: float) -> None:
+        for _ in range(int(seconds * 60)):
+            sim[0] += 1 / 60
+            c.tick(1 / 60)
+            app.refresh(c.snapshot())
+
+    def shown() -> dict:
+        table = panel.run.metrics_md.content
+        key = panel.now.html.content
+        return {"moves": re.search(r"\| moves \| ([\d,]+) \|", table).group(1),
+                "coverage": re.search(r"\| coverage of reachable \| ([\d.]+) %", table)
+                .group(1),
+                "key moves": re.search(r"<span>moves</span><b>([\d,]+)</b>", key).group(1)}
+
+    def twin_at(t: int | None) -> tuple[dict, list]:
+        twin = Controller(autosave=False)
+        try:
+            twin.step(t) if t else twin.run_to_end()
+            s = twin.snapshot()
+            return dict(s.metrics), list(s.coverage_series)
+        finally:
+            twin.close()
+
+    play(1.0)
+    c.pause()
+    app.refresh(c.snapshot())
+    t = int(c.snapshot().t)
+    assert 0 < t < int(c.snapshot().total) or not c.snapshot().finished
+    m, _ = twin_at(t)
+    assert shown() == {"moves": f"{m['moves']:,}", "coverage": f"{m['coverage']:.1f}",
+                       "key moves": f"{m['moves']:,}"}, f"after the pause at step {t}"
+    c.play()
+    play(30.0)
+    snap = c.snapshot()
+    assert getattr(snap.mode, "value", snap.mode) == "finished", "the run did not end"
+    app.refresh(snap)
+    m, series = twin_at(None)
+    assert shown() == {"moves": f"{m['moves']:,}", "coverage": f"{m['coverage']:.1f}",
+                       "key moves": f"{m['moves']:,}"}, "at the end of the run"
+    xs, ys = panel.run.uplot.data
+    assert panel.run.uplot.visible
+    np.testing.assert_allclose(xs, [p[0] for p in series])
+    np.testing.assert_allclose(ys, [p[1] for p in series])

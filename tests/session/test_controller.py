@@ -884,3 +884,39 @@ def test_log_lines_name_the_next_target_the_strategy_chose(ctl: Controller, stra
             assert line.endswith(f"next target {full[i + 1].target}"), (i, line)
             checked += 1
     assert checked > 20
+
+
+def test_a_snapshot_read_late_shows_its_own_step_after_the_past_was_rewritten(tmp_path) -> None:
+    """A snapshot's metrics and coverage series are computed when first read (issue 28):
+    read after an edit made the run branch at an earlier step and step on again, they are
+    still those of the step the snapshot was built at, equal to a twin session's read at
+    once (the run settles its waiting snapshots before its past is rewritten)."""
+    twins = [Controller(autosave=False) for _ in range(2)]
+    snaps = []
+    try:
+        for eager, c in zip((True, False), twins):
+            c.set_iteration(5)
+            c.set_random(0.2, 0.5, 3)
+            c.step(120)
+            s = c.snapshot()  # at t=120; the eager twin reads it now
+            if eager:
+                snaps.append((dict(s.metrics), list(s.coverage_series)))
+            c.scrub(40)
+            s40 = c.snapshot()
+            free = np.flatnonzero(~s40.blocked & (s40.visit_count == 0) & ~s40.detected)
+            c.set_cells([tuple(s40.cells[v]) for v in free[:40]], True)  # branches at 40
+            c.step(80)  # back at 120, on another path
+            assert c.snapshot().t == 120
+            if not eager:
+                snaps.append((dict(s.metrics), list(s.coverage_series)))
+        (m_now, cov_now), (m_late, cov_late) = snaps
+        m_now.pop("seconds"), m_late.pop("seconds")
+        assert m_late == m_now
+        assert cov_late == cov_now
+        # the branch did change what step 120 is, so a late read from today's run differs
+        now = twins[1].snapshot()
+        assert (dict(now.metrics)["moves"], dict(now.metrics)["reachable"]) != (
+            m_now["moves"], m_now["reachable"])
+    finally:
+        for c in twins:
+            c.close()
