@@ -399,3 +399,37 @@ def test_with_tokens_the_presenters_token_presents_whoever_comes_first(make) -> 
     # the students' tab never got the presenter's token
     with s.lock:
         assert not any(a.tokens.presenter in repr(m) for _, m in s.log)
+
+
+def test_new_panels_are_built_one_at_a_time(make, monkeypatch) -> None:
+    """Tabs pressing Follow at once get their new panels one after another
+    (``Classroom.build_lock``): built together, a class's panels shared the interpreter with
+    the clicks of the tabs already working, and those waited behind them (issue 28)."""
+    import threading
+
+    import app.classroom as classroom
+
+    mk, tab = make
+    a = mk()
+    _presenter, s1, s2, s3 = tab(a), tab(a), tab(a), tab(a)
+    inside, most, lock = [0], [0], threading.Lock()
+    build = classroom.build_tab
+
+    def counted(*args, **kw):
+        with lock:
+            inside[0] += 1
+            most[0] = max(most[0], inside[0])
+        try:
+            time.sleep(0.3)  # long enough for the others' presses to arrive meanwhile
+            return build(*args, **kw)
+        finally:
+            with lock:
+                inside[0] -= 1
+
+    monkeypatch.setattr(classroom, "build_tab", counted)
+    for t in (s1, s2, s3):
+        t.click("Follow the presenter")
+    for t in (s1, s2, s3):
+        t.wait_for(lambda t=t: (x := _served(a, t)) is not None and x.kind == "follow",
+                   timeout=120)
+    assert most[0] == 1, f"{most[0]} panels were built at once"
