@@ -23,6 +23,7 @@ from __future__ import annotations
 import asyncio
 import functools
 from asyncio import AbstractEventLoop
+from typing import Any
 
 from viser.infra import _async_message_buffer as _amb  # viser's own module: no public hook
 
@@ -34,11 +35,17 @@ class LoopEvent(asyncio.Event):
     message, and each hand-over is a write to the loop's self-pipe (a class server's 31
     tabs drawing 256 labels each spent more time in that write than in the drawing).  A
     set that finds a wake-up pending adds nothing: the pending one runs after the message
-    it announces was buffered, so the window generator sees it."""
+    it announces was buffered, so the window generator sees it.
 
-    def __init__(self, loop: AbstractEventLoop) -> None:
+    Inside the buffer's atomic block nothing is handed over at all: viser's window
+    generator takes no message while the block is open, and ``atomic_end`` wakes it.  A
+    tab's frame is one block of about 60 messages; each hand-over to an idle loop was a
+    self-pipe write that woke it for nothing (a third of an iteration change's frame)."""
+
+    def __init__(self, loop: AbstractEventLoop, buffer: Any = None) -> None:
         super().__init__()
         self.owner_loop = loop
+        self._buffer = buffer  # the AsyncMessageBuffer this is the message event of
         self._wake_pending = False
 
     def set(self) -> None:
@@ -51,6 +58,9 @@ class LoopEvent(asyncio.Event):
             return
         if self._wake_pending:
             return
+        buffer = self._buffer
+        if buffer is not None and buffer.atomic_counter > 0:
+            return  # atomic_end wakes the loop (viser's own call_soon_threadsafe)
         self._wake_pending = True
         try:
             self.owner_loop.call_soon_threadsafe(self._set_on_loop)
@@ -73,7 +83,7 @@ def install() -> None:
     def __init__(self, *args, **kwargs) -> None:
         original(self, *args, **kwargs)
         if not isinstance(self.message_event, LoopEvent):
-            self.message_event = LoopEvent(self.event_loop)
+            self.message_event = LoopEvent(self.event_loop, self)
 
     __init__.sfc_loop_events = True  # type: ignore[attr-defined]
     cls.__init__ = __init__  # type: ignore[method-assign]

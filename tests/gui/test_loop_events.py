@@ -91,3 +91,57 @@ def test_the_viewer_installs_it_before_any_buffer_is_made(tmp_path, monkeypatch)
         assert loop_events.installed(app.server._websock_server._broadcast_buffer)
     finally:
         app.stop()
+
+
+def test_inside_an_atomic_block_no_wake_up_is_handed_over_and_its_end_wakes() -> None:
+    """A frame is one atomic block of many messages: none of them wakes the loop (its
+    window generator takes nothing while the block is open), and the block's end does."""
+    loop_events.install()
+    loop = asyncio.new_event_loop()
+    made: dict[str, AsyncMessageBuffer] = {}
+    ready, woken = threading.Event(), threading.Event()
+
+    def run() -> None:
+        asyncio.set_event_loop(loop)
+        made["buffer"] = buf = AsyncMessageBuffer(loop, persistent_messages=False)
+
+        async def waiter() -> None:
+            while True:
+                await buf.message_event.wait()
+                buf.message_event.clear()
+                if buf.message_counter >= 50:
+                    woken.set()
+
+        task = loop.create_task(waiter())
+        loop.call_soon(ready.set)
+        loop.run_forever()
+        task.cancel()
+        loop.run_until_complete(asyncio.gather(task, return_exceptions=True))
+        loop.close()
+
+    thread = threading.Thread(target=run, daemon=True)
+    thread.start()
+    assert ready.wait(60)
+    buf = made["buffer"]
+    handed = [0]
+    real = loop.call_soon_threadsafe
+
+    def counted(*args, **kw):
+        handed[0] += 1
+        return real(*args, **kw)
+
+    loop.call_soon_threadsafe = counted  # type: ignore[method-assign]
+    try:
+        buf.atomic_start()
+        for i in range(50):
+            buf.push(_messages.SetSceneNodeVisibilityMessage(f"/x{i}", True))
+            time.sleep(0.001)  # the loop runs in between, as under a tab's frame
+        assert handed[0] == 0, f"{handed[0]} wake-ups handed over inside the block"
+        assert not woken.is_set()
+        buf.atomic_end()
+        assert woken.wait(30), "the block's end did not wake the loop"
+        assert handed[0] >= 1
+    finally:
+        loop.call_soon_threadsafe = real  # type: ignore[method-assign]
+        real(loop.stop)
+        thread.join(30)
