@@ -9,7 +9,14 @@ their scenes at once queued on that lock (``py-spy`` of ``benchmarks/bench_class
 third of the drawing threads' time, mostly building waypoint labels).  The hints depend only
 on the props class, so one dict serves every handle; nothing else changes.
 
-How: ``install`` replaces the descriptor on viser's ``AssignablePropsBase`` (idempotent).
+The same for the cast every assignment goes through: viser's
+``AssignablePropsBase._cast_value_recursive`` compares the hint with ``npt.NDArray[...]``
+aliases it builds anew at every call (typing's subscription: 20-80 us an assignment, a tenth
+of a class server's interpreter time under ``benchmarks/bench_class.py``).  Here the four
+aliases are built once; the cast is viser 1.1.1's, line for line.
+
+How: ``install`` replaces the descriptor and the method on viser's ``AssignablePropsBase``
+(idempotent).
 """
 
 from __future__ import annotations
@@ -17,6 +24,8 @@ from __future__ import annotations
 import typing
 from typing import Any
 
+import numpy as np
+import numpy.typing as npt
 from viser import _assignable_props_api as _api  # viser's own module: no public hook
 
 _HINTS: dict[type, dict[str, Any]] = {}
@@ -30,14 +39,50 @@ def _prop_hints(self) -> dict[str, Any]:
     return hints
 
 
+VISER_CAST = _api.AssignablePropsBase._cast_value_recursive  # viser's own (tests compare)
+_F16 = npt.NDArray[np.float16]
+_F32 = npt.NDArray[np.float32]
+_F64 = npt.NDArray[np.float64]
+_U8 = npt.NDArray[np.uint8]
+
+
+def _cast_value_recursive(self, hint: Any, value: Any, prop_name: str) -> Any:
+    """viser 1.1.1's cast of an assigned value to its hint, with the aliases built once."""
+    if hint == _F16:
+        return np.asarray(value).astype(np.float16)
+    elif hint == _F32:
+        return np.asarray(value).astype(np.float32)
+    elif hint == _F64:
+        return np.asarray(value).astype(np.float64)
+    elif hint == _U8 and "color" in prop_name:
+        return _api.colors_to_uint8(value)
+    if isinstance(value, np.ndarray):
+        return value
+    if (
+        isinstance(value, tuple)
+        and hasattr(hint, "__origin__")
+        and hint.__origin__ is tuple
+        and hasattr(hint, "__args__")
+        and len(hint.__args__) == 2
+        and hint.__args__[1] is ...
+    ):
+        element_type = hint.__args__[0]
+        return tuple(_cast_value_recursive(self, element_type, item, prop_name)
+                     for item in value)
+    return value
+
+
 def install() -> None:
-    """Serve every handle's ``_prop_hints`` from the per-class cache (idempotent)."""
+    """Serve every handle's ``_prop_hints`` from the per-class cache, and cast with the
+    aliases built once (idempotent)."""
     cls = _api.AssignablePropsBase
-    if getattr(cls.__dict__.get("_prop_hints"), "fget", None) is _prop_hints:
+    if installed():
         return
     cls._prop_hints = property(_prop_hints)  # type: ignore[assignment,method-assign]
+    cls._cast_value_recursive = _cast_value_recursive  # type: ignore[method-assign]
 
 
 def installed() -> bool:
-    return getattr(_api.AssignablePropsBase.__dict__.get("_prop_hints"), "fget",
-                   None) is _prop_hints
+    cls = _api.AssignablePropsBase
+    return (getattr(cls.__dict__.get("_prop_hints"), "fget", None) is _prop_hints
+            and cls.__dict__.get("_cast_value_recursive") is _cast_value_recursive)
