@@ -768,12 +768,13 @@ class TeamCheck:
         return self.T in ts, f"steps {ts[:8]}, not the final step {self.T}: {why}"
 
 
-def _check_frames(pages, check, *, max_seconds: float = 40.0
+def _check_frames(pages, check, *, max_seconds: float = 40.0, pause: bool = False
                   ) -> tuple[list[int], list[str], list]:
     """Every frame each page renders while the run plays (``CAPTURE_JS``), until it
     finishes (or the budget is spent) and its last frames are in.  Returns the clock
     values matched (per page the least one >= the one before), the failures and each
-    page's last frame (its grids' Frames and its marks' cells)."""
+    page's last frame (its grids' Frames and its marks' cells).  ``pause``: pause a run
+    still playing when the budget is spent."""
     import base64
 
     c = pages[0].app.controller
@@ -820,6 +821,12 @@ def _check_frames(pages, check, *, max_seconds: float = 40.0
         if done_at is None and (c.snapshot().mode.value != "running"
                                 or time.time() - t0 > max_seconds):
             done_at = time.time()
+            # The budget is spent on a run still playing: pause it, or it goes on sending
+            # frames and "every tab has applied the last frame sent" waits out the minute
+            # below (a 64 x 64 case took 97 s for its 30 s of play).  The frames to come
+            # are still checked.
+            if pause and c.snapshot().mode.value == "running":
+                c.pause()
         elif done_at is not None:
             # Over when every tab has applied the last frame sent and rendered nothing
             # new for a while (or a minute has passed).
@@ -854,7 +861,8 @@ def play(pages, run, shots_dir, label: str, speed: float, *, min_frames: int,
         p.wait_frames(3)
     c.set_speed(speed)
     try:
-        seen, fails, last = _check_frames(pages, check, max_seconds=max_seconds)
+        seen, fails, last = _check_frames(pages, check, max_seconds=max_seconds,
+                                          pause=not finish)
     finally:
         if not finish:
             c.pause()
