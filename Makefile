@@ -51,8 +51,10 @@ lint: install
 # reorder them by their number of tests, which ran the long browser files last.
 # tests/warm_numba.py first fills numba's cache in one process: on a clean clone each worker
 # and each CLI test's child compiled the same kernels side by side (27 s of CPU a process).
-test: install browser lint docs
-	$(BIN)/python tests/warm_numba.py
+# It runs beside the lint and the docs build, which use one core each.
+test: install browser
+	@$(BIN)/python tests/warm_numba.py & warm=$$!; \
+	  $(MAKE) --no-print-directory lint docs; done=$$?; wait $$warm; exit $$done
 	$(BIN)/python -m pytest -q -n 4 --dist loadfile --no-loadscope-reorder -m "not soak"
 
 # The edit-test loop: everything but the browser tests and the few that start other programs
