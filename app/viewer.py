@@ -31,6 +31,7 @@ import sys
 import threading
 import time
 from pathlib import Path
+from collections.abc import Callable
 from typing import Any
 
 from viser import _messages as _m  # the frame probes' message types (FrameSync)
@@ -79,6 +80,10 @@ class SfcFrameAck(_m.Message, include_in_scene_serialization=False):
 
     frame: int
     loaded: int = -1
+    # whether the tab shows the panel (its metrics and legend block, ``.sfc-now``, is on the
+    # page): 1 yes, 0 no (folded away: viser unmounts the panel's content at the click,
+    # before the canvas grows), -1 not said
+    panel: int = -1
 
 
 @dataclasses.dataclass
@@ -97,16 +102,21 @@ _m.Message._subclass_from_type_string.cache_clear()
 # Runs in the tab's main thread when the tab's queue reaches it (in order, after the frame's
 # scene and GUI messages); sendMessage is viser's own client-to-server path.  ``watch``: the
 # hidden image node whose texture the tab reports as decoded (its material has the map).
+# (the panel's block shown: on the page with a width, inside the window)
+_PANEL_JS = ("(() => { const e = document.querySelector('.sfc-now'); if (!e) return 0; "
+             "const b = e.getBoundingClientRect(); "
+             "return b.width > 0 && b.right > 0 && b.left < innerWidth ? 1 : 0; })()")
 _PROBE_JS = ("const m = window.__viserMutable; "
              "if (m && m.sendMessage) m.sendMessage({type: 'SfcFrameAck', frame: %d, "
-             "loaded: -1});")
+             "loaded: -1, panel: " + _PANEL_JS.replace("%", "%%") + "});")
 _BASE_PATCH_JS = patch_js()
 _PROBE_WATCH_JS = (
     "const m = window.__viserMutable; if (m && m.sendMessage) { let ok = -1; "
     "const g = m.nodeRefFromName && m.nodeRefFromName[%s]; "
     "if (g) g.traverse((o) => { const t = o.material && o.material.map; "
     "if (t && t.image && (t.image.naturalWidth || t.image.width)) ok = %d; }); "
-    "m.sendMessage({type: 'SfcFrameAck', frame: %d, loaded: ok}); }")
+    "m.sendMessage({type: 'SfcFrameAck', frame: %d, loaded: ok, panel: "
+    + _PANEL_JS.replace("%", "%%") + "}); }")
 
 
 class FrameSync:
@@ -127,6 +137,10 @@ class FrameSync:
         self._sent_at: collections.deque[tuple[int, float]] = collections.deque(maxlen=1024)
         self._acked: dict[int, int] = {}  # client id -> newest frame it has applied
         self._loaded: dict[int, int] = {}  # client id -> newest watched token it decoded
+        # client id -> whether its panel is shown (SfcFrameAck.panel), once it has said so;
+        # ``on_panel_change`` is called (on viser's loop) when a tab's answer changes
+        self._panel: dict[int, bool] = {}
+        self.on_panel_change: Callable[[], None] = lambda: None
         # seconds from a frame's probe to a tab's answer (the newest, for benchmarks)
         self.round_trips: collections.deque[float] = collections.deque(maxlen=4096)
         self.skipped = 0  # times a tab behind was not waited for (hung or throttled)
@@ -148,16 +162,33 @@ class FrameSync:
                 return  # no probe of ours asked for it: a tab that says so is not believed
             if loaded > self._loaded.get(client_id, -1):
                 self._loaded[client_id] = loaded
+            # A tab's panel counts as folded only after it has once been seen shown (its
+            # content arrives after the first frames).
+            shown = message.panel == 1
+            changed = False
+            if message.panel in (0, 1) and (shown or client_id in self._panel) and \
+                    self._panel.get(client_id) != shown:
+                self._panel[client_id] = shown
+                changed = True
             if frame > self._acked.get(client_id, -1):
                 self._acked[client_id] = frame
                 t = next((t for f, t in reversed(self._sent_at) if f == frame), None)
                 if t is not None:
                     self.round_trips.append(now - t)
+        if changed:
+            self.on_panel_change()
+
+    def panel_folded(self) -> bool:
+        """Whether some connected tab has its panel folded away (its legend out of view)."""
+        live = set(self.server.get_clients())
+        with self._lock:
+            return any(not shown for cid, shown in self._panel.items() if cid in live)
 
     def forget(self, client_id: int) -> None:
         with self._lock:
             self._acked.pop(client_id, None)
             self._loaded.pop(client_id, None)
+            self._panel.pop(client_id, None)
 
     def mark(self, watch: tuple[str, int] | None = None) -> int:
         """Number this frame and queue its probe (call inside ``server.atomic()``);
@@ -514,6 +545,9 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
         app.tokens = tokens
         app_ref["app"] = app
         view.on_legend_change = app.request_redraw  # the panel's legend follows the scene's
+        # A tab's panel folded away (or back): the scene draws the legend (or leaves it).
+        view.panel_folded = app.sync.panel_folded
+        app.sync.on_panel_change = app.request_redraw
         limits = UploadLimits(
             MAX_UPLOAD, lambda cid, reason: panel.notify(server.get_clients().get(cid),
                                                          "Upload", reason))

@@ -42,6 +42,7 @@ from __future__ import annotations
 import math
 import threading
 import time
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -175,6 +176,9 @@ class SceneView:
         # called when the scene's legend comes or goes (the viewer redraws, so that the
         # panel leaves its own legend out, or shows it again, in the same frame)
         self.on_legend_change = lambda: None
+        # whether some tab has folded its panel away (the viewer's FrameSync: the page says
+        # so in each frame's answer), so the panel's legend is out of its view
+        self.panel_folded: Callable[[], bool] = lambda: False
         self._legend_time = -1e9
         # Each tab's canvas (aspect, height) its camera was last framed for: a canvas that
         # changes (the panel docked after the first frame, a resized window) is framed
@@ -320,10 +324,13 @@ class SceneView:
     def legend_wanted(self) -> bool:
         """Whether the legend is drawn in the scene now: a 2D view, and "on", or "auto"
         while some tab's window is shorter than the panel's legend, or its transport below
-        the legend, reaches (the panel then leaves its legend out)."""
+        the legend, reaches (the panel then leaves its legend out), or while some tab has
+        folded its panel away (``panel_folded``)."""
         if self.mode_3d or self.voxel_mode or self.legend_mode == LEGEND_OFF:
             return False
         if self.legend_mode == LEGEND_ON:
+            return True
+        if self.panel_folded():
             return True
         px = self.panel_legend_px
         if px is None:
@@ -619,6 +626,9 @@ class SceneView:
             if canvas == self._framed.get(cid) or canvas[1] == 0:
                 return
             self._framed[cid] = canvas
+            # a frame (and its probe) for the new canvas: the tab's answer says whether
+            # its panel was folded away, the cause of a wider canvas
+            self.on_legend_change()
             was = self.scene_legend.enabled
             self._refresh_legend()  # points every camera when the legend came or went
             lg = self.scene_legend

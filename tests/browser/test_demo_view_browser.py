@@ -437,6 +437,31 @@ def test_the_legend_is_drawn_in_the_scene_when_the_panel_cannot_show_it(class_pa
         pg.get_by_role("tab", name="Run").click()
 
 
+def test_the_legend_is_drawn_in_the_scene_while_the_panel_is_folded_away(class_page):
+    # The panel's fold button (its top right corner): viser unmounts the panel's content at
+    # the click, and the page says so in each frame's answer (viewer.SfcFrameAck.panel); the
+    # canvas growing brings a frame.  Unfolded, the legend is the panel's again.
+    page = class_page
+    view = page.app.view
+    pg = page.page
+    page.load_example1("Run")
+    page.wait_server(lambda s: view.panel_legend_px is not None and not view.scene_legend.enabled,
+                     what="the panel's legend")
+    fold = (W - 13, 7)
+    try:
+        pg.mouse.click(*fold)
+        pg.wait_for_function("() => !document.querySelector('.sfc-now')")
+        page.wait_server(lambda s: view.scene_legend.enabled and view.scene_legend.nodes,
+                         what="the legend in the scene, the panel folded")
+        pg.mouse.click(*fold)
+        pg.wait_for_function("() => !!document.querySelector('.sfc-legend')")
+        page.wait_server(lambda s: not view.scene_legend.enabled, what="the legend back")
+    finally:
+        if not pg.evaluate("() => !!document.querySelector('.sfc-now')"):
+            pg.mouse.click(*fold)
+        page.wait_server(lambda s: not view.scene_legend.enabled, what="no legend at 800")
+
+
 def test_compare_side_by_side_keeps_bs_right_column_in_view_as_the_canvas_narrows(
         class_page, shots_dir):
     # B's right columns went under the panel when the tab's camera had been framed for a
