@@ -36,6 +36,7 @@ from ..kernels.agents import (
     WHEEL, Lattice, Seg, Team, advance_team, mark_visited, walk_boxes, walk_place,
 )
 from ..kernels.arrays import Search
+from ..kernels.clock import advance_clock
 from ..kernels.astar import step_axes
 from ..kernels.codes import EventKind
 from ..kernels.counts import INTERPRETED, bit_tree
@@ -55,8 +56,17 @@ def _warm_up() -> None:
         _compiled = True
         from ..grid import graph_for
 
+        from types import SimpleNamespace
+
         tiny = graph_for("hilbert", 1)
         MultiAgentPlanner(tiny, np.zeros(4, bool), [0, 3], [(0, 1), (2, 3)]).run_to_end()
+        # and the one-agent loop of a map with a clock: cell 3 blocked from a step never run
+        late = SimpleNamespace(
+            span_ptr=np.array([0, 0, 0, 0, 1]), span_from=np.array([1 << 40]),
+            span_until=np.array([1 << 41]), walk_ptr=np.zeros(1, np.int32),
+            walk_cells=np.zeros(0, np.int32), walk_start=np.zeros(0, np.int64),
+            walk_loop=np.zeros(0, bool))
+        MultiAgentPlanner(tiny, np.zeros(4, bool), [0], [(0, 3)], schedule=late).run_to_end()
 
 
 class TeamLog:
@@ -119,6 +129,10 @@ class MultiAgentPlanner:
     ``retries`` times.  Without a schedule the run is exactly the static one."""
 
     strategy = "paper"
+    # One agent on a map with a clock runs its own loop (``kernels.clock``, the same steps);
+    # False: always the team loop (the oracle of tests/core/test_clock_loop.py, and the
+    # benchmarks' "before").
+    clock_loop = True
 
     def __init__(self, graph: CellGraph, blocked: np.ndarray, starts: Sequence[int],
                  segments: np.ndarray | Sequence[tuple[int, int]],
@@ -532,10 +546,13 @@ class MultiAgentPlanner:
                 queue[: len(ch.queue)] = ch.queue
                 self._changes = ch._replace(queue=queue)
             t0 = _time.perf_counter()
-            got = advance_team(self._ptr, self._idx, self._known, self._lattice, self._changes,
-                               self._team, self._routes, self._stack, self._segs, self._search,
-                               self._state, want, self.log.buffers(), self._positions,
-                               self._mover_waits, self._room)
+            loop = advance_clock if (
+                self.clock_loop and self.k == 1 and self._state[Team.DYNAMIC]
+                and self._team[0, Col.FAIL_AT] < 0) else advance_team  # (a failure: the team's)
+            got = loop(self._ptr, self._idx, self._known, self._lattice, self._changes,
+                       self._team, self._routes, self._stack, self._segs, self._search,
+                       self._state, want, self.log.buffers(), self._positions,
+                       self._mover_waits, self._room)
             self.seconds += _time.perf_counter() - t0
             self.log.size = int(self._state[Team.EVENTS])
             done += got
