@@ -56,6 +56,16 @@ class AgentMarker:
                                           point_size=size * RING, point_shape="circle",
                                           point_shading="flat", precision="float32")
 
+    def alive(self) -> bool:
+        return _alive(self.disc, self.ring)
+
+    def resize(self, size: float) -> None:
+        """Sized for a new grid, hidden (FAR): the same nodes, so no node is made again."""
+        self.disc.point_size = size
+        self.ring.point_size = size * RING
+        self.points = at(FAR)
+        self.disc.visible = True
+
     @property
     def points(self) -> np.ndarray:
         return self.disc.points
@@ -87,6 +97,11 @@ class AgentMarker:
         return getattr(self.disc, name)
 
 
+def _alive(*nodes) -> bool:
+    """Whether every node is still in the scene (not removed, nor replaced by name)."""
+    return all(n is not None and not n._impl.removed for n in nodes)  # viser 1.1 (private)
+
+
 def add_agent_marker(scene, name: str, rgb, size: float, visible: bool = True) -> AgentMarker:
     """An agent's marker (``AgentMarker``)."""
     return AgentMarker(scene, name, rgb, size, visible)
@@ -110,15 +125,23 @@ class TargetRoute:
         self._route_key: tuple | None = None  # (target, path length) R was drawn for
 
     def build(self, cell: float, route_thickness: float) -> None:
-        """The nodes for a new grid, sized to its cell."""
+        """The nodes for a new grid, sized to its cell (the same nodes again when they are
+        still in the scene: made anew, they were a fifth of an iteration change's frame,
+        in every tab of a class)."""
         half = max(0.5 * cell, 0.0084 * WORLD * 1.2)  # >= 12 px a side (view.MARKER_MIN)
         self._half = half
-        self.target = self.scene.add_line_segments(
-            self.names[0], self._square(FAR, 0.0), self.rgb[0],
-            thickness=3.0, thickness_units="screen")
-        self.route = self.scene.add_line_segments(
-            self.names[1], self._far_segment(), self.rgb[1],
-            thickness=route_thickness, thickness_units="screen")
+        if _alive(self.target, self.route):
+            assert self.target is not None and self.route is not None
+            self.target.points = self._square(FAR, 0.0)
+            self.route.points = self._far_segment()
+            self.route.thickness = route_thickness
+        else:
+            self.target = self.scene.add_line_segments(
+                self.names[0], self._square(FAR, 0.0), self.rgb[0],
+                thickness=3.0, thickness_units="screen")
+            self.route = self.scene.add_line_segments(
+                self.names[1], self._far_segment(), self.rgb[1],
+                thickness=route_thickness, thickness_units="screen")
         self.target_at: tuple | None = None  # where p's square stands (None: hidden)
         self.route_shown = False
         self._route_key = None
@@ -229,14 +252,21 @@ class Markers:
         return self.p_r.route_cells
 
     def build(self, marker_size: float, cell: float, route_thickness: float) -> None:
-        """The nodes for a new grid, sized to its cell."""
+        """The nodes for a new grid, sized to its cell (the same nodes, resized, while
+        they are in the scene)."""
         m = marker_size
         sc = self.scene
-        self.agent = add_agent_marker(sc, f"{self.marks_root}/agent", self.agent_rgb, m)
-        self.start = sc.add_point_cloud(
-            f"{self.marks_root}/start", at(FAR), START_RGB,
-            point_size=max(m * 0.8, 0.0084 * WORLD * 1.2), point_shape="diamond",
-            point_shading="flat", precision="float32")
+        start_size = max(m * 0.8, 0.0084 * WORLD * 1.2)
+        if self.agent is not None and self.agent.alive() and _alive(self.start):
+            assert self.start is not None
+            self.agent.resize(m)
+            self.start.point_size = start_size
+            self.start.points = at(FAR)
+        else:
+            self.agent = add_agent_marker(sc, f"{self.marks_root}/agent", self.agent_rgb, m)
+            self.start = sc.add_point_cloud(
+                f"{self.marks_root}/start", at(FAR), START_RGB, point_size=start_size,
+                point_shape="diamond", point_shading="flat", precision="float32")
         self.agent_shown = True
         self.p_r.build(cell, route_thickness)
         self._marks = None

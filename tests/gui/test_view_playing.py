@@ -323,3 +323,47 @@ def test_the_panel_shows_the_metrics_of_its_step_after_a_pause_and_at_the_end(ap
     assert panel.run.uplot.visible
     np.testing.assert_allclose(xs, [p[0] for p in series])
     np.testing.assert_allclose(ys, [p[1] for p in series])
+
+
+def test_an_iteration_change_resizes_the_marks_without_making_them_again(app, tmp_path) -> None:
+    """A new grid keeps the agent's, the start's, p's and R's nodes (made anew they were a
+    fifth of an iteration change's frame in every tab of a class, issue 28), sized and
+    placed as nodes made for that grid are."""
+    from app.viewer import build_app
+
+    c, view = app.controller, app.view
+    app.refresh()
+    m = view.markers
+    nodes = (m.agent.disc, m.agent.ring, m.start, m.target, m.route)
+    fresh = build_app("127.0.0.1", 0, None, tmp_path / "fresh.json", start_loop=False)
+    try:
+        fresh.refresh()
+        for k in (5, 4, 6):
+            c.set_iteration(k)
+            c.step(9)
+            app.refresh()
+            assert (m.agent.disc, m.agent.ring, m.start, m.target, m.route) == nodes
+            assert not any(n._impl.removed for n in nodes)
+            fm = fresh.view.markers
+            for n in (fm.agent.disc, fm.agent.ring, fm.start, fm.target, fm.route):
+                n.remove()  # so the reference's marks are made anew for its new grid
+            fresh.controller.set_iteration(k)
+            fresh.controller.step(9)
+            fresh.refresh()
+            assert fm.agent.disc is not nodes[0]
+            for got, want in zip(nodes, (fm.agent.disc, fm.agent.ring, fm.start, fm.target,
+                                         fm.route)):
+                assert got.name == want.name
+                for prop in ("point_size", "points", "colors", "thickness", "visible",
+                             "point_shape", "position"):
+                    if not hasattr(want, prop):
+                        continue
+                    g, w = getattr(got, prop), getattr(want, prop)
+                    if isinstance(w, str):
+                        assert g == w, f"{want.name}.{prop} at {k}"
+                    else:
+                        np.testing.assert_allclose(np.asarray(g, float), np.asarray(w, float),
+                                                   err_msg=f"{want.name}.{prop} at {k}")
+            _check_frame(app, c.snapshot())
+    finally:
+        fresh.stop()
