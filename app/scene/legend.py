@@ -47,6 +47,10 @@ def entries(snap, view=None) -> list[Entry]:
     """What the scene draws for ``snap`` now, in drawing order (cells, lines, markers)."""
     show_truth = True if view is None else bool(view.show_truth)
     show_curve = True if view is None else bool(view.show_curve)
+    # the cells' colours as drawn (presentation mode's high contrast has its own)
+    pal = getattr(view, "cell_palette", None)
+    if pal is None:
+        pal = PALETTE
     out: list[Entry] = []
 
     def add(role: str, colours, shape: str, text: str, labels: tuple[str, ...] = ()) -> None:
@@ -70,36 +74,36 @@ def entries(snap, view=None) -> list[Entry]:
 
     # -- cells
     if several and unknown.any():
-        add("segments", [PALETTE[TINT0 + a.index] for a in snap.agents
-                         if a.segment is not None] or [PALETTE[FREE]], "cell",
+        add("segments", [pal[TINT0 + a.index] for a in snap.agents
+                         if a.segment is not None] or [pal[FREE]], "cell",
             "not yet known, tinted by the agent whose segment it is")
     elif unknown.any():
-        add("free", PALETTE[FREE], "cell", "not yet known")
+        add("free", pal[FREE], "cell", "not yet known")
     if (truth_shown & ~visited & ~detected & ~in_frontier).any():
-        add("truth", PALETTE[TRUTH], "cell", "blocked, not yet detected (ground truth)")
+        add("truth", pal[TRUTH], "cell", "blocked, not yet detected (ground truth)")
     if spans is not None and spans.any():
         add("span", SPAN_RGB, "cell", "blocked at this step (a door shut, an obstacle "
             "that comes and goes)")
     opened = opened_cells(snap) & ~visited if show_truth else np.zeros(len(blocked), bool)
     if (detected & ~visited & ~opened).any():
-        add("detected", PALETTE[DETECTED], "cell", "detected obstacle, in O")
+        add("detected", pal[DETECTED], "cell", "detected obstacle, in O")
     if opened.any():
-        add("opened", [PALETTE[DETECTED], OPENED_RGB], "hollow",
+        add("opened", [pal[DETECTED], OPENED_RGB], "hollow",
             "detected, open now: in O, but the map has opened it since")
     fr_free = in_frontier & ~detected & ~visited
     fr_blocked = fr_free & truth_shown
     if (fr_free & ~fr_blocked).any():
-        add("frontier", PALETTE[FRONTIER], "cell",
+        add("frontier", pal[FRONTIER], "cell",
             "frontier A(V, G) − O: where the next target p is chosen")
     if fr_blocked.any():
-        add("frontier_truth", PALETTE[FRONTIER_TRUTH], "cell",
+        add("frontier_truth", pal[FRONTIER_TRUTH], "cell",
             "frontier cell that is in fact blocked (ground truth)")
     if visited.any():
         top = int(min(int(vc.max()), HEAT))
         if top <= 1:
-            add("visited", PALETTE[VISIT0], "cell", "visited, in V")
+            add("visited", pal[VISIT0], "cell", "visited, in V")
         else:
-            ramp = [PALETTE[VISIT0 + i] for i in range(top)]
+            ramp = [pal[VISIT0 + i] for i in range(top)]
             most = f"{HEAT}+" if top == HEAT else str(top)
             counts = tuple(str(i + 1) for i in range(top - 1)) + (most,)
             add("visited", ramp, "scale", "visited, in V: times (darker: more)", counts)

@@ -8,7 +8,7 @@ import numpy as np
 
 from app.scene.geometry import WORLD, project
 from app.scene.legend import entries
-from app.scene.palette import HEAT, PALETTE, VISIT0
+from app.scene.palette import DETECTED, FREE, FRONTIER, HEAT, PALETTE, TRUTH, VISIT0
 from app.scene.scene_legend import ROOT, WIDTH, X
 
 
@@ -213,3 +213,23 @@ def test_with_compare_at_1280x800_the_legend_goes_under_the_grids_and_the_transp
     app.refresh()
     assert not view.scene_legend.enabled
     assert "sfc-legend" in panel.now.html.content
+
+
+def test_in_presentation_mode_the_legend_shows_the_cells_high_contrast_colours(app) -> None:
+    # Presentation mode draws the cells in their high-contrast colours (white free cells, a
+    # darker ground truth, ...); the legend's swatches were the usual palette's.
+    from app.scene.contrast import HIGH_CONTRAST
+
+    c, view, panel = app.controller, app.view, app.panel
+    c.load_static("example1")
+    c.step(24)
+    panel.set_presentation(True)
+    try:
+        got = {e.role: e.colours[0] for e in entries(c.snapshot(), view)}
+        for role, k in (("free", FREE), ("truth", TRUTH), ("detected", DETECTED),
+                        ("frontier", FRONTIER)):
+            assert got[role] == tuple(int(v) for v in HIGH_CONTRAST[k]), role
+    finally:
+        panel.set_presentation(False)
+    got = {e.role: e.colours[0] for e in entries(c.snapshot(), view)}
+    assert got["free"] == tuple(int(v) for v in PALETTE[FREE])
