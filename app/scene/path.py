@@ -18,8 +18,8 @@ import numpy as np
 
 from .append import UPDATE_OVERHEAD, AppendLayer
 from .geometry import WORLD, Z_MARK
-from .markers import AgentMarker, TargetRoute, add_agent_marker
-from .palette import COMPARE_RGB, ROUTE_B_RGB, TARGET_B_RGB
+from .markers import FAR, AgentMarker, TargetRoute, add_agent_marker, at
+from .palette import COMPARE_RGB, ROUTE_B_RGB, START_RGB, TARGET_B_RGB
 from .path_image import PATH_LIVE_MAX, PathImage
 
 if TYPE_CHECKING:
@@ -123,17 +123,36 @@ class ComparePath:
         self.key: tuple | None = None  # (A's grid key, B's curve, B's iteration, lattice)
         self._drawn = np.zeros(0, np.int32)
         self._agent_pos: tuple | None = None
+        # B's start on B's own grid (side by side; over A's grid it is A's start cell)
+        self.start = None
+        self._start_pos: tuple | None = None
 
     def build(self, marker_size: float) -> None:
         """B's agent node for a new grid (hidden until a run B is shown); its path restarts."""
         self.agent = add_agent_marker(self.scene, "/marks/agent_b", COMPARE_RGB,
                                       marker_size * 0.7, visible=False)
+        if self.start is not None:
+            self.start.remove()
+        # as A's start (markers.Markers.build): a diamond in the start's colour
+        self.start = self.scene.add_point_cloud(
+            "/marks/start_b", at(FAR), START_RGB,
+            point_size=max(marker_size * 0.8, 0.0084 * WORLD * 1.2), point_shape="diamond",
+            point_shading="flat", precision="float32")
+        self._start_pos = None
         self.path.clear()
         self._drawn = np.zeros(0, np.int32)
         self.key = None
         self._agent_pos = None
         if self._p_r_built:
             self.p_r.hide()
+
+    def _place_start(self, pos: tuple | None) -> None:
+        """B's start diamond at ``pos`` (None: out of sight)."""
+        if self.start is None or pos == self._start_pos:
+            return
+        self._start_pos = pos
+        self.start.points = at(FAR if pos is None else pos)
+        self.traffic.add("marks", 12, overhead=UPDATE_OVERHEAD)
 
     def update(self, cmp, grid_key, cell: float, thickness: float,
                offset: float | None = None, *, fast: bool = False, flicker: bool = False,
@@ -154,6 +173,7 @@ class ComparePath:
                     self.traffic.add("marks", 0, overhead=UPDATE_OVERHEAD)
                 if self._p_r_built:
                     self.p_r.hide()
+                self._place_start(None)
             return
         block = cmp.cell_block
         key = (grid_key, cmp.curve, cmp.iteration, block is None, offset)
@@ -183,6 +203,11 @@ class ComparePath:
             path = np.asarray(cmp.path)
             if sync_path(self.path, self.centres, self._drawn, path) is not None:
                 self._drawn = path.copy()
+        if offset is None:
+            self._place_start(None)
+        else:
+            sx, sy, _ = (float(v) for v in self.centres[int(cmp.start)])
+            self._place_start((sx, sy, Z_MARK * WORLD))
         x, y, _ = (float(v) for v in self.centres[int(cmp.current)])
         pos = (x, y, Z_MARK * WORLD + 0.003 * WORLD)
         assert self.agent is not None, "build() comes first"

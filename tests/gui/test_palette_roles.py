@@ -147,3 +147,9 @@ def test_compare_draws_each_of_bs_agents_in_its_own_colour(app) -> None:
     assert d >= APART, f"on screen, {names[i]} and {names[j]} look alike (Delta E {d:.1f})"
     states = np.asarray(view.compare_grid.states)
     assert {tint_b(i) for i in range(3)} <= set(states.tolist()), "B's segments not tinted B's"
+    # B's grid has its start marked too, on B's start cell (it had none)
+    start_b = view.compare.start
+    assert start_b is not None and _rgb(start_b) == _rgb(view.markers.start)
+    cmp = c.snapshot().compare
+    np.testing.assert_allclose(np.asarray(start_b.points).reshape(-1, 3)[0, :2],
+                               view.compare.centres[int(cmp.start), :2], atol=1e-5)
