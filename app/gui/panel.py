@@ -26,7 +26,7 @@ from .experiments_tab import ExperimentsPanel, build_experiments_tab
 from .files_tab import FilesTab
 from .lesson_panel import LessonPanel
 from .now_panel import NOW_STYLE, NowPanel
-from .panel_fit import legend_bottom_px, transport_bottom_px
+from .panel_fit import legend_bottom_px, narration_lines, transport_bottom_px
 from .run_tab import RunTab
 from .view_settings import ViewSettings, ViewSettingsStore
 from ..scene.follow import parse_zoom
@@ -364,10 +364,15 @@ class Panel(GuardedCallbacks):
         # the scene draws the legend, and the panel leaves it out, for a tab too short.
         legend = legend_bottom_px(self.status.content, 1 if snap.compare is None else 2,
                                   list(self.now.legend_texts), big=self.now.big)
-        self.view.set_panel_legend_bottom(legend, transport_bottom_px(
-            legend, self.now.narration_shown,
-            int(bool(self.btn_undo.visible)) + int(bool(self.btn_redo.visible)),
-            big=self.now.big))
+        transport = self.view.panel_transport_px
+        if mode_of(snap) not in (Mode.RUNNING.value, Mode.FINISHED.value):
+            # decided before a run plays, and kept while it plays and once it is over: the
+            # legend (and the camera framing it) does not move during a run
+            transport = transport_bottom_px(
+                legend, narration_lines(snap.compare is not None, self.lesson.active),
+                int(bool(self.btn_undo.visible)) + int(bool(self.btn_redo.visible)),
+                big=self.now.big)
+        self.view.set_panel_legend_bottom(legend, transport)
         if self.now.legend_in_scene != self.view.scene_legend.enabled:
             self.now.legend_in_scene = self.view.scene_legend.enabled
             self.now.sync(snap, self.lesson.active)

@@ -63,22 +63,26 @@ NARRATION_GAP_PX = 4
 NARRATION_LINE_PX = 16.2  # 12 px type, line-height 1.35
 NARRATION_BIG_LINE_PX = 21.6
 NARRATION_PAD_PX = 7
-NARRATION_CHARS = 56  # characters a narration line holds (leans short)
-NARRATION_BIG_CHARS = 46
 BUTTON_ROW_PX = 32  # an Undo or Redo button and its gap
 TO_TABS_PX = 40  # the last button's (or the narration's) bottom to the tabs' top: the About row
 TABS_TO_TIMELINE_PX = 305  # the tabs' top to the Timeline row's bottom (Run tab)
 
 
-def transport_bottom_px(legend_bottom: float, narration: str, buttons: int,
+def narration_lines(compare: bool, lesson: bool) -> int:
+    """The narration's lines the estimate allows for: two a run (most of its lines), none
+    while a lesson shows its own text.  Not the current line's own count: that changes
+    from step to step, and the legend must not come and go (the camera with it) while a
+    run plays."""
+    return 0 if lesson else (4 if compare else 2)
+
+
+def transport_bottom_px(legend_bottom: float, lines: int, buttons: int,
                         big: bool = False) -> float:
     """The Timeline's bottom edge (the transport's last row) in CSS px from the top of the
-    page, with the legend ending at ``legend_bottom``, the ``narration`` text (its lines
-    split at newlines; "" when a lesson shows its own) and ``buttons`` Undo / Redo buttons
-    shown; ``big``: presentation mode's type."""
+    page, with the legend ending at ``legend_bottom``, ``lines`` lines of narration
+    (``narration_lines``) and ``buttons`` Undo / Redo buttons shown; ``big``: presentation
+    mode's type."""
     y = legend_bottom + NARRATION_GAP_PX
-    if narration:
-        chars = NARRATION_BIG_CHARS if big else NARRATION_CHARS
-        lines = sum(_lines(part, chars) for part in narration.split("\n"))
+    if lines:
         y += NARRATION_PAD_PX + lines * (NARRATION_BIG_LINE_PX if big else NARRATION_LINE_PX)
     return y + BUTTON_ROW_PX * buttons + TO_TABS_PX + TABS_TO_TIMELINE_PX

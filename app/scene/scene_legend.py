@@ -33,6 +33,9 @@ WIDTH = 0.62 * WORLD  # room for the longest entry, right of the grid
 # Under Compare's two grids: the legend's top row, and each of its two columns' width
 Y_BELOW = -0.15 * WORLD
 COLUMN = (OFFSET + WORLD) / 2
+# ... and the rows of two it is framed and sized for whatever it holds now, so that the
+# camera stays put while entries come and go during a run
+ROWS_BELOW = 8
 MAX_SCALE = 2.2
 WIDEN = 1.25  # a larger legend may widen the view this much (the grids shrink)
 Z = 0.02
@@ -143,6 +146,7 @@ def legend_scale(aspect: float | None, rows: int, x: float = X, wide: bool = Fal
     if below:
         x0, x1, y0, y1 = _below_box()
         room = max((x1 - x0) / a - (y1 - y0), 0.0)
+        rows = max(rows, ROWS_BELOW)
         # (0.8: a column holds the longest entry, swatches and all, within the grids)
         return max(1.0, min(MAX_SCALE, 0.8 * COLUMN / WIDTH, room / ((rows + 1.5) * _ROW)))
     x0, x1, y0, y1 = _grid_box(x, wide)
@@ -167,7 +171,7 @@ def framing(pose: dict, aspect: float | None, rows: int, x: float = X,
     a = float(aspect) if aspect and aspect > 0 else 1.15
     if below:
         x0, x1, y0, y1 = _below_box()
-        y0 = Y_BELOW - (rows + 0.8) * _ROW * scale
+        y0 = Y_BELOW - (max(rows, ROWS_BELOW) + 0.8) * _ROW * scale
         y1 = y1 + 0.02 * WORLD
     else:
         x0, _, y0, y1 = _grid_box(x, wide)

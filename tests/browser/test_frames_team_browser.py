@@ -23,8 +23,19 @@ def page(frame_page):
 
 
 def _wait_camera(page, look_x: float) -> None:
+    """Until the tab's camera looks at ``look_x`` (the grids' middle), or, with the legend
+    in the scene beside the grid (a window too short for the panel's transport), until
+    it has stopped moving."""
     deadline = time.time() + 30
-    while abs(float(page.client().camera.look_at[0]) - look_x) > 0.05:
+    last, still = None, 0
+    while True:
+        x = float(page.client().camera.look_at[0])
+        if abs(x - look_x) <= 0.05:
+            break
+        still = still + 1 if last is not None and abs(x - last) < 1e-6 else 0
+        if page.app.view.scene_legend.enabled and still >= 10:
+            break
+        last = x
         assert time.time() < deadline, "the tab's camera did not move"
         time.sleep(0.1)
     page.wait_frames(5)
