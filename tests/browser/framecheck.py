@@ -823,6 +823,75 @@ class CompareTeamCheck:
         return self.last in ts, f"clock {ts[:8]}, not the final step {self.last}: {why}"
 
 
+def _decode(f: dict, rs: list[Reader], check) -> tuple[list[Frame], list[list[int]]]:
+    """One captured frame (``CAPTURE_JS``) as each grid's Frame and each mark's cells."""
+    import base64
+
+    raw = base64.b64decode(f["rgb"])
+    frames, at = [], 0
+    for j, r in enumerate(rs):
+        part = raw[at: at + 3 * r.n_values]
+        at += 3 * r.n_values
+        frames.append(r.read_rgb(part, f["n"] if j == 0 else 0, f["x"], f["y"]))
+    kinds = getattr(check, "mark_kind", ("point",) * len(check.marks))
+    marks = [rs[g].mark_cells(kd, m) for g, kd, m in zip(check.mark_grid, kinds, f["marks"])]
+    return frames, marks
+
+
+def _capture(pages, check) -> list[list[Reader]]:
+    """Start each page's frame capture at the check's sample points and marks."""
+    readers = [check.readers(p) for p in pages]
+    for p, rs in zip(pages, readers):
+        pts = [x for r in rs for x in r.points()]
+        p.page.evaluate("(a) => window.__sfcFrames.setup(a)",
+                        {"pts": pts, "agentNode": "/marks/agent", "marks": list(check.marks)})
+    return readers
+
+
+def _applied(pages) -> bool:
+    """Every tab still open has applied the last frame the server sent."""
+    sync = pages[0].app.sync
+    live = set(pages[0].app.server.get_clients())
+    return all(f >= sync.frame for cid, f in sync.acked().items() if cid in live)
+
+
+def _check_at_rest(pages, check, ks: list[int]) -> list[str]:
+    """Each prefix k of ``ks`` shown at rest: the finished run scrubbed to k - 1 and
+    stepped once, as a user would with Step; a frame each page renders after it has
+    applied that step must be prefix k (its cells, agent, p and R).  For the prefixes a
+    busy machine skipped while playing (each lasts 0.2 s at 5 steps/s; at load 8 a frame
+    took longer and missed one of the three where R comes or goes in 3 runs of 3).
+    Leaves the run at its end."""
+    c = pages[0].app.controller
+    readers = _capture(pages, check)
+    fails: list[str] = []
+    try:
+        for k in ks:
+            deadline = time.time() + 30
+            for change in (lambda k=k: c.scrub(k - 1), lambda: c.step(1)):
+                sent, version = pages[0].app.sync.frame, c.version
+                change()
+                while c.version != version and (pages[0].app.sync.frame == sent
+                                                 or not _applied(pages)):
+                    assert time.time() < deadline, f"the tabs never applied step {k}"
+                    time.sleep(0.1)
+            for i, (p, rs) in enumerate(zip(pages, readers)):
+                p.page.evaluate("() => window.__sfcFrames.take()")  # frames before it
+                got: list = []
+                while not got:
+                    assert time.time() < deadline, f"tab {i} rendered no frame at step {k}"
+                    time.sleep(0.2)
+                    got = p.page.evaluate("() => window.__sfcFrames.take()")["frames"]
+                ts, why = check.match(*_decode(got[-1], rs, check))
+                if k not in ts:
+                    fails.append(f"tab {i} at rest on step {k}: frame is {ts[:8]} {why}")
+    finally:
+        for p in pages:
+            p.page.evaluate("() => window.__sfcFrames.stop()")
+        c.scrub(c.clock_total())
+    return fails
+
+
 def _check_frames(pages, check, *, max_seconds: float = 40.0, pause: bool = False
                   ) -> tuple[list[int], list[str], list]:
     """Every frame each page renders while the run plays (``CAPTURE_JS``), until it
@@ -830,14 +899,8 @@ def _check_frames(pages, check, *, max_seconds: float = 40.0, pause: bool = Fals
     values matched (per page the least one >= the one before), the failures and each
     page's last frame (its grids' Frames and its marks' cells).  ``pause``: pause a run
     still playing when the budget is spent."""
-    import base64
-
     c = pages[0].app.controller
-    readers = [check.readers(p) for p in pages]
-    for p, rs in zip(pages, readers):
-        pts = [x for r in rs for x in r.points()]
-        p.page.evaluate("(a) => window.__sfcFrames.setup(a)",
-                        {"pts": pts, "agentNode": "/marks/agent", "marks": list(check.marks)})
+    readers = _capture(pages, check)
     last = [0] * len(pages)
     last_frame: list = [None] * len(pages)
     seen_k: list[int] = []
@@ -853,15 +916,7 @@ def _check_frames(pages, check, *, max_seconds: float = 40.0, pause: bool = Fals
             got = p.page.evaluate("() => window.__sfcFrames.take()")
             assert not got["err"], got["err"]
             for f in got["frames"]:
-                raw = base64.b64decode(f["rgb"])
-                frames, at = [], 0
-                for j, r in enumerate(rs):
-                    part = raw[at: at + 3 * r.n_values]
-                    at += 3 * r.n_values
-                    frames.append(r.read_rgb(part, f["n"] if j == 0 else 0, f["x"], f["y"]))
-                kinds = getattr(check, "mark_kind", ("point",) * len(check.marks))
-                marks = [rs[g].mark_cells(kd, m)
-                         for g, kd, m in zip(check.mark_grid, kinds, f["marks"])]
+                frames, marks = _decode(f, rs, check)
                 last_frame[i] = (frames, marks)
                 ks, why = check.match(frames, marks)
                 ahead = [k for k in ks if k >= last[i]]
@@ -888,10 +943,7 @@ def _check_frames(pages, check, *, max_seconds: float = 40.0, pause: bool = Fals
             # Over when every tab still open has applied the last frame sent and has
             # rendered a few frames since (the page renders on while idle, so "nothing new
             # for a while" never came and every case waited the whole minute).
-            sync = pages[0].app.sync
-            live = set(pages[0].app.server.get_clients())
-            applied = all(f >= sync.frame for cid, f in sync.acked().items() if cid in live)
-            if applied and applied_at is None:
+            if _applied(pages) and applied_at is None:
                 applied_at, frames_then = time.time(), len(seen_k) + len(fails)
             if applied_at is not None and time.time() - applied_at > 1.0 and \
                     len(seen_k) + len(fails) - frames_then >= 2 * len(pages) or \
@@ -908,8 +960,9 @@ def play(pages, run, shots_dir, label: str, speed: float, *, min_frames: int,
     """Play the loaded run at ``speed`` on the controller; every frame each page renders
     must be one state of ``run`` (``check``, by default ``SingleCheck(run)``; never going
     back), and with ``finish`` the finished run's last frame the final state;
-    ``routes_seen``: frames at every prefix where R comes or goes were checked (slow
-    enough that no state is skipped).  Returns the clock values seen."""
+    ``routes_seen``: a frame at every prefix where R comes or goes is checked (played
+    slowly enough that few states are skipped; a skipped one is shown at rest after the
+    run, ``_check_at_rest``).  Returns the clock values seen."""
     check = SingleCheck(run) if check is None else check
     c = pages[0].app.controller
     for p in pages:
@@ -925,9 +978,6 @@ def play(pages, run, shots_dir, label: str, speed: float, *, min_frames: int,
                       "state of the run:\n" + "\n".join(fails[:10])
     assert len(seen) >= min_frames, f"only {len(seen)} frames rendered"
     assert len(set(seen)) >= min(3, len(seen)), f"the frames saw too little: {seen}"
-    if routes_seen:
-        missed = check.unseen_routes(seen)
-        assert not missed, f"no frame was checked at the prefixes {missed}, where R comes or goes"
     if finish:
         assert c.snapshot().mode.value == "finished", "the run did not finish"
         for i, fm in enumerate(last):
@@ -935,4 +985,9 @@ def play(pages, run, shots_dir, label: str, speed: float, *, min_frames: int,
             ok, why = check.is_final(*fm)
             assert ok, f"tab {i}: the finished run shows {why}"
     pages[0].page.screenshot(path=str(shots_dir / f"frames_{label}.png"))
+    if routes_seen:
+        missed = check.unseen_routes(seen)
+        rest = _check_at_rest(pages, check, missed) if missed else []
+        assert not rest, f"{len(rest)} of the {len(missed)} prefixes where R comes or goes " \
+                         "(skipped while playing) are drawn wrong at rest:\n" + "\n".join(rest)
     return seen
