@@ -369,7 +369,8 @@ class Panel(GuardedCallbacks):
             # decided before a run plays, and kept while it plays and once it is over: the
             # legend (and the camera framing it) does not move during a run
             transport = transport_bottom_px(
-                legend, narration_lines(snap.compare is not None, self.lesson.active),
+                legend, narration_lines(snap.compare is not None, self.lesson.active,
+                                        self.now.narration_shown, self.now.big),
                 int(bool(self.btn_undo.visible)) + int(bool(self.btn_redo.visible)),
                 big=self.now.big)
         self.view.set_panel_legend_bottom(legend, transport)

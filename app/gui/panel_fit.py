@@ -68,12 +68,21 @@ TO_TABS_PX = 40  # the last button's (or the narration's) bottom to the tabs' to
 TABS_TO_TIMELINE_PX = 305  # the tabs' top to the Timeline row's bottom (Run tab)
 
 
-def narration_lines(compare: bool, lesson: bool) -> int:
-    """The narration's lines the estimate allows for: two a run (most of its lines), none
-    while a lesson shows its own text.  Not the current line's own count: that changes
-    from step to step, and the legend must not come and go (the camera with it) while a
-    run plays."""
-    return 0 if lesson else (4 if compare else 2)
+NARRATION_CHARS = 64  # characters a narration line holds (62-64 seen at 12 px, word-wrapped)
+NARRATION_BIG_CHARS = 46  # (47 seen at 16 px)
+
+
+def narration_lines(compare: bool, lesson: bool, text: str = "", big: bool = False) -> int:
+    """The narration's lines the estimate allows for: ``text``'s (the narration now, its
+    lines split at newlines), and at least two a run (four with Compare: most of its
+    lines); none while a lesson shows its own text.  Asked only while no run plays (the
+    panel keeps the answer while one does: the line changes from step to step, and the
+    legend must not come and go, the camera with it, during a run)."""
+    if lesson:
+        return 0
+    chars = NARRATION_BIG_CHARS if big else NARRATION_CHARS
+    counted = sum(_lines(part, chars) for part in text.split("\n")) if text else 0
+    return max(counted, 4 if compare else 2)
 
 
 def transport_bottom_px(legend_bottom: float, lines: int, buttons: int,

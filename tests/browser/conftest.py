@@ -237,6 +237,10 @@ def docs_shot(shots_dir):
     out.mkdir(parents=True, exist_ok=True)
 
     def save(pw_page, name: str, width: int = 1024) -> Path:
+        # the software-GL notice (hidden by Page.open's style) came back over a docs shot
+        pw_page.evaluate("""() => { for (const e of document.querySelectorAll(
+            '[class*=Notification]')) if ((e.textContent || '').includes('Software WebGL'))
+            e.style.setProperty('display', 'none', 'important'); }""")
         img = Image.open(io.BytesIO(pw_page.screenshot())).convert("RGB")
         if img.width > width:
             img = img.resize((width, round(img.height * width / img.width)), Image.LANCZOS)

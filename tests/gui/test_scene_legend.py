@@ -231,3 +231,23 @@ def test_in_presentation_mode_the_legend_shows_the_cells_high_contrast_colours(a
         panel.set_presentation(False)
     got = {e.role: e.colours[0] for e in entries(c.snapshot(), view)}
     assert got["free"] == tuple(int(v) for v in PALETTE[FREE])
+
+
+def test_presentation_modes_opening_narration_counts_toward_the_transport(app, monkeypatch):
+    # At t = 0 presentation mode's narration is the opening text, six lines of 16 px type:
+    # the Timeline ends below 800 px (the docs' shot showed the panel down to the speed),
+    # so the legend goes into the scene; in the usual type the panel holds both.
+    c, view, panel = app.controller, app.view, app.panel
+    client = _Client(892, 800)
+    monkeypatch.setattr(app.server, "get_clients", lambda: {client.client_id: client})
+    view.apply_camera(client.camera)
+    c.load_static("example1")
+    app.refresh()
+    panel.sync(c.snapshot(), force=True)
+    assert view.panel_transport_px < 800 and not view.scene_legend.enabled
+    panel.set_presentation(True)
+    try:
+        panel.sync(c.snapshot(), force=True)
+        assert view.panel_transport_px > 800 and view.scene_legend.enabled
+    finally:
+        panel.set_presentation(False)
