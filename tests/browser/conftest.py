@@ -238,8 +238,9 @@ def docs_shot(shots_dir):
 
     def save(pw_page, name: str, width: int = 1024) -> Path:
         # the software-GL notice (hidden by Page.open's style) came back over a docs shot
+        # (that notice alone: never the container every other notification shows in)
         pw_page.evaluate("""() => { for (const e of document.querySelectorAll(
-            '[class*=Notification]')) if ((e.textContent || '').includes('Software WebGL'))
+            '.mantine-Notification-root')) if ((e.textContent || '').includes('Software WebGL'))
             e.style.setProperty('display', 'none', 'important'); }""")
         img = Image.open(io.BytesIO(pw_page.screenshot())).convert("RGB")
         if img.width > width:

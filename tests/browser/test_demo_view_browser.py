@@ -75,10 +75,17 @@ def _metric(pg, name: str) -> str:
             return d.querySelector('b').innerText; } return null; }""", name)
 
 
-def _check_in_view(pg, *, narration: str) -> None:
+def _check_in_view(pg, *, narration: str, view=None) -> None:
+    """... and the legend: the panel's, or (``view`` given) the scene's where the panel
+    left its own out for the transport (the scene's legend is read in its own test)."""
     _reset_scroll(pg)
     assert _panel_scroll(pg) == 0
     _in_view(pg, ".sfc-metrics", "the metrics")
+    if view is not None and view.scene_legend.enabled:
+        assert view.scene_legend.nodes and not pg.evaluate(
+            "() => !!document.querySelector('.sfc-legend')")
+        _in_view(pg, narration, "the narration")
+        return
     legend = _in_view(pg, ".sfc-legend", "the legend")
     assert not HEX.search(legend["text"]), legend["text"]
     _in_view(pg, narration, "the narration")
@@ -286,7 +293,15 @@ def test_presentation_mode_in_the_browser(class_page, docs_shot):
     white = (after >= 250).all(axis=2).sum()
     assert white > 2 * max(1, (before >= 250).all(axis=2).sum()), white
     pg.get_by_role("tab", name="Run").click()
-    _check_in_view(pg, narration=".sfc-narration")
+    # the opening's six lines of 16 px narration: the legend goes into the scene, so that
+    # the transport, down to the Timeline, is in view
+    page.wait_server(lambda s: page.app.view.scene_legend.enabled, what="the legend in the scene")
+    _wait(pg, "() => !document.querySelector('.sfc-legend')")
+    _check_in_view(pg, narration=".sfc-narration", view=page.app.view)
+    timeline = pg.evaluate("""() => { const l = [...document.querySelectorAll('label')]
+        .find((e) => e.textContent.trim() === 'Timeline');
+        return document.getElementById(l.getAttribute('for')).getBoundingClientRect().bottom; }""")
+    assert timeline <= H, timeline
     docs_shot(pg, "presentation")
     pg.get_by_role("tab", name="View").click()
     pg.get_by_label("Presentation mode").uncheck()
