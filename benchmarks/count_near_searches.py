@@ -101,10 +101,13 @@ def count(iteration: int, fraction: float, strategy: str, repeat: int) -> dict:
     graph = graph_for("hilbert", iteration)
     blocked = random_blocked(graph.n, fraction)
     best = float("inf")
+    run = None
     for _ in range(repeat):
         c0 = time.thread_time()
         run = plan_reserved(graph, blocked, 0, strategy)
         best = min(best, time.thread_time() - c0)
+    if run is None:  # --repeat 0: the counts only (they do not depend on the load)
+        run = plan_reserved(graph, blocked, 0, strategy)
     codes = graph.lattice_codes
     visits0 = np.zeros(graph.n, np.int32)
     visits0[0] = 1
@@ -121,7 +124,7 @@ def count(iteration: int, fraction: float, strategy: str, repeat: int) -> dict:
             "mean_route": round(dsum / max(searches, 1), 2),
             "dequeued_per_move": round(dequeued / moves, 2),
             "dequeued_share_routes_16_plus": round(far / max(dequeued, 1), 3),
-            "cpu_ns_per_move": round(best / moves * 1e9, 1)}
+            "cpu_ns_per_move": round(best / moves * 1e9, 1) if repeat else None}
 
 
 def main() -> None:
@@ -129,8 +132,11 @@ def main() -> None:
     ap.add_argument("--iterations", default="6,8,10")
     ap.add_argument("--fraction", type=float, default=0.3)
     ap.add_argument("--strategy", default="nearest,ba-star")
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="timed runs, best of; 0: the counts only")
     a = ap.parse_args()
+    if set(a.strategy.split(",")) - {"nearest", "ba-star"}:
+        ap.error("--strategy: nearest and/or ba-star (the paper's rule searches otherwise)")
     for s in a.strategy.split(","):  # numba's compile or cache load, outside the times
         plan_reserved(graph_for("hilbert", 4), random_blocked(256, a.fraction), 0, s)
     rows = [count(k, a.fraction, s, a.repeat) for s in a.strategy.split(",")

@@ -248,6 +248,78 @@ def route_lattice(cell, sab, lab, ci_of, wp, c, p, base, route, queue):
     return d
 
 
+@nb.njit(cache=True)
+def _reaches(cell, wp, c, q, scratch):
+    """Over the rectangle c..q, which visited cells reach q stepping only towards it:
+    ``scratch[i * h + j]`` for the cell c + i * sx + j * sy; returns (h, sx, sy)."""
+    cx, cy, qx, qy = c % wp, c // wp, q % wp, q // wp
+    w, h = abs(qx - cx) + 1, abs(qy - cy) + 1
+    sx = 1 if qx > cx else -1
+    sy = wp if qy > cy else -wp
+    for i in range(w - 1, -1, -1):
+        for j in range(h - 1, -1, -1):
+            r = np.int32(cell[c + i * sx + j * sy] >= VISITED)
+            if r != 0 and (i < w - 1 or j < h - 1):
+                on = np.int32(0)
+                if i + 1 < w:
+                    on = scratch[(i + 1) * h + j]
+                if j + 1 < h:
+                    on |= scratch[i * h + j + 1]
+                r = on
+            scratch[i * h + j] = r
+    return h, sx, sy
+
+
+@nb.njit(cache=True)
+def route_monotone(cell, ci_of, wp, c, p, route, scratch):
+    """``route_lattice``'s route when it is as short as it can be, else -1 (then search).
+
+    A route to a neighbour q of p is at least M = |c - p|_1 - 1 long, and exactly M when q
+    is M from c and visited cells lead from c to q stepping only towards q (a monotone path,
+    inside the rectangle c..q).  Then d = M, R[-2] is the least-index such q (the tie of
+    ``bfs.route_to_sense``), and the route is, cell by cell from c, the first neighbour in
+    index order from which q is still monotonically reachable: the lexicographically least
+    shortest path, the BFS tree path.  Which cells reach q is one pass over the rectangle
+    (``_reaches``), so a curve's long jump across visited cells (Z-order's quadrant to
+    quadrant: a rectangle a few cells wide) costs its rectangle, not the disc of radius d
+    that the search from both ends sweeps.  c must not be next to p."""
+    cx, cy, px, py = c % wp, c // wp, p % wp, p // wp
+    m = abs(cx - px) + abs(cy - py) - 1
+    best, bq = -1, -1
+    for axis in range(2):  # p's neighbours one step towards c: M from c
+        if axis == 0:
+            if cx == px:
+                continue
+            q = p - 1 if cx < px else p + 1
+        else:
+            if cy == py:
+                continue
+            q = p - wp if cy < py else p + wp
+        if cell[q] < VISITED or (best >= 0 and ci_of[q] > best):
+            continue
+        _reaches(cell, wp, c, q, scratch)
+        if scratch[0] != 0:
+            best, bq = ci_of[q], q
+    if bq < 0:
+        return -1
+    h, sx, sy = _reaches(cell, wp, c, bq, scratch)  # (the other's pass may be in scratch)
+    w = abs(bq % wp - cx) + 1
+    u, i, j = c, 0, 0
+    for k in range(m):
+        dirs = all_dirs(cell[u])
+        for t in range(4):
+            off = step_offset((dirs >> (2 * t)) & 3, wp)
+            if off == sx and i + 1 < w and scratch[(i + 1) * h + j] != 0:
+                i += 1
+                break
+            if off == sy and j + 1 < h and scratch[i * h + j + 1] != 0:
+                j += 1
+                break
+        u = c + i * sx + j * sy
+        route[k] = ci_of[u]
+    return m
+
+
 def astar_scratch(lattice: Lattice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A team's A* scratch over the lattice (``astar_lattice``): per cell its seen stamp,
     distance, parent and closed stamp, interleaved, and the two buckets."""

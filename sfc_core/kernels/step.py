@@ -19,7 +19,7 @@ import numpy as np
 
 from .codes import NO_TARGET, EventKind, Slot
 from .counts import bits_clear, bits_first, bits_set
-from .lattice import RESTAMP, VISITED, route_lattice, step_offset
+from .lattice import RESTAMP, VISITED, route_lattice, route_monotone, step_offset
 from .route import route_bfs
 
 _ONE = np.uint64(1)
@@ -79,6 +79,12 @@ def advance(adj, cells, search, lattice, state, max_events, events):
                         route[0] = q
                         rlen = 1
                         next_to_c = True
+                if not next_to_c and l_wp > 0:
+                    # as short as it can be (a monotone path): no search (a long jump of
+                    # the curve over visited cells costs its rectangle, not a disc)
+                    rlen = route_monotone(l_cell, l_ci, l_wp, rm_of[c], rm_of[p], route,
+                                          l_queue)
+                    next_to_c = rlen > 0
                 if not next_to_c:
                     stamp += 1
                     if l_wp > 0:
