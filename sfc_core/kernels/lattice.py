@@ -282,12 +282,23 @@ def route_monotone(cell, ci_of, wp, c, p, route, scratch):
     shortest path, the BFS tree path.  Which cells reach q is one pass over the rectangle
     (``_reaches``), so a curve's long jump across visited cells (Z-order's quadrant to
     quadrant: a rectangle a few cells wide) costs its rectangle, not the disc of radius d
-    that the search from both ends sweeps.  c must not be next to p; for M = 1 (a cell
-    next to both) it answers -1, which ``step.advance`` has looked at already."""
+    that the search from both ends sweeps; for M = 1, a look at the (at most two) cells
+    next to both.  c must not be next to p."""
     cx, cy, px, py = c % wp, c // wp, p % wp, p // wp
     m = abs(cx - px) + abs(cy - py) - 1
-    if m < 2:
-        return -1  # d = 1: the caller's look at c's and p's common neighbours
+    if m == 1:
+        # a cell next to both: R is p's least visited neighbour next to c
+        q = -1
+        for d in range(4):
+            w = p + step_offset(d, wp)
+            gap = abs(w - c)
+            if (cell[w] >= VISITED) & ((gap == 1) | (gap == wp)):
+                cw = ci_of[w]
+                q = cw if (q < 0) | (cw < q) else q
+        if q >= 0:
+            route[0] = q
+            return 1
+        return -1
     best, bq = -1, -1
     for axis in range(2):  # p's neighbours one step towards c: M from c
         if axis == 0:

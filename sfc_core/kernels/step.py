@@ -19,7 +19,7 @@ import numpy as np
 
 from .codes import NO_TARGET, EventKind, Slot
 from .counts import bits_clear, bits_first, bits_set
-from .lattice import RESTAMP, VISITED, route_lattice, route_monotone, step_offset
+from .lattice import RESTAMP, VISITED, route_lattice, route_monotone
 from .route import route_bfs
 
 _ONE = np.uint64(1)
@@ -64,24 +64,8 @@ def advance(adj, cells, search, lattice, state, max_events, events):
                 for k in range(ptr[p], ptr[p + 1]):
                     next_to_c |= idx[k] == c
                 if not next_to_c and l_wp > 0:
-                    # d = 1 (a cell next to both): R is p's least visited neighbour next to
-                    # c, ``route_lattice``'s answer without its set-up (Z-order's every
-                    # other target, and most of the jumps of a curve that jumps)
-                    rc, rp = rm_of[c], rm_of[p]
-                    q = -1
-                    for d in range(4):
-                        w = rp + step_offset(d, l_wp)
-                        gap = abs(w - rc)
-                        if (l_cell[w] >= VISITED) & ((gap == 1) | (gap == l_wp)):
-                            cw = l_ci[w]
-                            q = cw if (q < 0) | (cw < q) else q
-                    if q >= 0:
-                        route[0] = q
-                        rlen = 1
-                        next_to_c = True
-                if not next_to_c and l_wp > 0:
-                    # as short as it can be (a monotone path): no search (a long jump of
-                    # the curve over visited cells costs its rectangle, not a disc)
+                    # as short as it can be (one cell next to both, or a monotone path):
+                    # no search (``route_monotone``; a call, so that the loop stays small)
                     rlen = route_monotone(l_cell, l_ci, l_wp, rm_of[c], rm_of[p], route,
                                           l_queue)
                     next_to_c = rlen > 0
