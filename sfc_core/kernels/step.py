@@ -17,10 +17,11 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .codes import NO_TARGET, EventKind, Slot
+from .codes import NO_TARGET, EventKind, Slot, Strategy
 from .counts import bits_clear, bits_first, bits_set
 from .lattice import RESTAMP, VISITED, route_lattice, route_monotone
 from .route import route_bfs
+from .strategies import first_open, search_near
 
 _ONE = np.uint64(1)
 
@@ -34,8 +35,9 @@ def advance(adj, cells, search, lattice, state, max_events, events):
     # array each time, which slowed the loop by a quarter.
     blocked, visits, detected = cells.blocked, cells.visits, cells.detected
     front, offsets = cells.front, cells.front_offsets
-    route, seen, parent, queue = search.route, search.seen, search.parent, search.queue
-    ptr, idx = adj.ptr, adj.idx
+    route, seen, parent, dist, queue = (search.route, search.seen, search.parent, search.dist,
+                                        search.queue)
+    ptr, idx, didx = adj.ptr, adj.idx, adj.by_direction
     ev_kind, ev_cell, ev_source, ev_target = events.kind, events.cell, events.source, events.target
     # The paper's route on a full 2D lattice is searched row-major (``lattice``); width 0:
     # through the CSR.
@@ -50,6 +52,7 @@ def advance(adj, cells, search, lattice, state, max_events, events):
     rpos = state[Slot.ROUTE_POS]
     stamp = state[Slot.STAMP]
     moves = state[Slot.MOVES]
+    strategy = state[Slot.STRATEGY]
     done = state[Slot.DONE]
     n_ev = 0
     while n_ev < max_events and done == 0:
@@ -57,31 +60,43 @@ def advance(adj, cells, search, lattice, state, max_events, events):
         if p == NO_TARGET:
             rlen = 0
             rpos = 0
-            # The paper's rule only: nearest and BA* run ``step_near.advance_near``.
-            p = bits_first(front, offsets)
-            if p >= 0:
-                next_to_c = False
-                for k in range(ptr[p], ptr[p + 1]):
-                    next_to_c |= idx[k] == c
-                if not next_to_c and l_wp > 0:
-                    # as short as it can be (one cell next to both, or a monotone path):
-                    # no search (``route_monotone``; a call, so that the loop stays small)
-                    rlen = route_monotone(l_cell, l_ci, l_wp, rm_of[c], rm_of[p], route,
-                                          l_queue)
-                    next_to_c = rlen > 0
-                if not next_to_c:
+            if strategy == Strategy.PAPER:
+                p = bits_first(front, offsets)
+                if p >= 0:
+                    next_to_c = False
+                    for k in range(ptr[p], ptr[p + 1]):
+                        next_to_c |= idx[k] == c
+                    if not next_to_c and l_wp > 0:
+                        # as short as it can be (one cell next to both, or a monotone path
+                        # over visited cells): no search (``lattice.route_monotone``)
+                        rlen = route_monotone(l_cell, l_ci, l_wp, rm_of[c], rm_of[p], route,
+                                              l_queue)
+                        next_to_c = rlen > 0
+                    if not next_to_c:
+                        stamp += 1
+                        if l_wp > 0:
+                            if stamp > RESTAMP:  # (never at a million cells: ~1.4 M)
+                                l_sab[:] = 0
+                                seen[:] = 0
+                                stamp = 1
+                            rlen = route_lattice(l_cell, l_sab, l_lab, l_ci, l_wp, rm_of[c],
+                                                 rm_of[p], stamp, route, l_queue)
+                            stamp += rlen  # the values it wrote: stamp .. stamp + rlen
+                        else:
+                            rlen = route_bfs(ptr, idx, visits, c, p, stamp, route, seen,
+                                             parent, queue)
+            else:
+                # (never taken: nearest and BA* run ``step_near.advance_near``.  Kept: with
+                # the shortcut above, the loop without it measured slower on the empty map,
+                # docs/performance.md, issue 27's fifth session.)
+                # nearest and BA*: first a look at c's own neighbours (the usual case, no
+                # search), in index order (nearest) or compass order (BA*).
+                p = first_open(ptr, idx if strategy == Strategy.NEAREST else didx, visits,
+                               detected, c)
+                if p < 0:
                     stamp += 1
-                    if l_wp > 0:
-                        if stamp > RESTAMP:  # (never at a million cells: ~1.4 M)
-                            l_sab[:] = 0
-                            seen[:] = 0
-                            stamp = 1
-                        rlen = route_lattice(l_cell, l_sab, l_lab, l_ci, l_wp, rm_of[c],
-                                             rm_of[p], stamp, route, l_queue)
-                        stamp += rlen  # the values it wrote: stamp .. stamp + rlen
-                    else:
-                        rlen = route_bfs(ptr, idx, visits, c, p, stamp, route, seen,
-                                         parent, queue)
+                    p, rlen = search_near(strategy, ptr, idx, didx, visits, detected, c,
+                                          stamp, route, seen, parent, dist, queue)
             if p < 0:
                 done = 1
                 ev_kind[n_ev] = EventKind.FINISH
