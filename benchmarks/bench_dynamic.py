@@ -41,6 +41,7 @@ sys.path.insert(0, str(REPO))
 
 from sfc_core.experiments.bench import machine  # noqa: E402
 from sfc_core.metrics import DynamicMetrics  # noqa: E402
+from sfc_core.planner.agents import MultiAgentPlanner  # noqa: E402
 from sfc_core.run import run_agents, run_scenario  # noqa: E402
 from sfc_core.scenario import Scenario, parse_scenario  # noqa: E402
 
@@ -101,6 +102,16 @@ def _warm_up() -> None:
     run_scenario(scenario(3, 0.2, 3, 1))
 
 
+def _in_team_loop(scn: Scenario) -> Any:
+    """The run in the team loop one agent on a changing map ran in before ``kernels.clock``
+    (kept as that loop's oracle): the same run, the loops compared back to back."""
+    MultiAgentPlanner.clock_loop = False
+    try:
+        return run_scenario(scn)
+    finally:
+        MultiAgentPlanner.clock_loop = True
+
+
 def planning(iteration: int, fraction: float, movers: int, seed: int, repeat: int) -> dict:
     """``planner.seconds`` with ``movers`` random movers against the same map without them,
     best of ``repeat``, the runs timed in turn so a busy spell weighs on all of them."""
@@ -110,13 +121,14 @@ def planning(iteration: int, fraction: float, movers: int, seed: int, repeat: in
     moving = scenario(iteration, fraction, movers, seed)
     moving.schedule()  # the walks compiled once, outside every timing
     best = {"static": float("inf"), "team": float("inf"), "late": float("inf"),
-            "movers": float("inf")}
+            "movers": float("inf"), "movers_team_loop": float("inf")}
     last: dict[str, Any] = {}
     for _ in range(repeat):
         for key, run in (("static", lambda: run_scenario(still)),
                          ("team", lambda: run_agents(still, 1)),
                          ("late", lambda: run_scenario(late)),
-                         ("movers", lambda: run_scenario(moving))):
+                         ("movers", lambda: run_scenario(moving)),
+                         ("movers_team_loop", lambda: _in_team_loop(moving))):
             last[key] = run()
             best[key] = min(best[key], last[key].planner.seconds)
     m = last["movers"].metrics
@@ -124,6 +136,7 @@ def planning(iteration: int, fraction: float, movers: int, seed: int, repeat: in
             "movers": movers, "seed": seed, "repeat": repeat,
             "static_seconds": round(best["static"], 6), "team_seconds": round(best["team"], 6),
             "movers_seconds": round(best["movers"], 6),
+            "movers_team_loop_seconds": round(best["movers_team_loop"], 6),
             "changing_no_movers_seconds": round(best["late"], 6),
             "changing_no_movers_moves": int(last["late"].metrics.moves),
             "changing_no_movers_retried": int(last["late"].metrics.retried),
@@ -170,7 +183,10 @@ def markdown(result: dict) -> str:
                   f"{p['movers_seconds']:.3g} | {p['ratio']:.2f} | {p['ratio_to_team']:.2f} | "
                   f"{'yes' if p['met'] else 'NO'} | {p['static_moves']:,} | "
                   f"{p['movers_moves']:,} | {p['movers_makespan']:,} | {p['waits']:,} | "
-                  f"{p['reroutes']:,} | {p['retried']:,} |"]
+                  f"{p['reroutes']:,} | {p['retried']:,} |", "",
+                  f"With movers in the team loop (one agent's loop before kernels.clock): "
+                  f"{p['movers_team_loop_seconds']:.3g} s, "
+                  f"{p['movers_team_loop_seconds'] / p['static_seconds']:.2f}x the static run."]
     return "\n".join(lines)
 
 

@@ -158,10 +158,10 @@ def advance_clock(ptr, idx, known, lattice, changes, team, routes, stack, segs, 
                     bits_clear(frontier, levels, p)
                     bits_clear(again, levels, p)
                     unknown[p // BLOCK] -= 1
+                    closed_pairs = 0
                     for e in range(ptr[p], ptr[p + 1]):
-                        w = idx[e]
-                        if visits[w] > 0:
-                            pairs[find(part, w)] -= 1
+                        closed_pairs += visits[idx[e]] > 0
+                    pairs[find(part, c)] -= closed_pairs  # (V is one part: see the visit)
                     e = st[Team.EVENTS]
                     ev[e, Ev.TIME], ev[e, Ev.AGENT], ev[e, Ev.KIND] = t, 0, EventKind.DETECT
                     ev[e, Ev.CELL], ev[e, Ev.SOURCE], ev[e, Ev.TARGET] = p, c, p
@@ -231,26 +231,24 @@ def advance_clock(ptr, idx, known, lattice, changes, team, routes, stack, segs, 
                 bits_clear(frontier, levels, nxt)
                 bits_clear(again, levels, nxt)
                 unknown[nxt // BLOCK] -= 1
-                part[nxt] = nxt
-                size[nxt] = 1
-                pairs[nxt] = 0
+                # One agent's V is one part (it grows by a step from its own cells), so the
+                # union-find's merges all end in c's root: nxt joins it under the root, whose
+                # count of (visited, unknown) pairs gains nxt's unknown neighbours and loses
+                # the pairs nxt closes, as the team loop's unions leave it.
+                root = find(part, c)
+                opened = 0
                 for e in range(ptr[nxt], ptr[nxt + 1]):
                     w = idx[e]
                     if visits[w] == 0 and not detected[w]:
-                        pairs[nxt] += 1
+                        opened += 1
                         bits_set(frontier, levels, w)
-                for e in range(ptr[nxt], ptr[nxt + 1]):
-                    w = idx[e]
-                    if visits[w] > 0:
-                        rw = find(part, w)
-                        pairs[rw] -= 1
-                        rp = find(part, nxt)
-                        if rw != rp:
-                            if size[rw] > size[rp]:
-                                rw, rp = rp, rw
-                            part[rw] = rp
-                            size[rp] += size[rw]
-                            pairs[rp] += pairs[rw]
+                    elif visits[w] > 0:
+                        opened -= 1
+                part[nxt] = root
+                size[nxt] = 1
+                pairs[nxt] = 0
+                size[root] += 1
+                pairs[root] += opened
                 team[0, Col.TARGET] = NO_TARGET
             e = st[Team.EVENTS]
             ev[e, Ev.TIME], ev[e, Ev.AGENT], ev[e, Ev.KIND] = tick, 0, kind
