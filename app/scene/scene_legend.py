@@ -36,6 +36,10 @@ COLUMN = (OFFSET + WORLD) / 2
 # ... and the rows of two it is framed and sized for whatever it holds now, so that the
 # camera stays put while entries come and go during a run
 ROWS_BELOW = 8
+# ... and beside the grid, the rows it is sized and framed for at the least: a lone agent's
+# legend on a static map holds 5 to 12 (the route comes and goes with each detour), and
+# sized for the rows of the moment it grew and shrank, and the camera moved, mid-run
+ROWS_BESIDE = 12
 MAX_SCALE = 2.2
 WIDEN = 1.25  # a larger legend may widen the view this much (the grids shrink)
 Z = 0.02
@@ -151,7 +155,7 @@ def legend_scale(aspect: float | None, rows: int, x: float = X, wide: bool = Fal
         return max(1.0, min(MAX_SCALE, 0.8 * COLUMN / WIDTH, room / ((rows + 1.5) * _ROW)))
     x0, x1, y0, y1 = _grid_box(x, wide)
     h = y1 - y0
-    by_height = h / ((rows + 2) * _ROW)
+    by_height = h / ((max(rows, ROWS_BESIDE) + 2) * _ROW)
     by_width = (WIDEN * h * a - (x - x0)) / WIDTH
     return max(1.0, min(MAX_SCALE, by_height, by_width))
 
@@ -176,7 +180,7 @@ def framing(pose: dict, aspect: float | None, rows: int, x: float = X,
     else:
         x0, _, y0, y1 = _grid_box(x, wide)
         x1 = x + WIDTH * scale
-        y0 = min(y0, WORLD - (rows + 2) * _ROW * scale)
+        y0 = min(y0, WORLD - (max(rows, ROWS_BESIDE) + 2) * _ROW * scale)
         y1 = max(y1, WORLD + 0.01 * WORLD + 1.4 * _TEXT_H * scale)  # "legend" over it
     cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
     fov = float(pose["fov"])

@@ -231,3 +231,20 @@ def test_in_presentation_mode_the_legend_shows_the_cells_high_contrast_colours(a
         panel.set_presentation(False)
     got = {e.role: e.colours[0] for e in entries(c.snapshot(), view)}
     assert got["free"] == tuple(int(v) for v in PALETTE[FREE])
+
+
+def test_the_legend_beside_the_grid_keeps_its_size_and_framing_while_entries_come_and_go(
+        ) -> None:
+    """A lone agent's legend holds 5 to 12 rows during a run (R comes and goes with each
+    detour): sized and framed for the rows of the moment, the camera moved mid-run, which
+    the frame check caught on Example 1 in a 1100 x 760 tab (cells read off their places)."""
+    from app.scene.scene_legend import framing, legend_scale
+
+    pose = {"fov": 0.8, "position": (5.0, 5.0, 20.0), "look_at": (5.0, 5.0, 0.0)}
+    for aspect in (1.0, 1.45, 2.2):
+        scales = {legend_scale(aspect, rows) for rows in range(5, 13)}
+        assert len(scales) == 1, (aspect, scales)
+        scale = scales.pop()
+        poses = {tuple(framing(pose, aspect, rows, scale=scale)["position"])
+                 for rows in range(5, 13)}
+        assert len(poses) == 1, (aspect, poses)
