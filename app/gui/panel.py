@@ -365,9 +365,12 @@ class Panel(GuardedCallbacks):
         legend = legend_bottom_px(self.status.content, 1 if snap.compare is None else 2,
                                   list(self.now.legend_texts), big=self.now.big)
         transport = self.view.panel_transport_px
-        if mode_of(snap) not in (Mode.RUNNING.value, Mode.FINISHED.value):
-            # decided before a run plays, and kept while it plays and once it is over: the
-            # legend (and the camera framing it) does not move during a run
+        if mode_of(snap) not in (Mode.RUNNING.value, Mode.PAUSED.value,
+                                 Mode.FINISHED.value):
+            # decided before a run plays, and kept while it plays, is paused and once it is
+            # over: the legend (and the camera framing it) does not move during a run (the
+            # status's lines once paused moved a 64 x 64 run's legend into the scene, and
+            # the grid with it, as the teacher paused to explain)
             transport = transport_bottom_px(
                 legend, narration_lines(snap.compare is not None, self.lesson.active),
                 int(bool(self.btn_undo.visible)) + int(bool(self.btn_redo.visible)),

@@ -248,3 +248,33 @@ def test_the_legend_beside_the_grid_keeps_its_size_and_framing_while_entries_com
         poses = {tuple(framing(pose, aspect, rows, scale=scale)["position"])
                  for rows in range(5, 13)}
         assert len(poses) == 1, (aspect, poses)
+
+
+def test_pausing_a_run_moves_neither_the_legend_nor_the_camera(app, monkeypatch) -> None:
+    """The panel's status gains lines once paused (the 64 x 64 run's note on its long
+    path): its estimate of where the transport ends was worked out again then, which put
+    the legend into the scene of a 760 px tab, and the grid moved, as the teacher paused.
+    The estimate is made before a run plays and kept until the next fresh run."""
+    c, view, panel = app.controller, app.view, app.panel
+    c.set_iteration(6)
+    c.set_random(0.2, 0.0, 11)
+    client = _Client(1100, 800)
+    monkeypatch.setattr(app.server, "get_clients", lambda: {client.client_id: client})
+    view.apply_camera(client.camera)
+    app.refresh()
+    panel.sync(c.snapshot(), force=True)
+    ready = view.panel_transport_px
+    client.camera.resize(1100, int(ready) + 10)  # a tab just tall enough for the panel
+    assert not view.scene_legend.enabled
+    look = tuple(client.camera.look_at)
+    c.set_speed(20)
+    c.play()
+    c.tick(15.0)  # 300 steps: the path is long
+    app.refresh()
+    panel.sync(c.snapshot(), force=True)
+    c.pause()
+    app.refresh()
+    panel.sync(c.snapshot(), force=True)
+    assert c.snapshot().mode.value == "paused"
+    assert view.panel_transport_px == ready
+    assert not view.scene_legend.enabled and tuple(client.camera.look_at) == look
