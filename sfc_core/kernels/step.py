@@ -19,7 +19,7 @@ import numpy as np
 
 from .codes import NO_TARGET, EventKind, Slot, Strategy
 from .counts import bits_clear, bits_first, bits_set
-from .lattice import RESTAMP, VISITED, route_lattice
+from .lattice import RESTAMP, VISITED, route_lattice, route_monotone
 from .route import route_bfs
 from .strategies import first_open, search_near
 
@@ -66,6 +66,12 @@ def advance(adj, cells, search, lattice, state, max_events, events):
                     next_to_c = False
                     for k in range(ptr[p], ptr[p + 1]):
                         next_to_c |= idx[k] == c
+                    if not next_to_c and l_wp > 0:
+                        # as short as it can be (one cell next to both, or a monotone path
+                        # over visited cells): no search (``lattice.route_monotone``)
+                        rlen = route_monotone(l_cell, l_ci, l_wp, rm_of[c], rm_of[p], route,
+                                              l_queue)
+                        next_to_c = rlen > 0
                     if not next_to_c:
                         stamp += 1
                         if l_wp > 0:
@@ -80,6 +86,9 @@ def advance(adj, cells, search, lattice, state, max_events, events):
                             rlen = route_bfs(ptr, idx, visits, c, p, stamp, route, seen,
                                              parent, queue)
             else:
+                # (never taken: nearest and BA* run ``step_near.advance_near``.  Kept: with
+                # the shortcut above, the loop without it measured slower on the empty map,
+                # docs/performance.md, issue 27's fifth session.)
                 # nearest and BA*: first a look at c's own neighbours (the usual case, no
                 # search), in index order (nearest) or compass order (BA*).
                 p = first_open(ptr, idx if strategy == Strategy.NEAREST else didx, visits,

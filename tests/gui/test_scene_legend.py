@@ -251,3 +251,48 @@ def test_presentation_modes_opening_narration_counts_toward_the_transport(app, m
         assert view.panel_transport_px > 800 and view.scene_legend.enabled
     finally:
         panel.set_presentation(False)
+def test_the_legend_beside_the_grid_keeps_its_size_and_framing_while_entries_come_and_go(
+        ) -> None:
+    """A lone agent's legend holds 5 to 12 rows during a run (R comes and goes with each
+    detour): sized and framed for the rows of the moment, the camera moved mid-run, which
+    the frame check caught on Example 1 in a 1100 x 760 tab (cells read off their places)."""
+    from app.scene.scene_legend import framing, legend_scale
+
+    pose = {"fov": 0.8, "position": (5.0, 5.0, 20.0), "look_at": (5.0, 5.0, 0.0)}
+    for aspect in (1.0, 1.45, 2.2):
+        scales = {legend_scale(aspect, rows) for rows in range(5, 13)}
+        assert len(scales) == 1, (aspect, scales)
+        scale = scales.pop()
+        poses = {tuple(framing(pose, aspect, rows, scale=scale)["position"])
+                 for rows in range(5, 13)}
+        assert len(poses) == 1, (aspect, poses)
+
+
+def test_pausing_a_run_moves_neither_the_legend_nor_the_camera(app, monkeypatch) -> None:
+    """The panel's status gains lines once paused (the 64 x 64 run's note on its long
+    path): its estimate of where the transport ends was worked out again then, which put
+    the legend into the scene of a 760 px tab, and the grid moved, as the teacher paused.
+    The estimate is made before a run plays and kept until the next fresh run."""
+    c, view, panel = app.controller, app.view, app.panel
+    c.set_iteration(6)
+    c.set_random(0.2, 0.0, 11)
+    client = _Client(1100, 800)
+    monkeypatch.setattr(app.server, "get_clients", lambda: {client.client_id: client})
+    view.apply_camera(client.camera)
+    app.refresh()
+    panel.sync(c.snapshot(), force=True)
+    ready = view.panel_transport_px
+    client.camera.resize(1100, int(ready) + 10)  # a tab just tall enough for the panel
+    assert not view.scene_legend.enabled
+    look = tuple(client.camera.look_at)
+    c.set_speed(20)
+    c.play()
+    c.tick(15.0)  # 300 steps: the path is long
+    app.refresh()
+    panel.sync(c.snapshot(), force=True)
+    c.pause()
+    app.refresh()
+    panel.sync(c.snapshot(), force=True)
+    assert c.snapshot().mode.value == "paused"
+    assert view.panel_transport_px == ready
+    assert not view.scene_legend.enabled and tuple(client.camera.look_at) == look
