@@ -167,6 +167,7 @@ class Panel(GuardedCallbacks):
         self.gui = server.gui
         self._text_time = 0.0
         self._text_mode = ""  # the mode the text shown last was drawn in
+        self._transport_layout: tuple | None = None  # the blocks the transport estimate saw
         self.clock = time.perf_counter  # "now" for the text throttle (a benchmark's clock)
         self._problem: str | None = None
         self._work = threading.RLock()  # one user action at a time (``guard``)
@@ -365,16 +366,19 @@ class Panel(GuardedCallbacks):
         legend = legend_bottom_px(self.status.content, 1 if snap.compare is None else 2,
                                   list(self.now.legend_texts), big=self.now.big)
         transport = self.view.panel_transport_px
-        if mode_of(snap) not in (Mode.RUNNING.value, Mode.PAUSED.value,
-                                 Mode.FINISHED.value):
+        buttons = int(bool(self.btn_undo.visible)) + int(bool(self.btn_redo.visible))
+        layout = (snap.compare is not None, self.lesson.active, buttons, self.now.big)
+        if transport is None or layout != self._transport_layout or mode_of(snap) not in (
+                Mode.RUNNING.value, Mode.PAUSED.value, Mode.FINISHED.value):
             # decided before a run plays, and kept while it plays, is paused and once it is
-            # over: the legend (and the camera framing it) does not move during a run (the
-            # status's lines once paused moved a 64 x 64 run's legend into the scene, and
-            # the grid with it, as the teacher paused to explain)
+            # over, unless the panel's blocks change: the legend (and the camera framing
+            # it) does not move during a run (the status's lines once paused moved a
+            # 64 x 64 run's legend into the scene, and the grid with it, as the teacher
+            # paused to explain)
+            self._transport_layout = layout
             transport = transport_bottom_px(
                 legend, narration_lines(snap.compare is not None, self.lesson.active),
-                int(bool(self.btn_undo.visible)) + int(bool(self.btn_redo.visible)),
-                big=self.now.big)
+                buttons, big=self.now.big)
         self.view.set_panel_legend_bottom(legend, transport)
         if self.now.legend_in_scene != self.view.scene_legend.enabled:
             self.now.legend_in_scene = self.view.scene_legend.enabled
