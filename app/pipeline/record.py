@@ -338,9 +338,7 @@ def private_copy(run):
             memo[id(v)] = v
     # The snapshot fields still waiting to read the live run (``truth.keep_reading``) hold
     # the controller's lock, which cannot be copied: they are the live run's, not the copy's.
-    readers = getattr(run, "_readers", None)
-    if readers is not None:
-        memo[id(readers)] = type(readers)()
+    memo[id(run.readers)] = type(run.readers)()
     return copy.deepcopy(run, memo)
 
 

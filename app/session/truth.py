@@ -39,6 +39,13 @@ class TruthTimeline:
         # The snapshots' fields not yet computed that read this run's past (snapshot.Later)
         self._readers: weakref.WeakSet[Any] = weakref.WeakSet()
 
+    @property
+    def readers(self) -> weakref.WeakSet[Any]:
+        """The snapshot fields still waiting to read this run's past (``keep_reading``):
+        a copy of the run for a recording leaves them behind (they hold the controller's
+        lock)."""
+        return self._readers
+
     def keep_reading(self, lazy: Any) -> None:
         """``lazy`` (a ``snapshot.Later``) reads this run's past when it is first read."""
         self._readers.add(lazy)
