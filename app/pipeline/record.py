@@ -336,6 +336,9 @@ def private_copy(run):
         memo[id(obj)] = obj
         for v in vars(obj).values():
             memo[id(v)] = v
+    # The snapshot fields still waiting to read the live run (``truth.keep_reading``) hold
+    # the controller's lock, which cannot be copied: they are the live run's, not the copy's.
+    memo[id(run.readers)] = type(run.readers)()
     return copy.deepcopy(run, memo)
 
 
