@@ -357,6 +357,7 @@ class SceneView:
         if want and self._snap is not None:
             self._sync_scene_legend(self._snap)
         self._point_cameras()
+        self._resize_marks()
         self.on_legend_change()
 
     def _legend_x(self) -> float:
@@ -892,9 +893,7 @@ class SceneView:
         # Markers sized to the cell, with a floor so they stay visible on big grids: at
         # least 12 px on an 800 px tall canvas under the 2D camera (issue 22 §5).
         # (viser draws a point of point_size s about 2 s wide in world units.)
-        m = max(0.36 * c, MARKER_MIN)
-        if self.presentation:  # larger, but on a small grid still inside its cell
-            m = min(big * m, 0.40 * c) if self._side < 32 else big * m
+        m = self._marker_size()
         self.markers.build(m, c, max(2.0, self.path.style["thickness"] * 0.7))
         self.compare.build(m)  # B's agent; B's path restarts
         thick = float(self.path.style["thickness"])
@@ -914,6 +913,39 @@ class SceneView:
         self.blocks3d.invalidate()
         self._run_path_bytes = 0
         self._dirty_style = True
+
+    def _marker_size(self) -> float:
+        """The lone agent's and the start's point size on this grid: its floor is raised by
+        as much as the scene's legend, framed beside the grid, makes the grid smaller on
+        screen (1.36 times at 1280 x 800, where a 256 x 256 disc was about 9 px)."""
+        c, big = self._cell, PRESENTATION_SCALE if self.presentation else 1.0
+        m = max(0.36 * c, MARKER_MIN * self._legend_shrink())
+        if self.presentation:  # larger, but on a small grid still inside its cell
+            m = min(big * m, 0.40 * c) if self._side < 32 else big * m
+        return m
+
+    def _legend_shrink(self) -> float:
+        """How many times farther the 2D camera is with the legend framed in the scene
+        than without it (1: no legend there)."""
+        lg = self.scene_legend
+        if not lg.enabled or self.mode_3d or self.voxel_mode or self._wide:
+            return 1.0
+        aspect = self._narrowest_aspect()
+        plain = camera_pose_for(False, aspect=aspect)
+        framed = framing(plain, aspect, lg.rows, lg.x, scale=lg.scale, below=lg.below)
+        return max(1.0, float(framed["position"][2]) / float(plain["position"][2]))
+
+    def _resize_marks(self) -> None:
+        """The lone agent's marks sized again (``_marker_size``) when the legend came or
+        went, and drawn where they were."""
+        agent = self.markers.agent
+        if self._snap is None or self._grid_key is None or agent is None:
+            return
+        m = self._marker_size()
+        if abs(m - float(agent.disc.point_size)) < 1e-9:
+            return
+        self.markers.build(m, self._cell, max(2.0, self.path.style["thickness"] * 0.7))
+        self.draw(self._snap)
 
     def _swap_numbers(self) -> None:
         """The waypoint numbers as one mesh in 2D and as labels in 3D (``numbers.py``):

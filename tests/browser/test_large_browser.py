@@ -43,10 +43,15 @@ def _erode(m: np.ndarray, r: int) -> np.ndarray:
     return out
 
 
-def _disc(img: np.ndarray, r: int = 3) -> tuple[float, float, float] | None:
+def _disc(img: np.ndarray, r: int = 3, grid_right: int | None = None
+          ) -> tuple[float, float, float] | None:
     """The agent's disc: (x, y, width in px) of the agent-coloured blob that survives an
-    erosion thicker than the path's lines (its width measured across its middle row)."""
+    erosion thicker than the path's lines (its width measured across its middle row);
+    ``grid_right``: only left of it (the legend drawn beside the grid has a red disc of
+    its own, "agent c", which this once measured instead)."""
     red = _mask(img, AGENT_RGB)
+    if grid_right is not None:
+        red[:, grid_right:] = False
     core = _erode(red, r)
     if not core.any():
         return None
@@ -65,9 +70,14 @@ def _settled(page, r: int = 3, timeout: float = 60.0):
     """Screenshots until the disc stands still in two in a row; (image, disc)."""
     deadline = time.time() + timeout
     last = None
+    side = page.snapshot().side
+    box = page.canvas_box()
     while time.time() < deadline:
+        # the grid's right edge, with the camera as it is now (the legend may reframe it)
+        x0, x1 = page.cell_xy(side - 2, 0)[0], page.cell_xy(side - 1, 0)[0]
+        right = int(x1 - box["x"] + 0.5 * abs(x1 - x0)) + 1
         img = page.canvas_pixels()
-        d = _disc(img, r)
+        d = _disc(img, r, right)
         if d is not None and last is not None and abs(d[0] - last[0]) < 1.5 \
                 and abs(d[1] - last[1]) < 1.5:
             return img, d
