@@ -292,6 +292,7 @@ class SceneView:
             self.camera_follow.zoom = int(zoom)
             self.camera_follow.sent = None
             self._point_cameras()
+            self._resize_marks()
 
     def set_scene_legend(self, on: bool) -> None:
         """The legend drawn in the scene beside the grid always (True) or never."""
@@ -399,6 +400,7 @@ class SceneView:
             self.camera_follow.follow = bool(on)
             self.camera_follow.sent = None
             self._point_cameras()
+            self._resize_marks()
 
     def _flat_view(self) -> bool:
         """Whether the camera is the plain 2D top view that zoom and follow move."""
@@ -928,7 +930,8 @@ class SceneView:
         """How many times farther the 2D camera is with the legend framed in the scene
         than without it (1: no legend there)."""
         lg = self.scene_legend
-        if not lg.enabled or self.mode_3d or self.voxel_mode or self._wide:
+        if not lg.enabled or self.mode_3d or self.voxel_mode or self._wide or \
+                self.camera_follow.active:  # (zoomed in, the camera frames no legend)
             return 1.0
         aspect = self._narrowest_aspect()
         plain = camera_pose_for(False, aspect=aspect)
