@@ -23,14 +23,30 @@ def step_axes(ptr: np.ndarray, idx: np.ndarray, xs: np.ndarray, ys: np.ndarray,
               zs: np.ndarray) -> np.ndarray:
     """The step of every CSR entry of a lattice (route_astar's ``axis``): 0 +x, 1 -x, 2 +y,
     3 -y, 4 +z, 5 -z; 6 for a step that is not one unit along one axis."""
-    rows = np.repeat(np.arange(len(ptr) - 1), np.diff(ptr))
-    d = [np.asarray(a, np.int64)[idx] - np.asarray(a, np.int64)[rows] for a in (xs, ys, zs)]
-    axis = np.where(d[0] != 0, np.where(d[0] > 0, 0, 1),
-                    np.where(d[1] != 0, np.where(d[1] > 0, 2, 3), np.where(d[2] > 0, 4, 5)))
-    # A mosaic's steps between regions are not unit steps; its one agent never runs A*
-    # (a team and a changing map are refused there), and code 6 is never "nearer".
-    axis[np.abs(d[0]) + np.abs(d[1]) + np.abs(d[2]) != 1] = 6
-    return axis.astype(np.int8)
+    out = np.empty(len(idx), np.int8)
+    _fill_step_axes(np.asarray(ptr, np.int64), np.asarray(idx, np.int64),
+                    np.asarray(xs, np.int64), np.asarray(ys, np.int64),
+                    np.asarray(zs, np.int64), out)
+    return out
+
+
+@nb.njit(cache=True)
+def _fill_step_axes(ptr, idx, xs, ys, zs, out):
+    # compiled: numpy's temporaries took 1.1 s for the 12 million entries of 128^3 voxels
+    for r in range(len(ptr) - 1):
+        for k in range(ptr[r], ptr[r + 1]):
+            j = idx[k]
+            dx, dy, dz = xs[j] - xs[r], ys[j] - ys[r], zs[j] - zs[r]
+            # A mosaic's steps between regions are not unit steps; its one agent never
+            # runs A* (a team and a changing map are refused there), and 6 is never "nearer".
+            if abs(dx) + abs(dy) + abs(dz) != 1:
+                out[k] = 6
+            elif dx != 0:
+                out[k] = 0 if dx > 0 else 1
+            elif dy != 0:
+                out[k] = 2 if dy > 0 else 3
+            else:
+                out[k] = 4 if dz > 0 else 5
 
 
 @nb.njit(cache=True)

@@ -382,19 +382,26 @@ class Reader:
                             np.uint8).astype(np.int16)
         a = np.full((len(self.uv), len(self.on), 3), -1, np.int16)
         a[:, self.on] = got.reshape(len(self.uv), -1, 3)
-        votes_a = np.stack([np.where(a[j, :, 0] < 0, -1, self.classify(a[j]))
-                            for j in range(len(self.uv))], axis=1)
+        votes_a = np.full((len(self.on), len(self.uv)), -1, np.int64)
+        votes_a[self.on] = self.classify(got.reshape(-1, 3)).reshape(len(self.uv), -1).T
         f = self._frame(votes_a, n, None if n < 1 else np.array([x, y]))
         f.rgb = a.transpose(1, 0, 2)
         return f
 
     def classify(self, rgb: np.ndarray) -> np.ndarray:
-        d = np.abs(rgb[:, None, :].astype(np.int16) - self.palette[None, :, :]).sum(axis=2)
+        # A frame holds a few dozen distinct colours among thousands of samples: each is
+        # classed once (the distance to every palette colour, per sample, was half of the
+        # 256 x 256 case's CPU).
+        rgb = rgb.astype(np.int32)
+        packed = (rgb[:, 0] << 16) | (rgb[:, 1] << 8) | rgb[:, 2]
+        uniq, inv = np.unique(packed, return_inverse=True)
+        u = np.stack([uniq >> 16, (uniq >> 8) & 255, uniq & 255], axis=1).astype(np.int16)
+        d = np.abs(u[:, None, :] - self.palette[None, :, :]).sum(axis=2)
         best = d.argmin(axis=1)
-        got = np.where(d[np.arange(len(rgb)), best] <= COLOUR_TOL, best, -1)
+        got = np.where(d[np.arange(len(u)), best] <= COLOUR_TOL, best, -1)
         if self.coarse is not None:
             got = np.where(got >= 0, self.coarse[np.maximum(got, 0)], -1)
-        return got
+        return got[inv.ravel()]
 
     def _frame(self, votes_a: np.ndarray, agent_px: int, p: np.ndarray | None) -> Frame:
         seen = np.full(len(self.run.cells), -1)

@@ -36,6 +36,11 @@ def test_every_frame_is_one_state_on_a_big_grid_at_5_steps_per_second(page, shot
     page.wait_server(lambda s: s.iteration == 8 and s.t == 0, what="iteration 8")
     run = run_cli(c.scenario_json(), tmp_path)
     assert run.side == 256
+    # The Run tab first: its transport moves the panel's layout, which may move the scene's
+    # legend and so frame the cameras again (a late frame in the CI of 9fdbda8 put the
+    # camera back after it was set, and no frame then found the disc where it was read).
+    page.page.get_by_role("tab", name="Run").click()
+    page.wait_frames(5)
     cam = page.client().camera
     pose = view.camera_pose_for(False)
     zoom = 6.0
@@ -45,11 +50,10 @@ def test_every_frame_is_one_state_on_a_big_grid_at_5_steps_per_second(page, shot
     cam.position = (cx, cy - 1e-3 * h, h)  # viser moves look_at with the position: first
     cam.look_at = (cx, cy, 0.0)
     page.wait_frames(5)
-    deadline = time.time() + 30
-    while time.time() < deadline and np.abs(
-            np.asarray(page.client().camera.look_at)[:2] - (cx, cy)).max() > 1e-3:
+    deadline = time.time() + 60
+    while np.abs(np.asarray(page.client().camera.look_at)[:2] - (cx, cy)).max() > 1e-3:
+        assert time.time() < deadline, "the tab's camera never came to the corner"
         time.sleep(0.1)
-    page.page.get_by_role("tab", name="Run").click()
     try:
         seen = play([page], run, shots_dir, "iteration_8_5_steps", 5, min_frames=10,
                     finish=False, max_seconds=20)
