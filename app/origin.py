@@ -34,6 +34,8 @@ import threading
 from collections.abc import Iterable, Iterator
 from urllib.parse import urlsplit
 
+from . import page_patch
+
 log = logging.getLogger("sfc_viewer")
 
 LOOPBACK_NAMES = ("localhost", "127.0.0.1", "[::1]")
@@ -170,7 +172,7 @@ def guarding(guard: OriginGuard, gate=None) -> Iterator[None]:
         original = ws_server.serve
 
         def serve(*args, **kwargs):
-            inner = kwargs.get("process_request")
+            inner = page_patch.wrap(kwargs.get("process_request"))  # the page, patched
             if gate is not None:
                 inner = gate.wrap(inner)
             kwargs["process_request"] = guard.wrap(inner)

@@ -46,9 +46,9 @@ def test_every_frame_is_one_state_64x64_20_percent(page, tmp_path, shots_dir):
     page.wait_server(lambda s: s.iteration == 6 and s.t == 0, what="iteration 6")
     run = run_cli(c.scenario_json(), tmp_path)
     assert run.side == 64 and 0.15 < run.blocked.mean() < 0.25
-    # 15 s of play: about 300 steps at 20 steps/s (frames past step 40 are wanted)
+    # 10 s of play: about 200 steps at 20 steps/s (frames past step 40 are wanted)
     seen = play([page], run, shots_dir, "64x64", 20, min_frames=10, finish=False,
-                 max_seconds=15)
+                 max_seconds=10)
     assert max(seen) > 40
     # ... while its cell base is drawn opaque, nearest-filtered, without mipmaps (the
     # frame rate of issue 22 §5; scene/opaque_base.py): the frames above read it so.

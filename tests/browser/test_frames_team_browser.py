@@ -77,7 +77,8 @@ def test_every_frame_is_one_state_with_movers(page, tmp_path, shots_dir):
     run = run_cli(c.scenario_json(), tmp_path)
     assert len(run.json["movers"][5]) == 2
     _wait_camera(page, WORLD / 2)
-    seen = play([page], run, shots_dir, "movers", 30, min_frames=10,
+    # 60 steps/s: the 494 events in about 8 s (at 30, 16 s of a saturated software-GL tab)
+    seen = play([page], run, shots_dir, "movers", 60, min_frames=10,
                 check=TeamCheck(run, run.json, movers=True), max_seconds=60)
     assert len(set(seen)) >= 10
 

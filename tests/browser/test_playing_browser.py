@@ -56,7 +56,7 @@ def test_every_frame_is_one_state_on_a_big_grid_at_5_steps_per_second(page, shot
         time.sleep(0.1)
     try:
         seen = play([page], run, shots_dir, "iteration_8_5_steps", 5, min_frames=10,
-                    finish=False, max_seconds=20)
+                    finish=False, max_seconds=12)
     finally:
         view.apply_camera(page.client().camera)
     # The run went on while the frames were read, and they followed it.

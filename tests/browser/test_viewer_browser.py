@@ -54,6 +54,11 @@ def test_page_loads_and_canvas_is_not_blank(page, shots_dir):
     body = page.page.inner_text("body")
     for word in ("Step", "Play", "Reset", "Run to end", "not yet known", "agent c"):
         assert word in body
+    # Software GL (SwiftShader here): the page's own script made the canvas' context
+    # without multisampling (app/page_patch.py), which the page asked for.
+    got = page.page.evaluate("""() => [window.__sfcSoftwareGL && window.__sfcSoftwareGL(),
+        window.__viserMutable.canvas.getContext('webgl2').getContextAttributes().antialias]""")
+    assert got == [True, False], got
 
 
 def test_click_toggles_a_cell_on_screen_and_on_the_server(page, shots_dir):
