@@ -11,18 +11,23 @@ CHROMIUM ?= /usr/bin/chromium
 install: $(STAMP)
 
 EXTRAS  := test,dask,figures,ros,docs
-# uv when it is on the PATH (5.4x faster from an empty cache here: 29 s against 157 s, at load
-# 20), else plain pip.  UV=0 forces pip.
+# uv: the one on the PATH, else one pip puts in the venv first (from empty caches here uv
+# took 29 s against pip's 157 s at load 20, and 12 s against 57 s quiet, 25 Dec); UV=0 forces
+# plain pip.
 UV      ?= $(shell command -v uv 2>/dev/null)
 
 $(STAMP): pyproject.toml
-ifneq ($(filter-out 0,$(UV)),)
-	test -x $(BIN)/python || $(UV) venv --quiet --python $(PY) $(VENV)
-	$(UV) pip install --quiet --python $(BIN)/python -e '.[$(EXTRAS)]'
-else
+ifeq ($(UV),0)
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[$(EXTRAS)]'
+else ifeq ($(UV),)
+	test -x $(BIN)/python || $(PY) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check uv
+	$(BIN)/uv pip install --quiet --python $(BIN)/python -e '.[$(EXTRAS)]'
+else
+	test -x $(BIN)/python || $(UV) venv --quiet --python $(PY) $(VENV)
+	$(UV) pip install --quiet --python $(BIN)/python -e '.[$(EXTRAS)]'
 endif
 	touch $(STAMP)
 

@@ -10,7 +10,9 @@ context is made, before the page's own scripts run, hence a script in the page i
 than one sent over the websocket.  On a real GPU nothing changes.
 
 viser (1.1.1) serves its client as one ``index.html``; ``wrap`` wraps its ``process_request``
-hook (``app.origin.guarding`` installs it) and rewrites that one response.
+hook (``app.origin.guarding`` installs it) and rewrites that one response.  A shared replay
+(``sfc-viewer share``: viser's client inlined in one file, opened with nothing installed)
+gets the same script (``patch_text``).
 """
 
 from __future__ import annotations
@@ -56,6 +58,11 @@ def patch_html(html: bytes) -> bytes:
         return html
     at += len(b"<head>")
     return html[:at] + SCRIPT + html[at:]
+
+
+def patch_text(html: str) -> str:
+    """``patch_html`` of a page held as text (a shared replay, ``app.pipeline.replay``)."""
+    return patch_html(html.encode("utf-8")).decode("utf-8")
 
 
 def wrap(process_request):

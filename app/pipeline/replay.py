@@ -243,6 +243,9 @@ def page(html: str, title: str, frames: int, steps_per_frame: int, total: int) -
                        "steps": total, "generator": "sfc-viewer share"})
     html = html.replace("<title>Viser</title>",
                         f"<title>{html_lib.escape(title)} · sfc-viewer replay</title>", 1)
+    from ..page_patch import patch_text
+
+    html = patch_text(html)  # a student's laptop with no GPU: no multisampling
     head_end = html.index("</head>")
     return (html[:head_end] + f"<script>window.__SFC_REPLAY__={info};</script>"
             + html[head_end:])

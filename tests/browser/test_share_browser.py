@@ -187,6 +187,9 @@ def test_example1_plays_offline_from_its_first_frame_to_the_final_v_and_o(pages,
                                                                           shots_dir):
     path, ctl, rep = pages["example1"]
     replay.open(path)
+    # software GL here: the page's canvas is not multisampled (app/page_patch.py)
+    assert replay.page.evaluate("""() => [window.__sfcSoftwareGL(), window.__viserMutable
+        .canvas.getContext('webgl2').getContextAttributes().antialias]""") == [True, False]
     # The first frame: Example 1's grid at t = 0 (the truth's 13 blocked cells, the start).
     replay.seek(0.0)
     ctl.scrub(0)

@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 from helpers import STATIC
 
+from app import page_patch
 from app.cli import main
 from app.pipeline.replay import (ShareOptions, build_replay, client_bytes, label_texts,
                                  recording)
@@ -53,6 +54,9 @@ def test_example1_page_replays_every_event_with_its_narration(tmp_path, capsys):
     assert not summary["thinned"] and summary["bytes"] == out.stat().st_size < 6_000_000
     html = out.read_text()
     assert "Example 1: normal obstacles · sfc-viewer replay</title>" in html
+    # no multisampling on a software renderer, set before viser's script makes its canvas
+    head = html[:html.index("</head>")]
+    assert head.index(page_patch.SCRIPT.decode()) < head.index("window.__VISER_EMBED_DATA__")
     doc = recording(html)
     # A frame every 1/fps seconds (fps 10), then the last one held before the loop.
     assert doc["durationSeconds"] == pytest.approx(66 / 10 + 2.0)

@@ -6,7 +6,10 @@ exception allowed is the one-line ScenarioError, and no run takes over 30 s of C
 process over 2 GB (CPU seconds, not the wall clock: at the load of a busy CI the wall clock
 counts the other processes' time, and a 32 s iteration-7 voxel run at load 20 failed this).
 One child process per scenario, so a hang or a blow-up is that scenario's failure, and the
-memory is the child's own."""
+memory is the child's own.  The children are forked from one process that has imported the
+planner and loaded its kernels from numba's cache (``FORKER``): a fresh interpreter per
+scenario spent about 2 s of its 5 s of CPU on that (the peak memory a child reads then
+includes what it shares with that process, about 0.3 GB)."""
 
 from __future__ import annotations
 
@@ -103,13 +106,83 @@ print(json.dumps({"cases": len(paths) * 8, "slowest": slowest, "peak": peak,
 """.replace("RUN_S_LIMIT", str(RUN_S))
 
 
+# Reads a scenario path per line; forks a child that runs CHILD on it (its stdout and
+# stderr to files) and answers one JSON line: the child's exit status, stdout and stderr.
+FORKER = r"""
+import json, os, sys, tempfile, time, traceback
+from pathlib import Path
+import numpy as np  # noqa: F401  (what every child imports, imported once)
+from sfc_core.run import run_scenario
+from sfc_core.scenario import parse_scenario
+from sfc_core.warm import warm_kernels
+
+warm_kernels()
+example = Path(sys.argv[2])
+run_scenario(parse_scenario(example.read_text(), example.parent))
+code = compile(Path(sys.argv[1]).read_text(), "fuzz child", "exec")
+for line in sys.stdin:
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+        pid = os.fork()
+        if pid == 0:
+            status = 1
+            try:
+                os.dup2(out.fileno(), 1)
+                os.dup2(err.fileno(), 2)
+                sys.argv = ["fuzz child", line.strip()]
+                exec(code, {"__name__": "__main__"})
+                status = 0
+            except SystemExit as e:
+                status = e.code if isinstance(e.code, int) else 1
+            except BaseException:
+                traceback.print_exc()
+            finally:
+                sys.stdout.flush()
+                sys.stderr.flush()
+                os._exit(status)
+        deadline = time.monotonic() + TIMEOUT_S
+        while True:
+            done, status = os.waitpid(pid, os.WNOHANG)
+            if done:
+                break
+            if time.monotonic() > deadline:
+                os.kill(pid, 9)
+                os.waitpid(pid, 0)
+                status = -9
+                break
+            time.sleep(0.05)
+        out.seek(0)
+        err.seek(0)
+        code_ = os.waitstatus_to_exitcode(status) if status != -9 else -9
+        print(json.dumps({"status": code_, "out": out.read(), "err": err.read()}), flush=True)
+""".replace("TIMEOUT_S", "1800")
+
+
+@pytest.fixture(scope="module")
+def forker(tmp_path_factory):
+    child = tmp_path_factory.mktemp("fuzz") / "child.py"
+    child.write_text(CHILD)
+    proc = subprocess.Popen([sys.executable, "-c", FORKER, str(child),
+                             str(ROOT / "static_scenarios" / "example1.json")], cwd=ROOT,
+                            stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+    def run(path) -> dict:
+        proc.stdin.write(f"{path}\n")
+        proc.stdin.flush()
+        line = proc.stdout.readline()
+        assert line, "the forking process died: " + proc.stderr.read()[-2000:]
+        return json.loads(line)
+
+    yield run
+    proc.stdin.close()
+    proc.wait(timeout=60)
+
+
 @pytest.mark.subprocess
 @pytest.mark.parametrize("name", STATIC)
-def test_every_numeric_field_at_its_bounds(name) -> None:
-    done = subprocess.run([sys.executable, "-c", CHILD,
-                           str(ROOT / "static_scenarios" / f"{name}.json")], cwd=ROOT,
-                          capture_output=True, text=True, timeout=1800)
-    assert done.returncode == 0, done.stderr[-2000:]
-    out = json.loads(done.stdout.strip().splitlines()[-1])
+def test_every_numeric_field_at_its_bounds(forker, name) -> None:
+    done = forker(ROOT / "static_scenarios" / f"{name}.json")
+    assert done["status"] == 0, done["err"][-2000:]
+    out = json.loads(done["out"].strip().splitlines()[-1])
     assert out["problems"] == [], out["problems"][:10]
     assert out["slowest"] <= RUN_S and out["peak"] <= PEAK_BYTES, out
