@@ -12,7 +12,9 @@ install: $(STAMP)
 
 EXTRAS  := test,dask,figures,ros,docs
 # uv: the one on the PATH, else one pip puts in the venv first (from empty caches here uv
-# took 29 s against pip's 157 s at load 20, and 12 s against 57 s quiet, 25 Dec); UV=0 forces
+# took 29 s against pip's 157 s at load 20, and 17 s against 57 s quiet, 25 Dec; with the
+# bytecode compiled, as pip does: without it the suite's first processes each compiled the
+# same modules at once); UV=0 forces
 # plain pip.
 UV      ?= $(shell command -v uv 2>/dev/null)
 
@@ -24,10 +26,10 @@ ifeq ($(UV),0)
 else ifeq ($(UV),)
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check uv
-	$(BIN)/uv pip install --quiet --python $(BIN)/python -e '.[$(EXTRAS)]'
+	$(BIN)/uv pip install --quiet --compile-bytecode --python $(BIN)/python -e '.[$(EXTRAS)]'
 else
 	test -x $(BIN)/python || $(UV) venv --quiet --python $(PY) $(VENV)
-	$(UV) pip install --quiet --python $(BIN)/python -e '.[$(EXTRAS)]'
+	$(UV) pip install --quiet --compile-bytecode --python $(BIN)/python -e '.[$(EXTRAS)]'
 endif
 	touch $(STAMP)
 

@@ -57,6 +57,13 @@ def _wait_door(page, shut: bool, timeout: float = 30.0) -> list[np.ndarray]:
 
 def _scrub(page, t: int) -> None:
     box = page.slider_number_box("Timeline")
+    # The box shows the server's cursor first: an update of it still on its way (Run to
+    # end's last frame) wrote over the typed number before Enter in the CI of 68f02e0.
+    now = f"{page.snapshot().t}"
+    deadline = time.time() + 30
+    while box.input_value().replace(",", "") != now:
+        assert time.time() < deadline, f"the Timeline box never showed {now}"
+        time.sleep(0.1)
     box.fill(str(t))
     box.press("Enter")
     page.wait_server(lambda s: s.t == t, what=f"the cursor at {t}")
