@@ -56,12 +56,15 @@ lint: install
 # per worker, so module fixtures are built once; the longest files go first
 # (tests/conftest.py, tests/durations.json): without --no-loadscope-reorder xdist would
 # reorder them by their number of tests, which ran the long browser files last.
-# tests/warm_numba.py first fills numba's cache in one process: on a clean clone each worker
-# and each CLI test's child compiled the same kernels side by side (27 s of CPU a process).
-# It runs beside the lint and the docs build, which use one core each.
+# tests/warm_numba.py first fills numba's cache: on a clean clone each worker and each CLI
+# test's child compiled the same kernels side by side (27 s of CPU a process).  Two parts,
+# the team loop (35 s of compile alone) and the rest, side by side (55 -> 43 s cold), beside
+# the lint and the docs build.
 test: install browser
-	@$(BIN)/python tests/warm_numba.py & warm=$$!; \
-	  $(MAKE) --no-print-directory lint docs; done=$$?; wait $$warm; exit $$done
+	@rm -f $(VENV)/.warm-team; \
+	  $(BIN)/python tests/warm_numba.py team $(VENV)/.warm-team & team=$$!; \
+	  $(BIN)/python tests/warm_numba.py rest $(VENV)/.warm-team & rest=$$!; \
+	  $(MAKE) --no-print-directory lint docs; done=$$?; wait $$team; wait $$rest; exit $$done
 	$(BIN)/python -m pytest -q -n 4 --dist loadfile --no-loadscope-reorder -m "not soak"
 
 # The edit-test loop: everything but the browser tests and the few that start other programs

@@ -4,7 +4,7 @@ Why: on a clean clone the cache is empty, and every process that needs a kernel 
 the four xdist workers and each CLI test's child at once.  One process compiling them costs
 about 27 s of CPU (the fuzz child of one scenario: 22 s user cold, 4 s warm), and on two
 cores the copies compiled side by side were a large part of a clean CI's time.  Run by the
-controller of an ``-n`` session (tests/conftest.py); a warm cache makes it a few seconds.
+``make test`` (two parts side by side, ``main``); a warm cache makes it a few seconds.
 
 Each command below is one the suite runs, so its kernels are compiled with the argument
 types the suite uses (numba caches one entry per signature).
@@ -58,25 +58,50 @@ def viewer(tmp: Path) -> None:
         c.close()
 
 
-def main() -> int:
+def _run(cli, argv: list[str], failed: list[str]) -> None:
+    sink = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(sink), contextlib.redirect_stderr(sink):
+            cli(argv)
+    except SystemExit as e:
+        if e.code not in (0, None):
+            failed.append(f"{' '.join(argv)}: exit {e.code}")
+
+
+def main(argv: list[str]) -> int:
+    """No argument: everything, in this process.  ``team DONE``: only the team loop (the
+    longest compile, 35 s), then touch DONE.  ``rest DONE``: the other kernels, and what
+    needs the team loop only once DONE exists (so that it loads the team loop from the
+    cache, not compiles it a second time): the two run side by side on two cores."""
     import tempfile
+    import time
 
     from app.cli import main as cli
 
     from sfc_core.warm import warm_kernels
 
-    warm_kernels()
-    failed = []
+    part = argv[0] if argv else "all"
+    done = Path(argv[1]) if len(argv) > 1 else None
+    if part in ("all", "team"):
+        try:
+            warm_kernels()
+        finally:  # (failed or not: the other part must not wait for it)
+            if done is not None:
+                done.touch()
+        if part == "team":
+            return 0
+    failed: list[str] = []
     with tempfile.TemporaryDirectory() as tmp:
+        later = [a for a in commands(Path(tmp)) if "--agents" in a]
+        for a in commands(Path(tmp)):
+            if a not in later:
+                _run(cli, a, failed)
+        deadline = time.monotonic() + 600
+        while done is not None and not done.exists() and time.monotonic() < deadline:
+            time.sleep(0.2)
         viewer(Path(tmp))
-        for argv in commands(Path(tmp)):
-            sink = io.StringIO()
-            try:
-                with contextlib.redirect_stdout(sink), contextlib.redirect_stderr(sink):
-                    cli(argv)
-            except SystemExit as e:
-                if e.code not in (0, None):
-                    failed.append(f"{' '.join(argv)}: exit {e.code}")
+        for a in later:
+            _run(cli, a, failed)
     # a warm-up that fails is not a test: the suite itself will show the failure
     for line in failed:
         print(f"warm_numba: {line}", file=sys.stderr)
@@ -84,4 +109,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(sys.argv[1:]))
