@@ -3,8 +3,8 @@
 Why: on a clean clone the cache is empty, and every process that needs a kernel compiles it:
 the four xdist workers and each CLI test's child at once.  One process compiling them costs
 about 27 s of CPU (the fuzz child of one scenario: 22 s user cold, 4 s warm), and on two
-cores the copies compiled side by side were a large part of a clean CI's time.  Run by the
-``make test`` (two parts side by side, ``main``); a warm cache makes it a few seconds.
+cores the copies compiled side by side were a large part of a clean CI's time.  Run by
+``make test`` in two parts side by side (``main``); a warm cache makes it a few seconds.
 
 Each command below is one the suite runs, so its kernels are compiled with the argument
 types the suite uses (numba caches one entry per signature).
