@@ -41,18 +41,31 @@ def test_every_frame_is_one_state_on_a_big_grid_at_5_steps_per_second(page, shot
     # camera back after it was set, and no frame then found the disc where it was read).
     page.page.get_by_role("tab", name="Run").click()
     page.wait_frames(5)
-    cam = page.client().camera
     pose = view.camera_pose_for(False)
     zoom = 6.0
     cx = cy = WORLD / 16
     h = pose["position"][2] / zoom
-    cam.fov = pose["fov"]
-    cam.position = (cx, cy - 1e-3 * h, h)  # viser moves look_at with the position: first
-    cam.look_at = (cx, cy, 0.0)
-    page.wait_frames(5)
-    deadline = time.time() + 60
-    while np.abs(np.asarray(page.client().camera.look_at)[:2] - (cx, cy)).max() > 1e-3:
-        assert time.time() < deadline, "the tab's camera never came to the corner"
+
+    def at_corner() -> bool:
+        return bool(np.abs(np.asarray(page.client().camera.look_at)[:2] - (cx, cy)).max()
+                    <= 1e-3)
+
+    # Sent again each 2 s until it has held for 1 s: a framing of the cameras that the
+    # layout asked for earlier can still arrive after it (at load, in the CI of cdeb8a9
+    # the camera never came to the corner in 60 s).
+    deadline, sent, held = time.time() + 90, 0.0, None
+    while held is None or time.time() - held < 1.0:
+        assert time.time() < deadline, "the tab's camera never stayed at the corner"
+        if not at_corner():
+            held = None
+            if time.time() - sent > 2.0:
+                cam = page.client().camera
+                cam.fov = pose["fov"]
+                cam.position = (cx, cy - 1e-3 * h, h)  # viser moves look_at with it: first
+                cam.look_at = (cx, cy, 0.0)
+                sent = time.time()
+        elif held is None:
+            held = time.time()
         time.sleep(0.1)
     try:
         seen = play([page], run, shots_dir, "iteration_8_5_steps", 5, min_frames=10,
