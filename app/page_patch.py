@@ -84,7 +84,8 @@ def wrap(process_request):
             cache.clear()
             cache[key] = gzip.compress(new) if encoding == "gzip" else new
         out = cache[key]
-        del response.headers["Content-Length"]
+        if "Content-Length" in response.headers:
+            del response.headers["Content-Length"]
         response.headers["Content-Length"] = str(len(out))
         response.body = out
         return response
