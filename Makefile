@@ -12,10 +12,8 @@ install: $(STAMP)
 
 EXTRAS  := test,dask,figures,ros,docs
 # uv: the one on the PATH, else one pip puts in the venv first (from empty caches here uv
-# took 29 s against pip's 157 s at load 20, and 17 s against 57 s quiet, 25 Dec; with the
-# bytecode compiled, as pip does: without it the suite's first processes each compiled the
-# same modules at once); UV=0 forces
-# plain pip.
+# took 29 s against pip's 157 s at load 20, and 17 s against 57 s quiet, 25 Dec), with the
+# bytecode compiled as pip does; UV=0 forces plain pip.
 UV      ?= $(shell command -v uv 2>/dev/null)
 
 $(STAMP): pyproject.toml

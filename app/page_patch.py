@@ -78,10 +78,11 @@ def wrap(process_request):
         body = bytes(response.body or b"")
         encoding = response.headers.get("Content-Encoding", "identity")
         key = (id(response.body), len(body), encoding)
-        if key not in cache:  # viser serves the same cached bytes each time
+        if key not in cache:  # viser serves the same cached bytes each time, per encoding
             plain = gzip.decompress(body) if encoding == "gzip" else body
             new = patch_html(plain)
-            cache.clear()
+            if len(cache) >= 2:  # (a plain and a gzip page: kept both, not made again)
+                cache.clear()
             cache[key] = gzip.compress(new) if encoding == "gzip" else new
         out = cache[key]
         if "Content-Length" in response.headers:

@@ -119,7 +119,7 @@ from sfc_core.warm import warm_kernels
 warm_kernels()
 example = Path(sys.argv[2])
 run_scenario(parse_scenario(example.read_text(), example.parent))
-code = compile(Path(sys.argv[1]).read_text(), "fuzz child", "exec")
+child = compile(Path(sys.argv[1]).read_text(), "fuzz child", "exec")
 for line in sys.stdin:
     with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
         pid = os.fork()
@@ -129,10 +129,10 @@ for line in sys.stdin:
                 os.dup2(out.fileno(), 1)
                 os.dup2(err.fileno(), 2)
                 sys.argv = ["fuzz child", line.strip()]
-                exec(code, {"__name__": "__main__"})
+                exec(child, {"__name__": "__main__"})
                 status = 0
             except SystemExit as e:
-                status = e.code if isinstance(e.code, int) else 1
+                status = 0 if e.code is None else e.code if isinstance(e.code, int) else 1
             except BaseException:
                 traceback.print_exc()
             finally:
@@ -146,14 +146,13 @@ for line in sys.stdin:
                 break
             if time.monotonic() > deadline:
                 os.kill(pid, 9)
-                os.waitpid(pid, 0)
-                status = -9
+                _, status = os.waitpid(pid, 0)
                 break
             time.sleep(0.05)
         out.seek(0)
         err.seek(0)
-        code_ = os.waitstatus_to_exitcode(status) if status != -9 else -9
-        print(json.dumps({"status": code_, "out": out.read(), "err": err.read()}), flush=True)
+        print(json.dumps({"status": os.waitstatus_to_exitcode(status), "out": out.read(),
+                          "err": err.read()}), flush=True)
 """.replace("TIMEOUT_S", "1800")
 
 

@@ -59,7 +59,7 @@ def test_the_viewer_serves_the_patched_page(tmp_path):
 
     app = build_app("127.0.0.1", 0, None, tmp_path / "last.json")
     try:
-        for enc in ("identity", "gzip"):
+        for enc in ("identity", "gzip", "identity", "gzip"):  # each, made and then cached
             req = urllib.request.Request(app.url, headers={"Accept-Encoding": enc})
             with urllib.request.urlopen(req, timeout=30) as r:
                 body = r.read()
