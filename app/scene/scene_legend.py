@@ -63,6 +63,14 @@ class SceneLegend:
         self.scale = 1.0  # its size: larger where a wide canvas has room beside the grid
         self.below = False  # under Compare's two grids, in two columns
 
+    def framed(self) -> tuple:
+        """What the camera's framing depends on (``framing``): the rows it is sized for
+        (never fewer than ROWS_BESIDE or ROWS_BELOW), the column, the size, the place.
+        An entry that comes or goes within those rows leaves it as it was, so the view
+        does not point the cameras again (and put back a camera a user moved) mid-run."""
+        least = ROWS_BELOW if self.below else ROWS_BESIDE
+        return (max(self.rows, least), self.x, self.scale, self.below)
+
     def set_enabled(self, on: bool) -> None:
         self.enabled = bool(on)
         if not on:

@@ -385,13 +385,13 @@ class SceneView:
                 and x == lg.x):
             return
         self._legend_time = now
-        was = (lg.rows, lg.x, lg.scale)
+        was = lg.framed()
         items = legend_entries(snap, self)
         below = self._wide
         lg.update(items, x, legend_scale(self._narrowest_aspect(),
                                          (len(items) + 1) // 2 if below else len(items), x,
                                          wide=self._wide, below=below), below=below)
-        if (lg.rows, lg.x, lg.scale) != was:  # the cameras frame the legend
+        if lg.framed() != was:  # the cameras frame the legend
             self._point_cameras()
 
     def set_follow(self, on: bool) -> None:

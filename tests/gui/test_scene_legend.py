@@ -296,3 +296,27 @@ def test_pausing_a_run_moves_neither_the_legend_nor_the_camera(app, monkeypatch)
     assert c.snapshot().mode.value == "paused"
     assert view.panel_transport_px == ready
     assert not view.scene_legend.enabled and tuple(client.camera.look_at) == look
+
+
+def test_a_camera_the_user_moved_stays_while_the_legends_entries_come_and_go(
+        app, monkeypatch) -> None:
+    """The legend's rows change as R comes and goes and the first obstacle is detected:
+    the view used to point every camera again whenever they did, though the framing was the
+    same (it is sized for ROWS_BESIDE), which put back a camera a user (or the big-grid
+    frame test, in the CI of c429120) had moved, mid-run."""
+    c, view = app.controller, app.view
+    client = _Client(1100, 800)
+    monkeypatch.setattr(app.server, "get_clients", lambda: {client.client_id: client})
+    view.apply_camera(client.camera)
+    view.set_legend_mode("on")
+    app.refresh()
+    framed = tuple(client.camera.look_at)
+    client.camera.look_at = moved = (1.0, 2.0, 0.0)  # the user pans
+    rows = set()
+    for _ in range(40):
+        c.step()
+        app.refresh()
+        rows.add(view.scene_legend.rows)
+        assert tuple(client.camera.look_at) == moved, (c.snapshot().t, rows)
+    assert len(rows) >= 2, rows  # the entries did change
+    assert framed != moved
