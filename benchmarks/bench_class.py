@@ -104,8 +104,8 @@ def timed(tab: ClassTab, send, until, lat: list[float], timeout=180.0, kind="") 
     whole panels, reported apart)."""
     t0 = time.monotonic()
     send()
-    wait(until, timeout)
-    dt = time.monotonic() - t0
+    # the frame's arrival, not the next poll after it (a 20 ms poll added 0-20 ms to each)
+    dt = tab.when(until, timeout) - t0
     if kind not in ("run to end", "follow"):
         lat.append(dt)
     with _KINDS_LOCK:

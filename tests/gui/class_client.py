@@ -77,6 +77,9 @@ class ClassTab:
         self.answered = threading.Event()  # the session question was answered
         self.status_text = ""  # the newest status line ("**ready** · step 0 / 0 ...")
         self.lock = threading.Lock()
+        # (condition, event, arrival times) that ``when`` waits on: tried after each window
+        self._watches: list[tuple] = []
+        self._watch_lock = threading.Lock()
         threading.Thread(target=self._read, daemon=True).start()
 
     def send(self, msg: dict) -> None:
@@ -89,6 +92,7 @@ class ClassTab:
                 now = time.monotonic()
                 for msg in messages(raw, self.arrays):
                     self._take(now, msg)
+                self._try_watches(now)
         except Exception:
             pass
         self.closed.set()
@@ -136,6 +140,33 @@ class ClassTab:
             step = int(m.group(1).replace(",", ""))
             if not self.steps or self.steps[-1][1] != step:
                 self.steps.append((now, step))
+
+    def _try_watches(self, now: float) -> None:
+        with self._watch_lock:
+            watches = list(self._watches)
+        for until, done, at in watches:
+            if not done.is_set() and until():
+                at.append(now)
+                done.set()
+
+    def when(self, until, timeout: float = 60.0) -> float:
+        """The arrival time (``time.monotonic``) of the first window after which
+        ``until()`` holds (now, if it holds already): tried by the reader as each window is
+        taken, so a latency is not rounded up to a poll's period."""
+        done, at = threading.Event(), []
+        watch = (until, done, at)
+        with self._watch_lock:
+            self._watches.append(watch)
+        try:
+            if until() and not done.is_set():
+                at.append(time.monotonic())
+                done.set()
+            if not done.wait(timeout):
+                raise TimeoutError(f"a class tab waited {timeout:.0f} s in vain")
+            return at[0]
+        finally:
+            with self._watch_lock:
+                self._watches.remove(watch)
 
     # -- what the tab shows
     def find(self, label: str) -> str | None:
