@@ -370,13 +370,26 @@ def frames_of(run, options: RecordOptions, title: str, *,
 
 
 def write_gif(frames: Iterator[np.ndarray], out: Path, fps: int) -> None:
+    """Each frame after the first keeps only the pixels that changed: the others are one
+    transparent index past the palette, over the frame before (disposal 1).  Example 1's
+    67 frames: 418 KB written whole, 166 KB so, the same pictures decoded."""
     from PIL import Image
 
-    pal = REC_PALETTE.ravel().tolist()
+    clear = len(REC_PALETTE)  # the transparent index
+    pal = REC_PALETTE.ravel().tolist() + [0, 0, 0]
 
     def images():
+        prev, im = None, None
         for f in frames:
-            im = Image.fromarray(f, "P")
+            if im is not None and np.array_equal(f, prev):
+                yield im  # the same again (painting its changes twice is no change)
+                continue
+            shown = f
+            if prev is not None and prev.shape == f.shape:
+                shown = f.copy()
+                shown[f == prev] = clear
+            prev = f
+            im = Image.fromarray(shown, "P")
             im.putpalette(pal)
             yield im
 
@@ -384,7 +397,8 @@ def write_gif(frames: Iterator[np.ndarray], out: Path, fps: int) -> None:
     first = next(it)
     # Pillow merges identical consecutive frames into one longer one (the held end).
     first.save(out, format="GIF", save_all=True, append_images=it,
-               duration=round(1000 / fps), loop=0, optimize=False)
+               duration=round(1000 / fps), loop=0, optimize=False, transparency=clear,
+               disposal=1)
 
 
 def write_mp4(frames: Iterator[np.ndarray], out: Path, fps: int) -> None:

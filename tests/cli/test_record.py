@@ -43,6 +43,24 @@ def test_gif_of_example1_has_a_frame_per_event(tmp_path):
     assert tuple(REC_PALETTE[PATH_I]) in colours
 
 
+def test_each_gif_frame_decodes_to_the_frame_rendered(tmp_path):
+    """The GIF keeps only each frame's changed pixels (the rest transparent over the frame
+    before): decoded, every frame is still the rendered one, pixel for pixel."""
+    from app.pipeline.record import write_gif
+
+    run = scenario_run(load_scenario(EX1))
+    r = FrameRenderer(run.layout, run.start, RecordOptions(size=160), "x")
+    frames = [r.render(run_state(run, t)) for t in range(0, len(run.planner.log) + 1, 3)]
+    out = tmp_path / "run.gif"
+    write_gif(iter(frames), out, 10)
+    im = Image.open(out)
+    assert im.n_frames == len(frames)
+    for i, want in enumerate(frames):
+        im.seek(i)
+        got = np.asarray(im.convert("RGB"))
+        assert (got == REC_PALETTE[want]).all(), i
+
+
 def test_frames_show_what_the_timeline_holds():
     sc = load_scenario(EX1)
     run = scenario_run(sc)
