@@ -379,9 +379,10 @@ def write_gif(frames: Iterator[np.ndarray], out: Path, fps: int) -> None:
     pal = REC_PALETTE.ravel().tolist() + [0, 0, 0]
 
     def images():
-        prev, im = None, None
+        prev: np.ndarray | None = None
+        im = None
         for f in frames:
-            if im is not None and np.array_equal(f, prev):
+            if im is not None and prev is not None and np.array_equal(f, prev):
                 yield im  # the same again (painting its changes twice is no change)
                 continue
             shown = f
