@@ -52,6 +52,20 @@ def _step_of(t) -> int:
     return t.steps[-1][1] if t.steps else -1
 
 
+def _press_step(t, n: int = 1, shown_by=None) -> None:
+    """Press Step ``n`` times as a user does: each once ``shown_by`` (the tab itself, or a
+    follower of it) shows the last one's step.  Pressed back to back, a click that came
+    while the one before was still working (the run's first step plans it: over 0.3 s on
+    a loaded machine) is refused by design (``Panel.guard``), and the test waited in vain
+    (CI of cf4eca0)."""
+    shown_by = t if shown_by is None else shown_by
+    for _ in range(n):
+        t.wait_for(lambda: _step_of(shown_by) >= 0)
+        before = _step_of(shown_by)
+        t.click("Step")
+        t.wait_for(lambda b=before: _step_of(shown_by) > b)
+
+
 def test_each_tab_after_the_first_has_its_own_map_run_and_undo(make) -> None:
     mk, tab = make
     a = mk()
@@ -60,9 +74,8 @@ def test_each_tab_after_the_first_has_its_own_map_run_and_undo(make) -> None:
     assert kinds == ["presenter", "own", "own"]
     c1, c2 = _served(a, s1).controller, _served(a, s2).controller
     assert len({id(a.controller), id(c1), id(c2)}) == 3
-    for _ in range(3):
-        s1.click("Step")
-    s1.wait_for(lambda: _step_of(s1) == 3)
+    _press_step(s1, 3)
+    assert _step_of(s1) == 3
     assert c1.snapshot().clock == 3
     assert c2.snapshot().clock == 0 and a.controller.snapshot().clock == 0
     # A map edit in one session is not in another, and its Undo is its own.
@@ -101,8 +114,7 @@ def test_no_tab_ever_receives_another_sessions_state(make) -> None:
                 break
         assert key in picks, "no scenario with a map of its own left"
     for t in (p, s1, s2):
-        for _ in range(2):
-            t.click("Step")
+        _press_step(t, 2)
     seen: dict[str, set[str]] = {}
     time.sleep(0.5)
     for key, t in (("p", p), ("s1", s1), ("s2", s2)):
@@ -257,9 +269,8 @@ def test_a_follower_mirrors_the_presenter_refuses_clicks_and_can_take_its_own(ma
     p, f = tab(a), tab(a)
     assert _served(a, f).kind == "follow"
     a.controller.toggle_cell(6, 6)
-    for _ in range(2):
-        p.click("Step")
-    f.wait_for(lambda: _step_of(f) == 2)  # the follower shows the presenter's step
+    _press_step(p, 2, shown_by=f)
+    assert _step_of(f) == 2  # the follower shows the presenter's step
     f.click("Step")  # refused: read-only
     follower_app = _served(a, f).app  # held: a tab's app is None again once detached
     f.wait_for(lambda: follower_app.panel.refused_clicks >= 1)
