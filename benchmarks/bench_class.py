@@ -13,7 +13,9 @@ presenter".  Reported:
   - action-to-frame latency: from a tab sending an action (the iteration slider, a cell
     click, Step, Play) to that tab receiving the frame that shows it; p50 and p95 over all
     of them, and each client's p95 (the worst one printed); Run to end (a whole run) and
-    Follow (a whole new panel) are reported apart, by action;
+    Follow (a whole new panel) are reported apart, by action; a latency ends at the arrival
+    of the window that shows it; a press the tab refuses (another of its actions still
+    working: the panel refuses rather than queue) is pressed again, counted in ``refused``;
   - the server's CPU (% of one core over the run) and RSS: idle (server up, no tab), with
     every tab attached, and the difference per session;
   - the presenter's frame rate: frames (probes) its tab received per second while playing
@@ -98,14 +100,31 @@ KINDS: dict[str, list[float]] = {}  # action -> latencies (s) over all clients
 _KINDS_LOCK = threading.Lock()
 
 
+REFUSED: list[str] = []  # "client: action" of each press refused as another still worked
+RETRIES = 5
+
+
 def timed(tab: ClassTab, send, until, lat: list[float], timeout=180.0, kind="") -> None:
     """Send an action, wait for the frame that shows it; its latency into ``lat`` (the
     interactive actions) or only into its kind's list (Run to end, Follow: whole runs and
-    whole panels, reported apart)."""
+    whole panels, reported apart).  A press the tab refuses (another of its actions still
+    working, ``Panel.guard``) is pressed again once the refusal arrives, as a user would,
+    up to RETRIES times; the latency runs from the first press, and each refusal is
+    counted (``refused`` in the report)."""
     t0 = time.monotonic()
-    send()
-    # the frame's arrival, not the next poll after it (a 20 ms poll added 0-20 ms to each)
-    dt = tab.when(until, timeout) - t0
+    for attempt in range(RETRIES + 1):
+        seen = len(tab.refusals)
+        send()
+        # the frame's arrival, not the next poll after it (a 20 ms poll added 0-20 ms)
+        at = tab.when(lambda n=seen: until() or len(tab.refusals) > n, timeout)
+        if until():
+            break
+        with _KINDS_LOCK:
+            REFUSED.append(f"{kind} (try {attempt + 1})")
+        time.sleep(0.3)  # the other action has worked 0.3 s already: a user reads the note
+    else:
+        raise TimeoutError(f"{kind}: refused {RETRIES + 1} times")
+    dt = at - t0
     if kind not in ("run to end", "follow"):
         lat.append(dt)
     with _KINDS_LOCK:
@@ -229,7 +248,8 @@ def clients_process(port: int, n: int, play_s: float, conn) -> None:
     for i, t in enumerate(tabs):
         found += leaks(t, "own" if i < half else "follow", i, getattr(t, "switched", None))
     found += [x for x in leaks(presenter, "presenter", -1, None) if "Undo" in x]
-    conn.send(("done", {"lat_by": lat_by, "kinds": KINDS, "errors": errors, "leaks": found,
+    conn.send(("done", {"lat_by": lat_by, "kinds": KINDS, "refused": REFUSED,
+                        "errors": errors, "leaks": found,
                         "presenter_fps": frames / (t1 - t0), "run_s": t1 - t0}))
     for t in tabs + [presenter]:
         t.close()
@@ -336,7 +356,8 @@ def main(argv=None) -> int:
         "presenter_fps": round(res["presenter_fps"], 1),
         "presenter_loop_fps": round(loop_frames / (t1 - t0), 1),
         "tabs_built_s": round(built, 1), "run_s": round(t1 - t0, 1),
-        "errors": res["errors"], "leaks": found[:20], "leak_count": len(found),
+        "refused": res["refused"], "errors": res["errors"], "leaks": found[:20],
+        "leak_count": len(found),
         "loadavg_before": [round(x, 2) for x in load0],
         "loadavg_after": [round(x, 2) for x in load1], "cpus": os.cpu_count(),
     }

@@ -41,7 +41,29 @@ def pytest_collection_modifyitems(session, config, items):
             return measured[rel]
         return 60.0 if "/browser/" in rel else 20.0 if item.path in heavy else 1.0
 
-    items.sort(key=lambda item: -seconds(item))
+    # Longest first within each kind, and the browser files and the others merged so that
+    # each kind is handed out at the same share of its own total: sorted longest first
+    # over all, the eight longest files were browser files, so the four workers started
+    # four Chromiums playing at once (a playing tab takes all the CPU it is given): a
+    # clean CI took 8:33 and 981 CPU s against 7:08 and 813 with the old table, whose
+    # stale figures happened to mix them.
+    files: dict = {}
+    for item in items:
+        files.setdefault(item.path, []).append(item)
+    kinds: dict[bool, list] = {True: [], False: []}
+    for path, group in files.items():
+        kinds["/browser/" in path.as_posix()].append((seconds(group[0]), path))
+    for k in kinds.values():
+        k.sort(key=lambda f: -f[0])
+    total = {k: sum(f[0] for f in v) or 1.0 for k, v in kinds.items()}
+    done = {True: 0.0, False: 0.0}
+    order = []
+    while kinds[True] or kinds[False]:
+        k = min((k for k in kinds if kinds[k]), key=lambda k: done[k] / total[k])
+        sec, path = kinds[k].pop(0)
+        done[k] += sec
+        order.append(path)
+    items[:] = [item for path in order for item in files[path]]
 
 
 # The docs' "N random ..." figures (tests/test_readme_claims.py) are held to the counts their

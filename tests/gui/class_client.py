@@ -76,6 +76,8 @@ class ClassTab:
         self.closed = threading.Event()
         self.answered = threading.Event()  # the session question was answered
         self.status_text = ""  # the newest status line ("**ready** · step 0 / 0 ...")
+        # (arrival, title) of each "not done: ... is still working" notice (Panel.guard)
+        self.refusals: list[tuple[float, str]] = []
         self.lock = threading.Lock()
         # (condition, event, arrival times) that ``when`` waits on: tried after each window
         self._watches: list[tuple] = []
@@ -116,6 +118,10 @@ class ClassTab:
                 if p:
                     self.send({"type": "SfcFrameAck", "frame": int(p.group(1)),
                                "loaded": -1})
+        elif t == "NotificationShowMessage":
+            props = msg.get("props", {})
+            if str(props.get("body", "")).startswith("not done:"):
+                self.refusals.append((now, str(props.get("title", ""))))
         elif t.startswith("Gui") and "uuid" in msg:
             uuid = msg["uuid"]
             with self.lock:
