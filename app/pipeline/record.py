@@ -376,6 +376,7 @@ def write_gif(frames: Iterator[np.ndarray], out: Path, fps: int) -> None:
     from PIL import Image
 
     clear = len(REC_PALETTE)  # the transparent index
+    assert clear < 256, "a GIF's palette holds 256 colours: none left for transparency"
     pal = REC_PALETTE.ravel().tolist() + [0, 0, 0]
 
     def images():

@@ -151,7 +151,11 @@ class ClassTab:
         with self._watch_lock:
             watches = list(self._watches)
         for until, done, at in watches:
-            if not done.is_set() and until():
+            try:
+                held = not done.is_set() and until()
+            except Exception:  # a condition that cannot be read yet (a half-built panel)
+                held = False
+            if held:
                 at.append(now)
                 done.set()
 
