@@ -168,7 +168,9 @@ def own_client(app, tab: ClassTab, i: int, lat: list[float], errors: list[str]) 
               lambda: (s := w.status()) and s[0] == "finished" and s[1] == s[2], lat,
               timeout=120, kind="run to end")
     except Exception as e:
-        errors.append(f"own {i}: {type(e).__name__}: {e} (after {len(lat)} actions)")
+        notes = "; ".join(f"{t}: {b}" for _, t, b in tab.notices[-3:]) or "none"
+        errors.append(f"own {i}: {type(e).__name__}: {e} (after {len(lat)} actions; "
+                      f"its last notices: {notes}; its status: {tab.status_text[-80:]!r})")
         print(errors[-1], file=sys.stderr, flush=True)
 
 

@@ -78,6 +78,7 @@ class ClassTab:
         self.status_text = ""  # the newest status line ("**ready** · step 0 / 0 ...")
         # (arrival, title) of each "not done: ... is still working" notice (Panel.guard)
         self.refusals: list[tuple[float, str]] = []
+        self.notices: list[tuple[float, str, str]] = []  # (arrival, title, body): every one
         self.lock = threading.Lock()
         # (condition, event, arrival times) that ``when`` waits on: tried after each window
         self._watches: list[tuple] = []
@@ -120,6 +121,7 @@ class ClassTab:
                                "loaded": -1})
         elif t == "NotificationShowMessage":
             props = msg.get("props", {})
+            self.notices.append((now, str(props.get("title", "")), str(props.get("body", ""))))
             if str(props.get("body", "")).startswith("not done:"):
                 self.refusals.append((now, str(props.get("title", ""))))
         elif t.startswith("Gui") and "uuid" in msg:
