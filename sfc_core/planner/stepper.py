@@ -192,8 +192,11 @@ class OnlineEvasionPlanner(Stepper):
                 graph.nbr_ptr, graph.nbr_idx_by_direction, codes[0], codes[1], codes[3]):
             codes = None
         self._lattice = lattice_for(codes, self.visit_count)
-        # the paper's loop carries none of the other rules' code (``kernels.step_near``)
-        self._loop = advance if code == Strategy.PAPER else advance_near
+        # the paper's loop carries none of the other rules' code (``kernels.step_near``);
+        # which one is a flag, not the compiled function: a deepcopy (Run to end's detached
+        # planner) reduced numba's dispatcher, which sets its uuid on first use without a
+        # lock, and two class sessions' first Run to end at once raised AssertionError
+        self._near = code != Strategy.PAPER
         self._state = np.zeros(SLOTS, np.int64)
         self._state[Slot.STRATEGY] = code
         self._state[Slot.CURRENT] = start
@@ -258,8 +261,9 @@ class OnlineEvasionPlanner(Stepper):
             return 0
         self.log.reserve(max_events)
         t0 = time.perf_counter()
-        got = self._loop(self._adj, self._cells, self._search, self._lattice, self._state,
-                         max_events, self.log.buffers())
+        loop = advance_near if self._near else advance
+        got = loop(self._adj, self._cells, self._search, self._lattice, self._state,
+                   max_events, self.log.buffers())
         self.seconds += time.perf_counter() - t0
         self.log.size += got
         return got

@@ -275,3 +275,32 @@ def test_cancel_in_compare_mode_keeps_both_runs_in_step(tmp_path, monkeypatch,
     finally:
         a.close()
         b.close()
+
+
+@pytest.mark.parametrize("setup", ["paper", "nearest", "agents", "mosaic", "door"])
+def test_the_detached_planner_copies_no_compiled_function(tmp_path, monkeypatch, setup):
+    """Run to end deep-copies the live planner.  A numba dispatcher held in its state was
+    reduced by that copy, and numba sets a dispatcher's uuid on its first reduce without a
+    lock: two class sessions' first Run to end at once raised AssertionError (issue 28's
+    benchmark, a tab's "internal error").  The copy must never reduce one."""
+    from numba.core.dispatcher import Dispatcher
+
+    c = _new(tmp_path)
+    if setup == "nearest":
+        c.set_strategy("nearest")
+    elif setup == "agents":
+        c.set_agents(3)
+    elif setup == "mosaic":
+        c.load_static("nonuniform_mosaic")
+    elif setup == "door":
+        c.load_static("door")
+    c.step(5)
+
+    def refuse(self):
+        raise AssertionError(f"deepcopy reduced the compiled {self.py_func.__name__}")
+
+    monkeypatch.setattr(Dispatcher, "_reduce_states", refuse)
+    for run in c.runs():
+        copy = run.detached_planner()
+        assert copy is not run.planner
+    assert c.run_to_end() == "finished"
