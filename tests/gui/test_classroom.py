@@ -113,6 +113,13 @@ def test_no_tab_ever_receives_another_sessions_state(make) -> None:
                 picks[key] = name
                 break
         assert key in picks, "no scenario with a map of its own left"
+    # Each tab shows its loaded map before its first Step: pressed earlier, the load and
+    # the step came in one frame, whose new cell picture already held step 1 and left
+    # nothing over it to check (s2 in the CI of a4b2865: "no obstacle drawn over").
+    for key, t in (("p", p), ("s1", s1), ("s2", s2)):
+        want = _title(a, picks[key])
+        t.wait_for(lambda t=t, want=want: want in {
+            m.group(1) for m in NAME.finditer(t.status_text)} and _step_of(t) == 0)
     for t in (p, s1, s2):
         _press_step(t, 2)
     seen: dict[str, set[str]] = {}
