@@ -125,6 +125,10 @@ def test_while_playing_a_dear_smoothing_waits_until_the_run_stops(app) -> None:
     ov = TrajectoryOverlay()
     ov.set_enabled(True)
     first = ov.update(c.snapshot())
+    # Cheap as said, not as measured: Example 1's smoothing takes a few ms, but the time
+    # it took is a wall clock, over the 30 ms budget under a loaded CI (35e2e70's), which
+    # made this "cheap" case a dear one.
+    ov.result = first = type(first)(first.settings, first.key, first.t, first.agents, 0.0)
     c.set_speed(100)
     c.play()
     c.tick(0.05)
