@@ -100,7 +100,7 @@ KINDS: dict[str, list[float]] = {}  # action -> latencies (s) over all clients
 _KINDS_LOCK = threading.Lock()
 
 
-REFUSED: list[str] = []  # "client: action" of each press refused as another still worked
+REFUSED: list[str] = []  # "action (try n)" of each press refused as another still worked
 RETRIES = 5
 
 
@@ -113,10 +113,10 @@ def timed(tab: ClassTab, send, until, lat: list[float], timeout=180.0, kind="") 
     counted (``refused`` in the report)."""
     t0 = time.monotonic()
     for attempt in range(RETRIES + 1):
-        seen = len(tab.refusals)
+        seen = tab.refusals()
         send()
         # the frame's arrival, not the next poll after it (a 20 ms poll added 0-20 ms)
-        at = tab.when(lambda n=seen: until() or len(tab.refusals) > n, timeout)
+        at = tab.when(lambda n=seen: until() or tab.refusals() > n, timeout)
         if until():
             break
         with _KINDS_LOCK:

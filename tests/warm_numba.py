@@ -92,9 +92,10 @@ def main(argv: list[str]) -> int:
             return 0
     failed: list[str] = []
     with tempfile.TemporaryDirectory() as tmp:
-        later = [a for a in commands(Path(tmp)) if "--agents" in a]
-        for a in commands(Path(tmp)):
-            if a not in later:
+        argvs = commands(Path(tmp))
+        later = [a for a in argvs if "--agents" in a]
+        for a in argvs:
+            if "--agents" not in a:
                 _run(cli, a, failed)
         deadline = time.monotonic() + 600
         while done is not None and not done.exists() and time.monotonic() < deadline:

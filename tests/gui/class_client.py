@@ -76,8 +76,6 @@ class ClassTab:
         self.closed = threading.Event()
         self.answered = threading.Event()  # the session question was answered
         self.status_text = ""  # the newest status line ("**ready** · step 0 / 0 ...")
-        # (arrival, title) of each "not done: ... is still working" notice (Panel.guard)
-        self.refusals: list[tuple[float, str]] = []
         self.notices: list[tuple[float, str, str]] = []  # (arrival, title, body): every one
         self.lock = threading.Lock()
         # (condition, event, arrival times) that ``when`` waits on: tried after each window
@@ -122,8 +120,6 @@ class ClassTab:
         elif t == "NotificationShowMessage":
             props = msg.get("props", {})
             self.notices.append((now, str(props.get("title", "")), str(props.get("body", ""))))
-            if str(props.get("body", "")).startswith("not done:"):
-                self.refusals.append((now, str(props.get("title", ""))))
         elif t.startswith("Gui") and "uuid" in msg:
             uuid = msg["uuid"]
             with self.lock:
@@ -148,6 +144,10 @@ class ClassTab:
             step = int(m.group(1).replace(",", ""))
             if not self.steps or self.steps[-1][1] != step:
                 self.steps.append((now, step))
+
+    def refusals(self) -> int:
+        """How many "not done: ... is still working" notices came (``Panel.guard``)."""
+        return sum(body.startswith("not done:") for _, _, body in self.notices)
 
     def _try_watches(self, now: float) -> None:
         with self._watch_lock:
