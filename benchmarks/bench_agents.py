@@ -34,7 +34,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from sfc_core.experiments.bench import machine  # noqa: E402
+from sfc_core.experiments.bench import machine, significant  # noqa: E402
 from sfc_core.run import RunResult, TeamResult, run_agents, run_scenario  # noqa: E402
 from sfc_core.scenario import Scenario, parse_scenario  # noqa: E402
 
@@ -137,9 +137,9 @@ def planning(iteration: int, fractions: list[float], k: int, seed: int,
             m = last[split].metrics
             rows.append({"iteration": iteration, "cells": scn.blocked_mask().size,
                          "fraction": frac, "agents": k, "split": split,
-                         "single_seconds": round(single_s, 6),
-                         "team_seconds": round(team_s[split], 6),
-                         "team_k1_seconds": round(one_team_s, 6),
+                         "single_seconds": significant(single_s),
+                         "team_seconds": significant(team_s[split]),
+                         "team_k1_seconds": significant(one_team_s),
                          "ratio": round(team_s[split] / single_s, 3),
                          "single_moves": single_moves, "makespan": m.makespan,
                          "total_moves": m.total_moves, "speedup": round(m.speedup, 3),

@@ -39,7 +39,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from sfc_core.experiments.bench import machine  # noqa: E402
+from sfc_core.experiments.bench import machine, significant  # noqa: E402
 from sfc_core.metrics import DynamicMetrics  # noqa: E402
 from sfc_core.planner.agents import MultiAgentPlanner  # noqa: E402
 from sfc_core.run import run_agents, run_scenario  # noqa: E402
@@ -134,10 +134,11 @@ def planning(iteration: int, fraction: float, movers: int, seed: int, repeat: in
     m = last["movers"].metrics
     return {"iteration": iteration, "cells": still.blocked_mask().size, "fraction": fraction,
             "movers": movers, "seed": seed, "repeat": repeat,
-            "static_seconds": round(best["static"], 6), "team_seconds": round(best["team"], 6),
-            "movers_seconds": round(best["movers"], 6),
-            "movers_team_loop_seconds": round(best["movers_team_loop"], 6),
-            "changing_no_movers_seconds": round(best["late"], 6),
+            "static_seconds": significant(best["static"]),
+            "team_seconds": significant(best["team"]),
+            "movers_seconds": significant(best["movers"]),
+            "movers_team_loop_seconds": significant(best["movers_team_loop"]),
+            "changing_no_movers_seconds": significant(best["late"]),
             "changing_no_movers_moves": int(last["late"].metrics.moves),
             "changing_no_movers_retried": int(last["late"].metrics.retried),
             "ratio": round(best["movers"] / best["static"], 3),

@@ -31,6 +31,11 @@ def _best(fn: Callable[[], T], repeat: int) -> tuple[float, T]:
     return best, out
 
 
+def significant(seconds: float, digits: int = 4) -> float:
+    """A timing kept to ``digits`` significant figures: rounding to decimals keeps two of 48 us."""
+    return float(f"{seconds:.{digits}g}")
+
+
 def machine() -> str:
     model = platform.processor() or "cpu"
     try:
