@@ -42,6 +42,7 @@ from typing import Any
 
 from viser import _messages as _m  # a tab's message to us (its session id)
 
+from .foreground import BUILD_YIELD_S, FOREGROUND, Yielding
 from .gui import Panel
 
 log = logging.getLogger("sfc_viewer")
@@ -127,11 +128,18 @@ class ClientServer:
     def __init__(self, server, client) -> None:
         self.real = server
         self.client = client
-        self.scene = client.scene
-        self.gui = client.gui
+        # While the tab is built, each element waits for the class's actions in flight
+        # (app.foreground): hundreds of them, and the clicks of the tabs already working
+        # would wait behind them.
+        self.scene = Yielding(client.scene)
+        self.gui = Yielding(client.gui)
         self.initial_camera = _NoCamera()
         self.ws = _ClientWs(server, client)  # what its objects see as server._websock_server
         self.gone = False
+
+    def building(self, on: bool) -> None:
+        self.scene.building(on)
+        self.gui.building(on)
 
     def atomic(self):
         return self.client.atomic()
@@ -414,10 +422,25 @@ class Classroom:
                     self.max_sessions)
 
     # ------------------------------------------------------------------ a tab's view
-    def _build(self, tab: Tab) -> None:
+    def _build(self, tab: Tab, clear: bool = False) -> None:
+        """The tab's panel and view; ``clear``: its old ones removed first (in turn, as
+        the build: hundreds of elements whose removal the class's clicks would wait for)."""
         with self.build_lock, tab.lock:
+            if clear:
+                budget = [BUILD_YIELD_S]
+                for api in (tab.client.gui, tab.client.scene):
+                    FOREGROUND.wait_idle(budget)
+                    with contextlib.suppress(Exception):
+                        api.reset()
             facade = ClientServer(self.server, tab.client)
             tab.facade = facade
+            facade.building(True)
+            try:
+                self._build_in(tab, facade)
+            finally:
+                facade.building(False)
+
+    def _build_in(self, tab: Tab, facade: ClientServer) -> None:
             limits = getattr(self.server, "upload_limits", None)
             if limits is not None and getattr(tab, "limits", None) is None:
                 tab.limits = limits.for_client(tab.client)  # once per tab: it wraps
@@ -508,7 +531,7 @@ class Classroom:
             raise ValueError("own session: this tab has its own session already")
         p = self.presenter.controller
         start = (p.scenario_json(), int(p.snapshot().clock))
-        self._detach(tab)
+        self._detach(tab, reset=False)  # cleared in its turn (_build)
         with self.lock:
             s = self.sessions.get(tab.sid)
             if s is None:
@@ -519,13 +542,13 @@ class Classroom:
             s.tabs.add(tab.client.client_id)
             s.left_at = None
             self.followers.discard(tab.client.client_id)
-        self._build(tab)
+        self._build(tab, clear=True)
 
     def follow(self, tab: Tab) -> None:
         """An own session's tab follows the presenter (its session is kept for its id)."""
         if tab.kind != OWN:
             raise ValueError("follow: only a student's own session can follow the presenter")
-        self._detach(tab)
+        self._detach(tab, reset=False)  # cleared in its turn (_build)
         with self.lock:
             s = tab.session
             s.tabs.discard(tab.client.client_id)
@@ -533,7 +556,7 @@ class Classroom:
                 s.left_at = self.clock()
             tab.kind, tab.session = FOLLOW, self.presenter
             self.followers.add(tab.client.client_id)
-        self._build(tab)
+        self._build(tab, clear=True)
 
     def hand_out(self) -> int:
         """The presenter's map into every live own session; returns how many got it."""

@@ -36,6 +36,7 @@ from typing import Any
 
 from viser import _messages as _m  # the frame probes' message types (FrameSync)
 
+from .foreground import FOREGROUND
 from .scene.opaque_base import patch_js
 
 log = logging.getLogger("sfc_viewer")
@@ -338,6 +339,8 @@ class App(_Served):
             self.panel.sync(snap, text=text and drawn)
             self.sync.mark(self.view.watch())
         self._refreshed_at = time.perf_counter()
+        if drawn:
+            FOREGROUND.drawn(self.controller, t0)
         self.frame_seconds.append(self._refreshed_at - t0)
         del self.frame_seconds[:-600]
         # Not drawn: the view waits for the tabs to decode a new cell base; try again.
@@ -511,10 +514,12 @@ def build_app(host: str = "127.0.0.1", port: int = 0, scenario=None,
     from .loop_events import install as loop_safe_wakeups
     from .quiet_log import install as quiet_handler_errors
 
+    from .image_message import install as images_in_one_message
     from .prop_hints import install as hints_once
 
     quiet_handler_errors()  # a malformed message: one line in the log, rate-limited
     hints_once()  # viser's per-handle type hints, once per class (app.prop_hints)
+    images_in_one_message()  # our PNG bytes, not viser's encoder (app.image_message)
     loop_safe_wakeups()  # viser's push from our threads must not touch the loop's Event
     guard = OriginGuard(host, allow_origins)
     gate = TokenGate(tokens)

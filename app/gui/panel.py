@@ -19,6 +19,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from ..callbacks import GuardedCallbacks
+from ..foreground import FOREGROUND
 from ..session import Mode, UserError
 from .common import LOG_STYLE, NOTICE_STYLE, TabContext, mode_of
 from .edit_tab import EditTab
@@ -102,6 +103,13 @@ class Panel(GuardedCallbacks):
         to the tab that made it.  ``wait``: an upload, a file the user handed over, waits
         its turn (up to UPLOAD_WAIT_S) instead, and its notice says how it went (issue 25
         item 2: four tabs uploading at once each get their own file loaded)."""
+        FOREGROUND.begin(self.controller)  # bulk work (a tab's panel being built) waits
+        try:
+            self._guard(title, fn, client, wait)
+        finally:
+            FOREGROUND.end(self.controller)
+
+    def _guard(self, title: str, fn: Callable[[], None], client, wait: bool) -> None:
         if not self._work.acquire(timeout=UPLOAD_WAIT_S if wait else BUSY_AFTER_S):
             self._refuse(title, client)
             return

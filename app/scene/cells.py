@@ -41,6 +41,7 @@ import numpy as np
 from .append import MSG_OVERHEAD, UPDATE_OVERHEAD, Traffic
 from .geometry import WORLD
 from .glb import segments, unlit_glb
+from .image_node import add_png
 from .png import encode_indexed_png
 from .texture import image_index
 
@@ -179,15 +180,13 @@ class CellLayer:
         png = encode_indexed_png(img, self.palette, level=level)
         self._token = next(_TOKENS)
         name = f"{self.prefix}/base/{self._token}"
-        node = self.scene.add_image(name, np.zeros((2, 2, 3), np.uint8), WORLD, WORLD,
-                                    format="png", position=(WORLD / 2, WORLD / 2, 0.0),
-                                    cast_shadow=False, receive_shadow=False, visible=visible)
-        node._data = png  # the props field viser's own image setter writes
+        node, messages = add_png(self.scene, name, png, WORLD, WORLD,
+                                 position=(WORLD / 2, WORLD / 2, 0.0), visible=visible)
         self.encode_s = time.perf_counter() - t0
         self.last_png = png
         self.png_len = len(png)
         self.rebakes += 1
-        self.traffic.add("image", len(png), messages=2)
+        self.traffic.add("image", len(png), messages=messages)
         return _Base(self._token, node, states.copy())
 
     def watch(self) -> tuple[str, int] | None:

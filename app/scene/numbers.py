@@ -14,6 +14,7 @@ as the blocks come and go during a run, which a mesh parsed late could not follo
 from __future__ import annotations
 
 import functools
+import threading
 
 import numpy as np
 
@@ -38,6 +39,7 @@ BOX_RGB = (238, 238, 238)
 GLYPH_W, GLYPH_H, PAD = 5, 7, 1  # in font pixels; a digit is followed by one blank column
 SLOT_W, SLOT_H = 3 * (GLYPH_W + 1) + 2 * PAD, GLYPH_H + 2 * PAD  # a number's atlas slot
 COLUMNS = 16  # slots a row of the atlas
+_MAKING = threading.Lock()
 
 
 def label_width(text: str) -> int:
@@ -45,14 +47,18 @@ def label_width(text: str) -> int:
     return len(text) * (GLYPH_W + 1) - 1 + 2 * PAD
 
 
+@functools.lru_cache(maxsize=8)
 def _shade(rgb) -> np.ndarray:
     """The texel (sRGB) the client shows as ``rgb`` after its tone mapping (``glb.py``),
     as near as a texel of at most 255 gets."""
     lin = np.clip(np.asarray(unlit_factor(rgb)[:3]), 0.0, 1.0)
     srgb = np.where(lin <= 0.0031308, lin * 12.92, 1.055 * lin ** (1 / 2.4) - 0.055)
-    return np.round(srgb * 255).astype(np.uint8)
+    out = np.round(srgb * 255).astype(np.uint8)
+    out.setflags(write=False)  # cached: shared by every call
+    return out
 
 
+@functools.lru_cache(maxsize=8)
 def atlas(n: int) -> np.ndarray:
     """Numbers 0 .. n-1 on their boxes, ``COLUMNS`` slots a row (RGB, row 0 on top; a
     slot's right part past its number's box is never shown)."""
@@ -67,6 +73,7 @@ def atlas(n: int) -> np.ndarray:
         for k, d in enumerate(str(i)):
             gx = x0 + k * (GLYPH_W + 1)
             img[y0:y0 + GLYPH_H, gx:gx + GLYPH_W][glyphs[d]] = ink
+    img.setflags(write=False)  # cached: shared by every call
     return img
 
 
@@ -102,7 +109,10 @@ def numbers_glb(cells: np.ndarray, c: float, px: float, z: float) -> bytes:
     world units, on the plane ``z``.  Cached: every tab on the same grid gets the same
     bytes."""
     arr = np.ascontiguousarray(cells, np.int64).reshape(-1, 2)
-    return _numbers_glb(arr.tobytes(), len(arr), float(c), float(px), float(z))
+    # One tab makes them, the others wait and take its bytes: a class's fifteen tabs
+    # changing iteration at once each missed the cache and made the same mesh.
+    with _MAKING:
+        return _numbers_glb(arr.tobytes(), len(arr), float(c), float(px), float(z))
 
 
 def textured_glb(verts: np.ndarray, uv: np.ndarray, faces: np.ndarray, png: bytes) -> bytes:

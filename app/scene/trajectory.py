@@ -38,6 +38,7 @@ from .palette import (
     TRAJECTORY_RGB,
     VIOLATION_RGB,
 )
+from .image_node import add_png
 from .png import encode_indexed_png
 
 if TYPE_CHECKING:
@@ -298,16 +299,13 @@ class TrajectoryLayer:
                 stamp_discs(raster, self._texels(a, per, CURVE_TEXELS), CURVE_TEXELS, 2 + 2 * j)
         png = encode_indexed_png(raster, np.array(palette, np.uint8), level=6,
                                  alpha=bytes(alpha))
-        self.footprint = self.scene.add_image(
-            "/trajectory/footprint", np.zeros((1, 1, 4), np.uint8), WORLD, WORLD,
-            format="png", position=(WORLD / 2, WORLD / 2, Z_FOOTPRINT * WORLD),
-            cast_shadow=False, receive_shadow=False)
-        # the props field viser's own image setter writes (the PNG is encoded here)
-        self.footprint._data = png  # type: ignore[attr-defined]
+        self.footprint, messages = add_png(
+            self.scene, "/trajectory/footprint", png, WORLD, WORLD,
+            position=(WORLD / 2, WORLD / 2, Z_FOOTPRINT * WORLD))
         self.footprint_texels = n
         self.raster = raster
         self.last_png = png
-        self.traffic.add("trajectory", len(png), messages=2)
+        self.traffic.add("trajectory", len(png), messages=messages)
 
     @staticmethod
     def _texels(a, per: int, radius: float) -> np.ndarray:
