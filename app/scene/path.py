@@ -129,15 +129,23 @@ class ComparePath:
 
     def build(self, marker_size: float) -> None:
         """B's agent node for a new grid (hidden until a run B is shown); its path restarts."""
-        self.agent = add_agent_marker(self.scene, "/marks/agent_b", COMPARE_RGB,
-                                      marker_size * 0.7, visible=False)
-        if self.start is not None:
-            self.start.remove()
-        # as A's start (markers.Markers.build): a diamond in the start's colour
-        self.start = self.scene.add_point_cloud(
-            "/marks/start_b", at(FAR), START_RGB,
-            point_size=max(marker_size * 0.8, 0.0084 * WORLD * 1.2), point_shape="diamond",
-            point_shading="flat", precision="float32")
+        # Resized, not made again, when they are still in the scene (as A's marks,
+        # markers.Markers.build): three nodes fewer for every tab at every new grid.
+        start_size = max(marker_size * 0.8, 0.0084 * WORLD * 1.2)
+        if self.agent is not None and self.agent.alive():
+            self.agent.resize(marker_size * 0.7)
+            self.agent.visible = False
+        else:
+            self.agent = add_agent_marker(self.scene, "/marks/agent_b", COMPARE_RGB,
+                                          marker_size * 0.7, visible=False)
+        if self.start is not None and not self.start._impl.removed:  # viser 1.1 (private)
+            self.start.point_size = start_size
+            self.start.points = at(FAR)
+        else:
+            # as A's start (markers.Markers.build): a diamond in the start's colour
+            self.start = self.scene.add_point_cloud(
+                "/marks/start_b", at(FAR), START_RGB, point_size=start_size,
+                point_shape="diamond", point_shading="flat", precision="float32")
         self._start_pos = None
         self.path.clear()
         self._drawn = np.zeros(0, np.int32)

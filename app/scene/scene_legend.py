@@ -4,13 +4,13 @@ screenshot, "Save picture" and recording of the canvas.
 
 The same entries as the panel's (``legend.entries``: only what is drawn now), as one point
 cloud of swatches and one label a row; the visit counts' colour map as its swatches with
-the count under each.  Nodes are rebuilt only when the entries change (a role appears or
-goes), so a frame while playing sends nothing here.  It is drawn when the View tab says
-"always", or by default when a tab's window is too short for the panel to show its legend
-(``SceneView.legend_wanted``, ``app.gui.panel_fit``); the 2D camera then frames the grid (or
-Compare's two grids) and the legend together (``framing``).  With Compare side by side it is
-drawn under the two grids, in two columns (``below``): a column right of both grids left
-them and its words too small to read at 1280 x 800."""
+the count under each.  Nodes change only when the entries do (a role appears or goes), and
+then only where they differ, so a frame while playing sends nothing here.  It is drawn when
+the View tab says "always", or by default when a tab's window is too short for the panel to
+show its legend (``SceneView.legend_wanted``, ``app.gui.panel_fit``); the 2D camera then
+frames the grid (or Compare's two grids) and the legend together (``framing``).  With
+Compare side by side it is drawn under the two grids, in two columns (``below``): a column
+right of both grids left them and its words too small to read at 1280 x 800."""
 
 from __future__ import annotations
 
@@ -85,26 +85,27 @@ class SceneLegend:
                below: bool = False) -> None:
         """Draw ``items`` (the panel's entries) at column ``x``, ``scale`` times the usual
         size, if they differ from what is drawn; ``below``: under Compare's two grids, in
-        two columns from ``x``."""
+        two columns from ``x``.  A label already drawn under the same name keeps its node
+        and gets only what changed (its words, its place): a new grid or a row coming or
+        going made and removed the dozen labels in every tab of a class (a tenth of an
+        iteration change's time)."""
         if not self.enabled:
             return
         key = (x, scale, below, *((e.role, e.colours, e.text, e.labels) for e in items))
         if key == self.key:
             return
-        self.clear()
         self.key = key
         self.x = x0 = float(x)
         self.scale = k = float(scale)
         self.below = below
         ROW, TEXT_H, STEP, SWATCH = (v * k for v in (_ROW, _TEXT_H, _STEP, _SWATCH))
-        sc = self.scene
-        font = dict(font_size_mode="scene", font_scene_height=TEXT_H, depth_test=False)
+        labels: list[tuple[str, str, tuple[float, float, float], str, float]] = []
         pts, cols = [], []
         top = Y_BELOW if below else WORLD
         y = top - 0.5 * ROW
-        self.nodes.append(sc.add_label(f"{ROOT}/title", "legend", position=(x0 - 0.01 * WORLD,
-                                       top + 0.01 * WORLD, Z), anchor="bottom-left",
-                                       **font))
+        labels.append((f"{ROOT}/title", "legend", (x0 - 0.01 * WORLD, top + 0.01 * WORLD, Z),
+                       "bottom-left", TEXT_H))
+        texts = []
         for i, e in enumerate(items):
             x = x0
             if below:  # row by row, two to a row (as the panel's)
@@ -115,28 +116,54 @@ class SceneLegend:
                 for j, (c, t) in enumerate(zip(e.colours, e.labels)):
                     pts.append((x + j * STEP, y + 0.004 * WORLD * k, Z))
                     cols.append(c)
-                    self.nodes.append(sc.add_label(
-                        f"{ROOT}/scale/{j}", t, position=(x + j * STEP, y - 0.012 * WORLD * k,
-                                                          Z),
-                        anchor="center-center", font_size_mode="scene",
-                        font_scene_height=0.75 * TEXT_H, depth_test=False))
+                    labels.append((f"{ROOT}/scale/{j}", t,
+                                   (x + j * STEP, y - 0.012 * WORLD * k, Z), "center-center",
+                                   0.75 * TEXT_H))
                 x += len(e.colours) * STEP
             else:
                 for j, c in enumerate(e.colours[:4]):  # a role of several colours
                     pts.append((x + j * STEP, y, Z))
                     cols.append(c)
                 x += min(len(e.colours), 4) * STEP
-            self.nodes.append(sc.add_label(f"{ROOT}/{i}", e.text,
-                                           position=(x + 0.004 * WORLD * k, y, Z),
-                                           anchor="center-left", **font))
-            self.texts.append(e.text)
+            labels.append((f"{ROOT}/{i}", e.text, (x + 0.004 * WORLD * k, y, Z), "center-left",
+                           TEXT_H))
+            texts.append(e.text)
             if not below:
                 y -= ROW * (1.3 if e.labels else 1.0)
+        old = {n.name: n for n in self.nodes}
+        nodes = []
+        sc = self.scene
+        for name, text, pos, anchor, height in labels:
+            n = old.pop(name, None)
+            if n is not None and (n.anchor, n.font_scene_height) == (anchor, height):
+                if n.text != text:
+                    n.text = text
+                if tuple(float(v) for v in n.position) != pos:
+                    n.position = pos
+            else:
+                if n is not None:
+                    n.remove()
+                n = sc.add_label(name, text, position=pos, anchor=anchor,
+                                 font_size_mode="scene", font_scene_height=height,
+                                 depth_test=False)
+            nodes.append(n)
+        cloud = old.pop(f"{ROOT}/swatches", None)
         if pts:
-            self.nodes.append(sc.add_point_cloud(
-                f"{ROOT}/swatches", np.asarray(pts, np.float32), np.asarray(cols, np.uint8),
-                point_size=SWATCH, point_shape="square", point_shading="flat",
-                precision="float32"))
+            p, rgb = np.asarray(pts, np.float32), np.asarray(cols, np.uint8)
+            if cloud is not None and cloud.point_size == SWATCH:
+                cloud.points, cloud.colors = p, rgb
+            else:
+                if cloud is not None:
+                    cloud.remove()
+                cloud = sc.add_point_cloud(
+                    f"{ROOT}/swatches", p, rgb, point_size=SWATCH, point_shape="square",
+                    point_shading="flat", precision="float32")
+            nodes.append(cloud)
+        elif cloud is not None:
+            cloud.remove()
+        for n in old.values():  # rows no longer drawn
+            n.remove()
+        self.nodes, self.texts = nodes, texts
         self.rows = (len(items) + 1) // 2 if below else len(items)
 
 

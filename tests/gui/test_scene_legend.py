@@ -320,3 +320,79 @@ def test_a_camera_the_user_moved_stays_while_the_legends_entries_come_and_go(
         assert tuple(client.camera.look_at) == moved, (c.snapshot().t, rows)
     assert len(rows) >= 2, rows  # the entries did change
     assert framed != moved
+
+
+class _Node:
+    def __init__(self, scene, name: str, **props) -> None:
+        self.scene, self.name = scene, name
+        self.__dict__.update(props)
+
+    def remove(self) -> None:
+        self.scene.live.pop(self.name, None)
+
+
+class _Scene:
+    """Records what a fresh legend draws (names and props, no viser)."""
+
+    def __init__(self) -> None:
+        self.live: dict[str, _Node] = {}
+
+    def add_label(self, name, text, position, anchor, **kw) -> _Node:
+        n = self.live[name] = _Node(self, name, text=text, position=position, anchor=anchor,
+                                    **kw)
+        return n
+
+    def add_point_cloud(self, name, points, colors, point_size, **kw) -> _Node:
+        n = self.live[name] = _Node(self, name, points=points, colors=colors,
+                                    point_size=point_size)
+        return n
+
+
+def _drawn(nodes) -> dict:
+    out = {}
+    for n in nodes:
+        if n.name.endswith("/swatches"):
+            out[n.name] = (np.asarray(n.points, np.float32).round(5).tobytes(),
+                           np.asarray(n.colors, np.uint8).tobytes(), float(n.point_size))
+        else:
+            out[n.name] = (n.text, tuple(round(float(v), 5) for v in n.position), n.anchor,
+                           round(float(n.font_scene_height), 6))
+    return out
+
+
+def test_a_legend_updated_in_place_is_the_one_drawn_afresh_and_keeps_its_nodes(app) -> None:
+    """Over a run whose legend grows, shrinks and changes its visit scale, and over a new
+    grid, the legend's nodes say what a legend drawn from nothing says, and the labels that
+    stay keep their nodes (a class's tabs made and removed them at every change)."""
+    from app.scene.scene_legend import SceneLegend
+
+    c, view = app.controller, app.view
+    c.set_iteration(5)
+    c.set_random(0.2, 0.0, 3)
+    view.set_scene_legend(True)
+    app.refresh()
+    legend = view.scene_legend
+    kept = changed = 0
+    for step in range(60):
+        before = {n.name: n for n in legend.nodes}
+        texts = {n.name: getattr(n, "text", None) for n in legend.nodes}
+        if step == 30:
+            c.set_iteration(4)
+        else:
+            c.step(7)
+        app.refresh()
+        fresh = SceneLegend(_Scene())
+        fresh.enabled = True
+        fresh.update(entries(c.snapshot(), view), legend.x, legend.scale, legend.below)
+        assert _drawn(legend.nodes) == _drawn(fresh.nodes), step
+        assert legend.texts == fresh.texts and legend.rows == fresh.rows
+        # nothing of an old legend is left in the scene (viser's registry, private)
+        names = {n for n in app.server.scene._handle_from_node_name if n.startswith(ROOT + "/")}
+        ours = {n.name for n in legend.nodes}
+        # and the empty frame viser made for the scale's labels' path, which it keeps
+        assert ours <= names <= ours | {f"{ROOT}/scale"}, step
+        for n in legend.nodes:
+            if before.get(n.name) is n:
+                kept += 1
+                changed += texts[n.name] not in (None, getattr(n, "text", None))
+    assert kept > 100 and changed > 0  # labels reused, some with new words

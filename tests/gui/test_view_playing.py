@@ -326,15 +326,20 @@ def test_the_panel_shows_the_metrics_of_its_step_after_a_pause_and_at_the_end(ap
 
 
 def test_an_iteration_change_resizes_the_marks_without_making_them_again(app, tmp_path) -> None:
-    """A new grid keeps the agent's, the start's, p's and R's nodes (made anew they were a
-    fifth of an iteration change's frame in every tab of a class, issue 28), sized and
-    placed as nodes made for that grid are."""
+    """A new grid keeps the agent's, the start's, p's and R's nodes, and run B's agent and
+    start (made anew they were a fifth of an iteration change's frame in every tab of a
+    class, issue 28), sized and placed as nodes made for that grid are."""
     from app.viewer import build_app
 
     c, view = app.controller, app.view
     app.refresh()
-    m = view.markers
-    nodes = (m.agent.disc, m.agent.ring, m.start, m.target, m.route)
+
+    def marks(v):
+        mk, b = v.markers, v.compare
+        return (mk.agent.disc, mk.agent.ring, mk.start, mk.target, mk.route, b.agent.disc,
+                b.agent.ring, b.start)
+
+    nodes = marks(view)
     fresh = build_app("127.0.0.1", 0, None, tmp_path / "fresh.json", start_loop=False)
     try:
         fresh.refresh()
@@ -342,17 +347,16 @@ def test_an_iteration_change_resizes_the_marks_without_making_them_again(app, tm
             c.set_iteration(k)
             c.step(9)
             app.refresh()
-            assert (m.agent.disc, m.agent.ring, m.start, m.target, m.route) == nodes
+            assert marks(view) == nodes
             assert not any(n._impl.removed for n in nodes)
             fm = fresh.view.markers
-            for n in (fm.agent.disc, fm.agent.ring, fm.start, fm.target, fm.route):
+            for n in marks(fresh.view):
                 n.remove()  # so the reference's marks are made anew for its new grid
             fresh.controller.set_iteration(k)
             fresh.controller.step(9)
             fresh.refresh()
             assert fm.agent.disc is not nodes[0]
-            for got, want in zip(nodes, (fm.agent.disc, fm.agent.ring, fm.start, fm.target,
-                                         fm.route)):
+            for got, want in zip(nodes, marks(fresh.view)):
                 assert got.name == want.name
                 for prop in ("point_size", "points", "colors", "thickness", "visible",
                              "point_shape", "position"):
@@ -361,6 +365,9 @@ def test_an_iteration_change_resizes_the_marks_without_making_them_again(app, tm
                     g, w = getattr(got, prop), getattr(want, prop)
                     if isinstance(w, str):
                         assert g == w, f"{want.name}.{prop} at {k}"
+                    elif prop == "points" and np.abs(np.asarray(w, float)).min() >= 1e3:
+                        # parked out of sight (FAR), where a ring sits a hair under its disc
+                        assert np.abs(np.asarray(g, float)).min() >= 1e3, want.name
                     else:
                         np.testing.assert_allclose(np.asarray(g, float), np.asarray(w, float),
                                                    err_msg=f"{want.name}.{prop} at {k}")
