@@ -20,6 +20,8 @@ presenter".  Reported:
     every tab attached, and the difference per session;
   - the presenter's frame rate: frames (probes) its tab received per second while playing
     with the followers attached, and the loop's own drawn frames;
+  - how long the new panels waited for the tabs' actions in flight (``builds_waited_s``:
+    a panel is built between other tabs' actions, ``app.foreground``);
   - leaks: every message every tab received is checked for another session's state (the
     status line's iteration: own sessions 3 or 4, the presenter's 5; the Undo label's
     cell: only the tab's own).  Any leak is printed and makes the exit code 1.
@@ -268,6 +270,7 @@ def main(argv=None) -> int:
                     "class's run only, into this file (needs py-spy; not paused: paused, the "
                     "server read p95 3 s against 0.66 s unprofiled)")
     args = ap.parse_args(argv)
+    from app.foreground import FOREGROUND
     from app.viewer import build_class
 
     proc = psutil.Process(os.getpid())
@@ -358,6 +361,9 @@ def main(argv=None) -> int:
         "presenter_fps": round(res["presenter_fps"], 1),
         "presenter_loop_fps": round(loop_frames / (t1 - t0), 1),
         "tabs_built_s": round(built, 1), "run_s": round(t1 - t0, 1),
+        # what the tabs' panels being built or cleared waited for other tabs' actions in
+        # flight (app.foreground), over the whole benchmark
+        "builds_waited_s": round(FOREGROUND.yielded_s, 2),
         "refused": res["refused"], "errors": res["errors"], "leaks": found[:20],
         "leak_count": len(found),
         "loadavg_before": [round(x, 2) for x in load0],
