@@ -59,12 +59,13 @@ class AgentMarker:
     def alive(self) -> bool:
         return _alive(self.disc, self.ring)
 
-    def resize(self, size: float) -> None:
-        """Sized for a new grid, hidden (FAR): the same nodes, so no node is made again."""
+    def resize(self, size: float, visible: bool = True) -> None:
+        """Sized for a new grid, parked (FAR): the same nodes, so no node is made again."""
         self.disc.point_size = size
         self.ring.point_size = size * RING
         self.points = at(FAR)
-        self.disc.visible = True
+        if self.disc.visible != visible:
+            self.disc.visible = visible
 
     @property
     def points(self) -> np.ndarray:

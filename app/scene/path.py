@@ -133,8 +133,7 @@ class ComparePath:
         # markers.Markers.build): three nodes fewer for every tab at every new grid.
         start_size = max(marker_size * 0.8, 0.0084 * WORLD * 1.2)
         if self.agent is not None and self.agent.alive():
-            self.agent.resize(marker_size * 0.7)
-            self.agent.visible = False
+            self.agent.resize(marker_size * 0.7, visible=False)
         else:
             self.agent = add_agent_marker(self.scene, "/marks/agent_b", COMPARE_RGB,
                                           marker_size * 0.7, visible=False)
