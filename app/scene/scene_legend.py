@@ -150,7 +150,10 @@ class SceneLegend:
         cloud = old.pop(f"{ROOT}/swatches", None)
         if pts:
             p, rgb = np.asarray(pts, np.float32), np.asarray(cols, np.uint8)
-            if cloud is not None and cloud.point_size == SWATCH:
+            # in place only at the same count: points and colours are two messages, and a
+            # tab must never hold a cloud whose colours do not match its points
+            if (cloud is not None and cloud.point_size == SWATCH
+                    and len(np.asarray(cloud.points)) == len(p)):
                 cloud.points, cloud.colors = p, rgb
             else:
                 if cloud is not None:
