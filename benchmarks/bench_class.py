@@ -22,6 +22,8 @@ presenter".  Reported:
     with the followers attached, and the loop's own drawn frames;
   - how long the new panels waited for the tabs' actions in flight (``builds_waited_s``:
     a panel is built between other tabs' actions, ``app.foreground``);
+  - the host's speed before the run (``machine_probe_s``: ten million additions in pure
+    Python, lower is faster), as runs hours apart differ by the host;
   - leaks: every message every tab received is checked for another session's state (the
     status line's iteration: own sessions 3 or 4, the presenter's 5; the Undo label's
     cell: only the tab's own).  Any leak is printed and makes the exit code 1.
@@ -259,6 +261,18 @@ def clients_process(port: int, n: int, play_s: float, conn) -> None:
         t.close()
 
 
+def machine_probe_s() -> float:
+    """Seconds for ten million additions in pure Python: the host's speed at the moment
+    (this project's machine read 0.36-0.48 s on 25 Dec 2026 while its host ran at about
+    half speed, and every latency here grew with it), so that runs hours apart can be
+    compared: lower is faster."""
+    t0 = time.perf_counter()
+    total = 0
+    for i in range(10_000_000):
+        total += i
+    return time.perf_counter() - t0
+
+
 def main(argv=None) -> int:
     import multiprocessing as mp
 
@@ -273,6 +287,7 @@ def main(argv=None) -> int:
     from app.foreground import FOREGROUND
     from app.viewer import build_class
 
+    probe_s = machine_probe_s()
     proc = psutil.Process(os.getpid())
     tmp = Path(tempfile.mkdtemp(prefix="bench-class-"))
     app = build_class("127.0.0.1", 0, None, tmp / "last.json", sessions="per-tab",
@@ -366,6 +381,7 @@ def main(argv=None) -> int:
         "builds_waited_s": round(FOREGROUND.yielded_s, 2),
         "refused": res["refused"], "errors": res["errors"], "leaks": found[:20],
         "leak_count": len(found),
+        "machine_probe_s": round(probe_s, 2),
         "loadavg_before": [round(x, 2) for x in load0],
         "loadavg_after": [round(x, 2) for x in load1], "cpus": os.cpu_count(),
     }
