@@ -257,7 +257,7 @@ class Classroom:
             sessions = list(self.sessions.values())
             self.sessions.clear()
         for tab in tabs:
-            self._detach(tab, reset=False)
+            self._detach(tab)
         for s in sessions:
             self._close(s)
 
@@ -510,7 +510,9 @@ class Classroom:
             tab.client.add_notification(title, f"internal error: {type(exc).__name__}",
                                         color="red")
 
-    def _detach(self, tab: Tab, reset: bool = True) -> None:
+    def _detach(self, tab: Tab) -> None:
+        """The tab's loop and handlers stop; its elements stay until ``_build`` clears
+        them in its turn (or the tab is gone)."""
         with tab.lock:
             app, tab.app = tab.app, None
             if app is not None:
@@ -518,11 +520,6 @@ class Classroom:
             if tab.facade is not None:
                 tab.facade.ws.close()
                 tab.facade.gone = True
-            if reset:
-                with contextlib.suppress(Exception):
-                    tab.client.gui.reset()
-                with contextlib.suppress(Exception):
-                    tab.client.scene.reset()
 
     # ------------------------------------------------------------------ actions
     def own_session(self, tab: Tab) -> None:
@@ -531,7 +528,7 @@ class Classroom:
             raise ValueError("own session: this tab has its own session already")
         p = self.presenter.controller
         start = (p.scenario_json(), int(p.snapshot().clock))
-        self._detach(tab, reset=False)  # cleared in its turn (_build)
+        self._detach(tab)
         with self.lock:
             s = self.sessions.get(tab.sid)
             if s is None:
@@ -548,7 +545,7 @@ class Classroom:
         """An own session's tab follows the presenter (its session is kept for its id)."""
         if tab.kind != OWN:
             raise ValueError("follow: only a student's own session can follow the presenter")
-        self._detach(tab, reset=False)  # cleared in its turn (_build)
+        self._detach(tab)
         with self.lock:
             s = tab.session
             s.tabs.discard(tab.client.client_id)
@@ -593,7 +590,7 @@ class Classroom:
                 s.tabs.discard(client_id)
                 if not s.tabs:
                     s.left_at = self.clock()
-        self._detach(tab, reset=False)
+        self._detach(tab)
 
     def trim_saved(self) -> list[Path]:
         """Saved student sessions over ``max_saved`` or ``max_saved_bytes``: the oldest first

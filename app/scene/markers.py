@@ -57,7 +57,7 @@ class AgentMarker:
                                           point_shading="flat", precision="float32")
 
     def alive(self) -> bool:
-        return _alive(self.disc, self.ring)
+        return alive(self.disc, self.ring)
 
     def resize(self, size: float, visible: bool = True) -> None:
         """Sized for a new grid, parked (FAR): the same nodes, so no node is made again."""
@@ -98,7 +98,7 @@ class AgentMarker:
         return getattr(self.disc, name)
 
 
-def _alive(*nodes) -> bool:
+def alive(*nodes) -> bool:
     """Whether every node is still in the scene (not removed, nor replaced by name)."""
     return all(n is not None and not n._impl.removed for n in nodes)  # viser 1.1 (private)
 
@@ -131,7 +131,7 @@ class TargetRoute:
         in every tab of a class)."""
         half = max(0.5 * cell, 0.0084 * WORLD * 1.2)  # >= 12 px a side (view.MARKER_MIN)
         self._half = half
-        if _alive(self.target, self.route):
+        if alive(self.target, self.route):
             assert self.target is not None and self.route is not None
             self.target.points = self._square(FAR, 0.0)
             self.route.points = self._far_segment()
@@ -258,7 +258,7 @@ class Markers:
         m = marker_size
         sc = self.scene
         start_size = max(m * 0.8, 0.0084 * WORLD * 1.2)
-        if self.agent is not None and self.agent.alive() and _alive(self.start):
+        if self.agent is not None and self.agent.alive() and alive(self.start):
             assert self.start is not None
             self.agent.resize(m)
             self.start.point_size = start_size

@@ -18,7 +18,7 @@ import numpy as np
 
 from .append import UPDATE_OVERHEAD, AppendLayer
 from .geometry import WORLD, Z_MARK
-from .markers import FAR, AgentMarker, TargetRoute, add_agent_marker, at
+from .markers import FAR, AgentMarker, TargetRoute, add_agent_marker, alive, at
 from .palette import COMPARE_RGB, ROUTE_B_RGB, START_RGB, TARGET_B_RGB
 from .path_image import PATH_LIVE_MAX, PathImage
 
@@ -137,7 +137,7 @@ class ComparePath:
         else:
             self.agent = add_agent_marker(self.scene, "/marks/agent_b", COMPARE_RGB,
                                           marker_size * 0.7, visible=False)
-        if self.start is not None and not self.start._impl.removed:  # viser 1.1 (private)
+        if self.start is not None and alive(self.start):
             self.start.point_size = start_size
             self.start.points = at(FAR)
         else:
